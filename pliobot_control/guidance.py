@@ -6,17 +6,25 @@ square). This core closes the loop on position: it turns a path of waypoints in 
 the yaw setpoint psi_ref of the paper's PID (Eq. 47), a scale for the base step S0 (Eq. 48),
 and a stop flag. Pure: no ROS, no clock; `update` is called once per control tick.
 
-Law: line of sight (pure pursuit) along the current segment A -> B with unit tangent t and left
-normal n. With the robot at p, along-track s = (p - A).t and cross-track e = (p - A).n (+ = left
-of the path), the carrot is the point s + L along the segment's line and
+Law: pure pursuit along the path. On the current segment A -> B (unit tangent t, left normal n)
+the robot at p has along-track s = (p - A).t and cross-track e = (p - A).n (+ = left of the
+path); the carrot is the point a lookahead L of arc length further along the path, from s
+(round the next corners when s + L passes B), and psi_ref = atan2(carrot - p). Away from corners
 
-    psi_ref = atan2(carrot - p) = heading(t) + atan2(-e, L)      (carrot on the line)
+    psi_ref = heading(t) + atan2(-e, L)      (carrot on the segment's line)
 
-On the last segment the carrot is clamped at its end, so within L of the final point (and past
-it) the law is line of sight to that point. Segments switch when s passes the segment's length or
+and near a corner the setpoint turns over the last L before it instead of jumping by the corner
+angle when the segment switches (a jump the yaw PID answers with saturated steps). The carrot
+stops at the final point, so within L of it (and past it) the law is line of sight to that
+point. Segments switch when s passes the segment's length or
 the robot is within `arrival_tolerance_m` of its end; the final waypoint only counts by the
 tolerance, and then `done` latches (until `reset`), the step scale is 0 and psi_ref holds the yaw
 measured at arrival, so the PID does not turn the robot in place after it stops.
+
+Heading-error bound: psi_ref is held within `max_heading_error_rad` of the measured yaw, on the
+side of the shorter turn (line-of-sight heading-error saturation). A large error (a corner, a
+path starting behind the robot) then asks the PID for a steady, bounded turn while the robot
+keeps walking, instead of saturating the allocation into a full-amplitude in-place turn.
 
 Base-step scale: over the last `slowdown_distance_m` of remaining path (distance to the current
 segment's end plus the later segments' lengths) it falls linearly, floored at `min_step_scale`.
@@ -57,12 +65,15 @@ class GuidanceConfig:
     arrival_tolerance_m: float = 0.001
     slowdown_distance_m: float = 0.02
     min_step_scale: float = 0.25
+    max_heading_error_rad: float = 0.1047
 
     def __post_init__(self):
         require_range("lookahead_m", self.lookahead_m, 0.0, 1.0, low_open=True)
         require_range("arrival_tolerance_m", self.arrival_tolerance_m, 0.0, 1.0, low_open=True)
         require_range("slowdown_distance_m", self.slowdown_distance_m, 0.0, 1.0)
         require_range("min_step_scale", self.min_step_scale, 0.0, 1.0, low_open=True)
+        require_range("max_heading_error_rad", self.max_heading_error_rad, 0.0, math.pi,
+                      low_open=True)
 
     @classmethod
     def from_config(cls, paths: Iterable[Path | str] | None = None,
@@ -201,13 +212,24 @@ class PathGuidance:
         if self._done:
             return GuidanceOutput(self._held_yaw_rad, 0.0, True, i, cross, along, progress,
                                   remaining)
-        carrot = along + cfg.lookahead_m
-        if i == last:
-            carrot = min(carrot, length)  # line of sight to the final point near and past it
-        vx, vy = ax + carrot * tx - x_m, ay + carrot * ty - y_m
+        cx, cy = self._carrot(i, along + cfg.lookahead_m)
+        vx, vy = cx - x_m, cy - y_m
         setpoint = math.atan2(vy, vx) if math.hypot(vx, vy) > DUPLICATE_TOLERANCE_M else heading
-        return GuidanceOutput(wrap_rad(setpoint), self._step_scale(remaining), False, i, cross,
-                              along, progress, remaining)
+        return GuidanceOutput(self._bounded(setpoint, yaw_rad), self._step_scale(remaining), False,
+                              i, cross, along, progress, remaining)
+
+    def _carrot(self, index: int, along_m: float) -> tuple[float, float]:
+        """The point `along_m` of arc length past segment `index`'s start, following the path
+        round its corners; clamped at the final point. Behind the start (along_m < 0) it stays on
+        the segment's line."""
+        last = len(self._segments) - 1
+        while index < last and along_m > self._segments[index][6]:
+            along_m -= self._segments[index][6]
+            index += 1
+        ax, ay, _, _, tx, ty, length, _ = self._segments[index]
+        if index == last:
+            along_m = min(along_m, length)
+        return ax + along_m * tx, ay + along_m * ty
 
     def _update_point(self, x_m: float, y_m: float, yaw_rad: float) -> GuidanceOutput:
         px, py = self.final_waypoint_m
@@ -218,8 +240,16 @@ class PathGuidance:
         if self._done:
             return GuidanceOutput(self._held_yaw_rad, 0.0, True, 0, 0.0, 0.0, 0.0, distance)
         # distance > arrival_tolerance_m > 0 here, so atan2 has a defined direction.
-        return GuidanceOutput(wrap_rad(math.atan2(py - y_m, px - x_m)),
+        return GuidanceOutput(self._bounded(math.atan2(py - y_m, px - x_m), yaw_rad),
                               self._step_scale(distance), False, 0, 0.0, 0.0, 0.0, distance)
+
+    def _bounded(self, setpoint_rad: float, yaw_rad: float) -> float:
+        """The setpoint, at most `max_heading_error_rad` from the measured yaw (same side)."""
+        limit = self.config.max_heading_error_rad
+        error = wrap_rad(setpoint_rad - yaw_rad)
+        if abs(error) <= limit:
+            return wrap_rad(setpoint_rad)
+        return wrap_rad(yaw_rad + math.copysign(limit, error))
 
     def _step_scale(self, remaining_m: float) -> float:
         slowdown = self.config.slowdown_distance_m

@@ -56,6 +56,7 @@ class MissionSpec:
     arrival_tolerance_m: float = _GUIDANCE.arrival_tolerance_m
     slowdown_distance_m: float = _GUIDANCE.slowdown_distance_m
     min_step_scale: float = _GUIDANCE.min_step_scale
+    max_heading_error_rad: float = _GUIDANCE.max_heading_error_rad
 
     def __post_init__(self):
         if self.mode not in MODES:
@@ -87,7 +88,8 @@ class MissionSpec:
         return GuidanceConfig(lookahead_m=self.lookahead_m,
                               arrival_tolerance_m=self.arrival_tolerance_m,
                               slowdown_distance_m=self.slowdown_distance_m,
-                              min_step_scale=self.min_step_scale)
+                              min_step_scale=self.min_step_scale,
+                              max_heading_error_rad=self.max_heading_error_rad)
 
 
 @dataclasses.dataclass(frozen=True)

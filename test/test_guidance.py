@@ -16,7 +16,7 @@ from pliobot_control.guidance import DUPLICATE_TOLERANCE_M, GuidanceConfig, Path
 from pliobot_msgs_py.params import ParameterError, config_files, from_params, load_params
 
 CFG = GuidanceConfig(lookahead_m=0.016, arrival_tolerance_m=0.001, slowdown_distance_m=0.02,
-                     min_step_scale=0.25)
+                     min_step_scale=0.25, max_heading_error_rad=math.pi)  # geometry: no bound
 EXACT = 1e-12
 
 
@@ -43,6 +43,7 @@ def test_config_file_matches_dataclass_defaults():
     ("lookahead_m", 0.0), ("lookahead_m", -0.01), ("lookahead_m", math.nan),
     ("arrival_tolerance_m", 0.0), ("slowdown_distance_m", -1e-3),
     ("min_step_scale", 0.0), ("min_step_scale", 1.5),
+    ("max_heading_error_rad", 0.0), ("max_heading_error_rad", 4.0), ("max_heading_error_rad", math.nan),
 ])
 def test_config_range_checks_name_the_parameter(name, value):
     with pytest.raises(ParameterError, match=name):
@@ -158,17 +159,76 @@ def test_past_the_end_of_the_path_heads_back_then_done():
 
 def test_180_degree_turn_back_flips_the_setpoint():
     g = PathGuidance([(0.0, 0.0), (0.2, 0.0), (0.0, 0.0)], CFG)
-    before = g.update(0.199 - 0.0005, 0.0003, 0.0)   # 1.5 mm before the turn point, on segment 0
-    assert before.segment_index == 0
-    assert angle_close(before.yaw_setpoint_rad, math.atan2(-0.0003, CFG.lookahead_m))
+    far = g.update(0.15, 0.0003, 0.0)                # more than L before the turn point
+    assert far.segment_index == 0
+    assert angle_close(far.yaw_setpoint_rad, math.atan2(-0.0003, CFG.lookahead_m))
+    near = g.update(0.1985, 0.0003, 0.0)             # 1.5 mm before it: the carrot is on the way back
+    assert near.segment_index == 0
+    carrot_x = 0.2 - (0.1985 + CFG.lookahead_m - 0.2)  # arc length past the turn point, walked back
+    assert angle_close(near.yaw_setpoint_rad, math.atan2(-0.0003, carrot_x - 0.1985))
     after = g.update(0.2003, 0.0003, 0.0)           # projection past the turn point
     assert after.segment_index == 1
     # Segment 1 heading pi, left normal (0, -1): e = -0.0003, along = -0.0003.
     assert after.cross_track_error_m == pytest.approx(-0.0003, abs=EXACT)
     assert angle_close(after.yaw_setpoint_rad, math.pi + math.atan2(0.0003, CFG.lookahead_m))
-    flip = wrap(after.yaw_setpoint_rad - before.yaw_setpoint_rad)
+    flip = wrap(after.yaw_setpoint_rad - far.yaw_setpoint_rad)
     # Flips by pi up to the two pure-pursuit angles, |atan2(3e-4, 0.016)| = 1.1 deg each.
     assert abs(abs(flip) - math.pi) <= 2 * math.atan2(0.0003, CFG.lookahead_m) + EXACT
+
+
+@pytest.mark.parametrize("before_m", [0.016, 0.010, 0.004, 0.0015])
+def test_the_carrot_follows_the_path_round_a_corner(before_m):
+    """A square's corner: within L of it the carrot is on the next side, L - d past the corner."""
+    g = PathGuidance([(0.0, 0.0), (0.1, 0.0), (0.1, 0.1)], CFG)
+    out = g.update(0.1 - before_m, 0.0, 0.0)
+    assert out.segment_index == 0
+    past = CFG.lookahead_m - before_m                # arc length of the carrot past the corner
+    assert angle_close(out.yaw_setpoint_rad, math.atan2(past, before_m))
+
+
+def test_the_setpoint_is_continuous_across_a_segment_switch():
+    """On the path either side of the switch at a 90 deg corner (the robot comes within the
+    arrival tolerance of the corner): the setpoint moves by the small geometric change only,
+    not by the corner angle."""
+    g = PathGuidance([(0.0, 0.0), (0.1, 0.0), (0.1, 0.1)], CFG)
+    d = CFG.arrival_tolerance_m
+    before = g.update(0.1 - 1.01 * d, 0.0, 0.0)
+    after = g.update(0.1 - 0.99 * d, 0.0, 0.0)
+    assert (before.segment_index, after.segment_index) == (0, 1)
+    # before: carrot L - 1.01 d past the corner; after: segment 1 from the corner, along = 0
+    # (the robot is level with its start), carrot L up it.
+    assert angle_close(before.yaw_setpoint_rad, math.atan2(CFG.lookahead_m - 1.01 * d, 1.01 * d))
+    assert angle_close(after.yaw_setpoint_rad, math.atan2(CFG.lookahead_m, 0.99 * d))
+    assert abs(wrap(after.yaw_setpoint_rad - before.yaw_setpoint_rad)) < math.radians(0.5)
+
+
+# ---------------------------------------------------------------- heading-error bound
+
+BOUNDED = GuidanceConfig(lookahead_m=0.016, arrival_tolerance_m=0.001, slowdown_distance_m=0.02,
+                         min_step_scale=0.25, max_heading_error_rad=math.radians(6.0))
+
+
+@pytest.mark.parametrize("yaw_deg, expected_deg", [
+    (0.0, 6.0),        # line of sight 90 deg left of the yaw: bounded to 6 deg left
+    (87.0, 90.0),      # within 6 deg: the line of sight itself
+    (93.0, 90.0),
+    (170.0, 164.0),    # 80 deg right of the yaw: 6 deg right
+    (-80.0, -74.0),    # 170 deg left of the yaw (the shorter way round): 6 deg left
+    (-100.0, -106.0),  # 170 deg right of the yaw (the shorter way round): 6 deg right
+])
+def test_setpoint_is_bounded_to_the_heading_error_limit(yaw_deg, expected_deg):
+    """Robot at the origin, path straight up the y axis far ahead: line of sight 90 deg."""
+    g = PathGuidance([(0.0, 0.0), (0.0, 1.0)], BOUNDED)
+    out = g.update(0.0, 0.0, math.radians(yaw_deg))
+    assert angle_close(out.yaw_setpoint_rad, math.radians(expected_deg))
+
+
+def test_bound_applies_to_the_point_mode_and_keeps_the_sign():
+    g = PathGuidance([(-1.0, 0.0)], BOUNDED)          # a single point behind the robot
+    right = g.update(0.0, 1e-6, 0.0)     # line of sight just past -pi: the right turn is shorter
+    assert angle_close(right.yaw_setpoint_rad, math.radians(-6.0))
+    left = g.update(0.0, -1e-6, 0.0)     # just short of +pi: the left turn is shorter
+    assert angle_close(left.yaw_setpoint_rad, math.radians(6.0))
 
 
 # ---------------------------------------------------------------- slowdown
