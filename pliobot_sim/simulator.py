@@ -61,7 +61,9 @@ WORLD_FRAME, checked against force couples); in `full`, one wrench per foot link
 plate's 8 corners get the same normal law with kinetic friction, so a tipped robot lands on its
 frame instead of falling through the ground.
 
-Compliant feet in the default path (`_substep_compliant`, plain Python floats): normally, the
+Compliant feet in the default path (`_substep_compliant`, plain Python floats, the reference;
+`sim.kernel: numba`, the default, runs the same sub-step compiled, pliobot_sim/_kernels.py,
+bit-identical: test_sim_kernel): normally, the
 sole's rise e solves k_l e = sum Fn_j(delta_j0 - e, rate_j) to |residual| < 1e-10 N by bracketed
 Newton (`_substep_compliant`); tangentially, each corner's massless sole s sits between the leg's
 fore-aft spring (k_x / 4 to the nominal corner n) and the ground's stick spring + damper (to
@@ -120,6 +122,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -138,6 +141,25 @@ from .robot_model import (HINGE_MATRIX, LEG_MODELS, LEG_POINTS, SLIDER1, SLIDER2
 ACTUATOR_MODELS = ("kinematic", "closed_chain")
 CONTACT_DAMPING = ("implicit", "explicit")
 LEG_COMPLIANCE = ("piezo", "rigid")
+KERNELS = ("numba", "python")
+
+
+def _load_kernels():
+    """pliobot_sim._kernels, or None with a RuntimeWarning where numba is not installed (the
+    `python` kernel is then used: the same physics, bit for bit, ~2x slower)."""
+    global _KERNELS
+    if _KERNELS is None:
+        try:
+            from . import _kernels
+            _KERNELS = _kernels
+        except ImportError as error:
+            warnings.warn(f"sim.kernel = numba needs the numba package ({error}); using sim.kernel = python",
+                          RuntimeWarning, stacklevel=3)
+            _KERNELS = False
+    return _KERNELS or None
+
+
+_KERNELS = None
 
 
 class SimDivergedError(RuntimeError):
@@ -176,6 +198,7 @@ class SimParams:
     diverge_penetration_factor: float = 30.0
     diverge_speed_m_s: float = 1.0
     max_rate_m_per_s: float = 0.5
+    kernel: str = "numba"
 
     def __post_init__(self):
         require_range("sim.control_period_s", self.control_period_s, 1e-5, 0.1)
@@ -186,7 +209,8 @@ class SimParams:
         require_range("sim.settle_s", self.settle_s, 0.0, 100.0)
         require_range("sim.compliance_newton_iterations", self.compliance_newton_iterations, 1, 100)
         for name, allowed in (("leg_model", LEG_MODELS), ("actuator_model", ACTUATOR_MODELS),
-                              ("contact_damping", CONTACT_DAMPING), ("leg_compliance", LEG_COMPLIANCE)):
+                              ("contact_damping", CONTACT_DAMPING), ("leg_compliance", LEG_COMPLIANCE),
+                              ("kernel", KERNELS)):
             if getattr(self, name) not in allowed:
                 raise ParameterError(f"parameter 'sim.{name}' = {getattr(self, name)!r} is not one of {allowed}")
         if self.actuator_model == "closed_chain" and self.leg_model != "full":
@@ -414,6 +438,7 @@ class Simulator:
         self.bullet_wall_s = 0.0
         self.python_contact_wall_s = 0.0
         self._fast = self._compliant
+        self._kernels = _load_kernels() if self._fast and s.kernel == "numba" else None
         self.actuator_work_j = 0.0
         self._init_fast_contact()
         self._set_tick_lists()
@@ -509,12 +534,21 @@ class Simulator:
         clock = time.perf_counter
         self._pen_l = 0.0
         fast = self._fast
+        kernels = self._kernels
+        if kernels is not None:
+            feet = self._k_feet
+            for i in range(4):
+                feet[i] = (*self._d0_l[i], *self._dd_l[i], self._phi0_l[i], self._dphi_l[i])
+            self._k_legw[:] = (*self._legf_l, *self._legm_l)
+            substep = self._substep_compliant_numba
+        else:
+            substep = self._substep_compliant
         step_sim = pb.stepSimulation
         cid = self.client._client
         for j in range(s.substeps):
             t0 = clock()
             if fast:
-                self._substep_compliant(dt, j * dt)
+                substep(dt, j * dt)
             elif not self._full:
                 self._apply_contact_reduced(dt, j * dt)
             elif not self._kinematic:  # hinge springs as joint torques (closed-chain model only)
@@ -533,6 +567,12 @@ class Simulator:
         self.python_contact_wall_s += python
         self.tick += 1
         self.time_s = self.tick * ts
+        if kernels is not None:  # the lists the per-tick code reads (_state, actuator forces)
+            self._fnl = self._k_fn.tolist()
+            self._ftl = self._k_ft.ravel().tolist()
+            self._el = self._k_e.tolist()
+            self._ffl = self._k_fw[:, :3].ravel().tolist()
+            self._fml = self._k_fw[:, 3:].ravel().tolist()
         if fast:
             self._fn = np.array(self._fnl)
             self._ft = np.array(self._ftl).reshape(16, 2)
@@ -685,6 +725,28 @@ class Simulator:
         self._rot_l = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
         self._pen_l = 0.0
         self._newton_max = 0
+        if self._kernels is not None:  # the numba kernel's constants and state as arrays
+            kn = self._kernels
+            prm = np.zeros(kn.P_SIZE)
+            for i, v in ((kn.P_KF, self._kf), (kn.P_EX, self._ex), (kn.P_DD, self._dd), (kn.P_CM, self._cm),
+                         (kn.P_MU_S, self._mu_s), (kn.P_MU_K, self._mu_k), (kn.P_VS, self._vs),
+                         (kn.P_VT, self._vt), (kn.P_KS, self._stick_ground_k), (kn.P_CS, self._stick_c),
+                         (kn.P_KX, self._kx_corner), (kn.P_CX, self._cx_corner), (kn.P_KZ, self._leg_kz),
+                         (kn.P_CZ, self._leg_cz), (kn.P_REACH, self._sole_reach),
+                         (kn.P_MASS, self.robot.total_mass_kg)):
+                prm[i] = v
+            prm[kn.P_SX:kn.P_SX + 4] = self._sxl
+            prm[kn.P_SY:kn.P_SY + 4] = self._syl
+            self._k_prm = prm
+            self._k_box = np.array(self._box_l)
+            self._k_feet = np.zeros((4, 8))      # per foot: D0 (3), dD/dt (3), phi0, dphi (body frame)
+            self._k_legw = np.zeros(6)           # legs' reaction force, moment (body frame)
+            self._k_corner = np.zeros((16, 7))   # anchor xy, sole xy, leg deflection xy, slip speed
+            self._k_flags = np.zeros((16, 2), dtype=bool)  # anchored, sliding
+            self._k_e = np.zeros(4)
+            self._k_fn = np.zeros(16)
+            self._k_ft = np.zeros((16, 2))
+            self._k_fw = np.zeros((4, 6))        # per foot force, moment about D (world)
 
     def _substep_compliant(self, dt: float, tau: float) -> None:
         """Reduced model, compliant feet: contact of the 16 sole corners and the 8 frame corners from
@@ -939,6 +1001,23 @@ class Simulator:
         self._rot_l = rot
         self._newton_max = newton_max
         # the actuators' work on the ground through the prescribed feet, -sum f . R v_rel (energy audit)
+        self.actuator_work_j += work * dt
+        world = pb.WORLD_FRAME
+        pb.applyExternalForce(bid, -1, (fx, fy, fz), pos, world, physicsClientId=cid)
+        pb.applyExternalTorque(bid, -1, (mx, my, mz), world, physicsClientId=cid)
+
+    def _substep_compliant_numba(self, dt: float, tau: float) -> None:
+        """`_substep_compliant` through the compiled kernel (_kernels.substep_compliant), bit-identical."""
+        pb, cid, bid = self._pb, self._cid, self._id
+        pos, orn = pb.getBasePositionAndOrientation(bid, physicsClientId=cid)
+        lin, ang = pb.getBaseVelocity(bid, physicsClientId=cid)
+        rot = pb.getMatrixFromQuaternion(orn)
+        fx, fy, fz, mx, my, mz, self._pen_l, iterations, work = self._kernels.substep_compliant(
+            pos, lin, ang, rot, tau, dt, self._k_prm, self._k_feet, self._k_legw, self._k_box, self._k_corner,
+            self._k_flags, self._k_e, self._k_fn, self._k_ft, self._k_fw, self._pen_l)
+        if iterations > self._newton_max:
+            self._newton_max = iterations
+        self._rot_l = rot
         self.actuator_work_j += work * dt
         world = pb.WORLD_FRAME
         pb.applyExternalForce(bid, -1, (fx, fy, fz), pos, world, physicsClientId=cid)
