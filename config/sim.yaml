@@ -27,4 +27,4 @@
       diverge_penetration_factor: 30.0 # a penetration beyond 30 d = 0.9 mm raises SimDivergedError. assumed: a tipped robot landing on a frame corner presses it ~0.3 mm in (its frame has no compliance), so 10 d flagged physics
       diverge_speed_m_s: 1.0           # a body speed beyond this (50x the gait's 0.16 m/s) raises SimDivergedError
       max_rate_m_per_s: 0.5            # rates beyond +-this are clamped and counted. assumed: 3x the controller's own 0.15 m/s rate limit (config/controller.yaml)
-      kernel: numba                    # per-sub-step contact of the default model (compliant feet): numba (compiled, pliobot_sim/_kernels.py) or python (the reference); bit-identical physics (test_sim_kernel), numba ~2x the real-time factor. Without numba installed, python is used with a warning
+      kernel: numba                    # default model (compliant feet): the sub-step contact, legs kinematics and actuator forces compiled (numba, pliobot_sim/_kernels.py) or in Python floats (python, the reference); bit-identical physics (test_sim_kernel), numba ~4x the real-time factor. Without numba installed, python is used with a warning

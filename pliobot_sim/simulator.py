@@ -88,13 +88,14 @@ Sub-step (`sim.substeps`, default 4: 0.25 ms): the pace's first cycle roll at 25
 motion converges at first order over the first ~100 ms (trot S = 1 mm: pitch at 75 ms 0.35,
 0.47, 0.53, 0.56 deg at 8, 16, 32, 64); beyond, the rocking gait is sensitive (chaotic) and
 runs at different sub-steps agree in statistics, not in trajectory.
-Real-time factor (bench_sim.py, 2-core machine, controller core included; noisy, +-20%): walking
-(trot S = 1 mm) ~2.0 at 0.25 ms and ~2.6 at 0.5 ms, standing ~1.5 (16 corners in contact); the
-target 3 is NOT met (it was ~1.4 before the per-tick kinematics and actuator forces moved from
-numpy to Python floats, 2026-12, bit-identical trajectory). Bullet is ~1.5%; the per-sub-step
+Real-time factor (bench_sim.py, 2-core machine, controller core included; noisy, +-20%):
+with `sim.kernel: numba` (default: the sub-step contact, the per-tick legs' kinematics and the
+actuator forces compiled, pliobot_sim/_kernels.py, bit-identical to the python reference,
+test_sim_kernel) walking (trot S = 1 mm) ~8 at 0.25 ms, standing ~8; the controller core is then a
+third of the tick. With `sim.kernel: python` ~2.0 walking and ~1.6 standing: the per-sub-step
 contact in Python floats (~60% walking) is ~4 us per touching corner plus ~1.5 us per corner and
-Newton iteration of the sole solve; the per-tick rest is the legs' kinematics, the analytic
-virtual-work actuator forces, the state and the controller.
+Newton iteration of the sole solve. Bullet is ~1.5% (python) to ~5% (numba). The kernels' first
+call compiles them, ~4 s once per checkout (cached in pliobot_sim/__pycache__), ~0.1 s to load.
 
 What the model shows (test_sim_walking, bench_sim.py): the numerics are now passive, and the
 robot still does not walk stably at the paper's amplitudes, for physical reasons of this model:
@@ -146,7 +147,7 @@ KERNELS = ("numba", "python")
 
 def _load_kernels():
     """pliobot_sim._kernels, or None with a RuntimeWarning where numba is not installed (the
-    `python` kernel is then used: the same physics, bit for bit, ~2x slower)."""
+    `python` kernel is then used: the same physics, bit for bit, ~4x slower)."""
     global _KERNELS
     if _KERNELS is None:
         try:
@@ -443,6 +444,8 @@ class Simulator:
         self._init_fast_contact()
         self._set_tick_lists()
         self._init_tick_kinematics()
+        if self._kernels is not None:
+            self._init_tick_kernels()
         state = self._state()
         if s.settle_s > 0.0:
             for _ in range(int(round(s.settle_s / s.control_period_s))):
@@ -512,7 +515,10 @@ class Simulator:
         self._p_cmd = clipped
         body = self._id
         if not self._full:
-            self._prescribe_legs(p_start, clipped, ts)
+            if self._kernels is not None:
+                self._prescribe_legs_numba(clipped, ts)
+            else:
+                self._prescribe_legs(p_start, clipped, ts)
         elif self._kinematic:
             # Every joint follows the exact closed-chain coordinates of the command: hold the joint
             # rates that reach q(p_cmd) at the end of the tick from where the joints are now.
@@ -535,11 +541,7 @@ class Simulator:
         self._pen_l = 0.0
         fast = self._fast
         kernels = self._kernels
-        if kernels is not None:
-            feet = self._k_feet
-            for i in range(4):
-                feet[i] = (*self._d0_l[i], *self._dd_l[i], self._phi0_l[i], self._dphi_l[i])
-            self._k_legw[:] = (*self._legf_l, *self._legm_l)
+        if kernels is not None:  # _prescribe_legs_numba has filled _k_feet and _k_legw
             substep = self._substep_compliant_numba
         else:
             substep = self._substep_compliant
@@ -567,13 +569,17 @@ class Simulator:
         self.python_contact_wall_s += python
         self.tick += 1
         self.time_s = self.tick * ts
-        if kernels is not None:  # the lists the per-tick code reads (_state, actuator forces)
-            self._fnl = self._k_fn.tolist()
+        if kernels is not None:
+            self._fnl = self._k_fn.tolist()          # _state sums them as the python kernel does
             self._ftl = self._k_ft.ravel().tolist()
-            self._el = self._k_e.tolist()
-            self._ffl = self._k_fw[:, :3].ravel().tolist()
-            self._fml = self._k_fw[:, 3:].ravel().tolist()
-        if fast:
+            self._fn = self._k_fn.copy()
+            self._ft = self._k_ft.copy()
+            self._e_foot = self._k_e.copy()
+            self._foot_force_w = self._k_fw[:, :3].copy()
+            self._foot_moment_w = self._k_fw[:, 3:].copy()
+            self._body_rot = np.array(self._rot_l).reshape(3, 3)
+            self._max_pen = self._pen_l
+        elif fast:
             self._fn = np.array(self._fnl)
             self._ft = np.array(self._ftl).reshape(16, 2)
             self._e_foot = np.array(self._el)
@@ -592,7 +598,8 @@ class Simulator:
         else:  # prescribed legs: the actuator tips follow the command exactly
             self._v = eff_rate
             self._p = clipped.copy()
-            self._force = self._actuator_forces_prescribed()
+            self._force = (self._actuator_forces_numba() if self._kernels is not None
+                           else self._actuator_forces_prescribed())
         state = self._state()
         self._check_divergence(state)
         return state
@@ -1272,6 +1279,64 @@ class Simulator:
         self._dphi_l = [(((phi1[leg] - th2_0) + pi) % two_pi - pi - phi0[leg]) / ts for leg in range(4)]
         if not self._fast:  # the vectorised (rigid-leg) contact reads arrays
             self._set_tick_arrays()
+
+    def _init_tick_kernels(self) -> None:
+        """Constants and work arrays of the per-tick numba kernels (prescribe_legs, actuator_forces)."""
+        kn = self._kernels
+        l1, l4, l2, lleg, lm, ln = self._kc
+        kin = np.zeros(kn.K_SIZE)
+        kin[[kn.K_L1, kn.K_L4, kn.K_L2, kn.K_LLEG, kn.K_LM]] = l1, l4, l2, lleg, lm
+        kin[kn.K_LM2], kin[kn.K_LN2] = lm ** 2, ln ** 2
+        kin[kn.K_TH0:kn.K_TH0 + 2] = self._kth0
+        kin[kn.K_BETA:kn.K_BETA + 2] = self._kbeta
+        kin[kn.K_U:kn.K_U + 4] = np.ravel(self._ku)
+        kin[kn.K_E0:kn.K_E0 + 4] = np.ravel(self._ke0)
+        self._k_kin = kin
+        self._k_side8 = np.array(self._kside * 4)
+        self._k_mounts = np.array(self._mnt)
+        self._k_pm = np.array(self._pm)
+        self._k_nang = np.array(self._n_ang_t)
+        width = max(len(row) for row in self._s_rows)
+        self._k_s_idx = np.zeros((8, width), dtype=np.int64)
+        self._k_s_val = np.zeros((8, width))
+        self._k_s_cnt = np.array([len(row) for row in self._s_rows], dtype=np.int64)
+        for r, row in enumerate(self._s_rows):
+            for n, (j, v) in enumerate(row):
+                self._k_s_idx[r, n], self._k_s_val[r, n] = j, v
+        self._k_xh = np.array(self._xh)                 # (2, 108): LEG_POINTS at t_{k-1}, t_k
+        self._xh = self._k_xh                           # _state and _feet_world read row 1
+        self._k_ex, self._k_ey, self._k_c = np.zeros(8), np.zeros(8), np.zeros(8)
+        self._k_acc = np.zeros(108)
+        self._k_pts = np.zeros((4, 9, 2))
+        self._k_jac = np.zeros((4, 6, 2))
+        self._k_d1 = np.zeros((4, 2))
+        self._k_lower = np.zeros((2, 4))                # D - A1: x row, y row (contiguous for numpy's atan2)
+        self._k_force = np.zeros(8)
+        self._k_feet[:, 0:3] = self._d0_l
+        self._k_feet[:, 3:6] = self._dd_l
+        self._k_feet[:, 6] = self._phi0_l
+        self._k_feet[:, 7] = self._dphi_l
+
+    def _prescribe_legs_numba(self, p_end: np.ndarray, ts: float) -> None:
+        """`_prescribe_legs` through the numba kernels, bit-identical: numpy's arctan2 and arccos
+        stay numpy calls between them (numpy's SIMD versions differ from libm's in the last bit)."""
+        kn = self._kernels
+        ex, ey, c = self._k_ex, self._k_ey, self._k_c
+        if not kn.crank_cosines(p_end, self._k_kin, ex, ey, c):
+            self.config.kinematics.crank_angles_from_actuators(p_end[0::2], p_end[1::2])  # raises, naming it
+        alpha = np.arctan2(ey, ex) + self._k_side8 * np.arccos(c)
+        kn.prescribe_legs(alpha, p_end, self._k_kin, self._k_mounts, self._k_pm, ts, self._k_xh, self._k_acc,
+                          self._k_pts, self._k_jac, self._k_d1, self._k_lower, self._k_legw, self._k_feet)
+        phi1 = np.arctan2(self._k_lower[1], self._k_lower[0])
+        kn.advance_sole_angles(phi1, float(self._theta2_0), ts, self._k_feet)
+
+    def _actuator_forces_numba(self) -> np.ndarray:
+        """`_actuator_forces_prescribed` through the numba kernel, bit-identical."""
+        out = self._k_force
+        self._kernels.actuator_forces(self._rot_l, self.config.sim.gravity_m_s2, self._k_fw, self._k_acc, self._k_pm,
+                                      self._k_nang, self._k_s_idx, self._k_s_val, self._k_s_cnt, self._p_cmd,
+                                      self._k_pts, self._k_jac, self._k_d1, self._k_kin, out)
+        return out.copy()
 
     def _set_tick_lists(self) -> None:
         """The per-tick constants of the prescribed feet and legs' reaction as Python floats."""

@@ -1,5 +1,6 @@
-"""The compiled contact kernel (`sim.kernel: numba`, pliobot_sim/_kernels.py) against the reference
-(`sim.kernel: python`, Simulator._substep_compliant).
+"""The compiled kernels (`sim.kernel: numba`, pliobot_sim/_kernels.py: the sub-step contact, the
+per-tick legs' kinematics and actuator forces) against the reference (`sim.kernel: python`,
+Simulator._substep_compliant, _prescribe_legs, _actuator_forces_prescribed).
 
 Tolerance: none. The kernel is the reference's operations in the reference's order, compiled
 IEEE-strict (no fastmath: no reassociation, no FMA contraction) against the same libm, with
@@ -11,7 +12,6 @@ and amplifies it over a few hundred ticks, so exact equality is the check that c
 import math
 import sys
 
-import numba  # noqa: F401  (a missing numba fails here, not silently in the benchmarks)
 import numpy as np
 import pytest
 
@@ -41,6 +41,12 @@ def _states(kernel, walking, ticks=300):
     internal = (sim._e_foot.copy(), sim._newton_max)
     sim.close()
     return np.array(out), internal
+
+
+def test_numba_kernels_load():
+    """numba is a dependency: without it the simulator falls back to python with a warning, and
+    this fails instead of the comparisons below comparing the reference with itself."""
+    assert simulator._load_kernels() is not None
 
 
 @pytest.mark.parametrize("walking", [False, True], ids=["standing", "trot"])
