@@ -20,10 +20,12 @@ pliobot_controller:
       setpoint_timeout_s: 2.0      # wall time to wait for it before using the latest
       state_timeout_s: 2.0         # wall time without state before commanding zero rates
       initial_yaw_setpoint_rad: 0.0
+      min_rates_subscribers: 1     # subscribe to the state (so the sim may start) once actuator_rates has this many readers (sim; + recorder)
 pliobot_mission:
   ros__parameters:
     node:
       scenario: straight           # a name in config/scenarios/ or a path
+      min_setpoint_subscribers: 1  # subscribe to /clock (so the sim may start) once the setpoint publisher has this many readers (controller; + recorder)
 pliobot_recorder:
   ros__parameters:
     node:

@@ -8,7 +8,10 @@ is the stamp of the state it answers, so a lockstep run is deterministic.
 Pairing setpoints with ticks: the mission answers every `/clock` tick with one setpoint
 (reliable, in order), so the k-th setpoint received belongs to tick k. The node waits for it
 (`node.pair_setpoints`) up to `node.setpoint_timeout_s` of wall time, then uses the latest
-and reports. If states stop arriving for `node.state_timeout_s`, it commands zero rates.
+and reports; that tick's setpoint, if it still comes, is dropped, so later ticks stay paired
+with their own. If states stop arriving for `node.state_timeout_s`, it commands zero rates.
+It subscribes to the state only once its rates publisher has `node.min_rates_subscribers`
+readers (pliobot_msgs_py.readiness).
 """
 
 from __future__ import annotations
@@ -29,6 +32,7 @@ from pliobot_msgs_py.diagnostics import ERROR, WARN, diagnostic
 from pliobot_msgs_py.params import (
     ParameterError, config_files, from_params, load_params, require_range,
 )
+from pliobot_msgs_py.readiness import when_matched
 from pliobot_msgs_py.ros_params import declare_from_defaults, parameter_values, validate_changes_with
 from pliobot_msgs_py.node_main import run_node
 
@@ -52,6 +56,7 @@ class ControllerNodeConfig:
     state_timeout_s: float = 2.0          # wall time without state -> zero rates
     initial_yaw_setpoint_rad: float = 0.0
     closed_path: bool = False             # path mode: the last waypoint connects to the first
+    min_rates_subscribers: int = 1        # subscribe to the state once the rates have this many readers
 
     def __post_init__(self):
         if self.mode not in CONTROL_MODES:
@@ -63,6 +68,7 @@ class ControllerNodeConfig:
             require_range(f"node.{name}", getattr(self, name), 0.0, 3600.0, low_open=True)
         require_range("node.initial_yaw_setpoint_rad", self.initial_yaw_setpoint_rad,
                       -math.pi, math.pi)
+        require_range("node.min_rates_subscribers", self.min_rates_subscribers, 0, 100)
 
 
 def default_parameters() -> dict:
@@ -100,6 +106,7 @@ class ControllerNode(Node):
         self._states: dict[int, object] = {}
         self._setpoints: deque[float] = deque()
         self._setpoint_latest = self.node_config.initial_yaw_setpoint_rad
+        self._setpoints_owed = 0  # setpoints of ticks already answered without them (timeouts)
         self._ticks_answered = 0
         self._last_state_wall = None
         self._waiting_since = None
@@ -113,10 +120,10 @@ class ControllerNode(Node):
                                                 contract.ACTUATOR_RATES.qos)
         self._diag_pub = self.create_publisher(contract.DIAGNOSTICS.msg_type,
                                                contract.DIAGNOSTICS.name, contract.DIAGNOSTICS.qos)
-        self.create_subscription(contract.ODOM.msg_type, contract.ODOM.name, self._on_odom,
-                                 contract.ODOM.qos)
-        self.create_subscription(contract.ACTUATOR_STATES.msg_type, contract.ACTUATOR_STATES.name,
-                                 self._on_state, contract.ACTUATOR_STATES.qos)
+        # The sim starts when it sees these state subscriptions, so they wait for the rates'
+        # readers (sim, recorder): pliobot_msgs_py.readiness.
+        when_matched(self, self._rates_pub, self.node_config.min_rates_subscribers,
+                     self._subscribe_state)
         self.create_subscription(contract.YAW_SETPOINT.msg_type, contract.YAW_SETPOINT.name,
                                  self._on_setpoint, contract.YAW_SETPOINT.qos)
         self.create_subscription(contract.PATH.msg_type, contract.PATH.name, self._on_path,
@@ -137,12 +144,21 @@ class ControllerNode(Node):
         self._last_state_wall = time.monotonic()
         self._try_answer()
 
+    def _subscribe_state(self) -> None:
+        self.create_subscription(contract.ODOM.msg_type, contract.ODOM.name, self._on_odom,
+                                 contract.ODOM.qos)
+        self.create_subscription(contract.ACTUATOR_STATES.msg_type, contract.ACTUATOR_STATES.name,
+                                 self._on_state, contract.ACTUATOR_STATES.qos)
+
     def _on_setpoint(self, msg) -> None:
         if not math.isfinite(msg.data):
             self.rejected += 1
             self._report(WARN, "refused yaw setpoint: field 'data' is not finite",
                          value=msg.data)
             msg = type(msg)(data=self._setpoint_latest)  # keep the tick pairing intact
+        if self._setpoints_owed:  # its tick was answered on timeout with the latest setpoint
+            self._setpoints_owed -= 1
+            return
         self._setpoints.append(float(msg.data))
         self._try_answer()
 
@@ -189,6 +205,8 @@ class ControllerNode(Node):
         self._waiting_since = None
         if self._setpoints:
             self._setpoint_latest = self._setpoints.popleft()
+        elif self._needs_setpoint():  # answered on timeout: drop that tick's setpoint if it comes
+            self._setpoints_owed += 1
         if self._pending_config is not None:
             self._swap_config(self._pending_config)
         t_s = stamp_ns * 1e-9

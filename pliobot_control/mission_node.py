@@ -2,7 +2,10 @@
 
 On every `/clock` tick it publishes the yaw setpoint of that tick (yaw_schedule, yaw_rate modes;
 one per tick, so the controller can pair them with ticks), publishes the path once (latched)
-in path mode, and reports on `/diagnostics` when the scenario's duration is reached.
+in path mode, and reports on `/diagnostics` when the scenario's duration is reached. It
+subscribes to `/clock` only once its setpoint publisher has matched `node.min_setpoint_subscribers`
+readers (controller, recorder), so the sim, which waits for that subscription, starts with every
+setpoint reaching the recorder (pliobot_msgs_py.readiness).
 """
 
 from __future__ import annotations
@@ -17,6 +20,8 @@ from pliobot_msgs_py import contract
 from pliobot_msgs_py.convert import time_to_ns, yaw_to_quaternion
 from pliobot_msgs_py.diagnostics import OK, diagnostic
 from pliobot_msgs_py.node_main import run_node
+from pliobot_msgs_py.params import config_files, load_params, require_range
+from pliobot_msgs_py.readiness import when_matched
 from pliobot_msgs_py.ros_params import refuse_unknown_overrides
 
 from .mission import MissionCore
@@ -51,7 +56,14 @@ class MissionNode(Node):
         super().__init__(NODE_NAME, **node_kwargs)
         self.declare_parameter("node.scenario", "straight", ParameterDescriptor(
             description="scenario name in config/scenarios/ or a path", read_only=True))
+        defaults = load_params(config_files("nodes"), NODE_NAME)
+        self.declare_parameter("node.min_setpoint_subscribers",
+                               defaults["node.min_setpoint_subscribers"], ParameterDescriptor(
+                                   description="hold setpoints until this many readers match",
+                                   read_only=True))
         refuse_unknown_overrides(self)
+        min_readers = self.get_parameter("node.min_setpoint_subscribers").value
+        require_range("node.min_setpoint_subscribers", min_readers, 0, 100)
         self.scenario = load_scenario(self.get_parameter("node.scenario").value)
         self.core = MissionCore(self.scenario.mission, self.scenario.duration_s)
         self.done = False
@@ -62,8 +74,8 @@ class MissionNode(Node):
                                                contract.PATH.qos)
         self._diag_pub = self.create_publisher(contract.DIAGNOSTICS.msg_type,
                                                contract.DIAGNOSTICS.name, contract.DIAGNOSTICS.qos)
-        self.create_subscription(contract.CLOCK.msg_type, contract.CLOCK.name, self._on_clock,
-                                 contract.CLOCK.qos)
+        when_matched(self, self._yaw_pub, min_readers, lambda: self.create_subscription(
+            contract.CLOCK.msg_type, contract.CLOCK.name, self._on_clock, contract.CLOCK.qos))
         if self.scenario.mission.mode == "path":
             self._path_pub.publish(path_message(self.scenario.mission.waypoints_m,
                                                 self.scenario.mission.closed))

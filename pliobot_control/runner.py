@@ -111,11 +111,13 @@ def node_parameters(scenario: Scenario, record: str | None, gui: bool = False,
             "node.pair_setpoints": pairs,
             "node.initial_yaw_setpoint_rad": 0.0,
             "node.closed_path": mission.closed,
+            "node.min_rates_subscribers": 1 + (1 if record else 0),
             **{f"guidance.{k}": v for k, v in
                dataclasses.asdict(mission.guidance_config()).items()},
             **controller,
         },
-        "pliobot_mission": {"use_sim_time": True, "node.scenario": str(scenario.path)},
+        "pliobot_mission": {"use_sim_time": True, "node.scenario": str(scenario.path),
+                            "node.min_setpoint_subscribers": 1 + (1 if record else 0)},
         **({"pliobot_recorder": {"use_sim_time": True, "node.output_path": str(record)}}
            if record else {}),
     }

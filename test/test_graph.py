@@ -251,3 +251,64 @@ def test_controller_parameter_changes_are_validated(ros_context):
         assert not locked.successful  # read-only after start
     finally:
         controller.destroy_node()
+
+
+def test_a_setpoint_later_than_its_timeout_is_dropped_and_pairing_stays_aligned(ros_context):
+    """Tick 0 gets no setpoint in time: the controller answers it with the latest (the initial
+    0) and reports. The late setpoint of tick 0 then arrives and is dropped, so tick 1 is paired
+    with tick 1's setpoint, not shifted by one for the rest of the run."""
+    import rclpy
+
+    from pliobot_control.controller_node import ControllerNode
+
+    controller = ControllerNode(context=ros_context, parameter_overrides=[
+        Parameter("node.setpoint_timeout_s", value=0.2)])
+    probe = rclpy.create_node("setpoint_probe", context=ros_context)
+    reports, commands = [], []
+    probe.create_subscription(contract.DIAGNOSTICS.msg_type, contract.DIAGNOSTICS.name,
+                              lambda m: reports.extend(m.status), contract.DIAGNOSTICS.qos)
+    probe.create_subscription(contract.ACTUATOR_RATES.msg_type, contract.ACTUATOR_RATES.name,
+                              commands.append, contract.ACTUATOR_RATES.qos)
+    odom_pub = probe.create_publisher(contract.ODOM.msg_type, contract.ODOM.name, contract.ODOM.qos)
+    state_pub = probe.create_publisher(contract.ACTUATOR_STATES.msg_type,
+                                       contract.ACTUATOR_STATES.name, contract.ACTUATOR_STATES.qos)
+    setpoint_pub = probe.create_publisher(contract.YAW_SETPOINT.msg_type,
+                                          contract.YAW_SETPOINT.name, contract.YAW_SETPOINT.qos)
+    executor = EventsExecutor(context=ros_context)
+    executor.add_node(controller)
+    executor.add_node(probe)
+
+    def tick(k):
+        odom = contract.ODOM.msg_type()
+        odom.pose.pose.orientation.w = 1.0   # yaw 0: the PID error is the setpoint
+        state = array_to_joint_state(np.zeros(8), np.zeros(8), np.zeros(8))
+        for msg in (odom, state):
+            msg.header.stamp.sec, msg.header.stamp.nanosec = 0, k * 1_000_000
+        odom_pub.publish(odom)
+        state_pub.publish(state)
+
+    try:
+        # Matched on both sides: a reader that has not matched the writer yet drops its samples.
+        inputs = (contract.ODOM.name, contract.ACTUATOR_STATES.name, contract.YAW_SETPOINT.name)
+        assert _spin_until(executor, lambda: all(
+            pub.get_subscription_count() >= 1 for pub in (odom_pub, state_pub, setpoint_pub))
+            and all(sub.get_publisher_count() >= 1 for sub in controller.subscriptions
+                    if sub.topic_name in inputs)
+            and sum(sub.topic_name in inputs for sub in controller.subscriptions) == 3)
+        tick(0)
+        assert _spin_until(executor, lambda: len(commands) >= 1)
+        assert any("no yaw setpoint for this tick" in s.message for s in reports)
+        assert controller.core.last.yaw_error_deg == 0.0        # the initial setpoint
+        late, own = math.radians(5.0), math.radians(-7.0)
+        setpoint_pub.publish(contract.YAW_SETPOINT.msg_type(data=late))   # tick 0's, too late
+        assert _spin_until(executor, lambda: controller._setpoints_owed == 0)   # taken, dropped
+        assert not controller._setpoints
+        setpoint_pub.publish(contract.YAW_SETPOINT.msg_type(data=own))    # tick 1's
+        tick(1)
+        assert _spin_until(executor, lambda: len(commands) >= 2)
+        assert time_to_ns(commands[1].header.stamp) == 1_000_000
+        assert controller.core.last.yaw_error_deg == pytest.approx(-7.0, abs=1e-9)
+    finally:
+        executor.shutdown()
+        probe.destroy_node()
+        controller.destroy_node()
