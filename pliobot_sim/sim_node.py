@@ -236,9 +236,16 @@ class SimNode(Node):
         self._waiting_since = time.monotonic()
 
     def _report(self, level: int, message: str, **values) -> None:
-        log = self.get_logger().error if level == ERROR else (
-            self.get_logger().warning if level == WARN else self.get_logger().info)
-        log(message + "".join(f" {k}={v}" for k, v in values.items()))
+        text = message + "".join(f" {k}={v}" for k, v in values.items())
+        # One call site per severity: rclpy refuses a call site whose severity changes
+        # ("Logger severity cannot be changed between calls"), which ended a run that had
+        # warned before its final "duration reached".
+        if level == ERROR:
+            self.get_logger().error(text)
+        elif level == WARN:
+            self.get_logger().warning(text)
+        else:
+            self.get_logger().info(text)
         self._publish(contract.DIAGNOSTICS, diagnostic(
             NODE_NAME, level, message, ns_to_time(self.state.tick * self.ts_ns), **values))
 

@@ -312,3 +312,17 @@ def test_a_setpoint_later_than_its_timeout_is_dropped_and_pairing_stays_aligned(
         executor.shutdown()
         probe.destroy_node()
         controller.destroy_node()
+
+
+def test_sim_that_warned_still_reports_the_end_of_its_run(ros_context):
+    """Timeouts (WARN) then "duration reached" (OK) from the same reporting code: rclpy refuses
+    a log call site whose severity changes, which used to raise in the final tick."""
+    sim = _bare_sim(ros_context, min_state_subscribers=0, command_timeout_s=0.05, duration_s=0.002)
+    executor = EventsExecutor(context=ros_context)
+    executor.add_node(sim)
+    try:
+        assert _spin_until(executor, lambda: sim.done, timeout_s=10.0)
+        assert sim.timeouts == 2 and sim.state.tick == 2 and not sim.failed
+    finally:
+        executor.shutdown()
+        sim.destroy_node()
