@@ -348,12 +348,15 @@ def build_robot(client, body: BodyParams, layout: LegLayout, hinge_stiffness: np
         linkInertialFramePositions=inertial_pos, linkInertialFrameOrientations=[[0, 0, 0, 1]] * n,
         linkParentIndices=parent_idx, linkJointTypes=types, linkJointAxis=axes,
         useMaximalCoordinates=0)
-    # Without collision shapes Bullet sets zero inertia: give every link its computed one.
-    client.changeDynamics(body_id, -1, localInertiaDiagonal=np.diag(base_inertia).tolist(), linearDamping=0.0,
-                          angularDamping=0.0)
+    # Without collision shapes Bullet sets zero inertia: give every link its computed one. In its
+    # own changeDynamics call: pybullet 3.2.7 ignores localInertiaDiagonal passed together with
+    # linearDamping, angularDamping or maxJointVelocity (found by pliobot_sim/lifted_leg.py).
+    client.changeDynamics(body_id, -1, localInertiaDiagonal=np.diag(base_inertia).tolist())
+    client.changeDynamics(body_id, -1, linearDamping=0.0, angularDamping=0.0)
     for i in range(n):
-        client.changeDynamics(body_id, i, localInertiaDiagonal=inertias[i], linearDamping=0.0,
-                              angularDamping=0.0, jointDamping=0.0, maxJointVelocity=1e4)
+        client.changeDynamics(body_id, i, localInertiaDiagonal=inertias[i])
+        client.changeDynamics(body_id, i, linearDamping=0.0, angularDamping=0.0, jointDamping=0.0,
+                              maxJointVelocity=1e4)
     constraints = []
     closures = ((LINK_EF, "F", CRANK1, "F"), (LINK_GH, "H", CRANK2, "H"), (COUPLER, "P", LOWER_LEG, "P"))
     for leg in range(n_legs if close_loops else 0):

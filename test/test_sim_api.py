@@ -78,3 +78,20 @@ def test_divergence_raises_naming_tick():
     with pytest.raises(SimDivergedError, match="tick 1"):
         sim.step(np.zeros(8))
     sim.close()
+
+
+def test_full_model_links_carry_their_computed_inertia():
+    """Bullet holds every link's inertia (pybullet 3.2.7 drops localInertiaDiagonal passed with
+    damping arguments in one changeDynamics call, which left all 32 links at zero)."""
+    from pliobot_sim.robot_model import LEG_LINKS, SLIDER1, SLIDER2
+
+    with Simulator(SimConfig.from_config(leg_model="full")) as sim:
+        sim.reset()
+        body, layout = sim.robot.body_id, sim.robot.layout
+        n = sim.client.getNumJoints(body)
+        assert n == 4 * len(LEG_LINKS)
+        for i in range(n):
+            k = sim.robot.leg_links[i % len(sim.robot.leg_links)]
+            expected = 1e-15 if k in (SLIDER1, SLIDER2) else float(layout.link_inertia[k])
+            inertia = sim.client.getDynamicsInfo(body, i)[2]
+            np.testing.assert_allclose(inertia, [expected] * 3, rtol=1e-12, err_msg=f"link {i}")
