@@ -13,6 +13,7 @@ import sys
 
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
+from rclpy.qos import QoSProfile
 
 from . import contract
 from .mcap_io import STAMP_FIRST_TYPES, McapTopicWriter, cdr_leading_stamp_ns
@@ -21,6 +22,19 @@ from .node_main import run_node
 from .ros_params import refuse_unknown_overrides
 
 NODE_NAME = "pliobot_recorder"
+
+READER_DEPTH = 10_000
+"""Keep-last depth of the recorder's subscriptions: 10 s of ticks at 1 kHz. The recorder is
+outside the lockstep loop, so it may fall behind the run; a reader drops its oldest sample once
+`depth` wait untaken. At the contract's 100, a recorder in its own process (`--processes
+--record`) lost 0-12 of 2001 yaw setpoints per 2 s run on this 2-core machine; at 10,000, none
+(3 runs of 2001 on every topic)."""
+
+
+def reader_qos(topic: contract.Topic) -> QoSProfile:
+    """The topic's QoS (reliability, durability: what matching needs) with READER_DEPTH."""
+    return QoSProfile(history=topic.qos.history, depth=max(topic.qos.depth, READER_DEPTH),
+                      reliability=topic.qos.reliability, durability=topic.qos.durability)
 
 
 class RecorderNode(Node):
@@ -46,7 +60,7 @@ class RecorderNode(Node):
             stamped = topic.type_name in STAMP_FIRST_TYPES
             self.create_subscription(topic.msg_type, topic.name,
                                      lambda data, n=name, s=stamped: self._on_message(n, s, data),
-                                     topic.qos, raw=True)
+                                     reader_qos(topic), raw=True)
 
     @property
     def message_count(self) -> dict[str, int]:

@@ -181,6 +181,21 @@ def test_in_process_and_processes_runs_end_within_1_mm(tmp_path, ros_context):
     assert separate.ticks == in_process.ticks
 
 
+def test_processes_recording_holds_every_message(tmp_path):
+    """A recorder in its own process falls behind the run at times; none of it may be lost
+    (its readers keep recorder_node.READER_DEPTH; at the contract's 100 a 2 s run lost up to 12
+    setpoints). One second of sim time: 1001 of each per-tick topic."""
+    scenario = _scenario(tmp_path, name="processes_record", duration_s=1.0)
+    record = tmp_path / "p.mcap"
+    summary = run_processes(scenario, str(record), progress=None, max_wall_s=120.0)
+    assert summary.completed, summary.reason
+    counts = Counter(topic for topic, _, _ in read_ros2_messages(record))
+    per_tick = (contract.CLOCK, contract.ODOM, contract.POSE, contract.YAW,
+                contract.ACTUATOR_STATES, contract.YAW_SETPOINT, contract.ACTUATOR_RATES)
+    assert {t.name: counts[t.name] for t in per_tick} == {t.name: summary.ticks + 1
+                                                          for t in per_tick}
+
+
 @pytest.mark.parametrize("frame, points, fragment", [
     ("map", [(0.0, 0.0), (0.1, 0.0)], "field 'header.frame_id' is 'map'"),
     ("world", [], "waypoints_m"),
