@@ -239,8 +239,11 @@ def run_processes(scenario: Scenario, record: str | None = None, gui: bool = Fal
     from rclpy.experimental import EventsExecutor
 
     from pliobot_msgs_py import contract
-    from pliobot_msgs_py.convert import quaternion_to_yaw, time_to_ns
+    from rclpy.serialization import deserialize_message
+
+    from pliobot_msgs_py.convert import quaternion_to_yaw
     from pliobot_msgs_py.diagnostics import ERROR
+    from pliobot_msgs_py.mcap_io import cdr_leading_stamp_ns
 
     workdir = Path(tempfile.mkdtemp(prefix="pliobot-run-"))
     params_file = write_params_file(node_parameters(scenario, record, gui, watchers=1),
@@ -251,11 +254,13 @@ def run_processes(scenario: Scenario, record: str | None = None, gui: bool = Fal
     seen = {"t_ns": 0, "odom": None, "done": False, "failed": None, "ticks": 0}
     duration_ns = round(scenario.duration_s * 1e9)
 
-    def on_odom(msg):
+    def on_odom(data: bytes):
+        # Raw (serialised) messages: this process shares the two cores with the nodes, so it
+        # reads the stamp from the CDR bytes and decodes only the last odometry, at the end.
         if seen["odom"] is None:  # wall time counts from the first tick, not process start-up
             seen["first_wall"] = time.monotonic()
-        seen["odom"] = msg
-        seen["t_ns"] = time_to_ns(msg.header.stamp)
+        seen["odom"] = data
+        seen["t_ns"] = cdr_leading_stamp_ns(data)
         seen["ticks"] += 1
         if seen["t_ns"] >= duration_ns:  # the sim's final state: done even if its
             seen["done"] = True          # "duration reached" diagnostic was missed
@@ -269,10 +274,10 @@ def run_processes(scenario: Scenario, record: str | None = None, gui: bool = Fal
                 seen["failed"] = status.message
 
     watcher.create_subscription(contract.ODOM.msg_type, contract.ODOM.name, on_odom,
-                                contract.ODOM.qos)
+                                contract.ODOM.qos, raw=True)
     # Counted by the sim before it starts (node_parameters(watchers=1)), so no tick is missed.
     watcher.create_subscription(contract.ACTUATOR_STATES.msg_type, contract.ACTUATOR_STATES.name,
-                                lambda _: None, contract.ACTUATOR_STATES.qos)
+                                lambda _: None, contract.ACTUATOR_STATES.qos, raw=True)
     watcher.create_subscription(contract.DIAGNOSTICS.msg_type, contract.DIAGNOSTICS.name, on_diag,
                                 contract.DIAGNOSTICS.qos)
     executor = EventsExecutor(context=context)
@@ -309,7 +314,7 @@ def run_processes(scenario: Scenario, record: str | None = None, gui: bool = Fal
         executor.shutdown()
         watcher.destroy_node()
         rclpy.try_shutdown(context=context)
-    odom = seen["odom"]
+    odom = deserialize_message(seen["odom"], contract.ODOM.msg_type) if seen["odom"] else None
     position = (odom.pose.pose.position.x, odom.pose.pose.position.y,
                 odom.pose.pose.position.z) if odom else (math.nan,) * 3
     yaw = quaternion_to_yaw(odom.pose.pose.orientation) if odom else math.nan

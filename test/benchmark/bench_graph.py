@@ -1,7 +1,8 @@
 """Benchmark (not a test): real-time factor of the node graph in-process and with --processes,
 and the recording's size per sim second. Prints a table; asserts nothing.
 
-    python test/benchmark/bench_graph.py [--sim-s 2.0] [--repeats 3]
+    python test/benchmark/bench_graph.py [--scenario straight] [--sim-s 2.0] [--repeats 3]
+                                         [--modes "in-process,processes"]
 """
 
 from __future__ import annotations
@@ -26,6 +27,8 @@ def main() -> None:
     parser.add_argument("--scenario", default="straight")
     parser.add_argument("--sim-s", type=float, default=2.0)
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--modes", default="in-process,in-process + record,processes,processes + record",
+                        help="comma-separated subset of the four modes")
     args = parser.parse_args()
     tmp = Path(tempfile.mkdtemp(prefix="bench-graph-"))
     document = yaml.safe_load(resolve(args.scenario).read_text())
@@ -34,8 +37,11 @@ def main() -> None:
     path.write_text(yaml.safe_dump(document))
     scenario = load(path)
     rows = []
+    modes = [m.strip() for m in args.modes.split(",")]
     for label, record in (("in-process", None), ("in-process + record", tmp / "r.mcap"),
                           ("processes", None), ("processes + record", tmp / "p.mcap")):
+        if label not in modes:
+            continue
         rtfs, sizes = [], []
         for _ in range(args.repeats):
             if label.startswith("in-process"):
