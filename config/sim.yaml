@@ -16,7 +16,7 @@
       contact_damping: implicit        # implicit: Table 5 damping by backward Euler over the rigid robot (stable at any sub-step); explicit: as written, needs c dt / m_eff < 2 (dt <= 0.1 ms)
       leg_compliance: piezo            # reduced model: piezo: each foot massless on the leg's stiffness through the piezo series spring (leg_dynamics.foot_stiffness('piezo'), 42 N/m fore-aft, 116 N/m vertical); rigid: feet exactly on the kinematics
       compliance_newton_iterations: 3  # assumed: Newton steps per sub-step for the compliant foot's force balance (warm-started; residual < 1e-3 of the load)
-      actuator_model: kinematic        # kinematic: every tree joint servoed along the exact closed-chain kinematics (default); closed_chain: leg_model full + 12 point-to-point loop closures + hinge torques (does not hold, see simulator.py)
+      actuator_model: kinematic        # kinematic: every tree joint servoed along the exact closed-chain kinematics (default); closed_chain: leg_model full + 12 point-to-point loop closures + hinge torques, needs substeps 20 and solver_iterations 50 (a cross-check at RTF ~0.07, see simulator.py)
       actuator_max_force_n: 1.0        # assumed: motor force cap of the rigid drive, far above the ~0.2 N blocked force so it never saturates
       constraint_max_force_n: 10.0     # assumed: loop-closure constraint force cap, far above any link load (~10 mN)
       constraint_erp: 0.8              # assumed: loop-closure position-error reduction per sub-step

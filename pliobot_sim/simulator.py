@@ -43,8 +43,16 @@ Models (`sim.leg_model`):
   lower leg), every joint servoed (velocity motor, once per tick) along the exact closed-chain
   coordinates; actuator force = G^T (tau_servo + B^T K B q) by virtual work. It needs 10 sub-steps
   and 50 solver iterations (the same motor drift) and runs at RTF 0.15; kept for comparison.
-  `actuator_model: closed_chain` (full only) adds the 12 JOINT_POINT2POINT loop closures with the
-  hinge springs as joint torques: its loops do not hold (25 mg slider vs 0.1 mg links), for study.
+  `actuator_model: closed_chain` (full only) is the issue's literal model: the 12 JOINT_POINT2POINT
+  loop closures, every hinge a free revolute joint with its Table 3 spring as a torque, only the
+  sliders servoed (force capped at the blocked force). It held nothing until the links' inertias
+  reached Bullet (robot_model.build_robot; they were all zero, not the 25 mg / 0.1 mg mass ratio
+  first blamed). Now, at 20 sub-steps (50 us) and 50 solver iterations, it stands (height steady
+  to 0.1 um, the feet carry 98.6-99.1 % of the weight: the constraint solver's residual) and
+  walks trot at S = 1 mm like the default model in kind (v / (2S/T) 1.34 against 1.22 over the
+  upright part) until it tips at 1.6 s: it has no leg damping (the default's assumed zeta 0.2
+  Kelvin-Voigt damper). Pace tips it too (diverges on a frame corner at 0.19 s). RTF ~0.07: a
+  cross-check, not the default.
 
 Contact (issue item 3): Bullet computes none (no collision shapes). Each sub-step the four sole
 corners of every foot get the paper's law (pliobot_sim.contact, each corner a quarter of k and

@@ -75,3 +75,25 @@ def test_actuator_forces_match_lagrangian_statics(standing):
         # 2%: the body's ~0.3 deg pitch tilts gravity and the foot force against the leg frame,
         # and the sole's moment about D (corner loads) enters the simulator's virtual work only.
         np.testing.assert_allclose(st.actuator_force_n[2 * leg:2 * leg + 2], expected, rtol=0.02, atol=2e-4)
+
+
+def test_closed_chain_model_stands():
+    """The literal multibody (loops closed by constraints, hinges as spring torques, sliders
+    servoed) at its stated fidelity: 20 sub-steps, 50 solver iterations. After 0.1 s it holds
+    its height to 0.1 um over the next 0.1 s and the feet carry the weight within 2 % (measured
+    98.6-99.1 %: the constraint solver's residual, not a lost load)."""
+    from pliobot_sim.simulator import SimConfig
+
+    with Simulator(SimConfig.from_config(leg_model="full", actuator_model="closed_chain",
+                                         substeps=20, solver_iterations=50)) as sim:
+        sim.reset()
+        for _ in range(100):
+            st = sim.step(np.zeros(8))
+        z_mid = st.position_m[2]
+        forces = []
+        for _ in range(100):
+            st = sim.step(np.zeros(8))
+            forces.append(st.foot_normal_force_n.sum())
+        assert abs(st.position_m[2] - z_mid) < 1e-7
+        weight = sim.total_mass_kg * sim.config.sim.gravity_m_s2
+        assert np.mean(forces) == pytest.approx(weight, rel=0.02)
