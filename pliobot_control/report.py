@@ -211,12 +211,27 @@ def write_report(results: dict[str, dict], out_dir: Path, suite_wall_s: float) -
              "(test/benchmark/bench_leg_damping.py): the paper's trajectories have no double "
              "support (swing [0, T/2], stance [T/2, T]), so in pace the robot stands on one "
              "side's two feet for 12.5 ms with its centre of mass 10.4 mm high and 7 mm outside "
-             "that line. The paper's closed-loop runs are pace; we run them as the paper does "
+             "that line. It falls towards the swinging side (about 2 deg, the swing feet 0.4 mm "
+             "lower, in half a cycle), lands on those feet while they are still being lowered, "
+             "and the rest of their commanded descent throws it up: traced tick by tick, all four "
+             "feet leave the ground, the body rises 4 mm and rolls over within 0.2 s. Track width "
+             "(14 to 28 mm) and rigid instead of compliant legs did not help (rigid tips in 20 ms). "
+             "The paper's closed-loop runs are pace; we run them as the paper does "
              "(rows below, which fail), and again in **trot** (`*-trot`), which our robot can walk.",
-             "- **One parameter was chosen to make walking work**: the legs' structural damping "
+             "- **Our legs are soft and resonant at the gait's frequency**: the piezo's series "
+             "spring seen through the legs' 1/lm transmission makes the body-on-two-legs modes "
+             "46 Hz fore-aft and 77 Hz vertical (pliobot_sim/leg_dynamics.py), against 40 Hz "
+             "strides and the trot's 80 Hz alternation of support. Trot therefore bounces "
+             "(often one foot loaded), advances faster than 2S/T at S0 = 1 mm (negative slip "
+             "ratio), drifts in yaw open loop, and tips at S = 2 mm.",
+             "- **Two parameters were chosen to make walking work**: the legs' structural damping "
              "ratio `sim.leg_damping_ratio` = 0.2 (config/sim.yaml) is not from a source; it is the "
-             "smallest value of the study that keeps trot upright for 3 s. Undamped legs tip "
-             "trot within 0.2 s. Nothing else was tuned to hit a number.",
+             "smallest value of the study that keeps trot upright for 3 s (undamped legs tip "
+             "trot within 0.2 s). The path guidance's heading-error bound "
+             "`guidance.max_heading_error_rad` = 6 deg (config/guidance.yaml, beyond the paper) "
+             "keeps the yaw PID from saturating into a full-amplitude in-place turn at a corner, "
+             "which tips our trot; at 15 deg path-square tipped, at 6 and 10 deg both path runs "
+             "end within 0.1 cm. Nothing else was tuned to hit a number.",
              "- The path-following runs (beyond the paper) use trot.", "",
              f"Suite wall time: {suite_wall_s:.0f} s for {len(results)} scenarios "
              "(two at a time).", ""]
