@@ -3,6 +3,10 @@
 Each tick k the node publishes `/clock`, odom, pose, yaw and actuator states stamped t_k, then
 waits for the `actuator_rates` command whose header.stamp is t_k, steps the core one control
 period and publishes tick k+1. A run's result therefore does not depend on CPU speed.
+`/clock` of t_{k+1} goes out just before the physics step (as a simulator's clock does at the
+start of its step), the state after it: the mission answers the clock while the core computes,
+which takes its hop off the critical path with the nodes as processes (RTF 0.81-0.90 -> 0.94-0.95
+in bench_graph). A step that diverges leaves that last clock without a state.
 If no answer arrives within `node.command_timeout_s` of wall time, the sim holds the
 actuators still (zero rates) for that tick and says so on `/diagnostics`. A bad command (NaN,
 wrong or unknown names) is refused with a diagnostic naming the field, and the tick runs on
@@ -138,6 +142,7 @@ class SimNode(Node):
             if self._peers_ready():
                 self.started = True
                 self._wall_start = time.monotonic()
+                self._publish_clock(self.state.tick)
                 self._publish_state()
             return
         if not self.config.lockstep:
@@ -173,6 +178,7 @@ class SimNode(Node):
 
     def _advance(self, rates: np.ndarray) -> None:
         self._last_good = np.asarray(rates, dtype=float).copy()
+        self._publish_clock(self.state.tick + 1)
         try:
             self.state = self.sim.step(self._last_good)
         except SimDivergedError as error:
@@ -210,14 +216,18 @@ class SimNode(Node):
         self._yaw_msg = contract.YAW.msg_type()
         self._states_msg = array_to_joint_state(np.zeros(8), np.zeros(8), np.zeros(8))
 
+    def _publish_clock(self, tick: int) -> None:
+        stamp = self._clock_msg.clock
+        stamp.sec, stamp.nanosec = divmod(tick * self.ts_ns, NS_PER_S)
+        self._publish(contract.CLOCK, self._clock_msg)
+
     def _publish_state(self) -> None:
+        """Odom, pose, yaw and actuator states of the current tick (its clock went out first)."""
         s = self.state
         sec, nanosec = divmod(s.tick * self.ts_ns, NS_PER_S)
-        clock, odom, pose, states = (self._clock_msg, self._odom_msg, self._pose_msg,
-                                     self._states_msg)
-        for stamp in (clock.clock, odom.header.stamp, pose.header.stamp, states.header.stamp):
+        odom, pose, states = self._odom_msg, self._pose_msg, self._states_msg
+        for stamp in (odom.header.stamp, pose.header.stamp, states.header.stamp):
             stamp.sec, stamp.nanosec = sec, nanosec
-        self._publish(contract.CLOCK, clock)
         p, q = odom.pose.pose.position, odom.pose.pose.orientation
         p.x, p.y, p.z = s.position_m.tolist()
         q.x, q.y, q.z, q.w = s.orientation_xyzw.tolist()
