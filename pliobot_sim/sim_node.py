@@ -235,14 +235,14 @@ class SimNode(Node):
         lin.x, lin.y, lin.z = s.linear_velocity_m_s.tolist()
         ang.x, ang.y, ang.z = s.angular_velocity_rad_s.tolist()
         self._publish(contract.ODOM, odom)
+        states.position = s.actuator_position_m.tolist()
+        states.velocity = s.actuator_velocity_m_s.tolist()
+        states.effort = s.actuator_force_n.tolist()
+        self._publish(contract.ACTUATOR_STATES, states)  # the controller's inputs first
         pose.pose = odom.pose.pose
         self._publish(contract.POSE, pose)
         self._yaw_msg.data = float(s.yaw_rad)
         self._publish(contract.YAW, self._yaw_msg)
-        states.position = s.actuator_position_m.tolist()
-        states.velocity = s.actuator_velocity_m_s.tolist()
-        states.effort = s.actuator_force_n.tolist()
-        self._publish(contract.ACTUATOR_STATES, states)
         self._waiting_since = time.monotonic()
 
     def _report(self, level: int, message: str, **values) -> None:
