@@ -475,6 +475,8 @@ class Simulator:
 
     @property
     def total_mass_kg(self) -> float:
+        if self.robot is None:
+            raise RuntimeError("total_mass_kg: the robot is built by reset(); call it first")
         return self.robot.total_mass_kg
 
     # -- stepping ------------------------------------------------------------------------------
