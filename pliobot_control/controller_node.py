@@ -11,7 +11,7 @@ Pairing setpoints with ticks: the mission answers every `/clock` tick with one s
 and reports; that tick's setpoint, if it still comes, is dropped, so later ticks stay paired
 with their own. If states stop arriving for `node.state_timeout_s`, it commands zero rates.
 It subscribes to the state only once its rates publisher has `node.min_rates_subscribers`
-readers (pliobot_msgs_py.readiness).
+readers (pliobot_msgs_py.readiness) and, in path mode, a path message has come.
 """
 
 from __future__ import annotations
@@ -121,9 +121,11 @@ class ControllerNode(Node):
         self._diag_pub = self.create_publisher(contract.DIAGNOSTICS.msg_type,
                                                contract.DIAGNOSTICS.name, contract.DIAGNOSTICS.qos)
         # The sim starts when it sees these state subscriptions, so they wait for the rates'
-        # readers (sim, recorder): pliobot_msgs_py.readiness.
+        # readers (sim, recorder; pliobot_msgs_py.readiness) and, in path mode, for a path
+        # message (taken or refused): every run then starts from the same first tick.
+        self._waiting_for = {"readers"} | ({"path"} if self.node_config.mode == "path" else set())
         when_matched(self, self._rates_pub, self.node_config.min_rates_subscribers,
-                     self._subscribe_state)
+                     lambda: self._ready("readers"))
         self.create_subscription(contract.YAW_SETPOINT.msg_type, contract.YAW_SETPOINT.name,
                                  self._on_setpoint, contract.YAW_SETPOINT.qos)
         self.create_subscription(contract.PATH.msg_type, contract.PATH.name, self._on_path,
@@ -143,6 +145,13 @@ class ControllerNode(Node):
         self._states[time_to_ns(msg.header.stamp)] = msg
         self._last_state_wall = time.monotonic()
         self._try_answer()
+
+    def _ready(self, condition: str) -> None:
+        if condition not in self._waiting_for:
+            return
+        self._waiting_for.discard(condition)
+        if not self._waiting_for:
+            self._subscribe_state()
 
     def _subscribe_state(self) -> None:
         self.create_subscription(contract.ODOM.msg_type, contract.ODOM.name, self._on_odom,
@@ -179,6 +188,7 @@ class ControllerNode(Node):
             self.guidance = None
             self.rejected += 1
             self._report(WARN, f"refused path: {error}; holding")
+        self._ready("path")
 
     # --- the tick -------------------------------------------------------------------------
     def _needs_setpoint(self) -> bool:

@@ -229,12 +229,16 @@ def test_controller_refuses_bad_paths_and_holds(ros_context, frame, points, frag
     executor.add_node(controller)
     executor.add_node(probe)
     try:
-        assert _spin_until(executor, lambda: controller.count_publishers(contract.PATH.name) >= 1
-                           and probe.count_subscribers(contract.ODOM.name) >= 1)
+        # In path mode the controller joins the loop (subscribes to the state) only once a
+        # path message has come, taken or refused.
+        assert _spin_until(executor, lambda: path_pub.get_subscription_count() >= 1)
+        assert probe.count_subscribers(contract.ODOM.name) == 0
         path_pub.publish(path)
         assert _spin_until(executor, lambda: any("refused path" in s.message for s in reports))
         assert fragment in " | ".join(s.message for s in reports)
         assert controller.guidance is None
+        assert _spin_until(executor, lambda: odom_pub.get_subscription_count() >= 1
+                           and state_pub.get_subscription_count() >= 1)
         # A tick at the neutral pose: the robot holds (zero rates), it does not walk.
         odom = contract.ODOM.msg_type()
         odom.pose.pose.orientation.w = 1.0

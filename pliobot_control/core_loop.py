@@ -1,0 +1,110 @@
+"""A scenario through the cores alone: simulator, mission, controller and guidance, no ROS.
+
+The same ticks as the lockstep node graph: the state of tick k (stamped t_k = k Ts) answered by
+the command of tick k, the mission's setpoint of t_k paired with it, the yaw read from the
+state's quaternion and the numbers passed as the messages carry them (float64). So a run here
+gives, bit for bit, the pose stream of `pliobot-run` in one process (test_core_loop), at the
+cores' speed, for studies that need many runs (parameter sweeps, robustness checks). It records
+nothing and reads no clock; use the node graph for recordings and ROS tools.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Callable
+
+import numpy as np
+
+from pliobot_msgs_py.convert import quaternion_to_yaw
+from pliobot_sim.sim_node import default_parameters as sim_defaults
+from pliobot_sim.sim_node import sim_config_from_params
+from pliobot_sim.simulator import SimDivergedError, SimState, Simulator
+
+from .controller import LocomotionController
+from .guidance import PathGuidance
+from .mission import MissionCore
+from .scenario import Scenario
+
+NS_PER_S = 1_000_000_000
+
+
+@dataclasses.dataclass
+class CoreRun:
+    """What a core run produced: one entry per tick 0..N (N = duration / Ts)."""
+
+    scenario: str
+    completed: bool
+    reason: str
+    time_s: np.ndarray            # (N+1,)
+    position_m: np.ndarray        # (N+1, 3) body frame origin, world
+    orientation_xyzw: np.ndarray  # (N+1, 4)
+    yaw_rad: np.ndarray           # (N+1,) from the quaternion, as the controller reads it
+    final_state: SimState
+
+
+def _quaternion(xyzw):
+    """A duck-typed geometry_msgs Quaternion for quaternion_to_yaw (no ROS message needed)."""
+    x, y, z, w = (float(v) for v in xyzw)
+    return type("Q", (), {"x": x, "y": y, "z": z, "w": w})()
+
+
+def run_core(scenario: Scenario, on_tick: Callable[[SimState], None] | None = None) -> CoreRun:
+    """Run `scenario` (pliobot_control.scenario.load_scenario) through the cores; `on_tick`, if
+    given, sees every state (for extra measurements)."""
+    flat = {k: v for k, v in sim_defaults().items() if not k.startswith("node.")}
+    flat.update(scenario.sim)
+    sim = Simulator(sim_config_from_params(flat))
+    controller_config = scenario.controller_config()
+    try:
+        state = sim.reset()
+        ts_ns = round(sim.config.sim.control_period_s * NS_PER_S)
+        core = LocomotionController(controller_config, sim.config.kinematics)
+        mission = MissionCore(scenario.mission, scenario.duration_s)
+        spec = scenario.mission
+        guidance = (PathGuidance(spec.waypoints_m, spec.guidance_config(), closed=spec.closed)
+                    if spec.mode == "path" else None)
+        ticks = round(scenario.duration_s / sim.config.sim.control_period_s)
+        states = [state]
+        completed, reason = True, "ok"
+        for _ in range(ticks):
+            if on_tick is not None:
+                on_tick(state)
+            t_s = state.tick * ts_ns * 1e-9            # the stamp, as the nodes compute it
+            positions = np.array(state.actuator_position_m.tolist())
+            yaw = quaternion_to_yaw(_quaternion(state.orientation_xyzw))
+            if spec.mode == "open_loop":
+                rates = core.update_open_loop(t_s, spec.left_step_m, spec.right_step_m, positions)
+            elif guidance is not None:
+                out = guidance.update(float(state.position_m[0]), float(state.position_m[1]), yaw)
+                rates = (core.hold_neutral(t_s, positions) if out.done else
+                         core.update(t_s, yaw, out.yaw_setpoint_rad, positions,
+                                     base_step_m=core.config.base_step_m * out.step_scale))
+            else:
+                rates = core.update(t_s, yaw, mission.yaw_setpoint_rad(t_s), positions)
+            try:
+                state = sim.step(np.array([float(r) for r in rates]))
+            except SimDivergedError as error:
+                completed, reason = False, f"simulation diverged: {error}"
+                break
+            states.append(state)
+        if on_tick is not None and completed:
+            on_tick(state)
+    finally:
+        sim.close()
+    yaws = [quaternion_to_yaw(_quaternion(s.orientation_xyzw)) for s in states]
+    return CoreRun(scenario=scenario.name, completed=completed, reason=reason,
+                   time_s=np.array([s.time_s for s in states]),
+                   position_m=np.array([s.position_m for s in states]),
+                   orientation_xyzw=np.array([s.orientation_xyzw for s in states]),
+                   yaw_rad=np.array(yaws, dtype=float), final_state=state)
+
+
+def run_core_many(scenarios, processes: int = 2) -> list[CoreRun]:
+    """Several core runs, `processes` at a time (each run is single-threaded)."""
+    import multiprocessing
+
+    with multiprocessing.Pool(processes) as pool:
+        return pool.map(run_core, list(scenarios))
+
+
+__all__ = ["CoreRun", "run_core", "run_core_many"]
