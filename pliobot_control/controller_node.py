@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import struct
 import time
 from collections import deque
 
@@ -32,6 +33,7 @@ from pliobot_msgs_py.diagnostics import ERROR, WARN, diagnostic
 from pliobot_msgs_py.params import (
     ParameterError, config_files, from_params, load_params, require_range,
 )
+from pliobot_msgs_py.mcap_io import cdr_odometry_pose
 from pliobot_msgs_py.readiness import when_matched
 from pliobot_msgs_py.ros_params import declare_from_defaults, parameter_values, validate_changes_with
 from pliobot_msgs_py.node_main import run_node
@@ -137,8 +139,16 @@ class ControllerNode(Node):
         self.guidance_config = configs[2]
 
     # --- inputs ---------------------------------------------------------------------------
-    def _on_odom(self, msg) -> None:
-        self._odom[time_to_ns(msg.header.stamp)] = msg
+    def _on_odom(self, data: bytes) -> None:
+        # Raw: the pose is read from the CDR bytes (mcap_io.cdr_odometry_pose), ~2 us instead of
+        # ~33 us to decode the whole Odometry on the lockstep loop's critical path.
+        try:
+            pose = cdr_odometry_pose(data)
+        except (ValueError, struct.error) as error:
+            self.rejected += 1
+            self._report(WARN, f"refused odometry: {error}")
+            return
+        self._odom[pose.stamp_ns] = pose
         self._try_answer()
 
     def _on_state(self, msg) -> None:
@@ -155,7 +165,7 @@ class ControllerNode(Node):
 
     def _subscribe_state(self) -> None:
         self.create_subscription(contract.ODOM.msg_type, contract.ODOM.name, self._on_odom,
-                                 contract.ODOM.qos)
+                                 contract.ODOM.qos, raw=True)
         self.create_subscription(contract.ACTUATOR_STATES.msg_type, contract.ACTUATOR_STATES.name,
                                  self._on_state, contract.ACTUATOR_STATES.qos)
 
@@ -223,7 +233,7 @@ class ControllerNode(Node):
         try:
             positions = joint_state_to_array(state, "position",
                                              topic=contract.ACTUATOR_STATES.name)
-            yaw = quaternion_to_yaw(odom.pose.pose.orientation)
+            yaw = quaternion_to_yaw(odom.orientation)
         except ContractError as error:
             self.rejected += 1
             self._report(WARN, f"refused state: {error}; commanding zero rates")
@@ -247,8 +257,7 @@ class ControllerNode(Node):
         """Guidance turns pose and path into the PID's setpoint and a scaled base step."""
         if self.guidance is None:  # no valid path (yet): stand on the neutral feet
             return self.core.hold_neutral(t_s, positions)
-        position = odom.pose.pose.position
-        out = self.guidance.update(position.x, position.y, yaw)
+        out = self.guidance.update(odom.x, odom.y, yaw)
         self.guidance_output = out
         if out.done:
             return self.core.hold_neutral(t_s, positions)

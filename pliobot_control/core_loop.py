@@ -16,6 +16,7 @@ from typing import Callable
 import numpy as np
 
 from pliobot_msgs_py.convert import quaternion_to_yaw
+from pliobot_msgs_py.mcap_io import XYZW
 from pliobot_sim.sim_node import default_parameters as sim_defaults
 from pliobot_sim.sim_node import sim_config_from_params
 from pliobot_sim.simulator import SimDivergedError, SimState, Simulator
@@ -42,12 +43,6 @@ class CoreRun:
     final_state: SimState
 
 
-def _quaternion(xyzw):
-    """A duck-typed geometry_msgs Quaternion for quaternion_to_yaw (no ROS message needed)."""
-    x, y, z, w = (float(v) for v in xyzw)
-    return type("Q", (), {"x": x, "y": y, "z": z, "w": w})()
-
-
 def run_core(scenario: Scenario, on_tick: Callable[[SimState], None] | None = None) -> CoreRun:
     """Run `scenario` (pliobot_control.scenario.load_scenario) through the cores; `on_tick`, if
     given, sees every state (for extra measurements)."""
@@ -71,7 +66,7 @@ def run_core(scenario: Scenario, on_tick: Callable[[SimState], None] | None = No
                 on_tick(state)
             t_s = state.tick * ts_ns * 1e-9            # the stamp, as the nodes compute it
             positions = np.array(state.actuator_position_m.tolist())
-            yaw = quaternion_to_yaw(_quaternion(state.orientation_xyzw))
+            yaw = quaternion_to_yaw(XYZW(*state.orientation_xyzw.tolist()))
             if spec.mode == "open_loop":
                 rates = core.update_open_loop(t_s, spec.left_step_m, spec.right_step_m, positions)
             elif guidance is not None:
@@ -91,7 +86,7 @@ def run_core(scenario: Scenario, on_tick: Callable[[SimState], None] | None = No
             on_tick(state)
     finally:
         sim.close()
-    yaws = [quaternion_to_yaw(_quaternion(s.orientation_xyzw)) for s in states]
+    yaws = [quaternion_to_yaw(XYZW(*s.orientation_xyzw.tolist())) for s in states]
     return CoreRun(scenario=scenario.name, completed=completed, reason=reason,
                    time_s=np.array([s.time_s for s in states]),
                    position_m=np.array([s.position_m for s in states]),

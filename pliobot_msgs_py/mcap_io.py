@@ -7,6 +7,9 @@ delivers), so recording never deserialises a message. Reading back goes through
 
 from __future__ import annotations
 
+import struct
+from collections import namedtuple
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterator
 
@@ -102,3 +105,52 @@ def cdr_leading_stamp_ns(data: bytes) -> int:
     sec = int.from_bytes(data[4:8], "little" if little else "big", signed=True)
     nanosec = int.from_bytes(data[8:12], "little" if little else "big", signed=False)
     return sec * 1_000_000_000 + nanosec
+
+
+XYZW = namedtuple("XYZW", "x y z w")
+"""A quaternion's components, duck-typed like geometry_msgs/Quaternion (convert.quaternion_to_yaw)."""
+
+
+@dataclass(frozen=True)
+class OdomPose:
+    """The part of a nav_msgs/Odometry the controller reads: stamp, position, orientation."""
+
+    stamp_ns: int
+    x: float
+    y: float
+    z: float
+    qx: float
+    qy: float
+    qz: float
+    qw: float
+
+    @property
+    def orientation(self) -> XYZW:
+        return XYZW(self.qx, self.qy, self.qz, self.qw)
+
+
+def cdr_odometry_pose(data: bytes) -> OdomPose:
+    """Stamp and pose of a serialised nav_msgs/Odometry, read straight from its CDR bytes.
+
+    The controller answers every tick from the odometry's pose alone; decoding the whole
+    message (two 36-double covariances, eight nested messages) costs ~33 us per tick on the
+    lockstep loop's critical path, this ~2 us. Layout (XCDR1, offsets from the end of the
+    4-byte encapsulation header, primitives aligned to their size): header.stamp (int32 sec,
+    uint32 nanosec), header.frame_id and child_frame_id (uint32 length with the NUL, bytes),
+    then pose.pose: position x y z and orientation x y z w, seven float64. Checked against
+    rclpy's serialisation in test_mcap_io.
+    """
+    endian = "<" if data[1] & 1 else ">"
+    base = 4
+    if len(data) < base + 16:
+        raise ValueError(f"CDR Odometry of {len(data)} bytes is too short")
+    sec, nanosec = struct.unpack_from(endian + "iI", data, base)
+    pos = base + 8
+    for _ in range(2):                      # header.frame_id, child_frame_id
+        pos = base + ((pos - base + 3) & ~3)
+        (length,) = struct.unpack_from(endian + "I", data, pos)
+        pos += 4 + length
+    pos = base + ((pos - base + 7) & ~7)
+    if len(data) < pos + 56:
+        raise ValueError(f"CDR Odometry of {len(data)} bytes ends inside its pose")
+    return OdomPose(sec * 1_000_000_000 + nanosec, *struct.unpack_from(endian + "7d", data, pos))
