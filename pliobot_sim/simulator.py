@@ -20,6 +20,10 @@ Models (`sim.leg_model`):
   Leg compliance (`sim.leg_compliance: piezo`, default): every foot is massless on its leg's
   stiffness through the piezo's series spring, leg_dynamics.foot_stiffness('piezo') at the
   neutral pose: 116 N/m vertical, 42 N/m fore-aft (k_piezo 6.5 kN/m through the transmission).
+  Massless is sound at the gait's frequencies: the lifted leg's own modes, with the links' and the
+  piezo's masses, are 1072 and 1180 Hz (pliobot_sim/lifted_leg.py, an independent pybullet
+  closed chain that matches the Lagrangian model to 0.06 %), 13x the trot's 80 Hz support
+  switching, so between a foot's loads the leg is quasi-static.
   That is softer than the contact itself (e F / delta ~ 250 N/m per standing foot, ~1000 N/m at
   landing), so it matters: with rigid legs (`rigid`) every landing short of the commanded depth
   is a velocity kick. Vertically, force balance k_l e = sum Fn(delta_i0 - e) with backward-Euler
