@@ -26,8 +26,9 @@ from .scenario import load_scenario
 PAPER_SUITE = ("open-pace-quintic", "open-pace-cycloid", "open-trot-quintic",
                "open-trot-cycloid", "turn-left", "turn-right", "turn-in-place", "straight",
                "steering", "square", "circle")
-TROT_SUITE = ("straight-trot", "steering-trot", "square-trot", "circle-trot")
-"""The closed-loop runs again in trot: our assumed robot tips over in the paper's pace gait."""
+TROT_SUITE = ("straight-trot", "steering-trot", "square-trot", "circle-trot", "turn-left-trot",
+              "turn-right-trot", "turn-in-place-trot")
+"""The closed-loop runs and the turns again in trot: our assumed robot tips over in the paper's pace gait."""
 BEYOND_SUITE = ("path-square", "path-circle")
 
 
