@@ -70,7 +70,16 @@ def _sim_overrides_validator(overrides):
     known = sim_defaults()
     unknown = sorted(k for k in overrides if k not in known)
     if unknown:
-        raise ParameterError(f"unknown sim parameter(s) {', '.join(unknown)}")
+        hints = []
+        for key in unknown:  # a bare field name: say which section it lives in
+            near = sorted(k for k in known if k.endswith("." + key) and not k.startswith("node."))
+            if near:
+                hints.append(f"{key!r} is {' or '.join(repr(k) for k in near)} "
+                             f"(write it as sim: {{{near[0].split('.')[0]}: {{{key}: ...}}}})")
+        raise ParameterError(f"unknown sim parameter(s) {', '.join(unknown)}"
+                             + (f"; {'; '.join(hints)}" if hints else "")
+                             + "; sim overrides are sections of config/*.yaml, e.g. "
+                             "sim: {contact: {static_friction: 0.8}}")
     from pliobot_sim.sim_node import split_configs
     split_configs({**known, **overrides})
 
