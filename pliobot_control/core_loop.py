@@ -23,6 +23,7 @@ from pliobot_sim.simulator import SimDivergedError, SimState, Simulator
 
 from .controller import LocomotionController
 from .guidance import PathGuidance
+from .metrics import RunData, tilt_rad
 from .mission import MissionCore
 from .scenario import Scenario
 
@@ -41,6 +42,22 @@ class CoreRun:
     orientation_xyzw: np.ndarray  # (N+1, 4)
     yaw_rad: np.ndarray           # (N+1,) from the quaternion, as the controller reads it
     final_state: SimState
+    setpoint_t_s: np.ndarray      # (N,) or (0,): the mission's yaw setpoints (yaw modes)
+    yaw_setpoint_rad: np.ndarray
+    rates_t_s: np.ndarray         # (N,) the commands, stamped with the tick they answer
+    actuator_rates_m_per_s: np.ndarray  # (N, 8)
+    path_xy_m: np.ndarray         # (K, 2) the path as the mission publishes it (closed: + start)
+
+    def to_run_data(self) -> RunData:
+        """The run as metrics.RunData, as `metrics.load_run` reads a recording of it, so
+        `metrics.summarize` judges a core run like a recorded one."""
+        q = self.orientation_xyzw
+        return RunData(t_s=self.time_s, x_m=self.position_m[:, 0], y_m=self.position_m[:, 1],
+                       z_m=self.position_m[:, 2], yaw_rad=self.yaw_rad,
+                       tilt_rad=np.array([tilt_rad(*row) for row in q.tolist()]),
+                       setpoint_t_s=self.setpoint_t_s, yaw_setpoint_rad=self.yaw_setpoint_rad,
+                       rates_t_s=self.rates_t_s, actuator_rates_m_per_s=self.actuator_rates_m_per_s,
+                       path_xy_m=self.path_xy_m, source=f"core run of {self.scenario}")
 
 
 def run_core(scenario: Scenario, on_tick: Callable[[SimState], None] | None = None) -> CoreRun:
@@ -60,6 +77,7 @@ def run_core(scenario: Scenario, on_tick: Callable[[SimState], None] | None = No
                     if spec.mode == "path" else None)
         ticks = round(scenario.duration_s / sim.config.sim.control_period_s)
         states = [state]
+        setpoints, commands = [], []
         completed, reason = True, "ok"
         for _ in range(ticks):
             if on_tick is not None:
@@ -75,7 +93,10 @@ def run_core(scenario: Scenario, on_tick: Callable[[SimState], None] | None = No
                          core.update(t_s, yaw, out.yaw_setpoint_rad, positions,
                                      base_step_m=core.config.base_step_m * out.step_scale))
             else:
-                rates = core.update(t_s, yaw, mission.yaw_setpoint_rad(t_s), positions)
+                setpoint = mission.yaw_setpoint_rad(t_s)
+                setpoints.append((t_s, setpoint))
+                rates = core.update(t_s, yaw, setpoint, positions)
+            commands.append([float(r) for r in rates])
             try:
                 state = sim.step(np.array([float(r) for r in rates]))
             except SimDivergedError as error:
@@ -87,11 +108,20 @@ def run_core(scenario: Scenario, on_tick: Callable[[SimState], None] | None = No
     finally:
         sim.close()
     yaws = [quaternion_to_yaw(XYZW(*s.orientation_xyzw.tolist())) for s in states]
+    set_array = np.array(setpoints, dtype=float).reshape(-1, 2)
+    path = [tuple(p) for p in spec.waypoints_m] if spec.mode == "path" else []
+    if path and spec.closed and path[0] != path[-1]:
+        path.append(path[0])
+    time_s = np.array([s.tick * ts_ns * 1e-9 for s in states])   # the stamps, as published
     return CoreRun(scenario=scenario.name, completed=completed, reason=reason,
-                   time_s=np.array([s.time_s for s in states]),
+                   time_s=time_s,
                    position_m=np.array([s.position_m for s in states]),
                    orientation_xyzw=np.array([s.orientation_xyzw for s in states]),
-                   yaw_rad=np.array(yaws, dtype=float), final_state=state)
+                   yaw_rad=np.array(yaws, dtype=float), final_state=state,
+                   setpoint_t_s=set_array[:, 0], yaw_setpoint_rad=set_array[:, 1],
+                   rates_t_s=time_s[:len(commands)],
+                   actuator_rates_m_per_s=np.array(commands, dtype=float).reshape(-1, 8),
+                   path_xy_m=np.array(path, dtype=float).reshape(-1, 2))
 
 
 def run_core_many(scenarios, processes: int = 2) -> list[CoreRun]:

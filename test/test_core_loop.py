@@ -57,3 +57,28 @@ def test_core_loop_follows_a_path_like_the_graph(tmp_path, ros_context):
              for _, _, m in read_ros2_messages(record, [contract.ODOM.name])]
     core = run_core(scenario)
     assert [tuple(p[:2]) for p in core.position_m.tolist()] == graph
+
+
+@pytest.mark.parametrize("name, mission", [
+    ("steps", {"mode": "yaw_schedule", "yaw_schedule_deg": [[0.0, 0.0], [0.1, 20.0]]}),
+    ("path", {"mode": "path", "waypoints_m": [[0.0, 0.0], [0.01, 0.0], [0.01, 0.01]],
+              "closed": True}),
+])
+def test_core_run_is_judged_like_its_recording(tmp_path, ros_context, name, mission):
+    """metrics.summarize of a core run (CoreRun.to_run_data) equals that of the graph's
+    recording of the same scenario, metric for metric (diagnostic counts aside: a core run
+    has none)."""
+    from pliobot_control import metrics
+
+    scenario = _scenario(tmp_path, name, 0.3, mission)
+    record = tmp_path / f"{name}.mcap"
+    summary, _ = run_in_process(scenario, str(record), progress=None, context=ros_context)
+    assert summary.completed, summary.reason
+    recorded = metrics.summarize(metrics.load_run(record), scenario)
+    ours = metrics.summarize(run_core(scenario).to_run_data(), scenario)
+    recorded = {k: v for k, v in recorded.items() if not k.startswith("diagnostics_")}
+    ours = {k: v for k, v in ours.items() if not k.startswith("diagnostics_")}
+    assert ours.keys() == recorded.keys()
+    for key in recorded:
+        a, b = ours[key], recorded[key]
+        assert (a == b) or (isinstance(a, float) and np.isnan(a) and np.isnan(b)), key
