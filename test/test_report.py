@@ -15,3 +15,17 @@ def test_report_runs_a_short_scenario_and_writes_its_table(tmp_path):
     stored = json.loads((tmp_path / "metrics.json").read_text())
     assert stored["straight"]["odom_samples"] == 301.0  # ticks 0..300 of a 0.3 s run
     assert stored == json.loads(json.dumps(written, default=str))
+
+
+def test_robustness_table_counts_bounds_and_tipping():
+    """markdown() on synthetic runs: the range, the runs within the bound, the tipped ones."""
+    from pliobot_control.robustness import Run, markdown
+
+    runs = [Run("straight-trot", 0.0, True, {"max_lateral_deviation_cm": 0.3}),
+            Run("straight-trot", 1.0, True, {"max_lateral_deviation_cm": 0.5}),
+            Run("straight-trot", -1.0, True, {"max_lateral_deviation_cm": 0.4,
+                                               "tipped_over_at_s": 2.0})]
+    table = "\n".join(markdown(runs))
+    assert "| straight-trot | max lateral deviation, cm | 0.3 .. 0.5 | 2 of 3 (<= 0.4) | 1 of 3 |" \
+        in table
+    assert "0, 1, -1 mrad" in table

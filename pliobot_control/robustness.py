@@ -1,0 +1,104 @@
+"""How robust a scenario's figures are to a tiny change of its start (beyond the paper).
+
+Our trot is chaotic (it bounces on legs whose body modes sit near the gait's excitation, see
+docs/report), so one run's figure can be luck. `study` reruns scenarios through the cores
+(pliobot_control.core_loop: the same ticks as the node graph, bit for bit, judged by the same
+metrics.summarize) with the start yaw perturbed, and returns the judged metrics of every run;
+`markdown` renders them for the report, test/benchmark/bench_robustness.py prints them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import multiprocessing
+from typing import Iterable, Sequence
+
+from . import metrics
+from .core_loop import run_core
+from .scenario import load_scenario
+
+PERTURBATIONS_MRAD = (0.0, 1.0, -1.0, 3.0, -3.0, 10.0, -10.0)
+"""Start-yaw offsets: far below anything the figures are about (10 mrad = 0.57 deg)."""
+
+DEFAULT_SCENARIOS = ("straight-trot", "steering-trot", "square-trot", "open-trot-quintic",
+                     "path-square", "path-circle")
+
+
+@dataclasses.dataclass(frozen=True)
+class Judged:
+    key: str                  # metrics.summarize key
+    label: str
+    bound: float | None       # the paper's (or the issue's) upper bound, if it gives one
+
+
+JUDGED = {  # per scenario family (name prefix): the metrics the report holds to bounds
+    "straight": (Judged("max_lateral_deviation_cm", "max lateral deviation, cm", 0.4),),
+    "steering": (Judged("max_rise_time_s", "worst rise time, s", 0.2),
+                 Judged("max_steady_state_error_deg", "worst steady-state error, deg", None)),
+    "square": (Judged("max_steady_state_error_deg", "worst steady-state error, deg", 1.5),
+               Judged("end_offset_cm", "end offset, cm", None)),
+    "open-trot": (Judged("max_abs_yaw_deg", "max abs yaw, deg", 10.0),),
+    "path-square": (Judged("final_position_error_cm", "end error, cm", 0.5),
+                    Judged("cross_track_error_max_cm", "max cross-track, cm", None)),
+    "path-circle": (Judged("final_position_error_cm", "end error, cm", 0.2),
+                    Judged("cross_track_error_max_cm", "max cross-track, cm", None)),
+}
+
+
+def judged(name: str) -> tuple[Judged, ...]:
+    for family, rows in JUDGED.items():
+        if name.startswith(family):
+            return rows
+    return (Judged("end_offset_cm", "end offset, cm", None),)
+
+
+@dataclasses.dataclass(frozen=True)
+class Run:
+    scenario: str
+    yaw0_mrad: float
+    completed: bool
+    summary: dict
+
+
+def run_one(args) -> Run:
+    name, yaw0_mrad = args
+    scenario = load_scenario(name)
+    scenario = dataclasses.replace(scenario, sim={**scenario.sim,
+                                                  "sim.initial_yaw_rad": yaw0_mrad * 1e-3})
+    core = run_core(scenario)
+    return Run(name, yaw0_mrad, core.completed, metrics.summarize(core.to_run_data(), scenario))
+
+
+def study(names: Iterable[str] = DEFAULT_SCENARIOS,
+          perturbations_mrad: Sequence[float] = PERTURBATIONS_MRAD,
+          processes: int = 2) -> list[Run]:
+    """Every scenario at every start-yaw offset, `processes` runs at a time."""
+    jobs = [(name, p) for name in names for p in perturbations_mrad]
+    with multiprocessing.Pool(processes) as pool:
+        return pool.map(run_one, jobs)
+
+
+def _finite(values) -> list[float]:
+    return [v for v in values if v is not None and math.isfinite(v)]
+
+
+def markdown(runs: Sequence[Run]) -> list[str]:
+    """One table row per scenario and judged metric: the range over the runs, how many meet the
+    bound, and how many tipped over."""
+    names = list(dict.fromkeys(r.scenario for r in runs))
+    offsets = ", ".join(f"{p:g}" for p in dict.fromkeys(r.yaw0_mrad for r in runs))
+    lines = [f"Each run again through the cores with the start yaw offset by {offsets} mrad "
+             "(pliobot_control.robustness; the nominal run is the 0 mrad one, bit for bit the "
+             "graph's).", "",
+             "| scenario | metric | over the runs | bound met | tipped over |", "|---|---|---|---|---|"]
+    for name in names:
+        mine = [r for r in runs if r.scenario == name]
+        tipped = sum(r.summary.get("tipped_over_at_s") is not None or not r.completed for r in mine)
+        for row in judged(name):
+            values = _finite(r.summary.get(row.key) for r in mine)
+            spread = f"{min(values):.3g} .. {max(values):.3g}" if values else "n/a"
+            met = ("-" if row.bound is None else
+                   f"{sum(v <= row.bound for v in values)} of {len(mine)} (<= {row.bound:g})")
+            lines.append(f"| {name} | {row.label} | {spread} | {met} | {tipped} of {len(mine)} |")
+    return lines
