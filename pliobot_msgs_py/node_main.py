@@ -2,16 +2,18 @@
 
 from __future__ import annotations
 
+import signal
 import sys
 from typing import Callable
 
 import rclpy
+from rclpy.signals import SignalHandlerOptions
 from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
 
 
 def run_node(make_node: Callable[[], object], prog: str, args=None) -> None:
-    """Init, build the node, spin until SIGINT/SIGTERM or shutdown, then clean up.
+    """Init, build the node, spin until SIGINT/SIGTERM or shutdown, drain, then clean up.
 
     The node spins on an EventsExecutor: in lockstep every tick is a chain of callbacks across
     processes, and it dispatches them about five times faster than the SingleThreadedExecutor
@@ -20,15 +22,23 @@ def run_node(make_node: Callable[[], object], prog: str, args=None) -> None:
     A configuration error (any ValueError raised while building the node: ParameterError,
     ScenarioError, ...) ends the process with status 2 and the message, naming the parameter.
     """
-    rclpy.init(args=args)
+    # Our own SIGINT/SIGTERM handlers (rclpy's would shut the context down at once): a stop
+    # ends the spin loop, then a node with `drain(executor)` (the recorder) takes what already
+    # reached it before it is destroyed.
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = []
+    previous = {sig: signal.signal(sig, lambda signum, frame: stop.append(signum))
+                for sig in (signal.SIGINT, signal.SIGTERM)}
     node = None
     executor = None
     try:
         node = make_node()
         executor = EventsExecutor()
         executor.add_node(node)
-        while rclpy.ok():
+        while rclpy.ok() and not stop:
             executor.spin_once(timeout_sec=0.1)
+        if stop and hasattr(node, "drain"):
+            node.drain(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except ValueError as error:
@@ -48,3 +58,5 @@ def run_node(make_node: Callable[[], object], prog: str, args=None) -> None:
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)

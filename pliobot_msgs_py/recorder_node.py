@@ -3,8 +3,9 @@
 Profile `ros2`, `ros2msg` schemas, `cdr` messages, as rosbag2 writes them, so the file opens
 in Foxglove and decodes with `mcap_ros2`. Log and publish time are sim time: the stamp read
 from the message's leading Time (Header.stamp or Clock.clock), or, for unstamped messages
-(Float64), the latest sim time seen. The file is finished on completion, SIGINT and SIGTERM
-(rclpy's handlers end the spin; `destroy_node` finishes the file).
+(Float64), the latest sim time seen. The file is finished on completion, SIGINT and SIGTERM:
+a signal ends the spin, `drain` takes the messages already queued in this process, then
+`destroy_node` finishes the file (pliobot_msgs_py.node_main).
 """
 
 from __future__ import annotations
@@ -72,6 +73,18 @@ class RecorderNode(Node):
             t_ns = self.latest_ns
         self.latest_ns = max(self.latest_ns, t_ns)
         self.writer.write(topic, data, t_ns)
+
+    def drain(self, executor, idle_spins: int = 3, max_spins: int = 200) -> None:
+        """After a stop signal: take what already reached this process (callbacks still queued)
+        until `idle_spins` spins of 20 ms in a row write nothing, at most `max_spins`."""
+        idle, total = 0, sum(self.writer.message_count.values())
+        for _ in range(max_spins):
+            executor.spin_once(timeout_sec=0.02)
+            now = sum(self.writer.message_count.values())
+            idle = idle + 1 if now == total else 0
+            total = now
+            if idle >= idle_spins:
+                return
 
     def finish(self) -> None:
         self.writer.finish()

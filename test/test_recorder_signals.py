@@ -1,0 +1,54 @@
+"""`pliobot-record` as its own process: stopped by SIGINT or SIGTERM it still finishes a valid
+MCAP holding every message that reached it (issue 5)."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import rclpy
+from rclpy.duration import Duration
+
+from pliobot_msgs_py import contract
+from pliobot_msgs_py.mcap_io import read_ros2_messages
+
+RECORD = Path(sys.executable).with_name("pliobot-record")
+COUNT = 500
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_recorder_finishes_its_file_on_a_signal_with_every_message(tmp_path, ros_context, sig):
+    out = tmp_path / "signal.mcap"
+    params = tmp_path / "params.yaml"
+    params.write_text("pliobot_recorder:\n  ros__parameters:\n    node:\n"
+                      f"      output_path: {out}\n")
+    child = subprocess.Popen([str(RECORD), "--ros-args", "--params-file", str(params)],
+                             env=dict(os.environ), stderr=subprocess.PIPE, text=True)
+    node = rclpy.create_node("signal_probe", context=ros_context)
+    pub = node.create_publisher(contract.YAW.msg_type, contract.YAW.name, contract.YAW.qos)
+    try:
+        deadline = time.monotonic() + 30.0
+        while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
+            time.sleep(0.02)  # discovery of a separate process; polled, bounded
+        assert pub.get_subscription_count() >= 1, "the recorder never subscribed"
+        depth = contract.YAW.qos.depth   # a keep-last writer holds this many unacknowledged
+        for start in range(0, COUNT, depth):
+            for k in range(start, min(start + depth, COUNT)):
+                pub.publish(contract.YAW.msg_type(data=float(k)))
+            # Every sample acknowledged by the recorder's reader: it has reached the process.
+            assert pub.wait_for_all_acked(Duration(seconds=10))
+        child.send_signal(sig)
+        _, err = child.communicate(timeout=30)
+    finally:
+        if child.poll() is None:
+            child.kill()
+        node.destroy_node()
+    assert child.returncode == 0, err
+    values = [m.data for _, _, m in read_ros2_messages(out, [contract.YAW.name])]
+    assert values == [float(k) for k in range(COUNT)]
+    assert f"wrote {out} ({COUNT} messages)" in err
