@@ -10,19 +10,21 @@ setpoint reaching the recorder (pliobot_msgs_py.readiness).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 from geometry_msgs.msg import PoseStamped
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 
 from pliobot_msgs_py import contract
 from pliobot_msgs_py.convert import time_to_ns, yaw_to_quaternion
 from pliobot_msgs_py.diagnostics import OK, diagnostic
 from pliobot_msgs_py.node_main import run_node
-from pliobot_msgs_py.params import config_files, load_params, require_range
+from pliobot_msgs_py.params import config_files, from_params, load_params, require_range
 from pliobot_msgs_py.readiness import when_matched
-from pliobot_msgs_py.ros_params import refuse_unknown_overrides
+from pliobot_msgs_py.ros_params import (
+    declare_from_defaults, parameter_values, refuse_unknown_overrides,
+)
 
 from .mission import MissionCore
 from .scenario import load_scenario
@@ -51,20 +53,34 @@ def path_message(waypoints_m, closed: bool):
     return msg
 
 
+@dataclasses.dataclass(frozen=True)
+class MissionNodeConfig:
+    """Node-level parameters (config/nodes.yaml, `pliobot_mission.node`)."""
+
+    scenario: str = "straight"            # a name in config/scenarios/ or a path
+    min_setpoint_subscribers: int = 1     # answer /clock once the setpoints have this many readers
+
+    def __post_init__(self):
+        require_range("node.min_setpoint_subscribers", self.min_setpoint_subscribers, 0, 100)
+
+
+def default_parameters() -> dict:
+    """Every parameter this node declares, with the values of config/nodes.yaml."""
+    node_defaults = {f"node.{f.name}": f.default for f in dataclasses.fields(MissionNodeConfig)}
+    return {**node_defaults, **load_params(config_files("nodes"), NODE_NAME)}
+
+
 class MissionNode(Node):
     def __init__(self, **node_kwargs):
         super().__init__(NODE_NAME, **node_kwargs)
-        self.declare_parameter("node.scenario", "straight", ParameterDescriptor(
-            description="scenario name in config/scenarios/ or a path", read_only=True))
-        defaults = load_params(config_files("nodes"), NODE_NAME)
-        self.declare_parameter("node.min_setpoint_subscribers",
-                               defaults["node.min_setpoint_subscribers"], ParameterDescriptor(
-                                   description="hold setpoints until this many readers match",
-                                   read_only=True))
+        declare_from_defaults(self, default_parameters(), read_only=True, descriptions={
+            "node.scenario": "scenario name in config/scenarios/ or a path",
+            "node.min_setpoint_subscribers": "answer /clock once the setpoints have this many "
+                                             "readers (controller, recorder)"})
         refuse_unknown_overrides(self)
-        min_readers = self.get_parameter("node.min_setpoint_subscribers").value
-        require_range("node.min_setpoint_subscribers", min_readers, 0, 100)
-        self.scenario = load_scenario(self.get_parameter("node.scenario").value)
+        self.config = from_params(MissionNodeConfig, parameter_values(self, "node"), "node")
+        min_readers = self.config.min_setpoint_subscribers
+        self.scenario = load_scenario(self.config.scenario)
         self.core = MissionCore(self.scenario.mission, self.scenario.duration_s)
         self.done = False
         self.setpoints_published = 0

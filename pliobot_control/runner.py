@@ -163,13 +163,15 @@ def run_in_process(scenario: Scenario, record: str | None = None, gui: bool = Fa
     from .controller_node import ControllerNode
     from .controller_node import default_parameters as controller_defaults
     from .mission_node import MissionNode
+    from .mission_node import default_parameters as mission_defaults
 
     own_context = context is None
     if own_context:
         context = Context()
         rclpy.init(context=context, signal_handler_options=rclpy.SignalHandlerOptions.NO)
     params = node_parameters(scenario, record, gui)
-    defaults = {"pliobot_sim": sim_defaults(), "pliobot_controller": controller_defaults()}
+    defaults = {"pliobot_sim": sim_defaults(), "pliobot_controller": controller_defaults(),
+                "pliobot_mission": mission_defaults()}
     nodes: dict[str, Any] = {}
     executor = EventsExecutor(context=context)
     try:
