@@ -196,29 +196,38 @@ def test_processes_recording_holds_every_message(tmp_path):
                                                           for t in per_tick}
 
 
+def _controller_probe(ros_context, name):
+    """A node standing in for the sim: it hears the controller's reports and commands and
+    publishes odometry and actuator states to it. Returns (probe, reports, commands, odom_pub,
+    state_pub)."""
+    import rclpy
+
+    probe = rclpy.create_node(name, context=ros_context)
+    reports, commands = [], []
+    probe.create_subscription(contract.DIAGNOSTICS.msg_type, contract.DIAGNOSTICS.name,
+                              lambda m: reports.extend(m.status), contract.DIAGNOSTICS.qos)
+    probe.create_subscription(contract.ACTUATOR_RATES.msg_type, contract.ACTUATOR_RATES.name,
+                              commands.append, contract.ACTUATOR_RATES.qos)
+    odom_pub = probe.create_publisher(contract.ODOM.msg_type, contract.ODOM.name, contract.ODOM.qos)
+    state_pub = probe.create_publisher(contract.ACTUATOR_STATES.msg_type,
+                                       contract.ACTUATOR_STATES.name, contract.ACTUATOR_STATES.qos)
+    return probe, reports, commands, odom_pub, state_pub
+
+
 @pytest.mark.parametrize("frame, points, fragment", [
     ("map", [(0.0, 0.0), (0.1, 0.0)], "field 'header.frame_id' is 'map'"),
     ("world", [], "waypoints_m"),
     ("world", [(0.0, 0.0), (math.nan, 0.1)], "waypoints_m"),
 ])
 def test_controller_refuses_bad_paths_and_holds(ros_context, frame, points, fragment):
-    import rclpy
     from geometry_msgs.msg import PoseStamped
 
     from pliobot_control.controller_node import ControllerNode
 
     controller = ControllerNode(context=ros_context, parameter_overrides=[
         Parameter("node.mode", value="path")])
-    probe = rclpy.create_node("path_probe", context=ros_context)
-    reports, commands = [], []
-    probe.create_subscription(contract.DIAGNOSTICS.msg_type, contract.DIAGNOSTICS.name,
-                              lambda m: reports.extend(m.status), contract.DIAGNOSTICS.qos)
-    probe.create_subscription(contract.ACTUATOR_RATES.msg_type, contract.ACTUATOR_RATES.name,
-                              commands.append, contract.ACTUATOR_RATES.qos)
+    probe, reports, commands, odom_pub, state_pub = _controller_probe(ros_context, "path_probe")
     path_pub = probe.create_publisher(contract.PATH.msg_type, contract.PATH.name, contract.PATH.qos)
-    odom_pub = probe.create_publisher(contract.ODOM.msg_type, contract.ODOM.name, contract.ODOM.qos)
-    state_pub = probe.create_publisher(contract.ACTUATOR_STATES.msg_type,
-                                       contract.ACTUATOR_STATES.name, contract.ACTUATOR_STATES.qos)
     path = contract.PATH.msg_type()
     path.header.frame_id = frame
     for x, y in points:
@@ -276,21 +285,12 @@ def test_a_setpoint_later_than_its_timeout_is_dropped_and_pairing_stays_aligned(
     """Tick 0 gets no setpoint in time: the controller answers it with the latest (the initial
     0) and reports. The late setpoint of tick 0 then arrives and is dropped, so tick 1 is paired
     with tick 1's setpoint, not shifted by one for the rest of the run."""
-    import rclpy
-
     from pliobot_control.controller_node import ControllerNode
 
     controller = ControllerNode(context=ros_context, parameter_overrides=[
         Parameter("node.setpoint_timeout_s", value=0.2)])
-    probe = rclpy.create_node("setpoint_probe", context=ros_context)
-    reports, commands = [], []
-    probe.create_subscription(contract.DIAGNOSTICS.msg_type, contract.DIAGNOSTICS.name,
-                              lambda m: reports.extend(m.status), contract.DIAGNOSTICS.qos)
-    probe.create_subscription(contract.ACTUATOR_RATES.msg_type, contract.ACTUATOR_RATES.name,
-                              commands.append, contract.ACTUATOR_RATES.qos)
-    odom_pub = probe.create_publisher(contract.ODOM.msg_type, contract.ODOM.name, contract.ODOM.qos)
-    state_pub = probe.create_publisher(contract.ACTUATOR_STATES.msg_type,
-                                       contract.ACTUATOR_STATES.name, contract.ACTUATOR_STATES.qos)
+    probe, reports, commands, odom_pub, state_pub = _controller_probe(ros_context,
+                                                                      "setpoint_probe")
     setpoint_pub = probe.create_publisher(contract.YAW_SETPOINT.msg_type,
                                           contract.YAW_SETPOINT.name, contract.YAW_SETPOINT.qos)
     executor = EventsExecutor(context=ros_context)
