@@ -29,7 +29,7 @@ PAPER_SUITE = ("open-pace-quintic", "open-pace-cycloid", "open-trot-quintic",
 TROT_SUITE = ("straight-trot", "steering-trot", "square-trot", "circle-trot", "turn-left-trot",
               "turn-right-trot", "turn-in-place-trot")
 """The closed-loop runs and the turns again in trot: our assumed robot tips over in the paper's pace gait."""
-BEYOND_SUITE = ("path-square", "path-circle")
+BEYOND_SUITE = ("path-straight", "path-square", "path-circle")
 
 
 @dataclass(frozen=True)
@@ -97,6 +97,11 @@ ROWS: dict[str, list[Row]] = {
                Row("end offset y", "end_offset_y_cm", "0.2 cm", "cm", _info),
                Row("rms yaw tracking error", "rms_yaw_tracking_error_deg", "not stated", "deg"),
                Row("turning radius", "turning_radius_cm", "v / omega_ref", "cm")],
+    "path-straight": [Row("max cross-track error", "cross_track_error_max_cm",
+                          "yaw-only straight line: 0.4 cm (Fig. 32)", "cm", _at_most(0.4)),
+                      Row("rms cross-track error", "cross_track_error_rms_cm", "-", "cm"),
+                      Row("final position error", "final_position_error_cm", "-", "cm"),
+                      Row("time to complete", "time_to_complete_s", "-", "s")],
     "path-square": [Row("final position error", "final_position_error_cm",
                         "yaw-only square: 4.21 cm; issue 7 bound 0.5 cm", "cm", _at_most(0.5)),
                     Row("max cross-track error", "cross_track_error_max_cm", "-", "cm"),

@@ -22,7 +22,7 @@ PERTURBATIONS_MRAD = (0.0, 1.0, -1.0, 3.0, -3.0, 10.0, -10.0)
 """Start-yaw offsets: far below anything the figures are about (10 mrad = 0.57 deg)."""
 
 DEFAULT_SCENARIOS = ("straight-trot", "steering-trot", "square-trot", "open-trot-quintic",
-                     "path-square", "path-circle")
+                     "path-straight", "path-square", "path-circle")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -39,6 +39,7 @@ JUDGED = {  # per scenario family (name prefix): the metrics the report holds to
     "square": (Judged("max_steady_state_error_deg", "worst steady-state error, deg", 1.5),
                Judged("end_offset_cm", "end offset, cm", None)),
     "open-trot": (Judged("max_abs_yaw_deg", "max abs yaw, deg", 10.0),),
+    "path-straight": (Judged("cross_track_error_max_cm", "max cross-track, cm", 0.4),),
     "path-square": (Judged("final_position_error_cm", "end error, cm", 0.5),
                     Judged("cross_track_error_max_cm", "max cross-track, cm", None)),
     "path-circle": (Judged("final_position_error_cm", "end error, cm", 0.2),
