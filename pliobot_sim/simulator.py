@@ -56,7 +56,8 @@ Models (`sim.leg_model`):
   walks trot at S = 1 mm like the default model in kind (v / (2S/T) 1.34 against 1.22 over the
   upright part) until it tips at 1.6 s: it has no leg damping (the default's assumed zeta 0.2
   Kelvin-Voigt damper). Pace tips it too (diverges on a frame corner at 0.19 s). RTF ~0.07: a
-  cross-check, not the default.
+  cross-check in kind, not the default: its sliders are velocity-servoed, so its legs'
+  compliance is the constraint solver's, not the piezo's (not measured against leg_dynamics).
 
 Contact (issue item 3): Bullet computes none (no collision shapes). Each sub-step the four sole
 corners of every foot get the paper's law (pliobot_sim.contact, each corner a quarter of k and
