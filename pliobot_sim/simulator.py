@@ -1022,11 +1022,17 @@ class Simulator:
         self._pen_l = pen
         self._rot_l = rot
         self._newton_max = newton_max
-        # the actuators' work on the ground through the prescribed feet, -sum f . R v_rel (energy audit)
+        self._apply_substep_wrench(pos, (fx, fy, fz), (mx, my, mz), work, dt)
+
+    def _apply_substep_wrench(self, pos, force, moment, work: float, dt: float) -> None:
+        """The sub-step's summed ground wrench on the base (world frame, at its centre of mass),
+        and the actuators' work on the ground through the prescribed feet, -sum f . R v_rel, for
+        the energy audit."""
+        pb, cid, bid = self._pb, self._cid, self._id
         self.actuator_work_j += work * dt
         world = pb.WORLD_FRAME
-        pb.applyExternalForce(bid, -1, (fx, fy, fz), pos, world, physicsClientId=cid)
-        pb.applyExternalTorque(bid, -1, (mx, my, mz), world, physicsClientId=cid)
+        pb.applyExternalForce(bid, -1, force, pos, world, physicsClientId=cid)
+        pb.applyExternalTorque(bid, -1, moment, world, physicsClientId=cid)
 
     def _substep_compliant_numba(self, dt: float, tau: float) -> None:
         """`_substep_compliant` through the compiled kernel (_kernels.substep_compliant), bit-identical."""
@@ -1040,10 +1046,7 @@ class Simulator:
         if iterations > self._newton_max:
             self._newton_max = iterations
         self._rot_l = rot
-        self.actuator_work_j += work * dt
-        world = pb.WORLD_FRAME
-        pb.applyExternalForce(bid, -1, (fx, fy, fz), pos, world, physicsClientId=cid)
-        pb.applyExternalTorque(bid, -1, (mx, my, mz), world, physicsClientId=cid)
+        self._apply_substep_wrench(pos, (fx, fy, fz), (mx, my, mz), work, dt)
 
     def _contact_forces(self, corners, vel, arm, rot, dt: float):
         """Corner forces (16, 3), world, of the paper's law (Eq. 27 normal, stick anchor + mu(v)
