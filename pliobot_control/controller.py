@@ -171,6 +171,17 @@ class LocomotionController:
         steps = allocate(u, c.base_step_m if base_step_m is None else base_step_m, c.max_step_m)
         return self._drive(t_s, steps, actuator_positions_m, error, u, self.pid.saturated)
 
+    def update_on_path(self, t_s: float, x_m: float, y_m: float, yaw_rad: float, guidance,
+                       actuator_positions_m: Sequence[float] | None = None):
+        """Path mode: `guidance` (pliobot_control.guidance.PathGuidance) turns the measured pose
+        into the PID's setpoint and a scale on the base step; once it is done, hold the neutral
+        stance. Returns ((8,) rates, the guidance output)."""
+        out = guidance.update(x_m, y_m, yaw_rad)
+        if out.done:
+            return self.hold_neutral(t_s, actuator_positions_m), out
+        return self.update(t_s, yaw_rad, out.yaw_setpoint_rad, actuator_positions_m,
+                           base_step_m=self.config.base_step_m * out.step_scale), out
+
     def update_open_loop(self, t_s: float, left_step_m: float, right_step_m: float,
                          actuator_positions_m: Sequence[float] | None = None) -> np.ndarray:
         """Open loop: left (legs 3, 4) and right (legs 1, 2) step amplitudes -> (8,) rates."""

@@ -257,12 +257,9 @@ class ControllerNode(Node):
         """Guidance turns pose and path into the PID's setpoint and a scaled base step."""
         if self.guidance is None:  # no valid path (yet): stand on the neutral feet
             return self.core.hold_neutral(t_s, positions)
-        out = self.guidance.update(odom.x, odom.y, yaw)
-        self.guidance_output = out
-        if out.done:
-            return self.core.hold_neutral(t_s, positions)
-        return self.core.update(t_s, yaw, out.yaw_setpoint_rad, positions,
-                                base_step_m=self.core.config.base_step_m * out.step_scale)
+        rates, self.guidance_output = self.core.update_on_path(t_s, odom.x, odom.y, yaw,
+                                                              self.guidance, positions)
+        return rates
 
     def _swap_config(self, config: ControllerConfig) -> None:
         """Apply new gains or steps between ticks, keeping the PID's state."""

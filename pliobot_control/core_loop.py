@@ -88,10 +88,9 @@ def run_core(scenario: Scenario, on_tick: Callable[[SimState], None] | None = No
             if spec.mode == "open_loop":
                 rates = core.update_open_loop(t_s, spec.left_step_m, spec.right_step_m, positions)
             elif guidance is not None:
-                out = guidance.update(float(state.position_m[0]), float(state.position_m[1]), yaw)
-                rates = (core.hold_neutral(t_s, positions) if out.done else
-                         core.update(t_s, yaw, out.yaw_setpoint_rad, positions,
-                                     base_step_m=core.config.base_step_m * out.step_scale))
+                rates, _ = core.update_on_path(t_s, float(state.position_m[0]),
+                                               float(state.position_m[1]), yaw, guidance,
+                                               positions)
             else:
                 setpoint = mission.yaw_setpoint_rad(t_s)
                 setpoints.append((t_s, setpoint))
