@@ -240,6 +240,17 @@ def write_report(results: dict[str, dict], out_dir: Path, suite_wall_s: float,
              "keeps the yaw PID from saturating into a full-amplitude in-place turn at a corner, "
              "which tips our trot; at 15 deg path-square tipped, at 6 and 10 deg both path runs "
              "end within 0.1 cm. Nothing else was tuned to hit a number.",
+             "- **No other assumed robot we tried meets the missed bounds either**: "
+             "[sensitivity.md](sensitivity.md) (test/benchmark/bench_sensitivity.py) changes "
+             "one assumption at a time (leg damping 0.1-0.5, rigid legs as in the paper's "
+             "Adams model, stick-anchor stiffness, the transmission lm, centre-of-mass height, "
+             "track width) and reruns the bounded scenarios from three starts. Pace tips in "
+             "every variant; a change that meets one trot bound loses another or tips. The "
+             "pace fall is geometric: in half a cycle t the free side drops about "
+             "g t^2 d^2 / (d^2 + z^2 + k^2) (d half track, z centre-of-mass height, k roll "
+             "radius of gyration; tipping about the stance line from rest), 0.44 mm of the "
+             "1 mm lift for our robot; raising the centre of mass by 5 or "
+             "10 mm cuts it to 0.25 or 0.16 mm and delays the tip, but pace still tips.",
              "- The path-following runs (beyond the paper) use trot.", "",
              f"Suite wall time: {suite_wall_s:.0f} s for {len(results)} scenarios "
              "(two at a time)" + (f", and {len(robustness_runs)} perturbed core runs "

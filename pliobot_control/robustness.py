@@ -15,6 +15,8 @@ import multiprocessing
 from typing import Iterable, Sequence
 
 from . import metrics
+from pliobot_sim.sim_node import default_parameters as sim_defaults
+
 from .core_loop import run_core
 from .scenario import load_scenario
 
@@ -60,22 +62,52 @@ class Run:
     yaw0_mrad: float
     completed: bool
     summary: dict
+    variant: str = "default"
+
+
+@dataclasses.dataclass(frozen=True)
+class Variant:
+    """A change of the robot's assumed parameters, as flat sim-node parameters
+    (`section.field`: value, e.g. {"sim.leg_damping_ratio": 0.3}), applied over every scenario's
+    own sim overrides. Core runs only: the controller takes its leg kinematics from the sim."""
+
+    label: str
+    overrides: tuple  # ((flat key, value), ...), hashable and picklable
+    note: str = ""
+
+    def check(self) -> "Variant":
+        """Refuse keys that no sim-node parameter has (a typo would otherwise change nothing);
+        the values are checked by the sim's own config when the run builds it."""
+        known = sim_defaults()
+        unknown = sorted(k for k, _ in self.overrides if k not in known or k.startswith("node."))
+        if unknown:
+            raise ValueError(f"variant {self.label!r}: unknown sim parameter(s) "
+                             f"{', '.join(unknown)}; write them as section.field, e.g. "
+                             "sim.leg_damping_ratio or body.leg_mount_y_m")
+        return self
+
+
+DEFAULT_VARIANT = Variant("default", ())
 
 
 def run_one(args) -> Run:
-    name, yaw0_mrad = args
+    """One core run: (scenario name, start-yaw offset mrad[, Variant])."""
+    name, yaw0_mrad, *rest = args
+    variant = (rest[0] if rest else DEFAULT_VARIANT).check()
     scenario = load_scenario(name)
-    scenario = dataclasses.replace(scenario, sim={**scenario.sim,
+    scenario = dataclasses.replace(scenario, sim={**scenario.sim, **dict(variant.overrides),
                                                   "sim.initial_yaw_rad": yaw0_mrad * 1e-3})
     core = run_core(scenario)
-    return Run(name, yaw0_mrad, core.completed, metrics.summarize(core.to_run_data(), scenario))
+    return Run(name, yaw0_mrad, core.completed, metrics.summarize(core.to_run_data(), scenario),
+               variant.label)
 
 
 def study(names: Iterable[str] = DEFAULT_SCENARIOS,
           perturbations_mrad: Sequence[float] = PERTURBATIONS_MRAD,
-          processes: int = 2) -> list[Run]:
-    """Every scenario at every start-yaw offset, `processes` runs at a time."""
-    jobs = [(name, p) for name in names for p in perturbations_mrad]
+          processes: int = 2, variants: Sequence[Variant] = (DEFAULT_VARIANT,)) -> list[Run]:
+    """Every scenario at every start-yaw offset (and for every robot variant), `processes` runs
+    at a time."""
+    jobs = [(name, p, v.check()) for v in variants for name in names for p in perturbations_mrad]
     with multiprocessing.Pool(processes) as pool:
         return pool.map(run_one, jobs)
 

@@ -2,6 +2,8 @@
 
 import json
 
+import pytest
+
 from pliobot_control import report
 
 
@@ -29,3 +31,16 @@ def test_robustness_table_counts_bounds_and_tipping():
     assert "| straight-trot | max lateral deviation, cm | 0.3 .. 0.5 | 2 of 3 (<= 0.4) | 1 of 3 |" \
         in table
     assert "0, 1, -1 mrad" in table
+
+
+def test_robustness_variant_reaches_the_sim_and_typos_are_refused():
+    """A robot variant changes the run (open-loop trot on a 20 mm track walks differently from
+    the 14 mm default) and is named in the Run; a key no sim parameter has is refused by name."""
+    from pliobot_control.robustness import Variant, run_one
+
+    default = run_one(("open-trot-quintic", 0.0))
+    wide = run_one(("open-trot-quintic", 0.0, Variant("track 20 mm", (("body.leg_mount_y_m", 10e-3),))))
+    assert (default.variant, wide.variant) == ("default", "track 20 mm")
+    assert wide.summary["end_offset_cm"] != default.summary["end_offset_cm"]
+    with pytest.raises(ValueError, match=r"unknown sim parameter\(s\) body\.leg_mount_yy_m"):
+        run_one(("open-trot-quintic", 0.0, Variant("typo", (("body.leg_mount_yy_m", 10e-3),))))

@@ -1,0 +1,109 @@
+"""Study (not a test): would another of our assumed robots meet the paper's bounds?
+
+The report's bounds that our robot misses (pace tips over; trot's straight line, steering rise and
+open-loop yaw) depend on parameters the paper does not give (config/ provenance comments). This
+changes one assumed parameter at a time, over a physically credible range, and reruns the
+bounded scenarios through the cores (pliobot_control.robustness, bit for bit the graph's runs)
+at three start yaws (0, +-3 mrad), so a bound met by luck shows as 1 of 3.
+
+Columns: pace tip = time (s) the open-loop pace (quintic / cycloid) first tilts past 60 deg;
+then per bounded figure its value at 0 mrad and how many of the 3 starts meet the bound; trot
+tipped = how many of the trot runs tipped over (or diverged).
+
+Run: .venv/bin/python test/benchmark/bench_sensitivity.py [--yaw-mrad 0,3,-3] [--jobs 2] [--out docs/report]
+"""
+
+import argparse
+import math
+import time
+from pathlib import Path
+
+from pliobot_control import robustness
+from pliobot_control.robustness import Variant
+
+
+def crank_arm(lm_m: float) -> tuple:
+    """The transmission 1/lm (config/leg.yaml): the actuators' neutral points move with the arm
+    (E0 = (-lm, ln), G0 = (lm, ln)). Foot stiffness scales as lm^2 (the piezo spring seen
+    through 1/lm), the stroke the workspace needs as lm (134 um at 0.8 mm, limit 160 um)."""
+    return (("leg.crank_arm_length_m", lm_m),
+            ("leg.actuator1_neutral_point_m", [-lm_m, 2.0e-3]),
+            ("leg.actuator2_neutral_point_m", [lm_m, 2.0e-3]))
+
+
+VARIANTS = (
+    robustness.DEFAULT_VARIANT,
+    Variant("leg damping 0.1", (("sim.leg_damping_ratio", 0.1),), "default 0.2"),
+    Variant("leg damping 0.3", (("sim.leg_damping_ratio", 0.3),)),
+    Variant("leg damping 0.5", (("sim.leg_damping_ratio", 0.5),)),
+    Variant("rigid legs", (("sim.leg_compliance", "rigid"),), "the paper's Adams model: "
+            "prismatic joints driven exactly"),
+    Variant("stick 50 N/m", (("sim.stick_stiffness_n_per_m", 50.0),), "default 200"),
+    Variant("stick 800 N/m", (("sim.stick_stiffness_n_per_m", 800.0),)),
+    Variant("lm 0.6 mm", crank_arm(0.6e-3), "feet 0.56x as stiff; default 0.8 mm"),
+    Variant("lm 0.95 mm", crank_arm(0.95e-3), "feet 1.41x as stiff, stroke 159 of 160 um"),
+    Variant("CoM +5 mm", (("body.leg_mount_z_m", -5.0e-3),), "frame above the crank hinges"),
+    Variant("CoM +10 mm", (("body.leg_mount_z_m", -10.0e-3),)),
+    Variant("track 20 mm", (("body.leg_mount_y_m", 10.0e-3),), "default 14 mm"),
+)
+
+PACE = ("open-pace-quintic", "open-pace-cycloid")
+BOUNDED = ("open-trot-quintic", "straight-trot", "steering-trot", "square-trot")
+
+
+def table(runs, offsets) -> list[str]:
+    """The study as markdown: a row per variant."""
+    rows = [(name, row) for name in BOUNDED for row in robustness.judged(name) if row.bound]
+    head = ["variant", "pace tip, s (quintic / cycloid)"]
+    head += [f"{name} {row.label.split(',')[0]} <= {row.bound:g}" for name, row in rows]
+    head += ["trot runs tipped", "note"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for variant in VARIANTS:
+        mine = [r for r in runs if r.variant == variant.label]
+        nominal = {r.scenario: r for r in mine if r.yaw0_mrad == offsets[0]}
+        tips = []
+        for name in PACE:
+            t = nominal[name].summary.get("tipped_over_at_s")
+            tips.append("never" if t is None else f"{t:.2f}")
+        cells = [variant.label, " / ".join(tips)]
+        for name, row in rows:
+            values = [r.summary.get(row.key) for r in mine if r.scenario == name]
+            met = sum(v is not None and math.isfinite(v) and v <= row.bound for v in values)
+            v0 = nominal[name].summary.get(row.key)
+            cells.append(("n/a" if v0 is None else f"{v0:.3g}") + f" ({met}/{len(values)})")
+        trot = [r for r in mine if r.scenario in BOUNDED]
+        tipped = sum(r.summary.get("tipped_over_at_s") is not None or not r.completed for r in trot)
+        cells += [f"{tipped}/{len(trot)}", variant.note]
+        lines.append("| " + " | ".join(cells) + " |")
+    return lines
+
+
+def main():
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--yaw-mrad", default="0,3,-3")
+    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--out", help="also write DIR/sensitivity.md")
+    args = parser.parse_args()
+    offsets = [float(v) for v in args.yaw_mrad.split(",")]
+    t0 = time.perf_counter()
+    runs = robustness.study(PACE + BOUNDED, offsets, args.jobs, VARIANTS)
+    wall = time.perf_counter() - t0
+    lines = table(runs, offsets)
+    footer = (f"{len(runs)} core runs at start yaws {', '.join(f'{o:g}' for o in offsets)} mrad, "
+              f"{wall:.0f} s wall on {args.jobs} processes. Each cell: the figure at "
+              f"{offsets[0]:g} mrad, then (k/n) = how many of the {len(offsets)} starts meet "
+              "the bound. A tipped run's figures are those of a robot on its side.")
+    print("\n".join(lines) + "\n\n" + footer)
+    if args.out:
+        out = Path(args.out) / "sensitivity.md"
+        out.write_text("\n".join([
+            "# Would another assumed robot meet the paper's bounds?", "",
+            "Written by `test/benchmark/bench_sensitivity.py --out docs/report`. One assumed "
+            "parameter (config/ provenance) changed at a time from our robot (first row), "
+            "over a physically credible range; the bounded scenarios rerun through the cores "
+            "(bit for bit the graph's runs).", "", *lines, "", footer, ""]))
+        print(f"wrote {out}")
+
+
+if __name__ == "__main__":
+    main()
