@@ -168,3 +168,34 @@ def test_foot_tracking(trajectory):
     assert rms < 80e-6
     # the commanded path is the trajectory itself: its span is the step and the lift
     assert np.ptp(cmd[:, 0, 0]) == pytest.approx(2e-3 * (1 + 2 * 0.275 * (trajectory == "quintic")), rel=0.05)
+
+
+@pytest.mark.parametrize("gait", ["trot", "pace"])
+def test_gait_started_on_the_other_pair_is_the_mirror_image(gait):
+    """The robot is mirror-symmetric (left legs the right legs' mirror images), and either gait
+    maps onto itself under mirror plus half a period (trot {1,4} <-> {3,2}, pace {1,2} <-> {3,4}),
+    so the same gait started on the other pair must walk the mirror image: x, z equal, y and yaw
+    opposite. Independent of every physical figure, this catches a leg mounted, mirrored or
+    indexed wrongly (in the contact, friction anchors, compliance or kinematics). Checked over
+    0.2 s from the neutral stance, long enough for a large motion (the abrupt start kicks the yaw
+    by degrees) and short enough that the gait's chaos has not yet grown the rounding errors."""
+    runs = []
+    for shift_s in (0.0, T / 2):
+        sim = Simulator()
+        st = sim.reset()
+        ctl = LocomotionController(ControllerConfig.from_config(gait=gait), sim.config.kinematics)
+        ctl.reset(st.time_s + shift_s, st.actuator_position_m)
+        rows = []
+        for _ in range(200):
+            st = sim.step(ctl.update_open_loop(st.time_s + shift_s, 2e-3, 2e-3, st.actuator_position_m))
+            rows.append([*st.position_m, st.yaw_rad])
+        sim.close()
+        runs.append(np.array(rows))
+    a, b = runs
+    mirrored = b * np.array([1.0, -1.0, 1.0, -1.0])
+    print(f"\n{gait}: max |y| {1e3 * np.abs(a[:, 1]).max():.2f} mm, max |yaw| "
+          f"{math.degrees(np.abs(a[:, 3]).max()):.1f} deg; mirror error "
+          f"{np.abs(a[:, :3] - mirrored[:, :3]).max():.1e} m, {np.abs(a[:, 3] - mirrored[:, 3]).max():.1e} rad")
+    assert np.abs(a[:, 1]).max() > 1e-3 or np.abs(a[:, 3]).max() > 0.05   # a motion worth mirroring
+    np.testing.assert_allclose(a[:, :3], mirrored[:, :3], rtol=0, atol=1e-7)
+    np.testing.assert_allclose(a[:, 3], mirrored[:, 3], rtol=0, atol=1e-6)
