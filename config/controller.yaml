@@ -17,8 +17,8 @@
       ki_m_per_deg_s: 8.0e-6         # Ki. Paper Section 3.3 (same scenarios)
       kd_m_s_per_deg: 1.0e-10        # Kd. Paper Section 3.3 (same scenarios)
       max_control_m: 3.0e-3          # PID output saturation u_max (anti-windup level). assumed: Smax + S0, beyond which neither side's clamped step changes (Eq. 48)
-      max_rate_m_per_s: 0.15         # actuator rate limit. assumed: 2x the fastest rate a nominal trajectory needs at 40 Hz (0.074 m/s, quintic, |S| = Smax, actuator P2, with config/leg.yaml); nominal gaits are never rate-limited, step jumps are spread over ticks
-      stroke_limit_m: 1.6e-4         # amplitude limit |P| per actuator. assumed: 80% of the piezo free stroke (197 um, pliobot_sim/piezo.py free_stroke_m) for the stroke lost to series compliance under load; = config/leg.yaml actuator_stroke_limit_m; nominal trajectories need <= 134 um
+      max_rate_m_per_s: 0.15         # actuator rate limit. assumed: 4x the fastest rate a nominal trajectory needs at 40 Hz (0.037 m/s, |S| = Smax, actuator P2, with config/leg.yaml; 2x at the earlier lm = 0.8 mm); nominal gaits are never rate-limited, step jumps are spread over ticks
+      stroke_limit_m: 1.6e-4         # amplitude limit |P| per actuator. assumed: 80% of the piezo free stroke (197 um, pliobot_sim/piezo.py free_stroke_m) for the stroke lost to series compliance under load; = config/leg.yaml actuator_stroke_limit_m; nominal trajectories need <= 67 um
     controller_gains_steering:
       kp_m_per_deg: 4.0e-5           # Kp. Paper Section 3.3: multi-angle steering
       ki_m_per_deg_s: 5.0e-7         # Ki. Paper Section 3.3: multi-angle steering

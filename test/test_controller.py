@@ -155,10 +155,12 @@ def test_none_positions_use_own_commanded_positions(leg, config):
 
 def test_start_from_neutral_then_step_reversal_is_rate_limited(leg, config):
     # reset() without positions assumes the neutral pose (P = 0, config/leg.yaml). The first target
-    # (S = 2 mm, phase 0 and 0.5 at t + Ts) is ~80 um away: inside one tick's 150 um, so the
-    # actuators are on the trajectory after tick 1. Reversing the right side to S = -2 mm at
-    # t = 9 ms (target phase 0.4, dx = +1.52 mm -> -1.52 mm) asks ~240 um of P2 in one tick: the
-    # rate limit caps it at 150 um/tick and the actuators catch up on the next tick.
+    # (S = 2 mm, phase 0 and 0.5 at t + Ts) is ~40 um away: inside one tick's 75 um (the rate
+    # limit of this test, 0.075 m/s), so the actuators are on the trajectory after tick 1.
+    # Reversing the right side to S = -2 mm at t = 9 ms (target phase 0.4, dx = +1.52 mm ->
+    # -1.52 mm) asks ~120 um of P2 in one tick: the rate limit caps it at 75 um/tick and the
+    # actuators catch up on the next tick.
+    config = dataclasses.replace(config, max_rate_m_per_s=0.075)
     ctl = LocomotionController(config, leg)
     ctl.reset(0.0)
     p = np.array(ctl.neutral_actuators_m)

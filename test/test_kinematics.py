@@ -122,8 +122,8 @@ def test_joint_positions_keep_every_link_length(kin):
 
 def test_sign_convention_p1_lifts_p2_swings_forward(kin):
     d0 = kin.neutral_foot_m
-    lift = kin.foot_from_actuators(1e-5, 0.0) - d0
-    swing = kin.foot_from_actuators(0.0, 1e-5) - d0
+    lift = kin.foot_from_actuators(1e-6, 0.0) - d0   # small: the crank turns 1e-6 / lm = 2.5 mrad
+    swing = kin.foot_from_actuators(0.0, 1e-6) - d0
     assert lift[1] > 0 and abs(lift[0]) < 0.01 * lift[1]
     assert swing[0] > 0 and abs(swing[1]) < 0.01 * swing[0]
 

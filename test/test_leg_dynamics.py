@@ -31,7 +31,7 @@ def fd_gradient(fun, p, h=H_FD):
 
 
 def test_parameters_from_config_and_table_values(dyn):
-    # Table 4: composite linkages 9.6 mm^3 at 0.5 g/cm^3; the documented cross-section gives 9.18 mm^3.
+    # Table 4: composite linkages 9.6 mm^3 at 0.5 g/cm^3; the documented cross-section gives 9.57 mm^3.
     assert dyn.link_volume_m3 == pytest.approx(9.6e-9, rel=0.05)
     assert dyn.link_mass_kg == pytest.approx(500.0 * dyn.link_volume_m3, rel=1e-12)
     assert dyn.slider_mass_kg == pytest.approx(33 / 140 * 108e-6, rel=1e-3)

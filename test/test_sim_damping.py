@@ -55,15 +55,22 @@ def test_drop_creates_no_energy(zeta):
 
 
 def test_leg_damping_stops_the_bounce():
-    """After the first landing the undamped legs throw the robot back up by ~0.76 mm (measured;
-    the Table 5 contact damping acts only within d = 30 um); zeta = 0.2 keeps the rebound to
-    ~20 um. The bound 10x between them states only that the leg damper dissipates."""
-    rebound = {}
+    """After the first landing the undamped legs throw the robot back up by ~0.98 mm (measured:
+    it compresses 0.42 mm below rest and returns nearly all of the 1 mm drop; the Table 5 contact
+    damping acts in series with the soft legs, within d = 30 um); zeta = 0.2 compresses 0.27 mm
+    and rebounds 0.14 mm, 0.53 of the compression, as a linear oscillator at zeta = 0.2 keeps
+    exp(-pi zeta / sqrt(1 - zeta^2)) = 0.53 per half period. Asserted: the damped rebound is
+    below 0.3 of the undamped one and below its own compression (the leg damper dissipates)."""
+    rebound, compression = {}, {}
     for zeta in (0.0, 0.2):
         _, z, _ = drop(zeta)
-        rebound[zeta] = z[30:].max() - z[-1]
-    print(f"\nrebound after the 1 mm drop: zeta 0 {rebound[0.0] * 1e6:.0f} um, zeta 0.2 {rebound[0.2] * 1e6:.0f} um")
-    assert rebound[0.2] < 0.1 * rebound[0.0]
+        first = int(np.argmin(z[:100]))            # deepest point of the first landing
+        compression[zeta] = z[-1] - z[first]
+        rebound[zeta] = z[first:].max() - z[-1]
+    print(f"\nafter the 1 mm drop: zeta 0 compresses {compression[0.0] * 1e6:.0f} um, rebounds "
+          f"{rebound[0.0] * 1e6:.0f} um; zeta 0.2 {compression[0.2] * 1e6:.0f} / {rebound[0.2] * 1e6:.0f} um")
+    assert rebound[0.2] < 0.3 * rebound[0.0]
+    assert rebound[0.2] < compression[0.2] < compression[0.0]
 
 
 def test_standing_equilibrium_unchanged_by_damping():

@@ -60,12 +60,13 @@ def test_numba_kernel_is_bit_identical(walking):
 
 
 def test_numba_kernel_bit_identical_through_a_tip_over():
-    """Pace at S = 2 mm tips the robot over within 0.15 s (simulator.py (a)): landings, lift-offs,
-    sliding feet and the frame plate's corners on the ground all go through the kernel."""
+    """Pace at S = 2 mm on undamped legs (leg_damping_ratio 0) rolls the robot onto its back
+    within 0.3 s: landings, lift-offs, sliding feet and the frame plate's corners on the ground
+    all go through the kernel."""
     hs = []
     for kernel in ("python", "numba"):
-        sim = Simulator(SimConfig.from_config(kernel=kernel))
-        h = open_loop(sim, 2e-3, 2e-3, 0.3, gait="pace")
+        sim = Simulator(SimConfig.from_config(kernel=kernel, leg_damping_ratio=0.0))
+        h = open_loop(sim, 2e-3, 2e-3, 0.4, gait="pace")
         hs.append(np.column_stack([h["pos"][1:], h["roll"], h["pitch"], h["pen"]]))
         sim.close()
     assert np.degrees(np.abs(hs[0][:, 3]).max()) > 90.0  # it did tip over onto its frame

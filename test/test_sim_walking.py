@@ -5,12 +5,14 @@ gait's first targets and hold 0.1 s, then the gait starts at t = 0.2 s (a gait s
 neutral stance asks the stance feet to jump by S in one tick, which kicks the robot).
 
 What the default model shows (figures printed by these tests and by test/benchmark/bench_sim.py;
-the reasons in pliobot_sim/simulator.py): pace at 40 Hz tips the robot over within ~0.07 s for any
-step (no double support; the centre of mass, 10.4 mm high, is 7 mm outside the two-foot side line);
-trot with undamped legs (leg_damping_ratio 0) rocks up and tips after ~0.2 s at S = 1 mm; with the
-default leg damping (0.2) it stays upright (bench_leg_damping.py). The first
+the reasons in pliobot_sim/simulator.py and config/leg.yaml): with the transmission lm = 0.4 mm
+the body-on-two-legs modes (23 Hz fore-aft, 38 Hz vertical) sit below the gait's 40 Hz strides
+and 80 Hz support alternation, so both gaits walk upright: pace at S = 2 mm rocks by ~12 deg of
+roll (no double support: the free side falls ~0.4 mm in half a cycle) but does not tip over;
+trot at S = 1 mm tilts < 1 deg. (At the earlier lm = 0.8 mm the modes sat on the excitation:
+pace tipped within 0.2 s and trot bounced chaotically; docs/report/sensitivity.md.) The first
 25 ms of pace agree within 0.3 deg of roll between sub-steps of 0.25, 0.125 and 0.0625 ms (test
-below). Speeds and yaw rates are therefore measured over the first 0.1 s (four gait cycles).
+below). Speeds and yaw rates are measured over the first 0.1 s (four gait cycles).
 """
 
 import math
@@ -72,18 +74,19 @@ def pace():
 
 def test_pace_2s_runs_and_moves_forward(pace):
     sim, h = pace
-    k = window(h, 4 * T)  # four cycles, before the tip-over
+    k = window(h, 4 * T)  # four cycles
     speed = (h["pos"][k, 0] - h["pos"][0, 0]) / (4 * T)
     v_ideal = side_velocity_m_per_s(2e-3, T)  # 2 S / T (Eq. 37)
-    tip = np.argmax(np.maximum(np.abs(h["roll"]), np.abs(h["pitch"])) > math.radians(60))
+    tilt = np.degrees(np.maximum(np.abs(h["roll"]), np.abs(h["pitch"])))
     print(f"\npace S=2 mm: speed over 4 cycles {speed * 1e3:.1f} mm/s vs 2S/T = {v_ideal * 1e3:.0f} mm/s "
           f"(slip ratio {speed / v_ideal:.2f}); max |roll| in 4 cycles "
-          f"{math.degrees(np.max(np.abs(h['roll'][:k]))):.1f} deg; tipped over (> 60 deg) after "
-          f"{h['t'][tip + 1] - h['t'][0]:.3f} s; 2 s end x {1e3 * (h['pos'][-1, 0] - h['pos'][0, 0]):.1f} mm, "
+          f"{math.degrees(np.max(np.abs(h['roll'][:k]))):.1f} deg, max tilt over 2 s {tilt.max():.1f} deg; "
+          f"2 s end x {1e3 * (h['pos'][-1, 0] - h['pos'][0, 0]):.1f} mm, "
           f"max penetration {1e6 * h['pen'].max():.0f} um")
     assert len(h["t"]) == 2001                      # 2 s without SimDivergedError
     assert np.all(np.isfinite(h["pos"]))
-    assert speed > 0.0                               # forward progress before the tip-over
+    assert speed > 0.0                               # forward progress
+    assert tilt.max() < 60.0                         # upright (metrics.TIPPED_TILT_DEG)
 
 
 def test_pace_early_motion_independent_of_substep():
@@ -159,13 +162,21 @@ def foot_tracking(trajectory, seconds=4 * T):
 
 @pytest.mark.parametrize("trajectory", ["quintic", "cycloid"])
 def test_foot_tracking(trajectory):
+    """The foot follows its command up to the piezo-compliant leg's deflection under the ground
+    force, whose scale is the static one on two stance feet, M g / 2 / K_yy (K the Lagrangian
+    foot stiffness, leg_dynamics): 168 um on 29 N/m. Measured RMS 1.0x (quintic) and 1.08x
+    (cycloid) of it over 4 cycles of pace (landing loads raise it, unloaded swings lower it);
+    asserted within 0.5x-1.5x, so rigid feet (no deflection) or a wrong stiffness fail it."""
+    from pliobot_sim.leg_dynamics import LegDynamics
+
+    sim = Simulator()
+    sim.reset()
+    static = sim.total_mass_kg * sim.config.sim.gravity_m_s2 / 2 / LegDynamics.from_config().foot_stiffness("piezo")[1, 1]
+    sim.close()
     sim_feet, cmd, rms, worst = foot_tracking(trajectory)
-    print(f"\nfoot tracking {trajectory}: RMS {rms * 1e6:.1f} um, max {worst * 1e6:.1f} um "
-          f"(stroke 2 mm x 1 mm; the error is the piezo-compliant leg's deflection under the ground force)")
-    # Deflection = foot force / leg stiffness: the standing load 2.5 mN on 116 N/m is 21 um; the
-    # landing loads (~25-60 mN) give up to ~0.5 mm. Measured RMS 62 um (quintic), 63 um (cycloid)
-    # over 4 cycles; 80 um = 4% of the 2 mm step.
-    assert rms < 80e-6
+    print(f"\nfoot tracking {trajectory}: RMS {rms * 1e6:.1f} um, max {worst * 1e6:.1f} um, "
+          f"{rms / static:.2f} of the two-feet static deflection {static * 1e6:.0f} um")
+    assert 0.5 * static < rms < 1.5 * static
     # the commanded path is the trajectory itself: its span is the step and the lift
     assert np.ptp(cmd[:, 0, 0]) == pytest.approx(2e-3 * (1 + 2 * 0.275 * (trajectory == "quintic")), rel=0.05)
 
@@ -177,8 +188,8 @@ def test_gait_started_on_the_other_pair_is_the_mirror_image(gait):
     so the same gait started on the other pair must walk the mirror image: x, z equal, y and yaw
     opposite. Independent of every physical figure, this catches a leg mounted, mirrored or
     indexed wrongly (in the contact, friction anchors, compliance or kinematics). Checked over
-    0.2 s from the neutral stance, long enough for a large motion (the abrupt start kicks the yaw
-    by degrees) and short enough that the gait's chaos has not yet grown the rounding errors."""
+    0.2 s from the neutral stance, long enough for a motion 1e6 times the rounding errors (the
+    abrupt start kicks y and yaw) and short enough that the gait's chaos has not yet grown the rounding errors."""
     runs = []
     for shift_s in (0.0, T / 2):
         sim = Simulator()
@@ -196,6 +207,6 @@ def test_gait_started_on_the_other_pair_is_the_mirror_image(gait):
     print(f"\n{gait}: max |y| {1e3 * np.abs(a[:, 1]).max():.2f} mm, max |yaw| "
           f"{math.degrees(np.abs(a[:, 3]).max()):.1f} deg; mirror error "
           f"{np.abs(a[:, :3] - mirrored[:, :3]).max():.1e} m, {np.abs(a[:, 3] - mirrored[:, 3]).max():.1e} rad")
-    assert np.abs(a[:, 1]).max() > 1e-3 or np.abs(a[:, 3]).max() > 0.05   # a motion worth mirroring
+    assert np.abs(a[:, 1]).max() > 1e-4 and np.abs(a[:, 3]).max() > 5e-3   # a motion worth mirroring
     np.testing.assert_allclose(a[:, :3], mirrored[:, :3], rtol=0, atol=1e-7)
     np.testing.assert_allclose(a[:, 3], mirrored[:, 3], rtol=0, atol=1e-6)
