@@ -28,7 +28,7 @@ PAPER_SUITE = ("open-pace-quintic", "open-pace-cycloid", "open-trot-quintic",
                "steering", "square", "circle")
 TROT_SUITE = ("straight-trot", "steering-trot", "square-trot", "circle-trot", "turn-left-trot",
               "turn-right-trot", "turn-in-place-trot")
-"""The closed-loop runs and the turns again in trot: our assumed robot tips over in the paper's pace gait."""
+"""The closed-loop runs and the turns again in trot: our assumed robot rocks in the paper's pace gait (no double support) and is steadier in trot."""
 BEYOND_SUITE = ("path-straight", "path-square", "path-circle")
 
 
@@ -215,42 +215,41 @@ def write_report(results: dict[str, dict], out_dir: Path, suite_wall_s: float,
              "`config/`), so figures compare in kind and order of magnitude; verdicts judge "
              "the paper's stated bounds.", "",
              "What differs from the paper, and why (read before the tables):", "",
-             "- **Pace tips our robot over** (past 10 deg of tilt within 0.2 s, on its back within 0.6 s) at every leg damping tried "
-             "(test/benchmark/bench_leg_damping.py): the paper's trajectories have no double "
-             "support (swing [0, T/2], stance [T/2, T]), so in pace the robot stands on one "
-             "side's two feet for 12.5 ms with its centre of mass 10.4 mm high and 7 mm outside "
-             "that line. It falls towards the swinging side (about 2 deg, the swing feet 0.4 mm "
-             "lower, in half a cycle), lands on those feet while they are still being lowered, "
-             "and the rest of their commanded descent throws it up: traced tick by tick, all four "
-             "feet leave the ground, the body rises 4 mm and rolls over within 0.2 s. Track width "
-             "(14 to 28 mm) and rigid instead of compliant legs did not help (rigid tips in 20 ms). "
-             "The paper's closed-loop runs are pace; we run them as the paper does "
-             "(rows below, which fail), and again in **trot** (`*-trot`), which our robot can walk.",
-             "- **Our legs are soft and resonant at the gait's frequency**: the piezo's series "
-             "spring seen through the legs' 1/lm transmission makes the body-on-two-legs modes "
-             "46 Hz fore-aft and 77 Hz vertical (pliobot_sim/leg_dynamics.py), against 40 Hz "
-             "strides and the trot's 80 Hz alternation of support. Trot therefore bounces "
-             "(often one foot loaded), advances faster than 2S/T at S0 = 1 mm (negative slip "
-             "ratio), drifts in yaw open loop, and tips at S = 2 mm.",
+             "- **Our legs' transmission was chosen from the gait, after the first reports "
+             "failed**: the piezo's series spring seen through the legs' 1/lm transmission sets "
+             "the body-on-two-legs modes. With lm = 0.8 mm (the stiffest legs the stroke allows) "
+             "they were 46 Hz fore-aft and 77 Hz vertical, on the 40 Hz strides and the 80 Hz "
+             "alternation of support: trot bounced chaotically and pace tipped over within "
+             "0.2 s. lm = 0.4 mm (config/leg.yaml) puts them at 23 / 38 Hz, below the "
+             "excitation by sqrt(3) and 2.1 (vibration isolation: an undamped transmissibility "
+             "of 0.5 at sqrt(3)); both gaits now walk upright. The rule, not the bounds, set the "
+             "value; the sensitivity study below shows lm = 0.3-0.8 mm.",
+             "- **Pace rocks**: the paper's trajectories have no double support (swing [0, T/2], "
+             "stance [T/2, T]), so in pace the robot stands on one side's two feet for 12.5 ms "
+             "with its centre of mass 10.4 mm high and 7 mm outside that line. In half a cycle t "
+             "the free side falls about g t^2 d^2 / (d^2 + z^2 + k^2) (d half track, z "
+             "centre-of-mass height, k roll radius of gyration) = 0.44 mm of the 1 mm lift, and "
+             "lands early: the body rolls by 10-16 deg each step and yaws with it, so our pace "
+             "walks but steers poorly. The paper's closed-loop runs are pace; we run them as the "
+             "paper does and again in **trot** (`*-trot`), where our robot is steadier.",
+             "- **Steering is slower than the paper's**: the yaw rate our robot reaches is 0.3-0.4 "
+             "of Eq. 41 (turn rows): to turn, the stance feet, 8 mm ahead of and behind the "
+             "centre, must slip sideways, which friction resists (Eq. 41 assumes no slip). With "
+             "the paper's steering gains the yaw error then falls with a time constant of about "
+             "0.1 s instead of ~0.04 s. A shorter wheelbase turns faster but drifts more open "
+             "loop (sensitivity study: feet at +-6 mm meet 0.2 s and miss the open-loop 10 deg).",
              "- **Two parameters were chosen to make walking work**: the legs' structural damping "
-             "ratio `sim.leg_damping_ratio` = 0.2 (config/sim.yaml) is not from a source; it is the "
-             "smallest value of the study that keeps trot upright for 3 s (undamped legs tip "
-             "trot within 0.2 s). The path guidance's heading-error bound "
+             "ratio `sim.leg_damping_ratio` = 0.2 (config/sim.yaml) is not from a source; it is "
+             "the smallest of the study (0, 0.05, 0.1, 0.2) at which trot and both open-loop "
+             "paces stay upright from three starts. The path guidance's heading-error bound "
              "`guidance.max_heading_error_rad` = 6 deg (config/guidance.yaml, beyond the paper) "
-             "keeps the yaw PID from saturating into a full-amplitude in-place turn at a corner, "
-             "which tips our trot; at 15 deg path-square tipped, at 6 and 10 deg both path runs "
-             "end within 0.1 cm. Nothing else was tuned to hit a number.",
-             "- **No other assumed robot we tried meets the missed bounds either**: "
-             "[sensitivity.md](sensitivity.md) (test/benchmark/bench_sensitivity.py) changes "
-             "one assumption at a time (leg damping 0.1-0.5, rigid legs as in the paper's "
-             "Adams model, stick-anchor stiffness, the transmission lm, centre-of-mass height, "
-             "track width) and reruns the bounded scenarios from three starts. Pace tips in "
-             "every variant; a change that meets one trot bound loses another or tips. The "
-             "pace fall is geometric: in half a cycle t the free side drops about "
-             "g t^2 d^2 / (d^2 + z^2 + k^2) (d half track, z centre-of-mass height, k roll "
-             "radius of gyration; tipping about the stance line from rest), 0.44 mm of the "
-             "1 mm lift for our robot; raising the centre of mass by 5 or "
-             "10 mm cuts it to 0.25 or 0.16 mm and delays the tip, but pace still tips.",
+             "keeps the yaw PID from saturating into a full-amplitude in-place turn at a corner. "
+             "Nothing else was tuned to hit a number.",
+             "- **How the bounds depend on the assumptions**: [sensitivity.md](sensitivity.md) "
+             "(test/benchmark/bench_sensitivity.py) changes one assumed parameter at a time "
+             "(lm, leg damping, rigid legs as in the paper's Adams model, stick-anchor "
+             "stiffness, wheelbase, centre-of-mass height, track width) and reruns the bounded "
+             "scenarios from three starts.",
              "- The path-following runs (beyond the paper) use trot.", "",
              f"Suite wall time: {suite_wall_s:.0f} s for {len(results)} scenarios "
              "(two at a time)" + (f", and {len(robustness_runs)} perturbed core runs "
@@ -285,12 +284,17 @@ def write_report(results: dict[str, dict], out_dir: Path, suite_wall_s: float,
         verdict = "meets" if pace[0] < pace[1] else "misses"
         lines += ["## Pace: quintic against cycloid", "",
                   f"Paper (Fig. 26): the quintic trajectory's max |yaw| is below the cycloid's. "
-                  f"Ours: quintic {pace[0]:.2f} deg, cycloid {pace[1]:.2f} deg: {verdict}.", ""]
+                  f"Ours: quintic {pace[0]:.2f} deg, cycloid {pace[1]:.2f} deg: {verdict}."]
+        below, starts = robustness.pace_pairs(robustness_runs or [])
+        if starts:
+            lines.append(f"Over the {starts} perturbed starts of the last section the quintic's is "
+                         f"below the cycloid's in {below} of {starts}.")
+        lines.append("")
     if robustness_runs:
         lines += ["## How much of this is luck", ""] + robustness.markdown(robustness_runs) + [
-            "", "Our trot is chaotic (it bounces on legs resonant near its excitation): the "
-            "yaw-only figures spread widely over starts that differ by a fraction of a degree; "
-            "closing the loop on position (the path runs) makes the end errors robust.", ""]
+            "", "The starts differ by at most 0.57 deg of yaw: a figure whose range over them "
+            "is wide is chaotic, and one run's value of it is luck; a narrow range is the "
+            "robot's own figure.", ""]
     (out_dir / "report.md").write_text("\n".join(lines))
     (out_dir / "metrics.json").write_text(json.dumps(all_metrics, indent=1, sort_keys=True,
                                                      allow_nan=False, default=str))

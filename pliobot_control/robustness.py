@@ -1,7 +1,7 @@
 """How robust a scenario's figures are to a tiny change of its start (beyond the paper).
 
-Our trot is chaotic (it bounces on legs whose body modes sit near the gait's excitation, see
-docs/report), so one run's figure can be luck. `study` reruns scenarios through the cores
+A gait can be chaotic (ours was, with legs whose body modes sat on the gait's excitation: see
+docs/report/sensitivity.md), and then one run's figure can be luck. `study` reruns scenarios through the cores
 (pliobot_control.core_loop: the same ticks as the node graph, bit for bit, judged by the same
 metrics.summarize) with the start yaw perturbed, and returns the judged metrics of every run;
 `markdown` renders them for the report, test/benchmark/bench_robustness.py prints them.
@@ -24,6 +24,7 @@ PERTURBATIONS_MRAD = (0.0, 1.0, -1.0, 3.0, -3.0, 10.0, -10.0)
 """Start-yaw offsets: far below anything the figures are about (10 mrad = 0.57 deg)."""
 
 DEFAULT_SCENARIOS = ("straight-trot", "steering-trot", "square-trot", "open-trot-quintic",
+                     "open-pace-quintic", "open-pace-cycloid",
                      "path-straight", "path-square", "path-circle")
 
 
@@ -41,6 +42,7 @@ JUDGED = {  # per scenario family (name prefix): the metrics the report holds to
     "square": (Judged("max_steady_state_error_deg", "worst steady-state error, deg", 1.5),
                Judged("end_offset_cm", "end offset, cm", None)),
     "open-trot": (Judged("max_abs_yaw_deg", "max abs yaw, deg", 10.0),),
+    "open-pace": (Judged("max_abs_yaw_deg", "max abs yaw, deg", None),),  # judged as a pair
     "path-straight": (Judged("cross_track_error_max_cm", "max cross-track, cm", 0.4),),
     "path-square": (Judged("final_position_error_cm", "end error, cm", 0.5),
                     Judged("cross_track_error_max_cm", "max cross-track, cm", None)),
@@ -110,6 +112,17 @@ def study(names: Iterable[str] = DEFAULT_SCENARIOS,
     jobs = [(name, p, v.check()) for v in variants for name in names for p in perturbations_mrad]
     with multiprocessing.Pool(processes) as pool:
         return pool.map(run_one, jobs)
+
+
+def pace_pairs(runs: Sequence[Run]) -> tuple[int, int]:
+    """Of the starts with both open-loop paces, how many have the quintic's max |yaw| below the
+    cycloid's (the paper's Fig. 26 claim), and how many such starts there are."""
+    yaw = {(r.scenario, r.yaw0_mrad): r.summary.get("max_abs_yaw_deg") for r in runs}
+    starts = [p for (name, p) in yaw if name == "open-pace-quintic"
+              and ("open-pace-cycloid", p) in yaw]
+    pairs = [(yaw[("open-pace-quintic", p)], yaw[("open-pace-cycloid", p)]) for p in starts]
+    pairs = [(q, c) for q, c in pairs if q is not None and c is not None]
+    return sum(q < c for q, c in pairs), len(pairs)
 
 
 def _finite(values) -> list[float]:

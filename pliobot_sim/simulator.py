@@ -19,20 +19,20 @@ Models (`sim.leg_model`):
   within two ticks.
   Leg compliance (`sim.leg_compliance: piezo`, default): every foot is massless on its leg's
   stiffness through the piezo's series spring, leg_dynamics.foot_stiffness('piezo') at the
-  neutral pose: 116 N/m vertical, 42 N/m fore-aft (k_piezo 6.5 kN/m through the transmission).
-  Massless is sound at the gait's frequencies: the lifted leg's own modes, with the links' and the
-  piezo's masses, are 1072 and 1180 Hz (pliobot_sim/lifted_leg.py, an independent pybullet
-  closed chain that matches the Lagrangian model to 0.06 %), 13x the trot's 80 Hz support
-  switching, so between a foot's loads the leg is quasi-static.
-  That is softer than the contact itself (e F / delta ~ 250 N/m per standing foot, ~1000 N/m at
-  landing), so it matters: with rigid legs (`rigid`) every landing short of the commanded depth
+  neutral pose: 29 N/m vertical, 10.5 N/m fore-aft (k_piezo 6.5 kN/m through the transmission,
+  lm = 0.4 mm, config/leg.yaml). Massless is sound at the gait's frequencies: the lifted leg's own
+  modes, with the links' and the piezo's masses, are 558 and 625 Hz (pliobot_sim/lifted_leg.py, an
+  independent pybullet closed chain that matches the Lagrangian model), 7x the trot's 80 Hz
+  support switching, so between a foot's loads the leg is quasi-static.
+  That is much softer than the contact itself (e F / delta ~ 250 N/m per standing foot, ~1000 N/m
+  at landing), so it matters: with rigid legs (`rigid`) every landing short of the commanded depth
   is a velocity kick. Vertically, force balance k_l e = sum Fn(delta_i0 - e) with backward-Euler
   de/dt (stiff first-order dynamics) is solved per foot by Newton (`_substep_compliant`); fore-aft,
   the leg's compliance is put in series with the four corners' stick springs.
   Leg damping (`sim.leg_damping_ratio` zeta, default 0.2, assumed: see config/sim.yaml): a
   Kelvin-Voigt damper in parallel with each leg spring, c = 2 zeta sqrt(k m_eff) with m_eff = M /
   `leg_damping_stance_feet` (2): zeta is the damping ratio of the body-on-two-stance-feet modes
-  (46 Hz fore-aft, 77 Hz vertical), i.e. a hysteretic loss factor eta = 2 zeta at those
+  (23 Hz fore-aft, 38 Hz vertical), i.e. a hysteretic loss factor eta = 2 zeta at those
   frequencies (not the leg's own modal mass: the legs are massless here, and a material loss
   factor gives the same zeta on every mode of the spring). It acts on the sole's velocity relative
   to the leg's commanded point, backward Euler inside the sole's force balance: vertically
@@ -51,13 +51,14 @@ Models (`sim.leg_model`):
   loop closures, every hinge a free revolute joint with its Table 3 spring as a torque, only the
   sliders servoed (force capped at the blocked force). It held nothing until the links' inertias
   reached Bullet (robot_model.build_robot; they were all zero, not the 25 mg / 0.1 mg mass ratio
-  first blamed). Now, at 20 sub-steps (50 us) and 50 solver iterations, it stands (height steady
-  to 0.1 um, the feet carry 98.6-99.1 % of the weight: the constraint solver's residual) and
-  walks trot at S = 1 mm like the default model in kind (v / (2S/T) 1.34 against 1.22 over the
-  upright part) until it tips at 1.6 s: it has no leg damping (the default's assumed zeta 0.2
-  Kelvin-Voigt damper). Pace tips it too (diverges on a frame corner at 0.19 s). RTF ~0.07: a
-  cross-check in kind, not the default: its sliders are velocity-servoed, so its legs'
-  compliance is the constraint solver's, not the piezo's (not measured against leg_dynamics).
+  first blamed). At 20 sub-steps (50 us) and 300 solver iterations it stands (height steady to
+  0.1 um, the feet carry 97.4 % of the weight, unevenly: the constraint solver's residual and
+  compliance; at 50 iterations it rocks). With the 0.4 mm transmission it does not walk: open-loop
+  trot at S = 1 mm diverges 0.45 s after the gait start and pace after 0.11 s (a penetration past
+  0.9 mm; it has no leg damping, the default's assumed zeta 0.2). At the earlier lm = 0.8 mm it
+  stood at 50 iterations and trotted like the default model in kind until it tipped at 1.6 s.
+  RTF ~0.07: a cross-check in kind, not the default: its sliders are velocity-servoed, so its
+  legs' compliance is the constraint solver's, not the piezo's (not measured against leg_dynamics).
 
 Contact (issue item 3): Bullet computes none (no collision shapes). Each sub-step the four sole
 corners of every foot get the paper's law (pliobot_sim.contact, each corner a quarter of k and
@@ -110,22 +111,22 @@ contact in Python floats (~60% walking) is ~4 us per touching corner plus ~1.5 u
 Newton iteration of the sole solve. Bullet is ~1.5% (python) to ~5% (numba). The kernels' first
 call compiles them, ~4 s once per checkout (cached in pliobot_sim/__pycache__), ~0.1 s to load.
 
-What the model shows (test_sim_walking, bench_sim.py): the numerics are now passive, and the
-robot still does not walk stably at the paper's amplitudes, for physical reasons of this model:
-(a) pace has no double support (quintic swing [0, T/2], stance [T/2, T]) and the centre of mass,
-10.4 mm high, is 7 mm outside the two-foot side line: it tips within ~0.07 s for any S;
-(b) in trot the support is a diagonal line passing 0.86 mm from the centre of mass, and the
+What the model shows (test_sim_walking, bench_sim.py, test/benchmark/bench_sensitivity.py): both
+gaits walk upright at the paper's amplitudes with the default legs, for these reasons:
+(a) the legs' transmission lm = 0.4 mm (config/leg.yaml) puts the body-on-two-stance-feet modes,
+23 Hz fore-aft and 38 Hz vertical, below the 40 Hz strides and the 80 Hz pair switches (the
+isolation side). At the earlier lm = 0.8 mm (feet 4x as stiff: 42 / 116 N/m) they were 46 / 77 Hz,
+on the excitation: the rocking grew until a swing foot struck the ground mid-descent and threw
+the body up (a flight phase); trot bounced chaotically and tipped within 0.2 s undamped, and pace
+tipped within 0.2 s at every leg damping tried (docs/report/sensitivity.md keeps that row).
+(b) pace has no double support (quintic swing [0, T/2], stance [T/2, T]) and the centre of mass,
+10.4 mm high, is 7 mm outside the two-foot side line: in half a cycle the free side falls about
+0.44 mm and lands early, so pace rocks by 10-16 deg of roll; with leg damping zeta = 0.2 the
+rocking stays bounded (at 0.1 pace-cycloid tips at 2.4 s; at 0 both gaits tip).
+(c) in trot the support is a diagonal line passing 0.86 mm from the centre of mass, and the
 quintic's stance asks for 3.8 g of forward acceleration (S q''max / (T/2)^2 at S = 1 mm), far
 beyond friction (mu_s = 1): the feet push at the friction limit, 10.4 mm below the centre of
-mass, a tipping moment about the support line ~8x gravity's; with mu_s = mu_k = 0.2 (diagnostic
-only) trot S = 1 mm stays within 0.7 deg for 1 s, with 0.5 it reaches 9 deg, with 1 it tips;
-(c) with undamped legs (42 N/m fore-aft, 116 N/m vertical per foot, zeta = 0) the body's modes on
-two stance feet, ~46 Hz fore-aft and ~77 Hz vertical, sit next to the 40 Hz gait and its 80 Hz
-pair switches; the rocking grows until a swing foot strikes the ground mid-descent and throws the
-body up (a flight phase), and trot tips after 0.17 s at S = 1 mm. Leg damping (bench_leg_damping.py,
-3 s open loop): trot S = 1 mm stays upright (max tilt < 10 deg) at zeta 0.1, 0.2, 0.3, 0.5 (not
-0.05, 0.15: the threshold is not sharp, the rocking is chaotic), S = 2 mm at zeta >= 0.2; at 0.2
-both stay within 2.2 deg and walk at ~1.2 x 2S/T; pace tips within 0.2 s at every zeta ((a)).
+mass; even so trot at S = 1 mm tilts < 1 deg (test_sim_walking).
 
 Errors: rates of the wrong shape, NaN or inf raise ValueError naming the actuator; a NaN state,
 a penetration beyond `diverge_penetration_factor * d` or a body speed beyond `diverge_speed_m_s`
@@ -387,7 +388,7 @@ class Simulator(CompliantSubstepReference):
             self._leg_kz = k_z
             # Kelvin-Voigt damper in parallel with each leg spring: c = 2 zeta sqrt(k m_eff), m_eff =
             # the robot's mass share per stance foot (M / leg_damping_stance_feet), so that zeta is
-            # the damping ratio of the body-on-legs modes the gaits excite (46 Hz fore-aft, 77 Hz
+            # the damping ratio of the body-on-legs modes the gaits excite (23 Hz fore-aft, 38 Hz
             # vertical on two stance feet); for a hysteretic (structural) loss factor eta this is
             # eta = 2 zeta at those modes' frequencies (c = eta k / omega).
             m_eff = r.total_mass_kg / s.leg_damping_stance_feet

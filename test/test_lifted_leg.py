@@ -4,7 +4,7 @@ The sim issue's requirement: the lifted leg's static stiffness and first natural
 the Lagrangian model within 10%. The pybullet model is built from the same config but not from
 leg_dynamics: Bullet's closed-chain dynamics (three point-to-point loop closures), hinge torques
 from its joint angles, piezo springs on its sliders. Each check asserts the requirement's 10% and,
-separately, the bound that the numerics explain (the measured errors are 0.001-0.06%), so that a
+separately, the bound that the numerics explain (the measured errors are below 0.01%), so that a
 regression far inside 10% is still caught.
 """
 
@@ -22,11 +22,11 @@ REQUIREMENT = 0.10   # the issue: within 10%
 # (23 um / 10 mm)^2 = 5e-6 in 'free'; the settle leaves < 1e-7 of the deflection; the loops stay
 # closed to ~3e-12 m on 2-23 um deflections. 1e-4 bounds them (measured <= 4e-6).
 STIFFNESS_RTOL = 1e-4
-# Dynamics: Bullet's semi-implicit Euler raises a frequency by (omega dt)^2 / 24 = 2e-4 at 1180 Hz
+# Dynamics: Bullet's semi-implicit Euler raises a frequency by (omega dt)^2 / 24 = 6e-5 at 625 Hz
 # and dt = 1e-5 s; the interpolated spectral peak is within 1e-5 of a tone (test_spectral_peaks_
 # closed_form) when one mode is released, biased by the other's leakage when both are (off-neutral
-# pose, 20 ms record, modes 208 Hz apart). 1e-3 bounds them (measured <= 2.3e-4 at the neutral
-# pose, 5.7e-4 off it).
+# pose, 60 ms record, modes 235 Hz apart). 1e-3 bounds them (measured <= 6.5e-5 at the neutral
+# pose, 7.6e-5 off it).
 FREQUENCY_RTOL = 1e-3
 
 
@@ -108,12 +108,12 @@ def _assert_frequencies(measured, expected):
 
 
 def test_piezo_leg_stiffness_matches_lagrangian(piezo, model):
-    # 41.9 N/m fore-aft, 116.3 N/m vertical: k_piezo through the transmission.
+    # 10.5 N/m fore-aft, 29.1 N/m vertical: k_piezo through the transmission (lm = 0.4 mm).
     _assert_stiffness(piezo, model.foot_stiffness("piezo"))
 
 
 def test_piezo_leg_first_natural_frequency_matches_lagrangian(piezo, model):
-    # 1072 Hz (foot vertical, P1) and 1180 Hz (fore-aft, P2).
+    # 558 Hz (foot vertical, P1) and 625 Hz (fore-aft, P2).
     _assert_frequencies(piezo, model.natural_frequencies_hz("piezo"))
 
 

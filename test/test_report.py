@@ -33,6 +33,20 @@ def test_robustness_table_counts_bounds_and_tipping():
     assert "0, 1, -1 mrad" in table
 
 
+def test_pace_pairs_compare_quintic_and_cycloid_at_the_same_start():
+    """Fig. 26's claim per start: synthetic runs, one start where the cycloid is below, one start
+    without its cycloid run (not counted)."""
+    from pliobot_control.robustness import Run, pace_pairs
+
+    runs = [Run("open-pace-quintic", 0.0, True, {"max_abs_yaw_deg": 10.0}),
+            Run("open-pace-cycloid", 0.0, True, {"max_abs_yaw_deg": 20.0}),
+            Run("open-pace-quintic", 1.0, True, {"max_abs_yaw_deg": 30.0}),
+            Run("open-pace-cycloid", 1.0, True, {"max_abs_yaw_deg": 25.0}),
+            Run("open-pace-quintic", 3.0, True, {"max_abs_yaw_deg": 1.0}),
+            Run("straight-trot", 3.0, True, {"max_abs_yaw_deg": 5.0})]
+    assert pace_pairs(runs) == (1, 2)
+
+
 def test_robustness_variant_reaches_the_sim_and_typos_are_refused():
     """A robot variant changes the run (open-loop trot on a 20 mm track walks differently from
     the 14 mm default) and is named in the Run; a key no sim parameter has is refused by name."""

@@ -52,7 +52,7 @@ def test_total_mass_about_one_gram(standing):
 def test_compliant_foot_deflection_is_load_over_leg_stiffness(standing):
     """The reduced model's sole rises by e = Fn / k_leg (force balance of the massless foot).
 
-    k_leg is leg_dynamics.foot_stiffness('piezo') (116 N/m vertical): the lifted-leg stiffness and
+    k_leg is leg_dynamics.foot_stiffness('piezo') (29 N/m vertical): the lifted-leg stiffness and
     frequency check of the issue cannot be made independently here, since the default model takes
     the leg's stiffness from that Lagrangian model and has no leg mass (see simulator.py).
     """

@@ -1,4 +1,4 @@
-description: "Ours, trot gait (our robot tips over in pace, see the report): Circle: psi_ref ramps at 20 deg/s for one full turn, paper gains (paper Fig. 35)"
+description: "Ours, trot gait (the paper runs it in pace; both are reported): Circle: psi_ref ramps at 20 deg/s for one full turn, paper gains (paper Fig. 35)"
 duration_s: 18.0
 gains: straight
 controller: {gait: trot, trajectory: quintic, frequency_hz: 40.0, base_step_m: 0.001,

@@ -1,4 +1,4 @@
-description: "Ours, trot gait (our robot tips over in pace, see the report): Square by yaw steps 0, 90, 180, 270 deg held 3 s each, paper gains (paper Fig. 34)"
+description: "Ours, trot gait (the paper runs it in pace; both are reported): Square by yaw steps 0, 90, 180, 270 deg held 3 s each, paper gains (paper Fig. 34)"
 duration_s: 12.0
 gains: straight
 controller: {gait: trot, trajectory: quintic, frequency_hz: 40.0, base_step_m: 0.001,

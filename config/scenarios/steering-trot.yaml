@@ -1,4 +1,4 @@
-description: "Ours, trot gait (our robot tips over in pace, see the report): Multi-angle steering: psi_ref 0 -> 180 deg in 30 deg steps, steering gains (paper Fig. 33)"
+description: "Ours, trot gait (the paper runs it in pace; both are reported): Multi-angle steering: psi_ref 0 -> 180 deg in 30 deg steps, steering gains (paper Fig. 33)"
 duration_s: 14.0
 gains: steering
 controller: {gait: trot, trajectory: quintic, frequency_hz: 40.0, base_step_m: 0.001,

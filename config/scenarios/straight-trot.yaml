@@ -1,4 +1,4 @@
-description: "Ours, trot gait (our robot tips over in pace, see the report): Closed-loop straight line: psi_ref = 0, S0 = 1 mm, paper gains (paper Fig. 32)"
+description: "Ours, trot gait (the paper runs it in pace; both are reported): Closed-loop straight line: psi_ref = 0, S0 = 1 mm, paper gains (paper Fig. 32)"
 duration_s: 10.0
 gains: straight
 controller: {gait: trot, trajectory: quintic, frequency_hz: 40.0, base_step_m: 0.001,

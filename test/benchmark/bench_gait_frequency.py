@@ -1,9 +1,10 @@
 """Study (not a test), beyond the paper: open-loop trot against the gait frequency.
 
 The legs are compliant (the piezo's series spring through the 1/lm transmission): the body on two
-legs has modes near 46 Hz fore-aft and 77 Hz vertical (leg_dynamics.foot_stiffness('piezo') and
-the robot's mass; printed below). A trot at f Hz strides at f and switches its support at 2f,
-so at the paper's 40 Hz the support switching sits on the vertical mode. This sweep shows what
+legs has modes near 23 Hz fore-aft and 38 Hz vertical with lm = 0.4 mm (46 / 77 Hz at the earlier
+0.8 mm; leg_dynamics.foot_stiffness('piezo') and the robot's mass; printed below). A trot at f Hz
+strides at f and switches its support at 2f: at 0.8 mm the paper's 40 Hz put the support
+switching on the vertical mode; at 0.4 mm both excitations lie above the modes. This sweep shows what
 that does: how often two or more feet carry the robot, the speed against 2 S f (Eq. 37), the yaw
 drift of a nominally straight gait and whether it stays upright.
 

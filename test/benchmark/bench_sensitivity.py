@@ -1,7 +1,6 @@
-"""Study (not a test): would another of our assumed robots meet the paper's bounds?
+"""Study (not a test): how the paper's bounds depend on our assumed robot.
 
-The report's bounds that our robot misses (pace tips over; trot's straight line, steering rise and
-open-loop yaw) depend on parameters the paper does not give (config/ provenance comments). This
+The bounds depend on parameters the paper does not give (config/ provenance comments). This
 changes one assumed parameter at a time, over a physically credible range, and reruns the
 bounded scenarios through the cores (pliobot_control.robustness, bit for bit the graph's runs)
 at three start yaws (0, +-3 mrad), so a bound met by luck shows as 1 of 3.
@@ -33,17 +32,20 @@ def crank_arm(lm_m: float) -> tuple:
 
 VARIANTS = (
     robustness.DEFAULT_VARIANT,
+    Variant("lm 0.8 mm", crank_arm(0.8e-3), "the earlier default: feet 4x as stiff, body "
+            "modes 46 / 77 Hz on the gait's 40 / 80 Hz"),
+    Variant("lm 0.5 mm", crank_arm(0.5e-3), "feet 1.56x as stiff; default 0.4 mm"),
+    Variant("lm 0.3 mm", crank_arm(0.3e-3), "feet 0.56x as stiff"),
     Variant("leg damping 0.1", (("sim.leg_damping_ratio", 0.1),), "default 0.2"),
     Variant("leg damping 0.3", (("sim.leg_damping_ratio", 0.3),)),
-    Variant("leg damping 0.5", (("sim.leg_damping_ratio", 0.5),)),
     Variant("rigid legs", (("sim.leg_compliance", "rigid"),), "the paper's Adams model: "
             "prismatic joints driven exactly"),
     Variant("stick 50 N/m", (("sim.stick_stiffness_n_per_m", 50.0),), "default 200"),
     Variant("stick 800 N/m", (("sim.stick_stiffness_n_per_m", 800.0),)),
-    Variant("lm 0.6 mm", crank_arm(0.6e-3), "feet 0.56x as stiff; default 0.8 mm"),
-    Variant("lm 0.95 mm", crank_arm(0.95e-3), "feet 1.41x as stiff, stroke 159 of 160 um"),
+    Variant("feet x +-6 mm", (("body.leg_mount_front_x_m", 12.0e-3), ("body.leg_mount_rear_x_m", 0.0)),
+            "shorter wheelbase; default +-8 mm"),
+    Variant("feet x +-12 mm", (("body.leg_mount_front_x_m", 18.0e-3), ("body.leg_mount_rear_x_m", -6.0e-3))),
     Variant("CoM +5 mm", (("body.leg_mount_z_m", -5.0e-3),), "frame above the crank hinges"),
-    Variant("CoM +10 mm", (("body.leg_mount_z_m", -10.0e-3),)),
     Variant("track 20 mm", (("body.leg_mount_y_m", 10.0e-3),), "default 14 mm"),
 )
 
@@ -97,7 +99,7 @@ def main():
     if args.out:
         out = Path(args.out) / "sensitivity.md"
         out.write_text("\n".join([
-            "# Would another assumed robot meet the paper's bounds?", "",
+            "# How the paper's bounds depend on our assumed robot", "",
             "Written by `test/benchmark/bench_sensitivity.py --out docs/report`. One assumed "
             "parameter (config/ provenance) changed at a time from our robot (first row), "
             "over a physically credible range; the bounded scenarios rerun through the cores "
