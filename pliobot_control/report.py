@@ -238,12 +238,12 @@ def write_report(results: dict[str, dict], out_dir: Path, suite_wall_s: float,
              "the paper's steering gains the yaw error then falls with a time constant of about "
              "0.1 s instead of ~0.04 s. A shorter wheelbase turns faster but drifts more open "
              "loop (sensitivity study: feet at +-6 mm meet 0.2 s and miss the open-loop 10 deg).",
-             "- **Two parameters were chosen to make walking work**: the legs' structural damping "
-             "ratio `sim.leg_damping_ratio` = 0.2 (config/sim.yaml) is not from a source; it is "
-             "the smallest of the study (0, 0.05, 0.1, 0.2) at which trot and both open-loop "
-             "paces stay upright from three starts. The path guidance's heading-error bound "
-             "`guidance.max_heading_error_rad` = 6 deg (config/guidance.yaml, beyond the paper) "
-             "keeps the yaw PID from saturating into a full-amplitude in-place turn at a corner. "
+             "- **Two more parameters are chosen, not sourced**: the legs' structural damping "
+             "ratio `sim.leg_damping_ratio` = 0.2 (config/sim.yaml) is the smallest of the study "
+             "(0, 0.05, 0.1, 0.2) at which trot and both open-loop paces stay upright from three "
+             "starts. The path guidance's heading-error bound `guidance.max_heading_error_rad` "
+             "= 6 deg (config/guidance.yaml, beyond the paper) is below S0 / Kp = 6.7 deg, so the "
+             "P term alone never drives the inner side backwards at a corner. "
              "Nothing else was tuned to hit a number.",
              "- **How the bounds depend on the assumptions**: [sensitivity.md](sensitivity.md) "
              "(test/benchmark/bench_sensitivity.py) changes one assumed parameter at a time "
