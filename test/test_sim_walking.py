@@ -150,6 +150,24 @@ def test_trot_1mm_walks_2s():
     assert speed > 0.0
 
 
+def test_trot_speed_follows_eq37_across_steps():
+    """Open-loop trot, once started (0.5-2 s): the forward speed is Eq. 37's 2 S / T up to the
+    feet's slip, and grows with S. Measured v / (2S/T) = 1.18, 0.99, 0.89 at S = 0.5, 1, 2 mm
+    (Eq. 37 has no slip; ours loses 11 % of the stride at S = 2 mm and gains 18 % at 0.5 mm,
+    causes not separated); asserted within 0.8-1.25 and increasing."""
+    speeds = []
+    for step in (0.5e-3, 1e-3, 2e-3):
+        sim = Simulator()
+        h = open_loop(sim, step, step, 2.0, gait="trot")
+        sim.close()
+        a, b = window(h, 0.5), window(h, 2.0)
+        speeds.append((h["pos"][b, 0] - h["pos"][a, 0]) / (h["t"][b] - h["t"][a]))
+        ratio = speeds[-1] / side_velocity_m_per_s(step, T)
+        print(f"\ntrot S = {step * 1e3:.1f} mm: {speeds[-1] * 1e3:.1f} mm/s, v / (2S/T) = {ratio:.3f}")
+        assert 0.8 < ratio < 1.25
+    assert speeds[0] < speeds[1] < speeds[2]
+
+
 def foot_tracking(trajectory, seconds=4 * T):
     """Simulated vs commanded foot path of every leg in its leg frame (walking, pace, S = 2 mm)."""
     sim = Simulator()
