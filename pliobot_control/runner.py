@@ -124,6 +124,9 @@ def node_parameters(scenario: Scenario, record: str | None, gui: bool = False,
             **{f"guidance.{k}": v for k, v in
                dataclasses.asdict(mission.guidance_config()).items()},
             **controller,
+            # the legs are one geometry: a scenario's leg overrides reach the controller's
+            # inverse kinematics as well as the sim (the core loop shares the sim's kinematics)
+            **{k: v for k, v in scenario.sim.items() if k.startswith("leg.")},
         },
         "pliobot_mission": {"use_sim_time": True, "node.scenario": str(scenario.path),
                             "node.min_setpoint_subscribers": 1 + (1 if record else 0)},

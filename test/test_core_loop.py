@@ -14,11 +14,11 @@ from pliobot_msgs_py import contract
 from pliobot_msgs_py.mcap_io import read_ros2_messages
 
 
-def _scenario(tmp_path, name, duration_s, mission, gait="trot"):
+def _scenario(tmp_path, name, duration_s, mission, gait="trot", sim=None):
     path = tmp_path / f"{name}.yaml"
     path.write_text(yaml.safe_dump({"duration_s": duration_s,
                                     "controller": {"gait": gait, "trajectory": "quintic"},
-                                    "mission": mission}))
+                                    "mission": mission, **({"sim": sim} if sim else {})}))
     return load(path)
 
 
@@ -43,6 +43,26 @@ def test_core_loop_gives_the_graphs_pose_stream_bit_for_bit(tmp_path, ros_contex
     assert ours == graph                         # exact: the same floats, tick by tick
     # and the robot did move, so equality is not of two standing robots
     assert np.hypot(*np.subtract(ours[-1][:2], ours[0][:2])) > 5e-3
+
+
+def test_a_scenarios_leg_override_reaches_the_controller_too(tmp_path, ros_context):
+    """A scenario that changes the legs (here the transmission lm, sim: {leg: ...}) changes
+    them for the controller's inverse kinematics as well as for the sim, in the graph as in the
+    core loop (which takes the sim's kinematics): the streams still agree exactly. Before the
+    runner forwarded leg.* to the controller, its IK used config/leg.yaml while the sim's legs
+    were the scenario's."""
+    lm = 0.5e-3
+    scenario = _scenario(tmp_path, "legs", 0.25, {"mode": "open_loop", "left_step_m": 0.001,
+                                                  "right_step_m": 0.001},
+                         sim={"leg": {"crank_arm_length_m": lm,
+                                      "actuator1_neutral_point_m": [-lm, 2.0e-3],
+                                      "actuator2_neutral_point_m": [lm, 2.0e-3]}})
+    record = tmp_path / "legs.mcap"
+    summary, _ = run_in_process(scenario, str(record), progress=None, context=ros_context)
+    assert summary.completed, summary.reason
+    graph = [(m.pose.pose.position.x, m.pose.pose.position.y)
+             for _, _, m in read_ros2_messages(record, [contract.ODOM.name])]
+    assert [tuple(p[:2]) for p in run_core(scenario).position_m.tolist()] == graph
 
 
 def test_core_loop_follows_a_path_like_the_graph(tmp_path, ros_context):

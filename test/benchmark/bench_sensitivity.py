@@ -31,7 +31,8 @@ def crank_arm(lm_m: float) -> tuple:
 
 
 VARIANTS = (
-    robustness.DEFAULT_VARIANT,
+    Variant("default", (), "our robot: lm 0.4 mm, leg damping 0.2, stick 200 N/m, feet at x +-8 mm, "
+            "centre of mass 10.4 mm high, track 14 mm"),
     Variant("lm 0.8 mm", crank_arm(0.8e-3), "the earlier default: feet 4x as stiff, body "
             "modes 46 / 77 Hz on the gait's 40 / 80 Hz"),
     Variant("lm 0.5 mm", crank_arm(0.5e-3), "feet 1.56x as stiff; default 0.4 mm"),
