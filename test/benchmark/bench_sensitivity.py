@@ -6,8 +6,9 @@ bounded scenarios through the cores (pliobot_control.robustness, bit for bit the
 at three start yaws (0, +-3 mrad), so a bound met by luck shows as 1 of 3.
 
 Columns: pace tip = time (s) the open-loop pace (quintic / cycloid) first tilts past 60 deg;
-then per bounded figure its value at 0 mrad and how many of the 3 starts meet the bound; trot
-tipped = how many of the trot runs tipped over (or diverged).
+then per bounded figure (trot scenarios, then the paper's closed-loop runs in pace) its value at
+0 mrad and how many of the 3 starts meet the bound; tipped = how many of the trot and of the pace
+closed-loop runs tipped over (or diverged).
 
 Run: .venv/bin/python test/benchmark/bench_sensitivity.py [--yaw-mrad 0,3,-3] [--jobs 2] [--out docs/report]
 """
@@ -52,14 +53,16 @@ VARIANTS = (
 
 PACE = ("open-pace-quintic", "open-pace-cycloid")
 BOUNDED = ("open-trot-quintic", "straight-trot", "steering-trot", "square-trot")
+PACE_CLOSED = ("straight", "steering", "square")   # the paper's closed-loop runs, in pace
 
 
 def table(runs, offsets) -> list[str]:
     """The study as markdown: a row per variant."""
-    rows = [(name, row) for name in BOUNDED for row in robustness.judged(name) if row.bound]
+    rows = [(name, row) for name in BOUNDED + PACE_CLOSED for row in robustness.judged(name)
+            if row.bound]
     head = ["variant", "pace tip, s (quintic / cycloid)"]
     head += [f"{name} {row.label.split(',')[0]} <= {row.bound:g}" for name, row in rows]
-    head += ["trot runs tipped", "note"]
+    head += ["trot / pace closed-loop runs tipped", "note"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for variant in VARIANTS:
         mine = [r for r in runs if r.variant == variant.label]
@@ -74,9 +77,13 @@ def table(runs, offsets) -> list[str]:
             met = sum(v is not None and math.isfinite(v) and v <= row.bound for v in values)
             v0 = nominal[name].summary.get(row.key)
             cells.append(("n/a" if v0 is None else f"{v0:.3g}") + f" ({met}/{len(values)})")
-        trot = [r for r in mine if r.scenario in BOUNDED]
-        tipped = sum(r.summary.get("tipped_over_at_s") is not None or not r.completed for r in trot)
-        cells += [f"{tipped}/{len(trot)}", variant.note]
+        counts = []
+        for group in (BOUNDED, PACE_CLOSED):
+            group_runs = [r for r in mine if r.scenario in group]
+            tipped = sum(r.summary.get("tipped_over_at_s") is not None or not r.completed
+                         for r in group_runs)
+            counts.append(f"{tipped}/{len(group_runs)}")
+        cells += [" / ".join(counts), variant.note]
         lines.append("| " + " | ".join(cells) + " |")
     return lines
 
@@ -89,7 +96,7 @@ def main():
     args = parser.parse_args()
     offsets = [float(v) for v in args.yaw_mrad.split(",")]
     t0 = time.perf_counter()
-    runs = robustness.study(PACE + BOUNDED, offsets, args.jobs, VARIANTS)
+    runs = robustness.study(PACE + BOUNDED + PACE_CLOSED, offsets, args.jobs, VARIANTS)
     wall = time.perf_counter() - t0
     lines = table(runs, offsets)
     footer = (f"{len(runs)} core runs at start yaws {', '.join(f'{o:g}' for o in offsets)} mrad, "
