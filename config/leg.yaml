@@ -21,8 +21,9 @@
 # deflection under the standing load), well inside the stroke limit. History, stated because it
 # changed every walking figure: lm was 0.8 mm (the stiffest legs the stroke allows, |P| <= 134 um),
 # which put the modes (46 / 77 Hz) on the excitation: trot bounced chaotically and pace tipped
-# over within 0.2 s. test/benchmark/bench_sensitivity.py (docs/report/sensitivity.md) measures
-# lm = 0.3-0.95 mm; 0.4 mm is the isolation rule above, not a fit to the paper's bounds.
+# over within 0.2 s. 0.4 mm was found by sweeping lm (0.4-0.53 mm, then 0.3-0.8 mm in
+# test/benchmark/bench_sensitivity.py, docs/report/sensitivity.md) after the report's bounds
+# failed, as the value that walked best; the isolation rule above explains it.
 # Neutral pose (P1 = P2 = 0, all hinges unstressed) = stance at the neutral foot point.
 /**:
   ros__parameters:

@@ -222,8 +222,10 @@ def write_report(results: dict[str, dict], out_dir: Path, suite_wall_s: float,
              "alternation of support: trot bounced chaotically and pace tipped over within "
              "0.2 s. lm = 0.4 mm (config/leg.yaml) puts them at 23 / 38 Hz, below the "
              "excitation by sqrt(3) and 2.1 (vibration isolation: an undamped transmissibility "
-             "of 0.5 at sqrt(3)); both gaits now walk upright. The rule, not the bounds, set the "
-             "value; the sensitivity study below shows lm = 0.3-0.8 mm.",
+             "of 0.5 at sqrt(3)); both gaits now walk upright. Said plainly: 0.4 mm was found by "
+             "a sweep (0.4-0.53 mm, then 0.3-0.8 mm in the sensitivity study) after the bounds "
+             "failed, as the lm that walked best; the isolation rule is why, not how, it was "
+             "found.",
              "- **Pace rocks**: the paper's trajectories have no double support (swing [0, T/2], "
              "stance [T/2, T]), so in pace the robot stands on one side's two feet for 12.5 ms "
              "with its centre of mass 10.4 mm high and 7 mm outside that line. In half a cycle t "

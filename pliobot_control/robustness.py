@@ -1,10 +1,11 @@
 """How robust a scenario's figures are to a tiny change of its start (beyond the paper).
 
 A gait can be chaotic (ours was, with legs whose body modes sat on the gait's excitation: see
-docs/report/sensitivity.md), and then one run's figure can be luck. `study` reruns scenarios through the cores
-(pliobot_control.core_loop: the same ticks as the node graph, bit for bit, judged by the same
-metrics.summarize) with the start yaw perturbed, and returns the judged metrics of every run;
-`markdown` renders them for the report, test/benchmark/bench_robustness.py prints them.
+docs/report/sensitivity.md), and then one run's figure can be luck. `study` reruns scenarios
+through the cores (pliobot_control.core_loop: the same ticks as the node graph, bit for bit,
+judged by the same metrics.summarize) with the start yaw perturbed, optionally for several robot
+`Variant`s, and returns the judged metrics of every run; `markdown` renders them for the report,
+test/benchmark/bench_robustness.py and bench_sensitivity.py print them.
 """
 
 from __future__ import annotations
@@ -14,9 +15,9 @@ import math
 import multiprocessing
 from typing import Iterable, Sequence
 
-from . import metrics
 from pliobot_sim.sim_node import default_parameters as sim_defaults
 
+from . import metrics
 from .core_loop import run_core
 from .scenario import load_scenario
 
@@ -109,7 +110,8 @@ def study(names: Iterable[str] = DEFAULT_SCENARIOS,
           processes: int = 2, variants: Sequence[Variant] = (DEFAULT_VARIANT,)) -> list[Run]:
     """Every scenario at every start-yaw offset (and for every robot variant), `processes` runs
     at a time."""
-    jobs = [(name, p, v.check()) for v in variants for name in names for p in perturbations_mrad]
+    variants = [v.check() for v in variants]   # refuse a typo before any run starts
+    jobs = [(name, p, v) for v in variants for name in names for p in perturbations_mrad]
     with multiprocessing.Pool(processes) as pool:
         return pool.map(run_one, jobs)
 
