@@ -61,6 +61,8 @@ ROWS: dict[str, list[Row]] = {
                   "within +-10 deg (Fig. 27)" if "trot" in name else
                   "quintic < cycloid (Fig. 26)", "deg",
                   _at_most(10.0) if "trot" in name else None),
+              Row("steady yaw rate (a straight gait: 0)", "turning_rate_deg_per_s",
+                  "not stated", "deg/s", _info),
               Row("forward speed", "forward_speed_cm_per_s", "not stated", "cm/s", _info),
               Row("slip ratio 1 - v/(2S/T)", "slip_ratio", "not stated", "", _info),
               Row("end offset x, y", "end_offset_cm", "Figs. 26-27 (in kind)", "cm", _info)]
@@ -240,6 +242,11 @@ def write_report(results: dict[str, dict], out_dir: Path, suite_wall_s: float,
              "the paper's steering gains the yaw error then falls with a time constant of about "
              "0.1 s instead of ~0.04 s. A shorter wheelbase turns faster but drifts more open "
              "loop (sensitivity study: feet at +-6 mm meet 0.2 s and miss the open-loop 10 deg).",
+             "- **Open-loop trot is periodic but turns slowly** (row 'steady yaw rate'): the "
+             "model is exactly mirror-symmetric (test_sim_walking), but the periodic gait it "
+             "settles into need not be; which pair swings first sets the sense of the turn, and "
+             "its rate depends on the assumptions (with a 20 mm track +5.8 deg/s, at lm = 0.5 mm "
+             "-55 deg/s: the sensitivity study's large open-loop yaws are such steady turns).",
              "- **Two more parameters are chosen, not sourced**: the legs' structural damping "
              "ratio `sim.leg_damping_ratio` = 0.2 (config/sim.yaml) is the smallest of the study "
              "(0, 0.05, 0.1, 0.2) at which trot and both open-loop paces stay upright from three "
