@@ -130,10 +130,11 @@ def test_trot_1mm_walks_2s():
     4 cycles bounded. Bound: the stance feet push with up to mu_s Fn ~ the weight at h = 10.4 mm
     below the centre of mass on a diagonal support line, a tipping moment ~ m g h 0.66 on
     ~1.5e-7 kg m^2 about the line, i.e. up to ~2 deg per half cycle before the other pair lands,
-    so ~4 deg if two kicks add. Measured 3.4 deg in the first 4 cycles (0.3 deg in the first);
-    the bound 5 deg catches a return of the old energy-creating numerics (tens of degrees within
-    0.1 s). With undamped legs the rocking then grows and the robot tips after ~0.2 s; with the
-    default leg damping (zeta 0.2) measured 1.1 deg in 4 cycles, 1.7 deg over 2 s (printed)."""
+    so ~4 deg if two kicks add; the bound 5 deg catches a return of the old energy-creating
+    numerics (tens of degrees within 0.1 s). Measured with the default legs (lm 0.4 mm, zeta
+    0.2): 0.37 deg in 4 cycles, 0.4 deg over 2 s (printed); with the earlier 0.8 mm legs 1.1 and
+    1.7 deg, and undamped legs tipped within 0.2 s (at 0.4 mm undamped trot tips too,
+    bench_sensitivity's damping sweep)."""
     sim = Simulator()
     h = open_loop(sim, 1e-3, 1e-3, 2.0, gait="trot")
     sim.close()
