@@ -133,8 +133,8 @@ def test_trot_1mm_walks_2s():
     so ~4 deg if two kicks add; the bound 5 deg catches a return of the old energy-creating
     numerics (tens of degrees within 0.1 s). Measured with the default legs (lm 0.4 mm, zeta
     0.2): 0.37 deg in 4 cycles, 0.4 deg over 2 s (printed); with the earlier 0.8 mm legs 1.1 and
-    1.7 deg, and undamped legs tipped within 0.2 s (at 0.4 mm undamped trot tips too,
-    bench_sensitivity's damping sweep)."""
+    1.7 deg, and undamped legs tipped within 0.2 s (at 0.4 mm undamped trot tips too: the
+    damping sweep in config/sim.yaml's leg_damping_ratio comment)."""
     sim = Simulator()
     h = open_loop(sim, 1e-3, 1e-3, 2.0, gait="trot")
     sim.close()
