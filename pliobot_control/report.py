@@ -233,7 +233,7 @@ def write_report(results: dict[str, dict], out_dir: Path, suite_wall_s: float,
              "with its centre of mass 10.4 mm high and 7 mm outside that line. In half a cycle t "
              "the free side falls about g t^2 d^2 / (d^2 + z^2 + k^2) (d half track, z "
              "centre-of-mass height, k roll radius of gyration) = 0.44 mm of the 1 mm lift, and "
-             "lands early: the body rolls by 10-16 deg each step and yaws with it, so our pace "
+             "lands early: the body rocks (up to 14-18 deg of tilt) and yaws with it, so our pace "
              "walks but steers poorly. The paper's closed-loop runs are pace; we run them as the "
              "paper does and again in **trot** (`*-trot`), where our robot is steadier.",
              "- **Steering is slower than the paper's**: the yaw rate our robot reaches is 0.3-0.4 "
