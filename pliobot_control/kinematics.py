@@ -23,7 +23,7 @@ With the default config, P1 > 0 lifts the foot and P2 > 0 swings it forward.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -44,16 +44,16 @@ class LegGeometry:
     coupler2_length_m: float = 6.0e-3
     crank2_length_m: float = 3.0e-3
     lower_leg_extension_m: float = 7.0e-3
-    crank_arm_length_m: float = 0.8e-3
+    crank_arm_length_m: float = 0.4e-3
     connecting_link_length_m: float = 2.0e-3
     crank1_neutral_angle_rad: float = math.pi
     crank2_neutral_angle_rad: float = -math.pi / 2
     crank_arm1_offset_rad: float = 0.0
     crank_arm2_offset_rad: float = math.pi / 2
     actuator1_direction_xy: tuple[float, ...] = (0.0, 1.0)
-    actuator1_neutral_point_m: tuple[float, ...] = (-0.8e-3, 2.0e-3)
+    actuator1_neutral_point_m: tuple[float, ...] = (-0.4e-3, 2.0e-3)
     actuator2_direction_xy: tuple[float, ...] = (0.0, 1.0)
-    actuator2_neutral_point_m: tuple[float, ...] = (0.8e-3, 2.0e-3)
+    actuator2_neutral_point_m: tuple[float, ...] = (0.4e-3, 2.0e-3)
     neutral_foot_x_m: float = -6.0e-3
     stance_foot_y_m: float = -10.0e-3
     actuator_stroke_limit_m: float = 1.6e-4
@@ -81,9 +81,10 @@ class LegGeometry:
             norm = math.hypot(*getattr(self, name))
             if abs(norm - 1.0) > 1e-9:
                 raise ParameterError(f"parameter '{name}' = {getattr(self, name)!r} must be a unit vector")
-        lm, ln = self.crank_arm_length_m, self.connecting_link_length_m
-        for i, (theta0, beta, point) in enumerate(self._actuator_data(), start=1):
-            arm = (lm * math.cos(theta0 + beta), lm * math.sin(theta0 + beta))
+        ln = self.connecting_link_length_m
+        for i, ((_, _, point), arm) in enumerate(zip(self._actuator_data(),
+                                                     self._arm_ends(self.crank_arm_length_m)),
+                                                 start=1):
             gap = math.hypot(point[0] - arm[0], point[1] - arm[1])
             if abs(gap - ln) > tol:
                 raise ParameterError(
@@ -98,6 +99,22 @@ class LegGeometry:
     def _actuator_data(self):
         return ((self.crank1_neutral_angle_rad, self.crank_arm1_offset_rad, self.actuator1_neutral_point_m),
                 (self.crank2_neutral_angle_rad, self.crank_arm2_offset_rad, self.actuator2_neutral_point_m))
+
+    def _arm_ends(self, lm_m: float):
+        """The neutral crank arm ends F0, H0 for an arm of length lm_m."""
+        return [(lm_m * math.cos(theta0 + beta), lm_m * math.sin(theta0 + beta))
+                for theta0, beta, _ in self._actuator_data()]
+
+    def with_crank_arm(self, lm_m: float) -> "LegGeometry":
+        """This leg with another crank arm lm (the transmission 1/lm): each actuator's neutral
+        point moves with its arm end, keeping the connecting link's neutral direction."""
+        points = [tuple(p + (new - old) for p, new, old in zip(point, arm_new, arm_old))
+                  for (_, _, point), arm_new, arm_old in zip(
+                      self._actuator_data(), self._arm_ends(lm_m),
+                      self._arm_ends(self.crank_arm_length_m))]
+        return replace(self, crank_arm_length_m=lm_m,
+                       actuator1_neutral_point_m=points[0],
+                       actuator2_neutral_point_m=points[1])
 
     @property
     def lower_leg_length_m(self) -> float:

@@ -19,6 +19,7 @@ from pliobot_sim.sim_node import default_parameters as sim_defaults
 
 from . import metrics
 from .core_loop import run_core
+from .kinematics import LegKinematics
 from .scenario import load_scenario
 
 PERTURBATIONS_MRAD = (0.0, 1.0, -1.0, 3.0, -3.0, 10.0, -10.0)
@@ -91,6 +92,17 @@ class Variant:
 
 
 DEFAULT_VARIANT = Variant("default", ())
+
+
+def crank_arm(lm_m: float) -> tuple:
+    """Variant overrides for another crank arm lm (the transmission 1/lm, config/leg.yaml):
+    LegGeometry.with_crank_arm moves the actuators' neutral points with the arm ends. Foot
+    stiffness scales as lm^2 (the piezo spring seen through 1/lm), the stroke the trajectories
+    need as lm."""
+    g = LegKinematics.from_config().geometry.with_crank_arm(lm_m)
+    return (("leg.crank_arm_length_m", g.crank_arm_length_m),
+            ("leg.actuator1_neutral_point_m", list(g.actuator1_neutral_point_m)),
+            ("leg.actuator2_neutral_point_m", list(g.actuator2_neutral_point_m)))
 
 
 def run_one(args) -> Run:

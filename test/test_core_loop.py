@@ -51,12 +51,11 @@ def test_a_scenarios_leg_override_reaches_the_controller_too(tmp_path, ros_conte
     core loop (which takes the sim's kinematics): the streams still agree exactly. Before the
     runner forwarded leg.* to the controller, its IK used config/leg.yaml while the sim's legs
     were the scenario's."""
-    lm = 0.5e-3
+    from pliobot_control.robustness import crank_arm
+
+    legs = {key.removeprefix("leg."): value for key, value in crank_arm(0.5e-3)}
     scenario = _scenario(tmp_path, "legs", 0.25, {"mode": "open_loop", "left_step_m": 0.001,
-                                                  "right_step_m": 0.001},
-                         sim={"leg": {"crank_arm_length_m": lm,
-                                      "actuator1_neutral_point_m": [-lm, 2.0e-3],
-                                      "actuator2_neutral_point_m": [lm, 2.0e-3]}})
+                                                  "right_step_m": 0.001}, sim={"leg": legs})
     record = tmp_path / "legs.mcap"
     summary, _ = run_in_process(scenario, str(record), progress=None, context=ros_context)
     assert summary.completed, summary.reason

@@ -176,3 +176,16 @@ def test_geometry_validation_names_the_parameter():
         dataclasses.replace(g, neutral_foot_x_m=-5e-3)
     with pytest.raises(ParameterError, match="actuator2_direction_xy"):
         dataclasses.replace(g, actuator2_direction_xy=(0.0, 2.0))
+
+
+def test_with_crank_arm_moves_the_actuator_points_with_the_arm():
+    """Another transmission: the neutral points keep their connecting link (length ln, along
+    the actuator line), the neutral foot does not move, and the foot travel per unit of
+    actuator displacement scales as 1 / lm."""
+    g = LegGeometry()
+    h = g.with_crank_arm(2 * g.crank_arm_length_m)
+    assert h.actuator1_neutral_point_m == (-h.crank_arm_length_m, g.actuator1_neutral_point_m[1])
+    assert h.actuator2_neutral_point_m == (h.crank_arm_length_m, g.actuator2_neutral_point_m[1])
+    a, b = LegKinematics(g), LegKinematics(h)
+    np.testing.assert_allclose(b.foot_from_actuators(0.0, 0.0), a.foot_from_actuators(0.0, 0.0), atol=1e-15)
+    np.testing.assert_allclose(b.jacobian(0.0, 0.0), a.jacobian(0.0, 0.0) / 2, rtol=1e-9, atol=1e-12)

@@ -19,16 +19,7 @@ import time
 from pathlib import Path
 
 from pliobot_control import robustness
-from pliobot_control.robustness import Variant
-
-
-def crank_arm(lm_m: float) -> tuple:
-    """The transmission 1/lm (config/leg.yaml): the actuators' neutral points move with the arm
-    (E0 = (-lm, ln), G0 = (lm, ln)). Foot stiffness scales as lm^2 (the piezo spring seen
-    through 1/lm), the stroke the workspace needs as lm (134 um at 0.8 mm, limit 160 um)."""
-    return (("leg.crank_arm_length_m", lm_m),
-            ("leg.actuator1_neutral_point_m", [-lm_m, 2.0e-3]),
-            ("leg.actuator2_neutral_point_m", [lm_m, 2.0e-3]))
+from pliobot_control.robustness import Variant, crank_arm
 
 
 VARIANTS = (
