@@ -18,6 +18,7 @@
       kd_m_s_per_deg: 1.0e-10        # Kd. Paper Section 3.3 (same scenarios)
       max_control_m: 3.0e-3          # PID output saturation u_max (anti-windup level). assumed: Smax + S0, beyond which neither side's clamped step changes (Eq. 48)
       max_rate_m_per_s: 0.15         # actuator rate limit. assumed: 4x the fastest rate a nominal trajectory needs at 40 Hz (0.037 m/s, |S| = Smax, actuator P2, with config/leg.yaml; 2x at the earlier lm = 0.8 mm); nominal gaits are never rate-limited, step jumps are spread over ticks
+      turn_efficiency: 1.0           # eta, beyond the paper: Eq. 48 allocates u / eta (S = S0 +- u / eta), so that a robot turning at eta of Eq. 39's yaw rate keeps the paper's loop gain Kp eta. 1 = the paper's Eq. 48. A trot whose stance feet slide turns at eta = L^2 / (L^2 + W^2) (pliobot_sim.turning.skid_efficiency; 0.434 for config/body.yaml), scenario steering-trot-skid
       stroke_limit_m: 1.6e-4         # amplitude limit |P| per actuator. assumed: 80% of the piezo free stroke (197 um, pliobot_sim/piezo.py free_stroke_m) for the stroke lost to series compliance under load; = config/leg.yaml actuator_stroke_limit_m; nominal trajectories need <= 67 um
     controller_gains_steering:
       kp_m_per_deg: 4.0e-5           # Kp. Paper Section 3.3: multi-angle steering

@@ -1,7 +1,9 @@
 """Locomotion controller core (paper Section 2.3.2, Figs. 22-23): yaw -> 8 actuator rates per tick.
 
 Injected parts, `reset(t)` / `update(t, ...)`, no clock (STYLE.md): the yaw error (Eq. 49) feeds
-the PID (Eq. 47), whose output u sets the four step amplitudes (Eq. 48); the gait gives each
+the PID (Eq. 47), whose output u sets the four step amplitudes (Eq. 48; with
+`turn_efficiency` eta < 1, beyond the paper, S = S0 +- u / eta, so that a robot turning at eta of
+Eq. 39's rate keeps the paper's loop gain); the gait gives each
 leg's phase from sim time, the trajectory its foot target (Eqs. 44-46) around the leg's neutral
 foot point, the leg IK the actuator displacements, and the driving module the limited rates.
 
@@ -57,6 +59,7 @@ class ControllerConfig:
     max_control_m: float = 3.0e-3
     max_rate_m_per_s: float = 0.15
     stroke_limit_m: float = 1.6e-4
+    turn_efficiency: float = 1.0
 
     def __post_init__(self):
         require_range("control_period_s", self.control_period_s, 0.0, 0.1, low_open=True)
@@ -78,6 +81,7 @@ class ControllerConfig:
                       saturating_control_m(self.base_step_m, self.max_step_m), low_open=True)
         require_range("max_rate_m_per_s", self.max_rate_m_per_s, 0.0, 10.0, low_open=True)
         require_range("stroke_limit_m", self.stroke_limit_m, 0.0, 0.01, low_open=True)
+        require_range("turn_efficiency", self.turn_efficiency, 0.0, 1.0, low_open=True)
 
     @classmethod
     def from_config(cls, paths: Iterable[Path | str] | None = None, gains: str = "straight",
@@ -121,8 +125,11 @@ class LocomotionController:
         self.leg = leg
         self.gait = Gait(config.gait, config.frequency_hz)
         self.trajectory = UnitTrajectory(config.trajectory, config.retraction_ratio)
+        # u is in Eq. 39's units (a step difference that would give the yaw rate on a robot
+        # without slip); the allocation asks u / eta of the steps, so the PID saturates where
+        # the steps stop changing: at eta max_control_m.
         self.pid = PID(config.kp_m_per_deg, config.ki_m_per_deg_s, config.kd_m_s_per_deg,
-                       config.control_period_s, config.max_control_m)
+                       config.control_period_s, config.max_control_m * config.turn_efficiency)
         self.driving = DrivingSignals(leg, config.control_period_s, config.stroke_limit_m,
                                       config.max_rate_m_per_s)
         neutral = np.asarray(leg.neutral_foot_m, dtype=float)
@@ -168,7 +175,8 @@ class LocomotionController:
         error = yaw_error_deg(yaw_setpoint_rad, yaw_rad)
         u = self.pid.update(error)
         c = self.config
-        steps = allocate(u, c.base_step_m if base_step_m is None else base_step_m, c.max_step_m)
+        steps = allocate(u / c.turn_efficiency, c.base_step_m if base_step_m is None else base_step_m,
+                         c.max_step_m)
         return self._drive(t_s, steps, actuator_positions_m, error, u, self.pid.saturated)
 
     def update_on_path(self, t_s: float, x_m: float, y_m: float, yaw_rad: float, guidance,

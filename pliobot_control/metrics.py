@@ -516,6 +516,13 @@ def track_width_m() -> float:
     return 2.0 * float(params["body.leg_mount_y_m"])
 
 
+def wheelbase_m() -> float:
+    """W of turning.skid_efficiency: front minus rear mount x (config/body.yaml); the feet sit at
+    the same offset from their mounts, so this is also the distance between front and rear feet."""
+    params = load_params(config_files("body"))
+    return float(params["body.leg_mount_front_x_m"]) - float(params["body.leg_mount_rear_x_m"])
+
+
 def _json_float(value) -> float | None:
     """A plain float, or None where the metric is undefined (NaN or infinite: not JSON)."""
     value = float(value)
@@ -538,7 +545,8 @@ def summarize(run: RunData, scenario, band_fraction: float = DEFAULT_BAND_FRACTI
     `transient_fraction` of the run. Predictions: Eqs. 39-42 via `pliobot_sim.turning` with
     T = 1 / frequency_hz and L = `track_width_m()`; ratios are measured / predicted.
     - open_loop: lateral deviation from the start pose's line (when Sl = Sr), turning rate and
-      radius vs Eqs. 39, 42, forward speed vs Eq. 40 (slip ratio = 1 - measured / predicted).
+      radius vs Eqs. 39, 42, the rate also vs a sliding diagonal pair (turning.skid_efficiency,
+      W = `wheelbase_m()`), forward speed vs Eq. 40 (slip ratio = 1 - measured / predicted).
     - yaw_schedule: per hold k the `StepResponse` fields as `step{k}_<field>` (band
       max(band_fraction |step|, band_min_deg); steady state over the last steady_fraction of
       each hold); the worst rise, settling time and overshoot over the steps (holds after the
@@ -591,7 +599,7 @@ def summarize(run: RunData, scenario, band_fraction: float = DEFAULT_BAND_FRACTI
                     "predicted_speed_cm_per_s": predicted_m_per_s * CM_PER_M,
                     "speed_ratio": ratio, "slip_ratio": 1.0 - ratio})
 
-    def turn(predicted_rate, predicted_radius):
+    def turn(predicted_rate, predicted_radius, skid_rate=None):
         rate = turning_rate_rad_per_s(t, yaw, t_start_s=t_steady)
         mask = t >= t_steady
         fit = fit_circle(x[mask], y[mask], yaw_rate_sign=rate)
@@ -603,13 +611,17 @@ def summarize(run: RunData, scenario, band_fraction: float = DEFAULT_BAND_FRACTI
             "predicted_turning_radius_cm": predicted_radius * CM_PER_M,
             "turning_radius_ratio": _ratio(fit.radius_m, predicted_radius),
             "circle_fit_rms_residual_cm": fit.rms_residual_m * CM_PER_M})
+        if skid_rate is not None:
+            out.update({"skid_turning_rate_deg_per_s": math.degrees(skid_rate),
+                        "skid_turning_rate_ratio": _ratio(rate, skid_rate)})
 
     if mission.mode == "open_loop":
         s_l, s_r = mission.left_step_m, mission.right_step_m
         if s_l == s_r:
             lateral(None if len(yaw) == 0 else float(yaw[0]))
         turn(turning.yaw_rate_rad_per_s(s_l, s_r, period_s, track_m),
-             turning.turning_radius_m(s_l, s_r, track_m))
+             turning.turning_radius_m(s_l, s_r, track_m),
+             turning.skid_yaw_rate_rad_per_s(s_l, s_r, period_s, track_m, wheelbase_m()))
         speed(turning.body_speed_m_per_s(s_l, s_r, period_s))
     elif mission.mode == "yaw_schedule":
         schedule = setpoint_schedule(run.setpoint_t_s, run.yaw_setpoint_rad) or \

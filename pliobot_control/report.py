@@ -29,7 +29,7 @@ PAPER_SUITE = ("open-pace-quintic", "open-pace-cycloid", "open-trot-quintic",
 TROT_SUITE = ("straight-trot", "steering-trot", "square-trot", "circle-trot", "turn-left-trot",
               "turn-right-trot", "turn-in-place-trot")
 """The closed-loop runs and the turns again in trot: our assumed robot rocks in the paper's pace gait (no double support) and is steadier in trot."""
-BEYOND_SUITE = ("path-straight", "path-square", "path-circle")
+BEYOND_SUITE = ("steering-trot-skid", "path-straight", "path-square", "path-circle")
 
 
 @dataclass(frozen=True)
@@ -56,6 +56,11 @@ def _info(v, _):
     return "in kind"
 
 
+# Not in the paper: a trot's diagonal stance pair turns at L^2 / (L^2 + W^2) of Eq. 39 when its
+# feet slide (pliobot_sim.turning.skid_efficiency); pace (a same-side pair) turns by dynamics only.
+SKID_ROW = Row("rate / sliding diagonal", "skid_turning_rate_ratio",
+               "not in the paper (trot: 1)", "")
+
 ROWS: dict[str, list[Row]] = {
     **{name: [Row("max abs yaw", "max_abs_yaw_deg",
                   "within +-10 deg (Fig. 27)" if "trot" in name else
@@ -69,17 +74,20 @@ ROWS: dict[str, list[Row]] = {
        for name in PAPER_SUITE[:4]},
     "turn-left": [Row("turning rate", "turning_rate_deg_per_s", "monotonic left turn (Fig. 28)",
                       "deg/s", _sign(+1)),
-                  Row("rate / Eq. 41", "turning_rate_ratio", "1 (model)", ""),
+                  Row("rate / Eq. 39", "turning_rate_ratio", "1 (model)", ""),
+                  SKID_ROW,
                   Row("turning radius", "turning_radius_cm", "Eq. 43", "cm"),
                   Row("radius / Eq. 43", "turning_radius_ratio", "1 (model)", "")],
     "turn-right": [Row("turning rate", "turning_rate_deg_per_s",
                        "monotonic right turn (Fig. 28)", "deg/s", _sign(-1)),
-                   Row("rate / Eq. 41", "turning_rate_ratio", "1 (model)", ""),
+                   Row("rate / Eq. 39", "turning_rate_ratio", "1 (model)", ""),
+                   SKID_ROW,
                    Row("turning radius", "turning_radius_cm", "Eq. 43", "cm"),
                    Row("radius / Eq. 43", "turning_radius_ratio", "1 (model)", "")],
     "turn-in-place": [Row("turning rate", "turning_rate_deg_per_s",
                           "rotates in place (Figs. 29-30)", "deg/s", _sign(-1)),
-                      Row("rate / Eq. 41", "turning_rate_ratio", "1 (model)", ""),
+                      Row("rate / Eq. 39", "turning_rate_ratio", "1 (model)", ""),
+                   SKID_ROW,
                       Row("end offset from start", "end_offset_cm", "little translation",
                           "cm", _info)],
     "straight": [Row("max lateral deviation", "max_lateral_deviation_cm",
@@ -282,7 +290,7 @@ def write_report(results: dict[str, dict], out_dir: Path, suite_wall_s: float,
         lines.append("| stays upright (tilt < 60 deg) | walks | " + (
             f"tipped over at {tipped:.2f} s | misses |" if tipped is not None else
             f"upright, max tilt {summary.get('max_tilt_deg', 0.0):.1f} deg | meets |"))
-        for row in ROWS.get(stem) or ROWS.get(stem.removesuffix("-trot"), []):
+        for row in ROWS.get(stem) or ROWS.get(stem.split("-trot")[0], []):
             value = summary.get(row.key)
             verdict = row.verdict(value, summary) if row.verdict else ""
             lines.append(f"| {row.label} | {row.paper} | {_fmt(value, row.unit)} | {verdict} |")

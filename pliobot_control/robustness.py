@@ -25,7 +25,8 @@ from .scenario import load_scenario
 PERTURBATIONS_MRAD = (0.0, 1.0, -1.0, 3.0, -3.0, 10.0, -10.0)
 """Start-yaw offsets: far below anything the figures are about (10 mrad = 0.57 deg)."""
 
-DEFAULT_SCENARIOS = ("straight-trot", "steering-trot", "square-trot", "open-trot-quintic",
+DEFAULT_SCENARIOS = ("straight-trot", "steering-trot", "steering-trot-skid", "square-trot",
+                     "open-trot-quintic",
                      "open-pace-quintic", "open-pace-cycloid",
                      "path-straight", "path-square", "path-circle")
 

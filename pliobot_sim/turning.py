@@ -23,10 +23,6 @@ class Turn(str, Enum):
     STRAIGHT = "straight-line locomotion"
 
 
-
-
-
-
 def side_velocity_m_per_s(step_length_m: float, period_s: float) -> float:
     """v = 2 S / T, a side's mean foot speed relative to the body (Eqs. 37-38)."""
     return 2.0 * require_finite("step_length_m", step_length_m) / require_positive("period_s", period_s)
@@ -37,6 +33,35 @@ def yaw_rate_rad_per_s(left_step_m: float, right_step_m: float, period_s: float,
     v_l = side_velocity_m_per_s(left_step_m, period_s)
     v_r = side_velocity_m_per_s(right_step_m, period_s)
     return (v_r - v_l) / require_positive("track_width_m", track_width_m)
+
+
+def skid_efficiency(track_width_m: float, wheelbase_m: float) -> float:
+    """eta = L^2 / (L^2 + W^2): the fraction of Eq. 39's yaw rate a trot achieves when its stance
+    feet slide (W: distance between the front and rear feet along x).
+
+    Eq. 39 is the kinematics of wheels that cannot slip sideways. A trot stands on a diagonal
+    pair, feet a (front) and b (rear) with d = r_a - r_b = (W, -+L); each foot moves only along
+    body x relative to the body (the legs are planar), so a yaw rate needs the feet to slide
+    sideways. With equal loads (the centre of mass lies on the diagonal) and Coulomb friction on
+    both sliding feet, zero net force makes the two slip directions opposite, and zero yaw moment
+    puts them along d. The slip difference s_a - s_b = (-omega d_y - (v_a - v_b), omega d_x) must
+    then be parallel to d, which gives omega = -(v_a - v_b) d_y / |d|^2 = (v_r - v_l) L / (L^2 + W^2)
+    for either diagonal. W -> 0 recovers Eq. 39. A same-side pair (pace, d_y = 0) gives omega = 0:
+    sliding on one side cannot yaw the body, only its dynamics can. Feet that stick (small
+    differentials, static friction) turn less than this; tested against an independent
+    regularised-friction solution (test_turning) and the simulator (test_sim_walking).
+    """
+    l2 = require_positive("track_width_m", track_width_m) ** 2
+    w = require_finite("wheelbase_m", wheelbase_m)
+    require_range("wheelbase_m", w, 0.0)
+    return l2 / (l2 + w * w)
+
+
+def skid_yaw_rate_rad_per_s(left_step_m: float, right_step_m: float, period_s: float,
+                            track_width_m: float, wheelbase_m: float) -> float:
+    """Eq. 39's omega times skid_efficiency: a trot's yaw rate with its stance feet sliding."""
+    return (yaw_rate_rad_per_s(left_step_m, right_step_m, period_s, track_width_m)
+            * skid_efficiency(track_width_m, wheelbase_m))
 
 
 def body_speed_m_per_s(left_step_m: float, right_step_m: float, period_s: float) -> float:

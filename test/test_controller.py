@@ -77,6 +77,8 @@ def test_config_file_matches_dataclass_defaults(config):
     ("stroke_limit_m", -1e-4, r"'controller.stroke_limit_m' = -0.0001 is outside"),
     ("kp_m_per_deg", -1.0, r"'controller.kp_m_per_deg' = -1.0 is outside \[0, 1\]"),
     ("retraction_ratio", 1.5, r"'controller.retraction_ratio' = 1.5 is outside \[0, 1\]"),
+    ("turn_efficiency", 0.0, r"'controller.turn_efficiency' = 0.0 is outside \(0, 1\]"),
+    ("turn_efficiency", float("nan"), r"'controller.turn_efficiency' must be finite, got nan"),
 ])
 def test_config_range_errors_name_parameter_value_and_range(name, value, pattern):
     with pytest.raises(ParameterError, match=pattern):
@@ -228,6 +230,34 @@ def test_closed_loop_turns_toward_setpoint_on_differential_model(leg, config):
         s = ctl.last.steps_m
         yaw += (2 * s[0] * config.frequency_hz - 2 * s[2] * config.frequency_hz) / track * TS
     assert math.degrees(yaw) == pytest.approx(30.0, abs=0.05)
+
+
+def test_turn_efficiency_restores_the_loop_of_a_robot_that_does_not_slip(leg, config):
+    # The same differential-stride model, but the robot turns at eta = 0.434 of Eq. 39 (a trot's
+    # sliding diagonal, pliobot_sim.turning.skid_efficiency). The paper's Eq. 48 (eta = 1 in the
+    # allocation) is slower on it; allocating u / eta gives back, tick for tick, the yaw of the
+    # robot without slip under the plain Eq. 48 (steps unclamped: a 2 deg setpoint, S0 + u /
+    # eta <= 1.7 mm). The PID saturates where the steps stop changing: at eta u_max.
+    eta, track, setpoint = 0.434, 0.014, math.radians(2.0)
+
+    def yaw_history(turn_efficiency, plant_eta):
+        ctl = LocomotionController(dataclasses.replace(config, turn_efficiency=turn_efficiency), leg)
+        yaw, out = 0.0, []
+        for k in range(300):
+            ctl.update(k * TS, yaw, setpoint)
+            s = ctl.last.steps_m
+            assert max(abs(v) for v in s) < config.max_step_m
+            yaw += plant_eta * (2 * s[0] - 2 * s[2]) * config.frequency_hz / track * TS
+            out.append(yaw)
+        return np.array(out), ctl
+
+    no_slip, _ = yaw_history(1.0, 1.0)
+    paper_on_slip, _ = yaw_history(1.0, eta)
+    compensated, ctl = yaw_history(eta, eta)
+    np.testing.assert_allclose(compensated, no_slip, rtol=1e-12, atol=1e-15)
+    k = np.argmax(no_slip > 0.9 * setpoint)             # 90 % rise of the no-slip loop
+    assert paper_on_slip[k] < 0.7 * setpoint             # uncompensated: well behind it
+    assert ctl.pid.u_max == pytest.approx(eta * config.max_control_m)
 
 
 def test_open_loop_clamps_and_leaves_pid_alone(leg, config):

@@ -1,5 +1,6 @@
 """Scenario files and the mission core: checked before anything starts, setpoints in sim time."""
 
+import dataclasses
 import math
 
 import pytest
@@ -33,6 +34,21 @@ def test_paper_setups_are_what_the_paper_says():
     assert load_scenario("turn-in-place").mission.right_step_m == pytest.approx(-0.002)
     assert load_scenario("circle").mission.yaw_rate_deg_s == 20.0
     assert load_scenario("open-trot-cycloid").controller_config().gait == "trot"
+
+
+def test_skid_compensated_steering_takes_eta_from_the_body_geometry():
+    """steering-trot-skid differs from steering-trot only by turn_efficiency, and that is
+    turning.skid_efficiency of config/body.yaml (to the 3 digits the file states), not a
+    tuned number."""
+    from pliobot_control.metrics import track_width_m, wheelbase_m
+    from pliobot_sim.turning import skid_efficiency
+
+    skid, plain = load_scenario("steering-trot-skid"), load_scenario("steering-trot")
+    eta = skid.controller_config().turn_efficiency
+    assert eta == pytest.approx(skid_efficiency(track_width_m(), wheelbase_m()), abs=5e-4)
+    assert skid.controller_config() == dataclasses.replace(plain.controller_config(),
+                                                           turn_efficiency=eta)
+    assert skid.mission == plain.mission and skid.duration_s == plain.duration_s
 
 
 @pytest.mark.parametrize("document, fragment", [

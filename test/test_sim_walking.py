@@ -22,7 +22,9 @@ import pytest
 
 from pliobot_control.controller import ControllerConfig, LocomotionController
 from pliobot_sim.simulator import SimConfig, Simulator
-from pliobot_sim.turning import side_velocity_m_per_s, yaw_rate_rad_per_s
+from pliobot_sim.sim_node import default_parameters as sim_defaults
+from pliobot_sim.sim_node import sim_config_from_params
+from pliobot_sim.turning import side_velocity_m_per_s, skid_yaw_rate_rad_per_s, yaw_rate_rad_per_s
 
 T = 1 / 40.0
 START_S = 0.2
@@ -110,19 +112,37 @@ def test_pace_early_motion_independent_of_substep():
         assert dz < 0.35e-3
 
 
-def test_differential_stride_turns_left():
-    """Trot, not pace: the pace tips over within 2-4 cycles (above), before a turn can be measured.
-    In trot the robot stays upright over these 4 cycles (tilt < 1.5 deg measured)."""
-    sim = Simulator()
-    h = open_loop(sim, 0.2e-3, 2e-3, 4 * T, gait="trot")
+def simulator(**body_overrides):
+    """A Simulator of the config files with some body.* parameters changed."""
+    flat = {k: v for k, v in sim_defaults().items() if not k.startswith("node.")}
+    flat.update({f"body.{k}": v for k, v in body_overrides.items()})
+    return Simulator(sim_config_from_params(flat))
+
+
+@pytest.mark.parametrize("feet_x_mm", [8.0, 6.0])
+def test_trot_turn_rate_follows_the_sliding_diagonal(feet_x_mm):
+    """Open-loop trot turns (left: Sl 0.2, Sr 2 mm; in place: 2, -2 mm), 0.5-2 s: the yaw rate is
+    Eq. 39's times turning.skid_efficiency(L, W) = L^2 / (L^2 + W^2), the rate of a diagonal
+    stance pair whose feet slide (Eq. 39 has no slip; our feet move only fore-aft relative to the
+    body, so a turn must slide them sideways). Feet at x +-8 mm (W 16 mm, L 14 mm): eta 0.434,
+    measured 0.413 (left) / 0.402 (in place) of Eq. 39; at +-6 mm: eta 0.576, measured 0.573 /
+    0.545. Held within 0.85-1.1 of the closed form, so both the level and its change with the
+    wheelbase (x1.33 predicted) are checked; the rate is ~1 / eta too high for Eq. 39 alone."""
+    mount = feet_x_mm * 1e-3 + 6e-3   # the foot sits 6 mm behind its crank hinge (leg.yaml)
+    sim = simulator(leg_mount_front_x_m=mount, leg_mount_rear_x_m=mount - 2 * feet_x_mm * 1e-3)
+    body = sim.config.body
+    track, wheelbase = 2 * body.leg_mount_y_m, body.leg_mount_front_x_m - body.leg_mount_rear_x_m
+    for s_l, s_r in ((0.2e-3, 2e-3), (2e-3, -2e-3)):
+        h = open_loop(sim, s_l, s_r, 2.0, gait="trot")
+        a, b = window(h, 0.5), window(h, 2.0)
+        rate = np.polyfit(h["t"][a:b], h["yaw"][a:b], 1)[0]
+        eq39 = yaw_rate_rad_per_s(s_l, s_r, T, track)
+        skid = skid_yaw_rate_rad_per_s(s_l, s_r, T, track, wheelbase)
+        print(f"\ntrot Sl {s_l * 1e3:.1f} Sr {s_r * 1e3:.1f} mm, feet x +-{feet_x_mm:.0f} mm: "
+              f"{math.degrees(rate):.0f} deg/s = {rate / eq39:.3f} of Eq. 39, "
+              f"{rate / skid:.3f} of the sliding diagonal (eta {skid / eq39:.3f})")
+        assert 0.85 < rate / skid < 1.1
     sim.close()
-    L = 2 * sim.config.body.leg_mount_y_m
-    predicted = yaw_rate_rad_per_s(0.2e-3, 2e-3, T, L)  # Eq. 41
-    k = window(h, 4 * T)
-    rate = (h["yaw"][k] - h["yaw"][0]) / (4 * T)
-    print(f"\nturn Sl=0.2 mm Sr=2 mm (trot, 4 cycles): yaw rate {math.degrees(rate):.1f} deg/s vs Eq. 41 "
-          f"{math.degrees(predicted):.1f} deg/s (ratio {rate / predicted:.3f})")
-    assert rate > 0.0  # counter-clockwise = left, as Table 2 says for Sr > Sl
 
 
 def test_trot_1mm_walks_2s():

@@ -2,6 +2,7 @@
 
 import math
 
+import numpy as np
 import pytest
 
 from pliobot_sim import turning
@@ -69,3 +70,72 @@ def test_straight_radius_sign_and_limits():
 def test_bad_inputs_name_the_argument(call, argument):
     with pytest.raises(ValueError, match=argument):
         call()
+
+
+def test_skid_efficiency_closed_form():
+    assert turning.skid_efficiency(L, 0.0) == 1.0                       # no wheelbase: Eq. 39
+    assert turning.skid_efficiency(L, L) == pytest.approx(0.5)
+    assert turning.skid_efficiency(14e-3, 16e-3) == pytest.approx(196 / 452)  # our robot: 0.434
+    assert turning.skid_yaw_rate_rad_per_s(0.2e-3, 2e-3, T, L, L) == pytest.approx(
+        0.5 * turning.yaw_rate_rad_per_s(0.2e-3, 2e-3, T, L))
+    with pytest.raises(ValueError, match="wheelbase_m"):
+        turning.skid_efficiency(L, -1e-3)
+
+
+def sliding_pair_yaw_rate(feet_m, foot_speeds_m_per_s, eps_m_per_s):
+    """Independent of the closed form: a massless body on two feet at `feet_m` (body frame,
+    x forward, y left) that move backwards relative to the body at `foot_speeds` and slide on
+    the ground under friction -mu N s / sqrt(|s|^2 + eps^2) (Coulomb, regularised), equal loads.
+    Solves net force = 0 and net yaw moment = 0 for the body's twist (vx, vy, omega) by damped
+    Newton with a central-difference Jacobian; returns (omega, max residual)."""
+    feet = np.asarray(feet_m, dtype=float)
+    speeds = np.asarray(foot_speeds_m_per_s, dtype=float)
+
+    def residual(z):
+        vx, vy, omega = z
+        slip = np.stack([vx - omega * feet[:, 1] - speeds, vy + omega * feet[:, 0]], axis=1)
+        force = -slip / np.sqrt((slip * slip).sum(axis=1) + eps_m_per_s ** 2)[:, None]
+        moment = feet[:, 0] * force[:, 1] - feet[:, 1] * force[:, 0]
+        return np.array([force[:, 0].sum(), force[:, 1].sum(), moment.sum()])
+
+    z = np.array([speeds.mean(), 0.0, 0.0])
+    for _ in range(100):
+        r = residual(z)
+        if np.abs(r).max() < 1e-13:
+            break
+        jac = np.empty((3, 3))
+        for j in range(3):
+            dz = np.zeros(3)
+            dz[j] = 1e-9
+            jac[:, j] = (residual(z + dz) - residual(z - dz)) / 2e-9
+        step, scale = np.linalg.lstsq(jac, -r, rcond=None)[0], 1.0
+        while np.abs(residual(z + scale * step)).sum() > np.abs(r).sum() and scale > 1e-6:
+            scale /= 2
+        z = z + scale * step
+    return z[2], np.abs(residual(z)).max()
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_skid_efficiency_matches_a_sliding_pair_solved_numerically(seed):
+    """Either diagonal pair, anywhere on the body (offset from the centre), any wheelbase and
+    track, any two stride speeds: the numerically balanced sliding pair turns at the closed
+    form's rate. A same-side pair (pace) does not turn. The balanced slips come out equal and
+    opposite, so the regularisation (eps 1 and 10 mm/s against strides of up to 160 mm/s) does
+    not move the answer; below ~0.1 mm/s this Newton iteration stops converging."""
+    rng = np.random.default_rng(seed)
+    track, wheelbase = rng.uniform(5e-3, 30e-3, size=2)
+    offset = rng.uniform(-5e-3, 5e-3, size=2)
+    v_right, v_left = rng.uniform(-0.16, 0.16, size=2)
+    front_right, rear_left = np.array([wheelbase / 2, -track / 2]), np.array([-wheelbase / 2, track / 2])
+    front_left, rear_right = np.array([wheelbase / 2, track / 2]), np.array([-wheelbase / 2, -track / 2])
+    eq39 = (v_right - v_left) / track
+    expected = eq39 * turning.skid_efficiency(track, wheelbase)
+    for feet, speeds in (((front_right, rear_left), (v_right, v_left)),
+                         ((front_left, rear_right), (v_left, v_right))):
+        for eps in (1e-3, 1e-2):
+            omega, res = sliding_pair_yaw_rate(np.array(feet) + offset, speeds, eps)
+            assert res < 1e-10
+            assert omega == pytest.approx(expected, rel=1e-6, abs=1e-9)
+    omega, res = sliding_pair_yaw_rate(np.array((front_right, rear_right)) + offset,
+                                       (v_right, v_right * 0.5), 1e-3)
+    assert res < 1e-10 and omega == pytest.approx(0.0, abs=1e-9)

@@ -146,7 +146,7 @@ def main():
     k = window(h, 4 * T)
     rate = (h["yaw"][k] - h["yaw"][0]) / (4 * T)
     pred = yaw_rate_rad_per_s(0.2e-3, 2e-3, T, 2 * sim.config.body.leg_mount_y_m)
-    print(f"turn Sl=0.2 mm Sr=2 mm (trot), 4 cycles: yaw rate {math.degrees(rate):.1f} deg/s vs Eq. 41 "
+    print(f"turn Sl=0.2 mm Sr=2 mm (trot), 4 cycles: yaw rate {math.degrees(rate):.1f} deg/s vs Eq. 39 "
           f"{math.degrees(pred):.1f} deg/s (ratio {rate / pred:.3f})")
     sim.close()
 
