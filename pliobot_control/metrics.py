@@ -19,7 +19,7 @@ from typing import Iterable, Sequence
 import numpy as np
 
 from pliobot_msgs_py.names import ACTUATOR_NAMES
-from pliobot_msgs_py.params import config_files, load_params
+from pliobot_msgs_py.params import config_files, load_params, require_positive
 from pliobot_sim import turning
 
 from . import pid
@@ -368,6 +368,25 @@ def turning_rate_rad_per_s(t_s, yaw_rad, t_start_s: float | None = None,
     return float(slope)
 
 
+def stride_yaw_jitter_deg(t_s, yaw_rad, period_s: float, t_start_s: float | None = None) -> float:
+    """How much the heading is kicked from one gait cycle to the next, in degrees: the standard
+    deviation of d_k, the change of the cycle-mean unwrapped yaw over consecutive whole cycles
+    from t_start_s. A cycle's mean removes the gait's own periodic sway, the mean change a
+    steady turn; what is left is the stride-to-stride disturbance the yaw loop must reject.
+    NaN with fewer than 3 cycles."""
+    t = np.asarray(t_s, dtype=float)
+    mask = _window(t, t_start_s, None)
+    t, yaw = t[mask], np.unwrap(np.asarray(yaw_rad, dtype=float))[mask]
+    if len(t) < 2:
+        return math.nan
+    per_cycle = int(round(require_positive("period_s", period_s) / float(np.median(np.diff(t)))))
+    cycles = len(t) // per_cycle
+    if per_cycle < 1 or cycles < 3:
+        return math.nan
+    means = yaw[:cycles * per_cycle].reshape(cycles, per_cycle).mean(axis=1)
+    return float(np.degrees(np.std(np.diff(means))))
+
+
 @dataclasses.dataclass(frozen=True)
 class CircleFit:
     """Algebraic (Kasa) circle fit; radius signed like Eq. 42 (> 0 turning left)."""
@@ -546,7 +565,8 @@ def summarize(run: RunData, scenario, band_fraction: float = DEFAULT_BAND_FRACTI
     T = 1 / frequency_hz and L = `track_width_m()`; ratios are measured / predicted.
     - open_loop: lateral deviation from the start pose's line (when Sl = Sr), turning rate and
       radius vs Eqs. 39, 42, the rate also vs a sliding diagonal pair (turning.skid_efficiency,
-      W = `wheelbase_m()`), forward speed vs Eq. 40 (slip ratio = 1 - measured / predicted).
+      W = `wheelbase_m()`), forward speed vs Eq. 40 (slip ratio = 1 - measured / predicted),
+      the stride-to-stride yaw jitter (`stride_yaw_jitter_deg`).
     - yaw_schedule: per hold k the `StepResponse` fields as `step{k}_<field>` (band
       max(band_fraction |step|, band_min_deg); steady state over the last steady_fraction of
       each hold); the worst rise, settling time and overshoot over the steps (holds after the
@@ -619,6 +639,7 @@ def summarize(run: RunData, scenario, band_fraction: float = DEFAULT_BAND_FRACTI
         s_l, s_r = mission.left_step_m, mission.right_step_m
         if s_l == s_r:
             lateral(None if len(yaw) == 0 else float(yaw[0]))
+        out["stride_yaw_jitter_deg"] = stride_yaw_jitter_deg(t, yaw, period_s, t_steady)
         turn(turning.yaw_rate_rad_per_s(s_l, s_r, period_s, track_m),
              turning.turning_radius_m(s_l, s_r, track_m),
              turning.skid_yaw_rate_rad_per_s(s_l, s_r, period_s, track_m, wheelbase_m()))

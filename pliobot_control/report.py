@@ -68,6 +68,8 @@ ROWS: dict[str, list[Row]] = {
                   _at_most(10.0) if "trot" in name else None),
               Row("steady yaw rate (a straight gait: 0)", "turning_rate_deg_per_s",
                   "not stated", "deg/s", _info),
+              Row("yaw kick per stride (std of the cycle-to-cycle change)",
+                  "stride_yaw_jitter_deg", "not stated", "deg", _info),
               Row("forward speed", "forward_speed_cm_per_s", "not stated", "cm/s", _info),
               Row("slip ratio 1 - v/(2S/T)", "slip_ratio", "not stated", "", _info),
               Row("end offset x, y", "end_offset_cm", "Figs. 26-27 (in kind)", "cm", _info)]
@@ -241,15 +243,26 @@ def write_report(results: dict[str, dict], out_dir: Path, suite_wall_s: float,
              "with its centre of mass 10.4 mm high and 7 mm outside that line. In half a cycle t "
              "the free side falls about g t^2 d^2 / (d^2 + z^2 + k^2) (d half track, z "
              "centre-of-mass height, k roll radius of gyration) = 0.44 mm of the 1 mm lift, and "
-             "lands early: the body rocks (up to 14-18 deg of tilt) and yaws with it, so our pace "
+             "lands early: the body rocks (up to 14-18 deg of tilt) and yaws with it: the row "
+             "'yaw kick per stride' of the open-loop runs measures the heading's random change "
+             "from one cycle to the next, some 50 times trot's, a disturbance at 40 Hz that the "
+             "paper's yaw loop (which acts through whole strides) cannot reject, so our pace "
              "walks but steers poorly. The paper's closed-loop runs are pace; we run them as the "
              "paper does and again in **trot** (`*-trot`), where our robot is steadier.",
-             "- **Steering is slower than the paper's**: the yaw rate our robot reaches is 0.3-0.4 "
-             "of Eq. 41 (turn rows): to turn, the stance feet, 8 mm ahead of and behind the "
-             "centre, must slip sideways, which friction resists (Eq. 41 assumes no slip). With "
-             "the paper's steering gains the yaw error then falls with a time constant of about "
-             "0.1 s instead of ~0.04 s. A shorter wheelbase turns faster but drifts more open "
-             "loop (sensitivity study: feet at +-6 mm meet 0.2 s and miss the open-loop 10 deg).",
+             "- **Steering with the paper's gains is slower than the paper's, and why**: Eq. 39 "
+             "is the kinematics of wheels that cannot slide sideways; our legs move their feet "
+             "only fore-aft, so a turn must slide the stance feet. A trot stands on a diagonal "
+             "pair; sliding under Coulomb friction, its force and moment balance give omega = "
+             "(v_r - v_l) L / (L^2 + W^2) (`pliobot_sim.turning.skid_efficiency`, W the "
+             "wheelbase): 0.434 of Eq. 39 for our 14 mm track and 16 mm wheelbase. The simulated "
+             "trot turns reach 0.37-0.41 of Eq. 39 (rows 'rate / sliding diagonal'), and less "
+             "at small step differences, where the feet stick. With the paper's steering gains "
+             "our loop gain Kp eta is so 0.43 of the paper's model's, and a 30 deg step takes "
+             "0.36 s into its band. **steering-trot-skid** (beyond the paper) divides Eq. 48's u "
+             "by eta, computed from the geometry, not tuned: the same loop gain as the paper's "
+             "model, and each step within 0.2 s. A pace stands on one side's pair, which cannot "
+             "yaw the body by sliding at all (the same balance gives omega = 0): pace turns by "
+             "its rocking (0.25-0.33 of Eq. 39), so eta does not carry over to it.",
              "- **Open-loop trot is periodic but turns slowly** (row 'steady yaw rate'): the "
              "model is exactly mirror-symmetric (test_sim_walking), but the periodic gait it "
              "settles into need not be; which pair swings first sets the sense of the turn, and "

@@ -34,7 +34,20 @@ LATCHED_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
-"""Setpoints that a late subscriber must still receive (path, latest yaw setpoint)."""
+"""A setpoint that a late subscriber must still receive (the path)."""
+
+SETPOINT_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=TICK_QOS.depth,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+"""The per-tick yaw setpoints: latched like the path (a late subscriber still gets the latest),
+and kept as deep as the tick streams. Why the depth: discovery is not symmetric, so the mission's
+writer can count a reader as matched (pliobot_msgs_py.readiness) before that reader knows the
+writer; what the writer sent meanwhile is dropped, and the reader asks for it again once matched.
+Only what the writer still holds can be resent: at depth 1 a recorder in its own process lost the
+run's first setpoint in 2 of 25 runs (test_graph's processes-recording test)."""
 
 
 @dataclass(frozen=True)
@@ -64,7 +77,7 @@ ACTUATOR_RATES = Topic(
     "/pliobot/actuator_rates", JointState, TICK_QOS, "controller",
     "8 names (any order), velocity m/s; header.stamp = sim time of the state it answers",
 )
-YAW_SETPOINT = Topic("/pliobot/yaw_setpoint", Float64, LATCHED_QOS, "mission", "rad")
+YAW_SETPOINT = Topic("/pliobot/yaw_setpoint", Float64, SETPOINT_QOS, "mission", "rad")
 PATH = Topic("/pliobot/path", Path, LATCHED_QOS, "mission", "waypoints, frame world")
 DIAGNOSTICS = Topic(
     "/diagnostics", DiagnosticArray, TICK_QOS, "all",

@@ -189,11 +189,18 @@ def test_processes_recording_holds_every_message(tmp_path):
     record = tmp_path / "p.mcap"
     summary = run_processes(scenario, str(record), progress=None, max_wall_s=120.0)
     assert summary.completed, summary.reason
-    counts = Counter(topic for topic, _, _ in read_ros2_messages(record))
+    messages = list(read_ros2_messages(record))
+    counts = Counter(topic for topic, _, _ in messages)
     per_tick = (contract.CLOCK, contract.ODOM, contract.POSE, contract.YAW,
                 contract.ACTUATOR_STATES, contract.YAW_SETPOINT, contract.ACTUATOR_RATES)
+    # Which ones, if any are lost: log times (sim time) of the first and last of each topic,
+    # and the setpoints' values (0 deg until 0.03 s, then 10 deg: 30 zeros expected).
+    where = {t.name: (min(ns for topic, ns, _ in messages if topic == t.name),
+                      max(ns for topic, ns, _ in messages if topic == t.name))
+             for t in per_tick if counts[t.name]}
+    zeros = sum(1 for topic, _, m in messages if topic == contract.YAW_SETPOINT.name and m.data == 0.0)
     assert {t.name: counts[t.name] for t in per_tick} == {t.name: summary.ticks + 1
-                                                          for t in per_tick}
+                                                          for t in per_tick}, (where, zeros)
 
 
 def _controller_probe(ros_context, name):

@@ -213,6 +213,24 @@ def test_circle_fit_and_turning_rate_recover_a_known_circle(radius_m, rate_rad_s
     assert metrics.path_length_m(t, x, y) == pytest.approx(arc, rel=1e-6)
 
 
+@pytest.mark.parametrize("rate_deg_s, kick_deg", [(0.0, 0.5), (30.0, 0.5), (-200.0, 2.0)])
+def test_stride_yaw_jitter_sees_kicks_not_the_sway_or_a_steady_turn(rate_deg_s, kick_deg):
+    """A steady turn plus a within-cycle sway of 5 deg plus a heading that alternates by
+    +-kick from cycle to cycle: the cycle means change by rate T +- 2 kick, so the jitter is
+    2 kick (to 1/n^2 for n changes); without the kicks it is 0, however large the sway or the
+    turn."""
+    period, ts = 0.025, 0.001
+    t = np.arange(0.0, 2.0 + ts / 2, ts)
+    cycle = np.floor((t + 1e-9) / period)
+    sway = 5.0 * np.sin(2 * np.pi * t / period)
+    kicks = kick_deg * (-1.0) ** cycle
+    yaw = np.radians(rate_deg_s * t + sway + kicks)
+    assert metrics.stride_yaw_jitter_deg(t, yaw, period) == pytest.approx(2 * kick_deg, rel=1e-3)
+    assert metrics.stride_yaw_jitter_deg(t, np.radians(rate_deg_s * t + sway), period) == \
+        pytest.approx(0.0, abs=1e-9)
+    assert math.isnan(metrics.stride_yaw_jitter_deg(t[:60], yaw[:60], period))  # < 3 cycles
+
+
 def test_circle_fit_with_noise():
     # A full turn of R = 5 cm sampled 6284 times with 0.1 mm white noise on x and y: the
     # radius estimate's spread is about sigma / sqrt(N / 2) = 1.8e-6 m (3.6e-5 relative) and
