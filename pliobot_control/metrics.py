@@ -19,11 +19,11 @@ from typing import Iterable, Sequence
 import numpy as np
 
 from pliobot_msgs_py.names import ACTUATOR_NAMES
-from pliobot_msgs_py.params import config_files, load_params, require_positive
+from pliobot_msgs_py.params import require_positive
 from pliobot_sim import turning
 
 from . import pid
-from .scenario import load_scenario
+from .scenario import load_scenario, track_and_wheelbase_m
 
 CM_PER_M = 100.0
 TIPPED_TILT_DEG = 60.0
@@ -529,19 +529,6 @@ def time_to_complete_s(t_s, x_m, y_m, waypoints_m, tolerance_m: float,
 # --------------------------------------------------------------------------------------------
 # Scenario summary
 
-def track_width_m() -> float:
-    """L of Eq. 39: twice body.leg_mount_y_m (config/body.yaml), the mounts' half track."""
-    params = load_params(config_files("body"))
-    return 2.0 * float(params["body.leg_mount_y_m"])
-
-
-def wheelbase_m() -> float:
-    """W of turning.skid_efficiency: front minus rear mount x (config/body.yaml); the feet sit at
-    the same offset from their mounts, so this is also the distance between front and rear feet."""
-    params = load_params(config_files("body"))
-    return float(params["body.leg_mount_front_x_m"]) - float(params["body.leg_mount_rear_x_m"])
-
-
 def _json_float(value) -> float | None:
     """A plain float, or None where the metric is undefined (NaN or infinite: not JSON)."""
     value = float(value)
@@ -562,10 +549,11 @@ def summarize(run: RunData, scenario, band_fraction: float = DEFAULT_BAND_FRACTI
     so the stride's sway does not count) and mean speed (path length / duration), diagnostics.
     Fits that assume a steady gait (turning rate and radius, forward speed) skip the first
     `transient_fraction` of the run. Predictions: Eqs. 39-42 via `pliobot_sim.turning` with
-    T = 1 / frequency_hz and L = `track_width_m()`; ratios are measured / predicted.
+    T = 1 / frequency_hz and L, W = `scenario.track_and_wheelbase_m(scenario.sim)` (the
+    scenario's body); ratios are measured / predicted.
     - open_loop: lateral deviation from the start pose's line (when Sl = Sr), turning rate and
       radius vs Eqs. 39, 42, the rate also vs a sliding diagonal pair (turning.skid_efficiency,
-      W = `wheelbase_m()`), forward speed vs Eq. 40 (slip ratio = 1 - measured / predicted),
+      W), forward speed vs Eq. 40 (slip ratio = 1 - measured / predicted),
       the stride-to-stride yaw jitter (`stride_yaw_jitter_deg`).
     - yaw_schedule: per hold k the `StepResponse` fields as `step{k}_<field>` (band
       max(band_fraction |step|, band_min_deg); steady state over the last steady_fraction of
@@ -585,7 +573,7 @@ def summarize(run: RunData, scenario, band_fraction: float = DEFAULT_BAND_FRACTI
     mission = scenario.mission
     config = scenario.controller_config()
     period_s = 1.0 / config.frequency_hz
-    track_m = track_width_m()
+    track_m, wheelbase_m = track_and_wheelbase_m(scenario.sim)
     t, x, y, yaw = run.t_s, run.x_m, run.y_m, run.yaw_rad
     t_steady = t[0] + transient_fraction * (t[-1] - t[0])
     out: dict[str, float] = {"duration_s": run.duration_s, "odom_samples": float(len(t))}
@@ -642,7 +630,7 @@ def summarize(run: RunData, scenario, band_fraction: float = DEFAULT_BAND_FRACTI
         out["stride_yaw_jitter_deg"] = stride_yaw_jitter_deg(t, yaw, period_s, t_steady)
         turn(turning.yaw_rate_rad_per_s(s_l, s_r, period_s, track_m),
              turning.turning_radius_m(s_l, s_r, track_m),
-             turning.skid_yaw_rate_rad_per_s(s_l, s_r, period_s, track_m, wheelbase_m()))
+             turning.skid_yaw_rate_rad_per_s(s_l, s_r, period_s, track_m, wheelbase_m))
         speed(turning.body_speed_m_per_s(s_l, s_r, period_s))
     elif mission.mode == "yaw_schedule":
         schedule = setpoint_schedule(run.setpoint_t_s, run.yaw_setpoint_rad) or \

@@ -24,7 +24,10 @@ from typing import Any, Callable, Mapping
 
 import yaml
 
-from pliobot_msgs_py.params import CONFIG_DIR, ParameterError, from_params, require_range
+from pliobot_msgs_py.params import (
+    CONFIG_DIR, ParameterError, config_files, from_params, load_params, require_range,
+)
+from pliobot_sim import turning
 
 from .controller import GAIN_PROFILES, ControllerConfig
 from .guidance import GuidanceConfig
@@ -38,6 +41,28 @@ TOP_KEYS = ("description", "duration_s", "gains", "controller", "sim", "mission"
 
 class ScenarioError(ValueError):
     """A scenario file is malformed; the message names the file and the key."""
+
+
+SLIDING_DIAGONAL = "sliding_diagonal"
+"""`controller.turn_efficiency: sliding_diagonal` in a scenario: eta from the robot's geometry,
+pliobot_sim.turning.skid_efficiency(track, wheelbase), so it follows the scenario's body."""
+
+
+def track_and_wheelbase_m(sim: Mapping[str, Any] | None = None) -> tuple[float, float]:
+    """(L, W) of the robot with the sim overrides `sim` (flat names) over config/body.yaml: L
+    twice the mounts' half track, W front minus rear mount x (the feet sit at the same offset
+    from their mounts, so W is also the distance between front and rear feet)."""
+    body = {**load_params(config_files("body")), **(sim or {})}
+    return (2.0 * float(body["body.leg_mount_y_m"]),
+            float(body["body.leg_mount_front_x_m"]) - float(body["body.leg_mount_rear_x_m"]))
+
+
+def _controller_overrides(controller: Mapping[str, Any], sim: Mapping[str, Any]) -> dict:
+    """The controller overrides as ControllerConfig takes them: `sliding_diagonal` resolved."""
+    out = dict(controller)
+    if out.get("turn_efficiency") == SLIDING_DIAGONAL:
+        out["turn_efficiency"] = turning.skid_efficiency(*track_and_wheelbase_m(sim))
+    return out
 
 
 @dataclasses.dataclass(frozen=True)
@@ -104,7 +129,10 @@ class Scenario:
     path: Path | None = None
 
     def controller_config(self) -> ControllerConfig:
-        return ControllerConfig.from_config(gains=self.gains, **self.controller)
+        """The controller's config: config/controller.yaml, the gain profile, the overrides
+        (`turn_efficiency: sliding_diagonal` from this scenario's body geometry)."""
+        return ControllerConfig.from_config(gains=self.gains,
+                                            **_controller_overrides(self.controller, self.sim))
 
 
 def _flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -169,7 +197,7 @@ def scenario_from_dict(document: Mapping[str, Any], name: str = "scenario",
     sim = _flatten(sections["sim"])
     try:
         mission = from_params(MissionSpec, _flatten(sections["mission"], "mission."), "mission")
-        ControllerConfig.from_config(gains=gains, **controller)
+        ControllerConfig.from_config(gains=gains, **_controller_overrides(controller, sim))
         if validate_sim is not None:
             validate_sim(sim)
     except (ParameterError, TypeError, ValueError) as error:

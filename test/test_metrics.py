@@ -398,11 +398,16 @@ def test_load_run_without_odometry_is_refused(tmp_path):
         metrics.load_run(path)
 
 
-def test_track_width_is_twice_the_mount_offset():
+def test_track_and_wheelbase_follow_the_body_and_the_scenario_overrides():
+    from pliobot_control.scenario import track_and_wheelbase_m
     from pliobot_msgs_py.params import config_files, load_params
 
-    half = load_params(config_files("body"))["body.leg_mount_y_m"]
-    assert metrics.track_width_m() == pytest.approx(2.0 * half)
+    body = load_params(config_files("body"))
+    track, wheelbase = track_and_wheelbase_m()
+    assert track == pytest.approx(2.0 * body["body.leg_mount_y_m"])
+    assert wheelbase == pytest.approx(body["body.leg_mount_front_x_m"] - body["body.leg_mount_rear_x_m"])
+    assert track_and_wheelbase_m({"body.leg_mount_y_m": 0.01, "body.leg_mount_rear_x_m": 0.0}) == \
+        pytest.approx((0.02, body["body.leg_mount_front_x_m"]))
 
 
 def _scenario(mission, controller=None, duration_s=5.0):
@@ -412,8 +417,10 @@ def _scenario(mission, controller=None, duration_s=5.0):
 
 def test_summarize_open_loop_turn_against_eqs_39_to_42():
     # A synthetic run that turns exactly as Eqs. 39-42 predict: every ratio is 1.
+    from pliobot_control.scenario import track_and_wheelbase_m
+
     s_l, s_r, period = 0.0002, 0.002, 1.0 / 40.0
-    track = metrics.track_width_m()
+    track, wheelbase = track_and_wheelbase_m()
     omega = turning.yaw_rate_rad_per_s(s_l, s_r, period, track)
     radius = turning.turning_radius_m(s_l, s_r, track)
     t, x, y, yaw, _ = _circle_run(radius, omega, 5.0)
@@ -423,6 +430,9 @@ def test_summarize_open_loop_turn_against_eqs_39_to_42():
     json.dumps(out, allow_nan=False)
     assert out["turning_rate_ratio"] == pytest.approx(1.0, rel=1e-6)
     assert out["turning_radius_ratio"] == pytest.approx(1.0, rel=1e-6)
+    # Turning at Eq. 39's rate is 1 / eta of the sliding diagonal's.
+    assert out["skid_turning_rate_ratio"] == pytest.approx(
+        1.0 / turning.skid_efficiency(track, wheelbase), rel=1e-6)
     # Speed from 1 ms chords of a turn at omega = 10.3 rad/s: each chord is short of its arc by
     # (omega dt)^2 / 24 = 4.4e-6 relative.
     assert out["speed_ratio"] == pytest.approx(1.0, rel=1e-5)

@@ -37,18 +37,24 @@ def test_paper_setups_are_what_the_paper_says():
 
 
 def test_skid_compensated_steering_takes_eta_from_the_body_geometry():
-    """steering-trot-skid differs from steering-trot only by turn_efficiency, and that is
-    turning.skid_efficiency of config/body.yaml (to the 3 digits the file states), not a
-    tuned number."""
-    from pliobot_control.metrics import track_width_m, wheelbase_m
+    """steering-trot-skid differs from steering-trot only by turn_efficiency: sliding_diagonal,
+    resolved to turning.skid_efficiency of the scenario's body (0.434 for config/body.yaml), and
+    following the body when a scenario (or a sensitivity variant) moves the feet."""
+    from pliobot_control.scenario import track_and_wheelbase_m
     from pliobot_sim.turning import skid_efficiency
 
     skid, plain = load_scenario("steering-trot-skid"), load_scenario("steering-trot")
     eta = skid.controller_config().turn_efficiency
-    assert eta == pytest.approx(skid_efficiency(track_width_m(), wheelbase_m()), abs=5e-4)
+    assert eta == pytest.approx(skid_efficiency(*track_and_wheelbase_m()), rel=1e-12)
+    assert eta == pytest.approx(14.0 ** 2 / (14.0 ** 2 + 16.0 ** 2), rel=1e-9)
     assert skid.controller_config() == dataclasses.replace(plain.controller_config(),
                                                            turn_efficiency=eta)
     assert skid.mission == plain.mission and skid.duration_s == plain.duration_s
+    feet_6mm = dataclasses.replace(skid, sim={"body.leg_mount_front_x_m": 12e-3,
+                                              "body.leg_mount_rear_x_m": 0.0})
+    assert feet_6mm.controller_config().turn_efficiency == pytest.approx(196 / (196 + 144))
+    with pytest.raises(ScenarioError, match="turn_efficiency"):
+        scenario_from_dict({"duration_s": 1.0, "controller": {"turn_efficiency": "sliding"}})
 
 
 @pytest.mark.parametrize("document, fragment", [

@@ -43,7 +43,7 @@ VARIANTS = (
 )
 
 PACE = ("open-pace-quintic", "open-pace-cycloid")
-BOUNDED = ("open-trot-quintic", "straight-trot", "steering-trot", "square-trot")
+BOUNDED = ("open-trot-quintic", "straight-trot", "steering-trot", "steering-trot-skid", "square-trot")
 PACE_CLOSED = ("straight", "steering", "square")   # the paper's closed-loop runs, in pace
 
 
