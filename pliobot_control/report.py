@@ -130,7 +130,8 @@ ROWS: dict[str, list[Row]] = {
 
 def run_suite(names, out_dir: Path, jobs: int = 2, progress=print,
               duration_s: float | None = None) -> dict[str, dict]:
-    """Run each scenario as `pliobot-run NAME --record DIR/NAME.mcap`, `jobs` at a time."""
+    """Run each scenario as `pliobot-run NAME --record DIR/NAME.mcap`, `jobs` at a time;
+    the results in the order of `names`."""
     out_dir.mkdir(parents=True, exist_ok=True)
     base_domain = int(os.environ.get("ROS_DOMAIN_ID", "10"))
     pending = list(enumerate(names))
@@ -160,7 +161,7 @@ def run_suite(names, out_dir: Path, jobs: int = 2, progress=print,
                 status = "ok" if proc.returncode == 0 else f"FAILED ({proc.returncode})"
                 progress(f"[report] {Path(name).stem:18s} {status:12s} {wall:7.1f} s wall")
         time.sleep(0.2)
-    return results
+    return {name: results[name] for name in names}   # suite order, not completion order
 
 
 def _shortened(name: str, duration_s: float, out_dir: Path) -> Path:

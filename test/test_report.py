@@ -58,3 +58,27 @@ def test_robustness_variant_reaches_the_sim_and_typos_are_refused():
     assert wide.summary["end_offset_cm"] != default.summary["end_offset_cm"]
     with pytest.raises(ValueError, match=r"unknown sim parameter\(s\) body\.leg_mount_yy_m"):
         run_one(("open-trot-quintic", 0.0, Variant("typo", (("body.leg_mount_yy_m", 10e-3),))))
+
+
+def test_suite_results_come_in_suite_order_whatever_finishes_first(tmp_path, monkeypatch):
+    """The report lists scenarios as the suite names them: here the first one finishes last."""
+    polls = {"first": 3, "second": 0}   # polls before each process reports its exit
+
+    class FakeProcess:
+        def __init__(self, cmd, **_):
+            self.name = cmd[-3]
+            self.returncode = None
+
+        def poll(self):
+            if polls[self.name] > 0:
+                polls[self.name] -= 1
+                return None
+            self.returncode = 0
+            return 0
+
+    monkeypatch.setattr(report.subprocess, "Popen", FakeProcess)
+    monkeypatch.setattr(report.time, "sleep", lambda _: None)
+    finished = []
+    results = report.run_suite(["first", "second"], tmp_path, jobs=2, progress=finished.append)
+    assert [line.split()[1] for line in finished] == ["second", "first"]
+    assert list(results) == ["first", "second"]
