@@ -2,8 +2,8 @@
 
 Profile `ros2`, `ros2msg` schemas, `cdr` messages, as rosbag2 writes them, so the file opens
 in Foxglove and decodes with `mcap_ros2`. Log and publish time are sim time: the stamp read
-from the message's leading Time (Header.stamp or Clock.clock), or, for unstamped messages
-(Float64), the latest sim time seen. The file is finished on completion, SIGINT and SIGTERM:
+from the message's leading Time (Header.stamp or Clock.clock; 0 included, tick 0's), or, for
+unstamped messages (Float64), the latest sim time seen. The file is finished on completion, SIGINT and SIGTERM:
 a signal ends the spin, `drain` takes the messages already queued in this process, then
 `destroy_node` finishes the file (pliobot_msgs_py.node_main).
 """
@@ -68,9 +68,9 @@ class RecorderNode(Node):
         return dict(self.writer.message_count)
 
     def _on_message(self, topic: str, stamped: bool, data: bytes) -> None:
-        t_ns = cdr_leading_stamp_ns(data) if stamped else 0
-        if t_ns == 0:  # unstamped (Float64), or a header left at zero
-            t_ns = self.latest_ns
+        # A stamp of 0 is tick 0's, not a missing one: the sim's first state may arrive after
+        # its first /clock advance, and must still be logged at 0.
+        t_ns = cdr_leading_stamp_ns(data) if stamped else self.latest_ns
         self.latest_ns = max(self.latest_ns, t_ns)
         self.writer.write(topic, data, t_ns)
 

@@ -52,3 +52,26 @@ def test_recorder_finishes_its_file_on_a_signal_with_every_message(tmp_path, ros
     values = [m.data for _, _, m in read_ros2_messages(out, [contract.YAW.name])]
     assert values == [float(k) for k in range(COUNT)]
     assert f"wrote {out} ({COUNT} messages)" in err
+
+
+def test_log_time_is_the_stamp_even_at_tick_0_and_the_latest_clock_for_unstamped(tmp_path, ros_context):
+    """The sim's tick-0 state (stamp 0) may reach the recorder after the /clock of tick 1: it
+    is still logged at 0 (it was logged at 1 ms once). An unstamped Float64 is logged at the
+    latest sim time seen."""
+    from builtin_interfaces.msg import Time
+    from rclpy.serialization import serialize_message
+
+    from pliobot_msgs_py.recorder_node import RecorderNode
+
+    out = tmp_path / "stamps.mcap"
+    node = RecorderNode(context=ros_context, parameter_overrides=[
+        rclpy.parameter.Parameter("node.output_path", value=str(out))])
+    clock = contract.CLOCK.msg_type(clock=Time(sec=0, nanosec=1_000_000))
+    odom = contract.ODOM.msg_type()                     # header.stamp = 0: tick 0
+    for topic, stamped, msg in ((contract.CLOCK, True, clock), (contract.ODOM, True, odom),
+                                (contract.YAW, False, contract.YAW.msg_type(data=0.5))):
+        node._on_message(topic.name, stamped, serialize_message(msg))
+    node.destroy_node()
+    logged = {topic: t for topic, t, _ in read_ros2_messages(out)}
+    assert logged == {contract.CLOCK.name: 1_000_000, contract.ODOM.name: 0,
+                      contract.YAW.name: 1_000_000}
