@@ -89,7 +89,7 @@ ROWS: dict[str, list[Row]] = {
     "turn-in-place": [Row("turning rate", "turning_rate_deg_per_s",
                           "rotates in place (Figs. 29-30)", "deg/s", _sign(-1)),
                       Row("rate / Eq. 39", "turning_rate_ratio", "1 (model)", ""),
-                   SKID_ROW,
+                      SKID_ROW,
                       Row("end offset from start", "end_offset_cm", "little translation",
                           "cm", _info)],
     "straight": [Row("max lateral deviation", "max_lateral_deviation_cm",

@@ -106,6 +106,15 @@ def crank_arm(lm_m: float) -> tuple:
             ("leg.actuator2_neutral_point_m", list(g.actuator2_neutral_point_m)))
 
 
+def feet_at_x(feet_x_m: float) -> tuple:
+    """Variant (or scenario sim) overrides that put the front feet at +feet_x_m and the rear feet
+    at -feet_x_m from the body centre (wheelbase 2 feet_x_m): each mount moves with its foot,
+    which sits at the leg's neutral foot x from it (config/leg.yaml, -6 mm: behind the hinge)."""
+    offset = float(LegKinematics.from_config().neutral_foot_m[0])
+    return (("body.leg_mount_front_x_m", feet_x_m - offset),
+            ("body.leg_mount_rear_x_m", -feet_x_m - offset))
+
+
 def run_one(args) -> Run:
     """One core run: (scenario name, start-yaw offset mrad[, Variant])."""
     name, yaw0_mrad, *rest = args

@@ -42,8 +42,8 @@ SETPOINT_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
-"""The per-tick yaw setpoints: latched like the path (a late subscriber still gets the latest),
-and kept as deep as the tick streams. Why the depth: discovery is not symmetric, so the mission's
+"""The per-tick yaw setpoints: latched like the path (a late subscriber still gets the most recent
+ones, up to the depth, the latest last), and kept as deep as the tick streams. Why the depth: discovery is not symmetric, so the mission's
 writer can count a reader as matched (pliobot_msgs_py.readiness) before that reader knows the
 writer; what the writer sent meanwhile is dropped, and the reader asks for it again once matched.
 Only what the writer still holds can be resent: at depth 1 a recorder in its own process lost the

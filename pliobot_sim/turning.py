@@ -42,7 +42,7 @@ def skid_efficiency(track_width_m: float, wheelbase_m: float) -> float:
     Eq. 39 is the kinematics of wheels that cannot slip sideways. A trot stands on a diagonal
     pair, feet a (front) and b (rear) with d = r_a - r_b = (W, -+L); each foot moves only along
     body x relative to the body (the legs are planar), so a yaw rate needs the feet to slide
-    sideways. With equal loads (the centre of mass lies on the diagonal) and Coulomb friction on
+    sideways. With equal loads (the centre of mass over the pair's midpoint) and Coulomb friction on
     both sliding feet, zero net force makes the two slip directions opposite, and zero yaw moment
     puts them along d. The slip difference s_a - s_b = (-omega d_y - (v_a - v_b), omega d_x) must
     then be parallel to d, which gives omega = -(v_a - v_b) d_y / |d|^2 = (v_r - v_l) L / (L^2 + W^2)

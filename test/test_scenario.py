@@ -40,7 +40,9 @@ def test_skid_compensated_steering_takes_eta_from_the_body_geometry():
     """steering-trot-skid differs from steering-trot only by turn_efficiency: sliding_diagonal,
     resolved to turning.skid_efficiency of the scenario's body (0.434 for config/body.yaml), and
     following the body when a scenario (or a sensitivity variant) moves the feet."""
+    from pliobot_control.robustness import feet_at_x
     from pliobot_control.scenario import track_and_wheelbase_m
+    from pliobot_msgs_py.params import config_files, load_params
     from pliobot_sim.turning import skid_efficiency
 
     skid, plain = load_scenario("steering-trot-skid"), load_scenario("steering-trot")
@@ -50,8 +52,10 @@ def test_skid_compensated_steering_takes_eta_from_the_body_geometry():
     assert skid.controller_config() == dataclasses.replace(plain.controller_config(),
                                                            turn_efficiency=eta)
     assert skid.mission == plain.mission and skid.duration_s == plain.duration_s
-    feet_6mm = dataclasses.replace(skid, sim={"body.leg_mount_front_x_m": 12e-3,
-                                              "body.leg_mount_rear_x_m": 0.0})
+    body = load_params(config_files("body"))
+    assert dict(feet_at_x(8e-3)) == pytest.approx(    # our robot's feet are at x = +-8 mm
+        {k: body[k] for k in ("body.leg_mount_front_x_m", "body.leg_mount_rear_x_m")}, abs=1e-15)
+    feet_6mm = dataclasses.replace(skid, sim=dict(feet_at_x(6e-3)))
     assert feet_6mm.controller_config().turn_efficiency == pytest.approx(196 / (196 + 144))
     with pytest.raises(ScenarioError, match="turn_efficiency"):
         scenario_from_dict({"duration_s": 1.0, "controller": {"turn_efficiency": "sliding"}})

@@ -21,6 +21,7 @@ import numpy as np
 import pytest
 
 from pliobot_control.controller import ControllerConfig, LocomotionController
+from pliobot_control.robustness import feet_at_x
 from pliobot_sim.simulator import SimConfig, Simulator
 from pliobot_sim.sim_node import default_parameters as sim_defaults
 from pliobot_sim.sim_node import sim_config_from_params
@@ -128,8 +129,7 @@ def test_trot_turn_rate_follows_the_sliding_diagonal(feet_x_mm):
     measured 0.413 (left) / 0.402 (in place) of Eq. 39; at +-6 mm: eta 0.576, measured 0.573 /
     0.545. Held within 0.85-1.1 of the closed form, so both the level and its change with the
     wheelbase (x1.33 predicted) are checked; the rate is ~1 / eta too high for Eq. 39 alone."""
-    mount = feet_x_mm * 1e-3 + 6e-3   # the foot sits 6 mm behind its crank hinge (leg.yaml)
-    sim = simulator(leg_mount_front_x_m=mount, leg_mount_rear_x_m=mount - 2 * feet_x_mm * 1e-3)
+    sim = simulator(**{k.removeprefix("body."): v for k, v in feet_at_x(feet_x_mm * 1e-3)})
     body = sim.config.body
     track, wheelbase = 2 * body.leg_mount_y_m, body.leg_mount_front_x_m - body.leg_mount_rear_x_m
     for s_l, s_r in ((0.2e-3, 2e-3), (2e-3, -2e-3)):

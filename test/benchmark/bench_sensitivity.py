@@ -19,7 +19,7 @@ import time
 from pathlib import Path
 
 from pliobot_control import robustness
-from pliobot_control.robustness import Variant, crank_arm
+from pliobot_control.robustness import Variant, crank_arm, feet_at_x
 
 
 VARIANTS = (
@@ -35,9 +35,8 @@ VARIANTS = (
             "prismatic joints driven exactly"),
     Variant("stick 50 N/m", (("sim.stick_stiffness_n_per_m", 50.0),), "default 200"),
     Variant("stick 800 N/m", (("sim.stick_stiffness_n_per_m", 800.0),)),
-    Variant("feet x +-6 mm", (("body.leg_mount_front_x_m", 12.0e-3), ("body.leg_mount_rear_x_m", 0.0)),
-            "shorter wheelbase; default +-8 mm"),
-    Variant("feet x +-12 mm", (("body.leg_mount_front_x_m", 18.0e-3), ("body.leg_mount_rear_x_m", -6.0e-3))),
+    Variant("feet x +-6 mm", feet_at_x(6.0e-3), "shorter wheelbase; default +-8 mm"),
+    Variant("feet x +-12 mm", feet_at_x(12.0e-3)),
     Variant("CoM +5 mm", (("body.leg_mount_z_m", -5.0e-3),), "frame above the crank hinges"),
     Variant("track 20 mm", (("body.leg_mount_y_m", 10.0e-3),), "default 14 mm"),
 )

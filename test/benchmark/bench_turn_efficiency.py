@@ -23,13 +23,13 @@ import time
 import numpy as np
 
 from pliobot_control.core_loop import run_core
+from pliobot_control.robustness import feet_at_x
 from pliobot_control.scenario import scenario_from_dict, track_and_wheelbase_m
 from pliobot_sim import turning
 
 BASE_STEP_M = 1.0e-3
 STEP_DIFFERENCES_M = (0.1e-3, 0.2e-3, 0.5e-3, 1.0e-3, 2.0e-3)
 FEET_X_M = (6.0e-3, 8.0e-3, 12.0e-3)   # front feet at +x, rear at -x (config/body.yaml: 8 mm)
-FOOT_BEHIND_HINGE_M = 6.0e-3            # config/leg.yaml: the foot sits 6 mm behind its hinge O
 PERIOD_S = 1.0 / 40.0
 
 
@@ -40,9 +40,8 @@ def one(args):
         "duration_s": seconds,
         "controller": {"gait": "trot", "trajectory": "quintic", "frequency_hz": 1.0 / PERIOD_S},
         "mission": {"mode": "open_loop", "left_step_m": left, "right_step_m": right},
-        "sim": {"body": {"leg_mount_front_x_m": feet_x_m + FOOT_BEHIND_HINGE_M,
-                         "leg_mount_rear_x_m": -feet_x_m + FOOT_BEHIND_HINGE_M}},
     }, name=f"turn-{feet_x_m * 1e3:.0f}-{step_difference_m * 1e3:.1f}")
+    scenario = dataclasses.replace(scenario, sim=dict(feet_at_x(feet_x_m)))
     run = run_core(scenario)
     window = run.time_s >= 1.0
     rate = float(np.polyfit(run.time_s[window], np.unwrap(run.yaw_rad)[window], 1)[0])
