@@ -46,6 +46,7 @@ class CoreRun:
     yaw_setpoint_rad: np.ndarray
     rates_t_s: np.ndarray         # (N,) the commands, stamped with the tick they answer
     actuator_rates_m_per_s: np.ndarray  # (N, 8)
+    actuator_position_m: np.ndarray     # (N+1, 8) as the sim reports them (actuator_states)
     path_xy_m: np.ndarray         # (K, 2) the path as the mission publishes it (closed: + start)
 
     def to_run_data(self) -> RunData:
@@ -57,7 +58,9 @@ class CoreRun:
                        tilt_rad=np.array([tilt_rad(*row) for row in q.tolist()]),
                        setpoint_t_s=self.setpoint_t_s, yaw_setpoint_rad=self.yaw_setpoint_rad,
                        rates_t_s=self.rates_t_s, actuator_rates_m_per_s=self.actuator_rates_m_per_s,
-                       path_xy_m=self.path_xy_m, source=f"core run of {self.scenario}")
+                       path_xy_m=self.path_xy_m, states_t_s=self.time_s,
+                       actuator_position_m=self.actuator_position_m,
+                       source=f"core run of {self.scenario}")
 
 
 def run_core(scenario: Scenario, on_tick: Callable[[SimState], None] | None = None) -> CoreRun:
@@ -120,6 +123,7 @@ def run_core(scenario: Scenario, on_tick: Callable[[SimState], None] | None = No
                    setpoint_t_s=set_array[:, 0], yaw_setpoint_rad=set_array[:, 1],
                    rates_t_s=time_s[:len(commands)],
                    actuator_rates_m_per_s=np.array(commands, dtype=float).reshape(-1, 8),
+                   actuator_position_m=np.array([s.actuator_position_m for s in states]),
                    path_xy_m=np.array(path, dtype=float).reshape(-1, 2))
 
 

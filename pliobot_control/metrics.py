@@ -22,8 +22,10 @@ from pliobot_msgs_py.names import ACTUATOR_NAMES
 from pliobot_msgs_py.params import require_positive
 from pliobot_sim import turning
 
-from . import pid
-from .scenario import load_scenario, track_and_wheelbase_m
+from . import pid, trajectory
+from .allocation import clamp_step
+from .gait import Gait
+from .scenario import leg_kinematics, load_scenario, track_and_wheelbase_m
 
 CM_PER_M = 100.0
 TIPPED_TILT_DEG = 60.0
@@ -49,6 +51,8 @@ class RunData:
     `tilt_rad` (angle between the body's z axis and the world's, from the orientation).
     Setpoints: `setpoint_t_s` (log time, which the recorder sets to sim time), `yaw_setpoint_rad`.
     Commands: `rates_t_s` (header.stamp), `actuator_rates_m_per_s` (N x 8, ACTUATOR_NAMES order).
+    Actuators: `states_t_s` (header.stamp), `actuator_position_m` (M x 8, ACTUATOR_NAMES order),
+    what the sim reports the actuators did (empty if /pliobot/actuator_states was not recorded).
     `path_xy_m` (K x 2): the last recorded /pliobot/path, empty if none was recorded.
     `diagnostics_by_level`: how many DiagnosticStatus entries of each level were recorded.
     """
@@ -65,6 +69,9 @@ class RunData:
     actuator_rates_m_per_s: np.ndarray = dataclasses.field(
         default_factory=lambda: np.empty((0, len(ACTUATOR_NAMES))))
     path_xy_m: np.ndarray = dataclasses.field(default_factory=lambda: np.empty((0, 2)))
+    states_t_s: np.ndarray = dataclasses.field(default_factory=lambda: np.empty(0))
+    actuator_position_m: np.ndarray = dataclasses.field(
+        default_factory=lambda: np.empty((0, len(ACTUATOR_NAMES))))
     diagnostics_by_level: dict = dataclasses.field(
         default_factory=lambda: {level: 0 for level in DIAGNOSTIC_LEVELS})
     source: str = ""
@@ -79,6 +86,8 @@ class RunData:
                                  f"'t_s' has {n}")
         if len(self.setpoint_t_s) != len(self.yaw_setpoint_rad):
             raise ValueError("RunData: 'setpoint_t_s' and 'yaw_setpoint_rad' differ in length")
+        if len(self.states_t_s) != len(self.actuator_position_m):
+            raise ValueError("RunData: 'states_t_s' and 'actuator_position_m' differ in length")
 
     @property
     def duration_s(self) -> float:
@@ -105,8 +114,8 @@ def load_run(path: str | Path) -> RunData:
     from pliobot_msgs_py.mcap_io import read_ros2_messages
 
     topics = [contract.ODOM.name, contract.YAW_SETPOINT.name, contract.ACTUATOR_RATES.name,
-              contract.PATH.name, contract.DIAGNOSTICS.name]
-    odom, setpoints, rates, rate_stamps = [], [], [], []
+              contract.ACTUATOR_STATES.name, contract.PATH.name, contract.DIAGNOSTICS.name]
+    odom, setpoints, rates, rate_stamps, positions, state_stamps = [], [], [], [], [], []
     path_xy = np.empty((0, 2))
     levels = {level: 0 for level in DIAGNOSTIC_LEVELS}
     for topic, log_time_ns, msg in read_ros2_messages(path, topics):
@@ -120,6 +129,9 @@ def load_run(path: str | Path) -> RunData:
         elif topic == contract.ACTUATOR_RATES.name:
             rate_stamps.append(time_to_ns(msg.header.stamp))
             rates.append(joint_state_to_array(msg, "velocity", topic=topic))
+        elif topic == contract.ACTUATOR_STATES.name:
+            state_stamps.append(time_to_ns(msg.header.stamp))
+            positions.append(joint_state_to_array(msg, "position", topic=topic))
         elif topic == contract.PATH.name:
             path_xy = np.array([(pose.pose.position.x, pose.pose.position.y)
                                 for pose in msg.poses], dtype=float).reshape(-1, 2)
@@ -135,12 +147,16 @@ def load_run(path: str | Path) -> RunData:
     set_array = set_array[np.argsort(set_array[:, 0], kind="stable")]
     order = np.argsort(np.array(rate_stamps, dtype=np.int64), kind="stable")
     rate_array = np.array(rates, dtype=float).reshape(-1, len(ACTUATOR_NAMES))[order]
+    state_order = np.argsort(np.array(state_stamps, dtype=np.int64), kind="stable")
     return RunData(
         t_s=odom_array[:, 0] * 1e-9, x_m=odom_array[:, 1], y_m=odom_array[:, 2],
         z_m=odom_array[:, 3], yaw_rad=odom_array[:, 4], tilt_rad=odom_array[:, 5],
         setpoint_t_s=set_array[:, 0] * 1e-9, yaw_setpoint_rad=set_array[:, 1],
         rates_t_s=np.array(rate_stamps, dtype=float)[order] * 1e-9,
         actuator_rates_m_per_s=rate_array, path_xy_m=path_xy,
+        states_t_s=np.array(state_stamps, dtype=float)[state_order] * 1e-9,
+        actuator_position_m=np.array(positions, dtype=float).reshape(
+            -1, len(ACTUATOR_NAMES))[state_order],
         diagnostics_by_level=levels, source=str(path))
 
 
@@ -387,6 +403,23 @@ def stride_yaw_jitter_deg(t_s, yaw_rad, period_s: float, t_start_s: float | None
     return float(np.degrees(np.std(np.diff(means))))
 
 
+def foot_paths_leg_m(actuator_position_m, leg) -> np.ndarray:
+    """(N, 4, 2) each leg's foot (x, y) in its leg frame, the forward kinematics of the actuator
+    positions (N, 8) through `leg` (pliobot_control.kinematics.LegKinematics): the foot the
+    actuators put there, without the legs' compliance (like the paper's rigid Fig. 25)."""
+    p = np.asarray(actuator_position_m, dtype=float).reshape(-1, len(ACTUATOR_NAMES))
+    return leg.foot_from_actuators(p[:, 0::2], p[:, 1::2])
+
+
+def foot_ranges_m(t_s, feet_leg_m, t_start_s: float | None = None) -> tuple[float, float]:
+    """(x range, y range) of leg 1's foot path over [t_start_s, end]: its stroke and lift."""
+    mask = _window(np.asarray(t_s, dtype=float), t_start_s, None)
+    foot = np.asarray(feet_leg_m, dtype=float)[mask, 0]
+    if len(foot) == 0:
+        return math.nan, math.nan
+    return float(np.ptp(foot[:, 0])), float(np.ptp(foot[:, 1]))
+
+
 @dataclasses.dataclass(frozen=True)
 class CircleFit:
     """Algebraic (Kasa) circle fit; radius signed like Eq. 42 (> 0 turning left)."""
@@ -554,7 +587,9 @@ def summarize(run: RunData, scenario, band_fraction: float = DEFAULT_BAND_FRACTI
     - open_loop: lateral deviation from the start pose's line (when Sl = Sr), turning rate and
       radius vs Eqs. 39, 42, the rate also vs a sliding diagonal pair (turning.skid_efficiency,
       W), forward speed vs Eq. 40 (slip ratio = 1 - measured / predicted),
-      the stride-to-stride yaw jitter (`stride_yaw_jitter_deg`).
+      the stride-to-stride yaw jitter (`stride_yaw_jitter_deg`); with actuator states recorded,
+      leg 1's foot stroke (x range) and lift (y range) from the forward kinematics of the
+      actuator positions (`foot_paths_leg_m`) against the commanded trajectory's.
     - yaw_schedule: per hold k the `StepResponse` fields as `step{k}_<field>` (band
       max(band_fraction |step|, band_min_deg); steady state over the last steady_fraction of
       each hold); the worst rise, settling time and overshoot over the steps (holds after the
@@ -628,6 +663,21 @@ def summarize(run: RunData, scenario, band_fraction: float = DEFAULT_BAND_FRACTI
         if s_l == s_r:
             lateral(None if len(yaw) == 0 else float(yaw[0]))
         out["stride_yaw_jitter_deg"] = stride_yaw_jitter_deg(t, yaw, period_s, t_steady)
+        if len(run.actuator_position_m):
+            feet = foot_paths_leg_m(run.actuator_position_m, leg_kinematics(scenario.sim))
+            stroke, lift = foot_ranges_m(run.states_t_s, feet, t_steady)
+            # The commanded path at the same sample times (gait phase from sim time), so that
+            # sampling (1 ms against T / 8 = 3.1 ms segments) does not count as tracking error.
+            steady = run.states_t_s >= t_steady
+            phase = Gait(config.gait, config.frequency_hz).phases_array(run.states_t_s[steady])
+            dx, dy = trajectory.foot_offset(phase[:, 0], clamp_step(s_r, config.max_step_m),
+                                            config.trajectory, config.lift_m,
+                                            config.retraction_ratio)
+            out.update({"foot_stroke_mm": stroke * 1e3, "foot_lift_mm": lift * 1e3,
+                        "commanded_foot_stroke_mm": float(np.ptp(dx)) * 1e3,
+                        "commanded_foot_lift_mm": float(np.ptp(dy)) * 1e3,
+                        "foot_stroke_ratio": _ratio(stroke, float(np.ptp(dx))),
+                        "foot_lift_ratio": _ratio(lift, float(np.ptp(dy)))})
         turn(turning.yaw_rate_rad_per_s(s_l, s_r, period_s, track_m),
              turning.turning_radius_m(s_l, s_r, track_m),
              turning.skid_yaw_rate_rad_per_s(s_l, s_r, period_s, track_m, wheelbase_m))

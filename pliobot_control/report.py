@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Callable
 
 from . import metrics, robustness
-from .scenario import load_scenario
+from .scenario import leg_kinematics, load_scenario
 
 PAPER_SUITE = ("open-pace-quintic", "open-pace-cycloid", "open-trot-quintic",
                "open-trot-cycloid", "turn-left", "turn-right", "turn-in-place", "straight",
@@ -61,6 +61,13 @@ def _info(v, _):
 SKID_ROW = Row("rate / sliding diagonal", "skid_turning_rate_ratio",
                "not in the paper (trot: 1)", "")
 
+# Fig. 25: what the actuators did to leg 1's foot, from the recorded actuator states.
+FOOT_ROWS = (Row("leg 1 foot stroke (x range, FK of the recorded actuators)", "foot_stroke_mm",
+                 "Fig. 25: S + 2 S1 quintic, S cycloid", "mm", _info),
+             Row("stroke / commanded", "foot_stroke_ratio", "1", ""),
+             Row("leg 1 foot lift (y range)", "foot_lift_mm", "Fig. 25: h = 1 mm", "mm", _info),
+             Row("lift / commanded", "foot_lift_ratio", "1", ""))
+
 ROWS: dict[str, list[Row]] = {
     **{name: [Row("max abs yaw", "max_abs_yaw_deg",
                   "within +-10 deg (Fig. 27)" if "trot" in name else
@@ -72,7 +79,8 @@ ROWS: dict[str, list[Row]] = {
                   "stride_yaw_jitter_deg", "not stated", "deg", _info),
               Row("forward speed", "forward_speed_cm_per_s", "not stated", "cm/s", _info),
               Row("slip ratio 1 - v/(2S/T)", "slip_ratio", "not stated", "", _info),
-              Row("end offset x, y", "end_offset_cm", "Figs. 26-27 (in kind)", "cm", _info)]
+              Row("end offset x, y", "end_offset_cm", "Figs. 26-27 (in kind)", "cm", _info),
+              *FOOT_ROWS]
        for name in PAPER_SUITE[:4]},
     "turn-left": [Row("turning rate", "turning_rate_deg_per_s", "monotonic left turn (Fig. 28)",
                       "deg/s", _sign(+1)),
@@ -182,14 +190,24 @@ def _fmt(value, unit="") -> str:
     return f"{text} {unit}".strip()
 
 
-def plot_run(run: metrics.RunData, name: str, path: Path) -> None:
-    """x-y path with heading arrows and yaw against time (with the setpoint), like Figs. 26-35."""
+FOOT_CYCLES = 4
+"""Gait cycles of leg 1's foot path drawn (the run's last ones): the paper's Fig. 25."""
+
+
+def plot_run(run: metrics.RunData, name: str, path: Path, scenario=None) -> None:
+    """x-y path with heading arrows and yaw against time (with the setpoint), like Figs. 26-35;
+    for an open-loop `scenario` with actuator states recorded, also leg 1's foot path in its leg
+    frame over the last FOOT_CYCLES cycles (forward kinematics of the recorded actuators), like
+    Fig. 25."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     import numpy as np
 
-    fig, (ax_xy, ax_yaw) = plt.subplots(1, 2, figsize=(9, 3.4), dpi=80)
+    feet = scenario is not None and scenario.mission.mode == "open_loop" and \
+        len(run.actuator_position_m) > 0
+    fig, axes = plt.subplots(1, 3 if feet else 2, figsize=(13 if feet else 9, 3.4), dpi=80)
+    ax_xy, ax_yaw = axes[0], axes[1]
     x_cm, y_cm = run.x_m * 100, run.y_m * 100
     ax_xy.plot(x_cm, y_cm, lw=1.2)
     if len(x_cm):
@@ -212,6 +230,15 @@ def plot_run(run: metrics.RunData, name: str, path: Path) -> None:
                     lw=0.8, label="setpoint")
     ax_yaw.set(xlabel="t (s)", ylabel="yaw (deg, unwrapped)", title="yaw")
     ax_yaw.legend(fontsize=7)
+    if feet:
+        config = scenario.controller_config()
+        last = run.states_t_s >= run.states_t_s[-1] - FOOT_CYCLES / config.frequency_hz
+        foot = metrics.foot_paths_leg_m(run.actuator_position_m[last],
+                                        leg_kinematics(scenario.sim))[:, 0] * 1e3
+        axes[2].plot(foot[:, 0], foot[:, 1], lw=1.0)
+        axes[2].set(xlabel="foot x in leg frame (mm)", ylabel="foot y (mm)",
+                    title=f"leg 1 foot, last {FOOT_CYCLES} cycles (recorded, FK)")
+        axes[2].axis("equal")
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
@@ -299,7 +326,7 @@ def write_report(results: dict[str, dict], out_dir: Path, suite_wall_s: float,
         summary = metrics.summarize(run, scenario)
         entry.update(summary)
         all_metrics[stem] = entry
-        plot_run(run, stem, out_dir / f"{stem}.png")
+        plot_run(run, stem, out_dir / f"{stem}.png", scenario)
         lines += ["| metric | paper | ours | verdict |", "|---|---|---|---|"]
         tipped = summary.get("tipped_over_at_s")
         lines.append("| stays upright (tilt < 60 deg) | walks | " + (

@@ -31,6 +31,7 @@ from pliobot_sim import turning
 
 from .controller import GAIN_PROFILES, ControllerConfig
 from .guidance import GuidanceConfig
+from .kinematics import LegKinematics
 
 _GUIDANCE = GuidanceConfig.from_config()
 
@@ -55,6 +56,14 @@ def track_and_wheelbase_m(sim: Mapping[str, Any] | None = None) -> tuple[float, 
     body = {**load_params(config_files("body")), **(sim or {})}
     return (2.0 * float(body["body.leg_mount_y_m"]),
             float(body["body.leg_mount_front_x_m"]) - float(body["body.leg_mount_rear_x_m"]))
+
+
+def leg_kinematics(sim: Mapping[str, Any] | None = None) -> LegKinematics:
+    """The legs' kinematics with the sim overrides `sim` (flat leg.* names) over config/leg.yaml,
+    as the sim and the controller build them."""
+    params = {**load_params(config_files("leg")),
+              **{k: v for k, v in (sim or {}).items() if k.startswith("leg.")}}
+    return LegKinematics.from_config(params)
 
 
 def _controller_overrides(controller: Mapping[str, Any], sim: Mapping[str, Any]) -> dict:

@@ -231,6 +231,37 @@ def test_stride_yaw_jitter_sees_kicks_not_the_sway_or_a_steady_turn(rate_deg_s, 
     assert math.isnan(metrics.stride_yaw_jitter_deg(t[:60], yaw[:60], period))  # < 3 cycles
 
 
+def test_foot_paths_and_ranges_recover_the_commanded_trajectory_through_ik():
+    """Actuator positions made by the leg's IK from the quintic trajectory (S = 2 mm): their
+    forward kinematics gives the trajectory back, so leg 1's stroke is S + 2 S1 = 1.55 S and its
+    lift h (up to the 1 ms sampling), and summarize's ratios to the commanded trajectory, sampled
+    at the same times, are 1."""
+    from pliobot_control.gait import Gait
+    from pliobot_control.kinematics import LegKinematics
+    from pliobot_control.trajectory import foot_offset
+
+    leg = LegKinematics.from_config()
+    t = np.arange(0.0, 1.0 + 5e-4, 1e-3)
+    phases = Gait("trot", 40.0).phases_array(t)                       # (N, 4)
+    dx, dy = foot_offset(phases, 2e-3, "quintic", 1e-3, 0.275)
+    feet = np.stack([leg.neutral_foot_m[0] + dx, leg.neutral_foot_m[1] + dy], axis=-1)
+    positions = leg.actuators_from_foot(feet[..., 0], feet[..., 1]).reshape(len(t), 8)
+    recovered = metrics.foot_paths_leg_m(positions, leg)
+    np.testing.assert_allclose(recovered, feet, rtol=0, atol=1e-15)
+    stroke, lift = metrics.foot_ranges_m(t, recovered, 0.5)
+    # 1 ms samples miss the extremes at T/8 and 3T/8 (3.125 ms into a 25 ms cycle) by ~6 um
+    assert stroke == pytest.approx(1.55 * 2e-3, rel=3e-3) and lift == pytest.approx(1e-3, rel=1e-3)
+    zeros = np.zeros_like(t)
+    run = metrics.RunData(t_s=t, x_m=0.16 * t, y_m=zeros, z_m=zeros, yaw_rad=zeros, states_t_s=t,
+                          actuator_position_m=positions)
+    out = metrics.summarize(run, _scenario({"mode": "open_loop", "left_step_m": 2e-3,
+                                            "right_step_m": 2e-3},
+                                           {"gait": "trot", "trajectory": "quintic"}))
+    assert out["foot_stroke_ratio"] == pytest.approx(1.0, rel=1e-6)
+    assert out["foot_lift_ratio"] == pytest.approx(1.0, rel=1e-6)
+    assert out["commanded_foot_stroke_mm"] == pytest.approx(3.1, rel=3e-3)
+
+
 def test_circle_fit_with_noise():
     # A full turn of R = 5 cm sampled 6284 times with 0.1 mm white noise on x and y: the
     # radius estimate's spread is about sigma / sqrt(N / 2) = 1.8e-6 m (3.6e-5 relative) and
