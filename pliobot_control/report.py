@@ -290,8 +290,13 @@ def write_report(results: dict[str, dict], out_dir: Path, suite_wall_s: float,
              "0.36 s into its band. **steering-trot-skid** (beyond the paper) divides Eq. 48's u "
              "by eta, computed from the geometry, not tuned: the same loop gain as the paper's "
              "model, and each step within 0.2 s. A pace stands on one side's pair, which cannot "
-             "yaw the body by sliding at all (the same balance gives omega = 0): pace turns by "
-             "its rocking (0.25-0.33 of Eq. 39), so eta does not carry over to it.",
+             "yaw the body by sliding at all (the same balance gives omega = 0): pace turns only "
+             "through its dynamics, while the rocking lands the free side early and both sides "
+             "touch, and through the inertia of each side's push (0.25-0.33 of Eq. 39 here), so "
+             "eta does not carry over to it. Nor does another body rescue the pace rows: track "
+             "14-26 mm x centre of mass raised 0-10 mm (test/benchmark/bench_pace_geometry.py) "
+             "meets straight in 1 of 27 runs, steering in none, square in all 3 starts only "
+             "with a 26 mm track and a raised centre of mass.",
              "- **Open-loop trot is periodic but turns slowly** (row 'steady yaw rate'): the "
              "model is exactly mirror-symmetric (test_sim_walking), but the periodic gait it "
              "settles into need not be; which pair swings first sets the sense of the turn, and "
