@@ -257,7 +257,7 @@ def run_processes(scenario: Scenario, record: str | None = None, gui: bool = Fal
 
     from pliobot_msgs_py.convert import quaternion_to_yaw
     from pliobot_msgs_py.diagnostics import ERROR
-    from pliobot_msgs_py.mcap_io import cdr_leading_stamp_ns
+    from pliobot_msgs_py.mcap_io import cdr_leading_stamp_ns, message_counts
 
     workdir = Path(tempfile.mkdtemp(prefix="pliobot-run-"))
     params_file = write_params_file(node_parameters(scenario, record, gui, watchers=1),
@@ -337,7 +337,9 @@ def run_processes(scenario: Scenario, record: str | None = None, gui: bool = Fal
                       reason="ok" if completed else (seen["failed"] or "wall-time limit"),
                       ticks=round(seen["t_ns"] / 1e6), sim_time_s=seen["t_ns"] * 1e-9,
                       wall_time_s=wall, final_position_m=position, final_yaw_rad=yaw,
-                      record=str(record) if record else None, published={}, recorded={})
+                      record=str(record) if record else None, published={},
+                      recorded=message_counts(record) if record and Path(record).is_file()
+                      else {})   # the recorder was its own process: count what its file holds
 
 
 def main(argv=None) -> int:

@@ -85,6 +85,19 @@ def read_ros2_messages(path: str | Path, topics: list[str] | None = None) -> Ite
             yield channel.topic, message.log_time, decoded
 
 
+def message_counts(path: str | Path) -> dict[str, int]:
+    """Messages per topic of a finished MCAP file, from its summary section (no decoding)."""
+    with open(path, "rb") as stream:
+        summary = make_reader(stream).get_summary()
+    if summary is None or summary.statistics is None:
+        return {}
+    counts: dict[str, int] = {}
+    for channel_id, count in summary.statistics.channel_message_counts.items():
+        topic = summary.channels[channel_id].topic
+        counts[topic] = counts.get(topic, 0) + count
+    return counts
+
+
 STAMP_FIRST_TYPES = frozenset({
     "rosgraph_msgs/msg/Clock",            # Time clock
     "nav_msgs/msg/Odometry", "geometry_msgs/msg/PoseStamped", "sensor_msgs/msg/JointState",

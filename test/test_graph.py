@@ -201,6 +201,7 @@ def test_processes_recording_holds_every_message(tmp_path):
     zeros = sum(1 for topic, _, m in messages if topic == contract.YAW_SETPOINT.name and m.data == 0.0)
     assert {t.name: counts[t.name] for t in per_tick} == {t.name: summary.ticks + 1
                                                           for t in per_tick}, (where, zeros)
+    assert summary.recorded == dict(counts)   # the summary counts what the file holds
 
 
 def _controller_probe(ros_context, name):
