@@ -94,6 +94,8 @@ def node_parameters(scenario: Scenario, record: str | None, gui: bool = False,
 
     `watchers`: extra readers of actuator_states the sim must wait for (the --processes
     runner's own watcher, which would otherwise miss a short run's end)."""
+    from pliobot_msgs_py import contract
+
     mission = scenario.mission
     control_mode = {"yaw_schedule": "yaw", "yaw_rate": "yaw"}.get(mission.mode, mission.mode)
     pairs = control_mode == "yaw"
@@ -130,7 +132,11 @@ def node_parameters(scenario: Scenario, record: str | None, gui: bool = False,
         },
         "pliobot_mission": {"use_sim_time": True, "node.scenario": str(scenario.path),
                             "node.min_setpoint_subscribers": 1 + (1 if record else 0)},
-        **({"pliobot_recorder": {"use_sim_time": True, "node.output_path": str(record)}}
+        **({"pliobot_recorder": {"use_sim_time": True, "node.output_path": str(record),
+                                 "node.await_topics": ",".join(
+                                     t.name for t in contract.PER_TICK_TOPICS
+                                     if t is not contract.CLOCK and
+                                     (pairs or t is not contract.YAW_SETPOINT))}}
            if record else {}),
     }
 

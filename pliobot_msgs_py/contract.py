@@ -88,3 +88,6 @@ TOPICS: tuple[Topic, ...] = (
     CLOCK, ODOM, POSE, YAW, ACTUATOR_STATES, ACTUATOR_RATES, YAW_SETPOINT, PATH, DIAGNOSTICS,
 )
 TOPICS_BY_NAME = {topic.name: topic for topic in TOPICS}
+PER_TICK_TOPICS: tuple[Topic, ...] = (CLOCK, ODOM, POSE, YAW, ACTUATOR_STATES, ACTUATOR_RATES,
+                                      YAW_SETPOINT)
+"""One message per tick in a lockstep run (the setpoints in the yaw modes only)."""

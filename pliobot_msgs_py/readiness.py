@@ -7,6 +7,12 @@ matched the recorder; messages published before a reader matches never reach it 
 QoS), so a recording would miss the first setpoints. So the mission subscribes to /clock (and
 the controller to the state) only when its publisher has matched its readers, and the sim, which
 counts those subscriptions before tick 0, does not start before the whole graph is connected.
+
+That is the writer side of each pair. The reader side can lag it: a writer may count a reader
+that does not know the writer yet, and what it sends meanwhile is resent only from its history
+(100 deep on the per-tick topics). So the recorder, the one reader outside the lockstep loop,
+subscribes to /clock (which the sim counts) only once its other per-tick subscriptions have
+each matched a publisher from their own side (`when_heard`).
 """
 
 from __future__ import annotations
@@ -31,6 +37,29 @@ def when_matched(node, publisher, min_subscribers: int, then: Callable[[], None]
 
     def poll() -> None:
         if publisher.get_subscription_count() >= min_subscribers:
+            node.destroy_timer(timer)
+            then()
+
+    timer = node.create_timer(poll_period_s, poll, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+
+def when_heard(node, subscriptions, then: Callable[[], None],
+               poll_period_s: float = 0.005) -> None:
+    """Call `then()` once every subscription in `subscriptions` has matched at least one
+    publisher from its own side (the reader side of discovery, which may lag the writer side
+    that `when_matched` sees): now if they have, else from a STEADY_TIME timer of `node`."""
+    subscriptions = list(subscriptions)
+
+    def heard() -> bool:
+        return all(sub.get_publisher_count() >= 1 for sub in subscriptions)
+
+    if heard():
+        then()
+        return
+    timer = None
+
+    def poll() -> None:
+        if heard():
             node.destroy_timer(timer)
             then()
 

@@ -20,6 +20,7 @@ from . import contract
 from .mcap_io import STAMP_FIRST_TYPES, McapTopicWriter, cdr_leading_stamp_ns
 from .params import ParameterError
 from .node_main import run_node
+from .readiness import when_heard
 from .ros_params import refuse_unknown_overrides
 
 NODE_NAME = "pliobot_recorder"
@@ -46,22 +47,39 @@ class RecorderNode(Node):
         self.declare_parameter("node.topics", [t.name for t in contract.TOPICS],
                                ParameterDescriptor(description="contract topics to record",
                                                    read_only=True))
+        self.declare_parameter("node.await_topics", "", ParameterDescriptor(
+            description="comma-separated topics whose publishers this recorder's own readers "
+                        "must have matched before it subscribes to /clock (which the sim counts "
+                        "before tick 0); empty: subscribe to everything at once", read_only=True))
         refuse_unknown_overrides(self)
         names = list(self.get_parameter("node.topics").value)
         unknown = [n for n in names if n not in contract.TOPICS_BY_NAME]
         if unknown:
             raise ParameterError(f"parameter 'node.topics' has unknown topic(s) {unknown}; "
                                  f"known: {sorted(contract.TOPICS_BY_NAME)}")
+        awaited = [n.strip() for n in self.get_parameter("node.await_topics").value.split(",")
+                   if n.strip()]
+        bad = [n for n in awaited if n not in names or n == contract.CLOCK.name]
+        if bad:
+            raise ParameterError(f"parameter 'node.await_topics' has {bad}: each must be one of "
+                                 f"the recorded topics except {contract.CLOCK.name} ({names})")
         self.path = self.get_parameter("node.output_path").value
         self.writer = McapTopicWriter(self.path)
         self.latest_ns = 0
         for name in names:
-            topic = contract.TOPICS_BY_NAME[name]
-            self.writer.add_topic(topic.name, topic.type_name)
-            stamped = topic.type_name in STAMP_FIRST_TYPES
-            self.create_subscription(topic.msg_type, topic.name,
-                                     lambda data, n=name, s=stamped: self._on_message(n, s, data),
-                                     reader_qos(topic), raw=True)
+            self.writer.add_topic(name, contract.TOPICS_BY_NAME[name].type_name)
+        subscriptions = {name: self._subscribe(name) for name in names
+                         if not (awaited and name == contract.CLOCK.name)}
+        if awaited and contract.CLOCK.name in names:
+            when_heard(self, [subscriptions[n] for n in awaited],
+                       lambda: self._subscribe(contract.CLOCK.name))
+
+    def _subscribe(self, name: str):
+        topic = contract.TOPICS_BY_NAME[name]
+        stamped = topic.type_name in STAMP_FIRST_TYPES
+        return self.create_subscription(topic.msg_type, topic.name,
+                                        lambda data: self._on_message(name, stamped, data),
+                                        reader_qos(topic), raw=True)
 
     @property
     def message_count(self) -> dict[str, int]:

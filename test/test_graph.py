@@ -191,8 +191,7 @@ def test_processes_recording_holds_every_message(tmp_path):
     assert summary.completed, summary.reason
     messages = list(read_ros2_messages(record))
     counts = Counter(topic for topic, _, _ in messages)
-    per_tick = (contract.CLOCK, contract.ODOM, contract.POSE, contract.YAW,
-                contract.ACTUATOR_STATES, contract.YAW_SETPOINT, contract.ACTUATOR_RATES)
+    per_tick = contract.PER_TICK_TOPICS
     # Which ones, if any are lost: log times (sim time) of the first and last of each topic,
     # and the setpoints' values (0 deg until 0.03 s, then 10 deg: 30 zeros expected).
     where = {t.name: (min(ns for topic, ns, _ in messages if topic == t.name),

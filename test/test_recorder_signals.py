@@ -75,3 +75,47 @@ def test_log_time_is_the_stamp_even_at_tick_0_and_the_latest_clock_for_unstamped
     logged = {topic: t for topic, t, _ in read_ros2_messages(out)}
     assert logged == {contract.CLOCK.name: 1_000_000, contract.ODOM.name: 0,
                       contract.YAW.name: 1_000_000}
+
+
+def test_recorder_subscribes_to_clock_only_once_its_awaited_readers_have_heard_a_publisher(
+        tmp_path, ros_context):
+    """node.await_topics: the recorder's /clock subscription (which the sim counts before tick 0)
+    waits until each awaited subscription has matched a publisher from its own side."""
+    from rclpy.executors import SingleThreadedExecutor
+
+    from pliobot_msgs_py.params import ParameterError
+    from pliobot_msgs_py.recorder_node import RecorderNode
+
+    def recorder(await_topics):
+        return RecorderNode(context=ros_context, parameter_overrides=[
+            rclpy.parameter.Parameter("node.output_path", value=str(tmp_path / "a.mcap")),
+            rclpy.parameter.Parameter("node.await_topics", value=await_topics)])
+
+    for bad in ("/clock", "/pliobot/odom,/nope"):
+        with pytest.raises(ParameterError, match="node.await_topics"):
+            recorder(bad)
+    node = recorder(f"{contract.ODOM.name}, {contract.YAW.name}")
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(node)
+    probe = rclpy.create_node("await_probe", context=ros_context)
+
+    def clock_subscribed():
+        return any(s.topic_name == contract.CLOCK.name for s in node.subscriptions)
+
+    try:
+        for _ in range(20):
+            executor.spin_once(timeout_sec=0.01)
+        assert not clock_subscribed()                       # no publishers yet
+        probe.create_publisher(contract.ODOM.msg_type, contract.ODOM.name, contract.ODOM.qos)
+        for _ in range(20):
+            executor.spin_once(timeout_sec=0.01)
+        assert not clock_subscribed()                       # /pliobot/yaw still unheard
+        probe.create_publisher(contract.YAW.msg_type, contract.YAW.name, contract.YAW.qos)
+        deadline = time.monotonic() + 20.0
+        while not clock_subscribed() and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.01)           # discovery in-process; polled, bounded
+        assert clock_subscribed()
+    finally:
+        executor.shutdown()
+        probe.destroy_node()
+        node.destroy_node()
