@@ -43,7 +43,7 @@ class RunSummary:
     final_yaw_rad: float
     record: str | None
     published: dict
-    recorded: dict
+    recorded: dict | None  # messages per topic in the recording; None if it could not be read
 
     @property
     def real_time_factor(self) -> float:
@@ -60,7 +60,9 @@ class RunSummary:
             f"yaw {math.degrees(self.final_yaw_rad):+.2f} deg",
         ]
         if self.record:
-            lines.append(f"  recording {self.record} ({sum(self.recorded.values())} messages)")
+            lines.append(f"  recording {self.record} " + (
+                "(no finished file to count)" if self.recorded is None else
+                f"({sum(self.recorded.values())} messages)"))
         return "\n".join(lines)
 
 
@@ -344,8 +346,18 @@ def run_processes(scenario: Scenario, record: str | None = None, gui: bool = Fal
                       ticks=round(seen["t_ns"] / 1e6), sim_time_s=seen["t_ns"] * 1e-9,
                       wall_time_s=wall, final_position_m=position, final_yaw_rad=yaw,
                       record=str(record) if record else None, published={},
-                      recorded=message_counts(record) if record and Path(record).is_file()
-                      else {})   # the recorder was its own process: count what its file holds
+                      recorded=_file_counts(record, message_counts))
+
+
+def _file_counts(record, message_counts) -> dict | None:
+    """What the recording holds, when the recorder ran in its own process: its file's counts,
+    {} without a recording, None (count unknown) if the file is missing or unfinished."""
+    if not record:
+        return {}
+    try:
+        return message_counts(record)
+    except (OSError, ValueError):
+        return None
 
 
 def main(argv=None) -> int:

@@ -86,9 +86,15 @@ def read_ros2_messages(path: str | Path, topics: list[str] | None = None) -> Ite
 
 
 def message_counts(path: str | Path) -> dict[str, int]:
-    """Messages per topic of a finished MCAP file, from its summary section (no decoding)."""
-    with open(path, "rb") as stream:
-        summary = make_reader(stream).get_summary()
+    """Messages per topic of a finished MCAP file, from its summary section (no decoding);
+    ValueError naming the file if it is not one (a writer killed before finishing it)."""
+    from mcap.exceptions import McapError
+
+    try:
+        with open(path, "rb") as stream:
+            summary = make_reader(stream).get_summary()
+    except McapError as error:
+        raise ValueError(f"{path}: not a finished MCAP file ({error})") from None
     if summary is None or summary.statistics is None:
         return {}
     counts: dict[str, int] = {}

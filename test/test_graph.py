@@ -352,3 +352,28 @@ def test_sim_that_warned_still_reports_the_end_of_its_run(ros_context):
     finally:
         executor.shutdown()
         sim.destroy_node()
+
+
+def test_a_processes_summary_says_when_the_recording_cannot_be_counted(tmp_path):
+    """The recorder runs in its own process there; the summary counts its finished file, and a
+    file it could not finish (killed) is reported as such rather than as 0 messages."""
+    from pliobot_control.runner import RunSummary, _file_counts
+    from pliobot_msgs_py.mcap_io import McapTopicWriter, message_counts
+
+    good = tmp_path / "good.mcap"
+    with McapTopicWriter(good) as writer:
+        writer.add_topic(contract.YAW.name, contract.YAW.type_name)
+        for k in range(3):
+            writer.write(contract.YAW.name, b"\x00\x01\x00\x00" + bytes(8), k)
+    assert _file_counts(str(good), message_counts) == {contract.YAW.name: 3}
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(good.read_bytes()[:40])
+    with pytest.raises(ValueError, match="not a finished MCAP file"):
+        message_counts(cut)
+    assert _file_counts(str(cut), message_counts) is None
+    assert _file_counts(str(tmp_path / "missing.mcap"), message_counts) is None
+    assert _file_counts(None, message_counts) == {}
+    summary = RunSummary(scenario="s", completed=True, reason="ok", ticks=1, sim_time_s=0.001,
+                         wall_time_s=0.01, final_position_m=(0.0, 0.0, 0.0), final_yaw_rad=0.0,
+                         record=str(cut), published={}, recorded=None)
+    assert "(no finished file to count)" in summary.text()
