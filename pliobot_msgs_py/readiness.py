@@ -30,36 +30,30 @@ def when_matched(node, publisher, min_subscribers: int, then: Callable[[], None]
     sim starts, which is what this waits for."""
     if min_subscribers < 0:
         raise ValueError(f"min_subscribers = {min_subscribers!r} must be >= 0")
-    if publisher.get_subscription_count() >= min_subscribers:
-        then()
-        return
-    timer = None
-
-    def poll() -> None:
-        if publisher.get_subscription_count() >= min_subscribers:
-            node.destroy_timer(timer)
-            then()
-
-    timer = node.create_timer(poll_period_s, poll, clock=Clock(clock_type=ClockType.STEADY_TIME))
+    _when(node, lambda: publisher.get_subscription_count() >= min_subscribers, then,
+          poll_period_s)
 
 
 def when_heard(node, subscriptions, then: Callable[[], None],
                poll_period_s: float = 0.005) -> None:
     """Call `then()` once every subscription in `subscriptions` has matched at least one
     publisher from its own side (the reader side of discovery, which may lag the writer side
-    that `when_matched` sees): now if they have, else from a STEADY_TIME timer of `node`."""
+    that `when_matched` sees); polled as `when_matched` does."""
     subscriptions = list(subscriptions)
+    _when(node, lambda: all(sub.get_publisher_count() >= 1 for sub in subscriptions), then,
+          poll_period_s)
 
-    def heard() -> bool:
-        return all(sub.get_publisher_count() >= 1 for sub in subscriptions)
 
-    if heard():
+def _when(node, ready: Callable[[], bool], then: Callable[[], None], poll_period_s: float) -> None:
+    """`then()` now if `ready()`, else from a STEADY_TIME timer of `node` that polls `ready`
+    and is destroyed before the call."""
+    if ready():
         then()
         return
     timer = None
 
     def poll() -> None:
-        if heard():
+        if ready():
             node.destroy_timer(timer)
             then()
 
