@@ -63,12 +63,17 @@ class CoreRun:
                        source=f"core run of {self.scenario}")
 
 
+def simulator(sim_overrides=None) -> Simulator:
+    """The sim node's Simulator (its config files) with flat sim overrides (`section.field`)."""
+    flat = {k: v for k, v in sim_defaults().items() if not k.startswith("node.")}
+    flat.update(sim_overrides or {})
+    return Simulator(sim_config_from_params(flat))
+
+
 def run_core(scenario: Scenario, on_tick: Callable[[SimState], None] | None = None) -> CoreRun:
     """Run `scenario` (pliobot_control.scenario.load_scenario) through the cores; `on_tick`, if
     given, sees every state (for extra measurements)."""
-    flat = {k: v for k, v in sim_defaults().items() if not k.startswith("node.")}
-    flat.update(scenario.sim)
-    sim = Simulator(sim_config_from_params(flat))
+    sim = simulator(scenario.sim)
     controller_config = scenario.controller_config()
     try:
         state = sim.reset()

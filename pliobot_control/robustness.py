@@ -37,6 +37,10 @@ class Judged:
     label: str
     bound: float | None       # the paper's (or the issue's) upper bound, if it gives one
 
+    def met(self, values) -> int:
+        """How many of `values` (None or NaN where undefined) meet the bound."""
+        return sum(v <= self.bound for v in _finite(values))
+
 
 JUDGED = {  # per scenario family (name prefix): the metrics the report holds to bounds
     "straight": (Judged("max_lateral_deviation_cm", "max lateral deviation, cm", 0.4),),
@@ -169,6 +173,6 @@ def markdown(runs: Sequence[Run]) -> list[str]:
             values = _finite(r.summary.get(row.key) for r in mine)
             spread = f"{min(values):.3g} .. {max(values):.3g}" if values else "n/a"
             met = ("-" if row.bound is None else
-                   f"{sum(v <= row.bound for v in values)} of {len(mine)} (<= {row.bound:g})")
+                   f"{row.met(values)} of {len(mine)} (<= {row.bound:g})")
             lines.append(f"| {name} | {row.label} | {spread} | {met} | {tipped} of {len(mine)} |")
     return lines

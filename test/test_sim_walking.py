@@ -21,10 +21,9 @@ import numpy as np
 import pytest
 
 from pliobot_control.controller import ControllerConfig, LocomotionController
+from pliobot_control.core_loop import simulator
 from pliobot_control.robustness import feet_at_x
 from pliobot_sim.simulator import SimConfig, Simulator
-from pliobot_sim.sim_node import default_parameters as sim_defaults
-from pliobot_sim.sim_node import sim_config_from_params
 from pliobot_sim.turning import side_velocity_m_per_s, skid_yaw_rate_rad_per_s, yaw_rate_rad_per_s
 
 T = 1 / 40.0
@@ -113,13 +112,6 @@ def test_pace_early_motion_independent_of_substep():
         assert dz < 0.35e-3
 
 
-def simulator(**body_overrides):
-    """A Simulator of the config files with some body.* parameters changed."""
-    flat = {k: v for k, v in sim_defaults().items() if not k.startswith("node.")}
-    flat.update({f"body.{k}": v for k, v in body_overrides.items()})
-    return Simulator(sim_config_from_params(flat))
-
-
 @pytest.mark.parametrize("feet_x_mm", [8.0, 6.0])
 def test_trot_turn_rate_follows_the_sliding_diagonal(feet_x_mm):
     """Open-loop trot turns (left: Sl 0.2, Sr 2 mm; in place: 2, -2 mm), 0.5-2 s: the yaw rate is
@@ -129,7 +121,7 @@ def test_trot_turn_rate_follows_the_sliding_diagonal(feet_x_mm):
     measured 0.413 (left) / 0.402 (in place) of Eq. 39; at +-6 mm: eta 0.576, measured 0.573 /
     0.545. Held within 0.85-1.1 of the closed form, so both the level and its change with the
     wheelbase (x1.33 predicted) are checked; the rate is ~1 / eta too high for Eq. 39 alone."""
-    sim = simulator(**{k.removeprefix("body."): v for k, v in feet_at_x(feet_x_mm * 1e-3)})
+    sim = simulator(dict(feet_at_x(feet_x_mm * 1e-3)))
     body = sim.config.body
     track, wheelbase = 2 * body.leg_mount_y_m, body.leg_mount_front_x_m - body.leg_mount_rear_x_m
     for s_l, s_r in ((0.2e-3, 2e-3), (2e-3, -2e-3)):

@@ -16,7 +16,6 @@ Run: .venv/bin/python test/benchmark/bench_pace_geometry.py [--jobs 2]
 """
 
 import argparse
-import math
 import time
 
 from pliobot_control import robustness
@@ -50,7 +49,7 @@ def main():
         for name, row in bounded:
             mine = [r for r in runs if r.variant == variant.label and r.scenario == name]
             values = [r.summary.get(row.key) for r in mine]
-            met = sum(v is not None and math.isfinite(v) and v <= row.bound for v in values)
+            met = row.met(values)
             tilt = max(r.summary.get("max_tilt_deg") or 0.0 for r in mine)
             shown = " / ".join("nan" if v is None else f"{v:.3g}" for v in values)
             cells.append(f"{shown} ({met}/{len(values)}, tilt {tilt:.0f})")

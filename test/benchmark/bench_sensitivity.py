@@ -14,7 +14,6 @@ Run: .venv/bin/python test/benchmark/bench_sensitivity.py [--yaw-mrad 0,3,-3] [-
 """
 
 import argparse
-import math
 import time
 from pathlib import Path
 
@@ -64,7 +63,7 @@ def table(runs, offsets) -> list[str]:
         cells = [variant.label, " / ".join(tips)]
         for name, row in rows:
             values = [r.summary.get(row.key) for r in mine if r.scenario == name]
-            met = sum(v is not None and math.isfinite(v) and v <= row.bound for v in values)
+            met = row.met(values)
             v0 = nominal[name].summary.get(row.key)
             cells.append(("n/a" if v0 is None else f"{v0:.3g}") + f" ({met}/{len(values)})")
         counts = []
