@@ -47,6 +47,8 @@ class CoreRun:
     rates_t_s: np.ndarray         # (N,) the commands, stamped with the tick they answer
     actuator_rates_m_per_s: np.ndarray  # (N, 8)
     actuator_position_m: np.ndarray     # (N+1, 8) as the sim reports them (actuator_states)
+    foot_normal_force_n: np.ndarray     # (N+1, 4) as the sim reports them (foot_contacts)
+    foot_height_m: np.ndarray           # (N+1, 4) sole centre above the ground
     path_xy_m: np.ndarray         # (K, 2) the path as the mission publishes it (closed: + start)
 
     def to_run_data(self) -> RunData:
@@ -60,6 +62,8 @@ class CoreRun:
                        rates_t_s=self.rates_t_s, actuator_rates_m_per_s=self.actuator_rates_m_per_s,
                        path_xy_m=self.path_xy_m, states_t_s=self.time_s,
                        actuator_position_m=self.actuator_position_m,
+                       contacts_t_s=self.time_s, foot_normal_force_n=self.foot_normal_force_n,
+                       foot_height_m=self.foot_height_m,
                        source=f"core run of {self.scenario}")
 
 
@@ -129,6 +133,8 @@ def run_core(scenario: Scenario, on_tick: Callable[[SimState], None] | None = No
                    rates_t_s=time_s[:len(commands)],
                    actuator_rates_m_per_s=np.array(commands, dtype=float).reshape(-1, 8),
                    actuator_position_m=np.array([s.actuator_position_m for s in states]),
+                   foot_normal_force_n=np.array([s.foot_normal_force_n for s in states]),
+                   foot_height_m=np.array([s.foot_position_m[:, 2] for s in states]),
                    path_xy_m=np.array(path, dtype=float).reshape(-1, 2))
 
 

@@ -18,7 +18,7 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-from pliobot_msgs_py.names import ACTUATOR_NAMES
+from pliobot_msgs_py.names import ACTUATOR_NAMES, FOOT_NAMES
 from pliobot_msgs_py.params import require_positive
 from pliobot_sim import turning
 
@@ -53,6 +53,9 @@ class RunData:
     Commands: `rates_t_s` (header.stamp), `actuator_rates_m_per_s` (N x 8, ACTUATOR_NAMES order).
     Actuators: `states_t_s` (header.stamp), `actuator_position_m` (M x 8, ACTUATOR_NAMES order),
     what the sim reports the actuators did (empty if /pliobot/actuator_states was not recorded).
+    Feet: `contacts_t_s` (header.stamp), `foot_normal_force_n` (M x 4, FOOT_NAMES order: the
+    ground's normal force, 0 when the foot does not touch) and `foot_height_m` (M x 4, sole
+    centre above the ground), empty if /pliobot/foot_contacts was not recorded.
     `path_xy_m` (K x 2): the last recorded /pliobot/path, empty if none was recorded.
     `diagnostics_by_level`: how many DiagnosticStatus entries of each level were recorded.
     """
@@ -72,6 +75,11 @@ class RunData:
     states_t_s: np.ndarray = dataclasses.field(default_factory=lambda: np.empty(0))
     actuator_position_m: np.ndarray = dataclasses.field(
         default_factory=lambda: np.empty((0, len(ACTUATOR_NAMES))))
+    contacts_t_s: np.ndarray = dataclasses.field(default_factory=lambda: np.empty(0))
+    foot_normal_force_n: np.ndarray = dataclasses.field(
+        default_factory=lambda: np.empty((0, len(FOOT_NAMES))))
+    foot_height_m: np.ndarray = dataclasses.field(
+        default_factory=lambda: np.empty((0, len(FOOT_NAMES))))
     diagnostics_by_level: dict = dataclasses.field(
         default_factory=lambda: {level: 0 for level in DIAGNOSTIC_LEVELS})
     source: str = ""
@@ -88,6 +96,9 @@ class RunData:
             raise ValueError("RunData: 'setpoint_t_s' and 'yaw_setpoint_rad' differ in length")
         if len(self.states_t_s) != len(self.actuator_position_m):
             raise ValueError("RunData: 'states_t_s' and 'actuator_position_m' differ in length")
+        for name in ("foot_normal_force_n", "foot_height_m"):
+            if len(getattr(self, name)) != len(self.contacts_t_s):
+                raise ValueError(f"RunData: 'contacts_t_s' and '{name}' differ in length")
 
     @property
     def duration_s(self) -> float:
@@ -114,8 +125,10 @@ def load_run(path: str | Path) -> RunData:
     from pliobot_msgs_py.mcap_io import read_ros2_messages
 
     topics = [contract.ODOM.name, contract.YAW_SETPOINT.name, contract.ACTUATOR_RATES.name,
-              contract.ACTUATOR_STATES.name, contract.PATH.name, contract.DIAGNOSTICS.name]
+              contract.ACTUATOR_STATES.name, contract.FOOT_CONTACTS.name, contract.PATH.name,
+              contract.DIAGNOSTICS.name]
     odom, setpoints, rates, rate_stamps, positions, state_stamps = [], [], [], [], [], []
+    contact_stamps, normal_forces, heights = [], [], []
     path_xy = np.empty((0, 2))
     levels = {level: 0 for level in DIAGNOSTIC_LEVELS}
     for topic, log_time_ns, msg in read_ros2_messages(path, topics):
@@ -132,6 +145,10 @@ def load_run(path: str | Path) -> RunData:
         elif topic == contract.ACTUATOR_STATES.name:
             state_stamps.append(time_to_ns(msg.header.stamp))
             positions.append(joint_state_to_array(msg, "position", topic=topic))
+        elif topic == contract.FOOT_CONTACTS.name:
+            contact_stamps.append(time_to_ns(msg.header.stamp))
+            normal_forces.append(joint_state_to_array(msg, "effort", FOOT_NAMES, topic))
+            heights.append(joint_state_to_array(msg, "position", FOOT_NAMES, topic))
         elif topic == contract.PATH.name:
             path_xy = np.array([(pose.pose.position.x, pose.pose.position.y)
                                 for pose in msg.poses], dtype=float).reshape(-1, 2)
@@ -148,6 +165,8 @@ def load_run(path: str | Path) -> RunData:
     order = np.argsort(np.array(rate_stamps, dtype=np.int64), kind="stable")
     rate_array = np.array(rates, dtype=float).reshape(-1, len(ACTUATOR_NAMES))[order]
     state_order = np.argsort(np.array(state_stamps, dtype=np.int64), kind="stable")
+    contact_order = np.argsort(np.array(contact_stamps, dtype=np.int64), kind="stable")
+    feet = len(FOOT_NAMES)
     return RunData(
         t_s=odom_array[:, 0] * 1e-9, x_m=odom_array[:, 1], y_m=odom_array[:, 2],
         z_m=odom_array[:, 3], yaw_rad=odom_array[:, 4], tilt_rad=odom_array[:, 5],
@@ -157,6 +176,9 @@ def load_run(path: str | Path) -> RunData:
         states_t_s=np.array(state_stamps, dtype=float)[state_order] * 1e-9,
         actuator_position_m=np.array(positions, dtype=float).reshape(
             -1, len(ACTUATOR_NAMES))[state_order],
+        contacts_t_s=np.array(contact_stamps, dtype=float)[contact_order] * 1e-9,
+        foot_normal_force_n=np.array(normal_forces, dtype=float).reshape(-1, feet)[contact_order],
+        foot_height_m=np.array(heights, dtype=float).reshape(-1, feet)[contact_order],
         diagnostics_by_level=levels, source=str(path))
 
 
@@ -403,6 +425,21 @@ def stride_yaw_jitter_deg(t_s, yaw_rad, period_s: float, t_start_s: float | None
     return float(np.degrees(np.std(np.diff(means))))
 
 
+def support_fractions(t_s, foot_normal_force_n, t_start_s: float | None = None) -> np.ndarray:
+    """(5,) the share of the samples from t_start_s on which 0, 1, 2, 3 and 4 feet touch the
+    ground (normal force > 0): the support pattern a gait actually had. The paper's
+    trajectories have no double support (swing [0, T/2), stance [T/2, T)), so a gait that walks
+    as planned stands on two feet (trot: a diagonal pair, pace: one side's) with brief exchanges
+    on three or four; share 0 is time in the air, share 1 time balanced on a single foot. Zeros
+    with no samples in the window."""
+    t = np.asarray(t_s, dtype=float)
+    forces = np.asarray(foot_normal_force_n, dtype=float).reshape(len(t), -1)
+    touching = (forces[_window(t, t_start_s, None)] > 0.0).sum(axis=1)
+    if len(touching) == 0:
+        return np.zeros(forces.shape[1] + 1)
+    return np.bincount(touching, minlength=forces.shape[1] + 1) / len(touching)
+
+
 def foot_paths_leg_m(actuator_position_m, leg) -> np.ndarray:
     """(N, 4, 2) each leg's foot (x, y) in its leg frame, the forward kinematics of the actuator
     positions (N, 8) through `leg` (pliobot_control.kinematics.LegKinematics): the foot the
@@ -579,7 +616,9 @@ def summarize(run: RunData, scenario, band_fraction: float = DEFAULT_BAND_FRACTI
     """The metrics that judge `run` against its scenario's mission mode, in report units.
 
     Every mode: duration, end offset, max |yaw|, path length (resampled once per gait period T,
-    so the stride's sway does not count) and mean speed (path length / duration), diagnostics.
+    so the stride's sway does not count) and mean speed (path length / duration), diagnostics;
+    with foot contacts recorded, the support pattern after the transient (`support_fractions`:
+    the share of ticks in the air, on one foot, on two, on three or four).
     Fits that assume a steady gait (turning rate and radius, forward speed) skip the first
     `transient_fraction` of the run. Predictions: Eqs. 39-42 via `pliobot_sim.turning` with
     T = 1 / frequency_hz and L, W = `scenario.track_and_wheelbase_m(scenario.sim)` (the
@@ -624,6 +663,12 @@ def summarize(run: RunData, scenario, band_fraction: float = DEFAULT_BAND_FRACTI
     tipped = np.nonzero(tilt_deg > TIPPED_TILT_DEG)[0]
     out["max_tilt_deg"] = float(tilt_deg.max()) if len(tilt_deg) else math.nan
     out["tipped_over_at_s"] = float(t[tipped[0]]) if len(tipped) else math.nan
+    if len(run.contacts_t_s):
+        share = support_fractions(run.contacts_t_s, run.foot_normal_force_n, t_steady)
+        out.update({"support_airborne_fraction": float(share[0]),
+                    "support_one_foot_fraction": float(share[1]),
+                    "support_two_feet_fraction": float(share[2]),
+                    "support_three_or_four_feet_fraction": float(share[3:].sum())})
     for level in DIAGNOSTIC_LEVELS:
         out[f"diagnostics_{level.lower()}_count"] = float(run.diagnostics_by_level.get(level, 0))
 

@@ -271,7 +271,8 @@ def write_report(results: dict[str, dict], out_dir: Path, suite_wall_s: float,
              "with its centre of mass 10.4 mm high and 7 mm outside that line. In half a cycle t "
              "the free side falls about g t^2 d^2 / (d^2 + z^2 + k^2) (d half track, z "
              "centre-of-mass height, k roll radius of gyration) = 0.44 mm of the 1 mm lift, and "
-             "lands early: the body rocks (up to 14-18 deg of tilt) and yaws with it. The row "
+             "lands early: the body rocks (up to 14-18 deg of tilt), hops from side to side (measured "
+             "in the section 'How the robot stands') and yaws with it. The row "
              "'yaw kick per stride' of the open-loop runs measures the heading's random change "
              "from one cycle to the next: degrees in pace, nil in trot (whose gait is periodic), "
              "a disturbance every 25 ms that the paper's yaw loop, acting through whole strides, "
@@ -342,6 +343,7 @@ def write_report(results: dict[str, dict], out_dir: Path, suite_wall_s: float,
             verdict = row.verdict(value, summary) if row.verdict else ""
             lines.append(f"| {row.label} | {row.paper} | {_fmt(value, row.unit)} | {verdict} |")
         lines += ["", f"![{stem}]({stem}.png)", ""]
+    lines += support_section(all_metrics)
     pace = [all_metrics.get(f"open-pace-{k}", {}).get("max_abs_yaw_deg") for k in
             ("quintic", "cycloid")]
     if all(v is not None for v in pace):
@@ -363,6 +365,38 @@ def write_report(results: dict[str, dict], out_dir: Path, suite_wall_s: float,
     (out_dir / "metrics.json").write_text(json.dumps(all_metrics, indent=1, sort_keys=True,
                                                      allow_nan=False, default=str))
     return all_metrics
+
+
+SUPPORT_KEYS = ("support_airborne_fraction", "support_one_foot_fraction",
+                "support_two_feet_fraction", "support_three_or_four_feet_fraction")
+
+
+def support_section(all_metrics: dict) -> list[str]:
+    """How each run stood on the ground (/pliobot/foot_contacts, after the transient): the
+    share of ticks in the air, on one foot, on two, on three or four. Not in the paper, which
+    plans two feet down at every instant; the measurement behind 'Pace rocks'."""
+    stood = {name: m for name, m in all_metrics.items() if m.get(SUPPORT_KEYS[0]) is not None}
+    if not stood:
+        return []
+    lines = ["## How the robot stands (not in the paper)", "",
+             "Share of the ticks after the transient on which 0, 1, 2 and 3-4 feet touch the "
+             "ground (normal force > 0, /pliobot/foot_contacts). The paper's trajectories plan "
+             "two feet down at every instant (trot: a diagonal pair, pace: one side's), with "
+             "brief exchanges on four.", "",
+             "| run | gait | in the air | one foot | two feet | three or four |",
+             "|---|---|---|---|---|---|"]
+    for name, m in stood.items():
+        gait = load_scenario(name).controller_config().gait
+        lines.append(f"| {name} | {gait} | " + " | ".join(f"{m[k]:.2f}" for k in SUPPORT_KEYS)
+                     + " |")
+    pace, trot = stood.get("open-pace-quintic"), stood.get("open-trot-quintic")
+    if pace and trot:
+        lines += ["", f"Open loop, quintic: the trot stands on two or more feet all the time "
+                  f"(in the air {trot[SUPPORT_KEYS[0]]:.2f}); the pace is in the air on "
+                  f"{pace[SUPPORT_KEYS[0]]:.2f} of its ticks and on one foot on "
+                  f"{pace[SUPPORT_KEYS[1]]:.2f}: it hops from side to side, and where and how "
+                  f"it lands sets its heading. That is the yaw kick per stride of its rows."]
+    return lines + [""]
 
 
 def main(argv=None) -> int:

@@ -18,7 +18,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
-from .names import ACTUATOR_NAMES, BASE_FRAME, WORLD_FRAME  # noqa: F401
+from .names import ACTUATOR_NAMES, BASE_FRAME, FOOT_NAMES, WORLD_FRAME  # noqa: F401
 
 TICK_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
@@ -77,6 +77,13 @@ ACTUATOR_RATES = Topic(
     "/pliobot/actuator_rates", JointState, TICK_QOS, "controller",
     "8 names (any order), velocity m/s; header.stamp = sim time of the state it answers",
 )
+FOOT_CONTACTS = Topic(
+    "/pliobot/foot_contacts", JointState, TICK_QOS, "sim",
+    "4 names (FOOT_NAMES); position = sole centre height above the ground m, effort = the "
+    "ground's normal force on the foot N (0: not touching), both at the tick's instant (the "
+    "last physics sub-step). Beyond DESIGN.md: the gaits' support pattern (is the robot on two "
+    "feet, one, or in the air?) judged from a recording",
+)
 YAW_SETPOINT = Topic("/pliobot/yaw_setpoint", Float64, SETPOINT_QOS, "mission", "rad")
 PATH = Topic("/pliobot/path", Path, LATCHED_QOS, "mission", "waypoints, frame world")
 DIAGNOSTICS = Topic(
@@ -85,9 +92,10 @@ DIAGNOSTICS = Topic(
 )
 
 TOPICS: tuple[Topic, ...] = (
-    CLOCK, ODOM, POSE, YAW, ACTUATOR_STATES, ACTUATOR_RATES, YAW_SETPOINT, PATH, DIAGNOSTICS,
+    CLOCK, ODOM, POSE, YAW, ACTUATOR_STATES, FOOT_CONTACTS, ACTUATOR_RATES, YAW_SETPOINT, PATH,
+    DIAGNOSTICS,
 )
 TOPICS_BY_NAME = {topic.name: topic for topic in TOPICS}
-PER_TICK_TOPICS: tuple[Topic, ...] = (CLOCK, ODOM, POSE, YAW, ACTUATOR_STATES, ACTUATOR_RATES,
-                                      YAW_SETPOINT)
+PER_TICK_TOPICS: tuple[Topic, ...] = (CLOCK, ODOM, POSE, YAW, ACTUATOR_STATES, FOOT_CONTACTS,
+                                      ACTUATOR_RATES, YAW_SETPOINT)
 """One message per tick in a lockstep run (the setpoints in the yaw modes only)."""

@@ -113,7 +113,7 @@ class SimNode(Node):
         self._make_messages()
         self._pubs = {t.name: self.create_publisher(t.msg_type, t.name, t.qos) for t in (
             contract.CLOCK, contract.ODOM, contract.POSE, contract.YAW,
-            contract.ACTUATOR_STATES, contract.DIAGNOSTICS)}
+            contract.ACTUATOR_STATES, contract.FOOT_CONTACTS, contract.DIAGNOSTICS)}
         self.create_subscription(contract.ACTUATOR_RATES.msg_type, contract.ACTUATOR_RATES.name,
                                  self._on_command, contract.ACTUATOR_RATES.qos)
         self.started = False
@@ -215,6 +215,9 @@ class SimNode(Node):
         self._pose_msg.header.frame_id = contract.WORLD_FRAME
         self._yaw_msg = contract.YAW.msg_type()
         self._states_msg = array_to_joint_state(np.zeros(8), np.zeros(8), np.zeros(8))
+        feet = len(contract.FOOT_NAMES)
+        self._feet_msg = array_to_joint_state(np.zeros(feet), None, np.zeros(feet),
+                                              names=contract.FOOT_NAMES)
 
     def _publish_clock(self, tick: int) -> None:
         stamp = self._clock_msg.clock
@@ -222,11 +225,12 @@ class SimNode(Node):
         self._publish(contract.CLOCK, self._clock_msg)
 
     def _publish_state(self) -> None:
-        """Odom, pose, yaw and actuator states of the current tick (its clock went out first)."""
+        """Odom, pose, yaw, actuator states and foot contacts of the current tick (its clock went
+        out first)."""
         s = self.state
         sec, nanosec = divmod(s.tick * self.ts_ns, NS_PER_S)
-        odom, pose, states = self._odom_msg, self._pose_msg, self._states_msg
-        for stamp in (odom.header.stamp, pose.header.stamp, states.header.stamp):
+        odom, pose, states, feet = self._odom_msg, self._pose_msg, self._states_msg, self._feet_msg
+        for stamp in (odom.header.stamp, pose.header.stamp, states.header.stamp, feet.header.stamp):
             stamp.sec, stamp.nanosec = sec, nanosec
         p, q = odom.pose.pose.position, odom.pose.pose.orientation
         p.x, p.y, p.z = s.position_m.tolist()
@@ -243,6 +247,9 @@ class SimNode(Node):
         self._publish(contract.POSE, pose)
         self._yaw_msg.data = float(s.yaw_rad)
         self._publish(contract.YAW, self._yaw_msg)
+        feet.position = s.foot_position_m[:, 2].tolist()
+        feet.effort = s.foot_normal_force_n.tolist()
+        self._publish(contract.FOOT_CONTACTS, feet)
         self._waiting_since = time.monotonic()
 
     def _report(self, level: int, message: str, **values) -> None:

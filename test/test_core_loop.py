@@ -43,6 +43,11 @@ def test_core_loop_gives_the_graphs_pose_stream_bit_for_bit(tmp_path, ros_contex
     assert ours == graph                         # exact: the same floats, tick by tick
     # and the robot did move, so equality is not of two standing robots
     assert np.hypot(*np.subtract(ours[-1][:2], ours[0][:2])) > 5e-3
+    # the feet as well: the ground's normal forces and the soles' heights, tick by tick
+    feet = [(tuple(m.effort), tuple(m.position))
+            for _, _, m in read_ros2_messages(record, [contract.FOOT_CONTACTS.name])]
+    assert feet == [(tuple(f), tuple(h)) for f, h in zip(core.foot_normal_force_n.tolist(),
+                                                         core.foot_height_m.tolist())]
 
 
 def test_a_scenarios_leg_override_reaches_the_controller_too(tmp_path, ros_context):

@@ -262,6 +262,40 @@ def test_foot_paths_and_ranges_recover_the_commanded_trajectory_through_ik():
     assert out["commanded_foot_stroke_mm"] == pytest.approx(3.1, rel=3e-3)
 
 
+def test_support_fractions_count_the_feet_down_per_tick_after_the_transient():
+    """A trot whose stance feet (phase >= 1/2, Gait) carry the weight stands on exactly two feet;
+    on that schedule, blocks of ticks in the air, on one foot and on four (and air before the
+    window, which must not count) give the shares that counting them gives."""
+    from pliobot_control.gait import Gait
+
+    t = np.arange(0.0, 1.0 + 5e-4, 1e-3)
+    forces = np.where(Gait("trot", 40.0).phases_array(t) >= 0.5, 2.5e-3, 0.0)    # (N, 4)
+    assert np.all((forces > 0).sum(axis=1) == 2)
+    forces[0:100] = 0.0                                    # before t_start: not counted
+    forces[300:380] = 0.0                                  # 80 ticks in the air
+    for k in range(500, 540):                              # 40 ticks on one foot
+        forces[k, np.nonzero(forces[k])[0][0]] = 0.0
+    forces[700:710] = 1.2e-3                               # 10 ticks on all four
+    window = np.count_nonzero(t >= 0.2)
+    share = metrics.support_fractions(t, forces, t_start_s=0.2)
+    np.testing.assert_allclose(share, np.array([80, 40, window - 130, 0, 10]) / window, rtol=0,
+                               atol=1e-15)
+    zeros = np.zeros_like(t)
+    run = metrics.RunData(t_s=t, x_m=0.16 * t, y_m=zeros, z_m=zeros, yaw_rad=zeros,
+                          contacts_t_s=t, foot_normal_force_n=forces, foot_height_m=zeros[:, None]
+                          + np.zeros(4))
+    out = metrics.summarize(run, _scenario({"mode": "open_loop", "left_step_m": 2e-3,
+                                            "right_step_m": 2e-3},
+                                           {"gait": "trot", "trajectory": "quintic"}))
+    # summarize's transient is the first 10 % of the run: t >= 0.1 s, so 900 ticks
+    assert out["support_airborne_fraction"] == pytest.approx(80 / 901, abs=1e-12)
+    assert out["support_one_foot_fraction"] == pytest.approx(40 / 901, abs=1e-12)
+    assert out["support_three_or_four_feet_fraction"] == pytest.approx(10 / 901, abs=1e-12)
+    with pytest.raises(ValueError, match="foot_normal_force_n"):
+        metrics.RunData(t_s=t, x_m=t, y_m=t, z_m=t, yaw_rad=t, contacts_t_s=t[:5],
+                        foot_normal_force_n=forces, foot_height_m=forces)
+
+
 def test_circle_fit_with_noise():
     # A full turn of R = 5 cm sampled 6284 times with 0.1 mm white noise on x and y: the
     # radius estimate's spread is about sigma / sqrt(N / 2) = 1.8e-6 m (3.6e-5 relative) and
@@ -359,7 +393,7 @@ def _write_run(path, t, x, y, yaw, setpoints=None, path_points=None, diagnostics
 
     with McapTopicWriter(path) as writer:
         for topic in (contract.ODOM, contract.YAW_SETPOINT, contract.ACTUATOR_RATES,
-                      contract.PATH, contract.DIAGNOSTICS):
+                      contract.FOOT_CONTACTS, contract.PATH, contract.DIAGNOSTICS):
             writer.add_topic(topic.name, topic.type_name)
         if path_points is not None:
             msg = Path()
@@ -385,6 +419,12 @@ def _write_run(path, t, x, y, yaw, setpoints=None, path_points=None, diagnostics
             rates.name = list(reversed(rates.name))       # any order: the loader sorts by name
             rates.velocity = list(reversed(rates.velocity))
             writer.write(contract.ACTUATOR_RATES.name, serialize_message(rates), t_ns)
+            feet = array_to_joint_state(position=-np.arange(4) * 1e-6 + i * 1e-7,
+                                        effort=np.arange(4) * 1e-3 + i * 1e-6, stamp=stamp,
+                                        names=contract.FOOT_NAMES)
+            feet.name, feet.position, feet.effort = (list(reversed(field)) for field in (
+                feet.name, feet.position, feet.effort))   # any order here too
+            writer.write(contract.FOOT_CONTACTS.name, serialize_message(feet), t_ns)
         for level in diagnostics:
             array = DiagnosticArray()
             array.status.append(DiagnosticStatus(level=level, name="probe", message="m"))
@@ -413,6 +453,9 @@ def test_load_run_round_trip(tmp_path):
     np.testing.assert_allclose(run.actuator_rates_m_per_s[3], np.arange(8) * 1e-3 + 3e-6,
                                rtol=0, atol=1e-18)
     np.testing.assert_array_equal(run.path_xy_m, np.array(SQUARE))
+    np.testing.assert_allclose(run.contacts_t_s, t, atol=1e-9)
+    np.testing.assert_array_equal(run.foot_normal_force_n[3], np.arange(4) * 1e-3 + 3e-6)
+    np.testing.assert_array_equal(run.foot_height_m[3], -np.arange(4) * 1e-6 + 3e-7)
     assert run.diagnostics_by_level == {"OK": 1, "WARN": 2, "ERROR": 0, "STALE": 0}
     schedule = metrics.setpoint_schedule(run.setpoint_t_s, run.yaw_setpoint_rad)
     assert np.ravel(schedule) == pytest.approx([0.0, 0.0, 0.1, math.degrees(1.5)], abs=1e-9)
