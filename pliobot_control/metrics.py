@@ -425,6 +425,21 @@ def stride_yaw_jitter_deg(t_s, yaw_rad, period_s: float, t_start_s: float | None
     return float(np.degrees(np.std(np.diff(means))))
 
 
+def cycle_height_range_m(t_s, z_m, period_s: float, t_start_s: float | None = None) -> float:
+    """Median over whole gait cycles from t_start_s of the body's height range (max - min of z
+    within the cycle): how far the gait throws the body up and down. NaN with no whole cycle."""
+    t = np.asarray(t_s, dtype=float)
+    mask = _window(t, t_start_s, None)
+    t, z = t[mask], np.asarray(z_m, dtype=float)[mask]
+    if len(t) < 2:
+        return math.nan
+    per_cycle = int(round(require_positive("period_s", period_s) / float(np.median(np.diff(t)))))
+    cycles = len(t) // per_cycle if per_cycle >= 1 else 0
+    if cycles < 1:
+        return math.nan
+    return float(np.median(np.ptp(z[:cycles * per_cycle].reshape(cycles, per_cycle), axis=1)))
+
+
 def support_fractions(t_s, foot_normal_force_n, t_start_s: float | None = None) -> np.ndarray:
     """(5,) the share of the samples from t_start_s on which 0, 1, 2, 3 and 4 feet touch the
     ground (normal force > 0): the support pattern a gait actually had. The paper's
@@ -618,7 +633,8 @@ def summarize(run: RunData, scenario, band_fraction: float = DEFAULT_BAND_FRACTI
     Every mode: duration, end offset, max |yaw|, path length (resampled once per gait period T,
     so the stride's sway does not count) and mean speed (path length / duration), diagnostics;
     with foot contacts recorded, the support pattern after the transient (`support_fractions`:
-    the share of ticks in the air, on one foot, on two, on three or four).
+    the share of ticks in the air, on one foot, on two, on three or four); the body's height
+    range per gait cycle (`cycle_height_range_m`, median).
     Fits that assume a steady gait (turning rate and radius, forward speed) skip the first
     `transient_fraction` of the run. Predictions: Eqs. 39-42 via `pliobot_sim.turning` with
     T = 1 / frequency_hz and L, W = `scenario.track_and_wheelbase_m(scenario.sim)` (the
@@ -669,6 +685,7 @@ def summarize(run: RunData, scenario, band_fraction: float = DEFAULT_BAND_FRACTI
                     "support_one_foot_fraction": float(share[1]),
                     "support_two_feet_fraction": float(share[2]),
                     "support_three_or_four_feet_fraction": float(share[3:].sum())})
+    out["cycle_height_range_mm"] = cycle_height_range_m(t, run.z_m, period_s, t_steady) * 1e3
     for level in DIAGNOSTIC_LEVELS:
         out[f"diagnostics_{level.lower()}_count"] = float(run.diagnostics_by_level.get(level, 0))
 

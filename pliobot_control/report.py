@@ -271,8 +271,11 @@ def write_report(results: dict[str, dict], out_dir: Path, suite_wall_s: float,
              "with its centre of mass 10.4 mm high and 7 mm outside that line. In half a cycle t "
              "the free side falls about g t^2 d^2 / (d^2 + z^2 + k^2) (d half track, z "
              "centre-of-mass height, k roll radius of gyration) = 0.44 mm of the 1 mm lift, and "
-             "lands early: the body rocks (up to 14-18 deg of tilt), hops from side to side (measured "
-             "in the section 'How the robot stands') and yaws with it. The row "
+             "lands early. The rest of its downstroke is position-driven: it presses the landing "
+             "pair's legs (29 N/m each at the foot) in by up to that 0.44 mm, 2 x k x^2 / 2 = "
+             "5.6 uJ, the energy of a 0.58 mm hop of the 1 g robot, and the body is thrown up: "
+             "it rocks (up to 14-18 deg of tilt), hops from side to side (measured in the "
+             "section 'How the robot stands') and yaws with it. The row "
              "'yaw kick per stride' of the open-loop runs measures the heading's random change "
              "from one cycle to the next: degrees in pace, nil in trot (whose gait is periodic), "
              "a disturbance every 25 ms that the paper's yaw loop, acting through whole strides, "
@@ -383,19 +386,23 @@ def support_section(all_metrics: dict) -> list[str]:
              "ground (normal force > 0, /pliobot/foot_contacts). The paper's trajectories plan "
              "two feet down at every instant (trot: a diagonal pair, pace: one side's), with "
              "brief exchanges on four.", "",
-             "| run | gait | in the air | one foot | two feet | three or four |",
-             "|---|---|---|---|---|---|"]
+             "| run | gait | in the air | one foot | two feet | three or four | body height "
+             "range per cycle (median) |", "|---|---|---|---|---|---|---|"]
     for name, m in stood.items():
         gait = load_scenario(name).controller_config().gait
         lines.append(f"| {name} | {gait} | " + " | ".join(f"{m[k]:.2f}" for k in SUPPORT_KEYS)
-                     + " |")
+                     + f" | {_fmt(m.get('cycle_height_range_mm'), 'mm')} |")
     pace, trot = stood.get("open-pace-quintic"), stood.get("open-trot-quintic")
     if pace and trot:
-        lines += ["", f"Open loop, quintic: the trot stands on two or more feet all the time "
-                  f"(in the air {trot[SUPPORT_KEYS[0]]:.2f}); the pace is in the air on "
-                  f"{pace[SUPPORT_KEYS[0]]:.2f} of its ticks and on one foot on "
-                  f"{pace[SUPPORT_KEYS[1]]:.2f}: it hops from side to side, and where and how "
-                  f"it lands sets its heading. That is the yaw kick per stride of its rows."]
+        lines += ["", f"Open loop, quintic: the trot is in the air on "
+                  f"{trot[SUPPORT_KEYS[0]]:.2f} of its ticks and on one foot on "
+                  f"{trot[SUPPORT_KEYS[1]]:.2f}; the pace is in the air on "
+                  f"{pace[SUPPORT_KEYS[0]]:.2f} and on one foot on "
+                  f"{pace[SUPPORT_KEYS[1]]:.2f}, and its body rises and falls "
+                  f"{_fmt(pace.get('cycle_height_range_mm'), 'mm')} a cycle (trot "
+                  f"{_fmt(trot.get('cycle_height_range_mm'), 'mm')}): it hops from side to "
+                  f"side, and where and how it lands sets its heading. That is the yaw kick per "
+                  f"stride of its rows."]
     return lines + [""]
 
 

@@ -296,6 +296,21 @@ def test_support_fractions_count_the_feet_down_per_tick_after_the_transient():
                         foot_normal_force_n=forces, foot_height_m=forces)
 
 
+@pytest.mark.parametrize("shape, expected", [
+    (lambda x: np.sin(2 * np.pi * x), 2.0),            # a sway: peak to peak 2 a
+    (lambda x: np.abs(np.sin(2 * np.pi * x)), 1.0),    # a hop every half cycle: a
+])
+def test_cycle_height_range_is_the_bounce_per_gait_cycle(shape, expected):
+    t = np.arange(0.0, 1.0 + 5e-4, 1e-3)
+    a = 0.3e-3
+    z = 0.01 + a * shape(40.0 * t)
+    z[:100] += 5e-3                                    # a transient before t_start: ignored
+    got = metrics.cycle_height_range_m(t, z, 1.0 / 40.0, t_start_s=0.1)
+    # 25 samples a cycle catch the peaks to within 1 - cos(2 pi / 50) = 0.8 %
+    assert got == pytest.approx(expected * a, rel=8e-3)
+    assert math.isnan(metrics.cycle_height_range_m(t[:10], z[:10], 1.0 / 40.0))
+
+
 def test_circle_fit_with_noise():
     # A full turn of R = 5 cm sampled 6284 times with 0.1 mm white noise on x and y: the
     # radius estimate's spread is about sigma / sqrt(N / 2) = 1.8e-6 m (3.6e-5 relative) and

@@ -17,6 +17,10 @@ def test_report_runs_a_short_scenario_and_writes_its_table(tmp_path):
     stored = json.loads((tmp_path / "metrics.json").read_text())
     assert stored["straight"]["odom_samples"] == 301.0  # ticks 0..300 of a 0.3 s run
     assert stored == json.loads(json.dumps(written, default=str))
+    # the support table, from the recorded foot contacts: shares of the ticks that add up to 1
+    shares = [stored["straight"][key] for key in report.SUPPORT_KEYS]
+    assert sum(shares) == pytest.approx(1.0, abs=1e-12)
+    assert "| straight | pace | " + " | ".join(f"{v:.2f}" for v in shares) in text
 
 
 def test_robustness_table_counts_bounds_and_tipping():
