@@ -385,7 +385,8 @@ def support_section(all_metrics: dict) -> list[str]:
              "Share of the ticks after the transient on which 0, 1, 2 and 3-4 feet touch the "
              "ground (normal force > 0, /pliobot/foot_contacts). The paper's trajectories plan "
              "two feet down at every instant (trot: a diagonal pair, pace: one side's), with "
-             "brief exchanges on four.", "",
+             "brief exchanges on four. A path run stands still on four feet once it has "
+             "arrived.", "",
              "| run | gait | in the air | one foot | two feet | three or four | body height "
              "range per cycle (median) |", "|---|---|---|---|---|---|---|"]
     for name, m in stood.items():
