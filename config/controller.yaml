@@ -13,6 +13,7 @@
       max_step_m: 2.0e-3             # Smax, Eq. 48. Paper Section 2.3.2: 0.2 cm
       lift_m: 1.0e-3                 # h. Paper Section 2.3.1: leg lift height 1 mm
       retraction_ratio: 0.275        # S1 / S. Paper Section 2.3.1: S1 = 0.55 mm at S = 2 mm
+      swing_fraction: 0.5            # tf / T. Paper Section 2.3.1: tf = T/2 (t1 = T/8, t2 = 3T/8, tw = T/4). Beyond the paper: sigma < 1/2 scales the swing to sigma T and stretches the stance to (1 - sigma) T, so a gait's two pairs share four feet down for (1/2 - sigma) T at each exchange (pliobot_control/trajectory.py)
       kp_m_per_deg: 1.5e-4           # Kp. Paper Section 3.3: straight line, square, circle
       ki_m_per_deg_s: 8.0e-6         # Ki. Paper Section 3.3 (same scenarios)
       kd_m_s_per_deg: 1.0e-10        # Kd. Paper Section 3.3 (same scenarios)

@@ -34,7 +34,7 @@ from .allocation import allocate, allocate_sides, saturating_control_m
 from .driving import DrivingSignals
 from .gait import GAIT_OFFSETS, Gait
 from .pid import PID, yaw_error_deg
-from .trajectory import KINDS, UnitTrajectory, foot_offset
+from .trajectory import KINDS, UnitTrajectory, foot_offset, swing_instants
 
 GAIN_PROFILES = ("straight", "steering")
 """Gain sets in config/controller.yaml: `controller` holds the paper's straight-line / square /
@@ -53,6 +53,7 @@ class ControllerConfig:
     max_step_m: float = 2.0e-3
     lift_m: float = 1.0e-3
     retraction_ratio: float = 0.275
+    swing_fraction: float = 0.5
     kp_m_per_deg: float = 1.5e-4
     ki_m_per_deg_s: float = 8.0e-6
     kd_m_s_per_deg: float = 1.0e-10
@@ -75,6 +76,10 @@ class ControllerConfig:
         require_range("base_step_m", self.base_step_m, -self.max_step_m, self.max_step_m)
         require_range("lift_m", self.lift_m, 0.0, 0.005)
         require_range("retraction_ratio", self.retraction_ratio, 0.0, 1.0)
+        require_range("swing_fraction", self.swing_fraction, 0.0, 1.0, low_open=True)
+        if self.swing_fraction == 1.0:
+            raise ParameterError("parameter 'swing_fraction' = 1.0 leaves no stance: it must be "
+                                 "below 1")
         for name in ("kp_m_per_deg", "ki_m_per_deg_s", "kd_m_s_per_deg"):
             require_range(name, getattr(self, name), 0.0, 1.0)
         require_range("max_control_m", self.max_control_m, 0.0,
@@ -124,7 +129,8 @@ class LocomotionController:
         self.config = config
         self.leg = leg
         self.gait = Gait(config.gait, config.frequency_hz)
-        self.trajectory = UnitTrajectory(config.trajectory, config.retraction_ratio)
+        self.trajectory = UnitTrajectory(config.trajectory, config.retraction_ratio,
+                                         config.swing_fraction)
         # u is in Eq. 39's units (a step difference that would give the yaw rate on a robot
         # without slip); the allocation asks u / eta of the steps, so the PID saturates where
         # the steps stop changing: at eta max_control_m.
@@ -146,9 +152,11 @@ class LocomotionController:
         """Refuse a config whose trajectory at |S| = Smax leaves the leg's reach (IK would raise
         mid-run); stroke excess is not refused here: the amplitude limit handles it."""
         c = self.config
-        phase = np.arange(256) / 256.0  # contains t1, t2, tw, tf exactly (multiples of 1/8)
+        # a dense grid plus t1, tw, t2, tf exactly, where the path has its extremes
+        phase = np.union1d(np.arange(256) / 256.0, swing_instants(c.swing_fraction))
         for step in (c.max_step_m, -c.max_step_m):
-            dx, dy = foot_offset(phase, step, c.trajectory, c.lift_m, c.retraction_ratio)
+            dx, dy = foot_offset(phase, step, c.trajectory, c.lift_m, c.retraction_ratio,
+                                 c.swing_fraction)
             try:
                 self.leg.actuators_from_foot(self._neutral_x + dx, self._neutral_y + dy)
             except ValueError as error:

@@ -663,6 +663,7 @@ def summarize(run: RunData, scenario, band_fraction: float = DEFAULT_BAND_FRACTI
     mission = scenario.mission
     config = scenario.controller_config()
     period_s = 1.0 / config.frequency_hz
+    stance = 1.0 - config.swing_fraction     # the paper's 1/2; Eqs. 37-40 push S back in it
     track_m, wheelbase_m = track_and_wheelbase_m(scenario.sim)
     t, x, y, yaw = run.t_s, run.x_m, run.y_m, run.yaw_rad
     t_steady = t[0] + transient_fraction * (t[-1] - t[0])
@@ -734,16 +735,16 @@ def summarize(run: RunData, scenario, band_fraction: float = DEFAULT_BAND_FRACTI
             phase = Gait(config.gait, config.frequency_hz).phases_array(run.states_t_s[steady])
             dx, dy = trajectory.foot_offset(phase[:, 0], clamp_step(s_r, config.max_step_m),
                                             config.trajectory, config.lift_m,
-                                            config.retraction_ratio)
+                                            config.retraction_ratio, config.swing_fraction)
             out.update({"foot_stroke_mm": stroke * 1e3, "foot_lift_mm": lift * 1e3,
                         "commanded_foot_stroke_mm": float(np.ptp(dx)) * 1e3,
                         "commanded_foot_lift_mm": float(np.ptp(dy)) * 1e3,
                         "foot_stroke_ratio": _ratio(stroke, float(np.ptp(dx))),
                         "foot_lift_ratio": _ratio(lift, float(np.ptp(dy)))})
-        turn(turning.yaw_rate_rad_per_s(s_l, s_r, period_s, track_m),
+        turn(turning.yaw_rate_rad_per_s(s_l, s_r, period_s, track_m, stance),
              turning.turning_radius_m(s_l, s_r, track_m),
-             turning.skid_yaw_rate_rad_per_s(s_l, s_r, period_s, track_m, wheelbase_m))
-        speed(turning.body_speed_m_per_s(s_l, s_r, period_s))
+             turning.skid_yaw_rate_rad_per_s(s_l, s_r, period_s, track_m, wheelbase_m, stance))
+        speed(turning.body_speed_m_per_s(s_l, s_r, period_s, stance))
     elif mission.mode == "yaw_schedule":
         schedule = setpoint_schedule(run.setpoint_t_s, run.yaw_setpoint_rad) or \
             [tuple(entry) for entry in mission.yaw_schedule_deg]
@@ -771,10 +772,10 @@ def summarize(run: RunData, scenario, band_fraction: float = DEFAULT_BAND_FRACTI
             out["mean_steady_state_error_deg"] = steady.mean()
         if len(schedule) == 1:
             lateral(math.radians(schedule[0][1]))
-        speed(turning.side_velocity_m_per_s(config.base_step_m, period_s))
+        speed(turning.side_velocity_m_per_s(config.base_step_m, period_s, stance))
     elif mission.mode == "yaw_rate":
         omega_ref = math.radians(mission.yaw_rate_deg_s)
-        v = turning.side_velocity_m_per_s(config.base_step_m, period_s)
+        v = turning.side_velocity_m_per_s(config.base_step_m, period_s, stance)
         turn(omega_ref, v / omega_ref if omega_ref else math.inf)
         speed(v)
         if len(run.setpoint_t_s):

@@ -8,6 +8,12 @@ outside [0, 1) are wrapped (phase 1.0 is phase 0.0 of the next cycle).
 x is linear in S (the retraction S1 = retraction_ratio * S scales with it), so a negative step is
 the mirrored trajectory (dx -> -dx, stepping backwards) with the same lift; S = 0 lifts in place.
 
+Beyond the paper, `swing_fraction` sigma = tf / T (the paper's 1/2, the default) sets how much of
+the cycle a foot is in the air: every swing instant scales with it (t1 = sigma T / 4,
+t2 = 3 sigma T / 4, tw = sigma T / 2, tf = sigma T) and stance is [sigma, 1), at the mean speed
+S / ((1 - sigma) T). With sigma < 1/2 a gait's two pairs overlap in stance for (1/2 - sigma) T
+twice a cycle: four feet down at every exchange, which the paper's trajectories never give.
+
 Every piece has the form `a + b * shape((phase - p0) / (p1 - p0))` with shape the quintic
 `q(s) = 10 s^3 - 15 s^4 + 6 s^5` or the cycloid `c(s) = s - sin(2 pi s) / (2 pi)`, so time
 derivatives are exact: `d^n/dt^n = b * shape^(n)(s) / ((p1 - p0) T)^n`.
@@ -21,7 +27,7 @@ import numpy as np
 
 KINDS = ("quintic", "cycloid")
 SWING_END_PHASE = 0.5
-"""tf / T for both trajectories: stance is phase [0.5, 1)."""
+"""The paper's tf / T for both trajectories: stance is phase [0.5, 1) (the swing_fraction default)."""
 
 _TWO_PI = 2.0 * math.pi
 
@@ -53,8 +59,10 @@ def _c_math(s, order):
     return s - math.sin(_TWO_PI * s) / _TWO_PI
 
 
-def _segments(kind: str, retraction_ratio: float):
-    """Pieces (p0, p1, a, b) of x/S (uncentred) and y/h over phase; value a + b*shape(s)."""
+def _segments(kind: str, retraction_ratio: float, swing_fraction: float = SWING_END_PHASE):
+    """Pieces (p0, p1, a, b) of x/S (uncentred) and y/h over phase; value a + b*shape(s).
+    Written for the paper's tf = T/2, then the swing pieces are scaled to [0, swing_fraction)
+    and the stance piece set to [swing_fraction, 1)."""
     if kind == "quintic":  # Eqs. 45-46, t1 = T/8, t2 = 3T/8, tf = T/2, tw = T/4
         r = retraction_ratio
         x = ((0.0, 0.125, 0.0, -r),             # retraction back to -S1
@@ -69,7 +77,14 @@ def _segments(kind: str, retraction_ratio: float):
     y = ((0.0, 0.25, 0.0, 1.0),    # lift to h at tw = T/4
          (0.25, 0.5, 1.0, -1.0),   # touch down at tf = T/2
          (0.5, 1.0, 0.0, 0.0))     # stance at H
-    return x, y
+    if swing_fraction == SWING_END_PHASE:
+        return x, y
+    scale = swing_fraction / SWING_END_PHASE
+
+    def rescaled(pieces):
+        return tuple((p0 * scale, p1 * scale, a, b) if p1 <= SWING_END_PHASE else
+                     (swing_fraction, 1.0, a, b) for p0, p1, a, b in pieces)
+    return rescaled(x), rescaled(y)
 
 
 def _piecewise(phase, segments, shape, order, centre):
@@ -85,15 +100,17 @@ def _piecewise(phase, segments, shape, order, centre):
     return out
 
 
-def _check(kind, retraction_ratio):
+def _check(kind, retraction_ratio, swing_fraction=SWING_END_PHASE):
     if kind not in KINDS:
         raise ValueError(f"trajectory kind {kind!r} is not one of {KINDS}")
     if not (0.0 <= retraction_ratio <= 1.0):
         raise ValueError(f"retraction_ratio = {retraction_ratio!r} is outside [0, 1]")
+    if not (0.0 < swing_fraction < 1.0):  # also refuses NaN
+        raise ValueError(f"swing_fraction = {swing_fraction!r} is outside (0, 1)")
 
 
 def foot_offset_derivative(phase, step_m, order=0, period_s=1.0, kind="quintic", lift_m=1e-3,
-                           retraction_ratio=0.275):
+                           retraction_ratio=0.275, swing_fraction=SWING_END_PHASE):
     """d^order/dt^order of the centred foot offset (dx_m, dy_m), vectorised over phase and step.
 
     Args:
@@ -101,14 +118,15 @@ def foot_offset_derivative(phase, step_m, order=0, period_s=1.0, kind="quintic",
         step_m: step amplitude S (m), broadcast against phase; negative steps backwards.
         order: 0 position (m), 1 velocity (m/s), 2 acceleration (m/s^2).
         period_s: gait period T = 1/f; only scales derivatives.
+        swing_fraction: tf / T (the paper: 1/2); see the module docstring.
     Returns:
         (dx, dy) arrays of the broadcast shape (0-d arrays for scalar inputs).
     """
-    _check(kind, retraction_ratio)
+    _check(kind, retraction_ratio, swing_fraction)
     phase = np.mod(np.asarray(phase, dtype=float), 1.0)
     step = np.asarray(step_m, dtype=float)
     phase, step = np.broadcast_arrays(phase, step)
-    x_seg, y_seg = _segments(kind, retraction_ratio)
+    x_seg, y_seg = _segments(kind, retraction_ratio, swing_fraction)
     shape = _q if kind == "quintic" else _c_np
     flat = phase.reshape(-1)
     fx = _piecewise(flat, x_seg, shape, order, 0.5).reshape(phase.shape)
@@ -117,20 +135,31 @@ def foot_offset_derivative(phase, step_m, order=0, period_s=1.0, kind="quintic",
     return step * fx * scale, lift_m * fy * scale
 
 
-def foot_offset(phase, step_m, kind="quintic", lift_m=1e-3, retraction_ratio=0.275):
+def foot_offset(phase, step_m, kind="quintic", lift_m=1e-3, retraction_ratio=0.275,
+                swing_fraction=SWING_END_PHASE):
     """Centred foot offset (dx_m, dy_m) from the neutral foot point; see the module docstring."""
-    return foot_offset_derivative(phase, step_m, 0, 1.0, kind, lift_m, retraction_ratio)
+    return foot_offset_derivative(phase, step_m, 0, 1.0, kind, lift_m, retraction_ratio,
+                                  swing_fraction)
 
 
-def foot_velocity(phase, step_m, period_s, kind="quintic", lift_m=1e-3, retraction_ratio=0.275):
+def foot_velocity(phase, step_m, period_s, kind="quintic", lift_m=1e-3, retraction_ratio=0.275,
+                  swing_fraction=SWING_END_PHASE):
     """Time derivative (m/s) of `foot_offset` for gait period `period_s`."""
-    return foot_offset_derivative(phase, step_m, 1, period_s, kind, lift_m, retraction_ratio)
+    return foot_offset_derivative(phase, step_m, 1, period_s, kind, lift_m, retraction_ratio,
+                                  swing_fraction)
 
 
 def foot_acceleration(phase, step_m, period_s, kind="quintic", lift_m=1e-3,
-                      retraction_ratio=0.275):
+                      retraction_ratio=0.275, swing_fraction=SWING_END_PHASE):
     """Second time derivative (m/s^2) of `foot_offset` for gait period `period_s`."""
-    return foot_offset_derivative(phase, step_m, 2, period_s, kind, lift_m, retraction_ratio)
+    return foot_offset_derivative(phase, step_m, 2, period_s, kind, lift_m, retraction_ratio,
+                                  swing_fraction)
+
+
+def swing_instants(swing_fraction=SWING_END_PHASE) -> tuple[float, ...]:
+    """Phases t1, tw, t2, tf of Eqs. 45-46 (the quintic's joins and the lift's peak) for a
+    swing_fraction: (1/8, 1/4, 3/8, 1/2) scaled by swing_fraction / (1/2)."""
+    return tuple(swing_fraction * k / 4.0 for k in (1, 2, 3, 4))
 
 
 class UnitTrajectory:
@@ -142,10 +171,10 @@ class UnitTrajectory:
 
     __slots__ = ("kind", "_x", "_y", "_shape")
 
-    def __init__(self, kind="quintic", retraction_ratio=0.275):
-        _check(kind, retraction_ratio)
+    def __init__(self, kind="quintic", retraction_ratio=0.275, swing_fraction=SWING_END_PHASE):
+        _check(kind, retraction_ratio, swing_fraction)
         self.kind = kind
-        x, y = _segments(kind, retraction_ratio)
+        x, y = _segments(kind, retraction_ratio, swing_fraction)
         # store (p1, p0, 1/width, a, b); the lookup walks pieces in order, ending at phase 1
         self._x = tuple((p1, p0, 1.0 / (p1 - p0), a - 0.5, b) for p0, p1, a, b in x)
         self._y = tuple((p1, p0, 1.0 / (p1 - p0), a, b) for p0, p1, a, b in y)

@@ -23,15 +23,24 @@ class Turn(str, Enum):
     STRAIGHT = "straight-line locomotion"
 
 
-def side_velocity_m_per_s(step_length_m: float, period_s: float) -> float:
-    """v = 2 S / T, a side's mean foot speed relative to the body (Eqs. 37-38)."""
-    return 2.0 * require_finite("step_length_m", step_length_m) / require_positive("period_s", period_s)
+PAPER_STANCE_FRACTION = 0.5
+"""The paper's stance time over the period, (T - tf) / T with tf = T/2."""
 
 
-def yaw_rate_rad_per_s(left_step_m: float, right_step_m: float, period_s: float, track_width_m: float) -> float:
+def side_velocity_m_per_s(step_length_m: float, period_s: float,
+                          stance_fraction: float = PAPER_STANCE_FRACTION) -> float:
+    """v = 2 S / T, a side's mean foot speed relative to the body (Eqs. 37-38): the stance pushes
+    S back in T/2. Beyond the paper, a stance of stance_fraction T gives S / (stance_fraction T)."""
+    require_range("stance_fraction", stance_fraction, 0.0, 1.0, low_open=True)
+    return (require_finite("step_length_m", step_length_m)
+            / (stance_fraction * require_positive("period_s", period_s)))
+
+
+def yaw_rate_rad_per_s(left_step_m: float, right_step_m: float, period_s: float, track_width_m: float,
+                       stance_fraction: float = PAPER_STANCE_FRACTION) -> float:
     """omega = (v_r - v_l) / L (Eq. 39); > 0 is counter-clockwise."""
-    v_l = side_velocity_m_per_s(left_step_m, period_s)
-    v_r = side_velocity_m_per_s(right_step_m, period_s)
+    v_l = side_velocity_m_per_s(left_step_m, period_s, stance_fraction)
+    v_r = side_velocity_m_per_s(right_step_m, period_s, stance_fraction)
     return (v_r - v_l) / require_positive("track_width_m", track_width_m)
 
 
@@ -58,15 +67,18 @@ def skid_efficiency(track_width_m: float, wheelbase_m: float) -> float:
 
 
 def skid_yaw_rate_rad_per_s(left_step_m: float, right_step_m: float, period_s: float,
-                            track_width_m: float, wheelbase_m: float) -> float:
+                            track_width_m: float, wheelbase_m: float,
+                            stance_fraction: float = PAPER_STANCE_FRACTION) -> float:
     """Eq. 39's omega times skid_efficiency: a trot's yaw rate with its stance feet sliding."""
-    return (yaw_rate_rad_per_s(left_step_m, right_step_m, period_s, track_width_m)
+    return (yaw_rate_rad_per_s(left_step_m, right_step_m, period_s, track_width_m, stance_fraction)
             * skid_efficiency(track_width_m, wheelbase_m))
 
 
-def body_speed_m_per_s(left_step_m: float, right_step_m: float, period_s: float) -> float:
+def body_speed_m_per_s(left_step_m: float, right_step_m: float, period_s: float,
+                       stance_fraction: float = PAPER_STANCE_FRACTION) -> float:
     """v_G = (v_l + v_r) / 2 (Eq. 40)."""
-    return 0.5 * (side_velocity_m_per_s(left_step_m, period_s) + side_velocity_m_per_s(right_step_m, period_s))
+    return 0.5 * (side_velocity_m_per_s(left_step_m, period_s, stance_fraction)
+                  + side_velocity_m_per_s(right_step_m, period_s, stance_fraction))
 
 
 def turning_radius_m(left_step_m: float, right_step_m: float, track_width_m: float) -> float:

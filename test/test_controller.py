@@ -33,7 +33,8 @@ def _run_open_loop(ctl, leg, left, right, ticks, t0=0.0, feed_positions=True):
     c = ctl.config
     steps = np.array([right, right, left, left])
     phases0 = ctl.gait.phases_array(t0)
-    dx, dy = foot_offset(phases0, steps, c.trajectory, c.lift_m, c.retraction_ratio)
+    dx, dy = foot_offset(phases0, steps, c.trajectory, c.lift_m, c.retraction_ratio,
+                         c.swing_fraction)
     n = leg.neutral_foot_m
     p = leg.actuators_from_foot(n[0] + dx, n[1] + dy).reshape(8)
     ctl.reset(t0, p)
@@ -50,7 +51,8 @@ def _run_open_loop(ctl, leg, left, right, ticks, t0=0.0, feed_positions=True):
 def _expected_feet(ctl, leg, t, left, right):
     c = ctl.config
     steps = np.array([right, right, left, left])
-    dx, dy = foot_offset(ctl.gait.phases_array(t), steps, c.trajectory, c.lift_m, c.retraction_ratio)
+    dx, dy = foot_offset(ctl.gait.phases_array(t), steps, c.trajectory, c.lift_m, c.retraction_ratio,
+                         c.swing_fraction)
     return np.stack([leg.neutral_foot_m[0] + dx, leg.neutral_foot_m[1] + dy], axis=-1)
 
 
@@ -79,6 +81,9 @@ def test_config_file_matches_dataclass_defaults(config):
     ("retraction_ratio", 1.5, r"'controller.retraction_ratio' = 1.5 is outside \[0, 1\]"),
     ("turn_efficiency", 0.0, r"'controller.turn_efficiency' = 0.0 is outside \(0, 1\]"),
     ("turn_efficiency", float("nan"), r"'controller.turn_efficiency' must be finite, got nan"),
+    ("swing_fraction", 0.0, r"'controller.swing_fraction' = 0.0 is outside \(0, 1\]"),
+    ("swing_fraction", 1.0, r"'controller.swing_fraction' = 1.0 leaves no stance"),
+    ("swing_fraction", float("nan"), r"'controller.swing_fraction' must be finite, got nan"),
 ])
 def test_config_range_errors_name_parameter_value_and_range(name, value, pattern):
     with pytest.raises(ParameterError, match=pattern):
@@ -117,12 +122,15 @@ def test_stroke_limit_within_piezo_free_stroke_and_above_nominal_need(config, le
 
 @pytest.mark.parametrize("gait", ["pace", "trot"])
 @pytest.mark.parametrize("trajectory", ["quintic", "cycloid"])
-def test_open_loop_integrated_rates_reproduce_trajectory_through_fk(leg, gait, trajectory):
+@pytest.mark.parametrize("swing_fraction", [0.5, 0.3])
+def test_open_loop_integrated_rates_reproduce_trajectory_through_fk(leg, gait, trajectory,
+                                                                    swing_fraction):
     # Targets are the trajectory at t + Ts, so integrating the (unlimited) rates lands exactly on it
     # at every tick: p + ((target - p)/Ts) Ts = target up to one rounding (~1e-20 m on 1e-4 m), and
     # FK(IK(x)) = x to ~1e-15 m (closed forms). 1e-10 m (0.1 nm) bounds that with a wide margin
     # and is 1e-7 of the 1 mm lift.
-    config = ControllerConfig.from_config(gait=gait, trajectory=trajectory)
+    config = ControllerConfig.from_config(gait=gait, trajectory=trajectory,
+                                          swing_fraction=swing_fraction)
     for left, right in ((1e-3, 1e-3), (0.2e-3, 2e-3), (2e-3, -2e-3)):
         ctl = LocomotionController(config, leg)
         t, feet, records = _run_open_loop(ctl, leg, left, right, ticks=60, t0=0.0123)
@@ -133,10 +141,14 @@ def test_open_loop_integrated_rates_reproduce_trajectory_through_fk(leg, gait, t
 
 @pytest.mark.parametrize("gait", ["pace", "trot"])
 @pytest.mark.parametrize("trajectory", ["quintic", "cycloid"])
-def test_nominal_trajectories_need_under_the_rate_limit_with_margin(leg, gait, trajectory):
+@pytest.mark.parametrize("swing_fraction", [0.5, 0.3])
+def test_nominal_trajectories_need_under_the_rate_limit_with_margin(leg, gait, trajectory,
+                                                                    swing_fraction):
     # The max rate is chosen as 2x the fastest nominal rate; check every |S| <= Smax over a cycle
-    # stays below 0.6 of it (the measured peak is 0.074 m/s of 0.15 m/s).
-    config = ControllerConfig.from_config(gait=gait, trajectory=trajectory)
+    # stays below 0.6 of it (measured peaks over |S| <= Smax: 0.057 m/s with tf = T/2, 0.063 m/s
+    # with the swing in 0.3 T, of 0.15 m/s).
+    config = ControllerConfig.from_config(gait=gait, trajectory=trajectory,
+                                          swing_fraction=swing_fraction)
     ctl = LocomotionController(config, leg)
     peak = 0.0
     for s in (-2e-3, -1e-3, 0.0, 1e-3, 2e-3):

@@ -146,3 +146,70 @@ def test_bad_arguments_refused():
         foot_offset(0.1, S, kind="spline")
     with pytest.raises(ValueError, match="retraction_ratio"):
         foot_offset(0.1, S, retraction_ratio=-0.1)
+
+
+# --- swing_fraction (beyond the paper: tf = sigma T instead of T/2) ---------------------------
+
+SIGMA = 0.3
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_swing_fraction_compresses_the_swing_and_stretches_the_stance(kind):
+    """The same foot path in less time: swing phase p of the paper's trajectory is phase
+    p sigma / (1/2) here, stance phase 1/2 + u / 2 is sigma + u (1 - sigma)."""
+    u = np.linspace(0.0, 1.0, 401)[:-1]
+    paper = np.array(foot_offset(0.5 * u, S, kind=kind))
+    ours = np.array(foot_offset(SIGMA * u, S, kind=kind, swing_fraction=SIGMA))
+    np.testing.assert_allclose(ours, paper, rtol=0, atol=1e-15)
+    paper = np.array(foot_offset(0.5 + 0.5 * u, S, kind=kind))
+    ours = np.array(foot_offset(SIGMA + (1 - SIGMA) * u, S, kind=kind, swing_fraction=SIGMA))
+    np.testing.assert_allclose(ours, paper, rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("kind", KINDS)
+@pytest.mark.parametrize("order", [0, 1, 2])
+def test_swing_fraction_keeps_every_join_continuous(kind, order):
+    from pliobot_control.trajectory import swing_instants
+
+    joins = set(swing_instants(SIGMA)) | {1.0} if kind == "quintic" else \
+        {SIGMA / 2, SIGMA, 1.0}
+    p = np.linspace(0.0, 1.0, 20001, endpoint=False)
+    scale = np.abs(np.array(foot_offset_derivative(p, S, order, T, kind, H_LIFT, R,
+                                                   SIGMA))).max(axis=1)
+    for join in sorted(joins):
+        left = np.array(foot_offset_derivative(join - EPS, S, order, T, kind, H_LIFT, R, SIGMA))
+        right = np.array(foot_offset_derivative((join + EPS) % 1.0, S, order, T, kind, H_LIFT,
+                                                R, SIGMA))
+        # as the paper's test, with the narrowest piece now sigma / 4 wide
+        assert np.all(np.abs(left - right) <= 1e-5 * scale + 1e-15), (kind, order, join)
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_swing_fraction_stance_speed_is_s_over_the_stance_time(kind):
+    p = np.linspace(SIGMA, 1.0, 7001)[:-1]
+    dx, dy = foot_offset(p, S, kind=kind, swing_fraction=SIGMA)
+    vx, _ = foot_velocity(p, S, T, kind=kind, swing_fraction=SIGMA)
+    assert np.all(dy == 0.0) and dx[0] == pytest.approx(S / 2, abs=1e-15)
+    mean = S / ((1.0 - SIGMA) * T)
+    assert np.trapezoid(vx, p * T) / ((1.0 - SIGMA) * T) == pytest.approx(-mean, rel=1e-6)
+    # the lift peaks at tw = sigma T / 2 and the foot is down from tf = sigma T on
+    _, lift = foot_offset(np.array([SIGMA / 2, SIGMA]), S, kind=kind, swing_fraction=SIGMA)
+    assert lift[0] == pytest.approx(H_LIFT, abs=1e-15) and lift[1] == 0.0
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_swing_fraction_fast_path_equals_vectorised(kind):
+    p = np.linspace(0.0, 1.0, 1001)
+    dx, dy = foot_offset(p, S, kind=kind, lift_m=H_LIFT, swing_fraction=SIGMA)
+    unit = UnitTrajectory(kind, R, SIGMA)
+    got = np.array([unit.shape(float(phase)) for phase in p])
+    np.testing.assert_allclose(got[:, 0] * S, dx, rtol=0, atol=1e-17)   # float rounding
+    np.testing.assert_allclose(got[:, 1] * H_LIFT, dy, rtol=0, atol=1e-17)
+
+
+@pytest.mark.parametrize("bad", [0.0, 1.0, -0.1, math.nan])
+def test_swing_fraction_out_of_range_is_refused(bad):
+    with pytest.raises(ValueError, match="swing_fraction"):
+        foot_offset(0.1, S, swing_fraction=bad)
+    with pytest.raises(ValueError, match="swing_fraction"):
+        UnitTrajectory("quintic", R, bad)

@@ -15,6 +15,10 @@ def test_velocities_and_yaw_rate():
     assert turning.side_velocity_m_per_s(1e-3, T) == pytest.approx(0.08)
     assert turning.yaw_rate_rad_per_s(1e-3, 2e-3, T, L) == pytest.approx((0.16 - 0.08) / L)
     assert turning.body_speed_m_per_s(1e-3, 2e-3, T) == pytest.approx(0.12)
+    # a stance of 0.7 T (swing_fraction 0.3, beyond the paper) pushes S back in 0.7 T
+    assert turning.side_velocity_m_per_s(1e-3, T, 0.7) == pytest.approx(1e-3 / (0.7 * T))
+    assert turning.yaw_rate_rad_per_s(1e-3, 2e-3, T, L, 0.7) == pytest.approx(1e-3 / (0.7 * T) / L)
+    assert turning.body_speed_m_per_s(1e-3, 2e-3, T, 0.7) == pytest.approx(1.5e-3 / (0.7 * T))
 
 
 @pytest.mark.parametrize("s_l, s_r", [(1e-3, 2e-3), (2e-3, 1e-3), (-1e-3, 1.5e-3), (0.5e-3, -2e-3), (0.0, 1e-3)])
@@ -63,6 +67,8 @@ def test_straight_radius_sign_and_limits():
     (lambda: turning.turning_radius_m(float("nan"), 1e-3, L), "left_step_m"),
     (lambda: turning.turning_radius_m(1e-3, 1e-3, -L), "track_width_m"),
     (lambda: turning.side_velocity_m_per_s(1e-3, 0.0), "period_s"),
+    (lambda: turning.side_velocity_m_per_s(1e-3, T, 0.0), "stance_fraction"),
+    (lambda: turning.body_speed_m_per_s(1e-3, 1e-3, T, 1.5), "stance_fraction"),
     (lambda: turning.turning_radius_from_ratio_m(float("nan"), L), "k_s"),
     (lambda: turning.classify_turn(1e-3, math.inf), "right_step_m"),
     (lambda: turning.classify_turn(1e-3, 0.0, tolerance_m=-1.0), "tolerance_m"),
