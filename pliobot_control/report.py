@@ -29,7 +29,21 @@ PAPER_SUITE = ("open-pace-quintic", "open-pace-cycloid", "open-trot-quintic",
 TROT_SUITE = ("straight-trot", "steering-trot", "square-trot", "circle-trot", "turn-left-trot",
               "turn-right-trot", "turn-in-place-trot")
 """The closed-loop runs and the turns again in trot: our assumed robot rocks in the paper's pace gait (no double support) and is steadier in trot."""
-BEYOND_SUITE = ("steering-trot-skid", "path-straight", "path-square", "path-circle")
+BEYOND_SUITE = ("steering-trot-skid", "straight-pace-overlap", "steering-pace-overlap",
+                "square-pace-overlap", "path-straight", "path-square", "path-circle")
+"""Beyond the paper: the skid-corrected allocation, pace with overlapping stances
+(swing_fraction < 1/2, pliobot_sim.pace), and closing the loop on position."""
+VARIANT_SUFFIXES = ("-trot", "-pace-overlap")
+"""A scenario `<paper name><suffix>` is judged by the paper scenario's rows."""
+
+
+def paper_family(stem: str) -> str:
+    """The paper scenario a run repeats: 'steering-trot-skid' -> 'steering', 'square-pace-overlap'
+    -> 'square', 'straight' -> 'straight'."""
+    for suffix in VARIANT_SUFFIXES:
+        if suffix in stem:
+            return stem.split(suffix)[0]
+    return stem
 
 
 @dataclass(frozen=True)
@@ -270,10 +284,10 @@ def write_report(results: dict[str, dict], out_dir: Path, suite_wall_s: float,
              "stance [T/2, T]), so in pace the robot stands on one side's two feet for 12.5 ms "
              "with its centre of mass 10.4 mm high and 7 mm outside that line. In half a cycle t "
              "the free side falls about g t^2 d^2 / (d^2 + z^2 + k^2) (d half track, z "
-             "centre-of-mass height, k roll radius of gyration) = 0.44 mm of the 1 mm lift, and "
+             "centre-of-mass height, k roll radius of gyration) = 0.42 mm of the 1 mm lift, and "
              "lands early. The rest of its downstroke is position-driven: it presses the landing "
-             "pair's legs (29 N/m each at the foot) in by up to that 0.44 mm, 2 x k x^2 / 2 = "
-             "5.6 uJ, the energy of a 0.58 mm hop of the 1 g robot, and the body is thrown up: "
+             "pair's legs (29 N/m each at the foot) in by up to that 0.42 mm, 2 x k x^2 / 2 = "
+             "5.2 uJ, the energy of a 0.54 mm hop of the 1 g robot, and the body is thrown up: "
              "it rocks (up to 14-18 deg of tilt), hops from side to side (measured in the "
              "section 'How the robot stands') and yaws with it. The row "
              "'yaw kick per stride' of the open-loop runs measures the heading's random change "
@@ -282,6 +296,7 @@ def write_report(results: dict[str, dict], out_dir: Path, suite_wall_s: float,
              "cannot reject; so our pace walks but steers poorly. The paper's closed-loop runs "
              "are pace; we run them as the "
              "paper does and again in **trot** (`*-trot`), where our robot is steadier.",
+             pace_overlap_bullet(),
              "- **Steering with the paper's gains is slower than the paper's, and why**: Eq. 39 "
              "is the kinematics of wheels that cannot slide sideways; our legs move their feet "
              "only fore-aft, so a turn must slide the stance feet. A trot stands on a diagonal "
@@ -341,7 +356,7 @@ def write_report(results: dict[str, dict], out_dir: Path, suite_wall_s: float,
         lines.append("| stays upright (tilt < 60 deg) | walks | " + (
             f"tipped over at {tipped:.2f} s | misses |" if tipped is not None else
             f"upright, max tilt {summary.get('max_tilt_deg', 0.0):.1f} deg | meets |"))
-        for row in ROWS.get(stem) or ROWS.get(stem.split("-trot")[0], []):
+        for row in ROWS.get(stem) or ROWS.get(paper_family(stem), []):
             value = summary.get(row.key)
             verdict = row.verdict(value, summary) if row.verdict else ""
             lines.append(f"| {row.label} | {row.paper} | {_fmt(value, row.unit)} | {verdict} |")
@@ -368,6 +383,36 @@ def write_report(results: dict[str, dict], out_dir: Path, suite_wall_s: float,
     (out_dir / "metrics.json").write_text(json.dumps(all_metrics, indent=1, sort_keys=True,
                                                      allow_nan=False, default=str))
     return all_metrics
+
+
+def pace_overlap_bullet() -> str:
+    """The report's paragraph on pliobot_sim.pace's hop rule, its figures computed for
+    config/body.yaml's robot at the paper's 40 Hz."""
+    from pliobot_sim import pace
+
+    from .core_loop import simulator
+
+    with simulator() as sim:
+        body = pace.from_simulator(sim)
+    period = 1.0 / 40.0
+    delta = pace.free_side_drop_m(body, period / 2)
+    ratio = 2.0 * body.leg_vertical_stiffness_n_per_m * delta / (body.mass_kg * body.gravity_m_s2)
+    sigma = pace.no_flight_swing_fraction(body, period)
+    return ("- **Pace with overlapping stances (beyond the paper)**: `pliobot_sim.pace` puts the "
+            "hop in closed form. In a swing of sigma T the free side falls delta = d alpha "
+            "(sigma T)^2, alpha = m g d / (I_xx + m (d^2 + z^2)), and the two landing legs, "
+            "pressed by up to delta, throw the body when 2 k delta > m g. At the paper's sigma = "
+            f"1/2, delta = {delta * 1e3:.2f} mm and 2 k delta = {ratio:.1f} m g; the largest "
+            f"sigma that keeps 2 k delta <= m g is sigma* = {sigma:.2f} for our body, and the "
+            "simulated pace stops hopping between sigma* and 1.15 sigma* (test_pace). "
+            "`*-pace-overlap` run the paper's closed-loop pace scenarios with swing_fraction "
+            "0.3 (four feet down for 0.2 T at each exchange, the trajectory's shape otherwise "
+            "the paper's): no tick in the air, and their figures no longer depend on the start "
+            "(last section). The square then meets its bound in pace. The straight line does "
+            "not: with the yaw held within 0.1 deg the body walks about 0.9 deg off its "
+            "heading, a steady sideways slip that a yaw loop cannot see (the path runs close "
+            "the loop on position). Steering takes as long as the trot's with the paper's "
+            "allocation, for the reason below.")
 
 
 SUPPORT_KEYS = ("support_airborne_fraction", "support_one_foot_fraction",

@@ -121,8 +121,9 @@ the body up (a flight phase); trot bounced chaotically and tipped within 0.2 s u
 tipped within 0.2 s at every leg damping tried (docs/report/sensitivity.md keeps that row).
 (b) pace has no double support (quintic swing [0, T/2], stance [T/2, T]) and the centre of mass,
 10.4 mm high, is 7 mm outside the two-foot side line: in half a cycle the free side falls about
-0.44 mm and lands early, so pace rocks (up to 14-18 deg of tilt); with leg damping zeta = 0.2 the
-rocking stays bounded (at 0.1 pace-cycloid tips at 2.4 s; at 0 both gaits tip).
+0.42 mm and lands early (pliobot_sim.pace), so pace rocks (up to 14-18 deg of tilt) and hops;
+with leg damping zeta = 0.2 the rocking stays bounded (at 0.1 pace-cycloid tips at 2.4 s; at 0
+both gaits tip).
 (c) in trot the support is a diagonal line passing 0.86 mm from the centre of mass, and the
 quintic's stance asks for 3.8 g of forward acceleration (S q''max / (T/2)^2 at S = 1 mm), far
 beyond friction (mu_s = 1): the feet push at the friction limit, 10.4 mm below the centre of
