@@ -30,7 +30,8 @@ TROT_SUITE = ("straight-trot", "steering-trot", "square-trot", "circle-trot", "t
               "turn-right-trot", "turn-in-place-trot")
 """The closed-loop runs and the turns again in trot: our assumed robot rocks in the paper's pace gait (no double support) and is steadier in trot."""
 BEYOND_SUITE = ("steering-trot-skid", "straight-pace-overlap", "steering-pace-overlap",
-                "square-pace-overlap", "path-straight", "path-square", "path-circle")
+                "steering-pace-overlap-skid", "square-pace-overlap", "path-straight",
+                "path-square", "path-circle")
 """Beyond the paper: the skid-corrected allocation, pace with overlapping stances
 (swing_fraction < 1/2, pliobot_sim.pace), and closing the loop on position."""
 VARIANT_SUFFIXES = ("-trot", "-pace-overlap")
@@ -412,7 +413,8 @@ def pace_overlap_bullet() -> str:
             "not: with the yaw held within 0.1 deg the body walks about 0.9 deg off its "
             "heading, a steady sideways slip that a yaw loop cannot see (the path runs close "
             "the loop on position). Steering takes as long as the trot's with the paper's "
-            "allocation, for the reason below.")
+            "allocation, for the reason below, and meets its bound with the same correction "
+            "(steering-pace-overlap-skid: four feet sliding turn at the diagonal pair's eta).")
 
 
 SUPPORT_KEYS = ("support_airborne_fraction", "support_one_foot_fraction",

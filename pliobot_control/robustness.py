@@ -26,7 +26,8 @@ PERTURBATIONS_MRAD = (0.0, 1.0, -1.0, 3.0, -3.0, 10.0, -10.0)
 """Start-yaw offsets: far below anything the figures are about (10 mrad = 0.57 deg)."""
 
 DEFAULT_SCENARIOS = ("straight-trot", "steering-trot", "steering-trot-skid", "square-trot",
-                     "straight-pace-overlap", "steering-pace-overlap", "square-pace-overlap",
+                     "straight-pace-overlap", "steering-pace-overlap",
+                     "steering-pace-overlap-skid", "square-pace-overlap",
                      "open-trot-quintic",
                      "open-pace-quintic", "open-pace-cycloid",
                      "path-straight", "path-square", "path-circle")

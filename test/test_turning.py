@@ -145,3 +145,8 @@ def test_skid_efficiency_matches_a_sliding_pair_solved_numerically(seed):
     omega, res = sliding_pair_yaw_rate(np.array((front_right, rear_right)) + offset,
                                        (v_right, v_right * 0.5), 1e-3)
     assert res < 1e-10 and omega == pytest.approx(0.0, abs=1e-9)
+    # all four feet sliding with equal loads (a gait's double support): each diagonal pair is
+    # balanced by the same twist, so the four together turn at the same rate
+    omega, res = sliding_pair_yaw_rate(np.array((front_right, rear_right, front_left, rear_left))
+                                       + offset, (v_right, v_right, v_left, v_left), 1e-3)
+    assert res < 1e-10 and omega == pytest.approx(expected, rel=1e-6, abs=1e-9)
