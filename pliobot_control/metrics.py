@@ -406,38 +406,40 @@ def turning_rate_rad_per_s(t_s, yaw_rad, t_start_s: float | None = None,
     return float(slope)
 
 
+def _whole_cycles(t_s, values, period_s: float, t_start_s: float | None) -> np.ndarray:
+    """`values` from t_start_s cut into whole gait cycles: (cycles, samples per cycle), the
+    samples per cycle from the median sample interval; (0, 0) with fewer than two samples or
+    a period shorter than one sample."""
+    require_positive("period_s", period_s)
+    t = np.asarray(t_s, dtype=float)
+    mask = _window(t, t_start_s, None)
+    t, v = t[mask], np.asarray(values, dtype=float)[mask]
+    per_cycle = int(round(period_s / float(np.median(np.diff(t))))) if len(t) >= 2 else 0
+    if per_cycle < 1:
+        return np.empty((0, 0))
+    cycles = len(t) // per_cycle
+    return v[:cycles * per_cycle].reshape(cycles, per_cycle)
+
+
 def stride_yaw_jitter_deg(t_s, yaw_rad, period_s: float, t_start_s: float | None = None) -> float:
     """How much the heading is kicked from one gait cycle to the next, in degrees: the standard
     deviation of d_k, the change of the cycle-mean unwrapped yaw over consecutive whole cycles
     from t_start_s. A cycle's mean removes the gait's own periodic sway, the mean change a
     steady turn; what is left is the stride-to-stride disturbance the yaw loop must reject.
     NaN with fewer than 3 cycles."""
-    t = np.asarray(t_s, dtype=float)
-    mask = _window(t, t_start_s, None)
-    t, yaw = t[mask], np.unwrap(np.asarray(yaw_rad, dtype=float))[mask]
-    if len(t) < 2:
+    cycles = _whole_cycles(t_s, np.unwrap(np.asarray(yaw_rad, dtype=float)), period_s, t_start_s)
+    if len(cycles) < 3:
         return math.nan
-    per_cycle = int(round(require_positive("period_s", period_s) / float(np.median(np.diff(t)))))
-    cycles = len(t) // per_cycle
-    if per_cycle < 1 or cycles < 3:
-        return math.nan
-    means = yaw[:cycles * per_cycle].reshape(cycles, per_cycle).mean(axis=1)
-    return float(np.degrees(np.std(np.diff(means))))
+    return float(np.degrees(np.std(np.diff(cycles.mean(axis=1)))))
 
 
 def cycle_height_range_m(t_s, z_m, period_s: float, t_start_s: float | None = None) -> float:
     """Median over whole gait cycles from t_start_s of the body's height range (max - min of z
     within the cycle): how far the gait throws the body up and down. NaN with no whole cycle."""
-    t = np.asarray(t_s, dtype=float)
-    mask = _window(t, t_start_s, None)
-    t, z = t[mask], np.asarray(z_m, dtype=float)[mask]
-    if len(t) < 2:
+    cycles = _whole_cycles(t_s, z_m, period_s, t_start_s)
+    if len(cycles) < 1:
         return math.nan
-    per_cycle = int(round(require_positive("period_s", period_s) / float(np.median(np.diff(t)))))
-    cycles = len(t) // per_cycle if per_cycle >= 1 else 0
-    if cycles < 1:
-        return math.nan
-    return float(np.median(np.ptp(z[:cycles * per_cycle].reshape(cycles, per_cycle), axis=1)))
+    return float(np.median(np.ptp(cycles, axis=1)))
 
 
 def support_fractions(t_s, foot_normal_force_n, t_start_s: float | None = None) -> np.ndarray:

@@ -309,6 +309,9 @@ def test_cycle_height_range_is_the_bounce_per_gait_cycle(shape, expected):
     # 25 samples a cycle catch the peaks to within 1 - cos(2 pi / 50) = 0.8 %
     assert got == pytest.approx(expected * a, rel=8e-3)
     assert math.isnan(metrics.cycle_height_range_m(t[:10], z[:10], 1.0 / 40.0))
+    # a period shorter than a sample has no whole cycle (it divided by zero before)
+    assert math.isnan(metrics.cycle_height_range_m(t, z, 1e-4))
+    assert math.isnan(metrics.stride_yaw_jitter_deg(t, z, 1e-4))
 
 
 def test_circle_fit_with_noise():
