@@ -6,7 +6,8 @@ bounded scenarios through the cores (pliobot_control.robustness, bit for bit the
 at three start yaws (0, +-3 mrad), so a bound met by luck shows as 1 of 3.
 
 Columns: pace tip = time (s) the open-loop pace (quintic / cycloid) first tilts past 60 deg;
-then per bounded figure (trot scenarios, then the paper's closed-loop runs in pace) its value at
+then per bounded figure (trot scenarios, the paper's closed-loop runs in pace, then the same in
+pace with overlapping stances, beyond the paper) its value at
 0 mrad and how many of the 3 starts meet the bound; tipped = how many of the trot and of the pace
 closed-loop runs tipped over (or diverged).
 
@@ -43,15 +44,17 @@ VARIANTS = (
 PACE = ("open-pace-quintic", "open-pace-cycloid")
 BOUNDED = ("open-trot-quintic", "straight-trot", "steering-trot", "steering-trot-skid", "square-trot")
 PACE_CLOSED = ("straight", "steering", "square")   # the paper's closed-loop runs, in pace
+PACE_OVERLAP = ("straight-pace-overlap", "steering-pace-overlap-skid", "square-pace-overlap")
+"""Beyond the paper: the same in pace with overlapping stances (swing_fraction 0.3)."""
 
 
 def table(runs, offsets) -> list[str]:
     """The study as markdown: a row per variant."""
-    rows = [(name, row) for name in BOUNDED + PACE_CLOSED for row in robustness.judged(name)
-            if row.bound]
+    rows = [(name, row) for name in BOUNDED + PACE_CLOSED + PACE_OVERLAP
+            for row in robustness.judged(name) if row.bound]
     head = ["variant", "pace tip, s (quintic / cycloid)"]
     head += [f"{name} {row.label.split(',')[0]} <= {row.bound:g}" for name, row in rows]
-    head += ["trot / pace closed-loop runs tipped", "note"]
+    head += ["trot / pace / pace-overlap closed-loop runs tipped", "note"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for variant in VARIANTS:
         mine = [r for r in runs if r.variant == variant.label]
@@ -67,7 +70,7 @@ def table(runs, offsets) -> list[str]:
             v0 = nominal[name].summary.get(row.key)
             cells.append(("n/a" if v0 is None else f"{v0:.3g}") + f" ({met}/{len(values)})")
         counts = []
-        for group in (BOUNDED, PACE_CLOSED):
+        for group in (BOUNDED, PACE_CLOSED, PACE_OVERLAP):
             group_runs = [r for r in mine if r.scenario in group]
             tipped = sum(r.summary.get("tipped_over_at_s") is not None or not r.completed
                          for r in group_runs)
@@ -85,7 +88,8 @@ def main():
     args = parser.parse_args()
     offsets = [float(v) for v in args.yaw_mrad.split(",")]
     t0 = time.perf_counter()
-    runs = robustness.study(PACE + BOUNDED + PACE_CLOSED, offsets, args.jobs, VARIANTS)
+    runs = robustness.study(PACE + BOUNDED + PACE_CLOSED + PACE_OVERLAP, offsets, args.jobs,
+                            VARIANTS)
     wall = time.perf_counter() - t0
     lines = table(runs, offsets)
     footer = (f"{len(runs)} core runs at start yaws {', '.join(f'{o:g}' for o in offsets)} mrad, "
