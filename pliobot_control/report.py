@@ -413,9 +413,9 @@ def pace_overlap_bullet() -> str:
             "not: with the yaw held within 0.1 deg the body walks about 0.9 deg off its "
             "heading, a steady sideways slip that a yaw loop cannot see (the path runs close "
             "the loop on position). Its sign is set by which side steps first: started half a "
-            "period later, the run is the exact mirror image (-0.946 cm; trot's 0.211 cm "
-            "likewise), so the static friction's stuck feet keep a memory of the start that "
-            "the mirror-symmetric robot and gait do not. Steering takes as long as the trot's with the paper's "
+            "period later, the run is the exact mirror image (test_pace), so the robot keeps "
+            "a memory of its start that the mirror-symmetric body and gait do not have. "
+            "Steering takes as long as the trot's with the paper's "
             "allocation, for the reason below, and meets its bound with the same correction "
             "(steering-pace-overlap-skid: four feet sliding turn at the diagonal pair's eta).")
 

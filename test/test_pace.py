@@ -96,3 +96,34 @@ def test_overlap_scenarios_swing_within_their_bodys_bound(name, our_bound):
     assert config.gait == "pace" and config.swing_fraction <= our_bound
     assert not any(key.startswith("body.") or key.startswith("leg.") for key in scenario.sim)
     assert np.isclose(config.frequency_hz, 40.0)
+
+
+def test_the_overlap_pace_drift_is_set_by_which_side_steps_first():
+    """straight-pace-overlap, closed loop on psi_ref = 0, 2 s: the body drifts sideways while its
+    yaw is held, and the same run with the gait started on the other side (the controller's time
+    shifted by T/2; the setpoint 0 is mirror-invariant) is its mirror image, so the drift's sign
+    is set by the start, not by the robot or the gait (both mirror-symmetric). Not chaotic, so the
+    mirror holds over the whole run (the paper's pace would amplify the rounding errors)."""
+    from pliobot_control.controller import LocomotionController
+
+    scenario = load_scenario("straight-pace-overlap")
+    config = scenario.controller_config()
+    period = 1.0 / config.frequency_hz
+    runs = []
+    for shift_s in (0.0, period / 2):
+        with simulator(scenario.sim) as sim:
+            state = sim.reset()
+            controller = LocomotionController(config, sim.config.kinematics)
+            controller.reset(state.time_s + shift_s, state.actuator_position_m)
+            rows = []
+            for _ in range(2000):
+                rates = controller.update(state.time_s + shift_s, state.yaw_rad, 0.0,
+                                          state.actuator_position_m)
+                state = sim.step(rates)
+                rows.append([*state.position_m, state.yaw_rad])
+        runs.append(np.array(rows))
+    a, b = runs
+    assert abs(a[-1, 1]) > 1e-3 and a[-1, 0] > 0.1                # 1.9 mm aside over 11.6 cm
+    assert np.degrees(np.abs(a[1000:, 3]).max()) < 0.2            # while the yaw is held
+    np.testing.assert_allclose(a[:, [0, 2]], b[:, [0, 2]], rtol=0, atol=1e-7)
+    np.testing.assert_allclose(a[:, [1, 3]], -b[:, [1, 3]], rtol=0, atol=1e-6)
