@@ -281,23 +281,7 @@ def write_report(results: dict[str, dict], out_dir: Path, suite_wall_s: float,
              "a sweep (0.4-0.53 mm, then 0.3-0.8 mm in the sensitivity study) after the bounds "
              "failed, as the lm that walked best; the isolation rule is why, not how, it was "
              "found.",
-             "- **Pace rocks**: the paper's trajectories have no double support (swing [0, T/2], "
-             "stance [T/2, T]), so in pace the robot stands on one side's two feet for 12.5 ms "
-             "with its centre of mass 10.4 mm high and 7 mm outside that line. In half a cycle t "
-             "the free side falls about g t^2 d^2 / (d^2 + z^2 + k^2) (d half track, z "
-             "centre-of-mass height, k roll radius of gyration) = 0.42 mm of the 1 mm lift, and "
-             "lands early. The rest of its downstroke is position-driven: it presses the landing "
-             "pair's legs (29 N/m each at the foot) in by up to that 0.42 mm, 2 x k x^2 / 2 = "
-             "5.2 uJ, the energy of a 0.54 mm hop of the 1 g robot, and the body is thrown up: "
-             "it rocks (up to 14-18 deg of tilt), hops from side to side (measured in the "
-             "section 'How the robot stands') and yaws with it. The row "
-             "'yaw kick per stride' of the open-loop runs measures the heading's random change "
-             "from one cycle to the next: degrees in pace, nil in trot (whose gait is periodic), "
-             "a disturbance every 25 ms that the paper's yaw loop, acting through whole strides, "
-             "cannot reject; so our pace walks but steers poorly. The paper's closed-loop runs "
-             "are pace; we run them as the "
-             "paper does and again in **trot** (`*-trot`), where our robot is steadier.",
-             pace_overlap_bullet(),
+             *pace_bullets(),
              "- **Steering with the paper's gains is slower than the paper's, and why**: Eq. 39 "
              "is the kinematics of wheels that cannot slide sideways; our legs move their feet "
              "only fore-aft, so a turn must slide the stance feet. A trot stands on a diagonal "
@@ -386,9 +370,9 @@ def write_report(results: dict[str, dict], out_dir: Path, suite_wall_s: float,
     return all_metrics
 
 
-def pace_overlap_bullet() -> str:
-    """The report's paragraph on pliobot_sim.pace's hop rule, its figures computed for
-    config/body.yaml's robot at the paper's 40 Hz."""
+def pace_bullets() -> tuple[str, str]:
+    """The report's two paragraphs on pace, 'Pace rocks' and the overlapping stances, their
+    figures computed by pliobot_sim.pace for config/body.yaml's robot at the paper's 40 Hz."""
     from pliobot_sim import pace
 
     from .core_loop import simulator
@@ -396,28 +380,47 @@ def pace_overlap_bullet() -> str:
     with simulator() as sim:
         body = pace.from_simulator(sim)
     period = 1.0 / 40.0
+    k, weight = body.leg_vertical_stiffness_n_per_m, body.mass_kg * body.gravity_m_s2
     delta = pace.free_side_drop_m(body, period / 2)
-    ratio = 2.0 * body.leg_vertical_stiffness_n_per_m * delta / (body.mass_kg * body.gravity_m_s2)
+    energy = k * delta * delta                        # two legs, k delta^2 / 2 each
     sigma = pace.no_flight_swing_fraction(body, period)
-    return ("- **Pace with overlapping stances (beyond the paper)**: `pliobot_sim.pace` puts the "
-            "hop in closed form. In a swing of sigma T the free side falls delta = d alpha "
-            "(sigma T)^2, alpha = m g d / (I_xx + m (d^2 + z^2)), and the two landing legs, "
-            "pressed by up to delta, throw the body when 2 k delta > m g. At the paper's sigma = "
-            f"1/2, delta = {delta * 1e3:.2f} mm and 2 k delta = {ratio:.1f} m g; the largest "
-            f"sigma that keeps 2 k delta <= m g is sigma* = {sigma:.2f} for our body, and the "
-            "simulated pace stops hopping between sigma* and 1.15 sigma* (test_pace). "
-            "`*-pace-overlap` run the paper's closed-loop pace scenarios with swing_fraction "
-            "0.3 (four feet down for 0.2 T at each exchange, the trajectory's shape otherwise "
-            "the paper's): no tick in the air, and their figures no longer depend on the start "
-            "(last section). The square then meets its bound in pace. The straight line does "
-            "not: with the yaw held within 0.1 deg the body walks about 0.9 deg off its "
-            "heading, a steady sideways slip that a yaw loop cannot see (the path runs close "
-            "the loop on position). Its sign is set by which side steps first: started half a "
-            "period later, the run is the exact mirror image (test_pace), so the robot keeps "
-            "a memory of its start that the mirror-symmetric body and gait do not have. "
-            "Steering takes as long as the trot's with the paper's "
-            "allocation, for the reason below, and meets its bound with the same correction "
-            "(steering-pace-overlap-skid: four feet sliding turn at the diagonal pair's eta).")
+    rocks = ("- **Pace rocks and hops**: the paper's trajectories have no double support (swing "
+             "[0, T/2], stance [T/2, T]), so in pace the robot stands on one side's two feet "
+             f"for {period / 2 * 1e3:.1f} ms with its centre of mass "
+             f"{body.com_height_m * 1e3:.1f} mm high and {body.half_track_m * 1e3:.0f} mm "
+             "beside that line. It tips about the line (`pliobot_sim.pace`: alpha = m g d / "
+             "(I_xx + m (d^2 + z^2))), and in the half cycle the free side falls delta = d "
+             f"alpha (T/2)^2 = {delta * 1e3:.2f} mm of the 1 mm lift: it lands that much early. "
+             "The rest of its downstroke is position-driven: it presses the landing pair's legs "
+             f"({k:.0f} N/m each at the foot) in by up to delta, 2 k delta = "
+             f"{2 * k * delta / weight:.1f} times the weight, storing 2 k delta^2 / 2 = "
+             f"{energy * 1e6:.1f} uJ, the energy of a {energy / weight * 1e3:.2f} mm hop of the "
+             f"{body.mass_kg * 1e3:.2f} g robot, and the body is thrown up: it rocks (up to "
+             "14-18 deg of tilt), hops from side to side (measured in the section 'How the "
+             "robot stands') and yaws with it. The row 'yaw kick per stride' of the open-loop "
+             "runs measures the heading's random change from one cycle to the next: degrees in "
+             "pace, nil in trot (whose gait is periodic), a disturbance every 25 ms that the "
+             "paper's yaw loop, acting through whole strides, cannot reject; so our pace walks "
+             "but steers poorly. The paper's closed-loop runs are pace; we run them as the "
+             "paper does and again in **trot** (`*-trot`), where our robot is steadier.")
+    overlap = ("- **Pace with overlapping stances (beyond the paper)**: in a swing of sigma T the "
+               "free side falls d alpha (sigma T)^2, so the largest sigma that keeps the landing "
+               f"legs' push 2 k delta within the weight is sigma* = {sigma:.2f} for our body "
+               "(`pliobot_sim.pace.no_flight_swing_fraction`), and the simulated pace stops "
+               "hopping between sigma* and 1.15 sigma* (test_pace). "
+               "`*-pace-overlap` run the paper's closed-loop pace scenarios with swing_fraction "
+               "0.3 (four feet down for 0.2 T at each exchange, the trajectory's shape otherwise "
+               "the paper's): no tick in the air, and their figures no longer depend on the "
+               "start (last section). The square then meets its bound in pace. The straight "
+               "line does not: with the yaw held within 0.1 deg the body walks about 0.9 deg "
+               "off its heading, a steady sideways slip that a yaw loop cannot see (the path "
+               "runs close the loop on position). Its sign is set by which side steps first: "
+               "started half a period later, the run is the exact mirror image (test_pace), so "
+               "the robot keeps a memory of its start that the mirror-symmetric body and gait "
+               "do not have. Steering takes as long as the trot's with the paper's allocation, "
+               "for the reason below, and meets its bound with the same correction "
+               "(steering-pace-overlap-skid: four feet sliding turn at the diagonal pair's eta).")
+    return rocks, overlap
 
 
 SUPPORT_KEYS = ("support_airborne_fraction", "support_one_foot_fraction",
@@ -427,7 +430,7 @@ SUPPORT_KEYS = ("support_airborne_fraction", "support_one_foot_fraction",
 def support_section(all_metrics: dict) -> list[str]:
     """How each run stood on the ground (/pliobot/foot_contacts, after the transient): the
     share of ticks in the air, on one foot, on two, on three or four. Not in the paper, which
-    plans two feet down at every instant; the measurement behind 'Pace rocks'."""
+    plans two feet down at every instant; the measurement behind 'Pace rocks and hops'."""
     stood = {name: m for name, m in all_metrics.items() if m.get(SUPPORT_KEYS[0]) is not None}
     if not stood:
         return []
