@@ -31,7 +31,7 @@ TROT_SUITE = ("straight-trot", "steering-trot", "square-trot", "circle-trot", "t
 """The closed-loop runs and the turns again in trot: our assumed robot rocks in the paper's pace gait (no double support) and is steadier in trot."""
 BEYOND_SUITE = ("steering-trot-skid", "straight-pace-overlap", "steering-pace-overlap",
                 "steering-pace-overlap-skid", "square-pace-overlap", "path-straight",
-                "path-square", "path-circle")
+                "path-straight-pace-overlap", "path-square", "path-circle")
 """Beyond the paper: the skid-corrected allocation, pace with overlapping stances
 (swing_fraction < 1/2, pliobot_sim.pace), and closing the loop on position."""
 VARIANT_SUFFIXES = ("-trot", "-pace-overlap")
@@ -414,7 +414,7 @@ def pace_bullets() -> tuple[str, str]:
                "start (last section). The square then meets its bound in pace. The straight "
                "line does not: with the yaw held within 0.1 deg the body walks about 0.9 deg "
                "off its heading, a steady sideways slip that a yaw loop cannot see (the path "
-               "runs close the loop on position). Its sign is set by which side steps first: "
+               "runs close the loop on position: path-straight-pace-overlap). Its sign is set by which side steps first: "
                "started half a period later, the run is the exact mirror image (test_pace), so "
                "the robot keeps a memory of its start that the mirror-symmetric body and gait "
                "do not have. Steering takes as long as the trot's with the paper's allocation, "

@@ -30,7 +30,7 @@ DEFAULT_SCENARIOS = ("straight-trot", "steering-trot", "steering-trot-skid", "sq
                      "steering-pace-overlap-skid", "square-pace-overlap",
                      "open-trot-quintic",
                      "open-pace-quintic", "open-pace-cycloid",
-                     "path-straight", "path-square", "path-circle")
+                     "path-straight", "path-straight-pace-overlap", "path-square", "path-circle")
 
 
 @dataclasses.dataclass(frozen=True)

@@ -89,7 +89,8 @@ def test_the_simulated_pace_hops_above_the_bound_and_not_at_it(our_bound):
 
 
 @pytest.mark.parametrize("name", ["straight-pace-overlap", "steering-pace-overlap",
-                                  "steering-pace-overlap-skid", "square-pace-overlap"])
+                                  "steering-pace-overlap-skid", "square-pace-overlap",
+                                  "path-straight-pace-overlap"])
 def test_overlap_scenarios_swing_within_their_bodys_bound(name, our_bound):
     scenario = load_scenario(name)
     config = scenario.controller_config()
