@@ -282,6 +282,13 @@ def test_controller_parameter_changes_are_validated(ros_context):
         assert good.successful
         controller._swap_config(controller._pending_config)  # what the next tick does
         assert controller.core.config.kp_m_per_deg == 3e-4
+        # beyond the paper's parameters, the same: no stance is refused, a shorter swing taken
+        bad = controller.set_parameters([Parameter("controller.swing_fraction", value=1.0)])[0]
+        assert not bad.successful and "'controller.swing_fraction' = 1.0" in bad.reason
+        good = controller.set_parameters([Parameter("controller.swing_fraction", value=0.3)])[0]
+        assert good.successful
+        controller._swap_config(controller._pending_config)
+        assert controller.core.trajectory.shape(0.15)[1] == pytest.approx(1.0)  # lift peak, 0.3 T / 2
         locked = controller.set_parameters([Parameter("node.mode", value="open_loop")])[0]
         assert not locked.successful  # read-only after start
     finally:
