@@ -8,9 +8,16 @@ from pliobot_control import report
 
 
 def test_report_runs_a_short_scenario_and_writes_its_table(tmp_path):
-    results = report.run_suite(["straight"], tmp_path, jobs=1, progress=None, duration_s=0.3)
-    assert results["straight"]["returncode"] == 0, (tmp_path / "straight.log").read_text()
-    written = report.write_report(results, tmp_path, suite_wall_s=1.0)
+    results = report.run_suite(["straight", "open-trot-quintic"], tmp_path, jobs=2,
+                               progress=None, duration_s=0.3)
+    for name in results:
+        assert results[name]["returncode"] == 0, (tmp_path / f"{name}.log").read_text()
+    written = report.write_report(results, tmp_path, suite_wall_s=1.0, jobs=2)
+    assert (tmp_path / "open-trot-quintic.png").stat().st_size > 1000
+    assert "| max abs yaw | within +-10 deg (Fig. 27) |" in (tmp_path / "report.md").read_text()
+    # read, judged and drawn two at a time, the same numbers as one at a time
+    (tmp_path / "serial").mkdir()
+    assert report.write_report(results, tmp_path / "serial", suite_wall_s=1.0, jobs=1) == written
     text = (tmp_path / "report.md").read_text()
     assert "## straight" in text and "| max lateral deviation | 0.4 cm (Fig. 32) |" in text
     assert (tmp_path / "straight.png").stat().st_size > 1000
