@@ -34,7 +34,9 @@ from .allocation import allocate, allocate_sides, saturating_control_m
 from .driving import DrivingSignals
 from .gait import GAIT_OFFSETS, Gait
 from .pid import PID, yaw_error_deg
-from .trajectory import KINDS, UnitTrajectory, foot_offset, swing_instants
+from .trajectory import (
+    KINDS, SWING_END_PHASE, UnitTrajectory, foot_offset, swing_instants,
+)
 
 GAIN_PROFILES = ("straight", "steering")
 """Gain sets in config/controller.yaml: `controller` holds the paper's straight-line / square /
@@ -53,7 +55,7 @@ class ControllerConfig:
     max_step_m: float = 2.0e-3
     lift_m: float = 1.0e-3
     retraction_ratio: float = 0.275
-    swing_fraction: float = 0.5
+    swing_fraction: float = SWING_END_PHASE   # the paper's tf = T/2
     kp_m_per_deg: float = 1.5e-4
     ki_m_per_deg_s: float = 8.0e-6
     kd_m_s_per_deg: float = 1.0e-10

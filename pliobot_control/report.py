@@ -394,11 +394,13 @@ def pace_bullets() -> tuple[str, str]:
     figures computed by pliobot_sim.pace for config/body.yaml's robot at the paper's 40 Hz."""
     from pliobot_sim import pace
 
+    from .controller import ControllerConfig
     from .core_loop import simulator
 
     with simulator() as sim:
         body = pace.from_simulator(sim)
-    period = 1.0 / 40.0
+    period = 1.0 / ControllerConfig.from_config().frequency_hz          # the paper's 40 Hz
+    used = load_scenario("straight-pace-overlap").controller_config().swing_fraction
     k, weight = body.leg_vertical_stiffness_n_per_m, body.mass_kg * body.gravity_m_s2
     delta = pace.free_side_drop_m(body, period / 2)
     energy = k * delta * delta                        # two legs, k delta^2 / 2 each
@@ -428,8 +430,8 @@ def pace_bullets() -> tuple[str, str]:
                "(`pliobot_sim.pace.no_flight_swing_fraction`), and the simulated pace stops "
                "hopping between sigma* and 1.15 sigma* (test_pace). "
                "`*-pace-overlap` run the paper's closed-loop pace scenarios with swing_fraction "
-               "0.3 (four feet down for 0.2 T at each exchange, the trajectory's shape otherwise "
-               "the paper's): no tick in the air, and their figures no longer depend on the "
+               f"{used:g} (four feet down for {0.5 - used:g} T at each exchange, the trajectory's "
+               "shape otherwise the paper's): no tick in the air, and their figures no longer depend on the "
                "start (last section). The square then meets its bound in pace. The straight "
                "line does not: with the yaw held within 0.1 deg the body walks about 0.9 deg "
                "off its heading, a steady sideways slip that a yaw loop cannot see (the path "
