@@ -5,7 +5,7 @@
 # places each leg frame with config/body.yaml.
 #
 # The paper's link lengths are in its reference [19], which we do not have, so every length below
-# is assumed. Design (see pliobot_control/kinematics.py): O-A1-P-A2 is a parallelogram
+# is assumed. Design (see pliobot_sim/model/kinematics.py): O-A1-P-A2 is a parallelogram
 # (l3 = l1, l2 = l4), so the foot D = l1 e(theta1) + (l2 + l5) e(theta2) decouples: the
 # near-vertical crank OA2 (and the lower leg A1D parallel to it) swings the foot fore-aft, the
 # near-horizontal crank OA1 lifts it. l1 / (l2 + l5) = 0.6 balances the strokes: the lift
@@ -22,7 +22,7 @@
 # changed every walking figure: lm was 0.8 mm (the stiffest legs the stroke allows, |P| <= 134 um),
 # which put the modes (46 / 77 Hz) on the excitation: trot bounced chaotically and pace tipped
 # over within 0.2 s. 0.4 mm was found by sweeping lm (0.4-0.53 mm, then 0.3-0.8 mm in
-# test/benchmark/bench_sensitivity.py, docs/report/sensitivity.md) after the report's bounds
+# test/studies/bench_sensitivity.py, docs/report/sensitivity.md) after the report's bounds
 # failed, as the value that walked best; the isolation rule above explains it.
 # Neutral pose (P1 = P2 = 0, all hinges unstressed) = stance at the neutral foot point.
 /**:

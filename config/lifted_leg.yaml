@@ -1,4 +1,4 @@
-# One leg lifted, as an independent pybullet closed-chain model (pliobot_sim/lifted_leg.py): the
+# One leg lifted, as an independent pybullet closed-chain model (pliobot_sim/validation/lifted_leg.py): the
 # body held fixed, the foot off the ground, gravity on. Only the numerical settings of that model
 # live here; its physics (geometry, masses, hinges, piezo) comes from leg.yaml, hinges.yaml and
 # piezo.yaml, the same files leg_dynamics (the Lagrangian it is checked against) reads.

@@ -14,7 +14,7 @@ the paper's Simulink model); a jump of S in stance moves the foot target, and th
 spreads the jump over a few ticks.
 
 The hot path uses plain floats and the `math` module: for 4 legs that is cheaper than small numpy
-arrays (see test/benchmark/bench_controller.py).
+arrays (see test/benchmarks/bench_controller.py).
 """
 
 from __future__ import annotations
@@ -30,11 +30,11 @@ from pliobot_msgs_py.params import (
     ParameterError, config_files, from_params, load_params, require_range,
 )
 
-from .allocation import allocate, allocate_sides, saturating_control_m
-from .driving import DrivingSignals
-from .gait import GAIT_OFFSETS, Gait
-from .pid import PID, yaw_error_deg
-from .trajectory import (
+from pliobot_control.allocation import allocate, allocate_sides, saturating_control_m
+from pliobot_control.driving import DrivingSignals
+from pliobot_control.gait import GAIT_OFFSETS, Gait
+from pliobot_control.pid import PID, yaw_error_deg
+from pliobot_control.trajectory import (
     KINDS, SWING_END_PHASE, UnitTrajectory, foot_offset, swing_instants,
 )
 

@@ -11,7 +11,7 @@ Pairing setpoints with ticks: the mission answers every `/clock` tick with one s
 and reports; that tick's setpoint, if it still comes, is dropped, so later ticks stay paired
 with their own. If states stop arriving for `node.state_timeout_s`, it commands zero rates.
 It subscribes to the state only once its rates publisher has `node.min_rates_subscribers`
-readers (pliobot_msgs_py.readiness) and, in path mode, a path message has come.
+readers (pliobot_msgs_py.ros.readiness) and, in path mode, a path message has come.
 """
 
 from __future__ import annotations
@@ -34,13 +34,13 @@ from pliobot_msgs_py.params import (
     ParameterError, config_files, from_params, load_params, require_range,
 )
 from pliobot_msgs_py.mcap_io import cdr_odometry_pose
-from pliobot_msgs_py.readiness import when_matched
-from pliobot_msgs_py.ros_params import declare_from_defaults, parameter_values, validate_changes_with
-from pliobot_msgs_py.node_main import run_node
+from pliobot_msgs_py.ros.readiness import when_matched
+from pliobot_msgs_py.ros.ros_params import declare_from_defaults, parameter_values, validate_changes_with
+from pliobot_msgs_py.ros.node_main import run_node
 
-from .controller import ControllerConfig, LocomotionController
-from .guidance import GuidanceConfig, PathGuidance
-from .kinematics import LegKinematics
+from pliobot_control.controller import ControllerConfig, LocomotionController
+from pliobot_control.guidance import GuidanceConfig, PathGuidance
+from pliobot_sim.model.kinematics import LegKinematics
 
 NODE_NAME = "pliobot_controller"
 CONTROL_MODES = ("yaw", "open_loop", "path")
@@ -123,7 +123,7 @@ class ControllerNode(Node):
         self._diag_pub = self.create_publisher(contract.DIAGNOSTICS.msg_type,
                                                contract.DIAGNOSTICS.name, contract.DIAGNOSTICS.qos)
         # The sim starts when it sees these state subscriptions, so they wait for the rates'
-        # readers (sim, recorder; pliobot_msgs_py.readiness) and, in path mode, for a path
+        # readers (sim, recorder; pliobot_msgs_py.ros.readiness) and, in path mode, for a path
         # message (taken or refused): every run then starts from the same first tick.
         self._waiting_for = {"readers"} | ({"path"} if self.node_config.mode == "path" else set())
         when_matched(self, self._rates_pub, self.node_config.min_rates_subscribers,

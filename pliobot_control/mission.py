@@ -7,7 +7,7 @@ import math
 
 from pliobot_msgs_py.angles import wrap_rad
 
-from .scenario import MissionSpec
+from pliobot_control.scenario import MissionSpec
 
 
 class MissionCore:

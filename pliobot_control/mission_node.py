@@ -5,7 +5,7 @@ one per tick, so the controller can pair them with ticks), publishes the path on
 in path mode, and reports on `/diagnostics` when the scenario's duration is reached. It
 subscribes to `/clock` only once its setpoint publisher has matched `node.min_setpoint_subscribers`
 readers (controller, recorder), so the sim, which waits for that subscription, starts with every
-setpoint reaching the recorder (pliobot_msgs_py.readiness).
+setpoint reaching the recorder (pliobot_msgs_py.ros.readiness).
 """
 
 from __future__ import annotations
@@ -19,15 +19,15 @@ from rclpy.node import Node
 from pliobot_msgs_py import contract
 from pliobot_msgs_py.convert import time_to_ns, yaw_to_quaternion
 from pliobot_msgs_py.diagnostics import OK, diagnostic
-from pliobot_msgs_py.node_main import run_node
+from pliobot_msgs_py.ros.node_main import run_node
 from pliobot_msgs_py.params import config_files, from_params, load_params, require_range
-from pliobot_msgs_py.readiness import when_matched
-from pliobot_msgs_py.ros_params import (
+from pliobot_msgs_py.ros.readiness import when_matched
+from pliobot_msgs_py.ros.ros_params import (
     declare_from_defaults, parameter_values, refuse_unknown_overrides,
 )
 
-from .mission import MissionCore
-from .scenario import load_scenario
+from pliobot_control.mission import MissionCore
+from pliobot_control.scenario import load_scenario
 
 NODE_NAME = "pliobot_mission"
 COMPLETE = "scenario complete"

@@ -27,11 +27,11 @@ import yaml
 from pliobot_msgs_py.params import (
     CONFIG_DIR, ParameterError, config_files, from_params, load_params, require_range,
 )
-from pliobot_sim import turning
+from pliobot_sim.model import turning
 
-from .controller import GAIN_PROFILES, ControllerConfig
-from .guidance import GuidanceConfig
-from .kinematics import LegKinematics
+from pliobot_control.controller import GAIN_PROFILES, ControllerConfig
+from pliobot_control.guidance import GuidanceConfig
+from pliobot_sim.model.kinematics import LegKinematics
 
 _GUIDANCE = GuidanceConfig.from_config()
 
@@ -46,7 +46,7 @@ class ScenarioError(ValueError):
 
 SLIDING_DIAGONAL = "sliding_diagonal"
 """`controller.turn_efficiency: sliding_diagonal` in a scenario: eta from the robot's geometry,
-pliobot_sim.turning.skid_efficiency(track, wheelbase), so it follows the scenario's body."""
+pliobot_sim.model.turning.skid_efficiency(track, wheelbase), so it follows the scenario's body."""
 
 
 def track_and_wheelbase_m(sim: Mapping[str, Any] | None = None) -> tuple[float, float]:

@@ -14,8 +14,8 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Quaternion
 from sensor_msgs.msg import JointState
 
-from .angles import wrap_rad
-from .names import ACTUATOR_NAMES
+from pliobot_msgs_py.angles import wrap_rad
+from pliobot_msgs_py.names import ACTUATOR_NAMES
 
 NS_PER_S = 1_000_000_000
 JOINT_FIELDS = ("position", "velocity", "effort")

@@ -16,7 +16,7 @@ from typing import Iterator
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 
-from .schemas import ros2msg_schema
+from pliobot_msgs_py.schemas import ros2msg_schema
 
 
 class McapTopicWriter:

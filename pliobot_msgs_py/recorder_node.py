@@ -5,7 +5,7 @@ in Foxglove and decodes with `mcap_ros2`. Log and publish time are sim time: the
 from the message's leading Time (Header.stamp or Clock.clock; 0 included, tick 0's), or, for
 unstamped messages (Float64), the latest sim time seen. The file is finished on completion, SIGINT and SIGTERM:
 a signal ends the spin, `drain` takes the messages already queued in this process, then
-`destroy_node` finishes the file (pliobot_msgs_py.node_main).
+`destroy_node` finishes the file (pliobot_msgs_py.ros.node_main).
 """
 
 from __future__ import annotations
@@ -16,12 +16,12 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
-from . import contract
-from .mcap_io import STAMP_FIRST_TYPES, McapTopicWriter, cdr_leading_stamp_ns
-from .params import ParameterError
-from .node_main import run_node
-from .readiness import when_heard
-from .ros_params import refuse_unknown_overrides
+from pliobot_msgs_py import contract
+from pliobot_msgs_py.mcap_io import STAMP_FIRST_TYPES, McapTopicWriter, cdr_leading_stamp_ns
+from pliobot_msgs_py.params import ParameterError
+from pliobot_msgs_py.ros.node_main import run_node
+from pliobot_msgs_py.ros.readiness import when_heard
+from pliobot_msgs_py.ros.ros_params import refuse_unknown_overrides
 
 NODE_NAME = "pliobot_recorder"
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 
-from . import contact as contact_law
+from pliobot_sim.model import contact as contact_law
 
 
 class CompliantSubstepReference:

@@ -13,7 +13,7 @@ that a positive joint angle turns the leg frame's x toward its y):
 That is 8 links and 3 closed loops per leg, 32 links and 12 loops in all. The hinges F, H and P are
 cut joints of the loops: the planar relative angle of every hinge is a constant linear combination
 of the tree coordinates (`HINGE_MATRIX`), so all eight Table 3 springs (E, F, O for each crank,
-A1, A2, P, H, G; stiffness from pliobot_sim.hinge's dimensions) are applied exactly as joint
+A1, A2, P, H, G; stiffness from pliobot_sim.model.hinge's dimensions) are applied exactly as joint
 torques `tau = -B^T K B q` with B constant. The neutral pose (P1 = P2 = 0) is built unstressed.
 
 Masses (Table 4 densities): links are composite beams of config/leg.yaml `leg_dynamics`
@@ -401,7 +401,7 @@ def _angle(v: np.ndarray) -> np.ndarray:
 def leg_tree_coordinates(kinematics, p1, p2, layout: LegLayout) -> np.ndarray:
     """Tree joint coordinates (..., 8), LEG_LINKS order, of the closed chain at actuators (p1, p2).
 
-    Exact closed-chain kinematics (pliobot_control.kinematics): sliders = p, every revolute the
+    Exact closed-chain kinematics (pliobot_sim.model.kinematics): sliders = p, every revolute the
     change of its link's absolute angle minus its parent's, from the neutral (unstressed) pose.
     """
     p1, p2 = np.broadcast_arrays(np.asarray(p1, float), np.asarray(p2, float))

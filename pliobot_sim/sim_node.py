@@ -30,14 +30,14 @@ from pliobot_msgs_py.diagnostics import ERROR, OK, WARN, diagnostic
 from pliobot_msgs_py.params import (
     config_files, from_params, load_params, require_range, section,
 )
-from pliobot_msgs_py.ros_params import declare_from_defaults, parameter_values
-from pliobot_msgs_py.node_main import run_node
+from pliobot_msgs_py.ros.ros_params import declare_from_defaults, parameter_values
+from pliobot_msgs_py.ros.node_main import run_node
 
-from pliobot_control.kinematics import LegKinematics
+from pliobot_sim.model.kinematics import LegKinematics
 
-from . import contact, hinge, piezo
-from .robot_model import BodyParams, LinkMassParams
-from .simulator import SimConfig, SimDivergedError, SimParams, Simulator
+from pliobot_sim.model import contact, hinge, piezo
+from pliobot_sim.robot_model import BodyParams, LinkMassParams
+from pliobot_sim.simulator import SimConfig, SimDivergedError, SimParams, Simulator
 
 NODE_NAME = "pliobot_sim"
 NS_PER_S = 1_000_000_000

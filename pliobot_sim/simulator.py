@@ -9,7 +9,7 @@ Models (`sim.leg_model`):
   moments from the real dimensions and lumped masses, robot_model.base_mass_properties; the
   product I_xz = -1.9e-9 kg m^2, 9% of I_xx, is dropped because pybullet reports the base pose in
   its inertial frame). The legs' motion is prescribed, exactly the closed-chain kinematics of the
-  commanded actuator displacements (pliobot_control.kinematics), linear in time inside a tick;
+  commanded actuator displacements (pliobot_sim.model.kinematics), linear in time inside a tick;
   the sole turns with the lower leg A1D. The legs' inertial reaction on the body (-sum m_k a_k and
   its moment, second differences of nine lumped leg points per leg, robot_model.leg_point_masses)
   is applied each tick. Why not Bullet links driven by velocity motors along the same angles
@@ -61,7 +61,7 @@ Models (`sim.leg_model`):
   legs' compliance is the constraint solver's, not the piezo's (not measured against leg_dynamics).
 
 Contact (issue item 3): Bullet computes none (no collision shapes). Each sub-step the four sole
-corners of every foot get the paper's law (pliobot_sim.contact, each corner a quarter of k and
+corners of every foot get the paper's law (pliobot_sim.model.contact, each corner a quarter of k and
 cmax): Fn = k delta^e + STEP(delta, 0, 0, d, cmax) ddelta/dt (Eq. 27). Friction: the paper's
 stiction velocity 1e-4 m/s makes an explicit mu(v) chatter at any practical step, so each touching
 corner holds a tangential anchor (spring `stick_stiffness_n_per_m` in series with the leg, damper
@@ -111,7 +111,7 @@ contact in Python floats (~60% walking) is ~4 us per touching corner plus ~1.5 u
 Newton iteration of the sole solve. Bullet is ~1.5% (python) to ~5% (numba). The kernels' first
 call compiles them, ~4 s once per checkout (cached in pliobot_sim/__pycache__), ~0.1 s to load.
 
-What the model shows (test_sim_walking, bench_sim.py, test/benchmark/bench_sensitivity.py): both
+What the model shows (test_sim_walking, bench_sim.py, test/studies/bench_sensitivity.py): both
 gaits walk upright at the paper's amplitudes with the default legs, for these reasons:
 (a) the legs' transmission lm = 0.4 mm (config/leg.yaml) puts the body-on-two-stance-feet modes,
 23 Hz fore-aft and 38 Hz vertical, below the 40 Hz strides and the 80 Hz pair switches (the
@@ -121,7 +121,7 @@ the body up (a flight phase); trot bounced chaotically and tipped within 0.2 s u
 tipped within 0.2 s at every leg damping tried (docs/report/sensitivity.md keeps that row).
 (b) pace has no double support (quintic swing [0, T/2], stance [T/2, T]) and the centre of mass,
 10.4 mm high, is 7 mm outside the two-foot side line: in half a cycle the free side falls about
-0.42 mm and lands early (pliobot_sim.pace), so pace rocks (up to 14-18 deg of tilt) and hops;
+0.42 mm and lands early (pliobot_sim.model.pace), so pace rocks (up to 14-18 deg of tilt) and hops;
 with leg damping zeta = 0.2 the rocking stays bounded (at 0.1 pace-cycloid tips at 2.4 s; at 0
 both gaits tip).
 (c) in trot the support is a diagonal line passing 0.86 mm from the centre of mass, and the
@@ -145,13 +145,13 @@ import numpy as np
 
 from pliobot_msgs_py.names import ACTUATOR_NAMES
 from pliobot_msgs_py.params import ParameterError, config_files, from_params, load_params, require_range
-from pliobot_control.kinematics import LegKinematics
+from pliobot_sim.model.kinematics import LegKinematics
 
-from . import contact as contact_law
-from . import hinge as hinge_model
-from . import piezo as piezo_model
-from ._reference import CompliantSubstepReference
-from .robot_model import (HINGE_MATRIX, LEG_MODELS, LEG_POINTS, SLIDER1, SLIDER2, BodyParams, LinkMassParams,
+from pliobot_sim.model import contact as contact_law
+from pliobot_sim.model import hinge as hinge_model
+from pliobot_sim.model import piezo as piezo_model
+from pliobot_sim._reference import CompliantSubstepReference
+from pliobot_sim.robot_model import (HINGE_MATRIX, LEG_MODELS, LEG_POINTS, SLIDER1, SLIDER2, BodyParams, LinkMassParams,
                           RobotHandles, build_robot, hinge_stiffness_vector, leg_layout, leg_point_masses,
                           leg_tree_coordinates, load_body_params, load_link_mass_params)
 
@@ -167,7 +167,7 @@ def _load_kernels():
     global _KERNELS
     if _KERNELS is None:
         try:
-            from . import _kernels
+            from pliobot_sim import _kernels
             _KERNELS = _kernels
         except ImportError as error:
             warnings.warn(f"sim.kernel = numba needs the numba package ({error}); using sim.kernel = python",
@@ -376,7 +376,7 @@ class Simulator(CompliantSubstepReference):
         self.leg_foot_stiffness_n_per_m = None
         self.leg_foot_damping_n_s_per_m = None
         if self._compliant:
-            from .leg_dynamics import LegDynamics, LegDynamicsParams
+            from pliobot_sim.model.leg_dynamics import LegDynamics, LegDynamicsParams
             lp = c.link_masses
             ld = LegDynamics(c.kinematics, LegDynamicsParams(lp.link_density_kg_per_m3, lp.link_width_m,
                                                              lp.link_thickness_m, lp.foot_mass_kg,

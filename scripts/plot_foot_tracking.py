@@ -12,11 +12,10 @@ import sys
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "test"))
-from test_sim_walking import foot_tracking  # noqa: E402
+from pliobot_control.lab.open_loop import foot_tracking
 
 
 def main():

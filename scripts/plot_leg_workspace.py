@@ -16,7 +16,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from pliobot_control.kinematics import LegKinematics  # noqa: E402
+from pliobot_sim.model.kinematics import LegKinematics  # noqa: E402
 from pliobot_control.trajectory import foot_offset  # noqa: E402
 
 STEP_M, LIFT_M, RETRACTION = 2e-3, 1e-3, 0.275   # DESIGN.md 5.5

@@ -1,0 +1,149 @@
+"""A scenario through the cores alone: simulator, mission, controller and guidance, no ROS.
+
+The same ticks as the lockstep node graph: the state of tick k (stamped t_k = k Ts) answered by
+the command of tick k, the mission's setpoint of t_k paired with it, the yaw read from the
+state's quaternion and the numbers passed as the messages carry them (float64). So a run here
+gives, bit for bit, the pose stream of `pliobot-run` in one process (test_core_loop), at the
+cores' speed, for studies that need many runs (parameter sweeps, robustness checks). It records
+nothing and reads no clock; use the node graph for recordings and ROS tools.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Callable
+
+import numpy as np
+
+from pliobot_msgs_py.convert import quaternion_to_yaw
+from pliobot_msgs_py.mcap_io import XYZW
+from pliobot_sim.sim_node import default_parameters as sim_defaults
+from pliobot_sim.sim_node import sim_config_from_params
+from pliobot_sim.simulator import SimDivergedError, SimState, Simulator
+
+from pliobot_control.controller import LocomotionController
+from pliobot_control.guidance import PathGuidance
+from pliobot_control.lab.metrics import RunData, tilt_rad
+from pliobot_control.mission import MissionCore
+from pliobot_control.scenario import Scenario
+
+NS_PER_S = 1_000_000_000
+
+
+@dataclasses.dataclass
+class CoreRun:
+    """What a core run produced: one entry per tick 0..N (N = duration / Ts)."""
+
+    scenario: str
+    completed: bool
+    reason: str
+    time_s: np.ndarray            # (N+1,)
+    position_m: np.ndarray        # (N+1, 3) body frame origin, world
+    orientation_xyzw: np.ndarray  # (N+1, 4)
+    yaw_rad: np.ndarray           # (N+1,) from the quaternion, as the controller reads it
+    final_state: SimState
+    setpoint_t_s: np.ndarray      # (N,) or (0,): the mission's yaw setpoints (yaw modes)
+    yaw_setpoint_rad: np.ndarray
+    rates_t_s: np.ndarray         # (N,) the commands, stamped with the tick they answer
+    actuator_rates_m_per_s: np.ndarray  # (N, 8)
+    actuator_position_m: np.ndarray     # (N+1, 8) as the sim reports them (actuator_states)
+    foot_normal_force_n: np.ndarray     # (N+1, 4) as the sim reports them (foot_contacts)
+    foot_height_m: np.ndarray           # (N+1, 4) sole centre above the ground
+    path_xy_m: np.ndarray         # (K, 2) the path as the mission publishes it (closed: + start)
+
+    def to_run_data(self) -> RunData:
+        """The run as metrics.RunData, as `metrics.load_run` reads a recording of it, so
+        `metrics.summarize` judges a core run like a recorded one."""
+        q = self.orientation_xyzw
+        return RunData(t_s=self.time_s, x_m=self.position_m[:, 0], y_m=self.position_m[:, 1],
+                       z_m=self.position_m[:, 2], yaw_rad=self.yaw_rad,
+                       tilt_rad=np.array([tilt_rad(*row) for row in q.tolist()]),
+                       setpoint_t_s=self.setpoint_t_s, yaw_setpoint_rad=self.yaw_setpoint_rad,
+                       rates_t_s=self.rates_t_s, actuator_rates_m_per_s=self.actuator_rates_m_per_s,
+                       path_xy_m=self.path_xy_m, states_t_s=self.time_s,
+                       actuator_position_m=self.actuator_position_m,
+                       contacts_t_s=self.time_s, foot_normal_force_n=self.foot_normal_force_n,
+                       foot_height_m=self.foot_height_m,
+                       source=f"core run of {self.scenario}")
+
+
+def simulator(sim_overrides=None) -> Simulator:
+    """The sim node's Simulator (its config files) with flat sim overrides (`section.field`)."""
+    flat = {k: v for k, v in sim_defaults().items() if not k.startswith("node.")}
+    flat.update(sim_overrides or {})
+    return Simulator(sim_config_from_params(flat))
+
+
+def run_core(scenario: Scenario, on_tick: Callable[[SimState], None] | None = None) -> CoreRun:
+    """Run `scenario` (pliobot_control.scenario.load_scenario) through the cores; `on_tick`, if
+    given, sees every state (for extra measurements)."""
+    sim = simulator(scenario.sim)
+    controller_config = scenario.controller_config()
+    try:
+        state = sim.reset()
+        ts_ns = round(sim.config.sim.control_period_s * NS_PER_S)
+        core = LocomotionController(controller_config, sim.config.kinematics)
+        mission = MissionCore(scenario.mission, scenario.duration_s)
+        spec = scenario.mission
+        guidance = (PathGuidance(spec.waypoints_m, spec.guidance_config(), closed=spec.closed)
+                    if spec.mode == "path" else None)
+        ticks = round(scenario.duration_s / sim.config.sim.control_period_s)
+        states = [state]
+        setpoints, commands = [], []
+        completed, reason = True, "ok"
+        for _ in range(ticks):
+            if on_tick is not None:
+                on_tick(state)
+            t_s = state.tick * ts_ns * 1e-9            # the stamp, as the nodes compute it
+            positions = np.array(state.actuator_position_m.tolist())
+            yaw = quaternion_to_yaw(XYZW(*state.orientation_xyzw.tolist()))
+            if spec.mode == "open_loop":
+                rates = core.update_open_loop(t_s, spec.left_step_m, spec.right_step_m, positions)
+            elif guidance is not None:
+                rates, _ = core.update_on_path(t_s, float(state.position_m[0]),
+                                               float(state.position_m[1]), yaw, guidance,
+                                               positions)
+            else:
+                setpoint = mission.yaw_setpoint_rad(t_s)
+                setpoints.append((t_s, setpoint))
+                rates = core.update(t_s, yaw, setpoint, positions)
+            commands.append([float(r) for r in rates])
+            try:
+                state = sim.step(np.array([float(r) for r in rates]))
+            except SimDivergedError as error:
+                completed, reason = False, f"simulation diverged: {error}"
+                break
+            states.append(state)
+        if on_tick is not None and completed:
+            on_tick(state)
+    finally:
+        sim.close()
+    yaws = [quaternion_to_yaw(XYZW(*s.orientation_xyzw.tolist())) for s in states]
+    set_array = np.array(setpoints, dtype=float).reshape(-1, 2)
+    path = [tuple(p) for p in spec.waypoints_m] if spec.mode == "path" else []
+    if path and spec.closed and path[0] != path[-1]:
+        path.append(path[0])
+    time_s = np.array([s.tick * ts_ns * 1e-9 for s in states])   # the stamps, as published
+    return CoreRun(scenario=scenario.name, completed=completed, reason=reason,
+                   time_s=time_s,
+                   position_m=np.array([s.position_m for s in states]),
+                   orientation_xyzw=np.array([s.orientation_xyzw for s in states]),
+                   yaw_rad=np.array(yaws, dtype=float), final_state=state,
+                   setpoint_t_s=set_array[:, 0], yaw_setpoint_rad=set_array[:, 1],
+                   rates_t_s=time_s[:len(commands)],
+                   actuator_rates_m_per_s=np.array(commands, dtype=float).reshape(-1, 8),
+                   actuator_position_m=np.array([s.actuator_position_m for s in states]),
+                   foot_normal_force_n=np.array([s.foot_normal_force_n for s in states]),
+                   foot_height_m=np.array([s.foot_position_m[:, 2] for s in states]),
+                   path_xy_m=np.array(path, dtype=float).reshape(-1, 2))
+
+
+def run_core_many(scenarios, processes: int = 2) -> list[CoreRun]:
+    """Several core runs, `processes` at a time (each run is single-threaded)."""
+    import multiprocessing
+
+    with multiprocessing.Pool(processes) as pool:
+        return pool.map(run_core, list(scenarios))
+
+
+__all__ = ["CoreRun", "run_core", "run_core_many"]

@@ -1,0 +1,802 @@
+"""Metrics that judge a run from its MCAP recording alone (paper Section 3; issues 6 and 7).
+
+Whatever controller drove the robot, these numbers come only from what was recorded: the sim's
+odometry, the mission's setpoints and path, the commanded actuator rates and the diagnostics.
+`load_run` is the only function that touches a file; every metric is a pure function of numpy
+arrays in SI units (REP 103: x forward, y left, yaw counter-clockwise positive), and
+`summarize` converts to the report's units (cm, degrees), with the unit in every key.
+
+Yaw errors follow Eq. 49: `e = mod(psi_ref - psi + 180, 360) - 180` degrees, in [-180, 180).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+from typing import Iterable, Sequence
+
+import numpy as np
+
+from pliobot_msgs_py.names import ACTUATOR_NAMES, FOOT_NAMES
+from pliobot_msgs_py.params import require_positive
+from pliobot_sim.model import turning
+
+from pliobot_control import pid, trajectory
+from pliobot_control.allocation import clamp_step
+from pliobot_control.gait import Gait
+from pliobot_control.scenario import leg_kinematics, load_scenario, track_and_wheelbase_m
+
+CM_PER_M = 100.0
+TIPPED_TILT_DEG = 60.0
+"""Tilt (angle between body z and world z) beyond which the robot has tipped over: no stance of
+this robot leans past 60 deg with its feet on the ground."""
+DIAGNOSTIC_LEVELS = ("OK", "WARN", "ERROR", "STALE")
+"""diagnostic_msgs/DiagnosticStatus levels 0..3, the keys of `RunData.diagnostics_by_level`."""
+
+DEFAULT_BAND_FRACTION = 0.05
+DEFAULT_BAND_MIN_DEG = 2.0
+DEFAULT_STEADY_FRACTION = 0.3
+DEFAULT_TRANSIENT_FRACTION = 0.1
+
+
+# --------------------------------------------------------------------------------------------
+# Loading
+
+@dataclasses.dataclass(frozen=True)
+class RunData:
+    """A recorded run as arrays, each time axis in sim seconds.
+
+    Odometry: `t_s` (header.stamp), `x_m`, `y_m`, `z_m`, `yaw_rad` (wrapped, as published),
+    `tilt_rad` (angle between the body's z axis and the world's, from the orientation).
+    Setpoints: `setpoint_t_s` (log time, which the recorder sets to sim time), `yaw_setpoint_rad`.
+    Commands: `rates_t_s` (header.stamp), `actuator_rates_m_per_s` (N x 8, ACTUATOR_NAMES order).
+    Actuators: `states_t_s` (header.stamp), `actuator_position_m` (M x 8, ACTUATOR_NAMES order),
+    what the sim reports the actuators did (empty if /pliobot/actuator_states was not recorded).
+    Feet: `contacts_t_s` (header.stamp), `foot_normal_force_n` (M x 4, FOOT_NAMES order: the
+    ground's normal force, 0 when the foot does not touch) and `foot_height_m` (M x 4, sole
+    centre above the ground), empty if /pliobot/foot_contacts was not recorded.
+    `path_xy_m` (K x 2): the last recorded /pliobot/path, empty if none was recorded.
+    `diagnostics_by_level`: how many DiagnosticStatus entries of each level were recorded.
+    """
+
+    t_s: np.ndarray
+    x_m: np.ndarray
+    y_m: np.ndarray
+    z_m: np.ndarray
+    yaw_rad: np.ndarray
+    tilt_rad: np.ndarray = None
+    setpoint_t_s: np.ndarray = dataclasses.field(default_factory=lambda: np.empty(0))
+    yaw_setpoint_rad: np.ndarray = dataclasses.field(default_factory=lambda: np.empty(0))
+    rates_t_s: np.ndarray = dataclasses.field(default_factory=lambda: np.empty(0))
+    actuator_rates_m_per_s: np.ndarray = dataclasses.field(
+        default_factory=lambda: np.empty((0, len(ACTUATOR_NAMES))))
+    path_xy_m: np.ndarray = dataclasses.field(default_factory=lambda: np.empty((0, 2)))
+    states_t_s: np.ndarray = dataclasses.field(default_factory=lambda: np.empty(0))
+    actuator_position_m: np.ndarray = dataclasses.field(
+        default_factory=lambda: np.empty((0, len(ACTUATOR_NAMES))))
+    contacts_t_s: np.ndarray = dataclasses.field(default_factory=lambda: np.empty(0))
+    foot_normal_force_n: np.ndarray = dataclasses.field(
+        default_factory=lambda: np.empty((0, len(FOOT_NAMES))))
+    foot_height_m: np.ndarray = dataclasses.field(
+        default_factory=lambda: np.empty((0, len(FOOT_NAMES))))
+    diagnostics_by_level: dict = dataclasses.field(
+        default_factory=lambda: {level: 0 for level in DIAGNOSTIC_LEVELS})
+    source: str = ""
+
+    def __post_init__(self):
+        n = len(self.t_s)
+        if self.tilt_rad is None:  # frozen: set the default through object.__setattr__
+            object.__setattr__(self, "tilt_rad", np.zeros(n))
+        for name in ("x_m", "y_m", "z_m", "yaw_rad"):
+            if len(getattr(self, name)) != n:
+                raise ValueError(f"RunData: '{name}' has {len(getattr(self, name))} samples, "
+                                 f"'t_s' has {n}")
+        if len(self.setpoint_t_s) != len(self.yaw_setpoint_rad):
+            raise ValueError("RunData: 'setpoint_t_s' and 'yaw_setpoint_rad' differ in length")
+        if len(self.states_t_s) != len(self.actuator_position_m):
+            raise ValueError("RunData: 'states_t_s' and 'actuator_position_m' differ in length")
+        for name in ("foot_normal_force_n", "foot_height_m"):
+            if len(getattr(self, name)) != len(self.contacts_t_s):
+                raise ValueError(f"RunData: 'contacts_t_s' and '{name}' differ in length")
+
+    @property
+    def duration_s(self) -> float:
+        return float(self.t_s[-1] - self.t_s[0]) if len(self.t_s) else 0.0
+
+
+def _level_name(level) -> str:
+    """A DiagnosticStatus level (int, or bytes as rclpy spells `byte`) -> 'OK', 'WARN', ..."""
+    if isinstance(level, (bytes, bytearray)):
+        level = level[0]
+    level = int(level)
+    return DIAGNOSTIC_LEVELS[level] if 0 <= level < len(DIAGNOSTIC_LEVELS) else str(level)
+
+
+def load_run(path: str | Path) -> RunData:
+    """Read a run's MCAP recording into `RunData`; /pliobot/odom must be present.
+
+    Samples are sorted by their stamp (stable), so a recording whose log order differs from
+    stamp order still gives monotonic time axes. The ROS message packages are imported here,
+    so the metrics themselves import only numpy and the project's pure cores.
+    """
+    from pliobot_msgs_py import contract
+    from pliobot_msgs_py.convert import joint_state_to_array, quaternion_to_yaw, time_to_ns
+    from pliobot_msgs_py.mcap_io import read_ros2_messages
+
+    topics = [contract.ODOM.name, contract.YAW_SETPOINT.name, contract.ACTUATOR_RATES.name,
+              contract.ACTUATOR_STATES.name, contract.FOOT_CONTACTS.name, contract.PATH.name,
+              contract.DIAGNOSTICS.name]
+    odom, setpoints, rates, rate_stamps, positions, state_stamps = [], [], [], [], [], []
+    contact_stamps, normal_forces, heights = [], [], []
+    path_xy = np.empty((0, 2))
+    levels = {level: 0 for level in DIAGNOSTIC_LEVELS}
+    for topic, log_time_ns, msg in read_ros2_messages(path, topics):
+        if topic == contract.ODOM.name:
+            p = msg.pose.pose.position
+            q = msg.pose.pose.orientation
+            odom.append((time_to_ns(msg.header.stamp), p.x, p.y, p.z, quaternion_to_yaw(q),
+                         tilt_rad(q.x, q.y, q.z, q.w)))
+        elif topic == contract.YAW_SETPOINT.name:
+            setpoints.append((int(log_time_ns), float(msg.data)))
+        elif topic == contract.ACTUATOR_RATES.name:
+            rate_stamps.append(time_to_ns(msg.header.stamp))
+            rates.append(joint_state_to_array(msg, "velocity", topic=topic))
+        elif topic == contract.ACTUATOR_STATES.name:
+            state_stamps.append(time_to_ns(msg.header.stamp))
+            positions.append(joint_state_to_array(msg, "position", topic=topic))
+        elif topic == contract.FOOT_CONTACTS.name:
+            contact_stamps.append(time_to_ns(msg.header.stamp))
+            normal_forces.append(joint_state_to_array(msg, "effort", FOOT_NAMES, topic))
+            heights.append(joint_state_to_array(msg, "position", FOOT_NAMES, topic))
+        elif topic == contract.PATH.name:
+            path_xy = np.array([(pose.pose.position.x, pose.pose.position.y)
+                                for pose in msg.poses], dtype=float).reshape(-1, 2)
+        elif topic == contract.DIAGNOSTICS.name:
+            for status in msg.status:
+                name = _level_name(status.level)
+                levels[name] = levels.get(name, 0) + 1
+    if not odom:
+        raise ValueError(f"{path}: no {contract.ODOM.name} messages; cannot judge the run")
+    odom_array = np.array(odom, dtype=float)
+    odom_array = odom_array[np.argsort(odom_array[:, 0], kind="stable")]
+    set_array = np.array(setpoints, dtype=float).reshape(-1, 2)
+    set_array = set_array[np.argsort(set_array[:, 0], kind="stable")]
+    order = np.argsort(np.array(rate_stamps, dtype=np.int64), kind="stable")
+    rate_array = np.array(rates, dtype=float).reshape(-1, len(ACTUATOR_NAMES))[order]
+    state_order = np.argsort(np.array(state_stamps, dtype=np.int64), kind="stable")
+    contact_order = np.argsort(np.array(contact_stamps, dtype=np.int64), kind="stable")
+    feet = len(FOOT_NAMES)
+    return RunData(
+        t_s=odom_array[:, 0] * 1e-9, x_m=odom_array[:, 1], y_m=odom_array[:, 2],
+        z_m=odom_array[:, 3], yaw_rad=odom_array[:, 4], tilt_rad=odom_array[:, 5],
+        setpoint_t_s=set_array[:, 0] * 1e-9, yaw_setpoint_rad=set_array[:, 1],
+        rates_t_s=np.array(rate_stamps, dtype=float)[order] * 1e-9,
+        actuator_rates_m_per_s=rate_array, path_xy_m=path_xy,
+        states_t_s=np.array(state_stamps, dtype=float)[state_order] * 1e-9,
+        actuator_position_m=np.array(positions, dtype=float).reshape(
+            -1, len(ACTUATOR_NAMES))[state_order],
+        contacts_t_s=np.array(contact_stamps, dtype=float)[contact_order] * 1e-9,
+        foot_normal_force_n=np.array(normal_forces, dtype=float).reshape(-1, feet)[contact_order],
+        foot_height_m=np.array(heights, dtype=float).reshape(-1, feet)[contact_order],
+        diagnostics_by_level=levels, source=str(path))
+
+
+# --------------------------------------------------------------------------------------------
+# Helpers
+
+def wrap_deg(angle_deg):
+    """Eq. 49's wrap into [-180, 180) (the controller's `pid.wrap_deg`), on arrays."""
+    return pid.wrap_deg(np.asarray(angle_deg, dtype=float))
+
+
+def tilt_rad(qx: float, qy: float, qz: float, qw: float) -> float:
+    """Angle between the body's z axis and the world's for a unit quaternion (x, y, z, w):
+    the body z axis is R e_z, whose world z component is 1 - 2 (qx^2 + qy^2)."""
+    norm = qx * qx + qy * qy + qz * qz + qw * qw
+    return math.acos(max(-1.0, min(1.0, 1.0 - 2.0 * (qx * qx + qy * qy) / norm)))
+
+
+def yaw_error_deg(yaw_setpoint_rad, yaw_rad):
+    """Eq. 49 on arrays: e = wrap(psi_ref - psi) in degrees."""
+    return wrap_deg(np.degrees(np.asarray(yaw_setpoint_rad) - np.asarray(yaw_rad)))
+
+
+def _window(t_s: np.ndarray, t_start_s: float | None, t_end_s: float | None) -> np.ndarray:
+    """Boolean mask of t_start_s <= t <= t_end_s (None: unbounded)."""
+    mask = np.ones(len(t_s), dtype=bool)
+    if t_start_s is not None:
+        mask &= t_s >= t_start_s
+    if t_end_s is not None:
+        mask &= t_s <= t_end_s
+    return mask
+
+
+def _crossing_time(t0: float, t1: float, a0: float, a1: float, level: float) -> float:
+    """Time where a linear interpolation of a between (t0, a0) and (t1, a1) equals level."""
+    if a1 == a0:
+        return t1
+    frac = min(max((level - a0) / (a1 - a0), 0.0), 1.0)
+    return t0 + frac * (t1 - t0)
+
+
+# --------------------------------------------------------------------------------------------
+# Straight line
+
+@dataclasses.dataclass(frozen=True)
+class LateralDeviation:
+    """Signed lateral deviation d from a line (REP 103: d > 0 left of the line's direction)."""
+
+    max_abs_m: float        # max |d|
+    signed_at_max_m: float  # d where |d| is largest: its sign says left (+) or right (-)
+    max_left_m: float       # max(d, 0)
+    max_right_m: float      # max(-d, 0)
+    rms_m: float            # sqrt(mean(d^2))
+
+
+def lateral_deviation(x_m, y_m, origin_xy_m: Sequence[float] | None = None,
+                      heading_rad: float | None = None, yaw_rad=None) -> LateralDeviation:
+    """Deviation from a commanded straight line, over every sample.
+
+    The line passes through `origin_xy_m` along `heading_rad`; by default the start pose
+    (x[0], y[0]) and its initial heading yaw_rad[0] (0 if no yaw is given).
+    d = -(x - x0) sin(h) + (y - y0) cos(h): the signed distance, positive to the left.
+    """
+    x, y = np.asarray(x_m, dtype=float), np.asarray(y_m, dtype=float)
+    x0, y0 = (x[0], y[0]) if origin_xy_m is None else map(float, origin_xy_m)
+    if heading_rad is None:
+        heading_rad = float(yaw_rad[0]) if yaw_rad is not None else 0.0
+    d = -(x - x0) * math.sin(heading_rad) + (y - y0) * math.cos(heading_rad)
+    i = int(np.argmax(np.abs(d)))
+    return LateralDeviation(max_abs_m=float(abs(d[i])), signed_at_max_m=float(d[i]),
+                            max_left_m=float(max(d.max(), 0.0)),
+                            max_right_m=float(max(-d.min(), 0.0)),
+                            rms_m=float(np.sqrt(np.mean(d * d))))
+
+
+# --------------------------------------------------------------------------------------------
+# Yaw steps
+
+@dataclasses.dataclass(frozen=True)
+class StepResponse:
+    """One hold of a yaw setpoint schedule; times relative to the hold's start `t_start_s`.
+
+    step_deg = wrap(psi_ref_k - psi_ref_{k-1}) (for the first hold: wrap(psi_ref_0 - psi(t0)));
+    band_deg = max(band_fraction |step_deg|, band_min_deg).
+    rise_time_s: first time |e| <= band_deg (NaN if never);
+    settling_time_s: the time from which |e| <= band_deg to the end of the hold (NaN if the hold
+    ends outside the band); both linearly interpolated between samples.
+    overshoot_deg: the furthest yaw went past psi_ref in the step's direction, max(0, -sign(step) e)
+    (NaN for a zero step); overshoot_percent = 100 overshoot_deg / |step_deg|.
+    steady_state_error_deg: mean |e| over the last `steady_fraction` of the hold;
+    steady_state_max_error_deg: max |e| there; max_abs_error_deg: max |e| over the hold.
+    """
+
+    t_start_s: float
+    t_end_s: float
+    setpoint_deg: float
+    step_deg: float
+    band_deg: float
+    rise_time_s: float
+    settling_time_s: float
+    overshoot_deg: float
+    overshoot_percent: float
+    steady_state_error_deg: float
+    steady_state_max_error_deg: float
+    max_abs_error_deg: float
+
+
+def setpoint_schedule(setpoint_t_s, yaw_setpoint_rad,
+                      tolerance_deg: float = 1e-6) -> list[tuple[float, float]]:
+    """A recorded piecewise-constant setpoint as [(t_s, yaw_deg)], one entry per change.
+
+    A change is a wrapped difference larger than `tolerance_deg` from the current hold.
+    """
+    t = np.asarray(setpoint_t_s, dtype=float)
+    yaw_deg = np.degrees(np.asarray(yaw_setpoint_rad, dtype=float))
+    if len(t) == 0:
+        return []
+    schedule = [(float(t[0]), float(wrap_deg(yaw_deg[0])))]
+    for ti, yi in zip(t[1:], yaw_deg[1:]):
+        if abs(wrap_deg(yi - schedule[-1][1])) > tolerance_deg:
+            schedule.append((float(ti), float(wrap_deg(yi))))
+    return schedule
+
+
+def yaw_step_responses(t_s, yaw_rad, schedule_deg: Iterable[Sequence[float]],
+                       band_fraction: float = DEFAULT_BAND_FRACTION,
+                       band_min_deg: float = DEFAULT_BAND_MIN_DEG,
+                       steady_fraction: float = DEFAULT_STEADY_FRACTION) -> list[StepResponse]:
+    """Per hold of `schedule_deg` ([(t_start_s, yaw_deg)], each held until the next, the last
+    until the end of the data), the step metrics of `StepResponse`.
+
+    Errors are Eq. 49's wrapped e = wrap(psi_ref - psi) in degrees, so a step across +-180 deg
+    is measured the short way. Holds that start after the last sample are dropped.
+    """
+    if not 0.0 < steady_fraction <= 1.0:
+        raise ValueError(f"steady_fraction = {steady_fraction!r} must be in (0, 1]")
+    if band_fraction < 0.0 or band_min_deg < 0.0:
+        raise ValueError("band_fraction and band_min_deg must be >= 0")
+    t = np.asarray(t_s, dtype=float)
+    yaw = np.asarray(yaw_rad, dtype=float)
+    schedule = [(float(ts), float(yd)) for ts, yd in schedule_deg]
+    out: list[StepResponse] = []
+    for k, (t_start, ref_deg) in enumerate(schedule):
+        t_end = schedule[k + 1][0] if k + 1 < len(schedule) else math.inf
+        mask = (t >= t_start) & (t < t_end)
+        if not mask.any():
+            continue
+        th = t[mask]
+        e = wrap_deg(ref_deg - np.degrees(yaw[mask]))
+        if k == 0:
+            step = float(e[0])   # from where the robot stood to the first setpoint
+        else:
+            step = float(wrap_deg(ref_deg - schedule[k - 1][1]))
+        band = max(band_fraction * abs(step), band_min_deg)
+        abs_e = np.abs(e)
+        inside = abs_e <= band
+        rise = settle = math.nan
+        if inside.any():
+            j = int(np.argmax(inside))
+            rise = th[j] if j == 0 else _crossing_time(th[j - 1], th[j], abs_e[j - 1], abs_e[j],
+                                                       band)
+            if inside[-1]:
+                outside = np.flatnonzero(~inside)
+                if outside.size == 0:
+                    settle = th[0]
+                else:
+                    i = int(outside[-1])
+                    settle = _crossing_time(th[i], th[i + 1], abs_e[i], abs_e[i + 1], band)
+        hold_end = th[-1] if math.isinf(t_end) else t_end
+        steady = th >= hold_end - steady_fraction * (hold_end - t_start)
+        if not steady.any():
+            steady[-1] = True
+        if step != 0.0:
+            overshoot = float(max(0.0, np.max(-math.copysign(1.0, step) * e)))
+            overshoot_pct = 100.0 * overshoot / abs(step)
+        else:
+            overshoot = overshoot_pct = math.nan
+        out.append(StepResponse(
+            t_start_s=t_start, t_end_s=float(hold_end), setpoint_deg=ref_deg, step_deg=step,
+            band_deg=band, rise_time_s=float(rise - t_start),
+            settling_time_s=float(settle - t_start),
+            overshoot_deg=overshoot, overshoot_percent=overshoot_pct,
+            steady_state_error_deg=float(np.mean(abs_e[steady])),
+            steady_state_max_error_deg=float(np.max(abs_e[steady])),
+            max_abs_error_deg=float(np.max(abs_e))))
+    return out
+
+
+def yaw_tracking_error_deg(t_s, yaw_rad, setpoint_t_s, yaw_setpoint_rad,
+                           t_start_s: float | None = None) -> np.ndarray:
+    """Eq. 49 error at each odometry sample from t_start_s, against the latest setpoint sent
+    at or before it (zero-order hold, as the controller sees it); samples before the first
+    setpoint are dropped."""
+    t = np.asarray(t_s, dtype=float)
+    ts = np.asarray(setpoint_t_s, dtype=float)
+    index = np.searchsorted(ts, t, side="right") - 1
+    keep = (index >= 0) & _window(t, t_start_s, None)
+    return yaw_error_deg(np.asarray(yaw_setpoint_rad)[index[keep]], np.asarray(yaw_rad)[keep])
+
+
+# --------------------------------------------------------------------------------------------
+# Pose, heading, speed
+
+def end_offset(x_m, y_m) -> tuple[float, float, float]:
+    """(dx, dy, distance) of the last sample from the first, in metres."""
+    dx = float(x_m[-1] - x_m[0])
+    dy = float(y_m[-1] - y_m[0])
+    return dx, dy, math.hypot(dx, dy)
+
+
+def max_abs_yaw_deg(yaw_rad) -> float:
+    """max |unwrap(psi) - psi(t0)| in degrees: how far the heading strayed, turns counted."""
+    unwrapped = np.unwrap(np.asarray(yaw_rad, dtype=float))
+    return float(np.degrees(np.max(np.abs(unwrapped - unwrapped[0]))))
+
+
+def turning_rate_rad_per_s(t_s, yaw_rad, t_start_s: float | None = None,
+                           t_end_s: float | None = None) -> float:
+    """Least-squares slope of unwrap(psi) against t over [t_start_s, t_end_s] (rad/s)."""
+    t = np.asarray(t_s, dtype=float)
+    mask = _window(t, t_start_s, t_end_s)
+    if mask.sum() < 2:
+        raise ValueError("turning rate needs at least 2 samples in the window")
+    slope, _ = np.polyfit(t[mask], np.unwrap(np.asarray(yaw_rad, dtype=float)[mask]), 1)
+    return float(slope)
+
+
+def _whole_cycles(t_s, values, period_s: float, t_start_s: float | None) -> np.ndarray:
+    """`values` from t_start_s cut into whole gait cycles: (cycles, samples per cycle), the
+    samples per cycle from the median sample interval; (0, 0) with fewer than two samples or
+    a period shorter than one sample."""
+    require_positive("period_s", period_s)
+    t = np.asarray(t_s, dtype=float)
+    mask = _window(t, t_start_s, None)
+    t, v = t[mask], np.asarray(values, dtype=float)[mask]
+    per_cycle = int(round(period_s / float(np.median(np.diff(t))))) if len(t) >= 2 else 0
+    if per_cycle < 1:
+        return np.empty((0, 0))
+    cycles = len(t) // per_cycle
+    return v[:cycles * per_cycle].reshape(cycles, per_cycle)
+
+
+def stride_yaw_jitter_deg(t_s, yaw_rad, period_s: float, t_start_s: float | None = None) -> float:
+    """How much the heading is kicked from one gait cycle to the next, in degrees: the standard
+    deviation of d_k, the change of the cycle-mean unwrapped yaw over consecutive whole cycles
+    from t_start_s. A cycle's mean removes the gait's own periodic sway, the mean change a
+    steady turn; what is left is the stride-to-stride disturbance the yaw loop must reject.
+    NaN with fewer than 3 cycles."""
+    cycles = _whole_cycles(t_s, np.unwrap(np.asarray(yaw_rad, dtype=float)), period_s, t_start_s)
+    if len(cycles) < 3:
+        return math.nan
+    return float(np.degrees(np.std(np.diff(cycles.mean(axis=1)))))
+
+
+def cycle_height_range_m(t_s, z_m, period_s: float, t_start_s: float | None = None) -> float:
+    """Median over whole gait cycles from t_start_s of the body's height range (max - min of z
+    within the cycle): how far the gait throws the body up and down. NaN with no whole cycle."""
+    cycles = _whole_cycles(t_s, z_m, period_s, t_start_s)
+    if len(cycles) < 1:
+        return math.nan
+    return float(np.median(np.ptp(cycles, axis=1)))
+
+
+def support_fractions(t_s, foot_normal_force_n, t_start_s: float | None = None) -> np.ndarray:
+    """(5,) the share of the samples from t_start_s on which 0, 1, 2, 3 and 4 feet touch the
+    ground (normal force > 0): the support pattern a gait actually had. The paper's
+    trajectories have no double support (swing [0, T/2), stance [T/2, T)), so a gait that walks
+    as planned stands on two feet (trot: a diagonal pair, pace: one side's) with brief exchanges
+    on three or four; share 0 is time in the air, share 1 time balanced on a single foot. Zeros
+    with no samples in the window."""
+    t = np.asarray(t_s, dtype=float)
+    forces = np.asarray(foot_normal_force_n, dtype=float).reshape(len(t), -1)
+    touching = (forces[_window(t, t_start_s, None)] > 0.0).sum(axis=1)
+    if len(touching) == 0:
+        return np.zeros(forces.shape[1] + 1)
+    return np.bincount(touching, minlength=forces.shape[1] + 1) / len(touching)
+
+
+def foot_paths_leg_m(actuator_position_m, leg) -> np.ndarray:
+    """(N, 4, 2) each leg's foot (x, y) in its leg frame, the forward kinematics of the actuator
+    positions (N, 8) through `leg` (pliobot_sim.model.kinematics.LegKinematics): the foot the
+    actuators put there, without the legs' compliance (like the paper's rigid Fig. 25)."""
+    p = np.asarray(actuator_position_m, dtype=float).reshape(-1, len(ACTUATOR_NAMES))
+    return leg.foot_from_actuators(p[:, 0::2], p[:, 1::2])
+
+
+def foot_ranges_m(t_s, feet_leg_m, t_start_s: float | None = None) -> tuple[float, float]:
+    """(x range, y range) of leg 1's foot path over [t_start_s, end]: its stroke and lift."""
+    mask = _window(np.asarray(t_s, dtype=float), t_start_s, None)
+    foot = np.asarray(feet_leg_m, dtype=float)[mask, 0]
+    if len(foot) == 0:
+        return math.nan, math.nan
+    return float(np.ptp(foot[:, 0])), float(np.ptp(foot[:, 1]))
+
+
+@dataclasses.dataclass(frozen=True)
+class CircleFit:
+    """Algebraic (Kasa) circle fit; radius signed like Eq. 42 (> 0 turning left)."""
+
+    centre_x_m: float
+    centre_y_m: float
+    radius_m: float
+    rms_residual_m: float   # rms of (distance to centre - |radius|)
+
+
+def fit_circle(x_m, y_m, yaw_rate_sign: float = 1.0) -> CircleFit:
+    """Kasa fit: least squares of x^2 + y^2 + D x + E y + F = 0 (linear in D, E, F), on data
+    centred at its mean for conditioning; centre (-D/2, -E/2), R = sqrt(D^2/4 + E^2/4 - F).
+
+    The sign of the radius is the sign of `yaw_rate_sign` (counter-clockwise: left, +R).
+    Exact for noise-free points on a circle; with noise, slightly biased on short arcs.
+    """
+    x, y = np.asarray(x_m, dtype=float), np.asarray(y_m, dtype=float)
+    if len(x) < 3:
+        raise ValueError("a circle fit needs at least 3 points")
+    mx, my = x.mean(), y.mean()
+    xc, yc = x - mx, y - my
+    a = np.column_stack([xc, yc, np.ones_like(xc)])
+    (d, e, f), *_ = np.linalg.lstsq(a, -(xc * xc + yc * yc), rcond=None)
+    cx, cy = -d / 2.0, -e / 2.0
+    radius = math.sqrt(max(cx * cx + cy * cy - f, 0.0))
+    residual = np.hypot(xc - cx, yc - cy) - radius
+    sign = -1.0 if yaw_rate_sign < 0 else 1.0
+    return CircleFit(centre_x_m=float(cx + mx), centre_y_m=float(cy + my),
+                     radius_m=sign * radius, rms_residual_m=float(np.sqrt(np.mean(residual ** 2))))
+
+
+def path_length_m(t_s, x_m, y_m, sample_interval_s: float | None = None) -> float:
+    """Sum of the segment lengths of the x-y path.
+
+    With `sample_interval_s` the path is first resampled (linear interpolation) every
+    sample_interval_s from t[0]; one gait period filters the stride's sway out of the length.
+    """
+    t, x, y = (np.asarray(a, dtype=float) for a in (t_s, x_m, y_m))
+    if sample_interval_s is not None:
+        if sample_interval_s <= 0.0:
+            raise ValueError(f"sample_interval_s = {sample_interval_s!r} must be > 0")
+        grid = np.arange(t[0], t[-1] + 0.5 * sample_interval_s, sample_interval_s)
+        grid = np.clip(grid, t[0], t[-1])
+        x, y = np.interp(grid, t, x), np.interp(grid, t, y)
+    return float(np.sum(np.hypot(np.diff(x), np.diff(y))))
+
+
+def forward_speed_m_per_s(t_s, x_m, y_m, yaw_rad, t_start_s: float | None = None,
+                          t_end_s: float | None = None) -> float:
+    """Mean speed along the body's heading over the window:
+    sum_i (dx_i cos psi_i + dy_i sin psi_i) / (t_last - t_first), psi_i the mid-segment heading.
+
+    Sway across the heading does not count; stepping backwards gives a negative speed.
+    """
+    t = np.asarray(t_s, dtype=float)
+    mask = _window(t, t_start_s, t_end_s)
+    if mask.sum() < 2:
+        raise ValueError("forward speed needs at least 2 samples in the window")
+    t, x, y = t[mask], np.asarray(x_m)[mask], np.asarray(y_m)[mask]
+    psi = np.unwrap(np.asarray(yaw_rad, dtype=float)[mask])
+    mid = 0.5 * (psi[1:] + psi[:-1])
+    along = np.diff(x) * np.cos(mid) + np.diff(y) * np.sin(mid)
+    return float(np.sum(along) / (t[-1] - t[0]))
+
+
+# --------------------------------------------------------------------------------------------
+# Path following (issue 7)
+
+def _polyline(waypoints_m, closed: bool) -> np.ndarray:
+    points = np.asarray(waypoints_m, dtype=float).reshape(-1, 2)
+    if len(points) == 0:
+        raise ValueError("the path has no waypoints")
+    if not np.all(np.isfinite(points)):
+        raise ValueError("the path has non-finite waypoints")
+    if closed and len(points) > 1 and not np.array_equal(points[0], points[-1]):
+        points = np.vstack([points, points[:1]])
+    return points
+
+
+def cross_track_distance_m(x_m, y_m, waypoints_m, closed: bool = False) -> np.ndarray:
+    """Distance of each sample to the nearest point of the polyline through `waypoints_m`
+    (closed: with the segment from the last waypoint back to the first). One waypoint: the
+    distance to it; repeated waypoints are zero-length segments (their point)."""
+    points = _polyline(waypoints_m, closed)
+    p = np.column_stack([np.asarray(x_m, dtype=float), np.asarray(y_m, dtype=float)])
+    if len(points) == 1:
+        return np.hypot(*(p - points[0]).T)
+    a, b = points[:-1], points[1:]
+    ab = b - a
+    length2 = np.sum(ab * ab, axis=1)
+    best = np.full(len(p), np.inf)
+    for start, seg, l2 in zip(a, ab, length2):
+        rel = p - start
+        s = np.clip(rel @ seg / l2, 0.0, 1.0) if l2 > 0.0 else np.zeros(len(p))
+        best = np.minimum(best, np.hypot(*(rel - s[:, None] * seg).T))
+    return best
+
+
+def cross_track_error(x_m, y_m, waypoints_m, closed: bool = False) -> tuple[float, float]:
+    """(max, rms) of `cross_track_distance_m` over every sample, in metres."""
+    d = cross_track_distance_m(x_m, y_m, waypoints_m, closed)
+    return float(d.max()), float(np.sqrt(np.mean(d * d)))
+
+
+def final_position_error_m(x_m, y_m, waypoints_m, closed: bool = False) -> float:
+    """Distance from the last sample to the final waypoint (the first one on a closed path)."""
+    final = _polyline(waypoints_m, closed)[-1]
+    return float(math.hypot(x_m[-1] - final[0], y_m[-1] - final[1]))
+
+
+def time_to_complete_s(t_s, x_m, y_m, waypoints_m, tolerance_m: float,
+                       pass_radius_m: float | None = None, closed: bool = False) -> float:
+    """Time from t[0] to the first sample within `tolerance_m` of the final waypoint, after
+    every intermediate waypoint has been passed in order (NaN if that never happens).
+
+    Waypoint i (not the first, which is the start, nor the last) counts as passed at the first
+    sample within `pass_radius_m` (default: tolerance_m) of it, after waypoint i-1 was passed.
+    A path follower with a lookahead cuts corners by less than its lookahead, so a pass radius
+    of the lookahead plus the tolerance accepts a corner it took and refuses one it skipped.
+    """
+    if tolerance_m <= 0.0:
+        raise ValueError(f"tolerance_m = {tolerance_m!r} must be > 0")
+    radius = tolerance_m if pass_radius_m is None else pass_radius_m
+    points = _polyline(waypoints_m, closed)
+    t = np.asarray(t_s, dtype=float)
+    p = np.column_stack([np.asarray(x_m, dtype=float), np.asarray(y_m, dtype=float)])
+    index = 0
+    for waypoint in points[1:-1]:
+        near = np.flatnonzero(np.hypot(*(p[index:] - waypoint).T) <= radius)
+        if near.size == 0:
+            return math.nan
+        index += int(near[0])
+    near = np.flatnonzero(np.hypot(*(p[index:] - points[-1]).T) <= tolerance_m)
+    if near.size == 0:
+        return math.nan
+    return float(t[index + int(near[0])] - t[0])
+
+
+# --------------------------------------------------------------------------------------------
+# Scenario summary
+
+def _json_float(value) -> float | None:
+    """A plain float, or None where the metric is undefined (NaN or infinite: not JSON)."""
+    value = float(value)
+    return value if math.isfinite(value) else None
+
+
+def _ratio(measured: float, predicted: float) -> float:
+    return measured / predicted if predicted != 0.0 and math.isfinite(predicted) else math.nan
+
+
+def summarize(run: RunData, scenario, band_fraction: float = DEFAULT_BAND_FRACTION,
+              band_min_deg: float = DEFAULT_BAND_MIN_DEG,
+              steady_fraction: float = DEFAULT_STEADY_FRACTION,
+              transient_fraction: float = DEFAULT_TRANSIENT_FRACTION) -> dict[str, float | None]:
+    """The metrics that judge `run` against its scenario's mission mode, in report units.
+
+    Every mode: duration, end offset, max |yaw|, path length (resampled once per gait period T,
+    so the stride's sway does not count) and mean speed (path length / duration), diagnostics;
+    with foot contacts recorded, the support pattern after the transient (`support_fractions`:
+    the share of ticks in the air, on one foot, on two, on three or four); the body's height
+    range per gait cycle (`cycle_height_range_m`, median).
+    Fits that assume a steady gait (turning rate and radius, forward speed) skip the first
+    `transient_fraction` of the run. Predictions: Eqs. 39-42 via `pliobot_sim.model.turning` with
+    T = 1 / frequency_hz and L, W = `scenario.track_and_wheelbase_m(scenario.sim)` (the
+    scenario's body); ratios are measured / predicted.
+    - open_loop: lateral deviation from the start pose's line (when Sl = Sr), turning rate and
+      radius vs Eqs. 39, 42, the rate also vs a sliding diagonal pair (turning.skid_efficiency,
+      W), forward speed vs Eq. 40 (slip ratio = 1 - measured / predicted),
+      the stride-to-stride yaw jitter (`stride_yaw_jitter_deg`); with actuator states recorded,
+      leg 1's foot stroke (x range) and lift (y range) from the forward kinematics of the
+      actuator positions (`foot_paths_leg_m`) against the commanded trajectory's.
+    - yaw_schedule: per hold k the `StepResponse` fields as `step{k}_<field>` (band
+      max(band_fraction |step|, band_min_deg); steady state over the last steady_fraction of
+      each hold); the worst rise, settling time and overshoot over the steps (holds after the
+      first), the worst and mean steady-state error over every hold; with a single hold, the
+      lateral deviation from the commanded line (through the start along psi_ref); forward
+      speed vs 2 S0 / T. The schedule is the recorded setpoint series if there is one, else
+      the scenario's.
+    - yaw_rate: turning rate vs the commanded rate, radius vs 2 S0 / (T omega_ref), yaw
+      tracking error (Eq. 49) against the recorded setpoints after the transient.
+    - path: cross-track error (max, rms), final position error, time to complete (arrival
+      tolerance from the scenario, pass radius lookahead + tolerance).
+    Values are floats, None where undefined (a step that never settled, a ratio to zero).
+    """
+    if isinstance(scenario, (str, Path)):
+        scenario = load_scenario(scenario)
+    mission = scenario.mission
+    config = scenario.controller_config()
+    period_s = 1.0 / config.frequency_hz
+    stance = 1.0 - config.swing_fraction     # the paper's 1/2; Eqs. 37-40 push S back in it
+    track_m, wheelbase_m = track_and_wheelbase_m(scenario.sim)
+    t, x, y, yaw = run.t_s, run.x_m, run.y_m, run.yaw_rad
+    t_steady = t[0] + transient_fraction * (t[-1] - t[0])
+    out: dict[str, float] = {"duration_s": run.duration_s, "odom_samples": float(len(t))}
+    dx, dy, dist = end_offset(x, y)
+    length = path_length_m(t, x, y, sample_interval_s=period_s)
+    out.update({
+        "end_offset_x_cm": dx * CM_PER_M, "end_offset_y_cm": dy * CM_PER_M,
+        "end_offset_cm": dist * CM_PER_M, "max_abs_yaw_deg": max_abs_yaw_deg(yaw),
+        "path_length_cm": length * CM_PER_M,
+        "mean_speed_cm_per_s": _ratio(length, run.duration_s) * CM_PER_M,
+    })
+    tilt_deg = np.degrees(run.tilt_rad)
+    tipped = np.nonzero(tilt_deg > TIPPED_TILT_DEG)[0]
+    out["max_tilt_deg"] = float(tilt_deg.max()) if len(tilt_deg) else math.nan
+    out["tipped_over_at_s"] = float(t[tipped[0]]) if len(tipped) else math.nan
+    if len(run.contacts_t_s):
+        share = support_fractions(run.contacts_t_s, run.foot_normal_force_n, t_steady)
+        out.update({"support_airborne_fraction": float(share[0]),
+                    "support_one_foot_fraction": float(share[1]),
+                    "support_two_feet_fraction": float(share[2]),
+                    "support_three_or_four_feet_fraction": float(share[3:].sum())})
+    out["cycle_height_range_mm"] = cycle_height_range_m(t, run.z_m, period_s, t_steady) * 1e3
+    for level in DIAGNOSTIC_LEVELS:
+        out[f"diagnostics_{level.lower()}_count"] = float(run.diagnostics_by_level.get(level, 0))
+
+    def lateral(heading_rad):
+        dev = lateral_deviation(x, y, heading_rad=heading_rad)
+        out.update({"max_lateral_deviation_cm": dev.max_abs_m * CM_PER_M,
+                    "signed_lateral_deviation_at_max_cm": dev.signed_at_max_m * CM_PER_M,
+                    "max_left_deviation_cm": dev.max_left_m * CM_PER_M,
+                    "max_right_deviation_cm": dev.max_right_m * CM_PER_M,
+                    "rms_lateral_deviation_cm": dev.rms_m * CM_PER_M})
+
+    def speed(predicted_m_per_s):
+        measured = forward_speed_m_per_s(t, x, y, yaw, t_start_s=t_steady)
+        ratio = _ratio(measured, predicted_m_per_s)
+        out.update({"forward_speed_cm_per_s": measured * CM_PER_M,
+                    "predicted_speed_cm_per_s": predicted_m_per_s * CM_PER_M,
+                    "speed_ratio": ratio, "slip_ratio": 1.0 - ratio})
+
+    def turn(predicted_rate, predicted_radius, skid_rate=None):
+        rate = turning_rate_rad_per_s(t, yaw, t_start_s=t_steady)
+        mask = t >= t_steady
+        fit = fit_circle(x[mask], y[mask], yaw_rate_sign=rate)
+        out.update({
+            "turning_rate_deg_per_s": math.degrees(rate),
+            "predicted_turning_rate_deg_per_s": math.degrees(predicted_rate),
+            "turning_rate_ratio": _ratio(rate, predicted_rate),
+            "turning_radius_cm": fit.radius_m * CM_PER_M,
+            "predicted_turning_radius_cm": predicted_radius * CM_PER_M,
+            "turning_radius_ratio": _ratio(fit.radius_m, predicted_radius),
+            "circle_fit_rms_residual_cm": fit.rms_residual_m * CM_PER_M})
+        if skid_rate is not None:
+            out.update({"skid_turning_rate_deg_per_s": math.degrees(skid_rate),
+                        "skid_turning_rate_ratio": _ratio(rate, skid_rate)})
+
+    if mission.mode == "open_loop":
+        s_l, s_r = mission.left_step_m, mission.right_step_m
+        if s_l == s_r:
+            lateral(None if len(yaw) == 0 else float(yaw[0]))
+        out["stride_yaw_jitter_deg"] = stride_yaw_jitter_deg(t, yaw, period_s, t_steady)
+        if len(run.actuator_position_m):
+            feet = foot_paths_leg_m(run.actuator_position_m, leg_kinematics(scenario.sim))
+            stroke, lift = foot_ranges_m(run.states_t_s, feet, t_steady)
+            # The commanded path at the same sample times (gait phase from sim time), so that
+            # sampling (1 ms against T / 8 = 3.1 ms segments) does not count as tracking error.
+            steady = run.states_t_s >= t_steady
+            phase = Gait(config.gait, config.frequency_hz).phases_array(run.states_t_s[steady])
+            dx, dy = trajectory.foot_offset(phase[:, 0], clamp_step(s_r, config.max_step_m),
+                                            config.trajectory, config.lift_m,
+                                            config.retraction_ratio, config.swing_fraction)
+            out.update({"foot_stroke_mm": stroke * 1e3, "foot_lift_mm": lift * 1e3,
+                        "commanded_foot_stroke_mm": float(np.ptp(dx)) * 1e3,
+                        "commanded_foot_lift_mm": float(np.ptp(dy)) * 1e3,
+                        "foot_stroke_ratio": _ratio(stroke, float(np.ptp(dx))),
+                        "foot_lift_ratio": _ratio(lift, float(np.ptp(dy)))})
+        turn(turning.yaw_rate_rad_per_s(s_l, s_r, period_s, track_m, stance),
+             turning.turning_radius_m(s_l, s_r, track_m),
+             turning.skid_yaw_rate_rad_per_s(s_l, s_r, period_s, track_m, wheelbase_m, stance))
+        speed(turning.body_speed_m_per_s(s_l, s_r, period_s, stance))
+    elif mission.mode == "yaw_schedule":
+        schedule = setpoint_schedule(run.setpoint_t_s, run.yaw_setpoint_rad) or \
+            [tuple(entry) for entry in mission.yaw_schedule_deg]
+        steps = yaw_step_responses(t, yaw, schedule, band_fraction, band_min_deg,
+                                   steady_fraction)
+        out["yaw_band_fraction"], out["yaw_band_min_deg"] = band_fraction, band_min_deg
+        out["steady_state_fraction"] = steady_fraction
+        for k, step in enumerate(steps):
+            for field in ("step_deg", "band_deg", "rise_time_s", "settling_time_s",
+                          "overshoot_deg", "overshoot_percent", "steady_state_error_deg",
+                          "steady_state_max_error_deg"):
+                out[f"step{k}_{field}"] = getattr(step, field)
+        out["yaw_step_count"] = float(len(steps) - 1)
+        later = steps[1:]
+        if later:
+            settle = np.array([step.settling_time_s for step in later])
+            out["unsettled_step_count"] = float(np.isnan(settle).sum())
+            for field in ("rise_time_s", "settling_time_s", "overshoot_deg"):
+                values = np.array([getattr(step, field) for step in later])
+                # One step that never entered (or never stayed in) its band: no maximum.
+                out[f"max_{field}"] = math.nan if np.isnan(values).any() else values.max()
+        if steps:   # every hold, the first included, has a steady state (the paper's square)
+            steady = np.array([step.steady_state_error_deg for step in steps])
+            out["max_steady_state_error_deg"] = steady.max()
+            out["mean_steady_state_error_deg"] = steady.mean()
+        if len(schedule) == 1:
+            lateral(math.radians(schedule[0][1]))
+        speed(turning.side_velocity_m_per_s(config.base_step_m, period_s, stance))
+    elif mission.mode == "yaw_rate":
+        omega_ref = math.radians(mission.yaw_rate_deg_s)
+        v = turning.side_velocity_m_per_s(config.base_step_m, period_s, stance)
+        turn(omega_ref, v / omega_ref if omega_ref else math.inf)
+        speed(v)
+        if len(run.setpoint_t_s):
+            e = np.abs(yaw_tracking_error_deg(t, yaw, run.setpoint_t_s, run.yaw_setpoint_rad,
+                                              t_start_s=t_steady))
+            if len(e):
+                out.update({"max_yaw_tracking_error_deg": float(e.max()),
+                            "rms_yaw_tracking_error_deg": float(np.sqrt(np.mean(e * e)))})
+    elif mission.mode == "path":
+        waypoints = run.path_xy_m if len(run.path_xy_m) else np.asarray(mission.waypoints_m)
+        closed = mission.closed
+        ct_max, ct_rms = cross_track_error(x, y, waypoints, closed)
+        out.update({
+            "cross_track_error_max_cm": ct_max * CM_PER_M,
+            "cross_track_error_rms_cm": ct_rms * CM_PER_M,
+            "final_position_error_cm": final_position_error_m(x, y, waypoints, closed) * CM_PER_M,
+            "time_to_complete_s": time_to_complete_s(
+                t, x, y, waypoints, mission.arrival_tolerance_m,
+                pass_radius_m=mission.lookahead_m + mission.arrival_tolerance_m, closed=closed)})
+    else:
+        raise ValueError(f"mission mode {mission.mode!r} has no metrics")
+    return {key: _json_float(value) for key, value in out.items()}

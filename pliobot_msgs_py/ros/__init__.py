@@ -1,0 +1,1 @@
+"""rclpy helpers shared by the nodes: start-up, readiness, parameter declaration."""

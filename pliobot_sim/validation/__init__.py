@@ -1,0 +1,1 @@
+"""Independent models that check the simulator (not used by it)."""

@@ -1,0 +1,512 @@
+"""One leg lifted, as an independent pybullet closed-chain model (sim issue: "one leg lifted: its
+static stiffness and first natural frequency match the Lagrangian model within 10%").
+
+The body is held (fixed base), the foot is off the ground, gravity pulls along the leg frame's -y.
+Bullet's world is the leg frame (x forward, y up, hinge axes along z). The model:
+
+    tree (Featherstone, reduced coordinates; robot_model.LEG_LINKS order)   loop closures
+    body -P1 prismatic-> slider1 -E-> link EF                               EF end F == crank1 point F
+    body -P2 prismatic-> slider2 -G-> link GH                               GH end H == crank2 point H
+    body -O-> crank1 (OA1 + arm OF) -A1-> lower leg A1PD (foot D)           coupler end P == lower leg P
+    body -O-> crank2 (OA2 + arm OH) -A2-> coupler A2P
+
+The three loops are closed with JOINT_POINT2POINT constraints. Every link is a pybullet body with
+the mass, centre of mass and in-plane inertia of its uniform plates (config/leg.yaml
+`leg_dynamics`: density, width, thickness); each slider carries the piezo's effective tip mass.
+All motors are off (VELOCITY_CONTROL, force 0). Each step, from the joint angles: the nine Table 3
+hinge springs (E, F, O twice, A1, A2, P, H, G; stiffness from pliobot_sim.model.hinge) as joint torques
+tau = -B^T K B q, exact because every planar hinge rotation is a constant combination B q of the
+tree coordinates (robot_model.HINGE_MATRIX); in mode 'piezo' the series spring k_piezo
+(pliobot_sim.model.piezo) pulls each slider toward its commanded displacement, in mode 'free' nothing
+does. A constant foot force is applied at D (WORLD_FRAME); a viscous slider damper is switched on
+for settling only. Nothing here comes from pliobot_sim.model.leg_dynamics but its config dataclass
+(LegDynamicsParams, for g): its Lagrangian is what the measurements (`measure`) are compared
+against (test/test_lifted_leg.py, `python -m pliobot_sim.validation.lifted_leg`).
+
+What went wrong in the earlier closed chain (robot_model `full` + simulator `actuator_model:
+closed_chain`), measured: pybullet 3.2.7's changeDynamics silently ignores `localInertiaDiagonal`
+when `linearDamping`, `angularDamping` or `maxJointVelocity` come in the same call, and links
+without a collision shape start with zero inertia, so every link there has none (getDynamicsInfo
+reads 0). Here the inertia is set in a call of its own and checked (`LiftedLeg.check_inertia`);
+the reduced mass matrix of the built bodies then equals the Lagrangian's to 1e-8
+(`reduced_mass_matrix`). Reproduced with the combined call (`--sweep`): the modal masses are
+6.8% and 17.4% short and the frequencies 3.6% and 10.1% high. The small link masses next to
+the sliders are no trouble for Bullet's multibody constraints (their effective masses come from
+the articulated inertia): with 50 or more solver iterations the loops stay closed to < 3e-12 m
+and the results do not change; 10 iterations leave 0.54% on the fore-aft stiffness, 3 leave 7%.
+The step matters for the frequency only, as the integrator predicts ((omega dt)^2 / 24); 2.5e-4 s
+(the simulator's sub-step) diverges on the piezo springs. No mass scaling, no tree reduction.
+
+Why not 'locked' actuators: rigid sliders make the five-bar a structure; its stiffness in Bullet
+would be the constraint solver's softness, not physics (the Lagrangian's is infinite). 'free'
+(no actuator force) is the case that exercises the hinge springs, which are < 0.1% of the
+stiffness behind the piezo springs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pliobot_sim.model.kinematics import LegKinematics
+from pliobot_msgs_py.params import config_files, from_params, load_params, require_range
+
+from pliobot_sim.model import hinge as hinge_model
+from pliobot_sim.model import piezo as piezo_model
+from pliobot_sim.model.leg_dynamics import LegDynamicsParams
+from pliobot_sim.robot_model import (CRANK1, CRANK2, COUPLER, HINGE_MATRIX, LINK_EF, LINK_GH, LINKS_PER_LEG, LOWER_LEG,
+                          SLIDER1, SLIDER2, hinge_stiffness_vector, leg_layout, leg_tree_coordinates,
+                          load_link_mass_params)
+
+MODES = ("piezo", "free")
+PARENTS = {SLIDER1: None, LINK_EF: SLIDER1, SLIDER2: None, LINK_GH: SLIDER2,
+           CRANK1: None, LOWER_LEG: CRANK1, CRANK2: None, COUPLER: CRANK2}
+LOOP_CLOSURES = ((LINK_EF, "F", CRANK1), (LINK_GH, "H", CRANK2), (COUPLER, "P", LOWER_LEG))
+"""(link, point, other link): the point both links carry, which Bullet must keep together."""
+SLIDERS = (SLIDER1, SLIDER2)
+
+
+@dataclass(frozen=True)
+class SolverParams:
+    """Bullet solver settings (config/lifted_leg.yaml, section `lifted_leg.solver`)."""
+
+    solver_iterations: int = 100
+    constraint_erp: float = 0.2
+    constraint_max_force_n: float = 10.0
+    min_inertia_kg_m2: float = 1.0e-16
+
+    def __post_init__(self):
+        require_range("solver_iterations", self.solver_iterations, 1, 100000)
+        require_range("constraint_erp", self.constraint_erp, 0.0, 1.0, low_open=True)
+        require_range("constraint_max_force_n", self.constraint_max_force_n, 0.0, low_open=True)
+        require_range("min_inertia_kg_m2", self.min_inertia_kg_m2, 0.0, low_open=True)
+
+
+@dataclass(frozen=True)
+class RunParams:
+    """Step and measurement settings of one actuator mode (section `lifted_leg.<mode>`)."""
+
+    physics_dt_s: float = 1.0e-5
+    probe_force_n: float = 2.0e-4
+    settle_damping_n_s_per_m: float = 1.0
+    settle_time_s: float = 6.0e-3
+    record_time_s: float = 20.0e-3
+
+    def __post_init__(self):
+        require_range("physics_dt_s", self.physics_dt_s, 0.0, 1e-2, low_open=True)
+        require_range("probe_force_n", self.probe_force_n, 0.0, 1.0, low_open=True)
+        require_range("settle_damping_n_s_per_m", self.settle_damping_n_s_per_m, 0.0)
+        require_range("settle_time_s", self.settle_time_s, self.physics_dt_s)
+        require_range("record_time_s", self.record_time_s, 16 * self.physics_dt_s)
+
+
+def load_lifted_leg_params(paths=None) -> tuple[SolverParams, dict[str, RunParams]]:
+    """(solver settings, {mode: run settings}) from config/lifted_leg.yaml."""
+    params = load_params(paths or config_files("lifted_leg"))
+    runs = {mode: from_params(RunParams, params, f"lifted_leg.{mode}") for mode in MODES}
+    return from_params(SolverParams, params, "lifted_leg.solver"), runs
+
+
+@dataclass
+class LiftedLegMeasurement:
+    """What `measure` found (SI, leg frame)."""
+
+    mode: str
+    physics_dt_s: float
+    actuator_cmd_m: np.ndarray            # (2,) commanded P1, P2
+    equilibrium_actuator_m: np.ndarray    # (2,) slider positions at rest under gravity
+    equilibrium_foot_m: np.ndarray        # (2,) foot D at rest under gravity
+    foot_stiffness_n_per_m: np.ndarray    # (2, 2) dF_D = K dD, from +-probe forces along x and y
+    natural_frequencies_hz: np.ndarray    # ascending, spectral peaks of the two free vibrations
+    time_s: np.ndarray                    # (N,) of the free vibrations
+    release_foot_m: np.ndarray            # (2, N, 2) foot D - equilibrium, released from an x / y deflection
+    max_loop_error_m: float               # largest loop-closure gap: every recorded step and the end of every settle
+
+
+class LiftedLeg:
+    """One leg on a fixed body in a pybullet world of its own (a BulletClient, DIRECT)."""
+
+    def __init__(self, kinematics: LegKinematics, link_masses, gravity_m_per_s2: float,
+                 hinge_stiffness_nm_per_rad: dict[str, float], piezo_mass_kg: float,
+                 piezo_series_stiffness_n_per_m: float, solver: SolverParams):
+        import pybullet as pb
+        from pybullet_utils import bullet_client
+
+        self._pb = pb
+        self.client = bullet_client.BulletClient(connection_mode=pb.DIRECT)
+        self.kinematics = kinematics
+        self.solver = solver
+        self.gravity_m_per_s2 = float(gravity_m_per_s2)
+        self.k_piezo_n_per_m = float(piezo_series_stiffness_n_per_m)
+        self.layout = layout = leg_layout(kinematics, link_masses, piezo_mass_kg)
+        # leg_layout's links are thin rods (m l^2 / 12); the leg's links are plates of the link
+        # width w in the leg plane, m (l^2 + w^2) / 12 per segment, as leg_dynamics has them.
+        # Every segment of a link adds its m w^2 / 12, i.e. the link's rod mass times w^2 / 12.
+        rod_mass = layout.link_mass_kg.copy()
+        rod_mass[LOWER_LEG] -= link_masses.foot_mass_kg
+        rod_mass[list(SLIDERS)] = 0.0
+        self.link_inertia_kg_m2 = np.maximum(layout.link_inertia + rod_mass * link_masses.link_width_m ** 2 / 12.0,
+                                             solver.min_inertia_kg_m2)
+        self.spring_matrix = HINGE_MATRIX.T @ np.diag(hinge_stiffness_vector(hinge_stiffness_nm_per_rad)) @ HINGE_MATRIX
+        # Points as offsets from their link's centre of mass: getLinkState's centre-of-mass pose is
+        # double precision, its link-frame position is not (errors ~2e-11 m, float32 rounding).
+        self._foot_local = self.local_point(LOWER_LEG, "D")
+        self._closure_local = [(a, self.local_point(a, p), b, self.local_point(b, p)) for a, p, b in LOOP_CLOSURES]
+        self.combined_inertia_call = False
+        """True reproduces the earlier model's failure (module docstring): for `_sweep` only."""
+        self.body_id = None
+        self.mode = None
+        self.physics_dt_s = None
+        self.actuator_cmd_m = np.zeros(2)
+
+    @classmethod
+    def from_config(cls, solver: SolverParams | None = None) -> "LiftedLeg":
+        """From config/leg.yaml, hinges.yaml, piezo.yaml (physics) and lifted_leg.yaml (solver)."""
+        params = load_params(config_files("leg"))
+        piezo_params = piezo_model.load_piezo_params()
+        if solver is None:
+            solver = load_lifted_leg_params()[0]
+        return cls(LegKinematics.from_config(params), load_link_mass_params(),
+                   LegDynamicsParams.from_params(params).gravity_m_per_s2,
+                   hinge_model.hinge_stiffnesses_nm_per_rad(hinge_model.load_hinge_params()),
+                   piezo_model.mass_kg(piezo_params), piezo_model.series_stiffness_n_per_m(piezo_params), solver)
+
+    # -- the world -----------------------------------------------------------------------------
+
+    def reset(self, mode: str, physics_dt_s: float, actuator_cmd_m=(0.0, 0.0)) -> None:
+        """Build the leg at the exact closed-chain pose of `actuator_cmd_m`, at rest, motors off."""
+        if mode not in MODES:
+            raise ValueError(f"argument 'mode' must be one of {MODES}, got {mode!r}")
+        pb, cl, lay, s = self._pb, self.client, self.layout, self.solver
+        cl.resetSimulation()
+        cl.setGravity(0.0, -self.gravity_m_per_s2, 0.0)
+        # solverResidualThreshold 0: never stop early (the default 1e-7 is large next to uN loads).
+        cl.setPhysicsEngineParameter(fixedTimeStep=physics_dt_s, numSubSteps=0, numSolverIterations=s.solver_iterations,
+                                     erp=s.constraint_erp, globalCFM=0.0, solverResidualThreshold=0.0,
+                                     deterministicOverlappingPairs=1)
+        n = LINKS_PER_LEG
+        positions, parents, types, axes = [], [], [], []
+        for k in range(n):
+            parent = PARENTS[k]
+            origin = lay.link_origin_leg[k] - (0.0 if parent is None else lay.link_origin_leg[parent])
+            positions.append([*origin, 0.0])
+            parents.append(0 if parent is None else parent + 1)      # pybullet: 0 = base, link i -> i + 1
+            if k in SLIDERS:
+                types.append(pb.JOINT_PRISMATIC)
+                axes.append([*lay.actuator_axes[SLIDERS.index(k)], 0.0])
+            else:
+                types.append(pb.JOINT_REVOLUTE)
+                axes.append([0.0, 0.0, 1.0])
+        self.body_id = body = cl.createMultiBody(
+            baseMass=0.0, baseCollisionShapeIndex=-1, baseVisualShapeIndex=-1, basePosition=[0.0, 0.0, 0.0],
+            linkMasses=[float(m) for m in lay.link_mass_kg], linkCollisionShapeIndices=[-1] * n,
+            linkVisualShapeIndices=[-1] * n, linkPositions=positions, linkOrientations=[[0, 0, 0, 1]] * n,
+            linkInertialFramePositions=[[*(lay.link_com_leg[k] - lay.link_origin_leg[k]), 0.0] for k in range(n)],
+            linkInertialFrameOrientations=[[0, 0, 0, 1]] * n, linkParentIndices=parents, linkJointTypes=types,
+            linkJointAxis=axes, useMaximalCoordinates=0)
+        for k in range(n):
+            inertia = [float(self.link_inertia_kg_m2[k])] * 3
+            if self.combined_inertia_call:
+                cl.changeDynamics(body, k, localInertiaDiagonal=inertia, linearDamping=0.0, angularDamping=0.0)
+                continue
+            cl.changeDynamics(body, k, linearDamping=0.0, angularDamping=0.0, jointDamping=0.0, maxJointVelocity=1e4)
+            # A call of its own: in the call above pybullet 3.2.7 would ignore it (module docstring).
+            cl.changeDynamics(body, k, localInertiaDiagonal=inertia)
+        if not self.combined_inertia_call:
+            self.check_inertia()
+        cl.setJointMotorControlArray(body, list(range(n)), pb.VELOCITY_CONTROL, forces=[0.0] * n)
+        for a, la, b, lb in self._closure_local:
+            # createConstraint frames are relative to each link's centre of mass.
+            cid = cl.createConstraint(body, a, body, b, pb.JOINT_POINT2POINT, [0, 0, 0], la.tolist(), lb.tolist())
+            cl.changeConstraint(cid, maxForce=s.constraint_max_force_n, erp=s.constraint_erp)
+        self.actuator_cmd_m = np.asarray(actuator_cmd_m, float).copy()
+        q0 = leg_tree_coordinates(self.kinematics, self.actuator_cmd_m[0], self.actuator_cmd_m[1], lay)
+        for k in range(n):
+            cl.resetJointState(body, k, float(q0[k]), 0.0)
+        self.mode, self.physics_dt_s = mode, float(physics_dt_s)
+
+    def check_inertia(self) -> None:
+        """Raise RuntimeError unless Bullet holds every link's inertia as given."""
+        for k in range(LINKS_PER_LEG):
+            held = self.client.getDynamicsInfo(self.body_id, k)[2]
+            if not np.allclose(held, self.link_inertia_kg_m2[k], rtol=1e-9, atol=0.0):
+                raise RuntimeError(f"link {k}: pybullet holds inertia {held}, not {self.link_inertia_kg_m2[k]!r}")
+
+    # -- state ---------------------------------------------------------------------------------
+
+    def joint_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """Tree coordinates q (8,) and rates, robot_model.LEG_LINKS order (sliders in m, the rest in rad)."""
+        states = self.client.getJointStates(self.body_id, range(LINKS_PER_LEG))
+        return np.array([s[0] for s in states]), np.array([s[1] for s in states])
+
+    def actuator_position_m(self) -> np.ndarray:
+        q, _ = self.joint_state()
+        return q[list(SLIDERS)]
+
+    def local_point(self, link: int, point: str) -> np.ndarray:
+        """Point `point` (a layout.points name) relative to the centre of mass of `link`, (3,)."""
+        return np.array([*(self.layout.points[point] - self.layout.link_com_leg[link]), 0.0])
+
+    def world_point(self, link: int, local: np.ndarray) -> np.ndarray:
+        """Bullet's world position (3,) of a point given relative to the centre of mass of `link`."""
+        return self._frame_point(self.client.getLinkState(self.body_id, link, computeForwardKinematics=True), local)
+
+    def _frame_point(self, link_state, local: np.ndarray) -> np.ndarray:
+        rot = np.array(self.client.getMatrixFromQuaternion(link_state[1])).reshape(3, 3)
+        return np.asarray(link_state[0]) + rot @ local
+
+    def foot_position_m(self) -> np.ndarray:
+        """Foot D (leg frame x, y) from Bullet's pose of the lower leg."""
+        return self.world_point(LOWER_LEG, self._foot_local)[:2]
+
+    def loop_error_m(self) -> float:
+        """Largest distance between the two links' copies of a loop-closure point."""
+        return self._foot_and_loop_error()[1]
+
+    def _foot_and_loop_error(self) -> tuple[np.ndarray, float]:
+        states = self.client.getLinkStates(self.body_id, list(range(LINKS_PER_LEG)), computeForwardKinematics=True)
+        gap = max(float(np.linalg.norm(self._frame_point(states[a], la) - self._frame_point(states[b], lb)))
+                  for a, la, b, lb in self._closure_local)
+        return self._frame_point(states[LOWER_LEG], self._foot_local)[:2], gap
+
+    # -- stepping ------------------------------------------------------------------------------
+
+    def step(self, foot_force_n=(0.0, 0.0), slider_damping_n_s_per_m: float = 0.0) -> None:
+        """One physics step: hinge springs, piezo springs ('piezo'), damper, foot force, then Bullet."""
+        pb, cl = self._pb, self.client
+        q, qd = self.joint_state()
+        tau = -self.spring_matrix @ q
+        for i, k in enumerate(SLIDERS):
+            if self.mode == "piezo":
+                tau[k] -= self.k_piezo_n_per_m * (q[k] - self.actuator_cmd_m[i])
+            tau[k] -= slider_damping_n_s_per_m * qd[k]
+        cl.setJointMotorControlArray(self.body_id, list(range(LINKS_PER_LEG)), pb.TORQUE_CONTROL, forces=tau.tolist())
+        if foot_force_n[0] or foot_force_n[1]:
+            d = self.foot_position_m()
+            cl.applyExternalForce(self.body_id, LOWER_LEG, [float(foot_force_n[0]), float(foot_force_n[1]), 0.0],
+                                  [float(d[0]), float(d[1]), 0.0], pb.WORLD_FRAME)
+        cl.stepSimulation()
+
+    def run(self, duration_s: float, foot_force_n=(0.0, 0.0), slider_damping_n_s_per_m: float = 0.0) -> None:
+        """Step for `duration_s` under a constant foot force and slider damper."""
+        for _ in range(int(round(duration_s / self.physics_dt_s))):
+            self.step(foot_force_n, slider_damping_n_s_per_m)
+
+    def record(self, duration_s: float) -> tuple[np.ndarray, float]:
+        """Step for `duration_s`, unforced and undamped: the foot position after every step (N, 2)
+        and the largest loop-closure gap seen at any of them."""
+        trace = np.empty((int(round(duration_s / self.physics_dt_s)), 2))
+        worst = 0.0
+        for i in range(len(trace)):
+            self.step()
+            trace[i], gap = self._foot_and_loop_error()
+            worst = max(worst, gap)
+        return trace, worst
+
+    def reduced_mass_matrix(self, actuator_m=(0.0, 0.0), h_m: float = 1e-7) -> np.ndarray:
+        """Bullet's mass matrix of the built tree, reduced to (P1, P2) by the closed chain:
+        G^T M_tree G with G = dq/dp (central differences of robot_model.leg_tree_coordinates)."""
+        p = np.asarray(actuator_m, float)
+        cols = []
+        for e in np.eye(2) * h_m:
+            cols.append((leg_tree_coordinates(self.kinematics, *(p + e), self.layout)
+                         - leg_tree_coordinates(self.kinematics, *(p - e), self.layout)) / (2 * h_m))
+        g = np.column_stack(cols)
+        q = leg_tree_coordinates(self.kinematics, p[0], p[1], self.layout)
+        m_tree = np.array(self.client.calculateMassMatrix(self.body_id, [float(v) for v in q]))
+        return g.T @ m_tree @ g
+
+    def close(self) -> None:
+        self.client.disconnect()
+
+
+# -- measurements --------------------------------------------------------------------------------
+
+def spectral_peaks_hz(signal, dt_s: float, min_relative: float = 0.05, pad: int = 8) -> np.ndarray:
+    """Peaks (N, 2: frequency Hz, magnitude) of a Hann-windowed, zero-padded spectrum, each
+    refined by a parabola through the log magnitudes of its three bins; peaks below
+    `min_relative` of the largest are dropped (Hann's first sidelobe is 0.03)."""
+    x = np.asarray(signal, float)
+    x = (x - x.mean()) * np.hanning(len(x))
+    n = pad * len(x)
+    mag = np.abs(np.fft.rfft(x, n))
+    inner = mag[1:-1]
+    i = 1 + np.nonzero((inner > mag[:-2]) & (inner >= mag[2:]) & (inner >= min_relative * mag.max()))[0]
+    a, b, c = np.log(mag[i - 1]), np.log(mag[i]), np.log(mag[i + 1])
+    shift = 0.5 * (a - c) / (a - 2 * b + c)
+    return np.column_stack([(i + shift) / (n * dt_s), mag[i]])
+
+
+def merge_peaks_hz(peaks, width_hz: float) -> np.ndarray:
+    """Frequencies of peak lists from several signals, peaks closer than `width_hz` merged
+    (magnitude-weighted mean), ascending."""
+    allp = sorted((tuple(p) for p in np.concatenate([np.asarray(p).reshape(-1, 2) for p in peaks])))
+    groups = []
+    for f, m in allp:
+        if groups and f - groups[-1][-1][0] < width_hz:
+            groups[-1].append((f, m))
+        else:
+            groups.append([(f, m)])
+    return np.array([sum(f * m for f, m in g) / sum(m for _, m in g) for g in groups])
+
+
+def measure(leg: LiftedLeg, mode: str, run: RunParams, actuator_cmd_m=(0.0, 0.0)) -> LiftedLegMeasurement:
+    """Static foot stiffness and natural frequencies of the lifted leg in `mode`.
+
+    Statics: settle (slider damper on) under gravity, then under +-probe force along x and along y;
+    column j of the compliance is (D(+F e_j) - D(-F e_j)) / 2F (central: the gravity load and the
+    quadratic terms cancel), K = compliance^-1. Dynamics: from the settled -F deflection along x,
+    and again along y, release (force and damper off, nothing else damps) and record the foot;
+    the natural frequencies are the spectral peaks of the released coordinate in both records."""
+    leg.reset(mode, run.physics_dt_s, actuator_cmd_m)
+    f, c = run.probe_force_n, run.settle_damping_n_s_per_m
+    leg.run(run.settle_time_s, slider_damping_n_s_per_m=c)
+    p_eq, d_eq = leg.actuator_position_m(), leg.foot_position_m()
+    loop_error = leg.loop_error_m()
+    compliance = np.zeros((2, 2))
+    traces, peaks = [], []
+    for j in range(2):
+        force = np.zeros(2)
+        force[j] = f
+        leg.run(run.settle_time_s, force, c)
+        d_plus = leg.foot_position_m()
+        loop_error = max(loop_error, leg.loop_error_m())
+        leg.run(run.settle_time_s, -force, c)
+        d_minus = leg.foot_position_m()
+        loop_error = max(loop_error, leg.loop_error_m())
+        compliance[:, j] = (d_plus - d_minus) / (2.0 * f)
+        trace, gap = leg.record(run.record_time_s)
+        trace -= d_eq
+        loop_error = max(loop_error, gap)
+        traces.append(trace)
+        peaks.append(spectral_peaks_hz(trace[:, j], run.physics_dt_s))
+    freqs = merge_peaks_hz(peaks, 2.0 / run.record_time_s)
+    n = len(traces[0])
+    return LiftedLegMeasurement(mode, run.physics_dt_s, leg.actuator_cmd_m.copy(), p_eq, d_eq,
+                                np.linalg.inv(compliance), freqs, np.arange(1, n + 1) * run.physics_dt_s,
+                                np.array(traces), loop_error)
+
+
+# -- report (python -m pliobot_sim.validation.lifted_leg [--figure PATH] [--sweep]) -----------------------
+
+def _compare(measured: LiftedLegMeasurement, model) -> str:
+    mode = measured.mode
+    k_model = model.foot_stiffness(mode, measured.actuator_cmd_m)
+    f_model = model.natural_frequencies_hz(mode, measured.actuator_cmd_m)
+    k = measured.foot_stiffness_n_per_m
+    lines = [f"mode {mode}, dt {measured.physics_dt_s:g} s, P_cmd {measured.actuator_cmd_m * 1e6} um, "
+             f"loops held to {measured.max_loop_error_m:.2e} m",
+             f"  rest under gravity: P = {measured.equilibrium_actuator_m * 1e6} um "
+             f"(Lagrangian {model.static_equilibrium(mode, measured.actuator_cmd_m) * 1e6})",
+             f"  foot stiffness N/m, pybullet {np.array2string(k, precision=5)}",
+             f"                    Lagrangian {np.array2string(k_model, precision=5)}",
+             f"    diagonal error {100 * (np.diag(k) / np.diag(k_model) - 1)} %, "
+             f"|K - K_model| / |K_model| = {100 * np.linalg.norm(k - k_model) / np.linalg.norm(k_model):.4f} %",
+             f"  natural frequencies Hz, pybullet {measured.natural_frequencies_hz}, Lagrangian {f_model}",
+             f"    error {100 * (measured.natural_frequencies_hz[:2] / f_model - 1)} %"]
+    return "\n".join(lines)
+
+
+def _model_release(model, measured: LiftedLegMeasurement, release: int) -> np.ndarray:
+    """Linearised Lagrangian response (N, 2) of the foot from the measured initial deflection."""
+    p = model.static_equilibrium(measured.mode, measured.actuator_cmd_m)
+    jac = model.foot_jacobian(p)
+    omega2, vec = np.linalg.eig(np.linalg.solve(model.mass_matrix(p), model.actuator_stiffness(p, measured.mode)))
+    modal = np.linalg.solve(vec, np.linalg.solve(jac, measured.release_foot_m[release, 0]))
+    t = measured.time_s - measured.time_s[0]
+    return (jac @ vec @ (modal[:, None] * np.cos(np.sqrt(omega2.real)[:, None] * t))).T
+
+
+def plot(results, model, path) -> None:
+    """Free vibrations (pybullet) against the linearised Lagrangian from the same deflection."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(len(results), 1, figsize=(8, 3.2 * len(results)))
+    for ax, m in zip(np.atleast_1d(axes), results):
+        release, axis = (1, 1) if m.mode == "piezo" else (0, 0)   # the first mode's direction
+        pred = _model_release(model, m, release)
+        t_ms = m.time_s * 1e3
+        show = t_ms <= (t_ms[-1] if m.mode == "free" else 8.0)
+        label = "vertical y" if axis else "fore-aft x"
+        f_model = model.natural_frequencies_hz(m.mode, m.actuator_cmd_m)
+        ax.plot(t_ms[show], 1e6 * m.release_foot_m[release, show, axis], lw=1.6, label=f"pybullet, foot {label}")
+        ax.plot(t_ms[show], 1e6 * pred[show, axis], "--", lw=1.0, color="k",
+                label=f"Lagrangian (linearised), f = {', '.join(f'{f:.1f}' for f in f_model)} Hz")
+        ax.set_title(f"lifted leg, actuators '{m.mode}': pybullet peaks "
+                     f"{', '.join(f'{f:.1f}' for f in m.natural_frequencies_hz)} Hz (dt {m.physics_dt_s:g} s)")
+        ax.set_xlabel("time after release (ms)")
+        ax.set_ylabel("foot displacement (um)")
+        ax.legend(loc="upper right", fontsize=8)
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _sweep(model, runs) -> None:
+    """How the piezo-mode results depend on the step, the iterations, ERP and the inertia call."""
+    import time
+
+    print("sweep (piezo, neutral): dt s, iterations, erp -> K_xx, K_yy error %, f1, f2 error %, loop gap m, wall s")
+    k_model, f_model = model.foot_stiffness("piezo"), model.natural_frequencies_hz("piezo")
+    for dt, iters, erp in ((1e-5, 100, 0.2), (1e-5, 300, 0.2), (1e-5, 50, 0.2), (1e-5, 30, 0.2), (1e-5, 10, 0.2),
+                           (1e-5, 3, 0.2), (1e-5, 100, 0.8), (2.5e-6, 100, 0.2), (2.5e-5, 100, 0.2),
+                           (1e-4, 100, 0.2), (2.5e-4, 100, 0.2)):
+        leg = LiftedLeg.from_config(SolverParams(iters, erp))
+        run = RunParams(dt, runs["piezo"].probe_force_n, runs["piezo"].settle_damping_n_s_per_m,
+                        max(runs["piezo"].settle_time_s, 400 * dt), max(runs["piezo"].record_time_s, 400 * dt))
+        start = time.perf_counter()
+        try:
+            m = measure(leg, "piezo", run)
+            k, f = m.foot_stiffness_n_per_m, m.natural_frequencies_hz[:2]
+            print(f"  {dt:8.1e} {iters:4d} {erp:4.2f} -> {100 * (k[0, 0] / k_model[0, 0] - 1):+9.4f} "
+                  f"{100 * (k[1, 1] / k_model[1, 1] - 1):+9.4f}  {100 * (f[0] / f_model[0] - 1):+8.3f} "
+                  f"{100 * (f[-1] / f_model[1] - 1):+8.3f}  {m.max_loop_error_m:8.1e}  "
+                  f"{time.perf_counter() - start:5.2f}")
+        except (ValueError, np.linalg.LinAlgError, IndexError) as error:
+            print(f"  {dt:8.1e} {iters:4d} {erp:4.2f} -> diverged ({type(error).__name__}: {error})")
+        leg.close()
+    # The failure of the earlier closed chain: inertia given in the same changeDynamics call as the damping.
+    leg = LiftedLeg.from_config()
+    leg.combined_inertia_call = True
+    m = measure(leg, "piezo", runs["piezo"])
+    held = [leg.client.getDynamicsInfo(leg.body_id, k)[2][2] for k in range(LINKS_PER_LEG)]
+    m_red, m_model = np.diag(leg.reduced_mass_matrix()), np.diag(model.mass_matrix(np.zeros(2)))
+    f = m.natural_frequencies_hz[:2]
+    print(f"inertia in the damping's changeDynamics call: Bullet holds I_zz = {held}; reduced M diagonal {m_red} kg "
+          f"({100 * (m_red / m_model - 1)} %); frequencies {f} Hz ({100 * (f / f_model - 1)} %)")
+    leg.close()
+
+
+def main(argv=None) -> None:
+    import argparse
+
+    from pliobot_sim.model.leg_dynamics import LegDynamics
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--figure", help="write the free-vibration figure (PNG) here")
+    parser.add_argument("--sweep", action="store_true", help="also print the solver / step sweep")
+    args = parser.parse_args(argv)
+    model = LegDynamics.from_config()
+    _, runs = load_lifted_leg_params()
+    leg = LiftedLeg.from_config()
+    results = [measure(leg, mode, runs[mode]) for mode in MODES]
+    print("reduced mass matrix, pybullet bodies:", leg.reduced_mass_matrix().ravel(),
+          "Lagrangian:", model.mass_matrix(np.zeros(2)).ravel())
+    for m in results:
+        print(_compare(m, model))
+    off = measure(leg, "piezo", runs["piezo"], (1.0e-4, 1.0e-4))
+    print(_compare(off, model))
+    if args.figure:
+        plot(results, model, args.figure)
+        print(f"wrote {args.figure}")
+    leg.close()
+    if args.sweep:
+        _sweep(model, runs)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,314 @@
+"""LocomotionController core: config, determinism, and the integrated rates through FK."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from pliobot_control.controller import ControllerConfig, LocomotionController
+from pliobot_sim.model.kinematics import LegKinematics
+from pliobot_control.trajectory import foot_offset
+from pliobot_msgs_py.params import ParameterError, config_files, load_params
+from pliobot_sim.model import piezo
+
+TS = 1e-3
+
+
+@pytest.fixture(scope="module")
+def leg():
+    return LegKinematics.from_config()
+
+
+@pytest.fixture(scope="module")
+def config():
+    return ControllerConfig.from_config()
+
+
+def _run_open_loop(ctl, leg, left, right, ticks, t0=0.0, feed_positions=True):
+    """Integrate the rates like an ideal actuator: p(t + Ts) = p(t) + rate Ts. Returns (t, FK feet,
+    records); feet[k] is the FK of the positions at t0 + k Ts for the 4 legs, (ticks+1, 4, 2)."""
+    c = ctl.config
+    steps = np.array([right, right, left, left])
+    phases0 = ctl.gait.phases_array(t0)
+    dx, dy = foot_offset(phases0, steps, c.trajectory, c.lift_m, c.retraction_ratio,
+                         c.swing_fraction)
+    n = leg.neutral_foot_m
+    p = leg.actuators_from_foot(n[0] + dx, n[1] + dy).reshape(8)
+    ctl.reset(t0, p)
+    feet, records = [leg.foot_from_actuators(p[0::2], p[1::2])], []
+    for k in range(ticks):
+        t = t0 + k * TS
+        rates = ctl.update_open_loop(t, left, right, p if feed_positions else None)
+        p = p + rates * TS
+        feet.append(leg.foot_from_actuators(p[0::2], p[1::2]))
+        records.append(ctl.last)
+    return t0 + TS * np.arange(ticks + 1), np.array(feet), records
+
+
+def _expected_feet(ctl, leg, t, left, right):
+    c = ctl.config
+    steps = np.array([right, right, left, left])
+    dx, dy = foot_offset(ctl.gait.phases_array(t), steps, c.trajectory, c.lift_m, c.retraction_ratio,
+                         c.swing_fraction)
+    return np.stack([leg.neutral_foot_m[0] + dx, leg.neutral_foot_m[1] + dy], axis=-1)
+
+
+# -- config ----------------------------------------------------------------------------------
+
+def test_config_file_matches_dataclass_defaults(config):
+    assert config == ControllerConfig()
+    assert (config.kp_m_per_deg, config.ki_m_per_deg_s, config.kd_m_s_per_deg) == (1.5e-4, 8e-6, 1e-10)
+    steering = ControllerConfig.from_config(gains="steering")
+    assert (steering.kp_m_per_deg, steering.ki_m_per_deg_s, steering.kd_m_s_per_deg) == (4e-5, 5e-7, 1e-9)
+    assert dataclasses.replace(steering, kp_m_per_deg=1.5e-4, ki_m_per_deg_s=8e-6,
+                               kd_m_s_per_deg=1e-10) == config
+    assert ControllerConfig.from_config(gait="trot").gait == "trot"  # scenario overrides
+
+
+@pytest.mark.parametrize("name,value,pattern", [
+    ("control_period_s", 0.0, r"'controller.control_period_s' = 0.0 is outside \(0, 0.1\]"),
+    ("frequency_hz", 600.0, r"'controller.frequency_hz' = 600.0 is outside \(0, 500\]"),
+    ("gait", "gallop", r"'controller.gait' = 'gallop' is not one of"),
+    ("trajectory", "spline", r"'controller.trajectory' = 'spline' is not one of"),
+    ("base_step_m", 3e-3, r"'controller.base_step_m' = 0.003 is outside \[-0.002, 0.002\]"),
+    ("max_control_m", 4e-3, r"'controller.max_control_m' = 0.004 is outside \(0, 0.003\]"),
+    ("max_rate_m_per_s", 0.0, r"'controller.max_rate_m_per_s' = 0.0 is outside"),
+    ("stroke_limit_m", -1e-4, r"'controller.stroke_limit_m' = -0.0001 is outside"),
+    ("kp_m_per_deg", -1.0, r"'controller.kp_m_per_deg' = -1.0 is outside \[0, 1\]"),
+    ("retraction_ratio", 1.5, r"'controller.retraction_ratio' = 1.5 is outside \[0, 1\]"),
+    ("turn_efficiency", 0.0, r"'controller.turn_efficiency' = 0.0 is outside \(0, 1\]"),
+    ("turn_efficiency", float("nan"), r"'controller.turn_efficiency' must be finite, got nan"),
+    ("swing_fraction", 0.0, r"'controller.swing_fraction' = 0.0 is outside \(0, 1\]"),
+    ("swing_fraction", 1.0, r"'controller.swing_fraction' = 1.0 leaves no stance"),
+    ("swing_fraction", float("nan"), r"'controller.swing_fraction' must be finite, got nan"),
+])
+def test_config_range_errors_name_parameter_value_and_range(name, value, pattern):
+    with pytest.raises(ParameterError, match=pattern):
+        ControllerConfig.from_config(**{name: value})
+
+
+def test_config_unknown_parameter_refused():
+    with pytest.raises(ParameterError, match="controller.base_step_mm"):
+        ControllerConfig.from_config(base_step_mm=1.0)
+    with pytest.raises(ParameterError, match="gain profile"):
+        ControllerConfig.from_config(gains="fast")
+
+
+def test_unreachable_trajectory_refused(leg):
+    with pytest.raises(ParameterError, match="out of the leg's reach"):
+        LocomotionController(ControllerConfig.from_config(max_step_m=0.01, base_step_m=0.0), leg)
+
+
+def test_stroke_limit_within_piezo_free_stroke_and_above_nominal_need(config, leg):
+    # The amplitude limit must not exceed what the piezo can do unloaded (Eq. 6 at the maximum
+    # field) and must not cut a nominal trajectory at any |S| <= Smax.
+    free = piezo.free_stroke_m(piezo.load_piezo_params())
+    assert config.stroke_limit_m <= free
+    assert config.stroke_limit_m <= load_params(config_files("leg"))["leg.actuator_stroke_limit_m"]
+    p = np.arange(4000) / 4000.0
+    need = 0.0
+    for kind in ("quintic", "cycloid"):
+        for s in np.linspace(-config.max_step_m, config.max_step_m, 9):
+            dx, dy = foot_offset(p, s, kind, config.lift_m, config.retraction_ratio)
+            n = leg.neutral_foot_m
+            need = max(need, np.abs(leg.actuators_from_foot(n[0] + dx, n[1] + dy)).max())
+    assert need < config.stroke_limit_m
+
+
+# -- behaviour -------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("gait", ["pace", "trot"])
+@pytest.mark.parametrize("trajectory", ["quintic", "cycloid"])
+@pytest.mark.parametrize("swing_fraction", [0.5, 0.3])
+def test_open_loop_integrated_rates_reproduce_trajectory_through_fk(leg, gait, trajectory,
+                                                                    swing_fraction):
+    # Targets are the trajectory at t + Ts, so integrating the (unlimited) rates lands exactly on it
+    # at every tick: p + ((target - p)/Ts) Ts = target up to one rounding (~1e-20 m on 1e-4 m), and
+    # FK(IK(x)) = x to ~1e-15 m (closed forms). 1e-10 m (0.1 nm) bounds that with a wide margin
+    # and is 1e-7 of the 1 mm lift.
+    config = ControllerConfig.from_config(gait=gait, trajectory=trajectory,
+                                          swing_fraction=swing_fraction)
+    for left, right in ((1e-3, 1e-3), (0.2e-3, 2e-3), (2e-3, -2e-3)):
+        ctl = LocomotionController(config, leg)
+        t, feet, records = _run_open_loop(ctl, leg, left, right, ticks=60, t0=0.0123)
+        assert np.abs(feet - _expected_feet(ctl, leg, t, left, right)).max() < 1e-10
+        assert all(r.rate_limited == 0 and r.amplitude_limited == 0 for r in records)
+        assert np.allclose(records[-1].feet_m, feet[-1], rtol=0, atol=1e-10)
+
+
+@pytest.mark.parametrize("gait", ["pace", "trot"])
+@pytest.mark.parametrize("trajectory", ["quintic", "cycloid"])
+@pytest.mark.parametrize("swing_fraction", [0.5, 0.3])
+def test_nominal_trajectories_need_under_the_rate_limit_with_margin(leg, gait, trajectory,
+                                                                    swing_fraction):
+    # The max rate is chosen as 2x the fastest nominal rate; check every |S| <= Smax over a cycle
+    # stays below 0.6 of it (measured peaks over |S| <= Smax: 0.057 m/s with tf = T/2, 0.063 m/s
+    # with the swing in 0.3 T, of 0.15 m/s).
+    config = ControllerConfig.from_config(gait=gait, trajectory=trajectory,
+                                          swing_fraction=swing_fraction)
+    ctl = LocomotionController(config, leg)
+    peak = 0.0
+    for s in (-2e-3, -1e-3, 0.0, 1e-3, 2e-3):
+        ctl.reset(0.0)
+        _run_open_loop(ctl, leg, s, s, ticks=1, t0=0.0)  # start on the trajectory
+        for k in range(1, 26):  # one 40 Hz cycle, positions = the controller's own commands
+            peak = max(peak, np.abs(ctl.update_open_loop(k * TS, s, s)).max())
+            assert ctl.last.rate_limited == 0 and ctl.last.amplitude_limited == 0
+    assert peak < 0.6 * config.max_rate_m_per_s
+
+
+def test_none_positions_use_own_commanded_positions(leg, config):
+    a, b = LocomotionController(config, leg), LocomotionController(config, leg)
+    _, feet_a, _ = _run_open_loop(a, leg, 0.5e-3, 1.5e-3, ticks=40, feed_positions=True)
+    _, feet_b, _ = _run_open_loop(b, leg, 0.5e-3, 1.5e-3, ticks=40, feed_positions=False)
+    assert np.abs(feet_a - feet_b).max() < 1e-12
+
+
+def test_start_from_neutral_then_step_reversal_is_rate_limited(leg, config):
+    # reset() without positions assumes the neutral pose (P = 0, config/leg.yaml). The first target
+    # (S = 2 mm, phase 0 and 0.5 at t + Ts) is ~40 um away: inside one tick's 75 um (the rate
+    # limit of this test, 0.075 m/s), so the actuators are on the trajectory after tick 1.
+    # Reversing the right side to S = -2 mm at t = 9 ms (target phase 0.4, dx = +1.52 mm ->
+    # -1.52 mm) asks ~120 um of P2 in one tick: the rate limit caps it at 75 um/tick and the
+    # actuators catch up on the next tick.
+    config = dataclasses.replace(config, max_rate_m_per_s=0.075)
+    ctl = LocomotionController(config, leg)
+    ctl.reset(0.0)
+    p = np.array(ctl.neutral_actuators_m)
+    assert np.allclose(p, 0.0, atol=1e-15)
+    limited, right = [], 2e-3
+    for k in range(30):
+        if k == 9:
+            right = -2e-3
+        rates = ctl.update_open_loop(k * TS, 2e-3, right)
+        assert np.abs(rates).max() <= config.max_rate_m_per_s * (1 + 1e-12)
+        limited.append(ctl.last.rate_limited)
+        p = p + rates * TS
+        if k == 0 or k > 11:
+            feet = leg.foot_from_actuators(p[0::2], p[1::2])
+            expected = _expected_feet(ctl, leg, (k + 1) * TS, 2e-3, right)
+            assert np.abs(feet - expected).max() < 1e-10, k
+    assert sum(limited[:9]) == 0
+    assert limited[9] == 2            # leg1_p2, leg2_p2
+    assert sum(limited[10:]) == 0
+
+
+def _closed_loop_inputs(n=300):
+    t = np.arange(n) * TS
+    yaw = 0.2 * np.sin(7.0 * t) - 0.05
+    setpoint = np.where(t < 0.1, 0.0, math.radians(30.0))
+    return t, yaw, setpoint
+
+
+def test_deterministic_two_instances(leg, config):
+    a, b = LocomotionController(config, leg), LocomotionController(config, leg)
+    t, yaw, setpoint = _closed_loop_inputs()
+    for k in range(len(t)):
+        ra = a.update(t[k], yaw[k], setpoint[k])
+        rb = b.update(t[k], yaw[k], setpoint[k])
+        assert np.array_equal(ra, rb)
+        assert a.last == b.last
+    # reset and replay reproduces a fresh run bit for bit
+    a.reset(0.0)
+    fresh = LocomotionController(config, leg)
+    for k in range(50):
+        assert np.array_equal(a.update(t[k], yaw[k], setpoint[k]), fresh.update(t[k], yaw[k], setpoint[k]))
+
+
+def test_closed_loop_signs_follow_table2(leg, config):
+    ctl = LocomotionController(config, leg)
+    ctl.update(0.0, 0.0, math.radians(10.0))      # target 10 deg CCW
+    r = ctl.last
+    assert r.yaw_error_deg == pytest.approx(10.0)
+    assert r.u_m == pytest.approx(1.5e-3 + 8e-6 * 1e-3 * 10.0, rel=1e-12)
+    assert r.steps_m[0] == r.steps_m[1] == config.max_step_m          # right: S0 + u clamped
+    assert r.steps_m[2] == r.steps_m[3] == pytest.approx(config.base_step_m - r.u_m)
+    ctl.reset(0.0)
+    ctl.update(0.0, 0.0, math.radians(-10.0))     # target CW: left side longer
+    assert ctl.last.steps_m[0] < ctl.last.steps_m[2]
+
+
+def test_closed_loop_turns_toward_setpoint_on_differential_model(leg, config):
+    # Drive the differential-stride model (Eqs. 37 and 41: v = 2 S f, omega = (vr - vl) / L, with
+    # an assumed track L = 10 mm) with the controller's own step lengths: the yaw must settle on a
+    # 30 deg setpoint. Loop gain per tick: 2 Kp * 2 f / L * Ts = 0.137 deg per deg, stable.
+    ctl = LocomotionController(config, leg)
+    yaw, track = 0.0, 0.01
+    for k in range(1000):
+        ctl.update(k * TS, yaw, math.radians(30.0))
+        s = ctl.last.steps_m
+        yaw += (2 * s[0] * config.frequency_hz - 2 * s[2] * config.frequency_hz) / track * TS
+    assert math.degrees(yaw) == pytest.approx(30.0, abs=0.05)
+
+
+def test_turn_efficiency_restores_the_loop_of_a_robot_that_does_not_slip(leg, config):
+    # The same differential-stride model, but the robot turns at eta = 0.434 of Eq. 39 (a trot's
+    # sliding diagonal, pliobot_sim.model.turning.skid_efficiency). The paper's Eq. 48 (eta = 1 in the
+    # allocation) is slower on it; allocating u / eta gives back, tick for tick, the yaw of the
+    # robot without slip under the plain Eq. 48 (steps unclamped: a 2 deg setpoint, S0 + u /
+    # eta <= 1.7 mm). The PID saturates where the steps stop changing: at eta u_max.
+    eta, track, setpoint = 0.434, 0.014, math.radians(2.0)
+
+    def yaw_history(turn_efficiency, plant_eta):
+        ctl = LocomotionController(dataclasses.replace(config, turn_efficiency=turn_efficiency), leg)
+        yaw, out = 0.0, []
+        for k in range(300):
+            ctl.update(k * TS, yaw, setpoint)
+            s = ctl.last.steps_m
+            assert max(abs(v) for v in s) < config.max_step_m
+            yaw += plant_eta * (2 * s[0] - 2 * s[2]) * config.frequency_hz / track * TS
+            out.append(yaw)
+        return np.array(out), ctl
+
+    no_slip, _ = yaw_history(1.0, 1.0)
+    paper_on_slip, _ = yaw_history(1.0, eta)
+    compensated, ctl = yaw_history(eta, eta)
+    np.testing.assert_allclose(compensated, no_slip, rtol=1e-12, atol=1e-15)
+    k = np.argmax(no_slip > 0.9 * setpoint)             # 90 % rise of the no-slip loop
+    assert paper_on_slip[k] < 0.7 * setpoint             # uncompensated: well behind it
+    assert ctl.pid.u_max == pytest.approx(eta * config.max_control_m)
+
+
+def test_open_loop_clamps_and_leaves_pid_alone(leg, config):
+    ctl = LocomotionController(config, leg)
+    ctl.update(0.0, 0.0, 0.1)
+    before = (ctl.pid.error_sum, ctl.pid.error_prev)
+    ctl.update_open_loop(TS, 3e-3, -5e-3)
+    assert ctl.last.steps_m == (-2e-3, -2e-3, 2e-3, 2e-3)
+    assert math.isnan(ctl.last.yaw_error_deg) and math.isnan(ctl.last.u_m)
+    assert (ctl.pid.error_sum, ctl.pid.error_prev) == before
+
+
+def test_trot_pairs_diagonals_in_record(leg):
+    ctl = LocomotionController(ControllerConfig.from_config(gait="trot"), leg)
+    ctl.update_open_loop(0.003, 1e-3, 1e-3)
+    ph = ctl.last.phases
+    assert ph[0] == ph[3] and ph[1] == ph[2] and (ph[1] - ph[0]) % 1.0 == pytest.approx(0.5)
+    assert ctl.last.feet_m[0] == ctl.last.feet_m[3]
+
+
+def test_bad_positions_length_refused(leg, config):
+    ctl = LocomotionController(config, leg)
+    with pytest.raises(ValueError, match="8 values"):
+        ctl.update(0.0, 0.0, 0.0, [0.0] * 7)
+    with pytest.raises(ValueError, match="8 values"):
+        ctl.reset(0.0, [0.0] * 9)
+
+
+def test_replace_config_keeps_pid_state_and_commanded_positions():
+    leg = LegKinematics.from_config()
+    a = LocomotionController(ControllerConfig.from_config(), leg)
+    b = LocomotionController(ControllerConfig.from_config(), leg)
+    for k in range(30):
+        a.update(k * 1e-3, 0.0, 0.2)
+        b.update(k * 1e-3, 0.0, 0.2)
+    new = dataclasses.replace(a.config, kp_m_per_deg=3e-4)
+    a.replace_config(new)
+    assert a.config.kp_m_per_deg == 3e-4
+    assert a.pid.error_sum == b.pid.error_sum and a._commanded == b._commanded
+    # Same next tick as a controller whose only difference is Kp, PID state carried over:
+    b.pid.kp = 3e-4
+    np.testing.assert_array_equal(a.update(0.030, 0.0, 0.2), b.update(0.030, 0.0, 0.2))

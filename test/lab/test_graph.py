@@ -1,0 +1,386 @@
+"""The node graph spun in-process: lockstep runs, recordings, refusals, determinism.
+
+Each test gets a private rclpy Context (conftest `ros_context`) and spins an executor until a
+predicate holds or a deadline passes; no fixed sleeps. Runs are short (tenths of a second of
+sim time); full-length runs live in the report and benchmarks.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import Counter
+
+import numpy as np
+import pytest
+import yaml
+from rclpy.experimental import EventsExecutor
+from rclpy.parameter import Parameter
+
+from pliobot_control.lab.graph import load, run_in_process, run_processes
+from pliobot_msgs_py import contract
+from pliobot_msgs_py.convert import array_to_joint_state, time_to_ns
+from pliobot_msgs_py.mcap_io import read_ros2_messages
+
+
+def _scenario(tmp_path, name="short", duration_s=0.06, **mission):
+    document = {"duration_s": duration_s,
+                "controller": {"gait": "pace", "trajectory": "quintic"},
+                "mission": mission or {"mode": "yaw_schedule",
+                                       "yaw_schedule_deg": [[0.0, 0.0], [0.03, 10.0]]}}
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(yaml.safe_dump(document))
+    return load(path)
+
+
+def _spin_until(executor, predicate, timeout_s=20.0):
+    deadline = time.monotonic() + timeout_s
+    while not predicate() and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.02)
+    return predicate()
+
+
+def test_short_closed_loop_run_records_every_topic_one_command_per_tick(tmp_path, ros_context):
+    scenario = _scenario(tmp_path)
+    record = tmp_path / "short.mcap"
+    summary, nodes = run_in_process(scenario, record=str(record), progress=None,
+                                    context=ros_context)
+    assert summary.completed, summary.reason
+    ticks = round(scenario.duration_s / 1e-3)
+    assert summary.ticks == ticks
+
+    messages = list(read_ros2_messages(record))
+    topics = Counter(topic for topic, _, _ in messages)
+    for topic in contract.TOPICS:
+        if topic.name != contract.PATH.name:  # a path is published in path mode only
+            assert topics[topic.name] > 0, topic.name
+    # As many messages of each sim topic as the sim published (tick 0 .. tick N).
+    for name, count in summary.published.items():
+        if name == contract.DIAGNOSTICS.name:  # shared with the mission: at least the sim's
+            assert topics[name] >= count
+        else:
+            assert topics[name] == count, name
+    assert topics[contract.CLOCK.name] == ticks + 1
+    # One command per published state, answering ticks 0 .. N in order (the sim steps on the
+    # first N; the answer to the final state arrives after the duration is reached).
+    stamps = [time_to_ns(m.header.stamp) for t, _, m in messages
+              if t == contract.ACTUATOR_RATES.name]
+    assert stamps == [k * 1_000_000 for k in range(ticks + 1)]
+    clock = [time_to_ns(m.clock) for t, _, m in messages if t == contract.CLOCK.name]
+    assert all(b > a for a, b in zip(clock, clock[1:]))
+    # One setpoint per tick from the mission, switching at 0.1 s.
+    setpoints = [m.data for t, _, m in messages if t == contract.YAW_SETPOINT.name]
+    assert len(setpoints) == ticks + 1
+    assert setpoints[29] == 0.0 and setpoints[30] == pytest.approx(math.radians(10.0))
+
+
+def test_two_in_process_runs_are_bit_identical(tmp_path, ros_context):
+    scenario = _scenario(tmp_path, duration_s=0.05)
+    poses = []
+    for i in range(2):
+        record = tmp_path / f"run{i}.mcap"
+        summary, _ = run_in_process(scenario, record=str(record), progress=None,
+                                    context=ros_context)
+        assert summary.completed
+        poses.append([(m.pose.pose.position.x, m.pose.pose.position.y, m.pose.pose.orientation.z)
+                      for t, _, m in read_ros2_messages(record, [contract.ODOM.name])])
+    assert len(poses[0]) == 51
+    assert poses[0] == poses[1]
+
+
+def _bare_sim(ros_context, **node_params):
+    from pliobot_sim.sim_node import SimNode
+
+    overrides = [Parameter(f"node.{k}", value=v) for k, v in node_params.items()]
+    return SimNode(context=ros_context, parameter_overrides=overrides)
+
+
+def test_sim_without_controller_waits_then_holds_and_reports(ros_context):
+    sim = _bare_sim(ros_context, min_state_subscribers=0, command_timeout_s=0.2)
+    import rclpy
+
+    probe = rclpy.create_node("probe", context=ros_context)
+    reports = []
+    probe.create_subscription(contract.DIAGNOSTICS.msg_type, contract.DIAGNOSTICS.name,
+                              lambda m: reports.extend(m.status), contract.DIAGNOSTICS.qos)
+    executor = EventsExecutor(context=ros_context)
+    executor.add_node(sim)
+    executor.add_node(probe)
+    start = sim.state.actuator_position_m.copy()
+    try:
+        t0 = time.monotonic()
+        assert _spin_until(executor, lambda: sim.timeouts >= 2, timeout_s=10.0)
+        # It waited: one tick per 0.2 s timeout, not a free run; and the actuators held still.
+        assert sim.state.tick == sim.timeouts
+        assert time.monotonic() - t0 >= 2 * 0.2
+        # Held still: zero rates leave the command where it was; the measured tips stay within the
+        # servo's tracking error under the standing load (< 1 um, 0.5% of the 197 um stroke).
+        np.testing.assert_allclose(sim.state.actuator_position_m, start, atol=1e-6)
+        assert _spin_until(executor, lambda: any("holding the actuators" in s.message
+                                                 for s in reports), timeout_s=5.0)
+    finally:
+        executor.shutdown()
+        probe.destroy_node()
+        sim.destroy_node()
+
+
+def test_bad_commands_are_refused_and_the_run_goes_on(ros_context):
+    import rclpy
+
+    sim = _bare_sim(ros_context, min_state_subscribers=1, command_timeout_s=5.0)
+    commander = rclpy.create_node("bad_commander", context=ros_context)
+    pub = commander.create_publisher(contract.ACTUATOR_RATES.msg_type,
+                                     contract.ACTUATOR_RATES.name, contract.ACTUATOR_RATES.qos)
+    reports = []
+    commander.create_subscription(contract.DIAGNOSTICS.msg_type, contract.DIAGNOSTICS.name,
+                                  lambda m: reports.extend(m.status), contract.DIAGNOSTICS.qos)
+    good = np.full(8, 1e-3)
+    plan = ["nan", "wrong_name", "good", "short"]
+    sent = []
+
+    def answer(state_msg):
+        kind = plan[len(sent)] if len(sent) < len(plan) else "good"
+        msg = array_to_joint_state(velocity=good, stamp=state_msg.header.stamp)
+        if kind == "nan":
+            msg.velocity[3] = math.nan
+        elif kind == "wrong_name":
+            msg.name[5] = "leg3_p9"
+        elif kind == "short":
+            msg.velocity = list(good[:7])
+        sent.append(kind)
+        pub.publish(msg)
+
+    commander.create_subscription(contract.ACTUATOR_STATES.msg_type,
+                                  contract.ACTUATOR_STATES.name, answer,
+                                  contract.ACTUATOR_STATES.qos)
+    executor = EventsExecutor(context=ros_context)
+    executor.add_node(sim)
+    executor.add_node(commander)
+    try:
+        assert _spin_until(executor, lambda: sim.state.tick >= 6 and len(reports) >= 3)
+        assert sim.refused_commands == 3
+        text = " | ".join(s.message for s in reports)
+        assert "field 'velocity' of 'leg2_p2' is nan" in text
+        assert "unknown name 'leg3_p9'" in text
+        assert "field 'velocity' has 7 values for 8 names" in text
+        # The refused ticks ran on the last good command (zero before the first good one).
+        assert sim.state.tick >= 6 and sim.failed is None
+    finally:
+        executor.shutdown()
+        commander.destroy_node()
+        sim.destroy_node()
+
+
+def test_in_process_and_processes_runs_end_within_1_mm(tmp_path, ros_context):
+    scenario = _scenario(tmp_path, name="short_processes", duration_s=0.06)
+    in_process, _ = run_in_process(scenario, progress=None, context=ros_context)
+    separate = run_processes(scenario, progress=None, max_wall_s=120.0)
+    assert in_process.completed and separate.completed, separate.reason
+    gap = math.dist(in_process.final_position_m[:2], separate.final_position_m[:2])
+    assert gap < 1e-3
+    assert separate.ticks == in_process.ticks
+
+
+def test_processes_recording_holds_every_message(tmp_path):
+    """A recorder in its own process falls behind the run at times; none of it may be lost
+    (its readers keep recorder_node.READER_DEPTH; at the contract's 100 a 2 s run lost up to 12
+    setpoints). One second of sim time: 1001 of each per-tick topic."""
+    scenario = _scenario(tmp_path, name="processes_record", duration_s=1.0)
+    record = tmp_path / "p.mcap"
+    summary = run_processes(scenario, str(record), progress=None, max_wall_s=120.0)
+    assert summary.completed, summary.reason
+    messages = list(read_ros2_messages(record))
+    counts = Counter(topic for topic, _, _ in messages)
+    per_tick = contract.PER_TICK_TOPICS
+    # Which ones, if any are lost: log times (sim time) of the first and last of each topic,
+    # and the setpoints' values (0 deg until 0.03 s, then 10 deg: 30 zeros expected).
+    where = {t.name: (min(ns for topic, ns, _ in messages if topic == t.name),
+                      max(ns for topic, ns, _ in messages if topic == t.name))
+             for t in per_tick if counts[t.name]}
+    zeros = sum(1 for topic, _, m in messages if topic == contract.YAW_SETPOINT.name and m.data == 0.0)
+    assert {t.name: counts[t.name] for t in per_tick} == {t.name: summary.ticks + 1
+                                                          for t in per_tick}, (where, zeros)
+    assert summary.recorded == dict(counts)   # the summary counts what the file holds
+
+
+def _controller_probe(ros_context, name):
+    """A node standing in for the sim: it hears the controller's reports and commands and
+    publishes odometry and actuator states to it. Returns (probe, reports, commands, odom_pub,
+    state_pub)."""
+    import rclpy
+
+    probe = rclpy.create_node(name, context=ros_context)
+    reports, commands = [], []
+    probe.create_subscription(contract.DIAGNOSTICS.msg_type, contract.DIAGNOSTICS.name,
+                              lambda m: reports.extend(m.status), contract.DIAGNOSTICS.qos)
+    probe.create_subscription(contract.ACTUATOR_RATES.msg_type, contract.ACTUATOR_RATES.name,
+                              commands.append, contract.ACTUATOR_RATES.qos)
+    odom_pub = probe.create_publisher(contract.ODOM.msg_type, contract.ODOM.name, contract.ODOM.qos)
+    state_pub = probe.create_publisher(contract.ACTUATOR_STATES.msg_type,
+                                       contract.ACTUATOR_STATES.name, contract.ACTUATOR_STATES.qos)
+    return probe, reports, commands, odom_pub, state_pub
+
+
+@pytest.mark.parametrize("frame, points, fragment", [
+    ("map", [(0.0, 0.0), (0.1, 0.0)], "field 'header.frame_id' is 'map'"),
+    ("world", [], "waypoints_m"),
+    ("world", [(0.0, 0.0), (math.nan, 0.1)], "waypoints_m"),
+])
+def test_controller_refuses_bad_paths_and_holds(ros_context, frame, points, fragment):
+    from geometry_msgs.msg import PoseStamped
+
+    from pliobot_control.controller_node import ControllerNode
+
+    controller = ControllerNode(context=ros_context, parameter_overrides=[
+        Parameter("node.mode", value="path")])
+    probe, reports, commands, odom_pub, state_pub = _controller_probe(ros_context, "path_probe")
+    path_pub = probe.create_publisher(contract.PATH.msg_type, contract.PATH.name, contract.PATH.qos)
+    path = contract.PATH.msg_type()
+    path.header.frame_id = frame
+    for x, y in points:
+        pose = PoseStamped()
+        pose.pose.position.x, pose.pose.position.y = x, y
+        path.poses.append(pose)
+    executor = EventsExecutor(context=ros_context)
+    executor.add_node(controller)
+    executor.add_node(probe)
+    try:
+        # In path mode the controller joins the loop (subscribes to the state) only once a
+        # path message has come, taken or refused.
+        assert _spin_until(executor, lambda: path_pub.get_subscription_count() >= 1)
+        assert probe.count_subscribers(contract.ODOM.name) == 0
+        path_pub.publish(path)
+        assert _spin_until(executor, lambda: any("refused path" in s.message for s in reports))
+        assert fragment in " | ".join(s.message for s in reports)
+        assert controller.guidance is None
+        assert _spin_until(executor, lambda: odom_pub.get_subscription_count() >= 1
+                           and state_pub.get_subscription_count() >= 1)
+        # A tick at the neutral pose: the robot holds (zero rates), it does not walk.
+        odom = contract.ODOM.msg_type()
+        odom.pose.pose.orientation.w = 1.0
+        state = array_to_joint_state(np.zeros(8), np.zeros(8), np.zeros(8))
+        odom_pub.publish(odom)
+        state_pub.publish(state)
+        assert _spin_until(executor, lambda: len(commands) >= 1)
+        np.testing.assert_allclose(commands[0].velocity, 0.0, atol=1e-12)
+    finally:
+        executor.shutdown()
+        probe.destroy_node()
+        controller.destroy_node()
+
+
+def test_controller_parameter_changes_are_validated(ros_context):
+    from pliobot_control.controller_node import ControllerNode
+
+    controller = ControllerNode(context=ros_context)
+    try:
+        bad = controller.set_parameters([Parameter("controller.kp_m_per_deg", value=-1.0)])[0]
+        assert not bad.successful
+        assert "parameter 'controller.kp_m_per_deg' = -1.0 is outside [0, 1]" in bad.reason
+        assert controller.get_parameter("controller.kp_m_per_deg").value == 1.5e-4
+        good = controller.set_parameters([Parameter("controller.kp_m_per_deg", value=3e-4)])[0]
+        assert good.successful
+        controller._swap_config(controller._pending_config)  # what the next tick does
+        assert controller.core.config.kp_m_per_deg == 3e-4
+        # beyond the paper's parameters, the same: no stance is refused, a shorter swing taken
+        bad = controller.set_parameters([Parameter("controller.swing_fraction", value=1.0)])[0]
+        assert not bad.successful and "'controller.swing_fraction' = 1.0" in bad.reason
+        good = controller.set_parameters([Parameter("controller.swing_fraction", value=0.3)])[0]
+        assert good.successful
+        controller._swap_config(controller._pending_config)
+        assert controller.core.trajectory.shape(0.15)[1] == pytest.approx(1.0)  # lift peak, 0.3 T / 2
+        locked = controller.set_parameters([Parameter("node.mode", value="open_loop")])[0]
+        assert not locked.successful  # read-only after start
+    finally:
+        controller.destroy_node()
+
+
+def test_a_setpoint_later_than_its_timeout_is_dropped_and_pairing_stays_aligned(ros_context):
+    """Tick 0 gets no setpoint in time: the controller answers it with the latest (the initial
+    0) and reports. The late setpoint of tick 0 then arrives and is dropped, so tick 1 is paired
+    with tick 1's setpoint, not shifted by one for the rest of the run."""
+    from pliobot_control.controller_node import ControllerNode
+
+    controller = ControllerNode(context=ros_context, parameter_overrides=[
+        Parameter("node.setpoint_timeout_s", value=0.2)])
+    probe, reports, commands, odom_pub, state_pub = _controller_probe(ros_context,
+                                                                      "setpoint_probe")
+    setpoint_pub = probe.create_publisher(contract.YAW_SETPOINT.msg_type,
+                                          contract.YAW_SETPOINT.name, contract.YAW_SETPOINT.qos)
+    executor = EventsExecutor(context=ros_context)
+    executor.add_node(controller)
+    executor.add_node(probe)
+
+    def tick(k):
+        odom = contract.ODOM.msg_type()
+        odom.pose.pose.orientation.w = 1.0   # yaw 0: the PID error is the setpoint
+        state = array_to_joint_state(np.zeros(8), np.zeros(8), np.zeros(8))
+        for msg in (odom, state):
+            msg.header.stamp.sec, msg.header.stamp.nanosec = 0, k * 1_000_000
+        odom_pub.publish(odom)
+        state_pub.publish(state)
+
+    try:
+        # Matched on both sides: a reader that has not matched the writer yet drops its samples.
+        inputs = (contract.ODOM.name, contract.ACTUATOR_STATES.name, contract.YAW_SETPOINT.name)
+        assert _spin_until(executor, lambda: all(
+            pub.get_subscription_count() >= 1 for pub in (odom_pub, state_pub, setpoint_pub))
+            and all(sub.get_publisher_count() >= 1 for sub in controller.subscriptions
+                    if sub.topic_name in inputs)
+            and sum(sub.topic_name in inputs for sub in controller.subscriptions) == 3)
+        tick(0)
+        assert _spin_until(executor, lambda: len(commands) >= 1)
+        assert any("no yaw setpoint for this tick" in s.message for s in reports)
+        assert controller.core.last.yaw_error_deg == 0.0        # the initial setpoint
+        late, own = math.radians(5.0), math.radians(-7.0)
+        setpoint_pub.publish(contract.YAW_SETPOINT.msg_type(data=late))   # tick 0's, too late
+        assert _spin_until(executor, lambda: controller._setpoints_owed == 0)   # taken, dropped
+        assert not controller._setpoints
+        setpoint_pub.publish(contract.YAW_SETPOINT.msg_type(data=own))    # tick 1's
+        tick(1)
+        assert _spin_until(executor, lambda: len(commands) >= 2)
+        assert time_to_ns(commands[1].header.stamp) == 1_000_000
+        assert controller.core.last.yaw_error_deg == pytest.approx(-7.0, abs=1e-9)
+    finally:
+        executor.shutdown()
+        probe.destroy_node()
+        controller.destroy_node()
+
+
+def test_sim_that_warned_still_reports_the_end_of_its_run(ros_context):
+    """Timeouts (WARN) then "duration reached" (OK) from the same reporting code: rclpy refuses
+    a log call site whose severity changes, which used to raise in the final tick."""
+    sim = _bare_sim(ros_context, min_state_subscribers=0, command_timeout_s=0.05, duration_s=0.002)
+    executor = EventsExecutor(context=ros_context)
+    executor.add_node(sim)
+    try:
+        assert _spin_until(executor, lambda: sim.done, timeout_s=10.0)
+        assert sim.timeouts == 2 and sim.state.tick == 2 and not sim.failed
+    finally:
+        executor.shutdown()
+        sim.destroy_node()
+
+
+def test_a_processes_summary_says_when_the_recording_cannot_be_counted(tmp_path):
+    """The recorder runs in its own process there; the summary counts its finished file, and a
+    file it could not finish (killed) is reported as such rather than as 0 messages."""
+    from pliobot_control.lab.graph import RunSummary, _file_counts
+    from pliobot_msgs_py.mcap_io import McapTopicWriter, message_counts
+
+    good = tmp_path / "good.mcap"
+    with McapTopicWriter(good) as writer:
+        writer.add_topic(contract.YAW.name, contract.YAW.type_name)
+        for k in range(3):
+            writer.write(contract.YAW.name, b"\x00\x01\x00\x00" + bytes(8), k)
+    assert _file_counts(str(good), message_counts) == {contract.YAW.name: 3}
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(good.read_bytes()[:40])
+    with pytest.raises(ValueError, match="not a finished MCAP file"):
+        message_counts(cut)
+    assert _file_counts(str(cut), message_counts) is None
+    assert _file_counts(str(tmp_path / "missing.mcap"), message_counts) is None
+    assert _file_counts(None, message_counts) == {}
+    summary = RunSummary(scenario="s", completed=True, reason="ok", ticks=1, sim_time_s=0.001,
+                         wall_time_s=0.01, final_position_m=(0.0, 0.0, 0.0), final_yaw_rad=0.0,
+                         record=str(cut), published={}, recorded=None)
+    assert "(no finished file to count)" in summary.text()

@@ -1,0 +1,191 @@
+"""Leg kinematics (pliobot_control/kinematics.py) against closed forms and independent computation."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from pliobot_sim.model.kinematics import LegGeometry, LegKinematics
+from pliobot_control.trajectory import foot_offset
+from pliobot_msgs_py.params import ParameterError, config_files, load_params
+from pliobot_sim.model import piezo
+
+STEP_MAX_M = 2e-3          # DESIGN.md 5.3, Smax
+LIFT_M = 1e-3              # DESIGN.md 5.5, h
+RETRACTION = 0.275         # DESIGN.md 5.5, S1 = 0.275 S
+STEPS = np.linspace(-STEP_MAX_M, STEP_MAX_M, 41)
+PHASES = np.linspace(0.0, 1.0, 401)
+
+
+@pytest.fixture(scope="module")
+def kin():
+    return LegKinematics.from_config()
+
+
+def trajectory_targets(kin, kind):
+    """Foot targets (x, y) in the leg frame for every (S, phase) sample, shape (41, 401)."""
+    dx, dy = foot_offset(PHASES[None, :], STEPS[:, None], kind=kind, lift_m=LIFT_M, retraction_ratio=RETRACTION)
+    return kin.neutral_foot_m[0] + dx, kin.neutral_foot_m[1] + dy
+
+
+def workspace_box(kin, n=61):
+    """The rectangle every trajectory lies in: dx in +-(Smax/2 + S1max), dy in [0, h]."""
+    half = STEP_MAX_M / 2 + RETRACTION * STEP_MAX_M
+    X, Y = np.meshgrid(np.linspace(-half, half, n), np.linspace(0.0, LIFT_M, n))
+    return kin.neutral_foot_m[0] + X, kin.neutral_foot_m[1] + Y
+
+
+def test_config_loads_and_neutral_pose_is_consistent(kin):
+    g = kin.geometry
+    assert g == LegGeometry.from_params(load_params(config_files("leg")))
+    np.testing.assert_allclose(kin.foot_from_actuators(0.0, 0.0), kin.neutral_foot_m, atol=1e-15)
+    np.testing.assert_allclose(kin.actuators_from_foot(*kin.neutral_foot_m), [0.0, 0.0], atol=1e-15)
+    np.testing.assert_allclose(kin.crank_angles_from_actuators(0.0, 0.0),
+                               [g.crank1_neutral_angle_rad, g.crank2_neutral_angle_rad], atol=1e-15)
+    # Parallelogram closed form at the neutral angles: D = l1 e(theta1_0) + (l2 + l5) e(theta2_0).
+    d = (g.crank1_length_m * np.array([math.cos(g.crank1_neutral_angle_rad), math.sin(g.crank1_neutral_angle_rad)])
+         + (g.coupler1_length_m + g.lower_leg_extension_m)
+         * np.array([math.cos(g.crank2_neutral_angle_rad), math.sin(g.crank2_neutral_angle_rad)]))
+    np.testing.assert_allclose(kin.neutral_foot_m, d, atol=1e-15)
+
+
+@pytest.mark.parametrize("kind", ["quintic", "cycloid"])
+def test_fk_of_ik_is_identity_along_both_trajectories(kin, kind):
+    x, y = trajectory_targets(kin, kind)
+    p = kin.actuators_from_foot(x, y)
+    foot = kin.foot_from_actuators(p[..., 0], p[..., 1])
+    # 1e-9 m is the issue's bound; closed forms in double precision give ~1e-18 m.
+    assert np.max(np.abs(foot[..., 0] - x)) < 1e-9
+    assert np.max(np.abs(foot[..., 1] - y)) < 1e-9
+
+
+@pytest.mark.parametrize("kind", ["quintic", "cycloid"])
+def test_actuator_strokes_within_free_stroke_along_both_trajectories(kin, kind):
+    free = piezo.free_stroke_m(piezo.load_piezo_params())
+    p = kin.actuators_from_foot(*trajectory_targets(kin, kind))
+    peak = np.max(np.abs(p))
+    assert peak <= kin.stroke_limit_m
+    assert peak <= 0.8 * free  # at least 20% margin on the piezo's free stroke at max field
+
+
+def test_whole_workspace_box_reachable_within_stroke_limit(kin):
+    X, Y = workspace_box(kin)
+    p = kin.actuators_from_foot(X, Y)
+    assert np.max(np.abs(p)) <= kin.stroke_limit_m
+    foot = kin.foot_from_actuators(p[..., 0], p[..., 1])
+    assert np.max(np.abs(foot - np.stack([X, Y], -1))) < 1e-12
+
+
+def test_scalar_path_matches_vectorised_path(kin):
+    X, Y = workspace_box(kin, n=9)
+    vec = kin.actuators_from_foot(X, Y)
+    for idx in np.ndindex(X.shape):
+        scalar = kin.actuators_from_foot(float(X[idx]), float(Y[idx]))
+        assert scalar.shape == (2,)
+        np.testing.assert_allclose(scalar, vec[idx], rtol=0, atol=1e-15)
+
+
+def test_ik_of_fk_is_identity_over_the_stroke_box(kin):
+    rng = np.random.default_rng(3)
+    p = rng.uniform(-kin.stroke_limit_m, kin.stroke_limit_m, size=(500, 2))
+    foot = kin.foot_from_actuators(p[:, 0], p[:, 1])
+    np.testing.assert_allclose(kin.actuators_from_foot(foot[:, 0], foot[:, 1]), p, rtol=0, atol=1e-13)
+    th = kin.crank_angles_from_actuators(p[:, 0], p[:, 1])
+    np.testing.assert_allclose(kin.actuators_from_crank_angles(th[:, 0], th[:, 1]), p, rtol=0, atol=1e-15)
+
+
+def test_joint_positions_keep_every_link_length(kin):
+    g = kin.geometry
+    rng = np.random.default_rng(4)
+    p = rng.uniform(-kin.stroke_limit_m, kin.stroke_limit_m, size=(200, 2))
+    j = kin.joint_positions(p[:, 0], p[:, 1])
+
+    def dist(a, b):
+        return np.linalg.norm(j[a] - j[b], axis=-1)
+
+    for (a, b), length in {("O", "A1"): g.crank1_length_m, ("A1", "P"): g.coupler1_length_m,
+                           ("A2", "P"): g.coupler2_length_m, ("O", "A2"): g.crank2_length_m,
+                           ("P", "D"): g.lower_leg_extension_m, ("O", "F"): g.crank_arm_length_m,
+                           ("O", "H"): g.crank_arm_length_m, ("E", "F"): g.connecting_link_length_m,
+                           ("G", "H"): g.connecting_link_length_m}.items():
+        np.testing.assert_allclose(dist(a, b), length, rtol=1e-12, err_msg=f"|{a}{b}|")
+    # D on the line A1P beyond P; actuator tips on their lines.
+    np.testing.assert_allclose(dist("A1", "D"), g.lower_leg_length_m, rtol=1e-12)
+    np.testing.assert_allclose(j["D"], kin.foot_from_actuators(p[:, 0], p[:, 1]), atol=1e-15)
+    np.testing.assert_allclose(j["E"], np.array(g.actuator1_neutral_point_m) + p[:, :1] * g.actuator1_direction_xy)
+    np.testing.assert_allclose(j["G"], np.array(g.actuator2_neutral_point_m) + p[:, 1:] * g.actuator2_direction_xy)
+    np.testing.assert_array_equal(j["O"], 0.0)
+
+
+def test_sign_convention_p1_lifts_p2_swings_forward(kin):
+    d0 = kin.neutral_foot_m
+    lift = kin.foot_from_actuators(1e-6, 0.0) - d0   # small: the crank turns 1e-6 / lm = 2.5 mrad
+    swing = kin.foot_from_actuators(0.0, 1e-6) - d0
+    assert lift[1] > 0 and abs(lift[0]) < 0.01 * lift[1]
+    assert swing[0] > 0 and abs(swing[1]) < 0.01 * swing[0]
+
+
+def test_jacobian_matches_finite_differences(kin):
+    rng = np.random.default_rng(5)
+    h = 1e-9  # central differences: truncation ~ h^2 |D'''| ~ 1e-18 m/m^3 scale, roundoff ~ 1e-17 / 1e-9
+    for p in rng.uniform(-kin.stroke_limit_m, kin.stroke_limit_m, size=(50, 2)):
+        fd = np.stack([(kin.foot_from_actuators(*(p + e)) - kin.foot_from_actuators(*(p - e))) / (2 * h)
+                       for e in np.eye(2) * h], axis=-1)
+        np.testing.assert_allclose(kin.jacobian(*p), fd, rtol=0, atol=1e-6 * np.max(np.abs(fd)))
+
+
+def test_crank_angle_second_derivative_matches_finite_differences(kin):
+    p = np.array([7e-5, -9e-5])
+    h = 1e-7
+    _, d1, d2 = kin.crank_angle_derivatives(*p)
+    _, d1p, _ = kin.crank_angle_derivatives(*(p + h))
+    _, d1m, _ = kin.crank_angle_derivatives(*(p - h))
+    np.testing.assert_allclose(d2, (d1p - d1m) / (2 * h), rtol=1e-6)
+
+
+def test_jacobian_condition_number_over_workspace(kin):
+    X, Y = workspace_box(kin)
+    p = kin.actuators_from_foot(X, Y)
+    cond = np.linalg.cond(kin.jacobian(p[..., 0], p[..., 1]))
+    print(f"\nJacobian condition number over the workspace: min {cond.min():.3f}, max {cond.max():.3f}")
+    # At the neutral pose the columns are orthogonal, lengths l1/lm and (l2+l5)/lm: cond = (l2+l5)/l1.
+    g = kin.geometry
+    assert np.linalg.cond(kin.jacobian(0.0, 0.0)) == pytest.approx(g.lower_leg_length_m / g.crank1_length_m, rel=1e-9)
+    assert cond.max() < 2.0
+
+
+def test_unreachable_point_raises_naming_the_point(kin):
+    with pytest.raises(ValueError, match=r"0\.05"):
+        kin.actuators_from_foot(0.05, 0.0)
+    with pytest.raises(ValueError, match=r"0\.05"):
+        kin.actuators_from_foot(np.array([-6e-3, 0.05]), np.array([-1e-2, 0.0]))
+    with pytest.raises(ValueError, match="actuator"):
+        kin.foot_from_actuators(5e-3, 0.0)   # connecting link cannot reach the arm
+
+
+def test_geometry_validation_names_the_parameter():
+    g = LegGeometry()
+    with pytest.raises(ParameterError, match="coupler2_length_m"):
+        dataclasses.replace(g, coupler2_length_m=5e-3)
+    with pytest.raises(ParameterError, match="actuator1_neutral_point_m"):
+        dataclasses.replace(g, actuator1_neutral_point_m=(0.0, 2e-3))
+    with pytest.raises(ParameterError, match="neutral_foot_x_m"):
+        dataclasses.replace(g, neutral_foot_x_m=-5e-3)
+    with pytest.raises(ParameterError, match="actuator2_direction_xy"):
+        dataclasses.replace(g, actuator2_direction_xy=(0.0, 2.0))
+
+
+def test_with_crank_arm_moves_the_actuator_points_with_the_arm():
+    """Another transmission: the neutral points keep their connecting link (length ln, along
+    the actuator line), the neutral foot does not move, and the foot travel per unit of
+    actuator displacement scales as 1 / lm."""
+    g = LegGeometry()
+    h = g.with_crank_arm(2 * g.crank_arm_length_m)
+    assert h.actuator1_neutral_point_m == (-h.crank_arm_length_m, g.actuator1_neutral_point_m[1])
+    assert h.actuator2_neutral_point_m == (h.crank_arm_length_m, g.actuator2_neutral_point_m[1])
+    a, b = LegKinematics(g), LegKinematics(h)
+    np.testing.assert_allclose(b.foot_from_actuators(0.0, 0.0), a.foot_from_actuators(0.0, 0.0), atol=1e-15)
+    np.testing.assert_allclose(b.jacobian(0.0, 0.0), a.jacobian(0.0, 0.0) / 2, rtol=1e-9, atol=1e-12)
