@@ -16,7 +16,6 @@ time with the latest command, for latency studies.
 
 from __future__ import annotations
 
-import dataclasses
 import time
 
 import numpy as np
@@ -27,75 +26,14 @@ from pliobot_msgs_py.convert import (
     ContractError, array_to_joint_state, joint_state_to_array, ns_to_time, time_to_ns,
 )
 from pliobot_msgs_py.diagnostics import ERROR, OK, WARN, diagnostic
-from pliobot_msgs_py.params import (
-    config_files, from_params, load_params, require_range, section,
-)
 from pliobot_msgs_py.ros.ros_params import declare_from_defaults, parameter_values
 from pliobot_msgs_py.ros.node_main import run_node
 
-from pliobot_sim.model.kinematics import LegKinematics
 
-from pliobot_sim.model import contact, hinge, piezo
-from pliobot_sim.robot_model import BodyParams, LinkMassParams
-from pliobot_sim.simulator import SimConfig, SimDivergedError, SimParams, Simulator
+from pliobot_sim.config import NODE_NAME, SimNodeConfig, default_parameters, split_configs  # noqa: F401
+from pliobot_sim.simulator import SimDivergedError, Simulator
 
-NODE_NAME = "pliobot_sim"
 NS_PER_S = 1_000_000_000
-
-
-@dataclasses.dataclass(frozen=True)
-class SimNodeConfig:
-    """Node-level parameters (config/nodes.yaml, `pliobot_sim.node`)."""
-
-    lockstep: bool = True
-    command_timeout_s: float = 2.0        # wall time to wait for a tick's command
-    real_time_factor: float = 1.0         # free-running pace (sim s per wall s)
-    duration_s: float = 0.0               # stop stepping at this sim time; 0 = run forever
-    min_state_subscribers: int = 1        # start once this many readers of actuator_states match
-    min_clock_subscribers: int = 0        # ... and this many of /clock (the mission)
-    gui: bool = False
-
-    def __post_init__(self):
-        require_range("node.command_timeout_s", self.command_timeout_s, 0.0, 3600.0, low_open=True)
-        require_range("node.real_time_factor", self.real_time_factor, 0.0, 1000.0, low_open=True)
-        require_range("node.duration_s", self.duration_s, 0.0, 3600.0)
-        require_range("node.min_state_subscribers", self.min_state_subscribers, 0, 100)
-        require_range("node.min_clock_subscribers", self.min_clock_subscribers, 0, 100)
-
-
-SIM_CONFIG_FILES = ("sim", "body", "leg", "hinges", "piezo", "contact")
-
-
-def default_parameters() -> dict:
-    """Every parameter this node declares, with the values of the config files."""
-    params = load_params(config_files(*SIM_CONFIG_FILES, "nodes"), NODE_NAME)
-    node_defaults = {f"node.{f.name}": f.default for f in dataclasses.fields(SimNodeConfig)}
-    return {**node_defaults, **params}
-
-
-def sim_config_from_params(flat: dict) -> SimConfig:
-    """SimConfig from flat parameters (what the node has declared), each section checked."""
-    link = {k: v for k, v in section(flat, "leg_dynamics").items()
-            if k in {f.name for f in dataclasses.fields(LinkMassParams)}}
-    return SimConfig(
-        sim=from_params(SimParams, flat, "sim"),
-        body=from_params(BodyParams, flat, "body"),
-        link_masses=from_params(LinkMassParams, link),
-        contact=from_params(contact.ContactParams, flat, "contact"),
-        hinges=from_params(hinge.HingeParams, flat, "hinges"),
-        piezo=from_params(piezo.PiezoParams, flat, "piezo"),
-        kinematics=LegKinematics.from_config({k: v for k, v in flat.items()
-                                              if k.startswith("leg.")}),
-    )
-
-
-def split_configs(params: dict) -> tuple[SimNodeConfig, SimConfig]:
-    """The node's own settings and the simulator's config, each checked (refuses bad values
-    before anything starts)."""
-    node = from_params(SimNodeConfig, {k: v for k, v in params.items() if k.startswith("node.")},
-                       "node")
-    physics = {k: v for k, v in params.items() if not k.startswith("node.")}
-    return node, sim_config_from_params(physics)
 
 
 class SimNode(Node):

@@ -139,27 +139,19 @@ from __future__ import annotations
 import math
 import time
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from pliobot_msgs_py.names import ACTUATOR_NAMES
-from pliobot_msgs_py.params import ParameterError, config_files, from_params, load_params, require_range
-from pliobot_sim.model.kinematics import LegKinematics
 
 from pliobot_sim.model import contact as contact_law
 from pliobot_sim.model import hinge as hinge_model
 from pliobot_sim.model import piezo as piezo_model
 from pliobot_sim._reference import CompliantSubstepReference
-from pliobot_sim.robot_model import (HINGE_MATRIX, LEG_MODELS, LEG_POINTS, SLIDER1, SLIDER2, BodyParams, LinkMassParams,
-                          RobotHandles, build_robot, hinge_stiffness_vector, leg_layout, leg_point_masses,
-                          leg_tree_coordinates, load_body_params, load_link_mass_params)
-
-ACTUATOR_MODELS = ("kinematic", "closed_chain")
-CONTACT_DAMPING = ("implicit", "explicit")
-LEG_COMPLIANCE = ("piezo", "rigid")
-KERNELS = ("numba", "python")
-
+from pliobot_sim.config import SimConfig, SimParams  # noqa: F401 (re-exported: Simulator(SimConfig()))
+from pliobot_sim.robot_model import (HINGE_MATRIX, LEG_POINTS, SLIDER1, SLIDER2, RobotHandles, build_robot, hinge_stiffness_vector, leg_layout, leg_point_masses,
+                          leg_tree_coordinates)
 
 def _load_kernels():
     """pliobot_sim._kernels, or None with a RuntimeWarning where numba is not installed (the
@@ -185,99 +177,6 @@ class SimDivergedError(RuntimeError):
     def __init__(self, tick: int, quantity: str, value):
         self.tick, self.quantity, self.value = tick, quantity, value
         super().__init__(f"simulation diverged at tick {tick}: {quantity} = {value!r}")
-
-
-@dataclass(frozen=True)
-class SimParams:
-    """config/sim.yaml, section `sim`."""
-
-    control_period_s: float = 0.001
-    substeps: int = 4
-    solver_iterations: int = 10
-    gravity_m_s2: float = 9.81
-    initial_x_m: float = 0.0
-    initial_y_m: float = 0.0
-    initial_yaw_rad: float = 0.0
-    initial_clearance_m: float = 0.0
-    settle_s: float = 0.0
-    leg_model: str = "reduced"
-    actuator_model: str = "kinematic"
-    contact_damping: str = "implicit"
-    leg_compliance: str = "piezo"
-    compliance_newton_iterations: int = 3
-    actuator_max_force_n: float = 1.0
-    constraint_max_force_n: float = 10.0
-    constraint_erp: float = 0.8
-    stick_stiffness_n_per_m: float = 200.0
-    stick_damping_n_s_per_m: float = 0.05
-    leg_damping_ratio: float = 0.0
-    leg_damping_stance_feet: int = 2
-    diverge_penetration_factor: float = 30.0
-    diverge_speed_m_s: float = 1.0
-    max_rate_m_per_s: float = 0.5
-    kernel: str = "numba"
-
-    def __post_init__(self):
-        require_range("sim.control_period_s", self.control_period_s, 1e-5, 0.1)
-        require_range("sim.substeps", self.substeps, 1, 10000)
-        require_range("sim.solver_iterations", self.solver_iterations, 1, 10000)
-        require_range("sim.gravity_m_s2", self.gravity_m_s2, 0.0, 100.0)
-        require_range("sim.initial_clearance_m", self.initial_clearance_m, -1e-4, 0.05)
-        require_range("sim.settle_s", self.settle_s, 0.0, 100.0)
-        require_range("sim.compliance_newton_iterations", self.compliance_newton_iterations, 1, 100)
-        for name, allowed in (("leg_model", LEG_MODELS), ("actuator_model", ACTUATOR_MODELS),
-                              ("contact_damping", CONTACT_DAMPING), ("leg_compliance", LEG_COMPLIANCE),
-                              ("kernel", KERNELS)):
-            if getattr(self, name) not in allowed:
-                raise ParameterError(f"parameter 'sim.{name}' = {getattr(self, name)!r} is not one of {allowed}")
-        if self.actuator_model == "closed_chain" and self.leg_model != "full":
-            raise ParameterError(f"parameter 'sim.actuator_model' = 'closed_chain' needs 'sim.leg_model' = 'full', "
-                                 f"got {self.leg_model!r}")
-        require_range("sim.actuator_max_force_n", self.actuator_max_force_n, 0.0, 1e3, low_open=True)
-        require_range("sim.constraint_max_force_n", self.constraint_max_force_n, 0.0, 1e4, low_open=True)
-        require_range("sim.constraint_erp", self.constraint_erp, 0.0, 1.0, low_open=True)
-        require_range("sim.stick_stiffness_n_per_m", self.stick_stiffness_n_per_m, 0.0, 1e6, low_open=True)
-        require_range("sim.stick_damping_n_s_per_m", self.stick_damping_n_s_per_m, 0.0, 1e3)
-        require_range("sim.leg_damping_ratio", self.leg_damping_ratio, 0.0, 10.0)
-        require_range("sim.leg_damping_stance_feet", self.leg_damping_stance_feet, 1, 4)
-        require_range("sim.diverge_penetration_factor", self.diverge_penetration_factor, 1.0, 1e6)
-        require_range("sim.diverge_speed_m_s", self.diverge_speed_m_s, 0.0, 1e3, low_open=True)
-        require_range("sim.max_rate_m_per_s", self.max_rate_m_per_s, 0.0, 1e3, low_open=True)
-
-    @property
-    def physics_dt_s(self) -> float:
-        return self.control_period_s / self.substeps
-
-
-@dataclass
-class SimConfig:
-    """Everything the simulator reads from config/ (sim, body, leg, hinges, piezo, contact)."""
-
-    sim: SimParams = field(default_factory=SimParams)
-    body: BodyParams = field(default_factory=BodyParams)
-    link_masses: LinkMassParams | None = None
-    contact: contact_law.ContactParams = field(default_factory=contact_law.ContactParams)
-    hinges: hinge_model.HingeParams = field(default_factory=hinge_model.HingeParams)
-    piezo: piezo_model.PiezoParams | None = None
-    kinematics: LegKinematics | None = None
-
-    def __post_init__(self):
-        if self.link_masses is None:
-            self.link_masses = load_link_mass_params()
-        if self.piezo is None:
-            self.piezo = piezo_model.load_piezo_params()
-        if self.kinematics is None:
-            self.kinematics = LegKinematics.from_config()
-
-    @classmethod
-    def from_config(cls, **overrides) -> "SimConfig":
-        """From config/*.yaml; `overrides` are sim.yaml fields (e.g. substeps=10)."""
-        sim_params = from_params(SimParams, load_params(config_files("sim")), "sim")
-        if overrides:
-            sim_params = SimParams(**{**sim_params.__dict__, **overrides})
-        return cls(sim=sim_params, body=load_body_params(), link_masses=load_link_mass_params(),
-                   contact=contact_law.load_contact_params(), hinges=hinge_model.load_hinge_params(),
-                   piezo=piezo_model.load_piezo_params(), kinematics=LegKinematics.from_config())
 
 
 @dataclass

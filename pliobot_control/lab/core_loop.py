@@ -17,8 +17,8 @@ import numpy as np
 
 from pliobot_msgs_py.convert import quaternion_to_yaw
 from pliobot_msgs_py.mcap_io import XYZW
-from pliobot_sim.sim_node import default_parameters as sim_defaults
-from pliobot_sim.sim_node import sim_config_from_params
+from pliobot_sim.config import default_parameters as sim_defaults
+from pliobot_sim.config import sim_config_from_params
 from pliobot_sim.simulator import SimDivergedError, SimState, Simulator
 
 from pliobot_control.controller import LocomotionController

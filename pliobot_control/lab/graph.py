@@ -23,9 +23,27 @@ from typing import Any, Callable
 
 import yaml
 
-from pliobot_msgs_py.params import ParameterError
+import rclpy
+from rclpy.context import Context
+from rclpy.experimental import EventsExecutor
+from rclpy.parameter import Parameter
+from rclpy.serialization import deserialize_message
+from rclpy.task import Future
 
+from pliobot_control.controller_node import ControllerNode
+from pliobot_control.controller_node import default_parameters as controller_defaults
+from pliobot_control.mission_node import MissionNode
+from pliobot_control.mission_node import default_parameters as mission_defaults
 from pliobot_control.scenario import Scenario, ScenarioError, load_scenario
+from pliobot_msgs_py import contract
+from pliobot_msgs_py.convert import quaternion_to_yaw
+from pliobot_msgs_py.diagnostics import ERROR
+from pliobot_msgs_py.mcap_io import cdr_leading_stamp_ns, message_counts
+from pliobot_msgs_py.params import ParameterError
+from pliobot_msgs_py.recorder_node import RecorderNode
+from pliobot_sim.config import default_parameters as sim_defaults
+from pliobot_sim.config import split_configs
+from pliobot_sim.sim_node import SimNode
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 START_NODES = REPO_ROOT / "scripts" / "start_nodes"
@@ -67,7 +85,6 @@ class RunSummary:
 
 
 def _sim_overrides_validator(overrides):
-    from pliobot_sim.sim_node import default_parameters as sim_defaults
 
     known = sim_defaults()
     unknown = sorted(k for k in overrides if k not in known)
@@ -82,7 +99,6 @@ def _sim_overrides_validator(overrides):
                              + (f"; {'; '.join(hints)}" if hints else "")
                              + "; sim overrides are sections of config/*.yaml, e.g. "
                              "sim: {contact: {static_friction: 0.8}}")
-    from pliobot_sim.sim_node import split_configs
     split_configs({**known, **overrides})
 
 
@@ -96,7 +112,6 @@ def node_parameters(scenario: Scenario, record: str | None, gui: bool = False,
 
     `watchers`: extra readers of actuator_states the sim must wait for (the --processes
     runner's own watcher, which would otherwise miss a short run's end)."""
-    from pliobot_msgs_py import contract
 
     mission = scenario.mission
     control_mode = {"yaw_schedule": "yaw", "yaw_rate": "yaw"}.get(mission.mode, mission.mode)
@@ -145,7 +160,6 @@ def node_parameters(scenario: Scenario, record: str | None, gui: bool = False,
 
 def _typed(defaults: dict, values: dict) -> list:
     """rclpy Parameters whose types match the declared defaults (1 -> 1.0 for a float)."""
-    from rclpy.parameter import Parameter
 
     out = []
     for name, value in values.items():
@@ -162,19 +176,8 @@ def run_in_process(scenario: Scenario, record: str | None = None, gui: bool = Fa
                    progress: Callable[[str], None] | None = print,
                    max_wall_s: float = 3600.0, context=None) -> tuple[RunSummary, dict]:
     """All nodes in this process on one EventsExecutor; returns the summary and the nodes."""
-    import rclpy
-    from rclpy.context import Context
-    from rclpy.experimental import EventsExecutor
-    from rclpy.task import Future
 
-    from pliobot_msgs_py.recorder_node import RecorderNode
-    from pliobot_sim.sim_node import SimNode
-    from pliobot_sim.sim_node import default_parameters as sim_defaults
 
-    from pliobot_control.controller_node import ControllerNode
-    from pliobot_control.controller_node import default_parameters as controller_defaults
-    from pliobot_control.mission_node import MissionNode
-    from pliobot_control.mission_node import default_parameters as mission_defaults
 
     own_context = context is None
     if own_context:
@@ -256,16 +259,8 @@ def run_processes(scenario: Scenario, record: str | None = None, gui: bool = Fal
                   progress: Callable[[str], None] | None = print,
                   max_wall_s: float = 3600.0) -> RunSummary:
     """Each node its own process (scripts/start_nodes); this process watches and summarises."""
-    import rclpy
-    from rclpy.context import Context
-    from rclpy.experimental import EventsExecutor
 
-    from pliobot_msgs_py import contract
-    from rclpy.serialization import deserialize_message
 
-    from pliobot_msgs_py.convert import quaternion_to_yaw
-    from pliobot_msgs_py.diagnostics import ERROR
-    from pliobot_msgs_py.mcap_io import cdr_leading_stamp_ns, message_counts
 
     workdir = Path(tempfile.mkdtemp(prefix="pliobot-run-"))
     params_file = write_params_file(node_parameters(scenario, record, gui, watchers=1),

@@ -15,7 +15,7 @@ import math
 import multiprocessing
 from typing import Iterable, Sequence
 
-from pliobot_sim.sim_node import default_parameters as sim_defaults
+from pliobot_sim.config import default_parameters as sim_defaults
 
 from pliobot_control.lab import metrics
 from pliobot_control.lab.core_loop import run_core

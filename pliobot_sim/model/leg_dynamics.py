@@ -37,6 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pliobot_sim.model import hinge, piezo
 from pliobot_sim.model.kinematics import LegKinematics
 from pliobot_msgs_py.params import config_files, from_params, load_params, require_range
 
@@ -134,8 +135,6 @@ class LegDynamics:
     @classmethod
     def from_config(cls, params=None) -> "LegDynamics":
         """From config/leg.yaml, with hinges (config/hinges.yaml) and piezo (config/piezo.yaml)."""
-        from pliobot_sim.model import hinge, piezo
-
         if params is None:
             params = load_params(config_files("leg"))
         piezo_params = piezo.load_piezo_params()
