@@ -20,7 +20,7 @@ from pliobot_msgs_py import contract
 from pliobot_msgs_py.convert import time_to_ns, yaw_to_quaternion
 from pliobot_msgs_py.diagnostics import OK, diagnostic
 from pliobot_msgs_py.ros.node_main import run_node
-from pliobot_msgs_py.params import config_files, from_params, load_params, require_range
+from pliobot_msgs_py.params import declared_in, from_params, param, specs
 from pliobot_msgs_py.ros.readiness import when_matched
 from pliobot_msgs_py.ros.ros_params import (
     declare_from_defaults, parameter_values, refuse_unknown_overrides,
@@ -54,29 +54,24 @@ def path_message(waypoints_m, closed: bool):
 
 
 @dataclasses.dataclass(frozen=True)
+@declared_in("nodes", "node", NODE_NAME)
 class MissionNodeConfig:
-    """Node-level parameters (config/nodes.yaml, `pliobot_mission.node`)."""
+    """Node-level parameters of pliobot-mission."""
 
-    scenario: str = "straight"            # a name in config/scenarios/ or a path
-    min_setpoint_subscribers: int = 1     # answer /clock once the setpoints have this many readers
-
-    def __post_init__(self):
-        require_range("node.min_setpoint_subscribers", self.min_setpoint_subscribers, 0, 100)
+    scenario: str = param("The scenario to run: a name in config/scenarios/ or a path to a YAML file.")
+    min_setpoint_subscribers: int = param(
+        "Answer /clock once the setpoint publisher has this many readers (controller, recorder).", 0, 100)
 
 
 def default_parameters() -> dict:
     """Every parameter this node declares, with the values of config/nodes.yaml."""
-    node_defaults = {f"node.{f.name}": f.default for f in dataclasses.fields(MissionNodeConfig)}
-    return {**node_defaults, **load_params(config_files("nodes"), NODE_NAME)}
+    return {f"node.{k}": v for k, v in dataclasses.asdict(MissionNodeConfig()).items()}
 
 
 class MissionNode(Node):
     def __init__(self, **node_kwargs):
         super().__init__(NODE_NAME, **node_kwargs)
-        declare_from_defaults(self, default_parameters(), read_only=True, descriptions={
-            "node.scenario": "scenario name in config/scenarios/ or a path",
-            "node.min_setpoint_subscribers": "answer /clock once the setpoints have this many "
-                                             "readers (controller, recorder)"})
+        declare_from_defaults(self, default_parameters(), specs(MissionNodeConfig, "node"), read_only=True)
         refuse_unknown_overrides(self)
         self.config = from_params(MissionNodeConfig, parameter_values(self, "node"), "node")
         min_readers = self.config.min_setpoint_subscribers

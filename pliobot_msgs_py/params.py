@@ -189,3 +189,115 @@ def require_positive(name: str, value) -> float:
     value = require_finite(name, value)
     require_range(name, value, 0.0, low_open=True)
     return value
+
+
+# -- declaring parameters once ------------------------------------------------------------------
+#
+# A parameter is declared once, as a dataclass field: its name carries its unit, `param(...)`
+# gives its range and one sentence, and `declared_in(file, prefix)` takes its value from
+# config/<file>.yaml. That one declaration feeds the range check (every construction), the ROS
+# parameter descriptor (`pliobot_msgs_py.ros.ros_params`) and the field's default, which is
+# therefore the YAML value, never a second copy of it.
+
+SPEC = "pliobot.spec"
+"""The key of a field's `Spec` in its dataclass field metadata."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Spec:
+    """What a parameter may be: one sentence, and its range (numbers) or choices (strings)."""
+
+    description: str
+    low: float | None = None
+    high: float | None = None
+    low_open: bool = False
+    choices: tuple[str, ...] | None = None
+
+    def check(self, name: str, value: Any) -> None:
+        """Raise ParameterError naming `name` when `value` is outside the declaration."""
+        if self.choices is not None:
+            if value not in self.choices:
+                raise ParameterError(f"parameter '{name}' = {value!r} is not one of {self.choices}")
+            return
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            return  # booleans, strings and lists are checked by type alone
+        if self.low is not None or self.high is not None:
+            require_range(name, value, self.low, self.high, low_open=self.low_open)
+        elif not math.isfinite(value):
+            raise ParameterError(f"parameter '{name}' = {value!r} must be a finite number")
+
+    def range_text(self) -> str:
+        """The allowed values as a reader writes them: '[0, 10]', '(0, inf]', 'one of a | b'."""
+        if self.choices is not None:
+            return "one of " + " | ".join(self.choices)
+        if self.low is None and self.high is None:
+            return ""
+        lo = "-inf" if self.low is None else f"{self.low:g}"
+        hi = "inf" if self.high is None else f"{self.high:g}"
+        return f"{'(' if self.low_open else '['}{lo}, {hi}]"
+
+
+def param(description: str, low: float | None = None, high: float | None = None, *,
+          low_open: bool = False, choices: Iterable[str] | None = None) -> Any:
+    """Declare a dataclass field as a parameter (its value comes from `declared_in`'s file).
+
+    `low`/`high` bound a number (closed unless `low_open`); `choices` enumerate a string.
+    """
+    spec = Spec(description, low, high, low_open, tuple(choices) if choices is not None else None)
+    return dataclasses.field(metadata={SPEC: spec})
+
+
+def spec_of(cls: type, name: str) -> Spec | None:
+    """The declaration of field `name` of dataclass `cls`, or None if it is not a parameter."""
+    for f in dataclasses.fields(cls):
+        if f.name == name:
+            return f.metadata.get(SPEC)
+    raise KeyError(f"{cls.__name__} has no field {name!r}")
+
+
+def declared_in(file: str, prefix: str, node_name: str = "/**"):
+    """Class decorator, applied under `@dataclass`: the `param` fields' defaults are the values
+    of config/<file>.yaml under `prefix` (as `node_name` reads it), and every construction is
+    checked against the declarations before the class's own `__post_init__` (cross-field rules).
+
+    A declared field missing from the file, or a key of the file with no field, is an error at
+    import: the file and the declaration cannot drift apart.
+    """
+
+    def wrap(cls):
+        values = section(load_params(config_files(file), node_name), prefix)
+        hints = typing.get_type_hints(cls)
+        declared = []
+        for name in cls.__annotations__:
+            value = cls.__dict__.get(name)
+            if not isinstance(value, dataclasses.Field) or SPEC not in value.metadata:
+                continue
+            if name not in values:
+                raise ParameterError(f"config/{file}.yaml has no value for declared parameter "
+                                     f"'{prefix}.{name}'")
+            default = _coerce(f"{prefix}.{name}", values[name], hints[name])
+            setattr(cls, name, dataclasses.field(default=default, metadata=value.metadata))
+            declared.append(name)
+        extra = sorted(set(values) - set(cls.__annotations__))
+        if extra:
+            raise ParameterError(f"config/{file}.yaml sets {', '.join(prefix + '.' + k for k in extra)}, "
+                                 f"which {cls.__name__} does not declare")
+        own_post_init = cls.__dict__.get("__post_init__")
+
+        def __post_init__(self):
+            for name in declared:
+                cls.__dataclass_fields__[name].metadata[SPEC].check(name, getattr(self, name))
+            if own_post_init is not None:
+                own_post_init(self)
+
+        cls.__post_init__ = __post_init__
+        cls.__pliobot_source__ = (file, prefix)
+        return cls
+
+    return wrap
+
+
+def specs(cls: type, prefix: str = "") -> dict[str, Spec]:
+    """{dotted name: Spec} of every declared parameter of dataclass `cls`, under `prefix`."""
+    head = f"{prefix}." if prefix else ""
+    return {head + f.name: f.metadata[SPEC] for f in dataclasses.fields(cls) if SPEC in f.metadata}

@@ -12,23 +12,47 @@ from __future__ import annotations
 
 from typing import Any, Callable, Iterable, Mapping
 
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from pliobot_msgs_py.params import ParameterError
+from pliobot_msgs_py.params import ParameterError, Spec
 
 _NODE_OPTIONS = {"use_sim_time"}
 
 
-def declare_from_defaults(node: Node, defaults: Mapping[str, Any], descriptions:
-                          Mapping[str, str] | None = None,
+def descriptor(name: str, value: Any, spec: Spec | None, read_only: bool) -> ParameterDescriptor:
+    """The ROS descriptor of a declared parameter: its sentence and range, as
+    `ros2 param describe` (rcl_interfaces/srv/DescribeParameters) shows them.
+
+    A closed numeric range also fills `floating_point_range` / `integer_range` (ROS ranges are
+    closed, so an open lower bound is stated in `additional_constraints` only).
+    """
+    out = ParameterDescriptor(name=name, read_only=read_only,
+                              dynamic_typing=isinstance(value, list) and not value)
+    if spec is None:
+        return out
+    out.description = spec.description
+    out.additional_constraints = spec.range_text()
+    closed = spec.choices is None and spec.low is not None and spec.high is not None and not spec.low_open
+    if closed and isinstance(value, float):
+        out.floating_point_range = [FloatingPointRange(from_value=float(spec.low), to_value=float(spec.high),
+                                                       step=0.0)]
+    elif closed and isinstance(value, int) and not isinstance(value, bool):
+        out.integer_range = [IntegerRange(from_value=int(spec.low), to_value=int(spec.high), step=0)]
+    return out
+
+
+def declare_from_defaults(node: Node, defaults: Mapping[str, Any],
+                          specs: Mapping[str, Spec] | None = None,
                           read_only: bool | Iterable[str] = ()) -> None:
     """Declare every key of `defaults` (flat dotted names) with its value as the default.
 
-    `read_only` is True (all), or prefixes of the parameters that cannot change after start.
+    `specs` ({dotted name: Spec}, from `pliobot_msgs_py.params.specs`) give each parameter's
+    descriptor; `read_only` is True (all), or prefixes of the parameters that cannot change
+    after start.
     """
-    descriptions = descriptions or {}
+    specs = specs or {}
     all_read_only = read_only is True
     read_only = set() if isinstance(read_only, bool) else set(read_only)
     declared = []
@@ -37,13 +61,8 @@ def declare_from_defaults(node: Node, defaults: Mapping[str, Any], descriptions:
             raise ParameterError(f"parameter '{name}': nested lists are not ROS parameters")
         if isinstance(value, tuple):
             value = list(value)
-        descriptor = ParameterDescriptor(
-            description=descriptions.get(name, ""),
-            read_only=all_read_only or any(name == r or name.startswith(r + ".")
-                                           for r in read_only),
-            dynamic_typing=isinstance(value, list) and not value,
-        )
-        declared.append((name, value, descriptor))
+        fixed = all_read_only or any(name == r or name.startswith(r + ".") for r in read_only)
+        declared.append((name, value, descriptor(name, value, specs.get(name), fixed)))
     node.declare_parameters("", declared)
     refuse_unknown_overrides(node)
 
