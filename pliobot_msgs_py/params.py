@@ -23,8 +23,11 @@ from typing import Any, Iterable, Mapping
 
 import yaml
 
-CONFIG_DIR = Path(__file__).resolve().parents[1] / "config"
-"""The repository's `config/` folder (the project is installed editable by `scripts/`)."""
+from pliobot_msgs_py.share import config_dir
+
+CONFIG_DIR = config_dir()
+"""The project's `config/` folder: the checkout's, or the installed share directory
+(pliobot_msgs_py.share says where it looks)."""
 
 
 class ParameterError(ValueError):
