@@ -2,9 +2,11 @@
 
 By default the four nodes (sim, controller, mission, recorder) share one process and one
 `EventsExecutor` (about five times the lockstep rate of `SingleThreadedExecutor` here, see
-DESIGN.md section 2). With `--processes` each node is its own process, started by
-`scripts/start_nodes` from one generated parameter file; this process then only watches
-`/clock` and `/diagnostics`. The same node classes serve both.
+docs/design.md section 2). With `--processes` each node is its own process, started through
+this interpreter by `start_nodes.NodeGraph` from one generated parameter file; this process then
+only watches `/clock` and `/diagnostics`, and a node that exits early is named with its status
+in the summary. The same node classes serve both. Exit status: 0 when the run completed, 1 when
+it failed, 2 for a scenario or parameter error.
 """
 
 from __future__ import annotations
@@ -13,8 +15,6 @@ import argparse
 import dataclasses
 import math
 import os
-import signal
-import subprocess
 import sys
 import tempfile
 import time
@@ -32,6 +32,7 @@ from rclpy.task import Future
 
 from pliobot_control.controller_node import ControllerNode
 from pliobot_control.controller_node import default_parameters as controller_defaults
+from pliobot_control.lab.start_nodes import NodeGraph
 from pliobot_control.mission_node import MissionNode
 from pliobot_control.mission_node import default_parameters as mission_defaults
 from pliobot_control.scenario import Scenario, ScenarioError, load_scenario
@@ -44,10 +45,6 @@ from pliobot_msgs_py.recorder_node import RecorderNode
 from pliobot_sim.config import default_parameters as sim_defaults
 from pliobot_sim.config import split_configs
 from pliobot_sim.sim_node import SimNode
-
-REPO_ROOT = Path(__file__).resolve().parents[2]
-START_NODES = REPO_ROOT / "scripts" / "start_nodes"
-
 
 @dataclasses.dataclass
 class RunSummary:
@@ -85,7 +82,6 @@ class RunSummary:
 
 
 def _sim_overrides_validator(overrides):
-
     known = sim_defaults()
     unknown = sorted(k for k in overrides if k not in known)
     if unknown:
@@ -177,8 +173,6 @@ def run_in_process(scenario: Scenario, record: str | None = None, gui: bool = Fa
                    max_wall_s: float = 3600.0, context=None) -> tuple[RunSummary, dict]:
     """All nodes in this process on one EventsExecutor; returns the summary and the nodes."""
 
-
-
     own_context = context is None
     if own_context:
         context = Context()
@@ -258,9 +252,7 @@ def _nest(flat: dict[str, Any]) -> dict:
 def run_processes(scenario: Scenario, record: str | None = None, gui: bool = False,
                   progress: Callable[[str], None] | None = print,
                   max_wall_s: float = 3600.0) -> RunSummary:
-    """Each node its own process (scripts/start_nodes); this process watches and summarises."""
-
-
+    """Each node its own process (start_nodes.NodeGraph); this process watches and summarises."""
 
     workdir = Path(tempfile.mkdtemp(prefix="pliobot-run-"))
     params_file = write_params_file(node_parameters(scenario, record, gui, watchers=1),
@@ -299,16 +291,16 @@ def run_processes(scenario: Scenario, record: str | None = None, gui: bool = Fal
                                 contract.DIAGNOSTICS.qos)
     executor = EventsExecutor(context=context)
     executor.add_node(watcher)
-    env = dict(os.environ)
-    command = [str(START_NODES), str(params_file)] + (["--record"] if record else [])
-    child = subprocess.Popen(command, env=env, start_new_session=True)
+    graph = NodeGraph.from_params(params_file, record=bool(record), env=dict(os.environ))
     start = time.monotonic()
     next_report = 0.1
     try:
+        graph.start()
         while not (seen["done"] or seen["failed"]) and time.monotonic() - start < max_wall_s:
             executor.spin_once(timeout_sec=0.05)
-            if child.poll() is not None:
-                seen["failed"] = seen["failed"] or f"node processes exited with {child.returncode}"
+            ended = graph.failure()
+            if ended:
+                seen["failed"] = seen["failed"] or ended
                 break
             fraction = seen["t_ns"] * 1e-9 / scenario.duration_s
             if progress and fraction >= next_report:
@@ -321,13 +313,7 @@ def run_processes(scenario: Scenario, record: str | None = None, gui: bool = Fal
         while time.monotonic() < drain_until:
             executor.spin_once(timeout_sec=0.05)
     finally:
-        if child.poll() is None:
-            os.killpg(child.pid, signal.SIGINT)
-            try:
-                child.wait(timeout=30)
-            except subprocess.TimeoutExpired:
-                os.killpg(child.pid, signal.SIGKILL)
-                child.wait()
+        graph.stop(timeout_s=30.0)
         executor.shutdown()
         watcher.destroy_node()
         rclpy.try_shutdown(context=context)

@@ -17,6 +17,7 @@ import yaml
 from rclpy.experimental import EventsExecutor
 from rclpy.parameter import Parameter
 
+from pliobot_control.lab import graph
 from pliobot_control.lab.graph import load, run_in_process, run_processes
 from pliobot_msgs_py import contract
 from pliobot_msgs_py.convert import array_to_joint_state, time_to_ns
@@ -179,6 +180,24 @@ def test_in_process_and_processes_runs_end_within_1_mm(tmp_path, ros_context):
     gap = math.dist(in_process.final_position_m[:2], separate.final_position_m[:2])
     assert gap < 1e-3
     assert separate.ticks == in_process.ticks
+
+
+def test_a_processes_run_whose_node_dies_names_it_with_its_status(tmp_path, monkeypatch):
+    """The controller refuses its gain and exits with status 2 before the run starts: the
+    summary says which node and how, not only that the node processes ended."""
+    scenario_parameters = graph.node_parameters
+
+    def refused_gain(*args, **kwargs):
+        params = scenario_parameters(*args, **kwargs)
+        params["pliobot_controller"]["controller.kp_m_per_deg"] = -1.0
+        return params
+
+    monkeypatch.setattr(graph, "node_parameters", refused_gain)
+    summary = run_processes(_scenario(tmp_path, name="dies"), progress=None, max_wall_s=120.0)
+    assert not summary.completed
+    assert summary.reason == "pliobot_controller exited with status 2"
+    assert summary.text().splitlines()[0] == (
+        "scenario dies: FAILED (pliobot_controller exited with status 2)")
 
 
 def test_processes_recording_holds_every_message(tmp_path):
