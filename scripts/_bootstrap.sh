@@ -25,7 +25,7 @@ if [ "$want" != "$have" ]; then
 fi
 # shellcheck disable=SC1091
 source "$venv/bin/activate"
-# Every run gets its own DDS domain and stays on this host (DESIGN.md section 2).
+# Every run gets its own DDS domain and stays on this host (docs/design.md section 2).
 if [ -z "${ROS_DOMAIN_ID:-}" ]; then
   export ROS_DOMAIN_ID=$(( ($$ % 100) + 1 ))
 fi

@@ -19,7 +19,7 @@ import numpy as np  # noqa: E402
 from pliobot_sim.model.kinematics import LegKinematics  # noqa: E402
 from pliobot_control.trajectory import foot_offset  # noqa: E402
 
-STEP_M, LIFT_M, RETRACTION = 2e-3, 1e-3, 0.275   # DESIGN.md 5.5
+STEP_M, LIFT_M, RETRACTION = 2e-3, 1e-3, 0.275   # docs/design.md section 5.5
 MM = 1e3
 LINKS = [("O", "A1", "OA1 (l1)"), ("O", "A2", "OA2 (l4)"), ("A1", "D", "A1D (l2+l5)"), ("A2", "P", "A2P (l3)"),
          ("O", "F", "OF (lm)"), ("O", "H", "OH (lm)"), ("E", "F", "EF (ln)"), ("G", "H", "GH (ln)")]
