@@ -15,6 +15,7 @@ import argparse
 import dataclasses
 import math
 import os
+import shutil
 import sys
 import tempfile
 import time
@@ -317,6 +318,7 @@ def run_processes(scenario: Scenario, record: str | None = None, gui: bool = Fal
         executor.shutdown()
         watcher.destroy_node()
         rclpy.try_shutdown(context=context)
+        shutil.rmtree(workdir, ignore_errors=True)
     odom = deserialize_message(seen["odom"], contract.ODOM.msg_type) if seen["odom"] else None
     position = (odom.pose.pose.position.x, odom.pose.pose.position.y,
                 odom.pose.pose.position.z) if odom else (math.nan,) * 3
