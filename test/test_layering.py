@@ -88,7 +88,8 @@ NODE_FORBIDDEN = {
 }
 # Lab modules that are pure (studies on many cores, metrics from arrays): no ROS.
 LAB_WITHOUT_ROS = ("pliobot_control.lab.core_loop", "pliobot_control.lab.metrics",
-                   "pliobot_control.lab.robustness", "pliobot_control.lab.open_loop")
+                   "pliobot_control.lab.robustness", "pliobot_control.lab.open_loop",
+                   "pliobot_control.lab.start_nodes")
 
 
 def _forbidden(module: str) -> tuple[str, ...]:
