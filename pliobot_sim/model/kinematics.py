@@ -169,6 +169,12 @@ class LegKinematics:
         self._ef = tuple(map(float, self._e0.ravel()))
         self.neutral_foot_m = np.array([g.neutral_foot_x_m, g.stance_foot_y_m])
 
+    @property
+    def connecting_link_sides(self) -> tuple[float, float]:
+        """The assembly branch (+1 or -1) of each connecting link, the neutral pose's: the crank
+        arm's angle is the actuator tip's direction plus side x acos(...) (the EF, GH triangles)."""
+        return float(self._side[0]), float(self._side[1])
+
     @classmethod
     def from_config(cls, params=None) -> "LegKinematics":
         """From flat parameters (default: config/leg.yaml)."""
