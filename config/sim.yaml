@@ -5,21 +5,14 @@
     sim:
       control_period_s: 0.001          # paper Section 2.3.2: fixed time step Ts = 1 ms
       substeps: 4                      # physics dt = 0.25 ms: contact spring omega dt <= 0.6 at landing loads, stick spring k dt^2 / m <= 0.2 (simulator.py); halving it changes the gait figures by < 2% (test_sim_walking)
-      solver_iterations: 10            # assumed: Bullet solver iterations per sub-step; enough for the 8 (32) servo motors, which are the only constraints of the kinematic models
+      solver_iterations: 10            # assumed: Bullet solver iterations per sub-step; the simulated body has no joints or constraints for them to solve
       gravity_m_s2: 9.81               # standard gravity
       initial_x_m: 0.0                 # initial body position (world)
       initial_y_m: 0.0
       initial_yaw_rad: 0.0
       initial_clearance_m: 0.0         # assumed: feet start just touching the ground (sole at z = 0)
       settle_s: 0.0                    # assumed: reset() settles nothing unless asked
-      leg_model: reduced               # reduced: per leg the crank OA1 and lower leg A1D only, the other links lumped into the body (default); full: all 8 links per leg (32)
-      contact_damping: implicit        # implicit: Table 5 damping by backward Euler over the rigid robot (stable at any sub-step); explicit: as written, needs c dt / m_eff < 2 (dt <= 0.1 ms)
-      leg_compliance: piezo            # reduced model: piezo: each foot massless on the leg's stiffness through the piezo series spring (leg_dynamics.foot_stiffness('piezo'), 10.5 N/m fore-aft, 29 N/m vertical with lm = 0.4 mm); rigid: feet exactly on the kinematics
-      compliance_newton_iterations: 3  # assumed: Newton steps per sub-step for the compliant foot's force balance (warm-started; residual < 1e-3 of the load)
-      actuator_model: kinematic        # kinematic: every tree joint servoed along the exact closed-chain kinematics (default); closed_chain: leg_model full + 12 point-to-point loop closures + hinge torques, needs substeps 20 and solver_iterations 300 (a cross-check, see simulator.py)
-      actuator_max_force_n: 1.0        # assumed: motor force cap of the rigid drive, far above the ~0.2 N blocked force so it never saturates
-      constraint_max_force_n: 10.0     # assumed: loop-closure constraint force cap, far above any link load (~10 mN)
-      constraint_erp: 0.8              # assumed: loop-closure position-error reduction per sub-step
+      leg_compliance: piezo            # piezo: each foot massless on the leg's stiffness through the piezo series spring (leg_dynamics.foot_stiffness('piezo'), 10.5 N/m fore-aft, 29 N/m vertical with lm = 0.4 mm); rigid: feet exactly on the kinematics
       stick_stiffness_n_per_m: 200.0   # assumed: per-corner tangential stick spring; stable for the sub-step (see simulator.py)
       stick_damping_n_s_per_m: 0.05    # assumed: per-corner stick damping, about 0.3 of critical for a 1/16 share of the robot's mass
       leg_damping_ratio: 0.2           # Kelvin-Voigt damper in parallel with each piezo-compliant leg spring, c = 2 zeta sqrt(k M / leg_damping_stance_feet) (= loss factor eta = 2 zeta of a hysteretic material at the body-on-legs modes). assumed: no published damping ratio or Q of a bimorph leg transmission was found (searched: Wood/Steltz/Fearing 2005 bimorph actuators, Doshi et al. on HAMR at resonance, HAMR leg models, Jafferis PZT bimorph Q; only titles/abstracts without a damping figure); 0.2 is the smallest zeta of the study (test/studies/bench_sensitivity.py and its lm = 0.4 mm sweep: 0, 0.05, 0.1, 0.2) at which every bounded trot scenario and both open-loop paces stay upright from three start yaws (0.1: pace-cycloid tips at 2.4 s; 0.05: 2 of 12 trot runs tip; 0: all tip): a choice made so that the gaits work, not a measured property
@@ -27,4 +20,3 @@
       diverge_penetration_factor: 30.0 # a penetration beyond 30 d = 0.9 mm raises SimDivergedError. assumed: a tipped robot landing on a frame corner presses it ~0.3 mm in (its frame has no compliance), so 10 d flagged physics
       diverge_speed_m_s: 1.0           # a body speed beyond this (50x the gait's 0.16 m/s) raises SimDivergedError
       max_rate_m_per_s: 0.5            # rates beyond +-this are clamped and counted. assumed: 3x the controller's own 0.15 m/s rate limit (config/controller.yaml)
-      kernel: numba                    # default model (compliant feet): the sub-step contact, legs kinematics and actuator forces compiled (numba, pliobot_sim/_kernels.py) or in Python floats (python, the reference); bit-identical physics (test_sim_kernel), numba ~4x the real-time factor. Without numba installed, python is used with a warning

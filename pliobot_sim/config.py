@@ -18,15 +18,11 @@ from pliobot_sim.model import contact as contact_law
 from pliobot_sim.model import hinge as hinge_model
 from pliobot_sim.model import piezo as piezo_model
 from pliobot_sim.model.kinematics import LegKinematics
-from pliobot_sim.robot_model import LEG_MODELS, BodyParams, LinkMassParams, load_body_params, load_link_mass_params
+from pliobot_sim.model.body import BodyParams, LinkMassParams, load_body_params, load_link_mass_params
 
 NODE_NAME = "pliobot_sim"
 
-ACTUATOR_MODELS = ("kinematic", "closed_chain")
-CONTACT_DAMPING = ("implicit", "explicit")
 LEG_COMPLIANCE = ("piezo", "rigid")
-KERNELS = ("numba", "python")
-
 
 
 @dataclass(frozen=True)
@@ -42,14 +38,7 @@ class SimParams:
     initial_yaw_rad: float = 0.0
     initial_clearance_m: float = 0.0
     settle_s: float = 0.0
-    leg_model: str = "reduced"
-    actuator_model: str = "kinematic"
-    contact_damping: str = "implicit"
     leg_compliance: str = "piezo"
-    compliance_newton_iterations: int = 3
-    actuator_max_force_n: float = 1.0
-    constraint_max_force_n: float = 10.0
-    constraint_erp: float = 0.8
     stick_stiffness_n_per_m: float = 200.0
     stick_damping_n_s_per_m: float = 0.05
     leg_damping_ratio: float = 0.0
@@ -57,7 +46,6 @@ class SimParams:
     diverge_penetration_factor: float = 30.0
     diverge_speed_m_s: float = 1.0
     max_rate_m_per_s: float = 0.5
-    kernel: str = "numba"
 
     def __post_init__(self):
         require_range("sim.control_period_s", self.control_period_s, 1e-5, 0.1)
@@ -66,18 +54,9 @@ class SimParams:
         require_range("sim.gravity_m_s2", self.gravity_m_s2, 0.0, 100.0)
         require_range("sim.initial_clearance_m", self.initial_clearance_m, -1e-4, 0.05)
         require_range("sim.settle_s", self.settle_s, 0.0, 100.0)
-        require_range("sim.compliance_newton_iterations", self.compliance_newton_iterations, 1, 100)
-        for name, allowed in (("leg_model", LEG_MODELS), ("actuator_model", ACTUATOR_MODELS),
-                              ("contact_damping", CONTACT_DAMPING), ("leg_compliance", LEG_COMPLIANCE),
-                              ("kernel", KERNELS)):
-            if getattr(self, name) not in allowed:
-                raise ParameterError(f"parameter 'sim.{name}' = {getattr(self, name)!r} is not one of {allowed}")
-        if self.actuator_model == "closed_chain" and self.leg_model != "full":
-            raise ParameterError(f"parameter 'sim.actuator_model' = 'closed_chain' needs 'sim.leg_model' = 'full', "
-                                 f"got {self.leg_model!r}")
-        require_range("sim.actuator_max_force_n", self.actuator_max_force_n, 0.0, 1e3, low_open=True)
-        require_range("sim.constraint_max_force_n", self.constraint_max_force_n, 0.0, 1e4, low_open=True)
-        require_range("sim.constraint_erp", self.constraint_erp, 0.0, 1.0, low_open=True)
+        if self.leg_compliance not in LEG_COMPLIANCE:
+            raise ParameterError(f"parameter 'sim.leg_compliance' = {self.leg_compliance!r} is not one of "
+                                 f"{LEG_COMPLIANCE}")
         require_range("sim.stick_stiffness_n_per_m", self.stick_stiffness_n_per_m, 0.0, 1e6, low_open=True)
         require_range("sim.stick_damping_n_s_per_m", self.stick_damping_n_s_per_m, 0.0, 1e3)
         require_range("sim.leg_damping_ratio", self.leg_damping_ratio, 0.0, 10.0)

@@ -1,63 +1,37 @@
-"""One leg lifted, as an independent pybullet closed-chain model (sim issue: "one leg lifted: its
-static stiffness and first natural frequency match the Lagrangian model within 10%").
+"""One leg lifted, as an independent pybullet closed-chain model: a check of the Lagrangian leg.
 
-The body is held (fixed base), the foot is off the ground, gravity pulls along the leg frame's -y.
-Bullet's world is the leg frame (x forward, y up, hinge axes along z). The model:
-
-    tree (Featherstone, reduced coordinates; robot_model.LEG_LINKS order)   loop closures
-    body -P1 prismatic-> slider1 -E-> link EF                               EF end F == crank1 point F
-    body -P2 prismatic-> slider2 -G-> link GH                               GH end H == crank2 point H
-    body -O-> crank1 (OA1 + arm OF) -A1-> lower leg A1PD (foot D)           coupler end P == lower leg P
-    body -O-> crank2 (OA2 + arm OH) -A2-> coupler A2P
-
-The three loops are closed with JOINT_POINT2POINT constraints. Every link is a pybullet body with
-the mass, centre of mass and in-plane inertia of its uniform plates (config/leg.yaml
-`leg_dynamics`: density, width, thickness); each slider carries the piezo's effective tip mass.
-All motors are off (VELOCITY_CONTROL, force 0). Each step, from the joint angles: the nine Table 3
-hinge springs (E, F, O twice, A1, A2, P, H, G; stiffness from pliobot_sim.model.hinge) as joint torques
-tau = -B^T K B q, exact because every planar hinge rotation is a constant combination B q of the
-tree coordinates (robot_model.HINGE_MATRIX); in mode 'piezo' the series spring k_piezo
-(pliobot_sim.model.piezo) pulls each slider toward its commanded displacement, in mode 'free' nothing
-does. A constant foot force is applied at D (WORLD_FRAME); a viscous slider damper is switched on
-for settling only. Nothing here comes from pliobot_sim.model.leg_dynamics but its config dataclass
-(LegDynamicsParams, for g): its Lagrangian is what the measurements (`measure`) are compared
-against (test/test_lifted_leg.py, `python -m pliobot_sim.validation.lifted_leg`).
-
-What went wrong in the earlier closed chain (robot_model `full` + simulator `actuator_model:
-closed_chain`), measured: pybullet 3.2.7's changeDynamics silently ignores `localInertiaDiagonal`
-when `linearDamping`, `angularDamping` or `maxJointVelocity` come in the same call, and links
-without a collision shape start with zero inertia, so every link there has none (getDynamicsInfo
-reads 0). Here the inertia is set in a call of its own and checked (`LiftedLeg.check_inertia`);
-the reduced mass matrix of the built bodies then equals the Lagrangian's to 1e-8
-(`reduced_mass_matrix`). Reproduced with the combined call (`--sweep`): the modal masses are
-6.8% and 17.4% short and the frequencies 3.6% and 10.1% high. The small link masses next to
-the sliders are no trouble for Bullet's multibody constraints (their effective masses come from
-the articulated inertia): with 50 or more solver iterations the loops stay closed to < 3e-12 m
-and the results do not change; 10 iterations leave 0.54% on the fore-aft stiffness, 3 leave 7%.
-The step matters for the frequency only, as the integrator predicts ((omega dt)^2 / 24); 2.5e-4 s
-(the simulator's sub-step) diverges on the piezo springs. No mass scaling, no tree reduction.
-
-Why not 'locked' actuators: rigid sliders make the five-bar a structure; its stiffness in Bullet
-would be the constraint solver's softness, not physics (the Lagrangian's is infinite). 'free'
-(no actuator force) is the case that exercises the hinge springs, which are < 0.1% of the
-stiffness behind the piezo springs.
+The body is held (fixed base), the foot off the ground, gravity along the leg frame's -y; Bullet's
+world is the leg frame (x forward, y up, hinge axes along z). The leg's eight links
+(model.body.LEG_LINKS) are a Featherstone tree whose three loops (F, H, P) are closed by
+JOINT_POINT2POINT constraints; every link carries the mass, centre of mass and in-plane inertia
+of its plates (config/leg.yaml `leg_dynamics`), each slider the piezo's effective tip mass. Each
+step, from the joint angles, the nine Table 3 hinge springs act as joint torques -B^T K B q
+(model.body.HINGE_MATRIX B); in mode 'piezo' the series spring k_piezo pulls each slider toward
+its command, in mode 'free' nothing does. `measure(leg, mode, run)` finds the foot's static
+stiffness (+-probe forces) and the natural frequencies (free vibration spectra), to be held
+against pliobot_sim.model.leg_dynamics, whose Lagrangian this model does not use
+(test/sim/test_lifted_leg.py; `python -m pliobot_sim.validation.lifted_leg [--figure PATH]
+[--sweep]` prints the comparison). docs/model.md gives the model's history and numerics.
 """
 
 from __future__ import annotations
 
+import argparse
+import time
 from dataclasses import dataclass
 
 import numpy as np
+import pybullet as pb
+from pybullet_utils import bullet_client
 
-from pliobot_sim.model.kinematics import LegKinematics
 from pliobot_msgs_py.params import config_files, from_params, load_params, require_range
-
 from pliobot_sim.model import hinge as hinge_model
 from pliobot_sim.model import piezo as piezo_model
-from pliobot_sim.model.leg_dynamics import LegDynamicsParams
-from pliobot_sim.robot_model import (CRANK1, CRANK2, COUPLER, HINGE_MATRIX, LINK_EF, LINK_GH, LINKS_PER_LEG, LOWER_LEG,
-                          SLIDER1, SLIDER2, hinge_stiffness_vector, leg_layout, leg_tree_coordinates,
-                          load_link_mass_params)
+from pliobot_sim.model.body import (COUPLER, CRANK1, CRANK2, HINGE_MATRIX, LINK_EF, LINK_GH, LINKS_PER_LEG,
+                                    LOWER_LEG, SLIDER1, SLIDER2, hinge_stiffness_vector, leg_layout,
+                                    leg_tree_coordinates, load_link_mass_params)
+from pliobot_sim.model.kinematics import LegKinematics
+from pliobot_sim.model.leg_dynamics import LegDynamics, LegDynamicsParams
 
 MODES = ("piezo", "free")
 PARENTS = {SLIDER1: None, LINK_EF: SLIDER1, SLIDER2: None, LINK_GH: SLIDER2,
@@ -130,9 +104,6 @@ class LiftedLeg:
     def __init__(self, kinematics: LegKinematics, link_masses, gravity_m_per_s2: float,
                  hinge_stiffness_nm_per_rad: dict[str, float], piezo_mass_kg: float,
                  piezo_series_stiffness_n_per_m: float, solver: SolverParams):
-        import pybullet as pb
-        from pybullet_utils import bullet_client
-
         self._pb = pb
         self.client = bullet_client.BulletClient(connection_mode=pb.DIRECT)
         self.kinematics = kinematics
@@ -154,7 +125,7 @@ class LiftedLeg:
         self._foot_local = self.local_point(LOWER_LEG, "D")
         self._closure_local = [(a, self.local_point(a, p), b, self.local_point(b, p)) for a, p, b in LOOP_CLOSURES]
         self.combined_inertia_call = False
-        """True reproduces the earlier model's failure (module docstring): for `_sweep` only."""
+        """True reproduces the inertia lost in one combined changeDynamics call (docs/model.md): for `_sweep` only."""
         self.body_id = None
         self.mode = None
         self.physics_dt_s = None
@@ -211,7 +182,7 @@ class LiftedLeg:
                 cl.changeDynamics(body, k, localInertiaDiagonal=inertia, linearDamping=0.0, angularDamping=0.0)
                 continue
             cl.changeDynamics(body, k, linearDamping=0.0, angularDamping=0.0, jointDamping=0.0, maxJointVelocity=1e4)
-            # A call of its own: in the call above pybullet 3.2.7 would ignore it (module docstring).
+            # A call of its own: in the call above pybullet 3.2.7 would ignore it (docs/model.md).
             cl.changeDynamics(body, k, localInertiaDiagonal=inertia)
         if not self.combined_inertia_call:
             self.check_inertia()
@@ -236,7 +207,7 @@ class LiftedLeg:
     # -- state ---------------------------------------------------------------------------------
 
     def joint_state(self) -> tuple[np.ndarray, np.ndarray]:
-        """Tree coordinates q (8,) and rates, robot_model.LEG_LINKS order (sliders in m, the rest in rad)."""
+        """Tree coordinates q (8,) and rates, model.body.LEG_LINKS order (sliders in m, the rest in rad)."""
         states = self.client.getJointStates(self.body_id, range(LINKS_PER_LEG))
         return np.array([s[0] for s in states]), np.array([s[1] for s in states])
 
@@ -306,7 +277,7 @@ class LiftedLeg:
 
     def reduced_mass_matrix(self, actuator_m=(0.0, 0.0), h_m: float = 1e-7) -> np.ndarray:
         """Bullet's mass matrix of the built tree, reduced to (P1, P2) by the closed chain:
-        G^T M_tree G with G = dq/dp (central differences of robot_model.leg_tree_coordinates)."""
+        G^T M_tree G with G = dq/dp (central differences of model.body.leg_tree_coordinates)."""
         p = np.asarray(actuator_m, float)
         cols = []
         for e in np.eye(2) * h_m:
@@ -448,8 +419,6 @@ def plot(results, model, path) -> None:
 
 def _sweep(model, runs) -> None:
     """How the piezo-mode results depend on the step, the iterations, ERP and the inertia call."""
-    import time
-
     print("sweep (piezo, neutral): dt s, iterations, erp -> K_xx, K_yy error %, f1, f2 error %, loop gap m, wall s")
     k_model, f_model = model.foot_stiffness("piezo"), model.natural_frequencies_hz("piezo")
     for dt, iters, erp in ((1e-5, 100, 0.2), (1e-5, 300, 0.2), (1e-5, 50, 0.2), (1e-5, 30, 0.2), (1e-5, 10, 0.2),
@@ -469,7 +438,7 @@ def _sweep(model, runs) -> None:
         except (ValueError, np.linalg.LinAlgError, IndexError) as error:
             print(f"  {dt:8.1e} {iters:4d} {erp:4.2f} -> diverged ({type(error).__name__}: {error})")
         leg.close()
-    # The failure of the earlier closed chain: inertia given in the same changeDynamics call as the damping.
+    # Inertia given in the same changeDynamics call as the damping (docs/model.md).
     leg = LiftedLeg.from_config()
     leg.combined_inertia_call = True
     m = measure(leg, "piezo", runs["piezo"])
@@ -482,10 +451,6 @@ def _sweep(model, runs) -> None:
 
 
 def main(argv=None) -> None:
-    import argparse
-
-    from pliobot_sim.model.leg_dynamics import LegDynamics
-
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--figure", help="write the free-vibration figure (PNG) here")
     parser.add_argument("--sweep", action="store_true", help="also print the solver / step sweep")

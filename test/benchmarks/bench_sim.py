@@ -1,14 +1,12 @@
-"""Benchmark of the simulator core (not a test): real-time factor (sim s per wall s) standing and
-walking for each leg model, sub-step and contact kernel (`sim.kernel`: numba, the default, or the
-python reference; the rigid-leg and full models have no kernel choice), the wall time split between
-Bullet's stepSimulation, the per-sub-step contact code and the per-tick rest (rates, legs'
-kinematics, actuator forces, state, controller), the numba kernel's first-call compile time (cold,
-in a fresh cache, and from the on-disk cache), then the 20 s open-loop pace and the
-differential-stride turn.
+"""Benchmark of the simulator (not a test): real-time factor (sim s per wall s) standing and walking
+for each leg model and sub-step, the wall time split between Bullet's stepSimulation, the leg
+model's sub-steps (the contact) and the per-tick rest (rates, legs' motion, actuator forces, state,
+controller), the kernels' first-call compile time (cold, in a fresh cache, and from the on-disk
+cache), then the 20 s open-loop pace and the differential-stride turn.
 
 Walking = open-loop trot at 40 Hz, S = 1 mm, through the controller core (trot, not pace: a pace
-tips over within 0.07 s and a robot lying on its frame is cheaper than one walking) (its cost is included:
-it is what a closed loop pays; bench_controller.py gives it alone, ~0.03 ms per tick).
+tips over within 0.07 s and a robot lying on its frame is cheaper than one walking); its cost is
+included: it is what a closed loop pays (bench_controller.py gives it alone).
 
 Run: .venv/bin/python test/benchmarks/bench_sim.py [pace_seconds]
 """
@@ -27,20 +25,22 @@ import numpy as np
 from pliobot_control.lab.open_loop import T, open_loop, window
 
 from pliobot_control.controller import ControllerConfig, LocomotionController
-from pliobot_sim.simulator import SimConfig, SimDivergedError, Simulator
+from pliobot_sim.config import SimConfig
+from pliobot_sim.simulator import SimDivergedError, Simulator
 from pliobot_sim.model.turning import side_velocity_m_per_s, yaw_rate_rad_per_s
 
 RUN_S = 0.3
 REPEATS = 5
 REPO = pathlib.Path(__file__).resolve().parents[2]
 
-# one process: import, build, reset, first step (compiles or loads the kernel), second step
+# one process: import, build, reset, first step (compiles or loads the kernels), second step
 _FIRST_STEP = """
 import sys, time
 t0 = time.perf_counter()
 import numpy as np
-from pliobot_sim.simulator import SimConfig, Simulator
-sim = Simulator(SimConfig.from_config(kernel=sys.argv[1]))
+from pliobot_sim.config import SimConfig
+from pliobot_sim.simulator import Simulator
+sim = Simulator(SimConfig.from_config(leg_compliance=sys.argv[1]))
 sim.reset()
 t1 = time.perf_counter()
 sim.step(np.zeros(8))
@@ -55,7 +55,7 @@ def timed(sim, walking):
     st = sim.reset()
     ctl = LocomotionController(ControllerConfig.from_config(gait="trot"), sim.config.kinematics)
     ctl.reset(st.time_s, st.actuator_position_m)
-    sim.bullet_wall_s = sim.python_contact_wall_s = 0.0
+    sim.bullet_wall_s = sim.contact_wall_s = 0.0
     t0 = time.perf_counter()
     try:
         for _ in range(int(round(RUN_S / sim.config.sim.control_period_s))):
@@ -64,34 +64,28 @@ def timed(sim, walking):
     except SimDivergedError as error:
         return None, str(error)
     wall = time.perf_counter() - t0
-    return (RUN_S / wall, sim.bullet_wall_s / wall, sim.python_contact_wall_s / wall), None
+    return (RUN_S / wall, sim.bullet_wall_s / wall, sim.contact_wall_s / wall), None
 
 
-def first_step_times(kernel, cache_dir):
+def first_step_times(leg_compliance, cache_dir):
     """(import + reset, first step, second step) wall s of a fresh process using `cache_dir` as
-    numba's cache (the first numba step compiles into an empty one, loads from a filled one)."""
+    numba's cache (the first step compiles into an empty one, loads from a filled one)."""
     env = {**os.environ, "NUMBA_CACHE_DIR": cache_dir}
-    out = subprocess.run([sys.executable, "-c", _FIRST_STEP, kernel], cwd=REPO, env=env, check=True,
+    out = subprocess.run([sys.executable, "-c", _FIRST_STEP, leg_compliance], cwd=REPO, env=env, check=True,
                          capture_output=True, text=True).stdout
     return [float(v) for v in out.split()[-3:]]
 
 
 def main():
     pace_s = float(sys.argv[1]) if len(sys.argv) > 1 else 20.0
-    cases = [("reduced", "numba", dict(substeps=2)), ("reduced", "python", dict(substeps=2)),
-             ("reduced", "numba", dict(substeps=4)), ("reduced", "python", dict(substeps=4)),
-             ("reduced", "numba", dict(substeps=8)), ("reduced", "python", dict(substeps=8)),
-             ("reduced rigid legs", "-", dict(substeps=4, leg_compliance="rigid")),
-             ("full", "-", dict(leg_model="full", substeps=10, solver_iterations=50))]
+    cases = [("compliant (piezo)", dict(substeps=2)), ("compliant (piezo)", dict(substeps=4)),
+             ("compliant (piezo)", dict(substeps=8)), ("rigid", dict(substeps=4, leg_compliance="rigid"))]
     print(f"RTF = sim s / wall s, median of {REPEATS} runs of {RUN_S} s; split of the wall time")
-    print(f"{'leg model':<20}{'dt ms':>7}{'kernel':>8}{'case':>10}{'RTF':>8}{'Bullet %':>10}{'contact %':>11}"
-          f"{'rest py %':>11}")
-    for name, kernel, overrides in cases:
-        if kernel != "-":
-            overrides = dict(overrides, kernel=kernel)
+    print(f"{'legs':<20}{'dt ms':>7}{'case':>10}{'RTF':>8}{'Bullet %':>10}{'contact %':>11}{'rest %':>9}")
+    for name, overrides in cases:
         sim = Simulator(SimConfig.from_config(**overrides))
         sim.reset()
-        sim.step(np.zeros(8))  # the kernel's first call (compile or cache load) is not timed
+        sim.step(np.zeros(8))  # the kernels' first call (compile or cache load) is not timed
         for walking in (False, True):
             rows, err = [], None
             for _ in range(REPEATS):
@@ -102,17 +96,17 @@ def main():
             case = "walking" if walking else "standing"
             dt_ms = sim.config.sim.physics_dt_s * 1e3
             if err:
-                print(f"{name:<20}{dt_ms:>7.3f}{kernel:>8}{case:>10}   {err}")
+                print(f"{name:<20}{dt_ms:>7.3f}{case:>10}   {err}")
                 continue
             rtf, bullet, contact = (statistics.median(r[i] for r in rows) for i in range(3))
-            print(f"{name:<20}{dt_ms:>7.3f}{kernel:>8}{case:>10}{rtf:>8.2f}{100 * bullet:>10.1f}{100 * contact:>11.1f}"
-                  f"{100 * (1 - bullet - contact):>11.1f}")
+            print(f"{name:<20}{dt_ms:>7.3f}{case:>10}{rtf:>8.2f}{100 * bullet:>10.1f}{100 * contact:>11.1f}"
+                  f"{100 * (1 - bullet - contact):>9.1f}")
         sim.close()
 
     print("\nfirst steps in a fresh process (s): import + build + reset, first step, second step")
     with tempfile.TemporaryDirectory() as cache:
-        for label, kernel in (("python", "python"), ("numba, cold cache", "numba"), ("numba, cached", "numba")):
-            setup, first, second = first_step_times(kernel, cache)
+        for label, legs in (("piezo, cold cache", "piezo"), ("piezo, cached", "piezo"), ("rigid, cached", "rigid")):
+            setup, first, second = first_step_times(legs, cache)
             print(f"  {label:<18} {setup:7.3f} {first:7.3f} {second:9.5f}")
 
     sim = Simulator()

@@ -24,7 +24,8 @@ from pliobot_control.controller import ControllerConfig, LocomotionController
 from pliobot_control.lab.core_loop import simulator
 from pliobot_control.lab.open_loop import START_S, T, foot_tracking, open_loop, roll_pitch, window
 from pliobot_control.lab.robustness import feet_at_x
-from pliobot_sim.simulator import SimConfig, Simulator
+from pliobot_sim.config import SimConfig
+from pliobot_sim.simulator import Simulator
 from pliobot_sim.model.turning import side_velocity_m_per_s, skid_yaw_rate_rad_per_s, yaw_rate_rad_per_s
 
 @pytest.fixture(scope="module")

@@ -1,7 +1,7 @@
-"""One leg lifted in pybullet (pliobot_sim/lifted_leg.py) against the Lagrangian (leg_dynamics).
+"""One leg lifted in pybullet (pliobot_sim/validation/lifted_leg.py) against the Lagrangian (leg_dynamics).
 
-The sim issue's requirement: the lifted leg's static stiffness and first natural frequency match
-the Lagrangian model within 10%. The pybullet model is built from the same config but not from
+The requirement: the lifted leg's static stiffness and first natural frequency match the
+Lagrangian model within 10%. The pybullet model is built from the same config but not from
 leg_dynamics: Bullet's closed-chain dynamics (three point-to-point loop closures), hinge torques
 from its joint angles, piezo springs on its sliders. Each check asserts the requirement's 10% and,
 separately, the bound that the numerics explain (the measured errors are below 0.01%), so that a
@@ -14,10 +14,10 @@ import numpy as np
 import pytest
 
 from pliobot_sim.model.leg_dynamics import LegDynamics
+from pliobot_sim.model.body import LINKS_PER_LEG
 from pliobot_sim.validation.lifted_leg import LiftedLeg, load_lifted_leg_params, measure, spectral_peaks_hz
-from pliobot_sim.robot_model import LINKS_PER_LEG
 
-REQUIREMENT = 0.10   # the issue: within 10%
+REQUIREMENT = 0.10   # within 10%
 # Statics: the +-probe central difference leaves the cubic term, (deflection / leg length)^2, up to
 # (23 um / 10 mm)^2 = 5e-6 in 'free'; the settle leaves < 1e-7 of the deflection; the loops stay
 # closed to ~3e-12 m on 2-23 um deflections. 1e-4 bounds them (measured <= 4e-6).

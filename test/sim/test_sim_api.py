@@ -1,11 +1,14 @@
-"""Simulator API: input checks, determinism, independence of instances (issue 4)."""
+"""Simulator API: input checks, determinism, independence of instances, the leg model chosen at reset."""
 
 import math
 
 import numpy as np
 import pytest
 
-from pliobot_sim.simulator import SimConfig, SimDivergedError, Simulator, SimParams
+from pliobot_sim.config import SimConfig, SimParams
+from pliobot_sim.legs.compliant import CompliantLegs
+from pliobot_sim.legs.rigid import RigidLegs
+from pliobot_sim.simulator import SimDivergedError, Simulator
 from pliobot_msgs_py.params import ParameterError
 
 
@@ -80,18 +83,23 @@ def test_divergence_raises_naming_tick():
     sim.close()
 
 
-def test_full_model_links_carry_their_computed_inertia():
-    """Bullet holds every link's inertia (pybullet 3.2.7 drops localInertiaDiagonal passed with
-    damping arguments in one changeDynamics call, which left all 32 links at zero)."""
-    from pliobot_sim.robot_model import LEG_LINKS, SLIDER1, SLIDER2
-
-    with Simulator(SimConfig.from_config(leg_model="full")) as sim:
+def test_leg_model_follows_leg_compliance():
+    """`sim.leg_compliance` picks the leg model at reset; rigid legs have no foot stiffness."""
+    with Simulator() as sim:
         sim.reset()
-        body, layout = sim.robot.body_id, sim.robot.layout
-        n = sim.client.getNumJoints(body)
-        assert n == 4 * len(LEG_LINKS)
-        for i in range(n):
-            k = sim.robot.leg_links[i % len(sim.robot.leg_links)]
-            expected = 1e-15 if k in (SLIDER1, SLIDER2) else float(layout.link_inertia[k])
-            inertia = sim.client.getDynamicsInfo(body, i)[2]
-            np.testing.assert_allclose(inertia, [expected] * 3, rtol=1e-12, err_msg=f"link {i}")
+        assert type(sim.legs) is CompliantLegs and len(sim.leg_foot_stiffness_n_per_m) == 2
+    with Simulator(SimConfig.from_config(leg_compliance="rigid")) as sim:
+        sim.reset()
+        assert type(sim.legs) is RigidLegs and sim.leg_foot_stiffness_n_per_m is None
+    with pytest.raises(ParameterError, match="sim.leg_compliance"):
+        SimParams(leg_compliance="soft")
+
+
+def test_body_carries_its_computed_inertia():
+    """Bullet holds the base's mass and inertia (a body without a collision shape starts with
+    zero inertia; pybullet 3.2.7 drops localInertiaDiagonal passed with damping arguments)."""
+    with Simulator() as sim:
+        sim.reset()
+        info = sim.client.getDynamicsInfo(sim.robot.body_id, -1)
+        assert info[0] == sim.total_mass_kg
+        np.testing.assert_allclose(info[2], sim.robot.base_inertia_kg_m2, rtol=1e-12)

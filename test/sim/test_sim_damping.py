@@ -9,7 +9,8 @@ import math
 import numpy as np
 import pytest
 
-from pliobot_sim.simulator import SimConfig, Simulator
+from pliobot_sim.config import SimConfig
+from pliobot_sim.simulator import Simulator
 
 G = 9.81
 
@@ -75,12 +76,12 @@ def test_leg_damping_stops_the_bounce():
 
 def test_standing_equilibrium_unchanged_by_damping():
     """At rest the damper carries no load: the sole's rise is Fn / k_leg and the normal forces
-    sum to the weight (within 1%, the issue's tolerance), as without damping."""
+    sum to the weight (within 1%, the standing requirement), as without damping."""
     sim = Simulator(SimConfig.from_config(leg_damping_ratio=0.5))
     sim.reset()
     for _ in range(300):
         st = sim.step(np.zeros(8))
     weight = sim.total_mass_kg * G
     assert abs(st.foot_normal_force_n.sum() - weight) / weight < 0.01
-    np.testing.assert_allclose(sim._e_foot * sim.leg_foot_stiffness_n_per_m[1], st.foot_normal_force_n, rtol=1e-3)
+    np.testing.assert_allclose(sim.legs.sole_rise_m * sim.leg_foot_stiffness_n_per_m[1], st.foot_normal_force_n, rtol=1e-3)
     sim.close()

@@ -1,36 +1,39 @@
-"""The compiled kernels (`sim.kernel: numba`, pliobot_sim/_kernels.py: the sub-step contact, the
-per-tick legs' kinematics and actuator forces) against the reference (`sim.kernel: python`,
-Simulator._substep_compliant, _prescribe_legs, _actuator_forces_prescribed).
+"""The compiled kernels (pliobot_sim/legs/_contact_kernel.py: the compliant legs' sub-step contact;
+_motion_kernels.py: the legs' prescribed motion and their actuator forces) against their
+pure-Python oracle (reference_legs.py).
 
-Tolerance: none. The kernel is the reference's operations in the reference's order, compiled
-IEEE-strict (no fastmath: no reassociation, no FMA contraction) against the same libm, with
-CPython's own math.hypot algorithm (`py_hypot`), so every state agrees to the last bit; a
-last-bit difference would not stay at 1e-16 either, since the rocking gait is chaotic (simulator.py)
-and amplifies it over a few hundred ticks, so exact equality is the check that can be made.
+Tolerance: none. The kernel is the oracle's operations in the oracle's order, compiled IEEE-strict
+(no fastmath: no reassociation, no FMA contraction) against the same libm, with CPython's own
+math.hypot algorithm (`py_hypot`), so every state agrees to the last bit; a last-bit difference
+would not stay at 1e-16 either, since the rocking gait is chaotic (docs/model.md) and amplifies
+it over a few hundred ticks, so exact equality is the check that can be made.
 """
 
 import math
-import sys
 
 import numpy as np
 import pytest
 
-from pliobot_control.lab.open_loop import open_loop
+from reference_legs import ReferenceCompliantLegs, ReferenceRigidLegs
 
-import pliobot_sim.simulator as simulator
 from pliobot_control.controller import ControllerConfig, LocomotionController
-from pliobot_sim import _kernels
-from pliobot_sim.simulator import SimConfig, Simulator
+from pliobot_control.lab.open_loop import open_loop
+from pliobot_sim.config import SimConfig
+from pliobot_sim.legs import _contact_kernel
+from pliobot_sim.legs.compliant import CompliantLegs
+from pliobot_sim.legs.rigid import RigidLegs
+from pliobot_sim.model.body import LEG_POINTS
+from pliobot_sim.simulator import Simulator
 
 FIELDS = ("position_m", "orientation_xyzw", "linear_velocity_m_s", "angular_velocity_rad_s", "actuator_force_n",
           "foot_position_m", "foot_normal_force_n", "foot_tangential_force_n", "max_penetration_m")
 
 
-def _states(kernel, walking, ticks=300):
+def _states(leg_model, walking, ticks=300, **overrides):
     """Every tick's state, open-loop trot at S = 1 mm (walking) or the neutral stance."""
-    sim = Simulator(SimConfig.from_config(kernel=kernel))
+    sim = Simulator(SimConfig.from_config(**overrides), leg_model=leg_model)
     st = sim.reset()
-    assert (sim._kernels is not None) == (kernel == "numba")
+    assert type(sim.legs) is leg_model
     ctl = LocomotionController(ControllerConfig.from_config(gait="trot"), sim.config.kinematics)
     ctl.reset(st.time_s, st.actuator_position_m)
     out = []
@@ -38,34 +41,37 @@ def _states(kernel, walking, ticks=300):
         rates = ctl.update_open_loop(st.time_s, 1e-3, 1e-3, st.actuator_position_m) if walking else np.zeros(8)
         st = sim.step(rates)
         out.append(np.concatenate([np.ravel(getattr(st, f)) for f in FIELDS] + [[sim.actuator_work_j]]))
-    internal = (sim._e_foot.copy(), sim._newton_max)
+    internal = (sim.legs.sole_rise_m.copy(), getattr(sim.legs, "newton_iterations_max", None))
     sim.close()
     return np.array(out), internal
 
 
-def test_numba_kernels_load():
-    """numba is a dependency: without it the simulator falls back to python with a warning, and
-    this fails instead of the comparisons below comparing the reference with itself."""
-    assert simulator._load_kernels() is not None
-
-
 @pytest.mark.parametrize("walking", [False, True], ids=["standing", "trot"])
-def test_numba_kernel_is_bit_identical(walking):
-    ref, ref_internal = _states("python", walking)
-    fast, fast_internal = _states("numba", walking)
+def test_compliant_kernels_are_bit_identical(walking):
+    ref, ref_internal = _states(ReferenceCompliantLegs, walking)
+    fast, fast_internal = _states(CompliantLegs, walking)
     assert np.all(np.isfinite(ref))
     np.testing.assert_array_equal(fast, ref)
     np.testing.assert_array_equal(fast_internal[0], ref_internal[0])
     assert fast_internal[1] == ref_internal[1]
 
 
-def test_numba_kernel_bit_identical_through_a_tip_over():
+def test_rigid_legs_motion_kernels_are_bit_identical():
+    """The rigid legs move by the same kernels (prescribe_legs, actuator_forces); their contact is
+    their own numpy code in both runs."""
+    ref, _ = _states(ReferenceRigidLegs, True, leg_compliance="rigid")
+    fast, _ = _states(RigidLegs, True, leg_compliance="rigid")
+    assert np.all(np.isfinite(ref))
+    np.testing.assert_array_equal(fast, ref)
+
+
+def test_compliant_kernels_bit_identical_through_a_tip_over():
     """Pace at S = 2 mm on undamped legs (leg_damping_ratio 0) rolls the robot onto its back
     within 0.3 s: landings, lift-offs, sliding feet and the frame plate's corners on the ground
     all go through the kernel."""
     hs = []
-    for kernel in ("python", "numba"):
-        sim = Simulator(SimConfig.from_config(kernel=kernel, leg_damping_ratio=0.0))
+    for leg_model in (ReferenceCompliantLegs, CompliantLegs):
+        sim = Simulator(SimConfig.from_config(leg_damping_ratio=0.0), leg_model=leg_model)
         h = open_loop(sim, 2e-3, 2e-3, 0.4, gait="pace")
         hs.append(np.column_stack([h["pos"][1:], h["roll"], h["pitch"], h["pen"]]))
         sim.close()
@@ -80,18 +86,20 @@ def test_py_hypot_is_cpythons_hypot():
     a[:50] *= 1e-300  # subnormal results
     pairs = list(zip(a.tolist(), b.tolist())) + [(0.0, 0.0), (-3.0, 4.0), (math.inf, math.nan), (math.nan, 1.0)]
     for x, y in pairs:
-        got, want = _kernels.py_hypot(x, y), math.hypot(x, y)
+        got, want = _contact_kernel.py_hypot(x, y), math.hypot(x, y)
         assert got == want or (math.isnan(got) and math.isnan(want)), (x, y, got, want)
 
 
-def test_missing_numba_falls_back_to_python_with_a_warning(monkeypatch):
-    import pliobot_sim
-    monkeypatch.setattr(simulator, "_KERNELS", None)           # not loaded yet
-    monkeypatch.delattr(pliobot_sim, "_kernels")
-    monkeypatch.setitem(sys.modules, "pliobot_sim._kernels", None)  # its import raises ImportError
-    with pytest.warns(RuntimeWarning, match="numba"):
-        sim = Simulator(SimConfig.from_config(kernel="numba"))
-        sim.reset()
-    assert sim._kernels is None
-    sim.step(np.zeros(8))
+def test_kernel_leg_poses_are_the_kinematics():
+    """The kernel's legs at a tick's end are pliobot_sim.model.kinematics' joint positions (an
+    independent numpy implementation of the same closed forms), to rounding."""
+    sim = Simulator()
+    sim.reset()
+    p = np.array([40e-6, -30e-6, -20e-6, 50e-6, 10e-6, 0.0, -60e-6, 25e-6])
+    sim.ramp_to(p, 0.01)
+    kin, motion = sim.config.kinematics, sim.legs.motion
+    joints = kin.joint_positions(p[0::2], p[1::2])                        # each (4, 2), leg frame
+    body = motion.points[1].reshape(9, 4, 3) - sim.robot.mounts_m         # LEG_POINTS order
+    for k, name in enumerate(LEG_POINTS):
+        np.testing.assert_allclose(body[k][:, [0, 2]], joints[name], rtol=0, atol=1e-15, err_msg=name)
     sim.close()

@@ -1,9 +1,10 @@
-"""Standing: the robot settles on its four feet under the paper's contact law (issue 4)."""
+"""Standing: the robot settles on its four feet under the paper's contact law."""
 
 import numpy as np
 import pytest
 
 from pliobot_sim.model import contact
+from pliobot_sim.model.leg_dynamics import LegDynamics
 from pliobot_sim.simulator import Simulator
 
 G = 9.81
@@ -31,7 +32,7 @@ def test_height_drift_below_1um_per_s(standing):
 def test_normal_forces_sum_to_weight(standing):
     sim, st, _, _ = standing
     weight = sim.total_mass_kg * G
-    # 1%: the issue's tolerance; at rest the only vertical forces are gravity and the feet.
+    # 1%: the standing requirement; at rest the only vertical forces are gravity and the feet.
     assert abs(st.foot_normal_force_n.sum() - weight) / weight < 0.01
 
 
@@ -50,22 +51,20 @@ def test_total_mass_about_one_gram(standing):
 
 
 def test_compliant_foot_deflection_is_load_over_leg_stiffness(standing):
-    """The reduced model's sole rises by e = Fn / k_leg (force balance of the massless foot).
+    """The compliant legs' sole rises by e = Fn / k_leg (force balance of the massless foot).
 
     k_leg is leg_dynamics.foot_stiffness('piezo') (29 N/m vertical): the lifted-leg stiffness and
-    frequency check of the issue cannot be made independently here, since the default model takes
-    the leg's stiffness from that Lagrangian model and has no leg mass (see simulator.py).
+    frequency check cannot be made independently here, since the default model takes the leg's
+    stiffness from that Lagrangian model and has no leg mass (test_lifted_leg makes it).
     """
     sim, st, _, _ = standing
     k_z = sim.leg_foot_stiffness_n_per_m[1]
-    np.testing.assert_allclose(sim._e_foot * k_z, st.foot_normal_force_n, rtol=1e-3)
+    np.testing.assert_allclose(sim.legs.sole_rise_m * k_z, st.foot_normal_force_n, rtol=1e-3)
 
 
 def test_actuator_forces_match_lagrangian_statics(standing):
     """Standing actuator forces by virtual work vs leg_dynamics' locked statics with the same foot
     force (an independent computation: Lagrangian potential gradients and the analytic Jacobian)."""
-    from pliobot_sim.model.leg_dynamics import LegDynamics
-
     sim, st, _, _ = standing
     ld = LegDynamics.from_config()
     for leg in range(4):
@@ -75,26 +74,3 @@ def test_actuator_forces_match_lagrangian_statics(standing):
         # 2%: the body's ~0.3 deg pitch tilts gravity and the foot force against the leg frame,
         # and the sole's moment about D (corner loads) enters the simulator's virtual work only.
         np.testing.assert_allclose(st.actuator_force_n[2 * leg:2 * leg + 2], expected, rtol=0.02, atol=2e-4)
-
-
-def test_closed_chain_model_stands():
-    """The literal multibody (loops closed by constraints, hinges as spring torques, sliders
-    servoed) at its stated fidelity: 20 sub-steps, 300 solver iterations. After 0.1 s it holds
-    its height to 0.1 um over the next 0.1 s and the feet carry the weight within 5 % (measured
-    97.4 %, shared unevenly among the four feet, 16-41 %: the constraint solver's residual and
-    compliance, not the piezo's; at 50 iterations it rocks, the feet carrying 0-200 %)."""
-    from pliobot_sim.simulator import SimConfig
-
-    with Simulator(SimConfig.from_config(leg_model="full", actuator_model="closed_chain",
-                                         substeps=20, solver_iterations=300)) as sim:
-        sim.reset()
-        for _ in range(100):
-            st = sim.step(np.zeros(8))
-        z_mid = st.position_m[2]
-        forces = []
-        for _ in range(100):
-            st = sim.step(np.zeros(8))
-            forces.append(st.foot_normal_force_n.sum())
-        assert abs(st.position_m[2] - z_mid) < 1e-7
-        weight = sim.total_mass_kg * sim.config.sim.gravity_m_s2
-        assert np.mean(forces) == pytest.approx(weight, rel=0.05)

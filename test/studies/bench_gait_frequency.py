@@ -26,7 +26,8 @@ from pliobot_control.lab.open_loop import START_S, roll_pitch
 
 from pliobot_control.controller import ControllerConfig, LocomotionController
 from pliobot_sim.model.leg_dynamics import LegDynamics
-from pliobot_sim.simulator import SimConfig, SimDivergedError, Simulator
+from pliobot_sim.config import SimConfig
+from pliobot_sim.simulator import SimDivergedError, Simulator
 
 FREQUENCIES_HZ = (10.0, 20.0, 30.0, 40.0, 50.0, 60.0)
 

@@ -19,7 +19,8 @@ import numpy as np
 
 from pliobot_control.lab.open_loop import T, open_loop
 
-from pliobot_sim.simulator import SimConfig, SimDivergedError, Simulator
+from pliobot_sim.config import SimConfig
+from pliobot_sim.simulator import SimDivergedError, Simulator
 from pliobot_sim.model.turning import side_velocity_m_per_s
 
 ZETAS = (0.0, 0.05, 0.1, 0.2, 0.5)

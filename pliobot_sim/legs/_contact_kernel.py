@@ -1,37 +1,24 @@
-"""Compiled (numba) kernels of the reduced model with compliant feet (`sim.kernel: numba`).
+"""The compliant legs' contact sub-step, compiled (numba): the hot path of the default model.
 
-Each is the reference (`sim.kernel: python`) written over plain arrays, with the same equations,
-operations and order, so that the two agree to the last bit (test_sim_kernel):
-`substep_compliant` is Simulator._substep_compliant (per sub-step: the contact); `crank_cosines`,
-`prescribe_legs` and `advance_sole_angles` are Simulator._prescribe_legs (per tick: the legs'
-kinematics and reaction); `actuator_forces` is Simulator._actuator_forces_prescribed. What keeps
-them bit-identical:
-
-- numba compiles IEEE-strict (no fastmath, so LLVM neither reassociates nor fuses a * b + c into
-  an FMA), and its `**`, `%` (Python's floor modulo), `math.cos`, `sin`, `atan2`, `sqrt` call
-  the same libm as CPython or follow CPython's algorithm;
-- `math.hypot` is the exception: numba calls libm's hypot, CPython 3.11 its own correctly rounded
-  `vector_norm` (they differ in the last bit for ~0.3% of arguments), so `py_hypot` below is
-  CPython's algorithm (Modules/mathmodule.c, vector_norm for two coordinates);
-- numpy's arctan2 and arccos (SIMD, not libm) stay numpy calls in the caller, between the kernels;
-- the frame corners' mu(|v|) is contact.friction_coefficient's STEP blend written out in the
-  order numpy evaluates it.
+`substep_compliant` is one sub-step of legs.compliant: the soles' force balance on their legs, the
+corners' Eq. 27 normal and Eq. 28 friction law, the frame plate's corners. It is the pure-Python
+oracle in test/sim/reference_legs.py written over plain arrays, in the same operations and order,
+compiled IEEE-strict, so the two agree to the last bit (test/sim/test_sim_kernel.py; docs/model.md
+section 6 says what keeps them so). `py_hypot` is CPython's math.hypot, which numba's libm call
+is not.
 
 Arrays (all float64 unless said; `corner` rows are the 16 sole corners, foot-major):
 
 - `prm` (P_SIZE,): constants, indices P_* below.
-- `feet_tick` (4, 8): per foot, the sole centre D at the tick's start (body frame, 3), its velocity
-  (3), the sole angle phi at the tick's start and its rate (`Simulator._prescribe_legs`).
-- `leg_wrench` (6,): the legs' inertial reaction on the body, force and moment, body frame.
+- `feet_tick` (4, 8), `leg_wrench` (6,): the legs' motion over the tick (legs._motion_kernels).
 - `box` (8, 3): the frame plate's corners, body frame.
 - state, updated in place: `corner` (16, 7) = anchor x, y | sole x, y | leg deflection q x, y |
   slip speed (world); `flags` (16, 2) bool = anchored, sliding; `foot_e` (4,) the soles' rise e.
 - outputs, overwritten: `corner_fn` (16,), `corner_ft` (16, 2) world, `foot_wrench` (4, 6) per
   foot force and moment about D (world).
 
-The first call compiles, ~4 s for all five, once: `cache=True` keeps the machine code in
-__pycache__ next to this file (git-ignored), and a process that finds it there loads it in ~0.1 s
-(bench_sim.py prints both).
+The first call compiles (seconds, once: `cache=True` keeps the machine code in the git-ignored
+__pycache__ next to this file).
 """
 
 from __future__ import annotations
@@ -140,10 +127,9 @@ def _sole_off_ground(i, flags, corner_fn, corner_ft, foot_wrench):
 @njit(cache=True)
 def substep_compliant(pos, lin, ang, rot, tau, dt, prm, feet_tick, leg_wrench, box, corner, flags, foot_e,
                       corner_fn, corner_ft, foot_wrench, pen):
-    """One sub-step's contact wrench of the reduced model with compliant feet (the equations and
-    their sources are in `Simulator._substep_compliant_python`'s comments and the module docstring
-    of simulator.py: Eq. 27 normal law per corner, the sole's force balance by bracketed Newton,
-    the stick anchor / mu(|v|) tangential law in series with the leg, the frame plate's corners).
+    """One sub-step's contact wrench of the compliant legs (legs.compliant; docs/model.md): Eq. 27
+    per corner, the sole's force balance by bracketed Newton, the stick anchor / mu(|v|) tangential
+    law in series with the leg, the frame plate's corners.
 
     Args:
         pos, lin, ang: the base's centre of mass, velocity and angular velocity (world, 3-tuples).
@@ -414,220 +400,3 @@ def substep_compliant(pos, lin, ang, rot, tau, dt, prm, feet_tick, leg_wrench, b
         my += az * tx - ax * fn
         mz += ax * ty - ay * tx
     return fx, fy, fz, mx, my, mz, pen, newton_max, work
-
-
-# -- per tick: the prescribed legs (Simulator._prescribe_legs) and their actuator forces ----------
-
-# kin indices: link lengths (m), lm^2 and ln^2 (computed in Python: ** is libm pow), the cranks'
-# neutral angles and arm offsets (rad), the actuators' directions u_i and neutral points e0_i (leg frame)
-K_L1, K_L4, K_L2, K_LLEG, K_LM, K_LM2, K_LN2 = 0, 1, 2, 3, 4, 5, 6
-K_TH0 = 7         # 2
-K_BETA = 9        # 2
-K_U = 11          # u_1 (x, y), u_2 (x, y)
-K_E0 = 15         # e0_1 (x, y), e0_2 (x, y)
-K_SIZE = 19
-
-_D = 4            # LEG_POINTS.index("D")
-
-
-@njit(cache=True)
-def crank_cosines(p_end, kin, ex, ey, c):
-    """Per actuator m (leg-major), the tip E = e0 + p u (ex, ey) and cos of the crank arm's angle
-    from E's direction, (lm^2 + |E|^2 - ln^2) / (2 lm |E|) (the EF link's triangle, Eq. 11-14 as
-    in LegKinematics.crank_angles_from_actuators). Returns False if some |c| > 1 (unreachable)."""
-    ok = True
-    lm, lm2, ln2 = kin[K_LM], kin[K_LM2], kin[K_LN2]
-    for m in range(8):
-        i = m & 1
-        p = p_end[m]
-        x = kin[K_E0 + 2 * i] + p * kin[K_U + 2 * i]
-        y = kin[K_E0 + 2 * i + 1] + p * kin[K_U + 2 * i + 1]
-        d2 = x * x + y * y
-        cm = (lm2 + d2 - ln2) / (2.0 * lm * math.sqrt(d2))
-        if not abs(cm) <= 1.0:
-            ok = False
-        ex[m], ey[m], c[m] = x, y, cm
-    return ok
-
-
-@njit(cache=True)
-def prescribe_legs(alpha, p_end, kin, mounts, point_mass, ts, xh, acc, pts, jac, d1, lower, leg_wrench, feet_tick):
-    """The legs' closed-chain poses at the tick's end and their reaction on the body: the per-tick
-    part of Simulator._prescribe_legs (see its docstring), same operations in the same order.
-
-    Args:
-        alpha (8,): the crank arms' angles, atan2(E) + side acos(c) (numpy's, see the caller).
-        p_end (8,): actuator displacements at the tick's end (m); kin (K_SIZE,) as above.
-        mounts (4, 3): the legs' hinges O in the body frame; point_mass (9,): LEG_POINTS' masses.
-        ts: the control period (s).
-        xh (2, 108): LEG_POINTS (9, 4, 3) body frame at the tick's start and end, updated in place.
-    Outputs (overwritten): acc (108,) the points' accelerations (second differences); pts (4, 9, 2)
-        leg-frame points; jac (4, 6, 2) dA1/dP1, dA2/dP2, dP/dP2, dD/dP2, dF/dP1, dH/dP2; d1 (4, 2)
-        dtheta_i/dP_i; lower (2, 4) D - A1, x row and y row; leg_wrench (6,) -sum m_k a_k, -sum X_k x m_k a_k (body);
-        feet_tick[:, 0:6] D at the tick's start and its velocity over the tick (body frame).
-    """
-    l1, l4, l2, lleg, lm = kin[K_L1], kin[K_L4], kin[K_L2], kin[K_LLEG], kin[K_LM]
-    two_pi, pi = 2.0 * math.pi, math.pi
-    th = np.empty(8)
-    for m in range(8):
-        i = m & 1
-        t0 = kin[K_TH0 + i]
-        th[m] = t0 + ((alpha[m] - kin[K_BETA + i] - t0 + pi) % two_pi - pi)
-    beta0, beta1 = kin[K_BETA], kin[K_BETA + 1]
-    u0x, u0y, u1x, u1y = kin[K_U], kin[K_U + 1], kin[K_U + 2], kin[K_U + 3]
-    e00, e01, e10, e11 = kin[K_E0], kin[K_E0 + 1], kin[K_E0 + 2], kin[K_E0 + 3]
-    xn = np.empty(108)
-    for leg in range(4):
-        t1, t2 = th[2 * leg], th[2 * leg + 1]
-        p1, p2 = p_end[2 * leg], p_end[2 * leg + 1]
-        c1, s1, c2, s2 = math.cos(t1), math.sin(t1), math.cos(t2), math.sin(t2)
-        cf, sf = math.cos(t1 + beta0), math.sin(t1 + beta0)
-        ch, sh = math.cos(t2 + beta1), math.sin(t2 + beta1)
-        a1x, a1y = l1 * c1, l1 * s1
-        dx, dy = a1x + lleg * c2, a1y + lleg * s2
-        pl = pts[leg]
-        pl[0, 0], pl[0, 1] = 0.0, 0.0
-        pl[1, 0], pl[1, 1] = a1x, a1y
-        pl[2, 0], pl[2, 1] = l4 * c2, l4 * s2
-        pl[3, 0], pl[3, 1] = a1x + l2 * c2, a1y + l2 * s2
-        pl[4, 0], pl[4, 1] = dx, dy
-        pl[5, 0], pl[5, 1] = e00 + p1 * u0x, e01 + p1 * u0y
-        pl[6, 0], pl[6, 1] = lm * cf, lm * sf
-        pl[7, 0], pl[7, 1] = e10 + p2 * u1x, e11 + p2 * u1y
-        pl[8, 0], pl[8, 1] = lm * ch, lm * sh
-        mx, my, mz = mounts[leg, 0], mounts[leg, 1], mounts[leg, 2]
-        for k in range(9):
-            o = 12 * k + 3 * leg
-            xn[o], xn[o + 1], xn[o + 2] = pl[k, 0] + mx, 0.0 + my, pl[k, 1] + mz
-        lower[0, leg], lower[1, leg] = dx - a1x, dy - a1y
-        # d theta_i / d P_i (LegKinematics.crank_angle_derivatives, implicit differentiation)
-        for i in range(2):
-            ca, sa = (cf, sf) if i == 0 else (ch, sh)
-            p = p_end[2 * leg + i]
-            rx = lm * ca - (kin[K_E0 + 2 * i] + p * kin[K_U + 2 * i])
-            ry = lm * sa - (kin[K_E0 + 2 * i + 1] + p * kin[K_U + 2 * i + 1])
-            phi_t = 2.0 * (rx * -lm * sa + ry * lm * ca)
-            phi_p = -2.0 * (rx * kin[K_U + 2 * i] + ry * kin[K_U + 2 * i + 1])
-            d1[leg, i] = -phi_p / phi_t
-        j1, j2 = d1[leg, 0], d1[leg, 1]
-        jl = jac[leg]
-        jl[0, 0], jl[0, 1] = -a1y * j1, a1x * j1                   # A1 / P1
-        jl[1, 0], jl[1, 1] = -l4 * s2 * j2, l4 * c2 * j2           # A2 / P2
-        jl[2, 0], jl[2, 1] = -l2 * s2 * j2, l2 * c2 * j2           # P / P2
-        jl[3, 0], jl[3, 1] = -lleg * s2 * j2, lleg * c2 * j2       # D / P2
-        jl[4, 0], jl[4, 1] = -lm * sf * j1, lm * cf * j1           # F / P1
-        jl[5, 0], jl[5, 1] = -lm * sh * j2, lm * ch * j2           # H / P2
-    tss = ts * ts
-    for o in range(108):
-        acc[o] = (xn[o] - 2.0 * xh[1, o] + xh[0, o]) / tss
-    f0 = f1 = f2 = m0 = m1 = m2 = 0.0
-    for r in range(36):
-        mk = point_mass[r >> 2]
-        o = 3 * r
-        w0, w1, w2 = mk * acc[o], mk * acc[o + 1], mk * acc[o + 2]
-        f0 += w0
-        f1 += w1
-        f2 += w2
-        ax, ay, az = xh[1, o], xh[1, o + 1], xh[1, o + 2]
-        m0 += ay * w2 - az * w1
-        m1 += az * w0 - ax * w2
-        m2 += ax * w1 - ay * w0
-    leg_wrench[0], leg_wrench[1], leg_wrench[2] = -f0, -f1, -f2
-    leg_wrench[3], leg_wrench[4], leg_wrench[5] = -m0, -m1, -m2
-    o = 12 * _D
-    for leg in range(4):
-        for c in range(3):
-            feet_tick[leg, c] = xh[1, o + 3 * leg + c]
-            feet_tick[leg, 3 + c] = (xn[o + 3 * leg + c] - xh[1, o + 3 * leg + c]) / ts
-    for o in range(108):
-        xh[0, o] = xh[1, o]
-        xh[1, o] = xn[o]
-
-
-@njit(cache=True)
-def advance_sole_angles(phi1, theta2_0, ts, feet_tick):
-    """The sole angle phi over the next tick: phi0 += dphi ts, dphi = (wrap(phi1 - theta2_0) - phi0)
-    / ts, phi1 = angle(D - A1) at the tick's end (numpy's atan2, see the caller); feet_tick[:, 6:8]."""
-    two_pi, pi = 2.0 * math.pi, math.pi
-    for leg in range(4):
-        phi0 = feet_tick[leg, 6] + feet_tick[leg, 7] * ts
-        feet_tick[leg, 6] = phi0
-        feet_tick[leg, 7] = (((phi1[leg] - theta2_0) + pi) % two_pi - pi - phi0) / ts
-
-
-@njit(cache=True)
-def actuator_forces(rot, g, foot_wrench, acc, point_mass, neutral_angles, s_idx, s_val, s_cnt, p_cmd,
-                    pts, jac, d1, kin, out):
-    """Simulator._actuator_forces_prescribed (virtual work, cf. Eq. 18; see its docstring) over the
-    arrays of `prescribe_legs`, same operations in the same order.
-
-    Args:
-        rot: the base's rotation matrix (row-major 9-tuple); g: gravity (m/s^2).
-        foot_wrench (4, 6): the ground's force and moment about D on each foot (world).
-        neutral_angles (6,): the neutral directions of OA1, OA2, EF, GH, A1D, A2P (rad).
-        s_idx, s_val (8, n), s_cnt (8,): the rows of B^T K B, sparse (column, value), in order.
-        p_cmd (8,): the commanded displacements; out (8,): the actuator forces (N).
-    """
-    pi, two_pi = math.pi, 2.0 * math.pi
-    gx, gz = rot[6] * -g, rot[8] * -g                                          # R^T (0, 0, -g), x and z
-    n01, n02, nef, ngh, nlo, ncp = (neutral_angles[0], neutral_angles[1], neutral_angles[2],
-                                    neutral_angles[3], neutral_angles[4], neutral_angles[5])
-    u0x, u0y, u1x, u1y = kin[K_U], kin[K_U + 1], kin[K_U + 2], kin[K_U + 3]
-    pm = point_mass
-    q = np.empty(8)
-    sq = np.empty(8)
-    rel = np.empty((9, 2))
-    for leg in range(4):
-        pl, jl = pts[leg], jac[leg]
-        a1x, a1y, a2x, a2y = pl[1, 0], pl[1, 1], pl[2, 0], pl[2, 1]
-        ppx, ppy, dx, dy = pl[3, 0], pl[3, 1], pl[4, 0], pl[4, 1]
-        ex_, ey_, fx_, fy_ = pl[5, 0], pl[5, 1], pl[6, 0], pl[6, 1]
-        gx_, gy_, hx, hy = pl[7, 0], pl[7, 1], pl[8, 0], pl[8, 1]
-        ja1x, ja1y, ja2x, ja2y = jl[0, 0], jl[0, 1], jl[1, 0], jl[1, 1]
-        jp2x, jp2y, jd2x, jd2y = jl[2, 0], jl[2, 1], jl[3, 0], jl[3, 1]
-        jfx, jfy, jhx, jhy = jl[4, 0], jl[4, 1], jl[5, 0], jl[5, 1]
-        j1, j2 = d1[leg, 0], d1[leg, 1]
-        # the chain's coordinates q (leg_tree_coordinates order) and their rates dq/dP1, dq/dP2
-        c1 = (math.atan2(a1y, a1x) - n01 + pi) % two_pi - pi
-        c2 = (math.atan2(a2y, a2x) - n02 + pi) % two_pi - pi
-        lo = (math.atan2(dy - a1y, dx - a1x) - nlo + pi) % two_pi - pi
-        vx, vy = fx_ - ex_, fy_ - ey_
-        ef = (math.atan2(vy, vx) - nef + pi) % two_pi - pi
-        d_ef = (vx * (jfy - u0y) - vy * (jfx - u0x)) / (vx * vx + vy * vy)
-        vx, vy = hx - gx_, hy - gy_
-        gh = (math.atan2(vy, vx) - ngh + pi) % two_pi - pi
-        d_gh = (vx * (jhy - u1y) - vy * (jhx - u1x)) / (vx * vx + vy * vy)
-        vx, vy = ppx - a2x, ppy - a2y
-        cp = (math.atan2(vy, vx) - ncp + pi) % two_pi - pi
-        n2 = vx * vx + vy * vy
-        d_cp1 = (vx * ja1y - vy * ja1x) / n2
-        d_cp2 = (vx * (jp2y - ja2y) - vy * (jp2x - ja2x)) / n2
-        q[0], q[1], q[2], q[3] = p_cmd[2 * leg], ef, p_cmd[2 * leg + 1], gh
-        q[4], q[5], q[6], q[7] = c1, lo - c1, c2, cp - c2
-        for r in range(8):                                                   # B^T K B q
-            acc_r = 0.0
-            for n in range(s_cnt[r]):
-                acc_r += s_val[r, n] * q[s_idx[r, n]]
-            sq[r] = acc_r
-        spring1 = sq[0] + d_ef * sq[1] + j1 * sq[4] - j1 * sq[5] + d_cp1 * sq[7]
-        spring2 = sq[2] + d_gh * sq[3] + j2 * sq[5] + j2 * sq[6] + (d_cp2 - j2) * sq[7]
-        o = 3 * leg
-        for k in range(9):
-            rel[k, 0] = acc[12 * k + o] - gx
-            rel[k, 1] = acc[12 * k + o + 2] - gz
-        inertial1 = (pm[1] * (ja1x * rel[1, 0] + ja1y * rel[1, 1])
-                     + pm[3] * (ja1x * rel[3, 0] + ja1y * rel[3, 1])
-                     + pm[4] * (ja1x * rel[4, 0] + ja1y * rel[4, 1])
-                     + pm[5] * (u0x * rel[5, 0] + u0y * rel[5, 1])
-                     + pm[6] * (jfx * rel[6, 0] + jfy * rel[6, 1]))
-        inertial2 = (pm[2] * (ja2x * rel[2, 0] + ja2y * rel[2, 1])
-                     + pm[3] * (jp2x * rel[3, 0] + jp2y * rel[3, 1])
-                     + pm[4] * (jd2x * rel[4, 0] + jd2y * rel[4, 1])
-                     + pm[7] * (u1x * rel[7, 0] + u1y * rel[7, 1])
-                     + pm[8] * (jhx * rel[8, 0] + jhy * rel[8, 1]))
-        f0, f1, f2 = foot_wrench[leg, 0], foot_wrench[leg, 1], foot_wrench[leg, 2]
-        fbx = f0 * rot[0] + f1 * rot[3] + f2 * rot[6]                              # R^T F_D
-        fbz = f0 * rot[2] + f1 * rot[5] + f2 * rot[8]
-        m_hinge = -(foot_wrench[leg, 3] * rot[1] + foot_wrench[leg, 4] * rot[4] + foot_wrench[leg, 5] * rot[7])
-        out[2 * leg] = inertial1 + spring1 - (ja1x * fbx + ja1y * fbz)
-        out[2 * leg + 1] = inertial2 + spring2 - (jd2x * fbx + jd2y * fbz) - j2 * m_hinge

@@ -1,0 +1,1 @@
+"""Leg models of the simulator, one per module behind one interface (base.LegModel)."""

@@ -1,0 +1,111 @@
+"""Piezo-compliant legs (`sim.leg_compliance: piezo`, the default): each foot massless on its leg.
+
+Every sole sits on its leg's stiffness through the piezo's series spring,
+leg_dynamics.foot_stiffness('piezo') at the neutral pose (vertical k_z, fore-aft k_x), with a
+Kelvin-Voigt damper in parallel, c = 2 zeta sqrt(k M / n) (`sim.leg_damping_ratio` zeta,
+`sim.leg_damping_stance_feet` n). Each sub-step, per sole: the rise e above the leg's commanded
+point solves k_z e + c_z de/dt = sum of the four corners' Eq. 27 normal forces (backward Euler,
+bracketed Newton); per corner, the massless sole sits between the leg's fore-aft spring and the
+ground's stick spring and damper, capped at mu_s Fn, sliding with the paper's mu(|v|) Fn beyond
+(Eq. 28). The frame plate's corners get the normal law with kinetic friction. All of it runs in
+legs/_contact_kernel.substep_compliant; docs/model.md gives the reasoning and its checks.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pybullet as pb
+
+from pliobot_sim.config import SimConfig
+from pliobot_sim.legs import _contact_kernel as kn
+from pliobot_sim.legs.base import LegModel
+from pliobot_sim.model import hinge as hinge_model
+from pliobot_sim.model import piezo as piezo_model
+from pliobot_sim.model.leg_dynamics import LegDynamics, LegDynamicsParams
+from pliobot_sim.robot_build import RobotHandles
+
+
+def leg_foot_stiffness_n_per_m(config: SimConfig) -> tuple[float, float]:
+    """(k_x, k_z): the foot's fore-aft and vertical stiffness on its leg and piezo, the inverse of
+    the diagonal of leg_dynamics' compliance at the neutral pose."""
+    c, lp = config, config.link_masses
+    ld = LegDynamics(c.kinematics, LegDynamicsParams(lp.link_density_kg_per_m3, lp.link_width_m,
+                                                     lp.link_thickness_m, lp.foot_mass_kg,
+                                                     lp.piezo_effective_mass_ratio, c.sim.gravity_m_s2),
+                     hinge_model.hinge_stiffnesses_nm_per_rad(c.hinges), c.body.piezo_mass_kg,
+                     piezo_model.series_stiffness_n_per_m(c.piezo))
+    compliance = np.linalg.inv(ld.foot_stiffness("piezo"))
+    return 1.0 / compliance[0, 0], 1.0 / compliance[1, 1]
+
+
+class CompliantLegs(LegModel):
+    """The default leg model; its state lives in the kernel's arrays (legs/_contact_kernel.py)."""
+
+    def __init__(self, config: SimConfig, robot: RobotHandles, client):
+        super().__init__(config, robot, client)
+        s, cp = config.sim, config.contact
+        k_x, k_z = leg_foot_stiffness_n_per_m(config)
+        self.foot_stiffness_n_per_m = (k_x, k_z)
+        m_eff = robot.total_mass_kg / s.leg_damping_stance_feet
+        self.foot_damping_n_s_per_m = tuple(2.0 * s.leg_damping_ratio * math.sqrt(k * m_eff) for k in (k_x, k_z))
+        c_x, c_z = self.foot_damping_n_s_per_m
+        prm = np.zeros(kn.P_SIZE)
+        for i, v in ((kn.P_KF, cp.corner_fraction * cp.stiffness_si), (kn.P_EX, cp.force_exponent),
+                     (kn.P_DD, cp.damping_depth_m), (kn.P_CM, cp.corner_fraction * cp.damping_max_n_s_per_m),
+                     (kn.P_MU_S, cp.static_friction), (kn.P_MU_K, cp.kinetic_friction),
+                     (kn.P_VS, cp.stiction_velocity_m_per_s), (kn.P_VT, cp.friction_velocity_m_per_s),
+                     (kn.P_KS, s.stick_stiffness_n_per_m), (kn.P_CS, s.stick_damping_n_s_per_m),
+                     # the leg's tangential stiffness per corner: the fore-aft one (the lateral one is
+                     # not modelled, assumed the same)
+                     (kn.P_KX, k_x / 4.0), (kn.P_CX, c_x / 4.0), (kn.P_KZ, k_z), (kn.P_CZ, c_z),
+                     # no corner of a sole reaches below its centre D by more than the half-diagonal
+                     (kn.P_REACH, math.hypot(cp.foot_length_m / 2, cp.foot_width_m / 2)),
+                     (kn.P_MASS, robot.total_mass_kg)):
+            prm[i] = v
+        prm[kn.P_SX:kn.P_SX + 4] = self.sole_corners_m[:, 0]
+        prm[kn.P_SY:kn.P_SY + 4] = self.sole_corners_m[:, 1]
+        self.prm = prm
+        self.box = np.array(robot.frame_corners_m)
+        self.corner = np.zeros((16, 7))              # per sole corner: anchor xy, sole xy, leg deflection xy, slip speed
+        self.flags = np.zeros((16, 2), dtype=bool)   # anchored, sliding
+        self.foot_e = np.zeros(4)                    # the soles' rise e (the kernel's, updated in place)
+        self.corner_fn = np.zeros(16)
+        self.corner_ft = np.zeros((16, 2))
+        self.foot_wrench = np.zeros((4, 6))          # per foot force, moment about D (world)
+        self.newton_iterations_max = 0               # the most any sole's force balance has taken since reset
+        self._rot = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+        self._fn = [0.0] * 16
+        self._ft = [0.0] * 32
+        self._cid = client._client
+
+    def substep(self, dt: float, tau: float) -> None:
+        cid, bid, m = self._cid, self.body_id, self.motion
+        pos, orn = pb.getBasePositionAndOrientation(bid, physicsClientId=cid)
+        lin, ang = pb.getBaseVelocity(bid, physicsClientId=cid)
+        rot = pb.getMatrixFromQuaternion(orn)
+        fx, fy, fz, mx, my, mz, self.max_penetration_m, iterations, work = kn.substep_compliant(
+            pos, lin, ang, rot, tau, dt, self.prm, m.feet_tick, m.leg_wrench, self.box, self.corner,
+            self.flags, self.foot_e, self.corner_fn, self.corner_ft, self.foot_wrench, self.max_penetration_m)
+        if iterations > self.newton_iterations_max:
+            self.newton_iterations_max = iterations
+        self._rot = rot
+        self.actuator_work_j += work * dt
+        world = pb.WORLD_FRAME
+        pb.applyExternalForce(bid, -1, (fx, fy, fz), pos, world, physicsClientId=cid)
+        pb.applyExternalTorque(bid, -1, (mx, my, mz), world, physicsClientId=cid)
+
+    def finish_tick(self) -> None:
+        self._fn = self.corner_fn.tolist()
+        self._ft = self.corner_ft.ravel().tolist()
+        self.sole_rise_m = self.foot_e.copy()
+
+    def actuator_forces(self, p_cmd: np.ndarray) -> np.ndarray:
+        return self.motion.actuator_forces(self._rot, self.config.sim.gravity_m_s2, self.foot_wrench, p_cmd)
+
+    def foot_forces(self) -> tuple[np.ndarray, np.ndarray]:
+        fn, ft = self._fn, self._ft
+        return (np.array([fn[k] + fn[k + 1] + fn[k + 2] + fn[k + 3] for k in range(0, 16, 4)]),
+                np.array([[ft[k + c] + ft[k + 2 + c] + ft[k + 4 + c] + ft[k + 6 + c] for c in (0, 1)]
+                          for k in range(0, 32, 8)]))

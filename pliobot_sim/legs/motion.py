@@ -1,0 +1,117 @@
+"""The legs' prescribed motion and the actuator forces it takes, through the compiled kernels.
+
+Every leg model moves its legs exactly along the closed-chain kinematics of the commanded
+actuator displacements (pliobot_sim.model.kinematics, docs/design.md section 4 item 3), linear in
+time inside a tick. `LegMotion.advance(p_end, ts)` does one tick: the legs' poses at its end, the
+feet's path over it (sole centre D and sole angle, body frame) and the legs' inertial reaction on
+the body (-sum m_k a_k of the nine lumped points per leg, model.body.leg_point_masses).
+`actuator_forces(...)` is the force each actuator exerts along that motion by virtual work
+(cf. the paper's Eq. 18). Both run in legs/_motion_kernels.py; test/sim/reference_legs.py is their
+pure-Python oracle.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from pliobot_sim.legs import _motion_kernels as kn
+from pliobot_sim.model.body import HINGE_MATRIX, LEG_POINTS, LegLayout
+
+_D = LEG_POINTS.index("D")
+
+
+def points_body_m(layout: LegLayout, mounts_m: np.ndarray) -> np.ndarray:
+    """(9, 4, 3) LEG_POINTS of the four legs at the neutral pose, body frame: (x, 0, y) + mount."""
+    out = np.empty((len(LEG_POINTS), 4, 3))
+    for i, name in enumerate(LEG_POINTS):
+        xy = np.broadcast_to(layout.points[name], (4, 2))
+        out[i, :, 0] = xy[..., 0]
+        out[i, :, 1] = 0.0
+        out[i, :, 2] = xy[..., 1]
+    return out + mounts_m
+
+
+def neutral_link_angles(layout: LegLayout) -> tuple[float, ...]:
+    """Neutral directions (rad) of OA1, OA2, EF, GH, A1D, A2P: the zeros of the chain's coordinates."""
+    n = layout.points
+    return tuple(math.atan2(float(n[b][1] - n[a][1]), float(n[b][0] - n[a][0]))
+                 for a, b in (("O", "A1"), ("O", "A2"), ("E", "F"), ("G", "H"), ("A1", "D"), ("A2", "P")))
+
+
+def hinge_spring_rows(hinge_stiffness: np.ndarray) -> tuple:
+    """B^T K B (8 x 8, model.body.HINGE_MATRIX B, Table 3 stiffnesses K) as sparse rows ((j, value), ...)."""
+    smat = HINGE_MATRIX.T @ np.diag(hinge_stiffness) @ HINGE_MATRIX
+    return tuple(tuple((j, float(v)) for j, v in enumerate(row) if v != 0.0) for row in smat)
+
+
+class LegMotion:
+    """The four legs' prescribed motion, tick by tick; arrays as in legs/_motion_kernels.py."""
+
+    def __init__(self, kinematics, layout: LegLayout, point_masses: np.ndarray, mounts_m: np.ndarray,
+                 hinge_stiffness: np.ndarray):
+        self.kinematics = kinematics
+        g = kinematics.geometry
+        self.theta2_neutral_rad = float(g.crank2_neutral_angle_rad)
+        lm, ln = g.crank_arm_length_m, g.connecting_link_length_m
+        kin = np.zeros(kn.K_SIZE)
+        kin[[kn.K_L1, kn.K_L4, kn.K_L2, kn.K_LLEG, kn.K_LM]] = (
+            g.crank1_length_m, g.crank2_length_m, g.coupler1_length_m, g.lower_leg_length_m, lm)
+        kin[kn.K_LM2], kin[kn.K_LN2] = lm ** 2, ln ** 2
+        kin[kn.K_TH0:kn.K_TH0 + 2] = g.crank1_neutral_angle_rad, g.crank2_neutral_angle_rad
+        kin[kn.K_BETA:kn.K_BETA + 2] = g.crank_arm1_offset_rad, g.crank_arm2_offset_rad
+        kin[kn.K_U:kn.K_U + 4] = (*g.actuator1_direction_xy, *g.actuator2_direction_xy)
+        kin[kn.K_E0:kn.K_E0 + 4] = (*g.actuator1_neutral_point_m, *g.actuator2_neutral_point_m)
+        self.kin = kin
+        self.side8 = np.array(kinematics.connecting_link_sides * 4)
+        self.mounts_m = np.array(mounts_m)
+        self.point_masses = np.array(point_masses)
+        self.neutral_angles = np.array(neutral_link_angles(layout))
+        rows = hinge_spring_rows(hinge_stiffness)
+        width = max(len(row) for row in rows)
+        self.s_idx = np.zeros((8, width), dtype=np.int64)
+        self.s_val = np.zeros((8, width))
+        self.s_cnt = np.array([len(row) for row in rows], dtype=np.int64)
+        for r, row in enumerate(rows):
+            for n, (j, v) in enumerate(row):
+                self.s_idx[r, n], self.s_val[r, n] = j, v
+        flat = points_body_m(layout, mounts_m).ravel()
+        self.points = np.array([flat, flat])            # (2, 108): LEG_POINTS at the tick's start, end
+        self.feet_tick = np.zeros((4, 8))               # per foot: D (3), dD/dt (3), phi, dphi/dt
+        self.feet_tick[:, 0:3] = flat.reshape(9, 4, 3)[_D]
+        self.leg_wrench = np.zeros(6)                   # the legs' reaction force, moment (body frame)
+        self._ex, self._ey, self._c = np.zeros(8), np.zeros(8), np.zeros(8)
+        self._acc = np.zeros(108)
+        self._pts = np.zeros((4, 9, 2))
+        self._jac = np.zeros((4, 6, 2))
+        self._d1 = np.zeros((4, 2))
+        self._lower = np.zeros((2, 4))                  # D - A1: x row, y row (contiguous for numpy's atan2)
+        self._force = np.zeros(8)
+
+    def advance(self, p_end: np.ndarray, ts: float) -> None:
+        """One tick to the displacements `p_end` (8,): poses, feet's path, legs' reaction.
+
+        numpy's arctan2 and arccos stay numpy calls between the kernels (their SIMD versions are not
+        libm's, and the oracle uses them too)."""
+        ex, ey, c = self._ex, self._ey, self._c
+        if not kn.crank_cosines(p_end, self.kin, ex, ey, c):
+            self.kinematics.crank_angles_from_actuators(p_end[0::2], p_end[1::2])  # raises, naming it
+        alpha = np.arctan2(ey, ex) + self.side8 * np.arccos(c)
+        kn.prescribe_legs(alpha, p_end, self.kin, self.mounts_m, self.point_masses, ts, self.points, self._acc,
+                          self._pts, self._jac, self._d1, self._lower, self.leg_wrench, self.feet_tick)
+        phi1 = np.arctan2(self._lower[1], self._lower[0])
+        kn.advance_sole_angles(phi1, self.theta2_neutral_rad, ts, self.feet_tick)
+
+    def actuator_forces(self, rot, gravity_m_s2: float, foot_wrench: np.ndarray, p_cmd: np.ndarray) -> np.ndarray:
+        """(8,) actuator forces (N) along the last tick's motion; `rot` the body's rotation
+        (row-major 9-tuple), `foot_wrench` (4, 6) the ground's force and moment about D (world)."""
+        kn.actuator_forces(rot, gravity_m_s2, foot_wrench, self._acc, self.point_masses, self.neutral_angles,
+                           self.s_idx, self.s_val, self.s_cnt, p_cmd, self._pts, self._jac, self._d1, self.kin,
+                           self._force)
+        return self._force.copy()
+
+    def feet_body_m(self) -> np.ndarray:
+        """(4, 3) the sole centres D at the tick's end, body frame (before any leg deflection)."""
+        o = 12 * _D
+        return np.array(self.points[1][o:o + 12]).reshape(4, 3)
