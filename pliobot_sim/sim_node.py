@@ -1,17 +1,15 @@
-"""`pliobot-sim`: the pybullet simulator core as a ROS 2 node, in lockstep with its controller.
+"""`pliobot-sim`: the simulator (pliobot_sim.simulator) as a ROS 2 node, in lockstep with its controller.
 
-Each tick k the node publishes `/clock`, odom, pose, yaw and actuator states stamped t_k, then
-waits for the `actuator_rates` command whose header.stamp is t_k, steps the core one control
-period and publishes tick k+1. A run's result therefore does not depend on CPU speed.
-`/clock` of t_{k+1} goes out just before the physics step (as a simulator's clock does at the
-start of its step), the state after it: the mission answers the clock while the core computes,
-which takes its hop off the critical path with the nodes as processes (RTF 0.81-0.90 -> 0.94-0.95
-in bench_graph). A step that diverges leaves that last clock without a state.
-If no answer arrives within `node.command_timeout_s` of wall time, the sim holds the
-actuators still (zero rates) for that tick and says so on `/diagnostics`. A bad command (NaN,
-wrong or unknown names) is refused with a diagnostic naming the field, and the tick runs on
-the last good command. `node.lockstep: false` runs free at `node.real_time_factor` times real
-time with the latest command, for latency studies.
+Each tick k the node publishes `/clock`, odom, pose, yaw, actuator states and foot contacts
+stamped t_k, then waits for the `actuator_rates` command whose header.stamp is t_k, steps the
+simulator one control period and publishes tick k+1, so a run's result does not depend on CPU
+speed (docs/design.md section 6). `/clock` of t_{k+1} goes out just before the physics step, the
+state after it: the mission answers the clock while the simulator computes. A step that diverges
+leaves that last clock without a state. If no answer arrives within `node.command_timeout_s` of
+wall time, the node holds the actuators still (zero rates) for that tick and says so on
+`/diagnostics`; a bad command (NaN, wrong or unknown names) is refused with a diagnostic naming
+the field, and the tick runs on the last good command. `node.lockstep: false` runs free at
+`node.real_time_factor` times real time with the latest command, for latency studies.
 """
 
 from __future__ import annotations
@@ -28,9 +26,7 @@ from pliobot_msgs_py.convert import (
 from pliobot_msgs_py.diagnostics import ERROR, OK, WARN, diagnostic
 from pliobot_msgs_py.ros.ros_params import declare_from_defaults, parameter_values
 from pliobot_msgs_py.ros.node_main import run_node
-
-
-from pliobot_sim.config import NODE_NAME, SimNodeConfig, default_parameters, split_configs  # noqa: F401
+from pliobot_sim.config import NODE_NAME, default_parameters, split_configs
 from pliobot_sim.simulator import SimDivergedError, Simulator
 
 NS_PER_S = 1_000_000_000
