@@ -1,10 +1,13 @@
-"""Metrics that judge a run from its MCAP recording alone (paper Section 3; issues 6 and 7).
+"""Signal metrics of a run: pure functions of numpy arrays (paper Section 3).
 
-Whatever controller drove the robot, these numbers come only from what was recorded: the sim's
-odometry, the mission's setpoints and path, the commanded actuator rates and the diagnostics.
-`load_run` is the only function that touches a file; every metric is a pure function of numpy
-arrays in SI units (REP 103: x forward, y left, yaw counter-clockwise positive), and
-`summarize` converts to the report's units (cm, degrees), with the unit in every key.
+Each metric takes arrays in SI units (REP 103: x forward, y left, yaw counter-clockwise
+positive) and returns plain floats or small dataclasses; nothing here reads a file, a scenario
+or a controller. `RunData` holds a run's arrays as `pliobot_control.lab.recording.load_run`
+reads them from an MCAP recording, or `CoreRun.to_run_data` gives them from a core run;
+`pliobot_control.lab.judge.summarize` composes these metrics into a run's report figures.
+
+    dev = lateral_deviation(run.x_m, run.y_m, heading_rad=0.0)
+    steps = yaw_step_responses(run.t_s, run.yaw_rad, [(0.0, 0.0), (3.0, 90.0)])
 
 Yaw errors follow Eq. 49: `e = mod(psi_ref - psi + 180, 360) - 180` degrees, in [-180, 180).
 """
@@ -13,39 +16,29 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from pathlib import Path
 from typing import Iterable, Sequence
 
 import numpy as np
 
 from pliobot_msgs_py.names import ACTUATOR_NAMES, FOOT_NAMES
 from pliobot_msgs_py.params import require_positive
-from pliobot_sim.model import turning
 
-from pliobot_control import pid, trajectory
-from pliobot_control.allocation import clamp_step
-from pliobot_control.gait import Gait
-from pliobot_control.scenario import leg_kinematics, load_scenario, track_and_wheelbase_m
+from pliobot_control import pid
 
-CM_PER_M = 100.0
-TIPPED_TILT_DEG = 60.0
-"""Tilt (angle between body z and world z) beyond which the robot has tipped over: no stance of
-this robot leans past 60 deg with its feet on the ground."""
 DIAGNOSTIC_LEVELS = ("OK", "WARN", "ERROR", "STALE")
 """diagnostic_msgs/DiagnosticStatus levels 0..3, the keys of `RunData.diagnostics_by_level`."""
 
 DEFAULT_BAND_FRACTION = 0.05
 DEFAULT_BAND_MIN_DEG = 2.0
 DEFAULT_STEADY_FRACTION = 0.3
-DEFAULT_TRANSIENT_FRACTION = 0.1
 
 
 # --------------------------------------------------------------------------------------------
-# Loading
+# A run as arrays
 
 @dataclasses.dataclass(frozen=True)
 class RunData:
-    """A recorded run as arrays, each time axis in sim seconds.
+    """A run as arrays (recorded, or from a core run), each time axis in sim seconds.
 
     Odometry: `t_s` (header.stamp), `x_m`, `y_m`, `z_m`, `yaw_rad` (wrapped, as published),
     `tilt_rad` (angle between the body's z axis and the world's, from the orientation).
@@ -103,83 +96,6 @@ class RunData:
     @property
     def duration_s(self) -> float:
         return float(self.t_s[-1] - self.t_s[0]) if len(self.t_s) else 0.0
-
-
-def _level_name(level) -> str:
-    """A DiagnosticStatus level (int, or bytes as rclpy spells `byte`) -> 'OK', 'WARN', ..."""
-    if isinstance(level, (bytes, bytearray)):
-        level = level[0]
-    level = int(level)
-    return DIAGNOSTIC_LEVELS[level] if 0 <= level < len(DIAGNOSTIC_LEVELS) else str(level)
-
-
-def load_run(path: str | Path) -> RunData:
-    """Read a run's MCAP recording into `RunData`; /pliobot/odom must be present.
-
-    Samples are sorted by their stamp (stable), so a recording whose log order differs from
-    stamp order still gives monotonic time axes. The ROS message packages are imported here,
-    so the metrics themselves import only numpy and the project's pure cores.
-    """
-    from pliobot_msgs_py import contract
-    from pliobot_msgs_py.convert import joint_state_to_array, quaternion_to_yaw, time_to_ns
-    from pliobot_msgs_py.mcap_io import read_ros2_messages
-
-    topics = [contract.ODOM.name, contract.YAW_SETPOINT.name, contract.ACTUATOR_RATES.name,
-              contract.ACTUATOR_STATES.name, contract.FOOT_CONTACTS.name, contract.PATH.name,
-              contract.DIAGNOSTICS.name]
-    odom, setpoints, rates, rate_stamps, positions, state_stamps = [], [], [], [], [], []
-    contact_stamps, normal_forces, heights = [], [], []
-    path_xy = np.empty((0, 2))
-    levels = {level: 0 for level in DIAGNOSTIC_LEVELS}
-    for topic, log_time_ns, msg in read_ros2_messages(path, topics):
-        if topic == contract.ODOM.name:
-            p = msg.pose.pose.position
-            q = msg.pose.pose.orientation
-            odom.append((time_to_ns(msg.header.stamp), p.x, p.y, p.z, quaternion_to_yaw(q),
-                         tilt_rad(q.x, q.y, q.z, q.w)))
-        elif topic == contract.YAW_SETPOINT.name:
-            setpoints.append((int(log_time_ns), float(msg.data)))
-        elif topic == contract.ACTUATOR_RATES.name:
-            rate_stamps.append(time_to_ns(msg.header.stamp))
-            rates.append(joint_state_to_array(msg, "velocity", topic=topic))
-        elif topic == contract.ACTUATOR_STATES.name:
-            state_stamps.append(time_to_ns(msg.header.stamp))
-            positions.append(joint_state_to_array(msg, "position", topic=topic))
-        elif topic == contract.FOOT_CONTACTS.name:
-            contact_stamps.append(time_to_ns(msg.header.stamp))
-            normal_forces.append(joint_state_to_array(msg, "effort", FOOT_NAMES, topic))
-            heights.append(joint_state_to_array(msg, "position", FOOT_NAMES, topic))
-        elif topic == contract.PATH.name:
-            path_xy = np.array([(pose.pose.position.x, pose.pose.position.y)
-                                for pose in msg.poses], dtype=float).reshape(-1, 2)
-        elif topic == contract.DIAGNOSTICS.name:
-            for status in msg.status:
-                name = _level_name(status.level)
-                levels[name] = levels.get(name, 0) + 1
-    if not odom:
-        raise ValueError(f"{path}: no {contract.ODOM.name} messages; cannot judge the run")
-    odom_array = np.array(odom, dtype=float)
-    odom_array = odom_array[np.argsort(odom_array[:, 0], kind="stable")]
-    set_array = np.array(setpoints, dtype=float).reshape(-1, 2)
-    set_array = set_array[np.argsort(set_array[:, 0], kind="stable")]
-    order = np.argsort(np.array(rate_stamps, dtype=np.int64), kind="stable")
-    rate_array = np.array(rates, dtype=float).reshape(-1, len(ACTUATOR_NAMES))[order]
-    state_order = np.argsort(np.array(state_stamps, dtype=np.int64), kind="stable")
-    contact_order = np.argsort(np.array(contact_stamps, dtype=np.int64), kind="stable")
-    feet = len(FOOT_NAMES)
-    return RunData(
-        t_s=odom_array[:, 0] * 1e-9, x_m=odom_array[:, 1], y_m=odom_array[:, 2],
-        z_m=odom_array[:, 3], yaw_rad=odom_array[:, 4], tilt_rad=odom_array[:, 5],
-        setpoint_t_s=set_array[:, 0] * 1e-9, yaw_setpoint_rad=set_array[:, 1],
-        rates_t_s=np.array(rate_stamps, dtype=float)[order] * 1e-9,
-        actuator_rates_m_per_s=rate_array, path_xy_m=path_xy,
-        states_t_s=np.array(state_stamps, dtype=float)[state_order] * 1e-9,
-        actuator_position_m=np.array(positions, dtype=float).reshape(
-            -1, len(ACTUATOR_NAMES))[state_order],
-        contacts_t_s=np.array(contact_stamps, dtype=float)[contact_order] * 1e-9,
-        foot_normal_force_n=np.array(normal_forces, dtype=float).reshape(-1, feet)[contact_order],
-        foot_height_m=np.array(heights, dtype=float).reshape(-1, feet)[contact_order],
-        diagnostics_by_level=levels, source=str(path))
 
 
 # --------------------------------------------------------------------------------------------
@@ -541,7 +457,7 @@ def forward_speed_m_per_s(t_s, x_m, y_m, yaw_rad, t_start_s: float | None = None
 
 
 # --------------------------------------------------------------------------------------------
-# Path following (issue 7)
+# Path following
 
 def _polyline(waypoints_m, closed: bool) -> np.ndarray:
     points = np.asarray(waypoints_m, dtype=float).reshape(-1, 2)
@@ -611,192 +527,3 @@ def time_to_complete_s(t_s, x_m, y_m, waypoints_m, tolerance_m: float,
     if near.size == 0:
         return math.nan
     return float(t[index + int(near[0])] - t[0])
-
-
-# --------------------------------------------------------------------------------------------
-# Scenario summary
-
-def _json_float(value) -> float | None:
-    """A plain float, or None where the metric is undefined (NaN or infinite: not JSON)."""
-    value = float(value)
-    return value if math.isfinite(value) else None
-
-
-def _ratio(measured: float, predicted: float) -> float:
-    return measured / predicted if predicted != 0.0 and math.isfinite(predicted) else math.nan
-
-
-def summarize(run: RunData, scenario, band_fraction: float = DEFAULT_BAND_FRACTION,
-              band_min_deg: float = DEFAULT_BAND_MIN_DEG,
-              steady_fraction: float = DEFAULT_STEADY_FRACTION,
-              transient_fraction: float = DEFAULT_TRANSIENT_FRACTION) -> dict[str, float | None]:
-    """The metrics that judge `run` against its scenario's mission mode, in report units.
-
-    Every mode: duration, end offset, max |yaw|, path length (resampled once per gait period T,
-    so the stride's sway does not count) and mean speed (path length / duration), diagnostics;
-    with foot contacts recorded, the support pattern after the transient (`support_fractions`:
-    the share of ticks in the air, on one foot, on two, on three or four); the body's height
-    range per gait cycle (`cycle_height_range_m`, median).
-    Fits that assume a steady gait (turning rate and radius, forward speed) skip the first
-    `transient_fraction` of the run. Predictions: Eqs. 39-42 via `pliobot_sim.model.turning` with
-    T = 1 / frequency_hz and L, W = `scenario.track_and_wheelbase_m(scenario.sim)` (the
-    scenario's body); ratios are measured / predicted.
-    - open_loop: lateral deviation from the start pose's line (when Sl = Sr), turning rate and
-      radius vs Eqs. 39, 42, the rate also vs a sliding diagonal pair (turning.skid_efficiency,
-      W), forward speed vs Eq. 40 (slip ratio = 1 - measured / predicted),
-      the stride-to-stride yaw jitter (`stride_yaw_jitter_deg`); with actuator states recorded,
-      leg 1's foot stroke (x range) and lift (y range) from the forward kinematics of the
-      actuator positions (`foot_paths_leg_m`) against the commanded trajectory's.
-    - yaw_schedule: per hold k the `StepResponse` fields as `step{k}_<field>` (band
-      max(band_fraction |step|, band_min_deg); steady state over the last steady_fraction of
-      each hold); the worst rise, settling time and overshoot over the steps (holds after the
-      first), the worst and mean steady-state error over every hold; with a single hold, the
-      lateral deviation from the commanded line (through the start along psi_ref); forward
-      speed vs 2 S0 / T. The schedule is the recorded setpoint series if there is one, else
-      the scenario's.
-    - yaw_rate: turning rate vs the commanded rate, radius vs 2 S0 / (T omega_ref), yaw
-      tracking error (Eq. 49) against the recorded setpoints after the transient.
-    - path: cross-track error (max, rms), final position error, time to complete (arrival
-      tolerance from the scenario, pass radius lookahead + tolerance).
-    Values are floats, None where undefined (a step that never settled, a ratio to zero).
-    """
-    if isinstance(scenario, (str, Path)):
-        scenario = load_scenario(scenario)
-    mission = scenario.mission
-    config = scenario.controller_config()
-    period_s = 1.0 / config.frequency_hz
-    stance = 1.0 - config.swing_fraction     # the paper's 1/2; Eqs. 37-40 push S back in it
-    track_m, wheelbase_m = track_and_wheelbase_m(scenario.sim)
-    t, x, y, yaw = run.t_s, run.x_m, run.y_m, run.yaw_rad
-    t_steady = t[0] + transient_fraction * (t[-1] - t[0])
-    out: dict[str, float] = {"duration_s": run.duration_s, "odom_samples": float(len(t))}
-    dx, dy, dist = end_offset(x, y)
-    length = path_length_m(t, x, y, sample_interval_s=period_s)
-    out.update({
-        "end_offset_x_cm": dx * CM_PER_M, "end_offset_y_cm": dy * CM_PER_M,
-        "end_offset_cm": dist * CM_PER_M, "max_abs_yaw_deg": max_abs_yaw_deg(yaw),
-        "path_length_cm": length * CM_PER_M,
-        "mean_speed_cm_per_s": _ratio(length, run.duration_s) * CM_PER_M,
-    })
-    tilt_deg = np.degrees(run.tilt_rad)
-    tipped = np.nonzero(tilt_deg > TIPPED_TILT_DEG)[0]
-    out["max_tilt_deg"] = float(tilt_deg.max()) if len(tilt_deg) else math.nan
-    out["tipped_over_at_s"] = float(t[tipped[0]]) if len(tipped) else math.nan
-    if len(run.contacts_t_s):
-        share = support_fractions(run.contacts_t_s, run.foot_normal_force_n, t_steady)
-        out.update({"support_airborne_fraction": float(share[0]),
-                    "support_one_foot_fraction": float(share[1]),
-                    "support_two_feet_fraction": float(share[2]),
-                    "support_three_or_four_feet_fraction": float(share[3:].sum())})
-    out["cycle_height_range_mm"] = cycle_height_range_m(t, run.z_m, period_s, t_steady) * 1e3
-    for level in DIAGNOSTIC_LEVELS:
-        out[f"diagnostics_{level.lower()}_count"] = float(run.diagnostics_by_level.get(level, 0))
-
-    def lateral(heading_rad):
-        dev = lateral_deviation(x, y, heading_rad=heading_rad)
-        out.update({"max_lateral_deviation_cm": dev.max_abs_m * CM_PER_M,
-                    "signed_lateral_deviation_at_max_cm": dev.signed_at_max_m * CM_PER_M,
-                    "max_left_deviation_cm": dev.max_left_m * CM_PER_M,
-                    "max_right_deviation_cm": dev.max_right_m * CM_PER_M,
-                    "rms_lateral_deviation_cm": dev.rms_m * CM_PER_M})
-
-    def speed(predicted_m_per_s):
-        measured = forward_speed_m_per_s(t, x, y, yaw, t_start_s=t_steady)
-        ratio = _ratio(measured, predicted_m_per_s)
-        out.update({"forward_speed_cm_per_s": measured * CM_PER_M,
-                    "predicted_speed_cm_per_s": predicted_m_per_s * CM_PER_M,
-                    "speed_ratio": ratio, "slip_ratio": 1.0 - ratio})
-
-    def turn(predicted_rate, predicted_radius, skid_rate=None):
-        rate = turning_rate_rad_per_s(t, yaw, t_start_s=t_steady)
-        mask = t >= t_steady
-        fit = fit_circle(x[mask], y[mask], yaw_rate_sign=rate)
-        out.update({
-            "turning_rate_deg_per_s": math.degrees(rate),
-            "predicted_turning_rate_deg_per_s": math.degrees(predicted_rate),
-            "turning_rate_ratio": _ratio(rate, predicted_rate),
-            "turning_radius_cm": fit.radius_m * CM_PER_M,
-            "predicted_turning_radius_cm": predicted_radius * CM_PER_M,
-            "turning_radius_ratio": _ratio(fit.radius_m, predicted_radius),
-            "circle_fit_rms_residual_cm": fit.rms_residual_m * CM_PER_M})
-        if skid_rate is not None:
-            out.update({"skid_turning_rate_deg_per_s": math.degrees(skid_rate),
-                        "skid_turning_rate_ratio": _ratio(rate, skid_rate)})
-
-    if mission.mode == "open_loop":
-        s_l, s_r = mission.left_step_m, mission.right_step_m
-        if s_l == s_r:
-            lateral(None if len(yaw) == 0 else float(yaw[0]))
-        out["stride_yaw_jitter_deg"] = stride_yaw_jitter_deg(t, yaw, period_s, t_steady)
-        if len(run.actuator_position_m):
-            feet = foot_paths_leg_m(run.actuator_position_m, leg_kinematics(scenario.sim))
-            stroke, lift = foot_ranges_m(run.states_t_s, feet, t_steady)
-            # The commanded path at the same sample times (gait phase from sim time), so that
-            # sampling (1 ms against T / 8 = 3.1 ms segments) does not count as tracking error.
-            steady = run.states_t_s >= t_steady
-            phase = Gait(config.gait, config.frequency_hz).phases_array(run.states_t_s[steady])
-            dx, dy = trajectory.foot_offset(phase[:, 0], clamp_step(s_r, config.max_step_m),
-                                            config.trajectory, config.lift_m,
-                                            config.retraction_ratio, config.swing_fraction)
-            out.update({"foot_stroke_mm": stroke * 1e3, "foot_lift_mm": lift * 1e3,
-                        "commanded_foot_stroke_mm": float(np.ptp(dx)) * 1e3,
-                        "commanded_foot_lift_mm": float(np.ptp(dy)) * 1e3,
-                        "foot_stroke_ratio": _ratio(stroke, float(np.ptp(dx))),
-                        "foot_lift_ratio": _ratio(lift, float(np.ptp(dy)))})
-        turn(turning.yaw_rate_rad_per_s(s_l, s_r, period_s, track_m, stance),
-             turning.turning_radius_m(s_l, s_r, track_m),
-             turning.skid_yaw_rate_rad_per_s(s_l, s_r, period_s, track_m, wheelbase_m, stance))
-        speed(turning.body_speed_m_per_s(s_l, s_r, period_s, stance))
-    elif mission.mode == "yaw_schedule":
-        schedule = setpoint_schedule(run.setpoint_t_s, run.yaw_setpoint_rad) or \
-            [tuple(entry) for entry in mission.yaw_schedule_deg]
-        steps = yaw_step_responses(t, yaw, schedule, band_fraction, band_min_deg,
-                                   steady_fraction)
-        out["yaw_band_fraction"], out["yaw_band_min_deg"] = band_fraction, band_min_deg
-        out["steady_state_fraction"] = steady_fraction
-        for k, step in enumerate(steps):
-            for field in ("step_deg", "band_deg", "rise_time_s", "settling_time_s",
-                          "overshoot_deg", "overshoot_percent", "steady_state_error_deg",
-                          "steady_state_max_error_deg"):
-                out[f"step{k}_{field}"] = getattr(step, field)
-        out["yaw_step_count"] = float(len(steps) - 1)
-        later = steps[1:]
-        if later:
-            settle = np.array([step.settling_time_s for step in later])
-            out["unsettled_step_count"] = float(np.isnan(settle).sum())
-            for field in ("rise_time_s", "settling_time_s", "overshoot_deg"):
-                values = np.array([getattr(step, field) for step in later])
-                # One step that never entered (or never stayed in) its band: no maximum.
-                out[f"max_{field}"] = math.nan if np.isnan(values).any() else values.max()
-        if steps:   # every hold, the first included, has a steady state (the paper's square)
-            steady = np.array([step.steady_state_error_deg for step in steps])
-            out["max_steady_state_error_deg"] = steady.max()
-            out["mean_steady_state_error_deg"] = steady.mean()
-        if len(schedule) == 1:
-            lateral(math.radians(schedule[0][1]))
-        speed(turning.side_velocity_m_per_s(config.base_step_m, period_s, stance))
-    elif mission.mode == "yaw_rate":
-        omega_ref = math.radians(mission.yaw_rate_deg_s)
-        v = turning.side_velocity_m_per_s(config.base_step_m, period_s, stance)
-        turn(omega_ref, v / omega_ref if omega_ref else math.inf)
-        speed(v)
-        if len(run.setpoint_t_s):
-            e = np.abs(yaw_tracking_error_deg(t, yaw, run.setpoint_t_s, run.yaw_setpoint_rad,
-                                              t_start_s=t_steady))
-            if len(e):
-                out.update({"max_yaw_tracking_error_deg": float(e.max()),
-                            "rms_yaw_tracking_error_deg": float(np.sqrt(np.mean(e * e)))})
-    elif mission.mode == "path":
-        waypoints = run.path_xy_m if len(run.path_xy_m) else np.asarray(mission.waypoints_m)
-        closed = mission.closed
-        ct_max, ct_rms = cross_track_error(x, y, waypoints, closed)
-        out.update({
-            "cross_track_error_max_cm": ct_max * CM_PER_M,
-            "cross_track_error_rms_cm": ct_rms * CM_PER_M,
-            "final_position_error_cm": final_position_error_m(x, y, waypoints, closed) * CM_PER_M,
-            "time_to_complete_s": time_to_complete_s(
-                t, x, y, waypoints, mission.arrival_tolerance_m,
-                pass_radius_m=mission.lookahead_m + mission.arrival_tolerance_m, closed=closed)})
-    else:
-        raise ValueError(f"mission mode {mission.mode!r} has no metrics")
-    return {key: _json_float(value) for key, value in out.items()}

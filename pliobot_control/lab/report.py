@@ -2,7 +2,7 @@
 
 Each scenario runs through the real node graph (`pliobot-run NAME --record`) in its own process
 and ROS domain, two at a time (this machine has two cores). Metrics come from the MCAP files
-only (`pliobot_control.lab.metrics`), so they judge what the controller did, not what it believes.
+only (`pliobot_control.lab.recording`, `pliobot_control.lab.judge`), so they judge what the controller did, not what it believes.
 Writes DIR/report.md (per scenario: metric, the paper's figure, ours, a verdict), DIR/metrics.json
 and a PNG per scenario (x-y path with heading arrows, yaw against time) like Figs. 26-35.
 """
@@ -20,7 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
-from pliobot_control.lab import metrics, robustness
+from pliobot_control.lab import judge, metrics, recording, robustness
 from pliobot_control.scenario import leg_kinematics, load_scenario
 
 PAPER_SUITE = ("open-pace-quintic", "open-pace-cycloid", "open-trot-quintic",
@@ -263,9 +263,9 @@ def _measure(job) -> dict:
     """Load one recording, judge it against its scenario and draw its figure; the summary."""
     name, record, figure = job
     scenario = load_scenario(name)
-    run = metrics.load_run(record)
+    run = recording.load_run(record)
     plot_run(run, Path(name).stem, Path(figure), scenario)
-    return metrics.summarize(run, scenario)
+    return judge.summarize(run, scenario)
 
 
 def write_report(results: dict[str, dict], out_dir: Path, suite_wall_s: float,

@@ -3,7 +3,7 @@
 A gait can be chaotic (ours was, with legs whose body modes sat on the gait's excitation: see
 docs/report/sensitivity.md), and then one run's figure can be luck. `study` reruns scenarios
 through the cores (pliobot_control.lab.core_loop: the same ticks as the node graph, bit for bit,
-judged by the same metrics.summarize) with the start yaw perturbed, optionally for several robot
+judged by the same judge.summarize) with the start yaw perturbed, optionally for several robot
 `Variant`s, and returns the judged metrics of every run; `markdown` renders them for the report,
 test/studies/bench_robustness.py and bench_sensitivity.py print them.
 """
@@ -16,10 +16,10 @@ import multiprocessing
 from typing import Iterable, Sequence
 
 from pliobot_sim.config import default_parameters as sim_defaults
-
-from pliobot_control.lab import metrics
-from pliobot_control.lab.core_loop import run_core
 from pliobot_sim.model.kinematics import LegKinematics
+
+from pliobot_control.lab.core_loop import run_core
+from pliobot_control.lab.judge import BOUNDS, summarize
 from pliobot_control.scenario import load_scenario
 
 PERTURBATIONS_MRAD = (0.0, 1.0, -1.0, 3.0, -3.0, 10.0, -10.0)
@@ -35,27 +35,32 @@ DEFAULT_SCENARIOS = ("straight-trot", "steering-trot", "steering-trot-skid", "sq
 
 @dataclasses.dataclass(frozen=True)
 class Judged:
-    key: str                  # metrics.summarize key
+    key: str                  # judge.summarize key
     label: str
-    bound: float | None       # the paper's (or the issue's) upper bound, if it gives one
+    bound: float | None       # the paper's (or our) upper bound, if it gives one
 
     def met(self, values) -> int:
         """How many of `values` (None or NaN where undefined) meet the bound."""
         return sum(v <= self.bound for v in _finite(values))
 
 
+def _bounded(family: str, label: str) -> Judged:
+    bound = BOUNDS[family]
+    return Judged(bound.key, label, bound.limit)
+
+
 JUDGED = {  # per scenario family (name prefix): the metrics the report holds to bounds
-    "straight": (Judged("max_lateral_deviation_cm", "max lateral deviation, cm", 0.4),),
-    "steering": (Judged("max_rise_time_s", "worst rise time, s", 0.2),
+    "straight": (_bounded("straight", "max lateral deviation, cm"),),
+    "steering": (_bounded("steering", "worst rise time, s"),
                  Judged("max_steady_state_error_deg", "worst steady-state error, deg", None)),
-    "square": (Judged("max_steady_state_error_deg", "worst steady-state error, deg", 1.5),
+    "square": (_bounded("square", "worst steady-state error, deg"),
                Judged("end_offset_cm", "end offset, cm", None)),
-    "open-trot": (Judged("max_abs_yaw_deg", "max abs yaw, deg", 10.0),),
+    "open-trot": (_bounded("open-trot", "max abs yaw, deg"),),
     "open-pace": (Judged("max_abs_yaw_deg", "max abs yaw, deg", None),),  # judged as a pair
-    "path-straight": (Judged("cross_track_error_max_cm", "max cross-track, cm", 0.4),),
-    "path-square": (Judged("final_position_error_cm", "end error, cm", 0.5),
+    "path-straight": (_bounded("path-straight", "max cross-track, cm"),),
+    "path-square": (_bounded("path-square", "end error, cm"),
                     Judged("cross_track_error_max_cm", "max cross-track, cm", None)),
-    "path-circle": (Judged("final_position_error_cm", "end error, cm", 0.2),
+    "path-circle": (_bounded("path-circle", "end error, cm"),
                     Judged("cross_track_error_max_cm", "max cross-track, cm", None)),
 }
 
@@ -129,7 +134,7 @@ def run_one(args) -> Run:
     scenario = dataclasses.replace(scenario, sim={**scenario.sim, **dict(variant.overrides),
                                                   "sim.initial_yaw_rad": yaw0_mrad * 1e-3})
     core = run_core(scenario)
-    return Run(name, yaw0_mrad, core.completed, metrics.summarize(core.to_run_data(), scenario),
+    return Run(name, yaw0_mrad, core.completed, summarize(core.to_run_data(), scenario),
                variant.label)
 
 

@@ -10,6 +10,9 @@ import yaml
 
 from pliobot_control.lab.core_loop import run_core
 from pliobot_control.lab.graph import load, run_in_process
+from pliobot_control.lab.judge import summarize
+from pliobot_control.lab.recording import load_run
+from pliobot_control.lab.robustness import crank_arm
 from pliobot_msgs_py import contract
 from pliobot_msgs_py.mcap_io import read_ros2_messages
 
@@ -56,8 +59,6 @@ def test_a_scenarios_leg_override_reaches_the_controller_too(tmp_path, ros_conte
     core loop (which takes the sim's kinematics): the streams still agree exactly. Before the
     runner forwarded leg.* to the controller, its IK used config/leg.yaml while the sim's legs
     were the scenario's."""
-    from pliobot_control.lab.robustness import crank_arm
-
     legs = {key.removeprefix("leg."): value for key, value in crank_arm(0.5e-3)}
     scenario = _scenario(tmp_path, "legs", 0.25, {"mode": "open_loop", "left_step_m": 0.001,
                                                   "right_step_m": 0.001}, sim={"leg": legs})
@@ -89,17 +90,15 @@ def test_core_loop_follows_a_path_like_the_graph(tmp_path, ros_context):
               "closed": True}),
 ])
 def test_core_run_is_judged_like_its_recording(tmp_path, ros_context, name, mission):
-    """metrics.summarize of a core run (CoreRun.to_run_data) equals that of the graph's
+    """judge.summarize of a core run (CoreRun.to_run_data) equals that of the graph's
     recording of the same scenario, metric for metric (diagnostic counts aside: a core run
     has none)."""
-    from pliobot_control.lab import metrics
-
     scenario = _scenario(tmp_path, name, 0.3, mission)
     record = tmp_path / f"{name}.mcap"
     summary, _ = run_in_process(scenario, str(record), progress=None, context=ros_context)
     assert summary.completed, summary.reason
-    recorded = metrics.summarize(metrics.load_run(record), scenario)
-    ours = metrics.summarize(run_core(scenario).to_run_data(), scenario)
+    recorded = summarize(load_run(record), scenario)
+    ours = summarize(run_core(scenario).to_run_data(), scenario)
     recorded = {k: v for k, v in recorded.items() if not k.startswith("diagnostics_")}
     ours = {k: v for k, v in ours.items() if not k.startswith("diagnostics_")}
     assert ours.keys() == recorded.keys()

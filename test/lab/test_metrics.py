@@ -1,4 +1,4 @@
-"""Run metrics on synthetic trajectories with known answers, and the MCAP loader round trip.
+"""Run metrics and the judge's summary on synthetic trajectories with known answers.
 
 Tolerances: 1e-12 where the metric is exact arithmetic on exact inputs (lines, offsets); where
 a crossing time is interpolated linearly on a smooth curve the error is the curve's bend over one
@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pytest
 
-from pliobot_control.lab import metrics
+from pliobot_control.lab import judge, metrics
 from pliobot_control.scenario import scenario_from_dict
 from pliobot_sim.model import turning
 
@@ -254,7 +254,7 @@ def test_foot_paths_and_ranges_recover_the_commanded_trajectory_through_ik():
     zeros = np.zeros_like(t)
     run = metrics.RunData(t_s=t, x_m=0.16 * t, y_m=zeros, z_m=zeros, yaw_rad=zeros, states_t_s=t,
                           actuator_position_m=positions)
-    out = metrics.summarize(run, _scenario({"mode": "open_loop", "left_step_m": 2e-3,
+    out = judge.summarize(run, _scenario({"mode": "open_loop", "left_step_m": 2e-3,
                                             "right_step_m": 2e-3},
                                            {"gait": "trot", "trajectory": "quintic"}))
     assert out["foot_stroke_ratio"] == pytest.approx(1.0, rel=1e-6)
@@ -284,7 +284,7 @@ def test_support_fractions_count_the_feet_down_per_tick_after_the_transient():
     run = metrics.RunData(t_s=t, x_m=0.16 * t, y_m=zeros, z_m=zeros, yaw_rad=zeros,
                           contacts_t_s=t, foot_normal_force_n=forces, foot_height_m=zeros[:, None]
                           + np.zeros(4))
-    out = metrics.summarize(run, _scenario({"mode": "open_loop", "left_step_m": 2e-3,
+    out = judge.summarize(run, _scenario({"mode": "open_loop", "left_step_m": 2e-3,
                                             "right_step_m": 2e-3},
                                            {"gait": "trot", "trajectory": "quintic"}))
     # summarize's transient is the first 10 % of the run: t >= 0.1 s, so 900 ticks
@@ -396,99 +396,7 @@ def test_final_error_and_time_to_complete_on_a_square_lap():
                                                  closed=True))
 
 
-# ---------------------------------------------------------------------- loader and summary
-
-def _write_run(path, t, x, y, yaw, setpoints=None, path_points=None, diagnostics=()):
-    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-    from geometry_msgs.msg import PoseStamped
-    from nav_msgs.msg import Odometry, Path
-    from rclpy.serialization import serialize_message
-    from std_msgs.msg import Float64
-
-    from pliobot_msgs_py import contract
-    from pliobot_msgs_py.convert import array_to_joint_state, seconds_to_time, yaw_to_quaternion
-    from pliobot_msgs_py.mcap_io import McapTopicWriter
-
-    with McapTopicWriter(path) as writer:
-        for topic in (contract.ODOM, contract.YAW_SETPOINT, contract.ACTUATOR_RATES,
-                      contract.FOOT_CONTACTS, contract.PATH, contract.DIAGNOSTICS):
-            writer.add_topic(topic.name, topic.type_name)
-        if path_points is not None:
-            msg = Path()
-            msg.header.frame_id = contract.WORLD_FRAME
-            for px, py in path_points:
-                pose = PoseStamped()
-                pose.pose.position.x, pose.pose.position.y = px, py
-                msg.poses.append(pose)
-            writer.write(contract.PATH.name, serialize_message(msg), 0)
-        for i, ti in enumerate(t):
-            stamp = seconds_to_time(ti)
-            t_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
-            odom = Odometry()
-            odom.header.stamp, odom.header.frame_id = stamp, contract.WORLD_FRAME
-            odom.pose.pose.position.x, odom.pose.pose.position.y = x[i], y[i]
-            odom.pose.pose.position.z = 0.004
-            odom.pose.pose.orientation = yaw_to_quaternion(yaw[i])
-            writer.write(contract.ODOM.name, serialize_message(odom), t_ns)
-            if setpoints is not None:
-                writer.write(contract.YAW_SETPOINT.name,
-                             serialize_message(Float64(data=setpoints[i])), t_ns)
-            rates = array_to_joint_state(velocity=np.arange(8) * 1e-3 + i * 1e-6, stamp=stamp)
-            rates.name = list(reversed(rates.name))       # any order: the loader sorts by name
-            rates.velocity = list(reversed(rates.velocity))
-            writer.write(contract.ACTUATOR_RATES.name, serialize_message(rates), t_ns)
-            feet = array_to_joint_state(position=-np.arange(4) * 1e-6 + i * 1e-7,
-                                        effort=np.arange(4) * 1e-3 + i * 1e-6, stamp=stamp,
-                                        names=contract.FOOT_NAMES)
-            feet.name, feet.position, feet.effort = (list(reversed(field)) for field in (
-                feet.name, feet.position, feet.effort))   # any order here too
-            writer.write(contract.FOOT_CONTACTS.name, serialize_message(feet), t_ns)
-        for level in diagnostics:
-            array = DiagnosticArray()
-            array.status.append(DiagnosticStatus(level=level, name="probe", message="m"))
-            writer.write(contract.DIAGNOSTICS.name, serialize_message(array), 0)
-
-
-def test_load_run_round_trip(tmp_path):
-    from diagnostic_msgs.msg import DiagnosticStatus
-
-    t = np.arange(0.0, 0.2, 0.01)
-    x, y = 0.01 * t, -0.002 * t
-    yaw = np.linspace(-3.0, 3.0, len(t))
-    setpoints = np.where(t < 0.1, 0.0, 1.5)
-    path = tmp_path / "run.mcap"
-    _write_run(path, t, x, y, yaw, setpoints, path_points=SQUARE,
-               diagnostics=(DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.WARN))
-    run = metrics.load_run(path)
-    np.testing.assert_allclose(run.t_s, t, atol=1e-9)        # ns stamps
-    np.testing.assert_array_equal(run.x_m, x)
-    np.testing.assert_array_equal(run.y_m, y)
-    np.testing.assert_array_equal(run.z_m, np.full_like(t, 0.004))
-    np.testing.assert_allclose(run.yaw_rad, yaw, atol=1e-14)  # through a quaternion and back
-    np.testing.assert_allclose(run.setpoint_t_s, t, atol=1e-9)
-    np.testing.assert_array_equal(run.yaw_setpoint_rad, setpoints)
-    assert run.actuator_rates_m_per_s.shape == (len(t), 8)
-    np.testing.assert_allclose(run.actuator_rates_m_per_s[3], np.arange(8) * 1e-3 + 3e-6,
-                               rtol=0, atol=1e-18)
-    np.testing.assert_array_equal(run.path_xy_m, np.array(SQUARE))
-    np.testing.assert_allclose(run.contacts_t_s, t, atol=1e-9)
-    np.testing.assert_array_equal(run.foot_normal_force_n[3], np.arange(4) * 1e-3 + 3e-6)
-    np.testing.assert_array_equal(run.foot_height_m[3], -np.arange(4) * 1e-6 + 3e-7)
-    assert run.diagnostics_by_level == {"OK": 1, "WARN": 2, "ERROR": 0, "STALE": 0}
-    schedule = metrics.setpoint_schedule(run.setpoint_t_s, run.yaw_setpoint_rad)
-    assert np.ravel(schedule) == pytest.approx([0.0, 0.0, 0.1, math.degrees(1.5)], abs=1e-9)
-
-
-def test_load_run_without_odometry_is_refused(tmp_path):
-    from pliobot_msgs_py import contract
-    from pliobot_msgs_py.mcap_io import McapTopicWriter
-
-    path = tmp_path / "empty.mcap"
-    with McapTopicWriter(path) as writer:
-        writer.add_topic(contract.ODOM.name, contract.ODOM.type_name)
-    with pytest.raises(ValueError, match="/pliobot/odom"):
-        metrics.load_run(path)
-
+# ---------------------------------------------------------------------- summary (judge)
 
 def test_track_and_wheelbase_follow_the_body_and_the_scenario_overrides():
     from pliobot_control.scenario import track_and_wheelbase_m
@@ -517,7 +425,7 @@ def test_summarize_open_loop_turn_against_eqs_39_to_42():
     radius = turning.turning_radius_m(s_l, s_r, track)
     t, x, y, yaw, _ = _circle_run(radius, omega, 5.0)
     run = metrics.RunData(t_s=t, x_m=x, y_m=y, z_m=np.zeros_like(t), yaw_rad=yaw)
-    out = metrics.summarize(run, _scenario({"mode": "open_loop", "left_step_m": s_l,
+    out = judge.summarize(run, _scenario({"mode": "open_loop", "left_step_m": s_l,
                                             "right_step_m": s_r}))
     json.dumps(out, allow_nan=False)
     assert out["turning_rate_ratio"] == pytest.approx(1.0, rel=1e-6)
@@ -544,7 +452,7 @@ def test_summarize_yaw_schedule_uses_recorded_setpoints_and_reports_units():
     y = 0.003 * np.sin(np.pi * t / 6.0)                    # 3 mm left at most
     run = metrics.RunData(t_s=t, x_m=x, y_m=y, z_m=np.zeros_like(t), yaw_rad=yaw,
                           setpoint_t_s=t, yaw_setpoint_rad=ref)
-    out = metrics.summarize(run, _scenario({"mode": "yaw_schedule",
+    out = judge.summarize(run, _scenario({"mode": "yaw_schedule",
                                             "yaw_schedule_deg": [[0.0, 0.0], [3.0, 90.0]]},
                                            {"frequency_hz": 40.0, "base_step_m": 0.001}, 6.0))
     json.dumps(out, allow_nan=False)
@@ -562,14 +470,14 @@ def test_summarize_straight_and_path_modes():
     x = 0.08 * t                                  # 2 S0 / T at S0 = 1 mm, 40 Hz
     y = 0.003 * np.sin(np.pi * t / 4.0)           # 3 mm left at t = 2 s
     run = metrics.RunData(t_s=t, x_m=x, y_m=y, z_m=np.zeros_like(t), yaw_rad=np.zeros_like(t))
-    straight = metrics.summarize(run, _scenario({"mode": "yaw_schedule"}, None, 4.0))
+    straight = judge.summarize(run, _scenario({"mode": "yaw_schedule"}, None, 4.0))
     json.dumps(straight, allow_nan=False)
     assert straight["max_lateral_deviation_cm"] == pytest.approx(0.3, abs=1e-9)
     assert straight["max_left_deviation_cm"] == pytest.approx(0.3, abs=1e-9)
     assert straight["max_right_deviation_cm"] == 0.0
     assert straight["speed_ratio"] == pytest.approx(1.0, rel=1e-9)
     assert straight["step0_steady_state_error_deg"] == 0.0
-    followed = metrics.summarize(run, _scenario({"mode": "path",
+    followed = judge.summarize(run, _scenario({"mode": "path",
                                                  "waypoints_m": [[0.0, 0.0], [0.32, 0.0]],
                                                  "arrival_tolerance_m": 0.001}, None, 4.0))
     json.dumps(followed, allow_nan=False)
@@ -589,7 +497,7 @@ def test_summarize_yaw_rate_circle():
     t, x, y, yaw, _ = _circle_run(v / omega, omega, 18.0)
     run = metrics.RunData(t_s=t, x_m=x, y_m=y, z_m=np.zeros_like(t), yaw_rad=yaw,
                           setpoint_t_s=t, yaw_setpoint_rad=yaw)
-    out = metrics.summarize(run, _scenario({"mode": "yaw_rate", "yaw_rate_deg_s": 20.0},
+    out = judge.summarize(run, _scenario({"mode": "yaw_rate", "yaw_rate_deg_s": 20.0},
                                            None, 18.0))
     json.dumps(out, allow_nan=False)
     assert out["predicted_turning_radius_cm"] == pytest.approx(100 * v / omega, rel=1e-12)
@@ -603,7 +511,7 @@ def test_summarize_open_loop_straight_and_in_place_give_none_for_undefined_ratio
     t = _time(2.0)
     zeros = np.zeros_like(t)
     walk = metrics.RunData(t_s=t, x_m=0.16 * t, y_m=-0.001 * t, z_m=zeros, yaw_rad=zeros)
-    out = metrics.summarize(walk, _scenario({"mode": "open_loop", "left_step_m": 0.002,
+    out = judge.summarize(walk, _scenario({"mode": "open_loop", "left_step_m": 0.002,
                                              "right_step_m": 0.002}, None, 2.0))
     json.dumps(out, allow_nan=False)
     assert out["max_lateral_deviation_cm"] == pytest.approx(0.2, abs=1e-12)
@@ -613,7 +521,7 @@ def test_summarize_open_loop_straight_and_in_place_give_none_for_undefined_ratio
     assert out["turning_rate_ratio"] is None                # Eq. 39: zero rate predicted
     spin = metrics.RunData(t_s=t, x_m=zeros, y_m=zeros, z_m=zeros,
                            yaw_rad=np.radians(metrics.wrap_deg(-300.0 * t)))
-    out = metrics.summarize(spin, _scenario({"mode": "open_loop", "left_step_m": 0.002,
+    out = judge.summarize(spin, _scenario({"mode": "open_loop", "left_step_m": 0.002,
                                              "right_step_m": -0.002}, None, 2.0))
     json.dumps(out, allow_nan=False)
     assert out["predicted_turning_radius_cm"] == 0.0        # Eq. 42: in place
@@ -626,7 +534,8 @@ def test_summarize_open_loop_straight_and_in_place_give_none_for_undefined_ratio
 def test_tilt_from_quaternion_and_tip_over_time():
     import math as _m
 
-    from pliobot_control.lab.metrics import RunData, summarize, tilt_rad
+    from pliobot_control.lab.judge import summarize
+    from pliobot_control.lab.metrics import RunData, tilt_rad
     # Rotations about x by a, about y by b: tilt is the rotation angle; a yaw alone tilts nothing.
     for angle in (0.0, 0.3, 1.2, _m.pi - 1e-6):
         s, c = _m.sin(angle / 2), _m.cos(angle / 2)

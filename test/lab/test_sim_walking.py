@@ -49,7 +49,7 @@ def test_pace_2s_runs_and_moves_forward(pace):
     assert len(h["t"]) == 2001                      # 2 s without SimDivergedError
     assert np.all(np.isfinite(h["pos"]))
     assert speed > 0.0                               # forward progress
-    assert tilt.max() < 60.0                         # upright (metrics.TIPPED_TILT_DEG)
+    assert tilt.max() < 60.0                         # upright (judge.TIPPED_TILT_DEG)
 
 
 def test_pace_early_motion_independent_of_substep():
