@@ -1,11 +1,10 @@
 """Locomotion controller core (paper Section 2.3.2, Figs. 22-23): yaw -> 8 actuator rates per tick.
 
-Injected parts, `reset(t)` / `update(t, ...)`, no clock (STYLE.md): the yaw error (Eq. 49) feeds
-the PID (Eq. 47), whose output u sets the four step amplitudes (Eq. 48; with
-`turn_efficiency` eta < 1, beyond the paper, S = S0 +- u / eta, so that a robot turning at eta of
-Eq. 39's rate keeps the paper's loop gain); the gait gives each
-leg's phase from sim time, the trajectory its foot target (Eqs. 44-46) around the leg's neutral
-foot point, the leg IK the actuator displacements, and the driving module the limited rates.
+Injected parts, `reset(t)` / `update(t, ...)`, no clock: the yaw error (Eq. 49) feeds the PID
+(Eq. 47), whose output u sets the four step amplitudes (Eq. 48, through `TurnAllocation`); the
+gait gives each leg's phase from sim time, the trajectory its foot target (Eqs. 44-46) around
+the leg's neutral foot point, the leg IK the actuator displacements, and the driving module the
+limited rates. `pliobot_control.dispatch.command` chooses the tick's law by mission mode.
 
 Timing: `update(t_k, ...)` answers the state measured at t_k with rates held over
 [t_k, t_k + Ts], so the targets are the trajectory at t_k + Ts: integrating the rates puts the
@@ -107,6 +106,31 @@ class ControllerConfig:
         return from_params(cls, values, "controller")
 
 
+@dataclasses.dataclass(frozen=True)
+class TurnAllocation:
+    """Eq. 48 with the turn efficiency eta (`turn_efficiency`; the paper's is 1): the PID's u is a
+    step difference in Eq. 39's units, the steps are S = S0 -+ u / eta (right side +), so that a
+    robot turning at eta of Eq. 39's rate keeps the paper's loop gain; the PID saturates at
+    eta max_control_m, where the steps stop changing."""
+
+    turn_efficiency: float
+    max_control_m: float
+    max_step_m: float
+
+    @classmethod
+    def of(cls, config: ControllerConfig) -> "TurnAllocation":
+        return cls(config.turn_efficiency, config.max_control_m, config.max_step_m)
+
+    @property
+    def max_u_m(self) -> float:
+        """|u| at which the PID saturates."""
+        return self.max_control_m * self.turn_efficiency
+
+    def steps(self, u_m: float, base_step_m: float) -> tuple[float, float, float, float]:
+        """(S1, S2, S3, S4) for the PID output u and base step S0."""
+        return allocate(u_m / self.turn_efficiency, base_step_m, self.max_step_m)
+
+
 @dataclasses.dataclass
 class TickRecord:
     """One tick's internals, for logging (tuples of floats; shapes noted)."""
@@ -133,11 +157,9 @@ class LocomotionController:
         self.gait = Gait(config.gait, config.frequency_hz)
         self.trajectory = UnitTrajectory(config.trajectory, config.retraction_ratio,
                                          config.swing_fraction)
-        # u is in Eq. 39's units (a step difference that would give the yaw rate on a robot
-        # without slip); the allocation asks u / eta of the steps, so the PID saturates where
-        # the steps stop changing: at eta max_control_m.
+        self.allocation = TurnAllocation.of(config)
         self.pid = PID(config.kp_m_per_deg, config.ki_m_per_deg_s, config.kd_m_s_per_deg,
-                       config.control_period_s, config.max_control_m * config.turn_efficiency)
+                       config.control_period_s, self.allocation.max_u_m)
         self.driving = DrivingSignals(leg, config.control_period_s, config.stroke_limit_m,
                                       config.max_rate_m_per_s)
         neutral = np.asarray(leg.neutral_foot_m, dtype=float)
@@ -184,21 +206,9 @@ class LocomotionController:
         """
         error = yaw_error_deg(yaw_setpoint_rad, yaw_rad)
         u = self.pid.update(error)
-        c = self.config
-        steps = allocate(u / c.turn_efficiency, c.base_step_m if base_step_m is None else base_step_m,
-                         c.max_step_m)
+        steps = self.allocation.steps(
+            u, self.config.base_step_m if base_step_m is None else base_step_m)
         return self._drive(t_s, steps, actuator_positions_m, error, u, self.pid.saturated)
-
-    def update_on_path(self, t_s: float, x_m: float, y_m: float, yaw_rad: float, guidance,
-                       actuator_positions_m: Sequence[float] | None = None):
-        """Path mode: `guidance` (pliobot_control.guidance.PathGuidance) turns the measured pose
-        into the PID's setpoint and a scale on the base step; once it is done, hold the neutral
-        stance. Returns ((8,) rates, the guidance output)."""
-        out = guidance.update(x_m, y_m, yaw_rad)
-        if out.done:
-            return self.hold_neutral(t_s, actuator_positions_m), out
-        return self.update(t_s, yaw_rad, out.yaw_setpoint_rad, actuator_positions_m,
-                           base_step_m=self.config.base_step_m * out.step_scale), out
 
     def update_open_loop(self, t_s: float, left_step_m: float, right_step_m: float,
                          actuator_positions_m: Sequence[float] | None = None) -> np.ndarray:

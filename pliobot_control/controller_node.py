@@ -26,9 +26,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from pliobot_msgs_py import contract
-from pliobot_msgs_py.convert import (
-    ContractError, array_to_joint_state, joint_state_to_array, quaternion_to_yaw, time_to_ns,
-)
+from pliobot_msgs_py.convert import array_to_joint_state, joint_state_to_array, time_to_ns
 from pliobot_msgs_py.diagnostics import ERROR, WARN, diagnostic
 from pliobot_msgs_py.params import (
     ParameterError, config_files, from_params, load_params, require_range,
@@ -39,6 +37,7 @@ from pliobot_msgs_py.ros.ros_params import declare_from_defaults, parameter_valu
 from pliobot_msgs_py.ros.node_main import run_node
 
 from pliobot_control.controller import ControllerConfig, LocomotionController
+from pliobot_control.dispatch import Measurement, Setpoint, command
 from pliobot_control.guidance import GuidanceConfig, PathGuidance
 from pliobot_sim.model.kinematics import LegKinematics
 
@@ -229,37 +228,35 @@ class ControllerNode(Node):
             self._setpoints_owed += 1
         if self._pending_config is not None:
             self._swap_config(self._pending_config)
-        t_s = stamp_ns * 1e-9
         try:
             positions = joint_state_to_array(state, "position",
                                              topic=contract.ACTUATOR_STATES.name)
-            yaw = quaternion_to_yaw(odom.orientation)
-        except ContractError as error:
+            measurement = Measurement.from_pose(stamp_ns, odom.x, odom.y, odom.orientation,
+                                                positions)
+        except ValueError as error:  # ContractError, or a quaternion with no yaw
             self.rejected += 1
             self._report(WARN, f"refused state: {error}; commanding zero rates")
             self._publish_rates(stamp_ns, [0.0] * 8)
             return
-        mode = self.node_config.mode
         try:
-            if mode == "open_loop":
-                rates = self.core.update_open_loop(t_s, self.node_config.left_step_m,
-                                                   self.node_config.right_step_m, positions)
-            elif mode == "path":
-                rates = self._follow_path(t_s, odom, yaw, positions)
-            else:
-                rates = self.core.update(t_s, yaw, self._setpoint_latest, positions)
+            answer = command(self.core, measurement, self._setpoint())
         except ValueError as error:  # e.g. a foot target outside the workspace
             self._report(ERROR, f"controller core refused the tick: {error}; zero rates")
-            rates = [0.0] * 8
-        self._publish_rates(stamp_ns, rates)
+            self._publish_rates(stamp_ns, [0.0] * 8)
+            return
+        self.guidance_output = answer.guidance
+        self._publish_rates(stamp_ns, answer.rates_m_per_s)
 
-    def _follow_path(self, t_s, odom, yaw, positions):
-        """Guidance turns pose and path into the PID's setpoint and a scaled base step."""
-        if self.guidance is None:  # no valid path (yet): stand on the neutral feet
-            return self.core.hold_neutral(t_s, positions)
-        rates, self.guidance_output = self.core.update_on_path(t_s, odom.x, odom.y, yaw,
-                                                              self.guidance, positions)
-        return rates
+    def _setpoint(self) -> Setpoint:
+        """The tick's setpoint from the input the node's mode reads: the mission's yaw setpoint
+        paired with the tick, the open-loop steps of the node's parameters, or the follower of
+        the latest valid path (None until one came: the controller holds the neutral stance)."""
+        mode = self.node_config.mode
+        if mode == "open_loop":
+            return Setpoint.open_loop(self.node_config.left_step_m, self.node_config.right_step_m)
+        if mode == "path":
+            return Setpoint.path(self.guidance)
+        return Setpoint.yaw(self._setpoint_latest)
 
     def _swap_config(self, config: ControllerConfig) -> None:
         """Apply new gains or steps between ticks, keeping the PID's state."""

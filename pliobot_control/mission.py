@@ -1,4 +1,9 @@
-"""Mission core: a scenario's setpoints as functions of sim time (no ROS, no clock)."""
+"""Mission core: a scenario's setpoints as functions of sim time (no ROS, no clock).
+
+    mission = MissionCore(scenario.mission, scenario.duration_s)
+    mission.setpoint(t_s)     # the tick's pliobot_control.dispatch.Setpoint (yaw, open-loop modes)
+    mission.path_m()          # path mode: the waypoints as published once (closed: + the start)
+"""
 
 from __future__ import annotations
 
@@ -7,6 +12,7 @@ import math
 
 from pliobot_msgs_py.angles import wrap_rad
 
+from pliobot_control.dispatch import Setpoint
 from pliobot_control.scenario import MissionSpec
 
 
@@ -31,6 +37,26 @@ class MissionCore:
             index = max(bisect.bisect_right(self._times, t_s) - 1, 0)
             return wrap_rad(self._yaws[index])
         raise ValueError(f"mission mode {self.spec.mode!r} has no yaw setpoint")
+
+    def setpoint(self, t_s: float) -> Setpoint:
+        """The setpoint of tick t_s: psi_ref(t) in the yaw modes, the fixed steps in open loop.
+        A path is not a per-tick setpoint: it is published once (`path_m`), and the controller
+        follows it with its own PathGuidance (`Setpoint.path`)."""
+        if self.spec.mode == "open_loop":
+            return Setpoint.open_loop(self.spec.left_step_m, self.spec.right_step_m)
+        if self.spec.mode == "path":
+            raise ValueError("mission mode 'path' has no per-tick setpoint; follow path_m()")
+        return Setpoint.yaw(self.yaw_setpoint_rad(t_s))
+
+    def path_m(self) -> list[tuple[float, float]]:
+        """The path's waypoints (x_m, y_m) as the mission publishes them: a closed path repeats
+        its first point at the end; empty outside path mode."""
+        if self.spec.mode != "path":
+            return []
+        points = [tuple(map(float, p)) for p in self.spec.waypoints_m]
+        if self.spec.closed and points and points[0] != points[-1]:
+            points.append(points[0])
+        return points
 
     def done(self, t_s: float) -> bool:
         return t_s >= self.duration_s - 1e-12

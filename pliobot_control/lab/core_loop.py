@@ -1,8 +1,9 @@
 """A scenario through the cores alone: simulator, mission, controller and guidance, no ROS.
 
 The same ticks as the lockstep node graph: the state of tick k (stamped t_k = k Ts) answered by
-the command of tick k, the mission's setpoint of t_k paired with it, the yaw read from the
-state's quaternion and the numbers passed as the messages carry them (float64). So a run here
+the command of tick k, the mission's setpoint of t_k paired with it, the tick's law chosen by
+`pliobot_control.dispatch.command` (the node's own) and the numbers passed as the messages carry
+them (float64). So a run here
 gives, bit for bit, the pose stream of `pliobot-run` in one process (test_core_loop), at the
 cores' speed, for studies that need many runs (parameter sweeps, robustness checks). It records
 nothing and reads no clock; use the node graph for recordings and ROS tools.
@@ -15,13 +16,12 @@ from typing import Callable
 
 import numpy as np
 
-from pliobot_msgs_py.convert import quaternion_to_yaw
-from pliobot_msgs_py.mcap_io import XYZW
 from pliobot_sim.config import default_parameters as sim_defaults
 from pliobot_sim.config import sim_config_from_params
 from pliobot_sim.simulator import SimDivergedError, SimState, Simulator
 
 from pliobot_control.controller import LocomotionController
+from pliobot_control.dispatch import Measurement, Setpoint, command, yaw_from_quaternion
 from pliobot_control.guidance import PathGuidance
 from pliobot_control.lab.metrics import RunData, tilt_rad
 from pliobot_control.mission import MissionCore
@@ -85,8 +85,9 @@ def run_core(scenario: Scenario, on_tick: Callable[[SimState], None] | None = No
         core = LocomotionController(controller_config, sim.config.kinematics)
         mission = MissionCore(scenario.mission, scenario.duration_s)
         spec = scenario.mission
-        guidance = (PathGuidance(spec.waypoints_m, spec.guidance_config(), closed=spec.closed)
-                    if spec.mode == "path" else None)
+        path = (Setpoint.path(PathGuidance(spec.waypoints_m, spec.guidance_config(),
+                                           closed=spec.closed))
+                if spec.mode == "path" else None)
         ticks = round(scenario.duration_s / sim.config.sim.control_period_s)
         states = [state]
         setpoints, commands = [], []
@@ -94,19 +95,14 @@ def run_core(scenario: Scenario, on_tick: Callable[[SimState], None] | None = No
         for _ in range(ticks):
             if on_tick is not None:
                 on_tick(state)
-            t_s = state.tick * ts_ns * 1e-9            # the stamp, as the nodes compute it
-            positions = np.array(state.actuator_position_m.tolist())
-            yaw = quaternion_to_yaw(XYZW(*state.orientation_xyzw.tolist()))
-            if spec.mode == "open_loop":
-                rates = core.update_open_loop(t_s, spec.left_step_m, spec.right_step_m, positions)
-            elif guidance is not None:
-                rates, _ = core.update_on_path(t_s, float(state.position_m[0]),
-                                               float(state.position_m[1]), yaw, guidance,
-                                               positions)
-            else:
-                setpoint = mission.yaw_setpoint_rad(t_s)
-                setpoints.append((t_s, setpoint))
-                rates = core.update(t_s, yaw, setpoint, positions)
+            stamp_ns = state.tick * ts_ns               # the stamp, as the nodes compute it
+            measurement = Measurement.from_pose(
+                stamp_ns, float(state.position_m[0]), float(state.position_m[1]),
+                state.orientation_xyzw.tolist(), np.array(state.actuator_position_m.tolist()))
+            setpoint = path if path is not None else mission.setpoint(measurement.t_s)
+            if mission.publishes_yaw:
+                setpoints.append((measurement.t_s, setpoint.yaw_rad))
+            rates = command(core, measurement, setpoint).rates_m_per_s
             commands.append([float(r) for r in rates])
             try:
                 state = sim.step(np.array([float(r) for r in rates]))
@@ -118,11 +114,8 @@ def run_core(scenario: Scenario, on_tick: Callable[[SimState], None] | None = No
             on_tick(state)
     finally:
         sim.close()
-    yaws = [quaternion_to_yaw(XYZW(*s.orientation_xyzw.tolist())) for s in states]
+    yaws = [yaw_from_quaternion(*s.orientation_xyzw.tolist()) for s in states]
     set_array = np.array(setpoints, dtype=float).reshape(-1, 2)
-    path = [tuple(p) for p in spec.waypoints_m] if spec.mode == "path" else []
-    if path and spec.closed and path[0] != path[-1]:
-        path.append(path[0])
     time_s = np.array([s.tick * ts_ns * 1e-9 for s in states])   # the stamps, as published
     return CoreRun(scenario=scenario.name, completed=completed, reason=reason,
                    time_s=time_s,
@@ -135,7 +128,7 @@ def run_core(scenario: Scenario, on_tick: Callable[[SimState], None] | None = No
                    actuator_position_m=np.array([s.actuator_position_m for s in states]),
                    foot_normal_force_n=np.array([s.foot_normal_force_n for s in states]),
                    foot_height_m=np.array([s.foot_position_m[:, 2] for s in states]),
-                   path_xy_m=np.array(path, dtype=float).reshape(-1, 2))
+                   path_xy_m=np.array(mission.path_m(), dtype=float).reshape(-1, 2))
 
 
 def run_core_many(scenarios, processes: int = 2) -> list[CoreRun]:

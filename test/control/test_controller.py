@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from pliobot_control.controller import ControllerConfig, LocomotionController
+from pliobot_control.controller import ControllerConfig, LocomotionController, TurnAllocation
 from pliobot_sim.model.kinematics import LegKinematics
 from pliobot_control.trajectory import foot_offset
 from pliobot_msgs_py.params import ParameterError, config_files, load_params
@@ -270,6 +270,18 @@ def test_turn_efficiency_restores_the_loop_of_a_robot_that_does_not_slip(leg, co
     k = np.argmax(no_slip > 0.9 * setpoint)             # 90 % rise of the no-slip loop
     assert paper_on_slip[k] < 0.7 * setpoint             # uncompensated: well behind it
     assert ctl.pid.u_max == pytest.approx(eta * config.max_control_m)
+
+
+def test_turn_allocation_is_eq_48_on_u_over_eta_and_saturates_where_the_steps_stop(config):
+    """S = S0 -+ u / eta (right side +), clamped to Smax; |u| beyond eta u_max moves no step."""
+    eta = 0.4
+    allocation = TurnAllocation.of(dataclasses.replace(config, turn_efficiency=eta))
+    assert allocation.steps(0.2e-3, 1e-3) == pytest.approx((1.5e-3, 1.5e-3, 0.5e-3, 0.5e-3),
+                                                           abs=1e-15)
+    assert allocation.max_u_m == pytest.approx(eta * config.max_control_m)
+    smax, s0 = config.max_step_m, config.base_step_m
+    assert allocation.steps(allocation.max_u_m, s0) == (smax, smax, -smax, -smax)
+    assert allocation.max_control_m <= smax + abs(s0)   # saturating_control_m: no dead band
 
 
 def test_open_loop_clamps_and_leaves_pid_alone(leg, config):
