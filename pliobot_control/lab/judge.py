@@ -62,7 +62,7 @@ BOUNDS = {
     "straight": Bound("max_lateral_deviation_cm", 0.4, "Fig. 32"),
     "steering": Bound("max_rise_time_s", 0.2, "Fig. 33"),
     "square": Bound("max_steady_state_error_deg", 1.5, "Fig. 34"),
-    "path-straight": Bound("cross_track_error_max_cm", 0.4, "Fig. 32's, on position"),
+    "path-straight": Bound("cross_track_error_max_cm", 0.4, "Fig. 32"),
     "path-square": Bound("final_position_error_cm", 0.5, "beyond the paper"),
     "path-circle": Bound("final_position_error_cm", 0.2, "beyond the paper"),
 }

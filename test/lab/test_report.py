@@ -1,10 +1,16 @@
-"""One short scenario end to end through the report machinery: run, record, measure, write."""
+"""The report machinery: a short suite end to end (run, record, measure, write), its rows and
+results table, the README block, and the narrative's figures coming from the run."""
 
 import json
+import math
+import re
 
 import pytest
 
 from pliobot_control.lab import report
+from pliobot_control.lab.judge import BOUNDS
+from pliobot_control.lab.report import narrative, suite
+from pliobot_control.lab.report.write import RESULTS_BEGIN, RESULTS_END, replace_results
 
 
 def test_report_runs_a_short_scenario_and_writes_its_table(tmp_path):
@@ -12,7 +18,10 @@ def test_report_runs_a_short_scenario_and_writes_its_table(tmp_path):
                                progress=None, duration_s=0.3)
     for name in results:
         assert results[name]["returncode"] == 0, (tmp_path / f"{name}.log").read_text()
-    written = report.write_report(results, tmp_path, suite_wall_s=1.0, jobs=2)
+    readme = tmp_path / "repo" / "README.md"
+    readme.parent.mkdir()
+    readme.write_text(f"# intro\n{RESULTS_BEGIN}\nstale table\n{RESULTS_END}\n## after\n")
+    written = report.write_report(results, tmp_path, suite_wall_s=1.0, jobs=2, readme=readme)
     assert (tmp_path / "open-trot-quintic.png").stat().st_size > 1000
     assert "| max abs yaw | within +-10 deg (Fig. 27) |" in (tmp_path / "report.md").read_text()
     # read, judged and drawn two at a time, the same numbers as one at a time
@@ -28,6 +37,17 @@ def test_report_runs_a_short_scenario_and_writes_its_table(tmp_path):
     shares = [stored["straight"][key] for key in report.SUPPORT_KEYS]
     assert sum(shares) == pytest.approx(1.0, abs=1e-12)
     assert "| straight | pace | " + " | ".join(f"{v:.2f}" for v in shares) in text
+    # the results table: one row per stated result, our figure and the bound's verdict
+    deviation = stored["straight"]["max_lateral_deviation_cm"]
+    verdict = "meets" if abs(deviation) <= BOUNDS["straight"].limit else "misses"
+    row = (f"| [straight](report.md#straight) | max lateral deviation | 0.4 cm (Fig. 32) | "
+           f"{deviation:.3g} cm | {verdict} |")
+    assert row in (tmp_path / "summary.md").read_text().splitlines()
+    # and the README's block, linked into the report's folder, the rest of the file kept
+    lines = readme.read_text().splitlines()
+    assert lines[:2] == ["# intro", RESULTS_BEGIN] and lines[-2:] == [RESULTS_END, "## after"]
+    assert "stale table" not in lines
+    assert row.replace("(report.md#", "(../report.md#") in lines
 
 
 def test_robustness_table_counts_bounds_and_tipping():
@@ -87,9 +107,74 @@ def test_suite_results_come_in_suite_order_whatever_finishes_first(tmp_path, mon
             self.returncode = 0
             return 0
 
-    monkeypatch.setattr(report.subprocess, "Popen", FakeProcess)
-    monkeypatch.setattr(report.time, "sleep", lambda _: None)
+    monkeypatch.setattr(suite.subprocess, "Popen", FakeProcess)
+    monkeypatch.setattr(suite.time, "sleep", lambda _: None)
     finished = []
     results = report.run_suite(["first", "second"], tmp_path, jobs=2, progress=finished.append)
     assert [line.split()[1] for line in finished] == ["second", "first"]
     assert list(results) == ["first", "second"]
+
+
+def test_the_results_block_is_replaced_only_between_its_markers():
+    text = f"a\n{RESULTS_BEGIN}\nold 1\nold 2\n{RESULTS_END}\nb\n"
+    assert replace_results(text, ["| new |"]) == f"a\n{RESULTS_BEGIN}\n| new |\n{RESULTS_END}\nb\n"
+    assert replace_results("a README without the block\n", ["| new |"]) is None
+    assert replace_results(f"{RESULTS_END}\n{RESULTS_BEGIN}\n", ["| new |"]) is None   # reversed
+
+
+def test_no_figure_is_typed_into_the_narrative():
+    """Every digit of narrative.md outside its {placeholders} is the paper's numbering (Section,
+    Eq., Fig.) or part of a formula; a measured or computed figure must be a placeholder."""
+    text = re.sub(r"\{[^{}]*\}", "", narrative.TEMPLATE.read_text())
+    allowed = (r"(Section|Eqs?\.|Figs?\.) \d+(-\d+)?", r"\^2", r"\[0, T/2\]", r"T/2", r"1/lm",
+               r"S0", r"\b2 k delta", r"/ 2\b", r"omega = 0", r"0, 1, 2 and 3-4 feet",
+               r"force > 0")
+    for pattern in allowed:
+        text = re.sub(pattern, "", text)
+    assert re.findall(r".{0,30}\d.{0,30}", text) == []
+
+
+def test_every_placeholder_is_filled_and_a_missing_figure_reads_n_a():
+    names = {name for block in narrative.blocks().values()
+             for name in re.findall(r"\{([a-z_]+)[:}]", block)}
+    given = set(narrative.robot_figures()) | set(narrative.measured_figures({}))
+    local = {"wall_s", "scenarios", "jobs", "robustness_runs", "returncode", "stem",
+             "p_only_heading_deg", "max_start_deg", "quintic_deg", "cycloid_deg", "verdict",
+             "below", "starts", "trot_airborne", "trot_one_foot", "pace_airborne",
+             "pace_one_foot", "pace_bounce", "trot_bounce"}     # filled by write.py's sections
+    assert names - given - local == set()
+    assert narrative.render("pace_pair_starts", {"below": None, "starts": 7}) == \
+        "Over the 7 perturbed starts of the last section the quintic's is below the cycloid's " \
+        "in n/a of 7."
+
+
+def test_the_narrative_follows_the_runs_figures():
+    """Synthetic judged runs: the sentences carry their figures, and change with them."""
+    runs = {
+        "steering-trot": {"duration_s": 10.0, "yaw_step_count": 2.0, "step1_step_deg": 30.0,
+                          "step1_rise_time_s": 0.31, "step2_step_deg": -45.0,
+                          "step2_rise_time_s": 0.4237, "max_rise_time_s": 0.4237},
+        "turn-left-trot": {"duration_s": 5.0, "turning_rate_ratio": 0.3712,
+                           "skid_turning_rate_ratio": 0.8555},
+        "turn-right-trot": {"duration_s": 5.0, "turning_rate_ratio": 0.4049,
+                            "skid_turning_rate_ratio": 0.9333},
+        "straight-pace-overlap": {"duration_s": 10.0, "max_lateral_deviation_cm": 0.35,
+                                  "end_offset_x_cm": 50.0, "end_offset_y_cm": -1.0},
+    }
+    values = {**narrative.robot_figures(), **narrative.measured_figures(runs)}
+    text = narrative.render("head", values)
+    assert "a 45 deg step takes 0.42 s into its band (steering-trot)" in text
+    assert "The simulated trot turns reach 0.37-0.40 of Eq. 39, 0.86-0.93 of the sliding" in text
+    drift = math.degrees(math.atan2(1.0, 50.0))
+    assert "The straight line meets its bound (0.35 cm)" in text
+    assert f"walks {drift:.1f} deg off its heading" in text
+    assert "The square then n/a its bound" in text                  # not in this suite
+    assert f"sigma* = {values['sigma_star']:.2f} for our body" in text
+
+
+def test_a_mirror_run_walks_the_mirror_image_and_needs_a_mirror_symmetric_setpoint():
+    mirror = suite.mirror_run("open-trot-quintic", 0.1)
+    assert mirror.sideways_m > 1e-5 and mirror.yaw_excursion_rad > 1e-3  # a motion to mirror
+    assert mirror.position_error_m < 1e-9 and mirror.yaw_error_rad < 1e-9
+    with pytest.raises(ValueError, match="not its own mirror image"):
+        suite.mirror_run("steering", 0.1)

@@ -1,0 +1,146 @@
+"""Which scenarios the report runs, and running them: each through the real node graph
+(`pliobot-run NAME --record`) in its own process and ROS domain, `jobs` at a time.
+
+    results = run_suite(PAPER_SUITE, Path("out"), jobs=2)    # {name: returncode, wall_s, record}
+    mirror = mirror_run("open-trot-quintic", 0.2)             # the gait started on the other pair
+
+`mirror_run` is the one measurement of the report that no recording holds: a scenario whose
+setpoint is its own mirror image, run twice through the cores with the gait started half a
+period apart, which for a mirror-symmetric robot must walk mirror images.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from pliobot_control.controller import LocomotionController
+from pliobot_control.dispatch import Measurement, command, yaw_from_quaternion
+from pliobot_control.lab.core_loop import NS_PER_S, simulator
+from pliobot_control.mission import MissionCore
+from pliobot_control.scenario import load_scenario, resolve
+
+PAPER_SUITE = ("open-pace-quintic", "open-pace-cycloid", "open-trot-quintic",
+               "open-trot-cycloid", "turn-left", "turn-right", "turn-in-place", "straight",
+               "steering", "square", "circle")
+TROT_SUITE = ("straight-trot", "steering-trot", "square-trot", "circle-trot", "turn-left-trot",
+              "turn-right-trot", "turn-in-place-trot")
+"""The closed-loop runs and the turns again in trot: our assumed robot rocks in the paper's pace
+gait (no double support) and is steadier in trot."""
+BEYOND_SUITE = ("steering-trot-skid", "straight-pace-overlap", "steering-pace-overlap",
+                "steering-pace-overlap-skid", "square-pace-overlap", "path-straight",
+                "path-straight-pace-overlap", "path-square", "path-circle")
+"""Beyond the paper: the skid-corrected allocation, pace with overlapping stances
+(swing_fraction < 1/2, pliobot_sim.model.pace), and closing the loop on position."""
+SUITE = PAPER_SUITE + TROT_SUITE + BEYOND_SUITE
+
+MIRROR_RUNS = (("open-trot-quintic", 0.2), ("straight-pace-overlap", 2.0))
+"""(scenario, sim seconds) the report mirrors: open-loop trot over the start, before its chaos
+can grow the rounding errors, and the overlapping pace's steady drift."""
+
+
+def run_suite(names, out_dir: Path, jobs: int = 2, progress=print,
+              duration_s: float | None = None) -> dict[str, dict]:
+    """Run each scenario as `pliobot-run NAME --record DIR/NAME.mcap`, `jobs` at a time;
+    the results in the order of `names`. `duration_s` shortens every run (quick checks)."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    base_domain = int(os.environ.get("ROS_DOMAIN_ID", "10"))
+    pending = list(enumerate(names))
+    running: dict[str, tuple[subprocess.Popen, float, Path]] = {}
+    results: dict[str, dict] = {}
+    while pending or running:
+        while pending and len(running) < jobs:
+            index, name = pending.pop(0)
+            env = dict(os.environ, ROS_DOMAIN_ID=str((base_domain + 1 + index) % 100 + 1),
+                       ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+            source = Path(name)
+            if duration_s is not None:
+                source = _shortened(name, duration_s, out_dir)
+            record = out_dir / f"{Path(name).stem}.mcap"
+            log = (out_dir / f"{Path(name).stem}.log").open("w")
+            cmd = [sys.executable, "-m", "pliobot_control.lab.graph", str(source), "--record",
+                   str(record)]
+            running[name] = (subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT),
+                             time.monotonic(), record)
+        for name, (proc, start, record) in list(running.items()):
+            if proc.poll() is None:
+                continue
+            del running[name]
+            wall = time.monotonic() - start
+            results[name] = {"returncode": proc.returncode, "wall_s": wall, "record": str(record)}
+            if progress:
+                status = "ok" if proc.returncode == 0 else f"FAILED ({proc.returncode})"
+                progress(f"[report] {Path(name).stem:18s} {status:12s} {wall:7.1f} s wall")
+        time.sleep(0.2)
+    return {name: results[name] for name in names}   # suite order, not completion order
+
+
+def _shortened(name: str, duration_s: float, out_dir: Path) -> Path:
+    document = yaml.safe_load(resolve(name).read_text())
+    document["duration_s"] = duration_s
+    path = out_dir / f"{Path(name).stem}.yaml"
+    path.write_text(yaml.safe_dump(document))
+    return path
+
+
+@dataclasses.dataclass(frozen=True)
+class Mirror:
+    """Two runs of a scenario, the second with the gait started on the other pair: how far the
+    second is from the first's mirror image (x, z equal; y, yaw opposite), over `duration_s`."""
+
+    scenario: str
+    duration_s: float
+    position_error_m: float     # max over the ticks of |x_a - x_b|, |y_a + y_b|, |z_a - z_b|
+    yaw_error_rad: float        # max over the ticks of |yaw_a + yaw_b|
+    sideways_m: float           # max |y_a|: how far there was to mirror
+    yaw_excursion_rad: float    # max |yaw_a|
+
+
+def mirror_run(name: str, duration_s: float) -> Mirror:
+    """Run `name` through the cores twice for `duration_s`, the controller's clock shifted by
+    half a gait period in the second run (its gait starts on the other pair), and compare the
+    second with the first's mirror image. The scenario's setpoint must be its own mirror image
+    (psi_ref = 0, or equal open-loop steps): ValueError otherwise."""
+    scenario = dataclasses.replace(load_scenario(name), duration_s=duration_s)
+    mission = MissionCore(scenario.mission, duration_s)
+    spec = scenario.mission
+    symmetric = (spec.mode == "open_loop" and spec.left_step_m == spec.right_step_m) or (
+        spec.mode == "yaw_schedule" and all(yaw == 0.0 for _, yaw in spec.yaw_schedule_deg))
+    if not symmetric:
+        raise ValueError(f"scenario {name!r}: its setpoint is not its own mirror image")
+    config = scenario.controller_config()
+    shift_ns = round(0.5 * NS_PER_S / config.frequency_hz)
+    poses = []
+    for start_ns in (0, shift_ns):
+        with simulator(scenario.sim) as sim:
+            state = sim.reset()
+            ts_ns = round(sim.config.sim.control_period_s * NS_PER_S)
+            controller = LocomotionController(config, sim.config.kinematics)
+            rows = []
+            for _ in range(round(duration_s / sim.config.sim.control_period_s)):
+                measurement = Measurement.from_pose(
+                    start_ns + state.tick * ts_ns, float(state.position_m[0]),
+                    float(state.position_m[1]), state.orientation_xyzw.tolist(),
+                    state.actuator_position_m.tolist())
+                setpoint = mission.setpoint(measurement.t_s)
+                state = sim.step(command(controller, measurement, setpoint).rates_m_per_s)
+                rows.append([*state.position_m,
+                             yaw_from_quaternion(*state.orientation_xyzw.tolist())])
+        poses.append(np.array(rows))
+    a, b = poses
+    mirrored = b * np.array([1.0, -1.0, 1.0, -1.0])
+    return Mirror(name, duration_s, float(np.abs(a[:, :3] - mirrored[:, :3]).max()),
+                  float(np.abs(a[:, 3] - mirrored[:, 3]).max()), float(np.abs(a[:, 1]).max()),
+                  float(np.abs(a[:, 3]).max()))
+
+
+def mirror_runs(runs=MIRROR_RUNS) -> dict[str, Mirror]:
+    """`mirror_run` of each (scenario, seconds), by scenario."""
+    return {name: mirror_run(name, seconds) for name, seconds in runs}
