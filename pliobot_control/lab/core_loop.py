@@ -23,7 +23,8 @@ from pliobot_sim.simulator import SimDivergedError, SimState, Simulator
 from pliobot_control.controller import LocomotionController
 from pliobot_control.dispatch import Measurement, Setpoint, command, yaw_from_quaternion
 from pliobot_control.guidance import PathGuidance
-from pliobot_control.lab.metrics import RunData, tilt_rad
+from pliobot_control.lab.metrics import tilt_rad
+from pliobot_control.lab.run_data import RunData
 from pliobot_control.mission import MissionCore
 from pliobot_control.scenario import Scenario
 
@@ -52,8 +53,8 @@ class CoreRun:
     path_xy_m: np.ndarray         # (K, 2) the path as the mission publishes it (closed: + start)
 
     def to_run_data(self) -> RunData:
-        """The run as metrics.RunData, as `metrics.load_run` reads a recording of it, so
-        `metrics.summarize` judges a core run like a recorded one."""
+        """The run as RunData, as `recording.load_run` reads a recording of it, so
+        `judge.summarize` judges a core run like a recorded one."""
         q = self.orientation_xyzw
         return RunData(t_s=self.time_s, x_m=self.position_m[:, 0], y_m=self.position_m[:, 1],
                        z_m=self.position_m[:, 2], yaw_rad=self.yaw_rad,

@@ -28,13 +28,13 @@ from pliobot_control.allocation import clamp_step
 from pliobot_control.controller import ControllerConfig
 from pliobot_control.gait import Gait
 from pliobot_control.lab.metrics import (
-    DEFAULT_BAND_FRACTION, DEFAULT_BAND_MIN_DEG, DEFAULT_STEADY_FRACTION, DIAGNOSTIC_LEVELS,
-    RunData, cross_track_error, cycle_height_range_m, end_offset, final_position_error_m,
-    fit_circle, foot_paths_leg_m, foot_ranges_m, forward_speed_m_per_s, lateral_deviation,
-    max_abs_yaw_deg, path_length_m, setpoint_schedule, stride_yaw_jitter_deg,
-    support_fractions, time_to_complete_s, turning_rate_rad_per_s, yaw_step_responses,
-    yaw_tracking_error_deg,
+    DEFAULT_BAND_FRACTION, DEFAULT_BAND_MIN_DEG, DEFAULT_STEADY_FRACTION, cross_track_error,
+    cycle_height_range_m, end_offset, final_position_error_m, fit_circle, foot_paths_leg_m,
+    foot_ranges_m, forward_speed_m_per_s, lateral_deviation, max_abs_yaw_deg, path_length_m,
+    setpoint_schedule, stride_yaw_jitter_deg, support_fractions, time_to_complete_s,
+    turning_rate_rad_per_s, yaw_step_responses, yaw_tracking_error_deg,
 )
+from pliobot_control.lab.run_data import DIAGNOSTIC_LEVELS, RunData
 from pliobot_control.scenario import Scenario, leg_kinematics, load_scenario, track_and_wheelbase_m
 
 CM_PER_M = 100.0

@@ -15,7 +15,8 @@ import numpy as np
 from pliobot_control.controller import ControllerConfig, LocomotionController
 from pliobot_sim.simulator import Simulator
 
-T = 1 / 40.0
+T = 1.0 / ControllerConfig.from_config().frequency_hz
+"""The gait period of config/controller.yaml (the paper's 40 Hz)."""
 START_S = 0.2
 
 

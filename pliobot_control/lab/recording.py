@@ -18,7 +18,8 @@ from pliobot_msgs_py.convert import joint_state_to_array, quaternion_to_yaw, tim
 from pliobot_msgs_py.mcap_io import read_ros2_messages
 from pliobot_msgs_py.names import ACTUATOR_NAMES, FOOT_NAMES
 
-from pliobot_control.lab.metrics import DIAGNOSTIC_LEVELS, RunData, tilt_rad
+from pliobot_control.lab.metrics import tilt_rad
+from pliobot_control.lab.run_data import DIAGNOSTIC_LEVELS, RunData
 
 TOPICS = (contract.ODOM.name, contract.YAW_SETPOINT.name, contract.ACTUATOR_RATES.name,
           contract.ACTUATOR_STATES.name, contract.FOOT_CONTACTS.name, contract.PATH.name,

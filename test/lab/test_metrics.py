@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from pliobot_control.lab import judge, metrics
+from pliobot_control.lab.run_data import RunData
 from pliobot_control.scenario import scenario_from_dict
 from pliobot_sim.model import turning
 
@@ -252,7 +253,7 @@ def test_foot_paths_and_ranges_recover_the_commanded_trajectory_through_ik():
     # 1 ms samples miss the extremes at T/8 and 3T/8 (3.125 ms into a 25 ms cycle) by ~6 um
     assert stroke == pytest.approx(1.55 * 2e-3, rel=3e-3) and lift == pytest.approx(1e-3, rel=1e-3)
     zeros = np.zeros_like(t)
-    run = metrics.RunData(t_s=t, x_m=0.16 * t, y_m=zeros, z_m=zeros, yaw_rad=zeros, states_t_s=t,
+    run = RunData(t_s=t, x_m=0.16 * t, y_m=zeros, z_m=zeros, yaw_rad=zeros, states_t_s=t,
                           actuator_position_m=positions)
     out = judge.summarize(run, _scenario({"mode": "open_loop", "left_step_m": 2e-3,
                                             "right_step_m": 2e-3},
@@ -281,7 +282,7 @@ def test_support_fractions_count_the_feet_down_per_tick_after_the_transient():
     np.testing.assert_allclose(share, np.array([80, 40, window - 130, 0, 10]) / window, rtol=0,
                                atol=1e-15)
     zeros = np.zeros_like(t)
-    run = metrics.RunData(t_s=t, x_m=0.16 * t, y_m=zeros, z_m=zeros, yaw_rad=zeros,
+    run = RunData(t_s=t, x_m=0.16 * t, y_m=zeros, z_m=zeros, yaw_rad=zeros,
                           contacts_t_s=t, foot_normal_force_n=forces, foot_height_m=zeros[:, None]
                           + np.zeros(4))
     out = judge.summarize(run, _scenario({"mode": "open_loop", "left_step_m": 2e-3,
@@ -292,7 +293,7 @@ def test_support_fractions_count_the_feet_down_per_tick_after_the_transient():
     assert out["support_one_foot_fraction"] == pytest.approx(40 / 901, abs=1e-12)
     assert out["support_three_or_four_feet_fraction"] == pytest.approx(10 / 901, abs=1e-12)
     with pytest.raises(ValueError, match="foot_normal_force_n"):
-        metrics.RunData(t_s=t, x_m=t, y_m=t, z_m=t, yaw_rad=t, contacts_t_s=t[:5],
+        RunData(t_s=t, x_m=t, y_m=t, z_m=t, yaw_rad=t, contacts_t_s=t[:5],
                         foot_normal_force_n=forces, foot_height_m=forces)
 
 
@@ -424,7 +425,7 @@ def test_summarize_open_loop_turn_against_eqs_39_to_42():
     omega = turning.yaw_rate_rad_per_s(s_l, s_r, period, track)
     radius = turning.turning_radius_m(s_l, s_r, track)
     t, x, y, yaw, _ = _circle_run(radius, omega, 5.0)
-    run = metrics.RunData(t_s=t, x_m=x, y_m=y, z_m=np.zeros_like(t), yaw_rad=yaw)
+    run = RunData(t_s=t, x_m=x, y_m=y, z_m=np.zeros_like(t), yaw_rad=yaw)
     out = judge.summarize(run, _scenario({"mode": "open_loop", "left_step_m": s_l,
                                             "right_step_m": s_r}))
     json.dumps(out, allow_nan=False)
@@ -450,7 +451,7 @@ def test_summarize_yaw_schedule_uses_recorded_setpoints_and_reports_units():
     v = 2 * 0.001 * 40.0                                   # 2 S0 / T
     x = v * t
     y = 0.003 * np.sin(np.pi * t / 6.0)                    # 3 mm left at most
-    run = metrics.RunData(t_s=t, x_m=x, y_m=y, z_m=np.zeros_like(t), yaw_rad=yaw,
+    run = RunData(t_s=t, x_m=x, y_m=y, z_m=np.zeros_like(t), yaw_rad=yaw,
                           setpoint_t_s=t, yaw_setpoint_rad=ref)
     out = judge.summarize(run, _scenario({"mode": "yaw_schedule",
                                             "yaw_schedule_deg": [[0.0, 0.0], [3.0, 90.0]]},
@@ -469,7 +470,7 @@ def test_summarize_straight_and_path_modes():
     t = _time(4.0)
     x = 0.08 * t                                  # 2 S0 / T at S0 = 1 mm, 40 Hz
     y = 0.003 * np.sin(np.pi * t / 4.0)           # 3 mm left at t = 2 s
-    run = metrics.RunData(t_s=t, x_m=x, y_m=y, z_m=np.zeros_like(t), yaw_rad=np.zeros_like(t))
+    run = RunData(t_s=t, x_m=x, y_m=y, z_m=np.zeros_like(t), yaw_rad=np.zeros_like(t))
     straight = judge.summarize(run, _scenario({"mode": "yaw_schedule"}, None, 4.0))
     json.dumps(straight, allow_nan=False)
     assert straight["max_lateral_deviation_cm"] == pytest.approx(0.3, abs=1e-9)
@@ -495,7 +496,7 @@ def test_summarize_yaw_rate_circle():
     omega = math.radians(20.0)
     v = 2 * 0.001 * 40.0
     t, x, y, yaw, _ = _circle_run(v / omega, omega, 18.0)
-    run = metrics.RunData(t_s=t, x_m=x, y_m=y, z_m=np.zeros_like(t), yaw_rad=yaw,
+    run = RunData(t_s=t, x_m=x, y_m=y, z_m=np.zeros_like(t), yaw_rad=yaw,
                           setpoint_t_s=t, yaw_setpoint_rad=yaw)
     out = judge.summarize(run, _scenario({"mode": "yaw_rate", "yaw_rate_deg_s": 20.0},
                                            None, 18.0))
@@ -510,7 +511,7 @@ def test_summarize_yaw_rate_circle():
 def test_summarize_open_loop_straight_and_in_place_give_none_for_undefined_ratios():
     t = _time(2.0)
     zeros = np.zeros_like(t)
-    walk = metrics.RunData(t_s=t, x_m=0.16 * t, y_m=-0.001 * t, z_m=zeros, yaw_rad=zeros)
+    walk = RunData(t_s=t, x_m=0.16 * t, y_m=-0.001 * t, z_m=zeros, yaw_rad=zeros)
     out = judge.summarize(walk, _scenario({"mode": "open_loop", "left_step_m": 0.002,
                                              "right_step_m": 0.002}, None, 2.0))
     json.dumps(out, allow_nan=False)
@@ -519,7 +520,7 @@ def test_summarize_open_loop_straight_and_in_place_give_none_for_undefined_ratio
     assert out["predicted_turning_radius_cm"] is None      # Eq. 42: infinite for Sl = Sr
     assert out["turning_radius_ratio"] is None
     assert out["turning_rate_ratio"] is None                # Eq. 39: zero rate predicted
-    spin = metrics.RunData(t_s=t, x_m=zeros, y_m=zeros, z_m=zeros,
+    spin = RunData(t_s=t, x_m=zeros, y_m=zeros, z_m=zeros,
                            yaw_rad=np.radians(metrics.wrap_deg(-300.0 * t)))
     out = judge.summarize(spin, _scenario({"mode": "open_loop", "left_step_m": 0.002,
                                              "right_step_m": -0.002}, None, 2.0))
@@ -535,7 +536,7 @@ def test_tilt_from_quaternion_and_tip_over_time():
     import math as _m
 
     from pliobot_control.lab.judge import summarize
-    from pliobot_control.lab.metrics import RunData, tilt_rad
+    from pliobot_control.lab.metrics import tilt_rad
     # Rotations about x by a, about y by b: tilt is the rotation angle; a yaw alone tilts nothing.
     for angle in (0.0, 0.3, 1.2, _m.pi - 1e-6):
         s, c = _m.sin(angle / 2), _m.cos(angle / 2)

@@ -10,7 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
-from pliobot_control.lab.metrics import RunData, foot_paths_leg_m
+from pliobot_control.lab.metrics import foot_paths_leg_m
+from pliobot_control.lab.run_data import RunData
 from pliobot_control.scenario import Scenario, leg_kinematics
 
 FOOT_CYCLES = 4
