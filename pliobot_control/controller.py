@@ -109,9 +109,9 @@ class ControllerConfig:
 @dataclasses.dataclass(frozen=True)
 class TurnAllocation:
     """Eq. 48 with the turn efficiency eta (`turn_efficiency`; the paper's is 1): the PID's u is a
-    step difference in Eq. 39's units, the steps are S = S0 -+ u / eta (right side +), so that a
-    robot turning at eta of Eq. 39's rate keeps the paper's loop gain; the PID saturates at
-    eta max_control_m, where the steps stop changing."""
+    step difference in Eq. 39's units, the steps are S1 = S2 = S0 + u / eta (right) and
+    S3 = S4 = S0 - u / eta (left), so that a robot turning at eta of Eq. 39's rate keeps the
+    paper's loop gain; the PID saturates at eta max_control_m, where the steps stop changing."""
 
     turn_efficiency: float
     max_control_m: float
