@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from pliobot_control.lab import metrics
+from pliobot_control.lab import judge
 from pliobot_control.lab.core_loop import run_core, simulator
 from pliobot_control.scenario import load_scenario
 from pliobot_msgs_py.params import ParameterError
@@ -75,7 +75,7 @@ def _airborne(swing_fraction):
     scenario = dataclasses.replace(scenario, duration_s=1.0, controller=controller)
     run = run_core(scenario)
     assert run.completed, run.reason
-    return metrics.summarize(run.to_run_data(), scenario)["support_airborne_fraction"]
+    return judge.summarize(run.to_run_data(), scenario)["support_airborne_fraction"]
 
 
 def test_the_simulated_pace_hops_above_the_bound_and_not_at_it(our_bound):
