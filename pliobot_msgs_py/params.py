@@ -129,8 +129,9 @@ def from_params(cls: type, params: Mapping[str, Any], prefix: str = "", strict: 
     """Build dataclass `cls` from flat parameters under `prefix`.
 
     Missing fields take the dataclass default; unknown keys are refused (when `strict`),
-    naming the key. Types are checked against the annotations. Range checks belong to the
-    dataclass's own `__post_init__`, which should raise `ParameterError` naming the field.
+    naming the key. Types are checked against the annotations; ranges by the fields' `param`
+    declarations and cross-field rules by the class's `__post_init__` (ParameterError naming
+    the field, which this renames to the dotted name).
     """
     values = section(params, prefix) if prefix else dict(params)
     hints = typing.get_type_hints(cls)
@@ -160,20 +161,25 @@ def from_params(cls: type, params: Mapping[str, Any], prefix: str = "", strict: 
 
 
 def require_range(name: str, value: float, low: float | None = None, high: float | None = None,
-                  *, low_open: bool = False) -> None:
-    """Raise ParameterError naming `name` unless low <= value <= high (low < value if low_open).
-
-    NaN and infinities are always refused.
+                  *, low_open: bool = False, high_open: bool = False) -> None:
+    """Raise ParameterError naming `name` unless low <= value <= high (strict where `low_open`,
+    `high_open`). NaN and infinities are always refused.
     """
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         raise ParameterError(f"parameter '{name}' = {value!r} must be a finite number")
     too_low = low is not None and (value <= low if low_open else value < low)
-    too_high = high is not None and value > high
+    too_high = high is not None and (value >= high if high_open else value > high)
     if too_low or too_high:
-        lo = "-inf" if low is None else f"{low:g}"
-        hi = "inf" if high is None else f"{high:g}"
-        bracket = "(" if low_open else "["
-        raise ParameterError(f"parameter '{name}' = {value!r} is outside {bracket}{lo}, {hi}]")
+        raise ParameterError(f"parameter '{name}' = {value!r} is outside "
+                             f"{interval_text(low, high, low_open, high_open)}")
+
+
+def interval_text(low: float | None, high: float | None, low_open: bool = False,
+                  high_open: bool = False) -> str:
+    """'[0, 1]', '(0, inf]', '(0, 1)': an interval as a reader writes it."""
+    lo = "-inf" if low is None else f"{low:g}"
+    hi = "inf" if high is None else f"{high:g}"
+    return f"{'(' if low_open else '['}{lo}, {hi}{')' if high_open else ']'}"
 
 
 def require_finite(name: str, value) -> float:
@@ -197,10 +203,15 @@ def require_positive(name: str, value) -> float:
 # gives its range and one sentence, and `declared_in(file, prefix)` takes its value from
 # config/<file>.yaml. That one declaration feeds the range check (every construction), the ROS
 # parameter descriptor (`pliobot_msgs_py.ros.ros_params`) and the field's default, which is
-# therefore the YAML value, never a second copy of it.
+# therefore the YAML value, never a second copy of it. A quantity that follows from others (a
+# derived default) is a property of the class, not a parameter; a value that only code can know
+# (the contract's topic list) is `param(..., default=...)` and is absent from the file.
 
 SPEC = "pliobot.spec"
 """The key of a field's `Spec` in its dataclass field metadata."""
+
+DECLARED: list[type] = []
+"""Every class `declared_in` has decorated, in import order (tests walk it)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -211,7 +222,9 @@ class Spec:
     low: float | None = None
     high: float | None = None
     low_open: bool = False
+    high_open: bool = False
     choices: tuple[str, ...] | None = None
+    in_code: bool = False          # the default is written in code, not in the file
 
     def check(self, name: str, value: Any) -> None:
         """Raise ParameterError naming `name` when `value` is outside the declaration."""
@@ -222,9 +235,16 @@ class Spec:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             return  # booleans, strings and lists are checked by type alone
         if self.low is not None or self.high is not None:
-            require_range(name, value, self.low, self.high, low_open=self.low_open)
+            require_range(name, value, self.low, self.high, low_open=self.low_open,
+                          high_open=self.high_open)
         elif not math.isfinite(value):
             raise ParameterError(f"parameter '{name}' = {value!r} must be a finite number")
+
+    @property
+    def closed(self) -> bool:
+        """A number bounded on both sides, both ends included (what a ROS range can state)."""
+        return (self.choices is None and self.low is not None and self.high is not None
+                and not self.low_open and not self.high_open)
 
     def range_text(self) -> str:
         """The allowed values as a reader writes them: '[0, 10]', '(0, inf]', 'one of a | b'."""
@@ -232,19 +252,22 @@ class Spec:
             return "one of " + " | ".join(self.choices)
         if self.low is None and self.high is None:
             return ""
-        lo = "-inf" if self.low is None else f"{self.low:g}"
-        hi = "inf" if self.high is None else f"{self.high:g}"
-        return f"{'(' if self.low_open else '['}{lo}, {hi}]"
+        return interval_text(self.low, self.high, self.low_open, self.high_open)
 
 
 def param(description: str, low: float | None = None, high: float | None = None, *,
-          low_open: bool = False, choices: Iterable[str] | None = None) -> Any:
+          low_open: bool = False, high_open: bool = False, choices: Iterable[str] | None = None,
+          default: Any = dataclasses.MISSING) -> Any:
     """Declare a dataclass field as a parameter (its value comes from `declared_in`'s file).
 
-    `low`/`high` bound a number (closed unless `low_open`); `choices` enumerate a string.
+    `low`/`high` bound a number (closed unless `low_open`/`high_open`); `choices` enumerate a
+    string. `default` is only for a value that code alone can know (it must not be in the file).
     """
-    spec = Spec(description, low, high, low_open, tuple(choices) if choices is not None else None)
-    return dataclasses.field(metadata={SPEC: spec})
+    if not description.endswith("."):
+        raise ValueError(f"parameter description {description!r}: one sentence, ending with '.'")
+    spec = Spec(description, low, high, low_open, high_open,
+                tuple(choices) if choices is not None else None, default is not dataclasses.MISSING)
+    return dataclasses.field(default=default, metadata={SPEC: spec})
 
 
 def spec_of(cls: type, name: str) -> Spec | None:
@@ -272,12 +295,17 @@ def declared_in(file: str, prefix: str, node_name: str = "/**"):
             value = cls.__dict__.get(name)
             if not isinstance(value, dataclasses.Field) or SPEC not in value.metadata:
                 continue
+            declared.append(name)
+            if value.metadata[SPEC].in_code:
+                if name in values:
+                    raise ParameterError(f"config/{file}.yaml sets '{prefix}.{name}', which "
+                                         f"{cls.__name__} computes in code")
+                continue
             if name not in values:
                 raise ParameterError(f"config/{file}.yaml has no value for declared parameter "
                                      f"'{prefix}.{name}'")
             default = _coerce(f"{prefix}.{name}", values[name], hints[name])
             setattr(cls, name, dataclasses.field(default=default, metadata=value.metadata))
-            declared.append(name)
         extra = sorted(set(values) - set(cls.__annotations__))
         if extra:
             raise ParameterError(f"config/{file}.yaml sets {', '.join(prefix + '.' + k for k in extra)}, "
@@ -286,12 +314,14 @@ def declared_in(file: str, prefix: str, node_name: str = "/**"):
 
         def __post_init__(self):
             for name in declared:
-                cls.__dataclass_fields__[name].metadata[SPEC].check(name, getattr(self, name))
+                cls.__dataclass_fields__[name].metadata[SPEC].check(f"{prefix}.{name}",
+                                                                    getattr(self, name))
             if own_post_init is not None:
                 own_post_init(self)
 
         cls.__post_init__ = __post_init__
-        cls.__pliobot_source__ = (file, prefix)
+        cls.__pliobot_source__ = (file, prefix, node_name)
+        DECLARED.append(cls)
         return cls
 
     return wrap
@@ -301,3 +331,9 @@ def specs(cls: type, prefix: str = "") -> dict[str, Spec]:
     """{dotted name: Spec} of every declared parameter of dataclass `cls`, under `prefix`."""
     head = f"{prefix}." if prefix else ""
     return {head + f.name: f.metadata[SPEC] for f in dataclasses.fields(cls) if SPEC in f.metadata}
+
+
+def defaults(cls: type, prefix: str = "") -> dict[str, Any]:
+    """{dotted name: default} of every declared parameter of dataclass `cls` (the file's values)."""
+    head = f"{prefix}." if prefix else ""
+    return {head + f.name: f.default for f in dataclasses.fields(cls) if SPEC in f.metadata}

@@ -1,11 +1,12 @@
 """Declaring a node's parameters from the project's parameter files, and refusing bad ones.
 
-A node declares, once in `__init__`, every parameter that its config files define (the files
-are the typed defaults; each core's dataclass is the schema). Overrides from
-`--params-file`/`-p` or `parameter_overrides` replace those values. Unknown overrides are
-refused at start-up (rclpy would otherwise ignore a misspelt name), and every later change
-goes through the core's own validation in a set-parameters callback, so an invalid value
-is refused with the core's message naming the parameter, the value and the range.
+A node declares, once in `__init__`, every parameter of its cores' declared dataclasses
+(`pliobot_msgs_py.params.param`: the defaults are the config files' values), each with a
+descriptor carrying its sentence and range, so `ros2 param describe` shows them. Overrides from
+`--params-file`/`-p` or `parameter_overrides` replace those values; unknown or out-of-range ones
+are refused at start-up, naming the parameter (rclpy would otherwise ignore a misspelt name).
+Later changes are refused by rclpy outside a closed declared range, and otherwise go through the
+core's own validation in a set-parameters callback (cross-field rules), with its message.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ from __future__ import annotations
 from typing import Any, Callable, Iterable, Mapping
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
@@ -26,7 +28,7 @@ def descriptor(name: str, value: Any, spec: Spec | None, read_only: bool) -> Par
     `ros2 param describe` (rcl_interfaces/srv/DescribeParameters) shows them.
 
     A closed numeric range also fills `floating_point_range` / `integer_range` (ROS ranges are
-    closed, so an open lower bound is stated in `additional_constraints` only).
+    closed, so an open bound is stated in `additional_constraints` only).
     """
     out = ParameterDescriptor(name=name, read_only=read_only,
                               dynamic_typing=isinstance(value, list) and not value)
@@ -34,7 +36,7 @@ def descriptor(name: str, value: Any, spec: Spec | None, read_only: bool) -> Par
         return out
     out.description = spec.description
     out.additional_constraints = spec.range_text()
-    closed = spec.choices is None and spec.low is not None and spec.high is not None and not spec.low_open
+    closed = spec.closed
     if closed and isinstance(value, float):
         out.floating_point_range = [FloatingPointRange(from_value=float(spec.low), to_value=float(spec.high),
                                                        step=0.0)]
@@ -49,10 +51,16 @@ def declare_from_defaults(node: Node, defaults: Mapping[str, Any],
     """Declare every key of `defaults` (flat dotted names) with its value as the default.
 
     `specs` ({dotted name: Spec}, from `pliobot_msgs_py.params.specs`) give each parameter's
-    descriptor; `read_only` is True (all), or prefixes of the parameters that cannot change
-    after start.
+    descriptor, and overrides are checked against them first (a ParameterError naming the
+    parameter, its value and its range); `read_only` is True (all), or prefixes of the parameters
+    that cannot change after start. Later changes outside a closed range are refused by rclpy
+    itself, from the descriptor; `validate_changes_with` adds the cores' cross-field rules.
     """
     specs = specs or {}
+    overrides = getattr(node, "_parameter_overrides", {})
+    for name, spec in specs.items():  # our message, before rclpy refuses a value out of its range
+        if name in overrides and name in defaults:
+            spec.check(name, overrides[name].value)
     all_read_only = read_only is True
     read_only = set() if isinstance(read_only, bool) else set(read_only)
     declared = []
@@ -63,7 +71,10 @@ def declare_from_defaults(node: Node, defaults: Mapping[str, Any],
             value = list(value)
         fixed = all_read_only or any(name == r or name.startswith(r + ".") for r in read_only)
         declared.append((name, value, descriptor(name, value, specs.get(name), fixed)))
-    node.declare_parameters("", declared)
+    try:
+        node.declare_parameters("", declared)
+    except ParameterException as error:  # a wrong type: a configuration error, named
+        raise ParameterError(f"node '{node.get_name()}': {error}") from None
     refuse_unknown_overrides(node)
 
 
