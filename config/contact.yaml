@@ -12,11 +12,6 @@
       kinetic_friction: 0.2              # mu_k, Table 5
       stiction_velocity_cm_per_s: 0.01   # vs, Table 5 "static translational velocity"; SI 1e-4 m/s
       friction_velocity_cm_per_s: 0.03   # vt, Table 5 "kinetic translational velocity"; SI 3e-4 m/s
-      # Foot a x b: assumed, the paper gives no size. A 1 mm square pad is the scale of the leg, cut
-      # from the same laminate as the 1-1.5 mm wide hinges (config/hinges.yaml); with it the static
-      # penetration under a quarter of a ~1 g robot is about 21 um, inside the damping depth d.
-      foot_length_m: 1.0e-3              # a, along x (forward)
-      foot_width_m: 1.0e-3               # b, along y (left)
-      # Share of k and cmax carried by each of the four corners. assumed: tributary area a b / 4,
-      # so a flat foot (four corners at delta0) gives Eq. 36, F = k delta0^e, exactly.
-      corner_fraction: 0.25
+      foot_length_m: 1.0e-3              # a, assumed: 1 mm pad, the leg's scale; see docs/decisions.md
+      foot_width_m: 1.0e-3               # b, assumed: square pad
+      corner_fraction: 0.25              # assumed: tributary area a b / 4, flat foot gives Eq. 36

@@ -24,7 +24,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pliobot_msgs_py.params import (
-    ParameterError, config_files, from_params, load_params, require_positive, require_range,
+    ParameterError, config_files, declared_in, from_params, load_params, param, require_positive,
+    require_range,
 )
 
 _CM = 0.01  # m per cm
@@ -41,22 +42,29 @@ def _finite_array(name: str, value) -> np.ndarray:
 
 
 
-
 @dataclass(frozen=True)
+@declared_in("contact", "contact")
 class ContactParams:
     """Table 5 in the paper's units, plus the assumed foot size; SI values derived on creation."""
 
-    stiffness_n_per_cm_pow_e: float = 1000.0
-    force_exponent: float = 2.1
-    damping_max_n_s_per_cm: float = 0.005
-    damping_depth_cm: float = 0.003
-    static_friction: float = 1.0
-    kinetic_friction: float = 0.2
-    stiction_velocity_cm_per_s: float = 0.01
-    friction_velocity_cm_per_s: float = 0.03
-    foot_length_m: float = 1e-3
-    foot_width_m: float = 1e-3
-    corner_fraction: float = 0.25
+    stiffness_n_per_cm_pow_e: float = param("The contact stiffness k of Eq. 27, in the paper's "
+                                            "units.", 0.0, low_open=True)
+    force_exponent: float = param("The force exponent e of Eq. 27 (at least 1, so that Fn' = 0 at "
+                                  "first touch).", 1.0)
+    damping_max_n_s_per_cm: float = param("The largest contact damping cmax, reached at the "
+                                          "penetration d.", 0.0, low_open=True)
+    damping_depth_cm: float = param("The penetration d over which the damping ramps in from zero "
+                                    "to cmax.", 0.0, low_open=True)
+    static_friction: float = param("The static friction coefficient mu_s.", 0.0, low_open=True)
+    kinetic_friction: float = param("The kinetic friction coefficient mu_k, at most mu_s.", 0.0)
+    stiction_velocity_cm_per_s: float = param("The slip speed vs at which friction reaches mu_s.",
+                                              0.0, low_open=True)
+    friction_velocity_cm_per_s: float = param("The slip speed vt, above vs, beyond which friction "
+                                              "is mu_k.", 0.0, low_open=True)
+    foot_length_m: float = param("The foot pad's length a, along x.", 0.0, low_open=True)
+    foot_width_m: float = param("The foot pad's width b, along y.", 0.0, low_open=True)
+    corner_fraction: float = param("The share of k and cmax that each of a foot's four corners "
+                                   "carries.", 0.0, 1.0, low_open=True)
     stiffness_si: float = field(init=False)          # N / m^e
     damping_max_n_s_per_m: float = field(init=False)
     damping_depth_m: float = field(init=False)
@@ -64,16 +72,9 @@ class ContactParams:
     friction_velocity_m_per_s: float = field(init=False)
 
     def __post_init__(self):
-        for name in ("stiffness_n_per_cm_pow_e", "force_exponent", "damping_max_n_s_per_cm",
-                     "damping_depth_cm", "static_friction", "stiction_velocity_cm_per_s",
-                     "foot_length_m", "foot_width_m", "corner_fraction"):
-            require_positive(f"contact.{name}", getattr(self, name))
-        require_range("contact.force_exponent", self.force_exponent, 1.0)  # Fn' = 0 at delta = 0
-        kinetic = float(_finite_array("contact.kinetic_friction", self.kinetic_friction))
-        require_range("contact.kinetic_friction", kinetic, 0.0, self.static_friction)
+        require_range("contact.kinetic_friction", self.kinetic_friction, 0.0, self.static_friction)
         require_range("contact.friction_velocity_cm_per_s", self.friction_velocity_cm_per_s,
                       self.stiction_velocity_cm_per_s, low_open=True)
-        require_range("contact.corner_fraction", self.corner_fraction, high=1.0)
         si = {"stiffness_si": self.stiffness_n_per_cm_pow_e / _CM ** self.force_exponent,
               "damping_max_n_s_per_m": self.damping_max_n_s_per_cm / _CM,
               "damping_depth_m": self.damping_depth_cm * _CM,

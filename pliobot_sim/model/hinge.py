@@ -10,33 +10,31 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from pliobot_msgs_py.params import config_files, from_params, load_params, require_positive
+from pliobot_msgs_py.params import (
+    config_files, declared_in, from_params, load_params, param, require_positive,
+)
 
 HINGE_NAMES = ("E", "F", "O", "A1", "A2", "P", "H", "G")
 """The flexure hinges of one leg (Fig. 9, Table 3)."""
 
 
-
-
 @dataclass(frozen=True)
+@declared_in("hinges", "hinges")
 class HingeParams:
     """Material and dimensions of the leg's flexure hinges (config/hinges.yaml)."""
 
-    modulus_pa: float = 2.5e9
-    thickness_m: float = 7.5e-6
-    length_m: float = 200e-6
-    width_e_m: float = 0.963e-3
-    width_f_m: float = 0.963e-3
-    width_o_m: float = 1.541e-3
-    width_a1_m: float = 1.541e-3
-    width_a2_m: float = 1.541e-3
-    width_p_m: float = 1.283e-3
-    width_h_m: float = 0.963e-3
-    width_g_m: float = 0.963e-3
-
-    def __post_init__(self):
-        for name, value in vars(self).items():
-            require_positive(f"hinges.{name}", value)
+    modulus_pa: float = param("The flexure film's Young's modulus E.", 0.0, low_open=True)
+    thickness_m: float = param("The flexure film's thickness t.", 0.0, low_open=True)
+    length_m: float = param("The flexure's free length l between the rigid face sheets.",
+                            0.0, low_open=True)
+    width_e_m: float = param("The width w of hinge E.", 0.0, low_open=True)
+    width_f_m: float = param("The width w of hinge F.", 0.0, low_open=True)
+    width_o_m: float = param("The width w of hinge O.", 0.0, low_open=True)
+    width_a1_m: float = param("The width w of hinge A1.", 0.0, low_open=True)
+    width_a2_m: float = param("The width w of hinge A2.", 0.0, low_open=True)
+    width_p_m: float = param("The width w of hinge P.", 0.0, low_open=True)
+    width_h_m: float = param("The width w of hinge H.", 0.0, low_open=True)
+    width_g_m: float = param("The width w of hinge G.", 0.0, low_open=True)
 
     def width_m(self, hinge: str) -> float:
         """Width of hinge `hinge` (one of HINGE_NAMES)."""

@@ -39,7 +39,7 @@ import numpy as np
 
 from pliobot_sim.model import hinge, piezo
 from pliobot_sim.model.kinematics import LegKinematics
-from pliobot_msgs_py.params import config_files, from_params, load_params, require_range
+from pliobot_msgs_py.params import config_files, declared_in, from_params, load_params, param
 
 MODES = ("free", "piezo", "locked")
 
@@ -58,22 +58,18 @@ HINGE_SPRINGS = (
 
 
 @dataclass(frozen=True)
+@declared_in("leg", "leg_dynamics")
 class LegDynamicsParams:
     """Mass properties of the leg (config/leg.yaml, section `leg_dynamics`)."""
 
-    link_density_kg_per_m3: float = 500.0
-    link_width_m: float = 1.0e-3
-    link_thickness_m: float = 3.0e-4
-    foot_mass_kg: float = 0.0
-    piezo_effective_mass_ratio: float = 33.0 / 140.0
-    gravity_m_per_s2: float = 9.81
-
-    def __post_init__(self):
-        for name in ("link_density_kg_per_m3", "link_width_m", "link_thickness_m"):
-            require_range(f"leg_dynamics.{name}", getattr(self, name), 0.0, low_open=True)
-        require_range("leg_dynamics.foot_mass_kg", self.foot_mass_kg, 0.0)
-        require_range("leg_dynamics.piezo_effective_mass_ratio", self.piezo_effective_mass_ratio, 0.0, 1.0)
-        require_range("leg_dynamics.gravity_m_per_s2", self.gravity_m_per_s2, 0.0)
+    link_density_kg_per_m3: float = param("The density of the leg's laminate links.",
+                                          0.0, low_open=True)
+    link_width_m: float = param("The in-plane width w of every link.", 0.0, low_open=True)
+    link_thickness_m: float = param("The out-of-plane thickness t of every link.", 0.0, low_open=True)
+    foot_mass_kg: float = param("A point mass at the foot D (0: none).", 0.0)
+    piezo_effective_mass_ratio: float = param("The share of a piezo's mass that moves with its tip "
+                                              "(each actuator slider's mass).", 0.0, 1.0)
+    gravity_m_per_s2: float = param("The gravitational acceleration on the leg.", 0.0)
 
     @classmethod
     def from_params(cls, params) -> "LegDynamicsParams":

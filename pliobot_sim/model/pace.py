@@ -36,7 +36,7 @@ class PaceBody:
     half_track_m: float              # d: the feet's |y| from the centre of mass
     com_height_m: float              # z above the ground, standing
     leg_vertical_stiffness_n_per_m: float  # k at one foot
-    gravity_m_s2: float = 9.81
+    gravity_m_s2: float              # g, the simulator's (no second copy of its value here)
 
     def __post_init__(self):
         for name in ("mass_kg", "half_track_m", "com_height_m", "leg_vertical_stiffness_n_per_m",

@@ -19,7 +19,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from pliobot_msgs_py.params import (
-    ParameterError, config_files, from_params, load_params, require_finite, require_positive, require_range,
+    ParameterError, config_files, declared_in, from_params, load_params, param, require_finite,
+    require_positive,
 )
 
 _SERIES_BRANCH = 0.05
@@ -27,30 +28,26 @@ _SERIES_BRANCH = 0.05
 
 
 
-
-
-
 @dataclass(frozen=True)
+@declared_in("piezo", "piezo")
 class PiezoParams:
     """Geometry and material of one bimorph actuator (config/piezo.yaml)."""
 
-    length_m: float = 12e-3
-    root_width_m: float = 4e-3
-    tip_width_m: float = 2e-3
-    piezo_layer_thickness_m: float = 0.3e-3
-    shim_thickness_m: float = 0.0
-    shim_modulus_pa: float = 2.3e11
-    d31_m_per_v: float = 2.74e-10
-    modulus_pa: float = 6.06e10
-    max_field_v_per_m: float = 2.0e6
-    density_kg_per_m3: float = 5000.0
-
-    def __post_init__(self):
-        for name, value in vars(self).items():
-            if name == "shim_thickness_m":
-                require_range(f"piezo.{name}", require_finite(f"piezo.{name}", value), 0.0)
-            else:
-                require_positive(f"piezo.{name}", value)
+    length_m: float = param("The bimorph's length lP from the clamp to the tip.", 0.0, low_open=True)
+    root_width_m: float = param("The bimorph's width w0 at the clamped end.", 0.0, low_open=True)
+    tip_width_m: float = param("The bimorph's width w_lP at the free end.", 0.0, low_open=True)
+    piezo_layer_thickness_m: float = param("The thickness of each of the two PZT layers.",
+                                           0.0, low_open=True)
+    shim_thickness_m: float = param("The thickness of the passive centre layer (0: a plain "
+                                    "bimorph).", 0.0)
+    shim_modulus_pa: float = param("The Young's modulus of the passive centre layer.",
+                                   0.0, low_open=True)
+    d31_m_per_v: float = param("The magnitude of the PZT's transverse piezoelectric coefficient "
+                               "d31.", 0.0, low_open=True)
+    modulus_pa: float = param("The PZT's Young's modulus E = 1 / s11E.", 0.0, low_open=True)
+    max_field_v_per_m: float = param("The largest drive field E3 the PZT is driven at.",
+                                     0.0, low_open=True)
+    density_kg_per_m3: float = param("The actuator's mean density.", 0.0, low_open=True)
 
     @property
     def thickness_m(self) -> float:
