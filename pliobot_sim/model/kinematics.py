@@ -28,51 +28,46 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from pliobot_msgs_py.angles import wrap_rad
-from pliobot_msgs_py.params import ParameterError, config_files, from_params, load_params, require_range
+from pliobot_msgs_py.params import ParameterError, config_files, declared_in, from_params, load_params, param
+from pliobot_sim.model import piezo
 
 
 @dataclass(frozen=True)
+@declared_in("leg", "leg")
 class LegGeometry:
     """Link lengths, neutral angles and actuator lines of one leg (config/leg.yaml, section `leg`).
 
     Symbols as in the paper's Table 1: l1 = |OA1|, l2 = |A1P|, l3 = |A2P|, l4 = |OA2|, l5 = |PD|,
-    lm = |OF| = |OH|, ln = |EF| = |GH|.
+    lm = |OF| = |OH|, ln = |EF| = |GH|. O-A1-P-A2 is a parallelogram, so l2 = l4 and l3 = l1 are
+    derived (properties), as is the actuators' stroke (the piezo's free stroke).
     """
 
-    crank1_length_m: float = 6.0e-3
-    coupler1_length_m: float = 3.0e-3
-    coupler2_length_m: float = 6.0e-3
-    crank2_length_m: float = 3.0e-3
-    lower_leg_extension_m: float = 7.0e-3
-    crank_arm_length_m: float = 0.4e-3
-    connecting_link_length_m: float = 2.0e-3
-    crank1_neutral_angle_rad: float = math.pi
-    crank2_neutral_angle_rad: float = -math.pi / 2
-    crank_arm1_offset_rad: float = 0.0
-    crank_arm2_offset_rad: float = math.pi / 2
-    actuator1_direction_xy: tuple[float, ...] = (0.0, 1.0)
-    actuator1_neutral_point_m: tuple[float, ...] = (-0.4e-3, 2.0e-3)
-    actuator2_direction_xy: tuple[float, ...] = (0.0, 1.0)
-    actuator2_neutral_point_m: tuple[float, ...] = (0.4e-3, 2.0e-3)
-    neutral_foot_x_m: float = -6.0e-3
-    stance_foot_y_m: float = -10.0e-3
-    actuator_stroke_limit_m: float = 1.6e-4
+    crank1_length_m: float = param("The crank length l1 = |OA1|.", 0.0, low_open=True)
+    crank2_length_m: float = param("The crank length l4 = |OA2|.", 0.0, low_open=True)
+    lower_leg_extension_m: float = param("The lower leg's extension l5 = |PD| past P to the foot.",
+                                         0.0)
+    crank_arm_length_m: float = param("The crank arm length lm = |OF| = |OH| (the transmission "
+                                      "1 / lm).", 0.0, low_open=True)
+    connecting_link_length_m: float = param("The connecting link length ln = |EF| = |GH|.",
+                                            0.0, low_open=True)
+    crank1_neutral_angle_rad: float = param("The angle theta1_0 of crank OA1 in the neutral pose.")
+    crank2_neutral_angle_rad: float = param("The angle theta2_0 of crank OA2 in the neutral pose.")
+    crank_arm1_offset_rad: float = param("The rigid angle from crank OA1 to its arm OF.")
+    crank_arm2_offset_rad: float = param("The rigid angle from crank OA2 to its arm OH.")
+    actuator1_direction_xy: tuple[float, ...] = param(
+        "The unit vector u1 along which actuator P1's tip E moves for P1 > 0.")
+    actuator1_neutral_point_m: tuple[float, ...] = param(
+        "The neutral position E0 of actuator P1's tip, ln from the arm end F0.")
+    actuator2_direction_xy: tuple[float, ...] = param(
+        "The unit vector u2 along which actuator P2's tip G moves for P2 > 0.")
+    actuator2_neutral_point_m: tuple[float, ...] = param(
+        "The neutral position G0 of actuator P2's tip, ln from the arm end H0.")
+    neutral_foot_x_m: float = param("The foot's x at P1 = P2 = 0, checked against the kinematics.")
+    stance_foot_y_m: float = param("The foot's y at P1 = P2 = 0 (minus the stance height), checked "
+                                   "against the kinematics.")
 
     def __post_init__(self):
-        for name in ("crank1_length_m", "coupler1_length_m", "coupler2_length_m", "crank2_length_m",
-                     "crank_arm_length_m", "connecting_link_length_m", "actuator_stroke_limit_m"):
-            require_range(name, getattr(self, name), 0.0, low_open=True)
-        require_range("lower_leg_extension_m", self.lower_leg_extension_m, 0.0)
         tol = 1e-9 * self.crank1_length_m
-        # The closed forms assume the parallelogram O-A1-P-A2.
-        if abs(self.coupler2_length_m - self.crank1_length_m) > tol:
-            raise ParameterError(
-                f"parameter 'coupler2_length_m' = {self.coupler2_length_m!r} must equal "
-                f"crank1_length_m = {self.crank1_length_m!r} (parallelogram O-A1-P-A2)")
-        if abs(self.coupler1_length_m - self.crank2_length_m) > tol:
-            raise ParameterError(
-                f"parameter 'coupler1_length_m' = {self.coupler1_length_m!r} must equal "
-                f"crank2_length_m = {self.crank2_length_m!r} (parallelogram O-A1-P-A2)")
         for name in ("actuator1_direction_xy", "actuator2_direction_xy",
                      "actuator1_neutral_point_m", "actuator2_neutral_point_m"):
             if len(getattr(self, name)) != 2:
@@ -95,6 +90,22 @@ class LegGeometry:
             raise ParameterError(
                 f"parameters 'neutral_foot_x_m', 'stance_foot_y_m' = ({self.neutral_foot_x_m!r}, "
                 f"{self.stance_foot_y_m!r}) disagree with the foot at the neutral crank angles ({x0!r}, {y0!r})")
+
+    @property
+    def coupler1_length_m(self) -> float:
+        """l2 = |A1P| = l4 (the parallelogram O-A1-P-A2)."""
+        return self.crank2_length_m
+
+    @property
+    def coupler2_length_m(self) -> float:
+        """l3 = |A2P| = l1 (the parallelogram O-A1-P-A2)."""
+        return self.crank1_length_m
+
+    @property
+    def actuator_stroke_limit_m(self) -> float:
+        """|P1|, |P2| the actuators can reach: the piezo's free stroke at its maximum field
+        (Eq. 6, config/piezo.yaml), where the simulator clamps them."""
+        return float(piezo.free_stroke_m(piezo.PiezoParams()))
 
     def _actuator_data(self):
         return ((self.crank1_neutral_angle_rad, self.crank_arm1_offset_rad, self.actuator1_neutral_point_m),

@@ -166,10 +166,18 @@ def test_unreachable_point_raises_naming_the_point(kin):
         kin.foot_from_actuators(5e-3, 0.0)   # connecting link cannot reach the arm
 
 
+def test_derived_lengths_follow_their_sources():
+    """l2 = l4 and l3 = l1 (the parallelogram the closed forms need) and the actuators' stroke
+    (the piezo's free stroke, Eq. 6) are derived: a longer crank carries its coupler with it."""
+    g = dataclasses.replace(LegGeometry(), crank1_length_m=7e-3, neutral_foot_x_m=-7e-3)
+    assert (g.coupler1_length_m, g.coupler2_length_m) == (g.crank2_length_m, 7e-3)
+    assert LegKinematics(g).stroke_limit_m == piezo.free_stroke_m(piezo.load_piezo_params())
+    with pytest.raises(TypeError, match="coupler2_length_m"):
+        dataclasses.replace(g, coupler2_length_m=5e-3)
+
+
 def test_geometry_validation_names_the_parameter():
     g = LegGeometry()
-    with pytest.raises(ParameterError, match="coupler2_length_m"):
-        dataclasses.replace(g, coupler2_length_m=5e-3)
     with pytest.raises(ParameterError, match="actuator1_neutral_point_m"):
         dataclasses.replace(g, actuator1_neutral_point_m=(0.0, 2e-3))
     with pytest.raises(ParameterError, match="neutral_foot_x_m"):
