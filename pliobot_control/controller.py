@@ -27,16 +27,16 @@ from typing import Iterable, Sequence
 import numpy as np
 
 from pliobot_msgs_py.params import (
-    ParameterError, config_files, from_params, load_params, require_range,
+    ParameterError, config_files, declared_in, from_params, load_params, param, require_range,
 )
+from pliobot_msgs_py.timing import TIMING
+from pliobot_sim.model import piezo
 
 from pliobot_control.allocation import allocate, allocate_sides, saturating_control_m
 from pliobot_control.driving import DrivingSignals
 from pliobot_control.gait import GAIT_OFFSETS, Gait
 from pliobot_control.pid import PID, yaw_error_deg
-from pliobot_control.trajectory import (
-    KINDS, SWING_END_PHASE, UnitTrajectory, foot_offset, swing_instants,
-)
+from pliobot_control.trajectory import KINDS, UnitTrajectory, foot_offset, swing_instants
 
 GAIN_PROFILES = ("straight", "steering")
 """Gain sets in config/controller.yaml: `controller` holds the paper's straight-line / square /
@@ -44,51 +44,57 @@ circle gains; `controller_gains_steering` the paper's multi-angle steering gains
 
 
 @dataclasses.dataclass(frozen=True)
+@declared_in("controller", "controller")
 class ControllerConfig:
-    """Controller parameters (config/controller.yaml, section `controller`); SI, unit in the name."""
+    """Controller parameters (config/controller.yaml, section `controller`); SI, unit in the name.
 
-    control_period_s: float = 0.001
-    frequency_hz: float = 40.0
-    gait: str = "pace"
-    trajectory: str = "quintic"
-    base_step_m: float = 1.0e-3
-    max_step_m: float = 2.0e-3
-    lift_m: float = 1.0e-3
-    retraction_ratio: float = 0.275
-    swing_fraction: float = SWING_END_PHASE   # the paper's tf = T/2
-    kp_m_per_deg: float = 1.5e-4
-    ki_m_per_deg_s: float = 8.0e-6
-    kd_m_s_per_deg: float = 1.0e-10
-    max_control_m: float = 3.0e-3
-    max_rate_m_per_s: float = 0.15
-    stroke_limit_m: float = 1.6e-4
-    turn_efficiency: float = 1.0
+    Derived, not parameters: the control period (config/timing.yaml, shared with the simulator),
+    the PID's anti-windup level and the amplitude limit (properties below).
+    """
+
+    frequency_hz: float = param("The gait frequency f: gait cycles per second.",
+                                0.0, 0.5 / TIMING.control_period_s, low_open=True)  # >= 2 ticks a cycle
+    gait: str = param("The gait: which legs swing together (pace: same side; trot: diagonal).",
+                      choices=tuple(GAIT_OFFSETS))
+    trajectory: str = param("The foot trajectory's blend (Eqs. 44-46).", choices=KINDS)
+    base_step_m: float = param("The base step S0 (Eq. 48): every leg's step at zero yaw error.",
+                               -0.01, 0.01)
+    max_step_m: float = param("The step limit Smax (Eq. 48): no leg's step exceeds it in size.",
+                              0.0, 0.01, low_open=True)
+    lift_m: float = param("The foot's lift height h in swing.", 0.0, 0.005)
+    retraction_ratio: float = param("The retraction S1 / S: how far the swing foot draws back "
+                                    "first, per unit step.", 0.0, 1.0)
+    swing_fraction: float = param("The swing time tf / T: the share of the gait cycle a foot is "
+                                  "in the air.", 0.0, 1.0, low_open=True, high_open=True)
+    kp_m_per_deg: float = param("The yaw PID's proportional gain Kp (Eq. 47).", 0.0, 1.0)
+    ki_m_per_deg_s: float = param("The yaw PID's integral gain Ki (Eq. 47).", 0.0, 1.0)
+    kd_m_s_per_deg: float = param("The yaw PID's derivative gain Kd (Eq. 47).", 0.0, 1.0)
+    rate_limit_m_per_s: float = param("The largest actuator rate the controller commands.",
+                                      0.0, 10.0, low_open=True)
+    stroke_fraction: float = param("The share of the piezo's free stroke that the amplitude "
+                                   "limit lets each actuator use.", 0.0, 1.0, low_open=True)
+    turn_efficiency: float = param("The turn efficiency eta: Eq. 48 allocates u / eta, for a robot "
+                                   "turning at eta of Eq. 39's yaw rate.", 0.0, 1.0, low_open=True)
 
     def __post_init__(self):
-        require_range("control_period_s", self.control_period_s, 0.0, 0.1, low_open=True)
-        require_range("frequency_hz", self.frequency_hz, 0.0, 0.5 / self.control_period_s,
-                      low_open=True)  # at least 2 ticks per gait cycle
-        if self.gait not in GAIT_OFFSETS:
-            raise ParameterError(f"parameter 'gait' = {self.gait!r} is not one of "
-                                 f"{tuple(GAIT_OFFSETS)}")
-        if self.trajectory not in KINDS:
-            raise ParameterError(f"parameter 'trajectory' = {self.trajectory!r} is not one of "
-                                 f"{KINDS}")
-        require_range("max_step_m", self.max_step_m, 0.0, 0.01, low_open=True)
         require_range("base_step_m", self.base_step_m, -self.max_step_m, self.max_step_m)
-        require_range("lift_m", self.lift_m, 0.0, 0.005)
-        require_range("retraction_ratio", self.retraction_ratio, 0.0, 1.0)
-        require_range("swing_fraction", self.swing_fraction, 0.0, 1.0, low_open=True)
-        if self.swing_fraction == 1.0:
-            raise ParameterError("parameter 'swing_fraction' = 1.0 leaves no stance: it must be "
-                                 "below 1")
-        for name in ("kp_m_per_deg", "ki_m_per_deg_s", "kd_m_s_per_deg"):
-            require_range(name, getattr(self, name), 0.0, 1.0)
-        require_range("max_control_m", self.max_control_m, 0.0,
-                      saturating_control_m(self.base_step_m, self.max_step_m), low_open=True)
-        require_range("max_rate_m_per_s", self.max_rate_m_per_s, 0.0, 10.0, low_open=True)
-        require_range("stroke_limit_m", self.stroke_limit_m, 0.0, 0.01, low_open=True)
-        require_range("turn_efficiency", self.turn_efficiency, 0.0, 1.0, low_open=True)
+
+    @property
+    def control_period_s(self) -> float:
+        """Ts, the tick the simulator steps by (config/timing.yaml)."""
+        return TIMING.control_period_s
+
+    @property
+    def max_control_m(self) -> float:
+        """The PID's output saturation u_max (anti-windup level): Smax + |S0|, beyond which
+        neither side's clamped step changes (Eq. 48), so it follows the base step."""
+        return saturating_control_m(self.base_step_m, self.max_step_m)
+
+    @property
+    def amplitude_limit_m(self) -> float:
+        """|P| per actuator that the driving signals allow: `stroke_fraction` of the piezo's free
+        stroke at its maximum field (pliobot_sim.model.piezo.free_stroke_m, config/piezo.yaml)."""
+        return self.stroke_fraction * float(piezo.free_stroke_m(piezo.PiezoParams()))
 
     @classmethod
     def from_config(cls, paths: Iterable[Path | str] | None = None, gains: str = "straight",
@@ -138,8 +144,8 @@ class LocomotionController:
         # the steps stop changing: at eta max_control_m.
         self.pid = PID(config.kp_m_per_deg, config.ki_m_per_deg_s, config.kd_m_s_per_deg,
                        config.control_period_s, config.max_control_m * config.turn_efficiency)
-        self.driving = DrivingSignals(leg, config.control_period_s, config.stroke_limit_m,
-                                      config.max_rate_m_per_s)
+        self.driving = DrivingSignals(leg, config.control_period_s, config.amplitude_limit_m,
+                                      config.rate_limit_m_per_s)
         neutral = np.asarray(leg.neutral_foot_m, dtype=float)
         self._neutral_x = float(neutral[0])
         self._neutral_y = float(neutral[1])

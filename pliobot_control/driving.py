@@ -1,8 +1,8 @@
 """Driving signals (paper Fig. 23; DESIGN.md 5.6-5.7): foot targets -> 8 actuator displacement rates.
 
 Per tick: foot target (leg frame) -> actuator displacements by the injected leg IK; amplitude
-limit (each target within +-stroke_limit_m, the actuator's stroke around its unpowered zero);
-rate = (target - current) / Ts; rate limit to +-max_rate_m_per_s. The position the limited rate
+limit (each target within +-amplitude_limit_m, the actuator's stroke around its unpowered zero);
+rate = (target - current) / Ts; rate limit to +-rate_limit_m_per_s. The position the limited rate
 reaches after one tick, `current + rate Ts`, is returned as the commanded position: a controller
 that has no measured positions uses it as the next tick's "current".
 """
@@ -20,21 +20,21 @@ class LegIK(Protocol):
 class DrivingSignals:
     """Amplitude- and rate-limited displacement rates, with plain floats for 8 actuators."""
 
-    __slots__ = ("leg", "ts", "inv_ts", "stroke_limit_m", "max_rate_m_per_s")
+    __slots__ = ("leg", "ts", "inv_ts", "amplitude_limit_m", "rate_limit_m_per_s")
 
-    def __init__(self, leg: LegIK, control_period_s: float, stroke_limit_m: float,
-                 max_rate_m_per_s: float):
+    def __init__(self, leg: LegIK, control_period_s: float, amplitude_limit_m: float,
+                 rate_limit_m_per_s: float):
         if not control_period_s > 0.0:
             raise ValueError(f"control_period_s = {control_period_s!r} must be > 0")
-        if not stroke_limit_m > 0.0:
-            raise ValueError(f"stroke_limit_m = {stroke_limit_m!r} must be > 0")
-        if not max_rate_m_per_s > 0.0:
-            raise ValueError(f"max_rate_m_per_s = {max_rate_m_per_s!r} must be > 0")
+        if not amplitude_limit_m > 0.0:
+            raise ValueError(f"amplitude_limit_m = {amplitude_limit_m!r} must be > 0")
+        if not rate_limit_m_per_s > 0.0:
+            raise ValueError(f"rate_limit_m_per_s = {rate_limit_m_per_s!r} must be > 0")
         self.leg = leg
         self.ts = float(control_period_s)
         self.inv_ts = 1.0 / self.ts
-        self.stroke_limit_m = float(stroke_limit_m)
-        self.max_rate_m_per_s = float(max_rate_m_per_s)
+        self.amplitude_limit_m = float(amplitude_limit_m)
+        self.rate_limit_m_per_s = float(rate_limit_m_per_s)
 
     def actuator_targets(self, feet_x_m: Sequence[float], feet_y_m: Sequence[float]) -> list[float]:
         """Leg IK for 4 feet (leg frame) -> 8 displacements, order leg1_p1, leg1_p2, ..., leg4_p2.
@@ -58,8 +58,8 @@ class DrivingSignals:
     def limit(self, targets_m: Sequence[float], current_m: Sequence[float]):
         """Amplitude- then rate-limit: -> (rates m/s list, commanded positions list,
         amplitude_limited count, rate_limited count)."""
-        stroke = self.stroke_limit_m
-        max_step = self.max_rate_m_per_s * self.ts
+        stroke = self.amplitude_limit_m
+        max_step = self.rate_limit_m_per_s * self.ts
         inv_ts = self.inv_ts
         rates = []
         commanded = []

@@ -46,9 +46,7 @@ from typing import Iterable
 import numpy as np
 
 from pliobot_msgs_py.angles import wrap_rad
-from pliobot_msgs_py.params import (
-    config_files, from_params, load_params, require_range,
-)
+from pliobot_msgs_py.params import config_files, declared_in, from_params, load_params, param
 
 DUPLICATE_TOLERANCE_M = 1e-9
 """Consecutive waypoints closer than this are one point (1 nm: far below any stride, far above
@@ -58,22 +56,20 @@ the rounding of coordinates of order 1 m, so a segment's direction is always wel
 
 
 @dataclasses.dataclass(frozen=True)
+@declared_in("guidance", "guidance")
 class GuidanceConfig:
     """Guidance parameters (config/guidance.yaml, section `guidance`); SI, unit in the name."""
 
-    lookahead_m: float = 0.016
-    arrival_tolerance_m: float = 0.001
-    slowdown_distance_m: float = 0.02
-    min_step_scale: float = 0.25
-    max_heading_error_rad: float = 0.1047
-
-    def __post_init__(self):
-        require_range("lookahead_m", self.lookahead_m, 0.0, 1.0, low_open=True)
-        require_range("arrival_tolerance_m", self.arrival_tolerance_m, 0.0, 1.0, low_open=True)
-        require_range("slowdown_distance_m", self.slowdown_distance_m, 0.0, 1.0)
-        require_range("min_step_scale", self.min_step_scale, 0.0, 1.0, low_open=True)
-        require_range("max_heading_error_rad", self.max_heading_error_rad, 0.0, math.pi,
-                      low_open=True)
+    lookahead_m: float = param("The pure-pursuit lookahead L: how far along the path the carrot "
+                               "leads.", 0.0, 1.0, low_open=True)
+    arrival_tolerance_m: float = param("The distance from a waypoint that counts as reaching it.",
+                                       0.0, 1.0, low_open=True)
+    slowdown_distance_m: float = param("The remaining path length over which the base step ramps "
+                                       "down to the floor.", 0.0, 1.0)
+    min_step_scale: float = param("The floor of the base-step scale before arrival.",
+                                  0.0, 1.0, low_open=True)
+    max_heading_error_rad: float = param("The largest heading error the setpoint may ask of the "
+                                         "yaw loop.", 0.0, math.pi, low_open=True)
 
     @classmethod
     def from_config(cls, paths: Iterable[Path | str] | None = None,

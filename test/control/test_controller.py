@@ -8,10 +8,12 @@ import math
 import numpy as np
 import pytest
 
+from pliobot_control.allocation import allocate
 from pliobot_control.controller import ControllerConfig, LocomotionController
 from pliobot_sim.model.kinematics import LegKinematics
 from pliobot_control.trajectory import foot_offset
-from pliobot_msgs_py.params import ParameterError, config_files, load_params
+from pliobot_msgs_py.params import ParameterError
+from pliobot_msgs_py.timing import TIMING
 from pliobot_sim.model import piezo
 
 TS = 1e-3
@@ -69,21 +71,21 @@ def test_config_file_matches_dataclass_defaults(config):
 
 
 @pytest.mark.parametrize("name,value,pattern", [
-    ("control_period_s", 0.0, r"'controller.control_period_s' = 0.0 is outside \(0, 0.1\]"),
     ("frequency_hz", 600.0, r"'controller.frequency_hz' = 600.0 is outside \(0, 500\]"),
     ("gait", "gallop", r"'controller.gait' = 'gallop' is not one of"),
     ("trajectory", "spline", r"'controller.trajectory' = 'spline' is not one of"),
     ("base_step_m", 3e-3, r"'controller.base_step_m' = 0.003 is outside \[-0.002, 0.002\]"),
-    ("max_control_m", 4e-3, r"'controller.max_control_m' = 0.004 is outside \(0, 0.003\]"),
-    ("max_rate_m_per_s", 0.0, r"'controller.max_rate_m_per_s' = 0.0 is outside"),
-    ("stroke_limit_m", -1e-4, r"'controller.stroke_limit_m' = -0.0001 is outside"),
+    ("rate_limit_m_per_s", 0.0, r"'controller.rate_limit_m_per_s' = 0.0 is outside"),
+    ("stroke_fraction", 1.1, r"'controller.stroke_fraction' = 1.1 is outside \(0, 1\]"),
     ("kp_m_per_deg", -1.0, r"'controller.kp_m_per_deg' = -1.0 is outside \[0, 1\]"),
     ("retraction_ratio", 1.5, r"'controller.retraction_ratio' = 1.5 is outside \[0, 1\]"),
     ("turn_efficiency", 0.0, r"'controller.turn_efficiency' = 0.0 is outside \(0, 1\]"),
     ("turn_efficiency", float("nan"), r"'controller.turn_efficiency' must be finite, got nan"),
-    ("swing_fraction", 0.0, r"'controller.swing_fraction' = 0.0 is outside \(0, 1\]"),
-    ("swing_fraction", 1.0, r"'controller.swing_fraction' = 1.0 leaves no stance"),
+    ("swing_fraction", 0.0, r"'controller.swing_fraction' = 0.0 is outside \(0, 1\)"),
+    ("swing_fraction", 1.0, r"'controller.swing_fraction' = 1.0 is outside \(0, 1\)"),
     ("swing_fraction", float("nan"), r"'controller.swing_fraction' must be finite, got nan"),
+    ("max_control_m", 3e-3, r"unknown parameter.*controller.max_control_m"),        # derived
+    ("control_period_s", 1e-3, r"unknown parameter.*controller.control_period_s"),  # timing.yaml
 ])
 def test_config_range_errors_name_parameter_value_and_range(name, value, pattern):
     with pytest.raises(ParameterError, match=pattern):
@@ -97,6 +99,26 @@ def test_config_unknown_parameter_refused():
         ControllerConfig.from_config(gains="fast")
 
 
+@pytest.mark.parametrize("base_step_m", [0.0005, 1e-3, -1.5e-3])
+def test_anti_windup_level_follows_the_base_step(leg, base_step_m):
+    """A smaller base step alone is accepted: u_max is derived, Smax + |S0| (Eq. 48), the
+    level beyond which neither side's clamped step changes; the PID saturates at eta u_max."""
+    config = ControllerConfig.from_config(base_step_m=base_step_m)
+    assert config.max_control_m == config.max_step_m + abs(base_step_m)
+    ctl = LocomotionController(config, leg)
+    assert ctl.pid.u_max == config.turn_efficiency * config.max_control_m
+    smax = config.max_step_m
+    for sign in (1.0, -1.0):
+        right, _, left, _ = allocate(sign * config.max_control_m, base_step_m, smax)
+        assert (right, left) == (sign * smax, -sign * smax)          # both sides clamped
+        right, _, left, _ = allocate(sign * 0.99 * config.max_control_m, base_step_m, smax)
+        assert min(abs(right), abs(left)) < smax                     # below it, one still moves
+
+
+def test_control_period_is_the_shared_one():
+    assert ControllerConfig().control_period_s == TIMING.control_period_s == TS
+
+
 def test_unreachable_trajectory_refused(leg):
     with pytest.raises(ParameterError, match="out of the leg's reach"):
         LocomotionController(ControllerConfig.from_config(max_step_m=0.01, base_step_m=0.0), leg)
@@ -106,8 +128,7 @@ def test_stroke_limit_within_piezo_free_stroke_and_above_nominal_need(config, le
     # The amplitude limit must not exceed what the piezo can do unloaded (Eq. 6 at the maximum
     # field) and must not cut a nominal trajectory at any |S| <= Smax.
     free = piezo.free_stroke_m(piezo.load_piezo_params())
-    assert config.stroke_limit_m <= free
-    assert config.stroke_limit_m <= load_params(config_files("leg"))["leg.actuator_stroke_limit_m"]
+    assert config.amplitude_limit_m == config.stroke_fraction * free <= free == leg.stroke_limit_m
     p = np.arange(4000) / 4000.0
     need = 0.0
     for kind in ("quintic", "cycloid"):
@@ -115,7 +136,7 @@ def test_stroke_limit_within_piezo_free_stroke_and_above_nominal_need(config, le
             dx, dy = foot_offset(p, s, kind, config.lift_m, config.retraction_ratio)
             n = leg.neutral_foot_m
             need = max(need, np.abs(leg.actuators_from_foot(n[0] + dx, n[1] + dy)).max())
-    assert need < config.stroke_limit_m
+    assert need < config.amplitude_limit_m
 
 
 # -- behaviour -------------------------------------------------------------------------------
@@ -157,7 +178,7 @@ def test_nominal_trajectories_need_under_the_rate_limit_with_margin(leg, gait, t
         for k in range(1, 26):  # one 40 Hz cycle, positions = the controller's own commands
             peak = max(peak, np.abs(ctl.update_open_loop(k * TS, s, s)).max())
             assert ctl.last.rate_limited == 0 and ctl.last.amplitude_limited == 0
-    assert peak < 0.6 * config.max_rate_m_per_s
+    assert peak < 0.6 * config.rate_limit_m_per_s
 
 
 def test_none_positions_use_own_commanded_positions(leg, config):
@@ -174,7 +195,7 @@ def test_start_from_neutral_then_step_reversal_is_rate_limited(leg, config):
     # Reversing the right side to S = -2 mm at t = 9 ms (target phase 0.4, dx = +1.52 mm ->
     # -1.52 mm) asks ~120 um of P2 in one tick: the rate limit caps it at 75 um/tick and the
     # actuators catch up on the next tick.
-    config = dataclasses.replace(config, max_rate_m_per_s=0.075)
+    config = dataclasses.replace(config, rate_limit_m_per_s=0.075)
     ctl = LocomotionController(config, leg)
     ctl.reset(0.0)
     p = np.array(ctl.neutral_actuators_m)
@@ -184,7 +205,7 @@ def test_start_from_neutral_then_step_reversal_is_rate_limited(leg, config):
         if k == 9:
             right = -2e-3
         rates = ctl.update_open_loop(k * TS, 2e-3, right)
-        assert np.abs(rates).max() <= config.max_rate_m_per_s * (1 + 1e-12)
+        assert np.abs(rates).max() <= config.rate_limit_m_per_s * (1 + 1e-12)
         limited.append(ctl.last.rate_limited)
         p = p + rates * TS
         if k == 0 or k > 11:

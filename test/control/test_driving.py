@@ -9,8 +9,8 @@ from pliobot_control.driving import DrivingSignals
 from pliobot_sim.model.kinematics import LegKinematics
 
 TS = 1e-3
-STROKE = 1.6e-4
-MAX_RATE = 0.15   # so at most 150 um per tick
+AMPLITUDE = 1.6e-4
+RATE_LIMIT = 0.15   # so at most 150 um per tick
 
 
 @pytest.fixture(scope="module")
@@ -33,7 +33,7 @@ def test_targets_are_the_leg_ik_in_actuator_order(leg):
     n = leg.neutral_foot_m
     xs = [n[0] + d for d in (0.0, 1e-3, -1.2e-3, 0.4e-3)]
     ys = [n[1] + d for d in (0.0, 0.5e-3, 0.9e-3, 0.0)]
-    targets = DrivingSignals(leg, TS, STROKE, MAX_RATE).actuator_targets(xs, ys)
+    targets = DrivingSignals(leg, TS, AMPLITUDE, RATE_LIMIT).actuator_targets(xs, ys)
     expected = leg.actuators_from_foot(np.array(xs), np.array(ys))  # numpy path, independent
     assert np.allclose(targets, expected.reshape(8), rtol=0, atol=1e-15)
     assert targets[0:2] == pytest.approx([0.0, 0.0], abs=1e-15)  # neutral foot -> P = 0
@@ -41,7 +41,7 @@ def test_targets_are_the_leg_ik_in_actuator_order(leg):
 
 def test_shared_targets_call_ik_once(leg):
     counting = CountingLeg(leg)
-    drive = DrivingSignals(counting, TS, STROKE, MAX_RATE)
+    drive = DrivingSignals(counting, TS, AMPLITUDE, RATE_LIMIT)
     n = leg.neutral_foot_m
     a, b = (n[0] + 1e-3, n[1]), (n[0] - 1e-3, n[1] + 1e-4)
     out = drive.actuator_targets([a[0], a[0], b[0], b[0]], [a[1], a[1], b[1], b[1]])  # pace pairs
@@ -50,7 +50,7 @@ def test_shared_targets_call_ik_once(leg):
 
 
 def test_rate_is_difference_over_ts_inside_limits():
-    drive = DrivingSignals(None, TS, STROKE, MAX_RATE)
+    drive = DrivingSignals(None, TS, AMPLITUDE, RATE_LIMIT)
     current = [0.0, 1e-5, -2e-5, 5e-5, 0.0, 0.0, 1e-4, -1e-4]
     targets = [1e-5, 0.0, -1e-5, 6e-5, 1e-4, -1e-4, 1.5e-4, -1.5e-4]
     rates, commanded, n_amp, n_rate = drive.limit(targets, current)
@@ -60,33 +60,33 @@ def test_rate_is_difference_over_ts_inside_limits():
 
 
 def test_amplitude_limit_clamps_target_to_stroke():
-    drive = DrivingSignals(None, TS, STROKE, MAX_RATE)
+    drive = DrivingSignals(None, TS, AMPLITUDE, RATE_LIMIT)
     current = [1.5e-4, -1.5e-4] + [0.0] * 6
     targets = [2e-4, -3e-4] + [0.0] * 6
     rates, commanded, n_amp, n_rate = drive.limit(targets, current)
     assert n_amp == 2 and n_rate == 0
-    assert rates[0] == pytest.approx((STROKE - 1.5e-4) / TS) and commanded[0] == pytest.approx(STROKE)
-    assert rates[1] == pytest.approx((-STROKE + 1.5e-4) / TS)
+    assert rates[0] == pytest.approx((AMPLITUDE - 1.5e-4) / TS) and commanded[0] == pytest.approx(AMPLITUDE)
+    assert rates[1] == pytest.approx((-AMPLITUDE + 1.5e-4) / TS)
     assert rates[2:] == [0.0] * 6
 
 
 def test_rate_limit_caps_the_step_per_tick():
-    drive = DrivingSignals(None, TS, STROKE, MAX_RATE)
+    drive = DrivingSignals(None, TS, AMPLITUDE, RATE_LIMIT)
     current = [0.0] * 8
     targets = [1.55e-4, -1.55e-4, 1e-4] + [0.0] * 5        # 155 um > 150 um per tick
     rates, commanded, n_amp, n_rate = drive.limit(targets, current)
     assert (n_amp, n_rate) == (0, 2)
-    assert rates[0] == pytest.approx(MAX_RATE, rel=1e-12) and rates[1] == pytest.approx(-MAX_RATE)
-    assert commanded[0] == pytest.approx(MAX_RATE * TS, rel=1e-12)
+    assert rates[0] == pytest.approx(RATE_LIMIT, rel=1e-12) and rates[1] == pytest.approx(-RATE_LIMIT)
+    assert commanded[0] == pytest.approx(RATE_LIMIT * TS, rel=1e-12)
     assert rates[2] == pytest.approx(0.1)                  # 100 um per tick is allowed
     # both limits at once: target 300 um clamps to 160 um, then the 160 um step caps at 150 um
     rates, _, n_amp, n_rate = drive.limit([3e-4] + [0.0] * 7, current)
-    assert (n_amp, n_rate) == (1, 1) and rates[0] == pytest.approx(MAX_RATE)
+    assert (n_amp, n_rate) == (1, 1) and rates[0] == pytest.approx(RATE_LIMIT)
 
 
 def test_refusals():
-    for args, name in (((0.0, STROKE, MAX_RATE), "control_period_s"),
-                       ((TS, 0.0, MAX_RATE), "stroke_limit_m"),
-                       ((TS, STROKE, -1.0), "max_rate_m_per_s")):
+    for args, name in (((0.0, AMPLITUDE, RATE_LIMIT), "control_period_s"),
+                       ((TS, 0.0, RATE_LIMIT), "amplitude_limit_m"),
+                       ((TS, AMPLITUDE, -1.0), "rate_limit_m_per_s")):
         with pytest.raises(ValueError, match=name):
             DrivingSignals(None, *args)
