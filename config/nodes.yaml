@@ -3,7 +3,7 @@
 pliobot_sim:
   ros__parameters:
     node:
-      lockstep: true               # wait for the command answering each tick (DESIGN.md 6)
+      lockstep: true               # wait for the command answering each tick (docs/design.md section 6)
       command_timeout_s: 2.0       # wall time before the sim holds the actuators still and reports
       real_time_factor: 1.0        # free-running pace when lockstep is false (sim s per wall s)
       duration_s: 0.0              # stop stepping at this sim time; 0 = run until stopped
@@ -20,13 +20,15 @@ pliobot_controller:
       setpoint_timeout_s: 2.0      # wall time to wait for it before using the latest
       state_timeout_s: 2.0         # wall time without state before commanding zero rates
       initial_yaw_setpoint_rad: 0.0
-      min_rates_subscribers: 1     # subscribe to the state (so the sim may start) once actuator_rates has this many readers (sim; + recorder)
+      closed_path: false           # path mode: an open path unless the scenario closes it
+      min_rates_subscribers: 1     # the sim reads the rates; a recorder adds one
 pliobot_mission:
   ros__parameters:
     node:
       scenario: straight           # a name in config/scenarios/ or a path
-      min_setpoint_subscribers: 1  # subscribe to /clock (so the sim may start) once the setpoint publisher has this many readers (controller; + recorder)
+      min_setpoint_subscribers: 1  # the controller reads the setpoints; a recorder adds one
 pliobot_recorder:
   ros__parameters:
     node:
-      output_path: out/run.mcap
+      output_path: out/run.mcap    # relative to the working directory
+      await_topics: ""             # empty: subscribe to everything at once

@@ -30,9 +30,7 @@ from pliobot_msgs_py.convert import (
     ContractError, array_to_joint_state, joint_state_to_array, quaternion_to_yaw, time_to_ns,
 )
 from pliobot_msgs_py.diagnostics import ERROR, WARN, diagnostic
-from pliobot_msgs_py.params import (
-    ParameterError, config_files, from_params, load_params, require_range,
-)
+from pliobot_msgs_py.params import declared_in, defaults, from_params, param, specs
 from pliobot_msgs_py.mcap_io import cdr_odometry_pose
 from pliobot_msgs_py.ros.readiness import when_matched
 from pliobot_msgs_py.ros.ros_params import declare_from_defaults, parameter_values, validate_changes_with
@@ -40,45 +38,48 @@ from pliobot_msgs_py.ros.node_main import run_node
 
 from pliobot_control.controller import ControllerConfig, LocomotionController
 from pliobot_control.guidance import GuidanceConfig, PathGuidance
-from pliobot_sim.model.kinematics import LegKinematics
+from pliobot_sim.model.kinematics import LegGeometry, LegKinematics
 
 NODE_NAME = "pliobot_controller"
 CONTROL_MODES = ("yaw", "open_loop", "path")
 
 
 @dataclasses.dataclass(frozen=True)
+@declared_in("nodes", "node", NODE_NAME)
 class ControllerNodeConfig:
     """Node-level parameters (config/nodes.yaml, `pliobot_controller.node`)."""
 
-    mode: str = "yaw"                     # yaw | open_loop | path
-    left_step_m: float = 0.0              # open_loop: legs 3, 4
-    right_step_m: float = 0.0             # open_loop: legs 1, 2
-    pair_setpoints: bool = True           # wait for the mission's setpoint of each tick
-    setpoint_timeout_s: float = 2.0       # wall time
-    state_timeout_s: float = 2.0          # wall time without state -> zero rates
-    initial_yaw_setpoint_rad: float = 0.0
-    closed_path: bool = False             # path mode: the last waypoint connects to the first
-    min_rates_subscribers: int = 1        # subscribe to the state once the rates have this many readers
+    mode: str = param("What the node follows: the mission's yaw setpoint, open-loop steps, or a "
+                      "path.", choices=CONTROL_MODES)
+    left_step_m: float = param("Open loop: the step amplitude of the left legs 3 and 4.", -0.01, 0.01)
+    right_step_m: float = param("Open loop: the step amplitude of the right legs 1 and 2.",
+                                -0.01, 0.01)
+    pair_setpoints: bool = param("Answer each tick with the mission's setpoint of that tick, "
+                                 "waiting for it (deterministic).")
+    setpoint_timeout_s: float = param("The wall time to wait for a tick's setpoint before using "
+                                      "the latest.", 0.0, 3600.0, low_open=True)
+    state_timeout_s: float = param("The wall time without a state after which the node commands "
+                                   "zero rates.", 0.0, 3600.0, low_open=True)
+    initial_yaw_setpoint_rad: float = param("The yaw setpoint used until the mission's first "
+                                            "arrives.", -math.pi, math.pi)
+    closed_path: bool = param("Path mode: the last waypoint connects back to the first.")
+    min_rates_subscribers: int = param("Subscribe to the state once the rates publisher has this "
+                                       "many readers (sim, recorder).", 0, 100)
 
-    def __post_init__(self):
-        if self.mode not in CONTROL_MODES:
-            raise ParameterError(f"parameter 'node.mode' = {self.mode!r} is not one of "
-                                 f"{CONTROL_MODES}")
-        for name in ("left_step_m", "right_step_m"):
-            require_range(f"node.{name}", getattr(self, name), -0.01, 0.01)
-        for name in ("setpoint_timeout_s", "state_timeout_s"):
-            require_range(f"node.{name}", getattr(self, name), 0.0, 3600.0, low_open=True)
-        require_range("node.initial_yaw_setpoint_rad", self.initial_yaw_setpoint_rad,
-                      -math.pi, math.pi)
-        require_range("node.min_rates_subscribers", self.min_rates_subscribers, 0, 100)
+
+SCHEMAS = ((ControllerConfig, "controller"), (GuidanceConfig, "guidance"), (LegGeometry, "leg"),
+           (ControllerNodeConfig, "node"))
+"""The node's parameters: each declared class and the prefix of its parameters."""
 
 
 def default_parameters() -> dict:
-    params = load_params(config_files("controller", "leg", "guidance", "nodes"), NODE_NAME)
-    keep = {k: v for k, v in params.items()
-            if k.startswith(("controller.", "leg.", "guidance.", "node."))}
-    node_defaults = {f"node.{f.name}": f.default for f in dataclasses.fields(ControllerNodeConfig)}
-    return {**node_defaults, **keep}
+    """Every parameter this node declares, with the values of config/*.yaml."""
+    return {name: value for cls, prefix in SCHEMAS for name, value in defaults(cls, prefix).items()}
+
+
+def parameter_specs() -> dict:
+    """The declaration (sentence, range) of every parameter this node declares."""
+    return {name: spec for cls, prefix in SCHEMAS for name, spec in specs(cls, prefix).items()}
 
 
 def build_configs(params: dict) -> tuple[ControllerNodeConfig, ControllerConfig, GuidanceConfig]:
@@ -94,7 +95,7 @@ class ControllerNode(Node):
 
     def __init__(self, **node_kwargs):
         super().__init__(NODE_NAME, **node_kwargs)
-        declare_from_defaults(self, default_parameters(), read_only=("node", "leg"))
+        declare_from_defaults(self, default_parameters(), parameter_specs(), read_only=("node", "leg"))
         params = parameter_values(self)
         self.node_config, controller_config, self.guidance_config = build_configs(params)
         self.leg = LegKinematics.from_config({k: v for k, v in params.items()

@@ -20,11 +20,9 @@ from pliobot_msgs_py import contract
 from pliobot_msgs_py.convert import time_to_ns, yaw_to_quaternion
 from pliobot_msgs_py.diagnostics import OK, diagnostic
 from pliobot_msgs_py.ros.node_main import run_node
-from pliobot_msgs_py.params import declared_in, from_params, param, specs
+from pliobot_msgs_py.params import declared_in, defaults, from_params, param, specs
 from pliobot_msgs_py.ros.readiness import when_matched
-from pliobot_msgs_py.ros.ros_params import (
-    declare_from_defaults, parameter_values, refuse_unknown_overrides,
-)
+from pliobot_msgs_py.ros.ros_params import declare_from_defaults, parameter_values
 
 from pliobot_control.mission import MissionCore
 from pliobot_control.scenario import load_scenario
@@ -65,14 +63,13 @@ class MissionNodeConfig:
 
 def default_parameters() -> dict:
     """Every parameter this node declares, with the values of config/nodes.yaml."""
-    return {f"node.{k}": v for k, v in dataclasses.asdict(MissionNodeConfig()).items()}
+    return defaults(MissionNodeConfig, "node")
 
 
 class MissionNode(Node):
     def __init__(self, **node_kwargs):
         super().__init__(NODE_NAME, **node_kwargs)
         declare_from_defaults(self, default_parameters(), specs(MissionNodeConfig, "node"), read_only=True)
-        refuse_unknown_overrides(self)
         self.config = from_params(MissionNodeConfig, parameter_values(self, "node"), "node")
         min_readers = self.config.min_setpoint_subscribers
         self.scenario = load_scenario(self.config.scenario)

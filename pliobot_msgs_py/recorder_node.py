@@ -10,18 +10,18 @@ a signal ends the spin, `drain` takes the messages already queued in this proces
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
 from pliobot_msgs_py import contract
 from pliobot_msgs_py.mcap_io import STAMP_FIRST_TYPES, McapTopicWriter, cdr_leading_stamp_ns
-from pliobot_msgs_py.params import ParameterError
+from pliobot_msgs_py.params import ParameterError, declared_in, defaults, from_params, param, specs
 from pliobot_msgs_py.ros.node_main import run_node
 from pliobot_msgs_py.ros.readiness import when_heard
-from pliobot_msgs_py.ros.ros_params import refuse_unknown_overrides
+from pliobot_msgs_py.ros.ros_params import declare_from_defaults, parameter_values
 
 NODE_NAME = "pliobot_recorder"
 
@@ -39,31 +39,47 @@ def reader_qos(topic: contract.Topic) -> QoSProfile:
                       reliability=topic.qos.reliability, durability=topic.qos.durability)
 
 
-class RecorderNode(Node):
-    def __init__(self, **node_kwargs):
-        super().__init__(NODE_NAME, **node_kwargs)
-        self.declare_parameter("node.output_path", "out/run.mcap", ParameterDescriptor(
-            description="MCAP file to write (parent folders are created)", read_only=True))
-        self.declare_parameter("node.topics", [t.name for t in contract.TOPICS],
-                               ParameterDescriptor(description="contract topics to record",
-                                                   read_only=True))
-        self.declare_parameter("node.await_topics", "", ParameterDescriptor(
-            description="comma-separated topics whose publishers this recorder's own readers "
-                        "must have matched before it subscribes to /clock (which the sim counts "
-                        "before tick 0); empty: subscribe to everything at once", read_only=True))
-        refuse_unknown_overrides(self)
-        names = list(self.get_parameter("node.topics").value)
-        unknown = [n for n in names if n not in contract.TOPICS_BY_NAME]
+@dataclasses.dataclass(frozen=True)
+@declared_in("nodes", "node", NODE_NAME)
+class RecorderNodeConfig:
+    """Node-level parameters (config/nodes.yaml, `pliobot_recorder.node`)."""
+
+    output_path: str = param("The MCAP file to write; its parent folders are created.")
+    topics: tuple[str, ...] = param("The contract topics to record.",
+                                    default=tuple(t.name for t in contract.TOPICS))
+    await_topics: str = param("Comma-separated recorded topics whose publishers must match before "
+                              "the recorder subscribes to /clock, which the sim counts before tick 0.")
+
+    def __post_init__(self):
+        unknown = [n for n in self.topics if n not in contract.TOPICS_BY_NAME]
         if unknown:
             raise ParameterError(f"parameter 'node.topics' has unknown topic(s) {unknown}; "
                                  f"known: {sorted(contract.TOPICS_BY_NAME)}")
-        awaited = [n.strip() for n in self.get_parameter("node.await_topics").value.split(",")
-                   if n.strip()]
-        bad = [n for n in awaited if n not in names or n == contract.CLOCK.name]
+        bad = [n for n in self.awaited if n not in self.topics or n == contract.CLOCK.name]
         if bad:
             raise ParameterError(f"parameter 'node.await_topics' has {bad}: each must be one of "
-                                 f"the recorded topics except {contract.CLOCK.name} ({names})")
-        self.path = self.get_parameter("node.output_path").value
+                                 f"the recorded topics except {contract.CLOCK.name} "
+                                 f"({list(self.topics)})")
+
+    @property
+    def awaited(self) -> list[str]:
+        """The topics of `await_topics`, in order."""
+        return [n.strip() for n in self.await_topics.split(",") if n.strip()]
+
+
+def default_parameters() -> dict:
+    """Every parameter this node declares, with the values of config/nodes.yaml."""
+    return defaults(RecorderNodeConfig, "node")
+
+
+class RecorderNode(Node):
+    def __init__(self, **node_kwargs):
+        super().__init__(NODE_NAME, **node_kwargs)
+        declare_from_defaults(self, default_parameters(), specs(RecorderNodeConfig, "node"),
+                              read_only=True)
+        self.config = config = from_params(RecorderNodeConfig, parameter_values(self, "node"), "node")
+        names, awaited = list(config.topics), config.awaited
+        self.path = config.output_path
         self.writer = McapTopicWriter(self.path)
         self.latest_ns = 0
         for name in names:

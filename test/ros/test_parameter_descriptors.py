@@ -10,9 +10,13 @@ import pytest
 from rcl_interfaces.srv import DescribeParameters
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 
+from pliobot_control import controller_node
+from pliobot_control.controller_node import ControllerNode
 from pliobot_control.mission_node import MissionNode, MissionNodeConfig
 from pliobot_msgs_py.params import specs
+from pliobot_msgs_py.recorder_node import RecorderNode, RecorderNodeConfig
 
 
 def _describe(context, node: Node, names: list[str]):
@@ -35,26 +39,43 @@ def _describe(context, node: Node, names: list[str]):
         asker.destroy_node()
 
 
-NODES = [(MissionNode, (MissionNodeConfig, "node"))]
+ROS_OWN = {"use_sim_time", "start_type_description_service"}
+"""Parameters rclpy declares on every node."""
 
 
-@pytest.mark.parametrize("node_class, schemas", NODES, ids=lambda v: getattr(v, "__name__", ""))
+def _recorder(context, tmp_path):
+    return RecorderNode(context=context, parameter_overrides=[
+        Parameter("node.output_path", value=str(tmp_path / "described.mcap"))])
+
+
+NODES = [
+    ("mission", lambda context, _: MissionNode(context=context), ((MissionNodeConfig, "node"),)),
+    ("controller", lambda context, _: ControllerNode(context=context), controller_node.SCHEMAS),
+    ("recorder", _recorder, ((RecorderNodeConfig, "node"),)),
+]
+
+
+@pytest.mark.parametrize("make_node, schemas", [n[1:] for n in NODES], ids=[n[0] for n in NODES])
 def test_live_node_describes_each_parameter_with_its_declared_sentence_and_range(
-        ros_context, node_class, schemas):
+        ros_context, tmp_path, make_node, schemas):
     declared = {}
-    for cls, prefix in zip(schemas[::2], schemas[1::2]):
+    for cls, prefix in schemas:
         declared.update(specs(cls, prefix))
-    node = node_class(context=ros_context)
+    node = make_node(ros_context, tmp_path)
     try:
+        names = set(node.list_parameters([], 0).names) - ROS_OWN
         described = _describe(ros_context, node, sorted(declared))
     finally:
         node.destroy_node()
+    assert names == set(declared), "every parameter the node has is declared, and only those"
     assert sorted(described) == sorted(declared)
     for name, spec in declared.items():
         d = described[name]
         assert d.description == spec.description, name
         assert d.description.endswith("."), f"{name}: one sentence, ending with a full stop"
         assert d.additional_constraints == spec.range_text(), name
-        if spec.low is not None and spec.high is not None and not spec.low_open and spec.choices is None:
-            ranges = list(d.floating_point_range) + list(d.integer_range)
+        ranges = list(d.floating_point_range) + list(d.integer_range)
+        if spec.closed:
             assert [(r.from_value, r.to_value) for r in ranges] == [(spec.low, spec.high)], name
+        else:
+            assert ranges == [], name

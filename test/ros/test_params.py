@@ -1,10 +1,30 @@
-"""The parameter-file loader that cores and nodes share."""
+"""The parameter-file loader that cores and nodes share, and the one declaration per parameter."""
 
+import dataclasses
+import re
 from dataclasses import dataclass
 
 import pytest
+import yaml
 
-from pliobot_msgs_py.params import ParameterError, from_params, load_params, require_range
+from pliobot_control.controller import ControllerConfig
+from pliobot_control.controller_node import ControllerNodeConfig
+from pliobot_control.guidance import GuidanceConfig
+from pliobot_control.mission_node import MissionNodeConfig
+from pliobot_msgs_py import params as params_module
+from pliobot_msgs_py.params import (
+    CONFIG_DIR, ParameterError, Spec, config_files, declared_in, from_params, load_params, param,
+    require_range, section, spec_of, specs,
+)
+from pliobot_msgs_py.recorder_node import RecorderNodeConfig
+from pliobot_msgs_py.timing import TIMING, TimingParams
+from pliobot_sim.config import SimParams
+from pliobot_sim.model import piezo
+from pliobot_sim.model.contact import ContactParams
+from pliobot_sim.model.hinge import HingeParams
+from pliobot_sim.model.kinematics import LegGeometry
+from pliobot_sim.model.leg_dynamics import LegDynamicsParams
+from pliobot_sim.model.piezo import PiezoParams
 
 
 @dataclass(frozen=True)
@@ -63,11 +83,7 @@ def test_malformed_file_refused(tmp_path):
 
 def test_declared_parameters_take_their_values_and_ranges_from_one_declaration(tmp_path, monkeypatch):
     """`declared_in` fills the defaults from the file; `param` checks every construction."""
-    import dataclasses as dc
-
-    from pliobot_msgs_py import params as params_module
-    from pliobot_msgs_py.params import declared_in, param, spec_of, specs
-
+    dc = dataclasses
     (tmp_path / "demo.yaml").write_text("/**:\n  ros__parameters:\n    demo:\n"
                                         "      gain_per_s: 2.5\n      mode: slow\n      count: 3\n")
     monkeypatch.setattr(params_module, "CONFIG_DIR", tmp_path)
@@ -108,3 +124,95 @@ def test_declared_parameters_take_their_values_and_ranges_from_one_declaration(t
             mode: str = param("Which way it runs.", choices=("slow", "fast"))
             count: int = param("How many there are.", 1, 5)
             extra_s: float = param("Not in the file.", 0.0, 1.0)
+
+
+def test_open_bounds_and_values_only_code_knows(tmp_path, monkeypatch):
+    """`high_open` states an open upper bound; `param(..., default=)` is a value code computes
+    (not in the file, which may not set it); a sentence must end with a full stop."""
+    (tmp_path / "demo.yaml").write_text("/**:\n  ros__parameters:\n    demo:\n      share: 0.5\n")
+    monkeypatch.setattr(params_module, "CONFIG_DIR", tmp_path)
+
+    @dataclasses.dataclass(frozen=True)
+    @declared_in("demo", "demo")
+    class Demo:
+        share: float = param("A share of the whole, never all of it.", 0.0, 1.0, high_open=True)
+        names: tuple[str, ...] = param("What code alone knows.", default=("a", "b"))
+
+    assert Demo() == Demo(0.5, ("a", "b"))
+    assert spec_of(Demo, "share").range_text() == "[0, 1)"
+    assert not spec_of(Demo, "share").closed and spec_of(Demo, "names").in_code
+    with pytest.raises(ParameterError, match=r"'demo.share' = 1.0 is outside \[0, 1\)"):
+        Demo(share=1.0)
+    (tmp_path / "both.yaml").write_text("/**:\n  ros__parameters:\n    demo:\n      names: [c]\n")
+    with pytest.raises(ParameterError, match="sets 'demo.names', which Both computes in code"):
+        @dataclasses.dataclass(frozen=True)
+        @declared_in("both", "demo")
+        class Both:
+            names: tuple[str, ...] = param("What code alone knows.", default=("a",))
+    with pytest.raises(ValueError, match="ending with '.'"):
+        param("No full stop")
+
+
+# -- every converted class: one declaration per parameter, its value in config/ -----------------
+
+CONVERTED = (TimingParams, PiezoParams, HingeParams, ContactParams, LegGeometry, LegDynamicsParams,
+             ControllerConfig, GuidanceConfig, ControllerNodeConfig, MissionNodeConfig,
+             RecorderNodeConfig)
+"""The classes whose parameters are declared once (`param` + `declared_in`)."""
+
+NOT_YET_DECLARED = {("sim", "/**", "sim"), ("body", "/**", "body"),
+                    ("lifted_leg", "/**", "lifted_leg"), ("nodes", "pliobot_sim", "node")}
+"""Sections of config/ still read by hand-written dataclasses (the simulator's side)."""
+
+
+@pytest.mark.parametrize("cls", CONVERTED, ids=lambda c: c.__name__)
+def test_every_field_is_one_declaration_whose_value_is_in_its_file(cls):
+    file, prefix, node_name = cls.__pliobot_source__
+    values = section(load_params(config_files(file), node_name), prefix)
+    fields = [f for f in dataclasses.fields(cls) if f.init]
+    declared = specs(cls)
+    assert [f.name for f in fields] == list(declared), "every constructor field is a param"
+    for f in fields:
+        spec: Spec = declared[f.name]
+        assert spec.description[0].isupper() and spec.description.endswith("."), f.name
+        assert not re.search(r"(?<!Eq)(?<!Eqs)\. [A-Z]", spec.description), f"{f.name}: one sentence"
+        if spec.in_code:
+            assert f.name not in values, f"{f.name}: computed in code, so not in config/{file}.yaml"
+        else:
+            assert f.name in values, f"config/{file}.yaml has no {prefix}.{f.name}"
+            expected = tuple(values[f.name]) if isinstance(values[f.name], list) else values[f.name]
+            assert f.default == expected, f"{f.name}: the default is the file's value"
+    assert set(values) <= {f.name for f in fields}
+    cls()  # the file's values satisfy the declared ranges and the cross-field rules
+
+
+def test_every_section_of_config_has_one_declaring_class():
+    """Walk config/*.yaml: each (file, node section, prefix) is read by exactly one converted
+    class, or is listed as not yet declared; the steering gains are a ControllerConfig profile."""
+    project = {c for c in params_module.DECLARED if c.__module__.startswith("pliobot_")}
+    assert project == set(CONVERTED), "a declared class is missing from CONVERTED"
+    sources = [(c.__pliobot_source__[0], c.__pliobot_source__[2], c.__pliobot_source__[1])
+               for c in CONVERTED]
+    assert len(sources) == len(set(sources))
+    found = set()
+    for path in sorted(CONFIG_DIR.glob("*.yaml")):
+        document = yaml.safe_load(path.read_text())
+        for node_name, body in document.items():
+            for prefix in body["ros__parameters"]:
+                found.add((path.stem, node_name, prefix))
+    steering = ("controller", "/**", "controller_gains_steering")
+    assert found - {steering} == set(sources) | NOT_YET_DECLARED
+    gains = section(load_params(config_files("controller")), "controller_gains_steering")
+    assert set(gains) <= set(specs(ControllerConfig))
+
+
+def test_shared_quantities_are_defined_once():
+    """One control period for the simulator and the controller (config/timing.yaml); the
+    controller's amplitude limit a declared share of the piezo stroke the simulator clamps at."""
+    sim_period = section(load_params(config_files("sim")), "sim").get("control_period_s",
+                                                                     TIMING.control_period_s)
+    assert SimParams().control_period_s == sim_period == TIMING.control_period_s
+    assert ControllerConfig().control_period_s == TIMING.control_period_s
+    free = float(piezo.free_stroke_m(PiezoParams()))
+    assert ControllerConfig().amplitude_limit_m == ControllerConfig().stroke_fraction * free
+    assert LegGeometry().actuator_stroke_limit_m == free
