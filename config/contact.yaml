@@ -1,4 +1,4 @@
-# Foot-ground contact (paper Section 2.2.4, Eqs. 23-36; Table 5). Table 5's values are kept in the
+# Foot-ground contact (paper Section 2.2.4, Eqs. 24-36; Table 5). Table 5's values are kept in the
 # paper's units (cm, N, s), each unit in the name; pliobot_sim.model.contact converts them to SI once,
 # in ContactParams.__post_init__ (1 cm = 0.01 m, so N/cm^e -> N/m^e multiplies by 100^e).
 /**:

@@ -1,4 +1,4 @@
-"""Control allocation (Eq. 48; DESIGN.md 5.3): a yaw correction u -> four step amplitudes.
+"""Control allocation (Eq. 48; docs/design.md 5.3): a yaw correction u -> four step amplitudes.
 
 `S1 = S2 = S0 + u` (right legs 1, 2), `S3 = S4 = S0 - u` (left legs 3, 4), each clamped to
 |S| <= Smax. A positive u (positive yaw error: target counter-clockwise) lengthens the right side,

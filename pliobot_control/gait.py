@@ -1,4 +1,4 @@
-"""Gait phase per leg from sim time (paper Section 2.3.1, Fig. 14; DESIGN.md 3 and 5.4).
+"""Gait phase per leg from sim time (paper Section 2.3.1, Fig. 14; docs/design.md 3 and 5.4).
 
 Legs 1 front-right, 2 rear-right, 3 front-left, 4 rear-left. The two legs of a pair share a
 phase and the pairs are half a cycle apart: pace pairs the same side ({1,2}, {3,4}), trot the

@@ -1,4 +1,4 @@
-"""Path guidance (issue 7, beyond the paper): waypoints and the measured pose -> yaw setpoint.
+"""Path guidance (beyond the paper, docs/design.md 5.8): waypoints and the measured pose -> yaw setpoint.
 
 The paper steers by yaw alone (Section 3.3), so position error accumulates (4.21 cm on its
 square). This core closes the loop on position: it turns a path of waypoints in `world`

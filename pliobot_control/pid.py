@@ -1,7 +1,7 @@
 """Yaw-error wrap (Eq. 49) and the discrete parallel PID of the paper's co-simulation (Eq. 47).
 
 Paper units: error in degrees, output u in metres (a step-length correction, Eq. 48).
-`u_k = Kp e_k + Ki Ts sum_{j<=k} e_j + Kd (e_k - e_{k-1}) / Ts` (DESIGN.md 5.2).
+`u_k = Kp e_k + Ki Ts sum_{j<=k} e_j + Kd (e_k - e_{k-1}) / Ts` (docs/design.md 5.2).
 
 Anti-windup is conditional integration (integrator clamping): the output is the saturation of
 Eq. 47 to [-u_max, u_max]; a tick's error is added to the sum only if that unsaturated output is

@@ -1,4 +1,4 @@
-"""Foot trajectories in the leg frame (paper Section 2.3.1, Eqs. 44-46; DESIGN.md 5.5).
+"""Foot trajectories in the leg frame (paper Section 2.3.1, Eqs. 44-46; docs/design.md 5.5).
 
 Both trajectories are returned as an offset from the neutral foot point, centred on it:
 `dx = x_paper(t; S) - S/2`, `dy = y_paper(t) - H`. Swing is phase [0, 1/2) (t in [0, tf)), stance

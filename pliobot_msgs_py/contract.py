@@ -1,4 +1,4 @@
-"""The topic contract of DESIGN.md section 6: names, message types and QoS, in one place.
+"""The topic contract of docs/design.md section 6: names, message types and QoS, in one place.
 
 Every node and every test imports its topics from here, so a rename or a QoS change is one
 edit. Lockstep needs every state and every command delivered, so the per-tick topics are
@@ -81,8 +81,8 @@ FOOT_CONTACTS = Topic(
     "/pliobot/foot_contacts", JointState, TICK_QOS, "sim",
     "4 names (FOOT_NAMES); position = sole centre height above the ground m, effort = the "
     "ground's normal force on the foot N (0: not touching), both at the tick's instant (the "
-    "last physics sub-step). Beyond DESIGN.md: the gaits' support pattern (is the robot on two "
-    "feet, one, or in the air?) judged from a recording",
+    "last physics sub-step). Beyond the paper (docs/design.md section 6): the gaits' support "
+    "pattern (is the robot on two feet, one, or in the air?) judged from a recording",
 )
 YAW_SETPOINT = Topic("/pliobot/yaw_setpoint", Float64, SETPOINT_QOS, "mission", "rad")
 PATH = Topic("/pliobot/path", Path, LATCHED_QOS, "mission", "waypoints, frame world")

@@ -17,7 +17,7 @@ def run_node(make_node: Callable[[], object], prog: str, args=None) -> None:
 
     The node spins on an EventsExecutor: in lockstep every tick is a chain of callbacks across
     processes, and it dispatches them about five times faster than the SingleThreadedExecutor
-    here (DESIGN.md section 2).
+    here (docs/design.md section 2).
 
     A configuration error (any ValueError raised while building the node: ParameterError,
     ScenarioError, ...) ends the process with status 2 and the message, naming the parameter.

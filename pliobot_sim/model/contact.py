@@ -1,6 +1,6 @@
-"""Foot-ground contact law (paper Section 2.2.4, Eqs. 23-36; Table 5), vectorised over corners.
+"""Foot-ground contact law (paper Section 2.2.4, Eqs. 24-36; Table 5), vectorised over corners.
 
-Normal force (Eq. 27, in the Adams IMPACT form of DESIGN.md 4.4):
+Normal force (Eq. 31, in the Adams IMPACT form of docs/design.md 4.4):
     Fn = k delta^e + STEP(delta, 0, 0, d, cmax) * ddelta/dt,   Fn = 0 for delta <= 0, Fn >= 0
 so damping ramps in over the first d of penetration and is zero at first touch. Tangential force
 Ft = -mu(|v|) Fn v/|v| with mu blended by STEP from 0 (v = 0) to mu_s (vs) to mu_k (vt).
@@ -47,9 +47,9 @@ def _finite_array(name: str, value) -> np.ndarray:
 class ContactParams:
     """Table 5 in the paper's units, plus the assumed foot size; SI values derived on creation."""
 
-    stiffness_n_per_cm_pow_e: float = param("The contact stiffness k of Eq. 27, in the paper's "
+    stiffness_n_per_cm_pow_e: float = param("The contact stiffness k of Eq. 31, in the paper's "
                                             "units.", 0.0, low_open=True)
-    force_exponent: float = param("The force exponent e of Eq. 27 (at least 1, so that Fn' = 0 at "
+    force_exponent: float = param("The force exponent e of Eq. 31 (at least 1, so that Fn' = 0 at "
                                   "first touch).", 1.0)
     damping_max_n_s_per_cm: float = param("The largest contact damping cmax, reached at the "
                                           "penetration d.", 0.0, low_open=True)
@@ -101,7 +101,7 @@ def step(x, x0: float, h0: float, x1: float, h1: float) -> np.ndarray:
 
 
 def normal_force_n(penetration_m, penetration_rate_m_per_s, params: ContactParams, fraction: float = 1.0):
-    """Fn = fraction (k delta^e + STEP(delta, 0, 0, d, cmax) ddelta/dt), 0 if delta <= 0, never < 0 (Eq. 27)."""
+    """Fn = fraction (k delta^e + STEP(delta, 0, 0, d, cmax) ddelta/dt), 0 if delta <= 0, never < 0 (Eq. 31)."""
     delta = _finite_array("penetration_m", penetration_m)
     rate = _finite_array("penetration_rate_m_per_s", penetration_rate_m_per_s)
     depth = np.maximum(delta, 0.0)
@@ -139,7 +139,7 @@ def friction_coefficient(speed_m_per_s, params: ContactParams) -> np.ndarray:
 
 
 def friction_force_n(tangential_velocity_m_per_s, normal_force, params: ContactParams) -> np.ndarray:
-    """Regularised Coulomb friction, -mu(|v|) Fn v/|v| (Eq. 28); v shape (..., k), Fn shape (...)."""
+    """Regularised Coulomb friction, -mu(|v|) Fn v/|v| (Eq. 31); v shape (..., k), Fn shape (...)."""
     v = _finite_array("tangential_velocity_m_per_s", tangential_velocity_m_per_s)
     fn = _finite_array("normal_force", normal_force)
     speed = np.linalg.norm(v, axis=-1)
@@ -156,7 +156,7 @@ def static_penetration_m(load_n: float, params: ContactParams) -> float:
 
 
 def line_contact_depth_m(tilt_rad: float, foot_length_m: float) -> float:
-    """delta_max = a/2 |sin alpha|, the depth of the edge in line contact (Eq. 32)."""
+    """delta_max = a/2 |sin alpha|, the depth of the edge in line contact (Eq. 33)."""
     tilt = float(_finite_array("tilt_rad", tilt_rad))
     return require_positive("foot_length_m", foot_length_m) / 2.0 * abs(math.sin(tilt))
 

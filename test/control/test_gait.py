@@ -1,4 +1,4 @@
-"""Gait phase offsets (paper Fig. 14; DESIGN.md 3): pace pairs sides, trot pairs diagonals."""
+"""Gait phase offsets (paper Fig. 14; docs/design.md 3): pace pairs sides, trot pairs diagonals."""
 
 from __future__ import annotations
 

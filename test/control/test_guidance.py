@@ -1,4 +1,4 @@
-"""Path guidance core (issue 7): line-of-sight setpoints, segment switching, slowdown, stop.
+"""Path guidance core (beyond the paper, docs/design.md 5.8): line-of-sight setpoints, segment switching, slowdown, stop.
 
 Closed forms: on a segment with heading h, cross-track e (+ = left) and lookahead L, the setpoint
 is h + atan2(-e, L); near and past the final point it is the line of sight to that point. Single
@@ -418,7 +418,7 @@ def test_closed_loop_square_ends_at_its_start():
     t, e_max, e_rms, end, progress = fly(square)
     print(f"square: t {t:.3f} s, |e| max {e_max * 100:.3f} cm, RMS {e_rms * 100:.3f} cm, "
           f"end {end * 100:.3f} cm")
-    assert end <= 0.005                                  # issue 7: within 0.5 cm of the start
+    assert end <= 0.005                                  # our path bound (docs/design.md 7): within 0.5 cm of the start
     assert end <= CFG.arrival_tolerance_m + SPEED_M_S * DT_S   # stops on arrival, <= one step late
     assert e_max <= overshoot_bound_m(math.pi / 2)       # 1.10 + 0.1 + 0.008 cm
     assert progress >= 4 * side - CFG.arrival_tolerance_m
@@ -434,7 +434,7 @@ def test_closed_loop_circle_ends_at_its_start():
     print(f"circle: t {t:.3f} s, |e| max {e_max * 100:.3f} cm, RMS {e_rms * 100:.3f} cm, "
           f"end {end * 100:.3f} cm")
     perimeter = 2 * n * radius * math.sin(math.pi / n)
-    assert end <= 0.002                                  # issue 7: within 0.2 cm of the start
+    assert end <= 0.002                                  # our path bound (docs/design.md 7): within 0.2 cm of the start
     assert end <= CFG.arrival_tolerance_m + SPEED_M_S * DT_S
     assert e_max <= overshoot_bound_m(2 * math.pi / n)   # 0.31 + 0.1 + 0.008 cm
     assert progress >= perimeter - CFG.arrival_tolerance_m

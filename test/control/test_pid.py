@@ -1,4 +1,4 @@
-"""Yaw-error wrap (Eq. 49) and the discrete parallel PID (Eq. 47, DESIGN.md 5.2)."""
+"""Yaw-error wrap (Eq. 49) and the discrete parallel PID (Eq. 47, docs/design.md 5.2)."""
 
 from __future__ import annotations
 

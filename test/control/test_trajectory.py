@@ -1,4 +1,4 @@
-"""Foot trajectories against their closed forms (Eqs. 44-46, DESIGN.md 5.5)."""
+"""Foot trajectories against their closed forms (Eqs. 44-46, docs/design.md 5.5)."""
 
 from __future__ import annotations
 

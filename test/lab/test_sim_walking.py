@@ -1,4 +1,4 @@
-"""Open-loop gaits through the controller core: pace, differential-stride turn, foot tracking (issue 4).
+"""Open-loop gaits through the controller core: pace, differential-stride turn, foot tracking (docs/design.md 5).
 
 Every run starts the same way: the robot stands (neutral feet), the actuators ramp in 0.1 s to the
 gait's first targets and hold 0.1 s, then the gait starts at t = 0.2 s (a gait started from the

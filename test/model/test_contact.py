@@ -1,4 +1,4 @@
-"""Foot-ground contact law (Eqs. 23-36, Table 5) against closed forms and independent solutions."""
+"""Foot-ground contact law (Eqs. 24-36, Table 5) against closed forms and independent solutions."""
 
 import math
 
@@ -118,14 +118,14 @@ def test_corner_heights_follow_eq_25_in_paper_angles():
 
 
 def test_line_contact_closed_form_equals_integral():
-    # Rear edge P1P4 down (beta = 0, Eq. 26): delta(y) from the rigid-foot geometry, integrated as Eq. 34.
+    # Rear edge P1P4 down (beta = 0, Eqs. 27-28): delta(y) from the rigid-foot geometry, integrated as Eq. 34.
     a, b, kbar, alpha = P.foot_length_m, P.foot_width_m, P.stiffness_per_area_si, 0.04
     depth = contact.line_contact_depth_m(alpha, a)
     assert depth == pytest.approx(a / 2 * math.sin(alpha))
     integral = _gauss(lambda y: kbar * b * _depth(-a / 2, y, 0.0, -alpha, 0.0) ** 2.1, -b / 2, b / 2)
     closed = contact.line_contact_force_n(depth, b, P)
     assert closed == pytest.approx(integral, rel=1e-12)
-    # Left edge P1P2 down (alpha = 0, Eq. 33): the same law along x, length a.
+    # Left edge P1P2 down (alpha = 0, Eq. 29): the same law along x, length a.
     beta = 0.03
     depth_x = b / 2 * math.sin(beta)
     integral_x = _gauss(lambda x: kbar * a * _depth(x, b / 2, 0.0, 0.0, -beta) ** 2.1, -a / 2, a / 2)

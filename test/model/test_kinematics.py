@@ -13,9 +13,9 @@ from pliobot_control.trajectory import foot_offset
 from pliobot_msgs_py.params import ParameterError, config_files, load_params
 from pliobot_sim.model import piezo
 
-STEP_MAX_M = 2e-3          # DESIGN.md 5.3, Smax
-LIFT_M = 1e-3              # DESIGN.md 5.5, h
-RETRACTION = 0.275         # DESIGN.md 5.5, S1 = 0.275 S
+STEP_MAX_M = 2e-3          # docs/design.md 5.3, Smax
+LIFT_M = 1e-3              # docs/design.md 5.5, h
+RETRACTION = 0.275         # docs/design.md 5.5, S1 = 0.275 S
 STEPS = np.linspace(-STEP_MAX_M, STEP_MAX_M, 41)
 PHASES = np.linspace(0.0, 1.0, 401)
 

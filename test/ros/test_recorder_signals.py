@@ -1,5 +1,5 @@
 """`pliobot-record` as its own process: stopped by SIGINT or SIGTERM it still finishes a valid
-MCAP holding every message that reached it (issue 5)."""
+MCAP holding every message that reached it (docs/design.md 6)."""
 
 from __future__ import annotations
 
