@@ -12,6 +12,6 @@
       kinetic_friction: 0.2              # mu_k, Table 5
       stiction_velocity_cm_per_s: 0.01   # vs, Table 5 "static translational velocity"; SI 1e-4 m/s
       friction_velocity_cm_per_s: 0.03   # vt, Table 5 "kinetic translational velocity"; SI 3e-4 m/s
-      foot_length_m: 1.0e-3              # a, assumed: 1 mm pad, the leg's scale; see docs/decisions.md
+      foot_length_m: 1.0e-3              # a, assumed: 1 mm pad, the leg's scale; see docs/decisions.md#foot-size
       foot_width_m: 1.0e-3               # b, assumed: square pad
       corner_fraction: 0.25              # assumed: tributary area a b / 4, flat foot gives Eq. 36

@@ -14,13 +14,13 @@
       max_step_m: 2.0e-3             # Smax, Eq. 48; paper Section 2.3.2: 0.2 cm
       lift_m: 1.0e-3                 # h, paper Section 2.3.1: leg lift height 1 mm
       retraction_ratio: 0.275        # S1 / S, paper Section 2.3.1: S1 = 0.55 mm at S = 2 mm
-      swing_fraction: 0.5            # tf / T, paper Section 2.3.1: tf = T/2; see docs/decisions.md
+      swing_fraction: 0.5            # tf / T, paper Section 2.3.1: tf = T/2; see docs/decisions.md#swing-fraction
       kp_m_per_deg: 1.5e-4           # Kp, paper Section 3.3: straight line, square, circle
       ki_m_per_deg_s: 8.0e-6         # Ki, paper Section 3.3 (same scenarios)
       kd_m_s_per_deg: 1.0e-10        # Kd, paper Section 3.3 (same scenarios)
-      rate_limit_m_per_s: 0.15       # assumed: 4x a nominal gait's need; see docs/decisions.md
-      stroke_fraction: 0.8           # assumed: stroke lost to series compliance; see docs/decisions.md
-      turn_efficiency: 1.0           # eta, 1 = the paper's Eq. 48; see docs/decisions.md
+      rate_limit_m_per_s: 0.15       # assumed: 4x a nominal gait's need; see docs/decisions.md#controller-rate-limit
+      stroke_fraction: 0.8           # assumed: stroke lost to series compliance; see docs/decisions.md#stroke-limit
+      turn_efficiency: 1.0           # eta, 1 = the paper's Eq. 48; see docs/decisions.md#turn-efficiency
     controller_gains_steering:
       kp_m_per_deg: 4.0e-5           # Kp, paper Section 3.3: multi-angle steering
       ki_m_per_deg_s: 5.0e-7         # Ki, paper Section 3.3: multi-angle steering

@@ -4,8 +4,8 @@
 /**:
   ros__parameters:
     guidance:
-      lookahead_m: 0.016             # L, assumed: 2 v tau (damping 0.71); see docs/decisions.md
-      arrival_tolerance_m: 0.001     # assumed: S0, half a cycle's travel; see docs/decisions.md
+      lookahead_m: 0.016             # L, assumed: 2 v tau (damping 0.71); see docs/decisions.md#lookahead
+      arrival_tolerance_m: 0.001     # assumed: S0, half a cycle's travel; see docs/decisions.md#arrival-tolerance
       slowdown_distance_m: 0.02      # assumed: about L, so the final homing runs slowed (0.25 s)
       min_step_scale: 0.25           # assumed: S = 0.25 mm, 2 cm/s; 0 would stall short
-      max_heading_error_rad: 0.1047  # assumed: 6 deg < S0 / Kp = 6.7 deg; see docs/decisions.md
+      max_heading_error_rad: 0.1047  # assumed: 6 deg < S0 / Kp = 6.7 deg; see docs/decisions.md#heading-bound

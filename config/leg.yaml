@@ -8,10 +8,10 @@
 /**:
   ros__parameters:
     leg:
-      crank1_length_m: 6.0e-3             # l1 = |OA1|, assumed: 0.6 (l2 + l5); see docs/decisions.md
+      crank1_length_m: 6.0e-3             # l1 = |OA1|, assumed: 0.6 (l2 + l5); see docs/decisions.md#leg-geometry
       crank2_length_m: 3.0e-3             # l4 = |OA2|, assumed: short, the lower leg swings
       lower_leg_extension_m: 7.0e-3       # l5 = |PD|, assumed: foot 10 mm below O, insect scale
-      crank_arm_length_m: 0.4e-3          # lm = |OF| = |OH|, assumed: see docs/decisions.md
+      crank_arm_length_m: 0.4e-3          # lm = |OF| = |OH|, assumed: see docs/decisions.md#crank-arm-lm
       connecting_link_length_m: 2.0e-3    # ln = |EF| = |GH|, assumed: long against lm
       crank1_neutral_angle_rad: 3.141592653589793   # theta1_0, assumed: OA1 horizontal, backward
       crank2_neutral_angle_rad: -1.5707963267948966 # theta2_0, assumed: OA2 vertical, down
