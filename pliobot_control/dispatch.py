@@ -25,22 +25,10 @@ from typing import Sequence
 import numpy as np
 
 from pliobot_control.controller import LocomotionController
+from pliobot_msgs_py.angles import yaw_from_quaternion
 from pliobot_control.guidance import GuidanceOutput, PathGuidance
 
 MODES = ("yaw", "open_loop", "path")
-
-
-def yaw_from_quaternion(x: float, y: float, z: float, w: float) -> float:
-    """Yaw (rad, [-pi, pi]) of a quaternion, ZYX convention, for any attitude; ValueError for a
-    non-finite or zero quaternion."""
-    values = (x, y, z, w)
-    if not all(math.isfinite(v) for v in values):
-        raise ValueError(f"quaternion {values} is not finite")
-    norm = math.sqrt(sum(v * v for v in values))
-    if norm < 1e-12:
-        raise ValueError("quaternion has zero norm")
-    x, y, z, w = (v / norm for v in values)
-    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
 @dataclasses.dataclass(frozen=True, slots=True)

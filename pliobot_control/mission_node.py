@@ -31,11 +31,8 @@ NODE_NAME = "pliobot_mission"
 COMPLETE = "scenario complete"
 
 
-def path_message(waypoints_m, closed: bool):
-    """nav_msgs/Path in `world` with headings along the segments; closed repeats the start."""
-    points = [tuple(map(float, p)) for p in waypoints_m]
-    if closed and points and points[0] != points[-1]:
-        points.append(points[0])
+def path_message(points: list[tuple[float, float]]):
+    """nav_msgs/Path in `world` through `points` (MissionCore.path_m), headings along the segments."""
     msg = contract.PATH.msg_type()
     msg.header.frame_id = contract.WORLD_FRAME
     for i, (x, y) in enumerate(points):
@@ -85,8 +82,7 @@ class MissionNode(Node):
         when_matched(self, self._yaw_pub, min_readers, lambda: self.create_subscription(
             contract.CLOCK.msg_type, contract.CLOCK.name, self._on_clock, contract.CLOCK.qos))
         if self.scenario.mission.mode == "path":
-            self._path_pub.publish(path_message(self.scenario.mission.waypoints_m,
-                                                self.scenario.mission.closed))
+            self._path_pub.publish(path_message(self.core.path_m()))
 
     def _on_clock(self, msg) -> None:
         t_s = time_to_ns(msg.clock) * 1e-9

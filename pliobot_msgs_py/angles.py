@@ -1,4 +1,6 @@
-"""Angle wrapping shared by the contract converters and the pure cores (no ROS import)."""
+"""Angles shared by the contract converters and the pure cores (no ROS import): wrapping, and
+the yaw of a quaternion (the one place the controller, the core loop and the recording reader
+read a heading from an attitude)."""
 
 import math
 
@@ -8,3 +10,16 @@ TWO_PI = 2.0 * math.pi
 def wrap_rad(angle):
     """Angle(s) in rad wrapped to [-pi, pi); floats or numpy arrays."""
     return (angle + math.pi) % TWO_PI - math.pi
+
+
+def yaw_from_quaternion(x: float, y: float, z: float, w: float) -> float:
+    """Yaw (rad, [-pi, pi]) of a quaternion, ZYX convention, for any attitude; ValueError for a
+    non-finite or zero quaternion."""
+    values = (x, y, z, w)
+    if not all(math.isfinite(v) for v in values):
+        raise ValueError(f"quaternion {values} is not finite")
+    norm = math.sqrt(sum(v * v for v in values))
+    if norm < 1e-12:
+        raise ValueError("quaternion has zero norm")
+    x, y, z, w = (v / norm for v in values)
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))

@@ -14,7 +14,7 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Quaternion
 from sensor_msgs.msg import JointState
 
-from pliobot_msgs_py.angles import wrap_rad
+from pliobot_msgs_py.angles import wrap_rad, yaw_from_quaternion
 from pliobot_msgs_py.names import ACTUATOR_NAMES
 
 NS_PER_S = 1_000_000_000
@@ -100,15 +100,11 @@ def yaw_to_quaternion(yaw_rad: float) -> Quaternion:
 
 
 def quaternion_to_yaw(q: Quaternion) -> float:
-    """Yaw (rad, [-pi, pi]) of a quaternion, ZYX convention, for any attitude."""
-    values = (q.x, q.y, q.z, q.w)
-    if not all(math.isfinite(v) for v in values):
-        raise ContractError(f"quaternion {values} is not finite")
-    norm = math.sqrt(sum(v * v for v in values))
-    if norm < 1e-12:
-        raise ContractError("quaternion has zero norm")
-    x, y, z, w = (v / norm for v in values)
-    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    """Yaw (rad, [-pi, pi]) of a geometry_msgs/Quaternion (angles.yaw_from_quaternion)."""
+    try:
+        return yaw_from_quaternion(q.x, q.y, q.z, q.w)
+    except ValueError as error:
+        raise ContractError(str(error)) from None
 
 
 def ns_to_time(t_ns: int) -> Time:

@@ -21,7 +21,8 @@ from pliobot_sim.config import sim_config_from_params
 from pliobot_sim.simulator import SimDivergedError, SimState, Simulator
 
 from pliobot_control.controller import LocomotionController
-from pliobot_control.dispatch import Measurement, Setpoint, command, yaw_from_quaternion
+from pliobot_control.dispatch import Measurement, Setpoint, command
+from pliobot_msgs_py.angles import yaw_from_quaternion
 from pliobot_control.guidance import PathGuidance
 from pliobot_control.lab.metrics import tilt_rad
 from pliobot_control.lab.run_data import RunData

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from pliobot_control.controller import ControllerConfig, LocomotionController
-from pliobot_control.dispatch import Measurement, Setpoint, command, yaw_from_quaternion
+from pliobot_control.dispatch import Measurement, Setpoint, command
+from pliobot_msgs_py.angles import yaw_from_quaternion
 from pliobot_control.guidance import PathGuidance
 from pliobot_control.mission import MissionCore
 from pliobot_control.scenario import load_scenario

@@ -22,7 +22,8 @@ import numpy as np
 import yaml
 
 from pliobot_control.controller import LocomotionController
-from pliobot_control.dispatch import Measurement, command, yaw_from_quaternion
+from pliobot_control.dispatch import Measurement, command
+from pliobot_msgs_py.angles import yaw_from_quaternion
 from pliobot_control.lab.core_loop import NS_PER_S, simulator
 from pliobot_control.mission import MissionCore
 from pliobot_control.scenario import load_scenario, resolve
