@@ -116,7 +116,7 @@ class MissionSpec:
         try:
             self.guidance_config()
         except ParameterError as error:
-            raise ParameterError(str(error).replace("parameter '", "parameter 'mission.")) from None
+            raise ParameterError(str(error).replace("parameter 'guidance.", "parameter 'mission.")) from None
 
     def guidance_config(self) -> GuidanceConfig:
         return GuidanceConfig(lookahead_m=self.lookahead_m,

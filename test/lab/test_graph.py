@@ -295,7 +295,8 @@ def test_controller_parameter_changes_are_validated(ros_context):
     try:
         bad = controller.set_parameters([Parameter("controller.kp_m_per_deg", value=-1.0)])[0]
         assert not bad.successful
-        assert "parameter 'controller.kp_m_per_deg' = -1.0 is outside [0, 1]" in bad.reason
+        # rclpy refuses it first, by the descriptor's declared range
+        assert "controller.kp_m_per_deg" in bad.reason and "-1.0" in bad.reason
         assert controller.get_parameter("controller.kp_m_per_deg").value == 1.5e-4
         good = controller.set_parameters([Parameter("controller.kp_m_per_deg", value=3e-4)])[0]
         assert good.successful
