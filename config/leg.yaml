@@ -25,8 +25,8 @@
       stance_foot_y_m: -10.0e-3           # D at P = 0: stance height H; both checked against FK
     leg_dynamics:
       link_density_kg_per_m3: 500.0       # Table 4: composite material linkages 0.5 g/cm^3
-      link_width_m: 1.07e-3               # assumed: one leg's links total 9.57 mm^3 (Table 4: 9.6)
-      link_thickness_m: 3.0e-4            # assumed: carbon-fibre/polyimide laminate thickness
-      foot_mass_kg: 0.0                   # assumed: the foot pad is part of the lower leg A1D
-      piezo_effective_mass_ratio: 0.2357  # assumed: 33/140, a cantilever's tip-lumped first-mode mass
-      gravity_m_per_s2: 9.81              # standard gravity
+      link_width_m: 1.07e-3               # assumed: Table 4's 9.6 mm^3 of links; see docs/decisions.md#link-mass
+      link_thickness_m: 3.0e-4            # assumed: laminate thickness; see docs/decisions.md#link-mass
+      foot_mass_kg: 0.0                   # assumed: the pad is part of the lower leg; see docs/decisions.md#link-mass
+      piezo_effective_mass_ratio: 0.2357  # assumed: 33/140, tip-lumped first mode; see docs/decisions.md#link-mass
+      gravity_m_per_s2: 9.81              # standard gravity, on the legs and the simulated world

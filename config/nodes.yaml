@@ -3,12 +3,12 @@
 pliobot_sim:
   ros__parameters:
     node:
-      lockstep: true               # wait for the command answering each tick (docs/design.md section 6)
+      lockstep: true               # step on each tick's answer; see docs/decisions.md#lockstep
       command_timeout_s: 2.0       # wall time before the sim holds the actuators still and reports
       real_time_factor: 1.0        # free-running pace when lockstep is false (sim s per wall s)
       duration_s: 0.0              # stop stepping at this sim time; 0 = run until stopped
-      min_state_subscribers: 1     # start when this many actuator_states readers match (controller)
-      min_clock_subscribers: 0     # ... and this many /clock readers (mission, time sources)
+      min_state_subscribers: 1     # the controller reads the states; see docs/decisions.md#readiness
+      min_clock_subscribers: 0     # /clock readers to wait for (mission); see docs/decisions.md#readiness
       gui: false                   # pybullet GUI (needs a display)
 pliobot_controller:
   ros__parameters:

@@ -4,7 +4,7 @@
     state = sim.reset()                           # the robot standing on its neutral feet
     state = sim.step(rates_m_per_s)               # one control period with 8 displacement rates
 
-Each step clamps the command (rate `sim.max_rate_m_per_s`, stroke the piezo's free stroke), has
+Each step clamps the command (rate `sim.rate_saturation_m_per_s`, stroke the piezo's free stroke), has
 the leg model move the legs to it (chosen once at reset by `sim.leg_compliance`, pliobot_sim.legs),
 then runs `sim.substeps` Bullet steps, each after the leg model has applied the ground's and the
 legs' wrench on the body. Rates of the wrong shape, NaN or inf raise ValueError naming the
@@ -79,7 +79,7 @@ class Simulator:
         self.leg_model = leg_model if leg_model is not None else LEG_MODELS[c.sim.leg_compliance]
         self.stroke_m = piezo_model.free_stroke_m(c.piezo)
         self.hinge_stiffness = hinge_stiffness_vector(hinge_model.hinge_stiffnesses_nm_per_rad(c.hinges))
-        self.layout = leg_layout(c.kinematics, c.link_masses, c.body.piezo_mass_kg)
+        self.layout = leg_layout(c.kinematics, c.leg_dynamics, c.body.piezo_mass_kg)
         self.robot: RobotHandles | None = None
         self.legs: LegModel | None = None
         self.time_s = 0.0
@@ -94,7 +94,7 @@ class Simulator:
         cl, c = self.client, self.config
         s = c.sim
         cl.resetSimulation()
-        cl.setGravity(0.0, 0.0, -s.gravity_m_s2)
+        cl.setGravity(0.0, 0.0, -c.leg_dynamics.gravity_m_per_s2)
         cl.setPhysicsEngineParameter(fixedTimeStep=s.physics_dt_s, numSubSteps=0,
                                      numSolverIterations=s.solver_iterations,
                                      deterministicOverlappingPairs=1)
@@ -196,7 +196,7 @@ class Simulator:
         s = self.config.sim
         rates = self._check_rates(rates_m_per_s)
         ts = s.control_period_s
-        limited = np.clip(rates, -s.max_rate_m_per_s, s.max_rate_m_per_s)
+        limited = np.clip(rates, -s.rate_saturation_m_per_s, s.rate_saturation_m_per_s)
         target = self._p_cmd + limited * ts
         clipped = np.clip(target, -self.stroke_m, self.stroke_m)
         self._clamped += int(np.count_nonzero((limited != rates) | (clipped != target)))

@@ -35,7 +35,7 @@ class LegModel:
         self.config, self.robot, self.client = config, robot, client
         self.body_id = robot.body_id
         self.motion = self.motion_class(config.kinematics, robot.layout,
-                                        leg_point_masses(robot.layout, config.link_masses), robot.mounts_m,
+                                        leg_point_masses(robot.layout, config.leg_dynamics), robot.mounts_m,
                                         robot.hinge_stiffness)
         contact = config.contact
         self.sole_corners_m = sole_corners_m(contact.foot_length_m, contact.foot_width_m)  # (4, 3) from D

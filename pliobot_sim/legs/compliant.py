@@ -23,19 +23,16 @@ from pliobot_sim.legs import _contact_kernel as kn
 from pliobot_sim.legs.base import LegModel
 from pliobot_sim.model import hinge as hinge_model
 from pliobot_sim.model import piezo as piezo_model
-from pliobot_sim.model.leg_dynamics import LegDynamics, LegDynamicsParams
+from pliobot_sim.model.leg_dynamics import LegDynamics
 from pliobot_sim.robot_build import RobotHandles
 
 
 def leg_foot_stiffness_n_per_m(config: SimConfig) -> tuple[float, float]:
     """(k_x, k_z): the foot's fore-aft and vertical stiffness on its leg and piezo, the inverse of
     the diagonal of leg_dynamics' compliance at the neutral pose."""
-    c, lp = config, config.link_masses
-    ld = LegDynamics(c.kinematics, LegDynamicsParams(lp.link_density_kg_per_m3, lp.link_width_m,
-                                                     lp.link_thickness_m, lp.foot_mass_kg,
-                                                     lp.piezo_effective_mass_ratio, c.sim.gravity_m_s2),
-                     hinge_model.hinge_stiffnesses_nm_per_rad(c.hinges), c.body.piezo_mass_kg,
-                     piezo_model.series_stiffness_n_per_m(c.piezo))
+    c = config
+    ld = LegDynamics(c.kinematics, c.leg_dynamics, hinge_model.hinge_stiffnesses_nm_per_rad(c.hinges),
+                     c.body.piezo_mass_kg, piezo_model.series_stiffness_n_per_m(c.piezo))
     compliance = np.linalg.inv(ld.foot_stiffness("piezo"))
     return 1.0 / compliance[0, 0], 1.0 / compliance[1, 1]
 
@@ -102,7 +99,8 @@ class CompliantLegs(LegModel):
         self.sole_rise_m = self.foot_e.copy()
 
     def actuator_forces(self, p_cmd: np.ndarray) -> np.ndarray:
-        return self.motion.actuator_forces(self._rot, self.config.sim.gravity_m_s2, self.foot_wrench, p_cmd)
+        return self.motion.actuator_forces(self._rot, self.config.leg_dynamics.gravity_m_per_s2, self.foot_wrench,
+                                           p_cmd)
 
     def foot_forces(self) -> tuple[np.ndarray, np.ndarray]:
         fn, ft = self._fn, self._ft

@@ -171,7 +171,7 @@ class RigidLegs(LegModel):
         u[:, 0] = self._inv_sqrt_m[0]
         ang = np.column_stack((arm[:, 1], -arm[:, 0], np.zeros(16)))  # r x z
         u[:, 1:] = (ang @ rot) * self._inv_sqrt_m[1:]
-        b = vz + dt * (u @ (u.T @ spring) - self.config.sim.gravity_m_s2)
+        b = vz + dt * (u @ (u.T @ spring) - self.config.leg_dynamics.gravity_m_per_s2)
         cu = c[:, None] * u
         y = np.linalg.solve(self._eye4 + dt * (u.T @ cu), cu.T @ b)
         return b - dt * (u @ y)
@@ -181,8 +181,8 @@ class RigidLegs(LegModel):
 
     def actuator_forces(self, p_cmd: np.ndarray) -> np.ndarray:
         wrench = np.hstack((self._foot_force_w, self._foot_moment_w))
-        return self.motion.actuator_forces(tuple(self._rot.ravel().tolist()), self.config.sim.gravity_m_s2,
-                                           wrench, p_cmd)
+        return self.motion.actuator_forces(tuple(self._rot.ravel().tolist()),
+                                           self.config.leg_dynamics.gravity_m_per_s2, wrench, p_cmd)
 
     def foot_forces(self) -> tuple[np.ndarray, np.ndarray]:
         return self._fn.reshape(4, 4).sum(axis=1), self._ft.reshape(4, 4, 2).sum(axis=1)

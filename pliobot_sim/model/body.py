@@ -7,7 +7,7 @@ along body -y. Masses follow the paper's Table 4 densities: links are thin rods 
 the piezo's moving mass (its effective-mass ratio) rides on the actuator tip, the rest of each
 actuator is part of the body (docs/design.md section 4, items 3 and 5).
 
-Use: `leg_layout(kinematics, link_masses, piezo_mass_kg)` once, then `base_mass_properties` (the
+Use: `leg_layout(kinematics, leg_dynamics_params, piezo_mass_kg)` once, then `base_mass_properties` (the
 simulated rigid body, every leg link lumped at its neutral pose), `leg_point_masses` (the nine
 points whose motion gives the legs' reaction on the body) and `leg_tree_coordinates` (the
 closed chain's joint angles, for the lifted-leg validation model and the hinge springs).
@@ -19,9 +19,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pliobot_msgs_py.params import (ParameterError, config_files, from_params, load_params,
-                                    require_range, section)
+from pliobot_msgs_py.params import config_files, declared_in, from_params, load_params, param, require_range
 from pliobot_sim.model.contact import CORNER_SIGNS
+from pliobot_sim.model.leg_dynamics import LegDynamicsParams
 
 LEG_LINKS = ("slider1", "link_ef", "slider2", "link_gh", "crank1", "lower_leg", "crank2", "coupler")
 """The eight links of one leg, depth-first (each child right after its parent): slider1 -> EF,
@@ -52,31 +52,29 @@ LEG_POINTS = ("O", "A1", "A2", "P", "D", "E", "F", "G", "H")
 
 
 @dataclass(frozen=True)
+@declared_in("body", "body")
 class BodyParams:
-    """Body frame and leg mounts (config/body.yaml)."""
+    """Body frame and leg mounts (config/body.yaml, section `body`), in the frame-centre frame
+    (x forward, y left, z up)."""
 
-    frame_length_m: float = 30.0e-3
-    frame_width_m: float = 12.0e-3
-    frame_thickness_m: float = 0.6e-3
-    frame_density_kg_per_m3: float = 500.0
-    piezo_volume_m3: float = 21.6e-9
-    piezo_density_kg_per_m3: float = 5000.0
-    leg_mount_front_x_m: float = 14.0e-3
-    leg_mount_rear_x_m: float = -2.0e-3
-    leg_mount_y_m: float = 7.0e-3
-    leg_mount_z_m: float = 0.0
+    frame_length_m: float = param("The frame plate's length along body x.", 1e-4, 0.1)
+    frame_width_m: float = param("The frame plate's width along body y.", 1e-4, 0.1)
+    frame_thickness_m: float = param("The frame plate's thickness along body z.", 1e-4, 0.1)
+    frame_density_kg_per_m3: float = param("The frame plate's density.", 10.0, 20000.0)
+    piezo_volume_m3: float = param("The volume of one bimorph actuator.", 1e-12, 1e-6)
+    piezo_density_kg_per_m3: float = param("The bimorph actuators' density.", 10.0, 20000.0)
+    leg_mount_front_x_m: float = param("The x of the front legs' (1, 3) crank hinge O.",
+                                       -0.05, 0.05)
+    leg_mount_rear_x_m: float = param("The x of the rear legs' (2, 4) crank hinge O, at most the "
+                                      "front legs'.", -0.05, 0.05)
+    leg_mount_y_m: float = param("The distance of every hinge O from the sagittal plane (half "
+                                 "the track).", 1e-4, 0.05)
+    leg_mount_z_m: float = param("The z of every hinge O (0: the frame's mid-plane).",
+                                 -0.02, 0.02)
 
     def __post_init__(self):
-        for name in ("frame_length_m", "frame_width_m", "frame_thickness_m"):
-            require_range(f"body.{name}", getattr(self, name), 1e-4, 0.1)
-        for name in ("frame_density_kg_per_m3", "piezo_density_kg_per_m3"):
-            require_range(f"body.{name}", getattr(self, name), 10.0, 20000.0)
-        require_range("body.piezo_volume_m3", self.piezo_volume_m3, 1e-12, 1e-6)
-        require_range("body.leg_mount_front_x_m", self.leg_mount_front_x_m, -0.05, 0.05)
-        require_range("body.leg_mount_rear_x_m", self.leg_mount_rear_x_m, -0.05, self.leg_mount_front_x_m,
-                      low_open=False)
-        require_range("body.leg_mount_y_m", self.leg_mount_y_m, 1e-4, 0.05)
-        require_range("body.leg_mount_z_m", self.leg_mount_z_m, -0.02, 0.02)
+        require_range("body.leg_mount_rear_x_m", self.leg_mount_rear_x_m, None,
+                      self.leg_mount_front_x_m)
 
     @property
     def piezo_mass_kg(self) -> float:
@@ -95,40 +93,8 @@ class BodyParams:
 
 
 def load_body_params(paths=None) -> BodyParams:
+    """BodyParams from config/body.yaml (or the given parameter files)."""
     return from_params(BodyParams, load_params(paths or config_files("body")), "body")
-
-
-@dataclass(frozen=True)
-class LinkMassParams:
-    """The leg's link section and piezo effective mass, shared with leg_dynamics (config/leg.yaml)."""
-
-    link_density_kg_per_m3: float
-    link_width_m: float
-    link_thickness_m: float
-    foot_mass_kg: float
-    piezo_effective_mass_ratio: float
-
-    def __post_init__(self):
-        require_range("leg_dynamics.link_density_kg_per_m3", self.link_density_kg_per_m3, 10.0, 20000.0)
-        require_range("leg_dynamics.link_width_m", self.link_width_m, 1e-5, 1e-2)
-        require_range("leg_dynamics.link_thickness_m", self.link_thickness_m, 1e-6, 1e-2)
-        require_range("leg_dynamics.foot_mass_kg", self.foot_mass_kg, 0.0, 1e-3)
-        require_range("leg_dynamics.piezo_effective_mass_ratio", self.piezo_effective_mass_ratio, 0.0, 1.0,
-                      low_open=True)
-
-    @property
-    def kg_per_m(self) -> float:
-        return self.link_density_kg_per_m3 * self.link_width_m * self.link_thickness_m
-
-
-def load_link_mass_params(paths=None) -> LinkMassParams:
-    params = section(load_params(paths or config_files("leg")), "leg_dynamics")
-    keys = ("link_density_kg_per_m3", "link_width_m", "link_thickness_m", "foot_mass_kg",
-            "piezo_effective_mass_ratio")
-    missing = [k for k in keys if k not in params]
-    if missing:
-        raise ParameterError(f"config/leg.yaml leg_dynamics lacks {', '.join(missing)}")
-    return LinkMassParams(**{k: float(params[k]) for k in keys})
 
 
 def _rods(kg_per_m: float, segments) -> tuple[float, np.ndarray, float]:
@@ -163,7 +129,7 @@ class LegLayout:
     link_origin_leg: np.ndarray  # (8, 2) joint (link frame) origin in the leg frame
 
 
-def leg_layout(kinematics, masses: LinkMassParams, piezo_mass_kg: float) -> LegLayout:
+def leg_layout(kinematics, masses: LegDynamicsParams, piezo_mass_kg: float) -> LegLayout:
     """Neutral geometry and mass properties of one leg from the kinematics and Table 4."""
     pts = {k: np.asarray(v, dtype=float) for k, v in kinematics.joint_positions(0.0, 0.0).items()}
     h = 1e-6
@@ -273,7 +239,7 @@ def leg_tree_coordinates(kinematics, p1, p2, layout: LegLayout) -> np.ndarray:
     return np.stack([p1, ef, p2, gh, c1, lower - c1, c2, coupler - c2], axis=-1)
 
 
-def leg_point_masses(layout: LegLayout, masses: LinkMassParams) -> np.ndarray:
+def leg_point_masses(layout: LegLayout, masses: LegDynamicsParams) -> np.ndarray:
     """(9,) masses at LEG_POINTS equivalent to the leg's moving parts for translation and gravity.
 
     Each uniform rod of a link puts half its mass at each end (same centre of mass), the actuator

@@ -60,16 +60,24 @@ HINGE_SPRINGS = (
 @dataclass(frozen=True)
 @declared_in("leg", "leg_dynamics")
 class LegDynamicsParams:
-    """Mass properties of the leg (config/leg.yaml, section `leg_dynamics`)."""
+    """Mass properties of the leg and the gravity it stands in (config/leg.yaml, section
+    `leg_dynamics`); the simulator's body lumps the same links (pliobot_sim.model.body)."""
 
     link_density_kg_per_m3: float = param("The density of the leg's laminate links.",
-                                          0.0, low_open=True)
-    link_width_m: float = param("The in-plane width w of every link.", 0.0, low_open=True)
-    link_thickness_m: float = param("The out-of-plane thickness t of every link.", 0.0, low_open=True)
-    foot_mass_kg: float = param("A point mass at the foot D (0: none).", 0.0)
+                                          10.0, 20000.0)
+    link_width_m: float = param("The in-plane width w of every link.", 1e-5, 1e-2)
+    link_thickness_m: float = param("The out-of-plane thickness t of every link.", 1e-6, 1e-2)
+    foot_mass_kg: float = param("A point mass at the foot D (0: none).", 0.0, 1e-3)
     piezo_effective_mass_ratio: float = param("The share of a piezo's mass that moves with its tip "
-                                              "(each actuator slider's mass).", 0.0, 1.0)
-    gravity_m_per_s2: float = param("The gravitational acceleration on the leg.", 0.0)
+                                              "(each actuator slider's mass).", 0.0, 1.0,
+                                              low_open=True)
+    gravity_m_per_s2: float = param("The gravitational acceleration, on the leg and on the "
+                                    "simulated world alike.", 0.0, 100.0)
+
+    @property
+    def kg_per_m(self) -> float:
+        """A link's mass per unit length, rho w t."""
+        return self.link_density_kg_per_m3 * self.link_width_m * self.link_thickness_m
 
     @classmethod
     def from_params(cls, params) -> "LegDynamicsParams":
@@ -95,7 +103,7 @@ class LegDynamics:
         self._e0 = np.array([g.actuator1_neutral_point_m, g.actuator2_neutral_point_m], dtype=float)
         self._beta = np.array([g.crank_arm1_offset_rad, g.crank_arm2_offset_rad])
         self._lm, self._ln = g.crank_arm_length_m, g.connecting_link_length_m
-        rho_wt = params.link_density_kg_per_m3 * params.link_width_m * params.link_thickness_m
+        rho_wt = params.kg_per_m
         w = params.link_width_m
         l1, l4, lleg, lm, ln = (g.crank1_length_m, g.crank2_length_m, g.lower_leg_length_m,
                                 g.crank_arm_length_m, g.connecting_link_length_m)

@@ -18,18 +18,18 @@ from __future__ import annotations
 
 import argparse
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pybullet as pb
 from pybullet_utils import bullet_client
 
-from pliobot_msgs_py.params import config_files, from_params, load_params, require_range
+from pliobot_msgs_py.params import config_files, declared_in, from_params, load_params, param, require_range
 from pliobot_sim.model import hinge as hinge_model
 from pliobot_sim.model import piezo as piezo_model
 from pliobot_sim.model.body import (COUPLER, CRANK1, CRANK2, HINGE_MATRIX, LINK_EF, LINK_GH, LINKS_PER_LEG,
                                     LOWER_LEG, SLIDER1, SLIDER2, hinge_stiffness_vector, leg_layout,
-                                    leg_tree_coordinates, load_link_mass_params)
+                                    leg_tree_coordinates)
 from pliobot_sim.model.kinematics import LegKinematics
 from pliobot_sim.model.leg_dynamics import LegDynamics, LegDynamicsParams
 
@@ -42,43 +42,54 @@ SLIDERS = (SLIDER1, SLIDER2)
 
 
 @dataclass(frozen=True)
+@declared_in("lifted_leg", "lifted_leg.solver")
 class SolverParams:
     """Bullet solver settings (config/lifted_leg.yaml, section `lifted_leg.solver`)."""
 
-    solver_iterations: int = 100
-    constraint_erp: float = 0.2
-    constraint_max_force_n: float = 10.0
-    min_inertia_kg_m2: float = 1.0e-16
-
-    def __post_init__(self):
-        require_range("solver_iterations", self.solver_iterations, 1, 100000)
-        require_range("constraint_erp", self.constraint_erp, 0.0, 1.0, low_open=True)
-        require_range("constraint_max_force_n", self.constraint_max_force_n, 0.0, low_open=True)
-        require_range("min_inertia_kg_m2", self.min_inertia_kg_m2, 0.0, low_open=True)
+    solver_iterations: int = param("Bullet's solver iterations per step, which close the three "
+                                   "loops.", 1, 100000)
+    constraint_erp: float = param("The error reduction per step of each loop-closure constraint.",
+                                  0.0, 1.0, low_open=True)
+    constraint_max_force_n: float = param("The cap of each loop-closure constraint's force.",
+                                          0.0, low_open=True)
+    min_inertia_kg_m2: float = param("The inertia floor of every link (the sliders are point "
+                                     "masses).", 0.0, low_open=True)
 
 
-@dataclass(frozen=True)
-class RunParams:
-    """Step and measurement settings of one actuator mode (section `lifted_leg.<mode>`)."""
+def _run_params(mode: str) -> type:
+    """The declared step and measurement settings of actuator mode `mode` (one class per mode:
+    each section of config/lifted_leg.yaml has its own values; the declarations are these)."""
 
-    physics_dt_s: float = 1.0e-5
-    probe_force_n: float = 2.0e-4
-    settle_damping_n_s_per_m: float = 1.0
-    settle_time_s: float = 6.0e-3
-    record_time_s: float = 20.0e-3
+    @dataclass(frozen=True)
+    @declared_in("lifted_leg", f"lifted_leg.{mode}")
+    class RunParams:
+        physics_dt_s: float = param("The physics step.", 0.0, 1e-2, low_open=True)
+        probe_force_n: float = param("The +- foot force whose deflections give the static "
+                                     "stiffness.", 0.0, 1.0, low_open=True)
+        settle_damping_n_s_per_m: float = param("The viscous damper on each slider while "
+                                                "settling (off while recording).", 0.0)
+        settle_time_s: float = param("The time each settle runs, at least one step.",
+                                     0.0, low_open=True)
+        record_time_s: float = param("The time each free vibration is recorded, at least 16 "
+                                     "steps.", 0.0, low_open=True)
 
-    def __post_init__(self):
-        require_range("physics_dt_s", self.physics_dt_s, 0.0, 1e-2, low_open=True)
-        require_range("probe_force_n", self.probe_force_n, 0.0, 1.0, low_open=True)
-        require_range("settle_damping_n_s_per_m", self.settle_damping_n_s_per_m, 0.0)
-        require_range("settle_time_s", self.settle_time_s, self.physics_dt_s)
-        require_range("record_time_s", self.record_time_s, 16 * self.physics_dt_s)
+        def __post_init__(self):
+            require_range(f"lifted_leg.{mode}.settle_time_s", self.settle_time_s, self.physics_dt_s)
+            require_range(f"lifted_leg.{mode}.record_time_s", self.record_time_s,
+                          16 * self.physics_dt_s)
+
+    RunParams.__name__ = RunParams.__qualname__ = f"{mode.capitalize()}RunParams"
+    return RunParams
 
 
-def load_lifted_leg_params(paths=None) -> tuple[SolverParams, dict[str, RunParams]]:
-    """(solver settings, {mode: run settings}) from config/lifted_leg.yaml."""
+RUN_PARAMS = {mode: _run_params(mode) for mode in MODES}
+"""The run settings' class of each actuator mode (config/lifted_leg.yaml, `lifted_leg.<mode>`)."""
+
+
+def load_lifted_leg_params(paths=None) -> tuple[SolverParams, dict]:
+    """(solver settings, {mode: run settings}) from config/lifted_leg.yaml (or the given files)."""
     params = load_params(paths or config_files("lifted_leg"))
-    runs = {mode: from_params(RunParams, params, f"lifted_leg.{mode}") for mode in MODES}
+    runs = {mode: from_params(cls, params, f"lifted_leg.{mode}") for mode, cls in RUN_PARAMS.items()}
     return from_params(SolverParams, params, "lifted_leg.solver"), runs
 
 
@@ -101,23 +112,23 @@ class LiftedLegMeasurement:
 class LiftedLeg:
     """One leg on a fixed body in a pybullet world of its own (a BulletClient, DIRECT)."""
 
-    def __init__(self, kinematics: LegKinematics, link_masses, gravity_m_per_s2: float,
+    def __init__(self, kinematics: LegKinematics, leg_dynamics: LegDynamicsParams,
                  hinge_stiffness_nm_per_rad: dict[str, float], piezo_mass_kg: float,
                  piezo_series_stiffness_n_per_m: float, solver: SolverParams):
         self._pb = pb
         self.client = bullet_client.BulletClient(connection_mode=pb.DIRECT)
         self.kinematics = kinematics
         self.solver = solver
-        self.gravity_m_per_s2 = float(gravity_m_per_s2)
+        self.gravity_m_per_s2 = float(leg_dynamics.gravity_m_per_s2)
         self.k_piezo_n_per_m = float(piezo_series_stiffness_n_per_m)
-        self.layout = layout = leg_layout(kinematics, link_masses, piezo_mass_kg)
+        self.layout = layout = leg_layout(kinematics, leg_dynamics, piezo_mass_kg)
         # leg_layout's links are thin rods (m l^2 / 12); the leg's links are plates of the link
         # width w in the leg plane, m (l^2 + w^2) / 12 per segment, as leg_dynamics has them.
         # Every segment of a link adds its m w^2 / 12, i.e. the link's rod mass times w^2 / 12.
         rod_mass = layout.link_mass_kg.copy()
-        rod_mass[LOWER_LEG] -= link_masses.foot_mass_kg
+        rod_mass[LOWER_LEG] -= leg_dynamics.foot_mass_kg
         rod_mass[list(SLIDERS)] = 0.0
-        self.link_inertia_kg_m2 = np.maximum(layout.link_inertia + rod_mass * link_masses.link_width_m ** 2 / 12.0,
+        self.link_inertia_kg_m2 = np.maximum(layout.link_inertia + rod_mass * leg_dynamics.link_width_m ** 2 / 12.0,
                                              solver.min_inertia_kg_m2)
         self.spring_matrix = HINGE_MATRIX.T @ np.diag(hinge_stiffness_vector(hinge_stiffness_nm_per_rad)) @ HINGE_MATRIX
         # Points as offsets from their link's centre of mass: getLinkState's centre-of-mass pose is
@@ -138,8 +149,7 @@ class LiftedLeg:
         piezo_params = piezo_model.load_piezo_params()
         if solver is None:
             solver = load_lifted_leg_params()[0]
-        return cls(LegKinematics.from_config(params), load_link_mass_params(),
-                   LegDynamicsParams.from_params(params).gravity_m_per_s2,
+        return cls(LegKinematics.from_config(params), LegDynamicsParams.from_params(params),
                    hinge_model.hinge_stiffnesses_nm_per_rad(hinge_model.load_hinge_params()),
                    piezo_model.mass_kg(piezo_params), piezo_model.series_stiffness_n_per_m(piezo_params), solver)
 
@@ -322,7 +332,7 @@ def merge_peaks_hz(peaks, width_hz: float) -> np.ndarray:
     return np.array([sum(f * m for f, m in g) / sum(m for _, m in g) for g in groups])
 
 
-def measure(leg: LiftedLeg, mode: str, run: RunParams, actuator_cmd_m=(0.0, 0.0)) -> LiftedLegMeasurement:
+def measure(leg: LiftedLeg, mode: str, run, actuator_cmd_m=(0.0, 0.0)) -> LiftedLegMeasurement:
     """Static foot stiffness and natural frequencies of the lifted leg in `mode`.
 
     Statics: settle (slider damper on) under gravity, then under +-probe force along x and along y;
@@ -424,9 +434,9 @@ def _sweep(model, runs) -> None:
     for dt, iters, erp in ((1e-5, 100, 0.2), (1e-5, 300, 0.2), (1e-5, 50, 0.2), (1e-5, 30, 0.2), (1e-5, 10, 0.2),
                            (1e-5, 3, 0.2), (1e-5, 100, 0.8), (2.5e-6, 100, 0.2), (2.5e-5, 100, 0.2),
                            (1e-4, 100, 0.2), (2.5e-4, 100, 0.2)):
-        leg = LiftedLeg.from_config(SolverParams(iters, erp))
-        run = RunParams(dt, runs["piezo"].probe_force_n, runs["piezo"].settle_damping_n_s_per_m,
-                        max(runs["piezo"].settle_time_s, 400 * dt), max(runs["piezo"].record_time_s, 400 * dt))
+        leg = LiftedLeg.from_config(replace(SolverParams(), solver_iterations=iters, constraint_erp=erp))
+        run = replace(runs["piezo"], physics_dt_s=dt, settle_time_s=max(runs["piezo"].settle_time_s, 400 * dt),
+                      record_time_s=max(runs["piezo"].record_time_s, 400 * dt))
         start = time.perf_counter()
         try:
             m = measure(leg, "piezo", run)

@@ -498,7 +498,7 @@ class ReferenceCompliantLegs(CompliantLegs):
 
     def actuator_forces(self, p_cmd: np.ndarray) -> np.ndarray:
         wrench = np.column_stack((np.reshape(self._ffl, (4, 3)), np.reshape(self._fml, (4, 3))))
-        return self.motion.actuator_forces(self._rot_l, self.config.sim.gravity_m_s2, wrench, p_cmd)
+        return self.motion.actuator_forces(self._rot_l, self.config.leg_dynamics.gravity_m_per_s2, wrench, p_cmd)
 
 
 class ReferenceRigidLegs(RigidLegs):

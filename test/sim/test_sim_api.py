@@ -42,7 +42,8 @@ def test_rates_beyond_limit_are_clamped_and_counted():
     sim.reset()
     st = sim.step(np.full(8, 10.0))
     assert st.clamped_rate_count == 8
-    assert np.all(np.abs(st.actuator_position_m) <= sim.config.sim.max_rate_m_per_s * 1e-3 + 1e-9)
+    s = sim.config.sim
+    assert np.all(np.abs(st.actuator_position_m) <= s.rate_saturation_m_per_s * s.control_period_s + 1e-9)
     sim.close()
 
 

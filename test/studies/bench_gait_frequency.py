@@ -36,7 +36,7 @@ def run(args):
     frequency_hz, step_m, seconds = args
     sim = Simulator(SimConfig.from_config())
     st = sim.reset()
-    weight = sim.total_mass_kg * sim.config.sim.gravity_m_s2
+    weight = sim.total_mass_kg * sim.config.leg_dynamics.gravity_m_per_s2
     ctl = LocomotionController(ControllerConfig.from_config(gait="trot", frequency_hz=frequency_hz),
                                sim.config.kinematics)
     _, xs, ys = ctl.foot_targets(START_S, [step_m] * 4)
