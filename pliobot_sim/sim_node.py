@@ -26,7 +26,7 @@ from pliobot_msgs_py.convert import (
 from pliobot_msgs_py.diagnostics import ERROR, OK, WARN, diagnostic
 from pliobot_msgs_py.ros.ros_params import declare_from_defaults, parameter_values
 from pliobot_msgs_py.ros.node_main import run_node
-from pliobot_sim.config import NODE_NAME, default_parameters, split_configs
+from pliobot_sim.config import NODE_NAME, default_parameters, parameter_specs, split_configs
 from pliobot_sim.simulator import SimDivergedError, Simulator
 
 NS_PER_S = 1_000_000_000
@@ -38,7 +38,7 @@ class SimNode(Node):
     def __init__(self, **node_kwargs):
         super().__init__(NODE_NAME, **node_kwargs)
         # Physics and lockstep settings are fixed for a run: all read-only.
-        declare_from_defaults(self, default_parameters(), read_only=True)
+        declare_from_defaults(self, default_parameters(), parameter_specs(), read_only=True)
         self.config, sim_config = split_configs(parameter_values(self))
         self.sim = Simulator(sim_config, gui=self.config.gui)
         self.state = self.sim.reset()

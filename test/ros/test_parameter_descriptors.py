@@ -17,6 +17,8 @@ from pliobot_control.controller_node import ControllerNode
 from pliobot_control.mission_node import MissionNode, MissionNodeConfig
 from pliobot_msgs_py.params import specs
 from pliobot_msgs_py.recorder_node import RecorderNode, RecorderNodeConfig
+from pliobot_sim import config as sim_config
+from pliobot_sim.sim_node import SimNode
 
 
 def _describe(context, node: Node, names: list[str]):
@@ -52,6 +54,7 @@ NODES = [
     ("mission", lambda context, _: MissionNode(context=context), ((MissionNodeConfig, "node"),)),
     ("controller", lambda context, _: ControllerNode(context=context), controller_node.SCHEMAS),
     ("recorder", _recorder, ((RecorderNodeConfig, "node"),)),
+    ("sim", lambda context, _: SimNode(context=context), sim_config.SCHEMAS),
 ]
 
 
