@@ -61,6 +61,8 @@ class BodyParams:
     frame_width_m: float = param("The frame plate's width along body y.", 1e-4, 0.1)
     frame_thickness_m: float = param("The frame plate's thickness along body z.", 1e-4, 0.1)
     frame_density_kg_per_m3: float = param("The frame plate's density.", 10.0, 20000.0)
+    piezo_volume_m3: float = param("The volume of one bimorph actuator.", 1e-12, 1e-6)
+    piezo_density_kg_per_m3: float = param("The bimorph actuators' density.", 10.0, 20000.0)
     leg_mount_front_x_m: float = param("The x of the front legs' (1, 3) crank hinge O.",
                                        -0.05, 0.05)
     leg_mount_rear_x_m: float = param("The x of the rear legs' (2, 4) crank hinge O, at most the "
@@ -73,6 +75,10 @@ class BodyParams:
     def __post_init__(self):
         require_range("body.leg_mount_rear_x_m", self.leg_mount_rear_x_m, None,
                       self.leg_mount_front_x_m)
+
+    @property
+    def piezo_mass_kg(self) -> float:
+        return self.piezo_volume_m3 * self.piezo_density_kg_per_m3  # Table 4
 
     @property
     def frame_mass_kg(self) -> float:
@@ -121,7 +127,6 @@ class LegLayout:
     link_com_leg: np.ndarray     # (8, 2) centre of mass in the leg frame
     link_inertia: np.ndarray     # (8,) about the hinge axis through the centre of mass
     link_origin_leg: np.ndarray  # (8, 2) joint (link frame) origin in the leg frame
-    piezo_mass_kg: float         # one bimorph actuator (pliobot_sim.model.piezo.mass_kg)
 
 
 def leg_layout(kinematics, masses: LegDynamicsParams, piezo_mass_kg: float) -> LegLayout:
@@ -159,7 +164,7 @@ def leg_layout(kinematics, masses: LegDynamicsParams, piezo_mass_kg: float) -> L
         inertia[LOWER_LEG] += (m0 * np.sum((c0 - com[LOWER_LEG]) ** 2)
                                + masses.foot_mass_kg * np.sum((pts["D"] - com[LOWER_LEG]) ** 2))
     return LegLayout(pts, np.array(axes), mass, com, inertia,
-                     np.array([origins[k] for k in range(LINKS_PER_LEG)]), float(piezo_mass_kg))
+                     np.array([origins[k] for k in range(LINKS_PER_LEG)]))
 
 
 def hinge_stiffness_vector(hinge_stiffness: dict) -> np.ndarray:
@@ -181,7 +186,7 @@ def base_mass_properties(body: BodyParams, layout: LegLayout, mounts_frame: np.n
     axis)."""
     L, W, H = body.frame_length_m, body.frame_width_m, body.frame_thickness_m
     slider_mass = float(layout.link_mass_kg[SLIDER1])
-    box_mass = body.frame_mass_kg + 8 * (layout.piezo_mass_kg - slider_mass)
+    box_mass = body.frame_mass_kg + 8 * (body.piezo_mass_kg - slider_mass)
     parts = [(box_mass, np.zeros(3), np.diag([box_mass * (W * W + H * H) / 12, box_mass * (L * L + H * H) / 12,
                                                 box_mass * (L * L + W * W) / 12]))]
     for leg in range(4):
