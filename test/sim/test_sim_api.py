@@ -1,15 +1,18 @@
 """Simulator API: input checks, determinism, independence of instances, the leg model chosen at reset."""
 
+import dataclasses
 import math
 
 import numpy as np
 import pytest
 
-from pliobot_sim.config import SimConfig, SimParams
-from pliobot_sim.legs.compliant import CompliantLegs
+from pliobot_msgs_py.params import ParameterError, config_files, load_params
+from pliobot_sim.config import NODE_NAME, SimConfig, SimParams, default_parameters, sim_config_from_params
+from pliobot_sim.legs.compliant import CompliantLegs, leg_foot_stiffness_n_per_m
 from pliobot_sim.legs.rigid import RigidLegs
+from pliobot_sim.model import hinge, piezo
+from pliobot_sim.model.leg_dynamics import LegDynamics
 from pliobot_sim.simulator import SimDivergedError, Simulator
-from pliobot_msgs_py.params import ParameterError
 
 
 def _run(sim, ticks, rate=0.02):
@@ -74,6 +77,45 @@ def _rates(st):
 def test_parameter_range_error_names_parameter():
     with pytest.raises(ParameterError, match="sim.substeps"):
         SimParams(substeps=0)
+
+
+def test_code_defaults_are_the_files_values():
+    """`SimConfig()` is what the sim node runs: each declared default is its file's value, read
+    here independently (a code default of leg_damping_ratio 0 once ran a bare Simulator undamped
+    while the nodes ran config/sim.yaml's 0.2)."""
+    files = load_params(config_files("sim", "body", "leg", "hinges", "piezo", "contact", "nodes"),
+                        NODE_NAME)
+    declared = default_parameters()
+    assert sorted(declared) == sorted(files)
+    for name, value in files.items():
+        assert declared[name] == (tuple(value) if isinstance(value, list) else value), name
+    physics = sim_config_from_params({k: v for k, v in files.items() if not k.startswith("node.")})
+    bare = SimConfig()
+    for part in ("sim", "body", "leg_dynamics", "contact", "hinges", "piezo"):
+        assert getattr(bare, part) == getattr(physics, part), part
+    assert bare.kinematics.geometry == physics.kinematics.geometry
+    assert bare.sim.leg_damping_ratio == files["sim.leg_damping_ratio"] > 0.0
+    assert bare.sim.control_period_s == load_params(config_files("timing"))["timing.control_period_s"]
+    with Simulator(bare) as sim:
+        sim.reset()
+        assert min(sim.legs.foot_damping_n_s_per_m) > 0.0
+
+
+def test_one_gravity_for_the_world_and_the_legs():
+    """`leg_dynamics.gravity_m_per_s2` is the only gravity: the world falls at it, and the compliant
+    legs stand on the Lagrangian leg's stiffness linearised under it."""
+    flat = {k: v for k, v in default_parameters().items() if not k.startswith("node.")}
+    moon = sim_config_from_params({**flat, "leg_dynamics.gravity_m_per_s2": 1.62})
+    with Simulator(moon) as sim:
+        sim.reset()
+        assert sim.client.getPhysicsEngineParameters()["gravityAccelerationZ"] == -1.62
+    leg = LegDynamics(moon.kinematics, moon.leg_dynamics, hinge.hinge_stiffnesses_nm_per_rad(moon.hinges),
+                      moon.body.piezo_mass_kg, piezo.series_stiffness_n_per_m(moon.piezo))
+    expected = 1.0 / np.diag(np.linalg.inv(leg.foot_stiffness("piezo")))
+    np.testing.assert_allclose(leg_foot_stiffness_n_per_m(moon), expected, rtol=1e-12)
+    earth = leg_foot_stiffness_n_per_m(SimConfig())
+    assert not np.allclose(earth, expected, rtol=1e-6, atol=0.0)   # gravity reaches the legs
+    assert "gravity_m_s2" not in {f.name for f in dataclasses.fields(SimParams)}
 
 
 def test_divergence_raises_naming_tick():
