@@ -1,7 +1,7 @@
 """The compliant legs' contact sub-step, compiled (numba): the hot path of the default model.
 
 `substep_compliant` is one sub-step of legs.compliant: the soles' force balance on their legs, the
-corners' Eq. 27 normal and Eq. 28 friction law, the frame plate's corners. It is the pure-Python
+corners' Eq. 31 normal and friction law, the frame plate's corners. It is the pure-Python
 oracle in test/sim/reference_legs.py written over plain arrays, in the same operations and order,
 compiled IEEE-strict, so the two agree to the last bit (test/sim/test_sim_kernel.py; docs/model.md
 section 6 says what keeps them so). `py_hypot` is CPython's math.hypot, which numba's libm call
@@ -29,7 +29,7 @@ import numpy as np
 from numba import njit
 
 # prm indices
-P_KF = 0          # corner normal stiffness, corner_fraction * k (N / m^e), Eq. 27
+P_KF = 0          # corner normal stiffness, corner_fraction * k (N / m^e), Eq. 31
 P_EX = 1          # force exponent e
 P_DD = 2          # damping depth d (m)
 P_CM = 3          # corner damping cmax, corner_fraction * cmax (N s / m)
@@ -127,7 +127,7 @@ def _sole_off_ground(i, flags, corner_fn, corner_ft, foot_wrench):
 @njit(cache=True)
 def substep_compliant(pos, lin, ang, rot, tau, dt, prm, feet_tick, leg_wrench, box, corner, flags, foot_e,
                       corner_fn, corner_ft, foot_wrench, pen):
-    """One sub-step's contact wrench of the compliant legs (legs.compliant; docs/model.md): Eq. 27
+    """One sub-step's contact wrench of the compliant legs (legs.compliant; docs/model.md): Eq. 31
     per corner, the sole's force balance by bracketed Newton, the stick anchor / mu(|v|) tangential
     law in series with the leg, the frame plate's corners.
 

@@ -2,7 +2,7 @@
 
 `crank_cosines`, `prescribe_legs` and `advance_sole_angles` are one tick of legs.motion (the
 closed-chain poses at the tick's end, the feet's path over it, the legs' reaction on the body);
-`actuator_forces` the actuator forces along that motion by virtual work (cf. Eq. 18). Each is
+`actuator_forces` the actuator forces along that motion by virtual work (cf. Eq. 19). Each is
 the pure-Python oracle in test/sim/reference_legs.py written over plain arrays, in the same
 operations and order, so the two agree to the last bit (test/sim/test_sim_kernel.py).
 
@@ -161,7 +161,7 @@ def advance_sole_angles(phi1, theta2_0, ts, feet_tick):
 @njit(cache=True)
 def actuator_forces(rot, g, foot_wrench, acc, point_mass, neutral_angles, s_idx, s_val, s_cnt, p_cmd,
                     pts, jac, d1, kin, out):
-    """The actuator forces along the prescribed motion by virtual work (cf. Eq. 18),
+    """The actuator forces along the prescribed motion by virtual work (cf. Eq. 19),
 
         tau = sum_k m_k J_k^T (a_k - g) + K(p) - J_D^T F_D - (d phi / dp) M_D
 

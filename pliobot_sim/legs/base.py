@@ -2,8 +2,8 @@
 
 A leg model owns what lies between the commanded actuator displacements and the ground: the legs'
 prescribed motion (legs.motion.LegMotion), the compliance between the body and the soles, and the
-contact law at the soles' corners and the frame plate's corners (the paper's Eq. 27 normal force,
-friction Eq. 28; docs/design.md section 4 item 4). Each tick the simulator calls
+contact law at the soles' corners and the frame plate's corners (the paper's Eq. 31, normal force
+and friction; docs/design.md section 4.4). Each tick the simulator calls
 
     start_tick(p_end, ts)       the legs' motion over the tick to the displacements p_end
     substep(dt, tau)            before each Bullet step: apply the ground's and the legs' wrench

@@ -4,10 +4,10 @@ Every sole sits on its leg's stiffness through the piezo's series spring,
 leg_dynamics.foot_stiffness('piezo') at the neutral pose (vertical k_z, fore-aft k_x), with a
 Kelvin-Voigt damper in parallel, c = 2 zeta sqrt(k M / n) (`sim.leg_damping_ratio` zeta,
 `sim.leg_damping_stance_feet` n). Each sub-step, per sole: the rise e above the leg's commanded
-point solves k_z e + c_z de/dt = sum of the four corners' Eq. 27 normal forces (backward Euler,
+point solves k_z e + c_z de/dt = sum of the four corners' Eq. 31 normal forces (backward Euler,
 bracketed Newton); per corner, the massless sole sits between the leg's fore-aft spring and the
 ground's stick spring and damper, capped at mu_s Fn, sliding with the paper's mu(|v|) Fn beyond
-(Eq. 28). The frame plate's corners get the normal law with kinetic friction. All of it runs in
+(Eq. 31). The frame plate's corners get the normal law with kinetic friction. All of it runs in
 legs/_contact_kernel.substep_compliant; docs/model.md gives the reasoning and its checks.
 """
 

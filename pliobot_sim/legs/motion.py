@@ -1,12 +1,12 @@
 """The legs' prescribed motion and the actuator forces it takes, through the compiled kernels.
 
 Every leg model moves its legs exactly along the closed-chain kinematics of the commanded
-actuator displacements (pliobot_sim.model.kinematics, docs/design.md section 4 item 3), linear in
+actuator displacements (pliobot_sim.model.kinematics, docs/design.md section 4.3), linear in
 time inside a tick. `LegMotion.advance(p_end, ts)` does one tick: the legs' poses at its end, the
 feet's path over it (sole centre D and sole angle, body frame) and the legs' inertial reaction on
 the body (-sum m_k a_k of the nine lumped points per leg, model.body.leg_point_masses).
 `actuator_forces(...)` is the force each actuator exerts along that motion by virtual work
-(cf. the paper's Eq. 18). Both run in legs/_motion_kernels.py; test/sim/reference_legs.py is their
+(cf. the paper's Eq. 19). Both run in legs/_motion_kernels.py; test/sim/reference_legs.py is their
 pure-Python oracle.
 """
 

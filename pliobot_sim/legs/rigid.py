@@ -1,10 +1,10 @@
 """Rigid legs (`sim.leg_compliance: rigid`): the paper's prescribed legs, the contact the only compliance.
 
-The soles follow the kinematics exactly (docs/design.md section 4 item 5, the paper's Adams
-model). Each sub-step, at the 16 sole corners: the normal force of Eq. 27, its damping taken by
+The soles follow the kinematics exactly (docs/design.md section 4.5, the paper's Adams
+model). Each sub-step, at the 16 sole corners: the normal force of Eq. 31, its damping taken by
 backward Euler over the rigid robot (`implicit_normal_velocity`: stable at any sub-step, where the
 explicit form needs c dt / m_eff < 2); tangentially a stick anchor (spring and damper) capped at
-mu_s Fn, sliding with the paper's mu(|v|) Fn beyond (Eq. 28). The frame plate's corners get the
+mu_s Fn, sliding with the paper's mu(|v|) Fn beyond (Eq. 31). The frame plate's corners get the
 normal law with kinetic friction. Vectorised numpy over the corners; docs/model.md says why this
 model is not compiled like the compliant one.
 """
@@ -79,7 +79,7 @@ class RigidLegs(LegModel):
         moment = rot @ self._leg_moment_b
         box = self.robot.frame_corners_m @ rot.T                                  # frame plate corners
         low = box[:, 2] + pos[2] < 0.0
-        if low.any():  # a tipped robot rests on its frame: Eq. 27, kinetic friction
+        if low.any():  # a tipped robot rests on its frame: Eq. 31, kinetic friction
             cp = self.config.contact
             arm_b = box[low]
             v_b = np.asarray(lin) + cross_rows(np.broadcast_to(ang, arm_b.shape), arm_b)
@@ -108,7 +108,7 @@ class RigidLegs(LegModel):
         cl.applyExternalTorque(bid, -1, moment.tolist(), world)
 
     def _corner_forces(self, corners, vel, arm, rot, dt: float):
-        """Corner forces (16, 3), world, of Eq. 27 (normal) and the stick anchor / mu(|v|) law
+        """Corner forces (16, 3), world, of Eq. 31 (normal) and the stick anchor / mu(|v|) law
         (tangential), or None if no corner touches; updates the anchors and the penetration."""
         cp, s = self.config.contact, self.config.sim
         depth = -corners[:, 2]
@@ -120,7 +120,7 @@ class RigidLegs(LegModel):
             return None
         frac = cp.corner_fraction
         dpos = np.maximum(depth, 0.0)
-        spring = frac * cp.stiffness_si * dpos ** cp.force_exponent                 # Eq. 27, k delta^e
+        spring = frac * cp.stiffness_si * dpos ** cp.force_exponent                 # Eq. 31, k delta^e
         c = frac * contact_law.step(dpos, 0.0, 0.0, cp.damping_depth_m, cp.damping_max_n_s_per_m)
         vz = self.implicit_normal_velocity(arm, rot, vel[:, 2], spring, c, dt)
         fn = np.maximum(spring - c * vz, 0.0) * touching                            # ddelta/dt = -vz

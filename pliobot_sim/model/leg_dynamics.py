@@ -1,9 +1,9 @@
-"""Lagrangian model of one parallel leg (paper Section 2.2.3, Eqs. 11-22).
+"""Lagrangian model of one parallel leg (paper Section 2.2.3, Eqs. 11-23).
 
 Generalised coordinates p = (P1, P2), the actuator displacements (the paper's y_l1, y_l2);
 leg frame and geometry as in `pliobot_sim.model.kinematics` (x forward, y up, gravity along -y).
 
-    M(p) pdd + C(p, pd) pd + dUg/dp + K(p) = tau + J_D^T F_D        (Eq. 18)
+    M(p) pdd + C(p, pd) pd + dUg/dp + K(p) = tau + J_D^T F_D        (Eq. 19)
 
 - Bodies (rigid, planar): crank OA1 with its arm OF (angle theta1), crank OA2 with its arm OH
   (theta2), lower leg A1D (angle theta2: parallelogram), coupler A2P (theta1), connecting links EF
@@ -12,7 +12,7 @@ leg frame and geometry as in `pliobot_sim.model.kinematics` (x forward, y up, gr
   its centre. Each actuator tip is a slider of mass m_eff = ratio x piezo mass (no rotation).
   An optional point mass sits at the foot D. M = M_rot (sliders) + M_cm (links) (Eq. 13).
 - C is the Christoffel form of dM/dp (analytic); gravity dUg/dp (Eq. 15) with every body's
-  centre of mass; K(p) = dUs/dp, Us = 1/2 sum k_i delta_i^2 (Eqs. 16, 19), delta_i the relative
+  centre of mass; K(p) = dUs/dp, Us = 1/2 sum k_i delta_i^2 (Eqs. 16, 20), delta_i the relative
   rotation of the two bodies hinge i joins, measured from the neutral pose (P = 0):
 
       E: EF vs actuator tip E (psi1)        F: crank 1 vs EF (theta1 - psi1)
@@ -245,7 +245,7 @@ class LegDynamics:
         return dM
 
     def coriolis_matrix(self, p, pd) -> np.ndarray:
-        """C(p, pd) (Eqs. 20-22) in Christoffel form: C_ij = sum_k 1/2 (dM_ij/dp_k + dM_ik/dp_j - dM_jk/dp_i) pd_k."""
+        """C(p, pd) (Eqs. 21-23) in Christoffel form: C_ij = sum_k 1/2 (dM_ij/dp_k + dM_ik/dp_j - dM_jk/dp_i) pd_k."""
         return self._coriolis(self.mass_matrix_derivative(p), pd)
 
     @staticmethod
@@ -278,7 +278,7 @@ class LegDynamics:
         return 0.5 * float(self.spring_stiffness @ delta ** 2)
 
     def spring_force(self, p) -> np.ndarray:
-        """K(p) = dUs/dp (Eq. 19), N."""
+        """K(p) = dUs/dp (Eq. 20), N."""
         return self._spring_force(self._angles(np.asarray(p, float)))
 
     def _spring_force(self, angles):
@@ -300,7 +300,7 @@ class LegDynamics:
         return hess
 
     def foot_jacobian(self, p) -> np.ndarray:
-        """J_D = d(foot x, y)/dp (Eq. 18), the kinematics' analytic Jacobian."""
+        """J_D = d(foot x, y)/dp (Eq. 19), the kinematics' analytic Jacobian."""
         return self.kinematics.jacobian(p[0], p[1])
 
     def _foot_force_hessian(self, p, foot_force) -> np.ndarray:
@@ -321,7 +321,7 @@ class LegDynamics:
         raise ValueError(f"argument 'mode' must be 'free' or 'piezo' here, got {mode!r}")
 
     def acceleration(self, p, pd, mode: str = "free", p_cmd=(0.0, 0.0), foot_force=(0.0, 0.0)) -> np.ndarray:
-        """pdd from Eq. 18: M pdd = tau + J_D^T F_D - C pd - dUg/dp - K(p)."""
+        """pdd from Eq. 19: M pdd = tau + J_D^T F_D - C pd - dUg/dp - K(p)."""
         p, pd = np.asarray(p, float), np.asarray(pd, float)
         M, dM, gravity, spring = self._terms(p)
         rhs = self.actuator_force(p, mode, p_cmd) - self._coriolis(dM, pd) @ pd - gravity - spring
@@ -339,7 +339,7 @@ class LegDynamics:
         return float(energy)
 
     def rk4_step(self, p, pd, dt: float, mode: str = "free", p_cmd=(0.0, 0.0)):
-        """One classical Runge-Kutta step of the unforced Eq. 18 (tau from `mode`, F_D = 0)."""
+        """One classical Runge-Kutta step of the unforced Eq. 19 (tau from `mode`, F_D = 0)."""
         def f(q, qd):
             return qd, self.acceleration(q, qd, mode, p_cmd)
 

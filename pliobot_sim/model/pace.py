@@ -80,4 +80,4 @@ def from_simulator(sim) -> PaceBody:
                     half_track_m=sum(feet_y) / len(feet_y),
                     com_height_m=float(state.position_m[2] - state.foot_position_m[:, 2].mean()),
                     leg_vertical_stiffness_n_per_m=float(sim.leg_foot_stiffness_n_per_m[1]),
-                    gravity_m_s2=sim.config.sim.gravity_m_s2)
+                    gravity_m_s2=sim.config.leg_dynamics.gravity_m_per_s2)

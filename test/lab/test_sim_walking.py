@@ -154,7 +154,7 @@ def test_foot_tracking(trajectory):
 
     sim = Simulator()
     sim.reset()
-    static = sim.total_mass_kg * sim.config.sim.gravity_m_s2 / 2 / LegDynamics.from_config().foot_stiffness("piezo")[1, 1]
+    static = sim.total_mass_kg * sim.config.leg_dynamics.gravity_m_per_s2 / 2 / LegDynamics.from_config().foot_stiffness("piezo")[1, 1]
     sim.close()
     sim_feet, cmd, rms, worst = foot_tracking(trajectory)
     print(f"\nfoot tracking {trajectory}: RMS {rms * 1e6:.1f} um, max {worst * 1e6:.1f} um, "

@@ -1,4 +1,4 @@
-"""Leg kinematics (pliobot_control/kinematics.py) against closed forms and independent computation."""
+"""Leg kinematics (pliobot_sim/model/kinematics.py) against closed forms and independent computation."""
 
 from __future__ import annotations
 

@@ -18,7 +18,9 @@ from pliobot_msgs_py.params import (
 )
 from pliobot_msgs_py.recorder_node import RecorderNodeConfig
 from pliobot_msgs_py.timing import TIMING, TimingParams
-from pliobot_sim.config import SimParams
+from pliobot_sim.config import SimNodeConfig, SimParams
+from pliobot_sim.model.body import BodyParams
+from pliobot_sim.validation.lifted_leg import RUN_PARAMS, SolverParams
 from pliobot_sim.model import piezo
 from pliobot_sim.model.contact import ContactParams
 from pliobot_sim.model.hinge import HingeParams
@@ -157,12 +159,9 @@ def test_open_bounds_and_values_only_code_knows(tmp_path, monkeypatch):
 
 CONVERTED = (TimingParams, PiezoParams, HingeParams, ContactParams, LegGeometry, LegDynamicsParams,
              ControllerConfig, GuidanceConfig, ControllerNodeConfig, MissionNodeConfig,
-             RecorderNodeConfig)
-"""The classes whose parameters are declared once (`param` + `declared_in`)."""
-
-NOT_YET_DECLARED = {("sim", "/**", "sim"), ("body", "/**", "body"),
-                    ("lifted_leg", "/**", "lifted_leg"), ("nodes", "pliobot_sim", "node")}
-"""Sections of config/ still read by hand-written dataclasses (the simulator's side)."""
+             RecorderNodeConfig, BodyParams, SimParams, SimNodeConfig, SolverParams,
+             *RUN_PARAMS.values())
+"""The classes whose parameters are declared once (`param` + `declared_in`): all of them."""
 
 
 @pytest.mark.parametrize("cls", CONVERTED, ids=lambda c: c.__name__)
@@ -187,8 +186,9 @@ def test_every_field_is_one_declaration_whose_value_is_in_its_file(cls):
 
 
 def test_every_section_of_config_has_one_declaring_class():
-    """Walk config/*.yaml: each (file, node section, prefix) is read by exactly one converted
-    class, or is listed as not yet declared; the steering gains are a ControllerConfig profile."""
+    """Walk config/*.yaml: each (file, node section, top-level prefix) is read by a converted
+    class (the lifted leg's by several, one per nested section); the steering gains are a
+    ControllerConfig profile."""
     project = {c for c in params_module.DECLARED if c.__module__.startswith("pliobot_")}
     assert project == set(CONVERTED), "a declared class is missing from CONVERTED"
     sources = [(c.__pliobot_source__[0], c.__pliobot_source__[2], c.__pliobot_source__[1])
@@ -201,7 +201,8 @@ def test_every_section_of_config_has_one_declaring_class():
             for prefix in body["ros__parameters"]:
                 found.add((path.stem, node_name, prefix))
     steering = ("controller", "/**", "controller_gains_steering")
-    assert found - {steering} == set(sources) | NOT_YET_DECLARED
+    sections = {(f, n, p.split(".")[0]) for f, n, p in sources}
+    assert found - {steering} == sections
     gains = section(load_params(config_files("controller")), "controller_gains_steering")
     assert set(gains) <= set(specs(ControllerConfig))
 
