@@ -47,7 +47,9 @@ def test_report_runs_a_short_scenario_and_writes_its_table(tmp_path):
     lines = readme.read_text().splitlines()
     assert lines[:2] == ["# intro", RESULTS_BEGIN] and lines[-2:] == [RESULTS_END, "## after"]
     assert "stale table" not in lines
-    assert row.replace("(report.md#", "(../report.md#") in lines
+    # one row per paper result, each run of it a linked cell with its figure and verdict
+    assert (f"| straight line: max lateral deviation (Fig. 32) | <= 0.4 cm | "
+            f"[straight {deviation:.3g} cm {verdict}](../report.md#straight) |") in lines
 
 
 def test_robustness_table_counts_bounds_and_tipping():

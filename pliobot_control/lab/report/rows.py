@@ -207,3 +207,53 @@ def results_table(all_metrics: dict, report_link: str) -> list[str]:
                          f"cycloid) | max abs yaw | quintic < cycloid (Fig. 26) | "
                          f"quintic {quintic:.3g} deg, cycloid {cycloid:.3g} deg | {verdict} |")
     return lines
+
+
+# The README's table: one row per result of the paper, its bound, then each run that claims it
+# (the paper's gait first, then the variants beyond the paper), so the table stays short.
+README_RESULTS = (
+    ("open-loop trot: max abs yaw (Fig. 27)", ("open-trot-quintic", "open-trot-cycloid")),
+    ("straight line: max lateral deviation (Fig. 32)",
+     ("straight", "straight-trot", "straight-pace-overlap", "path-straight",
+      "path-straight-pace-overlap")),
+    ("steering: worst rise time (Fig. 33)",
+     ("steering", "steering-trot", "steering-pace-overlap", "steering-trot-skid",
+      "steering-pace-overlap-skid")),
+    ("square: worst steady-state yaw error (Fig. 34)",
+     ("square", "square-trot", "square-pace-overlap")),
+    ("square and circle with position feedback: final position error (beyond the paper)",
+     ("path-square", "path-circle")),
+)
+
+
+def _claim(stem: str, summary: dict | None) -> tuple[str, str] | None:
+    """(bound, 'stem figure verdict') of the first result row of `stem`, None without the run."""
+    if summary is None:
+        return None
+    if "duration_s" not in summary:
+        return "", f"{stem} FAILED"
+    row = next(r for r in rows_for(stem) if r.result)
+    bound = BOUNDS.get(stem) or BOUNDS.get(paper_family(stem))
+    text = f"<= {bound.limit:g} {row.unit}".strip() if bound else row.paper.split(" (")[0]
+    return text, f"{stem} {fmt(summary.get(row.key), row.unit)} {row.judge(summary)}"
+
+
+def readme_table(all_metrics: dict, report_link: str) -> list[str]:
+    """The short results table for the README: a row per paper result (README_RESULTS), the
+    paper's bound and every run of it in `all_metrics` with its figure and verdict."""
+    lines = ["| result | bound | ours (run: figure, verdict) |", "|---|---|---|"]
+    pair = pace_pair(all_metrics)
+    if pair:
+        lines.append(f"| [open-loop pace: quintic drifts less than cycloid (Fig. 26)]"
+                     f"({report_link}#pace-quintic-against-cycloid) | quintic < cycloid | "
+                     f"{pair[0]:.3g} vs {pair[1]:.3g} deg {pair[2]} |")
+    for label, stems in README_RESULTS:
+        claims = [(s, c) for s in stems if (c := _claim(s, all_metrics.get(s)))]
+        if not claims:
+            continue
+        bounds = {c[0] for _, c in claims if c[0]}
+        shared = bounds.pop() if len(bounds) == 1 else ""
+        cells = "; ".join(f"[{c[1]}{'' if shared else ' (' + c[0] + ')'}]({report_link}#{s})"
+                          for s, c in claims)
+        lines.append(f"| {label} | {shared or 'per run'} | {cells} |")
+    return lines

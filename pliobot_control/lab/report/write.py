@@ -24,7 +24,7 @@ from pliobot_control.lab.judge import summarize
 from pliobot_control.lab.recording import load_run
 from pliobot_control.lab.report import narrative
 from pliobot_control.lab.report.figures import plot_run
-from pliobot_control.lab.report.rows import fmt, pace_pair, results_table, rows_for, upright_line
+from pliobot_control.lab.report.rows import fmt, pace_pair, readme_table, results_table, rows_for, upright_line
 from pliobot_control.lab.report.suite import Mirror
 from pliobot_control.scenario import load_scenario
 
@@ -85,7 +85,7 @@ def write_report(results: dict[str, dict], out_dir: Path, suite_wall_s: float,
         [narrative.render("summary", {}), "", *results_table(all_metrics, "report.md"), ""]))
     if readme is not None:
         link = Path(os.path.relpath(out_dir / "report.md", readme.resolve().parent)).as_posix()
-        update_readme(readme, results_table(all_metrics, link))
+        update_readme(readme, readme_table(all_metrics, link))
     return all_metrics
 
 
