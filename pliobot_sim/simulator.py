@@ -79,7 +79,7 @@ class Simulator:
         self.leg_model = leg_model if leg_model is not None else LEG_MODELS[c.sim.leg_compliance]
         self.stroke_m = piezo_model.free_stroke_m(c.piezo)
         self.hinge_stiffness = hinge_stiffness_vector(hinge_model.hinge_stiffnesses_nm_per_rad(c.hinges))
-        self.layout = leg_layout(c.kinematics, c.leg_dynamics, c.body.piezo_mass_kg)
+        self.layout = leg_layout(c.kinematics, c.leg_dynamics, piezo_model.mass_kg(c.piezo))
         self.robot: RobotHandles | None = None
         self.legs: LegModel | None = None
         self.time_s = 0.0

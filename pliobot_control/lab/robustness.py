@@ -15,6 +15,7 @@ import math
 import multiprocessing
 from typing import Iterable, Sequence
 
+from pliobot_msgs_py.params import config_files, load_params
 from pliobot_sim.config import default_parameters as sim_defaults
 from pliobot_sim.model.kinematics import LegKinematics
 
@@ -118,12 +119,18 @@ def crank_arm(lm_m: float) -> tuple:
 
 
 def feet_at_x(feet_x_m: float) -> tuple:
-    """Variant (or scenario sim) overrides that put the front feet at +feet_x_m and the rear feet
-    at -feet_x_m from the body centre (wheelbase 2 feet_x_m): each mount moves with its foot,
-    which sits at the leg's neutral foot x from it (config/leg.yaml, -6 mm: behind the hinge)."""
+    """Variant (or scenario sim) overrides that put the front feet feet_x_m ahead of and the rear
+    feet feet_x_m behind the feet's centre (wheelbase 2 feet_x_m), which stays where
+    config/body.yaml puts it, under the centre of mass (docs/decisions.md#com-over-feet): a
+    leg's mass sits at its mount, so moving the front and rear mounts apart by the same amount
+    moves neither the centre of mass nor the feet's centre. Each mount sits at the leg's neutral
+    foot x from its foot (config/leg.yaml, -6 mm: behind the hinge)."""
     offset = float(LegKinematics.from_config().neutral_foot_m[0])
-    return (("body.leg_mount_front_x_m", feet_x_m - offset),
-            ("body.leg_mount_rear_x_m", -feet_x_m - offset))
+    body = load_params(config_files("body"))
+    centre = 0.5 * (float(body["body.leg_mount_front_x_m"])
+                    + float(body["body.leg_mount_rear_x_m"])) + offset
+    return (("body.leg_mount_front_x_m", centre + feet_x_m - offset),
+            ("body.leg_mount_rear_x_m", centre - feet_x_m - offset))
 
 
 def run_one(args) -> Run:

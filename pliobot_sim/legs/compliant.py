@@ -32,7 +32,7 @@ def leg_foot_stiffness_n_per_m(config: SimConfig) -> tuple[float, float]:
     the diagonal of leg_dynamics' compliance at the neutral pose."""
     c = config
     ld = LegDynamics(c.kinematics, c.leg_dynamics, hinge_model.hinge_stiffnesses_nm_per_rad(c.hinges),
-                     c.body.piezo_mass_kg, piezo_model.series_stiffness_n_per_m(c.piezo))
+                     piezo_model.mass_kg(c.piezo), piezo_model.series_stiffness_n_per_m(c.piezo))
     compliance = np.linalg.inv(ld.foot_stiffness("piezo"))
     return 1.0 / compliance[0, 0], 1.0 / compliance[1, 1]
 

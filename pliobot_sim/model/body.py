@@ -7,8 +7,9 @@ along body -y. Masses follow the paper's Table 4 densities: links are thin rods 
 the piezo's moving mass (its effective-mass ratio) rides on the actuator tip, the rest of each
 actuator is part of the body (docs/design.md section 4, items 3 and 5).
 
-Use: `leg_layout(kinematics, leg_dynamics_params, piezo_mass_kg)` once, then `base_mass_properties` (the
-simulated rigid body, every leg link lumped at its neutral pose), `leg_point_masses` (the nine
+Use: `leg_layout(kinematics, leg_dynamics_params, piezo.mass_kg(piezo_params))` once, then
+`base_mass_properties` (the simulated rigid body, every leg link lumped at its neutral pose; its
+centre of mass lies over `feet_centre_m`, the paper's G), `leg_point_masses` (the nine
 points whose motion gives the legs' reaction on the body) and `leg_tree_coordinates` (the
 closed chain's joint angles, for the lifted-leg validation model and the hinge springs).
 """
@@ -55,14 +56,14 @@ LEG_POINTS = ("O", "A1", "A2", "P", "D", "E", "F", "G", "H")
 @declared_in("body", "body")
 class BodyParams:
     """Body frame and leg mounts (config/body.yaml, section `body`), in the frame-centre frame
-    (x forward, y left, z up)."""
+    (x forward, y left, z up). The mounts sit ahead of the frame's centre so that the centre of
+    the four feet lies under the centre of mass, where the paper puts it (G, Section 2.2.5;
+    `feet_centre_m` against `base_mass_properties`, docs/decisions.md#com-over-feet)."""
 
     frame_length_m: float = param("The frame plate's length along body x.", 1e-4, 0.1)
     frame_width_m: float = param("The frame plate's width along body y.", 1e-4, 0.1)
     frame_thickness_m: float = param("The frame plate's thickness along body z.", 1e-4, 0.1)
     frame_density_kg_per_m3: float = param("The frame plate's density.", 10.0, 20000.0)
-    piezo_volume_m3: float = param("The volume of one bimorph actuator.", 1e-12, 1e-6)
-    piezo_density_kg_per_m3: float = param("The bimorph actuators' density.", 10.0, 20000.0)
     leg_mount_front_x_m: float = param("The x of the front legs' (1, 3) crank hinge O.",
                                        -0.05, 0.05)
     leg_mount_rear_x_m: float = param("The x of the rear legs' (2, 4) crank hinge O, at most the "
@@ -75,10 +76,6 @@ class BodyParams:
     def __post_init__(self):
         require_range("body.leg_mount_rear_x_m", self.leg_mount_rear_x_m, None,
                       self.leg_mount_front_x_m)
-
-    @property
-    def piezo_mass_kg(self) -> float:
-        return self.piezo_volume_m3 * self.piezo_density_kg_per_m3  # Table 4
 
     @property
     def frame_mass_kg(self) -> float:
@@ -127,6 +124,7 @@ class LegLayout:
     link_com_leg: np.ndarray     # (8, 2) centre of mass in the leg frame
     link_inertia: np.ndarray     # (8,) about the hinge axis through the centre of mass
     link_origin_leg: np.ndarray  # (8, 2) joint (link frame) origin in the leg frame
+    piezo_mass_kg: float         # one bimorph's whole mass (pliobot_sim.model.piezo.mass_kg)
 
 
 def leg_layout(kinematics, masses: LegDynamicsParams, piezo_mass_kg: float) -> LegLayout:
@@ -164,7 +162,7 @@ def leg_layout(kinematics, masses: LegDynamicsParams, piezo_mass_kg: float) -> L
         inertia[LOWER_LEG] += (m0 * np.sum((c0 - com[LOWER_LEG]) ** 2)
                                + masses.foot_mass_kg * np.sum((pts["D"] - com[LOWER_LEG]) ** 2))
     return LegLayout(pts, np.array(axes), mass, com, inertia,
-                     np.array([origins[k] for k in range(LINKS_PER_LEG)]))
+                     np.array([origins[k] for k in range(LINKS_PER_LEG)]), float(piezo_mass_kg))
 
 
 def hinge_stiffness_vector(hinge_stiffness: dict) -> np.ndarray:
@@ -177,6 +175,12 @@ def leg_mounts_m(body: BodyParams) -> np.ndarray:
     return np.array([body.mount_m(leg) for leg in range(1, 5)])
 
 
+def feet_centre_m(body: BodyParams, layout: LegLayout) -> np.ndarray:
+    """(3,) the centre of the four neutral feet D relative to the frame's centre: the paper's G
+    in x and y (Section 2.2.5), where `base_mass_properties` puts the centre of mass."""
+    return leg_mounts_m(body).mean(axis=0) + leg_to_body(layout.points["D"])
+
+
 def base_mass_properties(body: BodyParams, layout: LegLayout, mounts_frame: np.ndarray):
     """Mass, centre of mass (3,, frame-centre coordinates) and inertia tensor (3, 3) about it of the
     simulated body: the frame plate (Table 4 composite) and the fixed part of the eight bimorphs
@@ -186,7 +190,7 @@ def base_mass_properties(body: BodyParams, layout: LegLayout, mounts_frame: np.n
     axis)."""
     L, W, H = body.frame_length_m, body.frame_width_m, body.frame_thickness_m
     slider_mass = float(layout.link_mass_kg[SLIDER1])
-    box_mass = body.frame_mass_kg + 8 * (body.piezo_mass_kg - slider_mass)
+    box_mass = body.frame_mass_kg + 8 * (layout.piezo_mass_kg - slider_mass)
     parts = [(box_mass, np.zeros(3), np.diag([box_mass * (W * W + H * H) / 12, box_mass * (L * L + H * H) / 12,
                                                 box_mass * (L * L + W * W) / 12]))]
     for leg in range(4):

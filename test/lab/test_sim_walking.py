@@ -79,10 +79,13 @@ def test_trot_turn_rate_follows_the_sliding_diagonal(feet_x_mm):
     """Open-loop trot turns (left: Sl 0.2, Sr 2 mm; in place: 2, -2 mm), 0.5-2 s: the yaw rate is
     Eq. 39's times turning.skid_efficiency(L, W) = L^2 / (L^2 + W^2), the rate of a diagonal
     stance pair whose feet slide (Eq. 39 has no slip; our feet move only fore-aft relative to the
-    body, so a turn must slide them sideways). Feet at x +-8 mm (W 16 mm, L 14 mm): eta 0.434,
-    measured 0.413 (left) / 0.402 (in place) of Eq. 39; at +-6 mm: eta 0.576, measured 0.573 /
-    0.545. Held within 0.85-1.1 of the closed form, so both the level and its change with the
-    wheelbase (x1.33 predicted) are checked; the rate is ~1 / eta too high for Eq. 39 alone."""
+    body, so a turn must slide them sideways). The closed form is the rate of feet that slide
+    through the whole stance; feet that stick for part of it turn less. Feet at x +-8 mm from the
+    centre of mass (W 16 mm, L 14 mm): eta 0.434, measured 2026-12-17 0.77 (left) / 0.85 (in
+    place) of it; at +-6 mm: eta 0.576, measured 0.84 / 0.85. (With the centre of mass 1.29 mm
+    ahead of the feet, before 2026-12-17, the body rocked and the feet slid more: 0.95 / 0.93.)
+    Held within 0.7-1.1 of the closed form, so both the level and its change with the wheelbase
+    (x1.33 predicted) are checked; the rate is ~1 / eta too high for Eq. 39 alone."""
     sim = simulator(dict(feet_at_x(feet_x_mm * 1e-3)))
     body = sim.config.body
     track, wheelbase = 2 * body.leg_mount_y_m, body.leg_mount_front_x_m - body.leg_mount_rear_x_m
@@ -95,7 +98,7 @@ def test_trot_turn_rate_follows_the_sliding_diagonal(feet_x_mm):
         print(f"\ntrot Sl {s_l * 1e3:.1f} Sr {s_r * 1e3:.1f} mm, feet x +-{feet_x_mm:.0f} mm: "
               f"{math.degrees(rate):.0f} deg/s = {rate / eq39:.3f} of Eq. 39, "
               f"{rate / skid:.3f} of the sliding diagonal (eta {skid / eq39:.3f})")
-        assert 0.85 < rate / skid < 1.1
+        assert 0.7 < rate / skid < 1.1
     sim.close()
 
 

@@ -110,7 +110,7 @@ def test_one_gravity_for_the_world_and_the_legs():
         sim.reset()
         assert sim.client.getPhysicsEngineParameters()["gravityAccelerationZ"] == -1.62
     leg = LegDynamics(moon.kinematics, moon.leg_dynamics, hinge.hinge_stiffnesses_nm_per_rad(moon.hinges),
-                      moon.body.piezo_mass_kg, piezo.series_stiffness_n_per_m(moon.piezo))
+                      piezo.mass_kg(moon.piezo), piezo.series_stiffness_n_per_m(moon.piezo))
     expected = 1.0 / np.diag(np.linalg.inv(leg.foot_stiffness("piezo")))
     np.testing.assert_allclose(leg_foot_stiffness_n_per_m(moon), expected, rtol=1e-12)
     earth = leg_foot_stiffness_n_per_m(SimConfig())
