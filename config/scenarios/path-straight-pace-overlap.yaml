@@ -1,4 +1,4 @@
-description: "Beyond the paper, both: the 0.8 m straight line of path-straight followed with position feedback, in pace with overlapping stances (swing_fraction 0.3, as straight-pace-overlap, whose yaw-only run drifts sideways 0.95 cm); pace walks at S / (0.7 T) = 5.7 cm/s, so the run is longer than path-straight's"
+description: "Beyond the paper, both: the 0.8 m straight line of path-straight followed with position feedback, in pace with overlapping stances (swing_fraction 0.3, as straight-pace-overlap, whose yaw-only run drifts sideways); pace walks at S / (0.7 T) = 5.7 cm/s, so the run is longer than path-straight's"
 duration_s: 16.0
 gains: straight
 controller: {gait: pace, trajectory: quintic, frequency_hz: 40.0, base_step_m: 0.001,

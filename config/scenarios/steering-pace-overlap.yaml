@@ -1,4 +1,4 @@
-description: "Beyond the paper: multi-angle steering (paper Fig. 33: psi_ref 0 -> 180 deg in 30 deg steps, the paper's steering gains) in pace with overlapping stances (swing_fraction 0.3: each foot swings in 0.3 T, four feet down for 0.2 T at each exchange; below the no-flight bound 0.31 of pliobot_sim.model.pace for config/body.yaml, test_pace), the paper's trajectory shape otherwise"
+description: "Beyond the paper: multi-angle steering (paper Fig. 33: psi_ref 0 -> 180 deg in 30 deg steps, the paper's steering gains) in pace with overlapping stances (swing_fraction 0.3: each foot swings in 0.3 T, four feet down for 0.2 T at each exchange; the simulated pace does not leave the ground at it, test_pace; pliobot_sim.model.pace gives 0.23 as a sufficient bound), the paper's trajectory shape otherwise"
 duration_s: 14.0
 gains: steering
 controller: {gait: pace, trajectory: quintic, frequency_hz: 40.0, base_step_m: 0.001,
