@@ -56,6 +56,11 @@ class Bound:
         """Whether `value` (None or NaN where undefined: not met) is within the bound."""
         return value is not None and math.isfinite(value) and abs(value) <= self.limit
 
+    def met_by(self, summary: dict) -> bool:
+        """Whether a judged run meets the bound: it never tipped over, and its figure is within
+        the bound (a tipped robot's figures are no walking robot's)."""
+        return summary.get("tipped_over_at_s") is None and self.met(summary.get(self.key))
+
 
 BOUNDS = {
     "open-trot": Bound("max_abs_yaw_deg", 10.0, "Fig. 27"),

@@ -1,11 +1,24 @@
 """How robust a scenario's figures are to a tiny change of its start (beyond the paper).
 
-A gait can be chaotic (ours was, with legs whose body modes sat on the gait's excitation: see
-docs/report/sensitivity.md), and then one run's figure can be luck. `study` reruns scenarios
-through the cores (pliobot_control.lab.core_loop: the same ticks as the node graph, bit for bit,
-judged by the same judge.summarize) with the start yaw perturbed, optionally for several robot
-`Variant`s, and returns the judged metrics of every run; `markdown` renders them for the report,
-test/studies/bench_robustness.py and bench_sensitivity.py print them.
+A gait can be chaotic (the paper's pace is, on our robot: pliobot_sim.model.pace), and then one
+run's figure is one sample of a distribution: another machine, whose arithmetic differs in the
+last bit somewhere, gets another sample. `study` reruns scenarios through the cores
+(pliobot_control.lab.core_loop: the same ticks as the node graph, bit for bit, judged by the
+same judge.summarize) with the start yaw perturbed, optionally for several robot `Variant`s (the
+report's leg models: `leg_model_variants`), and returns the judged metrics of every run. Two
+kinds of start:
+
+- PERTURBATIONS_MRAD, 0 to +-10 mrad (at most 0.57 deg): the distribution a figure is reported
+  as when it is chaotic (`Spread`: min / median / max, how many starts meet the bound);
+- PROBE_MRAD, 1e-12 rad: a change of the start in its last bits. A figure the probe leaves
+  unchanged to EXACT_RELATIVE is reproducible digit for digit on another machine (a periodic
+  gait forgets such a difference); one it changes is chaotic, reproducible only in
+  distribution.
+
+A run that tips over (judge.TIPPED_TILT_DEG) is stopped there with `stop_when_tipped`: its
+figures are no figures of a walking robot, and it counts as missing every bound.
+`markdown` renders the study for the report; test/studies/bench_robustness.py and
+bench_sensitivity.py print it.
 """
 
 from __future__ import annotations
@@ -20,18 +33,31 @@ from pliobot_sim.config import default_parameters as sim_defaults
 from pliobot_sim.model.kinematics import LegKinematics
 
 from pliobot_control.lab.core_loop import run_core
-from pliobot_control.lab.judge import BOUNDS, summarize
+from pliobot_control.lab.judge import BOUNDS, TIPPED_TILT_DEG, summarize
+from pliobot_control.lab.metrics import tilt_rad
 from pliobot_control.scenario import load_scenario
 
 PERTURBATIONS_MRAD = (0.0, 1.0, -1.0, 3.0, -3.0, 10.0, -10.0)
 """Start-yaw offsets: far below anything the figures are about (10 mrad = 0.57 deg)."""
 
-DEFAULT_SCENARIOS = ("straight-trot", "steering-trot", "steering-trot-skid", "square-trot",
+PROBE_MRAD = 1e-9
+"""The reproducibility probe: a start yaw of 1e-12 rad. It moves the start pose's points by
+~1e-14 m, some 1e4 times the last bit of their coordinates, far below anything physical: a
+figure it leaves unchanged does not depend on the last bits of the arithmetic (measured
+2026-12-17: the open-loop trot's figures move by ~1e-11 of themselves, the pace's by 2e-6 after
+1 s and by tens of percent after 2 s)."""
+
+EXACT_RELATIVE = 1e-6
+"""A figure is exactly reproducible if the probe changes it by at most this much of itself (the
+report prints three digits; periodic runs measured agree to ~1e-9 across machines)."""
+
+DEFAULT_SCENARIOS = ("open-pace-quintic", "open-pace-cycloid", "open-trot-quintic",
+                     "open-trot-cycloid", "straight", "steering", "square", "circle",
+                     "straight-trot", "steering-trot", "steering-trot-skid", "square-trot",
                      "straight-pace-overlap", "steering-pace-overlap",
                      "steering-pace-overlap-skid", "square-pace-overlap",
-                     "open-trot-quintic",
-                     "open-pace-quintic", "open-pace-cycloid",
                      "path-straight", "path-straight-pace-overlap", "path-square", "path-circle")
+"""Every scenario with a bound (or the paper's pace pair, Fig. 26), and the paper's circle."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -80,6 +106,7 @@ class Run:
     completed: bool
     summary: dict
     variant: str = "default"
+    data: object = None       # the run's RunData, when the study keeps it (`keep_data`)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -133,33 +160,160 @@ def feet_at_x(feet_x_m: float) -> tuple:
             ("body.leg_mount_rear_x_m", centre - feet_x_m - offset))
 
 
+class _Tipped(Exception):
+    """Raised from a core run's tick callback when the body has tipped over."""
+
+    def __init__(self, time_s: float, tilt_rad_: float):
+        super().__init__(f"tipped over at {time_s:.3f} s")
+        self.time_s, self.tilt_rad = time_s, tilt_rad_
+
+
+def _stop_when_tipped(state) -> None:
+    tilt = tilt_rad(*state.orientation_xyzw.tolist())
+    if math.degrees(tilt) > TIPPED_TILT_DEG:
+        raise _Tipped(state.time_s, tilt)
+
+
 def run_one(args) -> Run:
-    """One core run: (scenario name, start-yaw offset mrad[, Variant])."""
+    """One core run: (scenario name, start-yaw offset mrad[, Variant[, stop_when_tipped[,
+    keep_data]]]). With `keep_data` the Run carries its RunData; a run stopped when it tipped is
+    then run again up to TIP_MARGIN_S past the tip (the same ticks), for its data and a summary
+    of the figures it had until then."""
     name, yaw0_mrad, *rest = args
     variant = (rest[0] if rest else DEFAULT_VARIANT).check()
+    stop = bool(rest[1]) if len(rest) > 1 else False
+    keep = bool(rest[2]) if len(rest) > 2 else False
     scenario = load_scenario(name)
     scenario = dataclasses.replace(scenario, sim={**scenario.sim, **dict(variant.overrides),
                                                   "sim.initial_yaw_rad": yaw0_mrad * 1e-3})
-    core = run_core(scenario)
-    return Run(name, yaw0_mrad, core.completed, summarize(core.to_run_data(), scenario),
-               variant.label)
+    try:
+        core = run_core(scenario, on_tick=_stop_when_tipped if stop else None)
+    except _Tipped as tip:
+        if not keep:
+            return Run(name, yaw0_mrad, True, {"tipped_over_at_s": tip.time_s,
+                                               "max_tilt_deg": math.degrees(tip.tilt_rad)},
+                       variant.label)
+        scenario = dataclasses.replace(scenario, duration_s=tip.time_s + TIP_MARGIN_S)
+        core = run_core(scenario)
+    data = core.to_run_data()
+    return Run(name, yaw0_mrad, core.completed, summarize(data, scenario), variant.label,
+               data if keep else None)
+
+
+TIP_MARGIN_S = 0.05
+"""How long past its tip a kept run is recorded (its last figure shows the fall)."""
+
+
+def leg_model_variants(leg_models: Sequence[str]) -> tuple[Variant, ...]:
+    """One Variant per leg model, labelled by its `sim.leg_compliance` name."""
+    return tuple(Variant(leg, (("sim.leg_compliance", leg),)) for leg in leg_models)
 
 
 def study(names: Iterable[str] = DEFAULT_SCENARIOS,
           perturbations_mrad: Sequence[float] = PERTURBATIONS_MRAD,
-          processes: int = 2, variants: Sequence[Variant] = (DEFAULT_VARIANT,)) -> list[Run]:
+          processes: int = 2, variants: Sequence[Variant] = (DEFAULT_VARIANT,),
+          probe: bool = False, stop_when_tipped: bool = False,
+          keep_data: Sequence[str] = (), started=None) -> list[Run]:
     """Every scenario at every start-yaw offset (and for every robot variant), `processes` runs
-    at a time."""
+    at a time; with `probe` also at PROBE_MRAD; with `stop_when_tipped` a run ends when it tips;
+    the unperturbed runs of the variants labelled in `keep_data` keep their RunData. `started()`,
+    if given, is called once the pool's processes exist (work begun there, e.g. in a thread, is
+    not forked into them)."""
     variants = [v.check() for v in variants]   # refuse a typo before any run starts
-    jobs = [(name, p, v) for v in variants for name in names for p in perturbations_mrad]
+    names = list(names)
+    offsets = list(perturbations_mrad) + ([PROBE_MRAD] if probe else [])
+    jobs = [(name, p, v, stop_when_tipped, p == 0.0 and v.label in keep_data)
+            for v in variants for name in names for p in offsets]
+    # the longest runs first, so that the pool does not end waiting on one long run
+    durations = {name: load_scenario(name).duration_s for name in dict.fromkeys(names)}
+    order = sorted(range(len(jobs)), key=lambda i: -durations[jobs[i][0]])
     with multiprocessing.Pool(processes) as pool:
-        return pool.map(run_one, jobs)
+        if started is not None:
+            started()
+        done = pool.map(run_one, [jobs[i] for i in order], chunksize=1)
+    runs: list[Run] = [None] * len(jobs)          # back in the order of `jobs`
+    for i, run in zip(order, done):
+        runs[i] = run
+    return runs
+
+
+def tipped(run: Run) -> bool:
+    """Whether a run tipped over (or did not complete)."""
+    return run.summary.get("tipped_over_at_s") is not None or not run.completed
+
+
+@dataclasses.dataclass(frozen=True)
+class Spread:
+    """One figure of one scenario (and variant) over the perturbed starts."""
+
+    key: str
+    values: tuple                   # the upright starts' figures (None: undefined)
+    starts: int                     # how many perturbed starts
+    tipped: int                     # how many of them tipped over
+    nominal: float | None           # the 0 mrad start's figure
+    met: int | None                 # upright starts within the bound; None without a bound
+    exact: bool | None              # the probe left it unchanged; None without a probe run
+
+    @property
+    def finite(self) -> list[float]:
+        return _finite(self.values)
+
+    @property
+    def low(self) -> float | None:
+        return min(self.finite) if self.finite else None
+
+    @property
+    def median(self) -> float | None:
+        values = sorted(self.finite)
+        if not values:
+            return None
+        mid = len(values) // 2
+        return values[mid] if len(values) % 2 else 0.5 * (values[mid - 1] + values[mid])
+
+    @property
+    def high(self) -> float | None:
+        return max(self.finite) if self.finite else None
+
+
+def _same(a, b) -> bool:
+    if a is None or b is None:
+        return a is None and b is None
+    return abs(a - b) <= EXACT_RELATIVE * max(abs(a), abs(b), 1e-12)
+
+
+def spread(runs: Sequence[Run], key: str, bound: float | None = None,
+           scale=lambda v: v) -> Spread:
+    """`key` over `runs` (one scenario and variant): the perturbed starts' figures (tipped runs
+    left out), how many meet |figure| <= bound, and whether the probe start reproduces the
+    nominal one (`scale` maps a figure first, e.g. abs for a signed one)."""
+    starts = [r for r in runs if r.yaw0_mrad != PROBE_MRAD]
+    probe = [r for r in runs if r.yaw0_mrad == PROBE_MRAD]
+    upright = [r for r in starts if not tipped(r)]
+
+    def value(run):
+        v = run.summary.get(key)
+        return None if v is None or not math.isfinite(v) else scale(v)
+    values = tuple(value(r) for r in upright)
+    nominal_run = next((r for r in starts if r.yaw0_mrad == 0.0), None)
+    nominal = None if nominal_run is None or tipped(nominal_run) else value(nominal_run)
+    met = None if bound is None else sum(v is not None and abs(v) <= bound for v in values)
+    exact = None
+    if probe and nominal_run is not None:
+        p = probe[0]
+        if tipped(p) or tipped(nominal_run):
+            exact = tipped(p) and tipped(nominal_run) and _same(
+                p.summary.get("tipped_over_at_s"), nominal_run.summary.get("tipped_over_at_s"))
+        else:
+            exact = _same(value(p), nominal)
+    return Spread(key, values, len(starts), len(starts) - len(upright), nominal, met, exact)
 
 
 def pace_pairs(runs: Sequence[Run]) -> tuple[int, int]:
-    """Of the starts with both open-loop paces, how many have the quintic's max |yaw| below the
-    cycloid's (the paper's Fig. 26 claim), and how many such starts there are."""
-    yaw = {(r.scenario, r.yaw0_mrad): r.summary.get("max_abs_yaw_deg") for r in runs}
+    """Of the perturbed starts with both open-loop paces (one variant's runs), how many have the
+    quintic's max |yaw| below the cycloid's (the paper's Fig. 26 claim), and how many such starts
+    there are; a start where either tipped over has no such comparison."""
+    yaw = {(r.scenario, r.yaw0_mrad): r.summary.get("max_abs_yaw_deg") for r in runs
+           if r.yaw0_mrad != PROBE_MRAD and not tipped(r)}
     starts = [p for (name, p) in yaw if name == "open-pace-quintic"
               and ("open-pace-cycloid", p) in yaw]
     pairs = [(yaw[("open-pace-quintic", p)], yaw[("open-pace-cycloid", p)]) for p in starts]
@@ -171,22 +325,35 @@ def _finite(values) -> list[float]:
     return [v for v in values if v is not None and math.isfinite(v)]
 
 
+def fmt3(value) -> str:
+    return "n/a" if value is None else f"{value:.3g}"
+
+
 def markdown(runs: Sequence[Run]) -> list[str]:
-    """One table row per scenario and judged metric: the range over the runs, how many meet the
-    bound, and how many tipped over."""
-    names = list(dict.fromkeys(r.scenario for r in runs))
-    offsets = ", ".join(f"{p:g}" for p in dict.fromkeys(r.yaw0_mrad for r in runs))
+    """One table row per variant, scenario and judged metric: min / median / max over the
+    perturbed starts, how many meet the bound, how many tipped over, and (with a probe run)
+    whether the figure is exactly reproducible."""
+    offsets = ", ".join(f"{p:g}" for p in dict.fromkeys(
+        r.yaw0_mrad for r in runs if r.yaw0_mrad != PROBE_MRAD))
+    probed = any(r.yaw0_mrad == PROBE_MRAD for r in runs)
     lines = [f"Each run again through the cores with the start yaw offset by {offsets} mrad "
              "(pliobot_control.lab.robustness; the nominal run is the 0 mrad one, bit for bit the "
-             "graph's).", "",
-             "| scenario | metric | over the runs | bound met | tipped over |", "|---|---|---|---|---|"]
-    for name in names:
-        mine = [r for r in runs if r.scenario == name]
-        tipped = sum(r.summary.get("tipped_over_at_s") is not None or not r.completed for r in mine)
-        for row in judged(name):
-            values = _finite(r.summary.get(row.key) for r in mine)
-            spread = f"{min(values):.3g} .. {max(values):.3g}" if values else "n/a"
-            met = ("-" if row.bound is None else
-                   f"{row.met(values)} of {len(mine)} (<= {row.bound:g})")
-            lines.append(f"| {name} | {row.label} | {spread} | {met} | {tipped} of {len(mine)} |")
+             "graph's)" + (f", and once by {PROBE_MRAD * 1e-3:g} rad, a last-bit change: "
+                           "'exact' if that leaves the figure unchanged to "
+                           f"{EXACT_RELATIVE:g} of itself (reproducible digit for digit), "
+                           "'chaotic' if not (reproducible in distribution only)." if probed
+                           else "."), "",
+             "| leg model | scenario | metric | min / median / max | bound met | tipped over "
+             "| reproducible |", "|---|---|---|---|---|---|---|"]
+    for variant in dict.fromkeys(r.variant for r in runs):
+        mine = [r for r in runs if r.variant == variant]
+        for name in dict.fromkeys(r.scenario for r in mine):
+            group = [r for r in mine if r.scenario == name]
+            for row in judged(name):
+                s = spread(group, row.key, row.bound)
+                met = "-" if s.met is None else f"{s.met} of {s.starts} (<= {row.bound:g})"
+                exact = "-" if s.exact is None else ("exact" if s.exact else "chaotic")
+                lines.append(f"| {variant} | {name} | {row.label} | {fmt3(s.low)} / "
+                             f"{fmt3(s.median)} / {fmt3(s.high)} | {met} | {s.tipped} of "
+                             f"{s.starts} | {exact} |")
     return lines

@@ -1,69 +1,151 @@
 """The report machinery: a short suite end to end (run, record, measure, write), its rows and
 results table, the README block, and the narrative's figures coming from the run."""
 
+import dataclasses
 import json
 import math
 import re
+from pathlib import Path
 
 import pytest
+import yaml
 
 from pliobot_control.lab import report
 from pliobot_control.lab.judge import BOUNDS
 from pliobot_control.lab.report import narrative, suite
 from pliobot_control.lab.report.write import RESULTS_BEGIN, RESULTS_END, replace_results
+from pliobot_control.scenario import resolve
 
 
 def test_report_runs_a_short_scenario_and_writes_its_table(tmp_path):
+    """Two scenarios in both leg models through the graph, 0.3 s: recorded, judged, drawn, with
+    a column per leg model in every table and the README's block."""
     results = report.run_suite(["straight", "open-trot-quintic"], tmp_path, jobs=2,
-                               progress=None, duration_s=0.3)
-    for name in results:
-        assert results[name]["returncode"] == 0, (tmp_path / f"{name}.log").read_text()
+                               progress=None, duration_s=0.3, leg_models=report.LEG_MODELS)
+    assert list(results) == list(report.LEG_MODELS)
+    for leg, runs in results.items():
+        for name in runs:
+            assert runs[name]["returncode"] == 0, (tmp_path / f"{name}.{leg}.log").read_text()
+            written = yaml.safe_load(Path(runs[name]["scenario"]).read_text())
+            assert written["sim"]["sim"]["leg_compliance"] == leg      # the leg model, by name
     readme = tmp_path / "repo" / "README.md"
     readme.parent.mkdir()
     readme.write_text(f"# intro\n{RESULTS_BEGIN}\nstale table\n{RESULTS_END}\n## after\n")
     written = report.write_report(results, tmp_path, suite_wall_s=1.0, jobs=2, readme=readme)
-    assert (tmp_path / "open-trot-quintic.png").stat().st_size > 1000
-    assert "| max abs yaw | within +-10 deg (Fig. 27) |" in (tmp_path / "report.md").read_text()
+    for leg in report.LEG_MODELS:
+        assert (tmp_path / f"open-trot-quintic.{leg}.png").stat().st_size > 1000
+    text = (tmp_path / "report.md").read_text()
+    assert "| metric | paper | compliant legs (piezo) | verdict | rigid legs (the paper's) | " \
+           "verdict |" in text
+    assert "| max abs yaw | within +-10 deg (Fig. 27) |" in text
     # read, judged and drawn two at a time, the same numbers as one at a time
     (tmp_path / "serial").mkdir()
     assert report.write_report(results, tmp_path / "serial", suite_wall_s=1.0, jobs=1) == written
-    text = (tmp_path / "report.md").read_text()
     assert "## straight" in text and "| max lateral deviation | 0.4 cm (Fig. 32) |" in text
-    assert (tmp_path / "straight.png").stat().st_size > 1000
     stored = json.loads((tmp_path / "metrics.json").read_text())
-    assert stored["straight"]["odom_samples"] == 301.0  # ticks 0..300 of a 0.3 s run
     assert stored == json.loads(json.dumps(written, default=str))
+    piezo, rigid = stored["runs"]["piezo"]["straight"], stored["runs"]["rigid"]["straight"]
+    assert piezo["odom_samples"] == rigid["odom_samples"] == 301.0  # ticks 0..300 of a 0.3 s run
+    assert piezo["max_lateral_deviation_cm"] != rigid["max_lateral_deviation_cm"]
     # the support table, from the recorded foot contacts: shares of the ticks that add up to 1
-    shares = [stored["straight"][key] for key in report.SUPPORT_KEYS]
+    shares = [piezo[key] for key in report.SUPPORT_KEYS]
     assert sum(shares) == pytest.approx(1.0, abs=1e-12)
-    assert "| straight | pace | " + " | ".join(f"{v:.2f}" for v in shares) in text
-    # the results table: one row per stated result, our figure and the bound's verdict
-    deviation = stored["straight"]["max_lateral_deviation_cm"]
-    verdict = "meets" if abs(deviation) <= BOUNDS["straight"].limit else "misses"
+    assert "| straight | piezo | pace | " + " | ".join(f"{v:.2f}" for v in shares) in text
+    # the results table: one row per stated result, our figure and the verdict per leg model
+    cells = []
+    for summary in (piezo, rigid):
+        deviation = summary["max_lateral_deviation_cm"]
+        ok = summary["tipped_over_at_s"] is None and abs(deviation) <= BOUNDS["straight"].limit
+        figure = (f"tipped over at {summary['tipped_over_at_s']:.2f} s"
+                  if summary["tipped_over_at_s"] is not None else f"{deviation:.3g} cm")
+        cells.append((figure, "meets" if ok else "misses"))
     row = (f"| [straight](report.md#straight) | max lateral deviation | 0.4 cm (Fig. 32) | "
-           f"{deviation:.3g} cm | {verdict} |")
+           f"{cells[0][0]} | {cells[0][1]} | {cells[1][0]} | {cells[1][1]} |")
     assert row in (tmp_path / "summary.md").read_text().splitlines()
     # and the README's block, linked into the report's folder, the rest of the file kept
     lines = readme.read_text().splitlines()
     assert lines[:2] == ["# intro", RESULTS_BEGIN] and lines[-2:] == [RESULTS_END, "## after"]
     assert "stale table" not in lines
-    # one row per paper result, each run of it a linked cell with its figure and verdict
+    # one row per paper result, a column per leg model, each run a linked cell
     assert (f"| straight line: max lateral deviation (Fig. 32) | <= 0.4 cm | "
-            f"[straight {deviation:.3g} cm {verdict}](../report.md#straight) |") in lines
+            f"[straight {cells[0][0]}: {cells[0][1]}](../report.md#straight) | "
+            f"[straight {cells[1][0]}: {cells[1][1]}](../report.md#straight) |") in lines
 
 
-def test_robustness_table_counts_bounds_and_tipping():
-    """markdown() on synthetic runs: the range, the runs within the bound, the tipped ones."""
-    from pliobot_control.lab.robustness import Run, markdown
+def _run(scenario, yaw0, summary, variant="default"):
+    from pliobot_control.lab.robustness import Run
+    return Run(scenario, yaw0, True, summary, variant)
 
-    runs = [Run("straight-trot", 0.0, True, {"max_lateral_deviation_cm": 0.3}),
-            Run("straight-trot", 1.0, True, {"max_lateral_deviation_cm": 0.5}),
-            Run("straight-trot", -1.0, True, {"max_lateral_deviation_cm": 0.4,
-                                               "tipped_over_at_s": 2.0})]
+
+def test_robustness_table_counts_bounds_tipping_and_reproducibility():
+    """markdown() on synthetic runs: min / median / max of the upright starts, the starts within
+    the bound (a tipped one never is), the tipped ones, and 'exact' when the probe start gives
+    the nominal figure, 'chaotic' when it does not."""
+    from pliobot_control.lab.robustness import PROBE_MRAD, markdown
+
+    runs = [_run("straight-trot", 0.0, {"max_lateral_deviation_cm": 0.3}),
+            _run("straight-trot", 1.0, {"max_lateral_deviation_cm": 0.5}),
+            _run("straight-trot", -1.0, {"max_lateral_deviation_cm": 0.35}),
+            _run("straight-trot", 3.0, {"max_lateral_deviation_cm": 0.1,
+                                        "tipped_over_at_s": 2.0}),
+            _run("straight-trot", PROBE_MRAD, {"max_lateral_deviation_cm": 0.3 * (1 + 1e-9)}),
+            _run("straight", 0.0, {"max_lateral_deviation_cm": 1.0}, "rigid"),
+            _run("straight", PROBE_MRAD, {"max_lateral_deviation_cm": 1.1}, "rigid")]
     table = "\n".join(markdown(runs))
-    assert "| straight-trot | max lateral deviation, cm | 0.3 .. 0.5 | 2 of 3 (<= 0.4) | 1 of 3 |" \
-        in table
-    assert "0, 1, -1 mrad" in table
+    assert "| default | straight-trot | max lateral deviation, cm | 0.3 / 0.35 / 0.5 | 2 of 4 " \
+           "(<= 0.4) | 1 of 4 | exact |" in table
+    assert "| rigid | straight | max lateral deviation, cm | 1 / 1 / 1 | 0 of 1 (<= 0.4) | " \
+           "0 of 1 | chaotic |" in table
+    assert "0, 1, -1, 3 mrad" in table
+
+
+def test_a_chaotic_figure_is_a_distribution_and_an_exact_one_a_number():
+    """Row.cells: a figure the probe leaves unchanged is the run's, marked exact; one it changes
+    is min / median / max over the starts, its verdict counted over them."""
+    from pliobot_control.lab.report.rows import rows_for
+    from pliobot_control.lab.robustness import PROBE_MRAD, spread
+
+    row = next(r for r in rows_for("straight") if r.result)
+    values = (0.2, 0.5, 0.3, 1.2, 0.35)
+    runs = [_run("straight", p, {row.key: v}) for p, v in zip((0.0, 1.0, -1.0, 3.0, -3.0), values)]
+    chaotic = spread(runs + [_run("straight", PROBE_MRAD, {row.key: 0.25})], row.key, 0.4)
+    assert chaotic.exact is False and (chaotic.low, chaotic.median, chaotic.high) == (0.2, 0.35, 1.2)
+    assert row.cells({row.key: 0.2}, chaotic) == (
+        "0.2 / 0.35 / 1.2 cm (chaotic)", "meets in 3, misses in 2 of 5 starts")
+    exact = spread(runs + [_run("straight", PROBE_MRAD, {row.key: 0.2})], row.key, 0.4)
+    assert exact.exact is True
+    assert row.cells({row.key: 0.2}, exact) == ("0.2 cm, exact", "meets")
+    tipped = spread([_run("straight", p, {"tipped_over_at_s": 0.5}) for p in (0.0, 1.0)]
+                    + [_run("straight", PROBE_MRAD, {"tipped_over_at_s": 0.5})], row.key, 0.4)
+    assert (tipped.tipped, tipped.met, tipped.exact) == (2, 0, True)
+
+
+def test_a_study_run_that_tips_over_stops_there():
+    """Rigid legs tip the paper's straight pace within the first second: the core run is stopped
+    at the tick the tilt passes 60 deg, not run for its 10 s."""
+    from pliobot_control.lab.robustness import leg_model_variants, run_one, tipped
+
+    rigid = leg_model_variants(("rigid",))[0]
+    run = run_one(("straight", 0.0, rigid, True))
+    assert tipped(run) and run.summary["tipped_over_at_s"] < 1.0
+    assert run.summary["max_tilt_deg"] > 60.0 and "duration_s" not in run.summary
+
+
+def test_the_probe_tells_a_periodic_gait_from_a_chaotic_one(tmp_path):
+    """A start 1e-12 rad off leaves the open-loop trot's figures unchanged to 1e-6 of themselves
+    after 1 s, and changes the pace's after 2 s."""
+    from pliobot_control.lab.robustness import PROBE_MRAD, run_one, spread
+
+    exact = {}
+    for name, seconds in (("open-trot-quintic", 1.0), ("open-pace-quintic", 2.0)):
+        document = yaml.safe_load(resolve(name).read_text())
+        document["duration_s"] = seconds
+        path = tmp_path / f"{name}.yaml"
+        path.write_text(yaml.safe_dump(document))
+        runs = [run_one((str(path), 0.0)), run_one((str(path), PROBE_MRAD))]
+        runs = [dataclasses.replace(r, scenario=name) for r in runs]
+        exact[name] = spread(runs, "max_abs_yaw_deg").exact
+    assert exact == {"open-trot-quintic": True, "open-pace-quintic": False}
 
 
 def test_pace_pairs_compare_quintic_and_cycloid_at_the_same_start():
@@ -99,7 +181,7 @@ def test_suite_results_come_in_suite_order_whatever_finishes_first(tmp_path, mon
 
     class FakeProcess:
         def __init__(self, cmd, **_):
-            self.name = cmd[-3]
+            self.name = Path(cmd[-3]).stem.split(".")[0]
             self.returncode = None
 
         def poll(self):
@@ -111,10 +193,12 @@ def test_suite_results_come_in_suite_order_whatever_finishes_first(tmp_path, mon
 
     monkeypatch.setattr(suite.subprocess, "Popen", FakeProcess)
     monkeypatch.setattr(suite.time, "sleep", lambda _: None)
+    monkeypatch.setattr(suite, "run_file", lambda name, leg, out, duration: out / f"{name}.{leg}.yaml")
     finished = []
-    results = report.run_suite(["first", "second"], tmp_path, jobs=2, progress=finished.append)
-    assert [line.split()[1] for line in finished] == ["second", "first"]
-    assert list(results) == ["first", "second"]
+    results = report.run_suite(["first", "second"], tmp_path, jobs=2, progress=finished.append,
+                               leg_models=("piezo",))
+    assert [line.split()[1].split(".")[0] for line in finished] == ["second", "first"]
+    assert list(results["piezo"]) == ["first", "second"]
 
 
 def test_the_results_block_is_replaced_only_between_its_markers():
@@ -128,7 +212,7 @@ def test_no_figure_is_typed_into_the_narrative():
     """Every digit of narrative.md outside its {placeholders} is the paper's numbering (Section,
     Eq., Fig.) or part of a formula; a measured or computed figure must be a placeholder."""
     text = re.sub(r"\{[^{}]*\}", "", narrative.TEMPLATE.read_text())
-    allowed = (r"(Section|Eqs?\.|Figs?\.) \d+(-\d+)?", r"\^2", r"\[0, T/2\]", r"T/2", r"1/lm",
+    allowed = (r"(Section|Table|Eqs?\.|Figs?\.) \d+(\.\d+)*(-\d+)?", r"\^2", r"\[0, T/2\]", r"T/2", r"1/lm",
                r"S0", r"\b2 k delta", r"/ 2\b", r"omega = 0", r"0, 1, 2 and 3-4 feet",
                r"force > 0")
     for pattern in allowed:
@@ -139,15 +223,17 @@ def test_no_figure_is_typed_into_the_narrative():
 def test_every_placeholder_is_filled_and_a_missing_figure_reads_n_a():
     names = {name for block in narrative.blocks().values()
              for name in re.findall(r"\{([a-z_]+)[:}]", block)}
-    given = set(narrative.robot_figures()) | set(narrative.measured_figures({}))
-    local = {"wall_s", "scenarios", "jobs", "robustness_runs", "returncode", "stem",
+    given = set(narrative.robot_figures()) | set(narrative.measured_figures(
+        {leg: {} for leg in report.LEG_MODELS}))
+    local = {"wall_s", "scenarios", "leg_models", "jobs", "robustness_runs", "returncode", "stem",
              "p_only_heading_deg", "max_start_deg", "quintic_deg", "cycloid_deg", "verdict",
              "below", "starts", "trot_airborne", "trot_one_foot", "pace_airborne",
-             "pace_one_foot", "pace_bounce", "trot_bounce"}     # filled by write.py's sections
+             "pace_one_foot", "pace_bounce", "trot_bounce", "leg_model", "same",
+             "compared", "graph_legs", "core_legs"}     # filled by write.py's sections
     assert names - given - local == set()
     assert narrative.render("pace_pair_starts", {"below": None, "starts": 7}) == \
-        "Over the 7 perturbed starts of the last section the quintic's is below the cycloid's " \
-        "in n/a of 7."
+        "Over the perturbed starts of the last section with both runs upright, the quintic's " \
+        "is below the cycloid's in n/a of 7."
 
 
 def test_the_narrative_follows_the_runs_figures():
@@ -163,15 +249,16 @@ def test_the_narrative_follows_the_runs_figures():
         "straight-pace-overlap": {"duration_s": 10.0, "max_lateral_deviation_cm": 0.35,
                                   "end_offset_x_cm": 50.0, "end_offset_y_cm": -1.0},
     }
-    values = {**narrative.robot_figures(), **narrative.measured_figures(runs)}
+    values = {**narrative.robot_figures(), **narrative.measured_figures({"piezo": runs})}
     text = narrative.render("head", values)
-    assert "a 45 deg step takes 0.42 s into its band (steering-trot)" in text
-    assert "The simulated trot turns reach 0.37-0.40 of Eq. 39, 0.86-0.93 of the sliding" in text
+    assert "a 45 deg step takes 0.424 s into its band (steering-trot)" in text
+    assert "The simulated trot turns (compliant legs) reach 0.37-0.40 of Eq. 39, 0.86-0.93 of " \
+           "the sliding" in text
     drift = math.degrees(math.atan2(1.0, 50.0))
     assert "The straight line meets its bound (0.35 cm)" in text
     assert f"walks {drift:.1f} deg off its heading" in text
     assert "The square then n/a its bound" in text                  # not in this suite
-    assert f"sigma* = {values['sigma_star']:.2f} for our body" in text
+    assert f"sigma* = {values['sigma_star']:.2f} for compliant legs" in text
 
 
 def test_a_mirror_run_walks_the_mirror_image_and_needs_a_mirror_symmetric_setpoint():

@@ -8,11 +8,11 @@ What the default model shows (figures printed by these tests and by test/benchma
 the reasons in pliobot_sim/simulator.py and config/leg.yaml): with the transmission lm = 0.4 mm
 the body-on-two-legs modes (23 Hz fore-aft, 38 Hz vertical) sit below the gait's 40 Hz strides
 and 80 Hz support alternation, so both gaits walk upright: pace at S = 2 mm rocks by ~12 deg of
-roll (no double support: the free side falls ~0.4 mm in half a cycle) but does not tip over;
-trot at S = 1 mm tilts < 1 deg. (At the earlier lm = 0.8 mm the modes sat on the excitation:
-pace tipped within 0.2 s and trot bounced chaotically; docs/report/sensitivity.md.) The first
-25 ms of pace agree within 0.3 deg of roll between sub-steps of 0.25, 0.125 and 0.0625 ms (test
-below). Speeds and yaw rates are measured over the first 0.1 s (four gait cycles).
+roll (no double support: the free side falls and lands early, pliobot_sim.model.pace) but does
+not tip over; trot at S = 1 mm tilts < 1 deg. (At the earlier lm = 0.8 mm the modes sat on the
+excitation: pace tipped within 0.2 s and trot bounced chaotically; docs/report/sensitivity.md.)
+The first 25 ms of pace agree within 0.3 deg of roll between sub-steps of 0.25, 0.125 and
+0.0625 ms (test below). Speeds and yaw rates are measured over the first 0.1 s (four gait cycles).
 """
 
 import math
@@ -68,6 +68,7 @@ def test_pace_early_motion_independent_of_substep():
         print(f"\nsub-steps 4 vs {substeps}: roll at 25 ms {math.degrees(a['roll'][k - 1]):.2f} vs "
               f"{math.degrees(b['roll'][k - 1]):.2f} deg, height {a['pos'][k, 2] * 1e3:.3f} vs {b['pos'][k, 2] * 1e3:.3f} mm")
         # Measured: roll -7.92 / -7.78 / -7.68 deg at 4 / 8 / 16 sub-steps, height within 5 um
+        # (2026-12-17, the centre of mass over the feet: -2.74 / -2.58 / -2.58 deg, 16 um)
         # (before the compliant sole was solved to convergence: -12.0 / -10.3 / -9.0 deg). The
         # tolerances are the previous model's; the present spread is ~10x smaller.
         assert droll < 3.5

@@ -1,21 +1,30 @@
 """`pliobot-report --out DIR`: run the report's suite through the node graph and write it.
 
-    pliobot-report --out docs/report                          # the whole suite, ~5 min on 2 cores
+    pliobot-report --out docs/report                          # the whole suite, ~25 min on 2 cores
     pliobot-report --out /tmp/r --scenarios straight --duration-s 0.5    # a quick check
 
-The whole suite also reruns the bounded scenarios from perturbed starts (robustness), mirrors
-two runs (suite.mirror_runs) and rewrites the results block of README.md (if it has one).
+Every scenario runs in each leg model (suite.LEG_MODELS), through the node graph for
+suite.GRAPH_LEG_MODELS (one graph at a time, on the caller's ROS_DOMAIN_ID, beside the core
+runs) and through the cores for the others. The whole suite also reruns every
+scenario from perturbed starts and a last-bit probe start in each leg model
+(robustness, runs that tip over stopped there), mirrors two runs (suite.mirror_runs), measures
+the pace's first swing (first_swing) and rewrites the results block of README.md (if it has
+one).
 """
 
 from __future__ import annotations
 
 import argparse
+import concurrent.futures
 import sys
 import time
 from pathlib import Path
 
 from pliobot_control.lab import robustness
-from pliobot_control.lab.report.suite import SUITE, mirror_runs, run_suite
+from pliobot_control.lab.report.first_swing import first_swing
+from pliobot_control.lab.report.suite import (
+    GRAPH_LEG_MODELS, LEG_MODELS, SUITE, mirror_runs, run_suite,
+)
 from pliobot_control.lab.report.write import write_report
 
 
@@ -32,6 +41,13 @@ def main(argv=None) -> int:
     parser.add_argument("--duration-s", type=float, default=None,
                         help="shorten every scenario to this sim time (quick checks)")
     parser.add_argument("--keep-recordings", action="store_true")
+    parser.add_argument("--leg-models", nargs="*", default=list(LEG_MODELS),
+                        help="sim.leg_compliance values to run every scenario in (default: "
+                             + ", ".join(LEG_MODELS) + "); those of --graph-leg-models through "
+                             "the node graph, the others through the cores (whole suite only)")
+    parser.add_argument("--graph-leg-models", nargs="*", default=list(GRAPH_LEG_MODELS),
+                        help="the leg models run through the node graph (default: "
+                             + ", ".join(GRAPH_LEG_MODELS) + ")")
     parser.add_argument("--no-robustness", action="store_true",
                         help="skip the start-perturbation study (pliobot_control.lab.robustness)")
     parser.add_argument("--readme", type=Path, default=None,
@@ -41,23 +57,46 @@ def main(argv=None) -> int:
     whole = args.scenarios is None and args.duration_s is None
     names = args.scenarios or list(SUITE)
     start = time.monotonic()
-    results = run_suite(names, args.out, args.jobs, duration_s=args.duration_s)
-    runs = mirrors = None
-    if whole and not args.no_robustness:
-        print("[report] robustness: the bounded runs again from perturbed starts (cores only)")
-        runs = robustness.study(processes=args.jobs)
+    graph_legs = [leg for leg in args.leg_models if leg in args.graph_leg_models]
+    runs = mirrors = swings = None
+    graph = []
+    with concurrent.futures.ThreadPoolExecutor(1) as background:
+        def start_graph():
+            graph.append(background.submit(run_suite, names, args.out, 1 if runs_study
+                                           else args.jobs, duration_s=args.duration_s,
+                                           leg_models=graph_legs))
+        runs_study = whole and not args.no_robustness
+        if runs_study:
+            # The graph runs go one at a time on the caller's own ROS domain, beside the study's
+            # core runs (no ROS), started once the study's processes exist (not forked into them).
+            print("[report] robustness: every run again from perturbed starts (cores only), "
+                  "beside the graph runs")
+            runs = robustness.study(SUITE, processes=args.jobs,
+                                    variants=robustness.leg_model_variants(args.leg_models),
+                                    probe=True, stop_when_tipped=True,
+                                    keep_data=[leg for leg in args.leg_models
+                                               if leg not in graph_legs],
+                                    started=start_graph)
+        else:
+            start_graph()
+        results = graph[0].result()
     if whole:
-        print("[report] mirror runs: the gait started on the other pair (cores only)")
-        mirrors = mirror_runs()
+        print("[report] mirror runs and the pace's first swing (cores only)")
+        mirrors = mirror_runs(leg_models=args.leg_models)
+        swings = {leg: first_swing(leg) for leg in args.leg_models}
     wall = time.monotonic() - start
     readme = args.readme or (Path("README.md") if whole else None)
-    write_report(results, args.out, wall, runs, jobs=args.jobs, mirrors=mirrors, readme=readme)
+    write_report(results, args.out, wall, runs, jobs=args.jobs, mirrors=mirrors, readme=readme,
+                 swings=swings)
     if not args.keep_recordings:
-        for result in results.values():
-            Path(result["record"]).unlink(missing_ok=True)
+        for by_name in results.values():
+            for result in by_name.values():
+                Path(result["record"]).unlink(missing_ok=True)
+                Path(result["scenario"]).unlink(missing_ok=True)
     print(f"[report] wrote {args.out / 'report.md'}, {args.out / 'metrics.json'} and "
           f"{args.out / 'summary.md'} ({wall:.0f} s)")
-    return 0 if all(r["returncode"] == 0 for r in results.values()) else 1
+    return 0 if all(r["returncode"] == 0 for by_name in results.values()
+                    for r in by_name.values()) else 1
 
 
 if __name__ == "__main__":

@@ -1,12 +1,17 @@
-"""The report's table rows: per scenario, a figure of `judge.summarize`, the paper's, a verdict.
+"""The report's table rows: per scenario, a figure of `judge.summarize`, the paper's, and per
+leg model our figure and its verdict.
 
     for row in rows_for("straight-trot"):
-        row.line(summary)          # "| max lateral deviation | 0.4 cm (Fig. 32) | 0.211 cm | meets |"
-    results_table(all_metrics, "report.md")   # one row per stated result, linked to its section
+        row.line({"piezo": (summary, spread), "rigid": (summary, spread)})
+        # "| max lateral deviation | 0.4 cm (Fig. 32) | 0.211 cm, exact | meets | ... |"
+    results_table(all_metrics, spreads, "report.md")   # one row per stated result
 
-Bounds come from `pliobot_control.lab.judge.BOUNDS`; the other paper figures are the paper's
-own (compared in kind). A scenario `<paper name><suffix>` (VARIANT_SUFFIXES) is judged by the
-paper scenario's rows.
+A figure comes with its spread over the perturbed starts (pliobot_control.lab.robustness.Spread)
+when the report has one: an exactly reproducible figure (a periodic run) is one number, marked
+'exact'; a chaotic one is min / median / max over the starts, marked 'chaotic', its verdict
+counted over them. Bounds come from `pliobot_control.lab.judge.BOUNDS`; the other paper figures
+are the paper's own (compared in kind). A scenario `<paper name><suffix>` (VARIANT_SUFFIXES) is
+judged by the paper scenario's rows.
 """
 
 from __future__ import annotations
@@ -16,6 +21,7 @@ from dataclasses import dataclass
 from typing import Callable
 
 from pliobot_control.lab.judge import BOUNDS, TIPPED_TILT_DEG
+from pliobot_control.lab.robustness import Spread
 
 VARIANT_SUFFIXES = ("-trot", "-pace-overlap")
 
@@ -37,10 +43,22 @@ def fmt(value, unit="") -> str:
     return f"{text} {unit}".strip()
 
 
+def _tipped(summary: dict) -> bool:
+    return summary.get("tipped_over_at_s") is not None
+
+
+def _counted(labels: list[str], starts: int) -> str:
+    """'meets (7 of 7 starts)', or 'meets in 3, misses in 4 of 7 starts'."""
+    counts = {label: labels.count(label) for label in dict.fromkeys(labels)}
+    if len(counts) == 1:
+        return f"{labels[0]} ({len(labels)} of {starts} starts)"
+    return ", ".join(f"{label} in {n}" for label, n in counts.items()) + f" of {starts} starts"
+
+
 @dataclass(frozen=True)
 class Row:
     """One line of the report: a figure, the paper's, and how ours is judged; `result`: one of
-    the results the summary table lists."""
+    the results the summary table lists; `family`: the BOUNDS family that judges it."""
 
     label: str
     key: str
@@ -48,13 +66,44 @@ class Row:
     unit: str = ""
     verdict: Callable[[float | None], str] | None = None
     result: bool = False
+    family: str | None = None
 
     def judge(self, summary: dict) -> str:
+        """The verdict on one run (a bound is missed by a run that tipped over)."""
+        if self.family is not None:
+            return "meets" if BOUNDS[self.family].met_by(summary) else "misses"
         return self.verdict(summary.get(self.key)) if self.verdict else ""
 
-    def line(self, summary: dict) -> str:
-        return (f"| {self.label} | {self.paper} | {fmt(summary.get(self.key), self.unit)} | "
-                f"{self.judge(summary)} |")
+    def cells(self, summary: dict, spread: Spread | None = None) -> tuple[str, str]:
+        """(our figure, its verdict) for one leg model: the run's, or with `spread` its
+        distribution over the perturbed starts when it is chaotic."""
+        if spread is None or spread.exact is not False:
+            if _tipped(summary) and self.family is not None:
+                figure = f"tipped over at {summary['tipped_over_at_s']:.2f} s"
+            else:
+                figure = fmt(summary.get(self.key), self.unit)
+            tag = "" if spread is None or spread.exact is None else ", exact"
+            return figure + tag, self.judge(summary)
+        if spread.starts and spread.tipped == spread.starts:
+            return (f"tipped over from all {spread.starts} starts",
+                    "misses" if self.family is not None else "")
+        figure = (f"{fmt(spread.low)} / {fmt(spread.median)} / {fmt(spread.high, self.unit)} "
+                  f"(chaotic)")
+        if spread.tipped:
+            figure += f", {spread.tipped} of {spread.starts} tipped"
+        if self.family is not None:
+            labels = ["meets"] * spread.met + ["misses"] * (spread.starts - spread.met)
+        elif self.verdict is not None:
+            labels = [self.verdict(v) for v in spread.values] + ["tipped"] * spread.tipped
+        else:
+            return figure, ""
+        return figure, _counted(labels, spread.starts)
+
+    def line(self, legs: dict) -> str:
+        """The table line: {leg model: (summary, spread or None)} in the table's column order."""
+        cells = [cell for summary, spread in legs.values()
+                 for cell in self.cells(summary, spread)]
+        return f"| {self.label} | {self.paper} | " + " | ".join(cells) + " |"
 
 
 def _within(family: str):
@@ -79,15 +128,31 @@ def _bounded(label: str, family: str, paper: str, unit: str) -> Row:
     """A row held to BOUNDS[family]; `paper` formats {limit} and {source}."""
     bound = BOUNDS[family]
     return Row(label, bound.key, paper.format(limit=f"{bound.limit:g}", source=bound.source),
-               unit, _within(family), result=True)
+               unit, _within(family), result=True, family=family)
 
 
-def upright_line(summary: dict) -> str:
-    """The first line of every table: whether the robot stayed on its feet."""
+def upright_cells(summary: dict, spread: Spread | None = None) -> tuple[str, str]:
+    """(whether the robot stayed on its feet, verdict) for one leg model, over the starts with
+    `spread` (of max_tilt_deg)."""
+    if spread is not None and spread.exact is False:
+        up = spread.starts - spread.tipped
+        figure = f"upright in {up} of {spread.starts} starts"
+        if up:
+            figure += f", max tilt {fmt(spread.low)} / {fmt(spread.median)} / " \
+                      f"{fmt(spread.high, 'deg')}"
+        labels = ["meets"] * up + ["misses"] * spread.tipped
+        return figure, _counted(labels, spread.starts)
     tipped = summary.get("tipped_over_at_s")
-    return f"| stays upright (tilt < {TIPPED_TILT_DEG:g} deg) | walks | " + (
-        f"tipped over at {tipped:.2f} s | misses |" if tipped is not None else
-        f"upright, max tilt {summary.get('max_tilt_deg', 0.0):.1f} deg | meets |")
+    tag = "" if spread is None or spread.exact is None else ", exact"
+    if tipped is not None:
+        return f"tipped over at {tipped:.2f} s{tag}", "misses"
+    return f"upright, max tilt {summary.get('max_tilt_deg', 0.0):.1f} deg{tag}", "meets"
+
+
+def upright_line(legs: dict) -> str:
+    """The first line of every table: whether the robot stayed on its feet, per leg model."""
+    cells = [cell for summary, spread in legs.values() for cell in upright_cells(summary, spread)]
+    return f"| stays upright (tilt < {TIPPED_TILT_DEG:g} deg) | walks | " + " | ".join(cells) + " |"
 
 
 # Not in the paper: a trot's diagonal stance pair turns at L^2 / (L^2 + W^2) of Eq. 39 when its
@@ -179,33 +244,54 @@ def rows_for(stem: str) -> list[Row]:
     return ROWS.get(stem) or ROWS.get(paper_family(stem), [])
 
 
-def pace_pair(all_metrics: dict) -> tuple[float, float, str] | None:
-    """Fig. 26's claim: (quintic's max |yaw|, cycloid's, verdict), None without both runs."""
-    pace = [all_metrics.get(f"open-pace-{k}", {}).get("max_abs_yaw_deg")
-            for k in ("quintic", "cycloid")]
-    if any(v is None for v in pace):
+def pace_pair(metrics: dict) -> tuple[float, float, str] | None:
+    """Fig. 26's claim in one leg model's runs ({stem: summary}): (quintic's max |yaw|,
+    cycloid's, verdict), None without both runs or if either tipped over."""
+    runs = [metrics.get(f"open-pace-{k}", {}) for k in ("quintic", "cycloid")]
+    pace = [run.get("max_abs_yaw_deg") for run in runs]
+    if any(v is None for v in pace) or any(_tipped(run) for run in runs):
         return None
     return pace[0], pace[1], "meets" if pace[0] < pace[1] else "misses"
 
 
-def results_table(all_metrics: dict, report_link: str) -> list[str]:
-    """One row per stated result of the runs in `all_metrics` (suite order): scenario (linked to
-    its section of `report_link`), the paper's bound, our figure, the verdict."""
-    lines = ["| scenario | result | paper | ours | verdict |", "|---|---|---|---|---|"]
-    for stem, summary in all_metrics.items():
+def _legs_of(all_metrics: dict, spreads: dict | None, stem: str, key: str | None) -> dict:
+    """{leg model: (summary, spread of `key` or None)} for one scenario."""
+    return {leg: (metrics.get(stem, {}),
+                  None if key is None else (spreads or {}).get(leg, {}).get(stem, {}).get(key))
+            for leg, metrics in all_metrics.items()}
+
+
+def results_table(all_metrics: dict, spreads: dict | None, report_link: str) -> list[str]:
+    """One row per stated result of the runs in `all_metrics` ({leg model: {stem: summary}},
+    suite order), with `spreads` ({leg model: {stem: {key: Spread}}}) where the study has them:
+    scenario (linked to its section of `report_link`), the paper's bound, and per leg model our
+    figure and its verdict."""
+    legs = list(all_metrics)
+    head = "| scenario | result | paper | " + " | ".join(f"{leg} legs | verdict" for leg in legs)
+    lines = [head + " |", "|---|---|---|" + "---|---|" * len(legs)]
+    stems = list(dict.fromkeys(stem for metrics in all_metrics.values() for stem in metrics))
+    for stem in stems:
         link = f"[{stem}]({report_link}#{stem})"
-        if "duration_s" not in summary:          # the run failed: no figures
-            lines.append(f"| {link} | run | completes | FAILED | misses |")
-            continue
+        failed = [leg for leg in legs if "duration_s" not in all_metrics[leg].get(stem, {})]
+        if failed:
+            lines.append(f"| {link} | run | completes | " + " | ".join(
+                "FAILED | misses" if leg in failed else "completed | meets" for leg in legs) + " |")
         for row in rows_for(stem):
             if row.result:
-                lines.append(f"| {link} | {row.label} | {row.paper} | "
-                             f"{fmt(summary.get(row.key), row.unit)} | {row.judge(summary)} |")
-        if stem == "open-pace-quintic" and (pair := pace_pair(all_metrics)):
-            quintic, cycloid, verdict = pair
+                cells = [cell for summary, spread in _legs_of(all_metrics, spreads, stem,
+                                                               row.key).values()
+                         for cell in row.cells(summary, spread)]
+                lines.append(f"| {link} | {row.label} | {row.paper} | " + " | ".join(cells)
+                             + " |")
+        if stem == "open-pace-quintic":
+            cells = []
+            for leg in legs:
+                pair = pace_pair(all_metrics[leg])
+                cells += ([f"quintic {pair[0]:.3g} deg, cycloid {pair[1]:.3g} deg", pair[2]]
+                          if pair else ["n/a (a run tipped over)", "misses"])
             lines.append(f"| [open-pace-quintic, -cycloid]({report_link}#pace-quintic-against-"
                          f"cycloid) | max abs yaw | quintic < cycloid (Fig. 26) | "
-                         f"quintic {quintic:.3g} deg, cycloid {cycloid:.3g} deg | {verdict} |")
+                         + " | ".join(cells) + " |")
     return lines
 
 
@@ -226,7 +312,7 @@ README_RESULTS = (
 )
 
 
-def _claim(stem: str, summary: dict | None) -> tuple[str, str] | None:
+def _claim(stem: str, summary: dict | None, spread: Spread | None) -> tuple[str, str] | None:
     """(bound, 'stem figure verdict') of the first result row of `stem`, None without the run."""
     if summary is None:
         return None
@@ -235,25 +321,44 @@ def _claim(stem: str, summary: dict | None) -> tuple[str, str] | None:
     row = next(r for r in rows_for(stem) if r.result)
     bound = BOUNDS.get(stem) or BOUNDS.get(paper_family(stem))
     text = f"<= {bound.limit:g} {row.unit}".strip() if bound else row.paper.split(" (")[0]
-    return text, f"{stem} {fmt(summary.get(row.key), row.unit)} {row.judge(summary)}"
+    figure, verdict = row.cells(summary, spread)
+    return text, f"{stem} {figure}: {verdict}"
 
 
-def readme_table(all_metrics: dict, report_link: str) -> list[str]:
+def readme_table(all_metrics: dict, spreads: dict | None, report_link: str,
+                 titles: dict | None = None) -> list[str]:
     """The short results table for the README: a row per paper result (README_RESULTS), the
-    paper's bound and every run of it in `all_metrics` with its figure and verdict."""
-    lines = ["| result | bound | ours (run: figure, verdict) |", "|---|---|---|"]
-    pair = pace_pair(all_metrics)
-    if pair:
+    paper's bound and, per leg model (a column each, `titles` naming them), every run of it with
+    its figure and verdict (a chaotic figure as min / median / max over the starts)."""
+    legs = list(all_metrics)
+    names = [(titles or {}).get(leg, f"{leg} legs") for leg in legs]
+    lines = ["| result | bound | " + " | ".join(names) + " |", "|---|---|" + "---|" * len(legs)]
+    pace_cells = []
+    for leg in legs:
+        pair = pace_pair(all_metrics[leg])
+        pace_cells.append(f"{pair[0]:.3g} vs {pair[1]:.3g} deg: {pair[2]}" if pair else
+                          "a run tipped over: misses")
+    if any(f"open-pace-{k}" in m for m in all_metrics.values() for k in ("quintic", "cycloid")):
         lines.append(f"| [open-loop pace: quintic drifts less than cycloid (Fig. 26)]"
                      f"({report_link}#pace-quintic-against-cycloid) | quintic < cycloid | "
-                     f"{pair[0]:.3g} vs {pair[1]:.3g} deg {pair[2]} |")
+                     + " | ".join(pace_cells) + " |")
     for label, stems in README_RESULTS:
-        claims = [(s, c) for s in stems if (c := _claim(s, all_metrics.get(s)))]
-        if not claims:
+        per_leg, bounds = [], set()
+        for leg in legs:
+            claims = []
+            for stem in stems:
+                row = next((r for r in rows_for(stem) if r.result), None)
+                spread = (spreads or {}).get(leg, {}).get(stem, {}).get(row.key) if row else None
+                claim = _claim(stem, all_metrics[leg].get(stem), spread)
+                if claim:
+                    claims.append((stem, claim))
+                    if claim[0]:
+                        bounds.add(claim[0])
+            per_leg.append(claims)
+        if not any(per_leg):
             continue
-        bounds = {c[0] for _, c in claims if c[0]}
         shared = bounds.pop() if len(bounds) == 1 else ""
-        cells = "; ".join(f"[{c[1]}{'' if shared else ' (' + c[0] + ')'}]({report_link}#{s})"
-                          for s, c in claims)
-        lines.append(f"| {label} | {shared or 'per run'} | {cells} |")
+        cells = ["; ".join(f"[{c[1]}{'' if shared else ' (' + c[0] + ')'}]({report_link}#{s})"
+                           for s, c in claims) for claims in per_leg]
+        lines.append(f"| {label} | {shared or 'per run'} | " + " | ".join(cells) + " |")
     return lines

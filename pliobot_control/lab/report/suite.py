@@ -1,8 +1,14 @@
-"""Which scenarios the report runs, and running them: each through the real node graph
-(`pliobot-run NAME --record`) in its own process and ROS domain, `jobs` at a time.
+"""Which scenarios the report runs, in which leg models, and running them: each scenario in
+each leg model through the real node graph (`pliobot-run FILE --record`) in its own process and
+ROS domain, `jobs` at a time.
 
-    results = run_suite(PAPER_SUITE, Path("out"), jobs=2)    # {name: returncode, wall_s, record}
+    results = run_suite(PAPER_SUITE, Path("out"), jobs=2)    # {"piezo": {name: result}}
     mirror = mirror_run("open-trot-quintic", 0.2)             # the gait started on the other pair
+
+A scenario chooses its leg model by name, `sim: {sim: {leg_compliance: rigid}}` (the config's
+default, `piezo`, otherwise); the report runs every scenario in each of LEG_MODELS, through the
+graph for GRAPH_LEG_MODELS (writing the scenario with its leg model named, DIR/NAME.LEG.yaml, and
+recording DIR/NAME.LEG.mcap) and through the cores for the others.
 
 `mirror_run` is the one measurement of the report that no recording holds: a scenario whose
 setpoint is its own mirror image, run twice through the cores with the gait started half a
@@ -42,53 +48,81 @@ BEYOND_SUITE = ("steering-trot-skid", "straight-pace-overlap", "steering-pace-ov
 (swing_fraction < 1/2, pliobot_sim.model.pace), and closing the loop on position."""
 SUITE = PAPER_SUITE + TROT_SUITE + BEYOND_SUITE
 
+LEG_MODELS = ("piezo", "rigid")
+"""The leg models every report run is made in, by their `sim.leg_compliance` names: `piezo`, the
+piezo's series spring seen at each foot with its assumed damping (docs/model.md 4.1), and
+`rigid`, the paper's Adams model (Section 3.1: prismatic actuators driven exactly, the contact
+law the only compliance; docs/model.md 4.2)."""
+LEG_MODEL_TITLES = {"piezo": "compliant legs (piezo)", "rigid": "rigid legs (the paper's)"}
+GRAPH_LEG_MODELS = ("piezo",)
+"""The leg models whose report runs go through the node graph (recorded, the graph judged from
+its recordings). The others' runs are the robustness study's unperturbed core runs (the graph's
+ticks bit for bit, test_core_loop; stopped 50 ms after a tip-over): the rigid legs' contact is
+numpy (docs/model.md 4.2), and through the graph they ran at a real-time factor of ~0.13 on the
+shared two-core machine of 2026-12-17 (compliant legs ~0.3), most of it simulating a robot that
+had tipped over in its first second."""
+
 MIRROR_RUNS = (("open-trot-quintic", 0.2), ("straight-pace-overlap", 2.0))
 """(scenario, sim seconds) the report mirrors: open-loop trot over the start, before its chaos
 can grow the rounding errors, and the overlapping pace's steady drift."""
 
 
-def run_suite(names, out_dir: Path, jobs: int = 2, progress=print,
-              duration_s: float | None = None) -> dict[str, dict]:
-    """Run each scenario as `pliobot-run NAME --record DIR/NAME.mcap`, `jobs` at a time;
-    the results in the order of `names`. `duration_s` shortens every run (quick checks)."""
-    out_dir.mkdir(parents=True, exist_ok=True)
-    base_domain = int(os.environ.get("ROS_DOMAIN_ID", "10"))
-    pending = list(enumerate(names))
-    running: dict[str, tuple[subprocess.Popen, float, Path]] = {}
-    results: dict[str, dict] = {}
-    while pending or running:
-        while pending and len(running) < jobs:
-            index, name = pending.pop(0)
-            env = dict(os.environ, ROS_DOMAIN_ID=str((base_domain + 1 + index) % 100 + 1),
-                       ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-            source = Path(name)
-            if duration_s is not None:
-                source = _shortened(name, duration_s, out_dir)
-            record = out_dir / f"{Path(name).stem}.mcap"
-            log = (out_dir / f"{Path(name).stem}.log").open("w")
-            cmd = [sys.executable, "-m", "pliobot_control.lab.graph", str(source), "--record",
-                   str(record)]
-            running[name] = (subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT),
-                             time.monotonic(), record)
-        for name, (proc, start, record) in list(running.items()):
-            if proc.poll() is None:
-                continue
-            del running[name]
-            wall = time.monotonic() - start
-            results[name] = {"returncode": proc.returncode, "wall_s": wall, "record": str(record)}
-            if progress:
-                status = "ok" if proc.returncode == 0 else f"FAILED ({proc.returncode})"
-                progress(f"[report] {Path(name).stem:18s} {status:12s} {wall:7.1f} s wall")
-        time.sleep(0.2)
-    return {name: results[name] for name in names}   # suite order, not completion order
-
-
-def _shortened(name: str, duration_s: float, out_dir: Path) -> Path:
+def run_file(name: str, leg_model: str, out_dir: Path, duration_s: float | None = None) -> Path:
+    """DIR/NAME.LEG.yaml: scenario `name` with its leg model named (`sim.leg_compliance`), and
+    with `duration_s` if given (quick checks)."""
     document = yaml.safe_load(resolve(name).read_text())
-    document["duration_s"] = duration_s
-    path = out_dir / f"{Path(name).stem}.yaml"
+    sim = document.setdefault("sim", {}) or {}
+    document["sim"] = sim
+    sim.setdefault("sim", {})["leg_compliance"] = leg_model
+    if duration_s is not None:
+        document["duration_s"] = duration_s
+    path = out_dir / f"{Path(name).stem}.{leg_model}.yaml"
     path.write_text(yaml.safe_dump(document))
     return path
+
+
+def run_suite(names, out_dir: Path, jobs: int = 2, progress=print,
+              duration_s: float | None = None,
+              leg_models=GRAPH_LEG_MODELS) -> dict[str, dict[str, dict]]:
+    """Run each scenario in each leg model as `pliobot-run DIR/NAME.LEG.yaml --record
+    DIR/NAME.LEG.mcap`, `jobs` at a time; {leg model: {name: returncode, wall_s, record,
+    scenario}} in the order of `leg_models` and `names`. `duration_s` shortens every run. With
+    one job every run uses the caller's ROS_DOMAIN_ID (one graph at a time on it); with more,
+    run k uses domain (ROS_DOMAIN_ID + 1 + k) % 100 + 1, which another graph on the machine
+    must not be using."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    base_domain = int(os.environ.get("ROS_DOMAIN_ID", "10"))
+    pending = [(name, leg) for name in names for leg in leg_models]
+    pending = list(enumerate(pending))
+    running: dict[tuple, tuple[subprocess.Popen, float, Path, Path]] = {}
+    results: dict[tuple, dict] = {}
+    while pending or running:
+        while pending and len(running) < jobs:
+            index, (name, leg) = pending.pop(0)
+            domain = base_domain if jobs == 1 else (base_domain + 1 + index) % 100 + 1
+            env = dict(os.environ, ROS_DOMAIN_ID=str(domain),
+                       ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+            source = run_file(name, leg, out_dir, duration_s)
+            record = source.with_suffix(".mcap")
+            log = source.with_suffix(".log").open("w")
+            cmd = [sys.executable, "-m", "pliobot_control.lab.graph", str(source), "--record",
+                   str(record)]
+            running[(name, leg)] = (subprocess.Popen(cmd, env=env, stdout=log,
+                                                     stderr=subprocess.STDOUT),
+                                    time.monotonic(), record, source)
+        for key, (proc, start, record, source) in list(running.items()):
+            if proc.poll() is None:
+                continue
+            del running[key]
+            wall = time.monotonic() - start
+            results[key] = {"returncode": proc.returncode, "wall_s": wall, "record": str(record),
+                            "scenario": str(source)}
+            if progress:
+                status = "ok" if proc.returncode == 0 else f"FAILED ({proc.returncode})"
+                progress(f"[report] {source.stem:28s} {status:12s} {wall:7.1f} s wall")
+        time.sleep(0.2)
+    # suite order, not completion order
+    return {leg: {name: results[(name, leg)] for name in names} for leg in leg_models}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -104,12 +138,16 @@ class Mirror:
     yaw_excursion_rad: float    # max |yaw_a|
 
 
-def mirror_run(name: str, duration_s: float) -> Mirror:
-    """Run `name` through the cores twice for `duration_s`, the controller's clock shifted by
-    half a gait period in the second run (its gait starts on the other pair), and compare the
-    second with the first's mirror image. The scenario's setpoint must be its own mirror image
-    (psi_ref = 0, or equal open-loop steps): ValueError otherwise."""
+def mirror_run(name: str, duration_s: float, leg_model: str | None = None) -> Mirror:
+    """Run `name` through the cores twice for `duration_s` (in `leg_model`, or the scenario's),
+    the controller's clock shifted by half a gait period in the second run (its gait starts on
+    the other pair), and compare the second with the first's mirror image. The scenario's
+    setpoint must be its own mirror image (psi_ref = 0, or equal open-loop steps): ValueError
+    otherwise."""
     scenario = dataclasses.replace(load_scenario(name), duration_s=duration_s)
+    if leg_model is not None:
+        scenario = dataclasses.replace(scenario, sim={**scenario.sim,
+                                                      "sim.leg_compliance": leg_model})
     mission = MissionCore(scenario.mission, duration_s)
     spec = scenario.mission
     symmetric = (spec.mode == "open_loop" and spec.left_step_m == spec.right_step_m) or (
@@ -142,6 +180,7 @@ def mirror_run(name: str, duration_s: float) -> Mirror:
                   float(np.abs(a[:, 3]).max()))
 
 
-def mirror_runs(runs=MIRROR_RUNS) -> dict[str, Mirror]:
-    """`mirror_run` of each (scenario, seconds), by scenario."""
-    return {name: mirror_run(name, seconds) for name, seconds in runs}
+def mirror_runs(runs=MIRROR_RUNS, leg_models=LEG_MODELS) -> dict[str, dict[str, Mirror]]:
+    """`mirror_run` of each (scenario, seconds) in each leg model: {leg model: {scenario: ...}}."""
+    return {leg: {name: mirror_run(name, seconds, leg) for name, seconds in runs}
+            for leg in leg_models}
