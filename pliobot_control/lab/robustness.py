@@ -19,23 +19,32 @@ A run that tips over (judge.TIPPED_TILT_DEG) is stopped there with `stop_when_ti
 figures are no figures of a walking robot, and it counts as missing every bound.
 `markdown` renders the study for the report; test/studies/bench_robustness.py and
 bench_sensitivity.py print it.
+
+The runs go through pliobot_control.lab.executor: the local process pool by default, any Dask
+cluster with `executor=DaskExecutor(address)` (`pliobot-study robustness --scheduler ADDRESS`),
+with an optional on-disk cache of finished runs (`cache=RunCache(dir)`) and progress report. A
+run that raises is a `Run` with its `error` (and `completed` False), and the study goes on.
+A `Job` is one run's full inputs; a `Variant` may also scale the scenario's own controller
+values (`controller_scale`: the gain study, pliobot_control.lab.gains).
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
-import multiprocessing
 from typing import Iterable, Sequence
 
 from pliobot_msgs_py.params import config_files, load_params
 from pliobot_sim.config import default_parameters as sim_defaults
 from pliobot_sim.model.kinematics import LegKinematics
 
+from pliobot_control.controller import ControllerConfig
 from pliobot_control.lab.core_loop import run_core
+from pliobot_control.lab.executor import Executor, LocalPool, Progress, RunCache, run_all
 from pliobot_control.lab.judge import BOUNDS, TIPPED_TILT_DEG, summarize
 from pliobot_control.lab.metrics import tilt_rad
-from pliobot_control.scenario import load_scenario
+from pliobot_control.scenario import load_scenario, resolve
 
 PERTURBATIONS_MRAD = (0.0, 1.0, -1.0, 3.0, -3.0, 10.0, -10.0)
 """Start-yaw offsets: far below anything the figures are about (10 mrad = 0.57 deg)."""
@@ -107,27 +116,45 @@ class Run:
     summary: dict
     variant: str = "default"
     data: object = None       # the run's RunData, when the study keeps it (`keep_data`)
+    error: str | None = None  # why the run raised (one line), when it did: then no summary
+
+
+SCALABLE_CONTROLLER_FIELDS = tuple(f.name for f in dataclasses.fields(ControllerConfig)
+                                   if f.type in (float, "float"))
+"""ControllerConfig fields a Variant may scale (the numbers: gains, steps, limits)."""
 
 
 @dataclasses.dataclass(frozen=True)
 class Variant:
     """A change of the robot's assumed parameters, as flat sim-node parameters
     (`section.field`: value, e.g. {"sim.leg_damping_ratio": 0.3}), applied over every scenario's
-    own sim overrides. Core runs only: the controller takes its leg kinematics from the sim."""
+    own sim overrides. Core runs only: the controller takes its leg kinematics from the sim.
+    `controller_scale` ((field, factor), ...) multiplies the scenario's own controller values
+    (its gain profile and overrides: e.g. ("kp_m_per_deg", 2.0) doubles the Kp it runs with)."""
 
     label: str
     overrides: tuple  # ((flat key, value), ...), hashable and picklable
     note: str = ""
+    controller_scale: tuple = ()  # ((ControllerConfig field, factor), ...)
 
     def check(self) -> "Variant":
-        """Refuse keys that no sim-node parameter has (a typo would otherwise change nothing);
-        the values are checked by the sim's own config when the run builds it."""
+        """Refuse keys that no sim-node parameter or scalable controller field has (a typo would
+        otherwise change nothing), and factors that are not finite and >= 0; the values are
+        checked by the sim's and the controller's own config when the run builds them."""
         known = sim_defaults()
         unknown = sorted(k for k, _ in self.overrides if k not in known or k.startswith("node."))
         if unknown:
             raise ValueError(f"variant {self.label!r}: unknown sim parameter(s) "
                              f"{', '.join(unknown)}; write them as section.field, e.g. "
                              "sim.leg_damping_ratio or body.leg_mount_y_m")
+        for field, factor in self.controller_scale:
+            if field not in SCALABLE_CONTROLLER_FIELDS:
+                raise ValueError(f"variant {self.label!r}: controller_scale field {field!r} is "
+                                 f"not one of {', '.join(SCALABLE_CONTROLLER_FIELDS)}")
+            if isinstance(factor, bool) or not isinstance(factor, (int, float)) or \
+                    not math.isfinite(factor) or factor < 0.0:
+                raise ValueError(f"variant {self.label!r}: controller_scale {field} factor "
+                                 f"{factor!r} must be a finite number >= 0")
         return self
 
 
@@ -174,18 +201,63 @@ def _stop_when_tipped(state) -> None:
         raise _Tipped(state.time_s, tilt)
 
 
+@dataclasses.dataclass(frozen=True)
+class Job:
+    """One core run's inputs: a scenario (name or path) from a start-yaw offset, for a robot
+    Variant; `stop_when_tipped`, `keep_data` as in `run_one`; `duration_s` shortens (or
+    lengthens) the scenario (None: its own)."""
+
+    scenario: str
+    yaw0_mrad: float
+    variant: Variant = DEFAULT_VARIANT
+    stop_when_tipped: bool = False
+    keep_data: bool = False
+    duration_s: float | None = None
+
+    def __post_init__(self):
+        if self.duration_s is not None and not (
+                isinstance(self.duration_s, (int, float)) and 0.0 < self.duration_s <= 3600.0):
+            raise ValueError(f"duration_s = {self.duration_s!r} must be in (0, 3600] s")
+
+    @classmethod
+    def of(cls, args) -> "Job":
+        """A Job, or the tuple (scenario, yaw0_mrad[, Variant[, stop_when_tipped[, keep_data]]])."""
+        if isinstance(args, Job):
+            return args
+        name, yaw0_mrad, *rest = args
+        return cls(str(name), float(yaw0_mrad), rest[0] if rest else DEFAULT_VARIANT,
+                   bool(rest[1]) if len(rest) > 1 else False,
+                   bool(rest[2]) if len(rest) > 2 else False)
+
+    @property
+    def label(self) -> str:
+        return f"{self.variant.label} {self.scenario} {self.yaw0_mrad:g} mrad"
+
+    def inputs(self) -> tuple:
+        """What the run's result depends on besides the code (executor.code_version): the job
+        and the scenario file's text (a scenario outside config/ may change between runs)."""
+        return (self, resolve(self.scenario).read_text(encoding="utf-8"))
+
+
 def run_one(args) -> Run:
-    """One core run: (scenario name, start-yaw offset mrad[, Variant[, stop_when_tipped[,
-    keep_data]]]). With `keep_data` the Run carries its RunData; a run stopped when it tipped is
-    then run again up to TIP_MARGIN_S past the tip (the same ticks), for its data and a summary
-    of the figures it had until then."""
-    name, yaw0_mrad, *rest = args
-    variant = (rest[0] if rest else DEFAULT_VARIANT).check()
-    stop = bool(rest[1]) if len(rest) > 1 else False
-    keep = bool(rest[2]) if len(rest) > 2 else False
+    """One core run of a `Job` (or its tuple form: (scenario name, start-yaw offset mrad[,
+    Variant[, stop_when_tipped[, keep_data]]])). With `keep_data` the Run carries its RunData; a
+    run stopped when it tipped is then run again up to TIP_MARGIN_S past the tip (the same
+    ticks), for its data and a summary of the figures it had until then."""
+    job = Job.of(args)
+    name, yaw0_mrad = job.scenario, job.yaw0_mrad
+    variant = job.variant.check()
+    stop, keep = job.stop_when_tipped, job.keep_data
     scenario = load_scenario(name)
     scenario = dataclasses.replace(scenario, sim={**scenario.sim, **dict(variant.overrides),
                                                   "sim.initial_yaw_rad": yaw0_mrad * 1e-3})
+    if job.duration_s is not None:
+        scenario = dataclasses.replace(scenario, duration_s=float(job.duration_s))
+    if variant.controller_scale:
+        config = scenario.controller_config()
+        scaled = {field: getattr(config, field) * factor
+                  for field, factor in variant.controller_scale}
+        scenario = dataclasses.replace(scenario, controller={**scenario.controller, **scaled})
     try:
         core = run_core(scenario, on_tick=_stop_when_tipped if stop else None)
     except _Tipped as tip:
@@ -209,36 +281,73 @@ def leg_model_variants(leg_models: Sequence[str]) -> tuple[Variant, ...]:
     return tuple(Variant(leg, (("sim.leg_compliance", leg),)) for leg in leg_models)
 
 
+def study_jobs(names: Iterable[str] = DEFAULT_SCENARIOS,
+               perturbations_mrad: Sequence[float] = PERTURBATIONS_MRAD,
+               variants: Sequence[Variant] = (DEFAULT_VARIANT,), probe: bool = False,
+               stop_when_tipped: bool = False, keep_data: Sequence[str] = (),
+               duration_s: float | None = None) -> list[Job]:
+    """The study's Jobs, variant by variant, scenario by scenario, start by start (see `study`);
+    every variant and scenario checked first, so a typo is refused before any run starts."""
+    variants = [v.check() for v in variants]
+    names = list(names)
+    for name in dict.fromkeys(names):
+        load_scenario(name)
+    offsets = list(perturbations_mrad) + ([PROBE_MRAD] if probe else [])
+    return [Job(name, float(p), v, stop_when_tipped, p == 0.0 and v.label in keep_data,
+                duration_s) for v in variants for name in names for p in offsets]
+
+
+def run_jobs(jobs: Sequence[Job], processes: int = 2, executor: Executor | None = None,
+             cache: RunCache | None = None, progress: Progress | None = None,
+             started=None, outcomes: list | None = None) -> list[Run]:
+    """Run `jobs` (in their order; the longest first on the workers, so that the study does not
+    end waiting on one long run) on `executor` (default: a LocalPool of `processes`, opened and
+    closed here), with an optional cache and progress; one Run per job, a failed one with its
+    `error`. `started()`, if given, is called once the workers exist (work begun there, e.g. in
+    a thread, is not forked into them). A list given as `outcomes` gets the executor's Outcome
+    of every job (its wall time, whether it came from the cache), in the order of `jobs`."""
+    jobs = list(jobs)
+    own_duration = {name: load_scenario(name).duration_s
+                    for name in dict.fromkeys(job.scenario for job in jobs)}
+    order = sorted(range(len(jobs)),
+                   key=lambda i: -(jobs[i].duration_s or own_duration[jobs[i].scenario]))
+    own = executor is None
+    with (LocalPool(processes) if own else contextlib.nullcontext(executor)) as engine:
+        if started is not None:
+            started()
+        done = run_all(run_one, [jobs[i] for i in order], engine, cache=cache,
+                           progress=progress, inputs=Job.inputs, label=lambda job: job.label)
+    runs: list[Run] = [None] * len(jobs)          # back in the order of `jobs`
+    in_order = [None] * len(jobs)
+    for i, outcome in zip(order, done):
+        job = jobs[i]
+        in_order[i] = outcome
+        runs[i] = outcome.value if outcome.ok else Run(
+            job.scenario, job.yaw0_mrad, False, {}, job.variant.label, None, outcome.error)
+    if outcomes is not None:
+        outcomes.extend(in_order)
+    return runs
+
+
 def study(names: Iterable[str] = DEFAULT_SCENARIOS,
           perturbations_mrad: Sequence[float] = PERTURBATIONS_MRAD,
           processes: int = 2, variants: Sequence[Variant] = (DEFAULT_VARIANT,),
           probe: bool = False, stop_when_tipped: bool = False,
-          keep_data: Sequence[str] = (), started=None) -> list[Run]:
-    """Every scenario at every start-yaw offset (and for every robot variant), `processes` runs
-    at a time; with `probe` also at PROBE_MRAD; with `stop_when_tipped` a run ends when it tips;
-    the unperturbed runs of the variants labelled in `keep_data` keep their RunData. `started()`,
-    if given, is called once the pool's processes exist (work begun there, e.g. in a thread, is
-    not forked into them)."""
-    variants = [v.check() for v in variants]   # refuse a typo before any run starts
-    names = list(names)
-    offsets = list(perturbations_mrad) + ([PROBE_MRAD] if probe else [])
-    jobs = [(name, p, v, stop_when_tipped, p == 0.0 and v.label in keep_data)
-            for v in variants for name in names for p in offsets]
-    # the longest runs first, so that the pool does not end waiting on one long run
-    durations = {name: load_scenario(name).duration_s for name in dict.fromkeys(names)}
-    order = sorted(range(len(jobs)), key=lambda i: -durations[jobs[i][0]])
-    with multiprocessing.Pool(processes) as pool:
-        if started is not None:
-            started()
-        done = pool.map(run_one, [jobs[i] for i in order], chunksize=1)
-    runs: list[Run] = [None] * len(jobs)          # back in the order of `jobs`
-    for i, run in zip(order, done):
-        runs[i] = run
-    return runs
+          keep_data: Sequence[str] = (), started=None, executor: Executor | None = None,
+          cache: RunCache | None = None, progress: Progress | None = None,
+          duration_s: float | None = None) -> list[Run]:
+    """Every scenario at every start-yaw offset (and for every robot variant), on `executor`
+    (default: `processes` local processes); with `probe` also at PROBE_MRAD; with
+    `stop_when_tipped` a run ends when it tips; the unperturbed runs of the variants labelled in
+    `keep_data` keep their RunData; `duration_s` shortens every run (quick checks). `started`,
+    `cache` and `progress` as in `run_jobs`."""
+    jobs = study_jobs(names, perturbations_mrad, variants, probe, stop_when_tipped, keep_data,
+                      duration_s)
+    return run_jobs(jobs, processes, executor, cache, progress, started)
 
 
 def tipped(run: Run) -> bool:
-    """Whether a run tipped over (or did not complete)."""
+    """Whether a run tipped over (or did not complete, or failed)."""
     return run.summary.get("tipped_over_at_s") is not None or not run.completed
 
 
