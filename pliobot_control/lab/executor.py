@@ -158,7 +158,8 @@ class LocalPool(Executor):
         solo = False                        # the one run in flight is a suspect, alone
         while queue or suspects or in_flight:
             if suspects and not in_flight:
-                in_flight[self._pool.submit(attempt, fn, jobs[suspects[0]])] = suspects.pop(0)
+                i = suspects.pop(0)
+                in_flight[self._pool.submit(attempt, fn, jobs[i])] = i
                 solo = True
             elif not suspects:
                 while queue and len(in_flight) < 2 * self.workers:
