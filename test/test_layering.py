@@ -89,7 +89,9 @@ NODE_FORBIDDEN = {
 # Lab modules that are pure (studies on many cores, metrics from arrays): no ROS.
 LAB_WITHOUT_ROS = ("pliobot_control.lab.core_loop", "pliobot_control.lab.metrics",
                    "pliobot_control.lab.robustness", "pliobot_control.lab.open_loop",
-                   "pliobot_control.lab.start_nodes", "pliobot_control.lab.judge", "pliobot_control.lab.run_data")
+                   "pliobot_control.lab.start_nodes", "pliobot_control.lab.judge", "pliobot_control.lab.run_data",
+                   "pliobot_control.lab.executor", "pliobot_control.lab.gains",
+                   "pliobot_control.lab.sensitivity", "pliobot_control.lab.study_cli")
 
 
 def _forbidden(module: str) -> tuple[str, ...]:

@@ -1,0 +1,242 @@
+"""`pliobot-study NAME`: run a study of many core runs, here or on a Dask cluster, and write it.
+
+    pliobot-study robustness --scenarios straight-trot square-trot     # local pool, 2 processes
+    pliobot-study sensitivity --scheduler tcp://10.0.0.5:8786           # on a Dask cluster
+    pliobot-study gains --kp 0.5,1,2 --ki 0.5,1,2 --out docs/studies    # a gain grid
+    pliobot-study gains --sample 24 --seed 1 --leg-models piezo rigid  # a seeded sampler
+
+Studies (each a module of pliobot_control.lab): `robustness` (every scenario from perturbed
+starts, the report's table), `sensitivity` (one assumed robot parameter at a time), `gains`
+(the yaw PID gains and base step around the paper's; a table and a plot). The runs go through
+pliobot_control.lab.executor: the local process pool (`--jobs`), or the Dask scheduler given by
+`--scheduler ADDRESS` (an address, or a scheduler file `*.json`; workers must run this code:
+`pip install .[cluster]` of the same commit). Progress goes to stderr (a bar on a terminal, a
+flushed line per run when piped). Every finished run is cached under `--cache` (default
+out/study-cache, keyed by its full inputs and the code version), so a study stopped by Ctrl-C, a
+lost connection or a killed job resumes where it was when run again. A run that fails is
+recorded with its error and the study goes on.
+
+Writes OUT/NAME.md (the table, with the study's size, engine, wall time and failures),
+OUT/NAME-runs.json (every run's inputs and judged figures, or its error) and, for `gains`,
+OUT/NAME.png. Exit status: 0 if every run finished, 1 if some failed (the study is written),
+2 for bad input (named in one line) or a scheduler that cannot be reached.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import shlex
+import sys
+import time
+from pathlib import Path
+
+from pliobot_sim.config import LEG_COMPLIANCE
+
+from pliobot_control.lab import gains, robustness, sensitivity
+from pliobot_control.lab.executor import Progress, RunCache, code_version, open_executor
+from pliobot_control.scenario import ScenarioError
+from pliobot_msgs_py.params import ParameterError
+
+STUDIES = ("robustness", "sensitivity", "gains")
+DEFAULT_OUT = Path("out/studies")
+DEFAULT_CACHE = Path("out/study-cache")
+
+
+def _floats(text: str) -> list[float]:
+    try:
+        values = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a comma-separated list of numbers")
+    if not values:
+        raise argparse.ArgumentTypeError("the list is empty")
+    return values
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="pliobot-study", description="Run a study of core runs (local processes or a Dask "
+        "cluster), cached and resumable, and write its table.")
+    sub = parser.add_subparsers(dest="study", required=True, metavar="NAME",
+                                help=" | ".join(STUDIES))
+    parsers = {
+        "robustness": sub.add_parser("robustness", help="every scenario from perturbed starts"),
+        "sensitivity": sub.add_parser("sensitivity", help="one assumed robot parameter at a time"),
+        "gains": sub.add_parser("gains", help="the yaw PID gains and base step around the paper's"),
+    }
+    defaults = {"robustness": (robustness.DEFAULT_SCENARIOS, robustness.PERTURBATIONS_MRAD),
+                "sensitivity": (sensitivity.SCENARIOS, sensitivity.DEFAULT_YAW0_MRAD),
+                "gains": (gains.DEFAULT_SCENARIOS, gains.DEFAULT_YAW0_MRAD)}
+    for name, p in parsers.items():
+        scenarios, yaw0 = defaults[name]
+        p.add_argument("--scheduler", metavar="ADDRESS", help="a Dask scheduler (tcp://host:8786, "
+                       "or a scheduler file *.json); default: the local process pool")
+        p.add_argument("--jobs", type=int, default=2, help="local processes (default 2)")
+        p.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"output folder (default "
+                       f"{DEFAULT_OUT})")
+        p.add_argument("--cache", type=Path, default=DEFAULT_CACHE, help="finished runs, for "
+                       f"resuming (default {DEFAULT_CACHE})")
+        p.add_argument("--no-cache", action="store_true", help="run everything, store nothing")
+        p.add_argument("--scenarios", nargs="+", default=list(scenarios),
+                       help="names or paths (default: the study's)")
+        p.add_argument("--yaw-mrad", type=_floats, default=list(yaw0),
+                       help="start-yaw offsets, comma-separated (default "
+                            + ",".join(f"{v:g}" for v in yaw0) + ")")
+        p.add_argument("--duration-s", type=float, default=None,
+                       help="shorten every run to this sim time (quick checks)")
+        p.add_argument("--title", default=name, help=f"output file stem (default {name})")
+        if name != "sensitivity":
+            default_legs = LEG_COMPLIANCE if name == "robustness" else ("piezo",)
+            p.add_argument("--leg-models", nargs="+", default=list(default_legs),
+                           choices=LEG_COMPLIANCE, help="sim.leg_compliance values (default "
+                           + " ".join(default_legs) + ")")
+    parsers["robustness"].add_argument("--probe", action="store_true",
+                                       help="also a last-bit start (robustness.PROBE_MRAD)")
+    g = parsers["gains"]
+    for factor, label in gains.LABELS.items():
+        g.add_argument(f"--{factor.replace('_', '-')}", type=_floats, default=[1.0],
+                       help=f"{label} factors on the paper's value, comma-separated (grid; "
+                            "default 1)")
+    g.add_argument("--sample", type=int, default=None, metavar="N",
+                   help="instead of the grid: N points drawn log-uniformly within "
+                        "gains.SAMPLE_RANGES (the paper's point added)")
+    g.add_argument("--seed", type=int, default=0, help="the sampler's seed (default 0)")
+    return parser
+
+
+def _runs_json(runs) -> list[dict]:
+    return [{"scenario": r.scenario, "variant": r.variant, "yaw0_mrad": r.yaw0_mrad,
+             "completed": r.completed, "error": r.error, "summary": r.summary} for r in runs]
+
+
+def _plan(args):
+    """The study's Jobs, its size in words, a function of its runs giving (markdown lines, extra
+    files), and the GainStudy (gains only)."""
+    if args.study == "robustness":
+        jobs = robustness.study_jobs(args.scenarios, args.yaw_mrad,
+                                     robustness.leg_model_variants(args.leg_models), args.probe,
+                                     True, (), args.duration_s)
+        size = (f"{len(args.scenarios)} scenarios x {len(args.leg_models)} leg model(s) x "
+                f"{len(args.yaw_mrad) + args.probe} starts = {len(jobs)} core runs")
+        return jobs, size, lambda runs: (robustness.markdown(runs), []), None
+    if args.study == "sensitivity":
+        jobs = robustness.study_jobs(args.scenarios, args.yaw_mrad, sensitivity.VARIANTS,
+                                     duration_s=args.duration_s)
+        size = (f"{len(sensitivity.VARIANTS)} robot variants x {len(args.scenarios)} scenarios x "
+                f"{len(args.yaw_mrad)} starts = {len(jobs)} core runs")
+
+        def write(runs):
+            if list(args.scenarios) != list(sensitivity.SCENARIOS):
+                return robustness.markdown(runs), []
+            return sensitivity.table(runs, args.yaw_mrad), []
+        return jobs, size, write, None
+    if args.sample is not None:
+        points = gains.sample(args.sample, args.seed)
+    else:
+        points = gains.grid(args.kp, args.ki, args.kd, args.base_step)
+    study = gains.GainStudy(tuple(points), tuple(args.scenarios), tuple(args.yaw_mrad),
+                            tuple(args.leg_models), args.duration_s)
+    figure = args.out / f"{args.title}.png"
+
+    def write(runs):
+        verdicts = study.judge(runs)
+        gains.plot(study, verdicts, figure)
+        design = (f"a seeded log-uniform sample of {args.sample} points (seed {args.seed}; "
+                  "ranges " + ", ".join(f"{gains.LABELS[k]} x{lo:g}..x{hi:g}"
+                                         for k, (lo, hi) in gains.SAMPLE_RANGES.items())
+                  + ") and the paper's point" if args.sample is not None else
+                  "a grid: " + "; ".join(f"{gains.LABELS[k]} x " + ", ".join(
+                      f"{v:g}" for v in getattr(args, k)) for k in gains.FACTORS))
+        lines = [f"Gain points: {design}. Each factor multiplies the scenario's own value "
+                 "(config/controller.yaml: the `straight` profile for straight and square, "
+                 "`steering` for steering). Margin = (bound - |figure|) / bound, the worst over "
+                 "the starts and scenarios; a cell is the worst |figure| over the starts and "
+                 "(k/n) how many starts meet the bound.", "",
+                 f"![gain study]({figure.name})", "", *gains.markdown(study, verdicts)]
+        return lines, [figure]
+    return study.jobs(), study.size, write, study
+
+
+def main(argv=None) -> int:
+    args = _parser().parse_args(argv)
+    command = "pliobot-study " + " ".join(shlex.quote(a) for a in
+                                          (sys.argv[1:] if argv is None else argv))
+    try:
+        if args.jobs < 1:
+            raise ValueError(f"--jobs = {args.jobs} must be >= 1")
+        if args.duration_s is not None and not 0.0 < args.duration_s <= 3600.0:
+            raise ValueError(f"--duration-s = {args.duration_s:g} must be in (0, 3600]")
+        jobs, size, write, study = _plan(args)
+    except (ValueError, ScenarioError, ParameterError) as error:
+        print(f"pliobot-study: error: {error}", file=sys.stderr)
+        return 2
+    cache = None if args.no_cache else RunCache(args.cache)
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(f"[{args.title}] {size}", file=sys.stderr, flush=True)
+    start = time.monotonic()
+    try:
+        with open_executor(args.scheduler, args.jobs) as executor:
+            print(f"[{args.title}] on {executor.name}", file=sys.stderr, flush=True)
+            outcomes = []
+            runs = robustness.run_jobs(jobs, executor=executor, cache=cache,
+                                       progress=Progress(len(jobs), args.title),
+                                       outcomes=outcomes)
+            engine = executor.name
+    except RuntimeError as error:
+        print(f"pliobot-study: error: {error}", file=sys.stderr)
+        return 2
+    wall = time.monotonic() - start
+    failed = [r for r in runs if r.error]
+    cached = sum(o.cached for o in outcomes)
+    ran = [o.wall_s for o in outcomes if o.ok and o.wall_s == o.wall_s]
+    per_run = sum(ran) / len(ran) if ran else float("nan")
+    lines, files = write(runs)
+    args.out.mkdir(parents=True, exist_ok=True)
+    header = [
+        f"# Study: {args.title}", "",
+        f"Written by `{command}` (code version {code_version()}).", "",
+        f"Size: {size}, run on {engine}, {wall:.0f} s wall "
+        f"({cached} of {len(runs)} runs from the cache; a run took {per_run:.1f} s of one worker "
+        f"on average) on a machine with {os.cpu_count()} cores ({platform.machine()}, load "
+        f"average {load:.1f} at the start)." + ("" if args.duration_s is None else
+                                                f" Every run shortened to {args.duration_s:g} s."),
+        ""]
+    if args.study == "gains":
+        header += [_cluster_note(study, per_run), ""]
+    tail = []
+    if failed:
+        tail = ["", f"## Failed runs ({len(failed)})", "",
+                *[f"- {r.variant} {r.scenario} {r.yaw0_mrad:g} mrad: {r.error}" for r in failed]]
+    md = args.out / f"{args.title}.md"
+    md.write_text("\n".join(header + lines + tail) + "\n", encoding="utf-8")
+    (args.out / f"{args.title}-runs.json").write_text(
+        json.dumps(_runs_json(runs), indent=1) + "\n", encoding="utf-8")
+    written = ", ".join(str(p) for p in [md, args.out / f"{args.title}-runs.json", *files])
+    print(f"[{args.title}] {len(runs) - len(failed)} of {len(runs)} runs finished "
+          f"({len(failed)} failed), {wall:.0f} s; wrote {written}", file=sys.stderr)
+    return 1 if failed else 0
+
+
+FULL_GRID_VALUES_PER_FACTOR = 5
+"""The full sweep the gain study's note prices: this many values of each of its 4 factors."""
+
+
+def _cluster_note(study: gains.GainStudy, per_run_s: float) -> str:
+    """What the full sweep would cost, from this study's measured time per run."""
+    if per_run_s != per_run_s:
+        return "Every run came from the cache: no time per run was measured in this invocation."
+    points = FULL_GRID_VALUES_PER_FACTOR ** len(gains.FACTORS)
+    runs = points * len(LEG_COMPLIANCE) * len(study.scenarios) * len(study.yaw0_mrad)
+    hours = runs * per_run_s / 3600.0
+    cores = os.cpu_count() or 1
+    return (f"This is a modest study. The full sweep, a grid of {FULL_GRID_VALUES_PER_FACTOR} "
+            f"values of each of the {len(gains.FACTORS)} factors ({points} points) in both leg "
+            f"models from the same scenarios and starts, is {runs} core runs: at the "
+            f"{per_run_s:.1f} s a run measured here, {hours:.1f} worker-hours, {hours / cores:.1f} h "
+            f"on this machine's {cores} cores. That is what `--scheduler` and a cluster are for.")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
