@@ -144,8 +144,26 @@ class LocalPool(Executor):
         self._pool = concurrent.futures.ProcessPoolExecutor(self.workers)
         self._pool.submit(int).result()   # forks every worker now (Python 3.11, fork context)
 
+    def __exit__(self, exc_type, *exc) -> None:
+        if exc_type is not None:
+            self.stop()
+        self.close()
+
     def close(self) -> None:
         if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+    def stop(self) -> None:
+        """End the workers now, their runs unfinished (an interrupted study: what finished is
+        already stored). concurrent.futures has no public call for it (shutdown waits for the
+        runs in flight, or leaves them running), so this terminates the pool's processes
+        (`_processes`, the executor's table of them since Python 3.2)."""
+        if self._pool is not None:
+            for process in list(getattr(self._pool, "_processes", {}).values()):
+                process.terminate()
+            for process in list(getattr(self._pool, "_processes", {}).values()):
+                process.join()
             self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
 

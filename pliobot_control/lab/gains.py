@@ -20,8 +20,9 @@ A run's margin on its bound |figure| <= limit is (limit - |figure|) / limit: 1 a
 zero, 0 on the bound, negative past it; a run that tipped over, failed or has no figure (a step
 that never rose) has margin -inf. A gain point's margin on a scenario is its worst over the
 starts; its margin is its worst over the scenarios, and it meets every bound when that is >= 0.
-Points come from `grid` (every combination of factor lists) or `sample` (seeded, log-uniform
-within SAMPLE_RANGES), always with the paper's point (every factor 1) among them.
+Points come from `grid` (every combination of factor lists), `axes` (each factor's values
+alone, the others at the paper's: a cross through it) or `sample` (seeded, log-uniform within
+SAMPLE_RANGES), always with the paper's point (every factor 1) among them.
 """
 
 from __future__ import annotations
@@ -91,14 +92,24 @@ PAPER = GainPoint()
 
 
 def _with_paper(points: Sequence[GainPoint]) -> list[GainPoint]:
-    points = list(dict.fromkeys(points))
-    return points if PAPER in points else [PAPER] + points
+    """The paper's point first, then `points` without repeats."""
+    return [PAPER] + [p for p in dict.fromkeys(points) if p != PAPER]
 
 
 def grid(kp: Sequence[float] = (1.0,), ki: Sequence[float] = (1.0,),
          kd: Sequence[float] = (1.0,), base_step: Sequence[float] = (1.0,)) -> list[GainPoint]:
     """Every combination of the factor lists, the paper's point first (added if missing)."""
     return _with_paper([GainPoint(*values) for values in itertools.product(kp, ki, kd, base_step)])
+
+
+def axes(kp: Sequence[float] = (), ki: Sequence[float] = (), kd: Sequence[float] = (),
+         base_step: Sequence[float] = ()) -> list[GainPoint]:
+    """The paper's point, then each factor's values alone, the others at 1: a cross through the
+    paper's gains, one factor at a time (len(kp) + len(ki) + len(kd) + len(base_step) + 1
+    points, against the grid's product)."""
+    lists = {"kp": kp, "ki": ki, "kd": kd, "base_step": base_step}
+    return _with_paper([GainPoint(**{name: float(v)}) for name, values in lists.items()
+                        for v in values])
 
 
 def sample(n: int, seed: int = 0, ranges: dict | None = None) -> list[GainPoint]:
@@ -328,4 +339,4 @@ def plot(study: GainStudy, verdicts: Sequence[Verdict], path: Path) -> None:
 
 
 __all__ = ["DEFAULT_SCENARIOS", "FACTORS", "GainPoint", "GainStudy", "PAPER", "SAMPLE_RANGES",
-           "Verdict", "bound_of", "grid", "margin", "markdown", "plot", "sample"]
+           "Verdict", "axes", "bound_of", "grid", "margin", "markdown", "plot", "sample"]

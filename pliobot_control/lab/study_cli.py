@@ -3,6 +3,7 @@
     pliobot-study robustness --scenarios straight-trot square-trot     # local pool, 2 processes
     pliobot-study sensitivity --scheduler tcp://10.0.0.5:8786           # on a Dask cluster
     pliobot-study gains --kp 0.5,1,2 --ki 0.5,1,2 --out docs/studies    # a gain grid
+    pliobot-study gains --axes --kp 0.5,2 --ki 0.5,2 --kd 1000 --base-step 0.75,1.25   # a cross
     pliobot-study gains --sample 24 --seed 1 --leg-models piezo rigid  # a seeded sampler
 
 Studies (each a module of pliobot_control.lab): `robustness` (every scenario from perturbed
@@ -99,6 +100,9 @@ def _parser() -> argparse.ArgumentParser:
         g.add_argument(f"--{factor.replace('_', '-')}", type=_floats, default=[1.0],
                        help=f"{label} factors on the paper's value, comma-separated (grid; "
                             "default 1)")
+    g.add_argument("--axes", action="store_true",
+                   help="instead of the grid: each factor's values alone, the others at 1 (a "
+                        "cross through the paper's point)")
     g.add_argument("--sample", type=int, default=None, metavar="N",
                    help="instead of the grid: N points drawn log-uniformly within "
                         "gains.SAMPLE_RANGES (the paper's point added)")
@@ -132,8 +136,12 @@ def _plan(args):
                 return robustness.markdown(runs), []
             return sensitivity.table(runs, args.yaw_mrad), []
         return jobs, size, write, None
+    if args.sample is not None and args.axes:
+        raise ValueError("--sample and --axes are two designs: give one")
     if args.sample is not None:
         points = gains.sample(args.sample, args.seed)
+    elif args.axes:
+        points = gains.axes(args.kp, args.ki, args.kd, args.base_step)
     else:
         points = gains.grid(args.kp, args.ki, args.kd, args.base_step)
     study = gains.GainStudy(tuple(points), tuple(args.scenarios), tuple(args.yaw_mrad),
@@ -147,7 +155,8 @@ def _plan(args):
                   "ranges " + ", ".join(f"{gains.LABELS[k]} x{lo:g}..x{hi:g}"
                                          for k, (lo, hi) in gains.SAMPLE_RANGES.items())
                   + ") and the paper's point" if args.sample is not None else
-                  "a grid: " + "; ".join(f"{gains.LABELS[k]} x " + ", ".join(
+                  ("one factor at a time through the paper's point (the others at 1): "
+                   if args.axes else "a grid: ") + "; ".join(f"{gains.LABELS[k]} x " + ", ".join(
                       f"{v:g}" for v in getattr(args, k)) for k in gains.FACTORS))
         lines = [f"Gain points: {design}. Each factor multiplies the scenario's own value "
                  "(config/controller.yaml: the `straight` profile for straight and square, "
@@ -176,17 +185,22 @@ def main(argv=None) -> int:
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(f"[{args.title}] {size}", file=sys.stderr, flush=True)
     start = time.monotonic()
+    progress = Progress(len(jobs), args.title)
     try:
         with open_executor(args.scheduler, args.jobs) as executor:
             print(f"[{args.title}] on {executor.name}", file=sys.stderr, flush=True)
             outcomes = []
-            runs = robustness.run_jobs(jobs, executor=executor, cache=cache,
-                                       progress=Progress(len(jobs), args.title),
+            runs = robustness.run_jobs(jobs, executor=executor, cache=cache, progress=progress,
                                        outcomes=outcomes)
             engine = executor.name
     except RuntimeError as error:
         print(f"pliobot-study: error: {error}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        kept = (f"{progress.done - progress.failed} of {len(jobs)} runs are in {args.cache}: the "
+                "same command resumes" if cache is not None else "nothing was cached (--no-cache)")
+        print(f"\n[{args.title}] interrupted; {kept}", file=sys.stderr)
+        return 130
     wall = time.monotonic() - start
     failed = [r for r in runs if r.error]
     cached = sum(o.cached for o in outcomes)

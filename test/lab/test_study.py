@@ -40,7 +40,7 @@ def test_a_gain_factor_runs_the_value_a_scenario_file_would_set(tmp_path):
     assert scaled.summary != paper.summary     # the factors changed the run
 
 
-def test_the_sampler_is_seeded_log_uniform_within_its_ranges_and_keeps_the_papers_point():
+def test_the_designs_keep_the_papers_point_and_the_sampler_is_seeded_log_uniform():
     points = gains.sample(200, seed=7)
     assert points[0] == gains.PAPER and len(points) == 201
     assert points == gains.sample(200, seed=7) and points != gains.sample(200, seed=8)
@@ -51,6 +51,9 @@ def test_the_sampler_is_seeded_log_uniform_within_its_ranges_and_keeps_the_paper
         middle = 0.5 * (math.log(low) + math.log(high))
         assert abs(sum(logs) / len(logs) - middle) < 0.1 * (math.log(high) - math.log(low))
     assert gains.grid(kp=(0.5, 2.0)) == [gains.PAPER, GainPoint(kp=0.5), GainPoint(kp=2.0)]
+    assert len(gains.grid(kp=(0.5, 2.0), ki=(0.5, 1.0, 2.0))) == 2 * 3 + 1   # + the paper's
+    assert gains.axes(kp=(0.5, 2.0), ki=(1.0,), kd=(1000.0,)) == [
+        gains.PAPER, GainPoint(kp=0.5), GainPoint(kp=2.0), GainPoint(kd=1000.0)]
 
 
 def _cli(tmp_path, *args):
@@ -126,6 +129,7 @@ def test_a_failed_run_is_listed_and_the_exit_status_says_so(tmp_path, capsys):
     (["--scenarios", "open-trot-quintic"], "scenario 'open-trot-quintic' is open loop"),
     (["--scenarios", "turn-left"], "scenario 'turn-left' has no bound"),
     (["--jobs", "0"], "--jobs = 0 must be >= 1"),
+    (["--axes", "--sample", "3"], "--sample and --axes are two designs"),
 ])
 def test_bad_input_is_one_line_naming_it_and_nothing_runs(tmp_path, capsys, args, message):
     status = main(["gains", "--out", str(tmp_path / "out"), "--cache", str(tmp_path / "c"),
