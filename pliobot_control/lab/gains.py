@@ -278,10 +278,20 @@ def markdown(study: GainStudy, verdicts: Sequence[Verdict]) -> list[str]:
         mine = [v for v in verdicts if v.leg_model == leg]
         meeting = [v for v in mine if v.meets_every_bound]
         paper = next(v for v in mine if v.point.paper)
+        binding = {}
+        for v in mine:
+            worst = min(v.scenarios, key=lambda s: s.worst_margin)
+            binding[worst.scenario] = binding.get(worst.scenario, 0) + 1
+        limits = "; ".join(f"{name}'s {bound_of(name).key} <= {bound_of(name).limit:g} for "
+                           f"{count}" for name, count in sorted(binding.items(),
+                                                                key=lambda kv: -kv[1]))
+        best = max(mine, key=lambda v: v.worst_margin)
         lines += [f"### {leg} legs", "",
                   f"{len(meeting)} of {len(mine)} gain points meet every bound from every start; "
                   f"the paper's gains: worst margin {_margin(paper.worst_margin)}"
-                  + (" (meets every bound)." if paper.meets_every_bound else "."), ""]
+                  + (" (meets every bound)" if paper.meets_every_bound else "")
+                  + f"; the best point, {best.point.label}: {_margin(best.worst_margin)}. "
+                  f"The bound with the worst margin (points): {limits}.", ""]
         head = ["Kp x", "Ki x", "Kd x", "S0 x"]
         head += [f"{s.scenario} {s.bound.key} <= {s.bound.limit:g}" for s in paper.scenarios]
         head += ["worst margin", "every bound"]
@@ -299,33 +309,48 @@ def markdown(study: GainStudy, verdicts: Sequence[Verdict]) -> list[str]:
 
 def plot(study: GainStudy, verdicts: Sequence[Verdict], path: Path) -> None:
     """Per leg model (a row), the worst margin of every point against each factor (a panel,
-    log axis): the paper's value at 1, the bound at margin 0, points meeting every bound
-    filled; a point that tipped (margin -inf) drawn at the panel's floor as an x."""
+    log axis): the paper's value at 1, the bound at margin 0, green where a point meets every
+    bound; a point that tipped (margin -inf) drawn at the panel's floor as an x. The points on
+    the panel's axis through the paper's point (every other factor 1) are joined by a line and
+    drawn solid, the others faded."""
     import matplotlib          # only the figure needs it: loaded when it is drawn
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import NullFormatter
 
     legs = list(study.leg_models)
     fig, axes = plt.subplots(len(legs), len(FACTORS), figsize=(3.2 * len(FACTORS),
-                             2.8 * len(legs)), dpi=80, squeeze=False, sharey=True)
-    finite = [v.worst_margin for v in verdicts if math.isfinite(v.worst_margin)]
-    floor = min(finite + [0.0]) - 0.2 if finite else -1.0
+                             2.8 * len(legs)), dpi=80, squeeze=False, sharey="row")
     for row, leg in enumerate(legs):
         mine = [v for v in verdicts if v.leg_model == leg]
+        finite = [v.worst_margin for v in mine if math.isfinite(v.worst_margin)]
+        floor = min(finite + [0.0]) - 0.2
         for col, name in enumerate(FACTORS):
             ax = axes[row][col]
+            line = []
             for v in mine:
                 x = getattr(v.point, name)
                 if x <= 0.0:
                     continue
                 y = v.worst_margin if math.isfinite(v.worst_margin) else floor
+                on_axis = all(getattr(v.point, other) == 1.0 for other in FACTORS if other != name)
+                if on_axis:
+                    line.append((x, y))
                 marker = "*" if v.point.paper else ("o" if math.isfinite(v.worst_margin) else "x")
                 style = {"edgecolors": "k", "linewidths": 0.5} if v.point.paper else {}
                 ax.scatter([x], [y], marker=marker, s=80 if v.point.paper else 24,
-                           c="tab:green" if v.meets_every_bound else "tab:red", **style)
+                           c="tab:green" if v.meets_every_bound else "tab:red",
+                           alpha=1.0 if on_axis else 0.35, zorder=3, **style)
+            if len(line) > 1:
+                xs, ys = zip(*sorted(line))
+                ax.plot(xs, ys, color="0.3", lw=0.8, zorder=2)
             ax.axhline(0.0, color="k", lw=0.8)
             ax.axvline(1.0, color="0.6", lw=0.8, ls="--")
             ax.set_xscale("log")
+            ticks = sorted({getattr(v.point, name) for v in mine if getattr(v.point, name) > 0})
+            ax.set_xticks(ticks, [f"{t:g}" for t in ticks])
+            ax.xaxis.set_minor_formatter(NullFormatter())
+            ax.set_xlim(min(ticks) / 1.5, max(ticks) * 1.5)
             ax.set(xlabel=f"{LABELS[name]} factor (1: the paper's)")
             if col == 0:
                 ax.set_ylabel(f"{leg}: worst margin")

@@ -42,6 +42,9 @@ from pliobot_control.scenario import ScenarioError
 from pliobot_msgs_py.params import ParameterError
 
 STUDIES = ("robustness", "sensitivity", "gains")
+TITLES = {"robustness": "How robust each bounded figure is to its start",
+          "sensitivity": "How the paper's bounds depend on our assumed robot",
+          "gains": "How much room there is around the paper's yaw gains"}
 DEFAULT_OUT = Path("out/studies")
 DEFAULT_CACHE = Path("out/study-cache")
 
@@ -209,7 +212,7 @@ def main(argv=None) -> int:
     lines, files = write(runs)
     args.out.mkdir(parents=True, exist_ok=True)
     header = [
-        f"# Study: {args.title}", "",
+        f"# {TITLES[args.study]}", "",
         f"Written by `{command}` (code version {code_version()}).", "",
         f"Size: {size}, run on {engine}, {wall:.0f} s wall "
         f"({cached} of {len(runs)} runs from the cache; a run took {per_run:.1f} s of one worker "
