@@ -5,13 +5,17 @@ in yaw mode, the mission's setpoint for that tick, calls the core and publishes 
 rates stamped with the tick's time. The node never reads a clock to compute a command: time
 is the stamp of the state it answers, so a lockstep run is deterministic.
 
-Pairing setpoints with ticks: the mission answers every `/clock` tick with one setpoint
-(reliable, in order), so the k-th setpoint received belongs to tick k. The node waits for it
-(`node.pair_setpoints`) up to `node.setpoint_timeout_s` of wall time, then uses the latest
-and reports; that tick's setpoint, if it still comes, is dropped, so later ticks stay paired
-with their own. If states stop arriving for `node.state_timeout_s`, it commands zero rates.
-It subscribes to the state only once its rates publisher has `node.min_rates_subscribers`
-readers (pliobot_msgs_py.ros.readiness) and, in path mode, a path message has come.
+Pairing by stamp (docs/design.md section 6): the state of tick k (odometry and actuator states
+stamped t_k) is answered with the setpoint stamped t_k (`node.pair_setpoints`), never with
+another; the node waits for it as long as it takes and reports a wait longer than
+`node.setpoint_timeout_s` of wall time (a timeout, counted), but no wall time ever stands in
+for a setpoint. An input whose stamp is off the tick grid, was already answered (stale), is
+taken twice (duplicate) or lies more than `WINDOW_TICKS` ahead (future), or whose content is
+malformed (refused), changes nothing: it is counted (`tally`, pliobot_msgs_py.diagnostics) and
+the first of each kind is reported on `/diagnostics`. A silence of the states for
+`node.state_timeout_s` is reported once (the sim may simply have finished). It subscribes to the
+state only once its rates publisher has `node.min_rates_subscribers` readers
+(pliobot_msgs_py.ros.readiness) and, in path mode, a path message has come.
 """
 
 from __future__ import annotations
@@ -20,19 +24,21 @@ import dataclasses
 import math
 import struct
 import time
-from collections import deque
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from pliobot_msgs_py import contract
-from pliobot_msgs_py.convert import array_to_joint_state, joint_state_to_array, time_to_ns
-from pliobot_msgs_py.diagnostics import ERROR, WARN, diagnostic
+from pliobot_msgs_py.convert import (
+    ContractError, array_to_joint_state, joint_state_to_array, time_to_ns, yaw_setpoint_from_message,
+)
+from pliobot_msgs_py.diagnostics import ERROR, OK, SUMMARY, WARN, FaultTally, diagnostic
 from pliobot_msgs_py.params import declared_in, defaults, from_params, param, specs
 from pliobot_msgs_py.mcap_io import cdr_odometry_pose
 from pliobot_msgs_py.ros.readiness import when_matched
 from pliobot_msgs_py.ros.ros_params import declare_from_defaults, parameter_values, validate_changes_with
 from pliobot_msgs_py.ros.node_main import run_node
+from pliobot_msgs_py.timing import TIMING
 
 from pliobot_control.controller import ControllerConfig, LocomotionController
 from pliobot_control.dispatch import Measurement, Setpoint, command
@@ -41,6 +47,11 @@ from pliobot_sim.model.kinematics import LegGeometry, LegKinematics
 
 NODE_NAME = "pliobot_controller"
 CONTROL_MODES = ("yaw", "open_loop", "path")
+WINDOW_TICKS = contract.TICK_QOS.depth
+"""How far ahead of the last tick answered an input may be stamped (ticks); beyond is `future`.
+As deep as the topics' queues: more pending inputs than that cannot be held anyway."""
+SUMMARY_PERIOD_S = 1.0
+"""At most one input summary on /diagnostics per this much wall time (and one on stop)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -53,14 +64,15 @@ class ControllerNodeConfig:
     left_step_m: float = param("Open loop: the step amplitude of the left legs 3 and 4.", -0.01, 0.01)
     right_step_m: float = param("Open loop: the step amplitude of the right legs 1 and 2.",
                                 -0.01, 0.01)
-    pair_setpoints: bool = param("Answer each tick with the mission's setpoint of that tick, "
-                                 "waiting for it (deterministic).")
-    setpoint_timeout_s: float = param("The wall time to wait for a tick's setpoint before using "
-                                      "the latest.", 0.0, 3600.0, low_open=True)
-    state_timeout_s: float = param("The wall time without a state after which the node commands "
-                                   "zero rates.", 0.0, 3600.0, low_open=True)
-    initial_yaw_setpoint_rad: float = param("The yaw setpoint used until the mission's first "
-                                            "arrives.", -math.pi, math.pi)
+    pair_setpoints: bool = param("Answer each tick with the mission's setpoint stamped for that "
+                                 "tick, waiting for it (deterministic); off: the latest.")
+    setpoint_timeout_s: float = param("The wall time a tick may wait for its setpoint before the "
+                                      "wait is reported (it still waits).", 0.0, 3600.0,
+                                      low_open=True)
+    state_timeout_s: float = param("The wall time without a state after which the silence is "
+                                   "reported.", 0.0, 3600.0, low_open=True)
+    initial_yaw_setpoint_rad: float = param("Unpaired: the yaw setpoint used until the mission's "
+                                            "first arrives.", -math.pi, math.pi)
     closed_path: bool = param("Path mode: the last waypoint connects back to the first.")
     min_rates_subscribers: int = param("Subscribe to the state once the rates publisher has this "
                                        "many readers (sim, recorder).", 0, 100)
@@ -103,19 +115,21 @@ class ControllerNode(Node):
         self._pending_config: ControllerConfig | None = None
         validate_changes_with(self, build_configs, self._accept_config)
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
+        self.ts_ns = round(TIMING.control_period_s * 1_000_000_000)
 
+        # Inputs waiting for their tick, by stamp (ns); each bounded by WINDOW_TICKS.
         self._odom: dict[int, object] = {}
         self._states: dict[int, object] = {}
-        self._setpoints: deque[float] = deque()
-        self._setpoint_latest = self.node_config.initial_yaw_setpoint_rad
-        self._setpoints_owed = 0  # setpoints of ticks already answered without them (timeouts)
+        self._setpoints: dict[int, float] = {}
+        self._setpoint_latest = (-1, self.node_config.initial_yaw_setpoint_rad)  # unpaired mode
+        self._answered_ns = -1          # the stamp of the last tick answered (-1: none yet)
         self._ticks_answered = 0
         self._last_state_wall = None
-        self._waiting_since = None
-        self._last_stamp = None
+        self._waiting = None            # [stamp, since, reported] while a tick awaits its setpoint
         self.guidance: PathGuidance | None = None
         self.guidance_output = None
-        self.rejected = 0
+        self.tally = FaultTally()
+        self._summary_sent = time.monotonic()
 
         self._rates_pub = self.create_publisher(contract.ACTUATOR_RATES.msg_type,
                                                 contract.ACTUATOR_RATES.name,
@@ -134,25 +148,57 @@ class ControllerNode(Node):
                                  contract.PATH.qos)
         self.create_timer(0.05, self._on_watchdog, clock=self._wall)
 
+    @property
+    def rejected(self) -> int:
+        """Inputs refused for their content (malformed, out of range)."""
+        return self.tally["refused"]
+
     def _accept_config(self, configs) -> None:
         self._pending_config = configs[1]
         self.guidance_config = configs[2]
 
     # --- inputs ---------------------------------------------------------------------------
+    def _stamp_fault(self, stamp_ns: int, pending: dict) -> str | None:
+        """Why an input stamped `stamp_ns` cannot be taken, or None: off the tick grid
+        (refused), already answered (stale), already pending (duplicate), too far ahead
+        (future)."""
+        if stamp_ns < 0 or stamp_ns % self.ts_ns:
+            return "refused"
+        if stamp_ns <= self._answered_ns:
+            return "stale"
+        if stamp_ns in pending:
+            return "duplicate"
+        if stamp_ns > max(self._answered_ns, 0) + WINDOW_TICKS * self.ts_ns:
+            return "future"
+        return None
+
+    def _fault(self, kind: str, topic: str, detail: str, source: str = "") -> None:
+        """Count an input that changes nothing; the first of its kind is reported at once."""
+        if self.tally.add(kind, topic, source):
+            self._report(WARN, f"{kind} {topic}: {detail}; ignored (further ones are counted)")
+
     def _on_odom(self, data: bytes) -> None:
         # Raw: the pose is read from the CDR bytes (mcap_io.cdr_odometry_pose), ~2 us instead of
         # ~33 us to decode the whole Odometry on the lockstep loop's critical path.
         try:
             pose = cdr_odometry_pose(data)
         except (ValueError, struct.error) as error:
-            self.rejected += 1
-            self._report(WARN, f"refused odometry: {error}")
+            self._fault("refused", contract.ODOM.name, f"unreadable odometry ({error})")
+            return
+        fault = self._stamp_fault(pose.stamp_ns, self._odom)
+        if fault:
+            self._fault(fault, contract.ODOM.name, f"stamp {pose.stamp_ns} ns")
             return
         self._odom[pose.stamp_ns] = pose
         self._try_answer()
 
     def _on_state(self, msg) -> None:
-        self._states[time_to_ns(msg.header.stamp)] = msg
+        stamp_ns = time_to_ns(msg.header.stamp)
+        fault = self._stamp_fault(stamp_ns, self._states)
+        if fault:
+            self._fault(fault, contract.ACTUATOR_STATES.name, f"stamp {stamp_ns} ns")
+            return
+        self._states[stamp_ns] = msg
         self._last_state_wall = time.monotonic()
         self._try_answer()
 
@@ -170,15 +216,21 @@ class ControllerNode(Node):
                                  self._on_state, contract.ACTUATOR_STATES.qos)
 
     def _on_setpoint(self, msg) -> None:
-        if not math.isfinite(msg.data):
-            self.rejected += 1
-            self._report(WARN, "refused yaw setpoint: field 'data' is not finite",
-                         value=msg.data)
-            msg = type(msg)(data=self._setpoint_latest)  # keep the tick pairing intact
-        if self._setpoints_owed:  # its tick was answered on timeout with the latest setpoint
-            self._setpoints_owed -= 1
+        topic = contract.YAW_SETPOINT.name
+        try:
+            stamp_ns, yaw = yaw_setpoint_from_message(msg, topic)
+        except ContractError as error:
+            self._fault("refused", topic, str(error).removeprefix(f"{topic}: "))
             return
-        self._setpoints.append(float(msg.data))
+        if not self._needs_setpoint():      # unpaired: the latest by stamp
+            if stamp_ns > self._setpoint_latest[0]:
+                self._setpoint_latest = (stamp_ns, yaw)
+            return
+        fault = self._stamp_fault(stamp_ns, self._setpoints)
+        if fault:
+            self._fault(fault, topic, f"stamp {stamp_ns} ns")
+            return
+        self._setpoints[stamp_ns] = yaw
         self._try_answer()
 
     def _on_path(self, msg) -> None:
@@ -196,7 +248,7 @@ class ControllerNode(Node):
                                          closed=self.node_config.closed_path)
         except ValueError as error:
             self.guidance = None
-            self.rejected += 1
+            self.tally.add("refused", contract.PATH.name)
             self._report(WARN, f"refused path: {error}; holding")
         self._ready("path")
 
@@ -204,29 +256,35 @@ class ControllerNode(Node):
     def _needs_setpoint(self) -> bool:
         return self.node_config.mode == "yaw" and self.node_config.pair_setpoints
 
-    def _try_answer(self, force: bool = False) -> None:
+    def _try_answer(self) -> None:
         while True:
-            ready = sorted(set(self._odom) & set(self._states))
+            ready = [s for s in self._odom if s in self._states]
             if not ready:
                 return
-            stamp = ready[0]
-            if self._needs_setpoint() and not self._setpoints and not force:
-                if self._waiting_since is None:
-                    self._waiting_since = time.monotonic()
-                return
-            self._answer(stamp)
-            force = False
+            stamp = min(ready)
+            if self._needs_setpoint():
+                if stamp not in self._setpoints:
+                    if self._waiting is None or self._waiting[0] != stamp:
+                        self._waiting = [stamp, time.monotonic(), False]
+                    return
+                setpoint = Setpoint.yaw(self._setpoints.pop(stamp), stamp)
+            else:
+                setpoint = self._setpoint()
+            self._answer(stamp, setpoint)
 
-    def _answer(self, stamp_ns: int) -> None:
+    def _answer(self, stamp_ns: int, setpoint: Setpoint) -> None:
         odom = self._odom.pop(stamp_ns)
         state = self._states.pop(stamp_ns)
-        for stale in [s for s in self._odom if s < stamp_ns]:
-            del self._odom[stale]
-        self._waiting_since = None
-        if self._setpoints:
-            self._setpoint_latest = self._setpoints.popleft()
-        elif self._needs_setpoint():  # answered on timeout: drop that tick's setpoint if it comes
-            self._setpoints_owed += 1
+        if self._waiting is not None:
+            if self._waiting[2]:
+                self._report(OK, "the yaw setpoint of the tick came; answered",
+                             stamp_ns=stamp_ns, waited_s=round(time.monotonic() - self._waiting[1], 3))
+            self._waiting = None
+        self._answered_ns = stamp_ns
+        for pending in (self._odom, self._states, self._setpoints):   # older inputs: never used
+            for stale in [s for s in pending if s <= stamp_ns]:
+                del pending[stale]
+                self.tally.add("stale", "pending inputs")
         if self._pending_config is not None:
             self._swap_config(self._pending_config)
         try:
@@ -235,13 +293,12 @@ class ControllerNode(Node):
             measurement = Measurement.from_pose(stamp_ns, odom.x, odom.y, odom.orientation,
                                                 positions)
         except ValueError as error:  # ContractError, or a quaternion with no yaw
-            self.rejected += 1
-            self._report(WARN, f"refused state: {error}; commanding zero rates")
-            self._publish_rates(stamp_ns, [0.0] * 8)
+            self._fault("refused", contract.ACTUATOR_STATES.name, f"state of the tick: {error}")
             return
         try:
-            answer = command(self.core, measurement, self._setpoint())
+            answer = command(self.core, measurement, setpoint)
         except ValueError as error:  # e.g. a foot target outside the workspace
+            self.tally.add("refused", "controller core")
             self._report(ERROR, f"controller core refused the tick: {error}; zero rates")
             self._publish_rates(stamp_ns, [0.0] * 8)
             return
@@ -249,15 +306,15 @@ class ControllerNode(Node):
         self._publish_rates(stamp_ns, answer.rates_m_per_s)
 
     def _setpoint(self) -> Setpoint:
-        """The tick's setpoint from the input the node's mode reads: the mission's yaw setpoint
-        paired with the tick, the open-loop steps of the node's parameters, or the follower of
-        the latest valid path (None until one came: the controller holds the neutral stance)."""
+        """The tick's setpoint where it is not paired by stamp: the open-loop steps of the node's
+        parameters, the follower of the latest valid path (None until one came: the controller
+        holds the neutral stance), or the latest yaw setpoint (unpaired)."""
         mode = self.node_config.mode
         if mode == "open_loop":
             return Setpoint.open_loop(self.node_config.left_step_m, self.node_config.right_step_m)
         if mode == "path":
             return Setpoint.path(self.guidance)
-        return Setpoint.yaw(self._setpoint_latest)
+        return Setpoint.yaw(self._setpoint_latest[1])
 
     def _swap_config(self, config: ControllerConfig) -> None:
         """Apply new gains or steps between ticks, keeping the PID's state."""
@@ -269,23 +326,36 @@ class ControllerNode(Node):
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
         self._rates_pub.publish(msg)
         self._ticks_answered += 1
-        self._last_stamp = stamp_ns
 
     def _on_watchdog(self) -> None:
         now = time.monotonic()
-        if self._waiting_since is not None and now - self._waiting_since > \
+        waiting = self._waiting
+        if waiting is not None and not waiting[2] and now - waiting[1] > \
                 self.node_config.setpoint_timeout_s:
-            self._report(WARN, "no yaw setpoint for this tick; using the latest",
-                         setpoint_rad=self._setpoint_latest)
-            self._try_answer(force=True)
+            waiting[2] = True
+            self.tally.add("timeouts", contract.YAW_SETPOINT.name)
+            self._report(WARN, "waiting for the yaw setpoint of the tick from "
+                         f"{contract.GRAPH_NODES['mission']}", stamp_ns=waiting[0],
+                         waited_s=round(now - waiting[1], 3))
         if self._last_state_wall is not None and \
                 now - self._last_state_wall > self.node_config.state_timeout_s:
-            # Once per silence: the sim may simply have finished its run.
-            self._report(WARN, "no state from the sim; commanding zero rates",
-                         silent_s=round(now - self._last_state_wall, 3))
-            if self._last_stamp is not None:
-                self._publish_rates(self._last_stamp, [0.0] * 8)
+            # Once per silence, not a fault: the sim may simply have finished its run.
+            self.get_logger().info(f"no state from the sim for "
+                                   f"{now - self._last_state_wall:.3f} s")
             self._last_state_wall = None
+        if self.tally.changed and now - self._summary_sent >= SUMMARY_PERIOD_S:
+            self.publish_summary()
+
+    def publish_summary(self) -> None:
+        """The input counts on /diagnostics (pliobot-run reads the last one of each node)."""
+        self.tally.changed = False
+        self._summary_sent = time.monotonic()
+        self._diag_pub.publish(diagnostic(NODE_NAME, OK if not self.tally.total else WARN,
+                                          SUMMARY, **self.tally.summary()))
+
+    def on_stop(self) -> None:
+        """Called by run_node on SIGINT/SIGTERM: the final input counts."""
+        self.publish_summary()
 
     def _report(self, level: int, message: str, **values) -> None:
         self.get_logger().warning(message + "".join(f" {k}={v}" for k, v in values.items()))

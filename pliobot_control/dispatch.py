@@ -12,8 +12,10 @@ psi_ref and a scale on S0; None, no valid path, holds the neutral stance). Time 
 the measured state (integer nanoseconds of sim time); nothing here reads a clock.
 
 The yaw the controller uses is computed from the pose's quaternion here and nowhere else in the
-data path. A setpoint stamped with the tick it is for adds one field to `Setpoint` and one check
-in `command` (the stamps must match); the measurement already carries its stamp.
+data path. A yaw setpoint carries the stamp of the tick it is for (`Setpoint.yaw(psi_ref,
+stamp_ns)`, as `/pliobot/yaw_setpoint` carries it, docs/design.md section 6), and `command`
+refuses to pair it with the measurement of another tick; None (the default) is a setpoint for
+whatever tick it is given, as a free-running controller uses the latest.
 """
 
 from __future__ import annotations
@@ -65,14 +67,15 @@ class Setpoint:
     left_step_m: float = 0.0              # open_loop: legs 3, 4
     right_step_m: float = 0.0             # open_loop: legs 1, 2
     guidance: PathGuidance | None = None  # path: the follower of the latched path
+    stamp_ns: int | None = None           # yaw: the tick it is for (None: any tick)
 
     def __post_init__(self):
         if self.mode not in MODES:
             raise ValueError(f"setpoint mode {self.mode!r} is not one of {MODES}")
 
     @classmethod
-    def yaw(cls, yaw_rad: float) -> "Setpoint":
-        return cls("yaw", yaw_rad=yaw_rad)
+    def yaw(cls, yaw_rad: float, stamp_ns: int | None = None) -> "Setpoint":
+        return cls("yaw", yaw_rad=yaw_rad, stamp_ns=None if stamp_ns is None else int(stamp_ns))
 
     @classmethod
     def open_loop(cls, left_step_m: float, right_step_m: float) -> "Setpoint":
@@ -98,7 +101,11 @@ def command(controller: LocomotionController, measurement: Measurement,
 
     Path mode: once the guidance is done (the final waypoint reached), and while there is no
     path, the controller holds the neutral stance. ValueError where a core refuses the tick
-    (a non-finite pose, a foot target out of reach)."""
+    (a non-finite pose, a foot target out of reach), or where the setpoint is stamped for
+    another tick than the measurement."""
+    if setpoint.stamp_ns is not None and setpoint.stamp_ns != measurement.stamp_ns:
+        raise ValueError(f"setpoint stamped {setpoint.stamp_ns} ns answers another tick than the "
+                         f"measurement stamped {measurement.stamp_ns} ns")
     t_s = measurement.t_s
     positions = measurement.actuator_position_m
     if setpoint.mode == "yaw":

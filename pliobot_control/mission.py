@@ -2,6 +2,7 @@
 
     mission = MissionCore(scenario.mission, scenario.duration_s)
     mission.setpoint(t_s)     # the tick's pliobot_control.dispatch.Setpoint (yaw, open-loop modes)
+    mission.setpoint_at(stamp_ns)   # the same, stamped with its tick (as /pliobot/yaw_setpoint)
     mission.path_m()          # path mode: the waypoints as published once (closed: + the start)
 """
 
@@ -47,6 +48,14 @@ class MissionCore:
         if self.spec.mode == "path":
             raise ValueError("mission mode 'path' has no per-tick setpoint; follow path_m()")
         return Setpoint.yaw(self.yaw_setpoint_rad(t_s))
+
+    def setpoint_at(self, stamp_ns: int) -> Setpoint:
+        """`setpoint(stamp_ns * 1e-9)`, a yaw setpoint stamped with its tick (the mission node's
+        /pliobot/yaw_setpoint; the controller pairs it with the state of that stamp)."""
+        setpoint = self.setpoint(stamp_ns * 1e-9)
+        if setpoint.mode == "yaw":
+            return Setpoint.yaw(setpoint.yaw_rad, stamp_ns)
+        return setpoint
 
     def path_m(self) -> list[tuple[float, float]]:
         """The path's waypoints (x_m, y_m) as the mission publishes them: a closed path repeats

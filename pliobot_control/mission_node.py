@@ -1,7 +1,8 @@
 """`pliobot-mission`: plays a scenario file in sim time.
 
-On every `/clock` tick it publishes the yaw setpoint of that tick (yaw_schedule, yaw_rate modes;
-one per tick, so the controller can pair them with ticks), publishes the path once (latched)
+On every `/clock` tick it publishes the yaw setpoint of that tick, stamped with the tick's sim time
+(yaw_schedule, yaw_rate modes; geometry_msgs/Vector3Stamped, docs/design.md section 6: the
+controller pairs each state with the setpoint of the same stamp), publishes the path once (latched)
 in path mode, and reports on `/diagnostics` when the scenario's duration is reached. It
 subscribes to `/clock` only once its setpoint publisher has matched `node.min_setpoint_subscribers`
 readers (controller, recorder), so the sim, which waits for that subscription, starts with every
@@ -17,7 +18,7 @@ from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
 
 from pliobot_msgs_py import contract
-from pliobot_msgs_py.convert import time_to_ns, yaw_to_quaternion
+from pliobot_msgs_py.convert import time_to_ns, yaw_setpoint_message, yaw_to_quaternion
 from pliobot_msgs_py.diagnostics import OK, diagnostic
 from pliobot_msgs_py.ros.node_main import run_node
 from pliobot_msgs_py.params import declared_in, defaults, from_params, param, specs
@@ -85,10 +86,11 @@ class MissionNode(Node):
             self._path_pub.publish(path_message(self.core.path_m()))
 
     def _on_clock(self, msg) -> None:
-        t_s = time_to_ns(msg.clock) * 1e-9
+        stamp_ns = time_to_ns(msg.clock)
+        t_s = stamp_ns * 1e-9
         if self.core.publishes_yaw:
-            self._yaw_pub.publish(contract.YAW_SETPOINT.msg_type(
-                data=self.core.yaw_setpoint_rad(t_s)))
+            self._yaw_pub.publish(yaw_setpoint_message(
+                stamp_ns, self.core.setpoint_at(stamp_ns).yaw_rad))
             self.setpoints_published += 1
         if not self.done and self.core.done(t_s):
             self.done = True

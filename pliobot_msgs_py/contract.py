@@ -10,8 +10,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import math
+
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import PoseStamped, Vector3Stamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -50,6 +52,12 @@ Only what the writer still holds can be resent: at depth 1 a recorder in its own
 run's first setpoint in 2 of 25 runs (test_graph's processes-recording test)."""
 
 
+GRAPH_NODES = {"sim": "pliobot_sim", "controller": "pliobot_controller",
+               "mission": "pliobot_mission", "recorder": "pliobot_recorder"}
+"""The graph's own nodes by role (a Topic's `publisher`): every node takes its inputs from these
+nodes alone (docs/design.md section 6, foreign traffic)."""
+
+
 @dataclass(frozen=True)
 class Topic:
     name: str
@@ -84,12 +92,21 @@ FOOT_CONTACTS = Topic(
     "last physics sub-step). Beyond the paper (docs/design.md section 6): the gaits' support "
     "pattern (is the robot on two feet, one, or in the air?) judged from a recording",
 )
-YAW_SETPOINT = Topic("/pliobot/yaw_setpoint", Float64, SETPOINT_QOS, "mission", "rad")
+YAW_SETPOINT = Topic(
+    "/pliobot/yaw_setpoint", Vector3Stamped, SETPOINT_QOS, "mission",
+    "psi_ref of one tick: header.stamp = the sim time of the tick it is for, header.frame_id = "
+    "world, vector = (0, 0, psi_ref) rad, the setpoint as a rotation vector about world z, "
+    "psi_ref in YAW_SETPOINT_RANGE_RAD",
+)
 PATH = Topic("/pliobot/path", Path, LATCHED_QOS, "mission", "waypoints, frame world")
 DIAGNOSTICS = Topic(
     "/diagnostics", DiagnosticArray, TICK_QOS, "all",
     "health: rejected inputs, timeouts, divergence",
 )
+
+YAW_SETPOINT_RANGE_RAD = (-math.pi, math.pi)
+"""The yaw setpoints a controller takes (closed interval): the mission wraps psi_ref into
+[-pi, pi), so anything outside is refused as a malformed setpoint, not wrapped."""
 
 TOPICS: tuple[Topic, ...] = (
     CLOCK, ODOM, POSE, YAW, ACTUATOR_STATES, FOOT_CONTACTS, ACTUATOR_RATES, YAW_SETPOINT, PATH,

@@ -11,11 +11,12 @@ from typing import Iterable, Sequence
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Quaternion
+from geometry_msgs.msg import Quaternion, Vector3Stamped
 from sensor_msgs.msg import JointState
 
 from pliobot_msgs_py.angles import wrap_rad, yaw_from_quaternion
-from pliobot_msgs_py.names import ACTUATOR_NAMES
+from pliobot_msgs_py.contract import YAW_SETPOINT_RANGE_RAD
+from pliobot_msgs_py.names import ACTUATOR_NAMES, WORLD_FRAME
 
 NS_PER_S = 1_000_000_000
 JOINT_FIELDS = ("position", "velocity", "effort")
@@ -128,3 +129,34 @@ def seconds_to_time(t_s: float) -> Time:
 
 def time_to_seconds(stamp: Time) -> float:
     return time_to_ns(stamp) / NS_PER_S
+
+
+def yaw_setpoint_message(stamp_ns: int, yaw_rad: float) -> Vector3Stamped:
+    """The `/pliobot/yaw_setpoint` of the tick stamped `stamp_ns`: frame `world`, vector
+    (0, 0, psi_ref), the setpoint as a rotation vector about world z (docs/design.md section 6)."""
+    msg = Vector3Stamped()
+    msg.header.stamp = ns_to_time(stamp_ns)
+    msg.header.frame_id = WORLD_FRAME
+    msg.vector.z = float(yaw_rad)
+    return msg
+
+
+def yaw_setpoint_from_message(msg: Vector3Stamped,
+                              topic: str = "/pliobot/yaw_setpoint") -> tuple[int, float]:
+    """(stamp_ns, psi_ref) of a yaw setpoint; ContractError naming the field when its frame is
+    not `world`, its vector has x or y components, or psi_ref is not finite or outside
+    [-pi, pi]."""
+    if msg.header.frame_id != WORLD_FRAME:
+        raise ContractError(f"{topic}: field 'header.frame_id' is {msg.header.frame_id!r}, "
+                            f"expected {WORLD_FRAME!r}")
+    v = msg.vector
+    if v.x != 0.0 or v.y != 0.0:
+        raise ContractError(f"{topic}: field 'vector' is ({v.x!r}, {v.y!r}, {v.z!r}); a yaw "
+                            "setpoint is a rotation about z alone, (0, 0, psi_ref)")
+    yaw = float(v.z)
+    if not math.isfinite(yaw):
+        raise ContractError(f"{topic}: field 'vector.z' is {yaw!r}, not finite")
+    low, high = YAW_SETPOINT_RANGE_RAD
+    if not low <= yaw <= high:
+        raise ContractError(f"{topic}: field 'vector.z' = {yaw!r} rad is outside [-pi, pi]")
+    return time_to_ns(msg.header.stamp), yaw

@@ -108,6 +108,7 @@ STAMP_FIRST_TYPES = frozenset({
     "rosgraph_msgs/msg/Clock",            # Time clock
     "nav_msgs/msg/Odometry", "geometry_msgs/msg/PoseStamped", "sensor_msgs/msg/JointState",
     "nav_msgs/msg/Path", "diagnostic_msgs/msg/DiagnosticArray",   # std_msgs/Header header
+    "geometry_msgs/msg/Vector3Stamped",
 })
 """Types whose CDR payload starts with a builtin_interfaces/Time (directly or as Header.stamp)."""
 

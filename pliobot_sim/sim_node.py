@@ -5,11 +5,20 @@ stamped t_k, then waits for the `actuator_rates` command whose header.stamp is t
 simulator one control period and publishes tick k+1, so a run's result does not depend on CPU
 speed (docs/design.md section 6). `/clock` of t_{k+1} goes out just before the physics step, the
 state after it: the mission answers the clock while the simulator computes. A step that diverges
-leaves that last clock without a state. If no answer arrives within `node.command_timeout_s` of
-wall time, the node holds the actuators still (zero rates) for that tick and says so on
-`/diagnostics`; a bad command (NaN, wrong or unknown names) is refused with a diagnostic naming
-the field, and the tick runs on the last good command. `node.lockstep: false` runs free at
-`node.real_time_factor` times real time with the latest command, for latency studies.
+leaves that last clock without a state.
+
+Tick k is stepped only on a valid command stamped t_k. A command stamped for another tick (stale,
+a duplicate of the last one applied, future, off the tick grid) or malformed (NaN, wrong or
+unknown names: refused, naming the field) changes nothing: it is counted (`tally`,
+pliobot_msgs_py.diagnostics), the first of each kind is reported on `/diagnostics`, and the tick
+goes on waiting. No wall time ever stands in for a command in lockstep: a wait longer than
+`node.command_timeout_s` is reported (a timeout, counted) and the node keeps waiting.
+`node.lockstep: false` runs free at `node.real_time_factor` times real time with the latest
+command, for latency studies; there, as ros2_control does with a command older than its timeout,
+the actuators are held still (zero rates) once no command has come for `node.command_timeout_s`.
+
+Publishing: `_publish_clock` and `_publish_state` are the only places the node sends the
+simulation's outputs (the per-tick messages built once in `_make_messages`).
 """
 
 from __future__ import annotations
@@ -23,13 +32,15 @@ from pliobot_msgs_py import contract
 from pliobot_msgs_py.convert import (
     ContractError, array_to_joint_state, joint_state_to_array, ns_to_time, time_to_ns,
 )
-from pliobot_msgs_py.diagnostics import ERROR, OK, WARN, diagnostic
+from pliobot_msgs_py.diagnostics import ERROR, OK, SUMMARY, WARN, FaultTally, diagnostic
 from pliobot_msgs_py.ros.ros_params import declare_from_defaults, parameter_values
 from pliobot_msgs_py.ros.node_main import run_node
 from pliobot_sim.config import NODE_NAME, default_parameters, parameter_specs, split_configs
 from pliobot_sim.simulator import SimDivergedError, Simulator
 
 NS_PER_S = 1_000_000_000
+SUMMARY_PERIOD_S = 1.0
+"""At most one input summary on /diagnostics per this much wall time (and one at the end)."""
 
 
 class SimNode(Node):
@@ -55,13 +66,24 @@ class SimNode(Node):
         self.failed: str | None = None
         self.on_finish = None  # called once when the run ends (duration reached or diverged)
         self.published_count = {name: 0 for name in self._pubs}
-        self.refused_commands = 0
-        self.timeouts = 0
+        self.tally = FaultTally()
+        self._summary_sent = time.monotonic()
         self._latest_rates = np.zeros(len(contract.ACTUATOR_NAMES))
+        self._latest_wall = None          # free-running: wall time of the latest command
+        self._held_still = False
         self._waiting_since = time.monotonic()
+        self._wait_reported = False
         self._wall_start = None
         period = self.sim.config.sim.control_period_s / self.config.real_time_factor
         self._timer = self.create_timer(0.01 if self.config.lockstep else period, self._on_timer)
+
+    @property
+    def refused_commands(self) -> int:
+        return self.tally["refused"]
+
+    @property
+    def timeouts(self) -> int:
+        return self.tally["timeouts"]
 
     # --- lockstep ------------------------------------------------------------------------
     def _peers_ready(self) -> bool:
@@ -72,43 +94,67 @@ class SimNode(Node):
     def _on_timer(self) -> None:
         if self.done or self.failed:
             return
+        now = time.monotonic()
+        if self.tally.changed and now - self._summary_sent >= SUMMARY_PERIOD_S:
+            self.publish_summary()
         if not self.started:
             if self._peers_ready():
                 self.started = True
-                self._wall_start = time.monotonic()
+                self._wall_start = now
                 self._publish_clock(self.state.tick)
                 self._publish_state()
             return
+        timeout = self.config.command_timeout_s
         if not self.config.lockstep:
-            self._advance(self._latest_rates)
+            rates = self._latest_rates
+            if self._latest_wall is None or now - self._latest_wall > timeout:
+                rates = np.zeros(len(contract.ACTUATOR_NAMES))
+                if not self._held_still:      # once per silence
+                    self._held_still = True
+                    self.tally.add("timeouts", contract.ACTUATOR_RATES.name)
+                    self._report(WARN, "no command within the timeout; holding the actuators "
+                                 "still", tick=self.state.tick, timeout_s=timeout)
+            self._advance(rates)
             return
-        if time.monotonic() - self._waiting_since > self.config.command_timeout_s:
-            self.timeouts += 1
-            self._report(WARN, "no command for this tick; holding the actuators still",
-                         tick=self.state.tick, timeout_s=self.config.command_timeout_s)
-            self._advance(np.zeros(len(contract.ACTUATOR_NAMES)))
+        if not self._wait_reported and now - self._waiting_since > timeout:
+            self._wait_reported = True        # once per tick: it goes on waiting
+            self.tally.add("timeouts", contract.ACTUATOR_RATES.name)
+            self._report(WARN, f"waiting for the command of the tick from "
+                         f"{contract.GRAPH_NODES['controller']}", tick=self.state.tick,
+                         waited_s=round(now - self._waiting_since, 3))
+
+    def _fault(self, kind: str, detail: str, source: str = "") -> None:
+        """Count a command that changes nothing; the first of its kind is reported at once."""
+        if self.tally.add(kind, contract.ACTUATOR_RATES.name, source):
+            self._report(WARN, f"{kind} command: {detail}; ignored (further ones are counted)",
+                         tick=self.state.tick)
 
     def _on_command(self, msg) -> None:
         if self.done or self.failed or not self.started:
             return
         stamp_ns = time_to_ns(msg.header.stamp)
         now_ns = self.state.tick * self.ts_ns
+        if self.config.lockstep and stamp_ns != now_ns:
+            if stamp_ns < 0 or stamp_ns % self.ts_ns:
+                kind = "refused"
+            elif stamp_ns == now_ns - self.ts_ns:
+                kind = "duplicate"
+            else:
+                kind = "stale" if stamp_ns < now_ns else "future"
+            self._fault(kind, f"stamp {stamp_ns} ns for the tick stamped {now_ns} ns")
+            return
         try:
             rates = joint_state_to_array(msg, "velocity", topic=contract.ACTUATOR_RATES.name)
         except ContractError as error:
-            self.refused_commands += 1
-            self._report(WARN, f"refused command: {error}", tick=self.state.tick,
-                         using="last good command")
-            rates = None
+            self._fault("refused", str(error).removeprefix(f"{contract.ACTUATOR_RATES.name}: "),
+                        source=str(error))
+            return
         if self.config.lockstep:
-            if stamp_ns != now_ns:
-                if rates is not None:  # a late answer to an earlier tick: ignore it
-                    self._report(WARN, "command stamp does not answer the current tick",
-                                 stamp_ns=stamp_ns, expected_ns=now_ns)
-                return
-            self._advance(self._last_good if rates is None else rates)
-        elif rates is not None:
+            self._advance(rates)
+        else:
             self._latest_rates = rates
+            self._latest_wall = time.monotonic()
+            self._held_still = False
 
     def _advance(self, rates: np.ndarray) -> None:
         self._last_good = np.asarray(rates, dtype=float).copy()
@@ -124,10 +170,30 @@ class SimNode(Node):
             self.done = True
         self._publish_state()
         if self.done:
+            self._sync_clamped()
             self._report(OK, "duration reached", tick=self.state.tick,
-                         clamped_rates=self.state.clamped_rate_count,
-                         refused_commands=self.refused_commands, timeouts=self.timeouts)
+                         **self.tally.summary())
+            self.publish_summary()
             self._finish()
+
+    def _sync_clamped(self) -> None:
+        """The simulator's count of saturated rates (and clipped strokes), into the tally."""
+        extra = self.state.clamped_rate_count - self.tally["clamped"]
+        if extra > 0:
+            self.tally.add("clamped", contract.ACTUATOR_RATES.name, n=extra)
+
+    def publish_summary(self) -> None:
+        """The input counts on /diagnostics (pliobot-run reads the last one of each node)."""
+        self._sync_clamped()
+        self.tally.changed = False
+        self._summary_sent = time.monotonic()
+        self._publish(contract.DIAGNOSTICS, diagnostic(
+            NODE_NAME, OK if not self.tally.total else WARN, SUMMARY,
+            ns_to_time(self.state.tick * self.ts_ns), **self.tally.summary()))
+
+    def on_stop(self) -> None:
+        """Called by run_node on SIGINT/SIGTERM: the final input counts."""
+        self.publish_summary()
 
     def _finish(self) -> None:
         if self.on_finish is not None:
@@ -185,6 +251,7 @@ class SimNode(Node):
         feet.effort = s.foot_normal_force_n.tolist()
         self._publish(contract.FOOT_CONTACTS, feet)
         self._waiting_since = time.monotonic()
+        self._wait_reported = False
 
     def _report(self, level: int, message: str, **values) -> None:
         text = message + "".join(f" {k}={v}" for k, v in values.items())

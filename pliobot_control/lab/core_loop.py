@@ -101,7 +101,7 @@ def run_core(scenario: Scenario, on_tick: Callable[[SimState], None] | None = No
             measurement = Measurement.from_pose(
                 stamp_ns, float(state.position_m[0]), float(state.position_m[1]),
                 state.orientation_xyzw.tolist(), np.array(state.actuator_position_m.tolist()))
-            setpoint = path if path is not None else mission.setpoint(measurement.t_s)
+            setpoint = path if path is not None else mission.setpoint_at(stamp_ns)
             if mission.publishes_yaw:
                 setpoints.append((measurement.t_s, setpoint.yaw_rad))
             rates = command(core, measurement, setpoint).rates_m_per_s

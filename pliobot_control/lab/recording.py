@@ -4,7 +4,9 @@
     summary = pliobot_control.lab.judge.summarize(run, "square-trot")
 
 Only what was recorded counts: the sim's odometry, actuator states and foot contacts, the
-mission's setpoints and path, the commanded actuator rates and the diagnostics.
+mission's setpoints (geometry_msgs/Vector3Stamped, timed by their stamp; std_msgs/Float64 in
+recordings made before the setpoint was stamped, timed by their log time) and path, the
+commanded actuator rates and the diagnostics.
 """
 
 from __future__ import annotations
@@ -52,7 +54,10 @@ def load_run(path: str | Path) -> RunData:
             odom.append((time_to_ns(msg.header.stamp), p.x, p.y, p.z, quaternion_to_yaw(q),
                          tilt_rad(q.x, q.y, q.z, q.w)))
         elif topic == contract.YAW_SETPOINT.name:
-            setpoints.append((int(log_time_ns), float(msg.data)))
+            if hasattr(msg, "vector"):       # geometry_msgs/Vector3Stamped: stamped, psi = z
+                setpoints.append((time_to_ns(msg.header.stamp), float(msg.vector.z)))
+            else:                            # std_msgs/Float64 (older recordings): log time
+                setpoints.append((int(log_time_ns), float(msg.data)))
         elif topic == contract.ACTUATOR_RATES.name:
             rate_stamps.append(time_to_ns(msg.header.stamp))
             rates.append(joint_state_to_array(msg, "velocity", topic=topic))

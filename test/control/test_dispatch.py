@@ -112,3 +112,21 @@ def test_the_mission_gives_each_modes_setpoint():
     with pytest.raises(ValueError, match="no per-tick setpoint"):
         closed.setpoint(0.0)
     assert square.path_m() == []
+
+
+def test_a_stamped_yaw_setpoint_answers_only_its_own_tick(leg):
+    """Setpoint.yaw(psi, stamp_ns) pairs with the measurement of that stamp alone; the mission's
+    setpoint_at(stamp) is setpoint(t) carrying its tick's stamp."""
+    ours, theirs = _pair(leg)
+    positions = [0.0] * 8
+    m = Measurement.from_pose(STAMP_NS, 0.0, 0.0, (0.0, 0.0, 0.0, 1.0), positions)
+    psi = math.radians(4.0)
+    answer = command(ours, m, Setpoint.yaw(psi, STAMP_NS))
+    assert np.array_equal(answer.rates_m_per_s, theirs.update(m.t_s, 0.0, psi, positions))
+    with pytest.raises(ValueError, match="answers another tick"):
+        command(ours, m, Setpoint.yaw(psi, STAMP_NS + 1_000_000))
+    square = MissionCore(load_scenario("square").mission, 12.0)
+    stamp = 3_000_000_000
+    assert square.setpoint_at(stamp) == Setpoint.yaw(square.yaw_setpoint_rad(stamp * 1e-9), stamp)
+    spec = load_scenario("turn-left").mission
+    assert MissionCore(spec, 5.0).setpoint_at(stamp) == MissionCore(spec, 5.0).setpoint(3.0)

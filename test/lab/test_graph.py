@@ -69,10 +69,12 @@ def test_short_closed_loop_run_records_every_topic_one_command_per_tick(tmp_path
     assert stamps == [k * 1_000_000 for k in range(ticks + 1)]
     clock = [time_to_ns(m.clock) for t, _, m in messages if t == contract.CLOCK.name]
     assert all(b > a for a, b in zip(clock, clock[1:]))
-    # One setpoint per tick from the mission, switching at 0.1 s.
-    setpoints = [m.data for t, _, m in messages if t == contract.YAW_SETPOINT.name]
-    assert len(setpoints) == ticks + 1
-    assert setpoints[29] == 0.0 and setpoints[30] == pytest.approx(math.radians(10.0))
+    # One setpoint per tick from the mission, stamped with its tick, switching at 0.03 s.
+    setpoints = [m for t, _, m in messages if t == contract.YAW_SETPOINT.name]
+    assert [time_to_ns(m.header.stamp) for m in setpoints] == [k * 1_000_000
+                                                                for k in range(ticks + 1)]
+    values = [m.vector.z for m in setpoints]
+    assert values[29] == 0.0 and values[30] == pytest.approx(math.radians(10.0))
 
 
 def test_two_in_process_runs_are_bit_identical(tmp_path, ros_context):
@@ -96,8 +98,10 @@ def _bare_sim(ros_context, **node_params):
     return SimNode(context=ros_context, parameter_overrides=overrides)
 
 
-def test_sim_without_controller_waits_then_holds_and_reports(ros_context):
-    sim = _bare_sim(ros_context, min_state_subscribers=0, command_timeout_s=0.2)
+def test_sim_without_controller_waits_and_reports_but_never_steps(ros_context):
+    """Lockstep: no wall time stands in for a command. Past node.command_timeout_s the wait is
+    reported (once per tick, a counted timeout) and the sim goes on waiting at tick 0."""
+    sim = _bare_sim(ros_context, min_state_subscribers=0, command_timeout_s=0.1)
     import rclpy
 
     probe = rclpy.create_node("probe", context=ros_context)
@@ -107,69 +111,111 @@ def test_sim_without_controller_waits_then_holds_and_reports(ros_context):
     executor = EventsExecutor(context=ros_context)
     executor.add_node(sim)
     executor.add_node(probe)
-    start = sim.state.actuator_position_m.copy()
     try:
+        assert _spin_until(executor, lambda: any("waiting for the command of the tick from "
+                                                 "pliobot_controller" in s.message
+                                                 for s in reports), timeout_s=10.0)
         t0 = time.monotonic()
-        assert _spin_until(executor, lambda: sim.timeouts >= 2, timeout_s=10.0)
-        # It waited: one tick per 0.2 s timeout, not a free run; and the actuators held still.
-        assert sim.state.tick == sim.timeouts
-        assert time.monotonic() - t0 >= 2 * 0.2
-        # Held still: zero rates leave the command where it was; the measured tips stay within the
-        # servo's tracking error under the standing load (< 1 um, 0.5% of the 197 um stroke).
-        np.testing.assert_allclose(sim.state.actuator_position_m, start, atol=1e-6)
-        assert _spin_until(executor, lambda: any("holding the actuators" in s.message
-                                                 for s in reports), timeout_s=5.0)
+        _spin_until(executor, lambda: time.monotonic() - t0 > 0.3)   # three timeouts' worth more
+        assert sim.state.tick == 0 and sim.timeouts == 1
     finally:
         executor.shutdown()
         probe.destroy_node()
         sim.destroy_node()
 
 
-def test_bad_commands_are_refused_and_the_run_goes_on(ros_context):
+def _commander(ros_context, plan, good):
+    """A node named as the graph's controller that answers each state with the commands `plan`
+    gives for it (a list of kinds per tick: the last one good, the others malformed or stamped
+    wrong). Returns (node, sent kinds)."""
     import rclpy
 
-    sim = _bare_sim(ros_context, min_state_subscribers=1, command_timeout_s=5.0)
-    commander = rclpy.create_node("bad_commander", context=ros_context)
+    commander = rclpy.create_node(contract.GRAPH_NODES["controller"], context=ros_context)
     pub = commander.create_publisher(contract.ACTUATOR_RATES.msg_type,
                                      contract.ACTUATOR_RATES.name, contract.ACTUATOR_RATES.qos)
-    reports = []
-    commander.create_subscription(contract.DIAGNOSTICS.msg_type, contract.DIAGNOSTICS.name,
-                                  lambda m: reports.extend(m.status), contract.DIAGNOSTICS.qos)
-    good = np.full(8, 1e-3)
-    plan = ["nan", "wrong_name", "good", "short"]
     sent = []
 
     def answer(state_msg):
-        kind = plan[len(sent)] if len(sent) < len(plan) else "good"
-        msg = array_to_joint_state(velocity=good, stamp=state_msg.header.stamp)
-        if kind == "nan":
-            msg.velocity[3] = math.nan
-        elif kind == "wrong_name":
-            msg.name[5] = "leg3_p9"
-        elif kind == "short":
-            msg.velocity = list(good[:7])
-        sent.append(kind)
-        pub.publish(msg)
+        tick = time_to_ns(state_msg.header.stamp) // 1_000_000
+        for kind in plan(tick):
+            msg = array_to_joint_state(velocity=good(tick))
+            msg.header.stamp.sec = state_msg.header.stamp.sec      # a copy: edited below
+            msg.header.stamp.nanosec = state_msg.header.stamp.nanosec
+            if kind == "nan":
+                msg.velocity[3] = math.nan
+            elif kind == "wrong_name":
+                msg.name[5] = "leg3_p9"
+            elif kind == "short":
+                msg.velocity = list(good(tick)[:7])
+            elif kind in ("stale", "duplicate"):     # two ticks back; the last one applied
+                back = 2 if kind == "stale" else 1
+                if tick < back:
+                    continue
+                msg.header.stamp.nanosec = (tick - back) * 1_000_000
+            elif kind == "future":
+                msg.header.stamp.nanosec = (tick + 5) * 1_000_000
+            elif kind == "off_grid":
+                msg.header.stamp.nanosec += 1
+            sent.append(kind)
+            pub.publish(msg)
 
     commander.create_subscription(contract.ACTUATOR_STATES.msg_type,
                                   contract.ACTUATOR_STATES.name, answer,
                                   contract.ACTUATOR_STATES.qos)
+    return commander, sent
+
+
+def test_refused_and_misstamped_commands_change_nothing(ros_context):
+    """Each tick gets bad commands first (NaN, an unknown name, too few values, stale, future,
+    off the tick grid), then its good one: the sim steps once per tick, on the good one only,
+    so its state is bit for bit that of a Simulator stepped with the good commands alone."""
+    from pliobot_control.lab.core_loop import simulator
+
+    bad = ["nan", "wrong_name", "short", "stale", "future", "off_grid", "duplicate"]
+    ticks = 8
+
+    def good(tick):
+        return np.linspace(-1e-3, 2e-3, 8) * ((tick % 3) - 1)
+
+    sim = _bare_sim(ros_context, min_state_subscribers=1, command_timeout_s=30.0,
+                    duration_s=ticks * 1e-3)
+    commander, sent = _commander(ros_context, lambda tick: [bad[tick % len(bad)], "good"], good)
+    import rclpy
+
+    probe = rclpy.create_node("probe", context=ros_context)
+    reports = []
+    probe.create_subscription(contract.DIAGNOSTICS.msg_type, contract.DIAGNOSTICS.name,
+                              lambda m: reports.extend(m.status), contract.DIAGNOSTICS.qos)
     executor = EventsExecutor(context=ros_context)
-    executor.add_node(sim)
-    executor.add_node(commander)
+    for node in (sim, commander, probe):
+        executor.add_node(node)
     try:
-        assert _spin_until(executor, lambda: sim.state.tick >= 6 and len(reports) >= 3)
-        assert sim.refused_commands == 3
+        assert _spin_until(executor, lambda: sim.done and any(
+            s.message == "duration reached" for s in reports))
+        counts = sim.tally.counts
+        kinds = [bad[t % len(bad)] for t in range(ticks)]      # tick 7: nan again
+        assert counts["refused"] == sum(k in ("nan", "wrong_name", "short", "off_grid")
+                                        for k in kinds)
+        assert [counts[k] for k in ("stale", "future", "duplicate")] == [1, 1, 1]
+        assert counts["timeouts"] == 0 and sim.state.tick == ticks
         text = " | ".join(s.message for s in reports)
         assert "field 'velocity' of 'leg2_p2' is nan" in text
         assert "unknown name 'leg3_p9'" in text
         assert "field 'velocity' has 7 values for 8 names" in text
-        # The refused ticks ran on the last good command (zero before the first good one).
-        assert sim.state.tick >= 6 and sim.failed is None
     finally:
         executor.shutdown()
-        commander.destroy_node()
-        sim.destroy_node()
+        for node in (probe, commander, sim):
+            node.destroy_node()
+    reference = simulator()
+    try:
+        reference.reset()
+        for tick in range(ticks):
+            state = reference.step(good(tick))
+    finally:
+        reference.close()
+    assert sim.state.position_m.tolist() == state.position_m.tolist()
+    assert sim.state.orientation_xyzw.tolist() == state.orientation_xyzw.tolist()
+    assert sim.state.actuator_position_m.tolist() == state.actuator_position_m.tolist()
 
 
 def test_in_process_and_processes_runs_end_within_1_mm(tmp_path, ros_context):
@@ -216,7 +262,8 @@ def test_processes_recording_holds_every_message(tmp_path):
     where = {t.name: (min(ns for topic, ns, _ in messages if topic == t.name),
                       max(ns for topic, ns, _ in messages if topic == t.name))
              for t in per_tick if counts[t.name]}
-    zeros = sum(1 for topic, _, m in messages if topic == contract.YAW_SETPOINT.name and m.data == 0.0)
+    zeros = sum(1 for topic, _, m in messages
+                if topic == contract.YAW_SETPOINT.name and m.vector.z == 0.0)
     assert {t.name: counts[t.name] for t in per_tick} == {t.name: summary.ticks + 1
                                                           for t in per_tick}, (where, zeros)
     assert summary.recorded == dict(counts)   # the summary counts what the file holds
@@ -315,21 +362,26 @@ def test_controller_parameter_changes_are_validated(ros_context):
         controller.destroy_node()
 
 
-def test_a_setpoint_later_than_its_timeout_is_dropped_and_pairing_stays_aligned(ros_context):
-    """Tick 0 gets no setpoint in time: the controller answers it with the latest (the initial
-    0) and reports. The late setpoint of tick 0 then arrives and is dropped, so tick 1 is paired
-    with tick 1's setpoint, not shifted by one for the rest of the run."""
+def test_setpoints_are_paired_by_stamp_whatever_their_order_and_timing(ros_context):
+    """The controller answers the state of tick k with the setpoint stamped t_k only: a
+    setpoint that comes late is waited for (the wait reported past node.setpoint_timeout_s,
+    never replaced by another); setpoints sent out of order each reach their own tick; a
+    duplicate, a stale one and a malformed one change nothing and are counted."""
     from pliobot_control.controller_node import ControllerNode
+    from pliobot_msgs_py.convert import yaw_setpoint_message
 
     controller = ControllerNode(context=ros_context, parameter_overrides=[
-        Parameter("node.setpoint_timeout_s", value=0.2)])
+        Parameter("node.setpoint_timeout_s", value=0.1)])
     probe, reports, commands, odom_pub, state_pub = _controller_probe(ros_context,
                                                                       "setpoint_probe")
-    setpoint_pub = probe.create_publisher(contract.YAW_SETPOINT.msg_type,
-                                          contract.YAW_SETPOINT.name, contract.YAW_SETPOINT.qos)
+    import rclpy
+
+    mission = rclpy.create_node(contract.GRAPH_NODES["mission"], context=ros_context)
+    setpoint_pub = mission.create_publisher(contract.YAW_SETPOINT.msg_type,
+                                            contract.YAW_SETPOINT.name, contract.YAW_SETPOINT.qos)
     executor = EventsExecutor(context=ros_context)
-    executor.add_node(controller)
-    executor.add_node(probe)
+    for node in (controller, probe, mission):
+        executor.add_node(node)
 
     def tick(k):
         odom = contract.ODOM.msg_type()
@@ -340,8 +392,10 @@ def test_a_setpoint_later_than_its_timeout_is_dropped_and_pairing_stays_aligned(
         odom_pub.publish(odom)
         state_pub.publish(state)
 
+    def error_deg():
+        return controller.core.last.yaw_error_deg
+
     try:
-        # Matched on both sides: a reader that has not matched the writer yet drops its samples.
         inputs = (contract.ODOM.name, contract.ACTUATOR_STATES.name, contract.YAW_SETPOINT.name)
         assert _spin_until(executor, lambda: all(
             pub.get_subscription_count() >= 1 for pub in (odom_pub, state_pub, setpoint_pub))
@@ -349,35 +403,67 @@ def test_a_setpoint_later_than_its_timeout_is_dropped_and_pairing_stays_aligned(
                     if sub.topic_name in inputs)
             and sum(sub.topic_name in inputs for sub in controller.subscriptions) == 3)
         tick(0)
-        assert _spin_until(executor, lambda: len(commands) >= 1)
-        assert any("no yaw setpoint for this tick" in s.message for s in reports)
-        assert controller.core.last.yaw_error_deg == 0.0        # the initial setpoint
-        late, own = math.radians(5.0), math.radians(-7.0)
-        setpoint_pub.publish(contract.YAW_SETPOINT.msg_type(data=late))   # tick 0's, too late
-        assert _spin_until(executor, lambda: controller._setpoints_owed == 0)   # taken, dropped
-        assert not controller._setpoints
-        setpoint_pub.publish(contract.YAW_SETPOINT.msg_type(data=own))    # tick 1's
+        assert _spin_until(executor, lambda: any("waiting for the yaw setpoint of the tick"
+                                                 in s.message for s in reports))
+        assert commands == [] and controller.tally["timeouts"] == 1   # waited, not replaced
+        setpoint_pub.publish(yaw_setpoint_message(0, math.radians(5.0)))
+        assert _spin_until(executor, lambda: len(commands) == 1)
+        assert time_to_ns(commands[0].header.stamp) == 0
+        assert error_deg() == pytest.approx(5.0, abs=1e-9)
+        # out of order: tick 2's setpoint before tick 1's; each goes to its own tick
+        setpoint_pub.publish(yaw_setpoint_message(2_000_000, math.radians(-3.0)))
+        setpoint_pub.publish(yaw_setpoint_message(1_000_000, math.radians(7.0)))
+        setpoint_pub.publish(yaw_setpoint_message(1_000_000, math.radians(60.0)))  # duplicate
+        setpoint_pub.publish(yaw_setpoint_message(0, math.radians(60.0)))          # stale
+        bad = yaw_setpoint_message(3_000_000, math.radians(1.0))
+        bad.vector.z = math.nan                                                    # refused
+        setpoint_pub.publish(bad)
+        assert _spin_until(executor, lambda: controller.tally.total >= 4)
         tick(1)
-        assert _spin_until(executor, lambda: len(commands) >= 2)
-        assert time_to_ns(commands[1].header.stamp) == 1_000_000
-        assert controller.core.last.yaw_error_deg == pytest.approx(-7.0, abs=1e-9)
+        assert _spin_until(executor, lambda: len(commands) == 2)
+        assert error_deg() == pytest.approx(7.0, abs=1e-9)
+        tick(2)
+        assert _spin_until(executor, lambda: len(commands) == 3)
+        assert error_deg() == pytest.approx(-3.0, abs=1e-9)
+        assert [time_to_ns(c.header.stamp) for c in commands] == [0, 1_000_000, 2_000_000]
+        counts = controller.tally.counts
+        assert (counts["duplicate"], counts["stale"], counts["refused"]) == (1, 1, 1)
     finally:
         executor.shutdown()
-        probe.destroy_node()
-        controller.destroy_node()
+        for node in (mission, probe, controller):
+            node.destroy_node()
 
 
 def test_sim_that_warned_still_reports_the_end_of_its_run(ros_context):
-    """Timeouts (WARN) then "duration reached" (OK) from the same reporting code: rclpy refuses
-    a log call site whose severity changes, which used to raise in the final tick."""
-    sim = _bare_sim(ros_context, min_state_subscribers=0, command_timeout_s=0.05, duration_s=0.002)
+    """A wait reported (WARN) then "duration reached" (OK) from the same reporting code: rclpy
+    refuses a log call site whose severity changes, which used to raise in the final tick. The
+    commander answers tick 0 only after the sim has reported waiting for it."""
+    import rclpy
+
+    sim = _bare_sim(ros_context, min_state_subscribers=1, command_timeout_s=0.05,
+                    duration_s=0.002)
+    commander = rclpy.create_node(contract.GRAPH_NODES["controller"], context=ros_context)
+    pub = commander.create_publisher(contract.ACTUATOR_RATES.msg_type,
+                                     contract.ACTUATOR_RATES.name, contract.ACTUATOR_RATES.qos)
+    states = []
+    commander.create_subscription(contract.ACTUATOR_STATES.msg_type, contract.ACTUATOR_STATES.name,
+                                  states.append, contract.ACTUATOR_STATES.qos)
     executor = EventsExecutor(context=ros_context)
     executor.add_node(sim)
+    executor.add_node(commander)
     try:
-        assert _spin_until(executor, lambda: sim.done, timeout_s=10.0)
-        assert sim.timeouts == 2 and sim.state.tick == 2 and not sim.failed
+        answered = 0
+        deadline = time.monotonic() + 20.0
+        while not sim.done and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.02)
+            if answered < len(states) and (answered > 0 or sim.timeouts >= 1):
+                pub.publish(array_to_joint_state(velocity=np.zeros(8),
+                                                 stamp=states[answered].header.stamp))
+                answered += 1
+        assert sim.done and sim.timeouts == 1 and sim.state.tick == 2 and not sim.failed
     finally:
         executor.shutdown()
+        commander.destroy_node()
         sim.destroy_node()
 
 

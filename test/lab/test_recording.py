@@ -15,10 +15,11 @@ def _write_run(path, t, x, y, yaw, setpoints=None, path_points=None, diagnostics
     from geometry_msgs.msg import PoseStamped
     from nav_msgs.msg import Odometry, Path
     from rclpy.serialization import serialize_message
-    from std_msgs.msg import Float64
 
     from pliobot_msgs_py import contract
-    from pliobot_msgs_py.convert import array_to_joint_state, seconds_to_time, yaw_to_quaternion
+    from pliobot_msgs_py.convert import (
+        array_to_joint_state, seconds_to_time, yaw_setpoint_message, yaw_to_quaternion,
+    )
     from pliobot_msgs_py.mcap_io import McapTopicWriter
 
     with McapTopicWriter(path) as writer:
@@ -44,7 +45,7 @@ def _write_run(path, t, x, y, yaw, setpoints=None, path_points=None, diagnostics
             writer.write(contract.ODOM.name, serialize_message(odom), t_ns)
             if setpoints is not None:
                 writer.write(contract.YAW_SETPOINT.name,
-                             serialize_message(Float64(data=setpoints[i])), t_ns)
+                             serialize_message(yaw_setpoint_message(t_ns, setpoints[i])), t_ns)
             rates = array_to_joint_state(velocity=np.arange(8) * 1e-3 + i * 1e-6, stamp=stamp)
             rates.name = list(reversed(rates.name))       # any order: the loader sorts by name
             rates.velocity = list(reversed(rates.velocity))

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import PoseStamped, Vector3Stamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.serialization import serialize_message
@@ -15,7 +15,10 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 
 from pliobot_msgs_py import contract
-from pliobot_msgs_py.convert import array_to_joint_state, joint_state_to_array, yaw_to_quaternion
+from pliobot_msgs_py.convert import (
+    ContractError, array_to_joint_state, joint_state_to_array, yaw_setpoint_from_message,
+    yaw_setpoint_message, yaw_to_quaternion,
+)
 from pliobot_msgs_py.mcap_io import McapTopicWriter, read_ros2_messages
 
 
@@ -41,6 +44,8 @@ def _sample(topic: contract.Topic):
         return msg
     if t is Float64:
         return Float64(data=math.pi / 3)
+    if t is Vector3Stamped:
+        return yaw_setpoint_message(12_345_000_000, -math.pi / 5)
     if t.__name__ == "JointState":
         return array_to_joint_state(np.linspace(-1e-4, 1e-4, 8), np.linspace(0, 7e-3, 8),
                                     np.linspace(0.1, 0.8, 8), stamp)
@@ -118,3 +123,28 @@ def test_mcap_with_contract_schemas_decodes_through_mcap_ros2(tmp_path):
     diag = decoded[contract.DIAGNOSTICS.name].status[0]
     assert diag.values[0].key == "field" and diag.message == "refused command"
     assert decoded[contract.YAW.name].data == math.pi / 3
+    setpoint = decoded[contract.YAW_SETPOINT.name]
+    assert (setpoint.header.stamp.sec, setpoint.header.stamp.nanosec, setpoint.vector.z) == (
+        12, 345_000_000, -math.pi / 5)
+
+
+@pytest.mark.parametrize("field, value, fragment", [
+    ("frame", "map", "field 'header.frame_id' is 'map'"),
+    ("x", 0.1, "a rotation about z alone"),
+    ("z", math.nan, "field 'vector.z' is nan, not finite"),
+    ("z", math.inf, "field 'vector.z' is inf, not finite"),
+    ("z", 1e9, "field 'vector.z' = 1000000000.0 rad is outside [-pi, pi]"),
+    ("z", math.pi + 1e-12, "is outside [-pi, pi]"),
+])
+def test_a_yaw_setpoint_is_a_stamped_rotation_about_z_within_pi(field, value, fragment):
+    """The stamped setpoint's checks: frame world, (0, 0, psi), psi finite in [-pi, pi]."""
+    assert yaw_setpoint_from_message(yaw_setpoint_message(7_000_000, math.pi)) == (7_000_000,
+                                                                                 math.pi)
+    msg = yaw_setpoint_message(7_000_000, 0.5)
+    if field == "frame":
+        msg.header.frame_id = value
+    else:
+        setattr(msg.vector, field, value)
+    with pytest.raises(ContractError, match=fragment.replace("[", r"\[").replace("]", r"\]")
+                       .replace("(", r"\(").replace(")", r"\)")):
+        yaw_setpoint_from_message(msg)
