@@ -27,6 +27,7 @@ import time
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 
 from pliobot_msgs_py import contract
 from pliobot_msgs_py.convert import (
@@ -38,6 +39,7 @@ from pliobot_msgs_py.mcap_io import cdr_odometry_pose
 from pliobot_msgs_py.ros.readiness import when_matched
 from pliobot_msgs_py.ros.ros_params import declare_from_defaults, parameter_values, validate_changes_with
 from pliobot_msgs_py.ros.node_main import run_node
+from pliobot_msgs_py.ros.senders import identified_subscription
 from pliobot_msgs_py.timing import TIMING
 
 from pliobot_control.controller import ControllerConfig, LocomotionController
@@ -130,6 +132,7 @@ class ControllerNode(Node):
         self.guidance_output = None
         self.tally = FaultTally()
         self._summary_sent = time.monotonic()
+        self._inputs = {}               # topic name -> its IdentifiedSubscription
 
         self._rates_pub = self.create_publisher(contract.ACTUATOR_RATES.msg_type,
                                                 contract.ACTUATOR_RATES.name,
@@ -142,11 +145,22 @@ class ControllerNode(Node):
         self._waiting_for = {"readers"} | ({"path"} if self.node_config.mode == "path" else set())
         when_matched(self, self._rates_pub, self.node_config.min_rates_subscribers,
                      lambda: self._ready("readers"))
-        self.create_subscription(contract.YAW_SETPOINT.msg_type, contract.YAW_SETPOINT.name,
-                                 self._on_setpoint, contract.YAW_SETPOINT.qos)
-        self.create_subscription(contract.PATH.msg_type, contract.PATH.name, self._on_path,
-                                 contract.PATH.qos)
+        self._subscribe(contract.YAW_SETPOINT, lambda data: self._on_setpoint(
+            deserialize_message(data, contract.YAW_SETPOINT.msg_type)))
+        self._subscribe(contract.PATH, self._on_path_data)
         self.create_timer(0.05, self._on_watchdog, clock=self._wall)
+
+    def _subscribe(self, topic, on_own) -> None:
+        """An input from the graph's own publisher of `topic` (pliobot_msgs_py.ros.senders):
+        any other publisher's messages are counted as foreign and never read."""
+        self._inputs[topic.name] = identified_subscription(
+            self, topic, on_own, lambda source: self._on_foreign(topic, source),
+            senders=contract.senders_of(topic))
+
+    def _on_foreign(self, topic, source: str) -> None:
+        if self.tally.add("foreign", topic.name, source):
+            self._report(WARN, f"foreign {topic.name} from {source}: not the graph's "
+                         f"{contract.senders_of(topic)[0]}; ignored (further ones are counted)")
 
     @property
     def rejected(self) -> int:
@@ -210,10 +224,9 @@ class ControllerNode(Node):
             self._subscribe_state()
 
     def _subscribe_state(self) -> None:
-        self.create_subscription(contract.ODOM.msg_type, contract.ODOM.name, self._on_odom,
-                                 contract.ODOM.qos, raw=True)
-        self.create_subscription(contract.ACTUATOR_STATES.msg_type, contract.ACTUATOR_STATES.name,
-                                 self._on_state, contract.ACTUATOR_STATES.qos)
+        self._subscribe(contract.ODOM, self._on_odom)
+        self._subscribe(contract.ACTUATOR_STATES, lambda data: self._on_state(
+            deserialize_message(data, contract.ACTUATOR_STATES.msg_type)))
 
     def _on_setpoint(self, msg) -> None:
         topic = contract.YAW_SETPOINT.name
@@ -232,6 +245,9 @@ class ControllerNode(Node):
             return
         self._setpoints[stamp_ns] = yaw
         self._try_answer()
+
+    def _on_path_data(self, data: bytes) -> None:
+        self._on_path(deserialize_message(data, contract.PATH.msg_type))
 
     def _on_path(self, msg) -> None:
         """A new path replaces the old one; a bad one is refused and the robot holds."""

@@ -15,14 +15,17 @@ import dataclasses
 import math
 
 from geometry_msgs.msg import PoseStamped
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 
 from pliobot_msgs_py import contract
 from pliobot_msgs_py.convert import time_to_ns, yaw_setpoint_message, yaw_to_quaternion
-from pliobot_msgs_py.diagnostics import OK, diagnostic
+from pliobot_msgs_py.diagnostics import OK, SUMMARY, WARN, FaultTally, diagnostic
 from pliobot_msgs_py.ros.node_main import run_node
 from pliobot_msgs_py.params import declared_in, defaults, from_params, param, specs
 from pliobot_msgs_py.ros.readiness import when_matched
+from pliobot_msgs_py.ros.senders import identified_subscription
 from pliobot_msgs_py.ros.ros_params import declare_from_defaults, parameter_values
 
 from pliobot_control.mission import MissionCore
@@ -74,16 +77,38 @@ class MissionNode(Node):
         self.core = MissionCore(self.scenario.mission, self.scenario.duration_s)
         self.done = False
         self.setpoints_published = 0
+        self.tally = FaultTally()
         self._yaw_pub = self.create_publisher(contract.YAW_SETPOINT.msg_type,
                                               contract.YAW_SETPOINT.name, contract.YAW_SETPOINT.qos)
         self._path_pub = self.create_publisher(contract.PATH.msg_type, contract.PATH.name,
                                                contract.PATH.qos)
         self._diag_pub = self.create_publisher(contract.DIAGNOSTICS.msg_type,
                                                contract.DIAGNOSTICS.name, contract.DIAGNOSTICS.qos)
-        when_matched(self, self._yaw_pub, min_readers, lambda: self.create_subscription(
-            contract.CLOCK.msg_type, contract.CLOCK.name, self._on_clock, contract.CLOCK.qos))
+        when_matched(self, self._yaw_pub, min_readers, lambda: identified_subscription(
+            self, contract.CLOCK,
+            lambda data: self._on_clock(deserialize_message(data, contract.CLOCK.msg_type)),
+            self._on_foreign, senders=contract.senders_of(contract.CLOCK)))
         if self.scenario.mission.mode == "path":
             self._path_pub.publish(path_message(self.core.path_m()))
+        self.create_timer(1.0, lambda: self.tally.changed and self.publish_summary(),
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _on_foreign(self, source: str) -> None:
+        if self.tally.add("foreign", contract.CLOCK.name, source):
+            message = (f"foreign {contract.CLOCK.name} from {source}: not the graph's "
+                       f"{contract.GRAPH_NODES['sim']}; ignored (further ones are counted)")
+            self.get_logger().warning(message)
+            self._diag_pub.publish(diagnostic(NODE_NAME, WARN, message))
+
+    def publish_summary(self) -> None:
+        """The input counts on /diagnostics (pliobot-run reads the last one of each node)."""
+        self.tally.changed = False
+        self._diag_pub.publish(diagnostic(NODE_NAME, OK if not self.tally.total else WARN,
+                                          SUMMARY, **self.tally.summary()))
+
+    def on_stop(self) -> None:
+        """Called by run_node on SIGINT/SIGTERM: the final input counts."""
+        self.publish_summary()
 
     def _on_clock(self, msg) -> None:
         stamp_ns = time_to_ns(msg.clock)

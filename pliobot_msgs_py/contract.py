@@ -56,6 +56,10 @@ GRAPH_NODES = {"sim": "pliobot_sim", "controller": "pliobot_controller",
                "mission": "pliobot_mission", "recorder": "pliobot_recorder"}
 """The graph's own nodes by role (a Topic's `publisher`): every node takes its inputs from these
 nodes alone (docs/design.md section 6, foreign traffic)."""
+RUN_WATCHER = "pliobot_run_watcher"
+"""The node of `pliobot-run --processes` that watches the run (a reader of the sim's state)."""
+GRAPH_READERS = (*GRAPH_NODES.values(), RUN_WATCHER)
+"""The nodes whose subscriptions the sim counts before tick 0 (a foreign reader does not)."""
 
 
 @dataclass(frozen=True)
@@ -113,6 +117,14 @@ TOPICS: tuple[Topic, ...] = (
     DIAGNOSTICS,
 )
 TOPICS_BY_NAME = {topic.name: topic for topic in TOPICS}
+
+
+def senders_of(topic: Topic) -> tuple[str, ...]:
+    """The graph's nodes that publish `topic`: the only ones its readers obey (every node for
+    /diagnostics)."""
+    if topic.publisher == "all":
+        return tuple(GRAPH_NODES.values())
+    return (GRAPH_NODES[topic.publisher],)
 PER_TICK_TOPICS: tuple[Topic, ...] = (CLOCK, ODOM, POSE, YAW, ACTUATOR_STATES, FOOT_CONTACTS,
                                       ACTUATOR_RATES, YAW_SETPOINT)
 """One message per tick in a lockstep run (the setpoints in the yaw modes only)."""

@@ -13,14 +13,17 @@ from __future__ import annotations
 import dataclasses
 import sys
 
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
 from pliobot_msgs_py import contract
+from pliobot_msgs_py.diagnostics import OK, SUMMARY, WARN, FaultTally, diagnostic
 from pliobot_msgs_py.mcap_io import STAMP_FIRST_TYPES, McapTopicWriter, cdr_leading_stamp_ns
 from pliobot_msgs_py.params import ParameterError, declared_in, defaults, from_params, param, specs
 from pliobot_msgs_py.ros.node_main import run_node
 from pliobot_msgs_py.ros.readiness import when_heard
+from pliobot_msgs_py.ros.senders import identified_subscription
 from pliobot_msgs_py.ros.ros_params import declare_from_defaults, parameter_values
 
 NODE_NAME = "pliobot_recorder"
@@ -82,6 +85,12 @@ class RecorderNode(Node):
         self.path = config.output_path
         self.writer = McapTopicWriter(self.path)
         self.latest_ns = 0
+        self.tally = FaultTally()
+        self.subscribed: dict = {}        # topic name -> its subscription
+        self._diag_pub = self.create_publisher(contract.DIAGNOSTICS.msg_type,
+                                               contract.DIAGNOSTICS.name, contract.DIAGNOSTICS.qos)
+        self.create_timer(1.0, lambda: self.tally.changed and self.publish_summary(),
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
         for name in names:
             self.writer.add_topic(name, contract.TOPICS_BY_NAME[name].type_name)
         subscriptions = {name: self._subscribe(name) for name in names
@@ -91,11 +100,32 @@ class RecorderNode(Node):
                        lambda: self._subscribe(contract.CLOCK.name))
 
     def _subscribe(self, name: str):
+        """A recorded topic, from the graph's own publishers only (pliobot_msgs_py.ros.senders):
+        a foreign publisher's messages are counted and named, never written."""
         topic = contract.TOPICS_BY_NAME[name]
         stamped = topic.type_name in STAMP_FIRST_TYPES
-        return self.create_subscription(topic.msg_type, topic.name,
-                                        lambda data: self._on_message(name, stamped, data),
-                                        reader_qos(topic), raw=True)
+        self.subscribed[name] = identified_subscription(
+            self, topic, lambda data: self._on_message(name, stamped, data),
+            lambda source: self._on_foreign(name, source), senders=contract.senders_of(topic),
+            qos=reader_qos(topic))
+        return self.subscribed[name]
+
+    def _on_foreign(self, topic: str, source: str) -> None:
+        if self.tally.add("foreign", topic, source):
+            message = (f"foreign {topic} from {source}: not the graph's; not recorded (further "
+                       "ones are counted)")
+            self.get_logger().warning(message)
+            self._diag_pub.publish(diagnostic(NODE_NAME, WARN, message))
+
+    def publish_summary(self) -> None:
+        """The input counts on /diagnostics (pliobot-run reads the last one of each node)."""
+        self.tally.changed = False
+        self._diag_pub.publish(diagnostic(NODE_NAME, OK if not self.tally.total else WARN,
+                                          SUMMARY, **self.tally.summary()))
+
+    def on_stop(self) -> None:
+        """Called by run_node on SIGINT/SIGTERM: the final input counts."""
+        self.publish_summary()
 
     @property
     def message_count(self) -> dict[str, int]:

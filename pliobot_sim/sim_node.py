@@ -23,10 +23,13 @@ simulation's outputs (the per-tick messages built once in `_make_messages`).
 
 from __future__ import annotations
 
+import os
 import time
 
 import numpy as np
+from rclpy.duration import Duration
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 
 from pliobot_msgs_py import contract
 from pliobot_msgs_py.convert import (
@@ -35,6 +38,7 @@ from pliobot_msgs_py.convert import (
 from pliobot_msgs_py.diagnostics import ERROR, OK, SUMMARY, WARN, FaultTally, diagnostic
 from pliobot_msgs_py.ros.ros_params import declare_from_defaults, parameter_values
 from pliobot_msgs_py.ros.node_main import run_node
+from pliobot_msgs_py.ros.senders import full_name, identified_subscription
 from pliobot_sim.config import NODE_NAME, default_parameters, parameter_specs, split_configs
 from pliobot_sim.simulator import SimDivergedError, Simulator
 
@@ -59,12 +63,15 @@ class SimNode(Node):
         self._pubs = {t.name: self.create_publisher(t.msg_type, t.name, t.qos) for t in (
             contract.CLOCK, contract.ODOM, contract.POSE, contract.YAW,
             contract.ACTUATOR_STATES, contract.FOOT_CONTACTS, contract.DIAGNOSTICS)}
-        self.create_subscription(contract.ACTUATOR_RATES.msg_type, contract.ACTUATOR_RATES.name,
-                                 self._on_command, contract.ACTUATOR_RATES.qos)
+        self._commands = identified_subscription(
+            self, contract.ACTUATOR_RATES, self._on_command_data, self._on_foreign,
+            senders=contract.senders_of(contract.ACTUATOR_RATES))
         self.started = False
         self.done = False
         self.failed: str | None = None
+        self.domain_in_use = False
         self.on_finish = None  # called once when the run ends (duration reached or diverged)
+        self.exit_status: int | None = None   # set when the run ends (run_node exits with it)
         self.published_count = {name: 0 for name in self._pubs}
         self.tally = FaultTally()
         self._summary_sent = time.monotonic()
@@ -86,10 +93,29 @@ class SimNode(Node):
         return self.tally["timeouts"]
 
     # --- lockstep ------------------------------------------------------------------------
+    def _graph_readers(self, topic) -> int:
+        """Subscriptions to `topic` of the graph's nodes (a foreign reader does not count)."""
+        return sum(info.node_name in contract.GRAPH_READERS
+                   for info in self.get_subscriptions_info_by_topic(topic.name))
+
     def _peers_ready(self) -> bool:
-        return (self.count_subscribers(contract.ACTUATOR_STATES.name)
+        return (self._graph_readers(contract.ACTUATOR_STATES) >= self.config.min_state_subscribers
+                and self._pubs[contract.ACTUATOR_STATES.name].get_subscription_count()
                 >= self.config.min_state_subscribers
-                and self.count_subscribers(contract.CLOCK.name) >= self.config.min_clock_subscribers)
+                and self._graph_readers(contract.CLOCK) >= self.config.min_clock_subscribers
+                and self._pubs[contract.CLOCK.name].get_subscription_count()
+                >= self.config.min_clock_subscribers)
+
+    def _second_graph(self) -> str | None:
+        """A graph node's name present twice on this domain (another graph), or None."""
+        ours = {full_name(n, self.get_namespace()) for n in contract.GRAPH_NODES.values()}
+        seen: dict[str, int] = {}
+        for name, namespace in self.get_node_names_and_namespaces():
+            key = full_name(name, namespace)
+            if key in ours:
+                seen[key] = seen.get(key, 0) + 1
+        twice = sorted(k for k, n in seen.items() if n > 1)
+        return twice[0] if twice else None
 
     def _on_timer(self) -> None:
         if self.done or self.failed:
@@ -99,6 +125,15 @@ class SimNode(Node):
             self.publish_summary()
         if not self.started:
             if self._peers_ready():
+                twice = self._second_graph()
+                if twice:
+                    domain = os.environ.get("ROS_DOMAIN_ID", "0")
+                    self.failed = (f"ROS_DOMAIN_ID {domain} is in use by another graph: found a "
+                                   f"second node {twice}; not starting")
+                    self.domain_in_use = True
+                    self._report(ERROR, self.failed)
+                    self._finish()
+                    return
                 self.started = True
                 self._wall_start = now
                 self._publish_clock(self.state.tick)
@@ -128,6 +163,17 @@ class SimNode(Node):
         if self.tally.add(kind, contract.ACTUATOR_RATES.name, source):
             self._report(WARN, f"{kind} command: {detail}; ignored (further ones are counted)",
                          tick=self.state.tick)
+
+    def _on_foreign(self, source: str) -> None:
+        if self.tally.add("foreign", contract.ACTUATOR_RATES.name, source):
+            self._report(WARN, f"foreign {contract.ACTUATOR_RATES.name} from {source}: not the "
+                         f"graph's {contract.GRAPH_NODES['controller']}; ignored (further ones "
+                         "are counted)", tick=self.state.tick)
+
+    def _on_command_data(self, data: bytes) -> None:
+        if self.done or self.failed or not self.started:
+            return
+        self._on_command(deserialize_message(data, contract.ACTUATOR_RATES.msg_type))
 
     def _on_command(self, msg) -> None:
         if self.done or self.failed or not self.started:
@@ -196,8 +242,19 @@ class SimNode(Node):
         self.publish_summary()
 
     def _finish(self) -> None:
+        """The run is over: `on_finish` (in-process), and the process's exit status for run_node
+        (0 at the duration, 1 diverged, 8 when the domain is in use)."""
+        self.exit_status = 0 if self.done else (8 if self.domain_in_use else 1)
         if self.on_finish is not None:
             self.on_finish()
+
+    def flush(self, executor=None, timeout_s: float = 5.0) -> None:
+        """Before the process ends: wait until every reader has acknowledged every message (up
+        to `timeout_s`), so the last tick reaches the controller, the recorder and the runner."""
+        deadline = time.monotonic() + timeout_s
+        for publisher in self._pubs.values():
+            left = max(0.0, deadline - time.monotonic())
+            publisher.wait_for_all_acked(Duration(seconds=left))
 
     # --- messages --------------------------------------------------------------------------
     def _publish(self, topic, msg) -> None:

@@ -4,9 +4,16 @@ By default the four nodes (sim, controller, mission, recorder) share one process
 `EventsExecutor` (about five times the lockstep rate of `SingleThreadedExecutor` here, see
 docs/design.md section 2). With `--processes` each node is its own process, started through
 this interpreter by `start_nodes.NodeGraph` from one generated parameter file; this process then
-only watches `/clock` and `/diagnostics`, and a node that exits early is named with its status
-in the summary. The same node classes serve both. Exit status: 0 when the run completed, 1 when
-it failed, 2 for a scenario or parameter error.
+only watches the state and `/diagnostics`, and a node that exits early is named with its status
+or signal. The same node classes serve both.
+
+A run is exact or it says why not (docs/design.md section 6): its summary lists the inputs the
+nodes refused or ignored (foreign traffic, by node), the waits past a timeout, a recording's
+missing messages, and the exit status names the gravest class (`EXIT_STATUSES`). A progress
+watchdog (`--stall-s` of wall time without a tick) ends a stalled run naming the node that
+stopped answering. SIGINT and SIGTERM stop every node, finish the recording, print the summary
+so far and exit 130 / 143. One graph per ROS_DOMAIN_ID: a second is refused at start-up
+(start_nodes.DomainLock).
 """
 
 from __future__ import annotations
@@ -16,11 +23,12 @@ import dataclasses
 import math
 import os
 import shutil
+import signal
 import sys
 import tempfile
 import time
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Sequence
 
 import yaml
 
@@ -33,19 +41,48 @@ from rclpy.task import Future
 
 from pliobot_control.controller_node import ControllerNode
 from pliobot_control.controller_node import default_parameters as controller_defaults
-from pliobot_control.lab.start_nodes import NodeGraph
+from pliobot_control.lab.start_nodes import (
+    DOMAIN_IN_USE_STATUS, DomainInUse, DomainLock, NodeGraph, domain_id,
+)
 from pliobot_control.mission_node import MissionNode
 from pliobot_control.mission_node import default_parameters as mission_defaults
 from pliobot_control.scenario import Scenario, ScenarioError, load_scenario
 from pliobot_msgs_py import contract
 from pliobot_msgs_py.convert import quaternion_to_yaw
-from pliobot_msgs_py.diagnostics import ERROR
+from pliobot_msgs_py.diagnostics import ERROR, FAULT_KINDS, SUMMARY
 from pliobot_msgs_py.mcap_io import cdr_leading_stamp_ns, message_counts
 from pliobot_msgs_py.params import ParameterError
 from pliobot_msgs_py.recorder_node import RecorderNode
+from pliobot_msgs_py.ros.senders import identified_subscription
 from pliobot_sim.config import default_parameters as sim_defaults
 from pliobot_sim.config import split_configs
 from pliobot_sim.sim_node import SimNode
+
+EXIT_STATUSES = {
+    0: ("completed", "the run completed exactly: nothing refused or ignored, no timeout, the "
+                     "recording complete"),
+    1: ("failed", "the simulation diverged, a node died (named with its status or signal), or "
+                  "the wall-time limit was reached"),
+    2: ("bad input", "a scenario, parameter, output path or command-line error (one line, "
+                     "nothing started)"),
+    3: ("stalled", "no tick for --stall-s of wall time: the run was ended, naming the node that "
+                   "stopped answering"),
+    4: ("foreign traffic", "messages from a node that is not the graph's were seen and ignored "
+                           "(named by node); the result is unchanged"),
+    5: ("recording incomplete", "the recording misses messages, or could not be written"),
+    6: ("refused inputs", "the graph's own nodes sent inputs refused or clamped (malformed, out of "
+                          "range, duplicate, stale, future, saturated rates)"),
+    7: ("timeouts", "a node waited for a peer longer than its timeout (in lockstep the result is "
+                    "still exact)"),
+    DOMAIN_IN_USE_STATUS: ("domain in use", "another graph runs on this ROS_DOMAIN_ID: refused "
+                                            "to start, naming it"),
+    130: ("SIGINT", "stopped by SIGINT: every node stopped, the recording finished"),
+    143: ("SIGTERM", "stopped by SIGTERM: every node stopped, the recording finished"),
+}
+"""pliobot-run's exit statuses (README, docs/design.md section 6): where several classes apply,
+the lowest non-zero status but 2 wins (a signal first)."""
+REFUSED_KINDS = ("refused", "duplicate", "stale", "future", "clamped")
+
 
 @dataclasses.dataclass
 class RunSummary:
@@ -60,26 +97,117 @@ class RunSummary:
     record: str | None
     published: dict
     recorded: dict | None  # messages per topic in the recording; None if it could not be read
+    faults: dict = dataclasses.field(default_factory=dict)    # node -> {kind: count}
+    foreign: dict = dataclasses.field(default_factory=dict)   # "/node on /topic" -> messages
+    missing: dict = dataclasses.field(default_factory=dict)   # topic -> messages not recorded
+    stalled: str | None = None   # the node that stopped answering, and on what
+    signal: int | None = None    # the stop signal, if one ended the run
+    domain_in_use: bool = False
+    record_error: str | None = None
 
     @property
     def real_time_factor(self) -> float:
         return self.sim_time_s / self.wall_time_s if self.wall_time_s > 0 else math.nan
 
+    def count(self, *kinds: str) -> int:
+        """Faults of `kinds` summed over the nodes."""
+        return sum(counts.get(kind, 0) for counts in self.faults.values() for kind in kinds)
+
+    def classes(self) -> list[int]:
+        """The exit statuses that apply to this run (EXIT_STATUSES), gravest first."""
+        out = []
+        if self.signal:
+            out.append(128 + self.signal)
+        if self.domain_in_use:
+            out.append(DOMAIN_IN_USE_STATUS)
+        elif self.stalled:
+            out.append(3)
+        elif not self.completed and not self.signal:
+            out.append(1)
+        if self.count("foreign") or self.foreign:
+            out.append(4)
+        if self.missing or self.record_error or (self.record and self.recorded is None):
+            out.append(5)
+        if self.count(*REFUSED_KINDS):
+            out.append(6)
+        if self.count("timeouts"):
+            out.append(7)
+        return out
+
+    @property
+    def status(self) -> int:
+        """The exit status: the gravest class that applies, 0 when none does."""
+        classes = self.classes()
+        return classes[0] if classes else 0
+
     def text(self) -> str:
         x, y, z = self.final_position_m
+        status = self.status
+        if self.signal:
+            head = f"STOPPED by {signal.Signals(self.signal).name}"
+        elif not self.completed:
+            head = f"FAILED ({self.reason})"
+        elif status:
+            head = "completed, but " + "; ".join(EXIT_STATUSES[c][0] for c in self.classes())
+        else:
+            head = "completed"
         lines = [
-            f"scenario {self.scenario}: {'completed' if self.completed else 'FAILED'}"
-            + ("" if self.completed else f" ({self.reason})"),
+            f"scenario {self.scenario}: {head}",
             f"  ticks {self.ticks}, sim time {self.sim_time_s:.3f} s, wall time "
             f"{self.wall_time_s:.2f} s, real-time factor {self.real_time_factor:.2f}",
             f"  final position x {x * 100:+.3f} cm, y {y * 100:+.3f} cm, z {z * 1000:.3f} mm; "
             f"yaw {math.degrees(self.final_yaw_rad):+.2f} deg",
         ]
+        if self.foreign or self.count("foreign"):
+            sources = ", ".join(f"{k} ({n})" for k, n in sorted(self.foreign.items())) or \
+                f"{self.count('foreign')} messages"
+            lines.append(f"  foreign traffic ignored: {sources}")
+        for kinds, label in ((REFUSED_KINDS, "refused inputs"), (("timeouts",), "timeouts")):
+            per_node = {node: {k: counts[k] for k in kinds if counts.get(k)}
+                        for node, counts in sorted(self.faults.items())}
+            per_node = {node: c for node, c in per_node.items() if c}
+            if per_node:
+                lines.append(f"  {label}: " + "; ".join(
+                    f"{node} " + ", ".join(f"{n} {k}" for k, n in c.items())
+                    for node, c in per_node.items()))
         if self.record:
             lines.append(f"  recording {self.record} " + (
+                f"(not written: {self.record_error})" if self.record_error else
                 "(no finished file to count)" if self.recorded is None else
                 f"({sum(self.recorded.values())} messages)"))
+            if self.missing:
+                lines.append("  recording incomplete: " + ", ".join(
+                    f"{topic} misses {n}" for topic, n in sorted(self.missing.items())))
+        if status:
+            lines.append(f"  exit status {status} ({EXIT_STATUSES[status][0]})")
         return "\n".join(lines)
+
+
+def expected_counts(scenario: Scenario, ticks: int) -> dict[str, int]:
+    """Messages per per-tick topic a complete recording of `ticks` ticks holds: one per tick
+    0..ticks of each (the rates answer every state, the final one too), the setpoints in the
+    yaw modes only."""
+    yaw = scenario.mission.mode in ("yaw_schedule", "yaw_rate")
+    return {t.name: ticks + 1 for t in contract.PER_TICK_TOPICS
+            if yaw or t is not contract.YAW_SETPOINT}
+
+
+def missing_messages(expected: dict[str, int], recorded: dict | None) -> dict[str, int]:
+    """{topic: messages missing} of a recording against `expected` (empty when complete)."""
+    if recorded is None:
+        return {}
+    return {topic: n - recorded.get(topic, 0) for topic, n in expected.items()
+            if recorded.get(topic, 0) < n}
+
+
+def check_domain(node) -> None:
+    """DomainInUse if a graph node other than this process's is on the domain already (what
+    discovery has found by now; start_nodes.DomainLock covers graphs started on this host)."""
+    for name, namespace in node.get_node_names_and_namespaces():
+        if name in contract.GRAPH_READERS and name != node.get_name():
+            raise DomainInUse(f"ROS_DOMAIN_ID {node.context.get_domain_id()} is in use by "
+                              f"another graph: found node {namespace.rstrip('/')}/{name}; "
+                              "not starting (set ROS_DOMAIN_ID to a free domain)")
 
 
 def _sim_overrides_validator(overrides):
@@ -169,21 +297,72 @@ def _typed(defaults: dict, values: dict) -> list:
     return out
 
 
+def who_stalled(nodes: dict[str, Any]) -> str:
+    """In-process: which node the lockstep waits for, and for what (the sim waits for a command;
+    the controller may wait for its setpoint; the recorder's handshake may hold the sim)."""
+    sim = nodes["pliobot_sim"]
+    controller = nodes.get("pliobot_controller")
+    tick = sim.state.tick
+    stamp = tick * sim.ts_ns
+    waiting_for = getattr(sim, "waiting_for_recorder", lambda: None)()
+    if waiting_for:
+        return waiting_for
+    if controller is None:
+        return f"pliobot_controller (no command for tick {tick})"
+    if controller._answered_ns >= stamp:
+        return f"pliobot_sim (tick {tick} answered, not stepped)"
+    if stamp in controller._odom and stamp in controller._states and controller._needs_setpoint() \
+            and stamp not in controller._setpoints:
+        return f"pliobot_mission (no yaw setpoint for tick {tick})"
+    return f"pliobot_controller (no command for tick {tick})"
+
+
+def node_faults(nodes: dict[str, Any]) -> tuple[dict, dict]:
+    """({node: {kind: count}}, {"/source on /topic": messages}) from the nodes' tallies."""
+    faults, foreign = {}, {}
+    for name, node in nodes.items():
+        tally = getattr(node, "tally", None)
+        if tally is None:
+            continue
+        if name == "pliobot_sim":
+            node._sync_clamped()
+        faults[name] = dict(tally.counts)
+        for source, n in tally.foreign_sources().items():
+            foreign[source] = foreign.get(source, 0) + n
+    return faults, foreign
+
+
 def run_in_process(scenario: Scenario, record: str | None = None, gui: bool = False,
                    progress: Callable[[str], None] | None = print,
-                   max_wall_s: float = 3600.0, context=None) -> tuple[RunSummary, dict]:
-    """All nodes in this process on one EventsExecutor; returns the summary and the nodes."""
+                   max_wall_s: float = 3600.0, context=None, stall_s: float = 30.0,
+                   extra_nodes: Sequence[Callable[[Any], Any]] = (),
+                   stop: Sequence[int] = ()) -> tuple[RunSummary, dict]:
+    """All nodes in this process on one EventsExecutor; returns the summary and the nodes.
+
+    `stall_s`: wall time without a tick after which the run is ended as stalled, naming the
+    node waited for. `extra_nodes`: factories (context -> node) of nodes to spin beside the
+    graph (tests inject traffic with them). `stop`: a list a signal handler appends its signal
+    number to; the run then ends at once, the recording finished.
+    Raises DomainInUse when another graph holds this ROS_DOMAIN_ID."""
 
     own_context = context is None
     if own_context:
         context = Context()
         rclpy.init(context=context, signal_handler_options=rclpy.SignalHandlerOptions.NO)
+    lock = None
     params = node_parameters(scenario, record, gui)
     defaults = {"pliobot_sim": sim_defaults(), "pliobot_controller": controller_defaults(),
                 "pliobot_mission": mission_defaults()}
     nodes: dict[str, Any] = {}
+    extras: list = []
     executor = EventsExecutor(context=context)
     try:
+        lock = DomainLock(context.get_domain_id(), f"pliobot-run {scenario.name}").acquire()
+        # Kept until the graph's nodes exist: a context's last node destroyed takes its DDS
+        # participant, and what discovery found, with it.
+        probe = rclpy.create_node("pliobot_run_probe", context=context)
+        extras.append(probe)
+        check_domain(probe)
         classes = {"pliobot_recorder": RecorderNode, "pliobot_controller": ControllerNode,
                    "pliobot_mission": MissionNode, "pliobot_sim": SimNode}
         for name, cls in classes.items():  # the sim last: it starts once its readers match
@@ -191,14 +370,26 @@ def run_in_process(scenario: Scenario, record: str | None = None, gui: bool = Fa
                 nodes[name] = cls(context=context, parameter_overrides=_typed(
                     defaults.get(name, {}), params[name]))
                 executor.add_node(nodes[name])
+        for make in extra_nodes:
+            extras.append(make(context))
+            executor.add_node(extras[-1])
         sim = nodes["pliobot_sim"]
         finished = Future(executor=executor)
         sim.on_finish = lambda: finished.set_result(True)
         start = time.monotonic()
         next_report = 0.1
-        while not (sim.done or sim.failed) and time.monotonic() - start < max_wall_s:
+        last_tick, last_progress = -1, time.monotonic()
+        stalled = None
+        while not (sim.done or sim.failed) and time.monotonic() - start < max_wall_s \
+                and not stop:
             # The executor's own loop until the sim finishes: no Python loop per callback.
             executor.spin_until_future_complete(finished, timeout_sec=0.25)
+            now = time.monotonic()
+            if sim.state.tick != last_tick or not sim.started:
+                last_tick, last_progress = sim.state.tick, now
+            elif now - last_progress > stall_s:
+                stalled = f"{who_stalled(nodes)} for {now - last_progress:.1f} s"
+                break
             fraction = sim.state.time_s / scenario.duration_s
             if progress and fraction >= next_report:
                 progress(f"  {scenario.name}: sim time {sim.state.time_s:6.2f} / "
@@ -208,27 +399,41 @@ def run_in_process(scenario: Scenario, record: str | None = None, gui: bool = Fa
         wall = time.monotonic() - start
         recorder = nodes.get("pliobot_recorder")
         if recorder is not None:  # let the last tick's messages reach the recorder
+            expected = expected_counts(scenario, sim.state.tick)
             drain_until = time.monotonic() + 5.0
-            while time.monotonic() < drain_until and any(
-                    recorder.writer.message_count.get(t, 0) < n
-                    for t, n in sim.published_count.items()):
+            while time.monotonic() < drain_until and not stop and any(
+                    recorder.writer.message_count.get(t, 0) < n for t, n in expected.items()):
                 executor.spin_once(timeout_sec=0.02)
             for _ in range(20):
                 executor.spin_once(timeout_sec=0.005)
         s = sim.state
         completed = sim.done and not sim.failed
-        reason = "ok" if completed else (sim.failed or f"wall-time limit {max_wall_s} s reached")
+        if stalled:
+            reason = f"stalled: {stalled}"
+        elif stop:
+            reason = f"stopped by {signal.Signals(stop[0]).name}"
+        else:
+            reason = "ok" if completed else (sim.failed or f"wall-time limit {max_wall_s} s reached")
+        faults, foreign = node_faults(nodes)
+        recorded = recorder.message_count if recorder is not None else {}
         summary = RunSummary(
             scenario=scenario.name, completed=completed, reason=reason, ticks=s.tick,
             sim_time_s=s.time_s, wall_time_s=wall,
             final_position_m=tuple(float(v) for v in s.position_m), final_yaw_rad=float(s.yaw_rad),
             record=str(record) if record else None, published=dict(sim.published_count),
-            recorded=recorder.message_count if recorder is not None else {})
+            recorded=recorded, faults=faults, foreign=foreign,
+            missing=missing_messages(expected_counts(scenario, s.tick), recorded)
+            if recorder is not None and completed else {},
+            stalled=stalled, signal=stop[0] if stop else None,
+            domain_in_use=sim.domain_in_use,
+            record_error=getattr(recorder, "error", None))
         return summary, nodes
     finally:
         executor.shutdown()
-        for node in nodes.values():
+        for node in [*extras, *nodes.values()]:
             node.destroy_node()
+        if lock is not None:
+            lock.release()
         if own_context:
             rclpy.try_shutdown(context=context)
 
@@ -250,58 +455,117 @@ def _nest(flat: dict[str, Any]) -> dict:
     return tree
 
 
+def _parse_summary(status) -> tuple[dict, dict]:
+    """({kind: count}, {"/source on /topic": n}) of a node's SUMMARY diagnostic status."""
+    values = {kv.key: kv.value for kv in status.values}
+    counts = {kind: int(values.get(kind, 0)) for kind in FAULT_KINDS}
+    foreign = {}
+    for part in filter(None, values.get("foreign_publishers", "").split("; ")):
+        source, _, n = part.rpartition(": ")
+        foreign[source] = int(n) if n.isdigit() else 0
+    return counts, foreign
+
+
 def run_processes(scenario: Scenario, record: str | None = None, gui: bool = False,
                   progress: Callable[[str], None] | None = print,
-                  max_wall_s: float = 3600.0) -> RunSummary:
-    """Each node its own process (start_nodes.NodeGraph); this process watches and summarises."""
+                  max_wall_s: float = 3600.0, stall_s: float = 30.0,
+                  stop: Sequence[int] = ()) -> RunSummary:
+    """Each node its own process (start_nodes.NodeGraph); this process watches and summarises.
 
+    The watcher reads the graph's own publishers only (pliobot_msgs_py.ros.senders): the sim's
+    state, the controller's rates and the mission's setpoints (to name a stalled node), and
+    each node's input summary on /diagnostics. Raises DomainInUse when another graph holds this
+    ROS_DOMAIN_ID."""
+
+    lock = DomainLock(domain_id(), f"pliobot-run --processes {scenario.name}").acquire()
     workdir = Path(tempfile.mkdtemp(prefix="pliobot-run-"))
-    params_file = write_params_file(node_parameters(scenario, record, gui, watchers=1),
-                                    workdir / "params.yaml")
     context = Context()
     rclpy.init(context=context, signal_handler_options=rclpy.SignalHandlerOptions.NO)
-    watcher = rclpy.create_node("pliobot_run_watcher", context=context)
-    seen = {"t_ns": 0, "odom": None, "done": False, "failed": None, "ticks": 0}
-    duration_ns = round(scenario.duration_s * 1e9)
-
-    def on_odom(data: bytes):
-        # Raw (serialised) messages: this process shares the two cores with the nodes, so it
-        # reads the stamp from the CDR bytes and decodes only the last odometry, at the end.
-        if seen["odom"] is None:  # wall time counts from the first tick, not process start-up
-            seen["first_wall"] = time.monotonic()
-        seen["odom"] = data
-        seen["t_ns"] = cdr_leading_stamp_ns(data)
-        seen["ticks"] += 1
-        if seen["t_ns"] >= duration_ns:  # the sim's final state: done even if its
-            seen["done"] = True          # "duration reached" diagnostic was missed
-
-    def on_diag(msg):
-        for status in msg.status:
-            level = status.level[0] if isinstance(status.level, bytes) else status.level
-            if status.name == "pliobot_sim" and status.message == "duration reached":
-                seen["done"] = True
-            elif status.name == "pliobot_sim" and level == ERROR:
-                seen["failed"] = status.message
-
-    watcher.create_subscription(contract.ODOM.msg_type, contract.ODOM.name, on_odom,
-                                contract.ODOM.qos, raw=True)
-    # Counted by the sim before it starts (node_parameters(watchers=1)), so no tick is missed.
-    watcher.create_subscription(contract.ACTUATOR_STATES.msg_type, contract.ACTUATOR_STATES.name,
-                                lambda _: None, contract.ACTUATOR_STATES.qos, raw=True)
-    watcher.create_subscription(contract.DIAGNOSTICS.msg_type, contract.DIAGNOSTICS.name, on_diag,
-                                contract.DIAGNOSTICS.qos)
-    executor = EventsExecutor(context=context)
-    executor.add_node(watcher)
-    graph = NodeGraph.from_params(params_file, record=bool(record), env=dict(os.environ))
-    start = time.monotonic()
-    next_report = 0.1
+    watcher = None
+    executor = None
+    graph = None
     try:
+        watcher = rclpy.create_node(contract.RUN_WATCHER, context=context)
+        check_domain(watcher)
+        params_file = write_params_file(node_parameters(scenario, record, gui, watchers=1),
+                                        workdir / "params.yaml")
+        seen = {"t_ns": 0, "odom": None, "done": False, "failed": None, "ticks": 0,
+                "rates_ns": -1, "setpoint_ns": -1}
+        summaries: dict[str, tuple[dict, dict]] = {}
+        foreign_here: dict[str, int] = {}
+        duration_ns = round(scenario.duration_s * 1e9)
+
+        def on_odom(data: bytes):
+            # Raw (serialised) messages: this process shares the two cores with the nodes, so
+            # it reads the stamp from the CDR bytes and decodes only the last odometry, at the end.
+            if seen["odom"] is None:  # wall time counts from the first tick, not process start-up
+                seen["first_wall"] = time.monotonic()
+            seen["odom"] = data
+            seen["t_ns"] = cdr_leading_stamp_ns(data)
+            seen["ticks"] += 1
+            if seen["t_ns"] >= duration_ns:  # the sim's final state: done even if its
+                seen["done"] = True          # "duration reached" diagnostic was missed
+
+        def on_diag(data: bytes):
+            msg = deserialize_message(data, contract.DIAGNOSTICS.msg_type)
+            for status in msg.status:
+                level = status.level[0] if isinstance(status.level, bytes) else status.level
+                if status.message == SUMMARY:
+                    summaries[status.name] = _parse_summary(status)
+                elif status.name == "pliobot_sim" and status.message == "duration reached":
+                    seen["done"] = True
+                elif status.name == "pliobot_sim" and level == ERROR:
+                    seen["failed"] = status.message
+
+        def stamp_of(key):
+            def on_data(data: bytes):
+                seen[key] = max(seen[key], cdr_leading_stamp_ns(data))
+            return on_data
+
+        def on_foreign(topic):
+            def count(source):
+                key = f"{source} on {topic.name}"
+                foreign_here[key] = foreign_here.get(key, 0) + 1
+            return count
+
+        for topic, handler in ((contract.ODOM, on_odom), (contract.DIAGNOSTICS, on_diag),
+                               (contract.ACTUATOR_RATES, stamp_of("rates_ns")),
+                               (contract.YAW_SETPOINT, stamp_of("setpoint_ns")),
+                               (contract.ACTUATOR_STATES, lambda _: None)):
+            # actuator_states: counted by the sim before it starts (node_parameters(watchers=1)),
+            # so no tick is missed.
+            identified_subscription(watcher, topic, handler, on_foreign(topic),
+                                    senders=contract.senders_of(topic))
+        executor = EventsExecutor(context=context)
+        executor.add_node(watcher)
+        graph = NodeGraph.from_params(params_file, record=bool(record), env=dict(os.environ))
+        start = time.monotonic()
+        next_report = 0.1
+        last_ns, last_progress = -1, time.monotonic()
+        stalled = None
+        yaw = scenario.mission.mode in ("yaw_schedule", "yaw_rate")
         graph.start()
-        while not (seen["done"] or seen["failed"]) and time.monotonic() - start < max_wall_s:
+        while not (seen["done"] or seen["failed"]) and time.monotonic() - start < max_wall_s \
+                and not stop:
             executor.spin_once(timeout_sec=0.05)
             ended = graph.failure()
             if ended:
                 seen["failed"] = seen["failed"] or ended
+                break
+            if graph.sim_ended_the_run():
+                break
+            now = time.monotonic()
+            if seen["t_ns"] != last_ns or seen["odom"] is None:
+                last_ns, last_progress = seen["t_ns"], now
+            elif now - last_progress > stall_s:
+                tick = seen["t_ns"] // 1_000_000
+                if seen["rates_ns"] < seen["t_ns"]:
+                    who = (f"pliobot_mission (no yaw setpoint for tick {tick})"
+                           if yaw and seen["setpoint_ns"] < seen["t_ns"]
+                           else f"pliobot_controller (no command for tick {tick})")
+                else:
+                    who = f"pliobot_sim (tick {tick} answered, not stepped)"
+                stalled = f"{who} for {now - last_progress:.1f} s"
                 break
             fraction = seen["t_ns"] * 1e-9 / scenario.duration_s
             if progress and fraction >= next_report:
@@ -310,26 +574,52 @@ def run_processes(scenario: Scenario, record: str | None = None, gui: bool = Fal
                 while next_report <= fraction:
                     next_report += 0.1
         wall = time.monotonic() - seen.get("first_wall", start)
-        drain_until = time.monotonic() + 1.0
-        while time.monotonic() < drain_until:
-            executor.spin_once(timeout_sec=0.05)
+        if seen["done"] and not stop:   # the sim flushes its last tick, then exits by itself
+            until = time.monotonic() + 10.0
+            while graph.processes["pliobot_sim"].poll() is None and time.monotonic() < until \
+                    and not stop:
+                executor.spin_once(timeout_sec=0.05)
     finally:
-        graph.stop(timeout_s=30.0)
-        executor.shutdown()
-        watcher.destroy_node()
+        if graph is not None:
+            graph.stop(timeout_s=30.0, while_waiting=(lambda: executor.spin_once(timeout_sec=0.02))
+                       if executor is not None else None)
+        if executor is not None:
+            for _ in range(10):                   # the last input summaries
+                executor.spin_once(timeout_sec=0.02)
+            executor.shutdown()
+        if watcher is not None:
+            watcher.destroy_node()
         rclpy.try_shutdown(context=context)
         shutil.rmtree(workdir, ignore_errors=True)
+        lock.release()
     odom = deserialize_message(seen["odom"], contract.ODOM.msg_type) if seen["odom"] else None
     position = (odom.pose.pose.position.x, odom.pose.pose.position.y,
                 odom.pose.pose.position.z) if odom else (math.nan,) * 3
-    yaw = quaternion_to_yaw(odom.pose.pose.orientation) if odom else math.nan
-    completed = bool(seen["done"]) and not seen["failed"]
-    return RunSummary(scenario=scenario.name, completed=completed,
-                      reason="ok" if completed else (seen["failed"] or "wall-time limit"),
-                      ticks=round(seen["t_ns"] / 1e6), sim_time_s=seen["t_ns"] * 1e-9,
-                      wall_time_s=wall, final_position_m=position, final_yaw_rad=yaw,
+    yaw_rad = quaternion_to_yaw(odom.pose.pose.orientation) if odom else math.nan
+    completed = bool(seen["done"]) and not seen["failed"] and not stalled
+    if stalled:
+        reason = f"stalled: {stalled}"
+    elif stop and not completed:
+        reason = f"stopped by {signal.Signals(stop[0]).name}"
+    else:
+        reason = "ok" if completed else (seen["failed"] or "wall-time limit")
+    faults = {name: counts for name, (counts, _) in summaries.items()}
+    foreign = dict(foreign_here)
+    for _, sources in summaries.values():
+        for key, n in sources.items():
+            foreign[key] = foreign.get(key, 0) + n
+    ticks = round(seen["t_ns"] / 1e6)
+    recorded = _file_counts(record, message_counts)
+    return RunSummary(scenario=scenario.name, completed=completed, reason=reason,
+                      ticks=ticks, sim_time_s=seen["t_ns"] * 1e-9,
+                      wall_time_s=wall, final_position_m=position, final_yaw_rad=yaw_rad,
                       record=str(record) if record else None, published={},
-                      recorded=_file_counts(record, message_counts))
+                      recorded=recorded, faults=faults, foreign=foreign,
+                      missing=missing_messages(expected_counts(scenario, ticks), recorded)
+                      if record and completed else {},
+                      stalled=stalled, signal=stop[0] if stop else None,
+                      domain_in_use="is in use by another graph" in reason
+                      or f"exited with status {DOMAIN_IN_USE_STATUS}" in reason)
 
 
 def _file_counts(record, message_counts) -> dict | None:
@@ -344,26 +634,53 @@ def _file_counts(record, message_counts) -> dict | None:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="pliobot-run", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="pliobot-run", description=__doc__.splitlines()[0],
+        epilog="exit statuses: " + "; ".join(f"{code} {name}" for code, (name, _)
+                                             in EXIT_STATUSES.items()))
     parser.add_argument("scenario", help="a name in config/scenarios/ or a path to a YAML file")
     parser.add_argument("--record", metavar="FILE.mcap", help="record every contract topic")
     parser.add_argument("--processes", action="store_true", help="each node its own process")
     parser.add_argument("--gui", action="store_true", help="show the pybullet GUI")
-    parser.add_argument("--max-wall-s", type=float, default=3600.0)
+    parser.add_argument("--max-wall-s", type=float, default=3600.0,
+                        help="end the run after this much wall time (default 3600)")
+    parser.add_argument("--stall-s", type=float, default=30.0,
+                        help="end a run that makes no tick for this much wall time, naming the "
+                             "node that stopped answering (default 30)")
     args = parser.parse_args(argv)
     try:
         scenario = load(args.scenario)
     except (ScenarioError, ParameterError) as error:
         print(f"pliobot-run: {error}", file=sys.stderr)
         return 2
-    print(f"pliobot-run: {scenario.name} ({scenario.duration_s:g} s sim time, "
-          f"{'one process per node' if args.processes else 'all nodes in one process'})")
-    if args.processes:
-        summary = run_processes(scenario, args.record, args.gui, max_wall_s=args.max_wall_s)
-    else:
-        summary, _ = run_in_process(scenario, args.record, args.gui, max_wall_s=args.max_wall_s)
-    print(summary.text())
-    return 0 if summary.completed else 1
+    stop: list[int] = []
+
+    def on_signal(signum, _frame):
+        if not stop:
+            print(f"pliobot-run: {signal.Signals(signum).name}: stopping every node",
+                  file=sys.stderr)
+        stop.append(signum)
+
+    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        print(f"pliobot-run: {scenario.name} ({scenario.duration_s:g} s sim time, "
+              f"{'one process per node' if args.processes else 'all nodes in one process'})",
+              flush=True)
+        if args.processes:
+            summary = run_processes(scenario, args.record, args.gui, max_wall_s=args.max_wall_s,
+                                    stall_s=args.stall_s, stop=stop)
+        else:
+            summary, _ = run_in_process(scenario, args.record, args.gui,
+                                        max_wall_s=args.max_wall_s, stall_s=args.stall_s,
+                                        stop=stop)
+    except DomainInUse as error:
+        print(f"pliobot-run: {error}", file=sys.stderr)
+        return DOMAIN_IN_USE_STATUS
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    print(summary.text(), flush=True)
+    return summary.status
 
 
 if __name__ == "__main__":

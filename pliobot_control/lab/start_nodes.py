@@ -8,29 +8,103 @@ executable (the same functions `[project.scripts]` installs) run by this very in
 `sys.executable -P -c "from MODULE import main; main()" --ros-args --params-file PARAMS.yaml`, so
 the nodes come from the installation that starts them, whether or not its bin/ is on PATH.
 
-SIGINT or SIGTERM stops all nodes (SIGINT to each: the recorder finishes its MCAP file). When a
-node exits by itself, the others are stopped and it is named with its status. Exit status: that
-node's (128 + N when killed by signal N), else the first non-zero status of a stopped node, else 0.
+The sim ends the graph: at its duration (`node.duration_s`) it makes sure every reader has its
+last messages and exits with status 0; the others are then stopped (SIGINT: each publishes its
+input summary, the recorder last, which finishes its MCAP file). SIGINT or SIGTERM stops all
+nodes the same way and exits 130 or 143. When another node exits by itself, the others are
+stopped and it is named with its status or signal. Exit status: 0 when the sim ended the run,
+else the node's (128 + N when killed by signal N). The children die with this process
+(PR_SET_PDEATHSIG), so even a SIGKILL leaves no orphan. One graph per ROS_DOMAIN_ID on this
+host: `DomainLock` refuses a second, naming the domain and the graph that holds it.
 `NodeGraph` does the same for a caller in Python (`pliobot-run --processes`).
 """
 
 from __future__ import annotations
 
 import argparse
+import ctypes
 import dataclasses
+import errno
+import fcntl
 import os
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
-from typing import Sequence
+from typing import Callable, Sequence
 
 RECORDER = ("pliobot_recorder", "pliobot_msgs_py.recorder_node")
 NODES = (("pliobot_controller", "pliobot_control.controller_node"),
          ("pliobot_mission", "pliobot_control.mission_node"),
          ("pliobot_sim", "pliobot_sim.sim_node"))
 """(node name, module with main()) in start order; the sim last: it waits for its readers."""
+SIM = "pliobot_sim"
+RECORDER_NAME = RECORDER[0]
+DOMAIN_IN_USE_STATUS = 8
+"""Exit status of a graph that refused to start: its ROS_DOMAIN_ID is in use (docs/design.md 6)."""
+
+
+class DomainInUse(RuntimeError):
+    """Another graph runs on this ROS_DOMAIN_ID; the message names the domain and what holds it."""
+
+
+def domain_id(environ=None) -> int:
+    """The ROS_DOMAIN_ID the nodes will use (0 when unset, as ROS 2 takes it)."""
+    value = (os.environ if environ is None else environ).get("ROS_DOMAIN_ID", "").strip()
+    return int(value) if value.isdigit() else 0
+
+
+class DomainLock:
+    """One PLioBot graph per ROS_DOMAIN_ID on this host: an exclusive lock on a file named after
+    the domain in the temporary directory, held for the graph's life and released by the
+    kernel when its holder dies. DDS discovery of another graph can take seconds (its
+    participants announce themselves about every 3 s); the lock answers at once."""
+
+    def __init__(self, domain: int, owner: str):
+        self.domain = domain
+        self.owner = owner
+        self.path = Path(tempfile.gettempdir()) / f"pliobot-ros-domain-{domain}.lock"
+        self._fd: int | None = None
+
+    def acquire(self) -> "DomainLock":
+        fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o666)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError as error:
+            holder = os.pread(fd, 4096, 0).decode("utf-8", "replace").strip() or "another graph"
+            os.close(fd)
+            if error.errno not in (errno.EAGAIN, errno.EACCES, errno.EWOULDBLOCK):
+                raise
+            raise DomainInUse(f"ROS_DOMAIN_ID {self.domain} is in use by another graph: "
+                              f"{holder}; not starting (set ROS_DOMAIN_ID to a free domain)") from None
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"{self.owner} (pid {os.getpid()}), nodes "
+                      f"{', '.join('/' + name for name, _ in (RECORDER,) + NODES)}\n".encode(), 0)
+        self._fd = fd
+        return self
+
+    def release(self) -> None:
+        if self._fd is not None:
+            os.ftruncate(self._fd, 0)
+            os.close(self._fd)      # closing drops the lock
+            self._fd = None
+
+    def __enter__(self):
+        return self.acquire()
+
+    def __exit__(self, *_):
+        self.release()
+
+
+def _die_with_parent() -> None:
+    """In the child before exec: SIGTERM when the parent dies (Linux PR_SET_PDEATHSIG), so a
+    killed runner leaves no orphaned node."""
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)   # PR_SET_PDEATHSIG = 1
+    except (OSError, AttributeError):
+        pass
 
 
 def node_command(module: str, params_file: str | Path, python: str = sys.executable) -> list[str]:
@@ -76,7 +150,8 @@ class NodeGraph:
     def start(self) -> "NodeGraph":
         group = 0  # the first child leads a new process group; the others join it
         for name, argv in self.nodes:
-            process = subprocess.Popen(list(argv), env=self.env, process_group=group)
+            process = subprocess.Popen(list(argv), env=self.env, process_group=group,
+                                       preexec_fn=_die_with_parent)
             group = group or process.pid
             self.processes[name] = process
         return self
@@ -85,25 +160,40 @@ class NodeGraph:
         """{name: returncode} of the nodes that have exited so far."""
         return {name: p.returncode for name, p in self.processes.items() if p.poll() is not None}
 
-    def stop(self, timeout_s: float = 30.0) -> dict[str, int]:
-        """SIGINT to every node still running, wait up to `timeout_s` for all, then SIGKILL what
-        is left; returns {name: returncode} of all."""
-        for process in self.processes.values():
-            if process.poll() is None:
+    def stop(self, timeout_s: float = 30.0,
+             while_waiting: Callable[[], None] | None = None) -> dict[str, int]:
+        """SIGINT to every node still running, the recorder last (once the others have exited:
+        it records their last words), each group given up to `timeout_s`, then SIGKILL what is
+        left; `while_waiting()` is called between polls (a caller spinning its own node).
+        Returns {name: returncode} of all."""
+        groups = ([n for n in self.processes if n != RECORDER_NAME],
+                  [n for n in self.processes if n == RECORDER_NAME])
+        for names in groups:
+            running = [self.processes[n] for n in names if self.processes[n].poll() is None]
+            for process in running:
                 process.send_signal(signal.SIGINT)
-        deadline = time.monotonic() + timeout_s
-        for process in self.processes.values():
-            try:
-                process.wait(timeout=max(0.0, deadline - time.monotonic()))
-            except subprocess.TimeoutExpired:
-                process.kill()
+            deadline = time.monotonic() + timeout_s
+            while any(p.poll() is None for p in running) and time.monotonic() < deadline:
+                if while_waiting is not None:
+                    while_waiting()
+                else:
+                    time.sleep(0.02)
+            for process in running:
+                if process.poll() is None:
+                    process.kill()
                 process.wait()
         return {name: p.returncode for name, p in self.processes.items()}
 
+    def sim_ended_the_run(self) -> bool:
+        """The sim exited with status 0: it reached its duration (or was stopped)."""
+        sim = self.processes.get(SIM)
+        return sim is not None and sim.poll() == 0
+
     def failure(self) -> str | None:
         """'pliobot_controller exited with status 2' (joined by '; ') for the nodes that have
-        exited, None while all run."""
-        ended = self.ended()
+        exited (the sim ending the run with status 0 aside), None while all run."""
+        ended = {name: status for name, status in self.ended().items()
+                 if not (name == SIM and status == 0)}
         if not ended:
             return None
         return "; ".join(f"{name} {describe_status(status)}" for name, status in ended.items())
@@ -122,6 +212,12 @@ def main(argv=None) -> int:
         stop.append(signum)
 
     previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+    lock = DomainLock(domain_id(), f"start_nodes {args.params}")
+    try:
+        lock.acquire()
+    except DomainInUse as error:
+        print(f"start_nodes: {error}", file=sys.stderr)
+        return DOMAIN_IN_USE_STATUS
     graph = NodeGraph.from_params(args.params, args.record, env=dict(os.environ))
     try:
         graph.start()
@@ -130,10 +226,17 @@ def main(argv=None) -> int:
     finally:
         first = graph.ended()
         statuses = graph.stop()
+        lock.release()
         for sig, handler in previous.items():
             signal.signal(sig, handler)
+    if stop:
+        print(f"start_nodes: {signal.Signals(stop[0]).name}; stopped every node", file=sys.stderr)
+        return 128 + stop[0]
     if first:
         for name, status in first.items():
+            if name == SIM and status == 0:
+                print(f"start_nodes: {name} ended the run; stopped the others", file=sys.stderr)
+                return 0
             print(f"start_nodes: {name} {describe_status(status)}; stopped the others",
                   file=sys.stderr)
         return shell_status(next(iter(first.values())))

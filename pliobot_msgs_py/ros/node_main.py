@@ -21,6 +21,11 @@ def run_node(make_node: Callable[[], object], prog: str, args=None) -> None:
 
     A configuration error (any ValueError raised while building the node: ParameterError,
     ScenarioError, ...) ends the process with status 2 and the message, naming the parameter.
+
+    A node ends its own process by setting `exit_status` (the sim at its duration: 0); its
+    `flush()`, if it has one, runs first (every reader acknowledges the last messages). On a
+    stop signal the node's `on_stop()` (its input summary) runs, then `drain(executor)` (the
+    recorder), and the process exits 0.
     """
     # Our own SIGINT/SIGTERM handlers (rclpy's would shut the context down at once): a stop
     # ends the spin loop, then a node with `drain(executor)` (the recorder) takes what already
@@ -31,14 +36,20 @@ def run_node(make_node: Callable[[], object], prog: str, args=None) -> None:
                 for sig in (signal.SIGINT, signal.SIGTERM)}
     node = None
     executor = None
+    exit_status = None
     try:
         node = make_node()
         executor = EventsExecutor()
         executor.add_node(node)
-        while rclpy.ok() and not stop:
+        while rclpy.ok() and not stop and getattr(node, "exit_status", None) is None:
             executor.spin_once(timeout_sec=0.1)
+        if stop and hasattr(node, "on_stop"):   # its last word: the input summary
+            node.on_stop()
         if stop and hasattr(node, "drain"):
             node.drain(executor)
+        exit_status = None if stop else getattr(node, "exit_status", None)
+        if exit_status is not None and hasattr(node, "flush"):
+            node.flush(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except ValueError as error:
@@ -60,3 +71,5 @@ def run_node(make_node: Callable[[], object], prog: str, args=None) -> None:
         rclpy.try_shutdown()
         for sig, handler in previous.items():
             signal.signal(sig, handler)
+    if exit_status:
+        raise SystemExit(exit_status)

@@ -269,10 +269,10 @@ def test_processes_recording_holds_every_message(tmp_path):
     assert summary.recorded == dict(counts)   # the summary counts what the file holds
 
 
-def _controller_probe(ros_context, name):
-    """A node standing in for the sim: it hears the controller's reports and commands and
-    publishes odometry and actuator states to it. Returns (probe, reports, commands, odom_pub,
-    state_pub)."""
+def _controller_probe(ros_context, name=contract.GRAPH_NODES["sim"]):
+    """A node standing in for the sim (named as the graph's, so the controller obeys it): it
+    hears the controller's reports and commands and publishes odometry and actuator states to
+    it. Returns (probe, reports, commands, odom_pub, state_pub)."""
     import rclpy
 
     probe = rclpy.create_node(name, context=ros_context)
@@ -299,8 +299,12 @@ def test_controller_refuses_bad_paths_and_holds(ros_context, frame, points, frag
 
     controller = ControllerNode(context=ros_context, parameter_overrides=[
         Parameter("node.mode", value="path")])
-    probe, reports, commands, odom_pub, state_pub = _controller_probe(ros_context, "path_probe")
-    path_pub = probe.create_publisher(contract.PATH.msg_type, contract.PATH.name, contract.PATH.qos)
+    probe, reports, commands, odom_pub, state_pub = _controller_probe(ros_context)
+    import rclpy
+
+    mission = rclpy.create_node(contract.GRAPH_NODES["mission"], context=ros_context)
+    path_pub = mission.create_publisher(contract.PATH.msg_type, contract.PATH.name,
+                                        contract.PATH.qos)
     path = contract.PATH.msg_type()
     path.header.frame_id = frame
     for x, y in points:
@@ -310,6 +314,7 @@ def test_controller_refuses_bad_paths_and_holds(ros_context, frame, points, frag
     executor = EventsExecutor(context=ros_context)
     executor.add_node(controller)
     executor.add_node(probe)
+    executor.add_node(mission)
     try:
         # In path mode the controller joins the loop (subscribes to the state) only once a
         # path message has come, taken or refused.
@@ -331,6 +336,7 @@ def test_controller_refuses_bad_paths_and_holds(ros_context, frame, points, frag
         np.testing.assert_allclose(commands[0].velocity, 0.0, atol=1e-12)
     finally:
         executor.shutdown()
+        mission.destroy_node()
         probe.destroy_node()
         controller.destroy_node()
 
@@ -372,8 +378,7 @@ def test_setpoints_are_paired_by_stamp_whatever_their_order_and_timing(ros_conte
 
     controller = ControllerNode(context=ros_context, parameter_overrides=[
         Parameter("node.setpoint_timeout_s", value=0.1)])
-    probe, reports, commands, odom_pub, state_pub = _controller_probe(ros_context,
-                                                                      "setpoint_probe")
+    probe, reports, commands, odom_pub, state_pub = _controller_probe(ros_context)
     import rclpy
 
     mission = rclpy.create_node(contract.GRAPH_NODES["mission"], context=ros_context)
@@ -399,9 +404,8 @@ def test_setpoints_are_paired_by_stamp_whatever_their_order_and_timing(ros_conte
         inputs = (contract.ODOM.name, contract.ACTUATOR_STATES.name, contract.YAW_SETPOINT.name)
         assert _spin_until(executor, lambda: all(
             pub.get_subscription_count() >= 1 for pub in (odom_pub, state_pub, setpoint_pub))
-            and all(sub.get_publisher_count() >= 1 for sub in controller.subscriptions
-                    if sub.topic_name in inputs)
-            and sum(sub.topic_name in inputs for sub in controller.subscriptions) == 3)
+            and all(name in controller._inputs and
+                    controller._inputs[name].get_publisher_count() >= 1 for name in inputs))
         tick(0)
         assert _spin_until(executor, lambda: any("waiting for the yaw setpoint of the tick"
                                                  in s.message for s in reports))

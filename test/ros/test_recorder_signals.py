@@ -29,7 +29,7 @@ def test_recorder_finishes_its_file_on_a_signal_with_every_message(tmp_path, ros
                       f"      output_path: {out}\n")
     child = subprocess.Popen([str(RECORD), "--ros-args", "--params-file", str(params)],
                              env=dict(os.environ), stderr=subprocess.PIPE, text=True)
-    node = rclpy.create_node("signal_probe", context=ros_context)
+    node = rclpy.create_node(contract.GRAPH_NODES["sim"], context=ros_context)  # the graph's own
     pub = node.create_publisher(contract.YAW.msg_type, contract.YAW.name, contract.YAW.qos)
     try:
         deadline = time.monotonic() + 30.0
@@ -51,7 +51,11 @@ def test_recorder_finishes_its_file_on_a_signal_with_every_message(tmp_path, ros
     assert child.returncode == 0, err
     values = [m.data for _, _, m in read_ros2_messages(out, [contract.YAW.name])]
     assert values == [float(k) for k in range(COUNT)]
-    assert f"wrote {out} ({COUNT} messages)" in err
+    # and its own input summary on /diagnostics, its last word (nothing foreign came)
+    summaries = [m.status[0] for _, _, m in read_ros2_messages(out, [contract.DIAGNOSTICS.name])]
+    assert [(s.name, s.message) for s in summaries] == [("pliobot_recorder", "input summary")]
+    assert {kv.key: kv.value for kv in summaries[0].values}["foreign"] == "0"
+    assert f"wrote {out} ({COUNT + 1} messages)" in err
 
 
 def test_log_time_is_the_stamp_even_at_tick_0_and_the_latest_clock_for_unstamped(tmp_path, ros_context):
@@ -100,7 +104,7 @@ def test_recorder_subscribes_to_clock_only_once_its_awaited_readers_have_heard_a
     probe = rclpy.create_node("await_probe", context=ros_context)
 
     def clock_subscribed():
-        return any(s.topic_name == contract.CLOCK.name for s in node.subscriptions)
+        return contract.CLOCK.name in node.subscribed
 
     try:
         for _ in range(20):
