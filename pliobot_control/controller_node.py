@@ -35,7 +35,8 @@ from pliobot_msgs_py.convert import (
 )
 from pliobot_msgs_py.diagnostics import ERROR, OK, SUMMARY, WARN, FaultTally, diagnostic
 from pliobot_msgs_py.params import declared_in, defaults, from_params, param, specs
-from pliobot_msgs_py.mcap_io import cdr_odometry_pose
+from pliobot_msgs_py.limits import MAX_PATH_POSES
+from pliobot_msgs_py.mcap_io import cdr_odometry_pose, cdr_path_pose_count
 from pliobot_msgs_py.ros.readiness import when_matched
 from pliobot_msgs_py.ros.ros_params import declare_from_defaults, parameter_values, validate_changes_with
 from pliobot_msgs_py.ros.node_main import run_node
@@ -247,10 +248,27 @@ class ControllerNode(Node):
         self._try_answer()
 
     def _on_path_data(self, data: bytes) -> None:
+        """A path longer than MAX_PATH_POSES is refused from its length alone, undecoded."""
+        try:
+            count = cdr_path_pose_count(data)
+        except (ValueError, struct.error) as error:
+            self._refuse_path(f"unreadable ({error})")
+            return
+        if count > MAX_PATH_POSES:
+            self._refuse_path(f"{count} poses, more than the {MAX_PATH_POSES} a path may have")
+            return
         self._on_path(deserialize_message(data, contract.PATH.msg_type))
 
+    def _refuse_path(self, reason: str) -> None:
+        """A bad path changes nothing: the last good one (if any) is still followed."""
+        self.tally.add("refused", contract.PATH.name)
+        kept = "keeping the last good path" if self.guidance is not None else "no path yet: holding"
+        self._report(WARN, f"refused path: {reason}; {kept}")
+        self._ready("path")
+
     def _on_path(self, msg) -> None:
-        """A new path replaces the old one; a bad one is refused and the robot holds."""
+        """A new valid path replaces the old one; a bad one is refused and the last good one
+        kept (none yet: the robot holds)."""
         try:
             if msg.header.frame_id != contract.WORLD_FRAME:
                 raise ValueError(f"field 'header.frame_id' is {msg.header.frame_id!r}, "
@@ -260,12 +278,12 @@ class ControllerNode(Node):
                     raise ValueError(f"field 'poses[{i}].header.frame_id' is "
                                      f"{pose.header.frame_id!r}, expected {contract.WORLD_FRAME!r}")
             points = [(p.pose.position.x, p.pose.position.y) for p in msg.poses]
-            self.guidance = PathGuidance(points, self.guidance_config,
-                                         closed=self.node_config.closed_path)
+            guidance = PathGuidance(points, self.guidance_config,
+                                    closed=self.node_config.closed_path)
         except ValueError as error:
-            self.guidance = None
-            self.tally.add("refused", contract.PATH.name)
-            self._report(WARN, f"refused path: {error}; holding")
+            self._refuse_path(str(error))
+            return
+        self.guidance = guidance
         self._ready("path")
 
     # --- the tick -------------------------------------------------------------------------

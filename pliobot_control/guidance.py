@@ -30,6 +30,9 @@ Base-step scale: over the last `slowdown_distance_m` of remaining path (distance
 segment's end plus the later segments' lengths) it falls linearly, floored at `min_step_scale`.
 Remaining path, not distance to the final point: a closed path starts at its final point.
 
+Bounds: at most `MAX_PATH_POSES` waypoints, each within +-`PATH_EXTENT_M` (pliobot_msgs_py.limits);
+set-up is linear in the count (cumulative lengths in one pass each way).
+
 Degenerate paths: consecutive repeated points (closer than `DUPLICATE_TOLERANCE_M`, including a
 closed path's last point repeating its first) are dropped; one distinct point means "go to that
 point" (line of sight to it, stop on arrival). Nothing here returns NaN: a robot exactly on its
@@ -39,6 +42,7 @@ carrot (only possible on the final segment's end, which is arrival) takes the se
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 from pathlib import Path
 from typing import Iterable
@@ -46,6 +50,7 @@ from typing import Iterable
 import numpy as np
 
 from pliobot_msgs_py.angles import wrap_rad
+from pliobot_msgs_py.limits import MAX_PATH_POSES, PATH_EXTENT_M
 from pliobot_msgs_py.params import config_files, declared_in, from_params, load_params, param
 
 DUPLICATE_TOLERANCE_M = 1e-9
@@ -116,10 +121,17 @@ def _checked_waypoints(waypoints_m) -> np.ndarray:
         raise ValueError("waypoints_m: empty path, need at least one [x_m, y_m] waypoint")
     if points.ndim != 2 or points.shape[1] != 2:
         raise ValueError(f"waypoints_m: shape {points.shape}, need (N, 2) rows of [x_m, y_m]")
+    if len(points) > MAX_PATH_POSES:
+        raise ValueError(f"waypoints_m: {len(points)} waypoints, more than the {MAX_PATH_POSES} "
+                         "a path may have")
     bad = ~np.isfinite(points).all(axis=1)
     if bad.any():
         raise ValueError(f"waypoints_m: non-finite coordinates in row(s) "
-                         f"{np.flatnonzero(bad).tolist()}")
+                         f"{np.flatnonzero(bad).tolist()[:10]}")
+    far = (np.abs(points) > PATH_EXTENT_M).any(axis=1)
+    if far.any():
+        raise ValueError(f"waypoints_m: coordinates beyond +-{PATH_EXTENT_M:g} m in row(s) "
+                         f"{np.flatnonzero(far).tolist()[:10]}")
     return points
 
 
@@ -162,8 +174,12 @@ class PathGuidance:
             tx, ty = (bx - ax) / length, (by - ay) / length
             self._segments.append((ax, ay, bx, by, tx, ty, length, math.atan2(ty, tx)))
         lengths = [seg[6] for seg in self._segments]
-        self._length_before = [sum(lengths[:i]) for i in range(len(lengths))]
-        self._length_after = [sum(lengths[i + 1:]) for i in range(len(lengths))]
+        # Path length before and after each segment, one pass each way (linear in the count).
+        self._length_before = list(itertools.accumulate(lengths[:-1], initial=0.0))[:len(lengths)]
+        after = [0.0] * len(lengths)
+        for i in range(len(lengths) - 2, -1, -1):
+            after[i] = lengths[i + 1] + after[i + 1]
+        self._length_after = after
         self.length_m = float(sum(lengths))
         self.final_waypoint_m = points[-1]
         self.reset()

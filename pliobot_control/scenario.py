@@ -24,6 +24,7 @@ from typing import Any, Callable, Mapping
 
 import yaml
 
+from pliobot_msgs_py.limits import MAX_PATH_POSES, PATH_EXTENT_M
 from pliobot_msgs_py.params import (
     CONFIG_DIR, ParameterError, config_files, from_params, load_params, require_range,
 )
@@ -107,10 +108,15 @@ class MissionSpec:
         require_range("mission.yaw_rate_deg_s", self.yaw_rate_deg_s, -360.0, 360.0)
         for name in ("left_step_m", "right_step_m"):
             require_range(f"mission.{name}", getattr(self, name), -0.01, 0.01)
+        if len(self.waypoints_m) > MAX_PATH_POSES:
+            raise ParameterError(f"parameter 'mission.waypoints_m' has {len(self.waypoints_m)} "
+                                 f"waypoints, more than the {MAX_PATH_POSES} a path may have")
         for i, point in enumerate(self.waypoints_m):
             if len(point) != 2:
                 raise ParameterError(f"parameter 'mission.waypoints_m[{i}]' = {point!r} must be "
                                      "[x_m, y_m]")
+            for value in point:
+                require_range(f"mission.waypoints_m[{i}]", value, -PATH_EXTENT_M, PATH_EXTENT_M)
         if self.mode == "path" and not self.waypoints_m:
             raise ParameterError("parameter 'mission.waypoints_m' is empty in path mode")
         try:

@@ -174,3 +174,22 @@ def cdr_odometry_pose(data: bytes) -> OdomPose:
     if len(data) < pos + 56:
         raise ValueError(f"CDR Odometry of {len(data)} bytes ends inside its pose")
     return OdomPose(sec * 1_000_000_000 + nanosec, *struct.unpack_from(endian + "7d", data, pos))
+
+
+def cdr_path_pose_count(data: bytes) -> int:
+    """The number of poses of a serialised nav_msgs/Path, read from its CDR bytes: the
+    controller refuses a path longer than limits.MAX_PATH_POSES before decoding it. Layout
+    (XCDR1, after the 4-byte encapsulation header): header.stamp (int32, uint32),
+    header.frame_id (uint32 length with the NUL, bytes), then the poses' uint32 count, aligned
+    to 4."""
+    endian = "<" if data[1] & 1 else ">"
+    base = 4
+    if len(data) < base + 12:
+        raise ValueError(f"CDR Path of {len(data)} bytes is too short")
+    (length,) = struct.unpack_from(endian + "I", data, base + 8)
+    pos = base + 12 + length
+    pos = base + ((pos - base + 3) & ~3)
+    if len(data) < pos + 4:
+        raise ValueError(f"CDR Path of {len(data)} bytes ends inside its header")
+    (count,) = struct.unpack_from(endian + "I", data, pos)
+    return count

@@ -48,6 +48,11 @@ HOLD_LIMIT_S = 10.0
 HOLD_MAX_MESSAGES = 1000
 """Messages of not yet named publishers held back, at most (older ones are counted foreign)."""
 UNKNOWN_NAMES = ("", "_NODE_NAME_UNKNOWN_")
+READER_DEPTH = 1000
+"""Keep-last depth of each reader, at least. A topic's writers share a reader's history, so a
+foreign flood pushes out the graph's own messages only if this many arrive between two drains
+(each drain takes every waiting message at O(1) apiece): at 2 kHz, half a second of a node not
+scheduled at all. Then the lockstep stalls and is reported; it never runs on a wrong input."""
 
 
 class _Allocator(ctypes.Structure):
@@ -303,6 +308,10 @@ def _register(node, sub: IdentifiedSubscription) -> None:
 def identified_subscription(node, topic, on_own: Callable[[bytes], None],
                             on_foreign: Callable[[str], None], senders: Iterable[str],
                             qos: QoSProfile | None = None) -> IdentifiedSubscription:
-    """An IdentifiedSubscription to a contract Topic (its name, type and QoS, or `qos`)."""
-    return IdentifiedSubscription(node, topic.name, topic.msg_type, qos or topic.qos, on_own,
-                                  on_foreign, senders)
+    """An IdentifiedSubscription to a contract Topic (its name, type and QoS with a depth of at
+    least READER_DEPTH, or `qos`)."""
+    if qos is None:
+        qos = QoSProfile(history=topic.qos.history, depth=max(topic.qos.depth, READER_DEPTH),
+                         reliability=topic.qos.reliability, durability=topic.qos.durability)
+    return IdentifiedSubscription(node, topic.name, topic.msg_type, qos, on_own, on_foreign,
+                                  senders)

@@ -439,3 +439,38 @@ def test_closed_loop_circle_ends_at_its_start():
     assert e_max <= overshoot_bound_m(2 * math.pi / n)   # 0.31 + 0.1 + 0.008 cm
     assert progress >= perimeter - CFG.arrival_tolerance_m
     assert t == pytest.approx(expected_time_s(perimeter), rel=0.02)
+
+
+# ---------------------------------------------------------------- bounds and set-up cost
+
+
+def test_a_path_is_bounded_in_length_and_extent():
+    from pliobot_msgs_py.limits import MAX_PATH_POSES, PATH_EXTENT_M
+
+    with pytest.raises(ValueError, match=f"{MAX_PATH_POSES + 1} waypoints, more than the "
+                                         f"{MAX_PATH_POSES} a path may have"):
+        PathGuidance([(1e-3 * i, 0.0) for i in range(MAX_PATH_POSES + 1)], CFG)
+    with pytest.raises(ValueError, match=r"beyond \+-100 m in row\(s\) \[1\]"):
+        PathGuidance([(0.0, 0.0), (0.0, -1.001 * PATH_EXTENT_M)], CFG)
+
+
+def test_the_longest_path_sets_up_with_its_lengths_in_one_pass():
+    """MAX_PATH_POSES points on a zig-zag of equal legs: the path length before and after each
+    segment is k legs and (N - 1 - k) legs (closed forms; set-up is linear in N, so the
+    longest path a controller takes costs milliseconds, not the minute a quadratic one did)."""
+    from pliobot_msgs_py.limits import MAX_PATH_POSES
+
+    step = 1e-3
+    points = [(step * i, step * (i % 2)) for i in range(MAX_PATH_POSES)]
+    g = PathGuidance(points, CFG)
+    leg = math.hypot(step, step)
+    n = g.segment_count
+    assert n == MAX_PATH_POSES - 1
+    k = np.arange(n)
+    np.testing.assert_allclose(g._length_before, k * leg, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(g._length_after, (n - 1 - k) * leg, rtol=1e-12, atol=1e-15)
+    assert g.length_m == pytest.approx(n * leg, rel=1e-12)
+    # the first and last few, exactly as a left-to-right sum gives them
+    lengths = [seg[6] for seg in g._segments]
+    assert g._length_before[:5] == [sum(lengths[:i]) for i in range(5)]
+    assert g._length_after[-3:] == [sum(lengths[i + 1:]) for i in range(n - 3, n)]

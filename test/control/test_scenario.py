@@ -79,6 +79,10 @@ def test_skid_compensated_steering_takes_eta_from_the_body_geometry():
     ({"duration_s": 1.0, "mission": {"mode": "open_loop", "left_step_m": 0.5}},
      "mission.left_step_m"),
     ({"duration_s": 1.0, "mission": {"mode": "yaw_schedule", "speed": 3}}, "mission.speed"),
+    ({"duration_s": 1.0, "mission": {"mode": "path", "waypoints_m": [[0.0, 0.0]] * 10_001}},
+     "'mission.waypoints_m' has 10001 waypoints, more than the 10000 a path may have"),
+    ({"duration_s": 1.0, "mission": {"mode": "path", "waypoints_m": [[0.0, 0.0], [0.1, 1e3]]}},
+     "'mission.waypoints_m[1]' = 1000.0 is outside [-100, 100]"),
 ])
 def test_bad_scenarios_refused_naming_the_key(document, fragment):
     with pytest.raises(ScenarioError) as error:

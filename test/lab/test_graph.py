@@ -341,6 +341,82 @@ def test_controller_refuses_bad_paths_and_holds(ros_context, frame, points, frag
         controller.destroy_node()
 
 
+def _path_message(points, frame=contract.WORLD_FRAME):
+    from geometry_msgs.msg import PoseStamped
+
+    path = contract.PATH.msg_type()
+    path.header.frame_id = frame
+    for x, y in points:
+        pose = PoseStamped()
+        pose.pose.position.x, pose.pose.position.y = x, y
+        path.poses.append(pose)
+    return path
+
+
+def test_a_refused_path_keeps_the_last_good_one(ros_context):
+    """After a good path from the graph's mission, bad ones (empty, NaN, beyond the stated
+    extent, more poses than the stated maximum, another frame) are each refused and counted,
+    and the controller goes on following the good one (it once dropped it and held)."""
+    import rclpy
+
+    from pliobot_control.controller_node import ControllerNode
+    from pliobot_msgs_py.limits import MAX_PATH_POSES, PATH_EXTENT_M
+
+    controller = ControllerNode(context=ros_context, parameter_overrides=[
+        Parameter("node.mode", value="path")])
+    mission = rclpy.create_node(contract.GRAPH_NODES["mission"], context=ros_context)
+    reports = []
+    mission.create_subscription(contract.DIAGNOSTICS.msg_type, contract.DIAGNOSTICS.name,
+                                lambda m: reports.extend(m.status), contract.DIAGNOSTICS.qos)
+    path_pub = mission.create_publisher(contract.PATH.msg_type, contract.PATH.name,
+                                        contract.PATH.qos)
+    executor = EventsExecutor(context=ros_context)
+    executor.add_node(controller)
+    executor.add_node(mission)
+    good = [(0.0, 0.0), (0.05, 0.0), (0.05, 0.05)]
+    bad = [([], "empty path"), ([(0.0, 0.0), (math.nan, 0.1)], "non-finite"),
+           ([(0.0, 0.0), (PATH_EXTENT_M * 1.01, 0.0)], "beyond +-100 m"),
+           ([(1e-4 * i, 0.0) for i in range(MAX_PATH_POSES + 1)],
+            f"{MAX_PATH_POSES + 1} poses, more than the {MAX_PATH_POSES}")]
+    try:
+        assert _spin_until(executor, lambda: path_pub.get_subscription_count() >= 1
+                           and controller._inputs[contract.PATH.name].get_publisher_count() >= 1)
+        path_pub.publish(_path_message(good))
+        assert _spin_until(executor, lambda: controller.guidance is not None)
+        followed = controller.guidance
+        # one at a time: the path is latched (keep last 1), a newer one replaces an unsent one
+        for i, message in enumerate([_path_message(points) for points, _ in bad] +
+                                    [_path_message(good, frame="map")]):
+            path_pub.publish(message)
+            assert _spin_until(executor, lambda: controller.tally["refused"] == i + 1)
+        assert controller.guidance is followed
+        assert followed.waypoints_m.tolist() == [list(p) for p in good]
+        assert _spin_until(executor, lambda: sum("refused path" in s.message
+                                                 for s in reports) == len(bad) + 1)
+        text = " | ".join(s.message for s in reports)
+        for _, fragment in bad:
+            assert fragment in text, fragment
+        assert "field 'header.frame_id' is 'map'" in text
+        assert "keeping the last good path" in text
+    finally:
+        executor.shutdown()
+        mission.destroy_node()
+        controller.destroy_node()
+
+
+def test_a_paths_length_is_read_from_its_bytes():
+    """cdr_path_pose_count against rclpy's serialisation, frame names of several lengths (the
+    count's alignment)."""
+    from rclpy.serialization import serialize_message
+
+    from pliobot_msgs_py.mcap_io import cdr_path_pose_count
+
+    for frame in ("", "w", "world", "map_frame_1"):
+        for n in (0, 1, 3, 17):
+            message = _path_message([(0.1 * i, 0.0) for i in range(n)], frame=frame)
+            assert cdr_path_pose_count(serialize_message(message)) == n
+
+
 def test_controller_parameter_changes_are_validated(ros_context):
     from pliobot_control.controller_node import ControllerNode
 
