@@ -171,6 +171,7 @@ class NodeGraph:
         for names in groups:
             running = [self.processes[n] for n in names if self.processes[n].poll() is None]
             for process in running:
+                process.send_signal(signal.SIGCONT)     # a stopped node could not answer SIGINT
                 process.send_signal(signal.SIGINT)
             deadline = time.monotonic() + timeout_s
             while any(p.poll() is None for p in running) and time.monotonic() < deadline:

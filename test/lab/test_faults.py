@@ -255,3 +255,75 @@ def test_an_extra_clock_reader_does_not_start_the_sim_early(ros_context):
         for node in (mission, extra, sim):
             if node is not None:
                 node.destroy_node()
+
+
+# ---------------------------------------------------------------- the graph's own faults
+
+
+def test_a_mission_that_stops_answering_is_named_by_the_watchdog(tmp_path, ros_context,
+                                                                  monkeypatch):
+    """The mission skips the setpoint of tick 50: the lockstep waits for it (no wall time
+    stands in), the progress watchdog ends the run after stall_s and names the mission and the
+    tick; exit status 3."""
+    from pliobot_control.mission_node import MissionNode
+
+    answer = MissionNode._on_clock
+
+    def skips_tick_50(self, msg):
+        if time_to_ns(msg.clock) != 50_000_000:
+            answer(self, msg)
+
+    monkeypatch.setattr(MissionNode, "_on_clock", skips_tick_50)
+    summary, _ = run_in_process(_scenario(tmp_path, "stall", YAW), progress=None,
+                                context=ros_context, stall_s=0.5)
+    assert not summary.completed and summary.ticks == 50
+    assert summary.stalled.startswith("pliobot_mission (no yaw setpoint for tick 50) for ")
+    assert summary.status == 3
+    assert summary.text().splitlines()[0].startswith(
+        "scenario stall: FAILED (stalled: pliobot_mission (no yaw setpoint for tick 50) for ")
+    assert summary.count("timeouts") == 0          # 0.5 s: shorter than the nodes' timeouts
+
+
+def test_a_refused_command_of_the_graphs_own_controller_changes_nothing_but_is_reported(
+        tmp_path, ros_context, clean, monkeypatch):
+    """The controller sends one malformed command (NaN) before its real answer to tick 10: the
+    sim refuses it, steps on the real one, so the run is bit for bit the clean one, and the
+    summary says so with exit status 6."""
+    from pliobot_control.controller_node import ControllerNode
+
+    publish = ControllerNode._publish_rates
+
+    def one_bad(self, stamp_ns, rates):
+        if stamp_ns == 10_000_000:
+            publish(self, stamp_ns, [math.nan] * 8)
+        publish(self, stamp_ns, rates)
+
+    monkeypatch.setattr(ControllerNode, "_publish_rates", one_bad)
+    record = tmp_path / "own.mcap"
+    summary, nodes = run_in_process(_scenario(tmp_path, "own", YAW), str(record), progress=None,
+                                    context=ros_context)
+    assert summary.completed and nodes["pliobot_sim"].tally["refused"] == 1
+    assert _poses(record) == clean["yaw"]
+    assert summary.status == 6, summary.text()
+    assert "refused inputs: pliobot_sim 1 refused" in summary.text()
+
+
+def test_a_recording_that_misses_a_message_says_so(tmp_path, ros_context, monkeypatch):
+    """One odometry message never written: the summary counts it missing (exit status 5)."""
+    from pliobot_msgs_py.recorder_node import RecorderNode
+
+    write = RecorderNode._on_message
+    dropped = []
+
+    def drops_one(self, topic, stamped, data):
+        if topic == contract.ODOM.name and not dropped:
+            dropped.append(data)
+            return
+        write(self, topic, stamped, data)
+
+    monkeypatch.setattr(RecorderNode, "_on_message", drops_one)
+    summary, _ = run_in_process(_scenario(tmp_path, "gap", YAW), str(tmp_path / "gap.mcap"),
+                                progress=None, context=ros_context)
+    assert summary.completed and summary.missing == {contract.ODOM.name: 1}
+    assert summary.status == 5
+    assert "recording incomplete: /pliobot/odom misses 1" in summary.text()

@@ -88,3 +88,180 @@ def test_a_graph_found_by_discovery_is_refused_too(tmp_path):
         sim.terminate()
         sim.wait(timeout=30)
         rclpy.try_shutdown(context=context)
+
+
+# ---------------------------------------------------------------- nodes killed or stopped
+
+import signal  # noqa: E402
+import threading  # noqa: E402
+
+from pliobot_control.lab import graph as graph_module  # noqa: E402
+from pliobot_control.lab.core_loop import run_core  # noqa: E402
+from pliobot_control.lab.graph import run_processes  # noqa: E402
+from pliobot_msgs_py import contract  # noqa: E402
+from pliobot_msgs_py.mcap_io import read_ros2_messages  # noqa: E402
+
+
+@pytest.fixture
+def started_graphs(monkeypatch):
+    """The NodeGraphs run_processes starts, to reach their processes from a test."""
+    graphs = []
+
+    class Recorded(graph_module.NodeGraph):
+        def start(self):
+            graphs.append(self)
+            return super().start()
+
+    monkeypatch.setattr(graph_module, "NodeGraph", Recorded)
+    return graphs
+
+
+def _when_ticking(graphs, at_tick, action, seen_ticks):
+    """Run `action(graph)` in a thread once the run has passed `at_tick` (polled from the
+    recording's growing odometry count is not possible while it is written, so from a probe
+    of the watcher's progress: `seen_ticks()`)."""
+    def body():
+        if _wait(lambda: graphs and seen_ticks() >= at_tick, timeout_s=120.0, period_s=0.005):
+            action(graphs[0])
+    thread = threading.Thread(target=body, daemon=True)
+    thread.start()
+    return thread
+
+
+def _progress_probe():
+    """A progress callback for run_processes that remembers the latest sim time printed, and
+    the tick count it implies."""
+    state = {"t": 0.0}
+
+    def progress(line):
+        state["t"] = float(line.split("sim time")[1].split("/")[0])
+    return progress, lambda: round(state["t"] * 1000)
+
+
+def _core_poses(scenario):
+    core = run_core(scenario)
+    return [tuple(p) + tuple(q) for p, q in zip(core.position_m.tolist(),
+                                                core.orientation_xyzw.tolist())]
+
+
+def _recorded_poses(record):
+    return [(m.pose.pose.position.x, m.pose.pose.position.y, m.pose.pose.position.z,
+             m.pose.pose.orientation.x, m.pose.pose.orientation.y, m.pose.pose.orientation.z,
+             m.pose.pose.orientation.w)
+            for _, _, m in read_ros2_messages(record, [contract.ODOM.name])]
+
+
+def test_a_node_killed_by_sigkill_is_named_with_its_signal(tmp_path, started_graphs):
+    progress, ticks = _progress_probe()
+    scenario = load(_scenario_file(tmp_path, "killed", duration_s=1.0))
+    thread = _when_ticking(started_graphs, 100, lambda g: g.processes["pliobot_controller"].kill(),
+                           ticks)
+    summary = run_processes(scenario, progress=progress, max_wall_s=120.0)
+    thread.join(timeout=10)
+    assert not summary.completed and summary.status == 1
+    assert summary.reason == "pliobot_controller was killed by SIGKILL", summary.reason
+    assert summary.text().splitlines()[0] == (
+        "scenario killed: FAILED (pliobot_controller was killed by SIGKILL)")
+    assert all(p.poll() is not None for p in started_graphs[0].processes.values())
+
+
+def test_a_mission_stopped_for_seconds_is_waited_for_and_the_run_stays_exact(tmp_path,
+                                                                              started_graphs):
+    """SIGSTOP to the mission for 2.3 s, past the nodes' 2 s timeouts: the lockstep waits (no
+    wall time stands in for its setpoints), the waits are reported, and the recording is bit
+    for bit the core loop's; exit status 7 (timeouts)."""
+    progress, ticks = _progress_probe()
+    scenario = load(_scenario_file(tmp_path, "stopped", duration_s=0.5))
+
+    def pause(graph):
+        mission = graph.processes["pliobot_mission"]
+        mission.send_signal(signal.SIGSTOP)
+        time.sleep(2.3)
+        mission.send_signal(signal.SIGCONT)
+
+    thread = _when_ticking(started_graphs, 100, pause, ticks)
+    record = tmp_path / "stopped.mcap"
+    summary = run_processes(scenario, str(record), progress=progress, max_wall_s=120.0)
+    thread.join(timeout=30)
+    assert summary.completed, summary.reason
+    assert _recorded_poses(record) == _core_poses(scenario)
+    assert summary.count("timeouts") >= 1 and summary.status == 7, summary.text()
+    assert "timeouts: " in summary.text() and "exit status 7 (timeouts)" in summary.text()
+
+
+def test_a_mission_stopped_for_good_is_named_by_the_watchdog(tmp_path, started_graphs):
+    progress, ticks = _progress_probe()
+    scenario = load(_scenario_file(tmp_path, "frozen", duration_s=1.0))
+    thread = _when_ticking(started_graphs, 100, lambda g: g.processes["pliobot_mission"]
+                           .send_signal(signal.SIGSTOP), ticks)
+    summary = run_processes(scenario, progress=progress, max_wall_s=120.0, stall_s=1.5)
+    thread.join(timeout=10)
+    assert not summary.completed and summary.status == 3, summary.text()
+    assert summary.stalled.startswith("pliobot_mission (no yaw setpoint for tick "), summary.stalled
+    assert all(p.poll() is not None for p in started_graphs[0].processes.values())
+
+
+# ---------------------------------------------------------------- signals to pliobot-run
+
+from pliobot_msgs_py.mcap_io import message_counts  # noqa: E402
+
+
+def _descendants(pid: int) -> set[int]:
+    """The processes below `pid` (from /proc)."""
+    parents = {}
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                stat = (entry / "stat").read_text()
+            except OSError:
+                continue
+            parents[int(entry.name)] = int(stat.rsplit(")", 1)[1].split()[1])
+    found, frontier = set(), {pid}
+    while frontier:
+        frontier = {child for child, parent in parents.items() if parent in frontier} - found
+        found |= frontier
+    return found
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+@pytest.mark.parametrize("processes", [False, True], ids=["in_process", "processes"])
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_a_signal_stops_every_node_finishes_the_recording_and_exits_128_plus_n(tmp_path, sig,
+                                                                                processes):
+    scenario = _scenario_file(tmp_path, "signalled", duration_s=3.0)
+    record = tmp_path / "signalled.mcap"
+    argv = [str(RUN), str(scenario), "--record", str(record)] + (["--processes"] if processes
+                                                                  else [])
+    run = subprocess.Popen(argv, env={**_env(92 if not processes else 92),
+                                      "PYTHONUNBUFFERED": "1"},
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    lines = []
+    reader = threading.Thread(target=lambda: lines.extend(iter(run.stdout.readline, "")),
+                              daemon=True)
+    reader.start()
+    try:
+        assert _wait(lambda: any("signalled: sim time" in line for line in lines), timeout_s=120.0)
+        children = _descendants(run.pid)
+        assert len(children) >= (4 if processes else 0)
+        run.send_signal(sig)
+        err = run.stderr.read()
+        run.wait(timeout=120)
+        reader.join(timeout=10)
+    finally:
+        if run.poll() is None:
+            run.kill()
+    out = "".join(lines)
+    assert run.returncode == 128 + sig, out + err
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
+    assert f"scenario signalled: STOPPED by {signal.Signals(sig).name}" in out
+    assert f"exit status {128 + sig} ({signal.Signals(sig).name})" in out
+    counts = message_counts(record)          # a finished MCAP file
+    assert counts[contract.ODOM.name] > 0
+    assert not [pid for pid in children if _alive(pid)], "orphaned nodes"
