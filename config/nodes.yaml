@@ -10,6 +10,7 @@ pliobot_sim:
       min_state_subscribers: 1     # the controller reads the states; see docs/decisions.md#readiness
       min_clock_subscribers: 0     # /clock readers to wait for (mission); see docs/decisions.md#readiness
       gui: false                   # pybullet GUI (needs a display)
+      recorder_window_ticks: 0     # pliobot-run --record sets 50: below the writers' depth 100, so nothing can be lost; see docs/design.md section 6
 pliobot_controller:
   ros__parameters:
     node:

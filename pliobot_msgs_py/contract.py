@@ -112,6 +112,14 @@ YAW_SETPOINT_RANGE_RAD = (-math.pi, math.pi)
 """The yaw setpoints a controller takes (closed interval): the mission wraps psi_ref into
 [-pi, pi), so anything outside is refused as a malformed setpoint, not wrapped."""
 
+RECORDED = Topic(
+    "/pliobot/recorded", Clock, LATCHED_QOS, "recorder",
+    "the recorder's handshake: clock = the sim time of the last tick of which it holds every "
+    "per-tick message; the sim steps at most node.recorder_window_ticks ahead of it",
+)
+"""Not recorded itself (it is not one of TOPICS): the recorder-to-sim half of the handshake that
+makes a recording lossless (docs/design.md section 6, recording)."""
+
 TOPICS: tuple[Topic, ...] = (
     CLOCK, ODOM, POSE, YAW, ACTUATOR_STATES, FOOT_CONTACTS, ACTUATOR_RATES, YAW_SETPOINT, PATH,
     DIAGNOSTICS,
@@ -125,6 +133,8 @@ def senders_of(topic: Topic) -> tuple[str, ...]:
     if topic.publisher == "all":
         return tuple(GRAPH_NODES.values())
     return (GRAPH_NODES[topic.publisher],)
+
+
 PER_TICK_TOPICS: tuple[Topic, ...] = (CLOCK, ODOM, POSE, YAW, ACTUATOR_STATES, FOOT_CONTACTS,
                                       ACTUATOR_RATES, YAW_SETPOINT)
 """One message per tick in a lockstep run (the setpoints in the yaw modes only)."""

@@ -65,8 +65,19 @@ class McapTopicWriter:
         if self._finished:
             return
         self._finished = True
-        self._writer.finish()
-        self._stream.close()
+        try:
+            self._writer.finish()
+        finally:
+            self._stream.close()
+
+    def abandon(self) -> None:
+        """Give the file up after a failed write: close it and remove what was written."""
+        self._finished = True
+        try:
+            self._stream.close()
+        except OSError:
+            pass
+        self.path.unlink(missing_ok=True)
 
     def __enter__(self):
         return self

@@ -3,9 +3,23 @@
 Profile `ros2`, `ros2msg` schemas, `cdr` messages, as rosbag2 writes them, so the file opens
 in Foxglove and decodes with `mcap_ros2`. Log and publish time are sim time: the stamp read
 from the message's leading Time (Header.stamp or Clock.clock; 0 included, tick 0's), or, for
-unstamped messages (Float64), the latest sim time seen. The file is finished on completion, SIGINT and SIGTERM:
-a signal ends the spin, `drain` takes the messages already queued in this process, then
-`destroy_node` finishes the file (pliobot_msgs_py.ros.node_main).
+unstamped messages (Float64), the latest sim time seen. Only the graph's own publishers are
+recorded (pliobot_msgs_py.ros.senders); a foreign one is counted and named on /diagnostics.
+The file is finished on completion, SIGINT and SIGTERM: a signal ends the spin, `drain` takes
+the messages already queued in this process, then `destroy_node` finishes the file
+(pliobot_msgs_py.ros.node_main).
+
+Nothing is lost (docs/design.md section 6, recording): the recorder publishes on
+`/pliobot/recorded` the sim time of the last tick of which it holds every message of the
+awaited per-tick topics (`node.await_topics`), at least every `PROGRESS_TICKS` ticks and within
+`PROGRESS_PERIOD_S` of wall time, and the sim steps at most `node.recorder_window_ticks` (50)
+ahead of it. Every writer keeps the last 100 samples for a reader that has not acknowledged
+them, and this reader keeps 10,000, so no sample can be dropped before it is written, however
+long the recorder is descheduled: the run waits for it instead.
+
+A write that fails (disk full, file size limit) ends the recording, not the run: the partial
+file is removed, the error reported on /diagnostics (ERROR) and kept in `error`, and the
+handshake released so the run goes on; pliobot-run then exits with status 5.
 """
 
 from __future__ import annotations
@@ -18,12 +32,13 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
 from pliobot_msgs_py import contract
-from pliobot_msgs_py.diagnostics import OK, SUMMARY, WARN, FaultTally, diagnostic
+from pliobot_msgs_py.diagnostics import ERROR, OK, SUMMARY, WARN, FaultTally, diagnostic
 from pliobot_msgs_py.mcap_io import STAMP_FIRST_TYPES, McapTopicWriter, cdr_leading_stamp_ns
 from pliobot_msgs_py.params import ParameterError, declared_in, defaults, from_params, param, specs
 from pliobot_msgs_py.ros.node_main import run_node
 from pliobot_msgs_py.ros.readiness import when_heard
 from pliobot_msgs_py.ros.senders import identified_subscription
+from pliobot_msgs_py.timing import TIMING
 from pliobot_msgs_py.ros.ros_params import declare_from_defaults, parameter_values
 
 NODE_NAME = "pliobot_recorder"
@@ -34,6 +49,12 @@ outside the lockstep loop, so it may fall behind the run; a reader drops its old
 `depth` wait untaken. At the contract's 100, a recorder in its own process (`--processes
 --record`) lost 0-12 of 2001 yaw setpoints per 2 s run on this 2-core machine; at 10,000, none
 (3 runs of 2001 on every topic)."""
+
+
+PROGRESS_TICKS = 10
+"""The recorder tells the sim how far it has recorded at least every this many ticks."""
+PROGRESS_PERIOD_S = 0.01
+"""... and within this much wall time of its last advance (the run's final ticks)."""
 
 
 def reader_qos(topic: contract.Topic) -> QoSProfile:
@@ -84,7 +105,17 @@ class RecorderNode(Node):
         names, awaited = list(config.topics), config.awaited
         self.path = config.output_path
         self.writer = McapTopicWriter(self.path)
+        self.error: str | None = None     # why the recording stopped, if a write failed
         self.latest_ns = 0
+        self._awaited = [n for n in awaited if n in names]
+        self._ts_ns = round(TIMING.control_period_s * 1_000_000_000)
+        self._progress_pub = self.create_publisher(contract.RECORDED.msg_type,
+                                                   contract.RECORDED.name, contract.RECORDED.qos)
+        self._recorded_ticks = 0          # ticks of which every awaited topic is written
+        self._announced_ticks = 0
+        if self._awaited:
+            self.create_timer(PROGRESS_PERIOD_S, self._announce,
+                              clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.tally = FaultTally()
         self.subscribed: dict = {}        # topic name -> its subscription
         self._diag_pub = self.create_publisher(contract.DIAGNOSTICS.msg_type,
@@ -136,7 +167,46 @@ class RecorderNode(Node):
         # its first /clock advance, and must still be logged at 0.
         t_ns = cdr_leading_stamp_ns(data) if stamped else self.latest_ns
         self.latest_ns = max(self.latest_ns, t_ns)
-        self.writer.write(topic, data, t_ns)
+        if self.error is not None:
+            return
+        try:
+            self.writer.write(topic, data, t_ns)
+        except OSError as error:
+            self._fail(error)
+            return
+        if self._awaited and topic in self._awaited:
+            counts = self.writer.message_count
+            ticks = min(counts[n] for n in self._awaited)
+            if ticks > self._recorded_ticks:
+                self._recorded_ticks = ticks
+                if ticks - self._announced_ticks >= PROGRESS_TICKS:
+                    self._announce()
+
+    def _announce(self) -> None:
+        """`/pliobot/recorded`: the last tick of which every awaited topic is written."""
+        if self._recorded_ticks <= self._announced_ticks:
+            return
+        self._announced_ticks = self._recorded_ticks
+        msg = contract.RECORDED.msg_type()
+        msg.clock.sec, msg.clock.nanosec = divmod((self._recorded_ticks - 1) * self._ts_ns,
+                                                  1_000_000_000)
+        self._progress_pub.publish(msg)
+
+    def _fail(self, error: OSError) -> None:
+        """A write failed: remove the partial file, report, and release the sim (the run goes
+        on; its summary says the recording was not written)."""
+        try:
+            self.writer.abandon()
+            removed = "removed the partial file"
+        except OSError as cleanup:
+            removed = f"the partial file {self.path} is left ({cleanup.strerror})"
+        self.error = f"{error.strerror or error} writing {self.path}; {removed}"
+        message = f"recording failed: {self.error}"
+        self.get_logger().error(message)
+        self._diag_pub.publish(diagnostic(NODE_NAME, ERROR, message))
+        msg = contract.RECORDED.msg_type()
+        msg.clock.sec = 2**31 - 1                 # recorded "everything": the sim waits no more
+        self._progress_pub.publish(msg)
 
     def drain(self, executor, idle_spins: int = 3, max_spins: int = 200) -> None:
         """After a stop signal: take what already reached this process (callbacks still queued)
@@ -151,12 +221,20 @@ class RecorderNode(Node):
                 return
 
     def finish(self) -> None:
-        self.writer.finish()
+        if self.error is not None:
+            return
+        try:
+            self.writer.finish()
+        except OSError as error:
+            self._fail(error)
 
     def destroy_node(self):
         self.finish()
-        print(f"pliobot-record: wrote {self.path} ({sum(self.message_count.values())} messages)",
-              file=sys.stderr)
+        if self.error is None:
+            print(f"pliobot-record: wrote {self.path} ({sum(self.message_count.values())} "
+                  "messages)", file=sys.stderr)
+        else:
+            print(f"pliobot-record: recording failed: {self.error}", file=sys.stderr)
         super().destroy_node()
 
 

@@ -118,6 +118,9 @@ class SimNodeConfig:
     min_clock_subscribers: int = param("Start once the /clock publisher also has this many "
                                        "readers (mission, time sources).", 0, 100)
     gui: bool = param("Show pybullet's GUI (needs a display).")
+    recorder_window_ticks: int = param("With a recorder: step at most this many ticks ahead of "
+                                       "what it has recorded (0: no recorder to wait for).",
+                                       0, 90)
 
 
 SCHEMAS = ((SimParams, "sim"), (BodyParams, "body"), (LegGeometry, "leg"),

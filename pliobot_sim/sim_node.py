@@ -13,8 +13,11 @@ unknown names: refused, naming the field) changes nothing: it is counted (`tally
 pliobot_msgs_py.diagnostics), the first of each kind is reported on `/diagnostics`, and the tick
 goes on waiting. No wall time ever stands in for a command in lockstep: a wait longer than
 `node.command_timeout_s` is reported (a timeout, counted) and the node keeps waiting.
-`node.lockstep: false` runs free at `node.real_time_factor` times real time with the latest
-command, for latency studies; there, as ros2_control does with a command older than its timeout,
+With a recorder (`node.recorder_window_ticks` > 0) the sim also steps at most that many ticks
+ahead of the last tick the recorder holds entirely (`/pliobot/recorded`), so no message can be
+lost before it is written (pliobot_msgs_py.recorder_node); at its duration it waits for the
+recorder to hold the last tick before the process ends. `node.lockstep: false` runs free at
+`node.real_time_factor` times real time with the latest command, for latency studies; there, as ros2_control does with a command older than its timeout,
 the actuators are held still (zero rates) once no command has come for `node.command_timeout_s`.
 
 Publishing: `_publish_clock` and `_publish_state` are the only places the node sends the
@@ -35,6 +38,7 @@ from pliobot_msgs_py import contract
 from pliobot_msgs_py.convert import (
     ContractError, array_to_joint_state, joint_state_to_array, ns_to_time, time_to_ns,
 )
+from pliobot_msgs_py.mcap_io import cdr_leading_stamp_ns
 from pliobot_msgs_py.diagnostics import ERROR, OK, SUMMARY, WARN, FaultTally, diagnostic
 from pliobot_msgs_py.ros.ros_params import declare_from_defaults, parameter_values
 from pliobot_msgs_py.ros.node_main import run_node
@@ -66,6 +70,14 @@ class SimNode(Node):
         self._commands = identified_subscription(
             self, contract.ACTUATOR_RATES, self._on_command_data, self._on_foreign,
             senders=contract.senders_of(contract.ACTUATOR_RATES))
+        self._recorded_tick = -1          # the last tick the recorder holds entirely
+        self._held_rates = None           # a valid command waiting for the recorder
+        self.recorder_waits = 0           # ticks the sim waited for the recorder (not a fault)
+        if self.config.recorder_window_ticks:
+            identified_subscription(self, contract.RECORDED, self._on_recorded,
+                                    lambda source: self.tally.add("foreign",
+                                                                  contract.RECORDED.name, source),
+                                    senders=contract.senders_of(contract.RECORDED))
         self.started = False
         self.done = False
         self.failed: str | None = None
@@ -153,10 +165,15 @@ class SimNode(Node):
             return
         if not self._wait_reported and now - self._waiting_since > timeout:
             self._wait_reported = True        # once per tick: it goes on waiting
-            self.tally.add("timeouts", contract.ACTUATOR_RATES.name)
-            self._report(WARN, f"waiting for the command of the tick from "
-                         f"{contract.GRAPH_NODES['controller']}", tick=self.state.tick,
-                         waited_s=round(now - self._waiting_since, 3))
+            if self._held_rates is not None:
+                self.tally.add("timeouts", contract.RECORDED.name)
+                self._report(WARN, f"waiting for {self.waiting_for_recorder()}",
+                             waited_s=round(now - self._waiting_since, 3))
+            else:
+                self.tally.add("timeouts", contract.ACTUATOR_RATES.name)
+                self._report(WARN, f"waiting for the command of the tick from "
+                             f"{contract.GRAPH_NODES['controller']}", tick=self.state.tick,
+                             waited_s=round(now - self._waiting_since, 3))
 
     def _fault(self, kind: str, detail: str, source: str = "") -> None:
         """Count a command that changes nothing; the first of its kind is reported at once."""
@@ -169,6 +186,27 @@ class SimNode(Node):
             self._report(WARN, f"foreign {contract.ACTUATOR_RATES.name} from {source}: not the "
                          f"graph's {contract.GRAPH_NODES['controller']}; ignored (further ones "
                          "are counted)", tick=self.state.tick)
+
+    def _on_recorded(self, data: bytes) -> None:
+        tick = cdr_leading_stamp_ns(data) // self.ts_ns
+        if tick > self._recorded_tick:
+            self._recorded_tick = tick
+            if self._held_rates is not None and self._recorder_allows():
+                rates, self._held_rates = self._held_rates, None
+                self._advance(rates)
+
+    def _recorder_allows(self) -> bool:
+        """Stepping to tick k+1 publishes it: allowed while k+1 is within the window of the
+        last tick the recorder holds."""
+        window = self.config.recorder_window_ticks
+        return not window or self.state.tick + 1 - self._recorded_tick <= window
+
+    def waiting_for_recorder(self) -> str | None:
+        """'pliobot_recorder (...)' while a valid command waits for the recorder, else None."""
+        if self._held_rates is None:
+            return None
+        return (f"{contract.GRAPH_NODES['recorder']} (recorded up to tick "
+                f"{self._recorded_tick}, the sim at tick {self.state.tick})")
 
     def _on_command_data(self, data: bytes) -> None:
         if self.done or self.failed or not self.started:
@@ -189,6 +227,9 @@ class SimNode(Node):
                 kind = "stale" if stamp_ns < now_ns else "future"
             self._fault(kind, f"stamp {stamp_ns} ns for the tick stamped {now_ns} ns")
             return
+        if self._held_rates is not None:          # this tick's command came already
+            self._fault("duplicate", f"a second command for the tick stamped {now_ns} ns")
+            return
         try:
             rates = joint_state_to_array(msg, "velocity", topic=contract.ACTUATOR_RATES.name)
         except ContractError as error:
@@ -196,6 +237,10 @@ class SimNode(Node):
                         source=str(error))
             return
         if self.config.lockstep:
+            if not self._recorder_allows():
+                self._held_rates = rates      # stepped when the recorder has caught up
+                self.recorder_waits += 1
+                return
             self._advance(rates)
         else:
             self._latest_rates = rates
@@ -218,7 +263,7 @@ class SimNode(Node):
         if self.done:
             self._sync_clamped()
             self._report(OK, "duration reached", tick=self.state.tick,
-                         **self.tally.summary())
+                         recorder_waits=self.recorder_waits, **self.tally.summary())
             self.publish_summary()
             self._finish()
 
@@ -249,8 +294,14 @@ class SimNode(Node):
             self.on_finish()
 
     def flush(self, executor=None, timeout_s: float = 5.0) -> None:
-        """Before the process ends: wait until every reader has acknowledged every message (up
-        to `timeout_s`), so the last tick reaches the controller, the recorder and the runner."""
+        """Before the process ends: with a recorder, spin until it holds the last tick (the
+        controller's answer to it included); then wait until every reader has acknowledged
+        every message (each up to `timeout_s`), so the last tick reaches the controller, the
+        recorder and the runner."""
+        deadline = time.monotonic() + timeout_s
+        while (self.config.recorder_window_ticks and executor is not None and self.done
+               and self._recorded_tick < self.state.tick and time.monotonic() < deadline):
+            executor.spin_once(timeout_sec=0.01)
         deadline = time.monotonic() + timeout_s
         for publisher in self._pubs.values():
             left = max(0.0, deadline - time.monotonic())

@@ -82,6 +82,10 @@ EXIT_STATUSES = {
 """pliobot-run's exit statuses (README, docs/design.md section 6): where several classes apply,
 the lowest non-zero status but 2 wins (a signal first)."""
 REFUSED_KINDS = ("refused", "duplicate", "stale", "future", "clamped")
+RECORDER_WINDOW_TICKS = 50
+"""How far the sim may step ahead of what the recorder holds: half the writers' keep-last depth
+(contract.TICK_QOS, 100), so a sample is always still held for a recorder that has not
+acknowledged it (docs/design.md section 6, recording)."""
 
 
 @dataclasses.dataclass
@@ -104,6 +108,7 @@ class RunSummary:
     signal: int | None = None    # the stop signal, if one ended the run
     domain_in_use: bool = False
     record_error: str | None = None
+    recorder_waits: int | None = None   # ticks the sim waited for the recorder (not a fault)
 
     @property
     def real_time_factor(self) -> float:
@@ -254,6 +259,7 @@ def node_parameters(scenario: Scenario, record: str | None, gui: bool = False,
             "node.min_state_subscribers": 1 + (1 if record else 0) + watchers,
             "node.min_clock_subscribers": clock_readers,
             "node.gui": gui,
+            "node.recorder_window_ticks": RECORDER_WINDOW_TICKS if record else 0,
             **scenario.sim,
         },
         "pliobot_controller": {
@@ -426,7 +432,7 @@ def run_in_process(scenario: Scenario, record: str | None = None, gui: bool = Fa
             if recorder is not None and completed else {},
             stalled=stalled, signal=stop[0] if stop else None,
             domain_in_use=sim.domain_in_use,
-            record_error=getattr(recorder, "error", None))
+            record_error=getattr(recorder, "error", None), recorder_waits=sim.recorder_waits)
         return summary, nodes
     finally:
         executor.shutdown()
@@ -514,6 +520,10 @@ def run_processes(scenario: Scenario, record: str | None = None, gui: bool = Fal
                     summaries[status.name] = _parse_summary(status)
                 elif status.name == "pliobot_sim" and status.message == "duration reached":
                     seen["done"] = True
+                    values = {kv.key: kv.value for kv in status.values}
+                    seen["recorder_waits"] = int(values.get("recorder_waits", 0))
+                elif status.name == "pliobot_recorder" and level == ERROR:
+                    seen["record_error"] = status.message.removeprefix("recording failed: ")
                 elif status.name == "pliobot_sim" and level == ERROR:
                     seen["failed"] = status.message
 
@@ -619,7 +629,9 @@ def run_processes(scenario: Scenario, record: str | None = None, gui: bool = Fal
                       if record and completed else {},
                       stalled=stalled, signal=stop[0] if stop else None,
                       domain_in_use="is in use by another graph" in reason
-                      or f"exited with status {DOMAIN_IN_USE_STATUS}" in reason)
+                      or f"exited with status {DOMAIN_IN_USE_STATUS}" in reason,
+                      record_error=seen.get("record_error"),
+                      recorder_waits=seen.get("recorder_waits"))
 
 
 def _file_counts(record, message_counts) -> dict | None:

@@ -265,3 +265,96 @@ def test_a_signal_stops_every_node_finishes_the_recording_and_exits_128_plus_n(t
     counts = message_counts(record)          # a finished MCAP file
     assert counts[contract.ODOM.name] > 0
     assert not [pid for pid in children if _alive(pid)], "orphaned nodes"
+
+
+# ---------------------------------------------------------------- nothing recorded is lost
+
+
+def _complete_and_exact(summary, record, scenario):
+    assert summary.completed, summary.reason
+    assert summary.missing == {} and summary.status == 0, summary.text()
+    assert _recorded_poses(record) == _core_poses(scenario)
+
+
+def test_a_recorder_stopped_half_a_second_loses_nothing(tmp_path, started_graphs):
+    """SIGSTOP to the recorder for 0.5 s: without the handshake the run would go on some
+    hundred ticks, past the writers' keep-last 100, and those messages would be lost. The sim
+    waits for the recorder instead: every message is recorded, the run bit for bit the core
+    loop's, exit status 0."""
+    progress, ticks = _progress_probe()
+    scenario = load(_scenario_file(tmp_path, "paused_recorder", duration_s=0.5))
+
+    def pause(graph):
+        recorder = graph.processes["pliobot_recorder"]
+        recorder.send_signal(signal.SIGSTOP)
+        time.sleep(0.5)
+        recorder.send_signal(signal.SIGCONT)
+
+    thread = _when_ticking(started_graphs, 100, pause, ticks)
+    record = tmp_path / "paused_recorder.mcap"
+    summary = run_processes(scenario, str(record), progress=progress, max_wall_s=120.0)
+    thread.join(timeout=30)
+    _complete_and_exact(summary, record, scenario)
+    assert summary.recorder_waits > 0        # the handshake held the sim back
+
+
+def _hog(seconds):
+    """A busy loop on one core, ending by itself."""
+    return subprocess.Popen([sys.executable, "-c", f"import time\nend = time.monotonic() + "
+                             f"{seconds}\nwhile time.monotonic() < end: pass"])
+
+
+def test_a_processes_recording_beside_a_cpu_hog_holds_every_message(tmp_path, started_graphs):
+    """Once the run ticks, one busy loop per core, and the recorder at the lowest priority
+    (nice 19), so that it falls behind the run (the recorder once lost 6-7 messages per state
+    topic of a long run under load): the sim waits for it, every message is recorded, bit for
+    bit the core loop's. The hogs start and stop with the run's ticking part (start-up under
+    them would only make the test slower)."""
+    scenario = load(_scenario_file(tmp_path, "hogged", duration_s=0.5))
+    record = tmp_path / "hogged.mcap"
+    progress, ticks = _progress_probe()
+    hogs = []
+
+    def starve(graph):
+        os.setpriority(os.PRIO_PROCESS, graph.processes["pliobot_recorder"].pid, 19)
+        hogs.extend(_hog(60) for _ in range(os.cpu_count() or 2))
+
+    thread = _when_ticking(started_graphs, 50, starve, ticks)
+    try:
+        summary = run_processes(scenario, str(record), progress=progress, max_wall_s=300.0)
+    finally:
+        thread.join(timeout=10)
+        for hog in hogs:
+            hog.kill()
+            hog.wait()
+    assert hogs
+    # Exact and complete; the sim may have waited past its 2 s timeout for the starved recorder,
+    # which the summary reports (status 7), but nothing else.
+    assert summary.completed and summary.missing == {}, summary.text()
+    assert set(summary.classes()) <= {7}, summary.text()
+    assert _recorded_poses(record) == _core_poses(scenario)
+    assert summary.recorder_waits > 0        # it did fall behind, and the sim waited
+    print(f"beside {len(hogs)} busy loops, the recorder at nice 19: real-time factor "
+          f"{summary.real_time_factor:.2f}, the sim waited for the recorder on "
+          f"{summary.recorder_waits} ticks")
+
+
+def test_a_recording_that_cannot_be_written_is_removed_and_reported(tmp_path):
+    """A file-size limit of 64 kB (what a full disk does to a write): the recorder removes its
+    partial file and says so; the run goes on and exits with status 5."""
+    import resource
+
+    def limited():
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)      # EFBIG instead of a kill
+        resource.setrlimit(resource.RLIMIT_FSIZE, (64_000, 64_000))
+
+    scenario = _scenario_file(tmp_path, "full", duration_s=1.0)
+    record = tmp_path / "full.mcap"
+    done = subprocess.run([str(RUN), str(scenario), "--record", str(record)], env=_env(92),
+                          capture_output=True, text=True, timeout=300, preexec_fn=limited)
+    assert done.returncode == 5, done.stdout + done.stderr
+    assert "Traceback" not in done.stderr, done.stderr
+    assert not record.exists()
+    assert (f"recording {record} (not written: File too large writing {record}; removed the "
+            "partial file)") in done.stdout, done.stdout
+    assert "scenario full: completed, but recording incomplete" in done.stdout
