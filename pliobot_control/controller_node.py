@@ -397,4 +397,4 @@ class ControllerNode(Node):
 
 
 def main(args=None):
-    run_node(ControllerNode, "pliobot-controller", args)
+    run_node(ControllerNode, "pliobot-controller", args, doc=__doc__, parameters=parameter_specs)

@@ -125,4 +125,5 @@ class MissionNode(Node):
 
 
 def main(args=None):
-    run_node(MissionNode, "pliobot-mission", args)
+    run_node(MissionNode, "pliobot-mission", args, doc=__doc__,
+             parameters=lambda: specs(MissionNodeConfig, "node"))

@@ -12,21 +12,23 @@ mission:
 
 Everything is checked before anything starts: unknown keys and out-of-range values are refused
 with a `ScenarioError` naming the key. Controller overrides are checked by building the
-controller's own config; sim overrides by the caller's validator (the sim's config).
+controller's own config; sim overrides by the caller's validator (the sim's config). The file is
+read by pliobot_msgs_py.params.read_yaml (UTF-8, at most 1 MB, nested at most 32 deep, no
+aliases, YAML 1.2 numbers: `duration_s: 1e3` is 1000 s); an unknown name is answered with the
+closest known ones. Every error is one line.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import math
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
-import yaml
-
 from pliobot_msgs_py.limits import MAX_PATH_POSES, PATH_EXTENT_M
 from pliobot_msgs_py.params import (
-    CONFIG_DIR, ParameterError, config_files, from_params, load_params, require_range,
+    CONFIG_DIR, ParameterError, config_files, from_params, load_params, read_yaml, require_range,
 )
 from pliobot_sim.model import turning
 
@@ -150,6 +152,12 @@ class Scenario:
                                             **_controller_overrides(self.controller, self.sim))
 
 
+def _short(value, limit: int = 60) -> str:
+    """repr(value), cut to `limit` characters (an error stays one readable line)."""
+    text = repr(value)
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
 def _flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     out: dict[str, Any] = {}
     for key, value in tree.items():
@@ -165,11 +173,18 @@ def resolve(name_or_path: str | Path) -> Path:
     candidate = Path(name_or_path)
     if candidate.suffix in (".yaml", ".yml") and candidate.is_file():
         return candidate
+    if candidate.is_file():
+        raise ScenarioError(f"{candidate}: a scenario file ends in .yaml or .yml")
+    if candidate.is_dir():
+        raise ScenarioError(f"{candidate}: a directory, not a scenario file")
     named = SCENARIO_DIR / f"{name_or_path}.yaml"
-    if named.is_file():
+    if "/" not in str(name_or_path) and named.is_file():
         return named
-    known = ", ".join(sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml")))
-    raise ScenarioError(f"no scenario {str(name_or_path)!r}: not a file, and not one of: {known}")
+    names = sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml"))
+    close = difflib.get_close_matches(candidate.stem, names, n=3, cutoff=0.6)
+    hint = (f"did you mean {' or '.join(repr(c) for c in close)}? " if close else "")
+    raise ScenarioError(f"no scenario {str(name_or_path)!r}: not a file, and not a name in "
+                        f"{SCENARIO_DIR}; {hint}known: {', '.join(names)}")
 
 
 def load_scenario(name_or_path: str | Path,
@@ -177,9 +192,9 @@ def load_scenario(name_or_path: str | Path,
     """Read and check a scenario; `validate_sim(overrides)` raises on bad sim overrides."""
     path = resolve(name_or_path)
     try:
-        document = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except yaml.YAMLError as error:
-        raise ScenarioError(f"{path}: not valid YAML: {error}") from None
+        document = read_yaml(path, "scenario")
+    except ParameterError as error:
+        raise ScenarioError(str(error).removeprefix("scenario ")) from None
     if not isinstance(document, Mapping):
         raise ScenarioError(f"{path}: the top level must be a mapping")
     return scenario_from_dict(document, name=path.stem, path=path, validate_sim=validate_sim)
@@ -189,7 +204,7 @@ def scenario_from_dict(document: Mapping[str, Any], name: str = "scenario",
                        path: Path | None = None,
                        validate_sim: Callable[[Mapping[str, Any]], Any] | None = None) -> Scenario:
     where = str(path) if path else name
-    unknown = sorted(set(document) - set(TOP_KEYS))
+    unknown = sorted(map(str, set(document) - set(TOP_KEYS)))
     if unknown:
         raise ScenarioError(f"{where}: unknown key(s) {', '.join(unknown)}; "
                             f"known: {', '.join(TOP_KEYS)}")
@@ -198,15 +213,16 @@ def scenario_from_dict(document: Mapping[str, Any], name: str = "scenario",
     duration = document["duration_s"]
     if isinstance(duration, bool) or not isinstance(duration, (int, float)) or \
             not math.isfinite(duration) or not 0.0 < duration <= 3600.0:
-        raise ScenarioError(f"{where}: key 'duration_s' = {duration!r} must be in (0, 3600]")
+        raise ScenarioError(f"{where}: key 'duration_s' = {_short(duration)} must be a number "
+                            "in (0, 3600]")
     gains = document.get("gains", "straight")
     if gains not in GAIN_PROFILES:
-        raise ScenarioError(f"{where}: key 'gains' = {gains!r} is not one of {GAIN_PROFILES}")
+        raise ScenarioError(f"{where}: key 'gains' = {_short(gains)} is not one of {GAIN_PROFILES}")
     sections = {}
     for key in ("controller", "sim", "mission"):
         value = document.get(key) or {}
         if not isinstance(value, Mapping):
-            raise ScenarioError(f"{where}: key '{key}' must be a mapping, got {value!r}")
+            raise ScenarioError(f"{where}: key '{key}' must be a mapping, got {_short(value)}")
         sections[key] = value
     controller = dict(sections["controller"])
     sim = _flatten(sections["sim"])
@@ -220,6 +236,9 @@ def scenario_from_dict(document: Mapping[str, Any], name: str = "scenario",
     if mission.mode == "open_loop" and "base_step_m" in controller:
         raise ScenarioError(f"{where}: key 'controller.base_step_m' has no effect in open_loop "
                             "mode; set mission.left_step_m and mission.right_step_m")
+    description = document.get("description", "")
+    if not isinstance(description, str):
+        raise ScenarioError(f"{where}: key 'description' must be a string, got "
+                            f"{type(description).__name__}")
     return Scenario(name=name, duration_s=float(duration), gains=gains, controller=controller,
-                    sim=sim, mission=mission, description=str(document.get("description", "")),
-                    path=path)
+                    sim=sim, mission=mission, description=description, path=path)

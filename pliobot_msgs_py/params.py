@@ -10,12 +10,19 @@ The files in `config/` are ordinary ROS 2 parameter files (`--ros-args --params-
 Nested mappings flatten to dotted parameter names (`piezo.length_m`), exactly as rclpy
 declares them. The pure cores read the same files through `load_params`, so a core
 under test and a node in a graph see the same numbers.
+
+Every YAML file the project reads (parameter files, scenarios) goes through `read_yaml`: UTF-8
+text of at most `MAX_YAML_BYTES`, nested at most `MAX_YAML_DEPTH` deep, no aliases (an alias
+can expand a small file into gigabytes), and numbers as YAML 1.2 and ROS's parameter parser
+read them (`1e3` is 1000.0, where PyYAML's YAML 1.1 rules make it a string). Anything else is
+a `ParameterError` of one line naming the file and, where it applies, the line and column.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import types
 import typing
 from pathlib import Path
@@ -32,6 +39,85 @@ CONFIG_DIR = config_dir()
 
 class ParameterError(ValueError):
     """A parameter is unknown, missing, of the wrong type or out of its allowed range."""
+
+
+MAX_YAML_BYTES = 1_000_000
+"""The largest YAML file read (the project's own are below 10 kB)."""
+MAX_YAML_DEPTH = 32
+"""The deepest nesting of mappings and lists a YAML file may have (the project's: 4)."""
+
+class _SafeLoader(yaml.SafeLoader):
+    """yaml.SafeLoader with YAML 1.2 floats, no aliases and a nesting limit."""
+
+    def compose_node(self, parent, index):
+        if self.check_event(yaml.AliasEvent):
+            event = self.peek_event()
+            raise yaml.composer.ComposerError(
+                None, None, f"alias *{event.anchor} is not allowed (aliases can expand a small "
+                            "file without bound)", event.start_mark)
+        depth = getattr(self, "_depth", 0)
+        if depth >= MAX_YAML_DEPTH:
+            event = self.peek_event()
+            raise yaml.composer.ComposerError(
+                None, None, f"nested deeper than {MAX_YAML_DEPTH} levels", event.start_mark)
+        self._depth = depth + 1
+        try:
+            return super().compose_node(parent, index)
+        finally:
+            self._depth = depth
+
+
+_SafeLoader.yaml_implicit_resolvers = {
+    key: [(tag, regexp) for tag, regexp in resolvers if tag != "tag:yaml.org,2002:float"]
+    for key, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()}
+_SafeLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"""^(?:[-+]?(?:[0-9]+\.[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?
+                |[-+]?[0-9]+[eE][-+]?[0-9]+
+                |[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$""", re.X),
+    list("-+0123456789."))
+
+
+def _float_12(loader, node):
+    value = loader.construct_scalar(node)
+    lowered = value.lower()
+    if lowered.endswith("inf"):
+        return -math.inf if lowered.startswith("-") else math.inf
+    if lowered == ".nan":
+        return math.nan
+    return float(value)
+
+
+_SafeLoader.add_constructor("tag:yaml.org,2002:float", _float_12)
+
+
+def read_yaml(path: str | Path, what: str = "YAML file") -> Any:
+    """The document of a YAML file, read safely (module docstring); ParameterError of one line
+    naming `what` and the file otherwise."""
+    path = Path(path)
+    try:
+        size = path.stat().st_size
+        if size > MAX_YAML_BYTES:
+            raise ParameterError(f"{what} {path}: {size} bytes, more than the {MAX_YAML_BYTES} "
+                                 "a YAML file may have")
+        raw = path.read_bytes()
+    except OSError as error:
+        raise ParameterError(f"{what} {path}: cannot read it ({error.strerror or error})") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as error:
+        raise ParameterError(f"{what} {path}: not UTF-8 text (byte 0x{raw[error.start]:02x} at "
+                             f"offset {error.start})") from None
+    try:
+        return yaml.load(text, Loader=_SafeLoader)
+    except yaml.MarkedYAMLError as error:
+        mark = error.problem_mark or error.context_mark
+        where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark else ""
+        problem = " ".join(str(error.problem or error.context or "not valid YAML").split())
+        raise ParameterError(f"{what} {path}: not valid YAML: {problem}{where}") from None
+    except (yaml.YAMLError, RecursionError, ValueError) as error:
+        problem = " ".join(str(error).split()) or type(error).__name__
+        raise ParameterError(f"{what} {path}: not valid YAML: {problem}") from None
 
 
 def flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -58,8 +144,7 @@ def load_params(paths: Iterable[Path | str] | Path | str, node_name: str = "/**"
     bare = node_name.lstrip("/")
     for path in paths:
         path = Path(path)
-        with path.open("r", encoding="utf-8") as stream:
-            document = yaml.safe_load(stream) or {}
+        document = read_yaml(path, "parameter file") or {}
         if not isinstance(document, Mapping):
             raise ParameterError(f"{path}: top level must be a mapping of node names")
         sections = []

@@ -239,4 +239,5 @@ class RecorderNode(Node):
 
 
 def main(args=None):
-    run_node(RecorderNode, "pliobot-record", args)
+    run_node(RecorderNode, "pliobot-record", args, doc=__doc__,
+             parameters=lambda: specs(RecorderNodeConfig, "node"))

@@ -39,6 +39,7 @@ from pliobot_msgs_py.convert import (
     ContractError, array_to_joint_state, joint_state_to_array, ns_to_time, time_to_ns,
 )
 from pliobot_msgs_py.mcap_io import cdr_leading_stamp_ns
+from pliobot_msgs_py.params import ParameterError
 from pliobot_msgs_py.diagnostics import ERROR, OK, SUMMARY, WARN, FaultTally, diagnostic
 from pliobot_msgs_py.ros.ros_params import declare_from_defaults, parameter_values
 from pliobot_msgs_py.ros.node_main import run_node
@@ -59,6 +60,9 @@ class SimNode(Node):
         # Physics and lockstep settings are fixed for a run: all read-only.
         declare_from_defaults(self, default_parameters(), parameter_specs(), read_only=True)
         self.config, sim_config = split_configs(parameter_values(self))
+        if self.config.gui and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+            raise ParameterError("parameter 'node.gui' is true but there is no display to show "
+                                 "pybullet's GUI on (DISPLAY is not set)")
         self.sim = Simulator(sim_config, gui=self.config.gui)
         self.state = self.sim.reset()
         self.ts_ns = round(self.sim.config.sim.control_period_s * NS_PER_S)
@@ -381,4 +385,4 @@ class SimNode(Node):
 
 
 def main(args=None):
-    run_node(SimNode, "pliobot-sim", args)
+    run_node(SimNode, "pliobot-sim", args, doc=__doc__, parameters=parameter_specs)

@@ -33,6 +33,7 @@ from typing import Any, Callable, Sequence
 import yaml
 
 import rclpy
+from rclpy.clock import Clock, ClockType
 from rclpy.context import Context
 from rclpy.experimental import EventsExecutor
 from rclpy.parameter import Parameter
@@ -368,6 +369,7 @@ def run_in_process(scenario: Scenario, record: str | None = None, gui: bool = Fa
         # participant, and what discovery found, with it.
         probe = rclpy.create_node("pliobot_run_probe", context=context)
         extras.append(probe)
+        executor.add_node(probe)
         check_domain(probe)
         classes = {"pliobot_recorder": RecorderNode, "pliobot_controller": ControllerNode,
                    "pliobot_mission": MissionNode, "pliobot_sim": SimNode}
@@ -380,16 +382,28 @@ def run_in_process(scenario: Scenario, record: str | None = None, gui: bool = Fa
             extras.append(make(context))
             executor.add_node(extras[-1])
         sim = nodes["pliobot_sim"]
-        finished = Future(executor=executor)
-        sim.on_finish = lambda: finished.set_result(True)
+        # The executor's own loop runs until a future completes, and its time-out is only looked
+        # at when its event queue runs dry, which a busy lockstep never lets it: so a wall
+        # timer of the runner's completes the spin's future every 0.25 s (the watchdog, the
+        # progress lines, a stop signal), and the sim's end completes it at once.
+        spinning = {"future": None}
+
+        def wake():
+            future = spinning["future"]
+            if future is not None and not future.done():
+                future.set_result(True)
+
+        probe.create_timer(0.25, wake, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        sim.on_finish = wake
         start = time.monotonic()
         next_report = 0.1
         last_tick, last_progress = -1, time.monotonic()
         stalled = None
         while not (sim.done or sim.failed) and time.monotonic() - start < max_wall_s \
                 and not stop:
-            # The executor's own loop until the sim finishes: no Python loop per callback.
-            executor.spin_until_future_complete(finished, timeout_sec=0.25)
+            # The executor's own loop (no Python loop per callback), woken by `wake`.
+            spinning["future"] = Future(executor=executor)
+            executor.spin_until_future_complete(spinning["future"], timeout_sec=0.5)
             now = time.monotonic()
             if sim.state.tick != last_tick or not sim.started:
                 last_tick, last_progress = sim.state.tick, now
@@ -645,6 +659,28 @@ def _file_counts(record, message_counts) -> dict | None:
         return None
 
 
+def check_output_path(record: str) -> None:
+    """ParameterError of one line if the recording cannot be written where asked (a directory,
+    a parent that is a file or cannot be made, no permission), before anything starts; a test
+    file made here is removed."""
+    path = Path(record)
+    if path.is_dir():
+        raise ParameterError(f"--record {record}: is a directory; give a file name (.mcap)")
+    for parent in path.parents:
+        if parent.exists() and not parent.is_dir():
+            raise ParameterError(f"--record {record}: {parent} is a file, not a folder")
+    existed = path.exists()
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with open(path, "ab"):
+            pass
+    except OSError as error:
+        raise ParameterError(f"--record {record}: cannot write it ({error.strerror or error})") \
+            from None
+    if not existed:
+        path.unlink(missing_ok=True)
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(
         prog="pliobot-run", description=__doc__.splitlines()[0],
@@ -662,6 +698,15 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     try:
         scenario = load(args.scenario)
+        if args.record:
+            check_output_path(args.record)
+        if args.gui and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+            raise ParameterError("--gui: there is no display to show pybullet's GUI on "
+                                 "(DISPLAY is not set)")
+        for name in ("max_wall_s", "stall_s"):
+            if not math.isfinite(getattr(args, name)) or getattr(args, name) <= 0:
+                raise ParameterError(f"--{name.replace('_', '-')} = {getattr(args, name)!r} "
+                                     "must be a positive number of seconds")
     except (ScenarioError, ParameterError) as error:
         print(f"pliobot-run: {error}", file=sys.stderr)
         return 2

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import signal
 import sys
 from typing import Callable
@@ -12,25 +13,63 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
 
 
-def run_node(make_node: Callable[[], object], prog: str, args=None) -> None:
+def wants_help(argv) -> bool:
+    """-h or --help among the arguments before --ros-args."""
+    own = list(argv)[:list(argv).index("--ros-args")] if "--ros-args" in argv else list(argv)
+    return any(a in ("-h", "--help") for a in own)
+
+
+def help_text(prog: str, doc: str, parameters: dict | None = None) -> str:
+    """Usage, the node's docstring and its parameters (name, range, sentence)."""
+    lines = [f"usage: {prog} [-h] [--ros-args [--params-file FILE] [-p NAME:=VALUE] ...]", ""]
+    lines += [line.rstrip() for line in (doc or "").strip().splitlines()]
+    if parameters:
+        lines += ["", "parameters (values from config/*.yaml; override with --params-file or -p):"]
+        for name, spec in sorted(parameters.items()):
+            bound = spec.range_text()
+            lines.append(f"  {name}{' ' + bound if bound else ''}: {spec.description}")
+    lines += ["", "Exit status: 0 stopped or done, 2 a parameter or start-up error (one line), "
+                  "the sim 1 when it diverged and 8 when its ROS_DOMAIN_ID is in use."]
+    return "\n".join(lines)
+
+
+def _rcl_message(error: Exception) -> str:
+    """An rcl error as one line, without rcl's source locations (', at /project/src/...')."""
+    text = " ".join(str(error).split())
+    return re.sub(r",? at /\S+:\d+", "", text)
+
+
+def run_node(make_node: Callable[[], object], prog: str, args=None, doc: str = "",
+             parameters: Callable[[], dict] | None = None) -> None:
     """Init, build the node, spin until SIGINT/SIGTERM or shutdown, drain, then clean up.
 
     The node spins on an EventsExecutor: in lockstep every tick is a chain of callbacks across
     processes, and it dispatches them about five times faster than the SingleThreadedExecutor
     here (docs/design.md section 2).
 
-    A configuration error (any ValueError raised while building the node: ParameterError,
-    ScenarioError, ...) ends the process with status 2 and the message, naming the parameter.
+    `-h`/`--help` (before `--ros-args`) prints usage, `doc` and the node's `parameters()`
+    ({name: Spec}) and exits 0 without starting anything. A configuration error (any ValueError
+    or OSError raised while building the node: ParameterError, ScenarioError, an unwritable
+    output path; or rcl refusing the arguments, e.g. an unreadable --params-file) ends the
+    process with status 2 and one line naming the parameter or file.
 
     A node ends its own process by setting `exit_status` (the sim at its duration: 0); its
     `flush()`, if it has one, runs first (every reader acknowledges the last messages). On a
     stop signal the node's `on_stop()` (its input summary) runs, then `drain(executor)` (the
     recorder), and the process exits 0.
     """
+    argv = sys.argv[1:] if args is None else list(args)
+    if wants_help(argv):
+        print(help_text(prog, doc, parameters() if parameters else None))
+        raise SystemExit(0)
     # Our own SIGINT/SIGTERM handlers (rclpy's would shut the context down at once): a stop
     # ends the spin loop, then a node with `drain(executor)` (the recorder) takes what already
     # reached it before it is destroyed.
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    except RuntimeError as error:     # RCLError: an unreadable --params-file, a bad -p, ...
+        print(f"{prog}: cannot start: {_rcl_message(error)}", file=sys.stderr)
+        raise SystemExit(2) from None
     stop = []
     previous = {sig: signal.signal(sig, lambda signum, frame: stop.append(signum))
                 for sig in (signal.SIGINT, signal.SIGTERM)}
@@ -52,11 +91,11 @@ def run_node(make_node: Callable[[], object], prog: str, args=None) -> None:
             node.flush(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except ValueError as error:
+    except (ValueError, OSError) as error:
         if node is not None:
             raise
         print(f"{prog}: {error}", file=sys.stderr)
-        raise SystemExit(2)
+        raise SystemExit(2) from None
     except RuntimeError:
         # SIGINT/SIGTERM can shut the context down while the executor is building its wait
         # set; rclpy then raises RCLError ("context is not valid") instead of

@@ -58,6 +58,11 @@ def declare_from_defaults(node: Node, defaults: Mapping[str, Any],
     """
     specs = specs or {}
     overrides = getattr(node, "_parameter_overrides", {})
+    for name, override in list(overrides.items()):  # the type first, in one line
+        if name in defaults:
+            value = checked_type(name, override.value, defaults[name])
+            if value is not override.value:
+                overrides[name] = Parameter(name, value=value)
     for name, spec in specs.items():  # our message, before rclpy refuses a value out of its range
         if name in overrides and name in defaults:
             spec.check(name, overrides[name].value)
@@ -76,6 +81,32 @@ def declare_from_defaults(node: Node, defaults: Mapping[str, Any],
     except ParameterException as error:  # a wrong type: a configuration error, named
         raise ParameterError(f"node '{node.get_name()}': {error}") from None
     refuse_unknown_overrides(node)
+
+
+_KINDS = ((bool, "true or false"), (int, "an integer"), (float, "a number"), (str, "a string"),
+          ((list, tuple), "a list"))
+
+
+def checked_type(name: str, value: Any, default: Any) -> Any:
+    """`value` for a parameter declared with `default`: the same type, or an integer for a
+    number (1 for 1.0, as YAML writes it); ParameterError of one line otherwise ("parameter
+    'node.gui' must be true or false, got 'yes'")."""
+    for kind, text in _KINDS:
+        if isinstance(default, kind):
+            break
+    else:
+        return value
+    if kind is float and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    if kind is int and isinstance(value, bool) or not isinstance(value, kind):
+        shown = repr(value) if not isinstance(value, (list, tuple)) or len(value) < 8 else \
+            f"a list of {len(value)}"
+        raise ParameterError(f"parameter '{name}' must be {text}, got {shown}")
+    if kind is not bool and kind is not str and isinstance(default, (list, tuple)) and default:
+        item = default[0]
+        for i, element in enumerate(value):
+            checked_type(f"{name}[{i}]", element, item)
+    return value
 
 
 def refuse_unknown_overrides(node: Node) -> None:
