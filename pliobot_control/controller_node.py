@@ -31,15 +31,18 @@ from rclpy.serialization import deserialize_message
 
 from pliobot_msgs_py import contract
 from pliobot_msgs_py.convert import (
-    ContractError, array_to_joint_state, joint_state_to_array, time_to_ns, yaw_setpoint_from_message,
+    ContractError, array_to_joint_state, checked_yaw_setpoint, joint_state_to_array,
+    yaw_setpoint_from_message,
 )
 from pliobot_msgs_py.diagnostics import ERROR, OK, SUMMARY, WARN, FaultTally, diagnostic
 from pliobot_msgs_py.params import declared_in, defaults, from_params, param, specs
 from pliobot_msgs_py.limits import MAX_PATH_POSES
-from pliobot_msgs_py.mcap_io import cdr_odometry_pose, cdr_path_pose_count
+from pliobot_msgs_py.mcap_io import (
+    cdr_joint_state, cdr_odometry_pose, cdr_path_pose_count, cdr_vector3_stamped,
+)
 from pliobot_msgs_py.ros.readiness import when_matched
 from pliobot_msgs_py.ros.ros_params import declare_from_defaults, parameter_values, validate_changes_with
-from pliobot_msgs_py.ros.node_main import run_node
+from pliobot_msgs_py.ros.node_main import destroyed_if_init_fails, run_node
 from pliobot_msgs_py.ros.senders import identified_subscription
 from pliobot_msgs_py.timing import TIMING
 
@@ -104,6 +107,7 @@ def build_configs(params: dict) -> tuple[ControllerNodeConfig, ControllerConfig,
             part(GuidanceConfig, "guidance"))
 
 
+@destroyed_if_init_fails
 class ControllerNode(Node):
     """Answers each sim tick with the eight actuator rates."""
 
@@ -146,8 +150,7 @@ class ControllerNode(Node):
         self._waiting_for = {"readers"} | ({"path"} if self.node_config.mode == "path" else set())
         when_matched(self, self._rates_pub, self.node_config.min_rates_subscribers,
                      lambda: self._ready("readers"))
-        self._subscribe(contract.YAW_SETPOINT, lambda data: self._on_setpoint(
-            deserialize_message(data, contract.YAW_SETPOINT.msg_type)))
+        self._subscribe(contract.YAW_SETPOINT, self._on_setpoint_data)
         self._subscribe(contract.PATH, self._on_path_data)
         self.create_timer(0.05, self._on_watchdog, clock=self._wall)
 
@@ -207,8 +210,16 @@ class ControllerNode(Node):
         self._odom[pose.stamp_ns] = pose
         self._try_answer()
 
-    def _on_state(self, msg) -> None:
-        stamp_ns = time_to_ns(msg.header.stamp)
+    def _on_state_data(self, data: bytes) -> None:
+        """Read from its CDR bytes (mcap_io.cdr_joint_state), as the odometry is."""
+        try:
+            msg = cdr_joint_state(data)
+        except (ValueError, struct.error) as error:
+            self._fault("refused", contract.ACTUATOR_STATES.name, f"unreadable ({error})")
+            return
+        self._on_state(msg, msg.stamp_ns)
+
+    def _on_state(self, msg, stamp_ns: int) -> None:
         fault = self._stamp_fault(stamp_ns, self._states)
         if fault:
             self._fault(fault, contract.ACTUATOR_STATES.name, f"stamp {stamp_ns} ns")
@@ -226,16 +237,29 @@ class ControllerNode(Node):
 
     def _subscribe_state(self) -> None:
         self._subscribe(contract.ODOM, self._on_odom)
-        self._subscribe(contract.ACTUATOR_STATES, lambda data: self._on_state(
-            deserialize_message(data, contract.ACTUATOR_STATES.msg_type)))
+        self._subscribe(contract.ACTUATOR_STATES, self._on_state_data)
+
+    def _on_setpoint_data(self, data: bytes) -> None:
+        topic = contract.YAW_SETPOINT.name
+        try:
+            stamp_ns, yaw = checked_yaw_setpoint(*cdr_vector3_stamped(data), topic=topic)
+        except (ValueError, struct.error) as error:   # ContractError, or unreadable bytes
+            self._fault("refused", topic, str(error).removeprefix(f"{topic}: "))
+            return
+        self._take_setpoint(stamp_ns, yaw)
 
     def _on_setpoint(self, msg) -> None:
+        """A decoded setpoint message (tests, tools); the node reads the bytes."""
         topic = contract.YAW_SETPOINT.name
         try:
             stamp_ns, yaw = yaw_setpoint_from_message(msg, topic)
         except ContractError as error:
             self._fault("refused", topic, str(error).removeprefix(f"{topic}: "))
             return
+        self._take_setpoint(stamp_ns, yaw)
+
+    def _take_setpoint(self, stamp_ns: int, yaw: float) -> None:
+        topic = contract.YAW_SETPOINT.name
         if not self._needs_setpoint():      # unpaired: the latest by stamp
             if stamp_ns > self._setpoint_latest[0]:
                 self._setpoint_latest = (stamp_ns, yaw)

@@ -17,12 +17,12 @@ import math
 from geometry_msgs.msg import PoseStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message
 
 from pliobot_msgs_py import contract
-from pliobot_msgs_py.convert import time_to_ns, yaw_setpoint_message, yaw_to_quaternion
+from pliobot_msgs_py.convert import ns_to_time, time_to_ns, yaw_setpoint_message, yaw_to_quaternion
+from pliobot_msgs_py.mcap_io import cdr_leading_stamp_ns
 from pliobot_msgs_py.diagnostics import OK, SUMMARY, WARN, FaultTally, diagnostic
-from pliobot_msgs_py.ros.node_main import run_node
+from pliobot_msgs_py.ros.node_main import destroyed_if_init_fails, run_node
 from pliobot_msgs_py.params import declared_in, defaults, from_params, param, specs
 from pliobot_msgs_py.ros.readiness import when_matched
 from pliobot_msgs_py.ros.senders import identified_subscription
@@ -67,6 +67,7 @@ def default_parameters() -> dict:
     return defaults(MissionNodeConfig, "node")
 
 
+@destroyed_if_init_fails
 class MissionNode(Node):
     def __init__(self, **node_kwargs):
         super().__init__(NODE_NAME, **node_kwargs)
@@ -85,8 +86,7 @@ class MissionNode(Node):
         self._diag_pub = self.create_publisher(contract.DIAGNOSTICS.msg_type,
                                                contract.DIAGNOSTICS.name, contract.DIAGNOSTICS.qos)
         when_matched(self, self._yaw_pub, min_readers, lambda: identified_subscription(
-            self, contract.CLOCK,
-            lambda data: self._on_clock(deserialize_message(data, contract.CLOCK.msg_type)),
+            self, contract.CLOCK, lambda data: self._on_tick(cdr_leading_stamp_ns(data)),
             self._on_foreign, senders=contract.senders_of(contract.CLOCK)))
         if self.scenario.mission.mode == "path":
             self._path_pub.publish(path_message(self.core.path_m()))
@@ -111,7 +111,10 @@ class MissionNode(Node):
         self.publish_summary()
 
     def _on_clock(self, msg) -> None:
-        stamp_ns = time_to_ns(msg.clock)
+        """A decoded /clock message (tests, tools); the node reads the stamp from the bytes."""
+        self._on_tick(time_to_ns(msg.clock))
+
+    def _on_tick(self, stamp_ns: int) -> None:
         t_s = stamp_ns * 1e-9
         if self.core.publishes_yaw:
             self._yaw_pub.publish(yaw_setpoint_message(
@@ -120,7 +123,7 @@ class MissionNode(Node):
         if not self.done and self.core.done(t_s):
             self.done = True
             self.get_logger().info(f"{COMPLETE}: {self.scenario.name} at t = {t_s:.3f} s")
-            self._diag_pub.publish(diagnostic(NODE_NAME, OK, COMPLETE, msg.clock,
+            self._diag_pub.publish(diagnostic(NODE_NAME, OK, COMPLETE, ns_to_time(stamp_ns),
                                               scenario=self.scenario.name, t_s=f"{t_s:.3f}"))
 
 

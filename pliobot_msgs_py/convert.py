@@ -146,17 +146,25 @@ def yaw_setpoint_from_message(msg: Vector3Stamped,
     """(stamp_ns, psi_ref) of a yaw setpoint; ContractError naming the field when its frame is
     not `world`, its vector has x or y components, or psi_ref is not finite or outside
     [-pi, pi]."""
-    if msg.header.frame_id != WORLD_FRAME:
-        raise ContractError(f"{topic}: field 'header.frame_id' is {msg.header.frame_id!r}, "
-                            f"expected {WORLD_FRAME!r}")
     v = msg.vector
-    if v.x != 0.0 or v.y != 0.0:
-        raise ContractError(f"{topic}: field 'vector' is ({v.x!r}, {v.y!r}, {v.z!r}); a yaw "
+    return checked_yaw_setpoint(time_to_ns(msg.header.stamp), msg.header.frame_id, v.x, v.y,
+                                v.z, topic)
+
+
+def checked_yaw_setpoint(stamp_ns: int, frame_id: str, x: float, y: float, z: float,
+                         topic: str = "/pliobot/yaw_setpoint") -> tuple[int, float]:
+    """yaw_setpoint_from_message on the message's fields (as mcap_io.cdr_vector3_stamped reads
+    them from its bytes)."""
+    if frame_id != WORLD_FRAME:
+        raise ContractError(f"{topic}: field 'header.frame_id' is {frame_id!r}, "
+                            f"expected {WORLD_FRAME!r}")
+    if x != 0.0 or y != 0.0:
+        raise ContractError(f"{topic}: field 'vector' is ({x!r}, {y!r}, {z!r}); a yaw "
                             "setpoint is a rotation about z alone, (0, 0, psi_ref)")
-    yaw = float(v.z)
+    yaw = float(z)
     if not math.isfinite(yaw):
         raise ContractError(f"{topic}: field 'vector.z' is {yaw!r}, not finite")
     low, high = YAW_SETPOINT_RANGE_RAD
     if not low <= yaw <= high:
         raise ContractError(f"{topic}: field 'vector.z' = {yaw!r} rad is outside [-pi, pi]")
-    return time_to_ns(msg.header.stamp), yaw
+    return stamp_ns, yaw

@@ -204,3 +204,89 @@ def cdr_path_pose_count(data: bytes) -> int:
         raise ValueError(f"CDR Path of {len(data)} bytes ends inside its header")
     (count,) = struct.unpack_from(endian + "I", data, pos)
     return count
+
+
+class _Cdr:
+    """A cursor over XCDR1 bytes (after the 4-byte encapsulation header; primitives aligned to
+    their size from there), for the few messages the nodes read on every tick."""
+
+    __slots__ = ("data", "pos", "endian")
+
+    def __init__(self, data: bytes):
+        if len(data) < 4:
+            raise ValueError(f"CDR message of {len(data)} bytes has no encapsulation header")
+        self.data, self.pos = data, 4
+        self.endian = "<" if data[1] & 1 else ">"
+
+    def _align(self, size: int) -> None:
+        self.pos = 4 + ((self.pos - 4 + size - 1) & ~(size - 1))
+
+    def uint32(self) -> int:
+        self._align(4)
+        (value,) = struct.unpack_from(self.endian + "I", self.data, self.pos)
+        self.pos += 4
+        return value
+
+    def stamp_ns(self) -> int:
+        sec, nanosec = struct.unpack_from(self.endian + "iI", self.data, self.pos)
+        self.pos += 8
+        return sec * 1_000_000_000 + nanosec
+
+    def string(self) -> str:
+        length = self.uint32()
+        end = self.pos + length
+        if length == 0 or end > len(self.data):
+            raise ValueError("CDR string runs past the message")
+        text = self.data[self.pos:end - 1].decode("utf-8")
+        self.pos = end
+        return text
+
+    def doubles(self, count: int) -> tuple:
+        if count == 0:          # an empty sequence is its length alone: no padding after it
+            return ()
+        self._align(8)
+        end = self.pos + 8 * count
+        if end > len(self.data):
+            raise ValueError("CDR doubles run past the message")
+        values = struct.unpack_from(f"{self.endian}{count}d", self.data, self.pos)
+        self.pos = end
+        return values
+
+    def double_sequence(self) -> list:
+        return list(self.doubles(self.uint32()))
+
+
+@dataclass(frozen=True)
+class JointStateView:
+    """The fields of a sensor_msgs/JointState the nodes read (duck-typed for
+    convert.joint_state_to_array), with its stamp in ns."""
+
+    stamp_ns: int
+    frame_id: str
+    name: list
+    position: list
+    velocity: list
+    effort: list
+
+
+def cdr_joint_state(data: bytes) -> JointStateView:
+    """A serialised sensor_msgs/JointState read straight from its CDR bytes: header (stamp,
+    frame_id), then the sequences name (strings), position, velocity and effort (float64).
+    Decoding it through rclpy costs a few tens of us on the lockstep's critical path; this a
+    few. ValueError (or struct.error) for a message that ends early. Checked against rclpy's
+    serialisation in test_cdr."""
+    cdr = _Cdr(data)
+    stamp = cdr.stamp_ns()
+    frame = cdr.string()
+    names = [cdr.string() for _ in range(cdr.uint32())]
+    return JointStateView(stamp, frame, names, cdr.double_sequence(), cdr.double_sequence(),
+                          cdr.double_sequence())
+
+
+def cdr_vector3_stamped(data: bytes) -> tuple[int, str, float, float, float]:
+    """(stamp_ns, frame_id, x, y, z) of a serialised geometry_msgs/Vector3Stamped (the yaw
+    setpoint), read from its CDR bytes."""
+    cdr = _Cdr(data)
+    stamp = cdr.stamp_ns()
+    frame = cdr.string()
+    return (stamp, frame, *cdr.doubles(3))

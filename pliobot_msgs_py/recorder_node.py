@@ -35,7 +35,7 @@ from pliobot_msgs_py import contract
 from pliobot_msgs_py.diagnostics import ERROR, OK, SUMMARY, WARN, FaultTally, diagnostic
 from pliobot_msgs_py.mcap_io import STAMP_FIRST_TYPES, McapTopicWriter, cdr_leading_stamp_ns
 from pliobot_msgs_py.params import ParameterError, declared_in, defaults, from_params, param, specs
-from pliobot_msgs_py.ros.node_main import run_node
+from pliobot_msgs_py.ros.node_main import destroyed_if_init_fails, run_node
 from pliobot_msgs_py.ros.readiness import when_heard
 from pliobot_msgs_py.ros.senders import identified_subscription
 from pliobot_msgs_py.timing import TIMING
@@ -96,6 +96,7 @@ def default_parameters() -> dict:
     return defaults(RecorderNodeConfig, "node")
 
 
+@destroyed_if_init_fails
 class RecorderNode(Node):
     def __init__(self, **node_kwargs):
         super().__init__(NODE_NAME, **node_kwargs)
@@ -229,6 +230,9 @@ class RecorderNode(Node):
             self._fail(error)
 
     def destroy_node(self):
+        if getattr(self, "writer", None) is None:    # its constructor failed before the file
+            super().destroy_node()
+            return
         self.finish()
         if self.error is None:
             print(f"pliobot-record: wrote {self.path} ({sum(self.message_count.values())} "

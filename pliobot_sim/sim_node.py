@@ -27,22 +27,22 @@ simulation's outputs (the per-tick messages built once in `_make_messages`).
 from __future__ import annotations
 
 import os
+import struct
 import time
 
 import numpy as np
 from rclpy.duration import Duration
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message
 
 from pliobot_msgs_py import contract
 from pliobot_msgs_py.convert import (
     ContractError, array_to_joint_state, joint_state_to_array, ns_to_time, time_to_ns,
 )
-from pliobot_msgs_py.mcap_io import cdr_leading_stamp_ns
+from pliobot_msgs_py.mcap_io import cdr_joint_state, cdr_leading_stamp_ns
 from pliobot_msgs_py.params import ParameterError
 from pliobot_msgs_py.diagnostics import ERROR, OK, SUMMARY, WARN, FaultTally, diagnostic
 from pliobot_msgs_py.ros.ros_params import declare_from_defaults, parameter_values
-from pliobot_msgs_py.ros.node_main import run_node
+from pliobot_msgs_py.ros.node_main import destroyed_if_init_fails, run_node
 from pliobot_msgs_py.ros.senders import full_name, identified_subscription
 from pliobot_sim.config import NODE_NAME, default_parameters, parameter_specs, split_configs
 from pliobot_sim.simulator import SimDivergedError, Simulator
@@ -52,6 +52,7 @@ SUMMARY_PERIOD_S = 1.0
 """At most one input summary on /diagnostics per this much wall time (and one at the end)."""
 
 
+@destroyed_if_init_fails
 class SimNode(Node):
     """Publishes the robot's state every tick and applies the command that answers it."""
 
@@ -213,14 +214,19 @@ class SimNode(Node):
                 f"{self._recorded_tick}, the sim at tick {self.state.tick})")
 
     def _on_command_data(self, data: bytes) -> None:
+        """Read from its CDR bytes (mcap_io.cdr_joint_state: a few us, not rclpy's decoding)."""
         if self.done or self.failed or not self.started:
             return
-        self._on_command(deserialize_message(data, contract.ACTUATOR_RATES.msg_type))
+        try:
+            msg = cdr_joint_state(data)
+        except (ValueError, struct.error) as error:
+            self._fault("refused", f"unreadable JointState ({error})")
+            return
+        self._on_command(msg, msg.stamp_ns)
 
-    def _on_command(self, msg) -> None:
+    def _on_command(self, msg, stamp_ns: int) -> None:
         if self.done or self.failed or not self.started:
             return
-        stamp_ns = time_to_ns(msg.header.stamp)
         now_ns = self.state.tick * self.ts_ns
         if self.config.lockstep and stamp_ns != now_ns:
             if stamp_ns < 0 or stamp_ns % self.ts_ns:
@@ -380,7 +386,9 @@ class SimNode(Node):
             NODE_NAME, level, message, ns_to_time(self.state.tick * self.ts_ns), **values))
 
     def destroy_node(self):
-        self.sim.close()
+        sim = getattr(self, "sim", None)
+        if sim is not None:
+            sim.close()
         super().destroy_node()
 
 

@@ -112,3 +112,24 @@ def run_node(make_node: Callable[[], object], prog: str, args=None, doc: str = "
             signal.signal(sig, handler)
     if exit_status:
         raise SystemExit(exit_status)
+
+
+def destroyed_if_init_fails(cls):
+    """Class decorator for a Node subclass: a constructor that raises (a refused parameter, an
+    unwritable file) destroys the half-built node before the error goes on, so its name does not
+    linger on the domain (where the next graph would take it for a second one)."""
+    init = cls.__init__
+
+    def __init__(self, *args, **kwargs):
+        try:
+            init(self, *args, **kwargs)
+        except BaseException:
+            try:
+                self.destroy_node()
+            except Exception:   # noqa: BLE001  (it may not have got as far as a node)
+                pass
+            raise
+
+    __init__.__doc__ = init.__doc__
+    cls.__init__ = __init__
+    return cls

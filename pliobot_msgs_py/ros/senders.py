@@ -33,6 +33,7 @@ every `RETRY_PERIOD_S` until named or `HOLD_LIMIT_S` passes (then foreign).
 from __future__ import annotations
 
 import ctypes
+import inspect
 import time
 from collections import deque
 from typing import Callable, Iterable
@@ -127,6 +128,16 @@ def _rcl() -> _Rcl:
     return _RCL
 
 
+def _no_argument(method: Callable[[], None]) -> Callable[[], None]:
+    """`method` as a timer callback whose signature is known up front: the EventsExecutor asks
+    inspect.signature of a timer's callback at every call (whether it takes a TimerInfo), ~20 us
+    for a bound method, ~2 us with `__signature__` set; the doorbell rings for every message."""
+    def callback():
+        method()
+    callback.__signature__ = inspect.Signature()
+    return callback
+
+
 def full_name(name: str, namespace: str) -> str:
     """'/name' or '/ns/name'."""
     return (namespace.rstrip("/") + "/" + name) if namespace not in ("", "/") else "/" + name
@@ -154,13 +165,18 @@ class IdentifiedSubscription:
         if self._rcl.array_init(ctypes.byref(self._message), 0, ctypes.byref(allocator)):
             raise RuntimeError("rcutils_uint8_array_init failed")
         self._info = _MessageInfo()
+        # Built once: the take's arguments and the GID's address (the hot path's allocations).
+        self._refs = (ctypes.byref(self._message), ctypes.byref(self._info))
+        self._gid_address = ctypes.addressof(self._info) + _MessageInfo.publisher_gid.offset + \
+            _Gid.data.offset
         # The rcl subscription, kept out of the node's list so no executor takes from it.
         self._sub = node.create_subscription(msg_type, topic_name, lambda _: None, qos, raw=True)
         node._subscriptions.remove(self._sub)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self._doorbell = node.create_timer(0.0, self._drain, clock=steady)
+        self._doorbell = node.create_timer(0.0, _no_argument(self._drain), clock=steady)
         self._doorbell.cancel()
-        self._retry = node.create_timer(RETRY_PERIOD_S, self._retry_held, clock=steady)
+        self._retry = node.create_timer(RETRY_PERIOD_S, _no_argument(self._retry_held),
+                                        clock=steady)
         self._retry.cancel()
         self._destroyed = False
         if self._rcl.set_callback(self._sub.handle.pointer, self._rcl.timer_reset,
@@ -181,16 +197,18 @@ class IdentifiedSubscription:
         self._doorbell.cancel()     # first: a message arriving from now on rings again
         if self._destroyed:
             return
-        rcl, pointer = self._rcl, self._sub.handle.pointer
-        message, info = self._message, self._info
+        take, pointer = self._rcl.take, self._sub.handle.pointer
+        message = self._message
+        message_ref, info_ref = self._refs
+        gid_address, string_at = self._gid_address, ctypes.string_at
         while True:
-            ret = rcl.take(pointer, ctypes.byref(message), ctypes.byref(info), None)
+            ret = take(pointer, message_ref, info_ref, None)
             if ret == RCL_RET_SUBSCRIPTION_TAKE_FAILED:
                 return
             if ret != RCL_RET_OK:
                 raise RuntimeError(f"rcl_take_serialized_message on {self.topic_name} failed ({ret})")
-            data = ctypes.string_at(message.buffer, message.buffer_length)
-            self._dispatch(bytes(info.publisher_gid.data), data)
+            data = string_at(message.buffer, message.buffer_length)
+            self._dispatch(string_at(gid_address, GID_SIZE), data)
             if self._destroyed:     # a callback ended the node
                 return
 

@@ -207,3 +207,19 @@ def test_pliobot_sim_help_does_not_start_the_simulator():
                           timeout=120, env={**os.environ, "ROS_DOMAIN_ID": "93"})
     assert done.returncode == 0 and done.stdout.startswith("usage: pliobot-sim")
     assert "node.lockstep" in done.stdout
+
+
+def test_a_node_that_refuses_its_parameters_leaves_no_node_behind(ros_context):
+    """Its half-built node is destroyed: its name would linger on the domain, and the next
+    graph would refuse to start, taking it for a second graph."""
+    import rclpy
+
+    from pliobot_sim.sim_node import SimNode
+
+    probe = rclpy.create_node("leftover_probe", context=ros_context)
+    try:
+        with pytest.raises(ParameterError):
+            SimNode(context=ros_context, parameter_overrides=[Parameter("node.gui", value="yes")])
+        assert ("pliobot_sim", "/") not in probe.get_node_names_and_namespaces()
+    finally:
+        probe.destroy_node()

@@ -267,13 +267,13 @@ def test_a_mission_that_stops_answering_is_named_by_the_watchdog(tmp_path, ros_c
     tick; exit status 3."""
     from pliobot_control.mission_node import MissionNode
 
-    answer = MissionNode._on_clock
+    answer = MissionNode._on_tick
 
-    def skips_tick_50(self, msg):
-        if time_to_ns(msg.clock) != 50_000_000:
-            answer(self, msg)
+    def skips_tick_50(self, stamp_ns):
+        if stamp_ns != 50_000_000:
+            answer(self, stamp_ns)
 
-    monkeypatch.setattr(MissionNode, "_on_clock", skips_tick_50)
+    monkeypatch.setattr(MissionNode, "_on_tick", skips_tick_50)
     summary, _ = run_in_process(_scenario(tmp_path, "stall", YAW), progress=None,
                                 context=ros_context, stall_s=0.5)
     assert not summary.completed and summary.ticks == 50
