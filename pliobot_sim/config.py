@@ -107,8 +107,9 @@ class SimNodeConfig:
 
     lockstep: bool = param("Step only once the command answering the last state has arrived "
                            "(deterministic).")
-    command_timeout_s: float = param("The wall time to wait for a tick's command before holding "
-                                     "the actuators still.", 0.0, 3600.0, low_open=True)
+    command_timeout_s: float = param("The wall time a tick may wait for its command before the wait "
+                                     "is reported (free-running: the actuators are held still).",
+                                     0.0, 3600.0, low_open=True)
     real_time_factor: float = param("The free-running pace when lockstep is off, in sim seconds "
                                     "per wall second.", 0.0, 1000.0, low_open=True)
     duration_s: float = param("The sim time at which the node stops stepping (0: run until "

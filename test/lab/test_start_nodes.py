@@ -96,3 +96,20 @@ def test_start_nodes_names_the_node_that_died_and_exits_with_its_status(tmp_path
     assert done.returncode == 2, done.stderr
     assert "parameter 'controller.kp_m_per_deg' = -1.0 is outside [0, 1]" in done.stderr
     assert "start_nodes: pliobot_controller exited with status 2; stopped the others" in done.stderr
+
+
+def test_start_nodes_refuses_a_domain_another_graph_holds(tmp_path):
+    """The per-domain lock (start_nodes.DomainLock): held here as another graph would, it makes
+    start_nodes refuse at once with status 8, naming the domain and the holder, starting
+    nothing."""
+    from pliobot_control.lab.start_nodes import DomainLock
+
+    params_file = write_params_file({"pliobot_sim": {}}, tmp_path / "params.yaml")
+    with DomainLock(93, "a test standing in for another graph"):
+        done = subprocess.run([sys.executable, "-m", "pliobot_control.lab.start_nodes",
+                               str(params_file)], capture_output=True, text=True, timeout=120,
+                              env={**os.environ, "ROS_DOMAIN_ID": "93"})
+    assert done.returncode == 8, done.stderr
+    assert ("start_nodes: ROS_DOMAIN_ID 93 is in use by another graph: a test standing in for "
+            "another graph (pid ") in done.stderr
+    assert DomainLock(93, "after").acquire().release() is None     # released with its holder
