@@ -139,7 +139,7 @@ def test_a_node_started_with_a_bad_parameter_file_exits_2_with_one_line(tmp_path
     path = _write(tmp_path, "params.yaml", params)
     done = subprocess.run([str(BIN / "pliobot-sim"), "--ros-args", "--params-file", str(path)],
                           capture_output=True, text=True, timeout=120,
-                          env={**os.environ, "ROS_DOMAIN_ID": "93"})
+                          env=os.environ)
     assert done.returncode == 2, done.stderr
     ours = [line for line in done.stderr.splitlines() if line.startswith("pliobot-sim:")]
     assert len(ours) == 1 and fragment in ours[0], done.stderr
@@ -204,7 +204,7 @@ def test_the_lab_commands_print_help_and_start_nothing(capsys, main):
 def test_pliobot_sim_help_does_not_start_the_simulator():
     """It once started the simulator instead."""
     done = subprocess.run([str(BIN / "pliobot-sim"), "--help"], capture_output=True, text=True,
-                          timeout=120, env={**os.environ, "ROS_DOMAIN_ID": "93"})
+                          timeout=120, env=os.environ)
     assert done.returncode == 0 and done.stdout.startswith("usage: pliobot-sim")
     assert "node.lockstep" in done.stdout
 

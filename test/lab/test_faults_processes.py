@@ -1,8 +1,9 @@
 """Faults that need the nodes as processes: a second graph on the domain, a node killed or
 stopped, signals to pliobot-run, a recorder under CPU load. Each run is short (0.3-1 s of sim
 time); each test asserts the named failure and exit status, or a result bit for bit the core
-loop's (the graph equals it, test_core_loop). Runs use ROS_DOMAIN_ID 93 and 94 where a second
-graph is involved, so that the suite's own domain stays free.
+loop's (the graph equals it, test_core_loop). Every run uses the test session's own
+ROS_DOMAIN_ID (test/conftest.py): the tests run one at a time, so a "second graph" here is
+always one this test started.
 """
 
 from __future__ import annotations
@@ -34,7 +35,11 @@ def _scenario_file(tmp_path, name="p", duration_s=0.3, mission=None):
     return path
 
 
-def _env(domain):
+DOMAIN = int(os.environ["ROS_DOMAIN_ID"])
+"""The test session's own domain (test/conftest.py)."""
+
+
+def _env(domain=DOMAIN):
     return {**os.environ, "ROS_DOMAIN_ID": str(domain)}
 
 
@@ -50,12 +55,12 @@ def test_a_second_run_on_the_same_domain_refuses_to_start_naming_it(tmp_path):
     refuses at once (exit status 8), naming the domain and the graph's nodes; the first
     completes exactly (exit status 0: the second sent nothing it could see)."""
     scenario = _scenario_file(tmp_path)
-    lock_file = DomainLock(93, "").path
-    first = subprocess.Popen([str(RUN), str(scenario), "--processes"], env=_env(93),
+    lock_file = DomainLock(DOMAIN, "").path
+    first = subprocess.Popen([str(RUN), str(scenario), "--processes"], env=_env(),
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         assert _wait(lambda: lock_file.exists() and lock_file.read_text().strip())
-        second = subprocess.run([str(RUN), str(scenario)], env=_env(93), capture_output=True,
+        second = subprocess.run([str(RUN), str(scenario)], env=_env(), capture_output=True,
                                 text=True, timeout=120)
         out, err = first.communicate(timeout=180)
     finally:
@@ -63,7 +68,7 @@ def test_a_second_run_on_the_same_domain_refuses_to_start_naming_it(tmp_path):
             first.kill()
     assert second.returncode == 8, second.stdout + second.stderr
     message = second.stderr.strip().splitlines()[-1]
-    assert message.startswith("pliobot-run: ROS_DOMAIN_ID 93 is in use by another graph: "
+    assert message.startswith(f"pliobot-run: ROS_DOMAIN_ID {DOMAIN} is in use by another graph: "
                               "pliobot-run --processes p (pid "), message
     assert "/pliobot_sim" in message and "Traceback" not in second.stderr
     assert first.returncode == 0, out + err
@@ -73,15 +78,15 @@ def test_a_second_run_on_the_same_domain_refuses_to_start_naming_it(tmp_path):
 def test_a_graph_found_by_discovery_is_refused_too(tmp_path):
     """A node started by hand holds no lock; once discovery has shown it, a run on its domain
     refuses to start, naming the domain and the node."""
-    sim = subprocess.Popen([str(BIN / "pliobot-sim")], env=_env(94), stdout=subprocess.DEVNULL,
+    sim = subprocess.Popen([str(BIN / "pliobot-sim")], env=_env(), stdout=subprocess.DEVNULL,
                            stderr=subprocess.DEVNULL)
     context = Context()
-    rclpy.init(context=context, domain_id=94)
+    rclpy.init(context=context, domain_id=DOMAIN)
     try:
         probe = rclpy.create_node("discovery_probe", context=context)
         # (kept: a context whose last node is destroyed loses its participant and what it found)
         assert _wait(lambda: ("pliobot_sim", "/") in probe.get_node_names_and_namespaces())
-        with pytest.raises(DomainInUse, match="ROS_DOMAIN_ID 94 is in use by another graph: "
+        with pytest.raises(DomainInUse, match=f"ROS_DOMAIN_ID {DOMAIN} is in use by another graph: "
                                               "found node /pliobot_sim; not starting"):
             run_in_process(load(_scenario_file(tmp_path)), progress=None, context=context)
     finally:

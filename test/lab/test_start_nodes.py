@@ -17,7 +17,7 @@ from pathlib import Path
 
 from pliobot_control.lab import start_nodes
 from pliobot_control.lab.graph import load, node_parameters, write_params_file
-from pliobot_control.lab.start_nodes import NodeGraph
+from pliobot_control.lab.start_nodes import DomainLock, NodeGraph
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -102,14 +102,13 @@ def test_start_nodes_refuses_a_domain_another_graph_holds(tmp_path):
     """The per-domain lock (start_nodes.DomainLock): held here as another graph would, it makes
     start_nodes refuse at once with status 8, naming the domain and the holder, starting
     nothing."""
-    from pliobot_control.lab.start_nodes import DomainLock
-
+    domain = int(os.environ["ROS_DOMAIN_ID"])      # the session's own (test/conftest.py)
     params_file = write_params_file({"pliobot_sim": {}}, tmp_path / "params.yaml")
-    with DomainLock(93, "a test standing in for another graph"):
+    with DomainLock(domain, "a test standing in for another graph"):
         done = subprocess.run([sys.executable, "-m", "pliobot_control.lab.start_nodes",
                                str(params_file)], capture_output=True, text=True, timeout=120,
-                              env={**os.environ, "ROS_DOMAIN_ID": "93"})
+                              env=os.environ)
     assert done.returncode == 8, done.stderr
-    assert ("start_nodes: ROS_DOMAIN_ID 93 is in use by another graph: a test standing in for "
-            "another graph (pid ") in done.stderr
-    assert DomainLock(93, "after").acquire().release() is None     # released with its holder
+    assert (f"start_nodes: ROS_DOMAIN_ID {domain} is in use by another graph: a test standing "
+            "in for another graph (pid ") in done.stderr
+    assert DomainLock(domain, "after").acquire().release() is None     # released with its holder
