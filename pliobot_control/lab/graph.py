@@ -54,7 +54,7 @@ from pliobot_msgs_py.diagnostics import ERROR, FAULT_KINDS, SUMMARY
 from pliobot_msgs_py.mcap_io import cdr_leading_stamp_ns, message_counts
 from pliobot_msgs_py.params import ParameterError
 from pliobot_msgs_py.recorder_node import RecorderNode
-from pliobot_msgs_py.ros.senders import identified_subscription
+from pliobot_msgs_py.ros.senders import HOLD_LIMIT_S, identified_subscription
 from pliobot_sim.config import default_parameters as sim_defaults
 from pliobot_sim.config import split_configs
 from pliobot_sim.sim_node import SimNode
@@ -87,6 +87,13 @@ RECORDER_WINDOW_TICKS = 50
 """How far the sim may step ahead of what the recorder holds: half the writers' keep-last depth
 (contract.TICK_QOS, 100), so a sample is always still held for a recorder that has not
 acknowledged it (docs/design.md section 6, recording)."""
+FIRST_TICK_ALLOWANCE_S = HOLD_LIMIT_S
+"""Extra wall time the stall watchdog grants the first tick: a node holds its first messages
+until discovery names their sender (pliobot_msgs_py.ros.senders, at most HOLD_LIMIT_S), which on
+a loaded machine takes seconds."""
+FINAL_WAIT_S = 10.0
+"""Wall time pliobot-run --processes waits, once the sim has reached its duration, for the sim
+to exit and for the controller's answer to the final state, before it stops the nodes."""
 
 
 @dataclasses.dataclass
@@ -407,7 +414,8 @@ def run_in_process(scenario: Scenario, record: str | None = None, gui: bool = Fa
             now = time.monotonic()
             if sim.state.tick != last_tick or not sim.started:
                 last_tick, last_progress = sim.state.tick, now
-            elif now - last_progress > stall_s:
+            elif now - last_progress > stall_s + (FIRST_TICK_ALLOWANCE_S if last_tick == 0
+                                                  else 0.0):
                 stalled = f"{who_stalled(nodes)} for {now - last_progress:.1f} s"
                 break
             fraction = sim.state.time_s / scenario.duration_s
@@ -581,7 +589,8 @@ def run_processes(scenario: Scenario, record: str | None = None, gui: bool = Fal
             now = time.monotonic()
             if seen["t_ns"] != last_ns or seen["odom"] is None:
                 last_ns, last_progress = seen["t_ns"], now
-            elif now - last_progress > stall_s:
+            elif now - last_progress > stall_s + (FIRST_TICK_ALLOWANCE_S if seen["t_ns"] == 0
+                                                  else 0.0):
                 tick = seen["t_ns"] // 1_000_000
                 if seen["rates_ns"] < seen["t_ns"]:
                     who = (f"pliobot_mission (no yaw setpoint for tick {tick})"
@@ -598,10 +607,13 @@ def run_processes(scenario: Scenario, record: str | None = None, gui: bool = Fal
                 while next_report <= fraction:
                     next_report += 0.1
         wall = time.monotonic() - seen.get("first_wall", start)
-        if seen["done"] and not stop:   # the sim flushes its last tick, then exits by itself
-            until = time.monotonic() + 10.0
-            while graph.processes["pliobot_sim"].poll() is None and time.monotonic() < until \
-                    and not stop:
+        if seen["done"] and not stop:
+            # The sim flushes its last tick, then exits by itself; the controller's answer to
+            # that final state is waited for too (a SIGINT sent before a loaded controller has
+            # published it would lose the recording's last command).
+            until = time.monotonic() + FINAL_WAIT_S
+            while (graph.processes["pliobot_sim"].poll() is None
+                   or seen["rates_ns"] < seen["t_ns"]) and time.monotonic() < until and not stop:
                 executor.spin_once(timeout_sec=0.05)
     finally:
         if graph is not None:
@@ -694,7 +706,8 @@ def main(argv=None) -> int:
                         help="end the run after this much wall time (default 3600)")
     parser.add_argument("--stall-s", type=float, default=30.0,
                         help="end a run that makes no tick for this much wall time, naming the "
-                             "node that stopped answering (default 30)")
+                             "node that stopped answering (default 30; the first tick is "
+                             f"granted {FIRST_TICK_ALLOWANCE_S:g} s more for discovery)")
     args = parser.parse_args(argv)
     try:
         scenario = load(args.scenario)
