@@ -1,0 +1,365 @@
+"""Faults that need the nodes as processes: a second graph on the domain, a node killed or
+stopped, signals to pliobot-run, a recorder under CPU load. Each run is short (0.3-1 s of sim
+time); each test asserts the named failure and exit status, or a result bit for bit the core
+loop's (the graph equals it, test_core_loop). Every run uses the test session's own
+ROS_DOMAIN_ID (test/conftest.py): the tests run one at a time, so a "second graph" here is
+always one this test started.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import rclpy
+import yaml
+from rclpy.context import Context
+
+from pliobot_control.lab.graph import load, run_in_process
+from pliobot_control.lab.start_nodes import DomainInUse, DomainLock
+
+BIN = Path(sys.executable).parent
+RUN = BIN / "pliobot-run"
+
+
+def _scenario_file(tmp_path, name="p", duration_s=0.3, mission=None):
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(yaml.safe_dump({
+        "duration_s": duration_s, "controller": {"gait": "trot", "trajectory": "quintic"},
+        "mission": mission or {"mode": "yaw_schedule",
+                               "yaw_schedule_deg": [[0.0, 0.0], [0.1, 15.0]]}}))
+    return path
+
+
+DOMAIN = int(os.environ["ROS_DOMAIN_ID"])
+"""The test session's own domain (test/conftest.py)."""
+
+
+def _env(domain=DOMAIN):
+    return {**os.environ, "ROS_DOMAIN_ID": str(domain)}
+
+
+def _wait(predicate, timeout_s=60.0, period_s=0.02):
+    deadline = time.monotonic() + timeout_s
+    while not predicate() and time.monotonic() < deadline:
+        time.sleep(period_s)
+    return predicate()
+
+
+def test_a_second_run_on_the_same_domain_refuses_to_start_naming_it(tmp_path):
+    """The first run holds the domain for its whole life; the second, started meanwhile,
+    refuses at once (exit status 8), naming the domain and the graph's nodes; the first
+    completes exactly (exit status 0: the second sent nothing it could see)."""
+    scenario = _scenario_file(tmp_path)
+    lock_file = DomainLock(DOMAIN, "").path
+    first = subprocess.Popen([str(RUN), str(scenario), "--processes"], env=_env(),
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert _wait(lambda: lock_file.exists() and lock_file.read_text().strip())
+        second = subprocess.run([str(RUN), str(scenario)], env=_env(), capture_output=True,
+                                text=True, timeout=120)
+        out, err = first.communicate(timeout=180)
+    finally:
+        if first.poll() is None:
+            first.kill()
+    assert second.returncode == 8, second.stdout + second.stderr
+    message = second.stderr.strip().splitlines()[-1]
+    assert message.startswith(f"pliobot-run: ROS_DOMAIN_ID {DOMAIN} is in use by another graph: "
+                              "pliobot-run --processes p (pid "), message
+    assert "/pliobot_sim" in message and "Traceback" not in second.stderr
+    assert first.returncode == 0, out + err
+    assert "scenario p: completed\n" in out
+
+
+def test_a_graph_found_by_discovery_is_refused_too(tmp_path):
+    """A node started by hand holds no lock; once discovery has shown it, a run on its domain
+    refuses to start, naming the domain and the node."""
+    sim = subprocess.Popen([str(BIN / "pliobot-sim")], env=_env(), stdout=subprocess.DEVNULL,
+                           stderr=subprocess.DEVNULL)
+    context = Context()
+    rclpy.init(context=context, domain_id=DOMAIN)
+    try:
+        probe = rclpy.create_node("discovery_probe", context=context)
+        # (kept: a context whose last node is destroyed loses its participant and what it found)
+        assert _wait(lambda: ("pliobot_sim", "/") in probe.get_node_names_and_namespaces())
+        with pytest.raises(DomainInUse, match=f"ROS_DOMAIN_ID {DOMAIN} is in use by another graph: "
+                                              "found node /pliobot_sim; not starting"):
+            run_in_process(load(_scenario_file(tmp_path)), progress=None, context=context)
+    finally:
+        sim.terminate()
+        sim.wait(timeout=30)
+        rclpy.try_shutdown(context=context)
+
+
+# ---------------------------------------------------------------- nodes killed or stopped
+
+import signal  # noqa: E402
+import threading  # noqa: E402
+
+from pliobot_control.lab import graph as graph_module  # noqa: E402
+from pliobot_control.lab.core_loop import run_core  # noqa: E402
+from pliobot_control.lab.graph import run_processes  # noqa: E402
+from pliobot_msgs_py import contract  # noqa: E402
+from pliobot_msgs_py.mcap_io import read_ros2_messages  # noqa: E402
+
+
+@pytest.fixture
+def started_graphs(monkeypatch):
+    """The NodeGraphs run_processes starts, to reach their processes from a test."""
+    graphs = []
+
+    class Recorded(graph_module.NodeGraph):
+        def start(self):
+            graphs.append(self)
+            return super().start()
+
+    monkeypatch.setattr(graph_module, "NodeGraph", Recorded)
+    return graphs
+
+
+def _when_ticking(graphs, at_tick, action, seen_ticks):
+    """Run `action(graph)` in a thread once the run has passed `at_tick` (polled from the
+    recording's growing odometry count is not possible while it is written, so from a probe
+    of the watcher's progress: `seen_ticks()`)."""
+    def body():
+        if _wait(lambda: graphs and seen_ticks() >= at_tick, timeout_s=120.0, period_s=0.005):
+            action(graphs[0])
+    thread = threading.Thread(target=body, daemon=True)
+    thread.start()
+    return thread
+
+
+def _progress_probe():
+    """A progress callback for run_processes that remembers the latest sim time printed, and
+    the tick count it implies."""
+    state = {"t": 0.0}
+
+    def progress(line):
+        state["t"] = float(line.split("sim time")[1].split("/")[0])
+    return progress, lambda: round(state["t"] * 1000)
+
+
+def _core_poses(scenario):
+    core = run_core(scenario)
+    return [tuple(p) + tuple(q) for p, q in zip(core.position_m.tolist(),
+                                                core.orientation_xyzw.tolist())]
+
+
+def _recorded_poses(record):
+    return [(m.pose.pose.position.x, m.pose.pose.position.y, m.pose.pose.position.z,
+             m.pose.pose.orientation.x, m.pose.pose.orientation.y, m.pose.pose.orientation.z,
+             m.pose.pose.orientation.w)
+            for _, _, m in read_ros2_messages(record, [contract.ODOM.name])]
+
+
+def test_a_node_killed_by_sigkill_is_named_with_its_signal(tmp_path, started_graphs):
+    progress, ticks = _progress_probe()
+    scenario = load(_scenario_file(tmp_path, "killed", duration_s=1.0))
+    thread = _when_ticking(started_graphs, 100, lambda g: g.processes["pliobot_controller"].kill(),
+                           ticks)
+    summary = run_processes(scenario, progress=progress, max_wall_s=120.0)
+    thread.join(timeout=10)
+    assert not summary.completed and summary.status == 1
+    assert summary.reason == "pliobot_controller was killed by SIGKILL", summary.reason
+    assert summary.text().splitlines()[0] == (
+        "scenario killed: FAILED (pliobot_controller was killed by SIGKILL)")
+    assert all(p.poll() is not None for p in started_graphs[0].processes.values())
+
+
+def test_a_mission_stopped_for_seconds_is_waited_for_and_the_run_stays_exact(tmp_path,
+                                                                              started_graphs):
+    """SIGSTOP to the mission for 2.3 s, past the nodes' 2 s timeouts: the lockstep waits (no
+    wall time stands in for its setpoints), the waits are reported, and the recording is bit
+    for bit the core loop's; exit status 7 (timeouts)."""
+    progress, ticks = _progress_probe()
+    scenario = load(_scenario_file(tmp_path, "stopped", duration_s=0.5))
+
+    def pause(graph):
+        mission = graph.processes["pliobot_mission"]
+        mission.send_signal(signal.SIGSTOP)
+        time.sleep(2.3)
+        mission.send_signal(signal.SIGCONT)
+
+    thread = _when_ticking(started_graphs, 100, pause, ticks)
+    record = tmp_path / "stopped.mcap"
+    summary = run_processes(scenario, str(record), progress=progress, max_wall_s=120.0)
+    thread.join(timeout=30)
+    assert summary.completed, summary.reason
+    assert _recorded_poses(record) == _core_poses(scenario)
+    assert summary.count("timeouts") >= 1 and summary.status == 7, summary.text()
+    assert "timeouts: " in summary.text() and "exit status 7 (timeouts)" in summary.text()
+
+
+def test_a_mission_stopped_for_good_is_named_by_the_watchdog(tmp_path, started_graphs):
+    progress, ticks = _progress_probe()
+    scenario = load(_scenario_file(tmp_path, "frozen", duration_s=1.0))
+    thread = _when_ticking(started_graphs, 100, lambda g: g.processes["pliobot_mission"]
+                           .send_signal(signal.SIGSTOP), ticks)
+    summary = run_processes(scenario, progress=progress, max_wall_s=120.0, stall_s=1.5)
+    thread.join(timeout=10)
+    assert not summary.completed and summary.status == 3, summary.text()
+    assert summary.stalled.startswith("pliobot_mission (no yaw setpoint for tick "), summary.stalled
+    assert all(p.poll() is not None for p in started_graphs[0].processes.values())
+
+
+# ---------------------------------------------------------------- signals to pliobot-run
+
+from pliobot_msgs_py.mcap_io import message_counts  # noqa: E402
+
+
+def _descendants(pid: int) -> set[int]:
+    """The processes below `pid` (from /proc)."""
+    parents = {}
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                stat = (entry / "stat").read_text()
+            except OSError:
+                continue
+            parents[int(entry.name)] = int(stat.rsplit(")", 1)[1].split()[1])
+    found, frontier = set(), {pid}
+    while frontier:
+        frontier = {child for child, parent in parents.items() if parent in frontier} - found
+        found |= frontier
+    return found
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+@pytest.mark.parametrize("processes", [False, True], ids=["in_process", "processes"])
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_a_signal_stops_every_node_finishes_the_recording_and_exits_128_plus_n(tmp_path, sig,
+                                                                                processes):
+    scenario = _scenario_file(tmp_path, "signalled", duration_s=3.0)
+    record = tmp_path / "signalled.mcap"
+    argv = [str(RUN), str(scenario), "--record", str(record)] + (["--processes"] if processes
+                                                                  else [])
+    run = subprocess.Popen(argv, env={**_env(92 if not processes else 92),
+                                      "PYTHONUNBUFFERED": "1"},
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    lines = []
+    reader = threading.Thread(target=lambda: lines.extend(iter(run.stdout.readline, "")),
+                              daemon=True)
+    reader.start()
+    try:
+        assert _wait(lambda: any("signalled: sim time" in line for line in lines), timeout_s=120.0)
+        children = _descendants(run.pid)
+        assert len(children) >= (4 if processes else 0)
+        run.send_signal(sig)
+        err = run.stderr.read()
+        run.wait(timeout=120)
+        reader.join(timeout=10)
+    finally:
+        if run.poll() is None:
+            run.kill()
+    out = "".join(lines)
+    assert run.returncode == 128 + sig, out + err
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
+    assert f"scenario signalled: STOPPED by {signal.Signals(sig).name}" in out
+    assert f"exit status {128 + sig} ({signal.Signals(sig).name})" in out
+    counts = message_counts(record)          # a finished MCAP file
+    assert counts[contract.ODOM.name] > 0
+    assert not [pid for pid in children if _alive(pid)], "orphaned nodes"
+
+
+# ---------------------------------------------------------------- nothing recorded is lost
+
+
+def _complete_and_exact(summary, record, scenario):
+    assert summary.completed, summary.reason
+    assert summary.missing == {} and summary.status == 0, summary.text()
+    assert _recorded_poses(record) == _core_poses(scenario)
+
+
+def test_a_recorder_stopped_half_a_second_loses_nothing(tmp_path, started_graphs):
+    """SIGSTOP to the recorder for 0.5 s: without the handshake the run would go on some
+    hundred ticks, past the writers' keep-last 100, and those messages would be lost. The sim
+    waits for the recorder instead: every message is recorded, the run bit for bit the core
+    loop's, exit status 0."""
+    progress, ticks = _progress_probe()
+    scenario = load(_scenario_file(tmp_path, "paused_recorder", duration_s=0.5))
+
+    def pause(graph):
+        recorder = graph.processes["pliobot_recorder"]
+        recorder.send_signal(signal.SIGSTOP)
+        time.sleep(0.5)
+        recorder.send_signal(signal.SIGCONT)
+
+    thread = _when_ticking(started_graphs, 100, pause, ticks)
+    record = tmp_path / "paused_recorder.mcap"
+    summary = run_processes(scenario, str(record), progress=progress, max_wall_s=120.0)
+    thread.join(timeout=30)
+    _complete_and_exact(summary, record, scenario)
+    assert summary.recorder_waits > 0        # the handshake held the sim back
+
+
+def _hog(seconds):
+    """A busy loop on one core, ending by itself."""
+    return subprocess.Popen([sys.executable, "-c", f"import time\nend = time.monotonic() + "
+                             f"{seconds}\nwhile time.monotonic() < end: pass"])
+
+
+def test_a_processes_recording_beside_a_cpu_hog_holds_every_message(tmp_path, started_graphs):
+    """Once the run ticks, one busy loop per core, and the recorder at the lowest priority
+    (nice 19), so that it falls behind the run (the recorder once lost 6-7 messages per state
+    topic of a long run under load): the sim waits for it, every message is recorded, bit for
+    bit the core loop's. The hogs start and stop with the run's ticking part (start-up under
+    them would only make the test slower)."""
+    scenario = load(_scenario_file(tmp_path, "hogged", duration_s=0.5))
+    record = tmp_path / "hogged.mcap"
+    progress, ticks = _progress_probe()
+    hogs = []
+
+    def starve(graph):
+        os.setpriority(os.PRIO_PROCESS, graph.processes["pliobot_recorder"].pid, 19)
+        hogs.extend(_hog(60) for _ in range(os.cpu_count() or 2))
+
+    thread = _when_ticking(started_graphs, 50, starve, ticks)
+    try:
+        summary = run_processes(scenario, str(record), progress=progress, max_wall_s=300.0)
+    finally:
+        thread.join(timeout=10)
+        for hog in hogs:
+            hog.kill()
+            hog.wait()
+    assert hogs
+    # Exact and complete; the sim may have waited past its 2 s timeout for the starved recorder,
+    # which the summary reports (status 7), but nothing else.
+    assert summary.completed and summary.missing == {}, summary.text()
+    assert set(summary.classes()) <= {7}, summary.text()
+    assert _recorded_poses(record) == _core_poses(scenario)
+    assert summary.recorder_waits > 0        # it did fall behind, and the sim waited
+    print(f"beside {len(hogs)} busy loops, the recorder at nice 19: real-time factor "
+          f"{summary.real_time_factor:.2f}, the sim waited for the recorder on "
+          f"{summary.recorder_waits} ticks")
+
+
+def test_a_recording_that_cannot_be_written_is_removed_and_reported(tmp_path):
+    """A file-size limit of 64 kB (what a full disk does to a write): the recorder removes its
+    partial file and says so; the run goes on and exits with status 5."""
+    import resource
+
+    def limited():
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)      # EFBIG instead of a kill
+        resource.setrlimit(resource.RLIMIT_FSIZE, (64_000, 64_000))
+
+    scenario = _scenario_file(tmp_path, "full", duration_s=1.0)
+    record = tmp_path / "full.mcap"
+    done = subprocess.run([str(RUN), str(scenario), "--record", str(record)], env=_env(92),
+                          capture_output=True, text=True, timeout=300, preexec_fn=limited)
+    assert done.returncode == 5, done.stdout + done.stderr
+    assert "Traceback" not in done.stderr, done.stderr
+    assert not record.exists()
+    assert (f"recording {record} (not written: File too large writing {record}; removed the "
+            "partial file)") in done.stdout, done.stdout
+    assert "scenario full: completed, but recording incomplete" in done.stdout
