@@ -18,6 +18,7 @@ import pytest
 import yaml
 from geometry_msgs.msg import PoseStamped
 from rclpy.clock import Clock, ClockType
+from rclpy.serialization import serialize_message
 
 from pliobot_control.lab.core_loop import run_core
 from pliobot_control.lab.graph import load, run_in_process
@@ -208,7 +209,9 @@ def test_a_foreign_bad_path_does_not_replace_the_missions(tmp_path, ros_context,
 def test_a_foreign_path_of_100000_points_is_not_even_read(tmp_path, ros_context, clean):
     """Its sender is known before a byte of it is decoded: the controller stays on the lockstep
     (it once blocked ~90 s setting up the guidance while the sim ran on timeouts)."""
-    huge = _path([(1e-4 * i, 0.0) for i in range(100_000)])
+    # Serialised once, here: converting a 100,000-pose message to C on each publish would stall
+    # the in-process executor for seconds (the test's cost, not the graph's).
+    huge = serialize_message(_path([(1e-4 * i, 0.0) for i in range(100_000)]))
     injector = Injector(contract.PATH, lambda stamp, n: huge, flood=False, limit=1,
                         after_ns=50_000_000)
     summary, nodes, record = _run_with(tmp_path, ros_context, "huge_path", PATH, injector)
