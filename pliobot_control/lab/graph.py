@@ -248,8 +248,11 @@ def node_parameters(scenario: Scenario, record: str | None, gui: bool = False,
                     watchers: int = 0) -> dict[str, dict[str, Any]]:
     """Parameters of each node for this scenario, by node name (flat dotted names).
 
-    `watchers`: extra readers of actuator_states the sim must wait for (the --processes
-    runner's own watcher, which would otherwise miss a short run's end)."""
+    `watchers`: extra readers of the per-tick topics (the --processes runner's own watcher,
+    which reads the states, the rates and the setpoints): the sim, the controller and the
+    mission each wait for them on top of their graph readers, so that a reader counted early
+    (the watcher) cannot stand in for one not yet matched (the recorder once missed the
+    controller's answer to tick 0)."""
 
     mission = scenario.mission
     control_mode = {"yaw_schedule": "yaw", "yaw_rate": "yaw"}.get(mission.mode, mission.mode)
@@ -278,7 +281,7 @@ def node_parameters(scenario: Scenario, record: str | None, gui: bool = False,
             "node.pair_setpoints": pairs,
             "node.initial_yaw_setpoint_rad": 0.0,
             "node.closed_path": mission.closed,
-            "node.min_rates_subscribers": 1 + (1 if record else 0),
+            "node.min_rates_subscribers": 1 + (1 if record else 0) + watchers,
             **{f"guidance.{k}": v for k, v in
                dataclasses.asdict(mission.guidance_config()).items()},
             **controller,
@@ -287,7 +290,8 @@ def node_parameters(scenario: Scenario, record: str | None, gui: bool = False,
             **{k: v for k, v in scenario.sim.items() if k.startswith("leg.")},
         },
         "pliobot_mission": {"use_sim_time": True, "node.scenario": str(scenario.path),
-                            "node.min_setpoint_subscribers": 1 + (1 if record else 0)},
+                            "node.min_setpoint_subscribers": 1 + (1 if record else 0)
+                            + watchers},
         **({"pliobot_recorder": {"use_sim_time": True, "node.output_path": str(record),
                                  "node.await_topics": ",".join(
                                      t.name for t in contract.PER_TICK_TOPICS
