@@ -113,6 +113,10 @@ class RobotFrames:
         self.slider_axes = np.asarray(layout.actuator_axes, dtype=float)
         self.foot_offset_m = np.asarray(layout.points["D"] - origins[LOWER_LEG], dtype=float)
         """(2,) the sole centre D in the lower leg's frame."""
+        self._moving_names = tuple(
+            (leg - 1, k, mount_frame(leg) if LINK_PARENTS[k] is None else link_frame(leg, LINK_PARENTS[k]),
+             link_frame(leg, k))
+            for leg in range(1, LEG_COUNT + 1) for k in range(LINKS_PER_LEG))
 
     # -- joints ------------------------------------------------------------------------------
 
@@ -145,22 +149,15 @@ class RobotFrames:
 
     def leg_transforms(self, actuator_positions_m) -> tuple[Transform, ...]:
         """The 32 moving transforms (parent link -> link, each leg in LEG_LINKS order)."""
-        q = self.tree_coordinates(actuator_positions_m)
-        out = []
-        for leg in range(1, LEG_COUNT + 1):
-            turns = _z_turn(q[leg - 1])
-            for k in range(LINKS_PER_LEG):
-                parent = LINK_PARENTS[k]
-                parent_name = mount_frame(leg) if parent is None else link_frame(leg, parent)
-                xy = self.joint_origin_m[k]
-                if k in SLIDERS:
-                    xy = xy + q[leg - 1, k] * self.slider_axes[SLIDERS.index(k)]
-                    rotation = (0.0, 0.0, 0.0, 1.0)
-                else:
-                    rotation = tuple(float(v) for v in turns[k])
-                out.append(Transform(parent_name, link_frame(leg, k), (float(xy[0]), float(xy[1]), 0.0),
-                                     rotation))
-        return tuple(out)
+        q = self.tree_coordinates(actuator_positions_m)                      # (4, 8)
+        xy = np.broadcast_to(self.joint_origin_m, (LEG_COUNT, LINKS_PER_LEG, 2)).copy()
+        rotations = _z_turn(q)                                               # (4, 8, 4)
+        for i, k in enumerate(SLIDERS):
+            xy[:, k] += q[:, k, None] * self.slider_axes[i]
+            rotations[:, k] = (0.0, 0.0, 0.0, 1.0)
+        xy, rotations = xy.tolist(), rotations.tolist()
+        return tuple(Transform(parent, child, (xy[leg][k][0], xy[leg][k][1], 0.0), tuple(rotations[leg][k]))
+                     for leg, k, parent, child in self._moving_names)
 
     def transforms(self, position_m, orientation_xyzw, actuator_positions_m) -> tuple[Transform, ...]:
         """world -> base_link, then the legs' moving frames: one tick of /tf."""
