@@ -42,16 +42,11 @@ import numpy as np
 from pliobot_msgs_py.names import ACTUATOR_NAMES, BASE_FRAME, LEG_COUNT
 from pliobot_sim.config import SimConfig
 from pliobot_sim.model import piezo as piezo_model
-from pliobot_sim.model.body import (COUPLER, CRANK1, CRANK2, LINK_EF, LINK_GH, LINKS_PER_LEG, LOWER_LEG,
-                                    leg_layout, leg_to_body, leg_tree_coordinates)
-from pliobot_sim.model.frames import (BODY_TO_LEG_XYZW, LINK_PARENTS, LOOP_CLOSURES, SLIDERS, RobotFrames,
-                                      foot_frame, joint_name, link_frame, mount_frame)
+from pliobot_sim.model.body import LINKS_PER_LEG, LOWER_LEG, leg_layout, leg_to_body, leg_tree_coordinates
+from pliobot_sim.model.frames import (BODY_TO_LEG_XYZW, LINK_PARENTS, LINK_SEGMENTS, LOOP_CLOSURES, SLIDERS,
+                                      RobotFrames, foot_frame, joint_name, link_frame, mount_frame)
 
 ROBOT_NAME = "pliobot"
-
-LINK_SEGMENTS = {LINK_EF: (("E", "F"),), LINK_GH: (("G", "H"),), CRANK1: (("O", "A1"), ("O", "F")),
-                 CRANK2: (("O", "A2"), ("O", "H")), LOWER_LEG: (("A1", "D"),), COUPLER: (("A2", "P"),)}
-"""The bars each leg link is drawn as (the rods model.body.leg_layout gives their masses)."""
 
 MATERIALS = {"frame": (0.25, 0.25, 0.28, 1.0), "piezo": (0.85, 0.55, 0.2, 1.0),
              "link": (0.75, 0.78, 0.82, 1.0), "tip": (0.85, 0.55, 0.2, 1.0), "foot": (0.1, 0.1, 0.1, 1.0)}
@@ -215,6 +210,23 @@ def robot_description(config: SimConfig | None = None) -> str:
         ET.SubElement(joint, "child", link=foot_frame(leg))
     ET.indent(robot)
     return '<?xml version="1.0"?>\n' + ET.tostring(robot, encoding="unicode") + "\n"
+
+
+def scene_dimensions(config: SimConfig | None = None) -> dict:
+    """The plain numbers a 3D scene of the robot needs (pliobot_msgs_py.ros.scene.SceneGeometry's
+    fields): the frame plate's size and centre in base_link, the sole's size, the links' width, and
+    the force arrows' scale, chosen so that the robot's whole weight draws as long as the frame."""
+    c = config if config is not None else SimConfig()
+    frames = robot_frames(c)
+    b, ld = c.body, c.leg_dynamics
+    weight_n = frames.total_mass_kg * ld.gravity_m_per_s2
+    return {
+        "frame_size_m": (b.frame_length_m, b.frame_width_m, b.frame_thickness_m),
+        "frame_centre_m": tuple(float(v) for v in frames.frame_centre_m),
+        "foot_size_m": (c.contact.foot_length_m, c.contact.foot_width_m, ld.link_thickness_m),
+        "link_width_m": ld.link_width_m,
+        "force_scale_m_per_n": b.frame_length_m / weight_n,
+    }
 
 
 def main() -> int:

@@ -47,6 +47,13 @@ JOINT_HINGES = {LINK_EF: "E", LINK_GH: "G", CRANK1: "O1", LOWER_LEG: "A1", CRANK
 LOOP_CLOSURES = ((LINK_EF, "F", CRANK1), (LINK_GH, "H", CRANK2), (COUPLER, "P", LOWER_LEG))
 """(link, point, other link): the point both links carry, where the tree cuts the closed chain."""
 
+LINK_SEGMENTS = {LINK_EF: (("E", "F"),), LINK_GH: (("G", "H"),), CRANK1: (("O", "A1"), ("O", "F")),
+                 CRANK2: (("O", "A2"), ("O", "H")), LOWER_LEG: (("A1", "D"),), COUPLER: (("A2", "P"),)}
+"""The bars each leg link is drawn as: the rods whose masses model.body.leg_layout sums."""
+SEGMENTS = tuple((LEG_POINTS.index(a), LEG_POINTS.index(b)) for k in sorted(LINK_SEGMENTS)
+                 for a, b in LINK_SEGMENTS[k])
+"""The eight bars of a leg as index pairs into LEG_POINTS."""
+
 LEG_TO_BODY_XYZW = (math.sin(math.pi / 4), 0.0, 0.0, math.cos(math.pi / 4))
 """The leg frame's orientation in base_link: +90 deg about x (leg x = body x, leg y = body z,
 leg z = body -y; docs/design.md section 3)."""
@@ -182,6 +189,36 @@ class RobotFrames:
         p = self._actuators(actuator_positions_m)
         pts = self.kinematics.joint_positions(p[:, 0], p[:, 1])
         return np.stack([self.mounts_m + leg_to_body_rows(pts[name]) for name in LEG_POINTS], axis=1)
+
+
+    def world_points_m(self, position_m, orientation_xyzw, actuator_positions_m) -> np.ndarray:
+        """(4, 9, 3) every leg's points (LEG_POINTS order) in world, the body at the given pose."""
+        rot = rotation_matrix(orientation_xyzw)
+        return self.leg_points_m(actuator_positions_m) @ rot.T + np.asarray(position_m, dtype=float)
+
+    def foot_orientations_xyzw(self, orientation_xyzw, actuator_positions_m) -> np.ndarray:
+        """(4, 4) each sole's orientation in world: the body's, turned with its lower leg A1D about the
+        leg's z (the body's -y)."""
+        q = self.tree_coordinates(actuator_positions_m)
+        half = -0.5 * (q[:, CRANK1] + q[:, LOWER_LEG])          # the lower leg's absolute turn
+        turn = np.stack([np.zeros(LEG_COUNT), np.sin(half), np.zeros(LEG_COUNT), np.cos(half)], axis=-1)
+        return np.array([quaternion_product(orientation_xyzw, t) for t in turn])
+
+
+def rotation_matrix(q) -> np.ndarray:
+    """(3, 3) rotation of a unit quaternion x, y, z, w."""
+    x, y, z, w = (float(v) for v in q)
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+def quaternion_product(a, b) -> tuple[float, float, float, float]:
+    """a * b (x, y, z, w): rotation b, then a."""
+    x1, y1, z1, w1 = (float(v) for v in a)
+    x2, y2, z2, w2 = (float(v) for v in b)
+    return (w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2, w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2, w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2)
 
 
 def leg_to_body_rows(xy: np.ndarray) -> np.ndarray:
