@@ -34,6 +34,14 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from pliobot_msgs_py.names import WORLD_FRAME
 
+SCENE_TOPIC = "/pliobot/scene"
+"""The scene's topic: visualization_msgs/MarkerArray, at the rate of the pose (or slower)."""
+SCENE_TYPE = "visualization_msgs/msg/MarkerArray"
+ROBOT_DESCRIPTION_TOPIC = "/robot_description"
+"""The URDF (pliobot_sim.description) as std_msgs/String, latched: robot_state_publisher's topic,
+which Foxglove's 3D panel and RViz read."""
+ROBOT_DESCRIPTION_TYPE = "std_msgs/msg/String"
+
 COLORS = {
     "body": (0.25, 0.25, 0.28, 1.0), "legs": (0.75, 0.78, 0.82, 1.0),
     "foot_touching": (0.1, 0.75, 0.2, 1.0), "foot_off": (0.55, 0.55, 0.55, 1.0),
