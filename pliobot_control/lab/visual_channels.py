@@ -1,0 +1,188 @@
+"""Add the visual channels to a finished recording: /tf, /tf_static, /robot_description, /pliobot/scene.
+
+    counts = add_visual_channels("out/square-trot.mcap")          # rewrites the file in place
+    python -m pliobot_control.lab.visual_channels out/square-trot.mcap [--out OTHER.mcap]
+
+The nodes publish no TF (tf2_msgs has no wheel here) and no description; a recording holds what
+they do publish, from which this derives the rest after the run, off the lockstep loop, for a
+recording made either way (in process or as processes): every tick whose odometry and actuator
+states are both recorded (paired by stamp) gets a /tf of world -> base_link and the legs' frames
+(pliobot_sim.model.frames, encoded by pliobot_msgs_py.ros.tf_message), stamped and logged at the
+tick's sim time; /tf_static and /robot_description (pliobot_sim.description) are logged once at the
+first message's time; /pliobot/scene (pliobot_msgs_py.ros.scene) once per `scene_period_s` with the
+foot forces of the same tick. Each new channel carries its offered QoS and type hash as rosbag2
+writes them (pliobot_msgs_py.ros.rosbag2_metadata). Every record already in the file is copied
+unchanged: its schemas, channels with their metadata, messages, metadata records and attachments.
+
+`config` is the robot the run simulated (default: config/'s); a scenario that overrides the body
+or the legs needs its own (pliobot_sim.config.sim_config_from_params).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+from mcap.reader import make_reader
+from mcap.writer import CompressionType, Writer
+from rclpy.serialization import deserialize_message, serialize_message
+from std_msgs.msg import String
+
+from pliobot_msgs_py import contract
+from pliobot_msgs_py.mcap_io import cdr_odometry_pose
+from pliobot_msgs_py.ros import tf_message as tfm
+from pliobot_msgs_py.ros.rosbag2_metadata import channel_metadata
+from pliobot_msgs_py.ros.scene import (ROBOT_DESCRIPTION_TOPIC, ROBOT_DESCRIPTION_TYPE, SCENE_TOPIC, SCENE_TYPE,
+                                       SceneGeometry, Trail, scene_markers)
+from pliobot_msgs_py.schemas import ros2msg_schema
+from pliobot_sim.config import SimConfig
+from pliobot_sim.description import robot_description, robot_frames, scene_dimensions
+from pliobot_sim.model.frames import SEGMENTS
+
+VISUAL_TOPICS = (tfm.TF_TOPIC, tfm.TF_STATIC_TOPIC, ROBOT_DESCRIPTION_TOPIC, SCENE_TOPIC)
+
+
+def _actuators(states) -> list[float] | None:
+    order = {name: i for i, name in enumerate(states.name)}
+    try:
+        return [float(states.position[order[name]]) for name in contract.ACTUATOR_NAMES]
+    except (KeyError, IndexError):
+        return None
+
+
+def add_visual_channels(path, out_path=None, config: SimConfig | None = None,
+                        scene_period_s: float = 0.04) -> dict[str, int]:
+    """Write `path` with the visual channels added to `out_path` (default: `path` itself, replaced
+    once complete); returns the messages written on each visual topic. ValueError names a file
+    that already has them or is not a finished MCAP file."""
+    path = Path(path)
+    out = Path(out_path) if out_path is not None else path
+    c = config if config is not None else SimConfig()
+    frames = robot_frames(c)
+    geometry = SceneGeometry(**scene_dimensions(c))
+    trail = Trail(spacing_m=geometry.link_width_m)
+    scene_period_ns = int(round(scene_period_s * 1e9))
+    counts = dict.fromkeys(VISUAL_TOPICS, 0)
+
+    with open(path, "rb") as source:
+        reader = make_reader(source)
+        summary = reader.get_summary()
+        if summary is None:
+            raise ValueError(f"{path}: not a finished MCAP file (no summary)")
+        present = {ch.topic for ch in summary.channels.values()} & set(VISUAL_TOPICS)
+        if present:
+            raise ValueError(f"{path}: already has {', '.join(sorted(present))}")
+        header = reader.get_header()
+        fd, tmp_name = tempfile.mkstemp(suffix=".mcap", dir=out.parent if out.parent.exists() else None)
+        try:
+            with os.fdopen(fd, "wb") as sink:
+                writer = Writer(sink, compression=CompressionType.ZSTD)
+                writer.start(profile=header.profile, library=header.library)
+                schema_ids, channel_ids = {}, {}
+                for schema_id, schema in summary.schemas.items():
+                    schema_ids[schema_id] = writer.register_schema(schema.name, schema.encoding, schema.data)
+                for channel_id, channel in summary.channels.items():
+                    channel_ids[channel_id] = writer.register_channel(
+                        channel.topic, channel.message_encoding, schema_ids.get(channel.schema_id, 0),
+                        dict(channel.metadata))
+                visual = {}
+                for topic, type_name, schema_text, qos in (
+                        (tfm.TF_TOPIC, tfm.TF_MESSAGE_TYPE, tfm.TF_MESSAGE_SCHEMA, tfm.TF_QOS),
+                        (tfm.TF_STATIC_TOPIC, tfm.TF_MESSAGE_TYPE, tfm.TF_MESSAGE_SCHEMA, tfm.TF_STATIC_QOS),
+                        (ROBOT_DESCRIPTION_TOPIC, ROBOT_DESCRIPTION_TYPE, ros2msg_schema(ROBOT_DESCRIPTION_TYPE),
+                         contract.LATCHED_QOS),
+                        (SCENE_TOPIC, SCENE_TYPE, ros2msg_schema(SCENE_TYPE), contract.TICK_QOS)):
+                    schema = writer.register_schema(type_name, "ros2msg", schema_text.encode())
+                    visual[topic] = writer.register_channel(topic, "cdr", schema,
+                                                            channel_metadata(type_name, [qos]))
+
+                def emit(topic, data, time_ns):
+                    writer.add_message(visual[topic], log_time=time_ns, publish_time=time_ns, data=data,
+                                       sequence=counts[topic])
+                    counts[topic] += 1
+
+                poses, states, feet, path_xy = {}, {}, None, None
+                next_scene_ns = 0
+                first = True
+                for schema, channel, message in reader.iter_messages(log_time_order=True):
+                    t = message.log_time
+                    if first:
+                        emit(tfm.TF_STATIC_TOPIC, tfm.tf_message_cdr(frames.static_transforms(), t), t)
+                        emit(ROBOT_DESCRIPTION_TOPIC, serialize_message(String(data=robot_description(c))), t)
+                        first = False
+                    writer.add_message(channel_ids[channel.id], log_time=t, publish_time=message.publish_time,
+                                       data=message.data, sequence=message.sequence)
+                    if channel.topic == contract.ODOM.name:
+                        pose = cdr_odometry_pose(message.data)
+                        poses[pose.stamp_ns] = pose
+                        stamp = pose.stamp_ns
+                    elif channel.topic == contract.ACTUATOR_STATES.name:
+                        msg = deserialize_message(message.data, contract.ACTUATOR_STATES.msg_type)
+                        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+                        states[stamp] = msg
+                    elif channel.topic == contract.FOOT_CONTACTS.name:
+                        feet = message.data
+                        continue
+                    elif channel.topic == contract.PATH.name:
+                        path_msg = deserialize_message(message.data, contract.PATH.msg_type)
+                        path_xy = [(p.pose.position.x, p.pose.position.y) for p in path_msg.poses]
+                        continue
+                    else:
+                        continue
+                    if stamp not in poses or stamp not in states:
+                        continue
+                    pose, actuators = poses.pop(stamp), _actuators(states.pop(stamp))
+                    for pending in (poses, states):          # an unpaired tick never will be
+                        for old in [s for s in pending if s < stamp]:
+                            del pending[old]
+                    if actuators is None:
+                        continue
+                    position, orientation = (pose.x, pose.y, pose.z), (pose.qx, pose.qy, pose.qz, pose.qw)
+                    emit(tfm.TF_TOPIC, tfm.tf_message_cdr(frames.transforms(position, orientation, actuators),
+                                                          stamp), t)
+                    trail.add(position)
+                    if stamp >= next_scene_ns and feet is not None:
+                        forces = list(deserialize_message(feet, contract.FOOT_CONTACTS.msg_type).effort)
+                        if len(forces) == 4:
+                            next_scene_ns = stamp + scene_period_ns
+                            points = frames.world_points_m(position, orientation, actuators)
+                            markers = scene_markers(
+                                stamp, geometry, position, orientation, points[:, SEGMENTS], points[:, 4],
+                                frames.foot_orientations_xyzw(orientation, actuators), forces, path_xy,
+                                trail.points())
+                            emit(SCENE_TOPIC, serialize_message(markers), t)
+                for record in reader.iter_metadata():
+                    writer.add_metadata(record.name, dict(record.metadata))
+                for attachment in reader.iter_attachments():
+                    writer.add_attachment(attachment.create_time, attachment.log_time, attachment.name,
+                                          attachment.media_type, attachment.data)
+                writer.finish()
+            os.replace(tmp_name, out)
+        except BaseException:
+            if os.path.exists(tmp_name):
+                os.unlink(tmp_name)
+            raise
+    return counts
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m pliobot_control.lab.visual_channels",
+                                     description="Add /tf, /tf_static, /robot_description and /pliobot/scene "
+                                                 "to a finished PLioBot recording.")
+    parser.add_argument("recording", type=Path)
+    parser.add_argument("--out", type=Path, default=None, help="write here instead of replacing the file")
+    args = parser.parse_args(argv)
+    try:
+        counts = add_visual_channels(args.recording, args.out)
+    except (OSError, ValueError) as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    print(", ".join(f"{topic}: {n}" for topic, n in counts.items()), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
