@@ -14,6 +14,9 @@ foot forces of the same tick. Each new channel carries its offered QoS and type 
 writes them (pliobot_msgs_py.ros.rosbag2_metadata). Every record already in the file is copied
 unchanged: its schemas, channels with their metadata, messages, metadata records and attachments.
 
+`draw_scene(path, png)` draws the last /pliobot/scene of such a recording (matplotlib, two views:
+the whole run from above, the robot close up), the picture docs/foxglove/ shows.
+
 `config` is the robot the run simulated (default: config/'s); a scenario that overrides the body
 or the legs needs its own (pliobot_sim.config.sim_config_from_params).
 """
@@ -26,13 +29,15 @@ import sys
 import tempfile
 from pathlib import Path
 
+import numpy as np
+
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 from rclpy.serialization import deserialize_message, serialize_message
 from std_msgs.msg import String
 
 from pliobot_msgs_py import contract
-from pliobot_msgs_py.mcap_io import cdr_odometry_pose
+from pliobot_msgs_py.mcap_io import cdr_odometry_pose, read_ros2_messages
 from pliobot_msgs_py.ros import tf_message as tfm
 from pliobot_msgs_py.ros.rosbag2_metadata import channel_metadata
 from pliobot_msgs_py.ros.scene import (ROBOT_DESCRIPTION_TOPIC, ROBOT_DESCRIPTION_TYPE, SCENE_TOPIC, SCENE_TYPE,
@@ -168,19 +173,108 @@ def add_visual_channels(path, out_path=None, config: SimConfig | None = None,
     return counts
 
 
+def _marker_geometry(m):
+    """(kind, points (n, 3)) of a decoded marker in world: a cube's corners or a line's points."""
+    if m.type == 1:                                          # CUBE
+        q = (m.pose.orientation.x, m.pose.orientation.y, m.pose.orientation.z, m.pose.orientation.w)
+        half = np.array([m.scale.x, m.scale.y, m.scale.z]) / 2
+        signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+        return "cube", np.array([_rotate(q, c) for c in signs * half]) + np.array(
+            [m.pose.position.x, m.pose.position.y, m.pose.position.z])
+    return "line", np.array([[p.x, p.y, p.z] for p in m.points]).reshape(-1, 3)
+
+
+def _rotate(q, v):
+    x, y, z, w = q
+    u = np.array([x, y, z])
+    v = np.asarray(v, dtype=float)
+    return v + 2.0 * np.cross(u, np.cross(u, v) + w * v)
+
+
+CUBE_FACES = ((0, 1, 3, 2), (4, 5, 7, 6), (0, 1, 5, 4), (2, 3, 7, 6), (0, 2, 6, 4), (1, 3, 7, 5))
+
+
+def draw_scene(path, png, title: str | None = None) -> Path:
+    """A picture of the last /pliobot/scene in the recording `path`: the run from above (path,
+    trail, robot) and the robot close up in 3D, the soles coloured by contact, the ground's forces."""
+    import matplotlib.pyplot as plt                      # only for the picture
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    last = None
+    for _, _, msg in read_ros2_messages(path, [SCENE_TOPIC]):
+        last = msg
+    if last is None:
+        raise ValueError(f"{path}: no {SCENE_TOPIC} (add_visual_channels adds it)")
+    fig = plt.figure(figsize=(11, 5))
+    top = fig.add_subplot(1, 2, 1)
+    close = fig.add_subplot(1, 2, 2, projection="3d")
+    centre = None
+    for m in last.markers:
+        if m.action != 0:
+            continue
+        kind, pts = _marker_geometry(m)
+        color = (m.color.r, m.color.g, m.color.b)
+        if m.ns == "body":
+            centre = pts.mean(axis=0)
+        if m.ns in ("path", "trail"):
+            top.plot(pts[:, 0] * 100, pts[:, 1] * 100, color=color, lw=1.5,
+                     label="commanded path" if m.ns == "path" else "travelled")
+        if kind == "cube":
+            close.add_collection3d(Poly3DCollection([pts[list(f)] * 1000 for f in CUBE_FACES], facecolor=color,
+                                                    edgecolor="k", linewidths=0.3, alpha=0.9))
+            if m.ns == "body":
+                top.fill(pts[[0, 2, 6, 4], 0] * 100, pts[[0, 2, 6, 4], 1] * 100, color=color)
+        elif m.ns == "legs":                                 # darker than on screen: on white paper
+            for a, b in pts.reshape(-1, 2, 3) * 1000:
+                close.plot(*zip(a, b), color=tuple(0.45 * v for v in color), lw=2.5)
+        elif m.ns == "ground_force":
+            a, b = pts * 1000
+            close.quiver(*a, *(b - a), color=color, lw=2, arrow_length_ratio=0.25)
+    if centre is not None:
+        c = centre * 1000
+        close.set_xlim(c[0] - 20, c[0] + 20)
+        close.set_ylim(c[1] - 20, c[1] + 20)
+        close.set_zlim(-5, 35)
+        xx, yy = np.meshgrid(np.linspace(c[0] - 20, c[0] + 20, 2), np.linspace(c[1] - 20, c[1] + 20, 2))
+        close.plot_surface(xx, yy, np.zeros_like(xx), color=(0.85, 0.88, 0.92), alpha=0.5)
+    close.set_box_aspect((1, 1, 1))
+    close.set_xlabel("x (mm)")
+    close.set_ylabel("y (mm)")
+    close.set_zlabel("z (mm)")
+    close.view_init(elev=22, azim=-58)
+    close.set_title("the robot at the end: soles green on the ground, red: its force on them", fontsize=9)
+    top.set_aspect("equal")
+    top.set_xlabel("x (cm)")
+    top.set_ylabel("y (cm)")
+    top.legend(loc="best", fontsize=8)
+    top.set_title("from above, world frame", fontsize=9)
+    stamp = last.markers[0].header.stamp
+    fig.suptitle(title or f"{Path(path).name}: /pliobot/scene at sim time {stamp.sec + stamp.nanosec * 1e-9:.2f} s",
+                 fontsize=10)
+    fig.tight_layout()
+    png = Path(png)
+    png.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(png, dpi=110)
+    plt.close(fig)
+    return png
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m pliobot_control.lab.visual_channels",
                                      description="Add /tf, /tf_static, /robot_description and /pliobot/scene "
                                                  "to a finished PLioBot recording.")
     parser.add_argument("recording", type=Path)
     parser.add_argument("--out", type=Path, default=None, help="write here instead of replacing the file")
+    parser.add_argument("--picture", type=Path, default=None, help="also draw the last scene to this PNG")
     args = parser.parse_args(argv)
     try:
         counts = add_visual_channels(args.recording, args.out)
+        print(", ".join(f"{topic}: {n}" for topic, n in counts.items()), flush=True)
+        if args.picture is not None:
+            print(f"picture: {draw_scene(args.out or args.recording, args.picture)}", flush=True)
     except (OSError, ValueError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
-    print(", ".join(f"{topic}: {n}" for topic, n in counts.items()), flush=True)
     return 0
 
 
