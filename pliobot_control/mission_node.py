@@ -1,7 +1,8 @@
 """`pliobot-mission`: plays a scenario file in sim time.
 
-On every `/clock` tick it publishes the yaw setpoint of that tick (yaw_schedule, yaw_rate modes;
-one per tick, so the controller can pair them with ticks), publishes the path once (latched)
+On every `/clock` tick it publishes the yaw setpoint of that tick, stamped with the tick's sim time
+(yaw_schedule, yaw_rate modes; geometry_msgs/Vector3Stamped, docs/design.md section 6: the
+controller pairs each state with the setpoint of the same stamp), publishes the path once (latched)
 in path mode, and reports on `/diagnostics` when the scenario's duration is reached. It
 subscribes to `/clock` only once its setpoint publisher has matched `node.min_setpoint_subscribers`
 readers (controller, recorder), so the sim, which waits for that subscription, starts with every
@@ -14,14 +15,17 @@ import dataclasses
 import math
 
 from geometry_msgs.msg import PoseStamped
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from pliobot_msgs_py import contract
-from pliobot_msgs_py.convert import time_to_ns, yaw_to_quaternion
-from pliobot_msgs_py.diagnostics import OK, diagnostic
-from pliobot_msgs_py.ros.node_main import run_node
+from pliobot_msgs_py.convert import ns_to_time, time_to_ns, yaw_setpoint_message, yaw_to_quaternion
+from pliobot_msgs_py.mcap_io import cdr_leading_stamp_ns
+from pliobot_msgs_py.diagnostics import OK, SUMMARY, WARN, FaultTally, diagnostic
+from pliobot_msgs_py.ros.node_main import destroyed_if_init_fails, run_node
 from pliobot_msgs_py.params import declared_in, defaults, from_params, param, specs
 from pliobot_msgs_py.ros.readiness import when_matched
+from pliobot_msgs_py.ros.senders import identified_subscription
 from pliobot_msgs_py.ros.ros_params import declare_from_defaults, parameter_values
 
 from pliobot_control.mission import MissionCore
@@ -63,6 +67,7 @@ def default_parameters() -> dict:
     return defaults(MissionNodeConfig, "node")
 
 
+@destroyed_if_init_fails
 class MissionNode(Node):
     def __init__(self, **node_kwargs):
         super().__init__(NODE_NAME, **node_kwargs)
@@ -73,29 +78,55 @@ class MissionNode(Node):
         self.core = MissionCore(self.scenario.mission, self.scenario.duration_s)
         self.done = False
         self.setpoints_published = 0
+        self.tally = FaultTally()
         self._yaw_pub = self.create_publisher(contract.YAW_SETPOINT.msg_type,
                                               contract.YAW_SETPOINT.name, contract.YAW_SETPOINT.qos)
         self._path_pub = self.create_publisher(contract.PATH.msg_type, contract.PATH.name,
                                                contract.PATH.qos)
         self._diag_pub = self.create_publisher(contract.DIAGNOSTICS.msg_type,
                                                contract.DIAGNOSTICS.name, contract.DIAGNOSTICS.qos)
-        when_matched(self, self._yaw_pub, min_readers, lambda: self.create_subscription(
-            contract.CLOCK.msg_type, contract.CLOCK.name, self._on_clock, contract.CLOCK.qos))
+        when_matched(self, self._yaw_pub, min_readers, lambda: identified_subscription(
+            self, contract.CLOCK, lambda data: self._on_tick(cdr_leading_stamp_ns(data)),
+            self._on_foreign, senders=contract.senders_of(contract.CLOCK)))
         if self.scenario.mission.mode == "path":
             self._path_pub.publish(path_message(self.core.path_m()))
+        self.create_timer(1.0, lambda: self.tally.changed and self.publish_summary(),
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _on_foreign(self, source: str) -> None:
+        if self.tally.add("foreign", contract.CLOCK.name, source):
+            message = (f"foreign {contract.CLOCK.name} from {source}: not the graph's "
+                       f"{contract.GRAPH_NODES['sim']}; ignored (further ones are counted)")
+            self.get_logger().warning(message)
+            self._diag_pub.publish(diagnostic(NODE_NAME, WARN, message))
+
+    def publish_summary(self) -> None:
+        """The input counts on /diagnostics (pliobot-run reads the last one of each node)."""
+        self.tally.changed = False
+        self._diag_pub.publish(diagnostic(NODE_NAME, OK if not self.tally.total else WARN,
+                                          SUMMARY, **self.tally.summary()))
+
+    def on_stop(self) -> None:
+        """Called by run_node on SIGINT/SIGTERM: the final input counts."""
+        self.publish_summary()
 
     def _on_clock(self, msg) -> None:
-        t_s = time_to_ns(msg.clock) * 1e-9
+        """A decoded /clock message (tests, tools); the node reads the stamp from the bytes."""
+        self._on_tick(time_to_ns(msg.clock))
+
+    def _on_tick(self, stamp_ns: int) -> None:
+        t_s = stamp_ns * 1e-9
         if self.core.publishes_yaw:
-            self._yaw_pub.publish(contract.YAW_SETPOINT.msg_type(
-                data=self.core.yaw_setpoint_rad(t_s)))
+            self._yaw_pub.publish(yaw_setpoint_message(
+                stamp_ns, self.core.setpoint_at(stamp_ns).yaw_rad))
             self.setpoints_published += 1
         if not self.done and self.core.done(t_s):
             self.done = True
             self.get_logger().info(f"{COMPLETE}: {self.scenario.name} at t = {t_s:.3f} s")
-            self._diag_pub.publish(diagnostic(NODE_NAME, OK, COMPLETE, msg.clock,
+            self._diag_pub.publish(diagnostic(NODE_NAME, OK, COMPLETE, ns_to_time(stamp_ns),
                                               scenario=self.scenario.name, t_s=f"{t_s:.3f}"))
 
 
 def main(args=None):
-    run_node(MissionNode, "pliobot-mission", args)
+    run_node(MissionNode, "pliobot-mission", args, doc=__doc__,
+             parameters=lambda: specs(MissionNodeConfig, "node"))

@@ -10,8 +10,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import math
+
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PoseStamped
+from geometry_msgs.msg import PoseStamped, Vector3Stamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -50,6 +52,16 @@ Only what the writer still holds can be resent: at depth 1 a recorder in its own
 run's first setpoint in 2 of 25 runs (test_graph's processes-recording test)."""
 
 
+GRAPH_NODES = {"sim": "pliobot_sim", "controller": "pliobot_controller",
+               "mission": "pliobot_mission", "recorder": "pliobot_recorder"}
+"""The graph's own nodes by role (a Topic's `publisher`): every node takes its inputs from these
+nodes alone (docs/design.md section 6, foreign traffic)."""
+RUN_WATCHER = "pliobot_run_watcher"
+"""The node of `pliobot-run --processes` that watches the run (a reader of the sim's state)."""
+GRAPH_READERS = (*GRAPH_NODES.values(), RUN_WATCHER)
+"""The nodes whose subscriptions the sim counts before tick 0 (a foreign reader does not)."""
+
+
 @dataclass(frozen=True)
 class Topic:
     name: str
@@ -84,18 +96,45 @@ FOOT_CONTACTS = Topic(
     "last physics sub-step). Beyond the paper (docs/design.md section 6): the gaits' support "
     "pattern (is the robot on two feet, one, or in the air?) judged from a recording",
 )
-YAW_SETPOINT = Topic("/pliobot/yaw_setpoint", Float64, SETPOINT_QOS, "mission", "rad")
+YAW_SETPOINT = Topic(
+    "/pliobot/yaw_setpoint", Vector3Stamped, SETPOINT_QOS, "mission",
+    "psi_ref of one tick: header.stamp = the sim time of the tick it is for, header.frame_id = "
+    "world, vector = (0, 0, psi_ref) rad, the setpoint as a rotation vector about world z, "
+    "psi_ref in YAW_SETPOINT_RANGE_RAD",
+)
 PATH = Topic("/pliobot/path", Path, LATCHED_QOS, "mission", "waypoints, frame world")
 DIAGNOSTICS = Topic(
     "/diagnostics", DiagnosticArray, TICK_QOS, "all",
     "health: rejected inputs, timeouts, divergence",
 )
 
+YAW_SETPOINT_RANGE_RAD = (-math.pi, math.pi)
+"""The yaw setpoints a controller takes (closed interval): the mission wraps psi_ref into
+[-pi, pi), so anything outside is refused as a malformed setpoint, not wrapped."""
+
+RECORDED = Topic(
+    "/pliobot/recorded", Clock, LATCHED_QOS, "recorder",
+    "the recorder's handshake: clock = the sim time of the last tick of which it holds every "
+    "per-tick message; the sim steps at most node.recorder_window_ticks ahead of it",
+)
+"""Not recorded itself (it is not one of TOPICS): the recorder-to-sim half of the handshake that
+makes a recording lossless (docs/design.md section 6, recording)."""
+
 TOPICS: tuple[Topic, ...] = (
     CLOCK, ODOM, POSE, YAW, ACTUATOR_STATES, FOOT_CONTACTS, ACTUATOR_RATES, YAW_SETPOINT, PATH,
     DIAGNOSTICS,
 )
 TOPICS_BY_NAME = {topic.name: topic for topic in TOPICS}
+
+
+def senders_of(topic: Topic) -> tuple[str, ...]:
+    """The graph's nodes that publish `topic`: the only ones its readers obey (every node for
+    /diagnostics)."""
+    if topic.publisher == "all":
+        return tuple(GRAPH_NODES.values())
+    return (GRAPH_NODES[topic.publisher],)
+
+
 PER_TICK_TOPICS: tuple[Topic, ...] = (CLOCK, ODOM, POSE, YAW, ACTUATOR_STATES, FOOT_CONTACTS,
                                       ACTUATOR_RATES, YAW_SETPOINT)
 """One message per tick in a lockstep run (the setpoints in the yaw modes only)."""
