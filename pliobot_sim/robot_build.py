@@ -13,7 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import pybullet as pb
+from pliobot_sim.bullet import pb
 
 from pliobot_sim.model.body import (BodyParams, LegLayout, base_mass_properties, frame_corners_m,
                                     leg_mounts_m)

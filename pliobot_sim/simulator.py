@@ -20,10 +20,9 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-import pybullet as pb
-from pybullet_utils import bullet_client
 
 from pliobot_msgs_py.names import ACTUATOR_NAMES
+from pliobot_sim.bullet import connect, pb
 from pliobot_sim.config import SimConfig
 from pliobot_sim.legs.base import LegModel
 from pliobot_sim.legs.compliant import CompliantLegs
@@ -75,7 +74,7 @@ class Simulator:
                  leg_model: type[LegModel] | None = None):
         self.config = c = config if config is not None else SimConfig.from_config()
         self.gui = gui
-        self.client = bullet_client.BulletClient(connection_mode=pb.GUI if gui else pb.DIRECT)
+        self.client = connect(pb.GUI if gui else pb.DIRECT)
         self.leg_model = leg_model if leg_model is not None else LEG_MODELS[c.sim.leg_compliance]
         self.stroke_m = piezo_model.free_stroke_m(c.piezo)
         self.hinge_stiffness = hinge_stiffness_vector(hinge_model.hinge_stiffnesses_nm_per_rad(c.hinges))

@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pybullet as pb
+from pliobot_sim.bullet import pb
 
 from pliobot_sim.config import SimConfig
 from pliobot_sim.legs import _contact_kernel as kn

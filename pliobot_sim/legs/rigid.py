@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pybullet as pb
+from pliobot_sim.bullet import pb
 
 from pliobot_sim.config import SimConfig
 from pliobot_sim.legs.base import LegModel

@@ -21,10 +21,9 @@ import time
 from dataclasses import dataclass, replace
 
 import numpy as np
-import pybullet as pb
-from pybullet_utils import bullet_client
 
 from pliobot_msgs_py.params import config_files, declared_in, from_params, load_params, param, require_range
+from pliobot_sim.bullet import connect, pb
 from pliobot_sim.model import hinge as hinge_model
 from pliobot_sim.model import piezo as piezo_model
 from pliobot_sim.model.body import (COUPLER, CRANK1, CRANK2, HINGE_MATRIX, LINK_EF, LINK_GH, LINKS_PER_LEG,
@@ -116,7 +115,7 @@ class LiftedLeg:
                  hinge_stiffness_nm_per_rad: dict[str, float], piezo_mass_kg: float,
                  piezo_series_stiffness_n_per_m: float, solver: SolverParams):
         self._pb = pb
-        self.client = bullet_client.BulletClient(connection_mode=pb.DIRECT)
+        self.client = connect(pb.DIRECT)
         self.kinematics = kinematics
         self.solver = solver
         self.gravity_m_per_s2 = float(leg_dynamics.gravity_m_per_s2)
