@@ -32,4 +32,5 @@ pliobot_recorder:
   ros__parameters:
     node:
       output_path: out/run.mcap    # relative to the working directory
+      scenario_file: ""            # none; pliobot-run sets the scenario it runs (kept in the file's metadata)
       await_topics: ""             # empty: subscribe to everything at once

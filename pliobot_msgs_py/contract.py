@@ -18,7 +18,7 @@ from nav_msgs.msg import Odometry, Path
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64
+from std_msgs.msg import Float64, String
 
 from pliobot_msgs_py.names import ACTUATOR_NAMES, BASE_FRAME, FOOT_NAMES, WORLD_FRAME  # noqa: F401
 
@@ -103,6 +103,11 @@ YAW_SETPOINT = Topic(
     "psi_ref in YAW_SETPOINT_RANGE_RAD",
 )
 PATH = Topic("/pliobot/path", Path, LATCHED_QOS, "mission", "waypoints, frame world")
+ROBOT_DESCRIPTION = Topic(
+    "/robot_description", String, LATCHED_QOS, "sim",
+    "the robot's URDF (pliobot_sim.description), published once at start-up and latched, as "
+    "robot_state_publisher does; a recording and a late viewer still get it",
+)
 DIAGNOSTICS = Topic(
     "/diagnostics", DiagnosticArray, TICK_QOS, "all",
     "health: rejected inputs, timeouts, divergence",
@@ -122,7 +127,7 @@ makes a recording lossless (docs/design.md section 6, recording)."""
 
 TOPICS: tuple[Topic, ...] = (
     CLOCK, ODOM, POSE, YAW, ACTUATOR_STATES, FOOT_CONTACTS, ACTUATOR_RATES, YAW_SETPOINT, PATH,
-    DIAGNOSTICS,
+    ROBOT_DESCRIPTION, DIAGNOSTICS,
 )
 TOPICS_BY_NAME = {topic.name: topic for topic in TOPICS}
 

@@ -34,18 +34,27 @@ class McapTopicWriter:
         self.message_count: dict[str, int] = {}
         self._finished = False
 
-    def add_topic(self, topic: str, type_name: str, qos_yaml: str = "") -> None:
+    def add_topic(self, topic: str, type_name: str, qos_yaml: str = "", type_hash: str = "") -> None:
+        """A channel of `type_name`; `qos_yaml` (its `offered_qos_profiles`, as
+        pliobot_msgs_py.ros.rosbag2_metadata writes it) and `type_hash` (RIHS01) go in its
+        metadata, as rosbag2's MCAP storage plugin puts them."""
         if topic in self._channels:
             return
         if type_name not in self._schemas:
             self._schemas[type_name] = self._writer.register_schema(
                 name=type_name, encoding="ros2msg", data=ros2msg_schema(type_name).encode())
         metadata = {"offered_qos_profiles": qos_yaml} if qos_yaml else {}
+        if type_hash:
+            metadata["topic_type_hash"] = type_hash
         self._channels[topic] = self._writer.register_channel(
             topic=topic, message_encoding="cdr", schema_id=self._schemas[type_name],
             metadata=metadata)
         self._sequence[topic] = 0
         self.message_count[topic] = 0
+
+    def add_metadata(self, name: str, data: dict[str, str]) -> None:
+        """An MCAP Metadata record (string keys and values) in the file."""
+        self._writer.add_metadata(name, {str(k): str(v) for k, v in data.items()})
 
     def write(self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int | None = None):
         if self._finished:

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import dataclasses
 import sys
+from pathlib import Path
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -35,6 +36,9 @@ from pliobot_msgs_py import contract
 from pliobot_msgs_py.diagnostics import ERROR, OK, SUMMARY, WARN, FaultTally, diagnostic
 from pliobot_msgs_py.mcap_io import STAMP_FIRST_TYPES, McapTopicWriter, cdr_leading_stamp_ns
 from pliobot_msgs_py.params import ParameterError, declared_in, defaults, from_params, param, specs
+from pliobot_msgs_py.provenance import provenance
+from pliobot_msgs_py.ros.rosbag2_metadata import (ROSBAG2_METADATA_NAME, offered_qos_profiles, rosbag2_metadata,
+                                                  type_hash)
 from pliobot_msgs_py.ros.node_main import destroyed_if_init_fails, run_node
 from pliobot_msgs_py.ros.readiness import when_heard
 from pliobot_msgs_py.ros.senders import identified_subscription
@@ -71,6 +75,8 @@ class RecorderNodeConfig:
     output_path: str = param("The MCAP file to write; its parent folders are created.")
     topics: tuple[str, ...] = param("The contract topics to record.",
                                     default=tuple(t.name for t in contract.TOPICS))
+    scenario_file: str = param("The scenario YAML file whose text the recording's `pliobot` metadata "
+                               "record keeps (empty: none).")
     await_topics: str = param("Comma-separated recorded topics whose publishers must match before "
                               "the recorder subscribes to /clock, which the sim counts before tick 0.")
 
@@ -84,11 +90,27 @@ class RecorderNodeConfig:
             raise ParameterError(f"parameter 'node.await_topics' has {bad}: each must be one of "
                                  f"the recorded topics except {contract.CLOCK.name} "
                                  f"({list(self.topics)})")
+        if self.scenario_file and not Path(self.scenario_file).is_file():
+            raise ParameterError(f"parameter 'node.scenario_file' = {self.scenario_file!r} is not a file")
 
     @property
     def awaited(self) -> list[str]:
         """The topics of `await_topics`, in order."""
         return [n.strip() for n in self.await_topics.split(",") if n.strip()]
+
+
+METADATA_NAME = "pliobot"
+"""The MCAP metadata record of what made the recording: the scenario, the project's version, commit."""
+
+
+def recording_metadata(scenario_file: str = "") -> dict[str, str]:
+    """The `pliobot` record: `version`, `commit` (pliobot_msgs_py.provenance) and, given a
+    scenario file, `scenario_file` and `scenario_yaml` (its text, as run)."""
+    data = provenance()
+    if scenario_file:
+        data["scenario_file"] = str(scenario_file)
+        data["scenario_yaml"] = Path(scenario_file).read_text(encoding="utf-8")
+    return data
 
 
 def default_parameters() -> dict:
@@ -123,13 +145,26 @@ class RecorderNode(Node):
                                                contract.DIAGNOSTICS.name, contract.DIAGNOSTICS.qos)
         self.create_timer(1.0, lambda: self.tally.changed and self.publish_summary(),
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
+        # As rosbag2 records: each channel with its publishers' QoS (the contract's, which every
+        # graph publisher declares) and its type hash; the ROS distribution in a `rosbag2` record.
         for name in names:
-            self.writer.add_topic(name, contract.TOPICS_BY_NAME[name].type_name)
+            topic = contract.TOPICS_BY_NAME[name]
+            self.writer.add_topic(name, topic.type_name, offered_qos_profiles([topic.qos]),
+                                  type_hash(topic.type_name))
+        self.writer.add_metadata(ROSBAG2_METADATA_NAME, rosbag2_metadata())
+        self.writer.add_metadata(METADATA_NAME, recording_metadata(config.scenario_file))
         subscriptions = {name: self._subscribe(name) for name in names
                          if not (awaited and name == contract.CLOCK.name)}
         if awaited and contract.CLOCK.name in names:
-            when_heard(self, [subscriptions[n] for n in awaited],
-                       lambda: self._subscribe(contract.CLOCK.name))
+            self.get_logger().info(f"waiting for the publishers of {', '.join(awaited)} (the graph's "
+                                   f"nodes), then {contract.CLOCK.name} from {contract.GRAPH_NODES['sim']}")
+            when_heard(self, [subscriptions[n] for n in awaited], self._subscribe_clock)
+        else:
+            self.get_logger().info(f"recording {len(names)} topics to {self.path}")
+
+    def _subscribe_clock(self) -> None:
+        self._subscribe(contract.CLOCK.name)
+        self.get_logger().info(f"running: every awaited topic has its publisher; recording to {self.path}")
 
     def _subscribe(self, name: str):
         """A recorded topic, from the graph's own publishers only (pliobot_msgs_py.ros.senders):

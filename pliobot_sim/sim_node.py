@@ -44,6 +44,7 @@ from pliobot_msgs_py.diagnostics import ERROR, OK, SUMMARY, WARN, FaultTally, di
 from pliobot_msgs_py.ros.ros_params import declare_from_defaults, parameter_values
 from pliobot_msgs_py.ros.node_main import destroyed_if_init_fails, run_node
 from pliobot_msgs_py.ros.senders import full_name, identified_subscription
+from pliobot_sim.description import robot_description
 from pliobot_sim.config import NODE_NAME, default_parameters, parameter_specs, split_configs
 from pliobot_sim.simulator import SimDivergedError, Simulator
 
@@ -72,6 +73,13 @@ class SimNode(Node):
         self._pubs = {t.name: self.create_publisher(t.msg_type, t.name, t.qos) for t in (
             contract.CLOCK, contract.ODOM, contract.POSE, contract.YAW,
             contract.ACTUATOR_STATES, contract.FOOT_CONTACTS, contract.DIAGNOSTICS)}
+        # The URDF of the robot this sim simulates, latched (contract.ROBOT_DESCRIPTION): sent
+        # once, kept for every late reader (a recorder, a viewer) as robot_state_publisher does.
+        self._description_pub = self.create_publisher(
+            contract.ROBOT_DESCRIPTION.msg_type, contract.ROBOT_DESCRIPTION.name,
+            contract.ROBOT_DESCRIPTION.qos)
+        self._description_pub.publish(contract.ROBOT_DESCRIPTION.msg_type(
+            data=robot_description(self.sim.config)))
         self._commands = identified_subscription(
             self, contract.ACTUATOR_RATES, self._on_command_data, self._on_foreign,
             senders=contract.senders_of(contract.ACTUATOR_RATES))
@@ -98,6 +106,10 @@ class SimNode(Node):
         self._waiting_since = time.monotonic()
         self._wait_reported = False
         self._wall_start = None
+        self.get_logger().info(
+            f"waiting for {self.config.min_state_subscribers} reader(s) of "
+            f"{contract.ACTUATOR_STATES.name} and {self.config.min_clock_subscribers} of "
+            f"{contract.CLOCK.name} among the graph's nodes ({', '.join(contract.GRAPH_READERS)})")
         period = self.sim.config.sim.control_period_s / self.config.real_time_factor
         self._timer = self.create_timer(0.01 if self.config.lockstep else period, self._on_timer)
 
@@ -153,6 +165,8 @@ class SimNode(Node):
                     return
                 self.started = True
                 self._wall_start = now
+                self.get_logger().info(f"running: tick 0 of {self.config.duration_s:g} s, readers "
+                                       f"matched")
                 self._publish_clock(self.state.tick)
                 self._publish_state()
             return

@@ -14,13 +14,14 @@ sim-time stamp; the server's clock is the graph's `/clock`. From what it receive
 nodes do not publish: `/tf` (tf2_msgs/TFMessage, pliobot_msgs_py.ros.tf_message) from the
 odometry and actuator states through pliobot_sim.model.frames, once per `tf_period_s` of sim time
 (100 Hz: a viewer draws at its screen's rate, and each /tf costs ~0.4 ms of Python); `/tf_static`;
-`/robot_description` (pliobot_sim.description); `/pliobot/scene` (pliobot_msgs_py.ros.scene) once
-per `scene_period_s` (25 Hz). Latched data (`/tf_static`, `/robot_description`, the path) is sent again to each
-client that subscribes later, as a transient-local publisher would.
+`/pliobot/scene` (pliobot_msgs_py.ros.scene) once per `scene_period_s` (25 Hz). `/robot_description`
+is the sim's (a contract topic); until it arrives the relay serves the URDF of `config`
+(pliobot_sim.description). Latched data (`/tf_static`, `/robot_description`, the path) is sent again
+to each client that subscribes later, as a transient-local publisher would.
 
-The relay only reads, so a lockstep run's result does not change with it; it is one more reader of
-the per-tick topics, which the sim's start-up counts (`node.min_state_subscribers`,
-`node.min_clock_subscribers`) must include, as they include the recorder's.
+The relay only reads, so a lockstep run's result does not change with it (`pliobot-run --live`,
+test/lab/test_live.py); it is not one of the graph's nodes, so the sim does not wait for it
+before tick 0: a viewer never holds a run, and one that matches late misses the first ticks.
 
 Needs the `live` extra (`pip install .[live]`: foxglove-sdk); without it, LiveRelay says so.
 """
@@ -39,7 +40,7 @@ from pliobot_msgs_py import contract
 from pliobot_msgs_py.mcap_io import STAMP_FIRST_TYPES, cdr_leading_stamp_ns, cdr_odometry_pose
 from pliobot_msgs_py.ros import tf_message as tfm
 from pliobot_msgs_py.ros.rosbag2_metadata import offered_qos_profiles
-from pliobot_msgs_py.ros.scene import (ROBOT_DESCRIPTION_TOPIC, ROBOT_DESCRIPTION_TYPE, SCENE_TOPIC, SCENE_TYPE,
+from pliobot_msgs_py.ros.scene import (ROBOT_DESCRIPTION_TOPIC, SCENE_TOPIC, SCENE_TYPE,
                                        SceneGeometry, Trail, scene_markers)
 from pliobot_msgs_py.schemas import ros2msg_schema
 from pliobot_sim.config import SimConfig
@@ -109,10 +110,9 @@ class LiveRelay:
             self._channel(topic.name, topic.type_name, ros2msg_schema(topic.type_name), topic.qos)
         self._channel(tfm.TF_TOPIC, tfm.TF_MESSAGE_TYPE, tfm.TF_MESSAGE_SCHEMA, tfm.TF_QOS)
         self._channel(tfm.TF_STATIC_TOPIC, tfm.TF_MESSAGE_TYPE, tfm.TF_MESSAGE_SCHEMA, tfm.TF_STATIC_QOS)
-        self._channel(ROBOT_DESCRIPTION_TOPIC, ROBOT_DESCRIPTION_TYPE, ros2msg_schema(ROBOT_DESCRIPTION_TYPE),
-                      contract.LATCHED_QOS)
         self._channel(SCENE_TOPIC, SCENE_TYPE, ros2msg_schema(SCENE_TYPE), contract.TICK_QOS)
         self._log_latched(tfm.TF_STATIC_TOPIC, tfm.tf_message_cdr(self.frames.static_transforms(), 0), 0)
+        # the sim's own (a contract topic, latched) replaces this one when it arrives
         self._log_latched(ROBOT_DESCRIPTION_TOPIC,
                           serialize_message(String(data=robot_description(self.config))), 0)
 
@@ -155,7 +155,7 @@ class LiveRelay:
 
     def _callback(self, topic):
         stamped = topic.type_name in STAMP_FIRST_TYPES
-        latched = topic is contract.PATH
+        latched = topic is contract.PATH or topic is contract.ROBOT_DESCRIPTION   # resent to late clients
 
         def relay(data: bytes) -> None:
             stamp_ns = cdr_leading_stamp_ns(data) if stamped else self._clock_ns
@@ -164,8 +164,9 @@ class LiveRelay:
                 self.server.broadcast_time(stamp_ns)
             if latched:
                 self._log_latched(topic.name, data, stamp_ns)
-                self._path_xy = [(p.pose.position.x, p.pose.position.y)
-                                 for p in deserialize_message(data, topic.msg_type).poses]
+                if topic is contract.PATH:
+                    self._path_xy = [(p.pose.position.x, p.pose.position.y)
+                                     for p in deserialize_message(data, topic.msg_type).poses]
             else:
                 self._log(topic.name, data, stamp_ns)
             if topic is contract.FOOT_CONTACTS:

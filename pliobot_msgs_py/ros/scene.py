@@ -32,15 +32,16 @@ from geometry_msgs.msg import Point
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
+from pliobot_msgs_py import contract
 from pliobot_msgs_py.names import WORLD_FRAME
 
 SCENE_TOPIC = "/pliobot/scene"
 """The scene's topic: visualization_msgs/MarkerArray, at the rate of the pose (or slower)."""
 SCENE_TYPE = "visualization_msgs/msg/MarkerArray"
-ROBOT_DESCRIPTION_TOPIC = "/robot_description"
+ROBOT_DESCRIPTION_TOPIC = contract.ROBOT_DESCRIPTION.name
 """The URDF (pliobot_sim.description) as std_msgs/String, latched: robot_state_publisher's topic,
-which Foxglove's 3D panel and RViz read."""
-ROBOT_DESCRIPTION_TYPE = "std_msgs/msg/String"
+which Foxglove's 3D panel and RViz read; the sim node publishes it (contract.ROBOT_DESCRIPTION)."""
+ROBOT_DESCRIPTION_TYPE = contract.ROBOT_DESCRIPTION.type_name
 
 COLORS = {
     "body": (0.25, 0.25, 0.28, 1.0), "legs": (0.75, 0.78, 0.82, 1.0),

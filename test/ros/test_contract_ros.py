@@ -12,7 +12,7 @@ from nav_msgs.msg import Odometry, Path
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
-from std_msgs.msg import Float64
+from std_msgs.msg import Float64, String
 
 from pliobot_msgs_py import contract
 from pliobot_msgs_py.convert import (
@@ -44,6 +44,8 @@ def _sample(topic: contract.Topic):
         return msg
     if t is Float64:
         return Float64(data=math.pi / 3)
+    if t is String:
+        return String(data='<?xml version="1.0"?>\n<robot name="sample"/>')
     if t is Vector3Stamped:
         return yaw_setpoint_message(12_345_000_000, -math.pi / 5)
     if t.__name__ == "JointState":
