@@ -148,6 +148,14 @@ class ControllerNode(Node):
         # readers (sim, recorder; pliobot_msgs_py.ros.readiness) and, in path mode, for a path
         # message (taken or refused): every run then starts from the same first tick.
         self._waiting_for = {"readers"} | ({"path"} if self.node_config.mode == "path" else set())
+        self.get_logger().info(
+            f"waiting for {self.node_config.min_rates_subscribers} reader(s) of "
+            f"{contract.ACTUATOR_RATES.name} ({contract.GRAPH_NODES['sim']}, "
+            f"{contract.GRAPH_NODES['recorder']} if recording)"
+            + (f" and the {contract.PATH.name} of {contract.GRAPH_NODES['mission']}"
+               if "path" in self._waiting_for else "")
+            + f", then the state of {contract.GRAPH_NODES['sim']}")
+        self._running_logged = False
         when_matched(self, self._rates_pub, self.node_config.min_rates_subscribers,
                      lambda: self._ready("readers"))
         self._subscribe(contract.YAW_SETPOINT, self._on_setpoint_data)
@@ -226,6 +234,10 @@ class ControllerNode(Node):
             return
         self._states[stamp_ns] = msg
         self._last_state_wall = time.monotonic()
+        if not self._running_logged:
+            self._running_logged = True
+            self.get_logger().info(f"running: first state from {contract.GRAPH_NODES['sim']} "
+                                   f"(t = {stamp_ns * 1e-9:.3f} s)")
         self._try_answer()
 
     def _ready(self, condition: str) -> None:

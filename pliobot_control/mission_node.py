@@ -85,6 +85,11 @@ class MissionNode(Node):
                                                contract.PATH.qos)
         self._diag_pub = self.create_publisher(contract.DIAGNOSTICS.msg_type,
                                                contract.DIAGNOSTICS.name, contract.DIAGNOSTICS.qos)
+        self.get_logger().info(
+            f"waiting for {min_readers} reader(s) of {contract.YAW_SETPOINT.name} "
+            f"({contract.GRAPH_NODES['controller']}, {contract.GRAPH_NODES['recorder']} if "
+            f"recording), then {contract.CLOCK.name} from {contract.GRAPH_NODES['sim']}")
+        self._running_logged = False
         when_matched(self, self._yaw_pub, min_readers, lambda: identified_subscription(
             self, contract.CLOCK, lambda data: self._on_tick(cdr_leading_stamp_ns(data)),
             self._on_foreign, senders=contract.senders_of(contract.CLOCK)))
@@ -116,6 +121,10 @@ class MissionNode(Node):
 
     def _on_tick(self, stamp_ns: int) -> None:
         t_s = stamp_ns * 1e-9
+        if not self._running_logged:
+            self._running_logged = True
+            self.get_logger().info(f"running: {self.scenario.name}, first {contract.CLOCK.name} "
+                                   f"at t = {t_s:.3f} s")
         if self.core.publishes_yaw:
             self._yaw_pub.publish(yaw_setpoint_message(
                 stamp_ns, self.core.setpoint_at(stamp_ns).yaw_rad))
