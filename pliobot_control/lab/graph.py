@@ -41,6 +41,8 @@ from rclpy.serialization import deserialize_message
 from rclpy.task import Future
 
 from pliobot_control.controller_node import ControllerNode
+from pliobot_control.lab.live import DEFAULT_PORT, LiveRelay, LiveUnavailable
+from pliobot_control.lab.visual_channels import add_visual_channels
 from pliobot_control.controller_node import default_parameters as controller_defaults
 from pliobot_control.lab.start_nodes import (
     DOMAIN_IN_USE_STATUS, DomainInUse, DomainLock, NodeGraph, domain_id,
@@ -53,6 +55,7 @@ from pliobot_msgs_py.convert import quaternion_to_yaw
 from pliobot_msgs_py.diagnostics import ERROR, FAULT_KINDS, SUMMARY
 from pliobot_msgs_py.mcap_io import cdr_leading_stamp_ns, message_counts
 from pliobot_msgs_py.params import ParameterError
+from pliobot_msgs_py.quiet import quiet_fds
 from pliobot_msgs_py.recorder_node import RecorderNode
 from pliobot_msgs_py.ros.senders import identified_subscription
 from pliobot_sim.config import default_parameters as sim_defaults
@@ -110,6 +113,7 @@ class RunSummary:
     domain_in_use: bool = False
     record_error: str | None = None
     recorder_waits: int | None = None   # ticks the sim waited for the recorder (not a fault)
+    visual: dict = dataclasses.field(default_factory=dict)   # topic -> messages added after the run
 
     @property
     def real_time_factor(self) -> float:
@@ -181,6 +185,9 @@ class RunSummary:
                 f"(not written: {self.record_error})" if self.record_error else
                 "(no finished file to count)" if self.recorded is None else
                 f"({sum(self.recorded.values())} messages)"))
+            if self.visual:
+                lines.append("  added after the run: " + ", ".join(
+                    f"{topic} {n}" for topic, n in self.visual.items()))
             if self.missing:
                 lines.append("  recording incomplete: " + ", ".join(
                     f"{topic} misses {n}" for topic, n in sorted(self.missing.items())))
@@ -282,6 +289,7 @@ def node_parameters(scenario: Scenario, record: str | None, gui: bool = False,
         "pliobot_mission": {"use_sim_time": True, "node.scenario": str(scenario.path),
                             "node.min_setpoint_subscribers": 1 + (1 if record else 0)},
         **({"pliobot_recorder": {"use_sim_time": True, "node.output_path": str(record),
+                                 "node.scenario_file": str(scenario.path or ""),
                                  "node.await_topics": ",".join(
                                      t.name for t in contract.PER_TICK_TOPICS
                                      if t is not contract.CLOCK and
@@ -302,6 +310,70 @@ def _typed(defaults: dict, values: dict) -> list:
             value = list(value)
         out.append(Parameter(name, value=value))
     return out
+
+
+class SimTime(str):
+    """A progress line ("  NAME: sim time T / D s") that also carries its numbers."""
+
+    def __new__(cls, name: str, t_s: float, duration_s: float):
+        line = super().__new__(cls, f"  {name}: sim time {t_s:6.2f} / {duration_s:.2f} s")
+        line.name, line.t_s, line.duration_s = name, t_s, duration_s
+        return line
+
+
+class Progress:
+    """pliobot-run's progress in sim time: on a terminal a bar redrawn in place at every update;
+    piped, a plain line per tenth of the run, each flushed at once (a log reads as it runs)."""
+
+    def __init__(self, stream=None, tty: bool | None = None, width: int = 30):
+        self.stream = stream if stream is not None else sys.stdout
+        self.tty = bool(self.stream.isatty()) if tty is None else tty
+        self.continuous = self.tty       # every update, not every tenth
+        self.width = width
+        self._drawn = False
+
+    def __call__(self, line: str) -> None:
+        if self.tty and isinstance(line, SimTime):
+            fraction = min(max(line.t_s / line.duration_s, 0.0), 1.0) if line.duration_s > 0 else 1.0
+            full = round(fraction * self.width)
+            self.stream.write(f"\r  {line.name} [{'#' * full}{'.' * (self.width - full)}] "
+                              f"{line.t_s:6.2f} / {line.duration_s:.2f} s sim time")
+            self._drawn = True
+        else:
+            self.stream.write(f"{line}\n")
+        self.stream.flush()
+
+    def close(self) -> None:
+        """End the bar's line (before the summary)."""
+        if self._drawn:
+            self.stream.write("\n")
+            self.stream.flush()
+            self._drawn = False
+
+
+def _report_progress(progress, scenario: Scenario, t_s: float, next_report: float) -> float:
+    """Call `progress` with a SimTime line when a tenth of the run has passed (or at every call
+    for a continuous one, a terminal's bar); returns the next tenth to report."""
+    if progress is None:
+        return next_report
+    fraction = t_s / scenario.duration_s
+    if getattr(progress, "continuous", False) or fraction >= next_report:
+        progress(SimTime(scenario.name, t_s, scenario.duration_s))
+        while next_report <= fraction:
+            next_report += 0.1
+    return next_report
+
+
+def scenario_sim_config(scenario: Scenario):
+    """The SimConfig the sim builds for `scenario` (config/ with its `sim:` overrides)."""
+    return split_configs({**sim_defaults(), **scenario.sim})[1]
+
+
+def complete_recording(record, scenario: Scenario) -> dict[str, int]:
+    """Add /tf, /tf_static and /pliobot/scene to a finished recording of `scenario`
+    (pliobot_control.lab.visual_channels, after the run, off the lockstep loop); the sim's
+    /robot_description is already in it. Returns the messages added per topic."""
+    return add_visual_channels(record, config=scenario_sim_config(scenario))
 
 
 def who_stalled(nodes: dict[str, Any]) -> str:
@@ -343,13 +415,16 @@ def run_in_process(scenario: Scenario, record: str | None = None, gui: bool = Fa
                    progress: Callable[[str], None] | None = print,
                    max_wall_s: float = 3600.0, context=None, stall_s: float = 30.0,
                    extra_nodes: Sequence[Callable[[Any], Any]] = (),
-                   stop: Sequence[int] = ()) -> tuple[RunSummary, dict]:
+                   stop: Sequence[int] = (), live_port: int | None = None,
+                   ros_args: Sequence[str] = ()) -> tuple[RunSummary, dict]:
     """All nodes in this process on one EventsExecutor; returns the summary and the nodes.
 
     `stall_s`: wall time without a tick after which the run is ended as stalled, naming the
     node waited for. `extra_nodes`: factories (context -> node) of nodes to spin beside the
     graph (tests inject traffic with them). `stop`: a list a signal handler appends its signal
-    number to; the run then ends at once, the recording finished.
+    number to; the run then ends at once, the recording finished. `live_port`: serve the run on a
+    Foxglove WebSocket on localhost (pliobot_control.lab.live; 0: any free port), its relay on the
+    same executor. `ros_args`: `--ros-args ...` given to every node (rclpy's cli_args).
     Raises DomainInUse when another graph holds this ROS_DOMAIN_ID."""
 
     own_context = context is None
@@ -362,6 +437,7 @@ def run_in_process(scenario: Scenario, record: str | None = None, gui: bool = Fa
                 "pliobot_mission": mission_defaults()}
     nodes: dict[str, Any] = {}
     extras: list = []
+    relay = None
     executor = EventsExecutor(context=context)
     try:
         lock = DomainLock(context.get_domain_id(), f"pliobot-run {scenario.name}").acquire()
@@ -371,12 +447,19 @@ def run_in_process(scenario: Scenario, record: str | None = None, gui: bool = Fa
         extras.append(probe)
         executor.add_node(probe)
         check_domain(probe)
+        if live_port is not None:       # before the graph, so it sees the run from tick 0
+            relay = LiveRelay(context, port=live_port, config=scenario_sim_config(scenario))
+            print(f"pliobot-run: live view on ws://127.0.0.1:{relay.port} (Foxglove: Open "
+                  "connection, Foxglove WebSocket)", flush=True)
+            extras.append(relay.node)
+            executor.add_node(relay.node)
+        cli = {"cli_args": list(ros_args)} if ros_args else {}
         classes = {"pliobot_recorder": RecorderNode, "pliobot_controller": ControllerNode,
                    "pliobot_mission": MissionNode, "pliobot_sim": SimNode}
         for name, cls in classes.items():  # the sim last: it starts once its readers match
             if name in params:
                 nodes[name] = cls(context=context, parameter_overrides=_typed(
-                    defaults.get(name, {}), params[name]))
+                    defaults.get(name, {}), params[name]), **cli)
                 executor.add_node(nodes[name])
         for make in extra_nodes:
             extras.append(make(context))
@@ -410,12 +493,7 @@ def run_in_process(scenario: Scenario, record: str | None = None, gui: bool = Fa
             elif now - last_progress > stall_s:
                 stalled = f"{who_stalled(nodes)} for {now - last_progress:.1f} s"
                 break
-            fraction = sim.state.time_s / scenario.duration_s
-            if progress and fraction >= next_report:
-                progress(f"  {scenario.name}: sim time {sim.state.time_s:6.2f} / "
-                         f"{scenario.duration_s:.2f} s")
-                while next_report <= fraction:
-                    next_report += 0.1
+            next_report = _report_progress(progress, scenario, sim.state.time_s, next_report)
         wall = time.monotonic() - start
         recorder = nodes.get("pliobot_recorder")
         if recorder is not None:  # let the last tick's messages reach the recorder
@@ -452,6 +530,8 @@ def run_in_process(scenario: Scenario, record: str | None = None, gui: bool = Fa
         executor.shutdown()
         for node in [*extras, *nodes.values()]:
             node.destroy_node()
+        if relay is not None:
+            relay.server.stop()
         if lock is not None:
             lock.release()
         if own_context:
@@ -489,13 +569,15 @@ def _parse_summary(status) -> tuple[dict, dict]:
 def run_processes(scenario: Scenario, record: str | None = None, gui: bool = False,
                   progress: Callable[[str], None] | None = print,
                   max_wall_s: float = 3600.0, stall_s: float = 30.0,
-                  stop: Sequence[int] = ()) -> RunSummary:
+                  stop: Sequence[int] = (), live_port: int | None = None,
+                  ros_args: Sequence[str] = ()) -> RunSummary:
     """Each node its own process (start_nodes.NodeGraph); this process watches and summarises.
 
     The watcher reads the graph's own publishers only (pliobot_msgs_py.ros.senders): the sim's
     state, the controller's rates and the mission's setpoints (to name a stalled node), and
-    each node's input summary on /diagnostics. Raises DomainInUse when another graph holds this
-    ROS_DOMAIN_ID."""
+    each node's input summary on /diagnostics. `live_port`: the live view's relay runs in this
+    process, on the watcher's executor. `ros_args` go to every node's command line. Raises
+    DomainInUse when another graph holds this ROS_DOMAIN_ID."""
 
     lock = DomainLock(domain_id(), f"pliobot-run --processes {scenario.name}").acquire()
     workdir = Path(tempfile.mkdtemp(prefix="pliobot-run-"))
@@ -504,6 +586,7 @@ def run_processes(scenario: Scenario, record: str | None = None, gui: bool = Fal
     watcher = None
     executor = None
     graph = None
+    relay = None
     try:
         watcher = rclpy.create_node(contract.RUN_WATCHER, context=context)
         check_domain(watcher)
@@ -562,7 +645,13 @@ def run_processes(scenario: Scenario, record: str | None = None, gui: bool = Fal
                                     senders=contract.senders_of(topic))
         executor = EventsExecutor(context=context)
         executor.add_node(watcher)
-        graph = NodeGraph.from_params(params_file, record=bool(record), env=dict(os.environ))
+        if live_port is not None:
+            relay = LiveRelay(context, port=live_port, config=scenario_sim_config(scenario))
+            print(f"pliobot-run: live view on ws://127.0.0.1:{relay.port} (Foxglove: Open "
+                  "connection, Foxglove WebSocket)", flush=True)
+            executor.add_node(relay.node)
+        graph = NodeGraph.from_params(params_file, record=bool(record), env=dict(os.environ),
+                                      ros_args=ros_args)
         start = time.monotonic()
         next_report = 0.1
         last_ns, last_progress = -1, time.monotonic()
@@ -591,12 +680,7 @@ def run_processes(scenario: Scenario, record: str | None = None, gui: bool = Fal
                     who = f"pliobot_sim (tick {tick} answered, not stepped)"
                 stalled = f"{who} for {now - last_progress:.1f} s"
                 break
-            fraction = seen["t_ns"] * 1e-9 / scenario.duration_s
-            if progress and fraction >= next_report:
-                progress(f"  {scenario.name}: sim time {seen['t_ns'] * 1e-9:6.2f} / "
-                         f"{scenario.duration_s:.2f} s")
-                while next_report <= fraction:
-                    next_report += 0.1
+            next_report = _report_progress(progress, scenario, seen["t_ns"] * 1e-9, next_report)
         wall = time.monotonic() - seen.get("first_wall", start)
         if seen["done"] and not stop:   # the sim flushes its last tick, then exits by itself
             until = time.monotonic() + 10.0
@@ -611,6 +695,9 @@ def run_processes(scenario: Scenario, record: str | None = None, gui: bool = Fal
             for _ in range(10):                   # the last input summaries
                 executor.spin_once(timeout_sec=0.02)
             executor.shutdown()
+        if relay is not None:
+            relay.node.destroy_node()
+            relay.server.stop()
         if watcher is not None:
             watcher.destroy_node()
         rclpy.try_shutdown(context=context)
@@ -681,21 +768,63 @@ def check_output_path(record: str) -> None:
         path.unlink(missing_ok=True)
 
 
+DOMAIN_ID_RANGE = (0, 232)
+"""The ROS_DOMAIN_IDs --domain-id takes: those whose DDS ports fit on Linux (ROS 2 documentation,
+"The ROS_DOMAIN_ID"; 0-101 are the safe choice)."""
+
+
+def split_ros_args(argv: Sequence[str]) -> tuple[list[str], list[str]]:
+    """(pliobot-run's own arguments, `--ros-args ...` for the nodes, from that flag on)."""
+    argv = list(argv)
+    if "--ros-args" not in argv:
+        return argv, []
+    at = argv.index("--ros-args")
+    return argv[:at], argv[at:]
+
+
+def check_ros_args(ros_args: Sequence[str]) -> None:
+    """ParameterError of one line if rcl refuses `ros_args` (parsed by an rclpy init that starts
+    no node)."""
+    if not ros_args:
+        return
+    probe = Context()
+    try:
+        with quiet_fds((2,)):       # rcl logs its own multi-line complaint; ours is one line
+            rclpy.init(args=["pliobot-run", *ros_args], context=probe,
+                       signal_handler_options=rclpy.SignalHandlerOptions.NO)
+    except Exception as error:      # rclpy's RCLError or ValueError, whichever rcl raises
+        text = (str(error).strip().splitlines() or [type(error).__name__])[0]
+        text = text.removeprefix("failed to initialize rcl: ").split(", at /")[0]
+        raise ParameterError(f"--ros-args {' '.join(ros_args[1:])}: refused by rcl ({text})") from None
+    finally:
+        rclpy.try_shutdown(context=probe)
+
+
 def main(argv=None) -> int:
+    own_args, ros_args = split_ros_args(sys.argv[1:] if argv is None else argv)
     parser = argparse.ArgumentParser(
         prog="pliobot-run", description=__doc__.splitlines()[0],
+        usage="pliobot-run [-h] SCENARIO [options] [--ros-args ARGS...]",
         epilog="exit statuses: " + "; ".join(f"{code} {name}" for code, (name, _)
                                              in EXIT_STATUSES.items()))
     parser.add_argument("scenario", help="a name in config/scenarios/ or a path to a YAML file")
-    parser.add_argument("--record", metavar="FILE.mcap", help="record every contract topic")
+    parser.add_argument("--record", metavar="FILE.mcap", help="record every contract topic, then "
+                        "add /tf, /tf_static and the scene to the file")
     parser.add_argument("--processes", action="store_true", help="each node its own process")
     parser.add_argument("--gui", action="store_true", help="show the pybullet GUI")
+    parser.add_argument("--live", metavar="PORT", nargs="?", type=int, const=DEFAULT_PORT,
+                        default=None, help="serve the run on a Foxglove WebSocket on localhost "
+                        f"(default port {DEFAULT_PORT}; needs the live extra: pip install .[live])")
+    parser.add_argument("--domain-id", metavar="N", type=int, default=None,
+                        help="the ROS_DOMAIN_ID to run on (default: the environment's, else 0)")
     parser.add_argument("--max-wall-s", type=float, default=3600.0,
                         help="end the run after this much wall time (default 3600)")
     parser.add_argument("--stall-s", type=float, default=30.0,
                         help="end a run that makes no tick for this much wall time, naming the "
                              "node that stopped answering (default 30)")
-    args = parser.parse_args(argv)
+    parser.epilog += ("; --ros-args and what follows go to every node (log levels, remappings, "
+                      "parameters the run does not set itself)")
+    args = parser.parse_args(own_args)
     try:
         scenario = load(args.scenario)
         if args.record:
@@ -707,6 +836,14 @@ def main(argv=None) -> int:
             if not math.isfinite(getattr(args, name)) or getattr(args, name) <= 0:
                 raise ParameterError(f"--{name.replace('_', '-')} = {getattr(args, name)!r} "
                                      "must be a positive number of seconds")
+        if args.domain_id is not None:
+            low, high = DOMAIN_ID_RANGE
+            if not low <= args.domain_id <= high:
+                raise ParameterError(f"--domain-id = {args.domain_id} must be in {low}..{high}")
+            os.environ["ROS_DOMAIN_ID"] = str(args.domain_id)
+        if args.live is not None and not 0 <= args.live <= 65535:
+            raise ParameterError(f"--live = {args.live} must be a TCP port, 0..65535 (0: any free one)")
+        check_ros_args(ros_args)
     except (ScenarioError, ParameterError) as error:
         print(f"pliobot-run: {error}", file=sys.stderr)
         return 2
@@ -719,23 +856,39 @@ def main(argv=None) -> int:
         stop.append(signum)
 
     previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+    progress = Progress()
     try:
+        domain = domain_id()
         print(f"pliobot-run: {scenario.name} ({scenario.duration_s:g} s sim time, "
-              f"{'one process per node' if args.processes else 'all nodes in one process'})",
+              f"{'one process per node' if args.processes else 'all nodes in one process'}) on "
+              f"ROS_DOMAIN_ID {domain} (join it: ROS_DOMAIN_ID={domain} "
+              f"ROS_AUTOMATIC_DISCOVERY_RANGE={os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE', 'SUBNET')})",
               flush=True)
         if args.processes:
-            summary = run_processes(scenario, args.record, args.gui, max_wall_s=args.max_wall_s,
-                                    stall_s=args.stall_s, stop=stop)
+            summary = run_processes(scenario, args.record, args.gui, progress=progress,
+                                    max_wall_s=args.max_wall_s, stall_s=args.stall_s, stop=stop,
+                                    live_port=args.live, ros_args=ros_args)
         else:
-            summary, _ = run_in_process(scenario, args.record, args.gui,
+            summary, _ = run_in_process(scenario, args.record, args.gui, progress=progress,
                                         max_wall_s=args.max_wall_s, stall_s=args.stall_s,
-                                        stop=stop)
+                                        stop=stop, live_port=args.live, ros_args=ros_args)
     except DomainInUse as error:
+        progress.close()
         print(f"pliobot-run: {error}", file=sys.stderr)
         return DOMAIN_IN_USE_STATUS
+    except LiveUnavailable as error:
+        progress.close()
+        print(f"pliobot-run: --live: {error}", file=sys.stderr)
+        return 2
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
+    progress.close()
+    if summary.record and summary.recorded is not None and not summary.record_error:
+        try:
+            summary.visual = complete_recording(summary.record, scenario)
+        except (OSError, ValueError) as error:
+            summary.record_error = f"adding /tf and the scene: {error}"
     print(summary.text(), flush=True)
     return summary.status
 

@@ -107,12 +107,14 @@ def _die_with_parent() -> None:
         pass
 
 
-def node_command(module: str, params_file: str | Path, python: str = sys.executable) -> list[str]:
-    """The command line that runs one node with its parameters."""
+def node_command(module: str, params_file: str | Path, python: str = sys.executable,
+                 ros_args: Sequence[str] = ()) -> list[str]:
+    """The command line that runs one node with its parameters, then `ros_args` (the user's own
+    `--ros-args ...`, passed through)."""
     # -P: no current directory on sys.path, as for an installed executable, so a checkout in
     # the working directory cannot shadow the installation the caller runs from.
     return [python, "-P", "-c", f"from {module} import main; main()",
-            "--ros-args", "--params-file", str(params_file)]
+            "--ros-args", "--params-file", str(params_file), *ros_args]
 
 
 def describe_status(status: int) -> str:
@@ -142,10 +144,10 @@ class NodeGraph:
 
     @classmethod
     def from_params(cls, params_file: str | Path, record: bool = False, env: dict | None = None,
-                    python: str = sys.executable) -> "NodeGraph":
+                    python: str = sys.executable, ros_args: Sequence[str] = ()) -> "NodeGraph":
         chosen = ((RECORDER,) if record else ()) + NODES
-        return cls([(name, node_command(module, params_file, python)) for name, module in chosen],
-                   env=env)
+        return cls([(name, node_command(module, params_file, python, ros_args))
+                    for name, module in chosen], env=env)
 
     def start(self) -> "NodeGraph":
         group = 0  # the first child leads a new process group; the others join it

@@ -1,15 +1,19 @@
-"""Add the visual channels to a finished recording: /tf, /tf_static, /robot_description, /pliobot/scene.
+"""Add the visual channels to a finished recording: /tf, /tf_static, /pliobot/scene (and
+/robot_description if it lacks the sim's).
 
     counts = add_visual_channels("out/square-trot.mcap")          # rewrites the file in place
-    python -m pliobot_control.lab.visual_channels out/square-trot.mcap [--out OTHER.mcap]
+    python -m pliobot_control.lab.visual_channels out/square-trot.mcap [--out OTHER.mcap] [--picture PNG]
 
-The nodes publish no TF (tf2_msgs has no wheel here) and no description; a recording holds what
-they do publish, from which this derives the rest after the run, off the lockstep loop, for a
-recording made either way (in process or as processes): every tick whose odometry and actuator
+`pliobot-run --record` calls this once the run is over (graph.complete_recording), so every
+recording it makes has them; the module's command serves a recording made otherwise (nodes started
+by hand) and draws the picture. The nodes publish no TF (tf2_msgs has no wheel here, and a TF
+publisher in the lockstep loop would slow every tick); a recording holds what they do publish,
+from which this derives the rest after the run, for a recording made either way (in process or
+as processes): every tick whose odometry and actuator
 states are both recorded (paired by stamp) gets a /tf of world -> base_link and the legs' frames
 (pliobot_sim.model.frames, encoded by pliobot_msgs_py.ros.tf_message), stamped and logged at the
-tick's sim time; /tf_static and /robot_description (pliobot_sim.description) are logged once at the
-first message's time; /pliobot/scene (pliobot_msgs_py.ros.scene) once per `scene_period_s` with the
+tick's sim time; /tf_static (and /robot_description, pliobot_sim.description, when the sim's is
+missing) once at the first message's time; /pliobot/scene (pliobot_msgs_py.ros.scene) once per `scene_period_s` with the
 foot forces of the same tick. Each new channel carries its offered QoS and type hash as rosbag2
 writes them (pliobot_msgs_py.ros.rosbag2_metadata). Every record already in the file is copied
 unchanged: its schemas, channels with their metadata, messages, metadata records and attachments.
@@ -37,7 +41,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from std_msgs.msg import String
 
 from pliobot_msgs_py import contract
-from pliobot_msgs_py.mcap_io import cdr_odometry_pose, read_ros2_messages
+from pliobot_msgs_py.mcap_io import cdr_odometry_pose, message_counts, read_ros2_messages
 from pliobot_msgs_py.ros import tf_message as tfm
 from pliobot_msgs_py.ros.rosbag2_metadata import channel_metadata
 from pliobot_msgs_py.ros.scene import (ROBOT_DESCRIPTION_TOPIC, ROBOT_DESCRIPTION_TYPE, SCENE_TOPIC, SCENE_TYPE,
@@ -77,9 +81,15 @@ def add_visual_channels(path, out_path=None, config: SimConfig | None = None,
         summary = reader.get_summary()
         if summary is None:
             raise ValueError(f"{path}: not a finished MCAP file (no summary)")
-        present = {ch.topic for ch in summary.channels.values()} & set(VISUAL_TOPICS)
+        recorded = {ch.topic for ch in summary.channels.values()}
+        present = recorded & (set(VISUAL_TOPICS) - {ROBOT_DESCRIPTION_TOPIC})
         if present:
             raise ValueError(f"{path}: already has {', '.join(sorted(present))}")
+        # the sim publishes the description (latched) and the recorder keeps it: added only to
+        # a recording without it
+        describe = ROBOT_DESCRIPTION_TOPIC not in recorded
+        if not describe:
+            del counts[ROBOT_DESCRIPTION_TOPIC]
         header = reader.get_header()
         fd, tmp_name = tempfile.mkstemp(suffix=".mcap", dir=out.parent if out.parent.exists() else None)
         try:
@@ -97,8 +107,8 @@ def add_visual_channels(path, out_path=None, config: SimConfig | None = None,
                 for topic, type_name, schema_text, qos in (
                         (tfm.TF_TOPIC, tfm.TF_MESSAGE_TYPE, tfm.TF_MESSAGE_SCHEMA, tfm.TF_QOS),
                         (tfm.TF_STATIC_TOPIC, tfm.TF_MESSAGE_TYPE, tfm.TF_MESSAGE_SCHEMA, tfm.TF_STATIC_QOS),
-                        (ROBOT_DESCRIPTION_TOPIC, ROBOT_DESCRIPTION_TYPE, ros2msg_schema(ROBOT_DESCRIPTION_TYPE),
-                         contract.LATCHED_QOS),
+                        *([(ROBOT_DESCRIPTION_TOPIC, ROBOT_DESCRIPTION_TYPE, ros2msg_schema(ROBOT_DESCRIPTION_TYPE),
+                            contract.ROBOT_DESCRIPTION.qos)] if describe else []),
                         (SCENE_TOPIC, SCENE_TYPE, ros2msg_schema(SCENE_TYPE), contract.TICK_QOS)):
                     schema = writer.register_schema(type_name, "ros2msg", schema_text.encode())
                     visual[topic] = writer.register_channel(topic, "cdr", schema,
@@ -116,7 +126,8 @@ def add_visual_channels(path, out_path=None, config: SimConfig | None = None,
                     t = message.log_time
                     if first:
                         emit(tfm.TF_STATIC_TOPIC, tfm.tf_message_cdr(frames.static_transforms(), t), t)
-                        emit(ROBOT_DESCRIPTION_TOPIC, serialize_message(String(data=robot_description(c))), t)
+                        if describe:
+                            emit(ROBOT_DESCRIPTION_TOPIC, serialize_message(String(data=robot_description(c))), t)
                         first = False
                     writer.add_message(channel_ids[channel.id], log_time=t, publish_time=message.publish_time,
                                        data=message.data, sequence=message.sequence)
@@ -268,8 +279,12 @@ def main(argv=None) -> int:
     parser.add_argument("--picture", type=Path, default=None, help="also draw the last scene to this PNG")
     args = parser.parse_args(argv)
     try:
-        counts = add_visual_channels(args.recording, args.out)
-        print(", ".join(f"{topic}: {n}" for topic, n in counts.items()), flush=True)
+        if tfm.TF_TOPIC in message_counts(args.recording):     # pliobot-run --record added them
+            print(f"{args.recording}: has the visual channels already", flush=True)
+            args.out = None
+        else:
+            counts = add_visual_channels(args.recording, args.out)
+            print(", ".join(f"{topic}: {n}" for topic, n in counts.items()), flush=True)
         if args.picture is not None:
             print(f"picture: {draw_scene(args.out or args.recording, args.picture)}", flush=True)
     except (OSError, ValueError) as error:

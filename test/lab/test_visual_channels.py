@@ -1,4 +1,6 @@
-"""/tf in a real recording (pliobot_control.lab.visual_channels), decoded with mcap_ros2.
+"""What `pliobot-run --record` writes, decoded with mcap_ros2: the sim's /robot_description, /tf,
+/tf_static and the scene (pliobot_control.lab.visual_channels, added after the run), rosbag2's
+channel metadata and the file's provenance.
 
 A short closed-loop run of the in-process graph, recorded by the recorder node, gets its visual
 channels; then every tick's base transform must equal that tick's /pliobot/odom pose, and every
@@ -10,17 +12,24 @@ their springs, docs/model.md section 4.1), so the two agree to rounding: 1e-12 m
 
 from __future__ import annotations
 
+import importlib.metadata
+import subprocess
+from pathlib import Path
+
 import numpy as np
+import yaml
 import pytest
 from mcap.reader import make_reader
 
 from pliobot_control.lab import graph
-from pliobot_control.lab.visual_channels import VISUAL_TOPICS, add_visual_channels
+from pliobot_control.lab.visual_channels import add_visual_channels
 from pliobot_msgs_py import contract
 from pliobot_msgs_py.mcap_io import message_counts, read_ros2_messages
 from pliobot_msgs_py.names import BASE_FRAME, FOOT_NAMES, WORLD_FRAME
 from pliobot_msgs_py.ros.scene import ROBOT_DESCRIPTION_TOPIC, SCENE_TOPIC
-from pliobot_msgs_py.ros.tf_message import TF_STATIC_TOPIC, TF_TOPIC
+from pliobot_msgs_py.ros.rosbag2_metadata import type_hash
+from pliobot_msgs_py.ros.tf_message import TF_QOS, TF_STATIC_QOS, TF_STATIC_TOPIC, TF_TOPIC
+from pliobot_sim.description import robot_description
 
 SCENARIO = """\
 description: "A short straight trot on the rigid legs, for the visual channels' test"
@@ -63,34 +72,65 @@ def _world(tree: dict, frame: str):
 
 @pytest.fixture(scope="module")
 def recording(tmp_path_factory):
+    """`pliobot-run SCENARIO --record FILE` (graph.main, in process), as a user runs it."""
     folder = tmp_path_factory.mktemp("visual")
     scenario_path = folder / "straight-trot-rigid.yaml"
     scenario_path.write_text(SCENARIO)
     record = folder / "run.mcap"
-    summary, _ = graph.run_in_process(graph.load(str(scenario_path)), record=str(record), progress=None)
-    assert summary.completed, summary.reason
-    before = message_counts(record)
-    counts = add_visual_channels(record)
-    return record, summary, before, counts
+    assert graph.main([str(scenario_path), "--record", str(record)]) == 0
+    counts = message_counts(record)
+    ticks = counts[contract.ODOM.name] - 1
+    return record, scenario_path, ticks, counts
 
 
-def test_every_recorded_message_is_kept_and_the_visual_channels_added(recording):
-    record, _, before, counts = recording
-    after = message_counts(record)
-    assert {t: after[t] for t in before} == before
-    assert counts[TF_TOPIC] == before[contract.ODOM.name] == before[contract.ACTUATOR_STATES.name]
+def test_every_recording_has_the_description_tf_and_scene(recording):
+    record, _, ticks, counts = recording
+    assert counts[TF_TOPIC] == counts[contract.ODOM.name] == counts[contract.ACTUATOR_STATES.name] == ticks + 1
     assert counts[TF_STATIC_TOPIC] == counts[ROBOT_DESCRIPTION_TOPIC] == 1 and counts[SCENE_TOPIC] >= 1
-    with open(record, "rb") as stream:
-        channels = make_reader(stream).get_summary().channels.values()
-    for channel in channels:
-        if channel.topic in VISUAL_TOPICS:
-            assert channel.metadata["offered_qos_profiles"] and channel.metadata["topic_type_hash"]
+    (_, _, urdf), = read_ros2_messages(record, [ROBOT_DESCRIPTION_TOPIC])
+    assert urdf.data == robot_description(graph.scenario_sim_config(graph.load(str(recording[1]))))
     with pytest.raises(ValueError, match="already has"):
-        add_visual_channels(record)
+        add_visual_channels(record, record.with_name("again.mcap"))
+
+
+def test_the_recording_is_as_rosbag2_writes_it(recording):
+    """The MCAP `ros2` profile's required fields (mcap.dev, format registry, "ros2" profile: header
+    profile `ros2`; schema encoding `ros2msg` named pkg/msg/Type; channel message encoding `cdr`
+    and metadata `offered_qos_profiles`), each channel's QoS the one its publisher offers, and the
+    file's metadata: rosbag2's record and ours (the scenario's YAML, the version, the commit)."""
+    record, scenario_path, _, _ = recording
+    with open(record, "rb") as stream:
+        reader = make_reader(stream)
+        header, summary = reader.get_header(), reader.get_summary()
+        metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+    assert header.profile == "ros2"
+    qos_of = {t.name: t.qos for t in contract.TOPICS}
+    qos_of.update({TF_TOPIC: TF_QOS, TF_STATIC_TOPIC: TF_STATIC_QOS, SCENE_TOPIC: contract.TICK_QOS})
+    assert {c.topic for c in summary.channels.values()} == set(qos_of)
+    for channel in summary.channels.values():
+        schema = summary.schemas[channel.schema_id]
+        assert channel.message_encoding == "cdr"
+        assert schema.encoding == "ros2msg" and len(schema.name.split("/")) == 3 and schema.data
+        offered = yaml.safe_load(channel.metadata["offered_qos_profiles"])
+        assert len(offered) == 1, channel.topic
+        want = qos_of[channel.topic]
+        assert (offered[0]["history"], offered[0]["depth"], offered[0]["reliability"], offered[0]["durability"]) == (
+            want.history.name.lower(), want.depth, want.reliability.name.lower(), want.durability.name.lower())
+        assert channel.metadata["topic_type_hash"] == type_hash(schema.name)
+    for latched in (contract.PATH.name, contract.ROBOT_DESCRIPTION.name, TF_STATIC_TOPIC):
+        channel = next(c for c in summary.channels.values() if c.topic == latched)
+        assert "durability: transient_local" in channel.metadata["offered_qos_profiles"]
+    assert metadata["rosbag2"] == {"ROS_DISTRO": "jazzy"}
+    ours = metadata["pliobot"]
+    assert ours["scenario_yaml"] == scenario_path.read_text() and ours["scenario_file"] == str(scenario_path)
+    assert ours["version"] == importlib.metadata.version("pliobot")
+    head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(__file__).parent, capture_output=True,
+                          text=True).stdout.strip()
+    assert ours["commit"].removesuffix("-dirty") == head
 
 
 def test_base_transform_is_odom_and_feet_stand_where_the_simulator_recorded_them(recording):
-    record, summary, _, _ = recording
+    record, _, ticks, _ = recording
     topics = [contract.ODOM.name, contract.FOOT_CONTACTS.name, TF_TOPIC, TF_STATIC_TOPIC]
     odom, feet, tf = {}, {}, {}
     static = {}
@@ -103,7 +143,7 @@ def test_base_transform_is_odom_and_feet_stand_where_the_simulator_recorded_them
             odom[log_time] = msg.pose.pose
         else:
             feet[log_time] = msg.position
-    assert len(tf) == len(odom) == summary.ticks + 1          # tick 0 and every stepped tick
+    assert len(tf) == len(odom) == ticks + 1          # tick 0 and every stepped tick
     worst = 0.0
     for stamp, message in tf.items():
         base = message.transforms[0]
