@@ -20,6 +20,8 @@ from mcap.reader import make_reader
 
 from pliobot_control.lab import graph
 from pliobot_msgs_py import contract
+from pliobot_msgs_py.mcap_io import message_counts
+from pliobot_msgs_py.ros.tf_message import TF_TOPIC
 
 BIN = Path(sys.executable).parent
 NODES = ("pliobot_sim", "pliobot_controller", "pliobot_mission", "pliobot_recorder")
@@ -87,10 +89,13 @@ def test_ros_args_reach_every_node_in_either_mode(tmp_path):
     and as processes; refused ROS arguments are one line, exit 2."""
     scenario = _scenario_file(tmp_path, duration_s=0.05)
     for mode in ((), ("--processes",)):
-        done = _run(scenario, *mode, "--ros-args", "--log-level", "warn")
+        record = tmp_path / f"quiet{len(mode)}.mcap"
+        done = _run(scenario, *mode, "--record", record, "--ros-args", "--log-level", "warn")
         assert done.returncode == 0, done.stderr[-2000:]
         assert "[INFO]" not in done.stderr and "waiting for" not in done.stderr, mode
         assert "sim time" in done.stdout
+        counts = message_counts(record)         # either mode's recording gets its /tf
+        assert counts[TF_TOPIC] == counts[contract.ODOM.name] == 51 and counts[contract.ROBOT_DESCRIPTION.name] == 1
     bad = _run(scenario, "--ros-args", "-p", "oops")
     assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
     assert bad.stderr.startswith("pliobot-run: --ros-args -p oops: refused by rcl")
