@@ -41,7 +41,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from std_msgs.msg import String
 
 from pliobot_msgs_py import contract
-from pliobot_msgs_py.mcap_io import cdr_odometry_pose, message_counts, read_ros2_messages
+from pliobot_msgs_py.mcap_io import cdr_joint_state, cdr_odometry_pose, message_counts, read_ros2_messages
 from pliobot_msgs_py.ros import tf_message as tfm
 from pliobot_msgs_py.ros.rosbag2_metadata import channel_metadata
 from pliobot_msgs_py.ros.scene import (ROBOT_DESCRIPTION_TOPIC, ROBOT_DESCRIPTION_TYPE, SCENE_TOPIC, SCENE_TYPE,
@@ -52,6 +52,9 @@ from pliobot_sim.description import robot_description, robot_frames, scene_dimen
 from pliobot_sim.model.frames import SEGMENTS
 
 VISUAL_TOPICS = (tfm.TF_TOPIC, tfm.TF_STATIC_TOPIC, ROBOT_DESCRIPTION_TOPIC, SCENE_TOPIC)
+BATCH_TICKS = 500
+"""Ticks whose leg frames are computed in one vectorised call (RobotFrames.leg_transforms_many);
+their /tf is written after the batch, at its own log time (an MCAP reader orders by log time)."""
 
 
 def _actuators(states) -> list[float] | None:
@@ -120,7 +123,33 @@ def add_visual_channels(path, out_path=None, config: SimConfig | None = None,
                     counts[topic] += 1
 
                 poses, states, feet, path_xy = {}, {}, None, None
-                next_scene_ns = 0
+                scene_at = {"next_ns": 0}
+                paired = []        # ticks awaiting their /tf, computed BATCH_TICKS at a time
+
+                def flush():
+                    """The buffered ticks' /tf (one vectorised kinematics call) and scenes."""
+                    if not paired:
+                        return
+                    legs = frames.leg_transforms_many([p[3] for p in paired])
+                    for (stamp, t, pose, actuators, feet_data, path_now), leg_tf in zip(paired, legs):
+                        position, orientation = (pose.x, pose.y, pose.z), (pose.qx, pose.qy, pose.qz, pose.qw)
+                        emit(tfm.TF_TOPIC, tfm.tf_message_cdr(
+                            (frames.base_transform(position, orientation),) + leg_tf, stamp), t)
+                        trail.add(position)
+                        if stamp < scene_at["next_ns"] or feet_data is None:
+                            continue
+                        forces = list(cdr_joint_state(feet_data).effort)
+                        if len(forces) != 4:
+                            continue
+                        scene_at["next_ns"] = stamp + scene_period_ns
+                        points = frames.world_points_m(position, orientation, actuators)
+                        markers = scene_markers(
+                            stamp, geometry, position, orientation, points[:, SEGMENTS], points[:, 4],
+                            frames.foot_orientations_xyzw(orientation, actuators), forces, path_now,
+                            trail.points())
+                        emit(SCENE_TOPIC, serialize_message(markers), t)
+                    paired.clear()
+
                 first = True
                 for schema, channel, message in reader.iter_messages(log_time_order=True):
                     t = message.log_time
@@ -136,8 +165,8 @@ def add_visual_channels(path, out_path=None, config: SimConfig | None = None,
                         poses[pose.stamp_ns] = pose
                         stamp = pose.stamp_ns
                     elif channel.topic == contract.ACTUATOR_STATES.name:
-                        msg = deserialize_message(message.data, contract.ACTUATOR_STATES.msg_type)
-                        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+                        msg = cdr_joint_state(message.data)
+                        stamp = msg.stamp_ns
                         states[stamp] = msg
                     elif channel.topic == contract.FOOT_CONTACTS.name:
                         feet = message.data
@@ -156,20 +185,10 @@ def add_visual_channels(path, out_path=None, config: SimConfig | None = None,
                             del pending[old]
                     if actuators is None:
                         continue
-                    position, orientation = (pose.x, pose.y, pose.z), (pose.qx, pose.qy, pose.qz, pose.qw)
-                    emit(tfm.TF_TOPIC, tfm.tf_message_cdr(frames.transforms(position, orientation, actuators),
-                                                          stamp), t)
-                    trail.add(position)
-                    if stamp >= next_scene_ns and feet is not None:
-                        forces = list(deserialize_message(feet, contract.FOOT_CONTACTS.msg_type).effort)
-                        if len(forces) == 4:
-                            next_scene_ns = stamp + scene_period_ns
-                            points = frames.world_points_m(position, orientation, actuators)
-                            markers = scene_markers(
-                                stamp, geometry, position, orientation, points[:, SEGMENTS], points[:, 4],
-                                frames.foot_orientations_xyzw(orientation, actuators), forces, path_xy,
-                                trail.points())
-                            emit(SCENE_TOPIC, serialize_message(markers), t)
+                    paired.append((stamp, t, pose, actuators, feet, path_xy))
+                    if len(paired) >= BATCH_TICKS:
+                        flush()
+                flush()
                 for record in reader.iter_metadata():
                     writer.add_metadata(record.name, dict(record.metadata))
                 for attachment in reader.iter_attachments():

@@ -166,6 +166,24 @@ class RobotFrames:
         return tuple(Transform(parent, child, (xy[leg][k][0], xy[leg][k][1], 0.0), tuple(rotations[leg][k]))
                      for leg, k, parent, child in self._moving_names)
 
+    def leg_transforms_many(self, actuator_positions_m) -> list[tuple[Transform, ...]]:
+        """leg_transforms of many ticks at once, actuators (N, 8) -> N tuples of 32 transforms: one
+        vectorised kinematics call instead of N (a recording's /tf, pliobot_control.lab.visual_channels)."""
+        p = np.asarray(actuator_positions_m, dtype=float)
+        if p.ndim != 2 or p.shape[1] != len(ACTUATOR_NAMES):
+            raise ValueError(f"actuator_positions_m must have shape (N, {len(ACTUATOR_NAMES)}); got {p.shape}")
+        p = p.reshape(len(p), LEG_COUNT, 2)
+        q = leg_tree_coordinates(self.kinematics, p[..., 0], p[..., 1], self.layout)   # (N, 4, 8)
+        xy = np.broadcast_to(self.joint_origin_m, q.shape + (2,)).copy()
+        rotations = _z_turn(q)                                                          # (N, 4, 8, 4)
+        for i, k in enumerate(SLIDERS):
+            xy[..., k, :] += q[..., k, None] * self.slider_axes[i]
+            rotations[..., k, :] = (0.0, 0.0, 0.0, 1.0)
+        names = [(parent, child) for _, _, parent, child in self._moving_names]   # leg-major, as reshaped
+        return [tuple(Transform(parent, child, (x[0], x[1], 0.0), tuple(r))
+                      for (parent, child), x, r in zip(names, xs, rs))
+                for xs, rs in zip(xy.reshape(len(p), -1, 2).tolist(), rotations.reshape(len(p), -1, 4).tolist())]
+
     def transforms(self, position_m, orientation_xyzw, actuator_positions_m) -> tuple[Transform, ...]:
         """world -> base_link, then the legs' moving frames: one tick of /tf."""
         return (self.base_transform(position_m, orientation_xyzw),) + self.leg_transforms(actuator_positions_m)
