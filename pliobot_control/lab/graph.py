@@ -1,4 +1,4 @@
-"""`pliobot-run SCENARIO [--record FILE.mcap] [--processes] [--gui]`: run a scenario end to end.
+"""`pliobot-run SCENARIO [--record FILE.mcap] [--processes] [--live [PORT]] [--domain-id N] [--ros-args ...]`: run a scenario end to end.
 
 By default the four nodes (sim, controller, mission, recorder) share one process and one
 `EventsExecutor` (about five times the lockstep rate of `SingleThreadedExecutor` here, see
@@ -14,6 +14,14 @@ watchdog (`--stall-s` of wall time without a tick) ends a stalled run naming the
 stopped answering. SIGINT and SIGTERM stop every node, finish the recording, print the summary
 so far and exit 130 / 143. One graph per ROS_DOMAIN_ID: a second is refused at start-up
 (start_nodes.DomainLock).
+
+What a ROS user expects of the command (docs/design.md section 2): the ROS_DOMAIN_ID is printed
+first (`--domain-id N` chooses it); progress in sim time follows (`Progress`: a bar on a
+terminal, a flushed line per tenth when piped); `--ros-args ...` is checked by rcl and given to
+every node. `--record` ends with `complete_recording`: /tf, /tf_static and the 3D scene added to
+the finished file (pliobot_control.lab.visual_channels, docs/decisions.md#tf-after-the-run).
+`--live [PORT]` serves the run on a Foxglove WebSocket on localhost (pliobot_control.lab.live),
+a reader only: the result is bit-identical with it (test/lab/test_cli.py).
 """
 
 from __future__ import annotations
