@@ -9,19 +9,27 @@ The commands run as a user runs them, piped, on this test session's own domain (
 from __future__ import annotations
 
 import io
+import json
 import os
 import re
+import socket
+import struct
 import subprocess
 import sys
+import threading
+import time
 from pathlib import Path
 
 import yaml
 from mcap.reader import make_reader
+from mcap_ros2._dynamic import generate_dynamic
+from websockets.sync.client import connect
 
 from pliobot_control.lab import graph
 from pliobot_msgs_py import contract
 from pliobot_msgs_py.mcap_io import message_counts
-from pliobot_msgs_py.ros.tf_message import TF_TOPIC
+from pliobot_msgs_py.ros.tf_message import TF_STATIC_TOPIC, TF_TOPIC
+from pliobot_sim.description import robot_description
 
 BIN = Path(sys.executable).parent
 NODES = ("pliobot_sim", "pliobot_controller", "pliobot_mission", "pliobot_recorder")
@@ -128,3 +136,79 @@ def test_the_live_view_leaves_the_result_bit_identical(tmp_path):
     assert all(len(runs[None][t.name]) == ticks for t in contract.PER_TICK_TOPICS)
     assert runs[0] == runs[None]
     assert finals[0] == finals[None]
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_a_websocket_client_watches_a_real_run(tmp_path):
+    """The graph itself behind --live (in process): a Foxglove WebSocket client on localhost sees
+    every contract topic and the visual ones advertised, and decodes with the advertised schemas
+    the sim's own latched URDF, the static frames and the run's odometry and /tf, whose base
+    transform is the odometry of its stamp."""
+    scenario = graph.load(_scenario_file(tmp_path, "watched", duration_s=1.0))
+    port = _free_port()
+    got: dict[str, list] = {}
+    advertised: dict[str, dict] = {}
+    stop = threading.Event()
+    wanted = (contract.ROBOT_DESCRIPTION.name, TF_STATIC_TOPIC, TF_TOPIC, contract.ODOM.name)
+
+    def client():
+        for _ in range(600):                               # until the relay's server is up
+            try:
+                ws = connect(f"ws://127.0.0.1:{port}", subprotocols=["foxglove.sdk.v1"], open_timeout=5)
+                break
+            except OSError:
+                time.sleep(0.05)
+        else:
+            return
+        with ws:
+            subs, decoders = {}, {}
+            while not stop.is_set():
+                try:
+                    frame = ws.recv(timeout=0.2)
+                except TimeoutError:
+                    continue
+                except Exception:                          # the server stopped with the run
+                    return
+                if isinstance(frame, bytes):
+                    if frame[0] == 1:
+                        sub, log_time = struct.unpack_from("<IQ", frame, 1)
+                        got.setdefault(subs[sub], []).append((log_time, decoders[sub](frame[13:])))
+                    continue
+                message = json.loads(frame)
+                if message.get("op") != "advertise":
+                    continue
+                new = [c for c in message["channels"] if c["topic"] in wanted and c["topic"] not in advertised]
+                advertised.update({c["topic"]: c for c in message["channels"]})
+                for c in new:
+                    subs[c["id"]] = c["topic"]
+                    decoders[c["id"]] = generate_dynamic(c["schemaName"], c["schema"])[c["schemaName"]]
+                if new:
+                    ws.send(json.dumps({"op": "subscribe",
+                                        "subscriptions": [{"id": c["id"], "channelId": c["id"]} for c in new]}))
+
+    thread = threading.Thread(target=client, daemon=True)
+    thread.start()
+    summary, nodes = graph.run_in_process(scenario, progress=None, live_port=port)
+    for _ in range(100):                                   # what is in flight still arrives
+        if got.get(TF_TOPIC) and got.get(contract.ROBOT_DESCRIPTION.name):
+            break
+        time.sleep(0.05)
+    stop.set()
+    thread.join(timeout=10)
+    assert summary.completed and summary.status == 0, summary.text()
+    assert {t.name for t in contract.TOPICS} | {TF_TOPIC, TF_STATIC_TOPIC, "/pliobot/scene"} <= set(advertised)
+    assert all(advertised[t]["encoding"] == "cdr" and advertised[t]["schemaEncoding"] == "ros2msg" for t in wanted)
+    urdf = got[contract.ROBOT_DESCRIPTION.name][-1][1].data
+    assert urdf == robot_description(nodes["pliobot_sim"].sim.config)
+    assert len(got[TF_STATIC_TOPIC][0][1].transforms) == 8
+    odom = {log_time: m.pose.pose for log_time, m in got[contract.ODOM.name]}
+    assert got[TF_TOPIC] and all(log_time in odom for log_time, _ in got[TF_TOPIC])
+    for log_time, tf in got[TF_TOPIC]:
+        base, p = tf.transforms[0].transform, odom[log_time]
+        assert (base.translation.x, base.translation.y, base.rotation.z, base.rotation.w) == (
+            p.position.x, p.position.y, p.orientation.z, p.orientation.w)
