@@ -5,33 +5,55 @@ stamped t_k, then waits for the `actuator_rates` command whose header.stamp is t
 simulator one control period and publishes tick k+1, so a run's result does not depend on CPU
 speed (docs/design.md section 6). `/clock` of t_{k+1} goes out just before the physics step, the
 state after it: the mission answers the clock while the simulator computes. A step that diverges
-leaves that last clock without a state. If no answer arrives within `node.command_timeout_s` of
-wall time, the node holds the actuators still (zero rates) for that tick and says so on
-`/diagnostics`; a bad command (NaN, wrong or unknown names) is refused with a diagnostic naming
-the field, and the tick runs on the last good command. `node.lockstep: false` runs free at
-`node.real_time_factor` times real time with the latest command, for latency studies.
+leaves that last clock without a state.
+
+Tick k is stepped only on a valid command stamped t_k. A command stamped for another tick (stale,
+a duplicate of the last one applied, future, off the tick grid) or malformed (NaN, wrong or
+unknown names: refused, naming the field) changes nothing: it is counted (`tally`,
+pliobot_msgs_py.diagnostics), the first of each kind is reported on `/diagnostics`, and the tick
+goes on waiting. No wall time ever stands in for a command in lockstep: a wait longer than
+`node.command_timeout_s` is reported (a timeout, counted) and the node keeps waiting.
+With a recorder (`node.recorder_window_ticks` > 0) the sim also steps at most that many ticks
+ahead of the last tick the recorder holds entirely (`/pliobot/recorded`), so no message can be
+lost before it is written (pliobot_msgs_py.recorder_node); at its duration it waits for the
+recorder to hold the last tick before the process ends. `node.lockstep: false` runs free at
+`node.real_time_factor` times real time with the latest command, for latency studies; there, as ros2_control does with a command older than its timeout,
+the actuators are held still (zero rates) once no command has come for `node.command_timeout_s`.
+
+Publishing: `_publish_clock` and `_publish_state` are the only places the node sends the
+simulation's outputs (the per-tick messages built once in `_make_messages`).
 """
 
 from __future__ import annotations
 
+import os
+import struct
 import time
 
 import numpy as np
+from rclpy.duration import Duration
 from rclpy.node import Node
 
 from pliobot_msgs_py import contract
 from pliobot_msgs_py.convert import (
     ContractError, array_to_joint_state, joint_state_to_array, ns_to_time, time_to_ns,
 )
-from pliobot_msgs_py.diagnostics import ERROR, OK, WARN, diagnostic
+from pliobot_msgs_py.mcap_io import cdr_joint_state, cdr_leading_stamp_ns
+from pliobot_msgs_py.params import ParameterError
+from pliobot_msgs_py.diagnostics import ERROR, OK, SUMMARY, WARN, FaultTally, diagnostic
 from pliobot_msgs_py.ros.ros_params import declare_from_defaults, parameter_values
-from pliobot_msgs_py.ros.node_main import run_node
+from pliobot_msgs_py.ros.node_main import destroyed_if_init_fails, run_node
+from pliobot_msgs_py.ros.senders import full_name, identified_subscription
+from pliobot_sim.description import robot_description
 from pliobot_sim.config import NODE_NAME, default_parameters, parameter_specs, split_configs
 from pliobot_sim.simulator import SimDivergedError, Simulator
 
 NS_PER_S = 1_000_000_000
+SUMMARY_PERIOD_S = 1.0
+"""At most one input summary on /diagnostics per this much wall time (and one at the end)."""
 
 
+@destroyed_if_init_fails
 class SimNode(Node):
     """Publishes the robot's state every tick and applies the command that answers it."""
 
@@ -40,6 +62,9 @@ class SimNode(Node):
         # Physics and lockstep settings are fixed for a run: all read-only.
         declare_from_defaults(self, default_parameters(), parameter_specs(), read_only=True)
         self.config, sim_config = split_configs(parameter_values(self))
+        if self.config.gui and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+            raise ParameterError("parameter 'node.gui' is true but there is no display to show "
+                                 "pybullet's GUI on (DISPLAY is not set)")
         self.sim = Simulator(sim_config, gui=self.config.gui)
         self.state = self.sim.reset()
         self.ts_ns = round(self.sim.config.sim.control_period_s * NS_PER_S)
@@ -48,67 +73,203 @@ class SimNode(Node):
         self._pubs = {t.name: self.create_publisher(t.msg_type, t.name, t.qos) for t in (
             contract.CLOCK, contract.ODOM, contract.POSE, contract.YAW,
             contract.ACTUATOR_STATES, contract.FOOT_CONTACTS, contract.DIAGNOSTICS)}
-        self.create_subscription(contract.ACTUATOR_RATES.msg_type, contract.ACTUATOR_RATES.name,
-                                 self._on_command, contract.ACTUATOR_RATES.qos)
+        # The URDF of the robot this sim simulates, latched (contract.ROBOT_DESCRIPTION): sent
+        # once, kept for every late reader (a recorder, a viewer) as robot_state_publisher does.
+        self._description_pub = self.create_publisher(
+            contract.ROBOT_DESCRIPTION.msg_type, contract.ROBOT_DESCRIPTION.name,
+            contract.ROBOT_DESCRIPTION.qos)
+        self._description_pub.publish(contract.ROBOT_DESCRIPTION.msg_type(
+            data=robot_description(self.sim.config)))
+        self._commands = identified_subscription(
+            self, contract.ACTUATOR_RATES, self._on_command_data, self._on_foreign,
+            senders=contract.senders_of(contract.ACTUATOR_RATES))
+        self._recorded_tick = -1          # the last tick the recorder holds entirely
+        self._held_rates = None           # a valid command waiting for the recorder
+        self.recorder_waits = 0           # ticks the sim waited for the recorder (not a fault)
+        if self.config.recorder_window_ticks:
+            identified_subscription(self, contract.RECORDED, self._on_recorded,
+                                    lambda source: self.tally.add("foreign",
+                                                                  contract.RECORDED.name, source),
+                                    senders=contract.senders_of(contract.RECORDED))
         self.started = False
         self.done = False
         self.failed: str | None = None
+        self.domain_in_use = False
         self.on_finish = None  # called once when the run ends (duration reached or diverged)
+        self.exit_status: int | None = None   # set when the run ends (run_node exits with it)
         self.published_count = {name: 0 for name in self._pubs}
-        self.refused_commands = 0
-        self.timeouts = 0
+        self.tally = FaultTally()
+        self._summary_sent = time.monotonic()
         self._latest_rates = np.zeros(len(contract.ACTUATOR_NAMES))
+        self._latest_wall = None          # free-running: wall time of the latest command
+        self._held_still = False
         self._waiting_since = time.monotonic()
+        self._wait_reported = False
         self._wall_start = None
+        self.get_logger().info(
+            f"waiting for {self.config.min_state_subscribers} reader(s) of "
+            f"{contract.ACTUATOR_STATES.name} and {self.config.min_clock_subscribers} of "
+            f"{contract.CLOCK.name} among the graph's nodes ({', '.join(contract.GRAPH_READERS)})")
         period = self.sim.config.sim.control_period_s / self.config.real_time_factor
         self._timer = self.create_timer(0.01 if self.config.lockstep else period, self._on_timer)
 
+    @property
+    def refused_commands(self) -> int:
+        return self.tally["refused"]
+
+    @property
+    def timeouts(self) -> int:
+        return self.tally["timeouts"]
+
     # --- lockstep ------------------------------------------------------------------------
+    def _graph_readers(self, topic) -> int:
+        """Subscriptions to `topic` of the graph's nodes (a foreign reader does not count)."""
+        return sum(info.node_name in contract.GRAPH_READERS
+                   for info in self.get_subscriptions_info_by_topic(topic.name))
+
     def _peers_ready(self) -> bool:
-        return (self.count_subscribers(contract.ACTUATOR_STATES.name)
+        return (self._graph_readers(contract.ACTUATOR_STATES) >= self.config.min_state_subscribers
+                and self._pubs[contract.ACTUATOR_STATES.name].get_subscription_count()
                 >= self.config.min_state_subscribers
-                and self.count_subscribers(contract.CLOCK.name) >= self.config.min_clock_subscribers)
+                and self._graph_readers(contract.CLOCK) >= self.config.min_clock_subscribers
+                and self._pubs[contract.CLOCK.name].get_subscription_count()
+                >= self.config.min_clock_subscribers)
+
+    def _second_graph(self) -> str | None:
+        """A graph node's name present twice on this domain (another graph), or None."""
+        ours = {full_name(n, self.get_namespace()) for n in contract.GRAPH_NODES.values()}
+        seen: dict[str, int] = {}
+        for name, namespace in self.get_node_names_and_namespaces():
+            key = full_name(name, namespace)
+            if key in ours:
+                seen[key] = seen.get(key, 0) + 1
+        twice = sorted(k for k, n in seen.items() if n > 1)
+        return twice[0] if twice else None
 
     def _on_timer(self) -> None:
         if self.done or self.failed:
             return
+        now = time.monotonic()
+        if self.tally.changed and now - self._summary_sent >= SUMMARY_PERIOD_S:
+            self.publish_summary()
         if not self.started:
             if self._peers_ready():
+                twice = self._second_graph()
+                if twice:
+                    domain = os.environ.get("ROS_DOMAIN_ID", "0")
+                    self.failed = (f"ROS_DOMAIN_ID {domain} is in use by another graph: found a "
+                                   f"second node {twice}; not starting")
+                    self.domain_in_use = True
+                    self._report(ERROR, self.failed)
+                    self._finish()
+                    return
                 self.started = True
-                self._wall_start = time.monotonic()
+                self._wall_start = now
+                self.get_logger().info(f"running: tick 0 of {self.config.duration_s:g} s, readers "
+                                       f"matched")
                 self._publish_clock(self.state.tick)
                 self._publish_state()
             return
+        timeout = self.config.command_timeout_s
         if not self.config.lockstep:
-            self._advance(self._latest_rates)
+            rates = self._latest_rates
+            if self._latest_wall is None or now - self._latest_wall > timeout:
+                rates = np.zeros(len(contract.ACTUATOR_NAMES))
+                if not self._held_still:      # once per silence
+                    self._held_still = True
+                    self.tally.add("timeouts", contract.ACTUATOR_RATES.name)
+                    self._report(WARN, "no command within the timeout; holding the actuators "
+                                 "still", tick=self.state.tick, timeout_s=timeout)
+            self._advance(rates)
             return
-        if time.monotonic() - self._waiting_since > self.config.command_timeout_s:
-            self.timeouts += 1
-            self._report(WARN, "no command for this tick; holding the actuators still",
-                         tick=self.state.tick, timeout_s=self.config.command_timeout_s)
-            self._advance(np.zeros(len(contract.ACTUATOR_NAMES)))
+        if not self._wait_reported and now - self._waiting_since > timeout:
+            self._wait_reported = True        # once per tick: it goes on waiting
+            if self._held_rates is not None:
+                self.tally.add("timeouts", contract.RECORDED.name)
+                self._report(WARN, f"waiting for {self.waiting_for_recorder()}",
+                             waited_s=round(now - self._waiting_since, 3))
+            else:
+                self.tally.add("timeouts", contract.ACTUATOR_RATES.name)
+                self._report(WARN, f"waiting for the command of the tick from "
+                             f"{contract.GRAPH_NODES['controller']}", tick=self.state.tick,
+                             waited_s=round(now - self._waiting_since, 3))
 
-    def _on_command(self, msg) -> None:
+    def _fault(self, kind: str, detail: str, source: str = "") -> None:
+        """Count a command that changes nothing; the first of its kind is reported at once."""
+        if self.tally.add(kind, contract.ACTUATOR_RATES.name, source):
+            self._report(WARN, f"{kind} command: {detail}; ignored (further ones are counted)",
+                         tick=self.state.tick)
+
+    def _on_foreign(self, source: str) -> None:
+        if self.tally.add("foreign", contract.ACTUATOR_RATES.name, source):
+            self._report(WARN, f"foreign {contract.ACTUATOR_RATES.name} from {source}: not the "
+                         f"graph's {contract.GRAPH_NODES['controller']}; ignored (further ones "
+                         "are counted)", tick=self.state.tick)
+
+    def _on_recorded(self, data: bytes) -> None:
+        tick = cdr_leading_stamp_ns(data) // self.ts_ns
+        if tick > self._recorded_tick:
+            self._recorded_tick = tick
+            if self._held_rates is not None and self._recorder_allows():
+                rates, self._held_rates = self._held_rates, None
+                self._advance(rates)
+
+    def _recorder_allows(self) -> bool:
+        """Stepping to tick k+1 publishes it: allowed while k+1 is within the window of the
+        last tick the recorder holds."""
+        window = self.config.recorder_window_ticks
+        return not window or self.state.tick + 1 - self._recorded_tick <= window
+
+    def waiting_for_recorder(self) -> str | None:
+        """'pliobot_recorder (...)' while a valid command waits for the recorder, else None."""
+        if self._held_rates is None:
+            return None
+        return (f"{contract.GRAPH_NODES['recorder']} (recorded up to tick "
+                f"{self._recorded_tick}, the sim at tick {self.state.tick})")
+
+    def _on_command_data(self, data: bytes) -> None:
+        """Read from its CDR bytes (mcap_io.cdr_joint_state: a few us, not rclpy's decoding)."""
         if self.done or self.failed or not self.started:
             return
-        stamp_ns = time_to_ns(msg.header.stamp)
+        try:
+            msg = cdr_joint_state(data)
+        except (ValueError, struct.error) as error:
+            self._fault("refused", f"unreadable JointState ({error})")
+            return
+        self._on_command(msg, msg.stamp_ns)
+
+    def _on_command(self, msg, stamp_ns: int) -> None:
+        if self.done or self.failed or not self.started:
+            return
         now_ns = self.state.tick * self.ts_ns
+        if self.config.lockstep and stamp_ns != now_ns:
+            if stamp_ns < 0 or stamp_ns % self.ts_ns:
+                kind = "refused"
+            elif stamp_ns == now_ns - self.ts_ns:
+                kind = "duplicate"
+            else:
+                kind = "stale" if stamp_ns < now_ns else "future"
+            self._fault(kind, f"stamp {stamp_ns} ns for the tick stamped {now_ns} ns")
+            return
+        if self._held_rates is not None:          # this tick's command came already
+            self._fault("duplicate", f"a second command for the tick stamped {now_ns} ns")
+            return
         try:
             rates = joint_state_to_array(msg, "velocity", topic=contract.ACTUATOR_RATES.name)
         except ContractError as error:
-            self.refused_commands += 1
-            self._report(WARN, f"refused command: {error}", tick=self.state.tick,
-                         using="last good command")
-            rates = None
+            self._fault("refused", str(error).removeprefix(f"{contract.ACTUATOR_RATES.name}: "),
+                        source=str(error))
+            return
         if self.config.lockstep:
-            if stamp_ns != now_ns:
-                if rates is not None:  # a late answer to an earlier tick: ignore it
-                    self._report(WARN, "command stamp does not answer the current tick",
-                                 stamp_ns=stamp_ns, expected_ns=now_ns)
+            if not self._recorder_allows():
+                self._held_rates = rates      # stepped when the recorder has caught up
+                self.recorder_waits += 1
                 return
-            self._advance(self._last_good if rates is None else rates)
-        elif rates is not None:
+            self._advance(rates)
+        else:
             self._latest_rates = rates
+            self._latest_wall = time.monotonic()
+            self._held_still = False
 
     def _advance(self, rates: np.ndarray) -> None:
         self._last_good = np.asarray(rates, dtype=float).copy()
@@ -124,14 +285,51 @@ class SimNode(Node):
             self.done = True
         self._publish_state()
         if self.done:
+            self._sync_clamped()
             self._report(OK, "duration reached", tick=self.state.tick,
-                         clamped_rates=self.state.clamped_rate_count,
-                         refused_commands=self.refused_commands, timeouts=self.timeouts)
+                         recorder_waits=self.recorder_waits, **self.tally.summary())
+            self.publish_summary()
             self._finish()
 
+    def _sync_clamped(self) -> None:
+        """The simulator's count of saturated rates (and clipped strokes), into the tally."""
+        extra = self.state.clamped_rate_count - self.tally["clamped"]
+        if extra > 0:
+            self.tally.add("clamped", contract.ACTUATOR_RATES.name, n=extra)
+
+    def publish_summary(self) -> None:
+        """The input counts on /diagnostics (pliobot-run reads the last one of each node)."""
+        self._sync_clamped()
+        self.tally.changed = False
+        self._summary_sent = time.monotonic()
+        self._publish(contract.DIAGNOSTICS, diagnostic(
+            NODE_NAME, OK if not self.tally.total else WARN, SUMMARY,
+            ns_to_time(self.state.tick * self.ts_ns), **self.tally.summary()))
+
+    def on_stop(self) -> None:
+        """Called by run_node on SIGINT/SIGTERM: the final input counts."""
+        self.publish_summary()
+
     def _finish(self) -> None:
+        """The run is over: `on_finish` (in-process), and the process's exit status for run_node
+        (0 at the duration, 1 diverged, 8 when the domain is in use)."""
+        self.exit_status = 0 if self.done else (8 if self.domain_in_use else 1)
         if self.on_finish is not None:
             self.on_finish()
+
+    def flush(self, executor=None, timeout_s: float = 5.0) -> None:
+        """Before the process ends: with a recorder, spin until it holds the last tick (the
+        controller's answer to it included); then wait until every reader has acknowledged
+        every message (each up to `timeout_s`), so the last tick reaches the controller, the
+        recorder and the runner."""
+        deadline = time.monotonic() + timeout_s
+        while (self.config.recorder_window_ticks and executor is not None and self.done
+               and self._recorded_tick < self.state.tick and time.monotonic() < deadline):
+            executor.spin_once(timeout_sec=0.01)
+        deadline = time.monotonic() + timeout_s
+        for publisher in self._pubs.values():
+            left = max(0.0, deadline - time.monotonic())
+            publisher.wait_for_all_acked(Duration(seconds=left))
 
     # --- messages --------------------------------------------------------------------------
     def _publish(self, topic, msg) -> None:
@@ -185,6 +383,7 @@ class SimNode(Node):
         feet.effort = s.foot_normal_force_n.tolist()
         self._publish(contract.FOOT_CONTACTS, feet)
         self._waiting_since = time.monotonic()
+        self._wait_reported = False
 
     def _report(self, level: int, message: str, **values) -> None:
         text = message + "".join(f" {k}={v}" for k, v in values.items())
@@ -201,9 +400,11 @@ class SimNode(Node):
             NODE_NAME, level, message, ns_to_time(self.state.tick * self.ts_ns), **values))
 
     def destroy_node(self):
-        self.sim.close()
+        sim = getattr(self, "sim", None)
+        if sim is not None:
+            sim.close()
         super().destroy_node()
 
 
 def main(args=None):
-    run_node(SimNode, "pliobot-sim", args)
+    run_node(SimNode, "pliobot-sim", args, doc=__doc__, parameters=parameter_specs)
