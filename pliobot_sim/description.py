@@ -58,7 +58,8 @@ JOINT_RANGE_SAMPLES = 21
 def robot_frames(config: SimConfig | None = None) -> RobotFrames:
     """The TF frames of the robot `config` describes (default: config/'s), as the simulator builds it."""
     c = config if config is not None else SimConfig()
-    return RobotFrames(c.body, c.kinematics, leg_layout(c.kinematics, c.leg_dynamics, c.body.piezo_mass_kg))
+    return RobotFrames(c.body, c.kinematics, leg_layout(c.kinematics, c.leg_dynamics,
+                                                           piezo_model.mass_kg(c.piezo)))
 
 
 def _f(value) -> str:
