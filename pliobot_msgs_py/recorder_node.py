@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import dataclasses
 import sys
+import time
 from pathlib import Path
 
 from rclpy.clock import Clock, ClockType
@@ -41,7 +42,7 @@ from pliobot_msgs_py.ros.rosbag2_metadata import (ROSBAG2_METADATA_NAME, offered
                                                   type_hash)
 from pliobot_msgs_py.ros.node_main import destroyed_if_init_fails, run_node
 from pliobot_msgs_py.ros.readiness import when_heard
-from pliobot_msgs_py.ros.senders import identified_subscription
+from pliobot_msgs_py.ros.senders import HOLD_LIMIT_S, identified_subscription
 from pliobot_msgs_py.timing import TIMING
 from pliobot_msgs_py.ros.ros_params import declare_from_defaults, parameter_values
 
@@ -246,14 +247,23 @@ class RecorderNode(Node):
 
     def drain(self, executor, idle_spins: int = 3, max_spins: int = 200) -> None:
         """After a stop signal: take what already reached this process (callbacks still queued)
-        until `idle_spins` spins of 20 ms in a row write nothing, at most `max_spins`."""
+        until `idle_spins` spins of 20 ms in a row write nothing, at most `max_spins`; and while
+        a subscription holds messages whose publisher discovery has not yet named (on a loaded
+        host a signal can come first), until they are named or become foreign
+        (senders.HOLD_LIMIT_S after they came)."""
         idle, total = 0, sum(self.writer.message_count.values())
-        for _ in range(max_spins):
+        deadline = time.monotonic() + HOLD_LIMIT_S + 1.0
+        spins = 0
+        while True:
             executor.spin_once(timeout_sec=0.02)
+            spins += 1
             now = sum(self.writer.message_count.values())
             idle = idle + 1 if now == total else 0
             total = now
-            if idle >= idle_spins:
+            if any(s.held_count for s in self.subscribed.values()):
+                if time.monotonic() > deadline:
+                    return
+            elif idle >= idle_spins or spins >= max_spins:
                 return
 
     def finish(self) -> None:

@@ -193,6 +193,11 @@ class IdentifiedSubscription:
         """The underlying rclpy subscription (counting, QoS); never spun by an executor."""
         return self._sub
 
+    @property
+    def held_count(self) -> int:
+        """Messages held back until discovery names their publisher."""
+        return len(self._held)
+
     def _drain(self) -> None:
         self._doorbell.cancel()     # first: a message arriving from now on rings again
         if self._destroyed:
