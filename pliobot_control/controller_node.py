@@ -34,7 +34,7 @@ from pliobot_msgs_py.convert import (
     ContractError, array_to_joint_state, checked_yaw_setpoint, joint_state_to_array,
     yaw_setpoint_from_message,
 )
-from pliobot_msgs_py.diagnostics import ERROR, OK, SUMMARY, WARN, FaultTally, diagnostic
+from pliobot_msgs_py.diagnostics import ERROR, OK, WARN, FaultTally, diagnostic
 from pliobot_msgs_py.params import declared_in, defaults, from_params, param, specs
 from pliobot_msgs_py.limits import MAX_PATH_POSES
 from pliobot_msgs_py.mcap_io import (
@@ -418,10 +418,8 @@ class ControllerNode(Node):
 
     def publish_summary(self) -> None:
         """The input counts on /diagnostics (pliobot-run reads the last one of each node)."""
-        self.tally.changed = False
         self._summary_sent = time.monotonic()
-        self._diag_pub.publish(diagnostic(NODE_NAME, OK if not self.tally.total else WARN,
-                                          SUMMARY, **self.tally.summary()))
+        self._diag_pub.publish(self.tally.report(NODE_NAME))
 
     def on_stop(self) -> None:
         """Called by run_node on SIGINT/SIGTERM: the final input counts."""

@@ -21,7 +21,7 @@ from rclpy.node import Node
 from pliobot_msgs_py import contract
 from pliobot_msgs_py.convert import ns_to_time, time_to_ns, yaw_setpoint_message, yaw_to_quaternion
 from pliobot_msgs_py.mcap_io import cdr_leading_stamp_ns
-from pliobot_msgs_py.diagnostics import OK, SUMMARY, WARN, FaultTally, diagnostic
+from pliobot_msgs_py.diagnostics import OK, WARN, FaultTally, diagnostic
 from pliobot_msgs_py.ros.node_main import destroyed_if_init_fails, run_node
 from pliobot_msgs_py.params import declared_in, defaults, from_params, param, specs
 from pliobot_msgs_py.ros.readiness import when_matched
@@ -107,9 +107,7 @@ class MissionNode(Node):
 
     def publish_summary(self) -> None:
         """The input counts on /diagnostics (pliobot-run reads the last one of each node)."""
-        self.tally.changed = False
-        self._diag_pub.publish(diagnostic(NODE_NAME, OK if not self.tally.total else WARN,
-                                          SUMMARY, **self.tally.summary()))
+        self._diag_pub.publish(self.tally.report(NODE_NAME))
 
     def on_stop(self) -> None:
         """Called by run_node on SIGINT/SIGTERM: the final input counts."""

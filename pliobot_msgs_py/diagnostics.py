@@ -73,6 +73,12 @@ class FaultTally:
         return {f"{source} on {topic}": n for (kind, topic, source), n in self._by_key.items()
                 if kind == "foreign"}
 
+    def report(self, name: str, stamp: Time | None = None) -> DiagnosticArray:
+        """Node `name`'s input summary for /diagnostics (SUMMARY; pliobot-run reads the last one
+        of each node); the tally counts as reported until its next fault."""
+        self.changed = False
+        return diagnostic(name, OK if not self.total else WARN, SUMMARY, stamp, **self.summary())
+
     def summary(self) -> dict[str, str]:
         """The counts as diagnostic key/values (every kind, then the foreign publishers)."""
         values = {kind: str(n) for kind, n in self.counts.items()}

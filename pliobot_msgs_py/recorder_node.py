@@ -34,7 +34,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
 from pliobot_msgs_py import contract
-from pliobot_msgs_py.diagnostics import ERROR, OK, SUMMARY, WARN, FaultTally, diagnostic
+from pliobot_msgs_py.diagnostics import ERROR, WARN, FaultTally, diagnostic
 from pliobot_msgs_py.mcap_io import STAMP_FIRST_TYPES, McapTopicWriter, cdr_leading_stamp_ns
 from pliobot_msgs_py.params import ParameterError, declared_in, defaults, from_params, param, specs
 from pliobot_msgs_py.provenance import provenance
@@ -187,9 +187,7 @@ class RecorderNode(Node):
 
     def publish_summary(self) -> None:
         """The input counts on /diagnostics (pliobot-run reads the last one of each node)."""
-        self.tally.changed = False
-        self._diag_pub.publish(diagnostic(NODE_NAME, OK if not self.tally.total else WARN,
-                                          SUMMARY, **self.tally.summary()))
+        self._diag_pub.publish(self.tally.report(NODE_NAME))
 
     def on_stop(self) -> None:
         """Called by run_node on SIGINT/SIGTERM: the final input counts."""

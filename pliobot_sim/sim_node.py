@@ -40,7 +40,7 @@ from pliobot_msgs_py.convert import (
 )
 from pliobot_msgs_py.mcap_io import cdr_joint_state, cdr_leading_stamp_ns
 from pliobot_msgs_py.params import ParameterError
-from pliobot_msgs_py.diagnostics import ERROR, OK, SUMMARY, WARN, FaultTally, diagnostic
+from pliobot_msgs_py.diagnostics import ERROR, OK, WARN, FaultTally, diagnostic
 from pliobot_msgs_py.ros.ros_params import declare_from_defaults, parameter_values
 from pliobot_msgs_py.ros.node_main import destroyed_if_init_fails, run_node
 from pliobot_msgs_py.ros.senders import full_name, identified_subscription
@@ -300,11 +300,9 @@ class SimNode(Node):
     def publish_summary(self) -> None:
         """The input counts on /diagnostics (pliobot-run reads the last one of each node)."""
         self._sync_clamped()
-        self.tally.changed = False
         self._summary_sent = time.monotonic()
-        self._publish(contract.DIAGNOSTICS, diagnostic(
-            NODE_NAME, OK if not self.tally.total else WARN, SUMMARY,
-            ns_to_time(self.state.tick * self.ts_ns), **self.tally.summary()))
+        self._publish(contract.DIAGNOSTICS,
+                      self.tally.report(NODE_NAME, ns_to_time(self.state.tick * self.ts_ns)))
 
     def on_stop(self) -> None:
         """Called by run_node on SIGINT/SIGTERM: the final input counts."""
