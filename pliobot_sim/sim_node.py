@@ -96,6 +96,7 @@ class SimNode(Node):
         self.failed: str | None = None
         self.domain_in_use = False
         self.on_finish = None  # called once when the run ends (duration reached or diverged)
+        self.on_time = None    # (t_s, callback): called once when the sim time reaches t_s
         self.exit_status: int | None = None   # set when the run ends (run_node exits with it)
         self.published_count = {name: 0 for name in self._pubs}
         self.tally = FaultTally()
@@ -283,6 +284,9 @@ class SimNode(Node):
             return
         if self.config.duration_s and self.state.time_s >= self.config.duration_s - 1e-12:
             self.done = True
+        if self.on_time is not None and self.state.time_s >= self.on_time[0]:
+            callback, self.on_time = self.on_time[1], None
+            callback()
         self._publish_state()
         if self.done:
             self._sync_clamped()

@@ -487,7 +487,9 @@ def run_in_process(scenario: Scenario, record: str | None = None, gui: bool = Fa
         # The executor's own loop runs until a future completes, and its time-out is only looked
         # at when its event queue runs dry, which a busy lockstep never lets it: so a wall
         # timer of the runner's completes the spin's future every 0.25 s (the watchdog, the
-        # progress lines, a stop signal), and the sim's end completes it at once.
+        # progress lines, a stop signal), and the sim's end completes it at once, as does each
+        # tenth of the run when progress is printed line by line (a fast run's tenths would
+        # otherwise fall between two timer wakes).
         spinning = {"future": None}
 
         def wake():
@@ -499,6 +501,8 @@ def run_in_process(scenario: Scenario, record: str | None = None, gui: bool = Fa
         sim.on_finish = wake
         start = time.monotonic()
         next_report = 0.1
+        if progress is not None and not getattr(progress, "continuous", False):
+            sim.on_time = (next_report * scenario.duration_s - 1e-12, wake)
         last_tick, last_progress = -1, time.monotonic()
         stalled = None
         while not (sim.done or sim.failed) and time.monotonic() - start < max_wall_s \
@@ -514,6 +518,8 @@ def run_in_process(scenario: Scenario, record: str | None = None, gui: bool = Fa
                 stalled = f"{who_stalled(nodes)} for {now - last_progress:.1f} s"
                 break
             next_report = _report_progress(progress, scenario, sim.state.time_s, next_report)
+            if progress is not None and not getattr(progress, "continuous", False):
+                sim.on_time = (next_report * scenario.duration_s - 1e-12, wake)
         wall = time.monotonic() - start
         recorder = nodes.get("pliobot_recorder")
         if recorder is not None:  # let the last tick's messages reach the recorder
