@@ -30,6 +30,7 @@ from pliobot_msgs_py.ros.scene import ROBOT_DESCRIPTION_TOPIC, SCENE_TOPIC
 from pliobot_msgs_py.ros.rosbag2_metadata import type_hash
 from pliobot_msgs_py.ros.tf_message import TF_QOS, TF_STATIC_QOS, TF_STATIC_TOPIC, TF_TOPIC
 from pliobot_sim.description import robot_description
+from quaternion_oracle import compose, rotate
 
 SCENARIO = """\
 description: "A short straight trot on the rigid legs, for the visual channels' test"
@@ -45,29 +46,13 @@ mission:
 TOL_M = 1e-12
 
 
-def _rotate(q, v):
-    x, y, z, w = q
-    u = np.array([x, y, z])
-    v = np.asarray(v, dtype=float)
-    return v + 2.0 * np.cross(u, np.cross(u, v) + w * v)
-
-
-def _compose(a, b):
-    (ta, qa), (tb, qb) = a, b
-    x1, y1, z1, w1 = qa
-    x2, y2, z2, w2 = qb
-    q = (w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2, w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-         w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2, w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2)
-    return np.asarray(ta) + _rotate(qa, tb), q
-
-
 def _world(tree: dict, frame: str):
     if frame == WORLD_FRAME:
         return np.zeros(3), (0.0, 0.0, 0.0, 1.0)
     parent, tr = tree[frame]
     own = ((tr.translation.x, tr.translation.y, tr.translation.z),
            (tr.rotation.x, tr.rotation.y, tr.rotation.z, tr.rotation.w))
-    return _compose(_world(tree, parent), own)
+    return compose(_world(tree, parent), own)
 
 
 @pytest.fixture(scope="module")

@@ -25,25 +25,9 @@ from pliobot_msgs_py.schemas import ros2msg_schema
 from pliobot_sim.config import SimConfig
 from pliobot_sim.description import robot_frames
 from pliobot_sim.model.body import leg_to_body
+from quaternion_oracle import compose, rotate
 
 TOL_M = 1e-12
-
-
-def _rotate(q, v):
-    x, y, z, w = q
-    u = np.array([x, y, z])
-    v = np.asarray(v, dtype=float)
-    return v + 2.0 * np.cross(u, np.cross(u, v) + w * v)
-
-
-def _compose(a, b):
-    """(translation, quaternion) of pose b expressed in a's parent: a * b."""
-    (ta, qa), (tb, qb) = a, b
-    x1, y1, z1, w1 = qa
-    x2, y2, z2, w2 = qb
-    q = (w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2, w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-         w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2, w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2)
-    return np.asarray(ta) + _rotate(qa, tb), q
 
 
 def _poses_in_world(transforms: dict) -> dict:
@@ -53,7 +37,7 @@ def _poses_in_world(transforms: dict) -> dict:
     def resolve(frame):
         if frame not in out:
             parent, t, q = transforms[frame]
-            out[frame] = _compose(resolve(parent), (t, q))
+            out[frame] = compose(resolve(parent), (t, q))
         return out[frame]
 
     for frame in transforms:
@@ -154,7 +138,7 @@ def test_feet_through_the_decoded_tree_are_the_kinematics(recording, frames):
                                  for child, (parent, tr) in tree.items()})
         for leg, foot in enumerate(FOOT_NAMES, start=1):
             d = kin.foot_from_actuators(actuators[2 * leg - 2], actuators[2 * leg - 1])
-            expected = position + _rotate(q, frames.mounts_m[leg - 1] + leg_to_body(d))
+            expected = position + rotate(q, frames.mounts_m[leg - 1] + leg_to_body(d))
             worst = max(worst, float(np.max(np.abs(poses[foot][0] - expected))))
     print(f"largest foot difference through the decoded /tf: {worst:.3g} m")
     assert worst < TOL_M
