@@ -370,6 +370,12 @@ class Progress:
             self._drawn = False
 
 
+def _stall_limit_s(stall_s: float, tick: int) -> float:
+    """Wall time without a tick after which the watchdog ends the run: `stall_s`, and for the
+    first tick (tick or stamp 0) FIRST_TICK_ALLOWANCE_S more."""
+    return stall_s + (FIRST_TICK_ALLOWANCE_S if tick == 0 else 0.0)
+
+
 def _report_progress(progress, scenario: Scenario, t_s: float, next_report: float) -> float:
     """Call `progress` with a SimTime line when a tenth of the run has passed (or at every call
     for a continuous one, a terminal's bar); returns the next tenth to report."""
@@ -513,8 +519,7 @@ def run_in_process(scenario: Scenario, record: str | None = None, gui: bool = Fa
             now = time.monotonic()
             if sim.state.tick != last_tick or not sim.started:
                 last_tick, last_progress = sim.state.tick, now
-            elif now - last_progress > stall_s + (FIRST_TICK_ALLOWANCE_S if last_tick == 0
-                                                  else 0.0):
+            elif now - last_progress > _stall_limit_s(stall_s, last_tick):
                 stalled = f"{who_stalled(nodes)} for {now - last_progress:.1f} s"
                 break
             next_report = _report_progress(progress, scenario, sim.state.time_s, next_report)
@@ -696,8 +701,7 @@ def run_processes(scenario: Scenario, record: str | None = None, gui: bool = Fal
             now = time.monotonic()
             if seen["t_ns"] != last_ns or seen["odom"] is None:
                 last_ns, last_progress = seen["t_ns"], now
-            elif now - last_progress > stall_s + (FIRST_TICK_ALLOWANCE_S if seen["t_ns"] == 0
-                                                  else 0.0):
+            elif now - last_progress > _stall_limit_s(stall_s, seen["t_ns"]):
                 tick = seen["t_ns"] // 1_000_000
                 if seen["rates_ns"] < seen["t_ns"]:
                     who = (f"pliobot_mission (no yaw setpoint for tick {tick})"
