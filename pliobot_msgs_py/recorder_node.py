@@ -243,25 +243,26 @@ class RecorderNode(Node):
         msg.clock.sec = 2**31 - 1                 # recorded "everything": the sim waits no more
         self._progress_pub.publish(msg)
 
-    def drain(self, executor, idle_spins: int = 3, max_spins: int = 200) -> None:
+    def drain(self, executor, idle_s: float = 0.06, max_s: float = 4.0) -> None:
         """After a stop signal: take what already reached this process (callbacks still queued)
-        until `idle_spins` spins of 20 ms in a row write nothing, at most `max_spins`; and while
-        a subscription holds messages whose publisher discovery has not yet named (on a loaded
-        host a signal can come first), until they are named or become foreign
-        (senders.HOLD_LIMIT_S after they came)."""
-        idle, total = 0, sum(self.writer.message_count.values())
-        deadline = time.monotonic() + HOLD_LIMIT_S + 1.0
-        spins = 0
+        until `idle_s` of wall time in a row writes nothing, at most `max_s` (wall time, not
+        spins: a spin that runs a timer returns at once); and while a subscription holds
+        messages whose publisher discovery has not yet named (on a loaded host a signal can
+        come first), until they are named or become foreign (senders.HOLD_LIMIT_S after they
+        came)."""
+        total = sum(self.writer.message_count.values())
+        start = last_write = time.monotonic()
+        deadline = start + HOLD_LIMIT_S + 1.0
         while True:
             executor.spin_once(timeout_sec=0.02)
-            spins += 1
-            now = sum(self.writer.message_count.values())
-            idle = idle + 1 if now == total else 0
-            total = now
+            now = time.monotonic()
+            written = sum(self.writer.message_count.values())
+            if written != total:
+                total, last_write = written, now
             if any(s.held_count for s in self.subscribed.values()):
-                if time.monotonic() > deadline:
+                if now > deadline:
                     return
-            elif idle >= idle_spins or spins >= max_spins:
+            elif now - last_write >= idle_s or now - start >= max_s:
                 return
 
     def finish(self) -> None:

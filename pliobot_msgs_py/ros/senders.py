@@ -22,11 +22,15 @@ condition), runs `_drain` in its own thread: it cancels the timer, then takes ev
 message. Per message that is one C call and one dictionary look-up; no message is decoded
 before its sender is known, so a flood of foreign messages costs O(1) each.
 
-Identification: the first message of an unknown GID is looked up by name. The expected node's
-first publisher is taken as the graph's own and kept (one per expected node name); any other
-GID is foreign, whatever its node's name (a second node of the same name is a second graph).
-A GID whose node is not yet named (discovery delivers names shortly after endpoints) while an
-expected sender is still unidentified is held back, in order and bounded, and looked up again
+Identification: the expected node's first publisher is taken as the graph's own and kept (one
+per expected node name); any other GID is foreign, whatever its node's name (a second node of
+the same name is a second graph). Expected publishers are learnt before their first message:
+every `LEARN_PERIOD_S` while one is unidentified, the topic's publishers are read from
+discovery. So a node's last message is its own even when the node has left the graph before the
+message is taken (a loaded host delivers a summary after its sender has exited, and a gone
+publisher can no longer be named). The first message of a still unknown GID is looked up by
+name; one whose node is not yet named (discovery delivers names shortly after endpoints) while
+an expected sender is unidentified is held back, in order and bounded, and looked up again
 every `RETRY_PERIOD_S` until named or `HOLD_LIMIT_S` passes (then foreign).
 """
 
@@ -45,6 +49,9 @@ RCL_RET_OK = 0
 RCL_RET_SUBSCRIPTION_TAKE_FAILED = 401
 GID_SIZE = 16                       # RMW_GID_STORAGE_SIZE in ROS 2 Jazzy
 RETRY_PERIOD_S = 0.005
+LEARN_PERIOD_S = 0.1
+"""Period of the discovery read that learns expected publishers before their first message (one
+timer per node for all its identified subscriptions, stopped while every sender is known)."""
 HOLD_LIMIT_S = 10.0
 HOLD_MAX_MESSAGES = 1000
 """Messages of not yet named publishers held back, at most (older ones are counted foreign)."""
@@ -236,14 +243,35 @@ class IdentifiedSubscription:
         else:
             self._on_foreign(verdict)
 
+    @property
+    def identified(self) -> bool:
+        """Whether every expected sender's publisher is known."""
+        return len(set(self.own.values())) == len(self._own_names)
+
+    def _learn(self) -> dict[bytes, str | None]:
+        """Read the topic's publishers from discovery and keep each expected node's first one as
+        own. Returns GID -> node name (None if not yet named) of every publisher listed."""
+        names: dict[bytes, str | None] = {}
+        for info in self.node.get_publishers_info_by_topic(self.topic_name):
+            gid = bytes(info.endpoint_gid)[:GID_SIZE]
+            name = (None if info.node_name in UNKNOWN_NAMES
+                    else full_name(info.node_name, info.node_namespace))
+            names[gid] = name
+            if (name in self._own_names and gid not in self.own and gid not in self.foreign
+                    and self._own_names[name] not in self.own.values()):
+                self.own[gid] = self._own_names[name]
+        return names
+
     def _identify(self, gid: bytes, give_up: bool = False):
         """True (an expected node's publisher, now kept as own), a foreign source text, or None
         (not yet named while an expected sender is unidentified: hold its messages back)."""
-        name = self._node_of(gid)
+        name = self._learn().get(gid)
+        if gid in self.own:
+            return True
         if name in self._own_names and self._own_names[name] not in self.own.values():
             self.own[gid] = self._own_names[name]
             return True
-        if name is None and not give_up and len(set(self.own.values())) < len(self._own_names):
+        if name is None and not give_up and not self.identified:
             return None
         if name is None:
             source = f"an unnamed publisher (GID {gid.hex()})"
@@ -253,14 +281,6 @@ class IdentifiedSubscription:
             source = name
         self.foreign[gid] = source
         return source
-
-    def _node_of(self, gid: bytes) -> str | None:
-        for info in self.node.get_publishers_info_by_topic(self.topic_name):
-            if bytes(info.endpoint_gid)[:GID_SIZE] == gid:
-                if info.node_name in UNKNOWN_NAMES:
-                    return None
-                return full_name(info.node_name, info.node_namespace)
-        return None
 
     def _hold(self, gid: bytes, data: bytes) -> None:
         if len(self._held) >= HOLD_MAX_MESSAGES:
@@ -311,21 +331,34 @@ class IdentifiedSubscription:
 
 
 def _register(node, sub: IdentifiedSubscription) -> None:
-    """Keep `sub` on `node` and have node.destroy_node() destroy it first (its rcl callback
-    points at one of the node's timers)."""
+    """Keep `sub` on `node`, learn its senders on the node's one learning timer, and have
+    node.destroy_node() destroy it first (its rcl callback points at one of the node's timers)."""
     subs = getattr(node, "_identified_subscriptions", None)
     if subs is None:
         subs = node._identified_subscriptions = []
         original = node.destroy_node
 
+        def learn():
+            pending = [each for each in subs if not each.identified]
+            for each in pending:
+                each._learn()
+            if all(each.identified for each in pending):
+                node._sender_learner.cancel()
+
         def destroy_node():
             for each in list(subs):
                 each.destroy()
             subs.clear()
+            node.destroy_timer(node._sender_learner)
             return original()
 
+        node._sender_learner = node.create_timer(
+            LEARN_PERIOD_S, _no_argument(learn), clock=Clock(clock_type=ClockType.STEADY_TIME))
         node.destroy_node = destroy_node
     subs.append(sub)
+    sub._learn()
+    if not sub.identified and node._sender_learner.is_canceled():
+        node._sender_learner.reset()
 
 
 def identified_subscription(node, topic, on_own: Callable[[bytes], None],

@@ -50,7 +50,7 @@ def test_recorder_finishes_its_file_on_a_signal_with_every_message(tmp_path, ros
         node.destroy_node()
     assert child.returncode == 0, err
     values = [m.data for _, _, m in read_ros2_messages(out, [contract.YAW.name])]
-    assert values == [float(k) for k in range(COUNT)]
+    assert values == [float(k) for k in range(COUNT)], err
     # and its own input summary on /diagnostics, its last word (nothing foreign came)
     summaries = [m.status[0] for _, _, m in read_ros2_messages(out, [contract.DIAGNOSTICS.name])]
     assert [(s.name, s.message) for s in summaries] == [("pliobot_recorder", "input summary")]
