@@ -22,14 +22,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from pliobot_msgs_py.names import ACTUATOR_NAMES
+from pliobot_sim import _tick_kernels as tk
 from pliobot_sim.bullet import connect, pb
+from pliobot_sim.compiled import entry_point
 from pliobot_sim.config import SimConfig
 from pliobot_sim.legs.base import LegModel
 from pliobot_sim.legs.compliant import CompliantLegs
 from pliobot_sim.legs.rigid import RigidLegs
 from pliobot_sim.model import hinge as hinge_model
 from pliobot_sim.model import piezo as piezo_model
-from pliobot_sim.model.body import hinge_stiffness_vector, leg_layout
+from pliobot_sim.model.body import LEG_POINTS, hinge_stiffness_vector, leg_layout
 from pliobot_sim.robot_build import RobotHandles, build_robot
 
 LEG_MODELS: dict[str, type[LegModel]] = {"piezo": CompliantLegs, "rigid": RigidLegs}
@@ -83,6 +85,13 @@ class Simulator:
         self.legs: LegModel | None = None
         self.time_s = 0.0
         self.tick = 0
+        self.time_split = False       # time Bullet and the legs' sub-steps apart (benchmarks)
+        # The tick's kernels, entered without numba's per-call dispatch (pliobot_sim.compiled).
+        zeros3, zeros8, rot = (0.0, 0.0, 0.0), np.zeros(8), (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+        self._command = entry_point(tk.command, zeros8, zeros8, 1.0, 1.0, 1e-3, zeros8, zeros8)
+        self._state_kernel = entry_point(tk.state, zeros3, (0.0, 0.0, 0.0, 1.0), zeros3, zeros3, rot,
+                                         np.zeros((2, 108))[1], 0, np.zeros(4), np.zeros(16), np.zeros((16, 2)),
+                                         zeros8, zeros8, zeros8, 0.0, 1.0, 1.0, np.zeros(tk.STATE_SIZE))
         self.bullet_wall_s = 0.0
         self.contact_wall_s = 0.0
 
@@ -109,6 +118,8 @@ class Simulator:
                                                        z_sole + s.initial_clearance_m], orn)
         self._id = r.body_id
         self.legs = self.leg_model(c, r, cl)
+        self._d_offset = 12 * LEG_POINTS.index("D")     # the sole centres in the legs' points
+        self._penetration_limit_m = s.diverge_penetration_factor * c.contact.damping_depth_m
         self._p_cmd = np.zeros(8)
         self._p = np.zeros(8)
         self._v = np.zeros(8)
@@ -178,14 +189,10 @@ class Simulator:
         return state
 
     def _check_rates(self, rates) -> np.ndarray:
-        array = np.asarray(rates, dtype=float)
+        array = np.ascontiguousarray(rates, dtype=float)
         if array.shape != (8,):
             raise ValueError(f"rates must have shape (8,) in order {', '.join(ACTUATOR_NAMES)}; "
                              f"got shape {array.shape}")
-        bad = ~np.isfinite(array)
-        if bad.any():
-            i = int(np.argmax(bad))
-            raise ValueError(f"rate of actuator {ACTUATOR_NAMES[i]} is {array[i]!r} (must be finite)")
         return array
 
     def step(self, rates_m_per_s) -> SimState:
@@ -195,86 +202,85 @@ class Simulator:
         s = self.config.sim
         rates = self._check_rates(rates_m_per_s)
         ts = s.control_period_s
-        limited = np.clip(rates, -s.rate_saturation_m_per_s, s.rate_saturation_m_per_s)
-        target = self._p_cmd + limited * ts
-        clipped = np.clip(target, -self.stroke_m, self.stroke_m)
-        self._clamped += int(np.count_nonzero((limited != rates) | (clipped != target)))
-        eff_rate = (clipped - self._p_cmd) / ts
+        clipped, eff_rate = np.empty(8), np.empty(8)
+        bad, clamped = self._command(rates, self._p_cmd, s.rate_saturation_m_per_s, self.stroke_m, ts,
+                                  clipped, eff_rate)
+        if bad >= 0:
+            raise ValueError(f"rate of actuator {ACTUATOR_NAMES[bad]} is {float(rates[bad])!r} (must be finite)")
+        self._clamped += clamped
         self._p_cmd = clipped
         legs = self.legs
         legs.start_tick(clipped, ts)
         dt = s.physics_dt_s
-        bullet = contact = 0.0
-        clock = time.perf_counter
-        step_sim = pb.stepSimulation
-        cid = self.client._client
-        for j in range(s.substeps):
-            t0 = clock()
-            legs.substep(dt, j * dt)
-            t1 = clock()
-            step_sim(physicsClientId=cid)
-            bullet += clock() - t1
-            contact += t1 - t0
-        self.bullet_wall_s += bullet
-        self.contact_wall_s += contact
+        if self.time_split:
+            self._timed_substeps(legs.substep, dt)
+        else:
+            legs.substeps(dt, s.substeps)
         self.tick += 1
         self.time_s = self.tick * ts
         legs.finish_tick()
         self._v = eff_rate            # the actuator tips follow the command exactly
         self._p = clipped.copy()
         self._force = legs.actuator_forces(clipped)
-        state = self._state()
-        self._check_divergence(state)
-        return state
+        return self._state(check=True)
+
+    def _timed_substeps(self, substep, dt: float) -> None:
+        """The sub-steps with Bullet's and the legs' wall time added up apart."""
+        clock, step_sim, cid = time.perf_counter, pb.stepSimulation, self.client._client
+        bullet = contact = 0.0
+        for j in range(self.config.sim.substeps):
+            t0 = clock()
+            substep(dt, j * dt)
+            t1 = clock()
+            step_sim(physicsClientId=cid)
+            bullet += clock() - t1
+            contact += t1 - t0
+        self.bullet_wall_s += bullet
+        self.contact_wall_s += contact
 
     # -- state ---------------------------------------------------------------------------------
 
-    def _feet_world(self, pos, rot: np.ndarray) -> np.ndarray:
-        """Sole centres D (4, 3) in the world, with the soles' rise on their legs."""
-        feet = self.legs.feet_body_m() @ rot.T + pos
-        feet[:, 2] += self.legs.sole_rise_m
-        return feet
-
     def foot_positions_leg_m(self) -> np.ndarray:
         """(4, 2) sole centres D in each leg's frame (x forward, y up, origin O), from the body's pose."""
-        cl = self.client
-        pos, orn = cl.getBasePositionAndOrientation(self._id)
-        rot = np.array(cl.getMatrixFromQuaternion(orn)).reshape(3, 3)
-        body = (self._feet_world(pos, rot) - np.array(pos)) @ rot - self.robot.mounts_m
+        st = self._state()
+        rot = np.array(pb.getMatrixFromQuaternion(st.orientation_xyzw)).reshape(3, 3)
+        body = (st.foot_position_m - st.position_m) @ rot - self.robot.mounts_m
         return body[:, [0, 2]]
 
-    def _state(self) -> SimState:
-        cl = self.client
-        pos, orn = cl.getBasePositionAndOrientation(self._id)
-        lin, ang = cl.getBaseVelocity(self._id)
-        x, y, z, w = orn
-        yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-        rot = np.array(cl.getMatrixFromQuaternion(orn)).reshape(3, 3)
-        fn, ft = self.legs.foot_forces()
-        return SimState(
-            time_s=self.time_s, tick=self.tick, position_m=np.array(pos), orientation_xyzw=np.array(orn),
-            linear_velocity_m_s=np.array(lin), angular_velocity_rad_s=np.array(ang), yaw_rad=yaw,
-            actuator_position_m=self._p.copy(), actuator_velocity_m_s=self._v.copy(),
-            actuator_force_n=self._force.copy(), foot_position_m=self._feet_world(pos, rot),
-            foot_normal_force_n=fn, foot_tangential_force_n=ft,
-            max_penetration_m=self.legs.max_penetration_m, clamped_rate_count=self._clamped)
+    def _state(self, check: bool = False) -> SimState:
+        """The state now (pliobot_sim/_tick_kernels.state); with `check`, SimDivergedError if it
+        is outside the limits."""
+        cid, legs, s = self.client._client, self.legs, self.config.sim
+        pos, orn = pb.getBasePositionAndOrientation(self._id, physicsClientId=cid)
+        lin, ang = pb.getBaseVelocity(self._id, physicsClientId=cid)
+        rot = pb.getMatrixFromQuaternion(orn)
+        fn, ft = legs.corner_forces()
+        contiguous = np.ascontiguousarray           # the kernel's entry reads float64 C arrays only
+        out = np.empty(tk.STATE_SIZE)
+        verdict = self._state_kernel(
+            pos, orn, lin, ang, rot, legs.motion.points[1], self._d_offset, contiguous(legs.sole_rise_m, float),
+            contiguous(fn, float), contiguous(ft, float), self._p, self._v, self._force,
+            float(legs.max_penetration_m), s.diverge_speed_m_s, self._penetration_limit_m, out)
+        state = SimState(
+            time_s=self.time_s, tick=self.tick, position_m=out[tk.S_POS], orientation_xyzw=out[tk.S_ORN],
+            linear_velocity_m_s=out[tk.S_LIN], angular_velocity_rad_s=out[tk.S_ANG],
+            yaw_rad=float(out[tk.S_YAW]), actuator_position_m=out[tk.S_P], actuator_velocity_m_s=out[tk.S_V],
+            actuator_force_n=out[tk.S_F], foot_position_m=out[tk.S_FEET].reshape(4, 3),
+            foot_normal_force_n=out[tk.S_FN], foot_tangential_force_n=out[tk.S_FT].reshape(4, 2),
+            max_penetration_m=legs.max_penetration_m, clamped_rate_count=self._clamped)
+        if check and verdict != tk.STATE_OK:
+            self._check_divergence(state)
+        return state
 
     def _check_divergence(self, st: SimState) -> None:
-        s, cp = self.config.sim, self.config.contact
-        # fast path: all finite and well inside the limits (the checks below raise with the details)
-        vals = st.position_m.tolist() + st.orientation_xyzw.tolist() + st.actuator_position_m.tolist()
-        lx, ly, lz = st.linear_velocity_m_s.tolist()
-        speed2 = lx * lx + ly * ly + lz * lz
-        isfinite = math.isfinite
-        if (all(isfinite(v) for v in vals) and isfinite(speed2) and speed2 < (0.999 * s.diverge_speed_m_s) ** 2
-                and st.max_penetration_m <= s.diverge_penetration_factor * cp.damping_depth_m):
-            return
+        """Raise SimDivergedError naming the first quantity outside its limit, if any."""
+        s = self.config.sim
         for name, value in (("position_m", st.position_m), ("orientation_xyzw", st.orientation_xyzw),
                             ("linear_velocity_m_s", st.linear_velocity_m_s),
                             ("actuator_position_m", st.actuator_position_m)):
             if not np.all(np.isfinite(value)):
                 raise SimDivergedError(st.tick, name, value)
-        limit = s.diverge_penetration_factor * cp.damping_depth_m
+        limit = self._penetration_limit_m
         if st.max_penetration_m > limit:
             raise SimDivergedError(st.tick, f"penetration_m (limit {limit:g})", st.max_penetration_m)
         speed = float(np.linalg.norm(st.linear_velocity_m_s))

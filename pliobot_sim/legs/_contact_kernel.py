@@ -139,9 +139,10 @@ def substep_compliant(pos, lin, ang, rot, tau, dt, prm, feet_tick, leg_wrench, b
         The arrays as in the module docstring.
 
     Returns:
-        (fx, fy, fz, mx, my, mz, pen, newton_iterations, work): the force at the base's centre of
-        mass and the moment about it (world), the updated largest penetration, the most Newton
-        iterations any sole took, and the power -sum f . R v_rel of the prescribed feet (W).
+        ((fx, fy, fz), (mx, my, mz), pen, newton_iterations, work): the force at the base's centre
+        of mass and the moment about it (world; tuples, as pybullet takes them), the updated
+        largest penetration, the most Newton iterations any sole took, and the power
+        -sum f . R v_rel of the prescribed feet (W).
     """
     r00, r01, r02, r10, r11, r12, r20, r21, r22 = rot
     px, py, pz = pos
@@ -399,4 +400,4 @@ def substep_compliant(pos, lin, ang, rot, tau, dt, prm, feet_tick, leg_wrench, b
         mx += ay * fn - az * ty
         my += az * tx - ax * fn
         mz += ax * ty - ay * tx
-    return fx, fy, fz, mx, my, mz, pen, newton_max, work
+    return (fx, fy, fz), (mx, my, mz), pen, newton_max, work

@@ -1,7 +1,8 @@
 """The legs' prescribed motion and its actuator forces, compiled (numba): once per tick.
 
-`crank_cosines`, `prescribe_legs` and `advance_sole_angles` are one tick of legs.motion (the
-closed-chain poses at the tick's end, the feet's path over it, the legs' reaction on the body);
+`advance` is one tick of legs.motion (the closed-chain poses at the tick's end, the feet's path
+over it, the legs' reaction on the body), made of `crank_cosines`, the crank arms' angles
+atan2 + side acos (libm's, as every angle here), `prescribe_legs` and `advance_sole_angles`;
 `actuator_forces` the actuator forces along that motion by virtual work (cf. Eq. 19). Each is
 the pure-Python oracle in test/sim/reference_legs.py written over plain arrays, in the same
 operations and order, so the two agree to the last bit (test/sim/test_sim_kernel.py).
@@ -59,7 +60,7 @@ def prescribe_legs(alpha, p_end, kin, mounts, point_mass, ts, xh, acc, pts, jac,
     -sum X_k x m_k a_k of the lumped points (second differences over the tick).
 
     Args:
-        alpha (8,): the crank arms' angles, atan2(E) + side acos(c) (numpy's, see the caller).
+        alpha (8,): the crank arms' angles, atan2(E) + side acos(c).
         p_end (8,): actuator displacements at the tick's end (m); kin (K_SIZE,) as above.
         mounts (4, 3): the legs' hinges O in the body frame; point_mass (9,): LEG_POINTS' masses.
         ts: the control period (s).
@@ -150,12 +151,30 @@ def prescribe_legs(alpha, p_end, kin, mounts, point_mass, ts, xh, acc, pts, jac,
 @njit(cache=True)
 def advance_sole_angles(phi1, theta2_0, ts, feet_tick):
     """The sole angle phi over the next tick: phi0 += dphi ts, dphi = (wrap(phi1 - theta2_0) - phi0)
-    / ts, phi1 = angle(D - A1) at the tick's end (numpy's atan2, see the caller); feet_tick[:, 6:8]."""
+    / ts, phi1 = angle(D - A1) at the tick's end; feet_tick[:, 6:8]."""
     two_pi, pi = 2.0 * math.pi, math.pi
     for leg in range(4):
         phi0 = feet_tick[leg, 6] + feet_tick[leg, 7] * ts
         feet_tick[leg, 6] = phi0
         feet_tick[leg, 7] = (((phi1[leg] - theta2_0) + pi) % two_pi - pi - phi0) / ts
+
+
+@njit(cache=True)
+def advance(p_end, kin, side8, mounts, point_mass, ts, theta2_0, xh, acc, pts, jac, d1, lower, leg_wrench,
+            feet_tick, ex, ey, c, alpha, phi1):
+    """One tick to the displacements `p_end`: `crank_cosines`, alpha = atan2(ey, ex) + side8 acos(c),
+    `prescribe_legs`, phi1 = atan2(D - A1), `advance_sole_angles` (arrays as there; ex, ey, c,
+    alpha (8,) and phi1 (4,) are scratch). Returns False, changing nothing but the scratch, if an
+    actuator's displacement is out of the linkage's reach (the caller names it)."""
+    if not crank_cosines(p_end, kin, ex, ey, c):
+        return False
+    for m in range(8):
+        alpha[m] = math.atan2(ey[m], ex[m]) + side8[m] * math.acos(c[m])
+    prescribe_legs(alpha, p_end, kin, mounts, point_mass, ts, xh, acc, pts, jac, d1, lower, leg_wrench, feet_tick)
+    for leg in range(4):
+        phi1[leg] = math.atan2(lower[1, leg], lower[0, leg])
+    advance_sole_angles(phi1, theta2_0, ts, feet_tick)
+    return True
 
 
 @njit(cache=True)

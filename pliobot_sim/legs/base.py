@@ -6,11 +6,14 @@ contact law at the soles' corners and the frame plate's corners (the paper's Eq.
 and friction; docs/design.md section 4.4). Each tick the simulator calls
 
     start_tick(p_end, ts)       the legs' motion over the tick to the displacements p_end
-    substep(dt, tau)            before each Bullet step: apply the ground's and the legs' wrench
+    substeps(dt, count)         the tick's sub-steps: before each Bullet step, substep(dt, tau)
+                                applies the ground's and the legs' wrench
     finish_tick()               after the last sub-step
     actuator_forces(p_cmd)      the actuator forces along that motion
 
-and reads `feet_body_m()`, `sole_rise_m`, `foot_forces()` and `max_penetration_m` for the state.
+and reads `motion.points` (the legs' points at the tick's end), `sole_rise_m`, `corner_forces()`
+and `max_penetration_m` for the state (`feet_body_m()` and `foot_forces()` give the same per
+foot).
 A new model subclasses LegModel and is added to pliobot_sim.simulator.LEG_MODELS.
 """
 
@@ -18,6 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from pliobot_sim.bullet import pb
 from pliobot_sim.config import SimConfig
 from pliobot_sim.legs.motion import LegMotion
 from pliobot_sim.model.body import leg_point_masses, sole_corners_m
@@ -51,6 +55,13 @@ class LegModel:
         """Apply the sub-step's wrench on the body, `tau` s into the tick (pybullet clears it after each step)."""
         raise NotImplementedError
 
+    def substeps(self, dt: float, count: int) -> None:
+        """The tick's `count` sub-steps: `substep(dt, j dt)`, then one Bullet step, for each j."""
+        step, cid = pb.stepSimulation, self.client._client
+        for j in range(count):
+            self.substep(dt, j * dt)
+            step(physicsClientId=cid)
+
     def finish_tick(self) -> None:
         raise NotImplementedError
 
@@ -59,6 +70,11 @@ class LegModel:
 
     def foot_forces(self) -> tuple[np.ndarray, np.ndarray]:
         """Per foot, the normal force (4,) and the tangential force (4, 2), world, of the last sub-step."""
+        raise NotImplementedError
+
+    def corner_forces(self) -> tuple[np.ndarray, np.ndarray]:
+        """The 16 sole corners' normal force (16,) and tangential force (16, 2), world, of the
+        last sub-step (foot-major: corners 4 i .. 4 i + 3 are foot i's)."""
         raise NotImplementedError
 
     def feet_body_m(self) -> np.ndarray:

@@ -16,6 +16,7 @@ import math
 
 import numpy as np
 
+from pliobot_sim.compiled import entry_point
 from pliobot_sim.legs import _motion_kernels as kn
 from pliobot_sim.model.body import HINGE_MATRIX, LEG_POINTS, LegLayout
 
@@ -64,7 +65,7 @@ class LegMotion:
         kin[kn.K_U:kn.K_U + 4] = (*g.actuator1_direction_xy, *g.actuator2_direction_xy)
         kin[kn.K_E0:kn.K_E0 + 4] = (*g.actuator1_neutral_point_m, *g.actuator2_neutral_point_m)
         self.kin = kin
-        self.side8 = np.array(kinematics.connecting_link_sides * 4)
+        self.side8 = np.array(kinematics.connecting_link_sides * 4, dtype=float)
         self.mounts_m = np.array(mounts_m)
         self.point_masses = np.array(point_masses)
         self.neutral_angles = np.array(neutral_link_angles(layout))
@@ -82,33 +83,38 @@ class LegMotion:
         self.feet_tick[:, 0:3] = flat.reshape(9, 4, 3)[_D]
         self.leg_wrench = np.zeros(6)                   # the legs' reaction force, moment (body frame)
         self._ex, self._ey, self._c = np.zeros(8), np.zeros(8), np.zeros(8)
+        self._alpha, self._phi1 = np.zeros(8), np.zeros(4)
         self._acc = np.zeros(108)
         self._pts = np.zeros((4, 9, 2))
         self._jac = np.zeros((4, 6, 2))
         self._d1 = np.zeros((4, 2))
         self._lower = np.zeros((2, 4))                  # D - A1: x row, y row (contiguous for numpy's atan2)
         self._force = np.zeros(8)
+        # The kernels' fixed arguments, bound once, and their compiled entries (pliobot_sim.compiled).
+        self._advance_before_ts = (self.kin, self.side8, self.mounts_m, self.point_masses)
+        self._advance_after_ts = (self.theta2_neutral_rad, self.points, self._acc, self._pts, self._jac, self._d1,
+                                  self._lower, self.leg_wrench, self.feet_tick, self._ex, self._ey, self._c,
+                                  self._alpha, self._phi1)
+        self._forces_before_p = (self._acc, self.point_masses, self.neutral_angles, self.s_idx, self.s_val,
+                                 self.s_cnt)
+        self._forces_after_p = (self._pts, self._jac, self._d1, self.kin, self._force)
+        rot = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+        self._advance = entry_point(kn.advance, np.zeros(8), *self._advance_before_ts, 1e-3,
+                                    *self._advance_after_ts)
+        self._forces = entry_point(kn.actuator_forces, rot, 1.0, np.zeros((4, 6)), *self._forces_before_p,
+                                   np.zeros(8), *self._forces_after_p)
 
     def advance(self, p_end: np.ndarray, ts: float) -> None:
-        """One tick to the displacements `p_end` (8,): poses, feet's path, legs' reaction.
-
-        numpy's arctan2 and arccos stay numpy calls between the kernels (their SIMD versions are not
-        libm's, and the oracle uses them too)."""
-        ex, ey, c = self._ex, self._ey, self._c
-        if not kn.crank_cosines(p_end, self.kin, ex, ey, c):
+        """One tick to the displacements `p_end` (8,): poses, feet's path, legs' reaction."""
+        p_end = np.ascontiguousarray(p_end, dtype=float)
+        if not self._advance(p_end, *self._advance_before_ts, float(ts), *self._advance_after_ts):
             self.kinematics.crank_angles_from_actuators(p_end[0::2], p_end[1::2])  # raises, naming it
-        alpha = np.arctan2(ey, ex) + self.side8 * np.arccos(c)
-        kn.prescribe_legs(alpha, p_end, self.kin, self.mounts_m, self.point_masses, ts, self.points, self._acc,
-                          self._pts, self._jac, self._d1, self._lower, self.leg_wrench, self.feet_tick)
-        phi1 = np.arctan2(self._lower[1], self._lower[0])
-        kn.advance_sole_angles(phi1, self.theta2_neutral_rad, ts, self.feet_tick)
 
     def actuator_forces(self, rot, gravity_m_s2: float, foot_wrench: np.ndarray, p_cmd: np.ndarray) -> np.ndarray:
         """(8,) actuator forces (N) along the last tick's motion; `rot` the body's rotation
         (row-major 9-tuple), `foot_wrench` (4, 6) the ground's force and moment about D (world)."""
-        kn.actuator_forces(rot, gravity_m_s2, foot_wrench, self._acc, self.point_masses, self.neutral_angles,
-                           self.s_idx, self.s_val, self.s_cnt, p_cmd, self._pts, self._jac, self._d1, self.kin,
-                           self._force)
+        self._forces(rot, float(gravity_m_s2), foot_wrench, *self._forces_before_p,
+                     np.ascontiguousarray(p_cmd, dtype=float), *self._forces_after_p)
         return self._force.copy()
 
     def feet_body_m(self) -> np.ndarray:

@@ -184,5 +184,8 @@ class RigidLegs(LegModel):
         return self.motion.actuator_forces(tuple(self._rot.ravel().tolist()),
                                            self.config.leg_dynamics.gravity_m_per_s2, wrench, p_cmd)
 
+    def corner_forces(self) -> tuple[np.ndarray, np.ndarray]:
+        return self._fn, self._ft
+
     def foot_forces(self) -> tuple[np.ndarray, np.ndarray]:
         return self._fn.reshape(4, 4).sum(axis=1), self._ft.reshape(4, 4, 2).sum(axis=1)

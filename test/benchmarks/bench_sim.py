@@ -56,6 +56,7 @@ def timed(sim, walking):
     ctl = LocomotionController(ControllerConfig.from_config(gait="trot"), sim.config.kinematics)
     ctl.reset(st.time_s, st.actuator_position_m)
     sim.bullet_wall_s = sim.contact_wall_s = 0.0
+    sim.time_split = True             # Bullet's and the legs' shares (costs ~1 us a sub-step)
     t0 = time.perf_counter()
     try:
         for _ in range(int(round(RUN_S / sim.config.sim.control_period_s))):

@@ -13,6 +13,7 @@ import math
 import numpy as np
 import pybullet as pb
 
+from pliobot_sim.legs.base import LegModel
 from pliobot_sim.legs.compliant import CompliantLegs
 from pliobot_sim.legs.motion import LegMotion, hinge_spring_rows, neutral_link_angles, points_body_m
 from pliobot_sim.legs.rigid import RigidLegs
@@ -66,7 +67,8 @@ class ReferenceLegMotion(LegMotion):
             exl.append(ex)
             eyl.append(ey)
             cl.append(c)
-        alpha = (np.arctan2(eyl, exl) + np.array(self._kside * 4) * np.arccos(cl)).tolist()
+        side = self._kside * 4
+        alpha = [math.atan2(eyl[m], exl[m]) + side[m] * math.acos(cl[m]) for m in range(8)]
         two_pi, pi = 2.0 * math.pi, math.pi
         th = [th0[m & 1] + ((alpha[m] - beta[m & 1] - th0[m & 1] + pi) % two_pi - pi) for m in range(8)]
         cos, sin = math.cos, math.sin
@@ -134,7 +136,7 @@ class ReferenceLegMotion(LegMotion):
         o = 12 * LEG_POINTS.index("D")
         self._d0_l = [xw[o + 3 * leg:o + 3 * leg + 3] for leg in range(4)]
         self._dd_l = [[(xn[o + 3 * leg + c] - xw[o + 3 * leg + c]) / ts for c in range(3)] for leg in range(4)]
-        phi1 = (np.arctan2(lower_y, lower_x)).tolist()
+        phi1 = [math.atan2(y, x) for y, x in zip(lower_y, lower_x)]
         th2_0 = self.theta2_neutral_rad
         phi0 = [a + b * ts for a, b in zip(self._phi0_l, self._dphi_l)]
         self._phi0_l = phi0
@@ -233,6 +235,7 @@ class ReferenceCompliantLegs(CompliantLegs):
         self._el = [0.0] * 4
         self._fnl = [0.0] * 16
         self._ftl = [0.0] * 32
+        self._fn, self._ft = [0.0] * 16, [0.0] * 32     # the last tick's, as finish_tick keeps them
         self._ffl = [0.0] * 12           # per foot force, world
         self._fml = [0.0] * 12           # per foot moment about D, world
         self._rot_l = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
@@ -491,10 +494,21 @@ class ReferenceCompliantLegs(CompliantLegs):
         pb.applyExternalForce(bid, -1, (fx, fy, fz), pos, world, physicsClientId=cid)
         pb.applyExternalTorque(bid, -1, (mx, my, mz), world, physicsClientId=cid)
 
+    substeps = LegModel.substeps          # each sub-step through `substep` above, not the kernel's loop
+
     def finish_tick(self) -> None:
         self._fn, self._ft = list(self._fnl), list(self._ftl)
         self.sole_rise_m = np.array(self._el)
         self.newton_iterations_max = self._newton_max
+
+    def corner_forces(self) -> tuple[np.ndarray, np.ndarray]:
+        return np.array(self._fn), np.array(self._ft).reshape(16, 2)
+
+    def foot_forces(self) -> tuple[np.ndarray, np.ndarray]:
+        fn, ft = self._fn, self._ft
+        return (np.array([fn[k] + fn[k + 1] + fn[k + 2] + fn[k + 3] for k in range(0, 16, 4)]),
+                np.array([[ft[k + c] + ft[k + 2 + c] + ft[k + 4 + c] + ft[k + 6 + c] for c in (0, 1)]
+                          for k in range(0, 32, 8)]))
 
     def actuator_forces(self, p_cmd: np.ndarray) -> np.ndarray:
         wrench = np.column_stack((np.reshape(self._ffl, (4, 3)), np.reshape(self._fml, (4, 3))))
