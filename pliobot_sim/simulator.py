@@ -119,6 +119,7 @@ class Simulator:
         self._id = r.body_id
         self.legs = self.leg_model(c, r, cl)
         self._d_offset = 12 * LEG_POINTS.index("D")     # the sole centres in the legs' points
+        self._points_end = self.legs.motion.points[1]   # the legs' points at the tick's end (updated in place)
         self._penetration_limit_m = s.diverge_penetration_factor * c.contact.damping_depth_m
         self._p_cmd = np.zeros(8)
         self._p = np.zeros(8)
@@ -250,24 +251,22 @@ class Simulator:
     def _state(self, check: bool = False) -> SimState:
         """The state now (pliobot_sim/_tick_kernels.state); with `check`, SimDivergedError if it
         is outside the limits."""
-        cid, legs, s = self.client._client, self.legs, self.config.sim
-        pos, orn = pb.getBasePositionAndOrientation(self._id, physicsClientId=cid)
-        lin, ang = pb.getBaseVelocity(self._id, physicsClientId=cid)
+        cid, body, legs, s = self.client._client, self._id, self.legs, self.config.sim
+        pos, orn = pb.getBasePositionAndOrientation(body, cid)    # positional: parsed faster
+        lin, ang = pb.getBaseVelocity(body, cid)
         rot = pb.getMatrixFromQuaternion(orn)
         fn, ft = legs.corner_forces()
         contiguous = np.ascontiguousarray           # the kernel's entry reads float64 C arrays only
         out = np.empty(tk.STATE_SIZE)
         verdict = self._state_kernel(
-            pos, orn, lin, ang, rot, legs.motion.points[1], self._d_offset, contiguous(legs.sole_rise_m, float),
+            pos, orn, lin, ang, rot, self._points_end, self._d_offset, contiguous(legs.sole_rise_m, float),
             contiguous(fn, float), contiguous(ft, float), self._p, self._v, self._force,
             float(legs.max_penetration_m), s.diverge_speed_m_s, self._penetration_limit_m, out)
-        state = SimState(
-            time_s=self.time_s, tick=self.tick, position_m=out[tk.S_POS], orientation_xyzw=out[tk.S_ORN],
-            linear_velocity_m_s=out[tk.S_LIN], angular_velocity_rad_s=out[tk.S_ANG],
-            yaw_rad=float(out[tk.S_YAW]), actuator_position_m=out[tk.S_P], actuator_velocity_m_s=out[tk.S_V],
-            actuator_force_n=out[tk.S_F], foot_position_m=out[tk.S_FEET].reshape(4, 3),
-            foot_normal_force_n=out[tk.S_FN], foot_tangential_force_n=out[tk.S_FT].reshape(4, 2),
-            max_penetration_m=legs.max_penetration_m, clamped_rate_count=self._clamped)
+        # SimState's fields in their order (positional: the per-tick path)
+        state = SimState(self.time_s, self.tick, out[tk.S_POS], out[tk.S_ORN], out[tk.S_LIN], out[tk.S_ANG],
+                         float(out[tk.S_YAW]), out[tk.S_P], out[tk.S_V], out[tk.S_F],
+                         out[tk.S_FEET].reshape(4, 3), out[tk.S_FN], out[tk.S_FT].reshape(4, 2),
+                         legs.max_penetration_m, self._clamped)
         if check and verdict != tk.STATE_OK:
             self._check_divergence(state)
         return state

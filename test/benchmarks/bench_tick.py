@@ -9,7 +9,9 @@ neighbour slows both alike), with that tree first on sys.path and the same inter
 process, after a warm-up (numba compiles or loads its kernels): the robot standing (zero rates);
 walking, the open-loop trot at 40 Hz, S = 1 mm, with the rates replayed from a list recorded
 beforehand (the simulator alone); and the same trot with the controller core computing the rates
-every tick (what a closed loop pays). Real-time factor = simulated s / wall s.
+every tick (what a closed loop pays); and the floor of this design, the pybullet calls a tick
+makes with nothing else (the robot falls freely: Bullet's cost does not depend on the contact,
+which is ours). Real-time factor = simulated s / wall s.
 """
 
 from __future__ import annotations
@@ -65,11 +67,38 @@ def standing():
         sim.step(zeros)
     return sim_s / (time.perf_counter() - t0)
 
+def pybullet_alone():
+    # The floor: per tick only the pybullet calls the tick makes (per sub-step: base pose,
+    # velocity, rotation, force, torque, step; then the state's pose and velocity), zero wrench.
+    try:
+        from pliobot_sim.bullet import pb
+    except ImportError:
+        import pybullet as pb
+    sim.reset()
+    body, cid, n = sim.robot.body_id, sim.client._client, sim.config.sim.substeps
+    get_pose, get_velocity, to_matrix = pb.getBasePositionAndOrientation, pb.getBaseVelocity, pb.getMatrixFromQuaternion
+    force, torque, step, world = pb.applyExternalForce, pb.applyExternalTorque, pb.stepSimulation, pb.WORLD_FRAME
+    zero = (0.0, 0.0, 0.0)
+    t0 = time.perf_counter()
+    for _ in range(ticks):
+        for _ in range(n):
+            pos, orn = get_pose(body, cid)
+            get_velocity(body, cid)
+            to_matrix(orn)
+            force(body, -1, zero, pos, world, cid)
+            torque(body, -1, zero, world, cid)
+            step(cid)
+        pos, orn = get_pose(body, cid)
+        get_velocity(body, cid)
+        to_matrix(orn)
+    return sim_s / (time.perf_counter() - t0)
+
 rates = []
 trot(record=rates)                                   # warm-up, and the rates to replay
 out = {"standing": standing()}
 out["walking, simulator alone"], st = trot(replay=rates)
 out["walking, with the controller"], _ = trot()
+out["pybullet calls alone (the floor)"] = pybullet_alone()
 out["final x (cm)"] = float(st.position_m[0]) * 100.0
 print(json.dumps(out))
 """
@@ -92,6 +121,7 @@ def main() -> None:
     parser.add_argument("--baseline", type=Path, required=True, help="a checkout of the baseline commit")
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--sim-s", type=float, default=0.5, help="simulated seconds per measurement")
+    parser.add_argument("--json", type=Path, help="also write the medians here (docs/speed.md's generator)")
     args = parser.parse_args()
     trees = {"baseline": args.baseline.resolve(), "this": HERE}
     results: dict[str, list[dict]] = {name: [] for name in trees}
@@ -108,6 +138,12 @@ def main() -> None:
         base = statistics.median(r[key] for r in results["baseline"])
         this = statistics.median(r[key] for r in results["this"])
         print(f"| {key:<30} | {base:8.2f} | {this:4.2f} | {this / base:5.2f} |")
+    if args.json:
+        args.json.write_text(json.dumps({
+            "baseline": commit_of(trees["baseline"]), "this": commit_of(HERE), "repeats": args.repeats,
+            "sim_s": args.sim_s,
+            "rows": {key: {name: statistics.median(r[key] for r in results[name]) for name in trees}
+                     for key in keys}}, indent=1))
     for name in trees:
         xs = sorted({round(r["final x (cm)"], 9) for r in results[name]})
         print(f"{name}: final x of the controller trot {', '.join(f'{x:+.6f}' for x in xs)} cm")

@@ -1,0 +1,148 @@
+"""Writes docs/speed.md and the README's speed table from benchmarks run beside a baseline commit.
+
+    git worktree add /tmp/base 1c6905a
+    python test/benchmarks/speed.py --baseline /tmp/base [--repeats 5] [--study]
+
+Runs, on this machine, each beside the baseline checkout in the same invocation (alternating,
+medians): bench_tick.py (the simulator core standing, walking, walking with the controller
+core), bench_graph.py (the node graph in one process and as processes, recording on and off) and,
+with --study, the sensitivity study of each tree one after the other (the study's own command in
+each: 507 core runs on 2 local processes, no cache). Every figure is printed with the machine it
+came from (CPU, cores, load average, library versions, date) and the baseline's beside it. Not a
+test: it asserts nothing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import os
+import platform
+import re
+import subprocess
+import sys
+import tempfile
+import time
+from importlib import metadata
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parents[2]
+BENCH = HERE / "test" / "benchmarks"
+SPEED_MD = HERE / "docs" / "speed.md"
+README = HERE / "README.md"
+BEGIN, END = "<!-- speed:begin -->", "<!-- speed:end -->"
+LIBRARIES = ("numpy", "numba", "pybullet")
+
+
+def machine() -> str:
+    cpu = "?"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    versions = ", ".join(f"{name} {metadata.version(name)}" for name in LIBRARIES)
+    return (f"{cpu}, {os.cpu_count()} cores, {platform.system()} {platform.machine()}, Python "
+            f"{platform.python_version()}, {versions}; load average {os.getloadavg()[0]:.2f} at the start; "
+            f"{datetime.date.today().isoformat()}")
+
+
+def commit_of(tree: Path) -> str:
+    return subprocess.run(["git", "-C", str(tree), "log", "-1", "--format=%h"], capture_output=True,
+                          text=True).stdout.strip() or "?"
+
+
+def run_json(script: str, *args: str) -> dict:
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "out.json"
+        subprocess.run([sys.executable, str(BENCH / script), *args, "--json", str(out)], cwd=HERE, check=True)
+        return json.loads(out.read_text())
+
+
+def study_wall_s(tree: Path, this: bool) -> float:
+    """Wall time of the tree's own sensitivity command: 507 core runs, 2 processes, no cache."""
+    with tempfile.TemporaryDirectory() as tmp:
+        if this:
+            cmd = [sys.executable, "-m", "pliobot_control.lab.study_cli", "sensitivity", "--jobs", "2",
+                   "--no-cache", "--out", tmp]
+        else:
+            cmd = [sys.executable, "test/benchmark/bench_sensitivity.py", "--jobs", "2", "--out", tmp]
+        env = dict(os.environ, PYTHONPATH=str(tree))
+        start = time.monotonic()
+        subprocess.run(cmd, cwd=tree, env=env, check=True, stdout=subprocess.DEVNULL)
+        return time.monotonic() - start
+
+
+def rows_of(tick: dict, graph: dict | None, study: dict | None) -> list[tuple[str, float, float, str]]:
+    """(what, baseline, this, unit) rows."""
+    rows = [(f"simulator core, {key}", value["baseline"], value["this"], "RTF")
+            for key, value in tick["rows"].items()]
+    if graph:
+        rows += [(f"node graph, {key}", value["baseline"], value["this"], "RTF")
+                 for key, value in graph["rows"].items()]
+    if study:
+        rows.append(("sensitivity study, 507 core runs on 2 processes", study["baseline"], study["this"],
+                     "wall s"))
+    return rows
+
+
+def table(rows, baseline: str, this: str) -> list[str]:
+    lines = [f"| what | unit | {baseline} (baseline) | {this} | ratio |", "|---|---|---:|---:|---:|"]
+    for what, base, mine, unit in rows:
+        ratio = mine / base if unit == "RTF" else base / mine     # always "times faster"
+        lines.append(f"| {what} | {unit} | {base:.3g} | {mine:.3g} | {ratio:.2f}x |")
+    return lines
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--baseline", type=Path, required=True)
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--study", action="store_true", help="also time the sensitivity study (~15 min)")
+    parser.add_argument("--no-graph", action="store_true", help="skip bench_graph.py")
+    args = parser.parse_args()
+    base = args.baseline.resolve()
+    where = machine()
+    tick = run_json("bench_tick.py", "--baseline", str(base), "--repeats", str(args.repeats))
+    graph = None if args.no_graph else run_json("bench_graph.py", "--baseline", str(base), "--repeats",
+                                                str(args.repeats))
+    study = None
+    if args.study:
+        study = {"baseline": study_wall_s(base, this=False), "this": study_wall_s(HERE, this=True)}
+    baseline, this = commit_of(base), commit_of(HERE)
+    rows = rows_of(tick, graph, study)
+    lines = table(rows, baseline, this)
+    SPEED_MD.write_text("\n".join([
+        "# Speed, beside a baseline commit",
+        "",
+        f"Written by `python test/benchmarks/speed.py --baseline <checkout of {baseline}> --repeats "
+        f"{args.repeats}{' --study' if study else ''}`; every row ran in that one invocation, the two "
+        "commits alternating, medians of the repeats (the study: one run of each, one after the other).",
+        "",
+        f"Machine: {where}.",
+        "",
+        *lines,
+        "",
+        "RTF = simulated seconds per wall second; ratio = how many times faster this commit is. The "
+        "simulator core's rows come from test/benchmarks/bench_tick.py (open-loop trot at S = 1 mm; "
+        "'alone' replays recorded rates, 'with the controller' computes them every tick), the node "
+        "graph's from test/benchmarks/bench_graph.py. Where the time goes and what the floor is: "
+        "docs/model.md section 6 (the simulator) and docs/design.md (the graph).",
+        ""]))
+    short = [line for line, (what, *_ ) in zip(lines[2:], rows)
+             if "walking" in what or "node graph" in what or "study" in what]
+    block = [BEGIN, *lines[:2], *short,
+             f"On {where.split(';')[0].split(',')[0]} ({os.cpu_count()} cores); machine, method and every "
+             "row: [docs/speed.md](docs/speed.md).", END]
+    text = README.read_text()
+    if BEGIN in text:
+        text = re.sub(re.escape(BEGIN) + ".*?" + re.escape(END), "\n".join(block), text, flags=re.S)
+        README.write_text(text)
+    print("\n".join([f"Machine: {where}", *lines]))
+
+
+if __name__ == "__main__":
+    main()
