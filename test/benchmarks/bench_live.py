@@ -95,6 +95,7 @@ def main() -> None:
     parser.add_argument("--scenario", default="straight-trot")
     parser.add_argument("--duration-s", type=float, default=4.0)
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--json", type=Path, help="also write the medians here (test/benchmarks/speed.py)")
     args = parser.parse_args()
     document = yaml.safe_load(resolve(args.scenario).read_text())
     document["duration_s"] = args.duration_s
@@ -115,6 +116,10 @@ def main() -> None:
         med = statistics.median(rtf[way])
         print(f"  {label:34s} median RTF {med:.3f}  ({med / base:.2f} x without)  all: "
               + ", ".join(f"{v:.3f}" for v in rtf[way]))
+    if args.json:
+        args.json.write_text(json.dumps({"scenario": args.scenario, "repeats": args.repeats, "rows": {
+            label: statistics.median(rtf[way]) for way, label in
+            zip(ways, ("without --live", "--live, no client", "--live, a client on every channel"))}}))
 
 
 if __name__ == "__main__":

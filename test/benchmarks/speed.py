@@ -5,7 +5,8 @@
 
 Runs, on this machine, each beside the baseline checkout in the same invocation (alternating,
 medians): bench_tick.py (the simulator core standing, walking, walking with the controller
-core), bench_graph.py (the node graph in one process and as processes, recording on and off) and,
+core), bench_graph.py (the node graph in one process and as processes, recording on and off),
+bench_live.py (what `--live` costs, this commit only: the baseline has no live view) and,
 with --study, the sensitivity study of each tree one after the other (the study's own command in
 each: 507 core runs on 2 local processes, no cache). Every figure is printed with the machine it
 came from (CPU, cores, load average, library versions, date) and the baseline's beside it. Not a
@@ -76,13 +77,19 @@ def study_wall_s(tree: Path, this: bool) -> float:
         return time.monotonic() - start
 
 
-def rows_of(tick: dict, graph: dict | None, study: dict | None) -> list[tuple[str, float, float, str]]:
-    """(what, baseline, this, unit) rows."""
+def rows_of(tick: dict, graph: dict | None, live: dict | None,
+            study: dict | None) -> list[tuple[str, float | None, float, str]]:
+    """(what, baseline or None, this, unit) rows; the live view's against the run without it
+    (the baseline has no live view)."""
     rows = [(f"simulator core, {key}", value["baseline"], value["this"], "RTF")
             for key, value in tick["rows"].items()]
     if graph:
         rows += [(f"node graph, {key}", value["baseline"], value["this"], "RTF")
                  for key, value in graph["rows"].items()]
+    if live:
+        without = live["rows"]["without --live"]
+        rows += [(f"{live['scenario']} in one process, {key} (ratio: to without)", without, value, "RTF")
+                 for key, value in live["rows"].items() if key != "without --live"]
     if study:
         rows.append(("sensitivity study, 507 core runs on 2 processes", study["baseline"], study["this"],
                      "wall s"))
@@ -93,7 +100,8 @@ def table(rows, baseline: str, this: str) -> list[str]:
     lines = [f"| what | unit | {baseline} (baseline) | {this} | ratio |", "|---|---|---:|---:|---:|"]
     for what, base, mine, unit in rows:
         ratio = mine / base if unit == "RTF" else base / mine     # always "times faster"
-        lines.append(f"| {what} | {unit} | {base:.3g} | {mine:.3g} | {ratio:.2f}x |")
+        shown = "(without)" if "(ratio: to without)" in what else f"{base:.3g}"
+        lines.append(f"| {what} | {unit} | {shown} | {mine:.3g} | {ratio:.2f}x |")
     return lines
 
 
@@ -109,11 +117,12 @@ def main() -> None:
     tick = run_json("bench_tick.py", "--baseline", str(base), "--repeats", str(args.repeats))
     graph = None if args.no_graph else run_json("bench_graph.py", "--baseline", str(base), "--repeats",
                                                 str(args.repeats))
+    live = None if args.no_graph else run_json("bench_live.py", "--repeats", str(args.repeats))
     study = None
     if args.study:
         study = {"baseline": study_wall_s(base, this=False), "this": study_wall_s(HERE, this=True)}
     baseline, this = commit_of(base), commit_of(HERE)
-    rows = rows_of(tick, graph, study)
+    rows = rows_of(tick, graph, live, study)
     lines = table(rows, baseline, this)
     SPEED_MD.write_text("\n".join([
         "# Speed, beside a baseline commit",
@@ -132,8 +141,8 @@ def main() -> None:
         "graph's from test/benchmarks/bench_graph.py. Where the time goes and what the floor is: "
         "docs/model.md section 6 (the simulator) and docs/design.md (the graph).",
         ""]))
-    short = [line for line, (what, *_ ) in zip(lines[2:], rows)
-             if "walking" in what or "node graph" in what or "study" in what]
+    short = [line for line, (what, *_) in zip(lines[2:], rows)
+             if "walking" in what or "node graph" in what or "study" in what or "client" in what]
     block = [BEGIN, *lines[:2], *short,
              f"On {where.split(';')[0].split(',')[0]} ({os.cpu_count()} cores); machine, method and every "
              "row: [docs/speed.md](docs/speed.md).", END]
