@@ -7,8 +7,9 @@ Runs, on this machine, each beside the baseline checkout in the same invocation 
 medians): bench_tick.py (the simulator core standing, walking, walking with the controller
 core), bench_graph.py (the node graph in one process and as processes, recording on and off),
 bench_live.py (what `--live` costs, this commit only: the baseline has no live view) and,
-with --study, the sensitivity study of each tree one after the other (the study's own command in
-each: 507 core runs on 2 local processes, no cache). Every figure is printed with the machine it
+with --study, the sensitivity study of both trees at the same time, one process each (each tree's
+own command: 507 core runs, no cache; the robot differs between the commits, and so does how
+long a run walks before it tips over, if it does). Every figure is printed with the machine it
 came from (CPU, cores, load average, library versions, date) and the baseline's beside it. Not a
 test: it asserts nothing.
 """
@@ -63,18 +64,29 @@ def run_json(script: str, *args: str) -> dict:
         return json.loads(out.read_text())
 
 
-def study_wall_s(tree: Path, this: bool) -> float:
-    """Wall time of the tree's own sensitivity command: 507 core runs, 2 processes, no cache."""
+def study_walls_s(baseline: Path) -> dict[str, float]:
+    """Wall times of the two trees' own sensitivity commands (507 core runs each, no cache), run
+    at the same time with one process each, so that both see the same machine."""
     with tempfile.TemporaryDirectory() as tmp:
-        if this:
-            cmd = [sys.executable, "-m", "pliobot_control.lab.study_cli", "sensitivity", "--jobs", "2",
-                   "--no-cache", "--out", tmp]
-        else:
-            cmd = [sys.executable, "test/benchmark/bench_sensitivity.py", "--jobs", "2", "--out", tmp]
-        env = dict(os.environ, PYTHONPATH=str(tree))
-        start = time.monotonic()
-        subprocess.run(cmd, cwd=tree, env=env, check=True, stdout=subprocess.DEVNULL)
-        return time.monotonic() - start
+        commands = {
+            "baseline": (baseline, [sys.executable, "test/benchmark/bench_sensitivity.py", "--jobs", "1",
+                                    "--out", f"{tmp}/baseline"]),
+            "this": (HERE, [sys.executable, "-m", "pliobot_control.lab.study_cli", "sensitivity", "--jobs", "1",
+                            "--no-cache", "--out", f"{tmp}/this"])}
+        running, walls = {}, {}
+        for name, (tree, cmd) in commands.items():
+            Path(tmp, name).mkdir()
+            running[name] = (subprocess.Popen(cmd, cwd=tree, env=dict(os.environ, PYTHONPATH=str(tree)),
+                                              stdout=subprocess.DEVNULL), time.monotonic())
+        while running:
+            for name, (proc, start) in list(running.items()):
+                if proc.poll() is not None:
+                    if proc.returncode != 0:
+                        raise SystemExit(f"the {name} study failed ({proc.returncode})")
+                    walls[name] = time.monotonic() - start
+                    del running[name]
+            time.sleep(1.0)
+        return walls
 
 
 def rows_of(tick: dict, graph: dict | None, live: dict | None,
@@ -91,8 +103,8 @@ def rows_of(tick: dict, graph: dict | None, live: dict | None,
         rows += [(f"{live['scenario']} in one process, {key} (ratio: to without)", without, value, "RTF")
                  for key, value in live["rows"].items() if key != "without --live"]
     if study:
-        rows.append(("sensitivity study, 507 core runs on 2 processes", study["baseline"], study["this"],
-                     "wall s"))
+        rows.append(("sensitivity study, 507 core runs, one process each, both at once", study["baseline"],
+                     study["this"], "wall s"))
     return rows
 
 
@@ -120,7 +132,7 @@ def main() -> None:
     live = None if args.no_graph else run_json("bench_live.py", "--repeats", str(args.repeats))
     study = None
     if args.study:
-        study = {"baseline": study_wall_s(base, this=False), "this": study_wall_s(HERE, this=True)}
+        study = study_walls_s(base)
     baseline, this = commit_of(base), commit_of(HERE)
     rows = rows_of(tick, graph, live, study)
     lines = table(rows, baseline, this)
@@ -129,7 +141,7 @@ def main() -> None:
         "",
         f"Written by `python test/benchmarks/speed.py --baseline <checkout of {baseline}> --repeats "
         f"{args.repeats}{' --study' if study else ''}`; every row ran in that one invocation, the two "
-        "commits alternating, medians of the repeats (the study: one run of each, one after the other).",
+        "commits alternating, medians of the repeats (the studies: one run of each, at the same time).",
         "",
         f"Machine: {where}.",
         "",
