@@ -16,12 +16,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from pliobot_sim.bullet import pb
 
 from pliobot_sim.compiled import entry_point
 from pliobot_sim.config import SimConfig
 from pliobot_sim.legs import _contact_kernel as kn
-from pliobot_sim.legs.base import LegModel
+from pliobot_sim.legs.base import IDENTITY_ROTATION, CompiledContactLegs
 from pliobot_sim.model import hinge as hinge_model
 from pliobot_sim.model import piezo as piezo_model
 from pliobot_sim.model.leg_dynamics import LegDynamics
@@ -38,7 +37,7 @@ def leg_foot_stiffness_n_per_m(config: SimConfig) -> tuple[float, float]:
     return 1.0 / compliance[0, 0], 1.0 / compliance[1, 1]
 
 
-class CompliantLegs(LegModel):
+class CompliantLegs(CompiledContactLegs):
     """The default leg model; its state lives in the kernel's arrays (legs/_contact_kernel.py)."""
 
     def __init__(self, config: SimConfig, robot: RobotHandles, client):
@@ -69,74 +68,11 @@ class CompliantLegs(LegModel):
         self.corner = np.zeros((16, 7))              # per sole corner: anchor xy, sole xy, leg deflection xy, slip speed
         self.flags = np.zeros((16, 2), dtype=bool)   # anchored, sliding
         self.foot_e = np.zeros(4)                    # the soles' rise e (the kernel's, updated in place)
-        self.corner_fn = np.zeros(16)
-        self.corner_ft = np.zeros((16, 2))
-        self.foot_wrench = np.zeros((4, 6))          # per foot force, moment about D (world)
-        self.newton_iterations_max = 0               # the most any sole's force balance has taken since reset
-        self._rot = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
-        self._cid = client._client
-        zeros3, rot = (0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
-        self._kernel = entry_point(kn.substep_compliant, zeros3, zeros3, zeros3, rot, 0.0, 1e-4, prm,
-                                   self.motion.feet_tick, self.motion.leg_wrench, self.box, self.corner, self.flags,
-                                   self.foot_e, self.corner_fn, self.corner_ft, self.foot_wrench, 0.0)
-
-    def substep(self, dt: float, tau: float) -> None:
-        cid, bid, m = self._cid, self.body_id, self.motion
-        pos, orn = pb.getBasePositionAndOrientation(bid, physicsClientId=cid)
-        lin, ang = pb.getBaseVelocity(bid, physicsClientId=cid)
-        rot = pb.getMatrixFromQuaternion(orn)
-        force, torque, self.max_penetration_m, iterations, work = self._kernel(
-            pos, lin, ang, rot, tau, dt, self.prm, m.feet_tick, m.leg_wrench, self.box, self.corner,
-            self.flags, self.foot_e, self.corner_fn, self.corner_ft, self.foot_wrench, self.max_penetration_m)
-        if iterations > self.newton_iterations_max:
-            self.newton_iterations_max = iterations
-        self._rot = rot
-        self.actuator_work_j += work * dt
-        world = pb.WORLD_FRAME
-        pb.applyExternalForce(bid, -1, force, pos, world, physicsClientId=cid)
-        pb.applyExternalTorque(bid, -1, torque, world, physicsClientId=cid)
-
-    def substeps(self, dt: float, count: int) -> None:
-        """The tick's `count` sub-steps as `substep` then a Bullet step each, in one loop with
-        the calls bound once and pybullet's arguments positional (parsed faster than keywords):
-        per sub-step, Python does the five pybullet calls and the kernel's."""
-        cid, bid, m = self._cid, self.body_id, self.motion
-        get_pose, get_velocity = pb.getBasePositionAndOrientation, pb.getBaseVelocity
-        to_matrix, step = pb.getMatrixFromQuaternion, pb.stepSimulation
-        apply_force, apply_torque, world = pb.applyExternalForce, pb.applyExternalTorque, pb.WORLD_FRAME
-        kernel, prm, feet_tick, leg_wrench, box = self._kernel, self.prm, m.feet_tick, m.leg_wrench, self.box
-        corner, flags, foot_e, corner_fn, corner_ft, foot_wrench = (
-            self.corner, self.flags, self.foot_e, self.corner_fn, self.corner_ft, self.foot_wrench)
-        penetration, work_j, newton = self.max_penetration_m, self.actuator_work_j, self.newton_iterations_max
-        rot = self._rot
-        for j in range(count):
-            pos, orn = get_pose(bid, cid)
-            lin, ang = get_velocity(bid, cid)
-            rot = to_matrix(orn)
-            force, torque, penetration, iterations, work = kernel(
-                pos, lin, ang, rot, j * dt, dt, prm, feet_tick, leg_wrench, box, corner, flags, foot_e,
-                corner_fn, corner_ft, foot_wrench, penetration)
-            if iterations > newton:
-                newton = iterations
-            work_j += work * dt
-            apply_force(bid, -1, force, pos, world, cid)
-            apply_torque(bid, -1, torque, world, cid)
-            step(cid)
-        self.max_penetration_m, self.actuator_work_j, self.newton_iterations_max = penetration, work_j, newton
-        self._rot = rot
+        self.kernel_arrays = (prm, self.motion.feet_tick, self.motion.leg_wrench, self.box, self.corner, self.flags,
+                              self.foot_e, self.corner_fn, self.corner_ft, self.foot_wrench)
+        zeros3 = (0.0, 0.0, 0.0)
+        self.kernel = entry_point(kn.substep_compliant, zeros3, zeros3, zeros3, IDENTITY_ROTATION, 0.0, 1e-4,
+                                  *self.kernel_arrays, 0.0)
 
     def finish_tick(self) -> None:
         self.sole_rise_m = self.foot_e.copy()
-
-    def actuator_forces(self, p_cmd: np.ndarray) -> np.ndarray:
-        return self.motion.actuator_forces(self._rot, self.config.leg_dynamics.gravity_m_per_s2, self.foot_wrench,
-                                           p_cmd)
-
-    def corner_forces(self) -> tuple[np.ndarray, np.ndarray]:
-        return self.corner_fn, self.corner_ft
-
-    def foot_forces(self) -> tuple[np.ndarray, np.ndarray]:
-        fn, ft = self.corner_fn.tolist(), self.corner_ft.ravel().tolist()
-        return (np.array([fn[k] + fn[k + 1] + fn[k + 2] + fn[k + 3] for k in range(0, 16, 4)]),
-                np.array([[ft[k + c] + ft[k + 2 + c] + ft[k + 4 + c] + ft[k + 6 + c] for c in (0, 1)]
-                          for k in range(0, 32, 8)]))

@@ -14,7 +14,7 @@ import math
 import numpy as np
 import pytest
 
-from reference_legs import ReferenceCompliantLegs, ReferenceRigidLegs
+from reference_legs import NumpyRigidLegs, ReferenceCompliantLegs, ReferenceRigidLegs
 
 from pliobot_control.controller import ControllerConfig, LocomotionController
 from pliobot_control.lab.open_loop import open_loop
@@ -57,12 +57,46 @@ def test_compliant_kernels_are_bit_identical(walking):
 
 
 def test_rigid_legs_motion_kernels_are_bit_identical():
-    """The rigid legs move by the same kernels (prescribe_legs, actuator_forces); their contact is
-    their own numpy code in both runs."""
+    """The rigid legs move by the same kernels (advance, actuator_forces); their contact is their
+    own kernel in both runs."""
     ref, _ = _states(ReferenceRigidLegs, True, leg_compliance="rigid")
     fast, _ = _states(RigidLegs, True, leg_compliance="rigid")
     assert np.all(np.isfinite(ref))
     np.testing.assert_array_equal(fast, ref)
+
+
+RIGID_TOLERANCE = {"position_m": 1e-12, "orientation_xyzw": 1e-10, "linear_velocity_m_s": 1e-9,
+                   "angular_velocity_rad_s": 1e-7, "actuator_force_n": 1e-9, "foot_normal_force_n": 1e-9,
+                   "foot_tangential_force_n": 1e-9, "max_penetration_m": 1e-12}
+"""How far the rigid legs' kernel may be from their numpy form, over the whole open-loop trot
+below (a periodic gait: rounding differences stay at rounding). Measured 2026-12-17: the position
+within 8e-16 m, the forces within 1e-12 N after 0.3 s."""
+
+
+def test_rigid_kernel_equals_its_numpy_form_to_rounding():
+    """legs/_rigid_kernel.substep_rigid against NumpyRigidLegs (the numpy contact it replaced,
+    whose matmuls and 4 x 4 solve the BLAS and LAPACK sum in their own order): open-loop trot at
+    S = 1 mm, every tick within RIGID_TOLERANCE; and the two pace's first 60 ticks (to its first
+    landings), after which the pace is chaotic and the two part like any two close starts."""
+    fields = tuple(RIGID_TOLERANCE)
+    for gait, ticks in (("trot", 400), ("pace", 60)):
+        runs = []
+        for leg_model in (NumpyRigidLegs, RigidLegs):
+            sim = Simulator(SimConfig.from_config(leg_compliance="rigid"), leg_model=leg_model)
+            st = sim.reset()
+            ctl = LocomotionController(ControllerConfig.from_config(gait=gait), sim.config.kinematics)
+            ctl.reset(st.time_s, st.actuator_position_m)
+            states = []
+            for _ in range(ticks):
+                st = sim.step(ctl.update_open_loop(st.time_s, 1e-3, 1e-3, st.actuator_position_m))
+                states.append(st)
+            runs.append(states)
+            sim.close()
+        assert max(float(np.max(s.foot_normal_force_n)) for s in runs[1]) > 1e-3   # it walked on its feet
+        for a, b in zip(*runs):
+            for name in fields:
+                np.testing.assert_allclose(getattr(b, name), getattr(a, name), rtol=0.0, atol=RIGID_TOLERANCE[name],
+                                           err_msg=f"{gait} {name}, tick {a.tick}")
 
 
 def test_compliant_kernels_bit_identical_through_a_tip_over():

@@ -57,10 +57,9 @@ LEG_MODEL_TITLES = {"piezo": "compliant legs (piezo)", "rigid": "rigid legs (the
 GRAPH_LEG_MODELS = ("piezo",)
 """The leg models whose report runs go through the node graph (recorded, the graph judged from
 its recordings). The others' runs are the robustness study's unperturbed core runs (the graph's
-ticks bit for bit, test_core_loop; stopped 50 ms after a tip-over): the rigid legs' contact is
-numpy (docs/model.md 4.2), and through the graph they ran at a real-time factor of ~0.13 on the
-shared two-core machine of 2026-12-17 (compliant legs ~0.3), most of it simulating a robot that
-had tipped over in its first second."""
+ticks bit for bit, test_core_loop; stopped 50 ms after a tip-over): with rigid legs most
+scenarios tip over in their first second, and a graph run would spend the rest of its duration
+simulating a robot on its back."""
 
 MIRROR_RUNS = (("open-trot-quintic", 0.2), ("straight-pace-overlap", 2.0))
 """(scenario, sim seconds) the report mirrors: open-loop trot over the start, before its chaos
