@@ -93,6 +93,10 @@ EXIT_STATUSES = {
 }
 """pliobot-run's exit statuses (README, docs/design.md section 6): where several classes apply,
 the lowest non-zero status but 2 wins (a signal first)."""
+EXACT_DATA_STATUSES = (0, 4, 7)
+"""The statuses whose recording holds the exact run: completed, or completed with foreign traffic
+ignored or a wait past a timeout, both of which lockstep keeps out of the result (the report
+judges these; a loaded machine makes waits past the timeout)."""
 REFUSED_KINDS = ("refused", "duplicate", "stale", "future", "clamped")
 RECORDER_WINDOW_TICKS = 50
 """How far the sim may step ahead of what the recorder holds: half the writers' keep-last depth

@@ -21,6 +21,7 @@ import time
 from pathlib import Path
 
 from pliobot_control.lab import robustness
+from pliobot_control.lab.graph import EXACT_DATA_STATUSES
 from pliobot_control.lab.report.first_swing import first_swing
 from pliobot_control.lab.report.suite import (
     GRAPH_LEG_MODELS, LEG_MODELS, SUITE, mirror_runs, run_suite,
@@ -95,7 +96,7 @@ def main(argv=None) -> int:
                 Path(result["scenario"]).unlink(missing_ok=True)
     print(f"[report] wrote {args.out / 'report.md'}, {args.out / 'metrics.json'} and "
           f"{args.out / 'summary.md'} ({wall:.0f} s)")
-    return 0 if all(r["returncode"] == 0 for by_name in results.values()
+    return 0 if all(r["returncode"] in EXACT_DATA_STATUSES for by_name in results.values()
                     for r in by_name.values()) else 1
 
 

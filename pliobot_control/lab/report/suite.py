@@ -31,6 +31,7 @@ from pliobot_control.controller import LocomotionController
 from pliobot_control.dispatch import Measurement, command
 from pliobot_msgs_py.angles import yaw_from_quaternion
 from pliobot_control.lab.core_loop import NS_PER_S, simulator
+from pliobot_control.lab.graph import EXACT_DATA_STATUSES, EXIT_STATUSES
 from pliobot_control.mission import MissionCore
 from pliobot_control.scenario import load_scenario, resolve
 
@@ -117,7 +118,9 @@ def run_suite(names, out_dir: Path, jobs: int = 2, progress=print,
             results[key] = {"returncode": proc.returncode, "wall_s": wall, "record": str(record),
                             "scenario": str(source)}
             if progress:
-                status = "ok" if proc.returncode == 0 else f"FAILED ({proc.returncode})"
+                rc = proc.returncode
+                status = ("ok" if rc == 0 else f"ok ({EXIT_STATUSES[rc][0]})" if rc in EXACT_DATA_STATUSES
+                          else f"FAILED ({rc})")
                 progress(f"[report] {source.stem:28s} {status:12s} {wall:7.1f} s wall")
         time.sleep(0.2)
     # suite order, not completion order

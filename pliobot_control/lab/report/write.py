@@ -26,6 +26,7 @@ import os
 from pathlib import Path
 
 from pliobot_control.lab import robustness
+from pliobot_control.lab.graph import EXACT_DATA_STATUSES
 from pliobot_control.lab.judge import BOUNDS, summarize
 from pliobot_control.lab.recording import load_run
 from pliobot_control.lab.report import narrative
@@ -107,7 +108,7 @@ def write_report(results: dict[str, dict[str, dict]], out_dir: Path, suite_wall_
     work, keys = [], []
     for leg, runs in results.items():
         for name, result in runs.items():
-            if result["returncode"] == 0 and Path(result["record"]).is_file():
+            if result["returncode"] in EXACT_DATA_STATUSES and Path(result["record"]).is_file():
                 stem = Path(name).stem
                 work.append((result["scenario"], result["record"],
                              str(out_dir / f"{stem}.{leg}.png"), f"{stem}, {leg} legs"))
