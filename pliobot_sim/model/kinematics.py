@@ -179,6 +179,7 @@ class LegKinematics:
         self._uf = tuple(map(float, self._u.ravel()))
         self._ef = tuple(map(float, self._e0.ravel()))
         self.neutral_foot_m = np.array([g.neutral_foot_x_m, g.stance_foot_y_m])
+        self.scalar_ik = self._make_scalar_ik()
 
     @property
     def connecting_link_sides(self) -> tuple[float, float]:
@@ -259,33 +260,59 @@ class LegKinematics:
     def actuators_from_foot(self, x_m, y_m) -> np.ndarray:
         """(..., 2) P1, P2 placing the foot at (x, y) in the leg frame; ValueError naming the point if
         it is out of reach. Closed form; scalars take a math-only path (the controller's 1 ms tick)."""
-        if np.ndim(x_m) == 0 and np.ndim(y_m) == 0:
-            return np.array(self._actuators_from_foot_scalar(float(x_m), float(y_m)))
+        if (x_m.__class__ is float or np.ndim(x_m) == 0) and (y_m.__class__ is float
+                                                               or np.ndim(y_m) == 0):
+            return np.array(self.scalar_ik(float(x_m), float(y_m)))
         th = self.crank_angles_from_foot(x_m, y_m)
         return self.actuators_from_crank_angles(th[..., 0], th[..., 1])
 
     def _actuators_from_foot_scalar(self, x: float, y: float) -> tuple[float, float]:
-        l1, ll, lm, ln = self._l1, self._lleg, self._lm, self._ln
-        elbow = self._s[0]
-        c = (x * x + y * y - l1 * l1 - ll * ll) / (2.0 * l1 * ll)
-        if not -1.0 <= c <= 1.0:
-            raise ValueError(f"foot point (x, y) = ({x!r}, {y!r}) m is out of the leg's reach "
-                             f"(outside the annulus |l1 - l_leg| <= |OD| <= l1 + l_leg)")
-        delta = elbow * math.acos(c)
-        theta1 = math.atan2(y, x) - math.atan2(-ll * math.sin(delta), l1 + ll * math.cos(delta))
-        theta2 = theta1 - delta
-        # No wrapping needed: the actuator maps use theta only through cos and sin.
-        out = []
-        for i, theta in ((0, theta1), (1, theta2)):
-            alpha = theta + self._ab[2 + i]
-            wx = self._ef[2 * i] - lm * math.cos(alpha)
-            wy = self._ef[2 * i + 1] - lm * math.sin(alpha)
-            b = wx * self._uf[2 * i] + wy * self._uf[2 * i + 1]
-            disc = b * b - (wx * wx + wy * wy - ln * ln)
+        """`scalar_ik`: (P1, P2) as plain floats for a foot point given as plain floats."""
+        return self.scalar_ik(x, y)
+
+    def _make_scalar_ik(self):
+        """The scalar inverse kinematics as a closure over this leg's constants, for callers that
+        evaluate it many times a tick (pliobot_control.controller): `scalar_ik(x, y) -> (P1, P2)`,
+        plain floats in and out, ValueError naming the point if it is out of reach.
+
+        The same closed form as `crank_angles_from_foot` then `actuators_from_crank_angles`, on
+        floats with the math module: the elbow's cosine, the crank angles theta1 and theta2 (no
+        wrapping: the actuator maps use them only through cos and sin), then each actuator's root
+        of its quadratic. The products of constants (l1^2, l_leg^2, 2 l1 l_leg, ln^2, -l_leg) are
+        taken once here; each is the same float the formula would compute per call."""
+        l1, ll, lm = self._l1, self._lleg, self._lm
+        l1_sq, ll_sq, two_l1_ll, ln_sq, neg_ll = l1 * l1, ll * ll, 2.0 * l1 * ll, self._ln * self._ln, -ll
+        elbow, _, _, root1, root2 = self._s
+        _, _, beta1, beta2 = self._ab
+        u1x, u1y, u2x, u2y = self._uf
+        e1x, e1y, e2x, e2y = self._ef
+        acos, atan2, cos, sin, sqrt = math.acos, math.atan2, math.cos, math.sin, math.sqrt
+
+        def scalar_ik(x: float, y: float) -> tuple[float, float]:
+            c = (x * x + y * y - l1_sq - ll_sq) / two_l1_ll
+            if not -1.0 <= c <= 1.0:
+                raise ValueError(f"foot point (x, y) = ({x!r}, {y!r}) m is out of the leg's reach "
+                                 f"(outside the annulus |l1 - l_leg| <= |OD| <= l1 + l_leg)")
+            delta = elbow * acos(c)
+            theta1 = atan2(y, x) - atan2(neg_ll * sin(delta), l1 + ll * cos(delta))
+            alpha = theta1 + beta1
+            wx = e1x - lm * cos(alpha)
+            wy = e1y - lm * sin(alpha)
+            b = wx * u1x + wy * u1y
+            disc = b * b - (wx * wx + wy * wy - ln_sq)
             if disc < 0.0:
-                raise ValueError(f"foot point (x, y) = ({x!r}, {y!r}) m is out of reach of actuator {i + 1}")
-            out.append(-b + self._s[3 + i] * math.sqrt(disc))
-        return out[0], out[1]
+                raise ValueError(f"foot point (x, y) = ({x!r}, {y!r}) m is out of reach of actuator 1")
+            p1 = -b + root1 * sqrt(disc)
+            alpha = theta1 - delta + beta2
+            wx = e2x - lm * cos(alpha)
+            wy = e2y - lm * sin(alpha)
+            b = wx * u2x + wy * u2y
+            disc = b * b - (wx * wx + wy * wy - ln_sq)
+            if disc < 0.0:
+                raise ValueError(f"foot point (x, y) = ({x!r}, {y!r}) m is out of reach of actuator 2")
+            return p1, -b + root2 * sqrt(disc)
+
+        return scalar_ik
 
     def crank_angle_derivatives(self, p1_m, p2_m) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """theta_i(P_i), d theta_i / d P_i and d^2 theta_i / d P_i^2, each (..., 2).

@@ -88,6 +88,24 @@ def test_scalar_path_matches_vectorised_path(kin):
         np.testing.assert_allclose(scalar, vec[idx], rtol=0, atol=1e-15)
 
 
+def test_scalar_ik_is_the_scalar_path_on_plain_floats(kin):
+    """`scalar_ik` (the controller's per-tick IK) takes and gives plain floats, the values of the
+    public scalar path, which the vectorised path confirms to 1e-15 m; its errors name the point."""
+    X, Y = workspace_box(kin, n=7)
+    vec = kin.actuators_from_foot(X, Y)
+    for idx in np.ndindex(X.shape):
+        x, y = float(X[idx]), float(Y[idx])
+        p1, p2 = kin.scalar_ik(x, y)
+        assert type(p1) is float and type(p2) is float
+        assert (p1, p2) == tuple(kin.actuators_from_foot(x, y))
+        assert (p1, p2) == tuple(kin.actuators_from_foot(np.float64(x), np.array(y)))
+        np.testing.assert_allclose((p1, p2), vec[idx], rtol=0, atol=1e-15)
+    with pytest.raises(ValueError, match=r"\(x, y\) = \(0\.05, 0\.0\) m is out of the leg's reach"):
+        kin.scalar_ik(0.05, 0.0)
+    with pytest.raises(ValueError, match="out of the leg's reach"):
+        kin.scalar_ik(math.nan, 0.0)
+
+
 def test_ik_of_fk_is_identity_over_the_stroke_box(kin):
     rng = np.random.default_rng(3)
     p = rng.uniform(-kin.stroke_limit_m, kin.stroke_limit_m, size=(500, 2))
