@@ -54,11 +54,6 @@ def _c_np(s, order):
     raise ValueError(f"derivative order {order} not provided (0, 1 or 2)")
 
 
-def _c_math(s, order):
-    """Cycloid c(s) on a plain float with the math module (the controller's hot path; order 0)."""
-    return s - math.sin(_TWO_PI * s) / _TWO_PI
-
-
 def _segments(kind: str, retraction_ratio: float, swing_fraction: float = SWING_END_PHASE):
     """Pieces (p0, p1, a, b) of x/S (uncentred) and y/h over phase; value a + b*shape(s).
     Written for the paper's tf = T/2, then the swing pieces are scaled to [0, swing_fraction)
@@ -166,10 +161,12 @@ class UnitTrajectory:
     """Scalar fast path: the offset per unit step and unit lift, with plain floats.
 
     `shape(phase) -> (fx, fy)` with `dx = S * fx`, `dy = h * fy` (x is linear in S). Used by the
-    controller, whose 4-leg tick is cheaper in `math` than in small numpy arrays.
+    controller, whose 4-leg tick is cheaper in `math` than in small numpy arrays. `shape` is a
+    closure over the pieces with the blend (quintic or cycloid) written inline: the same
+    operations, in the same order, as `_q(s, 0)` and `_c_np(s, 0)` on each piece (with `math.sin`).
     """
 
-    __slots__ = ("kind", "_x", "_y", "_shape")
+    __slots__ = ("kind", "_x", "_y", "shape")
 
     def __init__(self, kind="quintic", retraction_ratio=0.275, swing_fraction=SWING_END_PHASE):
         _check(kind, retraction_ratio, swing_fraction)
@@ -178,19 +175,36 @@ class UnitTrajectory:
         # store (p1, p0, 1/width, a, b); the lookup walks pieces in order, ending at phase 1
         self._x = tuple((p1, p0, 1.0 / (p1 - p0), a - 0.5, b) for p0, p1, a, b in x)
         self._y = tuple((p1, p0, 1.0 / (p1 - p0), a, b) for p0, p1, a, b in y)
-        self._shape = _q if kind == "quintic" else _c_math
+        self.shape = _unit_shape(kind == "quintic", self._x, self._y)
 
-    def shape(self, phase: float) -> tuple[float, float]:
+
+def _unit_shape(quintic: bool, x_pieces, y_pieces):
+    """`shape(phase) -> (fx, fy)` at phase (wrapped into [0, 1)) for pieces (p1, p0, 1/width, a, b)."""
+    sin, two_pi = math.sin, _TWO_PI
+
+    def shape(phase: float) -> tuple[float, float]:
         """(fx, fy) at phase (wrapped into [0, 1))."""
         phase = phase % 1.0
-        shape = self._shape
         fx = fy = 0.0
-        for p1, p0, inv, a, b in self._x:
+        for p1, p0, inv, a, b in x_pieces:
             if phase < p1:
-                fx = a + b * shape((phase - p0) * inv, 0)
+                s = (phase - p0) * inv
+                if quintic:
+                    fx = a + b * (s * s * s * (10.0 + s * (-15.0 + 6.0 * s)))
+                else:
+                    fx = a + b * (s - sin(two_pi * s) / two_pi)
                 break
-        for p1, p0, inv, a, b in self._y:
+        for p1, p0, inv, a, b in y_pieces:
             if phase < p1:
-                fy = a + b * shape((phase - p0) * inv, 0) if b else a
+                if not b:
+                    fy = a
+                else:
+                    s = (phase - p0) * inv
+                    if quintic:
+                        fy = a + b * (s * s * s * (10.0 + s * (-15.0 + 6.0 * s)))
+                    else:
+                        fy = a + b * (s - sin(two_pi * s) / two_pi)
                 break
         return fx, fy
+
+    return shape
