@@ -13,7 +13,12 @@ the paper's Simulink model); a jump of S in stance moves the foot target, and th
 spreads the jump over a few ticks.
 
 The hot path uses plain floats and the `math` module: for 4 legs that is cheaper than small numpy
-arrays (see test/benchmarks/bench_controller.py).
+arrays. One tick is one closure (`_pair_tick`, built per config) that does the gait phases, the
+trajectory, the leg IK (the leg's `scalar_ik`, once per distinct foot point) and both limits with
+its constants bound once; every value is computed by the same operations in the same order as
+the modules it stands for (gait, trajectory, driving), so its rates are those modules' to the
+last bit (test/control/test_controller.py replays states through both).
+test/benchmarks/bench_controller.py times it.
 """
 
 from __future__ import annotations
@@ -174,8 +179,11 @@ class LocomotionController:
         p = np.asarray(leg.actuators_from_foot(neutral[0], neutral[1]), dtype=float).reshape(2)
         self.neutral_actuators_m = tuple(p.tolist()) * 4
         self._commanded = list(self.neutral_actuators_m)
-        self.last: TickRecord | None = None
+        self._record = None
         self._check_reach()
+        self._tick = _pair_tick(self.gait, self.trajectory, self.driving,
+                                float(config.control_period_s), self._neutral_x, self._neutral_y,
+                                float(config.lift_m), leg)
         self.reset()
 
     def _check_reach(self) -> None:
@@ -201,7 +209,25 @@ class LocomotionController:
         self.pid.reset()
         self._commanded = self._positions(actuator_positions_m, self.neutral_actuators_m)
         self.t_s = float(t_s)
-        self.last = None
+        self._record = None
+
+    @property
+    def last(self) -> TickRecord | None:
+        """The last `update` / `update_open_loop` tick's internals (None after `reset`); built
+        when asked for, from the values the tick kept."""
+        record = self._record
+        if record is None or record.__class__ is TickRecord:
+            return record
+        (t_s, error, u, steps, phases, xs, ys, targets, commanded, n_amp, n_rate,
+         saturated) = record
+        self._record = record = TickRecord(t_s, error, u, steps, phases, tuple(zip(xs, ys)),
+                                           tuple(targets), tuple(commanded), n_amp, n_rate,
+                                           saturated)
+        return record
+
+    @last.setter
+    def last(self, record: TickRecord | None) -> None:
+        self._record = record
 
     def update(self, t_s: float, yaw_rad: float, yaw_setpoint_rad: float,
                actuator_positions_m: Sequence[float] | None = None,
@@ -211,10 +237,19 @@ class LocomotionController:
         `base_step_m` replaces S0 for this tick (path guidance slows down near the end).
         """
         error = yaw_error_deg(yaw_setpoint_rad, yaw_rad)
-        u = self.pid.update(error)
-        steps = self.allocation.steps(
-            u, self.config.base_step_m if base_step_m is None else base_step_m)
-        return self._drive(t_s, steps, actuator_positions_m, error, u, self.pid.saturated)
+        pid = self.pid
+        u = pid.update(error)
+        allocation = self.allocation
+        # TurnAllocation.steps, written out: allocate(u / eta, S0, Smax)
+        v = u / allocation.turn_efficiency
+        base = self.config.base_step_m if base_step_m is None else base_step_m
+        m = allocation.max_step_m
+        right = base + v
+        right = m if right > m else (-m if right < -m else right)
+        left = base - v
+        left = m if left > m else (-m if left < -m else left)
+        return self._drive(t_s, (right, right, left, left), actuator_positions_m, error, u,
+                           pid.saturated)
 
     def update_open_loop(self, t_s: float, left_step_m: float, right_step_m: float,
                          actuator_positions_m: Sequence[float] | None = None) -> np.ndarray:
@@ -259,21 +294,108 @@ class LocomotionController:
         return phases, xs, ys
 
     def _drive(self, t_s, steps, actuator_positions_m, error, u, saturated) -> np.ndarray:
-        phases, xs, ys = self.foot_targets(t_s + self.config.control_period_s, steps)
-        targets = self.driving.actuator_targets(xs, ys)
-        current = self._positions(actuator_positions_m, self._commanded)
-        rates, commanded, n_amp, n_rate = self.driving.limit(targets, current)
+        if actuator_positions_m is None:
+            current = self._commanded
+        else:
+            current = self._positions(actuator_positions_m, None)
+        tick = self._tick
+        if tick is None:  # a leg without `scalar_ik`: the modules one by one
+            phases, xs, ys = self.foot_targets(t_s + self.config.control_period_s, steps)
+            targets = self.driving.actuator_targets(xs, ys)
+            rates, commanded, n_amp, n_rate = self.driving.limit(targets, current)
+        else:
+            phases, xs, ys, targets, rates, commanded, n_amp, n_rate = tick(t_s, steps, current)
         self._commanded = commanded
         self.t_s = t_s
-        self.last = TickRecord(t_s, error, u, steps, phases, tuple(zip(xs, ys)), tuple(targets),
-                               tuple(commanded), n_amp, n_rate, saturated)
+        self._record = (t_s, error, u, steps, phases, xs, ys, targets, commanded, n_amp, n_rate,
+                        saturated)
         return np.array(rates)
 
     @staticmethod
     def _positions(positions, default) -> list[float]:
         if positions is None:
             return list(default)
-        values = [float(p) for p in positions]
+        if positions.__class__ is np.ndarray and positions.dtype.kind == "f" and positions.ndim == 1:
+            values = positions.tolist()  # the same floats as float(p) for each p, at once
+        else:
+            values = [float(p) for p in positions]
         if len(values) != 8:
             raise ValueError(f"actuator_positions_m must have 8 values, got {len(values)}")
         return values
+
+
+def _pair_tick(gait: Gait, trajectory: UnitTrajectory, driving: DrivingSignals, ts: float,
+               neutral_x: float, neutral_y: float, lift: float, leg):
+    """One tick for a gait of two pairs, as a closure over its constants, or None if the leg has
+    no `scalar_ik` or the gait is not two pairs of legs (the controller then calls the modules).
+
+    `tick(t_s, steps, current) -> (phases, xs, ys, targets, rates, commanded, n_amp, n_rate)`:
+    `Gait.phases` at t_s + Ts, `UnitTrajectory.shape` once per pair (a pair shares its phase),
+    the foot targets of `LocomotionController.foot_targets`, the IK once per distinct foot point
+    (the legs of a pair share a point when their steps give the same x; as the memo of
+    `DrivingSignals.actuator_targets`, an equal point gives the same displacements), and
+    `DrivingSignals.limit` written out. Same operations, same order, so the same bits."""
+    ik = getattr(leg, "scalar_ik", None)
+    offsets = gait.offsets
+    distinct = sorted(set(offsets), key=offsets.index)
+    if ik is None or len(distinct) != 2 or any(offsets.count(o) != 2 for o in distinct):
+        return None
+    offset_a, offset_b = distinct
+    a0, a1 = (i for i in range(4) if offsets[i] == offset_a)
+    b0, b1 = (i for i in range(4) if offsets[i] == offset_b)
+    # leg i's two displacements go to targets[2i], targets[2i + 1]
+    order = [0] * 4
+    for slot, leg_index in enumerate((a0, a1, b0, b1)):
+        order[leg_index] = slot
+    frequency = gait.frequency_hz
+    shape = trajectory.shape
+    nx, ny = neutral_x, neutral_y
+    stroke = driving.amplitude_limit_m
+    max_step = driving.rate_limit_m_per_s * driving.ts
+    inv_ts = driving.inv_ts
+
+    def tick(t_s, steps, current):
+        base = frequency * (t_s + ts)
+        phase_a = (base + offset_a) % 1.0
+        phase_b = (base + offset_b) % 1.0
+        fx, fy = shape(phase_a)
+        y_a = ny + lift * fy
+        x_a0 = nx + steps[a0] * fx
+        x_a1 = nx + steps[a1] * fx
+        p_a0 = ik(x_a0, y_a)
+        p_a1 = p_a0 if x_a1 == x_a0 else ik(x_a1, y_a)
+        fx, fy = shape(phase_b)
+        y_b = ny + lift * fy
+        x_b0 = nx + steps[b0] * fx
+        x_b1 = nx + steps[b1] * fx
+        p_b0 = ik(x_b0, y_b)
+        p_b1 = p_b0 if x_b1 == x_b0 else ik(x_b1, y_b)
+        by_slot = ((phase_a, x_a0, y_a, p_a0), (phase_a, x_a1, y_a, p_a1),
+                   (phase_b, x_b0, y_b, p_b0), (phase_b, x_b1, y_b, p_b1))
+        legs = [by_slot[slot] for slot in order]
+        targets = [p for leg_values in legs for p in leg_values[3]]
+        rates = []
+        commanded = []
+        n_amplitude = n_rate = 0
+        for target, now in zip(targets, current):
+            if target > stroke:
+                target = stroke
+                n_amplitude += 1
+            elif target < -stroke:
+                target = -stroke
+                n_amplitude += 1
+            delta = target - now
+            if delta > max_step:
+                delta = max_step
+                n_rate += 1
+            elif delta < -max_step:
+                delta = -max_step
+                n_rate += 1
+            rates.append(delta * inv_ts)
+            commanded.append(now + delta)
+        phases = (legs[0][0], legs[1][0], legs[2][0], legs[3][0])
+        xs = [legs[0][1], legs[1][1], legs[2][1], legs[3][1]]
+        ys = [legs[0][2], legs[1][2], legs[2][2], legs[3][2]]
+        return phases, xs, ys, targets, rates, commanded, n_amplitude, n_rate
+
+    return tick

@@ -345,3 +345,125 @@ def test_replace_config_keeps_pid_state_and_commanded_positions():
     # Same next tick as a controller whose only difference is Kp, PID state carried over:
     b.pid.kp = 3e-4
     np.testing.assert_array_equal(a.update(0.030, 0.0, 0.2), b.update(0.030, 0.0, 0.2))
+
+
+# -- the fused tick against the oracle (test/control/reference_controller.py) ------------------
+
+def _replay(ctl, ref, rng, ticks, yaw_gain):
+    """Feed both controllers one sequence of states, built as it goes: the actuators integrate the
+    rates with a little measurement noise (fed as float64 arrays, float32 arrays, lists or not at
+    all), the yaw turns with the step difference (Eq. 39's sign) plus noise and wraps past
+    +-180 deg, the setpoint steps, S0 is scaled at times (as path guidance does), and every mode
+    comes up: closed loop, open loop with steps beyond Smax, hold neutral, a reset to measured
+    positions. Returns the number of ticks with a rate-limited and an amplitude-limited actuator."""
+    c = ctl.config
+    p = np.array(ctl.neutral_actuators_m)
+    yaw = 3.0
+    limited = [0, 0]
+    for k in range(ticks):
+        t = 0.37e-3 + k * TS
+        setpoint = [0.0, 2.5, -2.9, 0.4][(k // 150) % 4]
+        form = k % 5
+        noisy = p + 2e-7 * rng.standard_normal(8)
+        positions = (noisy, noisy.astype(np.float32), noisy.tolist(), None, noisy)[form]
+        mode = (k // 97) % 7
+        if mode in (0, 1, 2, 3):
+            base = None if mode != 3 else c.base_step_m * float(rng.uniform(0.0, 1.0))
+            got = ctl.update(t, yaw, setpoint, positions, base)
+            want = ref.update(t, yaw, setpoint, positions, base)
+        elif mode in (4, 5):
+            left, right = rng.uniform(-1.5 * c.max_step_m, 1.5 * c.max_step_m, 2)
+            got = ctl.update_open_loop(t, left, right, positions)
+            want = ref.update_open_loop(t, left, right, positions)
+        else:
+            got = ctl.hold_neutral(t, positions)
+            want = ref.hold_neutral(t, positions)
+        assert got.dtype == np.float64 and got.shape == (8,)
+        assert got.tobytes() == want.tobytes(), f"tick {k}: {got} != {want}"
+        if mode < 6:
+            record = ctl.last
+            assert record.commanded_m == tuple(ref.commanded)
+            limited[0] += record.rate_limited > 0
+            limited[1] += record.amplitude_limited > 0
+        if k % 400 == 399:
+            ctl.reset(t, p)
+            ref.reset(t, p)
+        p = p + got * TS
+        steps = ctl.last.steps_m if ctl.last is not None else (0.0,) * 4
+        yaw = math.remainder(yaw + yaw_gain * (steps[0] - steps[2]) + 1e-3 * rng.standard_normal(),
+                             2.0 * math.pi)
+    return limited
+
+
+@pytest.mark.parametrize("gait", ["trot", "pace"])
+@pytest.mark.parametrize("trajectory,swing_fraction", [("quintic", 0.5), ("cycloid", 0.5),
+                                                       ("quintic", 0.3)])
+def test_rates_equal_the_oracle_to_the_last_bit(leg, gait, trajectory, swing_fraction):
+    """The fused tick against the plain-Python oracle over 2800 ticks of every mode: the same
+    rates bit for bit, and the same commanded positions, with the paper's limits, with a turn
+    efficiency below 1 and a backward base step, and with a tight rate and stroke limit so that
+    both limits act on many ticks."""
+    from reference_controller import ReferenceController
+
+    rng = np.random.default_rng(18)
+    for overrides in ({}, {"turn_efficiency": 0.37, "base_step_m": -0.7e-3},
+                      {"rate_limit_m_per_s": 0.02, "stroke_fraction": 0.1}):
+        config = ControllerConfig.from_config(gait=gait, trajectory=trajectory,
+                                              swing_fraction=swing_fraction, **overrides)
+        ctl, ref = LocomotionController(config, leg), ReferenceController(config, leg)
+        assert ctl._tick is not None   # the fused tick, not the modules' path
+        rate_ticks, amplitude_ticks = _replay(ctl, ref, rng, 2800, yaw_gain=2.0)
+        if "stroke_fraction" in overrides:
+            assert rate_ticks > 100 and amplitude_ticks > 100
+
+
+def test_replace_config_mid_run_keeps_the_oracle(leg, config):
+    """New gains and steps between ticks: the fused tick is rebuilt for the new config."""
+    from reference_controller import ReferenceController
+
+    rng = np.random.default_rng(5)
+    ctl, ref = LocomotionController(config, leg), ReferenceController(config, leg)
+    _replay(ctl, ref, rng, 300, yaw_gain=2.0)
+    new = dataclasses.replace(config, gait="trot", kp_m_per_deg=3e-4, lift_m=0.8e-3)
+    pid = (ctl.pid.error_sum, ctl.pid.error_prev)
+    ctl.replace_config(new)
+    assert (ctl.pid.error_sum, ctl.pid.error_prev) == pid
+    fresh = ReferenceController(new, leg)
+    fresh.pid.error_sum, fresh.pid.error_prev, fresh.pid.first = pid[0], pid[1], False
+    fresh.commanded = list(ctl._commanded)
+    _replay(ctl, fresh, rng, 300, yaw_gain=2.0)
+
+
+class _ModulesOnlyLeg:
+    """The leg behind the IK protocol only (no `scalar_ik`): the controller calls the modules."""
+
+    def __init__(self, leg):
+        self.neutral_foot_m = leg.neutral_foot_m
+        self.actuators_from_foot = leg.actuators_from_foot
+
+
+@pytest.mark.parametrize("gait", ["trot", "pace"])
+def test_a_leg_without_scalar_ik_gives_the_same_bits(leg, gait):
+    from reference_controller import ReferenceController
+
+    config = ControllerConfig.from_config(gait=gait)
+    ctl = LocomotionController(config, _ModulesOnlyLeg(leg))
+    assert ctl._tick is None
+    _replay(ctl, ReferenceController(config, leg), np.random.default_rng(7), 700, 2.0)
+
+
+def test_tick_record_is_built_from_the_tick(leg, config):
+    """`last` (built when asked) holds the tick's own values: the foot targets are the IK inputs
+    of its targets, and commanded = current + rate Ts."""
+    ctl = LocomotionController(config, leg)
+    assert ctl.last is None
+    rates = ctl.update(0.0123, 0.1, 0.0)
+    record = ctl.last
+    assert record is ctl.last and record.t_s == 0.0123
+    for i, (x, y) in enumerate(record.feet_m):
+        assert tuple(leg.actuators_from_foot(x, y)) == record.actuator_targets_m[2 * i:2 * i + 2]
+    current = ctl.neutral_actuators_m
+    np.testing.assert_allclose(record.commanded_m, np.array(current) + rates * TS, rtol=0,
+                               atol=1e-18)
+    ctl.reset()
+    assert ctl.last is None
