@@ -1,62 +1,253 @@
-"""Benchmark: cost per tick of LocomotionController.update, and the arithmetic one tick does.
+"""Benchmark: the controller core's cost per tick, side by side across source trees, on recorded states.
 
-A script, not a test (not collected; prints, never asserts a time). Backs the paper's
-"onboard-deployable" claim with a number: target median <= 50 us per tick on the dev machine.
+A script, not a test (not collected; prints, never asserts a time).
 
-    .venv/bin/python test/benchmarks/bench_controller.py [--ticks 10000] [--repeats 5]
+    .venv/bin/python test/benchmarks/bench_controller.py [--tree NAME=PATH ...] [--repeats 15]
+        [--passes 1] [--seconds 3] [--counts]
 
-Each repeat runs `ticks` closed-loop ticks (sim time k Ts, a slowly varying yaw and a setpoint
-step, so the PID, allocation and all trajectory pieces are exercised) and times every tick with
-perf_counter_ns; it reports the median of each repeat, the median of those medians and their
-spread. Then one tick is re-run with counting wrappers on `math` and the leg IK to report the
-transcendental calls and IK calls measured, next to a hand count of multiplies from the source.
+1. Record: this tree's core loop (pliobot_control.lab.core_loop.run_core) runs the first
+   `--seconds` of each scenario of CASES, and every call it makes to the controller core
+   (`update`, `update_open_loop`, `hold_neutral`: time, yaw, setpoint, the measured actuator
+   positions, the base step) is kept with the rates it returned. The cases cover both gaits in
+   the open loop and in the closed loop of the bounded scenario families (straight, steering,
+   path).
+2. Replay, interleaved: one worker process per tree (this one, and each `--tree NAME=PATH`, run
+   with this interpreter and PYTHONPATH=PATH; the worker prints where it imported
+   pliobot_control from) builds its own ControllerConfig from the recorded values (fields it does
+   not have are dropped, renamed ones mapped) and its own leg from its config/leg.yaml, then
+   replays a case's calls `--passes` times, timing every call with perf_counter_ns. For each
+   repeat the trees take turns on each case, in a rotated order, so a load that comes and goes
+   on a shared machine falls on all of them alike. A repeat's figure is the median per-call
+   time; the table gives the median of the repeats' figures and their minimum, each tree's
+   ratio to this tree as the median of the repeats' paired ratios (the two measured back to
+   back, so a load that changes between repeats cancels), and whether its rates equal the
+   recorded ones to the last bit (they
+   must for a tree with the same arithmetic: a tree with other config values or another leg
+   gives other rates, and its timing is then of the same calls on its own robot).
+3. `--counts`: the math-module and IK calls per tick in this tree, and a hand count of the
+   multiplies from the source.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
+import os
+import pickle
 import platform
 import statistics
+import subprocess
 import sys
-import time
+import tempfile
+from pathlib import Path
 
+REPO = Path(__file__).resolve().parents[2]
+if str(REPO) not in sys.path:
+    sys.path.insert(0, str(REPO))
+
+import numpy as np  # noqa: E402
+
+CASES = (  # (scenario, what it exercises)
+    ("open-trot-quintic", "open loop, trot"),
+    ("open-pace-quintic", "open loop, pace"),
+    ("straight-trot", "closed loop, trot"),
+    ("straight", "closed loop, pace"),
+    ("steering-trot", "closed loop, trot, 30 deg step at 2 s"),
+    ("steering", "closed loop, pace, 30 deg step at 2 s"),
+    ("path-square", "closed loop (path), trot"),
+)
+
+# ControllerConfig fields renamed since older trees: the name there -> the recorded value's name
+ALIASES = {"max_rate_m_per_s": "rate_limit_m_per_s", "stroke_limit_m": "amplitude_limit_m"}
+DERIVED = ("control_period_s", "max_control_m", "amplitude_limit_m")
+
+# --- the worker: runs in each tree's own process ----------------------------------------------
+WORKER = r'''
+import dataclasses, json, pickle, sys, time
 import numpy as np
-
-import pliobot_sim.model.kinematics as kinematics_module
-import pliobot_control.pid as pid_module
-import pliobot_control.trajectory as trajectory_module
+import pliobot_control
 from pliobot_control.controller import ControllerConfig, LocomotionController
-from pliobot_sim.model.kinematics import LegKinematics
+try:
+    from pliobot_sim.model.kinematics import LegKinematics
+except ImportError:  # older trees
+    from pliobot_control.kinematics import LegKinematics
 
-TS = 1e-3
+ALIASES = json.loads(sys.argv[2])
+with open(sys.argv[1], "rb") as f:
+    recording = pickle.load(f)
+leg = LegKinematics.from_config()
+print(json.dumps({"path": pliobot_control.__file__}), flush=True)
+
+def build(case):
+    values = case["config"]
+    fields = {}
+    for field in dataclasses.fields(ControllerConfig):
+        name = ALIASES.get(field.name, field.name)
+        if name in values and field.init:
+            fields[field.name] = values[name]
+    config = ControllerConfig(**fields)
+    ctl = LocomotionController(config, leg)
+    calls = [(getattr(ctl, method), args) for method, args in case["calls"]]
+    return ctl, calls
+
+controllers = {name: build(case) for name, case in recording.items()}
+clock = time.perf_counter_ns
+for line in sys.stdin:
+    name, passes = line.split()
+    ctl, calls = controllers[name]
+    case = recording[name]
+    samples = []
+    equal = 0
+    for k in range(int(passes)):
+        ctl.reset(*case["reset"])
+        if k == 0:
+            for (call, args), expected in zip(calls, case["rates"]):
+                start = clock()
+                rates = call(*args)
+                samples.append(clock() - start)
+                equal += rates.tobytes() == expected
+        else:
+            for call, args in calls:
+                start = clock()
+                call(*args)
+                samples.append(clock() - start)
+    samples.sort()
+    print(json.dumps({"median_us": samples[len(samples) // 2] / 1e3,
+                      "mean_us": sum(samples) / len(samples) / 1e3,
+                      "equal": equal, "calls": len(calls)}), flush=True)
+'''
 
 
-def inputs(ticks: int):
-    t = np.arange(ticks) * TS
-    yaw = (0.05 * np.sin(3.0 * t)).tolist()
-    setpoint = np.where(t < 0.5 * t[-1], 0.0, math.radians(30.0)).tolist()
-    return t.tolist(), yaw, setpoint
+def record(seconds: float) -> dict:
+    """Run each case's scenario through this tree's core loop; keep every controller call."""
+    import dataclasses
+
+    from pliobot_control.controller import LocomotionController
+    from pliobot_control.lab.core_loop import run_core
+    from pliobot_control.scenario import load_scenario
+    from pliobot_sim.model.kinematics import LegKinematics
+
+    default_leg = LegKinematics.from_config().geometry
+    recording = {}
+    methods = ("update", "update_open_loop", "hold_neutral")
+    originals = {m: getattr(LocomotionController, m) for m in methods}
+    for name, _ in CASES:
+        calls, rates, cores = [], [], []
+
+        def recorder(method):
+            original = originals[method]
+
+            def wrapped(self, *args, **kwargs):
+                if not cores:
+                    cores.append((self.config, self.leg.geometry, self.t_s,
+                                  list(self._commanded)))
+                args = args + tuple(kwargs.values())  # base_step_m is the only keyword
+                out = original(self, *args)
+                kept = tuple(np.array(a).copy() if isinstance(a, np.ndarray) else a for a in args)
+                calls.append((method, kept))
+                rates.append(out.tobytes())
+                return out
+            return wrapped
+
+        for m in methods:
+            setattr(LocomotionController, m, recorder(m))
+        try:
+            run_core(dataclasses.replace(load_scenario(name), duration_s=seconds))
+        finally:
+            for m, original in originals.items():
+                setattr(LocomotionController, m, original)
+        config, geometry, t0, commanded = cores[0]
+        values = {f.name: getattr(config, f.name) for f in dataclasses.fields(config)}
+        values.update({d: getattr(config, d) for d in DERIVED})
+        recording[name] = {"config": values, "calls": calls, "rates": rates,
+                           "reset": (t0, commanded), "default_leg": geometry == default_leg}
+    return recording
 
 
-def time_ticks(controller: LocomotionController, ticks: int, repeats: int):
-    t, yaw, setpoint = inputs(ticks)
-    clock = time.perf_counter_ns
-    update = controller.update
-    medians, p90s, p99s = [], [], []
-    for _ in range(repeats):
-        controller.reset(0.0)
-        samples = [0] * ticks
-        for k in range(ticks):
-            start = clock()
-            update(t[k], yaw[k], setpoint[k])
-            samples[k] = clock() - start
-        samples.sort()
-        medians.append(samples[ticks // 2] / 1e3)
-        p90s.append(samples[int(0.9 * ticks)] / 1e3)
-        p99s.append(samples[int(0.99 * ticks)] / 1e3)
-    return medians, p90s, p99s
+def start_worker(path: Path, recording_file: str):
+    env = dict(os.environ, PYTHONPATH=str(path))
+    proc = subprocess.Popen([sys.executable, "-P", "-c", WORKER, recording_file,
+                             json.dumps(ALIASES)], cwd=str(path), env=env, text=True,
+                            stdin=subprocess.PIPE, stdout=subprocess.PIPE)
+    imported = json.loads(proc.stdout.readline())["path"]
+    if not Path(imported).resolve().is_relative_to(path.resolve()):
+        raise SystemExit(f"worker for {path} imported pliobot_control from {imported}")
+    return proc, imported
 
+
+def ask(proc, case: str, passes: int) -> dict:
+    proc.stdin.write(f"{case} {passes}\n")
+    proc.stdin.flush()
+    return json.loads(proc.stdout.readline())
+
+
+def compare(trees: dict[str, Path], repeats: int, passes: int, seconds: float) -> None:
+    print(f"# recording {seconds:g} s of {len(CASES)} scenarios through this tree's core loop "
+          f"({REPO}) ...", flush=True)
+    recording = record(seconds)
+    with tempfile.TemporaryDirectory() as tmp:
+        recording_file = os.path.join(tmp, "recording.pkl")
+        with open(recording_file, "wb") as f:
+            pickle.dump(recording, f)
+        workers = {}
+        for name, path in trees.items():
+            workers[name], imported = start_worker(path, recording_file)
+            commit = subprocess.run(["git", "-C", str(path), "rev-parse", "--short", "HEAD"],
+                                    capture_output=True, text=True).stdout.strip()
+            dirty = subprocess.run(["git", "-C", str(path), "status", "--porcelain", "--",
+                                    "pliobot_control", "pliobot_sim"],
+                                   capture_output=True, text=True).stdout.strip()
+            print(f"# {name:6s} {commit}{' + uncommitted changes' if dirty else ''}: "
+                  f"pliobot_control from {imported}")
+        results = {(n, c): [] for n in trees for c, _ in CASES}
+        equal = {}
+        names = list(trees)
+        try:
+            for r in range(repeats):
+                for c, _ in CASES:
+                    for n in names[r % len(names):] + names[:r % len(names)]:
+                        out = ask(workers[n], c, passes)
+                        results[(n, c)].append(out["median_us"])
+                        equal[(n, c)] = (out["equal"], out["calls"])
+        finally:
+            for proc in workers.values():
+                proc.stdin.close()
+                proc.wait()
+    this = names[-1]
+    print(f"# python {platform.python_version()}, numpy {np.__version__}, {platform.machine()}, "
+          f"{os.cpu_count()} cpus, load average {os.getloadavg()[0]:.2f} at the end; "
+          f"{repeats} repeats x {passes} passes of each recording, trees interleaved")
+    print("# us: median over repeats of each repeat's median per call (min over repeats); "
+          f"ratio: median over repeats of the paired ratio tree / {this}, measured back to back")
+    print()
+    width = 38
+    head = f"{'case':{width}s} | {'calls':>5s} | " + " | ".join(
+        f"{n + ' us':>8s} {'(min)':>7s}" for n in names) + " | " + " | ".join(
+        f"{n + '/' + this:>11s}" for n in names[:-1]) + " | rates equal to the recording"
+    print(head)
+    print("-" * len(head))
+    ratios = {n: [] for n in names[:-1]}
+    for c, what in CASES:
+        med = {n: statistics.median(results[(n, c)]) for n in names}
+        cells = " | ".join(f"{med[n]:8.2f} {min(results[(n, c)]):7.2f}" for n in names)
+        paired = {n: statistics.median(a / b for a, b in zip(results[(n, c)], results[(this, c)]))
+                  for n in names[:-1]}
+        for n in names[:-1]:
+            ratios[n].append(paired[n])
+        ratio_cells = " | ".join(f"{paired[n]:10.2f}x" for n in names[:-1])
+        bits = ", ".join(f"{n} {'yes' if equal[(n, c)][0] == equal[(n, c)][1] else 'no (%d of %d)' % equal[(n, c)]}"
+                         for n in names)
+        leg_note = "" if recording[c]["default_leg"] else " (scenario leg differs from leg.yaml)"
+        print(f"{c + ': ' + what:{width}.{width}s} | {equal[(names[0], c)][1]:5d} | {cells} | "
+              f"{ratio_cells} | {bits}{leg_note}")
+    print()
+    for n in names[:-1]:
+        print(f"# {n}/{this}: median over cases {statistics.median(ratios[n]):.2f}x, "
+              f"min {min(ratios[n]):.2f}x, max {max(ratios[n]):.2f}x")
+
+
+# --- counts (this tree) -----------------------------------------------------------------------
 
 class CountingMath:
     """Stands in for the `math` module and counts calls of its functions."""
@@ -75,114 +266,98 @@ class CountingMath:
         return counted
 
 
-class CountingLeg:
-    def __init__(self, leg):
-        self.leg, self.calls = leg, 0
-        self.neutral_foot_m = leg.neutral_foot_m
+def count_one_tick(gait: str, trajectory: str, ticks: int = 200):
+    """Average math calls and IK calls per tick over `ticks` closed-loop ticks. The counting
+    stand-in is in place before the leg and controller are built: their closures bind the math
+    functions when they are made."""
+    import pliobot_control.pid as pid_module
+    import pliobot_control.trajectory as trajectory_module
+    import pliobot_sim.model.kinematics as kinematics_module
+    from pliobot_control.controller import ControllerConfig, LocomotionController
 
-    def actuators_from_foot(self, x, y):
-        self.calls += 1
-        return self.leg.actuators_from_foot(x, y)
-
-
-def count_one_tick(config: ControllerConfig, leg: LegKinematics, ticks: int = 200):
-    """Average math calls and IK calls per tick over `ticks` ticks (one full set of phases)."""
     counter = CountingMath()
     modules = (kinematics_module, pid_module, trajectory_module)
     saved = [m.math for m in modules]
-    counting_leg = CountingLeg(leg)
-    controller = LocomotionController(config, counting_leg)
-    counting_leg.calls = 0
-    t, yaw, setpoint = inputs(ticks)
+    t = [k * 1e-3 for k in range(ticks)]
     try:
         for m in modules:
             m.math = counter
-        controller.reset(0.0)
+        leg = kinematics_module.LegKinematics.from_config()
+        ik_calls = [0]
+        scalar_ik = leg.scalar_ik
+
+        def counting_ik(x, y):
+            ik_calls[0] += 1
+            return scalar_ik(x, y)
+        leg.scalar_ik = counting_ik
+        controller = LocomotionController(ControllerConfig.from_config(gait=gait,
+                                                                       trajectory=trajectory), leg)
+        counter.counts.clear()
+        ik_calls[0] = 0
         for k in range(ticks):
-            controller.update(t[k], yaw[k], setpoint[k])
+            controller.update(t[k], 0.05 * math.sin(3.0 * t[k]), 0.2 if k > ticks // 2 else 0.0)
     finally:
         for m, original in zip(modules, saved):
             m.math = original
-    per_tick = {k: v / ticks for k, v in sorted(counter.counts.items())}
-    return per_tick, counting_leg.calls / ticks
+    return {k: v / ticks for k, v in sorted(counter.counts.items())}, ik_calls[0] / ticks
 
 
 # Hand count from the source (multiplies and divides; adds/compares not listed), per call.
 HAND_COUNT = [
     ("yaw_error_deg (Eq. 49)", "1 mul (degrees) + 1 mod", 1),
     ("PID.update (Eq. 47)", "4 mul + 1 div", 5),
-    ("allocate (Eq. 48)", "0 (2 add, 4 compare)", 0),
-    ("Gait.phases", "1 mul + 4 mod", 1),
-    ("UnitTrajectory.shape, per distinct phase (2 per tick)", "<= 14 mul + 1 mod (x and y quintic pieces)", 28),
-    ("foot targets, 4 legs", "4 mul (S fx) + 4 mul (h fy)", 8),
-    ("leg IK, per call (kinematics._actuators_from_foot_scalar)", "27 mul + 1 div", None),
-    ("DrivingSignals.limit, 8 actuators", "8 mul (delta / Ts as delta * (1/Ts))", 8),
+    ("allocation (Eq. 48)", "1 div (u / eta), 2 add, 4 compare", 1),
+    ("gait phases", "1 mul + 2 mod (one per pair)", 1),
+    ("UnitTrajectory.shape, per pair (2 per tick)", "<= 14 mul + 1 mod (x and y quintic pieces)", 28),
+    ("foot targets, 4 legs", "4 mul (S fx) + 2 mul (h fy, one per pair)", 6),
+    ("leg IK, per call (LegKinematics.scalar_ik)", "21 mul + 1 div", None),
+    ("limits, 8 actuators", "8 mul (delta / Ts as delta * (1/Ts))", 8),
 ]
 
 
-def state_account(controller: LocomotionController):
-    """Bytes of the state that changes from tick to tick, as float64/bool, and the constants."""
-    dynamic_doubles = 2 + 8 + 1           # PID sum and e_prev, 8 commanded positions, t_s
-    dynamic_flags = 2                     # PID saturated, first-tick flag
-    config_doubles = 12                   # numeric ControllerConfig fields
-    trajectory_doubles = 5 * (len(controller.trajectory._x) + len(controller.trajectory._y))
-    leg_doubles = 4 + 4 + 4 + 4 + 5 + 2   # lengths, angles, actuator lines/points, branch signs, neutral
-    return dynamic_doubles * 8 + dynamic_flags, (config_doubles + trajectory_doubles + leg_doubles) * 8
-
-
-def main(argv=None):
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--ticks", type=int, default=10_000)
-    parser.add_argument("--repeats", type=int, default=5)
-    args = parser.parse_args(argv)
-
-    leg = LegKinematics.from_config()
-    print(f"# LocomotionController.update, {args.ticks} ticks x {args.repeats} repeats")
-    print(f"# python {platform.python_version()}, numpy {np.__version__}, {platform.machine()}, "
-          f"{platform.processor() or 'cpu'}")
-    print()
-    header = (f"{'gait':5s} {'trajectory':10s} | {'median us':>9s} | {'spread (min-max of medians)':>27s}"
-              f" | {'p90 us':>6s} | {'p99 us':>6s} | {'IK/tick':>7s}")
-    print(header)
-    print("-" * len(header))
-    counts = {}
+def counts() -> None:
+    found = {}
     for gait in ("pace", "trot"):
         for trajectory in ("quintic", "cycloid"):
-            config = ControllerConfig.from_config(gait=gait, trajectory=trajectory)
-            controller = LocomotionController(config, leg)
-            time_ticks(controller, 500, 1)  # warm-up
-            medians, p90s, p99s = time_ticks(controller, args.ticks, args.repeats)
-            math_calls, ik_calls = count_one_tick(config, leg)
-            counts[(gait, trajectory)] = (math_calls, ik_calls)
-            spread = f"{min(medians):.2f} - {max(medians):.2f}"
-            print(f"{gait:5s} {trajectory:10s} | {statistics.median(medians):9.2f} | {spread:>27s}"
-                  f" | {statistics.median(p90s):6.2f} | {statistics.median(p99s):6.2f} | {ik_calls:7.2f}")
-    print()
-    print("# per-tick repeat medians, pace/quintic (the paper's closed-loop configuration):")
-    controller = LocomotionController(ControllerConfig.from_config(), leg)
-    medians, _, _ = time_ticks(controller, args.ticks, args.repeats)
-    print("  " + ", ".join(f"{m:.2f}" for m in medians) + " us")
-    print()
-    print("# math-module calls per tick (measured by a counting stand-in for `math`):")
-    for (gait, trajectory), (math_calls, ik_calls) in counts.items():
+            found[(gait, trajectory)] = count_one_tick(gait, trajectory)
+    print("# math-module calls per closed-loop tick (a counting stand-in for `math`):")
+    for (gait, trajectory), (math_calls, ik_calls) in found.items():
         total = sum(math_calls.values())
         calls = ", ".join(f"{name} {n:.2f}" for name, n in math_calls.items())
         print(f"  {gait:5s} {trajectory:8s}: {total:5.2f} calls ({calls}); IK calls {ik_calls:.2f}")
     print()
     print("# multiplies/divides per tick, hand count from the source:")
-    ik_calls = counts[("pace", "quintic")][1]
+    ik_calls = found[("pace", "quintic")][1]
     total = 0
     for what, ops, n in HAND_COUNT:
         if n is None:
-            n = 28 * ik_calls
+            n = 22 * ik_calls
             ops = f"{ops}  x {ik_calls:.0f} calls (pace)"
         total += n
         print(f"  {what:58s} {ops}")
     print(f"  {'total, pace/quintic':58s} ~{total:.0f} mul/div")
-    dynamic, constants = state_account(controller)
-    print()
-    print(f"# controller state: {dynamic} bytes change per tick (11 float64 + 2 flags); "
-          f"~{constants} bytes of constants (config, trajectory pieces, leg geometry) as float64")
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--tree", action="append", default=[], metavar="NAME=PATH",
+                        help="another source tree to time beside this one (repeatable)")
+    parser.add_argument("--repeats", type=int, default=15)
+    parser.add_argument("--passes", type=int, default=1)
+    parser.add_argument("--seconds", type=float, default=3.0, help="sim seconds recorded per case")
+    parser.add_argument("--counts", action="store_true", help="also count math and IK calls")
+    args = parser.parse_args(argv)
+    trees = {}
+    for item in args.tree:
+        name, sep, path = item.partition("=")
+        if not sep or not name or not Path(path).is_dir():
+            parser.error(f"--tree {item!r}: expected NAME=PATH with PATH a directory")
+        trees[name] = Path(path).resolve()
+    trees["this"] = REPO
+    compare(trees, args.repeats, args.passes, args.seconds)
+    if args.counts:
+        print()
+        counts()
     return 0
 
 
