@@ -31,6 +31,7 @@ A script, not a test (not collected; prints, never asserts a time).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import os
@@ -47,6 +48,13 @@ if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
 import numpy as np  # noqa: E402
+
+import pliobot_control.pid as pid_module  # noqa: E402
+import pliobot_control.trajectory as trajectory_module  # noqa: E402
+import pliobot_sim.model.kinematics as kinematics_module  # noqa: E402
+from pliobot_control.controller import ControllerConfig, LocomotionController  # noqa: E402
+from pliobot_control.lab.core_loop import run_core  # noqa: E402
+from pliobot_control.scenario import load_scenario  # noqa: E402
 
 CASES = (  # (scenario, what it exercises)
     ("open-trot-quintic", "open loop, trot"),
@@ -121,14 +129,7 @@ for line in sys.stdin:
 
 def record(seconds: float) -> dict:
     """Run each case's scenario through this tree's core loop; keep every controller call."""
-    import dataclasses
-
-    from pliobot_control.controller import LocomotionController
-    from pliobot_control.lab.core_loop import run_core
-    from pliobot_control.scenario import load_scenario
-    from pliobot_sim.model.kinematics import LegKinematics
-
-    default_leg = LegKinematics.from_config().geometry
+    default_leg = kinematics_module.LegKinematics.from_config().geometry
     recording = {}
     methods = ("update", "update_open_loop", "hold_neutral")
     originals = {m: getattr(LocomotionController, m) for m in methods}
@@ -270,11 +271,6 @@ def count_one_tick(gait: str, trajectory: str, ticks: int = 200):
     """Average math calls and IK calls per tick over `ticks` closed-loop ticks. The counting
     stand-in is in place before the leg and controller are built: their closures bind the math
     functions when they are made."""
-    import pliobot_control.pid as pid_module
-    import pliobot_control.trajectory as trajectory_module
-    import pliobot_sim.model.kinematics as kinematics_module
-    from pliobot_control.controller import ControllerConfig, LocomotionController
-
     counter = CountingMath()
     modules = (kinematics_module, pid_module, trajectory_module)
     saved = [m.math for m in modules]

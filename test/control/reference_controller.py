@@ -16,6 +16,7 @@ import math
 
 import numpy as np
 
+from pliobot_control.gait import GAIT_OFFSETS
 from pliobot_control.trajectory import _segments
 
 
@@ -81,8 +82,6 @@ class ReferenceController:
     """The oracle: same constructor and tick methods as LocomotionController, rates as a list."""
 
     def __init__(self, config, leg):
-        from pliobot_control.gait import GAIT_OFFSETS
-
         self.config, self.leg = config, leg
         self.offsets = GAIT_OFFSETS[config.gait]
         x, y = _segments(config.trajectory, config.retraction_ratio, config.swing_fraction)
