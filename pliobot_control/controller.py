@@ -14,10 +14,11 @@ spreads the jump over a few ticks.
 
 The hot path uses plain floats and the `math` module: for 4 legs that is cheaper than small numpy
 arrays. One tick is one closure (`_pair_tick`, built per config) that does the gait phases, the
-trajectory, the leg IK (the leg's `scalar_ik`, once per distinct foot point) and both limits with
-its constants bound once; every value is computed by the same operations in the same order as
-the modules it stands for (gait, trajectory, driving), so its rates are those modules' to the
-last bit (test/control/test_controller.py replays states through both).
+trajectory and the leg IK (the leg's `scalar_ik`, once per distinct foot point) with its
+constants bound once, then the driving module's limits; every value is computed by the same
+operations in the same order as the modules it stands for (gait, trajectory, driving), so its
+rates are those modules' to the last bit (test/control/test_controller.py replays states
+through the plain implementation, test/control/reference_controller.py, and compares).
 test/benchmarks/bench_controller.py times it.
 """
 
@@ -333,8 +334,8 @@ def _pair_tick(gait: Gait, trajectory: UnitTrajectory, driving: DrivingSignals, 
     `Gait.phases` at t_s + Ts, `UnitTrajectory.shape` once per pair (a pair shares its phase),
     the foot targets of `LocomotionController.foot_targets`, the IK once per distinct foot point
     (the legs of a pair share a point when their steps give the same x; as the memo of
-    `DrivingSignals.actuator_targets`, an equal point gives the same displacements), and
-    `DrivingSignals.limit` written out. Same operations, same order, so the same bits."""
+    `DrivingSignals.actuator_targets`, an equal point gives the same displacements), then
+    `DrivingSignals.limit`. Same operations, same order, so the same bits."""
     ik = getattr(leg, "scalar_ik", None)
     offsets = gait.offsets
     distinct = sorted(set(offsets), key=offsets.index)
@@ -350,9 +351,7 @@ def _pair_tick(gait: Gait, trajectory: UnitTrajectory, driving: DrivingSignals, 
     frequency = gait.frequency_hz
     shape = trajectory.shape
     nx, ny = neutral_x, neutral_y
-    stroke = driving.amplitude_limit_m
-    max_step = driving.rate_limit_m_per_s * driving.ts
-    inv_ts = driving.inv_ts
+    limit = driving.limit
 
     def tick(t_s, steps, current):
         base = frequency * (t_s + ts)
@@ -374,25 +373,7 @@ def _pair_tick(gait: Gait, trajectory: UnitTrajectory, driving: DrivingSignals, 
                    (phase_b, x_b0, y_b, p_b0), (phase_b, x_b1, y_b, p_b1))
         legs = [by_slot[slot] for slot in order]
         targets = [p for leg_values in legs for p in leg_values[3]]
-        rates = []
-        commanded = []
-        n_amplitude = n_rate = 0
-        for target, now in zip(targets, current):
-            if target > stroke:
-                target = stroke
-                n_amplitude += 1
-            elif target < -stroke:
-                target = -stroke
-                n_amplitude += 1
-            delta = target - now
-            if delta > max_step:
-                delta = max_step
-                n_rate += 1
-            elif delta < -max_step:
-                delta = -max_step
-                n_rate += 1
-            rates.append(delta * inv_ts)
-            commanded.append(now + delta)
+        rates, commanded, n_amplitude, n_rate = limit(targets, current)
         phases = (legs[0][0], legs[1][0], legs[2][0], legs[3][0])
         xs = [legs[0][1], legs[1][1], legs[2][1], legs[3][1]]
         ys = [legs[0][2], legs[1][2], legs[2][2], legs[3][2]]

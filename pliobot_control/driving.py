@@ -20,7 +20,7 @@ class LegIK(Protocol):
 class DrivingSignals:
     """Amplitude- and rate-limited displacement rates, with plain floats for 8 actuators."""
 
-    __slots__ = ("leg", "ts", "inv_ts", "amplitude_limit_m", "rate_limit_m_per_s")
+    __slots__ = ("leg", "ts", "inv_ts", "amplitude_limit_m", "rate_limit_m_per_s", "max_step_m")
 
     def __init__(self, leg: LegIK, control_period_s: float, amplitude_limit_m: float,
                  rate_limit_m_per_s: float):
@@ -35,6 +35,7 @@ class DrivingSignals:
         self.inv_ts = 1.0 / self.ts
         self.amplitude_limit_m = float(amplitude_limit_m)
         self.rate_limit_m_per_s = float(rate_limit_m_per_s)
+        self.max_step_m = self.rate_limit_m_per_s * self.ts   # the most one tick moves
 
     def actuator_targets(self, feet_x_m: Sequence[float], feet_y_m: Sequence[float]) -> list[float]:
         """Leg IK for 4 feet (leg frame) -> 8 displacements, order leg1_p1, leg1_p2, ..., leg4_p2.
@@ -59,7 +60,7 @@ class DrivingSignals:
         """Amplitude- then rate-limit: -> (rates m/s list, commanded positions list,
         amplitude_limited count, rate_limited count)."""
         stroke = self.amplitude_limit_m
-        max_step = self.rate_limit_m_per_s * self.ts
+        max_step = self.max_step_m
         inv_ts = self.inv_ts
         rates = []
         commanded = []
