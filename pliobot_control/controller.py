@@ -240,17 +240,9 @@ class LocomotionController:
         error = yaw_error_deg(yaw_setpoint_rad, yaw_rad)
         pid = self.pid
         u = pid.update(error)
-        allocation = self.allocation
-        # TurnAllocation.steps, written out: allocate(u / eta, S0, Smax)
-        v = u / allocation.turn_efficiency
-        base = self.config.base_step_m if base_step_m is None else base_step_m
-        m = allocation.max_step_m
-        right = base + v
-        right = m if right > m else (-m if right < -m else right)
-        left = base - v
-        left = m if left > m else (-m if left < -m else left)
-        return self._drive(t_s, (right, right, left, left), actuator_positions_m, error, u,
-                           pid.saturated)
+        steps = self.allocation.steps(
+            u, self.config.base_step_m if base_step_m is None else base_step_m)
+        return self._drive(t_s, steps, actuator_positions_m, error, u, pid.saturated)
 
     def update_open_loop(self, t_s: float, left_step_m: float, right_step_m: float,
                          actuator_positions_m: Sequence[float] | None = None) -> np.ndarray:
