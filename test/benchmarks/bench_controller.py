@@ -21,9 +21,10 @@ A script, not a test (not collected; prints, never asserts a time).
    time; the table gives the median of the repeats' figures and their minimum, each tree's
    ratio to this tree as the median of the repeats' paired ratios (the two measured back to
    back, so a load that changes between repeats cancels), and whether its rates equal the
-   recorded ones to the last bit (they
-   must for a tree with the same arithmetic: a tree with other config values or another leg
-   gives other rates, and its timing is then of the same calls on its own robot).
+   recorded ones to the last bit (they must for a tree with the same arithmetic: a tree with
+   other config values or another leg gives other rates, and its timing is then of the same
+   calls on its own robot). A baseline commit is timed from a checkout of it, for example
+   `git worktree add ../base <commit>` and `--tree base=../base`.
 3. `--counts`: the math-module and IK calls per tick in this tree, and a hand count of the
    multiplies from the source.
 """
