@@ -16,6 +16,10 @@ the first of each kind is reported on `/diagnostics`. A silence of the states fo
 `node.state_timeout_s` is reported once (the sim may simply have finished). It subscribes to the
 state only once its rates publisher has `node.min_rates_subscribers` readers
 (pliobot_msgs_py.ros.readiness) and, in path mode, a path message has come.
+
+Per tick it reads its inputs from their CDR bytes, in the sim's and the mission's own layouts
+with one unpack each (pliobot_msgs_py.cdr; any other layout the contract allows through
+pliobot_msgs_py.mcap_io), and sends the rates as CDR bytes from a fixed-layout encoder.
 """
 
 from __future__ import annotations
@@ -29,10 +33,12 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 
+import numpy as np
+
 from pliobot_msgs_py import contract
+from pliobot_msgs_py.cdr import JointStateCdr, Vector3StampedCdr, all_finite
 from pliobot_msgs_py.convert import (
-    ContractError, array_to_joint_state, checked_yaw_setpoint, joint_state_to_array,
-    yaw_setpoint_from_message,
+    ContractError, checked_yaw_setpoint, joint_state_to_array, yaw_setpoint_from_message,
 )
 from pliobot_msgs_py.diagnostics import ERROR, OK, WARN, FaultTally, diagnostic
 from pliobot_msgs_py.params import declared_in, defaults, from_params, param, specs
@@ -139,6 +145,11 @@ class ControllerNode(Node):
         self._summary_sent = time.monotonic()
         self._inputs = {}               # topic name -> its IdentifiedSubscription
 
+        # Fixed layouts (pliobot_msgs_py.cdr): the rates sent, the sim's states and the
+        # mission's setpoints as they are sent.
+        self._rates_cdr = JointStateCdr(contract.ACTUATOR_NAMES, ("velocity",))
+        self._states_layout = JointStateCdr(contract.ACTUATOR_NAMES)
+        self._setpoint_layout = Vector3StampedCdr(contract.WORLD_FRAME)
         self._rates_pub = self.create_publisher(contract.ACTUATOR_RATES.msg_type,
                                                 contract.ACTUATOR_RATES.name,
                                                 contract.ACTUATOR_RATES.qos)
@@ -219,7 +230,15 @@ class ControllerNode(Node):
         self._try_answer()
 
     def _on_state_data(self, data: bytes) -> None:
-        """Read from its CDR bytes (mcap_io.cdr_joint_state), as the odometry is."""
+        """Read from its CDR bytes, as the odometry is: the sim's own layout in one unpack
+        (pliobot_msgs_py.cdr), kept as the positions in ACTUATOR_NAMES order once they are
+        finite; any other layout through mcap_io.cdr_joint_state, checked when answered."""
+        fixed = self._states_layout.read(data)
+        if fixed is not None:
+            positions = fixed[1][:len(contract.ACTUATOR_NAMES)]
+            if all_finite(positions):
+                self._on_state(np.array(positions), fixed[0])
+                return
         try:
             msg = cdr_joint_state(data)
         except (ValueError, struct.error) as error:
@@ -228,6 +247,8 @@ class ControllerNode(Node):
         self._on_state(msg, msg.stamp_ns)
 
     def _on_state(self, msg, stamp_ns: int) -> None:
+        """The state stamped `stamp_ns`: a JointState (or its view), or its positions already
+        read and checked (an array)."""
         fault = self._stamp_fault(stamp_ns, self._states)
         if fault:
             self._fault(fault, contract.ACTUATOR_STATES.name, f"stamp {stamp_ns} ns")
@@ -253,8 +274,13 @@ class ControllerNode(Node):
 
     def _on_setpoint_data(self, data: bytes) -> None:
         topic = contract.YAW_SETPOINT.name
+        fixed = self._setpoint_layout.read(data)
         try:
-            stamp_ns, yaw = checked_yaw_setpoint(*cdr_vector3_stamped(data), topic=topic)
+            if fixed is not None:       # the mission's layout: frame `world`
+                stamp_ns, yaw = checked_yaw_setpoint(fixed[0], contract.WORLD_FRAME, *fixed[1:],
+                                                     topic=topic)
+            else:
+                stamp_ns, yaw = checked_yaw_setpoint(*cdr_vector3_stamped(data), topic=topic)
         except (ValueError, struct.error) as error:   # ContractError, or unreadable bytes
             self._fault("refused", topic, str(error).removeprefix(f"{topic}: "))
             return
@@ -358,8 +384,8 @@ class ControllerNode(Node):
         if self._pending_config is not None:
             self._swap_config(self._pending_config)
         try:
-            positions = joint_state_to_array(state, "position",
-                                             topic=contract.ACTUATOR_STATES.name)
+            positions = state if isinstance(state, np.ndarray) else joint_state_to_array(
+                state, "position", topic=contract.ACTUATOR_STATES.name)
             measurement = Measurement.from_pose(stamp_ns, odom.x, odom.y, odom.orientation,
                                                 positions)
         except ValueError as error:  # ContractError, or a quaternion with no yaw
@@ -392,9 +418,9 @@ class ControllerNode(Node):
         self._pending_config = None
 
     def _publish_rates(self, stamp_ns: int, rates) -> None:
-        msg = array_to_joint_state(velocity=rates)
-        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
-        self._rates_pub.publish(msg)
+        """The eight rates (ACTUATOR_NAMES order) stamped `stamp_ns`, as CDR bytes."""
+        values = rates.tolist() if isinstance(rates, np.ndarray) else [float(v) for v in rates]
+        self._rates_pub.publish(self._rates_cdr.encode(stamp_ns, values))
         self._ticks_answered += 1
 
     def _on_watchdog(self) -> None:

@@ -6,7 +6,9 @@ controller pairs each state with the setpoint of the same stamp), publishes the 
 in path mode, and reports on `/diagnostics` when the scenario's duration is reached. It
 subscribes to `/clock` only once its setpoint publisher has matched `node.min_setpoint_subscribers`
 readers (controller, recorder), so the sim, which waits for that subscription, starts with every
-setpoint reaching the recorder (pliobot_msgs_py.ros.readiness).
+setpoint reaching the recorder (pliobot_msgs_py.ros.readiness). The setpoints go out as CDR
+bytes from a fixed-layout encoder (pliobot_msgs_py.cdr), the same message as
+convert.yaw_setpoint_message's.
 """
 
 from __future__ import annotations
@@ -19,7 +21,8 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from pliobot_msgs_py import contract
-from pliobot_msgs_py.convert import ns_to_time, time_to_ns, yaw_setpoint_message, yaw_to_quaternion
+from pliobot_msgs_py.cdr import Vector3StampedCdr
+from pliobot_msgs_py.convert import ns_to_time, time_to_ns, yaw_to_quaternion
 from pliobot_msgs_py.mcap_io import cdr_leading_stamp_ns
 from pliobot_msgs_py.diagnostics import OK, WARN, FaultTally, diagnostic
 from pliobot_msgs_py.ros.node_main import destroyed_if_init_fails, run_node
@@ -79,6 +82,7 @@ class MissionNode(Node):
         self.done = False
         self.setpoints_published = 0
         self.tally = FaultTally()
+        self._setpoint_cdr = Vector3StampedCdr(contract.WORLD_FRAME)
         self._yaw_pub = self.create_publisher(contract.YAW_SETPOINT.msg_type,
                                               contract.YAW_SETPOINT.name, contract.YAW_SETPOINT.qos)
         self._path_pub = self.create_publisher(contract.PATH.msg_type, contract.PATH.name,
@@ -124,8 +128,8 @@ class MissionNode(Node):
             self.get_logger().info(f"running: {self.scenario.name}, first {contract.CLOCK.name} "
                                    f"at t = {t_s:.3f} s")
         if self.core.publishes_yaw:
-            self._yaw_pub.publish(yaw_setpoint_message(
-                stamp_ns, self.core.setpoint_at(stamp_ns).yaw_rad))
+            self._yaw_pub.publish(self._setpoint_cdr.encode(   # (0, 0, psi_ref) in `world`
+                stamp_ns, 0.0, 0.0, float(self.core.setpoint_at(stamp_ns).yaw_rad)))
             self.setpoints_published += 1
         if not self.done and self.core.done(t_s):
             self.done = True

@@ -21,7 +21,10 @@ recorder to hold the last tick before the process ends. `node.lockstep: false` r
 the actuators are held still (zero rates) once no command has come for `node.command_timeout_s`.
 
 Publishing: `_publish_clock` and `_publish_state` are the only places the node sends the
-simulation's outputs (the per-tick messages built once in `_make_messages`).
+simulation's outputs. The per-tick messages go out as CDR bytes from fixed-layout encoders built
+once in `_make_messages` (pliobot_msgs_py.cdr: one struct pack a message instead of filling an
+rclpy message and having rclpy convert it); a command in the controller's own layout is read the
+same way, any other layout the contract allows by the general reader (mcap_io.cdr_joint_state).
 """
 
 from __future__ import annotations
@@ -35,9 +38,10 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 
 from pliobot_msgs_py import contract
-from pliobot_msgs_py.convert import (
-    ContractError, array_to_joint_state, joint_state_to_array, ns_to_time, time_to_ns,
+from pliobot_msgs_py.cdr import (
+    ClockCdr, Float64Cdr, JointStateCdr, OdometryCdr, PoseStampedCdr, all_finite,
 )
+from pliobot_msgs_py.convert import ContractError, joint_state_to_array, ns_to_time
 from pliobot_msgs_py.mcap_io import cdr_joint_state, cdr_leading_stamp_ns
 from pliobot_msgs_py.params import ParameterError
 from pliobot_msgs_py.diagnostics import ERROR, OK, WARN, FaultTally, diagnostic
@@ -229,8 +233,14 @@ class SimNode(Node):
                 f"{self._recorded_tick}, the sim at tick {self.state.tick})")
 
     def _on_command_data(self, data: bytes) -> None:
-        """Read from its CDR bytes (mcap_io.cdr_joint_state: a few us, not rclpy's decoding)."""
+        """Read from its CDR bytes: in the controller's own layout (names in contract order,
+        velocities alone) with one unpack (pliobot_msgs_py.cdr), any other by
+        mcap_io.cdr_joint_state; neither is rclpy's decoding."""
         if self.done or self.failed or not self.started:
+            return
+        fixed = self._rates_layout.read(data)
+        if fixed is not None and all_finite(fixed[1]):
+            self._on_command(None, fixed[0], np.array(fixed[1]))
             return
         try:
             msg = cdr_joint_state(data)
@@ -239,7 +249,10 @@ class SimNode(Node):
             return
         self._on_command(msg, msg.stamp_ns)
 
-    def _on_command(self, msg, stamp_ns: int) -> None:
+    def _on_command(self, msg, stamp_ns: int, rates: np.ndarray | None = None) -> None:
+        """A command stamped `stamp_ns`: `msg` (a JointState or its view) is checked against
+        the contract once the stamp is right; `rates`, when given, are its velocities in
+        ACTUATOR_NAMES order, already checked."""
         if self.done or self.failed or not self.started:
             return
         now_ns = self.state.tick * self.ts_ns
@@ -255,12 +268,14 @@ class SimNode(Node):
         if self._held_rates is not None:          # this tick's command came already
             self._fault("duplicate", f"a second command for the tick stamped {now_ns} ns")
             return
-        try:
-            rates = joint_state_to_array(msg, "velocity", topic=contract.ACTUATOR_RATES.name)
-        except ContractError as error:
-            self._fault("refused", str(error).removeprefix(f"{contract.ACTUATOR_RATES.name}: "),
-                        source=str(error))
-            return
+        if rates is None:
+            try:
+                rates = joint_state_to_array(msg, "velocity", topic=contract.ACTUATOR_RATES.name)
+            except ContractError as error:
+                self._fault("refused",
+                            str(error).removeprefix(f"{contract.ACTUATOR_RATES.name}: "),
+                            source=str(error))
+                return
         if self.config.lockstep:
             if not self._recorder_allows():
                 self._held_rates = rates      # stepped when the recorder has caught up
@@ -339,51 +354,35 @@ class SimNode(Node):
         self.published_count[topic.name] += 1
 
     def _make_messages(self) -> None:
-        """The per-tick messages, built once and refilled every tick (publish serialises them
-        at once, so reuse is safe); this keeps message construction off the per-tick path."""
-        self._clock_msg = contract.CLOCK.msg_type()
-        self._odom_msg = odom = contract.ODOM.msg_type()
-        odom.header.frame_id = contract.WORLD_FRAME
-        odom.child_frame_id = contract.BASE_FRAME
-        self._pose_msg = contract.POSE.msg_type()
-        self._pose_msg.header.frame_id = contract.WORLD_FRAME
-        self._yaw_msg = contract.YAW.msg_type()
-        self._states_msg = array_to_joint_state(np.zeros(8), np.zeros(8), np.zeros(8))
-        feet = len(contract.FOOT_NAMES)
-        self._feet_msg = array_to_joint_state(np.zeros(feet), None, np.zeros(feet),
-                                              names=contract.FOOT_NAMES)
+        """The per-tick messages' encoders (pliobot_msgs_py.cdr), laid out once: frame ids
+        `world` -> `base_link`, the actuator and foot names of the contract; the command's
+        layout as the controller sends it."""
+        self._clock_cdr = ClockCdr()
+        self._odom_cdr = OdometryCdr(contract.WORLD_FRAME, contract.BASE_FRAME)
+        self._pose_cdr = PoseStampedCdr(contract.WORLD_FRAME)
+        self._yaw_cdr = Float64Cdr()
+        self._states_cdr = JointStateCdr(contract.ACTUATOR_NAMES)
+        self._feet_cdr = JointStateCdr(contract.FOOT_NAMES, ("position", "effort"))
+        self._rates_layout = JointStateCdr(contract.ACTUATOR_NAMES, ("velocity",))
 
     def _publish_clock(self, tick: int) -> None:
-        stamp = self._clock_msg.clock
-        stamp.sec, stamp.nanosec = divmod(tick * self.ts_ns, NS_PER_S)
-        self._publish(contract.CLOCK, self._clock_msg)
+        self._publish(contract.CLOCK, self._clock_cdr.encode(tick * self.ts_ns))
 
     def _publish_state(self) -> None:
         """Odom, pose, yaw, actuator states and foot contacts of the current tick (its clock went
         out first)."""
         s = self.state
-        sec, nanosec = divmod(s.tick * self.ts_ns, NS_PER_S)
-        odom, pose, states, feet = self._odom_msg, self._pose_msg, self._states_msg, self._feet_msg
-        for stamp in (odom.header.stamp, pose.header.stamp, states.header.stamp, feet.header.stamp):
-            stamp.sec, stamp.nanosec = sec, nanosec
-        p, q = odom.pose.pose.position, odom.pose.pose.orientation
-        p.x, p.y, p.z = s.position_m.tolist()
-        q.x, q.y, q.z, q.w = s.orientation_xyzw.tolist()
-        lin, ang = odom.twist.twist.linear, odom.twist.twist.angular
-        lin.x, lin.y, lin.z = s.linear_velocity_m_s.tolist()
-        ang.x, ang.y, ang.z = s.angular_velocity_rad_s.tolist()
-        self._publish(contract.ODOM, odom)
-        states.position = s.actuator_position_m.tolist()
-        states.velocity = s.actuator_velocity_m_s.tolist()
-        states.effort = s.actuator_force_n.tolist()
-        self._publish(contract.ACTUATOR_STATES, states)  # the controller's inputs first
-        pose.pose = odom.pose.pose
-        self._publish(contract.POSE, pose)
-        self._yaw_msg.data = float(s.yaw_rad)
-        self._publish(contract.YAW, self._yaw_msg)
-        feet.position = s.foot_position_m[:, 2].tolist()
-        feet.effort = s.foot_normal_force_n.tolist()
-        self._publish(contract.FOOT_CONTACTS, feet)
+        stamp_ns = s.tick * self.ts_ns
+        pose = s.position_m.tolist() + s.orientation_xyzw.tolist()
+        self._publish(contract.ODOM, self._odom_cdr.encode(
+            stamp_ns, pose, s.linear_velocity_m_s.tolist() + s.angular_velocity_rad_s.tolist()))
+        self._publish(contract.ACTUATOR_STATES, self._states_cdr.encode(   # the controller's
+            stamp_ns, s.actuator_position_m.tolist(), s.actuator_velocity_m_s.tolist(),  # first
+            s.actuator_force_n.tolist()))
+        self._publish(contract.POSE, self._pose_cdr.encode(stamp_ns, pose))
+        self._publish(contract.YAW, self._yaw_cdr.encode(float(s.yaw_rad)))
+        self._publish(contract.FOOT_CONTACTS, self._feet_cdr.encode(
+            stamp_ns, s.foot_position_m[:, 2].tolist(), s.foot_normal_force_n.tolist()))
         self._waiting_since = time.monotonic()
         self._wait_reported = False
 
