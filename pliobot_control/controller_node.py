@@ -29,11 +29,10 @@ import math
 import struct
 import time
 
+import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
-
-import numpy as np
 
 from pliobot_msgs_py import contract
 from pliobot_msgs_py.cdr import JointStateCdr, Vector3StampedCdr, all_finite
