@@ -150,6 +150,11 @@ def side_by_side(args, modes: list[str]) -> None:
                         for who in trees if who != "this tree")
         line += f" {statistics.median(sizes):9.3f}" if sizes else f" {'-':>9s}"
         print(line)
+    if args.json and len(bases) == 1:
+        args.json.write_text(json.dumps({"baseline": _commit(bases[0]), "this": _commit(ours),
+                                         "scenario": args.scenario, "sim_s": args.sim_s, "rows": {
+            mode: {"baseline": median[("baseline", mode)], "this": median[("this tree", mode)]}
+            for mode in modes}}, indent=1))
     print("spread (min-max RTF): " + "; ".join(
         f"{mode} " + ", ".join(f"{who} {min(r['rtf'] for r in results[(who, mode)]):.2f}-"
                                f"{max(r['rtf'] for r in results[(who, mode)]):.2f}"
@@ -397,6 +402,8 @@ def main() -> None:
     parser.add_argument("--baseline", action="append",
                         help="a checkout of a commit to compare with (repeatable)")
     parser.add_argument("--floor", action="store_true", help="the per-tick messages alone")
+    parser.add_argument("--json", type=Path, help="with one --baseline: also write the medians here "
+                        "(test/benchmarks/speed.py)")
     parser.add_argument("--profile", action="store_true", help="one in-process run, profiled")
     parser.add_argument("--top", type=int, default=25, help="--profile: functions listed")
     parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
