@@ -154,7 +154,7 @@ def main() -> None:
         "docs/model.md section 6 (the simulator) and docs/design.md (the graph).",
         ""]))
     short = [line for line, (what, *_) in zip(lines[2:], rows)
-             if "walking" in what or "node graph" in what or "study" in what or "client" in what]
+             if "walking" in what or "node graph" in what or "study" in what or "every channel" in what]
     block = [BEGIN, *lines[:2], *short,
              f"On {where.split(';')[0].split(',')[0]} ({os.cpu_count()} cores); machine, method and every "
              "row: [docs/speed.md](docs/speed.md).", END]
