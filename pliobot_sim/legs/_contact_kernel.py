@@ -39,6 +39,8 @@ P_VS = 6          # stiction velocity (m/s)
 P_VT = 7          # friction transition velocity (m/s)
 P_KS = 8          # ground stick spring per corner (N/m)
 P_CS = 9          # ground stick damper per corner (N s/m)
+GROUND_SIZE = 10
+"""prm[0:GROUND_SIZE]: the ground's constants, the same in the rigid legs' kernel (legs.base.ground_constants)."""
 P_KX = 10         # leg fore-aft stiffness per corner, k_x / 4 (N/m)
 P_CX = 11         # leg fore-aft damping per corner, c_x / 4 (N s/m)
 P_KZ = 12         # leg vertical stiffness per foot (N/m)

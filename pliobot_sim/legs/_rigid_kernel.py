@@ -28,20 +28,16 @@ import math
 import numpy as np
 from numba import njit
 
-R_KF = 0          # corner normal stiffness, corner_fraction * k (N / m^e), Eq. 31
-R_EX = 1          # force exponent e
-R_DD = 2          # damping depth d (m)
-R_CM = 3          # corner damping cmax, corner_fraction * cmax (N s / m)
-R_MU_S = 4
-R_MU_K = 5
-R_VS = 6          # stiction velocity (m/s)
-R_VT = 7          # friction transition velocity (m/s)
-R_KS = 8          # ground stick spring per corner (N/m)
-R_CS = 9          # ground stick damper per corner (N s/m)
-R_MASS = 10       # total mass (kg)
-R_G = 11          # gravity (m/s^2)
-R_ISM = 12        # 1 / sqrt(m), then 1 / sqrt(I_x), 1 / sqrt(I_y), 1 / sqrt(I_z): R_ISM .. R_ISM + 3
-R_SIZE = 16
+# prm[0:GROUND_SIZE]: the ground's constants, laid out as the compliant kernel's (P_KF .. P_CS)
+from pliobot_sim.legs._contact_kernel import (GROUND_SIZE, P_CM as R_CM, P_CS as R_CS,
+                                              P_DD as R_DD, P_EX as R_EX, P_KF as R_KF, P_KS as R_KS,
+                                              P_MU_K as R_MU_K, P_MU_S as R_MU_S, P_VS as R_VS,
+                                              P_VT as R_VT)
+
+R_MASS = GROUND_SIZE  # total mass (kg)
+R_G = R_MASS + 1      # gravity (m/s^2)
+R_ISM = R_G + 1       # 1 / sqrt(m), then 1 / sqrt(I_x), 1 / sqrt(I_y), 1 / sqrt(I_z): R_ISM .. R_ISM + 3
+R_SIZE = R_ISM + 4
 
 
 @njit(cache=True)

@@ -85,6 +85,17 @@ class LegModel:
 IDENTITY_ROTATION = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
 
 
+def ground_constants(config: SimConfig) -> tuple[float, ...]:
+    """The ground's constants both contact kernels read as prm[0:GROUND_SIZE] (legs/_contact_kernel's
+    P_KF .. P_CS): per-corner Eq. 31 stiffness, exponent, damping depth and per-corner damping,
+    mu_s, mu_k, the stiction and transition velocities, the stick anchor's spring and damper."""
+    s, cp = config.sim, config.contact
+    return (cp.corner_fraction * cp.stiffness_si, cp.force_exponent, cp.damping_depth_m,
+            cp.corner_fraction * cp.damping_max_n_s_per_m, cp.static_friction, cp.kinetic_friction,
+            cp.stiction_velocity_m_per_s, cp.friction_velocity_m_per_s, s.stick_stiffness_n_per_m,
+            s.stick_damping_n_s_per_m)
+
+
 class CompiledContactLegs(LegModel):
     """A leg model whose contact sub-step is one compiled kernel, called as
 

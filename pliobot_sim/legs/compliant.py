@@ -20,7 +20,7 @@ import numpy as np
 from pliobot_sim.compiled import entry_point
 from pliobot_sim.config import SimConfig
 from pliobot_sim.legs import _contact_kernel as kn
-from pliobot_sim.legs.base import IDENTITY_ROTATION, CompiledContactLegs
+from pliobot_sim.legs.base import IDENTITY_ROTATION, CompiledContactLegs, ground_constants
 from pliobot_sim.model import hinge as hinge_model
 from pliobot_sim.model import piezo as piezo_model
 from pliobot_sim.model.leg_dynamics import LegDynamics
@@ -49,15 +49,11 @@ class CompliantLegs(CompiledContactLegs):
         self.foot_damping_n_s_per_m = tuple(2.0 * s.leg_damping_ratio * math.sqrt(k * m_eff) for k in (k_x, k_z))
         c_x, c_z = self.foot_damping_n_s_per_m
         prm = np.zeros(kn.P_SIZE)
-        for i, v in ((kn.P_KF, cp.corner_fraction * cp.stiffness_si), (kn.P_EX, cp.force_exponent),
-                     (kn.P_DD, cp.damping_depth_m), (kn.P_CM, cp.corner_fraction * cp.damping_max_n_s_per_m),
-                     (kn.P_MU_S, cp.static_friction), (kn.P_MU_K, cp.kinetic_friction),
-                     (kn.P_VS, cp.stiction_velocity_m_per_s), (kn.P_VT, cp.friction_velocity_m_per_s),
-                     (kn.P_KS, s.stick_stiffness_n_per_m), (kn.P_CS, s.stick_damping_n_s_per_m),
-                     # the leg's tangential stiffness per corner: the fore-aft one (the lateral one is
-                     # not modelled, assumed the same)
-                     (kn.P_KX, k_x / 4.0), (kn.P_CX, c_x / 4.0), (kn.P_KZ, k_z), (kn.P_CZ, c_z),
-                     # no corner of a sole reaches below its centre D by more than the half-diagonal
+        prm[:kn.GROUND_SIZE] = ground_constants(config)
+        # the leg's tangential stiffness per corner: the fore-aft one (the lateral one is not
+        # modelled, assumed the same); no corner of a sole reaches below its centre D by more than
+        # the half-diagonal
+        for i, v in ((kn.P_KX, k_x / 4.0), (kn.P_CX, c_x / 4.0), (kn.P_KZ, k_z), (kn.P_CZ, c_z),
                      (kn.P_REACH, math.hypot(cp.foot_length_m / 2, cp.foot_width_m / 2)),
                      (kn.P_MASS, robot.total_mass_kg)):
             prm[i] = v

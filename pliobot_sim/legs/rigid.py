@@ -18,7 +18,7 @@ import numpy as np
 from pliobot_sim.compiled import entry_point
 from pliobot_sim.config import SimConfig
 from pliobot_sim.legs import _rigid_kernel as rk
-from pliobot_sim.legs.base import IDENTITY_ROTATION, CompiledContactLegs
+from pliobot_sim.legs.base import IDENTITY_ROTATION, CompiledContactLegs, ground_constants
 from pliobot_sim.robot_build import RobotHandles
 
 
@@ -27,15 +27,9 @@ class RigidLegs(CompiledContactLegs):
 
     def __init__(self, config: SimConfig, robot: RobotHandles, client):
         super().__init__(config, robot, client)
-        s, cp = config.sim, config.contact
         prm = np.zeros(rk.R_SIZE)
-        for i, v in ((rk.R_KF, cp.corner_fraction * cp.stiffness_si), (rk.R_EX, cp.force_exponent),
-                     (rk.R_DD, cp.damping_depth_m), (rk.R_CM, cp.corner_fraction * cp.damping_max_n_s_per_m),
-                     (rk.R_MU_S, cp.static_friction), (rk.R_MU_K, cp.kinetic_friction),
-                     (rk.R_VS, cp.stiction_velocity_m_per_s), (rk.R_VT, cp.friction_velocity_m_per_s),
-                     (rk.R_KS, s.stick_stiffness_n_per_m), (rk.R_CS, s.stick_damping_n_s_per_m),
-                     (rk.R_MASS, robot.total_mass_kg), (rk.R_G, config.leg_dynamics.gravity_m_per_s2)):
-            prm[i] = v
+        prm[:rk.GROUND_SIZE] = ground_constants(config)
+        prm[rk.R_MASS], prm[rk.R_G] = robot.total_mass_kg, config.leg_dynamics.gravity_m_per_s2
         prm[rk.R_ISM:rk.R_ISM + 4] = (1.0 / math.sqrt(robot.total_mass_kg),
                                       *(1.0 / np.sqrt(robot.base_inertia_kg_m2)))
         self.prm = prm
