@@ -49,6 +49,7 @@ from pliobot_msgs_py.ros.readiness import when_matched
 from pliobot_msgs_py.ros.ros_params import declare_from_defaults, parameter_values, validate_changes_with
 from pliobot_msgs_py.ros.node_main import destroyed_if_init_fails, run_node
 from pliobot_msgs_py.ros.senders import identified_subscription
+from pliobot_msgs_py.ros.sim_time import StampClock
 from pliobot_msgs_py.timing import TIMING
 
 from pliobot_control.controller import ControllerConfig, LocomotionController
@@ -127,6 +128,7 @@ class ControllerNode(Node):
         self._pending_config: ControllerConfig | None = None
         validate_changes_with(self, build_configs, self._accept_config)
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
+        self.sim_time = StampClock(self)     # the node's clock: the stamps of its sim's odometry
         self.ts_ns = round(TIMING.control_period_s * 1_000_000_000)
 
         # Inputs waiting for their tick, by stamp (ns); each bounded by WINDOW_TICKS.
@@ -226,6 +228,7 @@ class ControllerNode(Node):
             self._fault(fault, contract.ODOM.name, f"stamp {pose.stamp_ns} ns")
             return
         self._odom[pose.stamp_ns] = pose
+        self.sim_time.advance(pose.stamp_ns)
         self._try_answer()
 
     def _on_state_data(self, data: bytes) -> None:

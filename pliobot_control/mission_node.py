@@ -29,6 +29,7 @@ from pliobot_msgs_py.ros.node_main import destroyed_if_init_fails, run_node
 from pliobot_msgs_py.params import declared_in, defaults, from_params, param, specs
 from pliobot_msgs_py.ros.readiness import when_matched
 from pliobot_msgs_py.ros.senders import identified_subscription
+from pliobot_msgs_py.ros.sim_time import StampClock
 from pliobot_msgs_py.ros.ros_params import declare_from_defaults, parameter_values
 
 from pliobot_control.mission import MissionCore
@@ -79,6 +80,7 @@ class MissionNode(Node):
         min_readers = self.config.min_setpoint_subscribers
         self.scenario = load_scenario(self.config.scenario)
         self.core = MissionCore(self.scenario.mission, self.scenario.duration_s)
+        self.sim_time = StampClock(self)     # the node's clock: the stamps of its sim's /clock
         self.done = False
         self.setpoints_published = 0
         self.tally = FaultTally()
@@ -122,6 +124,7 @@ class MissionNode(Node):
         self._on_tick(time_to_ns(msg.clock))
 
     def _on_tick(self, stamp_ns: int) -> None:
+        self.sim_time.advance(stamp_ns)
         t_s = stamp_ns * 1e-9
         if not self._running_logged:
             self._running_logged = True

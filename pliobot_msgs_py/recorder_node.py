@@ -42,7 +42,8 @@ from pliobot_msgs_py.ros.rosbag2_metadata import (ROSBAG2_METADATA_NAME, offered
                                                   type_hash)
 from pliobot_msgs_py.ros.node_main import destroyed_if_init_fails, run_node
 from pliobot_msgs_py.ros.readiness import when_heard
-from pliobot_msgs_py.ros.senders import HOLD_LIMIT_S, identified_subscription
+from pliobot_msgs_py.ros.senders import HOLD_LIMIT_S, identified_subscription, take_in_arrival_order
+from pliobot_msgs_py.ros.sim_time import StampClock
 from pliobot_msgs_py.timing import TIMING
 from pliobot_msgs_py.ros.ros_params import declare_from_defaults, parameter_values
 
@@ -60,6 +61,11 @@ PROGRESS_TICKS = 10
 """The recorder tells the sim how far it has recorded at least every this many ticks."""
 PROGRESS_PERIOD_S = 0.01
 """... and within this much wall time of its last advance (the run's final ticks)."""
+TAKE_PERIOD_S = 0.005
+"""Wall time between two takes of every waiting message (in publication order,
+senders.take_in_arrival_order): the recorder is not woken per message, which cost about
+10 us a message (docs/decisions.md#graph-tick), and at the sim's recorder window of 50 ticks
+a take every 5 ms never holds the sim back below a real-time factor of 10."""
 
 
 def reader_qos(topic: contract.Topic) -> QoSProfile:
@@ -131,6 +137,7 @@ class RecorderNode(Node):
         self.writer = McapTopicWriter(self.path)
         self.error: str | None = None     # why the recording stopped, if a write failed
         self.latest_ns = 0
+        self.sim_time = StampClock(self)     # the node's clock: the latest stamp it records
         self._awaited = [n for n in awaited if n in names]
         self._ts_ns = round(TIMING.control_period_s * 1_000_000_000)
         self._progress_pub = self.create_publisher(contract.RECORDED.msg_type,
@@ -146,6 +153,7 @@ class RecorderNode(Node):
                                                contract.DIAGNOSTICS.name, contract.DIAGNOSTICS.qos)
         self.create_timer(1.0, lambda: self.tally.changed and self.publish_summary(),
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.create_timer(TAKE_PERIOD_S, self._take, clock=Clock(clock_type=ClockType.STEADY_TIME))
         # As rosbag2 records: each channel with its publishers' QoS (the contract's, which every
         # graph publisher declares) and its type hash; the ROS distribution in a `rosbag2` record.
         for name in names:
@@ -175,8 +183,11 @@ class RecorderNode(Node):
         self.subscribed[name] = identified_subscription(
             self, topic, lambda data: self._on_message(name, stamped, data),
             lambda source: self._on_foreign(name, source), senders=contract.senders_of(topic),
-            qos=reader_qos(topic))
+            qos=reader_qos(topic), wake=False)
         return self.subscribed[name]
+
+    def _take(self) -> None:
+        take_in_arrival_order(self.subscribed.values())
 
     def _on_foreign(self, topic: str, source: str) -> None:
         if self.tally.add("foreign", topic, source):
@@ -201,7 +212,9 @@ class RecorderNode(Node):
         # A stamp of 0 is tick 0's, not a missing one: the sim's first state may arrive after
         # its first /clock advance, and must still be logged at 0.
         t_ns = cdr_leading_stamp_ns(data) if stamped else self.latest_ns
-        self.latest_ns = max(self.latest_ns, t_ns)
+        if t_ns > self.latest_ns:
+            self.latest_ns = t_ns
+            self.sim_time.advance(t_ns)
         if self.error is not None:
             return
         try:
@@ -255,6 +268,7 @@ class RecorderNode(Node):
         deadline = start + HOLD_LIMIT_S + 1.0
         while True:
             executor.spin_once(timeout_sec=0.02)
+            self._take()
             now = time.monotonic()
             written = sum(self.writer.message_count.values())
             if written != total:

@@ -117,7 +117,7 @@ class SimNodeConfig:
     min_state_subscribers: int = param("Start once the actuator-state publisher has this many "
                                        "readers (controller, recorder).", 0, 100)
     min_clock_subscribers: int = param("Start once the /clock publisher also has this many "
-                                       "readers (mission, time sources).", 0, 100)
+                                       "readers (mission, recorder).", 0, 100)
     gui: bool = param("Show pybullet's GUI (needs a display).")
     recorder_window_ticks: int = param("With a recorder: step at most this many ticks ahead of "
                                        "what it has recorded (0: no recorder to wait for).",

@@ -65,7 +65,7 @@ from pliobot_msgs_py.mcap_io import cdr_leading_stamp_ns, message_counts
 from pliobot_msgs_py.params import ParameterError
 from pliobot_msgs_py.quiet import quiet_fds
 from pliobot_msgs_py.recorder_node import RecorderNode
-from pliobot_msgs_py.ros.senders import HOLD_LIMIT_S, identified_subscription
+from pliobot_msgs_py.ros.senders import HOLD_LIMIT_S, identified_subscription, take_in_arrival_order
 from pliobot_sim.config import default_parameters as sim_defaults
 from pliobot_sim.config import split_configs
 from pliobot_sim.sim_node import SimNode
@@ -98,6 +98,8 @@ EXACT_DATA_STATUSES = (0, 4, 7)
 ignored or a wait past a timeout, both of which lockstep keeps out of the result (the report
 judges these; a loaded machine makes waits past the timeout)."""
 REFUSED_KINDS = ("refused", "duplicate", "stale", "future", "clamped")
+WATCH_PERIOD_S = 0.01
+"""The --processes runner's watch loop: it takes what its watcher heard at this period (s)."""
 RECORDER_WINDOW_TICKS = 50
 """How far the sim may step ahead of what the recorder holds: half the writers' keep-last depth
 (contract.TICK_QOS, 100), so a sample is always still held for a recorder that has not
@@ -277,10 +279,9 @@ def node_parameters(scenario: Scenario, record: str | None, gui: bool = False,
     control_mode = {"yaw_schedule": "yaw", "yaw_rate": "yaw"}.get(mission.mode, mission.mode)
     pairs = control_mode == "yaw"
     # /clock readers the sim waits for before tick 0 (the mission must see every tick): the
-    # mission's own subscription, the time-source subscription of each use_sim_time node
-    # (controller, mission, and the recorder if any), and the recorder's own.
-    time_sources = 3 if record else 2
-    clock_readers = 1 + time_sources + (1 if record else 0)
+    # mission's and the recorder's (if any). The use_sim_time nodes set their clocks from the
+    # stamps they take (pliobot_msgs_py.ros.sim_time), with no time-source reader of their own.
+    clock_readers = 1 + (1 if record else 0)
     controller = {f"controller.{k}": v for k, v in
                   dataclasses.asdict(scenario.controller_config()).items()}
     return {
@@ -378,6 +379,13 @@ def _stall_limit_s(stall_s: float, tick: int) -> float:
     """Wall time without a tick after which the watchdog ends the run: `stall_s`, and for the
     first tick (tick or stamp 0) FIRST_TICK_ALLOWANCE_S more."""
     return stall_s + (FIRST_TICK_ALLOWANCE_S if tick == 0 else 0.0)
+
+
+def _spin_and_take(executor, watched, timeout_s: float) -> None:
+    """One turn of the watch loop: the watcher's executor (timers, discovery), then every
+    message its subscriptions hold, in publication order."""
+    executor.spin_once(timeout_sec=timeout_s)
+    take_in_arrival_order(watched)
 
 
 def _report_progress(progress, scenario: Scenario, t_s: float, next_report: float) -> float:
@@ -670,14 +678,17 @@ def run_processes(scenario: Scenario, record: str | None = None, gui: bool = Fal
                 foreign_here[key] = foreign_here.get(key, 0) + 1
             return count
 
+        watched = []
         for topic, handler in ((contract.ODOM, on_odom), (contract.DIAGNOSTICS, on_diag),
                                (contract.ACTUATOR_RATES, stamp_of("rates_ns")),
                                (contract.YAW_SETPOINT, stamp_of("setpoint_ns")),
                                (contract.ACTUATOR_STATES, lambda _: None)):
             # actuator_states: counted by the sim before it starts (node_parameters(watchers=1)),
             # so no tick is missed.
-            identified_subscription(watcher, topic, handler, on_foreign(topic),
-                                    senders=contract.senders_of(topic))
+            # taken by the loop below, all waiting at once (a wake-up per message would let the
+            # loop fall behind the run: pliobot_msgs_py.ros.senders, wake=False)
+            watched.append(identified_subscription(watcher, topic, handler, on_foreign(topic),
+                                                   senders=contract.senders_of(topic), wake=False))
         executor = EventsExecutor(context=context)
         executor.add_node(watcher)
         if live_port is not None:
@@ -695,7 +706,7 @@ def run_processes(scenario: Scenario, record: str | None = None, gui: bool = Fal
         graph.start()
         while not (seen["done"] or seen["failed"]) and time.monotonic() - start < max_wall_s \
                 and not stop:
-            executor.spin_once(timeout_sec=0.05)
+            _spin_and_take(executor, watched, WATCH_PERIOD_S)
             ended = graph.failure()
             if ended:
                 seen["failed"] = seen["failed"] or ended
@@ -724,14 +735,14 @@ def run_processes(scenario: Scenario, record: str | None = None, gui: bool = Fal
             until = time.monotonic() + FINAL_WAIT_S
             while (graph.processes["pliobot_sim"].poll() is None
                    or seen["rates_ns"] < seen["t_ns"]) and time.monotonic() < until and not stop:
-                executor.spin_once(timeout_sec=0.05)
+                _spin_and_take(executor, watched, WATCH_PERIOD_S)
     finally:
         if graph is not None:
-            graph.stop(timeout_s=30.0, while_waiting=(lambda: executor.spin_once(timeout_sec=0.02))
+            graph.stop(timeout_s=30.0, while_waiting=(lambda: _spin_and_take(executor, watched, 0.02))
                        if executor is not None else None)
         if executor is not None:
             for _ in range(10):                   # the last input summaries
-                executor.spin_once(timeout_sec=0.02)
+                _spin_and_take(executor, watched, 0.02)
             executor.shutdown()
         if relay is not None:
             relay.node.destroy_node()

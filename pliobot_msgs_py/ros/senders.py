@@ -14,13 +14,17 @@ So this takes messages itself, through rcl's C API in the librcl rclpy has loade
 `rcl_take_serialized_message` fills an `rmw_message_info_t` whose `publisher_gid` is the
 publishing writer's GID, and `Node.get_publishers_info_by_topic` names the node of each GID.
 
-Waking without a thread of its own: the subscription's rcl new-message callback is set to
-`rcl_timer_reset` on a canceled zero-period timer of the node. A message arriving (on a DDS
-thread, without the GIL) un-cancels that timer, and the node's executor, whichever it is (the
-EventsExecutor through the timer's reset callback, a wait set through the timer's guard
-condition), runs `_drain` in its own thread: it cancels the timer, then takes every waiting
-message. Per message that is one C call and one dictionary look-up; no message is decoded
-before its sender is known, so a flood of foreign messages costs O(1) each.
+Waking: the rcl subscription is kept out of the node's subscriptions (no executor takes from
+it) and handed to the executor as a Waitable of one subscription (`_Waker`). The EventsExecutor
+calls a Waitable back from the subscription's own rcl new-message callback, once per message, in
+its spinning thread; a wait-set executor (SingleThreadedExecutor) waits on the subscription like
+any other. Each call takes one message: one C call and one dictionary look-up, and no message
+is decoded before its sender is known, so a flood of foreign messages costs O(1) each. A reader
+that needs no wake-up per message (the recorder, the --processes runner's watcher) passes
+`wake=False` and takes what is waiting at its own period, several topics merged back into
+publication order (`take_in_arrival_order`). (Until 2026-12-17 the new-message callback reset a
+canceled timer, whose expiry the EventsExecutor learns through its timer thread: a thread hop
+per message; docs/decisions.md#graph-tick.)
 
 Identification: the expected node's first publisher is taken as the graph's own and kept (one
 per expected node name); any other GID is foreign, whatever its node's name (a second node of
@@ -44,6 +48,7 @@ from typing import Callable, Iterable
 
 from rclpy.clock import Clock, ClockType
 from rclpy.qos import QoSProfile
+from rclpy.waitable import NumberOfEntities, Waitable
 
 RCL_RET_OK = 0
 RCL_RET_SUBSCRIPTION_TAKE_FAILED = 401
@@ -110,10 +115,6 @@ class _Rcl:
         self.take.argtypes = [ctypes.c_void_p, ctypes.POINTER(_SerializedMessage),
                               ctypes.POINTER(_MessageInfo), ctypes.c_void_p]
         self.take.restype = ctypes.c_int
-        self.set_callback = rcl.rcl_subscription_set_on_new_message_callback
-        self.set_callback.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
-        self.set_callback.restype = ctypes.c_int
-        self.timer_reset = ctypes.cast(rcl.rcl_timer_reset, ctypes.c_void_p).value
         rcutils.rcutils_get_default_allocator.restype = _Allocator
         self.default_allocator = rcutils.rcutils_get_default_allocator
         self.array_init = rcutils.rcutils_uint8_array_init
@@ -138,7 +139,7 @@ def _rcl() -> _Rcl:
 def _no_argument(method: Callable[[], None]) -> Callable[[], None]:
     """`method` as a timer callback whose signature is known up front: the EventsExecutor asks
     inspect.signature of a timer's callback at every call (whether it takes a TimerInfo), ~20 us
-    for a bound method, ~2 us with `__signature__` set; the doorbell rings for every message."""
+    for a bound method, ~2 us with `__signature__` set."""
     def callback():
         method()
     callback.__signature__ = inspect.Signature()
@@ -156,7 +157,7 @@ class IdentifiedSubscription:
 
     def __init__(self, node, topic_name: str, msg_type, qos: QoSProfile,
                  on_own: Callable[[bytes], None], on_foreign: Callable[[str], None],
-                 senders: Iterable[str]):
+                 senders: Iterable[str], wake: bool = True):
         self.node = node
         self.topic_name = topic_name
         self.senders = tuple(senders)
@@ -179,16 +180,15 @@ class IdentifiedSubscription:
         # The rcl subscription, kept out of the node's list so no executor takes from it.
         self._sub = node.create_subscription(msg_type, topic_name, lambda _: None, qos, raw=True)
         node._subscriptions.remove(self._sub)
+        self._pointer = self._sub.handle.pointer
         steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self._doorbell = node.create_timer(0.0, _no_argument(self._drain), clock=steady)
-        self._doorbell.cancel()
         self._retry = node.create_timer(RETRY_PERIOD_S, _no_argument(self._retry_held),
                                         clock=steady)
         self._retry.cancel()
         self._destroyed = False
-        if self._rcl.set_callback(self._sub.handle.pointer, self._rcl.timer_reset,
-                                  self._doorbell.handle.pointer) != RCL_RET_OK:
-            raise RuntimeError(f"cannot watch {topic_name}: rcl refused the new-message callback")
+        self._waker = _Waker(self) if wake else None
+        if self._waker is not None:
+            node.add_waitable(self._waker)
         _register(node, self)
 
     # the parts of rclpy's Subscription that readiness checks use
@@ -205,24 +205,41 @@ class IdentifiedSubscription:
         """Messages held back until discovery names their publisher."""
         return len(self._held)
 
-    def _drain(self) -> None:
-        self._doorbell.cancel()     # first: a message arriving from now on rings again
+    def take_waiting(self) -> list[tuple[int, bytes, bytes]]:
+        """Every waiting message, taken but not yet dispatched (the owner's call with
+        `wake=False`): (source timestamp, ns of the publisher's clock; GID; CDR bytes), in order.
+        Pass each to `dispatch`; `take_in_arrival_order` does both for several subscriptions."""
+        taken = []
         if self._destroyed:
-            return
-        take, pointer = self._rcl.take, self._sub.handle.pointer
-        message = self._message
-        message_ref, info_ref = self._refs
-        gid_address, string_at = self._gid_address, ctypes.string_at
+            return taken
+        take, pointer, refs, message, info = self._rcl.take, self._pointer, self._refs, self._message, self._info
         while True:
-            ret = take(pointer, message_ref, info_ref, None)
+            ret = take(pointer, *refs, None)
             if ret == RCL_RET_SUBSCRIPTION_TAKE_FAILED:
-                return
+                return taken
             if ret != RCL_RET_OK:
                 raise RuntimeError(f"rcl_take_serialized_message on {self.topic_name} failed ({ret})")
-            data = string_at(message.buffer, message.buffer_length)
-            self._dispatch(string_at(gid_address, GID_SIZE), data)
-            if self._destroyed:     # a callback ended the node
-                return
+            taken.append((info.source_timestamp, ctypes.string_at(self._gid_address, GID_SIZE),
+                          ctypes.string_at(message.buffer, message.buffer_length)))
+
+    def dispatch(self, gid: bytes, data: bytes) -> None:
+        """A message taken by `take_waiting`, to `on_own` or `on_foreign` by its publisher."""
+        if not self._destroyed:
+            self._dispatch(gid, data)
+
+    def _take(self) -> bool:
+        """Take one waiting message, if any, and dispatch it by its publisher."""
+        if self._destroyed:
+            return False
+        ret = self._rcl.take(self._pointer, *self._refs, None)
+        if ret == RCL_RET_SUBSCRIPTION_TAKE_FAILED:
+            return False
+        if ret != RCL_RET_OK:
+            raise RuntimeError(f"rcl_take_serialized_message on {self.topic_name} failed ({ret})")
+        message = self._message
+        self._dispatch(ctypes.string_at(self._gid_address, GID_SIZE),
+                       ctypes.string_at(message.buffer, message.buffer_length))
+        return True
 
     def _dispatch(self, gid: bytes, data: bytes) -> None:
         if gid in self.own:
@@ -323,11 +340,59 @@ class IdentifiedSubscription:
         if self._destroyed:
             return
         self._destroyed = True
-        self._rcl.set_callback(self._sub.handle.pointer, None, None)
+        if self._waker is not None:
+            self.node.remove_waitable(self._waker)
         self._sub.destroy()
-        self.node.destroy_timer(self._doorbell)
         self.node.destroy_timer(self._retry)
         self._rcl.array_fini(ctypes.byref(self._message))
+
+
+class _Waker(Waitable):
+    """The executor's view of an IdentifiedSubscription: one rcl subscription; `take_data` takes
+    one message and dispatches it (the EventsExecutor calls it once per message)."""
+
+    def __init__(self, sub: IdentifiedSubscription):
+        super().__init__(sub.node.default_callback_group)
+        self._sub = sub
+        self._handle = sub._sub.handle
+        self._index = None
+
+    def __enter__(self):
+        self._handle.__enter__()
+
+    def __exit__(self, t, v, tb):
+        self._handle.__exit__(t, v, tb)
+
+    def get_num_entities(self):
+        return NumberOfEntities(num_subs=1)
+
+    def add_to_wait_set(self, wait_set):
+        self._index = wait_set.add_subscription(self._handle)
+
+    def is_ready(self, wait_set):
+        return self._index is not None and wait_set.is_ready("subscription", self._index)
+
+    def take_data(self):
+        self._sub._take()
+
+    async def execute(self, taken_data):
+        return None
+
+
+def take_in_arrival_order(subscriptions: Iterable[IdentifiedSubscription]) -> int:
+    """Take every waiting message of `subscriptions` (each made with `wake=False`) and dispatch
+    them in the order they were published (their source timestamps; one subscription's own
+    order kept among equal ones), as a per-message wake-up would have: a reader that stamps an
+    unstamped message with the latest time it has seen (the recorder) sees the same sequence.
+    Returns how many."""
+    batch = []
+    for rank, sub in enumerate(subscriptions):
+        batch.extend((stamp, rank, index, sub, gid, data)
+                     for index, (stamp, gid, data) in enumerate(sub.take_waiting()))
+    batch.sort(key=lambda entry: entry[:3])
+    for _, _, _, sub, gid, data in batch:
+        sub.dispatch(gid, data)
+    return len(batch)
 
 
 def _register(node, sub: IdentifiedSubscription) -> None:
@@ -363,11 +428,11 @@ def _register(node, sub: IdentifiedSubscription) -> None:
 
 def identified_subscription(node, topic, on_own: Callable[[bytes], None],
                             on_foreign: Callable[[str], None], senders: Iterable[str],
-                            qos: QoSProfile | None = None) -> IdentifiedSubscription:
+                            qos: QoSProfile | None = None, wake: bool = True) -> IdentifiedSubscription:
     """An IdentifiedSubscription to a contract Topic (its name, type and QoS with a depth of at
-    least READER_DEPTH, or `qos`)."""
+    least READER_DEPTH, or `qos`); with `wake=False` the owner takes its messages (`take_all`)."""
     if qos is None:
         qos = QoSProfile(history=topic.qos.history, depth=max(topic.qos.depth, READER_DEPTH),
                          reliability=topic.qos.reliability, durability=topic.qos.durability)
     return IdentifiedSubscription(node, topic.name, topic.msg_type, qos, on_own, on_foreign,
-                                  senders)
+                                  senders, wake)

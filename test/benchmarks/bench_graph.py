@@ -17,7 +17,7 @@ untimed in-process run first (numba's cache, imports).
 the graph's, in one process on one EventsExecutor as `pliobot-run` runs them, pass the per-tick
 messages in lockstep (the sim's clock and five state messages, the mission's setpoint, the
 controller's rates; every reader the graph has, each an identified subscription, and the
-controller's and mission's sim-time clocks) as fixed-layout CDR bytes, with no simulation and
+controller's and mission's sim-time clocks, set from the stamps they take) as fixed-layout CDR bytes, with no simulation and
 no control law; with `+ reader`, a fourth node reads every per-tick topic as the recorder does
 (without writing).
 
@@ -192,11 +192,13 @@ def here_only(args, modes: list[str]) -> None:
 
 # --- the floor: the per-tick messages alone ---------------------------------------------------
 def floor_us_per_tick(ticks: int, reader: bool, identified: bool = True,
-                      sim_time: bool = True) -> float:
+                      sim_time: str = "stamps") -> float:
     """Wall time per tick of the graph's per-tick messages alone (module docstring).
     `identified`: each reader an identified subscription (pliobot_msgs_py.ros.senders), as the
     graph's; else a plain rclpy raw subscription. `sim_time`: the controller's and mission's
-    (and the reader's) use_sim_time clocks, each a /clock subscription of rclpy's TimeSource."""
+    (and the reader's) use_sim_time clocks, "stamps" as the graph sets them (from the stamps
+    taken, pliobot_msgs_py.ros.sim_time), "rclpy" each with rclpy's TimeSource and its /clock
+    subscription (the graph before), "" none."""
     import numpy as np
     import rclpy
     from rclpy.context import Context
@@ -208,14 +210,15 @@ def floor_us_per_tick(ticks: int, reader: bool, identified: bool = True,
     from pliobot_msgs_py.cdr import (
         ClockCdr, Float64Cdr, JointStateCdr, OdometryCdr, PoseStampedCdr, Vector3StampedCdr,
     )
-    from pliobot_msgs_py.mcap_io import cdr_leading_stamp_ns
+    from pliobot_msgs_py.mcap_io import STAMP_FIRST_TYPES, cdr_leading_stamp_ns
     from pliobot_msgs_py.ros.senders import identified_subscription
+    from pliobot_msgs_py.ros.sim_time import StampClock
 
     context = Context()
     rclpy.init(context=context, signal_handler_options=rclpy.SignalHandlerOptions.NO)
     executor = EventsExecutor(context=context)
-    sim_time = [Parameter("use_sim_time", value=sim_time)]
-    clock_readers = 1 + (2 + reader if sim_time[0].value else 0) + reader
+    clock_mode, sim_time = sim_time, [Parameter("use_sim_time", value=bool(sim_time))]
+    clock_readers = 1 + (2 + reader if clock_mode == "rclpy" else 0) + reader
     names = contract.GRAPH_NODES
     sim = rclpy.create_node(names["sim"], context=context)
     controller = rclpy.create_node(names["controller"], context=context,
@@ -227,6 +230,8 @@ def floor_us_per_tick(ticks: int, reader: bool, identified: bool = True,
                                        parameter_overrides=sim_time))
     for node in nodes:
         executor.add_node(node)
+    clocks = {node: StampClock(node) if clock_mode == "stamps" else None for node in nodes}
+    advance = {node: clock.advance if clock else (lambda stamp_ns: None) for node, clock in clocks.items()}
     state_topics = (contract.CLOCK, contract.ODOM, contract.POSE, contract.YAW,
                     contract.ACTUATOR_STATES, contract.FOOT_CONTACTS)
     pubs = {t.name: sim.create_publisher(t.msg_type, t.name, t.qos) for t in state_topics}
@@ -265,6 +270,8 @@ def floor_us_per_tick(ticks: int, reader: bool, identified: bool = True,
 
     def on_input(kind: str, data: bytes) -> None:   # the controller: answer odom + states + setpoint
         stamp = cdr_leading_stamp_ns(data)
+        if kind == "odom":
+            advance[controller](stamp)
         got = run["inputs"].setdefault(stamp, set())
         got.add(kind)
         if len(got) == 3:
@@ -272,7 +279,9 @@ def floor_us_per_tick(ticks: int, reader: bool, identified: bool = True,
             rates_pub.publish(rates.encode(stamp, [0.0] * 8))
 
     def on_clock(data: bytes) -> None:           # the mission: the setpoint of the tick
-        setpoint_pub.publish(setpoint.encode(cdr_leading_stamp_ns(data), 0.0, 0.0, 0.1))
+        stamp = cdr_leading_stamp_ns(data)
+        advance[mission](stamp)
+        setpoint_pub.publish(setpoint.encode(stamp, 0.0, 0.0, 0.1))
 
     foreign = lambda source: None   # noqa: E731
 
@@ -291,8 +300,9 @@ def floor_us_per_tick(ticks: int, reader: bool, identified: bool = True,
         subscribe(controller, topic, lambda data, kind=kind: on_input(kind, data))
     subscribe(mission, contract.CLOCK, on_clock)
     if reader:
-        for topic in contract.PER_TICK_TOPICS:
-            subscribe(nodes[3], topic, lambda data: None)
+        for topic in contract.PER_TICK_TOPICS:     # the recorder's clock: every stamp it takes
+            subscribe(nodes[3], topic, (lambda data: advance[nodes[3]](cdr_leading_stamp_ns(data)))
+                      if topic.type_name in STAMP_FIRST_TYPES else (lambda data: None))
     deadline = time.monotonic() + 10.0      # discovery: every reader matched
     wanted = {"/clock": clock_readers, "/pliobot/odom": 1 + reader,
               "/pliobot/actuator_states": 1 + reader}
@@ -318,12 +328,12 @@ def floor_us_per_tick(ticks: int, reader: bool, identified: bool = True,
 
 
 FLOOR_CASES = (
-    ("as the graph: identified readers, sim-time clocks", dict(reader=False)),
+    ("as the graph: identified readers, stamp clocks", dict(reader=False)),
     ("  + a reader of every per-tick topic (recording)", dict(reader=True)),
-    ("identified readers, no sim-time clocks", dict(reader=False, sim_time=False)),
-    ("plain rclpy raw readers, sim-time clocks", dict(reader=False, identified=False)),
+    ("identified readers, rclpy's time-source clocks", dict(reader=False, sim_time="rclpy")),
+    ("identified readers, no sim-time clocks", dict(reader=False, sim_time="")),
     ("plain rclpy raw readers, no sim-time clocks", dict(reader=False, identified=False,
-                                                          sim_time=False)),
+                                                          sim_time="")),
 )
 
 
