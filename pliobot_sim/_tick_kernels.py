@@ -19,6 +19,8 @@ import math
 
 from numba import njit
 
+from pliobot_sim._bullet_rotation import rotation
+
 # state layout (float64 offsets)
 S_POS = slice(0, 3)
 S_ORN = slice(3, 7)
@@ -61,16 +63,17 @@ def command(rates, p_cmd, rate_limit, stroke, ts, p_out, rate_out):
 
 
 @njit(cache=True)
-def state(pos, orn, lin, ang, rot, points_end, d_offset, sole_rise, corner_fn, corner_ft, p, v, force,
+def state(pos, orn, lin, ang, points_end, d_offset, sole_rise, corner_fn, corner_ft, p, v, force,
           max_penetration, speed_limit, penetration_limit, out):
     """Fill `out` (STATE_SIZE,) with a tick's state: the base's `pos`, `orn` (x, y, z, w), `lin`,
-    `ang` and row-major rotation `rot` (pybullet's tuples), the yaw atan2(2(wz + xy), 1 - 2(y^2 +
+    `ang` (pybullet's tuples; the rotation as Bullet computes it, pliobot_sim._bullet_rotation), the yaw atan2(2(wz + xy), 1 - 2(y^2 +
     z^2)), the actuators' `p`, `v`, `force` (8,), the sole centres D in the world (the legs'
-    end-of-tick points `points_end` (108,) from `d_offset`, turned by `rot`, moved by `pos`, risen
+    end-of-tick points `points_end` (108,) from `d_offset`, turned by the rotation, moved by `pos`, risen
     by `sole_rise`) and per foot the sum of its four corners' `corner_fn` (16,), `corner_ft`
     (16, 2). Returns STATE_OK, or STATE_OUTSIDE if some value is not finite, the body's speed
     reaches 0.999 `speed_limit` or `max_penetration` exceeds `penetration_limit` (the caller then
     names it)."""
+    rot = rotation(orn)
     for j in range(3):
         out[j] = pos[j]
         out[7 + j] = lin[j]

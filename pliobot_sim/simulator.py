@@ -87,9 +87,9 @@ class Simulator:
         self.tick = 0
         self.time_split = False       # time Bullet and the legs' sub-steps apart (benchmarks)
         # The tick's kernels, entered without numba's per-call dispatch (pliobot_sim.compiled).
-        zeros3, zeros8, rot = (0.0, 0.0, 0.0), np.zeros(8), (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+        zeros3, zeros8 = (0.0, 0.0, 0.0), np.zeros(8)
         self._command = entry_point(tk.command, zeros8, zeros8, 1.0, 1.0, 1e-3, zeros8, zeros8)
-        self._state_kernel = entry_point(tk.state, zeros3, (0.0, 0.0, 0.0, 1.0), zeros3, zeros3, rot,
+        self._state_kernel = entry_point(tk.state, zeros3, (0.0, 0.0, 0.0, 1.0), zeros3, zeros3,
                                          np.zeros((2, 108))[1], 0, np.zeros(4), np.zeros(16), np.zeros((16, 2)),
                                          zeros8, zeros8, zeros8, 0.0, 1.0, 1.0, np.zeros(tk.STATE_SIZE))
         self.bullet_wall_s = 0.0
@@ -254,12 +254,11 @@ class Simulator:
         cid, body, legs, s = self.client._client, self._id, self.legs, self.config.sim
         pos, orn = pb.getBasePositionAndOrientation(body, cid)    # positional: parsed faster
         lin, ang = pb.getBaseVelocity(body, cid)
-        rot = pb.getMatrixFromQuaternion(orn)
         fn, ft = legs.corner_forces()
         contiguous = np.ascontiguousarray           # the kernel's entry reads float64 C arrays only
         out = np.empty(tk.STATE_SIZE)
         verdict = self._state_kernel(
-            pos, orn, lin, ang, rot, self._points_end, self._d_offset, contiguous(legs.sole_rise_m, float),
+            pos, orn, lin, ang, self._points_end, self._d_offset, contiguous(legs.sole_rise_m, float),
             contiguous(fn, float), contiguous(ft, float), self._p, self._v, self._force,
             float(legs.max_penetration_m), s.diverge_speed_m_s, self._penetration_limit_m, out)
         # SimState's fields in their order (positional: the per-tick path)

@@ -28,6 +28,8 @@ import math
 import numpy as np
 from numba import njit
 
+from pliobot_sim._bullet_rotation import rotation
+
 # prm indices
 P_KF = 0          # corner normal stiffness, corner_fraction * k (N / m^e), Eq. 31
 P_EX = 1          # force exponent e
@@ -127,7 +129,7 @@ def _sole_off_ground(i, flags, corner_fn, corner_ft, foot_wrench):
 
 
 @njit(cache=True)
-def substep_compliant(pos, lin, ang, rot, tau, dt, prm, feet_tick, leg_wrench, box, corner, flags, foot_e,
+def substep_compliant(pos, lin, ang, orn, tau, dt, prm, feet_tick, leg_wrench, box, corner, flags, foot_e,
                       corner_fn, corner_ft, foot_wrench, pen):
     """One sub-step's contact wrench of the compliant legs (legs.compliant; docs/model.md): Eq. 31
     per corner, the sole's force balance by bracketed Newton, the stick anchor / mu(|v|) tangential
@@ -135,7 +137,8 @@ def substep_compliant(pos, lin, ang, rot, tau, dt, prm, feet_tick, leg_wrench, b
 
     Args:
         pos, lin, ang: the base's centre of mass, velocity and angular velocity (world, 3-tuples).
-        rot: the base's rotation matrix, row-major 9-tuple (pybullet getMatrixFromQuaternion).
+        orn: the base's orientation (x, y, z, w), pybullet's; its rotation is Bullet's own
+            (pliobot_sim._bullet_rotation, the bits of pybullet's getMatrixFromQuaternion).
         tau: time into the tick (s); dt: the sub-step (s).
         pen: the largest sole penetration so far this tick (m).
         The arrays as in the module docstring.
@@ -146,7 +149,7 @@ def substep_compliant(pos, lin, ang, rot, tau, dt, prm, feet_tick, leg_wrench, b
         largest penetration, the most Newton iterations any sole took, and the power
         -sum f . R v_rel of the prescribed feet (W).
     """
-    r00, r01, r02, r10, r11, r12, r20, r21, r22 = rot
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = rotation(orn)
     px, py, pz = pos
     vx, vy, vz = lin
     wx, wy, wz = ang

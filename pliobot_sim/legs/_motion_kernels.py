@@ -21,6 +21,8 @@ import math
 import numpy as np
 from numba import njit
 
+from pliobot_sim._bullet_rotation import rotation
+
 # kin indices: link lengths (m), lm^2 and ln^2 (computed in Python: ** is libm pow), the cranks'
 # neutral angles and arm offsets (rad), the actuators' directions u_i and neutral points e0_i (leg frame)
 K_L1, K_L4, K_L2, K_LLEG, K_LM, K_LM2, K_LN2 = 0, 1, 2, 3, 4, 5, 6
@@ -178,7 +180,7 @@ def advance(p_end, kin, side8, mounts, point_mass, ts, theta2_0, xh, acc, pts, j
 
 
 @njit(cache=True)
-def actuator_forces(rot, g, foot_wrench, acc, point_mass, neutral_angles, s_idx, s_val, s_cnt, p_cmd,
+def actuator_forces(orn, g, foot_wrench, acc, point_mass, neutral_angles, s_idx, s_val, s_cnt, p_cmd,
                     pts, jac, d1, kin, out):
     """The actuator forces along the prescribed motion by virtual work (cf. Eq. 19),
 
@@ -190,13 +192,15 @@ def actuator_forces(rot, g, foot_wrench, acc, point_mass, neutral_angles, s_idx,
     of `prescribe_legs`.
 
     Args:
-        rot: the base's rotation matrix (row-major 9-tuple); g: gravity (m/s^2).
+        orn: the base's orientation (x, y, z, w; its rotation as Bullet computes it,
+            pliobot_sim._bullet_rotation); g: gravity (m/s^2).
         foot_wrench (4, 6): the ground's force and moment about D on each foot (world).
         neutral_angles (6,): the neutral directions of OA1, OA2, EF, GH, A1D, A2P (rad).
         s_idx, s_val (8, n), s_cnt (8,): the rows of B^T K B, sparse (column, value), in order.
         p_cmd (8,): the commanded displacements; out (8,): the actuator forces (N).
     """
     pi, two_pi = math.pi, 2.0 * math.pi
+    rot = rotation(orn)
     gx, gz = rot[6] * -g, rot[8] * -g                                          # R^T (0, 0, -g), x and z
     n01, n02, nef, ngh, nlo, ncp = (neutral_angles[0], neutral_angles[1], neutral_angles[2],
                                     neutral_angles[3], neutral_angles[4], neutral_angles[5])

@@ -28,6 +28,8 @@ import math
 import numpy as np
 from numba import njit
 
+from pliobot_sim._bullet_rotation import rotation
+
 # prm[0:GROUND_SIZE]: the ground's constants, laid out as the compliant kernel's (P_KF .. P_CS)
 from pliobot_sim.legs._contact_kernel import (GROUND_SIZE, P_CM as R_CM, P_CS as R_CS,
                                               P_DD as R_DD, P_EX as R_EX, P_KF as R_KF, P_KS as R_KS,
@@ -108,7 +110,7 @@ def implicit_normal_velocity(arm, rot, vz, spring, c, dt, prm, out):
 
 
 @njit(cache=True)
-def substep_rigid(pos, lin, ang, rot, tau, dt, prm, sx, sy, feet_tick, leg_wrench, box, anchor, flags,
+def substep_rigid(pos, lin, ang, orn, tau, dt, prm, sx, sy, feet_tick, leg_wrench, box, anchor, flags,
                   corner_fn, corner_ft, foot_wrench, pen):
     """One sub-step's wrench on the body of the rigid legs: ((fx, fy, fz), (mx, my, mz), pen, 0,
     work), the force at the base's centre of mass and the moment about it (world), the deepest
@@ -116,6 +118,7 @@ def substep_rigid(pos, lin, ang, rot, tau, dt, prm, sx, sy, feet_tick, leg_wrenc
     the actuators' power on the ground, -sum f . R v_rel (W), as substep_compliant returns them.
     Arguments as in the module docstring; `pos`, `lin`, `ang` the base's state (world 3-tuples),
     `rot` its rotation (row-major 9-tuple), `tau` the time into the tick (s)."""
+    rot = rotation(orn)
     r00, r01, r02, r10, r11, r12, r20, r21, r22 = rot
     px, py, pz = pos
     vx, vy, vz = lin

@@ -82,7 +82,7 @@ class LegModel:
         return self.motion.feet_body_m()
 
 
-IDENTITY_ROTATION = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+IDENTITY_ORIENTATION = (0.0, 0.0, 0.0, 1.0)
 
 
 def ground_constants(config: SimConfig) -> tuple[float, ...]:
@@ -99,10 +99,10 @@ def ground_constants(config: SimConfig) -> tuple[float, ...]:
 class CompiledContactLegs(LegModel):
     """A leg model whose contact sub-step is one compiled kernel, called as
 
-        kernel(pos, lin, ang, rot, tau, dt, *kernel_arrays, pen)
+        kernel(pos, lin, ang, orn, tau, dt, *kernel_arrays, pen)
             -> ((fx, fy, fz), (mx, my, mz), pen, newton_iterations, work)
 
-    (the base's state from pybullet; `kernel_arrays` its constants and state, allocated once;
+    (the base's state from pybullet, its rotation computed in the kernel; `kernel_arrays` its constants and state, allocated once;
     the wrench on the base's centre of mass and the moment about it, world; the deepest sole
     corner this tick; the most Newton iterations a sole took; the actuators' power on the
     ground, W). A subclass sets `self.kernel` (pliobot_sim.compiled.entry_point) and
@@ -117,19 +117,18 @@ class CompiledContactLegs(LegModel):
         self.newton_iterations_max = 0               # the most any sole's force balance has taken since reset
         self.kernel = None
         self.kernel_arrays: tuple = ()
-        self._rot = IDENTITY_ROTATION
+        self._orn = IDENTITY_ORIENTATION      # the last sub-step's orientation (actuator forces)
         self._cid = client._client
 
     def substep(self, dt: float, tau: float) -> None:
         cid, bid = self._cid, self.body_id
         pos, orn = pb.getBasePositionAndOrientation(bid, cid)
         lin, ang = pb.getBaseVelocity(bid, cid)
-        rot = pb.getMatrixFromQuaternion(orn)
         force, torque, self.max_penetration_m, iterations, work = self.kernel(
-            pos, lin, ang, rot, tau, dt, *self.kernel_arrays, self.max_penetration_m)
+            pos, lin, ang, orn, tau, dt, *self.kernel_arrays, self.max_penetration_m)
         if iterations > self.newton_iterations_max:
             self.newton_iterations_max = iterations
-        self._rot = rot
+        self._orn = orn
         self.actuator_work_j += work * dt
         pb.applyExternalForce(bid, -1, force, pos, pb.WORLD_FRAME, cid)
         pb.applyExternalTorque(bid, -1, torque, pb.WORLD_FRAME, cid)
@@ -137,19 +136,19 @@ class CompiledContactLegs(LegModel):
     def substeps(self, dt: float, count: int) -> None:
         """The tick's `count` sub-steps as `substep` then a Bullet step each, in one loop with
         the calls bound once and pybullet's arguments positional (parsed faster than keywords):
-        per sub-step, Python does the five pybullet calls and the kernel's."""
+        per sub-step, Python does the five pybullet calls (read the pose and the velocity,
+        apply the force and the torque, step) and the kernel's."""
         cid, bid = self._cid, self.body_id
         get_pose, get_velocity = pb.getBasePositionAndOrientation, pb.getBaseVelocity
-        to_matrix, step = pb.getMatrixFromQuaternion, pb.stepSimulation
+        step = pb.stepSimulation
         apply_force, apply_torque, world = pb.applyExternalForce, pb.applyExternalTorque, pb.WORLD_FRAME
         kernel, arrays = self.kernel, self.kernel_arrays
         penetration, work_j, newton = self.max_penetration_m, self.actuator_work_j, self.newton_iterations_max
-        rot = self._rot
+        orn = self._orn
         for j in range(count):
             pos, orn = get_pose(bid, cid)
             lin, ang = get_velocity(bid, cid)
-            rot = to_matrix(orn)
-            force, torque, penetration, iterations, work = kernel(pos, lin, ang, rot, j * dt, dt, *arrays,
+            force, torque, penetration, iterations, work = kernel(pos, lin, ang, orn, j * dt, dt, *arrays,
                                                                   penetration)
             if iterations > newton:
                 newton = iterations
@@ -158,13 +157,13 @@ class CompiledContactLegs(LegModel):
             apply_torque(bid, -1, torque, world, cid)
             step(cid)
         self.max_penetration_m, self.actuator_work_j, self.newton_iterations_max = penetration, work_j, newton
-        self._rot = rot
+        self._orn = orn
 
     def finish_tick(self) -> None:
         pass
 
     def actuator_forces(self, p_cmd: np.ndarray) -> np.ndarray:
-        return self.motion.actuator_forces(self._rot, self.config.leg_dynamics.gravity_m_per_s2, self.foot_wrench,
+        return self.motion.actuator_forces(self._orn, self.config.leg_dynamics.gravity_m_per_s2, self.foot_wrench,
                                            p_cmd)
 
     def corner_forces(self) -> tuple[np.ndarray, np.ndarray]:

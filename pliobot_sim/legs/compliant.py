@@ -20,7 +20,7 @@ import numpy as np
 from pliobot_sim.compiled import entry_point
 from pliobot_sim.config import SimConfig
 from pliobot_sim.legs import _contact_kernel as kn
-from pliobot_sim.legs.base import IDENTITY_ROTATION, CompiledContactLegs, ground_constants
+from pliobot_sim.legs.base import IDENTITY_ORIENTATION, CompiledContactLegs, ground_constants
 from pliobot_sim.model import hinge as hinge_model
 from pliobot_sim.model import piezo as piezo_model
 from pliobot_sim.model.leg_dynamics import LegDynamics
@@ -67,7 +67,7 @@ class CompliantLegs(CompiledContactLegs):
         self.kernel_arrays = (prm, self.motion.feet_tick, self.motion.leg_wrench, self.box, self.corner, self.flags,
                               self.foot_e, self.corner_fn, self.corner_ft, self.foot_wrench)
         zeros3 = (0.0, 0.0, 0.0)
-        self.kernel = entry_point(kn.substep_compliant, zeros3, zeros3, zeros3, IDENTITY_ROTATION, 0.0, 1e-4,
+        self.kernel = entry_point(kn.substep_compliant, zeros3, zeros3, zeros3, IDENTITY_ORIENTATION, 0.0, 1e-4,
                                   *self.kernel_arrays, 0.0)
 
     def finish_tick(self) -> None:

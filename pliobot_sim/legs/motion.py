@@ -98,10 +98,10 @@ class LegMotion:
         self._forces_before_p = (self._acc, self.point_masses, self.neutral_angles, self.s_idx, self.s_val,
                                  self.s_cnt)
         self._forces_after_p = (self._pts, self._jac, self._d1, self.kin, self._force)
-        rot = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+        orn = (0.0, 0.0, 0.0, 1.0)
         self._advance = entry_point(kn.advance, np.zeros(8), *self._advance_before_ts, 1e-3,
                                     *self._advance_after_ts)
-        self._forces = entry_point(kn.actuator_forces, rot, 1.0, np.zeros((4, 6)), *self._forces_before_p,
+        self._forces = entry_point(kn.actuator_forces, orn, 1.0, np.zeros((4, 6)), *self._forces_before_p,
                                    np.zeros(8), *self._forces_after_p)
 
     def advance(self, p_end: np.ndarray, ts: float) -> None:
@@ -110,10 +110,10 @@ class LegMotion:
         if not self._advance(p_end, *self._advance_before_ts, float(ts), *self._advance_after_ts):
             self.kinematics.crank_angles_from_actuators(p_end[0::2], p_end[1::2])  # raises, naming it
 
-    def actuator_forces(self, rot, gravity_m_s2: float, foot_wrench: np.ndarray, p_cmd: np.ndarray) -> np.ndarray:
-        """(8,) actuator forces (N) along the last tick's motion; `rot` the body's rotation
-        (row-major 9-tuple), `foot_wrench` (4, 6) the ground's force and moment about D (world)."""
-        self._forces(rot, float(gravity_m_s2), foot_wrench, *self._forces_before_p,
+    def actuator_forces(self, orn, gravity_m_s2: float, foot_wrench: np.ndarray, p_cmd: np.ndarray) -> np.ndarray:
+        """(8,) actuator forces (N) along the last tick's motion; `orn` the body's orientation
+        (x, y, z, w), `foot_wrench` (4, 6) the ground's force and moment about D (world)."""
+        self._forces(orn, float(gravity_m_s2), foot_wrench, *self._forces_before_p,
                      np.ascontiguousarray(p_cmd, dtype=float), *self._forces_after_p)
         return self._force.copy()
 

@@ -18,7 +18,7 @@ import numpy as np
 from pliobot_sim.compiled import entry_point
 from pliobot_sim.config import SimConfig
 from pliobot_sim.legs import _rigid_kernel as rk
-from pliobot_sim.legs.base import IDENTITY_ROTATION, CompiledContactLegs, ground_constants
+from pliobot_sim.legs.base import IDENTITY_ORIENTATION, CompiledContactLegs, ground_constants
 from pliobot_sim.robot_build import RobotHandles
 
 
@@ -40,5 +40,5 @@ class RigidLegs(CompiledContactLegs):
         self.kernel_arrays = (prm, sx, sy, self.motion.feet_tick, self.motion.leg_wrench, self.box, self.anchor,
                               self.flags, self.corner_fn, self.corner_ft, self.foot_wrench)
         zeros3 = (0.0, 0.0, 0.0)
-        self.kernel = entry_point(rk.substep_rigid, zeros3, zeros3, zeros3, IDENTITY_ROTATION, 0.0, 1e-4,
+        self.kernel = entry_point(rk.substep_rigid, zeros3, zeros3, zeros3, IDENTITY_ORIENTATION, 0.0, 1e-4,
                                   *self.kernel_arrays, 0.0)

@@ -151,8 +151,10 @@ class ReferenceLegMotion(LegMotion):
         self.leg_wrench[:] = self._legf_l + self._legm_l
         self.points[:] = self._xh
 
-    def actuator_forces(self, rot, gravity_m_s2: float, foot_wrench: np.ndarray, p_cmd: np.ndarray) -> np.ndarray:
-        """LegMotion.actuator_forces in Python floats (kernel: actuator_forces)."""
+    def actuator_forces(self, orn, gravity_m_s2: float, foot_wrench: np.ndarray, p_cmd: np.ndarray) -> np.ndarray:
+        """LegMotion.actuator_forces in Python floats (kernel: actuator_forces), with pybullet's
+        rotation matrix of `orn`."""
+        rot = pb.getMatrixFromQuaternion(orn)
         ff, fm = foot_wrench[:, 0:3].ravel().tolist(), foot_wrench[:, 3:6].ravel().tolist()
         g = gravity_m_s2
         gx, gz = rot[6] * -g, rot[8] * -g                                          # R^T (0, 0, -g), x and z
@@ -242,7 +244,7 @@ class ReferenceCompliantLegs(CompliantLegs):
         self._fn, self._ft = [0.0] * 16, [0.0] * 32     # the last tick's, as finish_tick keeps them
         self._ffl = [0.0] * 12           # per foot force, world
         self._fml = [0.0] * 12           # per foot moment about D, world
-        self._rot_l = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+        self._orn_l = (0.0, 0.0, 0.0, 1.0)
         self._newton_max = 0
 
     def substep(self, dt: float, tau: float) -> None:
@@ -491,7 +493,7 @@ class ReferenceCompliantLegs(CompliantLegs):
             my += az * tx - ax * fn
             mz += ax * ty - ay * tx
         self.max_penetration_m = pen
-        self._rot_l = rot
+        self._orn_l = orn
         self._newton_max = newton_max
         self.actuator_work_j += work * dt
         world = pb.WORLD_FRAME
@@ -516,7 +518,7 @@ class ReferenceCompliantLegs(CompliantLegs):
 
     def actuator_forces(self, p_cmd: np.ndarray) -> np.ndarray:
         wrench = np.column_stack((np.reshape(self._ffl, (4, 3)), np.reshape(self._fml, (4, 3))))
-        return self.motion.actuator_forces(self._rot_l, self.config.leg_dynamics.gravity_m_per_s2, wrench, p_cmd)
+        return self.motion.actuator_forces(self._orn_l, self.config.leg_dynamics.gravity_m_per_s2, wrench, p_cmd)
 
 
 def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -541,7 +543,7 @@ class NumpyRigidLegs(LegModel):
         mass = robot.total_mass_kg
         self._inv_sqrt_m = np.array([1.0 / math.sqrt(mass), *(1.0 / np.sqrt(robot.base_inertia_kg_m2))])
         self._eye4 = np.eye(4)
-        self._rot = np.eye(3)
+        self._orn = (0.0, 0.0, 0.0, 1.0)
         self._fn = np.zeros(16)
         self._ft = np.zeros((16, 2))
         self._foot_force_w = np.zeros((4, 3))
@@ -600,7 +602,7 @@ class NumpyRigidLegs(LegModel):
         else:
             self._foot_force_w[:] = 0.0
             self._foot_moment_w[:] = 0.0
-        self._rot = rot
+        self._orn = orn
         world = pb.WORLD_FRAME
         cl.applyExternalForce(bid, -1, total.tolist(), pos, world)
         cl.applyExternalTorque(bid, -1, moment.tolist(), world)
@@ -679,7 +681,7 @@ class NumpyRigidLegs(LegModel):
 
     def actuator_forces(self, p_cmd: np.ndarray) -> np.ndarray:
         wrench = np.hstack((self._foot_force_w, self._foot_moment_w))
-        return self.motion.actuator_forces(tuple(self._rot.ravel().tolist()),
+        return self.motion.actuator_forces(self._orn,
                                            self.config.leg_dynamics.gravity_m_per_s2, wrench, p_cmd)
 
     def corner_forces(self) -> tuple[np.ndarray, np.ndarray]:

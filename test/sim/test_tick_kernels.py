@@ -17,6 +17,8 @@ from reference_sim import ReferenceSimulator
 
 from pliobot_control.controller import ControllerConfig, LocomotionController
 from pliobot_sim.config import SimConfig
+from pliobot_sim._bullet_rotation import rotation
+from pliobot_sim.bullet import pb
 from pliobot_sim.simulator import SimDivergedError, Simulator
 
 EXACT = ("position_m", "orientation_xyzw", "linear_velocity_m_s", "angular_velocity_rad_s", "yaw_rad",
@@ -93,3 +95,19 @@ def test_a_bad_rate_changes_nothing_and_is_named():
     strided[::2] = 1e-3
     np.testing.assert_array_equal(sim.step(strided[::2]).actuator_velocity_m_s, twin.step(np.full(8, 1e-3))
                                   .actuator_velocity_m_s)
+
+
+def test_bullets_rotation_is_pybullets_to_the_bit():
+    """The kernels' rotation (pliobot_sim._bullet_rotation) against pybullet's
+    getMatrixFromQuaternion: unit quaternions, ones off the unit sphere as Bullet's integrator
+    leaves them, and the orientations of a walking run."""
+    rng = np.random.default_rng(7)
+    unit = rng.normal(size=(20000, 4))
+    unit /= np.linalg.norm(unit, axis=1, keepdims=True)
+    off = unit * (1.0 + rng.normal(scale=1e-7, size=(20000, 1)))
+    with Simulator(SimConfig()) as sim:
+        sim.reset()
+        walked = [sim.step(np.full(8, 2e-3) * (-1) ** (k // 25)).orientation_xyzw for k in range(200)]
+    for q in [*unit.tolist(), *off.tolist(), *(w.tolist() for w in walked)]:
+        q = tuple(q)
+        assert rotation(q) == pb.getMatrixFromQuaternion(q), q
