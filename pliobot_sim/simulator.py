@@ -94,6 +94,7 @@ class Simulator:
                                          zeros8, zeros8, zeros8, 0.0, 1.0, 1.0, np.zeros(tk.STATE_SIZE))
         self.bullet_wall_s = 0.0
         self.contact_wall_s = 0.0
+        self._base_read = None        # pybullet's base state as `_state` last read it
 
     # -- world ---------------------------------------------------------------------------------
 
@@ -216,7 +217,8 @@ class Simulator:
         if self.time_split:
             self._timed_substeps(legs.substep, dt)
         else:
-            legs.substeps(dt, s.substeps)
+            legs.substeps(dt, s.substeps, self._base_read)
+        self._base_read = None        # Bullet has stepped: read again
         self.tick += 1
         self.time_s = self.tick * ts
         legs.finish_tick()
@@ -254,6 +256,10 @@ class Simulator:
         cid, body, legs, s = self.client._client, self._id, self.legs, self.config.sim
         pos, orn = pb.getBasePositionAndOrientation(body, cid)    # positional: parsed faster
         lin, ang = pb.getBaseVelocity(body, cid)
+        # Nothing moves the body between this read and the next tick's first sub-step (the
+        # simulator alone steps its client), so that sub-step starts from it: 2 calls fewer a tick.
+        # (Moving the body through `client` between two steps would go unseen by that sub-step.)
+        self._base_read = (pos, orn, lin, ang)
         fn, ft = legs.corner_forces()
         contiguous = np.ascontiguousarray           # the kernel's entry reads float64 C arrays only
         out = np.empty(tk.STATE_SIZE)

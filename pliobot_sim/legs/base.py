@@ -55,8 +55,10 @@ class LegModel:
         """Apply the sub-step's wrench on the body, `tau` s into the tick (pybullet clears it after each step)."""
         raise NotImplementedError
 
-    def substeps(self, dt: float, count: int) -> None:
-        """The tick's `count` sub-steps: `substep(dt, j dt)`, then one Bullet step, for each j."""
+    def substeps(self, dt: float, count: int, base=None) -> None:
+        """The tick's `count` sub-steps: `substep(dt, j dt)`, then one Bullet step, for each j.
+        `base`, if given, is pybullet's base state now (pos, orn, lin, ang), already read: a model
+        may use it for the first sub-step instead of reading it again."""
         step, cid = pb.stepSimulation, self.client._client
         for j in range(count):
             self.substep(dt, j * dt)
@@ -133,9 +135,10 @@ class CompiledContactLegs(LegModel):
         pb.applyExternalForce(bid, -1, force, pos, pb.WORLD_FRAME, cid)
         pb.applyExternalTorque(bid, -1, torque, pb.WORLD_FRAME, cid)
 
-    def substeps(self, dt: float, count: int) -> None:
+    def substeps(self, dt: float, count: int, base=None) -> None:
         """The tick's `count` sub-steps as `substep` then a Bullet step each, in one loop with
-        the calls bound once and pybullet's arguments positional (parsed faster than keywords):
+        the calls bound once and pybullet's arguments positional (parsed faster than keywords),
+        the first sub-step on `base` (pybullet's base state as the simulator last read it) if given:
         per sub-step, Python does the five pybullet calls (read the pose and the velocity,
         apply the force and the torque, step) and the kernel's."""
         cid, bid = self._cid, self.body_id
@@ -146,8 +149,11 @@ class CompiledContactLegs(LegModel):
         penetration, work_j, newton = self.max_penetration_m, self.actuator_work_j, self.newton_iterations_max
         orn = self._orn
         for j in range(count):
-            pos, orn = get_pose(bid, cid)
-            lin, ang = get_velocity(bid, cid)
+            if base is None:
+                pos, orn = get_pose(bid, cid)
+                lin, ang = get_velocity(bid, cid)
+            else:
+                (pos, orn, lin, ang), base = base, None
             force, torque, penetration, iterations, work = kernel(pos, lin, ang, orn, j * dt, dt, *arrays,
                                                                   penetration)
             if iterations > newton:

@@ -68,29 +68,30 @@ def standing():
     return sim_s / (time.perf_counter() - t0)
 
 def pybullet_alone():
-    # The floor: per tick only the pybullet calls the tick makes (per sub-step: base pose,
-    # velocity, rotation, force, torque, step; then the state's pose and velocity), zero wrench.
+    # The floor: per tick only the pybullet calls this design's tick makes, zero wrench: per
+    # sub-step force, torque, step and (but for the first, which starts from the state's read)
+    # the base pose and velocity; then the state's pose and velocity.
     try:
         from pliobot_sim.bullet import pb
     except ImportError:
         import pybullet as pb
     sim.reset()
     body, cid, n = sim.robot.body_id, sim.client._client, sim.config.sim.substeps
-    get_pose, get_velocity, to_matrix = pb.getBasePositionAndOrientation, pb.getBaseVelocity, pb.getMatrixFromQuaternion
+    get_pose, get_velocity = pb.getBasePositionAndOrientation, pb.getBaseVelocity
     force, torque, step, world = pb.applyExternalForce, pb.applyExternalTorque, pb.stepSimulation, pb.WORLD_FRAME
     zero = (0.0, 0.0, 0.0)
+    pos, _ = get_pose(body, cid)
     t0 = time.perf_counter()
     for _ in range(ticks):
-        for _ in range(n):
-            pos, orn = get_pose(body, cid)
-            get_velocity(body, cid)
-            to_matrix(orn)
+        for j in range(n):
+            if j:
+                pos, orn = get_pose(body, cid)
+                get_velocity(body, cid)
             force(body, -1, zero, pos, world, cid)
             torque(body, -1, zero, world, cid)
             step(cid)
         pos, orn = get_pose(body, cid)
         get_velocity(body, cid)
-        to_matrix(orn)
     return sim_s / (time.perf_counter() - t0)
 
 rates = []
