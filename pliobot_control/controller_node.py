@@ -48,7 +48,7 @@ from pliobot_msgs_py.mcap_io import (
 from pliobot_msgs_py.ros.readiness import when_matched
 from pliobot_msgs_py.ros.ros_params import declare_from_defaults, parameter_values, validate_changes_with
 from pliobot_msgs_py.ros.node_main import destroyed_if_init_fails, run_node
-from pliobot_msgs_py.ros.senders import identified_subscription
+from pliobot_msgs_py.ros.senders import identified_subscription, raw_publish
 from pliobot_msgs_py.ros.sim_time import StampClock
 from pliobot_msgs_py.timing import TIMING
 
@@ -154,6 +154,7 @@ class ControllerNode(Node):
         self._rates_pub = self.create_publisher(contract.ACTUATOR_RATES.msg_type,
                                                 contract.ACTUATOR_RATES.name,
                                                 contract.ACTUATOR_RATES.qos)
+        self._send_rates = raw_publish(self._rates_pub)
         self._diag_pub = self.create_publisher(contract.DIAGNOSTICS.msg_type,
                                                contract.DIAGNOSTICS.name, contract.DIAGNOSTICS.qos)
         # The sim starts when it sees these state subscriptions, so they wait for the rates'
@@ -422,7 +423,7 @@ class ControllerNode(Node):
     def _publish_rates(self, stamp_ns: int, rates) -> None:
         """The eight rates (ACTUATOR_NAMES order) stamped `stamp_ns`, as CDR bytes."""
         values = rates.tolist() if isinstance(rates, np.ndarray) else [float(v) for v in rates]
-        self._rates_pub.publish(self._rates_cdr.encode(stamp_ns, values))
+        self._send_rates(self._rates_cdr.encode(stamp_ns, values))
         self._ticks_answered += 1
 
     def _on_watchdog(self) -> None:

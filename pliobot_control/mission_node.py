@@ -28,7 +28,7 @@ from pliobot_msgs_py.diagnostics import OK, WARN, FaultTally, diagnostic
 from pliobot_msgs_py.ros.node_main import destroyed_if_init_fails, run_node
 from pliobot_msgs_py.params import declared_in, defaults, from_params, param, specs
 from pliobot_msgs_py.ros.readiness import when_matched
-from pliobot_msgs_py.ros.senders import identified_subscription
+from pliobot_msgs_py.ros.senders import identified_subscription, raw_publish
 from pliobot_msgs_py.ros.sim_time import StampClock
 from pliobot_msgs_py.ros.ros_params import declare_from_defaults, parameter_values
 
@@ -87,6 +87,7 @@ class MissionNode(Node):
         self._setpoint_cdr = Vector3StampedCdr(contract.WORLD_FRAME)
         self._yaw_pub = self.create_publisher(contract.YAW_SETPOINT.msg_type,
                                               contract.YAW_SETPOINT.name, contract.YAW_SETPOINT.qos)
+        self._send_yaw = raw_publish(self._yaw_pub)
         self._path_pub = self.create_publisher(contract.PATH.msg_type, contract.PATH.name,
                                                contract.PATH.qos)
         self._diag_pub = self.create_publisher(contract.DIAGNOSTICS.msg_type,
@@ -131,7 +132,7 @@ class MissionNode(Node):
             self.get_logger().info(f"running: {self.scenario.name}, first {contract.CLOCK.name} "
                                    f"at t = {t_s:.3f} s")
         if self.core.publishes_yaw:
-            self._yaw_pub.publish(self._setpoint_cdr.encode(   # (0, 0, psi_ref) in `world`
+            self._send_yaw(self._setpoint_cdr.encode(   # (0, 0, psi_ref) in `world`
                 stamp_ns, 0.0, 0.0, float(self.core.setpoint_at(stamp_ns).yaw_rad)))
             self.setpoints_published += 1
         if not self.done and self.core.done(t_s):

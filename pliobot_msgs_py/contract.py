@@ -77,7 +77,7 @@ class Topic:
         return f"{module}/msg/{self.msg_type.__name__}"
 
 
-CLOCK = Topic("/clock", Clock, TICK_QOS, "sim", "sim time; every node runs with use_sim_time")
+CLOCK = Topic("/clock", Clock, TICK_QOS, "sim", "sim time; every node runs with use_sim_time, its clock set from the sim's stamps")
 ODOM = Topic("/pliobot/odom", Odometry, TICK_QOS, "sim", "frame world, child base_link, SI")
 POSE = Topic("/pliobot/pose", PoseStamped, TICK_QOS, "sim", "same pose as odom")
 YAW = Topic("/pliobot/yaw", Float64, TICK_QOS, "sim", "rad, [-pi, pi]")

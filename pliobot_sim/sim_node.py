@@ -47,7 +47,7 @@ from pliobot_msgs_py.params import ParameterError
 from pliobot_msgs_py.diagnostics import ERROR, OK, WARN, FaultTally, diagnostic
 from pliobot_msgs_py.ros.ros_params import declare_from_defaults, parameter_values
 from pliobot_msgs_py.ros.node_main import destroyed_if_init_fails, run_node
-from pliobot_msgs_py.ros.senders import full_name, identified_subscription
+from pliobot_msgs_py.ros.senders import full_name, identified_subscription, raw_publish
 from pliobot_sim.description import robot_description
 from pliobot_sim.config import NODE_NAME, default_parameters, parameter_specs, split_configs
 from pliobot_sim.simulator import SimDivergedError, Simulator
@@ -103,6 +103,7 @@ class SimNode(Node):
         self.on_time = None    # (t_s, callback): called once when the sim time reaches t_s
         self.exit_status: int | None = None   # set when the run ends (run_node exits with it)
         self.published_count = {name: 0 for name in self._pubs}
+        self._send = {name: raw_publish(publisher) for name, publisher in self._pubs.items()}
         self.tally = FaultTally()
         self._summary_sent = time.monotonic()
         self._latest_rates = np.zeros(len(contract.ACTUATOR_NAMES))
@@ -350,7 +351,11 @@ class SimNode(Node):
 
     # --- messages --------------------------------------------------------------------------
     def _publish(self, topic, msg) -> None:
-        self._pubs[topic.name].publish(msg)
+        """`msg`: CDR bytes (the per-tick messages, sent as they are) or a message object."""
+        if type(msg) is bytes:
+            self._send[topic.name](msg)
+        else:
+            self._pubs[topic.name].publish(msg)
         self.published_count[topic.name] += 1
 
     def _make_messages(self) -> None:

@@ -146,6 +146,15 @@ def _no_argument(method: Callable[[], None]) -> Callable[[], None]:
     return callback
 
 
+def raw_publish(publisher) -> Callable[[bytes], None]:
+    """`publisher`'s own entry for CDR bytes (rclpy 7.1's `Publisher.handle.publish_raw`), for a
+    per-tick message: `Publisher.publish` checks the argument's type and enters the handle's
+    in-use guard first, ~4 us a call here. Only for a publisher its node keeps until it is
+    destroyed, from the node's executor thread (the guard protects a destruction from another
+    thread); a call after the publisher is destroyed raises, as `publish` does."""
+    return publisher.handle.publish_raw
+
+
 def full_name(name: str, namespace: str) -> str:
     """'/name' or '/ns/name'."""
     return (namespace.rstrip("/") + "/" + name) if namespace not in ("", "/") else "/" + name

@@ -24,14 +24,14 @@ use_sim_time at run time from off to on gives the node rclpy's own /clock subscr
 from __future__ import annotations
 
 from rclpy.clock_type import ClockType
-from rclpy.time import Time
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
 
 class StampClock:
     """Sets `node`'s ROS clock from sim stamps (module docstring)."""
 
     def __init__(self, node):
-        self._clock = node.get_clock()
+        self._handle = node.get_clock().handle    # ROSClock.set_ros_time_override's own call
         self._last_ns = -1
         source = node._time_source
         if source._clock_sub is not None:
@@ -47,7 +47,7 @@ class StampClock:
         """Sim time is now `stamp_ns` (ns), unless an equal or later stamp was already set."""
         if stamp_ns > self._last_ns:
             self._last_ns = stamp_ns
-            self._clock.set_ros_time_override(Time(nanoseconds=stamp_ns, clock_type=ClockType.ROS_TIME))
+            self._handle.set_ros_time_override(_rclpy.rcl_time_point_t(stamp_ns, ClockType.ROS_TIME))
 
 
 __all__ = ["StampClock"]
