@@ -145,7 +145,7 @@ class RecorderNode(Node):
         self._recorded_ticks = 0          # ticks of which every awaited topic is written
         self._announced_ticks = 0
         if self._awaited:
-            self.create_timer(PROGRESS_PERIOD_S, self._announce,
+            self.create_timer(PROGRESS_PERIOD_S, self._progress_due,
                               clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.tally = FaultTally()
         self.subscribed: dict = {}        # topic name -> its subscription
@@ -187,7 +187,8 @@ class RecorderNode(Node):
         return self.subscribed[name]
 
     def _take(self) -> None:
-        take_in_arrival_order(self.subscribed.values())
+        if take_in_arrival_order(self.subscribed.values()):
+            self._update_progress()
 
     def _on_foreign(self, topic: str, source: str) -> None:
         if self.tally.add("foreign", topic, source):
@@ -221,14 +222,24 @@ class RecorderNode(Node):
             self.writer.write(topic, data, t_ns)
         except OSError as error:
             self._fail(error)
+
+    def _update_progress(self) -> None:
+        """Count the ticks of which every awaited topic is written (after each take); announce
+        them once PROGRESS_TICKS more are."""
+        if not self._awaited:
             return
-        if self._awaited and topic in self._awaited:
-            counts = self.writer.message_count
-            ticks = min(counts[n] for n in self._awaited)
-            if ticks > self._recorded_ticks:
-                self._recorded_ticks = ticks
-                if ticks - self._announced_ticks >= PROGRESS_TICKS:
-                    self._announce()
+        counts = self.writer.message_count
+        ticks = min(counts[n] for n in self._awaited)
+        if ticks > self._recorded_ticks:
+            self._recorded_ticks = ticks
+            if ticks - self._announced_ticks >= PROGRESS_TICKS:
+                self._announce()
+
+    def _progress_due(self) -> None:
+        """Every PROGRESS_PERIOD_S: the count (messages a retry released count too), then the
+        announcement if it advanced."""
+        self._update_progress()
+        self._announce()
 
     def _announce(self) -> None:
         """`/pliobot/recorded`: the last tick of which every awaited topic is written."""
