@@ -17,9 +17,9 @@ untimed in-process run first (numba's cache, imports).
 the graph's, in one process on one EventsExecutor as `pliobot-run` runs them, pass the per-tick
 messages in lockstep (the sim's clock and five state messages, the mission's setpoint, the
 controller's rates; every reader the graph has, each an identified subscription, and the
-controller's and mission's sim-time clocks, set from the stamps they take) as fixed-layout CDR bytes, with no simulation and
-no control law; with `+ reader`, a fourth node reads every per-tick topic as the recorder does
-(without writing).
+controller's and mission's sim-time clocks, set from the stamps they take) as fixed-layout CDR
+bytes, with no simulation and no control law; with `+ reader`, a fourth node reads every per-tick
+topic as the recorder does (taken in batches, in publication order, without writing).
 
 `--profile`: one in-process run under cProfile, its time by part (the simulator, the control
 law, publishing, the executor, the nodes' Python) and the functions that take the most.
@@ -211,7 +211,8 @@ def floor_us_per_tick(ticks: int, reader: bool, identified: bool = True,
         ClockCdr, Float64Cdr, JointStateCdr, OdometryCdr, PoseStampedCdr, Vector3StampedCdr,
     )
     from pliobot_msgs_py.mcap_io import STAMP_FIRST_TYPES, cdr_leading_stamp_ns
-    from pliobot_msgs_py.ros.senders import identified_subscription
+    from pliobot_msgs_py.recorder_node import TAKE_PERIOD_S
+    from pliobot_msgs_py.ros.senders import identified_subscription, take_in_arrival_order
     from pliobot_msgs_py.ros.sim_time import StampClock
 
     context = Context()
@@ -285,10 +286,10 @@ def floor_us_per_tick(ticks: int, reader: bool, identified: bool = True,
 
     foreign = lambda source: None   # noqa: E731
 
-    def subscribe(node, topic, callback):
+    def subscribe(node, topic, callback, wake=True):
         if identified:
-            identified_subscription(node, topic, callback, foreign,
-                                    senders=contract.senders_of(topic))
+            return identified_subscription(node, topic, callback, foreign,
+                                           senders=contract.senders_of(topic), wake=wake)
         else:
             node.create_subscription(topic.msg_type, topic.name, callback, QoSProfile(
                 history=topic.qos.history, depth=1000, reliability=topic.qos.reliability,
@@ -300,9 +301,14 @@ def floor_us_per_tick(ticks: int, reader: bool, identified: bool = True,
         subscribe(controller, topic, lambda data, kind=kind: on_input(kind, data))
     subscribe(mission, contract.CLOCK, on_clock)
     if reader:
-        for topic in contract.PER_TICK_TOPICS:     # the recorder's clock: every stamp it takes
-            subscribe(nodes[3], topic, (lambda data: advance[nodes[3]](cdr_leading_stamp_ns(data)))
-                      if topic.type_name in STAMP_FIRST_TYPES else (lambda data: None))
+        # as the recorder reads: every per-tick topic, taken every TAKE_PERIOD_S in publication
+        # order (identified readers), its clock from every stamp it takes
+        batch = [subscribe(nodes[3], topic, (lambda data: advance[nodes[3]](cdr_leading_stamp_ns(data)))
+                           if topic.type_name in STAMP_FIRST_TYPES else (lambda data: None),
+                           wake=False)
+                 for topic in contract.PER_TICK_TOPICS]
+        if identified:
+            nodes[3].create_timer(TAKE_PERIOD_S, lambda: take_in_arrival_order(batch))
     deadline = time.monotonic() + 10.0      # discovery: every reader matched
     wanted = {"/clock": clock_readers, "/pliobot/odom": 1 + reader,
               "/pliobot/actuator_states": 1 + reader}

@@ -150,8 +150,10 @@ def main() -> None:
         "RTF = simulated seconds per wall second; ratio = how many times faster this commit is. The "
         "simulator core's rows come from test/benchmarks/bench_tick.py (open-loop trot at S = 1 mm; "
         "'alone' replays recorded rates, 'with the controller' computes them every tick), the node "
-        "graph's from test/benchmarks/bench_graph.py. Where the time goes and what the floor is: "
-        "docs/model.md section 6 (the simulator) and docs/design.md (the graph).",
+        "graph's from test/benchmarks/bench_graph.py. Each ratio is one invocation's; between "
+        "invocations on this shared machine they move by 10-20 % (docs/model.md section 6 gives five "
+        "runs of the walking core). Where the time goes and what the floor is: docs/model.md section 6 "
+        "(the simulator) and docs/decisions.md#graph-tick (the graph).",
         ""]))
     short = [line for line, (what, *_) in zip(lines[2:], rows)
              if "walking" in what or "node graph" in what or "study" in what or "every channel" in what]
