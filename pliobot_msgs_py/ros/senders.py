@@ -63,8 +63,8 @@ HOLD_MAX_MESSAGES = 1000
 UNKNOWN_NAMES = ("", "_NODE_NAME_UNKNOWN_")
 READER_DEPTH = 1000
 """Keep-last depth of each reader, at least. A topic's writers share a reader's history, so a
-foreign flood pushes out the graph's own messages only if this many arrive between two drains
-(each drain takes every waiting message at O(1) apiece): at 2 kHz, half a second of a node not
+foreign flood pushes out the graph's own messages only if this many arrive before they are
+taken (each at O(1), woken or in a batch): at 2 kHz, half a second of a node not
 scheduled at all. Then the lockstep stalls and is reported; it never runs on a wrong input."""
 
 
