@@ -219,36 +219,33 @@ class IdentifiedSubscription:
         `wake=False`): (source timestamp, ns of the publisher's clock; GID; CDR bytes), in order.
         Pass each to `dispatch`; `take_in_arrival_order` does both for several subscriptions."""
         taken = []
-        if self._destroyed:
-            return taken
-        take, pointer, refs, message, info = self._rcl.take, self._pointer, self._refs, self._message, self._info
-        while True:
-            ret = take(pointer, *refs, None)
-            if ret == RCL_RET_SUBSCRIPTION_TAKE_FAILED:
-                return taken
-            if ret != RCL_RET_OK:
-                raise RuntimeError(f"rcl_take_serialized_message on {self.topic_name} failed ({ret})")
-            taken.append((info.source_timestamp, ctypes.string_at(self._gid_address, GID_SIZE),
-                          ctypes.string_at(message.buffer, message.buffer_length)))
+        while (message := self._take_one()) is not None:
+            taken.append(message)
+        return taken
 
     def dispatch(self, gid: bytes, data: bytes) -> None:
         """A message taken by `take_waiting`, to `on_own` or `on_foreign` by its publisher."""
         if not self._destroyed:
             self._dispatch(gid, data)
 
-    def _take(self) -> bool:
-        """Take one waiting message, if any, and dispatch it by its publisher."""
+    def _take(self) -> None:
+        """Take one waiting message, if any, and dispatch it by its publisher (the Waker's call)."""
+        message = self._take_one()
+        if message is not None:
+            self._dispatch(message[1], message[2])
+
+    def _take_one(self) -> tuple[int, bytes, bytes] | None:
+        """One waiting message as (source timestamp ns, GID, CDR bytes), or None."""
         if self._destroyed:
-            return False
+            return None
         ret = self._rcl.take(self._pointer, *self._refs, None)
         if ret == RCL_RET_SUBSCRIPTION_TAKE_FAILED:
-            return False
+            return None
         if ret != RCL_RET_OK:
             raise RuntimeError(f"rcl_take_serialized_message on {self.topic_name} failed ({ret})")
         message = self._message
-        self._dispatch(ctypes.string_at(self._gid_address, GID_SIZE),
-                       ctypes.string_at(message.buffer, message.buffer_length))
-        return True
+        return (self._info.source_timestamp, ctypes.string_at(self._gid_address, GID_SIZE),
+                ctypes.string_at(message.buffer, message.buffer_length))
 
     def _dispatch(self, gid: bytes, data: bytes) -> None:
         if gid in self.own:
