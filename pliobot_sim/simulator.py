@@ -24,7 +24,7 @@ import numpy as np
 from pliobot_msgs_py.names import ACTUATOR_NAMES
 from pliobot_sim import _tick_kernels as tk
 from pliobot_sim.bullet import connect, pb
-from pliobot_sim.compiled import entry_point
+from pliobot_sim.model.compiled import entry_point
 from pliobot_sim.config import SimConfig
 from pliobot_sim.legs.base import LegModel
 from pliobot_sim.legs.compliant import CompliantLegs
@@ -86,7 +86,7 @@ class Simulator:
         self.time_s = 0.0
         self.tick = 0
         self.time_split = False       # time Bullet and the legs' sub-steps apart (benchmarks)
-        # The tick's kernels, entered without numba's per-call dispatch (pliobot_sim.compiled).
+        # The tick's kernels, entered without numba's per-call dispatch (pliobot_sim.model.compiled).
         zeros3, zeros8 = (0.0, 0.0, 0.0), np.zeros(8)
         self._command = entry_point(tk.command, zeros8, zeros8, 1.0, 1.0, 1e-3, zeros8, zeros8)
         self._state_kernel = entry_point(tk.state, zeros3, (0.0, 0.0, 0.0, 1.0), zeros3, zeros3,

@@ -4,7 +4,7 @@ Layers, bottom to top (CONTRIBUTING.md):
 
 1. `pliobot_msgs_py` pure files (names, angles, params, share): no ROS, no pybullet, no project
    package above them.
-2. `pliobot_sim.model`: the robot and the paper's physics; numpy only.
+2. `pliobot_sim.model`: the robot and the paper's physics; numpy, and numba for compiled kernels (`model.compiled`, shared by the engine and the law).
 3. Side by side: the simulator engine (`pliobot_sim`, pybullet) and the control law
    (`pliobot_control`); neither imports the other.
 4. The nodes (`*_node.py`, `pliobot_msgs_py.ros`, contract, convert, recorder): rclpy.

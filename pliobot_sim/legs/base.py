@@ -107,7 +107,7 @@ class CompiledContactLegs(LegModel):
     (the base's state from pybullet, its rotation computed in the kernel; `kernel_arrays` its constants and state, allocated once;
     the wrench on the base's centre of mass and the moment about it, world; the deepest sole
     corner this tick; the most Newton iterations a sole took; the actuators' power on the
-    ground, W). A subclass sets `self.kernel` (pliobot_sim.compiled.entry_point) and
+    ground, W). A subclass sets `self.kernel` (pliobot_sim.model.compiled.entry_point) and
     `self.kernel_arrays`, and keeps its corner forces in `corner_fn` (16,), `corner_ft` (16, 2)
     and the per-foot wrench about D in `foot_wrench` (4, 6), world."""
 

@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from pliobot_sim.compiled import entry_point
+from pliobot_sim.model.compiled import entry_point
 from pliobot_sim.legs import _motion_kernels as kn
 from pliobot_sim.model.body import HINGE_MATRIX, LEG_POINTS, LegLayout
 
@@ -90,7 +90,7 @@ class LegMotion:
         self._d1 = np.zeros((4, 2))
         self._lower = np.zeros((2, 4))                  # D - A1: x row, y row (contiguous for numpy's atan2)
         self._force = np.zeros(8)
-        # The kernels' fixed arguments, bound once, and their compiled entries (pliobot_sim.compiled).
+        # The kernels' fixed arguments, bound once, and their compiled entries (pliobot_sim.model.compiled).
         self._advance_before_ts = (self.kin, self.side8, self.mounts_m, self.point_masses)
         self._advance_after_ts = (self.theta2_neutral_rad, self.points, self._acc, self._pts, self._jac, self._d1,
                                   self._lower, self.leg_wrench, self.feet_tick, self._ex, self._ey, self._c,
