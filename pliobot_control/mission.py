@@ -52,10 +52,9 @@ class MissionCore:
     def setpoint_at(self, stamp_ns: int) -> Setpoint:
         """`setpoint(stamp_ns * 1e-9)`, a yaw setpoint stamped with its tick (the mission node's
         /pliobot/yaw_setpoint; the controller pairs it with the state of that stamp)."""
-        setpoint = self.setpoint(stamp_ns * 1e-9)
-        if setpoint.mode == "yaw":
-            return Setpoint.yaw(setpoint.yaw_rad, stamp_ns)
-        return setpoint
+        if self.publishes_yaw:
+            return Setpoint.yaw(self.yaw_setpoint_rad(stamp_ns * 1e-9), stamp_ns)
+        return self.setpoint(stamp_ns * 1e-9)
 
     def path_m(self) -> list[tuple[float, float]]:
         """The path's waypoints (x_m, y_m) as the mission publishes them: a closed path repeats

@@ -92,6 +92,7 @@ def run_core(scenario: Scenario, on_tick: Callable[[SimState], None] | None = No
                 if spec.mode == "path" else None)
         ticks = round(scenario.duration_s / sim.config.sim.control_period_s)
         states = [state]
+        yaws = []                                       # each state's yaw, as the controller read it
         setpoints, commands = [], []
         completed, reason = True, "ok"
         for _ in range(ticks):
@@ -100,14 +101,15 @@ def run_core(scenario: Scenario, on_tick: Callable[[SimState], None] | None = No
             stamp_ns = state.tick * ts_ns               # the stamp, as the nodes compute it
             measurement = Measurement.from_pose(
                 stamp_ns, float(state.position_m[0]), float(state.position_m[1]),
-                state.orientation_xyzw.tolist(), np.array(state.actuator_position_m.tolist()))
+                state.orientation_xyzw.tolist(), state.actuator_position_m)
+            yaws.append(measurement.yaw_rad)
             setpoint = path if path is not None else mission.setpoint_at(stamp_ns)
             if mission.publishes_yaw:
                 setpoints.append((measurement.t_s, setpoint.yaw_rad))
-            rates = command(core, measurement, setpoint).rates_m_per_s
-            commands.append([float(r) for r in rates])
+            rates = command(core, measurement, setpoint).rates_m_per_s   # (8,) float64, as sent
+            commands.append(rates.tolist())
             try:
-                state = sim.step(np.array([float(r) for r in rates]))
+                state = sim.step(rates)
             except SimDivergedError as error:
                 completed, reason = False, f"simulation diverged: {error}"
                 break
@@ -116,7 +118,8 @@ def run_core(scenario: Scenario, on_tick: Callable[[SimState], None] | None = No
             on_tick(state)
     finally:
         sim.close()
-    yaws = [yaw_from_quaternion(*s.orientation_xyzw.tolist()) for s in states]
+    if len(yaws) < len(states):                         # the last state's, which no tick answered
+        yaws.append(yaw_from_quaternion(*states[-1].orientation_xyzw.tolist()))
     set_array = np.array(setpoints, dtype=float).reshape(-1, 2)
     time_s = np.array([s.tick * ts_ns * 1e-9 for s in states])   # the stamps, as published
     return CoreRun(scenario=scenario.name, completed=completed, reason=reason,

@@ -12,7 +12,7 @@ import yaml
 
 from pliobot_control.lab import report
 from pliobot_control.lab.judge import BOUNDS
-from pliobot_control.lab.report import narrative, suite
+from pliobot_control.lab.report import cli, narrative, suite
 from pliobot_control.lab.report.write import RESULTS_BEGIN, RESULTS_END, replace_results
 from pliobot_control.scenario import resolve
 
@@ -206,6 +206,16 @@ def test_the_results_block_is_replaced_only_between_its_markers():
     assert replace_results(text, ["| new |"]) == f"a\n{RESULTS_BEGIN}\n| new |\n{RESULTS_END}\nb\n"
     assert replace_results("a README without the block\n", ["| new |"]) is None
     assert replace_results(f"{RESULTS_END}\n{RESULTS_BEGIN}\n", ["| new |"]) is None   # reversed
+
+
+def test_only_a_report_written_to_docs_report_rewrites_the_readme_by_default(tmp_path, monkeypatch):
+    """The README's results links name docs/report's files: a report written elsewhere (a
+    scratch run) must not point them there."""
+    monkeypatch.chdir(tmp_path)
+    assert cli._is_docs_report(Path("docs/report"))
+    assert cli._is_docs_report(tmp_path / "docs" / "report")
+    assert not cli._is_docs_report(Path("out/report"))
+    assert not cli._is_docs_report(tmp_path / "docs")
 
 
 def test_no_figure_is_typed_into_the_narrative():

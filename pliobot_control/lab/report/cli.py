@@ -8,8 +8,9 @@ suite.GRAPH_LEG_MODELS (one graph at a time, on the caller's ROS_DOMAIN_ID, besi
 runs) and through the cores for the others. The whole suite also reruns every
 scenario from perturbed starts and a last-bit probe start in each leg model
 (robustness, runs that tip over stopped there), mirrors two runs (suite.mirror_runs), measures
-the pace's first swing (first_swing) and rewrites the results block of README.md (if it has
-one).
+the pace's first swing (first_swing) and, written to docs/report (the folder README.md's links
+point into), rewrites the results block of README.md; to another folder it leaves README.md
+alone unless `--readme PATH` names one.
 """
 
 from __future__ import annotations
@@ -27,6 +28,11 @@ from pliobot_control.lab.report.suite import (
     GRAPH_LEG_MODELS, LEG_MODELS, SUITE, mirror_runs, run_suite,
 )
 from pliobot_control.lab.report.write import write_report
+
+
+def _is_docs_report(out: Path) -> bool:
+    """Whether `out` is ./docs/report, the folder the README's results links point into."""
+    return out.resolve() == (Path.cwd() / "docs" / "report").resolve()
 
 
 def main(argv=None) -> int:
@@ -53,7 +59,8 @@ def main(argv=None) -> int:
                         help="skip the start-perturbation study (pliobot_control.lab.robustness)")
     parser.add_argument("--readme", type=Path, default=None,
                         help="README whose results block to rewrite (default: README.md when "
-                             "the whole suite runs; none for a quick check)")
+                             "the whole suite is written to docs/report, whose files its links "
+                             "name; none otherwise)")
     args = parser.parse_args(argv)
     whole = args.scenarios is None and args.duration_s is None
     names = args.scenarios or list(SUITE)
@@ -86,7 +93,7 @@ def main(argv=None) -> int:
         mirrors = mirror_runs(leg_models=args.leg_models)
         swings = {leg: first_swing(leg) for leg in args.leg_models}
     wall = time.monotonic() - start
-    readme = args.readme or (Path("README.md") if whole else None)
+    readme = args.readme or (Path("README.md") if whole and _is_docs_report(args.out) else None)
     write_report(results, args.out, wall, runs, jobs=args.jobs, mirrors=mirrors, readme=readme,
                  swings=swings)
     if not args.keep_recordings:
