@@ -16,11 +16,16 @@ text of at most `MAX_YAML_BYTES`, nested at most `MAX_YAML_DEPTH` deep, no alias
 can expand a small file into gigabytes), and numbers as YAML 1.2 and ROS's parameter parser
 read them (`1e3` is 1000.0, where PyYAML's YAML 1.1 rules make it a string). Anything else is
 a `ParameterError` of one line naming the file and, where it applies, the line and column.
+A process parses a given text once (`parse_yaml_text` keeps the last PARSED_TEXTS documents by
+their text) and hands each caller its own deep copy: a study's thousand runs read the same
+few files.
 """
 
 from __future__ import annotations
 
+import copy
 import dataclasses
+import functools
 import math
 import re
 import types
@@ -91,6 +96,17 @@ def _float_12(loader, node):
 _SafeLoader.add_constructor("tag:yaml.org,2002:float", _float_12)
 
 
+PARSED_TEXTS = 64
+"""How many distinct YAML texts a process keeps parsed (the config files and scenarios)."""
+
+
+@functools.lru_cache(maxsize=PARSED_TEXTS)
+def parse_yaml_text(text: str) -> Any:
+    """The document of a YAML text under read_yaml's rules, parsed once per distinct text; the
+    result is shared: copy it before changing it (read_yaml does). Raises yaml's errors."""
+    return yaml.load(text, Loader=_SafeLoader)
+
+
 def read_yaml(path: str | Path, what: str = "YAML file") -> Any:
     """The document of a YAML file, read safely (module docstring); ParameterError of one line
     naming `what` and the file otherwise."""
@@ -109,7 +125,7 @@ def read_yaml(path: str | Path, what: str = "YAML file") -> Any:
         raise ParameterError(f"{what} {path}: not UTF-8 text (byte 0x{raw[error.start]:02x} at "
                              f"offset {error.start})") from None
     try:
-        return yaml.load(text, Loader=_SafeLoader)
+        return copy.deepcopy(parse_yaml_text(text))
     except yaml.MarkedYAMLError as error:
         mark = error.problem_mark or error.context_mark
         where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark else ""

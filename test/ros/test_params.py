@@ -217,3 +217,18 @@ def test_shared_quantities_are_defined_once():
     free = float(piezo.free_stroke_m(PiezoParams()))
     assert ControllerConfig().amplitude_limit_m == ControllerConfig().stroke_fraction * free
     assert LegGeometry().actuator_stroke_limit_m == free
+
+
+def test_a_text_is_parsed_once_and_every_reader_gets_its_own_copy(tmp_path):
+    """read_yaml's parse cache: the same text gives equal, separate documents (one reader's
+    change reaches no other), and a file rewritten with other text is read anew."""
+    path = tmp_path / "p.yaml"
+    path.write_text("a:\n  b: [1.0, 2.0]\n")
+    read_yaml = params_module.read_yaml
+    first = read_yaml(path)
+    first["a"]["b"].append(3.0)
+    hits = params_module.parse_yaml_text.cache_info().hits
+    assert read_yaml(path) == {"a": {"b": [1.0, 2.0]}}
+    assert params_module.parse_yaml_text.cache_info().hits == hits + 1     # not parsed again
+    path.write_text("a:\n  b: [1.0, 5.0]\n")        # same size, other text
+    assert read_yaml(path) == {"a": {"b": [1.0, 5.0]}}
