@@ -14,19 +14,20 @@ from pathlib import Path
 from typing import Iterator
 
 from mcap.reader import make_reader
-from mcap.writer import CompressionType, Writer
 
+from pliobot_msgs_py.mcap_writer import ChunkedMcapWriter
 from pliobot_msgs_py.schemas import ros2msg_schema
 
 
 class McapTopicWriter:
-    """An MCAP file of ROS 2 topics; register each topic once, then write raw CDR messages."""
+    """An MCAP file of ROS 2 topics; register each topic once, then write raw CDR messages
+    (zstd chunks, every index: pliobot_msgs_py.mcap_writer, the mcap library's file)."""
 
-    def __init__(self, path: str | Path, compression: CompressionType = CompressionType.ZSTD):
+    def __init__(self, path: str | Path):
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._stream = self.path.open("wb")
-        self._writer = Writer(self._stream, compression=compression)
+        self._writer = ChunkedMcapWriter(self._stream)
         self._writer.start(profile="ros2", library="pliobot")
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, int] = {}
@@ -62,11 +63,12 @@ class McapTopicWriter:
         channel = self._channels.get(topic)
         if channel is None:
             raise KeyError(f"topic {topic!r} was not added to {self.path}")
-        self._writer.add_message(
-            channel_id=channel, log_time=int(log_time_ns),
-            publish_time=int(log_time_ns if publish_time_ns is None else publish_time_ns),
-            data=bytes(data), sequence=self._sequence[topic])
-        self._sequence[topic] += 1
+        log_time_ns = int(log_time_ns)
+        sequence = self._sequence[topic]
+        self._writer.add_message(channel, log_time_ns, data,
+                                 log_time_ns if publish_time_ns is None else int(publish_time_ns),
+                                 sequence)
+        self._sequence[topic] = sequence + 1
         self.message_count[topic] += 1
 
     def finish(self) -> None:
