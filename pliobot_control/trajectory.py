@@ -177,6 +177,12 @@ class UnitTrajectory:
         self._y = tuple((p1, p0, 1.0 / (p1 - p0), a, b) for p0, p1, a, b in y)
         self.shape = _unit_shape(kind == "quintic", self._x, self._y)
 
+    @property
+    def pieces(self) -> tuple[tuple, tuple]:
+        """The x and y pieces `shape` walks, each (p1, p0, 1 / width, a, b) (x's a centred),
+        for a compiled copy of it (pliobot_control/_tick_kernel.py)."""
+        return self._x, self._y
+
 
 def _unit_shape(quintic: bool, x_pieces, y_pieces):
     """`shape(phase) -> (fx, fy)` at phase (wrapped into [0, 1)) for pieces (p1, p0, 1/width, a, b)."""

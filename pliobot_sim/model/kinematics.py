@@ -142,6 +142,12 @@ class LegGeometry:
         return from_params(cls, params, prefix="leg")
 
 
+SCALAR_IK_CONSTANTS = ("l1", "l_leg", "lm", "l1_sq", "l_leg_sq", "two_l1_l_leg", "ln_sq",
+                       "neg_l_leg", "elbow", "root1", "root2", "beta1", "beta2",
+                       "u1x", "u1y", "u2x", "u2y", "e1x", "e1y", "e2x", "e2y")
+"""The names of `LegKinematics.ik_constants()`'s values, in order."""
+
+
 class LegKinematics:
     """Forward/inverse kinematics and Jacobian between actuator displacements and the foot D."""
 
@@ -270,6 +276,17 @@ class LegKinematics:
         """`scalar_ik`: (P1, P2) as plain floats for a foot point given as plain floats."""
         return self.scalar_ik(x, y)
 
+    def ik_constants(self) -> tuple[float, ...]:
+        """The constants `scalar_ik` is built from, as plain floats, for a compiled copy of it
+        (pliobot_control/_tick_kernel.py), in this order (SCALAR_IK_CONSTANTS names them): l1,
+        l_leg, lm, l1^2, l_leg^2, 2 l1 l_leg, ln^2, -l_leg (products taken once), the elbow and
+        the two actuator roots' branch signs, the crank arms' offsets beta1, beta2, the actuator
+        directions u1 (x, y), u2 (x, y) and neutral points e1 (x, y), e2 (x, y)."""
+        l1, ll = self._l1, self._lleg
+        return ((l1, ll, self._lm, l1 * l1, ll * ll, 2.0 * l1 * ll, self._ln * self._ln, -ll,
+                 self._s[0], self._s[3], self._s[4], self._ab[2], self._ab[3])
+                + self._uf + self._ef)
+
     def _make_scalar_ik(self):
         """The scalar inverse kinematics as a closure over this leg's constants, for callers that
         evaluate it many times a tick (pliobot_control.controller): `scalar_ik(x, y) -> (P1, P2)`,
@@ -279,13 +296,9 @@ class LegKinematics:
         floats with the math module: the elbow's cosine, the crank angles theta1 and theta2 (no
         wrapping: the actuator maps use them only through cos and sin), then each actuator's root
         of its quadratic. The products of constants (l1^2, l_leg^2, 2 l1 l_leg, ln^2, -l_leg) are
-        taken once here; each is the same float the formula would compute per call."""
-        l1, ll, lm = self._l1, self._lleg, self._lm
-        l1_sq, ll_sq, two_l1_ll, ln_sq, neg_ll = l1 * l1, ll * ll, 2.0 * l1 * ll, self._ln * self._ln, -ll
-        elbow, _, _, root1, root2 = self._s
-        _, _, beta1, beta2 = self._ab
-        u1x, u1y, u2x, u2y = self._uf
-        e1x, e1y, e2x, e2y = self._ef
+        taken once (`ik_constants`); each is the same float the formula would compute per call."""
+        (l1, ll, lm, l1_sq, ll_sq, two_l1_ll, ln_sq, neg_ll, elbow, root1, root2, beta1, beta2,
+         u1x, u1y, u2x, u2y, e1x, e1y, e2x, e2y) = self.ik_constants()
         acos, atan2, cos, sin, sqrt = math.acos, math.atan2, math.cos, math.sin, math.sqrt
 
         def scalar_ik(x: float, y: float) -> tuple[float, float]:
