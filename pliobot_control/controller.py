@@ -36,7 +36,9 @@ from pliobot_msgs_py.params import (
 )
 from pliobot_msgs_py.timing import TIMING
 from pliobot_sim.model import piezo
+from pliobot_sim.model.compiled import entry_point
 
+from pliobot_control import _tick_kernel as tk
 from pliobot_control.allocation import allocate, allocate_sides, saturating_control_m
 from pliobot_control.driving import DrivingSignals
 from pliobot_control.gait import GAIT_OFFSETS, Gait
@@ -185,6 +187,9 @@ class LocomotionController:
         self._tick = _pair_tick(self.gait, self.trajectory, self.driving,
                                 float(config.control_period_s), self._neutral_x, self._neutral_y,
                                 float(config.lift_m), leg)
+        self._kernel, self._constants = _compiled_pair_tick(
+            self.gait, self.trajectory, self.driving, float(config.control_period_s),
+            self._neutral_x, self._neutral_y, float(config.lift_m), leg, self._tick is not None)
         self.reset()
 
     def _check_reach(self) -> None:
@@ -219,8 +224,16 @@ class LocomotionController:
         record = self._record
         if record is None or record.__class__ is TickRecord:
             return record
-        (t_s, error, u, steps, phases, xs, ys, targets, commanded, n_amp, n_rate,
-         saturated) = record
+        if len(record) == 8:  # the compiled tick's: its output array
+            t_s, error, u, steps, out, n_amp, n_rate, saturated = record
+            values = out.tolist()
+            phases = tuple(values[tk.O_PHASES:tk.O_PHASES + 4])
+            xs, ys = values[tk.O_XS:tk.O_XS + 4], values[tk.O_YS:tk.O_YS + 4]
+            targets = values[tk.O_TARGETS:tk.O_TARGETS + 8]
+            commanded = values[tk.O_COMMANDED:tk.O_COMMANDED + 8]
+        else:
+            (t_s, error, u, steps, phases, xs, ys, targets, commanded, n_amp, n_rate,
+             saturated) = record
         self._record = record = TickRecord(t_s, error, u, steps, phases, tuple(zip(xs, ys)),
                                            tuple(targets), tuple(commanded), n_amp, n_rate,
                                            saturated)
@@ -291,6 +304,17 @@ class LocomotionController:
             current = self._commanded
         else:
             current = self._positions(actuator_positions_m, None)
+        kernel = self._kernel
+        if kernel is not None:
+            out = np.empty(tk.OUT_SIZE)
+            n_amp, n_rate = kernel(t_s, steps, tuple(current), self._constants, out)
+            if n_amp >= 0:
+                self._commanded = out[tk.O_COMMANDED:tk.O_COMMANDED + 8].tolist()
+                self.t_s = t_s
+                self._record = (t_s, error, u, steps, out, n_amp, n_rate, saturated)
+                return out[tk.O_RATES:tk.O_RATES + 8].copy()
+            # a foot point out of reach: the Python tick below raises the ValueError naming
+            # it (the same arithmetic; were the two ever to disagree, the Python tick decides)
         tick = self._tick
         if tick is None:  # a leg without `scalar_ik`: the modules one by one
             phases, xs, ys = self.foot_targets(t_s + self.config.control_period_s, steps)
@@ -372,3 +396,26 @@ def _pair_tick(gait: Gait, trajectory: UnitTrajectory, driving: DrivingSignals, 
         return phases, xs, ys, targets, rates, commanded, n_amplitude, n_rate
 
     return tick
+
+
+def _compiled_pair_tick(gait: Gait, trajectory: UnitTrajectory, driving: DrivingSignals,
+                        ts: float, neutral_x: float, neutral_y: float, lift: float, leg,
+                        has_pair_tick: bool):
+    """`_pair_tick`'s closure compiled (pliobot_control/_tick_kernel.py): (the kernel's entry,
+    its constants array), or (None, None) if there is no pair tick or the leg gives no
+    `ik_constants()` (the controller then calls the closure). The constants are the closure's,
+    packed once: the kernel is called as `kernel(t_s, steps, tuple(current), constants, out)`
+    with `steps` a tuple of 4 numbers and `out` a float64 array of tk.OUT_SIZE."""
+    ik_constants = getattr(leg, "ik_constants", None)
+    if not has_pair_tick or ik_constants is None:
+        return None, None
+    offsets = gait.offsets
+    distinct = sorted(set(offsets), key=offsets.index)
+    legs = [i for o in distinct for i in range(4) if offsets[i] == o]
+    constants = tk.pack(gait.frequency_hz, ts, distinct, legs, neutral_x, neutral_y, lift,
+                        driving.amplitude_limit_m, driving.max_step_m, driving.inv_ts,
+                        trajectory.kind == "quintic", *trajectory.pieces,
+                        ik_constants())
+    kernel = entry_point(tk.pair_tick, 0.0, (0.0,) * 4, (0.0,) * 8, constants,
+                         np.empty(tk.OUT_SIZE))
+    return kernel, constants
