@@ -12,14 +12,19 @@ actuators on the trajectory at every tick (no one-tick lag). Step amplitudes act
 the paper's Simulink model); a jump of S in stance moves the foot target, and the rate limit
 spreads the jump over a few ticks.
 
-The hot path uses plain floats and the `math` module: for 4 legs that is cheaper than small numpy
-arrays. One tick is one closure (`_pair_tick`, built per config) that does the gait phases, the
-trajectory and the leg IK (the leg's `scalar_ik`, once per distinct foot point) with its
-constants bound once, then the driving module's limits; every value is computed by the same
-operations in the same order as the modules it stands for (gait, trajectory, driving), so its
-rates are those modules' to the last bit (test/control/test_controller.py replays states
-through the plain implementation, test/control/reference_controller.py, and compares).
-test/benchmarks/bench_controller.py times it.
+The tick's arithmetic is one closure (`_pair_tick`, built per config, plain floats and the `math`
+module) that does the gait phases, the trajectory and the leg IK (the leg's `scalar_ik`, once
+per distinct foot point) with its constants bound once, then the driving module's limits; every
+value is computed by the same operations in the same order as the modules it stands for (gait,
+trajectory, driving), so its rates are those modules' to the last bit (test/control/
+test_controller.py replays states through the plain implementation, test/control/
+reference_controller.py, and compares). The controller runs that closure compiled
+(`_compiled_pair_tick`, pliobot_control/_tick_kernel.py: the same operations over one constants
+array, bit-identical to the closure, test/control/test_tick_kernel.py) when the leg gives its IK
+constants (`LegKinematics.ik_constants`); the closure stays the reference, the path of other
+legs, and the one that raises the ValueError naming a foot point out of reach. The yaw error,
+PID and allocation before it stay Python: the PID's gains and state are public attributes that
+callers set between ticks. test/benchmarks/bench_controller.py times the tick.
 """
 
 from __future__ import annotations

@@ -26,7 +26,8 @@ A script, not a test (not collected; prints, never asserts a time).
    calls on its own robot). A baseline commit is timed from a checkout of it, for example
    `git worktree add ../base <commit>` and `--tree base=../base`.
 3. `--counts`: the math-module and IK calls per tick in this tree, and a hand count of the
-   multiplies from the source.
+   multiplies from the source. They are counted on the Python closure (controller._pair_tick),
+   the compiled tick's reference: the kernel makes the same calls, in libm, out of sight.
 """
 
 from __future__ import annotations
@@ -287,6 +288,7 @@ def count_one_tick(gait: str, trajectory: str, ticks: int = 200):
             ik_calls[0] += 1
             return scalar_ik(x, y)
         leg.scalar_ik = counting_ik
+        leg.ik_constants = None   # no compiled tick: count its reference, the Python closure
         controller = LocomotionController(ControllerConfig.from_config(gait=gait,
                                                                        trajectory=trajectory), leg)
         counter.counts.clear()
