@@ -53,7 +53,8 @@ def _layer(module: str) -> str:
         return "lab"
     if _is_node(module) or module.startswith("pliobot_msgs_py.ros") or module in (
             "pliobot_msgs_py.contract", "pliobot_msgs_py.convert", "pliobot_msgs_py.diagnostics",
-            "pliobot_msgs_py.mcap_io", "pliobot_msgs_py.schemas"):
+            "pliobot_msgs_py.mcap_io", "pliobot_msgs_py.mcap_writer",
+            "pliobot_msgs_py.schemas"):
         return "ros"
     if module.startswith("pliobot_sim.model"):
         return "model"
