@@ -213,6 +213,11 @@ class OdometryCdr(_Fixed):
         """`pose`: position then orientation (7); `twist`: linear then angular (6)."""
         return self._pack(stamp_ns, pose, twist)
 
+    def read(self, data: bytes) -> tuple[int, tuple[float, ...]] | None:
+        """(stamp_ns, pose then twist: 13 values) of a message of exactly this layout (frame
+        ids, zero covariances), else None. The values are not checked."""
+        return self._read(data)
+
 
 class PoseStampedCdr(_Fixed):
     """geometry_msgs/PoseStamped with a fixed frame id; position, orientation variable."""

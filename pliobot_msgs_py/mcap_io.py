@@ -7,12 +7,15 @@ delivers), so recording never deserialises a message. Reading back goes through
 
 from __future__ import annotations
 
+import heapq
 import struct
 from collections import namedtuple
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterator
 
+import lz4.frame
+import zstandard
 from mcap.reader import make_reader
 
 from pliobot_msgs_py.mcap_writer import ChunkedMcapWriter
@@ -95,6 +98,79 @@ class McapTopicWriter:
 
     def __exit__(self, *_):
         self.finish()
+
+
+RawMessage = namedtuple("RawMessage", "channel log_time publish_time sequence data")
+"""A message as recorded: its mcap Channel, times (ns), sequence and CDR bytes (a memoryview
+into its chunk's records)."""
+
+_RECORD_HEAD = struct.Struct("<BQ")          # opcode, record length
+_MESSAGE_FIELDS = struct.Struct("<HIQQ")     # channel id, sequence, log time, publish time
+_CHUNK_FIELDS = struct.Struct("<QQQI")       # start, end, uncompressed size, uncompressed CRC
+_MESSAGE_OPCODE = 0x05
+
+
+def iter_raw_messages(stream, summary, topics=None) -> Iterator[RawMessage]:
+    """The messages of a finished, chunked MCAP file (`stream` seekable, `summary` its
+    reader's get_summary()) in log-time order, ties in file order: the order of mcap's
+    `iter_messages(log_time_order=True)`, read without its per-message record objects (about
+    five times faster; a file without chunk indexes goes through mcap's reader). `topics`, if
+    given, keeps only those. Chunks are read one at a time, in
+    the order of their first log time, and a chunk's messages are merged with those still
+    pending from earlier ones, so memory holds about one chunk's messages."""
+    if not summary.chunk_indexes:     # no chunk index (an unchunked file): mcap's own reader
+        stream.seek(0)
+        for _, channel, message in make_reader(stream).iter_messages(topics=topics,
+                                                                     log_time_order=True):
+            yield RawMessage(channel, message.log_time, message.publish_time, message.sequence,
+                             message.data)
+        return
+    wanted = {cid for cid, ch in summary.channels.items() if topics is None or ch.topic in topics}
+    chunks = sorted(summary.chunk_indexes, key=lambda c: (c.message_start_time, c.chunk_start_offset))
+    pending: list = []                            # (log time, chunk offset, record offset, ...)
+    for k, index in enumerate(chunks):
+        present = index.message_index_offsets     # the channels it holds (empty: not indexed)
+        if not present or not wanted.isdisjoint(present):
+            _push_chunk(stream, index, wanted, pending)
+        if k + 1 < len(chunks):
+            following = chunks[k + 1]
+            bound = (following.message_start_time, following.chunk_start_offset, -1)
+        else:
+            bound = None
+        while pending and (bound is None or pending[0][:3] < bound):
+            log_time, _, _, channel_id, sequence, publish_time, data = heapq.heappop(pending)
+            yield RawMessage(summary.channels[channel_id], log_time, publish_time, sequence, data)
+
+
+def _push_chunk(stream, index, wanted, pending) -> None:
+    """Decompress one chunk and push its wanted messages onto the heap `pending`."""
+    stream.seek(index.chunk_start_offset)
+    record = stream.read(index.chunk_length)
+    offset = _RECORD_HEAD.size + _CHUNK_FIELDS.size
+    _, _, size, _ = _CHUNK_FIELDS.unpack_from(record, _RECORD_HEAD.size)
+    (name_length,) = struct.unpack_from("<I", record, offset)
+    compression = bytes(record[offset + 4:offset + 4 + name_length]).decode()
+    offset += 4 + name_length
+    (records_length,) = struct.unpack_from("<Q", record, offset)
+    body = record[offset + 8:offset + 8 + records_length]
+    if compression == "zstd":
+        body = zstandard.ZstdDecompressor().decompress(body, max_output_size=size)
+    elif compression == "lz4":
+        body = lz4.frame.decompress(body)
+    elif compression:
+        raise ValueError(f"chunk at {index.chunk_start_offset}: unknown compression {compression!r}")
+    view = memoryview(body)
+    chunk_offset, position, end = index.chunk_start_offset, 0, len(body)
+    head, fields, push = _RECORD_HEAD.unpack_from, _MESSAGE_FIELDS.unpack_from, heapq.heappush
+    while position < end:
+        opcode, length = head(body, position)
+        start = position + _RECORD_HEAD.size
+        if opcode == _MESSAGE_OPCODE:
+            channel_id, sequence, log_time, publish_time = fields(body, start)
+            if channel_id in wanted:
+                push(pending, (log_time, chunk_offset, position, channel_id, sequence,
+                               publish_time, view[start + _MESSAGE_FIELDS.size:start + length]))
+        position = start + length
 
 
 def read_ros2_messages(path: str | Path, topics: list[str] | None = None) -> Iterator:
@@ -248,7 +324,7 @@ class _Cdr:
         end = self.pos + length
         if length == 0 or end > len(self.data):
             raise ValueError("CDR string runs past the message")
-        text = self.data[self.pos:end - 1].decode("utf-8")
+        text = str(self.data[self.pos:end - 1], "utf-8")      # bytes or a memoryview
         self.pos = end
         return text
 

@@ -4,7 +4,7 @@
     writer.start(profile="ros2", library="pliobot")
     schema = writer.register_schema(name, "ros2msg", text)
     channel = writer.register_channel(topic, "cdr", schema, metadata)
-    writer.add_metadata(name, {"key": "value"})
+    writer.add_metadata(name, {"key": "value"})       # add_attachment(...) likewise
     writer.add_message(channel, log_time_ns, data, publish_time_ns, sequence)
     writer.finish()                               # the summary and the footer; the caller closes
 
@@ -37,8 +37,8 @@ import zstandard
 from mcap.data_stream import RecordBuilder
 from mcap.opcode import Opcode
 from mcap.records import (
-    Channel, Chunk, ChunkIndex, DataEnd, Footer, Header, Metadata, MetadataIndex, Schema,
-    Statistics, SummaryOffset,
+    Attachment, AttachmentIndex, Channel, Chunk, ChunkIndex, DataEnd, Footer, Header, Metadata,
+    MetadataIndex, Schema, Statistics, SummaryOffset,
 )
 
 MAGIC = b"\x89MCAP0\r\n"
@@ -63,6 +63,7 @@ class ChunkedMcapWriter:
         self._channels: Dict[int, Channel] = {}
         self._chunk_indexes: list[ChunkIndex] = []
         self._metadata_indexes: list[MetadataIndex] = []
+        self._attachment_indexes: list[AttachmentIndex] = []
         self._counts: Dict[int, int] = defaultdict(int)    # messages per channel, in first-seen order
         self._message_count = 0
         self._start_ns = self._end_ns = 0
@@ -106,6 +107,17 @@ class ChunkedMcapWriter:
         self._stream.write(record)
         self._metadata_count += 1
         self._metadata_indexes.append(MetadataIndex(offset=offset, length=len(record), name=name))
+
+    def add_attachment(self, create_time: int, log_time: int, name: str, media_type: str,
+                       data: bytes) -> None:
+        """An Attachment record in the data section (between chunks), indexed in the summary."""
+        offset = self._stream.tell()
+        record = _records(Attachment(create_time=create_time, log_time=log_time, name=name,
+                                     media_type=media_type, data=data))
+        self._stream.write(record)
+        self._attachment_indexes.append(AttachmentIndex(
+            offset=offset, length=len(record), create_time=create_time, log_time=log_time,
+            data_size=len(data), name=name, media_type=media_type))
 
     def add_message(self, channel_id: int, log_time: int, data: bytes, publish_time: int,
                     sequence: int = 0) -> None:
@@ -182,7 +194,7 @@ class ChunkedMcapWriter:
         self._write_records(DataEnd(0))
         summary_start = self._stream.tell()
         statistics = Statistics(
-            attachment_count=0, channel_count=len(self._channels),
+            attachment_count=len(self._attachment_indexes), channel_count=len(self._channels),
             channel_message_counts=self._counts, chunk_count=len(self._chunk_indexes),
             message_count=self._message_count, metadata_count=self._metadata_count,
             message_start_time=self._start_ns, message_end_time=self._end_ns,
@@ -191,7 +203,7 @@ class ChunkedMcapWriter:
                   (Opcode.CHANNEL, list(self._channels.values())),
                   (Opcode.STATISTICS, [statistics]),
                   (Opcode.CHUNK_INDEX, self._chunk_indexes),
-                  (Opcode.ATTACHMENT_INDEX, []),
+                  (Opcode.ATTACHMENT_INDEX, self._attachment_indexes),
                   (Opcode.METADATA_INDEX, self._metadata_indexes))
         summary, offsets = [], []
         position = summary_start

@@ -7,6 +7,15 @@ Only what was recorded counts: the sim's odometry, actuator states and foot cont
 mission's setpoints (geometry_msgs/Vector3Stamped, timed by their stamp; std_msgs/Float64 in
 recordings made before the setpoint was stamped, timed by their log time) and path, the
 commanded actuator rates and the diagnostics.
+
+The per-tick messages the graph's nodes write (pliobot_msgs_py.cdr's fixed layouts: frame ids,
+names and sequence lengths as the nodes send them, finite values) are read straight from their
+CDR bytes, one `unpack_from` each, and the chunks by pliobot_msgs_py.mcap_io.iter_raw_messages;
+any other message (another writer's layout, names in another order, a non-finite value) goes
+through the general decoder (mcap_ros2). `decode_all=True` reads the file the slow way, mcap's
+reader and the general decoder for every message: the two give the same arrays to the last bit
+(test_recording), the fast path about six times faster (0.56 s against 3.1 s for a 12 s run's
+96,000 messages).
 """
 
 from __future__ import annotations
@@ -15,9 +24,13 @@ from pathlib import Path
 
 import numpy as np
 
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+
 from pliobot_msgs_py import contract
+from pliobot_msgs_py.cdr import JointStateCdr, OdometryCdr, Vector3StampedCdr, all_finite
 from pliobot_msgs_py.convert import joint_state_to_array, quaternion_to_yaw, time_to_ns
-from pliobot_msgs_py.mcap_io import read_ros2_messages
+from pliobot_msgs_py.mcap_io import XYZW, iter_raw_messages
 from pliobot_msgs_py.names import ACTUATOR_NAMES, FOOT_NAMES
 
 from pliobot_control.lab.metrics import tilt_rad
@@ -37,17 +50,98 @@ def _level_name(level) -> str:
     return DIAGNOSTIC_LEVELS[level] if 0 <= level < len(DIAGNOSTIC_LEVELS) else str(level)
 
 
-def load_run(path: str | Path) -> RunData:
+_ODOM = OdometryCdr(contract.WORLD_FRAME, contract.BASE_FRAME)
+_RATES = JointStateCdr(ACTUATOR_NAMES, ("velocity",))
+_STATES = JointStateCdr(ACTUATOR_NAMES)
+_FEET = JointStateCdr(FOOT_NAMES, ("position", "effort"))
+_SETPOINT = Vector3StampedCdr(contract.WORLD_FRAME)
+
+
+def _messages(path, library_reader: bool = False):
+    """(topic, log time, CDR bytes, decode) of every message of TOPICS in log-time order (ties
+    in file order): mcap_io.iter_raw_messages, or with `library_reader` mcap's own reader; `decode()` gives the message decoded (mcap_ros2), one decoder per
+    schema."""
+    decoders: dict = {}
+    factory = DecoderFactory()
+
+    def decoder_for(channel):
+        decoder = decoders.get(channel.schema_id)
+        if decoder is None:
+            decoder = decoders[channel.schema_id] = factory.decoder_for(
+                channel.message_encoding, summary.schemas[channel.schema_id])
+        return decoder
+
+    with open(path, "rb") as stream:
+        reader = make_reader(stream)
+        summary = reader.get_summary()
+        if library_reader or summary is None:
+            messages = ((c, m.log_time, m.data) for _, c, m in
+                        reader.iter_messages(topics=list(TOPICS), log_time_order=True))
+        else:
+            messages = ((m.channel, m.log_time, m.data)
+                        for m in iter_raw_messages(stream, summary, TOPICS))
+        for channel, log_time, data in messages:
+            def decode(channel=channel, data=data):
+                return decoder_for(channel)(bytes(data))
+            yield channel.topic, log_time, data, decode
+
+
+def _read_fixed(topic: str, data: bytes):
+    """(kind, stamp_ns, values) of a per-tick message in the nodes' own layout with finite
+    values, else None (the caller decodes it: the general path, and its errors)."""
+    if topic == contract.ODOM.name:
+        kind, got = "odom", _ODOM.read(data)
+    elif topic == contract.ACTUATOR_RATES.name:
+        kind, got = "rates", _RATES.read(data)
+    elif topic == contract.ACTUATOR_STATES.name:
+        kind, got = "states", _STATES.read(data)
+    elif topic == contract.FOOT_CONTACTS.name:
+        kind, got = "feet", _FEET.read(data)
+    elif topic == contract.YAW_SETPOINT.name:
+        setpoint = _SETPOINT.read(data)
+        kind, got = "setpoint", None if setpoint is None else (setpoint[0], setpoint[1:])
+    else:
+        return None
+    if got is None or not all_finite(got[1]):
+        return None
+    return kind, got[0], got[1]
+
+
+def load_run(path: str | Path, decode_all: bool = False) -> RunData:
     """Read a run's MCAP recording into `RunData`; /pliobot/odom must be present.
 
     Samples are sorted by their stamp (stable), so a recording whose log order differs from
-    stamp order still gives monotonic time axes.
+    stamp order still gives monotonic time axes. `decode_all` reads every message with mcap's
+    own reader and decodes it with the general decoder: the reference of the fast path (module
+    docstring).
     """
     odom, setpoints, rates, rate_stamps, positions, state_stamps = [], [], [], [], [], []
     contact_stamps, normal_forces, heights = [], [], []
     path_xy = np.empty((0, 2))
     levels = {level: 0 for level in DIAGNOSTIC_LEVELS}
-    for topic, log_time_ns, msg in read_ros2_messages(path, list(TOPICS)):
+    for topic, log_time_ns, data, decode in _messages(path, library_reader=decode_all):
+        if not decode_all:              # the fixed layouts; None: another layout, decode it
+            fixed = _read_fixed(topic, data)
+            if fixed is not None:
+                kind, stamp_ns, values = fixed
+                if kind == "odom":
+                    px, py, pz, qx, qy, qz, qw = values[:7]
+                    odom.append((stamp_ns, px, py, pz, quaternion_to_yaw(XYZW(qx, qy, qz, qw)),
+                                 tilt_rad(qx, qy, qz, qw)))
+                elif kind == "setpoint":
+                    setpoints.append((stamp_ns, values[2]))
+                elif kind == "rates":
+                    rate_stamps.append(stamp_ns)
+                    rates.append(values)
+                elif kind == "states":
+                    state_stamps.append(stamp_ns)
+                    positions.append(values[:8])
+                else:
+                    contact_stamps.append(stamp_ns)
+                    heights.append(values[:4])
+                    normal_forces.append(values[4:])
+                continue
+        msg = decode()
         if topic == contract.ODOM.name:
             p = msg.pose.pose.position
             q = msg.pose.pose.orientation

@@ -36,12 +36,13 @@ from pathlib import Path
 import numpy as np
 
 from mcap.reader import make_reader
-from mcap.writer import CompressionType, Writer
 from rclpy.serialization import deserialize_message, serialize_message
 from std_msgs.msg import String
 
 from pliobot_msgs_py import contract
-from pliobot_msgs_py.mcap_io import cdr_joint_state, cdr_odometry_pose, message_counts, read_ros2_messages
+from pliobot_msgs_py.mcap_io import (cdr_joint_state, cdr_odometry_pose, iter_raw_messages, message_counts,
+                                     read_ros2_messages)
+from pliobot_msgs_py.mcap_writer import ChunkedMcapWriter
 from pliobot_msgs_py.ros import tf_message as tfm
 from pliobot_msgs_py.ros.rosbag2_metadata import channel_metadata
 from pliobot_msgs_py.ros.scene import (ROBOT_DESCRIPTION_TOPIC, ROBOT_DESCRIPTION_TYPE, SCENE_TOPIC, SCENE_TYPE,
@@ -97,7 +98,7 @@ def add_visual_channels(path, out_path=None, config: SimConfig | None = None,
         fd, tmp_name = tempfile.mkstemp(suffix=".mcap", dir=out.parent if out.parent.exists() else None)
         try:
             with os.fdopen(fd, "wb") as sink:
-                writer = Writer(sink, compression=CompressionType.ZSTD)
+                writer = ChunkedMcapWriter(sink)
                 writer.start(profile=header.profile, library=header.library)
                 schema_ids, channel_ids = {}, {}
                 for schema_id, schema in summary.schemas.items():
@@ -151,8 +152,8 @@ def add_visual_channels(path, out_path=None, config: SimConfig | None = None,
                     paired.clear()
 
                 first = True
-                for schema, channel, message in reader.iter_messages(log_time_order=True):
-                    t = message.log_time
+                for message in iter_raw_messages(source, summary):     # mcap's log-time order
+                    channel, t = message.channel, message.log_time
                     if first:
                         emit(tfm.TF_STATIC_TOPIC, tfm.tf_message_cdr(frames.static_transforms(), t), t)
                         if describe:
@@ -172,7 +173,7 @@ def add_visual_channels(path, out_path=None, config: SimConfig | None = None,
                         feet = message.data
                         continue
                     elif channel.topic == contract.PATH.name:
-                        path_msg = deserialize_message(message.data, contract.PATH.msg_type)
+                        path_msg = deserialize_message(bytes(message.data), contract.PATH.msg_type)
                         path_xy = [(p.pose.position.x, p.pose.position.y) for p in path_msg.poses]
                         continue
                     else:

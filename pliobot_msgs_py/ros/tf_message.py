@@ -98,35 +98,48 @@ def tf_message_cdr_reference(transforms: Iterable, stamp_ns: int) -> bytes:
     return _encoder()(tf_message(transforms, stamp_ns))
 
 
-_STAMP = struct.Struct("<iI")
-_LENGTH = struct.Struct("<I")
-_POSE = struct.Struct("<7d")
-
-
-def _string(buf: bytearray, text: str) -> None:
+def _string_parts(text: str, offset: int) -> tuple[str, tuple, int]:
+    """A CDR string at byte `offset` (from the start of the message): its struct format (the
+    alignment's pad bytes, the uint32 length with the NUL, the bytes), its two items and the
+    offset after it."""
     data = text.encode("utf-8") + b"\0"
-    buf += bytes(-(len(buf) - 4) % 4)
-    buf += _LENGTH.pack(len(data))
-    buf += data
+    pad = -(offset - 4) % 4
+    return f"{pad}xI{len(data)}s", (len(data), data), offset + pad + 4 + len(data)
+
+
+@functools.lru_cache(maxsize=64)
+def _layout(names: tuple[tuple[str, str], ...]) -> tuple[struct.Struct, tuple]:
+    """The little-endian struct of a TFMessage whose transforms have these (parent, child)
+    frame names, and each transform's constant items (the names' lengths and bytes): a tick's
+    /tf is then one pack of the stamp and the numbers (the names repeat every tick)."""
+    formats, constants, offset = ["<4sI"], [], 8
+    for parent, child in names:
+        pad = -(offset - 4) % 4
+        formats.append(f"{pad}xiI")                 # header.stamp: sec, nanosec
+        offset += pad + 8
+        parent_format, parent_items, offset = _string_parts(parent, offset)
+        child_format, child_items, offset = _string_parts(child, offset)
+        pad = -(offset - 4) % 8
+        formats.append(f"{parent_format}{child_format}{pad}x7d")
+        offset += pad + 56
+        constants.append(parent_items + child_items)
+    return struct.Struct("".join(formats)), tuple(constants)
 
 
 def tf_message_cdr(transforms: Iterable, stamp_ns: int) -> bytes:
     """The CDR bytes of a TFMessage of `transforms`, stamped `stamp_ns`, as a recording stores them.
 
     Packed directly (little-endian XCDR1 after the 4-byte encapsulation header, each primitive
-    aligned to its size from the end of that header): byte for byte what
-    `tf_message_cdr_reference` gives (test/ros/test_tf_message.py), at a fraction of its cost.
+    aligned to its size from the end of that header), in one `struct.pack` of a layout kept per
+    sequence of frame names: byte for byte what `tf_message_cdr_reference` gives
+    (test/ros/test_tf_message.py), at a fraction of its cost.
     """
     items = [_checked(t) for t in transforms]
+    layout, constants = _layout(tuple((parent, child) for parent, child, _ in items))
     sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
-    time = _STAMP.pack(sec, nanosec)
-    buf = bytearray(b"\x00\x01\x00\x00")
-    buf += _LENGTH.pack(len(items))
-    for parent, child, values in items:
-        buf += bytes(-(len(buf) - 4) % 4)
-        buf += time
-        _string(buf, parent)
-        _string(buf, child)
-        buf += bytes(-(len(buf) - 4) % 8)
-        buf += _POSE.pack(*values)
-    return bytes(buf)
+    args = [b"\x00\x01\x00\x00", len(items)]
+    for (_, _, values), names in zip(items, constants):
+        args += (sec, nanosec)
+        args += names
+        args += values
+    return layout.pack(*args)

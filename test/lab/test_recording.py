@@ -102,3 +102,75 @@ def test_load_run_without_odometry_is_refused(tmp_path):
     with pytest.raises(ValueError, match="/pliobot/odom"):
         recording.load_run(path)
 
+
+
+def _write_node_layouts(path, ticks, nan_at=None, other_layout_at=None):
+    """A recording as the graph's nodes write it (pliobot_msgs_py.cdr's fixed layouts), in the
+    recorder's order, ticks a millisecond apart; `nan_at` puts a NaN into that tick's actuator
+    positions, `other_layout_at` sends that tick's rates with their names reversed."""
+    from rclpy.serialization import serialize_message
+
+    from pliobot_msgs_py import contract
+    from pliobot_msgs_py.cdr import JointStateCdr, OdometryCdr, Vector3StampedCdr
+    from pliobot_msgs_py.convert import array_to_joint_state, seconds_to_time
+    from pliobot_msgs_py.mcap_io import McapTopicWriter
+
+    rng = np.random.default_rng(3)
+    odom = OdometryCdr(contract.WORLD_FRAME, contract.BASE_FRAME)
+    states, rates = JointStateCdr(contract.ACTUATOR_NAMES), JointStateCdr(contract.ACTUATOR_NAMES, ("velocity",))
+    feet, setpoint = JointStateCdr(contract.FOOT_NAMES, ("position", "effort")), Vector3StampedCdr(contract.WORLD_FRAME)
+    with McapTopicWriter(path) as writer:
+        for topic in (contract.ODOM, contract.ACTUATOR_STATES, contract.FOOT_CONTACTS,
+                      contract.ACTUATOR_RATES, contract.YAW_SETPOINT):
+            writer.add_topic(topic.name, topic.type_name)
+        for k in range(ticks):
+            t_ns = k * 1_000_000
+            q = rng.standard_normal(4)
+            q /= np.linalg.norm(q)
+            writer.write(contract.ODOM.name, odom.encode(t_ns, [*rng.standard_normal(3) * 1e-2, *q],
+                                                         rng.standard_normal(6)), t_ns)
+            positions = rng.uniform(-1e-4, 1e-4, 8)
+            if k == nan_at:
+                positions[5] = math.nan
+            writer.write(contract.ACTUATOR_STATES.name, states.encode(
+                t_ns, positions, rng.standard_normal(8), rng.standard_normal(8)), t_ns)
+            writer.write(contract.FOOT_CONTACTS.name, feet.encode(
+                t_ns, rng.uniform(0, 1e-4, 4), rng.uniform(0, 1e-2, 4)), t_ns)
+            velocity = rng.uniform(-0.01, 0.01, 8)
+            if k == other_layout_at:
+                msg = array_to_joint_state(velocity=velocity, stamp=seconds_to_time(t_ns * 1e-9))
+                msg.name, msg.velocity = list(reversed(msg.name)), list(reversed(msg.velocity))
+                data = serialize_message(msg)
+            else:
+                data = rates.encode(t_ns, velocity)
+            writer.write(contract.ACTUATOR_RATES.name, data, t_ns)
+            writer.write(contract.YAW_SETPOINT.name, setpoint.encode(t_ns, 0.0, 0.0, rng.uniform(-3, 3)), t_ns)
+
+
+def test_the_fixed_layout_reads_give_the_general_readers_arrays_bit_for_bit(tmp_path):
+    """The nodes' own layouts read from their bytes, one of another layout decoded: the same
+    RunData as mcap's reader and the general decoder give for every message."""
+    import dataclasses
+
+    path = tmp_path / "nodes.mcap"
+    _write_node_layouts(path, 3000, other_layout_at=1234)
+    fast, reference = recording.load_run(path), recording.load_run(path, decode_all=True)
+    for field in dataclasses.fields(fast):
+        a, b = getattr(fast, field.name), getattr(reference, field.name)
+        if isinstance(a, np.ndarray):
+            assert a.dtype == b.dtype and a.shape == b.shape, field.name
+            assert np.array_equal(a, b), field.name
+        elif field.name != "source":
+            assert a == b, field.name
+    assert len(fast.t_s) == 3000 and fast.actuator_rates_m_per_s.shape == (3000, 8)
+
+
+def test_a_non_finite_value_is_refused_as_by_the_general_reader(tmp_path):
+    path = tmp_path / "nan.mcap"
+    _write_node_layouts(path, 50, nan_at=20)
+    with pytest.raises(Exception) as fast:
+        recording.load_run(path)
+    with pytest.raises(Exception) as reference:
+        recording.load_run(path, decode_all=True)
+    assert type(fast.value) is type(reference.value) and str(fast.value) == str(reference.value)
+    assert "not finite" in str(fast.value)

@@ -79,6 +79,10 @@ def test_odometry_and_pose_stamped(frame_id, child_frame_id):
         data = odom_cdr.encode(stamp, pose, twist)
         assert deserialize_message(data, Odometry) == msg
         assert len(data) == len(serialize_message(msg))
+        assert odom_cdr.read(serialize_message(msg)) == (stamp, tuple(pose) + tuple(twist))
+        msg.pose.covariance[7] = 1e-6                 # another layout: not this one's zeros
+        assert odom_cdr.read(serialize_message(msg)) is None
+        assert OdometryCdr(frame_id + "x", child_frame_id).read(data) is None
         stamped = PoseStamped()
         stamped.header = msg.header
         stamped.pose = msg.pose.pose

@@ -16,6 +16,7 @@ import pytest
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 
+from pliobot_msgs_py.mcap_io import iter_raw_messages
 from pliobot_msgs_py.mcap_writer import ChunkedMcapWriter
 
 
@@ -37,6 +38,7 @@ def _script(seed: int, messages: int):
         if k == messages // 2:
             ops.append(("metadata", "pliobot", {"commit": "abc", "scenario_yaml": "x: 1\n"}))
             ops.append(("channel", "/late", "cdr", 1, {}))
+            ops.append(("attachment", 5, t, "scene.txt", "text/plain", b"a scene"))
     return ops
 
 
@@ -50,6 +52,8 @@ def _write(writer, ops) -> None:
                                     metadata=args[3])
         elif op == "metadata":
             writer.add_metadata(args[0], args[1])
+        elif op == "attachment":
+            writer.add_attachment(*args)
         else:
             writer.add_message(channel_id=args[0], log_time=args[1], data=args[2],
                                publish_time=args[3], sequence=args[4])
@@ -85,3 +89,29 @@ def test_every_message_reads_back_through_the_indexes_in_log_time_order():
     assert sorted(got, key=lambda m: (m[1], m[3])) == sorted(expected, key=lambda m: (m[1], m[3]))
     assert [m[1] for m in got] == sorted(m[1] for m in got)
     assert {m.name for m in reader.iter_metadata()} == {"rosbag2", "pliobot"}
+    assert [a.data for a in reader.iter_attachments()] == [b"a scene"]
+
+
+@pytest.mark.parametrize("chunk_size", [1024 * 1024, 20_000, 1])
+@pytest.mark.parametrize("topics", [None, ["/b"], ["/a", "/late"]])
+def test_raw_messages_come_in_the_order_of_mcaps_reader(chunk_size, topics):
+    """mcap_io.iter_raw_messages gives what mcap's reader gives with log_time_order=True, in its
+    order (log time, ties in file order), across chunks whose times overlap."""
+    _, ours = _both(_script(11, 3000), chunk_size)
+    reader = make_reader(io.BytesIO(ours))
+    expected = [(c.topic, m.log_time, m.publish_time, m.sequence, m.data)
+                for _, c, m in reader.iter_messages(topics=topics, log_time_order=True)]
+    stream = io.BytesIO(ours)
+    got = [(m.channel.topic, m.log_time, m.publish_time, m.sequence, bytes(m.data))
+           for m in iter_raw_messages(stream, make_reader(stream).get_summary(), topics)]
+    assert got == expected and len(got) > 100
+
+
+def test_a_file_without_chunks_is_read_through_mcaps_reader():
+    stream = io.BytesIO()
+    writer = Writer(stream, use_chunking=False)
+    _write(writer, _script(5, 200))
+    stream.seek(0)
+    summary = make_reader(stream).get_summary()
+    assert not summary.chunk_indexes and summary.statistics.message_count == 200
+    assert len(list(iter_raw_messages(stream, summary))) == 200
