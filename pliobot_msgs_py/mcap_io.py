@@ -1,8 +1,12 @@
 """Writing contract topics to MCAP as rosbag2 does: profile `ros2`, `ros2msg` schemas, `cdr` data.
 
 The writer takes already-serialised CDR bytes (what an rclpy subscription with `raw=True`
-delivers), so recording never deserialises a message. Reading back goes through
-`mcap_ros2`'s decoder, the same one Foxglove's format follows.
+delivers), so recording never deserialises a message; it writes through
+pliobot_msgs_py.mcap_writer (the mcap library's file, one pack a message). Reading back:
+`read_ros2_messages` decodes through `mcap_ros2`'s decoder, the same one Foxglove's format
+follows; `iter_raw_messages` gives the CDR bytes in mcap's log-time order without the library's
+per-message objects (what the lab's readers use); `cdr_odometry_pose`, `cdr_joint_state` and
+`cdr_vector3_stamped` read single messages from their bytes.
 """
 
 from __future__ import annotations
