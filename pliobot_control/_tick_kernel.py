@@ -99,6 +99,19 @@ def _blend(phase, k, base, count, quintic, flat_pieces):
 
 
 @njit(cache=True)
+def _actuator(alpha, ex, ey, ux, uy, lm, ln_sq, root):
+    """The displacement along (ux, uy) from (ex, ey) that puts the crank arm's tip, at angle
+    `alpha`, a link ln from the actuator (the quadratic's `root` branch); NaN if out of reach."""
+    wx = ex - lm * math.cos(alpha)
+    wy = ey - lm * math.sin(alpha)
+    b = wx * ux + wy * uy
+    disc = b * b - (wx * wx + wy * wy - ln_sq)
+    if disc < 0.0:
+        return math.nan
+    return -b + root * math.sqrt(disc)
+
+
+@njit(cache=True)
 def _ik(x, y, k, out, o):
     """`LegKinematics.scalar_ik` at (x, y) into out[o], out[o + 1]; False if out of reach."""
     i = K_IK
@@ -109,23 +122,15 @@ def _ik(x, y, k, out, o):
         return False
     delta = elbow * math.acos(c)
     theta1 = math.atan2(y, x) - math.atan2(neg_ll * math.sin(delta), l1 + ll * math.cos(delta))
-    alpha = theta1 + k[i + 11]
-    wx = k[i + 17] - lm * math.cos(alpha)
-    wy = k[i + 18] - lm * math.sin(alpha)
-    b = wx * k[i + 13] + wy * k[i + 14]
-    disc = b * b - (wx * wx + wy * wy - ln_sq)
-    if disc < 0.0:
+    p1 = _actuator(theta1 + k[i + 11], k[i + 17], k[i + 18], k[i + 13], k[i + 14], lm, ln_sq, k[i + 9])
+    if math.isnan(p1):
         return False
-    p1 = -b + k[i + 9] * math.sqrt(disc)
-    alpha = theta1 - delta + k[i + 12]
-    wx = k[i + 19] - lm * math.cos(alpha)
-    wy = k[i + 20] - lm * math.sin(alpha)
-    b = wx * k[i + 15] + wy * k[i + 16]
-    disc = b * b - (wx * wx + wy * wy - ln_sq)
-    if disc < 0.0:
+    p2 = _actuator(theta1 - delta + k[i + 12], k[i + 19], k[i + 20], k[i + 15], k[i + 16], lm, ln_sq,
+                   k[i + 10])
+    if math.isnan(p2):
         return False
     out[o] = p1
-    out[o + 1] = -b + k[i + 10] * math.sqrt(disc)
+    out[o + 1] = p2
     return True
 
 
