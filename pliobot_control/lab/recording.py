@@ -59,8 +59,8 @@ _SETPOINT = Vector3StampedCdr(contract.WORLD_FRAME)
 
 def _messages(path, library_reader: bool = False):
     """(topic, log time, CDR bytes, decode) of every message of TOPICS in log-time order (ties
-    in file order): mcap_io.iter_raw_messages, or with `library_reader` mcap's own reader; `decode()` gives the message decoded (mcap_ros2), one decoder per
-    schema."""
+    in file order): mcap_io.iter_raw_messages, or with `library_reader` mcap's own reader.
+    `decode()` gives the message decoded (mcap_ros2), one decoder per schema."""
     decoders: dict = {}
     factory = DecoderFactory()
 

@@ -117,8 +117,10 @@ def _write_node_layouts(path, ticks, nan_at=None, other_layout_at=None):
 
     rng = np.random.default_rng(3)
     odom = OdometryCdr(contract.WORLD_FRAME, contract.BASE_FRAME)
-    states, rates = JointStateCdr(contract.ACTUATOR_NAMES), JointStateCdr(contract.ACTUATOR_NAMES, ("velocity",))
-    feet, setpoint = JointStateCdr(contract.FOOT_NAMES, ("position", "effort")), Vector3StampedCdr(contract.WORLD_FRAME)
+    states = JointStateCdr(contract.ACTUATOR_NAMES)
+    rates = JointStateCdr(contract.ACTUATOR_NAMES, ("velocity",))
+    feet = JointStateCdr(contract.FOOT_NAMES, ("position", "effort"))
+    setpoint = Vector3StampedCdr(contract.WORLD_FRAME)
     with McapTopicWriter(path) as writer:
         for topic in (contract.ODOM, contract.ACTUATOR_STATES, contract.FOOT_CONTACTS,
                       contract.ACTUATOR_RATES, contract.YAW_SETPOINT):
@@ -144,7 +146,8 @@ def _write_node_layouts(path, ticks, nan_at=None, other_layout_at=None):
             else:
                 data = rates.encode(t_ns, velocity)
             writer.write(contract.ACTUATOR_RATES.name, data, t_ns)
-            writer.write(contract.YAW_SETPOINT.name, setpoint.encode(t_ns, 0.0, 0.0, rng.uniform(-3, 3)), t_ns)
+            writer.write(contract.YAW_SETPOINT.name,
+                         setpoint.encode(t_ns, 0.0, 0.0, rng.uniform(-3, 3)), t_ns)
 
 
 def test_the_fixed_layout_reads_give_the_general_readers_arrays_bit_for_bit(tmp_path):
