@@ -9,7 +9,9 @@ core), bench_graph.py (the node graph in one process and as processes, recording
 bench_live.py (what `--live` costs, this commit only: the baseline has no live view) and,
 with --study, the sensitivity study of both trees at the same time, one process each (each tree's
 own command: 507 core runs, no cache; the robot differs between the commits, and so does how
-long a run walks before it tips over, if it does). Every figure is printed with the machine it
+long a run walks before it tips over, if it does), and with --report each tree's own report
+suite at the same time (`--jobs 1`, separate ROS domains; the suites differ: this tree's reruns
+every scenario in two leg models from eight starts, 432 core runs, 1c6905a's 105). Every figure is printed with the machine it
 came from (CPU, cores, load average, library versions, date) and the baseline's beside it. Not a
 test: it asserts nothing.
 """
@@ -64,33 +66,57 @@ def run_json(script: str, *args: str) -> dict:
         return json.loads(out.read_text())
 
 
+def side_by_side_walls_s(commands: dict) -> dict[str, float]:
+    """Wall times of commands {name: (tree, argv, extra env)} started at the same time, each in
+    its tree with PYTHONPATH=tree, so that both see the same machine; SystemExit if one fails."""
+    running, walls = {}, {}
+    for name, (tree, cmd, env) in commands.items():
+        running[name] = (subprocess.Popen(cmd, cwd=tree, env=dict(os.environ, PYTHONPATH=str(tree), **env),
+                                          stdout=subprocess.DEVNULL), time.monotonic())
+    while running:
+        for name, (proc, start) in list(running.items()):
+            if proc.poll() is not None:
+                if proc.returncode != 0:
+                    raise SystemExit(f"the {name} command {' '.join(commands[name][1])} failed "
+                                     f"({proc.returncode})")
+                walls[name] = time.monotonic() - start
+                del running[name]
+        time.sleep(1.0)
+    return walls
+
+
 def study_walls_s(baseline: Path) -> dict[str, float]:
-    """Wall times of the two trees' own sensitivity commands (507 core runs each, no cache), run
-    at the same time with one process each, so that both see the same machine."""
+    """The two trees' own sensitivity commands (507 core runs each, no cache), one process each."""
     with tempfile.TemporaryDirectory() as tmp:
-        commands = {
+        return side_by_side_walls_s({
             "baseline": (baseline, [sys.executable, "test/benchmark/bench_sensitivity.py", "--jobs", "1",
-                                    "--out", f"{tmp}/baseline"]),
+                                    "--out", f"{tmp}/baseline"], {}),
             "this": (HERE, [sys.executable, "-m", "pliobot_control.lab.study_cli", "sensitivity", "--jobs", "1",
-                            "--no-cache", "--out", f"{tmp}/this"])}
-        running, walls = {}, {}
-        for name, (tree, cmd) in commands.items():
-            Path(tmp, name).mkdir()
-            running[name] = (subprocess.Popen(cmd, cwd=tree, env=dict(os.environ, PYTHONPATH=str(tree)),
-                                              stdout=subprocess.DEVNULL), time.monotonic())
-        while running:
-            for name, (proc, start) in list(running.items()):
-                if proc.poll() is not None:
-                    if proc.returncode != 0:
-                        raise SystemExit(f"the {name} study failed ({proc.returncode})")
-                    walls[name] = time.monotonic() - start
-                    del running[name]
-            time.sleep(1.0)
-        return walls
+                            "--no-cache", "--out", f"{tmp}/this"], {})})
 
 
-def rows_of(tick: dict, graph: dict | None, live: dict | None,
-            study: dict | None) -> list[tuple[str, float | None, float, str]]:
+REPORT_DOMAINS = {"baseline": "0", "this": "50"}
+"""The report runs' ROS domains: 1c6905a's report puts its graphs on ROS_DOMAIN_ID + 2 and up,
+one domain a scenario, so the two must be far apart (a graph of one landing on the other's is
+refused by its nodes as foreign traffic)."""
+
+
+def report_walls_s(baseline: Path) -> dict[str, float]:
+    """The two trees' own report commands (the whole suite, `--jobs 1`, to a scratch folder),
+    started at the same time on separate ROS domains."""
+    with tempfile.TemporaryDirectory() as tmp:
+        walls = side_by_side_walls_s({
+            name: (tree, [sys.executable, "-m", module, "--out", f"{tmp}/{name}", "--jobs", "1"],
+                   {"ROS_DOMAIN_ID": REPORT_DOMAINS[name], "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"})
+            for name, tree, module in (("baseline", baseline, "pliobot_control.report"),
+                                       ("this", HERE, "pliobot_control.lab.report"))})
+    # 1c6905a's report rewrites its own checkout's README results block: put it back
+    subprocess.run(["git", "-C", str(baseline), "checkout", "--", "README.md"], check=False)
+    return walls
+
+
+def rows_of(tick: dict, graph: dict | None, live: dict | None, study: dict | None,
+            report: dict | None = None) -> list[tuple[str, float | None, float, str]]:
     """(what, baseline or None, this, unit) rows; the live view's against the run without it
     (the baseline has no live view)."""
     rows = [(f"simulator core, {key}", value["baseline"], value["this"], "RTF")
@@ -105,6 +131,9 @@ def rows_of(tick: dict, graph: dict | None, live: dict | None,
     if study:
         rows.append(("sensitivity study, 507 core runs, one process each, both at once", study["baseline"],
                      study["this"], "wall s"))
+    if report:
+        rows.append(("report suite, each tree's own (this: 432 core runs, 1c6905a: 105), --jobs 1, both at once",
+                     report["baseline"], report["this"], "wall s"))
     return rows
 
 
@@ -122,6 +151,7 @@ def main() -> None:
     parser.add_argument("--baseline", type=Path, required=True)
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--study", action="store_true", help="also time the sensitivity study (~15 min)")
+    parser.add_argument("--report", action="store_true", help="also time the report suite (~20 min)")
     parser.add_argument("--no-graph", action="store_true", help="skip bench_graph.py")
     args = parser.parse_args()
     base = args.baseline.resolve()
@@ -133,15 +163,18 @@ def main() -> None:
     study = None
     if args.study:
         study = study_walls_s(base)
+    report = report_walls_s(base) if args.report else None
     baseline, this = commit_of(base), commit_of(HERE)
-    rows = rows_of(tick, graph, live, study)
+    rows = rows_of(tick, graph, live, study, report)
     lines = table(rows, baseline, this)
     SPEED_MD.write_text("\n".join([
         "# Speed, beside a baseline commit",
         "",
         f"Written by `python test/benchmarks/speed.py --baseline <checkout of {baseline}> --repeats "
-        f"{args.repeats}{' --study' if study else ''}`; every row ran in that one invocation, the two "
-        "commits alternating, medians of the repeats (the studies: one run of each, at the same time).",
+        f"{args.repeats}{' --study' if study else ''}{' --report' if report else ''}`; every row ran in that "
+        "one invocation, the two "
+        "commits alternating, medians of the repeats (the study and the report: one run of each tree, at the "
+        "same time).",
         "",
         f"Machine: {where}.",
         "",
@@ -156,7 +189,8 @@ def main() -> None:
         "(the simulator) and docs/decisions.md#graph-tick (the graph).",
         ""]))
     short = [line for line, (what, *_) in zip(lines[2:], rows)
-             if "walking" in what or "node graph" in what or "study" in what or "every channel" in what]
+             if "walking" in what or "node graph" in what or "study" in what or "report" in what
+             or "every channel" in what]
     block = [BEGIN, *lines[:2], *short,
              f"On {where.split(';')[0].split(',')[0]} ({os.cpu_count()} cores); machine, method and every "
              "row: [docs/speed.md](docs/speed.md).", END]
