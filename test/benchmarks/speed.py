@@ -88,6 +88,8 @@ def side_by_side_walls_s(commands: dict) -> dict[str, float]:
 def study_walls_s(baseline: Path) -> dict[str, float]:
     """The two trees' own sensitivity commands (507 core runs each, no cache), one process each."""
     with tempfile.TemporaryDirectory() as tmp:
+        for name in ("baseline", "this"):
+            Path(tmp, name).mkdir()                   # 1c6905a's script writes into an existing folder
         return side_by_side_walls_s({
             "baseline": (baseline, [sys.executable, "test/benchmark/bench_sensitivity.py", "--jobs", "1",
                                     "--out", f"{tmp}/baseline"], {}),
