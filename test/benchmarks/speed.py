@@ -162,10 +162,19 @@ def main() -> None:
     graph = None if args.no_graph else run_json("bench_graph.py", "--baseline", str(base), "--repeats",
                                                 str(args.repeats))
     live = None if args.no_graph else run_json("bench_live.py", "--repeats", str(args.repeats))
-    study = None
-    if args.study:
-        study = study_walls_s(base)
-    report = report_walls_s(base) if args.report else None
+    study = report = None
+    for wanted, measure, name in ((args.study, study_walls_s, "study"), (args.report, report_walls_s, "report")):
+        if not wanted:
+            continue
+        try:                 # a failed side-by-side command loses its row, not the rest
+            walls = measure(base)
+        except SystemExit as failure:
+            print(f"speed.py: {failure}; the table goes without that row", file=sys.stderr)
+            continue
+        if name == "study":
+            study = walls
+        else:
+            report = walls
     baseline, this = commit_of(base), commit_of(HERE)
     rows = rows_of(tick, graph, live, study, report)
     lines = table(rows, baseline, this)
