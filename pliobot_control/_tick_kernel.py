@@ -25,6 +25,8 @@ import math
 import numpy as np
 from numba import njit
 
+from pliobot_sim.model.kinematics import SCALAR_IK_CONSTANTS
+
 # k offsets
 K_FREQUENCY = 0      # gait frequency f (Hz)
 K_TS = 1             # control period Ts (s)
@@ -38,13 +40,40 @@ K_INV_TS = 13        # 1 / Ts
 K_QUINTIC = 14       # 1.0 quintic blend, 0.0 cycloid
 K_X_COUNT = 15       # number of x pieces
 K_Y_COUNT = 16       # number of y pieces
-K_IK = 17            # LegKinematics.ik_constants() (IK_SIZE)
-IK_SIZE = 21
+K_IK = 17            # LegKinematics.ik_constants() (IK_SIZE), named by SCALAR_IK_CONSTANTS
+IK_SIZE = len(SCALAR_IK_CONSTANTS)
 K_X = K_IK + IK_SIZE  # x pieces (p1, p0, 1 / width, a, b), PIECE_SIZE each, MAX_PIECES at most
 PIECE_SIZE = 5
 MAX_PIECES = 4
 K_Y = K_X + PIECE_SIZE * MAX_PIECES
 K_SIZE = K_Y + PIECE_SIZE * MAX_PIECES
+
+
+def _ik_at(name: str) -> int:
+    """Where `ik_constants()`'s value `name` sits in `k`."""
+    return K_IK + SCALAR_IK_CONSTANTS.index(name)
+
+IK_L1 = _ik_at("l1")
+IK_L_LEG = _ik_at("l_leg")
+IK_LM = _ik_at("lm")
+IK_L1_SQ = _ik_at("l1_sq")
+IK_L_LEG_SQ = _ik_at("l_leg_sq")
+IK_TWO_L1_L_LEG = _ik_at("two_l1_l_leg")
+IK_LN_SQ = _ik_at("ln_sq")
+IK_NEG_L_LEG = _ik_at("neg_l_leg")
+IK_ELBOW = _ik_at("elbow")
+IK_ROOT1 = _ik_at("root1")
+IK_ROOT2 = _ik_at("root2")
+IK_BETA1 = _ik_at("beta1")
+IK_BETA2 = _ik_at("beta2")
+IK_U1X = _ik_at("u1x")
+IK_U1Y = _ik_at("u1y")
+IK_U2X = _ik_at("u2x")
+IK_U2Y = _ik_at("u2y")
+IK_E1X = _ik_at("e1x")
+IK_E1Y = _ik_at("e1y")
+IK_E2X = _ik_at("e2x")
+IK_E2Y = _ik_at("e2y")
 
 # out offsets
 O_PHASES = 0         # (4,) leg phases at t + Ts
@@ -114,19 +143,19 @@ def _actuator(alpha, ex, ey, ux, uy, lm, ln_sq, root):
 @njit(cache=True)
 def _ik(x, y, k, out, o):
     """`LegKinematics.scalar_ik` at (x, y) into out[o], out[o + 1]; False if out of reach."""
-    i = K_IK
-    l1, ll, lm, l1_sq, ll_sq = k[i], k[i + 1], k[i + 2], k[i + 3], k[i + 4]
-    two_l1_ll, ln_sq, neg_ll, elbow = k[i + 5], k[i + 6], k[i + 7], k[i + 8]
-    c = (x * x + y * y - l1_sq - ll_sq) / two_l1_ll
+    l1, ll, lm = k[IK_L1], k[IK_L_LEG], k[IK_LM]
+    c = (x * x + y * y - k[IK_L1_SQ] - k[IK_L_LEG_SQ]) / k[IK_TWO_L1_L_LEG]
     if not -1.0 <= c <= 1.0:
         return False
-    delta = elbow * math.acos(c)
-    theta1 = math.atan2(y, x) - math.atan2(neg_ll * math.sin(delta), l1 + ll * math.cos(delta))
-    p1 = _actuator(theta1 + k[i + 11], k[i + 17], k[i + 18], k[i + 13], k[i + 14], lm, ln_sq, k[i + 9])
+    delta = k[IK_ELBOW] * math.acos(c)
+    theta1 = math.atan2(y, x) - math.atan2(k[IK_NEG_L_LEG] * math.sin(delta), l1 + ll * math.cos(delta))
+    ln_sq = k[IK_LN_SQ]
+    p1 = _actuator(theta1 + k[IK_BETA1], k[IK_E1X], k[IK_E1Y], k[IK_U1X], k[IK_U1Y], lm,
+                   ln_sq, k[IK_ROOT1])
     if math.isnan(p1):
         return False
-    p2 = _actuator(theta1 - delta + k[i + 12], k[i + 19], k[i + 20], k[i + 15], k[i + 16], lm, ln_sq,
-                   k[i + 10])
+    p2 = _actuator(theta1 - delta + k[IK_BETA2], k[IK_E2X], k[IK_E2Y], k[IK_U2X], k[IK_U2Y],
+                   lm, ln_sq, k[IK_ROOT2])
     if math.isnan(p2):
         return False
     out[o] = p1

@@ -346,6 +346,16 @@ class LocomotionController:
         return values
 
 
+def _pairs(gait: Gait):
+    """((offset a, offset b), (legs of a, then of b, 0-based)) of a gait of two pairs of legs
+    sharing a phase offset, in the order the offsets first appear; None for any other gait."""
+    offsets = gait.offsets
+    distinct = sorted(set(offsets), key=offsets.index)
+    if len(distinct) != 2 or any(offsets.count(o) != 2 for o in distinct):
+        return None
+    return tuple(distinct), tuple(i for o in distinct for i in range(4) if offsets[i] == o)
+
+
 def _pair_tick(gait: Gait, trajectory: UnitTrajectory, driving: DrivingSignals, ts: float,
                neutral_x: float, neutral_y: float, lift: float, leg):
     """One tick for a gait of two pairs, as a closure over its constants, or None if the leg has
@@ -358,13 +368,10 @@ def _pair_tick(gait: Gait, trajectory: UnitTrajectory, driving: DrivingSignals, 
     `DrivingSignals.actuator_targets`, an equal point gives the same displacements), then
     `DrivingSignals.limit`. Same operations, same order, so the same bits."""
     ik = getattr(leg, "scalar_ik", None)
-    offsets = gait.offsets
-    distinct = sorted(set(offsets), key=offsets.index)
-    if ik is None or len(distinct) != 2 or any(offsets.count(o) != 2 for o in distinct):
+    pairs = _pairs(gait)
+    if ik is None or pairs is None:
         return None
-    offset_a, offset_b = distinct
-    a0, a1 = (i for i in range(4) if offsets[i] == offset_a)
-    b0, b1 = (i for i in range(4) if offsets[i] == offset_b)
+    (offset_a, offset_b), (a0, a1, b0, b1) = pairs
     # leg i's two displacements go to targets[2i], targets[2i + 1]
     order = [0] * 4
     for slot, leg_index in enumerate((a0, a1, b0, b1)):
@@ -414,9 +421,7 @@ def _compiled_pair_tick(gait: Gait, trajectory: UnitTrajectory, driving: Driving
     ik_constants = getattr(leg, "ik_constants", None)
     if not has_pair_tick or ik_constants is None:
         return None, None
-    offsets = gait.offsets
-    distinct = sorted(set(offsets), key=offsets.index)
-    legs = [i for o in distinct for i in range(4) if offsets[i] == o]
+    distinct, legs = _pairs(gait)
     constants = tk.pack(gait.frequency_hz, ts, distinct, legs, neutral_x, neutral_y, lift,
                         driving.amplitude_limit_m, driving.max_step_m, driving.inv_ts,
                         trajectory.kind == "quintic", *trajectory.pieces,
