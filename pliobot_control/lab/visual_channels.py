@@ -40,9 +40,11 @@ from rclpy.serialization import deserialize_message, serialize_message
 from std_msgs.msg import String
 
 from pliobot_msgs_py import contract
+from pliobot_msgs_py.cdr import JointStateCdr
 from pliobot_msgs_py.mcap_io import (cdr_joint_state, cdr_odometry_pose, iter_raw_messages, message_counts,
                                      read_ros2_messages)
 from pliobot_msgs_py.mcap_writer import ChunkedMcapWriter
+from pliobot_msgs_py.names import BASE_FRAME, WORLD_FRAME
 from pliobot_msgs_py.ros import tf_message as tfm
 from pliobot_msgs_py.ros.rosbag2_metadata import channel_metadata
 from pliobot_msgs_py.ros.scene import (ROBOT_DESCRIPTION_TOPIC, ROBOT_DESCRIPTION_TYPE, SCENE_TOPIC, SCENE_TYPE,
@@ -54,16 +56,27 @@ from pliobot_sim.model.frames import SEGMENTS
 
 VISUAL_TOPICS = (tfm.TF_TOPIC, tfm.TF_STATIC_TOPIC, ROBOT_DESCRIPTION_TOPIC, SCENE_TOPIC)
 BATCH_TICKS = 500
-"""Ticks whose leg frames are computed in one vectorised call (RobotFrames.leg_transforms_many);
+"""Ticks whose /tf are computed in one vectorised call (RobotFrames.leg_transform_values, tf_messages_cdr);
 their /tf is written after the batch, at its own log time (an MCAP reader orders by log time)."""
 
 
-def _actuators(states) -> list[float] | None:
+_STATES = JointStateCdr(contract.ACTUATOR_NAMES)
+"""The sim's /pliobot/actuator_states layout, read without decoding (others are decoded)."""
+
+
+def _actuator_states(data) -> tuple[int, list[float] | None]:
+    """(stamp_ns, the eight actuator positions in ACTUATOR_NAMES order) of an actuator-states
+    message; None for the positions if it does not name each actuator with a position."""
+    fixed = _STATES.read(data)
+    if fixed is not None:
+        return fixed[0], list(fixed[1][:len(contract.ACTUATOR_NAMES)])
+    states = cdr_joint_state(data)
     order = {name: i for i, name in enumerate(states.name)}
     try:
-        return [float(states.position[order[name]]) for name in contract.ACTUATOR_NAMES]
+        return states.stamp_ns, [float(states.position[order[name]])
+                                 for name in contract.ACTUATOR_NAMES]
     except (KeyError, IndexError):
-        return None
+        return states.stamp_ns, None
 
 
 def add_visual_channels(path, out_path=None, config: SimConfig | None = None,
@@ -126,16 +139,19 @@ def add_visual_channels(path, out_path=None, config: SimConfig | None = None,
                 poses, states, feet, path_xy = {}, {}, None, None
                 scene_at = {"next_ns": 0}
                 paired = []        # ticks awaiting their /tf, computed BATCH_TICKS at a time
+                tf_names = ((WORLD_FRAME, BASE_FRAME),) + frames.moving_frame_names
 
                 def flush():
                     """The buffered ticks' /tf (one vectorised kinematics call) and scenes."""
                     if not paired:
                         return
-                    legs = frames.leg_transforms_many([p[3] for p in paired])
-                    for (stamp, t, pose, actuators, feet_data, path_now), leg_tf in zip(paired, legs):
+                    values = np.empty((len(paired), len(tf_names), 7))
+                    values[:, 0] = [(p.x, p.y, p.z, p.qx, p.qy, p.qz, p.qw) for _, _, p, *_ in paired]
+                    values[:, 1:] = frames.leg_transform_values([p[3] for p in paired])
+                    tf_data = tfm.tf_messages_cdr(tf_names, values, [p[0] for p in paired])
+                    for (stamp, t, pose, actuators, feet_data, path_now), data in zip(paired, tf_data):
                         position, orientation = (pose.x, pose.y, pose.z), (pose.qx, pose.qy, pose.qz, pose.qw)
-                        emit(tfm.TF_TOPIC, tfm.tf_message_cdr(
-                            (frames.base_transform(position, orientation),) + leg_tf, stamp), t)
+                        emit(tfm.TF_TOPIC, data, t)
                         trail.add(position)
                         if stamp < scene_at["next_ns"] or feet_data is None:
                             continue
@@ -166,9 +182,7 @@ def add_visual_channels(path, out_path=None, config: SimConfig | None = None,
                         poses[pose.stamp_ns] = pose
                         stamp = pose.stamp_ns
                     elif channel.topic == contract.ACTUATOR_STATES.name:
-                        msg = cdr_joint_state(message.data)
-                        stamp = msg.stamp_ns
-                        states[stamp] = msg
+                        stamp, states[stamp] = _actuator_states(message.data)
                     elif channel.topic == contract.FOOT_CONTACTS.name:
                         feet = message.data
                         continue
@@ -180,7 +194,7 @@ def add_visual_channels(path, out_path=None, config: SimConfig | None = None,
                         continue
                     if stamp not in poses or stamp not in states:
                         continue
-                    pose, actuators = poses.pop(stamp), _actuators(states.pop(stamp))
+                    pose, actuators = poses.pop(stamp), states.pop(stamp)
                     for pending in (poses, states):          # an unpaired tick never will be
                         for old in [s for s in pending if s < stamp]:
                             del pending[old]

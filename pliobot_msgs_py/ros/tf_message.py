@@ -25,7 +25,9 @@ from __future__ import annotations
 import functools
 import math
 import struct
-from typing import Iterable
+from typing import Iterable, Sequence
+
+import numpy as np
 
 from mcap_ros2._dynamic import serialize_dynamic
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -63,20 +65,29 @@ def stamp(stamp_ns: int) -> dict:
     return {"sec": sec, "nanosec": nanosec}
 
 
-def _checked(t) -> tuple[str, str, tuple[float, ...]]:
-    """(parent, child, x y z qx qy qz qw) of a transform; ValueError naming it if its numbers are not
-    finite or its quaternion is not unit (to 1e-6): tf2 would refuse it, a viewer draw nonsense."""
-    translation, rotation = tuple(map(float, t.translation)), tuple(map(float, t.rotation_xyzw))
-    values = translation + rotation
-    if len(translation) != 3 or len(rotation) != 4 or not math.isfinite(sum(values)):
-        raise ValueError(f"transform {t.parent} -> {t.child}: translation {translation} and rotation "
-                         f"{rotation} must be 3 and 4 finite numbers")
+def _refusal(parent, child, translation, rotation) -> str | None:
+    """Why tf2 would refuse this transform (numbers not finite, or a quaternion not unit to
+    1e-6, which a viewer would draw as nonsense), naming it; None if it is sound."""
+    numbers = (*translation, *rotation)
+    if len(translation) != 3 or len(rotation) != 4 or not all(map(math.isfinite, numbers)):
+        return (f"transform {parent} -> {child}: translation {tuple(translation)} and rotation "
+                f"{tuple(rotation)} must be 3 and 4 finite numbers")
     x, y, z, w = rotation
     norm2 = x * x + y * y + z * z + w * w
     if not 0.999998 <= norm2 <= 1.000002:      # |norm - 1| <= 1e-6
-        raise ValueError(f"transform {t.parent} -> {t.child}: rotation {rotation} is not a unit "
-                         f"quaternion (norm {math.sqrt(norm2)!r})")
-    return str(t.parent), str(t.child), values
+        return (f"transform {parent} -> {child}: rotation {tuple(rotation)} is not a unit "
+                f"quaternion (norm {math.sqrt(norm2)!r})")
+    return None
+
+
+def _checked(t) -> tuple[str, str, tuple[float, ...]]:
+    """(parent, child, x y z qx qy qz qw) of a transform; ValueError (`_refusal`) if tf2 would
+    refuse it."""
+    translation, rotation = tuple(map(float, t.translation)), tuple(map(float, t.rotation_xyzw))
+    refusal = _refusal(t.parent, t.child, translation, rotation)
+    if refusal is not None:
+        raise ValueError(refusal)
+    return str(t.parent), str(t.child), translation + rotation
 
 
 def tf_message(transforms: Iterable, stamp_ns: int) -> dict:
@@ -108,22 +119,43 @@ def _string_parts(text: str, offset: int) -> tuple[str, tuple, int]:
 
 
 @functools.lru_cache(maxsize=64)
-def _layout(names: tuple[tuple[str, str], ...]) -> tuple[struct.Struct, tuple]:
+def _layout(names: tuple[tuple[str, str], ...]) -> tuple[struct.Struct, tuple, tuple]:
     """The little-endian struct of a TFMessage whose transforms have these (parent, child)
-    frame names, and each transform's constant items (the names' lengths and bytes): a tick's
-    /tf is then one pack of the stamp and the numbers (the names repeat every tick)."""
-    formats, constants, offset = ["<4sI"], [], 8
+    frame names, each transform's constant items (the names' lengths and bytes) and the byte
+    offsets of each transform's stamp and numbers: a tick's /tf is then one pack of the stamp
+    and the numbers (the names repeat every tick)."""
+    formats, constants, offsets, offset = ["<4sI"], [], [], 8
     for parent, child in names:
         pad = -(offset - 4) % 4
         formats.append(f"{pad}xiI")                 # header.stamp: sec, nanosec
+        stamp_at = offset + pad
         offset += pad + 8
         parent_format, parent_items, offset = _string_parts(parent, offset)
         child_format, child_items, offset = _string_parts(child, offset)
         pad = -(offset - 4) % 8
         formats.append(f"{parent_format}{child_format}{pad}x7d")
+        offsets.append((stamp_at, offset + pad))
         offset += pad + 56
         constants.append(parent_items + child_items)
-    return struct.Struct("".join(formats)), tuple(constants)
+    return struct.Struct("".join(formats)), tuple(constants), tuple(offsets)
+
+
+@functools.lru_cache(maxsize=64)
+def _many_layout(names: tuple[tuple[str, str], ...]) -> tuple[np.ndarray, np.dtype]:
+    """A TFMessage of these frame names with every stamp and number zero (its bytes as uint8),
+    and the record dtype that overlays one message's stamps and numbers on those bytes."""
+    layout, constants, offsets = _layout(names)
+    zeros = [b"\x00\x01\x00\x00", len(names)]
+    for items in constants:
+        zeros += (0, 0, *items, *(0.0,) * 7)
+    fields = {}
+    for k, (stamp_at, values_at) in enumerate(offsets):
+        fields[f"sec{k}"] = ("<i4", stamp_at)
+        fields[f"nanosec{k}"] = ("<u4", stamp_at + 4)
+        fields[f"values{k}"] = (("<f8", (7,)), values_at)
+    dtype = np.dtype({"names": list(fields), "formats": [f for f, _ in fields.values()],
+                      "offsets": [o for _, o in fields.values()], "itemsize": layout.size})
+    return np.frombuffer(layout.pack(*zeros), dtype=np.uint8), dtype
 
 
 def tf_message_cdr(transforms: Iterable, stamp_ns: int) -> bytes:
@@ -135,7 +167,7 @@ def tf_message_cdr(transforms: Iterable, stamp_ns: int) -> bytes:
     (test/ros/test_tf_message.py), at a fraction of its cost.
     """
     items = [_checked(t) for t in transforms]
-    layout, constants = _layout(tuple((parent, child) for parent, child, _ in items))
+    layout, constants, _ = _layout(tuple((parent, child) for parent, child, _ in items))
     sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
     args = [b"\x00\x01\x00\x00", len(items)]
     for (_, _, values), names in zip(items, constants):
@@ -143,3 +175,39 @@ def tf_message_cdr(transforms: Iterable, stamp_ns: int) -> bytes:
         args += names
         args += values
     return layout.pack(*args)
+
+
+def tf_messages_cdr(names: Sequence[tuple[str, str]], values, stamps_ns) -> list[bytes]:
+    """The CDR bytes of many ticks' TFMessages at once: tick i carries one transform per
+    (parent, child) of `names`, with the numbers values[i, k] (x y z qx qy qz qw; `values` of
+    shape (N, len(names), 7)), stamped stamps_ns[i]. Each is byte for byte what
+    `tf_message_cdr` gives for the same transforms (test/ros/test_tf_message.py): the numbers
+    are checked and written for all ticks in a few array operations, and ValueError names the
+    first transform tf2 would refuse, as tf_message_cdr does."""
+    names = tuple((str(parent), str(child)) for parent, child in names)
+    v = np.asarray(values, dtype=float)
+    stamps = np.asarray(stamps_ns, dtype=np.int64).reshape(-1)
+    if v.ndim != 3 or v.shape[1:] != (len(names), 7) or len(v) != len(stamps):
+        raise ValueError(f"values must have shape (N, {len(names)}, 7) for {len(stamps)} stamps; "
+                         f"got {v.shape}")
+    x, y, z, w = v[..., 3], v[..., 4], v[..., 5], v[..., 6]
+    norm2 = x * x + y * y + z * z + w * w             # as _refusal sums them
+    bad = ~(np.isfinite(v).all(axis=-1) & (norm2 >= 0.999998) & (norm2 <= 1.000002))
+    if bad.any():
+        tick, k = np.argwhere(bad)[0]
+        numbers = v[tick, k].tolist()
+        raise ValueError(_refusal(*names[k], numbers[:3], numbers[3:]))
+    sec, nanosec = np.divmod(stamps, 1_000_000_000)
+    if len(sec) and not (-2**31 <= sec.min() and sec.max() < 2**31):
+        raise ValueError(f"stamps_ns must be within builtin_interfaces/Time's int32 seconds; got "
+                         f"{int(stamps.min())} to {int(stamps.max())} ns")
+    template, dtype = _many_layout(names)
+    buffer = np.tile(template, (len(stamps), 1))
+    records = buffer.view(dtype).reshape(-1)
+    for k in range(len(names)):
+        records[f"sec{k}"] = sec
+        records[f"nanosec{k}"] = nanosec
+        records[f"values{k}"] = v[:, k]
+    size = template.size
+    data = buffer.tobytes()
+    return [data[i:i + size] for i in range(0, len(data), size)]

@@ -166,23 +166,35 @@ class RobotFrames:
         return tuple(Transform(parent, child, (xy[leg][k][0], xy[leg][k][1], 0.0), tuple(rotations[leg][k]))
                      for leg, k, parent, child in self._moving_names)
 
-    def leg_transforms_many(self, actuator_positions_m) -> list[tuple[Transform, ...]]:
-        """leg_transforms of many ticks at once, actuators (N, 8) -> N tuples of 32 transforms: one
-        vectorised kinematics call instead of N (a recording's /tf, pliobot_control.lab.visual_channels)."""
+    @property
+    def moving_frame_names(self) -> tuple[tuple[str, str], ...]:
+        """(parent, child) of the 32 moving leg transforms, in leg_transforms' order."""
+        return tuple((parent, child) for _, _, parent, child in self._moving_names)
+
+    def leg_transform_values(self, actuator_positions_m) -> np.ndarray:
+        """(N, 32, 7) the moving leg transforms of many ticks at once, actuators (N, 8) -> per
+        tick and transform (moving_frame_names' order) x y z qx qy qz qw: one vectorised
+        kinematics call for N ticks (a recording's /tf, pliobot_control.lab.visual_channels)."""
         p = np.asarray(actuator_positions_m, dtype=float)
         if p.ndim != 2 or p.shape[1] != len(ACTUATOR_NAMES):
             raise ValueError(f"actuator_positions_m must have shape (N, {len(ACTUATOR_NAMES)}); got {p.shape}")
         p = p.reshape(len(p), LEG_COUNT, 2)
         q = leg_tree_coordinates(self.kinematics, p[..., 0], p[..., 1], self.layout)   # (N, 4, 8)
-        xy = np.broadcast_to(self.joint_origin_m, q.shape + (2,)).copy()
-        rotations = _z_turn(q)                                                          # (N, 4, 8, 4)
+        out = np.zeros(q.shape + (7,))
+        out[..., :2] = self.joint_origin_m
+        out[..., 3:] = _z_turn(q)
         for i, k in enumerate(SLIDERS):
-            xy[..., k, :] += q[..., k, None] * self.slider_axes[i]
-            rotations[..., k, :] = (0.0, 0.0, 0.0, 1.0)
-        names = [(parent, child) for _, _, parent, child in self._moving_names]   # leg-major, as reshaped
-        return [tuple(Transform(parent, child, (x[0], x[1], 0.0), tuple(r))
-                      for (parent, child), x, r in zip(names, xs, rs))
-                for xs, rs in zip(xy.reshape(len(p), -1, 2).tolist(), rotations.reshape(len(p), -1, 4).tolist())]
+            out[..., k, :2] += q[..., k, None] * self.slider_axes[i]
+            out[..., k, 3:] = (0.0, 0.0, 0.0, 1.0)
+        return out.reshape(len(p), LEG_COUNT * LINKS_PER_LEG, 7)             # leg-major, as named
+
+    def leg_transforms_many(self, actuator_positions_m) -> list[tuple[Transform, ...]]:
+        """leg_transforms of many ticks at once, actuators (N, 8) -> N tuples of 32 transforms
+        (leg_transform_values as Transform objects)."""
+        names = self.moving_frame_names
+        return [tuple(Transform(parent, child, tuple(v[:3]), tuple(v[3:]))
+                      for (parent, child), v in zip(names, values))
+                for values in self.leg_transform_values(actuator_positions_m).tolist()]
 
     def transforms(self, position_m, orientation_xyzw, actuator_positions_m) -> tuple[Transform, ...]:
         """world -> base_link, then the legs' moving frames: one tick of /tf."""

@@ -185,3 +185,65 @@ def test_many_ticks_at_once_are_each_ticks_own_transforms(frames):
                                    [t.translation + t.rotation_xyzw for t in one], rtol=0, atol=1e-15)
     with pytest.raises(ValueError, match=r"shape \(N, 8\)"):
         frames.leg_transforms_many(ticks[:, :7])
+
+
+def _random_ticks(frames, rng, n):
+    """n ticks of /tf's numbers (world -> base_link, then the 32 moving leg transforms)."""
+    q = rng.normal(size=(n, 4))
+    base = np.concatenate([rng.normal(size=(n, 3)), q / np.linalg.norm(q, axis=1)[:, None]], axis=1)
+    actuators = rng.uniform(-1, 1, size=(n, 8)) * frames.kinematics.stroke_limit_m
+    return np.concatenate([base[:, None], frames.leg_transform_values(actuators)], axis=1), actuators
+
+
+@pytest.mark.parametrize("names", [("", ""), ("a", "bb"), ("abc", "defgh"), ("é", "x" * 13)])
+def test_many_ticks_packed_at_once_are_each_ticks_own_message(frames, names):
+    """tf_messages_cdr (a recording's /tf, a batch of ticks in a few array operations) against
+    tf_message_cdr tick by tick, byte for byte; the extra first transform's names shift the
+    alignment of everything after it (every length mod 8 among the cases)."""
+    rng = np.random.default_rng(len(names[0]) * 7 + len(names[1]))
+    values, _ = _random_ticks(frames, rng, 40)
+    values = np.concatenate([values[:, :1], values], axis=1)      # one more, named `names`
+    all_names = (names, (WORLD_FRAME, BASE_FRAME)) + frames.moving_frame_names
+    stamps = rng.integers(-2**31, 2**31, size=40) * 1_000_000_000 + rng.integers(0, 10**9, size=40)
+    Transform = type(frames.static_transforms()[0])
+    many = tfm.tf_messages_cdr(all_names, values, stamps)
+    assert len(many) == len(stamps)
+    for data, tick, stamp_ns in zip(many, values.tolist(), stamps.tolist()):
+        items = [Transform(parent, child, tuple(v[:3]), tuple(v[3:]))
+                 for (parent, child), v in zip(all_names, tick)]
+        assert data == tfm.tf_message_cdr(items, stamp_ns)
+    assert tfm.tf_messages_cdr(all_names, values[:0], stamps[:0]) == []
+
+
+def test_leg_transform_values_are_leg_transforms(frames):
+    """RobotFrames.leg_transform_values, the batch's numbers, are leg_transforms' tick by tick
+    (the same arithmetic: bit for bit), in moving_frame_names' order."""
+    rng = np.random.default_rng(11)
+    _, actuators = _random_ticks(frames, rng, 30)
+    values = frames.leg_transform_values(actuators)
+    for tick, a in zip(values.tolist(), actuators):
+        one = frames.leg_transforms(a)
+        assert [(t.parent, t.child) for t in one] == list(frames.moving_frame_names)
+        assert [list(t.translation + t.rotation_xyzw) for t in one] == tick
+
+
+def test_many_ticks_refuse_a_bad_transform_naming_it(frames):
+    """One bad number anywhere in the batch refuses the whole batch, naming the transform as
+    tf_message_cdr would; so do a wrong shape and a stamp outside int32 seconds."""
+    rng = np.random.default_rng(12)
+    values, _ = _random_ticks(frames, rng, 20)
+    names = ((WORLD_FRAME, BASE_FRAME),) + frames.moving_frame_names
+    stamps = np.arange(20) * 1_000_000
+    nan = values.copy()
+    nan[13, 7, 1] = math.nan
+    parent, child = names[7]
+    with pytest.raises(ValueError, match=f"transform {parent} -> {child}: .* finite"):
+        tfm.tf_messages_cdr(names, nan, stamps)
+    long = values.copy()
+    long[4, 0, 3:] *= 1.01
+    with pytest.raises(ValueError, match="world -> base_link: rotation .* not a unit quaternion"):
+        tfm.tf_messages_cdr(names, long, stamps)
+    with pytest.raises(ValueError, match=r"values must have shape \(N, 33, 7\)"):
+        tfm.tf_messages_cdr(names, values[:, 1:], stamps)
+    with pytest.raises(ValueError, match="stamps_ns must be within"):
+        tfm.tf_messages_cdr(names, values, stamps + 2**31 * 1_000_000_000)
