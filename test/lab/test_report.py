@@ -4,6 +4,7 @@ results table, the README block, and the narrative's figures coming from the run
 import dataclasses
 import json
 import math
+import os
 import re
 from pathlib import Path
 
@@ -180,18 +181,24 @@ def test_suite_results_come_in_suite_order_whatever_finishes_first(tmp_path, mon
     polls = {"first": 3, "second": 0}   # polls before each process reports its exit
 
     class FakeProcess:
-        def __init__(self, cmd, **_):
-            self.name = Path(cmd[-3]).stem.split(".")[0]
-            self.returncode = None
+        def __init__(self, argv):
+            self.name = Path(argv[0]).stem.split(".")[0]
 
-        def poll(self):
+        @property
+        def exitcode(self):
             if polls[self.name] > 0:
                 polls[self.name] -= 1
                 return None
-            self.returncode = 0
             return 0
 
-    monkeypatch.setattr(suite.subprocess, "Popen", FakeProcess)
+        def join(self):
+            pass
+
+    class FakeServer:
+        def start(self, argv, log_path, env):
+            return FakeProcess(argv)
+
+    monkeypatch.setattr(suite, "GraphRunServer", FakeServer)
     monkeypatch.setattr(suite.time, "sleep", lambda _: None)
     monkeypatch.setattr(suite, "run_file", lambda name, leg, out, duration: out / f"{name}.{leg}.yaml")
     finished = []
@@ -277,3 +284,15 @@ def test_a_mirror_run_walks_the_mirror_image_and_needs_a_mirror_symmetric_setpoi
     assert mirror.position_error_m < 1e-9 and mirror.yaw_error_rad < 1e-9
     with pytest.raises(ValueError, match="not its own mirror image"):
         suite.mirror_run("steering", 0.1)
+
+
+def test_a_forked_graph_run_keeps_pliobot_runs_exit_status_and_its_own_log(tmp_path):
+    """graph_child.GraphRunServer: a run forked warm exits with pliobot-run's status (here 2, a
+    scenario that does not exist) and writes its output, Python's and C's, to its own log."""
+    from pliobot_control.lab.report.graph_child import GraphRunServer
+    log = tmp_path / "missing.log"
+    process = GraphRunServer().start([str(tmp_path / "missing.yaml")], log,
+                                     dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST"))
+    process.join()
+    assert process.exitcode == 2
+    assert "pliobot-run:" in log.read_text() and "missing" in log.read_text()

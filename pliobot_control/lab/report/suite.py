@@ -19,8 +19,6 @@ from __future__ import annotations
 
 import dataclasses
 import os
-import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -32,6 +30,7 @@ from pliobot_control.dispatch import Measurement, command
 from pliobot_msgs_py.angles import yaw_from_quaternion
 from pliobot_control.lab.core_loop import NS_PER_S, simulator
 from pliobot_control.lab.graph import EXACT_DATA_STATUSES, EXIT_STATUSES
+from pliobot_control.lab.report.graph_child import GraphRunServer
 from pliobot_control.mission import MissionCore
 from pliobot_control.scenario import load_scenario, resolve
 
@@ -85,7 +84,8 @@ def run_suite(names, out_dir: Path, jobs: int = 2, progress=print,
               duration_s: float | None = None,
               leg_models=GRAPH_LEG_MODELS) -> dict[str, dict[str, dict]]:
     """Run each scenario in each leg model as `pliobot-run DIR/NAME.LEG.yaml --record
-    DIR/NAME.LEG.mcap`, `jobs` at a time; {leg model: {name: returncode, wall_s, record,
+    DIR/NAME.LEG.mcap` (its output in DIR/NAME.LEG.log), each its own process forked warm
+    (graph_child.GraphRunServer), `jobs` at a time; {leg model: {name: returncode, wall_s, record,
     scenario}} in the order of `leg_models` and `names`. `duration_s` shortens every run. With
     one job every run uses the caller's ROS_DOMAIN_ID (one graph at a time on it); with more,
     run k uses domain (ROS_DOMAIN_ID + 1 + k) % 100 + 1, which another graph on the machine
@@ -94,7 +94,8 @@ def run_suite(names, out_dir: Path, jobs: int = 2, progress=print,
     base_domain = int(os.environ.get("ROS_DOMAIN_ID", "10"))
     pending = [(name, leg) for name in names for leg in leg_models]
     pending = list(enumerate(pending))
-    running: dict[tuple, tuple[subprocess.Popen, float, Path, Path]] = {}
+    server = GraphRunServer()
+    running: dict[tuple, tuple] = {}
     results: dict[tuple, dict] = {}
     while pending or running:
         while pending and len(running) < jobs:
@@ -104,21 +105,19 @@ def run_suite(names, out_dir: Path, jobs: int = 2, progress=print,
                        ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
             source = run_file(name, leg, out_dir, duration_s)
             record = source.with_suffix(".mcap")
-            log = source.with_suffix(".log").open("w")
-            cmd = [sys.executable, "-m", "pliobot_control.lab.graph", str(source), "--record",
-                   str(record)]
-            running[(name, leg)] = (subprocess.Popen(cmd, env=env, stdout=log,
-                                                     stderr=subprocess.STDOUT),
-                                    time.monotonic(), record, source)
-        for key, (proc, start, record, source) in list(running.items()):
-            if proc.poll() is None:
+            process = server.start([str(source), "--record", str(record)],
+                                   source.with_suffix(".log"), env)
+            running[(name, leg)] = (process, time.monotonic(), record, source)
+        for key, (process, start, record, source) in list(running.items()):
+            if process.exitcode is None:
                 continue
+            process.join()
             del running[key]
             wall = time.monotonic() - start
-            results[key] = {"returncode": proc.returncode, "wall_s": wall, "record": str(record),
-                            "scenario": str(source)}
+            results[key] = {"returncode": process.exitcode, "wall_s": wall,
+                            "record": str(record), "scenario": str(source)}
             if progress:
-                rc = proc.returncode
+                rc = process.exitcode
                 status = ("ok" if rc == 0 else f"ok ({EXIT_STATUSES[rc][0]})" if rc in EXACT_DATA_STATUSES
                           else f"FAILED ({rc})")
                 progress(f"[report] {source.stem:28s} {status:12s} {wall:7.1f} s wall")
