@@ -1,12 +1,16 @@
 """The 3D scene (pliobot_msgs_py.ros.scene) built from the model's numbers, checked against
 independent geometry: the frame plate's corners (model.body.frame_corners_m), the soles' poses
 from yourdfpy's forward kinematics of the URDF, the closed-form kinematics' feet; and as messages:
-rclpy serialises it and mcap_ros2 decodes it from the installed MarkerArray definition.
+rclpy serialises it and mcap_ros2 decodes it from the installed MarkerArray definition. The
+directly packed CDR (`scene_markers_cdr`) is held byte for byte to mcap_ros2's encoder of that
+definition (which writes its pad bytes as zeros) fed the message objects' fields, and rclpy's
+decoding of it to `scene_markers`, over random scenes.
 Tolerances: 1e-12 m on millimetre lengths (rounding along separate paths).
 """
 
 from __future__ import annotations
 
+import array
 import math
 
 import numpy as np
@@ -16,7 +20,9 @@ from rclpy.serialization import deserialize_message, serialize_message
 from visualization_msgs.msg import Marker, MarkerArray
 
 from pliobot_msgs_py.names import BASE_FRAME, WORLD_FRAME
-from pliobot_msgs_py.ros.scene import SceneGeometry, Trail, scene_markers
+from pliobot_msgs_py.ros.scene import (SceneGeometry, SceneMarker, Trail, markers_cdr, markers_message,
+                                       scene_markers, scene_markers_cdr)
+from pliobot_msgs_py.schemas import ros2msg_schema
 from pliobot_sim.config import SimConfig
 from pliobot_sim.description import robot_description, robot_frames, scene_dimensions
 from pliobot_sim.model.body import frame_corners_m, leg_to_body
@@ -24,6 +30,7 @@ from pliobot_sim.model.frames import SEGMENTS, foot_frame, rotation_matrix
 
 TOL_M = 1e-12
 FORCES_N = np.array([4e-3, 0.0, 3e-3, 0.0])
+GEOMETRY = SceneGeometry(**scene_dimensions(SimConfig()))
 
 
 @pytest.fixture(scope="module")
@@ -71,8 +78,8 @@ def _xyzw(o):
 def test_it_is_a_marker_array_rclpy_serialises(scene):
     data = serialize_message(scene["markers"])
     back = deserialize_message(data, MarkerArray)
-    # colours are float32, so the first trip rounds them; from then on the message is stable
-    assert deserialize_message(serialize_message(back), MarkerArray) == back
+    # the colours are float32 in the message and the scene keeps them rounded so: no change
+    assert back == scene["markers"]
     assert [m.points for m in back.markers] == [m.points for m in scene["markers"].markers]
     assert {m.header.frame_id for m in back.markers} == {WORLD_FRAME}
     assert {m.ns for m in back.markers} == {"body", "legs", "feet", "ground_force", "path", "trail"}
@@ -82,7 +89,6 @@ def test_mcap_ros2_decodes_it(scene, tmp_path):
     from mcap.writer import Writer
 
     from pliobot_msgs_py.mcap_io import read_ros2_messages
-    from pliobot_msgs_py.schemas import ros2msg_schema
 
     path = tmp_path / "scene.mcap"
     with open(path, "wb") as stream:
@@ -173,3 +179,98 @@ def test_bad_shapes_are_refused(scene):
                       FORCES_N)
     with pytest.raises(ValueError, match="spacing_m"):
         Trail(0.0)
+    for bad in (s["feet"][:3], s["feet"].ravel()):
+        for encode in (scene_markers, scene_markers_cdr):
+            with pytest.raises(ValueError, match="feet_m, feet_xyzw, foot_forces_n must have shapes"):
+                encode(0, s["geometry"], s["position"], s["q"], s["segments"], bad, s["feet_q"], FORCES_N)
+    for encode in (scene_markers, scene_markers_cdr):
+        with pytest.raises(ValueError, match="feet_m, feet_xyzw, foot_forces_n must have shapes"):
+            encode(0, s["geometry"], s["position"], s["q"], s["segments"], s["feet"], s["feet_q"], FORCES_N[:3])
+        with pytest.raises(ValueError, match=r"marker trail/0: points must have shape \(n, 3\)"):
+            encode(0, s["geometry"], s["position"], s["q"], s["segments"], s["feet"], s["feet_q"], FORCES_N,
+                   None, np.zeros((5, 2)))
+
+
+# -- the CDR bytes ---------------------------------------------------------------------------------
+
+MARKER_ARRAY = "visualization_msgs/msg/MarkerArray"
+
+
+@pytest.fixture(scope="module")
+def mcap_encoder():
+    from mcap_ros2._dynamic import serialize_dynamic
+
+    return serialize_dynamic(MARKER_ARRAY, ros2msg_schema(MARKER_ARRAY))[MARKER_ARRAY]
+
+
+def _as_dict(msg):
+    """A message object's fields as nested dicts, every field from rclpy's own field list (uint8
+    sequences as bytes, other sequences as lists): the input mcap_ros2's encoder takes."""
+    if hasattr(msg, "get_fields_and_field_types"):
+        return {name: _as_dict(getattr(msg, name)) for name in msg.get_fields_and_field_types()}
+    if isinstance(msg, array.array):
+        return msg.tobytes() if msg.typecode == "B" else msg.tolist()
+    if isinstance(msg, (list, tuple)):
+        return [_as_dict(v) for v in msg]
+    return msg
+
+
+def _random_scene(frames, geometry, seed, path_points, trail_points, touching):
+    """scene_markers' arguments for a random pose and legs; `path_points`, `trail_points`: None or
+    how many; `touching`: which feet the ground pushes on."""
+    rng = np.random.default_rng(seed)
+    q = rng.normal(size=4)
+    q /= np.linalg.norm(q)
+    position = rng.uniform(-0.5, 0.5, size=3)
+    actuators = rng.uniform(-1, 1, size=8) * frames.kinematics.stroke_limit_m
+    points = frames.world_points_m(position, q, actuators)
+    forces = np.where(touching, rng.uniform(1e-4, 1e-2, size=4), 0.0)
+    path = None if path_points is None else rng.uniform(-1, 1, size=(path_points, 2))
+    trail = None if trail_points is None else rng.uniform(-1, 1, size=(trail_points, 3))
+    stamp_ns = int(rng.integers(0, 2 ** 31 * 10 ** 9))
+    return (stamp_ns, geometry, position, q, points[:, SEGMENTS], points[:, 4],
+            frames.foot_orientations_xyzw(q, actuators), forces, path, trail)
+
+
+SCENES = [  # (path points, trail points, feet touching)
+    (None, None, (False, False, False, False)),
+    (0, 0, (True, True, True, True)),
+    (1, 1, (True, False, True, False)),
+    (2, 2, (False, True, False, True)),
+    (7, 1000, (True, True, True, False)),
+    (3, 333, (False, False, False, True)),
+    (None, 5, (True, False, False, False)),
+    (40, None, (False, True, True, True)),
+]
+
+
+@pytest.mark.parametrize("case", range(len(SCENES)))
+def test_cdr_is_mcap_ros2s_encoding_and_rclpy_reads_it_as_the_message(case, frames, mcap_encoder):
+    path_points, trail_points, touching = SCENES[case]
+    args = _random_scene(frames, GEOMETRY, 100 + case, path_points, trail_points, touching)
+    message, data = scene_markers(*args), scene_markers_cdr(*args)
+    assert data[:4] == b"\x00\x01\x00\x00"
+    assert data == mcap_encoder(_as_dict(message))
+    assert deserialize_message(data, MarkerArray) == message
+    namespaces = [m.ns for m in message.markers]
+    assert ("path" in namespaces) == (path_points is not None and path_points >= 2)
+    assert ("trail" in namespaces) == (trail_points is not None and trail_points >= 2)
+    arrows = [m for m in message.markers if m.ns == "ground_force"]
+    assert [m.action for m in arrows] == [Marker.ADD if t else Marker.DELETE for t in touching]
+    assert [len(m.points) for m in arrows] == [2 if t else 0 for t in touching]
+
+
+def test_cdr_alignment_after_strings_of_every_length(mcap_encoder):
+    """Markers whose namespaces are 0 to 8 characters long (the pad before the pose's doubles
+    takes every value), with 0, 1 and 3 points, through the same two encoders."""
+    rng = np.random.default_rng(9)
+    markers = [SceneMarker("abcdefgh"[:k], int(rng.integers(-2 ** 31, 2 ** 31)), Marker.LINE_STRIP,
+                           action=Marker.ADD, position=rng.normal(size=3), orientation_xyzw=rng.normal(size=4),
+                           scale=rng.normal(size=3), color=rng.uniform(size=4),
+                           points=None if k % 3 == 0 else rng.normal(size=(k % 3 * 2 - 1, 3)))
+               for k in range(9)]
+    data = markers_cdr(1_234_567_891, markers)
+    message = markers_message(1_234_567_891, markers)
+    assert data == mcap_encoder(_as_dict(message))
+    assert deserialize_message(data, MarkerArray) == message
+    assert [len(m.ns) for m in message.markers] == list(range(9))
