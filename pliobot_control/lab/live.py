@@ -41,7 +41,7 @@ from pliobot_msgs_py.mcap_io import STAMP_FIRST_TYPES, cdr_leading_stamp_ns, cdr
 from pliobot_msgs_py.ros import tf_message as tfm
 from pliobot_msgs_py.ros.rosbag2_metadata import offered_qos_profiles
 from pliobot_msgs_py.ros.scene import (ROBOT_DESCRIPTION_TOPIC, SCENE_TOPIC, SCENE_TYPE,
-                                       SceneGeometry, Trail, scene_markers)
+                                       SceneGeometry, Trail, scene_markers_cdr)
 from pliobot_msgs_py.schemas import ros2msg_schema
 from pliobot_sim.config import SimConfig
 from pliobot_sim.description import robot_description, robot_frames, scene_dimensions
@@ -214,10 +214,10 @@ class LiveRelay:
             return
         self._next_scene_ns = stamp_ns + self.scene_period_ns
         points = self.frames.world_points_m(position, orientation, actuators)
-        markers = scene_markers(stamp_ns, self.geometry, position, orientation, points[:, SEGMENTS], points[:, 4],
-                                self.frames.foot_orientations_xyzw(orientation, actuators), forces,
-                                self._path_xy, self.trail.points())
-        self._log(SCENE_TOPIC, serialize_message(markers), stamp_ns)
+        data = scene_markers_cdr(stamp_ns, self.geometry, position, orientation, points[:, SEGMENTS],
+                                 points[:, 4], self.frames.foot_orientations_xyzw(orientation, actuators),
+                                 forces, self._path_xy, self.trail.points())
+        self._log(SCENE_TOPIC, data, stamp_ns)
 
     # -- running -----------------------------------------------------------------------------
 

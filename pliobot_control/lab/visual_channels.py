@@ -46,7 +46,7 @@ from pliobot_msgs_py.mcap_writer import ChunkedMcapWriter
 from pliobot_msgs_py.ros import tf_message as tfm
 from pliobot_msgs_py.ros.rosbag2_metadata import channel_metadata
 from pliobot_msgs_py.ros.scene import (ROBOT_DESCRIPTION_TOPIC, ROBOT_DESCRIPTION_TYPE, SCENE_TOPIC, SCENE_TYPE,
-                                       SceneGeometry, Trail, scene_markers)
+                                       SceneGeometry, Trail, scene_markers_cdr)
 from pliobot_msgs_py.schemas import ros2msg_schema
 from pliobot_sim.config import SimConfig
 from pliobot_sim.description import robot_description, robot_frames, scene_dimensions
@@ -144,11 +144,10 @@ def add_visual_channels(path, out_path=None, config: SimConfig | None = None,
                             continue
                         scene_at["next_ns"] = stamp + scene_period_ns
                         points = frames.world_points_m(position, orientation, actuators)
-                        markers = scene_markers(
+                        emit(SCENE_TOPIC, scene_markers_cdr(
                             stamp, geometry, position, orientation, points[:, SEGMENTS], points[:, 4],
                             frames.foot_orientations_xyzw(orientation, actuators), forces, path_now,
-                            trail.points())
-                        emit(SCENE_TOPIC, serialize_message(markers), t)
+                            trail.points()), t)
                     paired.clear()
 
                 first = True
