@@ -14,7 +14,9 @@ import yaml
 from pliobot_control.lab import report
 from pliobot_control.lab.judge import BOUNDS
 from pliobot_control.lab.report import cli, narrative, suite
-from pliobot_control.lab.report.write import RESULTS_BEGIN, RESULTS_END, replace_results
+from pliobot_control.lab.report.write import (
+    RESULTS_BEGIN, RESULTS_END, measure_recording, recording_job, replace_results,
+)
 from pliobot_control.scenario import resolve
 
 
@@ -42,6 +44,16 @@ def test_report_runs_a_short_scenario_and_writes_its_table(tmp_path):
     # read, judged and drawn two at a time, the same numbers as one at a time
     (tmp_path / "serial").mkdir()
     assert report.write_report(results, tmp_path / "serial", suite_wall_s=1.0, jobs=1) == written
+    # measured as each run ended (pliobot-report's workers), then written: the same again
+    (tmp_path / "early").mkdir()
+    early = {(leg, name): measure_recording(recording_job(tmp_path / "early", leg, name, result))
+             for leg, runs in results.items() for name, result in runs.items()}
+    assert report.write_report(results, tmp_path / "early", suite_wall_s=1.0, jobs=1,
+                               summaries=early) == written
+    early[("piezo", "straight")] = {**early[("piezo", "straight")], "odom_samples": -1.0}
+    taken = report.write_report(results, tmp_path / "early", suite_wall_s=1.0, jobs=1,
+                                summaries=early)       # a given summary is used, not redone
+    assert taken["runs"]["piezo"]["straight"]["odom_samples"] == -1.0
     assert "## straight" in text and "| max lateral deviation | 0.4 cm (Fig. 32) |" in text
     stored = json.loads((tmp_path / "metrics.json").read_text())
     assert stored == json.loads(json.dumps(written, default=str))

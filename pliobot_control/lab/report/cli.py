@@ -24,10 +24,11 @@ from pathlib import Path
 from pliobot_control.lab import robustness
 from pliobot_control.lab.graph import EXACT_DATA_STATUSES
 from pliobot_control.lab.report.first_swing import first_swing
+from pliobot_control.lab.report.graph_child import warm_context
 from pliobot_control.lab.report.suite import (
     GRAPH_LEG_MODELS, LEG_MODELS, SUITE, mirror_runs, run_suite,
 )
-from pliobot_control.lab.report.write import write_report
+from pliobot_control.lab.report.write import measure_recording, recording_job, write_report
 
 
 def _is_docs_report(out: Path) -> bool:
@@ -68,11 +69,21 @@ def main(argv=None) -> int:
     graph_legs = [leg for leg in args.leg_models if leg in args.graph_leg_models]
     runs = mirrors = swings = None
     graph = []
-    with concurrent.futures.ThreadPoolExecutor(1) as background:
+    measured: dict[tuple[str, str], concurrent.futures.Future] = {}
+    # Each recording is read, judged and drawn in a worker as soon as its run ends, beside the
+    # next graph run, rather than all of them after the suite.
+    measuring = concurrent.futures.ProcessPoolExecutor(1, mp_context=warm_context())
+
+    def on_finished(leg, name, result):
+        job = recording_job(args.out, leg, name, result)
+        if job is not None:
+            measured[(leg, name)] = measuring.submit(measure_recording, job)
+
+    with measuring, concurrent.futures.ThreadPoolExecutor(1) as background:
         def start_graph():
             graph.append(background.submit(run_suite, names, args.out, 1 if runs_study
                                            else args.jobs, duration_s=args.duration_s,
-                                           leg_models=graph_legs))
+                                           leg_models=graph_legs, finished=on_finished))
         runs_study = whole and not args.no_robustness
         if runs_study:
             # The graph runs go one at a time on the caller's own ROS domain, beside the study's
@@ -88,6 +99,7 @@ def main(argv=None) -> int:
         else:
             start_graph()
         results = graph[0].result()
+        summaries = {key: future.result() for key, future in measured.items()}
     if whole:
         print("[report] mirror runs and the pace's first swing (cores only)")
         mirrors = mirror_runs(leg_models=args.leg_models)
@@ -95,7 +107,7 @@ def main(argv=None) -> int:
     wall = time.monotonic() - start
     readme = args.readme or (Path("README.md") if whole and _is_docs_report(args.out) else None)
     write_report(results, args.out, wall, runs, jobs=args.jobs, mirrors=mirrors, readme=readme,
-                 swings=swings)
+                 swings=swings, summaries=summaries)
     if not args.keep_recordings:
         for by_name in results.values():
             for result in by_name.values():

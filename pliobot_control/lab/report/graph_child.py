@@ -55,12 +55,20 @@ def _run(argv: list[str], log_path: str, env: dict[str, str]) -> None:
     sys.exit(graph.main(argv))
 
 
+def warm_context() -> multiprocessing.context.BaseContext:
+    """multiprocessing's forkserver context, its server (one per process that uses it) preloading
+    PRELOAD: every process started through it is forked warm. Its callers' main module must be
+    safe to import (multiprocessing's rule for the forkserver and spawn methods)."""
+    context = multiprocessing.get_context("forkserver")
+    context.set_forkserver_preload([PRELOAD])
+    return context
+
+
 class GraphRunServer:
-    """Graph runs forked from a server that imported this module (and so ran `warm`) once."""
+    """Graph runs forked from a server that imported PRELOAD (and so ran `warm`) once."""
 
     def __init__(self):
-        self._context = multiprocessing.get_context("forkserver")
-        self._context.set_forkserver_preload([PRELOAD])
+        self._context = warm_context()
 
     def start(self, argv: list[str], log_path, env: dict[str, str]) -> multiprocessing.Process:
         """pliobot-run `argv` in a forked child, started; join it for its exit code."""

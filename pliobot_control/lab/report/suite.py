@@ -81,12 +81,13 @@ def run_file(name: str, leg_model: str, out_dir: Path, duration_s: float | None 
 
 
 def run_suite(names, out_dir: Path, jobs: int = 2, progress=print,
-              duration_s: float | None = None,
-              leg_models=GRAPH_LEG_MODELS) -> dict[str, dict[str, dict]]:
+              duration_s: float | None = None, leg_models=GRAPH_LEG_MODELS,
+              finished=None) -> dict[str, dict[str, dict]]:
     """Run each scenario in each leg model as `pliobot-run DIR/NAME.LEG.yaml --record
     DIR/NAME.LEG.mcap` (its output in DIR/NAME.LEG.log), each its own process forked warm
     (graph_child.GraphRunServer), `jobs` at a time; {leg model: {name: returncode, wall_s, record,
-    scenario}} in the order of `leg_models` and `names`. `duration_s` shortens every run. With
+    scenario}} in the order of `leg_models` and `names`; `finished(leg, name, result)`, if given,
+    is called as each run ends (in completion order). `duration_s` shortens every run. With
     one job every run uses the caller's ROS_DOMAIN_ID (one graph at a time on it); with more,
     run k uses domain (ROS_DOMAIN_ID + 1 + k) % 100 + 1, which another graph on the machine
     must not be using."""
@@ -121,6 +122,8 @@ def run_suite(names, out_dir: Path, jobs: int = 2, progress=print,
                 status = ("ok" if rc == 0 else f"ok ({EXIT_STATUSES[rc][0]})" if rc in EXACT_DATA_STATUSES
                           else f"FAILED ({rc})")
                 progress(f"[report] {source.stem:28s} {status:12s} {wall:7.1f} s wall")
+            if finished:
+                finished(key[1], key[0], results[key])
         time.sleep(0.2)
     # suite order, not completion order
     return {leg: {name: results[(name, leg)] for name in names} for leg in leg_models}

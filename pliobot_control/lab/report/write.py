@@ -43,7 +43,17 @@ RESULTS_BEGIN = "<!-- results:begin -->"
 RESULTS_END = "<!-- results:end -->"
 
 
-def _measure(job) -> dict:
+def recording_job(out_dir: Path, leg: str, name: str, result: dict) -> tuple | None:
+    """What `measure_recording` needs for one graph run of suite.run_suite (its scenario file,
+    recording, figure path and title), or None if the run left no exact recording."""
+    if result["returncode"] not in EXACT_DATA_STATUSES or not Path(result["record"]).is_file():
+        return None
+    stem = Path(name).stem
+    return (result["scenario"], result["record"], str(Path(out_dir) / f"{stem}.{leg}.png"),
+            f"{stem}, {leg} legs")
+
+
+def measure_recording(job) -> dict:
     """Load one recording, judge it against its scenario file and draw its figure; the summary."""
     scenario_path, record, figure, title = job
     scenario = load_scenario(scenario_path)
@@ -98,26 +108,28 @@ def _spread_json(spread) -> dict:
 def write_report(results: dict[str, dict[str, dict]], out_dir: Path, suite_wall_s: float,
                  robustness_runs=None, jobs: int = 2,
                  mirrors: dict[str, dict[str, Mirror]] | None = None,
-                 readme: Path | None = None, swings: dict | None = None) -> dict:
+                 readme: Path | None = None, swings: dict | None = None,
+                 summaries: dict | None = None) -> dict:
     """Figures and summaries from each recording of `results` (suite.run_suite), then
     DIR/report.md, DIR/metrics.json and DIR/summary.md; with `robustness_runs` (robustness.study
     over the leg models, with the probe) the spreads and a section on them, with `mirrors`
     (suite.mirror_runs) and `swings` (first_swing.first_swing per leg model) the narrative's
     figures, with `readme` its results block. The recordings are read, judged and drawn `jobs`
-    at a time. Returns metrics.json's content."""
+    at a time, but for those whose `measure_recording` summary `summaries` ({(leg model,
+    scenario): summary}) already holds. Returns metrics.json's content."""
+    summaries = dict(summaries or {})
     work, keys = [], []
     for leg, runs in results.items():
         for name, result in runs.items():
-            if result["returncode"] in EXACT_DATA_STATUSES and Path(result["record"]).is_file():
-                stem = Path(name).stem
-                work.append((result["scenario"], result["record"],
-                             str(out_dir / f"{stem}.{leg}.png"), f"{stem}, {leg} legs"))
+            job = recording_job(out_dir, leg, name, result)
+            if job is not None and (leg, name) not in summaries:
+                work.append(job)
                 keys.append((leg, name))
     if jobs > 1 and len(work) > 1:
         with multiprocessing.Pool(min(jobs, len(work))) as pool:
-            summaries = dict(zip(keys, pool.map(_measure, work)))
+            summaries.update(zip(keys, pool.map(measure_recording, work)))
     else:
-        summaries = {key: _measure(job) for key, job in zip(keys, work)}
+        summaries.update((key, measure_recording(job)) for key, job in zip(keys, work))
     all_metrics: dict[str, dict[str, dict]] = {}
     for leg, runs in results.items():
         for name, result in runs.items():
