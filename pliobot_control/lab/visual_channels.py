@@ -56,8 +56,9 @@ from pliobot_sim.model.frames import SEGMENTS
 
 VISUAL_TOPICS = (tfm.TF_TOPIC, tfm.TF_STATIC_TOPIC, ROBOT_DESCRIPTION_TOPIC, SCENE_TOPIC)
 BATCH_TICKS = 500
-"""Ticks whose /tf are computed in one vectorised call (RobotFrames.leg_transform_values, tf_messages_cdr);
-their /tf is written after the batch, at its own log time (an MCAP reader orders by log time)."""
+"""Ticks whose /tf are computed in one vectorised call (RobotFrames.leg_transform_values,
+tf_message.tf_messages_cdr); their /tf is written after the batch, at its own log time (an MCAP
+reader orders by log time)."""
 
 
 _STATES = JointStateCdr(contract.ACTUATOR_NAMES)

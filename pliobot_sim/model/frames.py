@@ -188,14 +188,6 @@ class RobotFrames:
             out[..., k, 3:] = (0.0, 0.0, 0.0, 1.0)
         return out.reshape(len(p), LEG_COUNT * LINKS_PER_LEG, 7)             # leg-major, as named
 
-    def leg_transforms_many(self, actuator_positions_m) -> list[tuple[Transform, ...]]:
-        """leg_transforms of many ticks at once, actuators (N, 8) -> N tuples of 32 transforms
-        (leg_transform_values as Transform objects)."""
-        names = self.moving_frame_names
-        return [tuple(Transform(parent, child, tuple(v[:3]), tuple(v[3:]))
-                      for (parent, child), v in zip(names, values))
-                for values in self.leg_transform_values(actuator_positions_m).tolist()]
-
     def transforms(self, position_m, orientation_xyzw, actuator_positions_m) -> tuple[Transform, ...]:
         """world -> base_link, then the legs' moving frames: one tick of /tf."""
         return (self.base_transform(position_m, orientation_xyzw),) + self.leg_transforms(actuator_positions_m)

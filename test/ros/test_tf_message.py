@@ -171,22 +171,6 @@ def test_bad_transform_is_refused_naming_it(frames):
         tfm.tf_message_cdr_reference([bad], 0)
 
 
-def test_many_ticks_at_once_are_each_ticks_own_transforms(frames):
-    """RobotFrames.leg_transforms_many (a recording's /tf, batched) against leg_transforms called
-    tick by tick: the same frames and numbers, to rounding (1e-15 m and rad)."""
-    rng = np.random.default_rng(7)
-    ticks = rng.uniform(-1e-4, 1e-4, size=(25, 8))
-    many = frames.leg_transforms_many(ticks)
-    assert len(many) == len(ticks)
-    for actuators, batch in zip(ticks, many):
-        one = frames.leg_transforms(actuators)
-        assert [(t.parent, t.child) for t in batch] == [(t.parent, t.child) for t in one]
-        np.testing.assert_allclose([t.translation + t.rotation_xyzw for t in batch],
-                                   [t.translation + t.rotation_xyzw for t in one], rtol=0, atol=1e-15)
-    with pytest.raises(ValueError, match=r"shape \(N, 8\)"):
-        frames.leg_transforms_many(ticks[:, :7])
-
-
 def _random_ticks(frames, rng, n):
     """n ticks of /tf's numbers (world -> base_link, then the 32 moving leg transforms)."""
     q = rng.normal(size=(n, 4))
@@ -225,6 +209,8 @@ def test_leg_transform_values_are_leg_transforms(frames):
         one = frames.leg_transforms(a)
         assert [(t.parent, t.child) for t in one] == list(frames.moving_frame_names)
         assert [list(t.translation + t.rotation_xyzw) for t in one] == tick
+    with pytest.raises(ValueError, match=r"shape \(N, 8\)"):
+        frames.leg_transform_values(actuators[:, :7])
 
 
 def test_many_ticks_refuse_a_bad_transform_naming_it(frames):

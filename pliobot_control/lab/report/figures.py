@@ -15,11 +15,11 @@ from pliobot_control.lab.run_data import RunData
 from pliobot_control.scenario import Scenario, leg_kinematics
 
 FOOT_CYCLES = 4
+"""Gait cycles of leg 1's foot path drawn (the run's last ones): the paper's Fig. 25."""
 MARGINS_2 = dict(left=0.075, right=0.985, bottom=0.15, top=0.9, wspace=0.28)
 MARGINS_3 = dict(left=0.055, right=0.99, bottom=0.15, top=0.9, wspace=0.3)
 """Fixed subplot margins (fractions of the figure) for the two- and three-panel figures, where
 tight_layout measured every tick label's extent (a third of a figure's drawing time)."""
-"""Gait cycles of leg 1's foot path drawn (the run's last ones): the paper's Fig. 25."""
 
 
 def plot_run(run: RunData, name: str, path: Path, scenario: Scenario | None = None) -> None:

@@ -9,8 +9,8 @@ A fresh interpreter spends about 2 s of CPU before a run's first tick: ~1.2 s im
 numba and the nodes, ~0.8 s loading the simulator's and the controller's compiled kernels from
 numba's cache. The suite's 27 graph runs paid it 27 times. Here a multiprocessing fork server
 (started by exec, not forked from the report's threads) imports graph_server_preload once: the
-imports, then one short core run in each leg model (`warm`), which loads every kernel a run
-uses and closes its pybullet client. Each graph run is then a fork of that server: no ROS context, no
+imports, then one short core run in each leg model (`warm`), which loads every kernel a run uses
+and closes its pybullet client. Each graph run is then a fork of that server: no ROS context, no
 DDS participant and no pybullet client exist before the fork, so the child starts as a fresh
 process would (its own ROS domain from `env`, its output in its own log), only warm.
 """
@@ -76,4 +76,3 @@ class GraphRunServer:
                                         name=f"pliobot-run {' '.join(argv)}")
         process.start()
         return process
-

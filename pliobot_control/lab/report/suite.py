@@ -123,7 +123,8 @@ def run_suite(names, out_dir: Path, jobs: int = 2, progress=print,
                           else f"FAILED ({rc})")
                 progress(f"[report] {source.stem:28s} {status:12s} {wall:7.1f} s wall")
             if finished:
-                finished(key[1], key[0], results[key])
+                name, leg = key
+                finished(leg, name, results[key])
         time.sleep(0.2)
     # suite order, not completion order
     return {leg: {name: results[(name, leg)] for name in names} for leg in leg_models}
