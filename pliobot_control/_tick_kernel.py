@@ -53,6 +53,7 @@ def _ik_at(name: str) -> int:
     """Where `ik_constants()`'s value `name` sits in `k`."""
     return K_IK + SCALAR_IK_CONSTANTS.index(name)
 
+
 IK_L1 = _ik_at("l1")
 IK_L_LEG = _ik_at("l_leg")
 IK_LM = _ik_at("lm")

@@ -32,6 +32,7 @@ import numpy as np
 from mcap_ros2._dynamic import serialize_dynamic
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from pliobot_msgs_py.cdr import ENCAPSULATION
 from pliobot_msgs_py.schemas import SEPARATOR, ros2msg_schema
 
 TF_MESSAGE_TYPE = "tf2_msgs/msg/TFMessage"
@@ -65,6 +66,10 @@ def stamp(stamp_ns: int) -> dict:
     return {"sec": sec, "nanosec": nanosec}
 
 
+UNIT_NORM2_RANGE = (0.999998, 1.000002)
+"""The squared norms a transform's quaternion may have: |norm - 1| <= 1e-6."""
+
+
 def _refusal(parent, child, translation, rotation) -> str | None:
     """Why tf2 would refuse this transform (numbers not finite, or a quaternion not unit to
     1e-6, which a viewer would draw as nonsense), naming it; None if it is sound."""
@@ -74,7 +79,8 @@ def _refusal(parent, child, translation, rotation) -> str | None:
                 f"{tuple(rotation)} must be 3 and 4 finite numbers")
     x, y, z, w = rotation
     norm2 = x * x + y * y + z * z + w * w
-    if not 0.999998 <= norm2 <= 1.000002:      # |norm - 1| <= 1e-6
+    low, high = UNIT_NORM2_RANGE
+    if not low <= norm2 <= high:
         return (f"transform {parent} -> {child}: rotation {tuple(rotation)} is not a unit "
                 f"quaternion (norm {math.sqrt(norm2)!r})")
     return None
@@ -145,7 +151,7 @@ def _many_layout(names: tuple[tuple[str, str], ...]) -> tuple[np.ndarray, np.dty
     """A TFMessage of these frame names with every stamp and number zero (its bytes as uint8),
     and the record dtype that overlays one message's stamps and numbers on those bytes."""
     layout, constants, offsets = _layout(names)
-    zeros = [b"\x00\x01\x00\x00", len(names)]
+    zeros = [ENCAPSULATION, len(names)]
     for items in constants:
         zeros += (0, 0, *items, *(0.0,) * 7)
     fields = {}
@@ -169,7 +175,7 @@ def tf_message_cdr(transforms: Iterable, stamp_ns: int) -> bytes:
     items = [_checked(t) for t in transforms]
     layout, constants, _ = _layout(tuple((parent, child) for parent, child, _ in items))
     sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
-    args = [b"\x00\x01\x00\x00", len(items)]
+    args = [ENCAPSULATION, len(items)]
     for (_, _, values), names in zip(items, constants):
         args += (sec, nanosec)
         args += names
@@ -192,7 +198,8 @@ def tf_messages_cdr(names: Sequence[tuple[str, str]], values, stamps_ns) -> list
                          f"got {v.shape}")
     x, y, z, w = v[..., 3], v[..., 4], v[..., 5], v[..., 6]
     norm2 = x * x + y * y + z * z + w * w             # as _refusal sums them
-    bad = ~(np.isfinite(v).all(axis=-1) & (norm2 >= 0.999998) & (norm2 <= 1.000002))
+    low, high = UNIT_NORM2_RANGE
+    bad = ~(np.isfinite(v).all(axis=-1) & (norm2 >= low) & (norm2 <= high))
     if bad.any():
         tick, k = np.argwhere(bad)[0]
         numbers = v[tick, k].tolist()

@@ -11,9 +11,9 @@ with --study, the sensitivity study of both trees at the same time, one process 
 own command: 507 core runs, no cache; the robot differs between the commits, and so does how
 long a run walks before it tips over, if it does), and with --report each tree's own report
 suite at the same time (`--jobs 1`, separate ROS domains; the suites differ: this tree's reruns
-every scenario in two leg models from eight starts, 432 core runs, 1c6905a's 105). Every figure is printed with the machine it
-came from (CPU, cores, load average, library versions, date) and the baseline's beside it. Not a
-test: it asserts nothing.
+every scenario in two leg models from eight starts, 432 core runs, 1c6905a's 105). Every figure
+is printed with the machine it came from (CPU, cores, load average, library versions, date) and
+the baseline's beside it. Not a test: it asserts nothing.
 """
 
 from __future__ import annotations
@@ -162,19 +162,14 @@ def main() -> None:
     graph = None if args.no_graph else run_json("bench_graph.py", "--baseline", str(base), "--repeats",
                                                 str(args.repeats))
     live = None if args.no_graph else run_json("bench_live.py", "--repeats", str(args.repeats))
-    study = report = None
-    for wanted, measure, name in ((args.study, study_walls_s, "study"), (args.report, report_walls_s, "report")):
-        if not wanted:
-            continue
-        try:                 # a failed side-by-side command loses its row, not the rest
-            walls = measure(base)
-        except SystemExit as failure:
-            print(f"speed.py: {failure}; the table goes without that row", file=sys.stderr)
-            continue
-        if name == "study":
-            study = walls
-        else:
-            report = walls
+    walls = {}
+    for name, measure in (("study", study_walls_s), ("report", report_walls_s)):
+        if getattr(args, name):
+            try:             # a failed side-by-side command loses its row, not the rest
+                walls[name] = measure(base)
+            except SystemExit as failure:
+                print(f"speed.py: {failure}; the table goes without that row", file=sys.stderr)
+    study, report = walls.get("study"), walls.get("report")
     baseline, this = commit_of(base), commit_of(HERE)
     rows = rows_of(tick, graph, live, study, report)
     lines = table(rows, baseline, this)
