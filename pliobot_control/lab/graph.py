@@ -59,7 +59,7 @@ from pliobot_control.mission_node import MissionNode
 from pliobot_control.mission_node import default_parameters as mission_defaults
 from pliobot_control.scenario import Scenario, ScenarioError, load_scenario
 from pliobot_msgs_py import contract
-from pliobot_msgs_py.convert import quaternion_to_yaw
+from pliobot_msgs_py.convert import NS_PER_S, quaternion_to_yaw
 from pliobot_msgs_py.diagnostics import ERROR, FAULT_KINDS, SUMMARY
 from pliobot_msgs_py.mcap_io import cdr_leading_stamp_ns, message_counts
 from pliobot_msgs_py.params import ParameterError
@@ -433,6 +433,40 @@ def who_stalled(nodes: dict[str, Any]) -> str:
     return f"pliobot_controller (no command for tick {tick})"
 
 
+_STALL_ROLES = (
+    ("pliobot_mission", "no yaw setpoint for tick {tick}"),
+    ("pliobot_controller", "no command for tick {tick}"),
+    ("pliobot_sim", "tick {tick} answered, not stepped"),
+    ("pliobot_recorder", "tick {tick} held for the recorder"),
+)
+"""What each node the lockstep waits on leaves undone when it stalls at `tick`, in the order a
+tick passes through them (watchdog text, `who_stalled_seen`)."""
+
+
+def who_stalled_seen(tick: int, answered_tick: int, setpoint_tick: int, *, yaw: bool,
+                     recording: bool, stopped: set[str] = frozenset()) -> str:
+    """As processes, from the watcher's side: which node the lockstep waits for at `tick`,
+    given the latest tick whose command (`answered_tick`) and yaw setpoint (`setpoint_tick`)
+    the watcher has seen.
+
+    A node whose process is stopped (`NodeGraph.stopped()`) and that the lockstep waits on (the
+    mission only with a yaw setpoint, the recorder only when recording) is named first, with
+    ": its process is stopped": the watcher's topics cannot tell a mission stopped halfway
+    through delivering its setpoint (the watcher has it, the controller not) from a stuck
+    controller. Otherwise the topics decide: no command for the tick is the controller's,
+    unless the setpoint it waits for is missing too; a command and no next tick, the sim's."""
+    waited_on = {"pliobot_controller", "pliobot_sim"} | ({"pliobot_mission"} if yaw else set()) \
+        | ({"pliobot_recorder"} if recording else set())
+    for name, undone in _STALL_ROLES:
+        if name in stopped and name in waited_on:
+            return f"{name} ({undone.format(tick=tick)}: its process is stopped)"
+    if answered_tick < tick:
+        name = "pliobot_mission" if yaw and setpoint_tick < tick else "pliobot_controller"
+    else:
+        name = "pliobot_sim"
+    return f"{name} ({dict(_STALL_ROLES)[name].format(tick=tick)})"
+
+
 def node_faults(nodes: dict[str, Any]) -> tuple[dict, dict]:
     """({node: {kind: count}}, {"/source on /topic": messages}) from the nodes' tallies."""
     faults, foreign = {}, {}
@@ -640,6 +674,7 @@ def run_processes(scenario: Scenario, record: str | None = None, gui: bool = Fal
         summaries: dict[str, tuple[dict, dict]] = {}
         foreign_here: dict[str, int] = {}
         duration_ns = round(scenario.duration_s * 1e9)
+        ts_ns = round(scenario_sim_config(scenario).sim.control_period_s * NS_PER_S)
 
         def on_odom(data: bytes):
             # Raw (serialised) messages: this process shares the two cores with the nodes, so
@@ -717,13 +752,9 @@ def run_processes(scenario: Scenario, record: str | None = None, gui: bool = Fal
             if seen["t_ns"] != last_ns or seen["odom"] is None:
                 last_ns, last_progress = seen["t_ns"], now
             elif now - last_progress > _stall_limit_s(stall_s, seen["t_ns"]):
-                tick = seen["t_ns"] // 1_000_000
-                if seen["rates_ns"] < seen["t_ns"]:
-                    who = (f"pliobot_mission (no yaw setpoint for tick {tick})"
-                           if yaw and seen["setpoint_ns"] < seen["t_ns"]
-                           else f"pliobot_controller (no command for tick {tick})")
-                else:
-                    who = f"pliobot_sim (tick {tick} answered, not stepped)"
+                who = who_stalled_seen(seen["t_ns"] // ts_ns, seen["rates_ns"] // ts_ns,
+                                       seen["setpoint_ns"] // ts_ns, yaw=yaw,
+                                       recording=bool(record), stopped=graph.stopped())
                 stalled = f"{who} for {now - last_progress:.1f} s"
                 break
             next_report = _report_progress(progress, scenario, seen["t_ns"] * 1e-9, next_report)

@@ -117,6 +117,23 @@ def node_command(module: str, params_file: str | Path, python: str = sys.executa
             "--ros-args", "--params-file", str(params_file), *ros_args]
 
 
+STOPPED_STATES = frozenset("Tt")
+"""/proc/PID/stat states of a process that does not run until SIGCONT: stopped by a signal (T)
+or by a tracer (t) (proc(5))."""
+
+
+def process_stopped(pid: int) -> bool:
+    """Whether process `pid` is stopped (STOPPED_STATES); False when /proc cannot say (no such
+    process, no /proc)."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return False
+    # "PID (COMM) STATE ...": COMM may hold spaces and parentheses, so split after the last ")"
+    fields = stat.rsplit(")", 1)[-1].split()
+    return bool(fields) and fields[0] in STOPPED_STATES
+
+
 def describe_status(status: int) -> str:
     """'exited with status 2', or 'was killed by SIGKILL' for a negative Popen returncode."""
     if status < 0:
@@ -186,6 +203,13 @@ class NodeGraph:
                     process.kill()
                 process.wait()
         return {name: p.returncode for name, p in self.processes.items()}
+
+    def stopped(self) -> set[str]:
+        """The nodes whose process is stopped by a signal (SIGSTOP, SIGTSTP) or a tracer, from
+        /proc; the empty set where /proc does not say (the watchdog then names the node from
+        the topics alone)."""
+        return {name for name, process in self.processes.items()
+                if process.poll() is None and process_stopped(process.pid)}
 
     def sim_ended_the_run(self) -> bool:
         """The sim exited with status 0: it reached its duration (or was stopped)."""

@@ -21,7 +21,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.serialization import serialize_message
 
 from pliobot_control.lab.core_loop import run_core
-from pliobot_control.lab.graph import load, run_in_process
+from pliobot_control.lab.graph import load, run_in_process, who_stalled_seen
 from pliobot_msgs_py import contract
 from pliobot_msgs_py.convert import array_to_joint_state, time_to_ns, yaw_setpoint_message
 from pliobot_msgs_py.mcap_io import message_counts, read_ros2_messages
@@ -285,6 +285,39 @@ def test_a_mission_that_stops_answering_is_named_by_the_watchdog(tmp_path, ros_c
     assert summary.text().splitlines()[0].startswith(
         "scenario stall: FAILED (stalled: pliobot_mission (no yaw setpoint for tick 50) for ")
     assert summary.count("timeouts") == 0          # 0.5 s: shorter than the nodes' timeouts
+
+
+STOPPED = ": its process is stopped)"
+
+
+@pytest.mark.parametrize("seen, stopped, named", [
+    # (tick, answered tick, setpoint tick, yaw, recording), stopped processes, the stall named
+    ((108, 107, 107, True, False), set(), "pliobot_mission (no yaw setpoint for tick 108)"),
+    ((108, 107, 108, True, False), set(), "pliobot_controller (no command for tick 108)"),
+    ((108, 107, 107, False, False), set(), "pliobot_controller (no command for tick 108)"),
+    ((108, 108, 108, True, True), set(), "pliobot_sim (tick 108 answered, not stepped)"),
+    # the watcher has the setpoint the controller never got: the stopped mission is named
+    ((108, 107, 108, True, False), {"pliobot_mission"},
+     "pliobot_mission (no yaw setpoint for tick 108" + STOPPED),
+    # a mission of a path is not waited on: stopped or not, the topics decide
+    ((108, 107, 107, False, False), {"pliobot_mission"},
+     "pliobot_controller (no command for tick 108)"),
+    ((108, 108, 108, True, True), {"pliobot_recorder"},
+     "pliobot_recorder (tick 108 held for the recorder" + STOPPED),
+    ((108, 108, 108, True, False), {"pliobot_recorder"},
+     "pliobot_sim (tick 108 answered, not stepped)"),
+    # two stopped: the first a tick passes through
+    ((5, 4, 4, True, False), {"pliobot_controller", "pliobot_mission"},
+     "pliobot_mission (no yaw setpoint for tick 5" + STOPPED),
+    ((5, 4, 4, True, False), {"pliobot_sim", "pliobot_controller"},
+     "pliobot_controller (no command for tick 5" + STOPPED),
+])
+def test_the_processes_watchdog_names_the_node_the_lockstep_waits_on(seen, stopped, named):
+    """pliobot-run --processes names a stall from the watcher's topics, and first names a node
+    the lockstep waits on whose process is stopped (NodeGraph.stopped())."""
+    tick, answered, setpoint, yaw, recording = seen
+    assert who_stalled_seen(tick, answered, setpoint, yaw=yaw, recording=recording,
+                            stopped=stopped) == named
 
 
 def test_a_refused_command_of_the_graphs_own_controller_changes_nothing_but_is_reported(

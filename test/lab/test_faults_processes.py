@@ -9,6 +9,7 @@ always one this test started.
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 import sys
 import time
@@ -19,7 +20,7 @@ import rclpy
 import yaml
 from rclpy.context import Context
 
-from pliobot_control.lab.graph import load, run_in_process
+from pliobot_control.lab.graph import load, node_parameters, run_in_process
 from pliobot_control.lab.start_nodes import DomainInUse, DomainLock
 
 BIN = Path(sys.executable).parent
@@ -102,7 +103,7 @@ import threading  # noqa: E402
 
 from pliobot_control.lab import graph as graph_module  # noqa: E402
 from pliobot_control.lab.core_loop import run_core  # noqa: E402
-from pliobot_control.lab.graph import run_processes  # noqa: E402
+from pliobot_control.lab.graph import run_processes, scenario_sim_config  # noqa: E402
 from pliobot_msgs_py import contract  # noqa: E402
 from pliobot_msgs_py.mcap_io import read_ros2_messages  # noqa: E402
 
@@ -121,26 +122,63 @@ def started_graphs(monkeypatch):
     return graphs
 
 
-def _when_ticking(graphs, at_tick, action, seen_ticks):
-    """Run `action(graph)` in a thread once the run has passed `at_tick` (polled from the
-    recording's growing odometry count is not possible while it is written, so from a probe
-    of the watcher's progress: `seen_ticks()`)."""
+def _when_ticking(graphs, at_tick, seen_ticks, fault, then=None):
+    """In a thread, once the watcher has seen tick `at_tick`: freeze the sim (SIGSTOP), wait
+    until the watcher has every tick it published, call `fault(graph)` (signal the node under
+    test), let the sim go on (SIGCONT), then call `then(graph)`.
+
+    The frozen sim makes the moment of the fault known: the watcher's view lags the run on a
+    loaded machine (once by hundreds of ticks), and a fault sent late may miss the run. Returns
+    (thread, at): `at["tick"]` is the sim's tick at the fault, for the test to check that the
+    run had room left for what it tests."""
+    at = {}
+
     def body():
-        if _wait(lambda: graphs and seen_ticks() >= at_tick, timeout_s=120.0, period_s=0.005):
-            action(graphs[0])
+        if not _wait(lambda: graphs and seen_ticks() >= at_tick, timeout_s=120.0,
+                     period_s=0.005):
+            return
+        graph = graphs[0]
+        sim = graph.processes["pliobot_sim"]
+        sim.send_signal(signal.SIGSTOP)
+        try:
+            at["tick"] = _steady(seen_ticks)
+            fault(graph)
+        finally:
+            sim.send_signal(signal.SIGCONT)
+        if then is not None:
+            then(graph)
     thread = threading.Thread(target=body, daemon=True)
     thread.start()
-    return thread
+    return thread, at
 
 
-def _progress_probe():
-    """A progress callback for run_processes that remembers the latest sim time printed, and
-    the tick count it implies."""
-    state = {"t": 0.0}
+def _steady(value, quiet_s=0.3, timeout_s=30.0):
+    """`value()` once it has not changed for `quiet_s` (the watcher caught up with a frozen
+    sim)."""
+    latest, since = value(), time.monotonic()
+    deadline = since + timeout_s
+    while time.monotonic() - since < quiet_s and time.monotonic() < deadline:
+        time.sleep(0.01)
+        if value() != latest:
+            latest, since = value(), time.monotonic()
+    return latest
+
+
+def _progress_probe(scenario):
+    """A progress callback for run_processes called at every turn of its watch loop (it is
+    `continuous`, as a terminal's bar is), and a function giving the latest tick the watcher has
+    seen."""
+    period_s = scenario_sim_config(scenario).sim.control_period_s
+    state = {"tick": 0}
 
     def progress(line):
-        state["t"] = float(line.split("sim time")[1].split("/")[0])
-    return progress, lambda: round(state["t"] * 1000)
+        state["tick"] = round(line.t_s / period_s)
+    progress.continuous = True
+    return progress, lambda: state["tick"]
+
+
+def _ticks(scenario):
+    return round(scenario.duration_s / scenario_sim_config(scenario).sim.control_period_s)
 
 
 def _core_poses(scenario):
@@ -157,12 +195,13 @@ def _recorded_poses(record):
 
 
 def test_a_node_killed_by_sigkill_is_named_with_its_signal(tmp_path, started_graphs):
-    progress, ticks = _progress_probe()
     scenario = load(_scenario_file(tmp_path, "killed", duration_s=1.0))
-    thread = _when_ticking(started_graphs, 100, lambda g: g.processes["pliobot_controller"].kill(),
-                           ticks)
+    progress, ticks = _progress_probe(scenario)
+    thread, at = _when_ticking(started_graphs, 100, ticks,
+                               lambda g: g.processes["pliobot_controller"].kill())
     summary = run_processes(scenario, progress=progress, max_wall_s=120.0)
     thread.join(timeout=10)
+    assert at["tick"] < _ticks(scenario), at
     assert not summary.completed and summary.status == 1
     assert summary.reason == "pliobot_controller was killed by SIGKILL", summary.reason
     assert summary.text().splitlines()[0] == (
@@ -175,19 +214,19 @@ def test_a_mission_stopped_for_seconds_is_waited_for_and_the_run_stays_exact(tmp
     """SIGSTOP to the mission for 2.3 s, past the nodes' 2 s timeouts: the lockstep waits (no
     wall time stands in for its setpoints), the waits are reported, and the recording is bit
     for bit the core loop's; exit status 7 (timeouts)."""
-    progress, ticks = _progress_probe()
     scenario = load(_scenario_file(tmp_path, "stopped", duration_s=0.5))
+    progress, ticks = _progress_probe(scenario)
 
-    def pause(graph):
-        mission = graph.processes["pliobot_mission"]
-        mission.send_signal(signal.SIGSTOP)
+    def resume(graph):
         time.sleep(2.3)
-        mission.send_signal(signal.SIGCONT)
+        graph.processes["pliobot_mission"].send_signal(signal.SIGCONT)
 
-    thread = _when_ticking(started_graphs, 100, pause, ticks)
+    thread, at = _when_ticking(started_graphs, 100, ticks, lambda g: g.processes[
+        "pliobot_mission"].send_signal(signal.SIGSTOP), then=resume)
     record = tmp_path / "stopped.mcap"
     summary = run_processes(scenario, str(record), progress=progress, max_wall_s=120.0)
     thread.join(timeout=30)
+    assert at["tick"] < _ticks(scenario), at
     assert summary.completed, summary.reason
     assert _recorded_poses(record) == _core_poses(scenario)
     assert summary.count("timeouts") >= 1 and summary.status == 7, summary.text()
@@ -195,14 +234,19 @@ def test_a_mission_stopped_for_seconds_is_waited_for_and_the_run_stays_exact(tmp
 
 
 def test_a_mission_stopped_for_good_is_named_by_the_watchdog(tmp_path, started_graphs):
-    progress, ticks = _progress_probe()
+    """SIGSTOP to the mission for good: the watchdog ends the run after stall_s and names the
+    mission, whose process it finds stopped (the watcher may hold the setpoint the controller
+    never got, see who_stalled_seen); exit status 3, every node stopped."""
     scenario = load(_scenario_file(tmp_path, "frozen", duration_s=1.0))
-    thread = _when_ticking(started_graphs, 100, lambda g: g.processes["pliobot_mission"]
-                           .send_signal(signal.SIGSTOP), ticks)
+    progress, ticks = _progress_probe(scenario)
+    thread, at = _when_ticking(started_graphs, 100, ticks, lambda g: g.processes[
+        "pliobot_mission"].send_signal(signal.SIGSTOP))
     summary = run_processes(scenario, progress=progress, max_wall_s=120.0, stall_s=1.5)
     thread.join(timeout=10)
+    assert at["tick"] < _ticks(scenario), at
     assert not summary.completed and summary.status == 3, summary.text()
-    assert summary.stalled.startswith("pliobot_mission (no yaw setpoint for tick "), summary.stalled
+    assert re.fullmatch(r"pliobot_mission \(no yaw setpoint for tick \d+: its process is "
+                        r"stopped\) for \d+\.\d s", summary.stalled), summary.stalled
     assert all(p.poll() is not None for p in started_graphs[0].processes.values())
 
 
@@ -286,19 +330,22 @@ def test_a_recorder_stopped_half_a_second_loses_nothing(tmp_path, started_graphs
     hundred ticks, past the writers' keep-last 100, and those messages would be lost. The sim
     waits for the recorder instead: every message is recorded, the run bit for bit the core
     loop's, exit status 0."""
-    progress, ticks = _progress_probe()
     scenario = load(_scenario_file(tmp_path, "paused_recorder", duration_s=0.5))
+    progress, ticks = _progress_probe(scenario)
 
-    def pause(graph):
-        recorder = graph.processes["pliobot_recorder"]
-        recorder.send_signal(signal.SIGSTOP)
+    def resume(graph):
         time.sleep(0.5)
-        recorder.send_signal(signal.SIGCONT)
+        graph.processes["pliobot_recorder"].send_signal(signal.SIGCONT)
 
-    thread = _when_ticking(started_graphs, 100, pause, ticks)
+    thread, at = _when_ticking(started_graphs, 100, ticks, lambda g: g.processes[
+        "pliobot_recorder"].send_signal(signal.SIGSTOP), then=resume)
     record = tmp_path / "paused_recorder.mcap"
     summary = run_processes(scenario, str(record), progress=progress, max_wall_s=120.0)
     thread.join(timeout=30)
+    window = node_parameters(scenario, str(record))["pliobot_sim"]["node.recorder_window_ticks"]
+    # the recorder stopped at or before the sim's tick, with the run longer than the window:
+    # the sim had to wait
+    assert at["tick"] + window < _ticks(scenario), (at, window)
     _complete_and_exact(summary, record, scenario)
     assert summary.recorder_waits > 0        # the handshake held the sim back
 
@@ -317,14 +364,14 @@ def test_a_processes_recording_beside_a_cpu_hog_holds_every_message(tmp_path, st
     them would only make the test slower)."""
     scenario = load(_scenario_file(tmp_path, "hogged", duration_s=0.5))
     record = tmp_path / "hogged.mcap"
-    progress, ticks = _progress_probe()
+    progress, ticks = _progress_probe(scenario)
     hogs = []
 
     def starve(graph):
         os.setpriority(os.PRIO_PROCESS, graph.processes["pliobot_recorder"].pid, 19)
         hogs.extend(_hog(60) for _ in range(os.cpu_count() or 2))
 
-    thread = _when_ticking(started_graphs, 50, starve, ticks)
+    thread, _ = _when_ticking(started_graphs, 50, ticks, starve)
     try:
         summary = run_processes(scenario, str(record), progress=progress, max_wall_s=300.0)
     finally:

@@ -81,6 +81,26 @@ def test_a_node_deaf_to_sigint_is_killed_after_the_timeout(tmp_path):
     assert start_nodes.shell_status(statuses["deaf"]) == 128 + signal.SIGKILL
 
 
+def test_a_node_stopped_by_a_signal_is_reported_until_it_continues(tmp_path):
+    """SIGSTOP makes a node's process state T in /proc; NodeGraph.stopped() names it (and
+    no other) until SIGCONT; a process that has exited, or no such pid, is not stopped."""
+    ready = tmp_path / "ready"
+    graph = NodeGraph([("paused", [sys.executable, "-c", IGNORES_SIGINT, str(ready)]),
+                       ("running", [sys.executable, "-c", IGNORES_SIGINT, str(ready)])])
+    graph.start()
+    try:
+        assert _wait(ready.exists) and graph.stopped() == set()
+        graph.processes["paused"].send_signal(signal.SIGSTOP)
+        assert _wait(lambda: graph.stopped() == {"paused"})
+        graph.processes["paused"].send_signal(signal.SIGCONT)
+        assert _wait(lambda: graph.stopped() == set())
+    finally:
+        statuses = graph.stop(timeout_s=0.5)
+    assert statuses == {"paused": -signal.SIGKILL, "running": -signal.SIGKILL}
+    assert not start_nodes.process_stopped(graph.processes["paused"].pid)
+    assert graph.stopped() == set()
+
+
 def test_start_nodes_names_the_node_that_died_and_exits_with_its_status(tmp_path):
     """The real nodes with a gain the controller refuses: it exits with status 2, the others
     are stopped, and `python -m ...start_nodes` says which node and ends with that status."""
