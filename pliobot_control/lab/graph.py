@@ -455,8 +455,11 @@ def who_stalled_seen(tick: int, answered_tick: int, setpoint_tick: int, *, yaw: 
     through delivering its setpoint (the watcher has it, the controller not) from a stuck
     controller. Otherwise the topics decide: no command for the tick is the controller's,
     unless the setpoint it waits for is missing too; a command and no next tick, the sim's."""
-    waited_on = {"pliobot_controller", "pliobot_sim"} | ({"pliobot_mission"} if yaw else set()) \
-        | ({"pliobot_recorder"} if recording else set())
+    waited_on = {"pliobot_controller", "pliobot_sim"}
+    if yaw:
+        waited_on.add("pliobot_mission")
+    if recording:
+        waited_on.add("pliobot_recorder")
     for name, undone in _STALL_ROLES:
         if name in stopped and name in waited_on:
             return f"{name} ({undone.format(tick=tick)}: its process is stopped)"

@@ -1,5 +1,5 @@
 """Faults that need the nodes as processes: a second graph on the domain, a node killed or
-stopped, signals to pliobot-run, a recorder under CPU load. Each run is short (0.3-1 s of sim
+stopped, signals to pliobot-run, a recorder under CPU load. Each run is short (0.3-3 s of sim
 time); each test asserts the named failure and exit status, or a result bit for bit the core
 loop's (the graph equals it, test_core_loop). Every run uses the test session's own
 ROS_DOMAIN_ID (test/conftest.py): the tests run one at a time, so a "second graph" here is
@@ -21,7 +21,7 @@ import yaml
 from rclpy.context import Context
 
 from pliobot_control.lab.graph import load, node_parameters, run_in_process
-from pliobot_control.lab.start_nodes import DomainInUse, DomainLock
+from pliobot_control.lab.start_nodes import DomainInUse, DomainLock, process_stopped
 
 BIN = Path(sys.executable).parent
 RUN = BIN / "pliobot-run"
@@ -128,10 +128,11 @@ def _when_ticking(graphs, at_tick, seen_ticks, fault, then=None):
     test), let the sim go on (SIGCONT), then call `then(graph)`.
 
     The frozen sim makes the moment of the fault known: the watcher's view lags the run on a
-    loaded machine (once by hundreds of ticks), and a fault sent late may miss the run. Returns
-    (thread, at): `at["tick"]` is the sim's tick at the fault, for the test to check that the
-    run had room left for what it tests."""
-    at = {}
+    loaded machine (by 0.3 s of wall time, a whole 0.5 s run, at least once), so a fault sent
+    on the watcher's word alone may come after the run. Returns (thread, at): `at["tick"]` is
+    the sim's tick at the fault, None when the sim had ended before it could be frozen (no
+    fault sent), for the test to check that the run had room left for what it tests."""
+    at = {"tick": None}
 
     def body():
         if not _wait(lambda: graphs and seen_ticks() >= at_tick, timeout_s=120.0,
@@ -141,6 +142,9 @@ def _when_ticking(graphs, at_tick, seen_ticks, fault, then=None):
         sim = graph.processes["pliobot_sim"]
         sim.send_signal(signal.SIGSTOP)
         try:
+            if not _wait(lambda: process_stopped(sim.pid) or sim.poll() is not None,
+                         timeout_s=10.0, period_s=0.001) or sim.poll() is not None:
+                return                     # the run ended first
             at["tick"] = _steady(seen_ticks)
             fault(graph)
         finally:
@@ -195,13 +199,13 @@ def _recorded_poses(record):
 
 
 def test_a_node_killed_by_sigkill_is_named_with_its_signal(tmp_path, started_graphs):
-    scenario = load(_scenario_file(tmp_path, "killed", duration_s=1.0))
+    scenario = load(_scenario_file(tmp_path, "killed", duration_s=2.0))
     progress, ticks = _progress_probe(scenario)
     thread, at = _when_ticking(started_graphs, 100, ticks,
                                lambda g: g.processes["pliobot_controller"].kill())
     summary = run_processes(scenario, progress=progress, max_wall_s=120.0)
     thread.join(timeout=10)
-    assert at["tick"] < _ticks(scenario), at
+    assert at["tick"] is not None, "the run ended before the fault"
     assert not summary.completed and summary.status == 1
     assert summary.reason == "pliobot_controller was killed by SIGKILL", summary.reason
     assert summary.text().splitlines()[0] == (
@@ -214,7 +218,7 @@ def test_a_mission_stopped_for_seconds_is_waited_for_and_the_run_stays_exact(tmp
     """SIGSTOP to the mission for 2.3 s, past the nodes' 2 s timeouts: the lockstep waits (no
     wall time stands in for its setpoints), the waits are reported, and the recording is bit
     for bit the core loop's; exit status 7 (timeouts)."""
-    scenario = load(_scenario_file(tmp_path, "stopped", duration_s=0.5))
+    scenario = load(_scenario_file(tmp_path, "stopped", duration_s=2.0))
     progress, ticks = _progress_probe(scenario)
 
     def resume(graph):
@@ -226,7 +230,7 @@ def test_a_mission_stopped_for_seconds_is_waited_for_and_the_run_stays_exact(tmp
     record = tmp_path / "stopped.mcap"
     summary = run_processes(scenario, str(record), progress=progress, max_wall_s=120.0)
     thread.join(timeout=30)
-    assert at["tick"] < _ticks(scenario), at
+    assert at["tick"] is not None, "the run ended before the fault"
     assert summary.completed, summary.reason
     assert _recorded_poses(record) == _core_poses(scenario)
     assert summary.count("timeouts") >= 1 and summary.status == 7, summary.text()
@@ -237,13 +241,13 @@ def test_a_mission_stopped_for_good_is_named_by_the_watchdog(tmp_path, started_g
     """SIGSTOP to the mission for good: the watchdog ends the run after stall_s and names the
     mission, whose process it finds stopped (the watcher may hold the setpoint the controller
     never got, see who_stalled_seen); exit status 3, every node stopped."""
-    scenario = load(_scenario_file(tmp_path, "frozen", duration_s=1.0))
+    scenario = load(_scenario_file(tmp_path, "frozen", duration_s=2.0))
     progress, ticks = _progress_probe(scenario)
     thread, at = _when_ticking(started_graphs, 100, ticks, lambda g: g.processes[
         "pliobot_mission"].send_signal(signal.SIGSTOP))
     summary = run_processes(scenario, progress=progress, max_wall_s=120.0, stall_s=1.5)
     thread.join(timeout=10)
-    assert at["tick"] < _ticks(scenario), at
+    assert at["tick"] is not None, "the run ended before the fault"
     assert not summary.completed and summary.status == 3, summary.text()
     assert re.fullmatch(r"pliobot_mission \(no yaw setpoint for tick \d+: its process is "
                         r"stopped\) for \d+\.\d s", summary.stalled), summary.stalled
@@ -330,7 +334,7 @@ def test_a_recorder_stopped_half_a_second_loses_nothing(tmp_path, started_graphs
     hundred ticks, past the writers' keep-last 100, and those messages would be lost. The sim
     waits for the recorder instead: every message is recorded, the run bit for bit the core
     loop's, exit status 0."""
-    scenario = load(_scenario_file(tmp_path, "paused_recorder", duration_s=0.5))
+    scenario = load(_scenario_file(tmp_path, "paused_recorder", duration_s=2.0))
     progress, ticks = _progress_probe(scenario)
 
     def resume(graph):
@@ -345,7 +349,9 @@ def test_a_recorder_stopped_half_a_second_loses_nothing(tmp_path, started_graphs
     window = node_parameters(scenario, str(record))["pliobot_sim"]["node.recorder_window_ticks"]
     # the recorder stopped at or before the sim's tick, with the run longer than the window:
     # the sim had to wait
-    assert at["tick"] + window < _ticks(scenario), (at, window)
+    assert at["tick"] is not None and at["tick"] + window < _ticks(scenario), (at, window)
+    print(f"the recorder stopped at tick {at['tick']} (asked for 100), the sim waited for it on "
+          f"{summary.recorder_waits} ticks")
     _complete_and_exact(summary, record, scenario)
     assert summary.recorder_waits > 0        # the handshake held the sim back
 
@@ -362,7 +368,7 @@ def test_a_processes_recording_beside_a_cpu_hog_holds_every_message(tmp_path, st
     topic of a long run under load): the sim waits for it, every message is recorded, bit for
     bit the core loop's. The hogs start and stop with the run's ticking part (start-up under
     them would only make the test slower)."""
-    scenario = load(_scenario_file(tmp_path, "hogged", duration_s=0.5))
+    scenario = load(_scenario_file(tmp_path, "hogged", duration_s=1.0))
     record = tmp_path / "hogged.mcap"
     progress, ticks = _progress_probe(scenario)
     hogs = []
@@ -371,7 +377,7 @@ def test_a_processes_recording_beside_a_cpu_hog_holds_every_message(tmp_path, st
         os.setpriority(os.PRIO_PROCESS, graph.processes["pliobot_recorder"].pid, 19)
         hogs.extend(_hog(60) for _ in range(os.cpu_count() or 2))
 
-    thread, _ = _when_ticking(started_graphs, 50, ticks, starve)
+    thread, at = _when_ticking(started_graphs, 50, ticks, starve)
     try:
         summary = run_processes(scenario, str(record), progress=progress, max_wall_s=300.0)
     finally:
@@ -379,7 +385,7 @@ def test_a_processes_recording_beside_a_cpu_hog_holds_every_message(tmp_path, st
         for hog in hogs:
             hog.kill()
             hog.wait()
-    assert hogs
+    assert hogs and at["tick"] is not None, "the run ended before the hogs started"
     # Exact and complete; the sim may have waited past its 2 s timeout for the starved recorder,
     # which the summary reports (status 7), but nothing else.
     assert summary.completed and summary.missing == {}, summary.text()
