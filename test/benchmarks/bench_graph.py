@@ -8,7 +8,8 @@ and the recording's size per sim second. Prints tables; asserts nothing.
 tree) run side by side: every repeat runs each mode once for each baseline and once for this
 tree, alternately (the order reversed every other repeat), each in a fresh child interpreter
 with that tree first on its path (`PYTHONPATH=PATH`, this venv), so all share the machine's
-load; the table gives the median real-time factors and their ratios (this tree / baseline).
+load; the table gives the median real-time factors and their ratios (this tree / baseline),
+then each repeat's ratio of the two runs side by side (with `--json`, under "ratios").
 The child finds the runner where that commit has it (`pliobot_control.lab.graph`, or the older
 `pliobot_control.runner`) and the scenario in that tree's config/scenarios/, and does one short
 untimed in-process run first (numba's cache, imports).
@@ -150,15 +151,29 @@ def side_by_side(args, modes: list[str]) -> None:
                         for who in trees if who != "this tree")
         line += f" {statistics.median(sizes):9.3f}" if sizes else f" {'-':>9s}"
         print(line)
+    paired = {(who, mode): paired_ratios(results[("this tree", mode)], results[(who, mode)])
+              for who in trees if who != "this tree" for mode in modes}
+    print("ratio per repeat (this tree / baseline, runs of one repeat paired), min / median / max:")
+    for (who, mode), ratios in paired.items():
+        print(f"  {mode:22s} {who:10s} {min(ratios):.2f} / {statistics.median(ratios):.2f} / "
+              f"{max(ratios):.2f}x")
     if args.json and len(bases) == 1:
         args.json.write_text(json.dumps({"baseline": _commit(bases[0]), "this": _commit(ours),
                                          "scenario": args.scenario, "sim_s": args.sim_s, "rows": {
-            mode: {"baseline": median[("baseline", mode)], "this": median[("this tree", mode)]}
+            mode: {"baseline": median[("baseline", mode)], "this": median[("this tree", mode)],
+                   "ratios": paired[("baseline", mode)]}
             for mode in modes}}, indent=1))
     print("spread (min-max RTF): " + "; ".join(
         f"{mode} " + ", ".join(f"{who} {min(r['rtf'] for r in results[(who, mode)]):.2f}-"
                                f"{max(r['rtf'] for r in results[(who, mode)]):.2f}"
                                for who in trees) for mode in modes))
+
+
+def paired_ratios(ours: list[dict], theirs: list[dict]) -> list[float]:
+    """This tree's real-time factor over the baseline's, repeat by repeat: the two ran next to
+    each other, so each ratio saw one load of the machine (their spread is the benchmark's
+    own, which the ratio of two medians hides)."""
+    return [mine["rtf"] / base["rtf"] for mine, base in zip(ours, theirs)]
 
 
 def _commit(tree: Path) -> str:

@@ -118,13 +118,14 @@ def report_walls_s(baseline: Path) -> dict[str, float]:
 
 
 def rows_of(tick: dict, graph: dict | None, live: dict | None, study: dict | None,
-            report: dict | None = None) -> list[tuple[str, float | None, float, str]]:
-    """(what, baseline or None, this, unit) rows; the live view's against the run without it
-    (the baseline has no live view)."""
+            report: dict | None = None) -> list[tuple]:
+    """(what, baseline or None, this, unit[, per-repeat ratios]) rows; the live view's against
+    the run without it (the baseline has no live view)."""
     rows = [(f"simulator core, {key}", value["baseline"], value["this"], "RTF")
             for key, value in tick["rows"].items()]
     if graph:
-        rows += [(f"node graph, {key}", value["baseline"], value["this"], "RTF")
+        rows += [(f"node graph, {key}", value["baseline"], value["this"], "RTF",
+                  value.get("ratios", ()))
                  for key, value in graph["rows"].items()]
     if live:
         without = live["rows"]["without --live"]
@@ -140,11 +141,15 @@ def rows_of(tick: dict, graph: dict | None, live: dict | None, study: dict | Non
 
 
 def table(rows, baseline: str, this: str) -> list[str]:
+    """The markdown table; a row's ratio of medians is followed by the range of its per-repeat
+    ratios where the benchmark gives them ("1.79x (1.52-1.91)")."""
     lines = [f"| what | unit | {baseline} (baseline) | {this} | ratio |", "|---|---|---:|---:|---:|"]
-    for what, base, mine, unit in rows:
+    for what, base, mine, unit, *per_repeat in rows:
         ratio = mine / base if unit == "RTF" else base / mine     # always "times faster"
         shown = "(without)" if "(ratio: to without)" in what else f"{base:.3g}"
-        lines.append(f"| {what} | {unit} | {shown} | {mine:.3g} | {ratio:.2f}x |")
+        ratios = per_repeat[0] if per_repeat else ()
+        spread = f" ({min(ratios):.2f}-{max(ratios):.2f})" if len(ratios) > 1 else ""
+        lines.append(f"| {what} | {unit} | {shown} | {mine:.3g} | {ratio:.2f}x{spread} |")
     return lines
 
 
@@ -189,7 +194,9 @@ def main() -> None:
         "RTF = simulated seconds per wall second; ratio = how many times faster this commit is. The "
         "simulator core's rows come from test/benchmarks/bench_tick.py (open-loop trot at S = 1 mm; "
         "'alone' replays recorded rates, 'with the controller' computes them every tick), the node "
-        "graph's from test/benchmarks/bench_graph.py. Each ratio is one invocation's; between "
+        "graph's from test/benchmarks/bench_graph.py, whose rows give in brackets the range of the "
+        "repeats' own ratios (the two trees' runs of one repeat, side by side). Each ratio is one "
+        "invocation's; between "
         "invocations on this shared machine they move by 10-20 % (docs/model.md section 6 gives five "
         "runs of the walking core). Where the time goes and what the floor is: docs/model.md section 6 "
         "(the simulator) and docs/decisions.md#graph-tick (the graph).",
