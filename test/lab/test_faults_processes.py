@@ -331,15 +331,29 @@ def _complete_and_exact(summary, record, scenario):
 
 def test_a_recorder_stopped_half_a_second_loses_nothing(tmp_path, started_graphs):
     """SIGSTOP to the recorder for 0.5 s: without the handshake the run would go on some
-    hundred ticks, past the writers' keep-last 100, and those messages would be lost. The sim
-    waits for the recorder instead: every message is recorded, the run bit for bit the core
-    loop's, exit status 0."""
+    hundred ticks, past the writers' keep-last 100, and those messages would be lost. Instead
+    the sim stays within the window of what the recorder holds while it is stopped: every
+    message is recorded, the run bit for bit the core loop's, exit status 0.
+
+    What holds the sim varies: mostly the handshake (the sim counts its waits); in 2 of 14
+    runs beside two busy loops the graph did not step at all while the recorder was stopped,
+    no wait counted, and went on with it, with the same result (a publish to the stopped
+    reader blocking is the likely cause, not established). So this test asserts the window,
+    not the count; the handshake's rule is checked tick by tick in
+    test/sim/test_sim_node_recorder_window.py, and its waits for a starved recorder by the
+    CPU-hog test below."""
     scenario = load(_scenario_file(tmp_path, "paused_recorder", duration_s=2.0))
     progress, ticks = _progress_probe(scenario)
+    seen_while_stopped = []
 
     def resume(graph):
-        time.sleep(0.5)
-        graph.processes["pliobot_recorder"].send_signal(signal.SIGCONT)
+        recorder = graph.processes["pliobot_recorder"]
+        _wait(lambda: process_stopped(recorder.pid), timeout_s=10.0, period_s=0.001)
+        end = time.monotonic() + 0.5
+        while time.monotonic() < end:
+            seen_while_stopped.append(ticks())
+            time.sleep(0.01)
+        recorder.send_signal(signal.SIGCONT)
 
     thread, at = _when_ticking(started_graphs, 100, ticks, lambda g: g.processes[
         "pliobot_recorder"].send_signal(signal.SIGSTOP), then=resume)
@@ -347,13 +361,15 @@ def test_a_recorder_stopped_half_a_second_loses_nothing(tmp_path, started_graphs
     summary = run_processes(scenario, str(record), progress=progress, max_wall_s=120.0)
     thread.join(timeout=30)
     window = node_parameters(scenario, str(record))["pliobot_sim"]["node.recorder_window_ticks"]
-    # the recorder stopped at or before the sim's tick, with the run longer than the window:
-    # the sim had to wait
+    # the recorder stopped at or before the sim's tick, the run longer than the window, so
+    # the sim had to be held
     assert at["tick"] is not None and at["tick"] + window < _ticks(scenario), (at, window)
-    print(f"the recorder stopped at tick {at['tick']} (asked for 100), the sim waited for it on "
+    assert seen_while_stopped and max(seen_while_stopped) <= at["tick"] + window, (
+        at, max(seen_while_stopped))
+    print(f"the recorder stopped at tick {at['tick']}, the sim at most at tick "
+          f"{max(seen_while_stopped)} while it was, the sim waited for it on "
           f"{summary.recorder_waits} ticks")
     _complete_and_exact(summary, record, scenario)
-    assert summary.recorder_waits > 0        # the handshake held the sim back
 
 
 def _hog(seconds):
