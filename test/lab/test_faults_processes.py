@@ -254,6 +254,25 @@ def test_a_mission_stopped_for_good_is_named_by_the_watchdog(tmp_path, started_g
     assert all(p.poll() is not None for p in started_graphs[0].processes.values())
 
 
+def test_a_recorder_stopped_for_good_is_named_by_the_watchdog(tmp_path, started_graphs):
+    """SIGSTOP to the recorder for good: the sim steps at most the window past what it holds,
+    then waits; the watchdog ends the run after stall_s and names the recorder, whose process
+    it finds stopped (the topics alone would name the sim: its tick answered, not stepped);
+    exit status 3, every node stopped."""
+    scenario = load(_scenario_file(tmp_path, "frozen_recorder", duration_s=2.0))
+    progress, ticks = _progress_probe(scenario)
+    thread, at = _when_ticking(started_graphs, 100, ticks, lambda g: g.processes[
+        "pliobot_recorder"].send_signal(signal.SIGSTOP))
+    summary = run_processes(scenario, str(tmp_path / "frozen_recorder.mcap"), progress=progress,
+                            max_wall_s=120.0, stall_s=1.5)
+    thread.join(timeout=10)
+    assert at["tick"] is not None, "the run ended before the fault"
+    assert not summary.completed and summary.status == 3, summary.text()
+    assert re.fullmatch(r"pliobot_recorder \(tick \d+ held for the recorder: its process is "
+                        r"stopped\) for \d+\.\d s", summary.stalled), summary.stalled
+    assert all(p.poll() is not None for p in started_graphs[0].processes.values())
+
+
 # ---------------------------------------------------------------- signals to pliobot-run
 
 from pliobot_msgs_py.mcap_io import message_counts  # noqa: E402
