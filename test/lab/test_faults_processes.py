@@ -356,9 +356,10 @@ def test_a_recorder_stopped_half_a_second_loses_nothing(tmp_path, started_graphs
 
     What holds the sim varies: mostly the handshake (the sim counts its waits); in 2 of 14
     runs beside two busy loops the graph did not step at all while the recorder was stopped,
-    no wait counted, and went on with it, with the same result (a publish to the stopped
-    reader blocking is the likely cause, not established). So this test asserts the window,
-    not the count; the handshake's rule is checked tick by tick in
+    no wait counted, and went on with it, with the same result: the recorder had been stopped
+    holding the lock of its shared-memory port, on which the sim's and the controller's
+    publishes then wait (py-spy, docs/decisions.md#recorder-handshake). So this test asserts
+    the window, not the count; the handshake's rule is checked tick by tick in
     test/sim/test_sim_node_recorder_window.py, and its waits for a starved recorder by the
     CPU-hog test below."""
     scenario = load(_scenario_file(tmp_path, "paused_recorder", duration_s=2.0))
