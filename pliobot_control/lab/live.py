@@ -7,8 +7,11 @@
 
 Open it in Foxglove (Open connection, Foxglove WebSocket, ws://127.0.0.1:8765) with
 docs/foxglove/pliobot.json. The relay's rclpy node subscribes to every contract topic
-(pliobot_msgs_py.contract) with the topic's reliability and durability, as the recorder does, and
-forwards each message's CDR bytes untouched on a channel of the same name, schema (`ros2msg`,
+(pliobot_msgs_py.contract) with the topic's reliability and durability, as the recorder does:
+from the graph's own publishers only (pliobot_msgs_py.ros.senders; a foreign publisher's messages
+are counted in `foreign`, never shown), not woken per message but taking what is waiting every
+`TAKE_PERIOD_S` in publication order. It forwards each message's CDR bytes untouched on a
+channel of the same name, schema (`ros2msg`,
 pliobot_msgs_py.schemas) and offered QoS (pliobot_msgs_py.ros.rosbag2_metadata), logged at its own
 sim-time stamp; the server's clock is the graph's `/clock`. From what it receives it adds what the
 nodes do not publish: `/tf` (tf2_msgs/TFMessage, pliobot_msgs_py.ros.tf_message) from the
@@ -31,17 +34,19 @@ from __future__ import annotations
 import threading
 
 import rclpy
+from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.qos import QoSProfile
 from rclpy.serialization import deserialize_message, serialize_message
 from std_msgs.msg import String
 
+from pliobot_control.lab.visual_channels import actuator_positions, tick_tf_cdr
 from pliobot_msgs_py import contract
 from pliobot_msgs_py.mcap_io import STAMP_FIRST_TYPES, cdr_leading_stamp_ns, cdr_odometry_pose
 from pliobot_msgs_py.ros import tf_message as tfm
 from pliobot_msgs_py.ros.rosbag2_metadata import offered_qos_profiles
 from pliobot_msgs_py.ros.scene import (ROBOT_DESCRIPTION_TOPIC, SCENE_TOPIC, SCENE_TYPE,
                                        SceneGeometry, Trail, scene_markers_cdr)
+from pliobot_msgs_py.ros.senders import identified_subscription, take_in_arrival_order
 from pliobot_msgs_py.schemas import ros2msg_schema
 from pliobot_sim.config import SimConfig
 from pliobot_sim.description import robot_description, robot_frames, scene_dimensions
@@ -56,7 +61,10 @@ except ImportError:                     # pragma: no cover - exercised where the
 
 NODE_NAME = "pliobot_live"
 DEFAULT_PORT = 8765
-READER_DEPTH = 1000
+TAKE_PERIOD_S = 0.01
+"""Wall time between the relay's takes of what its subscriptions hold (s, > 0): a viewer draws
+at its screen's rate, and a wake-up per message cost an in-process run about a quarter of its
+speed (test/benchmarks/bench_live.py; docs/decisions.md#live-batched)."""
 
 
 PENDING_TICKS = 100
@@ -100,6 +108,7 @@ class LiveRelay:
         self._next_tf_ns = 0
         self._next_scene_ns = 0
         self.relayed_count = 0
+        self.foreign: dict[str, int] = {}         # "/source on /topic": messages not shown
 
         self.fox = foxglove.Context()
         self.server = foxglove.start_server(name="pliobot", host=host, port=port, context=self.fox,
@@ -118,12 +127,11 @@ class LiveRelay:
 
         self.node = rclpy.create_node(NODE_NAME, context=context)
         self._subscriptions = [
-            self.node.create_subscription(
-                topic.msg_type, topic.name, self._callback(topic),
-                QoSProfile(history=topic.qos.history, depth=max(topic.qos.depth, READER_DEPTH),
-                           reliability=topic.qos.reliability, durability=topic.qos.durability),
-                raw=True)
+            identified_subscription(self.node, topic, self._callback(topic), self._on_foreign(topic),
+                                    senders=contract.senders_of(topic), wake=False)
             for topic in contract.TOPICS]
+        self.node.create_timer(TAKE_PERIOD_S, self._take,
+                               clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._executor = None
         self._thread = None
 
@@ -152,6 +160,15 @@ class LiveRelay:
             self.channels[channel.topic].log(latched[0], log_time=latched[1], sink_id=client.id)
 
     # -- the graph's messages ----------------------------------------------------------------
+
+    def _take(self) -> None:
+        take_in_arrival_order(self._subscriptions)
+
+    def _on_foreign(self, topic):
+        def count(source: str) -> None:
+            key = f"{source} on {topic.name}"
+            self.foreign[key] = self.foreign.get(key, 0) + 1
+        return count
 
     def _callback(self, topic):
         stamped = topic.type_name in STAMP_FIRST_TYPES
@@ -193,19 +210,17 @@ class LiveRelay:
             for old in [s for s in pending if s < stamp_ns]:
                 del pending[old]
         self._next_tf_ns = stamp_ns + self.tf_period_ns
-        self._derive(pose, deserialize_message(states, contract.ACTUATOR_STATES.msg_type), stamp_ns)
+        _, actuators = actuator_positions(states)
+        if actuators is not None:           # else not the contract's eight actuators: nothing to draw
+            self._derive(pose, actuators, stamp_ns)
 
-    def _derive(self, pose, states, stamp_ns: int) -> None:
-        """/tf and, once a scene period has passed, /pliobot/scene, from one tick's pose and states."""
-        order = {name: i for i, name in enumerate(states.name)}
-        try:
-            actuators = [states.position[order[name]] for name in contract.ACTUATOR_NAMES]
-        except (KeyError, IndexError):
-            return                          # not the contract's eight actuators: nothing to draw
+    def _derive(self, pose, actuators: list[float], stamp_ns: int) -> None:
+        """/tf and, once a scene period has passed, /pliobot/scene, from one tick's pose and its
+        eight actuator positions."""
         position = (pose.x, pose.y, pose.z)
         orientation = (pose.qx, pose.qy, pose.qz, pose.qw)
-        self._log(tfm.TF_TOPIC, tfm.tf_message_cdr(self.frames.transforms(position, orientation, actuators),
-                                                   stamp_ns), stamp_ns)
+        tf_data, = tick_tf_cdr(self.frames, [stamp_ns], [position + orientation], [actuators])
+        self._log(tfm.TF_TOPIC, tf_data, stamp_ns)
         self.trail.add(position)
         if stamp_ns < self._next_scene_ns or self._feet_data is None:
             return

@@ -65,7 +65,19 @@ _STATES = JointStateCdr(contract.ACTUATOR_NAMES)
 """The sim's /pliobot/actuator_states layout, read without decoding (others are decoded)."""
 
 
-def _actuator_states(data) -> tuple[int, list[float] | None]:
+def tick_tf_cdr(frames, stamps_ns, poses, actuators) -> list[bytes]:
+    """Each tick's /tf (tf2_msgs/TFMessage CDR): world -> base_link from its pose (x y z qx qy
+    qz qw), then the legs' moving frames from its eight actuator positions, the kinematics in
+    one vectorised call for all ticks (RobotFrames.leg_transform_values). Byte for byte
+    `tf_message_cdr(frames.transforms(...), stamp)` of each (test/ros/test_tf_message.py)."""
+    names = ((WORLD_FRAME, BASE_FRAME),) + frames.moving_frame_names
+    values = np.empty((len(stamps_ns), len(names), 7))
+    values[:, 0] = poses
+    values[:, 1:] = frames.leg_transform_values(actuators)
+    return tfm.tf_messages_cdr(names, values, stamps_ns)
+
+
+def actuator_positions(data) -> tuple[int, list[float] | None]:
     """(stamp_ns, the eight actuator positions in ACTUATOR_NAMES order) of an actuator-states
     message; None for the positions if it does not name each actuator with a position."""
     fixed = _STATES.read(data)
@@ -140,16 +152,14 @@ def add_visual_channels(path, out_path=None, config: SimConfig | None = None,
                 poses, states, feet, path_xy = {}, {}, None, None
                 scene_at = {"next_ns": 0}
                 paired = []        # ticks awaiting their /tf, computed BATCH_TICKS at a time
-                tf_names = ((WORLD_FRAME, BASE_FRAME),) + frames.moving_frame_names
 
                 def flush():
                     """The buffered ticks' /tf (one vectorised kinematics call) and scenes."""
                     if not paired:
                         return
-                    values = np.empty((len(paired), len(tf_names), 7))
-                    values[:, 0] = [(p.x, p.y, p.z, p.qx, p.qy, p.qz, p.qw) for _, _, p, *_ in paired]
-                    values[:, 1:] = frames.leg_transform_values([p[3] for p in paired])
-                    tf_data = tfm.tf_messages_cdr(tf_names, values, [p[0] for p in paired])
+                    tf_data = tick_tf_cdr(frames, [p[0] for p in paired],
+                                          [(p.x, p.y, p.z, p.qx, p.qy, p.qz, p.qw)
+                                           for _, _, p, *_ in paired], [p[3] for p in paired])
                     for (stamp, t, pose, actuators, feet_data, path_now), data in zip(paired, tf_data):
                         position, orientation = (pose.x, pose.y, pose.z), (pose.qx, pose.qy, pose.qz, pose.qw)
                         emit(tfm.TF_TOPIC, data, t)
@@ -182,7 +192,7 @@ def add_visual_channels(path, out_path=None, config: SimConfig | None = None,
                         poses[pose.stamp_ns] = pose
                         stamp = pose.stamp_ns
                     elif channel.topic == contract.ACTUATOR_STATES.name:
-                        stamp, states[stamp] = _actuator_states(message.data)
+                        stamp, states[stamp] = actuator_positions(message.data)
                     elif channel.topic == contract.FOOT_CONTACTS.name:
                         feet = message.data
                         continue

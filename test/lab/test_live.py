@@ -1,7 +1,8 @@
 """The live view (pliobot_control.lab.live) with a real WebSocket client on localhost.
 
-A stand-in for the sim node publishes the contract's /clock, odometry, actuator states, foot
-contacts and the latched path through rclpy; the relay serves them on a Foxglove WebSocket. A
+Stand-ins named as the graph's sim and mission publish the contract's /clock, odometry, actuator
+states, foot contacts and the latched path through rclpy; the relay serves them on a Foxglove
+WebSocket, and a foreign node's odometry is counted, never served. A
 `websockets` client speaking the Foxglove WebSocket protocol (JSON advertise / subscribe, binary
 message frames: opcode 1, subscription id, log time, CDR payload) must see every contract topic and
 the visual ones advertised, receive messages it decodes with mcap_ros2 from the advertised schema,
@@ -53,13 +54,21 @@ def _stamp(msg, ns: int) -> None:
 
 @pytest.fixture
 def graph(ros_context):
+    """The relay, stand-ins named as the graph's sim and mission (the relay shows only the
+    graph's own publishers), and a foreign node publishing odometry too."""
     relay = LiveRelay(ros_context, port=0, tf_period_s=TF_PERIOD_NS * 1e-9)
-    sim = rclpy.create_node("stand_in_sim", context=ros_context)
-    topics = (contract.CLOCK, contract.ODOM, contract.ACTUATOR_STATES, contract.FOOT_CONTACTS, contract.PATH)
+    sim = rclpy.create_node(contract.GRAPH_NODES["sim"], context=ros_context)
+    mission = rclpy.create_node(contract.GRAPH_NODES["mission"], context=ros_context)
+    intruder = rclpy.create_node("intruder", context=ros_context)
+    topics = (contract.CLOCK, contract.ODOM, contract.ACTUATOR_STATES, contract.FOOT_CONTACTS)
     pubs = {t.name: sim.create_publisher(t.msg_type, t.name, t.qos) for t in topics}
+    pubs[contract.PATH.name] = mission.create_publisher(contract.PATH.msg_type, contract.PATH.name,
+                                                        contract.PATH.qos)
+    pubs["intruder"] = intruder.create_publisher(contract.ODOM.msg_type, contract.ODOM.name,
+                                                 contract.ODOM.qos)
     executor = SingleThreadedExecutor(context=ros_context)
-    executor.add_node(relay.node)
-    executor.add_node(sim)
+    for node in (relay.node, sim, mission, intruder):
+        executor.add_node(node)
 
     def spin():
         try:
@@ -73,7 +82,8 @@ def graph(ros_context):
     yield relay, pubs
     executor.shutdown(timeout_sec=1.0)
     thread.join(timeout=5.0)
-    sim.destroy_node()
+    for node in (sim, mission, intruder):
+        node.destroy_node()
     relay.close()
 
 
@@ -140,6 +150,10 @@ def test_a_websocket_client_sees_the_run(graph):
                     received[subscriptions[sub]["topic"]].append((log_time, decoders[sub](frame[13:])))
 
         drain(lambda: received[ROBOT_DESCRIPTION_TOPIC] and received[TF_STATIC_TOPIC] and received[contract.PATH.name])
+        foreign = contract.ODOM.msg_type()
+        _stamp(foreign.header.stamp, 500_000)              # between ticks 0 and 1: not the graph's
+        pubs["intruder"].publish(foreign)
+        assert _wait(lambda: relay.foreign)
         ticks = [_publish_tick(pubs, k, rng) for k in range(1, TICKS + 1)]
         drain(lambda: len(received[TF_TOPIC]) >= 3 and len(received[contract.ODOM.name]) >= TICKS
               and received[SCENE_TOPIC])
@@ -161,5 +175,7 @@ def test_a_websocket_client_sees_the_run(graph):
         assert (base.transform.rotation.z, base.transform.rotation.w) == (p.orientation.z, p.orientation.w)
     for log_time, odom in received[contract.ODOM.name]:
         assert odom.header.stamp.sec * 1_000_000_000 + odom.header.stamp.nanosec == log_time
+    assert [log_time for log_time, _ in received[contract.ODOM.name]] == sorted(by_stamp)
+    assert relay.foreign == {f"/intruder on {contract.ODOM.name}": 1}
     scene = received[SCENE_TOPIC][0][1]
     assert {m.ns for m in scene.markers} >= {"body", "legs", "feet", "ground_force", "path"}

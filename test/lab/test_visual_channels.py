@@ -22,14 +22,16 @@ import pytest
 from mcap.reader import make_reader
 
 from pliobot_control.lab import graph
-from pliobot_control.lab.visual_channels import add_visual_channels
+from pliobot_control.lab.visual_channels import add_visual_channels, tick_tf_cdr
 from pliobot_msgs_py import contract
 from pliobot_msgs_py.mcap_io import message_counts, read_ros2_messages
 from pliobot_msgs_py.names import BASE_FRAME, FOOT_NAMES, WORLD_FRAME
 from pliobot_msgs_py.ros.scene import ROBOT_DESCRIPTION_TOPIC, SCENE_TOPIC
 from pliobot_msgs_py.ros.rosbag2_metadata import type_hash
-from pliobot_msgs_py.ros.tf_message import TF_QOS, TF_STATIC_QOS, TF_STATIC_TOPIC, TF_TOPIC
-from pliobot_sim.description import robot_description
+from pliobot_msgs_py.ros.tf_message import (TF_QOS, TF_STATIC_QOS, TF_STATIC_TOPIC, TF_TOPIC,
+                                            tf_message_cdr)
+from pliobot_sim.config import SimConfig
+from pliobot_sim.description import robot_description, robot_frames
 from quaternion_oracle import compose, rotate
 
 SCENARIO = """\
@@ -145,3 +147,20 @@ def test_base_transform_is_odom_and_feet_stand_where_the_simulator_recorded_them
         worst = max(worst, float(np.max(np.abs(np.array(heights) - np.array(feet[stamp])))))
     print(f"{len(tf)} ticks; largest foot height difference against /pliobot/foot_contacts: {worst:.3g} m")
     assert worst < TOL_M
+
+
+def test_tick_tf_cdr_is_the_per_tick_encoding_byte_for_byte():
+    """The vectorised /tf of several ticks (what the recording and the live view send) equals
+    encoding each tick's RobotFrames.transforms with tf_message_cdr, for random poses and
+    actuator positions within the leg's stroke."""
+    frames = robot_frames(SimConfig())
+    rng = np.random.default_rng(11)
+    n = 12
+    q = rng.normal(size=(n, 4))
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    poses = np.hstack([rng.uniform(-0.1, 0.1, size=(n, 3)), q])
+    actuators = rng.uniform(-1e-4, 1e-4, size=(n, 8))
+    stamps = sorted(rng.integers(0, 10**12, size=n).tolist())
+    batch = tick_tf_cdr(frames, stamps, poses, actuators)
+    assert batch == [tf_message_cdr(frames.transforms(tuple(p[:3]), tuple(p[3:]), a), stamp)
+                     for p, a, stamp in zip(poses, actuators, stamps)]
