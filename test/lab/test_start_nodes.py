@@ -84,12 +84,13 @@ def test_a_node_deaf_to_sigint_is_killed_after_the_timeout(tmp_path):
 def test_a_node_stopped_by_a_signal_is_reported_until_it_continues(tmp_path):
     """SIGSTOP makes a node's process state T in /proc; NodeGraph.stopped() names it (and
     no other) until SIGCONT; a process that has exited, or no such pid, is not stopped."""
-    ready = tmp_path / "ready"
-    graph = NodeGraph([("paused", [sys.executable, "-c", IGNORES_SIGINT, str(ready)]),
-                       ("running", [sys.executable, "-c", IGNORES_SIGINT, str(ready)])])
+    ready = {name: tmp_path / name for name in ("paused", "running")}
+    graph = NodeGraph([(name, [sys.executable, "-c", IGNORES_SIGINT, str(path)])
+                       for name, path in ready.items()])
     graph.start()
     try:
-        assert _wait(ready.exists) and graph.stopped() == set()
+        assert _wait(lambda: all(path.exists() for path in ready.values()))
+        assert graph.stopped() == set()
         graph.processes["paused"].send_signal(signal.SIGSTOP)
         assert _wait(lambda: graph.stopped() == {"paused"})
         graph.processes["paused"].send_signal(signal.SIGCONT)
