@@ -63,8 +63,9 @@ NODE_NAME = "pliobot_live"
 DEFAULT_PORT = 8765
 TAKE_PERIOD_S = 0.01
 """Wall time between the relay's takes of what its subscriptions hold (s, > 0): a viewer draws
-at its screen's rate, and a wake-up per message cost an in-process run about a quarter of its
-speed (test/benchmarks/bench_live.py; docs/decisions.md#live-batched)."""
+at its screen's rate, and a wake-up per message on the graph's executor slowed an in-process run
+with a client to 0.45x of its speed without the view, against 0.6x taken in batches
+(test/benchmarks/bench_live.py; docs/decisions.md#live-batched)."""
 
 
 PENDING_TICKS = 100

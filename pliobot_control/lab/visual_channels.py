@@ -69,7 +69,7 @@ def tick_tf_cdr(frames, stamps_ns, poses, actuators) -> list[bytes]:
     """Each tick's /tf (tf2_msgs/TFMessage CDR): world -> base_link from its pose (x y z qx qy
     qz qw), then the legs' moving frames from its eight actuator positions, the kinematics in
     one vectorised call for all ticks (RobotFrames.leg_transform_values). Byte for byte
-    `tf_message_cdr(frames.transforms(...), stamp)` of each (test/ros/test_tf_message.py)."""
+    `tf_message_cdr(frames.transforms(...), stamp)` of each (test/lab/test_visual_channels.py)."""
     names = ((WORLD_FRAME, BASE_FRAME),) + frames.moving_frame_names
     values = np.empty((len(stamps_ns), len(names), 7))
     values[:, 0] = poses
