@@ -413,6 +413,21 @@ def complete_recording(record, scenario: Scenario) -> dict[str, int]:
     return add_visual_channels(record, config=scenario_sim_config(scenario))
 
 
+_STALL_ROLES = {
+    "pliobot_mission": "no yaw setpoint for tick {tick}",
+    "pliobot_controller": "no command for tick {tick}",
+    "pliobot_sim": "tick {tick} answered, not stepped",
+    "pliobot_recorder": "tick {tick} held for the recorder",
+}
+"""What each node the lockstep waits on leaves undone when it stalls at `tick`, in the order a
+tick passes through them (the watchdog's text, `who_stalled` and `who_stalled_seen`)."""
+
+
+def _stalled(name: str, tick: int, why: str = "") -> str:
+    """'pliobot_mission (no yaw setpoint for tick 50)', with `why` appended inside the brackets."""
+    return f"{name} ({_STALL_ROLES[name].format(tick=tick)}{why})"
+
+
 def who_stalled(nodes: dict[str, Any]) -> str:
     """In-process: which node the lockstep waits for, and for what (the sim waits for a command;
     the controller may wait for its setpoint; the recorder's handshake may hold the sim)."""
@@ -424,23 +439,13 @@ def who_stalled(nodes: dict[str, Any]) -> str:
     if waiting_for:
         return waiting_for
     if controller is None:
-        return f"pliobot_controller (no command for tick {tick})"
+        return _stalled("pliobot_controller", tick)
     if controller._answered_ns >= stamp:
-        return f"pliobot_sim (tick {tick} answered, not stepped)"
+        return _stalled("pliobot_sim", tick)
     if stamp in controller._odom and stamp in controller._states and controller._needs_setpoint() \
             and stamp not in controller._setpoints:
-        return f"pliobot_mission (no yaw setpoint for tick {tick})"
-    return f"pliobot_controller (no command for tick {tick})"
-
-
-_STALL_ROLES = (
-    ("pliobot_mission", "no yaw setpoint for tick {tick}"),
-    ("pliobot_controller", "no command for tick {tick}"),
-    ("pliobot_sim", "tick {tick} answered, not stepped"),
-    ("pliobot_recorder", "tick {tick} held for the recorder"),
-)
-"""What each node the lockstep waits on leaves undone when it stalls at `tick`, in the order a
-tick passes through them (watchdog text, `who_stalled_seen`)."""
+        return _stalled("pliobot_mission", tick)
+    return _stalled("pliobot_controller", tick)
 
 
 def who_stalled_seen(tick: int, answered_tick: int, setpoint_tick: int, *, yaw: bool,
@@ -460,14 +465,13 @@ def who_stalled_seen(tick: int, answered_tick: int, setpoint_tick: int, *, yaw: 
         waited_on.add("pliobot_mission")
     if recording:
         waited_on.add("pliobot_recorder")
-    for name, undone in _STALL_ROLES:
+    for name in _STALL_ROLES:
         if name in stopped and name in waited_on:
-            return f"{name} ({undone.format(tick=tick)}: its process is stopped)"
+            return _stalled(name, tick, ": its process is stopped")
     if answered_tick < tick:
-        name = "pliobot_mission" if yaw and setpoint_tick < tick else "pliobot_controller"
-    else:
-        name = "pliobot_sim"
-    return f"{name} ({dict(_STALL_ROLES)[name].format(tick=tick)})"
+        return _stalled("pliobot_mission" if yaw and setpoint_tick < tick
+                        else "pliobot_controller", tick)
+    return _stalled("pliobot_sim", tick)
 
 
 def node_faults(nodes: dict[str, Any]) -> tuple[dict, dict]:

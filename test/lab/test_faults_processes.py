@@ -156,6 +156,11 @@ def _when_ticking(graphs, at_tick, seen_ticks, fault, then=None):
     return thread, at
 
 
+def _signal(name, sig):
+    """A fault for `_when_ticking`: `sig` to the node `name`."""
+    return lambda graph: graph.processes[name].send_signal(sig)
+
+
 def _steady(value, quiet_s=0.3, timeout_s=30.0):
     """`value()` once it has not changed for `quiet_s` (the watcher caught up with a frozen
     sim)."""
@@ -202,7 +207,7 @@ def test_a_node_killed_by_sigkill_is_named_with_its_signal(tmp_path, started_gra
     scenario = load(_scenario_file(tmp_path, "killed", duration_s=2.0))
     progress, ticks = _progress_probe(scenario)
     thread, at = _when_ticking(started_graphs, 100, ticks,
-                               lambda g: g.processes["pliobot_controller"].kill())
+                               _signal("pliobot_controller", signal.SIGKILL))
     summary = run_processes(scenario, progress=progress, max_wall_s=120.0)
     thread.join(timeout=10)
     assert at["tick"] is not None, "the run ended before the fault"
@@ -225,8 +230,8 @@ def test_a_mission_stopped_for_seconds_is_waited_for_and_the_run_stays_exact(tmp
         time.sleep(2.3)
         graph.processes["pliobot_mission"].send_signal(signal.SIGCONT)
 
-    thread, at = _when_ticking(started_graphs, 100, ticks, lambda g: g.processes[
-        "pliobot_mission"].send_signal(signal.SIGSTOP), then=resume)
+    thread, at = _when_ticking(started_graphs, 100, ticks,
+                               _signal("pliobot_mission", signal.SIGSTOP), then=resume)
     record = tmp_path / "stopped.mcap"
     summary = run_processes(scenario, str(record), progress=progress, max_wall_s=120.0)
     thread.join(timeout=30)
@@ -243,8 +248,8 @@ def test_a_mission_stopped_for_good_is_named_by_the_watchdog(tmp_path, started_g
     never got, see who_stalled_seen); exit status 3, every node stopped."""
     scenario = load(_scenario_file(tmp_path, "frozen", duration_s=2.0))
     progress, ticks = _progress_probe(scenario)
-    thread, at = _when_ticking(started_graphs, 100, ticks, lambda g: g.processes[
-        "pliobot_mission"].send_signal(signal.SIGSTOP))
+    thread, at = _when_ticking(started_graphs, 100, ticks,
+                               _signal("pliobot_mission", signal.SIGSTOP))
     summary = run_processes(scenario, progress=progress, max_wall_s=120.0, stall_s=1.5)
     thread.join(timeout=10)
     assert at["tick"] is not None, "the run ended before the fault"
@@ -261,8 +266,8 @@ def test_a_recorder_stopped_for_good_is_named_by_the_watchdog(tmp_path, started_
     exit status 3, every node stopped."""
     scenario = load(_scenario_file(tmp_path, "frozen_recorder", duration_s=2.0))
     progress, ticks = _progress_probe(scenario)
-    thread, at = _when_ticking(started_graphs, 100, ticks, lambda g: g.processes[
-        "pliobot_recorder"].send_signal(signal.SIGSTOP))
+    thread, at = _when_ticking(started_graphs, 100, ticks,
+                               _signal("pliobot_recorder", signal.SIGSTOP))
     summary = run_processes(scenario, str(tmp_path / "frozen_recorder.mcap"), progress=progress,
                             max_wall_s=120.0, stall_s=1.5)
     thread.join(timeout=10)
@@ -375,8 +380,8 @@ def test_a_recorder_stopped_half_a_second_loses_nothing(tmp_path, started_graphs
             time.sleep(0.01)
         recorder.send_signal(signal.SIGCONT)
 
-    thread, at = _when_ticking(started_graphs, 100, ticks, lambda g: g.processes[
-        "pliobot_recorder"].send_signal(signal.SIGSTOP), then=resume)
+    thread, at = _when_ticking(started_graphs, 100, ticks,
+                               _signal("pliobot_recorder", signal.SIGSTOP), then=resume)
     record = tmp_path / "paused_recorder.mcap"
     summary = run_processes(scenario, str(record), progress=progress, max_wall_s=120.0)
     thread.join(timeout=30)

@@ -13,6 +13,7 @@ from rclpy.parameter import Parameter
 from rclpy.serialization import serialize_message
 
 from pliobot_msgs_py import contract
+from pliobot_msgs_py.cdr import NS_PER_S
 from pliobot_sim.sim_node import SimNode
 
 RATES = np.zeros(len(contract.ACTUATOR_NAMES))
@@ -20,7 +21,7 @@ RATES = np.zeros(len(contract.ACTUATOR_NAMES))
 
 def _announcement(tick: int, ts_ns: int) -> bytes:
     msg = contract.RECORDED.msg_type()
-    msg.clock.sec, msg.clock.nanosec = divmod(tick * ts_ns, 1_000_000_000)
+    msg.clock.sec, msg.clock.nanosec = divmod(tick * ts_ns, NS_PER_S)
     return serialize_message(msg)
 
 
