@@ -1,25 +1,39 @@
 """The simulator's per-tick arithmetic around Bullet, compiled (numba): the command and the state.
 
-`command` clamps a tick's eight displacement rates (rate saturation, then the stroke) and gives
-the clamped displacements and the effective rates; `state` assembles a tick's state from the
+`command` clamps a tick's eight displacement rates (rate saturation, then the stroke) into the
+commanded displacements and the effective rates; `state` assembles a tick's state from the
 base's pose and velocity (pybullet's), the legs' end-of-tick feet and the contact forces, and
-says whether it is inside the divergence limits. `Simulator.step` calls each once per tick; per
-sub-step Python then does only the pybullet calls and the leg model's contact kernel
-(legs/_contact_kernel.py). Each is the Python form it replaces (test/sim/reference_sim.py), in
-the same operations and order, compiled IEEE-strict (no fastmath, no FMA contraction), so the
-trajectory is bit-identical (test/sim/test_tick_kernels.py); the one exception is stated there.
+says whether it is inside the divergence limits. For the compiled leg models
+(legs.base.CompiledContactLegs) the tick is fused into two calls: `tick_start` (the command, then
+the legs' motion over the tick) and `tick_end` (the actuator forces, then the state), so that
+per sub-step Python does only the pybullet calls and the contact kernel's
+(legs/_contact_kernel.py); any other leg model goes method by method through `command` and
+`state`. Each is the Python form it replaces (test/sim/reference_sim.py), in the same
+operations and order, compiled IEEE-strict (no fastmath, no FMA contraction), so the trajectory is
+bit-identical (test/sim/test_tick_kernels.py); the one exception is stated there.
 
-`state` writes one float64 array, STATE_SIZE long, laid out by the S_* slices below; SimState's
-arrays are views into it (a fresh array per tick).
+The simulator's constants and command live in one record (pliobot_sim.model.compiled), its
+fields SIM_FIELDS; `state` writes one float64 array, STATE_SIZE long, laid out by the S_* slices
+below, of which SimState's arrays are views (a fresh array per tick).
 """
 
 from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from pliobot_sim._bullet_rotation import rotation
+from pliobot_sim.legs._motion_kernels import actuator_forces_record, advance_record
+
+SIM_FIELDS = [("p_cmd", np.float64, (8,)), ("v", np.float64, (8,)), ("rate_limit", np.float64, ()),
+              ("stroke", np.float64, ()), ("ts", np.float64, ()), ("gravity", np.float64, ()),
+              ("speed_limit", np.float64, ()), ("penetration_limit", np.float64, ()), ("d_offset", np.int64, ())]
+"""The simulator's record: the displacements commanded (m) and their rates over the last tick
+(m/s), updated in place; the rate saturation (m/s), the stroke (m), the control period (s),
+gravity (m/s^2), the divergence limits on the body's speed (m/s) and the penetration (m), and
+where the sole centres D start in the legs' 108 points."""
 
 # state layout (float64 offsets)
 S_POS = slice(0, 3)
@@ -33,19 +47,26 @@ S_F = slice(30, 38)            # actuator forces (N)
 S_FEET = slice(38, 50)         # sole centres D, world (4, 3)
 S_FN = slice(50, 54)           # per foot normal force (N)
 S_FT = slice(54, 62)           # per foot tangential force, world (4, 2)
-STATE_SIZE = 62
+S_PEN = 62                     # the deepest sole corner this tick (m)
+STATE_SIZE = 63
 
 # returned by `state`: the state is inside the limits, or which check the slow path should name
 STATE_OK = 0
 STATE_OUTSIDE = 1
+# returned by `tick_start` in place of a rate's index: every rate was finite; some displacement is
+# out of the linkage's reach (the caller names it)
+COMMAND_OK = -1
+COMMAND_UNREACHABLE = -2
 
 
 @njit(cache=True)
-def command(rates, p_cmd, rate_limit, stroke, ts, p_out, rate_out):
-    """The tick's command from the requested `rates` (8,) and the last displacements `p_cmd`:
-    p_out = clip(p_cmd + clip(rates, +-rate_limit) ts, +-stroke), rate_out = (p_out - p_cmd) / ts.
-    Returns (index of the first non-finite rate or -1, the number of actuators clamped); with a
-    non-finite rate nothing is written."""
+def command(rates, sim):
+    """The tick's command from the requested `rates` (8,) and the last displacements, in the
+    record `sim` (SIM_FIELDS): p_cmd <- clip(p_cmd + clip(rates, +-rate_limit) ts, +-stroke),
+    v = (the new p_cmd - the old) / ts. Returns (index of the first non-finite rate or
+    COMMAND_OK, the number of actuators clamped); with a non-finite rate nothing is written."""
+    r_ = sim[0]
+    p_cmd, rate_out, rate_limit, stroke, ts = r_.p_cmd, r_.v, r_.rate_limit, r_.stroke, r_.ts
     for m in range(8):
         if not math.isfinite(rates[m]):
             return m, 0
@@ -57,22 +78,25 @@ def command(rates, p_cmd, rate_limit, stroke, ts, p_out, rate_out):
         clipped = min(max(target, -stroke), stroke)
         if limited != r or clipped != target:
             clamped += 1
-        p_out[m] = clipped
         rate_out[m] = (clipped - p_cmd[m]) / ts
-    return -1, clamped
+        p_cmd[m] = clipped
+    return COMMAND_OK, clamped
 
 
 @njit(cache=True)
-def state(pos, orn, lin, ang, points_end, d_offset, sole_rise, corner_fn, corner_ft, p, v, force,
-          max_penetration, speed_limit, penetration_limit, out):
+def state(pos, orn, lin, ang, points_end, sole_rise, corner_fn, corner_ft, force, max_penetration, sim, out):
     """Fill `out` (STATE_SIZE,) with a tick's state: the base's `pos`, `orn` (x, y, z, w), `lin`,
-    `ang` (pybullet's tuples; the rotation as Bullet computes it, pliobot_sim._bullet_rotation), the yaw atan2(2(wz + xy), 1 - 2(y^2 +
-    z^2)), the actuators' `p`, `v`, `force` (8,), the sole centres D in the world (the legs'
-    end-of-tick points `points_end` (108,) from `d_offset`, turned by the rotation, moved by `pos`, risen
-    by `sole_rise`) and per foot the sum of its four corners' `corner_fn` (16,), `corner_ft`
-    (16, 2). Returns STATE_OK, or STATE_OUTSIDE if some value is not finite, the body's speed
-    reaches 0.999 `speed_limit` or `max_penetration` exceeds `penetration_limit` (the caller then
-    names it)."""
+    `ang` (pybullet's tuples; the rotation as Bullet computes it, pliobot_sim._bullet_rotation),
+    the yaw atan2(2(wz + xy), 1 - 2(y^2 + z^2)), the actuators' displacements and rates (the
+    record `sim`'s p_cmd, v) and `force` (8,), the sole centres D in the world (the legs'
+    end-of-tick points `points_end` (108,) from d_offset, turned by the rotation, moved by `pos`,
+    risen by `sole_rise`), per foot the sum of its four corners' `corner_fn` (16,), `corner_ft`
+    (16, 2), and `max_penetration`. Returns STATE_OK, or STATE_OUTSIDE if some value is not
+    finite, the body's speed reaches 0.999 speed_limit or `max_penetration` exceeds
+    penetration_limit (the caller then names it)."""
+    r_ = sim[0]
+    p, v, d_offset = r_.p_cmd, r_.v, r_.d_offset
+    speed_limit, penetration_limit = r_.speed_limit, r_.penetration_limit
     rot = rotation(orn)
     for j in range(3):
         out[j] = pos[j]
@@ -97,6 +121,7 @@ def state(pos, orn, lin, ang, points_end, d_offset, sole_rise, corner_fn, corner
         for c in range(2):
             out[54 + 2 * i + c] = (corner_ft[k, c] + corner_ft[k + 1, c] + corner_ft[k + 2, c]
                                    + corner_ft[k + 3, c])
+    out[S_PEN] = max_penetration
     for j in range(7):
         if not math.isfinite(out[j]):
             return STATE_OUTSIDE
@@ -108,3 +133,29 @@ def state(pos, orn, lin, ang, points_end, d_offset, sole_rise, corner_fn, corner
     if not (speed2 < bound * bound) or not max_penetration <= penetration_limit:
         return STATE_OUTSIDE
     return STATE_OK
+
+
+@njit(cache=True)
+def tick_start(rates, sim, motion, legs):
+    """A compiled leg model's tick up to its sub-steps: `command`, then the sole corners' deepest
+    point reset and the legs' motion to the new displacements (legs._motion_kernels.advance over
+    the record `motion`; `legs` the leg model's record). Returns (`command`'s first value, or
+    COMMAND_UNREACHABLE if a displacement is out of the linkage's reach, the number clamped)."""
+    bad, clamped = command(rates, sim)
+    if bad != COMMAND_OK:
+        return bad, clamped
+    r_ = sim[0]
+    legs[0].pen = 0.0
+    if not advance_record(r_.p_cmd, r_.ts, motion):
+        return COMMAND_UNREACHABLE, clamped
+    return COMMAND_OK, clamped
+
+
+@njit(cache=True)
+def tick_end(pos, orn, lin, ang, orn_substep, sim, motion, legs, out):
+    """A compiled leg model's tick after its sub-steps: the actuator forces along the tick's motion
+    (legs._motion_kernels.actuator_forces, the last sub-step's orientation `orn_substep`), then
+    `state` from the base's state now and the records. Returns `state`'s verdict."""
+    r_, m, w = sim[0], motion[0], legs[0]
+    actuator_forces_record(orn_substep, r_.gravity, w.foot_wrench, r_.p_cmd, motion)
+    return state(pos, orn, lin, ang, m.xh[1], w.sole_rise, w.corner_fn, w.corner_ft, m.force, w.pen, sim, out)

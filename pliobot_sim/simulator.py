@@ -24,9 +24,9 @@ import numpy as np
 from pliobot_msgs_py.names import ACTUATOR_NAMES
 from pliobot_sim import _tick_kernels as tk
 from pliobot_sim.bullet import connect, pb
-from pliobot_sim.model.compiled import entry_point
+from pliobot_sim.model.compiled import entry_point, field, record
 from pliobot_sim.config import SimConfig
-from pliobot_sim.legs.base import LegModel
+from pliobot_sim.legs.base import CompiledContactLegs, LegModel
 from pliobot_sim.legs.compliant import CompliantLegs
 from pliobot_sim.legs.rigid import RigidLegs
 from pliobot_sim.model import hinge as hinge_model
@@ -65,6 +65,37 @@ class SimState:
     clamped_rate_count: int
 
 
+class TickState(SimState):
+    """A SimState over one tick's float64 buffer, as `Simulator.step` returns it: the buffer laid
+    out by pliobot_sim/_tick_kernels' S_* slices, each array field a view of it made when first
+    read (then kept), so a tick pays for the views its reader takes (a view costs about as much
+    as a sixth of the kernel that fills the buffer; a controller reads two or three fields of
+    twelve). It is a SimState in every other way: the same fields, values and types,
+    dataclasses.fields, repr, pickling."""
+
+    _VIEWS = {"position_m": (tk.S_POS, None), "orientation_xyzw": (tk.S_ORN, None),
+              "linear_velocity_m_s": (tk.S_LIN, None), "angular_velocity_rad_s": (tk.S_ANG, None),
+              "actuator_position_m": (tk.S_P, None), "actuator_velocity_m_s": (tk.S_V, None),
+              "actuator_force_n": (tk.S_F, None), "foot_position_m": (tk.S_FEET, (4, 3)),
+              "foot_normal_force_n": (tk.S_FN, None), "foot_tangential_force_n": (tk.S_FT, (4, 2))}
+
+    def __init__(self, time_s: float, tick: int, buffer: np.ndarray, clamped_rate_count: int):
+        self.time_s, self.tick, self._buffer = time_s, tick, buffer
+        self.yaw_rad, self.max_penetration_m = float(buffer[tk.S_YAW]), float(buffer[tk.S_PEN])
+        self.clamped_rate_count = clamped_rate_count
+
+    def __getattr__(self, name: str):
+        # called only for an attribute not yet set: an array field's first read
+        try:
+            where, shape = TickState._VIEWS[name]
+            buffer = self.__dict__["_buffer"]
+        except KeyError:
+            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}") from None
+        view = buffer[where] if shape is None else buffer[where].reshape(shape)
+        self.__dict__[name] = view
+        return view
+
+
 class Simulator:
     """One PLioBot world on its own BulletClient; `step(rates)` advances one control period.
 
@@ -86,12 +117,23 @@ class Simulator:
         self.time_s = 0.0
         self.tick = 0
         self.time_split = False       # time Bullet and the legs' sub-steps apart (benchmarks)
-        # The tick's kernels, entered without numba's per-call dispatch (pliobot_sim.model.compiled).
-        zeros3, zeros8 = (0.0, 0.0, 0.0), np.zeros(8)
-        self._command = entry_point(tk.command, zeros8, zeros8, 1.0, 1.0, 1e-3, zeros8, zeros8)
-        self._state_kernel = entry_point(tk.state, zeros3, (0.0, 0.0, 0.0, 1.0), zeros3, zeros3,
-                                         np.zeros((2, 108))[1], 0, np.zeros(4), np.zeros(16), np.zeros((16, 2)),
-                                         zeros8, zeros8, zeros8, 0.0, 1.0, 1.0, np.zeros(tk.STATE_SIZE))
+        # The simulator's record (_tick_kernels.SIM_FIELDS) and its kernels, entered without
+        # numba's per-call dispatch (pliobot_sim.model.compiled); the fused tick's at reset.
+        self.record = record(tk.SIM_FIELDS)
+        self._p_cmd = field(self.record, "p_cmd")     # the displacements commanded (m), in place
+        self._v = field(self.record, "v")             # their rates over the last tick (m/s), in place
+        for name, value in (("rate_limit", c.sim.rate_saturation_m_per_s), ("stroke", self.stroke_m),
+                            ("ts", c.sim.control_period_s), ("gravity", c.leg_dynamics.gravity_m_per_s2),
+                            ("speed_limit", c.sim.diverge_speed_m_s),
+                            ("penetration_limit", c.sim.diverge_penetration_factor * c.contact.damping_depth_m),
+                            ("d_offset", 12 * LEG_POINTS.index("D"))):   # the sole centres in the legs' points
+            field(self.record, name)[0] = value
+        zeros3, orn0 = (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0)
+        self._command = entry_point(tk.command, np.zeros(8), self.record)
+        self._state_kernel = entry_point(tk.state, zeros3, orn0, zeros3, zeros3, np.zeros((2, 108))[1], np.zeros(4),
+                                         np.zeros(16), np.zeros((16, 2)), np.zeros(8), 0.0, self.record,
+                                         np.zeros(tk.STATE_SIZE))
+        self._fused = None            # (tick_start, tick_end, motion record, legs record) for a compiled model
         self.bullet_wall_s = 0.0
         self.contact_wall_s = 0.0
         self._base_read = None        # pybullet's base state as `_state` last read it
@@ -100,6 +142,7 @@ class Simulator:
 
     def reset(self) -> SimState:
         """Rebuild the world: the robot standing on its neutral feet, actuators at 0."""
+        self._fused = None
         cl, c = self.client, self.config
         s = c.sim
         cl.resetSimulation()
@@ -117,15 +160,24 @@ class Simulator:
         z_sole = -(r.mounts_m[0, 2] + float(self.layout.points["D"][1]))
         cl.resetBasePositionAndOrientation(r.body_id, [s.initial_x_m, s.initial_y_m,
                                                        z_sole + s.initial_clearance_m], orn)
-        self._id = r.body_id
-        self.legs = self.leg_model(c, r, cl)
-        self._d_offset = 12 * LEG_POINTS.index("D")     # the sole centres in the legs' points
-        self._points_end = self.legs.motion.points[1]   # the legs' points at the tick's end (updated in place)
-        self._penetration_limit_m = s.diverge_penetration_factor * c.contact.damping_depth_m
-        self._p_cmd = np.zeros(8)
-        self._p = np.zeros(8)
-        self._v = np.zeros(8)
-        self._force = np.zeros(8)
+        self._id, self._cid = r.body_id, cl._client
+        self._periods = (s.physics_dt_s, s.substeps, s.control_period_s)   # sub-step (s), count, tick (s)
+        self.legs = legs = self.leg_model(c, r, cl)
+        self._points_end = legs.motion.points[1]   # the legs' points at the tick's end (updated in place)
+        self._penetration_limit_m = float(field(self.record, "penetration_limit")[0])
+        self._p_cmd[:] = 0.0
+        self._v[:] = 0.0
+        self._force = np.zeros(8)     # the actuator forces of the last tick (N)
+        records = legs.fused_records() if isinstance(legs, CompiledContactLegs) else None
+        if records is None:
+            self._fused = None
+        else:
+            zeros3, orn0 = (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0)
+            self._force = legs.motion.force        # tick_end writes them there
+            self._fused = (entry_point(tk.tick_start, np.zeros(8), self.record, *records),
+                           entry_point(tk.tick_end, zeros3, orn0, zeros3, zeros3, orn0, self.record, *records,
+                                       np.zeros(tk.STATE_SIZE)),
+                           *records)
         self._clamped = 0
         self.time_s = 0.0
         self.tick = 0
@@ -199,32 +251,59 @@ class Simulator:
 
     def step(self, rates_m_per_s) -> SimState:
         """Advance one control period with the 8 displacement rates (actuator order)."""
-        if self.robot is None:
-            raise RuntimeError("call reset() before step()")
-        s = self.config.sim
+        fused = self._fused
+        if fused is None:
+            if self.legs is None:
+                raise RuntimeError("call reset() before step()")
+            return self._step_method_by_method(self._check_rates(rates_m_per_s))
         rates = self._check_rates(rates_m_per_s)
-        ts = s.control_period_s
-        clipped, eff_rate = np.empty(8), np.empty(8)
-        bad, clamped = self._command(rates, self._p_cmd, s.rate_saturation_m_per_s, self.stroke_m, ts,
-                                  clipped, eff_rate)
-        if bad >= 0:
-            raise ValueError(f"rate of actuator {ACTUATOR_NAMES[bad]} is {float(rates[bad])!r} (must be finite)")
+        tick_start, tick_end, motion, legs_record = fused
+        bad, clamped = tick_start(rates, self.record, motion, legs_record)
+        if bad != tk.COMMAND_OK:
+            self._reject(rates, bad)
         self._clamped += clamped
-        self._p_cmd = clipped
-        legs = self.legs
-        legs.start_tick(clipped, ts)
-        dt = s.physics_dt_s
+        legs, (dt, substeps, ts) = self.legs, self._periods
         if self.time_split:
             self._timed_substeps(legs.substep, dt)
         else:
-            legs.substeps(dt, s.substeps, self._base_read)
-        self._base_read = None        # Bullet has stepped: read again
+            legs.substeps(dt, substeps, self._base_read)
         self.tick += 1
         self.time_s = self.tick * ts
+        cid, body = self._cid, self._id
+        pos, orn = pb.getBasePositionAndOrientation(body, cid)    # positional: parsed faster
+        lin, ang = pb.getBaseVelocity(body, cid)
+        self._base_read = (pos, orn, lin, ang)     # the next tick's first sub-step starts from it (_state)
+        out = np.empty(tk.STATE_SIZE)
+        verdict = tick_end(pos, orn, lin, ang, legs.substep_orientation, self.record, motion, legs_record, out)
+        state = TickState(self.time_s, self.tick, out, self._clamped)
+        if verdict != tk.STATE_OK:
+            self._check_divergence(state)
+        return state
+
+    def _reject(self, rates: np.ndarray, bad: int) -> None:
+        """Raise for a tick the command kernel refused: a non-finite rate (nothing changed) or a
+        displacement out of the linkage's reach (the kinematics names it)."""
+        if bad >= 0:
+            raise ValueError(f"rate of actuator {ACTUATOR_NAMES[bad]} is {float(rates[bad])!r} (must be finite)")
+        self.legs.motion.refuse(self._p_cmd)
+
+    def _step_method_by_method(self, rates: np.ndarray) -> SimState:
+        """`step` through the LegModel interface, for a leg model whose tick is not fused."""
+        s, legs = self.config.sim, self.legs
+        bad, clamped = self._command(rates, self.record)
+        if bad != tk.COMMAND_OK:
+            self._reject(rates, bad)
+        self._clamped += clamped
+        legs.start_tick(self._p_cmd, s.control_period_s)
+        if self.time_split:
+            self._timed_substeps(legs.substep, s.physics_dt_s)
+        else:
+            legs.substeps(s.physics_dt_s, s.substeps, self._base_read)
+        self._base_read = None        # Bullet has stepped: read again
+        self.tick += 1
+        self.time_s = self.tick * s.control_period_s
         legs.finish_tick()
-        self._v = eff_rate            # the actuator tips follow the command exactly
-        self._p = clipped.copy()
-        self._force = legs.actuator_forces(clipped)
+        self._force = legs.actuator_forces(self._p_cmd)     # the actuator tips follow the command exactly
         return self._state(check=True)
 
     def _timed_substeps(self, substep, dt: float) -> None:
@@ -251,9 +330,9 @@ class Simulator:
         return body[:, [0, 2]]
 
     def _state(self, check: bool = False) -> SimState:
-        """The state now (pliobot_sim/_tick_kernels.state); with `check`, SimDivergedError if it
-        is outside the limits."""
-        cid, body, legs, s = self.client._client, self._id, self.legs, self.config.sim
+        """The state now (pliobot_sim/_tick_kernels.state) through the LegModel interface; with
+        `check`, SimDivergedError if it is outside the limits."""
+        cid, body, legs = self.client._client, self._id, self.legs
         pos, orn = pb.getBasePositionAndOrientation(body, cid)    # positional: parsed faster
         lin, ang = pb.getBaseVelocity(body, cid)
         # Nothing moves the body between this read and the next tick's first sub-step (the
@@ -264,14 +343,9 @@ class Simulator:
         contiguous = np.ascontiguousarray           # the kernel's entry reads float64 C arrays only
         out = np.empty(tk.STATE_SIZE)
         verdict = self._state_kernel(
-            pos, orn, lin, ang, self._points_end, self._d_offset, contiguous(legs.sole_rise_m, float),
-            contiguous(fn, float), contiguous(ft, float), self._p, self._v, self._force,
-            float(legs.max_penetration_m), s.diverge_speed_m_s, self._penetration_limit_m, out)
-        # SimState's fields in their order (positional: the per-tick path)
-        state = SimState(self.time_s, self.tick, out[tk.S_POS], out[tk.S_ORN], out[tk.S_LIN], out[tk.S_ANG],
-                         float(out[tk.S_YAW]), out[tk.S_P], out[tk.S_V], out[tk.S_F],
-                         out[tk.S_FEET].reshape(4, 3), out[tk.S_FN], out[tk.S_FT].reshape(4, 2),
-                         legs.max_penetration_m, self._clamped)
+            pos, orn, lin, ang, self._points_end, contiguous(legs.sole_rise_m, float), contiguous(fn, float),
+            contiguous(ft, float), contiguous(self._force, float), float(legs.max_penetration_m), self.record, out)
+        state = TickState(self.time_s, self.tick, out, self._clamped)
         if check and verdict != tk.STATE_OK:
             self._check_divergence(state)
         return state

@@ -13,7 +13,7 @@ Arrays (all float64 unless said; `corner` rows are the 16 sole corners, foot-maj
 - `feet_tick` (4, 8), `leg_wrench` (6,): the legs' motion over the tick (legs._motion_kernels).
 - `box` (8, 3): the frame plate's corners, body frame.
 - state, updated in place: `corner` (16, 7) = anchor x, y | sole x, y | leg deflection q x, y |
-  slip speed (world); `flags` (16, 2) bool = anchored, sliding; `foot_e` (4,) the soles' rise e.
+  slip speed (world); `flags` (16, 2) uint8 0 / 1 = anchored, sliding; `foot_e` (4,) the soles' rise e.
 - outputs, overwritten: `corner_fn` (16,), `corner_ft` (16, 2) world, `foot_wrench` (4, 6) per
   foot force and moment about D (world).
 
@@ -54,6 +54,12 @@ P_SY = 20         # 4 corner y offsets
 P_SIZE = 24
 
 _NEWTON_MAX = 60
+
+SCRATCH_FIELDS = [("arms", np.float64, (4, 3)), ("d0", np.float64, (4,)), ("vels", np.float64, (4, 5)),
+                  ("rates", np.float64, (4,)), ("live", np.uint8, (4,)), ("fs", np.float64, (4,))]
+"""A sole's scratch in `substep_compliant` (its four corners' arms, depths, velocities, rates,
+whether each is in the ground, and forces), fields of the leg model's record, so that a sub-step
+allocates nothing."""
 
 
 @njit(cache=True)
@@ -130,7 +136,7 @@ def _sole_off_ground(i, flags, corner_fn, corner_ft, foot_wrench):
 
 @njit(cache=True)
 def substep_compliant(pos, lin, ang, orn, tau, dt, prm, feet_tick, leg_wrench, box, corner, flags, foot_e,
-                      corner_fn, corner_ft, foot_wrench, pen):
+                      corner_fn, corner_ft, foot_wrench, pen, arms, d0, vels, rates, live, fs):
     """One sub-step's contact wrench of the compliant legs (legs.compliant; docs/model.md): Eq. 31
     per corner, the sole's force balance by bracketed Newton, the stick anchor / mu(|v|) tangential
     law in series with the leg, the frame plate's corners.
@@ -141,7 +147,7 @@ def substep_compliant(pos, lin, ang, orn, tau, dt, prm, feet_tick, leg_wrench, b
             (pliobot_sim._bullet_rotation, the bits of pybullet's getMatrixFromQuaternion).
         tau: time into the tick (s); dt: the sub-step (s).
         pen: the largest sole penetration so far this tick (m).
-        The arrays as in the module docstring.
+        The arrays as in the module docstring; `arms` .. `fs` scratch (SCRATCH_FIELDS).
 
     Returns:
         ((fx, fy, fz), (mx, my, mz), pen, newton_iterations, work): the force at the base's centre
@@ -175,12 +181,6 @@ def substep_compliant(pos, lin, ang, orn, tau, dt, prm, feet_tick, leg_wrench, b
     kf, ex, dd, cm = prm[P_KF], prm[P_EX], prm[P_DD], prm[P_CM]
     newton_max = 0
     work = 0.0
-    arms = np.empty((4, 3))
-    d0 = np.empty(4)
-    vels = np.empty((4, 5))
-    rates = np.empty(4)
-    live = np.empty(4, dtype=np.bool_)
-    fs = np.empty(4)
     for i in range(4):
         k4 = 4 * i
         d0x, d0y, d0z = feet_tick[i, 0], feet_tick[i, 1], feet_tick[i, 2]
@@ -406,3 +406,20 @@ def substep_compliant(pos, lin, ang, orn, tau, dt, prm, feet_tick, leg_wrench, b
         my += az * tx - ax * fn
         mz += ax * ty - ay * tx
     return (fx, fy, fz), (mx, my, mz), pen, newton_max, work
+
+
+@njit(cache=True)
+def substep_record(pos, lin, ang, orn, tau, dt, motion, legs):
+    """`substep_compliant` over the records of the legs' motion (legs.motion.LegMotion) and of the
+    compliant legs (legs.compliant.CompliantLegs: the arrays above, `foot_e` its field `sole_rise`,
+    SCRATCH_FIELDS, and the tick's `pen`, the run's `newton` and `work`, which it updates).
+    Returns the wrench on the base, ((fx, fy, fz), (mx, my, mz))."""
+    m, w = motion[0], legs[0]
+    force, torque, pen, newton, work = substep_compliant(
+        pos, lin, ang, orn, tau, dt, w.prm, m.feet_tick, m.leg_wrench, w.box, w.corner, w.flags, w.sole_rise,
+        w.corner_fn, w.corner_ft, w.foot_wrench, w.pen, w.arms, w.d0, w.vels, w.rates, w.live, w.fs)
+    w.pen = pen
+    if newton > w.newton:
+        w.newton = newton
+    w.work += work * dt
+    return force, torque

@@ -263,3 +263,20 @@ def actuator_forces(orn, g, foot_wrench, acc, point_mass, neutral_angles, s_idx,
         m_hinge = -(foot_wrench[leg, 3] * rot[1] + foot_wrench[leg, 4] * rot[4] + foot_wrench[leg, 5] * rot[7])
         out[2 * leg] = inertial1 + spring1 - (ja1x * fbx + ja1y * fbz)
         out[2 * leg + 1] = inertial2 + spring2 - (jd2x * fbx + jd2y * fbz) - j2 * m_hinge
+
+
+@njit(cache=True)
+def advance_record(p_end, ts, motion):
+    """`advance` over the fields of legs.motion.LegMotion's record `motion` (its one argument in
+    place of eighteen: pliobot_sim.model.compiled)."""
+    m = motion[0]
+    return advance(p_end, m.kin, m.side8, m.mounts, m.point_mass, ts, m.theta2_0, m.xh, m.acc, m.pts, m.jac, m.d1,
+                   m.lower, m.leg_wrench, m.feet_tick, m.ex, m.ey, m.c, m.alpha, m.phi1)
+
+
+@njit(cache=True)
+def actuator_forces_record(orn, g, foot_wrench, p_cmd, motion):
+    """`actuator_forces` over the fields of the record `motion`, into its `force`."""
+    m = motion[0]
+    actuator_forces(orn, g, foot_wrench, m.acc, m.point_mass, m.neutral_angles, m.s_idx, m.s_val, m.s_cnt, p_cmd,
+                    m.pts, m.jac, m.d1, m.kin, m.force)

@@ -15,8 +15,8 @@ Arrays (float64 unless said; corners foot-major, 4 per foot):
 - `prm` (R_SIZE,): constants, indices R_* below; `sx`, `sy` (4,) the corners' offsets in the sole.
 - `feet_tick` (4, 8), `leg_wrench` (6,): the legs' motion over the tick (legs._motion_kernels).
 - `box` (8, 3): the frame plate's corners, body frame.
-- state, updated in place: `anchor` (16, 2) the stick anchors (world xy); `flags` (16, 2) bool =
-  anchored, sliding.
+- state, updated in place: `anchor` (16, 2) the stick anchors (world xy); `flags` (16, 2) uint8
+  0 / 1 = anchored, sliding.
 - outputs, overwritten: `corner_fn` (16,), `corner_ft` (16, 2) world, `foot_wrench` (4, 6) per
   foot force and moment about D (world).
 """
@@ -273,3 +273,17 @@ def substep_rigid(pos, lin, ang, orn, tau, dt, prm, sx, sy, feet_tick, leg_wrenc
         my += smy
         mz += smz
     return (fx, fy, fz), (mx, my, mz), pen, 0, work
+
+
+@njit(cache=True)
+def substep_record(pos, lin, ang, orn, tau, dt, motion, legs):
+    """`substep_rigid` over the records of the legs' motion (legs.motion.LegMotion) and of the
+    rigid legs (legs.rigid.RigidLegs: the arrays above and the tick's `pen` and the run's `work`,
+    which it updates). Returns the wrench on the base, ((fx, fy, fz), (mx, my, mz))."""
+    m, w = motion[0], legs[0]
+    force, torque, pen, _, work = substep_rigid(pos, lin, ang, orn, tau, dt, w.prm, w.sx, w.sy, m.feet_tick,
+                                                m.leg_wrench, w.box, w.anchor, w.flags, w.corner_fn, w.corner_ft,
+                                                w.foot_wrench, w.pen)
+    w.pen = pen
+    w.work += work * dt
+    return force, torque

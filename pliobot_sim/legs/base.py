@@ -24,6 +24,7 @@ import numpy as np
 from pliobot_sim.bullet import pb
 from pliobot_sim.config import SimConfig
 from pliobot_sim.legs.motion import LegMotion
+from pliobot_sim.model.compiled import field, record
 from pliobot_sim.model.body import leg_point_masses, sole_corners_m
 from pliobot_sim.robot_build import RobotHandles
 
@@ -101,37 +102,101 @@ def ground_constants(config: SimConfig) -> tuple[float, ...]:
 class CompiledContactLegs(LegModel):
     """A leg model whose contact sub-step is one compiled kernel, called as
 
-        kernel(pos, lin, ang, orn, tau, dt, *kernel_arrays, pen)
-            -> ((fx, fy, fz), (mx, my, mz), pen, newton_iterations, work)
+        kernel(pos, lin, ang, orn, tau, dt, motion.record, record) -> ((fx, fy, fz), (mx, my, mz))
 
-    (the base's state from pybullet, its rotation computed in the kernel; `kernel_arrays` its constants and state, allocated once;
-    the wrench on the base's centre of mass and the moment about it, world; the deepest sole
-    corner this tick; the most Newton iterations a sole took; the actuators' power on the
-    ground, W). A subclass sets `self.kernel` (pliobot_sim.model.compiled.entry_point) and
-    `self.kernel_arrays`, and keeps its corner forces in `corner_fn` (16,), `corner_ft` (16, 2)
-    and the per-foot wrench about D in `foot_wrench` (4, 6), world."""
+    (the base's state from pybullet, its rotation computed in the kernel; the legs' motion and this
+    model's constants and state as two records, pliobot_sim.model.compiled; the wrench on the
+    base's centre of mass and the moment about it, world, as pybullet takes them). The record's
+    common fields are the corner forces `corner_fn` (16,), `corner_ft` (16, 2) and the per-foot
+    wrench about D `foot_wrench` (4, 6), world; the soles' rise `sole_rise` (4,); the deepest sole
+    corner this tick `pen`, the most Newton iterations a sole took since reset `newton` and the
+    actuators' work on the ground since reset `work` (J), which the kernel keeps and
+    `max_penetration_m`, `newton_iterations_max`, `actuator_work_j` read. A subclass names its own
+    fields (`record_fields`), fills their views and sets `self.kernel`
+    (pliobot_sim.model.compiled.entry_point).
+
+    The simulator runs such a model's tick fused (`fused_records`): its start, the legs' motion,
+    and its end, the actuator forces and the state, each one compiled call. A subclass that
+    overrides a per-tick method (TICK_METHODS) or moves its legs by another LegMotion is run
+    method by method instead, as any LegModel is."""
+
+    TICK_METHODS = ("start_tick", "substep", "substeps", "finish_tick", "actuator_forces", "corner_forces")
 
     def __init__(self, config: SimConfig, robot: RobotHandles, client):
+        f8 = np.float64
+        self.record = rec = record([
+            ("corner_fn", f8, (16,)), ("corner_ft", f8, (16, 2)), ("foot_wrench", f8, (4, 6)),
+            ("sole_rise", f8, (4,)), ("pen", f8, ()), ("work", f8, ()), ("newton", np.int64, ()),
+            *self.record_fields(config, robot)])
+        self._pen, self._work, self._newton = field(rec, "pen"), field(rec, "work"), field(rec, "newton")
+        self._sole_rise = field(rec, "sole_rise")
         super().__init__(config, robot, client)
-        self.corner_fn = np.zeros(16)
-        self.corner_ft = np.zeros((16, 2))
-        self.foot_wrench = np.zeros((4, 6))          # per foot force, moment about D (world)
-        self.newton_iterations_max = 0               # the most any sole's force balance has taken since reset
+        self.corner_fn = field(rec, "corner_fn")
+        self.corner_ft = field(rec, "corner_ft")
+        self.foot_wrench = field(rec, "foot_wrench")     # per foot force, moment about D (world)
         self.kernel = None
-        self.kernel_arrays: tuple = ()
-        self._orn = IDENTITY_ORIENTATION      # the last sub-step's orientation (actuator forces)
+        self.substep_orientation = IDENTITY_ORIENTATION   # the last sub-step's (x, y, z, w): actuator forces
         self._cid = client._client
+        self._gravity_m_s2 = config.leg_dynamics.gravity_m_per_s2
+
+    def record_fields(self, config: SimConfig, robot: RobotHandles) -> list[tuple[str, type, tuple[int, ...]]]:
+        """The subclass kernel's own fields of `record` (name, numpy type, shape)."""
+        return []
+
+    def fused_records(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """(motion.record, record) for the simulator's fused tick, or None if this model's tick
+        must go method by method (a subclass overrides one of TICK_METHODS, or its motion is not
+        LegMotion itself: the test oracles)."""
+        cls = type(self)
+        if type(self.motion) is not LegMotion or any(getattr(cls, name) is not getattr(CompiledContactLegs, name)
+                                                     for name in self.TICK_METHODS):
+            return None
+        return self.motion.record, self.record
+
+    @property
+    def sole_rise_m(self) -> np.ndarray:
+        """Each sole above its leg's commanded point (world vertical, m): the record's view."""
+        return self._sole_rise
+
+    @sole_rise_m.setter
+    def sole_rise_m(self, value) -> None:
+        self._sole_rise[:] = value
+
+    @property
+    def max_penetration_m(self) -> float:
+        return float(self._pen[0])
+
+    @max_penetration_m.setter
+    def max_penetration_m(self, value: float) -> None:
+        self._pen[0] = value
+
+    @property
+    def actuator_work_j(self) -> float:
+        return float(self._work[0])
+
+    @actuator_work_j.setter
+    def actuator_work_j(self, value: float) -> None:
+        self._work[0] = value
+
+    @property
+    def newton_iterations_max(self) -> int:
+        """The most Newton iterations any sole's force balance has taken since reset."""
+        return int(self._newton[0])
+
+    @newton_iterations_max.setter
+    def newton_iterations_max(self, value: int) -> None:
+        self._newton[0] = value
+
+    def start_tick(self, p_end: np.ndarray, ts: float) -> None:
+        self._pen[0] = 0.0
+        self.motion.advance(p_end, ts)
 
     def substep(self, dt: float, tau: float) -> None:
         cid, bid = self._cid, self.body_id
         pos, orn = pb.getBasePositionAndOrientation(bid, cid)
         lin, ang = pb.getBaseVelocity(bid, cid)
-        force, torque, self.max_penetration_m, iterations, work = self.kernel(
-            pos, lin, ang, orn, tau, dt, *self.kernel_arrays, self.max_penetration_m)
-        if iterations > self.newton_iterations_max:
-            self.newton_iterations_max = iterations
-        self._orn = orn
-        self.actuator_work_j += work * dt
+        force, torque = self.kernel(pos, lin, ang, orn, tau, dt, self.motion.record, self.record)
+        self.substep_orientation = orn
         pb.applyExternalForce(bid, -1, force, pos, pb.WORLD_FRAME, cid)
         pb.applyExternalTorque(bid, -1, torque, pb.WORLD_FRAME, cid)
 
@@ -145,32 +210,27 @@ class CompiledContactLegs(LegModel):
         get_pose, get_velocity = pb.getBasePositionAndOrientation, pb.getBaseVelocity
         step = pb.stepSimulation
         apply_force, apply_torque, world = pb.applyExternalForce, pb.applyExternalTorque, pb.WORLD_FRAME
-        kernel, arrays = self.kernel, self.kernel_arrays
-        penetration, work_j, newton = self.max_penetration_m, self.actuator_work_j, self.newton_iterations_max
-        orn = self._orn
+        kernel, motion, rec = self.kernel, self.motion.record, self.record
+        if base is None:
+            pos, orn = get_pose(bid, cid)
+            lin, ang = get_velocity(bid, cid)
+        else:
+            pos, orn, lin, ang = base
         for j in range(count):
-            if base is None:
+            if j:
                 pos, orn = get_pose(bid, cid)
                 lin, ang = get_velocity(bid, cid)
-            else:
-                (pos, orn, lin, ang), base = base, None
-            force, torque, penetration, iterations, work = kernel(pos, lin, ang, orn, j * dt, dt, *arrays,
-                                                                  penetration)
-            if iterations > newton:
-                newton = iterations
-            work_j += work * dt
+            force, torque = kernel(pos, lin, ang, orn, j * dt, dt, motion, rec)
             apply_force(bid, -1, force, pos, world, cid)
             apply_torque(bid, -1, torque, world, cid)
             step(cid)
-        self.max_penetration_m, self.actuator_work_j, self.newton_iterations_max = penetration, work_j, newton
-        self._orn = orn
+        self.substep_orientation = orn
 
     def finish_tick(self) -> None:
         pass
 
     def actuator_forces(self, p_cmd: np.ndarray) -> np.ndarray:
-        return self.motion.actuator_forces(self._orn, self.config.leg_dynamics.gravity_m_per_s2, self.foot_wrench,
-                                           p_cmd)
+        return self.motion.actuator_forces(self.substep_orientation, self._gravity_m_s2, self.foot_wrench, p_cmd)
 
     def corner_forces(self) -> tuple[np.ndarray, np.ndarray]:
         return self.corner_fn, self.corner_ft

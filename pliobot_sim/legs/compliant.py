@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from pliobot_sim.model.compiled import entry_point
+from pliobot_sim.model.compiled import entry_point, field
 from pliobot_sim.config import SimConfig
 from pliobot_sim.legs import _contact_kernel as kn
 from pliobot_sim.legs.base import IDENTITY_ORIENTATION, CompiledContactLegs, ground_constants
@@ -38,7 +38,12 @@ def leg_foot_stiffness_n_per_m(config: SimConfig) -> tuple[float, float]:
 
 
 class CompliantLegs(CompiledContactLegs):
-    """The default leg model; its state lives in the kernel's arrays (legs/_contact_kernel.py)."""
+    """The default leg model; its state lives in the kernel's record (legs/_contact_kernel.py)."""
+
+    def record_fields(self, config: SimConfig, robot: RobotHandles) -> list[tuple[str, type, tuple[int, ...]]]:
+        f8, u1 = np.float64, np.uint8
+        return [("prm", f8, (kn.P_SIZE,)), ("box", f8, (len(robot.frame_corners_m), 3)), ("corner", f8, (16, 7)),
+                ("flags", u1, (16, 2)), *kn.SCRATCH_FIELDS]
 
     def __init__(self, config: SimConfig, robot: RobotHandles, client):
         super().__init__(config, robot, client)
@@ -48,7 +53,8 @@ class CompliantLegs(CompiledContactLegs):
         m_eff = robot.total_mass_kg / s.leg_damping_stance_feet
         self.foot_damping_n_s_per_m = tuple(2.0 * s.leg_damping_ratio * math.sqrt(k * m_eff) for k in (k_x, k_z))
         c_x, c_z = self.foot_damping_n_s_per_m
-        prm = np.zeros(kn.P_SIZE)
+        rec = self.record
+        self.prm = prm = field(rec, "prm")
         prm[:kn.GROUND_SIZE] = ground_constants(config)
         # the leg's tangential stiffness per corner: the fore-aft one (the lateral one is not
         # modelled, assumed the same); no corner of a sole reaches below its centre D by more than
@@ -59,16 +65,11 @@ class CompliantLegs(CompiledContactLegs):
             prm[i] = v
         prm[kn.P_SX:kn.P_SX + 4] = self.sole_corners_m[:, 0]
         prm[kn.P_SY:kn.P_SY + 4] = self.sole_corners_m[:, 1]
-        self.prm = prm
-        self.box = np.array(robot.frame_corners_m)
-        self.corner = np.zeros((16, 7))              # per sole corner: anchor xy, sole xy, leg deflection xy, slip speed
-        self.flags = np.zeros((16, 2), dtype=bool)   # anchored, sliding
-        self.foot_e = np.zeros(4)                    # the soles' rise e (the kernel's, updated in place)
-        self.kernel_arrays = (prm, self.motion.feet_tick, self.motion.leg_wrench, self.box, self.corner, self.flags,
-                              self.foot_e, self.corner_fn, self.corner_ft, self.foot_wrench)
+        self.box = field(rec, "box")
+        self.box[:] = robot.frame_corners_m
+        self.corner = field(rec, "corner")   # per sole corner: anchor xy, sole xy, leg deflection xy, slip speed
+        self.flags = field(rec, "flags")             # per sole corner: anchored, sliding (0 / 1)
+        self.foot_e = self.sole_rise_m               # the soles' rise e: the kernel updates it in place
         zeros3 = (0.0, 0.0, 0.0)
-        self.kernel = entry_point(kn.substep_compliant, zeros3, zeros3, zeros3, IDENTITY_ORIENTATION, 0.0, 1e-4,
-                                  *self.kernel_arrays, 0.0)
-
-    def finish_tick(self) -> None:
-        self.sole_rise_m = self.foot_e.copy()
+        self.kernel = entry_point(kn.substep_record, zeros3, zeros3, zeros3, IDENTITY_ORIENTATION, 0.0, 1e-4,
+                                  self.motion.record, rec)

@@ -16,7 +16,8 @@ import math
 
 import numpy as np
 
-from pliobot_sim.model.compiled import entry_point
+from pliobot_msgs_py.names import ACTUATOR_NAMES
+from pliobot_sim.model.compiled import entry_point, field, record
 from pliobot_sim.legs import _motion_kernels as kn
 from pliobot_sim.model.body import HINGE_MATRIX, LEG_POINTS, LegLayout
 
@@ -48,15 +49,27 @@ def hinge_spring_rows(hinge_stiffness: np.ndarray) -> tuple:
 
 
 class LegMotion:
-    """The four legs' prescribed motion, tick by tick; arrays as in legs/_motion_kernels.py."""
+    """The four legs' prescribed motion, tick by tick; arrays as in legs/_motion_kernels.py, the
+    fields of one record (`self.record`, pliobot_sim.model.compiled.record) that the kernels take
+    whole, the attributes below being views of it."""
 
     def __init__(self, kinematics, layout: LegLayout, point_masses: np.ndarray, mounts_m: np.ndarray,
                  hinge_stiffness: np.ndarray):
         self.kinematics = kinematics
         g = kinematics.geometry
         self.theta2_neutral_rad = float(g.crank2_neutral_angle_rad)
+        rows = hinge_spring_rows(hinge_stiffness)
+        width = max(len(row) for row in rows)
+        f8, i8 = np.float64, np.int64
+        self.record = rec = record([
+            ("kin", f8, (kn.K_SIZE,)), ("side8", f8, (8,)), ("mounts", f8, (4, 3)), ("point_mass", f8, (9,)),
+            ("theta2_0", f8, ()), ("xh", f8, (2, 108)), ("acc", f8, (108,)), ("pts", f8, (4, 9, 2)),
+            ("jac", f8, (4, 6, 2)), ("d1", f8, (4, 2)), ("lower", f8, (2, 4)), ("leg_wrench", f8, (6,)),
+            ("feet_tick", f8, (4, 8)), ("ex", f8, (8,)), ("ey", f8, (8,)), ("c", f8, (8,)), ("alpha", f8, (8,)),
+            ("phi1", f8, (4,)), ("neutral_angles", f8, (6,)), ("s_idx", i8, (8, width)), ("s_val", f8, (8, width)),
+            ("s_cnt", i8, (8,)), ("force", f8, (8,))])
+        self.kin = kin = field(rec, "kin")
         lm, ln = g.crank_arm_length_m, g.connecting_link_length_m
-        kin = np.zeros(kn.K_SIZE)
         kin[[kn.K_L1, kn.K_L4, kn.K_L2, kn.K_LLEG, kn.K_LM]] = (
             g.crank1_length_m, g.crank2_length_m, g.coupler1_length_m, g.lower_leg_length_m, lm)
         kin[kn.K_LM2], kin[kn.K_LN2] = lm ** 2, ln ** 2
@@ -64,58 +77,58 @@ class LegMotion:
         kin[kn.K_BETA:kn.K_BETA + 2] = g.crank_arm1_offset_rad, g.crank_arm2_offset_rad
         kin[kn.K_U:kn.K_U + 4] = (*g.actuator1_direction_xy, *g.actuator2_direction_xy)
         kin[kn.K_E0:kn.K_E0 + 4] = (*g.actuator1_neutral_point_m, *g.actuator2_neutral_point_m)
-        self.kin = kin
-        self.side8 = np.array(kinematics.connecting_link_sides * 4, dtype=float)
-        self.mounts_m = np.array(mounts_m)
-        self.point_masses = np.array(point_masses)
-        self.neutral_angles = np.array(neutral_link_angles(layout))
-        rows = hinge_spring_rows(hinge_stiffness)
-        width = max(len(row) for row in rows)
-        self.s_idx = np.zeros((8, width), dtype=np.int64)
-        self.s_val = np.zeros((8, width))
-        self.s_cnt = np.array([len(row) for row in rows], dtype=np.int64)
+        field(rec, "theta2_0")[0] = self.theta2_neutral_rad
+        self.side8 = field(rec, "side8")
+        self.side8[:] = kinematics.connecting_link_sides * 4
+        self.mounts_m = field(rec, "mounts")
+        self.mounts_m[:] = mounts_m
+        self.point_masses = field(rec, "point_mass")
+        self.point_masses[:] = point_masses
+        self.neutral_angles = field(rec, "neutral_angles")
+        self.neutral_angles[:] = neutral_link_angles(layout)
+        self.s_idx, self.s_val, self.s_cnt = field(rec, "s_idx"), field(rec, "s_val"), field(rec, "s_cnt")
+        self.s_cnt[:] = [len(row) for row in rows]
         for r, row in enumerate(rows):
             for n, (j, v) in enumerate(row):
                 self.s_idx[r, n], self.s_val[r, n] = j, v
         flat = points_body_m(layout, mounts_m).ravel()
-        self.points = np.array([flat, flat])            # (2, 108): LEG_POINTS at the tick's start, end
-        self.feet_tick = np.zeros((4, 8))               # per foot: D (3), dD/dt (3), phi, dphi/dt
+        self.points = field(rec, "xh")                  # (2, 108): LEG_POINTS at the tick's start, end
+        self.points[:] = flat
+        self.feet_tick = field(rec, "feet_tick")        # per foot: D (3), dD/dt (3), phi, dphi/dt
         self.feet_tick[:, 0:3] = flat.reshape(9, 4, 3)[_D]
-        self.leg_wrench = np.zeros(6)                   # the legs' reaction force, moment (body frame)
-        self._ex, self._ey, self._c = np.zeros(8), np.zeros(8), np.zeros(8)
-        self._alpha, self._phi1 = np.zeros(8), np.zeros(4)
-        self._acc = np.zeros(108)
-        self._pts = np.zeros((4, 9, 2))
-        self._jac = np.zeros((4, 6, 2))
-        self._d1 = np.zeros((4, 2))
-        self._lower = np.zeros((2, 4))                  # D - A1: x row, y row (contiguous for numpy's atan2)
-        self._force = np.zeros(8)
-        # The kernels' fixed arguments, bound once, and their compiled entries (pliobot_sim.model.compiled).
-        self._advance_before_ts = (self.kin, self.side8, self.mounts_m, self.point_masses)
-        self._advance_after_ts = (self.theta2_neutral_rad, self.points, self._acc, self._pts, self._jac, self._d1,
-                                  self._lower, self.leg_wrench, self.feet_tick, self._ex, self._ey, self._c,
-                                  self._alpha, self._phi1)
-        self._forces_before_p = (self._acc, self.point_masses, self.neutral_angles, self.s_idx, self.s_val,
-                                 self.s_cnt)
-        self._forces_after_p = (self._pts, self._jac, self._d1, self.kin, self._force)
+        self.leg_wrench = field(rec, "leg_wrench")      # the legs' reaction force, moment (body frame)
+        self._acc, self._pts, self._jac = field(rec, "acc"), field(rec, "pts"), field(rec, "jac")
+        self._d1, self._lower = field(rec, "d1"), field(rec, "lower")
+        self.force = field(rec, "force")                # the actuator forces along the last tick (N)
+        # The kernels' compiled entries (pliobot_sim.model.compiled).
         orn = (0.0, 0.0, 0.0, 1.0)
-        self._advance = entry_point(kn.advance, np.zeros(8), *self._advance_before_ts, 1e-3,
-                                    *self._advance_after_ts)
-        self._forces = entry_point(kn.actuator_forces, orn, 1.0, np.zeros((4, 6)), *self._forces_before_p,
-                                   np.zeros(8), *self._forces_after_p)
+        self._advance = entry_point(kn.advance_record, np.zeros(8), 1e-3, rec)
+        self._forces = entry_point(kn.actuator_forces_record, orn, 1.0, np.zeros((4, 6)), np.zeros(8), rec)
 
     def advance(self, p_end: np.ndarray, ts: float) -> None:
         """One tick to the displacements `p_end` (8,): poses, feet's path, legs' reaction."""
         p_end = np.ascontiguousarray(p_end, dtype=float)
-        if not self._advance(p_end, *self._advance_before_ts, float(ts), *self._advance_after_ts):
-            self.kinematics.crank_angles_from_actuators(p_end[0::2], p_end[1::2])  # raises, naming it
+        if not self._advance(p_end, float(ts), self.record):
+            self.refuse(p_end)
+
+    def refuse(self, p_end: np.ndarray) -> None:
+        """Raise ValueError naming the first leg's actuators whose displacements in `p_end` (8,)
+        the linkage cannot assemble (the kinematics' reason), as `advance` does for them."""
+        for leg in range(4):
+            try:
+                self.kinematics.crank_angles_from_actuators(p_end[2 * leg], p_end[2 * leg + 1])
+            except ValueError as error:
+                raise ValueError(f"actuators {ACTUATOR_NAMES[2 * leg]}, {ACTUATOR_NAMES[2 * leg + 1]}: {error}") \
+                    from None
+        raise RuntimeError(f"the legs' motion refused displacements the kinematics accepts: {p_end.tolist()}")
 
     def actuator_forces(self, orn, gravity_m_s2: float, foot_wrench: np.ndarray, p_cmd: np.ndarray) -> np.ndarray:
         """(8,) actuator forces (N) along the last tick's motion; `orn` the body's orientation
-        (x, y, z, w), `foot_wrench` (4, 6) the ground's force and moment about D (world)."""
-        self._forces(orn, float(gravity_m_s2), foot_wrench, *self._forces_before_p,
-                     np.ascontiguousarray(p_cmd, dtype=float), *self._forces_after_p)
-        return self._force.copy()
+        (x, y, z, w), `foot_wrench` (4, 6) the ground's force and moment about D (world; float64,
+        C order). The array returned is this motion's own, overwritten by the next call."""
+        self._forces(orn, float(gravity_m_s2), foot_wrench, np.ascontiguousarray(p_cmd, dtype=float),
+                     self.record)
+        return self.force
 
     def feet_body_m(self) -> np.ndarray:
         """(4, 3) the sole centres D at the tick's end, body frame (before any leg deflection)."""

@@ -236,7 +236,8 @@ class LegKinematics:
         bad = ~(np.abs(c) <= 1.0)
         if np.any(bad):
             idx = tuple(np.argwhere(bad)[0])
-            raise ValueError(f"actuator displacements (P1, P2) = ({p[idx[:-1]][0]!r}, {p[idx[:-1]][1]!r}) m "
+            p1, p2 = (float(v) for v in p[idx[:-1]])
+            raise ValueError(f"actuator displacements (P1, P2) = ({p1!r}, {p2!r}) m "
                              f"cannot be assembled: connecting link {idx[-1] + 1} cannot reach its crank arm")
         alpha = np.arctan2(ey, ex) + self._side * np.arccos(c)
         return self._theta0 + wrap_rad(np.asarray(alpha - self._beta - self._theta0))
