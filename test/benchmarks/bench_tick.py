@@ -130,21 +130,26 @@ def main() -> None:
         for name, tree in trees.items():
             results[name].append(run_once(tree, args.sim_s))
     keys = [k for k in results["this"][0] if k != "final x (cm)"]
+    # each repeat's ratio: the two trees' processes of one repeat ran one after the other, under
+    # one load of the machine (their spread is the benchmark's own, which the medians hide)
+    ratios = {key: [mine[key] / base[key] for mine, base in zip(results["this"], results["baseline"])]
+              for key in keys}
     print(f"simulator core, real-time factor, medians of {args.repeats} (sim {args.sim_s} s each); "
           f"baseline {commit_of(trees['baseline'])}, this {commit_of(HERE)}; "
           f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f}")
-    print(f"| {'what':<30} | baseline | this | ratio |")
-    print(f"|{'-' * 32}|---------:|-----:|------:|")
+    print(f"| {'what':<32} | baseline |  this | ratio | repeats' ratios |")
+    print(f"|{'-' * 34}|---------:|------:|------:|----------------:|")
     for key in keys:
         base = statistics.median(r[key] for r in results["baseline"])
         this = statistics.median(r[key] for r in results["this"])
-        print(f"| {key:<30} | {base:8.2f} | {this:4.2f} | {this / base:5.2f} |")
+        spread = f"{min(ratios[key]):.2f}-{max(ratios[key]):.2f}"
+        print(f"| {key:<32} | {base:8.2f} | {this:5.2f} | {this / base:5.2f} | {spread:>15} |")
     if args.json:
         args.json.write_text(json.dumps({
             "baseline": commit_of(trees["baseline"]), "this": commit_of(HERE), "repeats": args.repeats,
             "sim_s": args.sim_s,
-            "rows": {key: {name: statistics.median(r[key] for r in results[name]) for name in trees}
-                     for key in keys}}, indent=1))
+            "rows": {key: {**{name: statistics.median(r[key] for r in results[name]) for name in trees},
+                           "ratios": ratios[key]} for key in keys}}, indent=1))
     for name in trees:
         xs = sorted({round(r["final x (cm)"], 9) for r in results[name]})
         print(f"{name}: final x of the controller trot {', '.join(f'{x:+.6f}' for x in xs)} cm")

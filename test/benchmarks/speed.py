@@ -121,7 +121,7 @@ def rows_of(tick: dict, graph: dict | None, live: dict | None, study: dict | Non
             report: dict | None = None) -> list[tuple]:
     """(what, baseline or None, this, unit[, per-repeat ratios]) rows; the live view's against
     the run without it (the baseline has no live view)."""
-    rows = [(f"simulator core, {key}", value["baseline"], value["this"], "RTF")
+    rows = [(f"simulator core, {key}", value["baseline"], value["this"], "RTF", value.get("ratios", ()))
             for key, value in tick["rows"].items()]
     if graph:
         rows += [(f"node graph, {key}", value["baseline"], value["this"], "RTF",
@@ -194,7 +194,7 @@ def main() -> None:
         "RTF = simulated seconds per wall second; ratio = how many times faster this commit is. The "
         "simulator core's rows come from test/benchmarks/bench_tick.py (open-loop trot at S = 1 mm; "
         "'alone' replays recorded rates, 'with the controller' computes them every tick), the node "
-        "graph's from test/benchmarks/bench_graph.py, whose rows give in brackets the range of the "
+        "graph's from test/benchmarks/bench_graph.py; both give in brackets the range of the "
         "repeats' own ratios (the two trees' runs of one repeat, side by side). Each ratio is one "
         "invocation's; between "
         "invocations on this shared machine they move by 10-20 % (docs/model.md section 6 gives five "
