@@ -207,8 +207,16 @@ def test_a_websocket_client_watches_a_real_run(tmp_path):
     assert urdf == robot_description(nodes["pliobot_sim"].sim.config)
     assert len(got[TF_STATIC_TOPIC][0][1].transforms) == 8
     odom = {log_time: m.pose.pose for log_time, m in got[contract.ODOM.name]}
-    assert got[TF_TOPIC] and all(log_time in odom for log_time, _ in got[TF_TOPIC])
-    for log_time, tf in got[TF_TOPIC]:
+    # The client subscribes to all four channels in one request, which the server applies one
+    # channel after the other, and the server stops with the run: a tick's /tf may come without
+    # its odometry at either edge of what the client saw, but not inside it.
+    first, last = min(odom), max(odom)
+    inside = [(log_time, tf) for log_time, tf in got[TF_TOPIC] if first <= log_time <= last]
+    missing = [log_time for log_time, _ in inside if log_time not in odom]
+    assert len(inside) >= max(1, len(got[TF_TOPIC]) - 2) and not missing, (
+        f"/tf at {[t for t, _ in got[TF_TOPIC]][:3]}... ({len(got[TF_TOPIC])}), odometry {first}..{last} "
+        f"({len(odom)}), /tf without it inside: {missing[:5]}")
+    for log_time, tf in inside:
         base, p = tf.transforms[0].transform, odom[log_time]
         assert (base.translation.x, base.translation.y, base.rotation.z, base.rotation.w) == (
             p.position.x, p.position.y, p.orientation.z, p.orientation.w)
