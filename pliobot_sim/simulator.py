@@ -203,6 +203,12 @@ class Simulator:
         self.close()
 
     @property
+    def tick_fused(self) -> bool:
+        """Whether `step` runs the fused tick (a compiled leg model, pliobot_sim/_tick_kernels
+        tick_start and tick_end) rather than the leg model's methods one by one; set at reset."""
+        return self._fused is not None
+
+    @property
     def total_mass_kg(self) -> float:
         if self.robot is None:
             raise RuntimeError("total_mass_kg: the robot is built by reset(); call it first")

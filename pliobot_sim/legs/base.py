@@ -13,7 +13,9 @@ and friction; docs/design.md section 4.4). Each tick the simulator calls
 
 and reads `motion.points` (the legs' points at the tick's end), `sole_rise_m`, `corner_forces()`
 and `max_penetration_m` for the state (`feet_body_m()` and `foot_forces()` give the same per
-foot).
+foot). For a `CompiledContactLegs` that overrides none of them the simulator runs the same steps
+fused, the tick's start and its end each one compiled call over the models' records
+(`CompiledContactLegs.fused_records`, docs/decisions.md#fused-sim-tick).
 A new model subclasses LegModel and is added to pliobot_sim.simulator.LEG_MODELS.
 """
 

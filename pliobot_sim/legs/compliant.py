@@ -68,8 +68,8 @@ class CompliantLegs(CompiledContactLegs):
         self.box = field(rec, "box")
         self.box[:] = robot.frame_corners_m
         self.corner = field(rec, "corner")   # per sole corner: anchor xy, sole xy, leg deflection xy, slip speed
-        self.flags = field(rec, "flags")             # per sole corner: anchored, sliding (0 / 1)
-        self.foot_e = self.sole_rise_m               # the soles' rise e: the kernel updates it in place
+        self.flags = field(rec, "flags")     # per sole corner: anchored, sliding (0 / 1)
+        self.foot_e = self.sole_rise_m       # the soles' rise e: the kernel updates it in place
         zeros3 = (0.0, 0.0, 0.0)
         self.kernel = entry_point(kn.substep_record, zeros3, zeros3, zeros3, IDENTITY_ORIENTATION, 0.0, 1e-4,
                                   self.motion.record, rec)

@@ -14,6 +14,7 @@ import pickle
 import numpy as np
 import pytest
 from numba import njit
+from reference_legs import NumpyRigidLegs, ReferenceCompliantLegs, ReferenceRigidLegs
 
 from pliobot_control.controller import ControllerConfig, LocomotionController
 from pliobot_sim.config import SimConfig
@@ -52,7 +53,7 @@ def _run(leg_model, leg_compliance: str, gait: str):
             rates = np.where(np.arange(8) == k % 8, 1.5 * sim.config.sim.rate_saturation_m_per_s, rates)
         st = sim.step(rates)
         states.append(st)
-    fused = sim._fused is not None
+    fused = sim.tick_fused
     audit = (sim.actuator_work_j, getattr(sim.legs, "newton_iterations_max", None), sim.legs.max_penetration_m)
     sim.close()
     return fused, states, audit
@@ -88,7 +89,7 @@ def test_a_displacement_out_of_reach_is_refused_alike():
                                              r"\(0\.0, 0\.000\d+\) m cannot be assembled") as refused:
             for _ in range(100000):
                 sim.step(rates)
-        refusals.append((sim._fused is not None, sim.tick, str(refused.value)))
+        refusals.append((sim.tick_fused, sim.tick, str(refused.value)))
         sim.close()
     (fused, tick, text), (unfused, tick_b, text_b) = refusals
     assert fused and not unfused
@@ -141,3 +142,15 @@ def test_a_records_fields_are_the_kernels_memory():
     assert bump(rec, 0.5) == 1.5
     np.testing.assert_array_equal(values, [1.5, 2.5, 3.5])
     assert count[0] == 1 and flags.tolist() == [[0, 0], [1, 0]]
+
+
+def test_the_oracles_run_method_by_method_and_the_models_fused():
+    """The oracles' comparisons (test_sim_kernel, test_tick_kernels) mean something only if the
+    oracles do not run the compiled tick they check."""
+    for leg_model, fused in ((CompliantLegs, True), (RigidLegs, True), (ReferenceCompliantLegs, False),
+                             (ReferenceRigidLegs, False), (NumpyRigidLegs, False)):
+        compliance = "piezo" if issubclass(leg_model, CompliantLegs) else "rigid"
+        with Simulator(SimConfig.from_config(leg_compliance=compliance), leg_model=leg_model) as sim:
+            assert not sim.tick_fused            # before reset: nothing to run
+            sim.reset()
+            assert sim.tick_fused is fused, leg_model.__name__
