@@ -122,10 +122,10 @@ class Simulator:
         self.record = record(tk.SIM_FIELDS)
         self._p_cmd = field(self.record, "p_cmd")     # the displacements commanded (m), in place
         self._v = field(self.record, "v")             # their rates over the last tick (m/s), in place
+        self._penetration_limit_m = c.sim.diverge_penetration_factor * c.contact.damping_depth_m
         for name, value in (("rate_limit", c.sim.rate_saturation_m_per_s), ("stroke", self.stroke_m),
                             ("ts", c.sim.control_period_s), ("gravity", c.leg_dynamics.gravity_m_per_s2),
-                            ("speed_limit", c.sim.diverge_speed_m_s),
-                            ("penetration_limit", c.sim.diverge_penetration_factor * c.contact.damping_depth_m),
+                            ("speed_limit", c.sim.diverge_speed_m_s), ("penetration_limit", self._penetration_limit_m),
                             ("d_offset", 12 * LEG_POINTS.index("D"))):   # the sole centres in the legs' points
             field(self.record, name)[0] = value
         zeros3, orn0 = (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0)
@@ -164,7 +164,6 @@ class Simulator:
         self._periods = (s.physics_dt_s, s.substeps, s.control_period_s)   # sub-step (s), count, tick (s)
         self.legs = legs = self.leg_model(c, r, cl)
         self._points_end = legs.motion.points[1]   # the legs' points at the tick's end (updated in place)
-        self._penetration_limit_m = float(field(self.record, "penetration_limit")[0])
         self._p_cmd[:] = 0.0
         self._v[:] = 0.0
         self._force = np.zeros(8)     # the actuator forces of the last tick (N)

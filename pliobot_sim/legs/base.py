@@ -26,7 +26,7 @@ import numpy as np
 from pliobot_sim.bullet import pb
 from pliobot_sim.config import SimConfig
 from pliobot_sim.legs.motion import LegMotion
-from pliobot_sim.model.compiled import field, record
+from pliobot_sim.model.compiled import RecordScalar, field, record
 from pliobot_sim.model.body import leg_point_masses, sole_corners_m
 from pliobot_sim.robot_build import RobotHandles
 
@@ -130,7 +130,6 @@ class CompiledContactLegs(LegModel):
             ("corner_fn", f8, (16,)), ("corner_ft", f8, (16, 2)), ("foot_wrench", f8, (4, 6)),
             ("sole_rise", f8, (4,)), ("pen", f8, ()), ("work", f8, ()), ("newton", np.int64, ()),
             *self.record_fields(config, robot)])
-        self._pen, self._work, self._newton = field(rec, "pen"), field(rec, "work"), field(rec, "newton")
         self._sole_rise = field(rec, "sole_rise")
         super().__init__(config, robot, client)
         self.corner_fn = field(rec, "corner_fn")
@@ -164,34 +163,10 @@ class CompiledContactLegs(LegModel):
     def sole_rise_m(self, value) -> None:
         self._sole_rise[:] = value
 
-    @property
-    def max_penetration_m(self) -> float:
-        return float(self._pen[0])
-
-    @max_penetration_m.setter
-    def max_penetration_m(self, value: float) -> None:
-        self._pen[0] = value
-
-    @property
-    def actuator_work_j(self) -> float:
-        return float(self._work[0])
-
-    @actuator_work_j.setter
-    def actuator_work_j(self, value: float) -> None:
-        self._work[0] = value
-
-    @property
-    def newton_iterations_max(self) -> int:
-        """The most Newton iterations any sole's force balance has taken since reset."""
-        return int(self._newton[0])
-
-    @newton_iterations_max.setter
-    def newton_iterations_max(self, value: int) -> None:
-        self._newton[0] = value
-
-    def start_tick(self, p_end: np.ndarray, ts: float) -> None:
-        self._pen[0] = 0.0
-        self.motion.advance(p_end, ts)
+    max_penetration_m = RecordScalar("pen", float, "The deepest sole corner in the ground this tick (m).")
+    actuator_work_j = RecordScalar("work", float, "The actuators' work on the ground since reset (J).")
+    newton_iterations_max = RecordScalar("newton", int, "The most Newton iterations any sole's force "
+                                                        "balance has taken since reset.")
 
     def substep(self, dt: float, tau: float) -> None:
         cid, bid = self._cid, self.body_id

@@ -53,3 +53,23 @@ def field(rec: np.ndarray, name: str) -> np.ndarray:
     field, its 1-element view (read `v[0]`, write `v[0] = x`)."""
     view = rec[name]
     return view[0] if view.ndim > 1 else view
+
+
+class RecordScalar:
+    """A property over a scalar field of its owner's record (`owner.record`): a read converts the
+    field (`convert`: float, int), a write stores into it.
+
+        class Legs:
+            max_penetration_m = RecordScalar("pen", float, "The deepest sole corner this tick (m).")
+    """
+
+    def __init__(self, name: str, convert: type, doc: str):
+        self.name, self.convert, self.__doc__ = name, convert, doc
+
+    def __get__(self, owner, owner_type=None):
+        if owner is None:
+            return self
+        return self.convert(owner.record[self.name][0])
+
+    def __set__(self, owner, value) -> None:
+        owner.record[self.name][0] = value

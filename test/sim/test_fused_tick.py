@@ -20,7 +20,7 @@ from pliobot_control.controller import ControllerConfig, LocomotionController
 from pliobot_sim.config import SimConfig
 from pliobot_sim.legs.compliant import CompliantLegs
 from pliobot_sim.legs.rigid import RigidLegs
-from pliobot_sim.model.compiled import entry_point, field, record
+from pliobot_sim.model.compiled import RecordScalar, entry_point, field, record
 from pliobot_sim.simulator import SimState, Simulator, TickState
 
 TICKS = 500
@@ -142,6 +142,19 @@ def test_a_records_fields_are_the_kernels_memory():
     assert bump(rec, 0.5) == 1.5
     np.testing.assert_array_equal(values, [1.5, 2.5, 3.5])
     assert count[0] == 1 and flags.tolist() == [[0, 0], [1, 0]]
+
+    class Owner:
+        counted = RecordScalar("count", int, "How many bumps.")
+
+        def __init__(self):
+            self.record = rec
+
+    owner = Owner()
+    assert owner.counted == 1 and type(owner.counted) is int and Owner.counted.__doc__ == "How many bumps."
+    owner.counted = 5
+    assert count[0] == 5
+    bump(rec, 0.0)
+    assert owner.counted == 6
 
 
 def test_the_oracles_run_method_by_method_and_the_models_fused():
