@@ -71,7 +71,7 @@ class TickState(SimState):
     read (then kept), so a tick pays for the views its reader takes (a view costs about as much
     as a sixth of the kernel that fills the buffer; a controller reads two or three fields of
     twelve). It is a SimState in every other way: the same fields, values and types,
-    dataclasses.fields, repr, pickling."""
+    dataclasses.fields and replace, repr, pickling."""
 
     _VIEWS = {"position_m": (tk.S_POS, None), "orientation_xyzw": (tk.S_ORN, None),
               "linear_velocity_m_s": (tk.S_LIN, None), "angular_velocity_rad_s": (tk.S_ANG, None),
@@ -79,10 +79,16 @@ class TickState(SimState):
               "actuator_force_n": (tk.S_F, None), "foot_position_m": (tk.S_FEET, (4, 3)),
               "foot_normal_force_n": (tk.S_FN, None), "foot_tangential_force_n": (tk.S_FT, (4, 2))}
 
-    def __init__(self, time_s: float, tick: int, buffer: np.ndarray, clamped_rate_count: int):
-        self.time_s, self.tick, self._buffer = time_s, tick, buffer
-        self.yaw_rad, self.max_penetration_m = float(buffer[tk.S_YAW]), float(buffer[tk.S_PEN])
-        self.clamped_rate_count = clamped_rate_count
+    @classmethod
+    def of_buffer(cls, time_s: float, tick: int, buffer: np.ndarray, clamped_rate_count: int) -> "TickState":
+        """The state of tick `tick` over its `buffer` (STATE_SIZE,), which it then owns. (Built
+        field by field, SimState's own __init__ is kept: dataclasses.replace on a TickState
+        gives a TickState of the fields it is given, views or not.)"""
+        state = object.__new__(cls)
+        state.time_s, state.tick, state._buffer = time_s, tick, buffer
+        state.yaw_rad, state.max_penetration_m = float(buffer[tk.S_YAW]), float(buffer[tk.S_PEN])
+        state.clamped_rate_count = clamped_rate_count
+        return state
 
     def __getattr__(self, name: str):
         # called only for an attribute not yet set: an array field's first read
@@ -280,7 +286,7 @@ class Simulator:
         self._base_read = (pos, orn, lin, ang)     # the next tick's first sub-step starts from it (_state)
         out = np.empty(tk.STATE_SIZE)
         verdict = tick_end(pos, orn, lin, ang, legs.substep_orientation, self.record, motion, legs_record, out)
-        state = TickState(self.time_s, self.tick, out, self._clamped)
+        state = TickState.of_buffer(self.time_s, self.tick, out, self._clamped)
         if verdict != tk.STATE_OK:
             self._check_divergence(state)
         return state
@@ -350,7 +356,7 @@ class Simulator:
         verdict = self._state_kernel(
             pos, orn, lin, ang, self._points_end, contiguous(legs.sole_rise_m, float), contiguous(fn, float),
             contiguous(ft, float), contiguous(self._force, float), float(legs.max_penetration_m), self.record, out)
-        state = TickState(self.time_s, self.tick, out, self._clamped)
+        state = TickState.of_buffer(self.time_s, self.tick, out, self._clamped)
         if check and verdict != tk.STATE_OK:
             self._check_divergence(state)
         return state

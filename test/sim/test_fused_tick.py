@@ -117,6 +117,10 @@ def test_a_tick_state_is_a_sim_state_of_its_own_buffer():
     for name in FIELDS:
         np.testing.assert_array_equal(getattr(again, name), getattr(second, name))
     assert repr(second).startswith("TickState(time_s=")
+    moved = dataclasses.replace(second, time_s=9.0)
+    assert moved.time_s == 9.0 and moved.tick == second.tick
+    for name in FIELDS[1:]:
+        np.testing.assert_array_equal(getattr(moved, name), getattr(second, name))
     with pytest.raises(AttributeError, match="no attribute 'no_such_field'"):
         second.no_such_field
     sim.close()
