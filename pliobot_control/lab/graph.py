@@ -611,6 +611,8 @@ def run_in_process(scenario: Scenario, record: str | None = None, gui: bool = Fa
             record_error=getattr(recorder, "error", None), recorder_waits=sim.recorder_waits)
         return summary, nodes
     finally:
+        if relay is not None and context.ok():
+            relay.drain()                # the run's last ticks, taken since the last timer
         executor.shutdown()
         for node in [*extras, *nodes.values()]:
             node.destroy_node()

@@ -165,6 +165,11 @@ class LiveRelay:
     def _take(self) -> None:
         take_in_arrival_order(self._subscriptions)
 
+    def drain(self) -> None:
+        """Relay what still waits in the subscriptions: a run's last messages, which the take
+        timer would otherwise never see once the graph stops spinning."""
+        self._take()
+
     def _on_foreign(self, topic):
         def count(source: str) -> None:
             key = f"{source} on {topic.name}"

@@ -179,3 +179,23 @@ def test_a_websocket_client_sees_the_run(graph):
     assert relay.foreign == {f"/intruder on {contract.ODOM.name}": 1}
     scene = received[SCENE_TOPIC][0][1]
     assert {m.ns for m in scene.markers} >= {"body", "legs", "feet", "ground_force", "path"}
+
+
+def test_drain_relays_what_waits_when_nothing_spins(ros_context):
+    """A run's last messages wait in the relay's readers once the graph stops spinning; `drain`
+    takes them (here an intruder's odometry, which the relay counts and does not serve)."""
+    relay = LiveRelay(ros_context, port=0)
+    intruder = rclpy.create_node("intruder", context=ros_context)
+    try:
+        pub = intruder.create_publisher(contract.ODOM.msg_type, contract.ODOM.name, contract.ODOM.qos)
+        assert _wait(lambda: pub.get_subscription_count() >= 1)
+        odom = contract.ODOM.msg_type()
+        _stamp(odom.header.stamp, 7_000_000)
+        pub.publish(odom)
+        time.sleep(0.2)                      # delivered to the reader; no executor takes it
+        assert relay.foreign == {}
+        assert _wait(lambda: relay.drain() or relay.foreign, seconds=5.0)
+        assert relay.foreign == {f"/intruder on {contract.ODOM.name}": 1}
+    finally:
+        intruder.destroy_node()
+        relay.close()
