@@ -40,6 +40,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from _trees import commit_of
+
 import yaml
 
 os.environ.setdefault("ROS_DOMAIN_ID", str(os.getpid() % 100 + 1))
@@ -139,7 +141,7 @@ def side_by_side(args, modes: list[str]) -> None:
     print(f"\nscenario {args.scenario}, {args.sim_s:g} s sim time, median of {args.repeats} "
           "runs each, the trees alternating, each run in a fresh interpreter")
     for who, tree in trees.items():
-        print(f"  {who:10s} {tree} ({_commit(tree)})")
+        print(f"  {who:10s} {tree} ({commit_of(tree)})")
     median = {key: statistics.median(r["rtf"] for r in runs) for key, runs in results.items()}
     header = f"{'mode':22s}" + "".join(f" {who:>10s}" for who in trees) + "".join(
         f" {'/ ' + who:>12s}" for who in trees if who != "this tree") + f" {'MB/sim s':>9s}"
@@ -158,7 +160,7 @@ def side_by_side(args, modes: list[str]) -> None:
         print(f"  {mode:22s} {who:10s} {min(ratios):.2f} / {statistics.median(ratios):.2f} / "
               f"{max(ratios):.2f}x")
     if args.json and len(bases) == 1:
-        args.json.write_text(json.dumps({"baseline": _commit(bases[0]), "this": _commit(ours),
+        args.json.write_text(json.dumps({"baseline": commit_of(bases[0]), "this": commit_of(ours),
                                          "scenario": args.scenario, "sim_s": args.sim_s, "rows": {
             mode: {"baseline": median[("baseline", mode)], "this": median[("this tree", mode)],
                    "ratios": paired[("baseline", mode)]}
@@ -174,16 +176,6 @@ def paired_ratios(ours: list[dict], theirs: list[dict]) -> list[float]:
     each other, so each ratio saw one load of the machine (their spread is the benchmark's
     own, which the ratio of two medians hides)."""
     return [mine["rtf"] / base["rtf"] for mine, base in zip(ours, theirs)]
-
-
-def _commit(tree: Path) -> str:
-    done = subprocess.run(["git", "-C", str(tree), "rev-parse", "--short", "HEAD"],
-                          capture_output=True, text=True)
-    dirty = subprocess.run(["git", "-C", str(tree), "status", "--porcelain", "--untracked-files=no"],
-                           capture_output=True, text=True).stdout.strip()
-    if done.returncode:
-        return "not a git checkout"
-    return done.stdout.strip() + (" with changes" if dirty else "")
 
 
 def here_only(args, modes: list[str]) -> None:

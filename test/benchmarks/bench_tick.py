@@ -24,6 +24,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from _trees import commit_of
+
 HERE = Path(__file__).resolve().parents[2]
 
 # Runs in the child, against either tree: only APIs both have (Simulator, SimConfig.from_config,
@@ -110,11 +112,6 @@ def run_once(tree: Path, sim_s: float) -> dict:
     done = subprocess.run([sys.executable, "-c", _CHILD, str(tree), str(sim_s)], cwd=tree, env=env,
                           capture_output=True, text=True, check=True)
     return json.loads(done.stdout.strip().splitlines()[-1])
-
-
-def commit_of(tree: Path) -> str:
-    return subprocess.run(["git", "-C", str(tree), "log", "-1", "--format=%h"], capture_output=True,
-                          text=True).stdout.strip() or "?"
 
 
 def main() -> None:

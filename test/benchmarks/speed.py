@@ -31,6 +31,8 @@ import time
 from importlib import metadata
 from pathlib import Path
 
+from _trees import commit_of
+
 HERE = Path(__file__).resolve().parents[2]
 BENCH = HERE / "test" / "benchmarks"
 SPEED_MD = HERE / "docs" / "speed.md"
@@ -52,11 +54,6 @@ def machine() -> str:
     return (f"{cpu}, {os.cpu_count()} cores, {platform.system()} {platform.machine()}, Python "
             f"{platform.python_version()}, {versions}; load average {os.getloadavg()[0]:.2f} at the start; "
             f"{datetime.date.today().isoformat()}")
-
-
-def commit_of(tree: Path) -> str:
-    return subprocess.run(["git", "-C", str(tree), "log", "-1", "--format=%h"], capture_output=True,
-                          text=True).stdout.strip() or "?"
 
 
 def run_json(script: str, *args: str) -> dict:
