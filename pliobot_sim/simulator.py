@@ -26,13 +26,15 @@ from pliobot_sim import _tick_kernels as tk
 from pliobot_sim.bullet import connect, pb
 from pliobot_sim.model.compiled import entry_point, field, record
 from pliobot_sim.config import SimConfig
-from pliobot_sim.legs.base import CompiledContactLegs, LegModel
+from pliobot_sim.legs.base import IDENTITY_ORIENTATION, CompiledContactLegs, LegModel
 from pliobot_sim.legs.compliant import CompliantLegs
 from pliobot_sim.legs.rigid import RigidLegs
 from pliobot_sim.model import hinge as hinge_model
 from pliobot_sim.model import piezo as piezo_model
 from pliobot_sim.model.body import LEG_POINTS, hinge_stiffness_vector, leg_layout
 from pliobot_sim.robot_build import RobotHandles, build_robot
+
+_ZERO3 = (0.0, 0.0, 0.0)              # a pybullet 3-tuple, the kernels' example argument
 
 LEG_MODELS: dict[str, type[LegModel]] = {"piezo": CompliantLegs, "rigid": RigidLegs}
 """The leg model of each `sim.leg_compliance` value."""
@@ -134,10 +136,9 @@ class Simulator:
                             ("speed_limit", c.sim.diverge_speed_m_s), ("penetration_limit", self._penetration_limit_m),
                             ("d_offset", 12 * LEG_POINTS.index("D"))):   # the sole centres in the legs' points
             field(self.record, name)[0] = value
-        zeros3, orn0 = (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0)
         self._command = entry_point(tk.command, np.zeros(8), self.record)
-        self._state_kernel = entry_point(tk.state, zeros3, orn0, zeros3, zeros3, np.zeros((2, 108))[1], np.zeros(4),
-                                         np.zeros(16), np.zeros((16, 2)), np.zeros(8), 0.0, self.record,
+        self._state_kernel = entry_point(tk.state, _ZERO3, IDENTITY_ORIENTATION, _ZERO3, _ZERO3, np.zeros((2, 108))[1],
+                                         np.zeros(4), np.zeros(16), np.zeros((16, 2)), np.zeros(8), 0.0, self.record,
                                          np.zeros(tk.STATE_SIZE))
         self._fused = None            # (tick_start, tick_end, motion record, legs record) for a compiled model
         self.bullet_wall_s = 0.0
@@ -174,14 +175,11 @@ class Simulator:
         self._v[:] = 0.0
         self._force = np.zeros(8)     # the actuator forces of the last tick (N)
         records = legs.fused_records() if isinstance(legs, CompiledContactLegs) else None
-        if records is None:
-            self._fused = None
-        else:
-            zeros3, orn0 = (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0)
+        if records is not None:
             self._force = legs.motion.force        # tick_end writes them there
             self._fused = (entry_point(tk.tick_start, np.zeros(8), self.record, *records),
-                           entry_point(tk.tick_end, zeros3, orn0, zeros3, zeros3, orn0, self.record, *records,
-                                       np.zeros(tk.STATE_SIZE)),
+                           entry_point(tk.tick_end, _ZERO3, IDENTITY_ORIENTATION, _ZERO3, _ZERO3,
+                                       IDENTITY_ORIENTATION, self.record, *records, np.zeros(tk.STATE_SIZE)),
                            *records)
         self._clamped = 0
         self.time_s = 0.0

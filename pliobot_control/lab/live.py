@@ -131,7 +131,7 @@ class LiveRelay:
             identified_subscription(self.node, topic, self._callback(topic), self._on_foreign(topic),
                                     senders=contract.senders_of(topic), wake=False)
             for topic in contract.TOPICS]
-        self.node.create_timer(TAKE_PERIOD_S, self._take,
+        self.node.create_timer(TAKE_PERIOD_S, self.drain,
                                clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._executor = None
         self._thread = None
@@ -162,13 +162,11 @@ class LiveRelay:
 
     # -- the graph's messages ----------------------------------------------------------------
 
-    def _take(self) -> None:
-        take_in_arrival_order(self._subscriptions)
-
     def drain(self) -> None:
-        """Relay what still waits in the subscriptions: a run's last messages, which the take
-        timer would otherwise never see once the graph stops spinning."""
-        self._take()
+        """Relay what waits in the subscriptions, in publication order: what the take timer does
+        every TAKE_PERIOD_S, and, called as the graph stops, a run's last messages, which the
+        timer would otherwise never see."""
+        take_in_arrival_order(self._subscriptions)
 
     def _on_foreign(self, topic):
         def count(source: str) -> None:
