@@ -1,6 +1,6 @@
 """MCAP `ros2msg` schema text for the contract's types, built from the `.msg` files the wheels ship.
 
-Format as rosbag2 writes it (ros2/rosbag2 docs/message_definition_encoding.md): the top-level
+Format as rosbag2 writes it (ros2/rosbag2/docs/message_definition_encoding.md): the top-level
 definition first, then every dependency once, each preceded by a line of 80 `=` and a line
 `MSG: pkg/msg/Type`. Foxglove and `mcap_ros2`'s decoder read exactly this.
 """

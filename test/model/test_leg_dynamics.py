@@ -1,4 +1,4 @@
-"""Leg Lagrangian model (pliobot_sim/leg_dynamics.py): structure, energy, statics, linearisation."""
+"""Leg Lagrangian model (pliobot_sim/model/leg_dynamics.py): structure, energy, statics, linearisation."""
 
 from __future__ import annotations
 
