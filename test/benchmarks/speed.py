@@ -194,9 +194,9 @@ def main() -> None:
         "graph's from test/benchmarks/bench_graph.py; both give in brackets the range of the "
         "repeats' own ratios (the two trees' runs of one repeat, side by side). Each ratio is one "
         "invocation's; between "
-        "invocations on this shared machine they move by 10-20 % (docs/model.md section 6 gives five "
-        "runs of the walking core). Where the time goes and what the floor is: docs/model.md section 6 "
-        "(the simulator) and docs/decisions.md#graph-tick (the graph).",
+        "invocations on this shared machine they move by 10-20 % (docs/model.md section 10). Where "
+        "the time goes and what the floor is: docs/model.md section 10 (the simulator) and "
+        "docs/decisions.md#graph-tick (the graph).",
         ""]))
     short = [line for line, (what, *_) in zip(lines[2:], rows)
              if "walking" in what or "node graph" in what or "study" in what or "report" in what
