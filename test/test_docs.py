@@ -10,7 +10,7 @@ file and the YAML in config/:
 - a written reference `docs/<name>.md#anchor` names an anchor of that file;
 - `docs/<name>.md section N` (or `<name>.md section N`, `sections N, M`) names a numbered heading
   of that file, and inside a numbered doc (design.md, model.md) a bare `section N` names one of
-  its own;
+  its own, and a numbered doc's sections follow each other without a gap;
 - a repository path (`pliobot_sim/...`, `pliobot_control/...`, `pliobot_msgs_py/...`, `test/...`,
   `config/...`, `docs/...`, `scripts/...`) names a file or folder that exists, or a module
   written without its `.py` (`pliobot_sim/simulator.Simulator`).
@@ -66,8 +66,9 @@ class Doc:
     def __init__(self, text: str):
         self.anchors: set[str] = set(_EXPLICIT_ANCHOR.findall(text))
         self.sections: set[str] = set()
+        self.gaps: list[tuple[int, str]] = []         # (line, number) of a section after a gap
         seen: dict[str, int] = {}
-        for line in _prose_lines(text):
+        for line_number, line in enumerate(_prose_lines(text), 1):
             match = _HEADING.match(line)
             if not match:
                 continue
@@ -78,6 +79,10 @@ class Doc:
             self.anchors.add(base if count == 0 else f"{base}-{count}")
             number = _NUMBERED.match(title)
             if number:
+                parts = number.group(1).split(".")
+                previous = ".".join(parts[:-1] + [str(int(parts[-1]) - 1)])
+                if parts[-1] != "1" and previous not in self.sections:
+                    self.gaps.append((line_number, number.group(1)))
                 self.sections.add(number.group(1))
 
     @property
@@ -183,6 +188,8 @@ class _Checker:
         else:
             chunks = [(1, text)]
         own = self.doc(path) if path.suffix == ".md" else None
+        for line, number in own.gaps if own else ():
+            self.report(path, line, f"section {number} follows a gap in the numbering")
         for first_line, chunk in chunks:
             self.check_prose(path, first_line, chunk, base, own)
 
@@ -268,6 +275,7 @@ def test_the_checker_reports_each_kind_of_broken_reference(tmp_path):
         '"""Uses docs/a.md section 2 and docs/a.md#custom; see test/nothing.py."""\n\n'
         "# config/none.yaml holds it (docs/a.md section 3)\n"
         'VALUE = "docs/unchecked.md"  # a string in code is not prose\n'))
+    _write(tmp_path, "docs/gap.md", "# Gap\n\n## 1. One\n\n### 1.2 Two\n\n## 3. Three\n")
     _write(tmp_path, "config/x.yaml", "a: 1  # see docs/a.md#gone\n")
     _write(tmp_path, "README.md", (
         "[ok](docs/a.md#2-second) [ok](docs/a.md#plain-not-numbered) [ok](#readme)\n"
@@ -285,6 +293,8 @@ def test_the_checker_reports_each_kind_of_broken_reference(tmp_path):
         "README.md:7: missing path: pliobot_sim/gone.py",
         "config/x.yaml:1: missing anchor: docs/a.md#gone",
         "docs/a.md:13: a.md has no section 4",
+        "docs/gap.md:5: section 1.2 follows a gap in the numbering",
+        "docs/gap.md:7: section 3 follows a gap in the numbering",
         "pkg/mod.py:1: missing path: test/nothing.py",
         "pkg/mod.py:3: missing path: config/none.yaml",
         "pkg/mod.py:3: docs/a.md has no section 3",
