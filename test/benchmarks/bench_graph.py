@@ -10,9 +10,10 @@ tree, alternately (the order reversed every other repeat), each in a fresh child
 with that tree first on its path (`PYTHONPATH=PATH`, this venv), so all share the machine's
 load; the table gives the median real-time factors and their ratios (this tree / baseline),
 then each repeat's ratio of the two runs side by side (with `--json`, under "ratios").
-The child finds the runner where that commit has it (`pliobot_control.lab.graph`, or the older
-`pliobot_control.runner`) and the scenario in that tree's config/scenarios/, and does one short
-untimed in-process run first (numba's cache, imports).
+The child finds the runner where that commit has it (`pliobot_control.lab.graph.in_process`,
+the older `pliobot_control.lab.graph` or `pliobot_control.runner`) and the scenario in that
+tree's config/scenarios/, and does one short untimed in-process run first (numba's cache,
+imports).
 
 `--floor`: the cost of the messages a tick must carry, measured alone: three nodes named like
 the graph's, in one process on one EventsExecutor as `pliobot-run` runs them, pass the per-tick
@@ -56,7 +57,11 @@ def _runner():
     import pliobot_control
 
     package = Path(pliobot_control.__file__).parent
-    if (package / "lab" / "graph.py").is_file():
+    if (package / "lab" / "graph" / "in_process.py").is_file():
+        from pliobot_control.lab.graph.in_process import run_in_process
+        from pliobot_control.lab.graph.node_params import load
+        from pliobot_control.lab.graph.processes import run_processes
+    elif (package / "lab" / "graph.py").is_file():    # a commit before the runner's split
         from pliobot_control.lab.graph import load, run_in_process, run_processes
     else:                           # an older commit: the runner before the lab package
         from pliobot_control.runner import load, run_in_process, run_processes

@@ -132,7 +132,7 @@ def test_open_loop_has_no_yaw_setpoint():
 
 
 def test_a_bare_sim_field_is_refused_with_the_section_it_belongs_to(tmp_path):
-    from pliobot_control.lab.graph import load
+    from pliobot_control.lab.graph.node_params import load
 
     path = tmp_path / "bare.yaml"
     path.write_text("duration_s: 1.0\nsim: {leg_damping_ratio: 0.3}\n")

@@ -15,7 +15,8 @@ import pytest
 import rclpy
 from rclpy.parameter import Parameter
 
-from pliobot_control.lab import graph, start_nodes
+from pliobot_control.lab import start_nodes
+from pliobot_control.lab.graph import cli
 from pliobot_control.scenario import ScenarioError, load_scenario
 from pliobot_msgs_py.params import MAX_YAML_BYTES, MAX_YAML_DEPTH, ParameterError, read_yaml
 
@@ -154,7 +155,7 @@ def test_a_node_started_with_a_bad_parameter_file_exits_2_with_one_line(tmp_path
 def test_an_unwritable_recording_path_is_refused_before_anything_starts(tmp_path, capsys,
                                                                         record, fragment):
     (tmp_path / "a_file").write_text("")
-    status = graph.main(["straight", "--record", record.format(tmp=tmp_path)])
+    status = cli.main(["straight", "--record", record.format(tmp=tmp_path)])
     err = capsys.readouterr().err
     assert status == 2 and fragment in _one_line(err)
     assert not rclpy.ok()                    # no node was started
@@ -165,7 +166,7 @@ def test_an_unwritable_recording_path_is_refused_before_anything_starts(tmp_path
     (["--max-wall-s", "nan"], "--max-wall-s = nan must be a positive number"),
 ])
 def test_bad_run_options_are_one_line(capsys, argv, fragment):
-    assert graph.main(["straight", *argv]) == 2
+    assert cli.main(["straight", *argv]) == 2
     assert fragment in _one_line(capsys.readouterr().err)
 
 
@@ -189,7 +190,7 @@ def test_each_node_prints_its_help_and_starts_nothing(capsys, prog):
     assert not rclpy.ok()                    # rclpy was never initialised
 
 
-@pytest.mark.parametrize("main", [graph.main, start_nodes.main,
+@pytest.mark.parametrize("main", [cli.main, start_nodes.main,
                                   lambda argv: __import__("pliobot_control.lab.report.cli",
                                                           fromlist=["main"]).main(argv)],
                          ids=["pliobot-run", "start_nodes", "pliobot-report"])

@@ -25,7 +25,9 @@ from mcap.reader import make_reader
 from mcap_ros2._dynamic import generate_dynamic
 from websockets.sync.client import connect
 
-from pliobot_control.lab import graph
+from pliobot_control.lab.graph.in_process import run_in_process
+from pliobot_control.lab.graph.node_params import load
+from pliobot_control.lab.graph.watchdog import Progress, SimTime
 from pliobot_msgs_py import contract
 from pliobot_msgs_py.mcap_io import message_counts
 from pliobot_msgs_py.ros.tf_message import TF_STATIC_TOPIC, TF_TOPIC
@@ -64,14 +66,14 @@ class _Stream(io.StringIO):
 def test_progress_is_a_bar_on_a_terminal_and_flushed_lines_when_piped():
     piped, terminal = _Stream(False), _Stream(True)
     for stream in (piped, terminal):
-        progress = graph.Progress(stream)
+        progress = Progress(stream)
         for t in (0.0, 0.5, 1.0):
-            progress(graph.SimTime("square", t, 1.0))
+            progress(SimTime("square", t, 1.0))
         progress.close()
     assert piped.getvalue().splitlines() == [f"  square: sim time {t:6.2f} / 1.00 s" for t in (0.0, 0.5, 1.0)]
-    assert piped.flushes == 3 and not graph.Progress(piped).continuous
+    assert piped.flushes == 3 and not Progress(piped).continuous
     frames = terminal.getvalue().split("\r")[1:]
-    assert len(frames) == 3 and terminal.getvalue().endswith("\n") and graph.Progress(terminal).continuous
+    assert len(frames) == 3 and terminal.getvalue().endswith("\n") and Progress(terminal).continuous
     bars = [f[f.index("[") + 1:f.index("]")] for f in frames]
     assert [b.count("#") for b in bars] == [0, 15, 30] and all(len(b) == 30 for b in bars)
 
@@ -124,11 +126,11 @@ def _per_tick_bytes(record) -> dict[str, list[bytes]]:
 def test_the_live_view_leaves_the_result_bit_identical(tmp_path):
     """The same run with and without the relay: every per-tick message of the two recordings is
     the same bytes, and the final state the same floats."""
-    scenario = graph.load(_scenario_file(tmp_path))
+    scenario = load(_scenario_file(tmp_path))
     runs, finals = {}, {}
     for live in (None, 0):
         record = tmp_path / f"live-{live}.mcap"
-        summary, _ = graph.run_in_process(scenario, str(record), progress=None, live_port=live)
+        summary, _ = run_in_process(scenario, str(record), progress=None, live_port=live)
         assert summary.completed and summary.status == 0, summary.text()
         runs[live] = _per_tick_bytes(record)
         finals[live] = (summary.final_position_m, summary.final_yaw_rad)
@@ -149,7 +151,7 @@ def test_a_websocket_client_watches_a_real_run(tmp_path):
     every contract topic and the visual ones advertised, and decodes with the advertised schemas
     the sim's own latched URDF, the static frames and the run's odometry and /tf, whose base
     transform is the odometry of its stamp."""
-    scenario = graph.load(_scenario_file(tmp_path, "watched", duration_s=1.0))
+    scenario = load(_scenario_file(tmp_path, "watched", duration_s=1.0))
     port = _free_port()
     got: dict[str, list] = {}
     advertised: dict[str, dict] = {}
@@ -193,7 +195,7 @@ def test_a_websocket_client_watches_a_real_run(tmp_path):
 
     thread = threading.Thread(target=client, daemon=True)
     thread.start()
-    summary, nodes = graph.run_in_process(scenario, progress=None, live_port=port)
+    summary, nodes = run_in_process(scenario, progress=None, live_port=port)
     for _ in range(100):                                   # what is in flight still arrives
         if got.get(TF_TOPIC) and got.get(contract.ROBOT_DESCRIPTION.name):
             break

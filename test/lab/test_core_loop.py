@@ -9,7 +9,8 @@ import pytest
 import yaml
 
 from pliobot_control.lab.core_loop import run_core
-from pliobot_control.lab.graph import load, run_in_process
+from pliobot_control.lab.graph.in_process import run_in_process
+from pliobot_control.lab.graph.node_params import load
 from pliobot_control.lab.judge import summarize
 from pliobot_control.lab.recording import load_run
 from pliobot_control.lab.robustness import crank_arm

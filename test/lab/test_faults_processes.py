@@ -20,7 +20,8 @@ import rclpy
 import yaml
 from rclpy.context import Context
 
-from pliobot_control.lab.graph import load, node_parameters, run_in_process
+from pliobot_control.lab.graph.in_process import run_in_process
+from pliobot_control.lab.graph.node_params import load, node_parameters
 from pliobot_control.lab.start_nodes import DomainInUse, DomainLock, process_stopped
 
 BIN = Path(sys.executable).parent
@@ -101,9 +102,10 @@ def test_a_graph_found_by_discovery_is_refused_too(tmp_path):
 import signal  # noqa: E402
 import threading  # noqa: E402
 
-from pliobot_control.lab import graph as graph_module  # noqa: E402
+from pliobot_control.lab.graph import processes  # noqa: E402
 from pliobot_control.lab.core_loop import run_core  # noqa: E402
-from pliobot_control.lab.graph import run_processes, scenario_sim_config  # noqa: E402
+from pliobot_control.lab.graph.node_params import scenario_sim_config  # noqa: E402
+from pliobot_control.lab.graph.processes import run_processes  # noqa: E402
 from pliobot_msgs_py import contract  # noqa: E402
 from pliobot_msgs_py.mcap_io import read_ros2_messages  # noqa: E402
 
@@ -113,12 +115,12 @@ def started_graphs(monkeypatch):
     """The NodeGraphs run_processes starts, to reach their processes from a test."""
     graphs = []
 
-    class Recorded(graph_module.NodeGraph):
+    class Recorded(processes.NodeGraph):
         def start(self):
             graphs.append(self)
             return super().start()
 
-    monkeypatch.setattr(graph_module, "NodeGraph", Recorded)
+    monkeypatch.setattr(processes, "NodeGraph", Recorded)
     return graphs
 
 

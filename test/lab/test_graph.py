@@ -17,8 +17,10 @@ import yaml
 from rclpy.experimental import EventsExecutor
 from rclpy.parameter import Parameter
 
-from pliobot_control.lab import graph
-from pliobot_control.lab.graph import load, run_in_process, run_processes
+from pliobot_control.lab.graph import processes
+from pliobot_control.lab.graph.in_process import run_in_process
+from pliobot_control.lab.graph.node_params import load
+from pliobot_control.lab.graph.processes import run_processes
 from pliobot_msgs_py import contract
 from pliobot_msgs_py.convert import array_to_joint_state, time_to_ns
 from pliobot_msgs_py.mcap_io import read_ros2_messages
@@ -231,14 +233,14 @@ def test_in_process_and_processes_runs_end_within_1_mm(tmp_path, ros_context):
 def test_a_processes_run_whose_node_dies_names_it_with_its_status(tmp_path, monkeypatch):
     """The controller refuses its gain and exits with status 2 before the run starts: the
     summary says which node and how, not only that the node processes ended."""
-    scenario_parameters = graph.node_parameters
+    scenario_parameters = processes.node_parameters
 
     def refused_gain(*args, **kwargs):
         params = scenario_parameters(*args, **kwargs)
         params["pliobot_controller"]["controller.kp_m_per_deg"] = -1.0
         return params
 
-    monkeypatch.setattr(graph, "node_parameters", refused_gain)
+    monkeypatch.setattr(processes, "node_parameters", refused_gain)
     summary = run_processes(_scenario(tmp_path, name="dies"), progress=None, max_wall_s=120.0)
     assert not summary.completed
     assert summary.reason == "pliobot_controller exited with status 2"
@@ -550,7 +552,8 @@ def test_sim_that_warned_still_reports_the_end_of_its_run(ros_context):
 def test_a_processes_summary_says_when_the_recording_cannot_be_counted(tmp_path):
     """The recorder runs in its own process there; the summary counts its finished file, and a
     file it could not finish (killed) is reported as such rather than as 0 messages."""
-    from pliobot_control.lab.graph import RunSummary, _file_counts
+    from pliobot_control.lab.graph.outcome import RunSummary
+    from pliobot_control.lab.graph.processes import _file_counts
     from pliobot_msgs_py.mcap_io import McapTopicWriter, message_counts
 
     good = tmp_path / "good.mcap"

@@ -16,7 +16,7 @@ import tomllib
 from pathlib import Path
 
 from pliobot_control.lab import start_nodes
-from pliobot_control.lab.graph import load, node_parameters, write_params_file
+from pliobot_control.lab.graph.node_params import load, node_parameters, write_params_file
 from pliobot_control.lab.start_nodes import DomainLock, NodeGraph
 
 ROOT = Path(__file__).resolve().parents[2]

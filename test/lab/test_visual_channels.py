@@ -21,7 +21,8 @@ import yaml
 import pytest
 from mcap.reader import make_reader
 
-from pliobot_control.lab import graph
+from pliobot_control.lab.graph import cli
+from pliobot_control.lab.graph.node_params import load, scenario_sim_config
 from pliobot_control.lab.visual_channels import add_visual_channels, tick_tf_cdr
 from pliobot_msgs_py import contract
 from pliobot_msgs_py.mcap_io import message_counts, read_ros2_messages
@@ -59,12 +60,12 @@ def _world(tree: dict, frame: str):
 
 @pytest.fixture(scope="module")
 def recording(tmp_path_factory):
-    """`pliobot-run SCENARIO --record FILE` (graph.main, in process), as a user runs it."""
+    """`pliobot-run SCENARIO --record FILE` (graph.cli.main, in process), as a user runs it."""
     folder = tmp_path_factory.mktemp("visual")
     scenario_path = folder / "straight-trot-rigid.yaml"
     scenario_path.write_text(SCENARIO)
     record = folder / "run.mcap"
-    assert graph.main([str(scenario_path), "--record", str(record)]) == 0
+    assert cli.main([str(scenario_path), "--record", str(record)]) == 0
     counts = message_counts(record)
     ticks = counts[contract.ODOM.name] - 1
     return record, scenario_path, ticks, counts
@@ -75,7 +76,7 @@ def test_every_recording_has_the_description_tf_and_scene(recording):
     assert counts[TF_TOPIC] == counts[contract.ODOM.name] == counts[contract.ACTUATOR_STATES.name] == ticks + 1
     assert counts[TF_STATIC_TOPIC] == counts[ROBOT_DESCRIPTION_TOPIC] == 1 and counts[SCENE_TOPIC] >= 1
     (_, _, urdf), = read_ros2_messages(record, [ROBOT_DESCRIPTION_TOPIC])
-    assert urdf.data == robot_description(graph.scenario_sim_config(graph.load(str(recording[1]))))
+    assert urdf.data == robot_description(scenario_sim_config(load(str(recording[1]))))
     with pytest.raises(ValueError, match="already has"):
         add_visual_channels(record, record.with_name("again.mcap"))
 

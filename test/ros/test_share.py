@@ -55,7 +55,7 @@ def test_the_wheel_ships_every_config_file_and_scenario_as_share_data(wheel):
 def test_the_wheel_holds_every_module_the_node_starter_and_the_executables(wheel):
     names = wheel.namelist()
     assert {"pliobot_msgs_py/share.py", "pliobot_control/lab/start_nodes.py",
-            "pliobot_control/lab/graph.py"} <= set(names)
+            "pliobot_control/lab/graph/cli.py"} <= set(names)
     package_files = {p.relative_to(ROOT).as_posix() for package in ("pliobot_sim", "pliobot_control",
                                                                   "pliobot_msgs_py")
                      for p in (ROOT / package).rglob("*") if p.suffix in (".py", ".md")}

@@ -22,7 +22,7 @@ import time
 from pathlib import Path
 
 from pliobot_control.lab import robustness
-from pliobot_control.lab.graph import EXACT_DATA_STATUSES
+from pliobot_control.lab.graph.outcome import EXACT_DATA_STATUSES
 from pliobot_control.lab.report.first_swing import first_swing
 from pliobot_control.lab.report.graph_child import warm_context
 from pliobot_control.lab.report.suite import (

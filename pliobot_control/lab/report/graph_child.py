@@ -1,5 +1,5 @@
 """The report's graph runs, each forked from one server process that has already loaded the
-node graph: `python -m pliobot_control.lab.graph FILE --record FILE.mcap` without its start-up.
+node graph: `python -m pliobot_control.lab.graph.cli FILE --record FILE.mcap` without its start-up.
 
     server = GraphRunServer()                       # once per suite
     process = server.start([str(scenario), "--record", str(record)], log_path, env)
@@ -22,7 +22,7 @@ import multiprocessing
 import os
 import sys
 
-from pliobot_control.lab import graph
+from pliobot_control.lab.graph import cli
 from pliobot_control.lab.core_loop import run_core
 from pliobot_control.scenario import load_scenario
 
@@ -52,7 +52,7 @@ def _run(argv: list[str], log_path: str, env: dict[str, str]) -> None:
     for stream in (1, 2):
         os.dup2(fd, stream)
     os.close(fd)
-    sys.exit(graph.main(argv))
+    sys.exit(cli.main(argv))
 
 
 def warm_context() -> multiprocessing.context.BaseContext:

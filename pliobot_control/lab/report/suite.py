@@ -29,7 +29,7 @@ from pliobot_control.controller import LocomotionController
 from pliobot_control.dispatch import Measurement, command
 from pliobot_msgs_py.angles import yaw_from_quaternion
 from pliobot_control.lab.core_loop import NS_PER_S, simulator
-from pliobot_control.lab.graph import EXACT_DATA_STATUSES, EXIT_STATUSES
+from pliobot_control.lab.graph.outcome import EXACT_DATA_STATUSES, EXIT_STATUSES
 from pliobot_control.lab.report.graph_child import GraphRunServer
 from pliobot_control.mission import MissionCore
 from pliobot_control.scenario import load_scenario, resolve

@@ -26,7 +26,7 @@ import os
 from pathlib import Path
 
 from pliobot_control.lab import robustness
-from pliobot_control.lab.graph import EXACT_DATA_STATUSES
+from pliobot_control.lab.graph.outcome import EXACT_DATA_STATUSES
 from pliobot_control.lab.judge import BOUNDS, summarize
 from pliobot_control.lab.recording import load_run
 from pliobot_control.lab.report import narrative

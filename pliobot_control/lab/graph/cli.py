@@ -1,0 +1,210 @@
+"""`pliobot-run SCENARIO [--record FILE.mcap] [--processes] [--live [PORT]] [--domain-id N] [--ros-args ...]`: run a scenario end to end.
+
+By default the four nodes (sim, controller, mission, recorder) share one process and one
+`EventsExecutor` (`in_process`; about five times the lockstep rate of `SingleThreadedExecutor`
+here, see docs/design.md section 2). With `--processes` each node is its own process
+(`processes`), started through this interpreter by `start_nodes.NodeGraph` from one generated
+parameter file; this process then only watches the state and `/diagnostics`, and a node that
+exits early is named with its status or signal. The same node classes serve both.
+
+A run is exact or it says why not (docs/design.md section 6): its summary lists the inputs the
+nodes refused or ignored (foreign traffic, by node), the waits past a timeout, a recording's
+missing messages, and the exit status names the gravest class (`outcome.EXIT_STATUSES`). A
+progress watchdog (`watchdog`: `--stall-s` of wall time without a tick) ends a stalled run
+naming the node that stopped answering. SIGINT and SIGTERM stop every node, finish the
+recording, print the summary so far and exit 130 / 143. One graph per ROS_DOMAIN_ID: a second
+is refused at start-up (start_nodes.DomainLock).
+
+What a ROS user expects of the command (docs/design.md section 2): the ROS_DOMAIN_ID is printed
+first (`--domain-id N` chooses it); progress in sim time follows (`watchdog.Progress`: a bar on a
+terminal, a flushed line per tenth when piped); `--ros-args ...` is checked by rcl and given to
+every node. `--record` ends with `complete_recording`: /tf, /tf_static and the 3D scene added to
+the finished file (pliobot_control.lab.visual_channels, docs/decisions.md#tf-after-the-run).
+`--live [PORT]` serves the run on a Foxglove WebSocket on localhost (pliobot_control.lab.live),
+a reader only: the result is bit-identical with it (test/lab/test_cli.py).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import signal
+import sys
+from pathlib import Path
+from typing import Sequence
+
+import rclpy
+from rclpy.context import Context
+
+from pliobot_control.lab.graph.in_process import run_in_process
+from pliobot_control.lab.graph.node_params import load, scenario_sim_config
+from pliobot_control.lab.graph.outcome import EXIT_STATUSES
+from pliobot_control.lab.graph.processes import run_processes
+from pliobot_control.lab.graph.watchdog import FIRST_TICK_ALLOWANCE_S, Progress
+from pliobot_control.lab.live import DEFAULT_PORT, LiveUnavailable
+from pliobot_control.lab.start_nodes import DOMAIN_IN_USE_STATUS, DomainInUse, domain_id
+from pliobot_control.lab.visual_channels import add_visual_channels
+from pliobot_control.scenario import Scenario, ScenarioError
+from pliobot_msgs_py.params import ParameterError
+from pliobot_msgs_py.quiet import quiet_fds
+
+
+def complete_recording(record, scenario: Scenario) -> dict[str, int]:
+    """Add /tf, /tf_static and /pliobot/scene to a finished recording of `scenario`
+    (pliobot_control.lab.visual_channels, after the run, off the lockstep loop); the sim's
+    /robot_description is already in it. Returns the messages added per topic."""
+    return add_visual_channels(record, config=scenario_sim_config(scenario))
+
+
+
+def check_output_path(record: str) -> None:
+    """ParameterError of one line if the recording cannot be written where asked (a directory,
+    a parent that is a file or cannot be made, no permission), before anything starts; a test
+    file made here is removed."""
+    path = Path(record)
+    if path.is_dir():
+        raise ParameterError(f"--record {record}: is a directory; give a file name (.mcap)")
+    for parent in path.parents:
+        if parent.exists() and not parent.is_dir():
+            raise ParameterError(f"--record {record}: {parent} is a file, not a folder")
+    existed = path.exists()
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with open(path, "ab"):
+            pass
+    except OSError as error:
+        raise ParameterError(f"--record {record}: cannot write it ({error.strerror or error})") \
+            from None
+    if not existed:
+        path.unlink(missing_ok=True)
+
+
+DOMAIN_ID_RANGE = (0, 232)
+"""The ROS_DOMAIN_IDs --domain-id takes: those whose DDS ports fit on Linux (ROS 2 documentation,
+"The ROS_DOMAIN_ID"; 0-101 are the safe choice)."""
+
+
+def split_ros_args(argv: Sequence[str]) -> tuple[list[str], list[str]]:
+    """(pliobot-run's own arguments, `--ros-args ...` for the nodes, from that flag on)."""
+    argv = list(argv)
+    if "--ros-args" not in argv:
+        return argv, []
+    at = argv.index("--ros-args")
+    return argv[:at], argv[at:]
+
+
+def check_ros_args(ros_args: Sequence[str]) -> None:
+    """ParameterError of one line if rcl refuses `ros_args` (parsed by an rclpy init that starts
+    no node)."""
+    if not ros_args:
+        return
+    probe = Context()
+    try:
+        with quiet_fds((2,)):       # rcl logs its own multi-line complaint; ours is one line
+            rclpy.init(args=["pliobot-run", *ros_args], context=probe,
+                       signal_handler_options=rclpy.SignalHandlerOptions.NO)
+    except Exception as error:      # rclpy's RCLError or ValueError, whichever rcl raises
+        text = (str(error).strip().splitlines() or [type(error).__name__])[0]
+        text = text.removeprefix("failed to initialize rcl: ").split(", at /")[0]
+        raise ParameterError(f"--ros-args {' '.join(ros_args[1:])}: refused by rcl ({text})") from None
+    finally:
+        rclpy.try_shutdown(context=probe)
+
+
+def main(argv=None) -> int:
+    own_args, ros_args = split_ros_args(sys.argv[1:] if argv is None else argv)
+    parser = argparse.ArgumentParser(
+        prog="pliobot-run", description=__doc__.splitlines()[0],
+        usage="pliobot-run [-h] SCENARIO [options] [--ros-args ARGS...]",
+        epilog="exit statuses: " + "; ".join(f"{code} {name}" for code, (name, _)
+                                             in EXIT_STATUSES.items()))
+    parser.add_argument("scenario", help="a name in config/scenarios/ or a path to a YAML file")
+    parser.add_argument("--record", metavar="FILE.mcap", help="record every contract topic, then "
+                        "add /tf, /tf_static and the scene to the file")
+    parser.add_argument("--processes", action="store_true", help="each node its own process")
+    parser.add_argument("--gui", action="store_true", help="show the pybullet GUI")
+    parser.add_argument("--live", metavar="PORT", nargs="?", type=int, const=DEFAULT_PORT,
+                        default=None, help="serve the run on a Foxglove WebSocket on localhost "
+                        f"(default port {DEFAULT_PORT}; needs the live extra: pip install .[live])")
+    parser.add_argument("--domain-id", metavar="N", type=int, default=None,
+                        help="the ROS_DOMAIN_ID to run on (default: the environment's, else 0)")
+    parser.add_argument("--max-wall-s", type=float, default=3600.0,
+                        help="end the run after this much wall time (default 3600)")
+    parser.add_argument("--stall-s", type=float, default=30.0,
+                        help="end a run that makes no tick for this much wall time, naming the "
+                             "node that stopped answering (default 30; the first tick is "
+                             f"granted {FIRST_TICK_ALLOWANCE_S:g} s more for discovery)")
+    parser.epilog += ("; --ros-args and what follows go to every node (log levels, remappings, "
+                      "parameters the run does not set itself)")
+    args = parser.parse_args(own_args)
+    try:
+        scenario = load(args.scenario)
+        if args.record:
+            check_output_path(args.record)
+        if args.gui and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+            raise ParameterError("--gui: there is no display to show pybullet's GUI on "
+                                 "(DISPLAY is not set)")
+        for name in ("max_wall_s", "stall_s"):
+            if not math.isfinite(getattr(args, name)) or getattr(args, name) <= 0:
+                raise ParameterError(f"--{name.replace('_', '-')} = {getattr(args, name)!r} "
+                                     "must be a positive number of seconds")
+        if args.domain_id is not None:
+            low, high = DOMAIN_ID_RANGE
+            if not low <= args.domain_id <= high:
+                raise ParameterError(f"--domain-id = {args.domain_id} must be in {low}..{high}")
+            os.environ["ROS_DOMAIN_ID"] = str(args.domain_id)
+        if args.live is not None and not 0 <= args.live <= 65535:
+            raise ParameterError(f"--live = {args.live} must be a TCP port, 0..65535 (0: any free one)")
+        check_ros_args(ros_args)
+    except (ScenarioError, ParameterError) as error:
+        print(f"pliobot-run: {error}", file=sys.stderr)
+        return 2
+    stop: list[int] = []
+
+    def on_signal(signum, _frame):
+        if not stop:
+            print(f"pliobot-run: {signal.Signals(signum).name}: stopping every node",
+                  file=sys.stderr)
+        stop.append(signum)
+
+    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+    progress = Progress()
+    try:
+        domain = domain_id()
+        print(f"pliobot-run: {scenario.name} ({scenario.duration_s:g} s sim time, "
+              f"{'one process per node' if args.processes else 'all nodes in one process'}) on "
+              f"ROS_DOMAIN_ID {domain} (join it: ROS_DOMAIN_ID={domain} "
+              f"ROS_AUTOMATIC_DISCOVERY_RANGE={os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE', 'SUBNET')})",
+              flush=True)
+        if args.processes:
+            summary = run_processes(scenario, args.record, args.gui, progress=progress,
+                                    max_wall_s=args.max_wall_s, stall_s=args.stall_s, stop=stop,
+                                    live_port=args.live, ros_args=ros_args)
+        else:
+            summary, _ = run_in_process(scenario, args.record, args.gui, progress=progress,
+                                        max_wall_s=args.max_wall_s, stall_s=args.stall_s,
+                                        stop=stop, live_port=args.live, ros_args=ros_args)
+    except DomainInUse as error:
+        progress.close()
+        print(f"pliobot-run: {error}", file=sys.stderr)
+        return DOMAIN_IN_USE_STATUS
+    except LiveUnavailable as error:
+        progress.close()
+        print(f"pliobot-run: --live: {error}", file=sys.stderr)
+        return 2
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    progress.close()
+    if summary.record and summary.recorded is not None and not summary.record_error:
+        try:
+            summary.visual = complete_recording(summary.record, scenario)
+        except (OSError, ValueError) as error:
+            summary.record_error = f"adding /tf and the scene: {error}"
+    print(summary.text(), flush=True)
+    return summary.status
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,147 @@
+"""A scenario as the graph's node parameters: `load` it, then `node_parameters` by node name.
+
+    scenario = load("square")                       # config/scenarios/square.yaml, checked
+    params = node_parameters(scenario, record="run.mcap")
+    write_params_file(params, Path("params.yaml"))  # one --params-file for every node process
+
+The in-process runner gives each node its parameters as rclpy Parameters (`typed_parameters`);
+the processes runner writes them to one ROS parameter file. `scenario_sim_config` is the
+SimConfig the sim node builds from the same values.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Any
+
+import yaml
+from rclpy.parameter import Parameter
+
+from pliobot_control.scenario import Scenario, load_scenario
+from pliobot_msgs_py import contract
+from pliobot_msgs_py.params import ParameterError
+from pliobot_sim.config import default_parameters as sim_defaults
+from pliobot_sim.config import split_configs
+
+RECORDER_WINDOW_TICKS = 50
+"""How far the sim may step ahead of what the recorder holds: half the writers' keep-last depth
+(contract.TICK_QOS, 100), so a sample is always still held for a recorder that has not
+acknowledged it (docs/design.md section 6, recording)."""
+
+
+def _sim_overrides_validator(overrides):
+    known = sim_defaults()
+    unknown = sorted(k for k in overrides if k not in known)
+    if unknown:
+        hints = []
+        for key in unknown:  # a bare field name: say which section it lives in
+            near = sorted(k for k in known if k.endswith("." + key) and not k.startswith("node."))
+            if near:
+                hints.append(f"{key!r} is {' or '.join(repr(k) for k in near)} "
+                             f"(write it as sim: {{{near[0].split('.')[0]}: {{{key}: ...}}}})")
+        raise ParameterError(f"unknown sim parameter(s) {', '.join(unknown)}"
+                             + (f"; {'; '.join(hints)}" if hints else "")
+                             + "; sim overrides are sections of config/*.yaml, e.g. "
+                             "sim: {contact: {static_friction: 0.8}}")
+    split_configs({**known, **overrides})
+
+
+def load(name_or_path) -> Scenario:
+    """The scenario `name_or_path` (pliobot_control.scenario), its `sim:` overrides checked
+    against the sim node's parameters (an unknown one named, with the section it belongs to)."""
+    return load_scenario(name_or_path, validate_sim=_sim_overrides_validator)
+
+
+def node_parameters(scenario: Scenario, record: str | None, gui: bool = False,
+                    watchers: int = 0) -> dict[str, dict[str, Any]]:
+    """Parameters of each node for this scenario, by node name (flat dotted names).
+
+    `watchers`: extra readers of the per-tick topics (the --processes runner's own watcher,
+    which reads the states, the rates and the setpoints): the sim, the controller and the
+    mission each wait for them on top of their graph readers, so that a reader counted early
+    (the watcher) cannot stand in for one not yet matched (the recorder once missed the
+    controller's answer to tick 0)."""
+
+    mission = scenario.mission
+    control_mode = {"yaw_schedule": "yaw", "yaw_rate": "yaw"}.get(mission.mode, mission.mode)
+    pairs = control_mode == "yaw"
+    # /clock readers the sim waits for before tick 0 (the mission must see every tick): the
+    # mission's and the recorder's (if any). The use_sim_time nodes set their clocks from the
+    # stamps they take (pliobot_msgs_py.ros.sim_time), with no time-source reader of their own.
+    clock_readers = 1 + (1 if record else 0)
+    controller = {f"controller.{k}": v for k, v in
+                  dataclasses.asdict(scenario.controller_config()).items()}
+    return {
+        "pliobot_sim": {
+            "node.duration_s": scenario.duration_s,
+            "node.min_state_subscribers": 1 + (1 if record else 0) + watchers,
+            "node.min_clock_subscribers": clock_readers,
+            "node.gui": gui,
+            "node.recorder_window_ticks": RECORDER_WINDOW_TICKS if record else 0,
+            **scenario.sim,
+        },
+        "pliobot_controller": {
+            "use_sim_time": True,
+            "node.mode": control_mode,
+            "node.left_step_m": mission.left_step_m,
+            "node.right_step_m": mission.right_step_m,
+            "node.pair_setpoints": pairs,
+            "node.initial_yaw_setpoint_rad": 0.0,
+            "node.closed_path": mission.closed,
+            "node.min_rates_subscribers": 1 + (1 if record else 0) + watchers,
+            **{f"guidance.{k}": v for k, v in
+               dataclasses.asdict(mission.guidance_config()).items()},
+            **controller,
+            # the legs are one geometry: a scenario's leg overrides reach the controller's
+            # inverse kinematics as well as the sim (the core loop shares the sim's kinematics)
+            **{k: v for k, v in scenario.sim.items() if k.startswith("leg.")},
+        },
+        "pliobot_mission": {"use_sim_time": True, "node.scenario": str(scenario.path),
+                            "node.min_setpoint_subscribers": 1 + (1 if record else 0)
+                            + watchers},
+        **({"pliobot_recorder": {"use_sim_time": True, "node.output_path": str(record),
+                                 "node.scenario_file": str(scenario.path or ""),
+                                 "node.await_topics": ",".join(
+                                     t.name for t in contract.PER_TICK_TOPICS
+                                     if t is not contract.CLOCK and
+                                     (pairs or t is not contract.YAW_SETPOINT))}}
+           if record else {}),
+    }
+
+
+def typed_parameters(defaults: dict, values: dict) -> list:
+    """rclpy Parameters whose types match the declared defaults (1 -> 1.0 for a float)."""
+
+    out = []
+    for name, value in values.items():
+        default = defaults.get(name)
+        if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
+            value = float(value)
+        if isinstance(value, tuple):
+            value = list(value)
+        out.append(Parameter(name, value=value))
+    return out
+
+
+def write_params_file(params: dict[str, dict[str, Any]], path: Path) -> Path:
+    """`params` (node_parameters) as a ROS parameter file at `path`, nested by dotted name."""
+    document = {name: {"ros__parameters": _nest(values)} for name, values in params.items()}
+    path.write_text(yaml.safe_dump(document, sort_keys=True))
+    return path
+
+
+def _nest(flat: dict[str, Any]) -> dict:
+    tree: dict = {}
+    for name, value in flat.items():
+        node = tree
+        *parents, leaf = name.split(".")
+        for part in parents:
+            node = node.setdefault(part, {})
+        node[leaf] = list(value) if isinstance(value, tuple) else value
+    return tree
+
+
+def scenario_sim_config(scenario: Scenario):
+    """The SimConfig the sim builds for `scenario` (config/ with its `sim:` overrides)."""
+    return split_configs({**sim_defaults(), **scenario.sim})[1]
