@@ -55,6 +55,7 @@ from pliobot_msgs_py.timing import TIMING
 from pliobot_control.controller import ControllerConfig, LocomotionController
 from pliobot_control.dispatch import Measurement, Setpoint, command
 from pliobot_control.guidance import GuidanceConfig, PathGuidance
+from pliobot_control.stamp_join import ODOM, SETPOINT, STATE, StampJoin
 from pliobot_sim.model.kinematics import LegGeometry, LegKinematics
 
 NODE_NAME = "pliobot_controller"
@@ -132,11 +133,8 @@ class ControllerNode(Node):
         self.ts_ns = round(TIMING.control_period_s * 1_000_000_000)
 
         # Inputs waiting for their tick, by stamp (ns); each bounded by WINDOW_TICKS.
-        self._odom: dict[int, object] = {}
-        self._states: dict[int, object] = {}
-        self._setpoints: dict[int, float] = {}
+        self.join = StampJoin(self.ts_ns, WINDOW_TICKS, paired=self._needs_setpoint())
         self._setpoint_latest = (-1, self.node_config.initial_yaw_setpoint_rad)  # unpaired mode
-        self._answered_ns = -1          # the stamp of the last tick answered (-1: none yet)
         self._ticks_answered = 0
         self._last_state_wall = None
         self._waiting = None            # [stamp, since, reported] while a tick awaits its setpoint
@@ -197,20 +195,6 @@ class ControllerNode(Node):
         self.guidance_config = configs[2]
 
     # --- inputs ---------------------------------------------------------------------------
-    def _stamp_fault(self, stamp_ns: int, pending: dict) -> str | None:
-        """Why an input stamped `stamp_ns` cannot be taken, or None: off the tick grid
-        (refused), already answered (stale), already pending (duplicate), too far ahead
-        (future)."""
-        if stamp_ns < 0 or stamp_ns % self.ts_ns:
-            return "refused"
-        if stamp_ns <= self._answered_ns:
-            return "stale"
-        if stamp_ns in pending:
-            return "duplicate"
-        if stamp_ns > max(self._answered_ns, 0) + WINDOW_TICKS * self.ts_ns:
-            return "future"
-        return None
-
     def _fault(self, kind: str, topic: str, detail: str, source: str = "") -> None:
         """Count an input that changes nothing; the first of its kind is reported at once."""
         if self.tally.add(kind, topic, source):
@@ -224,11 +208,10 @@ class ControllerNode(Node):
         except (ValueError, struct.error) as error:
             self._fault("refused", contract.ODOM.name, f"unreadable odometry ({error})")
             return
-        fault = self._stamp_fault(pose.stamp_ns, self._odom)
+        fault = self.join.offer(ODOM, pose.stamp_ns, pose)
         if fault:
             self._fault(fault, contract.ODOM.name, f"stamp {pose.stamp_ns} ns")
             return
-        self._odom[pose.stamp_ns] = pose
         self.sim_time.advance(pose.stamp_ns)
         self._try_answer()
 
@@ -252,11 +235,10 @@ class ControllerNode(Node):
     def _on_state(self, msg, stamp_ns: int) -> None:
         """The state stamped `stamp_ns`: a JointState (or its view), or its positions already
         read and checked (an array)."""
-        fault = self._stamp_fault(stamp_ns, self._states)
+        fault = self.join.offer(STATE, stamp_ns, msg)
         if fault:
             self._fault(fault, contract.ACTUATOR_STATES.name, f"stamp {stamp_ns} ns")
             return
-        self._states[stamp_ns] = msg
         self._last_state_wall = time.monotonic()
         if not self._running_logged:
             self._running_logged = True
@@ -305,11 +287,10 @@ class ControllerNode(Node):
             if stamp_ns > self._setpoint_latest[0]:
                 self._setpoint_latest = (stamp_ns, yaw)
             return
-        fault = self._stamp_fault(stamp_ns, self._setpoints)
+        fault = self.join.offer(SETPOINT, stamp_ns, yaw)
         if fault:
             self._fault(fault, topic, f"stamp {stamp_ns} ns")
             return
-        self._setpoints[stamp_ns] = yaw
         self._try_answer()
 
     def _on_path_data(self, data: bytes) -> None:
@@ -356,34 +337,24 @@ class ControllerNode(Node):
         return self.node_config.mode == "yaw" and self.node_config.pair_setpoints
 
     def _try_answer(self) -> None:
-        while True:
-            ready = [s for s in self._odom if s in self._states]
-            if not ready:
-                return
-            stamp = min(ready)
-            if self._needs_setpoint():
-                if stamp not in self._setpoints:
-                    if self._waiting is None or self._waiting[0] != stamp:
-                        self._waiting = [stamp, time.monotonic(), False]
-                    return
-                setpoint = Setpoint.yaw(self._setpoints.pop(stamp), stamp)
-            else:
-                setpoint = self._setpoint()
-            self._answer(stamp, setpoint)
+        """Answer every tick whose inputs are all in (pliobot_control.stamp_join), earliest
+        first; then note since when a measured tick waits for its setpoint."""
+        while (tick := self.join.pop_ready()) is not None:
+            setpoint = Setpoint.yaw(tick.setpoint, tick.stamp_ns) if self.join.paired \
+                else self._setpoint()
+            self._answer(tick.stamp_ns, tick.odom, tick.state, setpoint, tick.dropped)
+        stamp = self.join.awaiting_setpoint()
+        if stamp is not None and (self._waiting is None or self._waiting[0] != stamp):
+            self._waiting = [stamp, time.monotonic(), False]
 
-    def _answer(self, stamp_ns: int, setpoint: Setpoint) -> None:
-        odom = self._odom.pop(stamp_ns)
-        state = self._states.pop(stamp_ns)
+    def _answer(self, stamp_ns: int, odom, state, setpoint: Setpoint, dropped: int) -> None:
         if self._waiting is not None:
             if self._waiting[2]:
                 self._report(OK, "the yaw setpoint of the tick came; answered",
                              stamp_ns=stamp_ns, waited_s=round(time.monotonic() - self._waiting[1], 3))
             self._waiting = None
-        self._answered_ns = stamp_ns
-        for pending in (self._odom, self._states, self._setpoints):   # older inputs: never used
-            for stale in [s for s in pending if s <= stamp_ns]:
-                del pending[stale]
-                self.tally.add("stale", "pending inputs")
+        if dropped:                     # older inputs: never used
+            self.tally.add("stale", "pending inputs", n=dropped)
         if self._pending_config is not None:
             self._swap_config(self._pending_config)
         try:

@@ -2,11 +2,12 @@
 
 The same ticks as the lockstep node graph: the state of tick k (stamped t_k = k Ts) answered by
 the command of tick k, the mission's setpoint of t_k paired with it, the tick's law chosen by
-`pliobot_control.dispatch.command` (the node's own) and the numbers passed as the messages carry
-them (float64). So a run here
-gives, bit for bit, the pose stream of `pliobot-run` in one process (test_core_loop), at the
-cores' speed, for studies that need many runs (parameter sweeps, robustness checks). It records
-nothing and reads no clock; use the node graph for recordings and ROS tools.
+`pliobot_control.dispatch.command` (the node's own), the inputs paired by the controller node's
+own stamp join (pliobot_control.stamp_join) and the numbers passed as the messages carry them
+(float64). So a run here gives, bit for bit, the pose stream of `pliobot-run` in one process
+(test_core_loop), at the cores' speed, for studies that need many runs (parameter sweeps,
+robustness checks). It records nothing and reads no clock; use the node graph for recordings and
+ROS tools.
 """
 
 from __future__ import annotations
@@ -28,8 +29,12 @@ from pliobot_control.lab.metrics import tilt_rad
 from pliobot_control.lab.run_data import RunData
 from pliobot_control.mission import MissionCore
 from pliobot_control.scenario import Scenario
+from pliobot_control.stamp_join import ODOM, SETPOINT, STATE, StampJoin
 
 NS_PER_S = 1_000_000_000
+JOIN_WINDOW_TICKS = 1
+"""How far ahead of the last tick answered the core loop's join takes an input (ticks): each
+tick's inputs are offered right after the previous tick's answer, one tick ahead."""
 
 
 @dataclasses.dataclass
@@ -91,6 +96,7 @@ def run_core(scenario: Scenario, on_tick: Callable[[SimState], None] | None = No
                                            closed=spec.closed))
                 if spec.mode == "path" else None)
         ticks = round(scenario.duration_s / sim.config.sim.control_period_s)
+        join = StampJoin(ts_ns, JOIN_WINDOW_TICKS, paired=mission.publishes_yaw)
         states = [state]
         yaws = []                                       # each state's yaw, as the controller read it
         setpoints, commands = [], []
@@ -99,13 +105,22 @@ def run_core(scenario: Scenario, on_tick: Callable[[SimState], None] | None = No
             if on_tick is not None:
                 on_tick(state)
             stamp_ns = state.tick * ts_ns               # the stamp, as the nodes compute it
-            measurement = Measurement.from_pose(
-                stamp_ns, float(state.position_m[0]), float(state.position_m[1]),
-                state.orientation_xyzw.tolist(), state.actuator_position_m)
-            yaws.append(measurement.yaw_rad)
-            setpoint = path if path is not None else mission.setpoint_at(stamp_ns)
+            # The tick's messages, as the controller node joins them by stamp.
+            join.offer(ODOM, stamp_ns, (float(state.position_m[0]), float(state.position_m[1]),
+                                        state.orientation_xyzw.tolist()))
+            join.offer(STATE, stamp_ns, state.actuator_position_m)
             if mission.publishes_yaw:
+                join.offer(SETPOINT, stamp_ns, mission.setpoint_at(stamp_ns).yaw_rad)
+            tick = join.pop_ready()
+            measurement = Measurement.from_pose(tick.stamp_ns, *tick.odom, tick.state)
+            yaws.append(measurement.yaw_rad)
+            if path is not None:
+                setpoint = path
+            elif join.paired:
+                setpoint = Setpoint.yaw(tick.setpoint, tick.stamp_ns)
                 setpoints.append((measurement.t_s, setpoint.yaw_rad))
+            else:
+                setpoint = mission.setpoint_at(stamp_ns)
             rates = command(core, measurement, setpoint).rates_m_per_s   # (8,) float64, as sent
             commands.append(rates.tolist())
             try:

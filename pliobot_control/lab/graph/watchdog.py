@@ -109,10 +109,9 @@ def who_stalled(nodes: dict[str, Any]) -> str:
         return waiting_for
     if controller is None:
         return _stalled("pliobot_controller", tick)
-    if controller._answered_ns >= stamp:
+    if controller.join.answered_ns >= stamp:
         return _stalled("pliobot_sim", tick)
-    if stamp in controller._odom and stamp in controller._states and controller._needs_setpoint() \
-            and stamp not in controller._setpoints:
+    if controller.join.awaiting_setpoint() == stamp:
         return _stalled("pliobot_mission", tick)
     return _stalled("pliobot_controller", tick)
 
