@@ -31,7 +31,6 @@ import time
 
 import numpy as np
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 
 from pliobot_msgs_py import contract
@@ -39,16 +38,17 @@ from pliobot_msgs_py.cdr import JointStateCdr, Vector3StampedCdr, all_finite
 from pliobot_msgs_py.convert import (
     ContractError, checked_yaw_setpoint, joint_state_to_array, yaw_setpoint_from_message,
 )
-from pliobot_msgs_py.diagnostics import ERROR, OK, WARN, FaultTally, diagnostic
+from pliobot_msgs_py.diagnostics import ERROR, OK, WARN
 from pliobot_msgs_py.params import declared_in, defaults, from_params, param, specs
 from pliobot_msgs_py.limits import MAX_PATH_POSES
 from pliobot_msgs_py.mcap_io import (
     cdr_joint_state, cdr_odometry_pose, cdr_path_pose_count, cdr_vector3_stamped,
 )
+from pliobot_msgs_py.ros.graph_node import GraphNode
 from pliobot_msgs_py.ros.readiness import when_matched
 from pliobot_msgs_py.ros.ros_params import declare_from_defaults, parameter_values, validate_changes_with
 from pliobot_msgs_py.ros.node_main import destroyed_if_init_fails, run_node
-from pliobot_msgs_py.ros.senders import identified_subscription, raw_publish
+from pliobot_msgs_py.ros.senders import raw_publish
 from pliobot_msgs_py.ros.sim_time import StampClock
 from pliobot_msgs_py.timing import TIMING
 
@@ -63,8 +63,6 @@ CONTROL_MODES = ("yaw", "open_loop", "path")
 WINDOW_TICKS = contract.TICK_QOS.depth
 """How far ahead of the last tick answered an input may be stamped (ticks); beyond is `future`.
 As deep as the topics' queues: more pending inputs than that cannot be held anyway."""
-SUMMARY_PERIOD_S = 1.0
-"""At most one input summary on /diagnostics per this much wall time (and one on stop)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -115,7 +113,7 @@ def build_configs(params: dict) -> tuple[ControllerNodeConfig, ControllerConfig,
 
 
 @destroyed_if_init_fails
-class ControllerNode(Node):
+class ControllerNode(GraphNode):
     """Answers each sim tick with the eight actuator rates."""
 
     def __init__(self, **node_kwargs):
@@ -140,8 +138,6 @@ class ControllerNode(Node):
         self._waiting = None            # [stamp, since, reported] while a tick awaits its setpoint
         self.guidance: PathGuidance | None = None
         self.guidance_output = None
-        self.tally = FaultTally()
-        self._summary_sent = time.monotonic()
         self._inputs = {}               # topic name -> its IdentifiedSubscription
 
         # Fixed layouts (pliobot_msgs_py.cdr): the rates sent, the sim's states and the
@@ -153,8 +149,6 @@ class ControllerNode(Node):
                                                 contract.ACTUATOR_RATES.name,
                                                 contract.ACTUATOR_RATES.qos)
         self._send_rates = raw_publish(self._rates_pub)
-        self._diag_pub = self.create_publisher(contract.DIAGNOSTICS.msg_type,
-                                               contract.DIAGNOSTICS.name, contract.DIAGNOSTICS.qos)
         # The sim starts when it sees these state subscriptions, so they wait for the rates'
         # readers (sim, recorder; pliobot_msgs_py.ros.readiness) and, in path mode, for a path
         # message (taken or refused): every run then starts from the same first tick.
@@ -176,14 +170,7 @@ class ControllerNode(Node):
     def _subscribe(self, topic, on_own) -> None:
         """An input from the graph's own publisher of `topic` (pliobot_msgs_py.ros.senders):
         any other publisher's messages are counted as foreign and never read."""
-        self._inputs[topic.name] = identified_subscription(
-            self, topic, on_own, lambda source: self._on_foreign(topic, source),
-            senders=contract.senders_of(topic))
-
-    def _on_foreign(self, topic, source: str) -> None:
-        if self.tally.add("foreign", topic.name, source):
-            self._report(WARN, f"foreign {topic.name} from {source}: not the graph's "
-                         f"{contract.senders_of(topic)[0]}; ignored (further ones are counted)")
+        self._inputs[topic.name] = self.subscribe_own(topic, on_own)
 
     @property
     def rejected(self) -> int:
@@ -197,8 +184,7 @@ class ControllerNode(Node):
     # --- inputs ---------------------------------------------------------------------------
     def _fault(self, kind: str, topic: str, detail: str, source: str = "") -> None:
         """Count an input that changes nothing; the first of its kind is reported at once."""
-        if self.tally.add(kind, topic, source):
-            self._report(WARN, f"{kind} {topic}: {detail}; ignored (further ones are counted)")
+        self.count_fault(kind, topic, f"{kind} {topic}: {detail}", source)
 
     def _on_odom(self, data: bytes) -> None:
         # Raw: the pose is read from the CDR bytes (mcap_io.cdr_odometry_pose), ~2 us instead of
@@ -309,7 +295,7 @@ class ControllerNode(Node):
         """A bad path changes nothing: the last good one (if any) is still followed."""
         self.tally.add("refused", contract.PATH.name)
         kept = "keeping the last good path" if self.guidance is not None else "no path yet: holding"
-        self._report(WARN, f"refused path: {reason}; {kept}")
+        self.report(WARN, f"refused path: {reason}; {kept}")
         self._ready("path")
 
     def _on_path(self, msg) -> None:
@@ -350,8 +336,8 @@ class ControllerNode(Node):
     def _answer(self, stamp_ns: int, odom, state, setpoint: Setpoint, dropped: int) -> None:
         if self._waiting is not None:
             if self._waiting[2]:
-                self._report(OK, "the yaw setpoint of the tick came; answered",
-                             stamp_ns=stamp_ns, waited_s=round(time.monotonic() - self._waiting[1], 3))
+                self.report(OK, "the yaw setpoint of the tick came; answered",
+                            stamp_ns=stamp_ns, waited_s=round(time.monotonic() - self._waiting[1], 3))
             self._waiting = None
         if dropped:                     # older inputs: never used
             self.tally.add("stale", "pending inputs", n=dropped)
@@ -369,7 +355,7 @@ class ControllerNode(Node):
             answer = command(self.core, measurement, setpoint)
         except ValueError as error:  # e.g. a foot target outside the workspace
             self.tally.add("refused", "controller core")
-            self._report(ERROR, f"controller core refused the tick: {error}; zero rates")
+            self.report(ERROR, f"controller core refused the tick: {error}; zero rates")
             self._publish_rates(stamp_ns, [0.0] * 8)
             return
         self.guidance_output = answer.guidance
@@ -404,30 +390,15 @@ class ControllerNode(Node):
                 self.node_config.setpoint_timeout_s:
             waiting[2] = True
             self.tally.add("timeouts", contract.YAW_SETPOINT.name)
-            self._report(WARN, "waiting for the yaw setpoint of the tick from "
-                         f"{contract.GRAPH_NODES['mission']}", stamp_ns=waiting[0],
-                         waited_s=round(now - waiting[1], 3))
+            self.report(WARN, "waiting for the yaw setpoint of the tick from "
+                        f"{contract.GRAPH_NODES['mission']}", stamp_ns=waiting[0],
+                        waited_s=round(now - waiting[1], 3))
         if self._last_state_wall is not None and \
                 now - self._last_state_wall > self.node_config.state_timeout_s:
             # Once per silence, not a fault: the sim may simply have finished its run.
             self.get_logger().info(f"no state from the sim for "
                                    f"{now - self._last_state_wall:.3f} s")
             self._last_state_wall = None
-        if self.tally.changed and now - self._summary_sent >= SUMMARY_PERIOD_S:
-            self.publish_summary()
-
-    def publish_summary(self) -> None:
-        """The input counts on /diagnostics (pliobot-run reads the last one of each node)."""
-        self._summary_sent = time.monotonic()
-        self._diag_pub.publish(self.tally.report(NODE_NAME))
-
-    def on_stop(self) -> None:
-        """Called by run_node on SIGINT/SIGTERM: the final input counts."""
-        self.publish_summary()
-
-    def _report(self, level: int, message: str, **values) -> None:
-        self.get_logger().warning(message + "".join(f" {k}={v}" for k, v in values.items()))
-        self._diag_pub.publish(diagnostic(NODE_NAME, level, message, **values))
 
 
 def main(args=None):

@@ -17,18 +17,17 @@ import dataclasses
 import math
 
 from geometry_msgs.msg import PoseStamped
-from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
 
 from pliobot_msgs_py import contract
 from pliobot_msgs_py.cdr import Vector3StampedCdr
 from pliobot_msgs_py.convert import ns_to_time, time_to_ns, yaw_to_quaternion
 from pliobot_msgs_py.mcap_io import cdr_leading_stamp_ns
-from pliobot_msgs_py.diagnostics import OK, WARN, FaultTally, diagnostic
+from pliobot_msgs_py.diagnostics import OK
+from pliobot_msgs_py.ros.graph_node import GraphNode
 from pliobot_msgs_py.ros.node_main import destroyed_if_init_fails, run_node
 from pliobot_msgs_py.params import declared_in, defaults, from_params, param, specs
 from pliobot_msgs_py.ros.readiness import when_matched
-from pliobot_msgs_py.ros.senders import identified_subscription, raw_publish
+from pliobot_msgs_py.ros.senders import raw_publish
 from pliobot_msgs_py.ros.sim_time import StampClock
 from pliobot_msgs_py.ros.ros_params import declare_from_defaults, parameter_values
 
@@ -72,7 +71,7 @@ def default_parameters() -> dict:
 
 
 @destroyed_if_init_fails
-class MissionNode(Node):
+class MissionNode(GraphNode):
     def __init__(self, **node_kwargs):
         super().__init__(NODE_NAME, **node_kwargs)
         declare_from_defaults(self, default_parameters(), specs(MissionNodeConfig, "node"), read_only=True)
@@ -83,42 +82,21 @@ class MissionNode(Node):
         self.sim_time = StampClock(self)     # the node's clock: the stamps of its sim's /clock
         self.done = False
         self.setpoints_published = 0
-        self.tally = FaultTally()
         self._setpoint_cdr = Vector3StampedCdr(contract.WORLD_FRAME)
         self._yaw_pub = self.create_publisher(contract.YAW_SETPOINT.msg_type,
                                               contract.YAW_SETPOINT.name, contract.YAW_SETPOINT.qos)
         self._send_yaw = raw_publish(self._yaw_pub)
         self._path_pub = self.create_publisher(contract.PATH.msg_type, contract.PATH.name,
                                                contract.PATH.qos)
-        self._diag_pub = self.create_publisher(contract.DIAGNOSTICS.msg_type,
-                                               contract.DIAGNOSTICS.name, contract.DIAGNOSTICS.qos)
         self.get_logger().info(
             f"waiting for {min_readers} reader(s) of {contract.YAW_SETPOINT.name} "
             f"({contract.GRAPH_NODES['controller']}, {contract.GRAPH_NODES['recorder']} if "
             f"recording), then {contract.CLOCK.name} from {contract.GRAPH_NODES['sim']}")
         self._running_logged = False
-        when_matched(self, self._yaw_pub, min_readers, lambda: identified_subscription(
-            self, contract.CLOCK, lambda data: self._on_tick(cdr_leading_stamp_ns(data)),
-            self._on_foreign, senders=contract.senders_of(contract.CLOCK)))
+        when_matched(self, self._yaw_pub, min_readers, lambda: self.subscribe_own(
+            contract.CLOCK, lambda data: self._on_tick(cdr_leading_stamp_ns(data))))
         if self.scenario.mission.mode == "path":
             self._path_pub.publish(path_message(self.core.path_m()))
-        self.create_timer(1.0, lambda: self.tally.changed and self.publish_summary(),
-                          clock=Clock(clock_type=ClockType.STEADY_TIME))
-
-    def _on_foreign(self, source: str) -> None:
-        if self.tally.add("foreign", contract.CLOCK.name, source):
-            message = (f"foreign {contract.CLOCK.name} from {source}: not the graph's "
-                       f"{contract.GRAPH_NODES['sim']}; ignored (further ones are counted)")
-            self.get_logger().warning(message)
-            self._diag_pub.publish(diagnostic(NODE_NAME, WARN, message))
-
-    def publish_summary(self) -> None:
-        """The input counts on /diagnostics (pliobot-run reads the last one of each node)."""
-        self._diag_pub.publish(self.tally.report(NODE_NAME))
-
-    def on_stop(self) -> None:
-        """Called by run_node on SIGINT/SIGTERM: the final input counts."""
-        self.publish_summary()
 
     def _on_clock(self, msg) -> None:
         """A decoded /clock message (tests, tools); the node reads the stamp from the bytes."""
@@ -138,8 +116,8 @@ class MissionNode(Node):
         if not self.done and self.core.done(t_s):
             self.done = True
             self.get_logger().info(f"{COMPLETE}: {self.scenario.name} at t = {t_s:.3f} s")
-            self._diag_pub.publish(diagnostic(NODE_NAME, OK, COMPLETE, ns_to_time(stamp_ns),
-                                              scenario=self.scenario.name, t_s=f"{t_s:.3f}"))
+            self.publish_diagnostic(OK, COMPLETE, ns_to_time(stamp_ns),
+                                    scenario=self.scenario.name, t_s=f"{t_s:.3f}")
 
 
 def main(args=None):

@@ -30,16 +30,16 @@ import time
 from pathlib import Path
 
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
 from pliobot_msgs_py import contract
-from pliobot_msgs_py.diagnostics import ERROR, WARN, FaultTally, diagnostic
+from pliobot_msgs_py.diagnostics import ERROR, WARN
 from pliobot_msgs_py.mcap_io import STAMP_FIRST_TYPES, McapTopicWriter, cdr_leading_stamp_ns
 from pliobot_msgs_py.params import ParameterError, declared_in, defaults, from_params, param, specs
 from pliobot_msgs_py.provenance import provenance
 from pliobot_msgs_py.ros.rosbag2_metadata import (ROSBAG2_METADATA_NAME, offered_qos_profiles, rosbag2_metadata,
                                                   type_hash)
+from pliobot_msgs_py.ros.graph_node import GraphNode
 from pliobot_msgs_py.ros.node_main import destroyed_if_init_fails, run_node
 from pliobot_msgs_py.ros.readiness import when_heard
 from pliobot_msgs_py.ros.senders import HOLD_LIMIT_S, identified_subscription, take_in_arrival_order
@@ -126,7 +126,7 @@ def default_parameters() -> dict:
 
 
 @destroyed_if_init_fails
-class RecorderNode(Node):
+class RecorderNode(GraphNode):
     def __init__(self, **node_kwargs):
         super().__init__(NODE_NAME, **node_kwargs)
         declare_from_defaults(self, default_parameters(), specs(RecorderNodeConfig, "node"),
@@ -147,12 +147,7 @@ class RecorderNode(Node):
         if self._awaited:
             self.create_timer(PROGRESS_PERIOD_S, self._progress_due,
                               clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self.tally = FaultTally()
         self.subscribed: dict = {}        # topic name -> its subscription
-        self._diag_pub = self.create_publisher(contract.DIAGNOSTICS.msg_type,
-                                               contract.DIAGNOSTICS.name, contract.DIAGNOSTICS.qos)
-        self.create_timer(1.0, lambda: self.tally.changed and self.publish_summary(),
-                          clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.create_timer(TAKE_PERIOD_S, self._take, clock=Clock(clock_type=ClockType.STEADY_TIME))
         # As rosbag2 records: each channel with its publishers' QoS (the contract's, which every
         # graph publisher declares) and its type hash; the ROS distribution in a `rosbag2` record.
@@ -192,18 +187,8 @@ class RecorderNode(Node):
 
     def _on_foreign(self, topic: str, source: str) -> None:
         if self.tally.add("foreign", topic, source):
-            message = (f"foreign {topic} from {source}: not the graph's; not recorded (further "
-                       "ones are counted)")
-            self.get_logger().warning(message)
-            self._diag_pub.publish(diagnostic(NODE_NAME, WARN, message))
-
-    def publish_summary(self) -> None:
-        """The input counts on /diagnostics (pliobot-run reads the last one of each node)."""
-        self._diag_pub.publish(self.tally.report(NODE_NAME))
-
-    def on_stop(self) -> None:
-        """Called by run_node on SIGINT/SIGTERM: the final input counts."""
-        self.publish_summary()
+            self.report(WARN, f"foreign {topic} from {source}: not the graph's; not recorded "
+                        "(further ones are counted)")
 
     @property
     def message_count(self) -> dict[str, int]:
@@ -260,9 +245,7 @@ class RecorderNode(Node):
         except OSError as cleanup:
             removed = f"the partial file {self.path} is left ({cleanup.strerror})"
         self.error = f"{error.strerror or error} writing {self.path}; {removed}"
-        message = f"recording failed: {self.error}"
-        self.get_logger().error(message)
-        self._diag_pub.publish(diagnostic(NODE_NAME, ERROR, message))
+        self.report(ERROR, f"recording failed: {self.error}")
         msg = contract.RECORDED.msg_type()
         msg.clock.sec = 2**31 - 1                 # recorded "everything": the sim waits no more
         self._progress_pub.publish(msg)

@@ -35,7 +35,6 @@ import time
 
 import numpy as np
 from rclpy.duration import Duration
-from rclpy.node import Node
 
 from pliobot_msgs_py import contract
 from pliobot_msgs_py.cdr import (
@@ -44,7 +43,8 @@ from pliobot_msgs_py.cdr import (
 from pliobot_msgs_py.convert import ContractError, joint_state_to_array, ns_to_time
 from pliobot_msgs_py.mcap_io import cdr_joint_state, cdr_leading_stamp_ns
 from pliobot_msgs_py.params import ParameterError
-from pliobot_msgs_py.diagnostics import ERROR, OK, WARN, FaultTally, diagnostic
+from pliobot_msgs_py.diagnostics import ERROR, OK, WARN
+from pliobot_msgs_py.ros.graph_node import GraphNode
 from pliobot_msgs_py.ros.ros_params import declare_from_defaults, parameter_values
 from pliobot_msgs_py.ros.node_main import destroyed_if_init_fails, run_node
 from pliobot_msgs_py.ros.senders import full_name, identified_subscription, raw_publish
@@ -53,12 +53,10 @@ from pliobot_sim.config import NODE_NAME, default_parameters, parameter_specs, s
 from pliobot_sim.simulator import SimDivergedError, Simulator
 
 NS_PER_S = 1_000_000_000
-SUMMARY_PERIOD_S = 1.0
-"""At most one input summary on /diagnostics per this much wall time (and one at the end)."""
 
 
 @destroyed_if_init_fails
-class SimNode(Node):
+class SimNode(GraphNode):
     """Publishes the robot's state every tick and applies the command that answers it."""
 
     def __init__(self, **node_kwargs):
@@ -76,7 +74,8 @@ class SimNode(Node):
         self._make_messages()
         self._pubs = {t.name: self.create_publisher(t.msg_type, t.name, t.qos) for t in (
             contract.CLOCK, contract.ODOM, contract.POSE, contract.YAW,
-            contract.ACTUATOR_STATES, contract.FOOT_CONTACTS, contract.DIAGNOSTICS)}
+            contract.ACTUATOR_STATES, contract.FOOT_CONTACTS)}
+        self._pubs[contract.DIAGNOSTICS.name] = self._diag_pub     # the base's (GraphNode)
         # The URDF of the robot this sim simulates, latched (contract.ROBOT_DESCRIPTION): sent
         # once, kept for every late reader (a recorder, a viewer) as robot_state_publisher does.
         self._description_pub = self.create_publisher(
@@ -84,9 +83,7 @@ class SimNode(Node):
             contract.ROBOT_DESCRIPTION.qos)
         self._description_pub.publish(contract.ROBOT_DESCRIPTION.msg_type(
             data=robot_description(self.sim.config)))
-        self._commands = identified_subscription(
-            self, contract.ACTUATOR_RATES, self._on_command_data, self._on_foreign,
-            senders=contract.senders_of(contract.ACTUATOR_RATES))
+        self._commands = self.subscribe_own(contract.ACTUATOR_RATES, self._on_command_data)
         self._recorded_tick = -1          # the last tick the recorder holds entirely
         self._held_rates = None           # a valid command waiting for the recorder
         self.recorder_waits = 0           # ticks the sim waited for the recorder (not a fault)
@@ -104,8 +101,6 @@ class SimNode(Node):
         self.exit_status: int | None = None   # set when the run ends (run_node exits with it)
         self.published_count = {name: 0 for name in self._pubs}
         self._send = {name: raw_publish(publisher) for name, publisher in self._pubs.items()}
-        self.tally = FaultTally()
-        self._summary_sent = time.monotonic()
         self._latest_rates = np.zeros(len(contract.ACTUATOR_NAMES))
         self._latest_wall = None          # free-running: wall time of the latest command
         self._held_still = False
@@ -156,8 +151,6 @@ class SimNode(Node):
         if self.done or self.failed:
             return
         now = time.monotonic()
-        if self.tally.changed and now - self._summary_sent >= SUMMARY_PERIOD_S:
-            self.publish_summary()
         if not self.started:
             if self._peers_ready():
                 twice = self._second_graph()
@@ -166,7 +159,7 @@ class SimNode(Node):
                     self.failed = (f"ROS_DOMAIN_ID {domain} is in use by another graph: found a "
                                    f"second node {twice}; not starting")
                     self.domain_in_use = True
-                    self._report(ERROR, self.failed)
+                    self.report(ERROR, self.failed)
                     self._finish()
                     return
                 self.started = True
@@ -184,33 +177,30 @@ class SimNode(Node):
                 if not self._held_still:      # once per silence
                     self._held_still = True
                     self.tally.add("timeouts", contract.ACTUATOR_RATES.name)
-                    self._report(WARN, "no command within the timeout; holding the actuators "
-                                 "still", tick=self.state.tick, timeout_s=timeout)
+                    self.report(WARN, "no command within the timeout; holding the actuators "
+                                "still", tick=self.state.tick, timeout_s=timeout)
             self._advance(rates)
             return
         if not self._wait_reported and now - self._waiting_since > timeout:
             self._wait_reported = True        # once per tick: it goes on waiting
             if self._held_rates is not None:
                 self.tally.add("timeouts", contract.RECORDED.name)
-                self._report(WARN, f"waiting for {self.waiting_for_recorder()}",
-                             waited_s=round(now - self._waiting_since, 3))
+                self.report(WARN, f"waiting for {self.waiting_for_recorder()}",
+                            waited_s=round(now - self._waiting_since, 3))
             else:
                 self.tally.add("timeouts", contract.ACTUATOR_RATES.name)
-                self._report(WARN, f"waiting for the command of the tick from "
-                             f"{contract.GRAPH_NODES['controller']}", tick=self.state.tick,
-                             waited_s=round(now - self._waiting_since, 3))
+                self.report(WARN, f"waiting for the command of the tick from "
+                            f"{contract.GRAPH_NODES['controller']}", tick=self.state.tick,
+                            waited_s=round(now - self._waiting_since, 3))
 
     def _fault(self, kind: str, detail: str, source: str = "") -> None:
         """Count a command that changes nothing; the first of its kind is reported at once."""
-        if self.tally.add(kind, contract.ACTUATOR_RATES.name, source):
-            self._report(WARN, f"{kind} command: {detail}; ignored (further ones are counted)",
-                         tick=self.state.tick)
+        self.count_fault(kind, contract.ACTUATOR_RATES.name, f"{kind} command: {detail}", source,
+                         **self.fault_values())
 
-    def _on_foreign(self, source: str) -> None:
-        if self.tally.add("foreign", contract.ACTUATOR_RATES.name, source):
-            self._report(WARN, f"foreign {contract.ACTUATOR_RATES.name} from {source}: not the "
-                         f"graph's {contract.GRAPH_NODES['controller']}; ignored (further ones "
-                         "are counted)", tick=self.state.tick)
+    def fault_values(self) -> dict:
+        """Each fault report names the tick it came at."""
+        return {"tick": self.state.tick}
 
     def _on_recorded(self, data: bytes) -> None:
         tick = cdr_leading_stamp_ns(data) // self.ts_ns
@@ -295,7 +285,7 @@ class SimNode(Node):
             self.state = self.sim.step(self._last_good)
         except SimDivergedError as error:
             self.failed = str(error)
-            self._report(ERROR, f"simulation diverged: {error}", tick=self.state.tick)
+            self.report(ERROR, f"simulation diverged: {error}", tick=self.state.tick)
             self._finish()
             return
         if self.config.duration_s and self.state.time_s >= self.config.duration_s - 1e-12:
@@ -305,28 +295,24 @@ class SimNode(Node):
             callback()
         self._publish_state()
         if self.done:
-            self._sync_clamped()
-            self._report(OK, "duration reached", tick=self.state.tick,
-                         recorder_waits=self.recorder_waits, **self.tally.summary())
+            self.report(OK, "duration reached", tick=self.state.tick,
+                        recorder_waits=self.recorder_waits, **self.input_tally().summary())
             self.publish_summary()
             self._finish()
 
-    def _sync_clamped(self) -> None:
-        """The simulator's count of saturated rates (and clipped strokes), into the tally."""
+    def input_tally(self):
+        """The tally with the simulator's count of saturated rates (and clipped strokes) added."""
         extra = self.state.clamped_rate_count - self.tally["clamped"]
         if extra > 0:
             self.tally.add("clamped", contract.ACTUATOR_RATES.name, n=extra)
+        return self.tally
 
-    def publish_summary(self) -> None:
-        """The input counts on /diagnostics (pliobot-run reads the last one of each node)."""
-        self._sync_clamped()
-        self._summary_sent = time.monotonic()
-        self._publish(contract.DIAGNOSTICS,
-                      self.tally.report(NODE_NAME, ns_to_time(self.state.tick * self.ts_ns)))
+    def diagnostic_stamp(self):
+        """The sim's diagnostics are stamped with its tick's sim time."""
+        return ns_to_time(self.state.tick * self.ts_ns)
 
-    def on_stop(self) -> None:
-        """Called by run_node on SIGINT/SIGTERM: the final input counts."""
-        self.publish_summary()
+    def send_diagnostic(self, array) -> None:
+        self._publish(contract.DIAGNOSTICS, array)      # counted with the other messages
 
     def _finish(self) -> None:
         """The run is over: `on_finish` (in-process), and the process's exit status for run_node
@@ -390,20 +376,6 @@ class SimNode(Node):
             stamp_ns, s.foot_position_m[:, 2].tolist(), s.foot_normal_force_n.tolist()))
         self._waiting_since = time.monotonic()
         self._wait_reported = False
-
-    def _report(self, level: int, message: str, **values) -> None:
-        text = message + "".join(f" {k}={v}" for k, v in values.items())
-        # One call site per severity: rclpy refuses a call site whose severity changes
-        # ("Logger severity cannot be changed between calls"), which ended a run that had
-        # warned before its final "duration reached".
-        if level == ERROR:
-            self.get_logger().error(text)
-        elif level == WARN:
-            self.get_logger().warning(text)
-        else:
-            self.get_logger().info(text)
-        self._publish(contract.DIAGNOSTICS, diagnostic(
-            NODE_NAME, level, message, ns_to_time(self.state.tick * self.ts_ns), **values))
 
     def destroy_node(self):
         sim = getattr(self, "sim", None)

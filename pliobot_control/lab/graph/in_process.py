@@ -33,6 +33,7 @@ from pliobot_control.mission_node import MissionNode
 from pliobot_control.mission_node import default_parameters as mission_defaults
 from pliobot_control.scenario import Scenario
 from pliobot_msgs_py.recorder_node import RecorderNode
+from pliobot_msgs_py.ros.graph_node import GraphNode
 from pliobot_sim.config import default_parameters as sim_defaults
 from pliobot_sim.sim_node import SimNode
 
@@ -40,11 +41,9 @@ def node_faults(nodes: dict[str, Any]) -> tuple[dict, dict]:
     """({node: {kind: count}}, {"/source on /topic": messages}) from the nodes' tallies."""
     faults, foreign = {}, {}
     for name, node in nodes.items():
-        tally = getattr(node, "tally", None)
-        if tally is None:
+        if not isinstance(node, GraphNode):
             continue
-        if name == "pliobot_sim":
-            node._sync_clamped()
+        tally = node.input_tally()
         faults[name] = dict(tally.counts)
         for source, n in tally.foreign_sources().items():
             foreign[source] = foreign.get(source, 0) + n
