@@ -31,7 +31,6 @@ import time
 
 import numpy as np
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 
 from pliobot_msgs_py import contract
@@ -39,22 +38,24 @@ from pliobot_msgs_py.cdr import JointStateCdr, Vector3StampedCdr, all_finite
 from pliobot_msgs_py.convert import (
     ContractError, checked_yaw_setpoint, joint_state_to_array, yaw_setpoint_from_message,
 )
-from pliobot_msgs_py.diagnostics import ERROR, OK, WARN, FaultTally, diagnostic
+from pliobot_msgs_py.diagnostics import ERROR, OK, WARN
 from pliobot_msgs_py.params import declared_in, defaults, from_params, param, specs
 from pliobot_msgs_py.limits import MAX_PATH_POSES
 from pliobot_msgs_py.mcap_io import (
     cdr_joint_state, cdr_odometry_pose, cdr_path_pose_count, cdr_vector3_stamped,
 )
+from pliobot_msgs_py.ros.graph_node import GraphNode
 from pliobot_msgs_py.ros.readiness import when_matched
 from pliobot_msgs_py.ros.ros_params import declare_from_defaults, parameter_values, validate_changes_with
 from pliobot_msgs_py.ros.node_main import destroyed_if_init_fails, run_node
-from pliobot_msgs_py.ros.senders import identified_subscription, raw_publish
+from pliobot_msgs_py.ros.senders import raw_publish
 from pliobot_msgs_py.ros.sim_time import StampClock
 from pliobot_msgs_py.timing import TIMING
 
 from pliobot_control.controller import ControllerConfig, LocomotionController
 from pliobot_control.dispatch import Measurement, Setpoint, command
 from pliobot_control.guidance import GuidanceConfig, PathGuidance
+from pliobot_control.stamp_join import ODOM, SETPOINT, STATE, StampJoin
 from pliobot_sim.model.kinematics import LegGeometry, LegKinematics
 
 NODE_NAME = "pliobot_controller"
@@ -62,8 +63,6 @@ CONTROL_MODES = ("yaw", "open_loop", "path")
 WINDOW_TICKS = contract.TICK_QOS.depth
 """How far ahead of the last tick answered an input may be stamped (ticks); beyond is `future`.
 As deep as the topics' queues: more pending inputs than that cannot be held anyway."""
-SUMMARY_PERIOD_S = 1.0
-"""At most one input summary on /diagnostics per this much wall time (and one on stop)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -114,7 +113,7 @@ def build_configs(params: dict) -> tuple[ControllerNodeConfig, ControllerConfig,
 
 
 @destroyed_if_init_fails
-class ControllerNode(Node):
+class ControllerNode(GraphNode):
     """Answers each sim tick with the eight actuator rates."""
 
     def __init__(self, **node_kwargs):
@@ -132,18 +131,13 @@ class ControllerNode(Node):
         self.ts_ns = round(TIMING.control_period_s * 1_000_000_000)
 
         # Inputs waiting for their tick, by stamp (ns); each bounded by WINDOW_TICKS.
-        self._odom: dict[int, object] = {}
-        self._states: dict[int, object] = {}
-        self._setpoints: dict[int, float] = {}
+        self.join = StampJoin(self.ts_ns, WINDOW_TICKS, paired=self._needs_setpoint())
         self._setpoint_latest = (-1, self.node_config.initial_yaw_setpoint_rad)  # unpaired mode
-        self._answered_ns = -1          # the stamp of the last tick answered (-1: none yet)
         self._ticks_answered = 0
         self._last_state_wall = None
         self._waiting = None            # [stamp, since, reported] while a tick awaits its setpoint
         self.guidance: PathGuidance | None = None
         self.guidance_output = None
-        self.tally = FaultTally()
-        self._summary_sent = time.monotonic()
         self._inputs = {}               # topic name -> its IdentifiedSubscription
 
         # Fixed layouts (pliobot_msgs_py.cdr): the rates sent, the sim's states and the
@@ -155,8 +149,6 @@ class ControllerNode(Node):
                                                 contract.ACTUATOR_RATES.name,
                                                 contract.ACTUATOR_RATES.qos)
         self._send_rates = raw_publish(self._rates_pub)
-        self._diag_pub = self.create_publisher(contract.DIAGNOSTICS.msg_type,
-                                               contract.DIAGNOSTICS.name, contract.DIAGNOSTICS.qos)
         # The sim starts when it sees these state subscriptions, so they wait for the rates'
         # readers (sim, recorder; pliobot_msgs_py.ros.readiness) and, in path mode, for a path
         # message (taken or refused): every run then starts from the same first tick.
@@ -178,14 +170,7 @@ class ControllerNode(Node):
     def _subscribe(self, topic, on_own) -> None:
         """An input from the graph's own publisher of `topic` (pliobot_msgs_py.ros.senders):
         any other publisher's messages are counted as foreign and never read."""
-        self._inputs[topic.name] = identified_subscription(
-            self, topic, on_own, lambda source: self._on_foreign(topic, source),
-            senders=contract.senders_of(topic))
-
-    def _on_foreign(self, topic, source: str) -> None:
-        if self.tally.add("foreign", topic.name, source):
-            self._report(WARN, f"foreign {topic.name} from {source}: not the graph's "
-                         f"{contract.senders_of(topic)[0]}; ignored (further ones are counted)")
+        self._inputs[topic.name] = self.subscribe_own(topic, on_own)
 
     @property
     def rejected(self) -> int:
@@ -197,24 +182,9 @@ class ControllerNode(Node):
         self.guidance_config = configs[2]
 
     # --- inputs ---------------------------------------------------------------------------
-    def _stamp_fault(self, stamp_ns: int, pending: dict) -> str | None:
-        """Why an input stamped `stamp_ns` cannot be taken, or None: off the tick grid
-        (refused), already answered (stale), already pending (duplicate), too far ahead
-        (future)."""
-        if stamp_ns < 0 or stamp_ns % self.ts_ns:
-            return "refused"
-        if stamp_ns <= self._answered_ns:
-            return "stale"
-        if stamp_ns in pending:
-            return "duplicate"
-        if stamp_ns > max(self._answered_ns, 0) + WINDOW_TICKS * self.ts_ns:
-            return "future"
-        return None
-
     def _fault(self, kind: str, topic: str, detail: str, source: str = "") -> None:
         """Count an input that changes nothing; the first of its kind is reported at once."""
-        if self.tally.add(kind, topic, source):
-            self._report(WARN, f"{kind} {topic}: {detail}; ignored (further ones are counted)")
+        self.count_fault(kind, topic, f"{kind} {topic}: {detail}", source)
 
     def _on_odom(self, data: bytes) -> None:
         # Raw: the pose is read from the CDR bytes (mcap_io.cdr_odometry_pose), ~2 us instead of
@@ -224,11 +194,10 @@ class ControllerNode(Node):
         except (ValueError, struct.error) as error:
             self._fault("refused", contract.ODOM.name, f"unreadable odometry ({error})")
             return
-        fault = self._stamp_fault(pose.stamp_ns, self._odom)
+        fault = self.join.offer(ODOM, pose.stamp_ns, pose)
         if fault:
             self._fault(fault, contract.ODOM.name, f"stamp {pose.stamp_ns} ns")
             return
-        self._odom[pose.stamp_ns] = pose
         self.sim_time.advance(pose.stamp_ns)
         self._try_answer()
 
@@ -252,11 +221,10 @@ class ControllerNode(Node):
     def _on_state(self, msg, stamp_ns: int) -> None:
         """The state stamped `stamp_ns`: a JointState (or its view), or its positions already
         read and checked (an array)."""
-        fault = self._stamp_fault(stamp_ns, self._states)
+        fault = self.join.offer(STATE, stamp_ns, msg)
         if fault:
             self._fault(fault, contract.ACTUATOR_STATES.name, f"stamp {stamp_ns} ns")
             return
-        self._states[stamp_ns] = msg
         self._last_state_wall = time.monotonic()
         if not self._running_logged:
             self._running_logged = True
@@ -305,11 +273,10 @@ class ControllerNode(Node):
             if stamp_ns > self._setpoint_latest[0]:
                 self._setpoint_latest = (stamp_ns, yaw)
             return
-        fault = self._stamp_fault(stamp_ns, self._setpoints)
+        fault = self.join.offer(SETPOINT, stamp_ns, yaw)
         if fault:
             self._fault(fault, topic, f"stamp {stamp_ns} ns")
             return
-        self._setpoints[stamp_ns] = yaw
         self._try_answer()
 
     def _on_path_data(self, data: bytes) -> None:
@@ -328,7 +295,7 @@ class ControllerNode(Node):
         """A bad path changes nothing: the last good one (if any) is still followed."""
         self.tally.add("refused", contract.PATH.name)
         kept = "keeping the last good path" if self.guidance is not None else "no path yet: holding"
-        self._report(WARN, f"refused path: {reason}; {kept}")
+        self.report(WARN, f"refused path: {reason}; {kept}")
         self._ready("path")
 
     def _on_path(self, msg) -> None:
@@ -356,34 +323,24 @@ class ControllerNode(Node):
         return self.node_config.mode == "yaw" and self.node_config.pair_setpoints
 
     def _try_answer(self) -> None:
-        while True:
-            ready = [s for s in self._odom if s in self._states]
-            if not ready:
-                return
-            stamp = min(ready)
-            if self._needs_setpoint():
-                if stamp not in self._setpoints:
-                    if self._waiting is None or self._waiting[0] != stamp:
-                        self._waiting = [stamp, time.monotonic(), False]
-                    return
-                setpoint = Setpoint.yaw(self._setpoints.pop(stamp), stamp)
-            else:
-                setpoint = self._setpoint()
-            self._answer(stamp, setpoint)
+        """Answer every tick whose inputs are all in (pliobot_control.stamp_join), earliest
+        first; then note since when a measured tick waits for its setpoint."""
+        while (tick := self.join.pop_ready()) is not None:
+            setpoint = Setpoint.yaw(tick.setpoint, tick.stamp_ns) if self.join.paired \
+                else self._setpoint()
+            self._answer(tick.stamp_ns, tick.odom, tick.state, setpoint, tick.dropped)
+        stamp = self.join.awaiting_setpoint()
+        if stamp is not None and (self._waiting is None or self._waiting[0] != stamp):
+            self._waiting = [stamp, time.monotonic(), False]
 
-    def _answer(self, stamp_ns: int, setpoint: Setpoint) -> None:
-        odom = self._odom.pop(stamp_ns)
-        state = self._states.pop(stamp_ns)
+    def _answer(self, stamp_ns: int, odom, state, setpoint: Setpoint, dropped: int) -> None:
         if self._waiting is not None:
             if self._waiting[2]:
-                self._report(OK, "the yaw setpoint of the tick came; answered",
-                             stamp_ns=stamp_ns, waited_s=round(time.monotonic() - self._waiting[1], 3))
+                self.report(OK, "the yaw setpoint of the tick came; answered",
+                            stamp_ns=stamp_ns, waited_s=round(time.monotonic() - self._waiting[1], 3))
             self._waiting = None
-        self._answered_ns = stamp_ns
-        for pending in (self._odom, self._states, self._setpoints):   # older inputs: never used
-            for stale in [s for s in pending if s <= stamp_ns]:
-                del pending[stale]
-                self.tally.add("stale", "pending inputs")
+        if dropped:                     # older inputs: never used
+            self.tally.add("stale", "pending inputs", n=dropped)
         if self._pending_config is not None:
             self._swap_config(self._pending_config)
         try:
@@ -398,7 +355,7 @@ class ControllerNode(Node):
             answer = command(self.core, measurement, setpoint)
         except ValueError as error:  # e.g. a foot target outside the workspace
             self.tally.add("refused", "controller core")
-            self._report(ERROR, f"controller core refused the tick: {error}; zero rates")
+            self.report(ERROR, f"controller core refused the tick: {error}; zero rates")
             self._publish_rates(stamp_ns, [0.0] * 8)
             return
         self.guidance_output = answer.guidance
@@ -433,30 +390,15 @@ class ControllerNode(Node):
                 self.node_config.setpoint_timeout_s:
             waiting[2] = True
             self.tally.add("timeouts", contract.YAW_SETPOINT.name)
-            self._report(WARN, "waiting for the yaw setpoint of the tick from "
-                         f"{contract.GRAPH_NODES['mission']}", stamp_ns=waiting[0],
-                         waited_s=round(now - waiting[1], 3))
+            self.report(WARN, "waiting for the yaw setpoint of the tick from "
+                        f"{contract.GRAPH_NODES['mission']}", stamp_ns=waiting[0],
+                        waited_s=round(now - waiting[1], 3))
         if self._last_state_wall is not None and \
                 now - self._last_state_wall > self.node_config.state_timeout_s:
             # Once per silence, not a fault: the sim may simply have finished its run.
             self.get_logger().info(f"no state from the sim for "
                                    f"{now - self._last_state_wall:.3f} s")
             self._last_state_wall = None
-        if self.tally.changed and now - self._summary_sent >= SUMMARY_PERIOD_S:
-            self.publish_summary()
-
-    def publish_summary(self) -> None:
-        """The input counts on /diagnostics (pliobot-run reads the last one of each node)."""
-        self._summary_sent = time.monotonic()
-        self._diag_pub.publish(self.tally.report(NODE_NAME))
-
-    def on_stop(self) -> None:
-        """Called by run_node on SIGINT/SIGTERM: the final input counts."""
-        self.publish_summary()
-
-    def _report(self, level: int, message: str, **values) -> None:
-        self.get_logger().warning(message + "".join(f" {k}={v}" for k, v in values.items()))
-        self._diag_pub.publish(diagnostic(NODE_NAME, level, message, **values))
 
 
 def main(args=None):
