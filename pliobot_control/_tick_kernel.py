@@ -25,6 +25,8 @@ import math
 import numpy as np
 from numba import njit
 
+from pliobot_sim.model._leg_kernels import OK as IK_OK
+from pliobot_sim.model._leg_kernels import foot_to_actuators
 from pliobot_sim.model.kinematics import SCALAR_IK_CONSTANTS
 
 # k offsets
@@ -48,33 +50,6 @@ MAX_PIECES = 4
 K_Y = K_X + PIECE_SIZE * MAX_PIECES
 K_SIZE = K_Y + PIECE_SIZE * MAX_PIECES
 
-
-def _ik_at(name: str) -> int:
-    """Where `ik_constants()`'s value `name` sits in `k`."""
-    return K_IK + SCALAR_IK_CONSTANTS.index(name)
-
-
-IK_L1 = _ik_at("l1")
-IK_L_LEG = _ik_at("l_leg")
-IK_LM = _ik_at("lm")
-IK_L1_SQ = _ik_at("l1_sq")
-IK_L_LEG_SQ = _ik_at("l_leg_sq")
-IK_TWO_L1_L_LEG = _ik_at("two_l1_l_leg")
-IK_LN_SQ = _ik_at("ln_sq")
-IK_NEG_L_LEG = _ik_at("neg_l_leg")
-IK_ELBOW = _ik_at("elbow")
-IK_ROOT1 = _ik_at("root1")
-IK_ROOT2 = _ik_at("root2")
-IK_BETA1 = _ik_at("beta1")
-IK_BETA2 = _ik_at("beta2")
-IK_U1X = _ik_at("u1x")
-IK_U1Y = _ik_at("u1y")
-IK_U2X = _ik_at("u2x")
-IK_U2Y = _ik_at("u2y")
-IK_E1X = _ik_at("e1x")
-IK_E1Y = _ik_at("e1y")
-IK_E2X = _ik_at("e2x")
-IK_E2Y = _ik_at("e2y")
 
 # out offsets
 O_PHASES = 0         # (4,) leg phases at t + Ts
@@ -129,39 +104,10 @@ def _blend(phase, k, base, count, quintic, flat_pieces):
 
 
 @njit(cache=True)
-def _actuator(alpha, ex, ey, ux, uy, lm, ln_sq, root):
-    """The displacement along (ux, uy) from (ex, ey) that puts the crank arm's tip, at angle
-    `alpha`, a link ln from the actuator (the quadratic's `root` branch); NaN if out of reach."""
-    wx = ex - lm * math.cos(alpha)
-    wy = ey - lm * math.sin(alpha)
-    b = wx * ux + wy * uy
-    disc = b * b - (wx * wx + wy * wy - ln_sq)
-    if disc < 0.0:
-        return math.nan
-    return -b + root * math.sqrt(disc)
-
-
-@njit(cache=True)
 def _ik(x, y, k, out, o):
-    """`LegKinematics.scalar_ik` at (x, y) into out[o], out[o + 1]; False if out of reach."""
-    l1, ll, lm = k[IK_L1], k[IK_L_LEG], k[IK_LM]
-    c = (x * x + y * y - k[IK_L1_SQ] - k[IK_L_LEG_SQ]) / k[IK_TWO_L1_L_LEG]
-    if not -1.0 <= c <= 1.0:
-        return False
-    delta = k[IK_ELBOW] * math.acos(c)
-    theta1 = math.atan2(y, x) - math.atan2(k[IK_NEG_L_LEG] * math.sin(delta), l1 + ll * math.cos(delta))
-    ln_sq = k[IK_LN_SQ]
-    p1 = _actuator(theta1 + k[IK_BETA1], k[IK_E1X], k[IK_E1Y], k[IK_U1X], k[IK_U1Y], lm,
-                   ln_sq, k[IK_ROOT1])
-    if math.isnan(p1):
-        return False
-    p2 = _actuator(theta1 - delta + k[IK_BETA2], k[IK_E2X], k[IK_E2Y], k[IK_U2X], k[IK_U2Y],
-                   lm, ln_sq, k[IK_ROOT2])
-    if math.isnan(p2):
-        return False
-    out[o] = p1
-    out[o + 1] = p2
-    return True
+    """The leg's inverse kinematics (pliobot_sim.model._leg_kernels.foot_to_actuators, over the
+    constants at K_IK) at (x, y) into out[o], out[o + 1]; False if out of reach."""
+    return foot_to_actuators(x, y, k, K_IK, out, o) == IK_OK
 
 
 @njit(cache=True)

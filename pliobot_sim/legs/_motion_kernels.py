@@ -1,17 +1,19 @@
 """The legs' prescribed motion and its actuator forces, compiled (numba): once per tick.
 
 `advance` is one tick of legs.motion (the closed-chain poses at the tick's end, the feet's path
-over it, the legs' reaction on the body), made of `crank_cosines`, the crank arms' angles
-atan2 + side acos (libm's, as every angle here), `prescribe_legs` and `advance_sole_angles`;
-`actuator_forces` the actuator forces along that motion by virtual work (cf. Eq. 19). Each is
-the pure-Python oracle in test/sim/reference_legs.py written over plain arrays, in the same
-operations and order, so the two agree to the last bit (test/sim/test_sim_kernel.py).
+over it, the legs' reaction on the body): the leg's forward kinematics per leg
+(pliobot_sim.model._leg_kernels.leg_pose, the one the model's LegKinematics runs), then
+`prescribe_legs` and `advance_sole_angles`; `actuator_forces` the actuator forces along that
+motion by virtual work (cf. Eq. 19). Each is the pure-Python oracle in test/sim/reference_legs.py
+written over plain arrays, in the same operations and order, so the two agree to the last bit
+(test/sim/test_sim_kernel.py).
 
-Arrays (float64): `kin` (K_SIZE,) the leg geometry, indices K_* below; `xh` (2, 108) the nine
-LEG_POINTS of the four legs (9, 4, 3, body frame) at the tick's start and end; `feet_tick` (4, 8)
-per foot the sole centre D at the tick's start (body frame, 3), its velocity (3), the sole angle
-phi at the tick's start and its rate; `leg_wrench` (6,) the legs' inertial reaction on the body,
-force and moment, body frame.
+Arrays (float64): `kin` (LEG_SIZE,) the leg's constants (`LegKinematics.leg_constants()`,
+offsets as in model._leg_kernels); `pose` (4 POSE_SIZE,) the four legs' poses at the tick's end
+(model._leg_kernels' layout); `xh` (2, 108) the nine LEG_POINTS of the four legs (9, 4, 3, body
+frame) at the tick's start and end; `feet_tick` (4, 8) per foot the sole centre D at the tick's
+start (body frame, 3), its velocity (3), the sole angle phi at the tick's start and its rate;
+`leg_wrench` (6,) the legs' inertial reaction on the body, force and moment, body frame.
 """
 
 from __future__ import annotations
@@ -22,48 +24,20 @@ import numpy as np
 from numba import njit
 
 from pliobot_sim._bullet_rotation import rotation
-
-# kin indices: link lengths (m), lm^2 and ln^2 (computed in Python: ** is libm pow), the cranks'
-# neutral angles and arm offsets (rad), the actuators' directions u_i and neutral points e0_i (leg frame)
-K_L1, K_L4, K_L2, K_LLEG, K_LM, K_LM2, K_LN2 = 0, 1, 2, 3, 4, 5, 6
-K_TH0 = 7         # 2
-K_BETA = 9        # 2
-K_U = 11          # u_1 (x, y), u_2 (x, y)
-K_E0 = 15         # e0_1 (x, y), e0_2 (x, y)
-K_SIZE = 19
+from pliobot_sim.model import _leg_kernels as lk
 
 _D = 4            # LEG_POINTS.index("D")
 
 
 @njit(cache=True)
-def crank_cosines(p_end, kin, ex, ey, c):
-    """Per actuator m (leg-major), the tip E = e0 + p u (ex, ey) and cos of the crank arm's angle
-    from E's direction, (lm^2 + |E|^2 - ln^2) / (2 lm |E|) (the EF link's triangle, Eq. 11-14 as
-    in LegKinematics.crank_angles_from_actuators). Returns False if some |c| > 1 (unreachable)."""
-    ok = True
-    lm, lm2, ln2 = kin[K_LM], kin[K_LM2], kin[K_LN2]
-    for m in range(8):
-        i = m & 1
-        p = p_end[m]
-        x = kin[K_E0 + 2 * i] + p * kin[K_U + 2 * i]
-        y = kin[K_E0 + 2 * i + 1] + p * kin[K_U + 2 * i + 1]
-        d2 = x * x + y * y
-        cm = (lm2 + d2 - ln2) / (2.0 * lm * math.sqrt(d2))
-        if not abs(cm) <= 1.0:
-            ok = False
-        ex[m], ey[m], c[m] = x, y, cm
-    return ok
-
-
-@njit(cache=True)
-def prescribe_legs(alpha, p_end, kin, mounts, point_mass, ts, xh, acc, pts, jac, d1, lower, leg_wrench, feet_tick):
-    """The legs' closed-chain poses at the tick's end (the kinematics of pliobot_sim.model.kinematics
-    with the crank angles from `crank_cosines`) and their reaction on the body, -sum m_k a_k and
-    -sum X_k x m_k a_k of the lumped points (second differences over the tick).
+def prescribe_legs(pose, p_end, kin, mounts, point_mass, ts, xh, acc, pts, jac, d1, lower, leg_wrench, feet_tick):
+    """The legs' closed-chain poses at the tick's end (`pose`, from model._leg_kernels.leg_pose)
+    and their reaction on the body, -sum m_k a_k and -sum X_k x m_k a_k of the lumped points
+    (second differences over the tick).
 
     Args:
-        alpha (8,): the crank arms' angles, atan2(E) + side acos(c).
-        p_end (8,): actuator displacements at the tick's end (m); kin (K_SIZE,) as above.
+        pose (4 POSE_SIZE,): the legs' poses for `p_end`.
+        p_end (8,): actuator displacements at the tick's end (m); kin (LEG_SIZE,) as above.
         mounts (4, 3): the legs' hinges O in the body frame; point_mass (9,): LEG_POINTS' masses.
         ts: the control period (s).
         xh (2, 108): LEG_POINTS (9, 4, 3) body frame at the tick's start and end, updated in place.
@@ -72,35 +46,19 @@ def prescribe_legs(alpha, p_end, kin, mounts, point_mass, ts, xh, acc, pts, jac,
         dtheta_i/dP_i; lower (2, 4) D - A1, x row and y row; leg_wrench (6,) -sum m_k a_k, -sum X_k x m_k a_k (body);
         feet_tick[:, 0:6] D at the tick's start and its velocity over the tick (body frame).
     """
-    l1, l4, l2, lleg, lm = kin[K_L1], kin[K_L4], kin[K_L2], kin[K_LLEG], kin[K_LM]
-    two_pi, pi = 2.0 * math.pi, math.pi
-    th = np.empty(8)
-    for m in range(8):
-        i = m & 1
-        t0 = kin[K_TH0 + i]
-        th[m] = t0 + ((alpha[m] - kin[K_BETA + i] - t0 + pi) % two_pi - pi)
-    beta0, beta1 = kin[K_BETA], kin[K_BETA + 1]
-    u0x, u0y, u1x, u1y = kin[K_U], kin[K_U + 1], kin[K_U + 2], kin[K_U + 3]
-    e00, e01, e10, e11 = kin[K_E0], kin[K_E0 + 1], kin[K_E0 + 2], kin[K_E0 + 3]
+    l4, lleg, lm = kin[lk.L4], kin[lk.L_LEG], kin[lk.LM]
     xn = np.empty(108)
     for leg in range(4):
-        t1, t2 = th[2 * leg], th[2 * leg + 1]
-        p1, p2 = p_end[2 * leg], p_end[2 * leg + 1]
-        c1, s1, c2, s2 = math.cos(t1), math.sin(t1), math.cos(t2), math.sin(t2)
-        cf, sf = math.cos(t1 + beta0), math.sin(t1 + beta0)
-        ch, sh = math.cos(t2 + beta1), math.sin(t2 + beta1)
-        a1x, a1y = l1 * c1, l1 * s1
-        dx, dy = a1x + lleg * c2, a1y + lleg * s2
+        po = lk.POSE_SIZE * leg
+        q = po + lk.POSE_POINTS
+        c2, s2 = pose[po + lk.POSE_COS2], pose[po + lk.POSE_SIN2]
+        cf, sf = pose[po + lk.POSE_COS_F], pose[po + lk.POSE_SIN_F]
+        ch, sh = pose[po + lk.POSE_COS_H], pose[po + lk.POSE_SIN_H]
         pl = pts[leg]
-        pl[0, 0], pl[0, 1] = 0.0, 0.0
-        pl[1, 0], pl[1, 1] = a1x, a1y
-        pl[2, 0], pl[2, 1] = l4 * c2, l4 * s2
-        pl[3, 0], pl[3, 1] = a1x + l2 * c2, a1y + l2 * s2
-        pl[4, 0], pl[4, 1] = dx, dy
-        pl[5, 0], pl[5, 1] = e00 + p1 * u0x, e01 + p1 * u0y
-        pl[6, 0], pl[6, 1] = lm * cf, lm * sf
-        pl[7, 0], pl[7, 1] = e10 + p2 * u1x, e11 + p2 * u1y
-        pl[8, 0], pl[8, 1] = lm * ch, lm * sh
+        for k in range(9):
+            pl[k, 0], pl[k, 1] = pose[q + 2 * k], pose[q + 2 * k + 1]
+        a1x, a1y = pl[1, 0], pl[1, 1]
+        dx, dy = pl[4, 0], pl[4, 1]
         mx, my, mz = mounts[leg, 0], mounts[leg, 1], mounts[leg, 2]
         for k in range(9):
             o = 12 * k + 3 * leg
@@ -109,17 +67,18 @@ def prescribe_legs(alpha, p_end, kin, mounts, point_mass, ts, xh, acc, pts, jac,
         # d theta_i / d P_i (LegKinematics.crank_angle_derivatives, implicit differentiation)
         for i in range(2):
             ca, sa = (cf, sf) if i == 0 else (ch, sh)
-            p = p_end[2 * leg + i]
-            rx = lm * ca - (kin[K_E0 + 2 * i] + p * kin[K_U + 2 * i])
-            ry = lm * sa - (kin[K_E0 + 2 * i + 1] + p * kin[K_U + 2 * i + 1])
+            tip = 5 + 2 * i                                         # E or G
+            rx = lm * ca - pl[tip, 0]
+            ry = lm * sa - pl[tip, 1]
+            ux, uy = kin[lk.U1X + 2 * i], kin[lk.U1Y + 2 * i]
             phi_t = 2.0 * (rx * -lm * sa + ry * lm * ca)
-            phi_p = -2.0 * (rx * kin[K_U + 2 * i] + ry * kin[K_U + 2 * i + 1])
+            phi_p = -2.0 * (rx * ux + ry * uy)
             d1[leg, i] = -phi_p / phi_t
         j1, j2 = d1[leg, 0], d1[leg, 1]
         jl = jac[leg]
         jl[0, 0], jl[0, 1] = -a1y * j1, a1x * j1                   # A1 / P1
         jl[1, 0], jl[1, 1] = -l4 * s2 * j2, l4 * c2 * j2           # A2 / P2
-        jl[2, 0], jl[2, 1] = -l2 * s2 * j2, l2 * c2 * j2           # P / P2
+        jl[2, 0], jl[2, 1] = -l4 * s2 * j2, l4 * c2 * j2           # P / P2 (|A1P| = l4)
         jl[3, 0], jl[3, 1] = -lleg * s2 * j2, lleg * c2 * j2       # D / P2
         jl[4, 0], jl[4, 1] = -lm * sf * j1, lm * cf * j1           # F / P1
         jl[5, 0], jl[5, 1] = -lm * sh * j2, lm * ch * j2           # H / P2
@@ -162,20 +121,19 @@ def advance_sole_angles(phi1, theta2_0, ts, feet_tick):
 
 
 @njit(cache=True)
-def advance(p_end, kin, side8, mounts, point_mass, ts, theta2_0, xh, acc, pts, jac, d1, lower, leg_wrench,
-            feet_tick, ex, ey, c, alpha, phi1):
-    """One tick to the displacements `p_end`: `crank_cosines`, alpha = atan2(ey, ex) + side8 acos(c),
-    `prescribe_legs`, phi1 = atan2(D - A1), `advance_sole_angles` (arrays as there; ex, ey, c,
-    alpha (8,) and phi1 (4,) are scratch). Returns False, changing nothing but the scratch, if an
-    actuator's displacement is out of the linkage's reach (the caller names it)."""
-    if not crank_cosines(p_end, kin, ex, ey, c):
-        return False
-    for m in range(8):
-        alpha[m] = math.atan2(ey[m], ex[m]) + side8[m] * math.acos(c[m])
-    prescribe_legs(alpha, p_end, kin, mounts, point_mass, ts, xh, acc, pts, jac, d1, lower, leg_wrench, feet_tick)
+def advance(p_end, kin, mounts, point_mass, ts, xh, acc, pts, jac, d1, lower, leg_wrench, feet_tick, pose,
+            phi1):
+    """One tick to the displacements `p_end`: each leg's `leg_pose` into `pose`, `prescribe_legs`,
+    phi1 = atan2(D - A1), `advance_sole_angles` (arrays as there; phi1 (4,) is scratch). Returns
+    False, changing nothing but `pose`, if an actuator's displacement is out of the linkage's
+    reach (the caller names it)."""
+    for leg in range(4):
+        if lk.leg_pose(p_end[2 * leg], p_end[2 * leg + 1], kin, 0, pose, lk.POSE_SIZE * leg) != lk.OK:
+            return False
+    prescribe_legs(pose, p_end, kin, mounts, point_mass, ts, xh, acc, pts, jac, d1, lower, leg_wrench, feet_tick)
     for leg in range(4):
         phi1[leg] = math.atan2(lower[1, leg], lower[0, leg])
-    advance_sole_angles(phi1, theta2_0, ts, feet_tick)
+    advance_sole_angles(phi1, kin[lk.THETA2_0], ts, feet_tick)
     return True
 
 
@@ -204,7 +162,7 @@ def actuator_forces(orn, g, foot_wrench, acc, point_mass, neutral_angles, s_idx,
     gx, gz = rot[6] * -g, rot[8] * -g                                          # R^T (0, 0, -g), x and z
     n01, n02, nef, ngh, nlo, ncp = (neutral_angles[0], neutral_angles[1], neutral_angles[2],
                                     neutral_angles[3], neutral_angles[4], neutral_angles[5])
-    u0x, u0y, u1x, u1y = kin[K_U], kin[K_U + 1], kin[K_U + 2], kin[K_U + 3]
+    u0x, u0y, u1x, u1y = kin[lk.U1X], kin[lk.U1Y], kin[lk.U2X], kin[lk.U2Y]
     pm = point_mass
     q = np.empty(8)
     sq = np.empty(8)
@@ -268,10 +226,10 @@ def actuator_forces(orn, g, foot_wrench, acc, point_mass, neutral_angles, s_idx,
 @njit(cache=True)
 def advance_record(p_end, ts, motion):
     """`advance` over the fields of legs.motion.LegMotion's record `motion` (its one argument in
-    place of eighteen: pliobot_sim.model.compiled)."""
+    place of fifteen: pliobot_sim.model.compiled)."""
     m = motion[0]
-    return advance(p_end, m.kin, m.side8, m.mounts, m.point_mass, ts, m.theta2_0, m.xh, m.acc, m.pts, m.jac, m.d1,
-                   m.lower, m.leg_wrench, m.feet_tick, m.ex, m.ey, m.c, m.alpha, m.phi1)
+    return advance(p_end, m.kin, m.mounts, m.point_mass, ts, m.xh, m.acc, m.pts, m.jac, m.d1, m.lower,
+                   m.leg_wrench, m.feet_tick, m.pose, m.phi1)
 
 
 @njit(cache=True)

@@ -19,6 +19,7 @@ import numpy as np
 from pliobot_msgs_py.names import ACTUATOR_NAMES
 from pliobot_sim.model.compiled import entry_point, field, record
 from pliobot_sim.legs import _motion_kernels as kn
+from pliobot_sim.model import _leg_kernels as lk
 from pliobot_sim.model.body import HINGE_MATRIX, LEG_POINTS, LegLayout
 
 _D = LEG_POINTS.index("D")
@@ -62,24 +63,14 @@ class LegMotion:
         width = max(len(row) for row in rows)
         f8, i8 = np.float64, np.int64
         self.record = rec = record([
-            ("kin", f8, (kn.K_SIZE,)), ("side8", f8, (8,)), ("mounts", f8, (4, 3)), ("point_mass", f8, (9,)),
-            ("theta2_0", f8, ()), ("xh", f8, (2, 108)), ("acc", f8, (108,)), ("pts", f8, (4, 9, 2)),
+            ("kin", f8, (lk.LEG_SIZE,)), ("mounts", f8, (4, 3)), ("point_mass", f8, (9,)),
+            ("xh", f8, (2, 108)), ("acc", f8, (108,)), ("pts", f8, (4, 9, 2)),
             ("jac", f8, (4, 6, 2)), ("d1", f8, (4, 2)), ("lower", f8, (2, 4)), ("leg_wrench", f8, (6,)),
-            ("feet_tick", f8, (4, 8)), ("ex", f8, (8,)), ("ey", f8, (8,)), ("c", f8, (8,)), ("alpha", f8, (8,)),
+            ("feet_tick", f8, (4, 8)), ("pose", f8, (4 * lk.POSE_SIZE,)),
             ("phi1", f8, (4,)), ("neutral_angles", f8, (6,)), ("s_idx", i8, (8, width)), ("s_val", f8, (8, width)),
             ("s_cnt", i8, (8,)), ("force", f8, (8,))])
-        self.kin = kin = field(rec, "kin")
-        lm, ln = g.crank_arm_length_m, g.connecting_link_length_m
-        kin[[kn.K_L1, kn.K_L4, kn.K_L2, kn.K_LLEG, kn.K_LM]] = (
-            g.crank1_length_m, g.crank2_length_m, g.coupler1_length_m, g.lower_leg_length_m, lm)
-        kin[kn.K_LM2], kin[kn.K_LN2] = lm ** 2, ln ** 2
-        kin[kn.K_TH0:kn.K_TH0 + 2] = g.crank1_neutral_angle_rad, g.crank2_neutral_angle_rad
-        kin[kn.K_BETA:kn.K_BETA + 2] = g.crank_arm1_offset_rad, g.crank_arm2_offset_rad
-        kin[kn.K_U:kn.K_U + 4] = (*g.actuator1_direction_xy, *g.actuator2_direction_xy)
-        kin[kn.K_E0:kn.K_E0 + 4] = (*g.actuator1_neutral_point_m, *g.actuator2_neutral_point_m)
-        field(rec, "theta2_0")[0] = self.theta2_neutral_rad
-        self.side8 = field(rec, "side8")
-        self.side8[:] = kinematics.connecting_link_sides * 4
+        self.kin = field(rec, "kin")                    # the leg's constants (model._leg_kernels)
+        self.kin[:] = kinematics.leg_constants()
         self.mounts_m = field(rec, "mounts")
         self.mounts_m[:] = mounts_m
         self.point_masses = field(rec, "point_mass")

@@ -17,6 +17,10 @@ intersection), so every map here is closed form: no iteration anywhere. Assembly
 of the two-link arm, side of each connecting link, root of the actuator quadratic) are the ones of
 the neutral pose P1 = P2 = 0, found once at construction.
 
+The maps are computed once, compiled: pliobot_sim/model/_leg_kernels.py, over the leg's
+constants array (`LegKinematics.leg_constants()`), which the controller's and the simulator's
+kernels call too; `LegKinematics` is their Python entry (scalars, or arrays of any shape).
+
 With the default config, P1 > 0 lifts the foot and P2 > 0 swings it forward.
 """
 
@@ -29,7 +33,9 @@ import numpy as np
 
 from pliobot_msgs_py.angles import wrap_rad
 from pliobot_msgs_py.params import ParameterError, config_files, declared_in, from_params, load_params, param
+from pliobot_sim.model import _leg_kernels as kn
 from pliobot_sim.model import piezo
+from pliobot_sim.model.compiled import entry_point
 
 
 @dataclass(frozen=True)
@@ -133,23 +139,40 @@ class LegGeometry:
         return self.coupler1_length_m + self.lower_leg_extension_m
 
     def foot_at_crank_angles(self, theta1: float, theta2: float) -> tuple[float, float]:
-        l1, lleg = self.crank1_length_m, self.lower_leg_length_m
-        return (l1 * math.cos(theta1) + lleg * math.cos(theta2),
-                l1 * math.sin(theta1) + lleg * math.sin(theta2))
+        """The foot D for crank angles theta1, theta2 (rad), as LegKinematics.foot_from_crank_angles
+        computes it (the kernel reads only the lengths and arm offsets set here)."""
+        k = np.zeros(kn.LEG_SIZE)
+        k[kn.L1], k[kn.L_LEG], k[kn.LM], k[kn.L4] = (self.crank1_length_m, self.lower_leg_length_m,
+                                                    self.crank_arm_length_m, self.crank2_length_m)
+        k[kn.BETA1], k[kn.BETA2] = self.crank_arm1_offset_rad, self.crank_arm2_offset_rad
+        pose = np.empty(kn.POSE_SIZE)
+        kn.poses_at_crank_angles(np.array([theta1], dtype=float), np.array([theta2], dtype=float), k, pose)
+        return float(pose[_D]), float(pose[_D + 1])
 
     @classmethod
     def from_params(cls, params) -> "LegGeometry":
         return from_params(cls, params, prefix="leg")
 
 
-SCALAR_IK_CONSTANTS = ("l1", "l_leg", "lm", "l1_sq", "l_leg_sq", "two_l1_l_leg", "ln_sq",
-                       "neg_l_leg", "elbow", "root1", "root2", "beta1", "beta2",
-                       "u1x", "u1y", "u2x", "u2y", "e1x", "e1y", "e2x", "e2y")
-"""The names of `LegKinematics.ik_constants()`'s values, in order."""
+SCALAR_IK_CONSTANTS = kn.LEG_CONSTANTS[:kn.IK_SIZE]
+"""The names of `LegKinematics.ik_constants()`'s values, in order (pliobot_sim/model/_leg_kernels.py)."""
+
+LEG_CONSTANTS = kn.LEG_CONSTANTS
+"""The names of `LegKinematics.leg_constants()`'s values, in order: SCALAR_IK_CONSTANTS' first."""
+
+_IK_REASONS = {
+    kn.OUTSIDE_ANNULUS: "out of the leg's reach (outside the annulus |l1 - l_leg| <= |OD| <= l1 + l_leg)",
+    kn.ACTUATOR1_OUT_OF_REACH: "out of reach of actuator 1",
+    kn.ACTUATOR2_OUT_OF_REACH: "out of reach of actuator 2",
+}
+_D = kn.POSE_POINTS + 2 * kn.POINT_NAMES.index("D")
 
 
 class LegKinematics:
-    """Forward/inverse kinematics and Jacobian between actuator displacements and the foot D."""
+    """Forward/inverse kinematics and Jacobian between actuator displacements and the foot D.
+
+    The maps run in the compiled kernels of pliobot_sim/model/_leg_kernels.py over this leg's
+    constants (`leg_constants()`): scalars through the kernel itself, arrays through its loop."""
 
     def __init__(self, geometry: LegGeometry):
         self.geometry = g = geometry
@@ -177,7 +200,7 @@ class LegKinematics:
             self._side[i] = 1.0 if wrap_rad(alpha0 - gamma0) >= 0.0 else -1.0
             w0 = self._e0[i] - self._lm * np.array([math.cos(alpha0), math.sin(alpha0)])
             self._root[i] = 1.0 if float(self._u[i] @ w0) >= 0.0 else -1.0
-        # Plain floats for the scalar fast path.
+        # Plain floats: the constants' sources.
         self._s = (self._elbow, float(self._side[0]), float(self._side[1]),
                    float(self._root[0]), float(self._root[1]))
         self._ab = (g.crank1_neutral_angle_rad, g.crank2_neutral_angle_rad,
@@ -185,7 +208,9 @@ class LegKinematics:
         self._uf = tuple(map(float, self._u.ravel()))
         self._ef = tuple(map(float, self._e0.ravel()))
         self.neutral_foot_m = np.array([g.neutral_foot_x_m, g.stance_foot_y_m])
-        self.scalar_ik = self._make_scalar_ik()
+        self._k = np.array(self.leg_constants())
+        # The scalar kernels' compiled entries (pliobot_sim.model.compiled).
+        self._ik = entry_point(kn.foot_to_actuators, 0.0, 0.0, self._k, 0, np.empty(2), 0)
 
     @property
     def connecting_link_sides(self) -> tuple[float, float]:
@@ -200,133 +225,86 @@ class LegKinematics:
             params = load_params(config_files("leg"))
         return cls(LegGeometry.from_params(params))
 
-    # -- crank angles <-> foot -------------------------------------------------------------
-
-    def foot_from_crank_angles(self, theta1, theta2) -> np.ndarray:
-        theta1, theta2 = np.broadcast_arrays(np.asarray(theta1, float), np.asarray(theta2, float))
-        x = self._l1 * np.cos(theta1) + self._lleg * np.cos(theta2)
-        y = self._l1 * np.sin(theta1) + self._lleg * np.sin(theta2)
-        return np.stack([x, y], axis=-1)
-
-    def crank_angles_from_foot(self, x_m, y_m) -> np.ndarray:
-        """(..., 2) theta1, theta2 placing the foot at (x, y); ValueError if out of reach."""
-        x, y = np.broadcast_arrays(np.asarray(x_m, float), np.asarray(y_m, float))
-        l1, ll = self._l1, self._lleg
-        c = (x * x + y * y - l1 * l1 - ll * ll) / (2.0 * l1 * ll)
-        bad = ~(np.abs(c) <= 1.0)
-        if np.any(bad):
-            self._raise_unreachable(x, y, bad, "outside the annulus |l1 - l_leg| <= |OD| <= l1 + l_leg")
-        delta = self._elbow * np.arccos(c)
-        theta1 = np.arctan2(y, x) - np.arctan2(-ll * np.sin(delta), l1 + ll * np.cos(delta))
-        theta2 = theta1 - delta
-        theta1 = self._theta0[0] + wrap_rad(np.asarray(theta1 - self._theta0[0]))
-        theta2 = self._theta0[1] + wrap_rad(np.asarray(theta2 - self._theta0[1]))
-        return np.stack([theta1, theta2], axis=-1)
-
-    # -- actuators <-> crank angles ----------------------------------------------------------
-
-    def crank_angles_from_actuators(self, p1_m, p2_m) -> np.ndarray:
-        """(..., 2) theta1, theta2 for actuator displacements P1, P2 (circle-circle intersection)."""
-        p = np.stack(np.broadcast_arrays(np.asarray(p1_m, float), np.asarray(p2_m, float)), axis=-1)
-        ex = self._e0[:, 0] + p * self._u[:, 0]
-        ey = self._e0[:, 1] + p * self._u[:, 1]
-        d2 = ex * ex + ey * ey
-        d = np.sqrt(d2)
-        c = (self._lm ** 2 + d2 - self._ln ** 2) / (2.0 * self._lm * d)
-        bad = ~(np.abs(c) <= 1.0)
-        if np.any(bad):
-            idx = tuple(np.argwhere(bad)[0])
-            p1, p2 = (float(v) for v in p[idx[:-1]])
-            raise ValueError(f"actuator displacements (P1, P2) = ({p1!r}, {p2!r}) m "
-                             f"cannot be assembled: connecting link {idx[-1] + 1} cannot reach its crank arm")
-        alpha = np.arctan2(ey, ex) + self._side * np.arccos(c)
-        return self._theta0 + wrap_rad(np.asarray(alpha - self._beta - self._theta0))
-
-    def actuators_from_crank_angles(self, theta1, theta2) -> np.ndarray:
-        """(..., 2) P1, P2 that put the cranks at theta1, theta2 (root of a quadratic in P)."""
-        th = np.stack(np.broadcast_arrays(np.asarray(theta1, float), np.asarray(theta2, float)), axis=-1)
-        alpha = th + self._beta
-        wx = self._e0[:, 0] - self._lm * np.cos(alpha)
-        wy = self._e0[:, 1] - self._lm * np.sin(alpha)
-        b = wx * self._u[:, 0] + wy * self._u[:, 1]
-        disc = b * b - (wx * wx + wy * wy - self._ln ** 2)
-        bad = ~(disc >= 0.0)
-        if np.any(bad):
-            idx = tuple(np.argwhere(bad)[0])
-            raise ValueError(f"crank angles (theta1, theta2) = ({th[idx[:-1]][0]!r}, {th[idx[:-1]][1]!r}) rad "
-                             f"cannot be reached by actuator {idx[-1] + 1} along its line")
-        return -b + self._root * np.sqrt(disc)
-
-    # -- the public maps ---------------------------------------------------------------------
-
-    def foot_from_actuators(self, p1_m, p2_m) -> np.ndarray:
-        """(..., 2) foot D (x, y) in the leg frame for actuator displacements P1, P2."""
-        th = self.crank_angles_from_actuators(p1_m, p2_m)
-        return self.foot_from_crank_angles(th[..., 0], th[..., 1])
-
-    def actuators_from_foot(self, x_m, y_m) -> np.ndarray:
-        """(..., 2) P1, P2 placing the foot at (x, y) in the leg frame; ValueError naming the point if
-        it is out of reach. Closed form; scalars take a math-only path (the controller's 1 ms tick)."""
-        if (x_m.__class__ is float or np.ndim(x_m) == 0) and (y_m.__class__ is float
-                                                               or np.ndim(y_m) == 0):
-            return np.array(self.scalar_ik(float(x_m), float(y_m)))
-        th = self.crank_angles_from_foot(x_m, y_m)
-        return self.actuators_from_crank_angles(th[..., 0], th[..., 1])
-
-    def _actuators_from_foot_scalar(self, x: float, y: float) -> tuple[float, float]:
-        """`scalar_ik`: (P1, P2) as plain floats for a foot point given as plain floats."""
-        return self.scalar_ik(x, y)
-
     def ik_constants(self) -> tuple[float, ...]:
-        """The constants `scalar_ik` is built from, as plain floats, for a compiled copy of it
-        (pliobot_control/_tick_kernel.py), in this order (SCALAR_IK_CONSTANTS names them): l1,
-        l_leg, lm, l1^2, l_leg^2, 2 l1 l_leg, ln^2, -l_leg (products taken once), the elbow and
-        the two actuator roots' branch signs, the crank arms' offsets beta1, beta2, the actuator
-        directions u1 (x, y), u2 (x, y) and neutral points e1 (x, y), e2 (x, y)."""
+        """The constants the inverse kinematics reads, as plain floats, for a kernel that carries
+        them in its own constants array (pliobot_control/_tick_kernel.py), in this order
+        (SCALAR_IK_CONSTANTS names them): l1, l_leg, lm, l1^2, l_leg^2, 2 l1 l_leg, ln^2, -l_leg
+        (products taken once), the elbow and the two actuator roots' branch signs, the crank
+        arms' offsets beta1, beta2, the actuator directions u1 (x, y), u2 (x, y) and neutral
+        points e1 (x, y), e2 (x, y)."""
         l1, ll = self._l1, self._lleg
         return ((l1, ll, self._lm, l1 * l1, ll * ll, 2.0 * l1 * ll, self._ln * self._ln, -ll,
                  self._s[0], self._s[3], self._s[4], self._ab[2], self._ab[3])
                 + self._uf + self._ef)
 
-    def _make_scalar_ik(self):
-        """The scalar inverse kinematics as a closure over this leg's constants, for callers that
-        evaluate it many times a tick (pliobot_control.controller): `scalar_ik(x, y) -> (P1, P2)`,
-        plain floats in and out, ValueError naming the point if it is out of reach.
+    def leg_constants(self) -> tuple[float, ...]:
+        """All the kernels' constants, as plain floats (LEG_CONSTANTS names them): `ik_constants()`,
+        then lm ** 2, ln ** 2, the connecting links' branch signs, the cranks' neutral angles and
+        l4 = |OA2| = |A1P|."""
+        return self.ik_constants() + (self._lm ** 2, self._ln ** 2, self._s[1], self._s[2],
+                                      self._ab[0], self._ab[1], self._l4)
 
-        The same closed form as `crank_angles_from_foot` then `actuators_from_crank_angles`, on
-        floats with the math module: the elbow's cosine, the crank angles theta1 and theta2 (no
-        wrapping: the actuator maps use them only through cos and sin), then each actuator's root
-        of its quadratic. The products of constants (l1^2, l_leg^2, 2 l1 l_leg, ln^2, -l_leg) are
-        taken once (`ik_constants`); each is the same float the formula would compute per call."""
-        (l1, ll, lm, l1_sq, ll_sq, two_l1_ll, ln_sq, neg_ll, elbow, root1, root2, beta1, beta2,
-         u1x, u1y, u2x, u2y, e1x, e1y, e2x, e2y) = self.ik_constants()
-        acos, atan2, cos, sin, sqrt = math.acos, math.atan2, math.cos, math.sin, math.sqrt
+    # -- inverse kinematics ----------------------------------------------------------------
 
-        def scalar_ik(x: float, y: float) -> tuple[float, float]:
-            c = (x * x + y * y - l1_sq - ll_sq) / two_l1_ll
-            if not -1.0 <= c <= 1.0:
-                raise ValueError(f"foot point (x, y) = ({x!r}, {y!r}) m is out of the leg's reach "
-                                 f"(outside the annulus |l1 - l_leg| <= |OD| <= l1 + l_leg)")
-            delta = elbow * acos(c)
-            theta1 = atan2(y, x) - atan2(neg_ll * sin(delta), l1 + ll * cos(delta))
-            alpha = theta1 + beta1
-            wx = e1x - lm * cos(alpha)
-            wy = e1y - lm * sin(alpha)
-            b = wx * u1x + wy * u1y
-            disc = b * b - (wx * wx + wy * wy - ln_sq)
-            if disc < 0.0:
-                raise ValueError(f"foot point (x, y) = ({x!r}, {y!r}) m is out of reach of actuator 1")
-            p1 = -b + root1 * sqrt(disc)
-            alpha = theta1 - delta + beta2
-            wx = e2x - lm * cos(alpha)
-            wy = e2y - lm * sin(alpha)
-            b = wx * u2x + wy * u2y
-            disc = b * b - (wx * wx + wy * wy - ln_sq)
-            if disc < 0.0:
-                raise ValueError(f"foot point (x, y) = ({x!r}, {y!r}) m is out of reach of actuator 2")
-            return p1, -b + root2 * sqrt(disc)
+    def scalar_ik(self, x: float, y: float) -> tuple[float, float]:
+        """(P1, P2) as plain floats for a foot point (x, y) given as plain floats, for callers
+        that evaluate it many times a tick (pliobot_control.controller); ValueError naming the
+        point if it is out of reach."""
+        out = np.empty(2)
+        status = self._ik(x, y, self._k, 0, out, 0)
+        if status != kn.OK:
+            raise _unreachable_foot(x, y, status)
+        p1, p2 = out.tolist()
+        return p1, p2
 
-        return scalar_ik
+    def actuators_from_foot(self, x_m, y_m) -> np.ndarray:
+        """(..., 2) P1, P2 placing the foot at (x, y) in the leg frame; ValueError naming the
+        (first) point out of reach and why. Closed form (`_leg_kernels.foot_to_actuators`)."""
+        if (x_m.__class__ is float or np.ndim(x_m) == 0) and (y_m.__class__ is float
+                                                               or np.ndim(y_m) == 0):
+            x, y = float(x_m), float(y_m)
+            out = np.empty(2)
+            status = self._ik(x, y, self._k, 0, out, 0)
+            if status != kn.OK:
+                raise _unreachable_foot(x, y, status)
+            return out
+        x, y = np.broadcast_arrays(np.asarray(x_m, float), np.asarray(y_m, float))
+        out = np.empty(x.shape + (2,))
+        xf, yf = (np.ascontiguousarray(v).reshape(-1) for v in (x, y))
+        j, status = kn.foot_to_actuators_many(xf, yf, self._k, out.reshape(-1))
+        if status != kn.OK:
+            raise _unreachable_foot(float(xf[j]), float(yf[j]), status)
+        return out
+
+    # -- forward kinematics ----------------------------------------------------------------
+
+    def _poses(self, p1_m, p2_m) -> np.ndarray:
+        """(..., POSE_SIZE) the kernel's poses (`_leg_kernels.leg_pose`) for P1, P2."""
+        p1, p2 = np.broadcast_arrays(np.asarray(p1_m, float), np.asarray(p2_m, float))
+        out = np.empty(p1.shape + (kn.POSE_SIZE,))
+        a, b = (np.ascontiguousarray(v).reshape(-1) for v in (p1, p2))
+        j, status = kn.leg_poses(a, b, self._k, out.reshape(-1))
+        if status != kn.OK:
+            raise ValueError(f"actuator displacements (P1, P2) = ({float(a[j])!r}, {float(b[j])!r}) m "
+                             f"cannot be assembled: connecting link {status - kn.LINK1_OPEN + 1} "
+                             f"cannot reach its crank arm")
+        return out
+
+    def foot_from_crank_angles(self, theta1, theta2) -> np.ndarray:
+        """(..., 2) the foot D for crank angles theta1, theta2 (rad): l1 e(theta1) + l_leg e(theta2)."""
+        t1, t2 = np.broadcast_arrays(np.asarray(theta1, float), np.asarray(theta2, float))
+        out = np.empty(t1.shape + (kn.POSE_SIZE,))
+        kn.poses_at_crank_angles(np.ascontiguousarray(t1).reshape(-1),
+                                 np.ascontiguousarray(t2).reshape(-1), self._k, out.reshape(-1))
+        return out[..., _D:_D + 2].copy()
+
+    def crank_angles_from_actuators(self, p1_m, p2_m) -> np.ndarray:
+        """(..., 2) theta1, theta2 for actuator displacements P1, P2 (circle-circle intersection)."""
+        return self._poses(p1_m, p2_m)[..., kn.POSE_THETA:kn.POSE_THETA + 2].copy()
+
+    def foot_from_actuators(self, p1_m, p2_m) -> np.ndarray:
+        """(..., 2) foot D (x, y) in the leg frame for actuator displacements P1, P2."""
+        return self._poses(p1_m, p2_m)[..., _D:_D + 2].copy()
 
     def crank_angle_derivatives(self, p1_m, p2_m) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """theta_i(P_i), d theta_i / d P_i and d^2 theta_i / d P_i^2, each (..., 2).
@@ -362,30 +340,11 @@ class LegKinematics:
 
     def joint_positions(self, p1_m, p2_m) -> dict[str, np.ndarray]:
         """Hinge and foot positions 'O', 'A1', 'A2', 'P', 'D', 'E', 'F', 'G', 'H', each (..., 2)."""
-        th = self.crank_angles_from_actuators(p1_m, p2_m)
-        p = np.stack(np.broadcast_arrays(np.asarray(p1_m, float), np.asarray(p2_m, float)), axis=-1)
-        t1, t2 = th[..., 0], th[..., 1]
+        poses = self._poses(p1_m, p2_m)
+        return {name: poses[..., kn.POSE_POINTS + 2 * j:kn.POSE_POINTS + 2 * j + 2].copy()
+                for j, name in enumerate(kn.POINT_NAMES)}
 
-        def e(a):
-            return np.stack([np.cos(a), np.sin(a)], axis=-1)
 
-        a1 = self._l1 * e(t1)
-        a2 = self._l4 * e(t2)
-        e_tip = self._e0[0] + p[..., 0, None] * self._u[0]
-        g_tip = self._e0[1] + p[..., 1, None] * self._u[1]
-        return {
-            "O": np.zeros_like(a1),
-            "A1": a1,
-            "A2": a2,
-            "P": a1 + self._l2 * e(t2),
-            "D": a1 + self._lleg * e(t2),
-            "E": e_tip,
-            "F": self._lm * e(t1 + self._beta[0]),
-            "G": g_tip,
-            "H": self._lm * e(t2 + self._beta[1]),
-        }
-
-    def _raise_unreachable(self, x, y, bad, why):
-        idx = tuple(np.argwhere(bad)[0]) if np.ndim(bad) else ()
-        raise ValueError(f"foot point (x, y) = ({float(x[idx])!r}, {float(y[idx])!r}) m is out of the "
-                         f"leg's reach ({why})")
+def _unreachable_foot(x: float, y: float, status: int) -> ValueError:
+    """The error for foot point (x, y) that the inverse kinematics refused with `status`."""
+    return ValueError(f"foot point (x, y) = ({x!r}, {y!r}) m is {_IK_REASONS[status]}")

@@ -1,4 +1,5 @@
-"""Leg kinematics (pliobot_sim/model/kinematics.py) against closed forms and independent computation."""
+"""Leg kinematics (pliobot_sim/model/kinematics.py and its kernels, pliobot_sim/model/_leg_kernels.py)
+against closed forms and independent computation (test/kinematics_oracle.py)."""
 
 from __future__ import annotations
 
@@ -7,8 +8,11 @@ import math
 
 import numpy as np
 import pytest
+from kinematics_oracle import NumpyLegKinematics, crank_angles_math, scalar_ik_closure
 
-from pliobot_sim.model.kinematics import LegGeometry, LegKinematics
+from pliobot_sim.model import _leg_kernels as kn
+from pliobot_sim.model.body import LEG_POINTS
+from pliobot_sim.model.kinematics import LEG_CONSTANTS, SCALAR_IK_CONSTANTS, LegGeometry, LegKinematics
 from pliobot_control.trajectory import foot_offset
 from pliobot_msgs_py.params import ParameterError, config_files, load_params
 from pliobot_sim.model import piezo
@@ -23,6 +27,11 @@ PHASES = np.linspace(0.0, 1.0, 401)
 @pytest.fixture(scope="module")
 def kin():
     return LegKinematics.from_config()
+
+
+@pytest.fixture(scope="module")
+def oracle(kin):
+    return NumpyLegKinematics(kin)
 
 
 def trajectory_targets(kin, kind):
@@ -79,20 +88,24 @@ def test_whole_workspace_box_reachable_within_stroke_limit(kin):
     assert np.max(np.abs(foot - np.stack([X, Y], -1))) < 1e-12
 
 
-def test_scalar_path_matches_vectorised_path(kin):
+def test_scalar_path_matches_vectorised_path(kin, oracle):
+    """The scalar path and the array path (a compiled loop over the same kernel) agree to the
+    last bit, and with the numpy implementation to rounding."""
     X, Y = workspace_box(kin, n=9)
     vec = kin.actuators_from_foot(X, Y)
+    assert vec.shape == X.shape + (2,)
+    np.testing.assert_allclose(vec, oracle.actuators_from_foot(X, Y), rtol=0, atol=1e-15)
     for idx in np.ndindex(X.shape):
         scalar = kin.actuators_from_foot(float(X[idx]), float(Y[idx]))
         assert scalar.shape == (2,)
-        np.testing.assert_allclose(scalar, vec[idx], rtol=0, atol=1e-15)
+        assert scalar.tobytes() == vec[idx].tobytes()
 
 
-def test_scalar_ik_is_the_scalar_path_on_plain_floats(kin):
+def test_scalar_ik_is_the_scalar_path_on_plain_floats(kin, oracle):
     """`scalar_ik` (the controller's per-tick IK) takes and gives plain floats, the values of the
-    public scalar path, which the vectorised path confirms to 1e-15 m; its errors name the point."""
+    public scalar path, which the numpy implementation confirms to 1e-15 m; its errors name the point."""
     X, Y = workspace_box(kin, n=7)
-    vec = kin.actuators_from_foot(X, Y)
+    vec = oracle.actuators_from_foot(X, Y)
     for idx in np.ndindex(X.shape):
         x, y = float(X[idx]), float(Y[idx])
         p1, p2 = kin.scalar_ik(x, y)
@@ -106,13 +119,120 @@ def test_scalar_ik_is_the_scalar_path_on_plain_floats(kin):
         kin.scalar_ik(math.nan, 0.0)
 
 
-def test_ik_of_fk_is_identity_over_the_stroke_box(kin):
+def _annulus_points(kin, n, seed):
+    """n foot points over (a little beyond) the two-link arm's annulus."""
+    rng = np.random.default_rng(seed)
+    l1, ll = kin.geometry.crank1_length_m, kin.geometry.lower_leg_length_m
+    r = rng.uniform(0.99 * abs(l1 - ll), 1.01 * (l1 + ll), n)
+    a = rng.uniform(-math.pi, math.pi, n)
+    return list(zip((r * np.cos(a)).tolist(), (r * np.sin(a)).tolist()))
+
+
+@pytest.mark.parametrize("arm_factor", [1.0, 4.0])
+def test_ik_kernel_is_the_scalar_closure_to_the_last_bit(kin, arm_factor):
+    """Over the whole annulus (and with a crank arm 4x longer, where the actuators' lines leave
+    the arm's reach), the kernel's displacements are the math-module closure's bit for bit and
+    its errors the closure's word for word; the array path names the same first point."""
+    leg = LegKinematics(kin.geometry.with_crank_arm(arm_factor * kin.geometry.crank_arm_length_m))
+    closure = scalar_ik_closure(leg)
+    reasons = set()
+    for x, y in _annulus_points(leg, 4000, 7):
+        try:
+            want = closure(x, y)
+        except ValueError as error:
+            with pytest.raises(ValueError) as got:
+                leg.scalar_ik(x, y)
+            assert str(got.value) == str(error)
+            with pytest.raises(ValueError) as got:
+                leg.actuators_from_foot(np.array([leg.neutral_foot_m[0], x]), np.array([leg.neutral_foot_m[1], y]))
+            assert str(got.value) == str(error)
+            reasons.add(str(error).split(" m is ")[1])
+            continue
+        got = leg.scalar_ik(x, y)
+        assert struct_bits(got) == struct_bits(want), (x, y)
+        assert leg.actuators_from_foot(np.array([x]), np.array([y]))[0].tobytes() == np.array(want).tobytes()
+    expected = {"out of the leg's reach (outside the annulus |l1 - l_leg| <= |OD| <= l1 + l_leg)"}
+    if arm_factor > 1.0:
+        expected |= {"out of reach of actuator 1", "out of reach of actuator 2"}
+    assert reasons == expected
+
+
+def struct_bits(values) -> bytes:
+    return np.array(values, dtype=float).tobytes()
+
+
+def test_ik_kernel_status_codes(kin):
+    """The kernel's return codes, with the constants where the caller says they start (`base`)."""
+    far = LegKinematics(kin.geometry.with_crank_arm(4.0 * kin.geometry.crank_arm_length_m))
+    k = np.concatenate([np.full(3, np.nan), far.ik_constants()])
+    out = np.full(4, np.nan)
+    statuses = {kn.foot_to_actuators(x, y, k, 3, out, 1) for x, y in _annulus_points(far, 2000, 8)}
+    assert statuses == {kn.OK, kn.OUTSIDE_ANNULUS, kn.ACTUATOR1_OUT_OF_REACH, kn.ACTUATOR2_OUT_OF_REACH}
+    x0, y0 = (float(v) for v in far.neutral_foot_m)
+    assert kn.foot_to_actuators(x0, y0, k, 3, out, 1) == kn.OK
+    assert out[1:3].tobytes() == far.actuators_from_foot(x0, y0).tobytes()
+    assert np.isnan(out[0]) and np.isnan(out[3])        # nothing written outside out[o:o + 2]
+    assert kn.foot_to_actuators(0.05, 0.0, k, 3, out, 1) == kn.OUTSIDE_ANNULUS
+
+
+def test_fk_kernel_is_the_math_closed_form_to_the_last_bit(kin, oracle):
+    """The crank angles are the circle-circle intersection in plain floats and libm
+    (kinematics_oracle.crank_angles_math) bit for bit, and numpy's form to rounding (its arccos
+    and arctan2 are not libm's); the joints and the foot are numpy's closed forms to rounding (1e-17 m, an angle's ulp times a link)."""
+    rng = np.random.default_rng(6)
+    p = rng.uniform(-kin.stroke_limit_m, kin.stroke_limit_m, size=(300, 2))
+    th = kin.crank_angles_from_actuators(p[:, 0], p[:, 1])
+    for (p1, p2), got in zip(p.tolist(), th):
+        assert got.tobytes() == np.array(crank_angles_math(kin, p1, p2)).tobytes()
+        assert kin.crank_angles_from_actuators(p1, p2).tobytes() == got.tobytes()
+    np.testing.assert_allclose(th, oracle.crank_angles_from_actuators(p[:, 0], p[:, 1]), rtol=0, atol=1e-15)
+    joints, want = kin.joint_positions(p[:, 0], p[:, 1]), oracle.joint_positions(p[:, 0], p[:, 1])
+    assert list(joints) == list(want) == list(LEG_POINTS) == list(kn.POINT_NAMES)
+    for name in want:
+        assert joints[name].shape == want[name].shape
+        np.testing.assert_allclose(joints[name], want[name], rtol=0, atol=1e-17, err_msg=name)
+    np.testing.assert_array_equal(kin.foot_from_actuators(p[:, 0], p[:, 1]), joints["D"])
+    np.testing.assert_allclose(kin.foot_from_crank_angles(th[:, 0], th[:, 1]),
+                               oracle.foot_from_crank_angles(th[:, 0], th[:, 1]), rtol=0, atol=1e-17)
+    np.testing.assert_array_equal(kin.foot_from_crank_angles(th[:, 0], th[:, 1]), joints["D"])
+    g = kin.geometry
+    assert g.foot_at_crank_angles(float(th[0, 0]), float(th[0, 1])) == tuple(joints["D"][0].tolist())
+    shaped = kin.joint_positions(p[:6, 0].reshape(2, 3), 0.0)
+    assert shaped["D"].shape == (2, 3, 2) and kin.joint_positions(0.0, 0.0)["A1"].shape == (2,)
+
+
+def test_fk_kernel_status_codes(kin):
+    k = np.array(kin.leg_constants())
+    pose = np.full(kn.POSE_SIZE, np.nan)
+    assert kn.leg_pose(0.0, 0.0, k, 0, pose, 0) == kn.OK
+    assert pose[kn.POSE_THETA:kn.POSE_THETA + 2].tolist() == kin.crank_angles_from_actuators(0.0, 0.0).tolist()
+    assert kn.leg_pose(5e-3, 0.0, k, 0, pose, 0) == kn.LINK1_OPEN
+    assert kn.leg_pose(0.0, 5e-3, k, 0, pose, 0) == kn.LINK2_OPEN
+    with pytest.raises(ValueError, match=r"\(P1, P2\) = \(0\.0, 0\.005\) m cannot be assembled: connecting link 2"):
+        kin.foot_from_actuators(np.array([0.0, 0.0]), np.array([0.0, 5e-3]))
+
+
+def test_leg_constants_are_named_and_the_iks_come_first(kin):
+    g = kin.geometry
+    named = dict(zip(LEG_CONSTANTS, kin.leg_constants()))
+    assert len(named) == len(LEG_CONSTANTS) == kn.LEG_SIZE
+    assert SCALAR_IK_CONSTANTS == LEG_CONSTANTS[:kn.IK_SIZE]
+    assert kin.leg_constants()[:kn.IK_SIZE] == kin.ik_constants()
+    assert named["lm_pow2"] == g.crank_arm_length_m ** 2 and named["ln_pow2"] == g.connecting_link_length_m ** 2
+    assert (named["side1"], named["side2"]) == kin.connecting_link_sides
+    assert (named["theta1_0"], named["theta2_0"]) == (g.crank1_neutral_angle_rad, g.crank2_neutral_angle_rad)
+    assert named["l4"] == g.crank2_length_m == g.coupler1_length_m
+    offsets = {name: getattr(kn, name.upper()) for name in LEG_CONSTANTS}
+    assert list(offsets.values()) == list(range(kn.LEG_SIZE))
+
+
+def test_ik_of_fk_is_identity_over_the_stroke_box(kin, oracle):
     rng = np.random.default_rng(3)
     p = rng.uniform(-kin.stroke_limit_m, kin.stroke_limit_m, size=(500, 2))
     foot = kin.foot_from_actuators(p[:, 0], p[:, 1])
     np.testing.assert_allclose(kin.actuators_from_foot(foot[:, 0], foot[:, 1]), p, rtol=0, atol=1e-13)
     th = kin.crank_angles_from_actuators(p[:, 0], p[:, 1])
-    np.testing.assert_allclose(kin.actuators_from_crank_angles(th[:, 0], th[:, 1]), p, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(oracle.actuators_from_crank_angles(th[:, 0], th[:, 1]), p, rtol=0, atol=1e-15)
 
 
 def test_joint_positions_keep_every_link_length(kin):

@@ -14,6 +14,7 @@ import math
 import numpy as np
 import pytest
 
+from kinematics_oracle import NumpyLegKinematics
 from reference_legs import NumpyRigidLegs, ReferenceCompliantLegs, ReferenceRigidLegs
 
 from pliobot_control.controller import ControllerConfig, LocomotionController
@@ -125,14 +126,14 @@ def test_py_hypot_is_cpythons_hypot():
 
 
 def test_kernel_leg_poses_are_the_kinematics():
-    """The kernel's legs at a tick's end are pliobot_sim.model.kinematics' joint positions (an
-    independent numpy implementation of the same closed forms), to rounding."""
+    """The kernel's legs at a tick's end are the joint positions of an independent numpy
+    implementation of the same closed forms (test/kinematics_oracle.py), to rounding."""
     sim = Simulator()
     sim.reset()
     p = np.array([40e-6, -30e-6, -20e-6, 50e-6, 10e-6, 0.0, -60e-6, 25e-6])
     sim.ramp_to(p, 0.01)
     kin, motion = sim.config.kinematics, sim.legs.motion
-    joints = kin.joint_positions(p[0::2], p[1::2])                        # each (4, 2), leg frame
+    joints = NumpyLegKinematics(kin).joint_positions(p[0::2], p[1::2])    # each (4, 2), leg frame
     body = motion.points[1].reshape(9, 4, 3) - sim.robot.mounts_m         # LEG_POINTS order
     for k, name in enumerate(LEG_POINTS):
         np.testing.assert_allclose(body[k][:, [0, 2]], joints[name], rtol=0, atol=1e-15, err_msg=name)
