@@ -53,7 +53,8 @@ class ReferenceLegMotion(LegMotion):
         self._legf_l, self._legm_l = [0.0] * 3, [0.0] * 3
 
     def advance(self, p_end: np.ndarray, ts: float) -> None:
-        """LegMotion.advance in Python floats (kernels: crank_cosines, prescribe_legs, advance_sole_angles)."""
+        """LegMotion.advance in Python floats (kernels: model._leg_kernels.leg_pose, prescribe_legs,
+        advance_sole_angles)."""
         l1, l4, l2, lleg, lm, ln = self._kc
         th0, beta, u, e0 = self._kth0, self._kbeta, self._ku, self._ke0
         pl = p_end.tolist()

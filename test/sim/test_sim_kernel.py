@@ -127,7 +127,8 @@ def test_py_hypot_is_cpythons_hypot():
 
 def test_kernel_leg_poses_are_the_kinematics():
     """The kernel's legs at a tick's end are the joint positions of an independent numpy
-    implementation of the same closed forms (test/kinematics_oracle.py), to rounding."""
+    implementation of the same closed forms (test/kinematics_oracle.py), to rounding, and the
+    model's (pliobot_sim.model._leg_kernels.leg_pose, which both run) to the last bit."""
     sim = Simulator()
     sim.reset()
     p = np.array([40e-6, -30e-6, -20e-6, 50e-6, 10e-6, 0.0, -60e-6, 25e-6])
@@ -135,6 +136,8 @@ def test_kernel_leg_poses_are_the_kinematics():
     kin, motion = sim.config.kinematics, sim.legs.motion
     joints = NumpyLegKinematics(kin).joint_positions(p[0::2], p[1::2])    # each (4, 2), leg frame
     body = motion.points[1].reshape(9, 4, 3) - sim.robot.mounts_m         # LEG_POINTS order
+    model = kin.joint_positions(p[0::2], p[1::2])                          # the same kernel
     for k, name in enumerate(LEG_POINTS):
         np.testing.assert_allclose(body[k][:, [0, 2]], joints[name], rtol=0, atol=1e-15, err_msg=name)
+        assert motion._pts[:, k].tobytes() == model[name].tobytes(), name
     sim.close()
