@@ -47,7 +47,7 @@ from pliobot_msgs_py.mcap_io import (
 )
 from pliobot_msgs_py.ros.readiness import when_matched
 from pliobot_msgs_py.ros.ros_params import declare_from_defaults, parameter_values, validate_changes_with
-from pliobot_msgs_py.ros.node_main import destroyed_if_init_fails, run_node
+from pliobot_msgs_py.ros.node_main import NodeHelp, destroyed_if_init_fails, run_node
 from pliobot_msgs_py.ros.senders import identified_subscription, raw_publish
 from pliobot_msgs_py.ros.sim_time import StampClock
 from pliobot_msgs_py.timing import TIMING
@@ -459,5 +459,24 @@ class ControllerNode(Node):
         self._diag_pub.publish(diagnostic(NODE_NAME, level, message, **values))
 
 
+DESCRIPTION = """\
+The locomotion controller: the paper's gait, foot trajectory and yaw PID, turning the robot's state
+into the rates of its eight piezo actuators.
+
+It answers each tick's odometry and actuator states from the sim with the rates for that tick,
+stamped with the tick's sim time: in yaw mode (node.mode) steering to the mission's yaw setpoint
+of the same tick, in path mode following the mission's waypoints, in open_loop mode stepping with
+node.left_step_m and node.right_step_m. It never reads a clock, so a lockstep run is
+deterministic. An input that is malformed, mistimed or sent by a node outside the graph is
+ignored, counted and reported on /diagnostics. The controller.* and guidance.* parameters can
+change while it runs; the others are fixed at start-up.
+
+pliobot-run SCENARIO starts it with the sim, the mission and the recorder. By hand:
+  pliobot-controller --ros-args -p node.mode:=open_loop -p node.left_step_m:=0.002
+  ros2 param set /pliobot_controller controller.kp_m_per_deg 0.0002"""
+"""What `pliobot-controller --help` says the node does (help_text adds topics and parameters)."""
+
+
 def main(args=None):
-    run_node(ControllerNode, "pliobot-controller", args, doc=__doc__, parameters=parameter_specs)
+    run_node(ControllerNode, "pliobot-controller",
+             NodeHelp(DESCRIPTION, "controller", parameter_specs, default_parameters), args)

@@ -25,7 +25,7 @@ from pliobot_msgs_py.cdr import Vector3StampedCdr
 from pliobot_msgs_py.convert import ns_to_time, time_to_ns, yaw_to_quaternion
 from pliobot_msgs_py.mcap_io import cdr_leading_stamp_ns
 from pliobot_msgs_py.diagnostics import OK, WARN, FaultTally, diagnostic
-from pliobot_msgs_py.ros.node_main import destroyed_if_init_fails, run_node
+from pliobot_msgs_py.ros.node_main import NodeHelp, destroyed_if_init_fails, run_node
 from pliobot_msgs_py.params import declared_in, defaults, from_params, param, specs
 from pliobot_msgs_py.ros.readiness import when_matched
 from pliobot_msgs_py.ros.senders import identified_subscription, raw_publish
@@ -142,6 +142,21 @@ class MissionNode(Node):
                                               scenario=self.scenario.name, t_s=f"{t_s:.3f}"))
 
 
+DESCRIPTION = """\
+The mission: plays a scenario (node.scenario: a name in config/scenarios/ or a YAML file of your
+own) in sim time.
+
+On every /clock tick of the sim it publishes the yaw setpoint for that tick (yaw_schedule and
+yaw_rate missions), stamped with the tick's sim time; a path mission publishes its waypoints once,
+latched, for a controller in path mode. At the scenario's duration it reports on /diagnostics
+that the scenario is complete.
+
+pliobot-run SCENARIO starts it with the sim, the controller and the recorder. By hand:
+  pliobot-mission --ros-args -p node.scenario:=square"""
+"""What `pliobot-mission --help` says the node does (help_text adds topics and parameters)."""
+
+
 def main(args=None):
-    run_node(MissionNode, "pliobot-mission", args, doc=__doc__,
-             parameters=lambda: specs(MissionNodeConfig, "node"))
+    run_node(MissionNode, "pliobot-mission",
+             NodeHelp(DESCRIPTION, "mission", lambda: specs(MissionNodeConfig, "node"),
+                      default_parameters), args)

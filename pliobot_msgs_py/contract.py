@@ -143,3 +143,18 @@ def senders_of(topic: Topic) -> tuple[str, ...]:
 PER_TICK_TOPICS: tuple[Topic, ...] = (CLOCK, ODOM, POSE, YAW, ACTUATOR_STATES, FOOT_CONTACTS,
                                       ACTUATOR_RATES, YAW_SETPOINT)
 """One message per tick in a lockstep run (the setpoints in the yaw modes only)."""
+
+READS: dict[str, tuple[Topic, ...]] = {
+    "sim": (ACTUATOR_RATES, RECORDED),
+    "controller": (ODOM, ACTUATOR_STATES, YAW_SETPOINT, PATH),
+    "mission": (CLOCK,),
+    "recorder": TOPICS,
+}
+"""The topics each of the graph's nodes subscribes to, by role (a Topic's `publisher` names who
+writes it): the sim reads /pliobot/recorded only with a recorder to wait for, the recorder the
+topics of its `node.topics` (by default every one of TOPICS)."""
+
+
+def published_by(role: str) -> tuple[Topic, ...]:
+    """The topics the node of `role` ("sim", "controller", "mission", "recorder") publishes."""
+    return tuple(topic for topic in (*TOPICS, RECORDED) if topic.publisher in (role, "all"))

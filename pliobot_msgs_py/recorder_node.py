@@ -40,7 +40,7 @@ from pliobot_msgs_py.params import ParameterError, declared_in, defaults, from_p
 from pliobot_msgs_py.provenance import provenance
 from pliobot_msgs_py.ros.rosbag2_metadata import (ROSBAG2_METADATA_NAME, offered_qos_profiles, rosbag2_metadata,
                                                   type_hash)
-from pliobot_msgs_py.ros.node_main import destroyed_if_init_fails, run_node
+from pliobot_msgs_py.ros.node_main import NodeHelp, destroyed_if_init_fails, run_node
 from pliobot_msgs_py.ros.readiness import when_heard
 from pliobot_msgs_py.ros.senders import HOLD_LIMIT_S, identified_subscription, take_in_arrival_order
 from pliobot_msgs_py.ros.sim_time import StampClock
@@ -311,6 +311,23 @@ class RecorderNode(Node):
         super().destroy_node()
 
 
+DESCRIPTION = """\
+The recorder: writes the graph's topics (node.topics) to an MCAP file (node.output_path) as
+rosbag2 does (profile ros2, CDR messages), to open in Foxglove or read with mcap_ros2; log and
+publish times are sim time.
+
+Nothing is lost: it publishes on /pliobot/recorded the last tick of which it holds every message,
+and a sim given node.recorder_window_ticks waits for it. Only the graph's own publishers are
+recorded; any other is counted and reported on /diagnostics. The file is finished when the run
+ends and on SIGINT or SIGTERM; a write that fails (a full disk) removes the partial file and
+reports the error.
+
+pliobot-run SCENARIO --record FILE.mcap starts it with the other nodes. By hand:
+  pliobot-record --ros-args -p node.output_path:=out/square.mcap"""
+"""What `pliobot-record --help` says the node does (help_text adds topics and parameters)."""
+
+
 def main(args=None):
-    run_node(RecorderNode, "pliobot-record", args, doc=__doc__,
-             parameters=lambda: specs(RecorderNodeConfig, "node"))
+    run_node(RecorderNode, "pliobot-record",
+             NodeHelp(DESCRIPTION, "recorder", lambda: specs(RecorderNodeConfig, "node"),
+                      default_parameters, reader_qos=reader_qos), args)

@@ -46,7 +46,7 @@ from pliobot_msgs_py.mcap_io import cdr_joint_state, cdr_leading_stamp_ns
 from pliobot_msgs_py.params import ParameterError
 from pliobot_msgs_py.diagnostics import ERROR, OK, WARN, FaultTally, diagnostic
 from pliobot_msgs_py.ros.ros_params import declare_from_defaults, parameter_values
-from pliobot_msgs_py.ros.node_main import destroyed_if_init_fails, run_node
+from pliobot_msgs_py.ros.node_main import NodeHelp, destroyed_if_init_fails, run_node
 from pliobot_msgs_py.ros.senders import full_name, identified_subscription, raw_publish
 from pliobot_sim.description import robot_description
 from pliobot_sim.config import NODE_NAME, default_parameters, parameter_specs, split_configs
@@ -412,5 +412,27 @@ class SimNode(Node):
         super().destroy_node()
 
 
+DESCRIPTION = """\
+The simulated PLioBot: a pybullet model of the insect-scale piezo quadruped, stepped one control
+period at a time. Each tick it publishes the robot's pose, yaw, actuator states and foot contacts,
+stamped with the sim time, and /clock, the time every node of the graph runs on.
+
+In lockstep (node.lockstep, the default) it steps only once the controller has answered the last
+state, so a run's result does not depend on the machine's speed; it starts once the controller
+listens (node.min_state_subscribers) and, with a recorder (node.recorder_window_ticks > 0), stays
+within that many ticks of what is recorded. It stops at node.duration_s of sim time (0: when
+stopped). A command that is malformed, mistimed or sent by a node outside the graph is ignored,
+counted and reported on /diagnostics.
+
+pliobot-run SCENARIO starts it with the controller, the mission and the recorder. By hand:
+  pliobot-sim --ros-args -p node.gui:=true -p node.duration_s:=5.0"""
+"""What `pliobot-sim --help` says the node does (help_text adds its topics and parameters)."""
+EXIT_STATUSES = {0: "the run reached node.duration_s, or a stop signal (SIGINT, SIGTERM)",
+                 1: "the simulation diverged (named on /diagnostics)",
+                 8: "another graph's node runs on this ROS_DOMAIN_ID: not started"}
+"""The sim's own exit statuses (SimNode.exit_status)."""
+
+
 def main(args=None):
-    run_node(SimNode, "pliobot-sim", args, doc=__doc__, parameters=parameter_specs)
+    run_node(SimNode, "pliobot-sim", NodeHelp(DESCRIPTION, "sim", parameter_specs,
+                                              default_parameters, EXIT_STATUSES), args)

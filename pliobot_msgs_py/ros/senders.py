@@ -432,13 +432,19 @@ def _register(node, sub: IdentifiedSubscription) -> None:
         node._sender_learner.reset()
 
 
+def reader_qos(topic, depth: int = READER_DEPTH) -> QoSProfile:
+    """The QoS a reader of the contract Topic `topic` asks for: the topic's (history,
+    reliability, durability: what matching needs) with a depth of at least `depth`."""
+    return QoSProfile(history=topic.qos.history, depth=max(topic.qos.depth, depth),
+                      reliability=topic.qos.reliability, durability=topic.qos.durability)
+
+
 def identified_subscription(node, topic, on_own: Callable[[bytes], None],
                             on_foreign: Callable[[str], None], senders: Iterable[str],
                             qos: QoSProfile | None = None, wake: bool = True) -> IdentifiedSubscription:
-    """An IdentifiedSubscription to a contract Topic (its name, type and QoS with a depth of at
-    least READER_DEPTH, or `qos`); with `wake=False` the owner takes its messages (`take_all`)."""
+    """An IdentifiedSubscription to a contract Topic (its name, type and `reader_qos`, or `qos`);
+    with `wake=False` the owner takes its messages (`take_all`)."""
     if qos is None:
-        qos = QoSProfile(history=topic.qos.history, depth=max(topic.qos.depth, READER_DEPTH),
-                         reliability=topic.qos.reliability, durability=topic.qos.durability)
+        qos = reader_qos(topic)
     return IdentifiedSubscription(node, topic.name, topic.msg_type, qos, on_own, on_foreign,
                                   senders, wake)
