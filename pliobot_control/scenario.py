@@ -168,6 +168,11 @@ def _flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     return out
 
 
+def scenario_names() -> list[str]:
+    """The names of the scenarios in config/scenarios/, sorted."""
+    return sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml"))
+
+
 def resolve(name_or_path: str | Path) -> Path:
     """A scenario name in config/scenarios/ or a path to a YAML file."""
     candidate = Path(name_or_path)
@@ -180,7 +185,7 @@ def resolve(name_or_path: str | Path) -> Path:
     named = SCENARIO_DIR / f"{name_or_path}.yaml"
     if "/" not in str(name_or_path) and named.is_file():
         return named
-    names = sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml"))
+    names = scenario_names()
     close = difflib.get_close_matches(candidate.stem, names, n=3, cutoff=0.6)
     hint = (f"did you mean {' or '.join(repr(c) for c in close)}? " if close else "")
     raise ScenarioError(f"no scenario {str(name_or_path)!r}: not a file, and not a name in "

@@ -34,6 +34,7 @@ import shutil
 import signal
 import sys
 import tempfile
+import textwrap
 import time
 from pathlib import Path
 from typing import Any, Callable, Sequence
@@ -57,7 +58,7 @@ from pliobot_control.lab.start_nodes import (
 )
 from pliobot_control.mission_node import MissionNode
 from pliobot_control.mission_node import default_parameters as mission_defaults
-from pliobot_control.scenario import Scenario, ScenarioError, load_scenario
+from pliobot_control.scenario import Scenario, ScenarioError, load_scenario, scenario_names
 from pliobot_msgs_py import contract
 from pliobot_msgs_py.convert import NS_PER_S, quaternion_to_yaw
 from pliobot_msgs_py.diagnostics import ERROR, FAULT_KINDS, SUMMARY
@@ -892,28 +893,48 @@ def check_ros_args(ros_args: Sequence[str]) -> None:
 def main(argv=None) -> int:
     own_args, ros_args = split_ros_args(sys.argv[1:] if argv is None else argv)
     parser = argparse.ArgumentParser(
-        prog="pliobot-run", description=__doc__.splitlines()[0],
+        prog="pliobot-run", formatter_class=argparse.RawDescriptionHelpFormatter,
         usage="pliobot-run [-h] SCENARIO [options] [--ros-args ARGS...]",
-        epilog="exit statuses: " + "; ".join(f"{code} {name}" for code, (name, _)
-                                             in EXIT_STATUSES.items()))
-    parser.add_argument("scenario", help="a name in config/scenarios/ or a path to a YAML file")
+        description=(
+            "Run a scenario end to end: the simulated robot (pliobot-sim), its controller\n"
+            "(pliobot-controller) and the scenario's mission (pliobot-mission), with --record the\n"
+            "recorder (pliobot-record), in lockstep on one ROS_DOMAIN_ID; then print the run's\n"
+            "summary and exit with its status.\n\n"
+            "The nodes share this process unless --processes gives each its own. The run prints\n"
+            "its ROS_DOMAIN_ID first, for `ros2 topic echo` or Foxglove to join it; --live serves\n"
+            "it on a Foxglove WebSocket, --record writes an MCAP file to open in Foxglove."),
+        epilog="\n".join([
+            "scenarios (config/scenarios/; or the path of a YAML file of your own):",
+            textwrap.fill(", ".join(scenario_names()), 96, initial_indent="  ",
+                          subsequent_indent="  ", break_on_hyphens=False),
+            "", "examples:", "  pliobot-run straight",
+            "  pliobot-run square --record out/square.mcap",
+            "  pliobot-run path-circle --processes --live", "",
+            "--ros-args and what follows go to every node (log levels, remappings, parameters the",
+            "run does not set itself).", "",
+            "exit statuses (where several apply, the gravest):",
+            *(textwrap.fill(f"{code:<4}{name}: {meaning}", 96, initial_indent="  ",
+                            subsequent_indent="      ", break_on_hyphens=False)
+              for code, (name, meaning)
+              in EXIT_STATUSES.items())]))
+    parser.add_argument("scenario", help="a name in config/scenarios/ (listed below) or a path "
+                        "to a YAML file")
     parser.add_argument("--record", metavar="FILE.mcap", help="record every contract topic, then "
                         "add /tf, /tf_static and the scene to the file")
-    parser.add_argument("--processes", action="store_true", help="each node its own process")
+    parser.add_argument("--processes", action="store_true",
+                        help="run each node in a process of its own")
     parser.add_argument("--gui", action="store_true", help="show the pybullet GUI")
     parser.add_argument("--live", metavar="PORT", nargs="?", type=int, const=DEFAULT_PORT,
                         default=None, help="serve the run on a Foxglove WebSocket on localhost "
                         f"(default port {DEFAULT_PORT}; needs the live extra: pip install .[live])")
     parser.add_argument("--domain-id", metavar="N", type=int, default=None,
                         help="the ROS_DOMAIN_ID to run on (default: the environment's, else 0)")
-    parser.add_argument("--max-wall-s", type=float, default=3600.0,
+    parser.add_argument("--max-wall-s", metavar="S", type=float, default=3600.0,
                         help="end the run after this much wall time (default 3600)")
-    parser.add_argument("--stall-s", type=float, default=30.0,
+    parser.add_argument("--stall-s", metavar="S", type=float, default=30.0,
                         help="end a run that makes no tick for this much wall time, naming the "
                              "node that stopped answering (default 30; the first tick is "
                              f"granted {FIRST_TICK_ALLOWANCE_S:g} s more for discovery)")
-    parser.epilog += ("; --ros-args and what follows go to every node (log levels, remappings, "
-                      "parameters the run does not set itself)")
     args = parser.parse_args(own_args)
     try:
         scenario = load(args.scenario)
