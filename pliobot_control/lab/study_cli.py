@@ -31,6 +31,7 @@ import os
 import platform
 import shlex
 import sys
+import textwrap
 import time
 from pathlib import Path
 
@@ -59,48 +60,97 @@ def _floats(text: str) -> list[float]:
     return values
 
 
+DESCRIPTION = """\
+Run a study: many runs of the core loop (the simulator and the controller tick for tick as the
+node graph runs them, without ROS), on this machine's processes or a Dask cluster, and write its
+table to --out. Every finished run is cached, so a study stopped by Ctrl-C or a lost connection
+resumes where it was when the same command runs again."""
+"""What `pliobot-study --help` says the command does."""
+WHAT = {"robustness": "every scenario from perturbed starts (the start yaw off by a few mrad): "
+                      "how many starts meet each of the paper's bounds",
+        "sensitivity": "the bounded scenarios with one assumed robot parameter changed at a "
+                       "time (the robot variants below)",
+        "gains": "the yaw PID gains Kp, Ki, Kd and the base step S0 as factors on the paper's "
+                 "values: a grid, a cross (--axes) or a seeded sample (--sample)"}
+"""What each study runs, for its --help."""
+HELP_WIDTH = 96
+
+
+def _wrapped(text: str, indent: str = "  ") -> str:
+    return textwrap.fill(text, HELP_WIDTH, initial_indent=indent, subsequent_indent=indent,
+                         break_on_hyphens=False)
+
+
+def _study_help(name: str, scenarios) -> str:
+    """A study's --help description: its title, what it runs, its scenarios (and variants)."""
+    lines = [_wrapped(f"{TITLES[name]}: {WHAT[name]}.", ""), "",
+             "scenarios by default (--scenarios):", _wrapped(", ".join(scenarios))]
+    if name == "sensitivity":
+        lines += ["", "robot variants:"]
+        lines += [textwrap.fill(v.label + (f": {v.note}" if v.note else ""), HELP_WIDTH,
+                                initial_indent="  ", subsequent_indent="      ")
+                  for v in sensitivity.VARIANTS]
+    return "\n".join(lines)
+
+
+def _epilog() -> str:
+    """Examples, what a study writes and the exit statuses, for `pliobot-study --help`."""
+    return "\n".join([
+        "pliobot-study NAME --help: the study's options, the scenarios it runs by default.", "",
+        "examples:", "  pliobot-study robustness --scenarios straight-trot square-trot",
+        "  pliobot-study sensitivity --scheduler tcp://10.0.0.5:8786",
+        "  pliobot-study gains --kp 0.5,1,2 --ki 0.5,1,2 --out docs/studies",
+        "  pliobot-study gains --sample 24 --seed 1 --leg-models piezo rigid", "",
+        "writes: OUT/NAME.md (the table), OUT/NAME-runs.json (every run's inputs and figures, or",
+        "its error) and, for gains, OUT/NAME.png.", "",
+        "exit status: 0 every run finished, 1 some failed (the study is still written), 2 bad",
+        "input (named in one line) or a scheduler that cannot be reached, 130 interrupted."])
+
+
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="pliobot-study", description="Run a study of core runs (local processes or a Dask "
-        "cluster), cached and resumable, and write its table.")
+    raw = argparse.RawDescriptionHelpFormatter
+    parser = argparse.ArgumentParser(prog="pliobot-study", formatter_class=raw,
+                                     description=DESCRIPTION, epilog=_epilog())
     sub = parser.add_subparsers(dest="study", required=True, metavar="NAME",
                                 help=" | ".join(STUDIES))
-    parsers = {
-        "robustness": sub.add_parser("robustness", help="every scenario from perturbed starts"),
-        "sensitivity": sub.add_parser("sensitivity", help="one assumed robot parameter at a time"),
-        "gains": sub.add_parser("gains", help="the yaw PID gains and base step around the paper's"),
-    }
     defaults = {"robustness": (robustness.DEFAULT_SCENARIOS, robustness.PERTURBATIONS_MRAD),
                 "sensitivity": (sensitivity.SCENARIOS, sensitivity.DEFAULT_YAW0_MRAD),
                 "gains": (gains.DEFAULT_SCENARIOS, gains.DEFAULT_YAW0_MRAD)}
+    parsers = {name: sub.add_parser(name, help=WHAT[name], formatter_class=raw,
+                                    description=_study_help(name, defaults[name][0]))
+               for name in STUDIES}
     for name, p in parsers.items():
         scenarios, yaw0 = defaults[name]
         p.add_argument("--scheduler", metavar="ADDRESS", help="a Dask scheduler (tcp://host:8786, "
                        "or a scheduler file *.json); default: the local process pool")
-        p.add_argument("--jobs", type=int, default=2, help="local processes (default 2)")
-        p.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"output folder (default "
-                       f"{DEFAULT_OUT})")
-        p.add_argument("--cache", type=Path, default=DEFAULT_CACHE, help="finished runs, for "
-                       f"resuming (default {DEFAULT_CACHE})")
+        p.add_argument("--jobs", type=int, default=2, metavar="N",
+                       help="local processes (default 2)")
+        p.add_argument("--out", type=Path, default=DEFAULT_OUT, metavar="DIR",
+                       help=f"output folder (default {DEFAULT_OUT})")
+        p.add_argument("--cache", type=Path, default=DEFAULT_CACHE, metavar="DIR",
+                       help=f"finished runs, for resuming (default {DEFAULT_CACHE})")
         p.add_argument("--no-cache", action="store_true", help="run everything, store nothing")
-        p.add_argument("--scenarios", nargs="+", default=list(scenarios),
-                       help="names or paths (default: the study's)")
-        p.add_argument("--yaw-mrad", type=_floats, default=list(yaw0),
+        p.add_argument("--scenarios", nargs="+", default=list(scenarios), metavar="NAME",
+                       help="scenario names or paths (default: the study's, above)")
+        p.add_argument("--yaw-mrad", type=_floats, default=list(yaw0), metavar="LIST",
                        help="start-yaw offsets, comma-separated (default "
                             + ",".join(f"{v:g}" for v in yaw0) + ")")
-        p.add_argument("--duration-s", type=float, default=None,
+        p.add_argument("--duration-s", type=float, default=None, metavar="S",
                        help="shorten every run to this sim time (quick checks)")
-        p.add_argument("--title", default=name, help=f"output file stem (default {name})")
+        p.add_argument("--title", default=name, metavar="STEM",
+                       help=f"output file stem (default {name})")
         if name != "sensitivity":
             default_legs = LEG_COMPLIANCE if name == "robustness" else ("piezo",)
             p.add_argument("--leg-models", nargs="+", default=list(default_legs),
                            choices=LEG_COMPLIANCE, help="sim.leg_compliance values (default "
                            + " ".join(default_legs) + ")")
     parsers["robustness"].add_argument("--probe", action="store_true",
-                                       help="also a last-bit start (robustness.PROBE_MRAD)")
+                                       help=f"also a start {robustness.PROBE_MRAD:g} mrad off, in "
+                                            "its last bits: a figure it leaves unchanged is "
+                                            "reproducible digit for digit")
     g = parsers["gains"]
     for factor, label in gains.LABELS.items():
-        g.add_argument(f"--{factor.replace('_', '-')}", type=_floats, default=[1.0],
+        g.add_argument(f"--{factor.replace('_', '-')}", type=_floats, default=[1.0], metavar="LIST",
                        help=f"{label} factors on the paper's value, comma-separated (grid; "
                             "default 1)")
     g.add_argument("--axes", action="store_true",
@@ -108,7 +158,9 @@ def _parser() -> argparse.ArgumentParser:
                         "cross through the paper's point)")
     g.add_argument("--sample", type=int, default=None, metavar="N",
                    help="instead of the grid: N points drawn log-uniformly within "
-                        "gains.SAMPLE_RANGES (the paper's point added)")
+                        + ", ".join(f"{gains.LABELS[k]} x{lo:g}..x{hi:g}"
+                                    for k, (lo, hi) in gains.SAMPLE_RANGES.items())
+                        + " (the paper's point added)")
     g.add_argument("--seed", type=int, default=0, help="the sampler's seed (default 0)")
     return parser
 

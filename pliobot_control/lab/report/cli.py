@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import concurrent.futures
 import sys
+import textwrap
 import time
 from pathlib import Path
 
@@ -26,7 +27,8 @@ from pliobot_control.lab.graph import EXACT_DATA_STATUSES
 from pliobot_control.lab.report.first_swing import first_swing
 from pliobot_control.lab.report.graph_child import warm_context
 from pliobot_control.lab.report.suite import (
-    GRAPH_LEG_MODELS, LEG_MODELS, SUITE, mirror_runs, run_suite,
+    BEYOND_SUITE, GRAPH_LEG_MODELS, LEG_MODEL_TITLES, LEG_MODELS, PAPER_SUITE, SUITE, TROT_SUITE,
+    mirror_runs, run_suite,
 )
 from pliobot_control.lab.report.write import measure_recording, recording_job, write_report
 
@@ -36,29 +38,63 @@ def _is_docs_report(out: Path) -> bool:
     return out.resolve() == (Path.cwd() / "docs" / "report").resolve()
 
 
+DESCRIPTION = """\
+Run the report: the paper's Section 3 experiments (Figs. 26-35) and the runs beyond it, each
+scenario in each leg model; judge every run from its MCAP recording against the paper's bounds;
+write report.md, metrics.json and summary.md, with a figure per run, to --out.
+
+The whole suite (no --scenarios, no --duration-s) also reruns every scenario from perturbed
+starts (the robustness study), mirrors two runs and measures the pace's first swing; written to
+docs/report, it rewrites the results block of README.md."""
+"""What `pliobot-report --help` says the command does."""
+
+
+def _listed(title: str, names) -> list[str]:
+    """A help entry: `title`, then `names` comma-separated and wrapped below it."""
+    return [f"  {title}:", textwrap.fill(", ".join(names), 96, initial_indent="      ",
+                                         subsequent_indent="      ", break_on_hyphens=False)]
+
+
+def epilog() -> str:
+    """The scenarios and leg models the report runs, examples and exit statuses."""
+    return "\n".join([
+        "scenarios of the suite (config/scenarios/):",
+        *_listed("the paper's", PAPER_SUITE), *_listed("in trot as well", TROT_SUITE),
+        *_listed("beyond the paper", BEYOND_SUITE), "",
+        "leg models (sim.leg_compliance):",
+        *(f"  {leg}: {LEG_MODEL_TITLES[leg]}" for leg in LEG_MODELS), "",
+        "examples:", "  pliobot-report --out docs/report",
+        "  pliobot-report --out /tmp/r --scenarios straight --duration-s 0.5", "",
+        "exit status: 0 if every run's recording holds the exact run, 1 if not (the report is",
+        "still written)."])
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(
-        prog="pliobot-report",
-        description="Run the paper's Section 3 suite through the node graph and judge it from "
-                    "the recordings.")
-    parser.add_argument("--out", required=True, type=Path, help="output folder")
-    parser.add_argument("--scenarios", nargs="*", default=None,
-                        help="names or paths (default: the paper's suite, the trot runs and "
-                             "the runs beyond the paper)")
-    parser.add_argument("--jobs", type=int, default=2)
-    parser.add_argument("--duration-s", type=float, default=None,
+        prog="pliobot-report", formatter_class=argparse.RawDescriptionHelpFormatter,
+        description=DESCRIPTION, epilog=epilog())
+    parser.add_argument("--out", required=True, type=Path, metavar="DIR",
+                        help="the folder to write the report to")
+    parser.add_argument("--scenarios", nargs="*", default=None, metavar="NAME",
+                        help="scenario names or paths (default: the whole suite, below)")
+    parser.add_argument("--jobs", type=int, default=2, metavar="N",
+                        help="processes for the core runs (default 2)")
+    parser.add_argument("--duration-s", type=float, default=None, metavar="S",
                         help="shorten every scenario to this sim time (quick checks)")
-    parser.add_argument("--keep-recordings", action="store_true")
-    parser.add_argument("--leg-models", nargs="*", default=list(LEG_MODELS),
+    parser.add_argument("--keep-recordings", action="store_true",
+                        help="keep each run's MCAP recording and scenario file in --out")
+    parser.add_argument("--leg-models", nargs="*", default=list(LEG_MODELS), metavar="LEG",
                         help="sim.leg_compliance values to run every scenario in (default: "
                              + ", ".join(LEG_MODELS) + "); those of --graph-leg-models through "
                              "the node graph, the others through the cores (whole suite only)")
     parser.add_argument("--graph-leg-models", nargs="*", default=list(GRAPH_LEG_MODELS),
+                        metavar="LEG",
                         help="the leg models run through the node graph (default: "
                              + ", ".join(GRAPH_LEG_MODELS) + ")")
     parser.add_argument("--no-robustness", action="store_true",
-                        help="skip the start-perturbation study (pliobot_control.lab.robustness)")
-    parser.add_argument("--readme", type=Path, default=None,
+                        help="skip the whole suite's start-perturbation study (what "
+                             "pliobot-study robustness runs)")
+    parser.add_argument("--readme", type=Path, default=None, metavar="FILE",
                         help="README whose results block to rewrite (default: README.md when "
                              "the whole suite is written to docs/report, whose files its links "
                              "name; none otherwise)")
