@@ -4,8 +4,10 @@
 corners' Eq. 31 normal and friction law, the frame plate's corners. It is the pure-Python
 oracle in test/sim/reference_legs.py written over plain arrays, in the same operations and order,
 compiled IEEE-strict, so the two agree to the last bit (test/sim/test_sim_kernel.py; docs/model.md
-section 6 says what keeps them so). `py_hypot` is CPython's math.hypot, which numba's libm call
-is not.
+section 6 says what keeps them so). The contact law itself (Eq. 31's terms and normal force,
+mu(|v|), the frame plate's corners) and `py_hypot`, CPython's math.hypot, which numba's libm call
+is not, are pliobot_sim.model._contact_kernels', which the rigid legs' kernel calls too, as it
+calls `leg_reaction` and `sole_off_ground` here.
 
 Arrays (all float64 unless said; `corner` rows are the 16 sole corners, foot-major):
 
@@ -29,29 +31,21 @@ import numpy as np
 from numba import njit
 
 from pliobot_sim._bullet_rotation import rotation
+from pliobot_sim.model._contact_kernels import (
+    GROUND_SIZE, P_CM, P_CS, P_DD, P_EX, P_KF, P_KS, P_MU_K, P_MU_S, P_VS, P_VT, add_wrench, frame_plate_wrench,
+    ground_law, normal_force, py_hypot, rotate, sliding_friction_coefficient,
+)
 
-# prm indices
-P_KF = 0          # corner normal stiffness, corner_fraction * k (N / m^e), Eq. 31
-P_EX = 1          # force exponent e
-P_DD = 2          # damping depth d (m)
-P_CM = 3          # corner damping cmax, corner_fraction * cmax (N s / m)
-P_MU_S = 4
-P_MU_K = 5
-P_VS = 6          # stiction velocity (m/s)
-P_VT = 7          # friction transition velocity (m/s)
-P_KS = 8          # ground stick spring per corner (N/m)
-P_CS = 9          # ground stick damper per corner (N s/m)
-GROUND_SIZE = 10
-"""prm[0:GROUND_SIZE]: the ground's constants, the same in the rigid legs' kernel (legs.base.ground_constants)."""
-P_KX = 10         # leg fore-aft stiffness per corner, k_x / 4 (N/m)
-P_CX = 11         # leg fore-aft damping per corner, c_x / 4 (N s/m)
-P_KZ = 12         # leg vertical stiffness per foot (N/m)
-P_CZ = 13         # leg vertical damping per foot (N s/m)
-P_REACH = 14      # the sole's half-diagonal (m)
-P_MASS = 15       # total mass (kg), bounds the frame corners' damping
-P_SX = 16         # 4 corner x offsets in the sole (m), P_SX .. P_SX + 3
-P_SY = 20         # 4 corner y offsets
-P_SIZE = 24
+# prm indices: the ground's (P_KF .. P_CS, GROUND_SIZE) are the model's (model._contact_kernels)
+P_KX = GROUND_SIZE  # leg fore-aft stiffness per corner, k_x / 4 (N/m)
+P_CX = P_KX + 1     # leg fore-aft damping per corner, c_x / 4 (N s/m)
+P_KZ = P_KX + 2     # leg vertical stiffness per foot (N/m)
+P_CZ = P_KX + 3     # leg vertical damping per foot (N s/m)
+P_REACH = P_KX + 4  # the sole's half-diagonal (m)
+P_MASS = P_KX + 5   # total mass (kg), bounds the frame corners' damping
+P_SX = P_KX + 6     # 4 corner x offsets in the sole (m), P_SX .. P_SX + 3
+P_SY = P_SX + 4     # 4 corner y offsets
+P_SIZE = P_SY + 4
 
 _NEWTON_MAX = 60
 
@@ -63,67 +57,7 @@ allocates nothing."""
 
 
 @njit(cache=True)
-def _dl_mul(x, y):
-    """x * y as hi + lo exactly (Dekker's product; numba does not contract, so it is exact)."""
-    z = x * y
-    c = 134217729.0 * x
-    hx = c - (c - x)
-    tx = x - hx
-    c = 134217729.0 * y
-    hy = c - (c - y)
-    ty = y - hy
-    zz = ((hx * hy - z) + hx * ty + tx * hy) + tx * ty
-    return z, zz
-
-
-@njit(cache=True)
-def py_hypot(a, b):
-    """CPython 3.11's math.hypot(a, b) to the last bit (vector_norm: lossless scaling and
-    squaring, one differential correction), for finite or non-finite a, b."""
-    x0, x1 = abs(a), abs(b)
-    mx = 0.0
-    nan = False
-    if x0 != x0:
-        nan = True
-    elif x0 > mx:
-        mx = x0
-    if x1 != x1:
-        nan = True
-    elif x1 > mx:
-        mx = x1
-    if math.isinf(mx):
-        return mx
-    if nan:
-        return math.nan
-    if mx == 0.0:
-        return mx
-    outer = 1.0
-    max_e = math.frexp(mx)[1]
-    if max_e < -1023:  # subnormals: scaled up to normals first (CPython recurses once)
-        dbl_min = 2.2250738585072014e-308
-        x0, x1, mx, outer = x0 / dbl_min, x1 / dbl_min, mx / dbl_min, dbl_min
-        max_e = math.frexp(mx)[1]
-    scale = math.ldexp(1.0, -max_e)
-    csum, frac1, frac2 = 1.0, 0.0, 0.0
-    for x in (x0 * scale, x1 * scale):
-        hi, lo = _dl_mul(x, x)
-        s = csum + hi                     # dl_fast_sum(csum, hi)
-        frac2 += hi - (s - csum)
-        csum = s
-        frac1 += lo
-    h = math.sqrt(csum - 1.0 + (frac1 + frac2))
-    hi, lo = _dl_mul(-h, h)
-    s = csum + hi
-    frac2 += hi - (s - csum)
-    csum = s
-    frac1 += lo
-    x = csum - 1.0 + (frac1 + frac2)
-    h += x / (2.0 * h)
-    return outer * (h / scale)
-
-
-@njit(cache=True)
-def _sole_off_ground(i, flags, corner_fn, corner_ft, foot_wrench):
+def sole_off_ground(i, flags, corner_fn, corner_ft, foot_wrench):
     """Foot i carries nothing this sub-step: its corners lose their anchors and forces."""
     for j in range(4 * i, 4 * i + 4):
         flags[j, 0] = False
@@ -132,6 +66,15 @@ def _sole_off_ground(i, flags, corner_fn, corner_ft, foot_wrench):
         corner_ft[j, 1] = 0.0
     for c in range(6):
         foot_wrench[i, c] = 0.0
+
+
+@njit(cache=True)
+def leg_reaction(rot, leg_wrench):
+    """The legs' reaction on the base (legs._motion_kernels' `leg_wrench`, body frame) as a wrench
+    in the world: (R f, R m), a 6-tuple."""
+    fx, fy, fz = rotate(rot, leg_wrench[0], leg_wrench[1], leg_wrench[2])
+    mx, my, mz = rotate(rot, leg_wrench[3], leg_wrench[4], leg_wrench[5])
+    return fx, fy, fz, mx, my, mz
 
 
 @njit(cache=True)
@@ -155,18 +98,11 @@ def substep_compliant(pos, lin, ang, orn, tau, dt, prm, feet_tick, leg_wrench, b
         largest penetration, the most Newton iterations any sole took, and the power
         -sum f . R v_rel of the prescribed feet (W).
     """
-    r00, r01, r02, r10, r11, r12, r20, r21, r22 = rotation(orn)
+    rot = rotation(orn)
     px, py, pz = pos
     vx, vy, vz = lin
     wx, wy, wz = ang
-    lf0, lf1, lf2 = leg_wrench[0], leg_wrench[1], leg_wrench[2]
-    lm0, lm1, lm2 = leg_wrench[3], leg_wrench[4], leg_wrench[5]
-    fx = r00 * lf0 + r01 * lf1 + r02 * lf2
-    fy = r10 * lf0 + r11 * lf1 + r12 * lf2
-    fz = r20 * lf0 + r21 * lf1 + r22 * lf2
-    mx = r00 * lm0 + r01 * lm1 + r02 * lm2
-    my = r10 * lm0 + r11 * lm1 + r12 * lm2
-    mz = r20 * lm0 + r21 * lm1 + r22 * lm2
+    w = leg_reaction(rot, leg_wrench)
     reach = prm[P_REACH]
     ks, cs, mu_s, mu_k, vs, vt = prm[P_KS], prm[P_CS], prm[P_MU_S], prm[P_MU_K], prm[P_VS], prm[P_VT]
     kx = prm[P_KX]
@@ -186,12 +122,10 @@ def substep_compliant(pos, lin, ang, orn, tau, dt, prm, feet_tick, leg_wrench, b
         d0x, d0y, d0z = feet_tick[i, 0], feet_tick[i, 1], feet_tick[i, 2]
         ddx, ddy, ddz = feet_tick[i, 3], feet_tick[i, 4], feet_tick[i, 5]
         bx, by, bz = d0x + ddx * tau, d0y + ddy * tau, d0z + ddz * tau
-        dax = r00 * bx + r01 * by + r02 * bz
-        day = r10 * bx + r11 * by + r12 * bz
-        daz = r20 * bx + r21 * by + r22 * bz
+        dax, day, daz = rotate(rot, bx, by, bz)
         if pz + daz > reach:  # the whole sole is in the air (the rise e only lifts it)
             foot_e[i] *= relax
-            _sole_off_ground(i, flags, corner_fn, corner_ft, foot_wrench)
+            sole_off_ground(i, flags, corner_fn, corner_ft, foot_wrench)
             continue
         phi = feet_tick[i, 6] + feet_tick[i, 7] * tau
         om = feet_tick[i, 7]
@@ -199,12 +133,8 @@ def substep_compliant(pos, lin, ang, orn, tau, dt, prm, feet_tick, leg_wrench, b
         hi = -math.inf
         for j in range(4):
             sx = prm[P_SX + j]
-            cbx, cby, cbz = bx + sx * cph, by + prm[P_SY + j], bz + sx * sph
-            az = r20 * cbx + r21 * cby + r22 * cbz
-            arms[j, 0] = r00 * cbx + r01 * cby + r02 * cbz
-            arms[j, 1] = r10 * cbx + r11 * cby + r12 * cbz
-            arms[j, 2] = az
-            d0[j] = -(pz + az)
+            arms[j, 0], arms[j, 1], arms[j, 2] = rotate(rot, bx + sx * cph, by + prm[P_SY + j], bz + sx * sph)
+            d0[j] = -(pz + arms[j, 2])
             if d0[j] > hi:
                 hi = d0[j]
         # the sole's normal force balance (bracketed Newton) on [e_free, max d0]
@@ -212,7 +142,7 @@ def substep_compliant(pos, lin, ang, orn, tau, dt, prm, feet_tick, leg_wrench, b
         e_free = e_prev * czdt / (kz + czdt)
         if hi <= e_free:  # the sole is above the ground: it relaxes freely
             foot_e[i] = e_free
-            _sole_off_ground(i, flags, corner_fn, corner_ft, foot_wrench)
+            sole_off_ground(i, flags, corner_fn, corner_ft, foot_wrench)
             continue
         rprev = e_prev * inv_dt
         for j in range(4):
@@ -222,10 +152,7 @@ def substep_compliant(pos, lin, ang, orn, tau, dt, prm, feet_tick, leg_wrench, b
             sx = prm[P_SX + j]
             ax, ay, az = arms[j, 0], arms[j, 1], arms[j, 2]
             # corner velocity: base COM + omega x r + R (prescribed foot velocity in the body)
-            rvx, rvz = ddx - sx * sph * om, ddz + sx * cph * om
-            ux = r00 * rvx + r01 * ddy + r02 * rvz
-            uy = r10 * rvx + r11 * ddy + r12 * rvz
-            uz = r20 * rvx + r21 * ddy + r22 * rvz
+            ux, uy, uz = rotate(rot, ddx - sx * sph * om, ddy, ddz + sx * cph * om)
             vels[j, 0] = vx + wy * az - wz * ay + ux
             vels[j, 1] = vy + wz * ax - wx * az + uy
             vels[j, 2] = ux
@@ -244,22 +171,12 @@ def substep_compliant(pos, lin, ang, orn, tau, dt, prm, feet_tick, leg_wrench, b
                 if not live[j]:
                     continue
                 p = d0[j] - e
-                f = 0.0
-                if p > 0.0:
-                    x = p / dd
-                    if x < 1.0:
-                        cc = cm * x * x * (3.0 - 2.0 * x)
-                        dcc = 6.0 * cm * x * (1.0 - x) / dd
-                    else:
-                        cc, dcc = cm, 0.0
-                    sp = kf * p ** ex
-                    rate = rates[j] - e * inv_dt
-                    f = sp + cc * rate
-                    if f > 0.0:
-                        fsum += f
-                        slope += ex * sp / p + cc * inv_dt + dcc * rate
-                    else:
-                        f = 0.0
+                sp, cc, dcc = ground_law(p, kf, ex, dd, cm)
+                rate = rates[j] - e * inv_dt
+                f = normal_force(sp, cc, rate)
+                if f > 0.0:
+                    fsum += f
+                    slope += ex * sp / p + cc * inv_dt + dcc * rate
                 fs[j] = f
             g = kz * e + czdt * (e - e_prev) - fsum
             if -1e-10 < g < 1e-10:
@@ -283,7 +200,7 @@ def substep_compliant(pos, lin, ang, orn, tau, dt, prm, feet_tick, leg_wrench, b
         for j in range(4):
             corner_fn[k4 + j] = fs[j]
         foot_e[i] = e
-        sfx = sfy = sfz = smx = smy = smz = 0.0
+        s = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)      # the sole's force and moment about the centre of mass
         for j in range(4):
             kj = k4 + j
             fn = corner_fn[kj]
@@ -325,17 +242,7 @@ def substep_compliant(pos, lin, ang, orn, tau, dt, prm, feet_tick, leg_wrench, b
                     f0 = mu_k * fn / mag
                     speed = py_hypot(cx + (f0 * tx + cxdt * dl0) * inv_kxc - s0x,
                                      cy + (f0 * ty + cxdt * dl1) * inv_kxc - s0y) * inv_dt
-                if speed < vs:
-                    d = speed / vs
-                    mu = mu_s * d * d * (3.0 - 2.0 * d)
-                elif speed < vt:
-                    d = (speed - vs) / (vt - vs)
-                    mu = mu_s + (mu_k - mu_s) * d * d * (3.0 - 2.0 * d)
-                else:
-                    mu = mu_k
-                if mu < mu_k:
-                    mu = mu_k
-                scale = mu * fn / mag
+                scale = sliding_friction_coefficient(speed, vs, vt, mu_s, mu_k) * fn / mag
                 tx, ty = scale * tx, scale * ty
                 qx, qy = (tx + cxdt * dl0) * inv_kxc, (ty + cxdt * dl1) * inv_kxc
                 sx_, sy_ = cx + qx, cy + qy
@@ -352,60 +259,17 @@ def substep_compliant(pos, lin, ang, orn, tau, dt, prm, feet_tick, leg_wrench, b
             corner_ft[kj, 0] = tx
             corner_ft[kj, 1] = ty
             work -= tx * ux + ty * uy + fn * uz
-            sfx += tx
-            sfy += ty
-            sfz += fn
-            smx += ay * fn - az * ty
-            smy += az * tx - ax * fn
-            smz += ax * ty - ay * tx
-        fx += sfx
-        fy += sfy
-        fz += sfz
-        mx += smx
-        my += smy
-        mz += smz
-        foot_wrench[i, 0] = sfx
-        foot_wrench[i, 1] = sfy
-        foot_wrench[i, 2] = sfz
+            s = add_wrench(s, ax, ay, az, tx, ty, fn)
+        w = (w[0] + s[0], w[1] + s[1], w[2] + s[2], w[3] + s[3], w[4] + s[4], w[5] + s[5])
+        foot_wrench[i, 0] = s[0]
+        foot_wrench[i, 1] = s[1]
+        foot_wrench[i, 2] = s[2]
         # moment about D = sum r_j x f_j - r_D x F
-        foot_wrench[i, 3] = smx - (day * sfz - daz * sfy)
-        foot_wrench[i, 4] = smy - (daz * sfx - dax * sfz)
-        foot_wrench[i, 5] = smz - (dax * sfy - day * sfx)
-    # the frame plate's corners: same normal law (damping bounded for implicit-Euler stability),
-    # kinetic friction mu(|v|) (contact.friction_coefficient)
-    c_bound = prm[P_MASS] / (8.0 * dt)
-    for b in range(box.shape[0]):
-        bx, by, bz = box[b, 0], box[b, 1], box[b, 2]
-        az = r20 * bx + r21 * by + r22 * bz
-        depth = -(pz + az)
-        if depth <= 0.0:
-            continue
-        ax = r00 * bx + r01 * by + r02 * bz
-        ay = r10 * bx + r11 * by + r12 * bz
-        cvx = vx + wy * az - wz * ay
-        cvy = vy + wz * ax - wx * az
-        cvz = vz + wx * ay - wy * ax
-        x = min(depth / dd, 1.0)
-        cc = min(cm * x * x * (3.0 - 2.0 * x), c_bound)
-        fn = kf * depth ** ex - cc * cvz
-        if fn <= 0.0:
-            continue
-        speed = py_hypot(cvx, cvy)
-        if speed < vs:  # STEP(v, 0, 0, vs, mu_s)
-            d = min(max(speed / vs, 0.0), 1.0)
-            mu = 0.0 + mu_s * d * d * (3.0 - 2.0 * d)
-        else:           # STEP(v, vs, mu_s, vt, mu_k)
-            d = min(max((speed - vs) / (vt - vs), 0.0), 1.0)
-            mu = mu_s + (mu_k - mu_s) * d * d * (3.0 - 2.0 * d)
-        scale = mu * fn / max(speed, 1e-12)
-        tx, ty = -scale * cvx, -scale * cvy
-        fx += tx
-        fy += ty
-        fz += fn
-        mx += ay * fn - az * ty
-        my += az * tx - ax * fn
-        mz += ax * ty - ay * tx
-    return (fx, fy, fz), (mx, my, mz), pen, newton_max, work
+        foot_wrench[i, 3] = s[3] - (day * s[2] - daz * s[1])
+        foot_wrench[i, 4] = s[4] - (daz * s[0] - dax * s[2])
+        foot_wrench[i, 5] = s[5] - (dax * s[1] - day * s[0])
+    w = frame_plate_wrench(w, rot, pz, lin, ang, box, dt, prm, prm[P_MASS])
+    return (w[0], w[1], w[2]), (w[3], w[4], w[5]), pen, newton_max, work
 
 
 @njit(cache=True)

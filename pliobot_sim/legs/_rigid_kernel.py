@@ -4,7 +4,9 @@
 legs' kinematics put them), Eq. 31's normal force with its damping taken by backward Euler over
 the rigid robot (`implicit_normal_velocity`: the 4 x 4 system of the push-through identity,
 solved by Gaussian elimination with partial pivoting), the stick anchor / mu(|v|) tangential law,
-and the frame plate's corners with kinetic friction. Its numpy form is test/sim/reference_legs.py's
+and the frame plate's corners with kinetic friction. The contact law itself (Eq. 31's terms and
+normal force, mu(|v|), the frame plate) is pliobot_sim.model._contact_kernels', as the compliant
+kernel's; the legs' reaction and a foot's lift-off are the compliant kernel's. Its numpy form is test/sim/reference_legs.py's
 NumpyRigidLegs (the production path until 2026-12-17), in the same operations; numpy's matmuls
 and its 4 x 4 solve go through the BLAS and LAPACK, which sum in their own order (with FMA where
 the CPU has it), so the two agree to rounding, not to the bit (test/sim/test_sim_kernel.py states
@@ -30,26 +32,17 @@ from numba import njit
 
 from pliobot_sim._bullet_rotation import rotation
 
-# prm[0:GROUND_SIZE]: the ground's constants, laid out as the compliant kernel's (P_KF .. P_CS)
-from pliobot_sim.legs._contact_kernel import (GROUND_SIZE, P_CM as R_CM, P_CS as R_CS,
-                                              P_DD as R_DD, P_EX as R_EX, P_KF as R_KF, P_KS as R_KS,
-                                              P_MU_K as R_MU_K, P_MU_S as R_MU_S, P_VS as R_VS,
-                                              P_VT as R_VT)
+from pliobot_sim.legs._contact_kernel import leg_reaction, sole_off_ground
+# prm[0:GROUND_SIZE]: the ground's constants, as in the compliant kernel (P_KF .. P_CS)
+from pliobot_sim.model._contact_kernels import (
+    GROUND_SIZE, P_CM, P_CS, P_DD, P_EX, P_KF, P_KS, P_MU_K, P_MU_S, P_VS, P_VT, add_wrench, frame_plate_wrench,
+    ground_law, normal_force, rotate, sliding_friction_coefficient,
+)
 
 R_MASS = GROUND_SIZE  # total mass (kg)
 R_G = R_MASS + 1      # gravity (m/s^2)
 R_ISM = R_G + 1       # 1 / sqrt(m), then 1 / sqrt(I_x), 1 / sqrt(I_y), 1 / sqrt(I_z): R_ISM .. R_ISM + 3
 R_SIZE = R_ISM + 4
-
-
-@njit(cache=True)
-def _mu(speed, vs, vt, mu_s, mu_k):
-    """contact.friction_coefficient: STEP 0 -> mu_s on [0, vs], STEP mu_s -> mu_k beyond."""
-    if speed < vs:
-        d = min(max((speed - 0.0) / (vs - 0.0), 0.0), 1.0)
-        return 0.0 + (mu_s - 0.0) * d * d * (3.0 - 2.0 * d)
-    d = min(max((speed - vs) / (vt - vs), 0.0), 1.0)
-    return mu_s + (mu_k - mu_s) * d * d * (3.0 - 2.0 * d)
 
 
 @njit(cache=True)
@@ -119,12 +112,11 @@ def substep_rigid(pos, lin, ang, orn, tau, dt, prm, sx, sy, feet_tick, leg_wrenc
     Arguments as in the module docstring; `pos`, `lin`, `ang` the base's state (world 3-tuples),
     `rot` its rotation (row-major 9-tuple), `tau` the time into the tick (s)."""
     rot = rotation(orn)
-    r00, r01, r02, r10, r11, r12, r20, r21, r22 = rot
     px, py, pz = pos
     vx, vy, vz = lin
     wx, wy, wz = ang
-    kf, ex, dd, cm = prm[R_KF], prm[R_EX], prm[R_DD], prm[R_CM]
-    mu_s, mu_k, vs, vt, ks, cs = prm[R_MU_S], prm[R_MU_K], prm[R_VS], prm[R_VT], prm[R_KS], prm[R_CS]
+    kf, ex, dd, cm = prm[P_KF], prm[P_EX], prm[P_DD], prm[P_CM]
+    mu_s, mu_k, vs, vt, ks, cs = prm[P_MU_S], prm[P_MU_K], prm[P_VS], prm[P_VT], prm[P_KS], prm[P_CS]
     arm = np.empty((16, 3))
     rel = np.empty((16, 3))                      # corner offset from D, world
     cvel = np.empty((16, 3))
@@ -144,73 +136,26 @@ def substep_rigid(pos, lin, ang, orn, tau, dt, prm, sx, sy, feet_tick, leg_wrenc
             rbx, rby, rbz = s * cph, sy[j], s * sph
             rrx, rrz = -s * sph * dphi, s * cph * dphi
             cbx, cby, cbz = (d0x + ddx * tau) + rbx, (d0y + ddy * tau) + rby, (d0z + ddz * tau) + rbz
-            ax = cbx * r00 + cby * r01 + cbz * r02
-            ay = cbx * r10 + cby * r11 + cbz * r12
-            az = cbx * r20 + cby * r21 + cbz * r22
+            ax, ay, az = rotate(rot, cbx, cby, cbz)
             arm[k, 0], arm[k, 1], arm[k, 2] = ax, ay, az
-            rel[k, 0] = rbx * r00 + rby * r01 + rbz * r02
-            rel[k, 1] = rbx * r10 + rby * r11 + rbz * r12
-            rel[k, 2] = rbx * r20 + rby * r21 + rbz * r22
-            ux, uy, uz = ddx + rrx, ddy + 0.0, ddz + rrz
-            uw[k, 0] = ux * r00 + uy * r01 + uz * r02
-            uw[k, 1] = ux * r10 + uy * r11 + uz * r12
-            uw[k, 2] = ux * r20 + uy * r21 + uz * r22
+            rel[k, 0], rel[k, 1], rel[k, 2] = rotate(rot, rbx, rby, rbz)
+            uw[k, 0], uw[k, 1], uw[k, 2] = rotate(rot, ddx + rrx, ddy + 0.0, ddz + rrz)
             cvel[k, 0] = (vx + (wy * az - wz * ay)) + uw[k, 0]
             cvel[k, 1] = (vy + (wz * ax - wx * az)) + uw[k, 1]
             cvel[k, 2] = (vz + (wx * ay - wy * ax)) + uw[k, 2]
             depth[k] = -(az + pz)
             if depth[k] > 0.0:
                 touching = True
-    lf0, lf1, lf2 = leg_wrench[0], leg_wrench[1], leg_wrench[2]
-    lm0, lm1, lm2 = leg_wrench[3], leg_wrench[4], leg_wrench[5]
-    fx = r00 * lf0 + r01 * lf1 + r02 * lf2
-    fy = r10 * lf0 + r11 * lf1 + r12 * lf2
-    fz = r20 * lf0 + r21 * lf1 + r22 * lf2
-    mx = r00 * lm0 + r01 * lm1 + r02 * lm2
-    my = r10 * lm0 + r11 * lm1 + r12 * lm2
-    mz = r20 * lm0 + r21 * lm1 + r22 * lm2
-    # the frame plate's corners: Eq. 31's normal law, damping bounded (implicit-Euler), mu(|v|)
-    c_bound = prm[R_MASS] / (8.0 * dt)
-    for b in range(box.shape[0]):
-        bx, by, bz = box[b, 0], box[b, 1], box[b, 2]
-        az = bx * r20 + by * r21 + bz * r22
-        if not az + pz < 0.0:
-            continue
-        ax = bx * r00 + by * r01 + bz * r02
-        ay = bx * r10 + by * r11 + bz * r12
-        bvx = vx + (wy * az - wz * ay)
-        bvy = vy + (wz * ax - wx * az)
-        bvz = vz + (wx * ay - wy * ax)
-        dep = -(az + pz)
-        x = min(dep / dd, 1.0)
-        cc = min(cm * x * x * (3.0 - 2.0 * x), c_bound)
-        fn = max(kf * dep ** ex - cc * bvz, 0.0)
-        speed = math.sqrt(bvx * bvx + bvy * bvy)
-        scale = _mu(speed, vs, vt, mu_s, mu_k) * fn / max(speed, 1e-12)
-        tx, ty = -scale * bvx, -scale * bvy
-        fx += tx
-        fy += ty
-        fz += fn
-        mx += ay * fn - az * ty
-        my += az * tx - ax * fn
-        mz += ax * ty - ay * tx
+    w = leg_reaction(rot, leg_wrench)
+    w = frame_plate_wrench(w, rot, pz, lin, ang, box, dt, prm, prm[R_MASS])
     if not touching:
-        for k in range(16):
-            flags[k, 0] = False
-            corner_fn[k] = 0.0
-            corner_ft[k, 0] = 0.0
-            corner_ft[k, 1] = 0.0
         for i in range(4):
-            for c in range(6):
-                foot_wrench[i, c] = 0.0
-        return (fx, fy, fz), (mx, my, mz), pen, 0, 0.0
+            sole_off_ground(i, flags, corner_fn, corner_ft, foot_wrench)
+        return (w[0], w[1], w[2]), (w[3], w[4], w[5]), pen, 0, 0.0
     spring = np.empty(16)
     damping = np.empty(16)
     for k in range(16):
-        dpos = max(depth[k], 0.0)
-        spring[k] = kf * dpos ** ex
-        d = min(max(dpos / dd, 0.0), 1.0)
-        damping[k] = cm * d * d * (3.0 - 2.0 * d)
+        spring[k], damping[k], _ = ground_law(depth[k], kf, ex, dd, cm)
     vz_next = np.empty(16)
     implicit_normal_velocity(arm, rot, cvel[:, 2], spring, damping, dt, prm, vz_next)
     for k in range(16):
@@ -218,11 +163,11 @@ def substep_rigid(pos, lin, ang, orn, tau, dt, prm, sx, sy, feet_tick, leg_wrenc
             pen = depth[k]
     work = 0.0
     for i in range(4):
-        sfx = sfy = sfz = smx = smy = smz = 0.0
-        qmx = qmy = qmz = 0.0                    # the moment about D
+        sw = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)      # the sole's force and moment about the centre of mass
+        qw = sw                                  # and about D
         for j in range(4):
             k = 4 * i + j
-            fn = max(spring[k] - damping[k] * vz_next[k], 0.0) if depth[k] > 0.0 else 0.0
+            fn = normal_force(spring[k], damping[k], -vz_next[k])
             corner_fn[k] = fn
             tx = ty = 0.0
             if fn > 0.0:
@@ -237,7 +182,7 @@ def substep_rigid(pos, lin, ang, orn, tau, dt, prm, sx, sy, feet_tick, leg_wrenc
                 speed = math.sqrt(cvx * cvx + cvy * cvy)
                 # a sliding corner keeps sliding (the paper's mu(|v|)) until |v| < vt
                 if mag > mu_s * fn or (flags[k, 1] and speed >= vt):
-                    mu = max(_mu(speed, vs, vt, mu_s, mu_k), mu_k)
+                    mu = sliding_friction_coefficient(speed, vs, vt, mu_s, mu_k)
                     if speed > 0.0:
                         dx, dy = -cvx / speed, -cvy / speed
                     else:
@@ -253,26 +198,12 @@ def substep_rigid(pos, lin, ang, orn, tau, dt, prm, sx, sy, feet_tick, leg_wrenc
                 flags[k, 1] = False
             corner_ft[k, 0], corner_ft[k, 1] = tx, ty
             work -= tx * uw[k, 0] + ty * uw[k, 1] + fn * uw[k, 2]
-            ax, ay, az = arm[k, 0], arm[k, 1], arm[k, 2]
-            sfx += tx
-            sfy += ty
-            sfz += fn
-            smx += ay * fn - az * ty
-            smy += az * tx - ax * fn
-            smz += ax * ty - ay * tx
-            qx, qy, qz = rel[k, 0], rel[k, 1], rel[k, 2]
-            qmx += qy * fn - qz * ty
-            qmy += qz * tx - qx * fn
-            qmz += qx * ty - qy * tx
-        foot_wrench[i, 0], foot_wrench[i, 1], foot_wrench[i, 2] = sfx, sfy, sfz
-        foot_wrench[i, 3], foot_wrench[i, 4], foot_wrench[i, 5] = qmx, qmy, qmz
-        fx += sfx
-        fy += sfy
-        fz += sfz
-        mx += smx
-        my += smy
-        mz += smz
-    return (fx, fy, fz), (mx, my, mz), pen, 0, work
+            sw = add_wrench(sw, arm[k, 0], arm[k, 1], arm[k, 2], tx, ty, fn)
+            qw = add_wrench(qw, rel[k, 0], rel[k, 1], rel[k, 2], tx, ty, fn)
+        foot_wrench[i, 0], foot_wrench[i, 1], foot_wrench[i, 2] = sw[0], sw[1], sw[2]
+        foot_wrench[i, 3], foot_wrench[i, 4], foot_wrench[i, 5] = qw[3], qw[4], qw[5]
+        w = (w[0] + sw[0], w[1] + sw[1], w[2] + sw[2], w[3] + sw[3], w[4] + sw[4], w[5] + sw[5])
+    return (w[0], w[1], w[2]), (w[3], w[4], w[5]), pen, 0, work
 
 
 @njit(cache=True)

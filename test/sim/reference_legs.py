@@ -17,12 +17,13 @@ import math
 import numpy as np
 import pybullet as pb
 
+import contact_oracle
+
 from pliobot_sim.legs.base import LegModel
 from pliobot_sim.legs.compliant import CompliantLegs
 from pliobot_sim.legs.motion import LegMotion, hinge_spring_rows, neutral_link_angles, points_body_m
 from pliobot_sim.legs.rigid import RigidLegs
 from pliobot_sim.legs import _contact_kernel as kn
-from pliobot_sim.model import contact as contact_law
 from pliobot_sim.model.body import LEG_POINTS
 
 
@@ -426,14 +427,12 @@ class ReferenceCompliantLegs(CompliantLegs):
                         f0 = mu_k * fn / mag
                         speed = hypot(cx + (f0 * tx + cxdt * dl[0]) * inv_kxc - s0x,
                                       cy + (f0 * ty + cxdt * dl[1]) * inv_kxc - s0y) * inv_dt
-                    if speed < vs:
+                    if speed < vs:   # mu(|v|), at least mu_k
                         d = speed / vs
                         mu = mu_s * d * d * (3.0 - 2.0 * d)
-                    elif speed < vt:
-                        d = (speed - vs) / (vt - vs)
-                        mu = mu_s + (mu_k - mu_s) * d * d * (3.0 - 2.0 * d)
                     else:
-                        mu = mu_k
+                        d = min((speed - vs) / (vt - vs), 1.0)
+                        mu = mu_s + (mu_k - mu_s) * d * d * (3.0 - 2.0 * d)
                     if mu < mu_k:
                         mu = mu_k
                     scale = mu * fn / mag
@@ -474,16 +473,16 @@ class ReferenceCompliantLegs(CompliantLegs):
                 continue
             ax = r00 * bx + r01 * by + r02 * bz
             ay = r10 * bx + r11 * by + r12 * bz
-            cvx = vx + wy * az - wz * ay
-            cvy = vy + wz * ax - wx * az
-            cvz = vz + wx * ay - wy * ax
+            cvx = vx + (wy * az - wz * ay)
+            cvy = vy + (wz * ax - wx * az)
+            cvz = vz + (wx * ay - wy * ax)
             x = min(depth / self._dd, 1.0)
             cc = min(self._cm * x * x * (3.0 - 2.0 * x), self.robot.total_mass_kg / (8.0 * dt))
             fn = self._kf * depth ** self._ex - cc * cvz
             if fn <= 0.0:
                 continue
-            speed = hypot(cvx, cvy)
-            mu = float(contact_law.friction_coefficient(speed, self.config.contact))
+            speed = math.sqrt(cvx * cvx + cvy * cvy)
+            mu = float(contact_oracle.friction_coefficient(speed, self.config.contact))
             scale = mu * fn / max(speed, 1e-12)
             tx, ty = -scale * cvx, -scale * cvy
             fx += tx
@@ -589,7 +588,7 @@ class NumpyRigidLegs(LegModel):
             c = np.minimum(c, self.robot.total_mass_kg / (8.0 * dt))  # implicit-Euler bound
             fn_b = np.maximum(cp.corner_fraction * cp.stiffness_si * depth ** cp.force_exponent - c * v_b[:, 2], 0.0)
             speed = np.sqrt(v_b[:, 0] ** 2 + v_b[:, 1] ** 2)
-            mu = contact_law.friction_coefficient(speed, cp)
+            mu = contact_oracle.friction_coefficient(speed, cp)
             scale = mu * fn_b / np.maximum(speed, 1e-12)
             f_b = np.column_stack((-scale * v_b[:, 0], -scale * v_b[:, 1], fn_b))
             total = total + f_b.sum(axis=0)
@@ -621,7 +620,7 @@ class NumpyRigidLegs(LegModel):
         frac = cp.corner_fraction
         dpos = np.maximum(depth, 0.0)
         spring = frac * cp.stiffness_si * dpos ** cp.force_exponent                 # Eq. 31, k delta^e
-        c = frac * contact_law.step(dpos, 0.0, 0.0, cp.damping_depth_m, cp.damping_max_n_s_per_m)
+        c = frac * contact_oracle.step(dpos, 0.0, 0.0, cp.damping_depth_m, cp.damping_max_n_s_per_m)
         vz = self.implicit_normal_velocity(arm, rot, vel[:, 2], spring, c, dt)
         fn = np.maximum(spring - c * vz, 0.0) * touching                            # ddelta/dt = -vz
         pen = float(depth.max())
@@ -647,7 +646,7 @@ class NumpyRigidLegs(LegModel):
             self._sliding[idx] = slide
             if slide.any():
                 speed = np.sqrt(np.einsum("ij,ij->i", vxy[slide], vxy[slide]))
-                mu = np.maximum(contact_law.friction_coefficient(speed, cp), cp.kinetic_friction)
+                mu = np.maximum(contact_oracle.friction_coefficient(speed, cp), cp.kinetic_friction)
                 direction = np.where(speed[:, None] > 0.0, -vxy[slide] / np.maximum(speed, 1e-300)[:, None],
                                      tang[slide] / mag[slide, None])
                 f_slide = (mu * fn[idx][slide])[:, None] * direction
