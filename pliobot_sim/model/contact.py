@@ -12,6 +12,11 @@ k delta^e / 2, whereas Eq. 35 gives kbar b^2 delta^e = k (b/a) delta^e: the pape
 treats the edge as a strip as wide as the foot, which no corner weighting can match together
 with Eq. 36. Eqs. 33-36 are provided as closed forms for reference and testing.
 
+The law itself is compiled once, in pliobot_sim.model._contact_kernels, which the simulator's
+contact kernels call per corner; `step`, `normal_force_n`, `corner_normal_forces_n`,
+`friction_coefficient` and `friction_force_n` here take arrays of any shape and call the same
+kernels in a compiled loop, so what they return is what the simulator computes, to the bit.
+
 Frames: REP 103 (x forward, y left, z up, ground at z = 0). The paper's pitch alpha (> 0 lifts the
 front edge) and roll beta (> 0 lifts the right edge) are alpha = -pitch, beta = -roll here.
 """
@@ -27,6 +32,7 @@ from pliobot_msgs_py.params import (
     ParameterError, config_files, declared_in, from_params, load_params, param, require_positive,
     require_range,
 )
+from pliobot_sim.model import _contact_kernels as kn
 
 _CM = 0.01  # m per cm
 
@@ -40,6 +46,11 @@ def _finite_array(name: str, value) -> np.ndarray:
         raise ParameterError(f"argument '{name}' must be finite, got {value!r}")
     return array
 
+
+def _flat(*arrays) -> tuple[tuple[int, ...], list[np.ndarray]]:
+    """The broadcast shape of `arrays` and each, broadcast to it, as a flat contiguous float array."""
+    full = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in arrays))
+    return full[0].shape, [np.ascontiguousarray(a).ravel() for a in full]
 
 
 @dataclass(frozen=True)
@@ -96,18 +107,23 @@ def load_contact_params(paths=None) -> ContactParams:
 
 def step(x, x0: float, h0: float, x1: float, h1: float) -> np.ndarray:
     """Adams STEP: h0 + (h1 - h0) D^2 (3 - 2 D), D = (x - x0)/(x1 - x0) clamped to [0, 1]."""
-    d = np.minimum(np.maximum((np.asarray(x, dtype=float) - x0) / (x1 - x0), 0.0), 1.0)
-    return h0 + (h1 - h0) * d * d * (3.0 - 2.0 * d)
+    shape, (flat,) = _flat(x)
+    out = np.empty(flat.size)
+    kn.steps(flat, float(x0), float(h0), float(x1), float(h1), out)
+    return out.reshape(shape)[()]
 
 
 def normal_force_n(penetration_m, penetration_rate_m_per_s, params: ContactParams, fraction: float = 1.0):
-    """Fn = fraction (k delta^e + STEP(delta, 0, 0, d, cmax) ddelta/dt), 0 if delta <= 0, never < 0 (Eq. 31)."""
+    """Fn = fraction k delta^e + STEP(delta, 0, 0, d, fraction cmax) ddelta/dt, 0 if delta <= 0,
+    never < 0 (Eq. 31); arrays broadcast together. `fraction` scales k and cmax (a corner's
+    share: contact.corner_fraction)."""
     delta = _finite_array("penetration_m", penetration_m)
     rate = _finite_array("penetration_rate_m_per_s", penetration_rate_m_per_s)
-    depth = np.maximum(delta, 0.0)
-    damping = step(depth, 0.0, 0.0, params.damping_depth_m, params.damping_max_n_s_per_m)
-    force = params.stiffness_si * depth ** params.force_exponent + damping * rate
-    return fraction * np.where(delta > 0.0, np.maximum(force, 0.0), 0.0)
+    shape, (delta, rate) = _flat(delta, rate)
+    out = np.empty(delta.size)
+    kn.normal_forces(delta, rate, fraction * params.stiffness_si, params.force_exponent, params.damping_depth_m,
+                     fraction * params.damping_max_n_s_per_m, out)
+    return out.reshape(shape)[()]
 
 
 def foot_corner_heights_m(zc_m, pitch_rad, roll_rad, params: ContactParams) -> np.ndarray:
@@ -132,20 +148,27 @@ def corner_normal_forces_n(corner_z_m, corner_vz_m_per_s, params: ContactParams,
 
 def friction_coefficient(speed_m_per_s, params: ContactParams) -> np.ndarray:
     """mu(|v|): STEP 0 -> mu_s on [0, vs], STEP mu_s -> mu_k on [vs, vt], mu_k beyond."""
-    v = np.abs(_finite_array("speed_m_per_s", speed_m_per_s))
-    vs, vt = params.stiction_velocity_m_per_s, params.friction_velocity_m_per_s
-    mu_s, mu_k = params.static_friction, params.kinetic_friction
-    return np.where(v < vs, step(v, 0.0, 0.0, vs, mu_s), step(v, vs, mu_s, vt, mu_k))
+    shape, (v,) = _flat(np.abs(_finite_array("speed_m_per_s", speed_m_per_s)))
+    out = np.empty(v.size)
+    kn.friction_coefficients(v, params.stiction_velocity_m_per_s, params.friction_velocity_m_per_s,
+                             params.static_friction, params.kinetic_friction, out)
+    return out.reshape(shape)[()]
 
 
 def friction_force_n(tangential_velocity_m_per_s, normal_force, params: ContactParams) -> np.ndarray:
-    """Regularised Coulomb friction, -mu(|v|) Fn v/|v| (Eq. 31); v shape (..., k), Fn shape (...)."""
+    """Regularised Coulomb friction, -mu(|v|) Fn v / max(|v|, floor) (Eq. 31; the
+    floor is _contact_kernels.SPEED_FLOOR_M_PER_S); v shape (..., 2), Fn shape (...) (broadcast with
+    v's leading axes); the result has v's shape."""
     v = _finite_array("tangential_velocity_m_per_s", tangential_velocity_m_per_s)
     fn = _finite_array("normal_force", normal_force)
-    speed = np.linalg.norm(v, axis=-1)
-    scale = np.divide(friction_coefficient(speed, params) * fn, speed,
-                      out=np.zeros(np.broadcast(speed, fn).shape), where=speed > 0.0)
-    return -scale[..., None] * v
+    if v.ndim == 0 or v.shape[-1] != 2:
+        raise ParameterError(f"argument 'tangential_velocity_m_per_s' must have a last axis of 2 "
+                             f"(x, y), got shape {v.shape}")
+    shape, (vx, vy, fn) = _flat(v[..., 0], v[..., 1], fn)
+    out = np.empty((fn.size, 2))
+    kn.friction_forces(np.column_stack((vx, vy)), fn, params.stiction_velocity_m_per_s,
+                       params.friction_velocity_m_per_s, params.static_friction, params.kinetic_friction, out)
+    return out.reshape(shape + (2,))
 
 
 def static_penetration_m(load_n: float, params: ContactParams) -> float:

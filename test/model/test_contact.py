@@ -1,11 +1,16 @@
-"""Foot-ground contact law (Eqs. 24-36, Table 5) against closed forms and independent solutions."""
+"""Foot-ground contact law (Eqs. 24-36, Table 5) against closed forms, independent solutions and
+its numpy oracle (test/contact_oracle.py): the compiled kernels (model/_contact_kernels.py) that
+contact.py's entry points and the simulator's contact call."""
 
+import dataclasses
 import math
 
+import contact_oracle
 import numpy as np
 import pytest
 
 from pliobot_msgs_py.params import ParameterError
+from pliobot_sim.model import _contact_kernels as kn
 from pliobot_sim.model import contact
 from pliobot_sim.model.contact import ContactParams
 
@@ -33,6 +38,116 @@ def test_table_5_converted_to_si():
 
 def test_step_end_points_and_midpoint():
     assert contact.step([-1.0, 0.0, 0.5, 1.0, 2.0], 0.0, 1.0, 1.0, 3.0) == pytest.approx([1.0, 1.0, 2.0, 3.0, 3.0])
+
+
+RNG = np.random.default_rng(26)
+DEPTHS = np.concatenate([RNG.uniform(-2e-5, 8e-5, 4000), [0.0, -0.0, 30e-6, 1e-300, 5e-324]])
+RATES = np.concatenate([RNG.uniform(-0.05, 0.05, 4000), [0.3, -0.3, -1e-3, 1.0, -1.0]])
+SPEEDS = np.concatenate([RNG.uniform(0.0, 6e-4, 4000), [0.0, 1e-4, 3e-4, 1.0, 5e-324]])
+
+
+@pytest.mark.parametrize("fraction", [1.0, 0.25])
+def test_normal_force_is_the_oracle_to_the_bit(fraction):
+    """fraction 1 or a power of two scales k and cmax exactly, so the kernel's fraction k delta^e
+    + (fraction STEP) rate is the oracle's fraction (k delta^e + STEP rate) to the last bit."""
+    got = contact.normal_force_n(DEPTHS, RATES, P, fraction)
+    want = contact_oracle.normal_force_n(DEPTHS, RATES, P, fraction)
+    assert np.count_nonzero(got) > 1000 and np.count_nonzero(got == 0.0) > 1000
+    np.testing.assert_array_equal(got, want)
+    corners = contact.corner_normal_forces_n(-DEPTHS.reshape(-1, 5), -RATES.reshape(-1, 5), P)
+    np.testing.assert_array_equal(corners, contact_oracle.normal_force_n(DEPTHS, RATES, P, P.corner_fraction)
+                                  .reshape(-1, 5))
+
+
+def test_normal_force_at_any_fraction_is_the_oracle_to_rounding():
+    """0.3 k and 0.3 cmax round: within a few ulps of the two terms' size (a small force is the
+    difference of larger ones)."""
+    got = contact.normal_force_n(DEPTHS, RATES, P, 0.3)
+    terms = 0.3 * (P.stiffness_si * np.maximum(DEPTHS, 0.0) ** P.force_exponent
+                   + P.damping_max_n_s_per_m * np.abs(RATES))
+    assert np.all(np.abs(got - contact_oracle.normal_force_n(DEPTHS, RATES, P, 0.3)) <= 1e-15 * terms)
+
+
+def test_ground_law_terms_and_slope():
+    """ground_law's three terms: k d^e, the damping STEP, and its slope, which is the derivative
+    of the damping (central difference) and continuous at d (zero on both sides)."""
+    k, e, d, cmax = P.stiffness_si, P.force_exponent, P.damping_depth_m, P.damping_max_n_s_per_m
+    for depth in (1e-7, 7e-6, 15e-6, 29e-6, 45e-6):
+        spring, damping, slope = kn.ground_law(depth, k, e, d, cmax)
+        assert spring == k * depth ** e
+        assert damping == float(contact_oracle.step(depth, 0.0, 0.0, d, cmax))
+        h = 1e-12
+        numeric = (kn.ground_law(depth + h, k, e, d, cmax)[1] - kn.ground_law(depth - h, k, e, d, cmax)[1]) / (2 * h)
+        assert slope == pytest.approx(numeric, rel=1e-5, abs=1e-3)
+    assert kn.ground_law(d, k, e, d, cmax)[2] == 0.0 and kn.ground_law(d * (1 - 1e-12), k, e, d, cmax)[2] < 1e-6
+    assert kn.ground_law(0.0, k, e, d, cmax) == (0.0, 0.0, 0.0)
+    assert kn.ground_law(-1e-6, k, e, d, cmax) == (0.0, 0.0, 0.0)
+
+
+def test_step_is_the_oracle_to_the_bit():
+    x = RNG.uniform(-1.0, 3.0, 1000)
+    np.testing.assert_array_equal(contact.step(x, 0.2, -1.5, 2.0, 4.0), contact_oracle.step(x, 0.2, -1.5, 2.0, 4.0))
+    assert contact.step(x.reshape(10, 100), 0.2, -1.5, 2.0, 4.0).shape == (10, 100)
+
+
+def test_friction_is_the_oracle_to_the_bit():
+    np.testing.assert_array_equal(contact.friction_coefficient(SPEEDS, P), contact_oracle.friction_coefficient(SPEEDS, P))
+    np.testing.assert_array_equal(contact.friction_coefficient(-SPEEDS, P), contact_oracle.friction_coefficient(SPEEDS, P))
+    v = RNG.uniform(-4e-4, 4e-4, (500, 2))
+    v[:3] = [[0.0, 0.0], [1e-13, 0.0], [0.0, -2e-4]]
+    fn = RNG.uniform(0.0, 3e-3, 500)
+    got = contact.friction_force_n(v, fn, P)
+    np.testing.assert_array_equal(got, contact_oracle.friction_force_n(v, fn, P, kn.SPEED_FLOOR_M_PER_S))
+    # Beyond the floor the direction is v / |v|, as without it.
+    np.testing.assert_array_equal(got[3:], contact_oracle.friction_force_n(v[3:], fn[3:], P))
+    assert np.all(got[0] == 0.0)
+    # Fn broadcast over v's leading axes.
+    np.testing.assert_array_equal(contact.friction_force_n(v.reshape(5, 100, 2), 1e-3, P),
+                                  contact_oracle.friction_force_n(v, np.full(500, 1e-3), P, kn.SPEED_FLOOR_M_PER_S)
+                                  .reshape(5, 100, 2))
+
+
+@pytest.mark.parametrize("mu_s, mu_k", [(1.0, 0.2), (0.8, 0.5), (0.6, 0.6)])
+def test_sliding_friction_is_at_least_kinetic(mu_s, mu_k):
+    """A sliding corner's mu: the friction coefficient where it exceeds mu_k, mu_k elsewhere;
+    exactly mu_k beyond vt for Table 5's values."""
+    q = dataclasses.replace(P, static_friction=mu_s, kinetic_friction=mu_k)
+    vs, vt = q.stiction_velocity_m_per_s, q.friction_velocity_m_per_s
+    mu = contact_oracle.friction_coefficient(SPEEDS, q)
+    got = np.array([kn.sliding_friction_coefficient(v, vs, vt, mu_s, mu_k) for v in SPEEDS.tolist()])
+    np.testing.assert_array_equal(got, np.maximum(mu, mu_k))
+    assert np.all(got >= mu_k)
+    if (mu_s, mu_k) == (1.0, 0.2):
+        assert kn.sliding_friction_coefficient(2 * vt, vs, vt, mu_s, mu_k) == mu_k
+
+
+def test_frame_plate_wrench_sums_eq_31_and_kinetic_friction():
+    """frame_plate_wrench against the law written out per corner (oracle forms): a level plate
+    1 um into the ground, sinking and sliding, its damping under the bound; and the bound: a
+    light robot's corner damping is capped at m / (n dt), n = 5 corners here."""
+    c = P.corner_fraction
+    prm = np.array([c * P.stiffness_si, P.force_exponent, P.damping_depth_m, c * P.damping_max_n_s_per_m,
+                    P.static_friction, P.kinetic_friction, P.stiction_velocity_m_per_s,
+                    P.friction_velocity_m_per_s, 200.0, 0.05])
+    box = np.array([[x, y, -1e-3] for x in (-2e-3, 2e-3) for y in (-1e-3, 1e-3)] + [[0.0, 0.0, 1e-3]])
+    rot = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+    pz, lin, ang, dt = 1e-3 - 1e-6, (2e-4, -1e-4, -1e-3), (0.0, 0.0, 0.0), 1e-5
+    start = (1.0, 2.0, 3.0, 4.0, 5.0, 6.0)
+    for mass, bound in ((1.0, None), (1e-9, 1e-9 / (5 * dt))):
+        w = kn.frame_plate_wrench(start, rot, pz, lin, ang, box, dt, prm, mass)
+        want = np.array(start)
+        for arm in box[:4]:
+            damping = float(contact_oracle.step(1e-6, 0.0, 0.0, P.damping_depth_m, c * P.damping_max_n_s_per_m))
+            if bound is not None:
+                assert damping > bound
+                damping = bound
+            fn = c * P.stiffness_si * 1e-6 ** P.force_exponent + damping * 1e-3
+            ft = contact_oracle.friction_force_n(np.array(lin[:2]), fn, P)
+            f = np.array([ft[0], ft[1], fn])
+            want = want + np.concatenate([f, np.cross(arm, f)])
+        np.testing.assert_allclose(w, want, rtol=1e-12, atol=0.0)
+    # Out of the ground: the wrench is left as it was.
+    assert kn.frame_plate_wrench(start, rot, 2e-3, lin, ang, box, dt, prm, 1.0) == start
 
 
 @pytest.mark.parametrize("load_n", [1e-4, 2.5e-3, 1e-2])
@@ -160,6 +275,7 @@ def test_corner_line_contact_is_a_over_2b_of_eq_35():
     (lambda: contact.line_contact_depth_m(0.1, -1e-3), "foot_length_m"),
     (lambda: contact.line_contact_force_n(1e-5, 0.0, P), "edge_length_m"),
     (lambda: contact.friction_force_n([[np.nan, 0.0]], [1.0], P), "tangential_velocity_m_per_s"),
+    (lambda: contact.friction_force_n([1e-4, 0.0, 0.0], 1.0, P), "tangential_velocity_m_per_s"),
     (lambda: contact.static_penetration_m(-1.0, P), "load_n"),
     (lambda: contact.foot_corner_heights_m(0.0, np.nan, 0.0, P), "pitch_rad"),
 ])
