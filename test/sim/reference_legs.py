@@ -8,6 +8,9 @@ the kernels and asserts every state equal to the last bit. `NumpyRigidLegs` is t
 contact in numpy, as it ran until 2026-12-17: equal to its kernel to rounding only (the BLAS and
 LAPACK sum in their own order), compared over whole runs within stated tolerances. Not
 production paths: they are ~4x (Python floats) and ~20x (numpy) slower.
+
+The contact law in them is their own (Python floats) or test/contact_oracle.py's numpy forms,
+never pliobot_sim.model.contact's entry points, which call the compiled law under test.
 """
 
 from __future__ import annotations
