@@ -31,4 +31,13 @@ if [ -z "${ROS_DOMAIN_ID:-}" ]; then
 fi
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 export PYTHONHASHSEED=0
+# numba's on-disk cache (cache=True) is checked against each kernel's own file only: a kernel whose
+# callee in another file changed would run stale code. One cache folder per state of every file
+# that holds a kernel keeps each compiled kernel consistent with the sources (docs/decisions.md#numba-cache).
+kernel_sources="$(cd "$repo_root" && grep -rl --include='*.py' -e '@njit' pliobot_sim pliobot_control pliobot_msgs_py | sort)"
+kernel_hash="$(cd "$repo_root" && cat $kernel_sources | sha256sum | cut -c1-16)"
+export NUMBA_CACHE_DIR="$repo_root/.numba-cache/$kernel_hash"
+if [ -d "$repo_root/.numba-cache" ]; then
+  find "$repo_root/.numba-cache" -mindepth 1 -maxdepth 1 -type d ! -name "$kernel_hash" -exec rm -rf {} +
+fi
 export MPLBACKEND=Agg
