@@ -1,18 +1,23 @@
-"""The controller core's pair tick, compiled (numba): phases, trajectory, foot targets, IK, limits.
+"""The controller core's tick, compiled (numba): phases, trajectory, foot targets, IK, limits.
 
-`pair_tick` is `pliobot_control.controller._pair_tick`'s closure (the reference, kept in
-Python) written over one constants array: the gait phases at t + Ts (Python's float `%`, which
-numba's is bit for bit, negative and zero arguments included), `UnitTrajectory.shape`'s piece
-look-up and blend (quintic or cycloid) once per pair, the foot targets, the leg's scalar inverse
-kinematics (`LegKinematics.scalar_ik`, from `LegKinematics.ik_constants()`) once per distinct
-foot point of a pair, then `DrivingSignals.limit`'s amplitude and rate limits with their counts.
-The same operations in the same order, compiled IEEE-strict (no fastmath, no FMA contraction;
-acos, atan2, sin, cos from libm as in CPython's math module), so the values are the closure's to
-the last bit (test/control/test_tick_kernel.py; test/control/test_controller.py against the
-plain oracle). The controller enters it through `pliobot_sim.model.compiled.entry_point`.
+`tick(t_s, steps, current, k, out)` is the controller's one tick path
+(`pliobot_control.controller.LocomotionController`): the gait phases at t + Ts (Python's float
+`%`, which numba's is bit for bit, negative and zero arguments included), the foot trajectory's
+shape once per group of legs that share a phase offset (`pliobot_control.trajectory.unit_shape`,
+the trajectory's one implementation), the foot targets around the neutral foot point, the leg's
+inverse kinematics (`_ik`, from `LegKinematics.ik_constants()`) once per distinct foot point of
+a group, then the amplitude and rate limits with their counts
+(`pliobot_control.driving.limit_rates`, the limits' one implementation). Any gait of
+`pliobot_control.gait.GAIT_OFFSETS` goes through it: `pack` orders the legs by group. Compiled
+IEEE-strict (no fastmath, no FMA contraction; acos, atan2, sin, cos from libm as in CPython's
+math module), so its values are the plain-Python oracle's to the last bit
+(test/control/reference_controller.py; test/control/test_tick_kernel.py,
+test/control/test_controller.py). The controller enters it through
+`pliobot_sim.model.compiled.entry_point`.
 
-A foot point out of the leg's reach is not named here: the kernel returns (-1, 0) and the
-controller calls the Python closure, whose `scalar_ik` raises the ValueError naming the point.
+A foot point out of the leg's reach: `tick` returns (-1 - i, 0) for the first leg i (0-based,
+in evaluation order) whose point is out of reach, with that point in out[O_XS + i],
+out[O_YS + i]; the controller names it through the leg's own IK (`actuators_from_foot`).
 
 Arrays (float64): `k` (K_SIZE,) the constants, offsets K_* below, packed once per configuration
 by `pack`; `out` (OUT_SIZE,) the tick's values, offsets O_* below, per leg 1..4 in leg order.
@@ -27,26 +32,24 @@ from numba import njit
 
 from pliobot_sim.model.kinematics import SCALAR_IK_CONSTANTS
 
+from pliobot_control.driving import limit_rates
+from pliobot_control.trajectory import T_SIZE, unit_shape
+
 # k offsets
 K_FREQUENCY = 0      # gait frequency f (Hz)
 K_TS = 1             # control period Ts (s)
-K_OFFSET = 2         # the two pairs' phase offsets (2)
-K_LEGS = 4           # the legs (0-based) of pair a, then of pair b (4)
-K_NEUTRAL = 8        # neutral foot x, y (m) (2)
-K_LIFT = 10          # lift h (m)
-K_STROKE = 11        # amplitude limit (m)
-K_MAX_STEP = 12      # rate limit x Ts: the most one tick moves (m)
-K_INV_TS = 13        # 1 / Ts
-K_QUINTIC = 14       # 1.0 quintic blend, 0.0 cycloid
-K_X_COUNT = 15       # number of x pieces
-K_Y_COUNT = 16       # number of y pieces
-K_IK = 17            # LegKinematics.ik_constants() (IK_SIZE), named by SCALAR_IK_CONSTANTS
+K_OFFSET = 2         # each leg's phase offset (4)
+K_ORDER = 6          # the legs (0-based) in evaluation order, grouped by phase offset (4)
+K_FIRST = 10         # each leg's group's first leg in that order (4)
+K_NEUTRAL = 14       # neutral foot x, y (m) (2)
+K_LIFT = 16          # lift h (m)
+K_STROKE = 17        # amplitude limit (m)
+K_MAX_STEP = 18      # rate limit x Ts: the most one tick moves (m)
+K_INV_TS = 19        # 1 / Ts
+K_IK = 20            # LegKinematics.ik_constants() (IK_SIZE), named by SCALAR_IK_CONSTANTS
 IK_SIZE = len(SCALAR_IK_CONSTANTS)
-K_X = K_IK + IK_SIZE  # x pieces (p1, p0, 1 / width, a, b), PIECE_SIZE each, MAX_PIECES at most
-PIECE_SIZE = 5
-MAX_PIECES = 4
-K_Y = K_X + PIECE_SIZE * MAX_PIECES
-K_SIZE = K_Y + PIECE_SIZE * MAX_PIECES
+K_TRAJECTORY = K_IK + IK_SIZE  # the trajectory's constants (trajectory.T_SIZE)
+K_SIZE = K_TRAJECTORY + T_SIZE
 
 
 def _ik_at(name: str) -> int:
@@ -85,47 +88,36 @@ O_RATES = 20         # (8,) limited rates (m/s)
 O_COMMANDED = 28     # (8,) current + limited rate x Ts (m)
 OUT_SIZE = 36
 
-_TWO_PI = 2.0 * math.pi
+
+def groups(offsets) -> tuple[tuple[int, ...], tuple[int, ...]]:
+    """(order, first) for four legs' phase offsets: the legs (0-based) grouped by offset, the
+    groups in the order their offsets first appear; each leg's group's first leg."""
+    distinct = sorted(set(offsets), key=list(offsets).index)
+    order = tuple(i for o in distinct for i in range(4) if offsets[i] == o)
+    first = tuple(order[[offsets[j] for j in order].index(offsets[i])] for i in range(4))
+    return order, first
 
 
-def pack(frequency_hz, ts, offsets, legs, neutral_x, neutral_y, lift, stroke, max_step, inv_ts,
-         quintic, x_pieces, y_pieces, ik_constants) -> np.ndarray:
-    """The constants array `k` (K_SIZE,): the values the Python closure binds, as float64.
-    `x_pieces`, `y_pieces` are UnitTrajectory's (p1, p0, 1 / width, a, b) tuples."""
+def pack(frequency_hz, ts, offsets, neutral_x, neutral_y, lift, stroke, max_step, inv_ts,
+         trajectory_constants, ik_constants) -> np.ndarray:
+    """The constants array `k` (K_SIZE,) as float64: the gait (frequency, four legs' phase
+    offsets), Ts, the foot's neutral point and lift, the limits (stroke, rate limit x Ts, 1 / Ts),
+    the trajectory's constants (`UnitTrajectory.constants`) and the leg's IK constants."""
     if len(ik_constants) != IK_SIZE:
         raise ValueError(f"ik_constants has {len(ik_constants)} values, the kernel reads {IK_SIZE}")
-    if len(x_pieces) > MAX_PIECES or len(y_pieces) > MAX_PIECES:
-        raise ValueError(f"a trajectory of more than {MAX_PIECES} pieces per axis")
+    if len(offsets) != 4:
+        raise ValueError(f"the gait gives {len(offsets)} phase offsets, the kernel reads 4")
+    order, first = groups(offsets)
     k = np.zeros(K_SIZE)
     k[K_FREQUENCY], k[K_TS] = frequency_hz, ts
-    k[K_OFFSET:K_OFFSET + 2] = offsets
-    k[K_LEGS:K_LEGS + 4] = legs
+    k[K_OFFSET:K_OFFSET + 4] = offsets
+    k[K_ORDER:K_ORDER + 4] = order
+    k[K_FIRST:K_FIRST + 4] = first
     k[K_NEUTRAL], k[K_NEUTRAL + 1], k[K_LIFT] = neutral_x, neutral_y, lift
     k[K_STROKE], k[K_MAX_STEP], k[K_INV_TS] = stroke, max_step, inv_ts
-    k[K_QUINTIC] = 1.0 if quintic else 0.0
-    k[K_X_COUNT], k[K_Y_COUNT] = len(x_pieces), len(y_pieces)
     k[K_IK:K_IK + IK_SIZE] = ik_constants
-    for base, pieces in ((K_X, x_pieces), (K_Y, y_pieces)):
-        for j, piece in enumerate(pieces):
-            k[base + PIECE_SIZE * j:base + PIECE_SIZE * (j + 1)] = piece
+    k[K_TRAJECTORY:K_TRAJECTORY + T_SIZE] = trajectory_constants
     return k
-
-
-@njit(cache=True)
-def _blend(phase, k, base, count, quintic, flat_pieces):
-    """`_unit_shape`'s look-up on one axis: the first piece with phase < p1, a + b blend(s);
-    0.0 if none (phase 1.0). With `flat_pieces` (the y axis) a piece with b == 0 gives a."""
-    for j in range(count):
-        o = base + PIECE_SIZE * j
-        if phase < k[o]:
-            a, b = k[o + 3], k[o + 4]
-            if flat_pieces and not b:
-                return a
-            s = (phase - k[o + 1]) * k[o + 2]
-            if quintic:
-                return a + b * (s * s * s * (10.0 + s * (-15.0 + 6.0 * s)))
-            return a + b * (s - math.sin(_TWO_PI * s) / _TWO_PI)
-    return 0.0
 
 
 @njit(cache=True)
@@ -165,55 +157,37 @@ def _ik(x, y, k, out, o):
 
 
 @njit(cache=True)
-def pair_tick(t_s, steps, current, k, out):
-    """One tick for step amplitudes `steps` (4,) and actuator positions `current` (8,) into `out`.
-    Returns (amplitude-limited count, rate-limited count), or (-1, 0) if a foot point is out of
-    reach (`out` then partly written)."""
-    base = k[K_FREQUENCY] * (t_s + k[K_TS])
+def foot_points(t, steps, k, out):
+    """The four legs' phases at time t and foot targets for step amplitudes `steps` (4,) into
+    out[O_PHASES], out[O_XS], out[O_YS]; the trajectory evaluated once per group."""
+    base = k[K_FREQUENCY] * t
     nx, ny, lift = k[K_NEUTRAL], k[K_NEUTRAL + 1], k[K_LIFT]
-    quintic = k[K_QUINTIC] != 0.0
-    x_count, y_count = int(k[K_X_COUNT]), int(k[K_Y_COUNT])
-    for pair in range(2):
-        phase = (base + k[K_OFFSET + pair]) % 1.0
-        wrapped = phase % 1.0   # shape wraps again: a phase of 1.0 (from -1e-20 % 1.0) is 0.0
-        fx = _blend(wrapped, k, K_X, x_count, quintic, False)
-        fy = _blend(wrapped, k, K_Y, y_count, quintic, True)
-        y = ny + lift * fy
-        i0, i1 = int(k[K_LEGS + 2 * pair]), int(k[K_LEGS + 2 * pair + 1])
-        x0 = nx + steps[i0] * fx
-        x1 = nx + steps[i1] * fx
-        if not _ik(x0, y, k, out, O_TARGETS + 2 * i0):
-            return -1, 0
-        if x1 == x0:   # the pair's memo: an equal point, the same displacements
-            out[O_TARGETS + 2 * i1] = out[O_TARGETS + 2 * i0]
-            out[O_TARGETS + 2 * i1 + 1] = out[O_TARGETS + 2 * i0 + 1]
-        elif not _ik(x1, y, k, out, O_TARGETS + 2 * i1):
-            return -1, 0
-        out[O_PHASES + i0] = phase
-        out[O_PHASES + i1] = phase
-        out[O_XS + i0] = x0
-        out[O_XS + i1] = x1
-        out[O_YS + i0] = y
-        out[O_YS + i1] = y
-    stroke, max_step, inv_ts = k[K_STROKE], k[K_MAX_STEP], k[K_INV_TS]
-    n_amplitude = 0
-    n_rate = 0
-    for m in range(8):
-        target = out[O_TARGETS + m]
-        if target > stroke:
-            target = stroke
-            n_amplitude += 1
-        elif target < -stroke:
-            target = -stroke
-            n_amplitude += 1
-        position = current[m]
-        delta = target - position
-        if delta > max_step:
-            delta = max_step
-            n_rate += 1
-        elif delta < -max_step:
-            delta = -max_step
-            n_rate += 1
-        out[O_RATES + m] = delta * inv_ts
-        out[O_COMMANDED + m] = position + delta
-    return n_amplitude, n_rate
+    phase = fx = y = 0.0
+    for j in range(4):
+        i = int(k[K_ORDER + j])
+        if int(k[K_FIRST + i]) == i:   # a group's first leg: its phase and shape
+            phase = (base + k[K_OFFSET + i]) % 1.0
+            fx, fy = unit_shape(phase, 0, k, K_TRAJECTORY)
+            y = ny + lift * fy
+        out[O_PHASES + i] = phase
+        out[O_XS + i] = nx + steps[i] * fx
+        out[O_YS + i] = y
+
+
+@njit(cache=True)
+def tick(t_s, steps, current, k, out):
+    """One tick for step amplitudes `steps` (4,) and actuator positions `current` (8,) into `out`:
+    the feet at t_s + Ts, their IK, the limited rates. Returns (amplitude-limited count,
+    rate-limited count), or (-1 - i, 0) if leg i's foot point is out of reach (see above)."""
+    foot_points(t_s + k[K_TS], steps, k, out)
+    for j in range(4):
+        i = int(k[K_ORDER + j])
+        first = int(k[K_FIRST + i])
+        x = out[O_XS + i]
+        if first != i and x == out[O_XS + first]:   # the group's memo: an equal point,
+            out[O_TARGETS + 2 * i] = out[O_TARGETS + 2 * first]           # the same
+            out[O_TARGETS + 2 * i + 1] = out[O_TARGETS + 2 * first + 1]   # displacements
+        elif not _ik(x, out[O_YS + i], k, out, O_TARGETS + 2 * i):
+            return -1 - i, 0
+    return limit_rates(out, O_TARGETS, current, k[K_STROKE], k[K_MAX_STEP], k[K_INV_TS], out,
+                       O_RATES, O_COMMANDED)

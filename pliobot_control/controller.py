@@ -12,19 +12,15 @@ actuators on the trajectory at every tick (no one-tick lag). Step amplitudes act
 the paper's Simulink model); a jump of S in stance moves the foot target, and the rate limit
 spreads the jump over a few ticks.
 
-The tick's arithmetic is one closure (`_pair_tick`, built per config, plain floats and the `math`
-module) that does the gait phases, the trajectory and the leg IK (the leg's `scalar_ik`, once
-per distinct foot point) with its constants bound once, then the driving module's limits; every
-value is computed by the same operations in the same order as the modules it stands for (gait,
-trajectory, driving), so its rates are those modules' to the last bit (test/control/
-test_controller.py replays states through the plain implementation, test/control/
-reference_controller.py, and compares). The controller runs that closure compiled
-(`_compiled_pair_tick`, pliobot_control/_tick_kernel.py: the same operations over one constants
-array, bit-identical to the closure, test/control/test_tick_kernel.py) when the leg gives its IK
-constants (`LegKinematics.ik_constants`); the closure stays the reference, the path of other
-legs, and the one that raises the ValueError naming a foot point out of reach. The yaw error,
-PID and allocation before it stay Python: the PID's gains and state are public attributes that
-callers set between ticks. test/benchmarks/bench_controller.py times the tick.
+The tick after the allocation is one compiled kernel (pliobot_control/_tick_kernel.py,
+constants packed once per config): the gait phases, the trajectory (`trajectory.unit_shape`),
+the foot targets, the leg's IK and the limits (`driving.limit_rates`); its values are those of
+the plain oracle, test/control/reference_controller.py, to the last bit (test/control/
+test_controller.py, test_tick_kernel.py). A foot point out of the leg's reach comes back as the
+kernel's return code and is named by the leg's own `actuators_from_foot`, which raises the
+ValueError. The yaw error, PID and allocation before it stay Python: the PID's gains and state
+are public attributes that callers set between ticks. test/benchmarks/bench_controller.py times
+the tick.
 """
 
 from __future__ import annotations
@@ -189,12 +185,15 @@ class LocomotionController:
         self._commanded = list(self.neutral_actuators_m)
         self._record = None
         self._check_reach()
-        self._tick = _pair_tick(self.gait, self.trajectory, self.driving,
-                                float(config.control_period_s), self._neutral_x, self._neutral_y,
-                                float(config.lift_m), leg)
-        self._kernel, self._constants = _compiled_pair_tick(
-            self.gait, self.trajectory, self.driving, float(config.control_period_s),
-            self._neutral_x, self._neutral_y, float(config.lift_m), leg, self._tick is not None)
+        self._constants = tk.pack(self.gait.frequency_hz, float(config.control_period_s),
+                                  self.gait.offsets, self._neutral_x, self._neutral_y,
+                                  float(config.lift_m), self.driving.amplitude_limit_m,
+                                  self.driving.max_step_m, self.driving.inv_ts,
+                                  self.trajectory.constants, leg.ik_constants())
+        self._kernel = entry_point(tk.tick, 0.0, (0.0,) * 4, (0.0,) * 8, self._constants,
+                                   np.empty(tk.OUT_SIZE))
+        self._feet = entry_point(tk.foot_points, 0.0, (0.0,) * 4, self._constants,
+                                 np.empty(tk.OUT_SIZE))
         self.reset()
 
     def _check_reach(self) -> None:
@@ -229,19 +228,13 @@ class LocomotionController:
         record = self._record
         if record is None or record.__class__ is TickRecord:
             return record
-        if len(record) == 8:  # the compiled tick's: its output array
-            t_s, error, u, steps, out, n_amp, n_rate, saturated = record
-            values = out.tolist()
-            phases = tuple(values[tk.O_PHASES:tk.O_PHASES + 4])
-            xs, ys = values[tk.O_XS:tk.O_XS + 4], values[tk.O_YS:tk.O_YS + 4]
-            targets = values[tk.O_TARGETS:tk.O_TARGETS + 8]
-            commanded = values[tk.O_COMMANDED:tk.O_COMMANDED + 8]
-        else:
-            (t_s, error, u, steps, phases, xs, ys, targets, commanded, n_amp, n_rate,
-             saturated) = record
-        self._record = record = TickRecord(t_s, error, u, steps, phases, tuple(zip(xs, ys)),
-                                           tuple(targets), tuple(commanded), n_amp, n_rate,
-                                           saturated)
+        t_s, error, u, steps, out, n_amp, n_rate, saturated = record
+        values = out.tolist()
+        xs, ys = values[tk.O_XS:tk.O_XS + 4], values[tk.O_YS:tk.O_YS + 4]
+        self._record = record = TickRecord(
+            t_s, error, u, steps, tuple(values[tk.O_PHASES:tk.O_PHASES + 4]), tuple(zip(xs, ys)),
+            tuple(values[tk.O_TARGETS:tk.O_TARGETS + 8]),
+            tuple(values[tk.O_COMMANDED:tk.O_COMMANDED + 8]), n_amp, n_rate, saturated)
         return record
 
     @last.setter
@@ -287,51 +280,35 @@ class LocomotionController:
         return np.array(rates)
 
     def foot_targets(self, t_s: float, steps_m: Sequence[float]):
-        """Leg-frame foot targets at time t_s for step amplitudes (4,): (phases, xs, ys)."""
-        phases = self.gait.phases(t_s)
-        shape = self.trajectory.shape
-        lift = self.config.lift_m
-        nx, ny = self._neutral_x, self._neutral_y
-        xs = [0.0] * 4
-        ys = [0.0] * 4
-        cache: dict[float, tuple[float, float]] = {}
-        for i in range(4):
-            phase = phases[i]
-            f = cache.get(phase)
-            if f is None:  # legs of a gait pair share a phase: evaluate it once
-                f = cache[phase] = shape(phase)
-            xs[i] = nx + steps_m[i] * f[0]
-            ys[i] = ny + lift * f[1]
-        return phases, xs, ys
+        """Leg-frame foot targets at time t_s for step amplitudes (4,): (phases, xs, ys), the
+        tick kernel's (`_tick_kernel.foot_points`)."""
+        out = np.empty(tk.OUT_SIZE)
+        self._feet(float(t_s), tuple(float(s) for s in steps_m), self._constants, out)
+        values = out.tolist()
+        return (tuple(values[tk.O_PHASES:tk.O_PHASES + 4]), values[tk.O_XS:tk.O_XS + 4],
+                values[tk.O_YS:tk.O_YS + 4])
 
     def _drive(self, t_s, steps, actuator_positions_m, error, u, saturated) -> np.ndarray:
         if actuator_positions_m is None:
             current = self._commanded
         else:
             current = self._positions(actuator_positions_m, None)
-        kernel = self._kernel
-        if kernel is not None:
-            out = np.empty(tk.OUT_SIZE)
-            n_amp, n_rate = kernel(t_s, steps, tuple(current), self._constants, out)
-            if n_amp >= 0:
-                self._commanded = out[tk.O_COMMANDED:tk.O_COMMANDED + 8].tolist()
-                self.t_s = t_s
-                self._record = (t_s, error, u, steps, out, n_amp, n_rate, saturated)
-                return out[tk.O_RATES:tk.O_RATES + 8].copy()
-            # a foot point out of reach: the Python tick below raises the ValueError naming
-            # it (the same arithmetic; were the two ever to disagree, the Python tick decides)
-        tick = self._tick
-        if tick is None:  # a leg without `scalar_ik`: the modules one by one
-            phases, xs, ys = self.foot_targets(t_s + self.config.control_period_s, steps)
-            targets = self.driving.actuator_targets(xs, ys)
-            rates, commanded, n_amp, n_rate = self.driving.limit(targets, current)
-        else:
-            phases, xs, ys, targets, rates, commanded, n_amp, n_rate = tick(t_s, steps, current)
-        self._commanded = commanded
+        out = np.empty(tk.OUT_SIZE)
+        n_amp, n_rate = self._kernel(t_s, steps, tuple(current), self._constants, out)
+        if n_amp < 0:
+            self._out_of_reach(-1 - n_amp, out)
+        self._commanded = out[tk.O_COMMANDED:tk.O_COMMANDED + 8].tolist()
         self.t_s = t_s
-        self._record = (t_s, error, u, steps, phases, xs, ys, targets, commanded, n_amp, n_rate,
-                        saturated)
-        return np.array(rates)
+        self._record = (t_s, error, u, steps, out, n_amp, n_rate, saturated)
+        return out[tk.O_RATES:tk.O_RATES + 8].copy()
+
+    def _out_of_reach(self, leg_index: int, out: np.ndarray) -> None:
+        """Raise the ValueError naming leg `leg_index`'s foot point, which the kernel found out
+        of reach: the leg's own IK raises it."""
+        x, y = float(out[tk.O_XS + leg_index]), float(out[tk.O_YS + leg_index])
+        self.leg.actuators_from_foot(x, y)
+        raise ValueError(f"foot point (x, y) = ({x!r}, {y!r}) m of leg {leg_index + 1} is out "
+                         f"of the tick kernel's reach")
 
     @staticmethod
     def _positions(positions, default) -> list[float]:
@@ -344,88 +321,3 @@ class LocomotionController:
         if len(values) != 8:
             raise ValueError(f"actuator_positions_m must have 8 values, got {len(values)}")
         return values
-
-
-def _pairs(gait: Gait):
-    """((offset a, offset b), (legs of a, then of b, 0-based)) of a gait of two pairs of legs
-    sharing a phase offset, in the order the offsets first appear; None for any other gait."""
-    offsets = gait.offsets
-    distinct = sorted(set(offsets), key=offsets.index)
-    if len(distinct) != 2 or any(offsets.count(o) != 2 for o in distinct):
-        return None
-    return tuple(distinct), tuple(i for o in distinct for i in range(4) if offsets[i] == o)
-
-
-def _pair_tick(gait: Gait, trajectory: UnitTrajectory, driving: DrivingSignals, ts: float,
-               neutral_x: float, neutral_y: float, lift: float, leg):
-    """One tick for a gait of two pairs, as a closure over its constants, or None if the leg has
-    no `scalar_ik` or the gait is not two pairs of legs (the controller then calls the modules).
-
-    `tick(t_s, steps, current) -> (phases, xs, ys, targets, rates, commanded, n_amp, n_rate)`:
-    `Gait.phases` at t_s + Ts, `UnitTrajectory.shape` once per pair (a pair shares its phase),
-    the foot targets of `LocomotionController.foot_targets`, the IK once per distinct foot point
-    (the legs of a pair share a point when their steps give the same x; as the memo of
-    `DrivingSignals.actuator_targets`, an equal point gives the same displacements), then
-    `DrivingSignals.limit`. Same operations, same order, so the same bits."""
-    ik = getattr(leg, "scalar_ik", None)
-    pairs = _pairs(gait)
-    if ik is None or pairs is None:
-        return None
-    (offset_a, offset_b), (a0, a1, b0, b1) = pairs
-    # leg i's two displacements go to targets[2i], targets[2i + 1]
-    order = [0] * 4
-    for slot, leg_index in enumerate((a0, a1, b0, b1)):
-        order[leg_index] = slot
-    frequency = gait.frequency_hz
-    shape = trajectory.shape
-    nx, ny = neutral_x, neutral_y
-    limit = driving.limit
-
-    def tick(t_s, steps, current):
-        base = frequency * (t_s + ts)
-        phase_a = (base + offset_a) % 1.0
-        phase_b = (base + offset_b) % 1.0
-        fx, fy = shape(phase_a)
-        y_a = ny + lift * fy
-        x_a0 = nx + steps[a0] * fx
-        x_a1 = nx + steps[a1] * fx
-        p_a0 = ik(x_a0, y_a)
-        p_a1 = p_a0 if x_a1 == x_a0 else ik(x_a1, y_a)
-        fx, fy = shape(phase_b)
-        y_b = ny + lift * fy
-        x_b0 = nx + steps[b0] * fx
-        x_b1 = nx + steps[b1] * fx
-        p_b0 = ik(x_b0, y_b)
-        p_b1 = p_b0 if x_b1 == x_b0 else ik(x_b1, y_b)
-        by_slot = ((phase_a, x_a0, y_a, p_a0), (phase_a, x_a1, y_a, p_a1),
-                   (phase_b, x_b0, y_b, p_b0), (phase_b, x_b1, y_b, p_b1))
-        legs = [by_slot[slot] for slot in order]
-        targets = [p for leg_values in legs for p in leg_values[3]]
-        rates, commanded, n_amplitude, n_rate = limit(targets, current)
-        phases = (legs[0][0], legs[1][0], legs[2][0], legs[3][0])
-        xs = [legs[0][1], legs[1][1], legs[2][1], legs[3][1]]
-        ys = [legs[0][2], legs[1][2], legs[2][2], legs[3][2]]
-        return phases, xs, ys, targets, rates, commanded, n_amplitude, n_rate
-
-    return tick
-
-
-def _compiled_pair_tick(gait: Gait, trajectory: UnitTrajectory, driving: DrivingSignals,
-                        ts: float, neutral_x: float, neutral_y: float, lift: float, leg,
-                        has_pair_tick: bool):
-    """`_pair_tick`'s closure compiled (pliobot_control/_tick_kernel.py): (the kernel's entry,
-    its constants array), or (None, None) if there is no pair tick or the leg gives no
-    `ik_constants()` (the controller then calls the closure). The constants are the closure's,
-    packed once: the kernel is called as `kernel(t_s, steps, tuple(current), constants, out)`
-    with `steps` a tuple of 4 numbers and `out` a float64 array of tk.OUT_SIZE."""
-    ik_constants = getattr(leg, "ik_constants", None)
-    if not has_pair_tick or ik_constants is None:
-        return None, None
-    distinct, legs = _pairs(gait)
-    constants = tk.pack(gait.frequency_hz, ts, distinct, legs, neutral_x, neutral_y, lift,
-                        driving.amplitude_limit_m, driving.max_step_m, driving.inv_ts,
-                        trajectory.kind == "quintic", *trajectory.pieces,
-                        ik_constants())
-    kernel = entry_point(tk.pair_tick, 0.0, (0.0,) * 4, (0.0,) * 8, constants,
-                         np.empty(tk.OUT_SIZE))
-    return kernel, constants

@@ -5,11 +5,17 @@ limit (each target within +-amplitude_limit_m, the actuator's stroke around its 
 rate = (target - current) / Ts; rate limit to +-rate_limit_m_per_s. The position the limited rate
 reaches after one tick, `current + rate Ts`, is returned as the commanded position: a controller
 that has no measured positions uses it as the next tick's "current".
+
+The limits are one compiled function, `limit_rates` (numba, IEEE-strict): the controller's tick
+kernel calls it (pliobot_control/_tick_kernel.py) and Python through `DrivingSignals.limit`.
 """
 
 from __future__ import annotations
 
 from typing import Protocol, Sequence
+
+import numpy as np
+from numba import njit
 
 
 class LegIK(Protocol):
@@ -57,28 +63,43 @@ class DrivingSignals:
         return out
 
     def limit(self, targets_m: Sequence[float], current_m: Sequence[float]):
-        """Amplitude- then rate-limit: -> (rates m/s list, commanded positions list,
-        amplitude_limited count, rate_limited count)."""
-        stroke = self.amplitude_limit_m
-        max_step = self.max_step_m
-        inv_ts = self.inv_ts
-        rates = []
-        commanded = []
-        n_amplitude = n_rate = 0
-        for target, current in zip(targets_m, current_m):
-            if target > stroke:
-                target = stroke
-                n_amplitude += 1
-            elif target < -stroke:
-                target = -stroke
-                n_amplitude += 1
-            delta = target - current
-            if delta > max_step:
-                delta = max_step
-                n_rate += 1
-            elif delta < -max_step:
-                delta = -max_step
-                n_rate += 1
-            rates.append(delta * inv_ts)
-            commanded.append(current + delta)
-        return rates, commanded, n_amplitude, n_rate
+        """Amplitude- then rate-limit (`limit_rates`): -> (rates m/s list, commanded positions
+        list, amplitude_limited count, rate_limited count)."""
+        current = np.array(current_m, dtype=float)
+        targets = np.array(targets_m, dtype=float)
+        n = current.shape[0]
+        if targets.shape != (n,):
+            raise ValueError(f"targets_m has {targets.size} values, current_m {n}")
+        out = np.empty(2 * n)
+        n_amplitude, n_rate = limit_rates(targets, 0, current, self.amplitude_limit_m,
+                                          self.max_step_m, self.inv_ts, out, 0, n)
+        return out[:n].tolist(), out[n:].tolist(), n_amplitude, n_rate
+
+
+@njit(cache=True)
+def limit_rates(targets, t, current, stroke, max_step, inv_ts, out, r, c):
+    """For each actuator m of `current` (its position): its target targets[t + m] clamped to
+    +-stroke, then the step to it clamped to +-max_step (the rate limit times Ts); the rate
+    (step / Ts, as step * inv_ts) into out[r + m], the position it reaches (current + step) into
+    out[c + m]. Returns (amplitude-limited count, rate-limited count)."""
+    n_amplitude = 0
+    n_rate = 0
+    for m in range(len(current)):
+        target = targets[t + m]
+        if target > stroke:
+            target = stroke
+            n_amplitude += 1
+        elif target < -stroke:
+            target = -stroke
+            n_amplitude += 1
+        position = current[m]
+        delta = target - position
+        if delta > max_step:
+            delta = max_step
+            n_rate += 1
+        elif delta < -max_step:
+            delta = -max_step
+            n_rate += 1
+        out[r + m] = delta * inv_ts
+        out[c + m] = position + delta
+    return n_amplitude, n_rate

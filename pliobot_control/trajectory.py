@@ -17,6 +17,14 @@ twice a cycle: four feet down at every exchange, which the paper's trajectories 
 Every piece has the form `a + b * shape((phase - p0) / (p1 - p0))` with shape the quintic
 `q(s) = 10 s^3 - 15 s^4 + 6 s^5` or the cycloid `c(s) = s - sin(2 pi s) / (2 pi)`, so time
 derivatives are exact: `d^n/dt^n = b * shape^(n)(s) / ((p1 - p0) T)^n`.
+
+One compiled function evaluates it: `unit_shape(phase, order, k, o)` (numba, IEEE-strict: no
+fastmath, sin from libm as in CPython's math module) gives the offset per unit step and unit
+lift, or its `order`-th derivative per unit period, from a trajectory's constants `k[o:o +
+T_SIZE]` (`constants`, offsets T_* below). The controller's tick kernel calls it
+(pliobot_control/_tick_kernel.py, the constants inside its own array); Python calls it through
+`UnitTrajectory.shape` and, for arrays, through `unit_shapes` (a compiled loop over it) behind
+`foot_offset`, `foot_velocity`, `foot_acceleration` and `foot_offset_derivative`.
 """
 
 from __future__ import annotations
@@ -24,6 +32,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 KINDS = ("quintic", "cycloid")
 SWING_END_PHASE = 0.5
@@ -31,27 +40,16 @@ SWING_END_PHASE = 0.5
 
 _TWO_PI = 2.0 * math.pi
 
-
-def _q(s, order):
-    """Quintic blend q(s) = 10 s^3 - 15 s^4 + 6 s^5 and its first two derivatives."""
-    if order == 0:
-        return s * s * s * (10.0 + s * (-15.0 + 6.0 * s))
-    if order == 1:
-        return 30.0 * s * s * (1.0 - s) * (1.0 - s)
-    if order == 2:
-        return 60.0 * s * (1.0 - s) * (1.0 - 2.0 * s)
-    raise ValueError(f"derivative order {order} not provided (0, 1 or 2)")
-
-
-def _c_np(s, order):
-    """Cycloid c(s) = s - sin(2 pi s)/(2 pi) and its first two derivatives (numpy)."""
-    if order == 0:
-        return s - np.sin(_TWO_PI * s) / _TWO_PI
-    if order == 1:
-        return 1.0 - np.cos(_TWO_PI * s)
-    if order == 2:
-        return _TWO_PI * np.sin(_TWO_PI * s)
-    raise ValueError(f"derivative order {order} not provided (0, 1 or 2)")
+# A trajectory's constants (`constants`): the blend, then per axis its pieces
+# (p1, p0, 1 / width, a, b), walked in order (the first with phase < p1), x's a centred (a - 1/2)
+T_QUINTIC = 0        # 1.0 quintic blend, 0.0 cycloid
+T_X_COUNT = 1        # number of x pieces
+T_Y_COUNT = 2        # number of y pieces
+PIECE_SIZE = 5
+MAX_PIECES = 4
+T_X = 3              # x pieces, PIECE_SIZE each, MAX_PIECES at most
+T_Y = T_X + PIECE_SIZE * MAX_PIECES
+T_SIZE = T_Y + PIECE_SIZE * MAX_PIECES
 
 
 def _segments(kind: str, retraction_ratio: float, swing_fraction: float = SWING_END_PHASE):
@@ -82,17 +80,74 @@ def _segments(kind: str, retraction_ratio: float, swing_fraction: float = SWING_
     return rescaled(x), rescaled(y)
 
 
-def _piecewise(phase, segments, shape, order, centre):
-    out = np.zeros_like(phase)
-    for p0, p1, a, b in segments:
-        width = p1 - p0
-        mask = (phase >= p0) & (phase < p1)
-        s = (phase[mask] - p0) / width
-        value = b * shape(s, order) / width**order
+def constants(kind="quintic", retraction_ratio=0.275, swing_fraction=SWING_END_PHASE
+              ) -> np.ndarray:
+    """The constants (T_SIZE,) float64 that `unit_shape` reads for a trajectory."""
+    _check(kind, retraction_ratio, swing_fraction)
+    x, y = _segments(kind, retraction_ratio, swing_fraction)
+    k = np.zeros(T_SIZE)
+    k[T_QUINTIC] = 1.0 if kind == "quintic" else 0.0
+    k[T_X_COUNT], k[T_Y_COUNT] = len(x), len(y)
+    for base, pieces, centre in ((T_X, x, 0.5), (T_Y, y, 0.0)):
+        for j, (p0, p1, a, b) in enumerate(pieces):
+            k[base + PIECE_SIZE * j:base + PIECE_SIZE * (j + 1)] = (p1, p0, 1.0 / (p1 - p0),
+                                                                    a - centre, b)
+    return k
+
+
+@njit(cache=True)
+def _blend(s, order, quintic):
+    """The quintic q(s) or the cycloid c(s), or its first or second derivative in s."""
+    if quintic:
         if order == 0:
-            value = value + a - centre
-        out[mask] = value
-    return out
+            return s * s * s * (10.0 + s * (-15.0 + 6.0 * s))
+        if order == 1:
+            return 30.0 * s * s * (1.0 - s) * (1.0 - s)
+        return 60.0 * s * (1.0 - s) * (1.0 - 2.0 * s)
+    if order == 0:
+        return s - math.sin(_TWO_PI * s) / _TWO_PI
+    if order == 1:
+        return 1.0 - math.cos(_TWO_PI * s)
+    return _TWO_PI * math.sin(_TWO_PI * s)
+
+
+@njit(cache=True)
+def _axis(phase, order, k, base, count, quintic):
+    """One axis: the first piece with phase < p1, `a + b blend(s)` (a flat piece, b == 0, gives
+    a) or its derivative `b blend^(order)(s) / width^order`; 0.0 past the last piece."""
+    for j in range(count):
+        o = base + PIECE_SIZE * j
+        if phase < k[o]:
+            b = k[o + 4]
+            if not b:
+                return k[o + 3] if order == 0 else 0.0
+            inv = k[o + 2]
+            s = (phase - k[o + 1]) * inv
+            if order == 0:
+                return k[o + 3] + b * _blend(s, 0, quintic)
+            if order == 1:
+                return b * _blend(s, 1, quintic) * inv
+            return b * _blend(s, 2, quintic) * inv * inv
+    return 0.0
+
+
+@njit(cache=True)
+def unit_shape(phase, order, k, o):
+    """(fx, fy) at `phase` (wrapped into [0, 1) by Python's float %) for the trajectory whose
+    constants start at k[o]: the centred offset per unit step and unit lift (`order` 0), or its
+    first or second derivative in time per unit period (`order` 1, 2)."""
+    phase = phase % 1.0
+    quintic = k[o + T_QUINTIC] != 0.0
+    fx = _axis(phase, order, k, o + T_X, int(k[o + T_X_COUNT]), quintic)
+    fy = _axis(phase, order, k, o + T_Y, int(k[o + T_Y_COUNT]), quintic)
+    return fx, fy
+
+
+@njit(cache=True)
+def unit_shapes(phases, order, k, fx, fy):
+    """`unit_shape` over a 1-d array of phases, into the arrays fx, fy of its length."""
+    for i in range(phases.shape[0]):
+        fx[i], fy[i] = unit_shape(phases[i], order, k, 0)
 
 
 def _check(kind, retraction_ratio, swing_fraction=SWING_END_PHASE):
@@ -117,17 +172,16 @@ def foot_offset_derivative(phase, step_m, order=0, period_s=1.0, kind="quintic",
     Returns:
         (dx, dy) arrays of the broadcast shape (0-d arrays for scalar inputs).
     """
-    _check(kind, retraction_ratio, swing_fraction)
-    phase = np.mod(np.asarray(phase, dtype=float), 1.0)
-    step = np.asarray(step_m, dtype=float)
-    phase, step = np.broadcast_arrays(phase, step)
-    x_seg, y_seg = _segments(kind, retraction_ratio, swing_fraction)
-    shape = _q if kind == "quintic" else _c_np
-    flat = phase.reshape(-1)
-    fx = _piecewise(flat, x_seg, shape, order, 0.5).reshape(phase.shape)
-    fy = _piecewise(flat, y_seg, shape, order, 0.0).reshape(phase.shape)
+    if order not in (0, 1, 2):
+        raise ValueError(f"derivative order {order} not provided (0, 1 or 2)")
+    k = constants(kind, retraction_ratio, swing_fraction)
+    phase, step = np.broadcast_arrays(np.asarray(phase, dtype=float),
+                                      np.asarray(step_m, dtype=float))
+    flat = np.ascontiguousarray(phase).reshape(-1)
+    fx, fy = np.empty_like(flat), np.empty_like(flat)
+    unit_shapes(flat, order, k, fx, fy)
     scale = 1.0 / period_s**order
-    return step * fx * scale, lift_m * fy * scale
+    return step * fx.reshape(phase.shape) * scale, lift_m * fy.reshape(phase.shape) * scale
 
 
 def foot_offset(phase, step_m, kind="quintic", lift_m=1e-3, retraction_ratio=0.275,
@@ -158,59 +212,19 @@ def swing_instants(swing_fraction=SWING_END_PHASE) -> tuple[float, ...]:
 
 
 class UnitTrajectory:
-    """Scalar fast path: the offset per unit step and unit lift, with plain floats.
+    """A trajectory's offset per unit step and unit lift at one phase, as plain floats.
 
-    `shape(phase) -> (fx, fy)` with `dx = S * fx`, `dy = h * fy` (x is linear in S). Used by the
-    controller, whose 4-leg tick is cheaper in `math` than in small numpy arrays. `shape` is a
-    closure over the pieces with the blend (quintic or cycloid) written inline: the same
-    operations, in the same order, as `_q(s, 0)` and `_c_np(s, 0)` on each piece (with `math.sin`).
+    `shape(phase) -> (fx, fy)` with `dx = S * fx`, `dy = h * fy` (x is linear in S):
+    `unit_shape` on this trajectory's `constants` (T_SIZE,), which the controller's tick
+    kernel copies into its own constants array.
     """
 
-    __slots__ = ("kind", "_x", "_y", "shape")
+    __slots__ = ("kind", "constants")
 
     def __init__(self, kind="quintic", retraction_ratio=0.275, swing_fraction=SWING_END_PHASE):
-        _check(kind, retraction_ratio, swing_fraction)
         self.kind = kind
-        x, y = _segments(kind, retraction_ratio, swing_fraction)
-        # store (p1, p0, 1/width, a, b); the lookup walks pieces in order, ending at phase 1
-        self._x = tuple((p1, p0, 1.0 / (p1 - p0), a - 0.5, b) for p0, p1, a, b in x)
-        self._y = tuple((p1, p0, 1.0 / (p1 - p0), a, b) for p0, p1, a, b in y)
-        self.shape = _unit_shape(kind == "quintic", self._x, self._y)
+        self.constants = constants(kind, retraction_ratio, swing_fraction)
 
-    @property
-    def pieces(self) -> tuple[tuple, tuple]:
-        """The x and y pieces `shape` walks, each (p1, p0, 1 / width, a, b) (x's a centred),
-        for a compiled copy of it (pliobot_control/_tick_kernel.py)."""
-        return self._x, self._y
-
-
-def _unit_shape(quintic: bool, x_pieces, y_pieces):
-    """`shape(phase) -> (fx, fy)` at phase (wrapped into [0, 1)) for pieces (p1, p0, 1/width, a, b)."""
-    sin, two_pi = math.sin, _TWO_PI
-
-    def shape(phase: float) -> tuple[float, float]:
+    def shape(self, phase: float) -> tuple[float, float]:
         """(fx, fy) at phase (wrapped into [0, 1))."""
-        phase = phase % 1.0
-        fx = fy = 0.0
-        for p1, p0, inv, a, b in x_pieces:
-            if phase < p1:
-                s = (phase - p0) * inv
-                if quintic:
-                    fx = a + b * (s * s * s * (10.0 + s * (-15.0 + 6.0 * s)))
-                else:
-                    fx = a + b * (s - sin(two_pi * s) / two_pi)
-                break
-        for p1, p0, inv, a, b in y_pieces:
-            if phase < p1:
-                if not b:
-                    fy = a
-                else:
-                    s = (phase - p0) * inv
-                    if quintic:
-                        fy = a + b * (s * s * s * (10.0 + s * (-15.0 + 6.0 * s)))
-                    else:
-                        fy = a + b * (s - sin(two_pi * s) / two_pi)
-                break
-        return fx, fy
-
-    return shape
+        return unit_shape(float(phase), 0, self.constants, 0)

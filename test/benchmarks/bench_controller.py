@@ -26,8 +26,9 @@ A script, not a test (not collected; prints, never asserts a time).
    calls on its own robot). A baseline commit is timed from a checkout of it, for example
    `git worktree add ../base <commit>` and `--tree base=../base`.
 3. `--counts`: the math-module and IK calls per tick in this tree, and a hand count of the
-   multiplies from the source. They are counted on the Python closure (controller._pair_tick),
-   the compiled tick's reference: the kernel makes the same calls, in libm, out of sight.
+   multiplies from the source. They are counted on the plain-Python oracle
+   (test/control/reference_controller.py), whose tick makes the compiled tick's calls in the
+   same order (the kernel makes them in libm, out of sight).
 """
 
 from __future__ import annotations
@@ -46,14 +47,14 @@ import tempfile
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
-if str(REPO) not in sys.path:
-    sys.path.insert(0, str(REPO))
+for _path in (REPO, REPO / "test" / "control"):
+    if str(_path) not in sys.path:
+        sys.path.insert(0, str(_path))
 
 import numpy as np  # noqa: E402
 
-import pliobot_control.pid as pid_module  # noqa: E402
-import pliobot_control.trajectory as trajectory_module  # noqa: E402
 import pliobot_sim.model.kinematics as kinematics_module  # noqa: E402
+import reference_controller  # noqa: E402
 from pliobot_control.controller import ControllerConfig, LocomotionController  # noqa: E402
 from pliobot_control.lab.core_loop import run_core  # noqa: E402
 from pliobot_control.scenario import load_scenario  # noqa: E402
@@ -270,34 +271,29 @@ class CountingMath:
 
 
 def count_one_tick(gait: str, trajectory: str, ticks: int = 200):
-    """Average math calls and IK calls per tick over `ticks` closed-loop ticks. The counting
-    stand-in is in place before the leg and controller are built: their closures bind the math
-    functions when they are made."""
+    """Average math calls and IK calls per tick over `ticks` closed-loop ticks of the oracle
+    (reference_controller.ReferenceController, the tick in the kernel's order, with its memo)."""
     counter = CountingMath()
-    modules = (kinematics_module, pid_module, trajectory_module)
-    saved = [m.math for m in modules]
+    saved_math, saved_ik = reference_controller.math, reference_controller._ik
+    ik_calls = [0]
+
+    def counting_ik(leg, x, y):
+        ik_calls[0] += 1
+        return saved_ik(leg, x, y)
+
     t = [k * 1e-3 for k in range(ticks)]
     try:
-        for m in modules:
-            m.math = counter
-        leg = kinematics_module.LegKinematics.from_config()
-        ik_calls = [0]
-        scalar_ik = leg.scalar_ik
-
-        def counting_ik(x, y):
-            ik_calls[0] += 1
-            return scalar_ik(x, y)
-        leg.scalar_ik = counting_ik
-        leg.ik_constants = None   # no compiled tick: count its reference, the Python closure
-        controller = LocomotionController(ControllerConfig.from_config(gait=gait,
-                                                                       trajectory=trajectory), leg)
+        reference_controller.math = counter
+        reference_controller._ik = counting_ik
+        controller = reference_controller.ReferenceController(
+            ControllerConfig.from_config(gait=gait, trajectory=trajectory),
+            kinematics_module.LegKinematics.from_config())
         counter.counts.clear()
         ik_calls[0] = 0
         for k in range(ticks):
             controller.update(t[k], 0.05 * math.sin(3.0 * t[k]), 0.2 if k > ticks // 2 else 0.0)
     finally:
-        for m, original in zip(modules, saved):
-            m.math = original
+        reference_controller.math, reference_controller._ik = saved_math, saved_ik
     return {k: v / ticks for k, v in sorted(counter.counts.items())}, ik_calls[0] / ticks
 
 
@@ -307,7 +303,7 @@ HAND_COUNT = [
     ("PID.update (Eq. 47)", "4 mul + 1 div", 5),
     ("allocation (Eq. 48)", "1 div (u / eta), 2 add, 4 compare", 1),
     ("gait phases", "1 mul + 2 mod (one per pair)", 1),
-    ("UnitTrajectory.shape, per pair (2 per tick)", "<= 14 mul + 1 mod (x and y quintic pieces)", 28),
+    ("trajectory.unit_shape, per group (2 per tick)", "<= 14 mul + 1 mod (x and y quintic pieces)", 28),
     ("foot targets, 4 legs", "4 mul (S fx) + 2 mul (h fy, one per pair)", 6),
     ("leg IK, per call (LegKinematics.scalar_ik)", "21 mul + 1 div", None),
     ("limits, 8 actuators", "8 mul (delta / Ts as delta * (1/Ts))", 8),

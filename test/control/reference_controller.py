@@ -1,13 +1,20 @@
-"""The tests' oracle for the controller core: the plain-Python tick as it stood before the fused one.
+"""The tests' oracle for the controller core: the tick in plain Python, beside the compiled one.
 
 `ReferenceController(config, leg)` answers `update`, `update_open_loop` and `hold_neutral` with the
 arithmetic of the straightforward implementation, step by step as docs/design.md 5.2-5.7 writes it:
 Eq. 49's wrap, Eq. 47's PID (its own copy), Eq. 48's allocation, the gait's phases, the unit
-trajectory's pieces (Eqs. 44-46), the leg's closed-form inverse kinematics (one call per foot, its
-own copy of the scalar formula, reading only the leg's link lengths, angles, actuator lines and
-branch signs) and the amplitude and rate limits. Nothing here is shared with
-pliobot_control.controller's tick, so a test that replays one sequence of states through both and
-finds the rates equal to the last bit shows that the fused tick kept the order of every operation.
+trajectory's pieces (Eqs. 44-46), the leg's closed-form inverse kinematics (its own copy of the
+scalar formula, reading only the leg's link lengths, angles, actuator lines and branch signs) and
+the amplitude and rate limits (`limit`). `ReferenceController.tick` is the controller's tick after
+the allocation with every internal value (phases, feet, IK displacements, rates, commanded
+positions, limit counts), in the kernel's order: legs grouped by phase offset (groups in the
+order their offsets first appear), the shape once per group and the IK once per distinct foot
+point of a group (a memo that changes no value, kept so that its call counts are the kernel's:
+test/benchmarks/bench_controller.py --counts). Nothing here is shared with
+pliobot_control.controller's tick kernel (pliobot_control/_tick_kernel.py,
+trajectory.unit_shape, driving.limit_rates), so a test that replays one sequence of states
+through both and finds the rates equal to the last bit shows that the kernel kept the order of
+every operation.
 """
 
 from __future__ import annotations
@@ -55,13 +62,21 @@ def _clamp(step, max_step):
     return max_step if step > max_step else (-max_step if step < -max_step else step)
 
 
+class FootOutOfReach(ValueError):
+    """The oracle's IK refusing foot point (x, y), which it keeps as `point`."""
+
+    def __init__(self, message, x, y):
+        super().__init__(message)
+        self.point = (x, y)
+
+
 def _ik(leg, x, y):
     """The leg's scalar IK, written out: foot (x, y) -> (P1, P2)."""
     l1, ll, lm, ln = leg._l1, leg._lleg, leg._lm, leg._ln
     elbow = leg._s[0]
     c = (x * x + y * y - l1 * l1 - ll * ll) / (2.0 * l1 * ll)
     if not -1.0 <= c <= 1.0:
-        raise ValueError(f"foot point (x, y) = ({x!r}, {y!r}) m is out of the leg's reach")
+        raise FootOutOfReach(f"foot point (x, y) = ({x!r}, {y!r}) m is out of the leg's reach", x, y)
     delta = elbow * math.acos(c)
     theta1 = math.atan2(y, x) - math.atan2(-ll * math.sin(delta), l1 + ll * math.cos(delta))
     theta2 = theta1 - delta
@@ -73,9 +88,25 @@ def _ik(leg, x, y):
         b = wx * leg._uf[2 * i] + wy * leg._uf[2 * i + 1]
         disc = b * b - (wx * wx + wy * wy - ln * ln)
         if disc < 0.0:
-            raise ValueError(f"foot point (x, y) = ({x!r}, {y!r}) m is out of reach of actuator {i + 1}")
+            raise FootOutOfReach(f"foot point (x, y) = ({x!r}, {y!r}) m is out of reach of "
+                                 f"actuator {i + 1}", x, y)
         out.append(-b + leg._s[3 + i] * math.sqrt(disc))
     return out[0], out[1]
+
+
+def limit(targets, current, stroke, max_step, inv_ts):
+    """The amplitude limit (each target within +-stroke), then the rate limit (each step within
+    +-max_step): (rates, commanded, amplitude-limited count, rate-limited count)."""
+    rates, commanded = [], []
+    n_amplitude = n_rate = 0
+    for target, now in zip(targets, current):
+        n_amplitude += target > stroke or target < -stroke
+        step = min(max(target, -stroke), stroke) - now
+        n_rate += step > max_step or step < -max_step
+        delta = min(max(step, -max_step), max_step)
+        rates.append(delta * inv_ts)
+        commanded.append(now + delta)
+    return rates, commanded, n_amplitude, n_rate
 
 
 class ReferenceController:
@@ -84,6 +115,7 @@ class ReferenceController:
     def __init__(self, config, leg):
         self.config, self.leg = config, leg
         self.offsets = GAIT_OFFSETS[config.gait]
+        self.lift = config.lift_m
         x, y = _segments(config.trajectory, config.retraction_ratio, config.swing_fraction)
         self.x_pieces = tuple((p1, p0, 1.0 / (p1 - p0), a - 0.5, b) for p0, p1, a, b in x)
         self.y_pieces = tuple((p1, p0, 1.0 / (p1 - p0), a, b) for p0, p1, a, b in y)
@@ -129,23 +161,40 @@ class ReferenceController:
     def hold_neutral(self, t_s, positions=None):
         return self._limit(self.neutral, positions)
 
-    def _drive(self, t_s, steps, positions):
+    def tick(self, t_s, steps, current):
+        """The tick after the allocation: -> (phases, xs, ys, targets, rates, commanded, n_amp,
+        n_rate) for steps (4,) and positions `current` (8,); FootOutOfReach for the first foot
+        point (in the kernel's order) out of reach."""
         base = self.config.frequency_hz * (t_s + self.ts)
-        targets = []
-        for i in range(4):
-            fx, fy = self.shape((base + self.offsets[i]) % 1.0)
-            targets += _ik(self.leg, self.nx + steps[i] * fx, self.ny + self.config.lift_m * fy)
-        return self._limit(targets, positions)
+        offsets = self.offsets
+        order = sorted(range(4), key=lambda i: offsets.index(offsets[i]))   # stable: by group
+        phases, xs, ys, targets = [0.0] * 4, [0.0] * 4, [0.0] * 4, [0.0] * 8
+        first = {}
+        for i in order:
+            if offsets[i] not in first:
+                first[offsets[i]] = i
+                phase = (base + offsets[i]) % 1.0
+                fx, fy = self.shape(phase)
+                y = self.ny + self.lift * fy
+            f = first[offsets[i]]
+            phases[i], xs[i], ys[i] = phase, self.nx + steps[i] * fx, y
+            if f != i and xs[i] == xs[f]:
+                targets[2 * i:2 * i + 2] = targets[2 * f:2 * f + 2]
+            else:
+                targets[2 * i:2 * i + 2] = _ik(self.leg, xs[i], ys[i])
+        rates, commanded, n_amp, n_rate = self.limit(targets, current)
+        return tuple(phases), xs, ys, targets, rates, commanded, n_amp, n_rate
+
+    def limit(self, targets, current):
+        return limit(targets, [float(p) for p in current], self.config.amplitude_limit_m,
+                     self.config.rate_limit_m_per_s * self.ts, 1.0 / self.ts)
+
+    def _drive(self, t_s, steps, positions):
+        current = list(self.commanded) if positions is None else [float(p) for p in positions]
+        _, _, _, _, rates, self.commanded, _, _ = self.tick(t_s, steps, current)
+        return np.array(rates)
 
     def _limit(self, targets, positions):
         current = list(self.commanded) if positions is None else [float(p) for p in positions]
-        stroke = self.config.amplitude_limit_m
-        max_step = self.config.rate_limit_m_per_s * self.ts
-        rates, commanded = [], []
-        for target, now in zip(targets, current):
-            target = min(max(target, -stroke), stroke)
-            delta = min(max(target - now, -max_step), max_step)
-            rates.append(delta * (1.0 / self.ts))
-            commanded.append(now + delta)
-        self.commanded = commanded
+        rates, self.commanded, _, _ = self.limit(targets, current)
         return np.array(rates)

@@ -15,6 +15,7 @@ from pliobot_control.trajectory import foot_offset
 from pliobot_msgs_py.params import ParameterError
 from pliobot_msgs_py.timing import TIMING
 from pliobot_sim.model import piezo
+from reference_controller import ReferenceController
 
 TS = 1e-3
 
@@ -347,7 +348,7 @@ def test_replace_config_keeps_pid_state_and_commanded_positions():
     np.testing.assert_array_equal(a.update(0.030, 0.0, 0.2), b.update(0.030, 0.0, 0.2))
 
 
-# -- the fused tick against the oracle (test/control/reference_controller.py) ------------------
+# -- the tick kernel against the oracle (test/control/reference_controller.py) ------------------
 
 def _replay(ctl, ref, rng, ticks, yaw_gain):
     """Feed both controllers one sequence of states, built as it goes: the actuators integrate the
@@ -399,28 +400,23 @@ def _replay(ctl, ref, rng, ticks, yaw_gain):
 @pytest.mark.parametrize("trajectory,swing_fraction", [("quintic", 0.5), ("cycloid", 0.5),
                                                        ("quintic", 0.3)])
 def test_rates_equal_the_oracle_to_the_last_bit(leg, gait, trajectory, swing_fraction):
-    """The fused tick against the plain-Python oracle over 2800 ticks of every mode: the same
+    """The tick kernel against the plain-Python oracle over 2800 ticks of every mode: the same
     rates bit for bit, and the same commanded positions, with the paper's limits, with a turn
     efficiency below 1 and a backward base step, and with a tight rate and stroke limit so that
     both limits act on many ticks."""
-    from reference_controller import ReferenceController
-
     rng = np.random.default_rng(18)
     for overrides in ({}, {"turn_efficiency": 0.37, "base_step_m": -0.7e-3},
                       {"rate_limit_m_per_s": 0.02, "stroke_fraction": 0.1}):
         config = ControllerConfig.from_config(gait=gait, trajectory=trajectory,
                                               swing_fraction=swing_fraction, **overrides)
         ctl, ref = LocomotionController(config, leg), ReferenceController(config, leg)
-        assert ctl._tick is not None   # the fused tick, not the modules' path
         rate_ticks, amplitude_ticks = _replay(ctl, ref, rng, 2800, yaw_gain=2.0)
         if "stroke_fraction" in overrides:
             assert rate_ticks > 100 and amplitude_ticks > 100
 
 
 def test_replace_config_mid_run_keeps_the_oracle(leg, config):
-    """New gains and steps between ticks: the fused tick is rebuilt for the new config."""
-    from reference_controller import ReferenceController
-
+    """New gains and steps between ticks: the kernel's constants are rebuilt for the new config."""
     rng = np.random.default_rng(5)
     ctl, ref = LocomotionController(config, leg), ReferenceController(config, leg)
     _replay(ctl, ref, rng, 300, yaw_gain=2.0)
@@ -434,22 +430,22 @@ def test_replace_config_mid_run_keeps_the_oracle(leg, config):
     _replay(ctl, fresh, rng, 300, yaw_gain=2.0)
 
 
-class _ModulesOnlyLeg:
-    """The leg behind the IK protocol only (no `scalar_ik`): the controller calls the modules."""
-
-    def __init__(self, leg):
-        self.neutral_foot_m = leg.neutral_foot_m
-        self.actuators_from_foot = leg.actuators_from_foot
-
-
 @pytest.mark.parametrize("gait", ["trot", "pace"])
-def test_a_leg_without_scalar_ik_gives_the_same_bits(leg, gait):
-    from reference_controller import ReferenceController
-
+def test_foot_targets_are_the_oracles(leg, gait):
+    """`foot_targets` (the kernel's foot points at t_s, which the lab ramps to) gives the
+    oracle's phases frac(f t_s + offset) and feet around the neutral point to the last bit."""
     config = ControllerConfig.from_config(gait=gait)
-    ctl = LocomotionController(config, _ModulesOnlyLeg(leg))
-    assert ctl._tick is None
-    _replay(ctl, ReferenceController(config, leg), np.random.default_rng(7), 700, 2.0)
+    ctl, ref = LocomotionController(config, leg), ReferenceController(config, leg)
+    rng = np.random.default_rng(11)
+    for t_s in np.concatenate([[0.0, 1e-3, 0.0125], rng.uniform(-1.0, 30.0, 300)]).tolist():
+        steps = tuple(rng.uniform(-config.max_step_m, config.max_step_m, 4).tolist())
+        phases, xs, ys = ctl.foot_targets(t_s, steps)
+        base = config.frequency_hz * t_s
+        want = [(base + offset) % 1.0 for offset in ref.offsets]
+        assert phases == tuple(want)
+        for i in range(4):
+            fx, fy = ref.shape(want[i])
+            assert (xs[i], ys[i]) == (ref.nx + steps[i] * fx, ref.ny + config.lift_m * fy)
 
 
 def test_tick_record_is_built_from_the_tick(leg, config):

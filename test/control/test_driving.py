@@ -1,4 +1,8 @@
-"""Driving signals: IK per foot, rate = (target - current) / Ts, amplitude and rate limits."""
+"""Driving signals: IK per foot, rate = (target - current) / Ts, amplitude and rate limits.
+
+The limits (driving.limit_rates, compiled, the tick kernel's too) against their closed forms and,
+to the last bit, against the plain-Python oracle's (test/control/reference_controller.limit).
+"""
 
 from __future__ import annotations
 
@@ -7,6 +11,7 @@ import pytest
 
 from pliobot_control.driving import DrivingSignals
 from pliobot_sim.model.kinematics import LegKinematics
+from reference_controller import limit
 
 TS = 1e-3
 AMPLITUDE = 1.6e-4
@@ -82,6 +87,32 @@ def test_rate_limit_caps_the_step_per_tick():
     # both limits at once: target 300 um clamps to 160 um, then the 160 um step caps at 150 um
     rates, _, n_amp, n_rate = drive.limit([3e-4] + [0.0] * 7, current)
     assert (n_amp, n_rate) == (1, 1) and rates[0] == pytest.approx(RATE_LIMIT)
+
+
+def test_limits_equal_the_oracles_to_the_last_bit():
+    """Random targets and positions, inside and beyond both limits, on them exactly, signed
+    zeros: the same rates, commanded positions and counts as the oracle."""
+    drive = DrivingSignals(None, TS, AMPLITUDE, RATE_LIMIT)
+    rng = np.random.default_rng(4)
+    step = drive.max_step_m
+    special = [AMPLITUDE, -AMPLITUDE, 0.0, -0.0, step, -step, AMPLITUDE + step]
+    counted = [0, 0]
+    for k in range(3000):
+        targets = rng.uniform(-2.5 * AMPLITUDE, 2.5 * AMPLITUDE, 8).tolist()
+        current = rng.uniform(-1.5 * AMPLITUDE, 1.5 * AMPLITUDE, 8).tolist()
+        if k % 3 == 0:
+            targets[rng.integers(8)] = special[rng.integers(len(special))]
+            current[rng.integers(8)] = special[rng.integers(len(special))]
+        got = drive.limit(targets, current)
+        want = limit(targets, current, AMPLITUDE, step, drive.inv_ts)
+        assert np.array(got[0]).tobytes() == np.array(want[0]).tobytes()
+        assert np.array(got[1]).tobytes() == np.array(want[1]).tobytes()
+        assert got[2:] == want[2:]
+        counted[0] += got[2] > 0
+        counted[1] += got[3] > 0
+    assert min(counted) > 1000           # both limits acted on many draws
+    with pytest.raises(ValueError, match="targets_m has 7 values, current_m 8"):
+        drive.limit([0.0] * 7, [0.0] * 8)
 
 
 def test_refusals():

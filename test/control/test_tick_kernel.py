@@ -1,11 +1,13 @@
-"""The compiled pair tick (pliobot_control/_tick_kernel.py) against the Python closure it compiles.
+"""The compiled tick (pliobot_control/_tick_kernel.py) against the plain-Python oracle's.
 
-`LocomotionController._tick` (controller._pair_tick) is the documented reference; the kernel must
-give its values to the last bit: phases, foot targets, IK displacements, limited rates,
+`ReferenceController.tick` (test/control/reference_controller.py) is the reference; the kernel
+must give its values to the last bit: phases, foot targets, IK displacements, limited rates,
 commanded positions and both limit counts, for random times (negative, large, on the pieces'
 joins, where `%` gives 1.0), steps (clamped and not, equal within a pair or not, ints, numpy
 floats, signed zeros) and positions (near and far, so both limits act), for both gaits, both
-blends and two swing fractions. A foot point out of reach gives the closure's ValueError.
+blends and two swing fractions, and for phase offsets that are not two pairs. A foot point out of
+reach comes back as the kernel's code naming the leg, and the controller raises the leg's own
+ValueError naming the oracle's point.
 """
 
 from __future__ import annotations
@@ -19,7 +21,9 @@ import pytest
 
 from pliobot_control import _tick_kernel as tk
 from pliobot_control.controller import ControllerConfig, LocomotionController
+from pliobot_control.gait import GAIT_OFFSETS
 from pliobot_sim.model.kinematics import SCALAR_IK_CONSTANTS, LegKinematics
+from reference_controller import FootOutOfReach, ReferenceController
 
 
 @pytest.fixture(scope="module")
@@ -37,16 +41,17 @@ def _compiled(ctl, t_s, steps, current):
     return out, counts
 
 
-def _assert_same(ctl, t_s, steps, current):
-    """The kernel's values equal the closure's bit for bit; True if the point was in reach."""
+def _assert_same(ctl, ref, t_s, steps, current):
+    """The kernel's values equal the oracle's bit for bit; True if the points were in reach."""
     try:
-        want = ctl._tick(t_s, steps, current)
-    except ValueError:
-        want = None
-    out, (n_amp, n_rate) = _compiled(ctl, t_s, steps, current)
-    if want is None:
-        assert (n_amp, n_rate) == (-1, 0), (t_s, steps)
+        want = ref.tick(t_s, steps, current)
+    except FootOutOfReach as error:
+        out, (code, n_rate) = _compiled(ctl, t_s, steps, current)
+        assert code < 0 and n_rate == 0, (t_s, steps)
+        i = -1 - code
+        assert _bits((out[tk.O_XS + i], out[tk.O_YS + i])) == _bits(error.point), (t_s, steps)
         return False
+    out, (n_amp, n_rate) = _compiled(ctl, t_s, steps, current)
     phases, xs, ys, targets, rates, commanded, want_amp, want_rate = want
     got = out.tolist()
     where = f"t_s={t_s!r} steps={steps!r}"
@@ -87,15 +92,15 @@ def _steps(rng, smax):
     return tuple(rng.uniform(-smax, smax, 4).tolist())
 
 
-def _current(rng, ctl, t_s, steps):
-    """Positions near the closure's own targets (no limit), a little off (the rate limit) or
+def _current(rng, ref, t_s, steps):
+    """Positions near the oracle's own targets (no limit), a little off (the rate limit) or
     anywhere in a wide box (both limits)."""
     kind = rng.integers(3)
     if kind == 2:
         return rng.uniform(-3e-4, 3e-4, 8).tolist()
     try:
-        targets = ctl._tick(t_s, steps, [0.0] * 8)[3]
-    except ValueError:
+        targets = ref.tick(t_s, steps, [0.0] * 8)[3]
+    except FootOutOfReach:
         return [0.0] * 8
     noise = (1e-9, 1e-4)[kind]
     return (np.array(targets) + noise * rng.standard_normal(8)).tolist()
@@ -105,17 +110,16 @@ def _current(rng, ctl, t_s, steps):
 @pytest.mark.parametrize("trajectory,swing_fraction", [("quintic", 0.5), ("cycloid", 0.5),
                                                        ("quintic", 0.3), ("cycloid", 0.3)])
 @pytest.mark.parametrize("limits", [{}, {"rate_limit_m_per_s": 0.02, "stroke_fraction": 0.1}])
-def test_compiled_tick_equals_the_python_closure(leg, gait, trajectory, swing_fraction, limits):
+def test_compiled_tick_equals_the_oracle(leg, gait, trajectory, swing_fraction, limits):
     config = ControllerConfig.from_config(gait=gait, trajectory=trajectory,
                                           swing_fraction=swing_fraction, **limits)
-    ctl = LocomotionController(config, leg)
-    assert ctl._kernel is not None and ctl._tick is not None
+    ctl, ref = LocomotionController(config, leg), ReferenceController(config, leg)
     rng = np.random.default_rng(zlib.crc32(f"{gait} {trajectory} {swing_fraction} {limits}".encode()))
     limited = [0, 0]
     for t_s in _times(rng, config, 1500):
         steps = _steps(rng, config.max_step_m)
-        current = _current(rng, ctl, t_s, steps)
-        assert _assert_same(ctl, t_s, steps, current)
+        current = _current(rng, ref, t_s, steps)
+        assert _assert_same(ctl, ref, t_s, steps, current)
         _, (n_amp, n_rate) = _compiled(ctl, t_s, steps, current)
         limited[0] += n_amp > 0
         limited[1] += n_rate > 0
@@ -124,63 +128,63 @@ def test_compiled_tick_equals_the_python_closure(leg, gait, trajectory, swing_fr
         assert limited[0] > 100       # and the stroke
 
 
+@pytest.mark.parametrize("offsets", [(0.0, 0.25, 0.5, 0.75), (0.0, 0.0, 0.0, 0.0),
+                                     (0.5, 0.0, 0.0, 0.0), (0.3, 0.7, 0.3, 0.3)])
+def test_any_phase_offsets_go_through_the_kernel(leg, offsets):
+    """Groups of one, of four, of three and one, in any leg order: the kernel evaluates the
+    legs grouped by offset, as the oracle does, and gives its values (this is what a new gait
+    in GAIT_OFFSETS would run)."""
+    config = ControllerConfig.from_config(rate_limit_m_per_s=0.03)
+    ctl, ref = LocomotionController(config, leg), ReferenceController(config, leg)
+    ref.offsets = offsets
+    ctl._constants = tk.pack(config.frequency_hz, config.control_period_s, offsets,
+                             ctl._neutral_x, ctl._neutral_y, config.lift_m,
+                             config.amplitude_limit_m, ctl.driving.max_step_m, ctl.driving.inv_ts,
+                             ctl.trajectory.constants, leg.ik_constants())
+    rng = np.random.default_rng(zlib.crc32(repr(offsets).encode()))
+    for t_s in _times(rng, config, 300):
+        steps = _steps(rng, config.max_step_m)
+        assert _assert_same(ctl, ref, t_s, steps, _current(rng, ref, t_s, steps))
+
+
+def test_every_gait_is_grouped_as_the_oracle_groups_it():
+    for name, offsets in GAIT_OFFSETS.items():
+        order, first = tk.groups(offsets)
+        assert sorted(order) == [0, 1, 2, 3], name
+        assert all(offsets[first[i]] == offsets[i] and order.index(first[i]) <= order.index(i)
+                   for i in range(4)), name
+    assert tk.groups((0.0, 0.5, 0.5, 0.0)) == ((0, 3, 1, 2), (0, 1, 1, 0))   # trot
+
+
 def test_phase_wraps_as_python_does(leg):
     """-8.7e-18 % 1.0 is 1.0 in Python (a rounding): the shape wraps it again, to phase 0.0's
     values, while the recorded phase stays 1.0; the kernel does the same."""
     config = ControllerConfig.from_config(gait="pace")
-    ctl = LocomotionController(config, leg)
+    ctl, ref = LocomotionController(config, leg), ReferenceController(config, leg)
     t_s = math.nextafter(-config.control_period_s, -math.inf)   # f (t + Ts) = -8.7e-18
-    phases = ctl._tick(t_s, (1e-3,) * 4, [0.0] * 8)[0]
+    phases = ref.tick(t_s, (1e-3,) * 4, [0.0] * 8)[0]
     assert 1.0 in phases
-    assert _assert_same(ctl, t_s, (1e-3,) * 4, [0.0] * 8)
+    assert _assert_same(ctl, ref, t_s, (1e-3,) * 4, [0.0] * 8)
 
 
-def test_out_of_reach_gives_the_closures_value_error(leg):
+def test_out_of_reach_names_the_oracles_point_through_the_legs_value_error(leg):
     config = ControllerConfig.from_config(gait="trot")
-    ctl = LocomotionController(config, leg)
+    ctl, ref = LocomotionController(config, leg), ReferenceController(config, leg)
     for steps in ((0.05, 0.05, 0.05, 0.05), (1e-3, 0.05, 1e-3, 1e-3), (1e-3, 1e-3, 1e-3, 0.05),
                   (math.nan, 0.0, 0.0, 0.0)):
-        assert not _assert_same(ctl, 0.0123, steps, [0.0] * 8)
-        with pytest.raises(ValueError) as python:
-            ctl._tick(0.0123, steps, [0.0] * 8)
+        assert not _assert_same(ctl, ref, 0.0123, steps, [0.0] * 8)
+        with pytest.raises(FootOutOfReach) as oracle:
+            ref.tick(0.0123, steps, [0.0] * 8)
+        with pytest.raises(ValueError) as own:
+            leg.actuators_from_foot(*oracle.value.point)
         with pytest.raises(ValueError) as compiled:
             ctl._drive(0.0123, steps, None, 0.0, 0.0, False)
-        assert str(compiled.value) == str(python.value)
-        assert "out of" in str(compiled.value)
+        assert str(compiled.value) == str(own.value)
+        x, y = oracle.value.point
+        assert f"foot point (x, y) = ({x!r}, {y!r}) m is out of" in str(compiled.value)
     # the public path to it: a NaN yaw makes NaN steps
     with pytest.raises(ValueError, match=r"foot point \(x, y\) = \(nan"):
         ctl.update(0.0, math.nan, 0.0)
-
-
-class _ScalarOnlyLeg:
-    """A leg with the scalar IK but not its constants: the controller keeps the Python closure."""
-
-    def __init__(self, leg):
-        self.neutral_foot_m = leg.neutral_foot_m
-        self.actuators_from_foot = leg.actuators_from_foot
-        self.scalar_ik = leg.scalar_ik
-
-
-@pytest.mark.parametrize("gait", ["trot", "pace"])
-def test_a_leg_without_ik_constants_keeps_the_closure_with_the_same_values(leg, gait):
-    config = ControllerConfig.from_config(gait=gait, rate_limit_m_per_s=0.03)
-    python = LocomotionController(config, _ScalarOnlyLeg(leg))
-    compiled = LocomotionController(config, leg)
-    assert python._kernel is None and python._tick is not None and compiled._kernel is not None
-    rng = np.random.default_rng(3)
-    for k in range(400):
-        t = 1e-3 * k
-        yaw, setpoint = 0.3 * math.sin(5.0 * t), 0.2
-        positions = None if k % 3 else rng.uniform(-3e-5, 3e-5, 8)
-        a = python.update(t, yaw, setpoint, positions)
-        b = compiled.update(t, yaw, setpoint, positions)
-        assert a.tobytes() == b.tobytes()
-        assert python.last == compiled.last
-        assert python._commanded == compiled._commanded
-    for k in range(100):
-        a = python.update_open_loop(0.4 + 1e-3 * k, 2e-3, -1e-3)
-        b = compiled.update_open_loop(0.4 + 1e-3 * k, 2e-3, -1e-3)
-        assert a.tobytes() == b.tobytes() and python.last == compiled.last
 
 
 def test_rates_are_a_fresh_array_per_tick(leg):

@@ -1,4 +1,9 @@
-"""Foot trajectories against their closed forms (Eqs. 44-46, docs/design.md 5.5)."""
+"""Foot trajectories against their closed forms (Eqs. 44-46, docs/design.md 5.5) and the oracles.
+
+The compiled shape (trajectory.unit_shape) behind every entry point is compared with the
+plain-Python shape of test/control/reference_controller.py to the last bit, and with the numpy
+form of test/control/reference_trajectory.py, derivatives included, to rounding.
+"""
 
 from __future__ import annotations
 
@@ -7,9 +12,14 @@ import math
 import numpy as np
 import pytest
 
+import reference_trajectory
+from pliobot_control.controller import ControllerConfig
 from pliobot_control.trajectory import (
     KINDS, UnitTrajectory, foot_acceleration, foot_offset, foot_offset_derivative, foot_velocity,
+    swing_instants,
 )
+from pliobot_sim.model.kinematics import LegKinematics
+from reference_controller import ReferenceController
 
 S = 2e-3          # paper step, m
 H_LIFT = 1e-3     # paper lift, m
@@ -19,6 +29,7 @@ R = 0.275         # S1 / S = 0.55 mm / 2 mm
 JOINS = {"quintic": {"x": [0.125, 0.375, 0.5, 1.0], "y": [0.25, 0.5, 1.0]},
          "cycloid": {"x": [0.5, 1.0], "y": [0.25, 0.5, 1.0]}}
 EPS = 1e-9  # phase distance either side of a join
+SIGMA = 0.3       # a swing fraction tf / T other than the paper's 1/2
 
 
 def _sides(kind, join, order):
@@ -130,15 +141,47 @@ def test_vectorised_broadcast_and_wrap():
     assert np.array(foot_offset(-0.75, S)) == pytest.approx(np.array(foot_offset(0.25, S)))
 
 
+def _phases(swing_fraction):
+    """A dense grid, every join either side (one ulp and 1e-12 off), phase 1.0 and beyond."""
+    joins = list(swing_instants(swing_fraction)) + [0.0, 1.0]
+    near = [math.nextafter(j, side) for j in joins for side in (-1.0, 2.0)]
+    near += [j + d for j in joins for d in (-1e-12, 1e-12)]
+    return np.concatenate([np.linspace(0.0, 1.0, 1001), joins, near, [-0.3, 1.7, -1e-20]])
+
+
 @pytest.mark.parametrize("kind", KINDS)
-def test_unit_fast_path_equals_vectorised(kind):
-    p = np.linspace(0.0, 1.0, 1001)
-    dx, dy = foot_offset(p, S, kind=kind, lift_m=H_LIFT)
-    unit = UnitTrajectory(kind, R)
-    for phase, x, y in zip(p, dx, dy):
-        fx, fy = unit.shape(float(phase))
-        assert math.isclose(S * fx, x, rel_tol=0, abs_tol=1e-18)
-        assert math.isclose(H_LIFT * fy, y, rel_tol=0, abs_tol=1e-18)
+@pytest.mark.parametrize("swing_fraction,retraction", [(0.5, R), (0.3, R), (0.5, 0.0)])
+def test_unit_shape_is_the_plain_oracles_to_the_last_bit(kind, swing_fraction, retraction):
+    """`UnitTrajectory.shape` and `foot_offset` (one compiled function) give the plain-Python
+    oracle's pieces and blend (the controller's arithmetic) bit for bit."""
+    config = ControllerConfig.from_config(trajectory=kind, swing_fraction=swing_fraction,
+                                          retraction_ratio=retraction)
+    oracle = ReferenceController(config, LegKinematics.from_config())
+    unit = UnitTrajectory(kind, retraction, swing_fraction)
+    p = _phases(swing_fraction)
+    dx, dy = foot_offset(p, S, kind, H_LIFT, retraction, swing_fraction)
+    for phase, x, y in zip(p.tolist(), dx.tolist(), dy.tolist()):
+        fx, fy = oracle.shape(phase)
+        assert unit.shape(phase) == (fx, fy), phase
+        assert (x, y) == (S * fx, H_LIFT * fy), phase
+
+
+@pytest.mark.parametrize("kind", KINDS)
+@pytest.mark.parametrize("swing_fraction", [0.5, SIGMA])
+@pytest.mark.parametrize("order", [0, 1, 2])
+def test_derivatives_equal_the_numpy_oracle_to_rounding(kind, swing_fraction, order):
+    """The compiled derivatives against the numpy masks of the pieces: a few ulps of each
+    axis's range (the two round differently: s by a product or a quotient, the centre first or
+    last); phase 1.0 itself, where the oracle's masks leave 0, is left out."""
+    p = _phases(swing_fraction)
+    p = p[np.mod(p, 1.0) != 1.0]
+    steps = np.linspace(-S, S, p.size)
+    got = np.array(foot_offset_derivative(p, steps, order, T, kind, H_LIFT, R, swing_fraction))
+    want = np.array(reference_trajectory.foot_offset_derivative(p, steps, order, T, kind, H_LIFT,
+                                                                R, swing_fraction))
+    scale = np.abs(want).max(axis=1, keepdims=True)
+    error = np.abs(got - want) / scale
+    assert error.max() <= 1e-14, (error.max(), p[np.argmax(error.max(axis=0))])
 
 
 def test_bad_arguments_refused():
@@ -149,8 +192,6 @@ def test_bad_arguments_refused():
 
 
 # --- swing_fraction (beyond the paper: tf = sigma T instead of T/2) ---------------------------
-
-SIGMA = 0.3
 
 
 @pytest.mark.parametrize("kind", KINDS)
@@ -169,8 +210,6 @@ def test_swing_fraction_compresses_the_swing_and_stretches_the_stance(kind):
 @pytest.mark.parametrize("kind", KINDS)
 @pytest.mark.parametrize("order", [0, 1, 2])
 def test_swing_fraction_keeps_every_join_continuous(kind, order):
-    from pliobot_control.trajectory import swing_instants
-
     joins = set(swing_instants(SIGMA)) | {1.0} if kind == "quintic" else \
         {SIGMA / 2, SIGMA, 1.0}
     p = np.linspace(0.0, 1.0, 20001, endpoint=False)
@@ -195,16 +234,6 @@ def test_swing_fraction_stance_speed_is_s_over_the_stance_time(kind):
     # the lift peaks at tw = sigma T / 2 and the foot is down from tf = sigma T on
     _, lift = foot_offset(np.array([SIGMA / 2, SIGMA]), S, kind=kind, swing_fraction=SIGMA)
     assert lift[0] == pytest.approx(H_LIFT, abs=1e-15) and lift[1] == 0.0
-
-
-@pytest.mark.parametrize("kind", KINDS)
-def test_swing_fraction_fast_path_equals_vectorised(kind):
-    p = np.linspace(0.0, 1.0, 1001)
-    dx, dy = foot_offset(p, S, kind=kind, lift_m=H_LIFT, swing_fraction=SIGMA)
-    unit = UnitTrajectory(kind, R, SIGMA)
-    got = np.array([unit.shape(float(phase)) for phase in p])
-    np.testing.assert_allclose(got[:, 0] * S, dx, rtol=0, atol=1e-17)   # float rounding
-    np.testing.assert_allclose(got[:, 1] * H_LIFT, dy, rtol=0, atol=1e-17)
 
 
 @pytest.mark.parametrize("bad", [0.0, 1.0, -0.1, math.nan])
