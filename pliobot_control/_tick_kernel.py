@@ -1,19 +1,27 @@
-"""The controller core's tick, compiled (numba): phases, trajectory, foot targets, IK, limits.
+"""The control law's compiled functions (numba): the tick, the trajectory's shape, the limits.
 
 `tick(t_s, steps, current, k, out)` is the controller's one tick path
 (`pliobot_control.controller.LocomotionController`): the gait phases at t + Ts (Python's float
 `%`, which numba's is bit for bit, negative and zero arguments included), the foot trajectory's
-shape once per group of legs that share a phase offset (`pliobot_control.trajectory.unit_shape`,
-the trajectory's one implementation), the foot targets around the neutral foot point, the leg's
-inverse kinematics (`_ik`, from `LegKinematics.ik_constants()`) once per distinct foot point of
-a group, then the amplitude and rate limits with their counts
-(`pliobot_control.driving.limit_rates`, the limits' one implementation). Any gait of
-`pliobot_control.gait.GAIT_OFFSETS` goes through it: `pack` orders the legs by group. Compiled
-IEEE-strict (no fastmath, no FMA contraction; acos, atan2, sin, cos from libm as in CPython's
-math module), so its values are the plain-Python oracle's to the last bit
+shape (`unit_shape`) once per group of legs that share a phase offset, the foot targets around
+the neutral foot point (`foot_points`), the leg's inverse kinematics (`_ik`, from
+`LegKinematics.ik_constants()`) once per distinct foot point of a group, then the amplitude and
+rate limits with their counts (`limit_rates`). Any four phase offsets go through it (every gait
+of `pliobot_control.gait.GAIT_OFFSETS`): `pack` orders the legs by group.
+
+`unit_shape` is the foot trajectory's one implementation (Eqs. 44-46; its constants, offsets T_*
+below, from `pliobot_control.trajectory.constants`) and `limit_rates` the limits' one: Python
+reaches them through `trajectory` (`UnitTrajectory.shape`, `foot_offset` and its derivatives,
+over arrays through the compiled loop `unit_shapes`) and `driving` (`DrivingSignals.limit`).
+They live in this file, beside the kernel that calls them, because numba checks a cached
+function against its own file only: a formula in another file could change under a stale
+cached kernel.
+
+Compiled IEEE-strict (no fastmath, no FMA contraction; acos, atan2, sin, cos from libm as in
+CPython's math module), so the values are the plain-Python oracle's to the last bit
 (test/control/reference_controller.py; test/control/test_tick_kernel.py,
-test/control/test_controller.py). The controller enters it through
-`pliobot_sim.model.compiled.entry_point`.
+test/control/test_controller.py, test_trajectory.py, test_driving.py). The controller enters
+the tick through `pliobot_sim.model.compiled.entry_point`.
 
 A foot point out of the leg's reach: `tick` returns (-1 - i, 0) for the first leg i (0-based,
 in evaluation order) whose point is out of reach, with that point in out[O_XS + i],
@@ -32,8 +40,19 @@ from numba import njit
 
 from pliobot_sim.model.kinematics import SCALAR_IK_CONSTANTS
 
-from pliobot_control.driving import limit_rates
-from pliobot_control.trajectory import T_SIZE, unit_shape
+_TWO_PI = 2.0 * math.pi
+
+# A trajectory's constants (`trajectory.constants`): the blend, then per axis its pieces
+# (p1, p0, 1 / width, a, b), walked in order (the first with phase < p1), x's a centred (a - 1/2)
+T_QUINTIC = 0        # 1.0 quintic blend, 0.0 cycloid
+T_X_COUNT = 1        # number of x pieces
+T_Y_COUNT = 2        # number of y pieces
+PIECE_SIZE = 5
+MAX_PIECES = 4
+T_X = 3              # x pieces, PIECE_SIZE each, MAX_PIECES at most
+T_Y = T_X + PIECE_SIZE * MAX_PIECES
+T_SIZE = T_Y + PIECE_SIZE * MAX_PIECES
+
 
 # k offsets
 K_FREQUENCY = 0      # gait frequency f (Hz)
@@ -48,7 +67,7 @@ K_MAX_STEP = 18      # rate limit x Ts: the most one tick moves (m)
 K_INV_TS = 19        # 1 / Ts
 K_IK = 20            # LegKinematics.ik_constants() (IK_SIZE), named by SCALAR_IK_CONSTANTS
 IK_SIZE = len(SCALAR_IK_CONSTANTS)
-K_TRAJECTORY = K_IK + IK_SIZE  # the trajectory's constants (trajectory.T_SIZE)
+K_TRAJECTORY = K_IK + IK_SIZE  # the trajectory's constants (T_SIZE)
 K_SIZE = K_TRAJECTORY + T_SIZE
 
 
@@ -118,6 +137,90 @@ def pack(frequency_hz, ts, offsets, neutral_x, neutral_y, lift, stroke, max_step
     k[K_IK:K_IK + IK_SIZE] = ik_constants
     k[K_TRAJECTORY:K_TRAJECTORY + T_SIZE] = trajectory_constants
     return k
+
+
+@njit(cache=True)
+def _blend(s, order, quintic):
+    """The quintic q(s) or the cycloid c(s), or its first or second derivative in s."""
+    if quintic:
+        if order == 0:
+            return s * s * s * (10.0 + s * (-15.0 + 6.0 * s))
+        if order == 1:
+            return 30.0 * s * s * (1.0 - s) * (1.0 - s)
+        return 60.0 * s * (1.0 - s) * (1.0 - 2.0 * s)
+    if order == 0:
+        return s - math.sin(_TWO_PI * s) / _TWO_PI
+    if order == 1:
+        return 1.0 - math.cos(_TWO_PI * s)
+    return _TWO_PI * math.sin(_TWO_PI * s)
+
+
+@njit(cache=True)
+def _axis(phase, order, k, base, count, quintic):
+    """One axis: the first piece with phase < p1, `a + b blend(s)` (a flat piece, b == 0, gives
+    a) or its derivative `b blend^(order)(s) / width^order`; 0.0 past the last piece."""
+    for j in range(count):
+        o = base + PIECE_SIZE * j
+        if phase < k[o]:
+            b = k[o + 4]
+            if not b:
+                return k[o + 3] if order == 0 else 0.0
+            inv = k[o + 2]
+            s = (phase - k[o + 1]) * inv
+            if order == 0:
+                return k[o + 3] + b * _blend(s, 0, quintic)
+            if order == 1:
+                return b * _blend(s, 1, quintic) * inv
+            return b * _blend(s, 2, quintic) * inv * inv
+    return 0.0
+
+
+@njit(cache=True)
+def unit_shape(phase, order, k, o):
+    """(fx, fy) at `phase` (wrapped into [0, 1) by Python's float %) for the trajectory whose
+    constants start at k[o]: the centred offset per unit step and unit lift (`order` 0), or its
+    first or second derivative in time per unit period (`order` 1, 2)."""
+    phase = phase % 1.0
+    quintic = k[o + T_QUINTIC] != 0.0
+    fx = _axis(phase, order, k, o + T_X, int(k[o + T_X_COUNT]), quintic)
+    fy = _axis(phase, order, k, o + T_Y, int(k[o + T_Y_COUNT]), quintic)
+    return fx, fy
+
+
+@njit(cache=True)
+def unit_shapes(phases, order, k, fx, fy):
+    """`unit_shape` over a 1-d array of phases, into the arrays fx, fy of its length."""
+    for i in range(phases.shape[0]):
+        fx[i], fy[i] = unit_shape(phases[i], order, k, 0)
+
+
+@njit(cache=True)
+def limit_rates(targets, t, current, stroke, max_step, inv_ts, out, r, c):
+    """For each actuator m of `current` (its position): its target targets[t + m] clamped to
+    +-stroke, then the step to it clamped to +-max_step (the rate limit times Ts); the rate
+    (step / Ts, as step * inv_ts) into out[r + m], the position it reaches (current + step) into
+    out[c + m]. Returns (amplitude-limited count, rate-limited count)."""
+    n_amplitude = 0
+    n_rate = 0
+    for m in range(len(current)):
+        target = targets[t + m]
+        if target > stroke:
+            target = stroke
+            n_amplitude += 1
+        elif target < -stroke:
+            target = -stroke
+            n_amplitude += 1
+        position = current[m]
+        delta = target - position
+        if delta > max_step:
+            delta = max_step
+            n_rate += 1
+        elif delta < -max_step:
+            delta = -max_step
+            n_rate += 1
+        out[r + m] = delta * inv_ts
+        out[c + m] = position + delta
+    return n_amplitude, n_rate
 
 
 @njit(cache=True)

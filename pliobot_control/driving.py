@@ -6,8 +6,8 @@ rate = (target - current) / Ts; rate limit to +-rate_limit_m_per_s. The position
 reaches after one tick, `current + rate Ts`, is returned as the commanded position: a controller
 that has no measured positions uses it as the next tick's "current".
 
-The limits are one compiled function, `limit_rates` (numba, IEEE-strict): the controller's tick
-kernel calls it (pliobot_control/_tick_kernel.py) and Python through `DrivingSignals.limit`.
+The limits are one compiled function, `_tick_kernel.limit_rates` (numba, IEEE-strict): the
+controller's tick kernel calls it, and Python through `DrivingSignals.limit`.
 """
 
 from __future__ import annotations
@@ -15,7 +15,8 @@ from __future__ import annotations
 from typing import Protocol, Sequence
 
 import numpy as np
-from numba import njit
+
+from pliobot_control._tick_kernel import limit_rates
 
 
 class LegIK(Protocol):
@@ -74,32 +75,3 @@ class DrivingSignals:
         n_amplitude, n_rate = limit_rates(targets, 0, current, self.amplitude_limit_m,
                                           self.max_step_m, self.inv_ts, out, 0, n)
         return out[:n].tolist(), out[n:].tolist(), n_amplitude, n_rate
-
-
-@njit(cache=True)
-def limit_rates(targets, t, current, stroke, max_step, inv_ts, out, r, c):
-    """For each actuator m of `current` (its position): its target targets[t + m] clamped to
-    +-stroke, then the step to it clamped to +-max_step (the rate limit times Ts); the rate
-    (step / Ts, as step * inv_ts) into out[r + m], the position it reaches (current + step) into
-    out[c + m]. Returns (amplitude-limited count, rate-limited count)."""
-    n_amplitude = 0
-    n_rate = 0
-    for m in range(len(current)):
-        target = targets[t + m]
-        if target > stroke:
-            target = stroke
-            n_amplitude += 1
-        elif target < -stroke:
-            target = -stroke
-            n_amplitude += 1
-        position = current[m]
-        delta = target - position
-        if delta > max_step:
-            delta = max_step
-            n_rate += 1
-        elif delta < -max_step:
-            delta = -max_step
-            n_rate += 1
-        out[r + m] = delta * inv_ts
-        out[c + m] = position + delta
-    return n_amplitude, n_rate

@@ -18,38 +18,27 @@ Every piece has the form `a + b * shape((phase - p0) / (p1 - p0))` with shape th
 `q(s) = 10 s^3 - 15 s^4 + 6 s^5` or the cycloid `c(s) = s - sin(2 pi s) / (2 pi)`, so time
 derivatives are exact: `d^n/dt^n = b * shape^(n)(s) / ((p1 - p0) T)^n`.
 
-One compiled function evaluates it: `unit_shape(phase, order, k, o)` (numba, IEEE-strict: no
-fastmath, sin from libm as in CPython's math module) gives the offset per unit step and unit
-lift, or its `order`-th derivative per unit period, from a trajectory's constants `k[o:o +
-T_SIZE]` (`constants`, offsets T_* below). The controller's tick kernel calls it
-(pliobot_control/_tick_kernel.py, the constants inside its own array); Python calls it through
-`UnitTrajectory.shape` and, for arrays, through `unit_shapes` (a compiled loop over it) behind
-`foot_offset`, `foot_velocity`, `foot_acceleration` and `foot_offset_derivative`.
+One compiled function evaluates it: `_tick_kernel.unit_shape(phase, order, k, o)` (numba,
+IEEE-strict) gives the offset per unit step and unit lift, or its `order`-th derivative per
+unit period, from a trajectory's constants `k[o:o + T_SIZE]` (`constants` packs them). The
+controller's tick kernel calls it with the constants inside its own array; Python calls it
+through `UnitTrajectory.shape` and, for arrays, through `_tick_kernel.unit_shapes` (a compiled
+loop over it) behind `foot_offset`, `foot_velocity`, `foot_acceleration` and
+`foot_offset_derivative`. It lives in pliobot_control/_tick_kernel.py, beside the kernel that
+calls it: numba's cache is checked against the cached function's own file only.
 """
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
-from numba import njit
+
+from pliobot_control._tick_kernel import (
+    PIECE_SIZE, T_QUINTIC, T_SIZE, T_X, T_X_COUNT, T_Y, T_Y_COUNT, unit_shape, unit_shapes,
+)
 
 KINDS = ("quintic", "cycloid")
 SWING_END_PHASE = 0.5
 """The paper's tf / T for both trajectories: stance is phase [0.5, 1) (the swing_fraction default)."""
-
-_TWO_PI = 2.0 * math.pi
-
-# A trajectory's constants (`constants`): the blend, then per axis its pieces
-# (p1, p0, 1 / width, a, b), walked in order (the first with phase < p1), x's a centred (a - 1/2)
-T_QUINTIC = 0        # 1.0 quintic blend, 0.0 cycloid
-T_X_COUNT = 1        # number of x pieces
-T_Y_COUNT = 2        # number of y pieces
-PIECE_SIZE = 5
-MAX_PIECES = 4
-T_X = 3              # x pieces, PIECE_SIZE each, MAX_PIECES at most
-T_Y = T_X + PIECE_SIZE * MAX_PIECES
-T_SIZE = T_Y + PIECE_SIZE * MAX_PIECES
 
 
 def _segments(kind: str, retraction_ratio: float, swing_fraction: float = SWING_END_PHASE):
@@ -82,7 +71,8 @@ def _segments(kind: str, retraction_ratio: float, swing_fraction: float = SWING_
 
 def constants(kind="quintic", retraction_ratio=0.275, swing_fraction=SWING_END_PHASE
               ) -> np.ndarray:
-    """The constants (T_SIZE,) float64 that `unit_shape` reads for a trajectory."""
+    """The constants (T_SIZE,) float64 that `unit_shape` reads for a trajectory: the blend, then
+    per axis its pieces (p1, p0, 1 / width, a, b), x's a centred (a - 1/2)."""
     _check(kind, retraction_ratio, swing_fraction)
     x, y = _segments(kind, retraction_ratio, swing_fraction)
     k = np.zeros(T_SIZE)
@@ -93,61 +83,6 @@ def constants(kind="quintic", retraction_ratio=0.275, swing_fraction=SWING_END_P
             k[base + PIECE_SIZE * j:base + PIECE_SIZE * (j + 1)] = (p1, p0, 1.0 / (p1 - p0),
                                                                     a - centre, b)
     return k
-
-
-@njit(cache=True)
-def _blend(s, order, quintic):
-    """The quintic q(s) or the cycloid c(s), or its first or second derivative in s."""
-    if quintic:
-        if order == 0:
-            return s * s * s * (10.0 + s * (-15.0 + 6.0 * s))
-        if order == 1:
-            return 30.0 * s * s * (1.0 - s) * (1.0 - s)
-        return 60.0 * s * (1.0 - s) * (1.0 - 2.0 * s)
-    if order == 0:
-        return s - math.sin(_TWO_PI * s) / _TWO_PI
-    if order == 1:
-        return 1.0 - math.cos(_TWO_PI * s)
-    return _TWO_PI * math.sin(_TWO_PI * s)
-
-
-@njit(cache=True)
-def _axis(phase, order, k, base, count, quintic):
-    """One axis: the first piece with phase < p1, `a + b blend(s)` (a flat piece, b == 0, gives
-    a) or its derivative `b blend^(order)(s) / width^order`; 0.0 past the last piece."""
-    for j in range(count):
-        o = base + PIECE_SIZE * j
-        if phase < k[o]:
-            b = k[o + 4]
-            if not b:
-                return k[o + 3] if order == 0 else 0.0
-            inv = k[o + 2]
-            s = (phase - k[o + 1]) * inv
-            if order == 0:
-                return k[o + 3] + b * _blend(s, 0, quintic)
-            if order == 1:
-                return b * _blend(s, 1, quintic) * inv
-            return b * _blend(s, 2, quintic) * inv * inv
-    return 0.0
-
-
-@njit(cache=True)
-def unit_shape(phase, order, k, o):
-    """(fx, fy) at `phase` (wrapped into [0, 1) by Python's float %) for the trajectory whose
-    constants start at k[o]: the centred offset per unit step and unit lift (`order` 0), or its
-    first or second derivative in time per unit period (`order` 1, 2)."""
-    phase = phase % 1.0
-    quintic = k[o + T_QUINTIC] != 0.0
-    fx = _axis(phase, order, k, o + T_X, int(k[o + T_X_COUNT]), quintic)
-    fy = _axis(phase, order, k, o + T_Y, int(k[o + T_Y_COUNT]), quintic)
-    return fx, fy
-
-
-@njit(cache=True)
-def unit_shapes(phases, order, k, fx, fy):
-    """`unit_shape` over a 1-d array of phases, into the arrays fx, fy of its length."""
-    for i in range(phases.shape[0]):
-        fx[i], fy[i] = unit_shape(phases[i], order, k, 0)
 
 
 def _check(kind, retraction_ratio, swing_fraction=SWING_END_PHASE):
