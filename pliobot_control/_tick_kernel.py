@@ -139,7 +139,7 @@ def pack(frequency_hz, ts, offsets, neutral_x, neutral_y, lift, stroke, max_step
     return k
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _blend(s, order, quintic):
     """The quintic q(s) or the cycloid c(s), or its first or second derivative in s."""
     if quintic:
@@ -155,7 +155,7 @@ def _blend(s, order, quintic):
     return _TWO_PI * math.sin(_TWO_PI * s)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _axis(phase, order, k, base, count, quintic):
     """One axis: the first piece with phase < p1, `a + b blend(s)` (a flat piece, b == 0, gives
     a) or its derivative `b blend^(order)(s) / width^order`; 0.0 past the last piece."""
@@ -175,7 +175,7 @@ def _axis(phase, order, k, base, count, quintic):
     return 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def unit_shape(phase, order, k, o):
     """(fx, fy) at `phase` (wrapped into [0, 1) by Python's float %) for the trajectory whose
     constants start at k[o]: the centred offset per unit step and unit lift (`order` 0), or its
@@ -194,7 +194,7 @@ def unit_shapes(phases, order, k, fx, fy):
         fx[i], fy[i] = unit_shape(phases[i], order, k, 0)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def limit_rates(targets, t, current, stroke, max_step, inv_ts, out, r, c):
     """For each actuator m of `current` (its position): its target targets[t + m] clamped to
     +-stroke, then the step to it clamped to +-max_step (the rate limit times Ts); the rate
@@ -259,7 +259,7 @@ def _ik(x, y, k, out, o):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def foot_points(t, steps, k, out):
     """The four legs' phases at time t and foot targets for step amplitudes `steps` (4,) into
     out[O_PHASES], out[O_XS], out[O_YS]; the trajectory evaluated once per group."""
