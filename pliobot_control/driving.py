@@ -5,11 +5,18 @@ limit (each target within +-amplitude_limit_m, the actuator's stroke around its 
 rate = (target - current) / Ts; rate limit to +-rate_limit_m_per_s. The position the limited rate
 reaches after one tick, `current + rate Ts`, is returned as the commanded position: a controller
 that has no measured positions uses it as the next tick's "current".
+
+The limits are one compiled function, `_tick_kernel.limit_rates` (numba, IEEE-strict): the
+controller's tick kernel calls it, and Python through `DrivingSignals.limit`.
 """
 
 from __future__ import annotations
 
 from typing import Protocol, Sequence
+
+import numpy as np
+
+from pliobot_control._tick_kernel import limit_rates
 
 
 class LegIK(Protocol):
@@ -57,28 +64,14 @@ class DrivingSignals:
         return out
 
     def limit(self, targets_m: Sequence[float], current_m: Sequence[float]):
-        """Amplitude- then rate-limit: -> (rates m/s list, commanded positions list,
-        amplitude_limited count, rate_limited count)."""
-        stroke = self.amplitude_limit_m
-        max_step = self.max_step_m
-        inv_ts = self.inv_ts
-        rates = []
-        commanded = []
-        n_amplitude = n_rate = 0
-        for target, current in zip(targets_m, current_m):
-            if target > stroke:
-                target = stroke
-                n_amplitude += 1
-            elif target < -stroke:
-                target = -stroke
-                n_amplitude += 1
-            delta = target - current
-            if delta > max_step:
-                delta = max_step
-                n_rate += 1
-            elif delta < -max_step:
-                delta = -max_step
-                n_rate += 1
-            rates.append(delta * inv_ts)
-            commanded.append(current + delta)
-        return rates, commanded, n_amplitude, n_rate
+        """Amplitude- then rate-limit (`limit_rates`): -> (rates m/s list, commanded positions
+        list, amplitude_limited count, rate_limited count)."""
+        current = np.array(current_m, dtype=float)
+        targets = np.array(targets_m, dtype=float)
+        n = current.shape[0]
+        if targets.shape != (n,):
+            raise ValueError(f"targets_m has {targets.size} values, current_m {n}")
+        out = np.empty(2 * n)
+        n_amplitude, n_rate = limit_rates(targets, 0, current, self.amplitude_limit_m,
+                                          self.max_step_m, self.inv_ts, out, 0, n)
+        return out[:n].tolist(), out[n:].tolist(), n_amplitude, n_rate
