@@ -41,7 +41,7 @@ from pliobot_msgs_py.params import (
 )
 from pliobot_msgs_py.timing import TIMING
 from pliobot_sim.model import piezo
-from pliobot_sim.model.compiled import entry_point
+from pliobot_msgs_py.compiled import entry_point
 
 from pliobot_control import _tick_kernel as tk
 from pliobot_control.allocation import allocate, allocate_sides, saturating_control_m

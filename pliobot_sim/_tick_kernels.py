@@ -12,7 +12,7 @@ per sub-step Python does only the pybullet calls and the contact kernel's
 operations and order, compiled IEEE-strict (no fastmath, no FMA contraction), so the trajectory is
 bit-identical (test/sim/test_tick_kernels.py); the one exception is stated there.
 
-The simulator's constants and command live in one record (pliobot_sim.model.compiled), its
+The simulator's constants and command live in one record (pliobot_msgs_py.compiled), its
 fields SIM_FIELDS; `state` writes one float64 array, STATE_SIZE long, laid out by the S_* slices
 below, of which SimState's arrays are views (a fresh array per tick).
 """

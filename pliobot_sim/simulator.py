@@ -24,7 +24,7 @@ import numpy as np
 from pliobot_msgs_py.names import ACTUATOR_NAMES
 from pliobot_sim import _tick_kernels as tk
 from pliobot_sim.bullet import connect, pb
-from pliobot_sim.model.compiled import entry_point, field, record
+from pliobot_msgs_py.compiled import entry_point, field, record
 from pliobot_sim.config import SimConfig
 from pliobot_sim.legs.base import IDENTITY_ORIENTATION, CompiledContactLegs, LegModel
 from pliobot_sim.legs.compliant import CompliantLegs
@@ -126,7 +126,7 @@ class Simulator:
         self.tick = 0
         self.time_split = False       # time Bullet and the legs' sub-steps apart (benchmarks)
         # The simulator's record (_tick_kernels.SIM_FIELDS) and its kernels, entered without
-        # numba's per-call dispatch (pliobot_sim.model.compiled); the fused tick's at reset.
+        # numba's per-call dispatch (pliobot_msgs_py.compiled); the fused tick's at reset.
         self.record = record(tk.SIM_FIELDS)
         self._p_cmd = field(self.record, "p_cmd")     # the displacements commanded (m), in place
         self._v = field(self.record, "v")             # their rates over the last tick (m/s), in place

@@ -226,7 +226,7 @@ def actuator_forces(orn, g, foot_wrench, acc, point_mass, neutral_angles, s_idx,
 @njit(cache=True)
 def advance_record(p_end, ts, motion):
     """`advance` over the fields of legs.motion.LegMotion's record `motion` (its one argument in
-    place of fifteen: pliobot_sim.model.compiled)."""
+    place of fifteen: pliobot_msgs_py.compiled)."""
     m = motion[0]
     return advance(p_end, m.kin, m.mounts, m.point_mass, ts, m.xh, m.acc, m.pts, m.jac, m.d1, m.lower,
                    m.leg_wrench, m.feet_tick, m.pose, m.phi1)

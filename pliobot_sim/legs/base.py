@@ -26,7 +26,7 @@ import numpy as np
 from pliobot_sim.bullet import pb
 from pliobot_sim.config import SimConfig
 from pliobot_sim.legs.motion import LegMotion
-from pliobot_sim.model.compiled import RecordScalar, field, record
+from pliobot_msgs_py.compiled import RecordScalar, field, record
 from pliobot_sim.model.body import leg_point_masses, sole_corners_m
 from pliobot_sim.robot_build import RobotHandles
 
@@ -107,7 +107,7 @@ class CompiledContactLegs(LegModel):
         kernel(pos, lin, ang, orn, tau, dt, motion.record, record) -> ((fx, fy, fz), (mx, my, mz))
 
     (the base's state from pybullet, its rotation computed in the kernel; the legs' motion and this
-    model's constants and state as two records, pliobot_sim.model.compiled; the wrench on the
+    model's constants and state as two records, pliobot_msgs_py.compiled; the wrench on the
     base's centre of mass and the moment about it, world, as pybullet takes them). The record's
     common fields are the corner forces `corner_fn` (16,), `corner_ft` (16, 2) and the per-foot
     wrench about D `foot_wrench` (4, 6), world; the soles' rise `sole_rise` (4,); the deepest sole
@@ -115,7 +115,7 @@ class CompiledContactLegs(LegModel):
     actuators' work on the ground since reset `work` (J), which the kernel keeps and
     `max_penetration_m`, `newton_iterations_max`, `actuator_work_j` read. A subclass names its own
     fields (`record_fields`), fills their views and sets `self.kernel`
-    (pliobot_sim.model.compiled.entry_point).
+    (pliobot_msgs_py.compiled.entry_point).
 
     The simulator runs such a model's tick fused (`fused_records`): its start, the legs' motion,
     and its end, the actuator forces and the state, each one compiled call. A subclass that

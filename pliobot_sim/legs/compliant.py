@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from pliobot_sim.model.compiled import entry_point, field
+from pliobot_msgs_py.compiled import entry_point, field
 from pliobot_sim.config import SimConfig
 from pliobot_sim.legs import _contact_kernel as kn
 from pliobot_sim.legs.base import IDENTITY_ORIENTATION, CompiledContactLegs, ground_constants

@@ -17,7 +17,7 @@ import math
 import numpy as np
 
 from pliobot_msgs_py.names import ACTUATOR_NAMES
-from pliobot_sim.model.compiled import entry_point, field, record
+from pliobot_msgs_py.compiled import entry_point, field, record
 from pliobot_sim.legs import _motion_kernels as kn
 from pliobot_sim.model import _leg_kernels as lk
 from pliobot_sim.model.body import HINGE_MATRIX, LEG_POINTS, LegLayout
@@ -51,7 +51,7 @@ def hinge_spring_rows(hinge_stiffness: np.ndarray) -> tuple:
 
 class LegMotion:
     """The four legs' prescribed motion, tick by tick; arrays as in legs/_motion_kernels.py, the
-    fields of one record (`self.record`, pliobot_sim.model.compiled.record) that the kernels take
+    fields of one record (`self.record`, pliobot_msgs_py.compiled.record) that the kernels take
     whole, the attributes below being views of it."""
 
     def __init__(self, kinematics, layout: LegLayout, point_masses: np.ndarray, mounts_m: np.ndarray,
@@ -91,7 +91,7 @@ class LegMotion:
         self._acc, self._pts, self._jac = field(rec, "acc"), field(rec, "pts"), field(rec, "jac")
         self._d1, self._lower = field(rec, "d1"), field(rec, "lower")
         self.force = field(rec, "force")                # the actuator forces along the last tick (N)
-        # The kernels' compiled entries (pliobot_sim.model.compiled).
+        # The kernels' compiled entries (pliobot_msgs_py.compiled).
         orn = (0.0, 0.0, 0.0, 1.0)
         self._advance = entry_point(kn.advance_record, np.zeros(8), 1e-3, rec)
         self._forces = entry_point(kn.actuator_forces_record, orn, 1.0, np.zeros((4, 6)), np.zeros(8), rec)

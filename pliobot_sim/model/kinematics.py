@@ -35,7 +35,7 @@ from pliobot_msgs_py.angles import wrap_rad
 from pliobot_msgs_py.params import ParameterError, config_files, declared_in, from_params, load_params, param
 from pliobot_sim.model import _leg_kernels as kn
 from pliobot_sim.model import piezo
-from pliobot_sim.model.compiled import entry_point
+from pliobot_msgs_py.compiled import entry_point
 
 
 @dataclass(frozen=True)
@@ -209,7 +209,7 @@ class LegKinematics:
         self._ef = tuple(map(float, self._e0.ravel()))
         self.neutral_foot_m = np.array([g.neutral_foot_x_m, g.stance_foot_y_m])
         self._k = np.array(self.leg_constants())
-        # The scalar kernels' compiled entries (pliobot_sim.model.compiled).
+        # The scalar kernels' compiled entries (pliobot_msgs_py.compiled).
         self._ik = entry_point(kn.foot_to_actuators, 0.0, 0.0, self._k, 0, np.empty(2), 0)
 
     @property

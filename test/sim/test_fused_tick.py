@@ -20,7 +20,7 @@ from pliobot_control.controller import ControllerConfig, LocomotionController
 from pliobot_sim.config import SimConfig
 from pliobot_sim.legs.compliant import CompliantLegs
 from pliobot_sim.legs.rigid import RigidLegs
-from pliobot_sim.model.compiled import RecordScalar, entry_point, field, record
+from pliobot_msgs_py.compiled import RecordScalar, entry_point, field, record
 from pliobot_sim.simulator import SimState, Simulator, TickState
 
 TICKS = 500
