@@ -11,7 +11,7 @@ another; the node waits for it as long as it takes and reports a wait longer tha
 `node.setpoint_timeout_s` of wall time (a timeout, counted), but no wall time ever stands in
 for a setpoint. An input whose stamp is off the tick grid, was already answered (stale), is
 taken twice (duplicate) or lies more than `WINDOW_TICKS` ahead (future), or whose content is
-malformed (refused), changes nothing: it is counted (`tally`, pliobot_msgs_py.diagnostics) and
+malformed (refused), changes nothing: it is counted (`tally`, pliobot_msgs_py.ros.diagnostics) and
 the first of each kind is reported on `/diagnostics`. A silence of the states for
 `node.state_timeout_s` is reported once (the sim may simply have finished). It subscribes to the
 state only once its rates publisher has `node.min_rates_subscribers` readers
@@ -19,7 +19,7 @@ state only once its rates publisher has `node.min_rates_subscribers` readers
 
 Per tick it reads its inputs from their CDR bytes, in the sim's and the mission's own layouts
 with one unpack each (pliobot_msgs_py.cdr; any other layout the contract allows through
-pliobot_msgs_py.mcap_io), and sends the rates as CDR bytes from a fixed-layout encoder.
+pliobot_msgs_py.cdr), and sends the rates as CDR bytes from a fixed-layout encoder.
 """
 
 from __future__ import annotations
@@ -33,15 +33,15 @@ import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.serialization import deserialize_message
 
-from pliobot_msgs_py import contract
+from pliobot_msgs_py.ros import contract
 from pliobot_msgs_py.cdr import JointStateCdr, Vector3StampedCdr, all_finite
-from pliobot_msgs_py.convert import (
+from pliobot_msgs_py.ros.convert import (
     ContractError, checked_yaw_setpoint, joint_state_to_array, yaw_setpoint_from_message,
 )
-from pliobot_msgs_py.diagnostics import ERROR, OK, WARN
+from pliobot_msgs_py.ros.diagnostics import ERROR, OK, WARN
 from pliobot_msgs_py.params import declared_in, defaults, from_params, param, specs
 from pliobot_msgs_py.limits import MAX_PATH_POSES
-from pliobot_msgs_py.mcap_io import (
+from pliobot_msgs_py.cdr import (
     cdr_joint_state, cdr_odometry_pose, cdr_path_pose_count, cdr_vector3_stamped,
 )
 from pliobot_msgs_py.ros.graph_node import GraphNode
@@ -187,7 +187,7 @@ class ControllerNode(GraphNode):
         self.count_fault(kind, topic, f"{kind} {topic}: {detail}", source)
 
     def _on_odom(self, data: bytes) -> None:
-        # Raw: the pose is read from the CDR bytes (mcap_io.cdr_odometry_pose), ~2 us instead of
+        # Raw: the pose is read from the CDR bytes (cdr.cdr_odometry_pose), ~2 us instead of
         # ~33 us to decode the whole Odometry on the lockstep loop's critical path.
         try:
             pose = cdr_odometry_pose(data)
@@ -204,7 +204,7 @@ class ControllerNode(GraphNode):
     def _on_state_data(self, data: bytes) -> None:
         """Read from its CDR bytes, as the odometry is: the sim's own layout in one unpack
         (pliobot_msgs_py.cdr), kept as the positions in ACTUATOR_NAMES order once they are
-        finite; any other layout through mcap_io.cdr_joint_state, checked when answered."""
+        finite; any other layout through cdr.cdr_joint_state, checked when answered."""
         fixed = self._states_layout.read(data)
         if fixed is not None:
             positions = fixed[1][:len(contract.ACTUATOR_NAMES)]

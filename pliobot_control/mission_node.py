@@ -18,11 +18,11 @@ import math
 
 from geometry_msgs.msg import PoseStamped
 
-from pliobot_msgs_py import contract
+from pliobot_msgs_py.ros import contract
 from pliobot_msgs_py.cdr import Vector3StampedCdr
-from pliobot_msgs_py.convert import ns_to_time, time_to_ns, yaw_to_quaternion
-from pliobot_msgs_py.mcap_io import cdr_leading_stamp_ns
-from pliobot_msgs_py.diagnostics import OK
+from pliobot_msgs_py.ros.convert import ns_to_time, time_to_ns, yaw_to_quaternion
+from pliobot_msgs_py.cdr import cdr_leading_stamp_ns
+from pliobot_msgs_py.ros.diagnostics import OK
 from pliobot_msgs_py.ros.graph_node import GraphNode
 from pliobot_msgs_py.ros.node_main import NodeHelp, destroyed_if_init_fails, run_node
 from pliobot_msgs_py.params import declared_in, defaults, from_params, param, specs

@@ -1,9 +1,11 @@
-"""Fixed-layout CDR: the per-tick messages encoded to, and read from, their serialised bytes.
+"""CDR: the per-tick messages encoded to, and read from, their serialised bytes, one message at
+a time (pliobot_msgs_py.mcap_io reads and writes the MCAP files that hold them).
 
     odom = OdometryCdr(WORLD_FRAME, BASE_FRAME)
     publisher.publish(odom.encode(stamp_ns, position + orientation, linear + angular))
     rates = JointStateCdr(ACTUATOR_NAMES, ("velocity",))
     stamp_ns, values = rates.read(data)          # None: not this exact layout
+    state = cdr_joint_state(data)                # any layout the contract allows
 
 The lockstep loop sends eight messages a tick (docs/design.md section 6). Filling a generated
 rclpy message field by field and having rclpy convert it costs tens of microseconds a message;
@@ -12,8 +14,9 @@ so each encoder lays the message out once and then packs a tick's numbers with o
 `struct.Struct.pack` call, giving the `bytes` that rclpy's `Publisher.publish` sends as they are
 (rclpy 7.1: `publish_raw`). `read` is the reverse for a reader: one `unpack_from` that also
 checks every constant part (encapsulation, frame id, names, sequence lengths), so a message of
-any other layout returns None and the caller falls back to the general reader
-(pliobot_msgs_py.mcap_io), which accepts every message the contract allows.
+any other layout returns None and the caller falls back to the general readers below
+(`cdr_joint_state`, `cdr_odometry_pose`, `cdr_vector3_stamped`, `cdr_path_pose_count`,
+`cdr_leading_stamp_ns`), which read the fields of every message the contract allows.
 
 The encoding is XCDR1 little-endian (encapsulation `00 01 00 00`, what rclpy itself writes):
 after the 4-byte encapsulation header, every primitive is aligned to its size; a string is a
@@ -27,6 +30,8 @@ from __future__ import annotations
 
 import math
 import struct
+from collections import namedtuple
+from dataclasses import dataclass
 from typing import Sequence
 
 ENCAPSULATION = b"\x00\x01\x00\x00"
@@ -294,3 +299,182 @@ def all_finite(values: Sequence[float]) -> bool:
     """Whether every value is finite (one sum: NaN or an infinity anywhere makes it non-finite,
     and a finite sum has no NaN or infinity; an overflow to infinity errs towards False)."""
     return math.isfinite(sum(values))
+
+
+# --- Any layout: single messages' fields read from their bytes -------------------------------
+
+STAMP_FIRST_TYPES = frozenset({
+    "rosgraph_msgs/msg/Clock",            # Time clock
+    "nav_msgs/msg/Odometry", "geometry_msgs/msg/PoseStamped", "sensor_msgs/msg/JointState",
+    "nav_msgs/msg/Path", "diagnostic_msgs/msg/DiagnosticArray",   # std_msgs/Header header
+    "geometry_msgs/msg/Vector3Stamped",
+})
+"""Types whose CDR payload starts with a builtin_interfaces/Time (directly or as Header.stamp)."""
+
+
+def cdr_leading_stamp_ns(data: bytes) -> int:
+    """The Time at the start of a CDR message (after the 4-byte encapsulation header), in ns.
+
+    Reading 8 bytes instead of deserialising lets the recorder log every message at its own
+    sim time: int32 sec then uint32 nanosec, in the byte order the encapsulation names.
+    """
+    if len(data) < 12:
+        raise ValueError(f"CDR message of {len(data)} bytes is too short for a stamp")
+    little = data[1] & 1  # CDR_LE = 0x0001, CDR_BE = 0x0000
+    sec = int.from_bytes(data[4:8], "little" if little else "big", signed=True)
+    nanosec = int.from_bytes(data[8:12], "little" if little else "big", signed=False)
+    return sec * 1_000_000_000 + nanosec
+
+
+XYZW = namedtuple("XYZW", "x y z w")
+"""A quaternion's components, duck-typed like geometry_msgs/Quaternion (convert.quaternion_to_yaw)."""
+
+
+@dataclass(frozen=True)
+class OdomPose:
+    """The part of a nav_msgs/Odometry the controller reads: stamp, position, orientation."""
+
+    stamp_ns: int
+    x: float
+    y: float
+    z: float
+    qx: float
+    qy: float
+    qz: float
+    qw: float
+
+    @property
+    def orientation(self) -> XYZW:
+        return XYZW(self.qx, self.qy, self.qz, self.qw)
+
+
+def cdr_odometry_pose(data: bytes) -> OdomPose:
+    """Stamp and pose of a serialised nav_msgs/Odometry, read straight from its CDR bytes.
+
+    The controller answers every tick from the odometry's pose alone; decoding the whole
+    message (two 36-double covariances, eight nested messages) costs ~33 us per tick on the
+    lockstep loop's critical path, this ~2 us. Layout (XCDR1, offsets from the end of the
+    4-byte encapsulation header, primitives aligned to their size): header.stamp (int32 sec,
+    uint32 nanosec), header.frame_id and child_frame_id (uint32 length with the NUL, bytes),
+    then pose.pose: position x y z and orientation x y z w, seven float64. Checked against
+    rclpy's serialisation in test_cdr.
+    """
+    endian = "<" if data[1] & 1 else ">"
+    base = 4
+    if len(data) < base + 16:
+        raise ValueError(f"CDR Odometry of {len(data)} bytes is too short")
+    sec, nanosec = struct.unpack_from(endian + "iI", data, base)
+    pos = base + 8
+    for _ in range(2):                      # header.frame_id, child_frame_id
+        pos = base + ((pos - base + 3) & ~3)
+        (length,) = struct.unpack_from(endian + "I", data, pos)
+        pos += 4 + length
+    pos = base + ((pos - base + 7) & ~7)
+    if len(data) < pos + 56:
+        raise ValueError(f"CDR Odometry of {len(data)} bytes ends inside its pose")
+    return OdomPose(sec * 1_000_000_000 + nanosec, *struct.unpack_from(endian + "7d", data, pos))
+
+
+def cdr_path_pose_count(data: bytes) -> int:
+    """The number of poses of a serialised nav_msgs/Path, read from its CDR bytes: the
+    controller refuses a path longer than limits.MAX_PATH_POSES before decoding it. Layout
+    (XCDR1, after the 4-byte encapsulation header): header.stamp (int32, uint32),
+    header.frame_id (uint32 length with the NUL, bytes), then the poses' uint32 count, aligned
+    to 4."""
+    endian = "<" if data[1] & 1 else ">"
+    base = 4
+    if len(data) < base + 12:
+        raise ValueError(f"CDR Path of {len(data)} bytes is too short")
+    (length,) = struct.unpack_from(endian + "I", data, base + 8)
+    pos = base + 12 + length
+    pos = base + ((pos - base + 3) & ~3)
+    if len(data) < pos + 4:
+        raise ValueError(f"CDR Path of {len(data)} bytes ends inside its header")
+    (count,) = struct.unpack_from(endian + "I", data, pos)
+    return count
+
+
+class _Cdr:
+    """A cursor over XCDR1 bytes (after the 4-byte encapsulation header; primitives aligned to
+    their size from there), for the few messages the nodes read on every tick."""
+
+    __slots__ = ("data", "pos", "endian")
+
+    def __init__(self, data: bytes):
+        if len(data) < 4:
+            raise ValueError(f"CDR message of {len(data)} bytes has no encapsulation header")
+        self.data, self.pos = data, 4
+        self.endian = "<" if data[1] & 1 else ">"
+
+    def _align(self, size: int) -> None:
+        self.pos = 4 + ((self.pos - 4 + size - 1) & ~(size - 1))
+
+    def uint32(self) -> int:
+        self._align(4)
+        (value,) = struct.unpack_from(self.endian + "I", self.data, self.pos)
+        self.pos += 4
+        return value
+
+    def stamp_ns(self) -> int:
+        sec, nanosec = struct.unpack_from(self.endian + "iI", self.data, self.pos)
+        self.pos += 8
+        return sec * 1_000_000_000 + nanosec
+
+    def string(self) -> str:
+        length = self.uint32()
+        end = self.pos + length
+        if length == 0 or end > len(self.data):
+            raise ValueError("CDR string runs past the message")
+        text = str(self.data[self.pos:end - 1], "utf-8")      # bytes or a memoryview
+        self.pos = end
+        return text
+
+    def doubles(self, count: int) -> tuple:
+        if count == 0:          # an empty sequence is its length alone: no padding after it
+            return ()
+        self._align(8)
+        end = self.pos + 8 * count
+        if end > len(self.data):
+            raise ValueError("CDR doubles run past the message")
+        values = struct.unpack_from(f"{self.endian}{count}d", self.data, self.pos)
+        self.pos = end
+        return values
+
+    def double_sequence(self) -> list:
+        return list(self.doubles(self.uint32()))
+
+
+@dataclass(frozen=True)
+class JointStateView:
+    """The fields of a sensor_msgs/JointState the nodes read (duck-typed for
+    convert.joint_state_to_array), with its stamp in ns."""
+
+    stamp_ns: int
+    frame_id: str
+    name: list
+    position: list
+    velocity: list
+    effort: list
+
+
+def cdr_joint_state(data: bytes) -> JointStateView:
+    """A serialised sensor_msgs/JointState read straight from its CDR bytes: header (stamp,
+    frame_id), then the sequences name (strings), position, velocity and effort (float64).
+    Decoding it through rclpy costs a few tens of us on the lockstep's critical path; this a
+    few. ValueError (or struct.error) for a message that ends early. Checked against rclpy's
+    serialisation in test_cdr."""
+    cdr = _Cdr(data)
+    stamp = cdr.stamp_ns()
+    frame = cdr.string()
+    names = [cdr.string() for _ in range(cdr.uint32())]
+    return JointStateView(stamp, frame, names, cdr.double_sequence(), cdr.double_sequence(),
+                          cdr.double_sequence())
+
+
+def cdr_vector3_stamped(data: bytes) -> tuple[int, str, float, float, float]:
+    """(stamp_ns, frame_id, x, y, z) of a serialised geometry_msgs/Vector3Stamped (the yaw
+    setpoint), read from its CDR bytes."""
+    cdr = _Cdr(data)
+    stamp = cdr.stamp_ns()
+    frame = cdr.string()
+    return (stamp, frame, *cdr.doubles(3))

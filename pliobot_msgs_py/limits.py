@@ -4,6 +4,8 @@ No ROS here, so the control law checks a scenario's path against the same number
 controller node checks a `/pliobot/path` message with.
 """
 
+import math
+
 MAX_PATH_POSES = 10_000
 """The most waypoints a path may have (nav_msgs/Path poses, a scenario's `waypoints_m`): at the
 robot's ~1 cm/s a 10,000-point path is hours of walking at 1 mm spacing. A longer one is refused
@@ -12,3 +14,7 @@ before it is decoded (its length is read from the CDR bytes); guidance set-up is
 PATH_EXTENT_M = 100.0
 """|x| and |y| of every waypoint at most this (m, world frame): four orders of magnitude beyond
 any path in config/scenarios/, so only a corrupt or hostile path reaches it."""
+
+YAW_SETPOINT_RANGE_RAD = (-math.pi, math.pi)
+"""The yaw setpoints a controller takes (closed interval, rad): the mission wraps psi_ref into
+[-pi, pi), so anything outside is refused as a malformed setpoint, not wrapped."""

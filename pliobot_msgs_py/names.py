@@ -1,4 +1,9 @@
-"""Names of the contract that the pure cores need too (no ROS import)."""
+"""Names of the contract that the pure cores need too (no ROS import): the actuators, feet and
+frames, the graph's nodes and its topics' names. pliobot_msgs_py.ros.contract adds each topic's
+message type and QoS; code that needs only a name imports it from here.
+
+    from pliobot_msgs_py.names import ODOM_TOPIC, PER_TICK_TOPIC_NAMES
+"""
 
 LEG_COUNT = 4
 ACTUATORS_PER_LEG = 2
@@ -13,3 +18,33 @@ FOOT_NAMES: tuple[str, ...] = tuple(f"leg{leg}_foot" for leg in range(1, LEG_COU
 
 WORLD_FRAME = "world"
 BASE_FRAME = "base_link"
+
+GRAPH_NODES = {"sim": "pliobot_sim", "controller": "pliobot_controller",
+               "mission": "pliobot_mission", "recorder": "pliobot_recorder"}
+"""The graph's own nodes by role (a Topic's `publisher`): every node takes its inputs from these
+nodes alone (docs/design.md section 6, foreign traffic)."""
+RUN_WATCHER = "pliobot_run_watcher"
+"""The node of `pliobot-run --processes` that watches the run (a reader of the sim's state)."""
+GRAPH_READERS = (*GRAPH_NODES.values(), RUN_WATCHER)
+"""The nodes whose subscriptions the sim counts before tick 0 (a foreign reader does not)."""
+
+# The topics' names (docs/design.md section 6); pliobot_msgs_py.ros.contract's Topic of each
+# adds its message type, QoS and publisher.
+CLOCK_TOPIC = "/clock"
+ODOM_TOPIC = "/pliobot/odom"
+POSE_TOPIC = "/pliobot/pose"
+YAW_TOPIC = "/pliobot/yaw"
+ACTUATOR_STATES_TOPIC = "/pliobot/actuator_states"
+ACTUATOR_RATES_TOPIC = "/pliobot/actuator_rates"
+FOOT_CONTACTS_TOPIC = "/pliobot/foot_contacts"
+YAW_SETPOINT_TOPIC = "/pliobot/yaw_setpoint"
+PATH_TOPIC = "/pliobot/path"
+ROBOT_DESCRIPTION_TOPIC = "/robot_description"
+DIAGNOSTICS_TOPIC = "/diagnostics"
+RECORDED_TOPIC = "/pliobot/recorded"
+
+PER_TICK_TOPIC_NAMES: tuple[str, ...] = (
+    CLOCK_TOPIC, ODOM_TOPIC, POSE_TOPIC, YAW_TOPIC, ACTUATOR_STATES_TOPIC, FOOT_CONTACTS_TOPIC,
+    ACTUATOR_RATES_TOPIC, YAW_SETPOINT_TOPIC,
+)
+"""One message per tick in a lockstep run (the setpoints in the yaw modes only)."""

@@ -32,9 +32,10 @@ from pathlib import Path
 from rclpy.clock import Clock, ClockType
 from rclpy.qos import QoSProfile
 
-from pliobot_msgs_py import contract
-from pliobot_msgs_py.diagnostics import ERROR, WARN
-from pliobot_msgs_py.mcap_io import STAMP_FIRST_TYPES, McapTopicWriter, cdr_leading_stamp_ns
+from pliobot_msgs_py.ros import contract
+from pliobot_msgs_py.ros.diagnostics import ERROR, WARN
+from pliobot_msgs_py.cdr import STAMP_FIRST_TYPES, cdr_leading_stamp_ns
+from pliobot_msgs_py.mcap_io import McapTopicWriter
 from pliobot_msgs_py.params import ParameterError, declared_in, defaults, from_params, param, specs
 from pliobot_msgs_py.provenance import provenance
 from pliobot_msgs_py.ros.rosbag2_metadata import (ROSBAG2_METADATA_NAME, offered_qos_profiles, rosbag2_metadata,

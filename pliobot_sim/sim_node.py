@@ -10,7 +10,7 @@ leaves that last clock without a state.
 Tick k is stepped only on a valid command stamped t_k. A command stamped for another tick (stale,
 a duplicate of the last one applied, future, off the tick grid) or malformed (NaN, wrong or
 unknown names: refused, naming the field) changes nothing: it is counted (`tally`,
-pliobot_msgs_py.diagnostics), the first of each kind is reported on `/diagnostics`, and the tick
+pliobot_msgs_py.ros.diagnostics), the first of each kind is reported on `/diagnostics`, and the tick
 goes on waiting. No wall time ever stands in for a command in lockstep: a wait longer than
 `node.command_timeout_s` is reported (a timeout, counted) and the node keeps waiting.
 With a recorder (`node.recorder_window_ticks` > 0) the sim also steps at most that many ticks
@@ -24,7 +24,7 @@ Publishing: `_publish_clock` and `_publish_state` are the only places the node s
 simulation's outputs. The per-tick messages go out as CDR bytes from fixed-layout encoders built
 once in `_make_messages` (pliobot_msgs_py.cdr: one struct pack a message instead of filling an
 rclpy message and having rclpy convert it); a command in the controller's own layout is read the
-same way, any other layout the contract allows by the general reader (mcap_io.cdr_joint_state).
+same way, any other layout the contract allows by the general reader (cdr.cdr_joint_state).
 """
 
 from __future__ import annotations
@@ -36,14 +36,14 @@ import time
 import numpy as np
 from rclpy.duration import Duration
 
-from pliobot_msgs_py import contract
+from pliobot_msgs_py.ros import contract
 from pliobot_msgs_py.cdr import (
     ClockCdr, Float64Cdr, JointStateCdr, OdometryCdr, PoseStampedCdr, all_finite,
 )
-from pliobot_msgs_py.convert import ContractError, joint_state_to_array, ns_to_time
-from pliobot_msgs_py.mcap_io import cdr_joint_state, cdr_leading_stamp_ns
+from pliobot_msgs_py.ros.convert import ContractError, joint_state_to_array, ns_to_time
+from pliobot_msgs_py.cdr import cdr_joint_state, cdr_leading_stamp_ns
 from pliobot_msgs_py.params import ParameterError
-from pliobot_msgs_py.diagnostics import ERROR, OK, WARN
+from pliobot_msgs_py.ros.diagnostics import ERROR, OK, WARN
 from pliobot_msgs_py.ros.graph_node import GraphNode
 from pliobot_msgs_py.ros.ros_params import declare_from_defaults, parameter_values
 from pliobot_msgs_py.ros.node_main import NodeHelp, destroyed_if_init_fails, run_node
@@ -226,7 +226,7 @@ class SimNode(GraphNode):
     def _on_command_data(self, data: bytes) -> None:
         """Read from its CDR bytes: in the controller's own layout (names in contract order,
         velocities alone) with one unpack (pliobot_msgs_py.cdr), any other by
-        mcap_io.cdr_joint_state; neither is rclpy's decoding."""
+        cdr.cdr_joint_state; neither is rclpy's decoding."""
         if self.done or self.failed or not self.started:
             return
         fixed = self._rates_layout.read(data)

@@ -7,7 +7,7 @@
 
 Open it in Foxglove (Open connection, Foxglove WebSocket, ws://127.0.0.1:8765) with
 docs/foxglove/pliobot.json. The relay's rclpy node subscribes to every contract topic
-(pliobot_msgs_py.contract) with the topic's reliability and durability, as the recorder does:
+(pliobot_msgs_py.ros.contract) with the topic's reliability and durability, as the recorder does:
 from the graph's own publishers only (pliobot_msgs_py.ros.senders; a foreign publisher's messages
 are counted in `foreign`, never shown), not woken per message but taking what is waiting every
 `TAKE_PERIOD_S` in publication order. It forwards each message's CDR bytes untouched on a
@@ -40,8 +40,8 @@ from rclpy.serialization import deserialize_message, serialize_message
 from std_msgs.msg import String
 
 from pliobot_control.lab.visual_channels import actuator_positions, tick_tf_cdr
-from pliobot_msgs_py import contract
-from pliobot_msgs_py.mcap_io import STAMP_FIRST_TYPES, cdr_leading_stamp_ns, cdr_odometry_pose
+from pliobot_msgs_py.ros import contract
+from pliobot_msgs_py.cdr import STAMP_FIRST_TYPES, cdr_leading_stamp_ns, cdr_odometry_pose
 from pliobot_msgs_py.ros import tf_message as tfm
 from pliobot_msgs_py.ros.rosbag2_metadata import offered_qos_profiles
 from pliobot_msgs_py.ros.scene import (ROBOT_DESCRIPTION_TOPIC, SCENE_TOPIC, SCENE_TYPE,

@@ -27,18 +27,20 @@ import numpy as np
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
-from pliobot_msgs_py import contract
-from pliobot_msgs_py.cdr import JointStateCdr, OdometryCdr, Vector3StampedCdr, all_finite
-from pliobot_msgs_py.convert import joint_state_to_array, quaternion_to_yaw, time_to_ns
-from pliobot_msgs_py.mcap_io import XYZW, iter_raw_messages
-from pliobot_msgs_py.names import ACTUATOR_NAMES, FOOT_NAMES
+from pliobot_msgs_py.cdr import XYZW, JointStateCdr, OdometryCdr, Vector3StampedCdr, all_finite
+from pliobot_msgs_py.mcap_io import iter_raw_messages
+from pliobot_msgs_py.names import (
+    ACTUATOR_NAMES, ACTUATOR_RATES_TOPIC, ACTUATOR_STATES_TOPIC, BASE_FRAME, DIAGNOSTICS_TOPIC,
+    FOOT_CONTACTS_TOPIC, FOOT_NAMES, ODOM_TOPIC, PATH_TOPIC, WORLD_FRAME, YAW_SETPOINT_TOPIC,
+)
+from pliobot_msgs_py.ros.convert import joint_state_to_array, quaternion_to_yaw, time_to_ns
 
 from pliobot_control.lab.metrics import tilt_rad
 from pliobot_control.lab.run_data import DIAGNOSTIC_LEVELS, RunData
 
-TOPICS = (contract.ODOM.name, contract.YAW_SETPOINT.name, contract.ACTUATOR_RATES.name,
-          contract.ACTUATOR_STATES.name, contract.FOOT_CONTACTS.name, contract.PATH.name,
-          contract.DIAGNOSTICS.name)
+TOPICS = (ODOM_TOPIC, YAW_SETPOINT_TOPIC, ACTUATOR_RATES_TOPIC,
+          ACTUATOR_STATES_TOPIC, FOOT_CONTACTS_TOPIC, PATH_TOPIC,
+          DIAGNOSTICS_TOPIC)
 """The topics `load_run` reads; the others in a recording are skipped."""
 
 
@@ -50,11 +52,11 @@ def _level_name(level) -> str:
     return DIAGNOSTIC_LEVELS[level] if 0 <= level < len(DIAGNOSTIC_LEVELS) else str(level)
 
 
-_ODOM = OdometryCdr(contract.WORLD_FRAME, contract.BASE_FRAME)
+_ODOM = OdometryCdr(WORLD_FRAME, BASE_FRAME)
 _RATES = JointStateCdr(ACTUATOR_NAMES, ("velocity",))
 _STATES = JointStateCdr(ACTUATOR_NAMES)
 _FEET = JointStateCdr(FOOT_NAMES, ("position", "effort"))
-_SETPOINT = Vector3StampedCdr(contract.WORLD_FRAME)
+_SETPOINT = Vector3StampedCdr(WORLD_FRAME)
 
 
 def _messages(path, library_reader: bool = False):
@@ -89,15 +91,15 @@ def _messages(path, library_reader: bool = False):
 def _read_fixed(topic: str, data: bytes):
     """(kind, stamp_ns, values) of a per-tick message in the nodes' own layout with finite
     values, else None (the caller decodes it: the general path, and its errors)."""
-    if topic == contract.ODOM.name:
+    if topic == ODOM_TOPIC:
         kind, got = "odom", _ODOM.read(data)
-    elif topic == contract.ACTUATOR_RATES.name:
+    elif topic == ACTUATOR_RATES_TOPIC:
         kind, got = "rates", _RATES.read(data)
-    elif topic == contract.ACTUATOR_STATES.name:
+    elif topic == ACTUATOR_STATES_TOPIC:
         kind, got = "states", _STATES.read(data)
-    elif topic == contract.FOOT_CONTACTS.name:
+    elif topic == FOOT_CONTACTS_TOPIC:
         kind, got = "feet", _FEET.read(data)
-    elif topic == contract.YAW_SETPOINT.name:
+    elif topic == YAW_SETPOINT_TOPIC:
         setpoint = _SETPOINT.read(data)
         kind, got = "setpoint", None if setpoint is None else (setpoint[0], setpoint[1:])
     else:
@@ -142,35 +144,35 @@ def load_run(path: str | Path, decode_all: bool = False) -> RunData:
                     normal_forces.append(values[4:])
                 continue
         msg = decode()
-        if topic == contract.ODOM.name:
+        if topic == ODOM_TOPIC:
             p = msg.pose.pose.position
             q = msg.pose.pose.orientation
             odom.append((time_to_ns(msg.header.stamp), p.x, p.y, p.z, quaternion_to_yaw(q),
                          tilt_rad(q.x, q.y, q.z, q.w)))
-        elif topic == contract.YAW_SETPOINT.name:
+        elif topic == YAW_SETPOINT_TOPIC:
             if hasattr(msg, "vector"):       # geometry_msgs/Vector3Stamped: stamped, psi = z
                 setpoints.append((time_to_ns(msg.header.stamp), float(msg.vector.z)))
             else:                            # std_msgs/Float64 (older recordings): log time
                 setpoints.append((int(log_time_ns), float(msg.data)))
-        elif topic == contract.ACTUATOR_RATES.name:
+        elif topic == ACTUATOR_RATES_TOPIC:
             rate_stamps.append(time_to_ns(msg.header.stamp))
             rates.append(joint_state_to_array(msg, "velocity", topic=topic))
-        elif topic == contract.ACTUATOR_STATES.name:
+        elif topic == ACTUATOR_STATES_TOPIC:
             state_stamps.append(time_to_ns(msg.header.stamp))
             positions.append(joint_state_to_array(msg, "position", topic=topic))
-        elif topic == contract.FOOT_CONTACTS.name:
+        elif topic == FOOT_CONTACTS_TOPIC:
             contact_stamps.append(time_to_ns(msg.header.stamp))
             normal_forces.append(joint_state_to_array(msg, "effort", FOOT_NAMES, topic))
             heights.append(joint_state_to_array(msg, "position", FOOT_NAMES, topic))
-        elif topic == contract.PATH.name:
+        elif topic == PATH_TOPIC:
             path_xy = np.array([(pose.pose.position.x, pose.pose.position.y)
                                 for pose in msg.poses], dtype=float).reshape(-1, 2)
-        elif topic == contract.DIAGNOSTICS.name:
+        elif topic == DIAGNOSTICS_TOPIC:
             for status in msg.status:
                 name = _level_name(status.level)
                 levels[name] = levels.get(name, 0) + 1
     if not odom:
-        raise ValueError(f"{path}: no {contract.ODOM.name} messages; cannot judge the run")
+        raise ValueError(f"{path}: no {ODOM_TOPIC} messages; cannot judge the run")
     odom_array = np.array(odom, dtype=float)
     odom_array = odom_array[np.argsort(odom_array[:, 0], kind="stable")]
     set_array = np.array(setpoints, dtype=float).reshape(-1, 2)

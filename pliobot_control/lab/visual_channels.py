@@ -39,10 +39,9 @@ from mcap.reader import make_reader
 from rclpy.serialization import deserialize_message, serialize_message
 from std_msgs.msg import String
 
-from pliobot_msgs_py import contract
-from pliobot_msgs_py.cdr import JointStateCdr
-from pliobot_msgs_py.mcap_io import (cdr_joint_state, cdr_odometry_pose, iter_raw_messages, message_counts,
-                                     read_ros2_messages)
+from pliobot_msgs_py.ros import contract
+from pliobot_msgs_py.cdr import JointStateCdr, cdr_joint_state, cdr_odometry_pose
+from pliobot_msgs_py.mcap_io import iter_raw_messages, message_counts, read_ros2_messages
 from pliobot_msgs_py.mcap_writer import ChunkedMcapWriter
 from pliobot_msgs_py.names import BASE_FRAME, WORLD_FRAME
 from pliobot_msgs_py.ros import tf_message as tfm

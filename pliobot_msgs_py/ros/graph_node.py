@@ -9,7 +9,7 @@
             self.report(WARN, "waiting for ...", tick=5)
 
 Every node of the graph counts what it refuses or ignores in one FaultTally (`tally`,
-pliobot_msgs_py.diagnostics): the first input of each (kind, topic, source) is reported at once
+pliobot_msgs_py.ros.diagnostics): the first input of each (kind, topic, source) is reported at once
 on `/diagnostics` and in the node's log, the rest only counted. Its input summary goes out at
 most once per SUMMARY_PERIOD_S of wall time while the tally changed, and once more on a stop
 signal (`on_stop`, called by pliobot_msgs_py.ros.node_main.run_node); pliobot-run reads the
@@ -25,8 +25,8 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
-from pliobot_msgs_py import contract
-from pliobot_msgs_py.diagnostics import ERROR, WARN, FaultTally, diagnostic
+from pliobot_msgs_py.ros import contract
+from pliobot_msgs_py.ros.diagnostics import ERROR, WARN, FaultTally, diagnostic
 from pliobot_msgs_py.ros.senders import identified_subscription
 
 SUMMARY_PERIOD_S = 1.0

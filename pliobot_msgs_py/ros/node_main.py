@@ -21,7 +21,7 @@ from rclpy.experimental import EventsExecutor
 from rclpy.qos import HistoryPolicy, QoSProfile
 from rclpy.signals import SignalHandlerOptions
 
-from pliobot_msgs_py import contract
+from pliobot_msgs_py.ros import contract
 from pliobot_msgs_py.params import ParameterError, Spec
 from pliobot_msgs_py.ros.senders import reader_qos
 from pliobot_msgs_py.units import unit_of

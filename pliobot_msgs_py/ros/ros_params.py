@@ -151,3 +151,17 @@ def validate_changes_with(node: Node, build: Callable[[dict[str, Any]], Any],
         return SetParametersResult(successful=True)
 
     node.add_on_set_parameters_callback(callback)
+
+
+def typed_parameters(defaults: Mapping[str, Any], values: Mapping[str, Any]) -> list[Parameter]:
+    """`values` as rclpy Parameters (a node's `parameter_overrides`) whose types match the
+    declared `defaults` (1 -> 1.0 for a float; a tuple as a list)."""
+    out = []
+    for name, value in values.items():
+        default = defaults.get(name)
+        if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
+            value = float(value)
+        if isinstance(value, tuple):
+            value = list(value)
+        out.append(Parameter(name, value=value))
+    return out

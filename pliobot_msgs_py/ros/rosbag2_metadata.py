@@ -11,7 +11,7 @@ type's RIHS01 hash (REP 2011), and a metadata record `rosbag2` with the ROS dist
     writer.add_topic(topic.name, topic.type_name, offered_qos_profiles([topic.qos]))   # mcap_io
     channel_metadata(topic.type_name, [topic.qos])    # {"offered_qos_profiles": ..., "topic_type_hash": ...}
 
-`offered_qos_profiles` takes rclpy QoSProfiles: the contract's (pliobot_msgs_py.contract, what the
+`offered_qos_profiles` takes rclpy QoSProfiles: the contract's (pliobot_msgs_py.ros.contract, what the
 publishers declare) or what `Node.get_publishers_info_by_topic` reports of the live publishers
 (history unknown, depth 0, infinite durations: what `ros2 bag record` itself would store).
 `type_hash` reads the hash the message package ships (share/<pkg>/msg/<Type>.json) and computes

@@ -45,7 +45,7 @@ import numpy as np
 from geometry_msgs.msg import Point
 from visualization_msgs.msg import Marker, MarkerArray
 
-from pliobot_msgs_py import contract
+from pliobot_msgs_py.ros import contract
 from pliobot_msgs_py.cdr import ENCAPSULATION, ORIGIN
 from pliobot_msgs_py.names import WORLD_FRAME
 

@@ -218,11 +218,11 @@ def floor_us_per_tick(ticks: int, reader: bool, identified: bool = True,
     from rclpy.parameter import Parameter
     from rclpy.qos import QoSProfile
 
-    from pliobot_msgs_py import contract
+    from pliobot_msgs_py.ros import contract
     from pliobot_msgs_py.cdr import (
         ClockCdr, Float64Cdr, JointStateCdr, OdometryCdr, PoseStampedCdr, Vector3StampedCdr,
     )
-    from pliobot_msgs_py.mcap_io import STAMP_FIRST_TYPES, cdr_leading_stamp_ns
+    from pliobot_msgs_py.cdr import STAMP_FIRST_TYPES, cdr_leading_stamp_ns
     from pliobot_msgs_py.recorder_node import TAKE_PERIOD_S
     from pliobot_msgs_py.ros.senders import identified_subscription, take_in_arrival_order
     from pliobot_msgs_py.ros.sim_time import StampClock

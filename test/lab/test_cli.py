@@ -28,7 +28,7 @@ from websockets.sync.client import connect
 from pliobot_control.lab.graph.in_process import run_in_process
 from pliobot_control.lab.graph.node_params import load
 from pliobot_control.lab.graph.watchdog import Progress, SimTime
-from pliobot_msgs_py import contract
+from pliobot_msgs_py.ros import contract
 from pliobot_msgs_py.mcap_io import message_counts
 from pliobot_msgs_py.ros.tf_message import TF_STATIC_TOPIC, TF_TOPIC
 from pliobot_sim.description import robot_description

@@ -14,7 +14,7 @@ from pliobot_control.lab.graph.node_params import load
 from pliobot_control.lab.judge import summarize
 from pliobot_control.lab.recording import load_run
 from pliobot_control.lab.robustness import crank_arm
-from pliobot_msgs_py import contract
+from pliobot_msgs_py.ros import contract
 from pliobot_msgs_py.mcap_io import read_ros2_messages
 
 

@@ -24,8 +24,8 @@ from pliobot_control.lab.core_loop import run_core
 from pliobot_control.lab.graph.in_process import run_in_process
 from pliobot_control.lab.graph.node_params import load
 from pliobot_control.lab.graph.watchdog import who_stalled_seen
-from pliobot_msgs_py import contract
-from pliobot_msgs_py.convert import array_to_joint_state, time_to_ns, yaw_setpoint_message
+from pliobot_msgs_py.ros import contract
+from pliobot_msgs_py.ros.convert import array_to_joint_state, time_to_ns, yaw_setpoint_message
 from pliobot_msgs_py.mcap_io import message_counts, read_ros2_messages
 
 DURATION_S = 0.3

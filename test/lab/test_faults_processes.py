@@ -106,7 +106,7 @@ from pliobot_control.lab.graph import processes  # noqa: E402
 from pliobot_control.lab.core_loop import run_core  # noqa: E402
 from pliobot_control.lab.graph.node_params import scenario_sim_config  # noqa: E402
 from pliobot_control.lab.graph.processes import run_processes  # noqa: E402
-from pliobot_msgs_py import contract  # noqa: E402
+from pliobot_msgs_py.ros import contract  # noqa: E402
 from pliobot_msgs_py.mcap_io import read_ros2_messages  # noqa: E402
 
 

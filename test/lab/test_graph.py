@@ -21,8 +21,8 @@ from pliobot_control.lab.graph import processes
 from pliobot_control.lab.graph.in_process import run_in_process
 from pliobot_control.lab.graph.node_params import load
 from pliobot_control.lab.graph.processes import run_processes
-from pliobot_msgs_py import contract
-from pliobot_msgs_py.convert import array_to_joint_state, time_to_ns
+from pliobot_msgs_py.ros import contract
+from pliobot_msgs_py.ros.convert import array_to_joint_state, time_to_ns
 from pliobot_msgs_py.mcap_io import read_ros2_messages
 
 
@@ -411,7 +411,7 @@ def test_a_paths_length_is_read_from_its_bytes():
     count's alignment)."""
     from rclpy.serialization import serialize_message
 
-    from pliobot_msgs_py.mcap_io import cdr_path_pose_count
+    from pliobot_msgs_py.cdr import cdr_path_pose_count
 
     for frame in ("", "w", "world", "map_frame_1"):
         for n in (0, 1, 3, 17):
@@ -452,7 +452,7 @@ def test_setpoints_are_paired_by_stamp_whatever_their_order_and_timing(ros_conte
     never replaced by another); setpoints sent out of order each reach their own tick; a
     duplicate, a stale one and a malformed one change nothing and are counted."""
     from pliobot_control.controller_node import ControllerNode
-    from pliobot_msgs_py.convert import yaw_setpoint_message
+    from pliobot_msgs_py.ros.convert import yaw_setpoint_message
 
     controller = ControllerNode(context=ros_context, parameter_overrides=[
         Parameter("node.setpoint_timeout_s", value=0.1)])

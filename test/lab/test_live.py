@@ -28,7 +28,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from websockets.sync.client import connect
 
 from pliobot_control.lab.live import LiveRelay
-from pliobot_msgs_py import contract
+from pliobot_msgs_py.ros import contract
 from pliobot_msgs_py.names import ACTUATOR_NAMES, BASE_FRAME, FOOT_NAMES
 from pliobot_msgs_py.ros.scene import ROBOT_DESCRIPTION_TOPIC, SCENE_TOPIC
 from pliobot_msgs_py.ros.tf_message import TF_STATIC_TOPIC, TF_TOPIC

@@ -16,8 +16,8 @@ def _write_run(path, t, x, y, yaw, setpoints=None, path_points=None, diagnostics
     from nav_msgs.msg import Odometry, Path
     from rclpy.serialization import serialize_message
 
-    from pliobot_msgs_py import contract
-    from pliobot_msgs_py.convert import (
+    from pliobot_msgs_py.ros import contract
+    from pliobot_msgs_py.ros.convert import (
         array_to_joint_state, seconds_to_time, yaw_setpoint_message, yaw_to_quaternion,
     )
     from pliobot_msgs_py.mcap_io import McapTopicWriter
@@ -93,7 +93,7 @@ def test_load_run_round_trip(tmp_path):
 
 
 def test_load_run_without_odometry_is_refused(tmp_path):
-    from pliobot_msgs_py import contract
+    from pliobot_msgs_py.ros import contract
     from pliobot_msgs_py.mcap_io import McapTopicWriter
 
     path = tmp_path / "empty.mcap"
@@ -110,9 +110,9 @@ def _write_node_layouts(path, ticks, nan_at=None, other_layout_at=None):
     positions, `other_layout_at` sends that tick's rates with their names reversed."""
     from rclpy.serialization import serialize_message
 
-    from pliobot_msgs_py import contract
+    from pliobot_msgs_py.ros import contract
     from pliobot_msgs_py.cdr import JointStateCdr, OdometryCdr, Vector3StampedCdr
-    from pliobot_msgs_py.convert import array_to_joint_state, seconds_to_time
+    from pliobot_msgs_py.ros.convert import array_to_joint_state, seconds_to_time
     from pliobot_msgs_py.mcap_io import McapTopicWriter
 
     rng = np.random.default_rng(3)

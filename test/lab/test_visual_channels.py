@@ -24,7 +24,7 @@ from mcap.reader import make_reader
 from pliobot_control.lab.graph import cli
 from pliobot_control.lab.graph.node_params import load, scenario_sim_config
 from pliobot_control.lab.visual_channels import add_visual_channels, tick_tf_cdr
-from pliobot_msgs_py import contract
+from pliobot_msgs_py.ros import contract
 from pliobot_msgs_py.mcap_io import message_counts, read_ros2_messages
 from pliobot_msgs_py.names import BASE_FRAME, FOOT_NAMES, WORLD_FRAME
 from pliobot_msgs_py.ros.scene import ROBOT_DESCRIPTION_TOPIC, SCENE_TOPIC

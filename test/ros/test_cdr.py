@@ -1,4 +1,4 @@
-"""Reading fields straight from CDR bytes (pliobot_msgs_py.mcap_io) against rclpy's own
+"""Reading fields straight from CDR bytes (pliobot_msgs_py.cdr) against rclpy's own
 serialisation: what the recorder and the controller read without deserialising."""
 
 from __future__ import annotations
@@ -10,8 +10,8 @@ import pytest
 from nav_msgs.msg import Odometry
 from rclpy.serialization import serialize_message
 
-from pliobot_msgs_py.convert import quaternion_to_yaw
-from pliobot_msgs_py.mcap_io import (
+from pliobot_msgs_py.ros.convert import quaternion_to_yaw
+from pliobot_msgs_py.cdr import (
     cdr_joint_state, cdr_leading_stamp_ns, cdr_odometry_pose, cdr_vector3_stamped,
 )
 

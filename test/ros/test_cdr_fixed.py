@@ -17,12 +17,12 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
-from pliobot_msgs_py import contract
+from pliobot_msgs_py.ros import contract
 from pliobot_msgs_py.cdr import (
     ClockCdr, Float64Cdr, JointStateCdr, OdometryCdr, PoseStampedCdr, Vector3StampedCdr,
     all_finite,
 )
-from pliobot_msgs_py.convert import yaw_setpoint_message
+from pliobot_msgs_py.ros.convert import yaw_setpoint_message
 from pliobot_msgs_py.mcap_io import McapTopicWriter, read_ros2_messages
 
 NS = 1_000_000_000
@@ -146,7 +146,7 @@ def test_joint_state_encodes_and_reads(names, fields, frame_id):
 
 def test_a_joint_state_of_another_layout_is_not_read():
     """Any other order, name, frame, field or length, or cut bytes: None (the nodes then read
-    it with the general reader, mcap_io.cdr_joint_state, which accepts any order)."""
+    it with the general reader, cdr.cdr_joint_state, which accepts any order)."""
     layout = JointStateCdr(contract.ACTUATOR_NAMES, ("velocity",))
     names = list(contract.ACTUATOR_NAMES)
     good = JointState(name=names, velocity=[0.5] * 8)

@@ -14,8 +14,8 @@ from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64, String
 
-from pliobot_msgs_py import contract
-from pliobot_msgs_py.convert import (
+from pliobot_msgs_py.ros import contract
+from pliobot_msgs_py.ros.convert import (
     ContractError, array_to_joint_state, joint_state_to_array, yaw_setpoint_from_message,
     yaw_setpoint_message, yaw_to_quaternion,
 )

@@ -7,7 +7,7 @@ import pytest
 from geometry_msgs.msg import Quaternion
 from sensor_msgs.msg import JointState
 
-from pliobot_msgs_py.convert import (
+from pliobot_msgs_py.ros.convert import (
     ContractError, array_to_joint_state, joint_state_to_array, ns_to_time, quaternion_to_yaw,
     seconds_to_time, time_to_ns, time_to_seconds, wrap_angle, yaw_to_quaternion,
 )

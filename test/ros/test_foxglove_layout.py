@@ -1,7 +1,7 @@
 """The Foxglove layout shipped in docs/foxglove/ names only what a recording holds.
 
 Every panel in the split tree is configured and every configuration is placed; every topic a panel
-reads is a contract topic (pliobot_msgs_py.contract) or one of the visual ones (/tf, /tf_static,
+reads is a contract topic (pliobot_msgs_py.ros.contract) or one of the visual ones (/tf, /tf_static,
 /robot_description, /pliobot/scene); every plotted message path resolves, field by field, on the
 message type's own definition (rosidl's field types), ending on a number.
 """
@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from pliobot_msgs_py import contract
+from pliobot_msgs_py.ros import contract
 from pliobot_msgs_py.ros.scene import ROBOT_DESCRIPTION_TOPIC, SCENE_TOPIC, SCENE_TYPE
 from pliobot_msgs_py.ros.tf_message import TF_STATIC_TOPIC, TF_TOPIC
 

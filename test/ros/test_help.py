@@ -25,7 +25,9 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
 
 from pliobot_control import controller_node, mission_node
-from pliobot_control.lab import graph, gains, robustness, sensitivity, study_cli
+from pliobot_control.lab import gains, robustness, sensitivity, study_cli
+from pliobot_control.lab.graph import cli as graph_cli
+from pliobot_control.lab.graph.outcome import EXIT_STATUSES
 from pliobot_control.lab.report import cli as report_cli
 from pliobot_control.lab.report import suite
 from pliobot_msgs_py import recorder_node
@@ -49,7 +51,7 @@ NODES = {
     "pliobot-record": (recorder_node.main, recorder_node.RecorderNode, {}),
 }
 """prog -> (main, node class, overrides that make the node subscribe to every input at once)."""
-LAB = {"pliobot-run": graph.main, "pliobot-report": report_cli.main,
+LAB = {"pliobot-run": graph_cli.main, "pliobot-report": report_cli.main,
        "pliobot-study": study_cli.main}
 
 
@@ -180,10 +182,10 @@ def _listed(text: str) -> str:
 
 
 def test_pliobot_run_help_lists_every_scenario_and_exit_status():
-    text = _listed(_help(graph.main))
+    text = _listed(_help(graph_cli.main))
     for path in sorted((ROOT / "config" / "scenarios").glob("*.yaml")):
         assert re.search(rf"(?<![\w-]){re.escape(path.stem)}(?![\w-])", text), path.stem
-    for status, (name, meaning) in graph.EXIT_STATUSES.items():
+    for status, (name, meaning) in EXIT_STATUSES.items():
         assert f"{status} {name}: {meaning}" in text
 
 

@@ -14,7 +14,7 @@ import pytest
 import rclpy
 from rclpy.duration import Duration
 
-from pliobot_msgs_py import contract
+from pliobot_msgs_py.ros import contract
 from pliobot_msgs_py.mcap_io import read_ros2_messages
 
 RECORD = Path(sys.executable).with_name("pliobot-record")

@@ -14,7 +14,7 @@ import yaml
 from mcap.reader import make_reader
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 
-from pliobot_msgs_py import contract
+from pliobot_msgs_py.ros import contract
 from pliobot_msgs_py.mcap_io import McapTopicWriter
 from pliobot_msgs_py.ros import rosbag2_metadata as meta
 from pliobot_msgs_py.ros.tf_message import TF_MESSAGE_TYPE, TF_QOS, TF_STATIC_QOS

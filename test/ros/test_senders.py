@@ -12,7 +12,7 @@ from rclpy.serialization import deserialize_message
 from std_msgs.msg import Float64
 
 from pliobot_msgs_py.ros.senders import GID_SIZE, IdentifiedSubscription
-from pliobot_msgs_py.contract import TICK_QOS
+from pliobot_msgs_py.ros.contract import TICK_QOS
 
 TOPIC = "/senders_test"
 DISCOVERY_S = 30.0

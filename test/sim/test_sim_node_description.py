@@ -10,7 +10,7 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 
-from pliobot_msgs_py import contract
+from pliobot_msgs_py.ros import contract
 from pliobot_sim.description import robot_description
 from pliobot_sim.sim_node import SimNode
 

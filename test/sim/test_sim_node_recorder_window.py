@@ -12,7 +12,7 @@ import pytest
 from rclpy.parameter import Parameter
 from rclpy.serialization import serialize_message
 
-from pliobot_msgs_py import contract
+from pliobot_msgs_py.ros import contract
 from pliobot_msgs_py.cdr import NS_PER_S
 from pliobot_sim.sim_node import SimNode
 

@@ -21,9 +21,7 @@ from rclpy.task import Future
 
 from pliobot_control.controller_node import ControllerNode
 from pliobot_control.controller_node import default_parameters as controller_defaults
-from pliobot_control.lab.graph.node_params import (
-    node_parameters, scenario_sim_config, typed_parameters,
-)
+from pliobot_control.lab.graph.node_params import node_parameters, scenario_sim_config
 from pliobot_control.lab.graph.outcome import RunSummary, expected_counts, missing_messages
 from pliobot_control.lab.graph.watchdog import report_progress, stall_limit_s, who_stalled
 from pliobot_control.lab.live import LiveRelay
@@ -34,6 +32,7 @@ from pliobot_control.mission_node import default_parameters as mission_defaults
 from pliobot_control.scenario import Scenario
 from pliobot_msgs_py.recorder_node import RecorderNode
 from pliobot_msgs_py.ros.graph_node import GraphNode
+from pliobot_msgs_py.ros.ros_params import typed_parameters
 from pliobot_sim.config import default_parameters as sim_defaults
 from pliobot_sim.sim_node import SimNode
 

@@ -4,8 +4,8 @@
     params = node_parameters(scenario, record="run.mcap")
     write_params_file(params, Path("params.yaml"))  # one --params-file for every node process
 
-The in-process runner gives each node its parameters as rclpy Parameters (`typed_parameters`);
-the processes runner writes them to one ROS parameter file. `scenario_sim_config` is the
+The in-process runner gives each node these values as rclpy Parameters (in_process.py); the
+processes runner writes them to one ROS parameter file. `scenario_sim_config` is the
 SimConfig the sim node builds from the same values.
 """
 
@@ -16,17 +16,16 @@ from pathlib import Path
 from typing import Any
 
 import yaml
-from rclpy.parameter import Parameter
 
 from pliobot_control.scenario import Scenario, load_scenario
-from pliobot_msgs_py import contract
+from pliobot_msgs_py.names import CLOCK_TOPIC, PER_TICK_TOPIC_NAMES, YAW_SETPOINT_TOPIC
 from pliobot_msgs_py.params import ParameterError
 from pliobot_sim.config import default_parameters as sim_defaults
 from pliobot_sim.config import split_configs
 
 RECORDER_WINDOW_TICKS = 50
 """How far the sim may step ahead of what the recorder holds: half the writers' keep-last depth
-(contract.TICK_QOS, 100), so a sample is always still held for a recorder that has not
+(pliobot_msgs_py.ros.contract.TICK_QOS, 100), so a sample is always still held for a recorder that has not
 acknowledged it (docs/design.md section 6, recording)."""
 
 
@@ -103,25 +102,11 @@ def node_parameters(scenario: Scenario, record: str | None, gui: bool = False,
         **({"pliobot_recorder": {"use_sim_time": True, "node.output_path": str(record),
                                  "node.scenario_file": str(scenario.path or ""),
                                  "node.await_topics": ",".join(
-                                     t.name for t in contract.PER_TICK_TOPICS
-                                     if t is not contract.CLOCK and
-                                     (pairs or t is not contract.YAW_SETPOINT))}}
+                                     name for name in PER_TICK_TOPIC_NAMES
+                                     if name != CLOCK_TOPIC and
+                                     (pairs or name != YAW_SETPOINT_TOPIC))}}
            if record else {}),
     }
-
-
-def typed_parameters(defaults: dict, values: dict) -> list:
-    """rclpy Parameters whose types match the declared defaults (1 -> 1.0 for a float)."""
-
-    out = []
-    for name, value in values.items():
-        default = defaults.get(name)
-        if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
-            value = float(value)
-        if isinstance(value, tuple):
-            value = list(value)
-        out.append(Parameter(name, value=value))
-    return out
 
 
 def write_params_file(params: dict[str, dict[str, Any]], path: Path) -> Path:

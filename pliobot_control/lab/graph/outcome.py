@@ -16,7 +16,7 @@ import signal
 
 from pliobot_control.lab.start_nodes import DOMAIN_IN_USE_STATUS
 from pliobot_control.scenario import Scenario
-from pliobot_msgs_py import contract
+from pliobot_msgs_py.names import PER_TICK_TOPIC_NAMES, YAW_SETPOINT_TOPIC
 
 EXIT_STATUSES = {
     0: ("completed", "the run completed exactly: nothing refused or ignored, no timeout, the "
@@ -157,8 +157,8 @@ def expected_counts(scenario: Scenario, ticks: int) -> dict[str, int]:
     0..ticks of each (the rates answer every state, the final one too), the setpoints in the
     yaw modes only."""
     yaw = scenario.mission.mode in ("yaw_schedule", "yaw_rate")
-    return {t.name: ticks + 1 for t in contract.PER_TICK_TOPICS
-            if yaw or t is not contract.YAW_SETPOINT}
+    return {name: ticks + 1 for name in PER_TICK_TOPIC_NAMES
+            if yaw or name != YAW_SETPOINT_TOPIC}
 
 
 def missing_messages(expected: dict[str, int], recorded: dict | None) -> dict[str, int]:

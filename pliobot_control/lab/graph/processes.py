@@ -35,10 +35,11 @@ from pliobot_control.lab.start_nodes import (
     DOMAIN_IN_USE_STATUS, DomainLock, NodeGraph, domain_id,
 )
 from pliobot_control.scenario import Scenario
-from pliobot_msgs_py import contract
-from pliobot_msgs_py.convert import NS_PER_S, quaternion_to_yaw
-from pliobot_msgs_py.diagnostics import ERROR, FAULT_KINDS, SUMMARY
-from pliobot_msgs_py.mcap_io import cdr_leading_stamp_ns, message_counts
+from pliobot_msgs_py.ros import contract
+from pliobot_msgs_py.ros.convert import NS_PER_S, quaternion_to_yaw
+from pliobot_msgs_py.ros.diagnostics import ERROR, FAULT_KINDS, SUMMARY
+from pliobot_msgs_py.cdr import cdr_leading_stamp_ns
+from pliobot_msgs_py.mcap_io import message_counts
 from pliobot_msgs_py.ros.senders import identified_subscription, take_in_arrival_order
 
 WATCH_PERIOD_S = 0.01

@@ -15,7 +15,7 @@ from geometry_msgs.msg import Quaternion, Vector3Stamped
 from sensor_msgs.msg import JointState
 
 from pliobot_msgs_py.angles import wrap_rad, yaw_from_quaternion
-from pliobot_msgs_py.contract import YAW_SETPOINT_RANGE_RAD
+from pliobot_msgs_py.limits import YAW_SETPOINT_RANGE_RAD
 from pliobot_msgs_py.names import ACTUATOR_NAMES, WORLD_FRAME
 
 NS_PER_S = 1_000_000_000
@@ -153,7 +153,7 @@ def yaw_setpoint_from_message(msg: Vector3Stamped,
 
 def checked_yaw_setpoint(stamp_ns: int, frame_id: str, x: float, y: float, z: float,
                          topic: str = "/pliobot/yaw_setpoint") -> tuple[int, float]:
-    """yaw_setpoint_from_message on the message's fields (as mcap_io.cdr_vector3_stamped reads
+    """yaw_setpoint_from_message on the message's fields (as cdr.cdr_vector3_stamped reads
     them from its bytes)."""
     if frame_id != WORLD_FRAME:
         raise ContractError(f"{topic}: field 'header.frame_id' is {frame_id!r}, "

@@ -1,4 +1,5 @@
-"""The topic contract of docs/design.md section 6: names, message types and QoS, in one place.
+"""The topic contract of docs/design.md section 6: each topic's message type and QoS, in one place,
+over the names of pliobot_msgs_py.names (the base, which the ROS-free code reads them from).
 
 Every node and every test imports its topics from here, so a rename or a QoS change is one
 edit. Lockstep needs every state and every command delivered, so the per-tick topics are
@@ -10,8 +11,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import math
-
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, Vector3Stamped
 from nav_msgs.msg import Odometry, Path
@@ -20,7 +19,12 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, String
 
-from pliobot_msgs_py.names import ACTUATOR_NAMES, BASE_FRAME, FOOT_NAMES, WORLD_FRAME  # noqa: F401
+from pliobot_msgs_py.names import (  # noqa: F401 (the contract's names, for the nodes)
+    ACTUATOR_NAMES, ACTUATOR_RATES_TOPIC, ACTUATOR_STATES_TOPIC, BASE_FRAME, CLOCK_TOPIC,
+    DIAGNOSTICS_TOPIC, FOOT_CONTACTS_TOPIC, FOOT_NAMES, GRAPH_NODES, GRAPH_READERS, ODOM_TOPIC,
+    PATH_TOPIC, PER_TICK_TOPIC_NAMES, POSE_TOPIC, RECORDED_TOPIC, ROBOT_DESCRIPTION_TOPIC,
+    RUN_WATCHER, WORLD_FRAME, YAW_SETPOINT_TOPIC, YAW_TOPIC,
+)
 
 TICK_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
@@ -52,16 +56,6 @@ Only what the writer still holds can be resent: at depth 1 a recorder in its own
 run's first setpoint in 2 of 25 runs (test_graph's processes-recording test)."""
 
 
-GRAPH_NODES = {"sim": "pliobot_sim", "controller": "pliobot_controller",
-               "mission": "pliobot_mission", "recorder": "pliobot_recorder"}
-"""The graph's own nodes by role (a Topic's `publisher`): every node takes its inputs from these
-nodes alone (docs/design.md section 6, foreign traffic)."""
-RUN_WATCHER = "pliobot_run_watcher"
-"""The node of `pliobot-run --processes` that watches the run (a reader of the sim's state)."""
-GRAPH_READERS = (*GRAPH_NODES.values(), RUN_WATCHER)
-"""The nodes whose subscriptions the sim counts before tick 0 (a foreign reader does not)."""
-
-
 @dataclass(frozen=True)
 class Topic:
     name: str
@@ -77,48 +71,44 @@ class Topic:
         return f"{module}/msg/{self.msg_type.__name__}"
 
 
-CLOCK = Topic("/clock", Clock, TICK_QOS, "sim", "sim time; every node runs with use_sim_time, its clock set from the sim's stamps")
-ODOM = Topic("/pliobot/odom", Odometry, TICK_QOS, "sim", "frame world, child base_link, SI")
-POSE = Topic("/pliobot/pose", PoseStamped, TICK_QOS, "sim", "same pose as odom")
-YAW = Topic("/pliobot/yaw", Float64, TICK_QOS, "sim", "rad, [-pi, pi]")
+CLOCK = Topic(CLOCK_TOPIC, Clock, TICK_QOS, "sim", "sim time; every node runs with use_sim_time, its clock set from the sim's stamps")
+ODOM = Topic(ODOM_TOPIC, Odometry, TICK_QOS, "sim", "frame world, child base_link, SI")
+POSE = Topic(POSE_TOPIC, PoseStamped, TICK_QOS, "sim", "same pose as odom")
+YAW = Topic(YAW_TOPIC, Float64, TICK_QOS, "sim", "rad, [-pi, pi]")
 ACTUATOR_STATES = Topic(
-    "/pliobot/actuator_states", JointState, TICK_QOS, "sim",
+    ACTUATOR_STATES_TOPIC, JointState, TICK_QOS, "sim",
     "8 names; position m, velocity m/s, effort N",
 )
 ACTUATOR_RATES = Topic(
-    "/pliobot/actuator_rates", JointState, TICK_QOS, "controller",
+    ACTUATOR_RATES_TOPIC, JointState, TICK_QOS, "controller",
     "8 names (any order), velocity m/s; header.stamp = sim time of the state it answers",
 )
 FOOT_CONTACTS = Topic(
-    "/pliobot/foot_contacts", JointState, TICK_QOS, "sim",
+    FOOT_CONTACTS_TOPIC, JointState, TICK_QOS, "sim",
     "4 names (FOOT_NAMES); position = sole centre height above the ground m, effort = the "
     "ground's normal force on the foot N (0: not touching), both at the tick's instant (the "
     "last physics sub-step). Beyond the paper (docs/design.md section 6): the gaits' support "
     "pattern (is the robot on two feet, one, or in the air?) judged from a recording",
 )
 YAW_SETPOINT = Topic(
-    "/pliobot/yaw_setpoint", Vector3Stamped, SETPOINT_QOS, "mission",
+    YAW_SETPOINT_TOPIC, Vector3Stamped, SETPOINT_QOS, "mission",
     "psi_ref of one tick: header.stamp = the sim time of the tick it is for, header.frame_id = "
     "world, vector = (0, 0, psi_ref) rad, the setpoint as a rotation vector about world z, "
-    "psi_ref in YAW_SETPOINT_RANGE_RAD",
+    "psi_ref in pliobot_msgs_py.limits.YAW_SETPOINT_RANGE_RAD",
 )
-PATH = Topic("/pliobot/path", Path, LATCHED_QOS, "mission", "waypoints, frame world")
+PATH = Topic(PATH_TOPIC, Path, LATCHED_QOS, "mission", "waypoints, frame world")
 ROBOT_DESCRIPTION = Topic(
-    "/robot_description", String, LATCHED_QOS, "sim",
+    ROBOT_DESCRIPTION_TOPIC, String, LATCHED_QOS, "sim",
     "the robot's URDF (pliobot_sim.description), published once at start-up and latched, as "
     "robot_state_publisher does; a recording and a late viewer still get it",
 )
 DIAGNOSTICS = Topic(
-    "/diagnostics", DiagnosticArray, TICK_QOS, "all",
+    DIAGNOSTICS_TOPIC, DiagnosticArray, TICK_QOS, "all",
     "health: rejected inputs, timeouts, divergence",
 )
 
-YAW_SETPOINT_RANGE_RAD = (-math.pi, math.pi)
-"""The yaw setpoints a controller takes (closed interval): the mission wraps psi_ref into
-[-pi, pi), so anything outside is refused as a malformed setpoint, not wrapped."""
-
 RECORDED = Topic(
-    "/pliobot/recorded", Clock, LATCHED_QOS, "recorder",
+    RECORDED_TOPIC, Clock, LATCHED_QOS, "recorder",
     "the recorder's handshake: clock = the sim time of the last tick of which it holds every "
     "per-tick message; the sim steps at most node.recorder_window_ticks ahead of it",
 )
@@ -140,8 +130,7 @@ def senders_of(topic: Topic) -> tuple[str, ...]:
     return (GRAPH_NODES[topic.publisher],)
 
 
-PER_TICK_TOPICS: tuple[Topic, ...] = (CLOCK, ODOM, POSE, YAW, ACTUATOR_STATES, FOOT_CONTACTS,
-                                      ACTUATOR_RATES, YAW_SETPOINT)
+PER_TICK_TOPICS: tuple[Topic, ...] = tuple(TOPICS_BY_NAME[name] for name in PER_TICK_TOPIC_NAMES)
 """One message per tick in a lockstep run (the setpoints in the yaw modes only)."""
 
 READS: dict[str, tuple[Topic, ...]] = {
