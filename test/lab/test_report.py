@@ -11,11 +11,13 @@ from pathlib import Path
 import pytest
 import yaml
 
-from pliobot_control.lab import report
 from pliobot_control.lab.judge import BOUNDS
-from pliobot_control.lab.report import cli, narrative, suite
+from pliobot_control.lab.report import cli, graph_child, narrative, suite
+from pliobot_control.lab.report.graph_child import GraphRunServer, run_suite
+from pliobot_control.lab.report.suite import LEG_MODELS
 from pliobot_control.lab.report.write import (
-    RESULTS_BEGIN, RESULTS_END, measure_recording, recording_job, replace_results,
+    RESULTS_BEGIN, RESULTS_END, SUPPORT_KEYS, measure_recording, recording_job, replace_results,
+    write_report,
 )
 from pliobot_control.scenario import resolve
 
@@ -23,9 +25,9 @@ from pliobot_control.scenario import resolve
 def test_report_runs_a_short_scenario_and_writes_its_table(tmp_path):
     """Two scenarios in both leg models through the graph, 0.3 s: recorded, judged, drawn, with
     a column per leg model in every table and the README's block."""
-    results = report.run_suite(["straight", "open-trot-quintic"], tmp_path, jobs=2,
-                               progress=None, duration_s=0.3, leg_models=report.LEG_MODELS)
-    assert list(results) == list(report.LEG_MODELS)
+    results = run_suite(["straight", "open-trot-quintic"], tmp_path, jobs=2,
+                               progress=None, duration_s=0.3, leg_models=LEG_MODELS)
+    assert list(results) == list(LEG_MODELS)
     for leg, runs in results.items():
         for name in runs:
             assert runs[name]["returncode"] == 0, (tmp_path / f"{name}.{leg}.log").read_text()
@@ -34,8 +36,8 @@ def test_report_runs_a_short_scenario_and_writes_its_table(tmp_path):
     readme = tmp_path / "repo" / "README.md"
     readme.parent.mkdir()
     readme.write_text(f"# intro\n{RESULTS_BEGIN}\nstale table\n{RESULTS_END}\n## after\n")
-    written = report.write_report(results, tmp_path, suite_wall_s=1.0, jobs=2, readme=readme)
-    for leg in report.LEG_MODELS:
+    written = write_report(results, tmp_path, suite_wall_s=1.0, jobs=2, readme=readme)
+    for leg in LEG_MODELS:
         assert (tmp_path / f"open-trot-quintic.{leg}.png").stat().st_size > 1000
     text = (tmp_path / "report.md").read_text()
     assert "| metric | paper | compliant legs (piezo) | verdict | rigid legs (the paper's) | " \
@@ -43,15 +45,15 @@ def test_report_runs_a_short_scenario_and_writes_its_table(tmp_path):
     assert "| max abs yaw | within +-10 deg (Fig. 27) |" in text
     # read, judged and drawn two at a time, the same numbers as one at a time
     (tmp_path / "serial").mkdir()
-    assert report.write_report(results, tmp_path / "serial", suite_wall_s=1.0, jobs=1) == written
+    assert write_report(results, tmp_path / "serial", suite_wall_s=1.0, jobs=1) == written
     # measured as each run ended (pliobot-report's workers), then written: the same again
     (tmp_path / "early").mkdir()
     early = {(leg, name): measure_recording(recording_job(tmp_path / "early", leg, name, result))
              for leg, runs in results.items() for name, result in runs.items()}
-    assert report.write_report(results, tmp_path / "early", suite_wall_s=1.0, jobs=1,
+    assert write_report(results, tmp_path / "early", suite_wall_s=1.0, jobs=1,
                                summaries=early) == written
     early[("piezo", "straight")] = {**early[("piezo", "straight")], "odom_samples": -1.0}
-    taken = report.write_report(results, tmp_path / "early", suite_wall_s=1.0, jobs=1,
+    taken = write_report(results, tmp_path / "early", suite_wall_s=1.0, jobs=1,
                                 summaries=early)       # a given summary is used, not redone
     assert taken["runs"]["piezo"]["straight"]["odom_samples"] == -1.0
     assert "## straight" in text and "| max lateral deviation | 0.4 cm (Fig. 32) |" in text
@@ -61,7 +63,7 @@ def test_report_runs_a_short_scenario_and_writes_its_table(tmp_path):
     assert piezo["odom_samples"] == rigid["odom_samples"] == 301.0  # ticks 0..300 of a 0.3 s run
     assert piezo["max_lateral_deviation_cm"] != rigid["max_lateral_deviation_cm"]
     # the support table, from the recorded foot contacts: shares of the ticks that add up to 1
-    shares = [piezo[key] for key in report.SUPPORT_KEYS]
+    shares = [piezo[key] for key in SUPPORT_KEYS]
     assert sum(shares) == pytest.approx(1.0, abs=1e-12)
     assert "| straight | piezo | pace | " + " | ".join(f"{v:.2f}" for v in shares) in text
     # the results table: one row per stated result, our figure and the verdict per leg model
@@ -210,11 +212,11 @@ def test_suite_results_come_in_suite_order_whatever_finishes_first(tmp_path, mon
         def start(self, argv, log_path, env):
             return FakeProcess(argv)
 
-    monkeypatch.setattr(suite, "GraphRunServer", FakeServer)
-    monkeypatch.setattr(suite.time, "sleep", lambda _: None)
-    monkeypatch.setattr(suite, "run_file", lambda name, leg, out, duration: out / f"{name}.{leg}.yaml")
+    monkeypatch.setattr(graph_child, "GraphRunServer", FakeServer)
+    monkeypatch.setattr(graph_child.time, "sleep", lambda _: None)
+    monkeypatch.setattr(graph_child, "run_file", lambda name, leg, out, duration: out / f"{name}.{leg}.yaml")
     finished = []
-    results = report.run_suite(["first", "second"], tmp_path, jobs=2, progress=finished.append,
+    results = run_suite(["first", "second"], tmp_path, jobs=2, progress=finished.append,
                                leg_models=("piezo",))
     assert [line.split()[1].split(".")[0] for line in finished] == ["second", "first"]
     assert list(results["piezo"]) == ["first", "second"]
@@ -253,7 +255,7 @@ def test_every_placeholder_is_filled_and_a_missing_figure_reads_n_a():
     names = {name for block in narrative.blocks().values()
              for name in re.findall(r"\{([a-z_]+)[:}]", block)}
     given = set(narrative.robot_figures()) | set(narrative.measured_figures(
-        {leg: {} for leg in report.LEG_MODELS}))
+        {leg: {} for leg in LEG_MODELS}))
     local = {"wall_s", "scenarios", "leg_models", "jobs", "robustness_runs", "returncode", "stem",
              "p_only_heading_deg", "max_start_deg", "quintic_deg", "cycloid_deg", "verdict",
              "below", "starts", "trot_airborne", "trot_one_foot", "pace_airborne",
@@ -301,7 +303,6 @@ def test_a_mirror_run_walks_the_mirror_image_and_needs_a_mirror_symmetric_setpoi
 def test_a_forked_graph_run_keeps_pliobot_runs_exit_status_and_its_own_log(tmp_path):
     """graph_child.GraphRunServer: a run forked warm exits with pliobot-run's status (here 2, a
     scenario that does not exist) and writes its output, Python's and C's, to its own log."""
-    from pliobot_control.lab.report.graph_child import GraphRunServer
     log = tmp_path / "missing.log"
     process = GraphRunServer().start([str(tmp_path / "missing.yaml")], log,
                                      dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST"))

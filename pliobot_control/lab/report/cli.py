@@ -25,10 +25,10 @@ from pathlib import Path
 from pliobot_control.lab import robustness
 from pliobot_control.lab.graph.outcome import EXACT_DATA_STATUSES
 from pliobot_control.lab.report.first_swing import first_swing
-from pliobot_control.lab.report.graph_child import warm_context
+from pliobot_control.lab.report.graph_child import run_suite, warm_context
 from pliobot_control.lab.report.suite import (
     BEYOND_SUITE, GRAPH_LEG_MODELS, LEG_MODEL_TITLES, LEG_MODELS, PAPER_SUITE, SUITE, TROT_SUITE,
-    mirror_runs, run_suite,
+    mirror_runs,
 )
 from pliobot_control.lab.report.write import measure_recording, recording_job, write_report
 

@@ -1,7 +1,9 @@
 """The report's graph runs, each forked from one server process that has already loaded the
 node graph: `python -m pliobot_control.lab.graph.cli FILE --record FILE.mcap` without its start-up.
 
-    server = GraphRunServer()                       # once per suite
+    results = run_suite(PAPER_SUITE, Path("out"), jobs=2)    # {"piezo": {name: result}}
+
+    server = GraphRunServer()                       # once per suite (run_suite's own)
     process = server.start([str(scenario), "--record", str(record)], log_path, env)
     process.join(); process.exitcode                # pliobot-run's exit status
 
@@ -21,10 +23,16 @@ import dataclasses
 import multiprocessing
 import os
 import sys
+import time
+from pathlib import Path
 
-from pliobot_control.lab.graph import cli
+import yaml
+
 from pliobot_control.lab.core_loop import run_core
-from pliobot_control.scenario import load_scenario
+from pliobot_control.lab.graph import cli
+from pliobot_control.lab.graph.outcome import EXACT_DATA_STATUSES, EXIT_STATUSES
+from pliobot_control.lab.report.suite import GRAPH_LEG_MODELS
+from pliobot_control.scenario import load_scenario, resolve
 
 WARM_SCENARIO = "straight-trot"
 """The scenario whose first ticks `warm` runs: closed-loop, so the mission, the PID and the
@@ -76,3 +84,67 @@ class GraphRunServer:
                                         name=f"pliobot-run {' '.join(argv)}")
         process.start()
         return process
+
+
+def run_file(name: str, leg_model: str, out_dir: Path, duration_s: float | None = None) -> Path:
+    """DIR/NAME.LEG.yaml: scenario `name` with its leg model named (`sim.leg_compliance`), and
+    with `duration_s` if given (quick checks)."""
+    document = yaml.safe_load(resolve(name).read_text())
+    sim = document.setdefault("sim", {}) or {}
+    document["sim"] = sim
+    sim.setdefault("sim", {})["leg_compliance"] = leg_model
+    if duration_s is not None:
+        document["duration_s"] = duration_s
+    path = out_dir / f"{Path(name).stem}.{leg_model}.yaml"
+    path.write_text(yaml.safe_dump(document))
+    return path
+
+
+def run_suite(names, out_dir: Path, jobs: int = 2, progress=print,
+              duration_s: float | None = None, leg_models=GRAPH_LEG_MODELS,
+              finished=None) -> dict[str, dict[str, dict]]:
+    """Run each scenario in each leg model as `pliobot-run DIR/NAME.LEG.yaml --record
+    DIR/NAME.LEG.mcap` (its output in DIR/NAME.LEG.log), each its own process forked warm
+    (GraphRunServer), `jobs` at a time; {leg model: {name: returncode, wall_s, record,
+    scenario}} in the order of `leg_models` and `names`; `finished(leg, name, result)`, if given,
+    is called as each run ends (in completion order). `duration_s` shortens every run. With
+    one job every run uses the caller's ROS_DOMAIN_ID (one graph at a time on it); with more,
+    run k uses domain (ROS_DOMAIN_ID + 1 + k) % 100 + 1, which another graph on the machine
+    must not be using."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    base_domain = int(os.environ.get("ROS_DOMAIN_ID", "10"))
+    pending = [(name, leg) for name in names for leg in leg_models]
+    pending = list(enumerate(pending))
+    server = GraphRunServer()
+    running: dict[tuple, tuple] = {}
+    results: dict[tuple, dict] = {}
+    while pending or running:
+        while pending and len(running) < jobs:
+            index, (name, leg) = pending.pop(0)
+            domain = base_domain if jobs == 1 else (base_domain + 1 + index) % 100 + 1
+            env = dict(os.environ, ROS_DOMAIN_ID=str(domain),
+                       ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+            source = run_file(name, leg, out_dir, duration_s)
+            record = source.with_suffix(".mcap")
+            process = server.start([str(source), "--record", str(record)],
+                                   source.with_suffix(".log"), env)
+            running[(name, leg)] = (process, time.monotonic(), record, source)
+        for key, (process, start, record, source) in list(running.items()):
+            if process.exitcode is None:
+                continue
+            process.join()
+            del running[key]
+            wall = time.monotonic() - start
+            results[key] = {"returncode": process.exitcode, "wall_s": wall,
+                            "record": str(record), "scenario": str(source)}
+            if progress:
+                rc = process.exitcode
+                status = ("ok" if rc == 0 else f"ok ({EXIT_STATUSES[rc][0]})" if rc in EXACT_DATA_STATUSES
+                          else f"FAILED ({rc})")
+                progress(f"[report] {source.stem:28s} {status:12s} {wall:7.1f} s wall")
+            if finished:
+                name, leg = key
+                finished(leg, name, results[key])
+        time.sleep(0.2)
+    # suite order, not completion order
+    return {leg: {name: results[(name, leg)] for name in names} for leg in leg_models}

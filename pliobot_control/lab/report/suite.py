@@ -1,14 +1,12 @@
-"""Which scenarios the report runs, in which leg models, and running them: each scenario in
-each leg model through the real node graph (`pliobot-run FILE --record`) in its own process and
-ROS domain, `jobs` at a time.
+"""Which scenarios the report runs and in which leg models, and the mirror runs (through the
+cores); graph_child.run_suite runs the scenarios through the node graph.
 
-    results = run_suite(PAPER_SUITE, Path("out"), jobs=2)    # {"piezo": {name: result}}
     mirror = mirror_run("open-trot-quintic", 0.2)             # the gait started on the other pair
 
 A scenario chooses its leg model by name, `sim: {sim: {leg_compliance: rigid}}` (the config's
 default, `piezo`, otherwise); the report runs every scenario in each of LEG_MODELS, through the
-graph for GRAPH_LEG_MODELS (writing the scenario with its leg model named, DIR/NAME.LEG.yaml, and
-recording DIR/NAME.LEG.mcap) and through the cores for the others.
+graph for GRAPH_LEG_MODELS (graph_child.run_suite: the scenario written with its leg model named,
+DIR/NAME.LEG.yaml, and recorded to DIR/NAME.LEG.mcap) and through the cores for the others.
 
 `mirror_run` is the one measurement of the report that no recording holds: a scenario whose
 setpoint is its own mirror image, run twice through the cores with the gait started half a
@@ -18,21 +16,15 @@ period apart, which for a mirror-symmetric robot must walk mirror images.
 from __future__ import annotations
 
 import dataclasses
-import os
-import time
-from pathlib import Path
 
 import numpy as np
-import yaml
 
 from pliobot_control.controller import LocomotionController
 from pliobot_control.dispatch import Measurement, command
 from pliobot_msgs_py.angles import yaw_from_quaternion
 from pliobot_control.lab.core_loop import NS_PER_S, simulator
-from pliobot_control.lab.graph.outcome import EXACT_DATA_STATUSES, EXIT_STATUSES
-from pliobot_control.lab.report.graph_child import GraphRunServer
 from pliobot_control.mission import MissionCore
-from pliobot_control.scenario import load_scenario, resolve
+from pliobot_control.scenario import load_scenario
 
 PAPER_SUITE = ("open-pace-quintic", "open-pace-cycloid", "open-trot-quintic",
                "open-trot-cycloid", "turn-left", "turn-right", "turn-in-place", "straight",
@@ -64,70 +56,6 @@ simulating a robot on its back."""
 MIRROR_RUNS = (("open-trot-quintic", 0.2), ("straight-pace-overlap", 2.0))
 """(scenario, sim seconds) the report mirrors: open-loop trot over the start, before its chaos
 can grow the rounding errors, and the overlapping pace's steady drift."""
-
-
-def run_file(name: str, leg_model: str, out_dir: Path, duration_s: float | None = None) -> Path:
-    """DIR/NAME.LEG.yaml: scenario `name` with its leg model named (`sim.leg_compliance`), and
-    with `duration_s` if given (quick checks)."""
-    document = yaml.safe_load(resolve(name).read_text())
-    sim = document.setdefault("sim", {}) or {}
-    document["sim"] = sim
-    sim.setdefault("sim", {})["leg_compliance"] = leg_model
-    if duration_s is not None:
-        document["duration_s"] = duration_s
-    path = out_dir / f"{Path(name).stem}.{leg_model}.yaml"
-    path.write_text(yaml.safe_dump(document))
-    return path
-
-
-def run_suite(names, out_dir: Path, jobs: int = 2, progress=print,
-              duration_s: float | None = None, leg_models=GRAPH_LEG_MODELS,
-              finished=None) -> dict[str, dict[str, dict]]:
-    """Run each scenario in each leg model as `pliobot-run DIR/NAME.LEG.yaml --record
-    DIR/NAME.LEG.mcap` (its output in DIR/NAME.LEG.log), each its own process forked warm
-    (graph_child.GraphRunServer), `jobs` at a time; {leg model: {name: returncode, wall_s, record,
-    scenario}} in the order of `leg_models` and `names`; `finished(leg, name, result)`, if given,
-    is called as each run ends (in completion order). `duration_s` shortens every run. With
-    one job every run uses the caller's ROS_DOMAIN_ID (one graph at a time on it); with more,
-    run k uses domain (ROS_DOMAIN_ID + 1 + k) % 100 + 1, which another graph on the machine
-    must not be using."""
-    out_dir.mkdir(parents=True, exist_ok=True)
-    base_domain = int(os.environ.get("ROS_DOMAIN_ID", "10"))
-    pending = [(name, leg) for name in names for leg in leg_models]
-    pending = list(enumerate(pending))
-    server = GraphRunServer()
-    running: dict[tuple, tuple] = {}
-    results: dict[tuple, dict] = {}
-    while pending or running:
-        while pending and len(running) < jobs:
-            index, (name, leg) = pending.pop(0)
-            domain = base_domain if jobs == 1 else (base_domain + 1 + index) % 100 + 1
-            env = dict(os.environ, ROS_DOMAIN_ID=str(domain),
-                       ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-            source = run_file(name, leg, out_dir, duration_s)
-            record = source.with_suffix(".mcap")
-            process = server.start([str(source), "--record", str(record)],
-                                   source.with_suffix(".log"), env)
-            running[(name, leg)] = (process, time.monotonic(), record, source)
-        for key, (process, start, record, source) in list(running.items()):
-            if process.exitcode is None:
-                continue
-            process.join()
-            del running[key]
-            wall = time.monotonic() - start
-            results[key] = {"returncode": process.exitcode, "wall_s": wall,
-                            "record": str(record), "scenario": str(source)}
-            if progress:
-                rc = process.exitcode
-                status = ("ok" if rc == 0 else f"ok ({EXIT_STATUSES[rc][0]})" if rc in EXACT_DATA_STATUSES
-                          else f"FAILED ({rc})")
-                progress(f"[report] {source.stem:28s} {status:12s} {wall:7.1f} s wall")
-            if finished:
-                name, leg = key
-                finished(leg, name, results[key])
-        time.sleep(0.2)
-    # suite order, not completion order
-    return {leg: {name: results[(name, leg)] for name in names} for leg in leg_models}
 
 
 @dataclasses.dataclass(frozen=True)

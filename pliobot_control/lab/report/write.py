@@ -4,7 +4,7 @@ and DIR/summary.md, and the results block of a README.
     all_metrics = write_report(results, Path("docs/report"), suite_wall_s, robustness_runs,
                                mirrors=mirror_runs(), readme=Path("README.md"))
 
-`results` is suite.run_suite's {leg model: {scenario: result}}; `robustness_runs` the study of
+`results` is graph_child.run_suite's {leg model: {scenario: result}}; `robustness_runs` the study of
 pliobot_control.lab.robustness over the same leg models (their Variant labels), with the probe.
 report.md: the narrative (narrative.md, filled from this run), then per scenario its table
 (metric, the paper's figure, and per leg model ours and a verdict: one number where the figure
@@ -44,7 +44,7 @@ RESULTS_END = "<!-- results:end -->"
 
 
 def recording_job(out_dir: Path, leg: str, name: str, result: dict) -> tuple | None:
-    """What `measure_recording` needs for one graph run of suite.run_suite (its scenario file,
+    """What `measure_recording` needs for one graph run of graph_child.run_suite (its scenario file,
     recording, figure path and title), or None if the run left no exact recording."""
     if result["returncode"] not in EXACT_DATA_STATUSES or not Path(result["record"]).is_file():
         return None
@@ -110,7 +110,7 @@ def write_report(results: dict[str, dict[str, dict]], out_dir: Path, suite_wall_
                  mirrors: dict[str, dict[str, Mirror]] | None = None,
                  readme: Path | None = None, swings: dict | None = None,
                  summaries: dict | None = None) -> dict:
-    """Figures and summaries from each recording of `results` (suite.run_suite), then
+    """Figures and summaries from each recording of `results` (graph_child.run_suite), then
     DIR/report.md, DIR/metrics.json and DIR/summary.md; with `robustness_runs` (robustness.study
     over the leg models, with the probe) the spreads and a section on them, with `mirrors`
     (suite.mirror_runs) and `swings` (first_swing.first_swing per leg model) the narrative's
