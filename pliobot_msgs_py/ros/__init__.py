@@ -1,1 +1,2 @@
-"""rclpy helpers shared by the nodes: start-up, readiness, parameter declaration."""
+"""The ROS glue: the topic contract (types and QoS), message converters and diagnostics, and the
+rclpy helpers the nodes share (start-up, readiness, parameters, senders, sim time, TF, scene)."""
