@@ -1,9 +1,12 @@
 """The report's graph runs, each forked from one server process that has already loaded the
 node graph: `python -m pliobot_control.lab.graph.cli FILE --record FILE.mcap` without its start-up.
 
-    results = run_suite(PAPER_SUITE, Path("out"), jobs=2)    # {"piezo": {name: result}}
+    results = run_suite(suite.PAPER_SUITE, Path("out"), jobs=2)   # {"piezo": {name: result}}
 
-    server = GraphRunServer()                       # once per suite (run_suite's own)
+`run_suite` writes each scenario in each leg model (DIR/NAME.LEG.yaml) and runs it through one
+GraphRunServer, which a single run can use alone:
+
+    server = GraphRunServer()
     process = server.start([str(scenario), "--record", str(record)], log_path, env)
     process.join(); process.exitcode                # pliobot-run's exit status
 
