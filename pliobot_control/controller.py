@@ -33,9 +33,10 @@ from typing import Iterable, Sequence
 import numpy as np
 
 from pliobot_msgs_py.params import (
-    ParameterError, config_files, declared_in, from_params, load_params, param, require_range,
+    ParameterError, config_files, declared_in, from_params, load, load_params, param,
+    require_positive, require_range,
 )
-from pliobot_msgs_py.timing import TIMING
+from pliobot_msgs_py.timing import TimingParams
 from pliobot_sim.model import piezo
 from pliobot_sim.model.compiled import entry_point
 
@@ -56,12 +57,13 @@ circle gains; `controller_gains_steering` the paper's multi-angle steering gains
 class ControllerConfig:
     """Controller parameters (config/controller.yaml, section `controller`); SI, unit in the name.
 
-    Derived, not parameters: the control period (config/timing.yaml, shared with the simulator),
-    the PID's anti-windup level and the amplitude limit (properties below).
+    Not parameters: the PID's anti-windup level (a property below), and what follows from the
+    plant the controller drives (`PlantLimits`: the control period, the amplitude limit), which
+    `LocomotionController` computes when it is built, checking `frequency_hz` against the period.
     """
 
-    frequency_hz: float = param("The gait frequency f: gait cycles per second.",
-                                0.0, 0.5 / TIMING.control_period_s, low_open=True)  # >= 2 ticks a cycle
+    frequency_hz: float = param("The gait frequency f: gait cycles per second, at most one cycle "
+                                "every two control periods.", 0.0, low_open=True)
     gait: str = param("The gait: which legs swing together (pace: same side; trot: diagonal).",
                       choices=tuple(GAIT_OFFSETS))
     trajectory: str = param("The foot trajectory's blend (Eqs. 44-46).", choices=KINDS)
@@ -88,21 +90,21 @@ class ControllerConfig:
         require_range("base_step_m", self.base_step_m, -self.max_step_m, self.max_step_m)
 
     @property
-    def control_period_s(self) -> float:
-        """Ts, the tick the simulator steps by (config/timing.yaml)."""
-        return TIMING.control_period_s
-
-    @property
     def max_control_m(self) -> float:
         """The PID's output saturation u_max (anti-windup level): Smax + |S0|, beyond which
         neither side's clamped step changes (Eq. 48), so it follows the base step."""
         return saturating_control_m(self.base_step_m, self.max_step_m)
 
-    @property
-    def amplitude_limit_m(self) -> float:
-        """|P| per actuator that the driving signals allow: `stroke_fraction` of the piezo's free
-        stroke at its maximum field (pliobot_sim.model.piezo.free_stroke_m, config/piezo.yaml)."""
-        return self.stroke_fraction * float(piezo.free_stroke_m(piezo.PiezoParams()))
+    def amplitude_limit_m(self, plant: "PlantLimits") -> float:
+        """|P| per actuator that the driving signals allow on `plant`: `stroke_fraction` of the
+        plant's free stroke (its piezo's at the maximum field, pliobot_sim.model.piezo)."""
+        return self.stroke_fraction * plant.free_stroke_m
+
+    def check_frequency(self, control_period_s: float) -> None:
+        """ParameterError naming `controller.frequency_hz` unless a gait cycle spans at least two
+        control periods Ts (f <= 1 / (2 Ts))."""
+        require_range("controller.frequency_hz", self.frequency_hz, 0.0,
+                      max_frequency_hz(control_period_s), low_open=True)
 
     @classmethod
     def from_config(cls, paths: Iterable[Path | str] | None = None, gains: str = "straight",
@@ -119,6 +121,35 @@ class ControllerConfig:
                     values["controller." + key.split(".", 1)[1]] = value
         values.update({f"controller.{k}": v for k, v in overrides.items()})
         return from_params(cls, values, "controller")
+
+
+def max_frequency_hz(control_period_s: float) -> float:
+    """The highest gait frequency on a control period Ts: two ticks a cycle, 1 / (2 Ts)."""
+    return 0.5 / control_period_s
+
+
+@dataclasses.dataclass(frozen=True)
+class PlantLimits:
+    """What the controller takes from the plant it drives, the run's: the control period Ts (the
+    tick the simulator steps by, `TimingParams`) and the actuators' free stroke (the run's piezo,
+    pliobot_sim.model.piezo.free_stroke_m). Build it from the run's configs with `of`."""
+
+    control_period_s: float
+    free_stroke_m: float
+
+    def __post_init__(self):
+        require_positive("control_period_s", self.control_period_s)
+        require_positive("free_stroke_m", self.free_stroke_m)
+
+    @classmethod
+    def of(cls, timing: TimingParams, piezo_params: piezo.PiezoParams) -> "PlantLimits":
+        """The limits of the plant whose timing and piezo are these (a run's SimConfig's)."""
+        return cls(float(timing.control_period_s), float(piezo.free_stroke_m(piezo_params)))
+
+    @classmethod
+    def from_config(cls) -> "PlantLimits":
+        """The limits of the plant of config/timing.yaml and config/piezo.yaml as they are now."""
+        return cls.of(load(TimingParams), load(piezo.PiezoParams))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -166,16 +197,26 @@ class TickRecord:
 class LocomotionController:
     """Yaw-tracking locomotion controller; deterministic, time passed in, never a clock."""
 
-    def __init__(self, config: ControllerConfig, leg):
+    def __init__(self, config: ControllerConfig, leg, plant: PlantLimits):
+        """`config` the law's parameters, `leg` the legs' kinematics (LegKinematics), `plant` the
+        limits of the plant driven (the run's control period and free stroke); ParameterError
+        when `config.frequency_hz` is too high for the period or the trajectory leaves the reach."""
+        config.check_frequency(plant.control_period_s)
+        if leg.stroke_limit_m != plant.free_stroke_m:
+            raise ParameterError(f"the legs' stroke limit {leg.stroke_limit_m!r} m is not the "
+                                 f"plant's free stroke {plant.free_stroke_m!r} m: build both "
+                                 "from the run's piezo")
         self.config = config
         self.leg = leg
+        self.plant = plant
+        self.control_period_s = plant.control_period_s
         self.gait = Gait(config.gait, config.frequency_hz)
         self.trajectory = UnitTrajectory(config.trajectory, config.retraction_ratio,
                                          config.swing_fraction)
         self.allocation = TurnAllocation.of(config)
         self.pid = PID(config.kp_m_per_deg, config.ki_m_per_deg_s, config.kd_m_s_per_deg,
-                       config.control_period_s, self.allocation.max_u_m)
-        self.driving = DrivingSignals(leg, config.control_period_s, config.amplitude_limit_m,
+                       self.control_period_s, self.allocation.max_u_m)
+        self.driving = DrivingSignals(leg, self.control_period_s, config.amplitude_limit_m(plant),
                                       config.rate_limit_m_per_s)
         neutral = np.asarray(leg.neutral_foot_m, dtype=float)
         self._neutral_x = float(neutral[0])
@@ -185,7 +226,7 @@ class LocomotionController:
         self._commanded = list(self.neutral_actuators_m)
         self._record = None
         self._check_reach()
-        self._constants = tk.pack(self.gait.frequency_hz, float(config.control_period_s),
+        self._constants = tk.pack(self.gait.frequency_hz, float(self.control_period_s),
                                   self.gait.offsets, self._neutral_x, self._neutral_y,
                                   float(config.lift_m), self.driving.amplitude_limit_m,
                                   self.driving.max_step_m, self.driving.inv_ts,
@@ -266,7 +307,7 @@ class LocomotionController:
         integral and previous error and the commanded actuator positions."""
         error_sum, error_prev, first = self.pid.error_sum, self.pid.error_prev, self.pid._first
         commanded = list(self._commanded)
-        self.__init__(config, self.leg)
+        self.__init__(config, self.leg, self.plant)
         self.pid.error_sum, self.pid.error_prev, self.pid._first = error_sum, error_prev, first
         self._commanded = commanded
 

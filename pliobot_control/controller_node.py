@@ -50,13 +50,14 @@ from pliobot_msgs_py.ros.ros_params import declare_from_defaults, parameter_valu
 from pliobot_msgs_py.ros.node_main import NodeHelp, destroyed_if_init_fails, run_node
 from pliobot_msgs_py.ros.senders import raw_publish
 from pliobot_msgs_py.ros.sim_time import StampClock
-from pliobot_msgs_py.timing import TIMING
+from pliobot_msgs_py.timing import TimingParams
 
-from pliobot_control.controller import ControllerConfig, LocomotionController
+from pliobot_control.controller import ControllerConfig, LocomotionController, PlantLimits
 from pliobot_control.dispatch import Measurement, Setpoint, command
 from pliobot_control.guidance import GuidanceConfig, PathGuidance
 from pliobot_control.stamp_join import ODOM, SETPOINT, STATE, StampJoin
-from pliobot_sim.model.kinematics import LegGeometry, LegKinematics
+from pliobot_sim.model.kinematics import LegGeometry, LegKinematics, stroke_limit_of
+from pliobot_sim.model.piezo import PiezoParams
 
 NODE_NAME = "pliobot_controller"
 CONTROL_MODES = ("yaw", "open_loop", "path")
@@ -90,8 +91,14 @@ class ControllerNodeConfig:
 
 
 SCHEMAS = ((ControllerConfig, "controller"), (GuidanceConfig, "guidance"), (LegGeometry, "leg"),
-           (ControllerNodeConfig, "node"))
-"""The node's parameters: each declared class and the prefix of its parameters."""
+           (PiezoParams, "piezo"), (TimingParams, "timing"), (ControllerNodeConfig, "node"))
+"""The node's parameters: each declared class and the prefix of its parameters. The robot's
+(`leg.*`, `piezo.*`, `timing.*`) are the sim's, which the runner sets from the same run: the
+legs' kinematics, the amplitude limit (a share of the piezo's free stroke) and the control
+period follow from them."""
+
+ROBOT_PREFIXES = ("leg", "piezo", "timing")
+"""The robot's parameters, read-only: fixed for the run, as in the sim."""
 
 
 def default_parameters() -> dict:
@@ -104,12 +111,26 @@ def parameter_specs() -> dict:
     return {name: spec for cls, prefix in SCHEMAS for name, spec in specs(cls, prefix).items()}
 
 
+def _part(params: dict, cls, prefix: str):
+    return from_params(cls, {k: v for k, v in params.items() if k.startswith(prefix + ".")},
+                       prefix)
+
+
+def robot_configs(params: dict) -> tuple[LegKinematics, PlantLimits]:
+    """The legs' kinematics and the plant's limits from the node's `leg.*`, `piezo.*` and
+    `timing.*` parameters (the run's, as the sim has them)."""
+    piezo_params = _part(params, PiezoParams, "piezo")
+    leg = LegKinematics(_part(params, LegGeometry, "leg"), stroke_limit_of(piezo_params))
+    return leg, PlantLimits.of(_part(params, TimingParams, "timing"), piezo_params)
+
+
 def build_configs(params: dict) -> tuple[ControllerNodeConfig, ControllerConfig, GuidanceConfig]:
-    def part(cls, prefix):
-        return from_params(cls, {k: v for k, v in params.items() if k.startswith(prefix + ".")},
-                           prefix)
-    return (part(ControllerNodeConfig, "node"), part(ControllerConfig, "controller"),
-            part(GuidanceConfig, "guidance"))
+    """The node's, the controller's and the guidance's configs from flat parameters, checked
+    (the gait frequency against the control period of `timing.*`)."""
+    controller = _part(params, ControllerConfig, "controller")
+    controller.check_frequency(_part(params, TimingParams, "timing").control_period_s)
+    return (_part(params, ControllerNodeConfig, "node"), controller,
+            _part(params, GuidanceConfig, "guidance"))
 
 
 @destroyed_if_init_fails
@@ -118,17 +139,17 @@ class ControllerNode(GraphNode):
 
     def __init__(self, **node_kwargs):
         super().__init__(NODE_NAME, **node_kwargs)
-        declare_from_defaults(self, default_parameters(), parameter_specs(), read_only=("node", "leg"))
+        declare_from_defaults(self, default_parameters(), parameter_specs(),
+                              read_only=("node",) + ROBOT_PREFIXES)
         params = parameter_values(self)
         self.node_config, controller_config, self.guidance_config = build_configs(params)
-        self.leg = LegKinematics.from_config({k: v for k, v in params.items()
-                                              if k.startswith("leg.")})
-        self.core = LocomotionController(controller_config, self.leg)
+        self.leg, self.plant = robot_configs(params)
+        self.core = LocomotionController(controller_config, self.leg, self.plant)
         self._pending_config: ControllerConfig | None = None
         validate_changes_with(self, build_configs, self._accept_config)
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.sim_time = StampClock(self)     # the node's clock: the stamps of its sim's odometry
-        self.ts_ns = round(TIMING.control_period_s * 1_000_000_000)
+        self.ts_ns = round(self.plant.control_period_s * 1_000_000_000)
 
         # Inputs waiting for their tick, by stamp (ns); each bounded by WINDOW_TICKS.
         self.join = StampJoin(self.ts_ns, WINDOW_TICKS, paired=self._needs_setpoint())

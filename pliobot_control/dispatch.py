@@ -21,16 +21,14 @@ whatever tick it is given, as a free-running controller uses the latest.
 from __future__ import annotations
 
 import dataclasses
-import math
 from typing import Sequence
 
 import numpy as np
 
 from pliobot_control.controller import LocomotionController
 from pliobot_msgs_py.angles import yaw_from_quaternion
-from pliobot_control.guidance import GuidanceOutput, PathGuidance
-
-MODES = ("yaw", "open_loop", "path")
+from pliobot_control.guidance import GuidanceOutput
+from pliobot_control.mission import Setpoint as Setpoint    # what the mission asks of a tick
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
@@ -56,34 +54,6 @@ class Measurement:
         """The measurement of a pose whose orientation is a quaternion (x, y, z, w)."""
         return cls(int(stamp_ns), x_m, y_m, yaw_from_quaternion(*orientation_xyzw),
                    actuator_position_m)
-
-
-@dataclasses.dataclass(frozen=True, slots=True)
-class Setpoint:
-    """What the mission asks of one tick; build it with `yaw`, `open_loop` or `path`."""
-
-    mode: str
-    yaw_rad: float = math.nan             # yaw: psi_ref
-    left_step_m: float = 0.0              # open_loop: legs 3, 4
-    right_step_m: float = 0.0             # open_loop: legs 1, 2
-    guidance: PathGuidance | None = None  # path: the follower of the latched path
-    stamp_ns: int | None = None           # yaw: the tick it is for (None: any tick)
-
-    def __post_init__(self):
-        if self.mode not in MODES:
-            raise ValueError(f"setpoint mode {self.mode!r} is not one of {MODES}")
-
-    @classmethod
-    def yaw(cls, yaw_rad: float, stamp_ns: int | None = None) -> "Setpoint":
-        return cls("yaw", yaw_rad=yaw_rad, stamp_ns=None if stamp_ns is None else int(stamp_ns))
-
-    @classmethod
-    def open_loop(cls, left_step_m: float, right_step_m: float) -> "Setpoint":
-        return cls("open_loop", left_step_m=left_step_m, right_step_m=right_step_m)
-
-    @classmethod
-    def path(cls, guidance: PathGuidance | None) -> "Setpoint":
-        return cls("path", guidance=guidance)
 
 
 @dataclasses.dataclass(frozen=True, slots=True)

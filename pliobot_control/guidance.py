@@ -152,14 +152,14 @@ class PathGuidance:
     def __init__(self, waypoints_m, config: GuidanceConfig | None = None, closed: bool = False):
         """Args:
             waypoints_m: (N, 2) array-like of [x_m, y_m] in `world`, N >= 1.
-            config: guidance parameters (defaults: GuidanceConfig()).
+            config: guidance parameters (None: config/guidance.yaml as it is now).
             closed: the last waypoint connects back to the first; the mission ends after one
                 lap, back at the first waypoint.
         Raises ValueError naming the problem (empty, non-finite, wrong shape).
         """
         if not isinstance(closed, (bool, np.bool_)):
             raise ValueError(f"closed: must be true or false, got {closed!r}")
-        self.config = GuidanceConfig() if config is None else config
+        self.config = GuidanceConfig.from_config() if config is None else config
         self.closed = bool(closed)
         self.waypoints_m = _dedup(_checked_waypoints(waypoints_m), self.closed)
         self.waypoints_m.setflags(write=False)

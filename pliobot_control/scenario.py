@@ -26,20 +26,19 @@ import math
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
-from pliobot_msgs_py.limits import MAX_PATH_POSES, PATH_EXTENT_M
 from pliobot_msgs_py.params import (
-    CONFIG_DIR, ParameterError, config_files, from_params, load_params, read_yaml, require_range,
+    CONFIG_DIR, ParameterError, config_files, from_params, load_params, read_yaml,
 )
+from pliobot_msgs_py.timing import TimingParams
 from pliobot_sim.model import turning
 
 from pliobot_control.controller import GAIN_PROFILES, ControllerConfig
 from pliobot_control.guidance import GuidanceConfig
+from pliobot_control.mission import MODES as MODES          # the mission section, read here
+from pliobot_control.mission import MissionSpec as MissionSpec
 from pliobot_sim.model.kinematics import LegKinematics
 
-_GUIDANCE = GuidanceConfig.from_config()
-
 SCENARIO_DIR = CONFIG_DIR / "scenarios"
-MODES = ("yaw_schedule", "yaw_rate", "open_loop", "path")
 TOP_KEYS = ("description", "duration_s", "gains", "controller", "sim", "mission")
 
 
@@ -62,11 +61,16 @@ def track_and_wheelbase_m(sim: Mapping[str, Any] | None = None) -> tuple[float, 
 
 
 def leg_kinematics(sim: Mapping[str, Any] | None = None) -> LegKinematics:
-    """The legs' kinematics with the sim overrides `sim` (flat leg.* names) over config/leg.yaml,
-    as the sim and the controller build them."""
-    params = {**load_params(config_files("leg")),
-              **{k: v for k, v in (sim or {}).items() if k.startswith("leg.")}}
-    return LegKinematics.from_config(params)
+    """The legs' kinematics with the sim overrides `sim` (flat leg.*, piezo.* names) over
+    config/leg.yaml and config/piezo.yaml, as the sim and the controller build them."""
+    return LegKinematics.from_config({k: v for k, v in (sim or {}).items()
+                                      if k.startswith(("leg.", "piezo."))})
+
+
+def timing(sim: Mapping[str, Any] | None = None) -> TimingParams:
+    """The run's timing: config/timing.yaml with the sim overrides `sim` (flat timing.* names)."""
+    return from_params(TimingParams, {**load_params(config_files("timing")), **(sim or {})},
+                       "timing")
 
 
 def _controller_overrides(controller: Mapping[str, Any], sim: Mapping[str, Any]) -> dict:
@@ -75,63 +79,6 @@ def _controller_overrides(controller: Mapping[str, Any], sim: Mapping[str, Any])
     if out.get("turn_efficiency") == SLIDING_DIAGONAL:
         out["turn_efficiency"] = turning.skid_efficiency(*track_and_wheelbase_m(sim))
     return out
-
-
-@dataclasses.dataclass(frozen=True)
-class MissionSpec:
-    """The `mission` section. Angles in degrees as users write them; converted at use."""
-
-    mode: str = "yaw_schedule"
-    yaw_schedule_deg: tuple[tuple[float, ...], ...] = ((0.0, 0.0),)
-    yaw_rate_deg_s: float = 0.0
-    initial_yaw_deg: float = 0.0
-    left_step_m: float = 0.0
-    right_step_m: float = 0.0
-    waypoints_m: tuple[tuple[float, ...], ...] = ()
-    closed: bool = False
-    lookahead_m: float = _GUIDANCE.lookahead_m             # path mode: config/guidance.yaml
-    arrival_tolerance_m: float = _GUIDANCE.arrival_tolerance_m
-    slowdown_distance_m: float = _GUIDANCE.slowdown_distance_m
-    min_step_scale: float = _GUIDANCE.min_step_scale
-    max_heading_error_rad: float = _GUIDANCE.max_heading_error_rad
-
-    def __post_init__(self):
-        if self.mode not in MODES:
-            raise ParameterError(f"parameter 'mission.mode' = {self.mode!r} is not one of {MODES}")
-        previous = -math.inf
-        for i, entry in enumerate(self.yaw_schedule_deg):
-            if len(entry) != 2:
-                raise ParameterError(f"parameter 'mission.yaw_schedule_deg[{i}]' = {entry!r} "
-                                     "must be [t_s, yaw_deg]")
-            if entry[0] < 0.0 or entry[0] <= previous:
-                raise ParameterError(f"parameter 'mission.yaw_schedule_deg[{i}]' time "
-                                     f"{entry[0]!r} must be >= 0 and increasing")
-            previous = entry[0]
-        require_range("mission.yaw_rate_deg_s", self.yaw_rate_deg_s, -360.0, 360.0)
-        for name in ("left_step_m", "right_step_m"):
-            require_range(f"mission.{name}", getattr(self, name), -0.01, 0.01)
-        if len(self.waypoints_m) > MAX_PATH_POSES:
-            raise ParameterError(f"parameter 'mission.waypoints_m' has {len(self.waypoints_m)} "
-                                 f"waypoints, more than the {MAX_PATH_POSES} a path may have")
-        for i, point in enumerate(self.waypoints_m):
-            if len(point) != 2:
-                raise ParameterError(f"parameter 'mission.waypoints_m[{i}]' = {point!r} must be "
-                                     "[x_m, y_m]")
-            for value in point:
-                require_range(f"mission.waypoints_m[{i}]", value, -PATH_EXTENT_M, PATH_EXTENT_M)
-        if self.mode == "path" and not self.waypoints_m:
-            raise ParameterError("parameter 'mission.waypoints_m' is empty in path mode")
-        try:
-            self.guidance_config()
-        except ParameterError as error:
-            raise ParameterError(str(error).replace("parameter 'guidance.", "parameter 'mission.")) from None
-
-    def guidance_config(self) -> GuidanceConfig:
-        return GuidanceConfig(lookahead_m=self.lookahead_m,
-                              arrival_tolerance_m=self.arrival_tolerance_m,
-                              slowdown_distance_m=self.slowdown_distance_m,
-                              min_step_scale=self.min_step_scale,
-                              max_heading_error_rad=self.max_heading_error_rad)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -233,7 +180,9 @@ def scenario_from_dict(document: Mapping[str, Any], name: str = "scenario",
     sim = _flatten(sections["sim"])
     try:
         mission = from_params(MissionSpec, _flatten(sections["mission"], "mission."), "mission")
-        ControllerConfig.from_config(gains=gains, **_controller_overrides(controller, sim))
+        mission = mission.with_guidance(GuidanceConfig.from_config())
+        ControllerConfig.from_config(gains=gains, **_controller_overrides(controller, sim)
+                                     ).check_frequency(timing(sim).control_period_s)
         if validate_sim is not None:
             validate_sim(sim)
     except (ParameterError, TypeError, ValueError) as error:

@@ -232,7 +232,8 @@ def _coerce(name: str, value: Any, annotation: Any) -> Any:
 def from_params(cls: type, params: Mapping[str, Any], prefix: str = "", strict: bool = True):
     """Build dataclass `cls` from flat parameters under `prefix`.
 
-    Missing fields take the dataclass default; unknown keys are refused (when `strict`),
+    Missing fields take the dataclass default (a declared field has none: the error names it);
+    unknown keys are refused (when `strict`),
     naming the key. Types are checked against the annotations; ranges by the fields' `param`
     declarations and cross-field rules by the class's `__post_init__` (ParameterError naming
     the field, which this renames to the dotted name).
@@ -304,18 +305,43 @@ def require_positive(name: str, value) -> float:
 # -- declaring parameters once ------------------------------------------------------------------
 #
 # A parameter is declared once, as a dataclass field: its name carries its unit, `param(...)`
-# gives its range and one sentence, and `declared_in(file, prefix)` takes its value from
-# config/<file>.yaml. That one declaration feeds the range check (every construction), the ROS
-# parameter descriptor (`pliobot_msgs_py.ros.ros_params`) and the field's default, which is
-# therefore the YAML value, never a second copy of it. A quantity that follows from others (a
-# derived default) is a property of the class, not a parameter; a value that only code can know
-# (the contract's topic list) is `param(..., default=...)` and is absent from the file.
+# gives its range and one sentence, and `declared_in(file, prefix)` says which file holds its
+# value (config/<file>.yaml, under `prefix`). That one declaration feeds the range check (every
+# construction), the ROS parameter descriptor (`pliobot_msgs_py.ros.ros_params`) and the loader:
+# `load(cls)` reads the file when it is called, never at import, and builds a checked instance,
+# so a run's configuration is the files as they are when the run starts. A declared field has no
+# usable default (building the class without it is an error naming it): its value is the file's,
+# never a second copy of it in code. A quantity that follows from others (a derived default) is a
+# property of the class or a function of the instances in use, not a parameter; a value that only
+# code can know (the contract's topic list) is `param(..., default=...)` and is absent from the
+# file.
 
 SPEC = "pliobot.spec"
 """The key of a field's `Spec` in its dataclass field metadata."""
 
 DECLARED: list[type] = []
 """Every class `declared_in` has decorated, in import order (tests walk it)."""
+
+
+class _FromFiles:
+    """The default of a declared field: no value; `load` gives it the file's."""
+
+    _instance = None
+
+    def __new__(cls):
+        if cls._instance is None:
+            cls._instance = super().__new__(cls)
+        return cls._instance
+
+    def __repr__(self) -> str:
+        return "FROM_FILES"
+
+    def __reduce__(self):
+        return (_FromFiles, ())
+
+
+FROM_FILES = _FromFiles()
+"""The placeholder default of a declared field (a dataclass needs one to keep fields in order)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -369,9 +395,10 @@ def param(description: str, low: float | None = None, high: float | None = None,
     """
     if not description.endswith("."):
         raise ValueError(f"parameter description {description!r}: one sentence, ending with '.'")
+    in_code = default is not dataclasses.MISSING
     spec = Spec(description, low, high, low_open, high_open,
-                tuple(choices) if choices is not None else None, default is not dataclasses.MISSING)
-    return dataclasses.field(default=default, metadata={SPEC: spec})
+                tuple(choices) if choices is not None else None, in_code)
+    return dataclasses.field(default=default if in_code else FROM_FILES, metadata={SPEC: spec})
 
 
 def spec_of(cls: type, name: str) -> Spec | None:
@@ -383,43 +410,27 @@ def spec_of(cls: type, name: str) -> Spec | None:
 
 
 def declared_in(file: str, prefix: str, node_name: str = "/**"):
-    """Class decorator, applied under `@dataclass`: the `param` fields' defaults are the values
-    of config/<file>.yaml under `prefix` (as `node_name` reads it), and every construction is
-    checked against the declarations before the class's own `__post_init__` (cross-field rules).
-
-    A declared field missing from the file, or a key of the file with no field, is an error at
-    import: the file and the declaration cannot drift apart.
+    """Class decorator, applied under `@dataclass`: the `param` fields' values live in
+    config/<file>.yaml under `prefix` (as `node_name` reads it; `load` reads them), and every
+    construction is checked against the declarations before the class's own `__post_init__`
+    (cross-field rules). Reads no file: a class is defined the same with any config folder.
     """
 
     def wrap(cls):
-        values = section(load_params(config_files(file), node_name), prefix)
-        hints = typing.get_type_hints(cls)
-        declared = []
-        for name in cls.__annotations__:
-            value = cls.__dict__.get(name)
-            if not isinstance(value, dataclasses.Field) or SPEC not in value.metadata:
-                continue
-            declared.append(name)
-            if value.metadata[SPEC].in_code:
-                if name in values:
-                    raise ParameterError(f"config/{file}.yaml sets '{prefix}.{name}', which "
-                                         f"{cls.__name__} computes in code")
-                continue
-            if name not in values:
-                raise ParameterError(f"config/{file}.yaml has no value for declared parameter "
-                                     f"'{prefix}.{name}'")
-            default = _coerce(f"{prefix}.{name}", values[name], hints[name])
-            setattr(cls, name, dataclasses.field(default=default, metadata=value.metadata))
-        extra = sorted(set(values) - set(cls.__annotations__))
-        if extra:
-            raise ParameterError(f"config/{file}.yaml sets {', '.join(prefix + '.' + k for k in extra)}, "
-                                 f"which {cls.__name__} does not declare")
+        declared = [name for name in cls.__annotations__
+                    if isinstance(cls.__dict__.get(name), dataclasses.Field)
+                    and SPEC in cls.__dict__[name].metadata]
         own_post_init = cls.__dict__.get("__post_init__")
 
         def __post_init__(self):
             for name in declared:
-                cls.__dataclass_fields__[name].metadata[SPEC].check(f"{prefix}.{name}",
-                                                                    getattr(self, name))
+                value = getattr(self, name)
+                if value is FROM_FILES:
+                    raise ParameterError(
+                        f"parameter '{prefix}.{name}' has no value: build {cls.__name__} from the "
+                        f"files with pliobot_msgs_py.params.load({cls.__name__}) (config/{file}"
+                        ".yaml), or give every parameter")
+                cls.__dataclass_fields__[name].metadata[SPEC].check(f"{prefix}.{name}", value)
             if own_post_init is not None:
                 own_post_init(self)
 
@@ -431,6 +442,61 @@ def declared_in(file: str, prefix: str, node_name: str = "/**"):
     return wrap
 
 
+def source_of(cls: type) -> tuple[str, str, str]:
+    """(file, prefix, node name) where declared class `cls` keeps its values."""
+    try:
+        return cls.__pliobot_source__
+    except AttributeError:
+        raise TypeError(f"{cls.__name__} is not a declared class (pliobot_msgs_py.params."
+                        "declared_in)") from None
+
+
+def file_values(cls: type, paths: Iterable[Path | str] | Path | str | None = None,
+                prefix: str | None = None) -> dict[str, Any]:
+    """{field: value} of declared class `cls` as its file (or the parameter files `paths`, later
+    ones winning) sets them now, each of the annotated type; ParameterError of one line when the
+    file lacks a declared parameter, sets one the class computes in code or one it does not
+    declare, or is missing. `prefix` replaces the declared one (a second section of the file)."""
+    file, declared_prefix, node_name = source_of(cls)
+    prefix = declared_prefix if prefix is None else prefix
+    where = f"config/{file}.yaml" if paths is None else "the parameter files"
+    values = section(load_params(config_files(file) if paths is None else paths, node_name),
+                     prefix)
+    hints = typing.get_type_hints(cls)
+    out = {}
+    names = set()
+    for f in dataclasses.fields(cls):
+        names.add(f.name)
+        spec = f.metadata.get(SPEC)
+        if spec is None:
+            continue
+        if spec.in_code:
+            if f.name in values:
+                raise ParameterError(f"{where} sets '{prefix}.{f.name}', which {cls.__name__} "
+                                     "computes in code")
+            continue
+        if f.name not in values:
+            raise ParameterError(f"{where} has no value for declared parameter "
+                                 f"'{prefix}.{f.name}'")
+        out[f.name] = _coerce(f"{prefix}.{f.name}", values[f.name], hints[f.name])
+    extra = sorted(set(values) - names)
+    if extra:
+        raise ParameterError(f"{where} sets {', '.join(prefix + '.' + k for k in extra)}, "
+                             f"which {cls.__name__} does not declare")
+    return out
+
+
+def load(cls: type, overrides: Mapping[str, Any] | None = None,
+         paths: Iterable[Path | str] | Path | str | None = None):
+    """An instance of declared class `cls`: its file's values as they are now (or those of the
+    parameter files `paths`), then `overrides` ({field: value}), all checked (from_params).
+    Reads the file at each call; ParameterError of one line naming the file or the field."""
+    prefix = source_of(cls)[1]
+    flat = {f"{prefix}.{k}": v for k, v in file_values(cls, paths).items()}
+    flat.update({f"{prefix}.{k}": v for k, v in (overrides or {}).items()})
+    return from_params(cls, flat, prefix)
+
+
 def specs(cls: type, prefix: str = "") -> dict[str, Spec]:
     """{dotted name: Spec} of every declared parameter of dataclass `cls`, under `prefix`."""
     head = f"{prefix}." if prefix else ""
@@ -438,6 +504,9 @@ def specs(cls: type, prefix: str = "") -> dict[str, Spec]:
 
 
 def defaults(cls: type, prefix: str = "") -> dict[str, Any]:
-    """{dotted name: default} of every declared parameter of dataclass `cls` (the file's values)."""
+    """{dotted name: value} of every declared parameter of dataclass `cls`: the file's values,
+    read now (file_values), and the defaults written in code."""
     head = f"{prefix}." if prefix else ""
-    return {head + f.name: f.default for f in dataclasses.fields(cls) if SPEC in f.metadata}
+    from_file = file_values(cls)
+    return {head + f.name: from_file[f.name] if f.name in from_file else f.default
+            for f in dataclasses.fields(cls) if SPEC in f.metadata}

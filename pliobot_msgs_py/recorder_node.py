@@ -44,7 +44,7 @@ from pliobot_msgs_py.ros.node_main import NodeHelp, destroyed_if_init_fails, run
 from pliobot_msgs_py.ros.readiness import when_heard
 from pliobot_msgs_py.ros.senders import HOLD_LIMIT_S, identified_subscription, take_in_arrival_order
 from pliobot_msgs_py.ros.sim_time import StampClock
-from pliobot_msgs_py.timing import TIMING
+from pliobot_msgs_py.timing import TimingParams
 from pliobot_msgs_py.ros.ros_params import declare_from_defaults, parameter_values
 
 NODE_NAME = "pliobot_recorder"
@@ -120,18 +120,29 @@ def recording_metadata(scenario_file: str = "") -> dict[str, str]:
     return data
 
 
+SCHEMAS = ((RecorderNodeConfig, "node"), (TimingParams, "timing"))
+"""The node's parameters: each declared class and the prefix of its parameters (the control
+period, the run's, set by the runner as for the sim: the ticks the recorder counts)."""
+
+
 def default_parameters() -> dict:
-    """Every parameter this node declares, with the values of config/nodes.yaml."""
-    return defaults(RecorderNodeConfig, "node")
+    """Every parameter this node declares, with the values of config/nodes.yaml and
+    config/timing.yaml (read now)."""
+    return {name: value for cls, prefix in SCHEMAS for name, value in defaults(cls, prefix).items()}
+
+
+def parameter_specs() -> dict:
+    """The declaration (sentence, range) of every parameter this node declares."""
+    return {name: spec for cls, prefix in SCHEMAS for name, spec in specs(cls, prefix).items()}
 
 
 @destroyed_if_init_fails
 class RecorderNode(GraphNode):
     def __init__(self, **node_kwargs):
         super().__init__(NODE_NAME, **node_kwargs)
-        declare_from_defaults(self, default_parameters(), specs(RecorderNodeConfig, "node"),
-                              read_only=True)
+        declare_from_defaults(self, default_parameters(), parameter_specs(), read_only=True)
         self.config = config = from_params(RecorderNodeConfig, parameter_values(self, "node"), "node")
+        timing = from_params(TimingParams, parameter_values(self, "timing"), "timing")
         names, awaited = list(config.topics), config.awaited
         self.path = config.output_path
         self.writer = McapTopicWriter(self.path)
@@ -139,7 +150,7 @@ class RecorderNode(GraphNode):
         self.latest_ns = 0
         self.sim_time = StampClock(self)     # the node's clock: the latest stamp it records
         self._awaited = [n for n in awaited if n in names]
-        self._ts_ns = round(TIMING.control_period_s * 1_000_000_000)
+        self._ts_ns = round(timing.control_period_s * 1_000_000_000)
         self._progress_pub = self.create_publisher(contract.RECORDED.msg_type,
                                                    contract.RECORDED.name, contract.RECORDED.qos)
         self._recorded_ticks = 0          # ticks of which every awaited topic is written
@@ -312,5 +323,5 @@ pliobot-run SCENARIO --record FILE.mcap starts it with the other nodes. By hand:
 
 def main(args=None):
     run_node(RecorderNode, "pliobot-record",
-             NodeHelp(DESCRIPTION, "recorder", lambda: specs(RecorderNodeConfig, "node"),
+             NodeHelp(DESCRIPTION, "recorder", parameter_specs,
                       default_parameters, reader_qos=reader_qos), args)

@@ -1,12 +1,15 @@
 """The simulator's configuration: what `Simulator` and `pliobot-sim` read from config/.
 
 Each part is a declared class (pliobot_msgs_py.params: one sentence and range per parameter, the
-defaults the files' values), so `SimConfig()` is the configuration the nodes run;
-`SimConfig.from_config(**sim_overrides)` changes sim.yaml fields. `SCHEMAS` lists the sim node's
-parameter classes and prefixes, `default_parameters()` / `parameter_specs()` their values and
-declarations, and `sim_config_from_params(flat)` / `split_configs(flat)` turn flat parameters (what
-a node has declared, or a scenario's overrides) back into checked configurations. No ROS, no
-pybullet: the core loop and the studies build their simulators from here.
+values in the files), and a run's `SimConfig` is built once, at start-up, from the files as they
+are then: `SimConfig.from_config(**sim_overrides)` (sim.yaml fields changed) or
+`sim_config_from_params(flat)`. It holds the run's timing and piezo, from which the values that
+follow from them are computed (the control period, the legs' stroke limit). `SCHEMAS` lists the
+sim node's parameter classes and prefixes, `default_parameters()` / `parameter_specs()` their
+values (read from the files when called) and declarations, and `sim_config_from_params(flat)` /
+`split_configs(flat)` turn flat parameters (what a node has declared, or a scenario's overrides
+over the files) back into checked configurations. No ROS, no pybullet: the core loop and the
+studies build their simulators from here.
 """
 
 from __future__ import annotations
@@ -14,12 +17,14 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 
-from pliobot_msgs_py.params import declared_in, defaults, from_params, param, specs
-from pliobot_msgs_py.timing import TIMING
+from pliobot_msgs_py.params import (
+    config_files, declared_in, defaults, from_params, load_params, param, specs,
+)
+from pliobot_msgs_py.timing import TimingParams
 from pliobot_sim.model.body import BodyParams
 from pliobot_sim.model.contact import ContactParams
 from pliobot_sim.model.hinge import HingeParams
-from pliobot_sim.model.kinematics import LegGeometry, LegKinematics
+from pliobot_sim.model.kinematics import LegGeometry, LegKinematics, stroke_limit_of
 from pliobot_sim.model.leg_dynamics import LegDynamicsParams
 from pliobot_sim.model.piezo import PiezoParams
 
@@ -33,8 +38,8 @@ LEG_COMPLIANCE = ("piezo", "rigid")
 class SimParams:
     """The engine's numerics, the start pose and the plant's own limits (config/sim.yaml, `sim`).
 
-    The control period is the loop's one Ts (pliobot_msgs_py.timing); gravity is the leg model's
-    (`leg_dynamics.gravity_m_per_s2`), which the world shares.
+    The control period is the loop's one Ts (`SimConfig.timing`, pliobot_msgs_py.timing); gravity
+    is the leg model's (`leg_dynamics.gravity_m_per_s2`), which the world shares.
     """
 
     substeps: int = param("The physics steps per control period (physics dt = Ts / substeps).",
@@ -65,39 +70,42 @@ class SimParams:
                                            "is clamped to +-this, and counted.",
                                            0.0, 1e3, low_open=True)
 
-    @property
-    def control_period_s(self) -> float:
-        """Ts, one simulator tick: the loop's shared control period (config/timing.yaml)."""
-        return TIMING.control_period_s
-
-    @property
-    def physics_dt_s(self) -> float:
-        return self.control_period_s / self.substeps
 
 
-def _leg_kinematics() -> LegKinematics:
-    return LegKinematics(LegGeometry())
+CONFIG_FILES = ("sim", "body", "leg", "hinges", "piezo", "contact", "timing")
+"""The files a SimConfig is read from (config/<name>.yaml)."""
 
 
 @dataclass
 class SimConfig:
-    """Everything the simulator reads from config/ (sim, body, leg, hinges, piezo, contact).
+    """Everything the simulator reads from config/ (sim, body, leg, hinges, piezo, contact,
+    timing): one run's configuration, built once (`from_config`, `sim_config_from_params`)."""
 
-    Each part defaults to its file's values, so `SimConfig()` is the configuration the nodes run.
-    """
+    sim: SimParams
+    body: BodyParams
+    leg_dynamics: LegDynamicsParams
+    contact: ContactParams
+    hinges: HingeParams
+    piezo: PiezoParams
+    kinematics: LegKinematics
+    timing: TimingParams
 
-    sim: SimParams = field(default_factory=SimParams)
-    body: BodyParams = field(default_factory=BodyParams)
-    leg_dynamics: LegDynamicsParams = field(default_factory=LegDynamicsParams)
-    contact: ContactParams = field(default_factory=ContactParams)
-    hinges: HingeParams = field(default_factory=HingeParams)
-    piezo: PiezoParams = field(default_factory=PiezoParams)
-    kinematics: LegKinematics = field(default_factory=_leg_kinematics)
+    @property
+    def control_period_s(self) -> float:
+        """Ts, one simulator tick: the run's control period (`timing`)."""
+        return self.timing.control_period_s
+
+    @property
+    def physics_dt_s(self) -> float:
+        """The physics step, Ts / `sim.substeps`."""
+        return self.timing.control_period_s / self.sim.substeps
 
     @classmethod
     def from_config(cls, **overrides) -> "SimConfig":
-        """From config/*.yaml; `overrides` are sim.yaml fields (e.g. substeps=10)."""
-        return cls(sim=dataclasses.replace(SimParams(), **overrides))
+        """From config/*.yaml as they are now; `overrides` are sim.yaml fields (e.g. substeps=10)."""
+        flat = load_params(config_files(*CONFIG_FILES))
+        flat.update({f"sim.{k}": v for k, v in overrides.items()})
+        return sim_config_from_params(flat)
 
 
 @dataclass(frozen=True)
@@ -126,12 +134,12 @@ class SimNodeConfig:
 
 SCHEMAS = ((SimParams, "sim"), (BodyParams, "body"), (LegGeometry, "leg"),
            (LegDynamicsParams, "leg_dynamics"), (HingeParams, "hinges"), (PiezoParams, "piezo"),
-           (ContactParams, "contact"), (SimNodeConfig, "node"))
+           (ContactParams, "contact"), (TimingParams, "timing"), (SimNodeConfig, "node"))
 """The sim node's parameters: each declared class and the prefix of its parameters."""
 
 
 def default_parameters() -> dict:
-    """Every parameter this node declares, with the values of the config files."""
+    """Every parameter this node declares, with the values of the config files (read now)."""
     return {name: value for cls, prefix in SCHEMAS for name, value in defaults(cls, prefix).items()}
 
 
@@ -141,15 +149,18 @@ def parameter_specs() -> dict:
 
 
 def sim_config_from_params(flat: dict) -> SimConfig:
-    """SimConfig from flat parameters (what the node has declared), each section checked."""
+    """SimConfig from flat parameters (what the node has declared: every parameter of SCHEMAS
+    but `node.*`), each section checked; a missing one is named."""
+    piezo = from_params(PiezoParams, flat, "piezo")
     return SimConfig(
         sim=from_params(SimParams, flat, "sim"),
         body=from_params(BodyParams, flat, "body"),
         leg_dynamics=from_params(LegDynamicsParams, flat, "leg_dynamics"),
         contact=from_params(ContactParams, flat, "contact"),
         hinges=from_params(HingeParams, flat, "hinges"),
-        piezo=from_params(PiezoParams, flat, "piezo"),
-        kinematics=LegKinematics(from_params(LegGeometry, flat, "leg")),
+        piezo=piezo,
+        kinematics=LegKinematics(from_params(LegGeometry, flat, "leg"), stroke_limit_of(piezo)),
+        timing=from_params(TimingParams, flat, "timing"),
     )
 
 

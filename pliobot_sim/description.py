@@ -1,6 +1,6 @@
 """The robot description: a URDF of PLioBot generated from the one model the simulator runs.
 
-    urdf = robot_description(SimConfig())          # the text, for /robot_description or a file
+    urdf = robot_description(SimConfig.from_config())        # the text, for /robot_description or a file
     python -m pliobot_sim.description > pliobot.urdf
 
 Everything comes from config/ through the model (pliobot_sim.model.body, kinematics, frames), so
@@ -57,7 +57,7 @@ JOINT_RANGE_SAMPLES = 21
 
 def robot_frames(config: SimConfig | None = None) -> RobotFrames:
     """The TF frames of the robot `config` describes (default: config/'s), as the simulator builds it."""
-    c = config if config is not None else SimConfig()
+    c = config if config is not None else SimConfig.from_config()
     return RobotFrames(c.body, c.kinematics, leg_layout(c.kinematics, c.leg_dynamics,
                                                            piezo_model.mass_kg(c.piezo)))
 
@@ -128,7 +128,7 @@ def _base_part(frames: RobotFrames) -> tuple[float, np.ndarray, np.ndarray]:
 
 def robot_description(config: SimConfig | None = None) -> str:
     """The URDF text of the robot `config` describes (default: the configuration in config/)."""
-    c = config if config is not None else SimConfig()
+    c = config if config is not None else SimConfig.from_config()
     frames = robot_frames(c)
     layout = frames.layout
     pts = layout.points
@@ -217,7 +217,7 @@ def scene_dimensions(config: SimConfig | None = None) -> dict:
     """The plain numbers a 3D scene of the robot needs (pliobot_msgs_py.ros.scene.SceneGeometry's
     fields): the frame plate's size and centre in base_link, the sole's size, the links' width, and
     the force arrows' scale, chosen so that the robot's whole weight draws as long as the frame."""
-    c = config if config is not None else SimConfig()
+    c = config if config is not None else SimConfig.from_config()
     frames = robot_frames(c)
     b, ld = c.body, c.leg_dynamics
     weight_n = frames.total_mass_kg * ld.gravity_m_per_s2

@@ -69,7 +69,7 @@ class SimNode(GraphNode):
                                  "pybullet's GUI on (DISPLAY is not set)")
         self.sim = Simulator(sim_config, gui=self.config.gui)
         self.state = self.sim.reset()
-        self.ts_ns = round(self.sim.config.sim.control_period_s * NS_PER_S)
+        self.ts_ns = round(self.sim.config.control_period_s * NS_PER_S)
         self._last_good = np.zeros(len(contract.ACTUATOR_NAMES))
         self._make_messages()
         self._pubs = {t.name: self.create_publisher(t.msg_type, t.name, t.qos) for t in (
@@ -111,7 +111,7 @@ class SimNode(GraphNode):
             f"waiting for {self.config.min_state_subscribers} reader(s) of "
             f"{contract.ACTUATOR_STATES.name} and {self.config.min_clock_subscribers} of "
             f"{contract.CLOCK.name} among the graph's nodes ({', '.join(contract.GRAPH_READERS)})")
-        period = self.sim.config.sim.control_period_s / self.config.real_time_factor
+        period = self.sim.config.control_period_s / self.config.real_time_factor
         self._timer = self.create_timer(0.01 if self.config.lockstep else period, self._on_timer)
 
     @property

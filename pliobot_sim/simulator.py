@@ -132,7 +132,7 @@ class Simulator:
         self._v = field(self.record, "v")             # their rates over the last tick (m/s), in place
         self._penetration_limit_m = c.sim.diverge_penetration_factor * c.contact.damping_depth_m
         for name, value in (("rate_limit", c.sim.rate_saturation_m_per_s), ("stroke", self.stroke_m),
-                            ("ts", c.sim.control_period_s), ("gravity", c.leg_dynamics.gravity_m_per_s2),
+                            ("ts", c.control_period_s), ("gravity", c.leg_dynamics.gravity_m_per_s2),
                             ("speed_limit", c.sim.diverge_speed_m_s), ("penetration_limit", self._penetration_limit_m),
                             ("d_offset", 12 * LEG_POINTS.index("D"))):   # the sole centres in the legs' points
             field(self.record, name)[0] = value
@@ -154,7 +154,7 @@ class Simulator:
         s = c.sim
         cl.resetSimulation()
         cl.setGravity(0.0, 0.0, -c.leg_dynamics.gravity_m_per_s2)
-        cl.setPhysicsEngineParameter(fixedTimeStep=s.physics_dt_s, numSubSteps=0,
+        cl.setPhysicsEngineParameter(fixedTimeStep=c.physics_dt_s, numSubSteps=0,
                                      numSolverIterations=s.solver_iterations,
                                      deterministicOverlappingPairs=1)
         if self.gui:
@@ -168,7 +168,7 @@ class Simulator:
         cl.resetBasePositionAndOrientation(r.body_id, [s.initial_x_m, s.initial_y_m,
                                                        z_sole + s.initial_clearance_m], orn)
         self._id, self._cid = r.body_id, cl._client
-        self._periods = (s.physics_dt_s, s.substeps, s.control_period_s)   # sub-step (s), count, tick (s)
+        self._periods = (c.physics_dt_s, s.substeps, c.control_period_s)   # sub-step (s), count, tick (s)
         self.legs = legs = self.leg_model(c, r, cl)
         self._points_end = legs.motion.points[1]   # the legs' points at the tick's end (updated in place)
         self._p_cmd[:] = 0.0
@@ -188,7 +188,7 @@ class Simulator:
         self.contact_wall_s = 0.0
         state = self._state()
         if s.settle_s > 0.0:
-            for _ in range(int(round(s.settle_s / s.control_period_s))):
+            for _ in range(int(round(s.settle_s / c.control_period_s))):
                 state = self.step(np.zeros(8))
         return state
 
@@ -241,7 +241,7 @@ class Simulator:
         the neutral stance asks the stance feet to jump by S, see test_sim_walking).
         """
         target = np.asarray(target_m, dtype=float)
-        ts = self.config.sim.control_period_s
+        ts = self.config.control_period_s
         n = max(1, int(round(duration_s / ts)))
         start = self._p_cmd.copy()
         state = None
@@ -298,19 +298,19 @@ class Simulator:
 
     def _step_method_by_method(self, rates: np.ndarray) -> SimState:
         """`step` through the LegModel interface, for a leg model whose tick is not fused."""
-        s, legs = self.config.sim, self.legs
+        c, s, legs = self.config, self.config.sim, self.legs
         bad, clamped = self._command(rates, self.record)
         if bad != tk.COMMAND_OK:
             self._reject(rates, bad)
         self._clamped += clamped
-        legs.start_tick(self._p_cmd, s.control_period_s)
+        legs.start_tick(self._p_cmd, c.control_period_s)
         if self.time_split:
-            self._timed_substeps(legs.substep, s.physics_dt_s)
+            self._timed_substeps(legs.substep, c.physics_dt_s)
         else:
-            legs.substeps(s.physics_dt_s, s.substeps, self._base_read)
+            legs.substeps(c.physics_dt_s, s.substeps, self._base_read)
         self._base_read = None        # Bullet has stepped: read again
         self.tick += 1
-        self.time_s = self.tick * s.control_period_s
+        self.time_s = self.tick * c.control_period_s
         legs.finish_tick()
         self._force = legs.actuator_forces(self._p_cmd)     # the actuator tips follow the command exactly
         return self._state(check=True)

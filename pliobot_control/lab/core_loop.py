@@ -21,7 +21,7 @@ from pliobot_sim.config import default_parameters as sim_defaults
 from pliobot_sim.config import sim_config_from_params
 from pliobot_sim.simulator import SimDivergedError, SimState, Simulator
 
-from pliobot_control.controller import LocomotionController
+from pliobot_control.controller import LocomotionController, PlantLimits
 from pliobot_control.dispatch import Measurement, Setpoint, command
 from pliobot_msgs_py.angles import yaw_from_quaternion
 from pliobot_control.guidance import PathGuidance
@@ -81,6 +81,14 @@ def simulator(sim_overrides=None) -> Simulator:
     return Simulator(sim_config_from_params(flat))
 
 
+def controller_for(config, sim_config) -> LocomotionController:
+    """The controller with `config` on the plant of `sim_config` (a run's SimConfig): the sim's
+    leg kinematics, its control period and its piezo's free stroke, as the controller node builds
+    it from the same parameters (pliobot_control.controller_node.robot_configs)."""
+    return LocomotionController(config, sim_config.kinematics,
+                                PlantLimits.of(sim_config.timing, sim_config.piezo))
+
+
 def run_core(scenario: Scenario, on_tick: Callable[[SimState], None] | None = None) -> CoreRun:
     """Run `scenario` (pliobot_control.scenario.load_scenario) through the cores; `on_tick`, if
     given, sees every state (for extra measurements)."""
@@ -88,14 +96,14 @@ def run_core(scenario: Scenario, on_tick: Callable[[SimState], None] | None = No
     controller_config = scenario.controller_config()
     try:
         state = sim.reset()
-        ts_ns = round(sim.config.sim.control_period_s * NS_PER_S)
-        core = LocomotionController(controller_config, sim.config.kinematics)
+        ts_ns = round(sim.config.control_period_s * NS_PER_S)
+        core = controller_for(controller_config, sim.config)
         mission = MissionCore(scenario.mission, scenario.duration_s)
         spec = scenario.mission
         path = (Setpoint.path(PathGuidance(spec.waypoints_m, spec.guidance_config(),
                                            closed=spec.closed))
                 if spec.mode == "path" else None)
-        ticks = round(scenario.duration_s / sim.config.sim.control_period_s)
+        ticks = round(scenario.duration_s / sim.config.control_period_s)
         join = StampJoin(ts_ns, JOIN_WINDOW_TICKS, paired=mission.publishes_yaw)
         states = [state]
         yaws = []                                       # each state's yaw, as the controller read it

@@ -93,7 +93,7 @@ class LiveRelay:
                  config: SimConfig | None = None, tf_period_s: float = 0.01, scene_period_s: float = 0.04):
         if foxglove is None:
             raise LiveUnavailable("the live view needs foxglove-sdk: pip install 'pliobot[live]'")
-        self.config = config if config is not None else SimConfig()
+        self.config = config if config is not None else SimConfig.from_config()
         self.frames = robot_frames(self.config)
         self.geometry = SceneGeometry(**scene_dimensions(self.config))
         self.tf_period_ns = int(round(tf_period_s * 1e9))

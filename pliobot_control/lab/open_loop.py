@@ -12,12 +12,16 @@ import math
 
 import numpy as np
 
-from pliobot_control.controller import ControllerConfig, LocomotionController
+from pliobot_control.controller import ControllerConfig
+from pliobot_control.lab.core_loop import controller_for
 from pliobot_sim.simulator import Simulator
 
-T = 1.0 / ControllerConfig.from_config().frequency_hz
-"""The gait period of config/controller.yaml (the paper's 40 Hz)."""
 START_S = 0.2
+
+
+def gait_period_s() -> float:
+    """The gait period 1 / f of config/controller.yaml as it is now (the paper's 40 Hz)."""
+    return 1.0 / ControllerConfig.from_config().frequency_hz
 
 
 def roll_pitch(q):
@@ -30,14 +34,14 @@ def roll_pitch(q):
 def open_loop(sim, left_m, right_m, seconds, gait="pace", trajectory="quintic", record=None):
     """Start the gait as the module says, run it open loop; returns a dict of histories."""
     st = sim.reset()
-    ctl = LocomotionController(ControllerConfig.from_config(gait=gait, trajectory=trajectory), sim.config.kinematics)
+    ctl = controller_for(ControllerConfig.from_config(gait=gait, trajectory=trajectory), sim.config)
     steps = [right_m, right_m, left_m, left_m]
     _, xs, ys = ctl.foot_targets(START_S, steps)
     st = sim.ramp_to(ctl.driving.actuator_targets(xs, ys), START_S / 2, START_S / 2)
     ctl.reset(st.time_s, st.actuator_position_m)
     h = {k: [] for k in ("t", "pos", "yaw", "roll", "pitch", "feet_leg", "cmd_leg", "pen")}
     h["t"].append(st.time_s), h["pos"].append(st.position_m), h["yaw"].append(st.yaw_rad)
-    for _ in range(int(round(seconds / sim.config.sim.control_period_s))):
+    for _ in range(int(round(seconds / sim.config.control_period_s))):
         rates = ctl.update_open_loop(st.time_s, left_m, right_m, st.actuator_position_m)
         st = sim.step(rates)
         r, p = roll_pitch(st.orientation_xyzw)
@@ -56,8 +60,10 @@ def window(h, seconds):
     return int(round(seconds / (h["t"][1] - h["t"][0])))
 
 
-def foot_tracking(trajectory, seconds=4 * T):
-    """Simulated vs commanded foot path of every leg in its leg frame (walking, pace, S = 2 mm)."""
+def foot_tracking(trajectory, seconds=None):
+    """Simulated vs commanded foot path of every leg in its leg frame (walking, pace, S = 2 mm),
+    over `seconds` (None: four gait periods)."""
+    seconds = 4 * gait_period_s() if seconds is None else seconds
     sim = Simulator()
     h = open_loop(sim, 2e-3, 2e-3, seconds, trajectory=trajectory, record=True)
     sim.close()

@@ -89,7 +89,7 @@ def _study_help(name: str, scenarios) -> str:
         lines += ["", "robot variants:"]
         lines += [textwrap.fill(v.label + (f": {v.note}" if v.note else ""), HELP_WIDTH,
                                 initial_indent="  ", subsequent_indent="      ")
-                  for v in sensitivity.VARIANTS]
+                  for v in sensitivity.robot_variants()]
     return "\n".join(lines)
 
 
@@ -181,9 +181,10 @@ def _plan(args):
                 f"{len(args.yaw_mrad) + args.probe} starts = {len(jobs)} core runs")
         return jobs, size, lambda runs: (robustness.markdown(runs), []), None
     if args.study == "sensitivity":
-        jobs = robustness.study_jobs(args.scenarios, args.yaw_mrad, sensitivity.VARIANTS,
+        variants = sensitivity.robot_variants()
+        jobs = robustness.study_jobs(args.scenarios, args.yaw_mrad, variants,
                                      duration_s=args.duration_s)
-        size = (f"{len(sensitivity.VARIANTS)} robot variants x {len(args.scenarios)} scenarios x "
+        size = (f"{len(variants)} robot variants x {len(args.scenarios)} scenarios x "
                 f"{len(args.yaw_mrad)} starts = {len(jobs)} core runs")
 
         def write(runs):
@@ -224,7 +225,12 @@ def _plan(args):
 
 
 def main(argv=None) -> int:
-    args = _parser().parse_args(argv)
+    try:
+        parser = _parser()      # the sensitivity study's help lists its robots, read from config/
+    except ParameterError as error:
+        print(f"pliobot-study: error: {error}", file=sys.stderr)
+        return 2
+    args = parser.parse_args(argv)
     command = "pliobot-study " + " ".join(shlex.quote(a) for a in
                                           (sys.argv[1:] if argv is None else argv))
     try:

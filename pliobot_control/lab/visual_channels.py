@@ -99,7 +99,7 @@ def add_visual_channels(path, out_path=None, config: SimConfig | None = None,
     that already has them or is not a finished MCAP file."""
     path = Path(path)
     out = Path(out_path) if out_path is not None else path
-    c = config if config is not None else SimConfig()
+    c = config if config is not None else SimConfig.from_config()
     frames = robot_frames(c)
     geometry = SceneGeometry(**scene_dimensions(c))
     trail = Trail(spacing_m=geometry.link_width_m)

@@ -32,7 +32,9 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from pliobot_msgs_py.angles import wrap_rad
-from pliobot_msgs_py.params import ParameterError, config_files, declared_in, from_params, load_params, param
+from pliobot_msgs_py.params import (
+    ParameterError, config_files, declared_in, from_params, load_params, param, require_positive,
+)
 from pliobot_sim.model import _leg_kernels as kn
 from pliobot_sim.model import piezo
 from pliobot_sim.model.compiled import entry_point
@@ -45,7 +47,7 @@ class LegGeometry:
 
     Symbols as in the paper's Table 1: l1 = |OA1|, l2 = |A1P|, l3 = |A2P|, l4 = |OA2|, l5 = |PD|,
     lm = |OF| = |OH|, ln = |EF| = |GH|. O-A1-P-A2 is a parallelogram, so l2 = l4 and l3 = l1 are
-    derived (properties), as is the actuators' stroke (the piezo's free stroke).
+    derived (properties). The actuators' stroke is the piezo's (`LegKinematics.stroke_limit_m`).
     """
 
     crank1_length_m: float = param("The crank length l1 = |OA1|.", 0.0, low_open=True)
@@ -107,12 +109,6 @@ class LegGeometry:
         """l3 = |A2P| = l1 (the parallelogram O-A1-P-A2)."""
         return self.crank1_length_m
 
-    @property
-    def actuator_stroke_limit_m(self) -> float:
-        """|P1|, |P2| the actuators can reach: the piezo's free stroke at its maximum field
-        (Eq. 6, config/piezo.yaml), where the simulator clamps them."""
-        return float(piezo.free_stroke_m(piezo.PiezoParams()))
-
     def _actuator_data(self):
         return ((self.crank1_neutral_angle_rad, self.crank_arm1_offset_rad, self.actuator1_neutral_point_m),
                 (self.crank2_neutral_angle_rad, self.crank_arm2_offset_rad, self.actuator2_neutral_point_m))
@@ -168,13 +164,20 @@ _IK_REASONS = {
 _D = kn.POSE_POINTS + 2 * kn.POINT_NAMES.index("D")
 
 
+def stroke_limit_of(piezo_params: piezo.PiezoParams) -> float:
+    """|P1|, |P2| the actuators reach: the free stroke of `piezo_params` at its maximum field."""
+    return float(piezo.free_stroke_m(piezo_params))
+
+
 class LegKinematics:
     """Forward/inverse kinematics and Jacobian between actuator displacements and the foot D.
 
     The maps run in the compiled kernels of pliobot_sim/model/_leg_kernels.py over this leg's
     constants (`leg_constants()`): scalars through the kernel itself, arrays through its loop."""
 
-    def __init__(self, geometry: LegGeometry):
+    def __init__(self, geometry: LegGeometry, stroke_limit_m: float):
+        """`stroke_limit_m`: |P1|, |P2| the actuators reach, the run's piezo's free stroke at its
+        maximum field (`stroke_limit_of(piezo_params)`, Eq. 6), where the simulator clamps them."""
         self.geometry = g = geometry
         self._l1 = g.crank1_length_m
         self._l4 = g.crank2_length_m
@@ -186,7 +189,7 @@ class LegKinematics:
         self._beta = np.array([g.crank_arm1_offset_rad, g.crank_arm2_offset_rad])
         self._u = np.array([g.actuator1_direction_xy, g.actuator2_direction_xy], dtype=float)
         self._e0 = np.array([g.actuator1_neutral_point_m, g.actuator2_neutral_point_m], dtype=float)
-        self.stroke_limit_m = g.actuator_stroke_limit_m
+        self.stroke_limit_m = require_positive("stroke_limit_m", stroke_limit_m)
         # Branch signs of the neutral pose.
         delta0 = wrap_rad(g.crank1_neutral_angle_rad - g.crank2_neutral_angle_rad)
         self._elbow = 1.0 if delta0 >= 0.0 else -1.0
@@ -220,10 +223,11 @@ class LegKinematics:
 
     @classmethod
     def from_config(cls, params=None) -> "LegKinematics":
-        """From flat parameters (default: config/leg.yaml)."""
-        if params is None:
-            params = load_params(config_files("leg"))
-        return cls(LegGeometry.from_params(params))
+        """The legs of config/leg.yaml and config/piezo.yaml as they are now, with the flat
+        parameters `params` (`leg.*`, `piezo.*`) over them."""
+        flat = {**load_params(config_files("leg", "piezo")), **(params or {})}
+        return cls(LegGeometry.from_params(flat),
+                   stroke_limit_of(from_params(piezo.PiezoParams, flat, "piezo")))
 
     def ik_constants(self) -> tuple[float, ...]:
         """The constants the inverse kinematics reads, as plain floats, for a kernel that carries

@@ -433,7 +433,8 @@ def _sweep(model, runs) -> None:
     for dt, iters, erp in ((1e-5, 100, 0.2), (1e-5, 300, 0.2), (1e-5, 50, 0.2), (1e-5, 30, 0.2), (1e-5, 10, 0.2),
                            (1e-5, 3, 0.2), (1e-5, 100, 0.8), (2.5e-6, 100, 0.2), (2.5e-5, 100, 0.2),
                            (1e-4, 100, 0.2), (2.5e-4, 100, 0.2)):
-        leg = LiftedLeg.from_config(replace(SolverParams(), solver_iterations=iters, constraint_erp=erp))
+        leg = LiftedLeg.from_config(replace(load_lifted_leg_params()[0], solver_iterations=iters,
+                                              constraint_erp=erp))
         run = replace(runs["piezo"], physics_dt_s=dt, settle_time_s=max(runs["piezo"].settle_time_s, 400 * dt),
                       record_time_s=max(runs["piezo"].record_time_s, 400 * dt))
         start = time.perf_counter()

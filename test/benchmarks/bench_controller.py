@@ -55,7 +55,9 @@ import numpy as np  # noqa: E402
 
 import pliobot_sim.model.kinematics as kinematics_module  # noqa: E402
 import reference_controller  # noqa: E402
-from pliobot_control.controller import ControllerConfig, LocomotionController  # noqa: E402
+from pliobot_control.controller import (  # noqa: E402
+    ControllerConfig, LocomotionController, PlantLimits,
+)
 from pliobot_control.lab.core_loop import run_core  # noqa: E402
 from pliobot_control.scenario import load_scenario  # noqa: E402
 
@@ -71,7 +73,6 @@ CASES = (  # (scenario, what it exercises)
 
 # ControllerConfig fields renamed since older trees: the name there -> the recorded value's name
 ALIASES = {"max_rate_m_per_s": "rate_limit_m_per_s", "stroke_limit_m": "amplitude_limit_m"}
-DERIVED = ("control_period_s", "max_control_m", "amplitude_limit_m")
 
 # --- the worker: runs in each tree's own process ----------------------------------------------
 WORKER = r'''
@@ -79,6 +80,10 @@ import dataclasses, json, pickle, sys, time
 import numpy as np
 import pliobot_control
 from pliobot_control.controller import ControllerConfig, LocomotionController
+try:
+    from pliobot_control.controller import PlantLimits
+except ImportError:  # older trees: the config read the plant's limits from the files
+    PlantLimits = None
 try:
     from pliobot_sim.model.kinematics import LegKinematics
 except ImportError:  # older trees
@@ -98,7 +103,8 @@ def build(case):
         if name in values and field.init:
             fields[field.name] = values[name]
     config = ControllerConfig(**fields)
-    ctl = LocomotionController(config, leg)
+    ctl = (LocomotionController(config, leg) if PlantLimits is None
+           else LocomotionController(config, leg, PlantLimits.from_config()))
     calls = [(getattr(ctl, method), args) for method, args in case["calls"]]
     return ctl, calls
 
@@ -144,8 +150,7 @@ def record(seconds: float) -> dict:
 
             def wrapped(self, *args, **kwargs):
                 if not cores:
-                    cores.append((self.config, self.leg.geometry, self.t_s,
-                                  list(self._commanded)))
+                    cores.append((self, self.leg.geometry, self.t_s, list(self._commanded)))
                 args = args + tuple(kwargs.values())  # base_step_m is the only keyword
                 out = original(self, *args)
                 kept = tuple(np.array(a).copy() if isinstance(a, np.ndarray) else a for a in args)
@@ -161,9 +166,11 @@ def record(seconds: float) -> dict:
         finally:
             for m, original in originals.items():
                 setattr(LocomotionController, m, original)
-        config, geometry, t0, commanded = cores[0]
+        core, geometry, t0, commanded = cores[0]
+        config = core.config
         values = {f.name: getattr(config, f.name) for f in dataclasses.fields(config)}
-        values.update({d: getattr(config, d) for d in DERIVED})
+        values.update(control_period_s=core.control_period_s, max_control_m=config.max_control_m,
+                      amplitude_limit_m=core.driving.amplitude_limit_m)
         recording[name] = {"config": values, "calls": calls, "rates": rates,
                            "reset": (t0, commanded), "default_leg": geometry == default_leg}
     return recording
@@ -287,7 +294,7 @@ def count_one_tick(gait: str, trajectory: str, ticks: int = 200):
         reference_controller._ik = counting_ik
         controller = reference_controller.ReferenceController(
             ControllerConfig.from_config(gait=gait, trajectory=trajectory),
-            kinematics_module.LegKinematics.from_config())
+            kinematics_module.LegKinematics.from_config(), PlantLimits.from_config())
         counter.counts.clear()
         ik_calls[0] = 0
         for k in range(ticks):

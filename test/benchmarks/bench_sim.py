@@ -22,9 +22,10 @@ import time
 
 import numpy as np
 
-from pliobot_control.lab.open_loop import T, open_loop, window
+from pliobot_control.lab.open_loop import gait_period_s, open_loop, window
+from pliobot_control.lab.core_loop import controller_for
 
-from pliobot_control.controller import ControllerConfig, LocomotionController
+from pliobot_control.controller import ControllerConfig
 from pliobot_sim.config import SimConfig
 from pliobot_sim.simulator import SimDivergedError, Simulator
 from pliobot_sim.model.turning import side_velocity_m_per_s, yaw_rate_rad_per_s
@@ -53,13 +54,13 @@ print(t1 - t0, t2 - t1, t3 - t2)
 
 def timed(sim, walking):
     st = sim.reset()
-    ctl = LocomotionController(ControllerConfig.from_config(gait="trot"), sim.config.kinematics)
+    ctl = controller_for(ControllerConfig.from_config(gait="trot"), sim.config)
     ctl.reset(st.time_s, st.actuator_position_m)
     sim.bullet_wall_s = sim.contact_wall_s = 0.0
     sim.time_split = True             # Bullet's and the legs' shares (costs ~1 us a sub-step)
     t0 = time.perf_counter()
     try:
-        for _ in range(int(round(RUN_S / sim.config.sim.control_period_s))):
+        for _ in range(int(round(RUN_S / sim.config.control_period_s))):
             rates = ctl.update_open_loop(st.time_s, 1e-3, 1e-3, st.actuator_position_m) if walking else np.zeros(8)
             st = sim.step(rates)
     except SimDivergedError as error:
@@ -95,7 +96,7 @@ def main():
                     break
                 rows.append(row)
             case = "walking" if walking else "standing"
-            dt_ms = sim.config.sim.physics_dt_s * 1e3
+            dt_ms = sim.config.physics_dt_s * 1e3
             if err:
                 print(f"{name:<20}{dt_ms:>7.3f}{case:>10}   {err}")
                 continue
@@ -125,21 +126,21 @@ def main():
     wall = time.perf_counter() - t0
     print(f"pace S=2 mm, {pace_s:.0f} s: {status}, wall {wall:.1f} s (RTF {pace_s / wall:.2f})")
     if h is not None:
-        k = window(h, 4 * T)
-        v4 = (h["pos"][k, 0] - h["pos"][0, 0]) / (4 * T)
+        k = window(h, 4 * gait_period_s())
+        v4 = (h["pos"][k, 0] - h["pos"][0, 0]) / (4 * gait_period_s())
         v_all = (h["pos"][-1, 0] - h["pos"][0, 0]) / pace_s
         tilt = np.maximum(np.abs(h["roll"]), np.abs(h["pitch"]))
         tip = int(np.argmax(tilt > math.radians(60))) if np.any(tilt > math.radians(60)) else None
-        ideal = side_velocity_m_per_s(2e-3, T)
+        ideal = side_velocity_m_per_s(2e-3, gait_period_s())
         tip_text = "never" if tip is None else f"{h['t'][tip + 1] - h['t'][0]:.3f} s"
         print(f"  speed first 4 cycles {v4 * 1e3:.1f} mm/s, whole run {v_all * 1e3:.1f} mm/s vs 2S/T {ideal * 1e3:.0f} mm/s "
               f"(slip ratio {v4 / ideal:.2f} / {v_all / ideal:.2f}); tipped over (> 60 deg) at "
               f"{tip_text}; max penetration "
               f"{h['pen'].max() * 1e6:.0f} um; final height {h['pos'][-1, 2] * 1e3:.2f} mm")
-    h = open_loop(sim, 0.2e-3, 2e-3, 4 * T, gait="trot")
-    k = window(h, 4 * T)
-    rate = (h["yaw"][k] - h["yaw"][0]) / (4 * T)
-    pred = yaw_rate_rad_per_s(0.2e-3, 2e-3, T, 2 * sim.config.body.leg_mount_y_m)
+    h = open_loop(sim, 0.2e-3, 2e-3, 4 * gait_period_s(), gait="trot")
+    k = window(h, 4 * gait_period_s())
+    rate = (h["yaw"][k] - h["yaw"][0]) / (4 * gait_period_s())
+    pred = yaw_rate_rad_per_s(0.2e-3, 2e-3, gait_period_s(), 2 * sim.config.body.leg_mount_y_m)
     print(f"turn Sl=0.2 mm Sr=2 mm (trot), 4 cycles: yaw rate {math.degrees(rate):.1f} deg/s vs Eq. 39 "
           f"{math.degrees(pred):.1f} deg/s (ratio {rate / pred:.3f})")
     sim.close()

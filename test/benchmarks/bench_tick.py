@@ -42,13 +42,21 @@ from pliobot_control.controller import ControllerConfig, LocomotionController
 import pliobot_sim
 assert pliobot_sim.__file__.startswith(sys.argv[1]), pliobot_sim.__file__
 sim_s = float(sys.argv[2])
+try:
+    from pliobot_control.controller import PlantLimits
+except ImportError:                                   # before the plant's limits were passed
+    PlantLimits = None
 sim = Simulator(SimConfig.from_config())
-ts = sim.config.sim.control_period_s
+ts = (sim.config.control_period_s if PlantLimits is not None
+      else sim.config.sim.control_period_s)
 ticks = int(round(sim_s / ts))
 
 def trot(record=None, replay=None):
     st = sim.reset()
-    ctl = LocomotionController(ControllerConfig.from_config(gait="trot"), sim.config.kinematics)
+    config = ControllerConfig.from_config(gait="trot")
+    ctl = (LocomotionController(config, sim.config.kinematics) if PlantLimits is None else
+           LocomotionController(config, sim.config.kinematics,
+                                PlantLimits.of(sim.config.timing, sim.config.piezo)))
     ctl.reset(st.time_s, st.actuator_position_m)
     t0 = time.perf_counter()
     for k in range(ticks):

@@ -1,6 +1,6 @@
 """The tests' oracle for the controller core: the tick in plain Python, beside the compiled one.
 
-`ReferenceController(config, leg)` answers `update`, `update_open_loop` and `hold_neutral` with the
+`ReferenceController(config, leg, plant)` answers `update`, `update_open_loop` and `hold_neutral` with the
 arithmetic of the straightforward implementation, step by step as docs/design.md 5.2-5.7 writes it:
 Eq. 49's wrap, Eq. 47's PID (its own copy), Eq. 48's allocation, the gait's phases, the unit
 trajectory's pieces (Eqs. 44-46), the leg's closed-form inverse kinematics (its own copy of the
@@ -112,15 +112,16 @@ def limit(targets, current, stroke, max_step, inv_ts):
 class ReferenceController:
     """The oracle: same constructor and tick methods as LocomotionController, rates as a list."""
 
-    def __init__(self, config, leg):
+    def __init__(self, config, leg, plant):
         self.config, self.leg = config, leg
+        self.amplitude_limit_m = config.stroke_fraction * plant.free_stroke_m
         self.offsets = GAIT_OFFSETS[config.gait]
         self.lift = config.lift_m
         x, y = _segments(config.trajectory, config.retraction_ratio, config.swing_fraction)
         self.x_pieces = tuple((p1, p0, 1.0 / (p1 - p0), a - 0.5, b) for p0, p1, a, b in x)
         self.y_pieces = tuple((p1, p0, 1.0 / (p1 - p0), a, b) for p0, p1, a, b in y)
         self.blend = _q if config.trajectory == "quintic" else _c
-        self.ts = config.control_period_s
+        self.ts = plant.control_period_s
         self.pid = _PID(config.kp_m_per_deg, config.ki_m_per_deg_s, config.kd_m_s_per_deg, self.ts,
                         config.max_control_m * config.turn_efficiency)
         self.nx, self.ny = float(leg.neutral_foot_m[0]), float(leg.neutral_foot_m[1])
@@ -186,7 +187,7 @@ class ReferenceController:
         return tuple(phases), xs, ys, targets, rates, commanded, n_amp, n_rate
 
     def limit(self, targets, current):
-        return limit(targets, [float(p) for p in current], self.config.amplitude_limit_m,
+        return limit(targets, [float(p) for p in current], self.amplitude_limit_m,
                      self.config.rate_limit_m_per_s * self.ts, 1.0 / self.ts)
 
     def _drive(self, t_s, steps, positions):

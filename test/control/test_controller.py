@@ -9,13 +9,16 @@ import numpy as np
 import pytest
 
 from pliobot_control.allocation import allocate
-from pliobot_control.controller import ControllerConfig, LocomotionController, TurnAllocation
+from pliobot_control.controller import ControllerConfig, LocomotionController, PlantLimits, TurnAllocation
 from pliobot_sim.model.kinematics import LegKinematics
 from pliobot_control.trajectory import foot_offset
-from pliobot_msgs_py.params import ParameterError
-from pliobot_msgs_py.timing import TIMING
+from pliobot_msgs_py.params import ParameterError, config_files, load, load_params
+from pliobot_msgs_py.timing import TimingParams
 from pliobot_sim.model import piezo
 from reference_controller import ReferenceController
+
+plant = PlantLimits.from_config
+"""The plant of config/timing.yaml and config/piezo.yaml, read when called."""
 
 TS = 1e-3
 
@@ -61,8 +64,16 @@ def _expected_feet(ctl, leg, t, left, right):
 
 # -- config ----------------------------------------------------------------------------------
 
-def test_config_file_matches_dataclass_defaults(config):
-    assert config == ControllerConfig()
+def test_config_is_the_files_values(config):
+    """`from_config` is config/controller.yaml as it is (read independently here); a bare
+    ControllerConfig() has no values to run with and says how to build one."""
+    files = load_params(config_files("controller"))
+    assert dataclasses.asdict(config) == {f.name: files[f"controller.{f.name}"]
+                                          for f in dataclasses.fields(ControllerConfig)}
+    assert config == load(ControllerConfig)
+    with pytest.raises(ParameterError, match=r"^parameter 'controller\.frequency_hz' has no value: "
+                                             r"build ControllerConfig from the files"):
+        ControllerConfig()
     assert (config.kp_m_per_deg, config.ki_m_per_deg_s, config.kd_m_s_per_deg) == (1.5e-4, 8e-6, 1e-10)
     steering = ControllerConfig.from_config(gains="steering")
     assert (steering.kp_m_per_deg, steering.ki_m_per_deg_s, steering.kd_m_s_per_deg) == (4e-5, 5e-7, 1e-9)
@@ -72,7 +83,7 @@ def test_config_file_matches_dataclass_defaults(config):
 
 
 @pytest.mark.parametrize("name,value,pattern", [
-    ("frequency_hz", 600.0, r"'controller.frequency_hz' = 600.0 is outside \(0, 500\]"),
+    ("frequency_hz", 0.0, r"'controller.frequency_hz' = 0.0 is outside \(0, inf\]"),
     ("gait", "gallop", r"'controller.gait' = 'gallop' is not one of"),
     ("trajectory", "spline", r"'controller.trajectory' = 'spline' is not one of"),
     ("base_step_m", 3e-3, r"'controller.base_step_m' = 0.003 is outside \[-0.002, 0.002\]"),
@@ -106,7 +117,7 @@ def test_anti_windup_level_follows_the_base_step(leg, base_step_m):
     level beyond which neither side's clamped step changes; the PID saturates at eta u_max."""
     config = ControllerConfig.from_config(base_step_m=base_step_m)
     assert config.max_control_m == config.max_step_m + abs(base_step_m)
-    ctl = LocomotionController(config, leg)
+    ctl = LocomotionController(config, leg, plant())
     assert ctl.pid.u_max == config.turn_efficiency * config.max_control_m
     smax = config.max_step_m
     for sign in (1.0, -1.0):
@@ -116,20 +127,41 @@ def test_anti_windup_level_follows_the_base_step(leg, base_step_m):
         assert min(abs(right), abs(left)) < smax                     # below it, one still moves
 
 
-def test_control_period_is_the_shared_one():
-    assert ControllerConfig().control_period_s == TIMING.control_period_s == TS
+def test_control_period_is_the_plants(config, leg):
+    """Ts is the plant's (the run's TimingParams), never the controller config's: the PID, the
+    rate limits and the kernel's look-ahead all take the plant's."""
+    timing = load(TimingParams)
+    assert timing.control_period_s == TS == plant().control_period_s
+    ctl = LocomotionController(config, leg, plant())
+    assert ctl.control_period_s == ctl.driving.ts == ctl.pid.ts == TS
+    slow = PlantLimits(2 * TS, plant().free_stroke_m)
+    assert LocomotionController(config, leg, slow).driving.ts == 2 * TS
+
+
+def test_frequency_checked_against_the_plants_period(leg):
+    """At least two ticks a gait cycle: f <= 1 / (2 Ts), checked when the controller is built
+    on its plant (the ROS parameter's range cannot know Ts)."""
+    top = ControllerConfig.from_config(frequency_hz=0.5 / TS)
+    LocomotionController(top, leg, plant())
+    over = ControllerConfig.from_config(frequency_hz=600.0)
+    with pytest.raises(ParameterError, match=r"'controller.frequency_hz' = 600.0 is outside "
+                                             r"\(0, 500\]"):
+        LocomotionController(over, leg, plant())
+    LocomotionController(over, leg, PlantLimits(TS / 2, plant().free_stroke_m))
 
 
 def test_unreachable_trajectory_refused(leg):
     with pytest.raises(ParameterError, match="out of the leg's reach"):
-        LocomotionController(ControllerConfig.from_config(max_step_m=0.01, base_step_m=0.0), leg)
+        LocomotionController(ControllerConfig.from_config(max_step_m=0.01, base_step_m=0.0), leg, plant())
 
 
 def test_stroke_limit_within_piezo_free_stroke_and_above_nominal_need(config, leg):
     # The amplitude limit must not exceed what the piezo can do unloaded (Eq. 6 at the maximum
     # field) and must not cut a nominal trajectory at any |S| <= Smax.
     free = piezo.free_stroke_m(piezo.load_piezo_params())
-    assert config.amplitude_limit_m == config.stroke_fraction * free <= free == leg.stroke_limit_m
+    limit = LocomotionController(config, leg, plant()).driving.amplitude_limit_m
+    assert limit == config.amplitude_limit_m(plant()) == config.stroke_fraction * free
+    assert limit <= free == leg.stroke_limit_m == plant().free_stroke_m
     p = np.arange(4000) / 4000.0
     need = 0.0
     for kind in ("quintic", "cycloid"):
@@ -137,7 +169,24 @@ def test_stroke_limit_within_piezo_free_stroke_and_above_nominal_need(config, le
             dx, dy = foot_offset(p, s, kind, config.lift_m, config.retraction_ratio)
             n = leg.neutral_foot_m
             need = max(need, np.abs(leg.actuators_from_foot(n[0] + dx, n[1] + dy)).max())
-    assert need < config.amplitude_limit_m
+    assert need < limit
+
+
+def test_amplitude_limit_follows_the_plants_piezo(config):
+    """Halve the piezo's drive field: the free stroke halves (Eq. 6 is linear in E3), and the
+    legs' stroke limit and the controller's amplitude limit follow it; a controller whose legs
+    and plant come from different piezos is refused."""
+    full = piezo.load_piezo_params()
+    weak = dataclasses.replace(full, max_field_v_per_m=full.max_field_v_per_m / 2)
+    timing = load(TimingParams)
+    free = piezo.free_stroke_m(weak)
+    assert free == pytest.approx(piezo.free_stroke_m(full) / 2, rel=1e-12)
+    leg = LegKinematics.from_config({"piezo.max_field_v_per_m": weak.max_field_v_per_m})
+    assert leg.stroke_limit_m == free
+    ctl = LocomotionController(config, leg, PlantLimits.of(timing, weak))
+    assert ctl.driving.amplitude_limit_m == config.stroke_fraction * free
+    with pytest.raises(ParameterError, match="stroke limit"):
+        LocomotionController(config, leg, PlantLimits.of(timing, full))
 
 
 # -- behaviour -------------------------------------------------------------------------------
@@ -154,7 +203,7 @@ def test_open_loop_integrated_rates_reproduce_trajectory_through_fk(leg, gait, t
     config = ControllerConfig.from_config(gait=gait, trajectory=trajectory,
                                           swing_fraction=swing_fraction)
     for left, right in ((1e-3, 1e-3), (0.2e-3, 2e-3), (2e-3, -2e-3)):
-        ctl = LocomotionController(config, leg)
+        ctl = LocomotionController(config, leg, plant())
         t, feet, records = _run_open_loop(ctl, leg, left, right, ticks=60, t0=0.0123)
         assert np.abs(feet - _expected_feet(ctl, leg, t, left, right)).max() < 1e-10
         assert all(r.rate_limited == 0 and r.amplitude_limited == 0 for r in records)
@@ -171,7 +220,7 @@ def test_nominal_trajectories_need_under_the_rate_limit_with_margin(leg, gait, t
     # with the swing in 0.3 T, of 0.15 m/s).
     config = ControllerConfig.from_config(gait=gait, trajectory=trajectory,
                                           swing_fraction=swing_fraction)
-    ctl = LocomotionController(config, leg)
+    ctl = LocomotionController(config, leg, plant())
     peak = 0.0
     for s in (-2e-3, -1e-3, 0.0, 1e-3, 2e-3):
         ctl.reset(0.0)
@@ -183,7 +232,7 @@ def test_nominal_trajectories_need_under_the_rate_limit_with_margin(leg, gait, t
 
 
 def test_none_positions_use_own_commanded_positions(leg, config):
-    a, b = LocomotionController(config, leg), LocomotionController(config, leg)
+    a, b = LocomotionController(config, leg, plant()), LocomotionController(config, leg, plant())
     _, feet_a, _ = _run_open_loop(a, leg, 0.5e-3, 1.5e-3, ticks=40, feed_positions=True)
     _, feet_b, _ = _run_open_loop(b, leg, 0.5e-3, 1.5e-3, ticks=40, feed_positions=False)
     assert np.abs(feet_a - feet_b).max() < 1e-12
@@ -197,7 +246,7 @@ def test_start_from_neutral_then_step_reversal_is_rate_limited(leg, config):
     # -1.52 mm) asks ~120 um of P2 in one tick: the rate limit caps it at 75 um/tick and the
     # actuators catch up on the next tick.
     config = dataclasses.replace(config, rate_limit_m_per_s=0.075)
-    ctl = LocomotionController(config, leg)
+    ctl = LocomotionController(config, leg, plant())
     ctl.reset(0.0)
     p = np.array(ctl.neutral_actuators_m)
     assert np.allclose(p, 0.0, atol=1e-15)
@@ -226,7 +275,7 @@ def _closed_loop_inputs(n=300):
 
 
 def test_deterministic_two_instances(leg, config):
-    a, b = LocomotionController(config, leg), LocomotionController(config, leg)
+    a, b = LocomotionController(config, leg, plant()), LocomotionController(config, leg, plant())
     t, yaw, setpoint = _closed_loop_inputs()
     for k in range(len(t)):
         ra = a.update(t[k], yaw[k], setpoint[k])
@@ -235,13 +284,13 @@ def test_deterministic_two_instances(leg, config):
         assert a.last == b.last
     # reset and replay reproduces a fresh run bit for bit
     a.reset(0.0)
-    fresh = LocomotionController(config, leg)
+    fresh = LocomotionController(config, leg, plant())
     for k in range(50):
         assert np.array_equal(a.update(t[k], yaw[k], setpoint[k]), fresh.update(t[k], yaw[k], setpoint[k]))
 
 
 def test_closed_loop_signs_follow_table2(leg, config):
-    ctl = LocomotionController(config, leg)
+    ctl = LocomotionController(config, leg, plant())
     ctl.update(0.0, 0.0, math.radians(10.0))      # target 10 deg CCW
     r = ctl.last
     assert r.yaw_error_deg == pytest.approx(10.0)
@@ -257,7 +306,7 @@ def test_closed_loop_turns_toward_setpoint_on_differential_model(leg, config):
     # Drive the differential-stride model (Eqs. 37 and 41: v = 2 S f, omega = (vr - vl) / L, with
     # an assumed track L = 10 mm) with the controller's own step lengths: the yaw must settle on a
     # 30 deg setpoint. Loop gain per tick: 2 Kp * 2 f / L * Ts = 0.137 deg per deg, stable.
-    ctl = LocomotionController(config, leg)
+    ctl = LocomotionController(config, leg, plant())
     yaw, track = 0.0, 0.01
     for k in range(1000):
         ctl.update(k * TS, yaw, math.radians(30.0))
@@ -275,7 +324,7 @@ def test_turn_efficiency_restores_the_loop_of_a_robot_that_does_not_slip(leg, co
     eta, track, setpoint = 0.434, 0.014, math.radians(2.0)
 
     def yaw_history(turn_efficiency, plant_eta):
-        ctl = LocomotionController(dataclasses.replace(config, turn_efficiency=turn_efficiency), leg)
+        ctl = LocomotionController(dataclasses.replace(config, turn_efficiency=turn_efficiency), leg, plant())
         yaw, out = 0.0, []
         for k in range(300):
             ctl.update(k * TS, yaw, setpoint)
@@ -307,7 +356,7 @@ def test_turn_allocation_is_eq_48_on_u_over_eta_and_saturates_where_the_steps_st
 
 
 def test_open_loop_clamps_and_leaves_pid_alone(leg, config):
-    ctl = LocomotionController(config, leg)
+    ctl = LocomotionController(config, leg, plant())
     ctl.update(0.0, 0.0, 0.1)
     before = (ctl.pid.error_sum, ctl.pid.error_prev)
     ctl.update_open_loop(TS, 3e-3, -5e-3)
@@ -317,7 +366,7 @@ def test_open_loop_clamps_and_leaves_pid_alone(leg, config):
 
 
 def test_trot_pairs_diagonals_in_record(leg):
-    ctl = LocomotionController(ControllerConfig.from_config(gait="trot"), leg)
+    ctl = LocomotionController(ControllerConfig.from_config(gait="trot"), leg, plant())
     ctl.update_open_loop(0.003, 1e-3, 1e-3)
     ph = ctl.last.phases
     assert ph[0] == ph[3] and ph[1] == ph[2] and (ph[1] - ph[0]) % 1.0 == pytest.approx(0.5)
@@ -325,7 +374,7 @@ def test_trot_pairs_diagonals_in_record(leg):
 
 
 def test_bad_positions_length_refused(leg, config):
-    ctl = LocomotionController(config, leg)
+    ctl = LocomotionController(config, leg, plant())
     with pytest.raises(ValueError, match="8 values"):
         ctl.update(0.0, 0.0, 0.0, [0.0] * 7)
     with pytest.raises(ValueError, match="8 values"):
@@ -334,8 +383,8 @@ def test_bad_positions_length_refused(leg, config):
 
 def test_replace_config_keeps_pid_state_and_commanded_positions():
     leg = LegKinematics.from_config()
-    a = LocomotionController(ControllerConfig.from_config(), leg)
-    b = LocomotionController(ControllerConfig.from_config(), leg)
+    a = LocomotionController(ControllerConfig.from_config(), leg, plant())
+    b = LocomotionController(ControllerConfig.from_config(), leg, plant())
     for k in range(30):
         a.update(k * 1e-3, 0.0, 0.2)
         b.update(k * 1e-3, 0.0, 0.2)
@@ -409,7 +458,7 @@ def test_rates_equal_the_oracle_to_the_last_bit(leg, gait, trajectory, swing_fra
                       {"rate_limit_m_per_s": 0.02, "stroke_fraction": 0.1}):
         config = ControllerConfig.from_config(gait=gait, trajectory=trajectory,
                                               swing_fraction=swing_fraction, **overrides)
-        ctl, ref = LocomotionController(config, leg), ReferenceController(config, leg)
+        ctl, ref = LocomotionController(config, leg, plant()), ReferenceController(config, leg, plant())
         rate_ticks, amplitude_ticks = _replay(ctl, ref, rng, 2800, yaw_gain=2.0)
         if "stroke_fraction" in overrides:
             assert rate_ticks > 100 and amplitude_ticks > 100
@@ -418,13 +467,13 @@ def test_rates_equal_the_oracle_to_the_last_bit(leg, gait, trajectory, swing_fra
 def test_replace_config_mid_run_keeps_the_oracle(leg, config):
     """New gains and steps between ticks: the kernel's constants are rebuilt for the new config."""
     rng = np.random.default_rng(5)
-    ctl, ref = LocomotionController(config, leg), ReferenceController(config, leg)
+    ctl, ref = LocomotionController(config, leg, plant()), ReferenceController(config, leg, plant())
     _replay(ctl, ref, rng, 300, yaw_gain=2.0)
     new = dataclasses.replace(config, gait="trot", kp_m_per_deg=3e-4, lift_m=0.8e-3)
     pid = (ctl.pid.error_sum, ctl.pid.error_prev)
     ctl.replace_config(new)
     assert (ctl.pid.error_sum, ctl.pid.error_prev) == pid
-    fresh = ReferenceController(new, leg)
+    fresh = ReferenceController(new, leg, plant())
     fresh.pid.error_sum, fresh.pid.error_prev, fresh.pid.first = pid[0], pid[1], False
     fresh.commanded = list(ctl._commanded)
     _replay(ctl, fresh, rng, 300, yaw_gain=2.0)
@@ -435,7 +484,7 @@ def test_foot_targets_are_the_oracles(leg, gait):
     """`foot_targets` (the kernel's foot points at t_s, which the lab ramps to) gives the
     oracle's phases frac(f t_s + offset) and feet around the neutral point to the last bit."""
     config = ControllerConfig.from_config(gait=gait)
-    ctl, ref = LocomotionController(config, leg), ReferenceController(config, leg)
+    ctl, ref = LocomotionController(config, leg, plant()), ReferenceController(config, leg, plant())
     rng = np.random.default_rng(11)
     for t_s in np.concatenate([[0.0, 1e-3, 0.0125], rng.uniform(-1.0, 30.0, 300)]).tolist():
         steps = tuple(rng.uniform(-config.max_step_m, config.max_step_m, 4).tolist())
@@ -451,7 +500,7 @@ def test_foot_targets_are_the_oracles(leg, gait):
 def test_tick_record_is_built_from_the_tick(leg, config):
     """`last` (built when asked) holds the tick's own values: the foot targets are the IK inputs
     of its targets, and commanded = current + rate Ts."""
-    ctl = LocomotionController(config, leg)
+    ctl = LocomotionController(config, leg, plant())
     assert ctl.last is None
     rates = ctl.update(0.0123, 0.1, 0.0)
     record = ctl.last

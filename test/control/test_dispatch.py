@@ -8,13 +8,16 @@ import math
 import numpy as np
 import pytest
 
-from pliobot_control.controller import ControllerConfig, LocomotionController
+from pliobot_control.controller import ControllerConfig, LocomotionController, PlantLimits
 from pliobot_control.dispatch import Measurement, Setpoint, command
 from pliobot_msgs_py.angles import yaw_from_quaternion
 from pliobot_control.guidance import PathGuidance
 from pliobot_control.mission import MissionCore
 from pliobot_control.scenario import load_scenario
 from pliobot_sim.model.kinematics import LegKinematics
+
+plant = PlantLimits.from_config
+"""The plant of config/timing.yaml and config/piezo.yaml, read when called."""
 
 STAMP_NS = 37_000_000      # tick 37 at 1 ms
 
@@ -27,7 +30,7 @@ def leg():
 def _pair(leg):
     """Two controllers in the same state: one driven through `command`, one directly."""
     config = ControllerConfig.from_config(gait="trot")
-    return LocomotionController(config, leg), LocomotionController(config, leg)
+    return LocomotionController(config, leg, plant()), LocomotionController(config, leg, plant())
 
 
 def _quaternion(roll, pitch, yaw):

@@ -31,9 +31,10 @@ def angle_close(a, b, tol=EXACT):
 # ---------------------------------------------------------------- config
 
 
-def test_config_file_matches_dataclass_defaults():
+def test_config_is_the_files_values():
     from_file = GuidanceConfig.from_config()
-    assert from_file == GuidanceConfig()
+    with pytest.raises(ParameterError, match=r"^parameter 'guidance\.lookahead_m' has no value"):
+        GuidanceConfig()
     assert from_file == from_params(GuidanceConfig, load_params(config_files("guidance")),
                                     "guidance")
     assert GuidanceConfig.from_config(lookahead_m=0.02).lookahead_m == 0.02
@@ -47,7 +48,7 @@ def test_config_file_matches_dataclass_defaults():
 ])
 def test_config_range_checks_name_the_parameter(name, value):
     with pytest.raises(ParameterError, match=name):
-        GuidanceConfig(**{name: value})
+        GuidanceConfig.from_config(**{name: value})
 
 
 def test_config_unknown_key_refused():
@@ -253,7 +254,7 @@ def test_slowdown_counts_path_length_not_distance_to_the_end():
 
 
 def test_no_slowdown_when_distance_is_zero():
-    g = PathGuidance([(0.0, 0.0), (1.0, 0.0)], GuidanceConfig(slowdown_distance_m=0.0))
+    g = PathGuidance([(0.0, 0.0), (1.0, 0.0)], GuidanceConfig.from_config(slowdown_distance_m=0.0))
     assert g.update(0.995, 0.0, 0.0).step_scale == 1.0
     assert g.update(0.9995, 0.0, 0.0).step_scale == 0.0
 

@@ -20,10 +20,13 @@ import numpy as np
 import pytest
 
 from pliobot_control import _tick_kernel as tk
-from pliobot_control.controller import ControllerConfig, LocomotionController
+from pliobot_control.controller import ControllerConfig, LocomotionController, PlantLimits
 from pliobot_control.gait import GAIT_OFFSETS
 from pliobot_sim.model.kinematics import SCALAR_IK_CONSTANTS, LegKinematics
 from reference_controller import FootOutOfReach, ReferenceController
+
+plant = PlantLimits.from_config
+"""The plant of config/timing.yaml and config/piezo.yaml, read when called."""
 
 
 @pytest.fixture(scope="module")
@@ -66,7 +69,7 @@ def _assert_same(ctl, ref, t_s, steps, current):
 
 
 def _times(rng, config, n):
-    f, ts = config.frequency_hz, config.control_period_s
+    f, ts = config.frequency_hz, plant().control_period_s
     joins = [0.0, 0.5, config.swing_fraction / 4.0, config.swing_fraction / 2.0,
              0.75 * config.swing_fraction, config.swing_fraction, 1.0]
     special = [0.0, -0.0, -ts, math.nextafter(-ts, -1.0), math.nextafter(-ts, 0.0), -1e-20,
@@ -113,7 +116,7 @@ def _current(rng, ref, t_s, steps):
 def test_compiled_tick_equals_the_oracle(leg, gait, trajectory, swing_fraction, limits):
     config = ControllerConfig.from_config(gait=gait, trajectory=trajectory,
                                           swing_fraction=swing_fraction, **limits)
-    ctl, ref = LocomotionController(config, leg), ReferenceController(config, leg)
+    ctl, ref = LocomotionController(config, leg, plant()), ReferenceController(config, leg, plant())
     rng = np.random.default_rng(zlib.crc32(f"{gait} {trajectory} {swing_fraction} {limits}".encode()))
     limited = [0, 0]
     for t_s in _times(rng, config, 1500):
@@ -135,11 +138,11 @@ def test_any_phase_offsets_go_through_the_kernel(leg, offsets):
     legs grouped by offset, as the oracle does, and gives its values (this is what a new gait
     in GAIT_OFFSETS would run)."""
     config = ControllerConfig.from_config(rate_limit_m_per_s=0.03)
-    ctl, ref = LocomotionController(config, leg), ReferenceController(config, leg)
+    ctl, ref = LocomotionController(config, leg, plant()), ReferenceController(config, leg, plant())
     ref.offsets = offsets
-    ctl._constants = tk.pack(config.frequency_hz, config.control_period_s, offsets,
+    ctl._constants = tk.pack(config.frequency_hz, ctl.control_period_s, offsets,
                              ctl._neutral_x, ctl._neutral_y, config.lift_m,
-                             config.amplitude_limit_m, ctl.driving.max_step_m, ctl.driving.inv_ts,
+                             ctl.driving.amplitude_limit_m, ctl.driving.max_step_m, ctl.driving.inv_ts,
                              ctl.trajectory.constants, leg.ik_constants())
     rng = np.random.default_rng(zlib.crc32(repr(offsets).encode()))
     for t_s in _times(rng, config, 300):
@@ -160,8 +163,8 @@ def test_phase_wraps_as_python_does(leg):
     """-8.7e-18 % 1.0 is 1.0 in Python (a rounding): the shape wraps it again, to phase 0.0's
     values, while the recorded phase stays 1.0; the kernel does the same."""
     config = ControllerConfig.from_config(gait="pace")
-    ctl, ref = LocomotionController(config, leg), ReferenceController(config, leg)
-    t_s = math.nextafter(-config.control_period_s, -math.inf)   # f (t + Ts) = -8.7e-18
+    ctl, ref = LocomotionController(config, leg, plant()), ReferenceController(config, leg, plant())
+    t_s = math.nextafter(-ctl.control_period_s, -math.inf)   # f (t + Ts) = -8.7e-18
     phases = ref.tick(t_s, (1e-3,) * 4, [0.0] * 8)[0]
     assert 1.0 in phases
     assert _assert_same(ctl, ref, t_s, (1e-3,) * 4, [0.0] * 8)
@@ -169,7 +172,7 @@ def test_phase_wraps_as_python_does(leg):
 
 def test_out_of_reach_names_the_oracles_point_through_the_legs_value_error(leg):
     config = ControllerConfig.from_config(gait="trot")
-    ctl, ref = LocomotionController(config, leg), ReferenceController(config, leg)
+    ctl, ref = LocomotionController(config, leg, plant()), ReferenceController(config, leg, plant())
     for steps in ((0.05, 0.05, 0.05, 0.05), (1e-3, 0.05, 1e-3, 1e-3), (1e-3, 1e-3, 1e-3, 0.05),
                   (math.nan, 0.0, 0.0, 0.0)):
         assert not _assert_same(ctl, ref, 0.0123, steps, [0.0] * 8)
@@ -188,7 +191,7 @@ def test_out_of_reach_names_the_oracles_point_through_the_legs_value_error(leg):
 
 
 def test_rates_are_a_fresh_array_per_tick(leg):
-    ctl = LocomotionController(ControllerConfig.from_config(), leg)
+    ctl = LocomotionController(ControllerConfig.from_config(), leg, plant())
     a = ctl.update(0.0, 0.0, 0.1)
     b = ctl.update(1e-3, 0.0, 0.1)
     assert a.flags.owndata and a.flags.c_contiguous and a.shape == (8,) and a.dtype == np.float64

@@ -13,13 +13,16 @@ import numpy as np
 import pytest
 
 import reference_trajectory
-from pliobot_control.controller import ControllerConfig
+from pliobot_control.controller import ControllerConfig, PlantLimits
 from pliobot_control.trajectory import (
     KINDS, UnitTrajectory, foot_acceleration, foot_offset, foot_offset_derivative, foot_velocity,
     swing_instants,
 )
 from pliobot_sim.model.kinematics import LegKinematics
 from reference_controller import ReferenceController
+
+plant = PlantLimits.from_config
+"""The plant of config/timing.yaml and config/piezo.yaml, read when called."""
 
 S = 2e-3          # paper step, m
 H_LIFT = 1e-3     # paper lift, m
@@ -156,7 +159,7 @@ def test_unit_shape_is_the_plain_oracles_to_the_last_bit(kind, swing_fraction, r
     oracle's pieces and blend (the controller's arithmetic) bit for bit."""
     config = ControllerConfig.from_config(trajectory=kind, swing_fraction=swing_fraction,
                                           retraction_ratio=retraction)
-    oracle = ReferenceController(config, LegKinematics.from_config())
+    oracle = ReferenceController(config, LegKinematics.from_config(), plant())
     unit = UnitTrajectory(kind, retraction, swing_fraction)
     p = _phases(swing_fraction)
     dx, dy = foot_offset(p, S, kind, H_LIFT, retraction, swing_fraction)

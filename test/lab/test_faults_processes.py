@@ -179,7 +179,7 @@ def _progress_probe(scenario):
     """A progress callback for run_processes called at every turn of its watch loop (it is
     `continuous`, as a terminal's bar is), and a function giving the latest tick the watcher has
     seen."""
-    period_s = scenario_sim_config(scenario).sim.control_period_s
+    period_s = scenario_sim_config(scenario).control_period_s
     state = {"tick": 0}
 
     def progress(line):
@@ -189,7 +189,7 @@ def _progress_probe(scenario):
 
 
 def _ticks(scenario):
-    return round(scenario.duration_s / scenario_sim_config(scenario).sim.control_period_s)
+    return round(scenario.duration_s / scenario_sim_config(scenario).control_period_s)
 
 
 def _core_poses(scenario):

@@ -20,9 +20,10 @@ import math
 import numpy as np
 import pytest
 
-from pliobot_control.controller import ControllerConfig, LocomotionController
+from pliobot_control.controller import ControllerConfig
+from pliobot_control.lab.core_loop import controller_for
 from pliobot_control.lab.core_loop import simulator
-from pliobot_control.lab.open_loop import START_S, T, foot_tracking, open_loop, roll_pitch, window
+from pliobot_control.lab.open_loop import START_S, gait_period_s, foot_tracking, open_loop, roll_pitch, window
 from pliobot_control.lab.robustness import feet_at_x
 from pliobot_sim.config import SimConfig
 from pliobot_sim.simulator import Simulator
@@ -38,9 +39,9 @@ def pace():
 
 def test_pace_2s_runs_and_moves_forward(pace):
     sim, h = pace
-    k = window(h, 4 * T)  # four cycles
-    speed = (h["pos"][k, 0] - h["pos"][0, 0]) / (4 * T)
-    v_ideal = side_velocity_m_per_s(2e-3, T)  # 2 S / T (Eq. 37)
+    k = window(h, 4 * gait_period_s())  # four cycles
+    speed = (h["pos"][k, 0] - h["pos"][0, 0]) / (4 * gait_period_s())
+    v_ideal = side_velocity_m_per_s(2e-3, gait_period_s())  # 2 S / T (Eq. 37)
     tilt = np.degrees(np.maximum(np.abs(h["roll"]), np.abs(h["pitch"])))
     print(f"\npace S=2 mm: speed over 4 cycles {speed * 1e3:.1f} mm/s vs 2S/T = {v_ideal * 1e3:.0f} mm/s "
           f"(slip ratio {speed / v_ideal:.2f}); max |roll| in 4 cycles "
@@ -94,8 +95,8 @@ def test_trot_turn_rate_follows_the_sliding_diagonal(feet_x_mm):
         h = open_loop(sim, s_l, s_r, 2.0, gait="trot")
         a, b = window(h, 0.5), window(h, 2.0)
         rate = np.polyfit(h["t"][a:b], h["yaw"][a:b], 1)[0]
-        eq39 = yaw_rate_rad_per_s(s_l, s_r, T, track)
-        skid = skid_yaw_rate_rad_per_s(s_l, s_r, T, track, wheelbase)
+        eq39 = yaw_rate_rad_per_s(s_l, s_r, gait_period_s(), track)
+        skid = skid_yaw_rate_rad_per_s(s_l, s_r, gait_period_s(), track, wheelbase)
         print(f"\ntrot Sl {s_l * 1e3:.1f} Sr {s_r * 1e3:.1f} mm, feet x +-{feet_x_mm:.0f} mm: "
               f"{math.degrees(rate):.0f} deg/s = {rate / eq39:.3f} of Eq. 39, "
               f"{rate / skid:.3f} of the sliding diagonal (eta {skid / eq39:.3f})")
@@ -117,13 +118,13 @@ def test_trot_1mm_walks_2s():
     h = open_loop(sim, 1e-3, 1e-3, 2.0, gait="trot")
     sim.close()
     assert len(h["t"]) == 2001 and np.all(np.isfinite(h["pos"]))     # 2 s without SimDivergedError
-    k = window(h, 4 * T)
+    k = window(h, 4 * gait_period_s())
     tilt = np.degrees(np.maximum(np.abs(h["roll"]), np.abs(h["pitch"])))
-    speed = (h["pos"][k, 0] - h["pos"][0, 0]) / (4 * T)
+    speed = (h["pos"][k, 0] - h["pos"][0, 0]) / (4 * gait_period_s())
     over = np.nonzero(tilt > 10.0)[0]
     tip = "never" if over.size == 0 else f"{h['t'][over[0] + 1] - h['t'][0]:.3f} s"
     print(f"\ntrot S=1 mm: speed over 4 cycles {speed * 1e3:.1f} mm/s vs 2S/T "
-          f"{side_velocity_m_per_s(1e-3, T) * 1e3:.0f} mm/s; max tilt 4 cycles {tilt[:k].max():.2f} deg, "
+          f"{side_velocity_m_per_s(1e-3, gait_period_s()) * 1e3:.0f} mm/s; max tilt 4 cycles {tilt[:k].max():.2f} deg, "
           f"2 s {tilt.max():.1f} deg; tilt > 10 deg after {tip}")
     assert tilt[:k].max() < 5.0
     assert speed > 0.0
@@ -141,7 +142,7 @@ def test_trot_speed_follows_eq37_across_steps():
         sim.close()
         a, b = window(h, 0.5), window(h, 2.0)
         speeds.append((h["pos"][b, 0] - h["pos"][a, 0]) / (h["t"][b] - h["t"][a]))
-        ratio = speeds[-1] / side_velocity_m_per_s(step, T)
+        ratio = speeds[-1] / side_velocity_m_per_s(step, gait_period_s())
         print(f"\ntrot S = {step * 1e3:.1f} mm: {speeds[-1] * 1e3:.1f} mm/s, v / (2S/T) = {ratio:.3f}")
         assert 0.8 < ratio < 1.25
     assert speeds[0] < speeds[1] < speeds[2]
@@ -178,10 +179,10 @@ def test_gait_started_on_the_other_pair_is_the_mirror_image(gait):
     0.2 s from the neutral stance, long enough for a motion 1e6 times the rounding errors (the
     abrupt start kicks y and yaw) and short enough that the gait's chaos has not yet grown the rounding errors."""
     runs = []
-    for shift_s in (0.0, T / 2):
+    for shift_s in (0.0, gait_period_s() / 2):
         sim = Simulator()
         st = sim.reset()
-        ctl = LocomotionController(ControllerConfig.from_config(gait=gait), sim.config.kinematics)
+        ctl = controller_for(ControllerConfig.from_config(gait=gait), sim.config)
         ctl.reset(st.time_s + shift_s, st.actuator_position_m)
         rows = []
         for _ in range(200):

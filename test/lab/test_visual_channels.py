@@ -154,7 +154,7 @@ def test_tick_tf_cdr_is_the_per_tick_encoding_byte_for_byte():
     """The vectorised /tf of several ticks (what the recording and the live view send) equals
     encoding each tick's RobotFrames.transforms with tf_message_cdr, for random poses and
     actuator positions within the leg's stroke."""
-    frames = robot_frames(SimConfig())
+    frames = robot_frames(SimConfig.from_config())
     rng = np.random.default_rng(11)
     n = 12
     q = rng.normal(size=(n, 4))

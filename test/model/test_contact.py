@@ -9,7 +9,7 @@ import contact_oracle
 import numpy as np
 import pytest
 
-from pliobot_msgs_py.params import ParameterError
+from pliobot_msgs_py.params import ParameterError, load
 from pliobot_sim.model import _contact_kernels as kn
 from pliobot_sim.model import contact
 from pliobot_sim.model.contact import ContactParams
@@ -289,4 +289,4 @@ def test_bad_inputs_name_the_argument(call, argument):
                                           ("corner_fraction", 2.0), ("damping_depth_cm", float("nan"))])
 def test_params_refuse_bad_fields(field, value):
     with pytest.raises(ParameterError, match=f"contact.{field}"):
-        ContactParams(**{field: value})
+        load(ContactParams, {field: value})

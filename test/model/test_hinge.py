@@ -4,9 +4,9 @@ import math
 
 import pytest
 
-from pliobot_msgs_py.params import ParameterError, from_params
+from pliobot_msgs_py.params import ParameterError, from_params, load
 from pliobot_sim.model import hinge
-from pliobot_sim.model.hinge import HINGE_NAMES, HingeParams
+from pliobot_sim.model.hinge import HINGE_NAMES, HingeParams, load_hinge_params
 
 # The paper's reference values (Table 3, x 1e-7 N m/rad); the code never reads them.
 TABLE_3 = {"E": 4.23, "F": 4.23, "O": 6.77, "A1": 6.77, "A2": 6.77, "P": 5.64, "H": 4.23, "G": 4.23}
@@ -49,8 +49,8 @@ def test_bad_dimensions_name_the_argument(argument, args):
 
 def test_params_refuse_bad_fields_and_unknown_hinges():
     with pytest.raises(ParameterError, match="hinges.width_p_m"):
-        HingeParams(width_p_m=-1e-3)
+        load(HingeParams, {"width_p_m": -1e-3})
     with pytest.raises(ParameterError, match="hinges.bogus_m"):
         from_params(HingeParams, {"hinges.bogus_m": 1.0}, "hinges")
     with pytest.raises(ValueError, match="hinge"):
-        HingeParams().width_m("Z")
+        load_hinge_params().width_m("Z")

@@ -133,7 +133,8 @@ def test_ik_kernel_is_the_scalar_closure_to_the_last_bit(kin, arm_factor):
     """Over the whole annulus (and with a crank arm 4x longer, where the actuators' lines leave
     the arm's reach), the kernel's displacements are the math-module closure's bit for bit and
     its errors the closure's word for word; the array path names the same first point."""
-    leg = LegKinematics(kin.geometry.with_crank_arm(arm_factor * kin.geometry.crank_arm_length_m))
+    leg = LegKinematics(kin.geometry.with_crank_arm(arm_factor * kin.geometry.crank_arm_length_m),
+                        kin.stroke_limit_m)
     closure = scalar_ik_closure(leg)
     reasons = set()
     for x, y in _annulus_points(leg, 4000, 7):
@@ -163,7 +164,8 @@ def struct_bits(values) -> bytes:
 
 def test_ik_kernel_status_codes(kin):
     """The kernel's return codes, with the constants where the caller says they start (`base`)."""
-    far = LegKinematics(kin.geometry.with_crank_arm(4.0 * kin.geometry.crank_arm_length_m))
+    far = LegKinematics(kin.geometry.with_crank_arm(4.0 * kin.geometry.crank_arm_length_m),
+                        kin.stroke_limit_m)
     k = np.concatenate([np.full(3, np.nan), far.ik_constants()])
     out = np.full(4, np.nan)
     statuses = {kn.foot_to_actuators(x, y, k, 3, out, 1) for x, y in _annulus_points(far, 2000, 8)}
@@ -304,18 +306,25 @@ def test_unreachable_point_raises_naming_the_point(kin):
         kin.foot_from_actuators(5e-3, 0.0)   # connecting link cannot reach the arm
 
 
-def test_derived_lengths_follow_their_sources():
+def test_derived_lengths_follow_their_sources(kin):
     """l2 = l4 and l3 = l1 (the parallelogram the closed forms need) and the actuators' stroke
-    (the piezo's free stroke, Eq. 6) are derived: a longer crank carries its coupler with it."""
-    g = dataclasses.replace(LegGeometry(), crank1_length_m=7e-3, neutral_foot_x_m=-7e-3)
+    (the piezo's free stroke, Eq. 6) are derived: a longer crank carries its coupler with it,
+    and the legs of a weaker piezo reach less far."""
+    g = dataclasses.replace(kin.geometry, crank1_length_m=7e-3, neutral_foot_x_m=-7e-3)
     assert (g.coupler1_length_m, g.coupler2_length_m) == (g.crank2_length_m, 7e-3)
-    assert LegKinematics(g).stroke_limit_m == piezo.free_stroke_m(piezo.load_piezo_params())
+    full = piezo.load_piezo_params()
+    assert kin.stroke_limit_m == piezo.free_stroke_m(full)
+    half_field = full.max_field_v_per_m / 2
+    weak = LegKinematics.from_config({"piezo.max_field_v_per_m": half_field})
+    assert weak.stroke_limit_m == piezo.free_stroke_m(
+        dataclasses.replace(full, max_field_v_per_m=half_field))
+    assert weak.stroke_limit_m == pytest.approx(kin.stroke_limit_m / 2, rel=1e-12)  # Eq. 6: linear in E3
     with pytest.raises(TypeError, match="coupler2_length_m"):
         dataclasses.replace(g, coupler2_length_m=5e-3)
 
 
-def test_geometry_validation_names_the_parameter():
-    g = LegGeometry()
+def test_geometry_validation_names_the_parameter(kin):
+    g = kin.geometry
     with pytest.raises(ParameterError, match="actuator1_neutral_point_m"):
         dataclasses.replace(g, actuator1_neutral_point_m=(0.0, 2e-3))
     with pytest.raises(ParameterError, match="neutral_foot_x_m"):
@@ -324,14 +333,14 @@ def test_geometry_validation_names_the_parameter():
         dataclasses.replace(g, actuator2_direction_xy=(0.0, 2.0))
 
 
-def test_with_crank_arm_moves_the_actuator_points_with_the_arm():
+def test_with_crank_arm_moves_the_actuator_points_with_the_arm(kin):
     """Another transmission: the neutral points keep their connecting link (length ln, along
     the actuator line), the neutral foot does not move, and the foot travel per unit of
     actuator displacement scales as 1 / lm."""
-    g = LegGeometry()
+    g = kin.geometry
     h = g.with_crank_arm(2 * g.crank_arm_length_m)
     assert h.actuator1_neutral_point_m == (-h.crank_arm_length_m, g.actuator1_neutral_point_m[1])
     assert h.actuator2_neutral_point_m == (h.crank_arm_length_m, g.actuator2_neutral_point_m[1])
-    a, b = LegKinematics(g), LegKinematics(h)
+    a, b = LegKinematics(g, kin.stroke_limit_m), LegKinematics(h, kin.stroke_limit_m)
     np.testing.assert_allclose(b.foot_from_actuators(0.0, 0.0), a.foot_from_actuators(0.0, 0.0), atol=1e-15)
     np.testing.assert_allclose(b.jacobian(0.0, 0.0), a.jacobian(0.0, 0.0) / 2, rtol=1e-9, atol=1e-12)

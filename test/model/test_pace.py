@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from pliobot_control import trajectory
-from pliobot_control.controller import LocomotionController
+from pliobot_control.lab.core_loop import controller_for
 from pliobot_control.lab import judge
 from pliobot_control.lab.core_loop import run_core, simulator
 from pliobot_control.lab.report.first_swing import first_swing
@@ -240,7 +240,7 @@ def test_the_overlap_pace_drift_is_set_by_which_side_steps_first():
     for shift_s in (0.0, period / 2):
         with simulator(scenario.sim) as sim:
             state = sim.reset()
-            controller = LocomotionController(config, sim.config.kinematics)
+            controller = controller_for(config, sim.config)
             controller.reset(state.time_s + shift_s, state.actuator_position_m)
             rows = []
             for _ in range(2000):

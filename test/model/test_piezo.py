@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from pliobot_msgs_py.params import ParameterError
+from pliobot_msgs_py.params import ParameterError, load
 from pliobot_sim.model import piezo
 from pliobot_sim.model.piezo import PiezoParams
 
@@ -51,7 +51,7 @@ def test_bimorph_curvature_is_three_strain_over_thickness():
 def test_shim_layup_matches_hand_laminate():
     # PZT 0.1 mm / shim 0.1 mm / PZT 0.1 mm: D = Y_p (h^3 - c^3)/12 + Y_s c^3/12,
     # M^P = Y_p d31 E (h^2 - c^2)/4, kappa = M^P / D.
-    p = PiezoParams(piezo_layer_thickness_m=1e-4, shim_thickness_m=1e-4, shim_modulus_pa=2e11)
+    p = load(PiezoParams, dict(piezo_layer_thickness_m=1e-4, shim_thickness_m=1e-4, shim_modulus_pa=2e11))
     h, c, yp, ys = 3e-4, 1e-4, p.modulus_pa, 2e11
     d = yp * (h ** 3 - c ** 3) / 12 + ys * c ** 3 / 12
     kappa = yp * p.d31_m_per_v * 1e6 * (h ** 2 - c ** 2) / 4 / d
@@ -75,7 +75,7 @@ def test_load_line_free_stroke_to_blocked_force():
     assert piezo.tip_displacement_m(e_max, blocked, PARAMS) == pytest.approx(0.0, abs=1e-18)
     assert piezo.tip_displacement_m(e_max, blocked / 2, PARAMS) == pytest.approx(stroke / 2, rel=1e-12)
     # Rectangle (wr = 1) collapses to a cantilever: k = 3 Y I / lP^3 with I = w h^3 / 12.
-    rect = PiezoParams(root_width_m=3e-3, tip_width_m=3e-3)
+    rect = load(PiezoParams, dict(root_width_m=3e-3, tip_width_m=3e-3))
     i = 3e-3 * rect.thickness_m ** 3 / 12
     cantilever = 3 * rect.modulus_pa * i / rect.length_m ** 3
     assert piezo.series_stiffness_n_per_m(rect) == pytest.approx(cantilever, rel=1e-12)
@@ -108,8 +108,8 @@ def test_bad_inputs_name_the_argument(call, argument):
 
 def test_params_refuse_bad_fields():
     with pytest.raises(ParameterError, match="piezo.length_m"):
-        PiezoParams(length_m=-0.01)
+        load(PiezoParams, {"length_m": -0.01})
     with pytest.raises(ParameterError, match="piezo.shim_thickness_m"):
-        PiezoParams(shim_thickness_m=-1e-6)
+        load(PiezoParams, {"shim_thickness_m": -1e-6})
     with pytest.raises(ParameterError, match="piezo.d31_m_per_v"):
-        PiezoParams(d31_m_per_v=float("nan"))
+        load(PiezoParams, {"d31_m_per_v": float("nan")})

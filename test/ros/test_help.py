@@ -209,7 +209,7 @@ def test_pliobot_study_help_lists_each_study_and_what_it_runs():
                            own).group(1)
         assert [s.strip() for s in listed.split(",")] == list(scenarios), name
         if name == "sensitivity":
-            for variant in sensitivity.VARIANTS:
+            for variant in sensitivity.robot_variants():
                 assert variant.label in own
 
 

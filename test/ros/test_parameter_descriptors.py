@@ -15,8 +15,9 @@ from rclpy.parameter import Parameter
 from pliobot_control import controller_node
 from pliobot_control.controller_node import ControllerNode
 from pliobot_control.mission_node import MissionNode, MissionNodeConfig
+from pliobot_msgs_py import recorder_node
 from pliobot_msgs_py.params import specs
-from pliobot_msgs_py.recorder_node import RecorderNode, RecorderNodeConfig
+from pliobot_msgs_py.recorder_node import RecorderNode
 from pliobot_sim import config as sim_config
 from pliobot_sim.sim_node import SimNode
 
@@ -53,7 +54,7 @@ def _recorder(context, tmp_path):
 NODES = [
     ("mission", lambda context, _: MissionNode(context=context), ((MissionNodeConfig, "node"),)),
     ("controller", lambda context, _: ControllerNode(context=context), controller_node.SCHEMAS),
-    ("recorder", _recorder, ((RecorderNodeConfig, "node"),)),
+    ("recorder", _recorder, recorder_node.SCHEMAS),
     ("sim", lambda context, _: SimNode(context=context), sim_config.SCHEMAS),
 ]
 

@@ -7,18 +7,18 @@ from dataclasses import dataclass
 import pytest
 import yaml
 
-from pliobot_control.controller import ControllerConfig
+from pliobot_control.controller import ControllerConfig, PlantLimits
 from pliobot_control.controller_node import ControllerNodeConfig
 from pliobot_control.guidance import GuidanceConfig
 from pliobot_control.mission_node import MissionNodeConfig
 from pliobot_msgs_py import params as params_module
 from pliobot_msgs_py.params import (
-    CONFIG_DIR, ParameterError, Spec, config_files, declared_in, from_params, load_params, param,
-    require_range, section, spec_of, specs,
+    CONFIG_DIR, FROM_FILES, ParameterError, Spec, config_files, declared_in, defaults, from_params,
+    load, load_params, param, require_range, section, spec_of, specs,
 )
 from pliobot_msgs_py.recorder_node import RecorderNodeConfig
-from pliobot_msgs_py.timing import TIMING, TimingParams
-from pliobot_sim.config import SimNodeConfig, SimParams
+from pliobot_msgs_py.timing import TimingParams
+from pliobot_sim.config import SimConfig, SimNodeConfig, SimParams
 from pliobot_sim.model.body import BodyParams
 from pliobot_sim.validation.lifted_leg import RUN_PARAMS, SolverParams
 from pliobot_sim.model import piezo
@@ -84,10 +84,9 @@ def test_malformed_file_refused(tmp_path):
 
 
 def test_declared_parameters_take_their_values_and_ranges_from_one_declaration(tmp_path, monkeypatch):
-    """`declared_in` fills the defaults from the file; `param` checks every construction."""
+    """`declared_in` names the file, read by `load` when called (never when the class is
+    defined); `param` checks every construction; a declared field has no usable default."""
     dc = dataclasses
-    (tmp_path / "demo.yaml").write_text("/**:\n  ros__parameters:\n    demo:\n"
-                                        "      gain_per_s: 2.5\n      mode: slow\n      count: 3\n")
     monkeypatch.setattr(params_module, "CONFIG_DIR", tmp_path)
 
     @dc.dataclass(frozen=True)
@@ -101,31 +100,52 @@ def test_declared_parameters_take_their_values_and_ranges_from_one_declaration(t
             if self.mode == "fast" and self.count > 4:
                 raise ParameterError("parameter 'count' must be <= 4 when fast")
 
-    assert Demo() == Demo(2.5, "slow", 3)                       # the file's values, nothing else
+    with pytest.raises(ParameterError, match=r"^missing config file\(s\): .*demo\.yaml$"):
+        load(Demo)                                              # defined without its file
+    (tmp_path / "demo.yaml").write_text("/**:\n  ros__parameters:\n    demo:\n"
+                                        "      gain_per_s: 2.5\n      mode: slow\n      count: 3\n")
+    assert load(Demo) == Demo(2.5, "slow", 3)                   # the file's values, nothing else
+    assert load(Demo, {"count": 4}) == Demo(2.5, "slow", 4)
+    assert defaults(Demo, "demo") == {"demo.gain_per_s": 2.5, "demo.mode": "slow", "demo.count": 3}
+    with pytest.raises(ParameterError, match=r"^parameter 'demo.gain_per_s' has no value: build "
+                                             r"Demo from the files with pliobot_msgs_py\.params"
+                                             r"\.load\(Demo\) \(config/demo\.yaml\)"):
+        Demo()
+    with pytest.raises(ParameterError, match="'demo.count' has no value"):
+        from_params(Demo, {"demo.gain_per_s": 1.0, "demo.mode": "slow"}, "demo")
+    (tmp_path / "demo.yaml").write_text("/**:\n  ros__parameters:\n    demo:\n"
+                                        "      gain_per_s: 2.5\n      mode: fast\n      count: 3\n")
+    assert load(Demo).mode == "fast"                            # read again at each call
     assert spec_of(Demo, "gain_per_s").range_text() == "(0, 10]"
     assert specs(Demo, "demo")["demo.mode"].range_text() == "one of slow | fast"
     with pytest.raises(ParameterError, match=r"'demo.gain_per_s' = 0.0 is outside \(0, 10\]"):
         from_params(Demo, {"demo.gain_per_s": 0.0}, "demo")
     with pytest.raises(ParameterError, match=r"'demo.mode' = 'medium' is not one of"):
-        from_params(Demo, {"demo.mode": "medium"}, "demo")
+        from_params(Demo, {"demo.gain_per_s": 1.0, "demo.mode": "medium"}, "demo")
     with pytest.raises(ParameterError, match="count"):
-        Demo(mode="fast", count=5)
+        Demo(1.0, mode="fast", count=5)
 
     (tmp_path / "bad.yaml").write_text("/**:\n  ros__parameters:\n    demo:\n      gain_per_s: 1.0\n"
                                        "      stray_m: 1.0\n")
+
+    @dc.dataclass(frozen=True)
+    @declared_in("bad", "demo")
+    class Bad:
+        gain_per_s: float = param("How fast it acts.", 0.0, 10.0)
+
     with pytest.raises(ParameterError, match="sets demo.stray_m, which Bad does not declare"):
-        @dc.dataclass(frozen=True)
-        @declared_in("bad", "demo")
-        class Bad:
-            gain_per_s: float = param("How fast it acts.", 0.0, 10.0)
+        load(Bad)
+
+    @dc.dataclass(frozen=True)
+    @declared_in("demo", "demo")
+    class Missing:
+        gain_per_s: float = param("How fast it acts.", 0.0, 10.0)
+        mode: str = param("Which way it runs.", choices=("slow", "fast"))
+        count: int = param("How many there are.", 1, 5)
+        extra_s: float = param("Not in the file.", 0.0, 1.0)
+
     with pytest.raises(ParameterError, match="no value for declared parameter 'demo.extra_s'"):
-        @dc.dataclass(frozen=True)
-        @declared_in("demo", "demo")
-        class Missing:
-            gain_per_s: float = param("How fast it acts.", 0.0, 10.0)
-            mode: str = param("Which way it runs.", choices=("slow", "fast"))
-            count: int = param("How many there are.", 1, 5)
-            extra_s: float = param("Not in the file.", 0.0, 1.0)
+        load(Missing)
 
 
 def test_open_bounds_and_values_only_code_knows(tmp_path, monkeypatch):
@@ -140,17 +160,20 @@ def test_open_bounds_and_values_only_code_knows(tmp_path, monkeypatch):
         share: float = param("A share of the whole, never all of it.", 0.0, 1.0, high_open=True)
         names: tuple[str, ...] = param("What code alone knows.", default=("a", "b"))
 
-    assert Demo() == Demo(0.5, ("a", "b"))
+    assert load(Demo) == Demo(0.5, ("a", "b")) == Demo(0.5)
     assert spec_of(Demo, "share").range_text() == "[0, 1)"
     assert not spec_of(Demo, "share").closed and spec_of(Demo, "names").in_code
     with pytest.raises(ParameterError, match=r"'demo.share' = 1.0 is outside \[0, 1\)"):
         Demo(share=1.0)
     (tmp_path / "both.yaml").write_text("/**:\n  ros__parameters:\n    demo:\n      names: [c]\n")
+
+    @dataclasses.dataclass(frozen=True)
+    @declared_in("both", "demo")
+    class Both:
+        names: tuple[str, ...] = param("What code alone knows.", default=("a",))
+
     with pytest.raises(ParameterError, match="sets 'demo.names', which Both computes in code"):
-        @dataclasses.dataclass(frozen=True)
-        @declared_in("both", "demo")
-        class Both:
-            names: tuple[str, ...] = param("What code alone knows.", default=("a",))
+        load(Both)
     with pytest.raises(ValueError, match="ending with '.'"):
         param("No full stop")
 
@@ -180,9 +203,10 @@ def test_every_field_is_one_declaration_whose_value_is_in_its_file(cls):
         else:
             assert f.name in values, f"config/{file}.yaml has no {prefix}.{f.name}"
             expected = tuple(values[f.name]) if isinstance(values[f.name], list) else values[f.name]
-            assert f.default == expected, f"{f.name}: the default is the file's value"
+            assert f.default is FROM_FILES, f"{f.name}: no value in code, the file's only"
+            assert defaults(cls)[f.name] == expected, f"{f.name}: defaults() reads the file"
     assert set(values) <= {f.name for f in fields}
-    cls()  # the file's values satisfy the declared ranges and the cross-field rules
+    load(cls)  # the file's values satisfy the declared ranges and the cross-field rules
 
 
 def test_every_section_of_config_has_one_declaring_class():
@@ -208,15 +232,21 @@ def test_every_section_of_config_has_one_declaring_class():
 
 
 def test_shared_quantities_are_defined_once():
-    """One control period for the simulator and the controller (config/timing.yaml); the
-    controller's amplitude limit a declared share of the piezo stroke the simulator clamps at."""
-    sim_period = section(load_params(config_files("sim")), "sim").get("control_period_s",
-                                                                     TIMING.control_period_s)
-    assert SimParams().control_period_s == sim_period == TIMING.control_period_s
-    assert ControllerConfig().control_period_s == TIMING.control_period_s
-    free = float(piezo.free_stroke_m(PiezoParams()))
-    assert ControllerConfig().amplitude_limit_m == ControllerConfig().stroke_fraction * free
-    assert LegGeometry().actuator_stroke_limit_m == free
+    """One control period for the simulator and the controller: the run's TimingParams
+    (config/timing.yaml), which neither the sim's nor the controller's config declares; the
+    controller's amplitude limit a declared share of the stroke the simulator clamps at, of the
+    run's piezo."""
+    assert "control_period_s" not in specs(SimParams) and "control_period_s" not in specs(
+        ControllerConfig)
+    run = SimConfig.from_config()
+    timing = load(TimingParams)
+    assert run.timing == timing and run.control_period_s == timing.control_period_s
+    plant = PlantLimits.of(run.timing, run.piezo)
+    assert plant.control_period_s == timing.control_period_s
+    free = float(piezo.free_stroke_m(load(PiezoParams)))
+    assert plant.free_stroke_m == run.kinematics.stroke_limit_m == free
+    config = ControllerConfig.from_config()
+    assert config.amplitude_limit_m(plant) == config.stroke_fraction * free
 
 
 def test_a_text_is_parsed_once_and_every_reader_gets_its_own_copy(tmp_path):

@@ -30,12 +30,16 @@ from pliobot_sim.model.frames import SEGMENTS, foot_frame, rotation_matrix
 
 TOL_M = 1e-12
 FORCES_N = np.array([4e-3, 0.0, 3e-3, 0.0])
-GEOMETRY = SceneGeometry(**scene_dimensions(SimConfig()))
+
+
+@pytest.fixture(scope="module")
+def geometry():
+    return SceneGeometry(**scene_dimensions(SimConfig.from_config()))
 
 
 @pytest.fixture(scope="module")
 def frames():
-    return robot_frames(SimConfig())
+    return robot_frames(SimConfig.from_config())
 
 
 @pytest.fixture(scope="module")
@@ -53,7 +57,7 @@ def scene(frames):
     trail = Trail(spacing_m=0.9e-3)
     for k in range(101):                 # every 0.5 mm: the half steps fall inside the spacing
         trail.add((k * 0.5e-3, -0.02, 0.0104))
-    geometry = SceneGeometry(**scene_dimensions(SimConfig()))
+    geometry = SceneGeometry(**scene_dimensions(SimConfig.from_config()))
     path = np.array([[0.0, 0.0], [0.2, 0.0], [0.2, 0.2]])
     markers = scene_markers(1_500_000_000, geometry, position, q, segments, feet, feet_q, FORCES_N, path,
                             trail.points())
@@ -111,7 +115,7 @@ def test_body_cube_is_the_frame_plate(scene, frames):
     half = np.array([body.scale.x, body.scale.y, body.scale.z]) / 2
     signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
     drawn = (signs * half) @ rot.T + _xyz(body.pose.position)
-    model = frame_corners_m(SimConfig().body, frames.frame_centre_m) @ rotation_matrix(scene["q"]).T + scene["position"]
+    model = frame_corners_m(SimConfig.from_config().body, frames.frame_centre_m) @ rotation_matrix(scene["q"]).T + scene["position"]
     assert np.allclose(drawn, model, atol=TOL_M)
 
 
@@ -129,7 +133,7 @@ def test_legs_end_on_the_kinematic_feet(scene, frames):
 
 def test_soles_are_where_the_urdf_puts_them_coloured_by_contact(scene, frames, tmp_path):
     path = tmp_path / "pliobot.urdf"
-    path.write_text(robot_description(SimConfig()))
+    path.write_text(robot_description(SimConfig.from_config()))
     urdf = yourdfpy.URDF.load(str(path), load_meshes=False, build_collision_scene_graph=False)
     urdf.update_cfg(frames.joint_positions(scene["actuators"]))
     base = np.eye(4)
@@ -155,7 +159,7 @@ def test_ground_force_arrows_scale_with_the_force(scene):
         assert np.allclose(start, scene["feet"][leg - 1], atol=TOL_M)
         assert np.allclose(end - start, [0.0, 0.0, FORCES_N[leg - 1] * g.force_scale_m_per_n], atol=TOL_M)
     # the whole weight, shared by the touching feet, draws as long as the frame plate
-    weight_n = robot_frames(SimConfig()).total_mass_kg * SimConfig().leg_dynamics.gravity_m_per_s2
+    weight_n = robot_frames(SimConfig.from_config()).total_mass_kg * SimConfig.from_config().leg_dynamics.gravity_m_per_s2
     assert weight_n * g.force_scale_m_per_n == pytest.approx(g.frame_size_m[0], rel=1e-12)
 
 
@@ -245,9 +249,10 @@ SCENES = [  # (path points, trail points, feet touching)
 
 
 @pytest.mark.parametrize("case", range(len(SCENES)))
-def test_cdr_is_mcap_ros2s_encoding_and_rclpy_reads_it_as_the_message(case, frames, mcap_encoder):
+def test_cdr_is_mcap_ros2s_encoding_and_rclpy_reads_it_as_the_message(case, frames, geometry,
+                                                                       mcap_encoder):
     path_points, trail_points, touching = SCENES[case]
-    args = _random_scene(frames, GEOMETRY, 100 + case, path_points, trail_points, touching)
+    args = _random_scene(frames, geometry, 100 + case, path_points, trail_points, touching)
     message, data = scene_markers(*args), scene_markers_cdr(*args)
     assert data[:4] == b"\x00\x01\x00\x00"
     assert data == mcap_encoder(_as_dict(message))

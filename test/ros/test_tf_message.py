@@ -57,7 +57,7 @@ def _odometry(stamp_ns, position, orientation) -> Odometry:
 
 @pytest.fixture(scope="module")
 def frames():
-    return robot_frames(SimConfig())
+    return robot_frames(SimConfig.from_config())
 
 
 @pytest.fixture(scope="module")

@@ -38,7 +38,7 @@ class ReferenceSimulator(Simulator):
             raise RuntimeError("call reset() before step()")
         s = self.config.sim
         rates = self._check_rates(rates_m_per_s)
-        ts = s.control_period_s
+        ts = self.config.control_period_s
         limited = np.clip(rates, -s.rate_saturation_m_per_s, s.rate_saturation_m_per_s)
         target = self._p_cmd + limited * ts
         clipped = np.clip(target, -self.stroke_m, self.stroke_m)
@@ -47,7 +47,7 @@ class ReferenceSimulator(Simulator):
         self._p_cmd = clipped
         legs = self.legs
         legs.start_tick(clipped, ts)
-        dt = s.physics_dt_s
+        dt = self.config.physics_dt_s
         for j in range(s.substeps):
             legs.substep(dt, j * dt)
             pb.stepSimulation(physicsClientId=self.client._client)

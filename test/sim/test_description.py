@@ -28,7 +28,7 @@ LENGTH_TOL_M = 1e-12
 
 @pytest.fixture(scope="module")
 def text() -> str:
-    return robot_description(SimConfig())
+    return robot_description(SimConfig.from_config())
 
 
 @pytest.fixture(scope="module")
@@ -42,7 +42,7 @@ def urdf(text, tmp_path_factory) -> yourdfpy.URDF:
 
 @pytest.fixture(scope="module")
 def sim():
-    simulator = Simulator(SimConfig())
+    simulator = Simulator(SimConfig.from_config())
     simulator.reset()
     yield simulator
     simulator.close()
@@ -50,7 +50,7 @@ def sim():
 
 @pytest.fixture(scope="module")
 def frames():
-    return robot_frames(SimConfig())
+    return robot_frames(SimConfig.from_config())
 
 
 def _mass_properties(urdf: yourdfpy.URDF):

@@ -16,7 +16,8 @@ import pytest
 from numba import njit
 from reference_legs import NumpyRigidLegs, ReferenceCompliantLegs, ReferenceRigidLegs
 
-from pliobot_control.controller import ControllerConfig, LocomotionController
+from pliobot_control.controller import ControllerConfig
+from pliobot_control.lab.core_loop import controller_for
 from pliobot_sim.config import SimConfig
 from pliobot_sim.legs.compliant import CompliantLegs
 from pliobot_sim.legs.rigid import RigidLegs
@@ -44,7 +45,7 @@ FIELDS = [f.name for f in dataclasses.fields(SimState)]
 def _run(leg_model, leg_compliance: str, gait: str):
     sim = Simulator(SimConfig.from_config(leg_compliance=leg_compliance), leg_model=leg_model)
     st = sim.reset()
-    ctl = LocomotionController(ControllerConfig.from_config(gait=gait), sim.config.kinematics)
+    ctl = controller_for(ControllerConfig.from_config(gait=gait), sim.config)
     ctl.reset(st.time_s, st.actuator_position_m)
     states = []
     for k in range(TICKS):

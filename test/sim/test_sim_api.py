@@ -45,8 +45,8 @@ def test_rates_beyond_limit_are_clamped_and_counted():
     sim.reset()
     st = sim.step(np.full(8, 10.0))
     assert st.clamped_rate_count == 8
-    s = sim.config.sim
-    assert np.all(np.abs(st.actuator_position_m) <= s.rate_saturation_m_per_s * s.control_period_s + 1e-9)
+    c = sim.config
+    assert np.all(np.abs(st.actuator_position_m) <= c.sim.rate_saturation_m_per_s * c.control_period_s + 1e-9)
     sim.close()
 
 
@@ -79,26 +79,47 @@ def test_parameter_range_error_names_parameter():
         SimParams(substeps=0)
 
 
-def test_code_defaults_are_the_files_values():
-    """`SimConfig()` is what the sim node runs: each declared default is its file's value, read
-    here independently (a code default of leg_damping_ratio 0 once ran a bare Simulator undamped
-    while the nodes ran config/sim.yaml's 0.2)."""
-    files = load_params(config_files("sim", "body", "leg", "hinges", "piezo", "contact", "nodes"),
-                        NODE_NAME)
+def test_the_run_config_is_the_files_values():
+    """`SimConfig.from_config()` is what the sim node runs: each declared parameter is its
+    file's value, read here independently (a code default of leg_damping_ratio 0 once ran a bare
+    Simulator undamped while the nodes ran config/sim.yaml's 0.2); the run's timing is
+    config/timing.yaml's, and the legs' stroke is the run's piezo's."""
+    files = load_params(config_files("sim", "body", "leg", "hinges", "piezo", "contact", "timing",
+                                     "nodes"), NODE_NAME)
     declared = default_parameters()
     assert sorted(declared) == sorted(files)
     for name, value in files.items():
         assert declared[name] == (tuple(value) if isinstance(value, list) else value), name
     physics = sim_config_from_params({k: v for k, v in files.items() if not k.startswith("node.")})
-    bare = SimConfig()
-    for part in ("sim", "body", "leg_dynamics", "contact", "hinges", "piezo"):
+    bare = SimConfig.from_config()
+    for part in ("sim", "body", "leg_dynamics", "contact", "hinges", "piezo", "timing"):
         assert getattr(bare, part) == getattr(physics, part), part
     assert bare.kinematics.geometry == physics.kinematics.geometry
     assert bare.sim.leg_damping_ratio == files["sim.leg_damping_ratio"] > 0.0
-    assert bare.sim.control_period_s == load_params(config_files("timing"))["timing.control_period_s"]
+    assert bare.control_period_s == files["timing.control_period_s"]
+    assert bare.physics_dt_s == files["timing.control_period_s"] / files["sim.substeps"]
+    assert bare.kinematics.stroke_limit_m == piezo.free_stroke_m(bare.piezo)
     with Simulator(bare) as sim:
         sim.reset()
         assert min(sim.legs.foot_damping_n_s_per_m) > 0.0
+
+
+def test_a_run_with_another_piezo_or_period_follows_it():
+    """Halve the drive field and double Ts in the flat parameters: the plant's stroke limit
+    and the legs' follow the piezo, the physics step the period (no value read from the files
+    behind the run's back)."""
+    flat = {k: v for k, v in default_parameters().items() if not k.startswith("node.")}
+    base = sim_config_from_params(flat)
+    half = flat["piezo.max_field_v_per_m"] / 2
+    ts = 2 * flat["timing.control_period_s"]
+    run = sim_config_from_params({**flat, "piezo.max_field_v_per_m": half,
+                                  "timing.control_period_s": ts})
+    assert run.kinematics.stroke_limit_m == piezo.free_stroke_m(run.piezo)
+    assert run.kinematics.stroke_limit_m == pytest.approx(base.kinematics.stroke_limit_m / 2,
+                                                          rel=1e-12)
+    assert (run.control_period_s, run.physics_dt_s) == (ts, ts / run.sim.substeps)
+    with Simulator(run) as sim:
+        assert sim.stroke_m == run.kinematics.stroke_limit_m
 
 
 def test_one_gravity_for_the_world_and_the_legs():
@@ -113,7 +134,7 @@ def test_one_gravity_for_the_world_and_the_legs():
                       piezo.mass_kg(moon.piezo), piezo.series_stiffness_n_per_m(moon.piezo))
     expected = 1.0 / np.diag(np.linalg.inv(leg.foot_stiffness("piezo")))
     np.testing.assert_allclose(leg_foot_stiffness_n_per_m(moon), expected, rtol=1e-12)
-    earth = leg_foot_stiffness_n_per_m(SimConfig())
+    earth = leg_foot_stiffness_n_per_m(SimConfig.from_config())
     assert not np.allclose(earth, expected, rtol=1e-6, atol=0.0)   # gravity reaches the legs
     assert "gravity_m_s2" not in {f.name for f in dataclasses.fields(SimParams)}
 
@@ -135,7 +156,7 @@ def test_leg_model_follows_leg_compliance():
         sim.reset()
         assert type(sim.legs) is RigidLegs and sim.leg_foot_stiffness_n_per_m is None
     with pytest.raises(ParameterError, match="sim.leg_compliance"):
-        SimParams(leg_compliance="soft")
+        SimConfig.from_config(leg_compliance="soft")
 
 
 def test_body_carries_its_computed_inertia():

@@ -17,7 +17,8 @@ import pytest
 from kinematics_oracle import NumpyLegKinematics
 from reference_legs import NumpyRigidLegs, ReferenceCompliantLegs, ReferenceRigidLegs
 
-from pliobot_control.controller import ControllerConfig, LocomotionController
+from pliobot_control.controller import ControllerConfig
+from pliobot_control.lab.core_loop import controller_for
 from pliobot_control.lab.open_loop import open_loop
 from pliobot_sim.config import SimConfig
 from pliobot_sim.legs import _contact_kernel
@@ -35,7 +36,7 @@ def _states(leg_model, walking, ticks=300, **overrides):
     sim = Simulator(SimConfig.from_config(**overrides), leg_model=leg_model)
     st = sim.reset()
     assert type(sim.legs) is leg_model
-    ctl = LocomotionController(ControllerConfig.from_config(gait="trot"), sim.config.kinematics)
+    ctl = controller_for(ControllerConfig.from_config(gait="trot"), sim.config)
     ctl.reset(st.time_s, st.actuator_position_m)
     out = []
     for _ in range(ticks):
@@ -85,7 +86,7 @@ def test_rigid_kernel_equals_its_numpy_form_to_rounding():
         for leg_model in (NumpyRigidLegs, RigidLegs):
             sim = Simulator(SimConfig.from_config(leg_compliance="rigid"), leg_model=leg_model)
             st = sim.reset()
-            ctl = LocomotionController(ControllerConfig.from_config(gait=gait), sim.config.kinematics)
+            ctl = controller_for(ControllerConfig.from_config(gait=gait), sim.config)
             ctl.reset(st.time_s, st.actuator_position_m)
             states = []
             for _ in range(ticks):

@@ -15,7 +15,8 @@ import pytest
 
 from reference_sim import ReferenceSimulator
 
-from pliobot_control.controller import ControllerConfig, LocomotionController
+from pliobot_control.controller import ControllerConfig
+from pliobot_control.lab.core_loop import controller_for
 from pliobot_sim.config import SimConfig
 from pliobot_sim._bullet_rotation import rotation
 from pliobot_sim.bullet import pb
@@ -31,8 +32,7 @@ TICKS = 600
 def _run(simulator, leg_compliance: str, gait: str, step_m: float):
     sim = simulator(SimConfig.from_config(leg_compliance=leg_compliance))
     st = sim.reset()
-    ctl = LocomotionController(ControllerConfig.from_config(gait="trot" if gait == "clamped" else gait),
-                               sim.config.kinematics)
+    ctl = controller_for(ControllerConfig.from_config(gait="trot" if gait == "clamped" else gait), sim.config)
     ctl.reset(st.time_s, st.actuator_position_m)
     states = [st]
     saturation = sim.config.sim.rate_saturation_m_per_s
@@ -105,7 +105,7 @@ def test_bullets_rotation_is_pybullets_to_the_bit():
     unit = rng.normal(size=(20000, 4))
     unit /= np.linalg.norm(unit, axis=1, keepdims=True)
     off = unit * (1.0 + rng.normal(scale=1e-7, size=(20000, 1)))
-    with Simulator(SimConfig()) as sim:
+    with Simulator(SimConfig.from_config()) as sim:
         sim.reset()
         walked = [sim.step(np.full(8, 2e-3) * (-1) ** (k // 25)).orientation_xyzw for k in range(200)]
     for q in [*unit.tolist(), *off.tolist(), *(w.tolist() for w in walked)]:

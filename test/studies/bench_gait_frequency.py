@@ -23,8 +23,9 @@ import sys
 import numpy as np
 
 from pliobot_control.lab.open_loop import START_S, roll_pitch
+from pliobot_control.lab.core_loop import controller_for
 
-from pliobot_control.controller import ControllerConfig, LocomotionController
+from pliobot_control.controller import ControllerConfig
 from pliobot_sim.model.leg_dynamics import LegDynamics
 from pliobot_sim.config import SimConfig
 from pliobot_sim.simulator import SimDivergedError, Simulator
@@ -37,8 +38,7 @@ def run(args):
     sim = Simulator(SimConfig.from_config())
     st = sim.reset()
     weight = sim.total_mass_kg * sim.config.leg_dynamics.gravity_m_per_s2
-    ctl = LocomotionController(ControllerConfig.from_config(gait="trot", frequency_hz=frequency_hz),
-                               sim.config.kinematics)
+    ctl = controller_for(ControllerConfig.from_config(gait="trot", frequency_hz=frequency_hz), sim.config)
     _, xs, ys = ctl.foot_targets(START_S, [step_m] * 4)
     st = sim.ramp_to(ctl.driving.actuator_targets(xs, ys), START_S / 2, START_S / 2)
     ctl.reset(st.time_s, st.actuator_position_m)
@@ -48,7 +48,7 @@ def run(args):
     tipped_at = None
     x_up, yaw_up, t_up = x0, yaw0, t0
     try:
-        for _ in range(int(round(seconds / sim.config.sim.control_period_s))):
+        for _ in range(int(round(seconds / sim.config.control_period_s))):
             st = sim.step(ctl.update_open_loop(st.time_s, step_m, step_m, st.actuator_position_m))
             yaw_unwrapped += math.remainder(st.yaw_rad - yaw_prev, 2 * math.pi)
             yaw_prev = st.yaw_rad

@@ -17,7 +17,7 @@ import time
 
 import numpy as np
 
-from pliobot_control.lab.open_loop import T, open_loop
+from pliobot_control.lab.open_loop import gait_period_s, open_loop
 
 from pliobot_sim.config import SimConfig
 from pliobot_sim.simulator import SimDivergedError, Simulator
@@ -47,7 +47,7 @@ def run(args):
     dur = h["t"][k] - h["t"][0]
     speed = (h["pos"][k, 0] - h["pos"][0, 0]) / dur if dur > 0 else float("nan")
     yaw = (h["yaw"][k] - h["yaw"][0]) / dur if dur > 0 else float("nan")
-    return gait, step, zeta, (tilt.max(), t_over, speed, speed / side_velocity_m_per_s(step, T),
+    return gait, step, zeta, (tilt.max(), t_over, speed, speed / side_velocity_m_per_s(step, gait_period_s()),
                               math.degrees(yaw), dur), None, wall
 
 
@@ -67,7 +67,7 @@ def main():
             continue
         tmax, t_over, speed, ratio, yaw, dur = row
         t_text = "never" if t_over is None else f"{t_over:.3f}"
-        print(f"{head}{tmax:>14.1f}{t_text:>11}{speed * 1e3:>12.1f}{side_velocity_m_per_s(step, T) * 1e3:>6.0f}"
+        print(f"{head}{tmax:>14.1f}{t_text:>11}{speed * 1e3:>12.1f}{side_velocity_m_per_s(step, gait_period_s()) * 1e3:>6.0f}"
               f"{ratio:>7.2f}{yaw:>11.2f}{dur:>8.3f}{wall:>8.1f}")
 
 

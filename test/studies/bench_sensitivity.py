@@ -22,7 +22,7 @@ def main():
     args = parser.parse_args()
     offsets = [float(v) for v in args.yaw_mrad.split(",")]
     t0 = time.perf_counter()
-    runs = robustness.study(sensitivity.SCENARIOS, offsets, args.jobs, sensitivity.VARIANTS)
+    runs = robustness.study(sensitivity.SCENARIOS, offsets, args.jobs, sensitivity.robot_variants())
     wall = time.perf_counter() - t0
     lines = sensitivity.table(runs, offsets)
     footer = (f"{len(runs)} core runs at start yaws {', '.join(f'{o:g}' for o in offsets)} mrad, "

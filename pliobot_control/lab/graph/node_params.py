@@ -72,6 +72,8 @@ def node_parameters(scenario: Scenario, record: str | None, gui: bool = False,
     clock_readers = 1 + (1 if record else 0)
     controller = {f"controller.{k}": v for k, v in
                   dataclasses.asdict(scenario.controller_config()).items()}
+    run = scenario_sim_config(scenario)     # the run's robot: the files with the scenario's sim:
+    timing = _as_parameters(run.timing, "timing")
     return {
         "pliobot_sim": {
             "node.duration_s": scenario.duration_s,
@@ -80,6 +82,7 @@ def node_parameters(scenario: Scenario, record: str | None, gui: bool = False,
             "node.gui": gui,
             "node.recorder_window_ticks": RECORDER_WINDOW_TICKS if record else 0,
             **scenario.sim,
+            **timing,
         },
         "pliobot_controller": {
             "use_sim_time": True,
@@ -93,14 +96,17 @@ def node_parameters(scenario: Scenario, record: str | None, gui: bool = False,
             **{f"guidance.{k}": v for k, v in
                dataclasses.asdict(mission.guidance_config()).items()},
             **controller,
-            # the legs are one geometry: a scenario's leg overrides reach the controller's
-            # inverse kinematics as well as the sim (the core loop shares the sim's kinematics)
-            **{k: v for k, v in scenario.sim.items() if k.startswith("leg.")},
+            # one robot: the run's legs, piezo and timing reach the controller's kinematics, its
+            # amplitude limit and its period as they reach the sim (the core loop shares them)
+            **_as_parameters(run.kinematics.geometry, "leg"),
+            **_as_parameters(run.piezo, "piezo"),
+            **timing,
         },
         "pliobot_mission": {"use_sim_time": True, "node.scenario": str(scenario.path),
                             "node.min_setpoint_subscribers": 1 + (1 if record else 0)
                             + watchers},
-        **({"pliobot_recorder": {"use_sim_time": True, "node.output_path": str(record),
+        **({"pliobot_recorder": {"use_sim_time": True, **timing,
+                                 "node.output_path": str(record),
                                  "node.scenario_file": str(scenario.path or ""),
                                  "node.await_topics": ",".join(
                                      t.name for t in contract.PER_TICK_TOPICS
@@ -108,6 +114,11 @@ def node_parameters(scenario: Scenario, record: str | None, gui: bool = False,
                                      (pairs or t is not contract.YAW_SETPOINT))}}
            if record else {}),
     }
+
+
+def _as_parameters(config, prefix: str) -> dict[str, Any]:
+    """A declared config's fields as flat node parameters under `prefix`."""
+    return {f"{prefix}.{k}": v for k, v in dataclasses.asdict(config).items()}
 
 
 def typed_parameters(defaults: dict, values: dict) -> list:

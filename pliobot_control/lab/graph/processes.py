@@ -100,7 +100,7 @@ def run_processes(scenario: Scenario, record: str | None = None, gui: bool = Fal
         summaries: dict[str, tuple[dict, dict]] = {}
         foreign_here: dict[str, int] = {}
         duration_ns = round(scenario.duration_s * 1e9)
-        ts_ns = round(scenario_sim_config(scenario).sim.control_period_s * NS_PER_S)
+        ts_ns = round(scenario_sim_config(scenario).control_period_s * NS_PER_S)
 
         def on_odom(data: bytes):
             # Raw (serialised) messages: this process shares the two cores with the nodes, so

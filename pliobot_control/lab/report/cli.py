@@ -23,6 +23,7 @@ import time
 from pathlib import Path
 
 from pliobot_control.lab import robustness
+from pliobot_control.lab.graph.node_params import load
 from pliobot_control.lab.graph.outcome import EXACT_DATA_STATUSES
 from pliobot_control.lab.report.first_swing import first_swing
 from pliobot_control.lab.report.graph_child import warm_context
@@ -31,6 +32,8 @@ from pliobot_control.lab.report.suite import (
     mirror_runs, run_suite,
 )
 from pliobot_control.lab.report.write import measure_recording, recording_job, write_report
+from pliobot_control.scenario import ScenarioError
+from pliobot_msgs_py.params import ParameterError
 
 
 def _is_docs_report(out: Path) -> bool:
@@ -66,7 +69,7 @@ def epilog() -> str:
         "examples:", "  pliobot-report --out docs/report",
         "  pliobot-report --out /tmp/r --scenarios straight --duration-s 0.5", "",
         "exit status: 0 if every run's recording holds the exact run, 1 if not (the report is",
-        "still written)."])
+        "still written), 2 bad input (a scenario or a config file, named in one line)."])
 
 
 def main(argv=None) -> int:
@@ -101,6 +104,12 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     whole = args.scenarios is None and args.duration_s is None
     names = args.scenarios or list(SUITE)
+    try:            # every scenario and the config files it runs with, before anything starts
+        for name in names:
+            load(name)
+    except (ScenarioError, ParameterError) as error:
+        print(f"pliobot-report: error: {error}", file=sys.stderr)
+        return 2
     start = time.monotonic()
     graph_legs = [leg for leg in args.leg_models if leg in args.graph_leg_models]
     runs = mirrors = swings = None

@@ -19,8 +19,8 @@ import math
 
 import numpy as np
 
-from pliobot_control.controller import ControllerConfig, LocomotionController
-from pliobot_control.lab.core_loop import simulator
+from pliobot_control.controller import ControllerConfig
+from pliobot_control.lab.core_loop import controller_for, simulator
 from pliobot_control.lab.open_loop import START_S, roll_pitch
 from pliobot_sim.model import pace
 
@@ -95,13 +95,13 @@ def first_swing(leg_model: str) -> FirstSwing:
         body = pace.from_simulator(sim)
         state = sim.reset()
         config = ControllerConfig.from_config(gait="pace", trajectory="quintic")
-        controller = LocomotionController(config, sim.config.kinematics)
+        controller = controller_for(config, sim.config)
         _, xs, ys = controller.foot_targets(START_S, [STEP_M] * 4)
         state = sim.ramp_to(controller.driving.actuator_targets(xs, ys), START_S / 2,
                             START_S / 2)
         controller.reset(state.time_s, state.actuator_position_m)
         half = 0.5 / config.frequency_hz
-        ts = sim.config.sim.control_period_s
+        ts = sim.config.control_period_s
         t0, rows = state.time_s, []
         for _ in range(int(math.floor(half / ts + 1e-9))):
             state = sim.step(controller.update_open_loop(state.time_s, STEP_M, STEP_M,

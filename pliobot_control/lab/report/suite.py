@@ -25,10 +25,9 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from pliobot_control.controller import LocomotionController
 from pliobot_control.dispatch import Measurement, command
 from pliobot_msgs_py.angles import yaw_from_quaternion
-from pliobot_control.lab.core_loop import NS_PER_S, simulator
+from pliobot_control.lab.core_loop import NS_PER_S, controller_for, simulator
 from pliobot_control.lab.graph.outcome import EXACT_DATA_STATUSES, EXIT_STATUSES
 from pliobot_control.lab.report.graph_child import GraphRunServer
 from pliobot_control.mission import MissionCore
@@ -165,10 +164,10 @@ def mirror_run(name: str, duration_s: float, leg_model: str | None = None) -> Mi
     for start_ns in (0, shift_ns):
         with simulator(scenario.sim) as sim:
             state = sim.reset()
-            ts_ns = round(sim.config.sim.control_period_s * NS_PER_S)
-            controller = LocomotionController(config, sim.config.kinematics)
+            ts_ns = round(sim.config.control_period_s * NS_PER_S)
+            controller = controller_for(config, sim.config)
             rows = []
-            for _ in range(round(duration_s / sim.config.sim.control_period_s)):
+            for _ in range(round(duration_s / sim.config.control_period_s)):
                 measurement = Measurement.from_pose(
                     start_ns + state.tick * ts_ns, float(state.position_m[0]),
                     float(state.position_m[1]), state.orientation_xyzw.tolist(),
