@@ -1,5 +1,6 @@
-# The control period Ts, shared by the whole loop: the simulator's tick and the controller's
-# command hold time read this one value (pliobot_msgs_py.timing). SI units.
+# The control period Ts, shared by the whole loop: the simulator's tick, the controller's command
+# hold time and the recorder's tick are this one value (pliobot_msgs_py.timing), which the runner
+# gives each node as timing.control_period_s (a scenario may set it: sim: {timing: {...}}). SI.
 /**:
   ros__parameters:
     timing:
