@@ -155,6 +155,8 @@ INJECTED = [
     ("pliobot_control/pid.py", "import pybullet", "pybullet-only-in-engine"),
     ("pliobot_msgs_py/ros/scene.py", "import pybullet", "pybullet-only-in-engine"),
     ("pliobot_control/lab/metrics.py", "import pliobot_control.controller", "metrics-pure"),
+    ("pliobot_control/mission.py", "import pliobot_control.dispatch", "mission-apart-from-controller"),
+    ("pliobot_control/mission.py", "import pliobot_control.scenario", "mission-apart-from-controller"),
 ]
 
 

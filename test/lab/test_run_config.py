@@ -14,7 +14,8 @@ import yaml
 from pliobot_control import controller_node
 from pliobot_control.controller_node import ControllerNode
 from pliobot_control.lab import core_loop
-from pliobot_control.lab.graph.node_params import load, node_parameters, typed_parameters
+from pliobot_control.lab.graph.node_params import load, node_parameters
+from pliobot_msgs_py.ros.ros_params import typed_parameters
 from pliobot_control.scenario import ScenarioError
 from pliobot_msgs_py import recorder_node
 from pliobot_msgs_py.params import load as load_declared
