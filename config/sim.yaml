@@ -17,5 +17,5 @@
       leg_damping_ratio: 0.2           # assumed: the least that walks; see docs/decisions.md#leg-damping-ratio
       leg_damping_stance_feet: 2       # the gaits stand on 2 feet; see docs/decisions.md#leg-damping-ratio
       diverge_penetration_factor: 30.0 # assumed: 30 d = 0.9 mm; see docs/decisions.md#diverge-limits
-      diverge_speed_m_s: 1.0           # assumed: ~6x the fastest gait; see docs/decisions.md#diverge-limits
+      diverge_speed_m_per_s: 1.0           # assumed: ~6x the fastest gait; see docs/decisions.md#diverge-limits
       rate_saturation_m_per_s: 0.5     # assumed: 3x the controller's limit; see docs/decisions.md#plant-rate-clamp

@@ -24,7 +24,6 @@ UNIT_SUFFIXES = {
     "_nm": "N m",
     "_ticks": "ticks",
     "_m_per_s": "m/s",
-    "_m_s": "m/s",                  # the older spelling of _m_per_s
     "_m_per_s2": "m/s^2",
     "_cm_per_s": "cm/s",
     "_m_per_v": "m/V",

@@ -64,7 +64,7 @@ class SimParams:
                                          "(its effective mass M / n).", 1, 4)
     diverge_penetration_factor: float = param("The penetration, in contact damping depths d, "
                                               "beyond which a run stops as diverged.", 1.0, 1e6)
-    diverge_speed_m_s: float = param("The body speed beyond which a run stops as diverged.",
+    diverge_speed_m_per_s: float = param("The body speed beyond which a run stops as diverged.",
                                      0.0, 1e3, low_open=True)
     rate_saturation_m_per_s: float = param("The plant's saturation: each received actuator rate "
                                            "is clamped to +-this, and counted.",

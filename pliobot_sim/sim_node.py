@@ -366,9 +366,9 @@ class SimNode(GraphNode):
         stamp_ns = s.tick * self.ts_ns
         pose = s.position_m.tolist() + s.orientation_xyzw.tolist()
         self._publish(contract.ODOM, self._odom_cdr.encode(
-            stamp_ns, pose, s.linear_velocity_m_s.tolist() + s.angular_velocity_rad_s.tolist()))
+            stamp_ns, pose, s.linear_velocity_m_per_s.tolist() + s.angular_velocity_rad_s.tolist()))
         self._publish(contract.ACTUATOR_STATES, self._states_cdr.encode(   # the controller's
-            stamp_ns, s.actuator_position_m.tolist(), s.actuator_velocity_m_s.tolist(),  # first
+            stamp_ns, s.actuator_position_m.tolist(), s.actuator_velocity_m_per_s.tolist(),  # first
             s.actuator_force_n.tolist()))
         self._publish(contract.POSE, self._pose_cdr.encode(stamp_ns, pose))
         self._publish(contract.YAW, self._yaw_cdr.encode(float(s.yaw_rad)))

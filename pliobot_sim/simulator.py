@@ -9,7 +9,7 @@ the leg model move the legs to it (chosen once at reset by `sim.leg_compliance`,
 then runs `sim.substeps` Bullet steps, each after the leg model has applied the ground's and the
 legs' wrench on the body. Rates of the wrong shape, NaN or inf raise ValueError naming the
 actuator; a NaN state, a penetration beyond `sim.diverge_penetration_factor` x d or a body speed
-beyond `sim.diverge_speed_m_s` raises SimDivergedError naming the tick and the quantity.
+beyond `sim.diverge_speed_m_per_s` raises SimDivergedError naming the tick and the quantity.
 docs/model.md describes the model, its checks and its limits.
 """
 
@@ -54,11 +54,11 @@ class SimState:
     tick: int
     position_m: np.ndarray             # body frame origin = the body's centre of mass (robot_build)
     orientation_xyzw: np.ndarray
-    linear_velocity_m_s: np.ndarray
+    linear_velocity_m_per_s: np.ndarray
     angular_velocity_rad_s: np.ndarray
     yaw_rad: float
     actuator_position_m: np.ndarray
-    actuator_velocity_m_s: np.ndarray
+    actuator_velocity_m_per_s: np.ndarray
     actuator_force_n: np.ndarray
     foot_position_m: np.ndarray        # (4, 3) sole centre D, world
     foot_normal_force_n: np.ndarray
@@ -76,8 +76,8 @@ class TickState(SimState):
     dataclasses.fields and replace, repr, pickling."""
 
     _VIEWS = {"position_m": (tk.S_POS, None), "orientation_xyzw": (tk.S_ORN, None),
-              "linear_velocity_m_s": (tk.S_LIN, None), "angular_velocity_rad_s": (tk.S_ANG, None),
-              "actuator_position_m": (tk.S_P, None), "actuator_velocity_m_s": (tk.S_V, None),
+              "linear_velocity_m_per_s": (tk.S_LIN, None), "angular_velocity_rad_s": (tk.S_ANG, None),
+              "actuator_position_m": (tk.S_P, None), "actuator_velocity_m_per_s": (tk.S_V, None),
               "actuator_force_n": (tk.S_F, None), "foot_position_m": (tk.S_FEET, (4, 3)),
               "foot_normal_force_n": (tk.S_FN, None), "foot_tangential_force_n": (tk.S_FT, (4, 2))}
 
@@ -133,7 +133,7 @@ class Simulator:
         self._penetration_limit_m = c.sim.diverge_penetration_factor * c.contact.damping_depth_m
         for name, value in (("rate_limit", c.sim.rate_saturation_m_per_s), ("stroke", self.stroke_m),
                             ("ts", c.control_period_s), ("gravity", c.leg_dynamics.gravity_m_per_s2),
-                            ("speed_limit", c.sim.diverge_speed_m_s), ("penetration_limit", self._penetration_limit_m),
+                            ("speed_limit", c.sim.diverge_speed_m_per_s), ("penetration_limit", self._penetration_limit_m),
                             ("d_offset", 12 * LEG_POINTS.index("D"))):   # the sole centres in the legs' points
             field(self.record, name)[0] = value
         self._command = entry_point(tk.command, np.zeros(8), self.record)
@@ -363,13 +363,13 @@ class Simulator:
         """Raise SimDivergedError naming the first quantity outside its limit, if any."""
         s = self.config.sim
         for name, value in (("position_m", st.position_m), ("orientation_xyzw", st.orientation_xyzw),
-                            ("linear_velocity_m_s", st.linear_velocity_m_s),
+                            ("linear_velocity_m_per_s", st.linear_velocity_m_per_s),
                             ("actuator_position_m", st.actuator_position_m)):
             if not np.all(np.isfinite(value)):
                 raise SimDivergedError(st.tick, name, value)
         limit = self._penetration_limit_m
         if st.max_penetration_m > limit:
             raise SimDivergedError(st.tick, f"penetration_m (limit {limit:g})", st.max_penetration_m)
-        speed = float(np.linalg.norm(st.linear_velocity_m_s))
-        if speed > s.diverge_speed_m_s:
-            raise SimDivergedError(st.tick, f"body speed_m_s (limit {s.diverge_speed_m_s:g})", speed)
+        speed = float(np.linalg.norm(st.linear_velocity_m_per_s))
+        if speed > s.diverge_speed_m_per_s:
+            raise SimDivergedError(st.tick, f"body speed_m_per_s (limit {s.diverge_speed_m_per_s:g})", speed)

@@ -181,9 +181,9 @@ class Landing:
 
     feet: str
     time_s: float            # t_L
-    speed_m_s: float         # v_L = delta'(t_L) - y'(t_L), the feet's approach speed
+    speed_m_per_s: float         # v_L = delta'(t_L) - y'(t_L), the feet's approach speed
     stroke_left_m: float     # y(t_L): the downstroke still to come, pressed into leg and ground
-    fall_speed_m_s: float    # delta'(t_L): the free side's own speed at the touch
+    fall_speed_m_per_s: float    # delta'(t_L): the free side's own speed at the touch
 
 
 def landing(body: PaceBody, lift: SwingLift, feet: str = "sliding",
@@ -225,7 +225,7 @@ def landing_force(body: PaceBody, lift: SwingLift, land: Landing, dt_s: float = 
     steps = int(round(horizon_s / dt_s))
     times = land.time_s + dt_s * np.arange(steps + 1)
     force = np.zeros(steps + 1)
-    v = land.fall_speed_m_s                # the free side's downward speed
+    v = land.fall_speed_m_per_s                # the free side's downward speed
     e = 0.0                                # leg compression (piezo) or penetration (rigid)
     rigid = body.legs == "rigid"
     if rigid and body.contact is None:

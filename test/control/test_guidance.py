@@ -365,7 +365,7 @@ def test_non_finite_pose_is_refused_naming_the_argument(index, name, bad):
 
 # ---------------------------------------------------------------- closed-loop kinematic check
 
-SPEED_M_S = 0.08     # 2 S0 per gait cycle at S0 = 1 mm, 40 Hz (paper Section 3.3)
+SPEED_M_PER_S = 0.08     # 2 S0 per gait cycle at S0 = 1 mm, 40 Hz (paper Section 3.3)
 TAU_S = 0.1          # yaw time constant: the paper reaches each 30 deg steering step within 0.2 s
 DT_S = 0.001         # the control period Ts
 
@@ -388,7 +388,7 @@ def fly(waypoints, closed=True, t_max_s=60.0):
         errors.append(out.cross_track_error_m)
         if out.done:
             break
-        v = SPEED_M_S * out.step_scale
+        v = SPEED_M_PER_S * out.step_scale
         x, y = x + v * math.cos(yaw) * DT_S, y + v * math.sin(yaw) * DT_S
         yaw += wrap(out.yaw_setpoint_rad - yaw) / TAU_S * DT_S
         t += DT_S
@@ -402,15 +402,15 @@ def expected_time_s(length_m):
     """Time to done on a straight path of `length_m`: full speed to D from the end, then
     r' = -v r/D down to r = s_min D (D/v ln(1/s_min)), then s_min v to the tolerance."""
     d, s_min, tol = CFG.slowdown_distance_m, CFG.min_step_scale, CFG.arrival_tolerance_m
-    return ((length_m - d) / SPEED_M_S + d / SPEED_M_S * math.log(1.0 / s_min)
-            + (s_min * d - tol) / (s_min * SPEED_M_S))
+    return ((length_m - d) / SPEED_M_PER_S + d / SPEED_M_PER_S * math.log(1.0 / s_min)
+            + (s_min * d - tol) / (s_min * SPEED_M_PER_S))
 
 
 def overshoot_bound_m(corner_rad):
     """Cross-track bound after a corner of turning angle D: yaw lag e^{-t/tau} D, so
     |e| <= v int sin(D e^{-t/tau}) dt = v tau Si(D), plus the switching tolerance (the robot may
     switch up to that far from the corner) and one Euler step v Ts."""
-    return (SPEED_M_S * TAU_S * si(corner_rad) + CFG.arrival_tolerance_m + SPEED_M_S * DT_S)
+    return (SPEED_M_PER_S * TAU_S * si(corner_rad) + CFG.arrival_tolerance_m + SPEED_M_PER_S * DT_S)
 
 
 def test_closed_loop_square_ends_at_its_start():
@@ -420,7 +420,7 @@ def test_closed_loop_square_ends_at_its_start():
     print(f"square: t {t:.3f} s, |e| max {e_max * 100:.3f} cm, RMS {e_rms * 100:.3f} cm, "
           f"end {end * 100:.3f} cm")
     assert end <= 0.005                                  # our path bound (docs/design.md 7): within 0.5 cm of the start
-    assert end <= CFG.arrival_tolerance_m + SPEED_M_S * DT_S   # stops on arrival, <= one step late
+    assert end <= CFG.arrival_tolerance_m + SPEED_M_PER_S * DT_S   # stops on arrival, <= one step late
     assert e_max <= overshoot_bound_m(math.pi / 2)       # 1.10 + 0.1 + 0.008 cm
     assert progress >= 4 * side - CFG.arrival_tolerance_m
     # Corner cuts and overshoots change the path length by a few mm a corner: 2 %.
@@ -436,7 +436,7 @@ def test_closed_loop_circle_ends_at_its_start():
           f"end {end * 100:.3f} cm")
     perimeter = 2 * n * radius * math.sin(math.pi / n)
     assert end <= 0.002                                  # our path bound (docs/design.md 7): within 0.2 cm of the start
-    assert end <= CFG.arrival_tolerance_m + SPEED_M_S * DT_S
+    assert end <= CFG.arrival_tolerance_m + SPEED_M_PER_S * DT_S
     assert e_max <= overshoot_bound_m(2 * math.pi / n)   # 0.31 + 0.1 + 0.008 cm
     assert progress >= perimeter - CFG.arrival_tolerance_m
     assert t == pytest.approx(expected_time_s(perimeter), rel=0.02)

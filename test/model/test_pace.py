@@ -92,7 +92,7 @@ def test_the_landing_is_where_the_lift_meets_the_fall():
     assert y == pytest.approx(pace.free_side_drop_m(body, land.time_s), abs=1e-6)  # 1 us at < 1 m/s
     assert 0.0 < land.time_s < PERIOD_S / 2
     alpha = pace.tipping_acceleration_rad_s2(body)
-    assert land.speed_m_s == pytest.approx(2 * body.half_track_m * alpha * land.time_s - dy,
+    assert land.speed_m_per_s == pytest.approx(2 * body.half_track_m * alpha * land.time_s - dy,
                                            rel=1e-9)
     assert land.stroke_left_m == pytest.approx(y, rel=1e-12)
     # before it the feet are in the air all along (after leaving the ground)
@@ -167,7 +167,7 @@ def test_the_landing_impulse_is_the_reduced_models(swing):
     peak = swing.model_peak_force_n / body.weight_n
     if swing.leg_model == "piezo":
         assert 1.5 < peak < 4.0
-        assert swing.model_peak_force_n >= body.leg_vertical_damping_n_s_per_m * land.speed_m_s
+        assert swing.model_peak_force_n >= body.leg_vertical_damping_n_s_per_m * land.speed_m_per_s
     else:
         assert peak > 10.0
         assert swing.free_forces_n.max() < swing.model_peak_force_n

@@ -73,8 +73,8 @@ class ReferenceSimulator(Simulator):
         feet[:, 2] += self.legs.sole_rise_m
         return SimState(
             time_s=self.time_s, tick=self.tick, position_m=np.array(pos), orientation_xyzw=np.array(orn),
-            linear_velocity_m_s=np.array(lin), angular_velocity_rad_s=np.array(ang), yaw_rad=yaw,
-            actuator_position_m=self._p.copy(), actuator_velocity_m_s=self._v.copy(),
+            linear_velocity_m_per_s=np.array(lin), angular_velocity_rad_s=np.array(ang), yaw_rad=yaw,
+            actuator_position_m=self._p.copy(), actuator_velocity_m_per_s=self._v.copy(),
             actuator_force_n=self._force.copy(), foot_position_m=feet,
             foot_normal_force_n=fn, foot_tangential_force_n=ft,
             max_penetration_m=self.legs.max_penetration_m, clamped_rate_count=self._clamped)
@@ -82,13 +82,13 @@ class ReferenceSimulator(Simulator):
     def _reference_check_divergence(self, st: SimState) -> None:
         s, cp = self.config.sim, self.config.contact
         for name, value in (("position_m", st.position_m), ("orientation_xyzw", st.orientation_xyzw),
-                            ("linear_velocity_m_s", st.linear_velocity_m_s),
+                            ("linear_velocity_m_per_s", st.linear_velocity_m_per_s),
                             ("actuator_position_m", st.actuator_position_m)):
             if not np.all(np.isfinite(value)):
                 raise SimDivergedError(st.tick, name, value)
         limit = s.diverge_penetration_factor * cp.damping_depth_m
         if st.max_penetration_m > limit:
             raise SimDivergedError(st.tick, f"penetration_m (limit {limit:g})", st.max_penetration_m)
-        speed = float(np.linalg.norm(st.linear_velocity_m_s))
-        if speed > s.diverge_speed_m_s:
-            raise SimDivergedError(st.tick, f"body speed_m_s (limit {s.diverge_speed_m_s:g})", speed)
+        speed = float(np.linalg.norm(st.linear_velocity_m_per_s))
+        if speed > s.diverge_speed_m_per_s:
+            raise SimDivergedError(st.tick, f"body speed_m_per_s (limit {s.diverge_speed_m_per_s:g})", speed)

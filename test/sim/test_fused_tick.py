@@ -113,7 +113,7 @@ def test_a_tick_state_is_a_sim_state_of_its_own_buffer():
             assert not np.shares_memory(value, getattr(first, "position_m"))    # each tick its own buffer
     assert second.foot_position_m.shape == (4, 3) and second.foot_tangential_force_n.shape == (4, 2)
     assert type(second.yaw_rad) is float and type(second.max_penetration_m) is float
-    np.testing.assert_array_equal(second.actuator_velocity_m_s, np.full(8, -1e-3))   # not the first's rates
+    np.testing.assert_array_equal(second.actuator_velocity_m_per_s, np.full(8, -1e-3))   # not the first's rates
     again = pickle.loads(pickle.dumps(second))
     for name in FIELDS:
         np.testing.assert_array_equal(getattr(again, name), getattr(second, name))

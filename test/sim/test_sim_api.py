@@ -140,7 +140,7 @@ def test_one_gravity_for_the_world_and_the_legs():
 
 
 def test_divergence_raises_naming_tick():
-    sim = Simulator(SimConfig.from_config(diverge_speed_m_s=1e-6))
+    sim = Simulator(SimConfig.from_config(diverge_speed_m_per_s=1e-6))
     sim.reset()
     with pytest.raises(SimDivergedError, match="tick 1"):
         sim.step(np.zeros(8))

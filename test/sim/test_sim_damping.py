@@ -32,7 +32,7 @@ def drop(zeta, ticks=400):
     m, inertia = sim.total_mass_kg, sim.robot.base_inertia_kg_m2
 
     def energy(s):
-        v, w = s.linear_velocity_m_s, s.angular_velocity_rad_s
+        v, w = s.linear_velocity_m_per_s, s.angular_velocity_rad_s
         return 0.5 * m * v @ v + 0.5 * (w * w) @ inertia + m * G * s.position_m[2]
 
     e, z = [energy(st)], [st.position_m[2]]

@@ -27,7 +27,7 @@ from pliobot_sim.legs.rigid import RigidLegs
 from pliobot_sim.model.body import LEG_POINTS
 from pliobot_sim.simulator import Simulator
 
-FIELDS = ("position_m", "orientation_xyzw", "linear_velocity_m_s", "angular_velocity_rad_s", "actuator_force_n",
+FIELDS = ("position_m", "orientation_xyzw", "linear_velocity_m_per_s", "angular_velocity_rad_s", "actuator_force_n",
           "foot_position_m", "foot_normal_force_n", "foot_tangential_force_n", "max_penetration_m")
 
 
@@ -67,7 +67,7 @@ def test_rigid_legs_motion_kernels_are_bit_identical():
     np.testing.assert_array_equal(fast, ref)
 
 
-RIGID_TOLERANCE = {"position_m": 1e-12, "orientation_xyzw": 1e-10, "linear_velocity_m_s": 1e-9,
+RIGID_TOLERANCE = {"position_m": 1e-12, "orientation_xyzw": 1e-10, "linear_velocity_m_per_s": 1e-9,
                    "angular_velocity_rad_s": 1e-7, "actuator_force_n": 1e-9, "foot_normal_force_n": 1e-9,
                    "foot_tangential_force_n": 1e-9, "max_penetration_m": 1e-12}
 """How far the rigid legs' kernel may be from their numpy form, over the whole open-loop trot

@@ -22,8 +22,8 @@ from pliobot_sim._bullet_rotation import rotation
 from pliobot_sim.bullet import pb
 from pliobot_sim.simulator import SimDivergedError, Simulator
 
-EXACT = ("position_m", "orientation_xyzw", "linear_velocity_m_s", "angular_velocity_rad_s", "yaw_rad",
-         "actuator_position_m", "actuator_velocity_m_s", "actuator_force_n", "foot_normal_force_n",
+EXACT = ("position_m", "orientation_xyzw", "linear_velocity_m_per_s", "angular_velocity_rad_s", "yaw_rad",
+         "actuator_position_m", "actuator_velocity_m_per_s", "actuator_force_n", "foot_normal_force_n",
          "foot_tangential_force_n", "max_penetration_m", "clamped_rate_count")
 FOOT_POSITION_TOLERANCE_M = 1e-15
 TICKS = 600
@@ -93,8 +93,8 @@ def test_a_bad_rate_changes_nothing_and_is_named():
     # a strided view of rates is read as its values (the compiled entry reads contiguous arrays)
     strided = np.zeros(16)
     strided[::2] = 1e-3
-    np.testing.assert_array_equal(sim.step(strided[::2]).actuator_velocity_m_s, twin.step(np.full(8, 1e-3))
-                                  .actuator_velocity_m_s)
+    np.testing.assert_array_equal(sim.step(strided[::2]).actuator_velocity_m_per_s, twin.step(np.full(8, 1e-3))
+                                  .actuator_velocity_m_per_s)
 
 
 def test_bullets_rotation_is_pybullets_to_the_bit():

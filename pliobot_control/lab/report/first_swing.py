@@ -40,7 +40,7 @@ class FirstSwing:
     roll_rad: np.ndarray                   # (n,) > 0: the free (right) side down
     free_heights_m: np.ndarray             # (n, 2) the right feet's sole heights
     free_forces_n: np.ndarray              # (n, 2) their normal forces
-    vertical_velocity_m_s: np.ndarray      # (n,)
+    vertical_velocity_m_per_s: np.ndarray      # (n,)
     roll_rate_rad_s: np.ndarray            # (n,)
 
     @property
@@ -71,7 +71,7 @@ class FirstSwing:
         """The free pair's impulse from the last tick before the landing to the last before T/2."""
         a, b = self.last_before, len(self.t_s) - 1
         body = self.body
-        heave = (body.mass_kg * (self.vertical_velocity_m_s[b] - self.vertical_velocity_m_s[a])
+        heave = (body.mass_kg * (self.vertical_velocity_m_per_s[b] - self.vertical_velocity_m_per_s[a])
                  + body.weight_n * (self.t_s[b] - self.t_s[a]))
         roll = -body.roll_inertia_kg_m2 * (self.roll_rate_rad_s[b] - self.roll_rate_rad_s[a]) \
             / body.half_track_m
@@ -108,7 +108,7 @@ def first_swing(leg_model: str) -> FirstSwing:
                                                          state.actuator_position_m))
             rows.append((state.time_s - t0, roll_pitch(state.orientation_xyzw)[0],
                          state.foot_position_m[:2, 2].copy(), state.foot_normal_force_n[:2].copy(),
-                         float(state.linear_velocity_m_s[2]),
+                         float(state.linear_velocity_m_per_s[2]),
                          float(state.angular_velocity_rad_s[0])))
     finally:
         sim.close()

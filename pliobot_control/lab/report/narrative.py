@@ -119,7 +119,7 @@ def robot_figures(swings: dict | None = None) -> dict:
         "alpha_sliding": pace.tipping_acceleration_rad_s2(body, "sliding"),
         "alpha_sticking": pace.tipping_acceleration_rad_s2(body, "sticking"),
         "landing_ms": land.time_s * 1e3, "landing_share": land.time_s / lift.swing_time_s,
-        "landing_speed_m_s": land.speed_m_s, "stroke_left_mm": land.stroke_left_m * 1e3,
+        "landing_speed_m_per_s": land.speed_m_per_s, "stroke_left_mm": land.stroke_left_m * 1e3,
         "piezo_peak_w": pace.peak_landing_force_n(body, lift) / weight,
         "rigid_peak_w": pace.peak_landing_force_n(rigid, lift) / weight,
         "piezo_press_w": 2 * pace.pressed_force_n(body, land.stroke_left_m) / weight,
