@@ -46,40 +46,40 @@ _TWO_PI = 2.0 * math.pi
 
 # A trajectory's constants (`trajectory.constants`): the blend, then per axis its pieces
 # (p1, p0, 1 / width, a, b), walked in order (the first with phase < p1), x's a centred (a - 1/2)
-T_QUINTIC = 0        # 1.0 quintic blend, 0.0 cycloid
-T_X_COUNT = 1        # number of x pieces
-T_Y_COUNT = 2        # number of y pieces
+T_QUINTIC = 0  # 1.0 quintic blend, 0.0 cycloid
+T_X_COUNT = 1  # number of x pieces
+T_Y_COUNT = 2  # number of y pieces
 PIECE_SIZE = 5
 MAX_PIECES = 4
-T_X = 3              # x pieces, PIECE_SIZE each, MAX_PIECES at most
+T_X = 3  # x pieces, PIECE_SIZE each, MAX_PIECES at most
 T_Y = T_X + PIECE_SIZE * MAX_PIECES
 T_SIZE = T_Y + PIECE_SIZE * MAX_PIECES
 
 
 # k offsets
-K_FREQUENCY = 0      # gait frequency f (Hz)
-K_TS = 1             # control period Ts (s)
-K_OFFSET = 2         # each leg's phase offset (4)
-K_ORDER = 6          # the legs (0-based) in evaluation order, grouped by phase offset (4)
-K_FIRST = 10         # each leg's group's first leg in that order (4)
-K_NEUTRAL = 14       # neutral foot x, y (m) (2)
-K_LIFT = 16          # lift h (m)
-K_STROKE = 17        # amplitude limit (m)
-K_MAX_STEP = 18      # rate limit x Ts: the most one tick moves (m)
-K_INV_TS = 19        # 1 / Ts
-K_IK = 20            # LegKinematics.ik_constants() (IK_SIZE), named by SCALAR_IK_CONSTANTS
+K_FREQUENCY = 0  # gait frequency f (Hz)
+K_TS = 1  # control period Ts (s)
+K_OFFSET = 2  # each leg's phase offset (4)
+K_ORDER = 6  # the legs (0-based) in evaluation order, grouped by phase offset (4)
+K_FIRST = 10  # each leg's group's first leg in that order (4)
+K_NEUTRAL = 14  # neutral foot x, y (m) (2)
+K_LIFT = 16  # lift h (m)
+K_STROKE = 17  # amplitude limit (m)
+K_MAX_STEP = 18  # rate limit x Ts: the most one tick moves (m)
+K_INV_TS = 19  # 1 / Ts
+K_IK = 20  # LegKinematics.ik_constants() (IK_SIZE), named by SCALAR_IK_CONSTANTS
 IK_SIZE = len(SCALAR_IK_CONSTANTS)
 K_TRAJECTORY = K_IK + IK_SIZE  # the trajectory's constants (T_SIZE)
 K_SIZE = K_TRAJECTORY + T_SIZE
 
 
 # out offsets
-O_PHASES = 0         # (4,) leg phases at t + Ts
-O_XS = 4             # (4,) foot target x (m)
-O_YS = 8             # (4,) foot target y (m)
-O_TARGETS = 12       # (8,) IK displacements before limiting (m)
-O_RATES = 20         # (8,) limited rates (m/s)
-O_COMMANDED = 28     # (8,) current + limited rate x Ts (m)
+O_PHASES = 0  # (4,) leg phases at t + Ts
+O_XS = 4  # (4,) foot target x (m)
+O_YS = 8  # (4,) foot target y (m)
+O_TARGETS = 12  # (8,) IK displacements before limiting (m)
+O_RATES = 20  # (8,) limited rates (m/s)
+O_COMMANDED = 28  # (8,) current + limited rate x Ts (m)
 OUT_SIZE = 36
 
 
@@ -92,8 +92,19 @@ def groups(offsets) -> tuple[tuple[int, ...], tuple[int, ...]]:
     return order, first
 
 
-def pack(frequency_hz, ts, offsets, neutral_x, neutral_y, lift, stroke, max_step, inv_ts,
-         trajectory_constants, ik_constants) -> np.ndarray:
+def pack(
+    frequency_hz,
+    ts,
+    offsets,
+    neutral_x,
+    neutral_y,
+    lift,
+    stroke,
+    max_step,
+    inv_ts,
+    trajectory_constants,
+    ik_constants,
+) -> np.ndarray:
     """The constants array `k` (K_SIZE,) as float64: the gait (frequency, four legs' phase
     offsets), Ts, the foot's neutral point and lift, the limits (stroke, rate limit x Ts, 1 / Ts),
     the trajectory's constants (`UnitTrajectory.constants`) and the leg's IK constants."""
@@ -104,13 +115,13 @@ def pack(frequency_hz, ts, offsets, neutral_x, neutral_y, lift, stroke, max_step
     order, first = groups(offsets)
     k = np.zeros(K_SIZE)
     k[K_FREQUENCY], k[K_TS] = frequency_hz, ts
-    k[K_OFFSET:K_OFFSET + 4] = offsets
-    k[K_ORDER:K_ORDER + 4] = order
-    k[K_FIRST:K_FIRST + 4] = first
+    k[K_OFFSET : K_OFFSET + 4] = offsets
+    k[K_ORDER : K_ORDER + 4] = order
+    k[K_FIRST : K_FIRST + 4] = first
     k[K_NEUTRAL], k[K_NEUTRAL + 1], k[K_LIFT] = neutral_x, neutral_y, lift
     k[K_STROKE], k[K_MAX_STEP], k[K_INV_TS] = stroke, max_step, inv_ts
-    k[K_IK:K_IK + IK_SIZE] = ik_constants
-    k[K_TRAJECTORY:K_TRAJECTORY + T_SIZE] = trajectory_constants
+    k[K_IK : K_IK + IK_SIZE] = ik_constants
+    k[K_TRAJECTORY : K_TRAJECTORY + T_SIZE] = trajectory_constants
     return k
 
 
@@ -214,7 +225,7 @@ def foot_points(t, steps, k, out):
     phase = fx = y = 0.0
     for j in range(4):
         i = int(k[K_ORDER + j])
-        if int(k[K_FIRST + i]) == i:   # a group's first leg: its phase and shape
+        if int(k[K_FIRST + i]) == i:  # a group's first leg: its phase and shape
             phase = (base + k[K_OFFSET + i]) % 1.0
             fx, fy = unit_shape(phase, 0, k, K_TRAJECTORY)
             y = ny + lift * fy
@@ -233,10 +244,11 @@ def tick(t_s, steps, current, k, out):
         i = int(k[K_ORDER + j])
         first = int(k[K_FIRST + i])
         x = out[O_XS + i]
-        if first != i and x == out[O_XS + first]:   # the group's memo: an equal point,
-            out[O_TARGETS + 2 * i] = out[O_TARGETS + 2 * first]           # the same
-            out[O_TARGETS + 2 * i + 1] = out[O_TARGETS + 2 * first + 1]   # displacements
+        if first != i and x == out[O_XS + first]:  # the group's memo: an equal point,
+            out[O_TARGETS + 2 * i] = out[O_TARGETS + 2 * first]  # the same
+            out[O_TARGETS + 2 * i + 1] = out[O_TARGETS + 2 * first + 1]  # displacements
         elif not _ik(x, out[O_YS + i], k, out, O_TARGETS + 2 * i):
             return -1 - i, 0
-    return limit_rates(out, O_TARGETS, current, k[K_STROKE], k[K_MAX_STEP], k[K_INV_TS], out,
-                       O_RATES, O_COMMANDED)
+    return limit_rates(
+        out, O_TARGETS, current, k[K_STROKE], k[K_MAX_STEP], k[K_INV_TS], out, O_RATES, O_COMMANDED
+    )

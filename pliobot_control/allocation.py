@@ -13,16 +13,18 @@ def clamp_step(step_m: float, max_step_m: float) -> float:
     return max_step_m if step_m > max_step_m else (-max_step_m if step_m < -max_step_m else step_m)
 
 
-def allocate_sides(left_step_m: float, right_step_m: float,
-                   max_step_m: float) -> tuple[float, float, float, float]:
+def allocate_sides(
+    left_step_m: float, right_step_m: float, max_step_m: float
+) -> tuple[float, float, float, float]:
     """Open-loop form: (S1, S2, S3, S4) from the left and right step lengths, clamped."""
     right = clamp_step(right_step_m, max_step_m)
     left = clamp_step(left_step_m, max_step_m)
     return (right, right, left, left)
 
 
-def allocate(u_m: float, base_step_m: float,
-             max_step_m: float) -> tuple[float, float, float, float]:
+def allocate(
+    u_m: float, base_step_m: float, max_step_m: float
+) -> tuple[float, float, float, float]:
     """Eq. 48: (S1, S2, S3, S4) for the PID output u and base step S0."""
     return allocate_sides(base_step_m - u_m, base_step_m + u_m, max_step_m)
 

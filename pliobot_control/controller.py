@@ -27,18 +27,10 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Iterable, Sequence
 from pathlib import Path
-from typing import Iterable, Sequence
 
 import numpy as np
-
-from pliobot_msgs_py.params import (
-    ParameterError, config_files, declared_in, from_params, load, load_params, param,
-    require_positive, require_range,
-)
-from pliobot_msgs_py.timing import TimingParams
-from pliobot_sim.model import piezo
-from pliobot_msgs_py.compiled import entry_point
 
 from pliobot_control import _tick_kernel as tk
 from pliobot_control.allocation import allocate, allocate_sides, saturating_control_m
@@ -46,6 +38,20 @@ from pliobot_control.driving import DrivingSignals
 from pliobot_control.gait import GAIT_OFFSETS, Gait
 from pliobot_control.pid import PID, yaw_error_deg
 from pliobot_control.trajectory import KINDS, UnitTrajectory, foot_offset, swing_instants
+from pliobot_msgs_py.compiled import entry_point
+from pliobot_msgs_py.params import (
+    ParameterError,
+    config_files,
+    declared_in,
+    from_params,
+    load,
+    load_params,
+    param,
+    require_positive,
+    require_range,
+)
+from pliobot_msgs_py.timing import TimingParams
+from pliobot_sim.model import piezo
 
 GAIN_PROFILES = ("straight", "steering")
 """Gain sets in config/controller.yaml: `controller` holds the paper's straight-line / square /
@@ -62,29 +68,53 @@ class ControllerConfig:
     `LocomotionController` computes when it is built, checking `frequency_hz` against the period.
     """
 
-    frequency_hz: float = param("The gait frequency f: gait cycles per second, at most one cycle "
-                                "every two control periods.", 0.0, low_open=True)
-    gait: str = param("The gait: which legs swing together (pace: same side; trot: diagonal).",
-                      choices=tuple(GAIT_OFFSETS))
+    frequency_hz: float = param(
+        "The gait frequency f: gait cycles per second, at most one cycle "
+        "every two control periods.",
+        0.0,
+        low_open=True,
+    )
+    gait: str = param(
+        "The gait: which legs swing together (pace: same side; trot: diagonal).",
+        choices=tuple(GAIT_OFFSETS),
+    )
     trajectory: str = param("The foot trajectory's blend (Eqs. 44-46).", choices=KINDS)
-    base_step_m: float = param("The base step S0 (Eq. 48): every leg's step at zero yaw error.",
-                               -0.01, 0.01)
-    max_step_m: float = param("The step limit Smax (Eq. 48): no leg's step exceeds it in size.",
-                              0.0, 0.01, low_open=True)
+    base_step_m: float = param(
+        "The base step S0 (Eq. 48): every leg's step at zero yaw error.", -0.01, 0.01
+    )
+    max_step_m: float = param(
+        "The step limit Smax (Eq. 48): no leg's step exceeds it in size.", 0.0, 0.01, low_open=True
+    )
     lift_m: float = param("The foot's lift height h in swing.", 0.0, 0.005)
-    retraction_ratio: float = param("The retraction S1 / S: how far the swing foot draws back "
-                                    "first, per unit step.", 0.0, 1.0)
-    swing_fraction: float = param("The swing time tf / T: the share of the gait cycle a foot is "
-                                  "in the air.", 0.0, 1.0, low_open=True, high_open=True)
+    retraction_ratio: float = param(
+        "The retraction S1 / S: how far the swing foot draws back first, per unit step.", 0.0, 1.0
+    )
+    swing_fraction: float = param(
+        "The swing time tf / T: the share of the gait cycle a foot is in the air.",
+        0.0,
+        1.0,
+        low_open=True,
+        high_open=True,
+    )
     kp_m_per_deg: float = param("The yaw PID's proportional gain Kp (Eq. 47).", 0.0, 1.0)
     ki_m_per_deg_s: float = param("The yaw PID's integral gain Ki (Eq. 47).", 0.0, 1.0)
     kd_m_s_per_deg: float = param("The yaw PID's derivative gain Kd (Eq. 47).", 0.0, 1.0)
-    rate_limit_m_per_s: float = param("The largest actuator rate the controller commands.",
-                                      0.0, 10.0, low_open=True)
-    stroke_fraction: float = param("The share of the piezo's free stroke that the amplitude "
-                                   "limit lets each actuator use.", 0.0, 1.0, low_open=True)
-    turn_efficiency: float = param("The turn efficiency eta: Eq. 48 allocates u / eta, for a robot "
-                                   "turning at eta of Eq. 39's yaw rate.", 0.0, 1.0, low_open=True)
+    rate_limit_m_per_s: float = param(
+        "The largest actuator rate the controller commands.", 0.0, 10.0, low_open=True
+    )
+    stroke_fraction: float = param(
+        "The share of the piezo's free stroke that the amplitude limit lets each actuator use.",
+        0.0,
+        1.0,
+        low_open=True,
+    )
+    turn_efficiency: float = param(
+        "The turn efficiency eta: Eq. 48 allocates u / eta, for a robot "
+        "turning at eta of Eq. 39's yaw rate.",
+        0.0,
+        1.0,
+        low_open=True,
+    )
 
     def __post_init__(self):
         require_range("base_step_m", self.base_step_m, -self.max_step_m, self.max_step_m)
@@ -95,7 +125,7 @@ class ControllerConfig:
         neither side's clamped step changes (Eq. 48), so it follows the base step."""
         return saturating_control_m(self.base_step_m, self.max_step_m)
 
-    def amplitude_limit_m(self, plant: "PlantLimits") -> float:
+    def amplitude_limit_m(self, plant: PlantLimits) -> float:
         """|P| per actuator that the driving signals allow on `plant`: `stroke_fraction` of the
         plant's free stroke (its piezo's at the maximum field, pliobot_sim.model.piezo)."""
         return self.stroke_fraction * plant.free_stroke_m
@@ -103,12 +133,18 @@ class ControllerConfig:
     def check_frequency(self, control_period_s: float) -> None:
         """ParameterError naming `controller.frequency_hz` unless a gait cycle spans at least two
         control periods Ts (f <= 1 / (2 Ts))."""
-        require_range("controller.frequency_hz", self.frequency_hz, 0.0,
-                      max_frequency_hz(control_period_s), low_open=True)
+        require_range(
+            "controller.frequency_hz",
+            self.frequency_hz,
+            0.0,
+            max_frequency_hz(control_period_s),
+            low_open=True,
+        )
 
     @classmethod
-    def from_config(cls, paths: Iterable[Path | str] | None = None, gains: str = "straight",
-                    **overrides) -> "ControllerConfig":
+    def from_config(
+        cls, paths: Iterable[Path | str] | None = None, gains: str = "straight", **overrides
+    ) -> ControllerConfig:
         """Load config/controller.yaml (or `paths`, later files winning), choose a gain profile,
         then apply keyword overrides (scenario values)."""
         if gains not in GAIN_PROFILES:
@@ -142,12 +178,12 @@ class PlantLimits:
         require_positive("free_stroke_m", self.free_stroke_m)
 
     @classmethod
-    def of(cls, timing: TimingParams, piezo_params: piezo.PiezoParams) -> "PlantLimits":
+    def of(cls, timing: TimingParams, piezo_params: piezo.PiezoParams) -> PlantLimits:
         """The limits of the plant whose timing and piezo are these (a run's SimConfig's)."""
         return cls(float(timing.control_period_s), float(piezo.free_stroke_m(piezo_params)))
 
     @classmethod
-    def from_config(cls) -> "PlantLimits":
+    def from_config(cls) -> PlantLimits:
         """The limits of the plant of config/timing.yaml and config/piezo.yaml as they are now."""
         return cls.of(load(TimingParams), load(piezo.PiezoParams))
 
@@ -164,7 +200,7 @@ class TurnAllocation:
     max_step_m: float
 
     @classmethod
-    def of(cls, config: ControllerConfig) -> "TurnAllocation":
+    def of(cls, config: ControllerConfig) -> TurnAllocation:
         return cls(config.turn_efficiency, config.max_control_m, config.max_step_m)
 
     @property
@@ -182,15 +218,15 @@ class TickRecord:
     """One tick's internals, for logging (tuples of floats; shapes noted)."""
 
     t_s: float
-    yaw_error_deg: float               # nan in open loop
-    u_m: float                         # PID output (nan in open loop)
-    steps_m: tuple                     # (4,) S1..S4
-    phases: tuple                      # (4,) leg phases at t + Ts
-    feet_m: tuple                      # (4, 2) foot targets (x, y), leg frame
-    actuator_targets_m: tuple          # (8,) IK displacements before limiting
-    commanded_m: tuple                 # (8,) positions the limited rates reach at t + Ts
-    amplitude_limited: int             # actuators clamped to the stroke this tick
-    rate_limited: int                  # actuators clamped to the max rate this tick
+    yaw_error_deg: float  # nan in open loop
+    u_m: float  # PID output (nan in open loop)
+    steps_m: tuple  # (4,) S1..S4
+    phases: tuple  # (4,) leg phases at t + Ts
+    feet_m: tuple  # (4, 2) foot targets (x, y), leg frame
+    actuator_targets_m: tuple  # (8,) IK displacements before limiting
+    commanded_m: tuple  # (8,) positions the limited rates reach at t + Ts
+    amplitude_limited: int  # actuators clamped to the stroke this tick
+    rate_limited: int  # actuators clamped to the max rate this tick
     pid_saturated: bool
 
 
@@ -203,21 +239,30 @@ class LocomotionController:
         when `config.frequency_hz` is too high for the period or the trajectory leaves the reach."""
         config.check_frequency(plant.control_period_s)
         if leg.stroke_limit_m != plant.free_stroke_m:
-            raise ParameterError(f"the legs' stroke limit {leg.stroke_limit_m!r} m is not the "
-                                 f"plant's free stroke {plant.free_stroke_m!r} m: build both "
-                                 "from the run's piezo")
+            raise ParameterError(
+                f"the legs' stroke limit {leg.stroke_limit_m!r} m is not the "
+                f"plant's free stroke {plant.free_stroke_m!r} m: build both "
+                "from the run's piezo"
+            )
         self.config = config
         self.leg = leg
         self.plant = plant
         self.control_period_s = plant.control_period_s
         self.gait = Gait(config.gait, config.frequency_hz)
-        self.trajectory = UnitTrajectory(config.trajectory, config.retraction_ratio,
-                                         config.swing_fraction)
+        self.trajectory = UnitTrajectory(
+            config.trajectory, config.retraction_ratio, config.swing_fraction
+        )
         self.allocation = TurnAllocation.of(config)
-        self.pid = PID(config.kp_m_per_deg, config.ki_m_per_deg_s, config.kd_m_s_per_deg,
-                       self.control_period_s, self.allocation.max_u_m)
-        self.driving = DrivingSignals(leg, self.control_period_s, config.amplitude_limit_m(plant),
-                                      config.rate_limit_m_per_s)
+        self.pid = PID(
+            config.kp_m_per_deg,
+            config.ki_m_per_deg_s,
+            config.kd_m_s_per_deg,
+            self.control_period_s,
+            self.allocation.max_u_m,
+        )
+        self.driving = DrivingSignals(
+            leg, self.control_period_s, config.amplitude_limit_m(plant), config.rate_limit_m_per_s
+        )
         neutral = np.asarray(leg.neutral_foot_m, dtype=float)
         self._neutral_x = float(neutral[0])
         self._neutral_y = float(neutral[1])
@@ -226,15 +271,25 @@ class LocomotionController:
         self._commanded = list(self.neutral_actuators_m)
         self._record = None
         self._check_reach()
-        self._constants = tk.pack(self.gait.frequency_hz, float(self.control_period_s),
-                                  self.gait.offsets, self._neutral_x, self._neutral_y,
-                                  float(config.lift_m), self.driving.amplitude_limit_m,
-                                  self.driving.max_step_m, self.driving.inv_ts,
-                                  self.trajectory.constants, leg.ik_constants())
-        self._kernel = entry_point(tk.tick, 0.0, (0.0,) * 4, (0.0,) * 8, self._constants,
-                                   np.empty(tk.OUT_SIZE))
-        self._feet = entry_point(tk.foot_points, 0.0, (0.0,) * 4, self._constants,
-                                 np.empty(tk.OUT_SIZE))
+        self._constants = tk.pack(
+            self.gait.frequency_hz,
+            float(self.control_period_s),
+            self.gait.offsets,
+            self._neutral_x,
+            self._neutral_y,
+            float(config.lift_m),
+            self.driving.amplitude_limit_m,
+            self.driving.max_step_m,
+            self.driving.inv_ts,
+            self.trajectory.constants,
+            leg.ik_constants(),
+        )
+        self._kernel = entry_point(
+            tk.tick, 0.0, (0.0,) * 4, (0.0,) * 8, self._constants, np.empty(tk.OUT_SIZE)
+        )
+        self._feet = entry_point(
+            tk.foot_points, 0.0, (0.0,) * 4, self._constants, np.empty(tk.OUT_SIZE)
+        )
         self.reset()
 
     def _check_reach(self) -> None:
@@ -244,15 +299,17 @@ class LocomotionController:
         # a dense grid plus t1, tw, t2, tf exactly, where the path has its extremes
         phase = np.union1d(np.arange(256) / 256.0, swing_instants(c.swing_fraction))
         for step in (c.max_step_m, -c.max_step_m):
-            dx, dy = foot_offset(phase, step, c.trajectory, c.lift_m, c.retraction_ratio,
-                                 c.swing_fraction)
+            dx, dy = foot_offset(
+                phase, step, c.trajectory, c.lift_m, c.retraction_ratio, c.swing_fraction
+            )
             try:
                 self.leg.actuators_from_foot(self._neutral_x + dx, self._neutral_y + dy)
             except ValueError as error:
                 raise ParameterError(
                     f"parameters 'max_step_m' = {c.max_step_m!r}, 'lift_m' = {c.lift_m!r}, "
                     f"'retraction_ratio' = {c.retraction_ratio!r} put the foot out of the leg's "
-                    f"reach: {error}") from None
+                    f"reach: {error}"
+                ) from None
 
     def reset(self, t_s: float = 0.0, actuator_positions_m: Sequence[float] | None = None) -> None:
         """Clear the PID; take the actuators to be at `actuator_positions_m` (8,), or, if None,
@@ -271,20 +328,34 @@ class LocomotionController:
             return record
         t_s, error, u, steps, out, n_amp, n_rate, saturated = record
         values = out.tolist()
-        xs, ys = values[tk.O_XS:tk.O_XS + 4], values[tk.O_YS:tk.O_YS + 4]
+        xs, ys = values[tk.O_XS : tk.O_XS + 4], values[tk.O_YS : tk.O_YS + 4]
         self._record = record = TickRecord(
-            t_s, error, u, steps, tuple(values[tk.O_PHASES:tk.O_PHASES + 4]), tuple(zip(xs, ys)),
-            tuple(values[tk.O_TARGETS:tk.O_TARGETS + 8]),
-            tuple(values[tk.O_COMMANDED:tk.O_COMMANDED + 8]), n_amp, n_rate, saturated)
+            t_s,
+            error,
+            u,
+            steps,
+            tuple(values[tk.O_PHASES : tk.O_PHASES + 4]),
+            tuple(zip(xs, ys)),
+            tuple(values[tk.O_TARGETS : tk.O_TARGETS + 8]),
+            tuple(values[tk.O_COMMANDED : tk.O_COMMANDED + 8]),
+            n_amp,
+            n_rate,
+            saturated,
+        )
         return record
 
     @last.setter
     def last(self, record: TickRecord | None) -> None:
         self._record = record
 
-    def update(self, t_s: float, yaw_rad: float, yaw_setpoint_rad: float,
-               actuator_positions_m: Sequence[float] | None = None,
-               base_step_m: float | None = None) -> np.ndarray:
+    def update(
+        self,
+        t_s: float,
+        yaw_rad: float,
+        yaw_setpoint_rad: float,
+        actuator_positions_m: Sequence[float] | None = None,
+        base_step_m: float | None = None,
+    ) -> np.ndarray:
         """Closed loop: yaw (rad, measured at t_s) and setpoint -> (8,) rates (m/s).
 
         `base_step_m` replaces S0 for this tick (path guidance slows down near the end).
@@ -293,11 +364,17 @@ class LocomotionController:
         pid = self.pid
         u = pid.update(error)
         steps = self.allocation.steps(
-            u, self.config.base_step_m if base_step_m is None else base_step_m)
+            u, self.config.base_step_m if base_step_m is None else base_step_m
+        )
         return self._drive(t_s, steps, actuator_positions_m, error, u, pid.saturated)
 
-    def update_open_loop(self, t_s: float, left_step_m: float, right_step_m: float,
-                         actuator_positions_m: Sequence[float] | None = None) -> np.ndarray:
+    def update_open_loop(
+        self,
+        t_s: float,
+        left_step_m: float,
+        right_step_m: float,
+        actuator_positions_m: Sequence[float] | None = None,
+    ) -> np.ndarray:
         """Open loop: left (legs 3, 4) and right (legs 1, 2) step amplitudes -> (8,) rates."""
         steps = allocate_sides(left_step_m, right_step_m, self.config.max_step_m)
         return self._drive(t_s, steps, actuator_positions_m, math.nan, math.nan, False)
@@ -311,8 +388,9 @@ class LocomotionController:
         self.pid.error_sum, self.pid.error_prev, self.pid._first = error_sum, error_prev, first
         self._commanded = commanded
 
-    def hold_neutral(self, t_s: float, actuator_positions_m: Sequence[float] | None = None
-                     ) -> np.ndarray:
+    def hold_neutral(
+        self, t_s: float, actuator_positions_m: Sequence[float] | None = None
+    ) -> np.ndarray:
         """Rates that bring the actuators back to the neutral stance (rate-limited), then hold."""
         current = self._positions(actuator_positions_m, self._commanded)
         rates, commanded, n_amp, n_rate = self.driving.limit(self.neutral_actuators_m, current)
@@ -326,8 +404,11 @@ class LocomotionController:
         out = np.empty(tk.OUT_SIZE)
         self._feet(float(t_s), tuple(float(s) for s in steps_m), self._constants, out)
         values = out.tolist()
-        return (tuple(values[tk.O_PHASES:tk.O_PHASES + 4]), values[tk.O_XS:tk.O_XS + 4],
-                values[tk.O_YS:tk.O_YS + 4])
+        return (
+            tuple(values[tk.O_PHASES : tk.O_PHASES + 4]),
+            values[tk.O_XS : tk.O_XS + 4],
+            values[tk.O_YS : tk.O_YS + 4],
+        )
 
     def _drive(self, t_s, steps, actuator_positions_m, error, u, saturated) -> np.ndarray:
         if actuator_positions_m is None:
@@ -338,24 +419,30 @@ class LocomotionController:
         n_amp, n_rate = self._kernel(t_s, steps, tuple(current), self._constants, out)
         if n_amp < 0:
             self._out_of_reach(-1 - n_amp, out)
-        self._commanded = out[tk.O_COMMANDED:tk.O_COMMANDED + 8].tolist()
+        self._commanded = out[tk.O_COMMANDED : tk.O_COMMANDED + 8].tolist()
         self.t_s = t_s
         self._record = (t_s, error, u, steps, out, n_amp, n_rate, saturated)
-        return out[tk.O_RATES:tk.O_RATES + 8].copy()
+        return out[tk.O_RATES : tk.O_RATES + 8].copy()
 
     def _out_of_reach(self, leg_index: int, out: np.ndarray) -> None:
         """Raise the ValueError naming leg `leg_index`'s foot point, which the kernel found out
         of reach: the leg's own IK raises it."""
         x, y = float(out[tk.O_XS + leg_index]), float(out[tk.O_YS + leg_index])
         self.leg.actuators_from_foot(x, y)
-        raise ValueError(f"foot point (x, y) = ({x!r}, {y!r}) m of leg {leg_index + 1} is out "
-                         f"of the tick kernel's reach")
+        raise ValueError(
+            f"foot point (x, y) = ({x!r}, {y!r}) m of leg {leg_index + 1} is out "
+            f"of the tick kernel's reach"
+        )
 
     @staticmethod
     def _positions(positions, default) -> list[float]:
         if positions is None:
             return list(default)
-        if positions.__class__ is np.ndarray and positions.dtype.kind == "f" and positions.ndim == 1:
+        if (
+            positions.__class__ is np.ndarray
+            and positions.dtype.kind == "f"
+            and positions.ndim == 1
+        ):
             values = positions.tolist()  # the same floats as float(p) for each p, at once
         else:
             values = [float(p) for p in positions]

@@ -33,29 +33,40 @@ import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.serialization import deserialize_message
 
-from pliobot_msgs_py.ros import contract
-from pliobot_msgs_py.cdr import JointStateCdr, Vector3StampedCdr, all_finite
-from pliobot_msgs_py.ros.convert import (
-    ContractError, checked_yaw_setpoint, joint_state_to_array, yaw_setpoint_from_message,
-)
-from pliobot_msgs_py.ros.diagnostics import ERROR, OK, WARN
-from pliobot_msgs_py.params import declared_in, defaults, from_params, param, specs
-from pliobot_msgs_py.limits import MAX_PATH_POSES
-from pliobot_msgs_py.cdr import (
-    cdr_joint_state, cdr_odometry_pose, cdr_path_pose_count, cdr_vector3_stamped,
-)
-from pliobot_msgs_py.ros.graph_node import GraphNode
-from pliobot_msgs_py.ros.readiness import when_matched
-from pliobot_msgs_py.ros.ros_params import declare_from_defaults, parameter_values, validate_changes_with
-from pliobot_msgs_py.ros.node_main import NodeHelp, destroyed_if_init_fails, run_node
-from pliobot_msgs_py.ros.senders import raw_publish
-from pliobot_msgs_py.ros.sim_time import StampClock
-from pliobot_msgs_py.timing import TimingParams
-
 from pliobot_control.controller import ControllerConfig, LocomotionController, PlantLimits
 from pliobot_control.dispatch import Measurement, Setpoint, command
 from pliobot_control.guidance import GuidanceConfig, PathGuidance
 from pliobot_control.stamp_join import ODOM, SETPOINT, STATE, StampJoin
+from pliobot_msgs_py.cdr import (
+    JointStateCdr,
+    Vector3StampedCdr,
+    all_finite,
+    cdr_joint_state,
+    cdr_odometry_pose,
+    cdr_path_pose_count,
+    cdr_vector3_stamped,
+)
+from pliobot_msgs_py.limits import MAX_PATH_POSES
+from pliobot_msgs_py.params import declared_in, defaults, from_params, param, specs
+from pliobot_msgs_py.ros import contract
+from pliobot_msgs_py.ros.convert import (
+    ContractError,
+    checked_yaw_setpoint,
+    joint_state_to_array,
+    yaw_setpoint_from_message,
+)
+from pliobot_msgs_py.ros.diagnostics import ERROR, OK, WARN
+from pliobot_msgs_py.ros.graph_node import GraphNode
+from pliobot_msgs_py.ros.node_main import NodeHelp, destroyed_if_init_fails, run_node
+from pliobot_msgs_py.ros.readiness import when_matched
+from pliobot_msgs_py.ros.ros_params import (
+    declare_from_defaults,
+    parameter_values,
+    validate_changes_with,
+)
+from pliobot_msgs_py.ros.senders import raw_publish
+from pliobot_msgs_py.ros.sim_time import StampClock
+from pliobot_msgs_py.timing import TimingParams
 from pliobot_sim.model.kinematics import LegGeometry, LegKinematics, stroke_limit_of
 from pliobot_sim.model.piezo import PiezoParams
 
@@ -71,27 +82,52 @@ As deep as the topics' queues: more pending inputs than that cannot be held anyw
 class ControllerNodeConfig:
     """Node-level parameters (config/nodes.yaml, `pliobot_controller.node`)."""
 
-    mode: str = param("What the node follows: the mission's yaw setpoint, open-loop steps, or a "
-                      "path.", choices=CONTROL_MODES)
-    left_step_m: float = param("Open loop: the step amplitude of the left legs 3 and 4.", -0.01, 0.01)
-    right_step_m: float = param("Open loop: the step amplitude of the right legs 1 and 2.",
-                                -0.01, 0.01)
-    pair_setpoints: bool = param("Answer each tick with the mission's setpoint stamped for that "
-                                 "tick, waiting for it (deterministic); off: the latest.")
-    setpoint_timeout_s: float = param("The wall time a tick may wait for its setpoint before the "
-                                      "wait is reported (it still waits).", 0.0, 3600.0,
-                                      low_open=True)
-    state_timeout_s: float = param("The wall time without a state after which the silence is "
-                                   "reported.", 0.0, 3600.0, low_open=True)
-    initial_yaw_setpoint_rad: float = param("Unpaired: the yaw setpoint used until the mission's "
-                                            "first arrives.", -math.pi, math.pi)
+    mode: str = param(
+        "What the node follows: the mission's yaw setpoint, open-loop steps, or a path.",
+        choices=CONTROL_MODES,
+    )
+    left_step_m: float = param(
+        "Open loop: the step amplitude of the left legs 3 and 4.", -0.01, 0.01
+    )
+    right_step_m: float = param(
+        "Open loop: the step amplitude of the right legs 1 and 2.", -0.01, 0.01
+    )
+    pair_setpoints: bool = param(
+        "Answer each tick with the mission's setpoint stamped for that "
+        "tick, waiting for it (deterministic); off: the latest."
+    )
+    setpoint_timeout_s: float = param(
+        "The wall time a tick may wait for its setpoint before the "
+        "wait is reported (it still waits).",
+        0.0,
+        3600.0,
+        low_open=True,
+    )
+    state_timeout_s: float = param(
+        "The wall time without a state after which the silence is reported.",
+        0.0,
+        3600.0,
+        low_open=True,
+    )
+    initial_yaw_setpoint_rad: float = param(
+        "Unpaired: the yaw setpoint used until the mission's first arrives.", -math.pi, math.pi
+    )
     closed_path: bool = param("Path mode: the last waypoint connects back to the first.")
-    min_rates_subscribers: int = param("Subscribe to the state once the rates publisher has this "
-                                       "many readers (sim, recorder).", 0, 100)
+    min_rates_subscribers: int = param(
+        "Subscribe to the state once the rates publisher has this many readers (sim, recorder).",
+        0,
+        100,
+    )
 
 
-SCHEMAS = ((ControllerConfig, "controller"), (GuidanceConfig, "guidance"), (LegGeometry, "leg"),
-           (PiezoParams, "piezo"), (TimingParams, "timing"), (ControllerNodeConfig, "node"))
+SCHEMAS = (
+    (ControllerConfig, "controller"),
+    (GuidanceConfig, "guidance"),
+    (LegGeometry, "leg"),
+    (PiezoParams, "piezo"),
+    (TimingParams, "timing"),
+    (ControllerNodeConfig, "node"),
+)
 """The node's parameters: each declared class and the prefix of its parameters. The robot's
 (`leg.*`, `piezo.*`, `timing.*`) are the sim's, which the runner sets from the same run: the
 legs' kinematics, the amplitude limit (a share of the piezo's free stroke) and the control
@@ -112,8 +148,7 @@ def parameter_specs() -> dict:
 
 
 def _part(params: dict, cls, prefix: str):
-    return from_params(cls, {k: v for k, v in params.items() if k.startswith(prefix + ".")},
-                       prefix)
+    return from_params(cls, {k: v for k, v in params.items() if k.startswith(prefix + ".")}, prefix)
 
 
 def robot_configs(params: dict) -> tuple[LegKinematics, PlantLimits]:
@@ -129,8 +164,11 @@ def build_configs(params: dict) -> tuple[ControllerNodeConfig, ControllerConfig,
     (the gait frequency against the control period of `timing.*`)."""
     controller = _part(params, ControllerConfig, "controller")
     controller.check_frequency(_part(params, TimingParams, "timing").control_period_s)
-    return (_part(params, ControllerNodeConfig, "node"), controller,
-            _part(params, GuidanceConfig, "guidance"))
+    return (
+        _part(params, ControllerNodeConfig, "node"),
+        controller,
+        _part(params, GuidanceConfig, "guidance"),
+    )
 
 
 @destroyed_if_init_fails
@@ -139,8 +177,9 @@ class ControllerNode(GraphNode):
 
     def __init__(self, **node_kwargs):
         super().__init__(NODE_NAME, **node_kwargs)
-        declare_from_defaults(self, default_parameters(), parameter_specs(),
-                              read_only=("node",) + ROBOT_PREFIXES)
+        declare_from_defaults(
+            self, default_parameters(), parameter_specs(), read_only=("node",) + ROBOT_PREFIXES
+        )
         params = parameter_values(self)
         self.node_config, controller_config, self.guidance_config = build_configs(params)
         self.leg, self.plant = robot_configs(params)
@@ -148,7 +187,7 @@ class ControllerNode(GraphNode):
         self._pending_config: ControllerConfig | None = None
         validate_changes_with(self, build_configs, self._accept_config)
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
-        self.sim_time = StampClock(self)     # the node's clock: the stamps of its sim's odometry
+        self.sim_time = StampClock(self)  # the node's clock: the stamps of its sim's odometry
         self.ts_ns = round(self.plant.control_period_s * 1_000_000_000)
 
         # Inputs waiting for their tick, by stamp (ns); each bounded by WINDOW_TICKS.
@@ -156,19 +195,21 @@ class ControllerNode(GraphNode):
         self._setpoint_latest = (-1, self.node_config.initial_yaw_setpoint_rad)  # unpaired mode
         self._ticks_answered = 0
         self._last_state_wall = None
-        self._waiting = None            # [stamp, since, reported] while a tick awaits its setpoint
+        self._waiting = None  # [stamp, since, reported] while a tick awaits its setpoint
         self.guidance: PathGuidance | None = None
         self.guidance_output = None
-        self._inputs = {}               # topic name -> its IdentifiedSubscription
+        self._inputs = {}  # topic name -> its IdentifiedSubscription
 
         # Fixed layouts (pliobot_msgs_py.cdr): the rates sent, the sim's states and the
         # mission's setpoints as they are sent.
         self._rates_cdr = JointStateCdr(contract.ACTUATOR_NAMES, ("velocity",))
         self._states_layout = JointStateCdr(contract.ACTUATOR_NAMES)
         self._setpoint_layout = Vector3StampedCdr(contract.WORLD_FRAME)
-        self._rates_pub = self.create_publisher(contract.ACTUATOR_RATES.msg_type,
-                                                contract.ACTUATOR_RATES.name,
-                                                contract.ACTUATOR_RATES.qos)
+        self._rates_pub = self.create_publisher(
+            contract.ACTUATOR_RATES.msg_type,
+            contract.ACTUATOR_RATES.name,
+            contract.ACTUATOR_RATES.qos,
+        )
         self._send_rates = raw_publish(self._rates_pub)
         # The sim starts when it sees these state subscriptions, so they wait for the rates'
         # readers (sim, recorder; pliobot_msgs_py.ros.readiness) and, in path mode, for a path
@@ -178,12 +219,20 @@ class ControllerNode(GraphNode):
             f"waiting for {self.node_config.min_rates_subscribers} reader(s) of "
             f"{contract.ACTUATOR_RATES.name} ({contract.GRAPH_NODES['sim']}, "
             f"{contract.GRAPH_NODES['recorder']} if recording)"
-            + (f" and the {contract.PATH.name} of {contract.GRAPH_NODES['mission']}"
-               if "path" in self._waiting_for else "")
-            + f", then the state of {contract.GRAPH_NODES['sim']}")
+            + (
+                f" and the {contract.PATH.name} of {contract.GRAPH_NODES['mission']}"
+                if "path" in self._waiting_for
+                else ""
+            )
+            + f", then the state of {contract.GRAPH_NODES['sim']}"
+        )
         self._running_logged = False
-        when_matched(self, self._rates_pub, self.node_config.min_rates_subscribers,
-                     lambda: self._ready("readers"))
+        when_matched(
+            self,
+            self._rates_pub,
+            self.node_config.min_rates_subscribers,
+            lambda: self._ready("readers"),
+        )
         self._subscribe(contract.YAW_SETPOINT, self._on_setpoint_data)
         self._subscribe(contract.PATH, self._on_path_data)
         self.create_timer(0.05, self._on_watchdog, clock=self._wall)
@@ -228,7 +277,7 @@ class ControllerNode(GraphNode):
         finite; any other layout through cdr.cdr_joint_state, checked when answered."""
         fixed = self._states_layout.read(data)
         if fixed is not None:
-            positions = fixed[1][:len(contract.ACTUATOR_NAMES)]
+            positions = fixed[1][: len(contract.ACTUATOR_NAMES)]
             if all_finite(positions):
                 self._on_state(np.array(positions), fixed[0])
                 return
@@ -249,8 +298,10 @@ class ControllerNode(GraphNode):
         self._last_state_wall = time.monotonic()
         if not self._running_logged:
             self._running_logged = True
-            self.get_logger().info(f"running: first state from {contract.GRAPH_NODES['sim']} "
-                                   f"(t = {stamp_ns * 1e-9:.3f} s)")
+            self.get_logger().info(
+                f"running: first state from {contract.GRAPH_NODES['sim']} "
+                f"(t = {stamp_ns * 1e-9:.3f} s)"
+            )
         self._try_answer()
 
     def _ready(self, condition: str) -> None:
@@ -268,12 +319,13 @@ class ControllerNode(GraphNode):
         topic = contract.YAW_SETPOINT.name
         fixed = self._setpoint_layout.read(data)
         try:
-            if fixed is not None:       # the mission's layout: frame `world`
-                stamp_ns, yaw = checked_yaw_setpoint(fixed[0], contract.WORLD_FRAME, *fixed[1:],
-                                                     topic=topic)
+            if fixed is not None:  # the mission's layout: frame `world`
+                stamp_ns, yaw = checked_yaw_setpoint(
+                    fixed[0], contract.WORLD_FRAME, *fixed[1:], topic=topic
+                )
             else:
                 stamp_ns, yaw = checked_yaw_setpoint(*cdr_vector3_stamped(data), topic=topic)
-        except (ValueError, struct.error) as error:   # ContractError, or unreadable bytes
+        except (ValueError, struct.error) as error:  # ContractError, or unreadable bytes
             self._fault("refused", topic, str(error).removeprefix(f"{topic}: "))
             return
         self._take_setpoint(stamp_ns, yaw)
@@ -290,7 +342,7 @@ class ControllerNode(GraphNode):
 
     def _take_setpoint(self, stamp_ns: int, yaw: float) -> None:
         topic = contract.YAW_SETPOINT.name
-        if not self._needs_setpoint():      # unpaired: the latest by stamp
+        if not self._needs_setpoint():  # unpaired: the latest by stamp
             if stamp_ns > self._setpoint_latest[0]:
                 self._setpoint_latest = (stamp_ns, yaw)
             return
@@ -324,15 +376,20 @@ class ControllerNode(GraphNode):
         kept (none yet: the robot holds)."""
         try:
             if msg.header.frame_id != contract.WORLD_FRAME:
-                raise ValueError(f"field 'header.frame_id' is {msg.header.frame_id!r}, "
-                                 f"expected {contract.WORLD_FRAME!r}")
+                raise ValueError(
+                    f"field 'header.frame_id' is {msg.header.frame_id!r}, "
+                    f"expected {contract.WORLD_FRAME!r}"
+                )
             for i, pose in enumerate(msg.poses):
                 if pose.header.frame_id not in ("", contract.WORLD_FRAME):
-                    raise ValueError(f"field 'poses[{i}].header.frame_id' is "
-                                     f"{pose.header.frame_id!r}, expected {contract.WORLD_FRAME!r}")
+                    raise ValueError(
+                        f"field 'poses[{i}].header.frame_id' is "
+                        f"{pose.header.frame_id!r}, expected {contract.WORLD_FRAME!r}"
+                    )
             points = [(p.pose.position.x, p.pose.position.y) for p in msg.poses]
-            guidance = PathGuidance(points, self.guidance_config,
-                                    closed=self.node_config.closed_path)
+            guidance = PathGuidance(
+                points, self.guidance_config, closed=self.node_config.closed_path
+            )
         except ValueError as error:
             self._refuse_path(str(error))
             return
@@ -347,8 +404,9 @@ class ControllerNode(GraphNode):
         """Answer every tick whose inputs are all in (pliobot_control.stamp_join), earliest
         first; then note since when a measured tick waits for its setpoint."""
         while (tick := self.join.pop_ready()) is not None:
-            setpoint = Setpoint.yaw(tick.setpoint, tick.stamp_ns) if self.join.paired \
-                else self._setpoint()
+            setpoint = (
+                Setpoint.yaw(tick.setpoint, tick.stamp_ns) if self.join.paired else self._setpoint()
+            )
             self._answer(tick.stamp_ns, tick.odom, tick.state, setpoint, tick.dropped)
         stamp = self.join.awaiting_setpoint()
         if stamp is not None and (self._waiting is None or self._waiting[0] != stamp):
@@ -357,18 +415,26 @@ class ControllerNode(GraphNode):
     def _answer(self, stamp_ns: int, odom, state, setpoint: Setpoint, dropped: int) -> None:
         if self._waiting is not None:
             if self._waiting[2]:
-                self.report(OK, "the yaw setpoint of the tick came; answered",
-                            stamp_ns=stamp_ns, waited_s=round(time.monotonic() - self._waiting[1], 3))
+                self.report(
+                    OK,
+                    "the yaw setpoint of the tick came; answered",
+                    stamp_ns=stamp_ns,
+                    waited_s=round(time.monotonic() - self._waiting[1], 3),
+                )
             self._waiting = None
-        if dropped:                     # older inputs: never used
+        if dropped:  # older inputs: never used
             self.tally.add("stale", "pending inputs", n=dropped)
         if self._pending_config is not None:
             self._swap_config(self._pending_config)
         try:
-            positions = state if isinstance(state, np.ndarray) else joint_state_to_array(
-                state, "position", topic=contract.ACTUATOR_STATES.name)
-            measurement = Measurement.from_pose(stamp_ns, odom.x, odom.y, odom.orientation,
-                                                positions)
+            positions = (
+                state
+                if isinstance(state, np.ndarray)
+                else joint_state_to_array(state, "position", topic=contract.ACTUATOR_STATES.name)
+            )
+            measurement = Measurement.from_pose(
+                stamp_ns, odom.x, odom.y, odom.orientation, positions
+            )
         except ValueError as error:  # ContractError, or a quaternion with no yaw
             self._fault("refused", contract.ACTUATOR_STATES.name, f"state of the tick: {error}")
             return
@@ -407,18 +473,25 @@ class ControllerNode(GraphNode):
     def _on_watchdog(self) -> None:
         now = time.monotonic()
         waiting = self._waiting
-        if waiting is not None and not waiting[2] and now - waiting[1] > \
-                self.node_config.setpoint_timeout_s:
+        if (
+            waiting is not None
+            and not waiting[2]
+            and now - waiting[1] > self.node_config.setpoint_timeout_s
+        ):
             waiting[2] = True
             self.tally.add("timeouts", contract.YAW_SETPOINT.name)
-            self.report(WARN, "waiting for the yaw setpoint of the tick from "
-                        f"{contract.GRAPH_NODES['mission']}", stamp_ns=waiting[0],
-                        waited_s=round(now - waiting[1], 3))
-        if self._last_state_wall is not None and \
-                now - self._last_state_wall > self.node_config.state_timeout_s:
+            self.report(
+                WARN,
+                f"waiting for the yaw setpoint of the tick from {contract.GRAPH_NODES['mission']}",
+                stamp_ns=waiting[0],
+                waited_s=round(now - waiting[1], 3),
+            )
+        if (
+            self._last_state_wall is not None
+            and now - self._last_state_wall > self.node_config.state_timeout_s
+        ):
             # Once per silence, not a fault: the sim may simply have finished its run.
-            self.get_logger().info(f"no state from the sim for "
-                                   f"{now - self._last_state_wall:.3f} s")
+            self.get_logger().info(f"no state from the sim for {now - self._last_state_wall:.3f} s")
             self._last_state_wall = None
 
 
@@ -441,5 +514,9 @@ pliobot-run SCENARIO starts it with the sim, the mission and the recorder. By ha
 
 
 def main(args=None):
-    run_node(ControllerNode, "pliobot-controller",
-             NodeHelp(DESCRIPTION, "controller", parameter_specs, default_parameters), args)
+    run_node(
+        ControllerNode,
+        "pliobot-controller",
+        NodeHelp(DESCRIPTION, "controller", parameter_specs, default_parameters),
+        args,
+    )

@@ -21,14 +21,14 @@ whatever tick it is given, as a free-running controller uses the latest.
 from __future__ import annotations
 
 import dataclasses
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
 from pliobot_control.controller import LocomotionController
-from pliobot_msgs_py.angles import yaw_from_quaternion
 from pliobot_control.guidance import GuidanceOutput
-from pliobot_control.mission import Setpoint as Setpoint    # what the mission asks of a tick
+from pliobot_control.mission import Setpoint as Setpoint  # what the mission asks of a tick
+from pliobot_msgs_py.angles import yaw_from_quaternion
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
@@ -48,12 +48,18 @@ class Measurement:
         return self.stamp_ns * 1e-9
 
     @classmethod
-    def from_pose(cls, stamp_ns: int, x_m: float, y_m: float,
-                  orientation_xyzw: Sequence[float],
-                  actuator_position_m: Sequence[float]) -> "Measurement":
+    def from_pose(
+        cls,
+        stamp_ns: int,
+        x_m: float,
+        y_m: float,
+        orientation_xyzw: Sequence[float],
+        actuator_position_m: Sequence[float],
+    ) -> Measurement:
         """The measurement of a pose whose orientation is a quaternion (x, y, z, w)."""
-        return cls(int(stamp_ns), x_m, y_m, yaw_from_quaternion(*orientation_xyzw),
-                   actuator_position_m)
+        return cls(
+            int(stamp_ns), x_m, y_m, yaw_from_quaternion(*orientation_xyzw), actuator_position_m
+        )
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
@@ -65,8 +71,9 @@ class Command:
     guidance: GuidanceOutput | None = None
 
 
-def command(controller: LocomotionController, measurement: Measurement,
-            setpoint: Setpoint) -> Command:
+def command(
+    controller: LocomotionController, measurement: Measurement, setpoint: Setpoint
+) -> Command:
     """Answer `measurement` with the rates `setpoint`'s mode asks of `controller`.
 
     Path mode: once the guidance is done (the final waypoint reached), and while there is no
@@ -74,20 +81,27 @@ def command(controller: LocomotionController, measurement: Measurement,
     (a non-finite pose, a foot target out of reach), or where the setpoint is stamped for
     another tick than the measurement."""
     if setpoint.stamp_ns is not None and setpoint.stamp_ns != measurement.stamp_ns:
-        raise ValueError(f"setpoint stamped {setpoint.stamp_ns} ns answers another tick than the "
-                         f"measurement stamped {measurement.stamp_ns} ns")
+        raise ValueError(
+            f"setpoint stamped {setpoint.stamp_ns} ns answers another tick than the "
+            f"measurement stamped {measurement.stamp_ns} ns"
+        )
     t_s = measurement.t_s
     positions = measurement.actuator_position_m
     if setpoint.mode == "yaw":
         return Command(controller.update(t_s, measurement.yaw_rad, setpoint.yaw_rad, positions))
     if setpoint.mode == "open_loop":
-        return Command(controller.update_open_loop(t_s, setpoint.left_step_m,
-                                                   setpoint.right_step_m, positions))
+        return Command(
+            controller.update_open_loop(t_s, setpoint.left_step_m, setpoint.right_step_m, positions)
+        )
     if setpoint.guidance is None:
         return Command(controller.hold_neutral(t_s, positions))
     out = setpoint.guidance.update(measurement.x_m, measurement.y_m, measurement.yaw_rad)
     if out.done:
         return Command(controller.hold_neutral(t_s, positions), out)
     base_step_m = controller.config.base_step_m * out.step_scale
-    return Command(controller.update(t_s, measurement.yaw_rad, out.yaw_setpoint_rad, positions,
-                                     base_step_m=base_step_m), out)
+    return Command(
+        controller.update(
+            t_s, measurement.yaw_rad, out.yaw_setpoint_rad, positions, base_step_m=base_step_m
+        ),
+        out,
+    )

@@ -12,7 +12,8 @@ controller's tick kernel calls it, and Python through `DrivingSignals.limit`.
 
 from __future__ import annotations
 
-from typing import Protocol, Sequence
+from collections.abc import Sequence
+from typing import Protocol
 
 import numpy as np
 
@@ -29,8 +30,13 @@ class DrivingSignals:
 
     __slots__ = ("leg", "ts", "inv_ts", "amplitude_limit_m", "rate_limit_m_per_s", "max_step_m")
 
-    def __init__(self, leg: LegIK, control_period_s: float, amplitude_limit_m: float,
-                 rate_limit_m_per_s: float):
+    def __init__(
+        self,
+        leg: LegIK,
+        control_period_s: float,
+        amplitude_limit_m: float,
+        rate_limit_m_per_s: float,
+    ):
         if not control_period_s > 0.0:
             raise ValueError(f"control_period_s = {control_period_s!r} must be > 0")
         if not amplitude_limit_m > 0.0:
@@ -42,7 +48,7 @@ class DrivingSignals:
         self.inv_ts = 1.0 / self.ts
         self.amplitude_limit_m = float(amplitude_limit_m)
         self.rate_limit_m_per_s = float(rate_limit_m_per_s)
-        self.max_step_m = self.rate_limit_m_per_s * self.ts   # the most one tick moves
+        self.max_step_m = self.rate_limit_m_per_s * self.ts  # the most one tick moves
 
     def actuator_targets(self, feet_x_m: Sequence[float], feet_y_m: Sequence[float]) -> list[float]:
         """Leg IK for 4 feet (leg frame) -> 8 displacements, order leg1_p1, leg1_p2, ..., leg4_p2.
@@ -72,6 +78,7 @@ class DrivingSignals:
         if targets.shape != (n,):
             raise ValueError(f"targets_m has {targets.size} values, current_m {n}")
         out = np.empty(2 * n)
-        n_amplitude, n_rate = limit_rates(targets, 0, current, self.amplitude_limit_m,
-                                          self.max_step_m, self.inv_ts, out, 0, n)
+        n_amplitude, n_rate = limit_rates(
+            targets, 0, current, self.amplitude_limit_m, self.max_step_m, self.inv_ts, out, 0, n
+        )
         return out[:n].tolist(), out[n:].tolist(), n_amplitude, n_rate

@@ -44,8 +44,8 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import math
+from collections.abc import Iterable
 from pathlib import Path
-from typing import Iterable
 
 import numpy as np
 
@@ -58,27 +58,37 @@ DUPLICATE_TOLERANCE_M = 1e-9
 the rounding of coordinates of order 1 m, so a segment's direction is always well defined)."""
 
 
-
-
 @dataclasses.dataclass(frozen=True)
 @declared_in("guidance", "guidance")
 class GuidanceConfig:
     """Guidance parameters (config/guidance.yaml, section `guidance`); SI, unit in the name."""
 
-    lookahead_m: float = param("The pure-pursuit lookahead L: how far along the path the carrot "
-                               "leads.", 0.0, 1.0, low_open=True)
-    arrival_tolerance_m: float = param("The distance from a waypoint that counts as reaching it.",
-                                       0.0, 1.0, low_open=True)
-    slowdown_distance_m: float = param("The remaining path length over which the base step ramps "
-                                       "down to the floor.", 0.0, 1.0)
-    min_step_scale: float = param("The floor of the base-step scale before arrival.",
-                                  0.0, 1.0, low_open=True)
-    max_heading_error_rad: float = param("The largest heading error the setpoint may ask of the "
-                                         "yaw loop.", 0.0, math.pi, low_open=True)
+    lookahead_m: float = param(
+        "The pure-pursuit lookahead L: how far along the path the carrot leads.",
+        0.0,
+        1.0,
+        low_open=True,
+    )
+    arrival_tolerance_m: float = param(
+        "The distance from a waypoint that counts as reaching it.", 0.0, 1.0, low_open=True
+    )
+    slowdown_distance_m: float = param(
+        "The remaining path length over which the base step ramps down to the floor.", 0.0, 1.0
+    )
+    min_step_scale: float = param(
+        "The floor of the base-step scale before arrival.", 0.0, 1.0, low_open=True
+    )
+    max_heading_error_rad: float = param(
+        "The largest heading error the setpoint may ask of the yaw loop.",
+        0.0,
+        math.pi,
+        low_open=True,
+    )
 
     @classmethod
-    def from_config(cls, paths: Iterable[Path | str] | None = None,
-                    **overrides) -> "GuidanceConfig":
+    def from_config(
+        cls, paths: Iterable[Path | str] | None = None, **overrides
+    ) -> GuidanceConfig:
         """Load config/guidance.yaml (or `paths`, later files winning), then keyword overrides."""
         params = load_params(config_files("guidance") if paths is None else paths)
         values = {k: v for k, v in params.items() if k.startswith("guidance.")}
@@ -122,16 +132,20 @@ def _checked_waypoints(waypoints_m) -> np.ndarray:
     if points.ndim != 2 or points.shape[1] != 2:
         raise ValueError(f"waypoints_m: shape {points.shape}, need (N, 2) rows of [x_m, y_m]")
     if len(points) > MAX_PATH_POSES:
-        raise ValueError(f"waypoints_m: {len(points)} waypoints, more than the {MAX_PATH_POSES} "
-                         "a path may have")
+        raise ValueError(
+            f"waypoints_m: {len(points)} waypoints, more than the {MAX_PATH_POSES} a path may have"
+        )
     bad = ~np.isfinite(points).all(axis=1)
     if bad.any():
-        raise ValueError(f"waypoints_m: non-finite coordinates in row(s) "
-                         f"{np.flatnonzero(bad).tolist()[:10]}")
+        raise ValueError(
+            f"waypoints_m: non-finite coordinates in row(s) {np.flatnonzero(bad).tolist()[:10]}"
+        )
     far = (np.abs(points) > PATH_EXTENT_M).any(axis=1)
     if far.any():
-        raise ValueError(f"waypoints_m: coordinates beyond +-{PATH_EXTENT_M:g} m in row(s) "
-                         f"{np.flatnonzero(far).tolist()[:10]}")
+        raise ValueError(
+            f"waypoints_m: coordinates beyond +-{PATH_EXTENT_M:g} m in row(s) "
+            f"{np.flatnonzero(far).tolist()[:10]}"
+        )
     return points
 
 
@@ -175,7 +189,7 @@ class PathGuidance:
             self._segments.append((ax, ay, bx, by, tx, ty, length, math.atan2(ty, tx)))
         lengths = [seg[6] for seg in self._segments]
         # Path length before and after each segment, one pass each way (linear in the count).
-        self._length_before = list(itertools.accumulate(lengths[:-1], initial=0.0))[:len(lengths)]
+        self._length_before = list(itertools.accumulate(lengths[:-1], initial=0.0))[: len(lengths)]
         after = [0.0] * len(lengths)
         for i in range(len(lengths) - 2, -1, -1):
             after[i] = lengths[i + 1] + after[i + 1]
@@ -222,13 +236,22 @@ class PathGuidance:
         remaining = to_end + self._length_after[i]
         progress = self._length_before[i] + min(max(along, 0.0), length)
         if self._done:
-            return GuidanceOutput(self._held_yaw_rad, 0.0, True, i, cross, along, progress,
-                                  remaining)
+            return GuidanceOutput(
+                self._held_yaw_rad, 0.0, True, i, cross, along, progress, remaining
+            )
         cx, cy = self._carrot(i, along + cfg.lookahead_m)
         vx, vy = cx - x_m, cy - y_m
         setpoint = math.atan2(vy, vx) if math.hypot(vx, vy) > DUPLICATE_TOLERANCE_M else heading
-        return GuidanceOutput(self._bounded(setpoint, yaw_rad), self._step_scale(remaining), False,
-                              i, cross, along, progress, remaining)
+        return GuidanceOutput(
+            self._bounded(setpoint, yaw_rad),
+            self._step_scale(remaining),
+            False,
+            i,
+            cross,
+            along,
+            progress,
+            remaining,
+        )
 
     def _carrot(self, index: int, along_m: float) -> tuple[float, float]:
         """The point `along_m` of arc length past segment `index`'s start, following the path
@@ -252,8 +275,16 @@ class PathGuidance:
         if self._done:
             return GuidanceOutput(self._held_yaw_rad, 0.0, True, 0, 0.0, 0.0, 0.0, distance)
         # distance > arrival_tolerance_m > 0 here, so atan2 has a defined direction.
-        return GuidanceOutput(self._bounded(math.atan2(py - y_m, px - x_m), yaw_rad),
-                              self._step_scale(distance), False, 0, 0.0, 0.0, 0.0, distance)
+        return GuidanceOutput(
+            self._bounded(math.atan2(py - y_m, px - x_m), yaw_rad),
+            self._step_scale(distance),
+            False,
+            0,
+            0.0,
+            0.0,
+            0.0,
+            distance,
+        )
 
     def _bounded(self, setpoint_rad: float, yaw_rad: float) -> float:
         """The setpoint, at most `max_heading_error_rad` from the measured yaw (same side)."""

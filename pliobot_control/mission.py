@@ -17,11 +17,10 @@ import bisect
 import dataclasses
 import math
 
+from pliobot_control.guidance import GuidanceConfig, PathGuidance
 from pliobot_msgs_py.angles import wrap_rad
 from pliobot_msgs_py.limits import MAX_PATH_POSES, PATH_EXTENT_M
 from pliobot_msgs_py.params import ParameterError, require_range, spec_of
-
-from pliobot_control.guidance import GuidanceConfig, PathGuidance
 
 MODES = ("yaw_schedule", "yaw_rate", "open_loop", "path")
 """The mission modes a scenario names (`mission.mode`)."""
@@ -46,7 +45,7 @@ class MissionSpec:
     right_step_m: float = 0.0
     waypoints_m: tuple[tuple[float, ...], ...] = ()
     closed: bool = False
-    lookahead_m: float | None = None             # path mode: None is the run's guidance config's
+    lookahead_m: float | None = None  # path mode: None is the run's guidance config's
     arrival_tolerance_m: float | None = None
     slowdown_distance_m: float | None = None
     min_step_scale: float | None = None
@@ -58,22 +57,28 @@ class MissionSpec:
         previous = -math.inf
         for i, entry in enumerate(self.yaw_schedule_deg):
             if len(entry) != 2:
-                raise ParameterError(f"parameter 'mission.yaw_schedule_deg[{i}]' = {entry!r} "
-                                     "must be [t_s, yaw_deg]")
+                raise ParameterError(
+                    f"parameter 'mission.yaw_schedule_deg[{i}]' = {entry!r} must be [t_s, yaw_deg]"
+                )
             if entry[0] < 0.0 or entry[0] <= previous:
-                raise ParameterError(f"parameter 'mission.yaw_schedule_deg[{i}]' time "
-                                     f"{entry[0]!r} must be >= 0 and increasing")
+                raise ParameterError(
+                    f"parameter 'mission.yaw_schedule_deg[{i}]' time "
+                    f"{entry[0]!r} must be >= 0 and increasing"
+                )
             previous = entry[0]
         require_range("mission.yaw_rate_deg_s", self.yaw_rate_deg_s, -360.0, 360.0)
         for name in ("left_step_m", "right_step_m"):
             require_range(f"mission.{name}", getattr(self, name), -0.01, 0.01)
         if len(self.waypoints_m) > MAX_PATH_POSES:
-            raise ParameterError(f"parameter 'mission.waypoints_m' has {len(self.waypoints_m)} "
-                                 f"waypoints, more than the {MAX_PATH_POSES} a path may have")
+            raise ParameterError(
+                f"parameter 'mission.waypoints_m' has {len(self.waypoints_m)} "
+                f"waypoints, more than the {MAX_PATH_POSES} a path may have"
+            )
         for i, point in enumerate(self.waypoints_m):
             if len(point) != 2:
-                raise ParameterError(f"parameter 'mission.waypoints_m[{i}]' = {point!r} must be "
-                                     "[x_m, y_m]")
+                raise ParameterError(
+                    f"parameter 'mission.waypoints_m[{i}]' = {point!r} must be [x_m, y_m]"
+                )
             for value in point:
                 require_range(f"mission.waypoints_m[{i}]", value, -PATH_EXTENT_M, PATH_EXTENT_M)
         if self.mode == "path" and not self.waypoints_m:
@@ -83,18 +88,26 @@ class MissionSpec:
             if value is not None:
                 spec_of(GuidanceConfig, name).check(f"mission.{name}", value)
 
-    def with_guidance(self, config: GuidanceConfig) -> "MissionSpec":
+    def with_guidance(self, config: GuidanceConfig) -> MissionSpec:
         """This mission with each guidance field it leaves out (None) taken from `config`."""
-        return dataclasses.replace(self, **{name: getattr(config, name) for name in GUIDANCE_FIELDS
-                                            if getattr(self, name) is None})
+        return dataclasses.replace(
+            self,
+            **{
+                name: getattr(config, name)
+                for name in GUIDANCE_FIELDS
+                if getattr(self, name) is None
+            },
+        )
 
     def guidance_config(self) -> GuidanceConfig:
         """The path guidance's config; ParameterError naming a field this mission leaves out
         (resolve them with `with_guidance`, as loading a scenario does)."""
         missing = [name for name in GUIDANCE_FIELDS if getattr(self, name) is None]
         if missing:
-            raise ParameterError(f"parameter 'mission.{missing[0]}' has no value: resolve the "
-                                 "mission against the run's guidance config (with_guidance)")
+            raise ParameterError(
+                f"parameter 'mission.{missing[0]}' has no value: resolve the "
+                "mission against the run's guidance config (with_guidance)"
+            )
         return GuidanceConfig(**{name: getattr(self, name) for name in GUIDANCE_FIELDS})
 
 
@@ -103,30 +116,27 @@ class Setpoint:
     """What the mission asks of one tick; build it with `yaw`, `open_loop` or `path`."""
 
     mode: str
-    yaw_rad: float = math.nan             # yaw: psi_ref
-    left_step_m: float = 0.0              # open_loop: legs 3, 4
-    right_step_m: float = 0.0             # open_loop: legs 1, 2
+    yaw_rad: float = math.nan  # yaw: psi_ref
+    left_step_m: float = 0.0  # open_loop: legs 3, 4
+    right_step_m: float = 0.0  # open_loop: legs 1, 2
     guidance: PathGuidance | None = None  # path: the follower of the latched path
-    stamp_ns: int | None = None           # yaw: the tick it is for (None: any tick)
+    stamp_ns: int | None = None  # yaw: the tick it is for (None: any tick)
 
     def __post_init__(self):
         if self.mode not in SETPOINT_MODES:
             raise ValueError(f"setpoint mode {self.mode!r} is not one of {SETPOINT_MODES}")
 
     @classmethod
-    def yaw(cls, yaw_rad: float, stamp_ns: int | None = None) -> "Setpoint":
+    def yaw(cls, yaw_rad: float, stamp_ns: int | None = None) -> Setpoint:
         return cls("yaw", yaw_rad=yaw_rad, stamp_ns=None if stamp_ns is None else int(stamp_ns))
 
     @classmethod
-    def open_loop(cls, left_step_m: float, right_step_m: float) -> "Setpoint":
+    def open_loop(cls, left_step_m: float, right_step_m: float) -> Setpoint:
         return cls("open_loop", left_step_m=left_step_m, right_step_m=right_step_m)
 
     @classmethod
-    def path(cls, guidance: PathGuidance | None) -> "Setpoint":
+    def path(cls, guidance: PathGuidance | None) -> Setpoint:
         return cls("path", guidance=guidance)
-
-
-
 
 
 class MissionCore:
@@ -145,7 +155,9 @@ class MissionCore:
     def yaw_setpoint_rad(self, t_s: float) -> float:
         """psi_ref(t) in rad, wrapped to [-pi, pi); before the first schedule entry, its yaw."""
         if self.spec.mode == "yaw_rate":
-            return wrap_rad(math.radians(self.spec.initial_yaw_deg + self.spec.yaw_rate_deg_s * t_s))
+            return wrap_rad(
+                math.radians(self.spec.initial_yaw_deg + self.spec.yaw_rate_deg_s * t_s)
+            )
         if self.spec.mode == "yaw_schedule":
             index = max(bisect.bisect_right(self._times, t_s) - 1, 0)
             return wrap_rad(self._yaws[index])

@@ -18,21 +18,19 @@ import math
 
 from geometry_msgs.msg import PoseStamped
 
+from pliobot_control.mission import MissionCore
+from pliobot_control.scenario import load_scenario
+from pliobot_msgs_py.cdr import Vector3StampedCdr, cdr_leading_stamp_ns
+from pliobot_msgs_py.params import declared_in, defaults, from_params, param, specs
 from pliobot_msgs_py.ros import contract
-from pliobot_msgs_py.cdr import Vector3StampedCdr
 from pliobot_msgs_py.ros.convert import ns_to_time, time_to_ns, yaw_to_quaternion
-from pliobot_msgs_py.cdr import cdr_leading_stamp_ns
 from pliobot_msgs_py.ros.diagnostics import OK
 from pliobot_msgs_py.ros.graph_node import GraphNode
 from pliobot_msgs_py.ros.node_main import NodeHelp, destroyed_if_init_fails, run_node
-from pliobot_msgs_py.params import declared_in, defaults, from_params, param, specs
 from pliobot_msgs_py.ros.readiness import when_matched
+from pliobot_msgs_py.ros.ros_params import declare_from_defaults, parameter_values
 from pliobot_msgs_py.ros.senders import raw_publish
 from pliobot_msgs_py.ros.sim_time import StampClock
-from pliobot_msgs_py.ros.ros_params import declare_from_defaults, parameter_values
-
-from pliobot_control.mission import MissionCore
-from pliobot_control.scenario import load_scenario
 
 NODE_NAME = "pliobot_mission"
 COMPLETE = "scenario complete"
@@ -48,8 +46,11 @@ def path_message(points: list[tuple[float, float]]):
         pose.pose.position.x, pose.pose.position.y = x, y
         j = min(i + 1, len(points) - 1)
         k = j - 1 if j > 0 else 0
-        heading = math.atan2(points[j][1] - points[k][1], points[j][0] - points[k][0]) \
-            if len(points) > 1 else 0.0
+        heading = (
+            math.atan2(points[j][1] - points[k][1], points[j][0] - points[k][0])
+            if len(points) > 1
+            else 0.0
+        )
         pose.pose.orientation = yaw_to_quaternion(heading)
         msg.poses.append(pose)
     return msg
@@ -60,9 +61,14 @@ def path_message(points: list[tuple[float, float]]):
 class MissionNodeConfig:
     """Node-level parameters of pliobot-mission."""
 
-    scenario: str = param("The scenario to run: a name in config/scenarios/ or a path to a YAML file.")
+    scenario: str = param(
+        "The scenario to run: a name in config/scenarios/ or a path to a YAML file."
+    )
     min_setpoint_subscribers: int = param(
-        "Answer /clock once the setpoint publisher has this many readers (controller, recorder).", 0, 100)
+        "Answer /clock once the setpoint publisher has this many readers (controller, recorder).",
+        0,
+        100,
+    )
 
 
 def default_parameters() -> dict:
@@ -74,27 +80,38 @@ def default_parameters() -> dict:
 class MissionNode(GraphNode):
     def __init__(self, **node_kwargs):
         super().__init__(NODE_NAME, **node_kwargs)
-        declare_from_defaults(self, default_parameters(), specs(MissionNodeConfig, "node"), read_only=True)
+        declare_from_defaults(
+            self, default_parameters(), specs(MissionNodeConfig, "node"), read_only=True
+        )
         self.config = from_params(MissionNodeConfig, parameter_values(self, "node"), "node")
         min_readers = self.config.min_setpoint_subscribers
         self.scenario = load_scenario(self.config.scenario)
         self.core = MissionCore(self.scenario.mission, self.scenario.duration_s)
-        self.sim_time = StampClock(self)     # the node's clock: the stamps of its sim's /clock
+        self.sim_time = StampClock(self)  # the node's clock: the stamps of its sim's /clock
         self.done = False
         self.setpoints_published = 0
         self._setpoint_cdr = Vector3StampedCdr(contract.WORLD_FRAME)
-        self._yaw_pub = self.create_publisher(contract.YAW_SETPOINT.msg_type,
-                                              contract.YAW_SETPOINT.name, contract.YAW_SETPOINT.qos)
+        self._yaw_pub = self.create_publisher(
+            contract.YAW_SETPOINT.msg_type, contract.YAW_SETPOINT.name, contract.YAW_SETPOINT.qos
+        )
         self._send_yaw = raw_publish(self._yaw_pub)
-        self._path_pub = self.create_publisher(contract.PATH.msg_type, contract.PATH.name,
-                                               contract.PATH.qos)
+        self._path_pub = self.create_publisher(
+            contract.PATH.msg_type, contract.PATH.name, contract.PATH.qos
+        )
         self.get_logger().info(
             f"waiting for {min_readers} reader(s) of {contract.YAW_SETPOINT.name} "
             f"({contract.GRAPH_NODES['controller']}, {contract.GRAPH_NODES['recorder']} if "
-            f"recording), then {contract.CLOCK.name} from {contract.GRAPH_NODES['sim']}")
+            f"recording), then {contract.CLOCK.name} from {contract.GRAPH_NODES['sim']}"
+        )
         self._running_logged = False
-        when_matched(self, self._yaw_pub, min_readers, lambda: self.subscribe_own(
-            contract.CLOCK, lambda data: self._on_tick(cdr_leading_stamp_ns(data))))
+        when_matched(
+            self,
+            self._yaw_pub,
+            min_readers,
+            lambda: self.subscribe_own(
+                contract.CLOCK, lambda data: self._on_tick(cdr_leading_stamp_ns(data))
+            ),
+        )
         if self.scenario.mission.mode == "path":
             self._path_pub.publish(path_message(self.core.path_m()))
 
@@ -107,17 +124,22 @@ class MissionNode(GraphNode):
         t_s = stamp_ns * 1e-9
         if not self._running_logged:
             self._running_logged = True
-            self.get_logger().info(f"running: {self.scenario.name}, first {contract.CLOCK.name} "
-                                   f"at t = {t_s:.3f} s")
+            self.get_logger().info(
+                f"running: {self.scenario.name}, first {contract.CLOCK.name} at t = {t_s:.3f} s"
+            )
         if self.core.publishes_yaw:
-            self._send_yaw(self._setpoint_cdr.encode(   # (0, 0, psi_ref) in `world`
-                stamp_ns, 0.0, 0.0, float(self.core.setpoint_at(stamp_ns).yaw_rad)))
+            self._send_yaw(
+                self._setpoint_cdr.encode(  # (0, 0, psi_ref) in `world`
+                    stamp_ns, 0.0, 0.0, float(self.core.setpoint_at(stamp_ns).yaw_rad)
+                )
+            )
             self.setpoints_published += 1
         if not self.done and self.core.done(t_s):
             self.done = True
             self.get_logger().info(f"{COMPLETE}: {self.scenario.name} at t = {t_s:.3f} s")
-            self.publish_diagnostic(OK, COMPLETE, ns_to_time(stamp_ns),
-                                    scenario=self.scenario.name, t_s=f"{t_s:.3f}")
+            self.publish_diagnostic(
+                OK, COMPLETE, ns_to_time(stamp_ns), scenario=self.scenario.name, t_s=f"{t_s:.3f}"
+            )
 
 
 DESCRIPTION = """\
@@ -135,6 +157,11 @@ pliobot-run SCENARIO starts it with the sim, the controller and the recorder. By
 
 
 def main(args=None):
-    run_node(MissionNode, "pliobot-mission",
-             NodeHelp(DESCRIPTION, "mission", lambda: specs(MissionNodeConfig, "node"),
-                      default_parameters), args)
+    run_node(
+        MissionNode,
+        "pliobot-mission",
+        NodeHelp(
+            DESCRIPTION, "mission", lambda: specs(MissionNodeConfig, "node"), default_parameters
+        ),
+        args,
+    )

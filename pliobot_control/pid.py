@@ -30,8 +30,7 @@ def yaw_error_deg(yaw_setpoint_rad: float, yaw_rad: float) -> float:
 class PID:
     """Discrete parallel PID with conditional-integration anti-windup; plain floats."""
 
-    __slots__ = ("kp", "ki", "kd", "ts", "u_max", "error_sum", "error_prev", "saturated",
-                 "_first")
+    __slots__ = ("kp", "ki", "kd", "ts", "u_max", "error_sum", "error_prev", "saturated", "_first")
 
     def __init__(self, kp: float, ki: float, kd: float, ts: float, u_max: float = math.inf):
         if not ts > 0.0:
@@ -42,7 +41,7 @@ class PID:
         self.reset()
 
     def reset(self) -> None:
-        self.error_sum = 0.0    # sum(e), deg (times Ts gives the integral in deg s)
+        self.error_sum = 0.0  # sum(e), deg (times Ts gives the integral in deg s)
         self.error_prev = 0.0
         self.saturated = False
         self._first = True

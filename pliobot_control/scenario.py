@@ -23,19 +23,24 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import math
+from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import Any, Callable, Mapping
-
-from pliobot_msgs_py.params import (
-    CONFIG_DIR, ParameterError, config_files, from_params, load_params, read_yaml,
-)
-from pliobot_msgs_py.timing import TimingParams
-from pliobot_sim.model import turning
+from typing import Any
 
 from pliobot_control.controller import GAIN_PROFILES, ControllerConfig
 from pliobot_control.guidance import GuidanceConfig
-from pliobot_control.mission import MODES as MODES          # the mission section, read here
+from pliobot_control.mission import MODES as MODES  # the mission section, read here
 from pliobot_control.mission import MissionSpec as MissionSpec
+from pliobot_msgs_py.params import (
+    CONFIG_DIR,
+    ParameterError,
+    config_files,
+    from_params,
+    load_params,
+    read_yaml,
+)
+from pliobot_msgs_py.timing import TimingParams
+from pliobot_sim.model import turning
 from pliobot_sim.model.kinematics import LegKinematics
 
 SCENARIO_DIR = CONFIG_DIR / "scenarios"
@@ -56,21 +61,25 @@ def track_and_wheelbase_m(sim: Mapping[str, Any] | None = None) -> tuple[float, 
     twice the mounts' half track, W front minus rear mount x (the feet sit at the same offset
     from their mounts, so W is also the distance between front and rear feet)."""
     body = {**load_params(config_files("body")), **(sim or {})}
-    return (2.0 * float(body["body.leg_mount_y_m"]),
-            float(body["body.leg_mount_front_x_m"]) - float(body["body.leg_mount_rear_x_m"]))
+    return (
+        2.0 * float(body["body.leg_mount_y_m"]),
+        float(body["body.leg_mount_front_x_m"]) - float(body["body.leg_mount_rear_x_m"]),
+    )
 
 
 def leg_kinematics(sim: Mapping[str, Any] | None = None) -> LegKinematics:
     """The legs' kinematics with the sim overrides `sim` (flat leg.*, piezo.* names) over
     config/leg.yaml and config/piezo.yaml, as the sim and the controller build them."""
-    return LegKinematics.from_config({k: v for k, v in (sim or {}).items()
-                                      if k.startswith(("leg.", "piezo."))})
+    return LegKinematics.from_config(
+        {k: v for k, v in (sim or {}).items() if k.startswith(("leg.", "piezo."))}
+    )
 
 
 def timing(sim: Mapping[str, Any] | None = None) -> TimingParams:
     """The run's timing: config/timing.yaml with the sim overrides `sim` (flat timing.* names)."""
-    return from_params(TimingParams, {**load_params(config_files("timing")), **(sim or {})},
-                       "timing")
+    return from_params(
+        TimingParams, {**load_params(config_files("timing")), **(sim or {})}, "timing"
+    )
 
 
 def _controller_overrides(controller: Mapping[str, Any], sim: Mapping[str, Any]) -> dict:
@@ -86,8 +95,8 @@ class Scenario:
     name: str
     duration_s: float
     gains: str
-    controller: Mapping[str, Any]          # overrides of ControllerConfig fields
-    sim: Mapping[str, Any]                 # overrides of sim parameters (flat dotted names)
+    controller: Mapping[str, Any]  # overrides of ControllerConfig fields
+    sim: Mapping[str, Any]  # overrides of sim parameters (flat dotted names)
     mission: MissionSpec
     description: str = ""
     path: Path | None = None
@@ -95,14 +104,15 @@ class Scenario:
     def controller_config(self) -> ControllerConfig:
         """The controller's config: config/controller.yaml, the gain profile, the overrides
         (`turn_efficiency: sliding_diagonal` from this scenario's body geometry)."""
-        return ControllerConfig.from_config(gains=self.gains,
-                                            **_controller_overrides(self.controller, self.sim))
+        return ControllerConfig.from_config(
+            gains=self.gains, **_controller_overrides(self.controller, self.sim)
+        )
 
 
 def _short(value, limit: int = 60) -> str:
     """repr(value), cut to `limit` characters (an error stays one readable line)."""
     text = repr(value)
-    return text if len(text) <= limit else text[:limit - 3] + "..."
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def _flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -134,13 +144,16 @@ def resolve(name_or_path: str | Path) -> Path:
         return named
     names = scenario_names()
     close = difflib.get_close_matches(candidate.stem, names, n=3, cutoff=0.6)
-    hint = (f"did you mean {' or '.join(repr(c) for c in close)}? " if close else "")
-    raise ScenarioError(f"no scenario {str(name_or_path)!r}: not a file, and not a name in "
-                        f"{SCENARIO_DIR}; {hint}known: {', '.join(names)}")
+    hint = f"did you mean {' or '.join(repr(c) for c in close)}? " if close else ""
+    raise ScenarioError(
+        f"no scenario {str(name_or_path)!r}: not a file, and not a name in "
+        f"{SCENARIO_DIR}; {hint}known: {', '.join(names)}"
+    )
 
 
-def load_scenario(name_or_path: str | Path,
-                  validate_sim: Callable[[Mapping[str, Any]], Any] | None = None) -> Scenario:
+def load_scenario(
+    name_or_path: str | Path, validate_sim: Callable[[Mapping[str, Any]], Any] | None = None
+) -> Scenario:
     """Read and check a scenario; `validate_sim(overrides)` raises on bad sim overrides."""
     path = resolve(name_or_path)
     try:
@@ -152,21 +165,30 @@ def load_scenario(name_or_path: str | Path,
     return scenario_from_dict(document, name=path.stem, path=path, validate_sim=validate_sim)
 
 
-def scenario_from_dict(document: Mapping[str, Any], name: str = "scenario",
-                       path: Path | None = None,
-                       validate_sim: Callable[[Mapping[str, Any]], Any] | None = None) -> Scenario:
+def scenario_from_dict(
+    document: Mapping[str, Any],
+    name: str = "scenario",
+    path: Path | None = None,
+    validate_sim: Callable[[Mapping[str, Any]], Any] | None = None,
+) -> Scenario:
     where = str(path) if path else name
     unknown = sorted(map(str, set(document) - set(TOP_KEYS)))
     if unknown:
-        raise ScenarioError(f"{where}: unknown key(s) {', '.join(unknown)}; "
-                            f"known: {', '.join(TOP_KEYS)}")
+        raise ScenarioError(
+            f"{where}: unknown key(s) {', '.join(unknown)}; known: {', '.join(TOP_KEYS)}"
+        )
     if "duration_s" not in document:
         raise ScenarioError(f"{where}: key 'duration_s' is required")
     duration = document["duration_s"]
-    if isinstance(duration, bool) or not isinstance(duration, (int, float)) or \
-            not math.isfinite(duration) or not 0.0 < duration <= 3600.0:
-        raise ScenarioError(f"{where}: key 'duration_s' = {_short(duration)} must be a number "
-                            "in (0, 3600]")
+    if (
+        isinstance(duration, bool)
+        or not isinstance(duration, (int, float))
+        or not math.isfinite(duration)
+        or not 0.0 < duration <= 3600.0
+    ):
+        raise ScenarioError(
+            f"{where}: key 'duration_s' = {_short(duration)} must be a number in (0, 3600]"
+        )
     gains = document.get("gains", "straight")
     if gains not in GAIN_PROFILES:
         raise ScenarioError(f"{where}: key 'gains' = {_short(gains)} is not one of {GAIN_PROFILES}")
@@ -181,18 +203,30 @@ def scenario_from_dict(document: Mapping[str, Any], name: str = "scenario",
     try:
         mission = from_params(MissionSpec, _flatten(sections["mission"], "mission."), "mission")
         mission = mission.with_guidance(GuidanceConfig.from_config())
-        ControllerConfig.from_config(gains=gains, **_controller_overrides(controller, sim)
-                                     ).check_frequency(timing(sim).control_period_s)
+        ControllerConfig.from_config(
+            gains=gains, **_controller_overrides(controller, sim)
+        ).check_frequency(timing(sim).control_period_s)
         if validate_sim is not None:
             validate_sim(sim)
     except (ParameterError, TypeError, ValueError) as error:
         raise ScenarioError(f"{where}: {error}") from None
     if mission.mode == "open_loop" and "base_step_m" in controller:
-        raise ScenarioError(f"{where}: key 'controller.base_step_m' has no effect in open_loop "
-                            "mode; set mission.left_step_m and mission.right_step_m")
+        raise ScenarioError(
+            f"{where}: key 'controller.base_step_m' has no effect in open_loop "
+            "mode; set mission.left_step_m and mission.right_step_m"
+        )
     description = document.get("description", "")
     if not isinstance(description, str):
-        raise ScenarioError(f"{where}: key 'description' must be a string, got "
-                            f"{type(description).__name__}")
-    return Scenario(name=name, duration_s=float(duration), gains=gains, controller=controller,
-                    sim=sim, mission=mission, description=description, path=path)
+        raise ScenarioError(
+            f"{where}: key 'description' must be a string, got {type(description).__name__}"
+        )
+    return Scenario(
+        name=name,
+        duration_s=float(duration),
+        gains=gains,
+        controller=controller,
+        sim=sim,
+        mission=mission,
+        description=description,
+        path=path,
+    )

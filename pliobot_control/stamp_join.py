@@ -41,7 +41,7 @@ class Joined:
     stamp_ns: int
     odom: Any
     state: Any
-    setpoint: Any           # the setpoint stamped `stamp_ns` (paired), else None
+    setpoint: Any  # the setpoint stamped `stamp_ns` (paired), else None
     dropped: int
 
 

@@ -33,7 +33,15 @@ from __future__ import annotations
 import numpy as np
 
 from pliobot_control._tick_kernel import (
-    PIECE_SIZE, T_QUINTIC, T_SIZE, T_X, T_X_COUNT, T_Y, T_Y_COUNT, unit_shape, unit_shapes,
+    PIECE_SIZE,
+    T_QUINTIC,
+    T_SIZE,
+    T_X,
+    T_X_COUNT,
+    T_Y,
+    T_Y_COUNT,
+    unit_shape,
+    unit_shapes,
 )
 
 KINDS = ("quintic", "cycloid")
@@ -47,30 +55,35 @@ def _segments(kind: str, retraction_ratio: float, swing_fraction: float = SWING_
     and the stance piece set to [swing_fraction, 1)."""
     if kind == "quintic":  # Eqs. 45-46, t1 = T/8, t2 = 3T/8, tf = T/2, tw = T/4
         r = retraction_ratio
-        x = ((0.0, 0.125, 0.0, -r),             # retraction back to -S1
-             (0.125, 0.375, -r, 1.0 + 2.0 * r),  # stepping to S + S1
-             (0.375, 0.5, 1.0 + r, -r),          # retraction to S
-             (0.5, 1.0, 1.0, -1.0))              # stance, S -> 0
+        x = (
+            (0.0, 0.125, 0.0, -r),  # retraction back to -S1
+            (0.125, 0.375, -r, 1.0 + 2.0 * r),  # stepping to S + S1
+            (0.375, 0.5, 1.0 + r, -r),  # retraction to S
+            (0.5, 1.0, 1.0, -1.0),
+        )  # stance, S -> 0
     elif kind == "cycloid":  # Eq. 44
-        x = ((0.0, 0.5, 0.0, 1.0),
-             (0.5, 1.0, 1.0, -1.0))
+        x = ((0.0, 0.5, 0.0, 1.0), (0.5, 1.0, 1.0, -1.0))
     else:
         raise ValueError(f"trajectory kind {kind!r} is not one of {KINDS}")
-    y = ((0.0, 0.25, 0.0, 1.0),    # lift to h at tw = T/4
-         (0.25, 0.5, 1.0, -1.0),   # touch down at tf = T/2
-         (0.5, 1.0, 0.0, 0.0))     # stance at H
+    y = (
+        (0.0, 0.25, 0.0, 1.0),  # lift to h at tw = T/4
+        (0.25, 0.5, 1.0, -1.0),  # touch down at tf = T/2
+        (0.5, 1.0, 0.0, 0.0),
+    )  # stance at H
     if swing_fraction == SWING_END_PHASE:
         return x, y
     scale = swing_fraction / SWING_END_PHASE
 
     def rescaled(pieces):
-        return tuple((p0 * scale, p1 * scale, a, b) if p1 <= SWING_END_PHASE else
-                     (swing_fraction, 1.0, a, b) for p0, p1, a, b in pieces)
+        return tuple(
+            (p0 * scale, p1 * scale, a, b) if p1 <= SWING_END_PHASE else (swing_fraction, 1.0, a, b)
+            for p0, p1, a, b in pieces
+        )
+
     return rescaled(x), rescaled(y)
 
 
-def constants(kind="quintic", retraction_ratio=0.275, swing_fraction=SWING_END_PHASE
-              ) -> np.ndarray:
+def constants(kind="quintic", retraction_ratio=0.275, swing_fraction=SWING_END_PHASE) -> np.ndarray:
     """The constants (T_SIZE,) float64 that `unit_shape` reads for a trajectory: the blend, then
     per axis its pieces (p1, p0, 1 / width, a, b), x's a centred (a - 1/2)."""
     _check(kind, retraction_ratio, swing_fraction)
@@ -80,8 +93,13 @@ def constants(kind="quintic", retraction_ratio=0.275, swing_fraction=SWING_END_P
     k[T_X_COUNT], k[T_Y_COUNT] = len(x), len(y)
     for base, pieces, centre in ((T_X, x, 0.5), (T_Y, y, 0.0)):
         for j, (p0, p1, a, b) in enumerate(pieces):
-            k[base + PIECE_SIZE * j:base + PIECE_SIZE * (j + 1)] = (p1, p0, 1.0 / (p1 - p0),
-                                                                    a - centre, b)
+            k[base + PIECE_SIZE * j : base + PIECE_SIZE * (j + 1)] = (
+                p1,
+                p0,
+                1.0 / (p1 - p0),
+                a - centre,
+                b,
+            )
     return k
 
 
@@ -94,8 +112,16 @@ def _check(kind, retraction_ratio, swing_fraction=SWING_END_PHASE):
         raise ValueError(f"swing_fraction = {swing_fraction!r} is outside (0, 1)")
 
 
-def foot_offset_derivative(phase, step_m, order=0, period_s=1.0, kind="quintic", lift_m=1e-3,
-                           retraction_ratio=0.275, swing_fraction=SWING_END_PHASE):
+def foot_offset_derivative(
+    phase,
+    step_m,
+    order=0,
+    period_s=1.0,
+    kind="quintic",
+    lift_m=1e-3,
+    retraction_ratio=0.275,
+    swing_fraction=SWING_END_PHASE,
+):
     """d^order/dt^order of the centred foot offset (dx_m, dy_m), vectorised over phase and step.
 
     Args:
@@ -110,8 +136,9 @@ def foot_offset_derivative(phase, step_m, order=0, period_s=1.0, kind="quintic",
     if order not in (0, 1, 2):
         raise ValueError(f"derivative order {order} not provided (0, 1 or 2)")
     k = constants(kind, retraction_ratio, swing_fraction)
-    phase, step = np.broadcast_arrays(np.asarray(phase, dtype=float),
-                                      np.asarray(step_m, dtype=float))
+    phase, step = np.broadcast_arrays(
+        np.asarray(phase, dtype=float), np.asarray(step_m, dtype=float)
+    )
     flat = np.ascontiguousarray(phase).reshape(-1)
     fx, fy = np.empty_like(flat), np.empty_like(flat)
     unit_shapes(flat, order, k, fx, fy)
@@ -119,25 +146,48 @@ def foot_offset_derivative(phase, step_m, order=0, period_s=1.0, kind="quintic",
     return step * fx.reshape(phase.shape) * scale, lift_m * fy.reshape(phase.shape) * scale
 
 
-def foot_offset(phase, step_m, kind="quintic", lift_m=1e-3, retraction_ratio=0.275,
-                swing_fraction=SWING_END_PHASE):
+def foot_offset(
+    phase,
+    step_m,
+    kind="quintic",
+    lift_m=1e-3,
+    retraction_ratio=0.275,
+    swing_fraction=SWING_END_PHASE,
+):
     """Centred foot offset (dx_m, dy_m) from the neutral foot point; see the module docstring."""
-    return foot_offset_derivative(phase, step_m, 0, 1.0, kind, lift_m, retraction_ratio,
-                                  swing_fraction)
+    return foot_offset_derivative(
+        phase, step_m, 0, 1.0, kind, lift_m, retraction_ratio, swing_fraction
+    )
 
 
-def foot_velocity(phase, step_m, period_s, kind="quintic", lift_m=1e-3, retraction_ratio=0.275,
-                  swing_fraction=SWING_END_PHASE):
+def foot_velocity(
+    phase,
+    step_m,
+    period_s,
+    kind="quintic",
+    lift_m=1e-3,
+    retraction_ratio=0.275,
+    swing_fraction=SWING_END_PHASE,
+):
     """Time derivative (m/s) of `foot_offset` for gait period `period_s`."""
-    return foot_offset_derivative(phase, step_m, 1, period_s, kind, lift_m, retraction_ratio,
-                                  swing_fraction)
+    return foot_offset_derivative(
+        phase, step_m, 1, period_s, kind, lift_m, retraction_ratio, swing_fraction
+    )
 
 
-def foot_acceleration(phase, step_m, period_s, kind="quintic", lift_m=1e-3,
-                      retraction_ratio=0.275, swing_fraction=SWING_END_PHASE):
+def foot_acceleration(
+    phase,
+    step_m,
+    period_s,
+    kind="quintic",
+    lift_m=1e-3,
+    retraction_ratio=0.275,
+    swing_fraction=SWING_END_PHASE,
+):
     """Second time derivative (m/s^2) of `foot_offset` for gait period `period_s`."""
-    return foot_offset_derivative(phase, step_m, 2, period_s, kind, lift_m, retraction_ratio,
-                                  swing_fraction)
+    return foot_offset_derivative(
+        phase, step_m, 2, period_s, kind, lift_m, retraction_ratio, swing_fraction
+    )
 
 
 def swing_instants(swing_fraction=SWING_END_PHASE) -> tuple[float, ...]:

@@ -31,8 +31,8 @@ from __future__ import annotations
 import math
 import struct
 from collections import namedtuple
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 ENCAPSULATION = b"\x00\x01\x00\x00"
 """CDR_LE, no options: the header rclpy's serialisation writes."""
@@ -51,10 +51,10 @@ class _Layout:
     def __init__(self):
         self._format = ["<"]
         self._pending = bytearray(ENCAPSULATION)
-        self.size = len(self._pending)      # bytes so far
-        self.constants: list[bytes] = []    # the constant parts, in order
+        self.size = len(self._pending)  # bytes so far
+        self.constants: list[bytes] = []  # the constant parts, in order
         self.constant_items: list[int] = []  # where each is among the struct's items
-        self.groups: list[slice] = []       # where each group of float64 is among them
+        self.groups: list[slice] = []  # where each group of float64 is among them
         self.stamp_item: int | None = None
         self._items = 0
 
@@ -149,7 +149,7 @@ class _Fixed:
             raise ValueError(f"{len(groups)} groups of values for a layout of {len(self._groups)}")
         args = self._template.copy()
         if self._stamp is not None:
-            args[self._stamp:self._stamp + 2] = _split(stamp_ns)
+            args[self._stamp : self._stamp + 2] = _split(stamp_ns)
         for where, values in zip(self._groups, groups):
             if len(values) != where.stop - where.start:
                 raise ValueError(f"{len(values)} values for a group of {where.stop - where.start}")
@@ -170,8 +170,9 @@ class _Fixed:
             values = items[self._groups[0]]
         else:
             values = tuple(v for where in self._groups for v in items[where])
-        stamp = None if self._stamp is None else \
-            items[self._stamp] * NS_PER_S + items[self._stamp + 1]
+        stamp = (
+            None if self._stamp is None else items[self._stamp] * NS_PER_S + items[self._stamp + 1]
+        )
         return stamp, values
 
 
@@ -208,10 +209,10 @@ class OdometryCdr(_Fixed):
         layout.stamp()
         layout.string(frame_id)
         layout.string(child_frame_id)
-        layout.doubles(7)           # pose.pose
-        layout.zeros(36)            # pose.covariance
-        layout.doubles(6)           # twist.twist
-        layout.zeros(36)            # twist.covariance
+        layout.doubles(7)  # pose.pose
+        layout.zeros(36)  # pose.covariance
+        layout.doubles(6)  # twist.twist
+        layout.zeros(36)  # twist.covariance
         super().__init__(layout)
 
     def encode(self, stamp_ns: int, pose: Sequence[float], twist: Sequence[float]) -> bytes:
@@ -264,8 +265,9 @@ class JointStateCdr(_Fixed):
     position, velocity, effort the `fields` given (each as many values as names; the others
     empty sequences)."""
 
-    def __init__(self, names: Sequence[str], fields: Sequence[str] = JOINT_FIELDS,
-                 frame_id: str = ""):
+    def __init__(
+        self, names: Sequence[str], fields: Sequence[str] = JOINT_FIELDS, frame_id: str = ""
+    ):
         unknown = [f for f in fields if f not in JOINT_FIELDS]
         if unknown:
             raise ValueError(f"unknown JointState field(s) {unknown}; expected {JOINT_FIELDS}")
@@ -303,12 +305,17 @@ def all_finite(values: Sequence[float]) -> bool:
 
 # --- Any layout: single messages' fields read from their bytes -------------------------------
 
-STAMP_FIRST_TYPES = frozenset({
-    "rosgraph_msgs/msg/Clock",            # Time clock
-    "nav_msgs/msg/Odometry", "geometry_msgs/msg/PoseStamped", "sensor_msgs/msg/JointState",
-    "nav_msgs/msg/Path", "diagnostic_msgs/msg/DiagnosticArray",   # std_msgs/Header header
-    "geometry_msgs/msg/Vector3Stamped",
-})
+STAMP_FIRST_TYPES = frozenset(
+    {
+        "rosgraph_msgs/msg/Clock",  # Time clock
+        "nav_msgs/msg/Odometry",
+        "geometry_msgs/msg/PoseStamped",
+        "sensor_msgs/msg/JointState",
+        "nav_msgs/msg/Path",
+        "diagnostic_msgs/msg/DiagnosticArray",  # std_msgs/Header header
+        "geometry_msgs/msg/Vector3Stamped",
+    }
+)
 """Types whose CDR payload starts with a builtin_interfaces/Time (directly or as Header.stamp)."""
 
 
@@ -365,7 +372,7 @@ def cdr_odometry_pose(data: bytes) -> OdomPose:
         raise ValueError(f"CDR Odometry of {len(data)} bytes is too short")
     sec, nanosec = struct.unpack_from(endian + "iI", data, base)
     pos = base + 8
-    for _ in range(2):                      # header.frame_id, child_frame_id
+    for _ in range(2):  # header.frame_id, child_frame_id
         pos = base + ((pos - base + 3) & ~3)
         (length,) = struct.unpack_from(endian + "I", data, pos)
         pos += 4 + length
@@ -425,12 +432,12 @@ class _Cdr:
         end = self.pos + length
         if length == 0 or end > len(self.data):
             raise ValueError("CDR string runs past the message")
-        text = str(self.data[self.pos:end - 1], "utf-8")      # bytes or a memoryview
+        text = str(self.data[self.pos : end - 1], "utf-8")  # bytes or a memoryview
         self.pos = end
         return text
 
     def doubles(self, count: int) -> tuple:
-        if count == 0:          # an empty sequence is its length alone: no padding after it
+        if count == 0:  # an empty sequence is its length alone: no padding after it
             return ()
         self._align(8)
         end = self.pos + 8 * count
@@ -467,8 +474,9 @@ def cdr_joint_state(data: bytes) -> JointStateView:
     stamp = cdr.stamp_ns()
     frame = cdr.string()
     names = [cdr.string() for _ in range(cdr.uint32())]
-    return JointStateView(stamp, frame, names, cdr.double_sequence(), cdr.double_sequence(),
-                          cdr.double_sequence())
+    return JointStateView(
+        stamp, frame, names, cdr.double_sequence(), cdr.double_sequence(), cdr.double_sequence()
+    )
 
 
 def cdr_vector3_stamped(data: bytes) -> tuple[int, str, float, float, float]:

@@ -45,7 +45,9 @@ def entry_point(dispatcher, *example_args):
 def record(fields: Sequence[tuple[str, type, tuple[int, ...]]]) -> np.ndarray:
     """A zeroed record of `fields` (name, numpy scalar type, shape; () for a scalar), aligned:
     a structured array of one element, which a kernel takes as one argument."""
-    return np.zeros(1, dtype=np.dtype([(name, dtype, shape) for name, dtype, shape in fields], align=True))
+    return np.zeros(
+        1, dtype=np.dtype([(name, dtype, shape) for name, dtype, shape in fields], align=True)
+    )
 
 
 def field(rec: np.ndarray, name: str) -> np.ndarray:

@@ -14,8 +14,8 @@ from __future__ import annotations
 import heapq
 import struct
 from collections import namedtuple
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Iterator
 
 import lz4.frame
 import zstandard
@@ -41,7 +41,9 @@ class McapTopicWriter:
         self.message_count: dict[str, int] = {}
         self._finished = False
 
-    def add_topic(self, topic: str, type_name: str, qos_yaml: str = "", type_hash: str = "") -> None:
+    def add_topic(
+        self, topic: str, type_name: str, qos_yaml: str = "", type_hash: str = ""
+    ) -> None:
         """A channel of `type_name`; `qos_yaml` (its `offered_qos_profiles`, as
         pliobot_msgs_py.ros.rosbag2_metadata writes it) and `type_hash` (RIHS01) go in its
         metadata, as rosbag2's MCAP storage plugin puts them."""
@@ -49,13 +51,17 @@ class McapTopicWriter:
             return
         if type_name not in self._schemas:
             self._schemas[type_name] = self._writer.register_schema(
-                name=type_name, encoding="ros2msg", data=ros2msg_schema(type_name).encode())
+                name=type_name, encoding="ros2msg", data=ros2msg_schema(type_name).encode()
+            )
         metadata = {"offered_qos_profiles": qos_yaml} if qos_yaml else {}
         if type_hash:
             metadata["topic_type_hash"] = type_hash
         self._channels[topic] = self._writer.register_channel(
-            topic=topic, message_encoding="cdr", schema_id=self._schemas[type_name],
-            metadata=metadata)
+            topic=topic,
+            message_encoding="cdr",
+            schema_id=self._schemas[type_name],
+            metadata=metadata,
+        )
         self._sequence[topic] = 0
         self.message_count[topic] = 0
 
@@ -71,9 +77,13 @@ class McapTopicWriter:
             raise KeyError(f"topic {topic!r} was not added to {self.path}")
         log_time_ns = int(log_time_ns)
         sequence = self._sequence[topic]
-        self._writer.add_message(channel, log_time_ns, data,
-                                 log_time_ns if publish_time_ns is None else int(publish_time_ns),
-                                 sequence)
+        self._writer.add_message(
+            channel,
+            log_time_ns,
+            data,
+            log_time_ns if publish_time_ns is None else int(publish_time_ns),
+            sequence,
+        )
         self._sequence[topic] = sequence + 1
         self.message_count[topic] += 1
 
@@ -107,9 +117,9 @@ RawMessage = namedtuple("RawMessage", "channel log_time publish_time sequence da
 """A message as recorded: its mcap Channel, times (ns), sequence and CDR bytes (a memoryview
 into its chunk's records)."""
 
-_RECORD_HEAD = struct.Struct("<BQ")          # opcode, record length
-_MESSAGE_FIELDS = struct.Struct("<HIQQ")     # channel id, sequence, log time, publish time
-_CHUNK_FIELDS = struct.Struct("<QQQI")       # start, end, uncompressed size, uncompressed CRC
+_RECORD_HEAD = struct.Struct("<BQ")  # opcode, record length
+_MESSAGE_FIELDS = struct.Struct("<HIQQ")  # channel id, sequence, log time, publish time
+_CHUNK_FIELDS = struct.Struct("<QQQI")  # start, end, uncompressed size, uncompressed CRC
 _MESSAGE_OPCODE = 0x05
 
 
@@ -121,18 +131,22 @@ def iter_raw_messages(stream, summary, topics=None) -> Iterator[RawMessage]:
     given, keeps only those. Chunks are read one at a time, in
     the order of their first log time, and a chunk's messages are merged with those still
     pending from earlier ones, so memory holds about one chunk's messages."""
-    if not summary.chunk_indexes:     # no chunk index (an unchunked file): mcap's own reader
+    if not summary.chunk_indexes:  # no chunk index (an unchunked file): mcap's own reader
         stream.seek(0)
-        for _, channel, message in make_reader(stream).iter_messages(topics=topics,
-                                                                     log_time_order=True):
-            yield RawMessage(channel, message.log_time, message.publish_time, message.sequence,
-                             message.data)
+        for _, channel, message in make_reader(stream).iter_messages(
+            topics=topics, log_time_order=True
+        ):
+            yield RawMessage(
+                channel, message.log_time, message.publish_time, message.sequence, message.data
+            )
         return
     wanted = {cid for cid, ch in summary.channels.items() if topics is None or ch.topic in topics}
-    chunks = sorted(summary.chunk_indexes, key=lambda c: (c.message_start_time, c.chunk_start_offset))
-    pending: list = []                            # (log time, chunk offset, record offset, ...)
+    chunks = sorted(
+        summary.chunk_indexes, key=lambda c: (c.message_start_time, c.chunk_start_offset)
+    )
+    pending: list = []  # (log time, chunk offset, record offset, ...)
     for k, index in enumerate(chunks):
-        present = index.message_index_offsets     # the channels it holds (empty: not indexed)
+        present = index.message_index_offsets  # the channels it holds (empty: not indexed)
         if not present or not wanted.isdisjoint(present):
             _push_chunk(stream, index, wanted, pending)
         if k + 1 < len(chunks):
@@ -152,16 +166,18 @@ def _push_chunk(stream, index, wanted, pending) -> None:
     offset = _RECORD_HEAD.size + _CHUNK_FIELDS.size
     _, _, size, _ = _CHUNK_FIELDS.unpack_from(record, _RECORD_HEAD.size)
     (name_length,) = struct.unpack_from("<I", record, offset)
-    compression = bytes(record[offset + 4:offset + 4 + name_length]).decode()
+    compression = bytes(record[offset + 4 : offset + 4 + name_length]).decode()
     offset += 4 + name_length
     (records_length,) = struct.unpack_from("<Q", record, offset)
-    body = record[offset + 8:offset + 8 + records_length]
+    body = record[offset + 8 : offset + 8 + records_length]
     if compression == "zstd":
         body = zstandard.ZstdDecompressor().decompress(body, max_output_size=size)
     elif compression == "lz4":
         body = lz4.frame.decompress(body)
     elif compression:
-        raise ValueError(f"chunk at {index.chunk_start_offset}: unknown compression {compression!r}")
+        raise ValueError(
+            f"chunk at {index.chunk_start_offset}: unknown compression {compression!r}"
+        )
     view = memoryview(body)
     chunk_offset, position, end = index.chunk_start_offset, 0, len(body)
     head, fields, push = _RECORD_HEAD.unpack_from, _MESSAGE_FIELDS.unpack_from, heapq.heappush
@@ -171,8 +187,18 @@ def _push_chunk(stream, index, wanted, pending) -> None:
         if opcode == _MESSAGE_OPCODE:
             channel_id, sequence, log_time, publish_time = fields(body, start)
             if channel_id in wanted:
-                push(pending, (log_time, chunk_offset, position, channel_id, sequence,
-                               publish_time, view[start + _MESSAGE_FIELDS.size:start + length]))
+                push(
+                    pending,
+                    (
+                        log_time,
+                        chunk_offset,
+                        position,
+                        channel_id,
+                        sequence,
+                        publish_time,
+                        view[start + _MESSAGE_FIELDS.size : start + length],
+                    ),
+                )
         position = start + length
 
 

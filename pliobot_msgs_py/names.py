@@ -19,8 +19,12 @@ FOOT_NAMES: tuple[str, ...] = tuple(f"leg{leg}_foot" for leg in range(1, LEG_COU
 WORLD_FRAME = "world"
 BASE_FRAME = "base_link"
 
-GRAPH_NODES = {"sim": "pliobot_sim", "controller": "pliobot_controller",
-               "mission": "pliobot_mission", "recorder": "pliobot_recorder"}
+GRAPH_NODES = {
+    "sim": "pliobot_sim",
+    "controller": "pliobot_controller",
+    "mission": "pliobot_mission",
+    "recorder": "pliobot_recorder",
+}
 """The graph's own nodes by role (a Topic's `publisher`): every node takes its inputs from these
 nodes alone (docs/design.md section 6, foreign traffic)."""
 RUN_WATCHER = "pliobot_run_watcher"
@@ -44,7 +48,13 @@ DIAGNOSTICS_TOPIC = "/diagnostics"
 RECORDED_TOPIC = "/pliobot/recorded"
 
 PER_TICK_TOPIC_NAMES: tuple[str, ...] = (
-    CLOCK_TOPIC, ODOM_TOPIC, POSE_TOPIC, YAW_TOPIC, ACTUATOR_STATES_TOPIC, FOOT_CONTACTS_TOPIC,
-    ACTUATOR_RATES_TOPIC, YAW_SETPOINT_TOPIC,
+    CLOCK_TOPIC,
+    ODOM_TOPIC,
+    POSE_TOPIC,
+    YAW_TOPIC,
+    ACTUATOR_STATES_TOPIC,
+    FOOT_CONTACTS_TOPIC,
+    ACTUATOR_RATES_TOPIC,
+    YAW_SETPOINT_TOPIC,
 )
 """One message per tick in a lockstep run (the setpoints in the yaw modes only)."""

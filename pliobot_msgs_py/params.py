@@ -30,8 +30,9 @@ import math
 import re
 import types
 import typing
+from collections.abc import Iterable, Mapping
 from pathlib import Path
-from typing import Any, Iterable, Mapping
+from typing import Any
 
 import yaml
 
@@ -51,6 +52,7 @@ MAX_YAML_BYTES = 1_000_000
 MAX_YAML_DEPTH = 32
 """The deepest nesting of mappings and lists a YAML file may have (the project's: 4)."""
 
+
 class _SafeLoader(yaml.SafeLoader):
     """yaml.SafeLoader with YAML 1.2 floats, no aliases and a nesting limit."""
 
@@ -58,13 +60,18 @@ class _SafeLoader(yaml.SafeLoader):
         if self.check_event(yaml.AliasEvent):
             event = self.peek_event()
             raise yaml.composer.ComposerError(
-                None, None, f"alias *{event.anchor} is not allowed (aliases can expand a small "
-                            "file without bound)", event.start_mark)
+                None,
+                None,
+                f"alias *{event.anchor} is not allowed (aliases can expand a small "
+                "file without bound)",
+                event.start_mark,
+            )
         depth = getattr(self, "_depth", 0)
         if depth >= MAX_YAML_DEPTH:
             event = self.peek_event()
             raise yaml.composer.ComposerError(
-                None, None, f"nested deeper than {MAX_YAML_DEPTH} levels", event.start_mark)
+                None, None, f"nested deeper than {MAX_YAML_DEPTH} levels", event.start_mark
+            )
         self._depth = depth + 1
         try:
             return super().compose_node(parent, index)
@@ -74,13 +81,18 @@ class _SafeLoader(yaml.SafeLoader):
 
 _SafeLoader.yaml_implicit_resolvers = {
     key: [(tag, regexp) for tag, regexp in resolvers if tag != "tag:yaml.org,2002:float"]
-    for key, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()}
+    for key, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
+}
 _SafeLoader.add_implicit_resolver(
     "tag:yaml.org,2002:float",
-    re.compile(r"""^(?:[-+]?(?:[0-9]+\.[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?
+    re.compile(
+        r"""^(?:[-+]?(?:[0-9]+\.[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?
                 |[-+]?[0-9]+[eE][-+]?[0-9]+
-                |[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$""", re.X),
-    list("-+0123456789."))
+                |[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$""",
+        re.X,
+    ),
+    list("-+0123456789."),
+)
 
 
 def _float_12(loader, node):
@@ -114,16 +126,18 @@ def read_yaml(path: str | Path, what: str = "YAML file") -> Any:
     try:
         size = path.stat().st_size
         if size > MAX_YAML_BYTES:
-            raise ParameterError(f"{what} {path}: {size} bytes, more than the {MAX_YAML_BYTES} "
-                                 "a YAML file may have")
+            raise ParameterError(
+                f"{what} {path}: {size} bytes, more than the {MAX_YAML_BYTES} a YAML file may have"
+            )
         raw = path.read_bytes()
     except OSError as error:
         raise ParameterError(f"{what} {path}: cannot read it ({error.strerror or error})") from None
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as error:
-        raise ParameterError(f"{what} {path}: not UTF-8 text (byte 0x{raw[error.start]:02x} at "
-                             f"offset {error.start})") from None
+        raise ParameterError(
+            f"{what} {path}: not UTF-8 text (byte 0x{raw[error.start]:02x} at offset {error.start})"
+        ) from None
     try:
         return copy.deepcopy(parse_yaml_text(text))
     except yaml.MarkedYAMLError as error:
@@ -188,7 +202,7 @@ def config_files(*names: str) -> list[Path]:
 def section(params: Mapping[str, Any], prefix: str) -> dict[str, Any]:
     """The parameters under `prefix.` with the prefix stripped."""
     head = prefix + "."
-    return {k[len(head):]: v for k, v in params.items() if k.startswith(head)}
+    return {k[len(head) :]: v for k, v in params.items() if k.startswith(head)}
 
 
 def _coerce(name: str, value: Any, annotation: Any) -> Any:
@@ -265,8 +279,15 @@ def from_params(cls: type, params: Mapping[str, Any], prefix: str = "", strict: 
         raise ParameterError(message) from None
 
 
-def require_range(name: str, value: float, low: float | None = None, high: float | None = None,
-                  *, low_open: bool = False, high_open: bool = False) -> None:
+def require_range(
+    name: str,
+    value: float,
+    low: float | None = None,
+    high: float | None = None,
+    *,
+    low_open: bool = False,
+    high_open: bool = False,
+) -> None:
     """Raise ParameterError naming `name` unless low <= value <= high (strict where `low_open`,
     `high_open`). NaN and infinities are always refused.
     """
@@ -275,12 +296,15 @@ def require_range(name: str, value: float, low: float | None = None, high: float
     too_low = low is not None and (value <= low if low_open else value < low)
     too_high = high is not None and (value >= high if high_open else value > high)
     if too_low or too_high:
-        raise ParameterError(f"parameter '{name}' = {value!r} is outside "
-                             f"{interval_text(low, high, low_open, high_open)}")
+        raise ParameterError(
+            f"parameter '{name}' = {value!r} is outside "
+            f"{interval_text(low, high, low_open, high_open)}"
+        )
 
 
-def interval_text(low: float | None, high: float | None, low_open: bool = False,
-                  high_open: bool = False) -> str:
+def interval_text(
+    low: float | None, high: float | None, low_open: bool = False, high_open: bool = False
+) -> str:
     """'[0, 1]', '(0, inf]', '(0, 1)': an interval as a reader writes it."""
     lo = "-inf" if low is None else f"{low:g}"
     hi = "inf" if high is None else f"{high:g}"
@@ -354,7 +378,7 @@ class Spec:
     low_open: bool = False
     high_open: bool = False
     choices: tuple[str, ...] | None = None
-    in_code: bool = False          # the default is written in code, not in the file
+    in_code: bool = False  # the default is written in code, not in the file
 
     def check(self, name: str, value: Any) -> None:
         """Raise ParameterError naming `name` when `value` is outside the declaration."""
@@ -365,16 +389,22 @@ class Spec:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             return  # booleans, strings and lists are checked by type alone
         if self.low is not None or self.high is not None:
-            require_range(name, value, self.low, self.high, low_open=self.low_open,
-                          high_open=self.high_open)
+            require_range(
+                name, value, self.low, self.high, low_open=self.low_open, high_open=self.high_open
+            )
         elif not math.isfinite(value):
             raise ParameterError(f"parameter '{name}' = {value!r} must be a finite number")
 
     @property
     def closed(self) -> bool:
         """A number bounded on both sides, both ends included (what a ROS range can state)."""
-        return (self.choices is None and self.low is not None and self.high is not None
-                and not self.low_open and not self.high_open)
+        return (
+            self.choices is None
+            and self.low is not None
+            and self.high is not None
+            and not self.low_open
+            and not self.high_open
+        )
 
     def range_text(self) -> str:
         """The allowed values as a reader writes them: '[0, 10]', '(0, inf]', 'one of a | b'."""
@@ -385,9 +415,16 @@ class Spec:
         return interval_text(self.low, self.high, self.low_open, self.high_open)
 
 
-def param(description: str, low: float | None = None, high: float | None = None, *,
-          low_open: bool = False, high_open: bool = False, choices: Iterable[str] | None = None,
-          default: Any = dataclasses.MISSING) -> Any:
+def param(
+    description: str,
+    low: float | None = None,
+    high: float | None = None,
+    *,
+    low_open: bool = False,
+    high_open: bool = False,
+    choices: Iterable[str] | None = None,
+    default: Any = dataclasses.MISSING,
+) -> Any:
     """Declare a dataclass field as a parameter (its value comes from `declared_in`'s file).
 
     `low`/`high` bound a number (closed unless `low_open`/`high_open`); `choices` enumerate a
@@ -396,8 +433,15 @@ def param(description: str, low: float | None = None, high: float | None = None,
     if not description.endswith("."):
         raise ValueError(f"parameter description {description!r}: one sentence, ending with '.'")
     in_code = default is not dataclasses.MISSING
-    spec = Spec(description, low, high, low_open, high_open,
-                tuple(choices) if choices is not None else None, in_code)
+    spec = Spec(
+        description,
+        low,
+        high,
+        low_open,
+        high_open,
+        tuple(choices) if choices is not None else None,
+        in_code,
+    )
     return dataclasses.field(default=default if in_code else FROM_FILES, metadata={SPEC: spec})
 
 
@@ -417,9 +461,12 @@ def declared_in(file: str, prefix: str, node_name: str = "/**"):
     """
 
     def wrap(cls):
-        declared = [name for name in cls.__annotations__
-                    if isinstance(cls.__dict__.get(name), dataclasses.Field)
-                    and SPEC in cls.__dict__[name].metadata]
+        declared = [
+            name
+            for name in cls.__annotations__
+            if isinstance(cls.__dict__.get(name), dataclasses.Field)
+            and SPEC in cls.__dict__[name].metadata
+        ]
         own_post_init = cls.__dict__.get("__post_init__")
 
         def __post_init__(self):
@@ -429,7 +476,8 @@ def declared_in(file: str, prefix: str, node_name: str = "/**"):
                     raise ParameterError(
                         f"parameter '{prefix}.{name}' has no value: build {cls.__name__} from the "
                         f"files with pliobot_msgs_py.params.load({cls.__name__}) (config/{file}"
-                        ".yaml), or give every parameter")
+                        ".yaml), or give every parameter"
+                    )
                 cls.__dataclass_fields__[name].metadata[SPEC].check(f"{prefix}.{name}", value)
             if own_post_init is not None:
                 own_post_init(self)
@@ -447,12 +495,14 @@ def source_of(cls: type) -> tuple[str, str, str]:
     try:
         return cls.__pliobot_source__
     except AttributeError:
-        raise TypeError(f"{cls.__name__} is not a declared class (pliobot_msgs_py.params."
-                        "declared_in)") from None
+        raise TypeError(
+            f"{cls.__name__} is not a declared class (pliobot_msgs_py.params.declared_in)"
+        ) from None
 
 
-def file_values(cls: type, paths: Iterable[Path | str] | Path | str | None = None,
-                prefix: str | None = None) -> dict[str, Any]:
+def file_values(
+    cls: type, paths: Iterable[Path | str] | Path | str | None = None, prefix: str | None = None
+) -> dict[str, Any]:
     """{field: value} of declared class `cls` as its file (or the parameter files `paths`, later
     ones winning) sets them now, each of the annotated type; ParameterError of one line when the
     file lacks a declared parameter, sets one the class computes in code or one it does not
@@ -460,8 +510,7 @@ def file_values(cls: type, paths: Iterable[Path | str] | Path | str | None = Non
     file, declared_prefix, node_name = source_of(cls)
     prefix = declared_prefix if prefix is None else prefix
     where = f"config/{file}.yaml" if paths is None else "the parameter files"
-    values = section(load_params(config_files(file) if paths is None else paths, node_name),
-                     prefix)
+    values = section(load_params(config_files(file) if paths is None else paths, node_name), prefix)
     hints = typing.get_type_hints(cls)
     out = {}
     names = set()
@@ -472,22 +521,27 @@ def file_values(cls: type, paths: Iterable[Path | str] | Path | str | None = Non
             continue
         if spec.in_code:
             if f.name in values:
-                raise ParameterError(f"{where} sets '{prefix}.{f.name}', which {cls.__name__} "
-                                     "computes in code")
+                raise ParameterError(
+                    f"{where} sets '{prefix}.{f.name}', which {cls.__name__} computes in code"
+                )
             continue
         if f.name not in values:
-            raise ParameterError(f"{where} has no value for declared parameter "
-                                 f"'{prefix}.{f.name}'")
+            raise ParameterError(f"{where} has no value for declared parameter '{prefix}.{f.name}'")
         out[f.name] = _coerce(f"{prefix}.{f.name}", values[f.name], hints[f.name])
     extra = sorted(set(values) - names)
     if extra:
-        raise ParameterError(f"{where} sets {', '.join(prefix + '.' + k for k in extra)}, "
-                             f"which {cls.__name__} does not declare")
+        raise ParameterError(
+            f"{where} sets {', '.join(prefix + '.' + k for k in extra)}, "
+            f"which {cls.__name__} does not declare"
+        )
     return out
 
 
-def load(cls: type, overrides: Mapping[str, Any] | None = None,
-         paths: Iterable[Path | str] | Path | str | None = None):
+def load(
+    cls: type,
+    overrides: Mapping[str, Any] | None = None,
+    paths: Iterable[Path | str] | Path | str | None = None,
+):
     """An instance of declared class `cls`: its file's values as they are now (or those of the
     parameter files `paths`), then `overrides` ({field: value}), all checked (from_params).
     Reads the file at each call; ParameterError of one line naming the file or the field."""
@@ -508,5 +562,8 @@ def defaults(cls: type, prefix: str = "") -> dict[str, Any]:
     read now (file_values), and the defaults written in code."""
     head = f"{prefix}." if prefix else ""
     from_file = file_values(cls)
-    return {head + f.name: from_file[f.name] if f.name in from_file else f.default
-            for f in dataclasses.fields(cls) if SPEC in f.metadata}
+    return {
+        head + f.name: from_file[f.name] if f.name in from_file else f.default
+        for f in dataclasses.fields(cls)
+        if SPEC in f.metadata
+    }

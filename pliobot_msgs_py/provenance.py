@@ -18,7 +18,7 @@ from pathlib import Path
 DISTRIBUTION = "pliobot"
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def project_version() -> str:
     try:
         return importlib.metadata.version(DISTRIBUTION)
@@ -28,14 +28,19 @@ def project_version() -> str:
 
 def _git(*args: str) -> str | None:
     try:
-        done = subprocess.run(["git", *args], cwd=Path(__file__).resolve().parent, capture_output=True,
-                              text=True, timeout=10)
+        done = subprocess.run(
+            ["git", *args],
+            cwd=Path(__file__).resolve().parent,
+            capture_output=True,
+            text=True,
+            timeout=10,
+        )
     except (OSError, subprocess.SubprocessError):
         return None
     return done.stdout.strip() if done.returncode == 0 else None
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def project_commit() -> str:
     head = _git("rev-parse", "HEAD")
     if not head:

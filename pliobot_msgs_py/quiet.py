@@ -40,7 +40,7 @@ def quiet_fds(fds=(1, 2)):
         for fd in fds:
             try:
                 saved.append((fd, os.dup(fd)))
-            except OSError:               # a descriptor that is not open: nothing to hide
+            except OSError:  # a descriptor that is not open: nothing to hide
                 continue
             os.dup2(devnull, fd)
         yield

@@ -32,21 +32,25 @@ from pathlib import Path
 from rclpy.clock import Clock, ClockType
 from rclpy.qos import QoSProfile
 
-from pliobot_msgs_py.ros import contract
-from pliobot_msgs_py.ros.diagnostics import ERROR, WARN
 from pliobot_msgs_py.cdr import STAMP_FIRST_TYPES, cdr_leading_stamp_ns
 from pliobot_msgs_py.mcap_io import McapTopicWriter
 from pliobot_msgs_py.params import ParameterError, declared_in, defaults, from_params, param, specs
 from pliobot_msgs_py.provenance import provenance
-from pliobot_msgs_py.ros.rosbag2_metadata import (ROSBAG2_METADATA_NAME, offered_qos_profiles, rosbag2_metadata,
-                                                  type_hash)
+from pliobot_msgs_py.ros import contract
+from pliobot_msgs_py.ros.diagnostics import ERROR, WARN
 from pliobot_msgs_py.ros.graph_node import GraphNode
 from pliobot_msgs_py.ros.node_main import NodeHelp, destroyed_if_init_fails, run_node
 from pliobot_msgs_py.ros.readiness import when_heard
+from pliobot_msgs_py.ros.ros_params import declare_from_defaults, parameter_values
+from pliobot_msgs_py.ros.rosbag2_metadata import (
+    ROSBAG2_METADATA_NAME,
+    offered_qos_profiles,
+    rosbag2_metadata,
+    type_hash,
+)
 from pliobot_msgs_py.ros.senders import HOLD_LIMIT_S, identified_subscription, take_in_arrival_order
 from pliobot_msgs_py.ros.sim_time import StampClock
 from pliobot_msgs_py.timing import TimingParams
-from pliobot_msgs_py.ros.ros_params import declare_from_defaults, parameter_values
 
 NODE_NAME = "pliobot_recorder"
 
@@ -71,8 +75,12 @@ a take every 5 ms never holds the sim back below a real-time factor of 10."""
 
 def reader_qos(topic: contract.Topic) -> QoSProfile:
     """The topic's QoS (reliability, durability: what matching needs) with READER_DEPTH."""
-    return QoSProfile(history=topic.qos.history, depth=max(topic.qos.depth, READER_DEPTH),
-                      reliability=topic.qos.reliability, durability=topic.qos.durability)
+    return QoSProfile(
+        history=topic.qos.history,
+        depth=max(topic.qos.depth, READER_DEPTH),
+        reliability=topic.qos.reliability,
+        durability=topic.qos.durability,
+    )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -81,25 +89,36 @@ class RecorderNodeConfig:
     """Node-level parameters (config/nodes.yaml, `pliobot_recorder.node`)."""
 
     output_path: str = param("The MCAP file to write; its parent folders are created.")
-    topics: tuple[str, ...] = param("The contract topics to record.",
-                                    default=tuple(t.name for t in contract.TOPICS))
-    scenario_file: str = param("The scenario YAML file whose text the recording's `pliobot` metadata "
-                               "record keeps (empty: none).")
-    await_topics: str = param("Comma-separated recorded topics whose publishers must match before "
-                              "the recorder subscribes to /clock, which the sim counts before tick 0.")
+    topics: tuple[str, ...] = param(
+        "The contract topics to record.", default=tuple(t.name for t in contract.TOPICS)
+    )
+    scenario_file: str = param(
+        "The scenario YAML file whose text the recording's `pliobot` metadata "
+        "record keeps (empty: none)."
+    )
+    await_topics: str = param(
+        "Comma-separated recorded topics whose publishers must match before "
+        "the recorder subscribes to /clock, which the sim counts before tick 0."
+    )
 
     def __post_init__(self):
         unknown = [n for n in self.topics if n not in contract.TOPICS_BY_NAME]
         if unknown:
-            raise ParameterError(f"parameter 'node.topics' has unknown topic(s) {unknown}; "
-                                 f"known: {sorted(contract.TOPICS_BY_NAME)}")
+            raise ParameterError(
+                f"parameter 'node.topics' has unknown topic(s) {unknown}; "
+                f"known: {sorted(contract.TOPICS_BY_NAME)}"
+            )
         bad = [n for n in self.awaited if n not in self.topics or n == contract.CLOCK.name]
         if bad:
-            raise ParameterError(f"parameter 'node.await_topics' has {bad}: each must be one of "
-                                 f"the recorded topics except {contract.CLOCK.name} "
-                                 f"({list(self.topics)})")
+            raise ParameterError(
+                f"parameter 'node.await_topics' has {bad}: each must be one of "
+                f"the recorded topics except {contract.CLOCK.name} "
+                f"({list(self.topics)})"
+            )
         if self.scenario_file and not Path(self.scenario_file).is_file():
-            raise ParameterError(f"parameter 'node.scenario_file' = {self.scenario_file!r} is not a file")
+            raise ParameterError(
+                f"parameter 'node.scenario_file' = {self.scenario_file!r} is not a file"
+            )
 
     @property
     def awaited(self) -> list[str]:
@@ -142,45 +161,57 @@ class RecorderNode(GraphNode):
     def __init__(self, **node_kwargs):
         super().__init__(NODE_NAME, **node_kwargs)
         declare_from_defaults(self, default_parameters(), parameter_specs(), read_only=True)
-        self.config = config = from_params(RecorderNodeConfig, parameter_values(self, "node"), "node")
+        self.config = config = from_params(
+            RecorderNodeConfig, parameter_values(self, "node"), "node"
+        )
         timing = from_params(TimingParams, parameter_values(self, "timing"), "timing")
         names, awaited = list(config.topics), config.awaited
         self.path = config.output_path
         self.writer = McapTopicWriter(self.path)
-        self.error: str | None = None     # why the recording stopped, if a write failed
+        self.error: str | None = None  # why the recording stopped, if a write failed
         self.latest_ns = 0
-        self.sim_time = StampClock(self)     # the node's clock: the latest stamp it records
+        self.sim_time = StampClock(self)  # the node's clock: the latest stamp it records
         self._awaited = [n for n in awaited if n in names]
         self._ts_ns = round(timing.control_period_s * 1_000_000_000)
-        self._progress_pub = self.create_publisher(contract.RECORDED.msg_type,
-                                                   contract.RECORDED.name, contract.RECORDED.qos)
-        self._recorded_ticks = 0          # ticks of which every awaited topic is written
+        self._progress_pub = self.create_publisher(
+            contract.RECORDED.msg_type, contract.RECORDED.name, contract.RECORDED.qos
+        )
+        self._recorded_ticks = 0  # ticks of which every awaited topic is written
         self._announced_ticks = 0
         if self._awaited:
-            self.create_timer(PROGRESS_PERIOD_S, self._progress_due,
-                              clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self.subscribed: dict = {}        # topic name -> its subscription
+            self.create_timer(
+                PROGRESS_PERIOD_S, self._progress_due, clock=Clock(clock_type=ClockType.STEADY_TIME)
+            )
+        self.subscribed: dict = {}  # topic name -> its subscription
         self.create_timer(TAKE_PERIOD_S, self._take, clock=Clock(clock_type=ClockType.STEADY_TIME))
         # As rosbag2 records: each channel with its publishers' QoS (the contract's, which every
         # graph publisher declares) and its type hash; the ROS distribution in a `rosbag2` record.
         for name in names:
             topic = contract.TOPICS_BY_NAME[name]
-            self.writer.add_topic(name, topic.type_name, offered_qos_profiles([topic.qos]),
-                                  type_hash(topic.type_name))
+            self.writer.add_topic(
+                name, topic.type_name, offered_qos_profiles([topic.qos]), type_hash(topic.type_name)
+            )
         self.writer.add_metadata(ROSBAG2_METADATA_NAME, rosbag2_metadata())
         self.writer.add_metadata(METADATA_NAME, recording_metadata(config.scenario_file))
-        subscriptions = {name: self._subscribe(name) for name in names
-                         if not (awaited and name == contract.CLOCK.name)}
+        subscriptions = {
+            name: self._subscribe(name)
+            for name in names
+            if not (awaited and name == contract.CLOCK.name)
+        }
         if awaited and contract.CLOCK.name in names:
-            self.get_logger().info(f"waiting for the publishers of {', '.join(awaited)} (the graph's "
-                                   f"nodes), then {contract.CLOCK.name} from {contract.GRAPH_NODES['sim']}")
+            self.get_logger().info(
+                f"waiting for the publishers of {', '.join(awaited)} (the graph's "
+                f"nodes), then {contract.CLOCK.name} from {contract.GRAPH_NODES['sim']}"
+            )
             when_heard(self, [subscriptions[n] for n in awaited], self._subscribe_clock)
         else:
             self.get_logger().info(f"recording {len(names)} topics to {self.path}")
 
     def _subscribe_clock(self) -> None:
         self._subscribe(contract.CLOCK.name)
-        self.get_logger().info(f"running: every awaited topic has its publisher; recording to {self.path}")
+        self.get_logger().info(
+            f"running: every awaited topic has its publisher; recording to {self.path}"
+        )
 
     def _subscribe(self, name: str):
         """A recorded topic, from the graph's own publishers only (pliobot_msgs_py.ros.senders):
@@ -188,9 +219,14 @@ class RecorderNode(GraphNode):
         topic = contract.TOPICS_BY_NAME[name]
         stamped = topic.type_name in STAMP_FIRST_TYPES
         self.subscribed[name] = identified_subscription(
-            self, topic, lambda data: self._on_message(name, stamped, data),
-            lambda source: self._on_foreign(name, source), senders=contract.senders_of(topic),
-            qos=reader_qos(topic), wake=False)
+            self,
+            topic,
+            lambda data: self._on_message(name, stamped, data),
+            lambda source: self._on_foreign(name, source),
+            senders=contract.senders_of(topic),
+            qos=reader_qos(topic),
+            wake=False,
+        )
         return self.subscribed[name]
 
     def _take(self) -> None:
@@ -199,8 +235,11 @@ class RecorderNode(GraphNode):
 
     def _on_foreign(self, topic: str, source: str) -> None:
         if self.tally.add("foreign", topic, source):
-            self.report(WARN, f"foreign {topic} from {source}: not the graph's; not recorded "
-                        "(further ones are counted)")
+            self.report(
+                WARN,
+                f"foreign {topic} from {source}: not the graph's; not recorded "
+                "(further ones are counted)",
+            )
 
     @property
     def message_count(self) -> dict[str, int]:
@@ -244,8 +283,9 @@ class RecorderNode(GraphNode):
             return
         self._announced_ticks = self._recorded_ticks
         msg = contract.RECORDED.msg_type()
-        msg.clock.sec, msg.clock.nanosec = divmod((self._recorded_ticks - 1) * self._ts_ns,
-                                                  1_000_000_000)
+        msg.clock.sec, msg.clock.nanosec = divmod(
+            (self._recorded_ticks - 1) * self._ts_ns, 1_000_000_000
+        )
         self._progress_pub.publish(msg)
 
     def _fail(self, error: OSError) -> None:
@@ -259,7 +299,7 @@ class RecorderNode(GraphNode):
         self.error = f"{error.strerror or error} writing {self.path}; {removed}"
         self.report(ERROR, f"recording failed: {self.error}")
         msg = contract.RECORDED.msg_type()
-        msg.clock.sec = 2**31 - 1                 # recorded "everything": the sim waits no more
+        msg.clock.sec = 2**31 - 1  # recorded "everything": the sim waits no more
         self._progress_pub.publish(msg)
 
     def drain(self, executor, idle_s: float = 0.06, max_s: float = 4.0) -> None:
@@ -294,13 +334,15 @@ class RecorderNode(GraphNode):
             self._fail(error)
 
     def destroy_node(self):
-        if getattr(self, "writer", None) is None:    # its constructor failed before the file
+        if getattr(self, "writer", None) is None:  # its constructor failed before the file
             super().destroy_node()
             return
         self.finish()
         if self.error is None:
-            print(f"pliobot-record: wrote {self.path} ({sum(self.message_count.values())} "
-                  "messages)", file=sys.stderr)
+            print(
+                f"pliobot-record: wrote {self.path} ({sum(self.message_count.values())} messages)",
+                file=sys.stderr,
+            )
         else:
             print(f"pliobot-record: recording failed: {self.error}", file=sys.stderr)
         super().destroy_node()
@@ -323,6 +365,11 @@ pliobot-run SCENARIO --record FILE.mcap starts it with the other nodes. By hand:
 
 
 def main(args=None):
-    run_node(RecorderNode, "pliobot-record",
-             NodeHelp(DESCRIPTION, "recorder", parameter_specs,
-                      default_parameters, reader_qos=reader_qos), args)
+    run_node(
+        RecorderNode,
+        "pliobot-record",
+        NodeHelp(
+            DESCRIPTION, "recorder", parameter_specs, default_parameters, reader_qos=reader_qos
+        ),
+        args,
+    )

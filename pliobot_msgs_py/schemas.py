@@ -14,10 +14,25 @@ import sys
 from pathlib import Path
 
 SEPARATOR = "=" * 80
-PRIMITIVES = frozenset({
-    "bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16",
-    "int32", "uint32", "int64", "uint64", "string", "wstring",
-})
+PRIMITIVES = frozenset(
+    {
+        "bool",
+        "byte",
+        "char",
+        "float32",
+        "float64",
+        "int8",
+        "uint8",
+        "int16",
+        "uint16",
+        "int32",
+        "uint32",
+        "int64",
+        "uint64",
+        "string",
+        "wstring",
+    }
+)
 _FIELD_TYPE = re.compile(r"^\s*([A-Za-z0-9_/]+)")
 
 
@@ -42,7 +57,7 @@ def _split(type_name: str) -> tuple[str, str]:
     raise SchemaError(f"not a message type name: {type_name!r} (expected pkg/msg/Type)")
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def message_definition(type_name: str) -> str:
     """The text of `pkg/msg/Type.msg` as shipped, comments included."""
     package, name = _split(type_name)
@@ -73,7 +88,7 @@ def _dependencies(package: str, text: str) -> list[str]:
     return found
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def ros2msg_schema(type_name: str) -> str:
     """The complete `ros2msg` definition of `type_name` with its dependencies, depth first."""
     package, name = _split(type_name)

@@ -22,8 +22,8 @@ import os
 import site
 import sys
 import sysconfig
+from collections.abc import Iterable, Mapping
 from pathlib import Path
-from typing import Iterable, Mapping
 
 PACKAGE = "pliobot"
 ENV_VAR = "PLIOBOT_CONFIG_DIR"
@@ -52,8 +52,11 @@ def install_prefixes() -> list[Path]:
     return unique
 
 
-def find_config_dir(environ: Mapping[str, str] | None = None, checkout: Path | None = CHECKOUT,
-                    prefixes: Iterable[Path] | None = None) -> Path:
+def find_config_dir(
+    environ: Mapping[str, str] | None = None,
+    checkout: Path | None = CHECKOUT,
+    prefixes: Iterable[Path] | None = None,
+) -> Path:
     """The config folder by the order of the module docstring; `checkout=None` skips the
     checkout, `prefixes` replaces install_prefixes() (both for tests of an installed layout)."""
     environ = os.environ if environ is None else environ
@@ -74,8 +77,10 @@ def find_config_dir(environ: Mapping[str, str] | None = None, checkout: Path | N
         if path.is_dir():
             return path
         looked.append(str(path))
-    raise ShareError(f"no {PACKAGE} config folder: looked in {', '.join(looked)}; "
-                     f"install the wheel, or set ${ENV_VAR}")
+    raise ShareError(
+        f"no {PACKAGE} config folder: looked in {', '.join(looked)}; "
+        f"install the wheel, or set ${ENV_VAR}"
+    )
 
 
 def config_dir() -> Path:

@@ -22,7 +22,8 @@ class TimingParams:
     """config/timing.yaml, section `timing`."""
 
     control_period_s: float = param(
-        "The control period Ts: one simulator tick, for which each command is held.", 1e-5, 0.1)
+        "The control period Ts: one simulator tick, for which each command is held.", 1e-5, 0.1
+    )
 
 
 def load_timing(paths=None, **overrides) -> TimingParams:

@@ -34,7 +34,7 @@ UNIT_SUFFIXES = {
     "_nm_per_rad": "N m/rad",
     "_n_s_per_m": "N s/m",
     "_n_s_per_cm": "N s/cm",
-    "_n_per_cm_pow_e": "N/cm^e",    # e: the contact's force exponent
+    "_n_per_cm_pow_e": "N/cm^e",  # e: the contact's force exponent
     "_m_per_deg": "m/deg",
     "_m_per_deg_s": "m/(deg s)",
     "_m_s_per_deg": "m s/deg",

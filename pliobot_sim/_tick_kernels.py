@@ -27,9 +27,17 @@ from numba import njit
 from pliobot_sim._bullet_rotation import rotation
 from pliobot_sim.legs._motion_kernels import actuator_forces_record, advance_record
 
-SIM_FIELDS = [("p_cmd", np.float64, (8,)), ("v", np.float64, (8,)), ("rate_limit", np.float64, ()),
-              ("stroke", np.float64, ()), ("ts", np.float64, ()), ("gravity", np.float64, ()),
-              ("speed_limit", np.float64, ()), ("penetration_limit", np.float64, ()), ("d_offset", np.int64, ())]
+SIM_FIELDS = [
+    ("p_cmd", np.float64, (8,)),
+    ("v", np.float64, (8,)),
+    ("rate_limit", np.float64, ()),
+    ("stroke", np.float64, ()),
+    ("ts", np.float64, ()),
+    ("gravity", np.float64, ()),
+    ("speed_limit", np.float64, ()),
+    ("penetration_limit", np.float64, ()),
+    ("d_offset", np.int64, ()),
+]
 """The simulator's record: the displacements commanded (m) and their rates over the last tick
 (m/s), updated in place; the rate saturation (m/s), the stroke (m), the control period (s),
 gravity (m/s^2), the divergence limits on the body's speed (m/s) and the penetration (m), and
@@ -41,13 +49,13 @@ S_ORN = slice(3, 7)
 S_LIN = slice(7, 10)
 S_ANG = slice(10, 13)
 S_YAW = 13
-S_P = slice(14, 22)            # actuator displacements (m)
-S_V = slice(22, 30)            # actuator rates (m/s)
-S_F = slice(30, 38)            # actuator forces (N)
-S_FEET = slice(38, 50)         # sole centres D, world (4, 3)
-S_FN = slice(50, 54)           # per foot normal force (N)
-S_FT = slice(54, 62)           # per foot tangential force, world (4, 2)
-S_PEN = 62                     # the deepest sole corner this tick (m)
+S_P = slice(14, 22)  # actuator displacements (m)
+S_V = slice(22, 30)  # actuator rates (m/s)
+S_F = slice(30, 38)  # actuator forces (N)
+S_FEET = slice(38, 50)  # sole centres D, world (4, 3)
+S_FN = slice(50, 54)  # per foot normal force (N)
+S_FT = slice(54, 62)  # per foot tangential force, world (4, 2)
+S_PEN = 62  # the deepest sole corner this tick (m)
 STATE_SIZE = 63
 
 # returned by `state`: the state is inside the limits, or which check the slow path should name
@@ -84,7 +92,20 @@ def command(rates, sim):
 
 
 @njit(cache=True)
-def state(pos, orn, lin, ang, points_end, sole_rise, corner_fn, corner_ft, force, max_penetration, sim, out):
+def state(
+    pos,
+    orn,
+    lin,
+    ang,
+    points_end,
+    sole_rise,
+    corner_fn,
+    corner_ft,
+    force,
+    max_penetration,
+    sim,
+    out,
+):
     """Fill `out` (STATE_SIZE,) with a tick's state: the base's `pos`, `orn` (x, y, z, w), `lin`,
     `ang` (pybullet's tuples; the rotation as Bullet computes it, pliobot_sim._bullet_rotation),
     the yaw atan2(2(wz + xy), 1 - 2(y^2 + z^2)), the actuators' displacements and rates (the
@@ -114,13 +135,16 @@ def state(pos, orn, lin, ang, points_end, sole_rise, corner_fn, corner_ft, force
         o = d_offset + 3 * i
         a0, a1, a2 = points_end[o], points_end[o + 1], points_end[o + 2]
         for j in range(3):
-            out[38 + 3 * i + j] = (a0 * rot[3 * j] + a1 * rot[3 * j + 1] + a2 * rot[3 * j + 2]) + pos[j]
+            out[38 + 3 * i + j] = (
+                a0 * rot[3 * j] + a1 * rot[3 * j + 1] + a2 * rot[3 * j + 2]
+            ) + pos[j]
         out[38 + 3 * i + 2] += sole_rise[i]
         k = 4 * i
         out[50 + i] = corner_fn[k] + corner_fn[k + 1] + corner_fn[k + 2] + corner_fn[k + 3]
         for c in range(2):
-            out[54 + 2 * i + c] = (corner_ft[k, c] + corner_ft[k + 1, c] + corner_ft[k + 2, c]
-                                   + corner_ft[k + 3, c])
+            out[54 + 2 * i + c] = (
+                corner_ft[k, c] + corner_ft[k + 1, c] + corner_ft[k + 2, c] + corner_ft[k + 3, c]
+            )
     out[S_PEN] = max_penetration
     for j in range(7):
         if not math.isfinite(out[j]):
@@ -158,4 +182,6 @@ def tick_end(pos, orn, lin, ang, orn_substep, sim, motion, legs, out):
     `state` from the base's state now and the records. Returns `state`'s verdict."""
     r_, m, w = sim[0], motion[0], legs[0]
     actuator_forces_record(orn_substep, r_.gravity, w.foot_wrench, r_.p_cmd, motion)
-    return state(pos, orn, lin, ang, m.xh[1], w.sole_rise, w.corner_fn, w.corner_ft, m.force, w.pen, sim, out)
+    return state(
+        pos, orn, lin, ang, m.xh[1], w.sole_rise, w.corner_fn, w.corner_ft, m.force, w.pen, sim, out
+    )

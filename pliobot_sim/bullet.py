@@ -18,9 +18,8 @@ from __future__ import annotations
 
 from pliobot_msgs_py.quiet import quiet_fds
 
-
 with quiet_fds():
-    import pybullet as pb                 # noqa: E402  (the build-time banner, hidden)
+    import pybullet as pb  # noqa: E402  (the build-time banner, hidden)
     from pybullet_utils import bullet_client  # noqa: E402
 
 

@@ -36,20 +36,26 @@ import time
 import numpy as np
 from rclpy.duration import Duration
 
-from pliobot_msgs_py.ros import contract
 from pliobot_msgs_py.cdr import (
-    ClockCdr, Float64Cdr, JointStateCdr, OdometryCdr, PoseStampedCdr, all_finite,
+    ClockCdr,
+    Float64Cdr,
+    JointStateCdr,
+    OdometryCdr,
+    PoseStampedCdr,
+    all_finite,
+    cdr_joint_state,
+    cdr_leading_stamp_ns,
 )
-from pliobot_msgs_py.ros.convert import ContractError, joint_state_to_array, ns_to_time
-from pliobot_msgs_py.cdr import cdr_joint_state, cdr_leading_stamp_ns
 from pliobot_msgs_py.params import ParameterError
+from pliobot_msgs_py.ros import contract
+from pliobot_msgs_py.ros.convert import ContractError, joint_state_to_array, ns_to_time
 from pliobot_msgs_py.ros.diagnostics import ERROR, OK, WARN
 from pliobot_msgs_py.ros.graph_node import GraphNode
-from pliobot_msgs_py.ros.ros_params import declare_from_defaults, parameter_values
 from pliobot_msgs_py.ros.node_main import NodeHelp, destroyed_if_init_fails, run_node
+from pliobot_msgs_py.ros.ros_params import declare_from_defaults, parameter_values
 from pliobot_msgs_py.ros.senders import full_name, identified_subscription, raw_publish
-from pliobot_sim.description import robot_description
 from pliobot_sim.config import NODE_NAME, default_parameters, parameter_specs, split_configs
+from pliobot_sim.description import robot_description
 from pliobot_sim.simulator import SimDivergedError, Simulator
 
 NS_PER_S = 1_000_000_000
@@ -65,44 +71,60 @@ class SimNode(GraphNode):
         declare_from_defaults(self, default_parameters(), parameter_specs(), read_only=True)
         self.config, sim_config = split_configs(parameter_values(self))
         if self.config.gui and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-            raise ParameterError("parameter 'node.gui' is true but there is no display to show "
-                                 "pybullet's GUI on (DISPLAY is not set)")
+            raise ParameterError(
+                "parameter 'node.gui' is true but there is no display to show "
+                "pybullet's GUI on (DISPLAY is not set)"
+            )
         self.sim = Simulator(sim_config, gui=self.config.gui)
         self.state = self.sim.reset()
         self.ts_ns = round(self.sim.config.control_period_s * NS_PER_S)
         self._last_good = np.zeros(len(contract.ACTUATOR_NAMES))
         self._make_messages()
-        self._pubs = {t.name: self.create_publisher(t.msg_type, t.name, t.qos) for t in (
-            contract.CLOCK, contract.ODOM, contract.POSE, contract.YAW,
-            contract.ACTUATOR_STATES, contract.FOOT_CONTACTS)}
-        self._pubs[contract.DIAGNOSTICS.name] = self._diag_pub     # the base's (GraphNode)
+        self._pubs = {
+            t.name: self.create_publisher(t.msg_type, t.name, t.qos)
+            for t in (
+                contract.CLOCK,
+                contract.ODOM,
+                contract.POSE,
+                contract.YAW,
+                contract.ACTUATOR_STATES,
+                contract.FOOT_CONTACTS,
+            )
+        }
+        self._pubs[contract.DIAGNOSTICS.name] = self._diag_pub  # the base's (GraphNode)
         # The URDF of the robot this sim simulates, latched (contract.ROBOT_DESCRIPTION): sent
         # once, kept for every late reader (a recorder, a viewer) as robot_state_publisher does.
         self._description_pub = self.create_publisher(
-            contract.ROBOT_DESCRIPTION.msg_type, contract.ROBOT_DESCRIPTION.name,
-            contract.ROBOT_DESCRIPTION.qos)
-        self._description_pub.publish(contract.ROBOT_DESCRIPTION.msg_type(
-            data=robot_description(self.sim.config)))
+            contract.ROBOT_DESCRIPTION.msg_type,
+            contract.ROBOT_DESCRIPTION.name,
+            contract.ROBOT_DESCRIPTION.qos,
+        )
+        self._description_pub.publish(
+            contract.ROBOT_DESCRIPTION.msg_type(data=robot_description(self.sim.config))
+        )
         self._commands = self.subscribe_own(contract.ACTUATOR_RATES, self._on_command_data)
-        self._recorded_tick = -1          # the last tick the recorder holds entirely
-        self._held_rates = None           # a valid command waiting for the recorder
-        self.recorder_waits = 0           # ticks the sim waited for the recorder (not a fault)
+        self._recorded_tick = -1  # the last tick the recorder holds entirely
+        self._held_rates = None  # a valid command waiting for the recorder
+        self.recorder_waits = 0  # ticks the sim waited for the recorder (not a fault)
         if self.config.recorder_window_ticks:
-            identified_subscription(self, contract.RECORDED, self._on_recorded,
-                                    lambda source: self.tally.add("foreign",
-                                                                  contract.RECORDED.name, source),
-                                    senders=contract.senders_of(contract.RECORDED))
+            identified_subscription(
+                self,
+                contract.RECORDED,
+                self._on_recorded,
+                lambda source: self.tally.add("foreign", contract.RECORDED.name, source),
+                senders=contract.senders_of(contract.RECORDED),
+            )
         self.started = False
         self.done = False
         self.failed: str | None = None
         self.domain_in_use = False
         self.on_finish = None  # called once when the run ends (duration reached or diverged)
-        self.on_time = None    # (t_s, callback): called once when the sim time reaches t_s
-        self.exit_status: int | None = None   # set when the run ends (run_node exits with it)
+        self.on_time = None  # (t_s, callback): called once when the sim time reaches t_s
+        self.exit_status: int | None = None  # set when the run ends (run_node exits with it)
         self.published_count = {name: 0 for name in self._pubs}
         self._send = {name: raw_publish(publisher) for name, publisher in self._pubs.items()}
         self._latest_rates = np.zeros(len(contract.ACTUATOR_NAMES))
-        self._latest_wall = None          # free-running: wall time of the latest command
+        self._latest_wall = None  # free-running: wall time of the latest command
         self._held_still = False
         self._waiting_since = time.monotonic()
         self._wait_reported = False
@@ -110,7 +132,8 @@ class SimNode(GraphNode):
         self.get_logger().info(
             f"waiting for {self.config.min_state_subscribers} reader(s) of "
             f"{contract.ACTUATOR_STATES.name} and {self.config.min_clock_subscribers} of "
-            f"{contract.CLOCK.name} among the graph's nodes ({', '.join(contract.GRAPH_READERS)})")
+            f"{contract.CLOCK.name} among the graph's nodes ({', '.join(contract.GRAPH_READERS)})"
+        )
         period = self.sim.config.control_period_s / self.config.real_time_factor
         self._timer = self.create_timer(0.01 if self.config.lockstep else period, self._on_timer)
 
@@ -125,16 +148,20 @@ class SimNode(GraphNode):
     # --- lockstep ------------------------------------------------------------------------
     def _graph_readers(self, topic) -> int:
         """Subscriptions to `topic` of the graph's nodes (a foreign reader does not count)."""
-        return sum(info.node_name in contract.GRAPH_READERS
-                   for info in self.get_subscriptions_info_by_topic(topic.name))
+        return sum(
+            info.node_name in contract.GRAPH_READERS
+            for info in self.get_subscriptions_info_by_topic(topic.name)
+        )
 
     def _peers_ready(self) -> bool:
-        return (self._graph_readers(contract.ACTUATOR_STATES) >= self.config.min_state_subscribers
-                and self._pubs[contract.ACTUATOR_STATES.name].get_subscription_count()
-                >= self.config.min_state_subscribers
-                and self._graph_readers(contract.CLOCK) >= self.config.min_clock_subscribers
-                and self._pubs[contract.CLOCK.name].get_subscription_count()
-                >= self.config.min_clock_subscribers)
+        return (
+            self._graph_readers(contract.ACTUATOR_STATES) >= self.config.min_state_subscribers
+            and self._pubs[contract.ACTUATOR_STATES.name].get_subscription_count()
+            >= self.config.min_state_subscribers
+            and self._graph_readers(contract.CLOCK) >= self.config.min_clock_subscribers
+            and self._pubs[contract.CLOCK.name].get_subscription_count()
+            >= self.config.min_clock_subscribers
+        )
 
     def _second_graph(self) -> str | None:
         """A graph node's name present twice on this domain (another graph), or None."""
@@ -156,16 +183,19 @@ class SimNode(GraphNode):
                 twice = self._second_graph()
                 if twice:
                     domain = os.environ.get("ROS_DOMAIN_ID", "0")
-                    self.failed = (f"ROS_DOMAIN_ID {domain} is in use by another graph: found a "
-                                   f"second node {twice}; not starting")
+                    self.failed = (
+                        f"ROS_DOMAIN_ID {domain} is in use by another graph: found a "
+                        f"second node {twice}; not starting"
+                    )
                     self.domain_in_use = True
                     self.report(ERROR, self.failed)
                     self._finish()
                     return
                 self.started = True
                 self._wall_start = now
-                self.get_logger().info(f"running: tick 0 of {self.config.duration_s:g} s, readers "
-                                       f"matched")
+                self.get_logger().info(
+                    f"running: tick 0 of {self.config.duration_s:g} s, readers matched"
+                )
                 self._publish_clock(self.state.tick)
                 self._publish_state()
             return
@@ -174,29 +204,45 @@ class SimNode(GraphNode):
             rates = self._latest_rates
             if self._latest_wall is None or now - self._latest_wall > timeout:
                 rates = np.zeros(len(contract.ACTUATOR_NAMES))
-                if not self._held_still:      # once per silence
+                if not self._held_still:  # once per silence
                     self._held_still = True
                     self.tally.add("timeouts", contract.ACTUATOR_RATES.name)
-                    self.report(WARN, "no command within the timeout; holding the actuators "
-                                "still", tick=self.state.tick, timeout_s=timeout)
+                    self.report(
+                        WARN,
+                        "no command within the timeout; holding the actuators still",
+                        tick=self.state.tick,
+                        timeout_s=timeout,
+                    )
             self._advance(rates)
             return
         if not self._wait_reported and now - self._waiting_since > timeout:
-            self._wait_reported = True        # once per tick: it goes on waiting
+            self._wait_reported = True  # once per tick: it goes on waiting
             if self._held_rates is not None:
                 self.tally.add("timeouts", contract.RECORDED.name)
-                self.report(WARN, f"waiting for {self.waiting_for_recorder()}",
-                            waited_s=round(now - self._waiting_since, 3))
+                self.report(
+                    WARN,
+                    f"waiting for {self.waiting_for_recorder()}",
+                    waited_s=round(now - self._waiting_since, 3),
+                )
             else:
                 self.tally.add("timeouts", contract.ACTUATOR_RATES.name)
-                self.report(WARN, f"waiting for the command of the tick from "
-                            f"{contract.GRAPH_NODES['controller']}", tick=self.state.tick,
-                            waited_s=round(now - self._waiting_since, 3))
+                self.report(
+                    WARN,
+                    f"waiting for the command of the tick from "
+                    f"{contract.GRAPH_NODES['controller']}",
+                    tick=self.state.tick,
+                    waited_s=round(now - self._waiting_since, 3),
+                )
 
     def _fault(self, kind: str, detail: str, source: str = "") -> None:
         """Count a command that changes nothing; the first of its kind is reported at once."""
-        self.count_fault(kind, contract.ACTUATOR_RATES.name, f"{kind} command: {detail}", source,
-                         **self.fault_values())
+        self.count_fault(
+            kind,
+            contract.ACTUATOR_RATES.name,
+            f"{kind} command: {detail}",
+            source,
+            **self.fault_values(),
+        )
 
     def fault_values(self) -> dict:
         """Each fault report names the tick it came at."""
@@ -220,8 +266,10 @@ class SimNode(GraphNode):
         """'pliobot_recorder (...)' while a valid command waits for the recorder, else None."""
         if self._held_rates is None:
             return None
-        return (f"{contract.GRAPH_NODES['recorder']} (recorded up to tick "
-                f"{self._recorded_tick}, the sim at tick {self.state.tick})")
+        return (
+            f"{contract.GRAPH_NODES['recorder']} (recorded up to tick "
+            f"{self._recorded_tick}, the sim at tick {self.state.tick})"
+        )
 
     def _on_command_data(self, data: bytes) -> None:
         """Read from its CDR bytes: in the controller's own layout (names in contract order,
@@ -256,20 +304,22 @@ class SimNode(GraphNode):
                 kind = "stale" if stamp_ns < now_ns else "future"
             self._fault(kind, f"stamp {stamp_ns} ns for the tick stamped {now_ns} ns")
             return
-        if self._held_rates is not None:          # this tick's command came already
+        if self._held_rates is not None:  # this tick's command came already
             self._fault("duplicate", f"a second command for the tick stamped {now_ns} ns")
             return
         if rates is None:
             try:
                 rates = joint_state_to_array(msg, "velocity", topic=contract.ACTUATOR_RATES.name)
             except ContractError as error:
-                self._fault("refused",
-                            str(error).removeprefix(f"{contract.ACTUATOR_RATES.name}: "),
-                            source=str(error))
+                self._fault(
+                    "refused",
+                    str(error).removeprefix(f"{contract.ACTUATOR_RATES.name}: "),
+                    source=str(error),
+                )
                 return
         if self.config.lockstep:
             if not self._recorder_allows():
-                self._held_rates = rates      # stepped when the recorder has caught up
+                self._held_rates = rates  # stepped when the recorder has caught up
                 self.recorder_waits += 1
                 return
             self._advance(rates)
@@ -295,8 +345,13 @@ class SimNode(GraphNode):
             callback()
         self._publish_state()
         if self.done:
-            self.report(OK, "duration reached", tick=self.state.tick,
-                        recorder_waits=self.recorder_waits, **self.input_tally().summary())
+            self.report(
+                OK,
+                "duration reached",
+                tick=self.state.tick,
+                recorder_waits=self.recorder_waits,
+                **self.input_tally().summary(),
+            )
             self.publish_summary()
             self._finish()
 
@@ -312,7 +367,7 @@ class SimNode(GraphNode):
         return ns_to_time(self.state.tick * self.ts_ns)
 
     def send_diagnostic(self, array) -> None:
-        self._publish(contract.DIAGNOSTICS, array)      # counted with the other messages
+        self._publish(contract.DIAGNOSTICS, array)  # counted with the other messages
 
     def _finish(self) -> None:
         """The run is over: `on_finish` (in-process), and the process's exit status for run_node
@@ -327,8 +382,13 @@ class SimNode(GraphNode):
         every message (each up to `timeout_s`), so the last tick reaches the controller, the
         recorder and the runner."""
         deadline = time.monotonic() + timeout_s
-        while (self.config.recorder_window_ticks and executor is not None and self.done
-               and self._recorded_tick < self.state.tick and time.monotonic() < deadline):
+        while (
+            self.config.recorder_window_ticks
+            and executor is not None
+            and self.done
+            and self._recorded_tick < self.state.tick
+            and time.monotonic() < deadline
+        ):
             executor.spin_once(timeout_sec=0.01)
         deadline = time.monotonic() + timeout_s
         for publisher in self._pubs.values():
@@ -365,15 +425,31 @@ class SimNode(GraphNode):
         s = self.state
         stamp_ns = s.tick * self.ts_ns
         pose = s.position_m.tolist() + s.orientation_xyzw.tolist()
-        self._publish(contract.ODOM, self._odom_cdr.encode(
-            stamp_ns, pose, s.linear_velocity_m_per_s.tolist() + s.angular_velocity_rad_s.tolist()))
-        self._publish(contract.ACTUATOR_STATES, self._states_cdr.encode(   # the controller's
-            stamp_ns, s.actuator_position_m.tolist(), s.actuator_velocity_m_per_s.tolist(),  # first
-            s.actuator_force_n.tolist()))
+        self._publish(
+            contract.ODOM,
+            self._odom_cdr.encode(
+                stamp_ns,
+                pose,
+                s.linear_velocity_m_per_s.tolist() + s.angular_velocity_rad_s.tolist(),
+            ),
+        )
+        self._publish(
+            contract.ACTUATOR_STATES,
+            self._states_cdr.encode(  # the controller's
+                stamp_ns,
+                s.actuator_position_m.tolist(),
+                s.actuator_velocity_m_per_s.tolist(),  # first
+                s.actuator_force_n.tolist(),
+            ),
+        )
         self._publish(contract.POSE, self._pose_cdr.encode(stamp_ns, pose))
         self._publish(contract.YAW, self._yaw_cdr.encode(float(s.yaw_rad)))
-        self._publish(contract.FOOT_CONTACTS, self._feet_cdr.encode(
-            stamp_ns, s.foot_position_m[:, 2].tolist(), s.foot_normal_force_n.tolist()))
+        self._publish(
+            contract.FOOT_CONTACTS,
+            self._feet_cdr.encode(
+                stamp_ns, s.foot_position_m[:, 2].tolist(), s.foot_normal_force_n.tolist()
+            ),
+        )
         self._waiting_since = time.monotonic()
         self._wait_reported = False
 
@@ -399,12 +475,18 @@ counted and reported on /diagnostics.
 pliobot-run SCENARIO starts it with the controller, the mission and the recorder. By hand:
   pliobot-sim --ros-args -p node.gui:=true -p node.duration_s:=5.0"""
 """What `pliobot-sim --help` says the node does (help_text adds its topics and parameters)."""
-EXIT_STATUSES = {0: "the run reached node.duration_s, or a stop signal (SIGINT, SIGTERM)",
-                 1: "the simulation diverged (named on /diagnostics)",
-                 8: "another graph's node runs on this ROS_DOMAIN_ID: not started"}
+EXIT_STATUSES = {
+    0: "the run reached node.duration_s, or a stop signal (SIGINT, SIGTERM)",
+    1: "the simulation diverged (named on /diagnostics)",
+    8: "another graph's node runs on this ROS_DOMAIN_ID: not started",
+}
 """The sim's own exit statuses (SimNode.exit_status)."""
 
 
 def main(args=None):
-    run_node(SimNode, "pliobot-sim", NodeHelp(DESCRIPTION, "sim", parameter_specs,
-                                              default_parameters, EXIT_STATUSES), args)
+    run_node(
+        SimNode,
+        "pliobot-sim",
+        NodeHelp(DESCRIPTION, "sim", parameter_specs, default_parameters, EXIT_STATUSES),
+        args,
+    )

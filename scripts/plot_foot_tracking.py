@@ -19,13 +19,27 @@ from pliobot_control.lab.open_loop import foot_tracking
 
 
 def main():
-    out = pathlib.Path(sys.argv[1]) if len(sys.argv) > 1 else ROOT / "docs" / "figures" / "foot_tracking.png"
+    out = (
+        pathlib.Path(sys.argv[1])
+        if len(sys.argv) > 1
+        else ROOT / "docs" / "figures" / "foot_tracking.png"
+    )
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
     for ax, trajectory in zip(axes, ("quintic", "cycloid")):
         sim_feet, cmd, rms, worst = foot_tracking(trajectory)
-        ax.plot(cmd[:, 0, 0] * 1e3, cmd[:, 0, 1] * 1e3, "k--", lw=1.2, label="commanded (controller)")
-        ax.plot(sim_feet[:, 0, 0] * 1e3, sim_feet[:, 0, 1] * 1e3, "C1", lw=1.0, label="simulated (pybullet)")
-        ax.set_title(f"{trajectory}: RMS {rms * 1e6:.0f} um, max {worst * 1e6:.0f} um (all legs)", fontsize=9)
+        ax.plot(
+            cmd[:, 0, 0] * 1e3, cmd[:, 0, 1] * 1e3, "k--", lw=1.2, label="commanded (controller)"
+        )
+        ax.plot(
+            sim_feet[:, 0, 0] * 1e3,
+            sim_feet[:, 0, 1] * 1e3,
+            "C1",
+            lw=1.0,
+            label="simulated (pybullet)",
+        )
+        ax.set_title(
+            f"{trajectory}: RMS {rms * 1e6:.0f} um, max {worst * 1e6:.0f} um (all legs)", fontsize=9
+        )
         ax.set_xlabel("foot x in leg frame (mm)")
         ax.set_aspect("equal", adjustable="box")
         ax.set_xlim(cmd[:, 0, 0].min() * 1e3 - 0.3, cmd[:, 0, 0].max() * 1e3 + 0.3)
@@ -33,7 +47,10 @@ def main():
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("foot y in leg frame (mm)")
     axes[0].legend(fontsize=8, loc="lower center", ncol=2)
-    fig.suptitle("Leg 1 foot path, open-loop pace 40 Hz, S = 2 mm, 4 cycles (piezo-compliant legs)", fontsize=10)
+    fig.suptitle(
+        "Leg 1 foot path, open-loop pace 40 Hz, S = 2 mm, 4 cycles (piezo-compliant legs)",
+        fontsize=10,
+    )
     fig.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=110)

@@ -19,7 +19,7 @@ def power(x, e: float) -> np.ndarray:
     kernels compute it; numpy's array power runs its own SIMD code, which differs from the C
     library's in the last bit for some arguments (~5 % of penetrations, measured)."""
     x = np.asarray(x, dtype=float)
-    return np.array([v ** e for v in x.ravel().tolist()]).reshape(x.shape)
+    return np.array([v**e for v in x.ravel().tolist()]).reshape(x.shape)
 
 
 def step(x, x0: float, h0: float, x1: float, h1: float) -> np.ndarray:
@@ -28,7 +28,9 @@ def step(x, x0: float, h0: float, x1: float, h1: float) -> np.ndarray:
     return h0 + (h1 - h0) * d * d * (3.0 - 2.0 * d)
 
 
-def normal_force_n(penetration_m, penetration_rate_m_per_s, params: ContactParams, fraction: float = 1.0):
+def normal_force_n(
+    penetration_m, penetration_rate_m_per_s, params: ContactParams, fraction: float = 1.0
+):
     """Fn = fraction (k delta^e + STEP(delta, 0, 0, d, cmax) ddelta/dt), 0 if delta <= 0, never < 0."""
     delta = np.asarray(penetration_m, dtype=float)
     rate = np.asarray(penetration_rate_m_per_s, dtype=float)
@@ -46,14 +48,22 @@ def friction_coefficient(speed_m_per_s, params: ContactParams) -> np.ndarray:
     return np.where(v < vs, step(v, 0.0, 0.0, vs, mu_s), step(v, vs, mu_s, vt, mu_k))
 
 
-def friction_force_n(tangential_velocity_m_per_s, normal_force, params: ContactParams,
-                     speed_floor_m_per_s: float = 0.0) -> np.ndarray:
+def friction_force_n(
+    tangential_velocity_m_per_s,
+    normal_force,
+    params: ContactParams,
+    speed_floor_m_per_s: float = 0.0,
+) -> np.ndarray:
     """-mu(|v|) Fn v / |v| (0 at v = 0); v shape (..., 2), Fn shape (...). With a floor > 0,
     v / max(|v|, floor), as the kernel divides."""
     v = np.asarray(tangential_velocity_m_per_s, dtype=float)
     fn = np.asarray(normal_force, dtype=float)
     speed = np.sqrt(v[..., 0] * v[..., 0] + v[..., 1] * v[..., 1])
     divisor = np.maximum(speed, speed_floor_m_per_s)
-    scale = np.divide(friction_coefficient(speed, params) * fn, divisor,
-                      out=np.zeros(np.broadcast(speed, fn).shape), where=divisor > 0.0)
+    scale = np.divide(
+        friction_coefficient(speed, params) * fn,
+        divisor,
+        out=np.zeros(np.broadcast(speed, fn).shape),
+        where=divisor > 0.0,
+    )
     return -scale[..., None] * v

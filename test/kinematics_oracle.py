@@ -56,7 +56,7 @@ class NumpyLegKinematics:
         ey = self._e0[:, 1] + p * self._u[:, 1]
         d2 = ex * ex + ey * ey
         d = np.sqrt(d2)
-        c = (self._lm ** 2 + d2 - self._ln ** 2) / (2.0 * self._lm * d)
+        c = (self._lm**2 + d2 - self._ln**2) / (2.0 * self._lm * d)
         if np.any(~(np.abs(c) <= 1.0)):
             raise ValueError("a connecting link cannot reach its crank arm")
         alpha = np.arctan2(ey, ex) + self._side * np.arccos(c)
@@ -64,12 +64,14 @@ class NumpyLegKinematics:
 
     def actuators_from_crank_angles(self, theta1, theta2) -> np.ndarray:
         """(..., 2) P1, P2 that put the cranks at theta1, theta2 (root of a quadratic in P)."""
-        th = np.stack(np.broadcast_arrays(np.asarray(theta1, float), np.asarray(theta2, float)), axis=-1)
+        th = np.stack(
+            np.broadcast_arrays(np.asarray(theta1, float), np.asarray(theta2, float)), axis=-1
+        )
         alpha = th + self._beta
         wx = self._e0[:, 0] - self._lm * np.cos(alpha)
         wy = self._e0[:, 1] - self._lm * np.sin(alpha)
         b = wx * self._u[:, 0] + wy * self._u[:, 1]
-        disc = b * b - (wx * wx + wy * wy - self._ln ** 2)
+        disc = b * b - (wx * wx + wy * wy - self._ln**2)
         if np.any(~(disc >= 0.0)):
             raise ValueError("crank angles out of an actuator's reach")
         return -b + self._root * np.sqrt(disc)
@@ -109,18 +111,54 @@ def scalar_ik_closure(kin):
     """`scalar_ik(x, y) -> (P1, P2)` as the closure over `kin`'s constants (plain floats, the math
     module) that LegKinematics ran before the kernel: the elbow's cosine, theta1 and theta2 (not
     wrapped), then each actuator's root; ValueError naming the point and the reason."""
-    (l1, ll, lm, l1_sq, ll_sq, two_l1_ll, ln_sq, neg_ll, elbow, root1, root2, beta1, beta2,
-     u1x, u1y, u2x, u2y, e1x, e1y, e2x, e2y) = (
-        kin._l1, kin._lleg, kin._lm, kin._l1 * kin._l1, kin._lleg * kin._lleg,
-        2.0 * kin._l1 * kin._lleg, kin._ln * kin._ln, -kin._lleg, kin._s[0], kin._s[3], kin._s[4],
-        kin._ab[2], kin._ab[3], *kin._uf, *kin._ef)
+    (
+        l1,
+        ll,
+        lm,
+        l1_sq,
+        ll_sq,
+        two_l1_ll,
+        ln_sq,
+        neg_ll,
+        elbow,
+        root1,
+        root2,
+        beta1,
+        beta2,
+        u1x,
+        u1y,
+        u2x,
+        u2y,
+        e1x,
+        e1y,
+        e2x,
+        e2y,
+    ) = (
+        kin._l1,
+        kin._lleg,
+        kin._lm,
+        kin._l1 * kin._l1,
+        kin._lleg * kin._lleg,
+        2.0 * kin._l1 * kin._lleg,
+        kin._ln * kin._ln,
+        -kin._lleg,
+        kin._s[0],
+        kin._s[3],
+        kin._s[4],
+        kin._ab[2],
+        kin._ab[3],
+        *kin._uf,
+        *kin._ef,
+    )
     acos, atan2, cos, sin, sqrt = math.acos, math.atan2, math.cos, math.sin, math.sqrt
 
     def scalar_ik(x: float, y: float) -> tuple[float, float]:
         c = (x * x + y * y - l1_sq - ll_sq) / two_l1_ll
         if not -1.0 <= c <= 1.0:
-            raise ValueError(f"foot point (x, y) = ({x!r}, {y!r}) m is out of the leg's reach "
-                             f"(outside the annulus |l1 - l_leg| <= |OD| <= l1 + l_leg)")
+            raise ValueError(
+                f"foot point (x, y) = ({x!r}, {y!r}) m is out of the leg's reach "
+                f"(outside the annulus |l1 - l_leg| <= |OD| <= l1 + l_leg)"
+            )
         delta = elbow * acos(c)
         theta1 = atan2(y, x) - atan2(neg_ll * sin(delta), l1 + ll * cos(delta))
         alpha = theta1 + beta1
@@ -152,10 +190,12 @@ def crank_angles_math(kin, p1: float, p2: float) -> tuple[float, float]:
         ex = kin._ef[2 * i] + p * kin._uf[2 * i]
         ey = kin._ef[2 * i + 1] + p * kin._uf[2 * i + 1]
         d2 = ex * ex + ey * ey
-        c = (kin._lm ** 2 + d2 - kin._ln ** 2) / (2.0 * kin._lm * math.sqrt(d2))
+        c = (kin._lm**2 + d2 - kin._ln**2) / (2.0 * kin._lm * math.sqrt(d2))
         if not abs(c) <= 1.0:
             raise ValueError(f"connecting link {i + 1} cannot reach its crank arm")
         alpha = math.atan2(ey, ex) + kin._s[1 + i] * math.acos(c)
         theta0 = kin._ab[i]
-        out.append(theta0 + ((alpha - kin._ab[2 + i] - theta0 + math.pi) % (2.0 * math.pi) - math.pi))
+        out.append(
+            theta0 + ((alpha - kin._ab[2 + i] - theta0 + math.pi) % (2.0 * math.pi) - math.pi)
+        )
     return out[0], out[1]

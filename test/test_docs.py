@@ -35,8 +35,15 @@ SKIPPED_DIRS = frozenset({"out", "build", "dist", "__pycache__", "node_modules"}
 # The report's template is rendered into docs/report/report.md: its links resolve from there.
 TEMPLATES = {"pliobot_control/lab/report/narrative.md": "docs/report"}
 
-PATH_ROOTS = ("pliobot_sim", "pliobot_control", "pliobot_msgs_py", "test", "config", "docs",
-              "scripts")
+PATH_ROOTS = (
+    "pliobot_sim",
+    "pliobot_control",
+    "pliobot_msgs_py",
+    "test",
+    "config",
+    "docs",
+    "scripts",
+)
 
 _PATH = re.compile(r"(?<![\w./-])((?:%s)/[\w.*/-]*)" % "|".join(PATH_ROOTS))
 _LINK = re.compile(r"!?\[[^\]]*\]\(\s*<?([^)\s>]+)>?(?:\s+\"[^\"]*\")?\s*\)")
@@ -47,16 +54,17 @@ _MD_ANCHOR = re.compile(r"(?<![\w./-])((?:[\w-]+/)*[\w-]+\.md)#([\w-]+)")
 _NUMBER = r"\d+(?:\.\d+)*"
 _SECTION = re.compile(
     r"(?:(?<![\w/.-])((?:[\w-]+/)*[\w-]+\.md)(?:'s)?\s+)?\bsections?\s+"
-    rf"({_NUMBER}(?:(?:,\s+|,?\s+and\s+|\s+or\s+)(?!{_NUMBER}\s+(?:mm|um|m|s|ms|deg)\b){_NUMBER})*)")
-_LINK_TARGET = re.compile(r"(?<=\])\([^)\s]+(?:\s+\"[^\"]*\")?\)")   # checked as links
+    rf"({_NUMBER}(?:(?:,\s+|,?\s+and\s+|\s+or\s+)(?!{_NUMBER}\s+(?:mm|um|m|s|ms|deg)\b){_NUMBER})*)"
+)
+_LINK_TARGET = re.compile(r"(?<=\])\([^)\s]+(?:\s+\"[^\"]*\")?\)")  # checked as links
 _FENCE = re.compile(r"^\s*(```|~~~)")
 _CODE_SPAN = re.compile(r"`[^`\n]*`")
 
 
 def slug(heading: str) -> str:
     """GitHub's anchor for a heading's text: markup and punctuation dropped, spaces to hyphens."""
-    text = re.sub(r"\[([^\]]*)\]\([^)]*\)", r"\1", heading)   # a link's text stays
-    text = re.sub(r"<[^>]+>", "", text)                       # inline HTML goes
+    text = re.sub(r"\[([^\]]*)\]\([^)]*\)", r"\1", heading)  # a link's text stays
+    text = re.sub(r"<[^>]+>", "", text)  # inline HTML goes
     return re.sub(r"[^\w\- ]", "", text.lower()).replace(" ", "-")
 
 
@@ -66,7 +74,7 @@ class Doc:
     def __init__(self, text: str):
         self.anchors: set[str] = set(_EXPLICIT_ANCHOR.findall(text))
         self.sections: set[str] = set()
-        self.gaps: list[tuple[int, str]] = []         # (line, number) of a section after a gap
+        self.gaps: list[tuple[int, str]] = []  # (line, number) of a section after a gap
         seen: dict[str, int] = {}
         for line_number, line in enumerate(_prose_lines(text), 1):
             match = _HEADING.match(line)
@@ -106,8 +114,10 @@ def _source_files(root: Path) -> list[Path]:
     files = []
     for path in sorted(root.rglob("*")):
         relative = path.relative_to(root)
-        if any(part.startswith(".") or part in SKIPPED_DIRS or part.endswith(".egg-info")
-               for part in relative.parts[:-1]):
+        if any(
+            part.startswith(".") or part in SKIPPED_DIRS or part.endswith(".egg-info")
+            for part in relative.parts[:-1]
+        ):
             continue
         if path.is_file() and path.suffix in (".md", ".py", ".yaml", ".yml"):
             files.append(path)
@@ -121,8 +131,12 @@ def _python_prose(source: str) -> list[tuple[int, str]]:
     for node in ast.walk(tree):
         if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)):
             body = node.body
-            if (body and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant)
-                    and isinstance(body[0].value.value, str)):
+            if (
+                body
+                and isinstance(body[0], ast.Expr)
+                and isinstance(body[0].value, ast.Constant)
+                and isinstance(body[0].value.value, str)
+            ):
                 chunks.append((body[0].lineno, body[0].value.value))
     run: list[str] = []
     start = last = 0
@@ -173,7 +187,8 @@ class _Checker:
         module = cited.rsplit("/", 1)
         module[-1] = module[-1].split(".", 1)[0]
         return (self.root / cited).exists() or (self.root / "/".join(module)).with_suffix(
-            ".py").is_file()
+            ".py"
+        ).is_file()
 
     def check_file(self, path: Path) -> None:
         text = path.read_text(encoding="utf-8")
@@ -198,7 +213,7 @@ class _Checker:
             target = match.group(1)
             line = text.count("\n", 0, match.start()) + 1
             if re.match(r"^[a-z][a-z0-9+.-]*:", target, re.IGNORECASE):
-                continue                                            # http:, mailto: ...
+                continue  # http:, mailto: ...
             name, _, anchor = target.partition("#")
             resolved = (base / name) if name else path
             if not resolved.exists():
@@ -206,8 +221,9 @@ class _Checker:
             elif anchor and resolved.suffix == ".md" and anchor not in self.doc(resolved).anchors:
                 self.report(path, line, f"link to a missing anchor: {target}")
 
-    def check_prose(self, path: Path, first_line: int, text: str, base: Path,
-                    own: Doc | None) -> None:
+    def check_prose(
+        self, path: Path, first_line: int, text: str, base: Path, own: Doc | None
+    ) -> None:
         def line_of(match: re.Match) -> int:
             return first_line + text.count("\n", 0, match.start())
 
@@ -233,7 +249,7 @@ class _Checker:
             elif own is not None and own.numbered:
                 doc, name = own, path.name
             else:
-                continue                          # "section N" of no named numbered doc
+                continue  # "section N" of no named numbered doc
             for number in re.findall(_NUMBER, numbers):
                 if number not in doc.sections:
                     self.report(path, line_of(match), f"{name} has no section {number}")
@@ -254,7 +270,8 @@ def test_every_reference_in_the_repository_resolves():
 
 def test_github_slugs():
     assert slug("4.1 Compliant legs (`sim.leg_compliance: piezo`, the default)") == (
-        "41-compliant-legs-simleg_compliance-piezo-the-default")
+        "41-compliant-legs-simleg_compliance-piezo-the-default"
+    )
     assert slug("Leg transmission: crank arm lm = 0.4 mm") == "leg-transmission-crank-arm-lm--04-mm"
     assert slug("See [the model](model.md) here") == "see-the-model-here"
 
@@ -266,37 +283,54 @@ def _write(root: Path, relative: str, text: str) -> None:
 
 
 def test_the_checker_reports_each_kind_of_broken_reference(tmp_path):
-    _write(tmp_path, "docs/a.md", (
-        "# A\n\n## 1. First\n\n## 2. Second\n\n### 2.1 Sub part\n\n## Plain (not numbered)\n\n"
-        '<a id="custom"></a>\n\nAs section 2.1 says; as section 4 says.\n\n'
-        "```\n# 9. not a heading\n```\n"))
+    _write(
+        tmp_path,
+        "docs/a.md",
+        (
+            "# A\n\n## 1. First\n\n## 2. Second\n\n### 2.1 Sub part\n\n## Plain (not numbered)\n\n"
+            '<a id="custom"></a>\n\nAs section 2.1 says; as section 4 says.\n\n'
+            "```\n# 9. not a heading\n```\n"
+        ),
+    )
     _write(tmp_path, "scripts/tool.py", '"""Calls scripts/tool.main and scripts/gone.main."""\n')
-    _write(tmp_path, "pkg/mod.py", (
-        '"""Uses docs/a.md section 2 and docs/a.md#custom; see test/nothing.py."""\n\n'
-        "# config/none.yaml holds it (docs/a.md section 3)\n"
-        'VALUE = "docs/unchecked.md"  # a string in code is not prose\n'))
+    _write(
+        tmp_path,
+        "pkg/mod.py",
+        (
+            '"""Uses docs/a.md section 2 and docs/a.md#custom; see test/nothing.py."""\n\n'
+            "# config/none.yaml holds it (docs/a.md section 3)\n"
+            'VALUE = "docs/unchecked.md"  # a string in code is not prose\n'
+        ),
+    )
     _write(tmp_path, "docs/gap.md", "# Gap\n\n## 1. One\n\n### 1.2 Two\n\n## 3. Three\n")
     _write(tmp_path, "config/x.yaml", "a: 1  # see docs/a.md#gone\n")
-    _write(tmp_path, "README.md", (
-        "[ok](docs/a.md#2-second) [ok](docs/a.md#plain-not-numbered) [ok](#readme)\n"
-        "[missing file](docs/missing.md) [missing anchor](docs/a.md#nowhere)\n"
-        "[no heading](docs/a.md#9-not-a-heading) [web](https://example.com/x)\n"
-        "# README\n\n"
-        "See docs/a.md section 1 and docs/a.md\nsections 2, 2.1 and 5; `pliobot_sim/gone.py`.\n"
-        "`[not a link](nowhere.md)`\n"))
+    _write(
+        tmp_path,
+        "README.md",
+        (
+            "[ok](docs/a.md#2-second) [ok](docs/a.md#plain-not-numbered) [ok](#readme)\n"
+            "[missing file](docs/missing.md) [missing anchor](docs/a.md#nowhere)\n"
+            "[no heading](docs/a.md#9-not-a-heading) [web](https://example.com/x)\n"
+            "# README\n\n"
+            "See docs/a.md section 1 and docs/a.md\nsections 2, 2.1 and 5; `pliobot_sim/gone.py`.\n"
+            "`[not a link](nowhere.md)`\n"
+        ),
+    )
     problems = check_references(tmp_path)
-    assert sorted(problems) == sorted([
-        "README.md:2: link to a missing file: docs/missing.md",
-        "README.md:2: link to a missing anchor: docs/a.md#nowhere",
-        "README.md:3: link to a missing anchor: docs/a.md#9-not-a-heading",
-        "README.md:6: docs/a.md has no section 5",
-        "README.md:7: missing path: pliobot_sim/gone.py",
-        "config/x.yaml:1: missing anchor: docs/a.md#gone",
-        "docs/a.md:13: a.md has no section 4",
-        "docs/gap.md:5: section 1.2 follows a gap in the numbering",
-        "docs/gap.md:7: section 3 follows a gap in the numbering",
-        "pkg/mod.py:1: missing path: test/nothing.py",
-        "pkg/mod.py:3: missing path: config/none.yaml",
-        "pkg/mod.py:3: docs/a.md has no section 3",
-        "scripts/tool.py:1: missing path: scripts/gone.main",
-    ])
+    assert sorted(problems) == sorted(
+        [
+            "README.md:2: link to a missing file: docs/missing.md",
+            "README.md:2: link to a missing anchor: docs/a.md#nowhere",
+            "README.md:3: link to a missing anchor: docs/a.md#9-not-a-heading",
+            "README.md:6: docs/a.md has no section 5",
+            "README.md:7: missing path: pliobot_sim/gone.py",
+            "config/x.yaml:1: missing anchor: docs/a.md#gone",
+            "docs/a.md:13: a.md has no section 4",
+            "docs/gap.md:5: section 1.2 follows a gap in the numbering",
+            "docs/gap.md:7: section 3 follows a gap in the numbering",
+            "pkg/mod.py:1: missing path: test/nothing.py",
+            "pkg/mod.py:3: missing path: config/none.yaml",
+            "pkg/mod.py:3: docs/a.md has no section 3",
+            "scripts/tool.py:1: missing path: scripts/gone.main",
+        ]
+    )

@@ -53,13 +53,17 @@ def _modules(root: Path = ROOT) -> list[str]:
 
 
 MODULES = _modules()
-CONFIG = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["tool"]["importlinter"]
+CONFIG = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["tool"][
+    "importlinter"
+]
 CONTRACTS = {c["id"]: c for c in CONFIG["contracts"]}
 
 
 def _layer_entries() -> list[list[str]]:
     """The layers contract's layers, bottom first, each a list of module names."""
-    return [re.split(r"\s*[|:]\s*", layer.strip()) for layer in reversed(CONTRACTS["layers"]["layers"])]
+    return [
+        re.split(r"\s*[|:]\s*", layer.strip()) for layer in reversed(CONTRACTS["layers"]["layers"])
+    ]
 
 
 def _under(module: str, entry: str) -> bool:
@@ -88,8 +92,13 @@ def _lint_imports(tree: Path) -> subprocess.CompletedProcess:
     """lint-imports on the packages under `tree` (its directory first on the path, so a copy is
     analysed, not the installed tree), with wide output so no contract name wraps."""
     env = dict(os.environ, PYTHONPATH=str(tree), COLUMNS="400")
-    return subprocess.run([str(LINT_IMPORTS), "--no-cache", "--config", str(tree / "pyproject.toml")],
-                          cwd=tree, capture_output=True, text=True, env=env)
+    return subprocess.run(
+        [str(LINT_IMPORTS), "--no-cache", "--config", str(tree / "pyproject.toml")],
+        cwd=tree,
+        capture_output=True,
+        text=True,
+        env=env,
+    )
 
 
 def test_import_contracts_hold():
@@ -102,7 +111,7 @@ def test_import_contracts_hold():
 def test_every_module_is_in_exactly_one_layer():
     placed = {module: layer_of(module) for module in _placed_modules()}
     assert len(placed) > 80
-    assert set(placed.values()) == set(range(len(_layer_entries())))   # no layer is empty
+    assert set(placed.values()) == set(range(len(_layer_entries())))  # no layer is empty
 
 
 def test_a_module_the_layers_do_not_name_is_refused():
@@ -126,37 +135,52 @@ def test_the_rclpy_rule_places_every_module():
         split_package = (ROOT / module.replace(".", "/")).is_dir()
         if places != 1 and not (split_package and places == 0):
             misplaced.append(f"{module} ({places} places)")
-    assert not misplaced, ("modules the rclpy contracts (rclpy-importers, "
-                           "rclpy-only-in-ros-layers) do not place exactly once: "
-                           + ", ".join(misplaced))
+    assert not misplaced, (
+        "modules the rclpy contracts (rclpy-importers, "
+        "rclpy-only-in-ros-layers) do not place exactly once: " + ", ".join(misplaced)
+    )
     assert _allowed_groups("pliobot_control.lab.report") == PURE_LAB
 
 
 # Each an import that breaks a rule, written into a copy of the tree (file, line to add, the
 # contract that must refuse it).
 INJECTED = [
-    ("pliobot_sim/model/turning.py", "import pliobot_sim.config", "layers"),          # model -> engine
+    ("pliobot_sim/model/turning.py", "import pliobot_sim.config", "layers"),  # model -> engine
     ("pliobot_control/gait.py", "import pliobot_sim.legs.motion", "law-apart-from-engine"),
     ("pliobot_control/pid.py", "import pliobot_sim.description", "law-apart-from-engine"),
-    ("pliobot_msgs_py/names.py", "import pliobot_msgs_py.mcap_io", "layers"),         # base -> MCAP
-    ("pliobot_msgs_py/compiled.py", "import pliobot_sim.model.piezo", "layers"),      # base -> model
-    ("pliobot_msgs_py/cdr.py", "import pliobot_msgs_py.ros.convert", "layers"),       # CDR -> ROS glue
-    ("pliobot_sim/model/piezo.py", "import pliobot_control.gait", "layers"),          # model -> law
+    ("pliobot_msgs_py/names.py", "import pliobot_msgs_py.mcap_io", "layers"),  # base -> MCAP
+    ("pliobot_msgs_py/compiled.py", "import pliobot_sim.model.piezo", "layers"),  # base -> model
+    ("pliobot_msgs_py/cdr.py", "import pliobot_msgs_py.ros.convert", "layers"),  # CDR -> ROS glue
+    ("pliobot_sim/model/piezo.py", "import pliobot_control.gait", "layers"),  # model -> law
     ("pliobot_control/controller.py", "import pliobot_msgs_py.ros.senders", "layers"),  # law -> ROS
-    ("pliobot_msgs_py/ros/convert.py", "import pliobot_sim.sim_node", "layers"),      # ROS glue -> node
-    ("pliobot_sim/sim_node.py", "import pliobot_control.lab.metrics", "layers"),      # node -> lab
+    ("pliobot_msgs_py/ros/convert.py", "import pliobot_sim.sim_node", "layers"),  # ROS glue -> node
+    ("pliobot_sim/sim_node.py", "import pliobot_control.lab.metrics", "layers"),  # node -> lab
     ("pliobot_sim/simulator.py", "import pliobot_control.pid", "engine-apart-from-law"),
     ("pliobot_control/lab/metrics.py", "import rclpy", "rclpy-importers"),
     ("pliobot_control/lab/metrics.py", "import rclpy", "rclpy-only-in-ros-layers"),
-    ("pliobot_control/lab/graph/outcome.py", "import pliobot_msgs_py.ros.contract",
-     "rclpy-only-in-ros-layers"),                                                    # rclpy, indirectly
-    ("pliobot_control/lab/report/suite.py", "import pliobot_control.lab.report.graph_child",
-     "rclpy-only-in-ros-layers"),
+    (
+        "pliobot_control/lab/graph/outcome.py",
+        "import pliobot_msgs_py.ros.contract",
+        "rclpy-only-in-ros-layers",
+    ),  # rclpy, indirectly
+    (
+        "pliobot_control/lab/report/suite.py",
+        "import pliobot_control.lab.report.graph_child",
+        "rclpy-only-in-ros-layers",
+    ),
     ("pliobot_control/pid.py", "import pybullet", "pybullet-only-in-engine"),
     ("pliobot_msgs_py/ros/scene.py", "import pybullet", "pybullet-only-in-engine"),
     ("pliobot_control/lab/metrics.py", "import pliobot_control.controller", "metrics-pure"),
-    ("pliobot_control/mission.py", "import pliobot_control.dispatch", "mission-apart-from-controller"),
-    ("pliobot_control/mission.py", "import pliobot_control.scenario", "mission-apart-from-controller"),
+    (
+        "pliobot_control/mission.py",
+        "import pliobot_control.dispatch",
+        "mission-apart-from-controller",
+    ),
+    (
+        "pliobot_control/mission.py",
+        "import pliobot_control.scenario",
+        "mission-apart-from-controller",
+    ),
 ]
 
 
@@ -164,8 +188,11 @@ INJECTED = [
 def tree_copy(tmp_path_factory) -> Path:
     copy = tmp_path_factory.mktemp("tree")
     for package in PACKAGES:
-        shutil.copytree(ROOT / package, copy / package,
-                        ignore=shutil.ignore_patterns("__pycache__", "*.nbi", "*.nbc"))
+        shutil.copytree(
+            ROOT / package,
+            copy / package,
+            ignore=shutil.ignore_patterns("__pycache__", "*.nbi", "*.nbc"),
+        )
     shutil.copy(ROOT / "pyproject.toml", copy / "pyproject.toml")
     return copy
 
@@ -177,8 +204,9 @@ def test_the_copy_is_what_lint_imports_analyses(tree_copy):
     assert sorted(_modules(tree_copy)) == sorted(MODULES)
 
 
-@pytest.mark.parametrize("path, line, contract", INJECTED,
-                         ids=[f"{p}:{l}:{c}" for p, l, c in INJECTED])
+@pytest.mark.parametrize(
+    "path, line, contract", INJECTED, ids=[f"{p}:{l}:{c}" for p, l, c in INJECTED]
+)
 def test_an_upward_import_is_refused(tree_copy, path, line, contract):
     assert contract in CONTRACTS
     target = tree_copy / path
@@ -205,13 +233,29 @@ GROUPS = {
     "mcap": ("mcap", "zstandard", "lz4"),
     "bullet": ("pybullet", "pybullet_utils"),
     # ROS message packages, without rclpy: what pliobot_msgs_py.ros.convert and diagnostics load
-    "ros_msgs": ("rosidl_parser", "rosidl_runtime_py", "rosidl_pycommon", "builtin_interfaces",
-                 "*_msgs", "*_interfaces"),
+    "ros_msgs": (
+        "rosidl_parser",
+        "rosidl_runtime_py",
+        "rosidl_pycommon",
+        "builtin_interfaces",
+        "*_msgs",
+        "*_interfaces",
+    ),
     "rclpy": ("rclpy", "rpyutils", "ament_index_python"),
     "mcap_ros2": ("mcap_ros2",),
     "foxglove": ("foxglove",),
-    "plot": ("matplotlib", "PIL", "kiwisolver", "cycler", "pyparsing", "dateutil", "six",
-             "fontTools", "contourpy", "packaging"),
+    "plot": (
+        "matplotlib",
+        "PIL",
+        "kiwisolver",
+        "cycler",
+        "pyparsing",
+        "dateutil",
+        "six",
+        "fontTools",
+        "contourpy",
+        "packaging",
+    ),
 }
 # The interpreter's own and the venv's start-up machinery, never a dependency of ours.
 INFRASTRUCTURE = re.compile(r"^(_.*|__main__|cython_runtime|ros_wheels_bootstrapper)$")
@@ -233,8 +277,11 @@ RUNTIME_RULES = [
     ("pliobot_sim", BASE + ("bullet",)),
     ("pliobot_control.controller_node", BASE + ("ros_msgs", "rclpy")),
     ("pliobot_control.mission_node", BASE + ("ros_msgs", "rclpy")),
-    *((module, GRAPH) for module in CONTRACTS["rclpy-importers"]["allowed_importers"]
-      if module.startswith("pliobot_control.lab")),
+    *(
+        (module, GRAPH)
+        for module in CONTRACTS["rclpy-importers"]["allowed_importers"]
+        if module.startswith("pliobot_control.lab")
+    ),
     ("pliobot_control.lab", PURE_LAB),
     ("pliobot_control", BASE),
 ]
@@ -249,23 +296,37 @@ def _allowed_groups(module: str) -> tuple[str, ...]:
 
 
 def _matches(name: str, allowed: tuple[str, ...]) -> bool:
-    return any(name == pattern or (pattern.startswith("*") and name.endswith(pattern[1:]))
-               for group in allowed for pattern in GROUPS[group])
+    return any(
+        name == pattern or (pattern.startswith("*") and name.endswith(pattern[1:]))
+        for group in allowed
+        for pattern in GROUPS[group]
+    )
 
 
 @pytest.fixture(scope="module")
 def loaded() -> dict[str, list[str]]:
     """{module: third-party top-level names in sys.modules after importing it alone}, each from a
     child interpreter of its own (up to four at a time)."""
-    script = ("import importlib, json, sys; importlib.import_module(sys.argv[1]); "
-              "print(json.dumps(sorted({m.split('.')[0] for m in sys.modules} "
-              "- set(sys.stdlib_module_names))))")
+    script = (
+        "import importlib, json, sys; importlib.import_module(sys.argv[1]); "
+        "print(json.dumps(sorted({m.split('.')[0] for m in sys.modules} "
+        "- set(sys.stdlib_module_names))))"
+    )
     result = {}
     procs = []
     for module in MODULES:
-        procs.append((module, subprocess.Popen([sys.executable, "-c", script, module], cwd=ROOT,
-                                               stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                               text=True)))
+        procs.append(
+            (
+                module,
+                subprocess.Popen(
+                    [sys.executable, "-c", script, module],
+                    cwd=ROOT,
+                    stdout=subprocess.PIPE,
+                    stderr=subprocess.PIPE,
+                    text=True,
+                ),
+            )
+        )
         if len(procs) >= 4:
             module0, proc = procs.pop(0)
             result[module0] = _collect(module0, proc)
@@ -284,11 +345,15 @@ def _collect(module: str, proc) -> list[str]:
 @pytest.mark.parametrize("module", MODULES)
 def test_module_loads_only_what_its_layer_allows(module, loaded):
     allowed = _allowed_groups(module)
-    bad = sorted(name for name in loaded[module]
-                 if name not in PACKAGES and not INFRASTRUCTURE.match(name)
-                 and not _matches(name, allowed))
-    assert not bad, (f"{module} loads {', '.join(bad[:8])}, which its layer "
-                     f"({', '.join(allowed)}) does not allow")
+    bad = sorted(
+        name
+        for name in loaded[module]
+        if name not in PACKAGES and not INFRASTRUCTURE.match(name) and not _matches(name, allowed)
+    )
+    assert not bad, (
+        f"{module} loads {', '.join(bad[:8])}, which its layer "
+        f"({', '.join(allowed)}) does not allow"
+    )
 
 
 def test_the_runtime_allowlist_refuses_what_it_does_not_name():
@@ -324,13 +389,19 @@ def _function_imports(path: Path, root: Path = ROOT) -> list[str]:
 
 
 def test_no_project_import_hides_in_a_function():
-    found = [hit for package in PACKAGES for path in sorted((ROOT / package).rglob("*.py"))
-             for hit in _function_imports(path)]
+    found = [
+        hit
+        for package in PACKAGES
+        for path in sorted((ROOT / package).rglob("*.py"))
+        for hit in _function_imports(path)
+    ]
     assert not found, "imports of project modules inside functions:\n" + "\n".join(found)
 
 
 def test_a_project_import_in_a_function_is_found(tmp_path):
     source = tmp_path / "module.py"
-    source.write_text("import numpy\n\n\ndef f():\n    from pliobot_sim import simulator\n"
-                      "    import json\n    from . import sibling\n")
+    source.write_text(
+        "import numpy\n\n\ndef f():\n    from pliobot_sim import simulator\n"
+        "    import json\n    from . import sibling\n"
+    )
     assert _function_imports(source, tmp_path) == ["module.py:5 pliobot_sim", "module.py:7 ."]

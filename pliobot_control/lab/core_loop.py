@@ -13,23 +13,22 @@ ROS tools.
 from __future__ import annotations
 
 import dataclasses
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
-from pliobot_sim.config import default_parameters as sim_defaults
-from pliobot_sim.config import sim_config_from_params
-from pliobot_sim.simulator import SimDivergedError, SimState, Simulator
-
 from pliobot_control.controller import LocomotionController, PlantLimits
 from pliobot_control.dispatch import Measurement, Setpoint, command
-from pliobot_msgs_py.angles import yaw_from_quaternion
 from pliobot_control.guidance import PathGuidance
 from pliobot_control.lab.metrics import tilt_rad
 from pliobot_control.lab.run_data import RunData
 from pliobot_control.mission import MissionCore
 from pliobot_control.scenario import Scenario
 from pliobot_control.stamp_join import ODOM, SETPOINT, STATE, StampJoin
+from pliobot_msgs_py.angles import yaw_from_quaternion
+from pliobot_sim.config import default_parameters as sim_defaults
+from pliobot_sim.config import sim_config_from_params
+from pliobot_sim.simulator import SimDivergedError, SimState, Simulator
 
 NS_PER_S = 1_000_000_000
 JOIN_WINDOW_TICKS = 1
@@ -44,34 +43,43 @@ class CoreRun:
     scenario: str
     completed: bool
     reason: str
-    time_s: np.ndarray            # (N+1,)
-    position_m: np.ndarray        # (N+1, 3) body frame origin, world
+    time_s: np.ndarray  # (N+1,)
+    position_m: np.ndarray  # (N+1, 3) body frame origin, world
     orientation_xyzw: np.ndarray  # (N+1, 4)
-    yaw_rad: np.ndarray           # (N+1,) from the quaternion, as the controller reads it
+    yaw_rad: np.ndarray  # (N+1,) from the quaternion, as the controller reads it
     final_state: SimState
-    setpoint_t_s: np.ndarray      # (N,) or (0,): the mission's yaw setpoints (yaw modes)
+    setpoint_t_s: np.ndarray  # (N,) or (0,): the mission's yaw setpoints (yaw modes)
     yaw_setpoint_rad: np.ndarray
-    rates_t_s: np.ndarray         # (N,) the commands, stamped with the tick they answer
+    rates_t_s: np.ndarray  # (N,) the commands, stamped with the tick they answer
     actuator_rates_m_per_s: np.ndarray  # (N, 8)
-    actuator_position_m: np.ndarray     # (N+1, 8) as the sim reports them (actuator_states)
-    foot_normal_force_n: np.ndarray     # (N+1, 4) as the sim reports them (foot_contacts)
-    foot_height_m: np.ndarray           # (N+1, 4) sole centre above the ground
-    path_xy_m: np.ndarray         # (K, 2) the path as the mission publishes it (closed: + start)
+    actuator_position_m: np.ndarray  # (N+1, 8) as the sim reports them (actuator_states)
+    foot_normal_force_n: np.ndarray  # (N+1, 4) as the sim reports them (foot_contacts)
+    foot_height_m: np.ndarray  # (N+1, 4) sole centre above the ground
+    path_xy_m: np.ndarray  # (K, 2) the path as the mission publishes it (closed: + start)
 
     def to_run_data(self) -> RunData:
         """The run as RunData, as `recording.load_run` reads a recording of it, so
         `judge.summarize` judges a core run like a recorded one."""
         q = self.orientation_xyzw
-        return RunData(t_s=self.time_s, x_m=self.position_m[:, 0], y_m=self.position_m[:, 1],
-                       z_m=self.position_m[:, 2], yaw_rad=self.yaw_rad,
-                       tilt_rad=np.array([tilt_rad(*row) for row in q.tolist()]),
-                       setpoint_t_s=self.setpoint_t_s, yaw_setpoint_rad=self.yaw_setpoint_rad,
-                       rates_t_s=self.rates_t_s, actuator_rates_m_per_s=self.actuator_rates_m_per_s,
-                       path_xy_m=self.path_xy_m, states_t_s=self.time_s,
-                       actuator_position_m=self.actuator_position_m,
-                       contacts_t_s=self.time_s, foot_normal_force_n=self.foot_normal_force_n,
-                       foot_height_m=self.foot_height_m,
-                       source=f"core run of {self.scenario}")
+        return RunData(
+            t_s=self.time_s,
+            x_m=self.position_m[:, 0],
+            y_m=self.position_m[:, 1],
+            z_m=self.position_m[:, 2],
+            yaw_rad=self.yaw_rad,
+            tilt_rad=np.array([tilt_rad(*row) for row in q.tolist()]),
+            setpoint_t_s=self.setpoint_t_s,
+            yaw_setpoint_rad=self.yaw_setpoint_rad,
+            rates_t_s=self.rates_t_s,
+            actuator_rates_m_per_s=self.actuator_rates_m_per_s,
+            path_xy_m=self.path_xy_m,
+            states_t_s=self.time_s,
+            actuator_position_m=self.actuator_position_m,
+            contacts_t_s=self.time_s,
+            foot_normal_force_n=self.foot_normal_force_n,
+            foot_height_m=self.foot_height_m,
+            source=f"core run of {self.scenario}",
+        )
 
 
 def simulator(sim_overrides=None) -> Simulator:
@@ -85,8 +93,9 @@ def controller_for(config, sim_config) -> LocomotionController:
     """The controller with `config` on the plant of `sim_config` (a run's SimConfig): the sim's
     leg kinematics, its control period and its piezo's free stroke, as the controller node builds
     it from the same parameters (pliobot_control.controller_node.robot_configs)."""
-    return LocomotionController(config, sim_config.kinematics,
-                                PlantLimits.of(sim_config.timing, sim_config.piezo))
+    return LocomotionController(
+        config, sim_config.kinematics, PlantLimits.of(sim_config.timing, sim_config.piezo)
+    )
 
 
 def run_core(scenario: Scenario, on_tick: Callable[[SimState], None] | None = None) -> CoreRun:
@@ -100,22 +109,33 @@ def run_core(scenario: Scenario, on_tick: Callable[[SimState], None] | None = No
         core = controller_for(controller_config, sim.config)
         mission = MissionCore(scenario.mission, scenario.duration_s)
         spec = scenario.mission
-        path = (Setpoint.path(PathGuidance(spec.waypoints_m, spec.guidance_config(),
-                                           closed=spec.closed))
-                if spec.mode == "path" else None)
+        path = (
+            Setpoint.path(
+                PathGuidance(spec.waypoints_m, spec.guidance_config(), closed=spec.closed)
+            )
+            if spec.mode == "path"
+            else None
+        )
         ticks = round(scenario.duration_s / sim.config.control_period_s)
         join = StampJoin(ts_ns, JOIN_WINDOW_TICKS, paired=mission.publishes_yaw)
         states = [state]
-        yaws = []                                       # each state's yaw, as the controller read it
+        yaws = []  # each state's yaw, as the controller read it
         setpoints, commands = [], []
         completed, reason = True, "ok"
         for _ in range(ticks):
             if on_tick is not None:
                 on_tick(state)
-            stamp_ns = state.tick * ts_ns               # the stamp, as the nodes compute it
+            stamp_ns = state.tick * ts_ns  # the stamp, as the nodes compute it
             # The tick's messages, as the controller node joins them by stamp.
-            join.offer(ODOM, stamp_ns, (float(state.position_m[0]), float(state.position_m[1]),
-                                        state.orientation_xyzw.tolist()))
+            join.offer(
+                ODOM,
+                stamp_ns,
+                (
+                    float(state.position_m[0]),
+                    float(state.position_m[1]),
+                    state.orientation_xyzw.tolist(),
+                ),
+            )
             join.offer(STATE, stamp_ns, state.actuator_position_m)
             if mission.publishes_yaw:
                 join.offer(SETPOINT, stamp_ns, mission.setpoint_at(stamp_ns).yaw_rad)
@@ -129,7 +149,7 @@ def run_core(scenario: Scenario, on_tick: Callable[[SimState], None] | None = No
                 setpoints.append((measurement.t_s, setpoint.yaw_rad))
             else:
                 setpoint = mission.setpoint_at(stamp_ns)
-            rates = command(core, measurement, setpoint).rates_m_per_s   # (8,) float64, as sent
+            rates = command(core, measurement, setpoint).rates_m_per_s  # (8,) float64, as sent
             commands.append(rates.tolist())
             try:
                 state = sim.step(rates)
@@ -141,22 +161,28 @@ def run_core(scenario: Scenario, on_tick: Callable[[SimState], None] | None = No
             on_tick(state)
     finally:
         sim.close()
-    if len(yaws) < len(states):                         # the last state's, which no tick answered
+    if len(yaws) < len(states):  # the last state's, which no tick answered
         yaws.append(yaw_from_quaternion(*states[-1].orientation_xyzw.tolist()))
     set_array = np.array(setpoints, dtype=float).reshape(-1, 2)
-    time_s = np.array([s.tick * ts_ns * 1e-9 for s in states])   # the stamps, as published
-    return CoreRun(scenario=scenario.name, completed=completed, reason=reason,
-                   time_s=time_s,
-                   position_m=np.array([s.position_m for s in states]),
-                   orientation_xyzw=np.array([s.orientation_xyzw for s in states]),
-                   yaw_rad=np.array(yaws, dtype=float), final_state=state,
-                   setpoint_t_s=set_array[:, 0], yaw_setpoint_rad=set_array[:, 1],
-                   rates_t_s=time_s[:len(commands)],
-                   actuator_rates_m_per_s=np.array(commands, dtype=float).reshape(-1, 8),
-                   actuator_position_m=np.array([s.actuator_position_m for s in states]),
-                   foot_normal_force_n=np.array([s.foot_normal_force_n for s in states]),
-                   foot_height_m=np.array([s.foot_position_m[:, 2] for s in states]),
-                   path_xy_m=np.array(mission.path_m(), dtype=float).reshape(-1, 2))
+    time_s = np.array([s.tick * ts_ns * 1e-9 for s in states])  # the stamps, as published
+    return CoreRun(
+        scenario=scenario.name,
+        completed=completed,
+        reason=reason,
+        time_s=time_s,
+        position_m=np.array([s.position_m for s in states]),
+        orientation_xyzw=np.array([s.orientation_xyzw for s in states]),
+        yaw_rad=np.array(yaws, dtype=float),
+        final_state=state,
+        setpoint_t_s=set_array[:, 0],
+        yaw_setpoint_rad=set_array[:, 1],
+        rates_t_s=time_s[: len(commands)],
+        actuator_rates_m_per_s=np.array(commands, dtype=float).reshape(-1, 8),
+        actuator_position_m=np.array([s.actuator_position_m for s in states]),
+        foot_normal_force_n=np.array([s.foot_normal_force_n for s in states]),
+        foot_height_m=np.array([s.foot_position_m[:, 2] for s in states]),
+        path_xy_m=np.array(mission.path_m(), dtype=float).reshape(-1, 2),
+    )
 
 
 def run_core_many(scenarios, processes: int = 2) -> list[CoreRun]:

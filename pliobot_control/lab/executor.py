@@ -46,9 +46,10 @@ import sys
 import tempfile
 import time
 import traceback
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
-from typing import Any, Callable, Iterator, Sequence
+from typing import Any
 
 from pliobot_msgs_py.params import CONFIG_DIR
 
@@ -61,6 +62,7 @@ ARITHMETIC_LIBRARIES = ("numpy", "numba", "llvmlite", "pybullet", "PyYAML")
 
 # --------------------------------------------------------------------------------------------
 # One run, as a worker runs it
+
 
 @dataclasses.dataclass(frozen=True)
 class Attempt:
@@ -98,6 +100,7 @@ def attempt(fn: Callable[[Any], Any], job: Any) -> Attempt:
 # --------------------------------------------------------------------------------------------
 # The engines
 
+
 class Executor:
     """Runs `fn(job)` for every job; `run` yields (index into jobs, Attempt) as runs finish.
     Use it as a context manager: entering starts (or connects to) the workers."""
@@ -105,7 +108,7 @@ class Executor:
     name = "executor"
     workers = 0
 
-    def __enter__(self) -> "Executor":
+    def __enter__(self) -> Executor:
         return self
 
     def __exit__(self, *exc) -> None:
@@ -136,13 +139,13 @@ class LocalPool(Executor):
         self.name = f"local pool of {processes} processes"
         self._pool: concurrent.futures.ProcessPoolExecutor | None = None
 
-    def __enter__(self) -> "LocalPool":
+    def __enter__(self) -> LocalPool:
         self._start()
         return self
 
     def _start(self) -> None:
         self._pool = concurrent.futures.ProcessPoolExecutor(self.workers)
-        self._pool.submit(int).result()   # forks every worker now (Python 3.11, fork context)
+        self._pool.submit(int).result()  # forks every worker now (Python 3.11, fork context)
 
     def __exit__(self, exc_type, *exc) -> None:
         if exc_type is not None:
@@ -170,10 +173,10 @@ class LocalPool(Executor):
     def run(self, fn, jobs):
         if self._pool is None:
             self._start()
-        queue = list(range(len(jobs)))      # in order: a study puts its longest runs first
-        suspects: list[int] = []            # in flight when a process died: rerun one at a time
+        queue = list(range(len(jobs)))  # in order: a study puts its longest runs first
+        suspects: list[int] = []  # in flight when a process died: rerun one at a time
         in_flight: dict[concurrent.futures.Future, int] = {}
-        solo = False                        # the one run in flight is a suspect, alone
+        solo = False  # the one run in flight is a suspect, alone
         while queue or suspects or in_flight:
             if suspects and not in_flight:
                 i = suspects.pop(0)
@@ -197,11 +200,11 @@ class LocalPool(Executor):
                     result = Attempt(None, one_line(error), traceback.format_exc(), math.nan)
                 yield i, result
             if broken:
-                broken += in_flight.values()         # the rest of that pool's runs broke too
+                broken += in_flight.values()  # the rest of that pool's runs broke too
                 in_flight.clear()
                 self.close()
                 self._start()
-                if solo:   # it broke a pool with nothing else running: it is the cause
+                if solo:  # it broke a pool with nothing else running: it is the cause
                     yield broken[0], Attempt(None, WORKER_DIED, "", math.nan)
                 else:
                     suspects += sorted(broken)
@@ -221,24 +224,26 @@ class DaskExecutor(Executor):
         self.name = f"Dask scheduler {self.scheduler}"
         self._client = None
 
-    def __enter__(self) -> "DaskExecutor":
+    def __enter__(self) -> DaskExecutor:
         try:
-            import distributed   # optional: pip install .[cluster]
+            import distributed  # optional: pip install .[cluster]
         except ImportError:
-            raise RuntimeError("--scheduler needs dask.distributed: pip install 'pliobot[cluster]' "
-                               "(or .[cluster] in a checkout)") from None
+            raise RuntimeError(
+                "--scheduler needs dask.distributed: pip install 'pliobot[cluster]' "
+                "(or .[cluster] in a checkout)"
+            ) from None
         # Client(address) or Client(scheduler_file=...): the Client API,
         # https://distributed.dask.org/en/stable/api.html#distributed.Client
         path = Path(self.scheduler)
         try:
             if self.scheduler.endswith(".json") and path.is_file():
-                self._client = distributed.Client(scheduler_file=str(path),
-                                                  timeout=self.timeout_s)
+                self._client = distributed.Client(scheduler_file=str(path), timeout=self.timeout_s)
             else:
                 self._client = distributed.Client(self.scheduler, timeout=self.timeout_s)
         except (OSError, TimeoutError) as error:
-            raise RuntimeError(f"--scheduler {self.scheduler}: cannot connect "
-                               f"({one_line(error)})") from None
+            raise RuntimeError(
+                f"--scheduler {self.scheduler}: cannot connect ({one_line(error)})"
+            ) from None
         # client.run calls a function once on every worker (https://distributed.dask.org/en/
         # stable/api.html#distributed.Client.run): here, to compare the code they run.
         mine = code_version()
@@ -246,9 +251,11 @@ class DaskExecutor(Executor):
         other = sorted(addr for addr, version in theirs.items() if version != mine)
         if other:
             self.close()
-            raise RuntimeError(f"--scheduler {self.scheduler}: worker(s) {', '.join(other)} run "
-                               "other code or libraries than this process (code_version "
-                               "differs); install the same commit on every worker")
+            raise RuntimeError(
+                f"--scheduler {self.scheduler}: worker(s) {', '.join(other)} run "
+                "other code or libraries than this process (code_version "
+                "differs); install the same commit on every worker"
+            )
         self.workers = len(theirs)
         self.name = f"Dask scheduler {self.scheduler} ({self.workers} workers)"
         return self
@@ -264,8 +271,10 @@ class DaskExecutor(Executor):
         # One task per run, not pure (a run is never deduplicated or shared between studies);
         # a higher priority runs first, so the study's order holds (futures API:
         # https://docs.dask.org/en/stable/futures.html, Client.submit and as_completed).
-        futures = {self._client.submit(attempt, fn, job, pure=False, priority=len(jobs) - i): i
-                   for i, job in enumerate(jobs)}
+        futures = {
+            self._client.submit(attempt, fn, job, pure=False, priority=len(jobs) - i): i
+            for i, job in enumerate(jobs)
+        }
         try:
             for future in distributed.as_completed(list(futures)):
                 i = futures.pop(future)
@@ -288,12 +297,15 @@ def open_executor(scheduler: str | None = None, processes: int = 2) -> Executor:
 # --------------------------------------------------------------------------------------------
 # The cache of finished runs
 
+
 def canonical(value: Any) -> Any:
     """`value` as JSON-able data that says exactly what it is: dataclasses by type and fields,
     floats by repr (every bit), mappings sorted; for hashing a run's inputs."""
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        return {"__type__": f"{type(value).__module__}.{type(value).__qualname__}",
-                **{f.name: canonical(getattr(value, f.name)) for f in dataclasses.fields(value)}}
+        return {
+            "__type__": f"{type(value).__module__}.{type(value).__qualname__}",
+            **{f.name: canonical(getattr(value, f.name)) for f in dataclasses.fields(value)},
+        }
     if isinstance(value, bool) or value is None or isinstance(value, (int, str)):
         return value
     if isinstance(value, float):
@@ -301,9 +313,10 @@ def canonical(value: Any) -> Any:
     if isinstance(value, (list, tuple)):
         return [canonical(v) for v in value]
     if isinstance(value, dict):
-        return {"__dict__": sorted([json.dumps(canonical(k)), canonical(v)]
-                                   for k, v in value.items())}
-    if hasattr(value, "tolist"):   # numpy scalars and arrays
+        return {
+            "__dict__": sorted([json.dumps(canonical(k)), canonical(v)] for k, v in value.items())
+        }
+    if hasattr(value, "tolist"):  # numpy scalars and arrays
         return {"__array__": canonical(value.tolist())}
     raise TypeError(f"cannot hash a run input of type {type(value).__name__}: {value!r}")
 
@@ -366,9 +379,16 @@ class RunCache:
             return entry["value"], float(entry["wall_s"])
         except FileNotFoundError:
             return _MISSING
-        except (pickle.UnpicklingError, EOFError, KeyError, AttributeError, ImportError,
-                TypeError, ValueError):
-            return _MISSING   # written by other code: run it again
+        except (
+            pickle.UnpicklingError,
+            EOFError,
+            KeyError,
+            AttributeError,
+            ImportError,
+            TypeError,
+            ValueError,
+        ):
+            return _MISSING  # written by other code: run it again
 
     def store(self, key: str, inputs: Any, value: Any, wall_s: float = math.nan) -> None:
         path = self._path(key)
@@ -376,9 +396,16 @@ class RunCache:
         fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
         try:
             with os.fdopen(fd, "wb") as stream:
-                pickle.dump({"inputs": canonical(inputs), "code_version": code_version(),
-                             "value": value, "wall_s": wall_s}, stream,
-                            protocol=pickle.HIGHEST_PROTOCOL)
+                pickle.dump(
+                    {
+                        "inputs": canonical(inputs),
+                        "code_version": code_version(),
+                        "value": value,
+                        "wall_s": wall_s,
+                    },
+                    stream,
+                    protocol=pickle.HIGHEST_PROTOCOL,
+                )
             os.replace(tmp, path)
         except BaseException:
             Path(tmp).unlink(missing_ok=True)
@@ -387,6 +414,7 @@ class RunCache:
 
 # --------------------------------------------------------------------------------------------
 # Progress
+
 
 class Progress:
     """A study's progress on `stream` (stderr by default): on a terminal one bar redrawn in
@@ -401,32 +429,42 @@ class Progress:
         self.done = self.failed = self.cached = 0
         self.t0 = time.monotonic()
 
-    def update(self, outcome: "Outcome", label: str) -> None:
+    def update(self, outcome: Outcome, label: str) -> None:
         self.done += 1
         self.failed += not outcome.ok
         self.cached += outcome.cached
         elapsed = time.monotonic() - self.t0
         ran = self.done - self.cached
         left = (self.total - self.done) * elapsed / ran if ran else math.nan
-        extra = ", ".join(([f"{self.failed} failed"] if self.failed else [])
-                          + ([f"{self.cached} cached"] if self.cached else []))
+        extra = ", ".join(
+            ([f"{self.failed} failed"] if self.failed else [])
+            + ([f"{self.cached} cached"] if self.cached else [])
+        )
         counts = f"{self.done}/{self.total}" + (f" ({extra})" if extra else "")
         if self.tty:
             filled = round(self.BAR_CELLS * self.done / max(self.total, 1))
             eta = "" if math.isnan(left) else f", ~{left:.0f} s left"
-            self.stream.write(f"\r[{self.title}] [{'#' * filled}{'.' * (self.BAR_CELLS - filled)}] "
-                              f"{counts}{eta}\033[K")
+            self.stream.write(
+                f"\r[{self.title}] [{'#' * filled}{'.' * (self.BAR_CELLS - filled)}] "
+                f"{counts}{eta}\033[K"
+            )
             if self.done == self.total:
                 self.stream.write("\n")
         else:
-            what = ("cached" if outcome.cached else
-                    f"{outcome.wall_s:.1f} s" if outcome.ok else f"FAILED {outcome.error}")
+            what = (
+                "cached"
+                if outcome.cached
+                else f"{outcome.wall_s:.1f} s"
+                if outcome.ok
+                else f"FAILED {outcome.error}"
+            )
             self.stream.write(f"[{self.title}] {counts} {label}: {what}\n")
         self.stream.flush()
 
 
 # --------------------------------------------------------------------------------------------
 # A study's runs
+
 
 @dataclasses.dataclass(frozen=True)
 class Outcome:
@@ -444,11 +482,16 @@ class Outcome:
         return self.error is None
 
 
-def run_all(fn: Callable[[Any], Any], jobs: Sequence[Any], executor: Executor,
-            cache: RunCache | None = None, progress: Progress | None = None,
-            inputs: Callable[[Any], Any] = lambda job: job,
-            label: Callable[[Any], str] = str,
-            on_outcome: Callable[[int, Outcome], None] | None = None) -> list[Outcome]:
+def run_all(
+    fn: Callable[[Any], Any],
+    jobs: Sequence[Any],
+    executor: Executor,
+    cache: RunCache | None = None,
+    progress: Progress | None = None,
+    inputs: Callable[[Any], Any] = lambda job: job,
+    label: Callable[[Any], str] = str,
+    on_outcome: Callable[[int, Outcome], None] | None = None,
+) -> list[Outcome]:
     """`fn(job)` for every job on `executor`, one Outcome per job in the order of `jobs`. With a
     cache, runs whose `inputs(job)` (default: the job itself) it holds are not run, and each
     finished run is stored as it finishes. `on_outcome(index, outcome)` sees each as it comes
@@ -481,5 +524,17 @@ def run_all(fn: Callable[[Any], Any], jobs: Sequence[Any], executor: Executor,
     return outcomes
 
 
-__all__ = ["Attempt", "DaskExecutor", "Executor", "LocalPool", "Outcome", "Progress", "RunCache",
-           "attempt", "canonical", "code_version", "open_executor", "run_all"]
+__all__ = [
+    "Attempt",
+    "DaskExecutor",
+    "Executor",
+    "LocalPool",
+    "Outcome",
+    "Progress",
+    "RunCache",
+    "attempt",
+    "canonical",
+    "code_version",
+    "open_executor",
+    "run_all",
+]

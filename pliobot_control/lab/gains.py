@@ -30,8 +30,8 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import math
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 
@@ -39,14 +39,17 @@ from pliobot_control.lab.judge import BOUNDS, Bound
 from pliobot_control.lab.robustness import Job, Run, Variant, tipped
 from pliobot_control.scenario import load_scenario
 
-FACTORS = {"kp": "kp_m_per_deg", "ki": "ki_m_per_deg_s", "kd": "kd_m_s_per_deg",
-           "base_step": "base_step_m"}
+FACTORS = {
+    "kp": "kp_m_per_deg",
+    "ki": "ki_m_per_deg_s",
+    "kd": "kd_m_s_per_deg",
+    "base_step": "base_step_m",
+}
 """The swept values: short name -> the ControllerConfig field the factor multiplies."""
 
 LABELS = {"kp": "Kp", "ki": "Ki", "kd": "Kd", "base_step": "S0"}
 
-SAMPLE_RANGES = {"kp": (0.25, 4.0), "ki": (0.25, 4.0), "kd": (0.1, 1000.0),
-                 "base_step": (0.5, 1.5)}
+SAMPLE_RANGES = {"kp": (0.25, 4.0), "ki": (0.25, 4.0), "kd": (0.1, 1000.0), "base_step": (0.5, 1.5)}
 """The sampler's factor ranges (log-uniform): Kp and Ki a factor 4 either way; Kd up to 1000x,
 since the paper's Kd (1e-10 m s/deg) adds below a micrometre of step at the yaw rates a gait
 reaches; S0 by half either way (1.5 mm of the 2 mm step limit Smax leaves the PID 0.5 mm)."""
@@ -71,8 +74,12 @@ class GainPoint:
     def __post_init__(self):
         for name in FACTORS:
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or \
-                    not math.isfinite(value) or value < 0.0:
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, (int, float))
+                or not math.isfinite(value)
+                or value < 0.0
+            ):
                 raise ValueError(f"gain factor {name} = {value!r} must be a finite number >= 0")
 
     @property
@@ -96,20 +103,29 @@ def _with_paper(points: Sequence[GainPoint]) -> list[GainPoint]:
     return [PAPER] + [p for p in dict.fromkeys(points) if p != PAPER]
 
 
-def grid(kp: Sequence[float] = (1.0,), ki: Sequence[float] = (1.0,),
-         kd: Sequence[float] = (1.0,), base_step: Sequence[float] = (1.0,)) -> list[GainPoint]:
+def grid(
+    kp: Sequence[float] = (1.0,),
+    ki: Sequence[float] = (1.0,),
+    kd: Sequence[float] = (1.0,),
+    base_step: Sequence[float] = (1.0,),
+) -> list[GainPoint]:
     """Every combination of the factor lists, the paper's point first (added if missing)."""
     return _with_paper([GainPoint(*values) for values in itertools.product(kp, ki, kd, base_step)])
 
 
-def axes(kp: Sequence[float] = (), ki: Sequence[float] = (), kd: Sequence[float] = (),
-         base_step: Sequence[float] = ()) -> list[GainPoint]:
+def axes(
+    kp: Sequence[float] = (),
+    ki: Sequence[float] = (),
+    kd: Sequence[float] = (),
+    base_step: Sequence[float] = (),
+) -> list[GainPoint]:
     """The paper's point, then each factor's values alone, the others at 1: a cross through the
     paper's gains, one factor at a time (len(kp) + len(ki) + len(kd) + len(base_step) + 1
     points, against the grid's product)."""
     lists = {"kp": kp, "ki": ki, "kd": kd, "base_step": base_step}
-    return _with_paper([GainPoint(**{name: float(v)}) for name, values in lists.items()
-                        for v in values])
+    return _with_paper(
+        [GainPoint(**{name: float(v)}) for name, values in lists.items() for v in values]
+    )
 
 
 def sample(n: int, seed: int = 0, ranges: dict | None = None) -> list[GainPoint]:
@@ -124,10 +140,13 @@ def sample(n: int, seed: int = 0, ranges: dict | None = None) -> list[GainPoint]
         if not 0.0 < low <= high:
             raise ValueError(f"sample range {name} = ({low!r}, {high!r}) must have 0 < low <= high")
     rng = np.random.default_rng(seed)
-    logs = {name: rng.uniform(math.log(low), math.log(high), n)
-            for name, (low, high) in ((k, ranges[k]) for k in FACTORS)}
-    return _with_paper([GainPoint(**{name: float(math.exp(logs[name][i])) for name in FACTORS})
-                        for i in range(n)])
+    logs = {
+        name: rng.uniform(math.log(low), math.log(high), n)
+        for name, (low, high) in ((k, ranges[k]) for k in FACTORS)
+    }
+    return _with_paper(
+        [GainPoint(**{name: float(math.exp(logs[name][i])) for name in FACTORS}) for i in range(n)]
+    )
 
 
 def bound_of(scenario: str) -> Bound:
@@ -135,8 +154,9 @@ def bound_of(scenario: str) -> Bound:
     its name starts with)."""
     families = sorted((f for f in BOUNDS if scenario.startswith(f)), key=len, reverse=True)
     if not families:
-        raise ValueError(f"scenario {scenario!r} has no bound (judge.BOUNDS families: "
-                         f"{', '.join(BOUNDS)})")
+        raise ValueError(
+            f"scenario {scenario!r} has no bound (judge.BOUNDS families: {', '.join(BOUNDS)})"
+        )
     return BOUNDS[families[0]]
 
 
@@ -152,9 +172,9 @@ def margin(run: Run, bound: Bound) -> float:
 class ScenarioVerdict:
     scenario: str
     bound: Bound
-    values: tuple          # |figure| per start (None: tipped, failed or undefined)
-    margins: tuple         # per start
-    errors: tuple          # per start: the run's error, if it failed
+    values: tuple  # |figure| per start (None: tipped, failed or undefined)
+    margins: tuple  # per start
+    errors: tuple  # per start: the run's error, if it failed
 
     @property
     def worst_margin(self) -> float:
@@ -167,8 +187,7 @@ class ScenarioVerdict:
     @property
     def worst_value(self) -> float | None:
         """The largest |figure| over the starts; None if any start has none."""
-        return None if any(v is None for v in self.values) or not self.values \
-            else max(self.values)
+        return None if any(v is None for v in self.values) or not self.values else max(self.values)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -177,7 +196,7 @@ class Verdict:
 
     leg_model: str
     point: GainPoint
-    scenarios: tuple       # ScenarioVerdict per scenario
+    scenarios: tuple  # ScenarioVerdict per scenario
 
     @property
     def worst_margin(self) -> float:
@@ -196,7 +215,7 @@ class GainStudy:
     scenarios: tuple = DEFAULT_SCENARIOS
     yaw0_mrad: tuple = DEFAULT_YAW0_MRAD
     leg_models: tuple = ("piezo",)
-    duration_s: float | None = None     # None: each scenario's own (shorter: quick checks)
+    duration_s: float | None = None  # None: each scenario's own (shorter: quick checks)
 
     def __post_init__(self):
         object.__setattr__(self, "points", tuple(_with_paper(self.points)))
@@ -212,30 +231,43 @@ class GainStudy:
             if self.duration_s is not None:
                 scenario = dataclasses.replace(scenario, duration_s=self.duration_s)
             config = scenario.controller_config()
-            for point in self.points:   # refuse a value out of its range before any run
+            for point in self.points:  # refuse a value out of its range before any run
                 try:
-                    dataclasses.replace(config, **{FACTORS[k]: getattr(config, FACTORS[k])
-                                                   * getattr(point, k) for k in FACTORS})
+                    dataclasses.replace(
+                        config,
+                        **{
+                            FACTORS[k]: getattr(config, FACTORS[k]) * getattr(point, k)
+                            for k in FACTORS
+                        },
+                    )
                 except ValueError as error:
                     raise ValueError(f"gain point {point.label} in {name}: {error}") from None
 
     def variant(self, leg_model: str, point: GainPoint) -> Variant:
-        return Variant(f"{leg_model} {point.label}", (("sim.leg_compliance", leg_model),),
-                       controller_scale=point.scale())
+        return Variant(
+            f"{leg_model} {point.label}",
+            (("sim.leg_compliance", leg_model),),
+            controller_scale=point.scale(),
+        )
 
     def jobs(self) -> list[Job]:
         """One Job per leg model, point, scenario and start, in that nesting."""
-        return [Job(name, float(yaw0), self.variant(leg, point).check(), True, False,
-                    self.duration_s)
-                for leg in self.leg_models for point in self.points
-                for name in self.scenarios for yaw0 in self.yaw0_mrad]
+        return [
+            Job(name, float(yaw0), self.variant(leg, point).check(), True, False, self.duration_s)
+            for leg in self.leg_models
+            for point in self.points
+            for name in self.scenarios
+            for yaw0 in self.yaw0_mrad
+        ]
 
     @property
     def size(self) -> str:
-        return (f"{len(self.points)} gain points x {len(self.leg_models)} leg model(s) x "
-                f"{len(self.scenarios)} scenarios x {len(self.yaw0_mrad)} starts = "
-                f"{len(self.points) * len(self.leg_models) * len(self.scenarios) * len(self.yaw0_mrad)}"
-                " core runs")
+        return (
+            f"{len(self.points)} gain points x {len(self.leg_models)} leg model(s) x "
+            f"{len(self.scenarios)} scenarios x {len(self.yaw0_mrad)} starts = "
+            f"{len(self.points) * len(self.leg_models) * len(self.scenarios) * len(self.yaw0_mrad)}"
+            " core runs"
+        )
 
     def judge(self, runs: Sequence[Run]) -> list[Verdict]:
         """The runs of `jobs()` (in its order) as one Verdict per leg model and point."""
@@ -250,13 +282,16 @@ class GainStudy:
                 rows = []
                 for name in self.scenarios:
                     bound = bound_of(name)
-                    mine = runs[k:k + len(self.yaw0_mrad)]
+                    mine = runs[k : k + len(self.yaw0_mrad)]
                     k += len(self.yaw0_mrad)
                     margins = tuple(margin(r, bound) for r in mine)
-                    values = tuple(None if math.isinf(m) else abs(r.summary[bound.key])
-                                   for r, m in zip(mine, margins))
-                    rows.append(ScenarioVerdict(name, bound, values, margins,
-                                                tuple(r.error for r in mine)))
+                    values = tuple(
+                        None if math.isinf(m) else abs(r.summary[bound.key])
+                        for r, m in zip(mine, margins)
+                    )
+                    rows.append(
+                        ScenarioVerdict(name, bound, values, margins, tuple(r.error for r in mine))
+                    )
                 verdicts.append(Verdict(leg, point, tuple(rows)))
         return verdicts
 
@@ -282,24 +317,31 @@ def markdown(study: GainStudy, verdicts: Sequence[Verdict]) -> list[str]:
         for v in mine:
             worst = min(v.scenarios, key=lambda s: s.worst_margin)
             binding[worst.scenario] = binding.get(worst.scenario, 0) + 1
-        limits = "; ".join(f"{name}'s {bound_of(name).key} <= {bound_of(name).limit:g} for "
-                           f"{count}" for name, count in sorted(binding.items(),
-                                                                key=lambda kv: -kv[1]))
+        limits = "; ".join(
+            f"{name}'s {bound_of(name).key} <= {bound_of(name).limit:g} for {count}"
+            for name, count in sorted(binding.items(), key=lambda kv: -kv[1])
+        )
         best = max(mine, key=lambda v: v.worst_margin)
-        lines += [f"### {leg} legs", "",
-                  f"{len(meeting)} of {len(mine)} gain points meet every bound from every start; "
-                  f"the paper's gains: worst margin {_margin(paper.worst_margin)}"
-                  + (" (meets every bound)" if paper.meets_every_bound else "")
-                  + f"; the best point, {best.point.label}: {_margin(best.worst_margin)}. "
-                  f"The bound with the worst margin (points): {limits}.", ""]
+        lines += [
+            f"### {leg} legs",
+            "",
+            f"{len(meeting)} of {len(mine)} gain points meet every bound from every start; "
+            f"the paper's gains: worst margin {_margin(paper.worst_margin)}"
+            + (" (meets every bound)" if paper.meets_every_bound else "")
+            + f"; the best point, {best.point.label}: {_margin(best.worst_margin)}. "
+            f"The bound with the worst margin (points): {limits}.",
+            "",
+        ]
         head = ["Kp x", "Ki x", "Kd x", "S0 x"]
         head += [f"{s.scenario} {s.bound.key} <= {s.bound.limit:g}" for s in paper.scenarios]
         head += ["worst margin", "every bound"]
         lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
         for v in sorted(mine, key=lambda v: (-v.worst_margin, not v.point.paper)):
-            cells = [f"{getattr(v.point, name):.3g}" + (" (paper)" if v.point.paper and
-                                                        name == "kp" else "")
-                     for name in FACTORS]
+            cells = [
+                f"{getattr(v.point, name):.3g}"
+                + (" (paper)" if v.point.paper and name == "kp" else "")
+                for name in FACTORS
+            ]
             cells += [f"{_fmt(s.worst_value)} ({s.met}/{len(s.margins)})" for s in v.scenarios]
             cells += [_margin(v.worst_margin), "meets" if v.meets_every_bound else "misses"]
             lines.append("| " + " | ".join(cells) + " |")
@@ -313,14 +355,21 @@ def plot(study: GainStudy, verdicts: Sequence[Verdict], path: Path) -> None:
     bound; a point that tipped (margin -inf) drawn at the panel's floor as an x. The points on
     the panel's axis through the paper's point (every other factor 1) are joined by a line and
     drawn solid, the others faded."""
-    import matplotlib          # only the figure needs it: loaded when it is drawn
+    import matplotlib  # only the figure needs it: loaded when it is drawn
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from matplotlib.ticker import NullFormatter
 
     legs = list(study.leg_models)
-    fig, axes = plt.subplots(len(legs), len(FACTORS), figsize=(3.2 * len(FACTORS),
-                             2.8 * len(legs)), dpi=80, squeeze=False, sharey="row")
+    fig, axes = plt.subplots(
+        len(legs),
+        len(FACTORS),
+        figsize=(3.2 * len(FACTORS), 2.8 * len(legs)),
+        dpi=80,
+        squeeze=False,
+        sharey="row",
+    )
     for row, leg in enumerate(legs):
         mine = [v for v in verdicts if v.leg_model == leg]
         finite = [v.worst_margin for v in mine if math.isfinite(v.worst_margin)]
@@ -338,9 +387,16 @@ def plot(study: GainStudy, verdicts: Sequence[Verdict], path: Path) -> None:
                     line.append((x, y))
                 marker = "*" if v.point.paper else ("o" if math.isfinite(v.worst_margin) else "x")
                 style = {"edgecolors": "k", "linewidths": 0.5} if v.point.paper else {}
-                ax.scatter([x], [y], marker=marker, s=80 if v.point.paper else 24,
-                           c="tab:green" if v.meets_every_bound else "tab:red",
-                           alpha=1.0 if on_axis else 0.35, zorder=3, **style)
+                ax.scatter(
+                    [x],
+                    [y],
+                    marker=marker,
+                    s=80 if v.point.paper else 24,
+                    c="tab:green" if v.meets_every_bound else "tab:red",
+                    alpha=1.0 if on_axis else 0.35,
+                    zorder=3,
+                    **style,
+                )
             if len(line) > 1:
                 xs, ys = zip(*sorted(line))
                 ax.plot(xs, ys, color="0.3", lw=0.8, zorder=2)
@@ -354,14 +410,30 @@ def plot(study: GainStudy, verdicts: Sequence[Verdict], path: Path) -> None:
             ax.set(xlabel=f"{LABELS[name]} factor (1: the paper's)")
             if col == 0:
                 ax.set_ylabel(f"{leg}: worst margin")
-    fig.suptitle("Gain points: worst margin on the bounds over scenarios and starts "
-                 "(green: meets every bound; star: the paper's gains; x: tipped or no figure)",
-                 fontsize=9)
+    fig.suptitle(
+        "Gain points: worst margin on the bounds over scenarios and starts "
+        "(green: meets every bound; star: the paper's gains; x: tipped or no figure)",
+        fontsize=9,
+    )
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path)
     plt.close(fig)
 
 
-__all__ = ["DEFAULT_SCENARIOS", "FACTORS", "GainPoint", "GainStudy", "PAPER", "SAMPLE_RANGES",
-           "Verdict", "axes", "bound_of", "grid", "margin", "markdown", "plot", "sample"]
+__all__ = [
+    "DEFAULT_SCENARIOS",
+    "FACTORS",
+    "GainPoint",
+    "GainStudy",
+    "PAPER",
+    "SAMPLE_RANGES",
+    "Verdict",
+    "axes",
+    "bound_of",
+    "grid",
+    "margin",
+    "markdown",
+    "plot",
+    "sample",
+]

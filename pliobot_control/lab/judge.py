@@ -21,21 +21,36 @@ from pathlib import Path
 
 import numpy as np
 
-from pliobot_sim.model import turning
-
 from pliobot_control import trajectory
 from pliobot_control.allocation import clamp_step
 from pliobot_control.controller import ControllerConfig
 from pliobot_control.gait import Gait
 from pliobot_control.lab.metrics import (
-    DEFAULT_BAND_FRACTION, DEFAULT_BAND_MIN_DEG, DEFAULT_STEADY_FRACTION, cross_track_error,
-    cycle_height_range_m, end_offset, final_position_error_m, fit_circle, foot_paths_leg_m,
-    foot_ranges_m, forward_speed_m_per_s, lateral_deviation, max_abs_yaw_deg, path_length_m,
-    setpoint_schedule, stride_yaw_jitter_deg, support_fractions, time_to_complete_s,
-    turning_rate_rad_per_s, yaw_step_responses, yaw_tracking_error_deg,
+    DEFAULT_BAND_FRACTION,
+    DEFAULT_BAND_MIN_DEG,
+    DEFAULT_STEADY_FRACTION,
+    cross_track_error,
+    cycle_height_range_m,
+    end_offset,
+    final_position_error_m,
+    fit_circle,
+    foot_paths_leg_m,
+    foot_ranges_m,
+    forward_speed_m_per_s,
+    lateral_deviation,
+    max_abs_yaw_deg,
+    path_length_m,
+    setpoint_schedule,
+    stride_yaw_jitter_deg,
+    support_fractions,
+    time_to_complete_s,
+    turning_rate_rad_per_s,
+    yaw_step_responses,
+    yaw_tracking_error_deg,
 )
 from pliobot_control.lab.run_data import DIAGNOSTIC_LEVELS, RunData
 from pliobot_control.scenario import Scenario, leg_kinematics, load_scenario, track_and_wheelbase_m
+from pliobot_sim.model import turning
 
 CM_PER_M = 100.0
 TIPPED_TILT_DEG = 60.0
@@ -50,7 +65,7 @@ class Bound:
 
     key: str
     limit: float
-    source: str          # where it is stated: the paper's figure, or "beyond the paper"
+    source: str  # where it is stated: the paper's figure, or "beyond the paper"
 
     def met(self, value) -> bool:
         """Whether `value` (None or NaN where undefined: not met) is within the bound."""
@@ -82,17 +97,23 @@ class Plan:
 
     scenario: Scenario
     config: ControllerConfig
-    period_s: float          # T = 1 / frequency_hz
-    stance_fraction: float   # 1 - swing_fraction: the paper's 1/2; Eqs. 37-40 push S back in it
-    track_m: float           # L
-    wheelbase_m: float       # W
+    period_s: float  # T = 1 / frequency_hz
+    stance_fraction: float  # 1 - swing_fraction: the paper's 1/2; Eqs. 37-40 push S back in it
+    track_m: float  # L
+    wheelbase_m: float  # W
 
     @classmethod
-    def of(cls, scenario: Scenario) -> "Plan":
+    def of(cls, scenario: Scenario) -> Plan:
         config = scenario.controller_config()
         track_m, wheelbase_m = track_and_wheelbase_m(scenario.sim)
-        return cls(scenario, config, 1.0 / config.frequency_hz, 1.0 - config.swing_fraction,
-                   track_m, wheelbase_m)
+        return cls(
+            scenario,
+            config,
+            1.0 / config.frequency_hz,
+            1.0 - config.swing_fraction,
+            track_m,
+            wheelbase_m,
+        )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -105,11 +126,14 @@ class Settings:
     transient_fraction: float = DEFAULT_TRANSIENT_FRACTION
 
 
-def summarize(run: RunData, scenario: Scenario | str | Path,
-              band_fraction: float = DEFAULT_BAND_FRACTION,
-              band_min_deg: float = DEFAULT_BAND_MIN_DEG,
-              steady_fraction: float = DEFAULT_STEADY_FRACTION,
-              transient_fraction: float = DEFAULT_TRANSIENT_FRACTION) -> dict[str, float | None]:
+def summarize(
+    run: RunData,
+    scenario: Scenario | str | Path,
+    band_fraction: float = DEFAULT_BAND_FRACTION,
+    band_min_deg: float = DEFAULT_BAND_MIN_DEG,
+    steady_fraction: float = DEFAULT_STEADY_FRACTION,
+    transient_fraction: float = DEFAULT_TRANSIENT_FRACTION,
+) -> dict[str, float | None]:
     """The figures that judge `run` against its scenario (a Scenario, name or path).
 
     Every mode: duration, end offset, max |yaw|, path length (resampled once per gait period T,
@@ -139,22 +163,30 @@ def _every_run(run: RunData, plan: Plan, t_steady: float) -> dict[str, float]:
     out: dict[str, float] = {"duration_s": run.duration_s, "odom_samples": float(len(t))}
     dx, dy, dist = end_offset(x, y)
     length = path_length_m(t, x, y, sample_interval_s=plan.period_s)
-    out.update({
-        "end_offset_x_cm": dx * CM_PER_M, "end_offset_y_cm": dy * CM_PER_M,
-        "end_offset_cm": dist * CM_PER_M, "max_abs_yaw_deg": max_abs_yaw_deg(yaw),
-        "path_length_cm": length * CM_PER_M,
-        "mean_speed_cm_per_s": _ratio(length, run.duration_s) * CM_PER_M,
-    })
+    out.update(
+        {
+            "end_offset_x_cm": dx * CM_PER_M,
+            "end_offset_y_cm": dy * CM_PER_M,
+            "end_offset_cm": dist * CM_PER_M,
+            "max_abs_yaw_deg": max_abs_yaw_deg(yaw),
+            "path_length_cm": length * CM_PER_M,
+            "mean_speed_cm_per_s": _ratio(length, run.duration_s) * CM_PER_M,
+        }
+    )
     tilt_deg = np.degrees(run.tilt_rad)
     tipped = np.nonzero(tilt_deg > TIPPED_TILT_DEG)[0]
     out["max_tilt_deg"] = float(tilt_deg.max()) if len(tilt_deg) else math.nan
     out["tipped_over_at_s"] = float(t[tipped[0]]) if len(tipped) else math.nan
     if len(run.contacts_t_s):
         share = support_fractions(run.contacts_t_s, run.foot_normal_force_n, t_steady)
-        out.update({"support_airborne_fraction": float(share[0]),
-                    "support_one_foot_fraction": float(share[1]),
-                    "support_two_feet_fraction": float(share[2]),
-                    "support_three_or_four_feet_fraction": float(share[3:].sum())})
+        out.update(
+            {
+                "support_airborne_fraction": float(share[0]),
+                "support_one_foot_fraction": float(share[1]),
+                "support_two_feet_fraction": float(share[2]),
+                "support_three_or_four_feet_fraction": float(share[3:].sum()),
+            }
+        )
     out["cycle_height_range_mm"] = cycle_height_range_m(t, run.z_m, plan.period_s, t_steady) * 1e3
     for level in DIAGNOSTIC_LEVELS:
         out[f"diagnostics_{level.lower()}_count"] = float(run.diagnostics_by_level.get(level, 0))
@@ -163,6 +195,7 @@ def _every_run(run: RunData, plan: Plan, t_steady: float) -> dict[str, float]:
 
 # --------------------------------------------------------------------------------------------
 # One function per mission mode: (run, plan, settings, t_steady) -> that mode's figures
+
 
 def open_loop(run: RunData, plan: Plan, settings: Settings, t_steady: float) -> dict:
     """Fixed steps Sl, Sr: with Sl = Sr the lateral deviation from the start pose's line; the
@@ -184,20 +217,34 @@ def open_loop(run: RunData, plan: Plan, settings: Settings, t_steady: float) -> 
         # sampling (1 ms against T / 8 = 3.1 ms segments) does not count as tracking error.
         steady = run.states_t_s >= t_steady
         phase = Gait(config.gait, config.frequency_hz).phases_array(run.states_t_s[steady])
-        dx, dy = trajectory.foot_offset(phase[:, 0], clamp_step(s_r, config.max_step_m),
-                                        config.trajectory, config.lift_m,
-                                        config.retraction_ratio, config.swing_fraction)
-        out.update({"foot_stroke_mm": stroke * 1e3, "foot_lift_mm": lift * 1e3,
-                    "commanded_foot_stroke_mm": float(np.ptp(dx)) * 1e3,
-                    "commanded_foot_lift_mm": float(np.ptp(dy)) * 1e3,
-                    "foot_stroke_ratio": _ratio(stroke, float(np.ptp(dx))),
-                    "foot_lift_ratio": _ratio(lift, float(np.ptp(dy)))})
+        dx, dy = trajectory.foot_offset(
+            phase[:, 0],
+            clamp_step(s_r, config.max_step_m),
+            config.trajectory,
+            config.lift_m,
+            config.retraction_ratio,
+            config.swing_fraction,
+        )
+        out.update(
+            {
+                "foot_stroke_mm": stroke * 1e3,
+                "foot_lift_mm": lift * 1e3,
+                "commanded_foot_stroke_mm": float(np.ptp(dx)) * 1e3,
+                "commanded_foot_lift_mm": float(np.ptp(dy)) * 1e3,
+                "foot_stroke_ratio": _ratio(stroke, float(np.ptp(dx))),
+                "foot_lift_ratio": _ratio(lift, float(np.ptp(dy))),
+            }
+        )
     stance, track_m = plan.stance_fraction, plan.track_m
-    out.update(_turn(run, t_steady,
-                     turning.yaw_rate_rad_per_s(s_l, s_r, period_s, track_m, stance),
-                     turning.turning_radius_m(s_l, s_r, track_m),
-                     turning.skid_yaw_rate_rad_per_s(s_l, s_r, period_s, track_m,
-                                                     plan.wheelbase_m, stance)))
+    out.update(
+        _turn(
+            run,
+            t_steady,
+            turning.yaw_rate_rad_per_s(s_l, s_r, period_s, track_m, stance),
+            turning.turning_radius_m(s_l, s_r, track_m),
+            turning.skid_yaw_rate_rad_per_s(s_l, s_r, period_s, track_m, plan.wheelbase_m, stance),
+        )
+    )
     out.update(_speed(run, t_steady, turning.body_speed_m_per_s(s_l, s_r, period_s, stance)))
     return out
 
@@ -211,16 +258,33 @@ def yaw_schedule(run: RunData, plan: Plan, settings: Settings, t_steady: float) 
     against 2 S0 / T. The schedule is the recorded setpoint series if there is one, else the
     scenario's."""
     mission = plan.scenario.mission
-    schedule = setpoint_schedule(run.setpoint_t_s, run.yaw_setpoint_rad) or \
-        [tuple(entry) for entry in mission.yaw_schedule_deg]
-    steps = yaw_step_responses(run.t_s, run.yaw_rad, schedule, settings.band_fraction,
-                               settings.band_min_deg, settings.steady_fraction)
-    out = {"yaw_band_fraction": settings.band_fraction, "yaw_band_min_deg": settings.band_min_deg,
-           "steady_state_fraction": settings.steady_fraction}
+    schedule = setpoint_schedule(run.setpoint_t_s, run.yaw_setpoint_rad) or [
+        tuple(entry) for entry in mission.yaw_schedule_deg
+    ]
+    steps = yaw_step_responses(
+        run.t_s,
+        run.yaw_rad,
+        schedule,
+        settings.band_fraction,
+        settings.band_min_deg,
+        settings.steady_fraction,
+    )
+    out = {
+        "yaw_band_fraction": settings.band_fraction,
+        "yaw_band_min_deg": settings.band_min_deg,
+        "steady_state_fraction": settings.steady_fraction,
+    }
     for k, step in enumerate(steps):
-        for field in ("step_deg", "band_deg", "rise_time_s", "settling_time_s",
-                      "overshoot_deg", "overshoot_percent", "steady_state_error_deg",
-                      "steady_state_max_error_deg"):
+        for field in (
+            "step_deg",
+            "band_deg",
+            "rise_time_s",
+            "settling_time_s",
+            "overshoot_deg",
+            "overshoot_percent",
+            "steady_state_error_deg",
+            "steady_state_max_error_deg",
+        ):
             out[f"step{k}_{field}"] = getattr(step, field)
     out["yaw_step_count"] = float(len(steps) - 1)
     later = steps[1:]
@@ -231,7 +295,7 @@ def yaw_schedule(run: RunData, plan: Plan, settings: Settings, t_steady: float) 
             values = np.array([getattr(step, field) for step in later])
             # One step that never entered (or never stayed in) its band: no maximum.
             out[f"max_{field}"] = math.nan if np.isnan(values).any() else values.max()
-    if steps:   # every hold, the first included, has a steady state (the paper's square)
+    if steps:  # every hold, the first included, has a steady state (the paper's square)
         steady = np.array([step.steady_state_error_deg for step in steps])
         out["max_steady_state_error_deg"] = steady.max()
         out["mean_steady_state_error_deg"] = steady.mean()
@@ -250,11 +314,18 @@ def yaw_rate(run: RunData, plan: Plan, settings: Settings, t_steady: float) -> d
     out = _turn(run, t_steady, omega_ref, v / omega_ref if omega_ref else math.inf)
     out.update(_speed(run, t_steady, v))
     if len(run.setpoint_t_s):
-        e = np.abs(yaw_tracking_error_deg(run.t_s, run.yaw_rad, run.setpoint_t_s,
-                                          run.yaw_setpoint_rad, t_start_s=t_steady))
+        e = np.abs(
+            yaw_tracking_error_deg(
+                run.t_s, run.yaw_rad, run.setpoint_t_s, run.yaw_setpoint_rad, t_start_s=t_steady
+            )
+        )
         if len(e):
-            out.update({"max_yaw_tracking_error_deg": float(e.max()),
-                        "rms_yaw_tracking_error_deg": float(np.sqrt(np.mean(e * e)))})
+            out.update(
+                {
+                    "max_yaw_tracking_error_deg": float(e.max()),
+                    "rms_yaw_tracking_error_deg": float(np.sqrt(np.mean(e * e))),
+                }
+            )
     return out
 
 
@@ -272,56 +343,80 @@ def path(run: RunData, plan: Plan, settings: Settings, t_steady: float) -> dict:
         "cross_track_error_rms_cm": ct_rms * CM_PER_M,
         "final_position_error_cm": final_position_error_m(x, y, waypoints, closed) * CM_PER_M,
         "time_to_complete_s": time_to_complete_s(
-            run.t_s, x, y, waypoints, mission.arrival_tolerance_m,
-            pass_radius_m=mission.lookahead_m + mission.arrival_tolerance_m, closed=closed)}
+            run.t_s,
+            x,
+            y,
+            waypoints,
+            mission.arrival_tolerance_m,
+            pass_radius_m=mission.lookahead_m + mission.arrival_tolerance_m,
+            closed=closed,
+        ),
+    }
 
 
-MODES = {"open_loop": open_loop, "yaw_schedule": yaw_schedule, "yaw_rate": yaw_rate,
-         "path": path}
+MODES = {"open_loop": open_loop, "yaw_schedule": yaw_schedule, "yaw_rate": yaw_rate, "path": path}
 
 
 # --------------------------------------------------------------------------------------------
 # Figures the modes share
 
+
 def _base_speed_m_per_s(plan: Plan) -> float:
     """v = 2 S0 / T (Eqs. 37-38; S0 / (stance T) beyond the paper's stance of T/2)."""
-    return turning.side_velocity_m_per_s(plan.config.base_step_m, plan.period_s,
-                                         plan.stance_fraction)
+    return turning.side_velocity_m_per_s(
+        plan.config.base_step_m, plan.period_s, plan.stance_fraction
+    )
 
 
 def _lateral(run: RunData, heading_rad: float | None) -> dict:
     dev = lateral_deviation(run.x_m, run.y_m, heading_rad=heading_rad)
-    return {"max_lateral_deviation_cm": dev.max_abs_m * CM_PER_M,
-            "signed_lateral_deviation_at_max_cm": dev.signed_at_max_m * CM_PER_M,
-            "max_left_deviation_cm": dev.max_left_m * CM_PER_M,
-            "max_right_deviation_cm": dev.max_right_m * CM_PER_M,
-            "rms_lateral_deviation_cm": dev.rms_m * CM_PER_M}
+    return {
+        "max_lateral_deviation_cm": dev.max_abs_m * CM_PER_M,
+        "signed_lateral_deviation_at_max_cm": dev.signed_at_max_m * CM_PER_M,
+        "max_left_deviation_cm": dev.max_left_m * CM_PER_M,
+        "max_right_deviation_cm": dev.max_right_m * CM_PER_M,
+        "rms_lateral_deviation_cm": dev.rms_m * CM_PER_M,
+    }
 
 
 def _speed(run: RunData, t_steady: float, predicted_m_per_s: float) -> dict:
     measured = forward_speed_m_per_s(run.t_s, run.x_m, run.y_m, run.yaw_rad, t_start_s=t_steady)
     ratio = _ratio(measured, predicted_m_per_s)
-    return {"forward_speed_cm_per_s": measured * CM_PER_M,
-            "predicted_speed_cm_per_s": predicted_m_per_s * CM_PER_M,
-            "speed_ratio": ratio, "slip_ratio": 1.0 - ratio}
+    return {
+        "forward_speed_cm_per_s": measured * CM_PER_M,
+        "predicted_speed_cm_per_s": predicted_m_per_s * CM_PER_M,
+        "speed_ratio": ratio,
+        "slip_ratio": 1.0 - ratio,
+    }
 
 
-def _turn(run: RunData, t_steady: float, predicted_rate: float, predicted_radius: float,
-          skid_rate: float | None = None) -> dict:
+def _turn(
+    run: RunData,
+    t_steady: float,
+    predicted_rate: float,
+    predicted_radius: float,
+    skid_rate: float | None = None,
+) -> dict:
     t, x, y = run.t_s, run.x_m, run.y_m
     rate = turning_rate_rad_per_s(t, run.yaw_rad, t_start_s=t_steady)
     mask = t >= t_steady
     fit = fit_circle(x[mask], y[mask], yaw_rate_sign=rate)
-    out = {"turning_rate_deg_per_s": math.degrees(rate),
-           "predicted_turning_rate_deg_per_s": math.degrees(predicted_rate),
-           "turning_rate_ratio": _ratio(rate, predicted_rate),
-           "turning_radius_cm": fit.radius_m * CM_PER_M,
-           "predicted_turning_radius_cm": predicted_radius * CM_PER_M,
-           "turning_radius_ratio": _ratio(fit.radius_m, predicted_radius),
-           "circle_fit_rms_residual_cm": fit.rms_residual_m * CM_PER_M}
+    out = {
+        "turning_rate_deg_per_s": math.degrees(rate),
+        "predicted_turning_rate_deg_per_s": math.degrees(predicted_rate),
+        "turning_rate_ratio": _ratio(rate, predicted_rate),
+        "turning_radius_cm": fit.radius_m * CM_PER_M,
+        "predicted_turning_radius_cm": predicted_radius * CM_PER_M,
+        "turning_radius_ratio": _ratio(fit.radius_m, predicted_radius),
+        "circle_fit_rms_residual_cm": fit.rms_residual_m * CM_PER_M,
+    }
     if skid_rate is not None:
-        out.update({"skid_turning_rate_deg_per_s": math.degrees(skid_rate),
-                    "skid_turning_rate_ratio": _ratio(rate, skid_rate)})
+        out.update(
+            {
+                "skid_turning_rate_deg_per_s": math.degrees(skid_rate),
+                "skid_turning_rate_ratio": _ratio(rate, skid_rate),
+            }
+        )
     return out
 
 

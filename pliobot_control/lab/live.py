@@ -40,22 +40,28 @@ from rclpy.serialization import deserialize_message, serialize_message
 from std_msgs.msg import String
 
 from pliobot_control.lab.visual_channels import actuator_positions, tick_tf_cdr
-from pliobot_msgs_py.ros import contract
 from pliobot_msgs_py.cdr import STAMP_FIRST_TYPES, cdr_leading_stamp_ns, cdr_odometry_pose
+from pliobot_msgs_py.ros import contract
 from pliobot_msgs_py.ros import tf_message as tfm
 from pliobot_msgs_py.ros.rosbag2_metadata import offered_qos_profiles
-from pliobot_msgs_py.ros.scene import (ROBOT_DESCRIPTION_TOPIC, SCENE_TOPIC, SCENE_TYPE,
-                                       SceneGeometry, Trail, scene_markers_cdr)
+from pliobot_msgs_py.ros.scene import (
+    ROBOT_DESCRIPTION_TOPIC,
+    SCENE_TOPIC,
+    SCENE_TYPE,
+    SceneGeometry,
+    Trail,
+    scene_markers_cdr,
+)
 from pliobot_msgs_py.ros.senders import identified_subscription, take_in_arrival_order
 from pliobot_msgs_py.schemas import ros2msg_schema
 from pliobot_sim.config import SimConfig
 from pliobot_sim.description import robot_description, robot_frames, scene_dimensions
 from pliobot_sim.model.frames import SEGMENTS
 
-try:                                    # the `live` extra
+try:  # the `live` extra
     import foxglove
     from foxglove.websocket import Capability, ServerListener
-except ImportError:                     # pragma: no cover - exercised where the extra is missing
+except ImportError:  # pragma: no cover - exercised where the extra is missing
     foxglove = None
     ServerListener = object
 
@@ -79,7 +85,7 @@ class LiveUnavailable(RuntimeError):
 class _Listener(ServerListener):
     """The server's callbacks (every one must exist): only a subscription needs an answer."""
 
-    def __init__(self, relay: "LiveRelay"):
+    def __init__(self, relay: LiveRelay):
         self.relay = relay
 
     def on_subscribe(self, client, channel) -> None:
@@ -89,8 +95,15 @@ class _Listener(ServerListener):
 class LiveRelay:
     """The graph's topics, its TF and its scene on a Foxglove WebSocket server."""
 
-    def __init__(self, context, port: int = DEFAULT_PORT, host: str = "127.0.0.1",
-                 config: SimConfig | None = None, tf_period_s: float = 0.01, scene_period_s: float = 0.04):
+    def __init__(
+        self,
+        context,
+        port: int = DEFAULT_PORT,
+        host: str = "127.0.0.1",
+        config: SimConfig | None = None,
+        tf_period_s: float = 0.01,
+        scene_period_s: float = 0.04,
+    ):
         if foxglove is None:
             raise LiveUnavailable("the live view needs foxglove-sdk: pip install 'pliobot[live]'")
         self.config = config if config is not None else SimConfig.from_config()
@@ -102,37 +115,58 @@ class LiveRelay:
         self._lock = threading.Lock()
         self._latched: dict[str, tuple[bytes, int]] = {}
         self._clock_ns = 0
-        self._poses: dict[int, object] = {}      # odometry pose by stamp, awaiting the states
-        self._states: dict[int, bytes] = {}      # actuator states by stamp, awaiting the odometry
+        self._poses: dict[int, object] = {}  # odometry pose by stamp, awaiting the states
+        self._states: dict[int, bytes] = {}  # actuator states by stamp, awaiting the odometry
         self._feet_data = None
         self._path_xy = None
         self._next_tf_ns = 0
         self._next_scene_ns = 0
         self.relayed_count = 0
-        self.foreign: dict[str, int] = {}         # "/source on /topic": messages not shown
+        self.foreign: dict[str, int] = {}  # "/source on /topic": messages not shown
 
         self.fox = foxglove.Context()
-        self.server = foxglove.start_server(name="pliobot", host=host, port=port, context=self.fox,
-                                            capabilities=[Capability.Time], server_listener=_Listener(self))
+        self.server = foxglove.start_server(
+            name="pliobot",
+            host=host,
+            port=port,
+            context=self.fox,
+            capabilities=[Capability.Time],
+            server_listener=_Listener(self),
+        )
         self.port = self.server.port
         self.channels = {}
         for topic in contract.TOPICS:
             self._channel(topic.name, topic.type_name, ros2msg_schema(topic.type_name), topic.qos)
         self._channel(tfm.TF_TOPIC, tfm.TF_MESSAGE_TYPE, tfm.TF_MESSAGE_SCHEMA, tfm.TF_QOS)
-        self._channel(tfm.TF_STATIC_TOPIC, tfm.TF_MESSAGE_TYPE, tfm.TF_MESSAGE_SCHEMA, tfm.TF_STATIC_QOS)
+        self._channel(
+            tfm.TF_STATIC_TOPIC, tfm.TF_MESSAGE_TYPE, tfm.TF_MESSAGE_SCHEMA, tfm.TF_STATIC_QOS
+        )
         self._channel(SCENE_TOPIC, SCENE_TYPE, ros2msg_schema(SCENE_TYPE), contract.TICK_QOS)
-        self._log_latched(tfm.TF_STATIC_TOPIC, tfm.tf_message_cdr(self.frames.static_transforms(), 0), 0)
+        self._log_latched(
+            tfm.TF_STATIC_TOPIC, tfm.tf_message_cdr(self.frames.static_transforms(), 0), 0
+        )
         # the sim's own (a contract topic, latched) replaces this one when it arrives
-        self._log_latched(ROBOT_DESCRIPTION_TOPIC,
-                          serialize_message(String(data=robot_description(self.config))), 0)
+        self._log_latched(
+            ROBOT_DESCRIPTION_TOPIC,
+            serialize_message(String(data=robot_description(self.config))),
+            0,
+        )
 
         self.node = rclpy.create_node(NODE_NAME, context=context)
         self._subscriptions = [
-            identified_subscription(self.node, topic, self._callback(topic), self._on_foreign(topic),
-                                    senders=contract.senders_of(topic), wake=False)
-            for topic in contract.TOPICS]
-        self.node.create_timer(TAKE_PERIOD_S, self.drain,
-                               clock=Clock(clock_type=ClockType.STEADY_TIME))
+            identified_subscription(
+                self.node,
+                topic,
+                self._callback(topic),
+                self._on_foreign(topic),
+                senders=contract.senders_of(topic),
+                wake=False,
+            )
+            for topic in contract.TOPICS
+        ]
+        self.node.create_timer(
+            TAKE_PERIOD_S, self.drain, clock=Clock(clock_type=ClockType.STEADY_TIME)
+        )
         self._executor = None
         self._thread = None
 
@@ -140,9 +174,12 @@ class LiveRelay:
 
     def _channel(self, name: str, type_name: str, schema_text: str, qos) -> None:
         self.channels[name] = foxglove.Channel(
-            name, message_encoding="cdr", context=self.fox,
+            name,
+            message_encoding="cdr",
+            context=self.fox,
             schema=foxglove.Schema(name=type_name, encoding="ros2msg", data=schema_text.encode()),
-            metadata={"offered_qos_profiles": offered_qos_profiles([qos])})
+            metadata={"offered_qos_profiles": offered_qos_profiles([qos])},
+        )
 
     def _log(self, name: str, data: bytes, log_time_ns: int) -> None:
         self.channels[name].log(bytes(data), log_time=int(log_time_ns))
@@ -172,11 +209,14 @@ class LiveRelay:
         def count(source: str) -> None:
             key = f"{source} on {topic.name}"
             self.foreign[key] = self.foreign.get(key, 0) + 1
+
         return count
 
     def _callback(self, topic):
         stamped = topic.type_name in STAMP_FIRST_TYPES
-        latched = topic is contract.PATH or topic is contract.ROBOT_DESCRIPTION   # resent to late clients
+        latched = (
+            topic is contract.PATH or topic is contract.ROBOT_DESCRIPTION
+        )  # resent to late clients
 
         def relay(data: bytes) -> None:
             stamp_ns = cdr_leading_stamp_ns(data) if stamped else self._clock_ns
@@ -186,12 +226,14 @@ class LiveRelay:
             if latched:
                 self._log_latched(topic.name, data, stamp_ns)
                 if topic is contract.PATH:
-                    self._path_xy = [(p.pose.position.x, p.pose.position.y)
-                                     for p in deserialize_message(data, topic.msg_type).poses]
+                    self._path_xy = [
+                        (p.pose.position.x, p.pose.position.y)
+                        for p in deserialize_message(data, topic.msg_type).poses
+                    ]
             else:
                 self._log(topic.name, data, stamp_ns)
             if topic is contract.FOOT_CONTACTS:
-                self._feet_data = data          # decoded only when a scene is drawn
+                self._feet_data = data  # decoded only when a scene is drawn
             elif topic is contract.ODOM or topic is contract.ACTUATOR_STATES:
                 self._pair(topic, data, stamp_ns)
 
@@ -202,7 +244,9 @@ class LiveRelay:
         independently, so either may come first), once per TF period."""
         if stamp_ns < self._next_tf_ns:
             return
-        mine, other = (self._poses, self._states) if topic is contract.ODOM else (self._states, self._poses)
+        mine, other = (
+            (self._poses, self._states) if topic is contract.ODOM else (self._states, self._poses)
+        )
         mine[stamp_ns] = cdr_odometry_pose(data) if topic is contract.ODOM else data
         if stamp_ns not in other:
             for pending in (self._poses, self._states):
@@ -215,7 +259,7 @@ class LiveRelay:
                 del pending[old]
         self._next_tf_ns = stamp_ns + self.tf_period_ns
         _, actuators = actuator_positions(states)
-        if actuators is not None:           # else not the contract's eight actuators: nothing to draw
+        if actuators is not None:  # else not the contract's eight actuators: nothing to draw
             self._derive(pose, actuators, stamp_ns)
 
     def _derive(self, pose, actuators: list[float], stamp_ns: int) -> None:
@@ -223,7 +267,7 @@ class LiveRelay:
         eight actuator positions."""
         position = (pose.x, pose.y, pose.z)
         orientation = (pose.qx, pose.qy, pose.qz, pose.qw)
-        tf_data, = tick_tf_cdr(self.frames, [stamp_ns], [position + orientation], [actuators])
+        (tf_data,) = tick_tf_cdr(self.frames, [stamp_ns], [position + orientation], [actuators])
         self._log(tfm.TF_TOPIC, tf_data, stamp_ns)
         self.trail.add(position)
         if stamp_ns < self._next_scene_ns or self._feet_data is None:
@@ -233,9 +277,18 @@ class LiveRelay:
             return
         self._next_scene_ns = stamp_ns + self.scene_period_ns
         points = self.frames.world_points_m(position, orientation, actuators)
-        data = scene_markers_cdr(stamp_ns, self.geometry, position, orientation, points[:, SEGMENTS],
-                                 points[:, 4], self.frames.foot_orientations_xyzw(orientation, actuators),
-                                 forces, self._path_xy, self.trail.points())
+        data = scene_markers_cdr(
+            stamp_ns,
+            self.geometry,
+            position,
+            orientation,
+            points[:, SEGMENTS],
+            points[:, 4],
+            self.frames.foot_orientations_xyzw(orientation, actuators),
+            forces,
+            self._path_xy,
+            self.trail.points(),
+        )
         self._log(SCENE_TOPIC, data, stamp_ns)
 
     # -- running -----------------------------------------------------------------------------
@@ -252,7 +305,7 @@ class LiveRelay:
     def _spin(self) -> None:
         try:
             self._executor.spin()
-        except ExternalShutdownException:   # the graph's context shut down: the run is over
+        except ExternalShutdownException:  # the graph's context shut down: the run is over
             pass
 
     def close(self) -> None:

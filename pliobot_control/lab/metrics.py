@@ -15,14 +15,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Iterable, Sequence
+from collections.abc import Iterable, Sequence
 
 import numpy as np
 
+from pliobot_control import pid
 from pliobot_msgs_py.names import ACTUATOR_NAMES
 from pliobot_msgs_py.params import require_positive
-
-from pliobot_control import pid
 
 DEFAULT_BAND_FRACTION = 0.05
 DEFAULT_BAND_MIN_DEG = 2.0
@@ -31,6 +30,7 @@ DEFAULT_STEADY_FRACTION = 0.3
 
 # --------------------------------------------------------------------------------------------
 # Helpers
+
 
 def wrap_deg(angle_deg):
     """Eq. 49's wrap into [-180, 180) (the controller's `pid.wrap_deg`), on arrays."""
@@ -70,19 +70,25 @@ def _crossing_time(t0: float, t1: float, a0: float, a1: float, level: float) -> 
 # --------------------------------------------------------------------------------------------
 # Straight line
 
+
 @dataclasses.dataclass(frozen=True)
 class LateralDeviation:
     """Signed lateral deviation d from a line (REP 103: d > 0 left of the line's direction)."""
 
-    max_abs_m: float        # max |d|
+    max_abs_m: float  # max |d|
     signed_at_max_m: float  # d where |d| is largest: its sign says left (+) or right (-)
-    max_left_m: float       # max(d, 0)
-    max_right_m: float      # max(-d, 0)
-    rms_m: float            # sqrt(mean(d^2))
+    max_left_m: float  # max(d, 0)
+    max_right_m: float  # max(-d, 0)
+    rms_m: float  # sqrt(mean(d^2))
 
 
-def lateral_deviation(x_m, y_m, origin_xy_m: Sequence[float] | None = None,
-                      heading_rad: float | None = None, yaw_rad=None) -> LateralDeviation:
+def lateral_deviation(
+    x_m,
+    y_m,
+    origin_xy_m: Sequence[float] | None = None,
+    heading_rad: float | None = None,
+    yaw_rad=None,
+) -> LateralDeviation:
     """Deviation from a commanded straight line, over every sample.
 
     The line passes through `origin_xy_m` along `heading_rad`; by default the start pose
@@ -95,14 +101,18 @@ def lateral_deviation(x_m, y_m, origin_xy_m: Sequence[float] | None = None,
         heading_rad = float(yaw_rad[0]) if yaw_rad is not None else 0.0
     d = -(x - x0) * math.sin(heading_rad) + (y - y0) * math.cos(heading_rad)
     i = int(np.argmax(np.abs(d)))
-    return LateralDeviation(max_abs_m=float(abs(d[i])), signed_at_max_m=float(d[i]),
-                            max_left_m=float(max(d.max(), 0.0)),
-                            max_right_m=float(max(-d.min(), 0.0)),
-                            rms_m=float(np.sqrt(np.mean(d * d))))
+    return LateralDeviation(
+        max_abs_m=float(abs(d[i])),
+        signed_at_max_m=float(d[i]),
+        max_left_m=float(max(d.max(), 0.0)),
+        max_right_m=float(max(-d.min(), 0.0)),
+        rms_m=float(np.sqrt(np.mean(d * d))),
+    )
 
 
 # --------------------------------------------------------------------------------------------
 # Yaw steps
+
 
 @dataclasses.dataclass(frozen=True)
 class StepResponse:
@@ -133,8 +143,9 @@ class StepResponse:
     max_abs_error_deg: float
 
 
-def setpoint_schedule(setpoint_t_s, yaw_setpoint_rad,
-                      tolerance_deg: float = 1e-6) -> list[tuple[float, float]]:
+def setpoint_schedule(
+    setpoint_t_s, yaw_setpoint_rad, tolerance_deg: float = 1e-6
+) -> list[tuple[float, float]]:
     """A recorded piecewise-constant setpoint as [(t_s, yaw_deg)], one entry per change.
 
     A change is a wrapped difference larger than `tolerance_deg` from the current hold.
@@ -150,10 +161,14 @@ def setpoint_schedule(setpoint_t_s, yaw_setpoint_rad,
     return schedule
 
 
-def yaw_step_responses(t_s, yaw_rad, schedule_deg: Iterable[Sequence[float]],
-                       band_fraction: float = DEFAULT_BAND_FRACTION,
-                       band_min_deg: float = DEFAULT_BAND_MIN_DEG,
-                       steady_fraction: float = DEFAULT_STEADY_FRACTION) -> list[StepResponse]:
+def yaw_step_responses(
+    t_s,
+    yaw_rad,
+    schedule_deg: Iterable[Sequence[float]],
+    band_fraction: float = DEFAULT_BAND_FRACTION,
+    band_min_deg: float = DEFAULT_BAND_MIN_DEG,
+    steady_fraction: float = DEFAULT_STEADY_FRACTION,
+) -> list[StepResponse]:
     """Per hold of `schedule_deg` ([(t_start_s, yaw_deg)], each held until the next, the last
     until the end of the data), the step metrics of `StepResponse`.
 
@@ -176,7 +191,7 @@ def yaw_step_responses(t_s, yaw_rad, schedule_deg: Iterable[Sequence[float]],
         th = t[mask]
         e = wrap_deg(ref_deg - np.degrees(yaw[mask]))
         if k == 0:
-            step = float(e[0])   # from where the robot stood to the first setpoint
+            step = float(e[0])  # from where the robot stood to the first setpoint
         else:
             step = float(wrap_deg(ref_deg - schedule[k - 1][1]))
         band = max(band_fraction * abs(step), band_min_deg)
@@ -185,8 +200,9 @@ def yaw_step_responses(t_s, yaw_rad, schedule_deg: Iterable[Sequence[float]],
         rise = settle = math.nan
         if inside.any():
             j = int(np.argmax(inside))
-            rise = th[j] if j == 0 else _crossing_time(th[j - 1], th[j], abs_e[j - 1], abs_e[j],
-                                                       band)
+            rise = (
+                th[j] if j == 0 else _crossing_time(th[j - 1], th[j], abs_e[j - 1], abs_e[j], band)
+            )
             if inside[-1]:
                 outside = np.flatnonzero(~inside)
                 if outside.size == 0:
@@ -203,19 +219,28 @@ def yaw_step_responses(t_s, yaw_rad, schedule_deg: Iterable[Sequence[float]],
             overshoot_pct = 100.0 * overshoot / abs(step)
         else:
             overshoot = overshoot_pct = math.nan
-        out.append(StepResponse(
-            t_start_s=t_start, t_end_s=float(hold_end), setpoint_deg=ref_deg, step_deg=step,
-            band_deg=band, rise_time_s=float(rise - t_start),
-            settling_time_s=float(settle - t_start),
-            overshoot_deg=overshoot, overshoot_percent=overshoot_pct,
-            steady_state_error_deg=float(np.mean(abs_e[steady])),
-            steady_state_max_error_deg=float(np.max(abs_e[steady])),
-            max_abs_error_deg=float(np.max(abs_e))))
+        out.append(
+            StepResponse(
+                t_start_s=t_start,
+                t_end_s=float(hold_end),
+                setpoint_deg=ref_deg,
+                step_deg=step,
+                band_deg=band,
+                rise_time_s=float(rise - t_start),
+                settling_time_s=float(settle - t_start),
+                overshoot_deg=overshoot,
+                overshoot_percent=overshoot_pct,
+                steady_state_error_deg=float(np.mean(abs_e[steady])),
+                steady_state_max_error_deg=float(np.max(abs_e[steady])),
+                max_abs_error_deg=float(np.max(abs_e)),
+            )
+        )
     return out
 
 
-def yaw_tracking_error_deg(t_s, yaw_rad, setpoint_t_s, yaw_setpoint_rad,
-                           t_start_s: float | None = None) -> np.ndarray:
+def yaw_tracking_error_deg(
+    t_s, yaw_rad, setpoint_t_s, yaw_setpoint_rad, t_start_s: float | None = None
+) -> np.ndarray:
     """Eq. 49 error at each odometry sample from t_start_s, against the latest setpoint sent
     at or before it (zero-order hold, as the controller sees it); samples before the first
     setpoint are dropped."""
@@ -228,6 +253,7 @@ def yaw_tracking_error_deg(t_s, yaw_rad, setpoint_t_s, yaw_setpoint_rad,
 
 # --------------------------------------------------------------------------------------------
 # Pose, heading, speed
+
 
 def end_offset(x_m, y_m) -> tuple[float, float, float]:
     """(dx, dy, distance) of the last sample from the first, in metres."""
@@ -242,8 +268,9 @@ def max_abs_yaw_deg(yaw_rad) -> float:
     return float(np.degrees(np.max(np.abs(unwrapped - unwrapped[0]))))
 
 
-def turning_rate_rad_per_s(t_s, yaw_rad, t_start_s: float | None = None,
-                           t_end_s: float | None = None) -> float:
+def turning_rate_rad_per_s(
+    t_s, yaw_rad, t_start_s: float | None = None, t_end_s: float | None = None
+) -> float:
     """Least-squares slope of unwrap(psi) against t over [t_start_s, t_end_s] (rad/s)."""
     t = np.asarray(t_s, dtype=float)
     mask = _window(t, t_start_s, t_end_s)
@@ -265,7 +292,7 @@ def _whole_cycles(t_s, values, period_s: float, t_start_s: float | None) -> np.n
     if per_cycle < 1:
         return np.empty((0, 0))
     cycles = len(t) // per_cycle
-    return v[:cycles * per_cycle].reshape(cycles, per_cycle)
+    return v[: cycles * per_cycle].reshape(cycles, per_cycle)
 
 
 def stride_yaw_jitter_deg(t_s, yaw_rad, period_s: float, t_start_s: float | None = None) -> float:
@@ -328,7 +355,7 @@ class CircleFit:
     centre_x_m: float
     centre_y_m: float
     radius_m: float
-    rms_residual_m: float   # rms of (distance to centre - |radius|)
+    rms_residual_m: float  # rms of (distance to centre - |radius|)
 
 
 def fit_circle(x_m, y_m, yaw_rate_sign: float = 1.0) -> CircleFit:
@@ -349,8 +376,12 @@ def fit_circle(x_m, y_m, yaw_rate_sign: float = 1.0) -> CircleFit:
     radius = math.sqrt(max(cx * cx + cy * cy - f, 0.0))
     residual = np.hypot(xc - cx, yc - cy) - radius
     sign = -1.0 if yaw_rate_sign < 0 else 1.0
-    return CircleFit(centre_x_m=float(cx + mx), centre_y_m=float(cy + my),
-                     radius_m=sign * radius, rms_residual_m=float(np.sqrt(np.mean(residual ** 2))))
+    return CircleFit(
+        centre_x_m=float(cx + mx),
+        centre_y_m=float(cy + my),
+        radius_m=sign * radius,
+        rms_residual_m=float(np.sqrt(np.mean(residual**2))),
+    )
 
 
 def path_length_m(t_s, x_m, y_m, sample_interval_s: float | None = None) -> float:
@@ -369,8 +400,9 @@ def path_length_m(t_s, x_m, y_m, sample_interval_s: float | None = None) -> floa
     return float(np.sum(np.hypot(np.diff(x), np.diff(y))))
 
 
-def forward_speed_m_per_s(t_s, x_m, y_m, yaw_rad, t_start_s: float | None = None,
-                          t_end_s: float | None = None) -> float:
+def forward_speed_m_per_s(
+    t_s, x_m, y_m, yaw_rad, t_start_s: float | None = None, t_end_s: float | None = None
+) -> float:
     """Mean speed along the body's heading over the window:
     sum_i (dx_i cos psi_i + dy_i sin psi_i) / (t_last - t_first), psi_i the mid-segment heading.
 
@@ -389,6 +421,7 @@ def forward_speed_m_per_s(t_s, x_m, y_m, yaw_rad, t_start_s: float | None = None
 
 # --------------------------------------------------------------------------------------------
 # Path following
+
 
 def _polyline(waypoints_m, closed: bool) -> np.ndarray:
     points = np.asarray(waypoints_m, dtype=float).reshape(-1, 2)
@@ -432,8 +465,15 @@ def final_position_error_m(x_m, y_m, waypoints_m, closed: bool = False) -> float
     return float(math.hypot(x_m[-1] - final[0], y_m[-1] - final[1]))
 
 
-def time_to_complete_s(t_s, x_m, y_m, waypoints_m, tolerance_m: float,
-                       pass_radius_m: float | None = None, closed: bool = False) -> float:
+def time_to_complete_s(
+    t_s,
+    x_m,
+    y_m,
+    waypoints_m,
+    tolerance_m: float,
+    pass_radius_m: float | None = None,
+    closed: bool = False,
+) -> float:
     """Time from t[0] to the first sample within `tolerance_m` of the final waypoint, after
     every intermediate waypoint has been passed in order (NaN if that never happens).
 

@@ -67,6 +67,9 @@ def foot_tracking(trajectory, seconds=None):
     sim = Simulator()
     h = open_loop(sim, 2e-3, 2e-3, seconds, trajectory=trajectory, record=True)
     sim.close()
-    sim_feet, cmd = h["feet_leg"], h["cmd_leg"]  # (n, 4, 2); cmd is the target for the end of the tick
+    sim_feet, cmd = (
+        h["feet_leg"],
+        h["cmd_leg"],
+    )  # (n, 4, 2); cmd is the target for the end of the tick
     err = np.linalg.norm(sim_feet - cmd, axis=2)
-    return sim_feet, cmd, float(np.sqrt(np.mean(err ** 2))), float(err.max())
+    return sim_feet, cmd, float(np.sqrt(np.mean(err**2))), float(err.max())

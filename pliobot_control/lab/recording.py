@@ -23,24 +23,37 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
+from pliobot_control.lab.metrics import tilt_rad
+from pliobot_control.lab.run_data import DIAGNOSTIC_LEVELS, RunData
 from pliobot_msgs_py.cdr import XYZW, JointStateCdr, OdometryCdr, Vector3StampedCdr, all_finite
 from pliobot_msgs_py.mcap_io import iter_raw_messages
 from pliobot_msgs_py.names import (
-    ACTUATOR_NAMES, ACTUATOR_RATES_TOPIC, ACTUATOR_STATES_TOPIC, BASE_FRAME, DIAGNOSTICS_TOPIC,
-    FOOT_CONTACTS_TOPIC, FOOT_NAMES, ODOM_TOPIC, PATH_TOPIC, WORLD_FRAME, YAW_SETPOINT_TOPIC,
+    ACTUATOR_NAMES,
+    ACTUATOR_RATES_TOPIC,
+    ACTUATOR_STATES_TOPIC,
+    BASE_FRAME,
+    DIAGNOSTICS_TOPIC,
+    FOOT_CONTACTS_TOPIC,
+    FOOT_NAMES,
+    ODOM_TOPIC,
+    PATH_TOPIC,
+    WORLD_FRAME,
+    YAW_SETPOINT_TOPIC,
 )
 from pliobot_msgs_py.ros.convert import joint_state_to_array, quaternion_to_yaw, time_to_ns
 
-from pliobot_control.lab.metrics import tilt_rad
-from pliobot_control.lab.run_data import DIAGNOSTIC_LEVELS, RunData
-
-TOPICS = (ODOM_TOPIC, YAW_SETPOINT_TOPIC, ACTUATOR_RATES_TOPIC,
-          ACTUATOR_STATES_TOPIC, FOOT_CONTACTS_TOPIC, PATH_TOPIC,
-          DIAGNOSTICS_TOPIC)
+TOPICS = (
+    ODOM_TOPIC,
+    YAW_SETPOINT_TOPIC,
+    ACTUATOR_RATES_TOPIC,
+    ACTUATOR_STATES_TOPIC,
+    FOOT_CONTACTS_TOPIC,
+    PATH_TOPIC,
+    DIAGNOSTICS_TOPIC,
+)
 """The topics `load_run` reads; the others in a recording are skipped."""
 
 
@@ -70,21 +83,27 @@ def _messages(path, library_reader: bool = False):
         decoder = decoders.get(channel.schema_id)
         if decoder is None:
             decoder = decoders[channel.schema_id] = factory.decoder_for(
-                channel.message_encoding, summary.schemas[channel.schema_id])
+                channel.message_encoding, summary.schemas[channel.schema_id]
+            )
         return decoder
 
     with open(path, "rb") as stream:
         reader = make_reader(stream)
         summary = reader.get_summary()
         if library_reader or summary is None:
-            messages = ((c, m.log_time, m.data) for _, c, m in
-                        reader.iter_messages(topics=list(TOPICS), log_time_order=True))
+            messages = (
+                (c, m.log_time, m.data)
+                for _, c, m in reader.iter_messages(topics=list(TOPICS), log_time_order=True)
+            )
         else:
-            messages = ((m.channel, m.log_time, m.data)
-                        for m in iter_raw_messages(stream, summary, TOPICS))
+            messages = (
+                (m.channel, m.log_time, m.data) for m in iter_raw_messages(stream, summary, TOPICS)
+            )
         for channel, log_time, data in messages:
+
             def decode(channel=channel, data=data):
                 return decoder_for(channel)(bytes(data))
+
             yield channel.topic, log_time, data, decode
 
 
@@ -122,14 +141,22 @@ def load_run(path: str | Path, decode_all: bool = False) -> RunData:
     path_xy = np.empty((0, 2))
     levels = {level: 0 for level in DIAGNOSTIC_LEVELS}
     for topic, log_time_ns, data, decode in _messages(path, library_reader=decode_all):
-        if not decode_all:              # the fixed layouts; None: another layout, decode it
+        if not decode_all:  # the fixed layouts; None: another layout, decode it
             fixed = _read_fixed(topic, data)
             if fixed is not None:
                 kind, stamp_ns, values = fixed
                 if kind == "odom":
                     px, py, pz, qx, qy, qz, qw = values[:7]
-                    odom.append((stamp_ns, px, py, pz, quaternion_to_yaw(XYZW(qx, qy, qz, qw)),
-                                 tilt_rad(qx, qy, qz, qw)))
+                    odom.append(
+                        (
+                            stamp_ns,
+                            px,
+                            py,
+                            pz,
+                            quaternion_to_yaw(XYZW(qx, qy, qz, qw)),
+                            tilt_rad(qx, qy, qz, qw),
+                        )
+                    )
                 elif kind == "setpoint":
                     setpoints.append((stamp_ns, values[2]))
                 elif kind == "rates":
@@ -147,12 +174,20 @@ def load_run(path: str | Path, decode_all: bool = False) -> RunData:
         if topic == ODOM_TOPIC:
             p = msg.pose.pose.position
             q = msg.pose.pose.orientation
-            odom.append((time_to_ns(msg.header.stamp), p.x, p.y, p.z, quaternion_to_yaw(q),
-                         tilt_rad(q.x, q.y, q.z, q.w)))
+            odom.append(
+                (
+                    time_to_ns(msg.header.stamp),
+                    p.x,
+                    p.y,
+                    p.z,
+                    quaternion_to_yaw(q),
+                    tilt_rad(q.x, q.y, q.z, q.w),
+                )
+            )
         elif topic == YAW_SETPOINT_TOPIC:
-            if hasattr(msg, "vector"):       # geometry_msgs/Vector3Stamped: stamped, psi = z
+            if hasattr(msg, "vector"):  # geometry_msgs/Vector3Stamped: stamped, psi = z
                 setpoints.append((time_to_ns(msg.header.stamp), float(msg.vector.z)))
-            else:                            # std_msgs/Float64 (older recordings): log time
+            else:  # std_msgs/Float64 (older recordings): log time
                 setpoints.append((int(log_time_ns), float(msg.data)))
         elif topic == ACTUATOR_RATES_TOPIC:
             rate_stamps.append(time_to_ns(msg.header.stamp))
@@ -165,8 +200,9 @@ def load_run(path: str | Path, decode_all: bool = False) -> RunData:
             normal_forces.append(joint_state_to_array(msg, "effort", FOOT_NAMES, topic))
             heights.append(joint_state_to_array(msg, "position", FOOT_NAMES, topic))
         elif topic == PATH_TOPIC:
-            path_xy = np.array([(pose.pose.position.x, pose.pose.position.y)
-                                for pose in msg.poses], dtype=float).reshape(-1, 2)
+            path_xy = np.array(
+                [(pose.pose.position.x, pose.pose.position.y) for pose in msg.poses], dtype=float
+            ).reshape(-1, 2)
         elif topic == DIAGNOSTICS_TOPIC:
             for status in msg.status:
                 name = _level_name(status.level)
@@ -183,16 +219,24 @@ def load_run(path: str | Path, decode_all: bool = False) -> RunData:
     contact_order = np.argsort(np.array(contact_stamps, dtype=np.int64), kind="stable")
     feet = len(FOOT_NAMES)
     return RunData(
-        t_s=odom_array[:, 0] * 1e-9, x_m=odom_array[:, 1], y_m=odom_array[:, 2],
-        z_m=odom_array[:, 3], yaw_rad=odom_array[:, 4], tilt_rad=odom_array[:, 5],
-        setpoint_t_s=set_array[:, 0] * 1e-9, yaw_setpoint_rad=set_array[:, 1],
+        t_s=odom_array[:, 0] * 1e-9,
+        x_m=odom_array[:, 1],
+        y_m=odom_array[:, 2],
+        z_m=odom_array[:, 3],
+        yaw_rad=odom_array[:, 4],
+        tilt_rad=odom_array[:, 5],
+        setpoint_t_s=set_array[:, 0] * 1e-9,
+        yaw_setpoint_rad=set_array[:, 1],
         rates_t_s=np.array(rate_stamps, dtype=float)[order] * 1e-9,
-        actuator_rates_m_per_s=rate_array, path_xy_m=path_xy,
+        actuator_rates_m_per_s=rate_array,
+        path_xy_m=path_xy,
         states_t_s=np.array(state_stamps, dtype=float)[state_order] * 1e-9,
-        actuator_position_m=np.array(positions, dtype=float).reshape(
-            -1, len(ACTUATOR_NAMES))[state_order],
+        actuator_position_m=np.array(positions, dtype=float).reshape(-1, len(ACTUATOR_NAMES))[
+            state_order
+        ],
         contacts_t_s=np.array(contact_stamps, dtype=float)[contact_order] * 1e-9,
         foot_normal_force_n=np.array(normal_forces, dtype=float).reshape(-1, feet)[contact_order],
         foot_height_m=np.array(heights, dtype=float).reshape(-1, feet)[contact_order],
-        diagnostics_by_level=levels, source=str(path))
-
+        diagnostics_by_level=levels,
+        source=str(path),
+    )

@@ -33,11 +33,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import math
-from typing import Iterable, Sequence
-
-from pliobot_msgs_py.params import config_files, load_params
-from pliobot_sim.config import default_parameters as sim_defaults
-from pliobot_sim.model.kinematics import LegKinematics
+from collections.abc import Iterable, Sequence
 
 from pliobot_control.controller import ControllerConfig
 from pliobot_control.lab.core_loop import run_core
@@ -45,6 +41,9 @@ from pliobot_control.lab.executor import Executor, LocalPool, Progress, RunCache
 from pliobot_control.lab.judge import BOUNDS, TIPPED_TILT_DEG, summarize
 from pliobot_control.lab.metrics import tilt_rad
 from pliobot_control.scenario import load_scenario, resolve
+from pliobot_msgs_py.params import config_files, load_params
+from pliobot_sim.config import default_parameters as sim_defaults
+from pliobot_sim.model.kinematics import LegKinematics
 
 PERTURBATIONS_MRAD = (0.0, 1.0, -1.0, 3.0, -3.0, 10.0, -10.0)
 """Start-yaw offsets: far below anything the figures are about (10 mrad = 0.57 deg)."""
@@ -60,20 +59,36 @@ EXACT_RELATIVE = 1e-6
 """A figure is exactly reproducible if the probe changes it by at most this much of itself (the
 report prints three digits; periodic runs measured agree to ~1e-9 across machines)."""
 
-DEFAULT_SCENARIOS = ("open-pace-quintic", "open-pace-cycloid", "open-trot-quintic",
-                     "open-trot-cycloid", "straight", "steering", "square", "circle",
-                     "straight-trot", "steering-trot", "steering-trot-skid", "square-trot",
-                     "straight-pace-overlap", "steering-pace-overlap",
-                     "steering-pace-overlap-skid", "square-pace-overlap",
-                     "path-straight", "path-straight-pace-overlap", "path-square", "path-circle")
+DEFAULT_SCENARIOS = (
+    "open-pace-quintic",
+    "open-pace-cycloid",
+    "open-trot-quintic",
+    "open-trot-cycloid",
+    "straight",
+    "steering",
+    "square",
+    "circle",
+    "straight-trot",
+    "steering-trot",
+    "steering-trot-skid",
+    "square-trot",
+    "straight-pace-overlap",
+    "steering-pace-overlap",
+    "steering-pace-overlap-skid",
+    "square-pace-overlap",
+    "path-straight",
+    "path-straight-pace-overlap",
+    "path-square",
+    "path-circle",
+)
 """Every scenario with a bound (or the paper's pace pair, Fig. 26), and the paper's circle."""
 
 
 @dataclasses.dataclass(frozen=True)
 class Judged:
-    key: str                  # judge.summarize key
+    key: str  # judge.summarize key
     label: str
-    bound: float | None       # the paper's (or our) upper bound, if it gives one
+    bound: float | None  # the paper's (or our) upper bound, if it gives one
 
     def met(self, values) -> int:
         """How many of `values` (None or NaN where undefined) meet the bound."""
@@ -87,17 +102,25 @@ def _bounded(family: str, label: str) -> Judged:
 
 JUDGED = {  # per scenario family (name prefix): the metrics the report holds to bounds
     "straight": (_bounded("straight", "max lateral deviation, cm"),),
-    "steering": (_bounded("steering", "worst rise time, s"),
-                 Judged("max_steady_state_error_deg", "worst steady-state error, deg", None)),
-    "square": (_bounded("square", "worst steady-state error, deg"),
-               Judged("end_offset_cm", "end offset, cm", None)),
+    "steering": (
+        _bounded("steering", "worst rise time, s"),
+        Judged("max_steady_state_error_deg", "worst steady-state error, deg", None),
+    ),
+    "square": (
+        _bounded("square", "worst steady-state error, deg"),
+        Judged("end_offset_cm", "end offset, cm", None),
+    ),
     "open-trot": (_bounded("open-trot", "max abs yaw, deg"),),
     "open-pace": (Judged("max_abs_yaw_deg", "max abs yaw, deg", None),),  # judged as a pair
     "path-straight": (_bounded("path-straight", "max cross-track, cm"),),
-    "path-square": (_bounded("path-square", "end error, cm"),
-                    Judged("cross_track_error_max_cm", "max cross-track, cm", None)),
-    "path-circle": (_bounded("path-circle", "end error, cm"),
-                    Judged("cross_track_error_max_cm", "max cross-track, cm", None)),
+    "path-square": (
+        _bounded("path-square", "end error, cm"),
+        Judged("cross_track_error_max_cm", "max cross-track, cm", None),
+    ),
+    "path-circle": (
+        _bounded("path-circle", "end error, cm"),
+        Judged("cross_track_error_max_cm", "max cross-track, cm", None),
+    ),
 }
 
 
@@ -115,12 +138,13 @@ class Run:
     completed: bool
     summary: dict
     variant: str = "default"
-    data: object = None       # the run's RunData, when the study keeps it (`keep_data`)
+    data: object = None  # the run's RunData, when the study keeps it (`keep_data`)
     error: str | None = None  # why the run raised (one line), when it did: then no summary
 
 
-SCALABLE_CONTROLLER_FIELDS = tuple(f.name for f in dataclasses.fields(ControllerConfig)
-                                   if f.type in (float, "float"))
+SCALABLE_CONTROLLER_FIELDS = tuple(
+    f.name for f in dataclasses.fields(ControllerConfig) if f.type in (float, "float")
+)
 """ControllerConfig fields a Variant may scale (the numbers: gains, steps, limits)."""
 
 
@@ -137,24 +161,34 @@ class Variant:
     note: str = ""
     controller_scale: tuple = ()  # ((ControllerConfig field, factor), ...)
 
-    def check(self) -> "Variant":
+    def check(self) -> Variant:
         """Refuse keys that no sim-node parameter or scalable controller field has (a typo would
         otherwise change nothing), and factors that are not finite and >= 0; the values are
         checked by the sim's and the controller's own config when the run builds them."""
         known = sim_defaults()
         unknown = sorted(k for k, _ in self.overrides if k not in known or k.startswith("node."))
         if unknown:
-            raise ValueError(f"variant {self.label!r}: unknown sim parameter(s) "
-                             f"{', '.join(unknown)}; write them as section.field, e.g. "
-                             "sim.leg_damping_ratio or body.leg_mount_y_m")
+            raise ValueError(
+                f"variant {self.label!r}: unknown sim parameter(s) "
+                f"{', '.join(unknown)}; write them as section.field, e.g. "
+                "sim.leg_damping_ratio or body.leg_mount_y_m"
+            )
         for field, factor in self.controller_scale:
             if field not in SCALABLE_CONTROLLER_FIELDS:
-                raise ValueError(f"variant {self.label!r}: controller_scale field {field!r} is "
-                                 f"not one of {', '.join(SCALABLE_CONTROLLER_FIELDS)}")
-            if isinstance(factor, bool) or not isinstance(factor, (int, float)) or \
-                    not math.isfinite(factor) or factor < 0.0:
-                raise ValueError(f"variant {self.label!r}: controller_scale {field} factor "
-                                 f"{factor!r} must be a finite number >= 0")
+                raise ValueError(
+                    f"variant {self.label!r}: controller_scale field {field!r} is "
+                    f"not one of {', '.join(SCALABLE_CONTROLLER_FIELDS)}"
+                )
+            if (
+                isinstance(factor, bool)
+                or not isinstance(factor, (int, float))
+                or not math.isfinite(factor)
+                or factor < 0.0
+            ):
+                raise ValueError(
+                    f"variant {self.label!r}: controller_scale {field} factor "
+                    f"{factor!r} must be a finite number >= 0"
+                )
         return self
 
 
@@ -167,9 +201,11 @@ def crank_arm(lm_m: float) -> tuple:
     stiffness scales as lm^2 (the piezo spring seen through 1/lm), the stroke the trajectories
     need as lm."""
     g = LegKinematics.from_config().geometry.with_crank_arm(lm_m)
-    return (("leg.crank_arm_length_m", g.crank_arm_length_m),
-            ("leg.actuator1_neutral_point_m", list(g.actuator1_neutral_point_m)),
-            ("leg.actuator2_neutral_point_m", list(g.actuator2_neutral_point_m)))
+    return (
+        ("leg.crank_arm_length_m", g.crank_arm_length_m),
+        ("leg.actuator1_neutral_point_m", list(g.actuator1_neutral_point_m)),
+        ("leg.actuator2_neutral_point_m", list(g.actuator2_neutral_point_m)),
+    )
 
 
 def feet_at_x(feet_x_m: float) -> tuple:
@@ -181,10 +217,14 @@ def feet_at_x(feet_x_m: float) -> tuple:
     foot x from its foot (config/leg.yaml, -6 mm: behind the hinge)."""
     offset = float(LegKinematics.from_config().neutral_foot_m[0])
     body = load_params(config_files("body"))
-    centre = 0.5 * (float(body["body.leg_mount_front_x_m"])
-                    + float(body["body.leg_mount_rear_x_m"])) + offset
-    return (("body.leg_mount_front_x_m", centre + feet_x_m - offset),
-            ("body.leg_mount_rear_x_m", centre - feet_x_m - offset))
+    centre = (
+        0.5 * (float(body["body.leg_mount_front_x_m"]) + float(body["body.leg_mount_rear_x_m"]))
+        + offset
+    )
+    return (
+        ("body.leg_mount_front_x_m", centre + feet_x_m - offset),
+        ("body.leg_mount_rear_x_m", centre - feet_x_m - offset),
+    )
 
 
 class _Tipped(Exception):
@@ -216,18 +256,23 @@ class Job:
 
     def __post_init__(self):
         if self.duration_s is not None and not (
-                isinstance(self.duration_s, (int, float)) and 0.0 < self.duration_s <= 3600.0):
+            isinstance(self.duration_s, (int, float)) and 0.0 < self.duration_s <= 3600.0
+        ):
             raise ValueError(f"duration_s = {self.duration_s!r} must be in (0, 3600] s")
 
     @classmethod
-    def of(cls, args) -> "Job":
+    def of(cls, args) -> Job:
         """A Job, or the tuple (scenario, yaw0_mrad[, Variant[, stop_when_tipped[, keep_data]]])."""
         if isinstance(args, Job):
             return args
         name, yaw0_mrad, *rest = args
-        return cls(str(name), float(yaw0_mrad), rest[0] if rest else DEFAULT_VARIANT,
-                   bool(rest[1]) if len(rest) > 1 else False,
-                   bool(rest[2]) if len(rest) > 2 else False)
+        return cls(
+            str(name),
+            float(yaw0_mrad),
+            rest[0] if rest else DEFAULT_VARIANT,
+            bool(rest[1]) if len(rest) > 1 else False,
+            bool(rest[2]) if len(rest) > 2 else False,
+        )
 
     @property
     def label(self) -> str:
@@ -249,27 +294,40 @@ def run_one(args) -> Run:
     variant = job.variant.check()
     stop, keep = job.stop_when_tipped, job.keep_data
     scenario = load_scenario(name)
-    scenario = dataclasses.replace(scenario, sim={**scenario.sim, **dict(variant.overrides),
-                                                  "sim.initial_yaw_rad": yaw0_mrad * 1e-3})
+    scenario = dataclasses.replace(
+        scenario,
+        sim={**scenario.sim, **dict(variant.overrides), "sim.initial_yaw_rad": yaw0_mrad * 1e-3},
+    )
     if job.duration_s is not None:
         scenario = dataclasses.replace(scenario, duration_s=float(job.duration_s))
     if variant.controller_scale:
         config = scenario.controller_config()
-        scaled = {field: getattr(config, field) * factor
-                  for field, factor in variant.controller_scale}
+        scaled = {
+            field: getattr(config, field) * factor for field, factor in variant.controller_scale
+        }
         scenario = dataclasses.replace(scenario, controller={**scenario.controller, **scaled})
     try:
         core = run_core(scenario, on_tick=_stop_when_tipped if stop else None)
     except _Tipped as tip:
         if not keep:
-            return Run(name, yaw0_mrad, True, {"tipped_over_at_s": tip.time_s,
-                                               "max_tilt_deg": math.degrees(tip.tilt_rad)},
-                       variant.label)
+            return Run(
+                name,
+                yaw0_mrad,
+                True,
+                {"tipped_over_at_s": tip.time_s, "max_tilt_deg": math.degrees(tip.tilt_rad)},
+                variant.label,
+            )
         scenario = dataclasses.replace(scenario, duration_s=tip.time_s + TIP_MARGIN_S)
         core = run_core(scenario)
     data = core.to_run_data()
-    return Run(name, yaw0_mrad, core.completed, summarize(data, scenario), variant.label,
-               data if keep else None)
+    return Run(
+        name,
+        yaw0_mrad,
+        core.completed,
+        summarize(data, scenario),
+        variant.label,
+        data if keep else None,
+    )
 
 
 TIP_MARGIN_S = 0.05
@@ -281,11 +339,15 @@ def leg_model_variants(leg_models: Sequence[str]) -> tuple[Variant, ...]:
     return tuple(Variant(leg, (("sim.leg_compliance", leg),)) for leg in leg_models)
 
 
-def study_jobs(names: Iterable[str] = DEFAULT_SCENARIOS,
-               perturbations_mrad: Sequence[float] = PERTURBATIONS_MRAD,
-               variants: Sequence[Variant] = (DEFAULT_VARIANT,), probe: bool = False,
-               stop_when_tipped: bool = False, keep_data: Sequence[str] = (),
-               duration_s: float | None = None) -> list[Job]:
+def study_jobs(
+    names: Iterable[str] = DEFAULT_SCENARIOS,
+    perturbations_mrad: Sequence[float] = PERTURBATIONS_MRAD,
+    variants: Sequence[Variant] = (DEFAULT_VARIANT,),
+    probe: bool = False,
+    stop_when_tipped: bool = False,
+    keep_data: Sequence[str] = (),
+    duration_s: float | None = None,
+) -> list[Job]:
     """The study's Jobs, variant by variant, scenario by scenario, start by start (see `study`);
     every variant and scenario checked first, so a typo is refused before any run starts."""
     variants = [v.check() for v in variants]
@@ -293,13 +355,23 @@ def study_jobs(names: Iterable[str] = DEFAULT_SCENARIOS,
     for name in dict.fromkeys(names):
         load_scenario(name)
     offsets = list(perturbations_mrad) + ([PROBE_MRAD] if probe else [])
-    return [Job(name, float(p), v, stop_when_tipped, p == 0.0 and v.label in keep_data,
-                duration_s) for v in variants for name in names for p in offsets]
+    return [
+        Job(name, float(p), v, stop_when_tipped, p == 0.0 and v.label in keep_data, duration_s)
+        for v in variants
+        for name in names
+        for p in offsets
+    ]
 
 
-def run_jobs(jobs: Sequence[Job], processes: int = 2, executor: Executor | None = None,
-             cache: RunCache | None = None, progress: Progress | None = None,
-             started=None, outcomes: list | None = None) -> list[Run]:
+def run_jobs(
+    jobs: Sequence[Job],
+    processes: int = 2,
+    executor: Executor | None = None,
+    cache: RunCache | None = None,
+    progress: Progress | None = None,
+    started=None,
+    outcomes: list | None = None,
+) -> list[Run]:
     """Run `jobs` (in their order; the longest first on the workers, so that the study does not
     end waiting on one long run) on `executor` (default: a LocalPool of `processes`, opened and
     closed here), with an optional cache and progress; one Run per job, a failed one with its
@@ -307,42 +379,62 @@ def run_jobs(jobs: Sequence[Job], processes: int = 2, executor: Executor | None 
     a thread, is not forked into them). A list given as `outcomes` gets the executor's Outcome
     of every job (its wall time, whether it came from the cache), in the order of `jobs`."""
     jobs = list(jobs)
-    own_duration = {name: load_scenario(name).duration_s
-                    for name in dict.fromkeys(job.scenario for job in jobs)}
-    order = sorted(range(len(jobs)),
-                   key=lambda i: -(jobs[i].duration_s or own_duration[jobs[i].scenario]))
+    own_duration = {
+        name: load_scenario(name).duration_s for name in dict.fromkeys(job.scenario for job in jobs)
+    }
+    order = sorted(
+        range(len(jobs)), key=lambda i: -(jobs[i].duration_s or own_duration[jobs[i].scenario])
+    )
     own = executor is None
-    with (LocalPool(processes) if own else contextlib.nullcontext(executor)) as engine:
+    with LocalPool(processes) if own else contextlib.nullcontext(executor) as engine:
         if started is not None:
             started()
-        done = run_all(run_one, [jobs[i] for i in order], engine, cache=cache,
-                           progress=progress, inputs=Job.inputs, label=lambda job: job.label)
-    runs: list[Run] = [None] * len(jobs)          # back in the order of `jobs`
+        done = run_all(
+            run_one,
+            [jobs[i] for i in order],
+            engine,
+            cache=cache,
+            progress=progress,
+            inputs=Job.inputs,
+            label=lambda job: job.label,
+        )
+    runs: list[Run] = [None] * len(jobs)  # back in the order of `jobs`
     in_order = [None] * len(jobs)
     for i, outcome in zip(order, done):
         job = jobs[i]
         in_order[i] = outcome
-        runs[i] = outcome.value if outcome.ok else Run(
-            job.scenario, job.yaw0_mrad, False, {}, job.variant.label, None, outcome.error)
+        runs[i] = (
+            outcome.value
+            if outcome.ok
+            else Run(job.scenario, job.yaw0_mrad, False, {}, job.variant.label, None, outcome.error)
+        )
     if outcomes is not None:
         outcomes.extend(in_order)
     return runs
 
 
-def study(names: Iterable[str] = DEFAULT_SCENARIOS,
-          perturbations_mrad: Sequence[float] = PERTURBATIONS_MRAD,
-          processes: int = 2, variants: Sequence[Variant] = (DEFAULT_VARIANT,),
-          probe: bool = False, stop_when_tipped: bool = False,
-          keep_data: Sequence[str] = (), started=None, executor: Executor | None = None,
-          cache: RunCache | None = None, progress: Progress | None = None,
-          duration_s: float | None = None) -> list[Run]:
+def study(
+    names: Iterable[str] = DEFAULT_SCENARIOS,
+    perturbations_mrad: Sequence[float] = PERTURBATIONS_MRAD,
+    processes: int = 2,
+    variants: Sequence[Variant] = (DEFAULT_VARIANT,),
+    probe: bool = False,
+    stop_when_tipped: bool = False,
+    keep_data: Sequence[str] = (),
+    started=None,
+    executor: Executor | None = None,
+    cache: RunCache | None = None,
+    progress: Progress | None = None,
+    duration_s: float | None = None,
+) -> list[Run]:
     """Every scenario at every start-yaw offset (and for every robot variant), on `executor`
     (default: `processes` local processes); with `probe` also at PROBE_MRAD; with
     `stop_when_tipped` a run ends when it tips; the unperturbed runs of the variants labelled in
     `keep_data` keep their RunData; `duration_s` shortens every run (quick checks). `started`,
     `cache` and `progress` as in `run_jobs`."""
-    jobs = study_jobs(names, perturbations_mrad, variants, probe, stop_when_tipped, keep_data,
-                      duration_s)
+    jobs = study_jobs(
+        names, perturbations_mrad, variants, probe, stop_when_tipped, keep_data, duration_s
+    )
     return run_jobs(jobs, processes, executor, cache, progress, started)
 
 
@@ -356,12 +448,12 @@ class Spread:
     """One figure of one scenario (and variant) over the perturbed starts."""
 
     key: str
-    values: tuple                   # the upright starts' figures (None: undefined)
-    starts: int                     # how many perturbed starts
-    tipped: int                     # how many of them tipped over
-    nominal: float | None           # the 0 mrad start's figure
-    met: int | None                 # upright starts within the bound; None without a bound
-    exact: bool | None              # the probe left it unchanged; None without a probe run
+    values: tuple  # the upright starts' figures (None: undefined)
+    starts: int  # how many perturbed starts
+    tipped: int  # how many of them tipped over
+    nominal: float | None  # the 0 mrad start's figure
+    met: int | None  # upright starts within the bound; None without a bound
+    exact: bool | None  # the probe left it unchanged; None without a probe run
 
     @property
     def finite(self) -> list[float]:
@@ -390,8 +482,7 @@ def _same(a, b) -> bool:
     return abs(a - b) <= EXACT_RELATIVE * max(abs(a), abs(b), 1e-12)
 
 
-def spread(runs: Sequence[Run], key: str, bound: float | None = None,
-           scale=lambda v: v) -> Spread:
+def spread(runs: Sequence[Run], key: str, bound: float | None = None, scale=lambda v: v) -> Spread:
     """`key` over `runs` (one scenario and variant): the perturbed starts' figures (tipped runs
     left out), how many meet |figure| <= bound, and whether the probe start reproduces the
     nominal one (`scale` maps a figure first, e.g. abs for a signed one)."""
@@ -402,6 +493,7 @@ def spread(runs: Sequence[Run], key: str, bound: float | None = None,
     def value(run):
         v = run.summary.get(key)
         return None if v is None or not math.isfinite(v) else scale(v)
+
     values = tuple(value(r) for r in upright)
     nominal_run = next((r for r in starts if r.yaw0_mrad == 0.0), None)
     nominal = None if nominal_run is None or tipped(nominal_run) else value(nominal_run)
@@ -410,8 +502,13 @@ def spread(runs: Sequence[Run], key: str, bound: float | None = None,
     if probe and nominal_run is not None:
         p = probe[0]
         if tipped(p) or tipped(nominal_run):
-            exact = tipped(p) and tipped(nominal_run) and _same(
-                p.summary.get("tipped_over_at_s"), nominal_run.summary.get("tipped_over_at_s"))
+            exact = (
+                tipped(p)
+                and tipped(nominal_run)
+                and _same(
+                    p.summary.get("tipped_over_at_s"), nominal_run.summary.get("tipped_over_at_s")
+                )
+            )
         else:
             exact = _same(value(p), nominal)
     return Spread(key, values, len(starts), len(starts) - len(upright), nominal, met, exact)
@@ -421,10 +518,14 @@ def pace_pairs(runs: Sequence[Run]) -> tuple[int, int]:
     """Of the perturbed starts with both open-loop paces (one variant's runs), how many have the
     quintic's max |yaw| below the cycloid's (the paper's Fig. 26 claim), and how many such starts
     there are; a start where either tipped over has no such comparison."""
-    yaw = {(r.scenario, r.yaw0_mrad): r.summary.get("max_abs_yaw_deg") for r in runs
-           if r.yaw0_mrad != PROBE_MRAD and not tipped(r)}
-    starts = [p for (name, p) in yaw if name == "open-pace-quintic"
-              and ("open-pace-cycloid", p) in yaw]
+    yaw = {
+        (r.scenario, r.yaw0_mrad): r.summary.get("max_abs_yaw_deg")
+        for r in runs
+        if r.yaw0_mrad != PROBE_MRAD and not tipped(r)
+    }
+    starts = [
+        p for (name, p) in yaw if name == "open-pace-quintic" and ("open-pace-cycloid", p) in yaw
+    ]
     pairs = [(yaw[("open-pace-quintic", p)], yaw[("open-pace-cycloid", p)]) for p in starts]
     pairs = [(q, c) for q, c in pairs if q is not None and c is not None]
     return sum(q < c for q, c in pairs), len(pairs)
@@ -442,18 +543,27 @@ def markdown(runs: Sequence[Run]) -> list[str]:
     """One table row per variant, scenario and judged metric: min / median / max over the
     perturbed starts, how many meet the bound, how many tipped over, and (with a probe run)
     whether the figure is exactly reproducible."""
-    offsets = ", ".join(f"{p:g}" for p in dict.fromkeys(
-        r.yaw0_mrad for r in runs if r.yaw0_mrad != PROBE_MRAD))
+    offsets = ", ".join(
+        f"{p:g}" for p in dict.fromkeys(r.yaw0_mrad for r in runs if r.yaw0_mrad != PROBE_MRAD)
+    )
     probed = any(r.yaw0_mrad == PROBE_MRAD for r in runs)
-    lines = [f"Each run again through the cores with the start yaw offset by {offsets} mrad "
-             "(pliobot_control.lab.robustness; the nominal run is the 0 mrad one, bit for bit the "
-             "graph's)" + (f", and once by {PROBE_MRAD * 1e-3:g} rad, a last-bit change: "
-                           "'exact' if that leaves the figure unchanged to "
-                           f"{EXACT_RELATIVE:g} of itself (reproducible digit for digit), "
-                           "'chaotic' if not (reproducible in distribution only)." if probed
-                           else "."), "",
-             "| leg model | scenario | metric | min / median / max | bound met | tipped over "
-             "| reproducible |", "|---|---|---|---|---|---|---|"]
+    lines = [
+        f"Each run again through the cores with the start yaw offset by {offsets} mrad "
+        "(pliobot_control.lab.robustness; the nominal run is the 0 mrad one, bit for bit the "
+        "graph's)"
+        + (
+            f", and once by {PROBE_MRAD * 1e-3:g} rad, a last-bit change: "
+            "'exact' if that leaves the figure unchanged to "
+            f"{EXACT_RELATIVE:g} of itself (reproducible digit for digit), "
+            "'chaotic' if not (reproducible in distribution only)."
+            if probed
+            else "."
+        ),
+        "",
+        "| leg model | scenario | metric | min / median / max | bound met | tipped over "
+        "| reproducible |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for variant in dict.fromkeys(r.variant for r in runs):
         mine = [r for r in runs if r.variant == variant]
         for name in dict.fromkeys(r.scenario for r in mine):
@@ -462,7 +572,9 @@ def markdown(runs: Sequence[Run]) -> list[str]:
                 s = spread(group, row.key, row.bound)
                 met = "-" if s.met is None else f"{s.met} of {s.starts} (<= {row.bound:g})"
                 exact = "-" if s.exact is None else ("exact" if s.exact else "chaotic")
-                lines.append(f"| {variant} | {name} | {row.label} | {fmt3(s.low)} / "
-                             f"{fmt3(s.median)} / {fmt3(s.high)} | {met} | {s.tipped} of "
-                             f"{s.starts} | {exact} |")
+                lines.append(
+                    f"| {variant} | {name} | {row.label} | {fmt3(s.low)} / "
+                    f"{fmt3(s.median)} / {fmt3(s.high)} | {met} | {s.tipped} of "
+                    f"{s.starts} | {exact} |"
+                )
     return lines

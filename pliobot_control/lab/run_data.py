@@ -45,18 +45,23 @@ class RunData:
     yaw_setpoint_rad: np.ndarray = dataclasses.field(default_factory=lambda: np.empty(0))
     rates_t_s: np.ndarray = dataclasses.field(default_factory=lambda: np.empty(0))
     actuator_rates_m_per_s: np.ndarray = dataclasses.field(
-        default_factory=lambda: np.empty((0, len(ACTUATOR_NAMES))))
+        default_factory=lambda: np.empty((0, len(ACTUATOR_NAMES)))
+    )
     path_xy_m: np.ndarray = dataclasses.field(default_factory=lambda: np.empty((0, 2)))
     states_t_s: np.ndarray = dataclasses.field(default_factory=lambda: np.empty(0))
     actuator_position_m: np.ndarray = dataclasses.field(
-        default_factory=lambda: np.empty((0, len(ACTUATOR_NAMES))))
+        default_factory=lambda: np.empty((0, len(ACTUATOR_NAMES)))
+    )
     contacts_t_s: np.ndarray = dataclasses.field(default_factory=lambda: np.empty(0))
     foot_normal_force_n: np.ndarray = dataclasses.field(
-        default_factory=lambda: np.empty((0, len(FOOT_NAMES))))
+        default_factory=lambda: np.empty((0, len(FOOT_NAMES)))
+    )
     foot_height_m: np.ndarray = dataclasses.field(
-        default_factory=lambda: np.empty((0, len(FOOT_NAMES))))
+        default_factory=lambda: np.empty((0, len(FOOT_NAMES)))
+    )
     diagnostics_by_level: dict = dataclasses.field(
-        default_factory=lambda: {level: 0 for level in DIAGNOSTIC_LEVELS})
+        default_factory=lambda: {level: 0 for level in DIAGNOSTIC_LEVELS}
+    )
     source: str = ""
 
     def __post_init__(self):
@@ -65,8 +70,9 @@ class RunData:
             object.__setattr__(self, "tilt_rad", np.zeros(n))
         for name in ("x_m", "y_m", "z_m", "yaw_rad"):
             if len(getattr(self, name)) != n:
-                raise ValueError(f"RunData: '{name}' has {len(getattr(self, name))} samples, "
-                                 f"'t_s' has {n}")
+                raise ValueError(
+                    f"RunData: '{name}' has {len(getattr(self, name))} samples, 't_s' has {n}"
+                )
         if len(self.setpoint_t_s) != len(self.yaw_setpoint_rad):
             raise ValueError("RunData: 'setpoint_t_s' and 'yaw_setpoint_rad' differ in length")
         if len(self.states_t_s) != len(self.actuator_position_m):

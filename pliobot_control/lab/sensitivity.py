@@ -18,7 +18,7 @@ many of the trot and of the pace closed-loop runs tipped over (or diverged, or f
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 from pliobot_control.lab import robustness
 from pliobot_control.lab.robustness import Run, Variant, crank_arm, feet_at_x
@@ -28,16 +28,26 @@ def robot_variants() -> tuple[Variant, ...]:
     """The study's robots: ours, then one assumed parameter changed at a time (the leg and body
     variants computed from config/ as it is when called)."""
     return (
-        Variant("default", (), "our robot: lm 0.4 mm, leg damping 0.2, stick 200 N/m, feet at "
-                "x +-8 mm, centre of mass 10.4 mm high, track 14 mm"),
-        Variant("lm 0.8 mm", crank_arm(0.8e-3), "the earlier default: feet 4x as stiff, body "
-                "modes 46 / 77 Hz on the gait's 40 / 80 Hz"),
+        Variant(
+            "default",
+            (),
+            "our robot: lm 0.4 mm, leg damping 0.2, stick 200 N/m, feet at "
+            "x +-8 mm, centre of mass 10.4 mm high, track 14 mm",
+        ),
+        Variant(
+            "lm 0.8 mm",
+            crank_arm(0.8e-3),
+            "the earlier default: feet 4x as stiff, body modes 46 / 77 Hz on the gait's 40 / 80 Hz",
+        ),
         Variant("lm 0.5 mm", crank_arm(0.5e-3), "feet 1.56x as stiff; default 0.4 mm"),
         Variant("lm 0.3 mm", crank_arm(0.3e-3), "feet 0.56x as stiff"),
         Variant("leg damping 0.1", (("sim.leg_damping_ratio", 0.1),), "default 0.2"),
         Variant("leg damping 0.3", (("sim.leg_damping_ratio", 0.3),)),
-        Variant("rigid legs", (("sim.leg_compliance", "rigid"),), "the paper's Adams model: "
-                "prismatic joints driven exactly"),
+        Variant(
+            "rigid legs",
+            (("sim.leg_compliance", "rigid"),),
+            "the paper's Adams model: prismatic joints driven exactly",
+        ),
         Variant("stick 50 N/m", (("sim.stick_stiffness_n_per_m", 50.0),), "default 200"),
         Variant("stick 800 N/m", (("sim.stick_stiffness_n_per_m", 800.0),)),
         Variant("feet x +-6 mm", feet_at_x(6.0e-3), "shorter wheelbase; default +-8 mm"),
@@ -48,8 +58,14 @@ def robot_variants() -> tuple[Variant, ...]:
 
 
 PACE = ("open-pace-quintic", "open-pace-cycloid")
-BOUNDED = ("open-trot-quintic", "straight-trot", "steering-trot", "steering-trot-skid", "square-trot")
-PACE_CLOSED = ("straight", "steering", "square")   # the paper's closed-loop runs, in pace
+BOUNDED = (
+    "open-trot-quintic",
+    "straight-trot",
+    "steering-trot",
+    "steering-trot-skid",
+    "square-trot",
+)
+PACE_CLOSED = ("straight", "steering", "square")  # the paper's closed-loop runs, in pace
 PACE_OVERLAP = ("straight-pace-overlap", "steering-pace-overlap-skid", "square-pace-overlap")
 """Beyond the paper: the same in pace with overlapping stances (swing_fraction 0.3)."""
 
@@ -57,12 +73,17 @@ SCENARIOS = PACE + BOUNDED + PACE_CLOSED + PACE_OVERLAP
 DEFAULT_YAW0_MRAD = (0.0, 3.0, -3.0)
 
 
-def table(runs: Sequence[Run], offsets: Sequence[float],
-          variants: Sequence[Variant] | None = None) -> list[str]:
+def table(
+    runs: Sequence[Run], offsets: Sequence[float], variants: Sequence[Variant] | None = None
+) -> list[str]:
     """The study as markdown: a row per variant (None: `robot_variants()`)."""
     variants = robot_variants() if variants is None else variants
-    rows = [(name, row) for name in BOUNDED + PACE_CLOSED + PACE_OVERLAP
-            for row in robustness.judged(name) if row.bound]
+    rows = [
+        (name, row)
+        for name in BOUNDED + PACE_CLOSED + PACE_OVERLAP
+        for row in robustness.judged(name)
+        if row.bound
+    ]
     head = ["variant", "pace tip, s (quintic / cycloid)"]
     head += [f"{name} {row.label.split(',')[0]} <= {row.bound:g}" for name, row in rows]
     head += ["trot / pace / pace-overlap closed-loop runs tipped", "note"]

@@ -32,13 +32,15 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Callable, Sequence
 
 RECORDER = ("pliobot_recorder", "pliobot_msgs_py.recorder_node")
-NODES = (("pliobot_controller", "pliobot_control.controller_node"),
-         ("pliobot_mission", "pliobot_control.mission_node"),
-         ("pliobot_sim", "pliobot_sim.sim_node"))
+NODES = (
+    ("pliobot_controller", "pliobot_control.controller_node"),
+    ("pliobot_mission", "pliobot_control.mission_node"),
+    ("pliobot_sim", "pliobot_sim.sim_node"),
+)
 """(node name, module with main()) in start order; the sim last: it waits for its readers."""
 SIM = "pliobot_sim"
 RECORDER_NAME = RECORDER[0]
@@ -68,7 +70,7 @@ class DomainLock:
         self.path = Path(tempfile.gettempdir()) / f"pliobot-ros-domain-{domain}.lock"
         self._fd: int | None = None
 
-    def acquire(self) -> "DomainLock":
+    def acquire(self) -> DomainLock:
         fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o666)
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -77,18 +79,24 @@ class DomainLock:
             os.close(fd)
             if error.errno not in (errno.EAGAIN, errno.EACCES, errno.EWOULDBLOCK):
                 raise
-            raise DomainInUse(f"ROS_DOMAIN_ID {self.domain} is in use by another graph: "
-                              f"{holder}; not starting (set ROS_DOMAIN_ID to a free domain)") from None
+            raise DomainInUse(
+                f"ROS_DOMAIN_ID {self.domain} is in use by another graph: "
+                f"{holder}; not starting (set ROS_DOMAIN_ID to a free domain)"
+            ) from None
         os.ftruncate(fd, 0)
-        os.pwrite(fd, f"{self.owner} (pid {os.getpid()}), nodes "
-                      f"{', '.join('/' + name for name, _ in (RECORDER,) + NODES)}\n".encode(), 0)
+        os.pwrite(
+            fd,
+            f"{self.owner} (pid {os.getpid()}), nodes "
+            f"{', '.join('/' + name for name, _ in (RECORDER,) + NODES)}\n".encode(),
+            0,
+        )
         self._fd = fd
         return self
 
     def release(self) -> None:
         if self._fd is not None:
             os.ftruncate(self._fd, 0)
-            os.close(self._fd)      # closing drops the lock
+            os.close(self._fd)  # closing drops the lock
             self._fd = None
 
     def __enter__(self):
@@ -102,19 +110,28 @@ def _die_with_parent() -> None:
     """In the child before exec: SIGTERM when the parent dies (Linux PR_SET_PDEATHSIG), so a
     killed runner leaves no orphaned node."""
     try:
-        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)   # PR_SET_PDEATHSIG = 1
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG = 1
     except (OSError, AttributeError):
         pass
 
 
-def node_command(module: str, params_file: str | Path, python: str = sys.executable,
-                 ros_args: Sequence[str] = ()) -> list[str]:
+def node_command(
+    module: str, params_file: str | Path, python: str = sys.executable, ros_args: Sequence[str] = ()
+) -> list[str]:
     """The command line that runs one node with its parameters, then `ros_args` (the user's own
     `--ros-args ...`, passed through)."""
     # -P: no current directory on sys.path, as for an installed executable, so a checkout in
     # the working directory cannot shadow the installation the caller runs from.
-    return [python, "-P", "-c", f"from {module} import main; main()",
-            "--ros-args", "--params-file", str(params_file), *ros_args]
+    return [
+        python,
+        "-P",
+        "-c",
+        f"from {module} import main; main()",
+        "--ros-args",
+        "--params-file",
+        str(params_file),
+        *ros_args,
+    ]
 
 
 STOPPED_STATES = frozenset("Tt")
@@ -160,17 +177,29 @@ class NodeGraph:
     processes: dict = dataclasses.field(default_factory=dict)
 
     @classmethod
-    def from_params(cls, params_file: str | Path, record: bool = False, env: dict | None = None,
-                    python: str = sys.executable, ros_args: Sequence[str] = ()) -> "NodeGraph":
+    def from_params(
+        cls,
+        params_file: str | Path,
+        record: bool = False,
+        env: dict | None = None,
+        python: str = sys.executable,
+        ros_args: Sequence[str] = (),
+    ) -> NodeGraph:
         chosen = ((RECORDER,) if record else ()) + NODES
-        return cls([(name, node_command(module, params_file, python, ros_args))
-                    for name, module in chosen], env=env)
+        return cls(
+            [
+                (name, node_command(module, params_file, python, ros_args))
+                for name, module in chosen
+            ],
+            env=env,
+        )
 
-    def start(self) -> "NodeGraph":
+    def start(self) -> NodeGraph:
         group = 0  # the first child leads a new process group; the others join it
         for name, argv in self.nodes:
-            process = subprocess.Popen(list(argv), env=self.env, process_group=group,
-                                       preexec_fn=_die_with_parent)
+            process = subprocess.Popen(
+                list(argv), env=self.env, process_group=group, preexec_fn=_die_with_parent
+            )
             group = group or process.pid
             self.processes[name] = process
         return self
@@ -179,18 +208,21 @@ class NodeGraph:
         """{name: returncode} of the nodes that have exited so far."""
         return {name: p.returncode for name, p in self.processes.items() if p.poll() is not None}
 
-    def stop(self, timeout_s: float = 30.0,
-             while_waiting: Callable[[], None] | None = None) -> dict[str, int]:
+    def stop(
+        self, timeout_s: float = 30.0, while_waiting: Callable[[], None] | None = None
+    ) -> dict[str, int]:
         """SIGINT to every node still running, the recorder last (once the others have exited:
         it records their last words), each group given up to `timeout_s`, then SIGKILL what is
         left; `while_waiting()` is called between polls (a caller spinning its own node).
         Returns {name: returncode} of all."""
-        groups = ([n for n in self.processes if n != RECORDER_NAME],
-                  [n for n in self.processes if n == RECORDER_NAME])
+        groups = (
+            [n for n in self.processes if n != RECORDER_NAME],
+            [n for n in self.processes if n == RECORDER_NAME],
+        )
         for names in groups:
             running = [self.processes[n] for n in names if self.processes[n].poll() is None]
             for process in running:
-                process.send_signal(signal.SIGCONT)     # a stopped node could not answer SIGINT
+                process.send_signal(signal.SIGCONT)  # a stopped node could not answer SIGINT
                 process.send_signal(signal.SIGINT)
             deadline = time.monotonic() + timeout_s
             while any(p.poll() is None for p in running) and time.monotonic() < deadline:
@@ -208,8 +240,11 @@ class NodeGraph:
         """The nodes whose process is stopped by a signal (SIGSTOP, SIGTSTP) or a tracer, from
         /proc; the empty set where /proc does not say (the watchdog then names the node from
         the topics alone)."""
-        return {name for name, process in self.processes.items()
-                if process.poll() is None and process_stopped(process.pid)}
+        return {
+            name
+            for name, process in self.processes.items()
+            if process.poll() is None and process_stopped(process.pid)
+        }
 
     def sim_ended_the_run(self) -> bool:
         """The sim exited with status 0: it reached its duration (or was stopped)."""
@@ -219,8 +254,11 @@ class NodeGraph:
     def failure(self) -> str | None:
         """'pliobot_controller exited with status 2' (joined by '; ') for the nodes that have
         exited (the sim ending the run with status 0 aside), None while all run."""
-        ended = {name: status for name, status in self.ended().items()
-                 if not (name == SIM and status == 0)}
+        ended = {
+            name: status
+            for name, status in self.ended().items()
+            if not (name == SIM and status == 0)
+        }
         if not ended:
             return None
         return "; ".join(f"{name} {describe_status(status)}" for name, status in ended.items())
@@ -264,8 +302,10 @@ def main(argv=None) -> int:
             if name == SIM and status == 0:
                 print(f"start_nodes: {name} ended the run; stopped the others", file=sys.stderr)
                 return 0
-            print(f"start_nodes: {name} {describe_status(status)}; stopped the others",
-                  file=sys.stderr)
+            print(
+                f"start_nodes: {name} {describe_status(status)}; stopped the others",
+                file=sys.stderr,
+            )
         return shell_status(next(iter(first.values())))
     return next((shell_status(s) for s in statuses.values() if s != 0), 0)
 

@@ -34,20 +34,26 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-
 from mcap.reader import make_reader
 from rclpy.serialization import deserialize_message, serialize_message
 from std_msgs.msg import String
 
-from pliobot_msgs_py.ros import contract
 from pliobot_msgs_py.cdr import JointStateCdr, cdr_joint_state, cdr_odometry_pose
 from pliobot_msgs_py.mcap_io import iter_raw_messages, message_counts, read_ros2_messages
 from pliobot_msgs_py.mcap_writer import ChunkedMcapWriter
 from pliobot_msgs_py.names import BASE_FRAME, WORLD_FRAME
+from pliobot_msgs_py.ros import contract
 from pliobot_msgs_py.ros import tf_message as tfm
 from pliobot_msgs_py.ros.rosbag2_metadata import channel_metadata
-from pliobot_msgs_py.ros.scene import (ROBOT_DESCRIPTION_TOPIC, ROBOT_DESCRIPTION_TYPE, SCENE_TOPIC, SCENE_TYPE,
-                                       SceneGeometry, Trail, scene_markers_cdr)
+from pliobot_msgs_py.ros.scene import (
+    ROBOT_DESCRIPTION_TOPIC,
+    ROBOT_DESCRIPTION_TYPE,
+    SCENE_TOPIC,
+    SCENE_TYPE,
+    SceneGeometry,
+    Trail,
+    scene_markers_cdr,
+)
 from pliobot_msgs_py.schemas import ros2msg_schema
 from pliobot_sim.config import SimConfig
 from pliobot_sim.description import robot_description, robot_frames, scene_dimensions
@@ -81,18 +87,20 @@ def actuator_positions(data) -> tuple[int, list[float] | None]:
     message; None for the positions if it does not name each actuator with a position."""
     fixed = _STATES.read(data)
     if fixed is not None:
-        return fixed[0], list(fixed[1][:len(contract.ACTUATOR_NAMES)])
+        return fixed[0], list(fixed[1][: len(contract.ACTUATOR_NAMES)])
     states = cdr_joint_state(data)
     order = {name: i for i, name in enumerate(states.name)}
     try:
-        return states.stamp_ns, [float(states.position[order[name]])
-                                 for name in contract.ACTUATOR_NAMES]
+        return states.stamp_ns, [
+            float(states.position[order[name]]) for name in contract.ACTUATOR_NAMES
+        ]
     except (KeyError, IndexError):
         return states.stamp_ns, None
 
 
-def add_visual_channels(path, out_path=None, config: SimConfig | None = None,
-                        scene_period_s: float = 0.04) -> dict[str, int]:
+def add_visual_channels(
+    path, out_path=None, config: SimConfig | None = None, scene_period_s: float = 0.04
+) -> dict[str, int]:
     """Write `path` with the visual channels added to `out_path` (default: `path` itself, replaced
     once complete); returns the messages written on each visual topic. ValueError names a file
     that already has them or is not a finished MCAP file."""
@@ -120,47 +128,84 @@ def add_visual_channels(path, out_path=None, config: SimConfig | None = None,
         if not describe:
             del counts[ROBOT_DESCRIPTION_TOPIC]
         header = reader.get_header()
-        fd, tmp_name = tempfile.mkstemp(suffix=".mcap", dir=out.parent if out.parent.exists() else None)
+        fd, tmp_name = tempfile.mkstemp(
+            suffix=".mcap", dir=out.parent if out.parent.exists() else None
+        )
         try:
             with os.fdopen(fd, "wb") as sink:
                 writer = ChunkedMcapWriter(sink)
                 writer.start(profile=header.profile, library=header.library)
                 schema_ids, channel_ids = {}, {}
                 for schema_id, schema in summary.schemas.items():
-                    schema_ids[schema_id] = writer.register_schema(schema.name, schema.encoding, schema.data)
+                    schema_ids[schema_id] = writer.register_schema(
+                        schema.name, schema.encoding, schema.data
+                    )
                 for channel_id, channel in summary.channels.items():
                     channel_ids[channel_id] = writer.register_channel(
-                        channel.topic, channel.message_encoding, schema_ids.get(channel.schema_id, 0),
-                        dict(channel.metadata))
+                        channel.topic,
+                        channel.message_encoding,
+                        schema_ids.get(channel.schema_id, 0),
+                        dict(channel.metadata),
+                    )
                 visual = {}
                 for topic, type_name, schema_text, qos in (
-                        (tfm.TF_TOPIC, tfm.TF_MESSAGE_TYPE, tfm.TF_MESSAGE_SCHEMA, tfm.TF_QOS),
-                        (tfm.TF_STATIC_TOPIC, tfm.TF_MESSAGE_TYPE, tfm.TF_MESSAGE_SCHEMA, tfm.TF_STATIC_QOS),
-                        *([(ROBOT_DESCRIPTION_TOPIC, ROBOT_DESCRIPTION_TYPE, ros2msg_schema(ROBOT_DESCRIPTION_TYPE),
-                            contract.ROBOT_DESCRIPTION.qos)] if describe else []),
-                        (SCENE_TOPIC, SCENE_TYPE, ros2msg_schema(SCENE_TYPE), contract.TICK_QOS)):
+                    (tfm.TF_TOPIC, tfm.TF_MESSAGE_TYPE, tfm.TF_MESSAGE_SCHEMA, tfm.TF_QOS),
+                    (
+                        tfm.TF_STATIC_TOPIC,
+                        tfm.TF_MESSAGE_TYPE,
+                        tfm.TF_MESSAGE_SCHEMA,
+                        tfm.TF_STATIC_QOS,
+                    ),
+                    *(
+                        [
+                            (
+                                ROBOT_DESCRIPTION_TOPIC,
+                                ROBOT_DESCRIPTION_TYPE,
+                                ros2msg_schema(ROBOT_DESCRIPTION_TYPE),
+                                contract.ROBOT_DESCRIPTION.qos,
+                            )
+                        ]
+                        if describe
+                        else []
+                    ),
+                    (SCENE_TOPIC, SCENE_TYPE, ros2msg_schema(SCENE_TYPE), contract.TICK_QOS),
+                ):
                     schema = writer.register_schema(type_name, "ros2msg", schema_text.encode())
-                    visual[topic] = writer.register_channel(topic, "cdr", schema,
-                                                            channel_metadata(type_name, [qos]))
+                    visual[topic] = writer.register_channel(
+                        topic, "cdr", schema, channel_metadata(type_name, [qos])
+                    )
 
                 def emit(topic, data, time_ns):
-                    writer.add_message(visual[topic], log_time=time_ns, publish_time=time_ns, data=data,
-                                       sequence=counts[topic])
+                    writer.add_message(
+                        visual[topic],
+                        log_time=time_ns,
+                        publish_time=time_ns,
+                        data=data,
+                        sequence=counts[topic],
+                    )
                     counts[topic] += 1
 
                 poses, states, feet, path_xy = {}, {}, None, None
                 scene_at = {"next_ns": 0}
-                paired = []        # ticks awaiting their /tf, computed BATCH_TICKS at a time
+                paired = []  # ticks awaiting their /tf, computed BATCH_TICKS at a time
 
                 def flush():
                     """The buffered ticks' /tf (one vectorised kinematics call) and scenes."""
                     if not paired:
                         return
-                    tf_data = tick_tf_cdr(frames, [p[0] for p in paired],
-                                          [(p.x, p.y, p.z, p.qx, p.qy, p.qz, p.qw)
-                                           for _, _, p, *_ in paired], [p[3] for p in paired])
-                    for (stamp, t, pose, actuators, feet_data, path_now), data in zip(paired, tf_data):
-                        position, orientation = (pose.x, pose.y, pose.z), (pose.qx, pose.qy, pose.qz, pose.qw)
+                    tf_data = tick_tf_cdr(
+                        frames,
+                        [p[0] for p in paired],
+                        [(p.x, p.y, p.z, p.qx, p.qy, p.qz, p.qw) for _, _, p, *_ in paired],
+                        [p[3] for p in paired],
+                    )
+                    for (stamp, t, pose, actuators, feet_data, path_now), data in zip(
+                        paired, tf_data
+                    ):
+                        position, orientation = (
+                            (pose.x, pose.y, pose.z),
+                            (pose.qx, pose.qy, pose.qz, pose.qw),
+                        )
                         emit(tfm.TF_TOPIC, data, t)
                         trail.add(position)
                         if stamp < scene_at["next_ns"] or feet_data is None:
@@ -170,22 +215,47 @@ def add_visual_channels(path, out_path=None, config: SimConfig | None = None,
                             continue
                         scene_at["next_ns"] = stamp + scene_period_ns
                         points = frames.world_points_m(position, orientation, actuators)
-                        emit(SCENE_TOPIC, scene_markers_cdr(
-                            stamp, geometry, position, orientation, points[:, SEGMENTS], points[:, 4],
-                            frames.foot_orientations_xyzw(orientation, actuators), forces, path_now,
-                            trail.points()), t)
+                        emit(
+                            SCENE_TOPIC,
+                            scene_markers_cdr(
+                                stamp,
+                                geometry,
+                                position,
+                                orientation,
+                                points[:, SEGMENTS],
+                                points[:, 4],
+                                frames.foot_orientations_xyzw(orientation, actuators),
+                                forces,
+                                path_now,
+                                trail.points(),
+                            ),
+                            t,
+                        )
                     paired.clear()
 
                 first = True
-                for message in iter_raw_messages(source, summary):     # mcap's log-time order
+                for message in iter_raw_messages(source, summary):  # mcap's log-time order
                     channel, t = message.channel, message.log_time
                     if first:
-                        emit(tfm.TF_STATIC_TOPIC, tfm.tf_message_cdr(frames.static_transforms(), t), t)
+                        emit(
+                            tfm.TF_STATIC_TOPIC,
+                            tfm.tf_message_cdr(frames.static_transforms(), t),
+                            t,
+                        )
                         if describe:
-                            emit(ROBOT_DESCRIPTION_TOPIC, serialize_message(String(data=robot_description(c))), t)
+                            emit(
+                                ROBOT_DESCRIPTION_TOPIC,
+                                serialize_message(String(data=robot_description(c))),
+                                t,
+                            )
                         first = False
-                    writer.add_message(channel_ids[channel.id], log_time=t, publish_time=message.publish_time,
-                                       data=message.data, sequence=message.sequence)
+                    writer.add_message(
+                        channel_ids[channel.id],
+                        log_time=t,
+                        publish_time=message.publish_time,
+                        data=message.data,
+                        sequence=message.sequence,
+                    )
                     if channel.topic == contract.ODOM.name:
                         pose = cdr_odometry_pose(message.data)
                         poses[pose.stamp_ns] = pose
@@ -204,7 +274,7 @@ def add_visual_channels(path, out_path=None, config: SimConfig | None = None,
                     if stamp not in poses or stamp not in states:
                         continue
                     pose, actuators = poses.pop(stamp), states.pop(stamp)
-                    for pending in (poses, states):          # an unpaired tick never will be
+                    for pending in (poses, states):  # an unpaired tick never will be
                         for old in [s for s in pending if s < stamp]:
                             del pending[old]
                     if actuators is None:
@@ -216,8 +286,13 @@ def add_visual_channels(path, out_path=None, config: SimConfig | None = None,
                 for record in reader.iter_metadata():
                     writer.add_metadata(record.name, dict(record.metadata))
                 for attachment in reader.iter_attachments():
-                    writer.add_attachment(attachment.create_time, attachment.log_time, attachment.name,
-                                          attachment.media_type, attachment.data)
+                    writer.add_attachment(
+                        attachment.create_time,
+                        attachment.log_time,
+                        attachment.name,
+                        attachment.media_type,
+                        attachment.data,
+                    )
                 writer.finish()
             os.replace(tmp_name, out)
         except BaseException:
@@ -229,12 +304,13 @@ def add_visual_channels(path, out_path=None, config: SimConfig | None = None,
 
 def _marker_geometry(m):
     """(kind, points (n, 3)) of a decoded marker in world: a cube's corners or a line's points."""
-    if m.type == 1:                                          # CUBE
+    if m.type == 1:  # CUBE
         q = (m.pose.orientation.x, m.pose.orientation.y, m.pose.orientation.z, m.pose.orientation.w)
         half = np.array([m.scale.x, m.scale.y, m.scale.z]) / 2
         signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
         return "cube", np.array([_rotate(q, c) for c in signs * half]) + np.array(
-            [m.pose.position.x, m.pose.position.y, m.pose.position.z])
+            [m.pose.position.x, m.pose.position.y, m.pose.position.z]
+        )
     return "line", np.array([[p.x, p.y, p.z] for p in m.points]).reshape(-1, 3)
 
 
@@ -251,7 +327,7 @@ CUBE_FACES = ((0, 1, 3, 2), (4, 5, 7, 6), (0, 1, 5, 4), (2, 3, 7, 6), (0, 2, 6, 
 def draw_scene(path, png, title: str | None = None) -> Path:
     """A picture of the last /pliobot/scene in the recording `path`: the run from above (path,
     trail, robot) and the robot close up in 3D, the soles coloured by contact, the ground's forces."""
-    import matplotlib.pyplot as plt                      # only for the picture
+    import matplotlib.pyplot as plt  # only for the picture
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
     last = None
@@ -271,14 +347,26 @@ def draw_scene(path, png, title: str | None = None) -> Path:
         if m.ns == "body":
             centre = pts.mean(axis=0)
         if m.ns in ("path", "trail"):
-            top.plot(pts[:, 0] * 100, pts[:, 1] * 100, color=color, lw=1.5,
-                     label="commanded path" if m.ns == "path" else "travelled")
+            top.plot(
+                pts[:, 0] * 100,
+                pts[:, 1] * 100,
+                color=color,
+                lw=1.5,
+                label="commanded path" if m.ns == "path" else "travelled",
+            )
         if kind == "cube":
-            close.add_collection3d(Poly3DCollection([pts[list(f)] * 1000 for f in CUBE_FACES], facecolor=color,
-                                                    edgecolor="k", linewidths=0.3, alpha=0.9))
+            close.add_collection3d(
+                Poly3DCollection(
+                    [pts[list(f)] * 1000 for f in CUBE_FACES],
+                    facecolor=color,
+                    edgecolor="k",
+                    linewidths=0.3,
+                    alpha=0.9,
+                )
+            )
             if m.ns == "body":
                 top.fill(pts[[0, 2, 6, 4], 0] * 100, pts[[0, 2, 6, 4], 1] * 100, color=color)
-        elif m.ns == "legs":                                 # darker than on screen: on white paper
+        elif m.ns == "legs":  # darker than on screen: on white paper
             for a, b in pts.reshape(-1, 2, 3) * 1000:
                 close.plot(*zip(a, b), color=tuple(0.45 * v for v in color), lw=2.5)
         elif m.ns == "ground_force":
@@ -289,22 +377,29 @@ def draw_scene(path, png, title: str | None = None) -> Path:
         close.set_xlim(c[0] - 20, c[0] + 20)
         close.set_ylim(c[1] - 20, c[1] + 20)
         close.set_zlim(-5, 35)
-        xx, yy = np.meshgrid(np.linspace(c[0] - 20, c[0] + 20, 2), np.linspace(c[1] - 20, c[1] + 20, 2))
+        xx, yy = np.meshgrid(
+            np.linspace(c[0] - 20, c[0] + 20, 2), np.linspace(c[1] - 20, c[1] + 20, 2)
+        )
         close.plot_surface(xx, yy, np.zeros_like(xx), color=(0.85, 0.88, 0.92), alpha=0.5)
     close.set_box_aspect((1, 1, 1))
     close.set_xlabel("x (mm)")
     close.set_ylabel("y (mm)")
     close.set_zlabel("z (mm)")
     close.view_init(elev=22, azim=-58)
-    close.set_title("the robot at the end: soles green on the ground, red: its force on them", fontsize=9)
+    close.set_title(
+        "the robot at the end: soles green on the ground, red: its force on them", fontsize=9
+    )
     top.set_aspect("equal")
     top.set_xlabel("x (cm)")
     top.set_ylabel("y (cm)")
     top.legend(loc="best", fontsize=8)
     top.set_title("from above, world frame", fontsize=9)
     stamp = last.markers[0].header.stamp
-    fig.suptitle(title or f"{Path(path).name}: /pliobot/scene at sim time {stamp.sec + stamp.nanosec * 1e-9:.2f} s",
-                 fontsize=10)
+    fig.suptitle(
+        title
+        or f"{Path(path).name}: /pliobot/scene at sim time {stamp.sec + stamp.nanosec * 1e-9:.2f} s",
+        fontsize=10,
+    )
     fig.tight_layout()
     png = Path(png)
     png.parent.mkdir(parents=True, exist_ok=True)
@@ -314,15 +409,21 @@ def draw_scene(path, png, title: str | None = None) -> Path:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m pliobot_control.lab.visual_channels",
-                                     description="Add /tf, /tf_static, /robot_description and /pliobot/scene "
-                                                 "to a finished PLioBot recording.")
+    parser = argparse.ArgumentParser(
+        prog="python -m pliobot_control.lab.visual_channels",
+        description="Add /tf, /tf_static, /robot_description and /pliobot/scene "
+        "to a finished PLioBot recording.",
+    )
     parser.add_argument("recording", type=Path)
-    parser.add_argument("--out", type=Path, default=None, help="write here instead of replacing the file")
-    parser.add_argument("--picture", type=Path, default=None, help="also draw the last scene to this PNG")
+    parser.add_argument(
+        "--out", type=Path, default=None, help="write here instead of replacing the file"
+    )
+    parser.add_argument(
+        "--picture", type=Path, default=None, help="also draw the last scene to this PNG"
+    )
     args = parser.parse_args(argv)
     try:
-        if tfm.TF_TOPIC in message_counts(args.recording):     # pliobot-run --record added them
+        if tfm.TF_TOPIC in message_counts(args.recording):  # pliobot-run --record added them
             print(f"{args.recording}: has the visual channels already", flush=True)
             args.out = None
         else:

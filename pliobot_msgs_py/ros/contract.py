@@ -20,10 +20,26 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, String
 
 from pliobot_msgs_py.names import (  # noqa: F401 (the contract's names, for the nodes)
-    ACTUATOR_NAMES, ACTUATOR_RATES_TOPIC, ACTUATOR_STATES_TOPIC, BASE_FRAME, CLOCK_TOPIC,
-    DIAGNOSTICS_TOPIC, FOOT_CONTACTS_TOPIC, FOOT_NAMES, GRAPH_NODES, GRAPH_READERS, ODOM_TOPIC,
-    PATH_TOPIC, PER_TICK_TOPIC_NAMES, POSE_TOPIC, RECORDED_TOPIC, ROBOT_DESCRIPTION_TOPIC,
-    RUN_WATCHER, WORLD_FRAME, YAW_SETPOINT_TOPIC, YAW_TOPIC,
+    ACTUATOR_NAMES,
+    ACTUATOR_RATES_TOPIC,
+    ACTUATOR_STATES_TOPIC,
+    BASE_FRAME,
+    CLOCK_TOPIC,
+    DIAGNOSTICS_TOPIC,
+    FOOT_CONTACTS_TOPIC,
+    FOOT_NAMES,
+    GRAPH_NODES,
+    GRAPH_READERS,
+    ODOM_TOPIC,
+    PATH_TOPIC,
+    PER_TICK_TOPIC_NAMES,
+    POSE_TOPIC,
+    RECORDED_TOPIC,
+    ROBOT_DESCRIPTION_TOPIC,
+    RUN_WATCHER,
+    WORLD_FRAME,
+    YAW_SETPOINT_TOPIC,
+    YAW_TOPIC,
 )
 
 TICK_QOS = QoSProfile(
@@ -71,44 +87,71 @@ class Topic:
         return f"{module}/msg/{self.msg_type.__name__}"
 
 
-CLOCK = Topic(CLOCK_TOPIC, Clock, TICK_QOS, "sim", "sim time; every node runs with use_sim_time, its clock set from the sim's stamps")
+CLOCK = Topic(
+    CLOCK_TOPIC,
+    Clock,
+    TICK_QOS,
+    "sim",
+    "sim time; every node runs with use_sim_time, its clock set from the sim's stamps",
+)
 ODOM = Topic(ODOM_TOPIC, Odometry, TICK_QOS, "sim", "frame world, child base_link, SI")
 POSE = Topic(POSE_TOPIC, PoseStamped, TICK_QOS, "sim", "same pose as odom")
 YAW = Topic(YAW_TOPIC, Float64, TICK_QOS, "sim", "rad, [-pi, pi]")
 ACTUATOR_STATES = Topic(
-    ACTUATOR_STATES_TOPIC, JointState, TICK_QOS, "sim",
+    ACTUATOR_STATES_TOPIC,
+    JointState,
+    TICK_QOS,
+    "sim",
     "8 names; position m, velocity m/s, effort N",
 )
 ACTUATOR_RATES = Topic(
-    ACTUATOR_RATES_TOPIC, JointState, TICK_QOS, "controller",
+    ACTUATOR_RATES_TOPIC,
+    JointState,
+    TICK_QOS,
+    "controller",
     "8 names (any order), velocity m/s; header.stamp = sim time of the state it answers",
 )
 FOOT_CONTACTS = Topic(
-    FOOT_CONTACTS_TOPIC, JointState, TICK_QOS, "sim",
+    FOOT_CONTACTS_TOPIC,
+    JointState,
+    TICK_QOS,
+    "sim",
     "4 names (FOOT_NAMES); position = sole centre height above the ground m, effort = the "
     "ground's normal force on the foot N (0: not touching), both at the tick's instant (the "
     "last physics sub-step). Beyond the paper (docs/design.md section 6): the gaits' support "
     "pattern (is the robot on two feet, one, or in the air?) judged from a recording",
 )
 YAW_SETPOINT = Topic(
-    YAW_SETPOINT_TOPIC, Vector3Stamped, SETPOINT_QOS, "mission",
+    YAW_SETPOINT_TOPIC,
+    Vector3Stamped,
+    SETPOINT_QOS,
+    "mission",
     "psi_ref of one tick: header.stamp = the sim time of the tick it is for, header.frame_id = "
     "world, vector = (0, 0, psi_ref) rad, the setpoint as a rotation vector about world z, "
     "psi_ref in pliobot_msgs_py.limits.YAW_SETPOINT_RANGE_RAD",
 )
 PATH = Topic(PATH_TOPIC, Path, LATCHED_QOS, "mission", "waypoints, frame world")
 ROBOT_DESCRIPTION = Topic(
-    ROBOT_DESCRIPTION_TOPIC, String, LATCHED_QOS, "sim",
+    ROBOT_DESCRIPTION_TOPIC,
+    String,
+    LATCHED_QOS,
+    "sim",
     "the robot's URDF (pliobot_sim.description), published once at start-up and latched, as "
     "robot_state_publisher does; a recording and a late viewer still get it",
 )
 DIAGNOSTICS = Topic(
-    DIAGNOSTICS_TOPIC, DiagnosticArray, TICK_QOS, "all",
+    DIAGNOSTICS_TOPIC,
+    DiagnosticArray,
+    TICK_QOS,
+    "all",
     "health: rejected inputs, timeouts, divergence",
 )
 
 RECORDED = Topic(
-    RECORDED_TOPIC, Clock, LATCHED_QOS, "recorder",
+    RECORDED_TOPIC,
+    Clock,
+    LATCHED_QOS,
+    "recorder",
     "the recorder's handshake: clock = the sim time of the last tick of which it holds every "
     "per-tick message; the sim steps at most node.recorder_window_ticks ahead of it",
 )
@@ -116,8 +159,17 @@ RECORDED = Topic(
 makes a recording lossless (docs/design.md section 6, recording)."""
 
 TOPICS: tuple[Topic, ...] = (
-    CLOCK, ODOM, POSE, YAW, ACTUATOR_STATES, FOOT_CONTACTS, ACTUATOR_RATES, YAW_SETPOINT, PATH,
-    ROBOT_DESCRIPTION, DIAGNOSTICS,
+    CLOCK,
+    ODOM,
+    POSE,
+    YAW,
+    ACTUATOR_STATES,
+    FOOT_CONTACTS,
+    ACTUATOR_RATES,
+    YAW_SETPOINT,
+    PATH,
+    ROBOT_DESCRIPTION,
+    DIAGNOSTICS,
 )
 TOPICS_BY_NAME = {topic.name: topic for topic in TOPICS}
 

@@ -7,7 +7,7 @@ wrong number. Errors are `ContractError` (a ValueError) and name the field and t
 from __future__ import annotations
 
 import math
-from typing import Iterable, Sequence
+from collections.abc import Iterable, Sequence
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -49,8 +49,9 @@ def joint_state_to_array(
     seen: set[str] = set()
     for name in msg_names:
         if name not in index:
-            raise ContractError(f"{topic}: field 'name' has unknown name {name!r}; "
-                                f"expected {', '.join(names)}")
+            raise ContractError(
+                f"{topic}: field 'name' has unknown name {name!r}; expected {', '.join(names)}"
+            )
         if name in seen:
             raise ContractError(f"{topic}: field 'name' has duplicate name {name!r}")
         seen.add(name)
@@ -141,26 +142,32 @@ def yaw_setpoint_message(stamp_ns: int, yaw_rad: float) -> Vector3Stamped:
     return msg
 
 
-def yaw_setpoint_from_message(msg: Vector3Stamped,
-                              topic: str = "/pliobot/yaw_setpoint") -> tuple[int, float]:
+def yaw_setpoint_from_message(
+    msg: Vector3Stamped, topic: str = "/pliobot/yaw_setpoint"
+) -> tuple[int, float]:
     """(stamp_ns, psi_ref) of a yaw setpoint; ContractError naming the field when its frame is
     not `world`, its vector has x or y components, or psi_ref is not finite or outside
     [-pi, pi]."""
     v = msg.vector
-    return checked_yaw_setpoint(time_to_ns(msg.header.stamp), msg.header.frame_id, v.x, v.y,
-                                v.z, topic)
+    return checked_yaw_setpoint(
+        time_to_ns(msg.header.stamp), msg.header.frame_id, v.x, v.y, v.z, topic
+    )
 
 
-def checked_yaw_setpoint(stamp_ns: int, frame_id: str, x: float, y: float, z: float,
-                         topic: str = "/pliobot/yaw_setpoint") -> tuple[int, float]:
+def checked_yaw_setpoint(
+    stamp_ns: int, frame_id: str, x: float, y: float, z: float, topic: str = "/pliobot/yaw_setpoint"
+) -> tuple[int, float]:
     """yaw_setpoint_from_message on the message's fields (as cdr.cdr_vector3_stamped reads
     them from its bytes)."""
     if frame_id != WORLD_FRAME:
-        raise ContractError(f"{topic}: field 'header.frame_id' is {frame_id!r}, "
-                            f"expected {WORLD_FRAME!r}")
+        raise ContractError(
+            f"{topic}: field 'header.frame_id' is {frame_id!r}, expected {WORLD_FRAME!r}"
+        )
     if x != 0.0 or y != 0.0:
-        raise ContractError(f"{topic}: field 'vector' is ({x!r}, {y!r}, {z!r}); a yaw "
-                            "setpoint is a rotation about z alone, (0, 0, psi_ref)")
+        raise ContractError(
+            f"{topic}: field 'vector' is ({x!r}, {y!r}, {z!r}); a yaw "
+            "setpoint is a rotation about z alone, (0, 0, psi_ref)"
+        )
     yaw = float(z)
     if not math.isfinite(yaw):
         raise ContractError(f"{topic}: field 'vector.z' is {yaw!r}, not finite")

@@ -11,8 +11,9 @@ ERROR = DiagnosticStatus.ERROR
 STALE = DiagnosticStatus.STALE
 
 
-def diagnostic(name: str, level: int, message: str, stamp: Time | None = None,
-               **values) -> DiagnosticArray:
+def diagnostic(
+    name: str, level: int, message: str, stamp: Time | None = None, **values
+) -> DiagnosticArray:
     """A DiagnosticArray with one status; keyword values become key/value pairs (as strings)."""
     array = DiagnosticArray()
     if stamp is not None:
@@ -70,8 +71,11 @@ class FaultTally:
 
     def foreign_sources(self) -> dict[str, int]:
         """{'/node on /topic': messages} of the foreign publishers seen."""
-        return {f"{source} on {topic}": n for (kind, topic, source), n in self._by_key.items()
-                if kind == "foreign"}
+        return {
+            f"{source} on {topic}": n
+            for (kind, topic, source), n in self._by_key.items()
+            if kind == "foreign"
+        }
 
     def report(self, name: str, stamp: Time | None = None) -> DiagnosticArray:
         """Node `name`'s input summary for /diagnostics (SUMMARY; pliobot-run reads the last one
@@ -84,7 +88,9 @@ class FaultTally:
         values = {kind: str(n) for kind, n in self.counts.items()}
         sources = self.foreign_sources()
         if sources:
-            values["foreign_publishers"] = "; ".join(f"{k}: {n}" for k, n in sorted(sources.items()))
+            values["foreign_publishers"] = "; ".join(
+                f"{k}: {n}" for k, n in sorted(sources.items())
+            )
         return values
 
 

@@ -42,10 +42,12 @@ class GraphNode(Node):
         super().__init__(node_name, **node_kwargs)
         self._diagnostic_name = node_name
         self.tally = FaultTally()
-        self._diag_pub = self.create_publisher(contract.DIAGNOSTICS.msg_type,
-                                               contract.DIAGNOSTICS.name, contract.DIAGNOSTICS.qos)
-        self.create_timer(SUMMARY_PERIOD_S, self._on_summary_timer,
-                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._diag_pub = self.create_publisher(
+            contract.DIAGNOSTICS.msg_type, contract.DIAGNOSTICS.name, contract.DIAGNOSTICS.qos
+        )
+        self.create_timer(
+            SUMMARY_PERIOD_S, self._on_summary_timer, clock=Clock(clock_type=ClockType.STEADY_TIME)
+        )
 
     # --- diagnostics -----------------------------------------------------------------------
     def diagnostic_stamp(self) -> Time | None:
@@ -56,13 +58,20 @@ class GraphNode(Node):
         """Publish `array` on /diagnostics."""
         self._diag_pub.publish(array)
 
-    def publish_diagnostic(self, level: int, message: str, stamp: Time | None = None,
-                           **values) -> None:
+    def publish_diagnostic(
+        self, level: int, message: str, stamp: Time | None = None, **values
+    ) -> None:
         """One status of this node on /diagnostics, stamped `stamp` (default
         `diagnostic_stamp()`); keyword values become its key/value pairs."""
-        self.send_diagnostic(diagnostic(self._diagnostic_name, level, message,
-                                        self.diagnostic_stamp() if stamp is None else stamp,
-                                        **values))
+        self.send_diagnostic(
+            diagnostic(
+                self._diagnostic_name,
+                level,
+                message,
+                self.diagnostic_stamp() if stamp is None else stamp,
+                **values,
+            )
+        )
 
     def report(self, level: int, message: str, **values) -> None:
         """`message` with its values in the log at `level`'s severity, and on /diagnostics."""
@@ -79,8 +88,7 @@ class GraphNode(Node):
         self.publish_diagnostic(level, message, **values)
 
     # --- inputs ----------------------------------------------------------------------------
-    def count_fault(self, kind: str, topic: str, message: str, source: str = "",
-                    **values) -> None:
+    def count_fault(self, kind: str, topic: str, message: str, source: str = "", **values) -> None:
         """Count an input of `topic` that changes nothing (a FAULT_KINDS `kind`); the first of
         its (kind, topic, source) is reported at once: "`message`; ignored (further ones are
         counted)"."""
@@ -95,14 +103,24 @@ class GraphNode(Node):
         """A subscription to `topic` that obeys the graph's own publisher of it alone
         (pliobot_msgs_py.ros.senders): `on_own(data)` for its messages, any other publisher's
         counted and reported as foreign (`on_foreign`). `kwargs` go to identified_subscription."""
-        return identified_subscription(self, topic, on_own,
-                                       lambda source: self.on_foreign(topic, source),
-                                       senders=contract.senders_of(topic), **kwargs)
+        return identified_subscription(
+            self,
+            topic,
+            on_own,
+            lambda source: self.on_foreign(topic, source),
+            senders=contract.senders_of(topic),
+            **kwargs,
+        )
 
     def on_foreign(self, topic, source: str) -> None:
         """A message on `topic` from `source`, not the graph's publisher of it: never read."""
-        self.count_fault("foreign", topic.name, f"foreign {topic.name} from {source}: not the "
-                         f"graph's {contract.senders_of(topic)[0]}", source, **self.fault_values())
+        self.count_fault(
+            "foreign",
+            topic.name,
+            f"foreign {topic.name} from {source}: not the graph's {contract.senders_of(topic)[0]}",
+            source,
+            **self.fault_values(),
+        )
 
     # --- the summary and the stop ----------------------------------------------------------
     def input_tally(self) -> FaultTally:
@@ -111,8 +129,9 @@ class GraphNode(Node):
 
     def publish_summary(self) -> None:
         """The input counts on /diagnostics (pliobot-run reads the last one of each node)."""
-        self.send_diagnostic(self.input_tally().report(self._diagnostic_name,
-                                                       self.diagnostic_stamp()))
+        self.send_diagnostic(
+            self.input_tally().report(self._diagnostic_name, self.diagnostic_stamp())
+        )
 
     def _on_summary_timer(self) -> None:
         if self.tally.changed:

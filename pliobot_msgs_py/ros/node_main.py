@@ -13,7 +13,8 @@ import re
 import signal
 import sys
 import textwrap
-from typing import Any, Callable, Mapping
+from collections.abc import Callable, Mapping
+from typing import Any
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
@@ -21,16 +22,17 @@ from rclpy.experimental import EventsExecutor
 from rclpy.qos import HistoryPolicy, QoSProfile
 from rclpy.signals import SignalHandlerOptions
 
-from pliobot_msgs_py.ros import contract
 from pliobot_msgs_py.params import ParameterError, Spec
+from pliobot_msgs_py.ros import contract
 from pliobot_msgs_py.ros.senders import reader_qos
 from pliobot_msgs_py.units import unit_of
 
 START_ERROR_STATUS = 2
 """The exit status of a parameter or start-up error (one line names it; nothing started)."""
-EXIT_STATUSES = {0: "stopped by SIGINT or SIGTERM",
-                 START_ERROR_STATUS: "a parameter or start-up error, named in one line; nothing "
-                                     "started"}
+EXIT_STATUSES = {
+    0: "stopped by SIGINT or SIGTERM",
+    START_ERROR_STATUS: "a parameter or start-up error, named in one line; nothing started",
+}
 """The exit statuses every node executable shares (`NodeHelp.exit_statuses` adds its own)."""
 HELP_WIDTH = 100
 """The column --help wraps its text at."""
@@ -55,16 +57,24 @@ class NodeHelp:
 
 def wants_help(argv) -> bool:
     """-h or --help among the arguments before --ros-args."""
-    own = list(argv)[:list(argv).index("--ros-args")] if "--ros-args" in argv else list(argv)
+    own = list(argv)[: list(argv).index("--ros-args")] if "--ros-args" in argv else list(argv)
     return any(a in ("-h", "--help") for a in own)
 
 
 def qos_text(qos: QoSProfile) -> str:
     """A QoS profile as a reader writes it: 'reliable, transient local, keep last 1'."""
-    history = (f"keep last {qos.depth}" if qos.history == HistoryPolicy.KEEP_LAST
-               else qos.history.name.lower().replace("_", " "))
-    return ", ".join((qos.reliability.name.lower().replace("_", " "),
-                      qos.durability.name.lower().replace("_", " "), history))
+    history = (
+        f"keep last {qos.depth}"
+        if qos.history == HistoryPolicy.KEEP_LAST
+        else qos.history.name.lower().replace("_", " ")
+    )
+    return ", ".join(
+        (
+            qos.reliability.name.lower().replace("_", " "),
+            qos.durability.name.lower().replace("_", " "),
+            history,
+        )
+    )
 
 
 def value_text(value: Any) -> str:
@@ -80,11 +90,17 @@ def value_text(value: Any) -> str:
 
 def _entry(head: str, body: str) -> list[str]:
     """A help entry: `head` at two spaces, `body` wrapped below it at six."""
-    lines = textwrap.wrap(head, HELP_WIDTH, initial_indent="  ", subsequent_indent="      ",
-                          break_on_hyphens=False)
+    lines = textwrap.wrap(
+        head, HELP_WIDTH, initial_indent="  ", subsequent_indent="      ", break_on_hyphens=False
+    )
     if body:
-        lines += textwrap.wrap(body, HELP_WIDTH, initial_indent="      ",
-                               subsequent_indent="      ", break_on_hyphens=False)
+        lines += textwrap.wrap(
+            body,
+            HELP_WIDTH,
+            initial_indent="      ",
+            subsequent_indent="      ",
+            break_on_hyphens=False,
+        )
     return lines
 
 
@@ -95,8 +111,11 @@ def topic_lines(topic: contract.Topic, qos: QoSProfile) -> list[str]:
 
 def parameter_lines(name: str, spec: Spec, default: Any) -> list[str]:
     """A parameter's help entry: name, unit, allowed values and default, then its sentence."""
-    facts = [f"{label}: {fact}" for label, fact in (("unit", unit_of(name)),
-                                                    ("allowed", spec.range_text())) if fact]
+    facts = [
+        f"{label}: {fact}"
+        for label, fact in (("unit", unit_of(name)), ("allowed", spec.range_text()))
+        if fact
+    ]
     facts.append(f"default: {value_text(default)}")
     return _entry(f"{name}  {'; '.join(facts)}", spec.description)
 
@@ -111,14 +130,18 @@ def help_text(prog: str, node: NodeHelp) -> str:
     for topic in contract.READS[node.role]:
         lines += topic_lines(topic, node.reader_qos(topic))
     defaults = node.defaults()
-    lines += ["", "parameters (defaults from config/*.yaml; set with --ros-args -p NAME:=VALUE "
-                  "or --params-file FILE):"]
+    lines += [
+        "",
+        "parameters (defaults from config/*.yaml; set with --ros-args -p NAME:=VALUE "
+        "or --params-file FILE):",
+    ]
     for name, spec in node.parameters().items():
         lines += parameter_lines(name, spec, defaults[name])
     lines += ["", "exit status:"]
     for status, meaning in sorted({**EXIT_STATUSES, **node.exit_statuses}.items()):
-        lines += textwrap.wrap(f"{status:<3} {meaning}", HELP_WIDTH, initial_indent="  ",
-                               subsequent_indent="      ")
+        lines += textwrap.wrap(
+            f"{status:<3} {meaning}", HELP_WIDTH, initial_indent="  ", subsequent_indent="      "
+        )
     return "\n".join(line.rstrip() for line in lines)
 
 
@@ -128,8 +151,7 @@ def _rcl_message(error: Exception) -> str:
     return re.sub(r",? at /\S+:\d+", "", text)
 
 
-def run_node(make_node: Callable[[], object], prog: str, node_help: NodeHelp,
-             args=None) -> None:
+def run_node(make_node: Callable[[], object], prog: str, node_help: NodeHelp, args=None) -> None:
     """Init, build the node, spin until SIGINT/SIGTERM or shutdown, drain, then clean up.
 
     The node spins on an EventsExecutor: in lockstep every tick is a chain of callbacks across
@@ -151,7 +173,7 @@ def run_node(make_node: Callable[[], object], prog: str, node_help: NodeHelp,
     if wants_help(argv):
         try:
             text = help_text(prog, node_help)
-        except ParameterError as error:      # the config files cannot be read
+        except ParameterError as error:  # the config files cannot be read
             print(f"{prog}: {error}", file=sys.stderr)
             raise SystemExit(START_ERROR_STATUS) from None
         print(text)
@@ -161,12 +183,14 @@ def run_node(make_node: Callable[[], object], prog: str, node_help: NodeHelp,
     # reached it before it is destroyed.
     try:
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    except RuntimeError as error:     # RCLError: an unreadable --params-file, a bad -p, ...
+    except RuntimeError as error:  # RCLError: an unreadable --params-file, a bad -p, ...
         print(f"{prog}: cannot start: {_rcl_message(error)}", file=sys.stderr)
         raise SystemExit(START_ERROR_STATUS) from None
     stop = []
-    previous = {sig: signal.signal(sig, lambda signum, frame: stop.append(signum))
-                for sig in (signal.SIGINT, signal.SIGTERM)}
+    previous = {
+        sig: signal.signal(sig, lambda signum, frame: stop.append(signum))
+        for sig in (signal.SIGINT, signal.SIGTERM)
+    }
     node = None
     executor = None
     exit_status = None
@@ -176,7 +200,7 @@ def run_node(make_node: Callable[[], object], prog: str, node_help: NodeHelp,
         executor.add_node(node)
         while rclpy.ok() and not stop and getattr(node, "exit_status", None) is None:
             executor.spin_once(timeout_sec=0.1)
-        if stop and hasattr(node, "on_stop"):   # its last word: the input summary
+        if stop and hasattr(node, "on_stop"):  # its last word: the input summary
             node.on_stop()
         if stop and hasattr(node, "drain"):
             node.drain(executor)
@@ -220,7 +244,7 @@ def destroyed_if_init_fails(cls):
         except BaseException:
             try:
                 self.destroy_node()
-            except Exception:   # noqa: BLE001  (it may not have got as far as a node)
+            except Exception:  # noqa: BLE001  (it may not have got as far as a node)
                 pass
             raise
 

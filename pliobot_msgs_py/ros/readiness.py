@@ -17,31 +17,34 @@ each matched a publisher from their own side (`when_heard`).
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 from rclpy.clock import Clock, ClockType
 
 
-def when_matched(node, publisher, min_subscribers: int, then: Callable[[], None],
-                 poll_period_s: float = 0.005) -> None:
+def when_matched(
+    node, publisher, min_subscribers: int, then: Callable[[], None], poll_period_s: float = 0.005
+) -> None:
     """Call `then()` once `publisher` has matched `min_subscribers` readers: now if it has,
     else from a timer of `node` polling every `poll_period_s` of wall time (destroyed after the
     call). Wall time, not the node's clock: with use_sim_time, sim time stands still until the
     sim starts, which is what this waits for."""
     if min_subscribers < 0:
         raise ValueError(f"min_subscribers = {min_subscribers!r} must be >= 0")
-    _when(node, lambda: publisher.get_subscription_count() >= min_subscribers, then,
-          poll_period_s)
+    _when(node, lambda: publisher.get_subscription_count() >= min_subscribers, then, poll_period_s)
 
 
-def when_heard(node, subscriptions, then: Callable[[], None],
-               poll_period_s: float = 0.005) -> None:
+def when_heard(node, subscriptions, then: Callable[[], None], poll_period_s: float = 0.005) -> None:
     """Call `then()` once every subscription in `subscriptions` has matched at least one
     publisher from its own side (the reader side of discovery, which may lag the writer side
     that `when_matched` sees); polled as `when_matched` does."""
     subscriptions = list(subscriptions)
-    _when(node, lambda: all(sub.get_publisher_count() >= 1 for sub in subscriptions), then,
-          poll_period_s)
+    _when(
+        node,
+        lambda: all(sub.get_publisher_count() >= 1 for sub in subscriptions),
+        then,
+        poll_period_s,
+    )
 
 
 def _when(node, ready: Callable[[], bool], then: Callable[[], None], poll_period_s: float) -> None:

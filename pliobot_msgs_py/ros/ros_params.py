@@ -11,9 +11,15 @@ core's own validation in a set-parameters callback (cross-field rules), with its
 
 from __future__ import annotations
 
-from typing import Any, Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
+from typing import Any
 
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -30,24 +36,31 @@ def descriptor(name: str, value: Any, spec: Spec | None, read_only: bool) -> Par
     A closed numeric range also fills `floating_point_range` / `integer_range` (ROS ranges are
     closed, so an open bound is stated in `additional_constraints` only).
     """
-    out = ParameterDescriptor(name=name, read_only=read_only,
-                              dynamic_typing=isinstance(value, list) and not value)
+    out = ParameterDescriptor(
+        name=name, read_only=read_only, dynamic_typing=isinstance(value, list) and not value
+    )
     if spec is None:
         return out
     out.description = spec.description
     out.additional_constraints = spec.range_text()
     closed = spec.closed
     if closed and isinstance(value, float):
-        out.floating_point_range = [FloatingPointRange(from_value=float(spec.low), to_value=float(spec.high),
-                                                       step=0.0)]
+        out.floating_point_range = [
+            FloatingPointRange(from_value=float(spec.low), to_value=float(spec.high), step=0.0)
+        ]
     elif closed and isinstance(value, int) and not isinstance(value, bool):
-        out.integer_range = [IntegerRange(from_value=int(spec.low), to_value=int(spec.high), step=0)]
+        out.integer_range = [
+            IntegerRange(from_value=int(spec.low), to_value=int(spec.high), step=0)
+        ]
     return out
 
 
-def declare_from_defaults(node: Node, defaults: Mapping[str, Any],
-                          specs: Mapping[str, Spec] | None = None,
-                          read_only: bool | Iterable[str] = ()) -> None:
+def declare_from_defaults(
+    node: Node,
+    defaults: Mapping[str, Any],
+    specs: Mapping[str, Spec] | None = None,
+    read_only: bool | Iterable[str] = (),
+) -> None:
     """Declare every key of `defaults` (flat dotted names) with its value as the default.
 
     `specs` ({dotted name: Spec}, from `pliobot_msgs_py.params.specs`) give each parameter's
@@ -83,8 +96,13 @@ def declare_from_defaults(node: Node, defaults: Mapping[str, Any],
     refuse_unknown_overrides(node)
 
 
-_KINDS = ((bool, "true or false"), (int, "an integer"), (float, "a number"), (str, "a string"),
-          ((list, tuple), "a list"))
+_KINDS = (
+    (bool, "true or false"),
+    (int, "an integer"),
+    (float, "a number"),
+    (str, "a string"),
+    ((list, tuple), "a list"),
+)
 
 
 def checked_type(name: str, value: Any, default: Any) -> Any:
@@ -99,8 +117,11 @@ def checked_type(name: str, value: Any, default: Any) -> Any:
     if kind is float and isinstance(value, int) and not isinstance(value, bool):
         return float(value)
     if kind is int and isinstance(value, bool) or not isinstance(value, kind):
-        shown = repr(value) if not isinstance(value, (list, tuple)) or len(value) < 8 else \
-            f"a list of {len(value)}"
+        shown = (
+            repr(value)
+            if not isinstance(value, (list, tuple)) or len(value) < 8
+            else f"a list of {len(value)}"
+        )
         raise ParameterError(f"parameter '{name}' must be {text}, got {shown}")
     if kind is not bool and kind is not str and isinstance(default, (list, tuple)) and default:
         item = default[0]
@@ -112,8 +133,9 @@ def checked_type(name: str, value: Any, default: Any) -> Any:
 def refuse_unknown_overrides(node: Node) -> None:
     """Raise ParameterError for overrides that name no declared parameter."""
     overrides = getattr(node, "_parameter_overrides", {})
-    unknown = sorted(name for name in overrides
-                     if not node.has_parameter(name) and name not in _NODE_OPTIONS)
+    unknown = sorted(
+        name for name in overrides if not node.has_parameter(name) and name not in _NODE_OPTIONS
+    )
     if unknown:
         raise ParameterError(f"node '{node.get_name()}': unknown parameter(s) {', '.join(unknown)}")
 
@@ -124,14 +146,20 @@ def parameter_values(node: Node, prefix: str = "") -> dict[str, Any]:
     for name, parameter in node._parameters.items():  # rclpy keeps declared parameters here
         if not prefix or name == prefix or name.startswith(prefix + "."):
             value = parameter.value
-            values[name] = list(value) if isinstance(value, (tuple, list)) or hasattr(
-                value, "tolist") else value
+            values[name] = (
+                list(value)
+                if isinstance(value, (tuple, list)) or hasattr(value, "tolist")
+                else value
+            )
     values.pop("use_sim_time", None)
     return values
 
 
-def validate_changes_with(node: Node, build: Callable[[dict[str, Any]], Any],
-                          on_accept: Callable[[Any], None] | None = None) -> None:
+def validate_changes_with(
+    node: Node,
+    build: Callable[[dict[str, Any]], Any],
+    on_accept: Callable[[Any], None] | None = None,
+) -> None:
     """Refuse parameter changes that `build(new flat params)` rejects with a ParameterError.
 
     `build` constructs the core's config from the parameters as they would be after the change;

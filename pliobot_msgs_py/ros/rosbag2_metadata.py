@@ -25,13 +25,22 @@ import hashlib
 import importlib.metadata
 import json
 import re
-from typing import Iterable
+from collections.abc import Iterable
 
 from pliobot_msgs_py.ros.tf_message import TF_MESSAGE_TYPE
 from pliobot_msgs_py.schemas import SchemaError, _share_dirs
 
-QOS_FIELDS = ("history", "depth", "reliability", "durability", "deadline", "lifespan", "liveliness",
-              "liveliness_lease_duration", "avoid_ros_namespace_conventions")
+QOS_FIELDS = (
+    "history",
+    "depth",
+    "reliability",
+    "durability",
+    "deadline",
+    "lifespan",
+    "liveliness",
+    "liveliness_lease_duration",
+    "avoid_ros_namespace_conventions",
+)
 """The keys of one offered profile, in the order rosbag2 writes them."""
 
 ROSBAG2_METADATA_NAME = "rosbag2"
@@ -54,15 +63,23 @@ def offered_qos_profiles(profiles: Iterable) -> str:
     """The `offered_qos_profiles` string of these rclpy QoSProfiles, as rosbag2 writes it."""
     lines = []
     for p in profiles:
-        entry = [f"history: {_policy(p.history)}", f"depth: {int(p.depth)}",
-                 f"reliability: {_policy(p.reliability)}", f"durability: {_policy(p.durability)}"]
+        entry = [
+            f"history: {_policy(p.history)}",
+            f"depth: {int(p.depth)}",
+            f"reliability: {_policy(p.reliability)}",
+            f"durability: {_policy(p.durability)}",
+        ]
         for name in ("deadline", "lifespan"):
             sec, nsec = _duration(getattr(p, name))
             entry += [f"{name}:", f"  sec: {sec}", f"  nsec: {nsec}"]
         entry.append(f"liveliness: {_policy(p.liveliness)}")
         sec, nsec = _duration(p.liveliness_lease_duration)
-        entry += ["liveliness_lease_duration:", f"  sec: {sec}", f"  nsec: {nsec}",
-                  f"avoid_ros_namespace_conventions: {'true' if p.avoid_ros_namespace_conventions else 'false'}"]
+        entry += [
+            "liveliness_lease_duration:",
+            f"  sec: {sec}",
+            f"  nsec: {nsec}",
+            f"avoid_ros_namespace_conventions: {'true' if p.avoid_ros_namespace_conventions else 'false'}",
+        ]
         lines.append("- " + "\n  ".join(entry))
     return "\n".join(lines)
 
@@ -87,8 +104,12 @@ def _strip_defaults(value):
 def rihs01(type_description_msg: dict) -> str:
     """REP 2011's RIHS01 hash of a type_description_interfaces/TypeDescription (as nested dicts):
     SHA-256 of its JSON without the fields' default values."""
-    text = json.dumps(_strip_defaults(type_description_msg), separators=(", ", ": "), ensure_ascii=True,
-                      allow_nan=False)
+    text = json.dumps(
+        _strip_defaults(type_description_msg),
+        separators=(", ", ": "),
+        ensure_ascii=True,
+        allow_nan=False,
+    )
     return "RIHS01_" + hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
@@ -96,16 +117,26 @@ def _tf_message_description() -> dict:
     stamped = _description_file("geometry_msgs/msg/TransformStamped")["type_description_msg"]
     referenced = [stamped["type_description"], *stamped["referenced_type_descriptions"]]
     return {
-        "type_description": {"type_name": TF_MESSAGE_TYPE, "fields": [{
-            "name": "transforms",
-            "type": {"type_id": _NESTED_UNBOUNDED_SEQUENCE, "capacity": 0, "string_capacity": 0,
-                     "nested_type_name": "geometry_msgs/msg/TransformStamped"},
-            "default_value": ""}]},
+        "type_description": {
+            "type_name": TF_MESSAGE_TYPE,
+            "fields": [
+                {
+                    "name": "transforms",
+                    "type": {
+                        "type_id": _NESTED_UNBOUNDED_SEQUENCE,
+                        "capacity": 0,
+                        "string_capacity": 0,
+                        "nested_type_name": "geometry_msgs/msg/TransformStamped",
+                    },
+                    "default_value": "",
+                }
+            ],
+        },
         "referenced_type_descriptions": sorted(referenced, key=lambda t: t["type_name"]),
     }
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def type_hash(type_name: str) -> str:
     """The RIHS01 hash of a message type: the one its package ships, or computed for TFMessage."""
     if type_name == TF_MESSAGE_TYPE:
@@ -118,10 +149,13 @@ def type_hash(type_name: str) -> str:
 
 def channel_metadata(type_name: str, profiles: Iterable) -> dict[str, str]:
     """The channel metadata rosbag2's MCAP plugin writes: offered QoS and the type's hash."""
-    return {"offered_qos_profiles": offered_qos_profiles(profiles), "topic_type_hash": type_hash(type_name)}
+    return {
+        "offered_qos_profiles": offered_qos_profiles(profiles),
+        "topic_type_hash": type_hash(type_name),
+    }
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def ros_distro() -> str:
     """The ROS distribution of the installed rclpy wheel (its name, ros-<distro>-rclpy)."""
     for dist in importlib.metadata.distributions():

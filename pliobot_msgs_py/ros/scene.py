@@ -45,9 +45,9 @@ import numpy as np
 from geometry_msgs.msg import Point
 from visualization_msgs.msg import Marker, MarkerArray
 
-from pliobot_msgs_py.ros import contract
 from pliobot_msgs_py.cdr import ENCAPSULATION, ORIGIN
 from pliobot_msgs_py.names import WORLD_FRAME
+from pliobot_msgs_py.ros import contract
 
 SCENE_TOPIC = "/pliobot/scene"
 """The scene's topic: visualization_msgs/MarkerArray, at the rate of the pose (or slower)."""
@@ -58,17 +58,21 @@ which Foxglove's 3D panel and RViz read; the sim node publishes it (contract.ROB
 ROBOT_DESCRIPTION_TYPE = contract.ROBOT_DESCRIPTION.type_name
 
 COLORS = {
-    "body": (0.25, 0.25, 0.28, 1.0), "legs": (0.75, 0.78, 0.82, 1.0),
-    "foot_touching": (0.1, 0.75, 0.2, 1.0), "foot_off": (0.55, 0.55, 0.55, 1.0),
-    "ground_force": (0.9, 0.2, 0.15, 1.0), "path": (0.2, 0.45, 0.95, 1.0), "trail": (0.95, 0.6, 0.1, 1.0),
+    "body": (0.25, 0.25, 0.28, 1.0),
+    "legs": (0.75, 0.78, 0.82, 1.0),
+    "foot_touching": (0.1, 0.75, 0.2, 1.0),
+    "foot_off": (0.55, 0.55, 0.55, 1.0),
+    "ground_force": (0.9, 0.2, 0.15, 1.0),
+    "path": (0.2, 0.45, 0.95, 1.0),
+    "trail": (0.95, 0.6, 0.1, 1.0),
 }
 
 _U32 = struct.Struct("<I")
 _TIME = struct.Struct("<iI")
-_KIND = struct.Struct("<iii")                   # id, type, action
-_POSE_SCALE = struct.Struct("<10d")             # pose.position, pose.orientation, scale
+_KIND = struct.Struct("<iii")  # id, type, action
+_POSE_SCALE = struct.Struct("<10d")  # pose.position, pose.orientation, scale
 _COLOR = struct.Struct("<4f")
-_LIFETIME_LOCKED = struct.Struct("<iI?")        # lifetime (0: forever), frame_locked
+_LIFETIME_LOCKED = struct.Struct("<iI?")  # lifetime (0: forever), frame_locked
 
 
 @dataclass(frozen=True)
@@ -76,7 +80,7 @@ class SceneGeometry:
     """The robot's sizes the scene draws (pliobot_sim.description.scene_dimensions gives them)."""
 
     frame_size_m: tuple[float, float, float]
-    frame_centre_m: tuple[float, float, float]       # in base_link
+    frame_centre_m: tuple[float, float, float]  # in base_link
     foot_size_m: tuple[float, float, float]
     link_width_m: float
     force_scale_m_per_n: float
@@ -102,7 +106,7 @@ class SceneMarker:
     position: tuple[float, float, float] = (0.0, 0.0, 0.0)
     orientation_xyzw: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)
     scale: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    color: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)      # r, g, b, a
+    color: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)  # r, g, b, a
     points: np.ndarray | None = None
 
     def __post_init__(self):
@@ -113,14 +117,17 @@ class SceneMarker:
         for name, size in (("position", 3), ("orientation_xyzw", 4), ("scale", 3), ("color", 4)):
             values = tuple(float(v) for v in getattr(self, name))
             if len(values) != size:
-                raise ValueError(f"marker {self.ns}/{self.id}: {name} has {len(values)} numbers, not {size}")
+                raise ValueError(
+                    f"marker {self.ns}/{self.id}: {name} has {len(values)} numbers, not {size}"
+                )
             set_(self, name, values)
         set_(self, "color", _COLOR.unpack(_COLOR.pack(*self.color)))
         if self.points is not None:
             points = np.asarray(self.points, dtype=float)
             if points.ndim != 2 or points.shape[1] != 3:
-                raise ValueError(f"marker {self.ns}/{self.id}: points must have shape (n, 3); got "
-                                 f"{points.shape}")
+                raise ValueError(
+                    f"marker {self.ns}/{self.id}: points must have shape (n, 3); got {points.shape}"
+                )
             set_(self, "points", points)
 
 
@@ -136,7 +143,10 @@ class Trail:
 
     def add(self, position_m) -> None:
         p = tuple(float(v) for v in position_m)
-        if self._points and sum((a - b) ** 2 for a, b in zip(p, self._points[-1])) < self.spacing_m ** 2:
+        if (
+            self._points
+            and sum((a - b) ** 2 for a, b in zip(p, self._points[-1])) < self.spacing_m**2
+        ):
             return
         self._points.append(p)
         if len(self._points) > self.max_points:
@@ -157,37 +167,78 @@ def _line(ns: str, points, width_m: float, kind: int) -> SceneMarker:
     return SceneMarker(ns, 0, kind, scale=(width_m, 0.0, 0.0), color=COLORS[ns], points=points)
 
 
-def compose_scene(geometry: SceneGeometry, position_m, orientation_xyzw, segments_m, feet_m, feet_xyzw,
-                  foot_forces_n, path_xy_m=None, trail_m=None) -> tuple[SceneMarker, ...]:
+def compose_scene(
+    geometry: SceneGeometry,
+    position_m,
+    orientation_xyzw,
+    segments_m,
+    feet_m,
+    feet_xyzw,
+    foot_forces_n,
+    path_xy_m=None,
+    trail_m=None,
+) -> tuple[SceneMarker, ...]:
     """The scene's markers, in order, as plain data (the arguments are scene_markers')."""
     feet, feet_q = np.asarray(feet_m, dtype=float), np.asarray(feet_xyzw, dtype=float)
     forces = np.asarray(foot_forces_n, dtype=float)
     if feet.shape != (4, 3) or feet_q.shape != (4, 4) or forces.shape != (4,):
-        raise ValueError(f"feet_m, feet_xyzw, foot_forces_n must have shapes (4, 3), (4, 4), (4,); got "
-                         f"{feet.shape}, {feet_q.shape}, {forces.shape}")
+        raise ValueError(
+            f"feet_m, feet_xyzw, foot_forces_n must have shapes (4, 3), (4, 4), (4,); got "
+            f"{feet.shape}, {feet_q.shape}, {forces.shape}"
+        )
     width = geometry.link_width_m
-    centre = np.asarray(position_m, dtype=float) + _rotate(orientation_xyzw, geometry.frame_centre_m)
+    centre = np.asarray(position_m, dtype=float) + _rotate(
+        orientation_xyzw, geometry.frame_centre_m
+    )
     out = [
-        SceneMarker("body", 0, Marker.CUBE, position=centre, orientation_xyzw=orientation_xyzw,
-                    scale=geometry.frame_size_m, color=COLORS["body"]),
+        SceneMarker(
+            "body",
+            0,
+            Marker.CUBE,
+            position=centre,
+            orientation_xyzw=orientation_xyzw,
+            scale=geometry.frame_size_m,
+            color=COLORS["body"],
+        ),
         _line("legs", np.asarray(segments_m, dtype=float).reshape(-1, 3), width, Marker.LINE_LIST),
     ]
     up = np.array([0.0, 0.0, 1.0])
     for i in range(4):
         touching = forces[i] > 0.0
-        out.append(SceneMarker("feet", i + 1, Marker.CUBE, position=feet[i], orientation_xyzw=feet_q[i],
-                               scale=geometry.foot_size_m,
-                               color=COLORS["foot_touching" if touching else "foot_off"]))
+        out.append(
+            SceneMarker(
+                "feet",
+                i + 1,
+                Marker.CUBE,
+                position=feet[i],
+                orientation_xyzw=feet_q[i],
+                scale=geometry.foot_size_m,
+                color=COLORS["foot_touching" if touching else "foot_off"],
+            )
+        )
         if touching:
-            out.append(SceneMarker(
-                "ground_force", i + 1, Marker.ARROW,
-                scale=(width, 2.0 * width, 0.0),    # shaft, head diameters; head length 0: the viewer's
-                color=COLORS["ground_force"],
-                points=np.stack([feet[i], feet[i] + up * forces[i] * geometry.force_scale_m_per_n])))
+            out.append(
+                SceneMarker(
+                    "ground_force",
+                    i + 1,
+                    Marker.ARROW,
+                    scale=(
+                        width,
+                        2.0 * width,
+                        0.0,
+                    ),  # shaft, head diameters; head length 0: the viewer's
+                    color=COLORS["ground_force"],
+                    points=np.stack(
+                        [feet[i], feet[i] + up * forces[i] * geometry.force_scale_m_per_n]
+                    ),
+                )
+            )
         else:
             out.append(SceneMarker("ground_force", i + 1, Marker.ARROW, action=Marker.DELETE))
     if path_xy_m is not None and len(path_xy_m) >= 2:
-        path = np.column_stack([np.asarray(path_xy_m, dtype=float).reshape(-1, 2), np.zeros(len(path_xy_m))])
+        path = np.column_stack(
+            [np.asarray(path_xy_m, dtype=float).reshape(-1, 2), np.zeros(len(path_xy_m))]
+        )
         out.append(_line("path", path, geometry.line_width_m, Marker.LINE_STRIP))
     if trail_m is not None and len(trail_m) >= 2:
         out.append(_line("trail", trail_m, geometry.line_width_m, Marker.LINE_STRIP))
@@ -243,18 +294,18 @@ def _empty_tail() -> bytes:
     mesh_file (filename, data[]), mesh_use_embedded_materials. Nothing in them is wider than 4
     bytes, and `points` ends 4-aligned, so these bytes are the same after every marker."""
     cdr = _Cdr([], ORIGIN)
-    cdr.put(4, _U32.pack(0))                            # colors
-    cdr.string("")                                      # texture_resource
-    cdr.put(4, _TIME.pack(0, 0))                        # texture.header.stamp
-    cdr.string("")                                      # texture.header.frame_id
-    cdr.string("")                                      # texture.format
-    cdr.put(4, _U32.pack(0))                            # texture.data
-    cdr.put(4, _U32.pack(0))                            # uv_coordinates
-    cdr.string("")                                      # text
-    cdr.string("")                                      # mesh_resource
-    cdr.string("")                                      # mesh_file.filename
-    cdr.put(4, _U32.pack(0))                            # mesh_file.data
-    cdr.put(1, b"\0")                                   # mesh_use_embedded_materials
+    cdr.put(4, _U32.pack(0))  # colors
+    cdr.string("")  # texture_resource
+    cdr.put(4, _TIME.pack(0, 0))  # texture.header.stamp
+    cdr.string("")  # texture.header.frame_id
+    cdr.string("")  # texture.format
+    cdr.put(4, _U32.pack(0))  # texture.data
+    cdr.put(4, _U32.pack(0))  # uv_coordinates
+    cdr.string("")  # text
+    cdr.string("")  # mesh_resource
+    cdr.string("")  # mesh_file.filename
+    cdr.put(4, _U32.pack(0))  # mesh_file.data
+    cdr.put(1, b"\0")  # mesh_use_embedded_materials
     return b"".join(cdr.parts)
 
 
@@ -283,8 +334,18 @@ def markers_cdr(stamp_ns: int, markers) -> bytes:
     return b"".join(cdr.parts)
 
 
-def scene_markers(stamp_ns: int, geometry: SceneGeometry, position_m, orientation_xyzw, segments_m,
-                  feet_m, feet_xyzw, foot_forces_n, path_xy_m=None, trail_m=None) -> MarkerArray:
+def scene_markers(
+    stamp_ns: int,
+    geometry: SceneGeometry,
+    position_m,
+    orientation_xyzw,
+    segments_m,
+    feet_m,
+    feet_xyzw,
+    foot_forces_n,
+    path_xy_m=None,
+    trail_m=None,
+) -> MarkerArray:
     """The scene at one instant, as rclpy message objects.
 
     position_m (3,), orientation_xyzw (4,): the body's pose in world; segments_m (n, 2, 3): the legs'
@@ -293,13 +354,47 @@ def scene_markers(stamp_ns: int, geometry: SceneGeometry, position_m, orientatio
     path_xy_m (k, 2): the commanded waypoints, or None; trail_m (j, 3): the travelled points, or
     None. The path and the trail are drawn once they have two points.
     """
-    return markers_message(stamp_ns, compose_scene(geometry, position_m, orientation_xyzw, segments_m, feet_m,
-                                                   feet_xyzw, foot_forces_n, path_xy_m, trail_m))
+    return markers_message(
+        stamp_ns,
+        compose_scene(
+            geometry,
+            position_m,
+            orientation_xyzw,
+            segments_m,
+            feet_m,
+            feet_xyzw,
+            foot_forces_n,
+            path_xy_m,
+            trail_m,
+        ),
+    )
 
 
-def scene_markers_cdr(stamp_ns: int, geometry: SceneGeometry, position_m, orientation_xyzw, segments_m,
-                      feet_m, feet_xyzw, foot_forces_n, path_xy_m=None, trail_m=None) -> bytes:
+def scene_markers_cdr(
+    stamp_ns: int,
+    geometry: SceneGeometry,
+    position_m,
+    orientation_xyzw,
+    segments_m,
+    feet_m,
+    feet_xyzw,
+    foot_forces_n,
+    path_xy_m=None,
+    trail_m=None,
+) -> bytes:
     """The CDR bytes of `scene_markers` with the same arguments (what a recording stores and a
     live view sends), packed directly from the same description."""
-    return markers_cdr(stamp_ns, compose_scene(geometry, position_m, orientation_xyzw, segments_m, feet_m,
-                                               feet_xyzw, foot_forces_n, path_xy_m, trail_m))
+    return markers_cdr(
+        stamp_ns,
+        compose_scene(
+            geometry,
+            position_m,
+            orientation_xyzw,
+            segments_m,
+            feet_m,
+            feet_xyzw,
+            foot_forces_n,
+            path_xy_m,
+            trail_m,
+        ),
+    )

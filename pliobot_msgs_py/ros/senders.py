@@ -44,7 +44,7 @@ import ctypes
 import inspect
 import time
 from collections import deque
-from typing import Callable, Iterable
+from collections.abc import Callable, Iterable
 
 from rclpy.clock import Clock, ClockType
 from rclpy.qos import QoSProfile
@@ -52,7 +52,7 @@ from rclpy.waitable import NumberOfEntities, Waitable
 
 RCL_RET_OK = 0
 RCL_RET_SUBSCRIPTION_TAKE_FAILED = 401
-GID_SIZE = 16                       # RMW_GID_STORAGE_SIZE in ROS 2 Jazzy
+GID_SIZE = 16  # RMW_GID_STORAGE_SIZE in ROS 2 Jazzy
 RETRY_PERIOD_S = 0.005
 LEARN_PERIOD_S = 0.1
 """Period of the discovery read that learns expected publishers before their first message (one
@@ -69,26 +69,37 @@ scheduled at all. Then the lockstep stalls and is reported; it never runs on a w
 
 
 class _Allocator(ctypes.Structure):
-    _fields_ = [("allocate", ctypes.c_void_p), ("deallocate", ctypes.c_void_p),
-                ("reallocate", ctypes.c_void_p), ("zero_allocate", ctypes.c_void_p),
-                ("state", ctypes.c_void_p)]
+    _fields_ = [
+        ("allocate", ctypes.c_void_p),
+        ("deallocate", ctypes.c_void_p),
+        ("reallocate", ctypes.c_void_p),
+        ("zero_allocate", ctypes.c_void_p),
+        ("state", ctypes.c_void_p),
+    ]
 
 
-class _SerializedMessage(ctypes.Structure):        # rcutils_uint8_array_t
-    _fields_ = [("buffer", ctypes.POINTER(ctypes.c_uint8)), ("buffer_length", ctypes.c_size_t),
-                ("buffer_capacity", ctypes.c_size_t), ("allocator", _Allocator)]
+class _SerializedMessage(ctypes.Structure):  # rcutils_uint8_array_t
+    _fields_ = [
+        ("buffer", ctypes.POINTER(ctypes.c_uint8)),
+        ("buffer_length", ctypes.c_size_t),
+        ("buffer_capacity", ctypes.c_size_t),
+        ("allocator", _Allocator),
+    ]
 
 
-class _Gid(ctypes.Structure):                      # rmw_gid_t
-    _fields_ = [("implementation_identifier", ctypes.c_char_p),
-                ("data", ctypes.c_uint8 * GID_SIZE)]
+class _Gid(ctypes.Structure):  # rmw_gid_t
+    _fields_ = [("implementation_identifier", ctypes.c_char_p), ("data", ctypes.c_uint8 * GID_SIZE)]
 
 
-class _MessageInfo(ctypes.Structure):              # rmw_message_info_t
-    _fields_ = [("source_timestamp", ctypes.c_int64), ("received_timestamp", ctypes.c_int64),
-                ("publication_sequence_number", ctypes.c_uint64),
-                ("reception_sequence_number", ctypes.c_uint64),
-                ("publisher_gid", _Gid), ("from_intra_process", ctypes.c_bool)]
+class _MessageInfo(ctypes.Structure):  # rmw_message_info_t
+    _fields_ = [
+        ("source_timestamp", ctypes.c_int64),
+        ("received_timestamp", ctypes.c_int64),
+        ("publication_sequence_number", ctypes.c_uint64),
+        ("reception_sequence_number", ctypes.c_uint64),
+        ("publisher_gid", _Gid),
+        ("from_intra_process", ctypes.c_bool),
+    ]
 
 
 def _loaded_library(name: str) -> ctypes.CDLL:
@@ -112,14 +123,21 @@ class _Rcl:
 
         rcl, rcutils = _loaded_library("librcl.so"), _loaded_library("librcutils.so")
         self.take = rcl.rcl_take_serialized_message
-        self.take.argtypes = [ctypes.c_void_p, ctypes.POINTER(_SerializedMessage),
-                              ctypes.POINTER(_MessageInfo), ctypes.c_void_p]
+        self.take.argtypes = [
+            ctypes.c_void_p,
+            ctypes.POINTER(_SerializedMessage),
+            ctypes.POINTER(_MessageInfo),
+            ctypes.c_void_p,
+        ]
         self.take.restype = ctypes.c_int
         rcutils.rcutils_get_default_allocator.restype = _Allocator
         self.default_allocator = rcutils.rcutils_get_default_allocator
         self.array_init = rcutils.rcutils_uint8_array_init
-        self.array_init.argtypes = [ctypes.POINTER(_SerializedMessage), ctypes.c_size_t,
-                                    ctypes.POINTER(_Allocator)]
+        self.array_init.argtypes = [
+            ctypes.POINTER(_SerializedMessage),
+            ctypes.c_size_t,
+            ctypes.POINTER(_Allocator),
+        ]
         self.array_init.restype = ctypes.c_int
         self.array_fini = rcutils.rcutils_uint8_array_fini
         self.array_fini.argtypes = [ctypes.POINTER(_SerializedMessage)]
@@ -140,8 +158,10 @@ def _no_argument(method: Callable[[], None]) -> Callable[[], None]:
     """`method` as a timer callback whose signature is known up front: the EventsExecutor asks
     inspect.signature of a timer's callback at every call (whether it takes a TimerInfo), ~20 us
     for a bound method, ~2 us with `__signature__` set."""
+
     def callback():
         method()
+
     callback.__signature__ = inspect.Signature()
     return callback
 
@@ -164,17 +184,25 @@ class IdentifiedSubscription:
     """A subscription to `topic` that calls `on_own(bytes)` for messages of the expected nodes'
     publishers and `on_foreign(source)` for the others (module docstring)."""
 
-    def __init__(self, node, topic_name: str, msg_type, qos: QoSProfile,
-                 on_own: Callable[[bytes], None], on_foreign: Callable[[str], None],
-                 senders: Iterable[str], wake: bool = True):
+    def __init__(
+        self,
+        node,
+        topic_name: str,
+        msg_type,
+        qos: QoSProfile,
+        on_own: Callable[[bytes], None],
+        on_foreign: Callable[[str], None],
+        senders: Iterable[str],
+        wake: bool = True,
+    ):
         self.node = node
         self.topic_name = topic_name
         self.senders = tuple(senders)
         self._own_names = {full_name(n, node.get_namespace()): n for n in self.senders}
         self._on_own = on_own
         self._on_foreign = on_foreign
-        self.own: dict[bytes, str] = {}          # GID -> node name (the graph's)
-        self.foreign: dict[bytes, str] = {}      # GID -> source text
+        self.own: dict[bytes, str] = {}  # GID -> node name (the graph's)
+        self.foreign: dict[bytes, str] = {}  # GID -> source text
         self._held: deque[tuple[bytes, bytes, float]] = deque()
         self._rcl = _rcl()
         self._message = _SerializedMessage()
@@ -184,15 +212,17 @@ class IdentifiedSubscription:
         self._info = _MessageInfo()
         # Built once: the take's arguments and the GID's address (the hot path's allocations).
         self._refs = (ctypes.byref(self._message), ctypes.byref(self._info))
-        self._gid_address = ctypes.addressof(self._info) + _MessageInfo.publisher_gid.offset + \
-            _Gid.data.offset
+        self._gid_address = (
+            ctypes.addressof(self._info) + _MessageInfo.publisher_gid.offset + _Gid.data.offset
+        )
         # The rcl subscription, kept out of the node's list so no executor takes from it.
         self._sub = node.create_subscription(msg_type, topic_name, lambda _: None, qos, raw=True)
         node._subscriptions.remove(self._sub)
         self._pointer = self._sub.handle.pointer
         steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self._retry = node.create_timer(RETRY_PERIOD_S, _no_argument(self._retry_held),
-                                        clock=steady)
+        self._retry = node.create_timer(
+            RETRY_PERIOD_S, _no_argument(self._retry_held), clock=steady
+        )
         self._retry.cancel()
         self._destroyed = False
         self._waker = _Waker(self) if wake else None
@@ -244,8 +274,11 @@ class IdentifiedSubscription:
         if ret != RCL_RET_OK:
             raise RuntimeError(f"rcl_take_serialized_message on {self.topic_name} failed ({ret})")
         message = self._message
-        return (self._info.source_timestamp, ctypes.string_at(self._gid_address, GID_SIZE),
-                ctypes.string_at(message.buffer, message.buffer_length))
+        return (
+            self._info.source_timestamp,
+            ctypes.string_at(self._gid_address, GID_SIZE),
+            ctypes.string_at(message.buffer, message.buffer_length),
+        )
 
     def _dispatch(self, gid: bytes, data: bytes) -> None:
         if gid in self.own:
@@ -256,7 +289,7 @@ class IdentifiedSubscription:
             self._on_foreign(source)
             return
         if self._held and any(g == gid for g, _, _ in self._held):
-            self._hold(gid, data)       # keep its order behind its earlier held messages
+            self._hold(gid, data)  # keep its order behind its earlier held messages
             return
         verdict = self._identify(gid)
         if verdict is True:
@@ -277,11 +310,18 @@ class IdentifiedSubscription:
         names: dict[bytes, str | None] = {}
         for info in self.node.get_publishers_info_by_topic(self.topic_name):
             gid = bytes(info.endpoint_gid)[:GID_SIZE]
-            name = (None if info.node_name in UNKNOWN_NAMES
-                    else full_name(info.node_name, info.node_namespace))
+            name = (
+                None
+                if info.node_name in UNKNOWN_NAMES
+                else full_name(info.node_name, info.node_namespace)
+            )
             names[gid] = name
-            if (name in self._own_names and gid not in self.own and gid not in self.foreign
-                    and self._own_names[name] not in self.own.values()):
+            if (
+                name in self._own_names
+                and gid not in self.own
+                and gid not in self.foreign
+                and self._own_names[name] not in self.own.values()
+            ):
                 self.own[gid] = self._own_names[name]
         return names
 
@@ -308,8 +348,9 @@ class IdentifiedSubscription:
     def _hold(self, gid: bytes, data: bytes) -> None:
         if len(self._held) >= HOLD_MAX_MESSAGES:
             old_gid, _, _ = self._held.popleft()
-            self._on_foreign(self.foreign.get(old_gid) or
-                             f"an unnamed publisher (GID {old_gid.hex()})")
+            self._on_foreign(
+                self.foreign.get(old_gid) or f"an unnamed publisher (GID {old_gid.hex()})"
+            )
         self._held.append((gid, data, time.monotonic()))
         if self._retry.is_canceled():
             self._retry.reset()
@@ -393,8 +434,10 @@ def take_in_arrival_order(subscriptions: Iterable[IdentifiedSubscription]) -> in
     Returns how many."""
     batch = []
     for rank, sub in enumerate(subscriptions):
-        batch.extend((stamp, rank, index, sub, gid, data)
-                     for index, (stamp, gid, data) in enumerate(sub.take_waiting()))
+        batch.extend(
+            (stamp, rank, index, sub, gid, data)
+            for index, (stamp, gid, data) in enumerate(sub.take_waiting())
+        )
     batch.sort(key=lambda entry: entry[:3])
     for _, _, _, sub, gid, data in batch:
         sub.dispatch(gid, data)
@@ -424,7 +467,8 @@ def _register(node, sub: IdentifiedSubscription) -> None:
             return original()
 
         node._sender_learner = node.create_timer(
-            LEARN_PERIOD_S, _no_argument(learn), clock=Clock(clock_type=ClockType.STEADY_TIME))
+            LEARN_PERIOD_S, _no_argument(learn), clock=Clock(clock_type=ClockType.STEADY_TIME)
+        )
         node.destroy_node = destroy_node
     subs.append(sub)
     sub._learn()
@@ -435,16 +479,27 @@ def _register(node, sub: IdentifiedSubscription) -> None:
 def reader_qos(topic, depth: int = READER_DEPTH) -> QoSProfile:
     """The QoS a reader of the contract Topic `topic` asks for: the topic's (history,
     reliability, durability: what matching needs) with a depth of at least `depth`."""
-    return QoSProfile(history=topic.qos.history, depth=max(topic.qos.depth, depth),
-                      reliability=topic.qos.reliability, durability=topic.qos.durability)
+    return QoSProfile(
+        history=topic.qos.history,
+        depth=max(topic.qos.depth, depth),
+        reliability=topic.qos.reliability,
+        durability=topic.qos.durability,
+    )
 
 
-def identified_subscription(node, topic, on_own: Callable[[bytes], None],
-                            on_foreign: Callable[[str], None], senders: Iterable[str],
-                            qos: QoSProfile | None = None, wake: bool = True) -> IdentifiedSubscription:
+def identified_subscription(
+    node,
+    topic,
+    on_own: Callable[[bytes], None],
+    on_foreign: Callable[[str], None],
+    senders: Iterable[str],
+    qos: QoSProfile | None = None,
+    wake: bool = True,
+) -> IdentifiedSubscription:
     """An IdentifiedSubscription to a contract Topic (its name, type and `reader_qos`, or `qos`);
     with `wake=False` the owner takes its messages (`take_all`)."""
     if qos is None:
         qos = reader_qos(topic)
-    return IdentifiedSubscription(node, topic.name, topic.msg_type, qos, on_own, on_foreign,
-                                  senders, wake)
+    return IdentifiedSubscription(
+        node, topic.name, topic.msg_type, qos, on_own, on_foreign, senders, wake
+    )

@@ -31,7 +31,7 @@ class StampClock:
     """Sets `node`'s ROS clock from sim stamps (module docstring)."""
 
     def __init__(self, node):
-        self._handle = node.get_clock().handle    # ROSClock.set_ros_time_override's own call
+        self._handle = node.get_clock().handle  # ROSClock.set_ros_time_override's own call
         self._last_ns = -1
         source = node._time_source
         if source._clock_sub is not None:
@@ -47,7 +47,9 @@ class StampClock:
         """Sim time is now `stamp_ns` (ns), unless an equal or later stamp was already set."""
         if stamp_ns > self._last_ns:
             self._last_ns = stamp_ns
-            self._handle.set_ros_time_override(_rclpy.rcl_time_point_t(stamp_ns, ClockType.ROS_TIME))
+            self._handle.set_ros_time_override(
+                _rclpy.rcl_time_point_t(stamp_ns, ClockType.ROS_TIME)
+            )
 
 
 __all__ = ["StampClock"]

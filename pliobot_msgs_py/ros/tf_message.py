@@ -25,10 +25,9 @@ from __future__ import annotations
 import functools
 import math
 import struct
-from typing import Iterable, Sequence
+from collections.abc import Iterable, Sequence
 
 import numpy as np
-
 from mcap_ros2._dynamic import serialize_dynamic
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -43,19 +42,30 @@ TF_MESSAGE_DEFINITION = "geometry_msgs/TransformStamped[] transforms\n"
 """tf2_msgs/msg/TFMessage.msg (ROS 2 Jazzy's geometry2), its one field."""
 
 _TRANSFORM_STAMPED = "geometry_msgs/msg/TransformStamped"
-TF_MESSAGE_SCHEMA = (TF_MESSAGE_DEFINITION + f"{SEPARATOR}\nMSG: {_TRANSFORM_STAMPED}\n"
-                     + ros2msg_schema(_TRANSFORM_STAMPED))
+TF_MESSAGE_SCHEMA = (
+    TF_MESSAGE_DEFINITION
+    + f"{SEPARATOR}\nMSG: {_TRANSFORM_STAMPED}\n"
+    + ros2msg_schema(_TRANSFORM_STAMPED)
+)
 """The complete `ros2msg` definition of TFMessage: the channel's schema."""
 
-TF_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
-                    durability=DurabilityPolicy.VOLATILE)
+TF_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=100,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
 """tf2_ros' DynamicBroadcasterQoS."""
-TF_STATIC_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
+TF_STATIC_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
 """tf2_ros' StaticBroadcasterQoS: a late subscriber still gets the fixed frames."""
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _encoder():
     return serialize_dynamic(TF_MESSAGE_TYPE, TF_MESSAGE_SCHEMA)[TF_MESSAGE_TYPE]
 
@@ -75,14 +85,18 @@ def _refusal(parent, child, translation, rotation) -> str | None:
     1e-6, which a viewer would draw as nonsense), naming it; None if it is sound."""
     numbers = (*translation, *rotation)
     if len(translation) != 3 or len(rotation) != 4 or not all(map(math.isfinite, numbers)):
-        return (f"transform {parent} -> {child}: translation {tuple(translation)} and rotation "
-                f"{tuple(rotation)} must be 3 and 4 finite numbers")
+        return (
+            f"transform {parent} -> {child}: translation {tuple(translation)} and rotation "
+            f"{tuple(rotation)} must be 3 and 4 finite numbers"
+        )
     x, y, z, w = rotation
     norm2 = x * x + y * y + z * z + w * w
     low, high = UNIT_NORM2_RANGE
     if not low <= norm2 <= high:
-        return (f"transform {parent} -> {child}: rotation {tuple(rotation)} is not a unit "
-                f"quaternion (norm {math.sqrt(norm2)!r})")
+        return (
+            f"transform {parent} -> {child}: rotation {tuple(rotation)} is not a unit "
+            f"quaternion (norm {math.sqrt(norm2)!r})"
+        )
     return None
 
 
@@ -102,11 +116,16 @@ def tf_message(transforms: Iterable, stamp_ns: int) -> dict:
     out = []
     for t in transforms:
         parent, child, v = _checked(t)
-        out.append({
-            "header": {"stamp": time, "frame_id": parent},
-            "child_frame_id": child,
-            "transform": {"translation": dict(zip("xyz", v[:3])), "rotation": dict(zip("xyzw", v[3:]))},
-        })
+        out.append(
+            {
+                "header": {"stamp": time, "frame_id": parent},
+                "child_frame_id": child,
+                "transform": {
+                    "translation": dict(zip("xyz", v[:3])),
+                    "rotation": dict(zip("xyzw", v[3:])),
+                },
+            }
+        )
     return {"transforms": out}
 
 
@@ -133,7 +152,7 @@ def _layout(names: tuple[tuple[str, str], ...]) -> tuple[struct.Struct, tuple, t
     formats, constants, offsets, offset = ["<4sI"], [], [], 8
     for parent, child in names:
         pad = -(offset - 4) % 4
-        formats.append(f"{pad}xiI")                 # header.stamp: sec, nanosec
+        formats.append(f"{pad}xiI")  # header.stamp: sec, nanosec
         stamp_at = offset + pad
         offset += pad + 8
         parent_format, parent_items, offset = _string_parts(parent, offset)
@@ -159,8 +178,14 @@ def _many_layout(names: tuple[tuple[str, str], ...]) -> tuple[np.ndarray, np.dty
         fields[f"sec{k}"] = ("<i4", stamp_at)
         fields[f"nanosec{k}"] = ("<u4", stamp_at + 4)
         fields[f"values{k}"] = (("<f8", (7,)), values_at)
-    dtype = np.dtype({"names": list(fields), "formats": [f for f, _ in fields.values()],
-                      "offsets": [o for _, o in fields.values()], "itemsize": layout.size})
+    dtype = np.dtype(
+        {
+            "names": list(fields),
+            "formats": [f for f, _ in fields.values()],
+            "offsets": [o for _, o in fields.values()],
+            "itemsize": layout.size,
+        }
+    )
     return np.frombuffer(layout.pack(*zeros), dtype=np.uint8), dtype
 
 
@@ -194,10 +219,11 @@ def tf_messages_cdr(names: Sequence[tuple[str, str]], values, stamps_ns) -> list
     v = np.asarray(values, dtype=float)
     stamps = np.asarray(stamps_ns, dtype=np.int64).reshape(-1)
     if v.ndim != 3 or v.shape[1:] != (len(names), 7) or len(v) != len(stamps):
-        raise ValueError(f"values must have shape (N, {len(names)}, 7) for {len(stamps)} stamps; "
-                         f"got {v.shape}")
+        raise ValueError(
+            f"values must have shape (N, {len(names)}, 7) for {len(stamps)} stamps; got {v.shape}"
+        )
     x, y, z, w = v[..., 3], v[..., 4], v[..., 5], v[..., 6]
-    norm2 = x * x + y * y + z * z + w * w             # as _refusal sums them
+    norm2 = x * x + y * y + z * z + w * w  # as _refusal sums them
     low, high = UNIT_NORM2_RANGE
     bad = ~(np.isfinite(v).all(axis=-1) & (norm2 >= low) & (norm2 <= high))
     if bad.any():
@@ -205,9 +231,11 @@ def tf_messages_cdr(names: Sequence[tuple[str, str]], values, stamps_ns) -> list
         numbers = v[tick, k].tolist()
         raise ValueError(_refusal(*names[k], numbers[:3], numbers[3:]))
     sec, nanosec = np.divmod(stamps, 1_000_000_000)
-    if len(sec) and not (-2**31 <= sec.min() and sec.max() < 2**31):
-        raise ValueError(f"stamps_ns must be within builtin_interfaces/Time's int32 seconds; got "
-                         f"{int(stamps.min())} to {int(stamps.max())} ns")
+    if len(sec) and not (-(2**31) <= sec.min() and sec.max() < 2**31):
+        raise ValueError(
+            f"stamps_ns must be within builtin_interfaces/Time's int32 seconds; got "
+            f"{int(stamps.min())} to {int(stamps.max())} ns"
+        )
     template, dtype = _many_layout(names)
     buffer = np.tile(template, (len(stamps), 1))
     records = buffer.view(dtype).reshape(-1)
@@ -217,4 +245,4 @@ def tf_messages_cdr(names: Sequence[tuple[str, str]], values, stamps_ns) -> list
         records[f"values{k}"] = v[:, k]
     size = template.size
     data = buffer.tobytes()
-    return [data[i:i + size] for i in range(0, len(data), size)]
+    return [data[i : i + size] for i in range(0, len(data), size)]

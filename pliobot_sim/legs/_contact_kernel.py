@@ -32,25 +32,47 @@ from numba import njit
 
 from pliobot_sim._bullet_rotation import rotation
 from pliobot_sim.model._contact_kernels import (
-    GROUND_SIZE, P_CM, P_CS, P_DD, P_EX, P_KF, P_KS, P_MU_K, P_MU_S, P_VS, P_VT, add_wrench, frame_plate_wrench,
-    ground_law, normal_force, py_hypot, rotate, sliding_friction_coefficient,
+    GROUND_SIZE,
+    P_CM,
+    P_CS,
+    P_DD,
+    P_EX,
+    P_KF,
+    P_KS,
+    P_MU_K,
+    P_MU_S,
+    P_VS,
+    P_VT,
+    add_wrench,
+    frame_plate_wrench,
+    ground_law,
+    normal_force,
+    py_hypot,
+    rotate,
+    sliding_friction_coefficient,
 )
 
 # prm indices: the ground's (P_KF .. P_CS, GROUND_SIZE) are the model's (model._contact_kernels)
 P_KX = GROUND_SIZE  # leg fore-aft stiffness per corner, k_x / 4 (N/m)
-P_CX = P_KX + 1     # leg fore-aft damping per corner, c_x / 4 (N s/m)
-P_KZ = P_KX + 2     # leg vertical stiffness per foot (N/m)
-P_CZ = P_KX + 3     # leg vertical damping per foot (N s/m)
+P_CX = P_KX + 1  # leg fore-aft damping per corner, c_x / 4 (N s/m)
+P_KZ = P_KX + 2  # leg vertical stiffness per foot (N/m)
+P_CZ = P_KX + 3  # leg vertical damping per foot (N s/m)
 P_REACH = P_KX + 4  # the sole's half-diagonal (m)
-P_MASS = P_KX + 5   # total mass (kg), bounds the frame corners' damping
-P_SX = P_KX + 6     # 4 corner x offsets in the sole (m), P_SX .. P_SX + 3
-P_SY = P_SX + 4     # 4 corner y offsets
+P_MASS = P_KX + 5  # total mass (kg), bounds the frame corners' damping
+P_SX = P_KX + 6  # 4 corner x offsets in the sole (m), P_SX .. P_SX + 3
+P_SY = P_SX + 4  # 4 corner y offsets
 P_SIZE = P_SY + 4
 
 _NEWTON_MAX = 60
 
-SCRATCH_FIELDS = [("arms", np.float64, (4, 3)), ("d0", np.float64, (4,)), ("vels", np.float64, (4, 5)),
-                  ("rates", np.float64, (4,)), ("live", np.uint8, (4,)), ("fs", np.float64, (4,))]
+SCRATCH_FIELDS = [
+    ("arms", np.float64, (4, 3)),
+    ("d0", np.float64, (4,)),
+    ("vels", np.float64, (4, 5)),
+    ("rates", np.float64, (4,)),
+    ("live", np.uint8, (4,)),
+    ("fs", np.float64, (4,)),
+]
 """A sole's scratch in `substep_compliant` (its four corners' arms, depths, velocities, rates,
 whether each is in the ground, and forces), fields of the leg model's record, so that a sub-step
 allocates nothing."""
@@ -78,8 +100,31 @@ def leg_reaction(rot, leg_wrench):
 
 
 @njit(cache=True)
-def substep_compliant(pos, lin, ang, orn, tau, dt, prm, feet_tick, leg_wrench, box, corner, flags, foot_e,
-                      corner_fn, corner_ft, foot_wrench, pen, arms, d0, vels, rates, live, fs):
+def substep_compliant(
+    pos,
+    lin,
+    ang,
+    orn,
+    tau,
+    dt,
+    prm,
+    feet_tick,
+    leg_wrench,
+    box,
+    corner,
+    flags,
+    foot_e,
+    corner_fn,
+    corner_ft,
+    foot_wrench,
+    pen,
+    arms,
+    d0,
+    vels,
+    rates,
+    live,
+    fs,
+):
     """One sub-step's contact wrench of the compliant legs (legs.compliant; docs/model.md): Eq. 31
     per corner, the sole's force balance by bracketed Newton, the stick anchor / mu(|v|) tangential
     law in series with the leg, the frame plate's corners.
@@ -104,7 +149,14 @@ def substep_compliant(pos, lin, ang, orn, tau, dt, prm, feet_tick, leg_wrench, b
     wx, wy, wz = ang
     w = leg_reaction(rot, leg_wrench)
     reach = prm[P_REACH]
-    ks, cs, mu_s, mu_k, vs, vt = prm[P_KS], prm[P_CS], prm[P_MU_S], prm[P_MU_K], prm[P_VS], prm[P_VT]
+    ks, cs, mu_s, mu_k, vs, vt = (
+        prm[P_KS],
+        prm[P_CS],
+        prm[P_MU_S],
+        prm[P_MU_K],
+        prm[P_VS],
+        prm[P_VT],
+    )
     kx = prm[P_KX]
     inv_dt = 1.0 / dt
     cdt = cs * inv_dt
@@ -133,7 +185,9 @@ def substep_compliant(pos, lin, ang, orn, tau, dt, prm, feet_tick, leg_wrench, b
         hi = -math.inf
         for j in range(4):
             sx = prm[P_SX + j]
-            arms[j, 0], arms[j, 1], arms[j, 2] = rotate(rot, bx + sx * cph, by + prm[P_SY + j], bz + sx * sph)
+            arms[j, 0], arms[j, 1], arms[j, 2] = rotate(
+                rot, bx + sx * cph, by + prm[P_SY + j], bz + sx * sph
+            )
             d0[j] = -(pz + arms[j, 2])
             if d0[j] > hi:
                 hi = d0[j]
@@ -200,7 +254,7 @@ def substep_compliant(pos, lin, ang, orn, tau, dt, prm, feet_tick, leg_wrench, b
         for j in range(4):
             corner_fn[k4 + j] = fs[j]
         foot_e[i] = e
-        s = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)      # the sole's force and moment about the centre of mass
+        s = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)  # the sole's force and moment about the centre of mass
         for j in range(4):
             kj = k4 + j
             fn = corner_fn[kj]
@@ -213,7 +267,7 @@ def substep_compliant(pos, lin, ang, orn, tau, dt, prm, feet_tick, leg_wrench, b
                 corner_ft[kj, 1] = 0.0
                 continue
             ax, ay, az = arms[j, 0], arms[j, 1], arms[j, 2]
-            cx, cy = px + ax, py + ay              # the nominal corner (rigid-leg sole), world
+            cx, cy = px + ax, py + ay  # the nominal corner (rigid-leg sole), world
             ux, uy, uz = vels[j, 2], vels[j, 3], vels[j, 4]
             if not flags[kj, 0]:  # touch-down: sole at the nominal corner, stuck there
                 corner[kj, 0] = cx
@@ -240,8 +294,13 @@ def substep_compliant(pos, lin, ang, orn, tau, dt, prm, feet_tick, leg_wrench, b
                 speed = corner[kj, 6]
                 if not flags[kj, 1]:
                     f0 = mu_k * fn / mag
-                    speed = py_hypot(cx + (f0 * tx + cxdt * dl0) * inv_kxc - s0x,
-                                     cy + (f0 * ty + cxdt * dl1) * inv_kxc - s0y) * inv_dt
+                    speed = (
+                        py_hypot(
+                            cx + (f0 * tx + cxdt * dl0) * inv_kxc - s0x,
+                            cy + (f0 * ty + cxdt * dl1) * inv_kxc - s0y,
+                        )
+                        * inv_dt
+                    )
                 scale = sliding_friction_coefficient(speed, vs, vt, mu_s, mu_k) * fn / mag
                 tx, ty = scale * tx, scale * ty
                 qx, qy = (tx + cxdt * dl0) * inv_kxc, (ty + cxdt * dl1) * inv_kxc
@@ -280,8 +339,30 @@ def substep_record(pos, lin, ang, orn, tau, dt, motion, legs):
     Returns the wrench on the base, ((fx, fy, fz), (mx, my, mz))."""
     m, w = motion[0], legs[0]
     force, torque, pen, newton, work = substep_compliant(
-        pos, lin, ang, orn, tau, dt, w.prm, m.feet_tick, m.leg_wrench, w.box, w.corner, w.flags, w.sole_rise,
-        w.corner_fn, w.corner_ft, w.foot_wrench, w.pen, w.arms, w.d0, w.vels, w.rates, w.live, w.fs)
+        pos,
+        lin,
+        ang,
+        orn,
+        tau,
+        dt,
+        w.prm,
+        m.feet_tick,
+        m.leg_wrench,
+        w.box,
+        w.corner,
+        w.flags,
+        w.sole_rise,
+        w.corner_fn,
+        w.corner_ft,
+        w.foot_wrench,
+        w.pen,
+        w.arms,
+        w.d0,
+        w.vels,
+        w.rates,
+        w.live,
+        w.fs,
+    )
     w.pen = pen
     if newton > w.newton:
         w.newton = newton

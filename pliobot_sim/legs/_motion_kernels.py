@@ -26,11 +26,13 @@ from numba import njit
 from pliobot_sim._bullet_rotation import rotation
 from pliobot_sim.model import _leg_kernels as lk
 
-_D = 4            # LEG_POINTS.index("D")
+_D = 4  # LEG_POINTS.index("D")
 
 
 @njit(cache=True)
-def prescribe_legs(pose, p_end, kin, mounts, point_mass, ts, xh, acc, pts, jac, d1, lower, leg_wrench, feet_tick):
+def prescribe_legs(
+    pose, p_end, kin, mounts, point_mass, ts, xh, acc, pts, jac, d1, lower, leg_wrench, feet_tick
+):
     """The legs' closed-chain poses at the tick's end (`pose`, from model._leg_kernels.leg_pose)
     and their reaction on the body, -sum m_k a_k and -sum X_k x m_k a_k of the lumped points
     (second differences over the tick).
@@ -67,7 +69,7 @@ def prescribe_legs(pose, p_end, kin, mounts, point_mass, ts, xh, acc, pts, jac, 
         # d theta_i / d P_i (LegKinematics.crank_angle_derivatives, implicit differentiation)
         for i in range(2):
             ca, sa = (cf, sf) if i == 0 else (ch, sh)
-            tip = 5 + 2 * i                                         # E or G
+            tip = 5 + 2 * i  # E or G
             rx = lm * ca - pl[tip, 0]
             ry = lm * sa - pl[tip, 1]
             ux, uy = kin[lk.U1X + 2 * i], kin[lk.U1Y + 2 * i]
@@ -76,12 +78,12 @@ def prescribe_legs(pose, p_end, kin, mounts, point_mass, ts, xh, acc, pts, jac, 
             d1[leg, i] = -phi_p / phi_t
         j1, j2 = d1[leg, 0], d1[leg, 1]
         jl = jac[leg]
-        jl[0, 0], jl[0, 1] = -a1y * j1, a1x * j1                   # A1 / P1
-        jl[1, 0], jl[1, 1] = -l4 * s2 * j2, l4 * c2 * j2           # A2 / P2
-        jl[2, 0], jl[2, 1] = -l4 * s2 * j2, l4 * c2 * j2           # P / P2 (|A1P| = l4)
-        jl[3, 0], jl[3, 1] = -lleg * s2 * j2, lleg * c2 * j2       # D / P2
-        jl[4, 0], jl[4, 1] = -lm * sf * j1, lm * cf * j1           # F / P1
-        jl[5, 0], jl[5, 1] = -lm * sh * j2, lm * ch * j2           # H / P2
+        jl[0, 0], jl[0, 1] = -a1y * j1, a1x * j1  # A1 / P1
+        jl[1, 0], jl[1, 1] = -l4 * s2 * j2, l4 * c2 * j2  # A2 / P2
+        jl[2, 0], jl[2, 1] = -l4 * s2 * j2, l4 * c2 * j2  # P / P2 (|A1P| = l4)
+        jl[3, 0], jl[3, 1] = -lleg * s2 * j2, lleg * c2 * j2  # D / P2
+        jl[4, 0], jl[4, 1] = -lm * sf * j1, lm * cf * j1  # F / P1
+        jl[5, 0], jl[5, 1] = -lm * sh * j2, lm * ch * j2  # H / P2
     tss = ts * ts
     for o in range(108):
         acc[o] = (xn[o] - 2.0 * xh[1, o] + xh[0, o]) / tss
@@ -121,16 +123,49 @@ def advance_sole_angles(phi1, theta2_0, ts, feet_tick):
 
 
 @njit(cache=True)
-def advance(p_end, kin, mounts, point_mass, ts, xh, acc, pts, jac, d1, lower, leg_wrench, feet_tick, pose,
-            phi1):
+def advance(
+    p_end,
+    kin,
+    mounts,
+    point_mass,
+    ts,
+    xh,
+    acc,
+    pts,
+    jac,
+    d1,
+    lower,
+    leg_wrench,
+    feet_tick,
+    pose,
+    phi1,
+):
     """One tick to the displacements `p_end`: each leg's `leg_pose` into `pose`, `prescribe_legs`,
     phi1 = atan2(D - A1), `advance_sole_angles` (arrays as there; phi1 (4,) is scratch). Returns
     False, changing nothing but `pose`, if an actuator's displacement is out of the linkage's
     reach (the caller names it)."""
     for leg in range(4):
-        if lk.leg_pose(p_end[2 * leg], p_end[2 * leg + 1], kin, 0, pose, lk.POSE_SIZE * leg) != lk.OK:
+        if (
+            lk.leg_pose(p_end[2 * leg], p_end[2 * leg + 1], kin, 0, pose, lk.POSE_SIZE * leg)
+            != lk.OK
+        ):
             return False
-    prescribe_legs(pose, p_end, kin, mounts, point_mass, ts, xh, acc, pts, jac, d1, lower, leg_wrench, feet_tick)
+    prescribe_legs(
+        pose,
+        p_end,
+        kin,
+        mounts,
+        point_mass,
+        ts,
+        xh,
+        acc,
+        pts,
+        jac,
+        d1,
+        lower,
+        leg_wrench,
+        feet_tick,
+    )
     for leg in range(4):
         phi1[leg] = math.atan2(lower[1, leg], lower[0, leg])
     advance_sole_angles(phi1, kin[lk.THETA2_0], ts, feet_tick)
@@ -138,8 +173,23 @@ def advance(p_end, kin, mounts, point_mass, ts, xh, acc, pts, jac, d1, lower, le
 
 
 @njit(cache=True)
-def actuator_forces(orn, g, foot_wrench, acc, point_mass, neutral_angles, s_idx, s_val, s_cnt, p_cmd,
-                    pts, jac, d1, kin, out):
+def actuator_forces(
+    orn,
+    g,
+    foot_wrench,
+    acc,
+    point_mass,
+    neutral_angles,
+    s_idx,
+    s_val,
+    s_cnt,
+    p_cmd,
+    pts,
+    jac,
+    d1,
+    kin,
+    out,
+):
     """The actuator forces along the prescribed motion by virtual work (cf. Eq. 19),
 
         tau = sum_k m_k J_k^T (a_k - g) + K(p) - J_D^T F_D - (d phi / dp) M_D
@@ -159,9 +209,15 @@ def actuator_forces(orn, g, foot_wrench, acc, point_mass, neutral_angles, s_idx,
     """
     pi, two_pi = math.pi, 2.0 * math.pi
     rot = rotation(orn)
-    gx, gz = rot[6] * -g, rot[8] * -g                                          # R^T (0, 0, -g), x and z
-    n01, n02, nef, ngh, nlo, ncp = (neutral_angles[0], neutral_angles[1], neutral_angles[2],
-                                    neutral_angles[3], neutral_angles[4], neutral_angles[5])
+    gx, gz = rot[6] * -g, rot[8] * -g  # R^T (0, 0, -g), x and z
+    n01, n02, nef, ngh, nlo, ncp = (
+        neutral_angles[0],
+        neutral_angles[1],
+        neutral_angles[2],
+        neutral_angles[3],
+        neutral_angles[4],
+        neutral_angles[5],
+    )
     u0x, u0y, u1x, u1y = kin[lk.U1X], kin[lk.U1Y], kin[lk.U2X], kin[lk.U2Y]
     pm = point_mass
     q = np.empty(8)
@@ -194,7 +250,7 @@ def actuator_forces(orn, g, foot_wrench, acc, point_mass, neutral_angles, s_idx,
         d_cp2 = (vx * (jp2y - ja2y) - vy * (jp2x - ja2x)) / n2
         q[0], q[1], q[2], q[3] = p_cmd[2 * leg], ef, p_cmd[2 * leg + 1], gh
         q[4], q[5], q[6], q[7] = c1, lo - c1, c2, cp - c2
-        for r in range(8):                                                   # B^T K B q
+        for r in range(8):  # B^T K B q
             acc_r = 0.0
             for n in range(s_cnt[r]):
                 acc_r += s_val[r, n] * q[s_idx[r, n]]
@@ -205,20 +261,28 @@ def actuator_forces(orn, g, foot_wrench, acc, point_mass, neutral_angles, s_idx,
         for k in range(9):
             rel[k, 0] = acc[12 * k + o] - gx
             rel[k, 1] = acc[12 * k + o + 2] - gz
-        inertial1 = (pm[1] * (ja1x * rel[1, 0] + ja1y * rel[1, 1])
-                     + pm[3] * (ja1x * rel[3, 0] + ja1y * rel[3, 1])
-                     + pm[4] * (ja1x * rel[4, 0] + ja1y * rel[4, 1])
-                     + pm[5] * (u0x * rel[5, 0] + u0y * rel[5, 1])
-                     + pm[6] * (jfx * rel[6, 0] + jfy * rel[6, 1]))
-        inertial2 = (pm[2] * (ja2x * rel[2, 0] + ja2y * rel[2, 1])
-                     + pm[3] * (jp2x * rel[3, 0] + jp2y * rel[3, 1])
-                     + pm[4] * (jd2x * rel[4, 0] + jd2y * rel[4, 1])
-                     + pm[7] * (u1x * rel[7, 0] + u1y * rel[7, 1])
-                     + pm[8] * (jhx * rel[8, 0] + jhy * rel[8, 1]))
+        inertial1 = (
+            pm[1] * (ja1x * rel[1, 0] + ja1y * rel[1, 1])
+            + pm[3] * (ja1x * rel[3, 0] + ja1y * rel[3, 1])
+            + pm[4] * (ja1x * rel[4, 0] + ja1y * rel[4, 1])
+            + pm[5] * (u0x * rel[5, 0] + u0y * rel[5, 1])
+            + pm[6] * (jfx * rel[6, 0] + jfy * rel[6, 1])
+        )
+        inertial2 = (
+            pm[2] * (ja2x * rel[2, 0] + ja2y * rel[2, 1])
+            + pm[3] * (jp2x * rel[3, 0] + jp2y * rel[3, 1])
+            + pm[4] * (jd2x * rel[4, 0] + jd2y * rel[4, 1])
+            + pm[7] * (u1x * rel[7, 0] + u1y * rel[7, 1])
+            + pm[8] * (jhx * rel[8, 0] + jhy * rel[8, 1])
+        )
         f0, f1, f2 = foot_wrench[leg, 0], foot_wrench[leg, 1], foot_wrench[leg, 2]
-        fbx = f0 * rot[0] + f1 * rot[3] + f2 * rot[6]                              # R^T F_D
+        fbx = f0 * rot[0] + f1 * rot[3] + f2 * rot[6]  # R^T F_D
         fbz = f0 * rot[2] + f1 * rot[5] + f2 * rot[8]
-        m_hinge = -(foot_wrench[leg, 3] * rot[1] + foot_wrench[leg, 4] * rot[4] + foot_wrench[leg, 5] * rot[7])
+        m_hinge = -(
+            foot_wrench[leg, 3] * rot[1]
+            + foot_wrench[leg, 4] * rot[4]
+            + foot_wrench[leg, 5] * rot[7]
+        )
         out[2 * leg] = inertial1 + spring1 - (ja1x * fbx + ja1y * fbz)
         out[2 * leg + 1] = inertial2 + spring2 - (jd2x * fbx + jd2y * fbz) - j2 * m_hinge
 
@@ -228,13 +292,43 @@ def advance_record(p_end, ts, motion):
     """`advance` over the fields of legs.motion.LegMotion's record `motion` (its one argument in
     place of fifteen: pliobot_msgs_py.compiled)."""
     m = motion[0]
-    return advance(p_end, m.kin, m.mounts, m.point_mass, ts, m.xh, m.acc, m.pts, m.jac, m.d1, m.lower,
-                   m.leg_wrench, m.feet_tick, m.pose, m.phi1)
+    return advance(
+        p_end,
+        m.kin,
+        m.mounts,
+        m.point_mass,
+        ts,
+        m.xh,
+        m.acc,
+        m.pts,
+        m.jac,
+        m.d1,
+        m.lower,
+        m.leg_wrench,
+        m.feet_tick,
+        m.pose,
+        m.phi1,
+    )
 
 
 @njit(cache=True)
 def actuator_forces_record(orn, g, foot_wrench, p_cmd, motion):
     """`actuator_forces` over the fields of the record `motion`, into its `force`."""
     m = motion[0]
-    actuator_forces(orn, g, foot_wrench, m.acc, m.point_mass, m.neutral_angles, m.s_idx, m.s_val, m.s_cnt, p_cmd,
-                    m.pts, m.jac, m.d1, m.kin, m.force)
+    actuator_forces(
+        orn,
+        g,
+        foot_wrench,
+        m.acc,
+        m.point_mass,
+        m.neutral_angles,
+        m.s_idx,
+        m.s_val,
+        m.s_cnt,
+        p_cmd,
+        m.pts,
+        m.jac,
+        m.d1,
+        m.kin,
+        m.force,
+    )

@@ -31,17 +31,32 @@ import numpy as np
 from numba import njit
 
 from pliobot_sim._bullet_rotation import rotation
-
 from pliobot_sim.legs._contact_kernel import leg_reaction, sole_off_ground
+
 # prm[0:GROUND_SIZE]: the ground's constants, as in the compliant kernel (P_KF .. P_CS)
 from pliobot_sim.model._contact_kernels import (
-    GROUND_SIZE, P_CM, P_CS, P_DD, P_EX, P_KF, P_KS, P_MU_K, P_MU_S, P_VS, P_VT, add_wrench, frame_plate_wrench,
-    ground_law, normal_force, rotate, sliding_friction_coefficient,
+    GROUND_SIZE,
+    P_CM,
+    P_CS,
+    P_DD,
+    P_EX,
+    P_KF,
+    P_KS,
+    P_MU_K,
+    P_MU_S,
+    P_VS,
+    P_VT,
+    add_wrench,
+    frame_plate_wrench,
+    ground_law,
+    normal_force,
+    rotate,
+    sliding_friction_coefficient,
 )
 
 R_MASS = GROUND_SIZE  # total mass (kg)
-R_G = R_MASS + 1      # gravity (m/s^2)
-R_ISM = R_G + 1       # 1 / sqrt(m), then 1 / sqrt(I_x), 1 / sqrt(I_y), 1 / sqrt(I_z): R_ISM .. R_ISM + 3
+R_G = R_MASS + 1  # gravity (m/s^2)
+R_ISM = R_G + 1  # 1 / sqrt(m), then 1 / sqrt(I_x), 1 / sqrt(I_y), 1 / sqrt(I_z): R_ISM .. R_ISM + 3
 R_SIZE = R_ISM + 4
 
 
@@ -53,7 +68,7 @@ def implicit_normal_velocity(arm, rot, vz, spring, c, dt, prm, out):
     u = np.empty((16, 4))
     i0, i1, i2, i3 = prm[R_ISM], prm[R_ISM + 1], prm[R_ISM + 2], prm[R_ISM + 3]
     for k in range(16):
-        ax, ay = arm[k, 0], arm[k, 1]            # r x z = (ay, -ax, 0), times R (row vector)
+        ax, ay = arm[k, 0], arm[k, 1]  # r x z = (ay, -ax, 0), times R (row vector)
         u[k, 0] = i0
         u[k, 1] = (ay * rot[0] - ax * rot[3]) * i1
         u[k, 2] = (ay * rot[1] - ax * rot[4]) * i2
@@ -65,8 +80,10 @@ def implicit_normal_velocity(arm, rot, vz, spring, c, dt, prm, out):
     b = np.empty(16)
     g = prm[R_G]
     for k in range(16):
-        b[k] = vz[k] + dt * ((u[k, 0] * uts[0] + u[k, 1] * uts[1] + u[k, 2] * uts[2] + u[k, 3] * uts[3]) - g)
-    a = np.zeros((4, 5))                         # [I + dt U^T C U | U^T C b]
+        b[k] = vz[k] + dt * (
+            (u[k, 0] * uts[0] + u[k, 1] * uts[1] + u[k, 2] * uts[2] + u[k, 3] * uts[3]) - g
+        )
+    a = np.zeros((4, 5))  # [I + dt U^T C U | U^T C b]
     for k in range(16):
         ck = c[k]
         if ck == 0.0:
@@ -80,7 +97,7 @@ def implicit_normal_velocity(arm, rot, vz, spring, c, dt, prm, out):
         for j in range(4):
             a[i, j] *= dt
         a[i, i] += 1.0
-    for col in range(4):                         # Gaussian elimination, partial pivoting
+    for col in range(4):  # Gaussian elimination, partial pivoting
         p = col
         for r in range(col + 1, 4):
             if abs(a[r, col]) > abs(a[p, col]):
@@ -103,8 +120,26 @@ def implicit_normal_velocity(arm, rot, vz, spring, c, dt, prm, out):
 
 
 @njit(cache=True)
-def substep_rigid(pos, lin, ang, orn, tau, dt, prm, sx, sy, feet_tick, leg_wrench, box, anchor, flags,
-                  corner_fn, corner_ft, foot_wrench, pen):
+def substep_rigid(
+    pos,
+    lin,
+    ang,
+    orn,
+    tau,
+    dt,
+    prm,
+    sx,
+    sy,
+    feet_tick,
+    leg_wrench,
+    box,
+    anchor,
+    flags,
+    corner_fn,
+    corner_ft,
+    foot_wrench,
+    pen,
+):
     """One sub-step's wrench on the body of the rigid legs: ((fx, fy, fz), (mx, my, mz), pen, 0,
     work), the force at the base's centre of mass and the moment about it (world), the deepest
     sole corner so far this tick (`pen` in), no Newton iterations (the soles do not deflect), and
@@ -116,11 +151,18 @@ def substep_rigid(pos, lin, ang, orn, tau, dt, prm, sx, sy, feet_tick, leg_wrenc
     vx, vy, vz = lin
     wx, wy, wz = ang
     kf, ex, dd, cm = prm[P_KF], prm[P_EX], prm[P_DD], prm[P_CM]
-    mu_s, mu_k, vs, vt, ks, cs = prm[P_MU_S], prm[P_MU_K], prm[P_VS], prm[P_VT], prm[P_KS], prm[P_CS]
+    mu_s, mu_k, vs, vt, ks, cs = (
+        prm[P_MU_S],
+        prm[P_MU_K],
+        prm[P_VS],
+        prm[P_VT],
+        prm[P_KS],
+        prm[P_CS],
+    )
     arm = np.empty((16, 3))
-    rel = np.empty((16, 3))                      # corner offset from D, world
+    rel = np.empty((16, 3))  # corner offset from D, world
     cvel = np.empty((16, 3))
-    uw = np.empty((16, 3))                       # the corner's prescribed velocity on the body, world
+    uw = np.empty((16, 3))  # the corner's prescribed velocity on the body, world
     depth = np.empty(16)
     touching = False
     for i in range(4):
@@ -135,7 +177,11 @@ def substep_rigid(pos, lin, ang, orn, tau, dt, prm, sx, sy, feet_tick, leg_wrenc
             # the sole turns with the lower leg about the hinge axis (-y): x -> x cos(phi) + z sin(phi)
             rbx, rby, rbz = s * cph, sy[j], s * sph
             rrx, rrz = -s * sph * dphi, s * cph * dphi
-            cbx, cby, cbz = (d0x + ddx * tau) + rbx, (d0y + ddy * tau) + rby, (d0z + ddz * tau) + rbz
+            cbx, cby, cbz = (
+                (d0x + ddx * tau) + rbx,
+                (d0y + ddy * tau) + rby,
+                (d0z + ddz * tau) + rbz,
+            )
             ax, ay, az = rotate(rot, cbx, cby, cbz)
             arm[k, 0], arm[k, 1], arm[k, 2] = ax, ay, az
             rel[k, 0], rel[k, 1], rel[k, 2] = rotate(rot, rbx, rby, rbz)
@@ -163,8 +209,8 @@ def substep_rigid(pos, lin, ang, orn, tau, dt, prm, sx, sy, feet_tick, leg_wrenc
             pen = depth[k]
     work = 0.0
     for i in range(4):
-        sw = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)      # the sole's force and moment about the centre of mass
-        qw = sw                                  # and about D
+        sw = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)  # the sole's force and moment about the centre of mass
+        qw = sw  # and about D
         for j in range(4):
             k = 4 * i + j
             fn = normal_force(spring[k], damping[k], -vz_next[k])
@@ -173,7 +219,7 @@ def substep_rigid(pos, lin, ang, orn, tau, dt, prm, sx, sy, feet_tick, leg_wrenc
             if fn > 0.0:
                 cx, cy = arm[k, 0] + px, arm[k, 1] + py
                 cvx, cvy = cvel[k, 0], cvel[k, 1]
-                if not flags[k, 0]:              # a new contact: anchored where it touched
+                if not flags[k, 0]:  # a new contact: anchored where it touched
                     anchor[k, 0], anchor[k, 1] = cx, cy
                     flags[k, 1] = False
                 tx = -ks * (cx - anchor[k, 0]) - cs * cvx
@@ -212,9 +258,26 @@ def substep_record(pos, lin, ang, orn, tau, dt, motion, legs):
     rigid legs (legs.rigid.RigidLegs: the arrays above and the tick's `pen` and the run's `work`,
     which it updates). Returns the wrench on the base, ((fx, fy, fz), (mx, my, mz))."""
     m, w = motion[0], legs[0]
-    force, torque, pen, _, work = substep_rigid(pos, lin, ang, orn, tau, dt, w.prm, w.sx, w.sy, m.feet_tick,
-                                                m.leg_wrench, w.box, w.anchor, w.flags, w.corner_fn, w.corner_ft,
-                                                w.foot_wrench, w.pen)
+    force, torque, pen, _, work = substep_rigid(
+        pos,
+        lin,
+        ang,
+        orn,
+        tau,
+        dt,
+        w.prm,
+        w.sx,
+        w.sy,
+        m.feet_tick,
+        m.leg_wrench,
+        w.box,
+        w.anchor,
+        w.flags,
+        w.corner_fn,
+        w.corner_ft,
+        w.foot_wrench,
+        w.pen,
+    )
     w.pen = pen
     w.work += work * dt
     return force, torque

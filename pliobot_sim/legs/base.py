@@ -23,10 +23,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from pliobot_msgs_py.compiled import RecordScalar, field, record
 from pliobot_sim.bullet import pb
 from pliobot_sim.config import SimConfig
 from pliobot_sim.legs.motion import LegMotion
-from pliobot_msgs_py.compiled import RecordScalar, field, record
 from pliobot_sim.model.body import leg_point_masses, sole_corners_m
 from pliobot_sim.robot_build import RobotHandles
 
@@ -34,21 +34,35 @@ from pliobot_sim.robot_build import RobotHandles
 class LegModel:
     """Prescribed legs on one pybullet body; subclasses add compliance and contact."""
 
-    foot_stiffness_n_per_m: tuple[float, float] | None = None   # (fore-aft, vertical) per foot; None: rigid
+    foot_stiffness_n_per_m: tuple[float, float] | None = (
+        None  # (fore-aft, vertical) per foot; None: rigid
+    )
     foot_damping_n_s_per_m: tuple[float, float] | None = None
-    motion_class = LegMotion                                    # the test oracle swaps in its Python form
+    motion_class = LegMotion  # the test oracle swaps in its Python form
 
     def __init__(self, config: SimConfig, robot: RobotHandles, client):
         self.config, self.robot, self.client = config, robot, client
         self.body_id = robot.body_id
-        self.motion = self.motion_class(config.kinematics, robot.layout,
-                                        leg_point_masses(robot.layout, config.leg_dynamics), robot.mounts_m,
-                                        robot.hinge_stiffness)
+        self.motion = self.motion_class(
+            config.kinematics,
+            robot.layout,
+            leg_point_masses(robot.layout, config.leg_dynamics),
+            robot.mounts_m,
+            robot.hinge_stiffness,
+        )
         contact = config.contact
-        self.sole_corners_m = sole_corners_m(contact.foot_length_m, contact.foot_width_m)  # (4, 3) from D
-        self.sole_rise_m = np.zeros(4)        # each sole above its leg's commanded point (world vertical, m)
-        self.max_penetration_m = 0.0          # the deepest sole corner in the ground during the last tick (m)
-        self.actuator_work_j = 0.0            # the actuators' work on the ground since reset (J), energy audit
+        self.sole_corners_m = sole_corners_m(
+            contact.foot_length_m, contact.foot_width_m
+        )  # (4, 3) from D
+        self.sole_rise_m = np.zeros(
+            4
+        )  # each sole above its leg's commanded point (world vertical, m)
+        self.max_penetration_m = (
+            0.0  # the deepest sole corner in the ground during the last tick (m)
+        )
+        self.actuator_work_j = (
+            0.0  # the actuators' work on the ground since reset (J), energy audit
+        )
 
     def start_tick(self, p_end: np.ndarray, ts: float) -> None:
         self.max_penetration_m = 0.0
@@ -95,10 +109,18 @@ def ground_constants(config: SimConfig) -> tuple[float, ...]:
     P_KF .. P_CS): per-corner Eq. 31 stiffness, exponent, damping depth and per-corner damping,
     mu_s, mu_k, the stiction and transition velocities, the stick anchor's spring and damper."""
     s, cp = config.sim, config.contact
-    return (cp.corner_fraction * cp.stiffness_si, cp.force_exponent, cp.damping_depth_m,
-            cp.corner_fraction * cp.damping_max_n_s_per_m, cp.static_friction, cp.kinetic_friction,
-            cp.stiction_velocity_m_per_s, cp.friction_velocity_m_per_s, s.stick_stiffness_n_per_m,
-            s.stick_damping_n_s_per_m)
+    return (
+        cp.corner_fraction * cp.stiffness_si,
+        cp.force_exponent,
+        cp.damping_depth_m,
+        cp.corner_fraction * cp.damping_max_n_s_per_m,
+        cp.static_friction,
+        cp.kinetic_friction,
+        cp.stiction_velocity_m_per_s,
+        cp.friction_velocity_m_per_s,
+        s.stick_stiffness_n_per_m,
+        s.stick_damping_n_s_per_m,
+    )
 
 
 class CompiledContactLegs(LegModel):
@@ -122,25 +144,44 @@ class CompiledContactLegs(LegModel):
     overrides a per-tick method (TICK_METHODS) or moves its legs by another LegMotion is run
     method by method instead, as any LegModel is."""
 
-    TICK_METHODS = ("start_tick", "substep", "substeps", "finish_tick", "actuator_forces", "corner_forces")
+    TICK_METHODS = (
+        "start_tick",
+        "substep",
+        "substeps",
+        "finish_tick",
+        "actuator_forces",
+        "corner_forces",
+    )
 
     def __init__(self, config: SimConfig, robot: RobotHandles, client):
         f8 = np.float64
-        self.record = rec = record([
-            ("corner_fn", f8, (16,)), ("corner_ft", f8, (16, 2)), ("foot_wrench", f8, (4, 6)),
-            ("sole_rise", f8, (4,)), ("pen", f8, ()), ("work", f8, ()), ("newton", np.int64, ()),
-            *self.record_fields(config, robot)])
+        self.record = rec = record(
+            [
+                ("corner_fn", f8, (16,)),
+                ("corner_ft", f8, (16, 2)),
+                ("foot_wrench", f8, (4, 6)),
+                ("sole_rise", f8, (4,)),
+                ("pen", f8, ()),
+                ("work", f8, ()),
+                ("newton", np.int64, ()),
+                *self.record_fields(config, robot),
+            ]
+        )
         self._sole_rise = field(rec, "sole_rise")
         super().__init__(config, robot, client)
         self.corner_fn = field(rec, "corner_fn")
         self.corner_ft = field(rec, "corner_ft")
-        self.foot_wrench = field(rec, "foot_wrench")     # per foot force, moment about D (world)
+        self.foot_wrench = field(rec, "foot_wrench")  # per foot force, moment about D (world)
         self.kernel = None
-        self.substep_orientation = IDENTITY_ORIENTATION   # the last sub-step's (x, y, z, w): actuator forces
+        self.substep_orientation = (
+            IDENTITY_ORIENTATION  # the last sub-step's (x, y, z, w): actuator forces
+        )
         self._cid = client._client
         self._gravity_m_s2 = config.leg_dynamics.gravity_m_per_s2
 
-    def record_fields(self, config: SimConfig, robot: RobotHandles) -> list[tuple[str, type, tuple[int, ...]]]:
+    def record_fields(
+        self, config: SimConfig, robot: RobotHandles
+    ) -> list[tuple[str, type, tuple[int, ...]]]:
         """The subclass kernel's own fields of `record` (name, numpy type, shape)."""
         return []
 
@@ -149,8 +190,10 @@ class CompiledContactLegs(LegModel):
         must go method by method (a subclass overrides one of TICK_METHODS, or its motion is not
         LegMotion itself: the test oracles)."""
         cls = type(self)
-        if type(self.motion) is not LegMotion or any(getattr(cls, name) is not getattr(CompiledContactLegs, name)
-                                                     for name in self.TICK_METHODS):
+        if type(self.motion) is not LegMotion or any(
+            getattr(cls, name) is not getattr(CompiledContactLegs, name)
+            for name in self.TICK_METHODS
+        ):
             return None
         return self.motion.record, self.record
 
@@ -163,10 +206,15 @@ class CompiledContactLegs(LegModel):
     def sole_rise_m(self, value) -> None:
         self._sole_rise[:] = value
 
-    max_penetration_m = RecordScalar("pen", float, "The deepest sole corner in the ground this tick (m).")
-    actuator_work_j = RecordScalar("work", float, "The actuators' work on the ground since reset (J).")
-    newton_iterations_max = RecordScalar("newton", int, "The most Newton iterations any sole's force "
-                                                        "balance has taken since reset.")
+    max_penetration_m = RecordScalar(
+        "pen", float, "The deepest sole corner in the ground this tick (m)."
+    )
+    actuator_work_j = RecordScalar(
+        "work", float, "The actuators' work on the ground since reset (J)."
+    )
+    newton_iterations_max = RecordScalar(
+        "newton", int, "The most Newton iterations any sole's force balance has taken since reset."
+    )
 
     def substep(self, dt: float, tau: float) -> None:
         cid, bid = self._cid, self.body_id
@@ -186,7 +234,11 @@ class CompiledContactLegs(LegModel):
         cid, bid = self._cid, self.body_id
         get_pose, get_velocity = pb.getBasePositionAndOrientation, pb.getBaseVelocity
         step = pb.stepSimulation
-        apply_force, apply_torque, world = pb.applyExternalForce, pb.applyExternalTorque, pb.WORLD_FRAME
+        apply_force, apply_torque, world = (
+            pb.applyExternalForce,
+            pb.applyExternalTorque,
+            pb.WORLD_FRAME,
+        )
         kernel, motion, rec = self.kernel, self.motion.record, self.record
         if base is None:
             pos, orn = get_pose(bid, cid)
@@ -207,13 +259,21 @@ class CompiledContactLegs(LegModel):
         pass
 
     def actuator_forces(self, p_cmd: np.ndarray) -> np.ndarray:
-        return self.motion.actuator_forces(self.substep_orientation, self._gravity_m_s2, self.foot_wrench, p_cmd)
+        return self.motion.actuator_forces(
+            self.substep_orientation, self._gravity_m_s2, self.foot_wrench, p_cmd
+        )
 
     def corner_forces(self) -> tuple[np.ndarray, np.ndarray]:
         return self.corner_fn, self.corner_ft
 
     def foot_forces(self) -> tuple[np.ndarray, np.ndarray]:
         fn, ft = self.corner_fn.tolist(), self.corner_ft.ravel().tolist()
-        return (np.array([fn[k] + fn[k + 1] + fn[k + 2] + fn[k + 3] for k in range(0, 16, 4)]),
-                np.array([[ft[k + c] + ft[k + 2 + c] + ft[k + 4 + c] + ft[k + 6 + c] for c in (0, 1)]
-                          for k in range(0, 32, 8)]))
+        return (
+            np.array([fn[k] + fn[k + 1] + fn[k + 2] + fn[k + 3] for k in range(0, 16, 4)]),
+            np.array(
+                [
+                    [ft[k + c] + ft[k + 2 + c] + ft[k + 4 + c] + ft[k + 6 + c] for c in (0, 1)]
+                    for k in range(0, 32, 8)
+                ]
+            ),
+        )

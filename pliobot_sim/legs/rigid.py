@@ -25,24 +25,46 @@ from pliobot_sim.robot_build import RobotHandles
 class RigidLegs(CompiledContactLegs):
     """Prescribed rigid legs; the 16 sole corners' contact state in the kernel's record."""
 
-    def record_fields(self, config: SimConfig, robot: RobotHandles) -> list[tuple[str, type, tuple[int, ...]]]:
+    def record_fields(
+        self, config: SimConfig, robot: RobotHandles
+    ) -> list[tuple[str, type, tuple[int, ...]]]:
         f8 = np.float64
-        return [("prm", f8, (rk.R_SIZE,)), ("sx", f8, (4,)), ("sy", f8, (4,)),
-                ("box", f8, (len(robot.frame_corners_m), 3)), ("anchor", f8, (16, 2)), ("flags", np.uint8, (16, 2))]
+        return [
+            ("prm", f8, (rk.R_SIZE,)),
+            ("sx", f8, (4,)),
+            ("sy", f8, (4,)),
+            ("box", f8, (len(robot.frame_corners_m), 3)),
+            ("anchor", f8, (16, 2)),
+            ("flags", np.uint8, (16, 2)),
+        ]
 
     def __init__(self, config: SimConfig, robot: RobotHandles, client):
         super().__init__(config, robot, client)
         rec = self.record
         self.prm = prm = field(rec, "prm")
-        prm[:rk.GROUND_SIZE] = ground_constants(config)
+        prm[: rk.GROUND_SIZE] = ground_constants(config)
         prm[rk.R_MASS], prm[rk.R_G] = robot.total_mass_kg, config.leg_dynamics.gravity_m_per_s2
-        prm[rk.R_ISM:rk.R_ISM + 4] = (1.0 / math.sqrt(robot.total_mass_kg),
-                                      *(1.0 / np.sqrt(robot.base_inertia_kg_m2)))
+        prm[rk.R_ISM : rk.R_ISM + 4] = (
+            1.0 / math.sqrt(robot.total_mass_kg),
+            *(1.0 / np.sqrt(robot.base_inertia_kg_m2)),
+        )
         self.box = field(rec, "box")
         self.box[:] = robot.frame_corners_m
-        self.anchor = field(rec, "anchor")            # per sole corner: the stick anchor (world xy)
-        self.flags = field(rec, "flags")              # per sole corner: anchored, sliding (0 / 1)
-        field(rec, "sx")[:], field(rec, "sy")[:] = self.sole_corners_m[:, 0], self.sole_corners_m[:, 1]
+        self.anchor = field(rec, "anchor")  # per sole corner: the stick anchor (world xy)
+        self.flags = field(rec, "flags")  # per sole corner: anchored, sliding (0 / 1)
+        field(rec, "sx")[:], field(rec, "sy")[:] = (
+            self.sole_corners_m[:, 0],
+            self.sole_corners_m[:, 1],
+        )
         zeros3 = (0.0, 0.0, 0.0)
-        self.kernel = entry_point(rk.substep_record, zeros3, zeros3, zeros3, IDENTITY_ORIENTATION, 0.0, 1e-4,
-                                  self.motion.record, rec)
+        self.kernel = entry_point(
+            rk.substep_record,
+            zeros3,
+            zeros3,
+            zeros3,
+            IDENTITY_ORIENTATION,
+            0.0,
+            1e-4,
+            self.motion.record,
+            rec,
+        )

@@ -36,22 +36,23 @@ import math
 from numba import njit
 
 # prm[0:GROUND_SIZE] indices
-P_KF = 0          # corner normal stiffness, corner_fraction * k (N / m^e), Eq. 31
-P_EX = 1          # force exponent e
-P_DD = 2          # damping depth d (m)
-P_CM = 3          # corner damping cmax, corner_fraction * cmax (N s / m)
-P_MU_S = 4        # static friction coefficient
-P_MU_K = 5        # kinetic friction coefficient
-P_VS = 6          # stiction velocity (m/s)
-P_VT = 7          # friction transition velocity (m/s)
-P_KS = 8          # ground stick spring per corner (N/m)
-P_CS = 9          # ground stick damper per corner (N s/m)
+P_KF = 0  # corner normal stiffness, corner_fraction * k (N / m^e), Eq. 31
+P_EX = 1  # force exponent e
+P_DD = 2  # damping depth d (m)
+P_CM = 3  # corner damping cmax, corner_fraction * cmax (N s / m)
+P_MU_S = 4  # static friction coefficient
+P_MU_K = 5  # kinetic friction coefficient
+P_VS = 6  # stiction velocity (m/s)
+P_VT = 7  # friction transition velocity (m/s)
+P_KS = 8  # ground stick spring per corner (N/m)
+P_CS = 9  # ground stick damper per corner (N s/m)
 GROUND_SIZE = 10
 """The ground's constants fill prm[0:GROUND_SIZE] in both leg kernels (legs.base.ground_constants)."""
 
 SPEED_FLOOR_M_PER_S = 1e-12
 """The least slip speed `friction_force` divides by: below it the force's direction is v / 1e-12
 (its size, mu(|v|) Fn |v| / 1e-12, then vanishes with |v|)."""
+
 
 @njit(cache=True)
 def _dl_mul(x, y):
@@ -98,7 +99,7 @@ def py_hypot(a, b):
     csum, frac1, frac2 = 1.0, 0.0, 0.0
     for x in (x0 * scale, x1 * scale):
         hi, lo = _dl_mul(x, x)
-        s = csum + hi                     # dl_fast_sum(csum, hi)
+        s = csum + hi  # dl_fast_sum(csum, hi)
         frac2 += hi - (s - csum)
         csum = s
         frac1 += lo
@@ -130,7 +131,7 @@ def ground_law(depth, k, e, d, cmax):
         return 0.0, 0.0, 0.0
     x = depth / d
     slope = 6.0 * cmax * x * (1.0 - x) / d if x < 1.0 else 0.0
-    return k * depth ** e, step(depth, 0.0, 0.0, d, cmax), slope
+    return k * depth**e, step(depth, 0.0, 0.0, d, cmax), slope
 
 
 @njit(cache=True)
@@ -177,8 +178,14 @@ def rotate(rot, x, y, z):
 def add_wrench(w, ax, ay, az, fx, fy, fz):
     """The wrench w = (force, moment) 6-tuple plus the force f applied at the arm a: (F + f,
     M + a x f)."""
-    return (w[0] + fx, w[1] + fy, w[2] + fz, w[3] + (ay * fz - az * fy), w[4] + (az * fx - ax * fz),
-            w[5] + (ax * fy - ay * fx))
+    return (
+        w[0] + fx,
+        w[1] + fy,
+        w[2] + fz,
+        w[3] + (ay * fz - az * fy),
+        w[4] + (az * fx - ax * fz),
+        w[5] + (ax * fy - ay * fx),
+    )
 
 
 @njit(cache=True)
@@ -204,7 +211,7 @@ def frame_plate_wrench(w, rot, pz, lin, ang, box, dt, prm, mass):
         depth = -(pz + az)
         if depth <= 0.0:
             continue
-        cvx = vx + (wy * az - wz * ay)           # v + omega x r
+        cvx = vx + (wy * az - wz * ay)  # v + omega x r
         cvy = vy + (wz * ax - wx * az)
         cvz = vz + (wx * ay - wy * ax)
         spring, damping, _ = ground_law(depth, kf, ex, dd, cm)

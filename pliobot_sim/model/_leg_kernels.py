@@ -41,17 +41,43 @@ IK_SIZE = 21
 LM_POW2, LN_POW2, SIDE1, SIDE2, THETA1_0, THETA2_0, L4 = 21, 22, 23, 24, 25, 26, 27
 LEG_SIZE = 28
 
-LEG_CONSTANTS = ("l1", "l_leg", "lm", "l1_sq", "l_leg_sq", "two_l1_l_leg", "ln_sq", "neg_l_leg",
-                 "elbow", "root1", "root2", "beta1", "beta2",
-                 "u1x", "u1y", "u2x", "u2y", "e1x", "e1y", "e2x", "e2y",
-                 "lm_pow2", "ln_pow2", "side1", "side2", "theta1_0", "theta2_0", "l4")
+LEG_CONSTANTS = (
+    "l1",
+    "l_leg",
+    "lm",
+    "l1_sq",
+    "l_leg_sq",
+    "two_l1_l_leg",
+    "ln_sq",
+    "neg_l_leg",
+    "elbow",
+    "root1",
+    "root2",
+    "beta1",
+    "beta2",
+    "u1x",
+    "u1y",
+    "u2x",
+    "u2y",
+    "e1x",
+    "e1y",
+    "e2x",
+    "e2y",
+    "lm_pow2",
+    "ln_pow2",
+    "side1",
+    "side2",
+    "theta1_0",
+    "theta2_0",
+    "l4",
+)
 """The names of the constants at offsets 0 .. LEG_SIZE - 1, in order."""
 
 OK = 0
 OUTSIDE_ANNULUS = 1
-ACTUATOR1_OUT_OF_REACH = 2     # ACTUATOR1_OUT_OF_REACH + i for actuator i + 1
+ACTUATOR1_OUT_OF_REACH = 2  # ACTUATOR1_OUT_OF_REACH + i for actuator i + 1
 ACTUATOR2_OUT_OF_REACH = 3
-LINK1_OPEN = 4                 # LINK1_OPEN + i for connecting link i + 1
+LINK1_OPEN = 4  # LINK1_OPEN + i for connecting link i + 1
 LINK2_OPEN = 5
 
 # A pose (`leg_pose`'s output, POSE_SIZE values from its offset): the crank angles theta1,
@@ -97,8 +123,9 @@ def foot_to_actuators(x, y, k, base, out, o) -> int:
     if not -1.0 <= c <= 1.0:
         return OUTSIDE_ANNULUS
     delta = k[base + ELBOW] * math.acos(c)
-    theta1 = math.atan2(y, x) - math.atan2(k[base + NEG_L_LEG] * math.sin(delta),
-                                           k[base + L1] + k[base + L_LEG] * math.cos(delta))
+    theta1 = math.atan2(y, x) - math.atan2(
+        k[base + NEG_L_LEG] * math.sin(delta), k[base + L1] + k[base + L_LEG] * math.cos(delta)
+    )
     if not actuator_at_crank_angle(theta1, 0, k, base, out, o):
         return ACTUATOR1_OUT_OF_REACH
     if not actuator_at_crank_angle(theta1 - delta, 1, k, base, out, o + 1):
@@ -116,7 +143,7 @@ def crank_angle_at_actuator(p, i, k, base, out, o) -> bool:
     lm = k[base + LM]
     ex = k[base + E1X + 2 * i] + p * k[base + U1X + 2 * i]
     ey = k[base + E1Y + 2 * i] + p * k[base + U1Y + 2 * i]
-    tip = o + POSE_POINTS + 10 + 4 * i              # LEG_POINTS' E (5) or G (7)
+    tip = o + POSE_POINTS + 10 + 4 * i  # LEG_POINTS' E (5) or G (7)
     out[tip] = ex
     out[tip + 1] = ey
     d2 = ex * ex + ey * ey
@@ -125,7 +152,9 @@ def crank_angle_at_actuator(p, i, k, base, out, o) -> bool:
         return False
     alpha = math.atan2(ey, ex) + k[base + SIDE1 + i] * math.acos(c)
     theta0 = k[base + THETA1_0 + i]
-    out[o + POSE_THETA + i] = theta0 + ((alpha - k[base + BETA1 + i] - theta0 + _PI) % _TWO_PI - _PI)
+    out[o + POSE_THETA + i] = theta0 + (
+        (alpha - k[base + BETA1 + i] - theta0 + _PI) % _TWO_PI - _PI
+    )
     return True
 
 
@@ -144,13 +173,13 @@ def pose_at_crank_angles(k, base, out, o) -> None:
     ch, sh = math.cos(a), math.sin(a)
     a1x, a1y = l1 * c1, l1 * s1
     q = o + POSE_POINTS
-    out[q], out[q + 1] = 0.0, 0.0                              # O
-    out[q + 2], out[q + 3] = a1x, a1y                          # A1
-    out[q + 4], out[q + 5] = l4 * c2, l4 * s2                  # A2
-    out[q + 6], out[q + 7] = a1x + l4 * c2, a1y + l4 * s2      # P
-    out[q + 8], out[q + 9] = a1x + ll * c2, a1y + ll * s2      # D
-    out[q + 12], out[q + 13] = lm * cf, lm * sf                # F
-    out[q + 16], out[q + 17] = lm * ch, lm * sh                # H
+    out[q], out[q + 1] = 0.0, 0.0  # O
+    out[q + 2], out[q + 3] = a1x, a1y  # A1
+    out[q + 4], out[q + 5] = l4 * c2, l4 * s2  # A2
+    out[q + 6], out[q + 7] = a1x + l4 * c2, a1y + l4 * s2  # P
+    out[q + 8], out[q + 9] = a1x + ll * c2, a1y + ll * s2  # D
+    out[q + 12], out[q + 13] = lm * cf, lm * sf  # F
+    out[q + 16], out[q + 17] = lm * ch, lm * sh  # H
     out[o + POSE_COS2], out[o + POSE_SIN2] = c2, s2
     out[o + POSE_COS_F], out[o + POSE_SIN_F] = cf, sf
     out[o + POSE_COS_H], out[o + POSE_SIN_H] = ch, sh

@@ -20,7 +20,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pliobot_msgs_py.params import config_files, declared_in, from_params, load_params, param, require_range
+from pliobot_msgs_py.params import (
+    config_files,
+    declared_in,
+    from_params,
+    load_params,
+    param,
+    require_range,
+)
 from pliobot_sim.model.contact import CORNER_SIGNS
 from pliobot_sim.model.leg_dynamics import LegDynamicsParams
 
@@ -35,18 +42,21 @@ HINGES = ("E", "F", "O1", "O2", "A1", "A2", "P", "H", "G")
 # Relative hinge angle = HINGE_MATRIX @ q, q = joint angles of the 8 leg links in LEG_LINKS order
 # (sliders contribute nothing: they translate). Absolute angles: EF = q_EF, crank1 = q_c1,
 # lower leg = q_c1 + q_A1, coupler = q_c2 + q_A2, GH = q_GH.
-HINGE_MATRIX = np.array([
-    #  s1  EF  s2  GH  c1  A1  c2  A2
-    [0, 1, 0, 0, 0, 0, 0, 0],     # E: EF vs slider1
-    [0, -1, 0, 0, 1, 0, 0, 0],    # F: crank1 vs EF
-    [0, 0, 0, 0, 1, 0, 0, 0],     # O1: crank1 vs body
-    [0, 0, 0, 0, 0, 0, 1, 0],     # O2: crank2 vs body
-    [0, 0, 0, 0, 0, 1, 0, 0],     # A1: lower leg vs crank1
-    [0, 0, 0, 0, 0, 0, 0, 1],     # A2: coupler vs crank2
-    [0, 0, 0, 0, 1, 1, -1, -1],   # P: lower leg vs coupler
-    [0, 0, 0, -1, 0, 0, 1, 0],    # H: crank2 vs GH
-    [0, 0, 0, 1, 0, 0, 0, 0],     # G: GH vs slider2
-], dtype=float)
+HINGE_MATRIX = np.array(
+    [
+        #  s1  EF  s2  GH  c1  A1  c2  A2
+        [0, 1, 0, 0, 0, 0, 0, 0],  # E: EF vs slider1
+        [0, -1, 0, 0, 1, 0, 0, 0],  # F: crank1 vs EF
+        [0, 0, 0, 0, 1, 0, 0, 0],  # O1: crank1 vs body
+        [0, 0, 0, 0, 0, 0, 1, 0],  # O2: crank2 vs body
+        [0, 0, 0, 0, 0, 1, 0, 0],  # A1: lower leg vs crank1
+        [0, 0, 0, 0, 0, 0, 0, 1],  # A2: coupler vs crank2
+        [0, 0, 0, 0, 1, 1, -1, -1],  # P: lower leg vs coupler
+        [0, 0, 0, -1, 0, 0, 1, 0],  # H: crank2 vs GH
+        [0, 0, 0, 1, 0, 0, 0, 0],  # G: GH vs slider2
+    ],
+    dtype=float,
+)
 
 LEG_POINTS = ("O", "A1", "A2", "P", "D", "E", "F", "G", "H")
 """The points of a leg that carry its lumped mass (`leg_point_masses`), in this order."""
@@ -64,23 +74,30 @@ class BodyParams:
     frame_width_m: float = param("The frame plate's width along body y.", 1e-4, 0.1)
     frame_thickness_m: float = param("The frame plate's thickness along body z.", 1e-4, 0.1)
     frame_density_kg_per_m3: float = param("The frame plate's density.", 10.0, 20000.0)
-    leg_mount_front_x_m: float = param("The x of the front legs' (1, 3) crank hinge O.",
-                                       -0.05, 0.05)
-    leg_mount_rear_x_m: float = param("The x of the rear legs' (2, 4) crank hinge O, at most the "
-                                      "front legs'.", -0.05, 0.05)
-    leg_mount_y_m: float = param("The distance of every hinge O from the sagittal plane (half "
-                                 "the track).", 1e-4, 0.05)
-    leg_mount_z_m: float = param("The z of every hinge O (0: the frame's mid-plane).",
-                                 -0.02, 0.02)
+    leg_mount_front_x_m: float = param(
+        "The x of the front legs' (1, 3) crank hinge O.", -0.05, 0.05
+    )
+    leg_mount_rear_x_m: float = param(
+        "The x of the rear legs' (2, 4) crank hinge O, at most the front legs'.", -0.05, 0.05
+    )
+    leg_mount_y_m: float = param(
+        "The distance of every hinge O from the sagittal plane (half the track).", 1e-4, 0.05
+    )
+    leg_mount_z_m: float = param("The z of every hinge O (0: the frame's mid-plane).", -0.02, 0.02)
 
     def __post_init__(self):
-        require_range("body.leg_mount_rear_x_m", self.leg_mount_rear_x_m, None,
-                      self.leg_mount_front_x_m)
+        require_range(
+            "body.leg_mount_rear_x_m", self.leg_mount_rear_x_m, None, self.leg_mount_front_x_m
+        )
 
     @property
     def frame_mass_kg(self) -> float:
-        return (self.frame_length_m * self.frame_width_m * self.frame_thickness_m
-                * self.frame_density_kg_per_m3)
+        return (
+            self.frame_length_m
+            * self.frame_width_m
+            * self.frame_thickness_m
+            * self.frame_density_kg_per_m3
+        )
 
     def mount_m(self, leg: int) -> np.ndarray:
         """O of leg 1..4 in the frame-centre frame (1 front-right, 2 rear-right, 3 front-left, 4 rear-left)."""
@@ -105,7 +122,9 @@ def _rods(kg_per_m: float, segments) -> tuple[float, np.ndarray, float]:
         inertias.append(m * length * length / 12.0)
     total = sum(masses)
     com = sum(m * c for m, c in zip(masses, centres)) / total
-    inertia = sum(i + m * float(np.sum((c - com) ** 2)) for m, c, i in zip(masses, centres, inertias))
+    inertia = sum(
+        i + m * float(np.sum((c - com) ** 2)) for m, c, i in zip(masses, centres, inertias)
+    )
     return total, com, inertia
 
 
@@ -118,13 +137,13 @@ def leg_to_body(xy: np.ndarray) -> np.ndarray:
 class LegLayout:
     """One leg at its neutral pose (leg frame, metres): what the body and the validation model share."""
 
-    points: dict                 # joint_positions(0, 0)
-    actuator_axes: np.ndarray    # (2, 2) unit directions of P1, P2 in the leg plane
-    link_mass_kg: np.ndarray     # (8,)
-    link_com_leg: np.ndarray     # (8, 2) centre of mass in the leg frame
-    link_inertia: np.ndarray     # (8,) about the hinge axis through the centre of mass
+    points: dict  # joint_positions(0, 0)
+    actuator_axes: np.ndarray  # (2, 2) unit directions of P1, P2 in the leg plane
+    link_mass_kg: np.ndarray  # (8,)
+    link_com_leg: np.ndarray  # (8, 2) centre of mass in the leg frame
+    link_inertia: np.ndarray  # (8,) about the hinge axis through the centre of mass
     link_origin_leg: np.ndarray  # (8, 2) joint (link frame) origin in the leg frame
-    piezo_mass_kg: float         # one bimorph's whole mass (pliobot_sim.model.piezo.mass_kg)
+    piezo_mass_kg: float  # one bimorph's whole mass (pliobot_sim.model.piezo.mass_kg)
 
 
 def leg_layout(kinematics, masses: LegDynamicsParams, piezo_mass_kg: float) -> LegLayout:
@@ -139,13 +158,25 @@ def leg_layout(kinematics, masses: LegDynamicsParams, piezo_mass_kg: float) -> L
     rho = masses.kg_per_m
     o = pts["O"]
     specs = {
-        SLIDER1: None, SLIDER2: None,
-        LINK_EF: [(pts["E"], pts["F"])], LINK_GH: [(pts["G"], pts["H"])],
-        CRANK1: [(o, pts["A1"]), (o, pts["F"])], CRANK2: [(o, pts["A2"]), (o, pts["H"])],
-        LOWER_LEG: [(pts["A1"], pts["D"])], COUPLER: [(pts["A2"], pts["P"])],
+        SLIDER1: None,
+        SLIDER2: None,
+        LINK_EF: [(pts["E"], pts["F"])],
+        LINK_GH: [(pts["G"], pts["H"])],
+        CRANK1: [(o, pts["A1"]), (o, pts["F"])],
+        CRANK2: [(o, pts["A2"]), (o, pts["H"])],
+        LOWER_LEG: [(pts["A1"], pts["D"])],
+        COUPLER: [(pts["A2"], pts["P"])],
     }
-    origins = {SLIDER1: pts["E"], LINK_EF: pts["E"], SLIDER2: pts["G"], LINK_GH: pts["G"],
-               CRANK1: o, CRANK2: o, LOWER_LEG: pts["A1"], COUPLER: pts["A2"]}
+    origins = {
+        SLIDER1: pts["E"],
+        LINK_EF: pts["E"],
+        SLIDER2: pts["G"],
+        LINK_GH: pts["G"],
+        CRANK1: o,
+        CRANK2: o,
+        LOWER_LEG: pts["A1"],
+        COUPLER: pts["A2"],
+    }
     mass = np.zeros(LINKS_PER_LEG)
     com = np.zeros((LINKS_PER_LEG, 2))
     inertia = np.zeros(LINKS_PER_LEG)
@@ -159,10 +190,18 @@ def leg_layout(kinematics, masses: LegDynamicsParams, piezo_mass_kg: float) -> L
         m0, c0 = mass[LOWER_LEG], com[LOWER_LEG]
         mass[LOWER_LEG] = m0 + masses.foot_mass_kg
         com[LOWER_LEG] = (m0 * c0 + masses.foot_mass_kg * pts["D"]) / mass[LOWER_LEG]
-        inertia[LOWER_LEG] += (m0 * np.sum((c0 - com[LOWER_LEG]) ** 2)
-                               + masses.foot_mass_kg * np.sum((pts["D"] - com[LOWER_LEG]) ** 2))
-    return LegLayout(pts, np.array(axes), mass, com, inertia,
-                     np.array([origins[k] for k in range(LINKS_PER_LEG)]), float(piezo_mass_kg))
+        inertia[LOWER_LEG] += m0 * np.sum(
+            (c0 - com[LOWER_LEG]) ** 2
+        ) + masses.foot_mass_kg * np.sum((pts["D"] - com[LOWER_LEG]) ** 2)
+    return LegLayout(
+        pts,
+        np.array(axes),
+        mass,
+        com,
+        inertia,
+        np.array([origins[k] for k in range(LINKS_PER_LEG)]),
+        float(piezo_mass_kg),
+    )
 
 
 def hinge_stiffness_vector(hinge_stiffness: dict) -> np.ndarray:
@@ -191,8 +230,19 @@ def base_mass_properties(body: BodyParams, layout: LegLayout, mounts_frame: np.n
     L, W, H = body.frame_length_m, body.frame_width_m, body.frame_thickness_m
     slider_mass = float(layout.link_mass_kg[SLIDER1])
     box_mass = body.frame_mass_kg + 8 * (layout.piezo_mass_kg - slider_mass)
-    parts = [(box_mass, np.zeros(3), np.diag([box_mass * (W * W + H * H) / 12, box_mass * (L * L + H * H) / 12,
-                                                box_mass * (L * L + W * W) / 12]))]
+    parts = [
+        (
+            box_mass,
+            np.zeros(3),
+            np.diag(
+                [
+                    box_mass * (W * W + H * H) / 12,
+                    box_mass * (L * L + H * H) / 12,
+                    box_mass * (L * L + W * W) / 12,
+                ]
+            ),
+        )
+    ]
     for leg in range(4):
         for k in range(LINKS_PER_LEG):
             c = mounts_frame[leg] + leg_to_body(layout.link_com_leg[k])
@@ -211,13 +261,16 @@ def frame_corners_m(body: BodyParams, frame_centre_m: np.ndarray) -> np.ndarray:
     """(8, 3) corners of the frame plate, body frame, from its centre: where a tipped robot lands."""
     L, W, H = body.frame_length_m, body.frame_width_m, body.frame_thickness_m
     return frame_centre_m + np.array(
-        [[sx * L / 2, sy * W / 2, sz * H / 2] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+        [[sx * L / 2, sy * W / 2, sz * H / 2] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]
+    )
 
 
 def sole_corners_m(foot_length_m: float, foot_width_m: float) -> np.ndarray:
     """(4, 3) the sole's corners relative to its centre D (body axes, z = 0), contact.CORNER_SIGNS order."""
     signs = CORNER_SIGNS
-    return np.column_stack([signs[:, 0] * foot_length_m / 2, signs[:, 1] * foot_width_m / 2, np.zeros(4)])
+    return np.column_stack(
+        [signs[:, 0] * foot_length_m / 2, signs[:, 1] * foot_width_m / 2, np.zeros(4)]
+    )
 
 
 def _angle(v: np.ndarray) -> np.ndarray:
@@ -237,6 +290,7 @@ def leg_tree_coordinates(kinematics, p1, p2, layout: LegLayout) -> np.ndarray:
     def turn(a, b):  # absolute angle change of the segment a->b since the neutral pose
         d = _angle(pts[b] - pts[a]) - _angle(n[b] - n[a])
         return (d + np.pi) % (2 * np.pi) - np.pi
+
     c1, c2 = turn("O", "A1"), turn("O", "A2")
     ef, gh = turn("E", "F"), turn("G", "H")
     lower, coupler = turn("A1", "D"), turn("A2", "P")
@@ -251,7 +305,16 @@ def leg_point_masses(layout: LegLayout, masses: LegDynamicsParams) -> np.ndarray
     """
     rho = masses.kg_per_m
     w = dict.fromkeys(LEG_POINTS, 0.0)
-    rods = (("O", "A1"), ("O", "F"), ("O", "A2"), ("O", "H"), ("A1", "D"), ("A2", "P"), ("E", "F"), ("G", "H"))
+    rods = (
+        ("O", "A1"),
+        ("O", "F"),
+        ("O", "A2"),
+        ("O", "H"),
+        ("A1", "D"),
+        ("A2", "P"),
+        ("E", "F"),
+        ("G", "H"),
+    )
     for a, b in rods:
         m = rho * float(np.linalg.norm(layout.points[b] - layout.points[a]))
         w[a] += m / 2

@@ -29,7 +29,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pliobot_msgs_py.params import (
-    ParameterError, config_files, declared_in, from_params, load_params, param, require_positive,
+    ParameterError,
+    config_files,
+    declared_in,
+    from_params,
+    load_params,
+    param,
+    require_positive,
     require_range,
 )
 from pliobot_sim.model import _contact_kernels as kn
@@ -58,25 +64,35 @@ def _flat(*arrays) -> tuple[tuple[int, ...], list[np.ndarray]]:
 class ContactParams:
     """Table 5 in the paper's units, plus the assumed foot size; SI values derived on creation."""
 
-    stiffness_n_per_cm_pow_e: float = param("The contact stiffness k of Eq. 31, in the paper's "
-                                            "units.", 0.0, low_open=True)
-    force_exponent: float = param("The force exponent e of Eq. 31 (at least 1, so that Fn' = 0 at "
-                                  "first touch).", 1.0)
-    damping_max_n_s_per_cm: float = param("The largest contact damping cmax, reached at the "
-                                          "penetration d.", 0.0, low_open=True)
-    damping_depth_cm: float = param("The penetration d over which the damping ramps in from zero "
-                                    "to cmax.", 0.0, low_open=True)
+    stiffness_n_per_cm_pow_e: float = param(
+        "The contact stiffness k of Eq. 31, in the paper's units.", 0.0, low_open=True
+    )
+    force_exponent: float = param(
+        "The force exponent e of Eq. 31 (at least 1, so that Fn' = 0 at first touch).", 1.0
+    )
+    damping_max_n_s_per_cm: float = param(
+        "The largest contact damping cmax, reached at the penetration d.", 0.0, low_open=True
+    )
+    damping_depth_cm: float = param(
+        "The penetration d over which the damping ramps in from zero to cmax.", 0.0, low_open=True
+    )
     static_friction: float = param("The static friction coefficient mu_s.", 0.0, low_open=True)
     kinetic_friction: float = param("The kinetic friction coefficient mu_k, at most mu_s.", 0.0)
-    stiction_velocity_cm_per_s: float = param("The slip speed vs at which friction reaches mu_s.",
-                                              0.0, low_open=True)
-    friction_velocity_cm_per_s: float = param("The slip speed vt, above vs, beyond which friction "
-                                              "is mu_k.", 0.0, low_open=True)
+    stiction_velocity_cm_per_s: float = param(
+        "The slip speed vs at which friction reaches mu_s.", 0.0, low_open=True
+    )
+    friction_velocity_cm_per_s: float = param(
+        "The slip speed vt, above vs, beyond which friction is mu_k.", 0.0, low_open=True
+    )
     foot_length_m: float = param("The foot pad's length a, along x.", 0.0, low_open=True)
     foot_width_m: float = param("The foot pad's width b, along y.", 0.0, low_open=True)
-    corner_fraction: float = param("The share of k and cmax that each of a foot's four corners "
-                                   "carries.", 0.0, 1.0, low_open=True)
-    stiffness_si: float = field(init=False)          # N / m^e
+    corner_fraction: float = param(
+        "The share of k and cmax that each of a foot's four corners carries.",
+        0.0,
+        1.0,
+        low_open=True,
+    )
+    stiffness_si: float = field(init=False)  # N / m^e
     damping_max_n_s_per_m: float = field(init=False)
     damping_depth_m: float = field(init=False)
     stiction_velocity_m_per_s: float = field(init=False)
@@ -84,13 +100,19 @@ class ContactParams:
 
     def __post_init__(self):
         require_range("contact.kinetic_friction", self.kinetic_friction, 0.0, self.static_friction)
-        require_range("contact.friction_velocity_cm_per_s", self.friction_velocity_cm_per_s,
-                      self.stiction_velocity_cm_per_s, low_open=True)
-        si = {"stiffness_si": self.stiffness_n_per_cm_pow_e / _CM ** self.force_exponent,
-              "damping_max_n_s_per_m": self.damping_max_n_s_per_cm / _CM,
-              "damping_depth_m": self.damping_depth_cm * _CM,
-              "stiction_velocity_m_per_s": self.stiction_velocity_cm_per_s * _CM,
-              "friction_velocity_m_per_s": self.friction_velocity_cm_per_s * _CM}
+        require_range(
+            "contact.friction_velocity_cm_per_s",
+            self.friction_velocity_cm_per_s,
+            self.stiction_velocity_cm_per_s,
+            low_open=True,
+        )
+        si = {
+            "stiffness_si": self.stiffness_n_per_cm_pow_e / _CM**self.force_exponent,
+            "damping_max_n_s_per_m": self.damping_max_n_s_per_cm / _CM,
+            "damping_depth_m": self.damping_depth_cm * _CM,
+            "stiction_velocity_m_per_s": self.stiction_velocity_cm_per_s * _CM,
+            "friction_velocity_m_per_s": self.friction_velocity_cm_per_s * _CM,
+        }
         for name, value in si.items():
             object.__setattr__(self, name, value)
 
@@ -113,7 +135,9 @@ def step(x, x0: float, h0: float, x1: float, h1: float) -> np.ndarray:
     return out.reshape(shape)[()]
 
 
-def normal_force_n(penetration_m, penetration_rate_m_per_s, params: ContactParams, fraction: float = 1.0):
+def normal_force_n(
+    penetration_m, penetration_rate_m_per_s, params: ContactParams, fraction: float = 1.0
+):
     """Fn = fraction k delta^e + STEP(delta, 0, 0, d, fraction cmax) ddelta/dt, 0 if delta <= 0,
     never < 0 (Eq. 31); arrays broadcast together. `fraction` scales k and cmax (a corner's
     share: contact.corner_fraction)."""
@@ -121,8 +145,15 @@ def normal_force_n(penetration_m, penetration_rate_m_per_s, params: ContactParam
     rate = _finite_array("penetration_rate_m_per_s", penetration_rate_m_per_s)
     shape, (delta, rate) = _flat(delta, rate)
     out = np.empty(delta.size)
-    kn.normal_forces(delta, rate, fraction * params.stiffness_si, params.force_exponent, params.damping_depth_m,
-                     fraction * params.damping_max_n_s_per_m, out)
+    kn.normal_forces(
+        delta,
+        rate,
+        fraction * params.stiffness_si,
+        params.force_exponent,
+        params.damping_depth_m,
+        fraction * params.damping_max_n_s_per_m,
+        out,
+    )
     return out.reshape(shape)[()]
 
 
@@ -139,7 +170,9 @@ def foot_corner_heights_m(zc_m, pitch_rad, roll_rad, params: ContactParams) -> n
     return zc - x * np.sin(pitch) + y * np.sin(roll)
 
 
-def corner_normal_forces_n(corner_z_m, corner_vz_m_per_s, params: ContactParams, ground_z_m: float = 0.0):
+def corner_normal_forces_n(
+    corner_z_m, corner_vz_m_per_s, params: ContactParams, ground_z_m: float = 0.0
+):
     """Normal force at each corner from its height and vertical velocity (arrays of any shape)."""
     delta = ground_z_m - _finite_array("corner_z_m", corner_z_m)
     rate = -_finite_array("corner_vz_m_per_s", corner_vz_m_per_s)
@@ -150,24 +183,41 @@ def friction_coefficient(speed_m_per_s, params: ContactParams) -> np.ndarray:
     """mu(|v|): STEP 0 -> mu_s on [0, vs], STEP mu_s -> mu_k on [vs, vt], mu_k beyond."""
     shape, (v,) = _flat(np.abs(_finite_array("speed_m_per_s", speed_m_per_s)))
     out = np.empty(v.size)
-    kn.friction_coefficients(v, params.stiction_velocity_m_per_s, params.friction_velocity_m_per_s,
-                             params.static_friction, params.kinetic_friction, out)
+    kn.friction_coefficients(
+        v,
+        params.stiction_velocity_m_per_s,
+        params.friction_velocity_m_per_s,
+        params.static_friction,
+        params.kinetic_friction,
+        out,
+    )
     return out.reshape(shape)[()]
 
 
-def friction_force_n(tangential_velocity_m_per_s, normal_force, params: ContactParams) -> np.ndarray:
+def friction_force_n(
+    tangential_velocity_m_per_s, normal_force, params: ContactParams
+) -> np.ndarray:
     """Regularised Coulomb friction, -mu(|v|) Fn v / max(|v|, floor) (Eq. 31; the
     floor is _contact_kernels.SPEED_FLOOR_M_PER_S); v shape (..., 2), Fn shape (...) (broadcast with
     v's leading axes); the result has v's shape."""
     v = _finite_array("tangential_velocity_m_per_s", tangential_velocity_m_per_s)
     fn = _finite_array("normal_force", normal_force)
     if v.ndim == 0 or v.shape[-1] != 2:
-        raise ParameterError(f"argument 'tangential_velocity_m_per_s' must have a last axis of 2 "
-                             f"(x, y), got shape {v.shape}")
+        raise ParameterError(
+            f"argument 'tangential_velocity_m_per_s' must have a last axis of 2 "
+            f"(x, y), got shape {v.shape}"
+        )
     shape, (vx, vy, fn) = _flat(v[..., 0], v[..., 1], fn)
     out = np.empty((fn.size, 2))
-    kn.friction_forces(np.column_stack((vx, vy)), fn, params.stiction_velocity_m_per_s,
-                       params.friction_velocity_m_per_s, params.static_friction, params.kinetic_friction, out)
+    kn.friction_forces(
+        np.column_stack((vx, vy)),
+        fn,
+        params.stiction_velocity_m_per_s,
+        params.friction_velocity_m_per_s,
+        params.static_friction,
+        params.kinetic_friction,
+        out,
+    )
     return out.reshape(shape + (2,))
 
 
@@ -192,11 +242,15 @@ def line_contact_force_n(depth_m: float, edge_length_m: float, params: ContactPa
     """
     depth = max(float(_finite_array("depth_m", depth_m)), 0.0)
     length = require_positive("edge_length_m", edge_length_m)
-    return depth ** params.force_exponent * params.stiffness_per_area_si * length ** 2
+    return depth**params.force_exponent * params.stiffness_per_area_si * length**2
 
 
 def surface_contact_force_n(depth_m: float, params: ContactParams) -> float:
     """Fn = kbar delta0^e a b for the whole sole at uniform depth (Eq. 36)."""
     depth = max(float(_finite_array("depth_m", depth_m)), 0.0)
-    return (params.stiffness_per_area_si * depth ** params.force_exponent
-            * params.foot_length_m * params.foot_width_m)
+    return (
+        params.stiffness_per_area_si
+        * depth**params.force_exponent
+        * params.foot_length_m
+        * params.foot_width_m
+    )

@@ -34,24 +34,64 @@ from dataclasses import dataclass
 import numpy as np
 
 from pliobot_msgs_py.names import ACTUATOR_NAMES, BASE_FRAME, FOOT_NAMES, LEG_COUNT, WORLD_FRAME
-from pliobot_sim.model.body import (COUPLER, CRANK1, CRANK2, LEG_LINKS, LEG_POINTS, LINK_EF, LINK_GH,
-                                    LINKS_PER_LEG, LOWER_LEG, SLIDER1, SLIDER2, BodyParams, LegLayout,
-                                    base_mass_properties, leg_mounts_m, leg_to_body, leg_tree_coordinates)
+from pliobot_sim.model.body import (
+    COUPLER,
+    CRANK1,
+    CRANK2,
+    LEG_LINKS,
+    LEG_POINTS,
+    LINK_EF,
+    LINK_GH,
+    LINKS_PER_LEG,
+    LOWER_LEG,
+    SLIDER1,
+    SLIDER2,
+    BodyParams,
+    LegLayout,
+    base_mass_properties,
+    leg_mounts_m,
+    leg_to_body,
+    leg_tree_coordinates,
+)
 
-LINK_PARENTS = {SLIDER1: None, LINK_EF: SLIDER1, SLIDER2: None, LINK_GH: SLIDER2,
-                CRANK1: None, LOWER_LEG: CRANK1, CRANK2: None, COUPLER: CRANK2}
+LINK_PARENTS = {
+    SLIDER1: None,
+    LINK_EF: SLIDER1,
+    SLIDER2: None,
+    LINK_GH: SLIDER2,
+    CRANK1: None,
+    LOWER_LEG: CRANK1,
+    CRANK2: None,
+    COUPLER: CRANK2,
+}
 """The tree's parent of each leg link (None: the leg's mount frame)."""
 SLIDERS = (SLIDER1, SLIDER2)
-JOINT_HINGES = {LINK_EF: "E", LINK_GH: "G", CRANK1: "O1", LOWER_LEG: "A1", CRANK2: "O2", COUPLER: "A2"}
+JOINT_HINGES = {
+    LINK_EF: "E",
+    LINK_GH: "G",
+    CRANK1: "O1",
+    LOWER_LEG: "A1",
+    CRANK2: "O2",
+    COUPLER: "A2",
+}
 """The Table 3 hinge (model.body.HINGES) each revolute tree joint stands for; F, H and P close the loops."""
 LOOP_CLOSURES = ((LINK_EF, "F", CRANK1), (LINK_GH, "H", CRANK2), (COUPLER, "P", LOWER_LEG))
 """(link, point, other link): the point both links carry, where the tree cuts the closed chain."""
 
-LINK_SEGMENTS = {LINK_EF: (("E", "F"),), LINK_GH: (("G", "H"),), CRANK1: (("O", "A1"), ("O", "F")),
-                 CRANK2: (("O", "A2"), ("O", "H")), LOWER_LEG: (("A1", "D"),), COUPLER: (("A2", "P"),)}
+LINK_SEGMENTS = {
+    LINK_EF: (("E", "F"),),
+    LINK_GH: (("G", "H"),),
+    CRANK1: (("O", "A1"), ("O", "F")),
+    CRANK2: (("O", "A2"), ("O", "H")),
+    LOWER_LEG: (("A1", "D"),),
+    COUPLER: (("A2", "P"),),
+}
 """The bars each leg link is drawn as: the rods whose masses model.body.leg_layout sums."""
-SEGMENTS = tuple((LEG_POINTS.index(a), LEG_POINTS.index(b)) for k in sorted(LINK_SEGMENTS)
-                 for a, b in LINK_SEGMENTS[k])
+SEGMENTS = tuple(
+    (LEG_POINTS.index(a), LEG_POINTS.index(b))
+    for k in sorted(LINK_SEGMENTS)
+    for a, b in LINK_SEGMENTS[k]
+)
 """The eight bars of a leg as index pairs into LEG_POINTS."""
 
 LEG_TO_BODY_XYZW = (math.sin(math.pi / 4), 0.0, 0.0, math.cos(math.pi / 4))
@@ -107,31 +147,43 @@ class RobotFrames:
         self.layout = layout
         mounts_frame = leg_mounts_m(body)
         self.total_mass_kg, self.base_com_frame_m, self.base_inertia_kg_m2 = base_mass_properties(
-            body, layout, mounts_frame)
+            body, layout, mounts_frame
+        )
         self.mounts_m = mounts_frame - self.base_com_frame_m
         """(4, 3) each leg's hinge O in base_link (whose origin is the simulated body's centre of mass)."""
         self.frame_centre_m = -self.base_com_frame_m
         """(3,) the frame plate's centre in base_link."""
         origins = layout.link_origin_leg
-        self.joint_origin_m = np.array([
-            origins[k] - (0.0 if LINK_PARENTS[k] is None else origins[LINK_PARENTS[k]])
-            for k in range(LINKS_PER_LEG)])
+        self.joint_origin_m = np.array(
+            [
+                origins[k] - (0.0 if LINK_PARENTS[k] is None else origins[LINK_PARENTS[k]])
+                for k in range(LINKS_PER_LEG)
+            ]
+        )
         """(8, 2) each link's joint in its parent's frame (leg plane; the mount's for a root link)."""
         self.slider_axes = np.asarray(layout.actuator_axes, dtype=float)
         self.foot_offset_m = np.asarray(layout.points["D"] - origins[LOWER_LEG], dtype=float)
         """(2,) the sole centre D in the lower leg's frame."""
         self._moving_names = tuple(
-            (leg - 1, k, mount_frame(leg) if LINK_PARENTS[k] is None else link_frame(leg, LINK_PARENTS[k]),
-             link_frame(leg, k))
-            for leg in range(1, LEG_COUNT + 1) for k in range(LINKS_PER_LEG))
+            (
+                leg - 1,
+                k,
+                mount_frame(leg) if LINK_PARENTS[k] is None else link_frame(leg, LINK_PARENTS[k]),
+                link_frame(leg, k),
+            )
+            for leg in range(1, LEG_COUNT + 1)
+            for k in range(LINKS_PER_LEG)
+        )
 
     # -- joints ------------------------------------------------------------------------------
 
     def _actuators(self, actuator_positions_m) -> np.ndarray:
         p = np.asarray(actuator_positions_m, dtype=float)
         if p.shape != (len(ACTUATOR_NAMES),):
-            raise ValueError(f"actuator_positions_m must have shape ({len(ACTUATOR_NAMES)},) in order "
-                             f"{', '.join(ACTUATOR_NAMES)}; got shape {p.shape}")
+            raise ValueError(
+                f"actuator_positions_m must have shape ({len(ACTUATOR_NAMES)},) in order "
+                f"{', '.join(ACTUATOR_NAMES)}; got shape {p.shape}"
+            )
         return p.reshape(LEG_COUNT, 2)
 
     def tree_coordinates(self, actuator_positions_m) -> np.ndarray:
@@ -142,8 +194,11 @@ class RobotFrames:
     def joint_positions(self, actuator_positions_m) -> dict[str, float]:
         """{URDF joint name: position} of every moving joint, as a sensor_msgs/JointState carries them."""
         q = self.tree_coordinates(actuator_positions_m)
-        return {joint_name(leg, k): float(q[leg - 1, k])
-                for leg in range(1, LEG_COUNT + 1) for k in range(LINKS_PER_LEG)}
+        return {
+            joint_name(leg, k): float(q[leg - 1, k])
+            for leg in range(1, LEG_COUNT + 1)
+            for k in range(LINKS_PER_LEG)
+        }
 
     # -- transforms --------------------------------------------------------------------------
 
@@ -156,15 +211,17 @@ class RobotFrames:
 
     def leg_transforms(self, actuator_positions_m) -> tuple[Transform, ...]:
         """The 32 moving transforms (parent link -> link, each leg in LEG_LINKS order)."""
-        q = self.tree_coordinates(actuator_positions_m)                      # (4, 8)
+        q = self.tree_coordinates(actuator_positions_m)  # (4, 8)
         xy = np.broadcast_to(self.joint_origin_m, (LEG_COUNT, LINKS_PER_LEG, 2)).copy()
-        rotations = _z_turn(q)                                               # (4, 8, 4)
+        rotations = _z_turn(q)  # (4, 8, 4)
         for i, k in enumerate(SLIDERS):
             xy[:, k] += q[:, k, None] * self.slider_axes[i]
             rotations[:, k] = (0.0, 0.0, 0.0, 1.0)
         xy, rotations = xy.tolist(), rotations.tolist()
-        return tuple(Transform(parent, child, (xy[leg][k][0], xy[leg][k][1], 0.0), tuple(rotations[leg][k]))
-                     for leg, k, parent, child in self._moving_names)
+        return tuple(
+            Transform(parent, child, (xy[leg][k][0], xy[leg][k][1], 0.0), tuple(rotations[leg][k]))
+            for leg, k, parent, child in self._moving_names
+        )
 
     @property
     def moving_frame_names(self) -> tuple[tuple[str, str], ...]:
@@ -177,31 +234,48 @@ class RobotFrames:
         kinematics call for N ticks (a recording's /tf, pliobot_control.lab.visual_channels)."""
         p = np.asarray(actuator_positions_m, dtype=float)
         if p.ndim != 2 or p.shape[1] != len(ACTUATOR_NAMES):
-            raise ValueError(f"actuator_positions_m must have shape (N, {len(ACTUATOR_NAMES)}); got {p.shape}")
+            raise ValueError(
+                f"actuator_positions_m must have shape (N, {len(ACTUATOR_NAMES)}); got {p.shape}"
+            )
         p = p.reshape(len(p), LEG_COUNT, 2)
-        q = leg_tree_coordinates(self.kinematics, p[..., 0], p[..., 1], self.layout)   # (N, 4, 8)
+        q = leg_tree_coordinates(self.kinematics, p[..., 0], p[..., 1], self.layout)  # (N, 4, 8)
         out = np.zeros(q.shape + (7,))
         out[..., :2] = self.joint_origin_m
         out[..., 3:] = _z_turn(q)
         for i, k in enumerate(SLIDERS):
             out[..., k, :2] += q[..., k, None] * self.slider_axes[i]
             out[..., k, 3:] = (0.0, 0.0, 0.0, 1.0)
-        return out.reshape(len(p), LEG_COUNT * LINKS_PER_LEG, 7)             # leg-major, as named
+        return out.reshape(len(p), LEG_COUNT * LINKS_PER_LEG, 7)  # leg-major, as named
 
-    def transforms(self, position_m, orientation_xyzw, actuator_positions_m) -> tuple[Transform, ...]:
+    def transforms(
+        self, position_m, orientation_xyzw, actuator_positions_m
+    ) -> tuple[Transform, ...]:
         """world -> base_link, then the legs' moving frames: one tick of /tf."""
-        return (self.base_transform(position_m, orientation_xyzw),) + self.leg_transforms(actuator_positions_m)
+        return (self.base_transform(position_m, orientation_xyzw),) + self.leg_transforms(
+            actuator_positions_m
+        )
 
     def static_transforms(self) -> tuple[Transform, ...]:
         """The 8 fixed transforms (/tf_static): base_link -> each leg's mount, lower leg -> foot."""
         out = []
         for leg in range(1, LEG_COUNT + 1):
-            out.append(Transform(BASE_FRAME, mount_frame(leg), tuple(float(v) for v in self.mounts_m[leg - 1]),
-                                 LEG_TO_BODY_XYZW))
+            out.append(
+                Transform(
+                    BASE_FRAME,
+                    mount_frame(leg),
+                    tuple(float(v) for v in self.mounts_m[leg - 1]),
+                    LEG_TO_BODY_XYZW,
+                )
+            )
         for leg in range(1, LEG_COUNT + 1):
-            out.append(Transform(link_frame(leg, LOWER_LEG), foot_frame(leg),
-                                 (float(self.foot_offset_m[0]), float(self.foot_offset_m[1]), 0.0),
-                                 BODY_TO_LEG_XYZW))
+            out.append(
+                Transform(
+                    link_frame(leg, LOWER_LEG),
+                    foot_frame(leg),
+                    (float(self.foot_offset_m[0]), float(self.foot_offset_m[1]), 0.0),
+                    BODY_TO_LEG_XYZW,
+                )
+            )
         return tuple(out)
 
     # -- points (for drawing) ----------------------------------------------------------------
@@ -210,8 +284,9 @@ class RobotFrames:
         """(4, 9, 3) every leg's points (model.body.LEG_POINTS order) in base_link."""
         p = self._actuators(actuator_positions_m)
         pts = self.kinematics.joint_positions(p[:, 0], p[:, 1])
-        return np.stack([self.mounts_m + leg_to_body_rows(pts[name]) for name in LEG_POINTS], axis=1)
-
+        return np.stack(
+            [self.mounts_m + leg_to_body_rows(pts[name]) for name in LEG_POINTS], axis=1
+        )
 
     def world_points_m(self, position_m, orientation_xyzw, actuator_positions_m) -> np.ndarray:
         """(4, 9, 3) every leg's points (LEG_POINTS order) in world, the body at the given pose."""
@@ -222,25 +297,35 @@ class RobotFrames:
         """(4, 4) each sole's orientation in world: the body's, turned with its lower leg A1D about the
         leg's z (the body's -y)."""
         q = self.tree_coordinates(actuator_positions_m)
-        half = -0.5 * (q[:, CRANK1] + q[:, LOWER_LEG])          # the lower leg's absolute turn
-        turn = np.stack([np.zeros(LEG_COUNT), np.sin(half), np.zeros(LEG_COUNT), np.cos(half)], axis=-1)
+        half = -0.5 * (q[:, CRANK1] + q[:, LOWER_LEG])  # the lower leg's absolute turn
+        turn = np.stack(
+            [np.zeros(LEG_COUNT), np.sin(half), np.zeros(LEG_COUNT), np.cos(half)], axis=-1
+        )
         return np.array([quaternion_product(orientation_xyzw, t) for t in turn])
 
 
 def rotation_matrix(q) -> np.ndarray:
     """(3, 3) rotation of a unit quaternion x, y, z, w."""
     x, y, z, w = (float(v) for v in q)
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
 
 
 def quaternion_product(a, b) -> tuple[float, float, float, float]:
     """a * b (x, y, z, w): rotation b, then a."""
     x1, y1, z1, w1 = (float(v) for v in a)
     x2, y2, z2, w2 = (float(v) for v in b)
-    return (w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2, w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2, w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2)
+    return (
+        w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+        w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+        w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+        w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+    )
 
 
 def leg_to_body_rows(xy: np.ndarray) -> np.ndarray:

@@ -11,7 +11,12 @@ import math
 from dataclasses import dataclass
 
 from pliobot_msgs_py.params import (
-    config_files, declared_in, from_params, load_params, param, require_positive,
+    config_files,
+    declared_in,
+    from_params,
+    load_params,
+    param,
+    require_positive,
 )
 
 HINGE_NAMES = ("E", "F", "O", "A1", "A2", "P", "H", "G")
@@ -25,8 +30,9 @@ class HingeParams:
 
     modulus_pa: float = param("The flexure film's Young's modulus E.", 0.0, low_open=True)
     thickness_m: float = param("The flexure film's thickness t.", 0.0, low_open=True)
-    length_m: float = param("The flexure's free length l between the rigid face sheets.",
-                            0.0, low_open=True)
+    length_m: float = param(
+        "The flexure's free length l between the rigid face sheets.", 0.0, low_open=True
+    )
     width_e_m: float = param("The width w of hinge E.", 0.0, low_open=True)
     width_f_m: float = param("The width w of hinge F.", 0.0, low_open=True)
     width_o_m: float = param("The width w of hinge O.", 0.0, low_open=True)
@@ -50,20 +56,29 @@ def load_hinge_params(paths=None) -> HingeParams:
 
 def second_moment_m4(width_m: float, thickness_m: float) -> float:
     """I = w t^3 / 12 (Eq. 8)."""
-    return require_positive("width_m", width_m) * require_positive("thickness_m", thickness_m) ** 3 / 12.0
+    return (
+        require_positive("width_m", width_m)
+        * require_positive("thickness_m", thickness_m) ** 3
+        / 12.0
+    )
 
 
-def torsional_stiffness_nm_per_rad(modulus_pa: float, width_m: float, thickness_m: float,
-                                   length_m: float) -> float:
+def torsional_stiffness_nm_per_rad(
+    modulus_pa: float, width_m: float, thickness_m: float, length_m: float
+) -> float:
     """k = E I / l (Eq. 9)."""
-    return (require_positive("modulus_pa", modulus_pa) * second_moment_m4(width_m, thickness_m)
-            / require_positive("length_m", length_m))
+    return (
+        require_positive("modulus_pa", modulus_pa)
+        * second_moment_m4(width_m, thickness_m)
+        / require_positive("length_m", length_m)
+    )
 
 
 def hinge_stiffness_nm_per_rad(params: HingeParams, hinge: str) -> float:
     """Stiffness of one named hinge from its documented dimensions (Eqs. 8-9)."""
-    return torsional_stiffness_nm_per_rad(params.modulus_pa, params.width_m(hinge),
-                                          params.thickness_m, params.length_m)
+    return torsional_stiffness_nm_per_rad(
+        params.modulus_pa, params.width_m(hinge), params.thickness_m, params.length_m
+    )
 
 
 def hinge_stiffnesses_nm_per_rad(params: HingeParams) -> dict[str, float]:
@@ -71,8 +86,9 @@ def hinge_stiffnesses_nm_per_rad(params: HingeParams) -> dict[str, float]:
     return {name: hinge_stiffness_nm_per_rad(params, name) for name in HINGE_NAMES}
 
 
-def prbm_angle_rad(moment_nm: float, modulus_pa: float, width_m: float, thickness_m: float,
-                   length_m: float) -> float:
+def prbm_angle_rad(
+    moment_nm: float, modulus_pa: float, width_m: float, thickness_m: float, length_m: float
+) -> float:
     """Pseudo-rigid-body angle thetaP = M l / (E I) = M / k under a bending moment (Eq. 7)."""
     moment_nm = float(moment_nm)
     if not math.isfinite(moment_nm):

@@ -37,9 +37,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pliobot_msgs_py.params import config_files, declared_in, from_params, load_params, param
 from pliobot_sim.model import hinge, piezo
 from pliobot_sim.model.kinematics import LegKinematics
-from pliobot_msgs_py.params import config_files, declared_in, from_params, load_params, param
 
 MODES = ("free", "piezo", "locked")
 
@@ -63,16 +63,19 @@ class LegDynamicsParams:
     """Mass properties of the leg and the gravity it stands in (config/leg.yaml, section
     `leg_dynamics`); the simulator's body lumps the same links (pliobot_sim.model.body)."""
 
-    link_density_kg_per_m3: float = param("The density of the leg's laminate links.",
-                                          10.0, 20000.0)
+    link_density_kg_per_m3: float = param("The density of the leg's laminate links.", 10.0, 20000.0)
     link_width_m: float = param("The in-plane width w of every link.", 1e-5, 1e-2)
     link_thickness_m: float = param("The out-of-plane thickness t of every link.", 1e-6, 1e-2)
     foot_mass_kg: float = param("A point mass at the foot D (0: none).", 0.0, 1e-3)
-    piezo_effective_mass_ratio: float = param("The share of a piezo's mass that moves with its tip "
-                                              "(each actuator slider's mass).", 0.0, 1.0,
-                                              low_open=True)
-    gravity_m_per_s2: float = param("The gravitational acceleration, on the leg and on the "
-                                    "simulated world alike.", 0.0, 100.0)
+    piezo_effective_mass_ratio: float = param(
+        "The share of a piezo's mass that moves with its tip (each actuator slider's mass).",
+        0.0,
+        1.0,
+        low_open=True,
+    )
+    gravity_m_per_s2: float = param(
+        "The gravitational acceleration, on the leg and on the simulated world alike.", 0.0, 100.0
+    )
 
     @property
     def kg_per_m(self) -> float:
@@ -80,16 +83,21 @@ class LegDynamicsParams:
         return self.link_density_kg_per_m3 * self.link_width_m * self.link_thickness_m
 
     @classmethod
-    def from_params(cls, params) -> "LegDynamicsParams":
+    def from_params(cls, params) -> LegDynamicsParams:
         return from_params(cls, params, prefix="leg_dynamics")
 
 
 class LegDynamics:
     """M(p), C(p, pd), dUg/dp, K(p), their linearisation, statics and natural frequencies."""
 
-    def __init__(self, kinematics: LegKinematics, params: LegDynamicsParams,
-                 hinge_stiffness_nm_per_rad: dict[str, float], piezo_mass_kg: float,
-                 piezo_series_stiffness_n_per_m: float):
+    def __init__(
+        self,
+        kinematics: LegKinematics,
+        params: LegDynamicsParams,
+        hinge_stiffness_nm_per_rad: dict[str, float],
+        piezo_mass_kg: float,
+        piezo_series_stiffness_n_per_m: float,
+    ):
         self.kinematics = kin = kinematics
         self.params = params
         g = kin.geometry
@@ -97,21 +105,28 @@ class LegDynamics:
         self.slider_mass_kg = params.piezo_effective_mass_ratio * float(piezo_mass_kg)
         self.gravity_m_per_s2 = params.gravity_m_per_s2
         self.spring_names = tuple(name for name, _, _ in HINGE_SPRINGS)
-        self.spring_stiffness = np.array([float(hinge_stiffness_nm_per_rad[h]) for _, h, _ in HINGE_SPRINGS])
-        self._coeff = np.array([c for _, _, c in HINGE_SPRINGS])            # (9, 4)
+        self.spring_stiffness = np.array(
+            [float(hinge_stiffness_nm_per_rad[h]) for _, h, _ in HINGE_SPRINGS]
+        )
+        self._coeff = np.array([c for _, _, c in HINGE_SPRINGS])  # (9, 4)
         self._u = np.array([g.actuator1_direction_xy, g.actuator2_direction_xy], dtype=float)
         self._e0 = np.array([g.actuator1_neutral_point_m, g.actuator2_neutral_point_m], dtype=float)
         self._beta = np.array([g.crank_arm1_offset_rad, g.crank_arm2_offset_rad])
         self._lm, self._ln = g.crank_arm_length_m, g.connecting_link_length_m
         rho_wt = params.kg_per_m
         w = params.link_width_m
-        l1, l4, lleg, lm, ln = (g.crank1_length_m, g.crank2_length_m, g.lower_leg_length_m,
-                                g.crank_arm_length_m, g.connecting_link_length_m)
+        l1, l4, lleg, lm, ln = (
+            g.crank1_length_m,
+            g.crank2_length_m,
+            g.lower_leg_length_m,
+            g.crank_arm_length_m,
+            g.connecting_link_length_m,
+        )
         b1, b2 = g.crank_arm1_offset_rad, g.crank_arm2_offset_rad
 
         def plate(length):
             m = rho_wt * length
-            return m, m * (length ** 2 + w ** 2) / 12.0
+            return m, m * (length**2 + w**2) / 12.0
 
         # (name, mass, inertia, crank terms [(actuator, radius, offset)], tip terms [(actuator, weight)], angle index)
         bodies = [
@@ -131,20 +146,26 @@ class LegDynamics:
         self.bodies = bodies
         self._mass = np.array([b[1] for b in bodies])
         self._inertia = np.array([b[2] for b in bodies])
-        self.link_mass_kg = float(sum(b[1] for b in bodies if not b[0].startswith("slider") and b[0] != "foot"))
+        self.link_mass_kg = float(
+            sum(b[1] for b in bodies if not b[0].startswith("slider") and b[0] != "foot")
+        )
         self.link_volume_m3 = self.link_mass_kg / params.link_density_kg_per_m3
         self._foot_terms = [(0, l1, 0.0), (1, lleg, 0.0)]
         self._angles0 = self._angles(np.zeros(2))[0]
 
     @classmethod
-    def from_config(cls, params=None) -> "LegDynamics":
+    def from_config(cls, params=None) -> LegDynamics:
         """From config/leg.yaml, with hinges (config/hinges.yaml) and piezo (config/piezo.yaml)."""
         if params is None:
             params = load_params(config_files("leg"))
         piezo_params = piezo.load_piezo_params()
-        return cls(LegKinematics.from_config(params), LegDynamicsParams.from_params(params),
-                   hinge.hinge_stiffnesses_nm_per_rad(hinge.load_hinge_params()),
-                   piezo.mass_kg(piezo_params), piezo.series_stiffness_n_per_m(piezo_params))
+        return cls(
+            LegKinematics.from_config(params),
+            LegDynamicsParams.from_params(params),
+            hinge.hinge_stiffnesses_nm_per_rad(hinge.load_hinge_params()),
+            piezo.mass_kg(piezo_params),
+            piezo.series_stiffness_n_per_m(piezo_params),
+        )
 
     # -- kinematic building blocks ---------------------------------------------------------
 
@@ -159,15 +180,15 @@ class LegDynamics:
         the only non-zero second derivative of angle a is d^2 a / dP_i^2 (returned as (4,))."""
         th, d1, d2 = self._cranks(p) if cranks is None else cranks
         psi, dpsi, ddpsi = np.empty(2), np.empty(2), np.empty(2)
-        lm, ln2 = self._lm, self._ln ** 2
+        lm, ln2 = self._lm, self._ln**2
         for i in range(2):
             a = th[i] + self._beta[i]
             e, ep = np.array([math.cos(a), math.sin(a)]), np.array([-math.sin(a), math.cos(a)])
-            r = lm * e - self._e0[i] - p[i] * self._u[i]          # E -> F (G -> H)
+            r = lm * e - self._e0[i] - p[i] * self._u[i]  # E -> F (G -> H)
             rp = lm * ep * d1[i] - self._u[i]
             rpp = lm * (-e * d1[i] ** 2 + ep * d2[i])
             psi[i] = math.atan2(r[1], r[0])
-            dpsi[i] = (r[0] * rp[1] - r[1] * rp[0]) / ln2          # |r| = ln is constant
+            dpsi[i] = (r[0] * rp[1] - r[1] * rp[0]) / ln2  # |r| = ln is constant
             ddpsi[i] = (r[0] * rpp[1] - r[1] * rpp[0]) / ln2
         angles = np.concatenate([th, psi])
         owner = np.array([0, 1, 0, 1])
@@ -214,8 +235,12 @@ class LegDynamics:
         cranks = self._cranks(p)
         angles = self._angles(p, cranks)
         bodies = self._bodies(p, cranks, angles)
-        return (self._mass_matrix(bodies), self._mass_matrix_derivative(bodies),
-                self._gravity_force(bodies), self._spring_force(angles))
+        return (
+            self._mass_matrix(bodies),
+            self._mass_matrix_derivative(bodies),
+            self._gravity_force(bodies),
+            self._spring_force(angles),
+        )
 
     def mass_matrix(self, p) -> np.ndarray:
         """M(p) (Eq. 13), 2 x 2, kg."""
@@ -241,7 +266,9 @@ class LegDynamics:
                 djac[:, k] = sec[:, k]
                 dw = np.zeros(2)
                 dw[k] = ws[k]
-                dM[:, :, k] += m * (djac.T @ jac + jac.T @ djac) + inertia * (np.outer(dw, wj) + np.outer(wj, dw))
+                dM[:, :, k] += m * (djac.T @ jac + jac.T @ djac) + inertia * (
+                    np.outer(dw, wj) + np.outer(wj, dw)
+                )
         return dM
 
     def coriolis_matrix(self, p, pd) -> np.ndarray:
@@ -250,7 +277,7 @@ class LegDynamics:
 
     @staticmethod
     def _coriolis(dM, pd):
-        gamma = 0.5 * (dM + dM.transpose(0, 2, 1) - dM.transpose(2, 1, 0))   # [i, j, k]
+        gamma = 0.5 * (dM + dM.transpose(0, 2, 1) - dM.transpose(2, 1, 0))  # [i, j, k]
         return gamma @ np.asarray(pd, float)
 
     def gravity_potential_j(self, p) -> float:
@@ -275,7 +302,7 @@ class LegDynamics:
     def spring_potential_j(self, p) -> float:
         """Us = 1/2 sum k_i delta_i^2 (Eq. 16), J."""
         delta = self.hinge_rotations_rad(p)
-        return 0.5 * float(self.spring_stiffness @ delta ** 2)
+        return 0.5 * float(self.spring_stiffness @ delta**2)
 
     def spring_force(self, p) -> np.ndarray:
         """K(p) = dUs/dp (Eq. 20), N."""
@@ -289,9 +316,11 @@ class LegDynamics:
         """d^2 (Ug + Us) / dp^2, N/m: the leg's own stiffness in actuator coordinates."""
         p = np.asarray(p, float)
         _, ajac, asec, owner = self._angles(p)
-        b = self._coeff @ ajac                                           # d delta / dp, (9, 2)
+        b = self._coeff @ ajac  # d delta / dp, (9, 2)
         hess = b.T @ (self.spring_stiffness[:, None] * b)
-        torque = self._coeff.T @ (self.spring_stiffness * self.hinge_rotations_rad(p))  # dUs/d angle
+        torque = self._coeff.T @ (
+            self.spring_stiffness * self.hinge_rotations_rad(p)
+        )  # dUs/d angle
         for a in range(4):
             hess[owner[a], owner[a]] += torque[a] * asec[a]
         for m, _, _, _, sec, _, _ in self._bodies(p):
@@ -320,7 +349,9 @@ class LegDynamics:
             return -self.k_piezo_n_per_m * (np.asarray(p, float) - np.asarray(p_cmd, float))
         raise ValueError(f"argument 'mode' must be 'free' or 'piezo' here, got {mode!r}")
 
-    def acceleration(self, p, pd, mode: str = "free", p_cmd=(0.0, 0.0), foot_force=(0.0, 0.0)) -> np.ndarray:
+    def acceleration(
+        self, p, pd, mode: str = "free", p_cmd=(0.0, 0.0), foot_force=(0.0, 0.0)
+    ) -> np.ndarray:
         """pdd from Eq. 19: M pdd = tau + J_D^T F_D - C pd - dUg/dp - K(p)."""
         p, pd = np.asarray(p, float), np.asarray(pd, float)
         M, dM, gravity, spring = self._terms(p)
@@ -332,7 +363,11 @@ class LegDynamics:
     def energy_j(self, p, pd, mode: str = "free", p_cmd=(0.0, 0.0)) -> float:
         """T + Ug + Us (+ the piezo springs' energy in 'piezo' mode), J."""
         pd = np.asarray(pd, float)
-        energy = 0.5 * pd @ self.mass_matrix(p) @ pd + self.gravity_potential_j(p) + self.spring_potential_j(p)
+        energy = (
+            0.5 * pd @ self.mass_matrix(p) @ pd
+            + self.gravity_potential_j(p)
+            + self.spring_potential_j(p)
+        )
         if mode == "piezo":
             dp = np.asarray(p, float) - np.asarray(p_cmd, float)
             energy += 0.5 * self.k_piezo_n_per_m * float(dp @ dp)
@@ -340,6 +375,7 @@ class LegDynamics:
 
     def rk4_step(self, p, pd, dt: float, mode: str = "free", p_cmd=(0.0, 0.0)):
         """One classical Runge-Kutta step of the unforced Eq. 19 (tau from `mode`, F_D = 0)."""
+
         def f(q, qd):
             return qd, self.acceleration(q, qd, mode, p_cmd)
 
@@ -348,22 +384,34 @@ class LegDynamics:
         k2 = f(p + 0.5 * dt * k1[0], pd + 0.5 * dt * k1[1])
         k3 = f(p + 0.5 * dt * k2[0], pd + 0.5 * dt * k2[1])
         k4 = f(p + dt * k3[0], pd + dt * k3[1])
-        return (p + dt / 6.0 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0]),
-                pd + dt / 6.0 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1]))
+        return (
+            p + dt / 6.0 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0]),
+            pd + dt / 6.0 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1]),
+        )
 
     # -- statics -----------------------------------------------------------------------------
 
     def static_residual(self, p, mode: str, p_cmd=(0.0, 0.0), foot_force=(0.0, 0.0)) -> np.ndarray:
         """dUg/dp + K(p) - tau - J_D^T F_D, N (zero at a static equilibrium)."""
-        return (self.gravity_force(p) + self.spring_force(p) - self.actuator_force(p, mode, p_cmd)
-                - self.foot_jacobian(p).T @ np.asarray(foot_force, float))
+        return (
+            self.gravity_force(p)
+            + self.spring_force(p)
+            - self.actuator_force(p, mode, p_cmd)
+            - self.foot_jacobian(p).T @ np.asarray(foot_force, float)
+        )
 
     def actuator_force_locked(self, p, foot_force=(0.0, 0.0)) -> np.ndarray:
         """'locked': the force each actuator exerts to hold the leg at p under gravity and F_D, N."""
         return self.static_residual(p, "free", foot_force=foot_force)
 
-    def static_equilibrium(self, mode: str = "piezo", p_cmd=(0.0, 0.0), foot_force=(0.0, 0.0),
-                           tol_n: float = 1e-14, max_iter: int = 50) -> np.ndarray:
+    def static_equilibrium(
+        self,
+        mode: str = "piezo",
+        p_cmd=(0.0, 0.0),
+        foot_force=(0.0, 0.0),
+        tol_n: float = 1e-14,
+        max_iter: int = 50,
+    ) -> np.ndarray:
         """p at rest under gravity and a constant foot force F_D (N, leg frame), by Newton's method.
 
         'free': tau = 0, the hinge springs alone carry the load. 'piezo': actuators commanded to
@@ -376,13 +424,19 @@ class LegDynamics:
             res = self.static_residual(p, mode, p_cmd, foot_force)
             if np.max(np.abs(res)) <= tol_n:
                 return p
-            hess = self.potential_hessian(p) + k_act * np.eye(2) - self._foot_force_hessian(p, foot_force)
+            hess = (
+                self.potential_hessian(p)
+                + k_act * np.eye(2)
+                - self._foot_force_hessian(p, foot_force)
+            )
             step = np.linalg.solve(hess, res)
             p = p - step
             if np.max(np.abs(step)) < 1e-18:
                 return p
-        raise RuntimeError(f"static equilibrium ({mode}, p_cmd={tuple(p_cmd)}, F_D={tuple(foot_force)}) "
-                           f"did not converge: residual {res} N")
+        raise RuntimeError(
+            f"static equilibrium ({mode}, p_cmd={tuple(p_cmd)}, F_D={tuple(foot_force)}) "
+            f"did not converge: residual {res} N"
+        )
 
     def actuator_stiffness(self, p, mode: str) -> np.ndarray:
         """Total stiffness in actuator coordinates, N/m: d^2(Ug + Us)/dp^2 (+ k_piezo I for 'piezo')."""
@@ -411,5 +465,7 @@ class LegDynamics:
         if mode == "locked":
             return np.full(2, np.inf)
         p = self.static_equilibrium(mode, p_cmd)
-        omega2 = np.linalg.eigvals(np.linalg.solve(self.mass_matrix(p), self.actuator_stiffness(p, mode)))
+        omega2 = np.linalg.eigvals(
+            np.linalg.solve(self.mass_matrix(p), self.actuator_stiffness(p, mode))
+        )
         return np.sort(np.sqrt(np.real(omega2))) / (2.0 * math.pi)

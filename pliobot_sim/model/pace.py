@@ -49,8 +49,8 @@ paper's. No clock, no pybullet import.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
@@ -68,24 +68,24 @@ class PaceBody:
     leg stiffness or damping (None); `contact` (Table 5) is the rigid legs' landing law."""
 
     mass_kg: float
-    roll_inertia_kg_m2: float        # I_xx about the centre of mass
-    half_track_m: float              # d: the feet's |y| from the centre of mass
-    com_height_m: float              # z above the ground, standing
-    gravity_m_s2: float              # g, the simulator's (no second copy of its value here)
-    leg_vertical_stiffness_n_per_m: float | None = None    # k_z at one foot; None: rigid legs
-    leg_vertical_damping_n_s_per_m: float | None = None    # c_z at one foot
-    static_friction: float = 1.0     # mu_s (Table 5)
+    roll_inertia_kg_m2: float  # I_xx about the centre of mass
+    half_track_m: float  # d: the feet's |y| from the centre of mass
+    com_height_m: float  # z above the ground, standing
+    gravity_m_s2: float  # g, the simulator's (no second copy of its value here)
+    leg_vertical_stiffness_n_per_m: float | None = None  # k_z at one foot; None: rigid legs
+    leg_vertical_damping_n_s_per_m: float | None = None  # c_z at one foot
+    static_friction: float = 1.0  # mu_s (Table 5)
     contact: contact_model.ContactParams | None = None
 
     def __post_init__(self):
-        for name in ("mass_kg", "half_track_m", "com_height_m", "gravity_m_s2",
-                     "static_friction"):
+        for name in ("mass_kg", "half_track_m", "com_height_m", "gravity_m_s2", "static_friction"):
             require_positive(name, getattr(self, name))
         require_range("roll_inertia_kg_m2", self.roll_inertia_kg_m2, 0.0)
         if self.leg_vertical_stiffness_n_per_m is not None:
             require_positive("leg_vertical_stiffness_n_per_m", self.leg_vertical_stiffness_n_per_m)
-            require_range("leg_vertical_damping_n_s_per_m",
-                          self.leg_vertical_damping_n_s_per_m or 0.0, 0.0)
+            require_range(
+                "leg_vertical_damping_n_s_per_m", self.leg_vertical_damping_n_s_per_m or 0.0, 0.0
+            )
 
     @property
     def legs(self) -> str:
@@ -141,12 +141,16 @@ def paper_lift(kind: str = "quintic") -> UnitLift:
     The same shapes as pliobot_control.trajectory's (test_pace compares them); this layer does
     not import the control law."""
     if kind == "quintic":
+
         def blend(u):
             return u * u * u * (10.0 + u * (-15.0 + 6.0 * u)), 30.0 * u * u * (1.0 - u) ** 2
     elif kind == "cycloid":
+
         def blend(u):
-            return (u - math.sin(2.0 * math.pi * u) / (2.0 * math.pi),
-                    1.0 - math.cos(2.0 * math.pi * u))
+            return (
+                u - math.sin(2.0 * math.pi * u) / (2.0 * math.pi),
+                1.0 - math.cos(2.0 * math.pi * u),
+            )
     else:
         raise ValueError(f"kind = {kind!r} is not 'quintic' or 'cycloid'")
 
@@ -156,6 +160,7 @@ def paper_lift(kind: str = "quintic") -> UnitLift:
             return y, 2.0 * dy
         y, dy = blend(2.0 * s - 1.0)
         return 1.0 - y, -2.0 * dy
+
     return shape
 
 
@@ -180,14 +185,15 @@ class Landing:
     """The free side's landing after a swing's start (`landing`)."""
 
     feet: str
-    time_s: float            # t_L
-    speed_m_per_s: float         # v_L = delta'(t_L) - y'(t_L), the feet's approach speed
-    stroke_left_m: float     # y(t_L): the downstroke still to come, pressed into leg and ground
-    fall_speed_m_per_s: float    # delta'(t_L): the free side's own speed at the touch
+    time_s: float  # t_L
+    speed_m_per_s: float  # v_L = delta'(t_L) - y'(t_L), the feet's approach speed
+    stroke_left_m: float  # y(t_L): the downstroke still to come, pressed into leg and ground
+    fall_speed_m_per_s: float  # delta'(t_L): the free side's own speed at the touch
 
 
-def landing(body: PaceBody, lift: SwingLift, feet: str = "sliding",
-            resolution_s: float = 1e-6) -> Landing:
+def landing(
+    body: PaceBody, lift: SwingLift, feet: str = "sliding", resolution_s: float = 1e-6
+) -> Landing:
     """The first t in the swing, after the feet have left the ground (the lift's start is cubic,
     the fall quadratic: they leave when y first exceeds delta, within a few hundredths of the
     swing), with y(t) <= delta(t): a scan at a two-hundredth of the swing, then bisection to
@@ -215,8 +221,9 @@ def landing(body: PaceBody, lift: SwingLift, feet: str = "sliding",
     return Landing(feet, t, fall - dy, y, fall)
 
 
-def landing_force(body: PaceBody, lift: SwingLift, land: Landing, dt_s: float = 1e-6,
-                  horizon_s: float = 3e-3) -> tuple[np.ndarray, np.ndarray]:
+def landing_force(
+    body: PaceBody, lift: SwingLift, land: Landing, dt_s: float = 1e-6, horizon_s: float = 3e-3
+) -> tuple[np.ndarray, np.ndarray]:
     """The landing's force on one foot (N) over `horizon_s` from the touch, as (t, F): the free
     side's effective mass per foot (`PaceBody.foot_mass_kg`) carrying m g / 4 at the fall speed,
     the foot's commanded downstroke going on, and the leg model's law between them (module
@@ -225,14 +232,14 @@ def landing_force(body: PaceBody, lift: SwingLift, land: Landing, dt_s: float = 
     steps = int(round(horizon_s / dt_s))
     times = land.time_s + dt_s * np.arange(steps + 1)
     force = np.zeros(steps + 1)
-    v = land.fall_speed_m_per_s                # the free side's downward speed
-    e = 0.0                                # leg compression (piezo) or penetration (rigid)
+    v = land.fall_speed_m_per_s  # the free side's downward speed
+    e = 0.0  # leg compression (piezo) or penetration (rigid)
     rigid = body.legs == "rigid"
     if rigid and body.contact is None:
         raise ValueError("landing_force: rigid legs need the contact law (PaceBody.contact)")
     k, c = body.leg_vertical_stiffness_n_per_m, body.leg_vertical_damping_n_s_per_m or 0.0
     for i, t in enumerate(times):
-        rate = v - lift(float(t))[1]       # approach: the body's fall plus the downstroke
+        rate = v - lift(float(t))[1]  # approach: the body's fall plus the downstroke
         if rigid:
             f = float(contact_model.normal_force_n(e, rate, body.contact))
         else:
@@ -262,8 +269,9 @@ def pressed_force_n(body: PaceBody, depth_m: float) -> float:
     return contact_model.surface_contact_force_n(float(depth_m), body.contact)
 
 
-def no_flight_swing_fraction(body: PaceBody, unit_lift: UnitLift, lift_m: float,
-                             period_s: float, feet: str = "sliding") -> float:
+def no_flight_swing_fraction(
+    body: PaceBody, unit_lift: UnitLift, lift_m: float, period_s: float, feet: str = "sliding"
+) -> float:
     """sigma*: the largest swing fraction in (0, 1/2] whose landing pair, pressed by the stroke
     still to come (`landing`), pushes with at most the weight, 2 `pressed_force_n` <= m g. On
     four legs of stiffness k that is the press from which the body's heave, undamped, just
@@ -275,6 +283,7 @@ def no_flight_swing_fraction(body: PaceBody, unit_lift: UnitLift, lift_m: float,
     def pushes(sigma):
         land = landing(body, SwingLift(unit_lift, lift_m, sigma * period), feet)
         return 2.0 * pressed_force_n(body, land.stroke_left_m) > body.weight_n
+
     if not pushes(0.5):
         return 0.5
     lo, hi = 1e-3, 0.5
@@ -294,12 +303,14 @@ def from_simulator(sim) -> PaceBody:
     feet_y = [abs(float(y - state.position_m[1])) for y in state.foot_position_m[:, 1]]
     stiffness = sim.leg_foot_stiffness_n_per_m
     damping = sim.leg_foot_damping_n_s_per_m
-    return PaceBody(mass_kg=sim.total_mass_kg,
-                    roll_inertia_kg_m2=float(sim.robot.base_inertia_kg_m2[0]),
-                    half_track_m=sum(feet_y) / len(feet_y),
-                    com_height_m=float(state.position_m[2] - state.foot_position_m[:, 2].mean()),
-                    gravity_m_s2=sim.config.leg_dynamics.gravity_m_per_s2,
-                    leg_vertical_stiffness_n_per_m=None if stiffness is None else float(stiffness[1]),
-                    leg_vertical_damping_n_s_per_m=None if damping is None else float(damping[1]),
-                    static_friction=sim.config.contact.static_friction,
-                    contact=sim.config.contact)
+    return PaceBody(
+        mass_kg=sim.total_mass_kg,
+        roll_inertia_kg_m2=float(sim.robot.base_inertia_kg_m2[0]),
+        half_track_m=sum(feet_y) / len(feet_y),
+        com_height_m=float(state.position_m[2] - state.foot_position_m[:, 2].mean()),
+        gravity_m_s2=sim.config.leg_dynamics.gravity_m_per_s2,
+        leg_vertical_stiffness_n_per_m=None if stiffness is None else float(stiffness[1]),
+        leg_vertical_damping_n_s_per_m=None if damping is None else float(damping[1]),
+        static_friction=sim.config.contact.static_friction,
+        contact=sim.config.contact,
+    )

@@ -19,7 +19,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from pliobot_msgs_py.params import (
-    ParameterError, config_files, declared_in, from_params, load_params, param, require_finite,
+    ParameterError,
+    config_files,
+    declared_in,
+    from_params,
+    load_params,
+    param,
+    require_finite,
     require_positive,
 )
 
@@ -27,26 +33,32 @@ _SERIES_BRANCH = 0.05
 """Below |1 - wr| = 0.05, R(wr) uses its Taylor series: the closed form cancels O(1) terms to O(u^2)."""
 
 
-
 @dataclass(frozen=True)
 @declared_in("piezo", "piezo")
 class PiezoParams:
     """Geometry and material of one bimorph actuator (config/piezo.yaml)."""
 
-    length_m: float = param("The bimorph's length lP from the clamp to the tip.", 0.0, low_open=True)
+    length_m: float = param(
+        "The bimorph's length lP from the clamp to the tip.", 0.0, low_open=True
+    )
     root_width_m: float = param("The bimorph's width w0 at the clamped end.", 0.0, low_open=True)
     tip_width_m: float = param("The bimorph's width w_lP at the free end.", 0.0, low_open=True)
-    piezo_layer_thickness_m: float = param("The thickness of each of the two PZT layers.",
-                                           0.0, low_open=True)
-    shim_thickness_m: float = param("The thickness of the passive centre layer (0: a plain "
-                                    "bimorph).", 0.0)
-    shim_modulus_pa: float = param("The Young's modulus of the passive centre layer.",
-                                   0.0, low_open=True)
-    d31_m_per_v: float = param("The magnitude of the PZT's transverse piezoelectric coefficient "
-                               "d31.", 0.0, low_open=True)
+    piezo_layer_thickness_m: float = param(
+        "The thickness of each of the two PZT layers.", 0.0, low_open=True
+    )
+    shim_thickness_m: float = param(
+        "The thickness of the passive centre layer (0: a plain bimorph).", 0.0
+    )
+    shim_modulus_pa: float = param(
+        "The Young's modulus of the passive centre layer.", 0.0, low_open=True
+    )
+    d31_m_per_v: float = param(
+        "The magnitude of the PZT's transverse piezoelectric coefficient d31.", 0.0, low_open=True
+    )
     modulus_pa: float = param("The PZT's Young's modulus E = 1 / s11E.", 0.0, low_open=True)
-    max_field_v_per_m: float = param("The largest drive field E3 the PZT is driven at.",
-                                     0.0, low_open=True)
+    max_field_v_per_m: float = param(
+        "The largest drive field E3 the PZT is driven at.", 0.0, low_open=True
+    )
     density_kg_per_m3: float = param("The actuator's mean density.", 0.0, low_open=True)
 
     @property
@@ -61,7 +73,10 @@ def load_piezo_params(paths=None) -> PiezoParams:
 
 def width_ratios(root_width_m: float, tip_width_m: float) -> tuple[float, float]:
     """(wnom, wr) = ((w0 + w_lP)/2, w0/wnom) (Eq. 3)."""
-    w0, w_tip = require_positive("root_width_m", root_width_m), require_positive("tip_width_m", tip_width_m)
+    w0, w_tip = (
+        require_positive("root_width_m", root_width_m),
+        require_positive("tip_width_m", tip_width_m),
+    )
     wnom = 0.5 * (w0 + w_tip)
     return wnom, w0 / wnom
 
@@ -80,8 +95,9 @@ def taper_factor(wr: float) -> float:
             c = 1.0 / (m - 1) + 1.0 / (m + 1) if m % 2 == 0 else 2.0 / m
             total = total * u + c
         return total / 4.0
-    return ((2.0 - wr) ** 2 / (8.0 * u ** 3) * math.log((2.0 - wr) / wr)
-            - (3.0 - 2.0 * wr) / (4.0 * u ** 2))
+    return (2.0 - wr) ** 2 / (8.0 * u**3) * math.log((2.0 - wr) / wr) - (3.0 - 2.0 * wr) / (
+        4.0 * u**2
+    )
 
 
 def _laminate(params: PiezoParams) -> tuple[float, float, tuple[float, float]]:
@@ -91,13 +107,15 @@ def _laminate(params: PiezoParams) -> tuple[float, float, tuple[float, float]]:
     P = C44 M^P; C41 is kept so an asymmetric layup would also be right.
     """
     half, core = params.thickness_m / 2.0, params.shim_thickness_m / 2.0
-    layers = [(-half, -core, params.modulus_pa, -params.d31_m_per_v),
-              (-core, core, params.shim_modulus_pa, 0.0),
-              (core, half, params.modulus_pa, params.d31_m_per_v)]
+    layers = [
+        (-half, -core, params.modulus_pa, -params.d31_m_per_v),
+        (-core, core, params.shim_modulus_pa, 0.0),
+        (core, half, params.modulus_pa, params.d31_m_per_v),
+    ]
     abd = np.zeros((2, 2))
     n_p = m_p = 0.0
     for z0, z1, modulus, strain_per_field in layers:
-        moments = np.array([z1 - z0, (z1 ** 2 - z0 ** 2) / 2.0, (z1 ** 3 - z0 ** 3) / 3.0])
+        moments = np.array([z1 - z0, (z1**2 - z0**2) / 2.0, (z1**3 - z0**3) / 3.0])
         abd += modulus * np.array([[moments[0], moments[1]], [moments[1], moments[2]]])
         n_p += modulus * strain_per_field * moments[0]
         m_p += modulus * strain_per_field * moments[1]
@@ -118,13 +136,13 @@ def bending_compliance_per_nm(params: PiezoParams) -> float:
 
 def free_displacement_m(field_v_per_m: float, params: PiezoParams) -> float:
     """delta = 1/2 P(E3) lP^2 with no load (Eq. 6)."""
-    return 0.5 * curvature_1_per_m(field_v_per_m, params) * params.length_m ** 2
+    return 0.5 * curvature_1_per_m(field_v_per_m, params) * params.length_m**2
 
 
 def series_compliance_m_per_n(params: PiezoParams) -> float:
     """C44 lP^3 R(wr) / wnom, tip displacement lost per newton of load (Eq. 4)."""
     wnom, wr = width_ratios(params.root_width_m, params.tip_width_m)
-    return bending_compliance_per_nm(params) * params.length_m ** 3 * taper_factor(wr) / wnom
+    return bending_compliance_per_nm(params) * params.length_m**3 * taper_factor(wr) / wnom
 
 
 def series_stiffness_n_per_m(params: PiezoParams) -> float:
@@ -134,8 +152,9 @@ def series_stiffness_n_per_m(params: PiezoParams) -> float:
 
 def tip_displacement_m(field_v_per_m: float, force_n: float, params: PiezoParams) -> float:
     """Loaded tip displacement (Eq. 4); `force_n` > 0 opposes positive displacement."""
-    return (free_displacement_m(field_v_per_m, params)
-            - series_compliance_m_per_n(params) * require_finite("force_n", force_n))
+    return free_displacement_m(field_v_per_m, params) - series_compliance_m_per_n(
+        params
+    ) * require_finite("force_n", force_n)
 
 
 def free_stroke_m(params: PiezoParams) -> float:
@@ -149,7 +168,9 @@ def blocked_force_n(params: PiezoParams, field_v_per_m: float | None = None) -> 
     return free_displacement_m(field, params) * series_stiffness_n_per_m(params)
 
 
-def field_for_displacement_v_per_m(displacement_m: float, force_n: float, params: PiezoParams) -> float:
+def field_for_displacement_v_per_m(
+    displacement_m: float, force_n: float, params: PiezoParams
+) -> float:
     """The drive field E3 that gives `displacement_m` under `force_n` (Eq. 4 inverted).
 
     Not clipped: compare |E3| with `params.max_field_v_per_m` to see whether it is reachable.
@@ -161,12 +182,19 @@ def field_for_displacement_v_per_m(displacement_m: float, force_n: float, params
 
 def voltage_for_displacement_v(displacement_m: float, force_n: float, params: PiezoParams) -> float:
     """Drive voltage across one PZT layer (parallel-wired bimorph: E3 = V / t_layer)."""
-    return field_for_displacement_v_per_m(displacement_m, force_n, params) * params.piezo_layer_thickness_m
+    return (
+        field_for_displacement_v_per_m(displacement_m, force_n, params)
+        * params.piezo_layer_thickness_m
+    )
 
 
 def volume_m3(params: PiezoParams) -> float:
     """lP x wnom x total thickness (Table 4 gives 21.6 mm^3)."""
-    return params.length_m * width_ratios(params.root_width_m, params.tip_width_m)[0] * params.thickness_m
+    return (
+        params.length_m
+        * width_ratios(params.root_width_m, params.tip_width_m)[0]
+        * params.thickness_m
+    )
 
 
 def mass_kg(params: PiezoParams) -> float:

@@ -27,17 +27,24 @@ PAPER_STANCE_FRACTION = 0.5
 """The paper's stance time over the period, (T - tf) / T with tf = T/2."""
 
 
-def side_velocity_m_per_s(step_length_m: float, period_s: float,
-                          stance_fraction: float = PAPER_STANCE_FRACTION) -> float:
+def side_velocity_m_per_s(
+    step_length_m: float, period_s: float, stance_fraction: float = PAPER_STANCE_FRACTION
+) -> float:
     """v = 2 S / T, a side's mean foot speed relative to the body (Eqs. 37-38): the stance pushes
     S back in T/2. Beyond the paper, a stance of stance_fraction T gives S / (stance_fraction T)."""
     require_range("stance_fraction", stance_fraction, 0.0, 1.0, low_open=True)
-    return (require_finite("step_length_m", step_length_m)
-            / (stance_fraction * require_positive("period_s", period_s)))
+    return require_finite("step_length_m", step_length_m) / (
+        stance_fraction * require_positive("period_s", period_s)
+    )
 
 
-def yaw_rate_rad_per_s(left_step_m: float, right_step_m: float, period_s: float, track_width_m: float,
-                       stance_fraction: float = PAPER_STANCE_FRACTION) -> float:
+def yaw_rate_rad_per_s(
+    left_step_m: float,
+    right_step_m: float,
+    period_s: float,
+    track_width_m: float,
+    stance_fraction: float = PAPER_STANCE_FRACTION,
+) -> float:
     """omega = (v_r - v_l) / L (Eq. 39); > 0 is counter-clockwise."""
     v_l = side_velocity_m_per_s(left_step_m, period_s, stance_fraction)
     v_r = side_velocity_m_per_s(right_step_m, period_s, stance_fraction)
@@ -68,19 +75,31 @@ def skid_efficiency(track_width_m: float, wheelbase_m: float) -> float:
     return l2 / (l2 + w * w)
 
 
-def skid_yaw_rate_rad_per_s(left_step_m: float, right_step_m: float, period_s: float,
-                            track_width_m: float, wheelbase_m: float,
-                            stance_fraction: float = PAPER_STANCE_FRACTION) -> float:
+def skid_yaw_rate_rad_per_s(
+    left_step_m: float,
+    right_step_m: float,
+    period_s: float,
+    track_width_m: float,
+    wheelbase_m: float,
+    stance_fraction: float = PAPER_STANCE_FRACTION,
+) -> float:
     """Eq. 39's omega times skid_efficiency: a trot's yaw rate with its stance feet sliding."""
-    return (yaw_rate_rad_per_s(left_step_m, right_step_m, period_s, track_width_m, stance_fraction)
-            * skid_efficiency(track_width_m, wheelbase_m))
+    return yaw_rate_rad_per_s(
+        left_step_m, right_step_m, period_s, track_width_m, stance_fraction
+    ) * skid_efficiency(track_width_m, wheelbase_m)
 
 
-def body_speed_m_per_s(left_step_m: float, right_step_m: float, period_s: float,
-                       stance_fraction: float = PAPER_STANCE_FRACTION) -> float:
+def body_speed_m_per_s(
+    left_step_m: float,
+    right_step_m: float,
+    period_s: float,
+    stance_fraction: float = PAPER_STANCE_FRACTION,
+) -> float:
     """v_G = (v_l + v_r) / 2 (Eq. 40)."""
-    return 0.5 * (side_velocity_m_per_s(left_step_m, period_s, stance_fraction)
-                  + side_velocity_m_per_s(right_step_m, period_s, stance_fraction))
+    return 0.5 * (
+        side_velocity_m_per_s(left_step_m, period_s, stance_fraction)
+        + side_velocity_m_per_s(right_step_m, period_s, stance_fraction)
+    )
 
 
 def turning_radius_m(left_step_m: float, right_step_m: float, track_width_m: float) -> float:
@@ -88,7 +107,10 @@ def turning_radius_m(left_step_m: float, right_step_m: float, track_width_m: flo
 
     Equal steps give math.inf signed as the travel direction (+inf when standing still).
     """
-    s_l, s_r = require_finite("left_step_m", left_step_m), require_finite("right_step_m", right_step_m)
+    s_l, s_r = (
+        require_finite("left_step_m", left_step_m),
+        require_finite("right_step_m", right_step_m),
+    )
     half = require_positive("track_width_m", track_width_m) / 2.0
     if s_r == s_l:
         return math.copysign(math.inf, s_r + s_l) if s_r + s_l else math.inf
@@ -97,7 +119,10 @@ def turning_radius_m(left_step_m: float, right_step_m: float, track_width_m: flo
 
 def step_ratio(left_step_m: float, right_step_m: float) -> float:
     """k_S = S_r / S_l (Eq. 43); 1 for equal steps, signed inf when only S_l is zero."""
-    s_l, s_r = require_finite("left_step_m", left_step_m), require_finite("right_step_m", right_step_m)
+    s_l, s_r = (
+        require_finite("left_step_m", left_step_m),
+        require_finite("right_step_m", right_step_m),
+    )
     if s_l == s_r:
         return 1.0
     return s_r / s_l if s_l else math.copysign(math.inf, s_r)
@@ -121,7 +146,10 @@ def classify_turn(left_step_m: float, right_step_m: float, tolerance_m: float = 
 
     Steps closer than `tolerance_m` count as equal (or opposite).
     """
-    s_l, s_r = require_finite("left_step_m", left_step_m), require_finite("right_step_m", right_step_m)
+    s_l, s_r = (
+        require_finite("left_step_m", left_step_m),
+        require_finite("right_step_m", right_step_m),
+    )
     tolerance = require_finite("tolerance_m", tolerance_m)
     require_range("tolerance_m", tolerance, 0.0)
     if abs(s_r - s_l) <= tolerance:

@@ -22,19 +22,46 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from pliobot_msgs_py.params import config_files, declared_in, from_params, load_params, param, require_range
+from pliobot_msgs_py.params import (
+    config_files,
+    declared_in,
+    from_params,
+    load_params,
+    param,
+    require_range,
+)
 from pliobot_sim.bullet import connect, pb
 from pliobot_sim.model import hinge as hinge_model
 from pliobot_sim.model import piezo as piezo_model
-from pliobot_sim.model.body import (COUPLER, CRANK1, CRANK2, HINGE_MATRIX, LINK_EF, LINK_GH, LINKS_PER_LEG,
-                                    LOWER_LEG, SLIDER1, SLIDER2, hinge_stiffness_vector, leg_layout,
-                                    leg_tree_coordinates)
+from pliobot_sim.model.body import (
+    COUPLER,
+    CRANK1,
+    CRANK2,
+    HINGE_MATRIX,
+    LINK_EF,
+    LINK_GH,
+    LINKS_PER_LEG,
+    LOWER_LEG,
+    SLIDER1,
+    SLIDER2,
+    hinge_stiffness_vector,
+    leg_layout,
+    leg_tree_coordinates,
+)
 from pliobot_sim.model.kinematics import LegKinematics
 from pliobot_sim.model.leg_dynamics import LegDynamics, LegDynamicsParams
 
 MODES = ("piezo", "free")
-PARENTS = {SLIDER1: None, LINK_EF: SLIDER1, SLIDER2: None, LINK_GH: SLIDER2,
-           CRANK1: None, LOWER_LEG: CRANK1, CRANK2: None, COUPLER: CRANK2}
+PARENTS = {
+    SLIDER1: None,
+    LINK_EF: SLIDER1,
+    SLIDER2: None,
+    LINK_GH: SLIDER2,
+    CRANK1: None,
+    LOWER_LEG: CRANK1,
+    CRANK2: None,
+    COUPLER: CRANK2,
+}
 LOOP_CLOSURES = ((LINK_EF, "F", CRANK1), (LINK_GH, "H", CRANK2), (COUPLER, "P", LOWER_LEG))
 """(link, point, other link): the point both links carry, which Bullet must keep together."""
 SLIDERS = (SLIDER1, SLIDER2)
@@ -45,14 +72,18 @@ SLIDERS = (SLIDER1, SLIDER2)
 class SolverParams:
     """Bullet solver settings (config/lifted_leg.yaml, section `lifted_leg.solver`)."""
 
-    solver_iterations: int = param("Bullet's solver iterations per step, which close the three "
-                                   "loops.", 1, 100000)
-    constraint_erp: float = param("The error reduction per step of each loop-closure constraint.",
-                                  0.0, 1.0, low_open=True)
-    constraint_max_force_n: float = param("The cap of each loop-closure constraint's force.",
-                                          0.0, low_open=True)
-    min_inertia_kg_m2: float = param("The inertia floor of every link (the sliders are point "
-                                     "masses).", 0.0, low_open=True)
+    solver_iterations: int = param(
+        "Bullet's solver iterations per step, which close the three loops.", 1, 100000
+    )
+    constraint_erp: float = param(
+        "The error reduction per step of each loop-closure constraint.", 0.0, 1.0, low_open=True
+    )
+    constraint_max_force_n: float = param(
+        "The cap of each loop-closure constraint's force.", 0.0, low_open=True
+    )
+    min_inertia_kg_m2: float = param(
+        "The inertia floor of every link (the sliders are point masses).", 0.0, low_open=True
+    )
 
 
 def _run_params(mode: str) -> type:
@@ -63,19 +94,27 @@ def _run_params(mode: str) -> type:
     @declared_in("lifted_leg", f"lifted_leg.{mode}")
     class RunParams:
         physics_dt_s: float = param("The physics step.", 0.0, 1e-2, low_open=True)
-        probe_force_n: float = param("The +- foot force whose deflections give the static "
-                                     "stiffness.", 0.0, 1.0, low_open=True)
-        settle_damping_n_s_per_m: float = param("The viscous damper on each slider while "
-                                                "settling (off while recording).", 0.0)
-        settle_time_s: float = param("The time each settle runs, at least one step.",
-                                     0.0, low_open=True)
-        record_time_s: float = param("The time each free vibration is recorded, at least 16 "
-                                     "steps.", 0.0, low_open=True)
+        probe_force_n: float = param(
+            "The +- foot force whose deflections give the static stiffness.",
+            0.0,
+            1.0,
+            low_open=True,
+        )
+        settle_damping_n_s_per_m: float = param(
+            "The viscous damper on each slider while settling (off while recording).", 0.0
+        )
+        settle_time_s: float = param(
+            "The time each settle runs, at least one step.", 0.0, low_open=True
+        )
+        record_time_s: float = param(
+            "The time each free vibration is recorded, at least 16 steps.", 0.0, low_open=True
+        )
 
         def __post_init__(self):
             require_range(f"lifted_leg.{mode}.settle_time_s", self.settle_time_s, self.physics_dt_s)
-            require_range(f"lifted_leg.{mode}.record_time_s", self.record_time_s,
-                          16 * self.physics_dt_s)
+            require_range(
+                f"lifted_leg.{mode}.record_time_s", self.record_time_s, 16 * self.physics_dt_s
+            )
 
     RunParams.__name__ = RunParams.__qualname__ = f"{mode.capitalize()}RunParams"
     return RunParams
@@ -88,7 +127,9 @@ RUN_PARAMS = {mode: _run_params(mode) for mode in MODES}
 def load_lifted_leg_params(paths=None) -> tuple[SolverParams, dict]:
     """(solver settings, {mode: run settings}) from config/lifted_leg.yaml (or the given files)."""
     params = load_params(paths or config_files("lifted_leg"))
-    runs = {mode: from_params(cls, params, f"lifted_leg.{mode}") for mode, cls in RUN_PARAMS.items()}
+    runs = {
+        mode: from_params(cls, params, f"lifted_leg.{mode}") for mode, cls in RUN_PARAMS.items()
+    }
     return from_params(SolverParams, params, "lifted_leg.solver"), runs
 
 
@@ -98,22 +139,30 @@ class LiftedLegMeasurement:
 
     mode: str
     physics_dt_s: float
-    actuator_cmd_m: np.ndarray            # (2,) commanded P1, P2
-    equilibrium_actuator_m: np.ndarray    # (2,) slider positions at rest under gravity
-    equilibrium_foot_m: np.ndarray        # (2,) foot D at rest under gravity
-    foot_stiffness_n_per_m: np.ndarray    # (2, 2) dF_D = K dD, from +-probe forces along x and y
-    natural_frequencies_hz: np.ndarray    # ascending, spectral peaks of the two free vibrations
-    time_s: np.ndarray                    # (N,) of the free vibrations
-    release_foot_m: np.ndarray            # (2, N, 2) foot D - equilibrium, released from an x / y deflection
-    max_loop_error_m: float               # largest loop-closure gap: every recorded step and the end of every settle
+    actuator_cmd_m: np.ndarray  # (2,) commanded P1, P2
+    equilibrium_actuator_m: np.ndarray  # (2,) slider positions at rest under gravity
+    equilibrium_foot_m: np.ndarray  # (2,) foot D at rest under gravity
+    foot_stiffness_n_per_m: np.ndarray  # (2, 2) dF_D = K dD, from +-probe forces along x and y
+    natural_frequencies_hz: np.ndarray  # ascending, spectral peaks of the two free vibrations
+    time_s: np.ndarray  # (N,) of the free vibrations
+    release_foot_m: np.ndarray  # (2, N, 2) foot D - equilibrium, released from an x / y deflection
+    max_loop_error_m: (
+        float  # largest loop-closure gap: every recorded step and the end of every settle
+    )
 
 
 class LiftedLeg:
     """One leg on a fixed body in a pybullet world of its own (a BulletClient, DIRECT)."""
 
-    def __init__(self, kinematics: LegKinematics, leg_dynamics: LegDynamicsParams,
-                 hinge_stiffness_nm_per_rad: dict[str, float], piezo_mass_kg: float,
-                 piezo_series_stiffness_n_per_m: float, solver: SolverParams):
+    def __init__(
+        self,
+        kinematics: LegKinematics,
+        leg_dynamics: LegDynamicsParams,
+        hinge_stiffness_nm_per_rad: dict[str, float],
+        piezo_mass_kg: float,
+        piezo_series_stiffness_n_per_m: float,
+        solver: SolverParams,
+    ):
         self._pb = pb
         self.client = connect(pb.DIRECT)
         self.kinematics = kinematics
@@ -127,13 +176,21 @@ class LiftedLeg:
         rod_mass = layout.link_mass_kg.copy()
         rod_mass[LOWER_LEG] -= leg_dynamics.foot_mass_kg
         rod_mass[list(SLIDERS)] = 0.0
-        self.link_inertia_kg_m2 = np.maximum(layout.link_inertia + rod_mass * leg_dynamics.link_width_m ** 2 / 12.0,
-                                             solver.min_inertia_kg_m2)
-        self.spring_matrix = HINGE_MATRIX.T @ np.diag(hinge_stiffness_vector(hinge_stiffness_nm_per_rad)) @ HINGE_MATRIX
+        self.link_inertia_kg_m2 = np.maximum(
+            layout.link_inertia + rod_mass * leg_dynamics.link_width_m**2 / 12.0,
+            solver.min_inertia_kg_m2,
+        )
+        self.spring_matrix = (
+            HINGE_MATRIX.T
+            @ np.diag(hinge_stiffness_vector(hinge_stiffness_nm_per_rad))
+            @ HINGE_MATRIX
+        )
         # Points as offsets from their link's centre of mass: getLinkState's centre-of-mass pose is
         # double precision, its link-frame position is not (errors ~2e-11 m, float32 rounding).
         self._foot_local = self.local_point(LOWER_LEG, "D")
-        self._closure_local = [(a, self.local_point(a, p), b, self.local_point(b, p)) for a, p, b in LOOP_CLOSURES]
+        self._closure_local = [
+            (a, self.local_point(a, p), b, self.local_point(b, p)) for a, p, b in LOOP_CLOSURES
+        ]
         self.combined_inertia_call = False
         """True reproduces the inertia lost in one combined changeDynamics call (docs/model.md): for `_sweep` only."""
         self.body_id = None
@@ -142,15 +199,20 @@ class LiftedLeg:
         self.actuator_cmd_m = np.zeros(2)
 
     @classmethod
-    def from_config(cls, solver: SolverParams | None = None) -> "LiftedLeg":
+    def from_config(cls, solver: SolverParams | None = None) -> LiftedLeg:
         """From config/leg.yaml, hinges.yaml, piezo.yaml (physics) and lifted_leg.yaml (solver)."""
         params = load_params(config_files("leg"))
         piezo_params = piezo_model.load_piezo_params()
         if solver is None:
             solver = load_lifted_leg_params()[0]
-        return cls(LegKinematics.from_config(params), LegDynamicsParams.from_params(params),
-                   hinge_model.hinge_stiffnesses_nm_per_rad(hinge_model.load_hinge_params()),
-                   piezo_model.mass_kg(piezo_params), piezo_model.series_stiffness_n_per_m(piezo_params), solver)
+        return cls(
+            LegKinematics.from_config(params),
+            LegDynamicsParams.from_params(params),
+            hinge_model.hinge_stiffnesses_nm_per_rad(hinge_model.load_hinge_params()),
+            piezo_model.mass_kg(piezo_params),
+            piezo_model.series_stiffness_n_per_m(piezo_params),
+            solver,
+        )
 
     # -- the world -----------------------------------------------------------------------------
 
@@ -162,16 +224,26 @@ class LiftedLeg:
         cl.resetSimulation()
         cl.setGravity(0.0, -self.gravity_m_per_s2, 0.0)
         # solverResidualThreshold 0: never stop early (the default 1e-7 is large next to uN loads).
-        cl.setPhysicsEngineParameter(fixedTimeStep=physics_dt_s, numSubSteps=0, numSolverIterations=s.solver_iterations,
-                                     erp=s.constraint_erp, globalCFM=0.0, solverResidualThreshold=0.0,
-                                     deterministicOverlappingPairs=1)
+        cl.setPhysicsEngineParameter(
+            fixedTimeStep=physics_dt_s,
+            numSubSteps=0,
+            numSolverIterations=s.solver_iterations,
+            erp=s.constraint_erp,
+            globalCFM=0.0,
+            solverResidualThreshold=0.0,
+            deterministicOverlappingPairs=1,
+        )
         n = LINKS_PER_LEG
         positions, parents, types, axes = [], [], [], []
         for k in range(n):
             parent = PARENTS[k]
-            origin = lay.link_origin_leg[k] - (0.0 if parent is None else lay.link_origin_leg[parent])
+            origin = lay.link_origin_leg[k] - (
+                0.0 if parent is None else lay.link_origin_leg[parent]
+            )
             positions.append([*origin, 0.0])
-            parents.append(0 if parent is None else parent + 1)      # pybullet: 0 = base, link i -> i + 1
+            parents.append(
+                0 if parent is None else parent + 1
+            )  # pybullet: 0 = base, link i -> i + 1
             if k in SLIDERS:
                 types.append(pb.JOINT_PRISMATIC)
                 axes.append([*lay.actuator_axes[SLIDERS.index(k)], 0.0])
@@ -179,18 +251,39 @@ class LiftedLeg:
                 types.append(pb.JOINT_REVOLUTE)
                 axes.append([0.0, 0.0, 1.0])
         self.body_id = body = cl.createMultiBody(
-            baseMass=0.0, baseCollisionShapeIndex=-1, baseVisualShapeIndex=-1, basePosition=[0.0, 0.0, 0.0],
-            linkMasses=[float(m) for m in lay.link_mass_kg], linkCollisionShapeIndices=[-1] * n,
-            linkVisualShapeIndices=[-1] * n, linkPositions=positions, linkOrientations=[[0, 0, 0, 1]] * n,
-            linkInertialFramePositions=[[*(lay.link_com_leg[k] - lay.link_origin_leg[k]), 0.0] for k in range(n)],
-            linkInertialFrameOrientations=[[0, 0, 0, 1]] * n, linkParentIndices=parents, linkJointTypes=types,
-            linkJointAxis=axes, useMaximalCoordinates=0)
+            baseMass=0.0,
+            baseCollisionShapeIndex=-1,
+            baseVisualShapeIndex=-1,
+            basePosition=[0.0, 0.0, 0.0],
+            linkMasses=[float(m) for m in lay.link_mass_kg],
+            linkCollisionShapeIndices=[-1] * n,
+            linkVisualShapeIndices=[-1] * n,
+            linkPositions=positions,
+            linkOrientations=[[0, 0, 0, 1]] * n,
+            linkInertialFramePositions=[
+                [*(lay.link_com_leg[k] - lay.link_origin_leg[k]), 0.0] for k in range(n)
+            ],
+            linkInertialFrameOrientations=[[0, 0, 0, 1]] * n,
+            linkParentIndices=parents,
+            linkJointTypes=types,
+            linkJointAxis=axes,
+            useMaximalCoordinates=0,
+        )
         for k in range(n):
             inertia = [float(self.link_inertia_kg_m2[k])] * 3
             if self.combined_inertia_call:
-                cl.changeDynamics(body, k, localInertiaDiagonal=inertia, linearDamping=0.0, angularDamping=0.0)
+                cl.changeDynamics(
+                    body, k, localInertiaDiagonal=inertia, linearDamping=0.0, angularDamping=0.0
+                )
                 continue
-            cl.changeDynamics(body, k, linearDamping=0.0, angularDamping=0.0, jointDamping=0.0, maxJointVelocity=1e4)
+            cl.changeDynamics(
+                body,
+                k,
+                linearDamping=0.0,
+                angularDamping=0.0,
+                jointDamping=0.0,
+                maxJointVelocity=1e4,
+            )
             # A call of its own: in the call above pybullet 3.2.7 would ignore it (docs/model.md).
             cl.changeDynamics(body, k, localInertiaDiagonal=inertia)
         if not self.combined_inertia_call:
@@ -198,10 +291,14 @@ class LiftedLeg:
         cl.setJointMotorControlArray(body, list(range(n)), pb.VELOCITY_CONTROL, forces=[0.0] * n)
         for a, la, b, lb in self._closure_local:
             # createConstraint frames are relative to each link's centre of mass.
-            cid = cl.createConstraint(body, a, body, b, pb.JOINT_POINT2POINT, [0, 0, 0], la.tolist(), lb.tolist())
+            cid = cl.createConstraint(
+                body, a, body, b, pb.JOINT_POINT2POINT, [0, 0, 0], la.tolist(), lb.tolist()
+            )
             cl.changeConstraint(cid, maxForce=s.constraint_max_force_n, erp=s.constraint_erp)
         self.actuator_cmd_m = np.asarray(actuator_cmd_m, float).copy()
-        q0 = leg_tree_coordinates(self.kinematics, self.actuator_cmd_m[0], self.actuator_cmd_m[1], lay)
+        q0 = leg_tree_coordinates(
+            self.kinematics, self.actuator_cmd_m[0], self.actuator_cmd_m[1], lay
+        )
         for k in range(n):
             cl.resetJointState(body, k, float(q0[k]), 0.0)
         self.mode, self.physics_dt_s = mode, float(physics_dt_s)
@@ -211,7 +308,9 @@ class LiftedLeg:
         for k in range(LINKS_PER_LEG):
             held = self.client.getDynamicsInfo(self.body_id, k)[2]
             if not np.allclose(held, self.link_inertia_kg_m2[k], rtol=1e-9, atol=0.0):
-                raise RuntimeError(f"link {k}: pybullet holds inertia {held}, not {self.link_inertia_kg_m2[k]!r}")
+                raise RuntimeError(
+                    f"link {k}: pybullet holds inertia {held}, not {self.link_inertia_kg_m2[k]!r}"
+                )
 
     # -- state ---------------------------------------------------------------------------------
 
@@ -230,7 +329,9 @@ class LiftedLeg:
 
     def world_point(self, link: int, local: np.ndarray) -> np.ndarray:
         """Bullet's world position (3,) of a point given relative to the centre of mass of `link`."""
-        return self._frame_point(self.client.getLinkState(self.body_id, link, computeForwardKinematics=True), local)
+        return self._frame_point(
+            self.client.getLinkState(self.body_id, link, computeForwardKinematics=True), local
+        )
 
     def _frame_point(self, link_state, local: np.ndarray) -> np.ndarray:
         rot = np.array(self.client.getMatrixFromQuaternion(link_state[1])).reshape(3, 3)
@@ -245,9 +346,15 @@ class LiftedLeg:
         return self._foot_and_loop_error()[1]
 
     def _foot_and_loop_error(self) -> tuple[np.ndarray, float]:
-        states = self.client.getLinkStates(self.body_id, list(range(LINKS_PER_LEG)), computeForwardKinematics=True)
-        gap = max(float(np.linalg.norm(self._frame_point(states[a], la) - self._frame_point(states[b], lb)))
-                  for a, la, b, lb in self._closure_local)
+        states = self.client.getLinkStates(
+            self.body_id, list(range(LINKS_PER_LEG)), computeForwardKinematics=True
+        )
+        gap = max(
+            float(
+                np.linalg.norm(self._frame_point(states[a], la) - self._frame_point(states[b], lb))
+            )
+            for a, la, b, lb in self._closure_local
+        )
         return self._frame_point(states[LOWER_LEG], self._foot_local)[:2], gap
 
     # -- stepping ------------------------------------------------------------------------------
@@ -261,14 +368,23 @@ class LiftedLeg:
             if self.mode == "piezo":
                 tau[k] -= self.k_piezo_n_per_m * (q[k] - self.actuator_cmd_m[i])
             tau[k] -= slider_damping_n_s_per_m * qd[k]
-        cl.setJointMotorControlArray(self.body_id, list(range(LINKS_PER_LEG)), pb.TORQUE_CONTROL, forces=tau.tolist())
+        cl.setJointMotorControlArray(
+            self.body_id, list(range(LINKS_PER_LEG)), pb.TORQUE_CONTROL, forces=tau.tolist()
+        )
         if foot_force_n[0] or foot_force_n[1]:
             d = self.foot_position_m()
-            cl.applyExternalForce(self.body_id, LOWER_LEG, [float(foot_force_n[0]), float(foot_force_n[1]), 0.0],
-                                  [float(d[0]), float(d[1]), 0.0], pb.WORLD_FRAME)
+            cl.applyExternalForce(
+                self.body_id,
+                LOWER_LEG,
+                [float(foot_force_n[0]), float(foot_force_n[1]), 0.0],
+                [float(d[0]), float(d[1]), 0.0],
+                pb.WORLD_FRAME,
+            )
         cl.stepSimulation()
 
-    def run(self, duration_s: float, foot_force_n=(0.0, 0.0), slider_damping_n_s_per_m: float = 0.0) -> None:
+    def run(
+        self, duration_s: float, foot_force_n=(0.0, 0.0), slider_damping_n_s_per_m: float = 0.0
+    ) -> None:
         """Step for `duration_s` under a constant foot force and slider damper."""
         for _ in range(int(round(duration_s / self.physics_dt_s))):
             self.step(foot_force_n, slider_damping_n_s_per_m)
@@ -290,8 +406,13 @@ class LiftedLeg:
         p = np.asarray(actuator_m, float)
         cols = []
         for e in np.eye(2) * h_m:
-            cols.append((leg_tree_coordinates(self.kinematics, *(p + e), self.layout)
-                         - leg_tree_coordinates(self.kinematics, *(p - e), self.layout)) / (2 * h_m))
+            cols.append(
+                (
+                    leg_tree_coordinates(self.kinematics, *(p + e), self.layout)
+                    - leg_tree_coordinates(self.kinematics, *(p - e), self.layout)
+                )
+                / (2 * h_m)
+            )
         g = np.column_stack(cols)
         q = leg_tree_coordinates(self.kinematics, p[0], p[1], self.layout)
         m_tree = np.array(self.client.calculateMassMatrix(self.body_id, [float(v) for v in q]))
@@ -303,6 +424,7 @@ class LiftedLeg:
 
 # -- measurements --------------------------------------------------------------------------------
 
+
 def spectral_peaks_hz(signal, dt_s: float, min_relative: float = 0.05, pad: int = 8) -> np.ndarray:
     """Peaks (N, 2: frequency Hz, magnitude) of a Hann-windowed, zero-padded spectrum, each
     refined by a parabola through the log magnitudes of its three bins; peaks below
@@ -312,7 +434,12 @@ def spectral_peaks_hz(signal, dt_s: float, min_relative: float = 0.05, pad: int 
     n = pad * len(x)
     mag = np.abs(np.fft.rfft(x, n))
     inner = mag[1:-1]
-    i = 1 + np.nonzero((inner > mag[:-2]) & (inner >= mag[2:]) & (inner >= min_relative * mag.max()))[0]
+    i = (
+        1
+        + np.nonzero((inner > mag[:-2]) & (inner >= mag[2:]) & (inner >= min_relative * mag.max()))[
+            0
+        ]
+    )
     a, b, c = np.log(mag[i - 1]), np.log(mag[i]), np.log(mag[i + 1])
     shift = 0.5 * (a - c) / (a - 2 * b + c)
     return np.column_stack([(i + shift) / (n * dt_s), mag[i]])
@@ -321,7 +448,7 @@ def spectral_peaks_hz(signal, dt_s: float, min_relative: float = 0.05, pad: int 
 def merge_peaks_hz(peaks, width_hz: float) -> np.ndarray:
     """Frequencies of peak lists from several signals, peaks closer than `width_hz` merged
     (magnitude-weighted mean), ascending."""
-    allp = sorted((tuple(p) for p in np.concatenate([np.asarray(p).reshape(-1, 2) for p in peaks])))
+    allp = sorted(tuple(p) for p in np.concatenate([np.asarray(p).reshape(-1, 2) for p in peaks]))
     groups = []
     for f, m in allp:
         if groups and f - groups[-1][-1][0] < width_hz:
@@ -363,28 +490,40 @@ def measure(leg: LiftedLeg, mode: str, run, actuator_cmd_m=(0.0, 0.0)) -> Lifted
         peaks.append(spectral_peaks_hz(trace[:, j], run.physics_dt_s))
     freqs = merge_peaks_hz(peaks, 2.0 / run.record_time_s)
     n = len(traces[0])
-    return LiftedLegMeasurement(mode, run.physics_dt_s, leg.actuator_cmd_m.copy(), p_eq, d_eq,
-                                np.linalg.inv(compliance), freqs, np.arange(1, n + 1) * run.physics_dt_s,
-                                np.array(traces), loop_error)
+    return LiftedLegMeasurement(
+        mode,
+        run.physics_dt_s,
+        leg.actuator_cmd_m.copy(),
+        p_eq,
+        d_eq,
+        np.linalg.inv(compliance),
+        freqs,
+        np.arange(1, n + 1) * run.physics_dt_s,
+        np.array(traces),
+        loop_error,
+    )
 
 
 # -- report (python -m pliobot_sim.validation.lifted_leg [--figure PATH] [--sweep]) -----------------------
+
 
 def _compare(measured: LiftedLegMeasurement, model) -> str:
     mode = measured.mode
     k_model = model.foot_stiffness(mode, measured.actuator_cmd_m)
     f_model = model.natural_frequencies_hz(mode, measured.actuator_cmd_m)
     k = measured.foot_stiffness_n_per_m
-    lines = [f"mode {mode}, dt {measured.physics_dt_s:g} s, P_cmd {measured.actuator_cmd_m * 1e6} um, "
-             f"loops held to {measured.max_loop_error_m:.2e} m",
-             f"  rest under gravity: P = {measured.equilibrium_actuator_m * 1e6} um "
-             f"(Lagrangian {model.static_equilibrium(mode, measured.actuator_cmd_m) * 1e6})",
-             f"  foot stiffness N/m, pybullet {np.array2string(k, precision=5)}",
-             f"                    Lagrangian {np.array2string(k_model, precision=5)}",
-             f"    diagonal error {100 * (np.diag(k) / np.diag(k_model) - 1)} %, "
-             f"|K - K_model| / |K_model| = {100 * np.linalg.norm(k - k_model) / np.linalg.norm(k_model):.4f} %",
-             f"  natural frequencies Hz, pybullet {measured.natural_frequencies_hz}, Lagrangian {f_model}",
-             f"    error {100 * (measured.natural_frequencies_hz[:2] / f_model - 1)} %"]
+    lines = [
+        f"mode {mode}, dt {measured.physics_dt_s:g} s, P_cmd {measured.actuator_cmd_m * 1e6} um, "
+        f"loops held to {measured.max_loop_error_m:.2e} m",
+        f"  rest under gravity: P = {measured.equilibrium_actuator_m * 1e6} um "
+        f"(Lagrangian {model.static_equilibrium(mode, measured.actuator_cmd_m) * 1e6})",
+        f"  foot stiffness N/m, pybullet {np.array2string(k, precision=5)}",
+        f"                    Lagrangian {np.array2string(k_model, precision=5)}",
+        f"    diagonal error {100 * (np.diag(k) / np.diag(k_model) - 1)} %, "
+        f"|K - K_model| / |K_model| = {100 * np.linalg.norm(k - k_model) / np.linalg.norm(k_model):.4f} %",
+        f"  natural frequencies Hz, pybullet {measured.natural_frequencies_hz}, Lagrangian {f_model}",
+        f"    error {100 * (measured.natural_frequencies_hz[:2] / f_model - 1)} %",
+    ]
     return "\n".join(lines)
 
 
@@ -392,7 +531,9 @@ def _model_release(model, measured: LiftedLegMeasurement, release: int) -> np.nd
     """Linearised Lagrangian response (N, 2) of the foot from the measured initial deflection."""
     p = model.static_equilibrium(measured.mode, measured.actuator_cmd_m)
     jac = model.foot_jacobian(p)
-    omega2, vec = np.linalg.eig(np.linalg.solve(model.mass_matrix(p), model.actuator_stiffness(p, measured.mode)))
+    omega2, vec = np.linalg.eig(
+        np.linalg.solve(model.mass_matrix(p), model.actuator_stiffness(p, measured.mode))
+    )
     modal = np.linalg.solve(vec, np.linalg.solve(jac, measured.release_foot_m[release, 0]))
     t = measured.time_s - measured.time_s[0]
     return (jac @ vec @ (modal[:, None] * np.cos(np.sqrt(omega2.real)[:, None] * t))).T
@@ -401,22 +542,36 @@ def _model_release(model, measured: LiftedLegMeasurement, release: int) -> np.nd
 def plot(results, model, path) -> None:
     """Free vibrations (pybullet) against the linearised Lagrangian from the same deflection."""
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(len(results), 1, figsize=(8, 3.2 * len(results)))
     for ax, m in zip(np.atleast_1d(axes), results):
-        release, axis = (1, 1) if m.mode == "piezo" else (0, 0)   # the first mode's direction
+        release, axis = (1, 1) if m.mode == "piezo" else (0, 0)  # the first mode's direction
         pred = _model_release(model, m, release)
         t_ms = m.time_s * 1e3
         show = t_ms <= (t_ms[-1] if m.mode == "free" else 8.0)
         label = "vertical y" if axis else "fore-aft x"
         f_model = model.natural_frequencies_hz(m.mode, m.actuator_cmd_m)
-        ax.plot(t_ms[show], 1e6 * m.release_foot_m[release, show, axis], lw=1.6, label=f"pybullet, foot {label}")
-        ax.plot(t_ms[show], 1e6 * pred[show, axis], "--", lw=1.0, color="k",
-                label=f"Lagrangian (linearised), f = {', '.join(f'{f:.1f}' for f in f_model)} Hz")
-        ax.set_title(f"lifted leg, actuators '{m.mode}': pybullet peaks "
-                     f"{', '.join(f'{f:.1f}' for f in m.natural_frequencies_hz)} Hz (dt {m.physics_dt_s:g} s)")
+        ax.plot(
+            t_ms[show],
+            1e6 * m.release_foot_m[release, show, axis],
+            lw=1.6,
+            label=f"pybullet, foot {label}",
+        )
+        ax.plot(
+            t_ms[show],
+            1e6 * pred[show, axis],
+            "--",
+            lw=1.0,
+            color="k",
+            label=f"Lagrangian (linearised), f = {', '.join(f'{f:.1f}' for f in f_model)} Hz",
+        )
+        ax.set_title(
+            f"lifted leg, actuators '{m.mode}': pybullet peaks "
+            f"{', '.join(f'{f:.1f}' for f in m.natural_frequencies_hz)} Hz (dt {m.physics_dt_s:g} s)"
+        )
         ax.set_xlabel("time after release (ms)")
         ax.set_ylabel("foot displacement (um)")
         ax.legend(loc="upper right", fontsize=8)
@@ -428,25 +583,46 @@ def plot(results, model, path) -> None:
 
 def _sweep(model, runs) -> None:
     """How the piezo-mode results depend on the step, the iterations, ERP and the inertia call."""
-    print("sweep (piezo, neutral): dt s, iterations, erp -> K_xx, K_yy error %, f1, f2 error %, loop gap m, wall s")
+    print(
+        "sweep (piezo, neutral): dt s, iterations, erp -> K_xx, K_yy error %, f1, f2 error %, loop gap m, wall s"
+    )
     k_model, f_model = model.foot_stiffness("piezo"), model.natural_frequencies_hz("piezo")
-    for dt, iters, erp in ((1e-5, 100, 0.2), (1e-5, 300, 0.2), (1e-5, 50, 0.2), (1e-5, 30, 0.2), (1e-5, 10, 0.2),
-                           (1e-5, 3, 0.2), (1e-5, 100, 0.8), (2.5e-6, 100, 0.2), (2.5e-5, 100, 0.2),
-                           (1e-4, 100, 0.2), (2.5e-4, 100, 0.2)):
-        leg = LiftedLeg.from_config(replace(load_lifted_leg_params()[0], solver_iterations=iters,
-                                              constraint_erp=erp))
-        run = replace(runs["piezo"], physics_dt_s=dt, settle_time_s=max(runs["piezo"].settle_time_s, 400 * dt),
-                      record_time_s=max(runs["piezo"].record_time_s, 400 * dt))
+    for dt, iters, erp in (
+        (1e-5, 100, 0.2),
+        (1e-5, 300, 0.2),
+        (1e-5, 50, 0.2),
+        (1e-5, 30, 0.2),
+        (1e-5, 10, 0.2),
+        (1e-5, 3, 0.2),
+        (1e-5, 100, 0.8),
+        (2.5e-6, 100, 0.2),
+        (2.5e-5, 100, 0.2),
+        (1e-4, 100, 0.2),
+        (2.5e-4, 100, 0.2),
+    ):
+        leg = LiftedLeg.from_config(
+            replace(load_lifted_leg_params()[0], solver_iterations=iters, constraint_erp=erp)
+        )
+        run = replace(
+            runs["piezo"],
+            physics_dt_s=dt,
+            settle_time_s=max(runs["piezo"].settle_time_s, 400 * dt),
+            record_time_s=max(runs["piezo"].record_time_s, 400 * dt),
+        )
         start = time.perf_counter()
         try:
             m = measure(leg, "piezo", run)
             k, f = m.foot_stiffness_n_per_m, m.natural_frequencies_hz[:2]
-            print(f"  {dt:8.1e} {iters:4d} {erp:4.2f} -> {100 * (k[0, 0] / k_model[0, 0] - 1):+9.4f} "
-                  f"{100 * (k[1, 1] / k_model[1, 1] - 1):+9.4f}  {100 * (f[0] / f_model[0] - 1):+8.3f} "
-                  f"{100 * (f[-1] / f_model[1] - 1):+8.3f}  {m.max_loop_error_m:8.1e}  "
-                  f"{time.perf_counter() - start:5.2f}")
+            print(
+                f"  {dt:8.1e} {iters:4d} {erp:4.2f} -> {100 * (k[0, 0] / k_model[0, 0] - 1):+9.4f} "
+                f"{100 * (k[1, 1] / k_model[1, 1] - 1):+9.4f}  {100 * (f[0] / f_model[0] - 1):+8.3f} "
+                f"{100 * (f[-1] / f_model[1] - 1):+8.3f}  {m.max_loop_error_m:8.1e}  "
+                f"{time.perf_counter() - start:5.2f}"
+            )
         except (ValueError, np.linalg.LinAlgError, IndexError) as error:
-            print(f"  {dt:8.1e} {iters:4d} {erp:4.2f} -> diverged ({type(error).__name__}: {error})")
+            print(
+                f"  {dt:8.1e} {iters:4d} {erp:4.2f} -> diverged ({type(error).__name__}: {error})"
+            )
         leg.close()
     # Inertia given in the same changeDynamics call as the damping (docs/model.md).
     leg = LiftedLeg.from_config()
@@ -455,8 +631,10 @@ def _sweep(model, runs) -> None:
     held = [leg.client.getDynamicsInfo(leg.body_id, k)[2][2] for k in range(LINKS_PER_LEG)]
     m_red, m_model = np.diag(leg.reduced_mass_matrix()), np.diag(model.mass_matrix(np.zeros(2)))
     f = m.natural_frequencies_hz[:2]
-    print(f"inertia in the damping's changeDynamics call: Bullet holds I_zz = {held}; reduced M diagonal {m_red} kg "
-          f"({100 * (m_red / m_model - 1)} %); frequencies {f} Hz ({100 * (f / f_model - 1)} %)")
+    print(
+        f"inertia in the damping's changeDynamics call: Bullet holds I_zz = {held}; reduced M diagonal {m_red} kg "
+        f"({100 * (m_red / m_model - 1)} %); frequencies {f} Hz ({100 * (f / f_model - 1)} %)"
+    )
     leg.close()
 
 
@@ -469,8 +647,12 @@ def main(argv=None) -> None:
     _, runs = load_lifted_leg_params()
     leg = LiftedLeg.from_config()
     results = [measure(leg, mode, runs[mode]) for mode in MODES]
-    print("reduced mass matrix, pybullet bodies:", leg.reduced_mass_matrix().ravel(),
-          "Lagrangian:", model.mass_matrix(np.zeros(2)).ravel())
+    print(
+        "reduced mass matrix, pybullet bodies:",
+        leg.reduced_mass_matrix().ravel(),
+        "Lagrangian:",
+        model.mass_matrix(np.zeros(2)).ravel(),
+    )
     for m in results:
         print(_compare(m, model))
     off = measure(leg, "piezo", runs["piezo"], (1.0e-4, 1.0e-4))

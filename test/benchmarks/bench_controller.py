@@ -52,11 +52,13 @@ for _path in (REPO, REPO / "test" / "control"):
         sys.path.insert(0, str(_path))
 
 import numpy as np  # noqa: E402
+import reference_controller  # noqa: E402
 
 import pliobot_sim.model.kinematics as kinematics_module  # noqa: E402
-import reference_controller  # noqa: E402
 from pliobot_control.controller import (  # noqa: E402
-    ControllerConfig, LocomotionController, PlantLimits,
+    ControllerConfig,
+    LocomotionController,
+    PlantLimits,
 )
 from pliobot_control.lab.core_loop import run_core  # noqa: E402
 from pliobot_control.scenario import load_scenario  # noqa: E402
@@ -75,7 +77,7 @@ CASES = (  # (scenario, what it exercises)
 ALIASES = {"max_rate_m_per_s": "rate_limit_m_per_s", "stroke_limit_m": "amplitude_limit_m"}
 
 # --- the worker: runs in each tree's own process ----------------------------------------------
-WORKER = r'''
+WORKER = r"""
 import dataclasses, json, pickle, sys, time
 import numpy as np
 import pliobot_control
@@ -133,7 +135,7 @@ for line in sys.stdin:
     print(json.dumps({"median_us": samples[len(samples) // 2] / 1e3,
                       "mean_us": sum(samples) / len(samples) / 1e3,
                       "equal": equal, "calls": len(calls)}), flush=True)
-'''
+"""
 
 
 def record(seconds: float) -> dict:
@@ -157,6 +159,7 @@ def record(seconds: float) -> dict:
                 calls.append((method, kept))
                 rates.append(out.tobytes())
                 return out
+
             return wrapped
 
         for m in methods:
@@ -169,18 +172,31 @@ def record(seconds: float) -> dict:
         core, geometry, t0, commanded = cores[0]
         config = core.config
         values = {f.name: getattr(config, f.name) for f in dataclasses.fields(config)}
-        values.update(control_period_s=core.control_period_s, max_control_m=config.max_control_m,
-                      amplitude_limit_m=core.driving.amplitude_limit_m)
-        recording[name] = {"config": values, "calls": calls, "rates": rates,
-                           "reset": (t0, commanded), "default_leg": geometry == default_leg}
+        values.update(
+            control_period_s=core.control_period_s,
+            max_control_m=config.max_control_m,
+            amplitude_limit_m=core.driving.amplitude_limit_m,
+        )
+        recording[name] = {
+            "config": values,
+            "calls": calls,
+            "rates": rates,
+            "reset": (t0, commanded),
+            "default_leg": geometry == default_leg,
+        }
     return recording
 
 
 def start_worker(path: Path, recording_file: str):
     env = dict(os.environ, PYTHONPATH=str(path))
-    proc = subprocess.Popen([sys.executable, "-P", "-c", WORKER, recording_file,
-                             json.dumps(ALIASES)], cwd=str(path), env=env, text=True,
-                            stdin=subprocess.PIPE, stdout=subprocess.PIPE)
+    proc = subprocess.Popen(
+        [sys.executable, "-P", "-c", WORKER, recording_file, json.dumps(ALIASES)],
+        cwd=str(path),
+        env=env,
+        text=True,
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+    )
     imported = json.loads(proc.stdout.readline())["path"]
     if not Path(imported).resolve().is_relative_to(path.resolve()):
         raise SystemExit(f"worker for {path} imported pliobot_control from {imported}")
@@ -194,8 +210,11 @@ def ask(proc, case: str, passes: int) -> dict:
 
 
 def compare(trees: dict[str, Path], repeats: int, passes: int, seconds: float) -> None:
-    print(f"# recording {seconds:g} s of {len(CASES)} scenarios through this tree's core loop "
-          f"({REPO}) ...", flush=True)
+    print(
+        f"# recording {seconds:g} s of {len(CASES)} scenarios through this tree's core loop "
+        f"({REPO}) ...",
+        flush=True,
+    )
     recording = record(seconds)
     with tempfile.TemporaryDirectory() as tmp:
         recording_file = os.path.join(tmp, "recording.pkl")
@@ -204,20 +223,36 @@ def compare(trees: dict[str, Path], repeats: int, passes: int, seconds: float) -
         workers = {}
         for name, path in trees.items():
             workers[name], imported = start_worker(path, recording_file)
-            commit = subprocess.run(["git", "-C", str(path), "rev-parse", "--short", "HEAD"],
-                                    capture_output=True, text=True).stdout.strip()
-            dirty = subprocess.run(["git", "-C", str(path), "status", "--porcelain", "--",
-                                    "pliobot_control", "pliobot_sim"],
-                                   capture_output=True, text=True).stdout.strip()
-            print(f"# {name:6s} {commit}{' + uncommitted changes' if dirty else ''}: "
-                  f"pliobot_control from {imported}")
+            commit = subprocess.run(
+                ["git", "-C", str(path), "rev-parse", "--short", "HEAD"],
+                capture_output=True,
+                text=True,
+            ).stdout.strip()
+            dirty = subprocess.run(
+                [
+                    "git",
+                    "-C",
+                    str(path),
+                    "status",
+                    "--porcelain",
+                    "--",
+                    "pliobot_control",
+                    "pliobot_sim",
+                ],
+                capture_output=True,
+                text=True,
+            ).stdout.strip()
+            print(
+                f"# {name:6s} {commit}{' + uncommitted changes' if dirty else ''}: "
+                f"pliobot_control from {imported}"
+            )
         results = {(n, c): [] for n in trees for c, _ in CASES}
         equal = {}
         names = list(trees)
         try:
             for r in range(repeats):
                 for c, _ in CASES:
-                    for n in names[r % len(names):] + names[:r % len(names)]:
+                    for n in names[r % len(names) :] + names[: r % len(names)]:
                         out = ask(workers[n], c, passes)
                         results[(n, c)].append(out["median_us"])
                         equal[(n, c)] = (out["equal"], out["calls"])
@@ -226,39 +261,56 @@ def compare(trees: dict[str, Path], repeats: int, passes: int, seconds: float) -
                 proc.stdin.close()
                 proc.wait()
     this = names[-1]
-    print(f"# python {platform.python_version()}, numpy {np.__version__}, {platform.machine()}, "
-          f"{os.cpu_count()} cpus, load average {os.getloadavg()[0]:.2f} at the end; "
-          f"{repeats} repeats x {passes} passes of each recording, trees interleaved")
-    print("# us: median over repeats of each repeat's median per call (min over repeats); "
-          f"ratio: median over repeats of the paired ratio tree / {this}, measured back to back")
+    print(
+        f"# python {platform.python_version()}, numpy {np.__version__}, {platform.machine()}, "
+        f"{os.cpu_count()} cpus, load average {os.getloadavg()[0]:.2f} at the end; "
+        f"{repeats} repeats x {passes} passes of each recording, trees interleaved"
+    )
+    print(
+        "# us: median over repeats of each repeat's median per call (min over repeats); "
+        f"ratio: median over repeats of the paired ratio tree / {this}, measured back to back"
+    )
     print()
     width = 38
-    head = f"{'case':{width}s} | {'calls':>5s} | " + " | ".join(
-        f"{n + ' us':>8s} {'(min)':>7s}" for n in names) + " | " + " | ".join(
-        f"{n + '/' + this:>11s}" for n in names[:-1]) + " | rates equal to the recording"
+    head = (
+        f"{'case':{width}s} | {'calls':>5s} | "
+        + " | ".join(f"{n + ' us':>8s} {'(min)':>7s}" for n in names)
+        + " | "
+        + " | ".join(f"{n + '/' + this:>11s}" for n in names[:-1])
+        + " | rates equal to the recording"
+    )
     print(head)
     print("-" * len(head))
     ratios = {n: [] for n in names[:-1]}
     for c, what in CASES:
         med = {n: statistics.median(results[(n, c)]) for n in names}
         cells = " | ".join(f"{med[n]:8.2f} {min(results[(n, c)]):7.2f}" for n in names)
-        paired = {n: statistics.median(a / b for a, b in zip(results[(n, c)], results[(this, c)]))
-                  for n in names[:-1]}
+        paired = {
+            n: statistics.median(a / b for a, b in zip(results[(n, c)], results[(this, c)]))
+            for n in names[:-1]
+        }
         for n in names[:-1]:
             ratios[n].append(paired[n])
         ratio_cells = " | ".join(f"{paired[n]:10.2f}x" for n in names[:-1])
-        bits = ", ".join(f"{n} {'yes' if equal[(n, c)][0] == equal[(n, c)][1] else 'no (%d of %d)' % equal[(n, c)]}"
-                         for n in names)
+        bits = ", ".join(
+            f"{n} {'yes' if equal[(n, c)][0] == equal[(n, c)][1] else 'no (%d of %d)' % equal[(n, c)]}"
+            for n in names
+        )
         leg_note = "" if recording[c]["default_leg"] else " (scenario leg differs from leg.yaml)"
-        print(f"{c + ': ' + what:{width}.{width}s} | {equal[(names[0], c)][1]:5d} | {cells} | "
-              f"{ratio_cells} | {bits}{leg_note}")
+        print(
+            f"{c + ': ' + what:{width}.{width}s} | {equal[(names[0], c)][1]:5d} | {cells} | "
+            f"{ratio_cells} | {bits}{leg_note}"
+        )
     print()
     for n in names[:-1]:
-        print(f"# {n}/{this}: median over cases {statistics.median(ratios[n]):.2f}x, "
-              f"min {min(ratios[n]):.2f}x, max {max(ratios[n]):.2f}x")
+        print(
+            f"# {n}/{this}: median over cases {statistics.median(ratios[n]):.2f}x, "
+            f"min {min(ratios[n]):.2f}x, max {max(ratios[n]):.2f}x"
+        )
 
 
 # --- counts (this tree) -----------------------------------------------------------------------
+
 
 class CountingMath:
     """Stands in for the `math` module and counts calls of its functions."""
@@ -274,6 +326,7 @@ class CountingMath:
         def counted(*args):
             self.counts[name] = self.counts.get(name, 0) + 1
             return value(*args)
+
         return counted
 
 
@@ -294,7 +347,9 @@ def count_one_tick(gait: str, trajectory: str, ticks: int = 200):
         reference_controller._ik = counting_ik
         controller = reference_controller.ReferenceController(
             ControllerConfig.from_config(gait=gait, trajectory=trajectory),
-            kinematics_module.LegKinematics.from_config(), PlantLimits.from_config())
+            kinematics_module.LegKinematics.from_config(),
+            PlantLimits.from_config(),
+        )
         counter.counts.clear()
         ik_calls[0] = 0
         for k in range(ticks):
@@ -310,7 +365,11 @@ HAND_COUNT = [
     ("PID.update (Eq. 47)", "4 mul + 1 div", 5),
     ("allocation (Eq. 48)", "1 div (u / eta), 2 add, 4 compare", 1),
     ("gait phases", "1 mul + 2 mod (one per pair)", 1),
-    ("trajectory.unit_shape, per group (2 per tick)", "<= 14 mul + 1 mod (x and y quintic pieces)", 28),
+    (
+        "trajectory.unit_shape, per group (2 per tick)",
+        "<= 14 mul + 1 mod (x and y quintic pieces)",
+        28,
+    ),
     ("foot targets, 4 legs", "4 mul (S fx) + 2 mul (h fy, one per pair)", 6),
     ("leg IK, per call (LegKinematics.scalar_ik)", "21 mul + 1 div", None),
     ("limits, 8 actuators", "8 mul (delta / Ts as delta * (1/Ts))", 8),
@@ -342,8 +401,13 @@ def counts() -> None:
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--tree", action="append", default=[], metavar="NAME=PATH",
-                        help="another source tree to time beside this one (repeatable)")
+    parser.add_argument(
+        "--tree",
+        action="append",
+        default=[],
+        metavar="NAME=PATH",
+        help="another source tree to time beside this one (repeatable)",
+    )
     parser.add_argument("--repeats", type=int, default=15)
     parser.add_argument("--passes", type=int, default=1)
     parser.add_argument("--seconds", type=float, default=3.0, help="sim seconds recorded per case")

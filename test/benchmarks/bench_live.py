@@ -58,7 +58,7 @@ def _client(port: int, stop: threading.Event, frames: list) -> None:
                 frame = ws.recv(timeout=0.5)
             except TimeoutError:
                 continue
-            except Exception:             # the server stopped: the run is over
+            except Exception:  # the server stopped: the run is over
                 return
             if isinstance(frame, bytes):
                 frames[0] += 1
@@ -67,8 +67,14 @@ def _client(port: int, stop: threading.Event, frames: list) -> None:
             if message.get("op") == "advertise":
                 new = [c for c in message["channels"] if c["id"] not in subscribed]
                 subscribed.update(c["id"] for c in new)
-                ws.send(json.dumps({"op": "subscribe",
-                                    "subscriptions": [{"id": c["id"], "channelId": c["id"]} for c in new]}))
+                ws.send(
+                    json.dumps(
+                        {
+                            "op": "subscribe",
+                            "subscriptions": [{"id": c["id"], "channelId": c["id"]} for c in new],
+                        }
+                    )
+                )
 
 
 def _run(scenario: Path, way: str) -> tuple[float, int]:
@@ -95,7 +101,9 @@ def main() -> None:
     parser.add_argument("--scenario", default="straight-trot")
     parser.add_argument("--duration-s", type=float, default=4.0)
     parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--json", type=Path, help="also write the medians here (test/benchmarks/speed.py)")
+    parser.add_argument(
+        "--json", type=Path, help="also write the medians here (test/benchmarks/speed.py)"
+    )
     args = parser.parse_args()
     document = yaml.safe_load(resolve(args.scenario).read_text())
     document["duration_s"] = args.duration_s
@@ -108,18 +116,43 @@ def main() -> None:
         for way in ways:
             value, frames = _run(scenario, way)
             rtf[way].append(value)
-            print(f"repeat {repeat + 1} {way:6s} RTF {value:.3f}" + (f" ({frames} frames received)" if way == "client" else ""),
-                  flush=True)
+            print(
+                f"repeat {repeat + 1} {way:6s} RTF {value:.3f}"
+                + (f" ({frames} frames received)" if way == "client" else ""),
+                flush=True,
+            )
     base = statistics.median(rtf["off"])
-    print(f"{args.scenario}, {args.duration_s:g} s sim time, {args.repeats} repeats, in one process:")
-    for way, label in zip(ways, ("without --live", "--live, no client", "--live, a client on every channel")):
+    print(
+        f"{args.scenario}, {args.duration_s:g} s sim time, {args.repeats} repeats, in one process:"
+    )
+    for way, label in zip(
+        ways, ("without --live", "--live, no client", "--live, a client on every channel")
+    ):
         med = statistics.median(rtf[way])
-        print(f"  {label:34s} median RTF {med:.3f}  ({med / base:.2f} x without)  all: "
-              + ", ".join(f"{v:.3f}" for v in rtf[way]))
+        print(
+            f"  {label:34s} median RTF {med:.3f}  ({med / base:.2f} x without)  all: "
+            + ", ".join(f"{v:.3f}" for v in rtf[way])
+        )
     if args.json:
-        args.json.write_text(json.dumps({"scenario": args.scenario, "repeats": args.repeats, "rows": {
-            label: statistics.median(rtf[way]) for way, label in
-            zip(ways, ("without --live", "--live, no client", "--live, a client on every channel"))}}))
+        args.json.write_text(
+            json.dumps(
+                {
+                    "scenario": args.scenario,
+                    "repeats": args.repeats,
+                    "rows": {
+                        label: statistics.median(rtf[way])
+                        for way, label in zip(
+                            ways,
+                            (
+                                "without --live",
+                                "--live, no client",
+                                "--live, a client on every channel",
+                            ),
+                        )
+                    },
+                }
+            )
+        )
 
 
 if __name__ == "__main__":

@@ -22,13 +22,12 @@ import time
 
 import numpy as np
 
-from pliobot_control.lab.open_loop import gait_period_s, open_loop, window
-from pliobot_control.lab.core_loop import controller_for
-
 from pliobot_control.controller import ControllerConfig
+from pliobot_control.lab.core_loop import controller_for
+from pliobot_control.lab.open_loop import gait_period_s, open_loop, window
 from pliobot_sim.config import SimConfig
-from pliobot_sim.simulator import SimDivergedError, Simulator
 from pliobot_sim.model.turning import side_velocity_m_per_s, yaw_rate_rad_per_s
+from pliobot_sim.simulator import SimDivergedError, Simulator
 
 RUN_S = 0.3
 REPEATS = 5
@@ -57,11 +56,15 @@ def timed(sim, walking):
     ctl = controller_for(ControllerConfig.from_config(gait="trot"), sim.config)
     ctl.reset(st.time_s, st.actuator_position_m)
     sim.bullet_wall_s = sim.contact_wall_s = 0.0
-    sim.time_split = True             # Bullet's and the legs' shares (costs ~1 us a sub-step)
+    sim.time_split = True  # Bullet's and the legs' shares (costs ~1 us a sub-step)
     t0 = time.perf_counter()
     try:
         for _ in range(int(round(RUN_S / sim.config.control_period_s))):
-            rates = ctl.update_open_loop(st.time_s, 1e-3, 1e-3, st.actuator_position_m) if walking else np.zeros(8)
+            rates = (
+                ctl.update_open_loop(st.time_s, 1e-3, 1e-3, st.actuator_position_m)
+                if walking
+                else np.zeros(8)
+            )
             st = sim.step(rates)
     except SimDivergedError as error:
         return None, str(error)
@@ -73,17 +76,29 @@ def first_step_times(leg_compliance, cache_dir):
     """(import + reset, first step, second step) wall s of a fresh process using `cache_dir` as
     numba's cache (the first step compiles into an empty one, loads from a filled one)."""
     env = {**os.environ, "NUMBA_CACHE_DIR": cache_dir}
-    out = subprocess.run([sys.executable, "-c", _FIRST_STEP, leg_compliance], cwd=REPO, env=env, check=True,
-                         capture_output=True, text=True).stdout
+    out = subprocess.run(
+        [sys.executable, "-c", _FIRST_STEP, leg_compliance],
+        cwd=REPO,
+        env=env,
+        check=True,
+        capture_output=True,
+        text=True,
+    ).stdout
     return [float(v) for v in out.split()[-3:]]
 
 
 def main():
     pace_s = float(sys.argv[1]) if len(sys.argv) > 1 else 20.0
-    cases = [("compliant (piezo)", dict(substeps=2)), ("compliant (piezo)", dict(substeps=4)),
-             ("compliant (piezo)", dict(substeps=8)), ("rigid", dict(substeps=4, leg_compliance="rigid"))]
+    cases = [
+        ("compliant (piezo)", dict(substeps=2)),
+        ("compliant (piezo)", dict(substeps=4)),
+        ("compliant (piezo)", dict(substeps=8)),
+        ("rigid", dict(substeps=4, leg_compliance="rigid")),
+    ]
     print(f"RTF = sim s / wall s, median of {REPEATS} runs of {RUN_S} s; split of the wall time")
-    print(f"{'legs':<20}{'dt ms':>7}{'case':>10}{'RTF':>8}{'Bullet %':>10}{'contact %':>11}{'rest %':>9}")
+    print(
+        f"{'legs':<20}{'dt ms':>7}{'case':>10}{'RTF':>8}{'Bullet %':>10}{'contact %':>11}{'rest %':>9}"
+    )
     for name, overrides in cases:
         sim = Simulator(SimConfig.from_config(**overrides))
         sim.reset()
@@ -101,22 +116,30 @@ def main():
                 print(f"{name:<20}{dt_ms:>7.3f}{case:>10}   {err}")
                 continue
             rtf, bullet, contact = (statistics.median(r[i] for r in rows) for i in range(3))
-            print(f"{name:<20}{dt_ms:>7.3f}{case:>10}{rtf:>8.2f}{100 * bullet:>10.1f}{100 * contact:>11.1f}"
-                  f"{100 * (1 - bullet - contact):>9.1f}")
+            print(
+                f"{name:<20}{dt_ms:>7.3f}{case:>10}{rtf:>8.2f}{100 * bullet:>10.1f}{100 * contact:>11.1f}"
+                f"{100 * (1 - bullet - contact):>9.1f}"
+            )
         sim.close()
 
     print("\nfirst steps in a fresh process (s): import + build + reset, first step, second step")
     with tempfile.TemporaryDirectory() as cache:
-        for label, legs in (("piezo, cold cache", "piezo"), ("piezo, cached", "piezo"), ("rigid, cached", "rigid")):
+        for label, legs in (
+            ("piezo, cold cache", "piezo"),
+            ("piezo, cached", "piezo"),
+            ("rigid, cached", "rigid"),
+        ):
             setup, first, second = first_step_times(legs, cache)
             print(f"  {label:<18} {setup:7.3f} {first:7.3f} {second:9.5f}")
 
     sim = Simulator()
     sim.reset()
-    print(f"\ndefault model: total mass {sim.total_mass_kg * 1e3:.4f} g, base inertia "
-          f"{np.array2string(sim.robot.base_inertia_kg_m2, precision=3)} kg m^2 (I_xz dropped "
-          f"{sim.robot.base_product_xz_kg_m2:.2g}), leg foot stiffness x, z "
-          f"{sim.leg_foot_stiffness_n_per_m[0]:.1f}, {sim.leg_foot_stiffness_n_per_m[1]:.1f} N/m")
+    print(
+        f"\ndefault model: total mass {sim.total_mass_kg * 1e3:.4f} g, base inertia "
+        f"{np.array2string(sim.robot.base_inertia_kg_m2, precision=3)} kg m^2 (I_xz dropped "
+        f"{sim.robot.base_product_xz_kg_m2:.2g}), leg foot stiffness x, z "
+        f"{sim.leg_foot_stiffness_n_per_m[0]:.1f}, {sim.leg_foot_stiffness_n_per_m[1]:.1f} N/m"
+    )
     t0 = time.perf_counter()
     try:
         h = open_loop(sim, 2e-3, 2e-3, pace_s)
@@ -133,16 +156,20 @@ def main():
         tip = int(np.argmax(tilt > math.radians(60))) if np.any(tilt > math.radians(60)) else None
         ideal = side_velocity_m_per_s(2e-3, gait_period_s())
         tip_text = "never" if tip is None else f"{h['t'][tip + 1] - h['t'][0]:.3f} s"
-        print(f"  speed first 4 cycles {v4 * 1e3:.1f} mm/s, whole run {v_all * 1e3:.1f} mm/s vs 2S/T {ideal * 1e3:.0f} mm/s "
-              f"(slip ratio {v4 / ideal:.2f} / {v_all / ideal:.2f}); tipped over (> 60 deg) at "
-              f"{tip_text}; max penetration "
-              f"{h['pen'].max() * 1e6:.0f} um; final height {h['pos'][-1, 2] * 1e3:.2f} mm")
+        print(
+            f"  speed first 4 cycles {v4 * 1e3:.1f} mm/s, whole run {v_all * 1e3:.1f} mm/s vs 2S/T {ideal * 1e3:.0f} mm/s "
+            f"(slip ratio {v4 / ideal:.2f} / {v_all / ideal:.2f}); tipped over (> 60 deg) at "
+            f"{tip_text}; max penetration "
+            f"{h['pen'].max() * 1e6:.0f} um; final height {h['pos'][-1, 2] * 1e3:.2f} mm"
+        )
     h = open_loop(sim, 0.2e-3, 2e-3, 4 * gait_period_s(), gait="trot")
     k = window(h, 4 * gait_period_s())
     rate = (h["yaw"][k] - h["yaw"][0]) / (4 * gait_period_s())
     pred = yaw_rate_rad_per_s(0.2e-3, 2e-3, gait_period_s(), 2 * sim.config.body.leg_mount_y_m)
-    print(f"turn Sl=0.2 mm Sr=2 mm (trot), 4 cycles: yaw rate {math.degrees(rate):.1f} deg/s vs Eq. 39 "
-          f"{math.degrees(pred):.1f} deg/s (ratio {rate / pred:.3f})")
+    print(
+        f"turn Sl=0.2 mm Sr=2 mm (trot), 4 cycles: yaw rate {math.degrees(rate):.1f} deg/s vs Eq. 39 "
+        f"{math.degrees(pred):.1f} deg/s (ratio {rate / pred:.3f})"
+    )
     sim.close()
 
 

@@ -117,17 +117,29 @@ print(json.dumps(out))
 
 def run_once(tree: Path, sim_s: float) -> dict:
     env = {**os.environ, "PYTHONPATH": str(tree)}
-    done = subprocess.run([sys.executable, "-c", _CHILD, str(tree), str(sim_s)], cwd=tree, env=env,
-                          capture_output=True, text=True, check=True)
+    done = subprocess.run(
+        [sys.executable, "-c", _CHILD, str(tree), str(sim_s)],
+        cwd=tree,
+        env=env,
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--baseline", type=Path, required=True, help="a checkout of the baseline commit")
+    parser.add_argument(
+        "--baseline", type=Path, required=True, help="a checkout of the baseline commit"
+    )
     parser.add_argument("--repeats", type=int, default=5)
-    parser.add_argument("--sim-s", type=float, default=0.5, help="simulated seconds per measurement")
-    parser.add_argument("--json", type=Path, help="also write the medians here (docs/speed.md's generator)")
+    parser.add_argument(
+        "--sim-s", type=float, default=0.5, help="simulated seconds per measurement"
+    )
+    parser.add_argument(
+        "--json", type=Path, help="also write the medians here (docs/speed.md's generator)"
+    )
     args = parser.parse_args()
     trees = {"baseline": args.baseline.resolve(), "this": HERE}
     results: dict[str, list[dict]] = {name: [] for name in trees}
@@ -137,11 +149,15 @@ def main() -> None:
     keys = [k for k in results["this"][0] if k != "final x (cm)"]
     # each repeat's ratio: the two trees' processes of one repeat ran one after the other, under
     # one load of the machine (their spread is the benchmark's own, which the medians hide)
-    ratios = {key: [mine[key] / base[key] for mine, base in zip(results["this"], results["baseline"])]
-              for key in keys}
-    print(f"simulator core, real-time factor, medians of {args.repeats} (sim {args.sim_s} s each); "
-          f"baseline {commit_of(trees['baseline'])}, this {commit_of(HERE)}; "
-          f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f}")
+    ratios = {
+        key: [mine[key] / base[key] for mine, base in zip(results["this"], results["baseline"])]
+        for key in keys
+    }
+    print(
+        f"simulator core, real-time factor, medians of {args.repeats} (sim {args.sim_s} s each); "
+        f"baseline {commit_of(trees['baseline'])}, this {commit_of(HERE)}; "
+        f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f}"
+    )
     print(f"| {'what':<32} | baseline |  this | ratio | repeats' ratios |")
     print(f"|{'-' * 34}|---------:|------:|------:|----------------:|")
     for key in keys:
@@ -150,11 +166,27 @@ def main() -> None:
         spread = f"{min(ratios[key]):.2f}-{max(ratios[key]):.2f}"
         print(f"| {key:<32} | {base:8.2f} | {this:5.2f} | {this / base:5.2f} | {spread:>15} |")
     if args.json:
-        args.json.write_text(json.dumps({
-            "baseline": commit_of(trees["baseline"]), "this": commit_of(HERE), "repeats": args.repeats,
-            "sim_s": args.sim_s,
-            "rows": {key: {**{name: statistics.median(r[key] for r in results[name]) for name in trees},
-                           "ratios": ratios[key]} for key in keys}}, indent=1))
+        args.json.write_text(
+            json.dumps(
+                {
+                    "baseline": commit_of(trees["baseline"]),
+                    "this": commit_of(HERE),
+                    "repeats": args.repeats,
+                    "sim_s": args.sim_s,
+                    "rows": {
+                        key: {
+                            **{
+                                name: statistics.median(r[key] for r in results[name])
+                                for name in trees
+                            },
+                            "ratios": ratios[key],
+                        }
+                        for key in keys
+                    },
+                },
+                indent=1,
+            )
+        )
     for name in trees:
         xs = sorted({round(r["final x (cm)"], 9) for r in results[name]})
         print(f"{name}: final x of the controller trot {', '.join(f'{x:+.6f}' for x in xs)} cm")

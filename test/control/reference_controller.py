@@ -76,7 +76,9 @@ def _ik(leg, x, y):
     elbow = leg._s[0]
     c = (x * x + y * y - l1 * l1 - ll * ll) / (2.0 * l1 * ll)
     if not -1.0 <= c <= 1.0:
-        raise FootOutOfReach(f"foot point (x, y) = ({x!r}, {y!r}) m is out of the leg's reach", x, y)
+        raise FootOutOfReach(
+            f"foot point (x, y) = ({x!r}, {y!r}) m is out of the leg's reach", x, y
+        )
     delta = elbow * math.acos(c)
     theta1 = math.atan2(y, x) - math.atan2(-ll * math.sin(delta), l1 + ll * math.cos(delta))
     theta2 = theta1 - delta
@@ -88,8 +90,9 @@ def _ik(leg, x, y):
         b = wx * leg._uf[2 * i] + wy * leg._uf[2 * i + 1]
         disc = b * b - (wx * wx + wy * wy - ln * ln)
         if disc < 0.0:
-            raise FootOutOfReach(f"foot point (x, y) = ({x!r}, {y!r}) m is out of reach of "
-                                 f"actuator {i + 1}", x, y)
+            raise FootOutOfReach(
+                f"foot point (x, y) = ({x!r}, {y!r}) m is out of reach of actuator {i + 1}", x, y
+            )
         out.append(-b + leg._s[3 + i] * math.sqrt(disc))
     return out[0], out[1]
 
@@ -122,8 +125,13 @@ class ReferenceController:
         self.y_pieces = tuple((p1, p0, 1.0 / (p1 - p0), a, b) for p0, p1, a, b in y)
         self.blend = _q if config.trajectory == "quintic" else _c
         self.ts = plant.control_period_s
-        self.pid = _PID(config.kp_m_per_deg, config.ki_m_per_deg_s, config.kd_m_s_per_deg, self.ts,
-                        config.max_control_m * config.turn_efficiency)
+        self.pid = _PID(
+            config.kp_m_per_deg,
+            config.ki_m_per_deg_s,
+            config.kd_m_s_per_deg,
+            self.ts,
+            config.max_control_m * config.turn_efficiency,
+        )
         self.nx, self.ny = float(leg.neutral_foot_m[0]), float(leg.neutral_foot_m[1])
         self.neutral = list(_ik(leg, self.nx, self.ny)) * 4
         self.commanded = list(self.neutral)
@@ -168,7 +176,7 @@ class ReferenceController:
         point (in the kernel's order) out of reach."""
         base = self.config.frequency_hz * (t_s + self.ts)
         offsets = self.offsets
-        order = sorted(range(4), key=lambda i: offsets.index(offsets[i]))   # stable: by group
+        order = sorted(range(4), key=lambda i: offsets.index(offsets[i]))  # stable: by group
         phases, xs, ys, targets = [0.0] * 4, [0.0] * 4, [0.0] * 4, [0.0] * 8
         first = {}
         for i in order:
@@ -180,15 +188,20 @@ class ReferenceController:
             f = first[offsets[i]]
             phases[i], xs[i], ys[i] = phase, self.nx + steps[i] * fx, y
             if f != i and xs[i] == xs[f]:
-                targets[2 * i:2 * i + 2] = targets[2 * f:2 * f + 2]
+                targets[2 * i : 2 * i + 2] = targets[2 * f : 2 * f + 2]
             else:
-                targets[2 * i:2 * i + 2] = _ik(self.leg, xs[i], ys[i])
+                targets[2 * i : 2 * i + 2] = _ik(self.leg, xs[i], ys[i])
         rates, commanded, n_amp, n_rate = self.limit(targets, current)
         return tuple(phases), xs, ys, targets, rates, commanded, n_amp, n_rate
 
     def limit(self, targets, current):
-        return limit(targets, [float(p) for p in current], self.amplitude_limit_m,
-                     self.config.rate_limit_m_per_s * self.ts, 1.0 / self.ts)
+        return limit(
+            targets,
+            [float(p) for p in current],
+            self.amplitude_limit_m,
+            self.config.rate_limit_m_per_s * self.ts,
+            1.0 / self.ts,
+        )
 
     def _drive(self, t_s, steps, positions):
         current = list(self.commanded) if positions is None else [float(p) for p in positions]

@@ -22,14 +22,20 @@ _TWO_PI = 2.0 * math.pi
 
 def _q(s, order):
     """Quintic q(s) = 10 s^3 - 15 s^4 + 6 s^5 and its first two derivatives."""
-    return (s * s * s * (10.0 + s * (-15.0 + 6.0 * s)), 30.0 * s * s * (1.0 - s) * (1.0 - s),
-            60.0 * s * (1.0 - s) * (1.0 - 2.0 * s))[order]
+    return (
+        s * s * s * (10.0 + s * (-15.0 + 6.0 * s)),
+        30.0 * s * s * (1.0 - s) * (1.0 - s),
+        60.0 * s * (1.0 - s) * (1.0 - 2.0 * s),
+    )[order]
 
 
 def _c(s, order):
     """Cycloid c(s) = s - sin(2 pi s) / (2 pi) and its first two derivatives."""
-    return (s - np.sin(_TWO_PI * s) / _TWO_PI, 1.0 - np.cos(_TWO_PI * s),
-            _TWO_PI * np.sin(_TWO_PI * s))[order]
+    return (
+        s - np.sin(_TWO_PI * s) / _TWO_PI,
+        1.0 - np.cos(_TWO_PI * s),
+        _TWO_PI * np.sin(_TWO_PI * s),
+    )[order]
 
 
 def _piecewise(phase, segments, shape, order, centre):
@@ -42,8 +48,16 @@ def _piecewise(phase, segments, shape, order, centre):
     return out
 
 
-def foot_offset_derivative(phase, step_m, order=0, period_s=1.0, kind="quintic", lift_m=1e-3,
-                           retraction_ratio=0.275, swing_fraction=0.5):
+def foot_offset_derivative(
+    phase,
+    step_m,
+    order=0,
+    period_s=1.0,
+    kind="quintic",
+    lift_m=1e-3,
+    retraction_ratio=0.275,
+    swing_fraction=0.5,
+):
     phase = np.mod(np.asarray(phase, dtype=float), 1.0)
     phase, step = np.broadcast_arrays(phase, np.asarray(step_m, dtype=float))
     x_seg, y_seg = _segments(kind, retraction_ratio, swing_fraction)

@@ -5,7 +5,10 @@ from __future__ import annotations
 import pytest
 
 from pliobot_control.allocation import (
-    allocate, allocate_sides, clamp_step, saturating_control_m,
+    allocate,
+    allocate_sides,
+    clamp_step,
+    saturating_control_m,
 )
 from pliobot_control.pid import yaw_error_deg
 
@@ -14,8 +17,8 @@ S0, SMAX = 1e-3, 2e-3
 
 def test_eq48_right_plus_left_minus():
     s1, s2, s3, s4 = allocate(0.3e-3, S0, SMAX)
-    assert s1 == s2 == pytest.approx(1.3e-3, abs=1e-18)   # right legs 1, 2
-    assert s3 == s4 == pytest.approx(0.7e-3, abs=1e-18)   # left legs 3, 4
+    assert s1 == s2 == pytest.approx(1.3e-3, abs=1e-18)  # right legs 1, 2
+    assert s3 == s4 == pytest.approx(0.7e-3, abs=1e-18)  # left legs 3, 4
     assert allocate(0.0, S0, SMAX) == (S0, S0, S0, S0)
 
 
@@ -32,7 +35,7 @@ def test_positive_yaw_error_turns_left_per_table2():
 
 def test_clamping_at_smax():
     assert allocate(1.5e-3, S0, SMAX) == pytest.approx((SMAX, SMAX, -0.5e-3, -0.5e-3), abs=1e-18)
-    assert allocate(5e-3, S0, SMAX) == (SMAX, SMAX, -SMAX, -SMAX)     # in-place rotation
+    assert allocate(5e-3, S0, SMAX) == (SMAX, SMAX, -SMAX, -SMAX)  # in-place rotation
     assert allocate(-5e-3, S0, SMAX) == (-SMAX, -SMAX, SMAX, SMAX)
     assert clamp_step(-3e-3, SMAX) == -SMAX and clamp_step(1e-3, SMAX) == 1e-3
     # beyond Smax + S0 neither side changes: the PID's natural saturation level

@@ -7,15 +7,20 @@ import math
 
 import numpy as np
 import pytest
+from reference_controller import ReferenceController
 
 from pliobot_control.allocation import allocate
-from pliobot_control.controller import ControllerConfig, LocomotionController, PlantLimits, TurnAllocation
-from pliobot_sim.model.kinematics import LegKinematics
+from pliobot_control.controller import (
+    ControllerConfig,
+    LocomotionController,
+    PlantLimits,
+    TurnAllocation,
+)
 from pliobot_control.trajectory import foot_offset
 from pliobot_msgs_py.params import ParameterError, config_files, load, load_params
 from pliobot_msgs_py.timing import TimingParams
 from pliobot_sim.model import piezo
-from reference_controller import ReferenceController
+from pliobot_sim.model.kinematics import LegKinematics
 
 plant = PlantLimits.from_config
 """The plant of config/timing.yaml and config/piezo.yaml, read when called."""
@@ -39,8 +44,9 @@ def _run_open_loop(ctl, leg, left, right, ticks, t0=0.0, feed_positions=True):
     c = ctl.config
     steps = np.array([right, right, left, left])
     phases0 = ctl.gait.phases_array(t0)
-    dx, dy = foot_offset(phases0, steps, c.trajectory, c.lift_m, c.retraction_ratio,
-                         c.swing_fraction)
+    dx, dy = foot_offset(
+        phases0, steps, c.trajectory, c.lift_m, c.retraction_ratio, c.swing_fraction
+    )
     n = leg.neutral_foot_m
     p = leg.actuators_from_foot(n[0] + dx, n[1] + dy).reshape(8)
     ctl.reset(t0, p)
@@ -57,48 +63,78 @@ def _run_open_loop(ctl, leg, left, right, ticks, t0=0.0, feed_positions=True):
 def _expected_feet(ctl, leg, t, left, right):
     c = ctl.config
     steps = np.array([right, right, left, left])
-    dx, dy = foot_offset(ctl.gait.phases_array(t), steps, c.trajectory, c.lift_m, c.retraction_ratio,
-                         c.swing_fraction)
+    dx, dy = foot_offset(
+        ctl.gait.phases_array(t),
+        steps,
+        c.trajectory,
+        c.lift_m,
+        c.retraction_ratio,
+        c.swing_fraction,
+    )
     return np.stack([leg.neutral_foot_m[0] + dx, leg.neutral_foot_m[1] + dy], axis=-1)
 
 
 # -- config ----------------------------------------------------------------------------------
 
+
 def test_config_is_the_files_values(config):
     """`from_config` is config/controller.yaml as it is (read independently here); a bare
     ControllerConfig() has no values to run with and says how to build one."""
     files = load_params(config_files("controller"))
-    assert dataclasses.asdict(config) == {f.name: files[f"controller.{f.name}"]
-                                          for f in dataclasses.fields(ControllerConfig)}
+    assert dataclasses.asdict(config) == {
+        f.name: files[f"controller.{f.name}"] for f in dataclasses.fields(ControllerConfig)
+    }
     assert config == load(ControllerConfig)
-    with pytest.raises(ParameterError, match=r"^parameter 'controller\.frequency_hz' has no value: "
-                                             r"build ControllerConfig from the files"):
+    with pytest.raises(
+        ParameterError,
+        match=r"^parameter 'controller\.frequency_hz' has no value: "
+        r"build ControllerConfig from the files",
+    ):
         ControllerConfig()
-    assert (config.kp_m_per_deg, config.ki_m_per_deg_s, config.kd_m_s_per_deg) == (1.5e-4, 8e-6, 1e-10)
+    assert (config.kp_m_per_deg, config.ki_m_per_deg_s, config.kd_m_s_per_deg) == (
+        1.5e-4,
+        8e-6,
+        1e-10,
+    )
     steering = ControllerConfig.from_config(gains="steering")
-    assert (steering.kp_m_per_deg, steering.ki_m_per_deg_s, steering.kd_m_s_per_deg) == (4e-5, 5e-7, 1e-9)
-    assert dataclasses.replace(steering, kp_m_per_deg=1.5e-4, ki_m_per_deg_s=8e-6,
-                               kd_m_s_per_deg=1e-10) == config
+    assert (steering.kp_m_per_deg, steering.ki_m_per_deg_s, steering.kd_m_s_per_deg) == (
+        4e-5,
+        5e-7,
+        1e-9,
+    )
+    assert (
+        dataclasses.replace(
+            steering, kp_m_per_deg=1.5e-4, ki_m_per_deg_s=8e-6, kd_m_s_per_deg=1e-10
+        )
+        == config
+    )
     assert ControllerConfig.from_config(gait="trot").gait == "trot"  # scenario overrides
 
 
-@pytest.mark.parametrize("name,value,pattern", [
-    ("frequency_hz", 0.0, r"'controller.frequency_hz' = 0.0 is outside \(0, inf\]"),
-    ("gait", "gallop", r"'controller.gait' = 'gallop' is not one of"),
-    ("trajectory", "spline", r"'controller.trajectory' = 'spline' is not one of"),
-    ("base_step_m", 3e-3, r"'controller.base_step_m' = 0.003 is outside \[-0.002, 0.002\]"),
-    ("rate_limit_m_per_s", 0.0, r"'controller.rate_limit_m_per_s' = 0.0 is outside"),
-    ("stroke_fraction", 1.1, r"'controller.stroke_fraction' = 1.1 is outside \(0, 1\]"),
-    ("kp_m_per_deg", -1.0, r"'controller.kp_m_per_deg' = -1.0 is outside \[0, 1\]"),
-    ("retraction_ratio", 1.5, r"'controller.retraction_ratio' = 1.5 is outside \[0, 1\]"),
-    ("turn_efficiency", 0.0, r"'controller.turn_efficiency' = 0.0 is outside \(0, 1\]"),
-    ("turn_efficiency", float("nan"), r"'controller.turn_efficiency' must be finite, got nan"),
-    ("swing_fraction", 0.0, r"'controller.swing_fraction' = 0.0 is outside \(0, 1\)"),
-    ("swing_fraction", 1.0, r"'controller.swing_fraction' = 1.0 is outside \(0, 1\)"),
-    ("swing_fraction", float("nan"), r"'controller.swing_fraction' must be finite, got nan"),
-    ("max_control_m", 3e-3, r"unknown parameter.*controller.max_control_m"),        # derived
-    ("control_period_s", 1e-3, r"unknown parameter.*controller.control_period_s"),  # timing.yaml
-])
+@pytest.mark.parametrize(
+    "name,value,pattern",
+    [
+        ("frequency_hz", 0.0, r"'controller.frequency_hz' = 0.0 is outside \(0, inf\]"),
+        ("gait", "gallop", r"'controller.gait' = 'gallop' is not one of"),
+        ("trajectory", "spline", r"'controller.trajectory' = 'spline' is not one of"),
+        ("base_step_m", 3e-3, r"'controller.base_step_m' = 0.003 is outside \[-0.002, 0.002\]"),
+        ("rate_limit_m_per_s", 0.0, r"'controller.rate_limit_m_per_s' = 0.0 is outside"),
+        ("stroke_fraction", 1.1, r"'controller.stroke_fraction' = 1.1 is outside \(0, 1\]"),
+        ("kp_m_per_deg", -1.0, r"'controller.kp_m_per_deg' = -1.0 is outside \[0, 1\]"),
+        ("retraction_ratio", 1.5, r"'controller.retraction_ratio' = 1.5 is outside \[0, 1\]"),
+        ("turn_efficiency", 0.0, r"'controller.turn_efficiency' = 0.0 is outside \(0, 1\]"),
+        ("turn_efficiency", float("nan"), r"'controller.turn_efficiency' must be finite, got nan"),
+        ("swing_fraction", 0.0, r"'controller.swing_fraction' = 0.0 is outside \(0, 1\)"),
+        ("swing_fraction", 1.0, r"'controller.swing_fraction' = 1.0 is outside \(0, 1\)"),
+        ("swing_fraction", float("nan"), r"'controller.swing_fraction' must be finite, got nan"),
+        ("max_control_m", 3e-3, r"unknown parameter.*controller.max_control_m"),  # derived
+        (
+            "control_period_s",
+            1e-3,
+            r"unknown parameter.*controller.control_period_s",
+        ),  # timing.yaml
+    ],
+)
 def test_config_range_errors_name_parameter_value_and_range(name, value, pattern):
     with pytest.raises(ParameterError, match=pattern):
         ControllerConfig.from_config(**{name: value})
@@ -122,9 +158,9 @@ def test_anti_windup_level_follows_the_base_step(leg, base_step_m):
     smax = config.max_step_m
     for sign in (1.0, -1.0):
         right, _, left, _ = allocate(sign * config.max_control_m, base_step_m, smax)
-        assert (right, left) == (sign * smax, -sign * smax)          # both sides clamped
+        assert (right, left) == (sign * smax, -sign * smax)  # both sides clamped
         right, _, left, _ = allocate(sign * 0.99 * config.max_control_m, base_step_m, smax)
-        assert min(abs(right), abs(left)) < smax                     # below it, one still moves
+        assert min(abs(right), abs(left)) < smax  # below it, one still moves
 
 
 def test_control_period_is_the_plants(config, leg):
@@ -144,15 +180,20 @@ def test_frequency_checked_against_the_plants_period(leg):
     top = ControllerConfig.from_config(frequency_hz=0.5 / TS)
     LocomotionController(top, leg, plant())
     over = ControllerConfig.from_config(frequency_hz=600.0)
-    with pytest.raises(ParameterError, match=r"'controller.frequency_hz' = 600.0 is outside "
-                                             r"\(0, 500\]"):
+    with pytest.raises(
+        ParameterError,
+        match=r"'controller.frequency_hz' = 600.0 is outside "
+        r"\(0, 500\]",
+    ):
         LocomotionController(over, leg, plant())
     LocomotionController(over, leg, PlantLimits(TS / 2, plant().free_stroke_m))
 
 
 def test_unreachable_trajectory_refused(leg):
     with pytest.raises(ParameterError, match="out of the leg's reach"):
-        LocomotionController(ControllerConfig.from_config(max_step_m=0.01, base_step_m=0.0), leg, plant())
+        LocomotionController(
+            ControllerConfig.from_config(max_step_m=0.01, base_step_m=0.0), leg, plant()
+        )
 
 
 def test_stroke_limit_within_piezo_free_stroke_and_above_nominal_need(config, leg):
@@ -191,17 +232,20 @@ def test_amplitude_limit_follows_the_plants_piezo(config):
 
 # -- behaviour -------------------------------------------------------------------------------
 
+
 @pytest.mark.parametrize("gait", ["pace", "trot"])
 @pytest.mark.parametrize("trajectory", ["quintic", "cycloid"])
 @pytest.mark.parametrize("swing_fraction", [0.5, 0.3])
-def test_open_loop_integrated_rates_reproduce_trajectory_through_fk(leg, gait, trajectory,
-                                                                    swing_fraction):
+def test_open_loop_integrated_rates_reproduce_trajectory_through_fk(
+    leg, gait, trajectory, swing_fraction
+):
     # Targets are the trajectory at t + Ts, so integrating the (unlimited) rates lands exactly on it
     # at every tick: p + ((target - p)/Ts) Ts = target up to one rounding (~1e-20 m on 1e-4 m), and
     # FK(IK(x)) = x to ~1e-15 m (closed forms). 1e-10 m (0.1 nm) bounds that with a wide margin
     # and is 1e-7 of the 1 mm lift.
-    config = ControllerConfig.from_config(gait=gait, trajectory=trajectory,
-                                          swing_fraction=swing_fraction)
+    config = ControllerConfig.from_config(
+        gait=gait, trajectory=trajectory, swing_fraction=swing_fraction
+    )
     for left, right in ((1e-3, 1e-3), (0.2e-3, 2e-3), (2e-3, -2e-3)):
         ctl = LocomotionController(config, leg, plant())
         t, feet, records = _run_open_loop(ctl, leg, left, right, ticks=60, t0=0.0123)
@@ -213,13 +257,15 @@ def test_open_loop_integrated_rates_reproduce_trajectory_through_fk(leg, gait, t
 @pytest.mark.parametrize("gait", ["pace", "trot"])
 @pytest.mark.parametrize("trajectory", ["quintic", "cycloid"])
 @pytest.mark.parametrize("swing_fraction", [0.5, 0.3])
-def test_nominal_trajectories_need_under_the_rate_limit_with_margin(leg, gait, trajectory,
-                                                                    swing_fraction):
+def test_nominal_trajectories_need_under_the_rate_limit_with_margin(
+    leg, gait, trajectory, swing_fraction
+):
     # The max rate is chosen as 2x the fastest nominal rate; check every |S| <= Smax over a cycle
     # stays below 0.6 of it (measured peaks over |S| <= Smax: 0.057 m/s with tf = T/2, 0.063 m/s
     # with the swing in 0.3 T, of 0.15 m/s).
-    config = ControllerConfig.from_config(gait=gait, trajectory=trajectory,
-                                          swing_fraction=swing_fraction)
+    config = ControllerConfig.from_config(
+        gait=gait, trajectory=trajectory, swing_fraction=swing_fraction
+    )
     ctl = LocomotionController(config, leg, plant())
     peak = 0.0
     for s in (-2e-3, -1e-3, 0.0, 1e-3, 2e-3):
@@ -263,7 +309,7 @@ def test_start_from_neutral_then_step_reversal_is_rate_limited(leg, config):
             expected = _expected_feet(ctl, leg, (k + 1) * TS, 2e-3, right)
             assert np.abs(feet - expected).max() < 1e-10, k
     assert sum(limited[:9]) == 0
-    assert limited[9] == 2            # leg1_p2, leg2_p2
+    assert limited[9] == 2  # leg1_p2, leg2_p2
     assert sum(limited[10:]) == 0
 
 
@@ -286,19 +332,21 @@ def test_deterministic_two_instances(leg, config):
     a.reset(0.0)
     fresh = LocomotionController(config, leg, plant())
     for k in range(50):
-        assert np.array_equal(a.update(t[k], yaw[k], setpoint[k]), fresh.update(t[k], yaw[k], setpoint[k]))
+        assert np.array_equal(
+            a.update(t[k], yaw[k], setpoint[k]), fresh.update(t[k], yaw[k], setpoint[k])
+        )
 
 
 def test_closed_loop_signs_follow_table2(leg, config):
     ctl = LocomotionController(config, leg, plant())
-    ctl.update(0.0, 0.0, math.radians(10.0))      # target 10 deg CCW
+    ctl.update(0.0, 0.0, math.radians(10.0))  # target 10 deg CCW
     r = ctl.last
     assert r.yaw_error_deg == pytest.approx(10.0)
     assert r.u_m == pytest.approx(1.5e-3 + 8e-6 * 1e-3 * 10.0, rel=1e-12)
-    assert r.steps_m[0] == r.steps_m[1] == config.max_step_m          # right: S0 + u clamped
+    assert r.steps_m[0] == r.steps_m[1] == config.max_step_m  # right: S0 + u clamped
     assert r.steps_m[2] == r.steps_m[3] == pytest.approx(config.base_step_m - r.u_m)
     ctl.reset(0.0)
-    ctl.update(0.0, 0.0, math.radians(-10.0))     # target CW: left side longer
+    ctl.update(0.0, 0.0, math.radians(-10.0))  # target CW: left side longer
     assert ctl.last.steps_m[0] < ctl.last.steps_m[2]
 
 
@@ -324,7 +372,9 @@ def test_turn_efficiency_restores_the_loop_of_a_robot_that_does_not_slip(leg, co
     eta, track, setpoint = 0.434, 0.014, math.radians(2.0)
 
     def yaw_history(turn_efficiency, plant_eta):
-        ctl = LocomotionController(dataclasses.replace(config, turn_efficiency=turn_efficiency), leg, plant())
+        ctl = LocomotionController(
+            dataclasses.replace(config, turn_efficiency=turn_efficiency), leg, plant()
+        )
         yaw, out = 0.0, []
         for k in range(300):
             ctl.update(k * TS, yaw, setpoint)
@@ -338,8 +388,8 @@ def test_turn_efficiency_restores_the_loop_of_a_robot_that_does_not_slip(leg, co
     paper_on_slip, _ = yaw_history(1.0, eta)
     compensated, ctl = yaw_history(eta, eta)
     np.testing.assert_allclose(compensated, no_slip, rtol=1e-12, atol=1e-15)
-    k = np.argmax(no_slip > 0.9 * setpoint)             # 90 % rise of the no-slip loop
-    assert paper_on_slip[k] < 0.7 * setpoint             # uncompensated: well behind it
+    k = np.argmax(no_slip > 0.9 * setpoint)  # 90 % rise of the no-slip loop
+    assert paper_on_slip[k] < 0.7 * setpoint  # uncompensated: well behind it
     assert ctl.pid.u_max == pytest.approx(eta * config.max_control_m)
 
 
@@ -347,12 +397,13 @@ def test_turn_allocation_is_eq_48_on_u_over_eta_and_saturates_where_the_steps_st
     """S = S0 -+ u / eta (right side +), clamped to Smax; |u| beyond eta u_max moves no step."""
     eta = 0.4
     allocation = TurnAllocation.of(dataclasses.replace(config, turn_efficiency=eta))
-    assert allocation.steps(0.2e-3, 1e-3) == pytest.approx((1.5e-3, 1.5e-3, 0.5e-3, 0.5e-3),
-                                                           abs=1e-15)
+    assert allocation.steps(0.2e-3, 1e-3) == pytest.approx(
+        (1.5e-3, 1.5e-3, 0.5e-3, 0.5e-3), abs=1e-15
+    )
     assert allocation.max_u_m == pytest.approx(eta * config.max_control_m)
     smax, s0 = config.max_step_m, config.base_step_m
     assert allocation.steps(allocation.max_u_m, s0) == (smax, smax, -smax, -smax)
-    assert allocation.max_control_m <= smax + abs(s0)   # saturating_control_m: no dead band
+    assert allocation.max_control_m <= smax + abs(s0)  # saturating_control_m: no dead band
 
 
 def test_open_loop_clamps_and_leaves_pid_alone(leg, config):
@@ -399,6 +450,7 @@ def test_replace_config_keeps_pid_state_and_commanded_positions():
 
 # -- the tick kernel against the oracle (test/control/reference_controller.py) ------------------
 
+
 def _replay(ctl, ref, rng, ticks, yaw_gain):
     """Feed both controllers one sequence of states, built as it goes: the actuators integrate the
     rates with a little measurement noise (fed as float64 arrays, float32 arrays, lists or not at
@@ -440,25 +492,34 @@ def _replay(ctl, ref, rng, ticks, yaw_gain):
             ref.reset(t, p)
         p = p + got * TS
         steps = ctl.last.steps_m if ctl.last is not None else (0.0,) * 4
-        yaw = math.remainder(yaw + yaw_gain * (steps[0] - steps[2]) + 1e-3 * rng.standard_normal(),
-                             2.0 * math.pi)
+        yaw = math.remainder(
+            yaw + yaw_gain * (steps[0] - steps[2]) + 1e-3 * rng.standard_normal(), 2.0 * math.pi
+        )
     return limited
 
 
 @pytest.mark.parametrize("gait", ["trot", "pace"])
-@pytest.mark.parametrize("trajectory,swing_fraction", [("quintic", 0.5), ("cycloid", 0.5),
-                                                       ("quintic", 0.3)])
+@pytest.mark.parametrize(
+    "trajectory,swing_fraction", [("quintic", 0.5), ("cycloid", 0.5), ("quintic", 0.3)]
+)
 def test_rates_equal_the_oracle_to_the_last_bit(leg, gait, trajectory, swing_fraction):
     """The tick kernel against the plain-Python oracle over 2800 ticks of every mode: the same
     rates bit for bit, and the same commanded positions, with the paper's limits, with a turn
     efficiency below 1 and a backward base step, and with a tight rate and stroke limit so that
     both limits act on many ticks."""
     rng = np.random.default_rng(18)
-    for overrides in ({}, {"turn_efficiency": 0.37, "base_step_m": -0.7e-3},
-                      {"rate_limit_m_per_s": 0.02, "stroke_fraction": 0.1}):
-        config = ControllerConfig.from_config(gait=gait, trajectory=trajectory,
-                                              swing_fraction=swing_fraction, **overrides)
-        ctl, ref = LocomotionController(config, leg, plant()), ReferenceController(config, leg, plant())
+    for overrides in (
+        {},
+        {"turn_efficiency": 0.37, "base_step_m": -0.7e-3},
+        {"rate_limit_m_per_s": 0.02, "stroke_fraction": 0.1},
+    ):
+        config = ControllerConfig.from_config(
+            gait=gait, trajectory=trajectory, swing_fraction=swing_fraction, **overrides
+        )
+        ctl, ref = (
+            LocomotionController(config, leg, plant()),
+            ReferenceController(config, leg, plant()),
+        )
         rate_ticks, amplitude_ticks = _replay(ctl, ref, rng, 2800, yaw_gain=2.0)
         if "stroke_fraction" in overrides:
             assert rate_ticks > 100 and amplitude_ticks > 100
@@ -506,9 +567,10 @@ def test_tick_record_is_built_from_the_tick(leg, config):
     record = ctl.last
     assert record is ctl.last and record.t_s == 0.0123
     for i, (x, y) in enumerate(record.feet_m):
-        assert tuple(leg.actuators_from_foot(x, y)) == record.actuator_targets_m[2 * i:2 * i + 2]
+        assert tuple(leg.actuators_from_foot(x, y)) == record.actuator_targets_m[2 * i : 2 * i + 2]
     current = ctl.neutral_actuators_m
-    np.testing.assert_allclose(record.commanded_m, np.array(current) + rates * TS, rtol=0,
-                               atol=1e-18)
+    np.testing.assert_allclose(
+        record.commanded_m, np.array(current) + rates * TS, rtol=0, atol=1e-18
+    )
     ctl.reset()
     assert ctl.last is None

@@ -8,14 +8,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from reference_controller import limit
 
 from pliobot_control.driving import DrivingSignals
 from pliobot_sim.model.kinematics import LegKinematics
-from reference_controller import limit
 
 TS = 1e-3
 AMPLITUDE = 1.6e-4
-RATE_LIMIT = 0.15   # so at most 150 um per tick
+RATE_LIMIT = 0.15  # so at most 150 um per tick
 
 
 @pytest.fixture(scope="module")
@@ -61,7 +61,7 @@ def test_rate_is_difference_over_ts_inside_limits():
     rates, commanded, n_amp, n_rate = drive.limit(targets, current)
     assert n_amp == n_rate == 0
     assert np.allclose(rates, (np.array(targets) - current) / TS, rtol=1e-12, atol=0)
-    assert np.allclose(commanded, targets, rtol=0, atol=1e-19)   # one rounding of a 1e-4 sum
+    assert np.allclose(commanded, targets, rtol=0, atol=1e-19)  # one rounding of a 1e-4 sum
 
 
 def test_amplitude_limit_clamps_target_to_stroke():
@@ -70,7 +70,9 @@ def test_amplitude_limit_clamps_target_to_stroke():
     targets = [2e-4, -3e-4] + [0.0] * 6
     rates, commanded, n_amp, n_rate = drive.limit(targets, current)
     assert n_amp == 2 and n_rate == 0
-    assert rates[0] == pytest.approx((AMPLITUDE - 1.5e-4) / TS) and commanded[0] == pytest.approx(AMPLITUDE)
+    assert rates[0] == pytest.approx((AMPLITUDE - 1.5e-4) / TS) and commanded[0] == pytest.approx(
+        AMPLITUDE
+    )
     assert rates[1] == pytest.approx((-AMPLITUDE + 1.5e-4) / TS)
     assert rates[2:] == [0.0] * 6
 
@@ -78,12 +80,14 @@ def test_amplitude_limit_clamps_target_to_stroke():
 def test_rate_limit_caps_the_step_per_tick():
     drive = DrivingSignals(None, TS, AMPLITUDE, RATE_LIMIT)
     current = [0.0] * 8
-    targets = [1.55e-4, -1.55e-4, 1e-4] + [0.0] * 5        # 155 um > 150 um per tick
+    targets = [1.55e-4, -1.55e-4, 1e-4] + [0.0] * 5  # 155 um > 150 um per tick
     rates, commanded, n_amp, n_rate = drive.limit(targets, current)
     assert (n_amp, n_rate) == (0, 2)
-    assert rates[0] == pytest.approx(RATE_LIMIT, rel=1e-12) and rates[1] == pytest.approx(-RATE_LIMIT)
+    assert rates[0] == pytest.approx(RATE_LIMIT, rel=1e-12) and rates[1] == pytest.approx(
+        -RATE_LIMIT
+    )
     assert commanded[0] == pytest.approx(RATE_LIMIT * TS, rel=1e-12)
-    assert rates[2] == pytest.approx(0.1)                  # 100 um per tick is allowed
+    assert rates[2] == pytest.approx(0.1)  # 100 um per tick is allowed
     # both limits at once: target 300 um clamps to 160 um, then the 160 um step caps at 150 um
     rates, _, n_amp, n_rate = drive.limit([3e-4] + [0.0] * 7, current)
     assert (n_amp, n_rate) == (1, 1) and rates[0] == pytest.approx(RATE_LIMIT)
@@ -110,14 +114,16 @@ def test_limits_equal_the_oracles_to_the_last_bit():
         assert got[2:] == want[2:]
         counted[0] += got[2] > 0
         counted[1] += got[3] > 0
-    assert min(counted) > 1000           # both limits acted on many draws
+    assert min(counted) > 1000  # both limits acted on many draws
     with pytest.raises(ValueError, match="targets_m has 7 values, current_m 8"):
         drive.limit([0.0] * 7, [0.0] * 8)
 
 
 def test_refusals():
-    for args, name in (((0.0, AMPLITUDE, RATE_LIMIT), "control_period_s"),
-                       ((TS, 0.0, RATE_LIMIT), "amplitude_limit_m"),
-                       ((TS, AMPLITUDE, -1.0), "rate_limit_m_per_s")):
+    for args, name in (
+        ((0.0, AMPLITUDE, RATE_LIMIT), "control_period_s"),
+        ((TS, 0.0, RATE_LIMIT), "amplitude_limit_m"),
+        ((TS, AMPLITUDE, -1.0), "rate_limit_m_per_s"),
+    ):
         with pytest.raises(ValueError, match=name):
             DrivingSignals(None, *args)

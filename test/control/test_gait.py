@@ -12,7 +12,7 @@ def test_pace_pairs_same_side():
     gait = Gait("pace", 40.0)
     for t in np.linspace(0.0, 0.1, 37):
         p1, p2, p3, p4 = gait.phases(t)
-        assert p1 == p2 and p3 == p4           # {1,2} right, {3,4} left move in synchrony
+        assert p1 == p2 and p3 == p4  # {1,2} right, {3,4} left move in synchrony
         assert (p3 - p1) % 1.0 == pytest.approx(0.5, abs=1e-12)
 
 
@@ -20,7 +20,7 @@ def test_trot_pairs_diagonals():
     gait = Gait("trot", 40.0)
     for t in np.linspace(0.0, 0.1, 37):
         p1, p2, p3, p4 = gait.phases(t)
-        assert p1 == p4 and p2 == p3           # {1,4} and {2,3} diagonals
+        assert p1 == p4 and p2 == p3  # {1,4} and {2,3} diagonals
         assert (p2 - p1) % 1.0 == pytest.approx(0.5, abs=1e-12)
 
 

@@ -56,17 +56,28 @@ def test_anti_windup_integrates_error_that_unwinds():
     pid = PID(1.0, 1.0, 0.0, 1.0, u_max=5.0)
     pid.update(0.0)
     pid.error_sum = 10.0
-    assert pid.update(-1.0) == 5.0 and pid.saturated      # -1 + 9 = 8, still saturated
+    assert pid.update(-1.0) == 5.0 and pid.saturated  # -1 + 9 = 8, still saturated
     assert pid.error_sum == 9.0
     assert pid.update(-1.0) == 5.0 and pid.error_sum == 8.0
     pid.error_sum = -10.0
     assert pid.update(2.0) == -5.0 and pid.error_sum == -8.0  # symmetric at -u_max
 
 
-@pytest.mark.parametrize("angle,wrapped", [
-    (0.0, 0.0), (179.9, 179.9), (180.0, -180.0), (180.1, -179.9), (-179.9, -179.9),
-    (-180.0, -180.0), (-180.1, 179.9), (360.0, 0.0), (-540.0, -180.0), (270.0, -90.0),
-])
+@pytest.mark.parametrize(
+    "angle,wrapped",
+    [
+        (0.0, 0.0),
+        (179.9, 179.9),
+        (180.0, -180.0),
+        (180.1, -179.9),
+        (-179.9, -179.9),
+        (-180.0, -180.0),
+        (-180.1, 179.9),
+        (360.0, 0.0),
+        (-540.0, -180.0),
+        (270.0, -90.0),
+    ],
+)
 def test_wrap_deg_both_boundaries(angle, wrapped):
     # Range [-180, 180): +180 maps to -180 (same heading); rounding of x.1 values is ~1e-13 deg.
     assert wrap_deg(angle) == pytest.approx(wrapped, abs=1e-12)

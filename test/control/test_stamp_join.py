@@ -38,9 +38,18 @@ def _assert_paired(joined, tick: int, paired: bool = True) -> None:
 
 
 def test_the_join_loads_no_ros():
-    loaded = subprocess.run([sys.executable, "-c", "import sys, pliobot_control.stamp_join; "
-                             "print(sorted(m for m in sys.modules if m.startswith(('rclpy', "
-                             "'rosidl', 'pliobot'))))"], capture_output=True, text=True, check=True)
+    loaded = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            "import sys, pliobot_control.stamp_join; "
+            "print(sorted(m for m in sys.modules if m.startswith(('rclpy', "
+            "'rosidl', 'pliobot'))))",
+        ],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     assert loaded.stdout.strip() == "['pliobot_control', 'pliobot_control.stamp_join']"
 
 
@@ -57,7 +66,7 @@ def test_a_measured_tick_waits_for_its_setpoint_and_only_for_it():
     join = StampJoin(TS_NS, WINDOW, paired=True)
     _offer_tick(join, 0, (ODOM, STATE))
     assert join.pop_ready() is None and join.awaiting_setpoint() == 0
-    assert join.offer(SETPOINT, 1 * TS_NS, (SETPOINT, 1)) is None   # the next tick's: no use
+    assert join.offer(SETPOINT, 1 * TS_NS, (SETPOINT, 1)) is None  # the next tick's: no use
     assert join.pop_ready() is None and join.awaiting_setpoint() == 0
     assert join.offer(SETPOINT, 0, (SETPOINT, 0)) is None
     (joined,) = _drain(join)
@@ -112,8 +121,9 @@ def test_inputs_for_an_answered_tick_are_stale():
     for tick in range(3):
         _offer_tick(join, tick)
         _drain(join)
-    assert [join.offer(slot, tick * TS_NS, None) for tick in (0, 2) for slot in SLOTS] == \
-        ["stale"] * 6
+    assert [join.offer(slot, tick * TS_NS, None) for tick in (0, 2) for slot in SLOTS] == [
+        "stale"
+    ] * 6
     assert join.pop_ready() is None and join.answered_ns == 2 * TS_NS
 
 
@@ -137,14 +147,14 @@ def test_a_stamp_off_the_tick_grid_is_refused(stamp_ns):
     join = StampJoin(TS_NS, WINDOW, paired=True)
     assert [join.offer(slot, stamp_ns, None) for slot in SLOTS] == ["refused"] * 3
     _offer_tick(join, 0)
-    (joined,) = _drain(join)                        # nothing of the foreign stamp is left
+    (joined,) = _drain(join)  # nothing of the foreign stamp is left
     _assert_paired(joined, 0)
 
 
 def test_beyond_the_window_is_future_and_at_its_edge_taken():
     window = 5
     join = StampJoin(TS_NS, window, paired=True)
-    assert join.offer(ODOM, window * TS_NS, None) is None          # before any answer: from 0
+    assert join.offer(ODOM, window * TS_NS, None) is None  # before any answer: from 0
     assert join.offer(ODOM, (window + 1) * TS_NS, None) == "future"
     for tick in range(3):
         _offer_tick(join, tick)
@@ -187,10 +197,10 @@ def test_random_traffic_matches_the_rule_restated(seed):
     rng = random.Random(seed)
     window = 6
     events = []
-    for tick in range(100):     # each tick's inputs, and two strays: repeats, late, early, ahead
+    for tick in range(100):  # each tick's inputs, and two strays: repeats, late, early, ahead
         events += [(slot, tick) for slot in SLOTS]
         events += [(rng.choice(SLOTS), max(0, tick + rng.randint(-3, 8))) for _ in range(2)]
-    for _ in range(len(events)):                    # neighbours swapped: out of order
+    for _ in range(len(events)):  # neighbours swapped: out of order
         i = rng.randrange(len(events) - 1)
         events[i], events[i + 1] = events[i + 1], events[i]
     join = StampJoin(TS_NS, window, paired=True)
@@ -200,7 +210,8 @@ def test_random_traffic_matches_the_rule_restated(seed):
         answered += _drain(join)
     assert got == _expected_faults(events, window)
     assert len(answered) > 50 and [j.stamp_ns for j in answered] == sorted(
-        {j.stamp_ns for j in answered})
+        {j.stamp_ns for j in answered}
+    )
     for joined in answered:
         _assert_paired(joined, joined.stamp_ns // TS_NS)
 

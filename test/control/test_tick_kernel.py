@@ -18,12 +18,12 @@ import zlib
 
 import numpy as np
 import pytest
+from reference_controller import FootOutOfReach, ReferenceController
 
 from pliobot_control import _tick_kernel as tk
 from pliobot_control.controller import ControllerConfig, LocomotionController, PlantLimits
 from pliobot_control.gait import GAIT_OFFSETS
 from pliobot_sim.model.kinematics import SCALAR_IK_CONSTANTS, LegKinematics
-from reference_controller import FootOutOfReach, ReferenceController
 
 plant = PlantLimits.from_config
 """The plant of config/timing.yaml and config/piezo.yaml, read when called."""
@@ -58,22 +58,39 @@ def _assert_same(ctl, ref, t_s, steps, current):
     phases, xs, ys, targets, rates, commanded, want_amp, want_rate = want
     got = out.tolist()
     where = f"t_s={t_s!r} steps={steps!r}"
-    assert _bits(got[tk.O_PHASES:tk.O_PHASES + 4]) == _bits(phases), where
-    assert _bits(got[tk.O_XS:tk.O_XS + 4]) == _bits(xs), where
-    assert _bits(got[tk.O_YS:tk.O_YS + 4]) == _bits(ys), where
-    assert _bits(got[tk.O_TARGETS:tk.O_TARGETS + 8]) == _bits(targets), where
-    assert _bits(got[tk.O_RATES:tk.O_RATES + 8]) == _bits(rates), where
-    assert _bits(got[tk.O_COMMANDED:tk.O_COMMANDED + 8]) == _bits(commanded), where
+    assert _bits(got[tk.O_PHASES : tk.O_PHASES + 4]) == _bits(phases), where
+    assert _bits(got[tk.O_XS : tk.O_XS + 4]) == _bits(xs), where
+    assert _bits(got[tk.O_YS : tk.O_YS + 4]) == _bits(ys), where
+    assert _bits(got[tk.O_TARGETS : tk.O_TARGETS + 8]) == _bits(targets), where
+    assert _bits(got[tk.O_RATES : tk.O_RATES + 8]) == _bits(rates), where
+    assert _bits(got[tk.O_COMMANDED : tk.O_COMMANDED + 8]) == _bits(commanded), where
     assert (n_amp, n_rate) == (want_amp, want_rate), where
     return True
 
 
 def _times(rng, config, n):
     f, ts = config.frequency_hz, plant().control_period_s
-    joins = [0.0, 0.5, config.swing_fraction / 4.0, config.swing_fraction / 2.0,
-             0.75 * config.swing_fraction, config.swing_fraction, 1.0]
-    special = [0.0, -0.0, -ts, math.nextafter(-ts, -1.0), math.nextafter(-ts, 0.0), -1e-20,
-               1e-20, 1e6, -1e6, 12345.678]
+    joins = [
+        0.0,
+        0.5,
+        config.swing_fraction / 4.0,
+        config.swing_fraction / 2.0,
+        0.75 * config.swing_fraction,
+        config.swing_fraction,
+        1.0,
+    ]
+    special = [
+        0.0,
+        -0.0,
+        -ts,
+        math.nextafter(-ts, -1.0),
+        math.nextafter(-ts, 0.0),
+        -1e-20,
+        1e-20,
+        1e6,
+        -1e6,
+        12345.678,
+    ]
     special += [j / f - ts + d for j in joins for d in (0.0, 1e-15, -1e-15)]  # at the joins
     special += [(k + j) / f - ts for k in (-3, 7, 4001) for j in joins]
     return special + list(rng.uniform(-2.0, 2.0, n)) + list(rng.uniform(0.0, 600.0, n // 4))
@@ -81,16 +98,16 @@ def _times(rng, config, n):
 
 def _steps(rng, smax):
     kind = rng.integers(6)
-    if kind == 0:   # Eq. 48's form: right, right, left, left, clamped
+    if kind == 0:  # Eq. 48's form: right, right, left, left, clamped
         r, l = np.clip(rng.uniform(-1.5 * smax, 1.5 * smax, 2), -smax, smax).tolist()
         return (r, r, l, l)
-    if kind == 1:   # all equal (pace and trot pairs share their point)
+    if kind == 1:  # all equal (pace and trot pairs share their point)
         s = float(rng.uniform(-smax, smax))
         return (s, s, s, s)
-    if kind == 2:   # the clamp's values exactly, signed zeros and ints
+    if kind == 2:  # the clamp's values exactly, signed zeros and ints
         pick = [smax, -smax, 0.0, -0.0, 0]
         return tuple(pick[i] for i in rng.integers(len(pick), size=4))
-    if kind == 3:   # numpy floats, as the open loop's from rng.uniform
+    if kind == 3:  # numpy floats, as the open loop's from rng.uniform
         return tuple(rng.uniform(-smax, smax, 4))
     return tuple(rng.uniform(-smax, smax, 4).tolist())
 
@@ -110,14 +127,19 @@ def _current(rng, ref, t_s, steps):
 
 
 @pytest.mark.parametrize("gait", ["trot", "pace"])
-@pytest.mark.parametrize("trajectory,swing_fraction", [("quintic", 0.5), ("cycloid", 0.5),
-                                                       ("quintic", 0.3), ("cycloid", 0.3)])
+@pytest.mark.parametrize(
+    "trajectory,swing_fraction",
+    [("quintic", 0.5), ("cycloid", 0.5), ("quintic", 0.3), ("cycloid", 0.3)],
+)
 @pytest.mark.parametrize("limits", [{}, {"rate_limit_m_per_s": 0.02, "stroke_fraction": 0.1}])
 def test_compiled_tick_equals_the_oracle(leg, gait, trajectory, swing_fraction, limits):
-    config = ControllerConfig.from_config(gait=gait, trajectory=trajectory,
-                                          swing_fraction=swing_fraction, **limits)
+    config = ControllerConfig.from_config(
+        gait=gait, trajectory=trajectory, swing_fraction=swing_fraction, **limits
+    )
     ctl, ref = LocomotionController(config, leg, plant()), ReferenceController(config, leg, plant())
-    rng = np.random.default_rng(zlib.crc32(f"{gait} {trajectory} {swing_fraction} {limits}".encode()))
+    rng = np.random.default_rng(
+        zlib.crc32(f"{gait} {trajectory} {swing_fraction} {limits}".encode())
+    )
     limited = [0, 0]
     for t_s in _times(rng, config, 1500):
         steps = _steps(rng, config.max_step_m)
@@ -126,13 +148,15 @@ def test_compiled_tick_equals_the_oracle(leg, gait, trajectory, swing_fraction, 
         _, (n_amp, n_rate) = _compiled(ctl, t_s, steps, current)
         limited[0] += n_amp > 0
         limited[1] += n_rate > 0
-    assert limited[1] > 100           # the rate limit acted
+    assert limited[1] > 100  # the rate limit acted
     if limits:
-        assert limited[0] > 100       # and the stroke
+        assert limited[0] > 100  # and the stroke
 
 
-@pytest.mark.parametrize("offsets", [(0.0, 0.25, 0.5, 0.75), (0.0, 0.0, 0.0, 0.0),
-                                     (0.5, 0.0, 0.0, 0.0), (0.3, 0.7, 0.3, 0.3)])
+@pytest.mark.parametrize(
+    "offsets",
+    [(0.0, 0.25, 0.5, 0.75), (0.0, 0.0, 0.0, 0.0), (0.5, 0.0, 0.0, 0.0), (0.3, 0.7, 0.3, 0.3)],
+)
 def test_any_phase_offsets_go_through_the_kernel(leg, offsets):
     """Groups of one, of four, of three and one, in any leg order: the kernel evaluates the
     legs grouped by offset, as the oracle does, and gives its values (this is what a new gait
@@ -140,10 +164,19 @@ def test_any_phase_offsets_go_through_the_kernel(leg, offsets):
     config = ControllerConfig.from_config(rate_limit_m_per_s=0.03)
     ctl, ref = LocomotionController(config, leg, plant()), ReferenceController(config, leg, plant())
     ref.offsets = offsets
-    ctl._constants = tk.pack(config.frequency_hz, ctl.control_period_s, offsets,
-                             ctl._neutral_x, ctl._neutral_y, config.lift_m,
-                             ctl.driving.amplitude_limit_m, ctl.driving.max_step_m, ctl.driving.inv_ts,
-                             ctl.trajectory.constants, leg.ik_constants())
+    ctl._constants = tk.pack(
+        config.frequency_hz,
+        ctl.control_period_s,
+        offsets,
+        ctl._neutral_x,
+        ctl._neutral_y,
+        config.lift_m,
+        ctl.driving.amplitude_limit_m,
+        ctl.driving.max_step_m,
+        ctl.driving.inv_ts,
+        ctl.trajectory.constants,
+        leg.ik_constants(),
+    )
     rng = np.random.default_rng(zlib.crc32(repr(offsets).encode()))
     for t_s in _times(rng, config, 300):
         steps = _steps(rng, config.max_step_m)
@@ -154,9 +187,11 @@ def test_every_gait_is_grouped_as_the_oracle_groups_it():
     for name, offsets in GAIT_OFFSETS.items():
         order, first = tk.groups(offsets)
         assert sorted(order) == [0, 1, 2, 3], name
-        assert all(offsets[first[i]] == offsets[i] and order.index(first[i]) <= order.index(i)
-                   for i in range(4)), name
-    assert tk.groups((0.0, 0.5, 0.5, 0.0)) == ((0, 3, 1, 2), (0, 1, 1, 0))   # trot
+        assert all(
+            offsets[first[i]] == offsets[i] and order.index(first[i]) <= order.index(i)
+            for i in range(4)
+        ), name
+    assert tk.groups((0.0, 0.5, 0.5, 0.0)) == ((0, 3, 1, 2), (0, 1, 1, 0))  # trot
 
 
 def test_phase_wraps_as_python_does(leg):
@@ -164,7 +199,7 @@ def test_phase_wraps_as_python_does(leg):
     values, while the recorded phase stays 1.0; the kernel does the same."""
     config = ControllerConfig.from_config(gait="pace")
     ctl, ref = LocomotionController(config, leg, plant()), ReferenceController(config, leg, plant())
-    t_s = math.nextafter(-ctl.control_period_s, -math.inf)   # f (t + Ts) = -8.7e-18
+    t_s = math.nextafter(-ctl.control_period_s, -math.inf)  # f (t + Ts) = -8.7e-18
     phases = ref.tick(t_s, (1e-3,) * 4, [0.0] * 8)[0]
     assert 1.0 in phases
     assert _assert_same(ctl, ref, t_s, (1e-3,) * 4, [0.0] * 8)
@@ -173,8 +208,12 @@ def test_phase_wraps_as_python_does(leg):
 def test_out_of_reach_names_the_oracles_point_through_the_legs_value_error(leg):
     config = ControllerConfig.from_config(gait="trot")
     ctl, ref = LocomotionController(config, leg, plant()), ReferenceController(config, leg, plant())
-    for steps in ((0.05, 0.05, 0.05, 0.05), (1e-3, 0.05, 1e-3, 1e-3), (1e-3, 1e-3, 1e-3, 0.05),
-                  (math.nan, 0.0, 0.0, 0.0)):
+    for steps in (
+        (0.05, 0.05, 0.05, 0.05),
+        (1e-3, 0.05, 1e-3, 1e-3),
+        (1e-3, 1e-3, 1e-3, 0.05),
+        (math.nan, 0.0, 0.0, 0.0),
+    ):
         assert not _assert_same(ctl, ref, 0.0123, steps, [0.0] * 8)
         with pytest.raises(FootOutOfReach) as oracle:
             ref.tick(0.0123, steps, [0.0] * 8)

@@ -11,28 +11,35 @@ import math
 
 import numpy as np
 import pytest
-
 import reference_trajectory
+from reference_controller import ReferenceController
+
 from pliobot_control.controller import ControllerConfig, PlantLimits
 from pliobot_control.trajectory import (
-    KINDS, UnitTrajectory, foot_acceleration, foot_offset, foot_offset_derivative, foot_velocity,
+    KINDS,
+    UnitTrajectory,
+    foot_acceleration,
+    foot_offset,
+    foot_offset_derivative,
+    foot_velocity,
     swing_instants,
 )
 from pliobot_sim.model.kinematics import LegKinematics
-from reference_controller import ReferenceController
 
 plant = PlantLimits.from_config
 """The plant of config/timing.yaml and config/piezo.yaml, read when called."""
 
-S = 2e-3          # paper step, m
-H_LIFT = 1e-3     # paper lift, m
-T = 1.0 / 40.0    # paper gait period at 40 Hz, s
-R = 0.275         # S1 / S = 0.55 mm / 2 mm
+S = 2e-3  # paper step, m
+H_LIFT = 1e-3  # paper lift, m
+T = 1.0 / 40.0  # paper gait period at 40 Hz, s
+R = 0.275  # S1 / S = 0.55 mm / 2 mm
 
-JOINS = {"quintic": {"x": [0.125, 0.375, 0.5, 1.0], "y": [0.25, 0.5, 1.0]},
-         "cycloid": {"x": [0.5, 1.0], "y": [0.25, 0.5, 1.0]}}
+JOINS = {
+    "quintic": {"x": [0.125, 0.375, 0.5, 1.0], "y": [0.25, 0.5, 1.0]},
+    "cycloid": {"x": [0.5, 1.0], "y": [0.25, 0.5, 1.0]},
+}
 EPS = 1e-9  # phase distance either side of a join
-SIGMA = 0.3       # a swing fraction tf / T other than the paper's 1/2
+SIGMA = 0.3  # a swing fraction tf / T other than the paper's 1/2
 
 
 def _sides(kind, join, order):
@@ -75,7 +82,9 @@ def test_derivatives_match_finite_differences(kind):
         lo = np.array(foot_offset_derivative(p - dt / T, S, order - 1, T, kind, H_LIFT, R))
         hi = np.array(foot_offset_derivative(p + dt / T, S, order - 1, T, kind, H_LIFT, R))
         exact = np.array(foot_offset_derivative(p, S, order, T, kind, H_LIFT, R))
-        assert np.allclose((hi - lo) / (2 * dt), exact, rtol=0, atol=1e-5 * _scale(kind, order).max())
+        assert np.allclose(
+            (hi - lo) / (2 * dt), exact, rtol=0, atol=1e-5 * _scale(kind, order).max()
+        )
     assert np.allclose(foot_velocity(p, S, T, kind), foot_offset_derivative(p, S, 1, T, kind))
     assert np.allclose(foot_acceleration(p, S, T, kind), foot_offset_derivative(p, S, 2, T, kind))
 
@@ -157,8 +166,9 @@ def _phases(swing_fraction):
 def test_unit_shape_is_the_plain_oracles_to_the_last_bit(kind, swing_fraction, retraction):
     """`UnitTrajectory.shape` and `foot_offset` (one compiled function) give the plain-Python
     oracle's pieces and blend (the controller's arithmetic) bit for bit."""
-    config = ControllerConfig.from_config(trajectory=kind, swing_fraction=swing_fraction,
-                                          retraction_ratio=retraction)
+    config = ControllerConfig.from_config(
+        trajectory=kind, swing_fraction=swing_fraction, retraction_ratio=retraction
+    )
     oracle = ReferenceController(config, LegKinematics.from_config(), plant())
     unit = UnitTrajectory(kind, retraction, swing_fraction)
     p = _phases(swing_fraction)
@@ -180,8 +190,11 @@ def test_derivatives_equal_the_numpy_oracle_to_rounding(kind, swing_fraction, or
     p = p[np.mod(p, 1.0) != 1.0]
     steps = np.linspace(-S, S, p.size)
     got = np.array(foot_offset_derivative(p, steps, order, T, kind, H_LIFT, R, swing_fraction))
-    want = np.array(reference_trajectory.foot_offset_derivative(p, steps, order, T, kind, H_LIFT,
-                                                                R, swing_fraction))
+    want = np.array(
+        reference_trajectory.foot_offset_derivative(
+            p, steps, order, T, kind, H_LIFT, R, swing_fraction
+        )
+    )
     scale = np.abs(want).max(axis=1, keepdims=True)
     error = np.abs(got - want) / scale
     assert error.max() <= 1e-14, (error.max(), p[np.argmax(error.max(axis=0))])
@@ -213,15 +226,16 @@ def test_swing_fraction_compresses_the_swing_and_stretches_the_stance(kind):
 @pytest.mark.parametrize("kind", KINDS)
 @pytest.mark.parametrize("order", [0, 1, 2])
 def test_swing_fraction_keeps_every_join_continuous(kind, order):
-    joins = set(swing_instants(SIGMA)) | {1.0} if kind == "quintic" else \
-        {SIGMA / 2, SIGMA, 1.0}
+    joins = set(swing_instants(SIGMA)) | {1.0} if kind == "quintic" else {SIGMA / 2, SIGMA, 1.0}
     p = np.linspace(0.0, 1.0, 20001, endpoint=False)
-    scale = np.abs(np.array(foot_offset_derivative(p, S, order, T, kind, H_LIFT, R,
-                                                   SIGMA))).max(axis=1)
+    scale = np.abs(np.array(foot_offset_derivative(p, S, order, T, kind, H_LIFT, R, SIGMA))).max(
+        axis=1
+    )
     for join in sorted(joins):
         left = np.array(foot_offset_derivative(join - EPS, S, order, T, kind, H_LIFT, R, SIGMA))
-        right = np.array(foot_offset_derivative((join + EPS) % 1.0, S, order, T, kind, H_LIFT,
-                                                R, SIGMA))
+        right = np.array(
+            foot_offset_derivative((join + EPS) % 1.0, S, order, T, kind, H_LIFT, R, SIGMA)
+        )
         # as the paper's test, with the narrowest piece now sigma / 4 wide
         assert np.all(np.abs(left - right) <= 1e-5 * scale + 1e-15), (kind, order, join)
 

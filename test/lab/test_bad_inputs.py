@@ -43,18 +43,28 @@ def _bomb() -> str:
     return "\n".join(lines) + "\nduration_s: 1.0\ndescription: *i\n"
 
 
-@pytest.mark.parametrize("content, fragment", [
-    (b"\x00\xff\xfe binary", "not UTF-8 text (byte 0xff at offset 1)"),
-    ("duration_s: 1.0\ndescription: \"caf\xe9\"\n".encode("latin-1"), "not UTF-8 text"),
-    ("duration_s: 1.0\nmission: " + "[" * 5000 + "]" * 5000 + "\n",
-     f"nested deeper than {MAX_YAML_DEPTH} levels (line 2"),
-    (_bomb(), "alias *a is not allowed"),
-    ("duration_s: 1.0\ndescription: \"" + "x" * (MAX_YAML_BYTES + 10) + "\"\n",
-     f"more than the {MAX_YAML_BYTES} a YAML file may have"),
-    ("duration_s: [1.0\n", "not valid YAML"),
-    ("duration_s: 1.0\ndescription: [1, 2]\n", "key 'description' must be a string, got list"),
-    ("duration_s: 1.0\nmission: [" + "1, " * 1000 + "1]\n", "key 'mission' must be a mapping, got"),
-])
+@pytest.mark.parametrize(
+    "content, fragment",
+    [
+        (b"\x00\xff\xfe binary", "not UTF-8 text (byte 0xff at offset 1)"),
+        ('duration_s: 1.0\ndescription: "caf\xe9"\n'.encode("latin-1"), "not UTF-8 text"),
+        (
+            "duration_s: 1.0\nmission: " + "[" * 5000 + "]" * 5000 + "\n",
+            f"nested deeper than {MAX_YAML_DEPTH} levels (line 2",
+        ),
+        (_bomb(), "alias *a is not allowed"),
+        (
+            'duration_s: 1.0\ndescription: "' + "x" * (MAX_YAML_BYTES + 10) + '"\n',
+            f"more than the {MAX_YAML_BYTES} a YAML file may have",
+        ),
+        ("duration_s: [1.0\n", "not valid YAML"),
+        ("duration_s: 1.0\ndescription: [1, 2]\n", "key 'description' must be a string, got list"),
+        (
+            "duration_s: 1.0\nmission: [" + "1, " * 1000 + "1]\n",
+            "key 'mission' must be a mapping, got",
+        ),
+    ],
+)
 def test_a_bad_scenario_file_is_one_line_naming_the_file(tmp_path, content, fragment):
     path = _write(tmp_path, "bad.yaml", content)
     with pytest.raises(ScenarioError) as error:
@@ -87,18 +97,29 @@ def test_a_bad_parameter_file_is_one_line(tmp_path):
     path = _write(tmp_path, "p.yaml", "pliobot_sim: [unclosed\n")
     with pytest.raises(ParameterError) as error:
         from pliobot_msgs_py.params import load_params
+
         load_params(path)
     assert _one_line(str(error.value)).startswith(f"parameter file {path}: not valid YAML")
 
 
-@pytest.mark.parametrize("name, value, fragment", [
-    ("node.gui", "yes", "parameter 'node.gui' must be true or false, got 'yes'"),
-    ("node.lockstep", 1, "parameter 'node.lockstep' must be true or false, got 1"),
-    ("node.command_timeout_s", "2", "parameter 'node.command_timeout_s' must be a number, got '2'"),
-    ("node.min_state_subscribers", 1.5,
-     "parameter 'node.min_state_subscribers' must be an integer, got 1.5"),
-    ("node.command_timeout_s", -1.0, "'node.command_timeout_s' = -1.0 is outside (0, 3600]"),
-])
+@pytest.mark.parametrize(
+    "name, value, fragment",
+    [
+        ("node.gui", "yes", "parameter 'node.gui' must be true or false, got 'yes'"),
+        ("node.lockstep", 1, "parameter 'node.lockstep' must be true or false, got 1"),
+        (
+            "node.command_timeout_s",
+            "2",
+            "parameter 'node.command_timeout_s' must be a number, got '2'",
+        ),
+        (
+            "node.min_state_subscribers",
+            1.5,
+            "parameter 'node.min_state_subscribers' must be an integer, got 1.5",
+        ),
+        ("node.command_timeout_s", -1.0, "'node.command_timeout_s' = -1.0 is outside (0, 3600]"),
+    ],
+)
 def test_a_parameter_of_the_wrong_type_or_range_is_one_line(ros_context, name, value, fragment):
     from pliobot_sim.sim_node import SimNode
 
@@ -111,8 +132,9 @@ def test_an_integer_for_a_number_is_taken(ros_context):
     """`1` for a double, as a parameter file writes it: taken as 1.0."""
     from pliobot_sim.sim_node import SimNode
 
-    sim = SimNode(context=ros_context, parameter_overrides=[
-        Parameter("node.command_timeout_s", value=1)])
+    sim = SimNode(
+        context=ros_context, parameter_overrides=[Parameter("node.command_timeout_s", value=1)]
+    )
     try:
         assert sim.config.command_timeout_s == 1.0
         assert isinstance(sim.get_parameter("node.command_timeout_s").value, float)
@@ -129,42 +151,59 @@ def test_a_gui_without_a_display_is_refused(ros_context, monkeypatch):
         SimNode(context=ros_context, parameter_overrides=[Parameter("node.gui", value=True)])
 
 
-@pytest.mark.parametrize("params, fragment", [
-    ("pliobot_sim:\n  ros__parameters:\n    node: [unclosed\n",
-     "pliobot-sim: cannot start: failed to initialize rcl: Couldn't parse params file"),
-    ("pliobot_sim:\n  ros__parameters:\n    node:\n      gui: \"yes\"\n",
-     "pliobot-sim: parameter 'node.gui' must be true or false, got 'yes'"),
-])
-def test_a_node_started_with_a_bad_parameter_file_exits_2_with_one_line(tmp_path, params,
-                                                                        fragment):
+@pytest.mark.parametrize(
+    "params, fragment",
+    [
+        (
+            "pliobot_sim:\n  ros__parameters:\n    node: [unclosed\n",
+            "pliobot-sim: cannot start: failed to initialize rcl: Couldn't parse params file",
+        ),
+        (
+            'pliobot_sim:\n  ros__parameters:\n    node:\n      gui: "yes"\n',
+            "pliobot-sim: parameter 'node.gui' must be true or false, got 'yes'",
+        ),
+    ],
+)
+def test_a_node_started_with_a_bad_parameter_file_exits_2_with_one_line(tmp_path, params, fragment):
     path = _write(tmp_path, "params.yaml", params)
-    done = subprocess.run([str(BIN / "pliobot-sim"), "--ros-args", "--params-file", str(path)],
-                          capture_output=True, text=True, timeout=120,
-                          env=os.environ)
+    done = subprocess.run(
+        [str(BIN / "pliobot-sim"), "--ros-args", "--params-file", str(path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=os.environ,
+    )
     assert done.returncode == 2, done.stderr
     ours = [line for line in done.stderr.splitlines() if line.startswith("pliobot-sim:")]
     assert len(ours) == 1 and fragment in ours[0], done.stderr
     assert "Traceback" not in done.stderr
 
 
-@pytest.mark.parametrize("record, fragment", [
-    ("{tmp}", "is a directory; give a file name (.mcap)"),
-    ("{tmp}/a_file/run.mcap", "a_file is a file, not a folder"),
-    ("/proc/pliobot/run.mcap", "cannot write it"),
-])
-def test_an_unwritable_recording_path_is_refused_before_anything_starts(tmp_path, capsys,
-                                                                        record, fragment):
+@pytest.mark.parametrize(
+    "record, fragment",
+    [
+        ("{tmp}", "is a directory; give a file name (.mcap)"),
+        ("{tmp}/a_file/run.mcap", "a_file is a file, not a folder"),
+        ("/proc/pliobot/run.mcap", "cannot write it"),
+    ],
+)
+def test_an_unwritable_recording_path_is_refused_before_anything_starts(
+    tmp_path, capsys, record, fragment
+):
     (tmp_path / "a_file").write_text("")
     status = cli.main(["straight", "--record", record.format(tmp=tmp_path)])
     err = capsys.readouterr().err
     assert status == 2 and fragment in _one_line(err)
-    assert not rclpy.ok()                    # no node was started
+    assert not rclpy.ok()  # no node was started
 
 
-@pytest.mark.parametrize("argv, fragment", [
-    (["--stall-s", "0"], "--stall-s = 0.0 must be a positive number of seconds"),
-    (["--max-wall-s", "nan"], "--max-wall-s = nan must be a positive number"),
-])
+@pytest.mark.parametrize(
+    "argv, fragment",
+    [
+        (["--stall-s", "0"], "--stall-s = 0.0 must be a positive number of seconds"),
+        (["--max-wall-s", "nan"], "--max-wall-s = nan must be a positive number"),
+    ],
+)
 def test_bad_run_options_are_one_line(capsys, argv, fragment):
     assert cli.main(["straight", *argv]) == 2
     assert fragment in _one_line(capsys.readouterr().err)
@@ -175,25 +214,35 @@ def _node_mains():
     from pliobot_msgs_py import recorder_node
     from pliobot_sim import sim_node
 
-    return {"pliobot-sim": sim_node.main, "pliobot-controller": controller_node.main,
-            "pliobot-mission": mission_node.main, "pliobot-record": recorder_node.main}
+    return {
+        "pliobot-sim": sim_node.main,
+        "pliobot-controller": controller_node.main,
+        "pliobot-mission": mission_node.main,
+        "pliobot-record": recorder_node.main,
+    }
 
 
-@pytest.mark.parametrize("prog", ["pliobot-sim", "pliobot-controller", "pliobot-mission",
-                                  "pliobot-record"])
+@pytest.mark.parametrize(
+    "prog", ["pliobot-sim", "pliobot-controller", "pliobot-mission", "pliobot-record"]
+)
 def test_each_node_prints_its_help_and_starts_nothing(capsys, prog):
     with pytest.raises(SystemExit) as done:
         _node_mains()[prog](["--help"])
     assert done.value.code == 0
     out = capsys.readouterr().out
     assert out.startswith(f"usage: {prog} [-h] [--ros-args") and "parameters (" in out
-    assert not rclpy.ok()                    # rclpy was never initialised
+    assert not rclpy.ok()  # rclpy was never initialised
 
 
-@pytest.mark.parametrize("main", [cli.main, start_nodes.main,
-                                  lambda argv: __import__("pliobot_control.lab.report.cli",
-                                                          fromlist=["main"]).main(argv)],
-                         ids=["pliobot-run", "start_nodes", "pliobot-report"])
+@pytest.mark.parametrize(
+    "main",
+    [
+        cli.main,
+        start_nodes.main,
+        lambda argv: __import__("pliobot_control.lab.report.cli", fromlist=["main"]).main(argv),
+    ],
+    ids=["pliobot-run", "start_nodes", "pliobot-report"],
+)
 def test_the_lab_commands_print_help_and_start_nothing(capsys, main):
     with pytest.raises(SystemExit) as done:
         main(["--help"])
@@ -204,8 +253,13 @@ def test_the_lab_commands_print_help_and_start_nothing(capsys, main):
 
 def test_pliobot_sim_help_does_not_start_the_simulator():
     """It once started the simulator instead."""
-    done = subprocess.run([str(BIN / "pliobot-sim"), "--help"], capture_output=True, text=True,
-                          timeout=120, env=os.environ)
+    done = subprocess.run(
+        [str(BIN / "pliobot-sim"), "--help"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=os.environ,
+    )
     assert done.returncode == 0 and done.stdout.startswith("usage: pliobot-sim")
     assert "node.lockstep" in done.stdout
 

@@ -28,8 +28,8 @@ from websockets.sync.client import connect
 from pliobot_control.lab.graph.in_process import run_in_process
 from pliobot_control.lab.graph.node_params import load
 from pliobot_control.lab.graph.watchdog import Progress, SimTime
-from pliobot_msgs_py.ros import contract
 from pliobot_msgs_py.mcap_io import message_counts
+from pliobot_msgs_py.ros import contract
 from pliobot_msgs_py.ros.tf_message import TF_STATIC_TOPIC, TF_TOPIC
 from pliobot_sim.description import robot_description
 
@@ -39,15 +39,26 @@ NODES = ("pliobot_sim", "pliobot_controller", "pliobot_mission", "pliobot_record
 
 def _scenario_file(tmp_path, name="cli", duration_s=0.3) -> Path:
     path = tmp_path / f"{name}.yaml"
-    path.write_text(yaml.safe_dump({
-        "duration_s": duration_s, "controller": {"gait": "trot", "trajectory": "quintic"},
-        "mission": {"mode": "yaw_schedule", "yaw_schedule_deg": [[0.0, 0.0], [0.1, 10.0]]}}))
+    path.write_text(
+        yaml.safe_dump(
+            {
+                "duration_s": duration_s,
+                "controller": {"gait": "trot", "trajectory": "quintic"},
+                "mission": {"mode": "yaw_schedule", "yaw_schedule_deg": [[0.0, 0.0], [0.1, 10.0]]},
+            }
+        )
+    )
     return path
 
 
 def _run(*args, env=None):
-    return subprocess.run([str(BIN / "pliobot-run"), *map(str, args)], capture_output=True, text=True,
-                          timeout=600, env=env or dict(os.environ))
+    return subprocess.run(
+        [str(BIN / "pliobot-run"), *map(str, args)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        env=env or dict(os.environ),
+    )
 
 
 class _Stream(io.StringIO):
@@ -70,11 +81,13 @@ def test_progress_is_a_bar_on_a_terminal_and_flushed_lines_when_piped():
         for t in (0.0, 0.5, 1.0):
             progress(SimTime("square", t, 1.0))
         progress.close()
-    assert piped.getvalue().splitlines() == [f"  square: sim time {t:6.2f} / 1.00 s" for t in (0.0, 0.5, 1.0)]
+    assert piped.getvalue().splitlines() == [
+        f"  square: sim time {t:6.2f} / 1.00 s" for t in (0.0, 0.5, 1.0)
+    ]
     assert piped.flushes == 3 and not Progress(piped).continuous
     frames = terminal.getvalue().split("\r")[1:]
     assert len(frames) == 3 and terminal.getvalue().endswith("\n") and Progress(terminal).continuous
-    bars = [f[f.index("[") + 1:f.index("]")] for f in frames]
+    bars = [f[f.index("[") + 1 : f.index("]")] for f in frames]
     assert [b.count("#") for b in bars] == [0, 15, 30] and all(len(b) == 30 for b in bars)
 
 
@@ -84,9 +97,16 @@ def test_a_piped_run_prints_its_domain_its_progress_and_each_nodes_wait_then_run
     assert done.returncode == 0, done.stderr[-2000:]
     lines = done.stdout.splitlines()
     assert f"on ROS_DOMAIN_ID {domain} " in lines[0]
-    progress = [float(m.group(1)) for m in map(re.compile(r"  cli: sim time +([\d.]+) / 0.30 s").fullmatch, lines) if m]
+    progress = [
+        float(m.group(1))
+        for m in map(re.compile(r"  cli: sim time +([\d.]+) / 0.30 s").fullmatch, lines)
+        if m
+    ]
     assert len(progress) >= 3 and progress == sorted(progress)
-    assert "pybullet build time" not in done.stdout + done.stderr and "argv[0]=" not in done.stdout + done.stderr
+    assert (
+        "pybullet build time" not in done.stdout + done.stderr
+        and "argv[0]=" not in done.stdout + done.stderr
+    )
     for node in NODES:
         said = [line for line in done.stderr.splitlines() if f"[{node}]:" in line]
         waiting = next(i for i, line in enumerate(said) if "waiting for" in line)
@@ -104,13 +124,19 @@ def test_ros_args_reach_every_node_in_either_mode(tmp_path):
         assert done.returncode == 0, done.stderr[-2000:]
         assert "[INFO]" not in done.stderr and "waiting for" not in done.stderr, mode
         assert "sim time" in done.stdout
-        counts = message_counts(record)         # either mode's recording gets its /tf
-        assert counts[TF_TOPIC] == counts[contract.ODOM.name] == 51 and counts[contract.ROBOT_DESCRIPTION.name] == 1
+        counts = message_counts(record)  # either mode's recording gets its /tf
+        assert (
+            counts[TF_TOPIC] == counts[contract.ODOM.name] == 51
+            and counts[contract.ROBOT_DESCRIPTION.name] == 1
+        )
     bad = _run(scenario, "--ros-args", "-p", "oops")
     assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
     assert bad.stderr.startswith("pliobot-run: --ros-args -p oops: refused by rcl")
     wrong = _run(scenario, "--domain-id", "999")
-    assert wrong.returncode == 2 and wrong.stderr.strip() == "pliobot-run: --domain-id = 999 must be in 0..232"
+    assert (
+        wrong.returncode == 2
+        and wrong.stderr.strip() == "pliobot-run: --domain-id = 999 must be in 0..232"
+    )
 
 
 def _per_tick_bytes(record) -> dict[str, list[bytes]]:
@@ -159,9 +185,11 @@ def test_a_websocket_client_watches_a_real_run(tmp_path):
     wanted = (contract.ROBOT_DESCRIPTION.name, TF_STATIC_TOPIC, TF_TOPIC, contract.ODOM.name)
 
     def client():
-        for _ in range(600):                               # until the relay's server is up
+        for _ in range(600):  # until the relay's server is up
             try:
-                ws = connect(f"ws://127.0.0.1:{port}", subprotocols=["foxglove.sdk.v1"], open_timeout=5)
+                ws = connect(
+                    f"ws://127.0.0.1:{port}", subprotocols=["foxglove.sdk.v1"], open_timeout=5
+                )
                 break
             except OSError:
                 time.sleep(0.05)
@@ -174,7 +202,7 @@ def test_a_websocket_client_watches_a_real_run(tmp_path):
                     frame = ws.recv(timeout=0.2)
                 except TimeoutError:
                     continue
-                except Exception:                          # the server stopped with the run
+                except Exception:  # the server stopped with the run
                     return
                 if isinstance(frame, bytes):
                     if frame[0] == 1:
@@ -184,27 +212,46 @@ def test_a_websocket_client_watches_a_real_run(tmp_path):
                 message = json.loads(frame)
                 if message.get("op") != "advertise":
                     continue
-                new = [c for c in message["channels"] if c["topic"] in wanted and c["topic"] not in advertised]
+                new = [
+                    c
+                    for c in message["channels"]
+                    if c["topic"] in wanted and c["topic"] not in advertised
+                ]
                 advertised.update({c["topic"]: c for c in message["channels"]})
                 for c in new:
                     subs[c["id"]] = c["topic"]
-                    decoders[c["id"]] = generate_dynamic(c["schemaName"], c["schema"])[c["schemaName"]]
+                    decoders[c["id"]] = generate_dynamic(c["schemaName"], c["schema"])[
+                        c["schemaName"]
+                    ]
                 if new:
-                    ws.send(json.dumps({"op": "subscribe",
-                                        "subscriptions": [{"id": c["id"], "channelId": c["id"]} for c in new]}))
+                    ws.send(
+                        json.dumps(
+                            {
+                                "op": "subscribe",
+                                "subscriptions": [
+                                    {"id": c["id"], "channelId": c["id"]} for c in new
+                                ],
+                            }
+                        )
+                    )
 
     thread = threading.Thread(target=client, daemon=True)
     thread.start()
     summary, nodes = run_in_process(scenario, progress=None, live_port=port)
-    for _ in range(100):                                   # what is in flight still arrives
+    for _ in range(100):  # what is in flight still arrives
         if got.get(TF_TOPIC) and got.get(contract.ROBOT_DESCRIPTION.name):
             break
         time.sleep(0.05)
     stop.set()
     thread.join(timeout=10)
     assert summary.completed and summary.status == 0, summary.text()
-    assert {t.name for t in contract.TOPICS} | {TF_TOPIC, TF_STATIC_TOPIC, "/pliobot/scene"} <= set(advertised)
-    assert all(advertised[t]["encoding"] == "cdr" and advertised[t]["schemaEncoding"] == "ros2msg" for t in wanted)
+    assert {t.name for t in contract.TOPICS} | {TF_TOPIC, TF_STATIC_TOPIC, "/pliobot/scene"} <= set(
+        advertised
+    )
+    assert all(
+        advertised[t]["encoding"] == "cdr" and advertised[t]["schemaEncoding"] == "ros2msg"
+        for t in wanted
+    )
     urdf = got[contract.ROBOT_DESCRIPTION.name][-1][1].data
     assert urdf == robot_description(nodes["pliobot_sim"].sim.config)
     assert len(got[TF_STATIC_TOPIC][0][1].transforms) == 8
@@ -217,8 +264,13 @@ def test_a_websocket_client_watches_a_real_run(tmp_path):
     missing = [log_time for log_time, _ in inside if log_time not in odom]
     assert len(inside) >= max(1, len(got[TF_TOPIC]) - 2) and not missing, (
         f"/tf at {[t for t, _ in got[TF_TOPIC]][:3]}... ({len(got[TF_TOPIC])}), odometry {first}..{last} "
-        f"({len(odom)}), /tf without it inside: {missing[:5]}")
+        f"({len(odom)}), /tf without it inside: {missing[:5]}"
+    )
     for log_time, tf in inside:
         base, p = tf.transforms[0].transform, odom[log_time]
         assert (base.translation.x, base.translation.y, base.rotation.z, base.rotation.w) == (
-            p.position.x, p.position.y, p.orientation.z, p.orientation.w)
+            p.position.x,
+            p.position.y,
+            p.orientation.z,
+            p.orientation.w,
+        )

@@ -20,7 +20,14 @@ import pytest
 
 from pliobot_control.lab import robustness
 from pliobot_control.lab.executor import (
-    WORKER_DIED, DaskExecutor, LocalPool, Progress, RunCache, canonical, code_version, run_all,
+    WORKER_DIED,
+    DaskExecutor,
+    LocalPool,
+    Progress,
+    RunCache,
+    canonical,
+    code_version,
+    run_all,
 )
 from pliobot_control.lab.robustness import Job, Variant
 from pliobot_control.scenario import resolve
@@ -33,23 +40,32 @@ on its worker."""
 
 
 def _jobs() -> list[Job]:
-    return [Job("straight-trot", 0.0, PIEZO, keep_data=True, duration_s=SHORT_S),
-            Job("straight-trot", 3.0, PIEZO, keep_data=True, duration_s=SHORT_S),
-            Job("square-trot", -1.0, RIGID, keep_data=True, duration_s=SHORT_S),
-            Job("straight-trot", 0.0, BAD, duration_s=SHORT_S)]
+    return [
+        Job("straight-trot", 0.0, PIEZO, keep_data=True, duration_s=SHORT_S),
+        Job("straight-trot", 3.0, PIEZO, keep_data=True, duration_s=SHORT_S),
+        Job("square-trot", -1.0, RIGID, keep_data=True, duration_s=SHORT_S),
+        Job("straight-trot", 0.0, BAD, duration_s=SHORT_S),
+    ]
 
 
 def _same_bits(a, b) -> bool:
     """Two values equal to the last bit: arrays by dtype, shape and bytes, floats by repr."""
     if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
-        return (isinstance(a, np.ndarray) and isinstance(b, np.ndarray) and a.dtype == b.dtype
-                and a.shape == b.shape and a.tobytes() == b.tobytes())
+        return (
+            isinstance(a, np.ndarray)
+            and isinstance(b, np.ndarray)
+            and a.dtype == b.dtype
+            and a.shape == b.shape
+            and a.tobytes() == b.tobytes()
+        )
     if dataclasses.is_dataclass(a) and not isinstance(a, type):
-        return type(a) is type(b) and all(_same_bits(getattr(a, f.name), getattr(b, f.name))
-                                          for f in dataclasses.fields(a))
+        return type(a) is type(b) and all(
+            _same_bits(getattr(a, f.name), getattr(b, f.name)) for f in dataclasses.fields(a)
+        )
     if isinstance(a, dict):
-        return isinstance(b, dict) and a.keys() == b.keys() and all(_same_bits(a[k], b[k])
-                                                                     for k in a)
+        return (
+            isinstance(b, dict) and a.keys() == b.keys() and all(_same_bits(a[k], b[k]) for k in a)
+        )
     if isinstance(a, float):
         return isinstance(b, float) and repr(a) == repr(b)
     return a == b
@@ -65,9 +81,14 @@ def test_a_two_worker_local_cluster_gives_the_pools_runs_bit_for_bit(serial_runs
     pool_runs = robustness.run_jobs(_jobs(), executor=LocalPool(2))
     # Two single-threaded worker processes on localhost, no dashboard (LocalCluster API:
     # https://distributed.dask.org/en/stable/api.html#cluster).
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  host="127.0.0.1", dashboard_address=None,
-                                  silence_logs=logging.ERROR) as cluster:
+    with distributed.LocalCluster(
+        n_workers=2,
+        threads_per_worker=1,
+        processes=True,
+        host="127.0.0.1",
+        dashboard_address=None,
+        silence_logs=logging.ERROR,
+    ) as cluster:
         with DaskExecutor(cluster.scheduler_address) as executor:
             assert executor.workers == 2
             cluster_runs = robustness.run_jobs(_jobs(), executor=executor)
@@ -78,7 +99,7 @@ def test_a_two_worker_local_cluster_gives_the_pools_runs_bit_for_bit(serial_runs
         assert _same_bits(remote, pool), pool.scenario
     # the three runs differ from each other (a comparison that could not fail would prove nothing)
     assert not _same_bits(pool_runs[0].data.yaw_rad, pool_runs[1].data.yaw_rad)
-    for failed in (pool_runs[3], cluster_runs[3]):   # recorded by both engines, alike
+    for failed in (pool_runs[3], cluster_runs[3]):  # recorded by both engines, alike
         assert not failed.completed and failed.summary == {}
         assert failed.error.startswith("ParameterError: parameter 'sim.leg_damping_ratio'")
     assert pool_runs[3].error == cluster_runs[3].error
@@ -87,8 +108,9 @@ def test_a_two_worker_local_cluster_gives_the_pools_runs_bit_for_bit(serial_runs
 def test_a_failing_run_is_recorded_and_the_study_goes_on(serial_runs):
     """study() with a variant that fails on its worker: each of its runs carries its error, the
     others finish with the figures of the serial runs."""
-    runs = robustness.study(["straight-trot"], [0.0, 3.0], processes=2, variants=[PIEZO, BAD],
-                            duration_s=SHORT_S)
+    runs = robustness.study(
+        ["straight-trot"], [0.0, 3.0], processes=2, variants=[PIEZO, BAD], duration_s=SHORT_S
+    )
     good, bad = runs[:2], runs[2:]
     assert [r.variant for r in runs] == ["piezo", "piezo", BAD.label, BAD.label]
     for run, serial in zip(good, serial_runs[:2]):
@@ -140,19 +162,25 @@ def test_an_interrupted_study_resumes_and_reruns_nothing_it_had_cached(tmp_path,
     cache = RunCache(tmp_path / "cache")
 
     def stop_after_first(i, outcome):
-        raise _Interrupt   # as Ctrl-C would, once the first run is stored
+        raise _Interrupt  # as Ctrl-C would, once the first run is stored
 
     with _Counting(2) as pool:
         with pytest.raises(_Interrupt):
-            run_all(robustness.run_one, jobs, pool, cache=cache, inputs=Job.inputs,
-                    on_outcome=stop_after_first)
+            run_all(
+                robustness.run_one,
+                jobs,
+                pool,
+                cache=cache,
+                inputs=Job.inputs,
+                on_outcome=stop_after_first,
+            )
     stored = list((tmp_path / "cache").rglob("*.pkl"))
     assert len(stored) == 1
     with _Counting(2) as pool:
         resumed = run_all(robustness.run_one, jobs, pool, cache=cache, inputs=Job.inputs)
-        assert pool.given == [2]               # the two it had not finished, not the stored one
+        assert pool.given == [2]  # the two it had not finished, not the stored one
         again = run_all(robustness.run_one, jobs, pool, cache=cache, inputs=Job.inputs)
-        assert pool.given == [2]               # everything cached: the pool is not even asked
+        assert pool.given == [2]  # everything cached: the pool is not even asked
     assert sum(o.cached for o in resumed) == 1 and all(o.cached for o in again)
     for first, second, serial in zip(resumed, again, serial_runs):
         assert _same_bits(first.value, serial) and _same_bits(second.value, serial)
@@ -163,17 +191,21 @@ def test_the_cache_key_is_every_input_and_the_code_version(tmp_path):
     cache = RunCache(tmp_path)
     job = Job("straight-trot", 0.0, PIEZO, duration_s=SHORT_S)
     keys = {cache.key(job.inputs())}
-    for changed in (dataclasses.replace(job, yaw0_mrad=-0.0),   # -0.0 is another float
-                    dataclasses.replace(job, yaw0_mrad=1e-9),
-                    dataclasses.replace(job, variant=RIGID),
-                    dataclasses.replace(job, variant=dataclasses.replace(
-                        PIEZO, controller_scale=(("kp_m_per_deg", 2.0),))),
-                    dataclasses.replace(job, stop_when_tipped=True),
-                    dataclasses.replace(job, duration_s=2 * SHORT_S)):
+    for changed in (
+        dataclasses.replace(job, yaw0_mrad=-0.0),  # -0.0 is another float
+        dataclasses.replace(job, yaw0_mrad=1e-9),
+        dataclasses.replace(job, variant=RIGID),
+        dataclasses.replace(
+            job, variant=dataclasses.replace(PIEZO, controller_scale=(("kp_m_per_deg", 2.0),))
+        ),
+        dataclasses.replace(job, stop_when_tipped=True),
+        dataclasses.replace(job, duration_s=2 * SHORT_S),
+    ):
         keys.add(cache.key(changed.inputs()))
     assert len(keys) == 7
-    rebuilt = Job("straight-trot", 0.0, robustness.leg_model_variants(("piezo",))[0],
-                  duration_s=SHORT_S)
+    rebuilt = Job(
+        "straight-trot", 0.0, robustness.leg_model_variants(("piezo",))[0], duration_s=SHORT_S
+    )
     assert rebuilt is not job and cache.key(rebuilt.inputs()) == cache.key(job.inputs())
     # the scenario file's text is part of the inputs, and the code version is in every key
     assert job.inputs()[1] == resolve("straight-trot").read_text(encoding="utf-8")
@@ -198,8 +230,10 @@ def test_progress_is_a_bar_on_a_terminal_and_a_flushed_line_per_run_on_a_pipe():
         for outcome, label in ((ok, "run a"), (cached, "run b"), (failed, "run c")):
             progress.update(outcome, label)
     assert piped.getvalue().splitlines() == [
-        "[demo] 1/3 run a: 2.5 s", "[demo] 2/3 (1 cached) run b: cached",
-        "[demo] 3/3 (1 failed, 1 cached) run c: FAILED ValueError: bad"]
+        "[demo] 1/3 run a: 2.5 s",
+        "[demo] 2/3 (1 cached) run b: cached",
+        "[demo] 3/3 (1 failed, 1 cached) run c: FAILED ValueError: bad",
+    ]
     bar = terminal.getvalue()
     assert bar.count("\r") == 3 and bar.endswith("\n") and "\n" not in bar[:-1]
     assert f"[{'#' * 30}] 3/3 (1 failed, 1 cached)" in bar

@@ -30,10 +30,16 @@ RUN = BIN / "pliobot-run"
 
 def _scenario_file(tmp_path, name="p", duration_s=0.3, mission=None):
     path = tmp_path / f"{name}.yaml"
-    path.write_text(yaml.safe_dump({
-        "duration_s": duration_s, "controller": {"gait": "trot", "trajectory": "quintic"},
-        "mission": mission or {"mode": "yaw_schedule",
-                               "yaw_schedule_deg": [[0.0, 0.0], [0.1, 15.0]]}}))
+    path.write_text(
+        yaml.safe_dump(
+            {
+                "duration_s": duration_s,
+                "controller": {"gait": "trot", "trajectory": "quintic"},
+                "mission": mission
+                or {"mode": "yaw_schedule", "yaw_schedule_deg": [[0.0, 0.0], [0.1, 15.0]]},
+            }
+        )
+    )
     return path
 
 
@@ -58,20 +64,28 @@ def test_a_second_run_on_the_same_domain_refuses_to_start_naming_it(tmp_path):
     completes exactly (exit status 0: the second sent nothing it could see)."""
     scenario = _scenario_file(tmp_path)
     lock_file = DomainLock(DOMAIN, "").path
-    first = subprocess.Popen([str(RUN), str(scenario), "--processes"], env=_env(),
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    first = subprocess.Popen(
+        [str(RUN), str(scenario), "--processes"],
+        env=_env(),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
         assert _wait(lambda: lock_file.exists() and lock_file.read_text().strip())
-        second = subprocess.run([str(RUN), str(scenario)], env=_env(), capture_output=True,
-                                text=True, timeout=120)
+        second = subprocess.run(
+            [str(RUN), str(scenario)], env=_env(), capture_output=True, text=True, timeout=120
+        )
         out, err = first.communicate(timeout=180)
     finally:
         if first.poll() is None:
             first.kill()
     assert second.returncode == 8, second.stdout + second.stderr
     message = second.stderr.strip().splitlines()[-1]
-    assert message.startswith(f"pliobot-run: ROS_DOMAIN_ID {DOMAIN} is in use by another graph: "
-                              "pliobot-run --processes p (pid "), message
+    assert message.startswith(
+        f"pliobot-run: ROS_DOMAIN_ID {DOMAIN} is in use by another graph: "
+        "pliobot-run --processes p (pid "
+    ), message
     assert "/pliobot_sim" in message and "Traceback" not in second.stderr
     assert first.returncode == 0, out + err
     assert "scenario p: completed\n" in out
@@ -80,16 +94,20 @@ def test_a_second_run_on_the_same_domain_refuses_to_start_naming_it(tmp_path):
 def test_a_graph_found_by_discovery_is_refused_too(tmp_path):
     """A node started by hand holds no lock; once discovery has shown it, a run on its domain
     refuses to start, naming the domain and the node."""
-    sim = subprocess.Popen([str(BIN / "pliobot-sim")], env=_env(), stdout=subprocess.DEVNULL,
-                           stderr=subprocess.DEVNULL)
+    sim = subprocess.Popen(
+        [str(BIN / "pliobot-sim")], env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )
     context = Context()
     rclpy.init(context=context, domain_id=DOMAIN)
     try:
         probe = rclpy.create_node("discovery_probe", context=context)
         # (kept: a context whose last node is destroyed loses its participant and what it found)
         assert _wait(lambda: ("pliobot_sim", "/") in probe.get_node_names_and_namespaces())
-        with pytest.raises(DomainInUse, match=f"ROS_DOMAIN_ID {DOMAIN} is in use by another graph: "
-                                              "found node /pliobot_sim; not starting"):
+        with pytest.raises(
+            DomainInUse,
+            match=f"ROS_DOMAIN_ID {DOMAIN} is in use by another graph: "
+            "found node /pliobot_sim; not starting",
+        ):
             run_in_process(load(_scenario_file(tmp_path)), progress=None, context=context)
     finally:
         sim.terminate()
@@ -102,12 +120,12 @@ def test_a_graph_found_by_discovery_is_refused_too(tmp_path):
 import signal  # noqa: E402
 import threading  # noqa: E402
 
-from pliobot_control.lab.graph import processes  # noqa: E402
 from pliobot_control.lab.core_loop import run_core  # noqa: E402
+from pliobot_control.lab.graph import processes  # noqa: E402
 from pliobot_control.lab.graph.node_params import scenario_sim_config  # noqa: E402
 from pliobot_control.lab.graph.processes import run_processes  # noqa: E402
-from pliobot_msgs_py.ros import contract  # noqa: E402
 from pliobot_msgs_py.mcap_io import read_ros2_messages  # noqa: E402
+from pliobot_msgs_py.ros import contract  # noqa: E402
 
 
 @pytest.fixture
@@ -137,22 +155,28 @@ def _when_ticking(graphs, at_tick, seen_ticks, fault, then=None):
     at = {"tick": None}
 
     def body():
-        if not _wait(lambda: graphs and seen_ticks() >= at_tick, timeout_s=120.0,
-                     period_s=0.005):
+        if not _wait(lambda: graphs and seen_ticks() >= at_tick, timeout_s=120.0, period_s=0.005):
             return
         graph = graphs[0]
         sim = graph.processes["pliobot_sim"]
         sim.send_signal(signal.SIGSTOP)
         try:
-            if not _wait(lambda: process_stopped(sim.pid) or sim.poll() is not None,
-                         timeout_s=10.0, period_s=0.001) or sim.poll() is not None:
-                return                     # the run ended first
+            if (
+                not _wait(
+                    lambda: process_stopped(sim.pid) or sim.poll() is not None,
+                    timeout_s=10.0,
+                    period_s=0.001,
+                )
+                or sim.poll() is not None
+            ):
+                return  # the run ended first
             at["tick"] = _steady(seen_ticks)
             fault(graph)
         finally:
             sim.send_signal(signal.SIGCONT)
         if then is not None:
             then(graph)
+
     thread = threading.Thread(target=body, daemon=True)
     thread.start()
     return thread, at
@@ -184,6 +208,7 @@ def _progress_probe(scenario):
 
     def progress(line):
         state["tick"] = round(line.t_s / period_s)
+
     progress.continuous = True
     return progress, lambda: state["tick"]
 
@@ -194,34 +219,47 @@ def _ticks(scenario):
 
 def _core_poses(scenario):
     core = run_core(scenario)
-    return [tuple(p) + tuple(q) for p, q in zip(core.position_m.tolist(),
-                                                core.orientation_xyzw.tolist())]
+    return [
+        tuple(p) + tuple(q)
+        for p, q in zip(core.position_m.tolist(), core.orientation_xyzw.tolist())
+    ]
 
 
 def _recorded_poses(record):
-    return [(m.pose.pose.position.x, m.pose.pose.position.y, m.pose.pose.position.z,
-             m.pose.pose.orientation.x, m.pose.pose.orientation.y, m.pose.pose.orientation.z,
-             m.pose.pose.orientation.w)
-            for _, _, m in read_ros2_messages(record, [contract.ODOM.name])]
+    return [
+        (
+            m.pose.pose.position.x,
+            m.pose.pose.position.y,
+            m.pose.pose.position.z,
+            m.pose.pose.orientation.x,
+            m.pose.pose.orientation.y,
+            m.pose.pose.orientation.z,
+            m.pose.pose.orientation.w,
+        )
+        for _, _, m in read_ros2_messages(record, [contract.ODOM.name])
+    ]
 
 
 def test_a_node_killed_by_sigkill_is_named_with_its_signal(tmp_path, started_graphs):
     scenario = load(_scenario_file(tmp_path, "killed", duration_s=2.0))
     progress, ticks = _progress_probe(scenario)
-    thread, at = _when_ticking(started_graphs, 100, ticks,
-                               _signal("pliobot_controller", signal.SIGKILL))
+    thread, at = _when_ticking(
+        started_graphs, 100, ticks, _signal("pliobot_controller", signal.SIGKILL)
+    )
     summary = run_processes(scenario, progress=progress, max_wall_s=120.0)
     thread.join(timeout=10)
     assert at["tick"] is not None, "the run ended before the fault"
     assert not summary.completed and summary.status == 1
     assert summary.reason == "pliobot_controller was killed by SIGKILL", summary.reason
     assert summary.text().splitlines()[0] == (
-        "scenario killed: FAILED (pliobot_controller was killed by SIGKILL)")
+        "scenario killed: FAILED (pliobot_controller was killed by SIGKILL)"
+    )
     assert all(p.poll() is not None for p in started_graphs[0].processes.values())
 
 
-def test_a_mission_stopped_for_seconds_is_waited_for_and_the_run_stays_exact(tmp_path,
-                                                                              started_graphs):
+def test_a_mission_stopped_for_seconds_is_waited_for_and_the_run_stays_exact(
+    tmp_path, started_graphs
+):
     """SIGSTOP to the mission for 2.3 s, past the nodes' 2 s timeouts: the lockstep waits (no
     wall time stands in for its setpoints), the waits are reported, and the recording is bit
     for bit the core loop's; exit status 7 (timeouts)."""
@@ -232,8 +270,9 @@ def test_a_mission_stopped_for_seconds_is_waited_for_and_the_run_stays_exact(tmp
         time.sleep(2.3)
         graph.processes["pliobot_mission"].send_signal(signal.SIGCONT)
 
-    thread, at = _when_ticking(started_graphs, 100, ticks,
-                               _signal("pliobot_mission", signal.SIGSTOP), then=resume)
+    thread, at = _when_ticking(
+        started_graphs, 100, ticks, _signal("pliobot_mission", signal.SIGSTOP), then=resume
+    )
     record = tmp_path / "stopped.mcap"
     summary = run_processes(scenario, str(record), progress=progress, max_wall_s=120.0)
     thread.join(timeout=30)
@@ -250,14 +289,18 @@ def test_a_mission_stopped_for_good_is_named_by_the_watchdog(tmp_path, started_g
     never got, see who_stalled_seen); exit status 3, every node stopped."""
     scenario = load(_scenario_file(tmp_path, "frozen", duration_s=2.0))
     progress, ticks = _progress_probe(scenario)
-    thread, at = _when_ticking(started_graphs, 100, ticks,
-                               _signal("pliobot_mission", signal.SIGSTOP))
+    thread, at = _when_ticking(
+        started_graphs, 100, ticks, _signal("pliobot_mission", signal.SIGSTOP)
+    )
     summary = run_processes(scenario, progress=progress, max_wall_s=120.0, stall_s=1.5)
     thread.join(timeout=10)
     assert at["tick"] is not None, "the run ended before the fault"
     assert not summary.completed and summary.status == 3, summary.text()
-    assert re.fullmatch(r"pliobot_mission \(no yaw setpoint for tick \d+: its process is "
-                        r"stopped\) for \d+\.\d s", summary.stalled), summary.stalled
+    assert re.fullmatch(
+        r"pliobot_mission \(no yaw setpoint for tick \d+: its process is "
+        r"stopped\) for \d+\.\d s",
+        summary.stalled,
+    ), summary.stalled
     assert all(p.poll() is not None for p in started_graphs[0].processes.values())
 
 
@@ -268,15 +311,24 @@ def test_a_recorder_stopped_for_good_is_named_by_the_watchdog(tmp_path, started_
     exit status 3, every node stopped."""
     scenario = load(_scenario_file(tmp_path, "frozen_recorder", duration_s=2.0))
     progress, ticks = _progress_probe(scenario)
-    thread, at = _when_ticking(started_graphs, 100, ticks,
-                               _signal("pliobot_recorder", signal.SIGSTOP))
-    summary = run_processes(scenario, str(tmp_path / "frozen_recorder.mcap"), progress=progress,
-                            max_wall_s=120.0, stall_s=1.5)
+    thread, at = _when_ticking(
+        started_graphs, 100, ticks, _signal("pliobot_recorder", signal.SIGSTOP)
+    )
+    summary = run_processes(
+        scenario,
+        str(tmp_path / "frozen_recorder.mcap"),
+        progress=progress,
+        max_wall_s=120.0,
+        stall_s=1.5,
+    )
     thread.join(timeout=10)
     assert at["tick"] is not None, "the run ended before the fault"
     assert not summary.completed and summary.status == 3, summary.text()
-    assert re.fullmatch(r"pliobot_recorder \(tick \d+ held for the recorder: its process is "
-                        r"stopped\) for \d+\.\d s", summary.stalled), summary.stalled
+    assert re.fullmatch(
+        r"pliobot_recorder \(tick \d+ held for the recorder: its process is "
+        r"stopped\) for \d+\.\d s",
+        summary.stalled,
+    ), summary.stalled
     assert all(p.poll() is not None for p in started_graphs[0].processes.values())
 
 
@@ -312,18 +364,25 @@ def _alive(pid: int) -> bool:
 
 @pytest.mark.parametrize("processes", [False, True], ids=["in_process", "processes"])
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
-def test_a_signal_stops_every_node_finishes_the_recording_and_exits_128_plus_n(tmp_path, sig,
-                                                                                processes):
+def test_a_signal_stops_every_node_finishes_the_recording_and_exits_128_plus_n(
+    tmp_path, sig, processes
+):
     scenario = _scenario_file(tmp_path, "signalled", duration_s=3.0)
     record = tmp_path / "signalled.mcap"
-    argv = [str(RUN), str(scenario), "--record", str(record)] + (["--processes"] if processes
-                                                                  else [])
-    run = subprocess.Popen(argv, env={**_env(92 if not processes else 92),
-                                      "PYTHONUNBUFFERED": "1"},
-                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    argv = [str(RUN), str(scenario), "--record", str(record)] + (
+        ["--processes"] if processes else []
+    )
+    run = subprocess.Popen(
+        argv,
+        env={**_env(92 if not processes else 92), "PYTHONUNBUFFERED": "1"},
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     lines = []
-    reader = threading.Thread(target=lambda: lines.extend(iter(run.stdout.readline, "")),
-                              daemon=True)
+    reader = threading.Thread(
+        target=lambda: lines.extend(iter(run.stdout.readline, "")), daemon=True
+    )
     reader.start()
     try:
         assert _wait(lambda: any("signalled: sim time" in line for line in lines), timeout_s=120.0)
@@ -341,7 +400,7 @@ def test_a_signal_stops_every_node_finishes_the_recording_and_exits_128_plus_n(t
     assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
     assert f"scenario signalled: STOPPED by {signal.Signals(sig).name}" in out
     assert f"exit status {128 + sig} ({signal.Signals(sig).name})" in out
-    counts = message_counts(record)          # a finished MCAP file
+    counts = message_counts(record)  # a finished MCAP file
     assert counts[contract.ODOM.name] > 0
     assert not [pid for pid in children if _alive(pid)], "orphaned nodes"
 
@@ -382,8 +441,9 @@ def test_a_recorder_stopped_half_a_second_loses_nothing(tmp_path, started_graphs
             time.sleep(0.01)
         recorder.send_signal(signal.SIGCONT)
 
-    thread, at = _when_ticking(started_graphs, 100, ticks,
-                               _signal("pliobot_recorder", signal.SIGSTOP), then=resume)
+    thread, at = _when_ticking(
+        started_graphs, 100, ticks, _signal("pliobot_recorder", signal.SIGSTOP), then=resume
+    )
     record = tmp_path / "paused_recorder.mcap"
     summary = run_processes(scenario, str(record), progress=progress, max_wall_s=120.0)
     thread.join(timeout=30)
@@ -392,17 +452,26 @@ def test_a_recorder_stopped_half_a_second_loses_nothing(tmp_path, started_graphs
     # the sim had to be held
     assert at["tick"] is not None and at["tick"] + window < _ticks(scenario), (at, window)
     assert seen_while_stopped and max(seen_while_stopped) <= at["tick"] + window, (
-        at, max(seen_while_stopped))
-    print(f"the recorder stopped at tick {at['tick']}, the sim at most at tick "
-          f"{max(seen_while_stopped)} while it was, the sim waited for it on "
-          f"{summary.recorder_waits} ticks")
+        at,
+        max(seen_while_stopped),
+    )
+    print(
+        f"the recorder stopped at tick {at['tick']}, the sim at most at tick "
+        f"{max(seen_while_stopped)} while it was, the sim waited for it on "
+        f"{summary.recorder_waits} ticks"
+    )
     _complete_and_exact(summary, record, scenario)
 
 
 def _hog(seconds):
     """A busy loop on one core, ending by itself."""
-    return subprocess.Popen([sys.executable, "-c", f"import time\nend = time.monotonic() + "
-                             f"{seconds}\nwhile time.monotonic() < end: pass"])
+    return subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            f"import time\nend = time.monotonic() + {seconds}\nwhile time.monotonic() < end: pass",
+        ]
+    )
 
 
 def test_a_processes_recording_beside_a_cpu_hog_holds_every_message(tmp_path, started_graphs):
@@ -434,10 +503,12 @@ def test_a_processes_recording_beside_a_cpu_hog_holds_every_message(tmp_path, st
     assert summary.completed and summary.missing == {}, summary.text()
     assert set(summary.classes()) <= {7}, summary.text()
     assert _recorded_poses(record) == _core_poses(scenario)
-    assert summary.recorder_waits > 0        # it did fall behind, and the sim waited
-    print(f"beside {len(hogs)} busy loops, the recorder at nice 19: real-time factor "
-          f"{summary.real_time_factor:.2f}, the sim waited for the recorder on "
-          f"{summary.recorder_waits} ticks")
+    assert summary.recorder_waits > 0  # it did fall behind, and the sim waited
+    print(
+        f"beside {len(hogs)} busy loops, the recorder at nice 19: real-time factor "
+        f"{summary.real_time_factor:.2f}, the sim waited for the recorder on "
+        f"{summary.recorder_waits} ticks"
+    )
 
 
 def test_a_recording_that_cannot_be_written_is_removed_and_reported(tmp_path):
@@ -446,16 +517,24 @@ def test_a_recording_that_cannot_be_written_is_removed_and_reported(tmp_path):
     import resource
 
     def limited():
-        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)      # EFBIG instead of a kill
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # EFBIG instead of a kill
         resource.setrlimit(resource.RLIMIT_FSIZE, (64_000, 64_000))
 
     scenario = _scenario_file(tmp_path, "full", duration_s=1.0)
     record = tmp_path / "full.mcap"
-    done = subprocess.run([str(RUN), str(scenario), "--record", str(record)], env=_env(92),
-                          capture_output=True, text=True, timeout=300, preexec_fn=limited)
+    done = subprocess.run(
+        [str(RUN), str(scenario), "--record", str(record)],
+        env=_env(92),
+        capture_output=True,
+        text=True,
+        timeout=300,
+        preexec_fn=limited,
+    )
     assert done.returncode == 5, done.stdout + done.stderr
     assert "Traceback" not in done.stderr, done.stderr
     assert not record.exists()
-    assert (f"recording {record} (not written: File too large writing {record}; removed the "
-            "partial file)") in done.stdout, done.stdout
+    assert (
+        f"recording {record} (not written: File too large writing {record}; removed the "
+        "partial file)"
+    ) in done.stdout, done.stdout
     assert "scenario full: completed, but recording incomplete" in done.stdout

@@ -21,16 +21,18 @@ from pliobot_control.lab.graph import processes
 from pliobot_control.lab.graph.in_process import run_in_process
 from pliobot_control.lab.graph.node_params import load
 from pliobot_control.lab.graph.processes import run_processes
+from pliobot_msgs_py.mcap_io import read_ros2_messages
 from pliobot_msgs_py.ros import contract
 from pliobot_msgs_py.ros.convert import array_to_joint_state, time_to_ns
-from pliobot_msgs_py.mcap_io import read_ros2_messages
 
 
 def _scenario(tmp_path, name="short", duration_s=0.06, **mission):
-    document = {"duration_s": duration_s,
-                "controller": {"gait": "pace", "trajectory": "quintic"},
-                "mission": mission or {"mode": "yaw_schedule",
-                                       "yaw_schedule_deg": [[0.0, 0.0], [0.03, 10.0]]}}
+    document = {
+        "duration_s": duration_s,
+        "controller": {"gait": "pace", "trajectory": "quintic"},
+        "mission": mission
+        or {"mode": "yaw_schedule", "yaw_schedule_deg": [[0.0, 0.0], [0.03, 10.0]]},
+    }
     path = tmp_path / f"{name}.yaml"
     path.write_text(yaml.safe_dump(document))
     return load(path)
@@ -46,8 +48,9 @@ def _spin_until(executor, predicate, timeout_s=20.0):
 def test_short_closed_loop_run_records_every_topic_one_command_per_tick(tmp_path, ros_context):
     scenario = _scenario(tmp_path)
     record = tmp_path / "short.mcap"
-    summary, nodes = run_in_process(scenario, record=str(record), progress=None,
-                                    context=ros_context)
+    summary, nodes = run_in_process(
+        scenario, record=str(record), progress=None, context=ros_context
+    )
     assert summary.completed, summary.reason
     ticks = round(scenario.duration_s / 1e-3)
     assert summary.ticks == ticks
@@ -66,15 +69,17 @@ def test_short_closed_loop_run_records_every_topic_one_command_per_tick(tmp_path
     assert topics[contract.CLOCK.name] == ticks + 1
     # One command per published state, answering ticks 0 .. N in order (the sim steps on the
     # first N; the answer to the final state arrives after the duration is reached).
-    stamps = [time_to_ns(m.header.stamp) for t, _, m in messages
-              if t == contract.ACTUATOR_RATES.name]
+    stamps = [
+        time_to_ns(m.header.stamp) for t, _, m in messages if t == contract.ACTUATOR_RATES.name
+    ]
     assert stamps == [k * 1_000_000 for k in range(ticks + 1)]
     clock = [time_to_ns(m.clock) for t, _, m in messages if t == contract.CLOCK.name]
     assert all(b > a for a, b in zip(clock, clock[1:]))
     # One setpoint per tick from the mission, stamped with its tick, switching at 0.03 s.
     setpoints = [m for t, _, m in messages if t == contract.YAW_SETPOINT.name]
-    assert [time_to_ns(m.header.stamp) for m in setpoints] == [k * 1_000_000
-                                                                for k in range(ticks + 1)]
+    assert [time_to_ns(m.header.stamp) for m in setpoints] == [
+        k * 1_000_000 for k in range(ticks + 1)
+    ]
     values = [m.vector.z for m in setpoints]
     assert values[29] == 0.0 and values[30] == pytest.approx(math.radians(10.0))
 
@@ -84,11 +89,16 @@ def test_two_in_process_runs_are_bit_identical(tmp_path, ros_context):
     poses = []
     for i in range(2):
         record = tmp_path / f"run{i}.mcap"
-        summary, _ = run_in_process(scenario, record=str(record), progress=None,
-                                    context=ros_context)
+        summary, _ = run_in_process(
+            scenario, record=str(record), progress=None, context=ros_context
+        )
         assert summary.completed
-        poses.append([(m.pose.pose.position.x, m.pose.pose.position.y, m.pose.pose.orientation.z)
-                      for t, _, m in read_ros2_messages(record, [contract.ODOM.name])])
+        poses.append(
+            [
+                (m.pose.pose.position.x, m.pose.pose.position.y, m.pose.pose.orientation.z)
+                for t, _, m in read_ros2_messages(record, [contract.ODOM.name])
+            ]
+        )
     assert len(poses[0]) == 51
     assert poses[0] == poses[1]
 
@@ -108,17 +118,26 @@ def test_sim_without_controller_waits_and_reports_but_never_steps(ros_context):
 
     probe = rclpy.create_node("probe", context=ros_context)
     reports = []
-    probe.create_subscription(contract.DIAGNOSTICS.msg_type, contract.DIAGNOSTICS.name,
-                              lambda m: reports.extend(m.status), contract.DIAGNOSTICS.qos)
+    probe.create_subscription(
+        contract.DIAGNOSTICS.msg_type,
+        contract.DIAGNOSTICS.name,
+        lambda m: reports.extend(m.status),
+        contract.DIAGNOSTICS.qos,
+    )
     executor = EventsExecutor(context=ros_context)
     executor.add_node(sim)
     executor.add_node(probe)
     try:
-        assert _spin_until(executor, lambda: any("waiting for the command of the tick from "
-                                                 "pliobot_controller" in s.message
-                                                 for s in reports), timeout_s=10.0)
+        assert _spin_until(
+            executor,
+            lambda: any(
+                "waiting for the command of the tick from pliobot_controller" in s.message
+                for s in reports
+            ),
+            timeout_s=10.0,
+        )
         t0 = time.monotonic()
-        _spin_until(executor, lambda: time.monotonic() - t0 > 0.3)   # three timeouts' worth more
+        _spin_until(executor, lambda: time.monotonic() - t0 > 0.3)  # three timeouts' worth more
         assert sim.state.tick == 0 and sim.timeouts == 1
     finally:
         executor.shutdown()
@@ -133,15 +152,16 @@ def _commander(ros_context, plan, good):
     import rclpy
 
     commander = rclpy.create_node(contract.GRAPH_NODES["controller"], context=ros_context)
-    pub = commander.create_publisher(contract.ACTUATOR_RATES.msg_type,
-                                     contract.ACTUATOR_RATES.name, contract.ACTUATOR_RATES.qos)
+    pub = commander.create_publisher(
+        contract.ACTUATOR_RATES.msg_type, contract.ACTUATOR_RATES.name, contract.ACTUATOR_RATES.qos
+    )
     sent = []
 
     def answer(state_msg):
         tick = time_to_ns(state_msg.header.stamp) // 1_000_000
         for kind in plan(tick):
             msg = array_to_joint_state(velocity=good(tick))
-            msg.header.stamp.sec = state_msg.header.stamp.sec      # a copy: edited below
+            msg.header.stamp.sec = state_msg.header.stamp.sec  # a copy: edited below
             msg.header.stamp.nanosec = state_msg.header.stamp.nanosec
             if kind == "nan":
                 msg.velocity[3] = math.nan
@@ -149,7 +169,7 @@ def _commander(ros_context, plan, good):
                 msg.name[5] = "leg3_p9"
             elif kind == "short":
                 msg.velocity = list(good(tick)[:7])
-            elif kind in ("stale", "duplicate"):     # two ticks back; the last one applied
+            elif kind in ("stale", "duplicate"):  # two ticks back; the last one applied
                 back = 2 if kind == "stale" else 1
                 if tick < back:
                     continue
@@ -161,9 +181,12 @@ def _commander(ros_context, plan, good):
             sent.append(kind)
             pub.publish(msg)
 
-    commander.create_subscription(contract.ACTUATOR_STATES.msg_type,
-                                  contract.ACTUATOR_STATES.name, answer,
-                                  contract.ACTUATOR_STATES.qos)
+    commander.create_subscription(
+        contract.ACTUATOR_STATES.msg_type,
+        contract.ACTUATOR_STATES.name,
+        answer,
+        contract.ACTUATOR_STATES.qos,
+    )
     return commander, sent
 
 
@@ -179,25 +202,32 @@ def test_refused_and_misstamped_commands_change_nothing(ros_context):
     def good(tick):
         return np.linspace(-1e-3, 2e-3, 8) * ((tick % 3) - 1)
 
-    sim = _bare_sim(ros_context, min_state_subscribers=1, command_timeout_s=30.0,
-                    duration_s=ticks * 1e-3)
+    sim = _bare_sim(
+        ros_context, min_state_subscribers=1, command_timeout_s=30.0, duration_s=ticks * 1e-3
+    )
     commander, sent = _commander(ros_context, lambda tick: [bad[tick % len(bad)], "good"], good)
     import rclpy
 
     probe = rclpy.create_node("probe", context=ros_context)
     reports = []
-    probe.create_subscription(contract.DIAGNOSTICS.msg_type, contract.DIAGNOSTICS.name,
-                              lambda m: reports.extend(m.status), contract.DIAGNOSTICS.qos)
+    probe.create_subscription(
+        contract.DIAGNOSTICS.msg_type,
+        contract.DIAGNOSTICS.name,
+        lambda m: reports.extend(m.status),
+        contract.DIAGNOSTICS.qos,
+    )
     executor = EventsExecutor(context=ros_context)
     for node in (sim, commander, probe):
         executor.add_node(node)
     try:
-        assert _spin_until(executor, lambda: sim.done and any(
-            s.message == "duration reached" for s in reports))
+        assert _spin_until(
+            executor, lambda: sim.done and any(s.message == "duration reached" for s in reports)
+        )
         counts = sim.tally.counts
-        kinds = [bad[t % len(bad)] for t in range(ticks)]      # tick 7: nan again
-        assert counts["refused"] == sum(k in ("nan", "wrong_name", "short", "off_grid")
-                                        for k in kinds)
+        kinds = [bad[t % len(bad)] for t in range(ticks)]  # tick 7: nan again
+        assert counts["refused"] == sum(
+            k in ("nan", "wrong_name", "short", "off_grid") for k in kinds
+        )
         assert [counts[k] for k in ("stale", "future", "duplicate")] == [1, 1, 1]
         assert counts["timeouts"] == 0 and sim.state.tick == ticks
         text = " | ".join(s.message for s in reports)
@@ -245,7 +275,8 @@ def test_a_processes_run_whose_node_dies_names_it_with_its_status(tmp_path, monk
     assert not summary.completed
     assert summary.reason == "pliobot_controller exited with status 2"
     assert summary.text().splitlines()[0] == (
-        "scenario dies: FAILED (pliobot_controller exited with status 2)")
+        "scenario dies: FAILED (pliobot_controller exited with status 2)"
+    )
 
 
 def test_processes_recording_holds_every_message(tmp_path):
@@ -261,14 +292,21 @@ def test_processes_recording_holds_every_message(tmp_path):
     per_tick = contract.PER_TICK_TOPICS
     # Which ones, if any are lost: log times (sim time) of the first and last of each topic,
     # and the setpoints' values (0 deg until 0.03 s, then 10 deg: 30 zeros expected).
-    where = {t.name: (min(ns for topic, ns, _ in messages if topic == t.name),
-                      max(ns for topic, ns, _ in messages if topic == t.name))
-             for t in per_tick if counts[t.name]}
-    zeros = sum(1 for topic, _, m in messages
-                if topic == contract.YAW_SETPOINT.name and m.vector.z == 0.0)
-    assert {t.name: counts[t.name] for t in per_tick} == {t.name: summary.ticks + 1
-                                                          for t in per_tick}, (where, zeros)
-    assert summary.recorded == dict(counts)   # the summary counts what the file holds
+    where = {
+        t.name: (
+            min(ns for topic, ns, _ in messages if topic == t.name),
+            max(ns for topic, ns, _ in messages if topic == t.name),
+        )
+        for t in per_tick
+        if counts[t.name]
+    }
+    zeros = sum(
+        1 for topic, _, m in messages if topic == contract.YAW_SETPOINT.name and m.vector.z == 0.0
+    )
+    assert {t.name: counts[t.name] for t in per_tick} == {
+        t.name: summary.ticks + 1 for t in per_tick
+    }, (where, zeros)
+    assert summary.recorded == dict(counts)  # the summary counts what the file holds
 
 
 def _controller_probe(ros_context, name=contract.GRAPH_NODES["sim"]):
@@ -279,34 +317,50 @@ def _controller_probe(ros_context, name=contract.GRAPH_NODES["sim"]):
 
     probe = rclpy.create_node(name, context=ros_context)
     reports, commands = [], []
-    probe.create_subscription(contract.DIAGNOSTICS.msg_type, contract.DIAGNOSTICS.name,
-                              lambda m: reports.extend(m.status), contract.DIAGNOSTICS.qos)
-    probe.create_subscription(contract.ACTUATOR_RATES.msg_type, contract.ACTUATOR_RATES.name,
-                              commands.append, contract.ACTUATOR_RATES.qos)
+    probe.create_subscription(
+        contract.DIAGNOSTICS.msg_type,
+        contract.DIAGNOSTICS.name,
+        lambda m: reports.extend(m.status),
+        contract.DIAGNOSTICS.qos,
+    )
+    probe.create_subscription(
+        contract.ACTUATOR_RATES.msg_type,
+        contract.ACTUATOR_RATES.name,
+        commands.append,
+        contract.ACTUATOR_RATES.qos,
+    )
     odom_pub = probe.create_publisher(contract.ODOM.msg_type, contract.ODOM.name, contract.ODOM.qos)
-    state_pub = probe.create_publisher(contract.ACTUATOR_STATES.msg_type,
-                                       contract.ACTUATOR_STATES.name, contract.ACTUATOR_STATES.qos)
+    state_pub = probe.create_publisher(
+        contract.ACTUATOR_STATES.msg_type,
+        contract.ACTUATOR_STATES.name,
+        contract.ACTUATOR_STATES.qos,
+    )
     return probe, reports, commands, odom_pub, state_pub
 
 
-@pytest.mark.parametrize("frame, points, fragment", [
-    ("map", [(0.0, 0.0), (0.1, 0.0)], "field 'header.frame_id' is 'map'"),
-    ("world", [], "waypoints_m"),
-    ("world", [(0.0, 0.0), (math.nan, 0.1)], "waypoints_m"),
-])
+@pytest.mark.parametrize(
+    "frame, points, fragment",
+    [
+        ("map", [(0.0, 0.0), (0.1, 0.0)], "field 'header.frame_id' is 'map'"),
+        ("world", [], "waypoints_m"),
+        ("world", [(0.0, 0.0), (math.nan, 0.1)], "waypoints_m"),
+    ],
+)
 def test_controller_refuses_bad_paths_and_holds(ros_context, frame, points, fragment):
     from geometry_msgs.msg import PoseStamped
 
     from pliobot_control.controller_node import ControllerNode
 
-    controller = ControllerNode(context=ros_context, parameter_overrides=[
-        Parameter("node.mode", value="path")])
+    controller = ControllerNode(
+        context=ros_context, parameter_overrides=[Parameter("node.mode", value="path")]
+    )
     probe, reports, commands, odom_pub, state_pub = _controller_probe(ros_context)
     import rclpy
 
     mission = rclpy.create_node(contract.GRAPH_NODES["mission"], context=ros_context)
-    path_pub = mission.create_publisher(contract.PATH.msg_type, contract.PATH.name,
-                                        contract.PATH.qos)
+    path_pub = mission.create_publisher(
+        contract.PATH.msg_type, contract.PATH.name, contract.PATH.qos
+    )
     path = contract.PATH.msg_type()
     path.header.frame_id = frame
     for x, y in points:
@@ -326,8 +380,12 @@ def test_controller_refuses_bad_paths_and_holds(ros_context, frame, points, frag
         assert _spin_until(executor, lambda: any("refused path" in s.message for s in reports))
         assert fragment in " | ".join(s.message for s in reports)
         assert controller.guidance is None
-        assert _spin_until(executor, lambda: odom_pub.get_subscription_count() >= 1
-                           and state_pub.get_subscription_count() >= 1)
+        assert _spin_until(
+            executor,
+            lambda: (
+                odom_pub.get_subscription_count() >= 1 and state_pub.get_subscription_count() >= 1
+            ),
+        )
         # A tick at the neutral pose: the robot holds (zero rates), it does not walk.
         odom = contract.ODOM.msg_type()
         odom.pose.pose.orientation.w = 1.0
@@ -364,37 +422,55 @@ def test_a_refused_path_keeps_the_last_good_one(ros_context):
     from pliobot_control.controller_node import ControllerNode
     from pliobot_msgs_py.limits import MAX_PATH_POSES, PATH_EXTENT_M
 
-    controller = ControllerNode(context=ros_context, parameter_overrides=[
-        Parameter("node.mode", value="path")])
+    controller = ControllerNode(
+        context=ros_context, parameter_overrides=[Parameter("node.mode", value="path")]
+    )
     mission = rclpy.create_node(contract.GRAPH_NODES["mission"], context=ros_context)
     reports = []
-    mission.create_subscription(contract.DIAGNOSTICS.msg_type, contract.DIAGNOSTICS.name,
-                                lambda m: reports.extend(m.status), contract.DIAGNOSTICS.qos)
-    path_pub = mission.create_publisher(contract.PATH.msg_type, contract.PATH.name,
-                                        contract.PATH.qos)
+    mission.create_subscription(
+        contract.DIAGNOSTICS.msg_type,
+        contract.DIAGNOSTICS.name,
+        lambda m: reports.extend(m.status),
+        contract.DIAGNOSTICS.qos,
+    )
+    path_pub = mission.create_publisher(
+        contract.PATH.msg_type, contract.PATH.name, contract.PATH.qos
+    )
     executor = EventsExecutor(context=ros_context)
     executor.add_node(controller)
     executor.add_node(mission)
     good = [(0.0, 0.0), (0.05, 0.0), (0.05, 0.05)]
-    bad = [([], "empty path"), ([(0.0, 0.0), (math.nan, 0.1)], "non-finite"),
-           ([(0.0, 0.0), (PATH_EXTENT_M * 1.01, 0.0)], "beyond +-100 m"),
-           ([(1e-4 * i, 0.0) for i in range(MAX_PATH_POSES + 1)],
-            f"{MAX_PATH_POSES + 1} poses, more than the {MAX_PATH_POSES}")]
+    bad = [
+        ([], "empty path"),
+        ([(0.0, 0.0), (math.nan, 0.1)], "non-finite"),
+        ([(0.0, 0.0), (PATH_EXTENT_M * 1.01, 0.0)], "beyond +-100 m"),
+        (
+            [(1e-4 * i, 0.0) for i in range(MAX_PATH_POSES + 1)],
+            f"{MAX_PATH_POSES + 1} poses, more than the {MAX_PATH_POSES}",
+        ),
+    ]
     try:
-        assert _spin_until(executor, lambda: path_pub.get_subscription_count() >= 1
-                           and controller._inputs[contract.PATH.name].get_publisher_count() >= 1)
+        assert _spin_until(
+            executor,
+            lambda: (
+                path_pub.get_subscription_count() >= 1
+                and controller._inputs[contract.PATH.name].get_publisher_count() >= 1
+            ),
+        )
         path_pub.publish(_path_message(good))
         assert _spin_until(executor, lambda: controller.guidance is not None)
         followed = controller.guidance
         # one at a time: the path is latched (keep last 1), a newer one replaces an unsent one
-        for i, message in enumerate([_path_message(points) for points, _ in bad] +
-                                    [_path_message(good, frame="map")]):
+        for i, message in enumerate(
+            [_path_message(points) for points, _ in bad] + [_path_message(good, frame="map")]
+        ):
             path_pub.publish(message)
             assert _spin_until(executor, lambda: controller.tally["refused"] == i + 1)
         assert controller.guidance is followed
         assert followed.waypoints_m.tolist() == [list(p) for p in good]
-        assert _spin_until(executor, lambda: sum("refused path" in s.message
-                                                 for s in reports) == len(bad) + 1)
+        assert _spin_until(
+            executor, lambda: sum("refused path" in s.message for s in reports) == len(bad) + 1
+        )
         text = " | ".join(s.message for s in reports)
         for _, fragment in bad:
             assert fragment in text, fragment
@@ -439,7 +515,9 @@ def test_controller_parameter_changes_are_validated(ros_context):
         good = controller.set_parameters([Parameter("controller.swing_fraction", value=0.3)])[0]
         assert good.successful
         controller._swap_config(controller._pending_config)
-        assert controller.core.trajectory.shape(0.15)[1] == pytest.approx(1.0)  # lift peak, 0.3 T / 2
+        assert controller.core.trajectory.shape(0.15)[1] == pytest.approx(
+            1.0
+        )  # lift peak, 0.3 T / 2
         locked = controller.set_parameters([Parameter("node.mode", value="open_loop")])[0]
         assert not locked.successful  # read-only after start
     finally:
@@ -454,21 +532,23 @@ def test_setpoints_are_paired_by_stamp_whatever_their_order_and_timing(ros_conte
     from pliobot_control.controller_node import ControllerNode
     from pliobot_msgs_py.ros.convert import yaw_setpoint_message
 
-    controller = ControllerNode(context=ros_context, parameter_overrides=[
-        Parameter("node.setpoint_timeout_s", value=0.1)])
+    controller = ControllerNode(
+        context=ros_context, parameter_overrides=[Parameter("node.setpoint_timeout_s", value=0.1)]
+    )
     probe, reports, commands, odom_pub, state_pub = _controller_probe(ros_context)
     import rclpy
 
     mission = rclpy.create_node(contract.GRAPH_NODES["mission"], context=ros_context)
-    setpoint_pub = mission.create_publisher(contract.YAW_SETPOINT.msg_type,
-                                            contract.YAW_SETPOINT.name, contract.YAW_SETPOINT.qos)
+    setpoint_pub = mission.create_publisher(
+        contract.YAW_SETPOINT.msg_type, contract.YAW_SETPOINT.name, contract.YAW_SETPOINT.qos
+    )
     executor = EventsExecutor(context=ros_context)
     for node in (controller, probe, mission):
         executor.add_node(node)
 
     def tick(k):
         odom = contract.ODOM.msg_type()
-        odom.pose.pose.orientation.w = 1.0   # yaw 0: the PID error is the setpoint
+        odom.pose.pose.orientation.w = 1.0  # yaw 0: the PID error is the setpoint
         state = array_to_joint_state(np.zeros(8), np.zeros(8), np.zeros(8))
         for msg in (odom, state):
             msg.header.stamp.sec, msg.header.stamp.nanosec = 0, k * 1_000_000
@@ -480,14 +560,25 @@ def test_setpoints_are_paired_by_stamp_whatever_their_order_and_timing(ros_conte
 
     try:
         inputs = (contract.ODOM.name, contract.ACTUATOR_STATES.name, contract.YAW_SETPOINT.name)
-        assert _spin_until(executor, lambda: all(
-            pub.get_subscription_count() >= 1 for pub in (odom_pub, state_pub, setpoint_pub))
-            and all(name in controller._inputs and
-                    controller._inputs[name].get_publisher_count() >= 1 for name in inputs))
+        assert _spin_until(
+            executor,
+            lambda: (
+                all(
+                    pub.get_subscription_count() >= 1 for pub in (odom_pub, state_pub, setpoint_pub)
+                )
+                and all(
+                    name in controller._inputs
+                    and controller._inputs[name].get_publisher_count() >= 1
+                    for name in inputs
+                )
+            ),
+        )
         tick(0)
-        assert _spin_until(executor, lambda: any("waiting for the yaw setpoint of the tick"
-                                                 in s.message for s in reports))
-        assert commands == [] and controller.tally["timeouts"] == 1   # waited, not replaced
+        assert _spin_until(
+            executor,
+            lambda: any("waiting for the yaw setpoint of the tick" in s.message for s in reports),
+        )
+        assert commands == [] and controller.tally["timeouts"] == 1  # waited, not replaced
         setpoint_pub.publish(yaw_setpoint_message(0, math.radians(5.0)))
         assert _spin_until(executor, lambda: len(commands) == 1)
         assert time_to_ns(commands[0].header.stamp) == 0
@@ -496,9 +587,9 @@ def test_setpoints_are_paired_by_stamp_whatever_their_order_and_timing(ros_conte
         setpoint_pub.publish(yaw_setpoint_message(2_000_000, math.radians(-3.0)))
         setpoint_pub.publish(yaw_setpoint_message(1_000_000, math.radians(7.0)))
         setpoint_pub.publish(yaw_setpoint_message(1_000_000, math.radians(60.0)))  # duplicate
-        setpoint_pub.publish(yaw_setpoint_message(0, math.radians(60.0)))          # stale
+        setpoint_pub.publish(yaw_setpoint_message(0, math.radians(60.0)))  # stale
         bad = yaw_setpoint_message(3_000_000, math.radians(1.0))
-        bad.vector.z = math.nan                                                    # refused
+        bad.vector.z = math.nan  # refused
         setpoint_pub.publish(bad)
         assert _spin_until(executor, lambda: controller.tally.total >= 4)
         tick(1)
@@ -522,14 +613,18 @@ def test_sim_that_warned_still_reports_the_end_of_its_run(ros_context):
     commander answers tick 0 only after the sim has reported waiting for it."""
     import rclpy
 
-    sim = _bare_sim(ros_context, min_state_subscribers=1, command_timeout_s=0.05,
-                    duration_s=0.002)
+    sim = _bare_sim(ros_context, min_state_subscribers=1, command_timeout_s=0.05, duration_s=0.002)
     commander = rclpy.create_node(contract.GRAPH_NODES["controller"], context=ros_context)
-    pub = commander.create_publisher(contract.ACTUATOR_RATES.msg_type,
-                                     contract.ACTUATOR_RATES.name, contract.ACTUATOR_RATES.qos)
+    pub = commander.create_publisher(
+        contract.ACTUATOR_RATES.msg_type, contract.ACTUATOR_RATES.name, contract.ACTUATOR_RATES.qos
+    )
     states = []
-    commander.create_subscription(contract.ACTUATOR_STATES.msg_type, contract.ACTUATOR_STATES.name,
-                                  states.append, contract.ACTUATOR_STATES.qos)
+    commander.create_subscription(
+        contract.ACTUATOR_STATES.msg_type,
+        contract.ACTUATOR_STATES.name,
+        states.append,
+        contract.ACTUATOR_STATES.qos,
+    )
     executor = EventsExecutor(context=ros_context)
     executor.add_node(sim)
     executor.add_node(commander)
@@ -539,8 +634,9 @@ def test_sim_that_warned_still_reports_the_end_of_its_run(ros_context):
         while not sim.done and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.02)
             if answered < len(states) and (answered > 0 or sim.timeouts >= 1):
-                pub.publish(array_to_joint_state(velocity=np.zeros(8),
-                                                 stamp=states[answered].header.stamp))
+                pub.publish(
+                    array_to_joint_state(velocity=np.zeros(8), stamp=states[answered].header.stamp)
+                )
                 answered += 1
         assert sim.done and sim.timeouts == 1 and sim.state.tick == 2 and not sim.failed
     finally:
@@ -569,7 +665,17 @@ def test_a_processes_summary_says_when_the_recording_cannot_be_counted(tmp_path)
     assert _file_counts(str(cut), message_counts) is None
     assert _file_counts(str(tmp_path / "missing.mcap"), message_counts) is None
     assert _file_counts(None, message_counts) == {}
-    summary = RunSummary(scenario="s", completed=True, reason="ok", ticks=1, sim_time_s=0.001,
-                         wall_time_s=0.01, final_position_m=(0.0, 0.0, 0.0), final_yaw_rad=0.0,
-                         record=str(cut), published={}, recorded=None)
+    summary = RunSummary(
+        scenario="s",
+        completed=True,
+        reason="ok",
+        ticks=1,
+        sim_time_s=0.001,
+        wall_time_s=0.01,
+        final_position_m=(0.0, 0.0, 0.0),
+        final_yaw_rad=0.0,
+        record=str(cut),
+        published={},
+        recorded=None,
+    )
     assert "(no finished file to count)" in summary.text()

@@ -28,15 +28,22 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from websockets.sync.client import connect
 
 from pliobot_control.lab.live import LiveRelay
-from pliobot_msgs_py.ros import contract
 from pliobot_msgs_py.names import ACTUATOR_NAMES, BASE_FRAME, FOOT_NAMES
+from pliobot_msgs_py.ros import contract
 from pliobot_msgs_py.ros.scene import ROBOT_DESCRIPTION_TOPIC, SCENE_TOPIC
 from pliobot_msgs_py.ros.tf_message import TF_STATIC_TOPIC, TF_TOPIC
 
 VISUAL = (TF_TOPIC, TF_STATIC_TOPIC, ROBOT_DESCRIPTION_TOPIC, SCENE_TOPIC)
-WANTED = (TF_TOPIC, TF_STATIC_TOPIC, ROBOT_DESCRIPTION_TOPIC, SCENE_TOPIC, contract.ODOM.name, contract.PATH.name)
+WANTED = (
+    TF_TOPIC,
+    TF_STATIC_TOPIC,
+    ROBOT_DESCRIPTION_TOPIC,
+    SCENE_TOPIC,
+    contract.ODOM.name,
+    contract.PATH.name,
+)
 TICKS = 5
-TF_PERIOD_NS = 2_000_000          # /tf every 2 ms of sim time: ticks 1, 3, 5 of the 1 ms ticks
+TF_PERIOD_NS = 2_000_000  # /tf every 2 ms of sim time: ticks 1, 3, 5 of the 1 ms ticks
 
 
 def _wait(condition, seconds: float = 20.0) -> bool:
@@ -62,10 +69,12 @@ def graph(ros_context):
     intruder = rclpy.create_node("intruder", context=ros_context)
     topics = (contract.CLOCK, contract.ODOM, contract.ACTUATOR_STATES, contract.FOOT_CONTACTS)
     pubs = {t.name: sim.create_publisher(t.msg_type, t.name, t.qos) for t in topics}
-    pubs[contract.PATH.name] = mission.create_publisher(contract.PATH.msg_type, contract.PATH.name,
-                                                        contract.PATH.qos)
-    pubs["intruder"] = intruder.create_publisher(contract.ODOM.msg_type, contract.ODOM.name,
-                                                 contract.ODOM.qos)
+    pubs[contract.PATH.name] = mission.create_publisher(
+        contract.PATH.msg_type, contract.PATH.name, contract.PATH.qos
+    )
+    pubs["intruder"] = intruder.create_publisher(
+        contract.ODOM.msg_type, contract.ODOM.name, contract.ODOM.qos
+    )
     executor = SingleThreadedExecutor(context=ros_context)
     for node in (relay.node, sim, mission, intruder):
         executor.add_node(node)
@@ -125,7 +134,9 @@ def test_a_websocket_client_sees_the_run(graph):
     pubs[contract.PATH.name].publish(path)
     assert _wait(lambda: contract.PATH.name in relay._latched)
 
-    with connect(f"ws://127.0.0.1:{relay.port}", subprotocols=["foxglove.sdk.v1"], open_timeout=20) as ws:
+    with connect(
+        f"ws://127.0.0.1:{relay.port}", subprotocols=["foxglove.sdk.v1"], open_timeout=20
+    ) as ws:
         channels = {}
         while not set(WANTED) <= set(channels):
             message = json.loads(ws.recv(timeout=20))
@@ -133,36 +144,63 @@ def test_a_websocket_client_sees_the_run(graph):
                 channels.update({c["topic"]: c for c in message["channels"]})
         assert set(contract.TOPICS_BY_NAME) | set(VISUAL) <= set(channels)
         for name in WANTED:
-            assert channels[name]["encoding"] == "cdr" and channels[name]["schemaEncoding"] == "ros2msg"
+            assert (
+                channels[name]["encoding"] == "cdr"
+                and channels[name]["schemaEncoding"] == "ros2msg"
+            )
         subscriptions = {i: channels[name] for i, name in enumerate(WANTED)}
-        ws.send(json.dumps({"op": "subscribe",
-                            "subscriptions": [{"id": i, "channelId": c["id"]} for i, c in subscriptions.items()]}))
+        ws.send(
+            json.dumps(
+                {
+                    "op": "subscribe",
+                    "subscriptions": [
+                        {"id": i, "channelId": c["id"]} for i, c in subscriptions.items()
+                    ],
+                }
+            )
+        )
         # the latched ones arrive on subscribing; then the ticks
         received: dict[str, list] = {name: [] for name in WANTED}
-        decoders = {i: generate_dynamic(c["schemaName"], c["schema"])[c["schemaName"]]
-                    for i, c in subscriptions.items()}
+        decoders = {
+            i: generate_dynamic(c["schemaName"], c["schema"])[c["schemaName"]]
+            for i, c in subscriptions.items()
+        }
 
         def drain(until):
             while not until():
                 frame = ws.recv(timeout=20)
                 if isinstance(frame, bytes) and frame[0] == 1:
                     sub, log_time = struct.unpack_from("<IQ", frame, 1)
-                    received[subscriptions[sub]["topic"]].append((log_time, decoders[sub](frame[13:])))
+                    received[subscriptions[sub]["topic"]].append(
+                        (log_time, decoders[sub](frame[13:]))
+                    )
 
-        drain(lambda: received[ROBOT_DESCRIPTION_TOPIC] and received[TF_STATIC_TOPIC] and received[contract.PATH.name])
+        drain(
+            lambda: (
+                received[ROBOT_DESCRIPTION_TOPIC]
+                and received[TF_STATIC_TOPIC]
+                and received[contract.PATH.name]
+            )
+        )
         foreign = contract.ODOM.msg_type()
-        _stamp(foreign.header.stamp, 500_000)              # between ticks 0 and 1: not the graph's
+        _stamp(foreign.header.stamp, 500_000)  # between ticks 0 and 1: not the graph's
         pubs["intruder"].publish(foreign)
         assert _wait(lambda: relay.foreign)
         ticks = [_publish_tick(pubs, k, rng) for k in range(1, TICKS + 1)]
-        drain(lambda: len(received[TF_TOPIC]) >= 3 and len(received[contract.ODOM.name]) >= TICKS
-              and received[SCENE_TOPIC])
+        drain(
+            lambda: (
+                len(received[TF_TOPIC]) >= 3
+                and len(received[contract.ODOM.name]) >= TICKS
+                and received[SCENE_TOPIC]
+            )
+        )
 
-    (_, urdf), = received[ROBOT_DESCRIPTION_TOPIC][:1]
+    ((_, urdf),) = received[ROBOT_DESCRIPTION_TOPIC][:1]
     assert urdf.data.startswith("<?xml") and '<robot name="pliobot">' in urdf.data
     assert len(received[TF_STATIC_TOPIC][0][1].transforms) == 8
-    assert [(p.pose.position.x, p.pose.position.y) for p in received[contract.PATH.name][0][1].poses] == [
-        (0.0, 0.0), (0.2, 0.0)]
+    assert [
+        (p.pose.position.x, p.pose.position.y) for p in received[contract.PATH.name][0][1].poses
+    ] == [(0.0, 0.0), (0.2, 0.0)]
     by_stamp = {t["ns"]: t["odom"].pose.pose for t in ticks}
     assert [log_time for log_time, _ in received[TF_TOPIC]] == [1_000_000, 3_000_000, 5_000_000]
     for log_time, tf in received[TF_TOPIC]:
@@ -170,9 +208,15 @@ def test_a_websocket_client_sees_the_run(graph):
         base = tf.transforms[0]
         assert base.child_frame_id == BASE_FRAME and log_time in by_stamp
         p = by_stamp[log_time]
-        assert (base.transform.translation.x, base.transform.translation.y, base.transform.translation.z) == (
-            p.position.x, p.position.y, p.position.z)
-        assert (base.transform.rotation.z, base.transform.rotation.w) == (p.orientation.z, p.orientation.w)
+        assert (
+            base.transform.translation.x,
+            base.transform.translation.y,
+            base.transform.translation.z,
+        ) == (p.position.x, p.position.y, p.position.z)
+        assert (base.transform.rotation.z, base.transform.rotation.w) == (
+            p.orientation.z,
+            p.orientation.w,
+        )
     for log_time, odom in received[contract.ODOM.name]:
         assert odom.header.stamp.sec * 1_000_000_000 + odom.header.stamp.nanosec == log_time
     assert [log_time for log_time, _ in received[contract.ODOM.name]] == sorted(by_stamp)
@@ -187,12 +231,14 @@ def test_drain_relays_what_waits_when_nothing_spins(ros_context):
     relay = LiveRelay(ros_context, port=0)
     intruder = rclpy.create_node("intruder", context=ros_context)
     try:
-        pub = intruder.create_publisher(contract.ODOM.msg_type, contract.ODOM.name, contract.ODOM.qos)
+        pub = intruder.create_publisher(
+            contract.ODOM.msg_type, contract.ODOM.name, contract.ODOM.qos
+        )
         assert _wait(lambda: pub.get_subscription_count() >= 1)
         odom = contract.ODOM.msg_type()
         _stamp(odom.header.stamp, 7_000_000)
         pub.publish(odom)
-        time.sleep(0.2)                      # delivered to the reader; no executor takes it
+        time.sleep(0.2)  # delivered to the reader; no executor takes it
         assert relay.foreign == {}
         assert _wait(lambda: relay.drain() or relay.foreign, seconds=5.0)
         assert relay.foreign == {f"/intruder on {contract.ODOM.name}": 1}

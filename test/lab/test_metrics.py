@@ -25,6 +25,7 @@ def _time(duration_s, dt=DT):
 
 # ---------------------------------------------------------------------- straight line
 
+
 def test_lateral_deviation_of_a_line_with_offset_and_slope():
     # y = 2 mm + 0.01 x against the line y = 0 along +x: d = y exactly at every sample.
     x = np.linspace(0.0, 0.1, 1001)
@@ -59,6 +60,7 @@ def test_lateral_deviation_default_line_is_the_start_pose_heading():
 
 # ---------------------------------------------------------------------- yaw steps
 
+
 def _first_order(t, t_step, start_deg, step_deg, tau, offset_deg=0.0):
     """psi(t) = start + (step - offset)(1 - exp(-(t - t_step)/tau)) after t_step, in rad."""
     rise = np.where(t >= t_step, 1.0 - np.exp(-(t - t_step) / tau), 0.0)
@@ -69,8 +71,9 @@ def test_first_order_step_settles_into_a_2_percent_band_at_tau_ln_50():
     tau = 0.1
     t = _time(3.0)
     yaw = _first_order(t, 1.0, 0.0, 90.0, tau)
-    steps = metrics.yaw_step_responses(t, yaw, [(0.0, 0.0), (1.0, 90.0)],
-                                       band_fraction=0.02, band_min_deg=0.0)
+    steps = metrics.yaw_step_responses(
+        t, yaw, [(0.0, 0.0), (1.0, 90.0)], band_fraction=0.02, band_min_deg=0.0
+    )
     assert len(steps) == 2
     step = steps[1]
     assert step.step_deg == 90.0 and step.band_deg == pytest.approx(1.8)
@@ -88,10 +91,10 @@ def test_default_band_is_5_percent_or_2_deg_whichever_is_larger():
     tau = 0.05
     t = _time(2.0)
     big = metrics.yaw_step_responses(t, _first_order(t, 0.0, 0.0, 90.0, tau), [(0.0, 90.0)])[0]
-    assert big.band_deg == pytest.approx(4.5)             # 5 % of 90 deg
+    assert big.band_deg == pytest.approx(4.5)  # 5 % of 90 deg
     assert big.settling_time_s == pytest.approx(tau * math.log(20.0), abs=5e-6)
     small = metrics.yaw_step_responses(t, _first_order(t, 0.0, 0.0, 30.0, tau), [(0.0, 30.0)])[0]
-    assert small.band_deg == 2.0                          # 5 % of 30 deg = 1.5 < 2 deg
+    assert small.band_deg == 2.0  # 5 % of 30 deg = 1.5 < 2 deg
     assert small.settling_time_s == pytest.approx(tau * math.log(15.0), abs=5e-6)
 
 
@@ -125,7 +128,7 @@ def test_steady_state_error_is_the_mean_over_the_last_part_of_the_hold():
     # O(dt^4) and exp(-T/tau) = 2e-9 terms.
     whole = metrics.yaw_step_responses(t, yaw, [(0.0, 60.0)], steady_fraction=1.0)[0]
     span = t[-1] - t[0]
-    expected = 1.0 + 59.0 * (tau + DT / 2 + DT ** 2 / (12 * tau)) / (span + DT)
+    expected = 1.0 + 59.0 * (tau + DT / 2 + DT**2 / (12 * tau)) / (span + DT)
     assert whole.steady_state_error_deg == pytest.approx(expected, rel=1e-8)
 
 
@@ -135,9 +138,10 @@ def test_steps_across_plus_minus_180_use_the_wrapped_error():
     tau = 0.08
     t = _time(3.0)
     yaw = np.radians(metrics.wrap_deg(np.degrees(_first_order(t, 1.0, 170.0, 20.0, tau))))
-    assert yaw.min() < -3.0 and yaw.max() > 2.9       # the data do wrap
-    steps = metrics.yaw_step_responses(t, yaw, [(0.0, 170.0), (1.0, -170.0)],
-                                       band_fraction=0.02, band_min_deg=0.0)
+    assert yaw.min() < -3.0 and yaw.max() > 2.9  # the data do wrap
+    steps = metrics.yaw_step_responses(
+        t, yaw, [(0.0, 170.0), (1.0, -170.0)], band_fraction=0.02, band_min_deg=0.0
+    )
     assert steps[1].step_deg == pytest.approx(20.0, abs=1e-12)
     assert steps[1].settling_time_s == pytest.approx(tau * math.log(50.0), abs=5e-6)
     assert steps[1].overshoot_deg == 0.0
@@ -145,11 +149,13 @@ def test_steps_across_plus_minus_180_use_the_wrapped_error():
 
 
 def test_yaw_error_wraps_as_eq_49():
-    assert metrics.yaw_error_deg(math.radians(179.0), math.radians(-179.0)) == \
-        pytest.approx(-2.0, abs=1e-12)
-    assert metrics.yaw_error_deg(math.radians(-179.0), math.radians(179.0)) == \
-        pytest.approx(2.0, abs=1e-12)
-    assert metrics.wrap_deg(180.0) == -180.0            # [-180, 180)
+    assert metrics.yaw_error_deg(math.radians(179.0), math.radians(-179.0)) == pytest.approx(
+        -2.0, abs=1e-12
+    )
+    assert metrics.yaw_error_deg(math.radians(-179.0), math.radians(179.0)) == pytest.approx(
+        2.0, abs=1e-12
+    )
+    assert metrics.wrap_deg(180.0) == -180.0  # [-180, 180)
     np.testing.assert_allclose(metrics.wrap_deg([270.0, -190.0, 540.0]), [-90.0, 170.0, -180.0])
 
 
@@ -171,6 +177,7 @@ def test_a_step_that_never_settles_reports_nan():
 
 # ---------------------------------------------------------------------- offset, yaw, circle
 
+
 def test_end_offset():
     x = np.array([0.01, 0.2, 0.05])
     y = np.array([-0.02, 0.3, 0.02])
@@ -180,7 +187,7 @@ def test_end_offset():
 
 
 def test_max_abs_yaw_counts_the_turn_past_180():
-    yaw_deg = np.linspace(10.0, 10.0 + 200.0, 501)      # 200 deg of turn, wrapped on record
+    yaw_deg = np.linspace(10.0, 10.0 + 200.0, 501)  # 200 deg of turn, wrapped on record
     yaw = np.radians(metrics.wrap_deg(yaw_deg))
     assert metrics.max_abs_yaw_deg(yaw) == pytest.approx(200.0, abs=1e-9)
     assert metrics.max_abs_yaw_deg(np.radians([5.0, -3.0, 2.0])) == pytest.approx(8.0)
@@ -208,8 +215,9 @@ def test_circle_fit_and_turning_rate_recover_a_known_circle(radius_m, rate_rad_s
     assert fit.radius_m == pytest.approx(radius_m, rel=1e-6)
     assert (fit.centre_x_m, fit.centre_y_m) == pytest.approx(tuple(centre), abs=1e-9)
     # Speed along the heading is R omega (both signs flip together), path length R omega T.
-    assert metrics.forward_speed_m_per_s(t, x, y, yaw) == \
-        pytest.approx(radius_m * rate_rad_s, rel=1e-6)
+    assert metrics.forward_speed_m_per_s(t, x, y, yaw) == pytest.approx(
+        radius_m * rate_rad_s, rel=1e-6
+    )
     arc = abs(radius_m * rate_rad_s) * (t[-1] - t[0])
     assert metrics.path_length_m(t, x, y) == pytest.approx(arc, rel=1e-6)
 
@@ -227,8 +235,9 @@ def test_stride_yaw_jitter_sees_kicks_not_the_sway_or_a_steady_turn(rate_deg_s, 
     kicks = kick_deg * (-1.0) ** cycle
     yaw = np.radians(rate_deg_s * t + sway + kicks)
     assert metrics.stride_yaw_jitter_deg(t, yaw, period) == pytest.approx(2 * kick_deg, rel=1e-3)
-    assert metrics.stride_yaw_jitter_deg(t, np.radians(rate_deg_s * t + sway), period) == \
-        pytest.approx(0.0, abs=1e-9)
+    assert metrics.stride_yaw_jitter_deg(
+        t, np.radians(rate_deg_s * t + sway), period
+    ) == pytest.approx(0.0, abs=1e-9)
     assert math.isnan(metrics.stride_yaw_jitter_deg(t[:60], yaw[:60], period))  # < 3 cycles
 
 
@@ -238,12 +247,12 @@ def test_foot_paths_and_ranges_recover_the_commanded_trajectory_through_ik():
     lift h (up to the 1 ms sampling), and summarize's ratios to the commanded trajectory, sampled
     at the same times, are 1."""
     from pliobot_control.gait import Gait
-    from pliobot_sim.model.kinematics import LegKinematics
     from pliobot_control.trajectory import foot_offset
+    from pliobot_sim.model.kinematics import LegKinematics
 
     leg = LegKinematics.from_config()
     t = np.arange(0.0, 1.0 + 5e-4, 1e-3)
-    phases = Gait("trot", 40.0).phases_array(t)                       # (N, 4)
+    phases = Gait("trot", 40.0).phases_array(t)  # (N, 4)
     dx, dy = foot_offset(phases, 2e-3, "quintic", 1e-3, 0.275)
     feet = np.stack([leg.neutral_foot_m[0] + dx, leg.neutral_foot_m[1] + dy], axis=-1)
     positions = leg.actuators_from_foot(feet[..., 0], feet[..., 1]).reshape(len(t), 8)
@@ -253,11 +262,22 @@ def test_foot_paths_and_ranges_recover_the_commanded_trajectory_through_ik():
     # 1 ms samples miss the extremes at T/8 and 3T/8 (3.125 ms into a 25 ms cycle) by ~6 um
     assert stroke == pytest.approx(1.55 * 2e-3, rel=3e-3) and lift == pytest.approx(1e-3, rel=1e-3)
     zeros = np.zeros_like(t)
-    run = RunData(t_s=t, x_m=0.16 * t, y_m=zeros, z_m=zeros, yaw_rad=zeros, states_t_s=t,
-                          actuator_position_m=positions)
-    out = judge.summarize(run, _scenario({"mode": "open_loop", "left_step_m": 2e-3,
-                                            "right_step_m": 2e-3},
-                                           {"gait": "trot", "trajectory": "quintic"}))
+    run = RunData(
+        t_s=t,
+        x_m=0.16 * t,
+        y_m=zeros,
+        z_m=zeros,
+        yaw_rad=zeros,
+        states_t_s=t,
+        actuator_position_m=positions,
+    )
+    out = judge.summarize(
+        run,
+        _scenario(
+            {"mode": "open_loop", "left_step_m": 2e-3, "right_step_m": 2e-3},
+            {"gait": "trot", "trajectory": "quintic"},
+        ),
+    )
     assert out["foot_stroke_ratio"] == pytest.approx(1.0, rel=1e-6)
     assert out["foot_lift_ratio"] == pytest.approx(1.0, rel=1e-6)
     assert out["commanded_foot_stroke_mm"] == pytest.approx(3.1, rel=3e-3)
@@ -270,42 +290,65 @@ def test_support_fractions_count_the_feet_down_per_tick_after_the_transient():
     from pliobot_control.gait import Gait
 
     t = np.arange(0.0, 1.0 + 5e-4, 1e-3)
-    forces = np.where(Gait("trot", 40.0).phases_array(t) >= 0.5, 2.5e-3, 0.0)    # (N, 4)
+    forces = np.where(Gait("trot", 40.0).phases_array(t) >= 0.5, 2.5e-3, 0.0)  # (N, 4)
     assert np.all((forces > 0).sum(axis=1) == 2)
-    forces[0:100] = 0.0                                    # before t_start: not counted
-    forces[300:380] = 0.0                                  # 80 ticks in the air
-    for k in range(500, 540):                              # 40 ticks on one foot
+    forces[0:100] = 0.0  # before t_start: not counted
+    forces[300:380] = 0.0  # 80 ticks in the air
+    for k in range(500, 540):  # 40 ticks on one foot
         forces[k, np.nonzero(forces[k])[0][0]] = 0.0
-    forces[700:710] = 1.2e-3                               # 10 ticks on all four
+    forces[700:710] = 1.2e-3  # 10 ticks on all four
     window = np.count_nonzero(t >= 0.2)
     share = metrics.support_fractions(t, forces, t_start_s=0.2)
-    np.testing.assert_allclose(share, np.array([80, 40, window - 130, 0, 10]) / window, rtol=0,
-                               atol=1e-15)
+    np.testing.assert_allclose(
+        share, np.array([80, 40, window - 130, 0, 10]) / window, rtol=0, atol=1e-15
+    )
     zeros = np.zeros_like(t)
-    run = RunData(t_s=t, x_m=0.16 * t, y_m=zeros, z_m=zeros, yaw_rad=zeros,
-                          contacts_t_s=t, foot_normal_force_n=forces, foot_height_m=zeros[:, None]
-                          + np.zeros(4))
-    out = judge.summarize(run, _scenario({"mode": "open_loop", "left_step_m": 2e-3,
-                                            "right_step_m": 2e-3},
-                                           {"gait": "trot", "trajectory": "quintic"}))
+    run = RunData(
+        t_s=t,
+        x_m=0.16 * t,
+        y_m=zeros,
+        z_m=zeros,
+        yaw_rad=zeros,
+        contacts_t_s=t,
+        foot_normal_force_n=forces,
+        foot_height_m=zeros[:, None] + np.zeros(4),
+    )
+    out = judge.summarize(
+        run,
+        _scenario(
+            {"mode": "open_loop", "left_step_m": 2e-3, "right_step_m": 2e-3},
+            {"gait": "trot", "trajectory": "quintic"},
+        ),
+    )
     # summarize's transient is the first 10 % of the run: t >= 0.1 s, so 900 ticks
     assert out["support_airborne_fraction"] == pytest.approx(80 / 901, abs=1e-12)
     assert out["support_one_foot_fraction"] == pytest.approx(40 / 901, abs=1e-12)
     assert out["support_three_or_four_feet_fraction"] == pytest.approx(10 / 901, abs=1e-12)
     with pytest.raises(ValueError, match="foot_normal_force_n"):
-        RunData(t_s=t, x_m=t, y_m=t, z_m=t, yaw_rad=t, contacts_t_s=t[:5],
-                        foot_normal_force_n=forces, foot_height_m=forces)
+        RunData(
+            t_s=t,
+            x_m=t,
+            y_m=t,
+            z_m=t,
+            yaw_rad=t,
+            contacts_t_s=t[:5],
+            foot_normal_force_n=forces,
+            foot_height_m=forces,
+        )
 
 
-@pytest.mark.parametrize("shape, expected", [
-    (lambda x: np.sin(2 * np.pi * x), 2.0),            # a sway: peak to peak 2 a
-    (lambda x: np.abs(np.sin(2 * np.pi * x)), 1.0),    # a hop every half cycle: a
-])
+@pytest.mark.parametrize(
+    "shape, expected",
+    [
+        (lambda x: np.sin(2 * np.pi * x), 2.0),  # a sway: peak to peak 2 a
+        (lambda x: np.abs(np.sin(2 * np.pi * x)), 1.0),  # a hop every half cycle: a
+    ],
+)
 def test_cycle_height_range_is_the_bounce_per_gait_cycle(shape, expected):
     t = np.arange(0.0, 1.0 + 5e-4, 1e-3)
     a = 0.3e-3
     z = 0.01 + a * shape(40.0 * t)
-    z[:100] += 5e-3                                    # a transient before t_start: ignored
+    z[:100] += 5e-3  # a transient before t_start: ignored
     got = metrics.cycle_height_range_m(t, z, 1.0 / 40.0, t_start_s=0.1)
     # 25 samples a cycle catch the peaks to within 1 - cos(2 pi / 50) = 0.8 %
     assert got == pytest.approx(expected * a, rel=8e-3)
@@ -333,8 +376,9 @@ def test_path_length_resampled_per_stride_ignores_sway():
     x = 0.01 * t
     y = 5e-4 * np.sin(2 * np.pi * 40.0 * t)
     assert metrics.path_length_m(t, x, y) > 0.05
-    assert metrics.path_length_m(t, x, y, sample_interval_s=1 / 40.0) == \
-        pytest.approx(0.02, abs=1e-9)
+    assert metrics.path_length_m(t, x, y, sample_interval_s=1 / 40.0) == pytest.approx(
+        0.02, abs=1e-9
+    )
 
 
 # ---------------------------------------------------------------------- path following
@@ -387,17 +431,19 @@ def test_final_error_and_time_to_complete_on_a_square_lap():
     p = np.interp(s, [0, 0.1, 0.2, 0.3, 0.4], [0, 0.1, 0.1, 0, 0])
     q = np.interp(s, [0, 0.1, 0.2, 0.3, 0.4], [0, 0, 0.1, 0.1, 0])
     p[-1], q[-1] = 0.0, 0.0
-    x, y = p + 0.0, q + 0.002   # end 2 mm beside the start
+    x, y = p + 0.0, q + 0.002  # end 2 mm beside the start
     assert metrics.final_position_error_m(x, y, SQUARE, closed=True) == pytest.approx(0.002)
     done = metrics.time_to_complete_s(t, p, q, SQUARE, tolerance_m=0.001, closed=True)
     assert done == pytest.approx(39.9, abs=1.001e-3)
     # Stop short of the third corner: never complete.
     mask = t < 25.0
-    assert math.isnan(metrics.time_to_complete_s(t[mask], p[mask], q[mask], SQUARE, 0.001,
-                                                 closed=True))
+    assert math.isnan(
+        metrics.time_to_complete_s(t[mask], p[mask], q[mask], SQUARE, 0.001, closed=True)
+    )
 
 
 # ---------------------------------------------------------------------- summary (judge)
+
 
 def test_track_and_wheelbase_follow_the_body_and_the_scenario_overrides():
     from pliobot_control.scenario import track_and_wheelbase_m
@@ -406,14 +452,22 @@ def test_track_and_wheelbase_follow_the_body_and_the_scenario_overrides():
     body = load_params(config_files("body"))
     track, wheelbase = track_and_wheelbase_m()
     assert track == pytest.approx(2.0 * body["body.leg_mount_y_m"])
-    assert wheelbase == pytest.approx(body["body.leg_mount_front_x_m"] - body["body.leg_mount_rear_x_m"])
-    assert track_and_wheelbase_m({"body.leg_mount_y_m": 0.01, "body.leg_mount_rear_x_m": 0.0}) == \
-        pytest.approx((0.02, body["body.leg_mount_front_x_m"]))
+    assert wheelbase == pytest.approx(
+        body["body.leg_mount_front_x_m"] - body["body.leg_mount_rear_x_m"]
+    )
+    assert track_and_wheelbase_m(
+        {"body.leg_mount_y_m": 0.01, "body.leg_mount_rear_x_m": 0.0}
+    ) == pytest.approx((0.02, body["body.leg_mount_front_x_m"]))
 
 
 def _scenario(mission, controller=None, duration_s=5.0):
-    return scenario_from_dict({"duration_s": duration_s, "mission": mission,
-                               "controller": controller or {"frequency_hz": 40.0}})
+    return scenario_from_dict(
+        {
+            "duration_s": duration_s,
+            "mission": mission,
+            "controller": controller or {"frequency_hz": 40.0},
+        }
+    )
 
 
 def test_summarize_open_loop_turn_against_eqs_39_to_42():
@@ -426,21 +480,23 @@ def test_summarize_open_loop_turn_against_eqs_39_to_42():
     radius = turning.turning_radius_m(s_l, s_r, track)
     t, x, y, yaw, _ = _circle_run(radius, omega, 5.0)
     run = RunData(t_s=t, x_m=x, y_m=y, z_m=np.zeros_like(t), yaw_rad=yaw)
-    out = judge.summarize(run, _scenario({"mode": "open_loop", "left_step_m": s_l,
-                                            "right_step_m": s_r}))
+    out = judge.summarize(
+        run, _scenario({"mode": "open_loop", "left_step_m": s_l, "right_step_m": s_r})
+    )
     json.dumps(out, allow_nan=False)
     assert out["turning_rate_ratio"] == pytest.approx(1.0, rel=1e-6)
     assert out["turning_radius_ratio"] == pytest.approx(1.0, rel=1e-6)
     # Turning at Eq. 39's rate is 1 / eta of the sliding diagonal's.
     assert out["skid_turning_rate_ratio"] == pytest.approx(
-        1.0 / turning.skid_efficiency(track, wheelbase), rel=1e-6)
+        1.0 / turning.skid_efficiency(track, wheelbase), rel=1e-6
+    )
     # Speed from 1 ms chords of a turn at omega = 10.3 rad/s: each chord is short of its arc by
     # (omega dt)^2 / 24 = 4.4e-6 relative.
     assert out["speed_ratio"] == pytest.approx(1.0, rel=1e-5)
     assert out["slip_ratio"] == pytest.approx(0.0, abs=1e-5)
     assert out["predicted_turning_radius_cm"] == pytest.approx(radius * 100.0)
     assert out["max_abs_yaw_deg"] == pytest.approx(math.degrees(omega * 5.0), rel=1e-9)
-    assert "max_lateral_deviation_cm" not in out     # unequal steps: no straight line commanded
+    assert "max_lateral_deviation_cm" not in out  # unequal steps: no straight line commanded
 
 
 def test_summarize_yaw_schedule_uses_recorded_setpoints_and_reports_units():
@@ -448,14 +504,20 @@ def test_summarize_yaw_schedule_uses_recorded_setpoints_and_reports_units():
     t = _time(6.0)
     yaw = _first_order(t, 0.0, 0.0, 0.0, tau) + _first_order(t, 3.0, 0.0, 90.0, tau)
     ref = np.radians(np.where(t < 3.0, 0.0, 90.0))
-    v = 2 * 0.001 * 40.0                                   # 2 S0 / T
+    v = 2 * 0.001 * 40.0  # 2 S0 / T
     x = v * t
-    y = 0.003 * np.sin(np.pi * t / 6.0)                    # 3 mm left at most
-    run = RunData(t_s=t, x_m=x, y_m=y, z_m=np.zeros_like(t), yaw_rad=yaw,
-                          setpoint_t_s=t, yaw_setpoint_rad=ref)
-    out = judge.summarize(run, _scenario({"mode": "yaw_schedule",
-                                            "yaw_schedule_deg": [[0.0, 0.0], [3.0, 90.0]]},
-                                           {"frequency_hz": 40.0, "base_step_m": 0.001}, 6.0))
+    y = 0.003 * np.sin(np.pi * t / 6.0)  # 3 mm left at most
+    run = RunData(
+        t_s=t, x_m=x, y_m=y, z_m=np.zeros_like(t), yaw_rad=yaw, setpoint_t_s=t, yaw_setpoint_rad=ref
+    )
+    out = judge.summarize(
+        run,
+        _scenario(
+            {"mode": "yaw_schedule", "yaw_schedule_deg": [[0.0, 0.0], [3.0, 90.0]]},
+            {"frequency_hz": 40.0, "base_step_m": 0.001},
+            6.0,
+        ),
+    )
     json.dumps(out, allow_nan=False)
     assert out["yaw_step_count"] == 1.0
     assert out["step1_settling_time_s"] == pytest.approx(tau * math.log(20.0), abs=5e-6)
@@ -463,13 +525,13 @@ def test_summarize_yaw_schedule_uses_recorded_setpoints_and_reports_units():
     assert out["max_steady_state_error_deg"] == pytest.approx(0.0, abs=1e-6)
     assert out["max_overshoot_deg"] == 0.0 and out["unsettled_step_count"] == 0.0
     assert out["end_offset_x_cm"] == pytest.approx(v * 6.0 * 100.0, rel=1e-12)
-    assert "max_lateral_deviation_cm" not in out     # two headings: no single line
+    assert "max_lateral_deviation_cm" not in out  # two headings: no single line
 
 
 def test_summarize_straight_and_path_modes():
     t = _time(4.0)
-    x = 0.08 * t                                  # 2 S0 / T at S0 = 1 mm, 40 Hz
-    y = 0.003 * np.sin(np.pi * t / 4.0)           # 3 mm left at t = 2 s
+    x = 0.08 * t  # 2 S0 / T at S0 = 1 mm, 40 Hz
+    y = 0.003 * np.sin(np.pi * t / 4.0)  # 3 mm left at t = 2 s
     run = RunData(t_s=t, x_m=x, y_m=y, z_m=np.zeros_like(t), yaw_rad=np.zeros_like(t))
     straight = judge.summarize(run, _scenario({"mode": "yaw_schedule"}, None, 4.0))
     json.dumps(straight, allow_nan=False)
@@ -478,9 +540,18 @@ def test_summarize_straight_and_path_modes():
     assert straight["max_right_deviation_cm"] == 0.0
     assert straight["speed_ratio"] == pytest.approx(1.0, rel=1e-9)
     assert straight["step0_steady_state_error_deg"] == 0.0
-    followed = judge.summarize(run, _scenario({"mode": "path",
-                                                 "waypoints_m": [[0.0, 0.0], [0.32, 0.0]],
-                                                 "arrival_tolerance_m": 0.001}, None, 4.0))
+    followed = judge.summarize(
+        run,
+        _scenario(
+            {
+                "mode": "path",
+                "waypoints_m": [[0.0, 0.0], [0.32, 0.0]],
+                "arrival_tolerance_m": 0.001,
+            },
+            None,
+            4.0,
+        ),
+    )
     json.dumps(followed, allow_nan=False)
     assert followed["cross_track_error_max_cm"] == pytest.approx(0.3, abs=1e-9)
     assert followed["final_position_error_cm"] == pytest.approx(0.0, abs=1e-9)
@@ -496,10 +567,10 @@ def test_summarize_yaw_rate_circle():
     omega = math.radians(20.0)
     v = 2 * 0.001 * 40.0
     t, x, y, yaw, _ = _circle_run(v / omega, omega, 18.0)
-    run = RunData(t_s=t, x_m=x, y_m=y, z_m=np.zeros_like(t), yaw_rad=yaw,
-                          setpoint_t_s=t, yaw_setpoint_rad=yaw)
-    out = judge.summarize(run, _scenario({"mode": "yaw_rate", "yaw_rate_deg_s": 20.0},
-                                           None, 18.0))
+    run = RunData(
+        t_s=t, x_m=x, y_m=y, z_m=np.zeros_like(t), yaw_rad=yaw, setpoint_t_s=t, yaw_setpoint_rad=yaw
+    )
+    out = judge.summarize(run, _scenario({"mode": "yaw_rate", "yaw_rate_deg_s": 20.0}, None, 18.0))
     json.dumps(out, allow_nan=False)
     assert out["predicted_turning_radius_cm"] == pytest.approx(100 * v / omega, rel=1e-12)
     assert out["turning_rate_ratio"] == pytest.approx(1.0, rel=1e-9)
@@ -512,20 +583,25 @@ def test_summarize_open_loop_straight_and_in_place_give_none_for_undefined_ratio
     t = _time(2.0)
     zeros = np.zeros_like(t)
     walk = RunData(t_s=t, x_m=0.16 * t, y_m=-0.001 * t, z_m=zeros, yaw_rad=zeros)
-    out = judge.summarize(walk, _scenario({"mode": "open_loop", "left_step_m": 0.002,
-                                             "right_step_m": 0.002}, None, 2.0))
+    out = judge.summarize(
+        walk,
+        _scenario({"mode": "open_loop", "left_step_m": 0.002, "right_step_m": 0.002}, None, 2.0),
+    )
     json.dumps(out, allow_nan=False)
     assert out["max_lateral_deviation_cm"] == pytest.approx(0.2, abs=1e-12)
     assert out["signed_lateral_deviation_at_max_cm"] == pytest.approx(-0.2, abs=1e-12)
-    assert out["predicted_turning_radius_cm"] is None      # Eq. 42: infinite for Sl = Sr
+    assert out["predicted_turning_radius_cm"] is None  # Eq. 42: infinite for Sl = Sr
     assert out["turning_radius_ratio"] is None
-    assert out["turning_rate_ratio"] is None                # Eq. 39: zero rate predicted
-    spin = RunData(t_s=t, x_m=zeros, y_m=zeros, z_m=zeros,
-                           yaw_rad=np.radians(metrics.wrap_deg(-300.0 * t)))
-    out = judge.summarize(spin, _scenario({"mode": "open_loop", "left_step_m": 0.002,
-                                             "right_step_m": -0.002}, None, 2.0))
+    assert out["turning_rate_ratio"] is None  # Eq. 39: zero rate predicted
+    spin = RunData(
+        t_s=t, x_m=zeros, y_m=zeros, z_m=zeros, yaw_rad=np.radians(metrics.wrap_deg(-300.0 * t))
+    )
+    out = judge.summarize(
+        spin,
+        _scenario({"mode": "open_loop", "left_step_m": 0.002, "right_step_m": -0.002}, None, 2.0),
+    )
     json.dumps(out, allow_nan=False)
-    assert out["predicted_turning_radius_cm"] == 0.0        # Eq. 42: in place
+    assert out["predicted_turning_radius_cm"] == 0.0  # Eq. 42: in place
     assert out["turning_radius_ratio"] is None and out["speed_ratio"] is None
     assert out["turning_rate_deg_per_s"] == pytest.approx(-300.0, rel=1e-9)
     assert out["max_abs_yaw_deg"] == pytest.approx(600.0, rel=1e-9)
@@ -537,6 +613,7 @@ def test_tilt_from_quaternion_and_tip_over_time():
 
     from pliobot_control.lab.judge import summarize
     from pliobot_control.lab.metrics import tilt_rad
+
     # Rotations about x by a, about y by b: tilt is the rotation angle; a yaw alone tilts nothing.
     for angle in (0.0, 0.3, 1.2, _m.pi - 1e-6):
         s, c = _m.sin(angle / 2), _m.cos(angle / 2)

@@ -16,7 +16,12 @@ from pliobot_control.lab.report import cli, graph_child, narrative, suite
 from pliobot_control.lab.report.graph_child import GraphRunServer, run_suite
 from pliobot_control.lab.report.suite import LEG_MODELS
 from pliobot_control.lab.report.write import (
-    RESULTS_BEGIN, RESULTS_END, SUPPORT_KEYS, measure_recording, recording_job, replace_results,
+    RESULTS_BEGIN,
+    RESULTS_END,
+    SUPPORT_KEYS,
+    measure_recording,
+    recording_job,
+    replace_results,
     write_report,
 )
 from pliobot_control.scenario import resolve
@@ -25,14 +30,20 @@ from pliobot_control.scenario import resolve
 def test_report_runs_a_short_scenario_and_writes_its_table(tmp_path):
     """Two scenarios in both leg models through the graph, 0.3 s: recorded, judged, drawn, with
     a column per leg model in every table and the README's block."""
-    results = run_suite(["straight", "open-trot-quintic"], tmp_path, jobs=2,
-                               progress=None, duration_s=0.3, leg_models=LEG_MODELS)
+    results = run_suite(
+        ["straight", "open-trot-quintic"],
+        tmp_path,
+        jobs=2,
+        progress=None,
+        duration_s=0.3,
+        leg_models=LEG_MODELS,
+    )
     assert list(results) == list(LEG_MODELS)
     for leg, runs in results.items():
         for name in runs:
             assert runs[name]["returncode"] == 0, (tmp_path / f"{name}.{leg}.log").read_text()
             written = yaml.safe_load(Path(runs[name]["scenario"]).read_text())
-            assert written["sim"]["sim"]["leg_compliance"] == leg      # the leg model, by name
+            assert written["sim"]["sim"]["leg_compliance"] == leg  # the leg model, by name
     readme = tmp_path / "repo" / "README.md"
     readme.parent.mkdir()
     readme.write_text(f"# intro\n{RESULTS_BEGIN}\nstale table\n{RESULTS_END}\n## after\n")
@@ -40,21 +51,29 @@ def test_report_runs_a_short_scenario_and_writes_its_table(tmp_path):
     for leg in LEG_MODELS:
         assert (tmp_path / f"open-trot-quintic.{leg}.png").stat().st_size > 1000
     text = (tmp_path / "report.md").read_text()
-    assert "| metric | paper | compliant legs (piezo) | verdict | rigid legs (the paper's) | " \
-           "verdict |" in text
+    assert (
+        "| metric | paper | compliant legs (piezo) | verdict | rigid legs (the paper's) | "
+        "verdict |" in text
+    )
     assert "| max abs yaw | within +-10 deg (Fig. 27) |" in text
     # read, judged and drawn two at a time, the same numbers as one at a time
     (tmp_path / "serial").mkdir()
     assert write_report(results, tmp_path / "serial", suite_wall_s=1.0, jobs=1) == written
     # measured as each run ended (pliobot-report's workers), then written: the same again
     (tmp_path / "early").mkdir()
-    early = {(leg, name): measure_recording(recording_job(tmp_path / "early", leg, name, result))
-             for leg, runs in results.items() for name, result in runs.items()}
-    assert write_report(results, tmp_path / "early", suite_wall_s=1.0, jobs=1,
-                               summaries=early) == written
+    early = {
+        (leg, name): measure_recording(recording_job(tmp_path / "early", leg, name, result))
+        for leg, runs in results.items()
+        for name, result in runs.items()
+    }
+    assert (
+        write_report(results, tmp_path / "early", suite_wall_s=1.0, jobs=1, summaries=early)
+        == written
+    )
     early[("piezo", "straight")] = {**early[("piezo", "straight")], "odom_samples": -1.0}
-    taken = write_report(results, tmp_path / "early", suite_wall_s=1.0, jobs=1,
-                                summaries=early)       # a given summary is used, not redone
+    taken = write_report(
+        results, tmp_path / "early", suite_wall_s=1.0, jobs=1, summaries=early
+    )  # a given summary is used, not redone
     assert taken["runs"]["piezo"]["straight"]["odom_samples"] == -1.0
     assert "## straight" in text and "| max lateral deviation | 0.4 cm (Fig. 32) |" in text
     stored = json.loads((tmp_path / "metrics.json").read_text())
@@ -71,24 +90,32 @@ def test_report_runs_a_short_scenario_and_writes_its_table(tmp_path):
     for summary in (piezo, rigid):
         deviation = summary["max_lateral_deviation_cm"]
         ok = summary["tipped_over_at_s"] is None and abs(deviation) <= BOUNDS["straight"].limit
-        figure = (f"tipped over at {summary['tipped_over_at_s']:.2f} s"
-                  if summary["tipped_over_at_s"] is not None else f"{deviation:.3g} cm")
+        figure = (
+            f"tipped over at {summary['tipped_over_at_s']:.2f} s"
+            if summary["tipped_over_at_s"] is not None
+            else f"{deviation:.3g} cm"
+        )
         cells.append((figure, "meets" if ok else "misses"))
-    row = (f"| [straight](report.md#straight) | max lateral deviation | 0.4 cm (Fig. 32) | "
-           f"{cells[0][0]} | {cells[0][1]} | {cells[1][0]} | {cells[1][1]} |")
+    row = (
+        f"| [straight](report.md#straight) | max lateral deviation | 0.4 cm (Fig. 32) | "
+        f"{cells[0][0]} | {cells[0][1]} | {cells[1][0]} | {cells[1][1]} |"
+    )
     assert row in (tmp_path / "summary.md").read_text().splitlines()
     # and the README's block, linked into the report's folder, the rest of the file kept
     lines = readme.read_text().splitlines()
     assert lines[:2] == ["# intro", RESULTS_BEGIN] and lines[-2:] == [RESULTS_END, "## after"]
     assert "stale table" not in lines
     # one row per paper result, a column per leg model, each run a linked cell
-    assert (f"| straight line: max lateral deviation (Fig. 32) | <= 0.4 cm | "
-            f"[straight {cells[0][0]}: {cells[0][1]}](../report.md#straight) | "
-            f"[straight {cells[1][0]}: {cells[1][1]}](../report.md#straight) |") in lines
+    assert (
+        f"| straight line: max lateral deviation (Fig. 32) | <= 0.4 cm | "
+        f"[straight {cells[0][0]}: {cells[0][1]}](../report.md#straight) | "
+        f"[straight {cells[1][0]}: {cells[1][1]}](../report.md#straight) |"
+    ) in lines
 
 
 def _run(scenario, yaw0, summary, variant="default"):
     from pliobot_control.lab.robustness import Run
+
     return Run(scenario, yaw0, True, summary, variant)
 
 
@@ -98,19 +125,24 @@ def test_robustness_table_counts_bounds_tipping_and_reproducibility():
     the nominal figure, 'chaotic' when it does not."""
     from pliobot_control.lab.robustness import PROBE_MRAD, markdown
 
-    runs = [_run("straight-trot", 0.0, {"max_lateral_deviation_cm": 0.3}),
-            _run("straight-trot", 1.0, {"max_lateral_deviation_cm": 0.5}),
-            _run("straight-trot", -1.0, {"max_lateral_deviation_cm": 0.35}),
-            _run("straight-trot", 3.0, {"max_lateral_deviation_cm": 0.1,
-                                        "tipped_over_at_s": 2.0}),
-            _run("straight-trot", PROBE_MRAD, {"max_lateral_deviation_cm": 0.3 * (1 + 1e-9)}),
-            _run("straight", 0.0, {"max_lateral_deviation_cm": 1.0}, "rigid"),
-            _run("straight", PROBE_MRAD, {"max_lateral_deviation_cm": 1.1}, "rigid")]
+    runs = [
+        _run("straight-trot", 0.0, {"max_lateral_deviation_cm": 0.3}),
+        _run("straight-trot", 1.0, {"max_lateral_deviation_cm": 0.5}),
+        _run("straight-trot", -1.0, {"max_lateral_deviation_cm": 0.35}),
+        _run("straight-trot", 3.0, {"max_lateral_deviation_cm": 0.1, "tipped_over_at_s": 2.0}),
+        _run("straight-trot", PROBE_MRAD, {"max_lateral_deviation_cm": 0.3 * (1 + 1e-9)}),
+        _run("straight", 0.0, {"max_lateral_deviation_cm": 1.0}, "rigid"),
+        _run("straight", PROBE_MRAD, {"max_lateral_deviation_cm": 1.1}, "rigid"),
+    ]
     table = "\n".join(markdown(runs))
-    assert "| default | straight-trot | max lateral deviation, cm | 0.3 / 0.35 / 0.5 | 2 of 4 " \
-           "(<= 0.4) | 1 of 4 | exact |" in table
-    assert "| rigid | straight | max lateral deviation, cm | 1 / 1 / 1 | 0 of 1 (<= 0.4) | " \
-           "0 of 1 | chaotic |" in table
+    assert (
+        "| default | straight-trot | max lateral deviation, cm | 0.3 / 0.35 / 0.5 | 2 of 4 "
+        "(<= 0.4) | 1 of 4 | exact |" in table
+    )
+    assert (
+        "| rigid | straight | max lateral deviation, cm | 1 / 1 / 1 | 0 of 1 (<= 0.4) | "
+        "0 of 1 | chaotic |" in table
+    )
     assert "0, 1, -1, 3 mrad" in table
 
 
@@ -124,14 +156,24 @@ def test_a_chaotic_figure_is_a_distribution_and_an_exact_one_a_number():
     values = (0.2, 0.5, 0.3, 1.2, 0.35)
     runs = [_run("straight", p, {row.key: v}) for p, v in zip((0.0, 1.0, -1.0, 3.0, -3.0), values)]
     chaotic = spread(runs + [_run("straight", PROBE_MRAD, {row.key: 0.25})], row.key, 0.4)
-    assert chaotic.exact is False and (chaotic.low, chaotic.median, chaotic.high) == (0.2, 0.35, 1.2)
+    assert chaotic.exact is False and (chaotic.low, chaotic.median, chaotic.high) == (
+        0.2,
+        0.35,
+        1.2,
+    )
     assert row.cells({row.key: 0.2}, chaotic) == (
-        "0.2 / 0.35 / 1.2 cm (chaotic)", "meets in 3, misses in 2 of 5 starts")
+        "0.2 / 0.35 / 1.2 cm (chaotic)",
+        "meets in 3, misses in 2 of 5 starts",
+    )
     exact = spread(runs + [_run("straight", PROBE_MRAD, {row.key: 0.2})], row.key, 0.4)
     assert exact.exact is True
     assert row.cells({row.key: 0.2}, exact) == ("0.2 cm, exact", "meets")
-    tipped = spread([_run("straight", p, {"tipped_over_at_s": 0.5}) for p in (0.0, 1.0)]
-                    + [_run("straight", PROBE_MRAD, {"tipped_over_at_s": 0.5})], row.key, 0.4)
+    tipped = spread(
+        [_run("straight", p, {"tipped_over_at_s": 0.5}) for p in (0.0, 1.0)]
+        + [_run("straight", PROBE_MRAD, {"tipped_over_at_s": 0.5})],
+        row.key,
+        0.4,
+    )
     assert (tipped.tipped, tipped.met, tipped.exact) == (2, 0, True)
 
 
@@ -168,12 +210,14 @@ def test_pace_pairs_compare_quintic_and_cycloid_at_the_same_start():
     without its cycloid run (not counted)."""
     from pliobot_control.lab.robustness import Run, pace_pairs
 
-    runs = [Run("open-pace-quintic", 0.0, True, {"max_abs_yaw_deg": 10.0}),
-            Run("open-pace-cycloid", 0.0, True, {"max_abs_yaw_deg": 20.0}),
-            Run("open-pace-quintic", 1.0, True, {"max_abs_yaw_deg": 30.0}),
-            Run("open-pace-cycloid", 1.0, True, {"max_abs_yaw_deg": 25.0}),
-            Run("open-pace-quintic", 3.0, True, {"max_abs_yaw_deg": 1.0}),
-            Run("straight-trot", 3.0, True, {"max_abs_yaw_deg": 5.0})]
+    runs = [
+        Run("open-pace-quintic", 0.0, True, {"max_abs_yaw_deg": 10.0}),
+        Run("open-pace-cycloid", 0.0, True, {"max_abs_yaw_deg": 20.0}),
+        Run("open-pace-quintic", 1.0, True, {"max_abs_yaw_deg": 30.0}),
+        Run("open-pace-cycloid", 1.0, True, {"max_abs_yaw_deg": 25.0}),
+        Run("open-pace-quintic", 3.0, True, {"max_abs_yaw_deg": 1.0}),
+        Run("straight-trot", 3.0, True, {"max_abs_yaw_deg": 5.0}),
+    ]
     assert pace_pairs(runs) == (1, 2)
 
 
@@ -183,7 +227,9 @@ def test_robustness_variant_reaches_the_sim_and_typos_are_refused():
     from pliobot_control.lab.robustness import Variant, run_one
 
     default = run_one(("open-trot-quintic", 0.0))
-    wide = run_one(("open-trot-quintic", 0.0, Variant("track 20 mm", (("body.leg_mount_y_m", 10e-3),))))
+    wide = run_one(
+        ("open-trot-quintic", 0.0, Variant("track 20 mm", (("body.leg_mount_y_m", 10e-3),)))
+    )
     assert (default.variant, wide.variant) == ("default", "track 20 mm")
     assert wide.summary["end_offset_cm"] != default.summary["end_offset_cm"]
     with pytest.raises(ValueError, match=r"unknown sim parameter\(s\) body\.leg_mount_yy_m"):
@@ -192,7 +238,7 @@ def test_robustness_variant_reaches_the_sim_and_typos_are_refused():
 
 def test_suite_results_come_in_suite_order_whatever_finishes_first(tmp_path, monkeypatch):
     """The report lists scenarios as the suite names them: here the first one finishes last."""
-    polls = {"first": 3, "second": 0}   # polls before each process reports its exit
+    polls = {"first": 3, "second": 0}  # polls before each process reports its exit
 
     class FakeProcess:
         def __init__(self, argv):
@@ -214,10 +260,13 @@ def test_suite_results_come_in_suite_order_whatever_finishes_first(tmp_path, mon
 
     monkeypatch.setattr(graph_child, "GraphRunServer", FakeServer)
     monkeypatch.setattr(graph_child.time, "sleep", lambda _: None)
-    monkeypatch.setattr(graph_child, "run_file", lambda name, leg, out, duration: out / f"{name}.{leg}.yaml")
+    monkeypatch.setattr(
+        graph_child, "run_file", lambda name, leg, out, duration: out / f"{name}.{leg}.yaml"
+    )
     finished = []
-    results = run_suite(["first", "second"], tmp_path, jobs=2, progress=finished.append,
-                               leg_models=("piezo",))
+    results = run_suite(
+        ["first", "second"], tmp_path, jobs=2, progress=finished.append, leg_models=("piezo",)
+    )
     assert [line.split()[1].split(".")[0] for line in finished] == ["second", "first"]
     assert list(results["piezo"]) == ["first", "second"]
 
@@ -226,7 +275,7 @@ def test_the_results_block_is_replaced_only_between_its_markers():
     text = f"a\n{RESULTS_BEGIN}\nold 1\nold 2\n{RESULTS_END}\nb\n"
     assert replace_results(text, ["| new |"]) == f"a\n{RESULTS_BEGIN}\n| new |\n{RESULTS_END}\nb\n"
     assert replace_results("a README without the block\n", ["| new |"]) is None
-    assert replace_results(f"{RESULTS_END}\n{RESULTS_BEGIN}\n", ["| new |"]) is None   # reversed
+    assert replace_results(f"{RESULTS_END}\n{RESULTS_BEGIN}\n", ["| new |"]) is None  # reversed
 
 
 def test_only_a_report_written_to_docs_report_rewrites_the_readme_by_default(tmp_path, monkeypatch):
@@ -243,52 +292,108 @@ def test_no_figure_is_typed_into_the_narrative():
     """Every digit of narrative.md outside its {placeholders} is the paper's numbering (Section,
     Eq., Fig.) or part of a formula; a measured or computed figure must be a placeholder."""
     text = re.sub(r"\{[^{}]*\}", "", narrative.TEMPLATE.read_text())
-    allowed = (r"(Section|Table|Eqs?\.|Figs?\.) \d+(\.\d+)*(-\d+)?", r"\^2", r"\[0, T/2\]", r"T/2", r"1/lm",
-               r"S0", r"\b2 k delta", r"/ 2\b", r"omega = 0", r"0, 1, 2 and 3-4 feet",
-               r"force > 0")
+    allowed = (
+        r"(Section|Table|Eqs?\.|Figs?\.) \d+(\.\d+)*(-\d+)?",
+        r"\^2",
+        r"\[0, T/2\]",
+        r"T/2",
+        r"1/lm",
+        r"S0",
+        r"\b2 k delta",
+        r"/ 2\b",
+        r"omega = 0",
+        r"0, 1, 2 and 3-4 feet",
+        r"force > 0",
+    )
     for pattern in allowed:
         text = re.sub(pattern, "", text)
     assert re.findall(r".{0,30}\d.{0,30}", text) == []
 
 
 def test_every_placeholder_is_filled_and_a_missing_figure_reads_n_a():
-    names = {name for block in narrative.blocks().values()
-             for name in re.findall(r"\{([a-z_]+)[:}]", block)}
-    given = set(narrative.robot_figures()) | set(narrative.measured_figures(
-        {leg: {} for leg in LEG_MODELS}))
-    local = {"wall_s", "scenarios", "leg_models", "jobs", "robustness_runs", "returncode", "stem",
-             "p_only_heading_deg", "max_start_deg", "quintic_deg", "cycloid_deg", "verdict",
-             "below", "starts", "trot_airborne", "trot_one_foot", "pace_airborne",
-             "pace_one_foot", "pace_bounce", "trot_bounce", "leg_model", "same",
-             "compared", "graph_legs", "core_legs"}     # filled by write.py's sections
+    names = {
+        name
+        for block in narrative.blocks().values()
+        for name in re.findall(r"\{([a-z_]+)[:}]", block)
+    }
+    given = set(narrative.robot_figures()) | set(
+        narrative.measured_figures({leg: {} for leg in LEG_MODELS})
+    )
+    local = {
+        "wall_s",
+        "scenarios",
+        "leg_models",
+        "jobs",
+        "robustness_runs",
+        "returncode",
+        "stem",
+        "p_only_heading_deg",
+        "max_start_deg",
+        "quintic_deg",
+        "cycloid_deg",
+        "verdict",
+        "below",
+        "starts",
+        "trot_airborne",
+        "trot_one_foot",
+        "pace_airborne",
+        "pace_one_foot",
+        "pace_bounce",
+        "trot_bounce",
+        "leg_model",
+        "same",
+        "compared",
+        "graph_legs",
+        "core_legs",
+    }  # filled by write.py's sections
     assert names - given - local == set()
-    assert narrative.render("pace_pair_starts", {"below": None, "starts": 7}) == \
-        "Over the perturbed starts of the last section with both runs upright, the quintic's " \
+    assert (
+        narrative.render("pace_pair_starts", {"below": None, "starts": 7})
+        == "Over the perturbed starts of the last section with both runs upright, the quintic's "
         "is below the cycloid's in n/a of 7."
+    )
 
 
 def test_the_narrative_follows_the_runs_figures():
     """Synthetic judged runs: the sentences carry their figures, and change with them."""
     runs = {
-        "steering-trot": {"duration_s": 10.0, "yaw_step_count": 2.0, "step1_step_deg": 30.0,
-                          "step1_rise_time_s": 0.31, "step2_step_deg": -45.0,
-                          "step2_rise_time_s": 0.4237, "max_rise_time_s": 0.4237},
-        "turn-left-trot": {"duration_s": 5.0, "turning_rate_ratio": 0.3712,
-                           "skid_turning_rate_ratio": 0.8555},
-        "turn-right-trot": {"duration_s": 5.0, "turning_rate_ratio": 0.4049,
-                            "skid_turning_rate_ratio": 0.9333},
-        "straight-pace-overlap": {"duration_s": 10.0, "max_lateral_deviation_cm": 0.35,
-                                  "end_offset_x_cm": 50.0, "end_offset_y_cm": -1.0},
+        "steering-trot": {
+            "duration_s": 10.0,
+            "yaw_step_count": 2.0,
+            "step1_step_deg": 30.0,
+            "step1_rise_time_s": 0.31,
+            "step2_step_deg": -45.0,
+            "step2_rise_time_s": 0.4237,
+            "max_rise_time_s": 0.4237,
+        },
+        "turn-left-trot": {
+            "duration_s": 5.0,
+            "turning_rate_ratio": 0.3712,
+            "skid_turning_rate_ratio": 0.8555,
+        },
+        "turn-right-trot": {
+            "duration_s": 5.0,
+            "turning_rate_ratio": 0.4049,
+            "skid_turning_rate_ratio": 0.9333,
+        },
+        "straight-pace-overlap": {
+            "duration_s": 10.0,
+            "max_lateral_deviation_cm": 0.35,
+            "end_offset_x_cm": 50.0,
+            "end_offset_y_cm": -1.0,
+        },
     }
     values = {**narrative.robot_figures(), **narrative.measured_figures({"piezo": runs})}
     text = narrative.render("head", values)
     assert "a 45 deg step takes 0.424 s into its band (steering-trot)" in text
-    assert "The simulated trot turns (compliant legs) reach 0.37-0.40 of Eq. 39, 0.86-0.93 of " \
-           "the sliding" in text
+    assert (
+        "The simulated trot turns (compliant legs) reach 0.37-0.40 of Eq. 39, 0.86-0.93 of "
+        "the sliding" in text
+    )
     drift = math.degrees(math.atan2(1.0, 50.0))
     assert "The straight line meets its bound (0.35 cm)" in text
     assert f"walks {drift:.1f} deg off its heading" in text
-    assert "The square then n/a its bound" in text                  # not in this suite
+    assert "The square then n/a its bound" in text  # not in this suite
     assert f"sigma* = {values['sigma_star']:.2f} for compliant legs" in text
 
 
@@ -304,8 +409,11 @@ def test_a_forked_graph_run_keeps_pliobot_runs_exit_status_and_its_own_log(tmp_p
     """graph_child.GraphRunServer: a run forked warm exits with pliobot-run's status (here 2, a
     scenario that does not exist) and writes its output, Python's and C's, to its own log."""
     log = tmp_path / "missing.log"
-    process = GraphRunServer().start([str(tmp_path / "missing.yaml")], log,
-                                     dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST"))
+    process = GraphRunServer().start(
+        [str(tmp_path / "missing.yaml")],
+        log,
+        dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST"),
+    )
     process.join()
     assert process.exitcode == 2
     assert "pliobot-run:" in log.read_text() and "missing" in log.read_text()

@@ -15,10 +15,10 @@ from pliobot_control import controller_node
 from pliobot_control.controller_node import ControllerNode
 from pliobot_control.lab import core_loop
 from pliobot_control.lab.graph.node_params import load, node_parameters
-from pliobot_msgs_py.ros.ros_params import typed_parameters
 from pliobot_control.scenario import ScenarioError
 from pliobot_msgs_py import recorder_node
 from pliobot_msgs_py.params import load as load_declared
+from pliobot_msgs_py.ros.ros_params import typed_parameters
 from pliobot_msgs_py.timing import TimingParams
 from pliobot_sim import config as sim_config
 from pliobot_sim.model import piezo
@@ -27,11 +27,16 @@ from pliobot_sim.sim_node import SimNode
 
 def _scenario(tmp_path, sim, controller=None, duration_s=0.01):
     path = tmp_path / "run.yaml"
-    path.write_text(yaml.safe_dump({"duration_s": duration_s,
-                                    "controller": {"gait": "trot", **(controller or {})},
-                                    "mission": {"mode": "open_loop", "left_step_m": 0.001,
-                                                "right_step_m": 0.001},
-                                    "sim": sim}))
+    path.write_text(
+        yaml.safe_dump(
+            {
+                "duration_s": duration_s,
+                "controller": {"gait": "trot", **(controller or {})},
+                "mission": {"mode": "open_loop", "left_step_m": 0.001, "right_step_m": 0.001},
+                "sim": sim,
+            }
+        )
+    )
     return load(path)
 
 
@@ -43,7 +48,8 @@ def _weak_piezo():
 
 
 def test_halving_the_field_moves_the_controllers_limit_with_the_plants_stroke(
-        tmp_path, monkeypatch, ros_context):
+    tmp_path, monkeypatch, ros_context
+):
     """The issue's case: `sim: {piezo: {max_field_v_per_m: <half>}}` halves the plant's free
     stroke (Eq. 6 is linear in E3), and the legs' stroke limit and the controller's amplitude
     limit (stroke_fraction of it) follow, in the core loop and in the controller node built from
@@ -54,31 +60,39 @@ def test_halving_the_field_moves_the_controllers_limit_with_the_plants_stroke(
     fraction = scenario.controller_config().stroke_fraction
     built, original = [], core_loop.controller_for
 
-    def recorded(config, run):             # the controller run_core builds, kept
+    def recorded(config, run):  # the controller run_core builds, kept
         built.append((original(config, run), run))
         return built[-1][0]
 
     monkeypatch.setattr(core_loop, "controller_for", recorded)
     assert core_loop.run_core(scenario).completed
-    (core, run), = built
+    ((core, run),) = built
     assert run.piezo == weak
-    assert run.kinematics.stroke_limit_m == weak_stroke           # the legs' stroke limit
+    assert run.kinematics.stroke_limit_m == weak_stroke  # the legs' stroke limit
     assert core.leg.stroke_limit_m == core.plant.free_stroke_m == weak_stroke
     assert core.driving.amplitude_limit_m == fraction * weak_stroke
     with core_loop.simulator(scenario.sim) as sim:
-        assert sim.stroke_m == weak_stroke                         # where the plant clamps
+        assert sim.stroke_m == weak_stroke  # where the plant clamps
 
     params = node_parameters(scenario, record=None)
-    node = ControllerNode(context=ros_context, parameter_overrides=typed_parameters(
-        controller_node.default_parameters(), params["pliobot_controller"]))
+    node = ControllerNode(
+        context=ros_context,
+        parameter_overrides=typed_parameters(
+            controller_node.default_parameters(), params["pliobot_controller"]
+        ),
+    )
     try:
         assert node.leg.stroke_limit_m == node.plant.free_stroke_m == weak_stroke
         assert node.core.driving.amplitude_limit_m == fraction * weak_stroke
         assert node.leg.geometry == run.kinematics.geometry
     finally:
         node.destroy_node()
-    sim_node = SimNode(context=ros_context, parameter_overrides=typed_parameters(
-        sim_config.default_parameters(), params["pliobot_sim"]))
+    sim_node = SimNode(
+        context=ros_context,
+        parameter_overrides=typed_parameters(
+            sim_config.default_parameters(), params["pliobot_sim"]
+        ),
+    )
     try:
         assert sim_node.sim.stroke_m == weak_stroke
         assert sim_node.sim.config.kinematics.stroke_limit_m == weak_stroke
@@ -99,8 +113,9 @@ def test_the_control_period_is_the_runs_in_every_node(tmp_path):
     with core_loop.simulator(scenario.sim) as sim:
         core = core_loop.controller_for(scenario.controller_config(), sim.config)
         assert sim.config.control_period_s == core.control_period_s == core.pid.ts == ts
-    _, plant = controller_node.robot_configs({**controller_node.default_parameters(),
-                                               **params["pliobot_controller"]})
+    _, plant = controller_node.robot_configs(
+        {**controller_node.default_parameters(), **params["pliobot_controller"]}
+    )
     assert plant.control_period_s == ts
 
 
@@ -108,8 +123,7 @@ def test_the_gait_frequency_is_checked_against_the_runs_period(tmp_path):
     """Two ticks a gait cycle at least: a frequency the files' Ts allows is refused, naming
     it, when the scenario lengthens Ts past it."""
     ts = load_declared(TimingParams).control_period_s
-    frequency = 0.4 / ts                                   # allowed at Ts, not at 2 Ts
+    frequency = 0.4 / ts  # allowed at Ts, not at 2 Ts
     _scenario(tmp_path, {}, {"frequency_hz": frequency})
     with pytest.raises(ScenarioError, match=r"'controller.frequency_hz' = .* is outside \(0, "):
-        _scenario(tmp_path, {"timing": {"control_period_s": 2 * ts}},
-                  {"frequency_hz": frequency})
+        _scenario(tmp_path, {"timing": {"control_period_s": 2 * ts}}, {"frequency_hz": frequency})

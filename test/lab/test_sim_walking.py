@@ -21,13 +21,22 @@ import numpy as np
 import pytest
 
 from pliobot_control.controller import ControllerConfig
-from pliobot_control.lab.core_loop import controller_for
-from pliobot_control.lab.core_loop import simulator
-from pliobot_control.lab.open_loop import START_S, gait_period_s, foot_tracking, open_loop, roll_pitch, window
+from pliobot_control.lab.core_loop import controller_for, simulator
+from pliobot_control.lab.open_loop import (
+    foot_tracking,
+    gait_period_s,
+    open_loop,
+    window,
+)
 from pliobot_control.lab.robustness import feet_at_x
 from pliobot_sim.config import SimConfig
+from pliobot_sim.model.turning import (
+    side_velocity_m_per_s,
+    skid_yaw_rate_rad_per_s,
+    yaw_rate_rad_per_s,
+)
 from pliobot_sim.simulator import Simulator
-from pliobot_sim.model.turning import side_velocity_m_per_s, skid_yaw_rate_rad_per_s, yaw_rate_rad_per_s
+
 
 @pytest.fixture(scope="module")
 def pace():
@@ -43,15 +52,17 @@ def test_pace_2s_runs_and_moves_forward(pace):
     speed = (h["pos"][k, 0] - h["pos"][0, 0]) / (4 * gait_period_s())
     v_ideal = side_velocity_m_per_s(2e-3, gait_period_s())  # 2 S / T (Eq. 37)
     tilt = np.degrees(np.maximum(np.abs(h["roll"]), np.abs(h["pitch"])))
-    print(f"\npace S=2 mm: speed over 4 cycles {speed * 1e3:.1f} mm/s vs 2S/T = {v_ideal * 1e3:.0f} mm/s "
-          f"(slip ratio {speed / v_ideal:.2f}); max |roll| in 4 cycles "
-          f"{math.degrees(np.max(np.abs(h['roll'][:k]))):.1f} deg, max tilt over 2 s {tilt.max():.1f} deg; "
-          f"2 s end x {1e3 * (h['pos'][-1, 0] - h['pos'][0, 0]):.1f} mm, "
-          f"max penetration {1e6 * h['pen'].max():.0f} um")
-    assert len(h["t"]) == 2001                      # 2 s without SimDivergedError
+    print(
+        f"\npace S=2 mm: speed over 4 cycles {speed * 1e3:.1f} mm/s vs 2S/T = {v_ideal * 1e3:.0f} mm/s "
+        f"(slip ratio {speed / v_ideal:.2f}); max |roll| in 4 cycles "
+        f"{math.degrees(np.max(np.abs(h['roll'][:k]))):.1f} deg, max tilt over 2 s {tilt.max():.1f} deg; "
+        f"2 s end x {1e3 * (h['pos'][-1, 0] - h['pos'][0, 0]):.1f} mm, "
+        f"max penetration {1e6 * h['pen'].max():.0f} um"
+    )
+    assert len(h["t"]) == 2001  # 2 s without SimDivergedError
     assert np.all(np.isfinite(h["pos"]))
-    assert speed > 0.0                               # forward progress
-    assert tilt.max() < 60.0                         # upright (judge.TIPPED_TILT_DEG)
+    assert speed > 0.0  # forward progress
+    assert tilt.max() < 60.0  # upright (judge.TIPPED_TILT_DEG)
 
 
 def test_pace_early_motion_independent_of_substep():
@@ -66,8 +77,10 @@ def test_pace_early_motion_independent_of_substep():
         a, b = runs[4], runs[substeps]
         droll = math.degrees(abs(a["roll"][k - 1] - b["roll"][k - 1]))
         dz = abs(a["pos"][k, 2] - b["pos"][k, 2])
-        print(f"\nsub-steps 4 vs {substeps}: roll at 25 ms {math.degrees(a['roll'][k - 1]):.2f} vs "
-              f"{math.degrees(b['roll'][k - 1]):.2f} deg, height {a['pos'][k, 2] * 1e3:.3f} vs {b['pos'][k, 2] * 1e3:.3f} mm")
+        print(
+            f"\nsub-steps 4 vs {substeps}: roll at 25 ms {math.degrees(a['roll'][k - 1]):.2f} vs "
+            f"{math.degrees(b['roll'][k - 1]):.2f} deg, height {a['pos'][k, 2] * 1e3:.3f} vs {b['pos'][k, 2] * 1e3:.3f} mm"
+        )
         # Measured: roll -7.92 / -7.78 / -7.68 deg at 4 / 8 / 16 sub-steps, height within 5 um
         # (2026-12-17, the centre of mass over the feet: -2.74 / -2.58 / -2.58 deg, 16 um)
         # (before the compliant sole was solved to convergence: -12.0 / -10.3 / -9.0 deg). The
@@ -97,9 +110,11 @@ def test_trot_turn_rate_follows_the_sliding_diagonal(feet_x_mm):
         rate = np.polyfit(h["t"][a:b], h["yaw"][a:b], 1)[0]
         eq39 = yaw_rate_rad_per_s(s_l, s_r, gait_period_s(), track)
         skid = skid_yaw_rate_rad_per_s(s_l, s_r, gait_period_s(), track, wheelbase)
-        print(f"\ntrot Sl {s_l * 1e3:.1f} Sr {s_r * 1e3:.1f} mm, feet x +-{feet_x_mm:.0f} mm: "
-              f"{math.degrees(rate):.0f} deg/s = {rate / eq39:.3f} of Eq. 39, "
-              f"{rate / skid:.3f} of the sliding diagonal (eta {skid / eq39:.3f})")
+        print(
+            f"\ntrot Sl {s_l * 1e3:.1f} Sr {s_r * 1e3:.1f} mm, feet x +-{feet_x_mm:.0f} mm: "
+            f"{math.degrees(rate):.0f} deg/s = {rate / eq39:.3f} of Eq. 39, "
+            f"{rate / skid:.3f} of the sliding diagonal (eta {skid / eq39:.3f})"
+        )
         assert 0.7 < rate / skid < 1.1
     sim.close()
 
@@ -117,15 +132,17 @@ def test_trot_1mm_walks_2s():
     sim = Simulator()
     h = open_loop(sim, 1e-3, 1e-3, 2.0, gait="trot")
     sim.close()
-    assert len(h["t"]) == 2001 and np.all(np.isfinite(h["pos"]))     # 2 s without SimDivergedError
+    assert len(h["t"]) == 2001 and np.all(np.isfinite(h["pos"]))  # 2 s without SimDivergedError
     k = window(h, 4 * gait_period_s())
     tilt = np.degrees(np.maximum(np.abs(h["roll"]), np.abs(h["pitch"])))
     speed = (h["pos"][k, 0] - h["pos"][0, 0]) / (4 * gait_period_s())
     over = np.nonzero(tilt > 10.0)[0]
     tip = "never" if over.size == 0 else f"{h['t'][over[0] + 1] - h['t'][0]:.3f} s"
-    print(f"\ntrot S=1 mm: speed over 4 cycles {speed * 1e3:.1f} mm/s vs 2S/T "
-          f"{side_velocity_m_per_s(1e-3, gait_period_s()) * 1e3:.0f} mm/s; max tilt 4 cycles {tilt[:k].max():.2f} deg, "
-          f"2 s {tilt.max():.1f} deg; tilt > 10 deg after {tip}")
+    print(
+        f"\ntrot S=1 mm: speed over 4 cycles {speed * 1e3:.1f} mm/s vs 2S/T "
+        f"{side_velocity_m_per_s(1e-3, gait_period_s()) * 1e3:.0f} mm/s; max tilt 4 cycles {tilt[:k].max():.2f} deg, "
+        f"2 s {tilt.max():.1f} deg; tilt > 10 deg after {tip}"
+    )
     assert tilt[:k].max() < 5.0
     assert speed > 0.0
 
@@ -143,7 +160,9 @@ def test_trot_speed_follows_eq37_across_steps():
         a, b = window(h, 0.5), window(h, 2.0)
         speeds.append((h["pos"][b, 0] - h["pos"][a, 0]) / (h["t"][b] - h["t"][a]))
         ratio = speeds[-1] / side_velocity_m_per_s(step, gait_period_s())
-        print(f"\ntrot S = {step * 1e3:.1f} mm: {speeds[-1] * 1e3:.1f} mm/s, v / (2S/T) = {ratio:.3f}")
+        print(
+            f"\ntrot S = {step * 1e3:.1f} mm: {speeds[-1] * 1e3:.1f} mm/s, v / (2S/T) = {ratio:.3f}"
+        )
         assert 0.8 < ratio < 1.25
     assert speeds[0] < speeds[1] < speeds[2]
 
@@ -159,14 +178,23 @@ def test_foot_tracking(trajectory):
 
     sim = Simulator()
     sim.reset()
-    static = sim.total_mass_kg * sim.config.leg_dynamics.gravity_m_per_s2 / 2 / LegDynamics.from_config().foot_stiffness("piezo")[1, 1]
+    static = (
+        sim.total_mass_kg
+        * sim.config.leg_dynamics.gravity_m_per_s2
+        / 2
+        / LegDynamics.from_config().foot_stiffness("piezo")[1, 1]
+    )
     sim.close()
     sim_feet, cmd, rms, worst = foot_tracking(trajectory)
-    print(f"\nfoot tracking {trajectory}: RMS {rms * 1e6:.1f} um, max {worst * 1e6:.1f} um, "
-          f"{rms / static:.2f} of the two-feet static deflection {static * 1e6:.0f} um")
+    print(
+        f"\nfoot tracking {trajectory}: RMS {rms * 1e6:.1f} um, max {worst * 1e6:.1f} um, "
+        f"{rms / static:.2f} of the two-feet static deflection {static * 1e6:.0f} um"
+    )
     assert 0.5 * static < rms < 1.5 * static
     # the commanded path is the trajectory itself: its span is the step and the lift
-    assert np.ptp(cmd[:, 0, 0]) == pytest.approx(2e-3 * (1 + 2 * 0.275 * (trajectory == "quintic")), rel=0.05)
+    assert np.ptp(cmd[:, 0, 0]) == pytest.approx(
+        2e-3 * (1 + 2 * 0.275 * (trajectory == "quintic")), rel=0.05
+    )
 
 
 @pytest.mark.parametrize("gait", ["trot", "pace"])
@@ -186,15 +214,19 @@ def test_gait_started_on_the_other_pair_is_the_mirror_image(gait):
         ctl.reset(st.time_s + shift_s, st.actuator_position_m)
         rows = []
         for _ in range(200):
-            st = sim.step(ctl.update_open_loop(st.time_s + shift_s, 2e-3, 2e-3, st.actuator_position_m))
+            st = sim.step(
+                ctl.update_open_loop(st.time_s + shift_s, 2e-3, 2e-3, st.actuator_position_m)
+            )
             rows.append([*st.position_m, st.yaw_rad])
         sim.close()
         runs.append(np.array(rows))
     a, b = runs
     mirrored = b * np.array([1.0, -1.0, 1.0, -1.0])
-    print(f"\n{gait}: max |y| {1e3 * np.abs(a[:, 1]).max():.2f} mm, max |yaw| "
-          f"{math.degrees(np.abs(a[:, 3]).max()):.1f} deg; mirror error "
-          f"{np.abs(a[:, :3] - mirrored[:, :3]).max():.1e} m, {np.abs(a[:, 3] - mirrored[:, 3]).max():.1e} rad")
-    assert np.abs(a[:, 1]).max() > 1e-4 and np.abs(a[:, 3]).max() > 5e-3   # a motion worth mirroring
+    print(
+        f"\n{gait}: max |y| {1e3 * np.abs(a[:, 1]).max():.2f} mm, max |yaw| "
+        f"{math.degrees(np.abs(a[:, 3]).max()):.1f} deg; mirror error "
+        f"{np.abs(a[:, :3] - mirrored[:, :3]).max():.1e} m, {np.abs(a[:, 3] - mirrored[:, 3]).max():.1e} rad"
+    )
+    assert np.abs(a[:, 1]).max() > 1e-4 and np.abs(a[:, 3]).max() > 5e-3  # a motion worth mirroring
     np.testing.assert_allclose(a[:, :3], mirrored[:, :3], rtol=0, atol=1e-7)
     np.testing.assert_allclose(a[:, 3], mirrored[:, 3], rtol=0, atol=1e-6)

@@ -17,23 +17,28 @@ import subprocess
 from pathlib import Path
 
 import numpy as np
-import yaml
 import pytest
+import yaml
 from mcap.reader import make_reader
+from quaternion_oracle import compose
 
 from pliobot_control.lab.graph import cli
 from pliobot_control.lab.graph.node_params import load, scenario_sim_config
 from pliobot_control.lab.visual_channels import add_visual_channels, tick_tf_cdr
-from pliobot_msgs_py.ros import contract
 from pliobot_msgs_py.mcap_io import message_counts, read_ros2_messages
 from pliobot_msgs_py.names import BASE_FRAME, FOOT_NAMES, WORLD_FRAME
-from pliobot_msgs_py.ros.scene import ROBOT_DESCRIPTION_TOPIC, SCENE_TOPIC
+from pliobot_msgs_py.ros import contract
 from pliobot_msgs_py.ros.rosbag2_metadata import type_hash
-from pliobot_msgs_py.ros.tf_message import (TF_QOS, TF_STATIC_QOS, TF_STATIC_TOPIC, TF_TOPIC,
-                                            tf_message_cdr)
+from pliobot_msgs_py.ros.scene import ROBOT_DESCRIPTION_TOPIC, SCENE_TOPIC
+from pliobot_msgs_py.ros.tf_message import (
+    TF_QOS,
+    TF_STATIC_QOS,
+    TF_STATIC_TOPIC,
+    TF_TOPIC,
+    tf_message_cdr,
+)
 from pliobot_sim.config import SimConfig
 from pliobot_sim.description import robot_description, robot_frames
-from quaternion_oracle import compose, rotate
 
 SCENARIO = """\
 description: "A short straight trot on the rigid legs, for the visual channels' test"
@@ -53,8 +58,10 @@ def _world(tree: dict, frame: str):
     if frame == WORLD_FRAME:
         return np.zeros(3), (0.0, 0.0, 0.0, 1.0)
     parent, tr = tree[frame]
-    own = ((tr.translation.x, tr.translation.y, tr.translation.z),
-           (tr.rotation.x, tr.rotation.y, tr.rotation.z, tr.rotation.w))
+    own = (
+        (tr.translation.x, tr.translation.y, tr.translation.z),
+        (tr.rotation.x, tr.rotation.y, tr.rotation.z, tr.rotation.w),
+    )
     return compose(_world(tree, parent), own)
 
 
@@ -73,9 +80,16 @@ def recording(tmp_path_factory):
 
 def test_every_recording_has_the_description_tf_and_scene(recording):
     record, _, ticks, counts = recording
-    assert counts[TF_TOPIC] == counts[contract.ODOM.name] == counts[contract.ACTUATOR_STATES.name] == ticks + 1
-    assert counts[TF_STATIC_TOPIC] == counts[ROBOT_DESCRIPTION_TOPIC] == 1 and counts[SCENE_TOPIC] >= 1
-    (_, _, urdf), = read_ros2_messages(record, [ROBOT_DESCRIPTION_TOPIC])
+    assert (
+        counts[TF_TOPIC]
+        == counts[contract.ODOM.name]
+        == counts[contract.ACTUATOR_STATES.name]
+        == ticks + 1
+    )
+    assert (
+        counts[TF_STATIC_TOPIC] == counts[ROBOT_DESCRIPTION_TOPIC] == 1 and counts[SCENE_TOPIC] >= 1
+    )
+    ((_, _, urdf),) = read_ros2_messages(record, [ROBOT_DESCRIPTION_TOPIC])
     assert urdf.data == robot_description(scenario_sim_config(load(str(recording[1]))))
     with pytest.raises(ValueError, match="already has"):
         add_visual_channels(record, record.with_name("again.mcap"))
@@ -93,7 +107,9 @@ def test_the_recording_is_as_rosbag2_writes_it(recording):
         metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
     assert header.profile == "ros2"
     qos_of = {t.name: t.qos for t in contract.TOPICS}
-    qos_of.update({TF_TOPIC: TF_QOS, TF_STATIC_TOPIC: TF_STATIC_QOS, SCENE_TOPIC: contract.TICK_QOS})
+    qos_of.update(
+        {TF_TOPIC: TF_QOS, TF_STATIC_TOPIC: TF_STATIC_QOS, SCENE_TOPIC: contract.TICK_QOS}
+    )
     assert {c.topic for c in summary.channels.values()} == set(qos_of)
     for channel in summary.channels.values():
         schema = summary.schemas[channel.schema_id]
@@ -102,18 +118,30 @@ def test_the_recording_is_as_rosbag2_writes_it(recording):
         offered = yaml.safe_load(channel.metadata["offered_qos_profiles"])
         assert len(offered) == 1, channel.topic
         want = qos_of[channel.topic]
-        assert (offered[0]["history"], offered[0]["depth"], offered[0]["reliability"], offered[0]["durability"]) == (
-            want.history.name.lower(), want.depth, want.reliability.name.lower(), want.durability.name.lower())
+        assert (
+            offered[0]["history"],
+            offered[0]["depth"],
+            offered[0]["reliability"],
+            offered[0]["durability"],
+        ) == (
+            want.history.name.lower(),
+            want.depth,
+            want.reliability.name.lower(),
+            want.durability.name.lower(),
+        )
         assert channel.metadata["topic_type_hash"] == type_hash(schema.name)
     for latched in (contract.PATH.name, contract.ROBOT_DESCRIPTION.name, TF_STATIC_TOPIC):
         channel = next(c for c in summary.channels.values() if c.topic == latched)
         assert "durability: transient_local" in channel.metadata["offered_qos_profiles"]
     assert metadata["rosbag2"] == {"ROS_DISTRO": "jazzy"}
     ours = metadata["pliobot"]
-    assert ours["scenario_yaml"] == scenario_path.read_text() and ours["scenario_file"] == str(scenario_path)
+    assert ours["scenario_yaml"] == scenario_path.read_text() and ours["scenario_file"] == str(
+        scenario_path
+    )
     assert ours["version"] == importlib.metadata.version("pliobot")
-    head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(__file__).parent, capture_output=True,
-                          text=True).stdout.strip()
+    head = subprocess.run(
+        ["git", "rev-parse", "HEAD"], cwd=Path(__file__).parent, capture_output=True, text=True
+    ).stdout.strip()
     assert ours["commit"].removesuffix("-dirty") == head
 
 
@@ -131,7 +159,7 @@ def test_base_transform_is_odom_and_feet_stand_where_the_simulator_recorded_them
             odom[log_time] = msg.pose.pose
         else:
             feet[log_time] = msg.position
-    assert len(tf) == len(odom) == ticks + 1          # tick 0 and every stepped tick
+    assert len(tf) == len(odom) == ticks + 1  # tick 0 and every stepped tick
     worst = 0.0
     for stamp, message in tf.items():
         base = message.transforms[0]
@@ -139,14 +167,26 @@ def test_base_transform_is_odom_and_feet_stand_where_the_simulator_recorded_them
         assert base.header.stamp.sec * 1_000_000_000 + base.header.stamp.nanosec == stamp
         p = odom[stamp]
         b = base.transform
-        assert (b.translation.x, b.translation.y, b.translation.z) == (p.position.x, p.position.y, p.position.z)
+        assert (b.translation.x, b.translation.y, b.translation.z) == (
+            p.position.x,
+            p.position.y,
+            p.position.z,
+        )
         assert (b.rotation.x, b.rotation.y, b.rotation.z, b.rotation.w) == (
-            p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w)
+            p.orientation.x,
+            p.orientation.y,
+            p.orientation.z,
+            p.orientation.w,
+        )
         tree = dict(static)
-        tree.update({t.child_frame_id: (t.header.frame_id, t.transform) for t in message.transforms})
+        tree.update(
+            {t.child_frame_id: (t.header.frame_id, t.transform) for t in message.transforms}
+        )
         heights = [_world(tree, foot)[0][2] for foot in FOOT_NAMES]
         worst = max(worst, float(np.max(np.abs(np.array(heights) - np.array(feet[stamp])))))
-    print(f"{len(tf)} ticks; largest foot height difference against /pliobot/foot_contacts: {worst:.3g} m")
+    print(
+        f"{len(tf)} ticks; largest foot height difference against /pliobot/foot_contacts: {worst:.3g} m"
+    )
     assert worst < TOL_M
 
 
@@ -163,5 +203,7 @@ def test_tick_tf_cdr_is_the_per_tick_encoding_byte_for_byte():
     actuators = rng.uniform(-1e-4, 1e-4, size=(n, 8))
     stamps = sorted(rng.integers(0, 10**12, size=n).tolist())
     batch = tick_tf_cdr(frames, stamps, poses, actuators)
-    assert batch == [tf_message_cdr(frames.transforms(tuple(p[:3]), tuple(p[3:]), a), stamp)
-                     for p, a, stamp in zip(poses, actuators, stamps)]
+    assert batch == [
+        tf_message_cdr(frames.transforms(tuple(p[:3]), tuple(p[3:]), a), stamp)
+        for p, a, stamp in zip(poses, actuators, stamps)
+    ]

@@ -11,7 +11,13 @@ import pytest
 from pliobot_sim.config import SimConfig
 from pliobot_sim.model import piezo
 from pliobot_sim.model.body import (
-    SLIDER1, SLIDER2, base_mass_properties, feet_centre_m, leg_layout, leg_mounts_m, leg_to_body,
+    SLIDER1,
+    SLIDER2,
+    base_mass_properties,
+    feet_centre_m,
+    leg_layout,
+    leg_mounts_m,
+    leg_to_body,
 )
 
 TOLERANCE_M = 0.05e-3
@@ -51,7 +57,7 @@ def test_the_mounts_are_where_the_mass_balance_puts_them(robot):
     total, _, _ = _properties(c.body, layout)
     centre = 4 * m_leg * (x_l - x_d) / (total - 4 * m_leg)
     assert feet_centre_m(c.body, layout)[0] == pytest.approx(centre, abs=TOLERANCE_M)
-    assert centre > 1e-3       # the legs' mass at their hinges, 6 mm ahead of their feet
+    assert centre > 1e-3  # the legs' mass at their hinges, 6 mm ahead of their feet
 
 
 def test_the_legs_mounted_symmetric_about_the_frame_would_miss_g(robot):
@@ -59,8 +65,11 @@ def test_the_legs_mounted_symmetric_about_the_frame_would_miss_g(robot):
     (1.29 mm) ahead of the feet's centre, far outside the paper's G."""
     c, layout = robot
     shift = feet_centre_m(c.body, layout)[0]
-    body = dataclasses.replace(c.body, leg_mount_front_x_m=c.body.leg_mount_front_x_m - shift,
-                               leg_mount_rear_x_m=c.body.leg_mount_rear_x_m - shift)
+    body = dataclasses.replace(
+        c.body,
+        leg_mount_front_x_m=c.body.leg_mount_front_x_m - shift,
+        leg_mount_rear_x_m=c.body.leg_mount_rear_x_m - shift,
+    )
     _, com, _ = _properties(body, layout)
     assert feet_centre_m(body, layout)[0] == pytest.approx(0.0, abs=1e-15)
     assert com[0] > 20 * TOLERANCE_M
@@ -73,8 +82,9 @@ def test_the_mass_is_the_parts_with_the_bimorphs_from_the_piezo_model(robot):
     total, _, _ = _properties(c.body, layout)
     bimorph = piezo.mass_kg(c.piezo)
     assert bimorph == layout.piezo_mass_kg
-    links = float(layout.link_mass_kg.sum() - layout.link_mass_kg[SLIDER1]
-                  - layout.link_mass_kg[SLIDER2])
+    links = float(
+        layout.link_mass_kg.sum() - layout.link_mass_kg[SLIDER1] - layout.link_mass_kg[SLIDER2]
+    )
     b = c.body
     frame = b.frame_length_m * b.frame_width_m * b.frame_thickness_m * b.frame_density_kg_per_m3
     assert total == pytest.approx(frame + 8 * bimorph + 4 * links, rel=1e-12)

@@ -29,7 +29,7 @@ def _depth(x, y, zc, pitch, roll):
 
 
 def test_table_5_converted_to_si():
-    assert P.stiffness_si == pytest.approx(1000.0 * 100.0 ** 2.1, rel=1e-12)  # N/cm^2.1 -> N/m^2.1
+    assert P.stiffness_si == pytest.approx(1000.0 * 100.0**2.1, rel=1e-12)  # N/cm^2.1 -> N/m^2.1
     assert P.damping_max_n_s_per_m == pytest.approx(0.5)
     assert P.damping_depth_m == pytest.approx(30e-6)
     assert P.stiction_velocity_m_per_s == pytest.approx(1e-4)
@@ -37,7 +37,9 @@ def test_table_5_converted_to_si():
 
 
 def test_step_end_points_and_midpoint():
-    assert contact.step([-1.0, 0.0, 0.5, 1.0, 2.0], 0.0, 1.0, 1.0, 3.0) == pytest.approx([1.0, 1.0, 2.0, 3.0, 3.0])
+    assert contact.step([-1.0, 0.0, 0.5, 1.0, 2.0], 0.0, 1.0, 1.0, 3.0) == pytest.approx(
+        [1.0, 1.0, 2.0, 3.0, 3.0]
+    )
 
 
 RNG = np.random.default_rng(26)
@@ -55,17 +57,22 @@ def test_normal_force_is_the_oracle_to_the_bit(fraction):
     assert np.count_nonzero(got) > 1000 and np.count_nonzero(got == 0.0) > 1000
     np.testing.assert_array_equal(got, want)
     corners = contact.corner_normal_forces_n(-DEPTHS.reshape(-1, 5), -RATES.reshape(-1, 5), P)
-    np.testing.assert_array_equal(corners, contact_oracle.normal_force_n(DEPTHS, RATES, P, P.corner_fraction)
-                                  .reshape(-1, 5))
+    np.testing.assert_array_equal(
+        corners, contact_oracle.normal_force_n(DEPTHS, RATES, P, P.corner_fraction).reshape(-1, 5)
+    )
 
 
 def test_normal_force_at_any_fraction_is_the_oracle_to_rounding():
     """0.3 k and 0.3 cmax round: within a few ulps of the two terms' size (a small force is the
     difference of larger ones)."""
     got = contact.normal_force_n(DEPTHS, RATES, P, 0.3)
-    terms = 0.3 * (P.stiffness_si * np.maximum(DEPTHS, 0.0) ** P.force_exponent
-                   + P.damping_max_n_s_per_m * np.abs(RATES))
-    assert np.all(np.abs(got - contact_oracle.normal_force_n(DEPTHS, RATES, P, 0.3)) <= 1e-15 * terms)
+    terms = 0.3 * (
+        P.stiffness_si * np.maximum(DEPTHS, 0.0) ** P.force_exponent
+        + P.damping_max_n_s_per_m * np.abs(RATES)
+    )
+    assert np.all(
+        np.abs(got - contact_oracle.normal_force_n(DEPTHS, RATES, P, 0.3)) <= 1e-15 * terms
+    )
 
 
 def test_ground_law_terms_and_slope():
@@ -74,37 +81,53 @@ def test_ground_law_terms_and_slope():
     k, e, d, cmax = P.stiffness_si, P.force_exponent, P.damping_depth_m, P.damping_max_n_s_per_m
     for depth in (1e-7, 7e-6, 15e-6, 29e-6, 45e-6):
         spring, damping, slope = kn.ground_law(depth, k, e, d, cmax)
-        assert spring == k * depth ** e
+        assert spring == k * depth**e
         assert damping == float(contact_oracle.step(depth, 0.0, 0.0, d, cmax))
         h = 1e-12
-        numeric = (kn.ground_law(depth + h, k, e, d, cmax)[1] - kn.ground_law(depth - h, k, e, d, cmax)[1]) / (2 * h)
+        numeric = (
+            kn.ground_law(depth + h, k, e, d, cmax)[1] - kn.ground_law(depth - h, k, e, d, cmax)[1]
+        ) / (2 * h)
         assert slope == pytest.approx(numeric, rel=1e-5, abs=1e-3)
-    assert kn.ground_law(d, k, e, d, cmax)[2] == 0.0 and kn.ground_law(d * (1 - 1e-12), k, e, d, cmax)[2] < 1e-6
+    assert (
+        kn.ground_law(d, k, e, d, cmax)[2] == 0.0
+        and kn.ground_law(d * (1 - 1e-12), k, e, d, cmax)[2] < 1e-6
+    )
     assert kn.ground_law(0.0, k, e, d, cmax) == (0.0, 0.0, 0.0)
     assert kn.ground_law(-1e-6, k, e, d, cmax) == (0.0, 0.0, 0.0)
 
 
 def test_step_is_the_oracle_to_the_bit():
     x = RNG.uniform(-1.0, 3.0, 1000)
-    np.testing.assert_array_equal(contact.step(x, 0.2, -1.5, 2.0, 4.0), contact_oracle.step(x, 0.2, -1.5, 2.0, 4.0))
+    np.testing.assert_array_equal(
+        contact.step(x, 0.2, -1.5, 2.0, 4.0), contact_oracle.step(x, 0.2, -1.5, 2.0, 4.0)
+    )
     assert contact.step(x.reshape(10, 100), 0.2, -1.5, 2.0, 4.0).shape == (10, 100)
 
 
 def test_friction_is_the_oracle_to_the_bit():
-    np.testing.assert_array_equal(contact.friction_coefficient(SPEEDS, P), contact_oracle.friction_coefficient(SPEEDS, P))
-    np.testing.assert_array_equal(contact.friction_coefficient(-SPEEDS, P), contact_oracle.friction_coefficient(SPEEDS, P))
+    np.testing.assert_array_equal(
+        contact.friction_coefficient(SPEEDS, P), contact_oracle.friction_coefficient(SPEEDS, P)
+    )
+    np.testing.assert_array_equal(
+        contact.friction_coefficient(-SPEEDS, P), contact_oracle.friction_coefficient(SPEEDS, P)
+    )
     v = RNG.uniform(-4e-4, 4e-4, (500, 2))
     v[:3] = [[0.0, 0.0], [1e-13, 0.0], [0.0, -2e-4]]
     fn = RNG.uniform(0.0, 3e-3, 500)
     got = contact.friction_force_n(v, fn, P)
-    np.testing.assert_array_equal(got, contact_oracle.friction_force_n(v, fn, P, kn.SPEED_FLOOR_M_PER_S))
+    np.testing.assert_array_equal(
+        got, contact_oracle.friction_force_n(v, fn, P, kn.SPEED_FLOOR_M_PER_S)
+    )
     # Beyond the floor the direction is v / |v|, as without it.
     np.testing.assert_array_equal(got[3:], contact_oracle.friction_force_n(v[3:], fn[3:], P))
     assert np.all(got[0] == 0.0)
     # Fn broadcast over v's leading axes.
-    np.testing.assert_array_equal(contact.friction_force_n(v.reshape(5, 100, 2), 1e-3, P),
-                                  contact_oracle.friction_force_n(v, np.full(500, 1e-3), P, kn.SPEED_FLOOR_M_PER_S)
-                                  .reshape(5, 100, 2))
+    np.testing.assert_array_equal(
+        contact.friction_force_n(v.reshape(5, 100, 2), 1e-3, P),
+        contact_oracle.friction_force_n(v, np.full(500, 1e-3), P, kn.SPEED_FLOOR_M_PER_S).reshape(
+            5, 100, 2
+        ),
+    )
 
 
 @pytest.mark.parametrize("mu_s, mu_k", [(1.0, 0.2), (0.8, 0.5), (0.6, 0.6)])
@@ -114,7 +137,9 @@ def test_sliding_friction_is_at_least_kinetic(mu_s, mu_k):
     q = dataclasses.replace(P, static_friction=mu_s, kinetic_friction=mu_k)
     vs, vt = q.stiction_velocity_m_per_s, q.friction_velocity_m_per_s
     mu = contact_oracle.friction_coefficient(SPEEDS, q)
-    got = np.array([kn.sliding_friction_coefficient(v, vs, vt, mu_s, mu_k) for v in SPEEDS.tolist()])
+    got = np.array(
+        [kn.sliding_friction_coefficient(v, vs, vt, mu_s, mu_k) for v in SPEEDS.tolist()]
+    )
     np.testing.assert_array_equal(got, np.maximum(mu, mu_k))
     assert np.all(got >= mu_k)
     if (mu_s, mu_k) == (1.0, 0.2):
@@ -126,10 +151,23 @@ def test_frame_plate_wrench_sums_eq_31_and_kinetic_friction():
     1 um into the ground, sinking and sliding, its damping under the bound; and the bound: a
     light robot's corner damping is capped at m / (n dt), n = 5 corners here."""
     c = P.corner_fraction
-    prm = np.array([c * P.stiffness_si, P.force_exponent, P.damping_depth_m, c * P.damping_max_n_s_per_m,
-                    P.static_friction, P.kinetic_friction, P.stiction_velocity_m_per_s,
-                    P.friction_velocity_m_per_s, 200.0, 0.05])
-    box = np.array([[x, y, -1e-3] for x in (-2e-3, 2e-3) for y in (-1e-3, 1e-3)] + [[0.0, 0.0, 1e-3]])
+    prm = np.array(
+        [
+            c * P.stiffness_si,
+            P.force_exponent,
+            P.damping_depth_m,
+            c * P.damping_max_n_s_per_m,
+            P.static_friction,
+            P.kinetic_friction,
+            P.stiction_velocity_m_per_s,
+            P.friction_velocity_m_per_s,
+            200.0,
+            0.05,
+        ]
+    )
+    box = np.array(
+        [[x, y, -1e-3] for x in (-2e-3, 2e-3) for y in (-1e-3, 1e-3)] + [[0.0, 0.0, 1e-3]]
+    )
     rot = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
     pz, lin, ang, dt = 1e-3 - 1e-6, (2e-4, -1e-4, -1e-3), (0.0, 0.0, 0.0), 1e-5
     start = (1.0, 2.0, 3.0, 4.0, 5.0, 6.0)
@@ -137,11 +175,13 @@ def test_frame_plate_wrench_sums_eq_31_and_kinetic_friction():
         w = kn.frame_plate_wrench(start, rot, pz, lin, ang, box, dt, prm, mass)
         want = np.array(start)
         for arm in box[:4]:
-            damping = float(contact_oracle.step(1e-6, 0.0, 0.0, P.damping_depth_m, c * P.damping_max_n_s_per_m))
+            damping = float(
+                contact_oracle.step(1e-6, 0.0, 0.0, P.damping_depth_m, c * P.damping_max_n_s_per_m)
+            )
             if bound is not None:
                 assert damping > bound
                 damping = bound
-            fn = c * P.stiffness_si * 1e-6 ** P.force_exponent + damping * 1e-3
+            fn = c * P.stiffness_si * 1e-6**P.force_exponent + damping * 1e-3
             ft = contact_oracle.friction_force_n(np.array(lin[:2]), fn, P)
             f = np.array([ft[0], ft[1], fn])
             want = want + np.concatenate([f, np.cross(arm, f)])
@@ -159,7 +199,11 @@ def test_static_penetration_solves_equilibrium(load_n):
     for _ in range(200):
         mid = 0.5 * (lo + hi)
         z = contact.foot_corner_heights_m(-mid, 0.0, 0.0, P)
-        lo, hi = (mid, hi) if contact.corner_normal_forces_n(z, np.zeros(4), P).sum() < load_n else (lo, mid)
+        lo, hi = (
+            (mid, hi)
+            if contact.corner_normal_forces_n(z, np.zeros(4), P).sum() < load_n
+            else (lo, mid)
+        )
     assert lo == pytest.approx(closed, rel=1e-12)
 
 
@@ -183,11 +227,14 @@ def test_no_damping_at_first_touch_and_never_pulling():
     # Just past touch the damping term is STEP ~ 3 cmax (delta/d)^2: continuous from zero.
     tiny = 1e-9
     assert contact.normal_force_n(tiny, 1.0, P) == pytest.approx(
-        P.stiffness_si * tiny ** 2.1 + 3 * 0.5 * (tiny / 30e-6) ** 2, rel=1e-6)
+        P.stiffness_si * tiny**2.1 + 3 * 0.5 * (tiny / 30e-6) ** 2, rel=1e-6
+    )
     # Fast rebound would pull: clamped to zero.
     assert contact.normal_force_n(20e-6, -10.0, P) == 0.0
     # Full damping beyond d.
-    assert contact.normal_force_n(40e-6, 1e-3, P) == pytest.approx(P.stiffness_si * 40e-6 ** 2.1 + 0.5e-3)
+    assert contact.normal_force_n(40e-6, 1e-3, P) == pytest.approx(
+        P.stiffness_si * 40e-6**2.1 + 0.5e-3
+    )
 
 
 def test_vectorised_over_corner_arrays():
@@ -195,7 +242,10 @@ def test_vectorised_over_corner_arrays():
     delta, rate = rng.uniform(-2e-5, 5e-5, (6, 4)), rng.uniform(-0.02, 0.02, (6, 4))
     batch = contact.normal_force_n(delta, rate, P)
     assert batch.shape == (6, 4)
-    singles = [[float(contact.normal_force_n(d, r, P)) for d, r in zip(dr, rr)] for dr, rr in zip(delta, rate)]
+    singles = [
+        [float(contact.normal_force_n(d, r, P)) for d, r in zip(dr, rr)]
+        for dr, rr in zip(delta, rate)
+    ]
     assert batch == pytest.approx(np.array(singles), rel=1e-15)
 
 
@@ -237,24 +287,38 @@ def test_line_contact_closed_form_equals_integral():
     a, b, kbar, alpha = P.foot_length_m, P.foot_width_m, P.stiffness_per_area_si, 0.04
     depth = contact.line_contact_depth_m(alpha, a)
     assert depth == pytest.approx(a / 2 * math.sin(alpha))
-    integral = _gauss(lambda y: kbar * b * _depth(-a / 2, y, 0.0, -alpha, 0.0) ** 2.1, -b / 2, b / 2)
+    integral = _gauss(
+        lambda y: kbar * b * _depth(-a / 2, y, 0.0, -alpha, 0.0) ** 2.1, -b / 2, b / 2
+    )
     closed = contact.line_contact_force_n(depth, b, P)
     assert closed == pytest.approx(integral, rel=1e-12)
     # Left edge P1P2 down (alpha = 0, Eq. 29): the same law along x, length a.
     beta = 0.03
     depth_x = b / 2 * math.sin(beta)
-    integral_x = _gauss(lambda x: kbar * a * _depth(x, b / 2, 0.0, 0.0, -beta) ** 2.1, -a / 2, a / 2)
+    integral_x = _gauss(
+        lambda x: kbar * a * _depth(x, b / 2, 0.0, 0.0, -beta) ** 2.1, -a / 2, a / 2
+    )
     assert contact.line_contact_force_n(depth_x, a, P) == pytest.approx(integral_x, rel=1e-12)
 
 
 def test_surface_contact_closed_form_equals_integral_and_corner_sum():
     a, b, kbar, delta0 = P.foot_length_m, P.foot_width_m, P.stiffness_per_area_si, 1.5e-5
-    integral = _gauss(lambda x: np.array([_gauss(lambda y: kbar * _depth(xi, y, -delta0, 0.0, 0.0) ** 2.1,
-                                                 -b / 2, b / 2) for xi in x]), -a / 2, a / 2)
+    integral = _gauss(
+        lambda x: np.array(
+            [
+                _gauss(lambda y: kbar * _depth(xi, y, -delta0, 0.0, 0.0) ** 2.1, -b / 2, b / 2)
+                for xi in x
+            ]
+        ),
+        -a / 2,
+        a / 2,
+    )
     closed = contact.surface_contact_force_n(delta0, P)
     assert closed == pytest.approx(integral, rel=1e-12)
-    assert closed == pytest.approx(P.stiffness_si * delta0 ** 2.1, rel=1e-12)
-    corners = contact.corner_normal_forces_n(contact.foot_corner_heights_m(-delta0, 0.0, 0.0, P), np.zeros(4), P)
+    assert closed == pytest.approx(P.stiffness_si * delta0**2.1, rel=1e-12)
+    corners = contact.corner_normal_forces_n(
+        contact.foot_corner_heights_m(-delta0, 0.0, 0.0, P), np.zeros(4), P
+    )
     assert corners.sum() == pytest.approx(closed, rel=1e-12)
 
 
@@ -269,24 +333,38 @@ def test_corner_line_contact_is_a_over_2b_of_eq_35():
     assert ratio == pytest.approx(P.foot_length_m / (2 * P.foot_width_m), rel=1e-12)
 
 
-@pytest.mark.parametrize("call, argument", [
-    (lambda: contact.normal_force_n(np.array([1e-5, np.nan]), 0.0, P), "penetration_m"),
-    (lambda: contact.normal_force_n(1e-5, np.inf, P), "penetration_rate_m_per_s"),
-    (lambda: contact.line_contact_depth_m(0.1, -1e-3), "foot_length_m"),
-    (lambda: contact.line_contact_force_n(1e-5, 0.0, P), "edge_length_m"),
-    (lambda: contact.friction_force_n([[np.nan, 0.0]], [1.0], P), "tangential_velocity_m_per_s"),
-    (lambda: contact.friction_force_n([1e-4, 0.0, 0.0], 1.0, P), "tangential_velocity_m_per_s"),
-    (lambda: contact.static_penetration_m(-1.0, P), "load_n"),
-    (lambda: contact.foot_corner_heights_m(0.0, np.nan, 0.0, P), "pitch_rad"),
-])
+@pytest.mark.parametrize(
+    "call, argument",
+    [
+        (lambda: contact.normal_force_n(np.array([1e-5, np.nan]), 0.0, P), "penetration_m"),
+        (lambda: contact.normal_force_n(1e-5, np.inf, P), "penetration_rate_m_per_s"),
+        (lambda: contact.line_contact_depth_m(0.1, -1e-3), "foot_length_m"),
+        (lambda: contact.line_contact_force_n(1e-5, 0.0, P), "edge_length_m"),
+        (
+            lambda: contact.friction_force_n([[np.nan, 0.0]], [1.0], P),
+            "tangential_velocity_m_per_s",
+        ),
+        (lambda: contact.friction_force_n([1e-4, 0.0, 0.0], 1.0, P), "tangential_velocity_m_per_s"),
+        (lambda: contact.static_penetration_m(-1.0, P), "load_n"),
+        (lambda: contact.foot_corner_heights_m(0.0, np.nan, 0.0, P), "pitch_rad"),
+    ],
+)
 def test_bad_inputs_name_the_argument(call, argument):
     with pytest.raises(ValueError, match=argument):
         call()
 
 
-@pytest.mark.parametrize("field, value", [("foot_length_m", -1e-3), ("kinetic_friction", 1.5),
-                                          ("friction_velocity_cm_per_s", 0.005), ("force_exponent", 0.5),
-                                          ("corner_fraction", 2.0), ("damping_depth_cm", float("nan"))])
+@pytest.mark.parametrize(
+    "field, value",
+    [
+        ("foot_length_m", -1e-3),
+        ("kinetic_friction", 1.5),
+        ("friction_velocity_cm_per_s", 0.005),
+        ("force_exponent", 0.5),
+        ("corner_fraction", 2.0),
+        ("damping_depth_cm", float("nan")),
+    ],
+)
 def test_params_refuse_bad_fields(field, value):
     with pytest.raises(ParameterError, match=f"contact.{field}"):
         load(ContactParams, {field: value})

@@ -17,7 +17,9 @@ def test_config_reproduces_table_3_within_one_percent():
     assert set(stiffness) == set(HINGE_NAMES)
     for name, reference in TABLE_3.items():
         error = stiffness[name] / (reference * 1e-7) - 1.0
-        print(f"hinge {name}: k = {stiffness[name]:.4e} N m/rad, Table 3 {reference}e-7, error {100 * error:+.3f} %")
+        print(
+            f"hinge {name}: k = {stiffness[name]:.4e} N m/rad, Table 3 {reference}e-7, error {100 * error:+.3f} %"
+        )
         assert abs(error) < 0.01
 
 
@@ -30,18 +32,23 @@ def test_stiffness_is_e_w_t3_over_12_l():
 
 def test_prbm_angle_and_offsets():
     k = hinge.torsional_stiffness_nm_per_rad(2.5e9, 1e-3, 7.5e-6, 200e-6)
-    assert hinge.prbm_angle_rad(2e-7, 2.5e9, 1e-3, 7.5e-6, 200e-6) == pytest.approx(2e-7 / k, rel=1e-12)
+    assert hinge.prbm_angle_rad(2e-7, 2.5e9, 1e-3, 7.5e-6, 200e-6) == pytest.approx(
+        2e-7 / k, rel=1e-12
+    )
     assert hinge.prbm_tip_offset_m(200e-6, 0.0) == pytest.approx((200e-6, 0.0))
     lx, ly = hinge.prbm_tip_offset_m(200e-6, math.pi / 2)
     assert (lx, ly) == pytest.approx((100e-6, 100e-6))
 
 
-@pytest.mark.parametrize("argument, args", [
-    ("width_m", (2.5e9, -1e-3, 7.5e-6, 200e-6)),
-    ("thickness_m", (2.5e9, 1e-3, float("nan"), 200e-6)),
-    ("length_m", (2.5e9, 1e-3, 7.5e-6, 0.0)),
-    ("modulus_pa", (float("inf"), 1e-3, 7.5e-6, 200e-6)),
-])
+@pytest.mark.parametrize(
+    "argument, args",
+    [
+        ("width_m", (2.5e9, -1e-3, 7.5e-6, 200e-6)),
+        ("thickness_m", (2.5e9, 1e-3, float("nan"), 200e-6)),
+        ("length_m", (2.5e9, 1e-3, 7.5e-6, 0.0)),
+        ("modulus_pa", (float("inf"), 1e-3, 7.5e-6, 200e-6)),
+    ],
+)
 def test_bad_dimensions_name_the_argument(argument, args):
     with pytest.raises(ValueError, match=argument):
         hinge.torsional_stiffness_nm_per_rad(*args)

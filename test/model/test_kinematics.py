@@ -10,16 +10,21 @@ import numpy as np
 import pytest
 from kinematics_oracle import NumpyLegKinematics, crank_angles_math, scalar_ik_closure
 
-from pliobot_sim.model import _leg_kernels as kn
-from pliobot_sim.model.body import LEG_POINTS
-from pliobot_sim.model.kinematics import LEG_CONSTANTS, SCALAR_IK_CONSTANTS, LegGeometry, LegKinematics
 from pliobot_control.trajectory import foot_offset
 from pliobot_msgs_py.params import ParameterError, config_files, load_params
+from pliobot_sim.model import _leg_kernels as kn
 from pliobot_sim.model import piezo
+from pliobot_sim.model.body import LEG_POINTS
+from pliobot_sim.model.kinematics import (
+    LEG_CONSTANTS,
+    SCALAR_IK_CONSTANTS,
+    LegGeometry,
+    LegKinematics,
+)
 
-STEP_MAX_M = 2e-3          # docs/design.md 5.3, Smax
-LIFT_M = 1e-3              # docs/design.md 5.5, h
-RETRACTION = 0.275         # docs/design.md 5.5, S1 = 0.275 S
+STEP_MAX_M = 2e-3  # docs/design.md 5.3, Smax
+LIFT_M = 1e-3  # docs/design.md 5.5, h
+RETRACTION = 0.275  # docs/design.md 5.5, S1 = 0.275 S
 STEPS = np.linspace(-STEP_MAX_M, STEP_MAX_M, 41)
 PHASES = np.linspace(0.0, 1.0, 401)
 
@@ -36,7 +41,9 @@ def oracle(kin):
 
 def trajectory_targets(kin, kind):
     """Foot targets (x, y) in the leg frame for every (S, phase) sample, shape (41, 401)."""
-    dx, dy = foot_offset(PHASES[None, :], STEPS[:, None], kind=kind, lift_m=LIFT_M, retraction_ratio=RETRACTION)
+    dx, dy = foot_offset(
+        PHASES[None, :], STEPS[:, None], kind=kind, lift_m=LIFT_M, retraction_ratio=RETRACTION
+    )
     return kin.neutral_foot_m[0] + dx, kin.neutral_foot_m[1] + dy
 
 
@@ -52,12 +59,17 @@ def test_config_loads_and_neutral_pose_is_consistent(kin):
     assert g == LegGeometry.from_params(load_params(config_files("leg")))
     np.testing.assert_allclose(kin.foot_from_actuators(0.0, 0.0), kin.neutral_foot_m, atol=1e-15)
     np.testing.assert_allclose(kin.actuators_from_foot(*kin.neutral_foot_m), [0.0, 0.0], atol=1e-15)
-    np.testing.assert_allclose(kin.crank_angles_from_actuators(0.0, 0.0),
-                               [g.crank1_neutral_angle_rad, g.crank2_neutral_angle_rad], atol=1e-15)
+    np.testing.assert_allclose(
+        kin.crank_angles_from_actuators(0.0, 0.0),
+        [g.crank1_neutral_angle_rad, g.crank2_neutral_angle_rad],
+        atol=1e-15,
+    )
     # Parallelogram closed form at the neutral angles: D = l1 e(theta1_0) + (l2 + l5) e(theta2_0).
-    d = (g.crank1_length_m * np.array([math.cos(g.crank1_neutral_angle_rad), math.sin(g.crank1_neutral_angle_rad)])
-         + (g.coupler1_length_m + g.lower_leg_extension_m)
-         * np.array([math.cos(g.crank2_neutral_angle_rad), math.sin(g.crank2_neutral_angle_rad)]))
+    d = g.crank1_length_m * np.array(
+        [math.cos(g.crank1_neutral_angle_rad), math.sin(g.crank1_neutral_angle_rad)]
+    ) + (g.coupler1_length_m + g.lower_leg_extension_m) * np.array(
+        [math.cos(g.crank2_neutral_angle_rad), math.sin(g.crank2_neutral_angle_rad)]
+    )
     np.testing.assert_allclose(kin.neutral_foot_m, d, atol=1e-15)
 
 
@@ -133,8 +145,10 @@ def test_ik_kernel_is_the_scalar_closure_to_the_last_bit(kin, arm_factor):
     """Over the whole annulus (and with a crank arm 4x longer, where the actuators' lines leave
     the arm's reach), the kernel's displacements are the math-module closure's bit for bit and
     its errors the closure's word for word; the array path names the same first point."""
-    leg = LegKinematics(kin.geometry.with_crank_arm(arm_factor * kin.geometry.crank_arm_length_m),
-                        kin.stroke_limit_m)
+    leg = LegKinematics(
+        kin.geometry.with_crank_arm(arm_factor * kin.geometry.crank_arm_length_m),
+        kin.stroke_limit_m,
+    )
     closure = scalar_ik_closure(leg)
     reasons = set()
     for x, y in _annulus_points(leg, 4000, 7):
@@ -145,13 +159,18 @@ def test_ik_kernel_is_the_scalar_closure_to_the_last_bit(kin, arm_factor):
                 leg.scalar_ik(x, y)
             assert str(got.value) == str(error)
             with pytest.raises(ValueError) as got:
-                leg.actuators_from_foot(np.array([leg.neutral_foot_m[0], x]), np.array([leg.neutral_foot_m[1], y]))
+                leg.actuators_from_foot(
+                    np.array([leg.neutral_foot_m[0], x]), np.array([leg.neutral_foot_m[1], y])
+                )
             assert str(got.value) == str(error)
             reasons.add(str(error).split(" m is ")[1])
             continue
         got = leg.scalar_ik(x, y)
         assert struct_bits(got) == struct_bits(want), (x, y)
-        assert leg.actuators_from_foot(np.array([x]), np.array([y]))[0].tobytes() == np.array(want).tobytes()
+        assert (
+            leg.actuators_from_foot(np.array([x]), np.array([y]))[0].tobytes()
+            == np.array(want).tobytes()
+        )
     expected = {"out of the leg's reach (outside the annulus |l1 - l_leg| <= |OD| <= l1 + l_leg)"}
     if arm_factor > 1.0:
         expected |= {"out of reach of actuator 1", "out of reach of actuator 2"}
@@ -164,16 +183,22 @@ def struct_bits(values) -> bytes:
 
 def test_ik_kernel_status_codes(kin):
     """The kernel's return codes, with the constants where the caller says they start (`base`)."""
-    far = LegKinematics(kin.geometry.with_crank_arm(4.0 * kin.geometry.crank_arm_length_m),
-                        kin.stroke_limit_m)
+    far = LegKinematics(
+        kin.geometry.with_crank_arm(4.0 * kin.geometry.crank_arm_length_m), kin.stroke_limit_m
+    )
     k = np.concatenate([np.full(3, np.nan), far.ik_constants()])
     out = np.full(4, np.nan)
     statuses = {kn.foot_to_actuators(x, y, k, 3, out, 1) for x, y in _annulus_points(far, 2000, 8)}
-    assert statuses == {kn.OK, kn.OUTSIDE_ANNULUS, kn.ACTUATOR1_OUT_OF_REACH, kn.ACTUATOR2_OUT_OF_REACH}
+    assert statuses == {
+        kn.OK,
+        kn.OUTSIDE_ANNULUS,
+        kn.ACTUATOR1_OUT_OF_REACH,
+        kn.ACTUATOR2_OUT_OF_REACH,
+    }
     x0, y0 = (float(v) for v in far.neutral_foot_m)
     assert kn.foot_to_actuators(x0, y0, k, 3, out, 1) == kn.OK
     assert out[1:3].tobytes() == far.actuators_from_foot(x0, y0).tobytes()
-    assert np.isnan(out[0]) and np.isnan(out[3])        # nothing written outside out[o:o + 2]
+    assert np.isnan(out[0]) and np.isnan(out[3])  # nothing written outside out[o:o + 2]
     assert kn.foot_to_actuators(0.05, 0.0, k, 3, out, 1) == kn.OUTSIDE_ANNULUS
 
 
@@ -187,18 +212,26 @@ def test_fk_kernel_is_the_math_closed_form_to_the_last_bit(kin, oracle):
     for (p1, p2), got in zip(p.tolist(), th):
         assert got.tobytes() == np.array(crank_angles_math(kin, p1, p2)).tobytes()
         assert kin.crank_angles_from_actuators(p1, p2).tobytes() == got.tobytes()
-    np.testing.assert_allclose(th, oracle.crank_angles_from_actuators(p[:, 0], p[:, 1]), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(
+        th, oracle.crank_angles_from_actuators(p[:, 0], p[:, 1]), rtol=0, atol=1e-15
+    )
     joints, want = kin.joint_positions(p[:, 0], p[:, 1]), oracle.joint_positions(p[:, 0], p[:, 1])
     assert list(joints) == list(want) == list(LEG_POINTS) == list(kn.POINT_NAMES)
     for name in want:
         assert joints[name].shape == want[name].shape
         np.testing.assert_allclose(joints[name], want[name], rtol=0, atol=1e-17, err_msg=name)
     np.testing.assert_array_equal(kin.foot_from_actuators(p[:, 0], p[:, 1]), joints["D"])
-    np.testing.assert_allclose(kin.foot_from_crank_angles(th[:, 0], th[:, 1]),
-                               oracle.foot_from_crank_angles(th[:, 0], th[:, 1]), rtol=0, atol=1e-17)
+    np.testing.assert_allclose(
+        kin.foot_from_crank_angles(th[:, 0], th[:, 1]),
+        oracle.foot_from_crank_angles(th[:, 0], th[:, 1]),
+        rtol=0,
+        atol=1e-17,
+    )
     np.testing.assert_array_equal(kin.foot_from_crank_angles(th[:, 0], th[:, 1]), joints["D"])
     g = kin.geometry
-    assert g.foot_at_crank_angles(float(th[0, 0]), float(th[0, 1])) == tuple(joints["D"][0].tolist())
+    assert g.foot_at_crank_angles(float(th[0, 0]), float(th[0, 1])) == tuple(
+        joints["D"][0].tolist()
+    )
     shaped = kin.joint_positions(p[:6, 0].reshape(2, 3), 0.0)
     assert shaped["D"].shape == (2, 3, 2) and kin.joint_positions(0.0, 0.0)["A1"].shape == (2,)
 
@@ -207,10 +240,15 @@ def test_fk_kernel_status_codes(kin):
     k = np.array(kin.leg_constants())
     pose = np.full(kn.POSE_SIZE, np.nan)
     assert kn.leg_pose(0.0, 0.0, k, 0, pose, 0) == kn.OK
-    assert pose[kn.POSE_THETA:kn.POSE_THETA + 2].tolist() == kin.crank_angles_from_actuators(0.0, 0.0).tolist()
+    assert (
+        pose[kn.POSE_THETA : kn.POSE_THETA + 2].tolist()
+        == kin.crank_angles_from_actuators(0.0, 0.0).tolist()
+    )
     assert kn.leg_pose(5e-3, 0.0, k, 0, pose, 0) == kn.LINK1_OPEN
     assert kn.leg_pose(0.0, 5e-3, k, 0, pose, 0) == kn.LINK2_OPEN
-    with pytest.raises(ValueError, match=r"\(P1, P2\) = \(0\.0, 0\.005\) m cannot be assembled: connecting link 2"):
+    with pytest.raises(
+        ValueError, match=r"\(P1, P2\) = \(0\.0, 0\.005\) m cannot be assembled: connecting link 2"
+    ):
         kin.foot_from_actuators(np.array([0.0, 0.0]), np.array([0.0, 5e-3]))
 
 
@@ -218,11 +256,17 @@ def test_leg_constants_are_named_and_the_iks_come_first(kin):
     g = kin.geometry
     named = dict(zip(LEG_CONSTANTS, kin.leg_constants()))
     assert len(named) == len(LEG_CONSTANTS) == kn.LEG_SIZE
-    assert SCALAR_IK_CONSTANTS == LEG_CONSTANTS[:kn.IK_SIZE]
-    assert kin.leg_constants()[:kn.IK_SIZE] == kin.ik_constants()
-    assert named["lm_pow2"] == g.crank_arm_length_m ** 2 and named["ln_pow2"] == g.connecting_link_length_m ** 2
+    assert SCALAR_IK_CONSTANTS == LEG_CONSTANTS[: kn.IK_SIZE]
+    assert kin.leg_constants()[: kn.IK_SIZE] == kin.ik_constants()
+    assert (
+        named["lm_pow2"] == g.crank_arm_length_m**2
+        and named["ln_pow2"] == g.connecting_link_length_m**2
+    )
     assert (named["side1"], named["side2"]) == kin.connecting_link_sides
-    assert (named["theta1_0"], named["theta2_0"]) == (g.crank1_neutral_angle_rad, g.crank2_neutral_angle_rad)
+    assert (named["theta1_0"], named["theta2_0"]) == (
+        g.crank1_neutral_angle_rad,
+        g.crank2_neutral_angle_rad,
+    )
     assert named["l4"] == g.crank2_length_m == g.coupler1_length_m
     offsets = {name: getattr(kn, name.upper()) for name in LEG_CONSTANTS}
     assert list(offsets.values()) == list(range(kn.LEG_SIZE))
@@ -232,9 +276,13 @@ def test_ik_of_fk_is_identity_over_the_stroke_box(kin, oracle):
     rng = np.random.default_rng(3)
     p = rng.uniform(-kin.stroke_limit_m, kin.stroke_limit_m, size=(500, 2))
     foot = kin.foot_from_actuators(p[:, 0], p[:, 1])
-    np.testing.assert_allclose(kin.actuators_from_foot(foot[:, 0], foot[:, 1]), p, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(
+        kin.actuators_from_foot(foot[:, 0], foot[:, 1]), p, rtol=0, atol=1e-13
+    )
     th = kin.crank_angles_from_actuators(p[:, 0], p[:, 1])
-    np.testing.assert_allclose(oracle.actuators_from_crank_angles(th[:, 0], th[:, 1]), p, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(
+        oracle.actuators_from_crank_angles(th[:, 0], th[:, 1]), p, rtol=0, atol=1e-15
+    )
 
 
 def test_joint_positions_keep_every_link_length(kin):
@@ -246,23 +294,33 @@ def test_joint_positions_keep_every_link_length(kin):
     def dist(a, b):
         return np.linalg.norm(j[a] - j[b], axis=-1)
 
-    for (a, b), length in {("O", "A1"): g.crank1_length_m, ("A1", "P"): g.coupler1_length_m,
-                           ("A2", "P"): g.coupler2_length_m, ("O", "A2"): g.crank2_length_m,
-                           ("P", "D"): g.lower_leg_extension_m, ("O", "F"): g.crank_arm_length_m,
-                           ("O", "H"): g.crank_arm_length_m, ("E", "F"): g.connecting_link_length_m,
-                           ("G", "H"): g.connecting_link_length_m}.items():
+    for (a, b), length in {
+        ("O", "A1"): g.crank1_length_m,
+        ("A1", "P"): g.coupler1_length_m,
+        ("A2", "P"): g.coupler2_length_m,
+        ("O", "A2"): g.crank2_length_m,
+        ("P", "D"): g.lower_leg_extension_m,
+        ("O", "F"): g.crank_arm_length_m,
+        ("O", "H"): g.crank_arm_length_m,
+        ("E", "F"): g.connecting_link_length_m,
+        ("G", "H"): g.connecting_link_length_m,
+    }.items():
         np.testing.assert_allclose(dist(a, b), length, rtol=1e-12, err_msg=f"|{a}{b}|")
     # D on the line A1P beyond P; actuator tips on their lines.
     np.testing.assert_allclose(dist("A1", "D"), g.lower_leg_length_m, rtol=1e-12)
     np.testing.assert_allclose(j["D"], kin.foot_from_actuators(p[:, 0], p[:, 1]), atol=1e-15)
-    np.testing.assert_allclose(j["E"], np.array(g.actuator1_neutral_point_m) + p[:, :1] * g.actuator1_direction_xy)
-    np.testing.assert_allclose(j["G"], np.array(g.actuator2_neutral_point_m) + p[:, 1:] * g.actuator2_direction_xy)
+    np.testing.assert_allclose(
+        j["E"], np.array(g.actuator1_neutral_point_m) + p[:, :1] * g.actuator1_direction_xy
+    )
+    np.testing.assert_allclose(
+        j["G"], np.array(g.actuator2_neutral_point_m) + p[:, 1:] * g.actuator2_direction_xy
+    )
     np.testing.assert_array_equal(j["O"], 0.0)
 
 
 def test_sign_convention_p1_lifts_p2_swings_forward(kin):
     d0 = kin.neutral_foot_m
-    lift = kin.foot_from_actuators(1e-6, 0.0) - d0   # small: the crank turns 1e-6 / lm = 2.5 mrad
+    lift = kin.foot_from_actuators(1e-6, 0.0) - d0  # small: the crank turns 1e-6 / lm = 2.5 mrad
     swing = kin.foot_from_actuators(0.0, 1e-6) - d0
     assert lift[1] > 0 and abs(lift[0]) < 0.01 * lift[1]
     assert swing[0] > 0 and abs(swing[1]) < 0.01 * swing[0]
@@ -272,8 +330,13 @@ def test_jacobian_matches_finite_differences(kin):
     rng = np.random.default_rng(5)
     h = 1e-9  # central differences: truncation ~ h^2 |D'''| ~ 1e-18 m/m^3 scale, roundoff ~ 1e-17 / 1e-9
     for p in rng.uniform(-kin.stroke_limit_m, kin.stroke_limit_m, size=(50, 2)):
-        fd = np.stack([(kin.foot_from_actuators(*(p + e)) - kin.foot_from_actuators(*(p - e))) / (2 * h)
-                       for e in np.eye(2) * h], axis=-1)
+        fd = np.stack(
+            [
+                (kin.foot_from_actuators(*(p + e)) - kin.foot_from_actuators(*(p - e))) / (2 * h)
+                for e in np.eye(2) * h
+            ],
+            axis=-1,
+        )
         np.testing.assert_allclose(kin.jacobian(*p), fd, rtol=0, atol=1e-6 * np.max(np.abs(fd)))
 
 
@@ -290,10 +353,14 @@ def test_jacobian_condition_number_over_workspace(kin):
     X, Y = workspace_box(kin)
     p = kin.actuators_from_foot(X, Y)
     cond = np.linalg.cond(kin.jacobian(p[..., 0], p[..., 1]))
-    print(f"\nJacobian condition number over the workspace: min {cond.min():.3f}, max {cond.max():.3f}")
+    print(
+        f"\nJacobian condition number over the workspace: min {cond.min():.3f}, max {cond.max():.3f}"
+    )
     # At the neutral pose the columns are orthogonal, lengths l1/lm and (l2+l5)/lm: cond = (l2+l5)/l1.
     g = kin.geometry
-    assert np.linalg.cond(kin.jacobian(0.0, 0.0)) == pytest.approx(g.lower_leg_length_m / g.crank1_length_m, rel=1e-9)
+    assert np.linalg.cond(kin.jacobian(0.0, 0.0)) == pytest.approx(
+        g.lower_leg_length_m / g.crank1_length_m, rel=1e-9
+    )
     assert cond.max() < 2.0
 
 
@@ -303,7 +370,7 @@ def test_unreachable_point_raises_naming_the_point(kin):
     with pytest.raises(ValueError, match=r"0\.05"):
         kin.actuators_from_foot(np.array([-6e-3, 0.05]), np.array([-1e-2, 0.0]))
     with pytest.raises(ValueError, match="actuator"):
-        kin.foot_from_actuators(5e-3, 0.0)   # connecting link cannot reach the arm
+        kin.foot_from_actuators(5e-3, 0.0)  # connecting link cannot reach the arm
 
 
 def test_derived_lengths_follow_their_sources(kin):
@@ -317,8 +384,11 @@ def test_derived_lengths_follow_their_sources(kin):
     half_field = full.max_field_v_per_m / 2
     weak = LegKinematics.from_config({"piezo.max_field_v_per_m": half_field})
     assert weak.stroke_limit_m == piezo.free_stroke_m(
-        dataclasses.replace(full, max_field_v_per_m=half_field))
-    assert weak.stroke_limit_m == pytest.approx(kin.stroke_limit_m / 2, rel=1e-12)  # Eq. 6: linear in E3
+        dataclasses.replace(full, max_field_v_per_m=half_field)
+    )
+    assert weak.stroke_limit_m == pytest.approx(
+        kin.stroke_limit_m / 2, rel=1e-12
+    )  # Eq. 6: linear in E3
     with pytest.raises(TypeError, match="coupler2_length_m"):
         dataclasses.replace(g, coupler2_length_m=5e-3)
 
@@ -342,5 +412,9 @@ def test_with_crank_arm_moves_the_actuator_points_with_the_arm(kin):
     assert h.actuator1_neutral_point_m == (-h.crank_arm_length_m, g.actuator1_neutral_point_m[1])
     assert h.actuator2_neutral_point_m == (h.crank_arm_length_m, g.actuator2_neutral_point_m[1])
     a, b = LegKinematics(g, kin.stroke_limit_m), LegKinematics(h, kin.stroke_limit_m)
-    np.testing.assert_allclose(b.foot_from_actuators(0.0, 0.0), a.foot_from_actuators(0.0, 0.0), atol=1e-15)
-    np.testing.assert_allclose(b.jacobian(0.0, 0.0), a.jacobian(0.0, 0.0) / 2, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(
+        b.foot_from_actuators(0.0, 0.0), a.foot_from_actuators(0.0, 0.0), atol=1e-15
+    )
+    np.testing.assert_allclose(
+        b.jacobian(0.0, 0.0), a.jacobian(0.0, 0.0) / 2, rtol=1e-9, atol=1e-12
+    )

@@ -22,12 +22,17 @@ def workspace_poses(dyn, n=9):
     """Actuator displacements of an n x n grid over the trajectories' foot box."""
     kin = dyn.kinematics
     X, Y = np.meshgrid(np.linspace(-1.55e-3, 1.55e-3, n), np.linspace(0.0, 1e-3, n))
-    return kin.actuators_from_foot(kin.neutral_foot_m[0] + X, kin.neutral_foot_m[1] + Y).reshape(-1, 2)
+    return kin.actuators_from_foot(kin.neutral_foot_m[0] + X, kin.neutral_foot_m[1] + Y).reshape(
+        -1, 2
+    )
 
 
 def fd_gradient(fun, p, h=H_FD):
     p = np.asarray(p, float)
-    return np.stack([(np.asarray(fun(p + e)) - np.asarray(fun(p - e))) / (2 * h) for e in np.eye(2) * h], axis=-1)
+    return np.stack(
+        [(np.asarray(fun(p + e)) - np.asarray(fun(p - e))) / (2 * h) for e in np.eye(2) * h],
+        axis=-1,
+    )
 
 
 def test_parameters_from_config_and_table_values(dyn):
@@ -74,9 +79,15 @@ def test_mass_matrix_is_the_kinetic_energy_of_the_bodies(dyn):
 def test_derivatives_match_finite_differences(dyn):
     for p in (np.array([5e-5, -7e-5]), np.array([-1.2e-4, 1.1e-4])):
         dM = dyn.mass_matrix_derivative(p)
-        np.testing.assert_allclose(dM, fd_gradient(dyn.mass_matrix, p), rtol=0, atol=1e-7 * np.abs(dM).max())
-        np.testing.assert_allclose(dyn.gravity_force(p), fd_gradient(dyn.gravity_potential_j, p), rtol=1e-7)
-        np.testing.assert_allclose(dyn.spring_force(p), fd_gradient(dyn.spring_potential_j, p), rtol=1e-7)
+        np.testing.assert_allclose(
+            dM, fd_gradient(dyn.mass_matrix, p), rtol=0, atol=1e-7 * np.abs(dM).max()
+        )
+        np.testing.assert_allclose(
+            dyn.gravity_force(p), fd_gradient(dyn.gravity_potential_j, p), rtol=1e-7
+        )
+        np.testing.assert_allclose(
+            dyn.spring_force(p), fd_gradient(dyn.spring_potential_j, p), rtol=1e-7
+        )
         total = lambda q: dyn.gravity_force(q) + dyn.spring_force(q)  # noqa: E731
         np.testing.assert_allclose(dyn.potential_hessian(p), fd_gradient(total, p), rtol=1e-6)
 
@@ -100,9 +111,9 @@ def test_undamped_free_response_conserves_energy(dyn, mode, dt, duration):
     for _ in range(int(round(duration / dt))):
         p, pd = dyn.rk4_step(p, pd, dt, mode)
         drift = max(drift, abs(dyn.energy_j(p, pd, mode) - e0))
-    relative = drift / (e0 - e_eq)   # relative to the oscillation energy (Ug has an arbitrary datum)
+    relative = drift / (e0 - e_eq)  # relative to the oscillation energy (Ug has an arbitrary datum)
     print(f"\n{mode}: relative energy drift {relative:.2e} over {duration} s, dt {dt} s")
-    assert np.max(np.abs(p - p_eq)) > 1e-7   # it did oscillate
+    assert np.max(np.abs(p - p_eq)) > 1e-7  # it did oscillate
     assert relative < 1e-6
 
 
@@ -120,13 +131,17 @@ def test_static_equilibrium_balances_springs(dyn, mode, foot_force):
 
     def potential(q):
         dq = q - np.asarray(p_cmd)
-        return (dyn.gravity_potential_j(q) + dyn.spring_potential_j(q) + 0.5 * kp * dq @ dq
-                - np.asarray(foot_force) @ dyn.kinematics.foot_from_actuators(*q))
+        return (
+            dyn.gravity_potential_j(q)
+            + dyn.spring_potential_j(q)
+            + 0.5 * kp * dq @ dq
+            - np.asarray(foot_force) @ dyn.kinematics.foot_from_actuators(*q)
+        )
 
     grad = fd_gradient(potential, p)
     assert np.max(np.abs(grad)) < 1e-6 * scale
     if mode == "free":
-        assert np.max(np.abs(dyn.spring_force(p))) > 0.1 * scale   # the springs do carry the load
+        assert np.max(np.abs(dyn.spring_force(p))) > 0.1 * scale  # the springs do carry the load
 
 
 def test_locked_actuator_force_is_virtual_work(dyn):
@@ -135,8 +150,11 @@ def test_locked_actuator_force_is_virtual_work(dyn):
     tau = dyn.actuator_force_locked(p, force)
 
     def potential(q):
-        return (dyn.gravity_potential_j(q) + dyn.spring_potential_j(q)
-                - force @ dyn.kinematics.foot_from_actuators(*q))
+        return (
+            dyn.gravity_potential_j(q)
+            + dyn.spring_potential_j(q)
+            - force @ dyn.kinematics.foot_from_actuators(*q)
+        )
 
     np.testing.assert_allclose(tau, fd_gradient(potential, p), rtol=1e-6)
     assert np.all(np.isinf(dyn.natural_frequencies_hz("locked")))
@@ -151,11 +169,13 @@ def test_foot_stiffness_matches_loaded_equilibria(dyn, mode):
     compliance = np.linalg.inv(kd)
     for axis in range(2):
         df = np.zeros(2)
-        df[axis] = 1e-3 * (1.0 / compliance[axis, axis]) * 1e-3   # about 1 um of foot travel
+        df[axis] = 1e-3 * (1.0 / compliance[axis, axis]) * 1e-3  # about 1 um of foot travel
         p = dyn.static_equilibrium(mode, foot_force=df)
         dd = dyn.kinematics.foot_from_actuators(*p) - d0
         np.testing.assert_allclose(dd, compliance @ df, rtol=2e-3, atol=2e-3 * np.abs(dd).max())
-    print(f"\n{mode}: foot stiffness k_x = {1 / compliance[0, 0]:.4g} N/m, k_y = {1 / compliance[1, 1]:.4g} N/m")
+    print(
+        f"\n{mode}: foot stiffness k_x = {1 / compliance[0, 0]:.4g} N/m, k_y = {1 / compliance[1, 1]:.4g} N/m"
+    )
 
 
 def test_first_natural_frequency_matches_free_response(dyn):
@@ -176,11 +196,13 @@ def test_first_natural_frequency_matches_free_response(dyn):
         p, pd = dyn.rk4_step(p, pd, dt, "free")
         t += dt
         s = float((p - p_eq) @ M @ mode)
-        if s * prev < 0.0:   # linear interpolation of the crossing time
+        if s * prev < 0.0:  # linear interpolation of the crossing time
             crossings.append(t - dt * s / (s - prev))
         prev = s
         signal.append(s)
     period = 2.0 * np.mean(np.diff(crossings))
     assert 1.0 / period == pytest.approx(f_eig, rel=2e-3)
-    print(f"\nnatural frequencies: free {dyn.natural_frequencies_hz('free')} Hz, "
-          f"piezo {dyn.natural_frequencies_hz('piezo')} Hz")
+    print(
+        f"\nnatural frequencies: free {dyn.natural_frequencies_hz('free')} Hz, "
+        f"piezo {dyn.natural_frequencies_hz('piezo')} Hz"
+    )

@@ -10,23 +10,28 @@ import numpy as np
 import pytest
 
 from pliobot_control import trajectory
-from pliobot_control.lab.core_loop import controller_for
 from pliobot_control.lab import judge
-from pliobot_control.lab.core_loop import run_core, simulator
+from pliobot_control.lab.core_loop import controller_for, run_core, simulator
 from pliobot_control.lab.report.first_swing import first_swing
 from pliobot_control.scenario import load_scenario
 from pliobot_msgs_py.params import ParameterError
 from pliobot_sim.model import contact, pace
 
 G = 9.81
-PERIOD_S = 0.025          # the paper's 40 Hz
-LIFT_M = 1e-3             # config/controller.yaml's h
+PERIOD_S = 0.025  # the paper's 40 Hz
+LIFT_M = 1e-3  # config/controller.yaml's h
 
 
 def _body(**changes):
-    base = dict(mass_kg=1e-3, roll_inertia_kg_m2=2e-8, half_track_m=7e-3, com_height_m=10e-3,
-                gravity_m_s2=G, leg_vertical_stiffness_n_per_m=30.0,
-                leg_vertical_damping_n_s_per_m=0.05)
+    base = dict(
+        mass_kg=1e-3,
+        roll_inertia_kg_m2=2e-8,
+        half_track_m=7e-3,
+        com_height_m=10e-3,
+        gravity_m_s2=G,
+        leg_vertical_stiffness_n_per_m=30.0,
+        leg_vertical_damping_n_s_per_m=0.05,
+    )
     return pace.PaceBody(**{**base, **changes})
 
 
@@ -37,8 +42,9 @@ def test_a_point_mass_on_the_ground_line_falls_freely():
         body = _body(roll_inertia_kg_m2=0.0, com_height_m=1e-12, half_track_m=d)
         for feet in pace.FEET:
             assert pace.tipping_acceleration_rad_s2(body, feet) == pytest.approx(G / d, rel=1e-9)
-            assert pace.free_side_drop_m(body, 0.0125, feet) == pytest.approx(G * 0.0125**2,
-                                                                              rel=1e-9)
+            assert pace.free_side_drop_m(body, 0.0125, feet) == pytest.approx(
+                G * 0.0125**2, rel=1e-9
+            )
 
 
 def test_sliding_feet_drop_independent_of_size_and_height():
@@ -53,11 +59,11 @@ def test_sliding_feet_drop_independent_of_size_and_height():
     assert sliding == pytest.approx(G * t * t * d * d / (r2 + d * d), rel=1e-12)
     bigger = _body(half_track_m=2 * d, roll_inertia_kg_m2=4 * body.roll_inertia_kg_m2)
     assert pace.free_side_drop_m(bigger, t) == pytest.approx(sliding, rel=1e-12)
-    assert pace.free_side_drop_m(_body(com_height_m=30e-3), t) == pytest.approx(sliding,
-                                                                                 rel=1e-12)
+    assert pace.free_side_drop_m(_body(com_height_m=30e-3), t) == pytest.approx(sliding, rel=1e-12)
     z = body.com_height_m
     assert sliding / pace.free_side_drop_m(body, t, "sticking") == pytest.approx(
-        (r2 + d * d + z * z) / (r2 + d * d), rel=1e-12)
+        (r2 + d * d + z * z) / (r2 + d * d), rel=1e-12
+    )
 
 
 def test_stance_feet_stick_within_static_friction():
@@ -92,8 +98,9 @@ def test_the_landing_is_where_the_lift_meets_the_fall():
     assert y == pytest.approx(pace.free_side_drop_m(body, land.time_s), abs=1e-6)  # 1 us at < 1 m/s
     assert 0.0 < land.time_s < PERIOD_S / 2
     alpha = pace.tipping_acceleration_rad_s2(body)
-    assert land.speed_m_per_s == pytest.approx(2 * body.half_track_m * alpha * land.time_s - dy,
-                                           rel=1e-9)
+    assert land.speed_m_per_s == pytest.approx(
+        2 * body.half_track_m * alpha * land.time_s - dy, rel=1e-9
+    )
     assert land.stroke_left_m == pytest.approx(y, rel=1e-12)
     # before it the feet are in the air all along (after leaving the ground)
     for t in np.linspace(0.1, 0.99, 30) * land.time_s:
@@ -109,13 +116,23 @@ def test_the_bound_is_where_the_pressed_pair_carries_the_weight():
         push = 2 * pace.pressed_force_n(body, land.stroke_left_m) - body.weight_n
         assert sign * push > 0.0
     # stiffer legs press harder: a shorter swing
-    assert pace.no_flight_swing_fraction(_body(leg_vertical_stiffness_n_per_m=120.0),
-                                         pace.paper_lift(), LIFT_M, PERIOD_S) < sigma
+    assert (
+        pace.no_flight_swing_fraction(
+            _body(leg_vertical_stiffness_n_per_m=120.0), pace.paper_lift(), LIFT_M, PERIOD_S
+        )
+        < sigma
+    )
 
 
-@pytest.mark.parametrize("field, value", [("mass_kg", 0.0), ("half_track_m", -1e-3),
-                                          ("roll_inertia_kg_m2", math.nan),
-                                          ("leg_vertical_stiffness_n_per_m", math.inf)])
+@pytest.mark.parametrize(
+    "field, value",
+    [
+        ("mass_kg", 0.0),
+        ("half_track_m", -1e-3),
+        ("roll_inertia_kg_m2", math.nan),
+        ("leg_vertical_stiffness_n_per_m", math.inf),
+    ],
+)
 def test_bad_bodies_name_the_field(field, value):
     with pytest.raises(ParameterError, match=field):
         _body(**{field: value})
@@ -135,7 +152,7 @@ def test_the_free_side_falls_as_sliding_feet_let_it(swing):
     (measured 2026-12-17 at 9 ms: 2.13 deg compliant, 2.28 rigid; sliding 2.27, sticking 0.90)."""
     body, lift, last = swing.body, swing.lift, swing.last_before
     assert last >= 7
-    for t, heights in zip(swing.t_s[1:last + 1], swing.free_heights_m[1:last + 1]):
+    for t, heights in zip(swing.t_s[1 : last + 1], swing.free_heights_m[1 : last + 1]):
         gap = lift(float(t))[0] - pace.free_side_drop_m(body, float(t))
         np.testing.assert_allclose(heights, gap, atol=0.1e-3)
     assert swing.roll_before_rad == pytest.approx(swing.roll_closed_form_rad("sliding"), rel=0.10)
@@ -149,10 +166,12 @@ def test_the_free_side_lands_when_the_closed_form_says(swing):
     """The first tick on which the free feet carry load again, after leaving the ground, is the
     one after t_L; the stance feet slide (the quintic's stance asks for 7.5 g fore-aft at
     S = 2 mm, friction gives mu_s g)."""
-    assert swing.landed_at_s == pytest.approx(math.ceil(swing.landing.time_s / 1e-3) * 1e-3,
-                                              abs=1e-9)
-    stance = trajectory.foot_acceleration(np.linspace(0.5, 1.0, 501, endpoint=False), 2e-3,
-                                          PERIOD_S)[0]
+    assert swing.landed_at_s == pytest.approx(
+        math.ceil(swing.landing.time_s / 1e-3) * 1e-3, abs=1e-9
+    )
+    stance = trajectory.foot_acceleration(
+        np.linspace(0.5, 1.0, 501, endpoint=False), 2e-3, PERIOD_S
+    )[0]
     assert pace.stance_feet(swing.body, float(np.abs(stance).max())) == "sliding"
 
 
@@ -178,15 +197,19 @@ def our_bound():
     """sigma* of our robot with compliant legs at the paper's 40 Hz, quintic."""
     with simulator() as sim:
         body = pace.from_simulator(sim)
-    assert body.half_track_m == pytest.approx(7e-3, abs=1e-12)      # config/body.yaml
+    assert body.half_track_m == pytest.approx(7e-3, abs=1e-12)  # config/body.yaml
     return pace.no_flight_swing_fraction(body, pace.paper_lift(), LIFT_M, PERIOD_S)
 
 
 def _airborne(swing_fraction, leg_model="piezo"):
     scenario = load_scenario("open-pace-quintic")
     controller = {**scenario.controller, "swing_fraction": swing_fraction}
-    scenario = dataclasses.replace(scenario, duration_s=1.0, controller=controller,
-                                   sim={**scenario.sim, "sim.leg_compliance": leg_model})
+    scenario = dataclasses.replace(
+        scenario,
+        duration_s=1.0,
+        controller=controller,
+        sim={**scenario.sim, "sim.leg_compliance": leg_model},
+    )
     run = run_core(scenario)
     assert run.completed, run.reason
     return judge.summarize(run.to_run_data(), scenario)["support_airborne_fraction"]
@@ -212,13 +235,21 @@ def test_rigid_legs_press_the_ground_itself():
     sigma = pace.no_flight_swing_fraction(body, pace.paper_lift(), LIFT_M, PERIOD_S)
     assert sigma < 0.15
     assert pace.pressed_force_n(body, 20e-6) == pytest.approx(
-        contact.surface_contact_force_n(20e-6, body.contact), rel=1e-12)
+        contact.surface_contact_force_n(20e-6, body.contact), rel=1e-12
+    )
     assert _airborne(0.5, "rigid") > 0.3
 
 
-@pytest.mark.parametrize("name", ["straight-pace-overlap", "steering-pace-overlap",
-                                  "steering-pace-overlap-skid", "square-pace-overlap",
-                                  "path-straight-pace-overlap"])
+@pytest.mark.parametrize(
+    "name",
+    [
+        "straight-pace-overlap",
+        "steering-pace-overlap",
+        "steering-pace-overlap-skid",
+        "square-pace-overlap",
+        "path-straight-pace-overlap",
+    ],
+)
 def test_overlap_scenarios_swing_at_the_tested_fraction(name):
     scenario = load_scenario(name)
     config = scenario.controller_config()
@@ -244,13 +275,14 @@ def test_the_overlap_pace_drift_is_set_by_which_side_steps_first():
             controller.reset(state.time_s + shift_s, state.actuator_position_m)
             rows = []
             for _ in range(2000):
-                rates = controller.update(state.time_s + shift_s, state.yaw_rad, 0.0,
-                                          state.actuator_position_m)
+                rates = controller.update(
+                    state.time_s + shift_s, state.yaw_rad, 0.0, state.actuator_position_m
+                )
                 state = sim.step(rates)
                 rows.append([*state.position_m, state.yaw_rad])
         runs.append(np.array(rows))
     a, b = runs
-    assert abs(a[-1, 1]) > 1e-3 and a[-1, 0] > 0.1                # millimetres aside over ~12 cm
-    assert np.degrees(np.abs(a[1000:, 3]).max()) < 0.2            # while the yaw is held
+    assert abs(a[-1, 1]) > 1e-3 and a[-1, 0] > 0.1  # millimetres aside over ~12 cm
+    assert np.degrees(np.abs(a[1000:, 3]).max()) < 0.2  # while the yaw is held
     np.testing.assert_allclose(a[:, [0, 2]], b[:, [0, 2]], rtol=0, atol=1e-7)
     np.testing.assert_allclose(a[:, [1, 3]], -b[:, [1, 3]], rtol=0, atol=1e-6)

@@ -21,23 +21,30 @@ def test_velocities_and_yaw_rate():
     assert turning.body_speed_m_per_s(1e-3, 2e-3, T, 0.7) == pytest.approx(1.5e-3 / (0.7 * T))
 
 
-@pytest.mark.parametrize("s_l, s_r", [(1e-3, 2e-3), (2e-3, 1e-3), (-1e-3, 1.5e-3), (0.5e-3, -2e-3), (0.0, 1e-3)])
+@pytest.mark.parametrize(
+    "s_l, s_r", [(1e-3, 2e-3), (2e-3, 1e-3), (-1e-3, 1.5e-3), (0.5e-3, -2e-3), (0.0, 1e-3)]
+)
 def test_radius_is_speed_over_yaw_rate_and_matches_ratio_form(s_l, s_r):
     radius = turning.turning_radius_m(s_l, s_r, L)
-    assert radius == pytest.approx(turning.body_speed_m_per_s(s_l, s_r, T)
-                                   / turning.yaw_rate_rad_per_s(s_l, s_r, T, L), rel=1e-12)  # Eq. 41
+    assert radius == pytest.approx(
+        turning.body_speed_m_per_s(s_l, s_r, T) / turning.yaw_rate_rad_per_s(s_l, s_r, T, L),
+        rel=1e-12,
+    )  # Eq. 41
     assert radius == pytest.approx(L / 2 * (s_r + s_l) / (s_r - s_l), rel=1e-15)
     ratio = turning.step_ratio(s_l, s_r)
     assert turning.turning_radius_from_ratio_m(ratio, L) == pytest.approx(radius, rel=1e-12)
 
 
-@pytest.mark.parametrize("s_l, s_r, kind, radius_sign, omega_sign", [
-    (1e-3, 2e-3, Turn.LEFT, 1, 1),         # Sr > Sl: kS > 1, R > 0, counter-clockwise
-    (2e-3, 1e-3, Turn.RIGHT, -1, -1),      # Sr < Sl: kS < 1, R < 0, clockwise
-    (-1.5e-3, 1.5e-3, Turn.IN_PLACE, 0, 1),  # Sr = -Sl: kS = -1, R = 0
-    (1.5e-3, -1.5e-3, Turn.IN_PLACE, 0, -1),
-    (1.5e-3, 1.5e-3, Turn.STRAIGHT, None, 0),  # Sr = Sl: kS = 1, R = inf
-])
+@pytest.mark.parametrize(
+    "s_l, s_r, kind, radius_sign, omega_sign",
+    [
+        (1e-3, 2e-3, Turn.LEFT, 1, 1),  # Sr > Sl: kS > 1, R > 0, counter-clockwise
+        (2e-3, 1e-3, Turn.RIGHT, -1, -1),  # Sr < Sl: kS < 1, R < 0, clockwise
+        (-1.5e-3, 1.5e-3, Turn.IN_PLACE, 0, 1),  # Sr = -Sl: kS = -1, R = 0
+        (1.5e-3, -1.5e-3, Turn.IN_PLACE, 0, -1),
+        (1.5e-3, 1.5e-3, Turn.STRAIGHT, None, 0),  # Sr = Sl: kS = 1, R = inf
+    ],
+)
 def test_table_2(s_l, s_r, kind, radius_sign, omega_sign):
     assert turning.classify_turn(s_l, s_r) is kind
     radius = turning.turning_radius_m(s_l, s_r, L)
@@ -63,27 +70,31 @@ def test_straight_radius_sign_and_limits():
     assert turning.classify_turn(0.0, 0.0) is Turn.STRAIGHT  # Table 2: in place needs dS != 0
 
 
-@pytest.mark.parametrize("call, argument", [
-    (lambda: turning.turning_radius_m(float("nan"), 1e-3, L), "left_step_m"),
-    (lambda: turning.turning_radius_m(1e-3, 1e-3, -L), "track_width_m"),
-    (lambda: turning.side_velocity_m_per_s(1e-3, 0.0), "period_s"),
-    (lambda: turning.side_velocity_m_per_s(1e-3, T, 0.0), "stance_fraction"),
-    (lambda: turning.body_speed_m_per_s(1e-3, 1e-3, T, 1.5), "stance_fraction"),
-    (lambda: turning.turning_radius_from_ratio_m(float("nan"), L), "k_s"),
-    (lambda: turning.classify_turn(1e-3, math.inf), "right_step_m"),
-    (lambda: turning.classify_turn(1e-3, 0.0, tolerance_m=-1.0), "tolerance_m"),
-])
+@pytest.mark.parametrize(
+    "call, argument",
+    [
+        (lambda: turning.turning_radius_m(float("nan"), 1e-3, L), "left_step_m"),
+        (lambda: turning.turning_radius_m(1e-3, 1e-3, -L), "track_width_m"),
+        (lambda: turning.side_velocity_m_per_s(1e-3, 0.0), "period_s"),
+        (lambda: turning.side_velocity_m_per_s(1e-3, T, 0.0), "stance_fraction"),
+        (lambda: turning.body_speed_m_per_s(1e-3, 1e-3, T, 1.5), "stance_fraction"),
+        (lambda: turning.turning_radius_from_ratio_m(float("nan"), L), "k_s"),
+        (lambda: turning.classify_turn(1e-3, math.inf), "right_step_m"),
+        (lambda: turning.classify_turn(1e-3, 0.0, tolerance_m=-1.0), "tolerance_m"),
+    ],
+)
 def test_bad_inputs_name_the_argument(call, argument):
     with pytest.raises(ValueError, match=argument):
         call()
 
 
 def test_skid_efficiency_closed_form():
-    assert turning.skid_efficiency(L, 0.0) == 1.0                       # no wheelbase: Eq. 39
+    assert turning.skid_efficiency(L, 0.0) == 1.0  # no wheelbase: Eq. 39
     assert turning.skid_efficiency(L, L) == pytest.approx(0.5)
     assert turning.skid_efficiency(14e-3, 16e-3) == pytest.approx(196 / 452)  # our robot: 0.434
     assert turning.skid_yaw_rate_rad_per_s(0.2e-3, 2e-3, T, L, L) == pytest.approx(
-        0.5 * turning.yaw_rate_rad_per_s(0.2e-3, 2e-3, T, L))
+        0.5 * turning.yaw_rate_rad_per_s(0.2e-3, 2e-3, T, L)
+    )
     with pytest.raises(ValueError, match="wheelbase_m"):
         turning.skid_efficiency(L, -1e-3)
 
@@ -100,7 +111,7 @@ def sliding_pair_yaw_rate(feet_m, foot_speeds_m_per_s, eps_m_per_s):
     def residual(z):
         vx, vy, omega = z
         slip = np.stack([vx - omega * feet[:, 1] - speeds, vy + omega * feet[:, 0]], axis=1)
-        force = -slip / np.sqrt((slip * slip).sum(axis=1) + eps_m_per_s ** 2)[:, None]
+        force = -slip / np.sqrt((slip * slip).sum(axis=1) + eps_m_per_s**2)[:, None]
         moment = feet[:, 0] * force[:, 1] - feet[:, 1] * force[:, 0]
         return np.array([force[:, 0].sum(), force[:, 1].sum(), moment.sum()])
 
@@ -132,21 +143,33 @@ def test_skid_efficiency_matches_a_sliding_pair_solved_numerically(seed):
     track, wheelbase = rng.uniform(5e-3, 30e-3, size=2)
     offset = rng.uniform(-5e-3, 5e-3, size=2)
     v_right, v_left = rng.uniform(-0.16, 0.16, size=2)
-    front_right, rear_left = np.array([wheelbase / 2, -track / 2]), np.array([-wheelbase / 2, track / 2])
-    front_left, rear_right = np.array([wheelbase / 2, track / 2]), np.array([-wheelbase / 2, -track / 2])
+    front_right, rear_left = (
+        np.array([wheelbase / 2, -track / 2]),
+        np.array([-wheelbase / 2, track / 2]),
+    )
+    front_left, rear_right = (
+        np.array([wheelbase / 2, track / 2]),
+        np.array([-wheelbase / 2, -track / 2]),
+    )
     eq39 = (v_right - v_left) / track
     expected = eq39 * turning.skid_efficiency(track, wheelbase)
-    for feet, speeds in (((front_right, rear_left), (v_right, v_left)),
-                         ((front_left, rear_right), (v_left, v_right))):
+    for feet, speeds in (
+        ((front_right, rear_left), (v_right, v_left)),
+        ((front_left, rear_right), (v_left, v_right)),
+    ):
         for eps in (1e-3, 1e-2):
             omega, res = sliding_pair_yaw_rate(np.array(feet) + offset, speeds, eps)
             assert res < 1e-10
             assert omega == pytest.approx(expected, rel=1e-6, abs=1e-9)
-    omega, res = sliding_pair_yaw_rate(np.array((front_right, rear_right)) + offset,
-                                       (v_right, v_right * 0.5), 1e-3)
+    omega, res = sliding_pair_yaw_rate(
+        np.array((front_right, rear_right)) + offset, (v_right, v_right * 0.5), 1e-3
+    )
     assert res < 1e-10 and omega == pytest.approx(0.0, abs=1e-9)
     # all four feet sliding with equal loads (a gait's double support): each diagonal pair is
     # balanced by the same twist, so the four together turn at the same rate
-    omega, res = sliding_pair_yaw_rate(np.array((front_right, rear_right, front_left, rear_left))
-                                       + offset, (v_right, v_right, v_left, v_left), 1e-3)
+    omega, res = sliding_pair_yaw_rate(
+        np.array((front_right, rear_right, front_left, rear_left)) + offset,
+        (v_right, v_right, v_left, v_left),
+        1e-3,
+    )
     assert res < 1e-10 and omega == pytest.approx(expected, rel=1e-6, abs=1e-9)

@@ -17,13 +17,18 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
-from pliobot_msgs_py.ros import contract
 from pliobot_msgs_py.cdr import (
-    ClockCdr, Float64Cdr, JointStateCdr, OdometryCdr, PoseStampedCdr, Vector3StampedCdr,
+    ClockCdr,
+    Float64Cdr,
+    JointStateCdr,
+    OdometryCdr,
+    PoseStampedCdr,
+    Vector3StampedCdr,
     all_finite,
 )
-from pliobot_msgs_py.ros.convert import yaw_setpoint_message
 from pliobot_msgs_py.mcap_io import McapTopicWriter, read_ros2_messages
+from pliobot_msgs_py.ros import contract
+from pliobot_msgs_py.ros.convert import yaw_setpoint_message
 
 NS = 1_000_000_000
 FRAMES = ["", "w", "wo", "wor", "worl", "world", "base_link", "a_longer_frame_id"]
@@ -31,8 +36,9 @@ FRAMES = ["", "w", "wo", "wor", "worl", "world", "base_link", "a_longer_frame_id
 
 
 def _stamps(rng, n=5):
-    return [0, 1, NS - 1, NS, 3 * NS + 7] + [int(rng.integers(0, 2**31)) * NS +
-                                               int(rng.integers(0, NS)) for _ in range(n)]
+    return [0, 1, NS - 1, NS, 3 * NS + 7] + [
+        int(rng.integers(0, 2**31)) * NS + int(rng.integers(0, NS)) for _ in range(n)
+    ]
 
 
 def _set_stamp(header, stamp_ns):
@@ -55,7 +61,7 @@ def test_clock_and_float64():
         msg.clock.sec, msg.clock.nanosec = divmod(stamp, NS)
         data = ClockCdr().encode(stamp)
         assert deserialize_message(data, Clock) == msg
-        assert data == serialize_message(msg)          # no padding: every byte equal
+        assert data == serialize_message(msg)  # no padding: every byte equal
     for value in _values(rng, 20) + [math.pi, -math.inf, math.inf]:
         decoded = deserialize_message(Float64Cdr().encode(value), Float64)
         assert decoded.data == value and math.copysign(1, decoded.data) == math.copysign(1, value)
@@ -80,7 +86,7 @@ def test_odometry_and_pose_stamped(frame_id, child_frame_id):
         assert deserialize_message(data, Odometry) == msg
         assert len(data) == len(serialize_message(msg))
         assert odom_cdr.read(serialize_message(msg)) == (stamp, tuple(pose) + tuple(twist))
-        msg.pose.covariance[7] = 1e-6                 # another layout: not this one's zeros
+        msg.pose.covariance[7] = 1e-6  # another layout: not this one's zeros
         assert odom_cdr.read(serialize_message(msg)) is None
         assert OdometryCdr(frame_id + "x", child_frame_id).read(data) is None
         stamped = PoseStamped()
@@ -112,15 +118,17 @@ def test_vector3_stamped_encodes_and_reads(frame_id):
 def test_the_missions_setpoint_is_the_message_of_yaw_setpoint_message():
     layout = Vector3StampedCdr(contract.WORLD_FRAME)
     for stamp, yaw in ((0, 0.0), (1_000_000, -math.pi), (12_345_000_000, math.pi / 5)):
-        assert deserialize_message(layout.encode(stamp, 0.0, 0.0, yaw), Vector3Stamped) == \
-            yaw_setpoint_message(stamp, yaw)
+        assert deserialize_message(
+            layout.encode(stamp, 0.0, 0.0, yaw), Vector3Stamped
+        ) == yaw_setpoint_message(stamp, yaw)
 
 
 JOINT_CASES = [
-    (contract.ACTUATOR_NAMES, ("position", "velocity", "effort")),   # the sim's states
-    (contract.ACTUATOR_NAMES, ("velocity",)),                        # the controller's rates
-    (contract.FOOT_NAMES, ("position", "effort")),                   # the sim's foot contacts
-    (("a",), ("effort",)), (("ab", "abc", "abcd", "abcde"), ("position",)),
+    (contract.ACTUATOR_NAMES, ("position", "velocity", "effort")),  # the sim's states
+    (contract.ACTUATOR_NAMES, ("velocity",)),  # the controller's rates
+    (contract.FOOT_NAMES, ("position", "effort")),  # the sim's foot contacts
+    (("a",), ("effort",)),
+    (("ab", "abc", "abcd", "abcde"), ("position",)),
     (("x" * 9,), ("position", "velocity")),
 ]
 
@@ -195,23 +203,30 @@ def test_a_recording_of_the_encoders_bytes_decodes_with_mcap_ros2(tmp_path):
     decoder (what Foxglove follows) as the messages rclpy would have sent."""
     stamp = 2 * NS + 3_000_000
     pose, twist = [1.0, 2.0, 3.0, 0.0, 0.0, 0.6, 0.8], [0.1, 0.2, 0.3, 0.4, 0.5, 0.6]
-    states = [np.linspace(-1e-4, 1e-4, 8).tolist(), np.linspace(0, 7e-3, 8).tolist(),
-              np.linspace(1, 2, 8).tolist()]
+    states = [
+        np.linspace(-1e-4, 1e-4, 8).tolist(),
+        np.linspace(0, 7e-3, 8).tolist(),
+        np.linspace(1, 2, 8).tolist(),
+    ]
     feet = [[1e-5, 2e-5, 0.0, -1e-6], [0.0, 3e-3, 2.5e-3, 0.0]]
     states_cdr = JointStateCdr(contract.ACTUATOR_NAMES)
     feet_cdr = JointStateCdr(contract.FOOT_NAMES, ("position", "effort"))
     rates_cdr = JointStateCdr(contract.ACTUATOR_NAMES, ("velocity",))
-    encoded = [     # (topic, bytes)
+    encoded = [  # (topic, bytes)
         (contract.CLOCK, ClockCdr().encode(stamp)),
-        (contract.ODOM, OdometryCdr(contract.WORLD_FRAME, contract.BASE_FRAME).encode(
-            stamp, pose, twist)),
+        (
+            contract.ODOM,
+            OdometryCdr(contract.WORLD_FRAME, contract.BASE_FRAME).encode(stamp, pose, twist),
+        ),
         (contract.POSE, PoseStampedCdr(contract.WORLD_FRAME).encode(stamp, pose)),
         (contract.YAW, Float64Cdr().encode(-2.5)),
         (contract.ACTUATOR_STATES, states_cdr.encode(stamp, *states)),
         (contract.FOOT_CONTACTS, feet_cdr.encode(stamp, *feet)),
         (contract.ACTUATOR_RATES, rates_cdr.encode(stamp, states[1])),
-        (contract.YAW_SETPOINT, Vector3StampedCdr(contract.WORLD_FRAME).encode(
-            stamp, 0.0, 0.0, 0.5)),
+        (
+            contract.YAW_SETPOINT,
+            Vector3StampedCdr(contract.WORLD_FRAME).encode(stamp, 0.0, 0.0, 0.5),
+        ),
     ]
     encoded = {topic.name: data for topic, data in encoded}
     path = tmp_path / "fixed.mcap"
@@ -222,8 +237,9 @@ def test_a_recording_of_the_encoders_bytes_decodes_with_mcap_ros2(tmp_path):
     decoded = {topic: message for topic, _, message in read_ros2_messages(path)}
     assert set(decoded) == set(encoded)
     for name, data in encoded.items():
-        _same(decoded[name], deserialize_message(data, contract.TOPICS_BY_NAME[name].msg_type),
-              name)
+        _same(
+            decoded[name], deserialize_message(data, contract.TOPICS_BY_NAME[name].msg_type), name
+        )
     odom = decoded[contract.ODOM.name]
     assert (odom.header.frame_id, odom.child_frame_id) == ("world", "base_link")
     assert odom.header.stamp.sec == 2 and odom.header.stamp.nanosec == 3_000_000

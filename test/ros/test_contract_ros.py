@@ -14,12 +14,16 @@ from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64, String
 
+from pliobot_msgs_py.mcap_io import McapTopicWriter, read_ros2_messages
 from pliobot_msgs_py.ros import contract
 from pliobot_msgs_py.ros.convert import (
-    ContractError, array_to_joint_state, joint_state_to_array, yaw_setpoint_from_message,
-    yaw_setpoint_message, yaw_to_quaternion,
+    ContractError,
+    array_to_joint_state,
+    joint_state_to_array,
+    yaw_setpoint_from_message,
+    yaw_setpoint_message,
+    yaw_to_quaternion,
 )
-from pliobot_msgs_py.mcap_io import McapTopicWriter, read_ros2_messages
 
 
 def _sample(topic: contract.Topic):
@@ -49,8 +53,9 @@ def _sample(topic: contract.Topic):
     if t is Vector3Stamped:
         return yaw_setpoint_message(12_345_000_000, -math.pi / 5)
     if t.__name__ == "JointState":
-        return array_to_joint_state(np.linspace(-1e-4, 1e-4, 8), np.linspace(0, 7e-3, 8),
-                                    np.linspace(0.1, 0.8, 8), stamp)
+        return array_to_joint_state(
+            np.linspace(-1e-4, 1e-4, 8), np.linspace(0, 7e-3, 8), np.linspace(0.1, 0.8, 8), stamp
+        )
     if t is Path:
         msg = Path()
         msg.header.frame_id = contract.WORLD_FRAME
@@ -63,9 +68,14 @@ def _sample(topic: contract.Topic):
     if t is DiagnosticArray:
         msg = DiagnosticArray()
         msg.header.stamp = stamp
-        msg.status.append(DiagnosticStatus(level=DiagnosticStatus.WARN, name="pliobot_sim",
-                                           message="refused command",
-                                           values=[KeyValue(key="field", value="velocity")]))
+        msg.status.append(
+            DiagnosticStatus(
+                level=DiagnosticStatus.WARN,
+                name="pliobot_sim",
+                message="refused command",
+                values=[KeyValue(key="field", value="velocity")],
+            )
+        )
         return msg
     raise AssertionError(f"no sample for {t}")
 
@@ -79,9 +89,12 @@ def test_every_contract_topic_publishes_and_receives(ros_context):
     received: dict[str, object] = {}
     publishers = {}
     for topic in contract.TOPICS:
-        node.create_subscription(topic.msg_type, topic.name,
-                                 lambda msg, name=topic.name: received.setdefault(name, msg),
-                                 topic.qos)
+        node.create_subscription(
+            topic.msg_type,
+            topic.name,
+            lambda msg, name=topic.name: received.setdefault(name, msg),
+            topic.qos,
+        )
         publishers[topic.name] = node.create_publisher(topic.msg_type, topic.name, topic.qos)
     samples = {topic.name: _sample(topic) for topic in contract.TOPICS}
     deadline = time.monotonic() + 10.0
@@ -119,7 +132,8 @@ def test_mcap_with_contract_schemas_decodes_through_mcap_ros2(tmp_path):
     rates = decoded[contract.ACTUATOR_RATES.name]
     assert list(rates.name) == list(contract.ACTUATOR_NAMES)
     np.testing.assert_array_equal(
-        rates.velocity, joint_state_to_array(samples[contract.ACTUATOR_RATES.name]))
+        rates.velocity, joint_state_to_array(samples[contract.ACTUATOR_RATES.name])
+    )
     assert decoded[contract.CLOCK.name].clock.nanosec == 345_000_000
     assert decoded[contract.PATH.name].poses[2].pose.position.x == 0.1
     diag = decoded[contract.DIAGNOSTICS.name].status[0]
@@ -127,26 +141,39 @@ def test_mcap_with_contract_schemas_decodes_through_mcap_ros2(tmp_path):
     assert decoded[contract.YAW.name].data == math.pi / 3
     setpoint = decoded[contract.YAW_SETPOINT.name]
     assert (setpoint.header.stamp.sec, setpoint.header.stamp.nanosec, setpoint.vector.z) == (
-        12, 345_000_000, -math.pi / 5)
+        12,
+        345_000_000,
+        -math.pi / 5,
+    )
 
 
-@pytest.mark.parametrize("field, value, fragment", [
-    ("frame", "map", "field 'header.frame_id' is 'map'"),
-    ("x", 0.1, "a rotation about z alone"),
-    ("z", math.nan, "field 'vector.z' is nan, not finite"),
-    ("z", math.inf, "field 'vector.z' is inf, not finite"),
-    ("z", 1e9, "field 'vector.z' = 1000000000.0 rad is outside [-pi, pi]"),
-    ("z", math.pi + 1e-12, "is outside [-pi, pi]"),
-])
+@pytest.mark.parametrize(
+    "field, value, fragment",
+    [
+        ("frame", "map", "field 'header.frame_id' is 'map'"),
+        ("x", 0.1, "a rotation about z alone"),
+        ("z", math.nan, "field 'vector.z' is nan, not finite"),
+        ("z", math.inf, "field 'vector.z' is inf, not finite"),
+        ("z", 1e9, "field 'vector.z' = 1000000000.0 rad is outside [-pi, pi]"),
+        ("z", math.pi + 1e-12, "is outside [-pi, pi]"),
+    ],
+)
 def test_a_yaw_setpoint_is_a_stamped_rotation_about_z_within_pi(field, value, fragment):
     """The stamped setpoint's checks: frame world, (0, 0, psi), psi finite in [-pi, pi]."""
-    assert yaw_setpoint_from_message(yaw_setpoint_message(7_000_000, math.pi)) == (7_000_000,
-                                                                                 math.pi)
+    assert yaw_setpoint_from_message(yaw_setpoint_message(7_000_000, math.pi)) == (
+        7_000_000,
+        math.pi,
+    )
     msg = yaw_setpoint_message(7_000_000, 0.5)
     if field == "frame":
         msg.header.frame_id = value
     else:
         setattr(msg.vector, field, value)
-    with pytest.raises(ContractError, match=fragment.replace("[", r"\[").replace("]", r"\]")
-                       .replace("(", r"\(").replace(")", r"\)")):
+    with pytest.raises(
+        ContractError,
+        match=fragment.replace("[", r"\[")
+        .replace("]", r"\]")
+        .replace("(", r"\(")
+        .replace(")", r"\)"),
+    ):
         yaw_setpoint_from_message(msg)

@@ -7,11 +7,19 @@ import pytest
 from geometry_msgs.msg import Quaternion
 from sensor_msgs.msg import JointState
 
-from pliobot_msgs_py.ros.convert import (
-    ContractError, array_to_joint_state, joint_state_to_array, ns_to_time, quaternion_to_yaw,
-    seconds_to_time, time_to_ns, time_to_seconds, wrap_angle, yaw_to_quaternion,
-)
 from pliobot_msgs_py.names import ACTUATOR_NAMES
+from pliobot_msgs_py.ros.convert import (
+    ContractError,
+    array_to_joint_state,
+    joint_state_to_array,
+    ns_to_time,
+    quaternion_to_yaw,
+    seconds_to_time,
+    time_to_ns,
+    time_to_seconds,
+    wrap_angle,
+    yaw_to_quaternion,
+)
 
 
 def _msg(names, velocity):
@@ -23,7 +31,15 @@ def _msg(names, velocity):
 
 def test_actuator_names_are_the_eight_in_contract_order():
     assert ACTUATOR_NAMES == (
-        "leg1_p1", "leg1_p2", "leg2_p1", "leg2_p2", "leg3_p1", "leg3_p2", "leg4_p1", "leg4_p2")
+        "leg1_p1",
+        "leg1_p2",
+        "leg2_p1",
+        "leg2_p2",
+        "leg3_p1",
+        "leg3_p2",
+        "leg4_p1",
+        "leg4_p2",
+    )
 
 
 def test_joint_state_any_order_maps_by_name():
@@ -40,16 +56,23 @@ def test_joint_state_round_trip_all_fields():
         np.testing.assert_array_equal(joint_state_to_array(msg, field), expected)
 
 
-@pytest.mark.parametrize("names, velocity, fragment", [
-    (list(ACTUATOR_NAMES[:7]) + ["leg5_p1"], [0.0] * 8, "unknown name 'leg5_p1'"),
-    (list(ACTUATOR_NAMES[:7]) + ["leg1_p1"], [0.0] * 8, "duplicate name 'leg1_p1'"),
-    (list(ACTUATOR_NAMES[:7]), [0.0] * 7, "missing leg4_p2"),
-    (list(ACTUATOR_NAMES), [0.0] * 7, "field 'velocity' has 7 values for 8 names"),
-    (list(ACTUATOR_NAMES), [0.0] * 9, "field 'velocity' has 9 values for 8 names"),
-    (list(ACTUATOR_NAMES), [0.0] * 3 + [math.nan] + [0.0] * 4, "'velocity' of 'leg2_p2' is nan"),
-    (list(ACTUATOR_NAMES), [0.0] * 7 + [math.inf], "'velocity' of 'leg4_p2' is inf"),
-    (list(ACTUATOR_NAMES), [-math.inf] + [0.0] * 7, "'velocity' of 'leg1_p1' is -inf"),
-])
+@pytest.mark.parametrize(
+    "names, velocity, fragment",
+    [
+        (list(ACTUATOR_NAMES[:7]) + ["leg5_p1"], [0.0] * 8, "unknown name 'leg5_p1'"),
+        (list(ACTUATOR_NAMES[:7]) + ["leg1_p1"], [0.0] * 8, "duplicate name 'leg1_p1'"),
+        (list(ACTUATOR_NAMES[:7]), [0.0] * 7, "missing leg4_p2"),
+        (list(ACTUATOR_NAMES), [0.0] * 7, "field 'velocity' has 7 values for 8 names"),
+        (list(ACTUATOR_NAMES), [0.0] * 9, "field 'velocity' has 9 values for 8 names"),
+        (
+            list(ACTUATOR_NAMES),
+            [0.0] * 3 + [math.nan] + [0.0] * 4,
+            "'velocity' of 'leg2_p2' is nan",
+        ),
+        (list(ACTUATOR_NAMES), [0.0] * 7 + [math.inf], "'velocity' of 'leg4_p2' is inf"),
+        (list(ACTUATOR_NAMES), [-math.inf] + [0.0] * 7, "'velocity' of 'leg1_p1' is -inf"),
+    ],
+)
 def test_joint_state_bad_input_names_the_field(names, velocity, fragment):
     with pytest.raises(ContractError) as error:
         joint_state_to_array(_msg(names, velocity))
@@ -67,7 +90,7 @@ def test_joint_state_unknown_field_and_builder_length():
 @pytest.mark.parametrize("yaw", [0.0, 0.3, -2.0, math.pi - 1e-9, -math.pi + 1e-9, 1.5 * math.pi])
 def test_yaw_quaternion_round_trip(yaw):
     q = yaw_to_quaternion(yaw)
-    assert math.isclose(q.x ** 2 + q.y ** 2 + q.z ** 2 + q.w ** 2, 1.0, rel_tol=1e-15)
+    assert math.isclose(q.x**2 + q.y**2 + q.z**2 + q.w**2, 1.0, rel_tol=1e-15)
     assert abs(wrap_angle(quaternion_to_yaw(q) - yaw)) < 1e-12
 
 
@@ -75,10 +98,20 @@ def test_quaternion_to_yaw_with_pitch_and_roll_matches_rotation_matrix():
     # Independent check: yaw is the heading of the rotated x axis projected on the ground
     # for a ZYX rotation with small roll and pitch.
     roll, pitch, yaw = 0.1, -0.2, 2.5
-    cr, sr, cp, sp, cy, sy = (math.cos(roll / 2), math.sin(roll / 2), math.cos(pitch / 2),
-                              math.sin(pitch / 2), math.cos(yaw / 2), math.sin(yaw / 2))
-    q = Quaternion(w=cr * cp * cy + sr * sp * sy, x=sr * cp * cy - cr * sp * sy,
-                   y=cr * sp * cy + sr * cp * sy, z=cr * cp * sy - sr * sp * cy)
+    cr, sr, cp, sp, cy, sy = (
+        math.cos(roll / 2),
+        math.sin(roll / 2),
+        math.cos(pitch / 2),
+        math.sin(pitch / 2),
+        math.cos(yaw / 2),
+        math.sin(yaw / 2),
+    )
+    q = Quaternion(
+        w=cr * cp * cy + sr * sp * sy,
+        x=sr * cp * cy - cr * sp * sy,
+        y=cr * sp * cy + sr * cp * sy,
+        z=cr * cp * sy - sr * sp * cy,
+    )
     assert abs(quaternion_to_yaw(q) - yaw) < 1e-12
 
 

@@ -21,7 +21,18 @@ from pliobot_msgs_py.ros.tf_message import TF_STATIC_TOPIC, TF_TOPIC
 
 LAYOUT = Path(__file__).resolve().parents[2] / "docs" / "foxglove" / "pliobot.json"
 VISUAL_TOPICS = {TF_TOPIC, TF_STATIC_TOPIC, ROBOT_DESCRIPTION_TOPIC, SCENE_TOPIC}
-NUMBERS = {"double", "float", "int8", "uint8", "int16", "uint16", "int32", "uint32", "int64", "uint64"}
+NUMBERS = {
+    "double",
+    "float",
+    "int8",
+    "uint8",
+    "int16",
+    "uint16",
+    "int32",
+    "uint32",
+    "int64",
+    "uint64",
+}
 
 
 @pytest.fixture(scope="module")
@@ -52,7 +63,12 @@ def _topics(layout) -> set[str]:
 def test_every_panel_is_placed_once_and_configured(layout):
     leaves = _leaves(layout["layout"])
     assert sorted(leaves) == sorted(layout["configById"]) and len(set(leaves)) == len(leaves)
-    assert {key.split("!")[0] for key in leaves} == {"3D", "Plot", "DiagnosticSummary", "DiagnosticStatusPanel"}
+    assert {key.split("!")[0] for key in leaves} == {
+        "3D",
+        "Plot",
+        "DiagnosticSummary",
+        "DiagnosticStatusPanel",
+    }
     assert set(layout) == {"configById", "globalVariables", "userNodes", "playbackConfig", "layout"}
 
 
@@ -60,8 +76,14 @@ def test_topics_are_the_contracts_or_the_visual_ones(layout):
     topics = _topics(layout)
     unknown = topics - set(contract.TOPICS_BY_NAME) - VISUAL_TOPICS
     assert not unknown
-    assert {ROBOT_DESCRIPTION_TOPIC, SCENE_TOPIC, contract.YAW.name, contract.YAW_SETPOINT.name,
-            contract.FOOT_CONTACTS.name, contract.DIAGNOSTICS.name} <= topics
+    assert {
+        ROBOT_DESCRIPTION_TOPIC,
+        SCENE_TOPIC,
+        contract.YAW.name,
+        contract.YAW_SETPOINT.name,
+        contract.FOOT_CONTACTS.name,
+        contract.DIAGNOSTICS.name,
+    } <= topics
 
 
 def _message_class(type_name: str):
@@ -88,7 +110,12 @@ def _resolve(msg_class, fields: list[str]) -> str:
 
 
 def test_plotted_paths_are_numeric_fields(layout):
-    plotted = [s["value"] for key, c in layout["configById"].items() if key.startswith("Plot!") for s in c["paths"]]
+    plotted = [
+        s["value"]
+        for key, c in layout["configById"].items()
+        if key.startswith("Plot!")
+        for s in c["paths"]
+    ]
     assert len(plotted) == 6
     for path in plotted:
         topic, *fields = path.split(".")

@@ -47,8 +47,10 @@ ROS_OWN = {"use_sim_time", "start_type_description_service"}
 
 
 def _recorder(context, tmp_path):
-    return RecorderNode(context=context, parameter_overrides=[
-        Parameter("node.output_path", value=str(tmp_path / "described.mcap"))])
+    return RecorderNode(
+        context=context,
+        parameter_overrides=[Parameter("node.output_path", value=str(tmp_path / "described.mcap"))],
+    )
 
 
 NODES = [
@@ -61,7 +63,8 @@ NODES = [
 
 @pytest.mark.parametrize("make_node, schemas", [n[1:] for n in NODES], ids=[n[0] for n in NODES])
 def test_live_node_describes_each_parameter_with_its_declared_sentence_and_range(
-        ros_context, tmp_path, make_node, schemas):
+    ros_context, tmp_path, make_node, schemas
+):
     declared = {}
     for cls, prefix in schemas:
         declared.update(specs(cls, prefix))

@@ -13,20 +13,33 @@ from pliobot_control.guidance import GuidanceConfig
 from pliobot_control.mission_node import MissionNodeConfig
 from pliobot_msgs_py import params as params_module
 from pliobot_msgs_py.params import (
-    CONFIG_DIR, FROM_FILES, ParameterError, Spec, config_files, declared_in, defaults, from_params,
-    load, load_params, param, require_range, section, spec_of, specs,
+    CONFIG_DIR,
+    FROM_FILES,
+    ParameterError,
+    Spec,
+    config_files,
+    declared_in,
+    defaults,
+    from_params,
+    load,
+    load_params,
+    param,
+    require_range,
+    section,
+    spec_of,
+    specs,
 )
 from pliobot_msgs_py.recorder_node import RecorderNodeConfig
 from pliobot_msgs_py.timing import TimingParams
 from pliobot_sim.config import SimConfig, SimNodeConfig, SimParams
-from pliobot_sim.model.body import BodyParams
-from pliobot_sim.validation.lifted_leg import RUN_PARAMS, SolverParams
 from pliobot_sim.model import piezo
+from pliobot_sim.model.body import BodyParams
 from pliobot_sim.model.contact import ContactParams
 from pliobot_sim.model.hinge import HingeParams
 from pliobot_sim.model.kinematics import LegGeometry
 from pliobot_sim.model.leg_dynamics import LegDynamicsParams
 from pliobot_sim.model.piezo import PiezoParams
+from pliobot_sim.validation.lifted_leg import RUN_PARAMS, SolverParams
 
 
 @dataclass(frozen=True)
@@ -47,14 +60,17 @@ def _write(tmp_path, text, name="p.yaml"):
 
 
 def test_wildcard_and_node_sections_merge_node_wins(tmp_path):
-    path = _write(tmp_path, """
+    path = _write(
+        tmp_path,
+        """
 /**:
   ros__parameters:
     example: {length_m: 2.0, count: 3}
 my_node:
   ros__parameters:
     example: {count: 4}
-""")
+""",
+    )
     assert load_params(path, "my_node") == {"example.length_m": 2.0, "example.count": 4}
     assert load_params(path, "other") == {"example.length_m": 2.0, "example.count": 3}
 
@@ -83,7 +99,9 @@ def test_malformed_file_refused(tmp_path):
         load_params(_write(tmp_path, "/**:\n  example: {}\n"))
 
 
-def test_declared_parameters_take_their_values_and_ranges_from_one_declaration(tmp_path, monkeypatch):
+def test_declared_parameters_take_their_values_and_ranges_from_one_declaration(
+    tmp_path, monkeypatch
+):
     """`declared_in` names the file, read by `load` when called (never when the class is
     defined); `param` checks every construction; a declared field has no usable default."""
     dc = dataclasses
@@ -101,21 +119,28 @@ def test_declared_parameters_take_their_values_and_ranges_from_one_declaration(t
                 raise ParameterError("parameter 'count' must be <= 4 when fast")
 
     with pytest.raises(ParameterError, match=r"^missing config file\(s\): .*demo\.yaml$"):
-        load(Demo)                                              # defined without its file
-    (tmp_path / "demo.yaml").write_text("/**:\n  ros__parameters:\n    demo:\n"
-                                        "      gain_per_s: 2.5\n      mode: slow\n      count: 3\n")
-    assert load(Demo) == Demo(2.5, "slow", 3)                   # the file's values, nothing else
+        load(Demo)  # defined without its file
+    (tmp_path / "demo.yaml").write_text(
+        "/**:\n  ros__parameters:\n    demo:\n"
+        "      gain_per_s: 2.5\n      mode: slow\n      count: 3\n"
+    )
+    assert load(Demo) == Demo(2.5, "slow", 3)  # the file's values, nothing else
     assert load(Demo, {"count": 4}) == Demo(2.5, "slow", 4)
     assert defaults(Demo, "demo") == {"demo.gain_per_s": 2.5, "demo.mode": "slow", "demo.count": 3}
-    with pytest.raises(ParameterError, match=r"^parameter 'demo.gain_per_s' has no value: build "
-                                             r"Demo from the files with pliobot_msgs_py\.params"
-                                             r"\.load\(Demo\) \(config/demo\.yaml\)"):
+    with pytest.raises(
+        ParameterError,
+        match=r"^parameter 'demo.gain_per_s' has no value: build "
+        r"Demo from the files with pliobot_msgs_py\.params"
+        r"\.load\(Demo\) \(config/demo\.yaml\)",
+    ):
         Demo()
     with pytest.raises(ParameterError, match="'demo.count' has no value"):
         from_params(Demo, {"demo.gain_per_s": 1.0, "demo.mode": "slow"}, "demo")
-    (tmp_path / "demo.yaml").write_text("/**:\n  ros__parameters:\n    demo:\n"
-                                        "      gain_per_s: 2.5\n      mode: fast\n      count: 3\n")
-    assert load(Demo).mode == "fast"                            # read again at each call
+    (tmp_path / "demo.yaml").write_text(
+        "/**:\n  ros__parameters:\n    demo:\n"
+        "      gain_per_s: 2.5\n      mode: fast\n      count: 3\n"
+    )
+    assert load(Demo).mode == "fast"  # read again at each call
     assert spec_of(Demo, "gain_per_s").range_text() == "(0, 10]"
     assert specs(Demo, "demo")["demo.mode"].range_text() == "one of slow | fast"
     with pytest.raises(ParameterError, match=r"'demo.gain_per_s' = 0.0 is outside \(0, 10\]"):
@@ -125,8 +150,9 @@ def test_declared_parameters_take_their_values_and_ranges_from_one_declaration(t
     with pytest.raises(ParameterError, match="count"):
         Demo(1.0, mode="fast", count=5)
 
-    (tmp_path / "bad.yaml").write_text("/**:\n  ros__parameters:\n    demo:\n      gain_per_s: 1.0\n"
-                                       "      stray_m: 1.0\n")
+    (tmp_path / "bad.yaml").write_text(
+        "/**:\n  ros__parameters:\n    demo:\n      gain_per_s: 1.0\n      stray_m: 1.0\n"
+    )
 
     @dc.dataclass(frozen=True)
     @declared_in("bad", "demo")
@@ -180,10 +206,24 @@ def test_open_bounds_and_values_only_code_knows(tmp_path, monkeypatch):
 
 # -- every converted class: one declaration per parameter, its value in config/ -----------------
 
-CONVERTED = (TimingParams, PiezoParams, HingeParams, ContactParams, LegGeometry, LegDynamicsParams,
-             ControllerConfig, GuidanceConfig, ControllerNodeConfig, MissionNodeConfig,
-             RecorderNodeConfig, BodyParams, SimParams, SimNodeConfig, SolverParams,
-             *RUN_PARAMS.values())
+CONVERTED = (
+    TimingParams,
+    PiezoParams,
+    HingeParams,
+    ContactParams,
+    LegGeometry,
+    LegDynamicsParams,
+    ControllerConfig,
+    GuidanceConfig,
+    ControllerNodeConfig,
+    MissionNodeConfig,
+    RecorderNodeConfig,
+    BodyParams,
+    SimParams,
+    SimNodeConfig,
+    SolverParams,
+    *RUN_PARAMS.values(),
+)
 """The classes whose parameters are declared once (`param` + `declared_in`): all of them."""
 
 
@@ -197,7 +237,9 @@ def test_every_field_is_one_declaration_whose_value_is_in_its_file(cls):
     for f in fields:
         spec: Spec = declared[f.name]
         assert spec.description[0].isupper() and spec.description.endswith("."), f.name
-        assert not re.search(r"(?<!Eq)(?<!Eqs)\. [A-Z]", spec.description), f"{f.name}: one sentence"
+        assert not re.search(r"(?<!Eq)(?<!Eqs)\. [A-Z]", spec.description), (
+            f"{f.name}: one sentence"
+        )
         if spec.in_code:
             assert f.name not in values, f"{f.name}: computed in code, so not in config/{file}.yaml"
         else:
@@ -215,8 +257,10 @@ def test_every_section_of_config_has_one_declaring_class():
     ControllerConfig profile."""
     project = {c for c in params_module.DECLARED if c.__module__.startswith("pliobot_")}
     assert project == set(CONVERTED), "a declared class is missing from CONVERTED"
-    sources = [(c.__pliobot_source__[0], c.__pliobot_source__[2], c.__pliobot_source__[1])
-               for c in CONVERTED]
+    sources = [
+        (c.__pliobot_source__[0], c.__pliobot_source__[2], c.__pliobot_source__[1])
+        for c in CONVERTED
+    ]
     assert len(sources) == len(set(sources))
     found = set()
     for path in sorted(CONFIG_DIR.glob("*.yaml")):
@@ -237,7 +281,8 @@ def test_shared_quantities_are_defined_once():
     controller's amplitude limit a declared share of the stroke the simulator clamps at, of the
     run's piezo."""
     assert "control_period_s" not in specs(SimParams) and "control_period_s" not in specs(
-        ControllerConfig)
+        ControllerConfig
+    )
     run = SimConfig.from_config()
     timing = load(TimingParams)
     assert run.timing == timing and run.control_period_s == timing.control_period_s
@@ -259,6 +304,6 @@ def test_a_text_is_parsed_once_and_every_reader_gets_its_own_copy(tmp_path):
     first["a"]["b"].append(3.0)
     hits = params_module.parse_yaml_text.cache_info().hits
     assert read_yaml(path) == {"a": {"b": [1.0, 2.0]}}
-    assert params_module.parse_yaml_text.cache_info().hits == hits + 1     # not parsed again
-    path.write_text("a:\n  b: [1.0, 5.0]\n")        # same size, other text
+    assert params_module.parse_yaml_text.cache_info().hits == hits + 1  # not parsed again
+    path.write_text("a:\n  b: [1.0, 5.0]\n")  # same size, other text
     assert read_yaml(path) == {"a": {"b": [1.0, 5.0]}}

@@ -14,8 +14,8 @@ import pytest
 import rclpy
 from rclpy.duration import Duration
 
-from pliobot_msgs_py.ros import contract
 from pliobot_msgs_py.mcap_io import read_ros2_messages
+from pliobot_msgs_py.ros import contract
 
 RECORD = Path(sys.executable).with_name("pliobot-record")
 COUNT = 500
@@ -25,10 +25,15 @@ COUNT = 500
 def test_recorder_finishes_its_file_on_a_signal_with_every_message(tmp_path, ros_context, sig):
     out = tmp_path / "signal.mcap"
     params = tmp_path / "params.yaml"
-    params.write_text("pliobot_recorder:\n  ros__parameters:\n    node:\n"
-                      f"      output_path: {out}\n")
-    child = subprocess.Popen([str(RECORD), "--ros-args", "--params-file", str(params)],
-                             env=dict(os.environ), stderr=subprocess.PIPE, text=True)
+    params.write_text(
+        f"pliobot_recorder:\n  ros__parameters:\n    node:\n      output_path: {out}\n"
+    )
+    child = subprocess.Popen(
+        [str(RECORD), "--ros-args", "--params-file", str(params)],
+        env=dict(os.environ),
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     node = rclpy.create_node(contract.GRAPH_NODES["sim"], context=ros_context)  # the graph's own
     pub = node.create_publisher(contract.YAW.msg_type, contract.YAW.name, contract.YAW.qos)
     try:
@@ -36,7 +41,7 @@ def test_recorder_finishes_its_file_on_a_signal_with_every_message(tmp_path, ros
         while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
             time.sleep(0.02)  # discovery of a separate process; polled, bounded
         assert pub.get_subscription_count() >= 1, "the recorder never subscribed"
-        depth = contract.YAW.qos.depth   # a keep-last writer holds this many unacknowledged
+        depth = contract.YAW.qos.depth  # a keep-last writer holds this many unacknowledged
         for start in range(0, COUNT, depth):
             for k in range(start, min(start + depth, COUNT)):
                 pub.publish(contract.YAW.msg_type(data=float(k)))
@@ -58,7 +63,9 @@ def test_recorder_finishes_its_file_on_a_signal_with_every_message(tmp_path, ros
     assert f"wrote {out} ({COUNT + 1} messages)" in err
 
 
-def test_log_time_is_the_stamp_even_at_tick_0_and_the_latest_clock_for_unstamped(tmp_path, ros_context):
+def test_log_time_is_the_stamp_even_at_tick_0_and_the_latest_clock_for_unstamped(
+    tmp_path, ros_context
+):
     """The sim's tick-0 state (stamp 0) may reach the recorder after the /clock of tick 1: it
     is still logged at 0 (it was logged at 1 ms once). An unstamped Float64 is logged at the
     latest sim time seen."""
@@ -68,21 +75,30 @@ def test_log_time_is_the_stamp_even_at_tick_0_and_the_latest_clock_for_unstamped
     from pliobot_msgs_py.recorder_node import RecorderNode
 
     out = tmp_path / "stamps.mcap"
-    node = RecorderNode(context=ros_context, parameter_overrides=[
-        rclpy.parameter.Parameter("node.output_path", value=str(out))])
+    node = RecorderNode(
+        context=ros_context,
+        parameter_overrides=[rclpy.parameter.Parameter("node.output_path", value=str(out))],
+    )
     clock = contract.CLOCK.msg_type(clock=Time(sec=0, nanosec=1_000_000))
-    odom = contract.ODOM.msg_type()                     # header.stamp = 0: tick 0
-    for topic, stamped, msg in ((contract.CLOCK, True, clock), (contract.ODOM, True, odom),
-                                (contract.YAW, False, contract.YAW.msg_type(data=0.5))):
+    odom = contract.ODOM.msg_type()  # header.stamp = 0: tick 0
+    for topic, stamped, msg in (
+        (contract.CLOCK, True, clock),
+        (contract.ODOM, True, odom),
+        (contract.YAW, False, contract.YAW.msg_type(data=0.5)),
+    ):
         node._on_message(topic.name, stamped, serialize_message(msg))
     node.destroy_node()
     logged = {topic: t for topic, t, _ in read_ros2_messages(out)}
-    assert logged == {contract.CLOCK.name: 1_000_000, contract.ODOM.name: 0,
-                      contract.YAW.name: 1_000_000}
+    assert logged == {
+        contract.CLOCK.name: 1_000_000,
+        contract.ODOM.name: 0,
+        contract.YAW.name: 1_000_000,
+    }
 
 
 def test_recorder_subscribes_to_clock_only_once_its_awaited_readers_have_heard_a_publisher(
-        tmp_path, ros_context):
+    tmp_path, ros_context
+):
     """node.await_topics: the recorder's /clock subscription (which the sim counts before tick 0)
     waits until each awaited subscription has matched a publisher from its own side."""
     from rclpy.executors import SingleThreadedExecutor
@@ -91,9 +107,13 @@ def test_recorder_subscribes_to_clock_only_once_its_awaited_readers_have_heard_a
     from pliobot_msgs_py.recorder_node import RecorderNode
 
     def recorder(await_topics):
-        return RecorderNode(context=ros_context, parameter_overrides=[
-            rclpy.parameter.Parameter("node.output_path", value=str(tmp_path / "a.mcap")),
-            rclpy.parameter.Parameter("node.await_topics", value=await_topics)])
+        return RecorderNode(
+            context=ros_context,
+            parameter_overrides=[
+                rclpy.parameter.Parameter("node.output_path", value=str(tmp_path / "a.mcap")),
+                rclpy.parameter.Parameter("node.await_topics", value=await_topics),
+            ],
+        )
 
     for bad in ("/clock", "/pliobot/odom,/nope"):
         with pytest.raises(ParameterError, match="node.await_topics"):
@@ -109,15 +129,15 @@ def test_recorder_subscribes_to_clock_only_once_its_awaited_readers_have_heard_a
     try:
         for _ in range(20):
             executor.spin_once(timeout_sec=0.01)
-        assert not clock_subscribed()                       # no publishers yet
+        assert not clock_subscribed()  # no publishers yet
         probe.create_publisher(contract.ODOM.msg_type, contract.ODOM.name, contract.ODOM.qos)
         for _ in range(20):
             executor.spin_once(timeout_sec=0.01)
-        assert not clock_subscribed()                       # /pliobot/yaw still unheard
+        assert not clock_subscribed()  # /pliobot/yaw still unheard
         probe.create_publisher(contract.YAW.msg_type, contract.YAW.name, contract.YAW.qos)
         deadline = time.monotonic() + 20.0
         while not clock_subscribed() and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.01)           # discovery in-process; polled, bounded
+            executor.spin_once(timeout_sec=0.01)  # discovery in-process; polled, bounded
         assert clock_subscribed()
     finally:
         executor.shutdown()

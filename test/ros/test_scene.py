@@ -20,8 +20,15 @@ from rclpy.serialization import deserialize_message, serialize_message
 from visualization_msgs.msg import Marker, MarkerArray
 
 from pliobot_msgs_py.names import BASE_FRAME, WORLD_FRAME
-from pliobot_msgs_py.ros.scene import (SceneGeometry, SceneMarker, Trail, markers_cdr, markers_message,
-                                       scene_markers, scene_markers_cdr)
+from pliobot_msgs_py.ros.scene import (
+    SceneGeometry,
+    SceneMarker,
+    Trail,
+    markers_cdr,
+    markers_message,
+    scene_markers,
+    scene_markers_cdr,
+)
 from pliobot_msgs_py.schemas import ros2msg_schema
 from pliobot_sim.config import SimConfig
 from pliobot_sim.description import robot_description, robot_frames, scene_dimensions
@@ -51,18 +58,29 @@ def scene(frames):
     position = np.array([0.05, -0.02, 0.0104])
     actuators = rng.uniform(-1, 1, size=8) * frames.kinematics.stroke_limit_m
     points = frames.world_points_m(position, q, actuators)
-    segments = points[:, SEGMENTS]                                    # (4, 8, 2, 3)
-    feet = points[:, 4]                                               # D
+    segments = points[:, SEGMENTS]  # (4, 8, 2, 3)
+    feet = points[:, 4]  # D
     feet_q = frames.foot_orientations_xyzw(q, actuators)
     trail = Trail(spacing_m=0.9e-3)
-    for k in range(101):                 # every 0.5 mm: the half steps fall inside the spacing
+    for k in range(101):  # every 0.5 mm: the half steps fall inside the spacing
         trail.add((k * 0.5e-3, -0.02, 0.0104))
     geometry = SceneGeometry(**scene_dimensions(SimConfig.from_config()))
     path = np.array([[0.0, 0.0], [0.2, 0.0], [0.2, 0.2]])
-    markers = scene_markers(1_500_000_000, geometry, position, q, segments, feet, feet_q, FORCES_N, path,
-                            trail.points())
-    return dict(position=position, q=q, actuators=actuators, feet=feet, feet_q=feet_q, geometry=geometry,
-                path=path, trail=trail, markers=markers, segments=segments)
+    markers = scene_markers(
+        1_500_000_000, geometry, position, q, segments, feet, feet_q, FORCES_N, path, trail.points()
+    )
+    return dict(
+        position=position,
+        q=q,
+        actuators=actuators,
+        feet=feet,
+        feet_q=feet_q,
+        geometry=geometry,
+        path=path,
+        trail=trail,
+        markers=markers,
+        segments=segments,
+    )
 
 
 def _by(markers, ns, marker_id=0) -> Marker:
@@ -98,12 +116,19 @@ def test_mcap_ros2_decodes_it(scene, tmp_path):
     with open(path, "wb") as stream:
         writer = Writer(stream)
         writer.start(profile="ros2", library="test")
-        schema = writer.register_schema(name="visualization_msgs/msg/MarkerArray", encoding="ros2msg",
-                                        data=ros2msg_schema("visualization_msgs/msg/MarkerArray").encode())
-        channel = writer.register_channel(topic="/pliobot/scene", message_encoding="cdr", schema_id=schema)
-        writer.add_message(channel, log_time=1, publish_time=1, data=serialize_message(scene["markers"]))
+        schema = writer.register_schema(
+            name="visualization_msgs/msg/MarkerArray",
+            encoding="ros2msg",
+            data=ros2msg_schema("visualization_msgs/msg/MarkerArray").encode(),
+        )
+        channel = writer.register_channel(
+            topic="/pliobot/scene", message_encoding="cdr", schema_id=schema
+        )
+        writer.add_message(
+            channel, log_time=1, publish_time=1, data=serialize_message(scene["markers"])
+        )
         writer.finish()
-    (_, _, decoded), = list(read_ros2_messages(path))
+    ((_, _, decoded),) = list(read_ros2_messages(path))
     assert [m.ns for m in decoded.markers] == [m.ns for m in scene["markers"].markers]
     assert decoded.markers[1].points[3].z == scene["markers"].markers[1].points[3].z
 
@@ -115,7 +140,11 @@ def test_body_cube_is_the_frame_plate(scene, frames):
     half = np.array([body.scale.x, body.scale.y, body.scale.z]) / 2
     signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
     drawn = (signs * half) @ rot.T + _xyz(body.pose.position)
-    model = frame_corners_m(SimConfig.from_config().body, frames.frame_centre_m) @ rotation_matrix(scene["q"]).T + scene["position"]
+    model = (
+        frame_corners_m(SimConfig.from_config().body, frames.frame_centre_m)
+        @ rotation_matrix(scene["q"]).T
+        + scene["position"]
+    )
     assert np.allclose(drawn, model, atol=TOL_M)
 
 
@@ -124,7 +153,7 @@ def test_legs_end_on_the_kinematic_feet(scene, frames):
     assert legs.type == Marker.LINE_LIST and len(legs.points) == 4 * len(SEGMENTS) * 2
     ends = np.array([_xyz(p) for p in legs.points]).reshape(4, len(SEGMENTS), 2, 3)
     rot, a = rotation_matrix(scene["q"]), scene["actuators"]
-    lower_leg = SEGMENTS.index((1, 4))                                     # A1 -> D
+    lower_leg = SEGMENTS.index((1, 4))  # A1 -> D
     for leg in range(4):
         d = frames.kinematics.foot_from_actuators(a[2 * leg], a[2 * leg + 1])
         expected = rot @ (frames.mounts_m[leg] + leg_to_body(d)) + scene["position"]
@@ -145,7 +174,7 @@ def test_soles_are_where_the_urdf_puts_them_coloured_by_contact(scene, frames, t
         assert np.allclose(rotation_matrix(_xyzw(foot.pose.orientation)), pose[:3, :3], atol=1e-12)
         touching = FORCES_N[leg - 1] > 0
         green = (foot.color.r, foot.color.g, foot.color.b)
-        assert (green[1] > green[0] + 0.3) == touching            # green on the ground, grey off it
+        assert (green[1] > green[0] + 0.3) == touching  # green on the ground, grey off it
 
 
 def test_ground_force_arrows_scale_with_the_force(scene):
@@ -157,9 +186,14 @@ def test_ground_force_arrows_scale_with_the_force(scene):
             continue
         start, end = (_xyz(p) for p in arrow.points)
         assert np.allclose(start, scene["feet"][leg - 1], atol=TOL_M)
-        assert np.allclose(end - start, [0.0, 0.0, FORCES_N[leg - 1] * g.force_scale_m_per_n], atol=TOL_M)
+        assert np.allclose(
+            end - start, [0.0, 0.0, FORCES_N[leg - 1] * g.force_scale_m_per_n], atol=TOL_M
+        )
     # the whole weight, shared by the touching feet, draws as long as the frame plate
-    weight_n = robot_frames(SimConfig.from_config()).total_mass_kg * SimConfig.from_config().leg_dynamics.gravity_m_per_s2
+    weight_n = (
+        robot_frames(SimConfig.from_config()).total_mass_kg
+        * SimConfig.from_config().leg_dynamics.gravity_m_per_s2
+    )
     assert weight_n * g.force_scale_m_per_n == pytest.approx(g.frame_size_m[0], rel=1e-12)
 
 
@@ -169,7 +203,7 @@ def test_path_and_trail(scene):
     assert [(p.x, p.y, p.z) for p in path.points] == [(x, y, 0.0) for x, y in scene["path"]]
     trail = _by(scene["markers"], "trail")
     xs = [p.x for p in trail.points]
-    assert xs == [k * 1e-3 for k in range(51)]          # one point per 1 mm
+    assert xs == [k * 1e-3 for k in range(51)]  # one point per 1 mm
     short = Trail(1e-3, max_points=3)
     for x in range(5):
         short.add((x * 1e-3, 0.0, 0.0))
@@ -179,20 +213,58 @@ def test_path_and_trail(scene):
 def test_bad_shapes_are_refused(scene):
     s = scene
     with pytest.raises(ValueError, match="feet_m, feet_xyzw, foot_forces_n must have shapes"):
-        scene_markers(0, s["geometry"], s["position"], s["q"], s["segments"], s["feet"][:3], s["feet_q"],
-                      FORCES_N)
+        scene_markers(
+            0,
+            s["geometry"],
+            s["position"],
+            s["q"],
+            s["segments"],
+            s["feet"][:3],
+            s["feet_q"],
+            FORCES_N,
+        )
     with pytest.raises(ValueError, match="spacing_m"):
         Trail(0.0)
     for bad in (s["feet"][:3], s["feet"].ravel()):
         for encode in (scene_markers, scene_markers_cdr):
-            with pytest.raises(ValueError, match="feet_m, feet_xyzw, foot_forces_n must have shapes"):
-                encode(0, s["geometry"], s["position"], s["q"], s["segments"], bad, s["feet_q"], FORCES_N)
+            with pytest.raises(
+                ValueError, match="feet_m, feet_xyzw, foot_forces_n must have shapes"
+            ):
+                encode(
+                    0,
+                    s["geometry"],
+                    s["position"],
+                    s["q"],
+                    s["segments"],
+                    bad,
+                    s["feet_q"],
+                    FORCES_N,
+                )
     for encode in (scene_markers, scene_markers_cdr):
         with pytest.raises(ValueError, match="feet_m, feet_xyzw, foot_forces_n must have shapes"):
-            encode(0, s["geometry"], s["position"], s["q"], s["segments"], s["feet"], s["feet_q"], FORCES_N[:3])
+            encode(
+                0,
+                s["geometry"],
+                s["position"],
+                s["q"],
+                s["segments"],
+                s["feet"],
+                s["feet_q"],
+                FORCES_N[:3],
+            )
         with pytest.raises(ValueError, match=r"marker trail/0: points must have shape \(n, 3\)"):
-            encode(0, s["geometry"], s["position"], s["q"], s["segments"], s["feet"], s["feet_q"], FORCES_N,
-                   None, np.zeros((5, 2)))
+            encode(
+                0,
+                s["geometry"],
+                s["position"],
+                s["q"],
+                s["segments"],
+                s["feet"],
+                s["feet_q"],
+                FORCES_N,
+                None,
+                np.zeros((5, 2)),
+            )
 
 
 # -- the CDR bytes ---------------------------------------------------------------------------------
@@ -231,9 +303,19 @@ def _random_scene(frames, geometry, seed, path_points, trail_points, touching):
     forces = np.where(touching, rng.uniform(1e-4, 1e-2, size=4), 0.0)
     path = None if path_points is None else rng.uniform(-1, 1, size=(path_points, 2))
     trail = None if trail_points is None else rng.uniform(-1, 1, size=(trail_points, 3))
-    stamp_ns = int(rng.integers(0, 2 ** 31 * 10 ** 9))
-    return (stamp_ns, geometry, position, q, points[:, SEGMENTS], points[:, 4],
-            frames.foot_orientations_xyzw(q, actuators), forces, path, trail)
+    stamp_ns = int(rng.integers(0, 2**31 * 10**9))
+    return (
+        stamp_ns,
+        geometry,
+        position,
+        q,
+        points[:, SEGMENTS],
+        points[:, 4],
+        frames.foot_orientations_xyzw(q, actuators),
+        forces,
+        path,
+        trail,
+    )
 
 
 SCENES = [  # (path points, trail points, feet touching)
@@ -249,8 +331,9 @@ SCENES = [  # (path points, trail points, feet touching)
 
 
 @pytest.mark.parametrize("case", range(len(SCENES)))
-def test_cdr_is_mcap_ros2s_encoding_and_rclpy_reads_it_as_the_message(case, frames, geometry,
-                                                                       mcap_encoder):
+def test_cdr_is_mcap_ros2s_encoding_and_rclpy_reads_it_as_the_message(
+    case, frames, geometry, mcap_encoder
+):
     path_points, trail_points, touching = SCENES[case]
     args = _random_scene(frames, geometry, 100 + case, path_points, trail_points, touching)
     message, data = scene_markers(*args), scene_markers_cdr(*args)
@@ -269,11 +352,20 @@ def test_cdr_alignment_after_strings_of_every_length(mcap_encoder):
     """Markers whose namespaces are 0 to 8 characters long (the pad before the pose's doubles
     takes every value), with 0, 1 and 3 points, through the same two encoders."""
     rng = np.random.default_rng(9)
-    markers = [SceneMarker("abcdefgh"[:k], int(rng.integers(-2 ** 31, 2 ** 31)), Marker.LINE_STRIP,
-                           action=Marker.ADD, position=rng.normal(size=3), orientation_xyzw=rng.normal(size=4),
-                           scale=rng.normal(size=3), color=rng.uniform(size=4),
-                           points=None if k % 3 == 0 else rng.normal(size=(k % 3 * 2 - 1, 3)))
-               for k in range(9)]
+    markers = [
+        SceneMarker(
+            "abcdefgh"[:k],
+            int(rng.integers(-(2**31), 2**31)),
+            Marker.LINE_STRIP,
+            action=Marker.ADD,
+            position=rng.normal(size=3),
+            orientation_xyzw=rng.normal(size=4),
+            scale=rng.normal(size=3),
+            color=rng.uniform(size=4),
+            points=None if k % 3 == 0 else rng.normal(size=(k % 3 * 2 - 1, 3)),
+        )
+        for k in range(9)
+    ]
     data = markers_cdr(1_234_567_891, markers)
     message = markers_message(1_234_567_891, markers)
     assert data == mcap_encoder(_as_dict(message))

@@ -11,8 +11,8 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.serialization import deserialize_message
 from std_msgs.msg import Float64
 
-from pliobot_msgs_py.ros.senders import GID_SIZE, IdentifiedSubscription
 from pliobot_msgs_py.ros.contract import TICK_QOS
+from pliobot_msgs_py.ros.senders import GID_SIZE, IdentifiedSubscription
 
 TOPIC = "/senders_test"
 DISCOVERY_S = 30.0
@@ -27,8 +27,11 @@ def _spin_until(executor, condition, limit_s=DISCOVERY_S) -> bool:
 
 def _gid_of(node, name: str) -> bytes:
     """The GID of `name`'s publisher on TOPIC, as discovery lists it to `node`."""
-    gids = [bytes(i.endpoint_gid)[:GID_SIZE] for i in node.get_publishers_info_by_topic(TOPIC)
-            if i.node_name == name]
+    gids = [
+        bytes(i.endpoint_gid)[:GID_SIZE]
+        for i in node.get_publishers_info_by_topic(TOPIC)
+        if i.node_name == name
+    ]
     assert len(gids) == 1, gids
     return gids[0]
 
@@ -38,8 +41,15 @@ def test_an_expected_publisher_is_learnt_before_its_message_and_kept_after_it_le
     alpha = rclpy.create_node("alpha", context=ros_context)
     beta = rclpy.create_node("beta", context=ros_context)
     own, foreign = [], []
-    sub = IdentifiedSubscription(reader, TOPIC, Float64, TICK_QOS,
-                                 lambda data: own.append(data), foreign.append, senders=("alpha",))
+    sub = IdentifiedSubscription(
+        reader,
+        TOPIC,
+        Float64,
+        TICK_QOS,
+        lambda data: own.append(data),
+        foreign.append,
+        senders=("alpha",),
+    )
     alpha_pub = alpha.create_publisher(Float64, TOPIC, TICK_QOS)
     beta_pub = beta.create_publisher(Float64, TOPIC, TICK_QOS)
     executor = SingleThreadedExecutor(context=ros_context)
@@ -47,12 +57,16 @@ def test_an_expected_publisher_is_learnt_before_its_message_and_kept_after_it_le
     try:
         assert _spin_until(executor, lambda: sub.identified), "alpha's publisher never learnt"
         assert sub.own == {_gid_of(reader, "alpha"): "alpha"}
-        assert own == [] and foreign == []            # learnt with no message at all
-        assert _spin_until(executor, lambda: alpha_pub.get_subscription_count() >= 1
-                           and beta_pub.get_subscription_count() >= 1)
+        assert own == [] and foreign == []  # learnt with no message at all
+        assert _spin_until(
+            executor,
+            lambda: (
+                alpha_pub.get_subscription_count() >= 1 and beta_pub.get_subscription_count() >= 1
+            ),
+        )
         alpha_pub.publish(Float64(data=1.5))
         beta_pub.publish(Float64(data=2.5))
-        alpha.destroy_node()                          # gone before the reader takes anything
+        alpha.destroy_node()  # gone before the reader takes anything
         assert _spin_until(executor, lambda: len(own) + len(foreign) >= 2)
         assert [deserialize_message(d, Float64).data for d in own] == [1.5]
         assert foreign == ["/beta"]

@@ -27,12 +27,31 @@ DATA = "pliobot-{version}.data/data/share/pliobot/config/"
 @pytest.fixture(scope="module")
 def wheel(tmp_path_factory) -> zipfile.ZipFile:
     source = tmp_path_factory.mktemp("source") / "pliobot"
-    shutil.copytree(ROOT, source, ignore=shutil.ignore_patterns(
-        ".venv", ".git", "build", "*.egg-info", "__pycache__", "out", "*.mcap", "test", "docs"))
+    shutil.copytree(
+        ROOT,
+        source,
+        ignore=shutil.ignore_patterns(
+            ".venv", ".git", "build", "*.egg-info", "__pycache__", "out", "*.mcap", "test", "docs"
+        ),
+    )
     out = tmp_path_factory.mktemp("dist")
-    done = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation",
-                           "--no-index", "--quiet", "--wheel-dir", str(out), str(source)],
-                          capture_output=True, text=True)
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "wheel",
+            "--no-deps",
+            "--no-build-isolation",
+            "--no-index",
+            "--quiet",
+            "--wheel-dir",
+            str(out),
+            str(source),
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert done.returncode == 0, done.stderr
     (path,) = out.glob("pliobot-*.whl")
     with zipfile.ZipFile(path) as archive:
@@ -45,20 +64,27 @@ def _version() -> str:
 
 def test_the_wheel_ships_every_config_file_and_scenario_as_share_data(wheel):
     data = DATA.format(version=_version())
-    shipped = {name[len(data):] for name in wheel.namelist() if name.startswith(data)}
-    in_checkout = {p.relative_to(ROOT / "config").as_posix()
-                   for p in (ROOT / "config").rglob("*.yaml")}
+    shipped = {name[len(data) :] for name in wheel.namelist() if name.startswith(data)}
+    in_checkout = {
+        p.relative_to(ROOT / "config").as_posix() for p in (ROOT / "config").rglob("*.yaml")
+    }
     assert len(in_checkout) > 20 and "scenarios/square.yaml" in in_checkout
     assert shipped == in_checkout
 
 
 def test_the_wheel_holds_every_module_the_node_starter_and_the_executables(wheel):
     names = wheel.namelist()
-    assert {"pliobot_msgs_py/share.py", "pliobot_control/lab/start_nodes.py",
-            "pliobot_control/lab/graph/cli.py"} <= set(names)
-    package_files = {p.relative_to(ROOT).as_posix() for package in ("pliobot_sim", "pliobot_control",
-                                                                  "pliobot_msgs_py")
-                     for p in (ROOT / package).rglob("*") if p.suffix in (".py", ".md")}
+    assert {
+        "pliobot_msgs_py/share.py",
+        "pliobot_control/lab/start_nodes.py",
+        "pliobot_control/lab/graph/cli.py",
+    } <= set(names)
+    package_files = {
+        p.relative_to(ROOT).as_posix()
+        for package in ("pliobot_sim", "pliobot_control", "pliobot_msgs_py")
+        for p in (ROOT / package).rglob("*")
+        if p.suffix in (".py", ".md")
+    }
     assert "pliobot_control/lab/report/narrative.md" in package_files
     assert package_files <= set(names), sorted(package_files - set(names))
     (entry_points,) = [n for n in names if n.endswith(".dist-info/entry_points.txt")]
@@ -66,8 +92,13 @@ def test_the_wheel_holds_every_module_the_node_starter_and_the_executables(wheel
     parser.read_string(wheel.read(entry_points).decode())
     scripts = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["scripts"]
     assert dict(parser["console_scripts"]) == scripts
-    assert {"pliobot-run", "pliobot-sim", "pliobot-controller", "pliobot-mission",
-            "pliobot-record"} <= set(scripts)
+    assert {
+        "pliobot-run",
+        "pliobot-sim",
+        "pliobot-controller",
+        "pliobot-mission",
+        "pliobot-record",
+    } <= set(scripts)
 
 
 def _installed_layout(prefix: Path) -> Path:
@@ -79,8 +110,9 @@ def _installed_layout(prefix: Path) -> Path:
 
 def test_an_installed_prefix_is_found_when_there_is_no_checkout(tmp_path):
     config = _installed_layout(tmp_path / "venv")
-    found = share.find_config_dir(environ={}, checkout=None,
-                                  prefixes=[tmp_path / "elsewhere", tmp_path / "venv"])
+    found = share.find_config_dir(
+        environ={}, checkout=None, prefixes=[tmp_path / "elsewhere", tmp_path / "venv"]
+    )
     assert found == config
 
 
@@ -95,22 +127,32 @@ def test_site_packages_with_a_config_folder_is_not_a_checkout(tmp_path):
 
 def test_the_checkout_wins_over_an_installed_snapshot_and_the_variable_over_both(tmp_path):
     _installed_layout(tmp_path / "venv")
-    assert share.find_config_dir(environ={}, checkout=ROOT,
-                                 prefixes=[tmp_path / "venv"]) == ROOT / "config"
+    assert (
+        share.find_config_dir(environ={}, checkout=ROOT, prefixes=[tmp_path / "venv"])
+        == ROOT / "config"
+    )
     mine = tmp_path / "my-config"
     mine.mkdir()
-    assert share.find_config_dir(environ={share.ENV_VAR: str(mine)}, checkout=ROOT,
-                                 prefixes=[tmp_path / "venv"]) == mine
+    assert (
+        share.find_config_dir(
+            environ={share.ENV_VAR: str(mine)}, checkout=ROOT, prefixes=[tmp_path / "venv"]
+        )
+        == mine
+    )
 
 
 def test_nothing_found_is_one_line_naming_every_place_looked(tmp_path):
     with pytest.raises(share.ShareError) as caught:
-        share.find_config_dir(environ={}, checkout=tmp_path / "src",
-                              prefixes=[tmp_path / "a", tmp_path / "b"])
+        share.find_config_dir(
+            environ={}, checkout=tmp_path / "src", prefixes=[tmp_path / "a", tmp_path / "b"]
+        )
     message = str(caught.value)
     assert "\n" not in message
-    for place in (tmp_path / "src" / "config", tmp_path / "a" / "share" / "pliobot" / "config",
-                  tmp_path / "b" / "share" / "pliobot" / "config"):
+    for place in (
+        tmp_path / "src" / "config",
+        tmp_path / "a" / "share" / "pliobot" / "config",
+        tmp_path / "b" / "share" / "pliobot" / "config",
+    ):
         assert str(place) in message
     with pytest.raises(share.ShareError, match="PLIOBOT_CONFIG_DIR is .*not a folder"):
         share.find_config_dir(environ={share.ENV_VAR: str(tmp_path / "missing")})

@@ -18,8 +18,11 @@ SETTLE_S = 0.5
 
 
 def _clock_readers(node, name: str) -> int:
-    return sum(1 for info in node.get_subscriptions_info_by_topic(contract.CLOCK.name)
-               if info.node_name == name)
+    return sum(
+        1
+        for info in node.get_subscriptions_info_by_topic(contract.CLOCK.name)
+        if info.node_name == name
+    )
 
 
 def test_rclpy_alone_gives_a_sim_time_node_a_clock_reader(ros_context):
@@ -39,7 +42,7 @@ def test_the_clock_reads_the_stamps_given_never_going_back(ros_context):
         assert clock.last_ns == -1
         clock.advance(1_234_000_000)
         assert node.get_clock().now().nanoseconds == 1_234_000_000
-        clock.advance(1_000_000_000)                          # older: ignored
+        clock.advance(1_000_000_000)  # older: ignored
         assert node.get_clock().now().nanoseconds == 1_234_000_000
         clock.advance(1_235_000_000)
         assert node.get_clock().now().nanoseconds == 1_235_000_000
@@ -65,7 +68,7 @@ def test_a_foreign_clock_moves_no_stamped_clock(ros_context):
         while time.monotonic() < deadline:
             publisher.publish(message)
             executor.spin_once(timeout_sec=0.01)
-        assert plain.get_clock().now().nanoseconds == 99_000_000_000   # rclpy's follows any /clock
+        assert plain.get_clock().now().nanoseconds == 99_000_000_000  # rclpy's follows any /clock
         assert node.get_clock().now().nanoseconds == 5_000_000
     finally:
         executor.shutdown()

@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 from mcap.writer import Writer
 from nav_msgs.msg import Odometry
+from quaternion_oracle import compose, rotate
 from rclpy.serialization import serialize_message
 
 from pliobot_msgs_py.mcap_io import read_ros2_messages
@@ -25,7 +26,6 @@ from pliobot_msgs_py.schemas import ros2msg_schema
 from pliobot_sim.config import SimConfig
 from pliobot_sim.description import robot_frames
 from pliobot_sim.model.body import leg_to_body
-from quaternion_oracle import compose, rotate
 
 TOL_M = 1e-12
 
@@ -70,15 +70,28 @@ def recording(tmp_path_factory, frames):
     with open(path, "wb") as stream:
         writer = Writer(stream)
         writer.start(profile="ros2", library="test")
-        tf_schema = writer.register_schema(name=tfm.TF_MESSAGE_TYPE, encoding="ros2msg",
-                                           data=tfm.TF_MESSAGE_SCHEMA.encode())
-        odom_schema = writer.register_schema(name="nav_msgs/msg/Odometry", encoding="ros2msg",
-                                             data=ros2msg_schema("nav_msgs/msg/Odometry").encode())
-        channels = {topic: writer.register_channel(topic=topic, message_encoding="cdr", schema_id=schema)
-                    for topic, schema in ((tfm.TF_TOPIC, tf_schema), (tfm.TF_STATIC_TOPIC, tf_schema),
-                                          ("/pliobot/odom", odom_schema))}
-        writer.add_message(channels[tfm.TF_STATIC_TOPIC], log_time=0, publish_time=0,
-                           data=tfm.tf_message_cdr(frames.static_transforms(), 0))
+        tf_schema = writer.register_schema(
+            name=tfm.TF_MESSAGE_TYPE, encoding="ros2msg", data=tfm.TF_MESSAGE_SCHEMA.encode()
+        )
+        odom_schema = writer.register_schema(
+            name="nav_msgs/msg/Odometry",
+            encoding="ros2msg",
+            data=ros2msg_schema("nav_msgs/msg/Odometry").encode(),
+        )
+        channels = {
+            topic: writer.register_channel(topic=topic, message_encoding="cdr", schema_id=schema)
+            for topic, schema in (
+                (tfm.TF_TOPIC, tf_schema),
+                (tfm.TF_STATIC_TOPIC, tf_schema),
+                ("/pliobot/odom", odom_schema),
+            )
+        }
+        writer.add_message(
+            channels[tfm.TF_STATIC_TOPIC],
+            log_time=0,
+            publish_time=0,
+            data=tfm.tf_message_cdr(frames.static_transforms(), 0),
+        )
         for k in range(3):
             stamp_ns = 1_000_000 * (k + 1) + 7
             yaw = rng.uniform(-math.pi, math.pi)
@@ -88,10 +101,18 @@ def recording(tmp_path_factory, frames):
             position = rng.normal(scale=0.1, size=3)
             actuators = rng.uniform(-stroke, stroke, size=8)
             ticks.append((stamp_ns, position, q, actuators))
-            writer.add_message(channels["/pliobot/odom"], log_time=stamp_ns, publish_time=stamp_ns,
-                               data=serialize_message(_odometry(stamp_ns, position.tolist(), q.tolist())))
-            writer.add_message(channels[tfm.TF_TOPIC], log_time=stamp_ns, publish_time=stamp_ns,
-                               data=tfm.tf_message_cdr(frames.transforms(position, q, actuators), stamp_ns))
+            writer.add_message(
+                channels["/pliobot/odom"],
+                log_time=stamp_ns,
+                publish_time=stamp_ns,
+                data=serialize_message(_odometry(stamp_ns, position.tolist(), q.tolist())),
+            )
+            writer.add_message(
+                channels[tfm.TF_TOPIC],
+                log_time=stamp_ns,
+                publish_time=stamp_ns,
+                data=tfm.tf_message_cdr(frames.transforms(position, q, actuators), stamp_ns),
+            )
         writer.finish()
     return path, ticks
 
@@ -99,8 +120,13 @@ def recording(tmp_path_factory, frames):
 def test_schema_is_tfmessage_with_its_dependencies():
     text = tfm.TF_MESSAGE_SCHEMA
     assert text.startswith("geometry_msgs/TransformStamped[] transforms\n")
-    for dep in ("geometry_msgs/msg/TransformStamped", "std_msgs/msg/Header", "geometry_msgs/msg/Transform",
-                "geometry_msgs/msg/Vector3", "geometry_msgs/msg/Quaternion"):
+    for dep in (
+        "geometry_msgs/msg/TransformStamped",
+        "std_msgs/msg/Header",
+        "geometry_msgs/msg/Transform",
+        "geometry_msgs/msg/Vector3",
+        "geometry_msgs/msg/Quaternion",
+    ):
         assert f"MSG: {dep}\n" in text
 
 
@@ -113,29 +139,49 @@ def test_base_transform_is_the_odometry_pose(recording):
         base = [t for t in tf.transforms if t.child_frame_id == BASE_FRAME]
         assert len(base) == 1 and base[0].header.frame_id == odom.header.frame_id == WORLD_FRAME
         b, p = base[0].transform, odom.pose.pose
-        assert (b.translation.x, b.translation.y, b.translation.z) == (p.position.x, p.position.y, p.position.z)
+        assert (b.translation.x, b.translation.y, b.translation.z) == (
+            p.position.x,
+            p.position.y,
+            p.position.z,
+        )
         assert (b.rotation.x, b.rotation.y, b.rotation.z, b.rotation.w) == (
-            p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w)
-        for t in tf.transforms:           # one stamp for the whole tree, the odometry's
-            assert (t.header.stamp.sec, t.header.stamp.nanosec) == (odom.header.stamp.sec,
-                                                                    odom.header.stamp.nanosec)
+            p.orientation.x,
+            p.orientation.y,
+            p.orientation.z,
+            p.orientation.w,
+        )
+        for t in tf.transforms:  # one stamp for the whole tree, the odometry's
+            assert (t.header.stamp.sec, t.header.stamp.nanosec) == (
+                odom.header.stamp.sec,
+                odom.header.stamp.nanosec,
+            )
             assert t.header.stamp.sec * 1_000_000_000 + t.header.stamp.nanosec == stamp_ns
 
 
 def test_feet_through_the_decoded_tree_are_the_kinematics(recording, frames):
     path, ticks = recording
-    static = {t.child_frame_id: (t.header.frame_id, t.transform)
-              for _, _, m in read_ros2_messages(path, [tfm.TF_STATIC_TOPIC]) for t in m.transforms}
+    static = {
+        t.child_frame_id: (t.header.frame_id, t.transform)
+        for _, _, m in read_ros2_messages(path, [tfm.TF_STATIC_TOPIC])
+        for t in m.transforms
+    }
     tfs = [m for _, _, m in read_ros2_messages(path, [tfm.TF_TOPIC])]
     kin = frames.kinematics
     worst = 0.0
     for tf, (_, position, q, actuators) in zip(tfs, ticks):
         tree = dict(static)
         tree.update({t.child_frame_id: (t.header.frame_id, t.transform) for t in tf.transforms})
-        assert len(tree) == 41                     # 33 moving + 8 fixed frames below world
-        poses = _poses_in_world({child: (parent, (tr.translation.x, tr.translation.y, tr.translation.z),
-                                         (tr.rotation.x, tr.rotation.y, tr.rotation.z, tr.rotation.w))
-                                 for child, (parent, tr) in tree.items()})
+        assert len(tree) == 41  # 33 moving + 8 fixed frames below world
+        poses = _poses_in_world(
+            {
+                child: (
+                    parent,
+                    (tr.translation.x, tr.translation.y, tr.translation.z),
+                    (tr.rotation.x, tr.rotation.y, tr.rotation.z, tr.rotation.w),
+                )
+                for child, (parent, tr) in tree.items()
+            }
+        )
         for leg, foot in enumerate(FOOT_NAMES, start=1):
             d = kin.foot_from_actuators(actuators[2 * leg - 2], actuators[2 * leg - 1])
             expected = position + rotate(q, frames.mounts_m[leg - 1] + leg_to_body(d))
@@ -144,16 +190,27 @@ def test_feet_through_the_decoded_tree_are_the_kinematics(recording, frames):
     assert worst < TOL_M
 
 
-@pytest.mark.parametrize("names", [("", ""), ("a", "bb"), ("world", "base_link"), ("abc", "defgh"),
-                                   ("leg1_lower_leg", "leg1_foot"), ("é", "x" * 13)])
+@pytest.mark.parametrize(
+    "names",
+    [
+        ("", ""),
+        ("a", "bb"),
+        ("world", "base_link"),
+        ("abc", "defgh"),
+        ("leg1_lower_leg", "leg1_foot"),
+        ("é", "x" * 13),
+    ],
+)
 def test_packed_bytes_are_the_libraries_encoding(frames, names):
     """Frame names of every length mod 8 shift the alignment of what follows them."""
     rng = np.random.default_rng(len(names[0]) * 5 + len(names[1]))
     Transform = type(frames.static_transforms()[0])
     for _ in range(10):
         q = rng.normal(size=4)
-        items = [Transform(names[0], names[1], tuple(rng.normal(size=3)), tuple(q / np.linalg.norm(q)))
-                 for _ in range(int(rng.integers(0, 4)))]
+        items = [
+            Transform(names[0], names[1], tuple(rng.normal(size=3)), tuple(q / np.linalg.norm(q)))
+            for _ in range(int(rng.integers(0, 4)))
+        ]
         items += list(frames.transforms(rng.normal(size=3), (0.0, 0.0, 0.0, 1.0), np.zeros(8))[:3])
         stamp_ns = int(rng.integers(0, 2**31)) * 1_000_000_000 + int(rng.integers(0, 10**9))
         assert tfm.tf_message_cdr(items, stamp_ns) == tfm.tf_message_cdr_reference(items, stamp_ns)
@@ -162,7 +219,9 @@ def test_packed_bytes_are_the_libraries_encoding(frames, names):
 def test_bad_transform_is_refused_naming_it(frames):
     good = frames.static_transforms()[0]
     bad = type(good)(good.parent, good.child, good.translation, (0.0, 0.0, 0.0, 2.0))
-    with pytest.raises(ValueError, match="base_link -> leg1_mount: rotation .* not a unit quaternion"):
+    with pytest.raises(
+        ValueError, match="base_link -> leg1_mount: rotation .* not a unit quaternion"
+    ):
         tfm.tf_message_cdr([bad], 0)
     nan = type(good)(good.parent, good.child, (math.nan, 0.0, 0.0), good.rotation_xyzw)
     with pytest.raises(ValueError, match="base_link -> leg1_mount: .* finite"):
@@ -176,7 +235,9 @@ def _random_ticks(frames, rng, n):
     q = rng.normal(size=(n, 4))
     base = np.concatenate([rng.normal(size=(n, 3)), q / np.linalg.norm(q, axis=1)[:, None]], axis=1)
     actuators = rng.uniform(-1, 1, size=(n, 8)) * frames.kinematics.stroke_limit_m
-    return np.concatenate([base[:, None], frames.leg_transform_values(actuators)], axis=1), actuators
+    return np.concatenate(
+        [base[:, None], frames.leg_transform_values(actuators)], axis=1
+    ), actuators
 
 
 @pytest.mark.parametrize("names", [("", ""), ("a", "bb"), ("abc", "defgh"), ("é", "x" * 13)])
@@ -186,15 +247,19 @@ def test_many_ticks_packed_at_once_are_each_ticks_own_message(frames, names):
     alignment of everything after it (every length mod 8 among the cases)."""
     rng = np.random.default_rng(len(names[0]) * 7 + len(names[1]))
     values, _ = _random_ticks(frames, rng, 40)
-    values = np.concatenate([values[:, :1], values], axis=1)      # one more, named `names`
+    values = np.concatenate([values[:, :1], values], axis=1)  # one more, named `names`
     all_names = (names, (WORLD_FRAME, BASE_FRAME)) + frames.moving_frame_names
-    stamps = rng.integers(-2**31, 2**31, size=40) * 1_000_000_000 + rng.integers(0, 10**9, size=40)
+    stamps = rng.integers(-(2**31), 2**31, size=40) * 1_000_000_000 + rng.integers(
+        0, 10**9, size=40
+    )
     Transform = type(frames.static_transforms()[0])
     many = tfm.tf_messages_cdr(all_names, values, stamps)
     assert len(many) == len(stamps)
     for data, tick, stamp_ns in zip(many, values.tolist(), stamps.tolist()):
-        items = [Transform(parent, child, tuple(v[:3]), tuple(v[3:]))
-                 for (parent, child), v in zip(all_names, tick)]
+        items = [
+            Transform(parent, child, tuple(v[:3]), tuple(v[3:]))
+            for (parent, child), v in zip(all_names, tick)
+        ]
         assert data == tfm.tf_message_cdr(items, stamp_ns)
     assert tfm.tf_messages_cdr(all_names, values[:0], stamps[:0]) == []
 

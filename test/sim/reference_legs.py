@@ -17,16 +17,15 @@ from __future__ import annotations
 
 import math
 
+import contact_oracle
 import numpy as np
 import pybullet as pb
 
-import contact_oracle
-
+from pliobot_sim.legs import _contact_kernel as kn
 from pliobot_sim.legs.base import LegModel
 from pliobot_sim.legs.compliant import CompliantLegs
 from pliobot_sim.legs.motion import LegMotion, hinge_spring_rows, neutral_link_angles, points_body_m
 from pliobot_sim.legs.rigid import RigidLegs
-from pliobot_sim.legs import _contact_kernel as kn
 from pliobot_sim.model.body import LEG_POINTS
 
 
@@ -36,22 +35,33 @@ class ReferenceLegMotion(LegMotion):
     def __init__(self, kinematics, layout, point_masses, mounts_m, hinge_stiffness):
         super().__init__(kinematics, layout, point_masses, mounts_m, hinge_stiffness)
         g = kinematics.geometry
-        self._kc = (g.crank1_length_m, g.crank2_length_m, g.coupler1_length_m, g.lower_leg_length_m,
-                    g.crank_arm_length_m, g.connecting_link_length_m)
+        self._kc = (
+            g.crank1_length_m,
+            g.crank2_length_m,
+            g.coupler1_length_m,
+            g.lower_leg_length_m,
+            g.crank_arm_length_m,
+            g.connecting_link_length_m,
+        )
         self._kth0 = (float(g.crank1_neutral_angle_rad), float(g.crank2_neutral_angle_rad))
         self._kbeta = (float(g.crank_arm1_offset_rad), float(g.crank_arm2_offset_rad))
         self._kside = kinematics.connecting_link_sides
-        self._ku = tuple(tuple(float(v) for v in row) for row in (g.actuator1_direction_xy, g.actuator2_direction_xy))
-        self._ke0 = tuple(tuple(float(v) for v in row)
-                          for row in (g.actuator1_neutral_point_m, g.actuator2_neutral_point_m))
+        self._ku = tuple(
+            tuple(float(v) for v in row)
+            for row in (g.actuator1_direction_xy, g.actuator2_direction_xy)
+        )
+        self._ke0 = tuple(
+            tuple(float(v) for v in row)
+            for row in (g.actuator1_neutral_point_m, g.actuator2_neutral_point_m)
+        )
         self._mnt = tuple(tuple(float(v) for v in row) for row in mounts_m)
         self._pm = tuple(float(v) for v in point_masses)
         self._n_ang_t = neutral_link_angles(layout)
         self._s_rows = hinge_spring_rows(hinge_stiffness)
         flat = points_body_m(layout, mounts_m).ravel().tolist()
-        self._xh = [flat, flat]                                                      # t_{k-1}, t_k
+        self._xh = [flat, flat]  # t_{k-1}, t_k
         o = 12 * LEG_POINTS.index("D")
-        self._d0_l = [flat[o + 3 * leg:o + 3 * leg + 3] for leg in range(4)]
+        self._d0_l = [flat[o + 3 * leg : o + 3 * leg + 3] for leg in range(4)]
         self._dd_l = [[0.0] * 3 for _ in range(4)]
         self._phi0_l, self._dphi_l = [0.0] * 4, [0.0] * 4
         self._legf_l, self._legm_l = [0.0] * 3, [0.0] * 3
@@ -63,7 +73,7 @@ class ReferenceLegMotion(LegMotion):
         th0, beta, u, e0 = self._kth0, self._kbeta, self._ku, self._ke0
         pl = p_end.tolist()
         exl, eyl, cl = [], [], []
-        lm2, ln2 = lm ** 2, ln ** 2
+        lm2, ln2 = lm**2, ln**2
         for m in range(8):
             i = m & 1
             p = pl[m]
@@ -79,7 +89,10 @@ class ReferenceLegMotion(LegMotion):
         side = self._kside * 4
         alpha = [math.atan2(eyl[m], exl[m]) + side[m] * math.acos(cl[m]) for m in range(8)]
         two_pi, pi = 2.0 * math.pi, math.pi
-        th = [th0[m & 1] + ((alpha[m] - beta[m & 1] - th0[m & 1] + pi) % two_pi - pi) for m in range(8)]
+        th = [
+            th0[m & 1] + ((alpha[m] - beta[m & 1] - th0[m & 1] + pi) % two_pi - pi)
+            for m in range(8)
+        ]
         cos, sin = math.cos, math.sin
         mnt = self._mnt
         # x_next (9, 4, 3) flattened, LEG_POINTS order, body frame: (x, 0, y) + mount
@@ -93,9 +106,17 @@ class ReferenceLegMotion(LegMotion):
             ch, sh = cos(t2 + beta[1]), sin(t2 + beta[1])
             a1x, a1y = l1 * c1, l1 * s1
             dx, dy = a1x + lleg * c2, a1y + lleg * s2
-            pts = ((0.0, 0.0), (a1x, a1y), (l4 * c2, l4 * s2), (a1x + l2 * c2, a1y + l2 * s2), (dx, dy),
-                   (e0[0][0] + p1 * u[0][0], e0[0][1] + p1 * u[0][1]), (lm * cf, lm * sf),
-                   (e0[1][0] + p2 * u[1][0], e0[1][1] + p2 * u[1][1]), (lm * ch, lm * sh))
+            pts = (
+                (0.0, 0.0),
+                (a1x, a1y),
+                (l4 * c2, l4 * s2),
+                (a1x + l2 * c2, a1y + l2 * s2),
+                (dx, dy),
+                (e0[0][0] + p1 * u[0][0], e0[0][1] + p1 * u[0][1]),
+                (lm * cf, lm * sf),
+                (e0[1][0] + p2 * u[1][0], e0[1][1] + p2 * u[1][1]),
+                (lm * ch, lm * sh),
+            )
             mx, my, mz = mnt[leg]
             for k, (x, y) in enumerate(pts):
                 o = 12 * k + 3 * leg
@@ -116,11 +137,22 @@ class ReferenceLegMotion(LegMotion):
             # dX_k/dP1, dX_k/dP2 (leg frame) of the LEG_POINTS
             ja1 = (-a1y * j1, a1x * j1)
             jl2 = (-lleg * s2 * j2, lleg * c2 * j2)
-            jac.append((pts, (
-                ((0.0, 0.0), (0.0, 0.0)), (ja1, (0.0, 0.0)), ((0.0, 0.0), (-l4 * s2 * j2, l4 * c2 * j2)),
-                (ja1, (-l2 * s2 * j2, l2 * c2 * j2)), (ja1, jl2), (u[0], (0.0, 0.0)),
-                ((-lm * sf * j1, lm * cf * j1), (0.0, 0.0)), ((0.0, 0.0), u[1]),
-                ((0.0, 0.0), (-lm * sh * j2, lm * ch * j2)))))
+            jac.append(
+                (
+                    pts,
+                    (
+                        ((0.0, 0.0), (0.0, 0.0)),
+                        (ja1, (0.0, 0.0)),
+                        ((0.0, 0.0), (-l4 * s2 * j2, l4 * c2 * j2)),
+                        (ja1, (-l2 * s2 * j2, l2 * c2 * j2)),
+                        (ja1, jl2),
+                        (u[0], (0.0, 0.0)),
+                        ((-lm * sf * j1, lm * cf * j1), (0.0, 0.0)),
+                        ((0.0, 0.0), u[1]),
+                        ((0.0, 0.0), (-lm * sh * j2, lm * ch * j2)),
+                    ),
+                )
+            )
         xp, xw = self._xh
         acc = [(xn[o] - 2.0 * xw[o] + xp[o]) / (ts * ts) for o in range(108)]
         pm = self._pm
@@ -143,26 +175,32 @@ class ReferenceLegMotion(LegMotion):
         self._d1_l = d1s
         self._xh = [xw, xn]
         o = 12 * LEG_POINTS.index("D")
-        self._d0_l = [xw[o + 3 * leg:o + 3 * leg + 3] for leg in range(4)]
-        self._dd_l = [[(xn[o + 3 * leg + c] - xw[o + 3 * leg + c]) / ts for c in range(3)] for leg in range(4)]
+        self._d0_l = [xw[o + 3 * leg : o + 3 * leg + 3] for leg in range(4)]
+        self._dd_l = [
+            [(xn[o + 3 * leg + c] - xw[o + 3 * leg + c]) / ts for c in range(3)] for leg in range(4)
+        ]
         phi1 = [math.atan2(y, x) for y, x in zip(lower_y, lower_x)]
         th2_0 = self.theta2_neutral_rad
         phi0 = [a + b * ts for a, b in zip(self._phi0_l, self._dphi_l)]
         self._phi0_l = phi0
-        self._dphi_l = [(((phi1[leg] - th2_0) + pi) % two_pi - pi - phi0[leg]) / ts for leg in range(4)]
+        self._dphi_l = [
+            (((phi1[leg] - th2_0) + pi) % two_pi - pi - phi0[leg]) / ts for leg in range(4)
+        ]
         # the public arrays, as the kernels leave them (the rigid legs read them)
         self.feet_tick[:, 0:3], self.feet_tick[:, 3:6] = self._d0_l, self._dd_l
         self.feet_tick[:, 6], self.feet_tick[:, 7] = self._phi0_l, self._dphi_l
         self.leg_wrench[:] = self._legf_l + self._legm_l
         self.points[:] = self._xh
 
-    def actuator_forces(self, orn, gravity_m_s2: float, foot_wrench: np.ndarray, p_cmd: np.ndarray) -> np.ndarray:
+    def actuator_forces(
+        self, orn, gravity_m_s2: float, foot_wrench: np.ndarray, p_cmd: np.ndarray
+    ) -> np.ndarray:
         """LegMotion.actuator_forces in Python floats (kernel: actuator_forces), with pybullet's
         rotation matrix of `orn`."""
         rot = pb.getMatrixFromQuaternion(orn)
         ff, fm = foot_wrench[:, 0:3].ravel().tolist(), foot_wrench[:, 3:6].ravel().tolist()
         g = gravity_m_s2
-        gx, gz = rot[6] * -g, rot[8] * -g                                          # R^T (0, 0, -g), x and z
+        gx, gz = rot[6] * -g, rot[8] * -g  # R^T (0, 0, -g), x and z
         acc, pm, n_ang, s_rows = self._acc_l, self._pm, self._n_ang_t, self._s_rows
         atan2, pi, two_pi = math.atan2, math.pi, 2.0 * math.pi
         n01, n02, nef, ngh, nlo, ncp = n_ang
@@ -170,7 +208,17 @@ class ReferenceLegMotion(LegMotion):
         out = []
         for leg in range(4):
             pts, jk = self._jac_l[leg]
-            _, (a1x, a1y), (a2x, a2y), (ppx, ppy), (dx, dy), (ex_, ey_), (fx_, fy_), (gx_, gy_), (hx, hy) = pts
+            (
+                _,
+                (a1x, a1y),
+                (a2x, a2y),
+                (ppx, ppy),
+                (dx, dy),
+                (ex_, ey_),
+                (fx_, fy_),
+                (gx_, gy_),
+                (hx, hy),
+            ) = pts
             ja1, jp2, jd2, ja2, jf, jh = jk[1][0], jk[3][1], jk[4][1], jk[2][1], jk[6][0], jk[8][1]
             j1, j2 = self._d1_l[leg]
             u0, u1 = self._ku
@@ -191,25 +239,29 @@ class ReferenceLegMotion(LegMotion):
             d_cp1 = (vx * ja1[1] - vy * ja1[0]) / n2
             d_cp2 = (vx * (jp2[1] - ja2[1]) - vy * (jp2[0] - ja2[0])) / n2
             q = (pc[2 * leg], ef, pc[2 * leg + 1], gh, c1, lo - c1, c2, cp - c2)
-            sq = [sum(v * q[j] for j, v in row) for row in s_rows]                  # B^T K B q
+            sq = [sum(v * q[j] for j, v in row) for row in s_rows]  # B^T K B q
             spring1 = sq[0] + d_ef * sq[1] + j1 * sq[4] - j1 * sq[5] + d_cp1 * sq[7]
             spring2 = sq[2] + d_gh * sq[3] + j2 * sq[5] + j2 * sq[6] + (d_cp2 - j2) * sq[7]
             o = 3 * leg
             rel = [(acc[12 * k + o] - gx, acc[12 * k + o + 2] - gz) for k in range(9)]
-            inertial1 = (pm[1] * (ja1[0] * rel[1][0] + ja1[1] * rel[1][1])
-                         + pm[3] * (ja1[0] * rel[3][0] + ja1[1] * rel[3][1])
-                         + pm[4] * (ja1[0] * rel[4][0] + ja1[1] * rel[4][1])
-                         + pm[5] * (u0[0] * rel[5][0] + u0[1] * rel[5][1])
-                         + pm[6] * (jf[0] * rel[6][0] + jf[1] * rel[6][1]))
-            inertial2 = (pm[2] * (ja2[0] * rel[2][0] + ja2[1] * rel[2][1])
-                         + pm[3] * (jp2[0] * rel[3][0] + jp2[1] * rel[3][1])
-                         + pm[4] * (jd2[0] * rel[4][0] + jd2[1] * rel[4][1])
-                         + pm[7] * (u1[0] * rel[7][0] + u1[1] * rel[7][1])
-                         + pm[8] * (jh[0] * rel[8][0] + jh[1] * rel[8][1]))
+            inertial1 = (
+                pm[1] * (ja1[0] * rel[1][0] + ja1[1] * rel[1][1])
+                + pm[3] * (ja1[0] * rel[3][0] + ja1[1] * rel[3][1])
+                + pm[4] * (ja1[0] * rel[4][0] + ja1[1] * rel[4][1])
+                + pm[5] * (u0[0] * rel[5][0] + u0[1] * rel[5][1])
+                + pm[6] * (jf[0] * rel[6][0] + jf[1] * rel[6][1])
+            )
+            inertial2 = (
+                pm[2] * (ja2[0] * rel[2][0] + ja2[1] * rel[2][1])
+                + pm[3] * (jp2[0] * rel[3][0] + jp2[1] * rel[3][1])
+                + pm[4] * (jd2[0] * rel[4][0] + jd2[1] * rel[4][1])
+                + pm[7] * (u1[0] * rel[7][0] + u1[1] * rel[7][1])
+                + pm[8] * (jh[0] * rel[8][0] + jh[1] * rel[8][1])
+            )
             f0, f1, f2 = ff[o], ff[o + 1], ff[o + 2]
-            fbx = f0 * rot[0] + f1 * rot[3] + f2 * rot[6]                              # R^T F_D
+            fbx = f0 * rot[0] + f1 * rot[3] + f2 * rot[6]  # R^T F_D
             fbz = f0 * rot[2] + f1 * rot[5] + f2 * rot[8]
-            m_hinge = -(fm[o] * rot[1] + fm[o + 1] * rot[4] + fm[o + 2] * rot[7])      # about -y
+            m_hinge = -(fm[o] * rot[1] + fm[o + 1] * rot[4] + fm[o + 2] * rot[7])  # about -y
             # the sole's angle phi = angle(D - A1) turns at dtheta2 (d/dP1 = 0)
             out.append(inertial1 + spring1 - (ja1[0] * fbx + ja1[1] * fbz))
             out.append(inertial2 + spring2 - (jd2[0] * fbx + jd2[1] * fbz) - j2 * m_hinge)
@@ -217,7 +269,7 @@ class ReferenceLegMotion(LegMotion):
 
     def feet_body_m(self) -> np.ndarray:
         o = 12 * LEG_POINTS.index("D")
-        return np.array(self._xh[1][o:o + 12]).reshape(4, 3)
+        return np.array(self._xh[1][o : o + 12]).reshape(4, 3)
 
 
 class ReferenceCompliantLegs(CompliantLegs):
@@ -228,27 +280,34 @@ class ReferenceCompliantLegs(CompliantLegs):
     def __init__(self, config, robot, client):
         super().__init__(config, robot, client)
         prm = self.prm.tolist()
-        self._kf, self._ex, self._dd, self._cm = prm[kn.P_KF], prm[kn.P_EX], prm[kn.P_DD], prm[kn.P_CM]
+        self._kf, self._ex, self._dd, self._cm = (
+            prm[kn.P_KF],
+            prm[kn.P_EX],
+            prm[kn.P_DD],
+            prm[kn.P_CM],
+        )
         self._mu_s, self._mu_k = prm[kn.P_MU_S], prm[kn.P_MU_K]
         self._vs, self._vt = prm[kn.P_VS], prm[kn.P_VT]
         self._stick_ground_k, self._stick_c = prm[kn.P_KS], prm[kn.P_CS]
         self._kx_corner, self._cx_corner = prm[kn.P_KX], prm[kn.P_CX]
         self._leg_kz, self._leg_cz = prm[kn.P_KZ], prm[kn.P_CZ]
         self._sole_reach = prm[kn.P_REACH]
-        self._sxl, self._syl = prm[kn.P_SX:kn.P_SX + 4], prm[kn.P_SY:kn.P_SY + 4]
+        self._sxl, self._syl = prm[kn.P_SX : kn.P_SX + 4], prm[kn.P_SY : kn.P_SY + 4]
         self._box_l = [tuple(float(v) for v in b) for b in self.box]
         self._anch = [[0.0, 0.0] for _ in range(16)]
         self._anch_on = [False] * 16
         self._slide_on = [False] * 16
         self._sole = [[0.0, 0.0] for _ in range(16)]
         self._slip = [0.0] * 16
-        self._dlt = [[0.0, 0.0] for _ in range(16)]  # per corner: sole minus nominal corner (leg deflection)
+        self._dlt = [
+            [0.0, 0.0] for _ in range(16)
+        ]  # per corner: sole minus nominal corner (leg deflection)
         self._el = [0.0] * 4
         self._fnl = [0.0] * 16
         self._ftl = [0.0] * 32
-        self._fn, self._ft = [0.0] * 16, [0.0] * 32     # the last tick's, as finish_tick keeps them
-        self._ffl = [0.0] * 12           # per foot force, world
-        self._fml = [0.0] * 12           # per foot moment about D, world
+        self._fn, self._ft = [0.0] * 16, [0.0] * 32  # the last tick's, as finish_tick keeps them
+        self._ffl = [0.0] * 12  # per foot force, world
+        self._fml = [0.0] * 12  # per foot moment about D, world
         self._orn_l = (0.0, 0.0, 0.0, 1.0)
         self._newton_max = 0
 
@@ -271,10 +330,24 @@ class ReferenceCompliantLegs(CompliantLegs):
         my = r10 * lm0 + r11 * lm1 + r12 * lm2
         mz = r20 * lm0 + r21 * lm1 + r22 * lm2
         sxl, syl, reach = self._sxl, self._syl, self._sole_reach
-        anch, anch_on, el, fnl, ftl, ffl, fml = (self._anch, self._anch_on, self._el, self._fnl, self._ftl,
-                                                 self._ffl, self._fml)
+        anch, anch_on, el, fnl, ftl, ffl, fml = (
+            self._anch,
+            self._anch_on,
+            self._el,
+            self._fnl,
+            self._ftl,
+            self._ffl,
+            self._fml,
+        )
         slide_on, sole, slip = self._slide_on, self._sole, self._slip
-        ks, cs, mu_s, mu_k, vs, vt = self._stick_ground_k, self._stick_c, self._mu_s, self._mu_k, self._vs, self._vt
+        ks, cs, mu_s, mu_k, vs, vt = (
+            self._stick_ground_k,
+            self._stick_c,
+            self._mu_s,
+            self._mu_k,
+            self._vs,
+            self._vt,
+        )
         cos, sin, hypot = math.cos, math.sin, math.hypot
         kx = self._kx_corner
         inv_dt = 1.0 / dt
@@ -293,8 +366,8 @@ class ReferenceCompliantLegs(CompliantLegs):
             for j in range(k4, k4 + 4):
                 anch_on[j] = False
                 fnl[j] = ftl[2 * j] = ftl[2 * j + 1] = 0.0
-            ffl[3 * i:3 * i + 3] = (0.0, 0.0, 0.0)
-            fml[3 * i:3 * i + 3] = (0.0, 0.0, 0.0)
+            ffl[3 * i : 3 * i + 3] = (0.0, 0.0, 0.0)
+            fml[3 * i : 3 * i + 3] = (0.0, 0.0, 0.0)
 
         newton_max = self._newton_max
         pen = self.max_penetration_m
@@ -309,7 +382,7 @@ class ReferenceCompliantLegs(CompliantLegs):
             day = r10 * bx + r11 * by + r12 * bz
             daz = r20 * bx + r21 * by + r22 * bz
             if pz + daz > reach:  # the whole sole is in the air (the rise e only lifts it)
-                el[i] *= relax   # the massless sole relaxes on its leg's spring and damper
+                el[i] *= relax  # the massless sole relaxes on its leg's spring and damper
                 sole_off_ground(i, k4)
                 continue
             phi = ph0[i] + dph[i] * tau
@@ -320,7 +393,9 @@ class ReferenceCompliantLegs(CompliantLegs):
                 sx = sxl[j]
                 cbx, cby, cbz = bx + sx * cph, by + syl[j], bz + sx * sph
                 az = r20 * cbx + r21 * cby + r22 * cbz
-                arms.append((r00 * cbx + r01 * cby + r02 * cbz, r10 * cbx + r11 * cby + r12 * cbz, az))
+                arms.append(
+                    (r00 * cbx + r01 * cby + r02 * cbz, r10 * cbx + r11 * cby + r12 * cbz, az)
+                )
                 d0.append(-(pz + az))
             # The sole's normal force balance (bracketed Newton): the root e lies in
             # [e_free, max d0]; a corner with d0 <= e_free is off the ground for every iterate.
@@ -361,7 +436,7 @@ class ReferenceCompliantLegs(CompliantLegs):
                             dcc = 6.0 * cm * x * (1.0 - x) / dd
                         else:
                             cc, dcc = cm, 0.0
-                        sp = kf * p ** ex
+                        sp = kf * p**ex
                         rate = rj - e * inv_dt
                         f = sp + cc * rate
                         if f > 0.0:
@@ -389,7 +464,7 @@ class ReferenceCompliantLegs(CompliantLegs):
                 it = 60
             if it > newton_max:
                 newton_max = it
-            fnl[k4:k4 + 4] = fs
+            fnl[k4 : k4 + 4] = fs
             el[i] = e
             sfx = sfy = sfz = smx = smy = smz = 0.0
             for j in range(4):
@@ -403,7 +478,7 @@ class ReferenceCompliantLegs(CompliantLegs):
                     ftl[2 * kj] = ftl[2 * kj + 1] = 0.0
                     continue
                 ax, ay, az = arms[j]
-                cx, cy = px + ax, py + ay              # the nominal corner (rigid-leg sole), world
+                cx, cy = px + ax, py + ay  # the nominal corner (rigid-leg sole), world
                 cvx, cvy, ux, uy, uz = vels[j]
                 a, sl, dl = anch[kj], sole[kj], dlt[kj]
                 if not anch_on[kj]:  # touch-down: sole at the nominal corner, stuck there
@@ -429,9 +504,14 @@ class ReferenceCompliantLegs(CompliantLegs):
                     speed = slip[kj]
                     if not slide_on[kj]:
                         f0 = mu_k * fn / mag
-                        speed = hypot(cx + (f0 * tx + cxdt * dl[0]) * inv_kxc - s0x,
-                                      cy + (f0 * ty + cxdt * dl[1]) * inv_kxc - s0y) * inv_dt
-                    if speed < vs:   # mu(|v|), at least mu_k
+                        speed = (
+                            hypot(
+                                cx + (f0 * tx + cxdt * dl[0]) * inv_kxc - s0x,
+                                cy + (f0 * ty + cxdt * dl[1]) * inv_kxc - s0y,
+                            )
+                            * inv_dt
+                        )
+                    if speed < vs:  # mu(|v|), at least mu_k
                         d = speed / vs
                         mu = mu_s * d * d * (3.0 - 2.0 * d)
                     else:
@@ -464,10 +544,13 @@ class ReferenceCompliantLegs(CompliantLegs):
             mx += smx
             my += smy
             mz += smz
-            ffl[3 * i:3 * i + 3] = (sfx, sfy, sfz)
+            ffl[3 * i : 3 * i + 3] = (sfx, sfy, sfz)
             # moment about D = sum r_j x f_j - r_D x F
-            fml[3 * i:3 * i + 3] = (smx - (day * sfz - daz * sfy), smy - (daz * sfx - dax * sfz),
-                                    smz - (dax * sfy - day * sfx))
+            fml[3 * i : 3 * i + 3] = (
+                smx - (day * sfz - daz * sfy),
+                smy - (daz * sfx - dax * sfz),
+                smz - (dax * sfy - day * sfx),
+            )
         # the frame plate's corners: same normal law (damping bounded for implicit-Euler stability),
         # kinetic friction; a tipped robot lands on its frame instead of falling through the ground
         for bx, by, bz in self._box_l:
@@ -482,7 +565,7 @@ class ReferenceCompliantLegs(CompliantLegs):
             cvz = vz + (wx * ay - wy * ax)
             x = min(depth / self._dd, 1.0)
             cc = min(self._cm * x * x * (3.0 - 2.0 * x), self.robot.total_mass_kg / (8.0 * dt))
-            fn = self._kf * depth ** self._ex - cc * cvz
+            fn = self._kf * depth**self._ex - cc * cvz
             if fn <= 0.0:
                 continue
             speed = math.sqrt(cvx * cvx + cvy * cvy)
@@ -503,7 +586,7 @@ class ReferenceCompliantLegs(CompliantLegs):
         pb.applyExternalForce(bid, -1, (fx, fy, fz), pos, world, physicsClientId=cid)
         pb.applyExternalTorque(bid, -1, (mx, my, mz), world, physicsClientId=cid)
 
-    substeps = LegModel.substeps          # each sub-step through `substep` above, not the kernel's loop
+    substeps = LegModel.substeps  # each sub-step through `substep` above, not the kernel's loop
 
     def finish_tick(self) -> None:
         self._fn, self._ft = list(self._fnl), list(self._ftl)
@@ -515,13 +598,21 @@ class ReferenceCompliantLegs(CompliantLegs):
 
     def foot_forces(self) -> tuple[np.ndarray, np.ndarray]:
         fn, ft = self._fn, self._ft
-        return (np.array([fn[k] + fn[k + 1] + fn[k + 2] + fn[k + 3] for k in range(0, 16, 4)]),
-                np.array([[ft[k + c] + ft[k + 2 + c] + ft[k + 4 + c] + ft[k + 6 + c] for c in (0, 1)]
-                          for k in range(0, 32, 8)]))
+        return (
+            np.array([fn[k] + fn[k + 1] + fn[k + 2] + fn[k + 3] for k in range(0, 16, 4)]),
+            np.array(
+                [
+                    [ft[k + c] + ft[k + 2 + c] + ft[k + 4 + c] + ft[k + 6 + c] for c in (0, 1)]
+                    for k in range(0, 32, 8)
+                ]
+            ),
+        )
 
     def actuator_forces(self, p_cmd: np.ndarray) -> np.ndarray:
         wrench = np.column_stack((np.reshape(self._ffl, (4, 3)), np.reshape(self._fml, (4, 3))))
-        return self.motion.actuator_forces(self._orn_l, self.config.leg_dynamics.gravity_m_per_s2, wrench, p_cmd)
+        return self.motion.actuator_forces(
+            self._orn_l, self.config.leg_dynamics.gravity_m_per_s2, wrench, p_cmd
+        )
 
 
 def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -537,14 +628,16 @@ class NumpyRigidLegs(LegModel):
 
     def __init__(self, config: SimConfig, robot: RobotHandles, client):
         super().__init__(config, robot, client)
-        self._sx = np.tile(self.sole_corners_m[:, 0], 4)    # (16,) corner offsets in the sole
+        self._sx = np.tile(self.sole_corners_m[:, 0], 4)  # (16,) corner offsets in the sole
         self._sy = np.tile(self.sole_corners_m[:, 1], 4)
         self._anchor = np.zeros((16, 2))
         self._anchored = np.zeros(16, dtype=bool)
         self._sliding = np.zeros(16, dtype=bool)
         self._u = np.empty((16, 4))
         mass = robot.total_mass_kg
-        self._inv_sqrt_m = np.array([1.0 / math.sqrt(mass), *(1.0 / np.sqrt(robot.base_inertia_kg_m2))])
+        self._inv_sqrt_m = np.array(
+            [1.0 / math.sqrt(mass), *(1.0 / np.sqrt(robot.base_inertia_kg_m2))]
+        )
         self._eye4 = np.eye(4)
         self._orn = (0.0, 0.0, 0.0, 1.0)
         self._fn = np.zeros(16)
@@ -573,14 +666,17 @@ class NumpyRigidLegs(LegModel):
         rel_b = np.column_stack((sx * cos, self._sy, sx * sin))
         rel_rate_b = np.column_stack((-sx * sin * dphi, np.zeros(16), sx * cos * dphi))
         corner_b = np.repeat(self._foot_d0 + self._foot_dd * tau, 4, axis=0) + rel_b
-        arm = corner_b @ rot.T                                                     # base COM -> corner, world
+        arm = corner_b @ rot.T  # base COM -> corner, world
         corners = arm + pos
-        vel = (np.asarray(lin) + cross_rows(np.broadcast_to(ang, (16, 3)), arm)
-               + (np.repeat(self._foot_dd, 4, axis=0) + rel_rate_b) @ rot.T)
+        vel = (
+            np.asarray(lin)
+            + cross_rows(np.broadcast_to(ang, (16, 3)), arm)
+            + (np.repeat(self._foot_dd, 4, axis=0) + rel_rate_b) @ rot.T
+        )
         force = self._corner_forces(corners, vel, arm, rot, dt)
         total = rot @ self._leg_force_b
         moment = rot @ self._leg_moment_b
-        box = self.robot.frame_corners_m @ rot.T                                  # frame plate corners
+        box = self.robot.frame_corners_m @ rot.T  # frame plate corners
         low = box[:, 2] + pos[2] < 0.0
         if low.any():  # a tipped robot rests on its frame: Eq. 31, kinetic friction
             cp = self.config.contact
@@ -590,7 +686,9 @@ class NumpyRigidLegs(LegModel):
             x = np.minimum(depth / cp.damping_depth_m, 1.0)
             c = cp.corner_fraction * cp.damping_max_n_s_per_m * x * x * (3.0 - 2.0 * x)
             c = np.minimum(c, self.robot.total_mass_kg / (8.0 * dt))  # implicit-Euler bound
-            fn_b = np.maximum(cp.corner_fraction * cp.stiffness_si * depth ** cp.force_exponent - c * v_b[:, 2], 0.0)
+            fn_b = np.maximum(
+                cp.corner_fraction * cp.stiffness_si * depth**cp.force_exponent - c * v_b[:, 2], 0.0
+            )
             speed = np.sqrt(v_b[:, 0] ** 2 + v_b[:, 1] ** 2)
             mu = contact_oracle.friction_coefficient(speed, cp)
             scale = mu * fn_b / np.maximum(speed, 1e-12)
@@ -623,10 +721,10 @@ class NumpyRigidLegs(LegModel):
             return None
         frac = cp.corner_fraction
         dpos = np.maximum(depth, 0.0)
-        spring = frac * cp.stiffness_si * dpos ** cp.force_exponent                 # Eq. 31, k delta^e
+        spring = frac * cp.stiffness_si * dpos**cp.force_exponent  # Eq. 31, k delta^e
         c = frac * contact_oracle.step(dpos, 0.0, 0.0, cp.damping_depth_m, cp.damping_max_n_s_per_m)
         vz = self.implicit_normal_velocity(arm, rot, vel[:, 2], spring, c, dt)
-        fn = np.maximum(spring - c * vz, 0.0) * touching                            # ddelta/dt = -vz
+        fn = np.maximum(spring - c * vz, 0.0) * touching  # ddelta/dt = -vz
         pen = float(depth.max())
         if pen > self.max_penetration_m:
             self.max_penetration_m = pen
@@ -644,15 +742,20 @@ class NumpyRigidLegs(LegModel):
             cap = cp.static_friction * fn[idx]
             mag = np.sqrt(np.einsum("ij,ij->i", tang, tang))
             # a sliding corner keeps sliding (the paper's mu(|v|)) until |v| < vt
-            keep = self._sliding[idx] & (np.sqrt(np.einsum("ij,ij->i", vxy, vxy)) >= cp.friction_velocity_m_per_s)
+            keep = self._sliding[idx] & (
+                np.sqrt(np.einsum("ij,ij->i", vxy, vxy)) >= cp.friction_velocity_m_per_s
+            )
             slide = (mag > cap) | keep
             self._sliding[:] = False
             self._sliding[idx] = slide
             if slide.any():
                 speed = np.sqrt(np.einsum("ij,ij->i", vxy[slide], vxy[slide]))
                 mu = np.maximum(contact_oracle.friction_coefficient(speed, cp), cp.kinetic_friction)
-                direction = np.where(speed[:, None] > 0.0, -vxy[slide] / np.maximum(speed, 1e-300)[:, None],
-                                     tang[slide] / mag[slide, None])
+                direction = np.where(
+                    speed[:, None] > 0.0,
+                    -vxy[slide] / np.maximum(speed, 1e-300)[:, None],
+                    tang[slide] / mag[slide, None],
+                )
                 f_slide = (mu * fn[idx][slide])[:, None] * direction
                 tang[slide] = f_slide
                 self._anchor[idx[slide]] = xy[slide] + f_slide / stick_k
@@ -684,8 +787,9 @@ class NumpyRigidLegs(LegModel):
 
     def actuator_forces(self, p_cmd: np.ndarray) -> np.ndarray:
         wrench = np.hstack((self._foot_force_w, self._foot_moment_w))
-        return self.motion.actuator_forces(self._orn,
-                                           self.config.leg_dynamics.gravity_m_per_s2, wrench, p_cmd)
+        return self.motion.actuator_forces(
+            self._orn, self.config.leg_dynamics.gravity_m_per_s2, wrench, p_cmd
+        )
 
     def corner_forces(self) -> tuple[np.ndarray, np.ndarray]:
         return self._fn, self._ft

@@ -16,7 +16,7 @@ import numpy as np
 
 from pliobot_msgs_py.names import ACTUATOR_NAMES
 from pliobot_sim.bullet import pb
-from pliobot_sim.simulator import SimDivergedError, Simulator, SimState
+from pliobot_sim.simulator import SimDivergedError, SimState, Simulator
 
 
 class ReferenceSimulator(Simulator):
@@ -25,12 +25,16 @@ class ReferenceSimulator(Simulator):
     def _check_rates(self, rates) -> np.ndarray:
         array = np.asarray(rates, dtype=float)
         if array.shape != (8,):
-            raise ValueError(f"rates must have shape (8,) in order {', '.join(ACTUATOR_NAMES)}; "
-                             f"got shape {array.shape}")
+            raise ValueError(
+                f"rates must have shape (8,) in order {', '.join(ACTUATOR_NAMES)}; "
+                f"got shape {array.shape}"
+            )
         bad = ~np.isfinite(array)
         if bad.any():
             i = int(np.argmax(bad))
-            raise ValueError(f"rate of actuator {ACTUATOR_NAMES[i]} is {array[i]!r} (must be finite)")
+            raise ValueError(
+                f"rate of actuator {ACTUATOR_NAMES[i]} is {array[i]!r} (must be finite)"
+            )
         return array
 
     def step(self, rates_m_per_s) -> SimState:
@@ -72,23 +76,40 @@ class ReferenceSimulator(Simulator):
         feet = self.legs.feet_body_m() @ rot.T + pos
         feet[:, 2] += self.legs.sole_rise_m
         return SimState(
-            time_s=self.time_s, tick=self.tick, position_m=np.array(pos), orientation_xyzw=np.array(orn),
-            linear_velocity_m_per_s=np.array(lin), angular_velocity_rad_s=np.array(ang), yaw_rad=yaw,
-            actuator_position_m=self._p.copy(), actuator_velocity_m_per_s=self._v.copy(),
-            actuator_force_n=self._force.copy(), foot_position_m=feet,
-            foot_normal_force_n=fn, foot_tangential_force_n=ft,
-            max_penetration_m=self.legs.max_penetration_m, clamped_rate_count=self._clamped)
+            time_s=self.time_s,
+            tick=self.tick,
+            position_m=np.array(pos),
+            orientation_xyzw=np.array(orn),
+            linear_velocity_m_per_s=np.array(lin),
+            angular_velocity_rad_s=np.array(ang),
+            yaw_rad=yaw,
+            actuator_position_m=self._p.copy(),
+            actuator_velocity_m_per_s=self._v.copy(),
+            actuator_force_n=self._force.copy(),
+            foot_position_m=feet,
+            foot_normal_force_n=fn,
+            foot_tangential_force_n=ft,
+            max_penetration_m=self.legs.max_penetration_m,
+            clamped_rate_count=self._clamped,
+        )
 
     def _reference_check_divergence(self, st: SimState) -> None:
         s, cp = self.config.sim, self.config.contact
-        for name, value in (("position_m", st.position_m), ("orientation_xyzw", st.orientation_xyzw),
-                            ("linear_velocity_m_per_s", st.linear_velocity_m_per_s),
-                            ("actuator_position_m", st.actuator_position_m)):
+        for name, value in (
+            ("position_m", st.position_m),
+            ("orientation_xyzw", st.orientation_xyzw),
+            ("linear_velocity_m_per_s", st.linear_velocity_m_per_s),
+            ("actuator_position_m", st.actuator_position_m),
+        ):
             if not np.all(np.isfinite(value)):
                 raise SimDivergedError(st.tick, name, value)
         limit = s.diverge_penetration_factor * cp.damping_depth_m
         if st.max_penetration_m > limit:
-            raise SimDivergedError(st.tick, f"penetration_m (limit {limit:g})", st.max_penetration_m)
+            raise SimDivergedError(
+                st.tick, f"penetration_m (limit {limit:g})", st.max_penetration_m
+            )
         speed = float(np.linalg.norm(st.linear_velocity_m_per_s))
         if speed > s.diverge_speed_m_per_s:
-            raise SimDivergedError(st.tick, f"body speed_m_per_s (limit {s.diverge_speed_m_per_s:g})", speed)
+            raise SimDivergedError(
+                st.tick, f"body speed_m_per_s (limit {s.diverge_speed_m_per_s:g})", speed
+            )

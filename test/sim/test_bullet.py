@@ -25,8 +25,9 @@ os.write(2, b"err-after\\n")
 
 
 def test_import_and_connect_print_nothing_but_the_programs_own_lines():
-    done = subprocess.run([sys.executable, "-c", SCRIPT], cwd=ROOT, capture_output=True, text=True,
-                          timeout=300)
+    done = subprocess.run(
+        [sys.executable, "-c", SCRIPT], cwd=ROOT, capture_output=True, text=True, timeout=300
+    )
     assert done.returncode == 0, done.stderr
     assert done.stdout == "before\nafter\n"
     assert done.stderr == "err-before\nerr-after\n"

@@ -64,21 +64,27 @@ def _mass_properties(urdf: yourdfpy.URDF):
         parts.append((link.inertial.mass, pose[:3, 3], rot @ link.inertial.inertia @ rot.T))
     mass = sum(m for m, _, _ in parts)
     com = sum(m * c for m, c, _ in parts) / mass
-    inertia = sum(i + m * (float((c - com) @ (c - com)) * np.eye(3) - np.outer(c - com, c - com))
-                  for m, c, i in parts)
+    inertia = sum(
+        i + m * (float((c - com) @ (c - com)) * np.eye(3) - np.outer(c - com, c - com))
+        for m, c, i in parts
+    )
     return mass, com, inertia
 
 
 def test_masses_sum_to_the_simulated_body(urdf, sim):
     mass, _, _ = _mass_properties(urdf)
     bullet_mass = sim.client.getDynamicsInfo(sim.robot.body_id, -1)[0]
-    print(f"URDF {mass * 1e3:.6f} g, simulator {sim.total_mass_kg * 1e3:.6f} g, pybullet {bullet_mass * 1e3:.6f} g")
+    print(
+        f"URDF {mass * 1e3:.6f} g, simulator {sim.total_mass_kg * 1e3:.6f} g, pybullet {bullet_mass * 1e3:.6f} g"
+    )
     assert mass == pytest.approx(sim.total_mass_kg, rel=1e-12)
     assert mass == pytest.approx(bullet_mass, rel=1e-12)
 
 
 def test_centre_of_mass_and_inertia_are_the_simulators(urdf, sim):
-    urdf.update_cfg(np.zeros(len(urdf.actuated_joint_names)))      # the neutral pose: the simulator's lumping
+    urdf.update_cfg(
+        np.zeros(len(urdf.actuated_joint_names))
+    )  # the neutral pose: the simulator's lumping
     _, com_body, inertia = _mass_properties(urdf)
     pos, orn = sim.client.getBasePositionAndOrientation(sim.robot.body_id)
     rot = np.array(sim.client.getMatrixFromQuaternion(orn)).reshape(3, 3)
@@ -97,7 +103,7 @@ def test_moving_joints_are_the_frames_and_the_actuators(urdf, frames):
     assert set(ACTUATOR_NAMES) <= set(urdf.actuated_joint_names)
     moving = {t.child for t in frames.transforms(np.zeros(3), (0, 0, 0, 1), np.zeros(8))}
     fixed = {t.child for t in frames.static_transforms()}
-    assert set(urdf.link_map) == moving | fixed          # base_link is the child of world
+    assert set(urdf.link_map) == moving | fixed  # base_link is the child of world
 
 
 def test_slider_limits_are_the_simulators_stroke(urdf, sim):
@@ -124,7 +130,9 @@ def test_feet_follow_the_closed_form_kinematics(urdf, frames, sim):
             worst = max(worst, float(np.max(np.abs(pose[:3, 3] - expected))))
             # the sole turns with the lower leg A1D, about the leg's z = the body's -y
             pts, neutral = kin.joint_positions(p1, p2), frames.layout.points
-            turn = (np.arctan2(*(pts["D"] - pts["A1"])[::-1]) - np.arctan2(*(neutral["D"] - neutral["A1"])[::-1]))
+            turn = np.arctan2(*(pts["D"] - pts["A1"])[::-1]) - np.arctan2(
+                *(neutral["D"] - neutral["A1"])[::-1]
+            )
             c, s = np.cos(-turn), np.sin(-turn)
             assert np.allclose(pose[:3, :3], [[c, 0, s], [0, 1, 0], [-s, 0, c]], atol=1e-12)
     print(f"largest foot position difference {worst:.3g} m")
@@ -133,11 +141,16 @@ def test_feet_follow_the_closed_form_kinematics(urdf, frames, sim):
 
 def test_loop_closures_noted_in_the_file_hold(text, urdf, frames, sim):
     tree = ET.fromstring(text, parser=ET.XMLParser(target=ET.TreeBuilder(insert_comments=True)))
-    pattern = re.compile(r'loop closure: (\S+) at xyz="([^"]+)" coincides with (\S+) at xyz="([^"]+)" '
-                         r'\(hinge (\w+)\)')
-    closures = [pattern.search(el.text).groups() for el in tree.iter(ET.Comment)
-                if el.text and "loop closure" in el.text]
-    assert len(closures) == 12                                   # F, H, P on each of four legs
+    pattern = re.compile(
+        r'loop closure: (\S+) at xyz="([^"]+)" coincides with (\S+) at xyz="([^"]+)" '
+        r"\(hinge (\w+)\)"
+    )
+    closures = [
+        pattern.search(el.text).groups()
+        for el in tree.iter(ET.Comment)
+        if el.text and "loop closure" in el.text
+    ]
+    assert len(closures) == 12  # F, H, P on each of four legs
     rng = np.random.default_rng(11)
     for _ in range(3):
         p = _random_actuators(rng, sim.stroke_m)

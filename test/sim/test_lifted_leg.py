@@ -13,11 +13,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pliobot_sim.model.leg_dynamics import LegDynamics
 from pliobot_sim.model.body import LINKS_PER_LEG
-from pliobot_sim.validation.lifted_leg import LiftedLeg, load_lifted_leg_params, measure, spectral_peaks_hz
+from pliobot_sim.model.leg_dynamics import LegDynamics
+from pliobot_sim.validation.lifted_leg import (
+    LiftedLeg,
+    load_lifted_leg_params,
+    measure,
+    spectral_peaks_hz,
+)
 
-REQUIREMENT = 0.10   # within 10%
+REQUIREMENT = 0.10  # within 10%
 # Statics: the +-probe central difference leaves the cubic term, (deflection / leg length)^2, up to
 # (23 um / 10 mm)^2 = 5e-6 in 'free'; the settle leaves < 1e-7 of the deflection; the loops stay
 # closed to ~3e-12 m on 2-23 um deflections. 1e-4 bounds them (measured <= 4e-6).
@@ -71,7 +76,9 @@ def test_built_leg_is_the_lagrangians_leg(leg, model):
     leg.check_inertia()
     # Central differences of the tree coordinates with h = 1e-7 m on the 0.8 mm crank arm: ~1e-8 relative.
     for p in ((0.0, 0.0), (1e-4, -1e-4)):
-        assert np.allclose(leg.reduced_mass_matrix(p), model.mass_matrix(p), rtol=1e-6, atol=1e-6 * 1.4e-4)
+        assert np.allclose(
+            leg.reduced_mass_matrix(p), model.mass_matrix(p), rtol=1e-6, atol=1e-6 * 1.4e-4
+        )
     moving = sum(float(leg.client.getDynamicsInfo(leg.body_id, k)[0]) for k in range(LINKS_PER_LEG))
     assert moving == pytest.approx(model.link_mass_kg + 2 * model.slider_mass_kg, rel=1e-12)
 
@@ -102,8 +109,8 @@ def _assert_stiffness(measured, expected):
 
 def _assert_frequencies(measured, expected):
     f = measured.natural_frequencies_hz
-    assert len(f) == 2                      # the two modes of the two-degree-of-freedom leg, nothing else
-    assert abs(f[0] / expected[0] - 1) < REQUIREMENT        # the first natural frequency
+    assert len(f) == 2  # the two modes of the two-degree-of-freedom leg, nothing else
+    assert abs(f[0] / expected[0] - 1) < REQUIREMENT  # the first natural frequency
     assert f == pytest.approx(expected, rel=FREQUENCY_RTOL)
 
 
@@ -152,4 +159,3 @@ def test_off_neutral_pose_matches_lagrangian(leg, runs, model):
     _assert_stiffness(m, k_model)
     assert m.foot_stiffness_n_per_m[0, 1] == pytest.approx(k_model[0, 1], rel=STIFFNESS_RTOL)
     _assert_frequencies(m, model.natural_frequencies_hz("piezo", cmd))
-

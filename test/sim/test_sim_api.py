@@ -7,7 +7,13 @@ import numpy as np
 import pytest
 
 from pliobot_msgs_py.params import ParameterError, config_files, load_params
-from pliobot_sim.config import NODE_NAME, SimConfig, SimParams, default_parameters, sim_config_from_params
+from pliobot_sim.config import (
+    NODE_NAME,
+    SimConfig,
+    SimParams,
+    default_parameters,
+    sim_config_from_params,
+)
 from pliobot_sim.legs.compliant import CompliantLegs, leg_foot_stiffness_n_per_m
 from pliobot_sim.legs.rigid import RigidLegs
 from pliobot_sim.model import hinge, piezo
@@ -46,7 +52,9 @@ def test_rates_beyond_limit_are_clamped_and_counted():
     st = sim.step(np.full(8, 10.0))
     assert st.clamped_rate_count == 8
     c = sim.config
-    assert np.all(np.abs(st.actuator_position_m) <= c.sim.rate_saturation_m_per_s * c.control_period_s + 1e-9)
+    assert np.all(
+        np.abs(st.actuator_position_m) <= c.sim.rate_saturation_m_per_s * c.control_period_s + 1e-9
+    )
     sim.close()
 
 
@@ -84,8 +92,10 @@ def test_the_run_config_is_the_files_values():
     file's value, read here independently (a code default of leg_damping_ratio 0 once ran a bare
     Simulator undamped while the nodes ran config/sim.yaml's 0.2); the run's timing is
     config/timing.yaml's, and the legs' stroke is the run's piezo's."""
-    files = load_params(config_files("sim", "body", "leg", "hinges", "piezo", "contact", "timing",
-                                     "nodes"), NODE_NAME)
+    files = load_params(
+        config_files("sim", "body", "leg", "hinges", "piezo", "contact", "timing", "nodes"),
+        NODE_NAME,
+    )
     declared = default_parameters()
     assert sorted(declared) == sorted(files)
     for name, value in files.items():
@@ -112,11 +122,13 @@ def test_a_run_with_another_piezo_or_period_follows_it():
     base = sim_config_from_params(flat)
     half = flat["piezo.max_field_v_per_m"] / 2
     ts = 2 * flat["timing.control_period_s"]
-    run = sim_config_from_params({**flat, "piezo.max_field_v_per_m": half,
-                                  "timing.control_period_s": ts})
+    run = sim_config_from_params(
+        {**flat, "piezo.max_field_v_per_m": half, "timing.control_period_s": ts}
+    )
     assert run.kinematics.stroke_limit_m == piezo.free_stroke_m(run.piezo)
-    assert run.kinematics.stroke_limit_m == pytest.approx(base.kinematics.stroke_limit_m / 2,
-                                                          rel=1e-12)
+    assert run.kinematics.stroke_limit_m == pytest.approx(
+        base.kinematics.stroke_limit_m / 2, rel=1e-12
+    )
     assert (run.control_period_s, run.physics_dt_s) == (ts, ts / run.sim.substeps)
     with Simulator(run) as sim:
         assert sim.stroke_m == run.kinematics.stroke_limit_m
@@ -130,12 +142,17 @@ def test_one_gravity_for_the_world_and_the_legs():
     with Simulator(moon) as sim:
         sim.reset()
         assert sim.client.getPhysicsEngineParameters()["gravityAccelerationZ"] == -1.62
-    leg = LegDynamics(moon.kinematics, moon.leg_dynamics, hinge.hinge_stiffnesses_nm_per_rad(moon.hinges),
-                      piezo.mass_kg(moon.piezo), piezo.series_stiffness_n_per_m(moon.piezo))
+    leg = LegDynamics(
+        moon.kinematics,
+        moon.leg_dynamics,
+        hinge.hinge_stiffnesses_nm_per_rad(moon.hinges),
+        piezo.mass_kg(moon.piezo),
+        piezo.series_stiffness_n_per_m(moon.piezo),
+    )
     expected = 1.0 / np.diag(np.linalg.inv(leg.foot_stiffness("piezo")))
     np.testing.assert_allclose(leg_foot_stiffness_n_per_m(moon), expected, rtol=1e-12)
     earth = leg_foot_stiffness_n_per_m(SimConfig.from_config())
-    assert not np.allclose(earth, expected, rtol=1e-6, atol=0.0)   # gravity reaches the legs
+    assert not np.allclose(earth, expected, rtol=1e-6, atol=0.0)  # gravity reaches the legs
     assert "gravity_m_s2" not in {f.name for f in dataclasses.fields(SimParams)}
 
 

@@ -65,11 +65,13 @@ def test_leg_damping_stops_the_bounce():
     rebound, compression = {}, {}
     for zeta in (0.0, 0.2):
         _, z, _ = drop(zeta)
-        first = int(np.argmin(z[:100]))            # deepest point of the first landing
+        first = int(np.argmin(z[:100]))  # deepest point of the first landing
         compression[zeta] = z[-1] - z[first]
         rebound[zeta] = z[first:].max() - z[-1]
-    print(f"\nafter the 1 mm drop: zeta 0 compresses {compression[0.0] * 1e6:.0f} um, rebounds "
-          f"{rebound[0.0] * 1e6:.0f} um; zeta 0.2 {compression[0.2] * 1e6:.0f} / {rebound[0.2] * 1e6:.0f} um")
+    print(
+        f"\nafter the 1 mm drop: zeta 0 compresses {compression[0.0] * 1e6:.0f} um, rebounds "
+        f"{rebound[0.0] * 1e6:.0f} um; zeta 0.2 {compression[0.2] * 1e6:.0f} / {rebound[0.2] * 1e6:.0f} um"
+    )
     assert rebound[0.2] < 0.3 * rebound[0.0]
     assert rebound[0.2] < compression[0.2] < compression[0.0]
 
@@ -83,5 +85,7 @@ def test_standing_equilibrium_unchanged_by_damping():
         st = sim.step(np.zeros(8))
     weight = sim.total_mass_kg * G
     assert abs(st.foot_normal_force_n.sum() - weight) / weight < 0.01
-    np.testing.assert_allclose(sim.legs.sole_rise_m * sim.leg_foot_stiffness_n_per_m[1], st.foot_normal_force_n, rtol=1e-3)
+    np.testing.assert_allclose(
+        sim.legs.sole_rise_m * sim.leg_foot_stiffness_n_per_m[1], st.foot_normal_force_n, rtol=1e-3
+    )
     sim.close()

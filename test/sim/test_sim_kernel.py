@@ -13,7 +13,6 @@ import math
 
 import numpy as np
 import pytest
-
 from kinematics_oracle import NumpyLegKinematics
 from reference_legs import NumpyRigidLegs, ReferenceCompliantLegs, ReferenceRigidLegs
 
@@ -27,8 +26,17 @@ from pliobot_sim.legs.rigid import RigidLegs
 from pliobot_sim.model.body import LEG_POINTS
 from pliobot_sim.simulator import Simulator
 
-FIELDS = ("position_m", "orientation_xyzw", "linear_velocity_m_per_s", "angular_velocity_rad_s", "actuator_force_n",
-          "foot_position_m", "foot_normal_force_n", "foot_tangential_force_n", "max_penetration_m")
+FIELDS = (
+    "position_m",
+    "orientation_xyzw",
+    "linear_velocity_m_per_s",
+    "angular_velocity_rad_s",
+    "actuator_force_n",
+    "foot_position_m",
+    "foot_normal_force_n",
+    "foot_tangential_force_n",
+    "max_penetration_m",
+)
 
 
 def _states(leg_model, walking, ticks=300, **overrides):
@@ -40,9 +48,15 @@ def _states(leg_model, walking, ticks=300, **overrides):
     ctl.reset(st.time_s, st.actuator_position_m)
     out = []
     for _ in range(ticks):
-        rates = ctl.update_open_loop(st.time_s, 1e-3, 1e-3, st.actuator_position_m) if walking else np.zeros(8)
+        rates = (
+            ctl.update_open_loop(st.time_s, 1e-3, 1e-3, st.actuator_position_m)
+            if walking
+            else np.zeros(8)
+        )
         st = sim.step(rates)
-        out.append(np.concatenate([np.ravel(getattr(st, f)) for f in FIELDS] + [[sim.actuator_work_j]]))
+        out.append(
+            np.concatenate([np.ravel(getattr(st, f)) for f in FIELDS] + [[sim.actuator_work_j]])
+        )
     internal = (sim.legs.sole_rise_m.copy(), getattr(sim.legs, "newton_iterations_max", None))
     sim.close()
     return np.array(out), internal
@@ -67,9 +81,16 @@ def test_rigid_legs_motion_kernels_are_bit_identical():
     np.testing.assert_array_equal(fast, ref)
 
 
-RIGID_TOLERANCE = {"position_m": 1e-12, "orientation_xyzw": 1e-10, "linear_velocity_m_per_s": 1e-9,
-                   "angular_velocity_rad_s": 1e-7, "actuator_force_n": 1e-9, "foot_normal_force_n": 1e-9,
-                   "foot_tangential_force_n": 1e-9, "max_penetration_m": 1e-12}
+RIGID_TOLERANCE = {
+    "position_m": 1e-12,
+    "orientation_xyzw": 1e-10,
+    "linear_velocity_m_per_s": 1e-9,
+    "angular_velocity_rad_s": 1e-7,
+    "actuator_force_n": 1e-9,
+    "foot_normal_force_n": 1e-9,
+    "foot_tangential_force_n": 1e-9,
+    "max_penetration_m": 1e-12,
+}
 """How far the rigid legs' kernel may be from their numpy form, over the whole open-loop trot
 below (a periodic gait: rounding differences stay at rounding). Measured 2026-12-17: the position
 within 8e-16 m, the forces within 1e-12 N after 0.3 s."""
@@ -94,11 +115,18 @@ def test_rigid_kernel_equals_its_numpy_form_to_rounding():
                 states.append(st)
             runs.append(states)
             sim.close()
-        assert max(float(np.max(s.foot_normal_force_n)) for s in runs[1]) > 1e-3   # it walked on its feet
+        assert (
+            max(float(np.max(s.foot_normal_force_n)) for s in runs[1]) > 1e-3
+        )  # it walked on its feet
         for a, b in zip(*runs):
             for name in fields:
-                np.testing.assert_allclose(getattr(b, name), getattr(a, name), rtol=0.0, atol=RIGID_TOLERANCE[name],
-                                           err_msg=f"{gait} {name}, tick {a.tick}")
+                np.testing.assert_allclose(
+                    getattr(b, name),
+                    getattr(a, name),
+                    rtol=0.0,
+                    atol=RIGID_TOLERANCE[name],
+                    err_msg=f"{gait} {name}, tick {a.tick}",
+                )
 
 
 def test_compliant_kernels_bit_identical_through_a_tip_over():
@@ -120,7 +148,12 @@ def test_py_hypot_is_cpythons_hypot():
     a = rng.normal(size=20000) * 10.0 ** rng.uniform(-12, 2, 20000)
     b = rng.normal(size=20000) * 10.0 ** rng.uniform(-12, 2, 20000)
     a[:50] *= 1e-300  # subnormal results
-    pairs = list(zip(a.tolist(), b.tolist())) + [(0.0, 0.0), (-3.0, 4.0), (math.inf, math.nan), (math.nan, 1.0)]
+    pairs = list(zip(a.tolist(), b.tolist())) + [
+        (0.0, 0.0),
+        (-3.0, 4.0),
+        (math.inf, math.nan),
+        (math.nan, 1.0),
+    ]
     for x, y in pairs:
         got, want = _contact_kernel.py_hypot(x, y), math.hypot(x, y)
         assert got == want or (math.isnan(got) and math.isnan(want)), (x, y, got, want)
@@ -135,10 +168,12 @@ def test_kernel_leg_poses_are_the_kinematics():
     p = np.array([40e-6, -30e-6, -20e-6, 50e-6, 10e-6, 0.0, -60e-6, 25e-6])
     sim.ramp_to(p, 0.01)
     kin, motion = sim.config.kinematics, sim.legs.motion
-    joints = NumpyLegKinematics(kin).joint_positions(p[0::2], p[1::2])    # each (4, 2), leg frame
-    body = motion.points[1].reshape(9, 4, 3) - sim.robot.mounts_m         # LEG_POINTS order
-    model = kin.joint_positions(p[0::2], p[1::2])                          # the same kernel
+    joints = NumpyLegKinematics(kin).joint_positions(p[0::2], p[1::2])  # each (4, 2), leg frame
+    body = motion.points[1].reshape(9, 4, 3) - sim.robot.mounts_m  # LEG_POINTS order
+    model = kin.joint_positions(p[0::2], p[1::2])  # the same kernel
     for k, name in enumerate(LEG_POINTS):
-        np.testing.assert_allclose(body[k][:, [0, 2]], joints[name], rtol=0, atol=1e-15, err_msg=name)
+        np.testing.assert_allclose(
+            body[k][:, [0, 2]], joints[name], rtol=0, atol=1e-15, err_msg=name
+        )
         assert motion._pts[:, k].tobytes() == model[name].tobytes(), name
     sim.close()

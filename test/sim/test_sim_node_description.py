@@ -16,13 +16,16 @@ from pliobot_sim.sim_node import SimNode
 
 
 def test_a_late_reader_gets_the_urdf_of_the_simulated_robot(ros_context):
-    sim = SimNode(context=ros_context, parameter_overrides=[Parameter("leg_dynamics.link_width_m", value=1.2e-3)])
+    sim = SimNode(
+        context=ros_context,
+        parameter_overrides=[Parameter("leg_dynamics.link_width_m", value=1.2e-3)],
+    )
     reader = rclpy.create_node("late_reader", context=ros_context)
     executor = SingleThreadedExecutor(context=ros_context)
     executor.add_node(sim)
     executor.add_node(reader)
     try:
-        for _ in range(10):                           # the message is out before the reader exists
+        for _ in range(10):  # the message is out before the reader exists
             executor.spin_once(timeout_sec=0.01)
         received = []
         topic = contract.ROBOT_DESCRIPTION

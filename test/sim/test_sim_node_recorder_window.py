@@ -12,8 +12,8 @@ import pytest
 from rclpy.parameter import Parameter
 from rclpy.serialization import serialize_message
 
-from pliobot_msgs_py.ros import contract
 from pliobot_msgs_py.cdr import NS_PER_S
+from pliobot_msgs_py.ros import contract
 from pliobot_sim.sim_node import SimNode
 
 RATES = np.zeros(len(contract.ACTUATOR_NAMES))
@@ -28,9 +28,13 @@ def _announcement(tick: int, ts_ns: int) -> bytes:
 @pytest.fixture
 def started_sim(ros_context, request):
     """A sim node with the given window, marked started (its readers are not waited for)."""
-    sim = SimNode(context=ros_context, parameter_overrides=[
-        Parameter("node.recorder_window_ticks", value=request.param),
-        Parameter("node.duration_s", value=1.0)])
+    sim = SimNode(
+        context=ros_context,
+        parameter_overrides=[
+            Parameter("node.recorder_window_ticks", value=request.param),
+            Parameter("node.duration_s", value=1.0),
+        ],
+    )
     sim.started = True
     try:
         yield sim
@@ -44,20 +48,23 @@ def test_the_sim_steps_at_most_the_window_past_what_is_recorded(started_sim):
     rng = np.random.default_rng(7)
     recorded, commanded, waits = -1, 0, 0
     for _ in range(200):
-        if rng.random() < 0.6:                  # the controller answers the current tick
-            if sim._held_rates is not None:     # a second answer would be a duplicate: skip
+        if rng.random() < 0.6:  # the controller answers the current tick
+            if sim._held_rates is not None:  # a second answer would be a duplicate: skip
                 continue
             commanded = sim.state.tick + 1
             allowed = sim.state.tick + 1 - recorded <= window
             waits += not allowed
             sim._on_command(None, sim.state.tick * sim.ts_ns, RATES)
-        else:                                   # the recorder announces a later tick
+        else:  # the recorder announces a later tick
             recorded = min(recorded + int(rng.integers(1, 4)), sim.state.tick)
             sim._on_recorded(_announcement(recorded, sim.ts_ns))
         assert sim.state.tick == min(commanded, recorded + window), (commanded, recorded)
         held = commanded > recorded + window
-        assert sim.waiting_for_recorder() == (f"pliobot_recorder (recorded up to tick {recorded}, "
-                                              f"the sim at tick {sim.state.tick})" if held else None)
+        assert sim.waiting_for_recorder() == (
+            f"pliobot_recorder (recorded up to tick {recorded}, the sim at tick {sim.state.tick})"
+            if held
+            else None
+        )
     assert sim.recorder_waits == waits > 0
 
 

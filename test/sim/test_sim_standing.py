@@ -68,12 +68,14 @@ def test_actuator_forces_match_lagrangian_statics(standing):
     sim, st, _, _ = standing
     ld = LegDynamics.from_config()
     for leg in range(4):
-        p = st.actuator_position_m[2 * leg:2 * leg + 2]
+        p = st.actuator_position_m[2 * leg : 2 * leg + 2]
         foot = (st.foot_tangential_force_n[leg, 0], st.foot_normal_force_n[leg])  # leg frame x, y
         expected = ld.actuator_force_locked(p, foot)
         # 2%: the body's ~0.3 deg pitch tilts gravity and the foot force against the leg frame,
         # and the sole's moment about D (corner loads) enters the simulator's virtual work only.
-        np.testing.assert_allclose(st.actuator_force_n[2 * leg:2 * leg + 2], expected, rtol=0.02, atol=2e-4)
+        np.testing.assert_allclose(
+            st.actuator_force_n[2 * leg : 2 * leg + 2], expected, rtol=0.02, atol=2e-4
+        )
 
 
 def test_front_and_rear_feet_carry_equal_shares(standing):
@@ -84,9 +86,9 @@ def test_front_and_rear_feet_carry_equal_shares(standing):
     them: 58 % on the front pair)."""
     sim, st, _, _ = standing
     fn = st.foot_normal_force_n
-    front = (fn[0] + fn[2]) / fn.sum()                    # legs 1 and 3
-    left = (fn[2] + fn[3]) / fn.sum()                     # legs 3 and 4
+    front = (fn[0] + fn[2]) / fn.sum()  # legs 1 and 3
+    left = (fn[2] + fn[3]) / fn.sum()  # legs 3 and 4
     assert front == pytest.approx(0.5, abs=0.05e-3 / 16e-3)
-    assert left == pytest.approx(0.5, abs=1e-6)           # the body is mirror-symmetric
+    assert left == pytest.approx(0.5, abs=1e-6)  # the body is mirror-symmetric
     feet = st.foot_position_m[:, :2].mean(axis=0)
     np.testing.assert_allclose(st.position_m[:2], feet, atol=0.05e-3)

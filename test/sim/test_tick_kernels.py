@@ -12,19 +12,29 @@ through the pace's tip-over too.
 
 import numpy as np
 import pytest
-
 from reference_sim import ReferenceSimulator
 
 from pliobot_control.controller import ControllerConfig
 from pliobot_control.lab.core_loop import controller_for
-from pliobot_sim.config import SimConfig
 from pliobot_sim._bullet_rotation import rotation
 from pliobot_sim.bullet import pb
+from pliobot_sim.config import SimConfig
 from pliobot_sim.simulator import SimDivergedError, Simulator
 
-EXACT = ("position_m", "orientation_xyzw", "linear_velocity_m_per_s", "angular_velocity_rad_s", "yaw_rad",
-         "actuator_position_m", "actuator_velocity_m_per_s", "actuator_force_n", "foot_normal_force_n",
-         "foot_tangential_force_n", "max_penetration_m", "clamped_rate_count")
+EXACT = (
+    "position_m",
+    "orientation_xyzw",
+    "linear_velocity_m_per_s",
+    "angular_velocity_rad_s",
+    "yaw_rad",
+    "actuator_position_m",
+    "actuator_velocity_m_per_s",
+    "actuator_force_n",
+    "foot_normal_force_n",
+    "foot_tangential_force_n",
+    "max_penetration_m",
+    "clamped_rate_count",
+)
 FOOT_POSITION_TOLERANCE_M = 1e-15
 TICKS = 600
 
@@ -32,18 +42,24 @@ TICKS = 600
 def _run(simulator, leg_compliance: str, gait: str, step_m: float):
     sim = simulator(SimConfig.from_config(leg_compliance=leg_compliance))
     st = sim.reset()
-    ctl = controller_for(ControllerConfig.from_config(gait="trot" if gait == "clamped" else gait), sim.config)
+    ctl = controller_for(
+        ControllerConfig.from_config(gait="trot" if gait == "clamped" else gait), sim.config
+    )
     ctl.reset(st.time_s, st.actuator_position_m)
     states = [st]
     saturation = sim.config.sim.rate_saturation_m_per_s
     for k in range(TICKS):
-        if gait == "clamped":   # into the stroke's ends and back
-            rates = np.where(np.arange(8) % 2 == 0, 0.02, -0.02) * saturation * (1 if (k // 40) % 2 else -1)
+        if gait == "clamped":  # into the stroke's ends and back
+            rates = (
+                np.where(np.arange(8) % 2 == 0, 0.02, -0.02)
+                * saturation
+                * (1 if (k // 40) % 2 else -1)
+            )
         else:
             rates = ctl.update_open_loop(st.time_s, step_m, step_m, st.actuator_position_m)
         try:
             st = sim.step(rates)
-        except SimDivergedError as error:      # both forms must stop at the same tick, alike
+        except SimDivergedError as error:  # both forms must stop at the same tick, alike
             states.append(str(error))
             break
         states.append(st)
@@ -63,9 +79,16 @@ def test_compiled_tick_equals_its_python_form(leg_compliance, gait, step_m):
         ref_work = fast_work = None
     for a, b in zip(fast, ref):
         for name in EXACT:
-            np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=f"{name}, tick {a.tick}")
-        np.testing.assert_allclose(a.foot_position_m, b.foot_position_m, rtol=0.0,
-                                   atol=FOOT_POSITION_TOLERANCE_M, err_msg=f"tick {a.tick}")
+            np.testing.assert_array_equal(
+                getattr(a, name), getattr(b, name), err_msg=f"{name}, tick {a.tick}"
+            )
+        np.testing.assert_allclose(
+            a.foot_position_m,
+            b.foot_position_m,
+            rtol=0.0,
+            atol=FOOT_POSITION_TOLERANCE_M,
+            err_msg=f"tick {a.tick}",
+        )
     assert fast_work == ref_work
     # the runs did something: the gaits moved the robot; the clamped run clamped
     if gait == "clamped":
@@ -93,8 +116,10 @@ def test_a_bad_rate_changes_nothing_and_is_named():
     # a strided view of rates is read as its values (the compiled entry reads contiguous arrays)
     strided = np.zeros(16)
     strided[::2] = 1e-3
-    np.testing.assert_array_equal(sim.step(strided[::2]).actuator_velocity_m_per_s, twin.step(np.full(8, 1e-3))
-                                  .actuator_velocity_m_per_s)
+    np.testing.assert_array_equal(
+        sim.step(strided[::2]).actuator_velocity_m_per_s,
+        twin.step(np.full(8, 1e-3)).actuator_velocity_m_per_s,
+    )
 
 
 def test_bullets_rotation_is_pybullets_to_the_bit():
@@ -107,7 +132,9 @@ def test_bullets_rotation_is_pybullets_to_the_bit():
     off = unit * (1.0 + rng.normal(scale=1e-7, size=(20000, 1)))
     with Simulator(SimConfig.from_config()) as sim:
         sim.reset()
-        walked = [sim.step(np.full(8, 2e-3) * (-1) ** (k // 25)).orientation_xyzw for k in range(200)]
+        walked = [
+            sim.step(np.full(8, 2e-3) * (-1) ** (k // 25)).orientation_xyzw for k in range(200)
+        ]
     for q in [*unit.tolist(), *off.tolist(), *(w.tolist() for w in walked)]:
         q = tuple(q)
         assert rotation(q) == pb.getMatrixFromQuaternion(q), q

@@ -22,12 +22,11 @@ import sys
 
 import numpy as np
 
-from pliobot_control.lab.open_loop import START_S, roll_pitch
-from pliobot_control.lab.core_loop import controller_for
-
 from pliobot_control.controller import ControllerConfig
-from pliobot_sim.model.leg_dynamics import LegDynamics
+from pliobot_control.lab.core_loop import controller_for
+from pliobot_control.lab.open_loop import START_S, roll_pitch
 from pliobot_sim.config import SimConfig
+from pliobot_sim.model.leg_dynamics import LegDynamics
 from pliobot_sim.simulator import SimDivergedError, Simulator
 
 FREQUENCIES_HZ = (10.0, 20.0, 30.0, 40.0, 50.0, 60.0)
@@ -38,7 +37,9 @@ def run(args):
     sim = Simulator(SimConfig.from_config())
     st = sim.reset()
     weight = sim.total_mass_kg * sim.config.leg_dynamics.gravity_m_per_s2
-    ctl = controller_for(ControllerConfig.from_config(gait="trot", frequency_hz=frequency_hz), sim.config)
+    ctl = controller_for(
+        ControllerConfig.from_config(gait="trot", frequency_hz=frequency_hz), sim.config
+    )
     _, xs, ys = ctl.foot_targets(START_S, [step_m] * 4)
     st = sim.ramp_to(ctl.driving.actuator_targets(xs, ys), START_S / 2, START_S / 2)
     ctl.reset(st.time_s, st.actuator_position_m)
@@ -65,9 +66,13 @@ def run(args):
     sim.close()
     duration = t_up - t0
     speed = (x_up - x0) / duration if duration > 0 else float("nan")
-    return (frequency_hz, supported / max(ticks, 1), speed / (2 * step_m * frequency_hz),
-            math.degrees(abs(yaw_up - yaw0)) / duration if duration > 0 else float("nan"),
-            tipped_at)
+    return (
+        frequency_hz,
+        supported / max(ticks, 1),
+        speed / (2 * step_m * frequency_hz),
+        math.degrees(abs(yaw_up - yaw0)) / duration if duration > 0 else float("nan"),
+        tipped_at,
+    )
 
 
 def body_modes_hz() -> tuple[float, float]:
@@ -87,11 +92,19 @@ def main():
     fore_aft, vertical = body_modes_hz()
     with multiprocessing.Pool(2) as pool:
         rows = pool.map(run, [(f, step_m, seconds) for f in freqs])
-    print(f"open-loop trot, quintic, S = {step_m * 1e3:g} mm, {seconds:g} s per run; "
-          f"body on two legs: {fore_aft:.0f} Hz fore-aft, {vertical:.0f} Hz vertical")
-    print(f"{'f Hz':>6}{'2f Hz':>7}{'support':>9}{'speed ratio':>13}{'|yaw| deg/s':>13}{'t>10deg s':>11}")
+    print(
+        f"open-loop trot, quintic, S = {step_m * 1e3:g} mm, {seconds:g} s per run; "
+        f"body on two legs: {fore_aft:.0f} Hz fore-aft, {vertical:.0f} Hz vertical"
+    )
+    print(
+        f"{'f Hz':>6}{'2f Hz':>7}{'support':>9}{'speed ratio':>13}{'|yaw| deg/s':>13}{'t>10deg s':>11}"
+    )
     for f, support, ratio, yaw_rate, tipped in rows:
-        t_text = "never" if tipped is None else (f"{tipped:.3f}" if isinstance(tipped, float) else tipped)
+        t_text = (
+            "never"
+            if tipped is None
+            else (f"{tipped:.3f}" if isinstance(tipped, float) else tipped)
+        )
         print(f"{f:>6.0f}{2 * f:>7.0f}{support:>9.2f}{ratio:>13.2f}{yaw_rate:>13.2f}{t_text:>11}")
 
 

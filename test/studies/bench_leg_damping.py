@@ -18,10 +18,9 @@ import time
 import numpy as np
 
 from pliobot_control.lab.open_loop import gait_period_s, open_loop
-
 from pliobot_sim.config import SimConfig
-from pliobot_sim.simulator import SimDivergedError, Simulator
 from pliobot_sim.model.turning import side_velocity_m_per_s
+from pliobot_sim.simulator import SimDivergedError, Simulator
 
 ZETAS = (0.0, 0.05, 0.1, 0.2, 0.5)
 CASES = [(gait, step) for gait in ("trot", "pace") for step in (1e-3, 2e-3)]
@@ -42,13 +41,28 @@ def run(args):
         return gait, step, zeta, None, err, wall
     tilt = np.degrees(np.maximum(np.abs(h["roll"]), np.abs(h["pitch"])))
     over = np.nonzero(tilt > 10.0)[0]
-    k = len(h["t"]) - 1 if over.size == 0 else int(over[0]) + 1  # state index where it first exceeds
+    k = (
+        len(h["t"]) - 1 if over.size == 0 else int(over[0]) + 1
+    )  # state index where it first exceeds
     t_over = None if over.size == 0 else h["t"][k] - h["t"][0]
     dur = h["t"][k] - h["t"][0]
     speed = (h["pos"][k, 0] - h["pos"][0, 0]) / dur if dur > 0 else float("nan")
     yaw = (h["yaw"][k] - h["yaw"][0]) / dur if dur > 0 else float("nan")
-    return gait, step, zeta, (tilt.max(), t_over, speed, speed / side_velocity_m_per_s(step, gait_period_s()),
-                              math.degrees(yaw), dur), None, wall
+    return (
+        gait,
+        step,
+        zeta,
+        (
+            tilt.max(),
+            t_over,
+            speed,
+            speed / side_velocity_m_per_s(step, gait_period_s()),
+            math.degrees(yaw),
+            dur,
+        ),
+        None,
+        wall,
+    )
 
 
 def main():
@@ -57,9 +71,13 @@ def main():
     jobs = [(g, s, z, seconds) for g, s in CASES for z in zetas]
     with multiprocessing.Pool(2) as pool:
         results = pool.map(run, jobs)
-    print(f"open loop, 40 Hz, quintic, {seconds:.0f} s per run; speed and yaw over the upright part (tilt <= 10 deg)")
-    print(f"{'gait':<6}{'S mm':>5}{'zeta':>6}{'max tilt deg':>14}{'t>10deg s':>11}{'speed mm/s':>12}"
-          f"{'2S/T':>6}{'ratio':>7}{'yaw deg/s':>11}{'over s':>8}{'wall s':>8}")
+    print(
+        f"open loop, 40 Hz, quintic, {seconds:.0f} s per run; speed and yaw over the upright part (tilt <= 10 deg)"
+    )
+    print(
+        f"{'gait':<6}{'S mm':>5}{'zeta':>6}{'max tilt deg':>14}{'t>10deg s':>11}{'speed mm/s':>12}"
+        f"{'2S/T':>6}{'ratio':>7}{'yaw deg/s':>11}{'over s':>8}{'wall s':>8}"
+    )
     for gait, step, zeta, row, err, wall in results:
         head = f"{gait:<6}{step * 1e3:>5.0f}{zeta:>6.2f}"
         if row is None:
@@ -67,8 +85,10 @@ def main():
             continue
         tmax, t_over, speed, ratio, yaw, dur = row
         t_text = "never" if t_over is None else f"{t_over:.3f}"
-        print(f"{head}{tmax:>14.1f}{t_text:>11}{speed * 1e3:>12.1f}{side_velocity_m_per_s(step, gait_period_s()) * 1e3:>6.0f}"
-              f"{ratio:>7.2f}{yaw:>11.2f}{dur:>8.3f}{wall:>8.1f}")
+        print(
+            f"{head}{tmax:>14.1f}{t_text:>11}{speed * 1e3:>12.1f}{side_velocity_m_per_s(step, gait_period_s()) * 1e3:>6.0f}"
+            f"{ratio:>7.2f}{yaw:>11.2f}{dur:>8.3f}{wall:>8.1f}"
+        )
 
 
 if __name__ == "__main__":

@@ -28,9 +28,14 @@ SCENARIOS = ("straight", "steering", "square")
 
 
 def variants() -> list[Variant]:
-    return [Variant(f"track {track * 1e3:.0f} mm, CoM +{raise_m * 1e3:.0f} mm",
-                    (("body.leg_mount_y_m", track / 2), ("body.leg_mount_z_m", -raise_m)))
-            for track in TRACKS_M for raise_m in COM_RAISE_M]
+    return [
+        Variant(
+            f"track {track * 1e3:.0f} mm, CoM +{raise_m * 1e3:.0f} mm",
+            (("body.leg_mount_y_m", track / 2), ("body.leg_mount_z_m", -raise_m)),
+        )
+        for track in TRACKS_M
+        for raise_m in COM_RAISE_M
+    ]
 
 
 def main():
@@ -55,8 +60,10 @@ def main():
             cells.append(f"{shown} ({met}/{len(values)}, tilt {tilt:.0f})")
         lines.append("| " + " | ".join(cells) + " |")
     print("\n".join(lines))
-    print(f"\n{len(runs)} core runs at start yaws {', '.join(f'{y:g}' for y in START_YAWS_MRAD)} "
-          f"mrad, {wall:.0f} s wall on {args.jobs} processes")
+    print(
+        f"\n{len(runs)} core runs at start yaws {', '.join(f'{y:g}' for y in START_YAWS_MRAD)} "
+        f"mrad, {wall:.0f} s wall on {args.jobs} processes"
+    )
 
 
 if __name__ == "__main__":

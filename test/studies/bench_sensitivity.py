@@ -16,7 +16,9 @@ from pliobot_control.lab import robustness, sensitivity
 
 def main():
     parser = argparse.ArgumentParser()
-    parser.add_argument("--yaw-mrad", default=",".join(f"{v:g}" for v in sensitivity.DEFAULT_YAW0_MRAD))
+    parser.add_argument(
+        "--yaw-mrad", default=",".join(f"{v:g}" for v in sensitivity.DEFAULT_YAW0_MRAD)
+    )
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--out", help="also write DIR/sensitivity.md")
     args = parser.parse_args()
@@ -25,19 +27,32 @@ def main():
     runs = robustness.study(sensitivity.SCENARIOS, offsets, args.jobs, sensitivity.robot_variants())
     wall = time.perf_counter() - t0
     lines = sensitivity.table(runs, offsets)
-    footer = (f"{len(runs)} core runs at start yaws {', '.join(f'{o:g}' for o in offsets)} mrad, "
-              f"{wall:.0f} s wall on {args.jobs} processes. Each cell: the figure at "
-              f"{offsets[0]:g} mrad, then (k/n) = how many of the {len(offsets)} starts meet "
-              "the bound. A tipped run's figures are those of a robot on its side.")
+    footer = (
+        f"{len(runs)} core runs at start yaws {', '.join(f'{o:g}' for o in offsets)} mrad, "
+        f"{wall:.0f} s wall on {args.jobs} processes. Each cell: the figure at "
+        f"{offsets[0]:g} mrad, then (k/n) = how many of the {len(offsets)} starts meet "
+        "the bound. A tipped run's figures are those of a robot on its side."
+    )
     print("\n".join(lines) + "\n\n" + footer)
     if args.out:
         out = Path(args.out) / "sensitivity.md"
-        out.write_text("\n".join([
-            "# How the paper's bounds depend on our assumed robot", "",
-            "Written by `test/studies/bench_sensitivity.py --out docs/report`. One assumed "
-            "parameter (config/ provenance) changed at a time from our robot (first row), "
-            "over a physically credible range; the bounded scenarios rerun through the cores "
-            "(bit for bit the graph's runs).", "", *lines, "", footer, ""]))
+        out.write_text(
+            "\n".join(
+                [
+                    "# How the paper's bounds depend on our assumed robot",
+                    "",
+                    "Written by `test/studies/bench_sensitivity.py --out docs/report`. One assumed "
+                    "parameter (config/ provenance) changed at a time from our robot (first row), "
+                    "over a physically credible range; the bounded scenarios rerun through the cores "
+                    "(bit for bit the graph's runs).",
+                    "",
+                    *lines,
+                    "",
+                    footer,
+                    "",
+                ]
+            )
+        )
         print(f"wrote {out}")
 
 

@@ -29,18 +29,21 @@ from pliobot_sim.model import turning
 
 BASE_STEP_M = 1.0e-3
 STEP_DIFFERENCES_M = (0.1e-3, 0.2e-3, 0.5e-3, 1.0e-3, 2.0e-3)
-FEET_X_M = (6.0e-3, 8.0e-3, 12.0e-3)   # front feet at +x, rear at -x (config/body.yaml: 8 mm)
+FEET_X_M = (6.0e-3, 8.0e-3, 12.0e-3)  # front feet at +x, rear at -x (config/body.yaml: 8 mm)
 PERIOD_S = 1.0 / 40.0
 
 
 def one(args):
     feet_x_m, step_difference_m, seconds = args
     left, right = BASE_STEP_M - step_difference_m / 2, BASE_STEP_M + step_difference_m / 2
-    scenario = scenario_from_dict({
-        "duration_s": seconds,
-        "controller": {"gait": "trot", "trajectory": "quintic", "frequency_hz": 1.0 / PERIOD_S},
-        "mission": {"mode": "open_loop", "left_step_m": left, "right_step_m": right},
-    }, name=f"turn-{feet_x_m * 1e3:.0f}-{step_difference_m * 1e3:.1f}")
+    scenario = scenario_from_dict(
+        {
+            "duration_s": seconds,
+            "controller": {"gait": "trot", "trajectory": "quintic", "frequency_hz": 1.0 / PERIOD_S},
+            "mission": {"mode": "open_loop", "left_step_m": left, "right_step_m": right},
+        },
+        name=f"turn-{feet_x_m * 1e3:.0f}-{step_difference_m * 1e3:.1f}",
+    )
     scenario = dataclasses.replace(scenario, sim=dict(feet_at_x(feet_x_m)))
     run = run_core(scenario)
     window = run.time_s >= 1.0
@@ -57,10 +60,14 @@ def main():
     with multiprocessing.Pool(2) as pool:
         rows = pool.map(one, jobs)
     print(f"open-loop trot, S0 = {BASE_STEP_M * 1e3:g} mm, 40 Hz, rate fitted over 1-{seconds:g} s")
-    print(f"{'feet x':>8} {'eta':>6} {'dS mm':>6} {'deg/s':>8} {'/ Eq. 39':>9} {'/ eta Eq. 39':>13}")
+    print(
+        f"{'feet x':>8} {'eta':>6} {'dS mm':>6} {'deg/s':>8} {'/ Eq. 39':>9} {'/ eta Eq. 39':>13}"
+    )
     for feet_x_m, step_difference_m, rate, eq39, eta in rows:
-        print(f"{'+-%g mm' % (feet_x_m * 1e3):>8} {eta:6.3f} {step_difference_m * 1e3:6.1f} "
-              f"{math.degrees(rate):8.1f} {rate / eq39:9.3f} {rate / (eta * eq39):13.3f}")
+        print(
+            f"{'+-%g mm' % (feet_x_m * 1e3):>8} {eta:6.3f} {step_difference_m * 1e3:6.1f} "
+            f"{math.degrees(rate):8.1f} {rate / eq39:9.3f} {rate / (eta * eq39):13.3f}"
+        )
     print(f"{len(rows)} core runs, {time.perf_counter() - t0:.0f} s wall on 2 processes")
 
 

@@ -32,8 +32,8 @@ import os
 import signal
 import sys
 import textwrap
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import rclpy
 from rclpy.context import Context
@@ -58,7 +58,6 @@ def complete_recording(record, scenario: Scenario) -> dict[str, int]:
     return add_visual_channels(record, config=scenario_sim_config(scenario))
 
 
-
 def check_output_path(record: str) -> None:
     """ParameterError of one line if the recording cannot be written where asked (a directory,
     a parent that is a file or cannot be made, no permission), before anything starts; a test
@@ -75,8 +74,9 @@ def check_output_path(record: str) -> None:
         with open(path, "ab"):
             pass
     except OSError as error:
-        raise ParameterError(f"--record {record}: cannot write it ({error.strerror or error})") \
-            from None
+        raise ParameterError(
+            f"--record {record}: cannot write it ({error.strerror or error})"
+        ) from None
     if not existed:
         path.unlink(missing_ok=True)
 
@@ -102,13 +102,18 @@ def check_ros_args(ros_args: Sequence[str]) -> None:
         return
     probe = Context()
     try:
-        with quiet_fds((2,)):       # rcl logs its own multi-line complaint; ours is one line
-            rclpy.init(args=["pliobot-run", *ros_args], context=probe,
-                       signal_handler_options=rclpy.SignalHandlerOptions.NO)
-    except Exception as error:      # rclpy's RCLError or ValueError, whichever rcl raises
+        with quiet_fds((2,)):  # rcl logs its own multi-line complaint; ours is one line
+            rclpy.init(
+                args=["pliobot-run", *ros_args],
+                context=probe,
+                signal_handler_options=rclpy.SignalHandlerOptions.NO,
+            )
+    except Exception as error:  # rclpy's RCLError or ValueError, whichever rcl raises
         text = (str(error).strip().splitlines() or [type(error).__name__])[0]
         text = text.removeprefix("failed to initialize rcl: ").split(", at /")[0]
-        raise ParameterError(f"--ros-args {' '.join(ros_args[1:])}: refused by rcl ({text})") from None
+        raise ParameterError(
+            f"--ros-args {' '.join(ros_args[1:])}: refused by rcl ({text})"
+        ) from None
     finally:
         rclpy.try_shutdown(context=probe)
 
@@ -116,7 +121,8 @@ def check_ros_args(ros_args: Sequence[str]) -> None:
 def main(argv=None) -> int:
     own_args, ros_args = split_ros_args(sys.argv[1:] if argv is None else argv)
     parser = argparse.ArgumentParser(
-        prog="pliobot-run", formatter_class=argparse.RawDescriptionHelpFormatter,
+        prog="pliobot-run",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
         usage="pliobot-run [-h] SCENARIO [options] [--ros-args ARGS...]",
         description=(
             "Run a scenario end to end: the simulated robot (pliobot-sim), its controller\n"
@@ -125,58 +131,110 @@ def main(argv=None) -> int:
             "summary and exit with its status.\n\n"
             "The nodes share this process unless --processes gives each its own. The run prints\n"
             "its ROS_DOMAIN_ID first, for `ros2 topic echo` or Foxglove to join it; --live serves\n"
-            "it on a Foxglove WebSocket, --record writes an MCAP file to open in Foxglove."),
-        epilog="\n".join([
-            "scenarios (config/scenarios/; or the path of a YAML file of your own):",
-            textwrap.fill(", ".join(scenario_names()), 96, initial_indent="  ",
-                          subsequent_indent="  ", break_on_hyphens=False),
-            "", "examples:", "  pliobot-run straight",
-            "  pliobot-run square --record out/square.mcap",
-            "  pliobot-run path-circle --processes --live", "",
-            "--ros-args and what follows go to every node (log levels, remappings, parameters the",
-            "run does not set itself).", "",
-            "exit statuses (where several apply, the gravest):",
-            *(textwrap.fill(f"{code:<4}{name}: {meaning}", 96, initial_indent="  ",
-                            subsequent_indent="      ", break_on_hyphens=False)
-              for code, (name, meaning)
-              in EXIT_STATUSES.items())]))
-    parser.add_argument("scenario", help="a name in config/scenarios/ (listed below) or a path "
-                        "to a YAML file")
-    parser.add_argument("--record", metavar="FILE.mcap", help="record every contract topic, then "
-                        "add /tf, /tf_static and the scene to the file")
-    parser.add_argument("--processes", action="store_true",
-                        help="run each node in a process of its own")
+            "it on a Foxglove WebSocket, --record writes an MCAP file to open in Foxglove."
+        ),
+        epilog="\n".join(
+            [
+                "scenarios (config/scenarios/; or the path of a YAML file of your own):",
+                textwrap.fill(
+                    ", ".join(scenario_names()),
+                    96,
+                    initial_indent="  ",
+                    subsequent_indent="  ",
+                    break_on_hyphens=False,
+                ),
+                "",
+                "examples:",
+                "  pliobot-run straight",
+                "  pliobot-run square --record out/square.mcap",
+                "  pliobot-run path-circle --processes --live",
+                "",
+                "--ros-args and what follows go to every node (log levels, remappings, parameters the",
+                "run does not set itself).",
+                "",
+                "exit statuses (where several apply, the gravest):",
+                *(
+                    textwrap.fill(
+                        f"{code:<4}{name}: {meaning}",
+                        96,
+                        initial_indent="  ",
+                        subsequent_indent="      ",
+                        break_on_hyphens=False,
+                    )
+                    for code, (name, meaning) in EXIT_STATUSES.items()
+                ),
+            ]
+        ),
+    )
+    parser.add_argument(
+        "scenario", help="a name in config/scenarios/ (listed below) or a path to a YAML file"
+    )
+    parser.add_argument(
+        "--record",
+        metavar="FILE.mcap",
+        help="record every contract topic, then add /tf, /tf_static and the scene to the file",
+    )
+    parser.add_argument(
+        "--processes", action="store_true", help="run each node in a process of its own"
+    )
     parser.add_argument("--gui", action="store_true", help="show the pybullet GUI")
-    parser.add_argument("--live", metavar="PORT", nargs="?", type=int, const=DEFAULT_PORT,
-                        default=None, help="serve the run on a Foxglove WebSocket on localhost "
-                        f"(default port {DEFAULT_PORT}; needs the live extra: pip install .[live])")
-    parser.add_argument("--domain-id", metavar="N", type=int, default=None,
-                        help="the ROS_DOMAIN_ID to run on (default: the environment's, else 0)")
-    parser.add_argument("--max-wall-s", metavar="S", type=float, default=3600.0,
-                        help="end the run after this much wall time (default 3600)")
-    parser.add_argument("--stall-s", metavar="S", type=float, default=30.0,
-                        help="end a run that makes no tick for this much wall time, naming the "
-                             "node that stopped answering (default 30; the first tick is "
-                             f"granted {FIRST_TICK_ALLOWANCE_S:g} s more for discovery)")
+    parser.add_argument(
+        "--live",
+        metavar="PORT",
+        nargs="?",
+        type=int,
+        const=DEFAULT_PORT,
+        default=None,
+        help="serve the run on a Foxglove WebSocket on localhost "
+        f"(default port {DEFAULT_PORT}; needs the live extra: pip install .[live])",
+    )
+    parser.add_argument(
+        "--domain-id",
+        metavar="N",
+        type=int,
+        default=None,
+        help="the ROS_DOMAIN_ID to run on (default: the environment's, else 0)",
+    )
+    parser.add_argument(
+        "--max-wall-s",
+        metavar="S",
+        type=float,
+        default=3600.0,
+        help="end the run after this much wall time (default 3600)",
+    )
+    parser.add_argument(
+        "--stall-s",
+        metavar="S",
+        type=float,
+        default=30.0,
+        help="end a run that makes no tick for this much wall time, naming the "
+        "node that stopped answering (default 30; the first tick is "
+        f"granted {FIRST_TICK_ALLOWANCE_S:g} s more for discovery)",
+    )
     args = parser.parse_args(own_args)
     try:
         scenario = load(args.scenario)
         if args.record:
             check_output_path(args.record)
         if args.gui and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-            raise ParameterError("--gui: there is no display to show pybullet's GUI on "
-                                 "(DISPLAY is not set)")
+            raise ParameterError(
+                "--gui: there is no display to show pybullet's GUI on (DISPLAY is not set)"
+            )
         for name in ("max_wall_s", "stall_s"):
             if not math.isfinite(getattr(args, name)) or getattr(args, name) <= 0:
-                raise ParameterError(f"--{name.replace('_', '-')} = {getattr(args, name)!r} "
-                                     "must be a positive number of seconds")
+                raise ParameterError(
+                    f"--{name.replace('_', '-')} = {getattr(args, name)!r} "
+                    "must be a positive number of seconds"
+                )
         if args.domain_id is not None:
             low, high = DOMAIN_ID_RANGE
             if not low <= args.domain_id <= high:
                 raise ParameterError(f"--domain-id = {args.domain_id} must be in {low}..{high}")
             os.environ["ROS_DOMAIN_ID"] = str(args.domain_id)
         if args.live is not None and not 0 <= args.live <= 65535:
-            raise ParameterError(f"--live = {args.live} must be a TCP port, 0..65535 (0: any free one)")
+            raise ParameterError(
+                f"--live = {args.live} must be a TCP port, 0..65535 (0: any free one)"
+            )
         check_ros_args(ros_args)
     except (ScenarioError, ParameterError) as error:
         print(f"pliobot-run: {error}", file=sys.stderr)
@@ -185,27 +243,46 @@ def main(argv=None) -> int:
 
     def on_signal(signum, _frame):
         if not stop:
-            print(f"pliobot-run: {signal.Signals(signum).name}: stopping every node",
-                  file=sys.stderr)
+            print(
+                f"pliobot-run: {signal.Signals(signum).name}: stopping every node", file=sys.stderr
+            )
         stop.append(signum)
 
     previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
     progress = Progress()
     try:
         domain = domain_id()
-        print(f"pliobot-run: {scenario.name} ({scenario.duration_s:g} s sim time, "
-              f"{'one process per node' if args.processes else 'all nodes in one process'}) on "
-              f"ROS_DOMAIN_ID {domain} (join it: ROS_DOMAIN_ID={domain} "
-              f"ROS_AUTOMATIC_DISCOVERY_RANGE={os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE', 'SUBNET')})",
-              flush=True)
+        print(
+            f"pliobot-run: {scenario.name} ({scenario.duration_s:g} s sim time, "
+            f"{'one process per node' if args.processes else 'all nodes in one process'}) on "
+            f"ROS_DOMAIN_ID {domain} (join it: ROS_DOMAIN_ID={domain} "
+            f"ROS_AUTOMATIC_DISCOVERY_RANGE={os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE', 'SUBNET')})",
+            flush=True,
+        )
         if args.processes:
-            summary = run_processes(scenario, args.record, args.gui, progress=progress,
-                                    max_wall_s=args.max_wall_s, stall_s=args.stall_s, stop=stop,
-                                    live_port=args.live, ros_args=ros_args)
+            summary = run_processes(
+                scenario,
+                args.record,
+                args.gui,
+                progress=progress,
+                max_wall_s=args.max_wall_s,
+                stall_s=args.stall_s,
+                stop=stop,
+                live_port=args.live,
+                ros_args=ros_args,
+            )
         else:
-            summary, _ = run_in_process(scenario, args.record, args.gui, progress=progress,
-                                        max_wall_s=args.max_wall_s, stall_s=args.stall_s,
-                                        stop=stop, live_port=args.live, ros_args=ros_args)
+            summary, _ = run_in_process(
+                scenario,
+                args.record,
+                args.gui,
+                progress=progress,
+                max_wall_s=args.max_wall_s,
+                stall_s=args.stall_s,
+                stop=stop,
+                live_port=args.live,
+                ros_args=ros_args,
+            )
     except DomainInUse as error:
         progress.close()
         print(f"pliobot-run: {error}", file=sys.stderr)

@@ -17,7 +17,8 @@ def check_domain(node) -> None:
     discovery has found by now; start_nodes.DomainLock covers graphs started on this host)."""
     for name, namespace in node.get_node_names_and_namespaces():
         if name in GRAPH_READERS and name != node.get_name():
-            raise DomainInUse(f"ROS_DOMAIN_ID {node.context.get_domain_id()} is in use by "
-                              f"another graph: found node {namespace.rstrip('/')}/{name}; "
-                              "not starting (set ROS_DOMAIN_ID to a free domain)")
-
+            raise DomainInUse(
+                f"ROS_DOMAIN_ID {node.context.get_domain_id()} is in use by "
+                f"another graph: found node {namespace.rstrip('/')}/{name}; "
+                "not starting (set ROS_DOMAIN_ID to a free domain)"
+            )

@@ -11,7 +11,8 @@ from __future__ import annotations
 
 import signal
 import time
-from typing import Any, Callable, Sequence
+from collections.abc import Callable, Sequence
+from typing import Any
 
 import rclpy
 from rclpy.clock import Clock, ClockType
@@ -21,11 +22,11 @@ from rclpy.task import Future
 
 from pliobot_control.controller_node import ControllerNode
 from pliobot_control.controller_node import default_parameters as controller_defaults
+from pliobot_control.lab.graph.domain import check_domain
 from pliobot_control.lab.graph.node_params import node_parameters, scenario_sim_config
 from pliobot_control.lab.graph.outcome import RunSummary, expected_counts, missing_messages
 from pliobot_control.lab.graph.watchdog import report_progress, stall_limit_s, who_stalled
 from pliobot_control.lab.live import LiveRelay
-from pliobot_control.lab.graph.domain import check_domain
 from pliobot_control.lab.start_nodes import DomainLock
 from pliobot_control.mission_node import MissionNode
 from pliobot_control.mission_node import default_parameters as mission_defaults
@@ -35,6 +36,7 @@ from pliobot_msgs_py.ros.graph_node import GraphNode
 from pliobot_msgs_py.ros.ros_params import typed_parameters
 from pliobot_sim.config import default_parameters as sim_defaults
 from pliobot_sim.sim_node import SimNode
+
 
 def node_faults(nodes: dict[str, Any]) -> tuple[dict, dict]:
     """({node: {kind: count}}, {"/source on /topic": messages}) from the nodes' tallies."""
@@ -49,12 +51,19 @@ def node_faults(nodes: dict[str, Any]) -> tuple[dict, dict]:
     return faults, foreign
 
 
-def run_in_process(scenario: Scenario, record: str | None = None, gui: bool = False,
-                   progress: Callable[[str], None] | None = print,
-                   max_wall_s: float = 3600.0, context=None, stall_s: float = 30.0,
-                   extra_nodes: Sequence[Callable[[Any], Any]] = (),
-                   stop: Sequence[int] = (), live_port: int | None = None,
-                   ros_args: Sequence[str] = ()) -> tuple[RunSummary, dict]:
+def run_in_process(
+    scenario: Scenario,
+    record: str | None = None,
+    gui: bool = False,
+    progress: Callable[[str], None] | None = print,
+    max_wall_s: float = 3600.0,
+    context=None,
+    stall_s: float = 30.0,
+    extra_nodes: Sequence[Callable[[Any], Any]] = (),
+    stop: Sequence[int] = (),
+    live_port: int | None = None,
+    ros_args: Sequence[str] = (),
+) -> tuple[RunSummary, dict]:
     """All nodes in this process on one EventsExecutor; returns the summary and the nodes.
 
     `stall_s`: wall time without a tick after which the run is ended as stalled, naming the
@@ -71,8 +80,11 @@ def run_in_process(scenario: Scenario, record: str | None = None, gui: bool = Fa
         rclpy.init(context=context, signal_handler_options=rclpy.SignalHandlerOptions.NO)
     lock = None
     params = node_parameters(scenario, record, gui)
-    defaults = {"pliobot_sim": sim_defaults(), "pliobot_controller": controller_defaults(),
-                "pliobot_mission": mission_defaults()}
+    defaults = {
+        "pliobot_sim": sim_defaults(),
+        "pliobot_controller": controller_defaults(),
+        "pliobot_mission": mission_defaults(),
+    }
     nodes: dict[str, Any] = {}
     extras: list = []
     relay = None
@@ -85,19 +97,29 @@ def run_in_process(scenario: Scenario, record: str | None = None, gui: bool = Fa
         extras.append(probe)
         executor.add_node(probe)
         check_domain(probe)
-        if live_port is not None:       # before the graph, so it sees the run from tick 0
+        if live_port is not None:  # before the graph, so it sees the run from tick 0
             relay = LiveRelay(context, port=live_port, config=scenario_sim_config(scenario))
-            print(f"pliobot-run: live view on ws://127.0.0.1:{relay.port} (Foxglove: Open "
-                  "connection, Foxglove WebSocket)", flush=True)
+            print(
+                f"pliobot-run: live view on ws://127.0.0.1:{relay.port} (Foxglove: Open "
+                "connection, Foxglove WebSocket)",
+                flush=True,
+            )
             extras.append(relay.node)
             executor.add_node(relay.node)
         cli = {"cli_args": list(ros_args)} if ros_args else {}
-        classes = {"pliobot_recorder": RecorderNode, "pliobot_controller": ControllerNode,
-                   "pliobot_mission": MissionNode, "pliobot_sim": SimNode}
+        classes = {
+            "pliobot_recorder": RecorderNode,
+            "pliobot_controller": ControllerNode,
+            "pliobot_mission": MissionNode,
+            "pliobot_sim": SimNode,
+        }
         for name, cls in classes.items():  # the sim last: it starts once its readers match
             if name in params:
-                nodes[name] = cls(context=context, parameter_overrides=typed_parameters(
-                    defaults.get(name, {}), params[name]), **cli)
+                nodes[name] = cls(
+                    context=context,
+                    parameter_overrides=typed_parameters(defaults.get(name, {}), params[name]),
+                    **cli,
+                )
                 executor.add_node(nodes[name])
         for make in extra_nodes:
             extras.append(make(context))
@@ -124,8 +146,7 @@ def run_in_process(scenario: Scenario, record: str | None = None, gui: bool = Fa
             sim.on_time = (next_report * scenario.duration_s - 1e-12, wake)
         last_tick, last_progress = -1, time.monotonic()
         stalled = None
-        while not (sim.done or sim.failed) and time.monotonic() - start < max_wall_s \
-                and not stop:
+        while not (sim.done or sim.failed) and time.monotonic() - start < max_wall_s and not stop:
             # The executor's own loop (no Python loop per callback), woken by `wake`.
             spinning["future"] = Future(executor=executor)
             executor.spin_until_future_complete(spinning["future"], timeout_sec=0.5)
@@ -143,8 +164,11 @@ def run_in_process(scenario: Scenario, record: str | None = None, gui: bool = Fa
         if recorder is not None:  # let the last tick's messages reach the recorder
             expected = expected_counts(scenario, sim.state.tick)
             drain_until = time.monotonic() + 5.0
-            while time.monotonic() < drain_until and not stop and any(
-                    recorder.writer.message_count.get(t, 0) < n for t, n in expected.items()):
+            while (
+                time.monotonic() < drain_until
+                and not stop
+                and any(recorder.writer.message_count.get(t, 0) < n for t, n in expected.items())
+            ):
                 executor.spin_once(timeout_sec=0.02)
             for _ in range(20):
                 executor.spin_once(timeout_sec=0.005)
@@ -155,24 +179,38 @@ def run_in_process(scenario: Scenario, record: str | None = None, gui: bool = Fa
         elif stop:
             reason = f"stopped by {signal.Signals(stop[0]).name}"
         else:
-            reason = "ok" if completed else (sim.failed or f"wall-time limit {max_wall_s} s reached")
+            reason = (
+                "ok" if completed else (sim.failed or f"wall-time limit {max_wall_s} s reached")
+            )
         faults, foreign = node_faults(nodes)
         recorded = recorder.message_count if recorder is not None else {}
         summary = RunSummary(
-            scenario=scenario.name, completed=completed, reason=reason, ticks=s.tick,
-            sim_time_s=s.time_s, wall_time_s=wall,
-            final_position_m=tuple(float(v) for v in s.position_m), final_yaw_rad=float(s.yaw_rad),
-            record=str(record) if record else None, published=dict(sim.published_count),
-            recorded=recorded, faults=faults, foreign=foreign,
+            scenario=scenario.name,
+            completed=completed,
+            reason=reason,
+            ticks=s.tick,
+            sim_time_s=s.time_s,
+            wall_time_s=wall,
+            final_position_m=tuple(float(v) for v in s.position_m),
+            final_yaw_rad=float(s.yaw_rad),
+            record=str(record) if record else None,
+            published=dict(sim.published_count),
+            recorded=recorded,
+            faults=faults,
+            foreign=foreign,
             missing=missing_messages(expected_counts(scenario, s.tick), recorded)
-            if recorder is not None and completed else {},
-            stalled=stalled, signal=stop[0] if stop else None,
+            if recorder is not None and completed
+            else {},
+            stalled=stalled,
+            signal=stop[0] if stop else None,
             domain_in_use=sim.domain_in_use,
-            record_error=getattr(recorder, "error", None), recorder_waits=sim.recorder_waits)
+            record_error=getattr(recorder, "error", None),
+            recorder_waits=sim.recorder_waits,
+        )
         return summary, nodes
     finally:
         if relay is not None and context.ok():
-            relay.drain()                # the run's last ticks, taken since the last timer
+            relay.drain()  # the run's last ticks, taken since the last timer
         executor.shutdown()
         for node in [*extras, *nodes.values()]:
             node.destroy_node()

@@ -37,12 +37,16 @@ def _sim_overrides_validator(overrides):
         for key in unknown:  # a bare field name: say which section it lives in
             near = sorted(k for k in known if k.endswith("." + key) and not k.startswith("node."))
             if near:
-                hints.append(f"{key!r} is {' or '.join(repr(k) for k in near)} "
-                             f"(write it as sim: {{{near[0].split('.')[0]}: {{{key}: ...}}}})")
-        raise ParameterError(f"unknown sim parameter(s) {', '.join(unknown)}"
-                             + (f"; {'; '.join(hints)}" if hints else "")
-                             + "; sim overrides are sections of config/*.yaml, e.g. "
-                             "sim: {contact: {static_friction: 0.8}}")
+                hints.append(
+                    f"{key!r} is {' or '.join(repr(k) for k in near)} "
+                    f"(write it as sim: {{{near[0].split('.')[0]}: {{{key}: ...}}}})"
+                )
+        raise ParameterError(
+            f"unknown sim parameter(s) {', '.join(unknown)}"
+            + (f"; {'; '.join(hints)}" if hints else "")
+            + "; sim overrides are sections of config/*.yaml, e.g. "
+            "sim: {contact: {static_friction: 0.8}}"
+        )
     split_configs({**known, **overrides})
 
 
@@ -52,8 +56,9 @@ def load(name_or_path) -> Scenario:
     return load_scenario(name_or_path, validate_sim=_sim_overrides_validator)
 
 
-def node_parameters(scenario: Scenario, record: str | None, gui: bool = False,
-                    watchers: int = 0) -> dict[str, dict[str, Any]]:
+def node_parameters(
+    scenario: Scenario, record: str | None, gui: bool = False, watchers: int = 0
+) -> dict[str, dict[str, Any]]:
     """Parameters of each node for this scenario, by node name (flat dotted names).
 
     `watchers`: extra readers of the per-tick topics (the --processes runner's own watcher,
@@ -69,9 +74,10 @@ def node_parameters(scenario: Scenario, record: str | None, gui: bool = False,
     # mission's and the recorder's (if any). The use_sim_time nodes set their clocks from the
     # stamps they take (pliobot_msgs_py.ros.sim_time), with no time-source reader of their own.
     clock_readers = 1 + (1 if record else 0)
-    controller = {f"controller.{k}": v for k, v in
-                  dataclasses.asdict(scenario.controller_config()).items()}
-    run = scenario_sim_config(scenario)     # the run's robot: the files with the scenario's sim:
+    controller = {
+        f"controller.{k}": v for k, v in dataclasses.asdict(scenario.controller_config()).items()
+    }
+    run = scenario_sim_config(scenario)  # the run's robot: the files with the scenario's sim:
     timing = _as_parameters(run.timing, "timing")
     return {
         "pliobot_sim": {
@@ -92,8 +98,9 @@ def node_parameters(scenario: Scenario, record: str | None, gui: bool = False,
             "node.initial_yaw_setpoint_rad": 0.0,
             "node.closed_path": mission.closed,
             "node.min_rates_subscribers": 1 + (1 if record else 0) + watchers,
-            **{f"guidance.{k}": v for k, v in
-               dataclasses.asdict(mission.guidance_config()).items()},
+            **{
+                f"guidance.{k}": v for k, v in dataclasses.asdict(mission.guidance_config()).items()
+            },
             **controller,
             # one robot: the run's legs, piezo and timing reach the controller's kinematics, its
             # amplitude limit and its period as they reach the sim (the core loop shares them)
@@ -101,17 +108,28 @@ def node_parameters(scenario: Scenario, record: str | None, gui: bool = False,
             **_as_parameters(run.piezo, "piezo"),
             **timing,
         },
-        "pliobot_mission": {"use_sim_time": True, "node.scenario": str(scenario.path),
-                            "node.min_setpoint_subscribers": 1 + (1 if record else 0)
-                            + watchers},
-        **({"pliobot_recorder": {"use_sim_time": True, **timing,
-                                 "node.output_path": str(record),
-                                 "node.scenario_file": str(scenario.path or ""),
-                                 "node.await_topics": ",".join(
-                                     name for name in PER_TICK_TOPIC_NAMES
-                                     if name != CLOCK_TOPIC and
-                                     (pairs or name != YAW_SETPOINT_TOPIC))}}
-           if record else {}),
+        "pliobot_mission": {
+            "use_sim_time": True,
+            "node.scenario": str(scenario.path),
+            "node.min_setpoint_subscribers": 1 + (1 if record else 0) + watchers,
+        },
+        **(
+            {
+                "pliobot_recorder": {
+                    "use_sim_time": True,
+                    **timing,
+                    "node.output_path": str(record),
+                    "node.scenario_file": str(scenario.path or ""),
+                    "node.await_topics": ",".join(
+                        name
+                        for name in PER_TICK_TOPIC_NAMES
+                        if name != CLOCK_TOPIC and (pairs or name != YAW_SETPOINT_TOPIC)
+                    ),
+                }
+            }
+            if record
+            else {}
+        ),
     }
 
 

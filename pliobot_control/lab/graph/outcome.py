@@ -19,23 +19,43 @@ from pliobot_control.scenario import Scenario
 from pliobot_msgs_py.names import PER_TICK_TOPIC_NAMES, YAW_SETPOINT_TOPIC
 
 EXIT_STATUSES = {
-    0: ("completed", "the run completed exactly: nothing refused or ignored, no timeout, the "
-                     "recording complete"),
-    1: ("failed", "the simulation diverged, a node died (named with its status or signal), or "
-                  "the wall-time limit was reached"),
-    2: ("bad input", "a scenario, parameter, output path or command-line error (one line, "
-                     "nothing started)"),
-    3: ("stalled", "no tick for --stall-s of wall time: the run was ended, naming the node that "
-                   "stopped answering"),
-    4: ("foreign traffic", "messages from a node that is not the graph's were seen and ignored "
-                           "(named by node); the result is unchanged"),
+    0: (
+        "completed",
+        "the run completed exactly: nothing refused or ignored, no timeout, the recording complete",
+    ),
+    1: (
+        "failed",
+        "the simulation diverged, a node died (named with its status or signal), or "
+        "the wall-time limit was reached",
+    ),
+    2: (
+        "bad input",
+        "a scenario, parameter, output path or command-line error (one line, nothing started)",
+    ),
+    3: (
+        "stalled",
+        "no tick for --stall-s of wall time: the run was ended, naming the node that "
+        "stopped answering",
+    ),
+    4: (
+        "foreign traffic",
+        "messages from a node that is not the graph's were seen and ignored "
+        "(named by node); the result is unchanged",
+    ),
     5: ("recording incomplete", "the recording misses messages, or could not be written"),
-    6: ("refused inputs", "the graph's own nodes sent inputs refused or clamped (malformed, out of "
-                          "range, duplicate, stale, future, saturated rates)"),
-    7: ("timeouts", "a node waited for a peer longer than its timeout (in lockstep the result is "
-                    "still exact)"),
-    DOMAIN_IN_USE_STATUS: ("domain in use", "another graph runs on this ROS_DOMAIN_ID: refused "
-                                            "to start, naming it"),
+    6: (
+        "refused inputs",
+        "the graph's own nodes sent inputs refused or clamped (malformed, out of "
+        "range, duplicate, stale, future, saturated rates)",
+    ),
+    7: (
+        "timeouts",
+        "a node waited for a peer longer than its timeout (in lockstep the result is still exact)",
+    ),
+    DOMAIN_IN_USE_STATUS: (
+        "domain in use",
+        "another graph runs on this ROS_DOMAIN_ID: refused to start, naming it",
+    ),
     130: ("SIGINT", "stopped by SIGINT: every node stopped, the recording finished"),
     143: ("SIGTERM", "stopped by SIGTERM: every node stopped, the recording finished"),
 }
@@ -61,15 +81,15 @@ class RunSummary:
     record: str | None
     published: dict
     recorded: dict | None  # messages per topic in the recording; None if it could not be read
-    faults: dict = dataclasses.field(default_factory=dict)    # node -> {kind: count}
-    foreign: dict = dataclasses.field(default_factory=dict)   # "/node on /topic" -> messages
-    missing: dict = dataclasses.field(default_factory=dict)   # topic -> messages not recorded
-    stalled: str | None = None   # the node that stopped answering, and on what
-    signal: int | None = None    # the stop signal, if one ended the run
+    faults: dict = dataclasses.field(default_factory=dict)  # node -> {kind: count}
+    foreign: dict = dataclasses.field(default_factory=dict)  # "/node on /topic" -> messages
+    missing: dict = dataclasses.field(default_factory=dict)  # topic -> messages not recorded
+    stalled: str | None = None  # the node that stopped answering, and on what
+    signal: int | None = None  # the stop signal, if one ended the run
     domain_in_use: bool = False
     record_error: str | None = None
-    recorder_waits: int | None = None   # ticks the sim waited for the recorder (not a fault)
-    visual: dict = dataclasses.field(default_factory=dict)   # topic -> messages added after the run
+    recorder_waits: int | None = None  # ticks the sim waited for the recorder (not a fault)
+    visual: dict = dataclasses.field(default_factory=dict)  # topic -> messages added after the run
 
     @property
     def real_time_factor(self) -> float:
@@ -125,28 +145,46 @@ class RunSummary:
             f"yaw {math.degrees(self.final_yaw_rad):+.2f} deg",
         ]
         if self.foreign or self.count("foreign"):
-            sources = ", ".join(f"{k} ({n})" for k, n in sorted(self.foreign.items())) or \
-                f"{self.count('foreign')} messages"
+            sources = (
+                ", ".join(f"{k} ({n})" for k, n in sorted(self.foreign.items()))
+                or f"{self.count('foreign')} messages"
+            )
             lines.append(f"  foreign traffic ignored: {sources}")
         for kinds, label in ((REFUSED_KINDS, "refused inputs"), (("timeouts",), "timeouts")):
-            per_node = {node: {k: counts[k] for k in kinds if counts.get(k)}
-                        for node, counts in sorted(self.faults.items())}
+            per_node = {
+                node: {k: counts[k] for k in kinds if counts.get(k)}
+                for node, counts in sorted(self.faults.items())
+            }
             per_node = {node: c for node, c in per_node.items() if c}
             if per_node:
-                lines.append(f"  {label}: " + "; ".join(
-                    f"{node} " + ", ".join(f"{n} {k}" for k, n in c.items())
-                    for node, c in per_node.items()))
+                lines.append(
+                    f"  {label}: "
+                    + "; ".join(
+                        f"{node} " + ", ".join(f"{n} {k}" for k, n in c.items())
+                        for node, c in per_node.items()
+                    )
+                )
         if self.record:
-            lines.append(f"  recording {self.record} " + (
-                f"(not written: {self.record_error})" if self.record_error else
-                "(no finished file to count)" if self.recorded is None else
-                f"({sum(self.recorded.values())} messages)"))
+            lines.append(
+                f"  recording {self.record} "
+                + (
+                    f"(not written: {self.record_error})"
+                    if self.record_error
+                    else "(no finished file to count)"
+                    if self.recorded is None
+                    else f"({sum(self.recorded.values())} messages)"
+                )
+            )
             if self.visual:
-                lines.append("  added after the run: " + ", ".join(
-                    f"{topic} {n}" for topic, n in self.visual.items()))
+                lines.append(
+                    "  added after the run: "
+                    + ", ".join(f"{topic} {n}" for topic, n in self.visual.items())
+                )
             if self.missing:
-                lines.append("  recording incomplete: " + ", ".join(
-                    f"{topic} misses {n}" for topic, n in sorted(self.missing.items())))
+                lines.append(
+                    "  recording incomplete: "
+                    + ", ".join(f"{topic} misses {n}" for topic, n in sorted(self.missing.items()))
+                )
         if status:
             lines.append(f"  exit status {status} ({EXIT_STATUSES[status][0]})")
         return "\n".join(lines)
@@ -157,14 +195,15 @@ def expected_counts(scenario: Scenario, ticks: int) -> dict[str, int]:
     0..ticks of each (the rates answer every state, the final one too), the setpoints in the
     yaw modes only."""
     yaw = scenario.mission.mode in ("yaw_schedule", "yaw_rate")
-    return {name: ticks + 1 for name in PER_TICK_TOPIC_NAMES
-            if yaw or name != YAW_SETPOINT_TOPIC}
+    return {name: ticks + 1 for name in PER_TICK_TOPIC_NAMES if yaw or name != YAW_SETPOINT_TOPIC}
 
 
 def missing_messages(expected: dict[str, int], recorded: dict | None) -> dict[str, int]:
     """{topic: messages missing} of a recording against `expected` (empty when complete)."""
     if recorded is None:
         return {}
-    return {topic: n - recorded.get(topic, 0) for topic, n in expected.items()
-            if recorded.get(topic, 0) < n}
-
+    return {
+        topic: n - recorded.get(topic, 0)
+        for topic, n in expected.items()
+        if recorded.get(topic, 0) < n
+    }

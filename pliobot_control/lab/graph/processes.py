@@ -16,8 +16,8 @@ import shutil
 import signal
 import tempfile
 import time
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Callable, Sequence
 
 import rclpy
 from rclpy.context import Context
@@ -26,20 +26,25 @@ from rclpy.serialization import deserialize_message
 
 from pliobot_control.lab.graph.domain import check_domain
 from pliobot_control.lab.graph.node_params import (
-    node_parameters, scenario_sim_config, write_params_file,
+    node_parameters,
+    scenario_sim_config,
+    write_params_file,
 )
 from pliobot_control.lab.graph.outcome import RunSummary, expected_counts, missing_messages
 from pliobot_control.lab.graph.watchdog import report_progress, stall_limit_s, who_stalled_seen
 from pliobot_control.lab.live import LiveRelay
 from pliobot_control.lab.start_nodes import (
-    DOMAIN_IN_USE_STATUS, DomainLock, NodeGraph, domain_id,
+    DOMAIN_IN_USE_STATUS,
+    DomainLock,
+    NodeGraph,
+    domain_id,
 )
 from pliobot_control.scenario import Scenario
+from pliobot_msgs_py.cdr import cdr_leading_stamp_ns
+from pliobot_msgs_py.mcap_io import message_counts
 from pliobot_msgs_py.ros import contract
 from pliobot_msgs_py.ros.convert import NS_PER_S, quaternion_to_yaw
 from pliobot_msgs_py.ros.diagnostics import ERROR, FAULT_KINDS, SUMMARY
-from pliobot_msgs_py.cdr import cdr_leading_stamp_ns
-from pliobot_msgs_py.mcap_io import message_counts
 from pliobot_msgs_py.ros.senders import identified_subscription, take_in_arrival_order
 
 WATCH_PERIOD_S = 0.01
@@ -56,7 +61,6 @@ def _spin_and_take(executor, watched, timeout_s: float) -> None:
     take_in_arrival_order(watched)
 
 
-
 def _parse_summary(status) -> tuple[dict, dict]:
     """({kind: count}, {"/source on /topic": n}) of a node's SUMMARY diagnostic status."""
     values = {kv.key: kv.value for kv in status.values}
@@ -68,13 +72,17 @@ def _parse_summary(status) -> tuple[dict, dict]:
     return counts, foreign
 
 
-
-
-def run_processes(scenario: Scenario, record: str | None = None, gui: bool = False,
-                  progress: Callable[[str], None] | None = print,
-                  max_wall_s: float = 3600.0, stall_s: float = 30.0,
-                  stop: Sequence[int] = (), live_port: int | None = None,
-                  ros_args: Sequence[str] = ()) -> RunSummary:
+def run_processes(
+    scenario: Scenario,
+    record: str | None = None,
+    gui: bool = False,
+    progress: Callable[[str], None] | None = print,
+    max_wall_s: float = 3600.0,
+    stall_s: float = 30.0,
+    stop: Sequence[int] = (),
+    live_port: int | None = None,
+    ros_args: Sequence[str] = (),
+) -> RunSummary:
     """Each node its own process (start_nodes.NodeGraph); this process watches and summarises.
 
     The watcher reads the graph's own publishers only (pliobot_msgs_py.ros.senders): the sim's
@@ -94,10 +102,18 @@ def run_processes(scenario: Scenario, record: str | None = None, gui: bool = Fal
     try:
         watcher = rclpy.create_node(contract.RUN_WATCHER, context=context)
         check_domain(watcher)
-        params_file = write_params_file(node_parameters(scenario, record, gui, watchers=1),
-                                        workdir / "params.yaml")
-        seen = {"t_ns": 0, "odom": None, "done": False, "failed": None, "ticks": 0,
-                "rates_ns": -1, "setpoint_ns": -1}
+        params_file = write_params_file(
+            node_parameters(scenario, record, gui, watchers=1), workdir / "params.yaml"
+        )
+        seen = {
+            "t_ns": 0,
+            "odom": None,
+            "done": False,
+            "failed": None,
+            "ticks": 0,
+            "rates_ns": -1,
+            "setpoint_ns": -1,
+        }
         summaries: dict[str, tuple[dict, dict]] = {}
         foreign_here: dict[str, int] = {}
         duration_ns = round(scenario.duration_s * 1e9)
@@ -112,7 +128,7 @@ def run_processes(scenario: Scenario, record: str | None = None, gui: bool = Fal
             seen["t_ns"] = cdr_leading_stamp_ns(data)
             seen["ticks"] += 1
             if seen["t_ns"] >= duration_ns:  # the sim's final state: done even if its
-                seen["done"] = True          # "duration reached" diagnostic was missed
+                seen["done"] = True  # "duration reached" diagnostic was missed
 
         def on_diag(data: bytes):
             msg = deserialize_message(data, contract.DIAGNOSTICS.msg_type)
@@ -132,42 +148,62 @@ def run_processes(scenario: Scenario, record: str | None = None, gui: bool = Fal
         def stamp_of(key):
             def on_data(data: bytes):
                 seen[key] = max(seen[key], cdr_leading_stamp_ns(data))
+
             return on_data
 
         def on_foreign(topic):
             def count(source):
                 key = f"{source} on {topic.name}"
                 foreign_here[key] = foreign_here.get(key, 0) + 1
+
             return count
 
         watched = []
-        for topic, handler in ((contract.ODOM, on_odom), (contract.DIAGNOSTICS, on_diag),
-                               (contract.ACTUATOR_RATES, stamp_of("rates_ns")),
-                               (contract.YAW_SETPOINT, stamp_of("setpoint_ns")),
-                               (contract.ACTUATOR_STATES, lambda _: None)):
+        for topic, handler in (
+            (contract.ODOM, on_odom),
+            (contract.DIAGNOSTICS, on_diag),
+            (contract.ACTUATOR_RATES, stamp_of("rates_ns")),
+            (contract.YAW_SETPOINT, stamp_of("setpoint_ns")),
+            (contract.ACTUATOR_STATES, lambda _: None),
+        ):
             # actuator_states: counted by the sim before it starts (node_parameters(watchers=1)),
             # so no tick is missed.
             # taken by the loop below, all waiting at once (a wake-up per message would let the
             # loop fall behind the run: pliobot_msgs_py.ros.senders, wake=False)
-            watched.append(identified_subscription(watcher, topic, handler, on_foreign(topic),
-                                                   senders=contract.senders_of(topic), wake=False))
+            watched.append(
+                identified_subscription(
+                    watcher,
+                    topic,
+                    handler,
+                    on_foreign(topic),
+                    senders=contract.senders_of(topic),
+                    wake=False,
+                )
+            )
         executor = EventsExecutor(context=context)
         executor.add_node(watcher)
         if live_port is not None:
             relay = LiveRelay(context, port=live_port, config=scenario_sim_config(scenario))
-            print(f"pliobot-run: live view on ws://127.0.0.1:{relay.port} (Foxglove: Open "
-                  "connection, Foxglove WebSocket)", flush=True)
+            print(
+                f"pliobot-run: live view on ws://127.0.0.1:{relay.port} (Foxglove: Open "
+                "connection, Foxglove WebSocket)",
+                flush=True,
+            )
             executor.add_node(relay.node)
-        graph = NodeGraph.from_params(params_file, record=bool(record), env=dict(os.environ),
-                                      ros_args=ros_args)
+        graph = NodeGraph.from_params(
+            params_file, record=bool(record), env=dict(os.environ), ros_args=ros_args
+        )
         start = time.monotonic()
         next_report = 0.1
         last_ns, last_progress = -1, time.monotonic()
         stalled = None
         yaw = scenario.mission.mode in ("yaw_schedule", "yaw_rate")
         graph.start()
-        while not (seen["done"] or seen["failed"]) and time.monotonic() - start < max_wall_s \
-                and not stop:
+        while (
+            not (seen["done"] or seen["failed"])
+            and time.monotonic() - start < max_wall_s
+            and not stop
+        ):
             _spin_and_take(executor, watched, WATCH_PERIOD_S)
             ended = graph.failure()
             if ended:
@@ -179,9 +215,14 @@ def run_processes(scenario: Scenario, record: str | None = None, gui: bool = Fal
             if seen["t_ns"] != last_ns or seen["odom"] is None:
                 last_ns, last_progress = seen["t_ns"], now
             elif now - last_progress > stall_limit_s(stall_s, seen["t_ns"]):
-                who = who_stalled_seen(seen["t_ns"] // ts_ns, seen["rates_ns"] // ts_ns,
-                                       seen["setpoint_ns"] // ts_ns, yaw=yaw,
-                                       recording=bool(record), stopped=graph.stopped())
+                who = who_stalled_seen(
+                    seen["t_ns"] // ts_ns,
+                    seen["rates_ns"] // ts_ns,
+                    seen["setpoint_ns"] // ts_ns,
+                    yaw=yaw,
+                    recording=bool(record),
+                    stopped=graph.stopped(),
+                )
                 stalled = f"{who} for {now - last_progress:.1f} s"
                 break
             next_report = report_progress(progress, scenario, seen["t_ns"] * 1e-9, next_report)
@@ -191,15 +232,22 @@ def run_processes(scenario: Scenario, record: str | None = None, gui: bool = Fal
             # that final state is waited for too (a SIGINT sent before a loaded controller has
             # published it would lose the recording's last command).
             until = time.monotonic() + FINAL_WAIT_S
-            while (graph.processes["pliobot_sim"].poll() is None
-                   or seen["rates_ns"] < seen["t_ns"]) and time.monotonic() < until and not stop:
+            while (
+                (graph.processes["pliobot_sim"].poll() is None or seen["rates_ns"] < seen["t_ns"])
+                and time.monotonic() < until
+                and not stop
+            ):
                 _spin_and_take(executor, watched, WATCH_PERIOD_S)
     finally:
         if graph is not None:
-            graph.stop(timeout_s=30.0, while_waiting=(lambda: _spin_and_take(executor, watched, 0.02))
-                       if executor is not None else None)
+            graph.stop(
+                timeout_s=30.0,
+                while_waiting=(lambda: _spin_and_take(executor, watched, 0.02))
+                if executor is not None
+                else None,
+            )
         if executor is not None:
-            for _ in range(10):                   # the last input summaries
+            for _ in range(10):  # the last input summaries
                 _spin_and_take(executor, watched, 0.02)
             executor.shutdown()
         if relay is not None:
@@ -211,8 +259,11 @@ def run_processes(scenario: Scenario, record: str | None = None, gui: bool = Fal
         shutil.rmtree(workdir, ignore_errors=True)
         lock.release()
     odom = deserialize_message(seen["odom"], contract.ODOM.msg_type) if seen["odom"] else None
-    position = (odom.pose.pose.position.x, odom.pose.pose.position.y,
-                odom.pose.pose.position.z) if odom else (math.nan,) * 3
+    position = (
+        (odom.pose.pose.position.x, odom.pose.pose.position.y, odom.pose.pose.position.z)
+        if odom
+        else (math.nan,) * 3
+    )
     yaw_rad = quaternion_to_yaw(odom.pose.pose.orientation) if odom else math.nan
     completed = bool(seen["done"]) and not seen["failed"] and not stalled
     if stalled:
@@ -228,18 +279,30 @@ def run_processes(scenario: Scenario, record: str | None = None, gui: bool = Fal
             foreign[key] = foreign.get(key, 0) + n
     ticks = round(seen["t_ns"] / 1e6)
     recorded = _file_counts(record, message_counts)
-    return RunSummary(scenario=scenario.name, completed=completed, reason=reason,
-                      ticks=ticks, sim_time_s=seen["t_ns"] * 1e-9,
-                      wall_time_s=wall, final_position_m=position, final_yaw_rad=yaw_rad,
-                      record=str(record) if record else None, published={},
-                      recorded=recorded, faults=faults, foreign=foreign,
-                      missing=missing_messages(expected_counts(scenario, ticks), recorded)
-                      if record and completed else {},
-                      stalled=stalled, signal=stop[0] if stop else None,
-                      domain_in_use="is in use by another graph" in reason
-                      or f"exited with status {DOMAIN_IN_USE_STATUS}" in reason,
-                      record_error=seen.get("record_error"),
-                      recorder_waits=seen.get("recorder_waits"))
+    return RunSummary(
+        scenario=scenario.name,
+        completed=completed,
+        reason=reason,
+        ticks=ticks,
+        sim_time_s=seen["t_ns"] * 1e-9,
+        wall_time_s=wall,
+        final_position_m=position,
+        final_yaw_rad=yaw_rad,
+        record=str(record) if record else None,
+        published={},
+        recorded=recorded,
+        faults=faults,
+        foreign=foreign,
+        missing=missing_messages(expected_counts(scenario, ticks), recorded)
+        if record and completed
+        else {},
+        stalled=stalled,
+        signal=stop[0] if stop else None,
+        domain_in_use="is in use by another graph" in reason
+        or f"exited with status {DOMAIN_IN_USE_STATUS}" in reason,
+        record_error=seen.get("record_error"),
+        recorder_waits=seen.get("recorder_waits"),
+    )
 
 
 def _file_counts(record, message_counts) -> dict | None:

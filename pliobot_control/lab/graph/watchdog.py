@@ -40,16 +40,20 @@ class Progress:
     def __init__(self, stream=None, tty: bool | None = None, width: int = 30):
         self.stream = stream if stream is not None else sys.stdout
         self.tty = bool(self.stream.isatty()) if tty is None else tty
-        self.continuous = self.tty       # every update, not every tenth
+        self.continuous = self.tty  # every update, not every tenth
         self.width = width
         self._drawn = False
 
     def __call__(self, line: str) -> None:
         if self.tty and isinstance(line, SimTime):
-            fraction = min(max(line.t_s / line.duration_s, 0.0), 1.0) if line.duration_s > 0 else 1.0
+            fraction = (
+                min(max(line.t_s / line.duration_s, 0.0), 1.0) if line.duration_s > 0 else 1.0
+            )
             full = round(fraction * self.width)
-            self.stream.write(f"\r  {line.name} [{'#' * full}{'.' * (self.width - full)}] "
-                              f"{line.t_s:6.2f} / {line.duration_s:.2f} s sim time")
+            self.stream.write(
+                f"\r  {line.name} [{'#' * full}{'.' * (self.width - full)}] "
+                f"{line.t_s:6.2f} / {line.duration_s:.2f} s sim time"
+            )
             self._drawn = True
         else:
             self.stream.write(f"{line}\n")
@@ -116,8 +120,15 @@ def who_stalled(nodes: dict[str, Any]) -> str:
     return _stalled("pliobot_controller", tick)
 
 
-def who_stalled_seen(tick: int, answered_tick: int, setpoint_tick: int, *, yaw: bool,
-                     recording: bool, stopped: set[str] = frozenset()) -> str:
+def who_stalled_seen(
+    tick: int,
+    answered_tick: int,
+    setpoint_tick: int,
+    *,
+    yaw: bool,
+    recording: bool,
+    stopped: set[str] = frozenset(),
+) -> str:
     """As processes, from the watcher's side: which node the lockstep waits for at `tick`,
     given the latest tick whose command (`answered_tick`) and yaw setpoint (`setpoint_tick`)
     the watcher has seen.
@@ -137,7 +148,7 @@ def who_stalled_seen(tick: int, answered_tick: int, setpoint_tick: int, *, yaw: 
         if name in stopped and name in waited_on:
             return _stalled(name, tick, ": its process is stopped")
     if answered_tick < tick:
-        return _stalled("pliobot_mission" if yaw and setpoint_tick < tick
-                        else "pliobot_controller", tick)
+        return _stalled(
+            "pliobot_mission" if yaw and setpoint_tick < tick else "pliobot_controller", tick
+        )
     return _stalled("pliobot_sim", tick)
-

@@ -28,7 +28,13 @@ from pliobot_control.lab.graph.outcome import EXACT_DATA_STATUSES
 from pliobot_control.lab.report.first_swing import first_swing
 from pliobot_control.lab.report.graph_child import run_suite, warm_context
 from pliobot_control.lab.report.suite import (
-    BEYOND_SUITE, GRAPH_LEG_MODELS, LEG_MODEL_TITLES, LEG_MODELS, PAPER_SUITE, SUITE, TROT_SUITE,
+    BEYOND_SUITE,
+    GRAPH_LEG_MODELS,
+    LEG_MODEL_TITLES,
+    LEG_MODELS,
+    PAPER_SUITE,
+    SUITE,
+    TROT_SUITE,
     mirror_runs,
 )
 from pliobot_control.lab.report.write import measure_recording, recording_job, write_report
@@ -54,57 +60,109 @@ docs/report, it rewrites the results block of README.md."""
 
 def _listed(title: str, names) -> list[str]:
     """A help entry: `title`, then `names` comma-separated and wrapped below it."""
-    return [f"  {title}:", textwrap.fill(", ".join(names), 96, initial_indent="      ",
-                                         subsequent_indent="      ", break_on_hyphens=False)]
+    return [
+        f"  {title}:",
+        textwrap.fill(
+            ", ".join(names),
+            96,
+            initial_indent="      ",
+            subsequent_indent="      ",
+            break_on_hyphens=False,
+        ),
+    ]
 
 
 def epilog() -> str:
     """The scenarios and leg models the report runs, examples and exit statuses."""
-    return "\n".join([
-        "scenarios of the suite (config/scenarios/):",
-        *_listed("the paper's", PAPER_SUITE), *_listed("in trot as well", TROT_SUITE),
-        *_listed("beyond the paper", BEYOND_SUITE), "",
-        "leg models (sim.leg_compliance):",
-        *(f"  {leg}: {LEG_MODEL_TITLES[leg]}" for leg in LEG_MODELS), "",
-        "examples:", "  pliobot-report --out docs/report",
-        "  pliobot-report --out /tmp/r --scenarios straight --duration-s 0.5", "",
-        "exit status: 0 if every run's recording holds the exact run, 1 if not (the report is",
-        "still written), 2 bad input (a scenario or a config file, named in one line)."])
+    return "\n".join(
+        [
+            "scenarios of the suite (config/scenarios/):",
+            *_listed("the paper's", PAPER_SUITE),
+            *_listed("in trot as well", TROT_SUITE),
+            *_listed("beyond the paper", BEYOND_SUITE),
+            "",
+            "leg models (sim.leg_compliance):",
+            *(f"  {leg}: {LEG_MODEL_TITLES[leg]}" for leg in LEG_MODELS),
+            "",
+            "examples:",
+            "  pliobot-report --out docs/report",
+            "  pliobot-report --out /tmp/r --scenarios straight --duration-s 0.5",
+            "",
+            "exit status: 0 if every run's recording holds the exact run, 1 if not (the report is",
+            "still written), 2 bad input (a scenario or a config file, named in one line).",
+        ]
+    )
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(
-        prog="pliobot-report", formatter_class=argparse.RawDescriptionHelpFormatter,
-        description=DESCRIPTION, epilog=epilog())
-    parser.add_argument("--out", required=True, type=Path, metavar="DIR",
-                        help="the folder to write the report to")
-    parser.add_argument("--scenarios", nargs="*", default=None, metavar="NAME",
-                        help="scenario names or paths (default: the whole suite, below)")
-    parser.add_argument("--jobs", type=int, default=2, metavar="N",
-                        help="processes for the core runs (default 2)")
-    parser.add_argument("--duration-s", type=float, default=None, metavar="S",
-                        help="shorten every scenario to this sim time (quick checks)")
-    parser.add_argument("--keep-recordings", action="store_true",
-                        help="keep each run's MCAP recording and scenario file in --out")
-    parser.add_argument("--leg-models", nargs="*", default=list(LEG_MODELS), metavar="LEG",
-                        help="sim.leg_compliance values to run every scenario in (default: "
-                             + ", ".join(LEG_MODELS) + "); those of --graph-leg-models through "
-                             "the node graph, the others through the cores (whole suite only)")
-    parser.add_argument("--graph-leg-models", nargs="*", default=list(GRAPH_LEG_MODELS),
-                        metavar="LEG",
-                        help="the leg models run through the node graph (default: "
-                             + ", ".join(GRAPH_LEG_MODELS) + ")")
-    parser.add_argument("--no-robustness", action="store_true",
-                        help="skip the whole suite's start-perturbation study (what "
-                             "pliobot-study robustness runs)")
-    parser.add_argument("--readme", type=Path, default=None, metavar="FILE",
-                        help="README whose results block to rewrite (default: README.md when "
-                             "the whole suite is written to docs/report, whose files its links "
-                             "name; none otherwise)")
+        prog="pliobot-report",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description=DESCRIPTION,
+        epilog=epilog(),
+    )
+    parser.add_argument(
+        "--out", required=True, type=Path, metavar="DIR", help="the folder to write the report to"
+    )
+    parser.add_argument(
+        "--scenarios",
+        nargs="*",
+        default=None,
+        metavar="NAME",
+        help="scenario names or paths (default: the whole suite, below)",
+    )
+    parser.add_argument(
+        "--jobs", type=int, default=2, metavar="N", help="processes for the core runs (default 2)"
+    )
+    parser.add_argument(
+        "--duration-s",
+        type=float,
+        default=None,
+        metavar="S",
+        help="shorten every scenario to this sim time (quick checks)",
+    )
+    parser.add_argument(
+        "--keep-recordings",
+        action="store_true",
+        help="keep each run's MCAP recording and scenario file in --out",
+    )
+    parser.add_argument(
+        "--leg-models",
+        nargs="*",
+        default=list(LEG_MODELS),
+        metavar="LEG",
+        help="sim.leg_compliance values to run every scenario in (default: "
+        + ", ".join(LEG_MODELS)
+        + "); those of --graph-leg-models through "
+        "the node graph, the others through the cores (whole suite only)",
+    )
+    parser.add_argument(
+        "--graph-leg-models",
+        nargs="*",
+        default=list(GRAPH_LEG_MODELS),
+        metavar="LEG",
+        help="the leg models run through the node graph (default: "
+        + ", ".join(GRAPH_LEG_MODELS)
+        + ")",
+    )
+    parser.add_argument(
+        "--no-robustness",
+        action="store_true",
+        help="skip the whole suite's start-perturbation study (what pliobot-study robustness runs)",
+    )
+    parser.add_argument(
+        "--readme",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="README whose results block to rewrite (default: README.md when "
+        "the whole suite is written to docs/report, whose files its links "
+        "name; none otherwise)",
+    )
     args = parser.parse_args(argv)
     whole = args.scenarios is None and args.duration_s is None
     names = args.scenarios or list(SUITE)
-    try:            # every scenario and the config files it runs with, before anything starts
+    try:  # every scenario and the config files it runs with, before anything starts
         for name in names:
             load(name)
     except (ScenarioError, ParameterError) as error:
@@ -125,22 +183,37 @@ def main(argv=None) -> int:
             measured[(leg, name)] = measuring.submit(measure_recording, job)
 
     with measuring, concurrent.futures.ThreadPoolExecutor(1) as background:
+
         def start_graph():
-            graph.append(background.submit(run_suite, names, args.out, 1 if runs_study
-                                           else args.jobs, duration_s=args.duration_s,
-                                           leg_models=graph_legs, finished=on_finished))
+            graph.append(
+                background.submit(
+                    run_suite,
+                    names,
+                    args.out,
+                    1 if runs_study else args.jobs,
+                    duration_s=args.duration_s,
+                    leg_models=graph_legs,
+                    finished=on_finished,
+                )
+            )
+
         runs_study = whole and not args.no_robustness
         if runs_study:
             # The graph runs go one at a time on the caller's own ROS domain, beside the study's
             # core runs (no ROS), started once the study's processes exist (not forked into them).
-            print("[report] robustness: every run again from perturbed starts (cores only), "
-                  "beside the graph runs")
-            runs = robustness.study(SUITE, processes=args.jobs,
-                                    variants=robustness.leg_model_variants(args.leg_models),
-                                    probe=True, stop_when_tipped=True,
-                                    keep_data=[leg for leg in args.leg_models
-                                               if leg not in graph_legs],
-                                    started=start_graph)
+            print(
+                "[report] robustness: every run again from perturbed starts (cores only), "
+                "beside the graph runs"
+            )
+            runs = robustness.study(
+                SUITE,
+                processes=args.jobs,
+                variants=robustness.leg_model_variants(args.leg_models),
+                probe=True,
+                stop_when_tipped=True,
+                keep_data=[leg for leg in args.leg_models if leg not in graph_legs],
+                started=start_graph,
+            )
         else:
             start_graph()
         results = graph[0].result()
@@ -151,17 +224,35 @@ def main(argv=None) -> int:
         swings = {leg: first_swing(leg) for leg in args.leg_models}
     wall = time.monotonic() - start
     readme = args.readme or (Path("README.md") if whole and _is_docs_report(args.out) else None)
-    write_report(results, args.out, wall, runs, jobs=args.jobs, mirrors=mirrors, readme=readme,
-                 swings=swings, summaries=summaries)
+    write_report(
+        results,
+        args.out,
+        wall,
+        runs,
+        jobs=args.jobs,
+        mirrors=mirrors,
+        readme=readme,
+        swings=swings,
+        summaries=summaries,
+    )
     if not args.keep_recordings:
         for by_name in results.values():
             for result in by_name.values():
                 Path(result["record"]).unlink(missing_ok=True)
                 Path(result["scenario"]).unlink(missing_ok=True)
-    print(f"[report] wrote {args.out / 'report.md'}, {args.out / 'metrics.json'} and "
-          f"{args.out / 'summary.md'} ({wall:.0f} s)")
-    return 0 if all(r["returncode"] in EXACT_DATA_STATUSES for by_name in results.values()
-                    for r in by_name.values()) else 1
+    print(
+        f"[report] wrote {args.out / 'report.md'}, {args.out / 'metrics.json'} and "
+        f"{args.out / 'summary.md'} ({wall:.0f} s)"
+    )
+    return (
+        0
+        if all(
+            r["returncode"] in EXACT_DATA_STATUSES
+            for by_name in results.values()
+            for r in by_name.values()
+        )
+        else 1
+    )
 
 
 if __name__ == "__main__":

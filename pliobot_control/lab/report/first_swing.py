@@ -35,13 +35,13 @@ class FirstSwing:
     leg_model: str
     body: pace.PaceBody
     lift: pace.SwingLift
-    landing: pace.Landing                  # the closed form's (sliding stance feet)
-    t_s: np.ndarray                        # (n,) time after the gait's start, per tick
-    roll_rad: np.ndarray                   # (n,) > 0: the free (right) side down
-    free_heights_m: np.ndarray             # (n, 2) the right feet's sole heights
-    free_forces_n: np.ndarray              # (n, 2) their normal forces
-    vertical_velocity_m_per_s: np.ndarray      # (n,)
-    roll_rate_rad_s: np.ndarray            # (n,)
+    landing: pace.Landing  # the closed form's (sliding stance feet)
+    t_s: np.ndarray  # (n,) time after the gait's start, per tick
+    roll_rad: np.ndarray  # (n,) > 0: the free (right) side down
+    free_heights_m: np.ndarray  # (n, 2) the right feet's sole heights
+    free_forces_n: np.ndarray  # (n, 2) their normal forces
+    vertical_velocity_m_per_s: np.ndarray  # (n,)
+    roll_rate_rad_s: np.ndarray  # (n,)
 
     @property
     def landed_at_s(self) -> float | None:
@@ -49,7 +49,7 @@ class FirstSwing:
         off = np.nonzero(np.all(self.free_forces_n == 0.0, axis=1))[0]
         if not len(off):
             return None
-        again = np.nonzero(np.all(self.free_forces_n[off[0]:] > 0.0, axis=1))[0]
+        again = np.nonzero(np.all(self.free_forces_n[off[0] :] > 0.0, axis=1))[0]
         return float(self.t_s[off[0] + again[0]]) if len(again) else None
 
     @property
@@ -71,10 +71,14 @@ class FirstSwing:
         """The free pair's impulse from the last tick before the landing to the last before T/2."""
         a, b = self.last_before, len(self.t_s) - 1
         body = self.body
-        heave = (body.mass_kg * (self.vertical_velocity_m_per_s[b] - self.vertical_velocity_m_per_s[a])
-                 + body.weight_n * (self.t_s[b] - self.t_s[a]))
-        roll = -body.roll_inertia_kg_m2 * (self.roll_rate_rad_s[b] - self.roll_rate_rad_s[a]) \
+        heave = body.mass_kg * (
+            self.vertical_velocity_m_per_s[b] - self.vertical_velocity_m_per_s[a]
+        ) + body.weight_n * (self.t_s[b] - self.t_s[a])
+        roll = (
+            -body.roll_inertia_kg_m2
+            * (self.roll_rate_rad_s[b] - self.roll_rate_rad_s[a])
             / body.half_track_m
+        )
         return 0.5 * (heave + roll)
 
     @property
@@ -97,24 +101,42 @@ def first_swing(leg_model: str) -> FirstSwing:
         config = ControllerConfig.from_config(gait="pace", trajectory="quintic")
         controller = controller_for(config, sim.config)
         _, xs, ys = controller.foot_targets(START_S, [STEP_M] * 4)
-        state = sim.ramp_to(controller.driving.actuator_targets(xs, ys), START_S / 2,
-                            START_S / 2)
+        state = sim.ramp_to(controller.driving.actuator_targets(xs, ys), START_S / 2, START_S / 2)
         controller.reset(state.time_s, state.actuator_position_m)
         half = 0.5 / config.frequency_hz
         ts = sim.config.control_period_s
         t0, rows = state.time_s, []
         for _ in range(int(math.floor(half / ts + 1e-9))):
-            state = sim.step(controller.update_open_loop(state.time_s, STEP_M, STEP_M,
-                                                         state.actuator_position_m))
-            rows.append((state.time_s - t0, roll_pitch(state.orientation_xyzw)[0],
-                         state.foot_position_m[:2, 2].copy(), state.foot_normal_force_n[:2].copy(),
-                         float(state.linear_velocity_m_per_s[2]),
-                         float(state.angular_velocity_rad_s[0])))
+            state = sim.step(
+                controller.update_open_loop(state.time_s, STEP_M, STEP_M, state.actuator_position_m)
+            )
+            rows.append(
+                (
+                    state.time_s - t0,
+                    roll_pitch(state.orientation_xyzw)[0],
+                    state.foot_position_m[:2, 2].copy(),
+                    state.foot_normal_force_n[:2].copy(),
+                    float(state.linear_velocity_m_per_s[2]),
+                    float(state.angular_velocity_rad_s[0]),
+                )
+            )
     finally:
         sim.close()
-    lift = pace.SwingLift(pace.paper_lift(config.trajectory), config.lift_m,
-                          config.swing_fraction / config.frequency_hz)
+    lift = pace.SwingLift(
+        pace.paper_lift(config.trajectory),
+        config.lift_m,
+        config.swing_fraction / config.frequency_hz,
+    )
     columns = list(zip(*rows))
-    return FirstSwing(leg_model, body, lift, pace.landing(body, lift), np.array(columns[0]),
-                      np.array(columns[1]), np.array(columns[2]), np.array(columns[3]),
-                      np.array(columns[4]), np.array(columns[5]))
+    return FirstSwing(
+        leg_model,
+        body,
+        lift,
+        pace.landing(body, lift),
+        np.array(columns[0]),
+        np.array(columns[1]),
+        np.array(columns[2]),
+        np.array(columns[3]),
+        np.array(columns[4]),
+        np.array(columns[5]),
+    )

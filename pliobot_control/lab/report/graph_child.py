@@ -51,8 +51,13 @@ def warm() -> None:
     """One short core run per leg model: every compiled kernel loaded into this process."""
     scenario = load_scenario(WARM_SCENARIO)
     for leg in WARM_LEG_MODELS:
-        run_core(dataclasses.replace(scenario, duration_s=WARM_DURATION_S,
-                                     sim={**scenario.sim, "sim.leg_compliance": leg}))
+        run_core(
+            dataclasses.replace(
+                scenario,
+                duration_s=WARM_DURATION_S,
+                sim={**scenario.sim, "sim.leg_compliance": leg},
+            )
+        )
 
 
 def _run(argv: list[str], log_path: str, env: dict[str, str]) -> None:
@@ -83,8 +88,11 @@ class GraphRunServer:
 
     def start(self, argv: list[str], log_path, env: dict[str, str]) -> multiprocessing.Process:
         """pliobot-run `argv` in a forked child, started; join it for its exit code."""
-        process = self._context.Process(target=_run, args=(list(argv), str(log_path), dict(env)),
-                                        name=f"pliobot-run {' '.join(argv)}")
+        process = self._context.Process(
+            target=_run,
+            args=(list(argv), str(log_path), dict(env)),
+            name=f"pliobot-run {' '.join(argv)}",
+        )
         process.start()
         return process
 
@@ -103,9 +111,15 @@ def run_file(name: str, leg_model: str, out_dir: Path, duration_s: float | None 
     return path
 
 
-def run_suite(names, out_dir: Path, jobs: int = 2, progress=print,
-              duration_s: float | None = None, leg_models=GRAPH_LEG_MODELS,
-              finished=None) -> dict[str, dict[str, dict]]:
+def run_suite(
+    names,
+    out_dir: Path,
+    jobs: int = 2,
+    progress=print,
+    duration_s: float | None = None,
+    leg_models=GRAPH_LEG_MODELS,
+    finished=None,
+) -> dict[str, dict[str, dict]]:
     """Run each scenario in each leg model as `pliobot-run DIR/NAME.LEG.yaml --record
     DIR/NAME.LEG.mcap` (its output in DIR/NAME.LEG.log), each its own process forked warm
     (GraphRunServer), `jobs` at a time; {leg model: {name: returncode, wall_s, record,
@@ -125,12 +139,14 @@ def run_suite(names, out_dir: Path, jobs: int = 2, progress=print,
         while pending and len(running) < jobs:
             index, (name, leg) = pending.pop(0)
             domain = base_domain if jobs == 1 else (base_domain + 1 + index) % 100 + 1
-            env = dict(os.environ, ROS_DOMAIN_ID=str(domain),
-                       ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+            env = dict(
+                os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST"
+            )
             source = run_file(name, leg, out_dir, duration_s)
             record = source.with_suffix(".mcap")
-            process = server.start([str(source), "--record", str(record)],
-                                   source.with_suffix(".log"), env)
+            process = server.start(
+                [str(source), "--record", str(record)], source.with_suffix(".log"), env
+            )
             running[(name, leg)] = (process, time.monotonic(), record, source)
         for key, (process, start, record, source) in list(running.items()):
             if process.exitcode is None:
@@ -138,12 +154,21 @@ def run_suite(names, out_dir: Path, jobs: int = 2, progress=print,
             process.join()
             del running[key]
             wall = time.monotonic() - start
-            results[key] = {"returncode": process.exitcode, "wall_s": wall,
-                            "record": str(record), "scenario": str(source)}
+            results[key] = {
+                "returncode": process.exitcode,
+                "wall_s": wall,
+                "record": str(record),
+                "scenario": str(source),
+            }
             if progress:
                 rc = process.exitcode
-                status = ("ok" if rc == 0 else f"ok ({EXIT_STATUSES[rc][0]})" if rc in EXACT_DATA_STATUSES
-                          else f"FAILED ({rc})")
+                status = (
+                    "ok"
+                    if rc == 0
+                    else f"ok ({EXIT_STATUSES[rc][0]})"
+                    if rc in EXACT_DATA_STATUSES
+                    else f"FAILED ({rc})"
+                )
                 progress(f"[report] {source.stem:28s} {status:12s} {wall:7.1f} s wall")
             if finished:
                 name, leg = key

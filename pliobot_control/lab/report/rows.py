@@ -17,8 +17,8 @@ judged by the paper scenario's rows.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 from pliobot_control.lab.judge import BOUNDS, TIPPED_TILT_DEG
 from pliobot_control.lab.robustness import Spread
@@ -85,10 +85,13 @@ class Row:
             tag = "" if spread is None or spread.exact is None else ", exact"
             return figure + tag, self.judge(summary)
         if spread.starts and spread.tipped == spread.starts:
-            return (f"tipped over from all {spread.starts} starts",
-                    "misses" if self.family is not None else "")
-        figure = (f"{fmt(spread.low)} / {fmt(spread.median)} / {fmt(spread.high, self.unit)} "
-                  f"(chaotic)")
+            return (
+                f"tipped over from all {spread.starts} starts",
+                "misses" if self.family is not None else "",
+            )
+        figure = (
+            f"{fmt(spread.low)} / {fmt(spread.median)} / {fmt(spread.high, self.unit)} (chaotic)"
+        )
         if spread.tipped:
             figure += f", {spread.tipped} of {spread.starts} tipped"
         if self.family is not None:
@@ -101,8 +104,7 @@ class Row:
 
     def line(self, legs: dict) -> str:
         """The table line: {leg model: (summary, spread or None)} in the table's column order."""
-        cells = [cell for summary, spread in legs.values()
-                 for cell in self.cells(summary, spread)]
+        cells = [cell for summary, spread in legs.values() for cell in self.cells(summary, spread)]
         return f"| {self.label} | {self.paper} | " + " | ".join(cells) + " |"
 
 
@@ -112,8 +114,9 @@ def _within(family: str):
 
 
 def _sign(expected):
-    return lambda v: "same direction" if v is not None and v * expected > 0 else \
-        "opposite direction"
+    return lambda v: (
+        "same direction" if v is not None and v * expected > 0 else "opposite direction"
+    )
 
 
 def _info(_):
@@ -127,8 +130,15 @@ def _none_left(v):
 def _bounded(label: str, family: str, paper: str, unit: str) -> Row:
     """A row held to BOUNDS[family]; `paper` formats {limit} and {source}."""
     bound = BOUNDS[family]
-    return Row(label, bound.key, paper.format(limit=f"{bound.limit:g}", source=bound.source),
-               unit, _within(family), result=True, family=family)
+    return Row(
+        label,
+        bound.key,
+        paper.format(limit=f"{bound.limit:g}", source=bound.source),
+        unit,
+        _within(family),
+        result=True,
+        family=family,
+    )
 
 
 def upright_cells(summary: dict, spread: Spread | None = None) -> tuple[str, str]:
@@ -138,8 +148,9 @@ def upright_cells(summary: dict, spread: Spread | None = None) -> tuple[str, str
         up = spread.starts - spread.tipped
         figure = f"upright in {up} of {spread.starts} starts"
         if up:
-            figure += f", max tilt {fmt(spread.low)} / {fmt(spread.median)} / " \
-                      f"{fmt(spread.high, 'deg')}"
+            figure += (
+                f", max tilt {fmt(spread.low)} / {fmt(spread.median)} / {fmt(spread.high, 'deg')}"
+            )
         labels = ["meets"] * up + ["misses"] * spread.tipped
         return figure, _counted(labels, spread.starts)
     tipped = summary.get("tipped_over_at_s")
@@ -158,48 +169,75 @@ def upright_line(legs: dict) -> str:
 # Not in the paper: a trot's diagonal stance pair turns at L^2 / (L^2 + W^2) of Eq. 39 when its
 # feet slide (pliobot_sim.model.turning.skid_efficiency); pace (a same-side pair) turns by
 # dynamics only.
-SKID_ROW = Row("rate / sliding diagonal", "skid_turning_rate_ratio",
-               "not in the paper (trot: 1)", "")
+SKID_ROW = Row(
+    "rate / sliding diagonal", "skid_turning_rate_ratio", "not in the paper (trot: 1)", ""
+)
 
 # Fig. 25: what the actuators did to leg 1's foot, from the recorded actuator states.
-FOOT_ROWS = (Row("leg 1 foot stroke (x range, FK of the recorded actuators)", "foot_stroke_mm",
-                 "Fig. 25: S + 2 S1 quintic, S cycloid", "mm", _info),
-             Row("stroke / commanded", "foot_stroke_ratio", "1", ""),
-             Row("leg 1 foot lift (y range)", "foot_lift_mm", "Fig. 25: h = 1 mm", "mm", _info),
-             Row("lift / commanded", "foot_lift_ratio", "1", ""))
+FOOT_ROWS = (
+    Row(
+        "leg 1 foot stroke (x range, FK of the recorded actuators)",
+        "foot_stroke_mm",
+        "Fig. 25: S + 2 S1 quintic, S cycloid",
+        "mm",
+        _info,
+    ),
+    Row("stroke / commanded", "foot_stroke_ratio", "1", ""),
+    Row("leg 1 foot lift (y range)", "foot_lift_mm", "Fig. 25: h = 1 mm", "mm", _info),
+    Row("lift / commanded", "foot_lift_ratio", "1", ""),
+)
 
 OPEN_LOOP = ("open-pace-quintic", "open-pace-cycloid", "open-trot-quintic", "open-trot-cycloid")
 
 
 def _open_loop_rows(name: str) -> list[Row]:
-    yaw = (_bounded("max abs yaw", "open-trot", "within +-{limit} deg ({source})", "deg")
-           if "trot" in name else Row("max abs yaw", "max_abs_yaw_deg",
-                                      "quintic < cycloid (Fig. 26)", "deg"))
-    return [yaw,
-            Row("steady yaw rate (a straight gait: 0)", "turning_rate_deg_per_s", "not stated",
-                "deg/s", _info),
-            Row("yaw kick per stride (std of the cycle-to-cycle change)",
-                "stride_yaw_jitter_deg", "not stated", "deg", _info),
-            Row("forward speed", "forward_speed_cm_per_s", "not stated", "cm/s", _info),
-            Row("slip ratio 1 - v/(2S/T)", "slip_ratio", "not stated", "", _info),
-            Row("end offset x, y", "end_offset_cm", "Figs. 26-27 (in kind)", "cm", _info),
-            *FOOT_ROWS]
+    yaw = (
+        _bounded("max abs yaw", "open-trot", "within +-{limit} deg ({source})", "deg")
+        if "trot" in name
+        else Row("max abs yaw", "max_abs_yaw_deg", "quintic < cycloid (Fig. 26)", "deg")
+    )
+    return [
+        yaw,
+        Row(
+            "steady yaw rate (a straight gait: 0)",
+            "turning_rate_deg_per_s",
+            "not stated",
+            "deg/s",
+            _info,
+        ),
+        Row(
+            "yaw kick per stride (std of the cycle-to-cycle change)",
+            "stride_yaw_jitter_deg",
+            "not stated",
+            "deg",
+            _info,
+        ),
+        Row("forward speed", "forward_speed_cm_per_s", "not stated", "cm/s", _info),
+        Row("slip ratio 1 - v/(2S/T)", "slip_ratio", "not stated", "", _info),
+        Row("end offset x, y", "end_offset_cm", "Figs. 26-27 (in kind)", "cm", _info),
+        *FOOT_ROWS,
+    ]
 
 
 def _turn_rows(paper: str, direction: float) -> list[Row]:
-    return [Row("turning rate", "turning_rate_deg_per_s", paper, "deg/s", _sign(direction),
-                result=True),
-            Row("rate / Eq. 39", "turning_rate_ratio", "1 (model)", ""),
-            SKID_ROW,
-            Row("turning radius", "turning_radius_cm", "Eq. 43", "cm"),
-            Row("radius / Eq. 43", "turning_radius_ratio", "1 (model)", "")]
+    return [
+        Row(
+            "turning rate", "turning_rate_deg_per_s", paper, "deg/s", _sign(direction), result=True
+        ),
+        Row("rate / Eq. 39", "turning_rate_ratio", "1 (model)", ""),
+        SKID_ROW,
+        Row("turning radius", "turning_radius_cm", "Eq. 43", "cm"),
+        Row("radius / Eq. 43", "turning_radius_ratio", "1 (model)", ""),
+    ]
 
 
 def _path_rows(first: Row) -> list[Row]:
-    others = [Row("max cross-track error", "cross_track_error_max_cm", "-", "cm"),
-              Row("rms cross-track error", "cross_track_error_rms_cm", "-", "cm"),
-              Row("final position error", "final_position_error_cm", "-", "cm"),
-              Row("time to complete", "time_to_complete_s", "-", "s")]
+    others = [
+        Row("max cross-track error", "cross_track_error_max_cm", "-", "cm"),
+        Row("rms cross-track error", "cross_track_error_rms_cm", "-", "cm"),
+        Row("final position error", "final_position_error_cm", "-", "cm"),
+        Row("time to complete", "time_to_complete_s", "-", "s"),
+    ]
     return [first] + [row for row in others if row.key != first.key]
 
 
@@ -207,35 +245,66 @@ ROWS: dict[str, list[Row]] = {
     **{name: _open_loop_rows(name) for name in OPEN_LOOP},
     "turn-left": _turn_rows("monotonic left turn (Fig. 28)", +1),
     "turn-right": _turn_rows("monotonic right turn (Fig. 28)", -1),
-    "turn-in-place": [Row("turning rate", "turning_rate_deg_per_s",
-                          "rotates in place (Figs. 29-30)", "deg/s", _sign(-1), result=True),
-                      Row("rate / Eq. 39", "turning_rate_ratio", "1 (model)", ""),
-                      SKID_ROW,
-                      Row("end offset from start", "end_offset_cm", "little translation",
-                          "cm", _info)],
-    "straight": [_bounded("max lateral deviation", "straight", "{limit} cm ({source})", "cm"),
-                 Row("forward speed", "forward_speed_cm_per_s", "not stated", "cm/s", _info)],
-    "steering": [_bounded("worst rise time into band", "steering",
-                          "each step within {limit} s ({source})", "s"),
-                 Row("worst settling time", "max_settling_time_s", "then held", "s"),
-                 Row("worst steady-state error", "max_steady_state_error_deg", "held", "deg"),
-                 Row("steps never settled", "unsettled_step_count", "0", "", _none_left)],
-    "square": [_bounded("worst steady-state yaw error", "square", "<= {limit} deg ({source})",
-                        "deg"),
-               Row("end offset x", "end_offset_x_cm", "4.21 cm", "cm", _info),
-               Row("end offset y", "end_offset_y_cm", "0.06 cm", "cm", _info)],
-    "circle": [Row("end offset x", "end_offset_x_cm", "0.2 cm (Fig. 35)", "cm", _info),
-               Row("end offset y", "end_offset_y_cm", "0.2 cm", "cm", _info),
-               Row("rms yaw tracking error", "rms_yaw_tracking_error_deg", "not stated", "deg"),
-               Row("turning radius", "turning_radius_cm", "v / omega_ref", "cm")],
-    "path-straight": _path_rows(_bounded("max cross-track error", "path-straight",
-                                         "yaw-only straight line: {limit} cm ({source})", "cm")),
-    "path-square": _path_rows(_bounded("final position error", "path-square",
-                                       "yaw-only square: 4.21 cm (Fig. 34); {source}: {limit} cm",
-                                       "cm")),
-    "path-circle": _path_rows(_bounded("final position error", "path-circle",
-                                       "yaw-only circle: 0.2/0.2 cm (Fig. 35); {source}: "
-                                       "{limit} cm", "cm")),
+    "turn-in-place": [
+        Row(
+            "turning rate",
+            "turning_rate_deg_per_s",
+            "rotates in place (Figs. 29-30)",
+            "deg/s",
+            _sign(-1),
+            result=True,
+        ),
+        Row("rate / Eq. 39", "turning_rate_ratio", "1 (model)", ""),
+        SKID_ROW,
+        Row("end offset from start", "end_offset_cm", "little translation", "cm", _info),
+    ],
+    "straight": [
+        _bounded("max lateral deviation", "straight", "{limit} cm ({source})", "cm"),
+        Row("forward speed", "forward_speed_cm_per_s", "not stated", "cm/s", _info),
+    ],
+    "steering": [
+        _bounded(
+            "worst rise time into band", "steering", "each step within {limit} s ({source})", "s"
+        ),
+        Row("worst settling time", "max_settling_time_s", "then held", "s"),
+        Row("worst steady-state error", "max_steady_state_error_deg", "held", "deg"),
+        Row("steps never settled", "unsettled_step_count", "0", "", _none_left),
+    ],
+    "square": [
+        _bounded("worst steady-state yaw error", "square", "<= {limit} deg ({source})", "deg"),
+        Row("end offset x", "end_offset_x_cm", "4.21 cm", "cm", _info),
+        Row("end offset y", "end_offset_y_cm", "0.06 cm", "cm", _info),
+    ],
+    "circle": [
+        Row("end offset x", "end_offset_x_cm", "0.2 cm (Fig. 35)", "cm", _info),
+        Row("end offset y", "end_offset_y_cm", "0.2 cm", "cm", _info),
+        Row("rms yaw tracking error", "rms_yaw_tracking_error_deg", "not stated", "deg"),
+        Row("turning radius", "turning_radius_cm", "v / omega_ref", "cm"),
+    ],
+    "path-straight": _path_rows(
+        _bounded(
+            "max cross-track error",
+            "path-straight",
+            "yaw-only straight line: {limit} cm ({source})",
+            "cm",
+        )
+    ),
+    "path-square": _path_rows(
+        _bounded(
+            "final position error",
+            "path-square",
+            "yaw-only square: 4.21 cm (Fig. 34); {source}: {limit} cm",
+            "cm",
+        )
+    ),
+    "path-circle": _path_rows(
+        _bounded(
+            "final position error",
+            "path-circle",
+            "yaw-only circle: 0.2/0.2 cm (Fig. 35); {source}: {limit} cm",
+            "cm",
+        )
+    ),
 }
 
 
@@ -256,9 +325,13 @@ def pace_pair(metrics: dict) -> tuple[float, float, str] | None:
 
 def _legs_of(all_metrics: dict, spreads: dict | None, stem: str, key: str | None) -> dict:
     """{leg model: (summary, spread of `key` or None)} for one scenario."""
-    return {leg: (metrics.get(stem, {}),
-                  None if key is None else (spreads or {}).get(leg, {}).get(stem, {}).get(key))
-            for leg, metrics in all_metrics.items()}
+    return {
+        leg: (
+            metrics.get(stem, {}),
+            None if key is None else (spreads or {}).get(leg, {}).get(stem, {}).get(key),
+        )
+        for leg, metrics in all_metrics.items()
+    }
 
 
 def results_table(all_metrics: dict, spreads: dict | None, report_link: str) -> list[str]:
@@ -274,24 +347,36 @@ def results_table(all_metrics: dict, spreads: dict | None, report_link: str) -> 
         link = f"[{stem}]({report_link}#{stem})"
         failed = [leg for leg in legs if "duration_s" not in all_metrics[leg].get(stem, {})]
         if failed:
-            lines.append(f"| {link} | run | completes | " + " | ".join(
-                "FAILED | misses" if leg in failed else "completed | meets" for leg in legs) + " |")
+            lines.append(
+                f"| {link} | run | completes | "
+                + " | ".join(
+                    "FAILED | misses" if leg in failed else "completed | meets" for leg in legs
+                )
+                + " |"
+            )
         for row in rows_for(stem):
             if row.result:
-                cells = [cell for summary, spread in _legs_of(all_metrics, spreads, stem,
-                                                               row.key).values()
-                         for cell in row.cells(summary, spread)]
-                lines.append(f"| {link} | {row.label} | {row.paper} | " + " | ".join(cells)
-                             + " |")
+                cells = [
+                    cell
+                    for summary, spread in _legs_of(all_metrics, spreads, stem, row.key).values()
+                    for cell in row.cells(summary, spread)
+                ]
+                lines.append(f"| {link} | {row.label} | {row.paper} | " + " | ".join(cells) + " |")
         if stem == "open-pace-quintic":
             cells = []
             for leg in legs:
                 pair = pace_pair(all_metrics[leg])
-                cells += ([f"quintic {pair[0]:.3g} deg, cycloid {pair[1]:.3g} deg", pair[2]]
-                          if pair else ["n/a (a run tipped over)", "misses"])
-            lines.append(f"| [open-pace-quintic, -cycloid]({report_link}#pace-quintic-against-"
-                         f"cycloid) | max abs yaw | quintic < cycloid (Fig. 26) | "
-                         + " | ".join(cells) + " |")
+                cells += (
+                    [f"quintic {pair[0]:.3g} deg, cycloid {pair[1]:.3g} deg", pair[2]]
+                    if pair
+                    else ["n/a (a run tipped over)", "misses"]
+                )
+            lines.append(
+                f"| [open-pace-quintic, -cycloid]({report_link}#pace-quintic-against-"
+                f"cycloid) | max abs yaw | quintic < cycloid (Fig. 26) | "
+                + " | ".join(cells)
+                + " |"
+            )
     return lines
 
 
@@ -299,16 +384,34 @@ def results_table(all_metrics: dict, spreads: dict | None, report_link: str) -> 
 # (the paper's gait first, then the variants beyond the paper), so the table stays short.
 README_RESULTS = (
     ("open-loop trot: max abs yaw (Fig. 27)", ("open-trot-quintic", "open-trot-cycloid")),
-    ("straight line: max lateral deviation (Fig. 32)",
-     ("straight", "straight-trot", "straight-pace-overlap", "path-straight",
-      "path-straight-pace-overlap")),
-    ("steering: worst rise time (Fig. 33)",
-     ("steering", "steering-trot", "steering-pace-overlap", "steering-trot-skid",
-      "steering-pace-overlap-skid")),
-    ("square: worst steady-state yaw error (Fig. 34)",
-     ("square", "square-trot", "square-pace-overlap")),
-    ("square and circle with position feedback: final position error (beyond the paper)",
-     ("path-square", "path-circle")),
+    (
+        "straight line: max lateral deviation (Fig. 32)",
+        (
+            "straight",
+            "straight-trot",
+            "straight-pace-overlap",
+            "path-straight",
+            "path-straight-pace-overlap",
+        ),
+    ),
+    (
+        "steering: worst rise time (Fig. 33)",
+        (
+            "steering",
+            "steering-trot",
+            "steering-pace-overlap",
+            "steering-trot-skid",
+            "steering-pace-overlap-skid",
+        ),
+    ),
+    (
+        "square: worst steady-state yaw error (Fig. 34)",
+        ("square", "square-trot", "square-pace-overlap"),
+    ),
+    (
+        "square and circle with position feedback: final position error (beyond the paper)",
+        ("path-square", "path-circle"),
+    ),
 )
 
 
@@ -325,8 +428,9 @@ def _claim(stem: str, summary: dict | None, spread: Spread | None) -> tuple[str,
     return text, f"{stem} {figure}: {verdict}"
 
 
-def readme_table(all_metrics: dict, spreads: dict | None, report_link: str,
-                 titles: dict | None = None) -> list[str]:
+def readme_table(
+    all_metrics: dict, spreads: dict | None, report_link: str, titles: dict | None = None
+) -> list[str]:
     """The short results table for the README: a row per paper result (README_RESULTS), the
     paper's bound and, per leg model (a column each, `titles` naming them), every run of it with
     its figure and verdict (a chaotic figure as min / median / max over the starts)."""
@@ -336,12 +440,18 @@ def readme_table(all_metrics: dict, spreads: dict | None, report_link: str,
     pace_cells = []
     for leg in legs:
         pair = pace_pair(all_metrics[leg])
-        pace_cells.append(f"{pair[0]:.3g} vs {pair[1]:.3g} deg: {pair[2]}" if pair else
-                          "a run tipped over: misses")
+        pace_cells.append(
+            f"{pair[0]:.3g} vs {pair[1]:.3g} deg: {pair[2]}"
+            if pair
+            else "a run tipped over: misses"
+        )
     if any(f"open-pace-{k}" in m for m in all_metrics.values() for k in ("quintic", "cycloid")):
-        lines.append(f"| [open-loop pace: quintic drifts less than cycloid (Fig. 26)]"
-                     f"({report_link}#pace-quintic-against-cycloid) | quintic < cycloid | "
-                     + " | ".join(pace_cells) + " |")
+        lines.append(
+            f"| [open-loop pace: quintic drifts less than cycloid (Fig. 26)]"
+            f"({report_link}#pace-quintic-against-cycloid) | quintic < cycloid | "
+            + " | ".join(pace_cells)
+            + " |"
+        )
     for label, stems in README_RESULTS:
         per_leg, bounds = [], set()
         for leg in legs:
@@ -358,7 +468,12 @@ def readme_table(all_metrics: dict, spreads: dict | None, report_link: str,
         if not any(per_leg):
             continue
         shared = bounds.pop() if len(bounds) == 1 else ""
-        cells = ["; ".join(f"[{c[1]}{'' if shared else ' (' + c[0] + ')'}]({report_link}#{s})"
-                           for s, c in claims) for claims in per_leg]
+        cells = [
+            "; ".join(
+                f"[{c[1]}{'' if shared else ' (' + c[0] + ')'}]({report_link}#{s})"
+                for s, c in claims
+            )
+            for claims in per_leg
+        ]
         lines.append(f"| {label} | {shared or 'per run'} | " + " | ".join(cells) + " |")
     return lines

@@ -20,21 +20,46 @@ import dataclasses
 import numpy as np
 
 from pliobot_control.dispatch import Measurement, command
-from pliobot_msgs_py.angles import yaw_from_quaternion
 from pliobot_control.lab.core_loop import NS_PER_S, controller_for, simulator
 from pliobot_control.mission import MissionCore
 from pliobot_control.scenario import load_scenario
+from pliobot_msgs_py.angles import yaw_from_quaternion
 
-PAPER_SUITE = ("open-pace-quintic", "open-pace-cycloid", "open-trot-quintic",
-               "open-trot-cycloid", "turn-left", "turn-right", "turn-in-place", "straight",
-               "steering", "square", "circle")
-TROT_SUITE = ("straight-trot", "steering-trot", "square-trot", "circle-trot", "turn-left-trot",
-              "turn-right-trot", "turn-in-place-trot")
+PAPER_SUITE = (
+    "open-pace-quintic",
+    "open-pace-cycloid",
+    "open-trot-quintic",
+    "open-trot-cycloid",
+    "turn-left",
+    "turn-right",
+    "turn-in-place",
+    "straight",
+    "steering",
+    "square",
+    "circle",
+)
+TROT_SUITE = (
+    "straight-trot",
+    "steering-trot",
+    "square-trot",
+    "circle-trot",
+    "turn-left-trot",
+    "turn-right-trot",
+    "turn-in-place-trot",
+)
 """The closed-loop runs and the turns again in trot: our assumed robot rocks in the paper's pace
 gait (no double support) and is steadier in trot."""
-BEYOND_SUITE = ("steering-trot-skid", "straight-pace-overlap", "steering-pace-overlap",
-                "steering-pace-overlap-skid", "square-pace-overlap", "path-straight",
-                "path-straight-pace-overlap", "path-square", "path-circle")
+BEYOND_SUITE = (
+    "steering-trot-skid",
+    "straight-pace-overlap",
+    "steering-pace-overlap",
+    "steering-pace-overlap-skid",
+    "square-pace-overlap",
+    "path-straight",
+    "path-straight-pace-overlap",
+    "path-square",
+    "path-circle",
+)
 """Beyond the paper: the skid-corrected allocation, pace with overlapping stances
 (swing_fraction < 1/2, pliobot_sim.model.pace), and closing the loop on position."""
 SUITE = PAPER_SUITE + TROT_SUITE + BEYOND_SUITE
@@ -64,10 +89,10 @@ class Mirror:
 
     scenario: str
     duration_s: float
-    position_error_m: float     # max over the ticks of |x_a - x_b|, |y_a + y_b|, |z_a - z_b|
-    yaw_error_rad: float        # max over the ticks of |yaw_a + yaw_b|
-    sideways_m: float           # max |y_a|: how far there was to mirror
-    yaw_excursion_rad: float    # max |yaw_a|
+    position_error_m: float  # max over the ticks of |x_a - x_b|, |y_a + y_b|, |z_a - z_b|
+    yaw_error_rad: float  # max over the ticks of |yaw_a + yaw_b|
+    sideways_m: float  # max |y_a|: how far there was to mirror
+    yaw_excursion_rad: float  # max |yaw_a|
 
 
 def mirror_run(name: str, duration_s: float, leg_model: str | None = None) -> Mirror:
@@ -78,12 +103,14 @@ def mirror_run(name: str, duration_s: float, leg_model: str | None = None) -> Mi
     otherwise."""
     scenario = dataclasses.replace(load_scenario(name), duration_s=duration_s)
     if leg_model is not None:
-        scenario = dataclasses.replace(scenario, sim={**scenario.sim,
-                                                      "sim.leg_compliance": leg_model})
+        scenario = dataclasses.replace(
+            scenario, sim={**scenario.sim, "sim.leg_compliance": leg_model}
+        )
     mission = MissionCore(scenario.mission, duration_s)
     spec = scenario.mission
     symmetric = (spec.mode == "open_loop" and spec.left_step_m == spec.right_step_m) or (
-        spec.mode == "yaw_schedule" and all(yaw == 0.0 for _, yaw in spec.yaw_schedule_deg))
+        spec.mode == "yaw_schedule" and all(yaw == 0.0 for _, yaw in spec.yaw_schedule_deg)
+    )
     if not symmetric:
         raise ValueError(f"scenario {name!r}: its setpoint is not its own mirror image")
     config = scenario.controller_config()
@@ -97,22 +124,32 @@ def mirror_run(name: str, duration_s: float, leg_model: str | None = None) -> Mi
             rows = []
             for _ in range(round(duration_s / sim.config.control_period_s)):
                 measurement = Measurement.from_pose(
-                    start_ns + state.tick * ts_ns, float(state.position_m[0]),
-                    float(state.position_m[1]), state.orientation_xyzw.tolist(),
-                    state.actuator_position_m.tolist())
+                    start_ns + state.tick * ts_ns,
+                    float(state.position_m[0]),
+                    float(state.position_m[1]),
+                    state.orientation_xyzw.tolist(),
+                    state.actuator_position_m.tolist(),
+                )
                 setpoint = mission.setpoint(measurement.t_s)
                 state = sim.step(command(controller, measurement, setpoint).rates_m_per_s)
-                rows.append([*state.position_m,
-                             yaw_from_quaternion(*state.orientation_xyzw.tolist())])
+                rows.append(
+                    [*state.position_m, yaw_from_quaternion(*state.orientation_xyzw.tolist())]
+                )
         poses.append(np.array(rows))
     a, b = poses
     mirrored = b * np.array([1.0, -1.0, 1.0, -1.0])
-    return Mirror(name, duration_s, float(np.abs(a[:, :3] - mirrored[:, :3]).max()),
-                  float(np.abs(a[:, 3] - mirrored[:, 3]).max()), float(np.abs(a[:, 1]).max()),
-                  float(np.abs(a[:, 3]).max()))
+    return Mirror(
+        name,
+        duration_s,
+        float(np.abs(a[:, :3] - mirrored[:, :3]).max()),
+        float(np.abs(a[:, 3] - mirrored[:, 3]).max()),
+        float(np.abs(a[:, 1]).max()),
+        float(np.abs(a[:, 3]).max()),
+    )
 
 
 def mirror_runs(runs=MIRROR_RUNS, leg_models=LEG_MODELS) -> dict[str, dict[str, Mirror]]:
     """`mirror_run` of each (scenario, seconds) in each leg model: {leg model: {scenario: ...}}."""
-    return {leg: {name: mirror_run(name, seconds, leg) for name, seconds in runs}
-            for leg in leg_models}
+    return {
+        leg: {name: mirror_run(name, seconds, leg) for name, seconds in runs} for leg in leg_models
+    }
