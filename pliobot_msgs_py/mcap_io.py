@@ -208,7 +208,7 @@ def read_ros2_messages(path: str | Path, topics: list[str] | None = None) -> Ite
 
     with open(path, "rb") as stream:
         reader = make_reader(stream, decoder_factories=[DecoderFactory()])
-        for schema, channel, message, decoded in reader.iter_decoded_messages(topics=topics):
+        for _schema, channel, message, decoded in reader.iter_decoded_messages(topics=topics):
             yield channel.topic, message.log_time, decoded
 
 

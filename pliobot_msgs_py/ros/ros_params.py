@@ -109,11 +109,10 @@ def checked_type(name: str, value: Any, default: Any) -> Any:
     """`value` for a parameter declared with `default`: the same type, or an integer for a
     number (1 for 1.0, as YAML writes it); ParameterError of one line otherwise ("parameter
     'node.gui' must be true or false, got 'yes'")."""
-    for kind, text in _KINDS:
-        if isinstance(default, kind):
-            break
-    else:
+    found = next((entry for entry in _KINDS if isinstance(default, entry[0])), None)
+    if found is None:
         return value
+    kind, text = found
     if kind is float and isinstance(value, int) and not isinstance(value, bool):
         return float(value)
     if kind is int and isinstance(value, bool) or not isinstance(value, kind):

@@ -218,7 +218,7 @@ class LegDynamics:
         th, d1, d2 = self._cranks(p) if cranks is None else cranks
         _, ajac, asec, owner = self._angles(p, (th, d1, d2)) if angles is None else angles
         out = []
-        for name, m, inertia, terms, tips, angle in self.bodies:
+        for _name, m, inertia, terms, tips, angle in self.bodies:
             pos, jac, sec = self._point(terms, tips, p, th, d1, d2)
             if angle is None:
                 wj, ws = np.zeros(2), np.zeros(2)

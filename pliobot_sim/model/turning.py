@@ -14,7 +14,7 @@ from enum import Enum
 from pliobot_msgs_py.params import ParameterError, require_finite, require_positive, require_range
 
 
-class Turn(str, Enum):
+class Turn(str, Enum):  # noqa: UP042 -- str() of a StrEnum member is its value, not "Turn.LEFT"
     """The four rows of Table 2."""
 
     LEFT = "left turn"
