@@ -1,4 +1,5 @@
-"""The foot-ground contact law (pliobot_sim.model.contact), compiled (numba): one function a formula.
+"""The foot-ground contact law (pliobot_sim.model.contact), compiled (numba): one function a
+formula.
 
 Both leg models' contact sub-steps (pliobot_sim/legs/_contact_kernel.py, the compliant legs;
 _rigid_kernel.py, the rigid legs) and contact.py's entry points call these, so the normal law,
@@ -47,7 +48,8 @@ P_VT = 7  # friction transition velocity (m/s)
 P_KS = 8  # ground stick spring per corner (N/m)
 P_CS = 9  # ground stick damper per corner (N s/m)
 GROUND_SIZE = 10
-"""The ground's constants fill prm[0:GROUND_SIZE] in both leg kernels (legs.base.ground_constants)."""
+"""The ground's constants fill prm[0:GROUND_SIZE] in both leg kernels
+(legs.base.ground_constants)."""
 
 SPEED_FLOOR_M_PER_S = 1e-12
 """The least slip speed `friction_force` divides by: below it the force's direction is v / 1e-12
@@ -193,8 +195,8 @@ def frame_plate_wrench(w, rot, pz, lin, ang, box, dt, prm, mass):
     """The wrench w (6-tuple, world, moment about the centre of mass) plus the forces of the frame
     plate's corners in the ground, one corner after the other: Eq. 31 with each corner's damping
     at most m / (n dt) for the n corners (all n at once stop the robot's fall within the sub-step,
-    never reverse it: the bound keeps the explicit sub-step stable), kinetic friction mu(|v|) (`friction_force`); a tipped robot
-    rests on its frame instead of falling through the ground.
+    never reverse it: the bound keeps the explicit sub-step stable), kinetic friction mu(|v|)
+    (`friction_force`); a tipped robot rests on its frame instead of falling through the ground.
 
     Args: `rot` the base's rotation (row-major 9-tuple), `pz` its centre of mass height (m),
     `lin`, `ang` its velocity and angular velocity (world 3-tuples), `box` (n, 3) the corners
@@ -232,7 +234,8 @@ def steps(x, x0, h0, x1, h1, out):
 
 @njit(cache=True)
 def normal_forces(depth, rate, k, e, d, cmax, out):
-    """out[i] = Eq. 31's normal force at depth[i], rate[i] (ground_law, normal_force), flat arrays."""
+    """out[i] = Eq. 31's normal force at depth[i], rate[i] (ground_law, normal_force), flat
+    arrays."""
     for i in range(depth.size):
         spring, damping, _ = ground_law(depth[i], k, e, d, cmax)
         out[i] = normal_force(spring, damping, rate[i])

@@ -1,4 +1,5 @@
-"""The robot's body as data: frame, leg mounts, link masses and the legs' lumped points (numpy only).
+"""The robot's body as data: frame, leg mounts, link masses and the legs' lumped points (numpy
+only).
 
 Leg frame: x forward, y up, origin at the crank hinge O (pliobot_sim.model.kinematics); each leg is
 placed on the body by config/body.yaml with leg x -> body x, leg y -> body z, every hinge axis
@@ -100,7 +101,8 @@ class BodyParams:
         )
 
     def mount_m(self, leg: int) -> np.ndarray:
-        """O of leg 1..4 in the frame-centre frame (1 front-right, 2 rear-right, 3 front-left, 4 rear-left)."""
+        """O of leg 1..4 in the frame-centre frame
+        (1 front-right, 2 rear-right, 3 front-left, 4 rear-left)."""
         x = self.leg_mount_front_x_m if leg in (1, 3) else self.leg_mount_rear_x_m
         y = -self.leg_mount_y_m if leg in (1, 2) else self.leg_mount_y_m
         return np.array([x, y, self.leg_mount_z_m])
@@ -135,7 +137,8 @@ def leg_to_body(xy: np.ndarray) -> np.ndarray:
 
 @dataclass
 class LegLayout:
-    """One leg at its neutral pose (leg frame, metres): what the body and the validation model share."""
+    """One leg at its neutral pose (leg frame, metres):
+    what the body and the validation model share."""
 
     points: dict  # joint_positions(0, 0)
     actuator_axes: np.ndarray  # (2, 2) unit directions of P1, P2 in the leg plane
@@ -224,9 +227,9 @@ def base_mass_properties(body: BodyParams, layout: LegLayout, mounts_frame: np.n
     """Mass, centre of mass (3,, frame-centre coordinates) and inertia tensor (3, 3) about it of the
     simulated body: the frame plate (Table 4 composite) and the fixed part of the eight bimorphs
     (mass x (1 - effective tip ratio)) as one uniform L x W x H box (the bimorphs lie in two rows of
-    four in the frame's plane, config/body.yaml), plus every link of every leg as a rigid body at its
-    neutral pose (point mass at the link's centre of mass plus its own planar inertia about the hinge
-    axis)."""
+    four in the frame's plane, config/body.yaml), plus every link of every leg as a rigid body at
+    its neutral pose (point mass at the link's centre of mass plus its own planar inertia about the
+    hinge axis)."""
     L, W, H = body.frame_length_m, body.frame_width_m, body.frame_thickness_m
     slider_mass = float(layout.link_mass_kg[SLIDER1])
     box_mass = body.frame_mass_kg + 8 * (layout.piezo_mass_kg - slider_mass)
@@ -258,7 +261,8 @@ def base_mass_properties(body: BodyParams, layout: LegLayout, mounts_frame: np.n
 
 
 def frame_corners_m(body: BodyParams, frame_centre_m: np.ndarray) -> np.ndarray:
-    """(8, 3) corners of the frame plate, body frame, from its centre: where a tipped robot lands."""
+    """(8, 3) corners of the frame plate, body frame, from its centre:
+    where a tipped robot lands."""
     L, W, H = body.frame_length_m, body.frame_width_m, body.frame_thickness_m
     return frame_centre_m + np.array(
         [[sx * L / 2, sy * W / 2, sz * H / 2] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]
@@ -266,7 +270,8 @@ def frame_corners_m(body: BodyParams, frame_centre_m: np.ndarray) -> np.ndarray:
 
 
 def sole_corners_m(foot_length_m: float, foot_width_m: float) -> np.ndarray:
-    """(4, 3) the sole's corners relative to its centre D (body axes, z = 0), contact.CORNER_SIGNS order."""
+    """(4, 3) the sole's corners relative to its centre D (body axes, z = 0),
+    contact.CORNER_SIGNS order."""
     signs = CORNER_SIGNS
     return np.column_stack(
         [signs[:, 0] * foot_length_m / 2, signs[:, 1] * foot_width_m / 2, np.zeros(4)]

@@ -43,7 +43,8 @@ from pliobot_sim.model import _contact_kernels as kn
 _CM = 0.01  # m per cm
 
 CORNER_SIGNS = np.array([[-1.0, 1.0], [1.0, 1.0], [1.0, -1.0], [-1.0, -1.0]])
-"""(x, y) signs of the corners P1 rear-left, P2 front-left, P3 front-right, P4 rear-right (Eq. 24)."""
+"""(x, y) signs of the corners P1 rear-left, P2 front-left, P3 front-right, P4 rear-right
+(Eq. 24)."""
 
 
 def _finite_array(name: str, value) -> np.ndarray:
@@ -54,7 +55,8 @@ def _finite_array(name: str, value) -> np.ndarray:
 
 
 def _flat(*arrays) -> tuple[tuple[int, ...], list[np.ndarray]]:
-    """The broadcast shape of `arrays` and each, broadcast to it, as a flat contiguous float array."""
+    """The broadcast shape of `arrays` and each, broadcast to it,
+    as a flat contiguous float array."""
     full = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in arrays))
     return full[0].shape, [np.ascontiguousarray(a).ravel() for a in full]
 
@@ -160,7 +162,8 @@ def normal_force_n(
 def foot_corner_heights_m(zc_m, pitch_rad, roll_rad, params: ContactParams) -> np.ndarray:
     """z of corners P1..P4, shape (..., 4): zc - x_i sin(pitch) + y_i sin(roll) (Eq. 25).
 
-    Eq. 25 keeps the paper's small-tilt form (the exact rotation multiplies the roll term by cos(pitch)).
+    Eq. 25 keeps the paper's small-tilt form (the exact rotation multiplies the roll term by
+    cos(pitch)).
     """
     zc = _finite_array("zc_m", zc_m)[..., None]
     pitch = _finite_array("pitch_rad", pitch_rad)[..., None]
@@ -237,8 +240,8 @@ def line_contact_depth_m(tilt_rad: float, foot_length_m: float) -> float:
 def line_contact_force_n(depth_m: float, edge_length_m: float, params: ContactParams) -> float:
     """Fn = delta_max^e kbar L^2 for an edge of length L at uniform depth (Eq. 35, L = b).
 
-    Eq. 35's extracted text reads "kbar b 2": the integral of Eq. 34, kbar b delta^e over b, gives b^2
-    (kbar in N/cm^(e+2) times cm^e cm^2 is newtons; "b/2" would not be a force).
+    Eq. 35's extracted text reads "kbar b 2": the integral of Eq. 34, kbar b delta^e over b, gives
+    b^2 (kbar in N/cm^(e+2) times cm^e cm^2 is newtons; "b/2" would not be a force).
     """
     depth = max(float(_finite_array("depth_m", depth_m)), 0.0)
     length = require_positive("edge_length_m", edge_length_m)

@@ -1,4 +1,5 @@
-"""The robot's coordinate frames as plain numbers: the TF tree of docs/design.md section 3 (numpy only).
+"""The robot's coordinate frames as plain numbers: the TF tree of docs/design.md section 3 (numpy
+only).
 
 One tree, shared by the robot description (pliobot_sim.description, its URDF links and joints)
 and by whatever publishes or records `/tf`:
@@ -7,7 +8,7 @@ and by whatever publishes or records `/tf`:
     base_link -> legN_mount                  fixed: the leg frame at the crank hinge O
     legN_mount -> legN_slider1 -> legN_link_ef          actuator P1's tip E, the link EF
     legN_mount -> legN_slider2 -> legN_link_gh          actuator P2's tip G, the link GH
-    legN_mount -> legN_crank1 -> legN_lower_leg -> legN_foot    crank OA1 (+ arm OF), A1D, the sole D
+    legN_mount -> legN_crank1 -> legN_lower_leg -> legN_foot   crank OA1 (+ arm OF), A1D, the sole D
     legN_mount -> legN_crank2 -> legN_coupler           crank OA2 (+ arm OH), the coupler A2P
 
 The five-bar leg is a closed chain; the tree is its spanning tree of pliobot_sim.model.body
@@ -74,7 +75,8 @@ JOINT_HINGES = {
     CRANK2: "O2",
     COUPLER: "A2",
 }
-"""The Table 3 hinge (model.body.HINGES) each revolute tree joint stands for; F, H and P close the loops."""
+"""The Table 3 hinge (model.body.HINGES) each revolute tree joint stands for;
+F, H and P close the loops."""
 LOOP_CLOSURES = ((LINK_EF, "F", CRANK1), (LINK_GH, "H", CRANK2), (COUPLER, "P", LOWER_LEG))
 """(link, point, other link): the point both links carry, where the tree cuts the closed chain."""
 
@@ -150,7 +152,8 @@ class RobotFrames:
             body, layout, mounts_frame
         )
         self.mounts_m = mounts_frame - self.base_com_frame_m
-        """(4, 3) each leg's hinge O in base_link (whose origin is the simulated body's centre of mass)."""
+        """(4, 3) each leg's hinge O in base_link
+        (whose origin is the simulated body's centre of mass)."""
         self.frame_centre_m = -self.base_com_frame_m
         """(3,) the frame plate's centre in base_link."""
         origins = layout.link_origin_leg
@@ -160,7 +163,8 @@ class RobotFrames:
                 for k in range(LINKS_PER_LEG)
             ]
         )
-        """(8, 2) each link's joint in its parent's frame (leg plane; the mount's for a root link)."""
+        """(8, 2) each link's joint in its parent's frame
+        (leg plane; the mount's for a root link)."""
         self.slider_axes = np.asarray(layout.actuator_axes, dtype=float)
         self.foot_offset_m = np.asarray(layout.points["D"] - origins[LOWER_LEG], dtype=float)
         """(2,) the sole centre D in the lower leg's frame."""
@@ -192,7 +196,8 @@ class RobotFrames:
         return leg_tree_coordinates(self.kinematics, p[:, 0], p[:, 1], self.layout)
 
     def joint_positions(self, actuator_positions_m) -> dict[str, float]:
-        """{URDF joint name: position} of every moving joint, as a sensor_msgs/JointState carries them."""
+        """{URDF joint name: position} of every moving joint,
+        as a sensor_msgs/JointState carries them."""
         q = self.tree_coordinates(actuator_positions_m)
         return {
             joint_name(leg, k): float(q[leg - 1, k])
@@ -294,8 +299,8 @@ class RobotFrames:
         return self.leg_points_m(actuator_positions_m) @ rot.T + np.asarray(position_m, dtype=float)
 
     def foot_orientations_xyzw(self, orientation_xyzw, actuator_positions_m) -> np.ndarray:
-        """(4, 4) each sole's orientation in world: the body's, turned with its lower leg A1D about the
-        leg's z (the body's -y)."""
+        """(4, 4) each sole's orientation in world: the body's, turned with its lower leg A1D about
+        the leg's z (the body's -y)."""
         q = self.tree_coordinates(actuator_positions_m)
         half = -0.5 * (q[:, CRANK1] + q[:, LOWER_LEG])  # the lower leg's absolute turn
         turn = np.stack(

@@ -113,7 +113,8 @@ class LegGeometry:
             gap = math.hypot(point[0] - arm[0], point[1] - arm[1])
             if abs(gap - ln) > tol:
                 raise ParameterError(
-                    f"parameter 'actuator{i}_neutral_point_m' = {point!r} is {gap:.9g} m from the neutral "
+                    f"parameter 'actuator{i}_neutral_point_m' = {point!r} is {gap:.9g} m "
+                    "from the neutral "
                     f"crank arm end {arm!r}; it must be connecting_link_length_m = {ln!r} away"
                 )
         x0, y0 = self.foot_at_crank_angles(
@@ -122,7 +123,8 @@ class LegGeometry:
         if abs(x0 - self.neutral_foot_x_m) > tol or abs(y0 - self.stance_foot_y_m) > tol:
             raise ParameterError(
                 f"parameters 'neutral_foot_x_m', 'stance_foot_y_m' = ({self.neutral_foot_x_m!r}, "
-                f"{self.stance_foot_y_m!r}) disagree with the foot at the neutral crank angles ({x0!r}, {y0!r})"
+                f"{self.stance_foot_y_m!r}) disagree with the foot at the neutral crank angles "
+                f"({x0!r}, {y0!r})"
             )
 
     @property
@@ -200,13 +202,16 @@ class LegGeometry:
 
 
 SCALAR_IK_CONSTANTS = kn.LEG_CONSTANTS[: kn.IK_SIZE]
-"""The names of `LegKinematics.ik_constants()`'s values, in order (pliobot_sim/model/_leg_kernels.py)."""
+"""The names of `LegKinematics.ik_constants()`'s values, in order
+(pliobot_sim/model/_leg_kernels.py)."""
 
 LEG_CONSTANTS = kn.LEG_CONSTANTS
 """The names of `LegKinematics.leg_constants()`'s values, in order: SCALAR_IK_CONSTANTS' first."""
 
 _IK_REASONS = {
-    kn.OUTSIDE_ANNULUS: "out of the leg's reach (outside the annulus |l1 - l_leg| <= |OD| <= l1 + l_leg)",
+    kn.OUTSIDE_ANNULUS: (
+        "out of the leg's reach (outside the annulus |l1 - l_leg| <= |OD| <= l1 + l_leg)"
+    ),
     kn.ACTUATOR1_OUT_OF_REACH: "out of reach of actuator 1",
     kn.ACTUATOR2_OUT_OF_REACH: "out of reach of actuator 2",
 }
@@ -383,7 +388,8 @@ class LegKinematics:
         return out
 
     def foot_from_crank_angles(self, theta1, theta2) -> np.ndarray:
-        """(..., 2) the foot D for crank angles theta1, theta2 (rad): l1 e(theta1) + l_leg e(theta2)."""
+        """(..., 2) the foot D for crank angles theta1, theta2 (rad):
+        l1 e(theta1) + l_leg e(theta2)."""
         t1, t2 = np.broadcast_arrays(np.asarray(theta1, float), np.asarray(theta2, float))
         out = np.empty(t1.shape + (kn.POSE_SIZE,))
         kn.poses_at_crank_angles(
@@ -395,7 +401,8 @@ class LegKinematics:
         return out[..., _D : _D + 2].copy()
 
     def crank_angles_from_actuators(self, p1_m, p2_m) -> np.ndarray:
-        """(..., 2) theta1, theta2 for actuator displacements P1, P2 (circle-circle intersection)."""
+        """(..., 2) theta1, theta2 for actuator displacements P1, P2
+        (circle-circle intersection)."""
         return self._poses(p1_m, p2_m)[..., kn.POSE_THETA : kn.POSE_THETA + 2].copy()
 
     def foot_from_actuators(self, p1_m, p2_m) -> np.ndarray:

@@ -24,8 +24,9 @@ leg frame and geometry as in `pliobot_sim.model.kinematics` (x forward, y up, gr
 
 Actuator configurations (the simulator's pybullet leg is compared against these):
 - ``'free'``: no actuator force (tau = 0); only the hinge springs hold the leg.
-- ``'piezo'``: each actuator is a series spring k_piezo (pliobot_sim.model.piezo.series_stiffness_n_per_m)
-  between its commanded displacement and the slider: tau = -k_piezo (p - p_cmd).
+- ``'piezo'``: each actuator is a series spring k_piezo
+  (pliobot_sim.model.piezo.series_stiffness_n_per_m) between its commanded displacement and the
+  slider: tau = -k_piezo (p - p_cmd).
 - ``'locked'``: p held exactly; the five-bar is then rigid (no motion, infinite stiffness), and
   the only output is the actuator force holding it.
 """
@@ -43,7 +44,8 @@ from pliobot_sim.model.kinematics import LegKinematics
 
 MODES = ("free", "piezo", "locked")
 
-# Hinge springs: (spring name, Table 3 hinge, coefficients over the angles (theta1, theta2, psi1, psi2)).
+# Hinge springs: (spring name, Table 3 hinge, coefficients over the angles
+# (theta1, theta2, psi1, psi2)).
 HINGE_SPRINGS = (
     ("E", "E", (0.0, 0.0, 1.0, 0.0)),
     ("F", "F", (1.0, 0.0, -1.0, 0.0)),
@@ -128,7 +130,8 @@ class LegDynamics:
             m = rho_wt * length
             return m, m * (length**2 + w**2) / 12.0
 
-        # (name, mass, inertia, crank terms [(actuator, radius, offset)], tip terms [(actuator, weight)], angle index)
+        # (name, mass, inertia, crank terms [(actuator, radius, offset)],
+        # tip terms [(actuator, weight)], angle index)
         bodies = [
             ("OA1", *plate(l1), [(0, l1 / 2, 0.0)], [], 0),
             ("OF", *plate(lm), [(0, lm / 2, b1)], [], 0),
@@ -230,7 +233,8 @@ class LegDynamics:
         return out
 
     def _terms(self, p):
-        """M, dM/dp, dUg/dp and K(p) from one evaluation of the kinematics (the integrator's path)."""
+        """M, dM/dp, dUg/dp and K(p) from one evaluation of the kinematics
+        (the integrator's path)."""
         p = np.asarray(p, float)
         cranks = self._cranks(p)
         angles = self._angles(p, cranks)
@@ -272,7 +276,8 @@ class LegDynamics:
         return dM
 
     def coriolis_matrix(self, p, pd) -> np.ndarray:
-        """C(p, pd) (Eqs. 21-23) in Christoffel form: C_ij = sum_k 1/2 (dM_ij/dp_k + dM_ik/dp_j - dM_jk/dp_i) pd_k."""
+        """C(p, pd) (Eqs. 21-23) in Christoffel form:
+        C_ij = sum_k 1/2 (dM_ij/dp_k + dM_ik/dp_j - dM_jk/dp_i) pd_k."""
         return self._coriolis(self.mass_matrix_derivative(p), pd)
 
     @staticmethod
@@ -401,7 +406,8 @@ class LegDynamics:
         )
 
     def actuator_force_locked(self, p, foot_force=(0.0, 0.0)) -> np.ndarray:
-        """'locked': the force each actuator exerts to hold the leg at p under gravity and F_D, N."""
+        """'locked': the force each actuator exerts to hold the leg at p under gravity and
+        F_D, N."""
         return self.static_residual(p, "free", foot_force=foot_force)
 
     def static_equilibrium(
@@ -439,7 +445,8 @@ class LegDynamics:
         )
 
     def actuator_stiffness(self, p, mode: str) -> np.ndarray:
-        """Total stiffness in actuator coordinates, N/m: d^2(Ug + Us)/dp^2 (+ k_piezo I for 'piezo')."""
+        """Total stiffness in actuator coordinates, N/m: d^2(Ug + Us)/dp^2
+        (+ k_piezo I for 'piezo')."""
         hess = self.potential_hessian(p)
         if mode == "piezo":
             hess = hess + self.k_piezo_n_per_m * np.eye(2)

@@ -30,7 +30,8 @@ from pliobot_msgs_py.params import (
 )
 
 _SERIES_BRANCH = 0.05
-"""Below |1 - wr| = 0.05, R(wr) uses its Taylor series: the closed form cancels O(1) terms to O(u^2)."""
+"""Below |1 - wr| = 0.05, R(wr) uses its Taylor series:
+the closed form cancels O(1) terms to O(u^2)."""
 
 
 @dataclass(frozen=True)

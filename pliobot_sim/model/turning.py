@@ -61,7 +61,8 @@ def skid_efficiency(track_width_m: float, wheelbase_m: float) -> float:
     sideways. With equal loads (the centre of mass over the pair's midpoint) and Coulomb friction on
     both sliding feet, zero net force makes the two slip directions opposite, and zero yaw moment
     puts them along d. The slip difference s_a - s_b = (-omega d_y - (v_a - v_b), omega d_x) must
-    then be parallel to d, which gives omega = -(v_a - v_b) d_y / |d|^2 = (v_r - v_l) L / (L^2 + W^2)
+    then be parallel to d, which gives
+    omega = -(v_a - v_b) d_y / |d|^2 = (v_r - v_l) L / (L^2 + W^2)
     for either diagonal. W -> 0 recovers Eq. 39. A same-side pair (pace, d_y = 0) gives omega = 0:
     sliding on one side cannot yaw the body, only its dynamics can. All four feet sliding with
     equal loads (double support, e.g. a pace with swing_fraction < 1/2) turn at the same rate:
