@@ -1,4 +1,5 @@
-"""Bullet's rotation matrix of a quaternion, compiled: what pybullet.getMatrixFromQuaternion returns.
+"""Bullet's rotation matrix of a quaternion, compiled:
+what pybullet.getMatrixFromQuaternion returns.
 
     r00, r01, r02, r10, r11, r12, r20, r21, r22 = rotation(orn)    # orn: (x, y, z, w)
 

@@ -7,11 +7,11 @@ pybullet's C code prints `pybullet build time: ...` when the module is imported 
 a client connects, with printf to the process's file descriptors, not through Python's
 sys.stdout (bulletphysics/bullet3 issues 3131, 4514; pull request 3192 moved the build line to
 stderr), so neither `contextlib.redirect_stdout` nor a logging setting reaches them.
-pliobot_msgs_py.quiet.quiet_fds points descriptors 1 and 2 at os.devnull for the duration (os.dup / os.dup2, Python's os module
-documentation), flushing Python's streams before and C's stdio buffers (libc fflush(NULL)) before
-they are restored, so nothing printed inside comes out later and nothing printed outside is lost.
-Every engine module imports pybullet from here, so the first import, whichever module makes it,
-is the silenced one.
+pliobot_msgs_py.quiet.quiet_fds points descriptors 1 and 2 at os.devnull for the duration (os.dup /
+os.dup2, Python's os module documentation), flushing Python's streams before and C's stdio buffers
+(libc fflush(NULL)) before they are restored, so nothing printed inside comes out later and nothing
+printed outside is lost. Every engine module imports pybullet from here, so the first import,
+whichever module makes it, is the silenced one.
 """
 
 from __future__ import annotations

@@ -122,7 +122,8 @@ class SimConfig:
 
     @classmethod
     def from_config(cls, **overrides) -> SimConfig:
-        """From config/*.yaml as they are now; `overrides` are sim.yaml fields (e.g. substeps=10)."""
+        """From config/*.yaml as they are now; `overrides` are sim.yaml fields
+        (e.g. substeps=10)."""
         flat = load_params(config_files(*CONFIG_FILES))
         flat.update({f"sim.{k}": v for k, v in overrides.items()})
         return sim_config_from_params(flat)

@@ -73,7 +73,8 @@ def build_robot(
         baseOrientation=list(base_orientation_xyzw),
         useMaximalCoordinates=0,
     )
-    # Without a collision shape Bullet sets zero inertia: give the computed one, in a call of its own
+    # Without a collision shape Bullet sets zero inertia: give the computed one, in a call of its
+    # own
     # (pybullet 3.2.7 ignores localInertiaDiagonal passed together with damping arguments).
     client.changeDynamics(body_id, -1, localInertiaDiagonal=np.diag(base_inertia).tolist())
     client.changeDynamics(body_id, -1, linearDamping=0.0, angularDamping=0.0)

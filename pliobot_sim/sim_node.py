@@ -1,4 +1,5 @@
-"""`pliobot-sim`: the simulator (pliobot_sim.simulator) as a ROS 2 node, in lockstep with its controller.
+"""`pliobot-sim`: the simulator (pliobot_sim.simulator) as a ROS 2 node,
+in lockstep with its controller.
 
 Each tick k the node publishes `/clock`, odom, pose, yaw, actuator states and foot contacts
 stamped t_k, then waits for the `actuator_rates` command whose header.stamp is t_k, steps the
@@ -17,8 +18,9 @@ With a recorder (`node.recorder_window_ticks` > 0) the sim also steps at most th
 ahead of the last tick the recorder holds entirely (`/pliobot/recorded`), so no message can be
 lost before it is written (pliobot_msgs_py.recorder_node); at its duration it waits for the
 recorder to hold the last tick before the process ends. `node.lockstep: false` runs free at
-`node.real_time_factor` times real time with the latest command, for latency studies; there, as ros2_control does with a command older than its timeout,
-the actuators are held still (zero rates) once no command has come for `node.command_timeout_s`.
+`node.real_time_factor` times real time with the latest command, for latency studies; there, as
+ros2_control does with a command older than its timeout, the actuators are held still (zero rates)
+once no command has come for `node.command_timeout_s`.
 
 Publishing: `_publish_clock` and `_publish_state` are the only places the node sends the
 simulation's outputs. The per-tick messages go out as CDR bytes from fixed-layout encoders built

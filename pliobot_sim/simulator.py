@@ -4,12 +4,13 @@
     state = sim.reset()                           # the robot standing on its neutral feet
     state = sim.step(rates_m_per_s)               # one control period with 8 displacement rates
 
-Each step clamps the command (rate `sim.rate_saturation_m_per_s`, stroke the piezo's free stroke), has
-the leg model move the legs to it (chosen once at reset by `sim.leg_compliance`, pliobot_sim.legs),
-then runs `sim.substeps` Bullet steps, each after the leg model has applied the ground's and the
-legs' wrench on the body. Rates of the wrong shape, NaN or inf raise ValueError naming the
-actuator; a NaN state, a penetration beyond `sim.diverge_penetration_factor` x d or a body speed
-beyond `sim.diverge_speed_m_per_s` raises SimDivergedError naming the tick and the quantity.
+Each step clamps the command (rate `sim.rate_saturation_m_per_s`, stroke the piezo's free stroke),
+has the leg model move the legs to it (chosen once at reset by `sim.leg_compliance`,
+pliobot_sim.legs), then runs `sim.substeps` Bullet steps, each after the leg model has applied the
+ground's and the legs' wrench on the body. Rates of the wrong shape, NaN or inf raise ValueError
+naming the actuator; a NaN state, a penetration beyond `sim.diverge_penetration_factor` x d or a
+body speed beyond `sim.diverge_speed_m_per_s` raises SimDivergedError naming the tick and the
+quantity.
 docs/model.md describes the model, its checks and its limits.
 """
 
@@ -403,7 +404,8 @@ class Simulator:
     # -- state ---------------------------------------------------------------------------------
 
     def foot_positions_leg_m(self) -> np.ndarray:
-        """(4, 2) sole centres D in each leg's frame (x forward, y up, origin O), from the body's pose."""
+        """(4, 2) sole centres D in each leg's frame (x forward, y up, origin O), from the body's
+        pose."""
         st = self._state()
         rot = np.array(pb.getMatrixFromQuaternion(st.orientation_xyzw)).reshape(3, 3)
         body = (st.foot_position_m - st.position_m) @ rot - self.robot.mounts_m

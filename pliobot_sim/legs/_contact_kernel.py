@@ -15,7 +15,8 @@ Arrays (all float64 unless said; `corner` rows are the 16 sole corners, foot-maj
 - `feet_tick` (4, 8), `leg_wrench` (6,): the legs' motion over the tick (legs._motion_kernels).
 - `box` (8, 3): the frame plate's corners, body frame.
 - state, updated in place: `corner` (16, 7) = anchor x, y | sole x, y | leg deflection q x, y |
-  slip speed (world); `flags` (16, 2) uint8 0 / 1 = anchored, sliding; `foot_e` (4,) the soles' rise e.
+  slip speed (world); `flags` (16, 2) uint8 0 / 1 = anchored, sliding; `foot_e` (4,) the soles'
+  rise e.
 - outputs, overwritten: `corner_fn` (16,), `corner_ft` (16, 2) world, `foot_wrench` (4, 6) per
   foot force and moment about D (world).
 

@@ -45,8 +45,9 @@ def prescribe_legs(
         xh (2, 108): LEG_POINTS (9, 4, 3) body frame at the tick's start and end, updated in place.
     Outputs (overwritten): acc (108,) the points' accelerations (second differences); pts (4, 9, 2)
         leg-frame points; jac (4, 6, 2) dA1/dP1, dA2/dP2, dP/dP2, dD/dP2, dF/dP1, dH/dP2; d1 (4, 2)
-        dtheta_i/dP_i; lower (2, 4) D - A1, x row and y row; leg_wrench (6,) -sum m_k a_k, -sum X_k x m_k a_k (body);
-        feet_tick[:, 0:6] D at the tick's start and its velocity over the tick (body frame).
+        dtheta_i/dP_i; lower (2, 4) D - A1, x row and y row; leg_wrench (6,) -sum m_k a_k, -sum X_k
+        x m_k a_k (body); feet_tick[:, 0:6] D at the tick's start and its velocity over the tick
+        (body frame).
     """
     l4, lleg, lm = kin[lk.L4], kin[lk.L_LEG], kin[lk.LM]
     xn = np.empty(108)

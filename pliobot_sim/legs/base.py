@@ -1,4 +1,5 @@
-"""The interface every leg model implements; the simulator picks one at reset (`sim.leg_compliance`).
+"""The interface every leg model implements; the simulator picks one at reset
+(`sim.leg_compliance`).
 
 A leg model owns what lies between the commanded actuator displacements and the ground: the legs'
 prescribed motion (legs.motion.LegMotion), the compliance between the body and the soles, and the
@@ -69,7 +70,8 @@ class LegModel:
         self.motion.advance(p_end, ts)
 
     def substep(self, dt: float, tau: float) -> None:
-        """Apply the sub-step's wrench on the body, `tau` s into the tick (pybullet clears it after each step)."""
+        """Apply the sub-step's wrench on the body, `tau` s into the tick
+        (pybullet clears it after each step)."""
         raise NotImplementedError
 
     def substeps(self, dt: float, count: int, base=None) -> None:
@@ -88,7 +90,8 @@ class LegModel:
         raise NotImplementedError
 
     def foot_forces(self) -> tuple[np.ndarray, np.ndarray]:
-        """Per foot, the normal force (4,) and the tangential force (4, 2), world, of the last sub-step."""
+        """Per foot, the normal force (4,) and the tangential force (4, 2), world, of the last
+        sub-step."""
         raise NotImplementedError
 
     def corner_forces(self) -> tuple[np.ndarray, np.ndarray]:
@@ -105,9 +108,10 @@ IDENTITY_ORIENTATION = (0.0, 0.0, 0.0, 1.0)
 
 
 def ground_constants(config: SimConfig) -> tuple[float, ...]:
-    """The ground's constants both contact kernels read as prm[0:GROUND_SIZE] (legs/_contact_kernel's
-    P_KF .. P_CS): per-corner Eq. 31 stiffness, exponent, damping depth and per-corner damping,
-    mu_s, mu_k, the stiction and transition velocities, the stick anchor's spring and damper."""
+    """The ground's constants both contact kernels read as prm[0:GROUND_SIZE]
+    (legs/_contact_kernel's P_KF .. P_CS): per-corner Eq. 31 stiffness, exponent, damping depth and
+    per-corner damping, mu_s, mu_k, the stiction and transition velocities, the stick anchor's
+    spring and damper."""
     s, cp = config.sim, config.contact
     return (
         cp.corner_fraction * cp.stiffness_si,

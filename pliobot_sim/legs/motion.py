@@ -37,7 +37,8 @@ def points_body_m(layout: LegLayout, mounts_m: np.ndarray) -> np.ndarray:
 
 
 def neutral_link_angles(layout: LegLayout) -> tuple[float, ...]:
-    """Neutral directions (rad) of OA1, OA2, EF, GH, A1D, A2P: the zeros of the chain's coordinates."""
+    """Neutral directions (rad) of OA1, OA2, EF, GH, A1D, A2P:
+    the zeros of the chain's coordinates."""
     n = layout.points
     return tuple(
         math.atan2(float(n[b][1] - n[a][1]), float(n[b][0] - n[a][0]))
@@ -46,7 +47,8 @@ def neutral_link_angles(layout: LegLayout) -> tuple[float, ...]:
 
 
 def hinge_spring_rows(hinge_stiffness: np.ndarray) -> tuple:
-    """B^T K B (8 x 8, model.body.HINGE_MATRIX B, Table 3 stiffnesses K) as sparse rows ((j, value), ...)."""
+    """B^T K B (8 x 8, model.body.HINGE_MATRIX B, Table 3 stiffnesses K) as sparse rows
+    ((j, value), ...)."""
     smat = HINGE_MATRIX.T @ np.diag(hinge_stiffness) @ HINGE_MATRIX
     return tuple(tuple((j, float(v)) for j, v in enumerate(row) if v != 0.0) for row in smat)
 

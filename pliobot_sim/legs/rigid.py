@@ -1,4 +1,5 @@
-"""Rigid legs (`sim.leg_compliance: rigid`): the paper's prescribed legs, the contact the only compliance.
+"""Rigid legs (`sim.leg_compliance: rigid`): the paper's prescribed legs,
+the contact the only compliance.
 
 The soles follow the kinematics exactly (docs/design.md section 4.5, the paper's Adams
 model). Each sub-step, at the 16 sole corners: the normal force of Eq. 31, its damping taken by

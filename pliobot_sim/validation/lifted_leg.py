@@ -192,7 +192,8 @@ class LiftedLeg:
             (a, self.local_point(a, p), b, self.local_point(b, p)) for a, p, b in LOOP_CLOSURES
         ]
         self.combined_inertia_call = False
-        """True reproduces the inertia lost in one combined changeDynamics call (docs/model.md): for `_sweep` only."""
+        """True reproduces the inertia lost in one combined changeDynamics call (docs/model.md): for
+        `_sweep` only."""
         self.body_id = None
         self.mode = None
         self.physics_dt_s = None
@@ -315,7 +316,8 @@ class LiftedLeg:
     # -- state ---------------------------------------------------------------------------------
 
     def joint_state(self) -> tuple[np.ndarray, np.ndarray]:
-        """Tree coordinates q (8,) and rates, model.body.LEG_LINKS order (sliders in m, the rest in rad)."""
+        """Tree coordinates q (8,) and rates, model.body.LEG_LINKS order (sliders in m, the rest in
+        rad)."""
         states = self.client.getJointStates(self.body_id, range(LINKS_PER_LEG))
         return np.array([s[0] for s in states]), np.array([s[1] for s in states])
 
@@ -328,7 +330,8 @@ class LiftedLeg:
         return np.array([*(self.layout.points[point] - self.layout.link_com_leg[link]), 0.0])
 
     def world_point(self, link: int, local: np.ndarray) -> np.ndarray:
-        """Bullet's world position (3,) of a point given relative to the centre of mass of `link`."""
+        """Bullet's world position (3,) of a point given relative to the centre of mass of
+        `link`."""
         return self._frame_point(
             self.client.getLinkState(self.body_id, link, computeForwardKinematics=True), local
         )
@@ -360,7 +363,8 @@ class LiftedLeg:
     # -- stepping ------------------------------------------------------------------------------
 
     def step(self, foot_force_n=(0.0, 0.0), slider_damping_n_s_per_m: float = 0.0) -> None:
-        """One physics step: hinge springs, piezo springs ('piezo'), damper, foot force, then Bullet."""
+        """One physics step: hinge springs, piezo springs ('piezo'), damper, foot force, then
+        Bullet."""
         pb, cl = self._pb, self.client
         q, qd = self.joint_state()
         tau = -self.spring_matrix @ q
@@ -504,7 +508,8 @@ def measure(leg: LiftedLeg, mode: str, run, actuator_cmd_m=(0.0, 0.0)) -> Lifted
     )
 
 
-# -- report (python -m pliobot_sim.validation.lifted_leg [--figure PATH] [--sweep]) -----------------------
+# -- report (python -m pliobot_sim.validation.lifted_leg [--figure PATH] [--sweep])
+# -----------------------
 
 
 def _compare(measured: LiftedLegMeasurement, model) -> str:
@@ -520,8 +525,10 @@ def _compare(measured: LiftedLegMeasurement, model) -> str:
         f"  foot stiffness N/m, pybullet {np.array2string(k, precision=5)}",
         f"                    Lagrangian {np.array2string(k_model, precision=5)}",
         f"    diagonal error {100 * (np.diag(k) / np.diag(k_model) - 1)} %, "
-        f"|K - K_model| / |K_model| = {100 * np.linalg.norm(k - k_model) / np.linalg.norm(k_model):.4f} %",
-        f"  natural frequencies Hz, pybullet {measured.natural_frequencies_hz}, Lagrangian {f_model}",
+        "|K - K_model| / |K_model| = "
+        f"{100 * np.linalg.norm(k - k_model) / np.linalg.norm(k_model):.4f} %",
+        f"  natural frequencies Hz, pybullet {measured.natural_frequencies_hz}, "
+        f"Lagrangian {f_model}",
         f"    error {100 * (measured.natural_frequencies_hz[:2] / f_model - 1)} %",
     ]
     return "\n".join(lines)
@@ -570,7 +577,8 @@ def plot(results, model, path) -> None:
         )
         ax.set_title(
             f"lifted leg, actuators '{m.mode}': pybullet peaks "
-            f"{', '.join(f'{f:.1f}' for f in m.natural_frequencies_hz)} Hz (dt {m.physics_dt_s:g} s)"
+            f"{', '.join(f'{f:.1f}' for f in m.natural_frequencies_hz)} Hz "
+            f"(dt {m.physics_dt_s:g} s)"
         )
         ax.set_xlabel("time after release (ms)")
         ax.set_ylabel("foot displacement (um)")
@@ -584,7 +592,8 @@ def plot(results, model, path) -> None:
 def _sweep(model, runs) -> None:
     """How the piezo-mode results depend on the step, the iterations, ERP and the inertia call."""
     print(
-        "sweep (piezo, neutral): dt s, iterations, erp -> K_xx, K_yy error %, f1, f2 error %, loop gap m, wall s"
+        "sweep (piezo, neutral): dt s, iterations, erp -> K_xx, K_yy error %, f1, f2 error %, "
+        "loop gap m, wall s"
     )
     k_model, f_model = model.foot_stiffness("piezo"), model.natural_frequencies_hz("piezo")
     for dt, iters, erp in (
@@ -615,7 +624,8 @@ def _sweep(model, runs) -> None:
             k, f = m.foot_stiffness_n_per_m, m.natural_frequencies_hz[:2]
             print(
                 f"  {dt:8.1e} {iters:4d} {erp:4.2f} -> {100 * (k[0, 0] / k_model[0, 0] - 1):+9.4f} "
-                f"{100 * (k[1, 1] / k_model[1, 1] - 1):+9.4f}  {100 * (f[0] / f_model[0] - 1):+8.3f} "
+                f"{100 * (k[1, 1] / k_model[1, 1] - 1):+9.4f}  "
+                f"{100 * (f[0] / f_model[0] - 1):+8.3f} "
                 f"{100 * (f[-1] / f_model[1] - 1):+8.3f}  {m.max_loop_error_m:8.1e}  "
                 f"{time.perf_counter() - start:5.2f}"
             )
@@ -632,7 +642,8 @@ def _sweep(model, runs) -> None:
     m_red, m_model = np.diag(leg.reduced_mass_matrix()), np.diag(model.mass_matrix(np.zeros(2)))
     f = m.natural_frequencies_hz[:2]
     print(
-        f"inertia in the damping's changeDynamics call: Bullet holds I_zz = {held}; reduced M diagonal {m_red} kg "
+        f"inertia in the damping's changeDynamics call: Bullet holds I_zz = {held}; "
+        f"reduced M diagonal {m_red} kg "
         f"({100 * (m_red / m_model - 1)} %); frequencies {f} Hz ({100 * (f / f_model - 1)} %)"
     )
     leg.close()
