@@ -1,4 +1,5 @@
-"""Driving signals (paper Fig. 23; docs/design.md 5.6-5.7): foot targets -> 8 actuator displacement rates.
+"""Driving signals (paper Fig. 23; docs/design.md 5.6-5.7):
+foot targets -> 8 actuator displacement rates.
 
 Per tick: foot target (leg frame) -> actuator displacements by the injected leg IK; amplitude
 limit (each target within +-amplitude_limit_m, the actuator's stroke around its unpowered zero);

@@ -1,4 +1,5 @@
-"""Path guidance (beyond the paper, docs/design.md 5.8): waypoints and the measured pose -> yaw setpoint.
+"""Path guidance (beyond the paper, docs/design.md 5.8):
+waypoints and the measured pose -> yaw setpoint.
 
 The paper steers by yaw alone (Section 3.3), so position error accumulates (4.21 cm on its
 square). This core closes the loop on position: it turns a path of waypoints in `world`
@@ -86,9 +87,7 @@ class GuidanceConfig:
     )
 
     @classmethod
-    def from_config(
-        cls, paths: Iterable[Path | str] | None = None, **overrides
-    ) -> GuidanceConfig:
+    def from_config(cls, paths: Iterable[Path | str] | None = None, **overrides) -> GuidanceConfig:
         """Load config/guidance.yaml (or `paths`, later files winning), then keyword overrides."""
         params = load_params(config_files("guidance") if paths is None else paths)
         values = {k: v for k, v in params.items() if k.startswith("guidance.")}

@@ -37,7 +37,8 @@ COMPLETE = "scenario complete"
 
 
 def path_message(points: list[tuple[float, float]]):
-    """nav_msgs/Path in `world` through `points` (MissionCore.path_m), headings along the segments."""
+    """nav_msgs/Path in `world` through `points` (MissionCore.path_m),
+    headings along the segments."""
     msg = contract.PATH.msg_type()
     msg.header.frame_id = contract.WORLD_FRAME
     for i, (x, y) in enumerate(points):

@@ -5,7 +5,8 @@ Paper units: error in degrees, output u in metres (a step-length correction, Eq.
 
 Anti-windup is conditional integration (integrator clamping): the output is the saturation of
 Eq. 47 to [-u_max, u_max]; a tick's error is added to the sum only if that unsaturated output is
-inside the range, or the error has the opposite sign to it (pulls it back toward the range). Why this one: the paper states no scheme; clamping needs no extra tuning constant (unlike
+inside the range, or the error has the opposite sign to it (pulls it back toward the range). Why
+this one: the paper states no scheme; clamping needs no extra tuning constant (unlike
 back-calculation's tracking time), leaves the law exactly Eq. 47 whenever it is not saturated, and
 in a saturated turn (a 90 deg corner at Ki Ts = 8e-9 m/deg/tick would otherwise wind up by about
 0.7 mm per second) it lets the integral recover as soon as the error changes sign.

@@ -46,7 +46,8 @@ from pliobot_control._tick_kernel import (
 
 KINDS = ("quintic", "cycloid")
 SWING_END_PHASE = 0.5
-"""The paper's tf / T for both trajectories: stance is phase [0.5, 1) (the swing_fraction default)."""
+"""The paper's tf / T for both trajectories: stance is phase [0.5, 1)
+(the swing_fraction default)."""
 
 
 def _segments(kind: str, retraction_ratio: float, swing_fraction: float = SWING_END_PHASE):

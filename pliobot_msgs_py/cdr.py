@@ -334,7 +334,8 @@ def cdr_leading_stamp_ns(data: bytes) -> int:
 
 
 XYZW = namedtuple("XYZW", "x y z w")
-"""A quaternion's components, duck-typed like geometry_msgs/Quaternion (convert.quaternion_to_yaw)."""
+"""A quaternion's components, duck-typed like geometry_msgs/Quaternion
+(convert.quaternion_to_yaw)."""
 
 
 @dataclass(frozen=True)

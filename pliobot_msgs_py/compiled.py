@@ -3,7 +3,8 @@
     substep = entry_point(kn.substep, *example_args)   # compiles or loads once
     substep(*args)                                     # args of the example's types
 
-    rec = record([("prm", np.float64, (24,)), ("flags", np.uint8, (16, 2)), ("pen", np.float64, ())])
+    rec = record([("prm", np.float64, (24,)), ("flags", np.uint8, (16, 2)),
+                  ("pen", np.float64, ())])
     prm = field(rec, "prm")                            # a view: writes reach the kernel's record
 
 Calling a numba dispatcher types every argument first (numba.typeof, then a look-up of the

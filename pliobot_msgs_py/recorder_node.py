@@ -127,7 +127,8 @@ class RecorderNodeConfig:
 
 
 METADATA_NAME = "pliobot"
-"""The MCAP metadata record of what made the recording: the scenario, the project's version, commit."""
+"""The MCAP metadata record of what made the recording: the scenario, the project's version,
+commit."""
 
 
 def recording_metadata(scenario_file: str = "") -> dict[str, str]:

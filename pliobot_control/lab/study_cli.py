@@ -121,7 +121,8 @@ def _epilog() -> str:
             "  pliobot-study gains --kp 0.5,1,2 --ki 0.5,1,2 --out docs/studies",
             "  pliobot-study gains --sample 24 --seed 1 --leg-models piezo rigid",
             "",
-            "writes: OUT/NAME.md (the table), OUT/NAME-runs.json (every run's inputs and figures, or",
+            "writes: OUT/NAME.md (the table), OUT/NAME-runs.json (every run's inputs and "
+            "figures, or",
             "its error) and, for gains, OUT/NAME.png.",
             "",
             "exit status: 0 every run finished, 1 some failed (the study is still written), 2 bad",

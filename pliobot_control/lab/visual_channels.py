@@ -2,7 +2,8 @@
 /robot_description if it lacks the sim's).
 
     counts = add_visual_channels("out/square-trot.mcap")          # rewrites the file in place
-    python -m pliobot_control.lab.visual_channels out/square-trot.mcap [--out OTHER.mcap] [--picture PNG]
+    python -m pliobot_control.lab.visual_channels out/square-trot.mcap \\
+        [--out OTHER.mcap] [--picture PNG]
 
 `pliobot-run --record` calls this once the run is over (graph.complete_recording), so every
 recording it makes has them; the module's command serves a recording made otherwise (nodes started
@@ -13,10 +14,11 @@ as processes): every tick whose odometry and actuator
 states are both recorded (paired by stamp) gets a /tf of world -> base_link and the legs' frames
 (pliobot_sim.model.frames, encoded by pliobot_msgs_py.ros.tf_message), stamped and logged at the
 tick's sim time; /tf_static (and /robot_description, pliobot_sim.description, when the sim's is
-missing) once at the first message's time; /pliobot/scene (pliobot_msgs_py.ros.scene) once per `scene_period_s` with the
-foot forces of the same tick. Each new channel carries its offered QoS and type hash as rosbag2
-writes them (pliobot_msgs_py.ros.rosbag2_metadata). Every record already in the file is copied
-unchanged: its schemas, channels with their metadata, messages, metadata records and attachments.
+missing) once at the first message's time; /pliobot/scene (pliobot_msgs_py.ros.scene) once per
+`scene_period_s` with the foot forces of the same tick. Each new channel carries its offered QoS and
+type hash as rosbag2 writes them (pliobot_msgs_py.ros.rosbag2_metadata). Every record already in the
+file is copied unchanged: its schemas, channels with their metadata, messages, metadata records and
+attachments.
 
 `draw_scene(path, png)` draws the last /pliobot/scene of such a recording (matplotlib, two views:
 the whole run from above, the robot close up), the picture docs/foxglove/ shows.
@@ -326,7 +328,8 @@ CUBE_FACES = ((0, 1, 3, 2), (4, 5, 7, 6), (0, 1, 5, 4), (2, 3, 7, 6), (0, 2, 6, 
 
 def draw_scene(path, png, title: str | None = None) -> Path:
     """A picture of the last /pliobot/scene in the recording `path`: the run from above (path,
-    trail, robot) and the robot close up in 3D, the soles coloured by contact, the ground's forces."""
+    trail, robot) and the robot close up in 3D, the soles coloured by contact, the ground's
+    forces."""
     import matplotlib.pyplot as plt  # only for the picture
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
@@ -397,7 +400,8 @@ def draw_scene(path, png, title: str | None = None) -> Path:
     stamp = last.markers[0].header.stamp
     fig.suptitle(
         title
-        or f"{Path(path).name}: /pliobot/scene at sim time {stamp.sec + stamp.nanosec * 1e-9:.2f} s",
+        or f"{Path(path).name}: /pliobot/scene at sim time "
+        f"{stamp.sec + stamp.nanosec * 1e-9:.2f} s",
         fontsize=10,
     )
     fig.tight_layout()

@@ -65,11 +65,12 @@ SETPOINT_QOS = QoSProfile(
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
 """The per-tick yaw setpoints: latched like the path (a late subscriber still gets the most recent
-ones, up to the depth, the latest last), and kept as deep as the tick streams. Why the depth: discovery is not symmetric, so the mission's
-writer can count a reader as matched (pliobot_msgs_py.ros.readiness) before that reader knows the
-writer; what the writer sent meanwhile is dropped, and the reader asks for it again once matched.
-Only what the writer still holds can be resent: at depth 1 a recorder in its own process lost the
-run's first setpoint in 2 of 25 runs (test_graph's processes-recording test)."""
+ones, up to the depth, the latest last), and kept as deep as the tick streams. Why the depth:
+discovery is not symmetric, so the mission's writer can count a reader as matched
+(pliobot_msgs_py.ros.readiness) before that reader knows the writer; what the writer sent meanwhile
+is dropped, and the reader asks for it again once matched. Only what the writer still holds can be
+resent: at depth 1 a recorder in its own process lost the run's first setpoint in 2 of 25 runs
+(test_graph's processes-recording test)."""
 
 
 @dataclass(frozen=True)

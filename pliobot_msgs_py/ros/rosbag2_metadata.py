@@ -9,10 +9,11 @@ not tell) and the durations as `sec` / `nsec`. rosbag2's MCAP plugin adds `topic
 type's RIHS01 hash (REP 2011), and a metadata record `rosbag2` with the ROS distribution.
 
     writer.add_topic(topic.name, topic.type_name, offered_qos_profiles([topic.qos]))   # mcap_io
-    channel_metadata(topic.type_name, [topic.qos])    # {"offered_qos_profiles": ..., "topic_type_hash": ...}
+    channel_metadata(topic.type_name, [topic.qos])
+    # -> {"offered_qos_profiles": ..., "topic_type_hash": ...}
 
-`offered_qos_profiles` takes rclpy QoSProfiles: the contract's (pliobot_msgs_py.ros.contract, what the
-publishers declare) or what `Node.get_publishers_info_by_topic` reports of the live publishers
+`offered_qos_profiles` takes rclpy QoSProfiles: the contract's (pliobot_msgs_py.ros.contract, what
+the publishers declare) or what `Node.get_publishers_info_by_topic` reports of the live publishers
 (history unknown, depth 0, infinite durations: what `ros2 bag record` itself would store).
 `type_hash` reads the hash the message package ships (share/<pkg>/msg/<Type>.json) and computes
 it the same way for tf2_msgs/msg/TFMessage, whose package is not installed here.
@@ -78,7 +79,8 @@ def offered_qos_profiles(profiles: Iterable) -> str:
             "liveliness_lease_duration:",
             f"  sec: {sec}",
             f"  nsec: {nsec}",
-            f"avoid_ros_namespace_conventions: {'true' if p.avoid_ros_namespace_conventions else 'false'}",
+            "avoid_ros_namespace_conventions: "
+            f"{'true' if p.avoid_ros_namespace_conventions else 'false'}",
         ]
         lines.append("- " + "\n  ".join(entry))
     return "\n".join(lines)

@@ -2,16 +2,19 @@
 
 Everything is drawn in `world` with explicit geometry, so the scene stands on its own in
 Foxglove's 3D panel or RViz even without `/tf` or a robot description (with them, it lies on the
-URDF's links):
+URDF's links). Each namespace, its marker and what the marker is drawn from:
 
-| namespace | marker | from |
-|---|---|---|
-| `body` | the frame plate, a CUBE | the body's pose and the plate's size and centre in base_link |
-| `legs` | every leg's eight bars, one LINE_LIST | the legs' points in world (pliobot_sim.model.frames) |
-| `feet` (ids 1-4) | each sole, a CUBE: green while the ground pushes on it, grey while it is off | the soles' poses and normal forces (/pliobot/foot_contacts' effort) |
-| `ground_force` (ids 1-4) | the ground's normal force on each touching foot, an ARROW up from the sole, its length the force times `force_scale_m_per_n`; DELETE while the foot is off | the same forces |
-| `path` | the commanded path, a LINE_STRIP on the ground | /pliobot/path's waypoints |
-| `trail` | where the body went, a LINE_STRIP | the positions a `Trail` kept |
+- `body`: the frame plate, a CUBE. From the body's pose and the plate's size and centre in
+  base_link.
+- `legs`: every leg's eight bars, one LINE_LIST. From the legs' points in world
+  (pliobot_sim.model.frames).
+- `feet` (ids 1-4): each sole, a CUBE: green while the ground pushes on it, grey while it is off.
+  From the soles' poses and normal forces (/pliobot/foot_contacts' effort).
+- `ground_force` (ids 1-4): the ground's normal force on each touching foot, an ARROW up from the
+  sole, its length the force times `force_scale_m_per_n`; DELETE while the foot is off. From the
+  same forces.
+- `path`: the commanded path, a LINE_STRIP on the ground. From /pliobot/path's waypoints.
+- `trail`: where the body went, a LINE_STRIP. From the positions a `Trail` kept.
 
 The scene is composed once, by `compose_scene`, as plain data: one `SceneMarker` per marker
 (floats, ints, and its points as a numpy (n, 3) array). Two encoders write that one description,
@@ -348,8 +351,8 @@ def scene_markers(
 ) -> MarkerArray:
     """The scene at one instant, as rclpy message objects.
 
-    position_m (3,), orientation_xyzw (4,): the body's pose in world; segments_m (n, 2, 3): the legs'
-    bars, end to end, in world; feet_m (4, 3), feet_xyzw (4, 4): the soles' centres and
+    position_m (3,), orientation_xyzw (4,): the body's pose in world; segments_m (n, 2, 3): the
+    legs' bars, end to end, in world; feet_m (4, 3), feet_xyzw (4, 4): the soles' centres and
     orientations; foot_forces_n (4,): the ground's normal force on each (0: off the ground);
     path_xy_m (k, 2): the commanded waypoints, or None; trail_m (j, 3): the travelled points, or
     None. The path and the trail are drawn once they have two points.

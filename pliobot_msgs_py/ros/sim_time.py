@@ -1,4 +1,5 @@
-"""A node's sim-time clock set from the stamps it already reads, not from a /clock subscription of its own.
+"""A node's sim-time clock set from the stamps it already reads,
+not from a /clock subscription of its own.
 
     sim_time = StampClock(node)        # in the node's __init__, after Node.__init__
     sim_time.advance(stamp_ns)         # each tick, with the stamp of the sim's message just taken

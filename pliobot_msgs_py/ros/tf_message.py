@@ -11,8 +11,11 @@ registers for the channel, so Foxglove and `mcap_ros2` decode it as they decode 
 packs the same bytes directly (held byte for byte to the reference by test/ros/test_tf_message.py)
 at a fraction of its cost.
 
-    data = tf_message_cdr(transforms, stamp_ns)     # transforms: parent, child, translation, rotation_xyzw
-    writer.register_schema(name=TF_MESSAGE_TYPE, encoding="ros2msg", data=TF_MESSAGE_SCHEMA.encode())
+    # transforms: parent, child, translation, rotation_xyzw
+    data = tf_message_cdr(transforms, stamp_ns)
+    writer.register_schema(
+        name=TF_MESSAGE_TYPE, encoding="ros2msg", data=TF_MESSAGE_SCHEMA.encode()
+    )
 
 Each transform is any object with `parent`, `child`, `translation` (x, y, z in m) and
 `rotation_xyzw` (a unit quaternion), as pliobot_sim.model.frames.Transform; every one in a
@@ -130,7 +133,8 @@ def tf_message(transforms: Iterable, stamp_ns: int) -> dict:
 
 
 def tf_message_cdr_reference(transforms: Iterable, stamp_ns: int) -> bytes:
-    """The CDR bytes as mcap_ros2 encodes them from TF_MESSAGE_SCHEMA (about 25 us per transform)."""
+    """The CDR bytes as mcap_ros2 encodes them from TF_MESSAGE_SCHEMA
+    (about 25 us per transform)."""
     return _encoder()(tf_message(transforms, stamp_ns))
 
 

@@ -1,4 +1,5 @@
-"""`pliobot-run SCENARIO [--record FILE.mcap] [--processes] [--live [PORT]] [--domain-id N] [--ros-args ...]`: run a scenario end to end.
+"""`pliobot-run SCENARIO [--record FILE.mcap] [--processes] [--live [PORT]] [--domain-id N]
+[--ros-args ...]`: run a scenario end to end.
 
 By default the four nodes (sim, controller, mission, recorder) share one process and one
 `EventsExecutor` (`in_process`; about five times the lockstep rate of `SingleThreadedExecutor`
@@ -149,7 +150,8 @@ def main(argv=None) -> int:
                 "  pliobot-run square --record out/square.mcap",
                 "  pliobot-run path-circle --processes --live",
                 "",
-                "--ros-args and what follows go to every node (log levels, remappings, parameters the",
+                "--ros-args and what follows go to every node (log levels, remappings, "
+                "parameters the",
                 "run does not set itself).",
                 "",
                 "exit statuses (where several apply, the gravest):",
@@ -256,7 +258,8 @@ def main(argv=None) -> int:
             f"pliobot-run: {scenario.name} ({scenario.duration_s:g} s sim time, "
             f"{'one process per node' if args.processes else 'all nodes in one process'}) on "
             f"ROS_DOMAIN_ID {domain} (join it: ROS_DOMAIN_ID={domain} "
-            f"ROS_AUTOMATIC_DISCOVERY_RANGE={os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE', 'SUBNET')})",
+            "ROS_AUTOMATIC_DISCOVERY_RANGE="
+            f"{os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE', 'SUBNET')})",
             flush=True,
         )
         if args.processes:

@@ -25,8 +25,8 @@ from pliobot_sim.config import split_configs
 
 RECORDER_WINDOW_TICKS = 50
 """How far the sim may step ahead of what the recorder holds: half the writers' keep-last depth
-(pliobot_msgs_py.ros.contract.TICK_QOS, 100), so a sample is always still held for a recorder that has not
-acknowledged it (docs/design.md section 6, recording)."""
+(pliobot_msgs_py.ros.contract.TICK_QOS, 100), so a sample is always still held for a recorder that
+has not acknowledged it (docs/design.md section 6, recording)."""
 
 
 def _sim_overrides_validator(overrides):

@@ -3,7 +3,7 @@ from its MCAP recordings only (pliobot_control.lab.recording, pliobot_control.la
 judges what the controller did, not what it believes; each figure with its spread over perturbed
 starts (pliobot_control.lab.robustness), one number where it is exactly reproducible.
 
-    pliobot-report --out docs/report          # cli.main: graph_child.run_suite, then write.write_report
+    pliobot-report --out docs/report   # cli.main: graph_child.run_suite, then write.write_report
 
 cli.py: the command; suite.py: which scenarios and leg models, and the mirror runs (through the
 cores); graph_child.py: running the suite through the node graph, each run forked warm; rows.py:
