@@ -14,8 +14,9 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
 from pliobot_control.lab.open_loop import foot_tracking
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
 def main():

@@ -45,7 +45,7 @@ PATH_ROOTS = (
     "scripts",
 )
 
-_PATH = re.compile(r"(?<![\w./-])((?:%s)/[\w.*/-]*)" % "|".join(PATH_ROOTS))
+_PATH = re.compile(rf"(?<![\w./-])((?:{'|'.join(PATH_ROOTS)})/[\w.*/-]*)")
 _LINK = re.compile(r"!?\[[^\]]*\]\(\s*<?([^)\s>]+)>?(?:\s+\"[^\"]*\")?\s*\)")
 _EXPLICIT_ANCHOR = re.compile(r"<a\s+(?:id|name)\s*=\s*[\"']([^\"']+)[\"']", re.IGNORECASE)
 _HEADING = re.compile(r"^(#{1,6})\s+(.*?)\s*#*\s*$")

@@ -205,7 +205,7 @@ def test_the_copy_is_what_lint_imports_analyses(tree_copy):
 
 
 @pytest.mark.parametrize(
-    "path, line, contract", INJECTED, ids=[f"{p}:{l}:{c}" for p, l, c in INJECTED]
+    "path, line, contract", INJECTED, ids=[f"{p}:{n}:{c}" for p, n, c in INJECTED]
 )
 def test_an_upward_import_is_refused(tree_copy, path, line, contract):
     assert contract in CONTRACTS

@@ -147,7 +147,7 @@ def record(seconds: float) -> dict:
     for name, _ in CASES:
         calls, rates, cores = [], [], []
 
-        def recorder(method):
+        def recorder(method, calls, rates, cores):
             original = originals[method]
 
             def wrapped(self, *args, **kwargs):
@@ -163,7 +163,7 @@ def record(seconds: float) -> dict:
             return wrapped
 
         for m in methods:
-            setattr(LocomotionController, m, recorder(m))
+            setattr(LocomotionController, m, recorder(m, calls, rates, cores))
         try:
             run_core(dataclasses.replace(load_scenario(name), duration_s=seconds))
         finally:
@@ -207,6 +207,11 @@ def ask(proc, case: str, passes: int) -> dict:
     proc.stdin.write(f"{case} {passes}\n")
     proc.stdin.flush()
     return json.loads(proc.stdout.readline())
+
+
+def _verdict(same: int, calls: int) -> str:
+    """'yes' when every recorded call's rates came back equal, else how many of them did."""
+    return "yes" if same == calls else f"no ({same:d} of {calls:d})"
 
 
 def compare(trees: dict[str, Path], repeats: int, passes: int, seconds: float) -> None:
@@ -292,10 +297,7 @@ def compare(trees: dict[str, Path], repeats: int, passes: int, seconds: float) -
         for n in names[:-1]:
             ratios[n].append(paired[n])
         ratio_cells = " | ".join(f"{paired[n]:10.2f}x" for n in names[:-1])
-        bits = ", ".join(
-            f"{n} {'yes' if equal[(n, c)][0] == equal[(n, c)][1] else 'no (%d of %d)' % equal[(n, c)]}"
-            for n in names
-        )
+        bits = ", ".join(f"{n} {_verdict(*equal[(n, c)])}" for n in names)
         leg_note = "" if recording[c]["default_leg"] else " (scenario leg differs from leg.yaml)"
         print(
             f"{c + ': ' + what:{width}.{width}s} | {equal[(names[0], c)][1]:5d} | {cells} | "

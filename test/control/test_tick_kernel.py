@@ -99,8 +99,8 @@ def _times(rng, config, n):
 def _steps(rng, smax):
     kind = rng.integers(6)
     if kind == 0:  # Eq. 48's form: right, right, left, left, clamped
-        r, l = np.clip(rng.uniform(-1.5 * smax, 1.5 * smax, 2), -smax, smax).tolist()
-        return (r, r, l, l)
+        right, left = np.clip(rng.uniform(-1.5 * smax, 1.5 * smax, 2), -smax, smax).tolist()
+        return (right, right, left, left)
     if kind == 1:  # all equal (pace and trot pairs share their point)
         s = float(rng.uniform(-smax, smax))
         return (s, s, s, s)

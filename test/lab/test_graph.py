@@ -465,7 +465,7 @@ def test_a_refused_path_keeps_the_last_good_one(ros_context):
             [_path_message(points) for points, _ in bad] + [_path_message(good, frame="map")]
         ):
             path_pub.publish(message)
-            assert _spin_until(executor, lambda: controller.tally["refused"] == i + 1)
+            assert _spin_until(executor, lambda i=i: controller.tally["refused"] == i + 1)
         assert controller.guidance is followed
         assert followed.waypoints_m.tolist() == [list(p) for p in good]
         assert _spin_until(

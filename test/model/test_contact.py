@@ -306,7 +306,9 @@ def test_surface_contact_closed_form_equals_integral_and_corner_sum():
     integral = _gauss(
         lambda x: np.array(
             [
-                _gauss(lambda y: kbar * _depth(xi, y, -delta0, 0.0, 0.0) ** 2.1, -b / 2, b / 2)
+                _gauss(
+                    lambda y, xi=xi: kbar * _depth(xi, y, -delta0, 0.0, 0.0) ** 2.1, -b / 2, b / 2
+                )
                 for xi in x
             ]
         ),

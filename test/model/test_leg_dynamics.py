@@ -41,7 +41,7 @@ def test_parameters_from_config_and_table_values(dyn):
     assert dyn.link_mass_kg == pytest.approx(500.0 * dyn.link_volume_m3, rel=1e-12)
     assert dyn.slider_mass_kg == pytest.approx(33 / 140 * 108e-6, rel=1e-3)
     k = hinge.hinge_stiffnesses_nm_per_rad(hinge.load_hinge_params())
-    for (name, table3, _), value in zip(HINGE_SPRINGS, dyn.spring_stiffness):
+    for (_name, table3, _), value in zip(HINGE_SPRINGS, dyn.spring_stiffness):
         assert value == k[table3]
     assert dyn.k_piezo_n_per_m == piezo.series_stiffness_n_per_m(piezo.load_piezo_params())
 
@@ -69,7 +69,7 @@ def test_mass_matrix_is_the_kinetic_energy_of_the_bodies(dyn):
     angles_p = dyn._angles(p + pd * dt)[0]
     angles_m = dyn._angles(p - pd * dt)[0]
     t = 0.0
-    for (name, m, inertia, _, _, angle), bp, bm in zip(dyn.bodies, bodies_p, bodies_m):
+    for (_name, m, inertia, _, _, angle), bp, bm in zip(dyn.bodies, bodies_p, bodies_m):
         v = (bp[2] - bm[2]) / (2 * dt)
         w = 0.0 if angle is None else (angles_p[angle] - angles_m[angle]) / (2 * dt)
         t += 0.5 * m * v @ v + 0.5 * inertia * w * w

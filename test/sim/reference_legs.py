@@ -21,12 +21,14 @@ import contact_oracle
 import numpy as np
 import pybullet as pb
 
+from pliobot_sim.config import SimConfig
 from pliobot_sim.legs import _contact_kernel as kn
 from pliobot_sim.legs.base import LegModel
 from pliobot_sim.legs.compliant import CompliantLegs
 from pliobot_sim.legs.motion import LegMotion, hinge_spring_rows, neutral_link_angles, points_body_m
 from pliobot_sim.legs.rigid import RigidLegs
 from pliobot_sim.model.body import LEG_POINTS
+from pliobot_sim.robot_build import RobotHandles
 
 
 class ReferenceLegMotion(LegMotion):
@@ -125,7 +127,7 @@ class ReferenceLegMotion(LegMotion):
             lower_y.append(dy - a1y)
             # d theta_i / d P_i (LegKinematics.crank_angle_derivatives, implicit differentiation)
             d1 = []
-            for i, t, ca, sa in ((0, t1, cf, sf), (1, t2, ch, sh)):
+            for i, _t, ca, sa in ((0, t1, cf, sf), (1, t2, ch, sh)):
                 p = pl[2 * leg + i]
                 rx = lm * ca - (e0[i][0] + p * u[i][0])
                 ry = lm * sa - (e0[i][1] + p * u[i][1])
@@ -424,7 +426,7 @@ class ReferenceCompliantLegs(CompliantLegs):
             lo = e_free
             e = e_prev if lo < e_prev < hi else 0.5 * (lo + hi)
             fs = [0.0, 0.0, 0.0, 0.0]
-            for it in range(60):
+            for it in range(60):  # noqa: B007 (read after the loop: the iterations it took)
                 fsum = slope = 0.0
                 for j, dj, rj in act:
                     p = dj - e

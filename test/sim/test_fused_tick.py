@@ -130,9 +130,7 @@ def test_a_tick_state_is_a_sim_state_of_its_own_buffer():
         assert value is getattr(second, name)  # a view is made once
         if isinstance(value, np.ndarray):
             assert value.dtype == np.float64
-            assert not np.shares_memory(
-                value, first.position_m
-            )  # each tick its own buffer
+            assert not np.shares_memory(value, first.position_m)  # each tick its own buffer
     assert second.foot_position_m.shape == (4, 3) and second.foot_tangential_force_n.shape == (4, 2)
     assert type(second.yaw_rad) is float and type(second.max_penetration_m) is float
     np.testing.assert_array_equal(
@@ -147,7 +145,7 @@ def test_a_tick_state_is_a_sim_state_of_its_own_buffer():
     for name in FIELDS[1:]:
         np.testing.assert_array_equal(getattr(moved, name), getattr(second, name))
     with pytest.raises(AttributeError, match="no attribute 'no_such_field'"):
-        second.no_such_field
+        _ = second.no_such_field
     sim.close()
 
 

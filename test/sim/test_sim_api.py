@@ -23,7 +23,7 @@ from pliobot_sim.simulator import SimDivergedError, Simulator
 
 def _run(sim, ticks, rate=0.02):
     st = sim.reset()
-    for k in range(ticks):
+    for _k in range(ticks):
         rates = np.zeros(8)
         rates[1::2] = rate * math.sin(2 * math.pi * 40 * st.time_s)
         st = sim.step(rates)
