@@ -1,4 +1,5 @@
-"""The benchmarks' name for a checkout: its short commit, and whether its tracked files differ from it.
+"""The benchmarks' name for a checkout: its short commit, and whether its tracked files differ
+from it.
 
 from _trees import commit_of        # the benchmarks run as scripts from this folder
 commit_of(Path("/tmp/base"))        # "1c6905a", "c48bfa0 with changes", "not a git checkout"

@@ -1,4 +1,5 @@
-"""Benchmark: the controller core's cost per tick, side by side across source trees, on recorded states.
+"""Benchmark: the controller core's cost per tick, side by side across source trees, on recorded
+states.
 
 A script, not a test (not collected; prints, never asserts a time).
 
@@ -402,7 +403,7 @@ def counts() -> None:
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument(
         "--tree",
         action="append",

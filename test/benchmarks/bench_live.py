@@ -2,7 +2,8 @@
 
 A script, not a test (not collected; prints, never asserts a time).
 
-    .venv/bin/python test/benchmarks/bench_live.py [--scenario straight-trot] [--duration-s 4] [--repeats 3]
+    .venv/bin/python test/benchmarks/bench_live.py [--scenario straight-trot] [--duration-s 4]
+        [--repeats 3]
 
 Runs the scenario (a copy with its duration shortened) through `pliobot-run` in one process,
 repeatedly and interleaved, three ways: without the live view; with `--live PORT` and no client;

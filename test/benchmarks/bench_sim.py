@@ -97,7 +97,8 @@ def main():
     ]
     print(f"RTF = sim s / wall s, median of {REPEATS} runs of {RUN_S} s; split of the wall time")
     print(
-        f"{'legs':<20}{'dt ms':>7}{'case':>10}{'RTF':>8}{'Bullet %':>10}{'contact %':>11}{'rest %':>9}"
+        f"{'legs':<20}{'dt ms':>7}{'case':>10}{'RTF':>8}"
+        f"{'Bullet %':>10}{'contact %':>11}{'rest %':>9}"
     )
     for name, overrides in cases:
         sim = Simulator(SimConfig.from_config(**overrides))
@@ -117,8 +118,8 @@ def main():
                 continue
             rtf, bullet, contact = (statistics.median(r[i] for r in rows) for i in range(3))
             print(
-                f"{name:<20}{dt_ms:>7.3f}{case:>10}{rtf:>8.2f}{100 * bullet:>10.1f}{100 * contact:>11.1f}"
-                f"{100 * (1 - bullet - contact):>9.1f}"
+                f"{name:<20}{dt_ms:>7.3f}{case:>10}{rtf:>8.2f}"
+                f"{100 * bullet:>10.1f}{100 * contact:>11.1f}{100 * (1 - bullet - contact):>9.1f}"
             )
         sim.close()
 
@@ -157,7 +158,8 @@ def main():
         ideal = side_velocity_m_per_s(2e-3, gait_period_s())
         tip_text = "never" if tip is None else f"{h['t'][tip + 1] - h['t'][0]:.3f} s"
         print(
-            f"  speed first 4 cycles {v4 * 1e3:.1f} mm/s, whole run {v_all * 1e3:.1f} mm/s vs 2S/T {ideal * 1e3:.0f} mm/s "
+            f"  speed first 4 cycles {v4 * 1e3:.1f} mm/s, whole run {v_all * 1e3:.1f} mm/s "
+            f"vs 2S/T {ideal * 1e3:.0f} mm/s "
             f"(slip ratio {v4 / ideal:.2f} / {v_all / ideal:.2f}); tipped over (> 60 deg) at "
             f"{tip_text}; max penetration "
             f"{h['pen'].max() * 1e6:.0f} um; final height {h['pos'][-1, 2] * 1e3:.2f} mm"
@@ -167,7 +169,8 @@ def main():
     rate = (h["yaw"][k] - h["yaw"][0]) / (4 * gait_period_s())
     pred = yaw_rate_rad_per_s(0.2e-3, 2e-3, gait_period_s(), 2 * sim.config.body.leg_mount_y_m)
     print(
-        f"turn Sl=0.2 mm Sr=2 mm (trot), 4 cycles: yaw rate {math.degrees(rate):.1f} deg/s vs Eq. 39 "
+        f"turn Sl=0.2 mm Sr=2 mm (trot), 4 cycles: yaw rate {math.degrees(rate):.1f} deg/s "
+        "vs Eq. 39 "
         f"{math.degrees(pred):.1f} deg/s (ratio {rate / pred:.3f})"
     )
     sim.close()

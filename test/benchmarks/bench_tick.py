@@ -88,7 +88,8 @@ def pybullet_alone():
     sim.reset()
     body, cid, n = sim.robot.body_id, sim.client._client, sim.config.sim.substeps
     get_pose, get_velocity = pb.getBasePositionAndOrientation, pb.getBaseVelocity
-    force, torque, step, world = pb.applyExternalForce, pb.applyExternalTorque, pb.stepSimulation, pb.WORLD_FRAME
+    force, torque = pb.applyExternalForce, pb.applyExternalTorque
+    step, world = pb.stepSimulation, pb.WORLD_FRAME
     zero = (0.0, 0.0, 0.0)
     pos, _ = get_pose(body, cid)
     t0 = time.perf_counter()

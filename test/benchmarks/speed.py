@@ -53,7 +53,8 @@ def machine() -> str:
     versions = ", ".join(f"{name} {metadata.version(name)}" for name in LIBRARIES)
     return (
         f"{cpu}, {os.cpu_count()} cores, {platform.system()} {platform.machine()}, Python "
-        f"{platform.python_version()}, {versions}; load average {os.getloadavg()[0]:.2f} at the start; "
+        f"{platform.python_version()}, {versions}; "
+        f"load average {os.getloadavg()[0]:.2f} at the start; "
         f"{datetime.date.today().isoformat()}"
     )
 
@@ -201,7 +202,8 @@ def rows_of(
     if report:
         rows.append(
             (
-                "report suite, each tree's own (this: 432 core runs, 1c6905a: 105), --jobs 1, both at once",
+                "report suite, each tree's own (this: 432 core runs, 1c6905a: 105), --jobs 1, "
+                "both at once",
                 report["baseline"],
                 report["this"],
                 "wall s",
@@ -263,24 +265,25 @@ def main() -> None:
             [
                 "# Speed, beside a baseline commit",
                 "",
-                f"Written by `python test/benchmarks/speed.py --baseline <checkout of {baseline}> --repeats "
-                f"{args.repeats}{' --study' if study else ''}{' --report' if report else ''}`; every row ran in that "
-                "one invocation, the two "
-                "commits alternating, medians of the repeats (the study and the report: one run of each tree, at the "
-                "same time).",
+                "Written by `python test/benchmarks/speed.py "
+                f"--baseline <checkout of {baseline}> --repeats {args.repeats}"
+                f"{' --study' if study else ''}{' --report' if report else ''}`; "
+                "every row ran in that one invocation, the two commits alternating, medians of "
+                "the repeats (the study and the report: one run of each tree, at the same time).",
                 "",
                 f"Machine: {where}.",
                 "",
                 *lines,
                 "",
-                "RTF = simulated seconds per wall second; ratio = how many times faster this commit is. The "
-                "simulator core's rows come from test/benchmarks/bench_tick.py (open-loop trot at S = 1 mm; "
-                "'alone' replays recorded rates, 'with the controller' computes them every tick), the node "
-                "graph's from test/benchmarks/bench_graph.py; both give in brackets the range of the "
-                "repeats' own ratios (the two trees' runs of one repeat, side by side). Each ratio is one "
-                "invocation's; between "
-                "invocations on this shared machine they move by 10-20 % (docs/model.md section 10). Where "
-                "the time goes and what the floor is: docs/model.md section 10 (the simulator) and "
+                "RTF = simulated seconds per wall second; ratio = how many times faster this "
+                "commit is. The simulator core's rows come from test/benchmarks/bench_tick.py "
+                "(open-loop trot at S = 1 mm; 'alone' replays recorded rates, 'with the "
+                "controller' computes them every tick), the node graph's from "
+                "test/benchmarks/bench_graph.py; both give in brackets the range of the repeats' "
+                "own ratios (the two trees' runs of one repeat, side by side). Each ratio is one "
+                "invocation's; between invocations on this shared machine they move by 10-20 % "
+                "(docs/model.md section 10). Where the time "
+                "goes and what the floor is: docs/model.md section 10 (the simulator) and "
                 "docs/decisions.md#graph-tick (the graph).",
                 "",
             ]
@@ -299,8 +302,8 @@ def main() -> None:
         BEGIN,
         *lines[:2],
         *short,
-        f"On {where.split(';')[0].split(',')[0]} ({os.cpu_count()} cores); machine, method and every "
-        "row: [docs/speed.md](docs/speed.md).",
+        f"On {where.split(';')[0].split(',')[0]} ({os.cpu_count()} cores); "
+        "machine, method and every row: [docs/speed.md](docs/speed.md).",
         END,
     ]
     text = README.read_text()

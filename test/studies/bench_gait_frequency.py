@@ -4,9 +4,9 @@ The legs are compliant (the piezo's series spring through the 1/lm transmission)
 legs has modes near 23 Hz fore-aft and 38 Hz vertical with lm = 0.4 mm (46 / 77 Hz at the earlier
 0.8 mm; leg_dynamics.foot_stiffness('piezo') and the robot's mass; printed below). A trot at f Hz
 strides at f and switches its support at 2f: at 0.8 mm the paper's 40 Hz put the support
-switching on the vertical mode; at 0.4 mm both excitations lie above the modes. This sweep shows what
-that does: how often two or more feet carry the robot, the speed against 2 S f (Eq. 37), the yaw
-drift of a nominally straight gait and whether it stays upright.
+switching on the vertical mode; at 0.4 mm both excitations lie above the modes. This sweep shows
+what that does: how often two or more feet carry the robot, the speed against 2 S f (Eq. 37), the
+yaw drift of a nominally straight gait and whether it stays upright.
 
 Columns: f; support = fraction of ticks with at least two feet loaded (normal force > 10 % of
 the weight / 4); speed ratio = forward displacement per time / (2 S f) over the upright part;
@@ -97,7 +97,8 @@ def main():
         f"body on two legs: {fore_aft:.0f} Hz fore-aft, {vertical:.0f} Hz vertical"
     )
     print(
-        f"{'f Hz':>6}{'2f Hz':>7}{'support':>9}{'speed ratio':>13}{'|yaw| deg/s':>13}{'t>10deg s':>11}"
+        f"{'f Hz':>6}{'2f Hz':>7}{'support':>9}"
+        f"{'speed ratio':>13}{'|yaw| deg/s':>13}{'t>10deg s':>11}"
     )
     for f, support, ratio, yaw_rate, tipped in rows:
         t_text = (

@@ -72,7 +72,8 @@ def main():
     with multiprocessing.Pool(2) as pool:
         results = pool.map(run, jobs)
     print(
-        f"open loop, 40 Hz, quintic, {seconds:.0f} s per run; speed and yaw over the upright part (tilt <= 10 deg)"
+        f"open loop, 40 Hz, quintic, {seconds:.0f} s per run; "
+        "speed and yaw over the upright part (tilt <= 10 deg)"
     )
     print(
         f"{'gait':<6}{'S mm':>5}{'zeta':>6}{'max tilt deg':>14}{'t>10deg s':>11}{'speed mm/s':>12}"
@@ -86,7 +87,8 @@ def main():
         tmax, t_over, speed, ratio, yaw, dur = row
         t_text = "never" if t_over is None else f"{t_over:.3f}"
         print(
-            f"{head}{tmax:>14.1f}{t_text:>11}{speed * 1e3:>12.1f}{side_velocity_m_per_s(step, gait_period_s()) * 1e3:>6.0f}"
+            f"{head}{tmax:>14.1f}{t_text:>11}{speed * 1e3:>12.1f}"
+            f"{side_velocity_m_per_s(step, gait_period_s()) * 1e3:>6.0f}"
             f"{ratio:>7.2f}{yaw:>11.2f}{dur:>8.3f}{wall:>8.1f}"
         )
 

@@ -4,7 +4,8 @@ Thin front end of pliobot_control.lab.sensitivity (the variants, the scenarios a
 `pliobot-study sensitivity` runs the same study with a cache, a progress report and optionally
 on a Dask cluster): prints the table and, with --out, writes DIR/sensitivity.md.
 
-Run: .venv/bin/python test/studies/bench_sensitivity.py [--yaw-mrad 0,3,-3] [--jobs 2] [--out docs/report]
+Run: .venv/bin/python test/studies/bench_sensitivity.py [--yaw-mrad 0,3,-3] [--jobs 2]
+    [--out docs/report]
 """
 
 import argparse
@@ -43,8 +44,8 @@ def main():
                     "",
                     "Written by `test/studies/bench_sensitivity.py --out docs/report`. One assumed "
                     "parameter (config/ provenance) changed at a time from our robot (first row), "
-                    "over a physically credible range; the bounded scenarios rerun through the cores "
-                    "(bit for bit the graph's runs).",
+                    "over a physically credible range; the bounded scenarios rerun through the "
+                    "cores (bit for bit the graph's runs).",
                     "",
                     *lines,
                     "",
