@@ -31,7 +31,8 @@ def step(x, x0: float, h0: float, x1: float, h1: float) -> np.ndarray:
 def normal_force_n(
     penetration_m, penetration_rate_m_per_s, params: ContactParams, fraction: float = 1.0
 ):
-    """Fn = fraction (k delta^e + STEP(delta, 0, 0, d, cmax) ddelta/dt), 0 if delta <= 0, never < 0."""
+    """Fn = fraction (k delta^e + STEP(delta, 0, 0, d, cmax) ddelta/dt), 0 if delta <= 0,
+    never < 0."""
     delta = np.asarray(penetration_m, dtype=float)
     rate = np.asarray(penetration_rate_m_per_s, dtype=float)
     depth = np.maximum(delta, 0.0)

@@ -50,7 +50,8 @@ class NumpyLegKinematics:
         return np.stack([theta1, theta2], axis=-1)
 
     def crank_angles_from_actuators(self, p1_m, p2_m) -> np.ndarray:
-        """(..., 2) theta1, theta2 for actuator displacements P1, P2 (circle-circle intersection)."""
+        """(..., 2) theta1, theta2 for actuator displacements P1, P2 (circle-circle
+        intersection)."""
         p = np.stack(np.broadcast_arrays(np.asarray(p1_m, float), np.asarray(p2_m, float)), axis=-1)
         ex = self._e0[:, 0] + p * self._u[:, 0]
         ey = self._e0[:, 1] + p * self._u[:, 1]

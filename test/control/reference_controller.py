@@ -1,7 +1,8 @@
 """The tests' oracle for the controller core: the tick in plain Python, beside the compiled one.
 
-`ReferenceController(config, leg, plant)` answers `update`, `update_open_loop` and `hold_neutral` with the
-arithmetic of the straightforward implementation, step by step as docs/design.md 5.2-5.7 writes it:
+`ReferenceController(config, leg, plant)` answers `update`, `update_open_loop` and `hold_neutral`
+with the arithmetic of the straightforward implementation, step by step as docs/design.md 5.2-5.7
+writes it:
 Eq. 49's wrap, Eq. 47's PID (its own copy), Eq. 48's allocation, the gait's phases, the unit
 trajectory's pieces (Eqs. 44-46), the leg's closed-form inverse kinematics (its own copy of the
 scalar formula, reading only the leg's link lengths, angles, actuator lines and branch signs) and

@@ -365,8 +365,8 @@ def test_closed_loop_turns_toward_setpoint_on_differential_model(leg, config):
 
 def test_turn_efficiency_restores_the_loop_of_a_robot_that_does_not_slip(leg, config):
     # The same differential-stride model, but the robot turns at eta = 0.434 of Eq. 39 (a trot's
-    # sliding diagonal, pliobot_sim.model.turning.skid_efficiency). The paper's Eq. 48 (eta = 1 in the
-    # allocation) is slower on it; allocating u / eta gives back, tick for tick, the yaw of the
+    # sliding diagonal, pliobot_sim.model.turning.skid_efficiency). The paper's Eq. 48 (eta = 1 in
+    # the allocation) is slower on it; allocating u / eta gives back, tick for tick, the yaw of the
     # robot without slip under the plain Eq. 48 (steps unclamped: a 2 deg setpoint, S0 + u /
     # eta <= 1.7 mm). The PID saturates where the steps stop changing: at eta u_max.
     eta, track, setpoint = 0.434, 0.014, math.radians(2.0)

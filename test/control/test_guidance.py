@@ -1,4 +1,5 @@
-"""Path guidance core (beyond the paper, docs/design.md 5.8): line-of-sight setpoints, segment switching, slowdown, stop.
+"""Path guidance core (beyond the paper, docs/design.md 5.8): line-of-sight setpoints, segment
+switching, slowdown, stop.
 
 Closed forms: on a segment with heading h, cross-track e (+ = left) and lookahead L, the setpoint
 is h + atan2(-e, L); near and past the final point it is the line of sight to that point. Single

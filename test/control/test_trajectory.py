@@ -61,8 +61,8 @@ def _scale(kind, order):
 def test_continuity_at_every_join(kind, order):
     # Both blends have zero first and second derivatives at s = 0 and s = 1 (q' = 30 s^2 (1-s)^2,
     # q'' = 60 s (1-s)(1-2s); c' = 1 - cos 2 pi s, c'' = 2 pi sin 2 pi s), so position, velocity and
-    # acceleration are continuous at every join for the quintic (the requirement) and, as it happens,
-    # for the cycloid too. Across 2*EPS in phase a continuous quantity moves by at most
+    # acceleration are continuous at every join for the quintic (the requirement) and, as it
+    # happens, for the cycloid too. Across 2*EPS in phase a continuous quantity moves by at most
     # (next derivative) * 2 EPS T; 1e-6 of the quantity's own range bounds that with margin
     # (third derivative of q is at most 60, divided by the narrowest piece width 1/8 cubed).
     tol = 1e-6 * _scale(kind, order) + 1e-15

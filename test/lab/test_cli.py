@@ -263,7 +263,8 @@ def test_a_websocket_client_watches_a_real_run(tmp_path):
     inside = [(log_time, tf) for log_time, tf in got[TF_TOPIC] if first <= log_time <= last]
     missing = [log_time for log_time, _ in inside if log_time not in odom]
     assert len(inside) >= max(1, len(got[TF_TOPIC]) - 2) and not missing, (
-        f"/tf at {[t for t, _ in got[TF_TOPIC]][:3]}... ({len(got[TF_TOPIC])}), odometry {first}..{last} "
+        f"/tf at {[t for t, _ in got[TF_TOPIC]][:3]}... ({len(got[TF_TOPIC])}), "
+        f"odometry {first}..{last} "
         f"({len(odom)}), /tf without it inside: {missing[:5]}"
     )
     for log_time, tf in inside:

@@ -1,4 +1,5 @@
-"""Open-loop gaits through the controller core: pace, differential-stride turn, foot tracking (docs/design.md 5).
+"""Open-loop gaits through the controller core: pace, differential-stride turn, foot tracking
+(docs/design.md 5).
 
 Every run starts the same way: the robot stands (neutral feet), the actuators ramp in 0.1 s to the
 gait's first targets and hold 0.1 s, then the gait starts at t = 0.2 s (a gait started from the
@@ -53,9 +54,11 @@ def test_pace_2s_runs_and_moves_forward(pace):
     v_ideal = side_velocity_m_per_s(2e-3, gait_period_s())  # 2 S / T (Eq. 37)
     tilt = np.degrees(np.maximum(np.abs(h["roll"]), np.abs(h["pitch"])))
     print(
-        f"\npace S=2 mm: speed over 4 cycles {speed * 1e3:.1f} mm/s vs 2S/T = {v_ideal * 1e3:.0f} mm/s "
+        f"\npace S=2 mm: speed over 4 cycles {speed * 1e3:.1f} mm/s "
+        f"vs 2S/T = {v_ideal * 1e3:.0f} mm/s "
         f"(slip ratio {speed / v_ideal:.2f}); max |roll| in 4 cycles "
-        f"{math.degrees(np.max(np.abs(h['roll'][:k]))):.1f} deg, max tilt over 2 s {tilt.max():.1f} deg; "
+        f"{math.degrees(np.max(np.abs(h['roll'][:k]))):.1f} deg, "
+        f"max tilt over 2 s {tilt.max():.1f} deg; "
         f"2 s end x {1e3 * (h['pos'][-1, 0] - h['pos'][0, 0]):.1f} mm, "
         f"max penetration {1e6 * h['pen'].max():.0f} um"
     )
@@ -79,7 +82,8 @@ def test_pace_early_motion_independent_of_substep():
         dz = abs(a["pos"][k, 2] - b["pos"][k, 2])
         print(
             f"\nsub-steps 4 vs {substeps}: roll at 25 ms {math.degrees(a['roll'][k - 1]):.2f} vs "
-            f"{math.degrees(b['roll'][k - 1]):.2f} deg, height {a['pos'][k, 2] * 1e3:.3f} vs {b['pos'][k, 2] * 1e3:.3f} mm"
+            f"{math.degrees(b['roll'][k - 1]):.2f} deg, "
+            f"height {a['pos'][k, 2] * 1e3:.3f} vs {b['pos'][k, 2] * 1e3:.3f} mm"
         )
         # Measured: roll -7.92 / -7.78 / -7.68 deg at 4 / 8 / 16 sub-steps, height within 5 um
         # (2026-12-17, the centre of mass over the feet: -2.74 / -2.58 / -2.58 deg, 16 um)
@@ -140,7 +144,8 @@ def test_trot_1mm_walks_2s():
     tip = "never" if over.size == 0 else f"{h['t'][over[0] + 1] - h['t'][0]:.3f} s"
     print(
         f"\ntrot S=1 mm: speed over 4 cycles {speed * 1e3:.1f} mm/s vs 2S/T "
-        f"{side_velocity_m_per_s(1e-3, gait_period_s()) * 1e3:.0f} mm/s; max tilt 4 cycles {tilt[:k].max():.2f} deg, "
+        f"{side_velocity_m_per_s(1e-3, gait_period_s()) * 1e3:.0f} mm/s; "
+        f"max tilt 4 cycles {tilt[:k].max():.2f} deg, "
         f"2 s {tilt.max():.1f} deg; tilt > 10 deg after {tip}"
     )
     assert tilt[:k].max() < 5.0
@@ -205,7 +210,8 @@ def test_gait_started_on_the_other_pair_is_the_mirror_image(gait):
     opposite. Independent of every physical figure, this catches a leg mounted, mirrored or
     indexed wrongly (in the contact, friction anchors, compliance or kinematics). Checked over
     0.2 s from the neutral stance, long enough for a motion 1e6 times the rounding errors (the
-    abrupt start kicks y and yaw) and short enough that the gait's chaos has not yet grown the rounding errors."""
+    abrupt start kicks y and yaw) and short enough that the gait's chaos has not yet grown the
+    rounding errors."""
     runs = []
     for shift_s in (0.0, gait_period_s() / 2):
         sim = Simulator()
@@ -225,7 +231,8 @@ def test_gait_started_on_the_other_pair_is_the_mirror_image(gait):
     print(
         f"\n{gait}: max |y| {1e3 * np.abs(a[:, 1]).max():.2f} mm, max |yaw| "
         f"{math.degrees(np.abs(a[:, 3]).max()):.1f} deg; mirror error "
-        f"{np.abs(a[:, :3] - mirrored[:, :3]).max():.1e} m, {np.abs(a[:, 3] - mirrored[:, 3]).max():.1e} rad"
+        f"{np.abs(a[:, :3] - mirrored[:, :3]).max():.1e} m, "
+        f"{np.abs(a[:, 3] - mirrored[:, 3]).max():.1e} rad"
     )
     assert np.abs(a[:, 1]).max() > 1e-4 and np.abs(a[:, 3]).max() > 5e-3  # a motion worth mirroring
     np.testing.assert_allclose(a[:, :3], mirrored[:, :3], rtol=0, atol=1e-7)

@@ -185,7 +185,8 @@ def test_base_transform_is_odom_and_feet_stand_where_the_simulator_recorded_them
         heights = [_world(tree, foot)[0][2] for foot in FOOT_NAMES]
         worst = max(worst, float(np.max(np.abs(np.array(heights) - np.array(feet[stamp])))))
     print(
-        f"{len(tf)} ticks; largest foot height difference against /pliobot/foot_contacts: {worst:.3g} m"
+        f"{len(tf)} ticks; largest foot height difference against /pliobot/foot_contacts: "
+        f"{worst:.3g} m"
     )
     assert worst < TOL_M
 

@@ -21,7 +21,8 @@ from pliobot_sim.model.body import (
 )
 
 TOLERANCE_M = 0.05e-3
-"""The paper's G: the centre of mass over the feet's centre within 0.05 mm, fore-aft and sideways."""
+"""The paper's G: the centre of mass over the feet's centre within 0.05 mm, fore-aft and
+sideways."""
 
 
 @pytest.fixture(scope="module")

@@ -194,7 +194,8 @@ def test_frame_plate_wrench_sums_eq_31_and_kinetic_friction():
 def test_static_penetration_solves_equilibrium(load_n):
     closed = contact.static_penetration_m(load_n, P)
     assert closed == pytest.approx((load_n / P.stiffness_si) ** (1 / 2.1), rel=1e-12)
-    # Independently: bisect the four-corner law of a flat foot at rest for the depth that carries the load.
+    # Independently: bisect the four-corner law of a flat foot at rest for the depth that carries
+    # the load.
     lo, hi = 0.0, 1e-3
     for _ in range(200):
         mid = 0.5 * (lo + hi)
@@ -283,7 +284,8 @@ def test_corner_heights_follow_eq_25_in_paper_angles():
 
 
 def test_line_contact_closed_form_equals_integral():
-    # Rear edge P1P4 down (beta = 0, Eqs. 27-28): delta(y) from the rigid-foot geometry, integrated as Eq. 34.
+    # Rear edge P1P4 down (beta = 0, Eqs. 27-28): delta(y) from the rigid-foot geometry,
+    # integrated as Eq. 34.
     a, b, kbar, alpha = P.foot_length_m, P.foot_width_m, P.stiffness_per_area_si, 0.04
     depth = contact.line_contact_depth_m(alpha, a)
     assert depth == pytest.approx(a / 2 * math.sin(alpha))

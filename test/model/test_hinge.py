@@ -18,7 +18,8 @@ def test_config_reproduces_table_3_within_one_percent():
     for name, reference in TABLE_3.items():
         error = stiffness[name] / (reference * 1e-7) - 1.0
         print(
-            f"hinge {name}: k = {stiffness[name]:.4e} N m/rad, Table 3 {reference}e-7, error {100 * error:+.3f} %"
+            f"hinge {name}: k = {stiffness[name]:.4e} N m/rad, Table 3 {reference}e-7, "
+            f"error {100 * error:+.3f} %"
         )
         assert abs(error) < 0.01
 

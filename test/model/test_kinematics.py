@@ -1,5 +1,6 @@
-"""Leg kinematics (pliobot_sim/model/kinematics.py and its kernels, pliobot_sim/model/_leg_kernels.py)
-against closed forms and independent computation (test/kinematics_oracle.py)."""
+"""Leg kinematics (pliobot_sim/model/kinematics.py and its kernels,
+pliobot_sim/model/_leg_kernels.py) against closed forms and independent computation
+(test/kinematics_oracle.py)."""
 
 from __future__ import annotations
 
@@ -115,7 +116,8 @@ def test_scalar_path_matches_vectorised_path(kin, oracle):
 
 def test_scalar_ik_is_the_scalar_path_on_plain_floats(kin, oracle):
     """`scalar_ik` (the controller's per-tick IK) takes and gives plain floats, the values of the
-    public scalar path, which the numpy implementation confirms to 1e-15 m; its errors name the point."""
+    public scalar path, which the numpy implementation confirms to 1e-15 m; its errors name the
+    point."""
     X, Y = workspace_box(kin, n=7)
     vec = oracle.actuators_from_foot(X, Y)
     for idx in np.ndindex(X.shape):
@@ -205,7 +207,8 @@ def test_ik_kernel_status_codes(kin):
 def test_fk_kernel_is_the_math_closed_form_to_the_last_bit(kin, oracle):
     """The crank angles are the circle-circle intersection in plain floats and libm
     (kinematics_oracle.crank_angles_math) bit for bit, and numpy's form to rounding (its arccos
-    and arctan2 are not libm's); the joints and the foot are numpy's closed forms to rounding (1e-17 m, an angle's ulp times a link)."""
+    and arctan2 are not libm's); the joints and the foot are numpy's closed forms to rounding
+    (1e-17 m, an angle's ulp times a link)."""
     rng = np.random.default_rng(6)
     p = rng.uniform(-kin.stroke_limit_m, kin.stroke_limit_m, size=(300, 2))
     th = kin.crank_angles_from_actuators(p[:, 0], p[:, 1])
@@ -328,7 +331,8 @@ def test_sign_convention_p1_lifts_p2_swings_forward(kin):
 
 def test_jacobian_matches_finite_differences(kin):
     rng = np.random.default_rng(5)
-    h = 1e-9  # central differences: truncation ~ h^2 |D'''| ~ 1e-18 m/m^3 scale, roundoff ~ 1e-17 / 1e-9
+    # central differences: truncation ~ h^2 |D'''| ~ 1e-18 m/m^3 scale, roundoff ~ 1e-17 / 1e-9
+    h = 1e-9
     for p in rng.uniform(-kin.stroke_limit_m, kin.stroke_limit_m, size=(50, 2)):
         fd = np.stack(
             [
@@ -354,9 +358,11 @@ def test_jacobian_condition_number_over_workspace(kin):
     p = kin.actuators_from_foot(X, Y)
     cond = np.linalg.cond(kin.jacobian(p[..., 0], p[..., 1]))
     print(
-        f"\nJacobian condition number over the workspace: min {cond.min():.3f}, max {cond.max():.3f}"
+        f"\nJacobian condition number over the workspace: min {cond.min():.3f}, "
+        f"max {cond.max():.3f}"
     )
-    # At the neutral pose the columns are orthogonal, lengths l1/lm and (l2+l5)/lm: cond = (l2+l5)/l1.
+    # At the neutral pose the columns are orthogonal, lengths l1/lm and (l2+l5)/lm:
+    # cond = (l2+l5)/l1.
     g = kin.geometry
     assert np.linalg.cond(kin.jacobian(0.0, 0.0)) == pytest.approx(
         g.lower_leg_length_m / g.crank1_length_m, rel=1e-9

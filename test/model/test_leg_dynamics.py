@@ -1,4 +1,5 @@
-"""Leg Lagrangian model (pliobot_sim/model/leg_dynamics.py): structure, energy, statics, linearisation."""
+"""Leg Lagrangian model (pliobot_sim/model/leg_dynamics.py): structure, energy, statics,
+linearisation."""
 
 from __future__ import annotations
 
@@ -36,7 +37,8 @@ def fd_gradient(fun, p, h=H_FD):
 
 
 def test_parameters_from_config_and_table_values(dyn):
-    # Table 4: composite linkages 9.6 mm^3 at 0.5 g/cm^3; the documented cross-section gives 9.57 mm^3.
+    # Table 4: composite linkages 9.6 mm^3 at 0.5 g/cm^3; the documented cross-section gives
+    # 9.57 mm^3.
     assert dyn.link_volume_m3 == pytest.approx(9.6e-9, rel=0.05)
     assert dyn.link_mass_kg == pytest.approx(500.0 * dyn.link_volume_m3, rel=1e-12)
     assert dyn.slider_mass_kg == pytest.approx(33 / 140 * 108e-6, rel=1e-3)
@@ -174,7 +176,8 @@ def test_foot_stiffness_matches_loaded_equilibria(dyn, mode):
         dd = dyn.kinematics.foot_from_actuators(*p) - d0
         np.testing.assert_allclose(dd, compliance @ df, rtol=2e-3, atol=2e-3 * np.abs(dd).max())
     print(
-        f"\n{mode}: foot stiffness k_x = {1 / compliance[0, 0]:.4g} N/m, k_y = {1 / compliance[1, 1]:.4g} N/m"
+        f"\n{mode}: foot stiffness k_x = {1 / compliance[0, 0]:.4g} N/m, "
+        f"k_y = {1 / compliance[1, 1]:.4g} N/m"
     )
 
 

@@ -13,7 +13,8 @@ PARAMS = piezo.load_piezo_params()
 
 
 def _taper_integral(wr: float) -> float:
-    """R(wr) as the tip-load deflection integral of a linearly tapered beam, 80-point Gauss-Legendre."""
+    """R(wr) as the tip-load deflection integral of a linearly tapered beam, 80-point
+    Gauss-Legendre."""
     x, w = np.polynomial.legendre.leggauss(80)
     s = (x + 1.0) / 2.0
     return float(np.sum(w / 2.0 * (1.0 - s) ** 2 / (wr + 2.0 * (1.0 - wr) * s)))
@@ -71,7 +72,8 @@ def test_table_4_size_and_free_stroke():
     assert piezo.mass_kg(PARAMS) == pytest.approx(108e-6, rel=1e-12)
     stroke = piezo.free_stroke_m(PARAMS)
     print(
-        f"free stroke {stroke * 1e6:.1f} um, series stiffness {piezo.series_stiffness_n_per_m(PARAMS):.0f} N/m, "
+        f"free stroke {stroke * 1e6:.1f} um, "
+        f"series stiffness {piezo.series_stiffness_n_per_m(PARAMS):.0f} N/m, "
         f"blocked force {piezo.blocked_force_n(PARAMS):.3f} N"
     )
     assert 190e-6 <= stroke <= 210e-6  # target: about +-200 um (5 %)

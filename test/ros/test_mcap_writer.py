@@ -1,4 +1,5 @@
-"""pliobot_msgs_py.mcap_writer writes the mcap library's file byte for byte, and its readers read it.
+"""pliobot_msgs_py.mcap_writer writes the mcap library's file byte for byte, and its readers read
+it.
 
 The same operations go through `mcap.writer.Writer` (its defaults, zstd) and through
 ChunkedMcapWriter: schemas and channels, metadata between messages, messages on several

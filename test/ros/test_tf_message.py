@@ -31,7 +31,8 @@ TOL_M = 1e-12
 
 
 def _poses_in_world(transforms: dict) -> dict:
-    """{frame: (translation, quaternion) in world} from {child: (parent, translation, quaternion)}."""
+    """{frame: (translation, quaternion) in world} from {child: (parent, translation,
+    quaternion)}."""
     out = {WORLD_FRAME: (np.zeros(3), (0.0, 0.0, 0.0, 1.0))}
 
     def resolve(frame):

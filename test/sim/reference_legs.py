@@ -5,8 +5,8 @@ _rigid_kernel.py).
 sub-step in plain Python floats, the same operations in the same order as the kernels;
 test_sim_kernel.py runs a Simulator with them (`Simulator(config, leg_model=...)`) beside one with
 the kernels and asserts every state equal to the last bit. `NumpyRigidLegs` is the rigid legs'
-contact in numpy, as it ran until 2026-12-17: equal to its kernel to rounding only (the BLAS and
-LAPACK sum in their own order), compared over whole runs within stated tolerances. Not
+contact in numpy, as it ran before the compiled kernel: equal to its kernel to rounding only (the
+BLAS and LAPACK sum in their own order), compared over whole runs within stated tolerances. Not
 production paths: they are ~4x (Python floats) and ~20x (numpy) slower.
 
 The contact law in them is their own (Python floats) or test/contact_oracle.py's numpy forms,
@@ -275,7 +275,8 @@ class ReferenceLegMotion(LegMotion):
 
 
 class ReferenceCompliantLegs(CompliantLegs):
-    """CompliantLegs with the sub-step, the legs' motion and the actuator forces in Python floats."""
+    """CompliantLegs with the sub-step, the legs' motion and the actuator forces in Python
+    floats."""
 
     motion_class = ReferenceLegMotion
 
@@ -490,8 +491,8 @@ class ReferenceCompliantLegs(CompliantLegs):
                     slide_on[kj] = False
                     slip[kj] = 0.0
                 # Massless sole corner s = n + q between the leg's tangential spring kx and damper
-                # cx on the deflection q (to the nominal corner n) and the ground's stick spring ks +
-                # damper cs (to the anchor a), backward Euler:
+                # cx on the deflection q (to the nominal corner n) and the ground's stick spring
+                # ks + damper cs (to the anchor a), backward Euler:
                 # -(kx q + cx (q - q_prev)/dt) = ks (s - a) + cs (s - s_prev)/dt; the body feels
                 # F = kx q + cx (q - q_prev)/dt.
                 s0x, s0y = sl[0], sl[1]
@@ -625,8 +626,9 @@ def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 class NumpyRigidLegs(LegModel):
-    """legs.rigid.RigidLegs in numpy, as it ran until 2026-12-17: the oracle of legs/_rigid_kernel.py
-    (equal to rounding: numpy's matmuls and solve go through the BLAS and LAPACK)."""
+    """legs.rigid.RigidLegs in numpy, as it ran before the compiled kernel: the oracle of
+    legs/_rigid_kernel.py (equal to rounding: numpy's matmuls and solve go through the BLAS and
+    LAPACK)."""
 
     def __init__(self, config: SimConfig, robot: RobotHandles, client):
         super().__init__(config, robot, client)
@@ -656,7 +658,8 @@ class NumpyRigidLegs(LegModel):
 
     def substep(self, dt: float, tau: float) -> None:
         """Corners from the base state and the prescribed feet (tau s into the tick); the summed
-        wrench of the 16 corners, the frame's corners and the legs' reaction on the centre of mass."""
+        wrench of the 16 corners, the frame's corners and the legs' reaction on the centre of
+        mass."""
         cl, bid = self.client, self.body_id
         pos, orn = cl.getBasePositionAndOrientation(bid)
         lin, ang = cl.getBaseVelocity(bid)
@@ -770,9 +773,10 @@ class NumpyRigidLegs(LegModel):
         """Corner normal velocities v+ at the end of the sub-step with the damping taken implicitly.
 
         The vertical velocities of the rigid robot respond to vertical corner forces f through
-        A = U U^T, U_i = [1/sqrt(m), (R^T (r_i x z)) / sqrt(I)] (m total mass, I the base's principal
-        moments, r_i from the centre of mass). Backward Euler on the damping, f = spring - C v+,
-        gives (1 + dt A C) v+ = v + dt (A spring - g), solved with the push-through identity through
+        A = U U^T, U_i = [1/sqrt(m), (R^T (r_i x z)) / sqrt(I)] (m total mass, I the base's
+        principal moments, r_i from the centre of mass). Backward Euler on the damping,
+        f = spring - C v+, gives (1 + dt A C) v+ = v + dt (A spring - g), solved with the
+        push-through identity through
         a 4 x 4 system: as C dt grows every damped mode is stopped in one sub-step, never reversed.
         """
         u = self._u

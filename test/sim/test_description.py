@@ -54,7 +54,8 @@ def frames():
 
 
 def _mass_properties(urdf: yourdfpy.URDF):
-    """Total mass, centre of mass and inertia about it, in base_link, at the URDF's current joints."""
+    """Total mass, centre of mass and inertia about it, in base_link, at the URDF's current
+    joints."""
     parts = []
     for name, link in urdf.link_map.items():
         if link.inertial is None:
@@ -75,7 +76,8 @@ def test_masses_sum_to_the_simulated_body(urdf, sim):
     mass, _, _ = _mass_properties(urdf)
     bullet_mass = sim.client.getDynamicsInfo(sim.robot.body_id, -1)[0]
     print(
-        f"URDF {mass * 1e3:.6f} g, simulator {sim.total_mass_kg * 1e3:.6f} g, pybullet {bullet_mass * 1e3:.6f} g"
+        f"URDF {mass * 1e3:.6f} g, simulator {sim.total_mass_kg * 1e3:.6f} g, "
+        f"pybullet {bullet_mass * 1e3:.6f} g"
     )
     assert mass == pytest.approx(sim.total_mass_kg, rel=1e-12)
     assert mass == pytest.approx(bullet_mass, rel=1e-12)

@@ -89,7 +89,8 @@ def test_the_fused_tick_equals_the_tick_method_by_method(leg_compliance, fast, s
 
 def test_a_displacement_out_of_reach_is_refused_alike():
     """With a drive field far past the piezo's, the stroke lets an actuator past the linkage's
-    reach: both paths refuse the same tick, naming the leg's actuators and the kinematics' reason."""
+    reach: both paths refuse the same tick, naming the leg's actuators and the kinematics'
+    reason."""
     config = SimConfig.from_config()
     config = dataclasses.replace(
         config,

@@ -1,4 +1,5 @@
-"""One leg lifted in pybullet (pliobot_sim/validation/lifted_leg.py) against the Lagrangian (leg_dynamics).
+"""One leg lifted in pybullet (pliobot_sim/validation/lifted_leg.py) against the Lagrangian
+(leg_dynamics).
 
 The requirement: the lifted leg's static stiffness and first natural frequency match the
 Lagrangian model within 10%. The pybullet model is built from the same config but not from
@@ -74,7 +75,8 @@ def test_built_leg_is_the_lagrangians_leg(leg, model):
     assert np.allclose(leg.foot_position_m(), pts["D"], rtol=0, atol=1e-15)
     assert leg.loop_error_m() < 1e-15
     leg.check_inertia()
-    # Central differences of the tree coordinates with h = 1e-7 m on the 0.8 mm crank arm: ~1e-8 relative.
+    # Central differences of the tree coordinates with h = 1e-7 m on the 0.8 mm crank arm: ~1e-8
+    # relative.
     for p in ((0.0, 0.0), (1e-4, -1e-4)):
         assert np.allclose(
             leg.reduced_mass_matrix(p), model.mass_matrix(p), rtol=1e-6, atol=1e-6 * 1.4e-4
@@ -100,7 +102,8 @@ def test_spectral_peaks_closed_form():
 def _assert_stiffness(measured, expected):
     k, k_model = measured.foot_stiffness_n_per_m, expected
     # The requirement, on the two stiffnesses of the foot (diagonal) and on the matrix as a whole
-    # (the off-diagonal of the neutral pose is 1e-3 of the diagonal: relative to itself it is noise).
+    # (the off-diagonal of the neutral pose is 1e-3 of the diagonal: relative to itself it is
+    # noise).
     assert np.all(np.abs(np.diag(k) / np.diag(k_model) - 1) < REQUIREMENT)
     assert np.linalg.norm(k - k_model) < REQUIREMENT * np.linalg.norm(k_model)
     assert np.diag(k) == pytest.approx(np.diag(k_model), rel=STIFFNESS_RTOL)

@@ -1,4 +1,5 @@
-"""Simulator API: input checks, determinism, independence of instances, the leg model chosen at reset."""
+"""Simulator API: input checks, determinism, independence of instances, the leg model chosen at
+reset."""
 
 import dataclasses
 import math

@@ -70,7 +70,8 @@ def test_leg_damping_stops_the_bounce():
         rebound[zeta] = z[first:].max() - z[-1]
     print(
         f"\nafter the 1 mm drop: zeta 0 compresses {compression[0.0] * 1e6:.0f} um, rebounds "
-        f"{rebound[0.0] * 1e6:.0f} um; zeta 0.2 {compression[0.2] * 1e6:.0f} / {rebound[0.2] * 1e6:.0f} um"
+        f"{rebound[0.0] * 1e6:.0f} um; "
+        f"zeta 0.2 {compression[0.2] * 1e6:.0f} / {rebound[0.2] * 1e6:.0f} um"
     )
     assert rebound[0.2] < 0.3 * rebound[0.0]
     assert rebound[0.2] < compression[0.2] < compression[0.0]
