@@ -3,7 +3,8 @@
     substep = entry_point(kn.substep, *example_args)   # compiles or loads once
     substep(*args)                                     # args of the example's types
 
-    rec = record([("prm", np.float64, (24,)), ("flags", np.uint8, (16, 2)), ("pen", np.float64, ())])
+    rec = record([("prm", np.float64, (24,)), ("flags", np.uint8, (16, 2)),
+                  ("pen", np.float64, ())])
     prm = field(rec, "prm")                            # a view: writes reach the kernel's record
 
 Calling a numba dispatcher types every argument first (numba.typeof, then a look-up of the
@@ -45,7 +46,9 @@ def entry_point(dispatcher, *example_args):
 def record(fields: Sequence[tuple[str, type, tuple[int, ...]]]) -> np.ndarray:
     """A zeroed record of `fields` (name, numpy scalar type, shape; () for a scalar), aligned:
     a structured array of one element, which a kernel takes as one argument."""
-    return np.zeros(1, dtype=np.dtype([(name, dtype, shape) for name, dtype, shape in fields], align=True))
+    return np.zeros(
+        1, dtype=np.dtype([(name, dtype, shape) for name, dtype, shape in fields], align=True)
+    )
 
 
 def field(rec: np.ndarray, name: str) -> np.ndarray:

@@ -1,4 +1,5 @@
-"""Bullet's rotation matrix of a quaternion, compiled: what pybullet.getMatrixFromQuaternion returns.
+"""Bullet's rotation matrix of a quaternion, compiled:
+what pybullet.getMatrixFromQuaternion returns.
 
     r00, r01, r02, r10, r11, r12, r20, r21, r22 = rotation(orn)    # orn: (x, y, z, w)
 
@@ -27,9 +28,17 @@ def rotation(orn):
     wx, wy, wz = w * xs, w * ys, w * zs
     xx, xy, xz = x * xs, x * ys, x * zs
     yy, yz, zz = y * ys, y * zs, z * zs
-    return (1.0 - (yy + zz), xy - wz, xz + wy,
-            xy + wz, 1.0 - (xx + zz), yz - wx,
-            xz - wy, yz + wx, 1.0 - (xx + yy))
+    return (
+        1.0 - (yy + zz),
+        xy - wz,
+        xz + wy,
+        xy + wz,
+        1.0 - (xx + zz),
+        yz - wx,
+        xz - wy,
+        yz + wx,
+        1.0 - (xx + yy),
+    )
 
 
 __all__ = ["rotation"]

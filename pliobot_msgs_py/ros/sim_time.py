@@ -1,4 +1,5 @@
-"""A node's sim-time clock set from the stamps it already reads, not from a /clock subscription of its own.
+"""A node's sim-time clock set from the stamps it already reads,
+not from a /clock subscription of its own.
 
     sim_time = StampClock(node)        # in the node's __init__, after Node.__init__
     sim_time.advance(stamp_ns)         # each tick, with the stamp of the sim's message just taken
@@ -31,7 +32,7 @@ class StampClock:
     """Sets `node`'s ROS clock from sim stamps (module docstring)."""
 
     def __init__(self, node):
-        self._handle = node.get_clock().handle    # ROSClock.set_ros_time_override's own call
+        self._handle = node.get_clock().handle  # ROSClock.set_ros_time_override's own call
         self._last_ns = -1
         source = node._time_source
         if source._clock_sub is not None:
@@ -47,7 +48,9 @@ class StampClock:
         """Sim time is now `stamp_ns` (ns), unless an equal or later stamp was already set."""
         if stamp_ns > self._last_ns:
             self._last_ns = stamp_ns
-            self._handle.set_ros_time_override(_rclpy.rcl_time_point_t(stamp_ns, ClockType.ROS_TIME))
+            self._handle.set_ros_time_override(
+                _rclpy.rcl_time_point_t(stamp_ns, ClockType.ROS_TIME)
+            )
 
 
 __all__ = ["StampClock"]

@@ -1,4 +1,5 @@
-"""One leg lifted in pybullet (pliobot_sim/validation/lifted_leg.py) against the Lagrangian (leg_dynamics).
+"""One leg lifted in pybullet (pliobot_sim/validation/lifted_leg.py) against the Lagrangian
+(leg_dynamics).
 
 The requirement: the lifted leg's static stiffness and first natural frequency match the
 Lagrangian model within 10%. The pybullet model is built from the same config but not from
@@ -13,11 +14,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pliobot_sim.model.leg_dynamics import LegDynamics
 from pliobot_sim.model.body import LINKS_PER_LEG
-from pliobot_sim.validation.lifted_leg import LiftedLeg, load_lifted_leg_params, measure, spectral_peaks_hz
+from pliobot_sim.model.leg_dynamics import LegDynamics
+from pliobot_sim.validation.lifted_leg import (
+    LiftedLeg,
+    load_lifted_leg_params,
+    measure,
+    spectral_peaks_hz,
+)
 
-REQUIREMENT = 0.10   # within 10%
+REQUIREMENT = 0.10  # within 10%
 # Statics: the +-probe central difference leaves the cubic term, (deflection / leg length)^2, up to
 # (23 um / 10 mm)^2 = 5e-6 in 'free'; the settle leaves < 1e-7 of the deflection; the loops stay
 # closed to ~3e-12 m on 2-23 um deflections. 1e-4 bounds them (measured <= 4e-6).
@@ -69,9 +75,12 @@ def test_built_leg_is_the_lagrangians_leg(leg, model):
     assert np.allclose(leg.foot_position_m(), pts["D"], rtol=0, atol=1e-15)
     assert leg.loop_error_m() < 1e-15
     leg.check_inertia()
-    # Central differences of the tree coordinates with h = 1e-7 m on the 0.8 mm crank arm: ~1e-8 relative.
+    # Central differences of the tree coordinates with h = 1e-7 m on the 0.8 mm crank arm: ~1e-8
+    # relative.
     for p in ((0.0, 0.0), (1e-4, -1e-4)):
-        assert np.allclose(leg.reduced_mass_matrix(p), model.mass_matrix(p), rtol=1e-6, atol=1e-6 * 1.4e-4)
+        assert np.allclose(
+            leg.reduced_mass_matrix(p), model.mass_matrix(p), rtol=1e-6, atol=1e-6 * 1.4e-4
+        )
     moving = sum(float(leg.client.getDynamicsInfo(leg.body_id, k)[0]) for k in range(LINKS_PER_LEG))
     assert moving == pytest.approx(model.link_mass_kg + 2 * model.slider_mass_kg, rel=1e-12)
 
@@ -93,7 +102,8 @@ def test_spectral_peaks_closed_form():
 def _assert_stiffness(measured, expected):
     k, k_model = measured.foot_stiffness_n_per_m, expected
     # The requirement, on the two stiffnesses of the foot (diagonal) and on the matrix as a whole
-    # (the off-diagonal of the neutral pose is 1e-3 of the diagonal: relative to itself it is noise).
+    # (the off-diagonal of the neutral pose is 1e-3 of the diagonal: relative to itself it is
+    # noise).
     assert np.all(np.abs(np.diag(k) / np.diag(k_model) - 1) < REQUIREMENT)
     assert np.linalg.norm(k - k_model) < REQUIREMENT * np.linalg.norm(k_model)
     assert np.diag(k) == pytest.approx(np.diag(k_model), rel=STIFFNESS_RTOL)
@@ -102,8 +112,8 @@ def _assert_stiffness(measured, expected):
 
 def _assert_frequencies(measured, expected):
     f = measured.natural_frequencies_hz
-    assert len(f) == 2                      # the two modes of the two-degree-of-freedom leg, nothing else
-    assert abs(f[0] / expected[0] - 1) < REQUIREMENT        # the first natural frequency
+    assert len(f) == 2  # the two modes of the two-degree-of-freedom leg, nothing else
+    assert abs(f[0] / expected[0] - 1) < REQUIREMENT  # the first natural frequency
     assert f == pytest.approx(expected, rel=FREQUENCY_RTOL)
 
 
@@ -152,4 +162,3 @@ def test_off_neutral_pose_matches_lagrangian(leg, runs, model):
     _assert_stiffness(m, k_model)
     assert m.foot_stiffness_n_per_m[0, 1] == pytest.approx(k_model[0, 1], rel=STIFFNESS_RTOL)
     _assert_frequencies(m, model.natural_frequencies_hz("piezo", cmd))
-
