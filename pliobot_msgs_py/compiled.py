@@ -17,7 +17,7 @@ misread, so only arguments built for it are passed (`command`'s rates go through
 np.ascontiguousarray first). numba's own documentation describes the dispatcher's overloads
 (`Dispatcher.overloads`, "Dispatcher objects" in its reference manual).
 
-Even through the entry, each array argument costs ~30 ns to unpack (measured 2026-12-24: ten
+Even through the entry, each array argument costs ~30 ns to unpack (measured: ten
 arrays 330 ns, one 45 ns), which for the tick's kernels was about a fifth of the tick. A
 `record` holds a kernel's constants and state, each array a field, in one numpy structured
 array of one element: the kernel takes it as one argument and, in nopython code, `r = rec[0]`

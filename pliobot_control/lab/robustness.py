@@ -51,8 +51,8 @@ PERTURBATIONS_MRAD = (0.0, 1.0, -1.0, 3.0, -3.0, 10.0, -10.0)
 PROBE_MRAD = 1e-9
 """The reproducibility probe: a start yaw of 1e-12 rad. It moves the start pose's points by
 ~1e-14 m, some 1e4 times the last bit of their coordinates, far below anything physical: a
-figure it leaves unchanged does not depend on the last bits of the arithmetic (measured
-2026-12-17: the open-loop trot's figures move by ~1e-11 of themselves, the pace's by 2e-6 after
+figure it leaves unchanged does not depend on the last bits of the arithmetic (measured:
+the open-loop trot's figures move by ~1e-11 of themselves, the pace's by 2e-6 after
 1 s and by tens of percent after 2 s)."""
 
 EXACT_RELATIVE = 1e-6

@@ -22,9 +22,9 @@ any other. Each call takes one message: one C call and one dictionary look-up, a
 is decoded before its sender is known, so a flood of foreign messages costs O(1) each. A reader
 that needs no wake-up per message (the recorder, the --processes runner's watcher) passes
 `wake=False` and takes what is waiting at its own period, several topics merged back into
-publication order (`take_in_arrival_order`). (Until 2026-12-17 the new-message callback reset a
-canceled timer, whose expiry the EventsExecutor learns through its timer thread: a thread hop
-per message; docs/decisions.md#graph-tick.)
+publication order (`take_in_arrival_order`). (Resetting a canceled timer in
+the new-message callback instead would cost a thread hop per message: the EventsExecutor learns
+of a timer's expiry through its timer thread; docs/decisions.md#graph-tick.)
 
 Identification: the expected node's first publisher is taken as the graph's own and kept (one
 per expected node name); any other GID is foreign, whatever its node's name (a second node of

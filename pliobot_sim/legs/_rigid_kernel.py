@@ -7,7 +7,7 @@ solved by Gaussian elimination with partial pivoting), the stick anchor / mu(|v|
 and the frame plate's corners with kinetic friction. The contact law itself (Eq. 31's terms and
 normal force, mu(|v|), the frame plate) is pliobot_sim.model._contact_kernels', as the compliant
 kernel's; the legs' reaction and a foot's lift-off are the compliant kernel's. Its numpy form is
-test/sim/reference_legs.py's NumpyRigidLegs (the production path until 2026-12-17), in the same
+test/sim/reference_legs.py's NumpyRigidLegs (the production path before this kernel), in the same
 operations; numpy's matmuls and its 4 x 4 solve go through the BLAS and LAPACK, which sum in their
 own order (with FMA where the CPU has it), so the two agree to rounding, not to the bit
 (test/sim/test_sim_kernel.py states the tolerance over whole runs; docs/decisions.md#compiled-tick).

@@ -7,7 +7,7 @@ backward Euler over the rigid robot (stable at any sub-step, where the explicit 
 c dt / m_eff < 2); tangentially a stick anchor (spring and damper) capped at mu_s Fn, sliding with
 the paper's mu(|v|) Fn beyond (Eq. 31). The frame plate's corners get the normal law with kinetic
 friction. All of it runs in legs/_rigid_kernel.substep_rigid; its numpy form, the production path
-until 2026-12-17, is test/sim/reference_legs.py's NumpyRigidLegs.
+before the kernel, is test/sim/reference_legs.py's NumpyRigidLegs.
 """
 
 from __future__ import annotations

@@ -86,7 +86,7 @@ def test_pace_early_motion_independent_of_substep():
             f"height {a['pos'][k, 2] * 1e3:.3f} vs {b['pos'][k, 2] * 1e3:.3f} mm"
         )
         # Measured: roll -7.92 / -7.78 / -7.68 deg at 4 / 8 / 16 sub-steps, height within 5 um
-        # (2026-12-17, the centre of mass over the feet: -2.74 / -2.58 / -2.58 deg, 16 um)
+        # (with the centre of mass over the feet: -2.74 / -2.58 / -2.58 deg, 16 um)
         # (before the compliant sole was solved to convergence: -12.0 / -10.3 / -9.0 deg). The
         # tolerances are the previous model's; the present spread is ~10x smaller.
         assert droll < 3.5
@@ -100,9 +100,9 @@ def test_trot_turn_rate_follows_the_sliding_diagonal(feet_x_mm):
     stance pair whose feet slide (Eq. 39 has no slip; our feet move only fore-aft relative to the
     body, so a turn must slide them sideways). The closed form is the rate of feet that slide
     through the whole stance; feet that stick for part of it turn less. Feet at x +-8 mm from the
-    centre of mass (W 16 mm, L 14 mm): eta 0.434, measured 2026-12-17 0.77 (left) / 0.85 (in
+    centre of mass (W 16 mm, L 14 mm): eta 0.434, measured 0.77 (left) / 0.85 (in
     place) of it; at +-6 mm: eta 0.576, measured 0.84 / 0.85. (With the centre of mass 1.29 mm
-    ahead of the feet, before 2026-12-17, the body rocked and the feet slid more: 0.95 / 0.93.)
+    ahead of the feet, an earlier body, the body rocked and the feet slid more: 0.95 / 0.93.)
     Held within 0.7-1.1 of the closed form, so both the level and its change with the wheelbase
     (x1.33 predicted) are checked; the rate is ~1 / eta too high for Eq. 39 alone."""
     sim = simulator(dict(feet_at_x(feet_x_mm * 1e-3)))

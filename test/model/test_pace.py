@@ -149,7 +149,7 @@ def test_the_free_side_falls_as_sliding_feet_let_it(swing):
     and with compliant legs the sole's relaxation from its standing rise of ~80 um; measured at
     most 60 um); the roll on the last tick before the landing is alpha t^2 / 2 within 10 %.
     Sticking feet would leave the feet 0.15 mm higher or more and the roll less than half
-    (measured 2026-12-17 at 9 ms: 2.13 deg compliant, 2.28 rigid; sliding 2.27, sticking 0.90)."""
+    (measured at 9 ms: 2.13 deg compliant, 2.28 rigid; sliding 2.27, sticking 0.90)."""
     body, lift, last = swing.body, swing.lift, swing.last_before
     assert last >= 7
     for t, heights in zip(swing.t_s[1 : last + 1], swing.free_heights_m[1 : last + 1]):
@@ -177,8 +177,8 @@ def test_the_free_side_lands_when_the_closed_form_says(swing):
 
 def test_the_landing_impulse_is_the_reduced_models(swing):
     """The free pair's impulse from the landing to the last tick before the other pair's lift-off
-    at T/2, measured from the body's momentum, against `landing_force`'s, within 25 % (measured
-    2026-12-17: 91 against 110 uN s compliant, 190 against 181 rigid). Its peak force per foot:
+    at T/2, measured from the body's momentum, against `landing_force`'s, within 25 % (measured:
+    91 against 110 uN s compliant, 190 against 181 rigid). Its peak force per foot:
     compliant legs about twice the weight, the leg damper's c_z v_L at the touch; rigid legs an
     order of magnitude more (a 0.1 ms impact, which the tick-sampled forces miss)."""
     assert swing.impulse_n_s == pytest.approx(swing.model_impulse_n_s, rel=0.25)
@@ -218,7 +218,7 @@ def _airborne(swing_fraction, leg_model="piezo"):
 def test_the_simulated_pace_hops_at_the_papers_swing_and_not_within_the_bound(our_bound):
     """Open-loop pace, 1 s, compliant legs: in the air on a large share of its ticks at the
     paper's 1/2, never at sigma* (the rule is sufficient), nor at the overlapping stances'
-    swing_fraction 0.3 above it (measured 2026-12-17: the simulator's threshold lies between
+    swing_fraction 0.3 above it (measured: the simulator's threshold lies between
     0.30 and 0.35; sigma* is 0.23)."""
     assert 0.15 < our_bound < 0.3
     assert _airborne(0.5) > 0.3

@@ -92,7 +92,7 @@ RIGID_TOLERANCE = {
     "max_penetration_m": 1e-12,
 }
 """How far the rigid legs' kernel may be from their numpy form, over the whole open-loop trot
-below (a periodic gait: rounding differences stay at rounding). Measured 2026-12-17: the position
+below (a periodic gait: rounding differences stay at rounding). Measured: the position
 within 8e-16 m, the forces within 1e-12 N after 0.3 s."""
 
 
