@@ -25,8 +25,11 @@ def python_of(path: Path) -> list[str]:
 
 
 def unresolved_imports(source: str) -> list[str]:
+    """The names that the module-level `from MODULE import NAME` lines of `source` do not find.
+    Imports inside functions are left out: a benchmark picks its imports there by the layout of
+    the tree it runs against (this one or an older commit)."""
     missing = []
-    for node in ast.walk(ast.parse(source)):
+    for node in ast.parse(source).body:
         if (
             isinstance(node, ast.ImportFrom)
             and node.module
@@ -43,9 +46,13 @@ def unresolved_imports(source: str) -> list[str]:
 
 
 SCRIPTS = sorted(p for p in (ROOT / "scripts").iterdir() if p.suffix == ".py" or p.name == "demo")
+SCRIPTS += sorted((ROOT / "test" / "benchmarks").glob("*.py")) + sorted(
+    (ROOT / "test" / "studies").glob("*.py")
+)
+"""README command 1, the plots, and the benchmarks and studies (scripts, not collected)."""
 
 
-@pytest.mark.parametrize("script", SCRIPTS, ids=[p.name for p in SCRIPTS])
+@pytest.mark.parametrize("script", SCRIPTS, ids=[str(p.relative_to(ROOT)) for p in SCRIPTS])
 def test_a_scripts_project_imports_resolve(script):
     blocks = python_of(script)
     assert blocks, f"{script.name}: no Python found"
