@@ -48,7 +48,12 @@ from pliobot_msgs_py.ros.rosbag2_metadata import (
     rosbag2_metadata,
     type_hash,
 )
-from pliobot_msgs_py.ros.senders import HOLD_LIMIT_S, identified_subscription, take_in_arrival_order
+from pliobot_msgs_py.ros.senders import (
+    HOLD_LIMIT_S,
+    identified_subscription,
+    take_in_arrival_order,
+)
+from pliobot_msgs_py.ros.senders import reader_qos as senders_reader_qos
 from pliobot_msgs_py.ros.sim_time import StampClock
 from pliobot_msgs_py.timing import TimingParams
 
@@ -74,13 +79,8 @@ a take every 5 ms never holds the sim back below a real-time factor of 10."""
 
 
 def reader_qos(topic: contract.Topic) -> QoSProfile:
-    """The topic's QoS (reliability, durability: what matching needs) with READER_DEPTH."""
-    return QoSProfile(
-        history=topic.qos.history,
-        depth=max(topic.qos.depth, READER_DEPTH),
-        reliability=topic.qos.reliability,
-        durability=topic.qos.durability,
-    )
+    """The QoS the recorder asks for: a reader's (senders.reader_qos), READER_DEPTH deep."""
+    return senders_reader_qos(topic, READER_DEPTH)
 
 
 @dataclasses.dataclass(frozen=True)
