@@ -74,9 +74,7 @@ def node_parameters(
     # mission's and the recorder's (if any). The use_sim_time nodes set their clocks from the
     # stamps they take (pliobot_msgs_py.ros.sim_time), with no time-source reader of their own.
     clock_readers = 1 + (1 if record else 0)
-    controller = {
-        f"controller.{k}": v for k, v in dataclasses.asdict(scenario.controller_config()).items()
-    }
+    controller = _as_parameters(scenario.controller_config(), "controller")
     run = scenario_sim_config(scenario)  # the run's robot: the files with the scenario's sim:
     timing = _as_parameters(run.timing, "timing")
     return {
@@ -98,9 +96,7 @@ def node_parameters(
             "node.initial_yaw_setpoint_rad": 0.0,
             "node.closed_path": mission.closed,
             "node.min_rates_subscribers": 1 + (1 if record else 0) + watchers,
-            **{
-                f"guidance.{k}": v for k, v in dataclasses.asdict(mission.guidance_config()).items()
-            },
+            **_as_parameters(mission.guidance_config(), "guidance"),
             **controller,
             # one robot: the run's legs, piezo and timing reach the controller's kinematics, its
             # amplitude limit and its period as they reach the sim (the core loop shares them)
