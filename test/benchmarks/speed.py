@@ -1,4 +1,4 @@
-"""Writes docs/speed.md and the README's speed table from benchmarks run beside a baseline commit.
+"""Writes docs/speed.md from benchmarks run beside a baseline commit.
 
     git worktree add /tmp/base 1c6905a
     python test/benchmarks/speed.py --baseline /tmp/base [--repeats 5] [--study]
@@ -23,7 +23,6 @@ import datetime
 import json
 import os
 import platform
-import re
 import subprocess
 import sys
 import tempfile
@@ -36,8 +35,6 @@ from _trees import commit_of
 HERE = Path(__file__).resolve().parents[2]
 BENCH = HERE / "test" / "benchmarks"
 SPEED_MD = HERE / "docs" / "speed.md"
-README = HERE / "README.md"
-BEGIN, END = "<!-- speed:begin -->", "<!-- speed:end -->"
 LIBRARIES = ("numpy", "numba", "pybullet")
 
 
@@ -289,27 +286,6 @@ def main() -> None:
             ]
         )
     )
-    short = [
-        line
-        for line, (what, *_) in zip(lines[2:], rows)
-        if "walking" in what
-        or "node graph" in what
-        or "study" in what
-        or "report" in what
-        or "every channel" in what
-    ]
-    block = [
-        BEGIN,
-        *lines[:2],
-        *short,
-        f"On {where.split(';')[0].split(',')[0]} ({os.cpu_count()} cores); "
-        "machine, method and every row: [docs/speed.md](docs/speed.md).",
-        END,
-    ]
-    text = README.read_text()
-    if BEGIN in text:
-        text = re.sub(re.escape(BEGIN) + ".*?" + re.escape(END), "\n".join(block), text, flags=re.S)
-        README.write_text(text)
     print("\n".join([f"Machine: {where}", *lines]))
 
 
