@@ -15,6 +15,9 @@
       lift_m: 1.0e-3                 # h, paper Section 2.3.1: leg lift height 1 mm
       retraction_ratio: 0.275        # S1 / S, paper Section 2.3.1: S1 = 0.55 mm at S = 2 mm
       swing_fraction: 0.5            # tf / T, paper Section 2.3.1: tf = T/2; see docs/decisions.md#swing-fraction
+      landing_fraction: 0.0          # no landing segment: the paper's descent (Eq. 46); see docs/decisions.md#gait-design
+      landing_height_ratio: 0.2      # assumed, used only with a landing segment: it starts at 0.2 h
+      start_phase: 0.0               # paper Section 2.3.1, Fig. 14: pair one starts its swing at t = 0
       kp_m_per_deg: 1.5e-4           # Kp, paper Section 3.3: straight line, square, circle
       ki_m_per_deg_s: 8.0e-6         # Ki, paper Section 3.3 (same scenarios)
       kd_m_s_per_deg: 1.0e-10        # Kd, paper Section 3.3 (same scenarios)

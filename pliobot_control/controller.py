@@ -37,7 +37,13 @@ from pliobot_control.allocation import allocate, allocate_sides, saturating_cont
 from pliobot_control.driving import DrivingSignals
 from pliobot_control.gait import GAIT_OFFSETS, Gait
 from pliobot_control.pid import PID, yaw_error_deg
-from pliobot_control.trajectory import KINDS, UnitTrajectory, foot_offset, swing_instants
+from pliobot_control.trajectory import (
+    KINDS,
+    MAX_LANDING_FRACTION,
+    UnitTrajectory,
+    foot_offset,
+    swing_instants,
+)
 from pliobot_msgs_py.compiled import entry_point
 from pliobot_msgs_py.params import (
     ParameterError,
@@ -96,6 +102,23 @@ class ControllerConfig:
         low_open=True,
         high_open=True,
     )
+    landing_fraction: float = param(
+        "The landing segment's share of the swing: the foot's last, slow descent "
+        "(0: none, the paper's descent).",
+        0.0,
+        MAX_LANDING_FRACTION,
+        high_open=True,
+    )
+    landing_height_ratio: float = param(
+        "The height the landing segment starts from, as a share of the lift h.", 0.0, 1.0
+    )
+    start_phase: float = param(
+        "The gait's phase at t = 0, added to every leg's (0: the paper's, pair one starts "
+        "its swing).",
+        0.0,
+        1.0,
+        high_open=True,
+    )
     kp_m_per_deg: float = param("The yaw PID's proportional gain Kp (Eq. 47).", 0.0, 1.0)
     ki_m_per_deg_s: float = param("The yaw PID's integral gain Ki (Eq. 47).", 0.0, 1.0)
     kd_m_s_per_deg: float = param("The yaw PID's derivative gain Kd (Eq. 47).", 0.0, 1.0)
@@ -118,6 +141,24 @@ class ControllerConfig:
 
     def __post_init__(self):
         require_range("base_step_m", self.base_step_m, -self.max_step_m, self.max_step_m)
+
+    @property
+    def landing(self) -> dict:
+        """The landing segment as the trajectory functions take it (keywords)."""
+        return {
+            "landing_fraction": self.landing_fraction,
+            "landing_height_ratio": self.landing_height_ratio,
+        }
+
+    def make_gait(self) -> Gait:
+        """The gait these parameters walk: which legs swing together, f and the start phase."""
+        return Gait(self.gait, self.frequency_hz, self.start_phase)
+
+    def make_trajectory(self) -> UnitTrajectory:
+        """The foot trajectory's shape per unit step and lift (Eqs. 44-46 and the landing)."""
+        return UnitTrajectory(
+            self.trajectory, self.retraction_ratio, self.swing_fraction, **self.landing
+        )
 
     @property
     def max_control_m(self) -> float:
@@ -248,10 +289,8 @@ class LocomotionController:
         self.leg = leg
         self.plant = plant
         self.control_period_s = plant.control_period_s
-        self.gait = Gait(config.gait, config.frequency_hz)
-        self.trajectory = UnitTrajectory(
-            config.trajectory, config.retraction_ratio, config.swing_fraction
-        )
+        self.gait = config.make_gait()
+        self.trajectory = config.make_trajectory()
         self.allocation = TurnAllocation.of(config)
         self.pid = PID(
             config.kp_m_per_deg,
@@ -297,10 +336,17 @@ class LocomotionController:
         mid-run); stroke excess is not refused here: the amplitude limit handles it."""
         c = self.config
         # a dense grid plus t1, tw, t2, tf exactly, where the path has its extremes
-        phase = np.union1d(np.arange(256) / 256.0, swing_instants(c.swing_fraction))
+        instants = swing_instants(c.swing_fraction, c.landing_fraction)
+        phase = np.union1d(np.arange(256) / 256.0, instants)
         for step in (c.max_step_m, -c.max_step_m):
             dx, dy = foot_offset(
-                phase, step, c.trajectory, c.lift_m, c.retraction_ratio, c.swing_fraction
+                phase,
+                step,
+                c.trajectory,
+                c.lift_m,
+                c.retraction_ratio,
+                c.swing_fraction,
+                **c.landing,
             )
             try:
                 self.leg.actuators_from_foot(self._neutral_x + dx, self._neutral_y + dy)

@@ -3,6 +3,10 @@
 Legs 1 front-right, 2 rear-right, 3 front-left, 4 rear-left. The two legs of a pair share a
 phase and the pairs are half a cycle apart: pace pairs the same side ({1,2}, {3,4}), trot the
 diagonals ({1,4}, {2,3}). Time is always passed in (sim time); nothing here reads a clock.
+
+Beyond the paper, `start_phase` phi0 shifts every leg's phase, frac(f t + phi0 + offset_i): the
+paper's start, phi0 = 0, puts pair one at the start of its swing at t = 0; another phi0 starts
+the gait elsewhere in its cycle (at 1/2 the other pair swings first: the mirror start in trot).
 """
 
 from __future__ import annotations
@@ -18,24 +22,28 @@ GAIT_OFFSETS: dict[str, tuple[float, float, float, float]] = {
 class Gait:
     """Phase of each leg, `frac(f t + offset_i)` in [0, 1)."""
 
-    __slots__ = ("name", "frequency_hz", "offsets")
+    __slots__ = ("name", "frequency_hz", "start_phase", "offsets")
 
-    def __init__(self, name: str = "pace", frequency_hz: float = 40.0):
+    def __init__(self, name: str = "pace", frequency_hz: float = 40.0, start_phase: float = 0.0):
         if name not in GAIT_OFFSETS:
             raise ValueError(f"gait {name!r} is not one of {tuple(GAIT_OFFSETS)}")
         if not frequency_hz > 0.0:
             raise ValueError(f"frequency_hz = {frequency_hz!r} must be > 0")
+        if not 0.0 <= start_phase < 1.0:
+            raise ValueError(f"start_phase = {start_phase!r} is outside [0, 1)")
         self.name = name
         self.frequency_hz = float(frequency_hz)
-        self.offsets = GAIT_OFFSETS[name]
+        self.start_phase = float(start_phase)
+        # phi0 + offset: at phi0 = 0 the offsets themselves, so the paper's start is unchanged
+        self.offsets = tuple(self.start_phase + o for o in GAIT_OFFSETS[name])
 
     @property
     def period_s(self) -> float:
         return 1.0 / self.frequency_hz
 
     def cycle_phase(self, t_s: float) -> float:
-        """frac(f t): the phase of leg 1 (offset 0 in both gaits)."""
-        return (self.frequency_hz * t_s) % 1.0
+        """frac(f t + phi0): the phase of leg 1 (offset 0 in both gaits)."""
+        return (self.frequency_hz * t_s + self.offsets[0]) % 1.0
 
     def phases(self, t_s: float) -> tuple[float, float, float, float]:
         """Phases of legs 1..4 at sim time t_s (plain floats, the controller's hot path)."""

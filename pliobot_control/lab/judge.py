@@ -24,11 +24,11 @@ import numpy as np
 from pliobot_control import trajectory
 from pliobot_control.allocation import clamp_step
 from pliobot_control.controller import ControllerConfig
-from pliobot_control.gait import Gait
 from pliobot_control.lab.metrics import (
     DEFAULT_BAND_FRACTION,
     DEFAULT_BAND_MIN_DEG,
     DEFAULT_STEADY_FRACTION,
+    actuator_travel_m_per_s,
     cross_track_error,
     cycle_height_range_m,
     end_offset,
@@ -43,6 +43,7 @@ from pliobot_control.lab.metrics import (
     setpoint_schedule,
     stride_yaw_jitter_deg,
     support_fractions,
+    swing_clearance,
     time_to_complete_s,
     turning_rate_rad_per_s,
     yaw_step_responses,
@@ -158,6 +159,36 @@ def summarize(
     return {key: _json_float(value) for key, value in out.items()}
 
 
+def gait_figures(run: RunData, scenario: Scenario | str | Path) -> dict[str, float | None]:
+    """What a gait costs and how it lifts its feet, beyond `summarize` (the design study's
+    figures, pliobot_control.lab.design): from the first whole gait period on, the soles'
+    clearance in swing (`swing_clearance`, each foot's swing from the scenario's gait phases at
+    the contact samples), the actuators' travel per second and the largest |P| of any actuator."""
+    if isinstance(scenario, (str, Path)):
+        scenario = load_scenario(scenario)
+    config = scenario.controller_config()
+    out: dict[str, float] = {}
+    if len(run.contacts_t_s):
+        t_start = float(run.contacts_t_s[0]) + 1.0 / config.frequency_hz
+        swing = config.make_gait().phases_array(run.contacts_t_s) < config.swing_fraction
+        c = swing_clearance(
+            run.contacts_t_s, run.foot_height_m, run.foot_normal_force_n, swing, t_start
+        )
+        out.update(
+            {
+                "swing_clearance_mm": c.median_peak_m * 1e3,
+                "swing_clearance_lowest_mm": c.lowest_peak_m * 1e3,
+                "swing_drag_share": c.drag_share,
+            }
+        )
+    if len(run.states_t_s):
+        t_start = float(run.states_t_s[0]) + 1.0 / config.frequency_hz
+        travel = actuator_travel_m_per_s(run.states_t_s, run.actuator_position_m, t_start)
+        out["actuator_travel_mm_per_s"] = travel * 1e3
+        out["peak_actuator_displacement_um"] = float(np.abs(run.actuator_position_m).max()) * 1e6
+    return {key: _json_float(value) for key, value in out.items()}
+
+
 def _every_run(run: RunData, plan: Plan, t_steady: float) -> dict[str, float]:
     t, x, y, yaw = run.t_s, run.x_m, run.y_m, run.yaw_rad
     out: dict[str, float] = {"duration_s": run.duration_s, "odom_samples": float(len(t))}
@@ -216,7 +247,7 @@ def open_loop(run: RunData, plan: Plan, settings: Settings, t_steady: float) -> 
         # The commanded path at the same sample times (gait phase from sim time), so that
         # sampling (1 ms against T / 8 = 3.1 ms segments) does not count as tracking error.
         steady = run.states_t_s >= t_steady
-        phase = Gait(config.gait, config.frequency_hz).phases_array(run.states_t_s[steady])
+        phase = config.make_gait().phases_array(run.states_t_s[steady])
         dx, dy = trajectory.foot_offset(
             phase[:, 0],
             clamp_step(s_r, config.max_step_m),
@@ -224,6 +255,7 @@ def open_loop(run: RunData, plan: Plan, settings: Settings, t_steady: float) -> 
             config.lift_m,
             config.retraction_ratio,
             config.swing_fraction,
+            **config.landing,
         )
         out.update(
             {

@@ -38,7 +38,7 @@ from collections.abc import Iterable, Sequence
 from pliobot_control.controller import ControllerConfig
 from pliobot_control.lab.core_loop import run_core
 from pliobot_control.lab.executor import Executor, LocalPool, Progress, RunCache, run_all
-from pliobot_control.lab.judge import BOUNDS, TIPPED_TILT_DEG, summarize
+from pliobot_control.lab.judge import BOUNDS, TIPPED_TILT_DEG, gait_figures, summarize
 from pliobot_control.lab.metrics import tilt_rad
 from pliobot_control.scenario import load_scenario, resolve
 from pliobot_msgs_py.params import config_files, load_params
@@ -142,6 +142,8 @@ class Run:
     error: str | None = None  # why the run raised (one line), when it did: then no summary
 
 
+CONTROLLER_FIELDS = tuple(f.name for f in dataclasses.fields(ControllerConfig))
+"""Every ControllerConfig field (a Variant's `controller_values` may set any)."""
 SCALABLE_CONTROLLER_FIELDS = tuple(
     f.name for f in dataclasses.fields(ControllerConfig) if f.type in (float, "float")
 )
@@ -154,12 +156,15 @@ class Variant:
     (`section.field`: value, e.g. {"sim.leg_damping_ratio": 0.3}), applied over every scenario's
     own sim overrides. Core runs only: the controller takes its leg kinematics from the sim.
     `controller_scale` ((field, factor), ...) multiplies the scenario's own controller values
-    (its gain profile and overrides: e.g. ("kp_m_per_deg", 2.0) doubles the Kp it runs with)."""
+    (its gain profile and overrides: e.g. ("kp_m_per_deg", 2.0) doubles the Kp it runs with);
+    `controller_values` ((field, value), ...) then sets controller fields outright (a designed
+    gait: pliobot_control.lab.design)."""
 
     label: str
     overrides: tuple  # ((flat key, value), ...), hashable and picklable
     note: str = ""
     controller_scale: tuple = ()  # ((ControllerConfig field, factor), ...)
+    controller_values: tuple = ()  # ((ControllerConfig field, value), ...), after the scale
 
     def check(self) -> Variant:
         """Refuse keys that no sim-node parameter or scalable controller field has (a typo would
@@ -173,6 +178,12 @@ class Variant:
                 f"{', '.join(unknown)}; write them as section.field, e.g. "
                 "sim.leg_damping_ratio or body.leg_mount_y_m"
             )
+        for field, _ in self.controller_values:
+            if field not in CONTROLLER_FIELDS:
+                raise ValueError(
+                    f"variant {self.label!r}: controller_values field {field!r} is "
+                    f"not one of {', '.join(CONTROLLER_FIELDS)}"
+                )
         for field, factor in self.controller_scale:
             if field not in SCALABLE_CONTROLLER_FIELDS:
                 raise ValueError(
@@ -245,7 +256,8 @@ def _stop_when_tipped(state) -> None:
 class Job:
     """One core run's inputs: a scenario (name or path) from a start-yaw offset, for a robot
     Variant; `stop_when_tipped`, `keep_data` as in `run_one`; `duration_s` shortens (or
-    lengthens) the scenario (None: its own)."""
+    lengthens) the scenario (None: its own); `gait_figures` adds judge.gait_figures (clearance,
+    actuator travel) to the run's summary."""
 
     scenario: str
     yaw0_mrad: float
@@ -253,6 +265,7 @@ class Job:
     stop_when_tipped: bool = False
     keep_data: bool = False
     duration_s: float | None = None
+    gait_figures: bool = False
 
     def __post_init__(self):
         if self.duration_s is not None and not (
@@ -300,12 +313,15 @@ def run_one(args) -> Run:
     )
     if job.duration_s is not None:
         scenario = dataclasses.replace(scenario, duration_s=float(job.duration_s))
-    if variant.controller_scale:
+    if variant.controller_scale or variant.controller_values:
         config = scenario.controller_config()
         scaled = {
             field: getattr(config, field) * factor for field, factor in variant.controller_scale
         }
-        scenario = dataclasses.replace(scenario, controller={**scenario.controller, **scaled})
+        scenario = dataclasses.replace(
+            scenario,
+            controller={**scenario.controller, **scaled, **dict(variant.controller_values)},
+        )
     try:
         core = run_core(scenario, on_tick=_stop_when_tipped if stop else None)
     except _Tipped as tip:
@@ -320,14 +336,10 @@ def run_one(args) -> Run:
         scenario = dataclasses.replace(scenario, duration_s=tip.time_s + TIP_MARGIN_S)
         core = run_core(scenario)
     data = core.to_run_data()
-    return Run(
-        name,
-        yaw0_mrad,
-        core.completed,
-        summarize(data, scenario),
-        variant.label,
-        data if keep else None,
-    )
+    summary = summarize(data, scenario)
+    if job.gait_figures:
+        summary.update(gait_figures(data, scenario))
+    return Run(name, yaw0_mrad, core.completed, summary, variant.label, data if keep else None)
 
 
 TIP_MARGIN_S = 0.05

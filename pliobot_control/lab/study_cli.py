@@ -8,7 +8,8 @@
 
 Studies (each a module of pliobot_control.lab): `robustness` (every scenario from perturbed
 starts, the report's table), `sensitivity` (one assumed robot parameter at a time), `gains`
-(the yaw PID gains and base step around the paper's; a table and a plot). The runs go through
+(the yaw PID gains and base step around the paper's; a table and a plot), `design` (a search
+of the gait and gains for the paper's bounds, lab/design_cli.py). The runs go through
 pliobot_control.lab.executor: the local process pool (`--jobs`), or the Dask scheduler given by
 `--scheduler ADDRESS` (an address, or a scheduler file `*.json`; workers must run this code:
 `pip install .[cluster]` of the same commit). Progress goes to stderr (a bar on a terminal, a
@@ -35,7 +36,7 @@ import textwrap
 import time
 from pathlib import Path
 
-from pliobot_control.lab import gains, robustness, sensitivity
+from pliobot_control.lab import design_cli, gains, robustness, sensitivity
 from pliobot_control.lab.executor import Progress, RunCache, code_version, open_executor
 from pliobot_control.scenario import ScenarioError
 from pliobot_msgs_py.params import ParameterError
@@ -137,7 +138,7 @@ def _parser() -> argparse.ArgumentParser:
         prog="pliobot-study", formatter_class=raw, description=DESCRIPTION, epilog=_epilog()
     )
     sub = parser.add_subparsers(
-        dest="study", required=True, metavar="NAME", help=" | ".join(STUDIES)
+        dest="study", required=True, metavar="NAME", help=" | ".join((*STUDIES, "design"))
     )
     defaults = {
         "robustness": (robustness.DEFAULT_SCENARIOS, robustness.PERTURBATIONS_MRAD),
@@ -248,6 +249,7 @@ def _parser() -> argparse.ArgumentParser:
         + " (the paper's point added)",
     )
     g.add_argument("--seed", type=int, default=0, help="the sampler's seed (default 0)")
+    design_cli.add_parser(sub, raw)
     return parser
 
 
@@ -363,6 +365,8 @@ def main(argv=None) -> int:
     command = "pliobot-study " + " ".join(
         shlex.quote(a) for a in (sys.argv[1:] if argv is None else argv)
     )
+    if args.study == "design":
+        return design_cli.main(args, command)
     try:
         if args.jobs < 1:
             raise ValueError(f"--jobs = {args.jobs} must be >= 1")
