@@ -15,14 +15,16 @@ the family's scenarios of the paper's Figs. 27 and 32-35: open loop, straight, s
 circle) from each search start (`SEARCH_YAW0_MRAD`), through the core loop (robustness.Job:
 stopped where a run tips over), and scored by its worst margin:
 
-    margin = (limit - |figure|) / limit      (1 at zero, 0 on the bound, negative past it)
+    margin = 1 - |figure| / limit           within the bound (1 at zero, 0 on it)
+    margin = -ln(|figure| / limit)          past it (-1.1 at three times the bound)
 
-clipped below at FLOOR_MARGIN; a run that tips over scores between TIPPED_MARGIN (at t = 0) and
-FLOOR_MARGIN (at its end), one that fails TIPPED_MARGIN. The worst also takes the straight
-runs' speed against the floor MIN_SPEED_RATIO of the paper's nominal speed (a slower robot
-deviates less in the same time, which is no design), and, in a problem with `min_clearance_m`,
-every run's swing clearance against it (judge.gait_figures: the soles' median highest point in
-a swing): margin (clearance - min) / min.
+so that a figure far past its bound still tells a better design from a worse one; clipped below
+at FLOOR_MARGIN (a figure 400 times its bound); a run that tips over scores between
+TIPPED_MARGIN (at t = 0) and FLOOR_MARGIN (at its end), one that fails TIPPED_MARGIN. The
+worst also takes, as margins of the same form on a floor, the straight runs' speed against
+MIN_SPEED_RATIO of the paper's nominal speed (a slower robot deviates less in the same time,
+which is no design) and, in a problem with `min_clearance_m`, every run's swing clearance
+against it (judge.gait_figures: the median over swings of a sole's highest point).
 
 `search` runs Optuna's CMA-ES sampler a generation (its population) at a time, each
 generation's runs at once on a robustness executor (`--scheduler` puts them on Dask), resumable
@@ -89,15 +91,18 @@ DESIGN_BOUNDS = {
 stated for trot, and the design holds pace to it too), and the circle's end 0.2 cm from its
 start (Fig. 35 ends 0.2 cm off in x and in y: the design asks 0.2 cm of the distance)."""
 
-FLOOR_MARGIN = -2.0
-"""The lowest margin a run that finished scores: a figure three times its bound or worse."""
-TIPPED_MARGIN = -5.0
+FLOOR_MARGIN = -6.0
+"""The lowest margin a run that finished scores: a figure e^6 ~ 400 times its bound or worse."""
+TIPPED_MARGIN = -10.0
 """A run that tips over at t = 0 (or fails) scores this; one that tips at its end FLOOR_MARGIN."""
 MIN_SPEED_RATIO = 0.5
 """The straight runs walk at least this share of the paper's nominal speed S0 / ((1 - sigma) T)
 (8 cm/s at S0 = 1 mm, f = 40 Hz, sigma = 1/2)."""
 CLEARANCE_M = 0.5e-3
 """The clearance family's floor on the soles' swing clearance (the paper lifts 1 mm)."""
+
+OPEN_LOOP_UNUSED = ("base_step_m",)
+"""Design fields an open-loop run has no use of (its steps are the mission's): not set there."""
 
 SEARCH_YAW0_MRAD = (2.0, -2.0)
 """The search's starts: start yaws that are not among the judging's (JUDGE_YAW0_MRAD)."""
@@ -257,12 +262,18 @@ class DesignProblem:
             out[d.name] = float(v)
         return out
 
-    def variant(self, leg_model: str, values: dict, start: Start, label: str) -> Variant:
-        """The robustness Variant that runs `values` in `leg_model` from `start`: the leg model
-        its only sim parameter, the design its controller."""
+    def variant(
+        self, leg_model: str, values: dict, start: Start, label: str, kind: str = "straight"
+    ) -> Variant:
+        """The robustness Variant that runs `values` in `leg_model` from `start` in the run
+        `kind`: the leg model its only sim parameter, the design its controller (but for what
+        the run has no use of: OPEN_LOOP_UNUSED in open loop)."""
         values = self.check(values)
+        unused = OPEN_LOOP_UNUSED if kind == "open" else ()
         scale = tuple((d.field, values[d.name]) for d in self.space if d.factor)
-        set_ = {d.field: values[d.name] for d in self.space if not d.factor}
+        set_ = {
+            d.field: values[d.name] for d in self.space if not d.factor and d.field not in unused
+        }
         if "start_phase" in set_:
             set_["start_phase"] = (set_["start_phase"] + start.phase_offset) % 1.0
         elif start.phase_offset:
@@ -288,7 +299,7 @@ class DesignProblem:
             for kind in RUNS:
                 for start in starts:
                     leg = "piezo" if variants is not None else robot
-                    v = self.variant(leg, values, start, label)
+                    v = self.variant(leg, values, start, label, kind)
                     if variants is not None:
                         v = dataclasses.replace(
                             v, label=f"{robot} {label}", overrides=v.overrides + tuple(overrides)
@@ -349,26 +360,33 @@ def _lowest(values) -> float | None:
     return min(finite) if finite else None
 
 
-def _ratio_margin(value, floor: float) -> float:
-    """(value - floor) / floor, FLOOR_MARGIN for no value, clipped as run margins are."""
+def bound_margin(value: float | None, limit: float) -> float:
+    """The margin of |value| on the bound |value| <= limit (module docstring): 1 - |v| / limit
+    within it, -ln(|v| / limit) past it, at least FLOOR_MARGIN (also for no value)."""
     if value is None or not math.isfinite(value):
         return FLOOR_MARGIN
-    return max(FLOOR_MARGIN, (value - floor) / floor)
+    ratio = abs(value) / limit
+    if ratio <= 1.0:
+        return 1.0 - ratio
+    return max(FLOOR_MARGIN, -math.log(ratio))
+
+
+def _ratio_margin(value, floor: float) -> float:
+    """The margin of a value that must be at least `floor`: bound_margin of floor / value."""
+    if value is None or not math.isfinite(value) or value <= 0.0:
+        return FLOOR_MARGIN
+    return bound_margin(floor / value, 1.0)
 
 
 def run_margin(run: Run, bound: Bound, duration_s: float) -> float:
     """A run's margin on its bound, finite (module docstring): a failed run TIPPED_MARGIN, a
-    tipped one from TIPPED_MARGIN at t = 0 to FLOOR_MARGIN at its end, a figure past three
-    times its bound FLOOR_MARGIN."""
+    tipped one from TIPPED_MARGIN at t = 0 to FLOOR_MARGIN at its end, else `bound_margin`."""
     if run.error:
         return TIPPED_MARGIN
     tip = run.summary.get("tipped_over_at_s")
     if tip is not None:
         return TIPPED_MARGIN + (FLOOR_MARGIN - TIPPED_MARGIN) * min(tip / duration_s, 1.0)
-    value = run.summary.get(bound.key)
-    if value is None or not math.isfinite(value):
-        return FLOOR_MARGIN
-    return max(FLOOR_MARGIN, (bound.limit - abs(value)) / bound.limit)
+    return bound_margin(run.summary.get(bound.key), bound.limit)
 
 
 # ------------------------------------------------------------------------------------------
@@ -669,10 +687,12 @@ def designed_scenarios(problem: DesignProblem, values: dict, provenance: str) ->
         config = load_scenario(base).controller_config()
         controller = dict(document.get("controller") or {})
         for d in problem.space:
+            if kind == "open" and d.field in OPEN_LOOP_UNUSED:
+                continue
             value = values[d.name]
             if d.factor:
                 value = getattr(config, d.field) * value
-            controller[d.field] = float(f"{value:.6g}")
+            controller[d.field] = float(value)
         document["controller"] = controller
         document["description"] = (
             f"Designed gait ({problem.family}, {provenance}): the paper's "

@@ -67,6 +67,13 @@ def add_parser(sub, formatter) -> argparse.ArgumentParser:
         action="store_true",
         help="write the best design as config/scenarios/RUN-designed-FAMILY*.yaml",
     )
+    p.add_argument(
+        "--scenarios-dir",
+        type=Path,
+        default=CONFIG_DIR / "scenarios",
+        metavar="DIR",
+        help="where --write-scenarios writes (default: config/scenarios)",
+    )
     p.add_argument("--scheduler", metavar="ADDRESS", help="a Dask scheduler; default local")
     p.add_argument("--jobs", type=int, default=2, metavar="N", help="local processes (default 2)")
     p.add_argument("--out", type=Path, default=Path("out/studies"), metavar="DIR")
@@ -179,7 +186,7 @@ def main(args, command: str) -> int:
         documents = design.designed_scenarios(
             problem, values, f"trial {number} of {problem.title}, worst search margin {worst:+.3f}"
         )
-        written += design.write_scenarios(documents, CONFIG_DIR / "scenarios")
+        written += design.write_scenarios(documents, args.scenarios_dir)
     _say(
         f"[{problem.title}] best trial {number}, worst margin {worst:+.3f}; wrote "
         + ", ".join(str(p) for p in written)

@@ -40,7 +40,7 @@ from pliobot_control.lab.core_loop import run_core
 from pliobot_control.lab.executor import Executor, LocalPool, Progress, RunCache, run_all
 from pliobot_control.lab.judge import BOUNDS, TIPPED_TILT_DEG, gait_figures, summarize
 from pliobot_control.lab.metrics import tilt_rad
-from pliobot_control.scenario import load_scenario, resolve
+from pliobot_control.scenario import Scenario, load_scenario, resolve
 from pliobot_msgs_py.params import config_files, load_params
 from pliobot_sim.config import default_parameters as sim_defaults
 from pliobot_sim.model.kinematics import LegKinematics
@@ -297,19 +297,18 @@ class Job:
         return (self, resolve(self.scenario).read_text(encoding="utf-8"))
 
 
-def run_one(args) -> Run:
-    """One core run of a `Job` (or its tuple form: (scenario name, start-yaw offset mrad[,
-    Variant[, stop_when_tipped[, keep_data]]])). With `keep_data` the Run carries its RunData; a
-    run stopped when it tipped is then run again up to TIP_MARGIN_S past the tip (the same
-    ticks), for its data and a summary of the figures it had until then."""
-    job = Job.of(args)
-    name, yaw0_mrad = job.scenario, job.yaw0_mrad
+def job_scenario(job: Job) -> Scenario:
+    """The scenario a Job runs: its scenario file with the variant's sim overrides and the start
+    yaw, its duration, and the variant's controller (scaled, then set)."""
     variant = job.variant.check()
-    stop, keep = job.stop_when_tipped, job.keep_data
-    scenario = load_scenario(name)
+    scenario = load_scenario(job.scenario)
     scenario = dataclasses.replace(
         scenario,
-        sim={**scenario.sim, **dict(variant.overrides), "sim.initial_yaw_rad": yaw0_mrad * 1e-3},
+        sim={
+            **scenario.sim,
+            **dict(variant.overrides),
+            "sim.initial_yaw_rad": job.yaw0_mrad * 1e-3,
+        },
     )
     if job.duration_s is not None:
         scenario = dataclasses.replace(scenario, duration_s=float(job.duration_s))
@@ -322,6 +321,19 @@ def run_one(args) -> Run:
             scenario,
             controller={**scenario.controller, **scaled, **dict(variant.controller_values)},
         )
+    return scenario
+
+
+def run_one(args) -> Run:
+    """One core run of a `Job` (or its tuple form: (scenario name, start-yaw offset mrad[,
+    Variant[, stop_when_tipped[, keep_data]]])). With `keep_data` the Run carries its RunData; a
+    run stopped when it tipped is then run again up to TIP_MARGIN_S past the tip (the same
+    ticks), for its data and a summary of the figures it had until then."""
+    job = Job.of(args)
+    name, yaw0_mrad = job.scenario, job.yaw0_mrad
+    variant = job.variant.check()
+    stop, keep = job.stop_when_tipped, job.keep_data
+    scenario = job_scenario(job)
     try:
         core = run_core(scenario, on_tick=_stop_when_tipped if stop else None)
     except _Tipped as tip:

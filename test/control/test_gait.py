@@ -44,3 +44,25 @@ def test_offsets_table_and_refusals():
         Gait("gallop")
     with pytest.raises(ValueError, match="frequency_hz"):
         Gait("pace", 0.0)
+
+
+@pytest.mark.parametrize("name", sorted(GAIT_OFFSETS))
+def test_start_phase_shifts_every_leg_and_zero_is_the_papers(name):
+    paper, shifted = Gait(name, 40.0), Gait(name, 40.0, 0.3)
+    assert paper.offsets == GAIT_OFFSETS[name]  # phi0 = 0: the offsets themselves, bit for bit
+    for t in np.linspace(0.0, 0.2, 41):
+        want = [(40.0 * t + 0.3 + o) % 1.0 for o in GAIT_OFFSETS[name]]
+        assert shifted.phases(t) == pytest.approx(want, abs=1e-12)
+        # the same cycle, started 0.3 of a period earlier
+        gap = np.subtract(shifted.phases(t), paper.phases(t + 0.3 / 40.0))
+        assert np.allclose((gap + 0.5) % 1.0 - 0.5, 0.0, atol=1e-12)  # on the circle of phases
+    assert shifted.cycle_phase(0.0) == pytest.approx(0.3)
+    for bad in (-0.1, 1.0, float("nan")):
+        with pytest.raises(ValueError, match="start_phase"):
+            Gait(name, 40.0, bad)
+
+
+def test_half_a_cycle_starts_the_other_trot_pair():
+    """Trot's mirror start: phi0 = 1/2 swings the diagonal {2, 3} first."""
+    phases = Gait("trot", 40.0, 0.5).phases(0.0)
+    assert phases == (0.5, 0.0, 0.0, 0.5)

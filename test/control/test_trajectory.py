@@ -259,3 +259,66 @@ def test_swing_fraction_out_of_range_is_refused(bad):
         foot_offset(0.1, S, swing_fraction=bad)
     with pytest.raises(ValueError, match="swing_fraction"):
         UnitTrajectory("quintic", R, bad)
+
+
+LANDING = {"landing_fraction": 0.3, "landing_height_ratio": 0.2}
+
+
+@pytest.mark.parametrize("kind", KINDS)
+@pytest.mark.parametrize("sigma", [0.5, SIGMA])
+def test_the_landing_segment_against_its_closed_form(kind, sigma):
+    """The descent ends at r h at rest at (1 - lambda) sigma; the landing lowers the foot from
+    r h to the ground by the blend, at rest at both ends, never faster than 15/8 r h / (lambda
+    sigma T) (the quintic's peak speed, the cycloid's is 2 r h / (lambda sigma T)); x is the
+    paper's; no landing (lambda = 0) is the paper's trajectory to the last bit."""
+    lam, r = LANDING["landing_fraction"], LANDING["landing_height_ratio"]
+    land = sigma * (1.0 - lam)
+    p = np.linspace(0.0, 1.0, 4001, endpoint=False)
+    paper = foot_offset(p, S, kind, H_LIFT, R, sigma)
+    landed = foot_offset(p, S, kind, H_LIFT, R, sigma, **LANDING)
+    assert np.array_equal(landed[0], paper[0])  # x unchanged
+    none = foot_offset(p, S, kind, H_LIFT, R, sigma, landing_fraction=0.0, landing_height_ratio=0.7)
+    assert np.array_equal(none[1], paper[1])
+    _, y_land = foot_offset(land, S, kind, H_LIFT, R, sigma, **LANDING)
+    assert float(y_land) == pytest.approx(r * H_LIFT, abs=1e-15)
+    for phase in (land - 1e-9, land + 1e-9, sigma - 1e-9):
+        _, vy = foot_velocity(phase, S, T, kind, H_LIFT, R, sigma, **LANDING)
+        assert abs(float(vy)) < 1e-5 * H_LIFT / T  # at rest at the join and at touchdown
+    in_landing = (p > land) & (p < sigma)
+    _, vy = foot_velocity(p[in_landing], S, T, kind, H_LIFT, R, sigma, **LANDING)
+    peak = (15.0 / 8.0 if kind == "quintic" else 2.0) * r * H_LIFT / (lam * sigma * T)
+    assert np.abs(vy).max() == pytest.approx(peak, rel=1e-3)
+    y = landed[1]
+    assert np.all(y[(p > land) & (p < sigma)] <= r * H_LIFT + 1e-15)  # below r h, never under
+    assert np.all(y >= -1e-15) and np.all(y[p >= sigma] == 0.0)  # the ground, stance flat
+    assert land in swing_instants(sigma, lam)
+
+
+def test_the_landing_is_refused_out_of_range():
+    for bad in (-0.1, 0.5, float("nan")):
+        with pytest.raises(ValueError, match="landing_fraction"):
+            foot_offset(0.1, S, landing_fraction=bad)
+    for bad in (-0.1, 1.1):
+        with pytest.raises(ValueError, match="landing_height_ratio"):
+            foot_offset(0.1, S, landing_fraction=0.2, landing_height_ratio=bad)
+
+
+def test_the_controller_walks_the_landing_and_start_phase_it_is_given():
+    """The tick kernel's foot targets for a config with a landing and a start phase are the
+    trajectory functions' at the leg's phase frac(f (t + Ts) + phi0 + offset)."""
+    from pliobot_control.controller import LocomotionController
+
+    leg = LegKinematics.from_config()
+    config = ControllerConfig.from_config(
+        gains="straight", gait="trot", start_phase=0.35, swing_fraction=SIGMA, **LANDING
+    )
+    controller = LocomotionController(config, leg, plant())
+    for t in np.linspace(0.0, 0.05, 23):
+        phases, xs, ys = controller.foot_targets(t, (S, S, S, S))
+        for i, offset in enumerate((0.0, 0.5, 0.5, 0.0)):
+            assert phases[i] == pytest.approx((config.frequency_hz * t + 0.35 + offset) % 1.0)
+            dx, dy = foot_offset(
+                phases[i], S, "quintic", config.lift_m, config.retraction_ratio, SIGMA, **LANDING
+            )
+            assert xs[i] == pytest.approx(leg.neutral_foot_m[0] + float(dx), abs=1e-15)
+            assert ys[i] == pytest.approx(leg.neutral_foot_m[1] + float(dy), abs=1e-15)

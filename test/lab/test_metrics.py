@@ -628,3 +628,48 @@ def test_tilt_from_quaternion_and_tip_over_time():
     assert summary["max_tilt_deg"] == pytest.approx(170.0)
     upright = RunData(t_s=t, x_m=0.1 * t, y_m=0 * t, z_m=0 * t, yaw_rad=0 * t)
     assert summarize(upright, "straight")["tipped_over_at_s"] is None
+
+
+def test_swing_clearance_against_hand_made_swings():
+    """Two feet, 1 kHz: foot 0 swings in [0.1, 0.2) and [0.3, 0.4) s with sole heights half-sine
+    bumps of 0.6 and 0.9 mm and drags (touches) in its first 10 samples of each; foot 1 swings
+    once, [0.15, 0.25) s, 0.3 mm high, never touching. Swings cut by the window's ends and
+    those that start before t_start_s do not count."""
+    from pliobot_control.lab.metrics import swing_clearance
+
+    t = np.arange(0.0, 0.5, 1e-3)
+    height = np.zeros((len(t), 2))
+    force = np.full((len(t), 2), 2e-3)
+    swing = np.zeros((len(t), 2), dtype=bool)
+    for foot, start, peak in ((0, 100, 0.6e-3), (0, 300, 0.9e-3), (1, 150, 0.3e-3)):
+        k = np.arange(100)
+        height[start : start + 100, foot] = peak * np.sin(np.pi * (k + 0.5) / 100)
+        swing[start : start + 100, foot] = True
+        force[start : start + 100, foot] = 0.0
+        if foot == 0:
+            force[start : start + 10, foot] = 1e-3
+    swing[:20, 1] = True  # a swing cut by the start: not whole
+    c = swing_clearance(t, height, force, swing)
+    assert c.swings == 3
+    assert c.median_peak_m == pytest.approx(0.6e-3 * np.sin(np.pi * 50.5 / 100), rel=1e-12)
+    assert c.lowest_peak_m == pytest.approx(0.3e-3 * np.sin(np.pi * 50.5 / 100), rel=1e-12)
+    assert c.drag_share == pytest.approx(20 / 300)
+    late = swing_clearance(t, height, force, swing, t_start_s=0.12)
+    assert late.swings == 2 and late.drag_share == pytest.approx(10 / 200)
+    none = swing_clearance(t, height, force, np.zeros_like(swing))
+    assert none.swings == 0 and math.isnan(none.median_peak_m)
+
+
+def test_actuator_travel_of_sines_is_four_amplitudes_a_cycle():
+    from pliobot_control.lab.metrics import actuator_travel_m_per_s
+
+    f, a = 40.0, 5e-6
+    t = np.arange(0.0, 1.0 + 1e-9, 1e-4)
+    p = a * np.sin(2 * np.pi * f * t)[:, None] * np.ones(8)
+    assert actuator_travel_m_per_s(t, p) == pytest.approx(
+        8 * 4 * a * f, rel=2e-4
+    )  # peaks between samples
+    assert actuator_travel_m_per_s(t, p, t_start_s=0.5) == pytest.approx(
+        8 * 4 * a * f, rel=2e-4
+    )  # peaks between samples
+    assert math.isnan(actuator_travel_m_per_s(t[:1], p[:1]))
