@@ -32,7 +32,8 @@ from an Optuna storage (a SQLite file); `judge` runs the chosen design and the p
 from starts the search never saw (`JUDGE_YAW0_MRAD`, `JUDGE_PHASE_OFFSETS`) and on the
 sensitivity study's neighbouring robots. `pliobot-study design` is the command; it writes the
 study to OUT/design-FAMILY[-unconstrained].md and .json and, with `--write-scenarios`, the
-designed gait as named scenarios (config/scenarios/RUN-designed-FAMILY.yaml).
+designed gait as named scenarios, NAME-designed.yaml in config/scenarios/ for each scenario NAME
+it was designed from (straight-trot-designed, straight-designed for the pace, ...).
 """
 
 from __future__ import annotations
@@ -80,16 +81,19 @@ FAMILIES = {
 """Each gait family's scenario for each bounded run: the paper's runs, in the paper's gait for
 pace and in trot (docs/decisions.md#trot-alongside-pace). A design changes their controller."""
 
+FAMILY_PATHS = {"trot": ("path-straight", "path-square", "path-circle"), "pace": ()}
+"""The path-following runs (position feedback, beyond the paper) in each family's gait: a design
+is not searched on them, but written for them too, so that the report re-measures them."""
+
 DESIGN_BOUNDS = {
     "open": BOUNDS["open-trot"],
     "straight": BOUNDS["straight"],
     "steering": BOUNDS["steering"],
     "square": BOUNDS["square"],
-    "circle": Bound("end_offset_cm", 0.2, "Fig. 35, the circle's end, compared in kind"),
+    "circle": BOUNDS["circle"],
 }
-"""The bound each run is designed to: the paper's (judge.BOUNDS; Fig. 27's open-loop yaw bound is
-stated for trot, and the design holds pace to it too), and the circle's end 0.2 cm from its
-start (Fig. 35 ends 0.2 cm off in x and in y: the design asks 0.2 cm of the distance)."""
+"""The bound each run is designed to, the paper's (judge.BOUNDS): Fig. 27's open-loop yaw bound is
+stated for trot, and the design holds pace to it too."""
 
 FLOOR_MARGIN = -6.0
 """The lowest margin a run that finished scores: a figure e^6 ~ 400 times its bound or worse."""
@@ -672,17 +676,35 @@ def is_shuffle(judgement: Judgement, problem: DesignProblem) -> bool:
 # The designed gait as scenarios
 
 
-def scenario_name(kind: str, family: str, constrained: bool = True) -> str:
-    """The designed gait's scenario for a run: RUN-designed-FAMILY[-unconstrained]."""
-    return f"{kind}-designed-{family}" + ("" if constrained else "-unconstrained")
+DESIGNED_SUFFIX = "-designed"
+"""A designed gait's scenario is named after the scenario it was designed from:
+`<scenario>-designed` (the report judges it by that scenario's rows), with `-unconstrained` for
+a design searched without the clearance floor."""
+
+
+def scenario_name(base: str, constrained: bool = True) -> str:
+    """The designed gait's scenario for the run of scenario `base`: 'straight-trot' ->
+    'straight-trot-designed', 'straight' (pace) -> 'straight-designed'."""
+    return base + DESIGNED_SUFFIX + ("" if constrained else "-unconstrained")
+
+
+def designed_suite(constrained: bool = True) -> tuple[str, ...]:
+    """Every designed gait's scenario, family by family, run by run."""
+    return tuple(
+        scenario_name(base, constrained)
+        for family in FAMILIES
+        for base in (*FAMILIES[family].values(), *FAMILY_PATHS[family])
+    )
 
 
 def designed_scenarios(problem: DesignProblem, values: dict, provenance: str) -> dict[str, dict]:
-    """The designed gait as scenario documents, one per run: the family's scenario with the
-    design's controller values (the gains as the scenario's own times the design's factors)."""
+    """The designed gait as scenario documents, one per run and path run (FAMILY_PATHS): the
+    family's scenario with the design's controller values (the gains as the scenario's own times
+    the design's factors)."""
     values = problem.check(values)
     out = {}
-    for kind, base in problem.scenarios().items():
+    bases = {**problem.scenarios(), **{base: base for base in FAMILY_PATHS[problem.family]}}
+    for kind, base in bases.items():
         document = yaml.safe_load(resolve(base).read_text(encoding="utf-8"))
         config = load_scenario(base).controller_config()
         controller = dict(document.get("controller") or {})
@@ -699,7 +721,7 @@ def designed_scenarios(problem: DesignProblem, values: dict, provenance: str) ->
             f"{kind} run ({base}) with the gait and gains of `pliobot-study design`; "
             + str(document.get("description", ""))
         )
-        out[scenario_name(kind, problem.family, bool(problem.min_clearance_m))] = document
+        out[scenario_name(base, bool(problem.min_clearance_m))] = document
     return out
 
 

@@ -9,9 +9,10 @@ per family and clearance), and the runs it has finished in --cache, so the same 
 Ctrl-C or a killed job goes on where it was; a larger --trials goes on searching. After the
 search the best trial and the paper's gait are judged from the starts the search never saw and
 on the neighbouring robots, and the study is written to OUT/design-FAMILY[-unconstrained].md
-and .json; with --write-scenarios the best design becomes config/scenarios/RUN-designed-FAMILY
-[-unconstrained].yaml. Exit status: 0 done, 1 some judging run failed, 2 bad input or no
-scheduler, 130 interrupted (what was finished is kept).
+and .json; with --write-scenarios the best design becomes NAME-designed[-unconstrained].yaml in
+config/scenarios/, one per run NAME (straight-trot-designed, straight-designed for pace, ...).
+Exit status: 0 done, 1 some judging run failed, 2 bad input or no scheduler, 130 interrupted
+(what was finished is kept).
 """
 
 from __future__ import annotations
@@ -65,7 +66,7 @@ def add_parser(sub, formatter) -> argparse.ArgumentParser:
     p.add_argument(
         "--write-scenarios",
         action="store_true",
-        help="write the best design as config/scenarios/RUN-designed-FAMILY*.yaml",
+        help="write the best design as NAME-designed*.yaml in config/scenarios/",
     )
     p.add_argument(
         "--scenarios-dir",

@@ -83,11 +83,13 @@ BOUNDS = {
     "straight": Bound("max_lateral_deviation_cm", 0.4, "Fig. 32"),
     "steering": Bound("max_rise_time_s", 0.2, "Fig. 33"),
     "square": Bound("max_steady_state_error_deg", 1.5, "Fig. 34"),
+    "circle": Bound("end_offset_cm", 0.2, "Fig. 35: 0.2 cm in x and in y, here of the distance"),
     "path-straight": Bound("cross_track_error_max_cm", 0.4, "Fig. 32"),
     "path-square": Bound("final_position_error_cm", 0.5, "beyond the paper"),
     "path-circle": Bound("final_position_error_cm", 0.2, "beyond the paper"),
 }
-"""The bounds by scenario family (a scenario's name starts with its family's). The path runs,
+"""The bounds by scenario family (a scenario's name starts with its family's). The circle's end
+(Fig. 35 ends 0.2 cm from its start in x and in y) is held to 0.2 cm of the distance. The path runs,
 beyond the paper, are held to the yaw-only straight line's bound on their cross-track error and
 to bounds of ours on their final error."""
 

@@ -110,6 +110,7 @@ JUDGED = {  # per scenario family (name prefix): the metrics the report holds to
         _bounded("square", "worst steady-state error, deg"),
         Judged("end_offset_cm", "end offset, cm", None),
     ),
+    "circle": (_bounded("circle", "end offset, cm"),),
     "open-trot": (_bounded("open-trot", "max abs yaw, deg"),),
     "open-pace": (Judged("max_abs_yaw_deg", "max abs yaw, deg", None),),  # judged as a pair
     "path-straight": (_bounded("path-straight", "max cross-track, cm"),),

@@ -165,9 +165,11 @@ def test_designed_scenarios_run_what_was_searched(tmp_path):
     values = _random_design(3)
     documents = design.designed_scenarios(problem, values, "a test")
     paths = design.write_scenarios(documents, tmp_path)
-    assert sorted(p.stem for p in paths) == sorted(f"{kind}-designed-pace" for kind in design.RUNS)
-    for kind, base in problem.scenarios().items():
-        written = load_scenario(tmp_path / f"{kind}-designed-pace.yaml")
+    bases = [*problem.scenarios().values(), *design.FAMILY_PATHS["pace"]]
+    assert sorted(p.stem for p in paths) == sorted(f"{base}-designed" for base in bases)
+    assert {p.stem for p in paths} <= set(design.designed_suite())
+    for base in bases:
+        written = load_scenario(tmp_path / f"{base}-designed.yaml")
         job = next(j for j in problem.jobs(values) if j.scenario == base)
         assert written.controller_config() == job_scenario(job).controller_config()
         assert written.mission == load_scenario(base).mission
@@ -219,7 +221,9 @@ def test_the_command_searches_resumes_judges_and_writes(tmp_path):
     text = (tmp_path / "out" / "design-trot.md").read_text()
     for heading in ("Judged from starts the search did not see", "neighbouring robots", "costs"):
         assert heading in text
-    assert (tmp_path / "straight-designed-trot.yaml").exists()
+    for base in ("straight-trot", "open-trot-quintic", "path-circle"):
+        written = load_scenario(tmp_path / f"{base}-designed.yaml")
+        assert written.mission == load_scenario(base).mission
     bad = _study(tmp_path, *common, "--trials", "-1")
     assert bad.returncode == 2 and bad.stderr.strip().count("\n") == 0
     assert "--trials" in bad.stderr

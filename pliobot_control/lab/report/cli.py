@@ -29,6 +29,7 @@ from pliobot_control.lab.report.first_swing import first_swing
 from pliobot_control.lab.report.graph_child import run_suite, warm_context
 from pliobot_control.lab.report.suite import (
     BEYOND_SUITE,
+    DESIGNED_SUITE,
     GRAPH_LEG_MODELS,
     LEG_MODEL_TITLES,
     LEG_MODELS,
@@ -80,6 +81,7 @@ def epilog() -> str:
             *_listed("the paper's", PAPER_SUITE),
             *_listed("in trot as well", TROT_SUITE),
             *_listed("beyond the paper", BEYOND_SUITE),
+            *_listed("the designed gaits (pliobot-study design)", DESIGNED_SUITE),
             "",
             "leg models (sim.leg_compliance):",
             *(f"  {leg}: {LEG_MODEL_TITLES[leg]}" for leg in LEG_MODELS),

@@ -24,11 +24,21 @@ from pliobot_control.lab.judge import BOUNDS, TIPPED_TILT_DEG
 from pliobot_control.lab.robustness import Spread
 
 VARIANT_SUFFIXES = ("-trot", "-pace-overlap")
+DESIGNED_SUFFIX = "-designed"
+"""A designed gait's run, `<scenario>-designed` (pliobot_control.lab.design.scenario_name), is
+judged by the rows of the scenario it was designed from."""
+
+
+def designed_from(stem: str) -> str:
+    """The scenario a designed gait's run was designed from: 'straight-trot-designed' ->
+    'straight-trot'; any other stem is its own."""
+    return stem[: -len(DESIGNED_SUFFIX)] if stem.endswith(DESIGNED_SUFFIX) else stem
 
 
 def paper_family(stem: str) -> str:
     """The paper scenario a run repeats: 'steering-trot-skid' -> 'steering', 'square-pace-overlap'
-    -> 'square', 'straight' -> 'straight'."""
+    -> 'square', 'straight' -> 'straight', 'circle-trot-designed' -> 'circle'."""
+    stem = designed_from(stem)
     for suffix in VARIANT_SUFFIXES:
         if suffix in stem:
             return stem.split(suffix)[0]
@@ -276,6 +286,7 @@ ROWS: dict[str, list[Row]] = {
         Row("end offset y", "end_offset_y_cm", "0.06 cm", "cm", _info),
     ],
     "circle": [
+        _bounded("end offset from the start", "circle", "{limit} cm ({source})", "cm"),
         Row("end offset x", "end_offset_x_cm", "0.2 cm (Fig. 35)", "cm", _info),
         Row("end offset y", "end_offset_y_cm", "0.2 cm", "cm", _info),
         Row("rms yaw tracking error", "rms_yaw_tracking_error_deg", "not stated", "deg"),
@@ -309,7 +320,9 @@ ROWS: dict[str, list[Row]] = {
 
 
 def rows_for(stem: str) -> list[Row]:
-    """The rows a scenario is judged by: its own, or its paper scenario's."""
+    """The rows a scenario is judged by: its own, or its paper scenario's (a designed gait's:
+    those of the scenario it was designed from)."""
+    stem = designed_from(stem)
     return ROWS.get(stem) or ROWS.get(paper_family(stem), [])
 
 
@@ -383,13 +396,18 @@ def results_table(all_metrics: dict, spreads: dict | None, report_link: str) -> 
 # The README's table: one row per result of the paper, its bound, then each run that claims it
 # (the paper's gait first, then the variants beyond the paper), so the table stays short.
 README_RESULTS = (
-    ("open-loop trot: max abs yaw (Fig. 27)", ("open-trot-quintic", "open-trot-cycloid")),
+    (
+        "open-loop trot: max abs yaw (Fig. 27)",
+        ("open-trot-quintic", "open-trot-cycloid", "open-trot-quintic-designed"),
+    ),
     (
         "straight line: max lateral deviation (Fig. 32)",
         (
             "straight",
             "straight-trot",
             "straight-pace-overlap",
+            "straight-designed",
+            "straight-trot-designed",
             "path-straight",
             "path-straight-pace-overlap",
         ),
@@ -402,11 +420,17 @@ README_RESULTS = (
             "steering-pace-overlap",
             "steering-trot-skid",
             "steering-pace-overlap-skid",
+            "steering-designed",
+            "steering-trot-designed",
         ),
     ),
     (
         "square: worst steady-state yaw error (Fig. 34)",
-        ("square", "square-trot", "square-pace-overlap"),
+        ("square", "square-trot", "square-pace-overlap", "square-designed", "square-trot-designed"),
+    ),
+    (
+        "circle: end offset from the start (Fig. 35: 0.2 cm in x and in y)",
+        ("circle", "circle-trot", "circle-designed", "circle-trot-designed"),
     ),
     (
         "square and circle with position feedback: final position error (beyond the paper)",

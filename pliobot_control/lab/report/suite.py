@@ -21,6 +21,7 @@ import numpy as np
 
 from pliobot_control.dispatch import Measurement, command
 from pliobot_control.lab.core_loop import NS_PER_S, controller_for, simulator
+from pliobot_control.lab.design import designed_suite
 from pliobot_control.mission import MissionCore
 from pliobot_control.scenario import load_scenario
 from pliobot_msgs_py.angles import yaw_from_quaternion
@@ -62,7 +63,10 @@ BEYOND_SUITE = (
 )
 """Beyond the paper: the skid-corrected allocation, pace with overlapping stances
 (swing_fraction < 1/2, pliobot_sim.model.pace), and closing the loop on position."""
-SUITE = PAPER_SUITE + TROT_SUITE + BEYOND_SUITE
+DESIGNED_SUITE = designed_suite()
+"""Beyond the paper: the gaits `pliobot-study design` found (pliobot_control.lab.design), trot's
+and pace's, each with at least its clearance floor of swing clearance, run by run."""
+SUITE = PAPER_SUITE + TROT_SUITE + BEYOND_SUITE + DESIGNED_SUITE
 
 LEG_MODELS = ("piezo", "rigid")
 """The leg models every report run is made in, by their `sim.leg_compliance` names: `piezo`, the

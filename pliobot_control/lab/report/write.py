@@ -31,6 +31,7 @@ from pliobot_control.lab.recording import load_run
 from pliobot_control.lab.report import narrative
 from pliobot_control.lab.report.figures import plot_run
 from pliobot_control.lab.report.rows import (
+    designed_from,
     fmt,
     pace_pair,
     readme_table,
@@ -206,6 +207,8 @@ def write_report(
         lines += _scenario_section(name, all_metrics, spreads)
     lines += _support_section(all_metrics, spreads)
     lines += _pace_pair_section(all_metrics, robustness_runs)
+    if any(designed_from(stem) != stem for m in all_metrics.values() for stem in m):
+        lines += [narrative.render("designed", {}), ""]
     if robustness_runs:
         max_start = max(abs(run.yaw0_mrad) for run in robustness_runs)
         same, compared = graph_equals_core(all_metrics, robustness_runs)
