@@ -151,22 +151,14 @@ def main(args, command: str) -> int:
     wall = time.monotonic() - start
     runs_total, worker_s = design.study_cost(study)
     shuffle = design.is_shuffle(judgements[1], problem)
-    lines = _markdown(
-        problem,
-        study,
-        judgements,
-        command,
-        engine,
-        wall,
-        load,
-        cost,
-        runs_total,
-        worker_s,
-        values,
-        worst,
-        number,
-        shuffle,
+    cost_line = (
+        f"Cost: {runs_total} core runs, {worker_s / 3600:.2f} worker-hours; this invocation "
+        f"{cost.core_runs} runs ({cost.cached_runs} from the cache) in {wall:.0f} s wall on "
+        f"{engine}, a machine with {os.cpu_count()} cores ({platform.machine()}, load "
+        f"{load:.1f} at the start)."
     )
+    best = (values, worst, number, shuffle)
+    lines = _markdown(problem, study, judgements, best, command, cost_line)
     md = args.out / f"{problem.title}.md"
     md.write_text("\n".join(lines) + "\n", encoding="utf-8")
     record = {
@@ -195,22 +187,10 @@ def main(args, command: str) -> int:
     return 1 if failed else 0
 
 
-def _markdown(
-    problem,
-    study,
-    judgements,
-    command,
-    engine,
-    wall,
-    load,
-    cost,
-    runs_total,
-    worker_s,
-    values,
-    worst,
-    number,
-    shuffle,
-) -> list[str]:
+def _markdown(problem, study, judgements, best, command: str, cost_line: str) -> list[str]:
+    """The study's markdown: the search, the best design against the paper's, the judging's
+    tables and the search's progress. `best` is (values, worst margin, trial number, shuffle)."""
+    values, worst, number, shuffle = best
     done = [t for t in study.trials if t.value is not None]
     paper_trial = next((t for t in done if t.user_attrs.get("paper")), None)
     lines = [
@@ -227,10 +207,7 @@ def _markdown(
         f"population {design.POPULATION}, {len(done)} trials (the paper's gait the first), "
         f"each scored on {len(problem.leg_models)} leg model(s) x {len(design.RUNS)} runs x "
         f"{len(problem.starts)} starts ({', '.join(s.label for s in problem.starts)}); "
-        f"score = the worst margin (lab/design.py). Cost: {runs_total} core runs, "
-        f"{worker_s / 3600:.2f} worker-hours; this invocation {cost.core_runs} runs "
-        f"({cost.cached_runs} from the cache) in {wall:.0f} s wall on {engine}, a machine with "
-        f"{os.cpu_count()} cores ({platform.machine()}, load {load:.1f} at the start).",
+        f"score = the worst margin (lab/design.py). {cost_line}",
         "",
         f"Best: trial {number}, worst search margin {worst:+.3f}"
         + (

@@ -25,6 +25,7 @@ import os
 from pathlib import Path
 
 from pliobot_control.lab import robustness
+from pliobot_control.lab.design import CLEARANCE_M
 from pliobot_control.lab.graph.outcome import EXACT_DATA_STATUSES
 from pliobot_control.lab.judge import BOUNDS, summarize
 from pliobot_control.lab.recording import load_run
@@ -208,7 +209,7 @@ def write_report(
     lines += _support_section(all_metrics, spreads)
     lines += _pace_pair_section(all_metrics, robustness_runs)
     if any(designed_from(stem) != stem for m in all_metrics.values() for stem in m):
-        lines += [narrative.render("designed", {}), ""]
+        lines += [narrative.render("designed", {"clearance_mm": CLEARANCE_M * 1e3}), ""]
     if robustness_runs:
         max_start = max(abs(run.yaw0_mrad) for run in robustness_runs)
         same, compared = graph_equals_core(all_metrics, robustness_runs)
