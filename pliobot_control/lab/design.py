@@ -58,6 +58,7 @@ from pliobot_control.lab.robustness import (
 )
 from pliobot_control.lab.sensitivity import robot_variants
 from pliobot_control.scenario import load_scenario, resolve
+from pliobot_sim.config import LEG_COMPLIANCE
 
 RUNS = ("open", "straight", "steering", "square", "circle")
 """The paper's bounded runs, by kind (Figs. 27, 32, 33, 34, 35)."""
@@ -241,7 +242,11 @@ class DesignProblem:
 
     @property
     def title(self) -> str:
-        return f"design-{self.family}" + ("" if self.min_clearance_m else "-unconstrained")
+        """design-FAMILY, then the leg models if not every one, then -unconstrained without the
+        clearance floor: the study's name in its storage and its files' stem."""
+        every = set(self.leg_models) == set(LEG_COMPLIANCE)
+        legs = "" if every else "-" + "-".join(self.leg_models)
+        return f"design-{self.family}{legs}" + ("" if self.min_clearance_m else "-unconstrained")
 
     def scenarios(self) -> dict[str, str]:
         return FAMILIES[self.family]
@@ -430,9 +435,15 @@ def open_study(problem: DesignProblem, storage: str, seed: int = 0):
         direction="maximize",
         load_if_exists=True,
     )
+    attrs = _problem_attrs(problem)
     if not study.trials:
-        study.set_user_attr("problem", _problem_attrs(problem))
+        study.set_user_attr("problem", attrs)
         study.enqueue_trial(problem.paper(), user_attrs={"paper": True})
+    elif study.user_attrs.get("problem") != attrs:
+        raise ValueError(
+            f"the study {problem.title!r} in {storage} was searched for another problem "
+            f"({study.user_attrs.get('problem')}): give another --storage"
+        )
     for trial in study.trials:  # a run killed mid-generation left these: not to be told again
         if trial.state == optuna.trial.TrialState.RUNNING:
             study.tell(trial.number, state=optuna.trial.TrialState.FAIL)
@@ -717,9 +728,8 @@ def designed_scenarios(problem: DesignProblem, values: dict, provenance: str) ->
             controller[d.field] = float(value)
         document["controller"] = controller
         document["description"] = (
-            f"Designed gait ({problem.family}, {provenance}): the paper's "
-            f"{kind} run ({base}) with the gait and gains of `pliobot-study design`; "
-            + str(document.get("description", ""))
+            f"Beyond the paper: the run of {base} in the {problem.family} gait and gains that "
+            f"`pliobot-study design` found ({provenance}; docs/studies/{problem.title}.md)"
         )
         out[scenario_name(base, bool(problem.min_clearance_m))] = document
     return out
