@@ -215,10 +215,10 @@ def test_the_command_searches_resumes_judges_and_writes(tmp_path):
     )
     assert second.returncode == 0, second.stderr[-3000:]
     assert "generation of trials 2-2" in second.stderr  # resumed: one more trial, not three
-    record = json.loads((tmp_path / "out" / "design-trot.json").read_text())
+    record = json.loads((tmp_path / "out" / "design-trot-piezo.json").read_text())
     assert [t["number"] for t in record["trials"]] == [0, 1, 2]
     assert record["trials"][0]["paper"] is True
-    text = (tmp_path / "out" / "design-trot.md").read_text()
+    text = (tmp_path / "out" / "design-trot-piezo.md").read_text()
     for heading in ("Judged from starts the search did not see", "neighbouring robots", "costs"):
         assert heading in text
     for base in ("straight-trot", "open-trot-quintic", "path-circle"):
@@ -227,3 +227,16 @@ def test_the_command_searches_resumes_judges_and_writes(tmp_path):
     bad = _study(tmp_path, *common, "--trials", "-1")
     assert bad.returncode == 2 and bad.stderr.strip().count("\n") == 0
     assert "--trials" in bad.stderr
+
+
+def test_a_storage_holds_one_problem_per_study(tmp_path):
+    storage = f"sqlite:///{tmp_path / 'design.db'}"
+    problem = design.DesignProblem("trot", ("piezo",), duration_s=0.2)
+    study = design.open_study(problem, storage)
+    assert len(study.trials) == 1 and study.trials[0].params == {}  # the paper's, enqueued
+    assert problem.title == "design-trot-piezo"
+    assert design.open_study(problem, storage).user_attrs["problem"]["duration_s"] == 0.2
+    with pytest.raises(ValueError, match="searched for another problem"):
+        design.open_study(dataclasses.replace(problem, duration_s=0.3), storage)
+    both = design.DesignProblem("trot", ("piezo", "rigid"), 0.0)
+    assert both.title == "design-trot-unconstrained"

@@ -345,6 +345,7 @@ def test_every_placeholder_is_filled_and_a_missing_figure_reads_n_a():
         "compared",
         "graph_legs",
         "core_legs",
+        "clearance_mm",
     }  # filled by write.py's sections
     assert names - given - local == set()
     assert (
