@@ -47,18 +47,22 @@ from pathlib import Path
 
 import yaml
 
+from pliobot_control import trajectory
 from pliobot_control.controller import ControllerConfig
+from pliobot_control.lab.core_loop import simulator
 from pliobot_control.lab.judge import BOUNDS, Bound
 from pliobot_control.lab.robustness import (
     PERTURBATIONS_MRAD,
     Job,
     Run,
     Variant,
+    job_scenario,
     run_jobs,
 )
 from pliobot_control.lab.sensitivity import robot_variants
 from pliobot_control.scenario import load_scenario, resolve
 from pliobot_sim.config import LEG_COMPLIANCE
+from pliobot_sim.model import pace
 
 RUNS = ("open", "straight", "steering", "square", "circle")
 """The paper's bounded runs, by kind (Figs. 27, 32, 33, 34, 35)."""
@@ -178,6 +182,36 @@ SPACE = (
 """The design space; every other controller parameter stays as the scenario has it."""
 
 
+def with_ranges(space: Sequence[Dimension], ranges: dict) -> tuple[Dimension, ...]:
+    """`space` with some dimensions' ranges replaced, {name: (low, high)}: a name that is no
+    dimension, or a range a non-factor field's declared range (ControllerConfig) does not hold,
+    refused with a ValueError naming it."""
+    names = {d.name: d for d in space}
+    unknown = sorted(set(ranges) - set(names))
+    if unknown:
+        raise ValueError(f"--range {', '.join(unknown)}: not a dimension ({', '.join(names)})")
+    out = []
+    for d in space:
+        if d.name not in ranges:
+            out.append(d)
+            continue
+        low, high = (float(v) for v in ranges[d.name])
+        changed = dataclasses.replace(d, low=low, high=high)
+        if not d.factor:
+            for value in (low, high):
+                try:
+                    ControllerConfig.from_config(**{d.field: value})
+                except ValueError as error:
+                    raise ValueError(f"--range {d.name}={low:g},{high:g}: {error}") from None
+        out.append(changed)
+    return tuple(out)
+
+
+def space_attrs(space: Sequence[Dimension]) -> list:
+    """A space as its storage records it: [name, low, high, log] per dimension."""
+    return [[d.name, d.low, d.high, d.log] for d in space]
+
+
 def paper_values(family: str, space: Sequence[Dimension] = SPACE) -> dict[str, float]:
     """The paper's gait as a design: the family's straight run's values, factors 1."""
     config = load_scenario(FAMILIES[family]["straight"]).controller_config()
@@ -229,6 +263,7 @@ class DesignProblem:
     starts: tuple = SEARCH_STARTS
     space: tuple = SPACE
     duration_s: float | None = None  # None: each scenario's own (shorter: quick checks)
+    name: str | None = None  # the study's name (None: `title`'s default)
 
     def __post_init__(self):
         if self.family not in FAMILIES:
@@ -244,6 +279,8 @@ class DesignProblem:
     def title(self) -> str:
         """design-FAMILY, then the leg models if not every one, then -unconstrained without the
         clearance floor: the study's name in its storage and its files' stem."""
+        if self.name is not None:
+            return self.name
         every = set(self.leg_models) == set(LEG_COMPLIANCE)
         legs = "" if every else "-" + "-".join(self.leg_models)
         return f"design-{self.family}{legs}" + ("" if self.min_clearance_m else "-unconstrained")
@@ -439,7 +476,7 @@ def open_study(problem: DesignProblem, storage: str, seed: int = 0):
     if not study.trials:
         study.set_user_attr("problem", attrs)
         study.enqueue_trial(problem.paper(), user_attrs={"paper": True})
-    elif study.user_attrs.get("problem") != attrs:
+    elif {"space": space_attrs(SPACE), **study.user_attrs.get("problem", {})} != attrs:
         raise ValueError(
             f"the study {problem.title!r} in {storage} was searched for another problem "
             f"({study.user_attrs.get('problem')}): give another --storage"
@@ -457,6 +494,7 @@ def _problem_attrs(problem: DesignProblem) -> dict:
         "min_clearance_m": problem.min_clearance_m,
         "starts": [s.label for s in problem.starts],
         "duration_s": problem.duration_s,
+        "space": space_attrs(problem.space),
     }
 
 
@@ -681,6 +719,56 @@ def is_shuffle(judgement: Judgement, problem: DesignProblem) -> bool:
             if c is None or not c >= CLEARANCE_M * 1e3:
                 return True
     return False
+
+
+# ------------------------------------------------------------------------------------------
+# The pace's landing in closed form
+
+
+def unit_lift(config: ControllerConfig):
+    """A design's lift over the unit swing s in [0, 1] as pliobot_sim.model.pace takes it,
+    (y / h, d(y / h) / ds): the trajectory's (landing segment included) at phase s sigma."""
+    sigma = config.swing_fraction
+
+    def shape(s: float) -> tuple[float, float]:
+        args = (s * sigma, 0.0)
+        rest = (config.trajectory, 1.0, config.retraction_ratio, sigma)
+        y = float(trajectory.foot_offset(*args, *rest, **config.landing)[1])
+        dy = float(trajectory.foot_offset_derivative(*args, 1, 1.0, *rest, **config.landing)[1])
+        return y, dy * sigma
+
+    return shape
+
+
+def landing_lines(problem: DesignProblem, judgements: Sequence[Judgement]) -> list[str]:
+    """Markdown: for each design, the pace's free side's landing in closed form
+    (pliobot_sim.model.pace, sliding stance feet) on its straight run's gait, in each leg
+    model: when the free feet land, the stroke still to come, the press of the landing pair
+    against the weight, and sigma*, the largest swing fraction whose press stays within the
+    weight, beside the design's own swing fraction."""
+    lines = [
+        "| design | leg model | lands at (share of the swing) | stroke left, um | "
+        "landing pair's press / weight | sigma* (its lift) | its swing fraction |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for j in judgements:
+        job = next(x for x in j.jobs if x.scenario == problem.scenarios()["straight"])
+        config = job_scenario(job).controller_config()
+        period = 1.0 / config.frequency_hz
+        shape = unit_lift(config)
+        lift = pace.SwingLift(shape, config.lift_m, config.swing_fraction * period)
+        for leg in problem.leg_models:
+            with simulator({"sim.leg_compliance": leg}) as sim:
+                body = pace.from_simulator(sim)
+            land = pace.landing(body, lift)
+            press = 2.0 * pace.pressed_force_n(body, land.stroke_left_m) / body.weight_n
+            sigma = pace.no_flight_swing_fraction(body, shape, config.lift_m, period)
+            lines.append(
+                f"| {j.label} | {leg} | {land.time_s / lift.swing_time_s:.3f} | "
+                f"{land.stroke_left_m * 1e6:.3g} | {press:.3g} | {sigma:.3g} | "
+                f"{config.swing_fraction:.3g} |"
+            )
+    return lines
 
 
 # ------------------------------------------------------------------------------------------

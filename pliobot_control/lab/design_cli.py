@@ -58,6 +58,19 @@ def add_parser(sub, formatter) -> argparse.ArgumentParser:
         help=f"no floor on the swing clearance (default: at least {design.CLEARANCE_M * 1e3:g} mm)",
     )
     p.add_argument("--trials", type=int, default=DEFAULT_TRIALS, metavar="N")
+    p.add_argument(
+        "--range",
+        action="append",
+        default=[],
+        type=_range,
+        metavar="NAME=LOW,HIGH",
+        help="another range for a dimension of the space (repeatable); see the study's table",
+    )
+    p.add_argument(
+        "--title",
+        metavar="STEM",
+        help="the study's name and file stem (default design-FAMILY[-LEGS][-unconstrained])",
+    )
     p.add_argument("--seed", type=int, default=0, help="CMA-ES's seed (default 0)")
     p.add_argument(
         "--storage", metavar="URL", help="Optuna storage (default sqlite:///OUT/design.db)"
@@ -84,6 +97,15 @@ def add_parser(sub, formatter) -> argparse.ArgumentParser:
     return p
 
 
+def _range(text: str) -> tuple[str, tuple[float, float]]:
+    name, _, values = text.partition("=")
+    try:
+        low, high = (float(v) for v in values.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not NAME=LOW,HIGH") from None
+    return name.strip(), (low, high)
+
+
 def _say(line: str) -> None:
     print(line, file=sys.stderr, flush=True)
 
@@ -99,7 +121,9 @@ def main(args, command: str) -> int:
             args.family,
             tuple(args.leg_models),
             0.0 if args.unconstrained else design.CLEARANCE_M,
+            space=design.with_ranges(design.SPACE, dict(args.range)),
             duration_s=args.duration_s,
+            name=args.title,
         )
         args.out.mkdir(parents=True, exist_ok=True)
         storage = args.storage or f"sqlite:///{(args.out / 'design.db').resolve()}"
@@ -110,7 +134,7 @@ def main(args, command: str) -> int:
     cache = None if args.no_cache else RunCache(args.cache)
     per_trial = len(problem.jobs(problem.paper()))
     _say(
-        f"[{problem.title}] {len(design.SPACE)} dimensions, {per_trial} core runs a trial "
+        f"[{problem.title}] {len(problem.space)} dimensions, {per_trial} core runs a trial "
         f"({len(problem.leg_models)} leg model(s) x {len(design.RUNS)} runs x "
         f"{len(problem.starts)} starts), {args.trials} trials in {storage}"
     )
@@ -246,6 +270,22 @@ def _markdown(problem, study, judgements, best, command: str, cost_line: str) ->
         "",
         *design.neighbour_table(problem, judgements),
         "",
+        *(
+            [
+                "## The pace's landing in closed form (pliobot_sim.model.pace)",
+                "",
+                "The free side falls while its feet swing; they land when the lift above the "
+                "falling body meets the ground, with the stroke still to come pressed into the "
+                "legs (compliant) or the contact law (rigid). sigma* is the largest swing "
+                "fraction whose press stays within the weight (a sufficient rule): a swing "
+                "fraction above it throws the body off its feet.",
+                "",
+                *design.landing_lines(problem, judgements),
+                "",
+            ]
+            if problem.family == "pace"
+            else []
+        ),
         "## What the gait costs (straight run, median over the judging's starts)",
         "",
         *design.cost_table(problem, judgements),

@@ -240,3 +240,13 @@ def test_a_storage_holds_one_problem_per_study(tmp_path):
         design.open_study(dataclasses.replace(problem, duration_s=0.3), storage)
     both = design.DesignProblem("trot", ("piezo", "rigid"), 0.0)
     assert both.title == "design-trot-unconstrained"
+
+
+def test_a_range_may_be_moved_within_the_fields_declared_range():
+    wide = design.with_ranges(design.SPACE, {"swing_fraction": (0.05, 0.6)})
+    assert next(d for d in wide if d.name == "swing_fraction").low == 0.05
+    assert [d.name for d in wide] == [d.name for d in design.SPACE]
+    with pytest.raises(ValueError, match="not a dimension"):
+        design.with_ranges(design.SPACE, {"leg_damping_ratio": (0.1, 0.3)})
+    with pytest.raises(ValueError, match="swing_fraction"):
+        design.with_ranges(design.SPACE, {"swing_fraction": (0.0, 0.5)})  # (0, 1) open
