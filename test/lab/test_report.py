@@ -418,3 +418,24 @@ def test_a_forked_graph_run_keeps_pliobot_runs_exit_status_and_its_own_log(tmp_p
     process.join()
     assert process.exitcode == 2
     assert "pliobot-run:" in log.read_text() and "missing" in log.read_text()
+
+
+def test_a_designed_run_is_judged_by_the_scenario_it_was_designed_from():
+    from pliobot_control.lab import design
+    from pliobot_control.lab.report.rows import designed_from, paper_family, rows_for
+    from pliobot_control.scenario import load_scenario
+
+    assert set(design.designed_suite()) <= set(suite.SUITE)
+    for stem in design.designed_suite():
+        base = designed_from(stem)
+        assert base != stem and base + design.DESIGNED_SUFFIX == stem
+        assert rows_for(stem) == rows_for(base) and rows_for(stem), stem
+        assert paper_family(stem) == paper_family(base)
+        designed, original = load_scenario(stem), load_scenario(base)
+        assert designed.mission == original.mission and designed.sim == original.sim
+        assert designed.controller_config().gait == original.controller_config().gait
+    assert paper_family("circle-trot-designed") == "circle"
+    circle = rows_for("circle-trot-designed")[0]
+    assert circle.result and circle.key == BOUNDS["circle"].key == "end_offset_cm"
+    assert circle.judge({"end_offset_cm": 0.19}) == "meets"
+    assert circle.judge({"end_offset_cm": 0.21}) == "misses"

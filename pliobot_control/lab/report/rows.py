@@ -410,6 +410,7 @@ README_RESULTS = (
             "straight-trot-designed",
             "path-straight",
             "path-straight-pace-overlap",
+            "path-straight-designed",
         ),
     ),
     (
@@ -434,7 +435,7 @@ README_RESULTS = (
     ),
     (
         "square and circle with position feedback: final position error (beyond the paper)",
-        ("path-square", "path-circle"),
+        ("path-square", "path-circle", "path-square-designed", "path-circle-designed"),
     ),
 )
 
