@@ -26,43 +26,34 @@ MIN_SPEED_RATIO of the paper's nominal speed (a slower robot deviates less in th
 which is no design) and, in a problem with `min_clearance_m`, every run's swing clearance
 against it (judge.gait_figures: the median over swings of a sole's highest point).
 
-`search` runs Optuna's CMA-ES sampler a generation (its population) at a time, each
-generation's runs at once on a robustness executor (`--scheduler` puts them on Dask), resumable
-from an Optuna storage (a SQLite file); `judge` runs the chosen design and the paper's gait
-from starts the search never saw (`JUDGE_YAW0_MRAD`, `JUDGE_PHASE_OFFSETS`) and on the
-sensitivity study's neighbouring robots. `pliobot-study design` is the command; it writes the
-study to OUT/design-FAMILY[-unconstrained].md and .json and, with `--write-scenarios`, the
-designed gait as named scenarios, NAME-designed.yaml in config/scenarios/ for each scenario NAME
-it was designed from (straight-trot-designed, straight-designed for the pace, ...).
+The search is lab.design_search (Optuna's CMA-ES a generation at a time on the study
+executor, resumable from its storage), the judging from starts the search never saw
+(JUDGE_STARTS: JUDGE_YAW0_MRAD and JUDGE_PHASE_OFFSETS) and on the sensitivity study's
+neighbouring robots lab.design_judge, and `pliobot-study design` (lab.design_cli) the command:
+it writes the study to OUT/TITLE.md and .json and, with `--write-scenarios`, the designed gait
+as named scenarios (`designed_scenarios`), NAME-designed.yaml in config/scenarios/ for each
+scenario NAME it was designed from (straight-trot-designed, straight-designed for the pace, ...).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-import statistics
-import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 
 import yaml
 
-from pliobot_control import trajectory
 from pliobot_control.controller import ControllerConfig
-from pliobot_control.lab.core_loop import simulator
 from pliobot_control.lab.judge import BOUNDS, Bound
 from pliobot_control.lab.robustness import (
     PERTURBATIONS_MRAD,
     Job,
     Run,
     Variant,
-    job_scenario,
-    run_jobs,
 )
-from pliobot_control.lab.sensitivity import robot_variants
 from pliobot_control.scenario import load_scenario, resolve
 from pliobot_sim.config import LEG_COMPLIANCE
-from pliobot_sim.model import pace
 
 RUNS = ("open", "straight", "steering", "square", "circle")
 """The paper's bounded runs, by kind (Figs. 27, 32, 33, 34, 35)."""
@@ -380,11 +371,11 @@ class DesignProblem:
             duration = job.duration_s or load_scenario(job.scenario).duration_s
             key = f"{kind} {job.variant.label.split(' ')[0]} {job.yaw0_mrad:g}"
             m = run_margin(run, DESIGN_BOUNDS[kind], duration)
-            if kind == "straight" and not _failed(run):
+            if kind == "straight" and not failed(run):
                 speed = run.summary.get("forward_speed_cm_per_s")
                 speeds.append(speed)
                 m = min(m, _ratio_margin(speed, floor))
-            if self.min_clearance_m and not _failed(run):
+            if self.min_clearance_m and not failed(run):
                 clearance = run.summary.get("swing_clearance_mm")
                 clearances.append(clearance)
                 m = min(m, _ratio_margin(clearance, self.min_clearance_m * 1e3))
@@ -397,7 +388,8 @@ class DesignProblem:
         )
 
 
-def _failed(run: Run) -> bool:
+def failed(run: Run) -> bool:
+    """Whether a run failed or tipped over: it has no figures of a walking robot."""
     return bool(run.error) or run.summary.get("tipped_over_at_s") is not None
 
 
@@ -433,342 +425,6 @@ def run_margin(run: Run, bound: Bound, duration_s: float) -> float:
     if tip is not None:
         return TIPPED_MARGIN + (FLOOR_MARGIN - TIPPED_MARGIN) * min(tip / duration_s, 1.0)
     return bound_margin(run.summary.get(bound.key), bound.limit)
-
-
-# ------------------------------------------------------------------------------------------
-# The search
-
-
-def _optuna():
-    try:
-        import optuna
-    except ImportError:  # pragma: no cover - the design extra installs it
-        raise RuntimeError("pliobot-study design needs Optuna: pip install .[design]") from None
-    return optuna
-
-
-POPULATION = 10
-"""CMA-ES's population per generation (Optuna's default for 12 dimensions is 11)."""
-
-
-@dataclasses.dataclass
-class Cost:
-    core_runs: int = 0
-    cached_runs: int = 0
-    wall_s: float = 0.0
-    generations: int = 0
-
-
-def open_study(problem: DesignProblem, storage: str, seed: int = 0):
-    """The Optuna study of `problem` in `storage` (an RDB URL: sqlite:///FILE), created or
-    loaded; CMA-ES over SPACE, the paper's gait enqueued as its first trial."""
-    optuna = _optuna()
-    optuna.logging.set_verbosity(optuna.logging.WARNING)
-    sampler = optuna.samplers.CmaEsSampler(seed=seed, popsize=POPULATION)
-    study = optuna.create_study(
-        study_name=problem.title,
-        storage=storage,
-        sampler=sampler,
-        direction="maximize",
-        load_if_exists=True,
-    )
-    attrs = _problem_attrs(problem)
-    if not study.trials:
-        study.set_user_attr("problem", attrs)
-        study.enqueue_trial(problem.paper(), user_attrs={"paper": True})
-    elif {"space": space_attrs(SPACE), **study.user_attrs.get("problem", {})} != attrs:
-        raise ValueError(
-            f"the study {problem.title!r} in {storage} was searched for another problem "
-            f"({study.user_attrs.get('problem')}): give another --storage"
-        )
-    for trial in study.trials:  # a run killed mid-generation left these: not to be told again
-        if trial.state == optuna.trial.TrialState.RUNNING:
-            study.tell(trial.number, state=optuna.trial.TrialState.FAIL)
-    return study
-
-
-def _problem_attrs(problem: DesignProblem) -> dict:
-    return {
-        "family": problem.family,
-        "leg_models": list(problem.leg_models),
-        "min_clearance_m": problem.min_clearance_m,
-        "starts": [s.label for s in problem.starts],
-        "duration_s": problem.duration_s,
-        "space": space_attrs(problem.space),
-    }
-
-
-def _suggest(trial, space: Sequence[Dimension]) -> dict[str, float]:
-    return {d.name: trial.suggest_float(d.name, d.low, d.high, log=d.log) for d in space}
-
-
-def search(
-    problem: DesignProblem,
-    study,
-    trials: int,
-    executor,
-    cache=None,
-    report: Callable[[str], None] = print,
-) -> Cost:
-    """Run `study` (open_study) until it holds `trials` finished trials, a generation at a time
-    on `executor`; `report` gets one line per generation. Returns what this call cost."""
-    optuna = _optuna()
-    cost = Cost()
-    while True:
-        done = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
-        if len(done) >= trials:
-            return cost
-        batch = [study.ask() for _ in range(min(POPULATION, trials - len(done)))]
-        designs = [_suggest(trial, problem.space) for trial in batch]
-        jobs = [problem.jobs(d, f"trial {t.number}") for t, d in zip(batch, designs)]
-        start = time.monotonic()
-        outcomes: list = []
-        runs = run_jobs(
-            [j for js in jobs for j in js], executor=executor, cache=cache, outcomes=outcomes
-        )
-        wall = time.monotonic() - start
-        cost.generations += 1
-        cost.core_runs += sum(not o.cached for o in outcomes)
-        cost.cached_runs += sum(o.cached for o in outcomes)
-        cost.wall_s += wall
-        k = 0
-        scores = []
-        for trial, these in zip(batch, jobs):
-            score = problem.score(runs[k : k + len(these)], these)
-            k += len(these)
-            scores.append(score)
-            trial.set_user_attr("margins", score.margins)
-            trial.set_user_attr("worst_run", score.worst_run)
-            trial.set_user_attr("clearance_mm", score.clearance_mm)
-            trial.set_user_attr("speed_cm_per_s", score.speed_cm_per_s)
-            trial.set_user_attr("wall_s", wall / len(batch))
-            trial.set_user_attr("core_runs", len(these))
-            study.tell(trial, score.worst)
-        best = study.best_trial
-        generation_best = max(scores, key=lambda s: s.worst)
-        report(
-            f"[{problem.title}] generation of trials {batch[0].number}-{batch[-1].number}: best "
-            f"here {generation_best.worst:+.3f} ({generation_best.worst_run}); best so far "
-            f"{best.value:+.3f} (trial {best.number}); {len(outcomes)} runs in {wall:.0f} s"
-        )
-
-
-def best_design(study) -> tuple[dict[str, float], float, int]:
-    """The study's best trial: (its values, its worst margin, its number)."""
-    best = study.best_trial
-    return dict(best.params), float(best.value), best.number
-
-
-def study_cost(study) -> tuple[int, float]:
-    """(core runs, worker wall seconds) over every finished trial of the study."""
-    optuna = _optuna()
-    done = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
-    return (
-        sum(int(t.user_attrs.get("core_runs", 0)) for t in done),
-        sum(float(t.user_attrs.get("wall_s", 0.0)) for t in done),
-    )
-
-
-# ------------------------------------------------------------------------------------------
-# Judging on what the search did not see
-
-
-NEIGHBOUR_EXCLUDED = ("default", "rigid legs")
-"""The sensitivity study's robots that are no neighbours: ours, and the other leg model (which
-the design is judged in anyway)."""
-
-
-def neighbours() -> tuple[Variant, ...]:
-    """The sensitivity study's neighbouring robots: one assumed parameter a step either way."""
-    return tuple(v for v in robot_variants() if v.label not in NEIGHBOUR_EXCLUDED)
-
-
-@dataclasses.dataclass(frozen=True)
-class Judgement:
-    """A design's runs from the judging's starts and on the neighbouring robots."""
-
-    label: str
-    values: dict
-    starts: tuple  # of Start
-    runs: tuple  # Run per job of `jobs`, in order
-    jobs: tuple
-    neighbour_runs: tuple
-    neighbour_jobs: tuple
-
-
-def judge_jobs(problem: DesignProblem, values: dict, label: str):
-    """(start jobs, neighbour jobs) for a design: every run from JUDGE_STARTS in each leg
-    model; every run from the start yaw 0 on each neighbouring robot (compliant legs)."""
-    starts = problem.jobs(values, label, JUDGE_STARTS)
-    around = problem.jobs(values, label, (Start(),), neighbours())
-    return starts, around
-
-
-def figure_table(problem: DesignProblem, judgements: Sequence[Judgement]) -> list[str]:
-    """Markdown: per run and leg model, each design's figure over the judging's starts as
-    min / median / max and how many starts meet the bound (a tipped run meets none)."""
-    lines = [
-        "| run (bound) | leg model | " + " | ".join(j.label for j in judgements) + " |",
-        "|---|---|" + "---|" * len(judgements),
-    ]
-    for kind in RUNS:
-        bound = DESIGN_BOUNDS[kind]
-        for leg in problem.leg_models:
-            cells = []
-            for j in judgements:
-                mine = [
-                    r
-                    for r, job in zip(j.runs, j.jobs)
-                    if job.scenario == problem.scenarios()[kind]
-                    and job.variant.label.startswith(leg + " ")
-                ]
-                cells.append(_spread_cell(mine, bound))
-            lines.append(
-                f"| {kind} (|{bound.key}| <= {bound.limit:g}) | {leg} | " + " | ".join(cells) + " |"
-            )
-    return lines
-
-
-def _spread_cell(runs: Sequence[Run], bound: Bound) -> str:
-    values = [
-        abs(r.summary[bound.key])
-        for r in runs
-        if not _failed(r)
-        and r.summary.get(bound.key) is not None
-        and math.isfinite(r.summary[bound.key])
-    ]
-    tipped = sum(r.summary.get("tipped_over_at_s") is not None for r in runs)
-    met = sum(bound.met_by(r.summary) for r in runs)
-    if not values:
-        return f"tips ({tipped} of {len(runs)})" if tipped else f"n/a (0/{len(runs)})"
-    values.sort()
-    median = statistics.median(values)
-    text = f"{values[0]:.3g} / {median:.3g} / {values[-1]:.3g} ({met}/{len(runs)})"
-    return text + (f", {tipped} tip" if tipped else "")
-
-
-def neighbour_table(problem: DesignProblem, judgements: Sequence[Judgement]) -> list[str]:
-    """Markdown: per neighbouring robot, each design's worst margin over its runs and how many
-    of them meet their bound."""
-    robots = [v.label for v in neighbours()]
-    lines = [
-        "| robot | " + " | ".join(j.label for j in judgements) + " |",
-        "|---|" + "---|" * len(judgements),
-    ]
-    for robot in robots:
-        cells = []
-        for j in judgements:
-            pairs = [
-                (r, job)
-                for r, job in zip(j.neighbour_runs, j.neighbour_jobs)
-                if job.variant.label.startswith(robot + " ")
-            ]
-            kind_of = {name: kind for kind, name in problem.scenarios().items()}
-            met = sum(DESIGN_BOUNDS[kind_of[job.scenario]].met_by(r.summary) for r, job in pairs)
-            worst = min(
-                run_margin(
-                    r,
-                    DESIGN_BOUNDS[kind_of[job.scenario]],
-                    job.duration_s or load_scenario(job.scenario).duration_s,
-                )
-                for r, job in pairs
-            )
-            cells.append(f"{met}/{len(pairs)} met, worst margin {worst:+.2f}")
-        lines.append(f"| {robot} | " + " | ".join(cells) + " |")
-    return lines
-
-
-def cost_table(problem: DesignProblem, judgements: Sequence[Judgement]) -> list[str]:
-    """Markdown: each design's gait figures on the straight runs from the judging's starts:
-    clearance, drag share, speed, actuator travel and peak displacement (medians over starts)."""
-    keys = (
-        ("swing_clearance_mm", "swing clearance (median swing peak), mm", 3),
-        ("swing_clearance_lowest_mm", "lowest swing peak, mm", 3),
-        ("swing_drag_share", "share of the swing a foot drags", 3),
-        ("forward_speed_cm_per_s", "forward speed, cm/s", 3),
-        ("actuator_travel_mm_per_s", "actuator travel (8 drives), mm/s", 3),
-        ("peak_actuator_displacement_um", "peak actuator displacement, um", 3),
-    )
-    lines = [
-        "| straight run | leg model | " + " | ".join(j.label for j in judgements) + " |",
-        "|---|---|" + "---|" * len(judgements),
-    ]
-    for key, label, digits in keys:
-        for leg in problem.leg_models:
-            cells = []
-            for j in judgements:
-                values = sorted(
-                    r.summary[key]
-                    for r, job in zip(j.runs, j.jobs)
-                    if job.scenario == problem.scenarios()["straight"]
-                    and job.variant.label.startswith(leg + " ")
-                    and not _failed(r)
-                    and r.summary.get(key) is not None
-                )
-                cells.append(f"{values[len(values) // 2]:.{digits}g}" if values else "tips")
-            lines.append(f"| {label} | {leg} | " + " | ".join(cells) + " |")
-    return lines
-
-
-def is_shuffle(judgement: Judgement, problem: DesignProblem) -> bool:
-    """Whether a design meets its bounds by dragging its feet: its straight runs' median swing
-    clearance below CLEARANCE_M in some leg model."""
-    for r, job in zip(judgement.runs, judgement.jobs):
-        if job.scenario == problem.scenarios()["straight"] and not _failed(r):
-            c = r.summary.get("swing_clearance_mm")
-            if c is None or not c >= CLEARANCE_M * 1e3:
-                return True
-    return False
-
-
-# ------------------------------------------------------------------------------------------
-# The pace's landing in closed form
-
-
-def unit_lift(config: ControllerConfig):
-    """A design's lift over the unit swing s in [0, 1] as pliobot_sim.model.pace takes it,
-    (y / h, d(y / h) / ds): the trajectory's (landing segment included) at phase s sigma."""
-    sigma = config.swing_fraction
-
-    def shape(s: float) -> tuple[float, float]:
-        args = (s * sigma, 0.0)
-        rest = (config.trajectory, 1.0, config.retraction_ratio, sigma)
-        y = float(trajectory.foot_offset(*args, *rest, **config.landing)[1])
-        dy = float(trajectory.foot_offset_derivative(*args, 1, 1.0, *rest, **config.landing)[1])
-        return y, dy * sigma
-
-    return shape
-
-
-def landing_lines(problem: DesignProblem, judgements: Sequence[Judgement]) -> list[str]:
-    """Markdown: for each design, the pace's free side's landing in closed form
-    (pliobot_sim.model.pace, sliding stance feet) on its straight run's gait, in each leg
-    model: when the free feet land, the stroke still to come, the press of the landing pair
-    against the weight, and sigma*, the largest swing fraction whose press stays within the
-    weight, beside the design's own swing fraction."""
-    lines = [
-        "| design | leg model | lands at (share of the swing) | stroke left, um | "
-        "landing pair's press / weight | sigma* (its lift) | its swing fraction |",
-        "|---|---|---|---|---|---|---|",
-    ]
-    for j in judgements:
-        job = next(x for x in j.jobs if x.scenario == problem.scenarios()["straight"])
-        config = job_scenario(job).controller_config()
-        period = 1.0 / config.frequency_hz
-        shape = unit_lift(config)
-        lift = pace.SwingLift(shape, config.lift_m, config.swing_fraction * period)
-        for leg in problem.leg_models:
-            with simulator({"sim.leg_compliance": leg}) as sim:
-                body = pace.from_simulator(sim)
-            land = pace.landing(body, lift)
-            press = 2.0 * pace.pressed_force_n(body, land.stroke_left_m) / body.weight_n
-            sigma = pace.no_flight_swing_fraction(body, shape, config.lift_m, period)
-            lines.append(
-                f"| {j.label} | {leg} | {land.time_s / lift.swing_time_s:.3f} | "
-                f"{land.stroke_left_m * 1e6:.3g} | {press:.3g} | {sigma:.3g} | "
-                f"{config.swing_fraction:.3g} |"
-            )
-    return lines
 
 
 # ------------------------------------------------------------------------------------------

@@ -25,14 +25,14 @@ import sys
 import time
 from pathlib import Path
 
-from pliobot_control.lab import design
+from pliobot_control.lab import design, design_judge, design_search
 from pliobot_control.lab.executor import RunCache, code_version, open_executor
 from pliobot_control.lab.robustness import run_jobs
 from pliobot_msgs_py.params import CONFIG_DIR
 from pliobot_sim.config import LEG_COMPLIANCE
 
 DEFAULT_TRIALS = 60
-"""Six CMA-ES generations of design.POPULATION: ~25 min on two cores, both leg models."""
+"""Six CMA-ES generations of design_search.POPULATION: ~25 min on two cores, both leg models."""
 
 
 def add_parser(sub, formatter) -> argparse.ArgumentParser:
@@ -127,7 +127,7 @@ def main(args, command: str) -> int:
         )
         args.out.mkdir(parents=True, exist_ok=True)
         storage = args.storage or f"sqlite:///{(args.out / 'design.db').resolve()}"
-        study = design.open_study(problem, storage, args.seed)
+        study = design_search.open_study(problem, storage, args.seed)
     except (ValueError, RuntimeError) as error:
         print(f"pliobot-study: error: {error}", file=sys.stderr)
         return 2
@@ -143,20 +143,21 @@ def main(args, command: str) -> int:
     try:
         with open_executor(args.scheduler, args.jobs) as executor:
             _say(f"[{problem.title}] on {executor.name}")
-            cost = design.search(problem, study, args.trials, executor, cache, _say)
+            cost = design_search.search(problem, study, args.trials, executor, cache, _say)
             engine = executor.name
             if args.no_judge or not study.trials:
                 return 0
-            values, worst, number = design.best_design(study)
+            values, worst, number = design_search.best_design(study)
             judgements = []
-            failed = 0
+            failed = judged = 0
             for label, v in (("paper's gait", problem.paper()), (f"trial {number}", values)):
-                starts, around = design.judge_jobs(problem, v, label)
+                starts, around = design_judge.judge_jobs(problem, v, label)
                 _say(f"[{problem.title}] judging {label}: {len(starts) + len(around)} runs")
                 runs = run_jobs(starts + around, executor=executor, cache=cache)
                 failed += sum(bool(r.error) for r in runs)
+                judged += len(runs)
                 judgements.append(
-                    design.Judgement(
+                    design_judge.Judgement(
                         label,
                         v,
                         design.JUDGE_STARTS,
@@ -173,11 +174,12 @@ def main(args, command: str) -> int:
         _say(f"\n[{problem.title}] interrupted; the finished trials are in {storage}")
         return 130
     wall = time.monotonic() - start
-    runs_total, worker_s = design.study_cost(study)
-    shuffle = design.is_shuffle(judgements[1], problem)
+    runs_total, worker_s = design_search.study_cost(study)
+    shuffle = design_judge.is_shuffle(judgements[1], problem)
     cost_line = (
-        f"Cost: {runs_total} core runs, {worker_s / 3600:.2f} worker-hours; this invocation "
-        f"{cost.core_runs} runs ({cost.cached_runs} from the cache) in {wall:.0f} s wall on "
+        f"Search cost: {runs_total} core runs, {worker_s / 3600:.2f} worker-hours. This "
+        f"invocation: {cost.core_runs} search runs ({cost.cached_runs} more from the cache) "
+        f"and {judged} judging runs, {wall:.0f} s wall on "
         f"{engine}, a machine with {os.cpu_count()} cores ({platform.machine()}, load "
         f"{load:.1f} at the start)."
     )
@@ -228,7 +230,7 @@ def _markdown(problem, study, judgements, best, command: str, cost_line: str) ->
         f"Written by `{command}` (code version {code_version()}).",
         "",
         f"Search: Optuna's CMA-ES sampler over {len(problem.space)} controller dimensions, "
-        f"population {design.POPULATION}, {len(done)} trials (the paper's gait the first), "
+        f"population {design_search.POPULATION}, {len(done)} trials (the paper's gait the first), "
         f"each scored on {len(problem.leg_models)} leg model(s) x {len(design.RUNS)} runs x "
         f"{len(problem.starts)} starts ({', '.join(s.label for s in problem.starts)}); "
         f"score = the worst margin (lab/design.py). {cost_line}",
@@ -264,11 +266,11 @@ def _markdown(problem, study, judgements, best, command: str, cost_line: str) ->
         "Each cell: |figure| min / median / max over the starts "
         f"({', '.join(s.label for s in design.JUDGE_STARTS)}), (met / starts).",
         "",
-        *design.figure_table(problem, judgements),
+        *design_judge.figure_table(problem, judgements),
         "",
         "## On the neighbouring robots (compliant legs, start yaw 0)",
         "",
-        *design.neighbour_table(problem, judgements),
+        *design_judge.neighbour_table(problem, judgements),
         "",
         *(
             [
@@ -280,7 +282,7 @@ def _markdown(problem, study, judgements, best, command: str, cost_line: str) ->
                 "fraction whose press stays within the weight (a sufficient rule): a swing "
                 "fraction above it throws the body off its feet.",
                 "",
-                *design.landing_lines(problem, judgements),
+                *design_judge.landing_lines(problem, judgements),
                 "",
             ]
             if problem.family == "pace"
@@ -288,7 +290,7 @@ def _markdown(problem, study, judgements, best, command: str, cost_line: str) ->
         ),
         "## What the gait costs (straight run, median over the judging's starts)",
         "",
-        *design.cost_table(problem, judgements),
+        *design_judge.cost_table(problem, judgements),
         "",
         "## Search progress",
         "",
@@ -300,6 +302,6 @@ def _markdown(problem, study, judgements, best, command: str, cost_line: str) ->
     for i, t in enumerate(done):
         if t.value > best:
             best, best_run = t.value, t.user_attrs.get("worst_run", "")
-        if (i + 1) % design.POPULATION == 0 or i + 1 == len(done):
+        if (i + 1) % design_search.POPULATION == 0 or i + 1 == len(done):
             lines.append(f"| {i + 1} | {best:+.3f} | {best_run} |")
     return lines

@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 from pliobot_control.controller import ControllerConfig
-from pliobot_control.lab import design
+from pliobot_control.lab import design, design_search
 from pliobot_control.lab.robustness import Run, job_scenario
 from pliobot_control.scenario import load_scenario
 
@@ -232,12 +232,12 @@ def test_the_command_searches_resumes_judges_and_writes(tmp_path):
 def test_a_storage_holds_one_problem_per_study(tmp_path):
     storage = f"sqlite:///{tmp_path / 'design.db'}"
     problem = design.DesignProblem("trot", ("piezo",), duration_s=0.2)
-    study = design.open_study(problem, storage)
+    study = design_search.open_study(problem, storage)
     assert len(study.trials) == 1 and study.trials[0].params == {}  # the paper's, enqueued
     assert problem.title == "design-trot-piezo"
-    assert design.open_study(problem, storage).user_attrs["problem"]["duration_s"] == 0.2
+    assert design_search.open_study(problem, storage).user_attrs["problem"]["duration_s"] == 0.2
     with pytest.raises(ValueError, match="searched for another problem"):
-        design.open_study(dataclasses.replace(problem, duration_s=0.3), storage)
+        design_search.open_study(dataclasses.replace(problem, duration_s=0.3), storage)
     both = design.DesignProblem("trot", ("piezo", "rigid"), 0.0)
     assert both.title == "design-trot-unconstrained"
 
