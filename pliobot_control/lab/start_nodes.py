@@ -27,6 +27,7 @@ import dataclasses
 import errno
 import fcntl
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -34,6 +35,8 @@ import tempfile
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
+
+from pliobot_msgs_py.params import ParameterError
 
 RECORDER = ("pliobot_recorder", "pliobot_msgs_py.recorder_node")
 NODES = (
@@ -52,10 +55,39 @@ class DomainInUse(RuntimeError):
     """Another graph runs on this ROS_DOMAIN_ID; the message names the domain and what holds it."""
 
 
+DOMAIN_ID_RANGE = (0, 232)
+"""The ROS_DOMAIN_IDs a graph runs on: those whose DDS ports fit on Linux (ROS 2 documentation,
+"The ROS_DOMAIN_ID"; 0-101 are the safe choice)."""
+_DECIMAL = re.compile(r"0|[1-9][0-9]*")
+
+
 def domain_id(environ=None) -> int:
-    """The ROS_DOMAIN_ID the nodes will use (0 when unset, as ROS 2 takes it)."""
-    value = (os.environ if environ is None else environ).get("ROS_DOMAIN_ID", "").strip()
-    return int(value) if value.isdigit() else 0
+    """The ROS_DOMAIN_ID the nodes will use: 0 when unset or empty, as ROS 2 takes it. Anything
+    but a plain decimal in DOMAIN_ID_RANGE is a ParameterError naming it: the middleware would
+    read '0214' as octal (140), '0x8c' as hex and '141abc' as 141, so the graph would run on
+    another domain than the one printed and locked, and one past 232 has no ports."""
+    value = (os.environ if environ is None else environ).get("ROS_DOMAIN_ID", "")
+    if value == "":
+        return 0
+    low, high = DOMAIN_ID_RANGE
+    if not _DECIMAL.fullmatch(value) or not low <= int(value) <= high:
+        raise ParameterError(
+            f"ROS_DOMAIN_ID = {value!r} must be a plain decimal integer in {low}..{high}"
+        )
+    return int(value)
+
+
+def discovery_warning(environ=None) -> str | None:
+    """One line when ROS_AUTOMATIC_DISCOVERY_RANGE is not LOCALHOST (unset, ROS 2 takes SUBNET):
+    then nodes on other hosts of the network see the graph and can talk to it. None otherwise."""
+    value = (os.environ if environ is None else environ).get("ROS_AUTOMATIC_DISCOVERY_RANGE", "")
+    if value == "LOCALHOST":
+        return None
+    return (
+        f"warning: ROS_AUTOMATIC_DISCOVERY_RANGE is {value or 'unset (SUBNET)'}: nodes on other "
+        "hosts of this network can see this graph and talk to it; set "
+        "ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST to keep it on this host"
+    )
 
 
 class DomainLock:
@@ -276,8 +308,13 @@ def main(argv=None) -> int:
     def on_signal(signum, _frame):
         stop.append(signum)
 
+    try:
+        domain = domain_id()
+    except ParameterError as error:
+        print(f"start_nodes: {error}", file=sys.stderr)
+        return 2
     previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
-    lock = DomainLock(domain_id(), f"start_nodes {args.params}")
+    lock = DomainLock(domain, f"start_nodes {args.params}")
     try:
         lock.acquire()
     except DomainInUse as error:

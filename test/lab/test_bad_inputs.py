@@ -278,3 +278,36 @@ def test_a_node_that_refuses_its_parameters_leaves_no_node_behind(ros_context):
         assert ("pliobot_sim", "/") not in probe.get_node_names_and_namespaces()
     finally:
         probe.destroy_node()
+
+
+@pytest.mark.parametrize("value", ["abc", "141abc", "0214", "0x8c", "233", "65535", "-1", " 5"])
+def test_a_domain_id_the_middleware_would_read_otherwise_is_one_line(capsys, monkeypatch, value):
+    """rcl reads '0214' as octal and '0x8c' as hex (both 140), '141abc' as 141: the graph would
+    run on another domain than the one printed and locked. Refused before anything starts."""
+    monkeypatch.setenv("ROS_DOMAIN_ID", value)
+    assert cli.main(["straight"]) == 2
+    line = _one_line(capsys.readouterr().err)
+    assert f"ROS_DOMAIN_ID = {value!r} must be a plain decimal integer in 0..232" in line
+    assert not rclpy.ok()
+
+
+def test_a_plain_domain_id_is_taken_and_an_unset_one_is_zero():
+    from pliobot_control.lab.start_nodes import domain_id
+
+    assert domain_id({"ROS_DOMAIN_ID": "0"}) == 0
+    assert domain_id({"ROS_DOMAIN_ID": "141"}) == 141
+    assert domain_id({"ROS_DOMAIN_ID": "232"}) == 232
+    assert domain_id({}) == 0 and domain_id({"ROS_DOMAIN_ID": ""}) == 0
+
+
+def test_an_open_discovery_range_is_named_in_one_line():
+    from pliobot_control.lab.start_nodes import discovery_warning
+
+    assert discovery_warning({"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}) is None
+    for environ, said in (
+        ({}, "unset (SUBNET)"),
+        ({"ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET"}, "SUBNET"),
+    ):
+        line = discovery_warning(environ)
+        assert line.count("\n") == 0
+        assert f"ROS_AUTOMATIC_DISCOVERY_RANGE is {said}:" in line and "LOCALHOST" in line

@@ -45,7 +45,13 @@ from pliobot_control.lab.graph.outcome import EXIT_STATUSES
 from pliobot_control.lab.graph.processes import run_processes
 from pliobot_control.lab.graph.watchdog import FIRST_TICK_ALLOWANCE_S, Progress
 from pliobot_control.lab.live import DEFAULT_PORT, LiveUnavailable
-from pliobot_control.lab.start_nodes import DOMAIN_IN_USE_STATUS, DomainInUse, domain_id
+from pliobot_control.lab.start_nodes import (
+    DOMAIN_ID_RANGE,
+    DOMAIN_IN_USE_STATUS,
+    DomainInUse,
+    discovery_warning,
+    domain_id,
+)
 from pliobot_control.lab.visual_channels import add_visual_channels
 from pliobot_control.scenario import Scenario, ScenarioError, scenario_names
 from pliobot_msgs_py.params import ParameterError
@@ -80,11 +86,6 @@ def check_output_path(record: str) -> None:
         ) from None
     if not existed:
         path.unlink(missing_ok=True)
-
-
-DOMAIN_ID_RANGE = (0, 232)
-"""The ROS_DOMAIN_IDs --domain-id takes: those whose DDS ports fit on Linux (ROS 2 documentation,
-"The ROS_DOMAIN_ID"; 0-101 are the safe choice)."""
 
 
 def split_ros_args(argv: Sequence[str]) -> tuple[list[str], list[str]]:
@@ -233,6 +234,7 @@ def main(argv=None) -> int:
             if not low <= args.domain_id <= high:
                 raise ParameterError(f"--domain-id = {args.domain_id} must be in {low}..{high}")
             os.environ["ROS_DOMAIN_ID"] = str(args.domain_id)
+        domain_id()  # the environment's, refused unless the middleware reads it as printed
         if args.live is not None and not 0 <= args.live <= 65535:
             raise ParameterError(
                 f"--live = {args.live} must be a TCP port, 0..65535 (0: any free one)"
@@ -252,6 +254,9 @@ def main(argv=None) -> int:
 
     previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
     progress = Progress()
+    warning = discovery_warning()
+    if warning:
+        print(f"pliobot-run: {warning}", file=sys.stderr, flush=True)
     try:
         domain = domain_id()
         print(
