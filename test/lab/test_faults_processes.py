@@ -363,7 +363,9 @@ def _alive(pid: int) -> bool:
 
 
 @pytest.mark.parametrize("processes", [False, True], ids=["in_process", "processes"])
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+@pytest.mark.parametrize(
+    "sig", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP], ids=["SIGINT", "SIGTERM", "SIGHUP"]
+)
 def test_a_signal_stops_every_node_finishes_the_recording_and_exits_128_plus_n(
     tmp_path, sig, processes
 ):

@@ -12,8 +12,8 @@ A run is exact or it says why not (docs/design.md section 6): its summary lists 
 nodes refused or ignored (foreign traffic, by node), the waits past a timeout, a recording's
 missing messages, and the exit status names the gravest class (`outcome.EXIT_STATUSES`). A
 progress watchdog (`watchdog`: `--stall-s` of wall time without a tick) ends a stalled run
-naming the node that stopped answering. SIGINT and SIGTERM stop every node, finish the
-recording, print the summary so far and exit 130 / 143. One graph per ROS_DOMAIN_ID: a second
+naming the node that stopped answering. SIGINT, SIGTERM and SIGHUP stop every node, finish the
+recording, print the summary so far and exit 130 / 143 / 129. One graph per ROS_DOMAIN_ID: a second
 is refused at start-up (start_nodes.DomainLock).
 
 What a ROS user expects of the command (docs/design.md section 2): the ROS_DOMAIN_ID is printed
@@ -86,6 +86,11 @@ def check_output_path(record: str) -> None:
         ) from None
     if not existed:
         path.unlink(missing_ok=True)
+
+
+STOP_SIGNALS = (signal.SIGHUP, signal.SIGINT, signal.SIGTERM)
+"""The signals that stop a run cleanly: every node stopped, the recording finished, the summary
+so far, exit 128 + N (a closed terminal's SIGHUP as Ctrl-C's SIGINT)."""
 
 
 def split_ros_args(argv: Sequence[str]) -> tuple[list[str], list[str]]:
@@ -252,7 +257,7 @@ def main(argv=None) -> int:
             )
         stop.append(signum)
 
-    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+    previous = {sig: signal.signal(sig, on_signal) for sig in STOP_SIGNALS}
     progress = Progress()
     warning = discovery_warning()
     if warning:

@@ -56,6 +56,7 @@ EXIT_STATUSES = {
         "domain in use",
         "another graph runs on this ROS_DOMAIN_ID: refused to start, naming it",
     ),
+    129: ("SIGHUP", "stopped by SIGHUP: every node stopped, the recording finished"),
     130: ("SIGINT", "stopped by SIGINT: every node stopped, the recording finished"),
     143: ("SIGTERM", "stopped by SIGTERM: every node stopped, the recording finished"),
 }
