@@ -17,8 +17,6 @@ and the largest flight-free swing fraction.
 from __future__ import annotations
 
 import dataclasses
-import math
-import statistics
 from collections.abc import Sequence
 
 from pliobot_control import trajectory
@@ -35,7 +33,7 @@ from pliobot_control.lab.design import (
     run_margin,
 )
 from pliobot_control.lab.judge import Bound
-from pliobot_control.lab.robustness import Run, Variant, job_scenario
+from pliobot_control.lab.robustness import Run, Variant, job_scenario, spread
 from pliobot_control.lab.sensitivity import robot_variants
 from pliobot_control.scenario import load_scenario
 from pliobot_sim.model import pace
@@ -97,21 +95,13 @@ def figure_table(problem: DesignProblem, judgements: Sequence[Judgement]) -> lis
 
 
 def _spread_cell(runs: Sequence[Run], bound: Bound) -> str:
-    values = [
-        abs(r.summary[bound.key])
-        for r in runs
-        if not failed(r)
-        and r.summary.get(bound.key) is not None
-        and math.isfinite(r.summary[bound.key])
-    ]
-    tipped = sum(r.summary.get("tipped_over_at_s") is not None for r in runs)
-    met = sum(bound.met_by(r.summary) for r in runs)
-    if not values:
-        return f"tips ({tipped} of {len(runs)})" if tipped else f"n/a (0/{len(runs)})"
-    values.sort()
-    median = statistics.median(values)
-    text = f"{values[0]:.3g} / {median:.3g} / {values[-1]:.3g} ({met}/{len(runs)})"
-    return text + (f", {tipped} tip" if tipped else "")
+    """|figure| over the runs as robustness.spread gives it: min / median / max (met / starts),
+    and how many tipped."""
+    s = spread(runs, bound.key, bound.limit, abs)
+    if not s.finite:
+        return f"tips ({s.tipped} of {s.starts})" if s.tipped else f"n/a (0/{s.starts})"
+    text = f"{s.low:.3g} / {s.median:.3g} / {s.high:.3g} ({s.met}/{s.starts})"
+    return text + (f", {s.tipped} tip" if s.tipped else "")
 
 
 def neighbour_table(problem: DesignProblem, judgements: Sequence[Judgement]) -> list[str]:
