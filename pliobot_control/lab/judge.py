@@ -24,11 +24,11 @@ import numpy as np
 from pliobot_control import trajectory
 from pliobot_control.allocation import clamp_step
 from pliobot_control.controller import ControllerConfig
+from pliobot_control.lab.gait_metrics import actuator_travel_m_per_s, swing_clearance
 from pliobot_control.lab.metrics import (
     DEFAULT_BAND_FRACTION,
     DEFAULT_BAND_MIN_DEG,
     DEFAULT_STEADY_FRACTION,
-    actuator_travel_m_per_s,
     cross_track_error,
     cycle_height_range_m,
     end_offset,
@@ -43,7 +43,6 @@ from pliobot_control.lab.metrics import (
     setpoint_schedule,
     stride_yaw_jitter_deg,
     support_fractions,
-    swing_clearance,
     time_to_complete_s,
     turning_rate_rad_per_s,
     yaw_step_responses,

@@ -635,7 +635,7 @@ def test_swing_clearance_against_hand_made_swings():
     bumps of 0.6 and 0.9 mm and drags (touches) in its first 10 samples of each; foot 1 swings
     once, [0.15, 0.25) s, 0.3 mm high, never touching. Swings cut by the window's ends and
     those that start before t_start_s do not count."""
-    from pliobot_control.lab.metrics import swing_clearance
+    from pliobot_control.lab.gait_metrics import swing_clearance
 
     t = np.arange(0.0, 0.5, 1e-3)
     height = np.zeros((len(t), 2))
@@ -661,7 +661,7 @@ def test_swing_clearance_against_hand_made_swings():
 
 
 def test_actuator_travel_of_sines_is_four_amplitudes_a_cycle():
-    from pliobot_control.lab.metrics import actuator_travel_m_per_s
+    from pliobot_control.lab.gait_metrics import actuator_travel_m_per_s
 
     f, a = 40.0, 5e-6
     t = np.arange(0.0, 1.0 + 1e-9, 1e-4)
