@@ -16,10 +16,10 @@ if [ ! -x "$venv/bin/python" ] || ! "$venv/bin/python" -c 'import sys' 2>/dev/nu
   have=""
 fi
 if [ "$want" != "$have" ]; then
-  echo "[bootstrap] installing the project and its test, cluster and design extras into .venv"
+  echo "[bootstrap] installing the project and its test, cluster, design and learn extras into .venv"
   t0=$(date +%s)
   "$venv/bin/python" -m pip install --quiet --upgrade pip
-  "$venv/bin/python" -m pip install --quiet -e "$repo_root[test,cluster,design]"
+  "$venv/bin/python" -m pip install --quiet -e "$repo_root[test,cluster,design,learn]"
   echo "$want" > "$stamp"
   echo "[bootstrap] done in $(( $(date +%s) - t0 )) s"
 fi
