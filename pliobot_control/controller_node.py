@@ -298,6 +298,7 @@ class ControllerNode(GraphNode):
         self._last_state_wall = time.monotonic()
         if not self._running_logged:
             self._running_logged = True
+            self.freeze_parameters()
             self.get_logger().info(
                 f"running: first state from {contract.GRAPH_NODES['sim']} "
                 f"(t = {stamp_ns * 1e-9:.3f} s)"

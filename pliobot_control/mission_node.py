@@ -125,6 +125,7 @@ class MissionNode(GraphNode):
         t_s = stamp_ns * 1e-9
         if not self._running_logged:
             self._running_logged = True
+            self.freeze_parameters()
             self.get_logger().info(
                 f"running: {self.scenario.name}, first {contract.CLOCK.name} at t = {t_s:.3f} s"
             )

@@ -213,6 +213,7 @@ class RecorderNode(GraphNode):
         self.get_logger().info(
             f"running: every awaited topic has its publisher; recording to {self.path}"
         )
+        self.freeze_parameters()
 
     def _subscribe(self, name: str):
         """A recorded topic, from the graph's own publishers only (pliobot_msgs_py.ros.senders):

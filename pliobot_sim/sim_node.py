@@ -165,6 +165,16 @@ class SimNode(GraphNode):
             >= self.config.min_clock_subscribers
         )
 
+    def start_wait(self) -> str:
+        """What tick 0 waits for: the graph's readers of the states and of /clock, matched of
+        needed (the watchdog's words for a run that never started)."""
+        return (
+            f"{self._graph_readers(contract.ACTUATOR_STATES)} of "
+            f"{self.config.min_state_subscribers} reader(s) of {contract.ACTUATOR_STATES.name}, "
+            f"{self._graph_readers(contract.CLOCK)} of {self.config.min_clock_subscribers} of "
+            f"{contract.CLOCK.name}"
+        )
+
     def _second_graph(self) -> str | None:
         """A graph node's name present twice on this domain (another graph), or None."""
         ours = {full_name(n, self.get_namespace()) for n in contract.GRAPH_NODES.values()}
@@ -194,6 +204,7 @@ class SimNode(GraphNode):
                     self._finish()
                     return
                 self.started = True
+                self.freeze_parameters()
                 self._wall_start = now
                 self.get_logger().info(
                     f"running: tick 0 of {self.config.duration_s:g} s, readers matched"

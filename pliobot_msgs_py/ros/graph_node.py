@@ -16,23 +16,38 @@ signal (`on_stop`, called by pliobot_msgs_py.ros.node_main.run_node); pliobot-ru
 last summary of each node. A node whose diagnostics carry a stamp, or that counts what it sends,
 overrides `diagnostic_stamp` or `send_diagnostic`; one whose tally lags a count kept elsewhere
 (the sim's saturated rates) overrides `input_tally`.
+
+A node's parameters are read-only once its tick 0 has run (`freeze_parameters`, called where the
+node logs "running"): a run's result is a function of the configuration it started with, which
+the recording's metadata holds. A SetParameters request after that is refused with the reason
+(PARAMETERS_FROZEN) and counted as foreign input on the node's ~/set_parameters, so pliobot-run
+names it in its summary and exits with the foreign-traffic status; the run is unchanged.
 """
 
 from __future__ import annotations
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from pliobot_msgs_py.ros import contract
 from pliobot_msgs_py.ros.diagnostics import ERROR, WARN, FaultTally, diagnostic
+from pliobot_msgs_py.ros.membership import member_from_environment
 from pliobot_msgs_py.ros.senders import identified_subscription
 
 SUMMARY_PERIOD_S = 1.0
 """At most one input summary on /diagnostics per this much wall time (and one on stop)."""
 IGNORED = "ignored (further ones are counted)"
 """How a reported fault ends: the input changed nothing, and the next ones are only counted."""
+PARAMETER_CLIENT = "a parameter client"
+"""The source a SetParameters request is counted from (a service call carries no node name)."""
+PARAMETERS_FROZEN = (
+    "parameters are read-only once tick 0 has run: a run's result is a function of the "
+    "configuration it started with; restart the graph with the new value (-p or --params-file)"
+)
+"""The reason a SetParameters request after tick 0 gets."""
 
 
 class GraphNode(Node):
@@ -45,6 +60,9 @@ class GraphNode(Node):
         self._diag_pub = self.create_publisher(
             contract.DIAGNOSTICS.msg_type, contract.DIAGNOSTICS.name, contract.DIAGNOSTICS.qos
         )
+        # Which publishers are the run's (pliobot_msgs_py.ros.membership): the runner's children
+        # when started by one as processes; the in-process runner sets its own participant.
+        self.graph_member = member_from_environment(self._diag_pub)
         self.create_timer(
             SUMMARY_PERIOD_S, self._on_summary_timer, clock=Clock(clock_type=ClockType.STEADY_TIME)
         )
@@ -120,6 +138,33 @@ class GraphNode(Node):
             f"foreign {topic.name} from {source}: not the graph's {contract.senders_of(topic)[0]}",
             source,
             **self.fault_values(),
+        )
+
+    # --- parameters ------------------------------------------------------------------------
+    def freeze_parameters(self) -> None:
+        """From now on refuse every parameter change (PARAMETERS_FROZEN), counting each request
+        as foreign input. Idempotent."""
+        if getattr(self, "_parameters_frozen", False):
+            return
+        self._parameters_frozen = True
+
+        def count(parameters):  # before rclpy's read-only check, so every request is counted
+            names = ", ".join(p.name for p in parameters)
+            service = f"{self.get_fully_qualified_name()}/set_parameters"
+            self.count_fault(
+                "foreign",
+                service,
+                f"parameter change after tick 0 on {service} ({names}): refused, "
+                + PARAMETERS_FROZEN,
+                PARAMETER_CLIENT,
+                **self.fault_values(),
+            )
+            return parameters
+
+        self.add_pre_set_parameters_callback(count)
+        # Inserted first (rclpy calls the newest on-set callback first), so no core sees it.
+        self.add_on_set_parameters_callback(
+            lambda _: SetParametersResult(successful=False, reason=PARAMETERS_FROZEN)
         )
 
     # --- the summary and the stop ----------------------------------------------------------

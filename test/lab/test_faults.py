@@ -437,3 +437,67 @@ def test_a_recording_that_misses_a_message_says_so(tmp_path, ros_context, monkey
     assert summary.completed and summary.missing == {contract.ODOM.name: 1}
     assert summary.status == 5
     assert "recording incomplete: /pliobot/odom misses 1" in summary.text()
+
+
+class Retuner:
+    """A foreign node that asks the graph's nodes to change a parameter once the run is past
+    `after_ns` of sim time (the probe: Kp x 2 mid-run), and keeps the answers."""
+
+    TARGETS = {
+        "pliobot_controller": ("controller.kp_m_per_deg", 6e-4),  # valid: within its range
+        "pliobot_sim": ("sim.leg_damping_ratio", 0.5),
+    }
+
+    def __init__(self, after_ns):
+        self.after_ns = after_ns
+        self.answers: dict[str, object] = {}
+        self.sent = False
+
+    def __call__(self, context):
+        import rclpy
+        from rclpy.parameter import Parameter
+        from rclpy.parameter_client import AsyncParameterClient
+
+        node = rclpy.create_node("retuner", context=context)
+        clients = {name: AsyncParameterClient(node, name) for name in self.TARGETS}
+
+        def on_state(msg):
+            if self.sent or time_to_ns(msg.header.stamp) < self.after_ns:
+                return
+            self.sent = True
+            for name, (parameter, value) in self.TARGETS.items():
+
+                def keep(future, name=name):
+                    self.answers[name] = future.result().results[0]
+
+                clients[name].set_parameters([Parameter(parameter, value=value)], callback=keep)
+
+        node.create_subscription(
+            contract.ACTUATOR_STATES.msg_type,
+            contract.ACTUATOR_STATES.name,
+            on_state,
+            contract.ACTUATOR_STATES.qos,
+        )
+        return node
+
+
+def test_a_parameter_change_after_tick_0_is_refused_named_and_changes_nothing(
+    tmp_path, ros_context, clean
+):
+    """The probe's retuning from outside: SetParameters on the controller (and the sim) at a
+    third of the run. Each is refused with the reason, the run is bit for bit the clean one, and
+    the summary names the request with the foreign-traffic status (4)."""
+    from pliobot_msgs_py.ros.graph_node import PARAMETER_CLIENT, PARAMETERS_FROZEN
+
+    retuner = Retuner(after_ns=round(DURATION_S / 3 * 1e9))
+    summary, nodes, record = _run_with(tmp_path, ros_context, "retune", YAW, retuner)
+    assert summary.completed, summary.reason
+    assert _poses(record) == clean["yaw"]
+    assert retuner.sent
+    for name in Retuner.TARGETS:
+        answer = retuner.answers.get(name)
+        assert answer is not None and not answer.successful, (name, answer)
+        key = f"{PARAMETER_CLIENT} on /{name}/set_parameters"
+        assert summary.foreign.get(key) == 1, summary.foreign
+    assert retuner.answers["pliobot_controller"].reason == PARAMETERS_FROZEN
+    assert summary.status == 4, summary.text()
