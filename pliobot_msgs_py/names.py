@@ -58,3 +58,6 @@ PER_TICK_TOPIC_NAMES: tuple[str, ...] = (
     YAW_SETPOINT_TOPIC,
 )
 """One message per tick in a lockstep run (the setpoints in the yaw modes only)."""
+GRAPH_OWNER_ENV = "PLIOBOT_GRAPH_OWNER_PID"
+"""The environment variable a runner sets for the nodes it starts as processes: its process id,
+so they know each other as its children (pliobot_msgs_py.ros.membership)."""

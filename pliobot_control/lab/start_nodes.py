@@ -36,6 +36,7 @@ import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from pliobot_msgs_py.names import GRAPH_OWNER_ENV
 from pliobot_msgs_py.params import ParameterError
 
 RECORDER = ("pliobot_recorder", "pliobot_msgs_py.recorder_node")
@@ -228,9 +229,12 @@ class NodeGraph:
 
     def start(self) -> NodeGraph:
         group = 0  # the first child leads a new process group; the others join it
+        # The children know each other as this process's children, not by name alone
+        # (pliobot_msgs_py.ros.membership).
+        env = {**(os.environ if self.env is None else self.env), GRAPH_OWNER_ENV: str(os.getpid())}
         for name, argv in self.nodes:
             process = subprocess.Popen(
-                list(argv), env=self.env, process_group=group, preexec_fn=_die_with_parent
+                list(argv), env=env, process_group=group, preexec_fn=_die_with_parent
             )
             group = group or process.pid
             self.processes[name] = process

@@ -26,7 +26,9 @@ publication order (`take_in_arrival_order`). (Resetting a canceled timer in
 the new-message callback instead would cost a thread hop per message: the EventsExecutor learns
 of a timer's expiry through its timer thread; docs/decisions.md#graph-tick.)
 
-Identification: the expected node's first publisher is taken as the graph's own and kept (one
+Identification: the expected node's first publisher that is a member of the run's graph (the
+node's `graph_member`, pliobot_msgs_py.ros.membership: by participant or by the runner's
+children; a node started by hand trusts the name) is taken as the graph's own and kept (one
 per expected node name); any other GID is foreign, whatever its node's name (a second node of
 the same name is a second graph). Expected publishers are learnt before their first message:
 every `LEARN_PERIOD_S` while one is unidentified, the topic's publishers are read from
@@ -102,7 +104,7 @@ class _MessageInfo(ctypes.Structure):  # rmw_message_info_t
     ]
 
 
-def _loaded_library(name: str) -> ctypes.CDLL:
+def loaded_library(name: str) -> ctypes.CDLL:
     """The copy of `name` this process already runs (rclpy's), found in /proc/self/maps."""
     try:
         with open("/proc/self/maps") as maps:
@@ -121,7 +123,7 @@ class _Rcl:
     def __init__(self):
         from rclpy.impl.implementation_singleton import rclpy_implementation  # noqa: F401 (librcl)
 
-        rcl, rcutils = _loaded_library("librcl.so"), _loaded_library("librcutils.so")
+        rcl, rcutils = loaded_library("librcl.so"), loaded_library("librcutils.so")
         self.take = rcl.rcl_take_serialized_message
         self.take.argtypes = [
             ctypes.c_void_p,
@@ -304,6 +306,12 @@ class IdentifiedSubscription:
         """Whether every expected sender's publisher is known."""
         return len(set(self.own.values())) == len(self._own_names)
 
+    def _member(self, gid: bytes) -> bool:
+        """Whether `gid` is a publisher of the run's graph (pliobot_msgs_py.ros.membership: the
+        node's `graph_member`; a node without one trusts the names)."""
+        member = getattr(self.node, "graph_member", None)
+        return member is None or member(gid)
+
     def _learn(self) -> dict[bytes, str | None]:
         """Read the topic's publishers from discovery and keep each expected node's first one as
         own. Returns GID -> node name (None if not yet named) of every publisher listed."""
@@ -318,6 +326,7 @@ class IdentifiedSubscription:
             names[gid] = name
             if (
                 name in self._own_names
+                and self._member(gid)
                 and gid not in self.own
                 and gid not in self.foreign
                 and self._own_names[name] not in self.own.values()
@@ -331,13 +340,19 @@ class IdentifiedSubscription:
         name = self._learn().get(gid)
         if gid in self.own:
             return True
-        if name in self._own_names and self._own_names[name] not in self.own.values():
+        if (
+            name in self._own_names
+            and self._member(gid)
+            and self._own_names[name] not in self.own.values()
+        ):
             self.own[gid] = self._own_names[name]
             return True
         if name is None and not give_up and not self.identified:
             return None
         if name is None:
             source = f"an unnamed publisher (GID {gid.hex()})"
+        elif name in self._own_names and not self._member(gid):
+            source = f"{name} (not the run's own node of that name)"
         elif name in self._own_names:
             source = f"{name} (a second node of that name: another graph on this domain?)"
         else:

@@ -33,6 +33,7 @@ from pliobot_control.mission_node import default_parameters as mission_defaults
 from pliobot_control.scenario import Scenario
 from pliobot_msgs_py.recorder_node import RecorderNode
 from pliobot_msgs_py.ros.graph_node import GraphNode
+from pliobot_msgs_py.ros.membership import same_participant
 from pliobot_msgs_py.ros.ros_params import typed_parameters
 from pliobot_sim.config import default_parameters as sim_defaults
 from pliobot_sim.sim_node import SimNode
@@ -120,6 +121,9 @@ def run_in_process(
                     parameter_overrides=typed_parameters(defaults.get(name, {}), params[name]),
                     **cli,
                 )
+                # The run's own: the publishers of this context's participant, whatever a node
+                # elsewhere on the domain is called (pliobot_msgs_py.ros.membership).
+                nodes[name].graph_member = same_participant(nodes[name]._diag_pub)
                 executor.add_node(nodes[name])
         for make in extra_nodes:
             extras.append(make(context))
@@ -151,7 +155,7 @@ def run_in_process(
             spinning["future"] = Future(executor=executor)
             executor.spin_until_future_complete(spinning["future"], timeout_sec=0.5)
             now = time.monotonic()
-            if sim.state.tick != last_tick or not sim.started:
+            if sim.state.tick != last_tick:  # armed from the start: tick 0 may never come
                 last_tick, last_progress = sim.state.tick, now
             elif now - last_progress > stall_limit_s(stall_s, last_tick):
                 stalled = f"{who_stalled(nodes)} for {now - last_progress:.1f} s"
