@@ -29,8 +29,21 @@ RECORDER_WINDOW_TICKS = 50
 has not acknowledged it (docs/design.md section 6, recording)."""
 
 
+RUNNER_PREFIX = "node."
+"""The sim's parameters that are the runner's, never a scenario's: lockstep, readiness (the
+subscriber counts), the recorder handshake (its window), the duration, the GUI, the timeouts.
+They carry the run's guarantees, so a scenario's `sim: {node: ...}` is refused."""
+
+
 def _sim_overrides_validator(overrides):
     known = sim_defaults()
+    runners = sorted(k for k in overrides if k.startswith(RUNNER_PREFIX))
+    if runners:
+        raise ParameterError(
+            f"scenario sim: {', '.join(runners)}: the run's guarantees (lockstep, readiness, the "
+            "recorder handshake, the duration) come from the runner, not a scenario; remove "
+            "the sim: {node: ...} section (the duration is the scenario's duration_s)"
+        )
     unknown = sorted(k for k in overrides if k not in known)
     if unknown:
         hints = []
@@ -79,12 +92,12 @@ def node_parameters(
     timing = _as_parameters(run.timing, "timing")
     return {
         "pliobot_sim": {
+            **{k: v for k, v in scenario.sim.items() if not k.startswith(RUNNER_PREFIX)},
             "node.duration_s": scenario.duration_s,
             "node.min_state_subscribers": 1 + (1 if record else 0) + watchers,
             "node.min_clock_subscribers": clock_readers,
             "node.gui": gui,
             "node.recorder_window_ticks": RECORDER_WINDOW_TICKS if record else 0,
-            **scenario.sim,
             **timing,
         },
         "pliobot_controller": {

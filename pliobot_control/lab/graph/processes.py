@@ -49,6 +49,10 @@ from pliobot_msgs_py.ros.senders import identified_subscription, take_in_arrival
 
 WATCH_PERIOD_S = 0.01
 """The --processes runner's watch loop: it takes what its watcher heard at this period (s)."""
+PROCESS_START_ALLOWANCE_S = 60.0
+"""Wall time the watchdog grants, on top of the first tick's, for the node processes to start
+(Python imports, the compiled kernels' cache, DDS discovery; a few seconds on an idle machine,
+several times that on a loaded one) before a run whose first state never came is ended."""
 FINAL_WAIT_S = 10.0
 """Wall time pliobot-run --processes waits, once the sim has reached its duration, for the sim
 to exit and for the controller's answer to the final state, before it stops the nodes."""
@@ -212,7 +216,14 @@ def run_processes(
             if graph.sim_ended_the_run():
                 break
             now = time.monotonic()
-            if seen["t_ns"] != last_ns or seen["odom"] is None:
+            if seen["odom"] is None:  # armed from the start: tick 0 may never come
+                if now - start > stall_limit_s(stall_s, 0) + PROCESS_START_ALLOWANCE_S:
+                    stalled = (
+                        f"pliobot_sim (tick 0 never came: no state within "
+                        f"{now - start:.1f} s of the start)"
+                    )
+                    break
+            elif seen["t_ns"] != last_ns:
                 last_ns, last_progress = seen["t_ns"], now
             elif now - last_progress > stall_limit_s(stall_s, seen["t_ns"]):
                 who = who_stalled_seen(

@@ -105,6 +105,8 @@ def who_stalled(nodes: dict[str, Any]) -> str:
     """In-process: which node the lockstep waits for, and for what (the sim waits for a command;
     the controller may wait for its setpoint; the recorder's handshake may hold the sim)."""
     sim = nodes["pliobot_sim"]
+    if not sim.started:
+        return f"pliobot_sim (tick 0 never started: {sim.start_wait()})"
     controller = nodes.get("pliobot_controller")
     tick = sim.state.tick
     stamp = tick * sim.ts_ns
