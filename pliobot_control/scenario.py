@@ -44,6 +44,9 @@ from pliobot_sim.model import turning
 from pliobot_sim.model.kinematics import LegKinematics
 
 SCENARIO_DIR = CONFIG_DIR / "scenarios"
+MAX_SCENARIO_BYTES = 64_000
+"""The largest scenario file read (the project's are below 2 kB; a path of 2,000 waypoints fits):
+a scenario is read by every node, and YAML parses at about 20-40 kB/s here."""
 TOP_KEYS = ("description", "duration_s", "gains", "controller", "sim", "mission")
 
 
@@ -157,7 +160,7 @@ def load_scenario(
     """Read and check a scenario; `validate_sim(overrides)` raises on bad sim overrides."""
     path = resolve(name_or_path)
     try:
-        document = read_yaml(path, "scenario")
+        document = read_yaml(path, "scenario", MAX_SCENARIO_BYTES)
     except ParameterError as error:
         raise ScenarioError(str(error).removeprefix("scenario ")) from None
     if not isinstance(document, Mapping):

@@ -5,6 +5,8 @@ message type and QoS; code that needs only a name imports it from here.
     from pliobot_msgs_py.names import ODOM_TOPIC, PER_TICK_TOPIC_NAMES
 """
 
+import signal
+
 LEG_COUNT = 4
 ACTUATORS_PER_LEG = 2
 ACTUATOR_NAMES: tuple[str, ...] = tuple(
@@ -61,3 +63,6 @@ PER_TICK_TOPIC_NAMES: tuple[str, ...] = (
 GRAPH_OWNER_ENV = "PLIOBOT_GRAPH_OWNER_PID"
 """The environment variable a runner sets for the nodes it starts as processes: its process id,
 so they know each other as its children (pliobot_msgs_py.ros.membership)."""
+STOP_SIGNALS = (signal.SIGHUP, signal.SIGINT, signal.SIGTERM)
+"""The signals that stop a node or a run
+cleanly, a closed terminal's SIGHUP as Ctrl-C's SIGINT (pliobot-run exits 128 + N)."""

@@ -27,10 +27,12 @@ import copy
 import dataclasses
 import functools
 import math
+import os
 import re
+import stat
 import types
 import typing
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -119,19 +121,66 @@ def parse_yaml_text(text: str) -> Any:
     return yaml.load(text, Loader=_SafeLoader)
 
 
-def read_yaml(path: str | Path, what: str = "YAML file") -> Any:
-    """The document of a YAML file, read safely (module docstring); ParameterError of one line
-    naming `what` and the file otherwise."""
-    path = Path(path)
+def _kind(mode: int) -> str:
+    """What a file that is not a regular one is ('a FIFO', 'a directory', ...)."""
+    for test, name in (
+        (stat.S_ISDIR, "a directory"),
+        (stat.S_ISFIFO, "a FIFO"),
+        (stat.S_ISCHR, "a character device"),
+        (stat.S_ISBLK, "a block device"),
+        (stat.S_ISSOCK, "a socket"),
+    ):
+        if test(mode):
+            return name
+    return "not a regular file"
+
+
+def utf8_path(path: str | Path, what: str) -> str:
+    """`path` as text, or ParameterError of one line if its name is not UTF-8 (a ROS parameter,
+    where the run passes file names, is a UTF-8 string)."""
+    text = str(path)
     try:
-        size = path.stat().st_size
-        if size > MAX_YAML_BYTES:
-            raise ParameterError(
-                f"{what} {path}: {size} bytes, more than the {MAX_YAML_BYTES} a YAML file may have"
-            )
-        raw = path.read_bytes()
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        shown = os.fsencode(text).decode("utf-8", "backslashreplace")
+        raise ParameterError(
+            f"{what} {shown}: the file name is not UTF-8 (ROS parameters are UTF-8 strings); "
+            "rename the file"
+        ) from None
+    return text
+
+
+def check_params_files(ros_args: Sequence[str]) -> None:
+    """Read every `--params-file FILE` of `ros_args` by read_yaml's rules before rcl does (rcl's
+    own reader blocks on a FIFO and reads a file of any size): ParameterError of one line."""
+    args = list(ros_args)
+    for i, arg in enumerate(args):
+        if arg == "--params-file" and i + 1 < len(args):
+            read_yaml(args[i + 1], "--params-file")
+
+
+def read_yaml(path: str | Path, what: str = "YAML file", max_bytes: int = MAX_YAML_BYTES) -> Any:
+    """The document of a YAML file, read safely (module docstring); ParameterError of one line
+    naming `what` and the file otherwise: a name that is not UTF-8, a file that is not a regular
+    one (a FIFO would block the reader: it is opened without waiting and never read), one of
+    more than `max_bytes`."""
+    path = Path(utf8_path(path, what))
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC)
+        with os.fdopen(fd, "rb") as file:
+            info = os.fstat(file.fileno())
+            if not stat.S_ISREG(info.st_mode):
+                raise ParameterError(f"{what} {path}: is {_kind(info.st_mode)}, not a file to read")
+            if info.st_size > max_bytes:
+                raise ParameterError(
+                    f"{what} {path}: {info.st_size} bytes, more than the {max_bytes} a "
+                    f"{what} may have"
+                )
+            raw = file.read(max_bytes + 1)
     except OSError as error:
         raise ParameterError(f"{what} {path}: cannot read it ({error.strerror or error})") from None
+    if len(raw) > max_bytes:  # grew since fstat
+        raise ParameterError(f"{what} {path}: more than the {max_bytes} bytes a {what} may have")
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as error:

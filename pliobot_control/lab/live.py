@@ -67,6 +67,8 @@ except ImportError:  # pragma: no cover - exercised where the extra is missing
 
 NODE_NAME = "pliobot_live"
 DEFAULT_PORT = 8765
+LIVE_HOST = "127.0.0.1"
+"""The live view listens on localhost only (a run's data stays on this host)."""
 TAKE_PERIOD_S = 0.01
 """Wall time between the relay's takes of what its subscriptions hold (s, > 0): a viewer draws
 at its screen's rate, and a wake-up per message on the graph's executor slowed an in-process run
@@ -79,7 +81,7 @@ PENDING_TICKS = 100
 
 
 class LiveUnavailable(RuntimeError):
-    """foxglove-sdk is not installed."""
+    """foxglove-sdk is not installed, or the server cannot listen on the port."""
 
 
 class _Listener(ServerListener):
@@ -99,7 +101,7 @@ class LiveRelay:
         self,
         context,
         port: int = DEFAULT_PORT,
-        host: str = "127.0.0.1",
+        host: str = LIVE_HOST,
         config: SimConfig | None = None,
         tf_period_s: float = 0.01,
         scene_period_s: float = 0.04,
@@ -125,14 +127,20 @@ class LiveRelay:
         self.foreign: dict[str, int] = {}  # "/source on /topic": messages not shown
 
         self.fox = foxglove.Context()
-        self.server = foxglove.start_server(
-            name="pliobot",
-            host=host,
-            port=port,
-            context=self.fox,
-            capabilities=[Capability.Time],
-            server_listener=_Listener(self),
-        )
+        try:
+            self.server = foxglove.start_server(
+                name="pliobot",
+                host=host,
+                port=port,
+                context=self.fox,
+                capabilities=[Capability.Time],
+                server_listener=_Listener(self),
+            )
+        except RuntimeError as error:  # FoxgloveError: Failed to bind port: ... in use
+            text = str(error).removeprefix("FoxgloveError: ")
+            raise LiveUnavailable(
+                f"port {port} on {host}: {text}; choose another, or 0 for any free one"
+            ) from None
         self.port = self.server.port
         self.channels = {}
         for topic in contract.TOPICS:

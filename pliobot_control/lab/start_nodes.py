@@ -36,7 +36,7 @@ import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from pliobot_msgs_py.names import GRAPH_OWNER_ENV
+from pliobot_msgs_py.names import GRAPH_OWNER_ENV, STOP_SIGNALS
 from pliobot_msgs_py.params import ParameterError
 
 RECORDER = ("pliobot_recorder", "pliobot_msgs_py.recorder_node")
@@ -141,7 +141,10 @@ class DomainLock:
 
 def _die_with_parent() -> None:
     """In the child before exec: SIGTERM when the parent dies (Linux PR_SET_PDEATHSIG), so a
-    killed runner leaves no orphaned node."""
+    killed runner leaves no orphaned node; and the stop signals blocked, so one that comes while
+    the node's Python imports its modules waits, pending, until run_node has its handlers
+    (pliobot_msgs_py.names.STOP_SIGNALS; a blocked signal stays pending across exec)."""
+    signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
     try:
         ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG = 1
     except (OSError, AttributeError):

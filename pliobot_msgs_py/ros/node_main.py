@@ -17,12 +17,14 @@ from collections.abc import Callable, Mapping
 from typing import Any
 
 import rclpy
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
 from rclpy.qos import HistoryPolicy, QoSProfile
 from rclpy.signals import SignalHandlerOptions
 
-from pliobot_msgs_py.params import ParameterError, Spec
+from pliobot_msgs_py.names import STOP_SIGNALS
+from pliobot_msgs_py.params import ParameterError, Spec, check_params_files
 from pliobot_msgs_py.ros import contract
 from pliobot_msgs_py.ros.senders import reader_qos
 from pliobot_msgs_py.units import unit_of
@@ -30,7 +32,7 @@ from pliobot_msgs_py.units import unit_of
 START_ERROR_STATUS = 2
 """The exit status of a parameter or start-up error (one line names it; nothing started)."""
 EXIT_STATUSES = {
-    0: "stopped by SIGINT or SIGTERM",
+    0: "stopped by SIGHUP, SIGINT or SIGTERM",
     START_ERROR_STATUS: "a parameter or start-up error, named in one line; nothing started",
 }
 """The exit statuses every node executable shares (`NodeHelp.exit_statuses` adds its own)."""
@@ -152,7 +154,7 @@ def _rcl_message(error: Exception) -> str:
 
 
 def run_node(make_node: Callable[[], object], prog: str, node_help: NodeHelp, args=None) -> None:
-    """Init, build the node, spin until SIGINT/SIGTERM or shutdown, drain, then clean up.
+    """Init, build the node, spin until SIGHUP/SIGINT/SIGTERM or shutdown, drain, then clean up.
 
     The node spins on an EventsExecutor: in lockstep every tick is a chain of callbacks across
     processes, and it dispatches them about five times faster than the SingleThreadedExecutor
@@ -182,15 +184,22 @@ def run_node(make_node: Callable[[], object], prog: str, node_help: NodeHelp, ar
     # ends the spin loop, then a node with `drain(executor)` (the recorder) takes what already
     # reached it before it is destroyed.
     try:
+        check_params_files(argv)  # before rcl, whose reader blocks on a FIFO
+    except ParameterError as error:
+        print(f"{prog}: cannot start: {error}", file=sys.stderr)
+        raise SystemExit(START_ERROR_STATUS) from None
+    try:
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     except RuntimeError as error:  # RCLError: an unreadable --params-file, a bad -p, ...
         print(f"{prog}: cannot start: {_rcl_message(error)}", file=sys.stderr)
         raise SystemExit(START_ERROR_STATUS) from None
     stop = []
     previous = {
-        sig: signal.signal(sig, lambda signum, frame: stop.append(signum))
-        for sig in (signal.SIGINT, signal.SIGTERM)
+        sig: signal.signal(sig, lambda signum, frame: stop.append(signum)) for sig in STOP_SIGNALS
     }
+    # A runner starts its nodes with these blocked (start_nodes): one that came while this
+    # process imported its modules is delivered now, to the handler, and stops the node.
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
     node = None
     executor = None
     exit_status = None
@@ -209,10 +218,11 @@ def run_node(make_node: Callable[[], object], prog: str, node_help: NodeHelp, ar
             node.flush(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except (ValueError, OSError) as error:
+    except (ValueError, OSError, ParameterException) as error:
         if node is not None:
             raise
-        print(f"{prog}: {error}", file=sys.stderr)
+        # rclpy's own (use_sim_time: "true" in a params file) carries its own words, in one line
+        print(f"{prog}: {' '.join(str(error).split())}", file=sys.stderr)
         raise SystemExit(START_ERROR_STATUS) from None
     except RuntimeError:
         # SIGINT/SIGTERM can shut the context down while the executor is building its wait

@@ -31,6 +31,7 @@ import argparse
 import math
 import os
 import signal
+import socket
 import sys
 import textwrap
 from collections.abc import Sequence
@@ -44,7 +45,7 @@ from pliobot_control.lab.graph.node_params import load, scenario_sim_config
 from pliobot_control.lab.graph.outcome import EXIT_STATUSES
 from pliobot_control.lab.graph.processes import run_processes
 from pliobot_control.lab.graph.watchdog import FIRST_TICK_ALLOWANCE_S, Progress
-from pliobot_control.lab.live import DEFAULT_PORT, LiveUnavailable
+from pliobot_control.lab.live import DEFAULT_PORT, LIVE_HOST, LiveUnavailable
 from pliobot_control.lab.start_nodes import (
     DOMAIN_ID_RANGE,
     DOMAIN_IN_USE_STATUS,
@@ -54,7 +55,8 @@ from pliobot_control.lab.start_nodes import (
 )
 from pliobot_control.lab.visual_channels import add_visual_channels
 from pliobot_control.scenario import Scenario, ScenarioError, scenario_names
-from pliobot_msgs_py.params import ParameterError
+from pliobot_msgs_py.names import STOP_SIGNALS
+from pliobot_msgs_py.params import ParameterError, check_params_files, utf8_path
 from pliobot_msgs_py.quiet import quiet_fds
 
 
@@ -88,9 +90,19 @@ def check_output_path(record: str) -> None:
         path.unlink(missing_ok=True)
 
 
-STOP_SIGNALS = (signal.SIGHUP, signal.SIGINT, signal.SIGTERM)
-"""The signals that stop a run cleanly: every node stopped, the recording finished, the summary
-so far, exit 128 + N (a closed terminal's SIGHUP as Ctrl-C's SIGINT)."""
+def check_live_port(port: int) -> None:
+    """ParameterError of one line if `port` on localhost is taken, before anything starts (the
+    live server binds it again when the run starts: a port taken in between ends the run with
+    the same line, pliobot_control.lab.live.LiveUnavailable)."""
+    with socket.socket() as probe:
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as a server binds
+        try:
+            probe.bind((LIVE_HOST, port))
+        except OSError as error:
+            raise ParameterError(
+                f"--live {port}: the port is taken on {LIVE_HOST} ({error.strerror}); choose "
+                "another, or --live 0 for any free one"
+            ) from None
 
 
 def split_ros_args(argv: Sequence[str]) -> tuple[list[str], list[str]]:
@@ -125,7 +137,11 @@ def check_ros_args(ros_args: Sequence[str]) -> None:
         rclpy.try_shutdown(context=probe)
 
 
-def main(argv=None) -> int:
+def main(argv=None, stop: list[int] | None = None) -> int:
+    """The command (`argv`: its arguments, default sys.argv's). `stop`: the stop signals noted
+    since the process began (pliobot_control.lab.graph.entry, the console script's); the run
+    appends its own to it."""
+    stop = [] if stop is None else stop
     own_args, ros_args = split_ros_args(sys.argv[1:] if argv is None else argv)
     parser = argparse.ArgumentParser(
         prog="pliobot-run",
@@ -223,6 +239,7 @@ def main(argv=None) -> int:
     try:
         scenario = load(args.scenario)
         if args.record:
+            utf8_path(args.record, "--record")
             check_output_path(args.record)
         if args.gui and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
             raise ParameterError(
@@ -244,11 +261,13 @@ def main(argv=None) -> int:
             raise ParameterError(
                 f"--live = {args.live} must be a TCP port, 0..65535 (0: any free one)"
             )
+        if args.live:
+            check_live_port(args.live)
+        check_params_files(ros_args)  # before rcl, whose reader blocks on a FIFO
         check_ros_args(ros_args)
     except (ScenarioError, ParameterError) as error:
         print(f"pliobot-run: {error}", file=sys.stderr)
         return 2
-    stop: list[int] = []
 
     def on_signal(signum, _frame):
         if not stop:
@@ -258,6 +277,14 @@ def main(argv=None) -> int:
         stop.append(signum)
 
     previous = {sig: signal.signal(sig, on_signal) for sig in STOP_SIGNALS}
+    if stop:  # before the run: nothing to stop yet
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+        print(
+            f"pliobot-run: {signal.Signals(stop[0]).name} before the run started: nothing started",
+            file=sys.stderr,
+        )
+        return 128 + stop[0]
     progress = Progress()
     warning = discovery_warning()
     if warning:

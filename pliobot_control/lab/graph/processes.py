@@ -198,6 +198,7 @@ def run_processes(
             params_file, record=bool(record), env=dict(os.environ), ros_args=ros_args
         )
         start = time.monotonic()
+        sim_exited = False  # with status 0: at its duration, or stopped by a signal
         next_report = 0.1
         last_ns, last_progress = -1, time.monotonic()
         stalled = None
@@ -214,6 +215,7 @@ def run_processes(
                 seen["failed"] = seen["failed"] or ended
                 break
             if graph.sim_ended_the_run():
+                sim_exited = True
                 break
             now = time.monotonic()
             if seen["odom"] is None:  # armed from the start: tick 0 may never come
@@ -283,6 +285,13 @@ def run_processes(
         reason = f"stopped by {signal.Signals(stop[0]).name}"
     else:
         reason = "ok" if completed else (seen["failed"] or "wall-time limit")
+    if not completed and not stalled and not stop and not seen["failed"] and sim_exited:
+        # status 0 before its duration: a stop signal sent to the sim alone, not by this runner
+        reason = (
+            f"pliobot_sim was stopped by a signal (SIGHUP, SIGINT or SIGTERM, from outside this "
+            f"run) at t = {seen['t_ns'] * 1e-9:.3f} s, before the scenario's "
+            f"{scenario.duration_s:g} s"
+        )
     faults = {name: counts for name, (counts, _) in summaries.items()}
     foreign = dict(foreign_here)
     for _, sources in summaries.values():
