@@ -187,6 +187,11 @@ def process_stopped(pid: int) -> bool:
     return bool(fields) and fields[0] in STOPPED_STATES
 
 
+STOPPED_FROM_OUTSIDE = "was stopped by a signal (SIGHUP, SIGINT or SIGTERM) from outside the run"
+"""A node that exits 0 while the run goes on: its executables exit 0 only at a stop signal (the
+sim also at its duration), and the runner sends none before the run's end."""
+
+
 def describe_status(status: int) -> str:
     """'exited with status 2', or 'was killed by SIGKILL' for a negative Popen returncode."""
     if status < 0:
@@ -300,7 +305,10 @@ class NodeGraph:
         }
         if not ended:
             return None
-        return "; ".join(f"{name} {describe_status(status)}" for name, status in ended.items())
+        return "; ".join(
+            f"{name} " + (STOPPED_FROM_OUTSIDE if status == 0 else describe_status(status))
+            for name, status in ended.items()
+        )
 
 
 def main(argv=None) -> int:

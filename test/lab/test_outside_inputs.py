@@ -20,6 +20,7 @@ import yaml
 
 from pliobot_control.lab.graph import cli
 from pliobot_control.lab.graph.processes import run_processes
+from pliobot_control.lab.start_nodes import STOPPED_FROM_OUTSIDE
 from pliobot_control.scenario import MAX_SCENARIO_BYTES, ScenarioError, load_scenario
 from pliobot_msgs_py.params import MAX_YAML_BYTES, ParameterError, check_params_files
 
@@ -126,16 +127,24 @@ def test_a_stop_signal_in_the_first_instant_prints_no_traceback(tmp_path, proces
         assert run.returncode == 128 + signal.SIGINT, (delay, out, err)
 
 
-def test_a_stop_signal_to_the_sim_alone_is_named(tmp_path):
-    """SIGTERM to the sim process (not to pliobot-run) a second into the run: the summary says
-    the sim was stopped by a signal before its duration, not a wall-time limit (exit 1)."""
+@pytest.mark.parametrize(
+    "name, module",
+    [
+        ("pliobot_sim", "pliobot_sim.sim_node"),
+        ("pliobot_controller", "pliobot_control.controller_node"),
+    ],
+)
+def test_a_stop_signal_to_one_node_alone_is_named(tmp_path, name, module):
+    """SIGTERM to one node's process (not to pliobot-run) once the run goes: the summary says
+    that node was stopped by a signal from outside (the sim: before its duration), not a
+    wall-time limit nor "exited with status 0" (exit 1)."""
     scenario = load_scenario(_scenario(tmp_path, duration_s=30.0))
     sent = []
 
     def progress(_line):
         if sent:
             return
-        for pid in _children_running("pliobot_sim.sim_node"):
+        for pid in _children_running(module):
             os.kill(pid, signal.SIGTERM)
             sent.append(pid)
 
@@ -143,7 +152,7 @@ def test_a_stop_signal_to_the_sim_alone_is_named(tmp_path):
     summary = run_processes(scenario, progress=progress, max_wall_s=120.0)
     assert sent
     assert not summary.completed
-    assert "pliobot_sim was stopped by a signal" in summary.reason, summary.reason
+    assert f"{name} {STOPPED_FROM_OUTSIDE}" in summary.reason, summary.reason
     assert "wall-time limit" not in summary.text()
     assert summary.status == 1, summary.text()
 

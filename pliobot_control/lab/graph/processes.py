@@ -35,6 +35,7 @@ from pliobot_control.lab.graph.watchdog import report_progress, stall_limit_s, w
 from pliobot_control.lab.live import LiveRelay
 from pliobot_control.lab.start_nodes import (
     DOMAIN_IN_USE_STATUS,
+    STOPPED_FROM_OUTSIDE,
     DomainLock,
     NodeGraph,
     domain_id,
@@ -288,9 +289,8 @@ def run_processes(
     if not completed and not stalled and not stop and not seen["failed"] and sim_exited:
         # status 0 before its duration: a stop signal sent to the sim alone, not by this runner
         reason = (
-            f"pliobot_sim was stopped by a signal (SIGHUP, SIGINT or SIGTERM, from outside this "
-            f"run) at t = {seen['t_ns'] * 1e-9:.3f} s, before the scenario's "
-            f"{scenario.duration_s:g} s"
+            f"pliobot_sim {STOPPED_FROM_OUTSIDE} at t = {seen['t_ns'] * 1e-9:.3f} s, before the "
+            f"scenario's {scenario.duration_s:g} s"
         )
     faults = {name: counts for name, (counts, _) in summaries.items()}
     foreign = dict(foreign_here)
