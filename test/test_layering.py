@@ -244,6 +244,8 @@ GROUPS = {
     "rclpy": ("rclpy", "rpyutils", "ament_index_python"),
     "mcap_ros2": ("mcap_ros2",),
     "foxglove": ("foxglove",),
+    # the Gymnasium environments (the learn extra) and the example's CMA-ES (the design extra)
+    "learn": ("gymnasium", "farama_notifications", "cloudpickle", "typing_extensions", "cmaes"),
     "plot": (
         "matplotlib",
         "PIL",
@@ -282,6 +284,8 @@ RUNTIME_RULES = [
         for module in CONTRACTS["rclpy-importers"]["allowed_importers"]
         if module.startswith("pliobot_control.lab")
     ),
+    ("pliobot_control.lab.gym", PURE_LAB + ("learn",)),
+    ("pliobot_control.lab.gym_example", PURE_LAB + ("learn",)),
     ("pliobot_control.lab", PURE_LAB),
     ("pliobot_control", BASE),
 ]

@@ -26,8 +26,8 @@ from pliobot_control.mission import MissionCore
 from pliobot_control.scenario import Scenario
 from pliobot_control.stamp_join import ODOM, SETPOINT, STATE, StampJoin
 from pliobot_msgs_py.angles import yaw_from_quaternion
+from pliobot_sim.config import SimConfig, sim_config_from_params
 from pliobot_sim.config import default_parameters as sim_defaults
-from pliobot_sim.config import sim_config_from_params
 from pliobot_sim.simulator import SimDivergedError, SimState, Simulator
 
 NS_PER_S = 1_000_000_000
@@ -82,11 +82,16 @@ class CoreRun:
         )
 
 
-def simulator(sim_overrides=None) -> Simulator:
-    """The sim node's Simulator (its config files) with flat sim overrides (`section.field`)."""
+def sim_config(sim_overrides=None) -> SimConfig:
+    """The sim node's SimConfig (its config files) with flat sim overrides (`section.field`)."""
     flat = {k: v for k, v in sim_defaults().items() if not k.startswith("node.")}
     flat.update(sim_overrides or {})
-    return Simulator(sim_config_from_params(flat))
+    return sim_config_from_params(flat)
+
+
+def simulator(sim_overrides=None) -> Simulator:
+    """The sim node's Simulator (its config files) with flat sim overrides (`section.field`)."""
+    return Simulator(sim_config(sim_overrides))
 
 
 def controller_for(config, sim_config) -> LocomotionController:
@@ -193,4 +198,4 @@ def run_core_many(scenarios, processes: int = 2) -> list[CoreRun]:
         return pool.map(run_core, list(scenarios))
 
 
-__all__ = ["CoreRun", "run_core", "run_core_many"]
+__all__ = ["CoreRun", "run_core", "run_core_many", "sim_config", "simulator"]

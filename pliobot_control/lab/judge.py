@@ -43,6 +43,7 @@ from pliobot_control.lab.metrics import (
     setpoint_schedule,
     stride_yaw_jitter_deg,
     support_fractions,
+    tilt_rad,
     time_to_complete_s,
     turning_rate_rad_per_s,
     yaw_step_responses,
@@ -56,6 +57,12 @@ CM_PER_M = 100.0
 TIPPED_TILT_DEG = 60.0
 """Tilt (angle between body z and world z) beyond which the robot has tipped over: no stance of
 this robot leans past 60 deg with its feet on the ground."""
+
+
+def tipped_over(orientation_xyzw) -> bool:
+    """Whether a body of orientation (x, y, z, w) has tipped over: its tilt (metrics.tilt_rad)
+    beyond TIPPED_TILT_DEG."""
+    return math.degrees(tilt_rad(*[float(q) for q in orientation_xyzw])) > TIPPED_TILT_DEG
 DEFAULT_TRANSIENT_FRACTION = 0.1
 
 

@@ -38,7 +38,7 @@ from collections.abc import Iterable, Sequence
 from pliobot_control.controller import ControllerConfig
 from pliobot_control.lab.core_loop import run_core
 from pliobot_control.lab.executor import Executor, LocalPool, Progress, RunCache, run_all
-from pliobot_control.lab.judge import BOUNDS, TIPPED_TILT_DEG, gait_figures, summarize
+from pliobot_control.lab.judge import BOUNDS, gait_figures, summarize, tipped_over
 from pliobot_control.lab.metrics import tilt_rad
 from pliobot_control.scenario import Scenario, load_scenario, resolve
 from pliobot_msgs_py.params import config_files, load_params
@@ -248,9 +248,8 @@ class _Tipped(Exception):
 
 
 def _stop_when_tipped(state) -> None:
-    tilt = tilt_rad(*state.orientation_xyzw.tolist())
-    if math.degrees(tilt) > TIPPED_TILT_DEG:
-        raise _Tipped(state.time_s, tilt)
+    if tipped_over(state.orientation_xyzw):
+        raise _Tipped(state.time_s, tilt_rad(*state.orientation_xyzw.tolist()))
 
 
 @dataclasses.dataclass(frozen=True)
