@@ -96,6 +96,9 @@ def draw(rows, zero_return: float, out: Path) -> None:
     ax.plot(gen, [r[3] for r in rows], "-", color="k", lw=0.8, label="best so far")
     ax.axhline(zero_return, color="r", ls=":", label="zero policy (start)")
     ax.set_yscale("symlog")
+    best = max(r[3] for r in rows)
+    if best < 0.0:  # nothing above the best return found: half of it, on the log scale
+        ax.set_ylim(top=0.5 * best)
     ax.set_xlabel("generation")
     ax.set_ylabel("return (training seeds)")
     ax.set_title(f"CMA-ES on {ENV_ID}: linear step-length policy")

@@ -63,6 +63,8 @@ def tipped_over(orientation_xyzw) -> bool:
     """Whether a body of orientation (x, y, z, w) has tipped over: its tilt (metrics.tilt_rad)
     beyond TIPPED_TILT_DEG."""
     return math.degrees(tilt_rad(*[float(q) for q in orientation_xyzw])) > TIPPED_TILT_DEG
+
+
 DEFAULT_TRANSIENT_FRACTION = 0.1
 
 
