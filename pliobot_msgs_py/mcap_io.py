@@ -24,6 +24,20 @@ from mcap.reader import make_reader
 from pliobot_msgs_py.mcap_writer import ChunkedMcapWriter
 from pliobot_msgs_py.schemas import ros2msg_schema
 
+OFFERED_QOS_KEY = "offered_qos_profiles"
+"""A channel's metadata key of its publishers' QoS, as rosbag2 writes it (the MCAP `ros2`
+profile; pliobot_msgs_py.ros.rosbag2_metadata formats the value)."""
+TYPE_HASH_KEY = "topic_type_hash"
+"""A channel's metadata key of its type's RIHS01 hash, as rosbag2's MCAP plugin writes it."""
+ROSBAG2_METADATA_NAME = "rosbag2"
+"""The MCAP metadata record rosbag2 writes once per file (key ROS_DISTRO)."""
+PLIOBOT_METADATA_NAME = "pliobot"
+"""The MCAP metadata record of what made a recording (pliobot_msgs_py.recorder_node): the
+scenario, the project's version and commit."""
+OUTCOME_METADATA_NAME = "pliobot_outcome"
+"""The MCAP metadata record of how the run ended, added by pliobot-run once it is over
+(pliobot_control.lab.graph.outcome.outcome_metadata)."""
+
 
 class McapTopicWriter:
     """An MCAP file of ROS 2 topics; register each topic once, then write raw CDR messages
@@ -53,9 +67,9 @@ class McapTopicWriter:
             self._schemas[type_name] = self._writer.register_schema(
                 name=type_name, encoding="ros2msg", data=ros2msg_schema(type_name).encode()
             )
-        metadata = {"offered_qos_profiles": qos_yaml} if qos_yaml else {}
+        metadata = {OFFERED_QOS_KEY: qos_yaml} if qos_yaml else {}
         if type_hash:
-            metadata["topic_type_hash"] = type_hash
+            metadata[TYPE_HASH_KEY] = type_hash
         self._channels[topic] = self._writer.register_channel(
             topic=topic,
             message_encoding="cdr",

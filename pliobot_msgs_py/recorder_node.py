@@ -25,6 +25,7 @@ handshake released so the run goes on; pliobot-run then exits with status 5.
 from __future__ import annotations
 
 import dataclasses
+import datetime
 import sys
 import time
 from pathlib import Path
@@ -33,7 +34,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.qos import QoSProfile
 
 from pliobot_msgs_py.cdr import STAMP_FIRST_TYPES, cdr_leading_stamp_ns
-from pliobot_msgs_py.mcap_io import McapTopicWriter
+from pliobot_msgs_py.mcap_io import PLIOBOT_METADATA_NAME, McapTopicWriter
 from pliobot_msgs_py.params import ParameterError, declared_in, defaults, from_params, param, specs
 from pliobot_msgs_py.provenance import provenance
 from pliobot_msgs_py.ros import contract
@@ -126,15 +127,17 @@ class RecorderNodeConfig:
         return [n.strip() for n in self.await_topics.split(",") if n.strip()]
 
 
-METADATA_NAME = "pliobot"
+METADATA_NAME = PLIOBOT_METADATA_NAME
 """The MCAP metadata record of what made the recording: the scenario, the project's version,
-commit."""
+commit, and when the recording was opened (wall time)."""
 
 
 def recording_metadata(scenario_file: str = "") -> dict[str, str]:
-    """The `pliobot` record: `version`, `commit` (pliobot_msgs_py.provenance) and, given a
+    """The `pliobot` record: `version`, `commit` (pliobot_msgs_py.provenance), `opened_utc`
+    (the wall time the recording was opened, ISO 8601: the log times are sim time) and, given a
     scenario file, `scenario_file` and `scenario_yaml` (its text, as run)."""
     data = provenance()
+    data["opened_utc"] = datetime.datetime.now(datetime.UTC).isoformat(timespec="milliseconds")
     if scenario_file:
         data["scenario_file"] = str(scenario_file)
         data["scenario_yaml"] = Path(scenario_file).read_text(encoding="utf-8")

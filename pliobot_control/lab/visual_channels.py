@@ -101,11 +101,16 @@ def actuator_positions(data) -> tuple[int, list[float] | None]:
 
 
 def add_visual_channels(
-    path, out_path=None, config: SimConfig | None = None, scene_period_s: float = 0.04
+    path,
+    out_path=None,
+    config: SimConfig | None = None,
+    scene_period_s: float = 0.04,
+    metadata: dict[str, dict[str, str]] | None = None,
 ) -> dict[str, int]:
     """Write `path` with the visual channels added to `out_path` (default: `path` itself, replaced
-    once complete); returns the messages written on each visual topic. ValueError names a file
-    that already has them or is not a finished MCAP file."""
+    once complete); returns the messages written on each visual topic. `metadata` ({name: {key:
+    value}}) adds MCAP metadata records after the file's own. ValueError names a file that
+    already has them or is not a finished MCAP file."""
     path = Path(path)
     out = Path(out_path) if out_path is not None else path
     c = config if config is not None else SimConfig.from_config()
@@ -287,6 +292,8 @@ def add_visual_channels(
                 flush()
                 for record in reader.iter_metadata():
                     writer.add_metadata(record.name, dict(record.metadata))
+                for name, data in (metadata or {}).items():
+                    writer.add_metadata(name, data)
                 for attachment in reader.iter_attachments():
                     writer.add_attachment(
                         attachment.create_time,

@@ -28,6 +28,8 @@ import json
 import re
 from collections.abc import Iterable
 
+from pliobot_msgs_py.mcap_io import OFFERED_QOS_KEY, TYPE_HASH_KEY
+from pliobot_msgs_py.mcap_io import ROSBAG2_METADATA_NAME as ROSBAG2_METADATA_NAME
 from pliobot_msgs_py.ros.tf_message import TF_MESSAGE_TYPE
 from pliobot_msgs_py.schemas import SchemaError, _share_dirs
 
@@ -44,8 +46,6 @@ QOS_FIELDS = (
 )
 """The keys of one offered profile, in the order rosbag2 writes them."""
 
-ROSBAG2_METADATA_NAME = "rosbag2"
-"""The MCAP metadata record rosbag2 writes once per file (key ROS_DISTRO)."""
 
 _NESTED_UNBOUNDED_SEQUENCE = 145
 """type_description_interfaces/FieldType: a nested type (1) in an unbounded sequence (+144)."""
@@ -152,8 +152,8 @@ def type_hash(type_name: str) -> str:
 def channel_metadata(type_name: str, profiles: Iterable) -> dict[str, str]:
     """The channel metadata rosbag2's MCAP plugin writes: offered QoS and the type's hash."""
     return {
-        "offered_qos_profiles": offered_qos_profiles(profiles),
-        "topic_type_hash": type_hash(type_name),
+        OFFERED_QOS_KEY: offered_qos_profiles(profiles),
+        TYPE_HASH_KEY: type_hash(type_name),
     }
 
 

@@ -41,7 +41,7 @@ from rclpy.context import Context
 
 from pliobot_control.lab.graph.in_process import run_in_process
 from pliobot_control.lab.graph.node_params import load, scenario_sim_config
-from pliobot_control.lab.graph.outcome import EXIT_STATUSES
+from pliobot_control.lab.graph.outcome import EXIT_STATUSES, outcome_metadata
 from pliobot_control.lab.graph.processes import run_processes
 from pliobot_control.lab.graph.watchdog import FIRST_TICK_ALLOWANCE_S, Progress
 from pliobot_control.lab.live import DEFAULT_PORT, LiveUnavailable
@@ -54,15 +54,23 @@ from pliobot_control.lab.start_nodes import (
 )
 from pliobot_control.lab.visual_channels import add_visual_channels
 from pliobot_control.scenario import Scenario, ScenarioError, scenario_names
+from pliobot_msgs_py.mcap_io import OUTCOME_METADATA_NAME
 from pliobot_msgs_py.params import ParameterError
 from pliobot_msgs_py.quiet import quiet_fds
 
 
-def complete_recording(record, scenario: Scenario) -> dict[str, int]:
+def complete_recording(
+    record, scenario: Scenario, outcome: dict[str, str] | None = None
+) -> dict[str, int]:
     """Add /tf, /tf_static and /pliobot/scene to a finished recording of `scenario`
-    (pliobot_control.lab.visual_channels, after the run, off the lockstep loop); the sim's
-    /robot_description is already in it. Returns the messages added per topic."""
-    return add_visual_channels(record, config=scenario_sim_config(scenario))
+    (pliobot_control.lab.visual_channels, after the run, off the lockstep loop), and `outcome`
+    (outcome.outcome_metadata) as its `pliobot_outcome` record; the sim's /robot_description is
+    already in it. Returns the messages added per topic."""
+    return add_visual_channels(
+        record,
+        config=scenario_sim_config(scenario),
+        metadata={OUTCOME_METADATA_NAME: outcome} if outcome else None,
+    )
 
 
 def check_output_path(record: str) -> None:
@@ -310,7 +318,7 @@ def main(argv=None) -> int:
     progress.close()
     if summary.record and summary.recorded is not None and not summary.record_error:
         try:
-            summary.visual = complete_recording(summary.record, scenario)
+            summary.visual = complete_recording(summary.record, scenario, outcome_metadata(summary))
         except (OSError, ValueError) as error:
             summary.record_error = f"adding /tf and the scene: {error}"
     print(summary.text(), flush=True)

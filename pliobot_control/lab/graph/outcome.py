@@ -191,6 +191,23 @@ class RunSummary:
         return "\n".join(lines)
 
 
+def outcome_metadata(summary: RunSummary) -> dict[str, str]:
+    """The recording's `pliobot_outcome` record (pliobot_msgs_py.mcap_io.OUTCOME_METADATA_NAME)
+    of how the run ended: its exit status and class (EXIT_STATUSES), the reason, ticks, sim and
+    wall time, and the summary's text as pliobot-run printed it."""
+    status = summary.status
+    return {
+        "exit_status": str(status),
+        "exit_class": EXIT_STATUSES[status][0],
+        "completed": "true" if summary.completed else "false",
+        "reason": summary.reason,
+        "ticks": str(summary.ticks),
+        "sim_time_s": repr(float(summary.sim_time_s)),
+        "wall_time_s": repr(float(summary.wall_time_s)),
+        "summary": summary.text(),
+    }
+
+
 def expected_counts(scenario: Scenario, ticks: int) -> dict[str, int]:
     """Messages per per-tick topic a complete recording of `ticks` ticks holds: one per tick
     0..ticks of each (the rates answer every state, the final one too), the setpoints in the
