@@ -17,7 +17,7 @@ import math
 import numpy as np
 
 
-def _runs_of(mask: np.ndarray) -> list[tuple[int, int]]:
+def runs_of(mask: np.ndarray) -> list[tuple[int, int]]:
     """[(start, end), ...] of the runs of True in a 1-d boolean array (end exclusive)."""
     edges = np.diff(np.concatenate(([0], mask.astype(np.int8), [0])))
     return list(zip(np.flatnonzero(edges == 1).tolist(), np.flatnonzero(edges == -1).tolist()))
@@ -48,7 +48,7 @@ def swing_clearance(
     start = -math.inf if t_start_s is None else t_start_s
     peaks, dragged, samples = [], 0, 0
     for foot in range(height.shape[1]):
-        for i, j in _runs_of(swing[:, foot]):
+        for i, j in runs_of(swing[:, foot]):
             if i == 0 or j == len(t) or t[i] < start:
                 continue  # not a whole swing in the window
             peaks.append(float(height[i:j, foot].max()))

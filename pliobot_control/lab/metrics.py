@@ -316,6 +316,11 @@ def cycle_height_range_m(t_s, z_m, period_s: float, t_start_s: float | None = No
     return float(np.median(np.ptp(cycles, axis=1)))
 
 
+def feet_touching(foot_normal_force_n) -> np.ndarray:
+    """(N, feet) bool: which feet touch the ground at each sample (normal force > 0)."""
+    return np.asarray(foot_normal_force_n, dtype=float) > 0.0
+
+
 def support_fractions(t_s, foot_normal_force_n, t_start_s: float | None = None) -> np.ndarray:
     """(5,) the share of the samples from t_start_s on which 0, 1, 2, 3 and 4 feet touch the
     ground (normal force > 0): the support pattern a gait actually had. The paper's
@@ -325,7 +330,7 @@ def support_fractions(t_s, foot_normal_force_n, t_start_s: float | None = None) 
     with no samples in the window."""
     t = np.asarray(t_s, dtype=float)
     forces = np.asarray(foot_normal_force_n, dtype=float).reshape(len(t), -1)
-    touching = (forces[_window(t, t_start_s, None)] > 0.0).sum(axis=1)
+    touching = feet_touching(forces[_window(t, t_start_s, None)]).sum(axis=1)
     if len(touching) == 0:
         return np.zeros(forces.shape[1] + 1)
     return np.bincount(touching, minlength=forces.shape[1] + 1) / len(touching)
