@@ -22,21 +22,8 @@ import zstandard
 from mcap.reader import make_reader
 
 from pliobot_msgs_py.mcap_writer import ChunkedMcapWriter
+from pliobot_msgs_py.names import OFFERED_QOS_KEY, TYPE_HASH_KEY
 from pliobot_msgs_py.schemas import ros2msg_schema
-
-OFFERED_QOS_KEY = "offered_qos_profiles"
-"""A channel's metadata key of its publishers' QoS, as rosbag2 writes it (the MCAP `ros2`
-profile; pliobot_msgs_py.ros.rosbag2_metadata formats the value)."""
-TYPE_HASH_KEY = "topic_type_hash"
-"""A channel's metadata key of its type's RIHS01 hash, as rosbag2's MCAP plugin writes it."""
-ROSBAG2_METADATA_NAME = "rosbag2"
-"""The MCAP metadata record rosbag2 writes once per file (key ROS_DISTRO)."""
-PLIOBOT_METADATA_NAME = "pliobot"
-"""The MCAP metadata record of what made a recording (pliobot_msgs_py.recorder_node): the
-scenario, the project's version and commit."""
-OUTCOME_METADATA_NAME = "pliobot_outcome"
-"""The MCAP metadata record of how the run ended, added by pliobot-run once it is over
-(pliobot_control.lab.graph.outcome.outcome_metadata)."""
 
 
 class McapTopicWriter:

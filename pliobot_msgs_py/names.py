@@ -58,3 +58,18 @@ PER_TICK_TOPIC_NAMES: tuple[str, ...] = (
     YAW_SETPOINT_TOPIC,
 )
 """One message per tick in a lockstep run (the setpoints in the yaw modes only)."""
+
+# The names of a recording's MCAP metadata records and channel metadata keys.
+OFFERED_QOS_KEY = "offered_qos_profiles"
+"""A channel's metadata key of its publishers' QoS, as rosbag2 writes it (the MCAP `ros2`
+profile; pliobot_msgs_py.ros.rosbag2_metadata formats the value)."""
+TYPE_HASH_KEY = "topic_type_hash"
+"""A channel's metadata key of its type's RIHS01 hash, as rosbag2's MCAP plugin writes it."""
+ROSBAG2_METADATA_NAME = "rosbag2"
+"""The MCAP metadata record rosbag2 writes once per file (key ROS_DISTRO)."""
+PLIOBOT_METADATA_NAME = "pliobot"
+"""The MCAP metadata record of what made a recording (pliobot_msgs_py.recorder_node): the
+scenario, the project's version and commit."""
+OUTCOME_METADATA_NAME = "pliobot_outcome"
+"""The MCAP metadata record of how the run ended, added by pliobot-run once it is over
+(pliobot_control.lab.graph.outcome.outcome_metadata)."""

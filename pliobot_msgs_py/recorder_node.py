@@ -34,7 +34,8 @@ from rclpy.clock import Clock, ClockType
 from rclpy.qos import QoSProfile
 
 from pliobot_msgs_py.cdr import STAMP_FIRST_TYPES, cdr_leading_stamp_ns
-from pliobot_msgs_py.mcap_io import PLIOBOT_METADATA_NAME, McapTopicWriter
+from pliobot_msgs_py.mcap_io import McapTopicWriter
+from pliobot_msgs_py.names import PLIOBOT_METADATA_NAME
 from pliobot_msgs_py.params import ParameterError, declared_in, defaults, from_params, param, specs
 from pliobot_msgs_py.provenance import provenance
 from pliobot_msgs_py.ros import contract

@@ -38,7 +38,7 @@ from pliobot_control.lab.recording_info import (
 )
 from pliobot_control.lab.report.figures import recording_figure, save_figure
 from pliobot_control.scenario import Scenario
-from pliobot_msgs_py.mcap_io import PLIOBOT_METADATA_NAME
+from pliobot_msgs_py.names import PLIOBOT_METADATA_NAME
 
 USAGE_STATUS = 2
 OUTPUT_STATUS = 6

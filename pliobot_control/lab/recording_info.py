@@ -34,14 +34,14 @@ from pliobot_control.lab.judge import BOUNDS, summarize
 from pliobot_control.lab.recording import load_run
 from pliobot_control.lab.report.rows import paper_family, rows_for, upright_cells
 from pliobot_control.scenario import Scenario, scenario_from_dict
-from pliobot_msgs_py.mcap_io import (
+from pliobot_msgs_py.names import (
+    ODOM_TOPIC,
     OFFERED_QOS_KEY,
     OUTCOME_METADATA_NAME,
     PLIOBOT_METADATA_NAME,
     ROSBAG2_METADATA_NAME,
     TYPE_HASH_KEY,
 )
-from pliobot_msgs_py.names import ODOM_TOPIC
 from pliobot_msgs_py.params import parse_yaml_text
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"

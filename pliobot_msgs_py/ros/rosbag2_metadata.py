@@ -28,8 +28,8 @@ import json
 import re
 from collections.abc import Iterable
 
-from pliobot_msgs_py.mcap_io import OFFERED_QOS_KEY, TYPE_HASH_KEY
-from pliobot_msgs_py.mcap_io import ROSBAG2_METADATA_NAME as ROSBAG2_METADATA_NAME
+from pliobot_msgs_py.names import OFFERED_QOS_KEY, TYPE_HASH_KEY
+from pliobot_msgs_py.names import ROSBAG2_METADATA_NAME as ROSBAG2_METADATA_NAME
 from pliobot_msgs_py.ros.tf_message import TF_MESSAGE_TYPE
 from pliobot_msgs_py.schemas import SchemaError, _share_dirs
 

@@ -54,7 +54,7 @@ from pliobot_control.lab.start_nodes import (
 )
 from pliobot_control.lab.visual_channels import add_visual_channels
 from pliobot_control.scenario import Scenario, ScenarioError, scenario_names
-from pliobot_msgs_py.mcap_io import OUTCOME_METADATA_NAME
+from pliobot_msgs_py.names import OUTCOME_METADATA_NAME
 from pliobot_msgs_py.params import ParameterError
 from pliobot_msgs_py.quiet import quiet_fds
 
