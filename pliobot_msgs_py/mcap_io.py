@@ -22,6 +22,7 @@ import zstandard
 from mcap.reader import make_reader
 
 from pliobot_msgs_py.mcap_writer import ChunkedMcapWriter
+from pliobot_msgs_py.names import OFFERED_QOS_KEY, TYPE_HASH_KEY
 from pliobot_msgs_py.schemas import ros2msg_schema
 
 
@@ -53,9 +54,9 @@ class McapTopicWriter:
             self._schemas[type_name] = self._writer.register_schema(
                 name=type_name, encoding="ros2msg", data=ros2msg_schema(type_name).encode()
             )
-        metadata = {"offered_qos_profiles": qos_yaml} if qos_yaml else {}
+        metadata = {OFFERED_QOS_KEY: qos_yaml} if qos_yaml else {}
         if type_hash:
-            metadata["topic_type_hash"] = type_hash
+            metadata[TYPE_HASH_KEY] = type_hash
         self._channels[topic] = self._writer.register_channel(
             topic=topic,
             message_encoding="cdr",
