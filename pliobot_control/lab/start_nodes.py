@@ -139,12 +139,17 @@ class DomainLock:
         self.release()
 
 
+def _start_node() -> None:
+    """In a node's child before exec: `_die_with_parent`, and the stop signals blocked, so one
+    that comes while the node's Python imports its modules waits, pending, until run_node has its
+    handlers (pliobot_msgs_py.names.STOP_SIGNALS; a blocked signal stays pending across exec)."""
+    signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
+    _die_with_parent()
+
+
 def _die_with_parent() -> None:
     """In the child before exec: SIGTERM when the parent dies (Linux PR_SET_PDEATHSIG), so a
-    killed runner leaves no orphaned node; and the stop signals blocked, so one that comes while
-    the node's Python imports its modules waits, pending, until run_node has its handlers
-    (pliobot_msgs_py.names.STOP_SIGNALS; a blocked signal stays pending across exec)."""
-    signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
+    killed runner leaves no orphaned node."""
     try:
         ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG = 1
     except (OSError, AttributeError):
@@ -211,11 +216,15 @@ class NodeGraph:
     """The nodes as child processes of this one, in one process group of their own (a terminal's
     Ctrl-C reaches this process, which stops them in order).
 
-    `nodes` is a sequence of (name, argv); `NodeGraph.from_params(...)` builds the project's."""
+    `nodes` is a sequence of (name, argv); `NodeGraph.from_params(...)` builds the project's.
+    `run_node_children`: every child is a node executable of this project, which unblocks the
+    stop signals once its handlers exist (pliobot_msgs_py.ros.node_main.run_node), so they are
+    started blocked (`_start_child`); any other command is started with them as they are."""
 
     nodes: Sequence[tuple[str, Sequence[str]]]
     env: dict | None = None
     processes: dict = dataclasses.field(default_factory=dict)
+    run_node_children: bool = False
 
     @classmethod
     def from_params(
@@ -233,6 +242,7 @@ class NodeGraph:
                 for name, module in chosen
             ],
             env=env,
+            run_node_children=True,
         )
 
     def start(self) -> NodeGraph:
@@ -242,7 +252,10 @@ class NodeGraph:
         env = {**(os.environ if self.env is None else self.env), GRAPH_OWNER_ENV: str(os.getpid())}
         for name, argv in self.nodes:
             process = subprocess.Popen(
-                list(argv), env=env, process_group=group, preexec_fn=_die_with_parent
+                list(argv),
+                env=env,
+                process_group=group,
+                preexec_fn=_start_node if self.run_node_children else _die_with_parent,
             )
             group = group or process.pid
             self.processes[name] = process

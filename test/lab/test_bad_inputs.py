@@ -17,8 +17,8 @@ from rclpy.parameter import Parameter
 
 from pliobot_control.lab import start_nodes
 from pliobot_control.lab.graph import cli
-from pliobot_control.scenario import ScenarioError, load_scenario
-from pliobot_msgs_py.params import MAX_YAML_BYTES, MAX_YAML_DEPTH, ParameterError, read_yaml
+from pliobot_control.scenario import MAX_SCENARIO_BYTES, ScenarioError, load_scenario
+from pliobot_msgs_py.params import MAX_YAML_DEPTH, ParameterError, read_yaml
 
 BIN = Path(sys.executable).parent
 SHORT = "mission: {mode: yaw_schedule}\n"
@@ -54,8 +54,8 @@ def _bomb() -> str:
         ),
         (_bomb(), "alias *a is not allowed"),
         (
-            'duration_s: 1.0\ndescription: "' + "x" * (MAX_YAML_BYTES + 10) + '"\n',
-            f"more than the {MAX_YAML_BYTES} a YAML file may have",
+            'duration_s: 1.0\ndescription: "' + "x" * (MAX_SCENARIO_BYTES + 10) + '"\n',
+            f"more than the {MAX_SCENARIO_BYTES} a scenario may have",
         ),
         ("duration_s: [1.0\n", "not valid YAML"),
         ("duration_s: 1.0\ndescription: [1, 2]\n", "key 'description' must be a string, got list"),
@@ -156,7 +156,7 @@ def test_a_gui_without_a_display_is_refused(ros_context, monkeypatch):
     [
         (
             "pliobot_sim:\n  ros__parameters:\n    node: [unclosed\n",
-            "pliobot-sim: cannot start: failed to initialize rcl: Couldn't parse params file",
+            "pliobot-sim: cannot start: --params-file",
         ),
         (
             'pliobot_sim:\n  ros__parameters:\n    node:\n      gui: "yes"\n',
