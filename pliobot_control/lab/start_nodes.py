@@ -15,7 +15,8 @@ nodes the same way and exits 130 or 143. When another node exits by itself, the 
 stopped and it is named with its status or signal. Exit status: 0 when the sim ended the run,
 else the node's (128 + N when killed by signal N). The children die with this process
 (PR_SET_PDEATHSIG), so even a SIGKILL leaves no orphan. One graph per ROS_DOMAIN_ID on this
-host: `DomainLock` refuses a second, naming the domain and the graph that holds it.
+host: `DomainLock` (pliobot_control.lab.domain_lock) refuses a second, naming the domain and
+the graph that holds it, its pid and its user.
 `NodeGraph` does the same for a caller in Python (`pliobot-run --processes`).
 """
 
@@ -24,18 +25,16 @@ from __future__ import annotations
 import argparse
 import ctypes
 import dataclasses
-import errno
-import fcntl
 import os
 import re
 import signal
 import subprocess
 import sys
-import tempfile
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from pliobot_control.lab.domain_lock import DomainInUse, DomainLock  # noqa: F401 (their home)
 from pliobot_msgs_py.params import ParameterError
 
 RECORDER = ("pliobot_recorder", "pliobot_msgs_py.recorder_node")
@@ -49,10 +48,6 @@ SIM = "pliobot_sim"
 RECORDER_NAME = RECORDER[0]
 DOMAIN_IN_USE_STATUS = 8
 """Exit status of a graph that refused to start: its ROS_DOMAIN_ID is in use (docs/design.md 6)."""
-
-
-class DomainInUse(RuntimeError):
-    """Another graph runs on this ROS_DOMAIN_ID; the message names the domain and what holds it."""
 
 
 DOMAIN_ID_RANGE = (0, 232)
@@ -88,54 +83,6 @@ def discovery_warning(environ=None) -> str | None:
         "hosts of this network can see this graph and talk to it; set "
         "ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST to keep it on this host"
     )
-
-
-class DomainLock:
-    """One PLioBot graph per ROS_DOMAIN_ID on this host: an exclusive lock on a file named after
-    the domain in the temporary directory, held for the graph's life and released by the
-    kernel when its holder dies. DDS discovery of another graph can take seconds (its
-    participants announce themselves about every 3 s); the lock answers at once."""
-
-    def __init__(self, domain: int, owner: str):
-        self.domain = domain
-        self.owner = owner
-        self.path = Path(tempfile.gettempdir()) / f"pliobot-ros-domain-{domain}.lock"
-        self._fd: int | None = None
-
-    def acquire(self) -> DomainLock:
-        fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o666)
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError as error:
-            holder = os.pread(fd, 4096, 0).decode("utf-8", "replace").strip() or "another graph"
-            os.close(fd)
-            if error.errno not in (errno.EAGAIN, errno.EACCES, errno.EWOULDBLOCK):
-                raise
-            raise DomainInUse(
-                f"ROS_DOMAIN_ID {self.domain} is in use by another graph: "
-                f"{holder}; not starting (set ROS_DOMAIN_ID to a free domain)"
-            ) from None
-        os.ftruncate(fd, 0)
-        os.pwrite(
-            fd,
-            f"{self.owner} (pid {os.getpid()}), nodes "
-            f"{', '.join('/' + name for name, _ in (RECORDER,) + NODES)}\n".encode(),
-            0,
-        )
-        self._fd = fd
-        return self
-
-    def release(self) -> None:
-        if self._fd is not None:
-            os.ftruncate(self._fd, 0)
-            os.close(self._fd)  # closing drops the lock
-            self._fd = None
-
-    def __enter__(self):
-        return self.acquire()
-
-    def __exit__(self, *_):
-        self.release()
 
 
 def _die_with_parent() -> None:

@@ -26,6 +26,7 @@ from pliobot_control.lab.graph.domain import check_domain
 from pliobot_control.lab.graph.node_params import node_parameters, scenario_sim_config
 from pliobot_control.lab.graph.outcome import RunSummary, expected_counts, missing_messages
 from pliobot_control.lab.graph.watchdog import report_progress, stall_limit_s, who_stalled
+from pliobot_control.lab.leftovers import reclaim_and_report
 from pliobot_control.lab.live import LiveRelay
 from pliobot_control.lab.start_nodes import DomainLock
 from pliobot_control.mission_node import MissionNode
@@ -91,6 +92,7 @@ def run_in_process(
     executor = EventsExecutor(context=context)
     try:
         lock = DomainLock(context.get_domain_id(), f"pliobot-run {scenario.name}").acquire()
+        reclaim_and_report("pliobot-run")
         # Kept until the graph's nodes exist: a context's last node destroyed takes its DDS
         # participant, and what discovery found, with it.
         probe = rclpy.create_node("pliobot_run_probe", context=context)

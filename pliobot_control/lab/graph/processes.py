@@ -14,10 +14,8 @@ import math
 import os
 import shutil
 import signal
-import tempfile
 import time
 from collections.abc import Callable, Sequence
-from pathlib import Path
 
 import rclpy
 from rclpy.context import Context
@@ -32,6 +30,7 @@ from pliobot_control.lab.graph.node_params import (
 )
 from pliobot_control.lab.graph.outcome import RunSummary, expected_counts, missing_messages
 from pliobot_control.lab.graph.watchdog import report_progress, stall_limit_s, who_stalled_seen
+from pliobot_control.lab.leftovers import make_run_dir, reclaim_and_report
 from pliobot_control.lab.live import LiveRelay
 from pliobot_control.lab.start_nodes import (
     DOMAIN_IN_USE_STATUS,
@@ -92,7 +91,8 @@ def run_processes(
     DomainInUse when another graph holds this ROS_DOMAIN_ID."""
 
     lock = DomainLock(domain_id(), f"pliobot-run --processes {scenario.name}").acquire()
-    workdir = Path(tempfile.mkdtemp(prefix="pliobot-run-"))
+    reclaim_and_report("pliobot-run")
+    workdir = make_run_dir()
     context = Context()
     rclpy.init(context=context, signal_handler_options=rclpy.SignalHandlerOptions.NO)
     watcher = None
