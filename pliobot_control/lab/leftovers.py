@@ -19,9 +19,13 @@ not looked at, and a live Fast DDS process keeps each of its files open, mapped 
 creation to removal (SharedMemManager: the segment's lock is taken before the segment exists and
 dropped after it is removed). A port is reused by the next process that listens on its number,
 so a port group is removed only while this process holds its lock file (a process opening the
-port meanwhile finds it busy and takes another), and a port that has lost its lock file is left
-to Fast DDS, which resets such a zombie port when a listener next opens it. Nothing else in
-/dev/shm is touched; where /proc cannot be read nothing is removed.
+port meanwhile finds it busy and takes another). A port that has lost its lock file (its listener
+left cleanly while a writer to it was killed) is removed only when it is one of the ports of the
+domain the caller holds the lock of (DDS-RTPS port numbers): no other graph opens those; any
+other such zombie port is left to Fast DDS, which resets it when a listener next opens it.
+(Fast DDS itself removes a dead process's segment only when a live process had it open and
+notices; what nobody had open stays.) Nothing else in /dev/shm is touched; where /proc cannot
+be read nothing is removed.
 
 A run's temporary folder is `pliobot-run-<pid>-<start>-XXXXXXXX` in the temporary directory
 (<start>: the process's start time, /proc/PID/stat, so a reused pid is not mistaken for the
@@ -45,6 +49,10 @@ from pathlib import Path
 SHM_DIR = Path("/dev/shm")
 """Where Linux keeps POSIX shared memory (shm_overview(7)), so Fast DDS's segments and ports."""
 PROC = Path("/proc")
+PORT_BASE = 7400
+"""DDS-RTPS 9.6.1.1 port base PB: domain d's ports start at PB + DG * d."""
+DOMAIN_GAIN = 250
+"""DDS-RTPS 9.6.1.1 domain gain DG: the ports of one domain."""
 RUN_DIR_PREFIX = "pliobot-run-"
 """A run's temporary folder begins with this, then `<pid>-<start>-` (module docstring)."""
 
@@ -77,21 +85,28 @@ def fastdds_group(name: str) -> tuple[str, str, bool] | None:
     return ("port", match[1], False) if match else None
 
 
+def domain_ports(domain: int) -> range:
+    """The port numbers of ROS_DOMAIN_ID `domain`: from PB + DG * domain, DG of them (DDS-RTPS
+    9.6.1.1: PB 7400, DG 250; every multicast and unicast port of the domain's participants)."""
+    return range(PORT_BASE + DOMAIN_GAIN * domain, PORT_BASE + DOMAIN_GAIN * (domain + 1))
+
+
 def stale_shm_groups(
-    files: Iterable[ShmFile], in_use: Collection[int], uid: int
+    files: Iterable[ShmFile], in_use: Collection[int], uid: int, own_ports: range = range(0)
 ) -> list[list[ShmFile]]:
     """The groups of Fast DDS files (module docstring) that are stale: every file a regular file
-    of `uid` whose inode is not `in_use`, and, for a port, with its lock file. Each group's lock
-    file comes last. Files that are not Fast DDS's are in no group."""
+    of `uid` whose inode is not `in_use`; a port without its lock file only when its number is
+    in `own_ports` (the ports of the domain this run holds). Each group's lock file comes last.
+    Files that are not Fast DDS's are in no group."""
     groups: dict[tuple[str, str], list[ShmFile]] = {}
     for file in files:
         group = fastdds_group(file.name)
         if group is not None:
             groups.setdefault(group[:2], []).append(file)
     stale = []
-    for (kind, _), members in sorted(groups.items()):
+    for (kind, number), members in sorted(groups.items()):
         locks = [f for f in members if fastdds_group(f.name)[2]]
-        if kind == "port" and not locks:
+        if kind == "port" and not locks and int(number) not in own_ports:
             continue  # a zombie port Fast DDS resets itself; a listener may be opening it
         if all(f.regular and f.uid == uid and f.inode not in in_use for f in members):
             stale.append([f for f in members if f not in locks] + locks)
@@ -202,9 +217,11 @@ def _remove_group(directory: Path, group: list[ShmFile]) -> tuple[int, int]:
     return len(removed), sum(f.size for f in removed)
 
 
-def reclaim_shm(directory: Path = SHM_DIR, proc: Path = PROC) -> tuple[int, int]:
-    """Remove the stale Fast DDS files of this user in `directory` (module docstring);
-    (files removed, their bytes)."""
+def reclaim_shm(
+    directory: Path = SHM_DIR, proc: Path = PROC, domain: int | None = None
+) -> tuple[int, int]:
+    """Remove the stale Fast DDS files of this user in `directory` (module docstring), the
+    lockless ports of `domain` too (the caller holds its lock); (files removed, their bytes)."""
     files = shm_files(directory)  # listed before /proc is read (module docstring)
     if not files:
         return 0, 0
@@ -216,7 +233,8 @@ def reclaim_shm(directory: Path = SHM_DIR, proc: Path = PROC) -> tuple[int, int]
     if in_use is None:
         return 0, 0
     count = size = 0
-    for group in stale_shm_groups(files, in_use, os.geteuid()):
+    own = range(0) if domain is None else domain_ports(domain)
+    for group in stale_shm_groups(files, in_use, os.geteuid(), own):
         n, b = _remove_group(directory, group)
         count, size = count + n, size + b
     return count, size
@@ -309,15 +327,16 @@ def describe_reclaimed(shm: tuple[int, int], run_dirs: tuple[int, int]) -> str |
     return "reclaimed what killed processes left: " + ", ".join(parts) if parts else None
 
 
-def reclaim_leftovers() -> str | None:
-    """Reclaim stale Fast DDS shared memory and dead runs' folders (module docstring); the one
-    line describe_reclaimed gives, or None."""
-    return describe_reclaimed(reclaim_shm(), reclaim_run_dirs())
+def reclaim_leftovers(domain: int | None = None) -> str | None:
+    """Reclaim stale Fast DDS shared memory and dead runs' folders (module docstring; `domain`:
+    the ROS_DOMAIN_ID whose lock the caller holds); the line describe_reclaimed gives, or None."""
+    return describe_reclaimed(reclaim_shm(domain=domain), reclaim_run_dirs())
 
 
-def reclaim_and_report(program: str) -> str | None:
-    """reclaim_leftovers(), its line printed to stderr as '<program>: reclaimed ...'; the line."""
-    line = reclaim_leftovers()
+def reclaim_and_report(program: str, domain: int | None = None) -> str | None:
+    """reclaim_leftovers(domain), its line printed to stderr as '<program>: reclaimed ...'; the
+    line."""
+    line = reclaim_leftovers(domain)
     if line:
         print(f"{program}: {line}", file=sys.stderr, flush=True)
     return line

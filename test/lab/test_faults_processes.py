@@ -9,6 +9,7 @@ always one this test started.
 from __future__ import annotations
 
 import os
+import pwd
 import re
 import subprocess
 import sys
@@ -60,10 +61,9 @@ def _wait(predicate, timeout_s=60.0, period_s=0.02):
 
 def test_a_second_run_on_the_same_domain_refuses_to_start_naming_it(tmp_path):
     """The first run holds the domain for its whole life; the second, started meanwhile,
-    refuses at once (exit status 8), naming the domain and the graph's nodes; the first
+    refuses at once (exit status 8), naming the domain, the first run, its pid and user; the first
     completes exactly (exit status 0: the second sent nothing it could see)."""
     scenario = _scenario_file(tmp_path)
-    lock_file = DomainLock(DOMAIN, "").path
     first = subprocess.Popen(
         [str(RUN), str(scenario), "--processes"],
         env=_env(),
@@ -72,7 +72,7 @@ def test_a_second_run_on_the_same_domain_refuses_to_start_naming_it(tmp_path):
         text=True,
     )
     try:
-        assert _wait(lambda: lock_file.exists() and lock_file.read_text().strip())
+        assert _wait(lambda: DomainLock.holder(DOMAIN) is not None)
         second = subprocess.run(
             [str(RUN), str(scenario)], env=_env(), capture_output=True, text=True, timeout=120
         )
@@ -82,11 +82,12 @@ def test_a_second_run_on_the_same_domain_refuses_to_start_naming_it(tmp_path):
             first.kill()
     assert second.returncode == 8, second.stdout + second.stderr
     message = second.stderr.strip().splitlines()[-1]
-    assert message.startswith(
+    assert message == (
         f"pliobot-run: ROS_DOMAIN_ID {DOMAIN} is in use by another graph: "
-        "pliobot-run --processes p (pid "
+        f"pliobot-run --processes p (pid {first.pid}, user {pwd.getpwuid(os.geteuid()).pw_name}); "
+        "not starting (set ROS_DOMAIN_ID to a free domain)"
     ), message
-    assert "/pliobot_sim" in message and "Traceback" not in second.stderr
+    assert "Traceback" not in second.stderr
     assert first.returncode == 0, out + err
     assert "scenario p: completed\n" in out
 

@@ -8,6 +8,7 @@ test/ros/test_recorder_signals.py; on a stop by the runner: test_graph's process
 from __future__ import annotations
 
 import os
+import pwd
 import signal
 import subprocess
 import sys
@@ -155,6 +156,7 @@ def test_start_nodes_refuses_a_domain_another_graph_holds(tmp_path):
     assert done.returncode == 8, done.stderr
     assert (
         f"start_nodes: ROS_DOMAIN_ID {domain} is in use by another graph: a test standing "
-        "in for another graph (pid "
+        f"in for another graph (pid {os.getpid()}, user {pwd.getpwuid(os.geteuid()).pw_name}); "
+        "not starting (set ROS_DOMAIN_ID to a free domain)\n"
     ) in done.stderr
     assert DomainLock(domain, "after").acquire().release() is None  # released with its holder

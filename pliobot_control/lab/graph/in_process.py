@@ -92,7 +92,7 @@ def run_in_process(
     executor = EventsExecutor(context=context)
     try:
         lock = DomainLock(context.get_domain_id(), f"pliobot-run {scenario.name}").acquire()
-        reclaim_and_report("pliobot-run")
+        reclaim_and_report("pliobot-run", context.get_domain_id())
         # Kept until the graph's nodes exist: a context's last node destroyed takes its DDS
         # participant, and what discovery found, with it.
         probe = rclpy.create_node("pliobot_run_probe", context=context)

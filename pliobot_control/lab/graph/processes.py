@@ -90,8 +90,9 @@ def run_processes(
     process, on the watcher's executor. `ros_args` go to every node's command line. Raises
     DomainInUse when another graph holds this ROS_DOMAIN_ID."""
 
-    lock = DomainLock(domain_id(), f"pliobot-run --processes {scenario.name}").acquire()
-    reclaim_and_report("pliobot-run")
+    domain = domain_id()
+    lock = DomainLock(domain, f"pliobot-run --processes {scenario.name}").acquire()
+    reclaim_and_report("pliobot-run", domain)
     workdir = make_run_dir()
     context = Context()
     rclpy.init(context=context, signal_handler_options=rclpy.SignalHandlerOptions.NO)
