@@ -14,10 +14,8 @@ import math
 import os
 import shutil
 import signal
-import tempfile
 import time
 from collections.abc import Callable, Sequence
-from pathlib import Path
 
 import rclpy
 from rclpy.context import Context
@@ -32,6 +30,7 @@ from pliobot_control.lab.graph.node_params import (
 )
 from pliobot_control.lab.graph.outcome import RunSummary, expected_counts, missing_messages
 from pliobot_control.lab.graph.watchdog import report_progress, stall_limit_s, who_stalled_seen
+from pliobot_control.lab.leftovers import make_run_dir, reclaim_and_report
 from pliobot_control.lab.live import LiveRelay
 from pliobot_control.lab.start_nodes import (
     DOMAIN_IN_USE_STATUS,
@@ -96,8 +95,10 @@ def run_processes(
     process, on the watcher's executor. `ros_args` go to every node's command line. Raises
     DomainInUse when another graph holds this ROS_DOMAIN_ID."""
 
-    lock = DomainLock(domain_id(), f"pliobot-run --processes {scenario.name}").acquire()
-    workdir = Path(tempfile.mkdtemp(prefix="pliobot-run-"))
+    domain = domain_id()
+    lock = DomainLock(domain, f"pliobot-run --processes {scenario.name}").acquire()
+    reclaim_and_report("pliobot-run", domain)
+    workdir = make_run_dir()
     context = Context()
     rclpy.init(context=context, signal_handler_options=rclpy.SignalHandlerOptions.NO)
     watcher = None
