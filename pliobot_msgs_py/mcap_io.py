@@ -21,18 +21,30 @@ import lz4.frame
 import zstandard
 from mcap.reader import make_reader
 
+from pliobot_msgs_py.mcap_recover import reclaim
+from pliobot_msgs_py.mcap_target import RECORDING, PartialFile, target_problem
 from pliobot_msgs_py.mcap_writer import ChunkedMcapWriter
 from pliobot_msgs_py.schemas import ros2msg_schema
 
 
 class McapTopicWriter:
     """An MCAP file of ROS 2 topics; register each topic once, then write raw CDR messages
-    (zstd chunks, every index: pliobot_msgs_py.mcap_writer, the mcap library's file)."""
+    (zstd chunks, every index: pliobot_msgs_py.mcap_writer, the mcap library's file).
+
+    It writes a temporary of its own beside `path` and renames it onto `path` once finished
+    (pliobot_msgs_py.mcap_target.PartialFile): a writer killed at any moment leaves `path` as it
+    was. ValueError of one line for a `path` mcap_target.target_problem refuses; the dead runs'
+    temporaries beside it are reclaimed first (mcap_recover.reclaim; `reclaimed` says how)."""
 
     def __init__(self, path: str | Path):
         self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._stream = self.path.open("wb")
+        problem = target_problem(self.path)
+        if problem:
+            raise ValueError(f"{self.path}: {problem}")
+        self.reclaimed = reclaim(self.path)  # what dead runs left beside it, one line each
+        self._partial = PartialFile(self.path, RECORDING)
+        self.temporary = self._partial.path
+        self._stream = self._partial.stream
         self._writer = ChunkedMcapWriter(self._stream)
         self._writer.start(profile="ros2", library="pliobot")
         self._schemas: dict[str, int] = {}
@@ -88,29 +100,32 @@ class McapTopicWriter:
         self.message_count[topic] += 1
 
     def finish(self) -> None:
-        """Write the summary and close the file; safe to call twice."""
+        """Write the summary, then rename the complete file onto `path`; safe to call twice.
+        An OSError (a full disk) leaves `path` as it was: `abandon` then removes the temporary."""
         if self._finished:
             return
         self._finished = True
-        try:
-            self._writer.finish()
-        finally:
-            self._stream.close()
+        self._writer.finish()
+        self._partial.commit()
 
-    def abandon(self) -> None:
-        """Give the file up after a failed write: close it and remove what was written."""
+    def abandon(self) -> str:
+        """Give the file up after a failed write: close and remove its temporary (ours only),
+        never `path`; returns what was done, for the error's message."""
         self._finished = True
-        try:
-            self._stream.close()
-        except OSError:
-            pass
-        self.path.unlink(missing_ok=True)
+        if self._partial.committed:
+            return f"{self.path} was written"
+        if self._partial.discard():
+            return f"removed the partial file {self.temporary.name}; {self.path} is as it was"
+        return f"the partial file {self.temporary} is left; {self.path} is as it was"
 
     def __enter__(self):
         return self
 
-    def __exit__(self, *_):
-        self.finish()
+    def __exit__(self, error_type, *_):
+        if error_type is None:
+            self.finish()
+        else:  # a block that failed leaves `path` as it was
+            self.abandon()
 
 
 RawMessage = namedtuple("RawMessage", "channel log_time publish_time sequence data")

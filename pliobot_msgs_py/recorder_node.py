@@ -17,9 +17,16 @@ ahead of it. Every writer keeps the last 100 samples for a reader that has not a
 them, and this reader keeps 10,000, so no sample can be dropped before it is written, however
 long the recorder is descheduled: the run waits for it instead.
 
-A write that fails (disk full, file size limit) ends the recording, not the run: the partial
-file is removed, the error reported on /diagnostics (ERROR) and kept in `error`, and the
-handshake released so the run goes on; pliobot-run then exits with status 5.
+The file is written as a temporary beside `node.output_path` and renamed onto it only once
+finished (pliobot_msgs_py.mcap_target, docs/recording.md): a recorder killed at any moment leaves
+the path as it was, and its temporary, recoverable (pliobot_msgs_py.mcap_recover), is recovered
+by the next recorder given that path. A path that is a link, a directory, a device, a FIFO, a
+socket, an input of the run or being written by another recorder is refused at start-up
+(mcap_target.target_problem), in one line, exit 2.
+
+A write that fails (disk full, file size limit) ends the recording, not the run: the temporary
+is removed (the path is as it was), the error reported on /diagnostics (ERROR) and kept in
+`error`, and the handshake released so the run goes on; pliobot-run then exits with status 5.
 """
 
 from __future__ import annotations
@@ -34,6 +41,7 @@ from rclpy.qos import QoSProfile
 
 from pliobot_msgs_py.cdr import STAMP_FIRST_TYPES, cdr_leading_stamp_ns
 from pliobot_msgs_py.mcap_io import McapTopicWriter
+from pliobot_msgs_py.mcap_target import target_problem
 from pliobot_msgs_py.params import ParameterError, declared_in, defaults, from_params, param, specs
 from pliobot_msgs_py.provenance import provenance
 from pliobot_msgs_py.ros import contract
@@ -126,6 +134,19 @@ class RecorderNodeConfig:
         return [n.strip() for n in self.await_topics.split(",") if n.strip()]
 
 
+def run_inputs(config: RecorderNodeConfig, cli_args=None) -> list[tuple[str, str]]:
+    """The files this recorder's run reads, which its output must not be: the scenario file and
+    every `--params-file` among the process's arguments and the node's own `cli_args`."""
+    inputs = [("the scenario file", config.scenario_file)] if config.scenario_file else []
+    args = [*sys.argv, *(cli_args or [])]
+    inputs += [
+        ("a parameter file", value)
+        for flag, value in zip(args, args[1:], strict=False)
+        if flag == "--params-file"
+    ]
+    return inputs
+
+
 METADATA_NAME = "pliobot"
 """The MCAP metadata record of what made the recording: the scenario, the project's version,
 commit."""
@@ -168,7 +189,12 @@ class RecorderNode(GraphNode):
         timing = from_params(TimingParams, parameter_values(self, "timing"), "timing")
         names, awaited = list(config.topics), config.awaited
         self.path = config.output_path
+        problem = target_problem(self.path, run_inputs(config, node_kwargs.get("cli_args")))
+        if problem:
+            raise ParameterError(f"parameter 'node.output_path' = {self.path!r}: {problem}")
         self.writer = McapTopicWriter(self.path)
+        for note in self.writer.reclaimed:
+            self.get_logger().warning(note)
         self.error: str | None = None  # why the recording stopped, if a write failed
         self.latest_ns = 0
         self.sim_time = StampClock(self)  # the node's clock: the latest stamp it records
@@ -290,13 +316,13 @@ class RecorderNode(GraphNode):
         self._progress_pub.publish(msg)
 
     def _fail(self, error: OSError) -> None:
-        """A write failed: remove the partial file, report, and release the sim (the run goes
-        on; its summary says the recording was not written)."""
+        """A write failed: remove our temporary (never the target, which stays as it was),
+        report, and release the sim (the run goes on; its summary says the recording was not
+        written)."""
         try:
-            self.writer.abandon()
-            removed = "removed the partial file"
+            removed = self.writer.abandon()
         except OSError as cleanup:
-            removed = f"the partial file {self.path} is left ({cleanup.strerror})"
+            removed = f"the partial file {self.writer.temporary} is left ({cleanup.strerror})"
         self.error = f"{error.strerror or error} writing {self.path}; {removed}"
         self.report(ERROR, f"recording failed: {self.error}")
         msg = contract.RECORDED.msg_type()
@@ -357,8 +383,10 @@ publish times are sim time.
 Nothing is lost: it publishes on /pliobot/recorded the last tick of which it holds every message,
 and a sim given node.recorder_window_ticks waits for it. Only the graph's own publishers are
 recorded; any other is counted and reported on /diagnostics. The file is finished when the run
-ends and on SIGINT or SIGTERM; a write that fails (a full disk) removes the partial file and
-reports the error.
+ends and on SIGINT or SIGTERM; it is written beside node.output_path and renamed onto it once
+complete, so a killed recorder leaves the path as it was; a write that fails (a full disk)
+removes its partial file and reports the error. A path that is a link, a directory, a device, a
+FIFO, an input of the run or being written by another recorder is refused (exit 2).
 
 pliobot-run SCENARIO --record FILE.mcap starts it with the other nodes. By hand:
   pliobot-record --ros-args -p node.output_path:=out/square.mcap"""

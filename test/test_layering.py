@@ -271,6 +271,7 @@ RUNTIME_RULES = [
     ("pliobot_msgs_py.recorder_node", BASE + ("mcap", "mcap_ros2", "ros_msgs", "rclpy")),
     ("pliobot_msgs_py.mcap_io", BASE + ("mcap",)),
     ("pliobot_msgs_py.mcap_writer", BASE + ("mcap",)),
+    ("pliobot_msgs_py.mcap_recover", BASE + ("mcap",)),
     ("pliobot_msgs_py", BASE),
     ("pliobot_sim.model", BASE),
     ("pliobot_sim.sim_node", BASE + ("bullet", "ros_msgs", "rclpy")),

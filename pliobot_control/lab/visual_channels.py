@@ -30,9 +30,7 @@ or the legs needs its own (pliobot_sim.config.sim_config_from_params).
 from __future__ import annotations
 
 import argparse
-import os
 import sys
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -42,6 +40,7 @@ from std_msgs.msg import String
 
 from pliobot_msgs_py.cdr import JointStateCdr, cdr_joint_state, cdr_odometry_pose
 from pliobot_msgs_py.mcap_io import iter_raw_messages, message_counts, read_ros2_messages
+from pliobot_msgs_py.mcap_target import ADDING_TF, PartialFile, stop_signals_raise, target_problem
 from pliobot_msgs_py.mcap_writer import ChunkedMcapWriter
 from pliobot_msgs_py.names import BASE_FRAME, WORLD_FRAME
 from pliobot_msgs_py.ros import contract
@@ -105,7 +104,14 @@ def add_visual_channels(
 ) -> dict[str, int]:
     """Write `path` with the visual channels added to `out_path` (default: `path` itself, replaced
     once complete); returns the messages written on each visual topic. ValueError names a file
-    that already has them or is not a finished MCAP file."""
+    that already has them or is not a finished MCAP file, or an `out_path` that
+    pliobot_msgs_py.mcap_target.target_problem refuses.
+
+    The new file is a temporary beside `out_path` (`NAME.adding-tf-PID.partial`, locked like the
+    recorder's), renamed onto it once complete: a run killed meanwhile leaves `out_path` as it
+    was, and SIGINT, SIGTERM or SIGHUP during the rewrite remove the temporary and raise
+    mcap_target.StoppedBySignal (an OSError). A kill -9 leaves it, named with its pid, and the
+    next run given that path removes it (pliobot_msgs_py.mcap_recover.reclaim)."""
     path = Path(path)
     out = Path(out_path) if out_path is not None else path
     c = config if config is not None else SimConfig.from_config()
@@ -130,177 +136,170 @@ def add_visual_channels(
         if not describe:
             del counts[ROBOT_DESCRIPTION_TOPIC]
         header = reader.get_header()
-        fd, tmp_name = tempfile.mkstemp(
-            suffix=".mcap", dir=out.parent if out.parent.exists() else None
-        )
-        try:
-            with os.fdopen(fd, "wb") as sink:
-                writer = ChunkedMcapWriter(sink)
-                writer.start(profile=header.profile, library=header.library)
-                schema_ids, channel_ids = {}, {}
-                for schema_id, schema in summary.schemas.items():
-                    schema_ids[schema_id] = writer.register_schema(
-                        schema.name, schema.encoding, schema.data
+        problem = target_problem(out, [] if out == path else [("the recording read", path)])
+        if problem:
+            raise ValueError(f"{out}: {problem}")
+        with stop_signals_raise(), PartialFile(out, ADDING_TF) as partial:
+            writer = ChunkedMcapWriter(partial.stream)
+            writer.start(profile=header.profile, library=header.library)
+            schema_ids, channel_ids = {}, {}
+            for schema_id, schema in summary.schemas.items():
+                schema_ids[schema_id] = writer.register_schema(
+                    schema.name, schema.encoding, schema.data
+                )
+            for channel_id, channel in summary.channels.items():
+                channel_ids[channel_id] = writer.register_channel(
+                    channel.topic,
+                    channel.message_encoding,
+                    schema_ids.get(channel.schema_id, 0),
+                    dict(channel.metadata),
+                )
+            visual = {}
+            for topic, type_name, schema_text, qos in (
+                (tfm.TF_TOPIC, tfm.TF_MESSAGE_TYPE, tfm.TF_MESSAGE_SCHEMA, tfm.TF_QOS),
+                (
+                    tfm.TF_STATIC_TOPIC,
+                    tfm.TF_MESSAGE_TYPE,
+                    tfm.TF_MESSAGE_SCHEMA,
+                    tfm.TF_STATIC_QOS,
+                ),
+                *(
+                    [
+                        (
+                            ROBOT_DESCRIPTION_TOPIC,
+                            ROBOT_DESCRIPTION_TYPE,
+                            ros2msg_schema(ROBOT_DESCRIPTION_TYPE),
+                            contract.ROBOT_DESCRIPTION.qos,
+                        )
+                    ]
+                    if describe
+                    else []
+                ),
+                (SCENE_TOPIC, SCENE_TYPE, ros2msg_schema(SCENE_TYPE), contract.TICK_QOS),
+            ):
+                schema = writer.register_schema(type_name, "ros2msg", schema_text.encode())
+                visual[topic] = writer.register_channel(
+                    topic, "cdr", schema, channel_metadata(type_name, [qos])
+                )
+
+            def emit(topic, data, time_ns):
+                writer.add_message(
+                    visual[topic],
+                    log_time=time_ns,
+                    publish_time=time_ns,
+                    data=data,
+                    sequence=counts[topic],
+                )
+                counts[topic] += 1
+
+            poses, states, feet, path_xy = {}, {}, None, None
+            scene_at = {"next_ns": 0}
+            paired = []  # ticks awaiting their /tf, computed BATCH_TICKS at a time
+
+            def flush():
+                """The buffered ticks' /tf (one vectorised kinematics call) and scenes."""
+                if not paired:
+                    return
+                tf_data = tick_tf_cdr(
+                    frames,
+                    [p[0] for p in paired],
+                    [(p.x, p.y, p.z, p.qx, p.qy, p.qz, p.qw) for _, _, p, *_ in paired],
+                    [p[3] for p in paired],
+                )
+                for (stamp, t, pose, actuators, feet_data, path_now), data in zip(paired, tf_data):
+                    position, orientation = (
+                        (pose.x, pose.y, pose.z),
+                        (pose.qx, pose.qy, pose.qz, pose.qw),
                     )
-                for channel_id, channel in summary.channels.items():
-                    channel_ids[channel_id] = writer.register_channel(
-                        channel.topic,
-                        channel.message_encoding,
-                        schema_ids.get(channel.schema_id, 0),
-                        dict(channel.metadata),
+                    emit(tfm.TF_TOPIC, data, t)
+                    trail.add(position)
+                    if stamp < scene_at["next_ns"] or feet_data is None:
+                        continue
+                    forces = list(cdr_joint_state(feet_data).effort)
+                    if len(forces) != 4:
+                        continue
+                    scene_at["next_ns"] = stamp + scene_period_ns
+                    points = frames.world_points_m(position, orientation, actuators)
+                    emit(
+                        SCENE_TOPIC,
+                        scene_markers_cdr(
+                            stamp,
+                            geometry,
+                            position,
+                            orientation,
+                            points[:, SEGMENTS],
+                            points[:, 4],
+                            frames.foot_orientations_xyzw(orientation, actuators),
+                            forces,
+                            path_now,
+                            trail.points(),
+                        ),
+                        t,
                     )
-                visual = {}
-                for topic, type_name, schema_text, qos in (
-                    (tfm.TF_TOPIC, tfm.TF_MESSAGE_TYPE, tfm.TF_MESSAGE_SCHEMA, tfm.TF_QOS),
-                    (
+                paired.clear()
+
+            first = True
+            for message in iter_raw_messages(source, summary):  # mcap's log-time order
+                channel, t = message.channel, message.log_time
+                if first:
+                    emit(
                         tfm.TF_STATIC_TOPIC,
-                        tfm.TF_MESSAGE_TYPE,
-                        tfm.TF_MESSAGE_SCHEMA,
-                        tfm.TF_STATIC_QOS,
-                    ),
-                    *(
-                        [
-                            (
-                                ROBOT_DESCRIPTION_TOPIC,
-                                ROBOT_DESCRIPTION_TYPE,
-                                ros2msg_schema(ROBOT_DESCRIPTION_TYPE),
-                                contract.ROBOT_DESCRIPTION.qos,
-                            )
-                        ]
-                        if describe
-                        else []
-                    ),
-                    (SCENE_TOPIC, SCENE_TYPE, ros2msg_schema(SCENE_TYPE), contract.TICK_QOS),
-                ):
-                    schema = writer.register_schema(type_name, "ros2msg", schema_text.encode())
-                    visual[topic] = writer.register_channel(
-                        topic, "cdr", schema, channel_metadata(type_name, [qos])
+                        tfm.tf_message_cdr(frames.static_transforms(), t),
+                        t,
                     )
-
-                def emit(topic, data, time_ns):
-                    writer.add_message(
-                        visual[topic],
-                        log_time=time_ns,
-                        publish_time=time_ns,
-                        data=data,
-                        sequence=counts[topic],
-                    )
-                    counts[topic] += 1
-
-                poses, states, feet, path_xy = {}, {}, None, None
-                scene_at = {"next_ns": 0}
-                paired = []  # ticks awaiting their /tf, computed BATCH_TICKS at a time
-
-                def flush():
-                    """The buffered ticks' /tf (one vectorised kinematics call) and scenes."""
-                    if not paired:
-                        return
-                    tf_data = tick_tf_cdr(
-                        frames,
-                        [p[0] for p in paired],
-                        [(p.x, p.y, p.z, p.qx, p.qy, p.qz, p.qw) for _, _, p, *_ in paired],
-                        [p[3] for p in paired],
-                    )
-                    for (stamp, t, pose, actuators, feet_data, path_now), data in zip(
-                        paired, tf_data
-                    ):
-                        position, orientation = (
-                            (pose.x, pose.y, pose.z),
-                            (pose.qx, pose.qy, pose.qz, pose.qw),
-                        )
-                        emit(tfm.TF_TOPIC, data, t)
-                        trail.add(position)
-                        if stamp < scene_at["next_ns"] or feet_data is None:
-                            continue
-                        forces = list(cdr_joint_state(feet_data).effort)
-                        if len(forces) != 4:
-                            continue
-                        scene_at["next_ns"] = stamp + scene_period_ns
-                        points = frames.world_points_m(position, orientation, actuators)
+                    if describe:
                         emit(
-                            SCENE_TOPIC,
-                            scene_markers_cdr(
-                                stamp,
-                                geometry,
-                                position,
-                                orientation,
-                                points[:, SEGMENTS],
-                                points[:, 4],
-                                frames.foot_orientations_xyzw(orientation, actuators),
-                                forces,
-                                path_now,
-                                trail.points(),
-                            ),
+                            ROBOT_DESCRIPTION_TOPIC,
+                            serialize_message(String(data=robot_description(c))),
                             t,
                         )
-                    paired.clear()
-
-                first = True
-                for message in iter_raw_messages(source, summary):  # mcap's log-time order
-                    channel, t = message.channel, message.log_time
-                    if first:
-                        emit(
-                            tfm.TF_STATIC_TOPIC,
-                            tfm.tf_message_cdr(frames.static_transforms(), t),
-                            t,
-                        )
-                        if describe:
-                            emit(
-                                ROBOT_DESCRIPTION_TOPIC,
-                                serialize_message(String(data=robot_description(c))),
-                                t,
-                            )
-                        first = False
-                    writer.add_message(
-                        channel_ids[channel.id],
-                        log_time=t,
-                        publish_time=message.publish_time,
-                        data=message.data,
-                        sequence=message.sequence,
-                    )
-                    if channel.topic == contract.ODOM.name:
-                        pose = cdr_odometry_pose(message.data)
-                        poses[pose.stamp_ns] = pose
-                        stamp = pose.stamp_ns
-                    elif channel.topic == contract.ACTUATOR_STATES.name:
-                        stamp, states[stamp] = actuator_positions(message.data)
-                    elif channel.topic == contract.FOOT_CONTACTS.name:
-                        feet = message.data
-                        continue
-                    elif channel.topic == contract.PATH.name:
-                        path_msg = deserialize_message(bytes(message.data), contract.PATH.msg_type)
-                        path_xy = [(p.pose.position.x, p.pose.position.y) for p in path_msg.poses]
-                        continue
-                    else:
-                        continue
-                    if stamp not in poses or stamp not in states:
-                        continue
-                    pose, actuators = poses.pop(stamp), states.pop(stamp)
-                    for pending in (poses, states):  # an unpaired tick never will be
-                        for old in [s for s in pending if s < stamp]:
-                            del pending[old]
-                    if actuators is None:
-                        continue
-                    paired.append((stamp, t, pose, actuators, feet, path_xy))
-                    if len(paired) >= BATCH_TICKS:
-                        flush()
-                flush()
-                for record in reader.iter_metadata():
-                    writer.add_metadata(record.name, dict(record.metadata))
-                for attachment in reader.iter_attachments():
-                    writer.add_attachment(
-                        attachment.create_time,
-                        attachment.log_time,
-                        attachment.name,
-                        attachment.media_type,
-                        attachment.data,
-                    )
-                writer.finish()
-            os.replace(tmp_name, out)
-        except BaseException:
-            if os.path.exists(tmp_name):
-                os.unlink(tmp_name)
-            raise
+                    first = False
+                writer.add_message(
+                    channel_ids[channel.id],
+                    log_time=t,
+                    publish_time=message.publish_time,
+                    data=message.data,
+                    sequence=message.sequence,
+                )
+                if channel.topic == contract.ODOM.name:
+                    pose = cdr_odometry_pose(message.data)
+                    poses[pose.stamp_ns] = pose
+                    stamp = pose.stamp_ns
+                elif channel.topic == contract.ACTUATOR_STATES.name:
+                    stamp, states[stamp] = actuator_positions(message.data)
+                elif channel.topic == contract.FOOT_CONTACTS.name:
+                    feet = message.data
+                    continue
+                elif channel.topic == contract.PATH.name:
+                    path_msg = deserialize_message(bytes(message.data), contract.PATH.msg_type)
+                    path_xy = [(p.pose.position.x, p.pose.position.y) for p in path_msg.poses]
+                    continue
+                else:
+                    continue
+                if stamp not in poses or stamp not in states:
+                    continue
+                pose, actuators = poses.pop(stamp), states.pop(stamp)
+                for pending in (poses, states):  # an unpaired tick never will be
+                    for old in [s for s in pending if s < stamp]:
+                        del pending[old]
+                if actuators is None:
+                    continue
+                paired.append((stamp, t, pose, actuators, feet, path_xy))
+                if len(paired) >= BATCH_TICKS:
+                    flush()
+            flush()
+            for record in reader.iter_metadata():
+                writer.add_metadata(record.name, dict(record.metadata))
+            for attachment in reader.iter_attachments():
+                writer.add_attachment(
+                    attachment.create_time,
+                    attachment.log_time,
+                    attachment.name,
+                    attachment.media_type,
+                    attachment.data,
+                )
+            writer.finish()
+            partial.commit()
     return counts
 
 

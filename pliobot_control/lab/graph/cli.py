@@ -34,7 +34,6 @@ import signal
 import sys
 import textwrap
 from collections.abc import Sequence
-from pathlib import Path
 
 import rclpy
 from rclpy.context import Context
@@ -43,6 +42,7 @@ from pliobot_control.lab.graph.in_process import run_in_process
 from pliobot_control.lab.graph.node_params import load, scenario_sim_config
 from pliobot_control.lab.graph.outcome import EXIT_STATUSES
 from pliobot_control.lab.graph.processes import run_processes
+from pliobot_control.lab.graph.record_target import check_record_target
 from pliobot_control.lab.graph.watchdog import FIRST_TICK_ALLOWANCE_S, Progress
 from pliobot_control.lab.live import DEFAULT_PORT, LiveUnavailable
 from pliobot_control.lab.start_nodes import (
@@ -63,29 +63,6 @@ def complete_recording(record, scenario: Scenario) -> dict[str, int]:
     (pliobot_control.lab.visual_channels, after the run, off the lockstep loop); the sim's
     /robot_description is already in it. Returns the messages added per topic."""
     return add_visual_channels(record, config=scenario_sim_config(scenario))
-
-
-def check_output_path(record: str) -> None:
-    """ParameterError of one line if the recording cannot be written where asked (a directory,
-    a parent that is a file or cannot be made, no permission), before anything starts; a test
-    file made here is removed."""
-    path = Path(record)
-    if path.is_dir():
-        raise ParameterError(f"--record {record}: is a directory; give a file name (.mcap)")
-    for parent in path.parents:
-        if parent.exists() and not parent.is_dir():
-            raise ParameterError(f"--record {record}: {parent} is a file, not a folder")
-    existed = path.exists()
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        with open(path, "ab"):
-            pass
-    except OSError as error:
-        raise ParameterError(
-            f"--record {record}: cannot write it ({error.strerror or error})"
-        ) from None
-    if not existed:
-        path.unlink(missing_ok=True)
 
 
 STOP_SIGNALS = (signal.SIGHUP, signal.SIGINT, signal.SIGTERM)
@@ -223,7 +200,7 @@ def main(argv=None) -> int:
     try:
         scenario = load(args.scenario)
         if args.record:
-            check_output_path(args.record)
+            check_record_target(args.record, scenario, ros_args)
         if args.gui and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
             raise ParameterError(
                 "--gui: there is no display to show pybullet's GUI on (DISPLAY is not set)"
