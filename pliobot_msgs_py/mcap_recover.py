@@ -162,6 +162,7 @@ def reclaim(target: str | Path) -> list[str]:
     for path, kind, pid in stale(target):
         if kind == RECORDING:
             out = recovered_path(target, pid)
+            notes += reclaim(out)  # an earlier recovery of it, killed: its temporary
             if os.path.lexists(out):
                 notes.append(f"left {path} of a dead run (pid {pid}): {out} exists already")
                 continue
@@ -177,8 +178,12 @@ def reclaim(target: str | Path) -> list[str]:
             )
         elif kind in (ADDING_TF, RECOVERING):
             os.unlink(path)
-            source = "the recording it added /tf to" if kind == ADDING_TF else "its source"
-            notes.append(f"removed {path} of a dead run (pid {pid}); {source} is kept, complete")
+            kept = (
+                "the recording it added /tf to is kept, complete"
+                if kind == ADDING_TF
+                else "the file it recovered from is kept"
+            )
+            notes.append(f"removed {path} of a dead run (pid {pid}); {kept}")
     return notes
 
 

@@ -515,7 +515,8 @@ def test_a_processes_recording_beside_a_cpu_hog_holds_every_message(tmp_path, st
 
 def test_a_recording_that_cannot_be_written_is_removed_and_reported(tmp_path):
     """A file-size limit of 64 kB (what a full disk does to a write): the recorder removes its
-    partial file and says so; the run goes on and exits with status 5."""
+    partial file (its own temporary) and says so, the previous recording is byte for byte; the
+    run goes on and exits with status 5."""
     import resource
 
     def limited():
@@ -524,6 +525,8 @@ def test_a_recording_that_cannot_be_written_is_removed_and_reported(tmp_path):
 
     scenario = _scenario_file(tmp_path, "full", duration_s=1.0)
     record = tmp_path / "full.mcap"
+    old = b"the previous recording\n"
+    record.write_bytes(old)
     done = subprocess.run(
         [str(RUN), str(scenario), "--record", str(record)],
         env=_env(92),
@@ -534,9 +537,12 @@ def test_a_recording_that_cannot_be_written_is_removed_and_reported(tmp_path):
     )
     assert done.returncode == 5, done.stdout + done.stderr
     assert "Traceback" not in done.stderr, done.stderr
-    assert not record.exists()
-    assert (
-        f"recording {record} (not written: File too large writing {record}; removed the "
-        "partial file)"
-    ) in done.stdout, done.stdout
+    assert record.read_bytes() == old
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["full.mcap", "full.yaml"]
+    assert re.search(
+        rf"recording {re.escape(str(record))} \(not written: File too large writing "
+        rf"{re.escape(str(record))}; removed the partial file full\.mcap\.recording-\d+\.partial; "
+        rf"{re.escape(str(record))} is as it was\)",
+        done.stdout,
+    ), done.stdout
     assert "scenario full: completed, but recording incomplete" in done.stdout

@@ -28,8 +28,8 @@ from rclpy.duration import Duration
 
 from pliobot_msgs_py import mcap_recover
 from pliobot_msgs_py.mcap_io import McapTopicWriter, message_counts, read_ros2_messages
-from pliobot_msgs_py.mcap_recover import recover_mcap, recovered_path
-from pliobot_msgs_py.mcap_target import RECORDING, temporaries
+from pliobot_msgs_py.mcap_recover import reclaim, recover_mcap, recovered_path
+from pliobot_msgs_py.mcap_target import RECORDING, RECOVERING, temporaries, temporary_path
 from pliobot_msgs_py.mcap_writer import ChunkedMcapWriter
 from pliobot_msgs_py.ros import contract
 
@@ -200,3 +200,32 @@ def test_a_recorder_killed_by_sigkill_leaves_the_target_and_a_recoverable_partia
     writer.finish()
     assert not partial.exists()
     assert _read(beside) == _read(out)
+
+
+def _dead_pid() -> int:
+    child = subprocess.Popen([sys.executable, "-c", "pass"])
+    child.wait()
+    return child.pid
+
+
+def test_a_recovery_killed_before_it_finished_is_redone_by_the_next_reclaim(tmp_path):
+    """kill -9 during a recovery leaves the dead recording's temporary (removed only after its
+    messages are elsewhere) and the recovery's own: the next reclaim removes the latter and
+    recovers the former, each said in one line."""
+    target = tmp_path / "run.mcap"
+    data = _file()
+    recorder_pid, recovery_pid = _dead_pid(), _dead_pid()
+    partial = temporary_path(target, RECORDING, recorder_pid)
+    partial.write_bytes(data[: len(data) // 2])
+    beside = recovered_path(target, recorder_pid)
+    cut_short = temporary_path(beside, RECOVERING, recovery_pid)
+    cut_short.write_bytes(data[:100])
+    count, _ = _expected(data, len(data) // 2)
+    assert reclaim(target) == [
+        f"removed {cut_short} of a dead run (pid {recovery_pid}); the file it recovered from "
+        "is kept",
+        f"recovered {count} messages of a dead run (pid {recorder_pid}) into {beside}; removed "
+        f"its {partial.name}",
+    ]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [beside.name]
+    assert _read(beside)[0] == _read_bytes(data, tmp_path)[0][:count]
