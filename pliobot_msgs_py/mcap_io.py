@@ -114,6 +114,8 @@ class McapTopicWriter:
         self._finished = True
         if self._partial.committed:
             return f"{self.path} was written"
+        if self._partial.kept:
+            return f"the complete recording is kept as {self.temporary}"
         if self._partial.discard():
             return f"removed the partial file {self.temporary.name}; {self.path} is as it was"
         return f"the partial file {self.temporary} is left; {self.path} is as it was"

@@ -207,6 +207,7 @@ class PartialFile:
             os.unlink(self.path)
             raise
         self.committed = False
+        self.kept = False  # complete, but the target became something not to replace
 
     def commit(self) -> None:
         """Flush and sync the temporary, rename it onto the target, release the lock. OSError if
@@ -220,6 +221,7 @@ class PartialFile:
             st = None
         if st is not None and not stat.S_ISREG(st.st_mode):
             self.stream.close()
+            self.kept = True
             raise OSError(
                 errno.EEXIST,
                 f"{self.target} is no longer a regular file; the complete recording is kept "
@@ -233,7 +235,7 @@ class PartialFile:
         """Close and remove the temporary, if it is still the file we created; True if removed."""
         with contextlib.suppress(OSError):
             self.stream.close()
-        if self.committed:
+        if self.committed or self.kept:
             return False
         try:
             if _identity(os.lstat(self.path)) != self._identity:

@@ -6,8 +6,10 @@ directory, a live and a dangling symbolic link, a character device (/dev/null), 
 file, a hard link to it, a parameter file of `--ros-args`, a target another writer holds. The
 recorder node refuses them as well (its `node.output_path`). A write that fails (ENOSPC) leaves
 the previous file byte for byte and removes only the recorder's own temporary; so does a
-summary that cannot be written. The /tf rewrite stopped by a signal leaves the recording byte for
-byte and no temporary. A dead run's /tf temporary is removed by the next run, saying so.
+summary that cannot be written; a target made a link during the run is not replaced. The /tf
+rewrite stopped by a signal leaves the recording byte for byte and no temporary. A dead run's /tf
+temporary is removed by the next run, and a run killed by SIGKILL is recovered by the next,
+each saying so in one line.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ import socket
 import stat
 import subprocess
 import sys
+import time
 
 import pytest
 import rclpy
@@ -303,3 +306,79 @@ def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
     return mask
+
+
+def test_a_target_made_a_link_during_the_run_is_not_replaced(tmp_path, ros_context):
+    """Someone puts a symbolic link where the recording goes while it records: the finished
+    recording is not renamed onto it (that would replace the link); it is kept, complete, as
+    its temporary, and the error says where."""
+    from pliobot_msgs_py.recorder_node import RecorderNode
+
+    target = tmp_path / "run.mcap"
+    (tmp_path / "elsewhere").write_bytes(OLD)
+    node = RecorderNode(
+        context=ros_context,
+        parameter_overrides=[Parameter("node.output_path", value=str(target))],
+    )
+    node._on_message(contract.YAW.name, False, _yaw(2.5))
+    target.symlink_to(tmp_path / "elsewhere")
+    node.destroy_node()
+    assert _state(target) == ("link", str(tmp_path / "elsewhere"))
+    assert (tmp_path / "elsewhere").read_bytes() == OLD
+    kept = node.writer.temporary
+    assert f"is no longer a regular file; the complete recording is kept as {kept}" in node.error
+    assert [m.data for _, _, m in read_ros2_messages(kept, [contract.YAW.name])] == [2.5]
+
+
+def test_a_run_killed_by_sigkill_is_recovered_by_the_next_run_saying_so(tmp_path, capsys):
+    """kill -9 of pliobot-run (its recorder in its process) mid-run: the previous recording is
+    byte for byte; the next run given that target recovers the dead run's temporary beside it,
+    in one line, and the recovered file reads as a run (recording.load_run) of at most the
+    ticks it ran."""
+    from pliobot_control.lab.recording import load_run
+
+    scenario = tmp_path / "long.yaml"
+    scenario.write_text(
+        "duration_s: 30.0\ncontroller: {gait: trot, trajectory: quintic}\n"
+        "mission: {mode: yaw_schedule, yaw_schedule_deg: [[0.0, 0.0]]}\n"
+    )
+    target = tmp_path / "run.mcap"
+    target.write_bytes(OLD)
+    run = subprocess.Popen(
+        [sys.executable, "-m", "pliobot_control.lab.graph.cli", str(scenario)]
+        + ["--record", str(target)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+
+    def written():
+        found = temporaries(target)
+        return found[0][0].stat().st_size if found else 0
+
+    try:
+        deadline = time.monotonic() + 240.0
+        while written() < 1_000_000 and time.monotonic() < deadline and run.poll() is None:
+            time.sleep(0.1)  # a chunk or two on disk; polled, bounded
+        assert written() >= 1_000_000 and run.poll() is None
+        run.send_signal(signal.SIGKILL)
+        run.wait(timeout=60)
+    finally:
+        if run.poll() is None:
+            run.kill()
+            run.wait()
+    assert target.read_bytes() == OLD
+    [(partial, kind, pid)] = temporaries(target)
+    assert (kind, pid) == (RECORDING, run.pid)
+    short = tmp_path / "short.yaml"
+    short.write_text(SCENARIO)
+    from pliobot_control.lab.graph.record_target import check_record_target
+
+    check_record_target(str(target), cli.load(str(short)))
+    line = _one_line(capsys.readouterr().err)
+    beside = tmp_path / f"run.recovered-{run.pid}.mcap"
+    assert line.startswith(f"pliobot-run: --record {target}: recovered ")
+    assert line.endswith(f"of a dead run (pid {run.pid}) into {beside}; removed its {partial.name}")
+    recovered = load_run(beside)  # killed before its 30 s: a run of some ticks, cut short
+    assert len(recovered.t_s) > 1 and 0.0 < recovered.t_s[-1] < 30.0
+    assert (recovered.t_s == sorted(recovered.t_s)).all()
+    assert target.read_bytes() == OLD and not partial.exists()
