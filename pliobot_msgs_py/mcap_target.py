@@ -175,7 +175,7 @@ def target_problem(target: str | Path, inputs: Iterable[tuple[str, str | Path]] 
         )
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        probe = temporary_path(path, CHECK)
+        probe = temporary_path(path, f"{CHECK}-{os.urandom(4).hex()}")  # never one left before
         os.close(_create(probe))
         os.unlink(probe)
     except OSError as error:
