@@ -35,7 +35,6 @@ import socket
 import sys
 import textwrap
 from collections.abc import Sequence
-from pathlib import Path
 
 import rclpy
 from rclpy.context import Context
@@ -44,6 +43,7 @@ from pliobot_control.lab.graph.in_process import run_in_process
 from pliobot_control.lab.graph.node_params import load, scenario_sim_config
 from pliobot_control.lab.graph.outcome import EXIT_STATUSES, outcome_metadata
 from pliobot_control.lab.graph.processes import run_processes
+from pliobot_control.lab.graph.record_target import check_record_target
 from pliobot_control.lab.graph.watchdog import FIRST_TICK_ALLOWANCE_S, Progress
 from pliobot_control.lab.live import DEFAULT_PORT, LIVE_HOST, LiveUnavailable
 from pliobot_control.lab.start_nodes import (
@@ -55,6 +55,7 @@ from pliobot_control.lab.start_nodes import (
 )
 from pliobot_control.lab.visual_channels import add_visual_channels
 from pliobot_control.scenario import Scenario, ScenarioError, scenario_names
+from pliobot_msgs_py.mcap_target import StoppedBySignal
 from pliobot_msgs_py.names import OUTCOME_METADATA_NAME, STOP_SIGNALS
 from pliobot_msgs_py.params import ParameterError, check_params_files, utf8_path
 from pliobot_msgs_py.quiet import quiet_fds
@@ -72,29 +73,6 @@ def complete_recording(
         config=scenario_sim_config(scenario),
         metadata={OUTCOME_METADATA_NAME: outcome} if outcome else None,
     )
-
-
-def check_output_path(record: str) -> None:
-    """ParameterError of one line if the recording cannot be written where asked (a directory,
-    a parent that is a file or cannot be made, no permission), before anything starts; a test
-    file made here is removed."""
-    path = Path(record)
-    if path.is_dir():
-        raise ParameterError(f"--record {record}: is a directory; give a file name (.mcap)")
-    for parent in path.parents:
-        if parent.exists() and not parent.is_dir():
-            raise ParameterError(f"--record {record}: {parent} is a file, not a folder")
-    existed = path.exists()
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        with open(path, "ab"):
-            pass
-    except OSError as error:
-        raise ParameterError(
-            f"--record {record}: cannot write it ({error.strerror or error})"
-        ) from None
-    if not existed:
-        path.unlink(missing_ok=True)
 
 
 def check_live_port(port: int) -> None:
@@ -247,7 +225,7 @@ def main(argv=None, stop: list[int] | None = None) -> int:
         scenario = load(args.scenario)
         if args.record:
             utf8_path(args.record, "--record")
-            check_output_path(args.record)
+            check_record_target(args.record, scenario, ros_args)
         if args.gui and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
             raise ParameterError(
                 "--gui: there is no display to show pybullet's GUI on (DISPLAY is not set)"
@@ -345,6 +323,13 @@ def main(argv=None, stop: list[int] | None = None) -> int:
     if summary.record and summary.recorded is not None and not summary.record_error:
         try:
             summary.visual = complete_recording(summary.record, scenario, outcome_metadata(summary))
+        except StoppedBySignal as error:  # the recording stays, complete, without /tf
+            summary.signal = error.signum
+            print(
+                f"pliobot-run: {signal.Signals(error.signum).name} while adding /tf and the scene: "
+                f"{summary.record} is the run's complete recording without them",
+                file=sys.stderr,
+            )
         except (OSError, ValueError) as error:
             summary.record_error = f"adding /tf and the scene: {error}"
     print(summary.text(), flush=True)
