@@ -34,3 +34,7 @@ pliobot_recorder:
       output_path: out/run.mcap    # relative to the working directory
       scenario_file: ""            # none; pliobot-run sets the scenario it runs (kept in the file's metadata)
       await_topics: ""             # empty: subscribe to everything at once
+pliobot_state_publisher:
+  ros__parameters:
+    node:
+      tf_rate_hz: 50.0             # /tf per second of sim time, a viewer's redraw rate (robot_state_publisher: 20)

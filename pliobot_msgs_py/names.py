@@ -31,6 +31,10 @@ RUN_WATCHER = "pliobot_run_watcher"
 """The node of `pliobot-run --processes` that watches the run (a reader of the sim's state)."""
 GRAPH_READERS = (*GRAPH_NODES.values(), RUN_WATCHER)
 """The nodes whose subscriptions the sim counts before tick 0 (a foreign reader does not)."""
+STATE_PUBLISHER = "pliobot_state_publisher"
+"""The robot state publisher (`pliobot-state-publisher`, `pliobot-run --tf`): /tf from the sim's
+state at a viewer's rate. Outside the lockstep chain, so not one of GRAPH_NODES: the sim does not
+wait for it, and nothing in the graph reads what it publishes."""
 
 # The topics' names (docs/design.md section 6); pliobot_msgs_py.ros.contract's Topic of each
 # adds its message type, QoS and publisher.

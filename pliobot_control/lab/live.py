@@ -39,10 +39,10 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.serialization import deserialize_message, serialize_message
 from std_msgs.msg import String
 
-from pliobot_control.lab.visual_channels import actuator_positions, tick_tf_cdr
 from pliobot_msgs_py.cdr import STAMP_FIRST_TYPES, cdr_leading_stamp_ns, cdr_odometry_pose
 from pliobot_msgs_py.ros import contract
 from pliobot_msgs_py.ros import tf_message as tfm
+from pliobot_msgs_py.ros.robot_tf import actuator_positions, tick_tf_cdr
 from pliobot_msgs_py.ros.rosbag2_metadata import offered_qos_profiles
 from pliobot_msgs_py.ros.scene import (
     ROBOT_DESCRIPTION_TOPIC,

@@ -36,6 +36,7 @@ import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from pliobot_msgs_py.names import STATE_PUBLISHER as STATE_PUBLISHER_NAME
 from pliobot_msgs_py.params import ParameterError
 
 RECORDER = ("pliobot_recorder", "pliobot_msgs_py.recorder_node")
@@ -45,6 +46,8 @@ NODES = (
     ("pliobot_sim", "pliobot_sim.sim_node"),
 )
 """(node name, module with main()) in start order; the sim last: it waits for its readers."""
+STATE_PUBLISHER = (STATE_PUBLISHER_NAME, "pliobot_sim.state_publisher_node")
+"""Started first with `tf` (pliobot-run --tf): outside the lockstep, it waits for no one."""
 SIM = "pliobot_sim"
 RECORDER_NAME = RECORDER[0]
 DOMAIN_IN_USE_STATUS = 8
@@ -216,8 +219,9 @@ class NodeGraph:
         env: dict | None = None,
         python: str = sys.executable,
         ros_args: Sequence[str] = (),
+        tf: bool = False,
     ) -> NodeGraph:
-        chosen = ((RECORDER,) if record else ()) + NODES
+        chosen = ((STATE_PUBLISHER,) if tf else ()) + ((RECORDER,) if record else ()) + NODES
         return cls(
             [
                 (name, node_command(module, params_file, python, ros_args))

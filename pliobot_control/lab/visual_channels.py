@@ -7,11 +7,12 @@
 
 `pliobot-run --record` calls this once the run is over (graph.complete_recording), so every
 recording it makes has them; the module's command serves a recording made otherwise (nodes started
-by hand) and draws the picture. The nodes publish no TF (tf2_msgs has no wheel here, and a TF
-publisher in the lockstep loop would slow every tick); a recording holds what they do publish,
-from which this derives the rest after the run, for a recording made either way (in process or
-as processes): every tick whose odometry and actuator
-states are both recorded (paired by stamp) gets a /tf of world -> base_link and the legs' frames
+by hand) and draws the picture. The graph's nodes publish no TF (a TF publisher in the lockstep
+loop would slow every tick; pliobot-state-publisher, `pliobot-run --tf`, publishes it beside the
+loop at a viewer's rate); a recording holds what they do publish, from which this derives the
+rest after the run, for a recording made either way (in process or as processes): every tick
+whose odometry and actuator states are both recorded (paired by stamp,
+pliobot_msgs_py.ros.robot_tf.StampPairs) gets a /tf of world -> base_link and the legs' frames
 (pliobot_sim.model.frames, encoded by pliobot_msgs_py.ros.tf_message), stamped and logged at the
 tick's sim time; /tf_static (and /robot_description, pliobot_sim.description, when the sim's is
 missing) once at the first message's time; /pliobot/scene (pliobot_msgs_py.ros.scene) once per
@@ -40,12 +41,18 @@ from mcap.reader import make_reader
 from rclpy.serialization import deserialize_message, serialize_message
 from std_msgs.msg import String
 
-from pliobot_msgs_py.cdr import JointStateCdr, cdr_joint_state, cdr_odometry_pose
+from pliobot_msgs_py.cdr import cdr_joint_state, cdr_odometry_pose
 from pliobot_msgs_py.mcap_io import iter_raw_messages, message_counts, read_ros2_messages
 from pliobot_msgs_py.mcap_writer import ChunkedMcapWriter
-from pliobot_msgs_py.names import BASE_FRAME, WORLD_FRAME
 from pliobot_msgs_py.ros import contract
 from pliobot_msgs_py.ros import tf_message as tfm
+from pliobot_msgs_py.ros.robot_tf import (  # noqa: F401 (tick_tf_cdr: this module's, as was)
+    ODOM_SLOT,
+    STATE_SLOT,
+    StampPairs,
+    actuator_positions,
+    tick_tf_cdr,
+)
 from pliobot_msgs_py.ros.rosbag2_metadata import channel_metadata
 from pliobot_msgs_py.ros.scene import (
     ROBOT_DESCRIPTION_TOPIC,
@@ -66,38 +73,6 @@ BATCH_TICKS = 500
 """Ticks whose /tf are computed in one vectorised call (RobotFrames.leg_transform_values,
 tf_message.tf_messages_cdr); their /tf is written after the batch, at its own log time (an MCAP
 reader orders by log time)."""
-
-
-_STATES = JointStateCdr(contract.ACTUATOR_NAMES)
-"""The sim's /pliobot/actuator_states layout, read without decoding (others are decoded)."""
-
-
-def tick_tf_cdr(frames, stamps_ns, poses, actuators) -> list[bytes]:
-    """Each tick's /tf (tf2_msgs/TFMessage CDR): world -> base_link from its pose (x y z qx qy
-    qz qw), then the legs' moving frames from its eight actuator positions, the kinematics in
-    one vectorised call for all ticks (RobotFrames.leg_transform_values). Byte for byte
-    `tf_message_cdr(frames.transforms(...), stamp)` of each (test/lab/test_visual_channels.py)."""
-    names = ((WORLD_FRAME, BASE_FRAME),) + frames.moving_frame_names
-    values = np.empty((len(stamps_ns), len(names), 7))
-    values[:, 0] = poses
-    values[:, 1:] = frames.leg_transform_values(actuators)
-    return tfm.tf_messages_cdr(names, values, stamps_ns)
-
-
-def actuator_positions(data) -> tuple[int, list[float] | None]:
-    """(stamp_ns, the eight actuator positions in ACTUATOR_NAMES order) of an actuator-states
-    message; None for the positions if it does not name each actuator with a position."""
-    fixed = _STATES.read(data)
-    if fixed is not None:
-        return fixed[0], list(fixed[1][: len(contract.ACTUATOR_NAMES)])
-    states = cdr_joint_state(data)
-    order = {name: i for i, name in enumerate(states.name)}
-    try:
-        return states.stamp_ns, [
-            float(states.position[order[name]]) for name in contract.ACTUATOR_NAMES
-        ]
-    except (KeyError, IndexError):
-        return states.stamp_ns, None
 
 
 def add_visual_channels(
@@ -187,7 +162,8 @@ def add_visual_channels(
                     )
                     counts[topic] += 1
 
-                poses, states, feet, path_xy = {}, {}, None, None
+                pairs = StampPairs()  # each tick's odometry and actuator states
+                feet, path_xy = None, None
                 scene_at = {"next_ns": 0}
                 paired = []  # ticks awaiting their /tf, computed BATCH_TICKS at a time
 
@@ -260,10 +236,9 @@ def add_visual_channels(
                     )
                     if channel.topic == contract.ODOM.name:
                         pose = cdr_odometry_pose(message.data)
-                        poses[pose.stamp_ns] = pose
-                        stamp = pose.stamp_ns
+                        got = pairs.offer(ODOM_SLOT, pose.stamp_ns, pose)
                     elif channel.topic == contract.ACTUATOR_STATES.name:
-                        stamp, states[stamp] = actuator_positions(message.data)
+                        got = pairs.offer(STATE_SLOT, *actuator_positions(message.data))
                     elif channel.topic == contract.FOOT_CONTACTS.name:
                         feet = message.data
                         continue
@@ -273,12 +248,9 @@ def add_visual_channels(
                         continue
                     else:
                         continue
-                    if stamp not in poses or stamp not in states:
+                    if got is None:
                         continue
-                    pose, actuators = poses.pop(stamp), states.pop(stamp)
-                    for pending in (poses, states):  # an unpaired tick never will be
-                        for old in [s for s in pending if s < stamp]:
-                            del pending[old]
+                    stamp, pose, actuators = got
                     if actuators is None:
                         continue
                     paired.append((stamp, t, pose, actuators, feet, path_xy))

@@ -37,9 +37,17 @@ from pliobot_msgs_py.names import (  # noqa: F401 (the contract's names, for the
     RECORDED_TOPIC,
     ROBOT_DESCRIPTION_TOPIC,
     RUN_WATCHER,
+    STATE_PUBLISHER,
     WORLD_FRAME,
     YAW_SETPOINT_TOPIC,
     YAW_TOPIC,
+)
+from pliobot_msgs_py.ros.tf_message import (
+    TF_MESSAGE_TYPE,
+    TF_QOS,
+    TF_STATIC_QOS,
+    TF_STATIC_TOPIC,
+    TF_TOPIC,
 )
 
 TICK_QOS = QoSProfile(
@@ -76,14 +84,19 @@ resent: at depth 1 a recorder in its own process lost the run's first setpoint i
 @dataclass(frozen=True)
 class Topic:
     name: str
-    msg_type: type
+    msg_type: type | None
     qos: QoSProfile
     publisher: str
     note: str = ""
+    ros_type: str = ""
+    """The type's ROS name where `msg_type` is None: a type no wheel ships (tf2_msgs), whose
+    class only its node imports (tf_message.tf_message_class)."""
 
     @property
     def type_name(self) -> str:
         """ROS 2 type name as in an MCAP schema, e.g. 'nav_msgs/msg/Odometry'."""
+        if self.msg_type is None:
+            return self.ros_type
         module = self.msg_type.__module__.split(".")[0]
         return f"{module}/msg/{self.msg_type.__name__}"
 
@@ -159,6 +172,30 @@ RECORDED = Topic(
 """Not recorded itself (it is not one of TOPICS): the recorder-to-sim half of the handshake that
 makes a recording lossless (docs/design.md section 6, recording)."""
 
+TF = Topic(
+    TF_TOPIC,
+    None,
+    TF_QOS,
+    "state_publisher",
+    "world -> base_link (the odometry's pose) and the legs' 32 moving frames (the forward "
+    "kinematics of the actuator states, pliobot_sim.model.frames), stamped with the tick's sim "
+    "time, at node.tf_rate_hz of sim time; as robot_state_publisher does",
+    TF_MESSAGE_TYPE,
+)
+TF_STATIC = Topic(
+    TF_STATIC_TOPIC,
+    None,
+    TF_STATIC_QOS,
+    "state_publisher",
+    "the 8 fixed frames (base_link -> each leg's mount, lower leg -> foot), once at start-up, "
+    "latched",
+    TF_MESSAGE_TYPE,
+)
+VIEWER_TOPICS: tuple[Topic, ...] = (TF, TF_STATIC)
+"""What the state publisher (names.STATE_PUBLISHER) publishes for a viewer or a tf2 listener:
+not the graph's (no node of it reads them), not recorded (a recording derives its own /tf after
+the run, pliobot_control.lab.visual_channels)."""
+
 TOPICS: tuple[Topic, ...] = (
     CLOCK,
     ODOM,
@@ -191,6 +228,7 @@ READS: dict[str, tuple[Topic, ...]] = {
     "controller": (ODOM, ACTUATOR_STATES, YAW_SETPOINT, PATH),
     "mission": (CLOCK,),
     "recorder": TOPICS,
+    "state_publisher": (ODOM, ACTUATOR_STATES),
 }
 """The topics each of the graph's nodes subscribes to, by role (a Topic's `publisher` names who
 writes it): the sim reads /pliobot/recorded only with a recorder to wait for, the recorder the
@@ -198,5 +236,10 @@ topics of its `node.topics` (by default every one of TOPICS)."""
 
 
 def published_by(role: str) -> tuple[Topic, ...]:
-    """The topics the node of `role` ("sim", "controller", "mission", "recorder") publishes."""
-    return tuple(topic for topic in (*TOPICS, RECORDED) if topic.publisher in (role, "all"))
+    """The topics the node of `role` ("sim", "controller", "mission", "recorder",
+    "state_publisher") publishes (/diagnostics: every one of the graph's nodes)."""
+    return tuple(
+        topic
+        for topic in (*TOPICS, RECORDED, *VIEWER_TOPICS)
+        if topic.publisher == role or (topic.publisher == "all" and role in GRAPH_NODES)
+    )

@@ -1,15 +1,19 @@
 """`/tf` and `/tf_static` as tf2_msgs/msg/TFMessage, encoded without a tf2_msgs package.
 
-The ROS 2 wheels this project runs on ship no tf2_msgs (docs/design.md section 2), so no rclpy
-publisher of TFMessage can exist here. A recording or a live view carries it all the same: the
-message is encoded to CDR by the MCAP ROS 2 library (`mcap_ros2`) from its definition text,
-`TF_MESSAGE_SCHEMA`, which is tf2_msgs' TFMessage.msg followed by every dependency
-(geometry_msgs/TransformStamped and what it uses, from the installed geometry_msgs and std_msgs
-definitions) in the `ros2msg` format of pliobot_msgs_py.schemas. That text is the schema a writer
-registers for the channel, so Foxglove and `mcap_ros2` decode it as they decode rosbag2's.
-`tf_message_cdr_reference` is that library's encoding; `tf_message_cdr`, the one to use per tick,
-packs the same bytes directly (held byte for byte to the reference by test/ros/test_tf_message.py)
-at a fraction of its cost.
+The ROS 2 wheels this project runs on ship no tf2_msgs (docs/design.md section 2). An rclpy
+publisher of TFMessage needs its type support, which scripts/build_tf2_msgs.py builds from the
+wheels' own generators (`tf_message_class()` imports it, or says how to build it); a recording
+or a live view needs none, and carries the message all the same: it is encoded to CDR by the
+MCAP ROS 2 library (`mcap_ros2`) from its definition text, `TF_MESSAGE_SCHEMA`, which is
+tf2_msgs' TFMessage.msg followed by every dependency (geometry_msgs/TransformStamped and what it
+uses, from the installed geometry_msgs and std_msgs definitions) in the `ros2msg` format of
+pliobot_msgs_py.schemas. That text is the schema a writer registers for the channel, so Foxglove
+and `mcap_ros2` decode it as they decode rosbag2's. `tf_message_cdr_reference` is that library's
+encoding; `tf_message_cdr`, the one to use per tick, packs the same bytes directly (held byte for
+byte to the reference by test/ros/test_tf_message.py) at a fraction of its cost. rclpy decodes
+them to the same tf2_msgs TFMessage it would encode (its bytes differ only in the alignment
+padding, which Fast CDR leaves unset), so a TFMessage publisher sends them as they are
+(test/sim/test_state_publisher.py).
 
     # transforms: parent, child, translation, rotation_xyzw
     data = tf_message_cdr(transforms, stamp_ns)
@@ -66,6 +70,29 @@ TF_STATIC_QOS = QoSProfile(
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
 """tf2_ros' StaticBroadcasterQoS: a late subscriber still gets the fixed frames."""
+
+
+class MissingTypeSupport(OSError):
+    """tf2_msgs is not installed: the one-line message says how to build it."""
+
+
+BUILD_COMMAND = "python scripts/build_tf2_msgs.py"
+"""What builds tf2_msgs into the running environment (scripts/_bootstrap.sh runs it)."""
+
+
+def tf_message_class() -> type:
+    """tf2_msgs.msg.TFMessage with its type support loaded (what an rclpy publisher or a tf2
+    listener of /tf needs); MissingTypeSupport if scripts/build_tf2_msgs.py has not built it
+    into this environment."""
+    try:
+        from tf2_msgs.msg import TFMessage
+
+        TFMessage.__class__.__import_type_support__()
+    except ImportError as error:
+        raise MissingTypeSupport(
+            f"{TF_MESSAGE_TYPE} is not installed ({error}); build it with: {BUILD_COMMAND}"
+        ) from None
+    return TFMessage
 
 
 @functools.cache

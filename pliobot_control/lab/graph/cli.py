@@ -22,7 +22,9 @@ terminal, a flushed line per tenth when piped); `--ros-args ...` is checked by r
 every node. `--record` ends with `complete_recording`: /tf, /tf_static and the 3D scene added to
 the finished file (pliobot_control.lab.visual_channels, docs/decisions.md#tf-after-the-run).
 `--live [PORT]` serves the run on a Foxglove WebSocket on localhost (pliobot_control.lab.live),
-a reader only: the result is bit-identical with it (test/lab/test_cli.py).
+a reader only: the result is bit-identical with it (test/lab/test_cli.py). `--tf` adds the state
+publisher (pliobot_sim.state_publisher_node, its own process with `--processes`): /tf and
+/tf_static on the domain, also a reader only (test/sim/test_state_publisher.py).
 """
 
 from __future__ import annotations
@@ -56,6 +58,7 @@ from pliobot_control.lab.visual_channels import add_visual_channels
 from pliobot_control.scenario import Scenario, ScenarioError, scenario_names
 from pliobot_msgs_py.params import ParameterError
 from pliobot_msgs_py.quiet import quiet_fds
+from pliobot_msgs_py.ros.tf_message import MissingTypeSupport, tf_message_class
 
 
 def complete_recording(record, scenario: Scenario) -> dict[str, int]:
@@ -185,6 +188,12 @@ def main(argv=None) -> int:
     parser.add_argument(
         "--processes", action="store_true", help="run each node in a process of its own"
     )
+    parser.add_argument(
+        "--tf",
+        action="store_true",
+        help="also start the state publisher (pliobot-state-publisher): /tf and /tf_static on "
+        "the domain for RViz2, a tf2 listener or Foxglove; the result does not change with it",
+    )
     parser.add_argument("--gui", action="store_true", help="show the pybullet GUI")
     parser.add_argument(
         "--live",
@@ -245,7 +254,9 @@ def main(argv=None) -> int:
                 f"--live = {args.live} must be a TCP port, 0..65535 (0: any free one)"
             )
         check_ros_args(ros_args)
-    except (ScenarioError, ParameterError) as error:
+        if args.tf:
+            tf_message_class()  # MissingTypeSupport: how to build tf2_msgs
+    except (ScenarioError, ParameterError, MissingTypeSupport) as error:
         print(f"pliobot-run: {error}", file=sys.stderr)
         return 2
     stop: list[int] = []
@@ -283,6 +294,7 @@ def main(argv=None) -> int:
                 stop=stop,
                 live_port=args.live,
                 ros_args=ros_args,
+                tf=args.tf,
             )
         else:
             summary, _ = run_in_process(
@@ -295,6 +307,7 @@ def main(argv=None) -> int:
                 stop=stop,
                 live_port=args.live,
                 ros_args=ros_args,
+                tf=args.tf,
             )
     except DomainInUse as error:
         progress.close()

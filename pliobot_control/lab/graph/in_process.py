@@ -31,11 +31,14 @@ from pliobot_control.lab.start_nodes import DomainLock
 from pliobot_control.mission_node import MissionNode
 from pliobot_control.mission_node import default_parameters as mission_defaults
 from pliobot_control.scenario import Scenario
+from pliobot_msgs_py.names import STATE_PUBLISHER
 from pliobot_msgs_py.recorder_node import RecorderNode
 from pliobot_msgs_py.ros.graph_node import GraphNode
 from pliobot_msgs_py.ros.ros_params import typed_parameters
 from pliobot_sim.config import default_parameters as sim_defaults
 from pliobot_sim.sim_node import SimNode
+from pliobot_sim.state_publisher_node import StatePublisherNode
+from pliobot_sim.state_publisher_node import default_parameters as state_publisher_defaults
 
 
 def node_faults(nodes: dict[str, Any]) -> tuple[dict, dict]:
@@ -63,6 +66,7 @@ def run_in_process(
     stop: Sequence[int] = (),
     live_port: int | None = None,
     ros_args: Sequence[str] = (),
+    tf: bool = False,
 ) -> tuple[RunSummary, dict]:
     """All nodes in this process on one EventsExecutor; returns the summary and the nodes.
 
@@ -71,7 +75,9 @@ def run_in_process(
     graph (tests inject traffic with them). `stop`: a list a signal handler appends its signal
     number to; the run then ends at once, the recording finished. `live_port`: serve the run on a
     Foxglove WebSocket on localhost (pliobot_control.lab.live; 0: any free port), its relay on the
-    same executor. `ros_args`: `--ros-args ...` given to every node (rclpy's cli_args).
+    same executor. `ros_args`: `--ros-args ...` given to every node (rclpy's cli_args). `tf`:
+    the state publisher (pliobot_sim.state_publisher_node) beside the graph, on the same
+    executor; it waits for no one and no node reads it.
     Raises DomainInUse when another graph holds this ROS_DOMAIN_ID."""
 
     own_context = context is None
@@ -79,8 +85,9 @@ def run_in_process(
         context = Context()
         rclpy.init(context=context, signal_handler_options=rclpy.SignalHandlerOptions.NO)
     lock = None
-    params = node_parameters(scenario, record, gui)
+    params = node_parameters(scenario, record, gui, tf=tf)
     defaults = {
+        STATE_PUBLISHER: state_publisher_defaults(),
         "pliobot_sim": sim_defaults(),
         "pliobot_controller": controller_defaults(),
         "pliobot_mission": mission_defaults(),
@@ -108,6 +115,7 @@ def run_in_process(
             executor.add_node(relay.node)
         cli = {"cli_args": list(ros_args)} if ros_args else {}
         classes = {
+            STATE_PUBLISHER: StatePublisherNode,
             "pliobot_recorder": RecorderNode,
             "pliobot_controller": ControllerNode,
             "pliobot_mission": MissionNode,

@@ -18,7 +18,12 @@ from typing import Any
 import yaml
 
 from pliobot_control.scenario import Scenario, load_scenario
-from pliobot_msgs_py.names import CLOCK_TOPIC, PER_TICK_TOPIC_NAMES, YAW_SETPOINT_TOPIC
+from pliobot_msgs_py.names import (
+    CLOCK_TOPIC,
+    PER_TICK_TOPIC_NAMES,
+    STATE_PUBLISHER,
+    YAW_SETPOINT_TOPIC,
+)
 from pliobot_msgs_py.params import ParameterError
 from pliobot_sim.config import default_parameters as sim_defaults
 from pliobot_sim.config import split_configs
@@ -57,9 +62,14 @@ def load(name_or_path) -> Scenario:
 
 
 def node_parameters(
-    scenario: Scenario, record: str | None, gui: bool = False, watchers: int = 0
+    scenario: Scenario,
+    record: str | None,
+    gui: bool = False,
+    watchers: int = 0,
+    tf: bool = False,
 ) -> dict[str, dict[str, Any]]:
-    """Parameters of each node for this scenario, by node name (flat dotted names).
+    """Parameters of each node for this scenario, by node name (flat dotted names); with `tf`,
+    the state publisher's too (the run's robot and timing, as the sim's).
 
     `watchers`: extra readers of the per-tick topics (the --processes runner's own watcher,
     which reads the states, the rates and the setpoints): the sim, the controller and the
@@ -124,6 +134,16 @@ def node_parameters(
                 }
             }
             if record
+            else {}
+        ),
+        **(
+            {
+                STATE_PUBLISHER: {
+                    **{k: v for k, v in scenario.sim.items() if not k.startswith("node.")},
+                    **timing,
+                }
+            }
+            if tf
             else {}
         ),
     }

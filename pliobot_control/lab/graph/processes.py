@@ -82,13 +82,15 @@ def run_processes(
     stop: Sequence[int] = (),
     live_port: int | None = None,
     ros_args: Sequence[str] = (),
+    tf: bool = False,
 ) -> RunSummary:
     """Each node its own process (start_nodes.NodeGraph); this process watches and summarises.
 
     The watcher reads the graph's own publishers only (pliobot_msgs_py.ros.senders): the sim's
     state, the controller's rates and the mission's setpoints (to name a stalled node), and
     each node's input summary on /diagnostics. `live_port`: the live view's relay runs in this
-    process, on the watcher's executor. `ros_args` go to every node's command line. Raises
+    process, on the watcher's executor. `ros_args` go to every node's command line. `tf`: the
+    state publisher in a process of its own (pliobot_sim.state_publisher_node). Raises
     DomainInUse when another graph holds this ROS_DOMAIN_ID."""
 
     lock = DomainLock(domain_id(), f"pliobot-run --processes {scenario.name}").acquire()
@@ -103,7 +105,7 @@ def run_processes(
         watcher = rclpy.create_node(contract.RUN_WATCHER, context=context)
         check_domain(watcher)
         params_file = write_params_file(
-            node_parameters(scenario, record, gui, watchers=1), workdir / "params.yaml"
+            node_parameters(scenario, record, gui, watchers=1, tf=tf), workdir / "params.yaml"
         )
         seen = {
             "t_ns": 0,
@@ -191,7 +193,7 @@ def run_processes(
             )
             executor.add_node(relay.node)
         graph = NodeGraph.from_params(
-            params_file, record=bool(record), env=dict(os.environ), ros_args=ros_args
+            params_file, record=bool(record), env=dict(os.environ), ros_args=ros_args, tf=tf
         )
         start = time.monotonic()
         next_report = 0.1
