@@ -274,6 +274,7 @@ RUNTIME_RULES = [
     ("pliobot_msgs_py", BASE),
     ("pliobot_sim.model", BASE),
     ("pliobot_sim.sim_node", BASE + ("bullet", "ros_msgs", "rclpy")),
+    ("pliobot_sim.state_publisher_node", BASE + ("ros_msgs", "rclpy")),  # never pybullet
     ("pliobot_sim", BASE + ("bullet",)),
     ("pliobot_control.controller_node", BASE + ("ros_msgs", "rclpy")),
     ("pliobot_control.mission_node", BASE + ("ros_msgs", "rclpy")),

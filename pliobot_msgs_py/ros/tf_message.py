@@ -35,7 +35,6 @@ import struct
 from collections.abc import Iterable, Sequence
 
 import numpy as np
-from mcap_ros2._dynamic import serialize_dynamic
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from pliobot_msgs_py.cdr import ENCAPSULATION
@@ -97,6 +96,10 @@ def tf_message_class() -> type:
 
 @functools.cache
 def _encoder():
+    # mcap_ros2 here, not at the top: the contract (every node) imports this module's names,
+    # and only the reference encoder needs the MCAP library
+    from mcap_ros2._dynamic import serialize_dynamic
+
     return serialize_dynamic(TF_MESSAGE_TYPE, TF_MESSAGE_SCHEMA)[TF_MESSAGE_TYPE]
 
 

@@ -32,7 +32,7 @@ from pliobot_control.lab.report import cli as report_cli
 from pliobot_control.lab.report import suite
 from pliobot_msgs_py import recorder_node
 from pliobot_msgs_py.units import unit_of
-from pliobot_sim import sim_node
+from pliobot_sim import sim_node, state_publisher_node
 
 ROOT = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
@@ -58,6 +58,11 @@ NODES = {
         {"node.min_setpoint_subscribers": 0},
     ),  # its /clock subscription now
     "pliobot-record": (recorder_node.main, recorder_node.RecorderNode, {}),
+    "pliobot-state-publisher": (
+        state_publisher_node.main,
+        state_publisher_node.StatePublisherNode,
+        {},
+    ),
 }
 """prog -> (main, node class, overrides that make the node subscribe to every input at once)."""
 LAB = {

@@ -19,7 +19,9 @@ from pliobot_msgs_py import recorder_node
 from pliobot_msgs_py.params import specs
 from pliobot_msgs_py.recorder_node import RecorderNode
 from pliobot_sim import config as sim_config
+from pliobot_sim import state_publisher_node
 from pliobot_sim.sim_node import SimNode
+from pliobot_sim.state_publisher_node import StatePublisherNode
 
 
 def _describe(context, node: Node, names: list[str]):
@@ -58,6 +60,11 @@ NODES = [
     ("controller", lambda context, _: ControllerNode(context=context), controller_node.SCHEMAS),
     ("recorder", _recorder, recorder_node.SCHEMAS),
     ("sim", lambda context, _: SimNode(context=context), sim_config.SCHEMAS),
+    (
+        "state_publisher",
+        lambda context, _: StatePublisherNode(context=context),
+        state_publisher_node.SCHEMAS,
+    ),
 ]
 
 
