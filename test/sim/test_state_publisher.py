@@ -48,6 +48,7 @@ from pliobot_msgs_py.names import ACTUATOR_NAMES, BASE_FRAME, WORLD_FRAME
 from pliobot_msgs_py.ros import contract
 from pliobot_msgs_py.ros.robot_tf import RobotTfStream, tick_tf_cdr
 from pliobot_msgs_py.ros.rosbag2_metadata import type_hash
+from pliobot_msgs_py.ros.senders import UNKNOWN_NAMES
 from pliobot_msgs_py.ros.tf_message import (
     TF_MESSAGE_TYPE,
     MissingTypeSupport,
@@ -57,7 +58,8 @@ from pliobot_msgs_py.ros.tf_message import (
 from pliobot_sim.description import robot_description, robot_frames
 
 TFMessage = tf_message_class()
-BIN = Path(sys.executable).parent
+CLI = cli.__name__
+"""pliobot-run's module, run as `python -m` (this tree's, whatever the venv's script names)."""
 MS = 1_000_000
 
 
@@ -198,11 +200,13 @@ class _Listener:
         self.odom[pose.stamp_ns] = (pose.x, pose.y, pose.z, pose.qx, pose.qy, pose.qz, pose.qw)
 
     def check(self, period_ns: int, links: set[str]) -> None:
-        """Every /tf a contiguous run of the period's multiples, its world -> base_link the
-        odometry of its stamp; every URDF link in the tree with /tf_static."""
+        """Every /tf after the first at the next multiple of the period, none missed; its
+        world -> base_link the odometry of its stamp; every URDF link in the tree with
+        /tf_static."""
         assert len(self.static) == 1 and len(self.tf) >= 3
         stamps = []
         frames_seen = set()
+        compared = 0
         for msg in self.tf:
             (stamp,) = {
                 t.header.stamp.sec * 1_000_000_000 + t.header.stamp.nanosec for t in msg.transforms
@@ -211,11 +215,16 @@ class _Listener:
             base = msg.transforms[0]
             assert (base.header.frame_id, base.child_frame_id) == (WORLD_FRAME, BASE_FRAME)
             v, r = base.transform.translation, base.transform.rotation
-            assert (v.x, v.y, v.z, r.x, r.y, r.z, r.w) == self.odom[stamp]
+            if stamp >= min(self.odom):  # (this listener too may match the sim a tick late)
+                assert (v.x, v.y, v.z, r.x, r.y, r.z, r.w) == self.odom[stamp]
+                compared += 1
             frames_seen |= {t.child_frame_id for t in msg.transforms}
             frames_seen |= {t.header.frame_id for t in msg.transforms}
-        assert stamps[0] % period_ns == 0
-        assert stamps == list(range(stamps[0], stamps[0] + len(stamps) * period_ns, period_ns))
+        # the first: the first tick the publisher saw (it may join a run late); then the first
+        # tick at or after each multiple of the period, every tick here being 1 ms
+        assert compared >= 3
+        step = (stamps[0] // period_ns + 1) * period_ns
+        assert stamps[1:] == list(range(step, step + (len(stamps) - 1) * period_ns, period_ns))
         static_frames = {t.child_frame_id for t in self.static[0].transforms}
         static_frames |= {t.header.frame_id for t in self.static[0].transforms}
         assert links <= frames_seen | static_frames
@@ -258,7 +267,9 @@ def test_a_tf_listener_sees_the_run_and_the_result_is_bit_identical(tmp_path):
 
 
 def test_a_processes_run_with_tf_publishes_from_its_own_process(tmp_path):
-    scenario = _scenario_file(tmp_path)
+    # Long enough for the publisher's process to join: the sim does not wait for it, so it
+    # sees the run from the first tick after its subscriptions match.
+    scenario = _scenario_file(tmp_path, duration_s=2.0)
     context = Context()
     rclpy.init(context=context)
     listener = _Listener(context)
@@ -270,15 +281,14 @@ def test_a_processes_run_with_tf_publishes_from_its_own_process(tmp_path):
     def spin():
         while not done.is_set():
             executor.spin_once(timeout_sec=0.05)
-            publishers.update(
-                i.node_name for i in listener.node.get_publishers_info_by_topic(contract.TF.name)
-            )
+            infos = listener.node.get_publishers_info_by_topic(contract.TF.name)
+            publishers.update(i.node_name for i in infos if i.node_name not in UNKNOWN_NAMES)
 
     thread = threading.Thread(target=spin, daemon=True)
     thread.start()
     try:
         run = subprocess.run(
-            [str(BIN / "pliobot-run"), str(scenario), "--processes", "--tf"],
+            [sys.executable, "-m", CLI, str(scenario), "--processes", "--tf"],
             capture_output=True,
             text=True,
             timeout=600,
