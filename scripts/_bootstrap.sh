@@ -23,6 +23,13 @@ if [ "$want" != "$have" ]; then
   echo "$want" > "$stamp"
   echo "[bootstrap] done in $(( $(date +%s) - t0 )) s"
 fi
+# tf2_msgs/msg/TFMessage has no wheel: build it from the wheels' own rosidl generators (about
+# 3 s, gcc and g++), so the state publisher can put /tf on the domain (docs/state-publisher.md).
+# Checked every time: pip does not manage it, so a reinstalled venv needs it again.
+if ! "$venv/bin/python" "$repo_root/scripts/build_tf2_msgs.py" --check >/dev/null 2>&1; then
+  echo "[bootstrap] building tf2_msgs/msg/TFMessage into .venv"
+  "$venv/bin/python" "$repo_root/scripts/build_tf2_msgs.py"
+fi
 # shellcheck disable=SC1091
 source "$venv/bin/activate"
 # Every run gets its own DDS domain and stays on this host (docs/design.md section 2).
