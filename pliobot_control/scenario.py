@@ -45,8 +45,9 @@ from pliobot_sim.model.kinematics import LegKinematics
 
 SCENARIO_DIR = CONFIG_DIR / "scenarios"
 MAX_SCENARIO_BYTES = 64_000
-"""The largest scenario file read (the project's are below 2 kB; a path of 2,000 waypoints fits):
-a scenario is read by every node, and YAML parses at about 20-40 kB/s here."""
+"""The largest scenario file read (the project's are below 2 kB; a path of 2,000 waypoints, 46 kB,
+fits and parses in 0.2 s here): a scenario is parsed by every node and checked point by point,
+and a 0.64 MB one (3.7 s to parse alone) took a run 26-60 s to start."""
 TOP_KEYS = ("description", "duration_s", "gains", "controller", "sim", "mission")
 
 

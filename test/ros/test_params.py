@@ -39,6 +39,7 @@ from pliobot_sim.model.hinge import HingeParams
 from pliobot_sim.model.kinematics import LegGeometry
 from pliobot_sim.model.leg_dynamics import LegDynamicsParams
 from pliobot_sim.model.piezo import PiezoParams
+from pliobot_sim.state_publisher_node import StatePublisherNodeConfig
 from pliobot_sim.validation.lifted_leg import RUN_PARAMS, SolverParams
 
 
@@ -221,6 +222,7 @@ CONVERTED = (
     BodyParams,
     SimParams,
     SimNodeConfig,
+    StatePublisherNodeConfig,
     SolverParams,
     *RUN_PARAMS.values(),
 )

@@ -107,6 +107,10 @@ def run_in_process(
         extras.append(probe)
         executor.add_node(probe)
         check_domain(probe)
+        # The run's own nodes: the publishers of this context's participant, whatever a node
+        # elsewhere on the domain is called (pliobot_msgs_py.ros.membership; every rclpy node
+        # has its /parameter_events publisher).
+        own = same_participant(next(iter(probe.publishers)))
         if live_port is not None:  # before the graph, so it sees the run from tick 0
             relay = LiveRelay(context, port=live_port, config=scenario_sim_config(scenario))
             print(
@@ -131,9 +135,7 @@ def run_in_process(
                     parameter_overrides=typed_parameters(defaults.get(name, {}), params[name]),
                     **cli,
                 )
-                # The run's own: the publishers of this context's participant, whatever a node
-                # elsewhere on the domain is called (pliobot_msgs_py.ros.membership).
-                nodes[name].graph_member = same_participant(nodes[name]._diag_pub)
+                nodes[name].graph_member = own
                 executor.add_node(nodes[name])
         for make in extra_nodes:
             extras.append(make(context))
