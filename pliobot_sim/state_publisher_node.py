@@ -37,6 +37,7 @@ from rclpy.node import Node
 from pliobot_msgs_py.names import STATE_PUBLISHER
 from pliobot_msgs_py.params import declared_in, defaults, from_params, param, specs
 from pliobot_msgs_py.ros import contract
+from pliobot_msgs_py.ros.membership import member_from_environment
 from pliobot_msgs_py.ros.node_main import NodeHelp, destroyed_if_init_fails, run_node
 from pliobot_msgs_py.ros.robot_tf import RobotTfStream
 from pliobot_msgs_py.ros.ros_params import declare_from_defaults, parameter_values
@@ -104,6 +105,8 @@ class StatePublisherNode(Node):
         self.stream = RobotTfStream(robot_frames(robot), self.config.tf_rate_hz)
         self.foreign: dict[str, int] = {}
         tf_pub = self.create_publisher(message_type, contract.TF.name, contract.TF.qos)
+        # the sim it reads is its runner's (pliobot_msgs_py.ros.membership; by name if by hand)
+        self.graph_member = member_from_environment(tf_pub)
         static_pub = self.create_publisher(
             message_type, contract.TF_STATIC.name, contract.TF_STATIC.qos
         )

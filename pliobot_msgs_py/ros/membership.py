@@ -100,9 +100,14 @@ def owned_by(owner: int, host: bytes) -> Member:
     return member
 
 
+def host_of(publisher) -> bytes:
+    """The host id bytes of rclpy `publisher`'s GID (the host `owned_by` checks)."""
+    return publisher_gid(publisher)[HOST_BYTES]
+
+
 def member_from_environment(publisher, environ=None) -> Member | None:
     """`owned_by` the runner named in GRAPH_OWNER_ENV (None if unset: a node started by hand)."""
     value = (os.environ if environ is None else environ).get(GRAPH_OWNER_ENV, "")
     if not value.isdigit():
         return None
-    return owned_by(int(value), publisher_gid(publisher)[HOST_BYTES])
+    return owned_by(int(value), host_of(publisher))

@@ -45,6 +45,7 @@ from pliobot_msgs_py.mcap_io import message_counts
 from pliobot_msgs_py.ros import contract
 from pliobot_msgs_py.ros.convert import NS_PER_S, quaternion_to_yaw
 from pliobot_msgs_py.ros.diagnostics import ERROR, FAULT_KINDS, SUMMARY
+from pliobot_msgs_py.ros.membership import host_of, owned_by
 from pliobot_msgs_py.ros.senders import identified_subscription, take_in_arrival_order
 
 WATCH_PERIOD_S = 0.01
@@ -110,6 +111,9 @@ def run_processes(
     try:
         watcher = rclpy.create_node(contract.RUN_WATCHER, context=context)
         check_domain(watcher)
+        # What the watcher reads is the runner's children's (pliobot_msgs_py.ros.membership), so
+        # a node elsewhere that has a graph node's name moves neither its progress nor its end.
+        watcher.graph_member = owned_by(os.getpid(), host_of(next(iter(watcher.publishers))))
         params_file = write_params_file(
             node_parameters(scenario, record, gui, watchers=1, tf=tf), workdir / "params.yaml"
         )
