@@ -38,6 +38,8 @@ import threading
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 
+from pliobot_msgs_py.file_kinds import file_kind
+
 RECORDING = "recording"
 """The kind of the recorder's temporary (pliobot_msgs_py.mcap_io.McapTopicWriter)."""
 ADDING_TF = "adding-tf"
@@ -120,14 +122,6 @@ def stale(target: str | Path) -> list[tuple[Path, str, int]]:
     ]
 
 
-_KINDS_OF_FILE = (
-    (stat.S_ISCHR, "character device"),
-    (stat.S_ISBLK, "block device"),
-    (stat.S_ISFIFO, "FIFO"),
-    (stat.S_ISSOCK, "socket"),
-)
-
-
 def target_problem(target: str | Path, inputs: Iterable[tuple[str, str | Path]] = ()) -> str | None:
     """Why the recorder must not write `target` (one line, to follow "--record PATH: "), or None.
 
@@ -154,11 +148,9 @@ def target_problem(target: str | Path, inputs: Iterable[tuple[str, str | Path]] 
             )
         if stat.S_ISDIR(st.st_mode):
             return "is a directory; give a file name (.mcap)"
-        for test, what in _KINDS_OF_FILE:
-            if test(st.st_mode):
-                return f"is a {what}, not a regular file; the recorder writes only regular files"
-        if not stat.S_ISREG(st.st_mode):
-            return "is not a regular file; the recorder writes only regular files"
+        kind = file_kind(st.st_mode)
+        if kind is not None:
+            return f"is {kind}, not a regular file; the recorder writes only regular files"
         for what, other in inputs:
             try:
                 theirs = os.stat(other)

@@ -38,6 +38,7 @@ from typing import Any
 
 import yaml
 
+from pliobot_msgs_py.file_kinds import file_kind
 from pliobot_msgs_py.share import config_dir
 
 CONFIG_DIR = config_dir()
@@ -121,20 +122,6 @@ def parse_yaml_text(text: str) -> Any:
     return yaml.load(text, Loader=_SafeLoader)
 
 
-def _kind(mode: int) -> str:
-    """What a file that is not a regular one is ('a FIFO', 'a directory', ...)."""
-    for test, name in (
-        (stat.S_ISDIR, "a directory"),
-        (stat.S_ISFIFO, "a FIFO"),
-        (stat.S_ISCHR, "a character device"),
-        (stat.S_ISBLK, "a block device"),
-        (stat.S_ISSOCK, "a socket"),
-    ):
-        if test(mode):
-            return name
-    return "not a regular file"
-
-
 def utf8_path(path: str | Path, what: str) -> str:
     """`path` as text, or ParameterError of one line if its name is not UTF-8 (a ROS parameter,
     where the run passes file names, is a UTF-8 string)."""
@@ -170,7 +157,9 @@ def read_yaml(path: str | Path, what: str = "YAML file", max_bytes: int = MAX_YA
         with os.fdopen(fd, "rb") as file:
             info = os.fstat(file.fileno())
             if not stat.S_ISREG(info.st_mode):
-                raise ParameterError(f"{what} {path}: is {_kind(info.st_mode)}, not a file to read")
+                raise ParameterError(
+                    f"{what} {path}: is {file_kind(info.st_mode)}, not a file to read"
+                )
             if info.st_size > max_bytes:
                 raise ParameterError(
                     f"{what} {path}: {info.st_size} bytes, more than the {max_bytes} a "

@@ -34,6 +34,7 @@ from pliobot_control.lab.judge import BOUNDS, summarize
 from pliobot_control.lab.recording import load_run
 from pliobot_control.lab.report.rows import paper_family, rows_for, upright_cells
 from pliobot_control.scenario import Scenario, scenario_from_dict
+from pliobot_msgs_py.file_kinds import file_kind
 from pliobot_msgs_py.names import (
     ODOM_TOPIC,
     OFFERED_QOS_KEY,
@@ -66,19 +67,6 @@ class NotARecording(Exception):
         self.status = status
 
 
-def _kind(mode: int) -> str:
-    for test, name in (
-        (stat.S_ISDIR, "a directory"),
-        (stat.S_ISFIFO, "a FIFO"),
-        (stat.S_ISSOCK, "a socket"),
-        (stat.S_ISCHR, "a character device"),
-        (stat.S_ISBLK, "a block device"),
-    ):
-        if test(mode):
-            return name
-    return "not a regular file"
-
-
 def checked_recording(path: str | Path) -> Path:
     """`path` if it is a finished PLioBot recording, else NotARecording (one line, the status).
 
@@ -93,7 +81,7 @@ def checked_recording(path: str | Path) -> Path:
             f"{path}: cannot read it ({error.strerror or error})", NOT_A_FILE_STATUS
         ) from None
     if not stat.S_ISREG(mode):
-        raise NotARecording(f"{path}: {_kind(mode)}, not a recording file", NOT_A_FILE_STATUS)
+        raise NotARecording(f"{path}: {file_kind(mode)}, not a recording file", NOT_A_FILE_STATUS)
     try:
         with open(path, "rb") as stream:
             head = stream.read(len(MCAP_MAGIC))
