@@ -510,7 +510,8 @@ change while it runs; the others are fixed at start-up.
 
 pliobot-run SCENARIO starts it with the sim, the mission and the recorder. By hand:
   pliobot-controller --ros-args -p node.mode:=open_loop -p node.left_step_m:=0.002
-  ros2 param set /pliobot_controller controller.kp_m_per_deg 0.0002"""
+  ros2 param set /pliobot_controller controller.kp_m_per_deg 0.0002   # before tick 0 only
+Parameters are read-only once tick 0 has run: a later set is refused with the reason."""
 """What `pliobot-controller --help` says the node does (help_text adds topics and parameters)."""
 
 
