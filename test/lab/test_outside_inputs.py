@@ -111,20 +111,35 @@ def test_a_scenario_past_its_size_bound_is_refused_at_once(tmp_path):
 
 @pytest.mark.parametrize("processes", [False, True])
 def test_a_stop_signal_in_the_first_instant_prints_no_traceback(tmp_path, processes):
-    """SIGINT 0.3 s after pliobot-run starts (while it imports the runner, about a second), and
-    1.5 s after (while the node processes import theirs): no traceback anywhere, the signal's
-    status. (The interpreter's own first ~50 ms, before any of the project's code runs, are
-    Python's: a SIGINT there ends it with Python's own message.)"""
+    """SIGINT as soon as pliobot-run's entry point has its handlers (while it imports the
+    runner, about a second), and, as processes, 1.5 s later as well (while the node processes
+    import theirs): no traceback anywhere, the signal's status. (The interpreter's own start-up,
+    before any of the project's code runs, is Python's: a SIGINT there ends it with Python's
+    own message, so the test waits for the entry point's handlers, read from /proc.)"""
     argv = [str(BIN / "pliobot-run"), str(_scenario(tmp_path))]
     argv += ["--processes"] if processes else []
-    delays = (0.3,) if not processes else (0.3, 1.5)
+    delays = (0.0,) if not processes else (0.0, 1.5)
     for delay in delays:
         run = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        deadline = time.monotonic() + READ_LIMIT_S
+        while not _catches(run.pid, signal.SIGTERM) and time.monotonic() < deadline:
+            time.sleep(0.005)  # Python catches SIGINT by itself; SIGTERM only once entry.py ran
+        assert _catches(run.pid, signal.SIGTERM), "pliobot-run never installed its handlers"
         time.sleep(delay)
         run.send_signal(signal.SIGINT)
         out, err = run.communicate(timeout=120)
         assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
         assert run.returncode == 128 + signal.SIGINT, (delay, out, err)
+
+
+def _catches(pid: int, sig: int) -> bool:
+    """Whether process `pid` has a handler for `sig` (SigCgt in /proc/PID/status)."""
+    try:
+        status = Path(f"/proc/{pid}/status").read_text()
+    except OSError:
+        return False
+    caught = next(line for line in status.splitlines() if line.startswith("SigCgt:"))
+    return bool(int(caught.split()[1], 16) >> (sig - 1) & 1)
 
 
 @pytest.mark.parametrize(
