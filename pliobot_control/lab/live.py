@@ -42,7 +42,13 @@ from std_msgs.msg import String
 from pliobot_msgs_py.cdr import STAMP_FIRST_TYPES, cdr_leading_stamp_ns, cdr_odometry_pose
 from pliobot_msgs_py.ros import contract
 from pliobot_msgs_py.ros import tf_message as tfm
-from pliobot_msgs_py.ros.robot_tf import actuator_positions, tick_tf_cdr
+from pliobot_msgs_py.ros.robot_tf import (
+    ODOM_SLOT,
+    STATE_SLOT,
+    StampPairs,
+    actuator_positions,
+    tick_tf_cdr,
+)
 from pliobot_msgs_py.ros.rosbag2_metadata import offered_qos_profiles
 from pliobot_msgs_py.ros.scene import (
     ROBOT_DESCRIPTION_TOPIC,
@@ -74,10 +80,6 @@ TAKE_PERIOD_S = 0.01
 at its screen's rate, and a wake-up per message on the graph's executor slowed an in-process run
 with a client to 0.45x of its speed without the view, against 0.6x taken in batches
 (test/benchmarks/bench_live.py; docs/decisions.md#live-batched)."""
-
-
-PENDING_TICKS = 100
-"""Ticks of odometry or actuator states kept while waiting for their partner of the same stamp."""
 
 
 class LiveUnavailable(RuntimeError):
@@ -117,8 +119,7 @@ class LiveRelay:
         self._lock = threading.Lock()
         self._latched: dict[str, tuple[bytes, int]] = {}
         self._clock_ns = 0
-        self._poses: dict[int, object] = {}  # odometry pose by stamp, awaiting the states
-        self._states: dict[int, bytes] = {}  # actuator states by stamp, awaiting the odometry
+        self._pairs = StampPairs()  # each tick's odometry and actuator states, by stamp
         self._feet_data = None
         self._path_xy = None
         self._next_tf_ns = 0
@@ -249,24 +250,17 @@ class LiveRelay:
 
     def _pair(self, topic, data: bytes, stamp_ns: int) -> None:
         """Pair each tick's odometry with its actuator states by stamp (their subscriptions deliver
-        independently, so either may come first), once per TF period."""
+        independently, so either may come first; robot_tf.StampPairs), once per TF period."""
         if stamp_ns < self._next_tf_ns:
             return
-        mine, other = (
-            (self._poses, self._states) if topic is contract.ODOM else (self._states, self._poses)
-        )
-        mine[stamp_ns] = cdr_odometry_pose(data) if topic is contract.ODOM else data
-        if stamp_ns not in other:
-            for pending in (self._poses, self._states):
-                while len(pending) > PENDING_TICKS:
-                    del pending[min(pending)]
+        if topic is contract.ODOM:
+            paired = self._pairs.offer(ODOM_SLOT, stamp_ns, cdr_odometry_pose(data))
+        else:
+            paired = self._pairs.offer(STATE_SLOT, *actuator_positions(data))
+        if paired is None:
             return
-        pose, states = self._poses.pop(stamp_ns), self._states.pop(stamp_ns)
-        for pending in (self._poses, self._states):
-            for old in [s for s in pending if s < stamp_ns]:
-                del pending[old]
+        stamp_ns, pose, actuators = paired
         self._next_tf_ns = stamp_ns + self.tf_period_ns
-        _, actuators = actuator_positions(states)
         if actuators is not None:  # else not the contract's eight actuators: nothing to draw
             self._derive(pose, actuators, stamp_ns)
 
