@@ -92,7 +92,9 @@ def checked_recording(path: str | Path) -> Path:
             stream.seek(max(size - len(MCAP_MAGIC), 0))
             if size < 2 * len(MCAP_MAGIC) or stream.read() != MCAP_MAGIC:
                 raise NotARecording(
-                    f"{path}: a truncated MCAP file (no footer: its writer did not finish it)",
+                    f"{path}: a truncated MCAP file (no footer: its writer did not finish it; "
+                    "recover its complete chunks: python -m pliobot_msgs_py.mcap_recover "
+                    f"{path} OUT.mcap)",
                     NOT_MCAP_STATUS,
                 )
             stream.seek(0)
