@@ -21,8 +21,8 @@ import time
 from pathlib import Path
 
 import yaml
-from mcap.reader import make_reader
 from mcap_ros2._dynamic import generate_dynamic
+from recorded_bytes import per_tick_bytes
 from websockets.sync.client import connect
 
 from pliobot_control.lab.graph.in_process import run_in_process
@@ -139,16 +139,6 @@ def test_ros_args_reach_every_node_in_either_mode(tmp_path):
     )
 
 
-def _per_tick_bytes(record) -> dict[str, list[bytes]]:
-    wanted = {t.name for t in contract.PER_TICK_TOPICS}
-    out: dict[str, list[bytes]] = {name: [] for name in wanted}
-    with open(record, "rb") as stream:
-        for _, channel, message in make_reader(stream).iter_messages(log_time_order=True):
-            if channel.topic in wanted:
-                out[channel.topic].append(bytes(message.data))
-    return out
-
-
 def test_the_live_view_leaves_the_result_bit_identical(tmp_path):
     """The same run with and without the relay: every per-tick message of the two recordings is
     the same bytes, and the final state the same floats."""
@@ -158,7 +148,7 @@ def test_the_live_view_leaves_the_result_bit_identical(tmp_path):
         record = tmp_path / f"live-{live}.mcap"
         summary, _ = run_in_process(scenario, str(record), progress=None, live_port=live)
         assert summary.completed and summary.status == 0, summary.text()
-        runs[live] = _per_tick_bytes(record)
+        runs[live] = per_tick_bytes(record)
         finals[live] = (summary.final_position_m, summary.final_yaw_rad)
     ticks = round(scenario.duration_s / 1e-3) + 1
     assert all(len(runs[None][t.name]) == ticks for t in contract.PER_TICK_TOPICS)

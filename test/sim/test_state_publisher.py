@@ -32,12 +32,12 @@ import pytest
 import rclpy
 import yaml
 from geometry_msgs.msg import TransformStamped
-from mcap.reader import make_reader
 from nav_msgs.msg import Odometry
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile
 from rclpy.serialization import deserialize_message, serialize_message
+from recorded_bytes import per_tick_bytes
 from sensor_msgs.msg import JointState
 
 from pliobot_control.lab.graph import cli
@@ -231,16 +231,6 @@ class _Listener:
         assert static_frames - frames_seen  # the fixed frames are the static message's own
 
 
-def _per_tick_bytes(record) -> dict[str, list[bytes]]:
-    wanted = {t.name for t in contract.PER_TICK_TOPICS}
-    out: dict[str, list[bytes]] = {name: [] for name in wanted}
-    with open(record, "rb") as stream:
-        for _, channel, message in make_reader(stream).iter_messages(log_time_order=True):
-            if channel.topic in wanted:
-                out[channel.topic].append(bytes(message.data))
-    return out
-
-
 def test_a_tf_listener_sees_the_run_and_the_result_is_bit_identical(tmp_path):
     scenario = load(_scenario_file(tmp_path))
     listeners = []
@@ -256,7 +246,7 @@ def test_a_tf_listener_sees_the_run_and_the_result_is_bit_identical(tmp_path):
             scenario, str(record), progress=None, tf=tf, extra_nodes=[listen] if tf else []
         )
         assert summary.completed and summary.status == 0, summary.text()
-        runs[tf] = _per_tick_bytes(record)
+        runs[tf] = per_tick_bytes(record)
         finals[tf] = (summary.ticks, summary.final_position_m, summary.final_yaw_rad)
     ticks = round(scenario.duration_s / 1e-3) + 1
     assert all(len(runs[False][t.name]) == ticks for t in contract.PER_TICK_TOPICS)
