@@ -132,6 +132,10 @@ def test_a_silent_client_cannot_hang_the_holder_nor_a_stopped_holder_the_client(
         silent.close()
     child = _holder_process(LOCK_DOMAIN, "stopped")
     child.send_signal(signal.SIGSTOP)  # connected to, it never answers
+    deadline = time.monotonic() + 30.0
+    while _state(child.pid) != "T" and time.monotonic() < deadline:
+        time.sleep(0.005)  # a thread of the child may still answer until the stop takes hold
+    assert _state(child.pid) == "T"
     try:
         with pytest.raises(DomainInUse) as refused:
             DomainLock(LOCK_DOMAIN, "second").acquire()
@@ -142,6 +146,11 @@ def test_a_silent_client_cannot_hang_the_holder_nor_a_stopped_holder_the_client(
         f"ROS_DOMAIN_ID {LOCK_DOMAIN} is in use by another graph: a process that did not say "
         f"what it runs (pid {child.pid}, user {USER})" + REFUSAL_TAIL
     )
+
+
+def _state(pid: int) -> str:
+    """The process state letter of /proc/PID/stat (T: stopped)."""
+    return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
 
 
 # ---------------------------------------------------------------- Fast DDS shared memory
