@@ -26,9 +26,11 @@ fi
 # tf2_msgs/msg/TFMessage has no wheel: build it from the wheels' own rosidl generators (about
 # 3 s, gcc and g++), so the state publisher can put /tf on the domain (docs/state-publisher.md).
 # Checked every time: pip does not manage it, so a reinstalled venv needs it again.
+# Without a compiler everything else still works: `pliobot-run --tf` then refuses in one line.
 if ! "$venv/bin/python" "$repo_root/scripts/build_tf2_msgs.py" --check >/dev/null 2>&1; then
   echo "[bootstrap] building tf2_msgs/msg/TFMessage into .venv"
-  "$venv/bin/python" "$repo_root/scripts/build_tf2_msgs.py"
+  "$venv/bin/python" "$repo_root/scripts/build_tf2_msgs.py" \
+    || echo "[bootstrap] warning: tf2_msgs not built (needs gcc and g++); --tf is unavailable"
 fi
 # shellcheck disable=SC1091
 source "$venv/bin/activate"
