@@ -13,7 +13,7 @@ mission:
 Everything is checked before anything starts: unknown keys and out-of-range values are refused
 with a `ScenarioError` naming the key. Controller overrides are checked by building the
 controller's own config; sim overrides by the caller's validator (the sim's config). The file is
-read by pliobot_msgs_py.params.read_yaml (UTF-8, at most 1 MB, nested at most 32 deep, no
+read by pliobot_msgs_py.yaml_files.read_yaml (UTF-8, at most 1 MB, nested at most 32 deep, no
 aliases, YAML 1.2 numbers: `duration_s: 1e3` is 1000 s); an unknown name is answered with the
 closest known ones. Every error is one line.
 """
@@ -37,9 +37,9 @@ from pliobot_msgs_py.params import (
     config_files,
     from_params,
     load_params,
-    read_yaml,
 )
 from pliobot_msgs_py.timing import TimingParams
+from pliobot_msgs_py.yaml_files import read_yaml
 from pliobot_sim.model import turning
 from pliobot_sim.model.kinematics import LegKinematics
 

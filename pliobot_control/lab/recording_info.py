@@ -43,7 +43,7 @@ from pliobot_msgs_py.names import (
     ROSBAG2_METADATA_NAME,
     TYPE_HASH_KEY,
 )
-from pliobot_msgs_py.params import parse_yaml_text
+from pliobot_msgs_py.yaml_files import parse_yaml_text
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 """The 8 bytes an MCAP file starts and ends with (the MCAP specification's magic)."""

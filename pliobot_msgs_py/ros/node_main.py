@@ -24,10 +24,11 @@ from rclpy.qos import HistoryPolicy, QoSProfile
 from rclpy.signals import SignalHandlerOptions
 
 from pliobot_msgs_py.names import STOP_SIGNALS
-from pliobot_msgs_py.params import ParameterError, Spec, check_params_files
+from pliobot_msgs_py.params import ParameterError, Spec
 from pliobot_msgs_py.ros import contract
 from pliobot_msgs_py.ros.senders import reader_qos
 from pliobot_msgs_py.units import unit_of
+from pliobot_msgs_py.yaml_files import check_params_files
 
 START_ERROR_STATUS = 2
 """The exit status of a parameter or start-up error (one line names it; nothing started)."""

@@ -18,7 +18,8 @@ from rclpy.parameter import Parameter
 from pliobot_control.lab import start_nodes
 from pliobot_control.lab.graph import cli
 from pliobot_control.scenario import MAX_SCENARIO_BYTES, ScenarioError, load_scenario
-from pliobot_msgs_py.params import MAX_YAML_DEPTH, ParameterError, read_yaml
+from pliobot_msgs_py.params import ParameterError
+from pliobot_msgs_py.yaml_files import MAX_YAML_DEPTH, read_yaml
 
 BIN = Path(sys.executable).parent
 SHORT = "mission: {mode: yaw_schedule}\n"

@@ -22,7 +22,8 @@ from pliobot_control.lab.graph import cli
 from pliobot_control.lab.graph.processes import run_processes
 from pliobot_control.lab.start_nodes import STOPPED_FROM_OUTSIDE
 from pliobot_control.scenario import MAX_SCENARIO_BYTES, ScenarioError, load_scenario
-from pliobot_msgs_py.params import MAX_YAML_BYTES, ParameterError, check_params_files
+from pliobot_msgs_py.params import ParameterError
+from pliobot_msgs_py.yaml_files import MAX_YAML_BYTES, check_params_files
 
 BIN = Path(sys.executable).parent
 SHORT = {"duration_s": 0.3, "mission": {"mode": "yaw_schedule"}}

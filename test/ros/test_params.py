@@ -12,6 +12,7 @@ from pliobot_control.controller_node import ControllerNodeConfig
 from pliobot_control.guidance import GuidanceConfig
 from pliobot_control.mission_node import MissionNodeConfig
 from pliobot_msgs_py import params as params_module
+from pliobot_msgs_py import yaml_files
 from pliobot_msgs_py.params import (
     CONFIG_DIR,
     FROM_FILES,
@@ -301,11 +302,11 @@ def test_a_text_is_parsed_once_and_every_reader_gets_its_own_copy(tmp_path):
     change reaches no other), and a file rewritten with other text is read anew."""
     path = tmp_path / "p.yaml"
     path.write_text("a:\n  b: [1.0, 2.0]\n")
-    read_yaml = params_module.read_yaml
+    read_yaml = yaml_files.read_yaml
     first = read_yaml(path)
     first["a"]["b"].append(3.0)
-    hits = params_module.parse_yaml_text.cache_info().hits
+    hits = yaml_files.parse_yaml_text.cache_info().hits
     assert read_yaml(path) == {"a": {"b": [1.0, 2.0]}}
-    assert params_module.parse_yaml_text.cache_info().hits == hits + 1  # not parsed again
+    assert yaml_files.parse_yaml_text.cache_info().hits == hits + 1  # not parsed again
     path.write_text("a:\n  b: [1.0, 5.0]\n")  # same size, other text
     assert read_yaml(path) == {"a": {"b": [1.0, 5.0]}}

@@ -59,9 +59,10 @@ from pliobot_control.lab.visual_channels import add_visual_channels
 from pliobot_control.scenario import Scenario, ScenarioError, scenario_names
 from pliobot_msgs_py.mcap_target import StoppedBySignal
 from pliobot_msgs_py.names import OUTCOME_METADATA_NAME, STOP_SIGNALS
-from pliobot_msgs_py.params import ParameterError, check_params_files, utf8_path
+from pliobot_msgs_py.params import ParameterError
 from pliobot_msgs_py.quiet import quiet_fds
 from pliobot_msgs_py.ros.tf_message import MissingTypeSupport, tf_message_class
+from pliobot_msgs_py.yaml_files import check_params_files, utf8_path
 
 
 def complete_recording(
