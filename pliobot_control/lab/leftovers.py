@@ -46,9 +46,10 @@ import tempfile
 from collections.abc import Callable, Collection, Iterable
 from pathlib import Path
 
+from pliobot_msgs_py.proc_stat import PROC, START_TIME, stat_fields
+
 SHM_DIR = Path("/dev/shm")
 """Where Linux keeps POSIX shared memory (shm_overview(7)), so Fast DDS's segments and ports."""
-PROC = Path("/proc")
 PORT_BASE = 7400
 """DDS-RTPS 9.6.1.1 port base PB: domain d's ports start at PB + DG * d."""
 DOMAIN_GAIN = 250
@@ -243,10 +244,10 @@ def reclaim_shm(
 def process_start(pid: int, proc: Path = PROC) -> int | None:
     """Process `pid`'s start time (clock ticks since boot, proc(5) /proc/PID/stat field 22), or
     None when there is no such process."""
+    fields = stat_fields(pid, proc)
     try:
-        fields = (proc / str(pid) / "stat").read_text().rsplit(")", 1)[-1].split()
-        return int(fields[19])
-    except (OSError, IndexError, ValueError):
+        return None if fields is None else int(fields[START_TIME])
+    except (IndexError, ValueError):
         return None
 
 

@@ -38,6 +38,7 @@ from pliobot_control.lab.domain_lock import DomainInUse, DomainLock  # noqa: F40
 from pliobot_msgs_py.names import GRAPH_OWNER_ENV, STOP_SIGNALS
 from pliobot_msgs_py.names import STATE_PUBLISHER as STATE_PUBLISHER_NAME
 from pliobot_msgs_py.params import ParameterError
+from pliobot_msgs_py.proc_stat import STATE, stat_fields
 
 RECORDER = ("pliobot_recorder", "pliobot_msgs_py.recorder_node")
 NODES = (
@@ -133,13 +134,8 @@ or by a tracer (t) (proc(5))."""
 def process_stopped(pid: int) -> bool:
     """Whether process `pid` is stopped (STOPPED_STATES); False when /proc cannot say (no such
     process, no /proc)."""
-    try:
-        stat = Path(f"/proc/{pid}/stat").read_text()
-    except OSError:
-        return False
-    # "PID (COMM) STATE ...": COMM may hold spaces and parentheses, so split after the last ")"
-    fields = stat.rsplit(")", 1)[-1].split()
-    return bool(fields) and fields[0] in STOPPED_STATES
+    fields = stat_fields(pid)
+    return fields is not None and fields[STATE] in STOPPED_STATES
 
 
 STOPPED_FROM_OUTSIDE = "was stopped by a signal (SIGHUP, SIGINT or SIGTERM) from outside the run"
