@@ -23,13 +23,13 @@ layout to the running Fast DDS):
 
 from __future__ import annotations
 
-import ctypes
 import os
 from collections.abc import Callable
 from pathlib import Path
 
 from pliobot_msgs_py.names import GRAPH_OWNER_ENV
-from pliobot_msgs_py.ros.senders import GID_SIZE, loaded_library
+from pliobot_msgs_py.proc_stat import PARENT, stat_fields
+from pliobot_msgs_py.ros.rcl_api import publisher_gid
 
 PREFIX_SIZE = 12
 """The GUID prefix's length: the bytes a participant's endpoints share."""
@@ -38,29 +38,7 @@ PID_BYTES = slice(4, 6)
 PID_MASK = 0xFFFF
 """Fast DDS keeps the low 16 bits of the process id in the prefix (little-endian)."""
 
-RMW_LIBRARY = "librmw_fastrtps_cpp.so"
-"""The rmw implementation rcl runs here (the project's only one, rmw_fastrtps_cpp)."""
-
 Member = Callable[[bytes], bool]
-
-
-class _Gid(ctypes.Structure):  # rmw_gid_t
-    _fields_ = [("implementation_identifier", ctypes.c_char_p), ("data", ctypes.c_uint8 * 24)]
-
-
-def publisher_gid(publisher) -> bytes:
-    """The 16-byte GID of rclpy `publisher`, from rmw (exact; never looked up by name)."""
-    rcl = loaded_library("librcl.so")
-    rmw = loaded_library(RMW_LIBRARY)
-    rcl.rcl_publisher_get_rmw_handle.argtypes = [ctypes.c_void_p]
-    rcl.rcl_publisher_get_rmw_handle.restype = ctypes.c_void_p
-    rmw.rmw_get_gid_for_publisher.argtypes = [ctypes.c_void_p, ctypes.POINTER(_Gid)]
-    rmw.rmw_get_gid_for_publisher.restype = ctypes.c_int
-    handle = rcl.rcl_publisher_get_rmw_handle(publisher.handle.pointer)
-    gid = _Gid()
-    if not handle or rmw.rmw_get_gid_for_publisher(handle, ctypes.byref(gid)):
-        raise RuntimeError(f"no GID for the publisher of {publisher.topic_name}")
-    return bytes(gid.data)[:GID_SIZE]
 
 
 def same_participant(publisher) -> Member:
@@ -71,11 +49,8 @@ def same_participant(publisher) -> Member:
 
 def parent_of(pid: int) -> int | None:
     """The parent process id of `pid` (/proc), None if it is gone."""
-    try:
-        stat = Path(f"/proc/{pid}/stat").read_text()
-    except OSError:
-        return None
-    return int(stat.rsplit(")", 1)[1].split()[1])  # after the command, which may hold spaces
+    fields = stat_fields(pid)
+    return None if fields is None else int(fields[PARENT])
 
 
 def children_of(owner: int) -> set[int]:

@@ -52,9 +52,16 @@ from rclpy.clock import Clock, ClockType
 from rclpy.qos import QoSProfile
 from rclpy.waitable import NumberOfEntities, Waitable
 
-RCL_RET_OK = 0
-RCL_RET_SUBSCRIPTION_TAKE_FAILED = 401
-GID_SIZE = 16  # RMW_GID_STORAGE_SIZE in ROS 2 Jazzy
+from pliobot_msgs_py.ros.rcl_api import (
+    GID_SIZE,
+    RCL_RET_OK,
+    RCL_RET_SUBSCRIPTION_TAKE_FAILED,
+    Gid,
+    MessageInfo,
+    SerializedMessage,
+    rcl,
+)
+
 RETRY_PERIOD_S = 0.005
 LEARN_PERIOD_S = 0.1
 """Period of the discovery read that learns expected publishers before their first message (one
@@ -68,92 +75,6 @@ READER_DEPTH = 1000
 foreign flood pushes out the graph's own messages only if this many arrive before they are
 taken (each at O(1), woken or in a batch): at 2 kHz, half a second of a node not
 scheduled at all. Then the lockstep stalls and is reported; it never runs on a wrong input."""
-
-
-class _Allocator(ctypes.Structure):
-    _fields_ = [
-        ("allocate", ctypes.c_void_p),
-        ("deallocate", ctypes.c_void_p),
-        ("reallocate", ctypes.c_void_p),
-        ("zero_allocate", ctypes.c_void_p),
-        ("state", ctypes.c_void_p),
-    ]
-
-
-class _SerializedMessage(ctypes.Structure):  # rcutils_uint8_array_t
-    _fields_ = [
-        ("buffer", ctypes.POINTER(ctypes.c_uint8)),
-        ("buffer_length", ctypes.c_size_t),
-        ("buffer_capacity", ctypes.c_size_t),
-        ("allocator", _Allocator),
-    ]
-
-
-class _Gid(ctypes.Structure):  # rmw_gid_t
-    _fields_ = [("implementation_identifier", ctypes.c_char_p), ("data", ctypes.c_uint8 * GID_SIZE)]
-
-
-class _MessageInfo(ctypes.Structure):  # rmw_message_info_t
-    _fields_ = [
-        ("source_timestamp", ctypes.c_int64),
-        ("received_timestamp", ctypes.c_int64),
-        ("publication_sequence_number", ctypes.c_uint64),
-        ("reception_sequence_number", ctypes.c_uint64),
-        ("publisher_gid", _Gid),
-        ("from_intra_process", ctypes.c_bool),
-    ]
-
-
-def loaded_library(name: str) -> ctypes.CDLL:
-    """The copy of `name` this process already runs (rclpy's), found in /proc/self/maps."""
-    try:
-        with open("/proc/self/maps") as maps:
-            for line in maps:
-                path = line.rsplit(None, 1)[-1]
-                if path.endswith("/" + name):
-                    return ctypes.CDLL(path)
-    except OSError:
-        pass
-    return ctypes.CDLL(name)
-
-
-class _Rcl:
-    """The few rcl and rcutils functions this module calls, bound once."""
-
-    def __init__(self):
-        from rclpy.impl.implementation_singleton import rclpy_implementation  # noqa: F401 (librcl)
-
-        rcl, rcutils = loaded_library("librcl.so"), loaded_library("librcutils.so")
-        self.take = rcl.rcl_take_serialized_message
-        self.take.argtypes = [
-            ctypes.c_void_p,
-            ctypes.POINTER(_SerializedMessage),
-            ctypes.POINTER(_MessageInfo),
-            ctypes.c_void_p,
-        ]
-        self.take.restype = ctypes.c_int
-        rcutils.rcutils_get_default_allocator.restype = _Allocator
-        self.default_allocator = rcutils.rcutils_get_default_allocator
-        self.array_init = rcutils.rcutils_uint8_array_init
-        self.array_init.argtypes = [
-            ctypes.POINTER(_SerializedMessage),
-            ctypes.c_size_t,
-            ctypes.POINTER(_Allocator),
-        ]
-        self.array_init.restype = ctypes.c_int
-        self.array_fini = rcutils.rcutils_uint8_array_fini
-        self.array_fini.argtypes = [ctypes.POINTER(_SerializedMessage)]
-        self.array_fini.restype = ctypes.c_int
-
-
-_RCL: _Rcl | None = None
-
-
-def _rcl() -> _Rcl:
-    global _RCL
-    if _RCL is None:
-        _RCL = _Rcl()
-    return _RCL
 
 
 def _no_argument(method: Callable[[], None]) -> Callable[[], None]:
@@ -206,16 +127,16 @@ class IdentifiedSubscription:
         self.own: dict[bytes, str] = {}  # GID -> node name (the graph's)
         self.foreign: dict[bytes, str] = {}  # GID -> source text
         self._held: deque[tuple[bytes, bytes, float]] = deque()
-        self._rcl = _rcl()
-        self._message = _SerializedMessage()
+        self._rcl = rcl()
+        self._message = SerializedMessage()
         allocator = self._rcl.default_allocator()
         if self._rcl.array_init(ctypes.byref(self._message), 0, ctypes.byref(allocator)):
             raise RuntimeError("rcutils_uint8_array_init failed")
-        self._info = _MessageInfo()
+        self._info = MessageInfo()
         # Built once: the take's arguments and the GID's address (the hot path's allocations).
         self._refs = (ctypes.byref(self._message), ctypes.byref(self._info))
         self._gid_address = (
-            ctypes.addressof(self._info) + _MessageInfo.publisher_gid.offset + _Gid.data.offset
+            ctypes.addressof(self._info) + MessageInfo.publisher_gid.offset + Gid.data.offset
         )
         # The rcl subscription, kept out of the node's list so no executor takes from it.
         self._sub = node.create_subscription(msg_type, topic_name, lambda _: None, qos, raw=True)
