@@ -20,9 +20,8 @@ import threading
 import time
 from pathlib import Path
 
-import yaml
 from mcap_ros2._dynamic import generate_dynamic
-from recorded_bytes import per_tick_bytes
+from run_files import per_tick_bytes, short_scenario_file
 from websockets.sync.client import connect
 
 from pliobot_control.lab.graph.in_process import run_in_process
@@ -38,17 +37,7 @@ NODES = ("pliobot_sim", "pliobot_controller", "pliobot_mission", "pliobot_record
 
 
 def _scenario_file(tmp_path, name="cli", duration_s=0.3) -> Path:
-    path = tmp_path / f"{name}.yaml"
-    path.write_text(
-        yaml.safe_dump(
-            {
-                "duration_s": duration_s,
-                "controller": {"gait": "trot", "trajectory": "quintic"},
-                "mission": {"mode": "yaw_schedule", "yaw_schedule_deg": [[0.0, 0.0], [0.1, 10.0]]},
-            }
-        )
-    )
-    return path
+    return short_scenario_file(tmp_path, name, duration_s)
 
 
 def _run(*args, env=None):

@@ -30,14 +30,13 @@ from pathlib import Path
 
 import pytest
 import rclpy
-import yaml
 from geometry_msgs.msg import TransformStamped
 from nav_msgs.msg import Odometry
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile
 from rclpy.serialization import deserialize_message, serialize_message
-from recorded_bytes import per_tick_bytes
+from run_files import per_tick_bytes, short_scenario_file
 from sensor_msgs.msg import JointState
 
 from pliobot_control.lab.graph import cli
@@ -64,17 +63,7 @@ MS = 1_000_000
 
 
 def _scenario_file(tmp_path, duration_s=0.3) -> Path:
-    path = tmp_path / "tf.yaml"
-    path.write_text(
-        yaml.safe_dump(
-            {
-                "duration_s": duration_s,
-                "controller": {"gait": "trot", "trajectory": "quintic"},
-                "mission": {"mode": "yaw_schedule", "yaw_schedule_deg": [[0.0, 0.0], [0.1, 10.0]]},
-            }
-        )
-    )
-    return path
+    return short_scenario_file(tmp_path, "tf", duration_s)
 
 
 def _pose(k: int) -> tuple[float, ...]:
