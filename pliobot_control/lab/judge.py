@@ -29,10 +29,8 @@ from pliobot_control.lab.metrics import (
     DEFAULT_BAND_FRACTION,
     DEFAULT_BAND_MIN_DEG,
     DEFAULT_STEADY_FRACTION,
-    cross_track_error,
     cycle_height_range_m,
     end_offset,
-    final_position_error_m,
     fit_circle,
     foot_paths_leg_m,
     foot_ranges_m,
@@ -44,10 +42,14 @@ from pliobot_control.lab.metrics import (
     stride_yaw_jitter_deg,
     support_fractions,
     tilt_rad,
-    time_to_complete_s,
     turning_rate_rad_per_s,
     yaw_step_responses,
     yaw_tracking_error_deg,
+)
+from pliobot_control.lab.path_metrics import (
+    cross_track_error,
+    final_position_error_m,
+    time_to_complete_s,
 )
 from pliobot_control.lab.run_data import DIAGNOSTIC_LEVELS, RunData
 from pliobot_control.scenario import Scenario, leg_kinematics, load_scenario, track_and_wheelbase_m

@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pytest
 
-from pliobot_control.lab import judge, metrics
+from pliobot_control.lab import judge, metrics, path_metrics
 from pliobot_control.lab.run_data import RunData
 from pliobot_control.scenario import scenario_from_dict
 from pliobot_sim.model import turning
@@ -397,7 +397,7 @@ def test_cross_track_error_of_a_square_offset_inward():
     d = 0.004
     inner = np.array(SQUARE) * (0.1 - 2 * d) / 0.1 + d
     p = _perimeter(inner, 250)
-    ct_max, ct_rms = metrics.cross_track_error(p[:, 0], p[:, 1], SQUARE, closed=True)
+    ct_max, ct_rms = path_metrics.cross_track_error(p[:, 0], p[:, 1], SQUARE, closed=True)
     assert ct_max == pytest.approx(d, abs=1e-15)
     assert ct_rms == pytest.approx(d, abs=1e-15)
 
@@ -405,21 +405,21 @@ def test_cross_track_error_of_a_square_offset_inward():
 def test_cross_track_closed_adds_the_closing_side_and_handles_degenerate_paths():
     # (5 mm, 50 mm) is 50 mm from the open polyline (sides y = 0 and y = 0.1 are nearest)
     # and 5 mm from the closing side x = 0.
-    d_open = metrics.cross_track_distance_m([0.005], [0.05], SQUARE, closed=False)[0]
-    d_closed = metrics.cross_track_distance_m([0.005], [0.05], SQUARE, closed=True)[0]
+    d_open = path_metrics.cross_track_distance_m([0.005], [0.05], SQUARE, closed=False)[0]
+    d_closed = path_metrics.cross_track_distance_m([0.005], [0.05], SQUARE, closed=True)[0]
     assert d_open == pytest.approx(0.05, abs=1e-15)
     assert d_closed == pytest.approx(0.005, abs=1e-15)
     # Past the end of an open polyline: the distance to its end point.
-    d_past = metrics.cross_track_distance_m([0.13], [0.14], SQUARE[:3])[0]
+    d_past = path_metrics.cross_track_distance_m([0.13], [0.14], SQUARE[:3])[0]
     assert d_past == pytest.approx(0.05, abs=1e-15)
-    d_single = metrics.cross_track_distance_m([0.03], [0.04], [(0.0, 0.0)])[0]
+    d_single = path_metrics.cross_track_distance_m([0.03], [0.04], [(0.0, 0.0)])[0]
     assert d_single == pytest.approx(0.05, abs=1e-15)
-    d_repeated = metrics.cross_track_distance_m([0.03], [0.04], [(0.0, 0.0), (0.0, 0.0)])[0]
+    d_repeated = path_metrics.cross_track_distance_m([0.03], [0.04], [(0.0, 0.0), (0.0, 0.0)])[0]
     assert d_repeated == pytest.approx(0.05, abs=1e-15)
     with pytest.raises(ValueError):
-        metrics.cross_track_distance_m([0.0], [0.0], [])
+        path_metrics.cross_track_distance_m([0.0], [0.0], [])
     with pytest.raises(ValueError):
-        metrics.cross_track_distance_m([0.0], [0.0], [(0.0, math.nan)])
+        path_metrics.cross_track_distance_m([0.0], [0.0], [(0.0, math.nan)])
 
 
 def test_final_error_and_time_to_complete_on_a_square_lap():
@@ -432,13 +432,13 @@ def test_final_error_and_time_to_complete_on_a_square_lap():
     q = np.interp(s, [0, 0.1, 0.2, 0.3, 0.4], [0, 0, 0.1, 0.1, 0])
     p[-1], q[-1] = 0.0, 0.0
     x, y = p + 0.0, q + 0.002  # end 2 mm beside the start
-    assert metrics.final_position_error_m(x, y, SQUARE, closed=True) == pytest.approx(0.002)
-    done = metrics.time_to_complete_s(t, p, q, SQUARE, tolerance_m=0.001, closed=True)
+    assert path_metrics.final_position_error_m(x, y, SQUARE, closed=True) == pytest.approx(0.002)
+    done = path_metrics.time_to_complete_s(t, p, q, SQUARE, tolerance_m=0.001, closed=True)
     assert done == pytest.approx(39.9, abs=1.001e-3)
     # Stop short of the third corner: never complete.
     mask = t < 25.0
     assert math.isnan(
-        metrics.time_to_complete_s(t[mask], p[mask], q[mask], SQUARE, 0.001, closed=True)
+        path_metrics.time_to_complete_s(t[mask], p[mask], q[mask], SQUARE, 0.001, closed=True)
     )
 
 
