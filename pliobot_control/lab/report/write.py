@@ -31,11 +31,11 @@ from pliobot_control.lab.judge import BOUNDS, summarize
 from pliobot_control.lab.recording import load_run
 from pliobot_control.lab.report import narrative
 from pliobot_control.lab.report.figures import plot_run
+from pliobot_control.lab.report.readme_results import readme_table
 from pliobot_control.lab.report.rows import (
     designed_from,
     fmt,
     pace_pair,
-    readme_table,
     results_table,
     rows_for,
     upright_line,
