@@ -34,11 +34,12 @@ from collections import namedtuple
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+from pliobot_msgs_py.units import NS_PER_S
+
 ENCAPSULATION = b"\x00\x01\x00\x00"
 """CDR_LE, no options: the header rclpy's serialisation writes."""
 ORIGIN = len(ENCAPSULATION)
 """Alignment is counted from the end of the encapsulation header."""
-NS_PER_S = 1_000_000_000
 JOINT_FIELDS = ("position", "velocity", "effort")
 
 

@@ -53,3 +53,7 @@ def unit_of(name: str) -> str | None:
         if bare.endswith(suffix) and len(bare) > len(suffix):
             return UNIT_SUFFIXES[suffix]
     return None
+
+
+NS_PER_S = 1_000_000_000
+"""Nanoseconds in a second: stamps and sim time are integer ns (builtin_interfaces/Time)."""

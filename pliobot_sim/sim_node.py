@@ -56,11 +56,10 @@ from pliobot_msgs_py.ros.graph_node import GraphNode
 from pliobot_msgs_py.ros.node_main import NodeHelp, destroyed_if_init_fails, run_node
 from pliobot_msgs_py.ros.ros_params import declare_from_defaults, parameter_values
 from pliobot_msgs_py.ros.senders import full_name, identified_subscription, raw_publish
+from pliobot_msgs_py.units import NS_PER_S
 from pliobot_sim.config import NODE_NAME, default_parameters, parameter_specs, split_configs
 from pliobot_sim.description import robot_description
 from pliobot_sim.simulator import SimDivergedError, Simulator
-
-NS_PER_S = 1_000_000_000
 
 
 @destroyed_if_init_fails

@@ -26,11 +26,11 @@ from pliobot_control.mission import MissionCore
 from pliobot_control.scenario import Scenario
 from pliobot_control.stamp_join import ODOM, SETPOINT, STATE, StampJoin
 from pliobot_msgs_py.angles import yaw_from_quaternion
+from pliobot_msgs_py.units import NS_PER_S
 from pliobot_sim.config import SimConfig, sim_config_from_params
 from pliobot_sim.config import default_parameters as sim_defaults
 from pliobot_sim.simulator import SimDivergedError, SimState, Simulator
 
-NS_PER_S = 1_000_000_000
 JOIN_WINDOW_TICKS = 1
 """How far ahead of the last tick answered the core loop's join takes an input (ticks): each
 tick's inputs are offered right after the previous tick's answer, one tick ahead."""

@@ -15,11 +15,10 @@ from geometry_msgs.msg import Quaternion, Vector3Stamped
 from sensor_msgs.msg import JointState
 
 from pliobot_msgs_py.angles import wrap_rad, yaw_from_quaternion
+from pliobot_msgs_py.cdr import JOINT_FIELDS
 from pliobot_msgs_py.limits import YAW_SETPOINT_RANGE_RAD
 from pliobot_msgs_py.names import ACTUATOR_NAMES, WORLD_FRAME
-
-NS_PER_S = 1_000_000_000
-JOINT_FIELDS = ("position", "velocity", "effort")
+from pliobot_msgs_py.units import NS_PER_S
 
 
 class ContractError(ValueError):

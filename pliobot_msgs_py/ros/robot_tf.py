@@ -39,12 +39,12 @@ from pliobot_msgs_py.cdr import (
 )
 from pliobot_msgs_py.names import ACTUATOR_NAMES, BASE_FRAME, WORLD_FRAME
 from pliobot_msgs_py.ros import tf_message as tfm
+from pliobot_msgs_py.units import NS_PER_S
 
 ODOM_SLOT = "odom"
 STATE_SLOT = "state"
 PENDING_TICKS = 100
 """Inputs of each slot that may wait for their other half (older ones are dropped first)."""
-NS_PER_S = 1_000_000_000
 
 _STATES = JointStateCdr(ACTUATOR_NAMES)
 """The sim's /pliobot/actuator_states layout, read without decoding (others are decoded)."""
