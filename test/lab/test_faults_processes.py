@@ -19,6 +19,7 @@ from pathlib import Path
 import pytest
 import rclpy
 import yaml
+from process_tree import descendants
 from rclpy.context import Context
 
 from pliobot_control.lab.graph.in_process import run_in_process
@@ -338,23 +339,6 @@ def test_a_recorder_stopped_for_good_is_named_by_the_watchdog(tmp_path, started_
 from pliobot_msgs_py.mcap_io import message_counts  # noqa: E402
 
 
-def _descendants(pid: int) -> set[int]:
-    """The processes below `pid` (from /proc)."""
-    parents = {}
-    for entry in Path("/proc").iterdir():
-        if entry.name.isdigit():
-            try:
-                stat = (entry / "stat").read_text()
-            except OSError:
-                continue
-            parents[int(entry.name)] = int(stat.rsplit(")", 1)[1].split()[1])
-    found, frontier = set(), {pid}
-    while frontier:
-        frontier = {child for child, parent in parents.items() if parent in frontier} - found
-        found |= frontier
-    return found
-
-
 def _alive(pid: int) -> bool:
     try:
         os.kill(pid, 0)
@@ -389,7 +373,7 @@ def test_a_signal_stops_every_node_finishes_the_recording_and_exits_128_plus_n(
     reader.start()
     try:
         assert _wait(lambda: any("signalled: sim time" in line for line in lines), timeout_s=120.0)
-        children = _descendants(run.pid)
+        children = descendants(run.pid)
         assert len(children) >= (4 if processes else 0)
         run.send_signal(sig)
         err = run.stderr.read()

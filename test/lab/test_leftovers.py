@@ -24,10 +24,12 @@ from pathlib import Path
 
 import pytest
 import yaml
+from process_tree import descendants
 
 from pliobot_control.lab import leftovers
 from pliobot_control.lab.domain_lock import DomainInUse, DomainLock, lock_address
 from pliobot_control.lab.leftovers import ShmFile, stale_run_dirs, stale_shm_groups
+from pliobot_msgs_py.proc_stat import STATE, stat_fields
 
 BIN = Path(sys.executable).parent
 RUN = BIN / "pliobot-run"
@@ -150,7 +152,7 @@ def test_a_silent_client_cannot_hang_the_holder_nor_a_stopped_holder_the_client(
 
 def _state(pid: int) -> str:
     """The process state letter of /proc/PID/stat (T: stopped)."""
-    return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    return stat_fields(pid)[STATE]
 
 
 # ---------------------------------------------------------------- Fast DDS shared memory
@@ -424,23 +426,6 @@ def _scenario(tmp_path, name, duration_s):
     return path
 
 
-def _descendants(pid):
-    parents = {}
-    for entry in Path("/proc").iterdir():
-        if entry.name.isdigit():
-            try:
-                parents[int(entry.name)] = int(
-                    (entry / "stat").read_text().rsplit(")", 1)[1].split()[1]
-                )
-            except (OSError, IndexError, ValueError):
-                continue
-    found, frontier = set(), {pid}
-    while frontier:
-        frontier = {c for c, p in parents.items() if p in frontier} - found
-        found |= frontier
-    return found
-
-
 def _cmdline(pid):
     try:
         return Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode()
@@ -468,7 +453,7 @@ def test_what_a_killed_run_leaves_the_next_run_reclaims(tmp_path, victim):
             if "long: sim time" in line:
                 break
         threading.Thread(target=run.stdout.read, daemon=True).start()  # drained from now on
-        children = _descendants(run.pid)
+        children = descendants(run.pid)
         controller = [p for p in children if "pliobot_control.controller_node" in _cmdline(p)]
         target = run.pid if victim == "runner" else controller[0]
         files = _shm_files_of(target)

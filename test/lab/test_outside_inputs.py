@@ -23,6 +23,7 @@ from pliobot_control.lab.graph.processes import run_processes
 from pliobot_control.lab.start_nodes import STOPPED_FROM_OUTSIDE
 from pliobot_control.scenario import MAX_SCENARIO_BYTES, ScenarioError, load_scenario
 from pliobot_msgs_py.params import ParameterError
+from pliobot_msgs_py.ros.membership import children_of
 from pliobot_msgs_py.yaml_files import MAX_YAML_BYTES, check_params_files
 
 BIN = Path(sys.executable).parent
@@ -176,15 +177,11 @@ def test_a_stop_signal_to_one_node_alone_is_named(tmp_path, name, module):
 def _children_running(module: str) -> list[int]:
     """This process's children whose command line runs `module`."""
     out = []
-    for entry in Path("/proc").iterdir():
-        if not entry.name.isdigit():
-            continue
+    for pid in children_of(os.getpid()):
         try:
-            cmdline = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode()
-            stat = (entry / "stat").read_text()
+            cmdline = Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode()
         except OSError:
             continue
-        ppid = int(stat.rsplit(")", 1)[1].split()[1])
-        if ppid == os.getpid() and f"from {module} import main" in cmdline:
-            out.append(int(entry.name))
+        if f"from {module} import main" in cmdline:
+            out.append(pid)
     return out
