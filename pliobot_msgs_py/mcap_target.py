@@ -39,6 +39,7 @@ from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 from pliobot_msgs_py.file_kinds import file_kind
+from pliobot_msgs_py.yaml_files import params_files
 
 RECORDING = "recording"
 """The kind of the recorder's temporary (pliobot_msgs_py.mcap_io.McapTopicWriter)."""
@@ -120,6 +121,13 @@ def stale(target: str | Path) -> list[tuple[Path, str, int]]:
         for path, kind, pid in temporaries(target)
         if _locked(path) is False and not _alive(pid)
     ]
+
+
+def run_inputs(scenario_file, args: Iterable[str] = ()) -> list[tuple[str, str]]:
+    """(what it is, path) of each file a run reads, which its recording must not be: the
+    scenario file (if any) and every `--params-file` among `args`."""
+    inputs = [("the scenario file", str(scenario_file))] if scenario_file else []
+    return inputs + [("a parameter file", path) for path in params_files(list(args))]
 
 
 def target_problem(target: str | Path, inputs: Iterable[tuple[str, str | Path]] = ()) -> str | None:

@@ -42,7 +42,7 @@ from rclpy.qos import QoSProfile
 
 from pliobot_msgs_py.cdr import STAMP_FIRST_TYPES, cdr_leading_stamp_ns
 from pliobot_msgs_py.mcap_io import McapTopicWriter
-from pliobot_msgs_py.mcap_target import target_problem
+from pliobot_msgs_py.mcap_target import run_inputs, target_problem
 from pliobot_msgs_py.names import PLIOBOT_METADATA_NAME
 from pliobot_msgs_py.params import ParameterError, declared_in, defaults, from_params, param, specs
 from pliobot_msgs_py.provenance import provenance
@@ -136,19 +136,6 @@ class RecorderNodeConfig:
         return [n.strip() for n in self.await_topics.split(",") if n.strip()]
 
 
-def run_inputs(config: RecorderNodeConfig, cli_args=None) -> list[tuple[str, str]]:
-    """The files this recorder's run reads, which its output must not be: the scenario file and
-    every `--params-file` among the process's arguments and the node's own `cli_args`."""
-    inputs = [("the scenario file", config.scenario_file)] if config.scenario_file else []
-    args = [*sys.argv, *(cli_args or [])]
-    inputs += [
-        ("a parameter file", value)
-        for flag, value in zip(args, args[1:], strict=False)
-        if flag == "--params-file"
-    ]
-    return inputs
-
-
 METADATA_NAME = PLIOBOT_METADATA_NAME
 """The MCAP metadata record of what made the recording: the scenario, the project's version,
 commit, and when the recording was opened (wall time)."""
@@ -193,7 +180,10 @@ class RecorderNode(GraphNode):
         timing = from_params(TimingParams, parameter_values(self, "timing"), "timing")
         names, awaited = list(config.topics), config.awaited
         self.path = config.output_path
-        problem = target_problem(self.path, run_inputs(config, node_kwargs.get("cli_args")))
+        problem = target_problem(
+            self.path,
+            run_inputs(config.scenario_file, [*sys.argv, *(node_kwargs.get("cli_args") or [])]),
+        )
         if problem:
             raise ParameterError(f"parameter 'node.output_path' = {self.path!r}: {problem}")
         self.writer = McapTopicWriter(self.path)

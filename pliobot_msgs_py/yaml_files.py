@@ -117,13 +117,17 @@ def utf8_path(path: str | Path, what: str) -> str:
     return text
 
 
+def params_files(args: Sequence[str]) -> list[str]:
+    """The FILE of every `--params-file FILE` among `args` (a command line, `--ros-args ...`)."""
+    args = list(args)
+    return [value for flag, value in zip(args, args[1:]) if flag == "--params-file"]
+
+
 def check_params_files(ros_args: Sequence[str]) -> None:
     """Read every `--params-file FILE` of `ros_args` by read_yaml's rules before rcl does (rcl's
     own reader blocks on a FIFO and reads a file of any size): ParameterError of one line."""
-    args = list(ros_args)
-    for i, arg in enumerate(args):
-        if arg == "--params-file" and i + 1 < len(args):
-            read_yaml(args[i + 1], "--params-file")
+    for path in params_files(ros_args):
+        read_yaml(path, "--params-file")
 
 
 def read_yaml(path: str | Path, what: str = "YAML file", max_bytes: int = MAX_YAML_BYTES) -> Any:

@@ -18,26 +18,14 @@ from collections.abc import Sequence
 
 from pliobot_control.scenario import Scenario
 from pliobot_msgs_py.mcap_recover import reclaim
-from pliobot_msgs_py.mcap_target import target_problem
+from pliobot_msgs_py.mcap_target import run_inputs, target_problem
 from pliobot_msgs_py.params import ParameterError
-
-
-def run_inputs(scenario: Scenario, ros_args: Sequence[str] = ()) -> list[tuple[str, str]]:
-    """(what it is, path) of each file the run reads: the scenario and every `--params-file`."""
-    inputs = [("the scenario file", str(scenario.path))] if scenario.path else []
-    args = list(ros_args)
-    inputs += [
-        ("a parameter file", value)
-        for flag, value in zip(args, args[1:])
-        if flag == "--params-file"
-    ]
-    return inputs
 
 
 def check_record_target(record: str, scenario: Scenario, ros_args: Sequence[str] = ()) -> None:
     """ParameterError of one line if the recording must not be written at `record` (module
     docstring), before anything starts; then a dead run's temporaries reclaimed, each said."""
-    problem = target_problem(record, run_inputs(scenario, ros_args))
+    problem = target_problem(record, run_inputs(scenario.path, ros_args))
     if problem:
         raise ParameterError(f"--record {record}: {problem}")
     for note in reclaim(record):
