@@ -26,8 +26,9 @@ import time
 from pathlib import Path
 
 from pliobot_control.lab import design, design_judge, design_search
-from pliobot_control.lab.executor import RunCache, code_version, open_executor
+from pliobot_control.lab.executor import open_executor
 from pliobot_control.lab.robustness import run_jobs
+from pliobot_control.lab.run_cache import RunCache, code_version
 from pliobot_msgs_py.params import CONFIG_DIR
 from pliobot_sim.config import LEG_COMPLIANCE
 

@@ -33,8 +33,9 @@ from pliobot_control.lab.design import (
     run_margin,
 )
 from pliobot_control.lab.judge import Bound
-from pliobot_control.lab.robustness import Run, Variant, job_scenario, spread
+from pliobot_control.lab.robustness import Run, Variant, job_scenario
 from pliobot_control.lab.sensitivity import robot_variants
+from pliobot_control.lab.spreads import spread
 from pliobot_control.scenario import load_scenario
 from pliobot_sim.model import pace
 
@@ -95,7 +96,7 @@ def figure_table(problem: DesignProblem, judgements: Sequence[Judgement]) -> lis
 
 
 def _spread_cell(runs: Sequence[Run], bound: Bound) -> str:
-    """|figure| over the runs as robustness.spread gives it: min / median / max (met / starts),
+    """|figure| over the runs as spreads.spread gives it: min / median / max (met / starts),
     and how many tipped."""
     s = spread(runs, bound.key, bound.limit, abs)
     if not s.finite:

@@ -36,7 +36,8 @@ from pathlib import Path
 import numpy as np
 
 from pliobot_control.lab.judge import BOUNDS, Bound
-from pliobot_control.lab.robustness import Job, Run, Variant, tipped
+from pliobot_control.lab.robustness import Job, Run, Variant
+from pliobot_control.lab.spreads import tipped
 from pliobot_control.scenario import load_scenario
 
 FACTORS = {

@@ -123,7 +123,8 @@ def test_robustness_table_counts_bounds_tipping_and_reproducibility():
     """markdown() on synthetic runs: min / median / max of the upright starts, the starts within
     the bound (a tipped one never is), the tipped ones, and 'exact' when the probe start gives
     the nominal figure, 'chaotic' when it does not."""
-    from pliobot_control.lab.robustness import PROBE_MRAD, markdown
+    from pliobot_control.lab.robustness import PROBE_MRAD
+    from pliobot_control.lab.spreads import markdown
 
     runs = [
         _run("straight-trot", 0.0, {"max_lateral_deviation_cm": 0.3}),
@@ -150,7 +151,8 @@ def test_a_chaotic_figure_is_a_distribution_and_an_exact_one_a_number():
     """Row.cells: a figure the probe leaves unchanged is the run's, marked exact; one it changes
     is min / median / max over the starts, its verdict counted over them."""
     from pliobot_control.lab.report.rows import rows_for
-    from pliobot_control.lab.robustness import PROBE_MRAD, spread
+    from pliobot_control.lab.robustness import PROBE_MRAD
+    from pliobot_control.lab.spreads import spread
 
     row = next(r for r in rows_for("straight") if r.result)
     values = (0.2, 0.5, 0.3, 1.2, 0.35)
@@ -180,7 +182,8 @@ def test_a_chaotic_figure_is_a_distribution_and_an_exact_one_a_number():
 def test_a_study_run_that_tips_over_stops_there():
     """Rigid legs tip the paper's straight pace within the first second: the core run is stopped
     at the tick the tilt passes 60 deg, not run for its 10 s."""
-    from pliobot_control.lab.robustness import leg_model_variants, run_one, tipped
+    from pliobot_control.lab.robustness import leg_model_variants, run_one
+    from pliobot_control.lab.spreads import tipped
 
     rigid = leg_model_variants(("rigid",))[0]
     run = run_one(("straight", 0.0, rigid, True))
@@ -191,7 +194,8 @@ def test_a_study_run_that_tips_over_stops_there():
 def test_the_probe_tells_a_periodic_gait_from_a_chaotic_one(tmp_path):
     """A start 1e-12 rad off leaves the open-loop trot's figures unchanged to 1e-6 of themselves
     after 1 s, and changes the pace's after 2 s."""
-    from pliobot_control.lab.robustness import PROBE_MRAD, run_one, spread
+    from pliobot_control.lab.robustness import PROBE_MRAD, run_one
+    from pliobot_control.lab.spreads import spread
 
     exact = {}
     for name, seconds in (("open-trot-quintic", 1.0), ("open-pace-quintic", 2.0)):
@@ -208,7 +212,8 @@ def test_the_probe_tells_a_periodic_gait_from_a_chaotic_one(tmp_path):
 def test_pace_pairs_compare_quintic_and_cycloid_at_the_same_start():
     """Fig. 26's claim per start: synthetic runs, one start where the cycloid is below, one start
     without its cycloid run (not counted)."""
-    from pliobot_control.lab.robustness import Run, pace_pairs
+    from pliobot_control.lab.robustness import Run
+    from pliobot_control.lab.spreads import pace_pairs
 
     runs = [
         Run("open-pace-quintic", 0.0, True, {"max_abs_yaw_deg": 10.0}),
