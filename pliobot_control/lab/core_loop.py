@@ -97,7 +97,7 @@ def simulator(sim_overrides=None) -> Simulator:
 def controller_for(config, sim_config) -> LocomotionController:
     """The controller with `config` on the plant of `sim_config` (a run's SimConfig): the sim's
     leg kinematics, its control period and its piezo's free stroke, as the controller node builds
-    it from the same parameters (pliobot_control.controller_node.robot_configs)."""
+    it from the same parameters (pliobot_control.controller_params.robot_configs)."""
     return LocomotionController(
         config, sim_config.kinematics, PlantLimits.of(sim_config.timing, sim_config.piezo)
     )

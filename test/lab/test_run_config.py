@@ -11,7 +11,7 @@ import dataclasses
 import pytest
 import yaml
 
-from pliobot_control import controller_node
+from pliobot_control import controller_params
 from pliobot_control.controller_node import ControllerNode
 from pliobot_control.lab import core_loop
 from pliobot_control.lab.graph.node_params import load, node_parameters
@@ -78,7 +78,7 @@ def test_halving_the_field_moves_the_controllers_limit_with_the_plants_stroke(
     node = ControllerNode(
         context=ros_context,
         parameter_overrides=typed_parameters(
-            controller_node.default_parameters(), params["pliobot_controller"]
+            controller_params.default_parameters(), params["pliobot_controller"]
         ),
     )
     try:
@@ -113,8 +113,8 @@ def test_the_control_period_is_the_runs_in_every_node(tmp_path):
     with core_loop.simulator(scenario.sim) as sim:
         core = core_loop.controller_for(scenario.controller_config(), sim.config)
         assert sim.config.control_period_s == core.control_period_s == core.pid.ts == ts
-    _, plant = controller_node.robot_configs(
-        {**controller_node.default_parameters(), **params["pliobot_controller"]}
+    _, plant = controller_params.robot_configs(
+        {**controller_params.default_parameters(), **params["pliobot_controller"]}
     )
     assert plant.control_period_s == ts
 

@@ -12,7 +12,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from pliobot_control import controller_node
+from pliobot_control import controller_params
 from pliobot_control.controller_node import ControllerNode
 from pliobot_control.mission_node import MissionNode, MissionNodeConfig
 from pliobot_msgs_py import recorder_node
@@ -57,7 +57,7 @@ def _recorder(context, tmp_path):
 
 NODES = [
     ("mission", lambda context, _: MissionNode(context=context), ((MissionNodeConfig, "node"),)),
-    ("controller", lambda context, _: ControllerNode(context=context), controller_node.SCHEMAS),
+    ("controller", lambda context, _: ControllerNode(context=context), controller_params.SCHEMAS),
     ("recorder", _recorder, recorder_node.SCHEMAS),
     ("sim", lambda context, _: SimNode(context=context), sim_config.SCHEMAS),
     (

@@ -8,7 +8,7 @@ import pytest
 import yaml
 
 from pliobot_control.controller import ControllerConfig, PlantLimits
-from pliobot_control.controller_node import ControllerNodeConfig
+from pliobot_control.controller_params import ControllerNodeConfig
 from pliobot_control.guidance import GuidanceConfig
 from pliobot_control.mission_node import MissionNodeConfig
 from pliobot_msgs_py import params as params_module

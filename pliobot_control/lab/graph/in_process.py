@@ -21,7 +21,7 @@ from rclpy.experimental import EventsExecutor
 from rclpy.task import Future
 
 from pliobot_control.controller_node import ControllerNode
-from pliobot_control.controller_node import default_parameters as controller_defaults
+from pliobot_control.controller_params import default_parameters as controller_defaults
 from pliobot_control.lab.graph.domain import check_domain
 from pliobot_control.lab.graph.node_params import node_parameters, scenario_sim_config
 from pliobot_control.lab.graph.outcome import RunSummary, expected_counts, missing_messages
