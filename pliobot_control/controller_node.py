@@ -43,9 +43,8 @@ from pliobot_control.controller_params import (
 from pliobot_control.dispatch import Measurement, Setpoint, command
 from pliobot_control.guidance import PathGuidance
 from pliobot_control.stamp_join import ODOM, SETPOINT, STATE, StampJoin
+from pliobot_msgs_py import graph_cdr
 from pliobot_msgs_py.cdr import (
-    JointStateCdr,
-    Vector3StampedCdr,
     all_finite,
     cdr_joint_state,
     cdr_odometry_pose,
@@ -71,6 +70,7 @@ from pliobot_msgs_py.ros.ros_params import (
 )
 from pliobot_msgs_py.ros.senders import raw_publish
 from pliobot_msgs_py.ros.sim_time import StampClock
+from pliobot_msgs_py.units import NS_PER_S
 
 WINDOW_TICKS = contract.TICK_QOS.depth
 """How far ahead of the last tick answered an input may be stamped (ticks); beyond is `future`.
@@ -94,7 +94,7 @@ class ControllerNode(GraphNode):
         validate_changes_with(self, build_configs, self._accept_config)
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.sim_time = StampClock(self)  # the node's clock: the stamps of its sim's odometry
-        self.ts_ns = round(self.plant.control_period_s * 1_000_000_000)
+        self.ts_ns = round(self.plant.control_period_s * NS_PER_S)
 
         # Inputs waiting for their tick, by stamp (ns); each bounded by WINDOW_TICKS.
         self.join = StampJoin(self.ts_ns, WINDOW_TICKS, paired=self._needs_setpoint())
@@ -106,11 +106,6 @@ class ControllerNode(GraphNode):
         self.guidance_output = None
         self._inputs = {}  # topic name -> its IdentifiedSubscription
 
-        # Fixed layouts (pliobot_msgs_py.cdr): the rates sent, the sim's states and the
-        # mission's setpoints as they are sent.
-        self._rates_cdr = JointStateCdr(contract.ACTUATOR_NAMES, ("velocity",))
-        self._states_layout = JointStateCdr(contract.ACTUATOR_NAMES)
-        self._setpoint_layout = Vector3StampedCdr(contract.WORLD_FRAME)
         self._rates_pub = self.create_publisher(
             contract.ACTUATOR_RATES.msg_type,
             contract.ACTUATOR_RATES.name,
@@ -181,7 +176,7 @@ class ControllerNode(GraphNode):
         """Read from its CDR bytes, as the odometry is: the sim's own layout in one unpack
         (pliobot_msgs_py.cdr), kept as the positions in ACTUATOR_NAMES order once they are
         finite; any other layout through cdr.cdr_joint_state, checked when answered."""
-        fixed = self._states_layout.read(data)
+        fixed = graph_cdr.ACTUATOR_STATES.read(data)
         if fixed is not None:
             positions = fixed[1][: len(contract.ACTUATOR_NAMES)]
             if all_finite(positions):
@@ -224,7 +219,7 @@ class ControllerNode(GraphNode):
 
     def _on_setpoint_data(self, data: bytes) -> None:
         topic = contract.YAW_SETPOINT.name
-        fixed = self._setpoint_layout.read(data)
+        fixed = graph_cdr.YAW_SETPOINT.read(data)
         try:
             if fixed is not None:  # the mission's layout: frame `world`
                 stamp_ns, yaw = checked_yaw_setpoint(
@@ -374,7 +369,7 @@ class ControllerNode(GraphNode):
     def _publish_rates(self, stamp_ns: int, rates) -> None:
         """The eight rates (ACTUATOR_NAMES order) stamped `stamp_ns`, as CDR bytes."""
         values = rates.tolist() if isinstance(rates, np.ndarray) else [float(v) for v in rates]
-        self._send_rates(self._rates_cdr.encode(stamp_ns, values))
+        self._send_rates(graph_cdr.ACTUATOR_RATES.encode(stamp_ns, values))
         self._ticks_answered += 1
 
     def _on_watchdog(self) -> None:

@@ -20,7 +20,8 @@ from geometry_msgs.msg import PoseStamped
 
 from pliobot_control.mission import MissionCore
 from pliobot_control.scenario import load_scenario
-from pliobot_msgs_py.cdr import Vector3StampedCdr, cdr_leading_stamp_ns
+from pliobot_msgs_py import graph_cdr
+from pliobot_msgs_py.cdr import cdr_leading_stamp_ns
 from pliobot_msgs_py.params import declared_in, defaults, from_params, param, specs
 from pliobot_msgs_py.ros import contract
 from pliobot_msgs_py.ros.convert import ns_to_time, time_to_ns, yaw_to_quaternion
@@ -91,7 +92,6 @@ class MissionNode(GraphNode):
         self.sim_time = StampClock(self)  # the node's clock: the stamps of its sim's /clock
         self.done = False
         self.setpoints_published = 0
-        self._setpoint_cdr = Vector3StampedCdr(contract.WORLD_FRAME)
         self._yaw_pub = self.create_publisher(
             contract.YAW_SETPOINT.msg_type, contract.YAW_SETPOINT.name, contract.YAW_SETPOINT.qos
         )
@@ -131,7 +131,7 @@ class MissionNode(GraphNode):
             )
         if self.core.publishes_yaw:
             self._send_yaw(
-                self._setpoint_cdr.encode(  # (0, 0, psi_ref) in `world`
+                graph_cdr.YAW_SETPOINT.encode(  # (0, 0, psi_ref) in `world`
                     stamp_ns, 0.0, 0.0, float(self.core.setpoint_at(stamp_ns).yaw_rad)
                 )
             )

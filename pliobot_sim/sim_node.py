@@ -23,9 +23,9 @@ ros2_control does with a command older than its timeout, the actuators are held 
 once no command has come for `node.command_timeout_s`.
 
 Publishing: `_publish_clock` and `_publish_state` are the only places the node sends the
-simulation's outputs. The per-tick messages go out as CDR bytes from fixed-layout encoders built
-once in `_make_messages` (pliobot_msgs_py.cdr: one struct pack a message instead of filling an
-rclpy message and having rclpy convert it); a command in the controller's own layout is read the
+simulation's outputs. The per-tick messages go out as CDR bytes from the graph's fixed-layout
+encoders (pliobot_msgs_py.graph_cdr: one struct pack a message instead of filling an rclpy
+message and having rclpy convert it); a command in the controller's own layout is read the
 same way, any other layout the contract allows by the general reader (cdr.cdr_joint_state).
 """
 
@@ -38,16 +38,8 @@ import time
 import numpy as np
 from rclpy.duration import Duration
 
-from pliobot_msgs_py.cdr import (
-    ClockCdr,
-    Float64Cdr,
-    JointStateCdr,
-    OdometryCdr,
-    PoseStampedCdr,
-    all_finite,
-    cdr_joint_state,
-    cdr_leading_stamp_ns,
-)
+from pliobot_msgs_py import graph_cdr
+from pliobot_msgs_py.cdr import all_finite, cdr_joint_state, cdr_leading_stamp_ns
 from pliobot_msgs_py.params import ParameterError
 from pliobot_msgs_py.ros import contract
 from pliobot_msgs_py.ros.convert import ContractError, joint_state_to_array, ns_to_time
@@ -80,7 +72,6 @@ class SimNode(GraphNode):
         self.state = self.sim.reset()
         self.ts_ns = round(self.sim.config.control_period_s * NS_PER_S)
         self._last_good = np.zeros(len(contract.ACTUATOR_NAMES))
-        self._make_messages()
         self._pubs = {
             t.name: self.create_publisher(t.msg_type, t.name, t.qos)
             for t in (
@@ -289,7 +280,7 @@ class SimNode(GraphNode):
         cdr.cdr_joint_state; neither is rclpy's decoding."""
         if self.done or self.failed or not self.started:
             return
-        fixed = self._rates_layout.read(data)
+        fixed = graph_cdr.ACTUATOR_RATES.read(data)
         if fixed is not None and all_finite(fixed[1]):
             self._on_command(None, fixed[0], np.array(fixed[1]))
             return
@@ -416,20 +407,8 @@ class SimNode(GraphNode):
             self._pubs[topic.name].publish(msg)
         self.published_count[topic.name] += 1
 
-    def _make_messages(self) -> None:
-        """The per-tick messages' encoders (pliobot_msgs_py.cdr), laid out once: frame ids
-        `world` -> `base_link`, the actuator and foot names of the contract; the command's
-        layout as the controller sends it."""
-        self._clock_cdr = ClockCdr()
-        self._odom_cdr = OdometryCdr(contract.WORLD_FRAME, contract.BASE_FRAME)
-        self._pose_cdr = PoseStampedCdr(contract.WORLD_FRAME)
-        self._yaw_cdr = Float64Cdr()
-        self._states_cdr = JointStateCdr(contract.ACTUATOR_NAMES)
-        self._feet_cdr = JointStateCdr(contract.FOOT_NAMES, ("position", "effort"))
-        self._rates_layout = JointStateCdr(contract.ACTUATOR_NAMES, ("velocity",))
-
     def _publish_clock(self, tick: int) -> None:
-        self._publish(contract.CLOCK, self._clock_cdr.encode(tick * self.ts_ns))
+        self._publish(contract.CLOCK, graph_cdr.CLOCK.encode(tick * self.ts_ns))
 
     def _publish_state(self) -> None:
         """Odom, pose, yaw, actuator states and foot contacts of the current tick (its clock went
@@ -439,7 +418,7 @@ class SimNode(GraphNode):
         pose = s.position_m.tolist() + s.orientation_xyzw.tolist()
         self._publish(
             contract.ODOM,
-            self._odom_cdr.encode(
+            graph_cdr.ODOM.encode(
                 stamp_ns,
                 pose,
                 s.linear_velocity_m_per_s.tolist() + s.angular_velocity_rad_s.tolist(),
@@ -447,18 +426,18 @@ class SimNode(GraphNode):
         )
         self._publish(
             contract.ACTUATOR_STATES,
-            self._states_cdr.encode(  # the controller's
+            graph_cdr.ACTUATOR_STATES.encode(  # the controller's
                 stamp_ns,
                 s.actuator_position_m.tolist(),
                 s.actuator_velocity_m_per_s.tolist(),  # first
                 s.actuator_force_n.tolist(),
             ),
         )
-        self._publish(contract.POSE, self._pose_cdr.encode(stamp_ns, pose))
-        self._publish(contract.YAW, self._yaw_cdr.encode(float(s.yaw_rad)))
+        self._publish(contract.POSE, graph_cdr.POSE.encode(stamp_ns, pose))
+        self._publish(contract.YAW, graph_cdr.YAW.encode(float(s.yaw_rad)))
         self._publish(
             contract.FOOT_CONTACTS,
-            self._feet_cdr.encode(
+            graph_cdr.FOOT_CONTACTS.encode(
                 stamp_ns, s.foot_position_m[:, 2].tolist(), s.foot_normal_force_n.tolist()
             ),
         )

@@ -28,19 +28,18 @@ from mcap_ros2.decoder import DecoderFactory
 
 from pliobot_control.lab.metrics import tilt_rad
 from pliobot_control.lab.run_data import DIAGNOSTIC_LEVELS, RunData
-from pliobot_msgs_py.cdr import XYZW, JointStateCdr, OdometryCdr, Vector3StampedCdr, all_finite
+from pliobot_msgs_py import graph_cdr
+from pliobot_msgs_py.cdr import XYZW, all_finite
 from pliobot_msgs_py.mcap_io import iter_raw_messages
 from pliobot_msgs_py.names import (
     ACTUATOR_NAMES,
     ACTUATOR_RATES_TOPIC,
     ACTUATOR_STATES_TOPIC,
-    BASE_FRAME,
     DIAGNOSTICS_TOPIC,
     FOOT_CONTACTS_TOPIC,
     FOOT_NAMES,
     ODOM_TOPIC,
     PATH_TOPIC,
-    WORLD_FRAME,
     YAW_SETPOINT_TOPIC,
 )
 from pliobot_msgs_py.ros.convert import joint_state_to_array, quaternion_to_yaw, time_to_ns
@@ -63,13 +62,6 @@ def _level_name(level) -> str:
         level = level[0]
     level = int(level)
     return DIAGNOSTIC_LEVELS[level] if 0 <= level < len(DIAGNOSTIC_LEVELS) else str(level)
-
-
-_ODOM = OdometryCdr(WORLD_FRAME, BASE_FRAME)
-_RATES = JointStateCdr(ACTUATOR_NAMES, ("velocity",))
-_STATES = JointStateCdr(ACTUATOR_NAMES)
-_FEET = JointStateCdr(FOOT_NAMES, ("position", "effort"))
-_SETPOINT = Vector3StampedCdr(WORLD_FRAME)
 
 
 def _messages(path, library_reader: bool = False):
@@ -111,15 +103,15 @@ def _read_fixed(topic: str, data: bytes):
     """(kind, stamp_ns, values) of a per-tick message in the nodes' own layout with finite
     values, else None (the caller decodes it: the general path, and its errors)."""
     if topic == ODOM_TOPIC:
-        kind, got = "odom", _ODOM.read(data)
+        kind, got = "odom", graph_cdr.ODOM.read(data)
     elif topic == ACTUATOR_RATES_TOPIC:
-        kind, got = "rates", _RATES.read(data)
+        kind, got = "rates", graph_cdr.ACTUATOR_RATES.read(data)
     elif topic == ACTUATOR_STATES_TOPIC:
-        kind, got = "states", _STATES.read(data)
+        kind, got = "states", graph_cdr.ACTUATOR_STATES.read(data)
     elif topic == FOOT_CONTACTS_TOPIC:
-        kind, got = "feet", _FEET.read(data)
+        kind, got = "feet", graph_cdr.FOOT_CONTACTS.read(data)
     elif topic == YAW_SETPOINT_TOPIC:
-        setpoint = _SETPOINT.read(data)
+        setpoint = graph_cdr.YAW_SETPOINT.read(data)
         kind, got = "setpoint", None if setpoint is None else (setpoint[0], setpoint[1:])
     else:
         return None

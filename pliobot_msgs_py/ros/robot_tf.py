@@ -31,8 +31,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from pliobot_msgs_py import graph_cdr
 from pliobot_msgs_py.cdr import (
-    JointStateCdr,
     cdr_joint_state,
     cdr_leading_stamp_ns,
     cdr_odometry_pose,
@@ -45,9 +45,6 @@ ODOM_SLOT = "odom"
 STATE_SLOT = "state"
 PENDING_TICKS = 100
 """Inputs of each slot that may wait for their other half (older ones are dropped first)."""
-
-_STATES = JointStateCdr(ACTUATOR_NAMES)
-"""The sim's /pliobot/actuator_states layout, read without decoding (others are decoded)."""
 
 
 def tick_tf_cdr(frames, stamps_ns, poses, actuators) -> list[bytes]:
@@ -65,7 +62,7 @@ def tick_tf_cdr(frames, stamps_ns, poses, actuators) -> list[bytes]:
 def actuator_positions(data) -> tuple[int, list[float] | None]:
     """(stamp_ns, the eight actuator positions in ACTUATOR_NAMES order) of an actuator-states
     message; None for the positions if it does not name each actuator with a position."""
-    fixed = _STATES.read(data)
+    fixed = graph_cdr.ACTUATOR_STATES.read(data)  # the sim's layout; others are decoded
     if fixed is not None:
         return fixed[0], list(fixed[1][: len(ACTUATOR_NAMES)])
     states = cdr_joint_state(data)
