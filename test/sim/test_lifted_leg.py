@@ -16,12 +16,8 @@ import pytest
 
 from pliobot_sim.model.body import LINKS_PER_LEG
 from pliobot_sim.model.leg_dynamics import LegDynamics
-from pliobot_sim.validation.lifted_leg import (
-    LiftedLeg,
-    load_lifted_leg_params,
-    measure,
-    spectral_peaks_hz,
-)
+from pliobot_sim.validation.lifted_leg import LiftedLeg, load_lifted_leg_params, measure
+from pliobot_sim.validation.spectra import spectral_peaks_hz
 
 REQUIREMENT = 0.10  # within 10%
 # Statics: the +-probe central difference leaves the cubic term, (deflection / leg length)^2, up to
