@@ -283,16 +283,8 @@ def floor_us_per_tick(
     from rclpy.parameter import Parameter
     from rclpy.qos import QoSProfile
 
-    from pliobot_msgs_py.cdr import (
-        STAMP_FIRST_TYPES,
-        ClockCdr,
-        Float64Cdr,
-        JointStateCdr,
-        OdometryCdr,
-        PoseStampedCdr,
-        Vector3StampedCdr,
-        cdr_leading_stamp_ns,
-    )
+    from pliobot_msgs_py import graph_cdr
+    from pliobot_msgs_py.cdr import STAMP_FIRST_TYPES, cdr_leading_stamp_ns
     from pliobot_msgs_py.recorder_node import TAKE_PERIOD_S
     from pliobot_msgs_py.ros import contract
     from pliobot_msgs_py.ros.senders import identified_subscription, take_in_arrival_order
@@ -336,13 +328,9 @@ def floor_us_per_tick(
         contract.YAW_SETPOINT.msg_type, contract.YAW_SETPOINT.name, contract.YAW_SETPOINT.qos
     )
     ts_ns = 1_000_000
-    clock, odom, pose = ClockCdr(), OdometryCdr("world", "base_link"), PoseStampedCdr("world")
-    yaw, states = Float64Cdr(), JointStateCdr(contract.ACTUATOR_NAMES)
-    feet = JointStateCdr(contract.FOOT_NAMES, ("position", "effort"))
-    rates, setpoint = (
-        JointStateCdr(contract.ACTUATOR_NAMES, ("velocity",)),
-        Vector3StampedCdr("world"),
-    )
+    clock, odom, pose, yaw = graph_cdr.CLOCK, graph_cdr.ODOM, graph_cdr.POSE, graph_cdr.YAW
+    states, feet = graph_cdr.ACTUATOR_STATES, graph_cdr.FOOT_CONTACTS
+    rates, setpoint = graph_cdr.ACTUATOR_RATES, graph_cdr.YAW_SETPOINT
     rng = np.random.default_rng(0)
     run = {"tick": 0, "done": False, "inputs": {}}
 
