@@ -18,8 +18,9 @@ state only once its rates publisher has `node.min_rates_subscribers` readers
 (pliobot_msgs_py.ros.readiness) and, in path mode, a path message has come.
 
 Per tick it reads its inputs from their CDR bytes, in the sim's and the mission's own layouts
-with one unpack each (pliobot_msgs_py.cdr; any other layout the contract allows through
-pliobot_msgs_py.cdr), and sends the rates as CDR bytes from a fixed-layout encoder.
+with one unpack each (pliobot_msgs_py.graph_cdr; any other layout the contract allows through
+pliobot_msgs_py.cdr's general readers), and sends the rates in the graph's own layout. Its
+parameters and the configs built from them are pliobot_control.controller_params'.
 """
 
 from __future__ import annotations
