@@ -35,7 +35,7 @@ from pliobot_control.lab.design import (
 from pliobot_control.lab.judge import Bound
 from pliobot_control.lab.robustness import Run, Variant, job_scenario
 from pliobot_control.lab.sensitivity import robot_variants
-from pliobot_control.lab.spreads import spread
+from pliobot_control.lab.study_figures import spread
 from pliobot_control.scenario import load_scenario
 from pliobot_sim.model import pace
 
@@ -96,7 +96,7 @@ def figure_table(problem: DesignProblem, judgements: Sequence[Judgement]) -> lis
 
 
 def _spread_cell(runs: Sequence[Run], bound: Bound) -> str:
-    """|figure| over the runs as spreads.spread gives it: min / median / max (met / starts),
+    """|figure| over the runs as study_figures.spread gives it: min / median / max (met / starts),
     and how many tipped."""
     s = spread(runs, bound.key, bound.limit, abs)
     if not s.finite:

@@ -37,7 +37,7 @@ import numpy as np
 
 from pliobot_control.lab.judge import BOUNDS, Bound
 from pliobot_control.lab.robustness import Job, Run, Variant
-from pliobot_control.lab.spreads import tipped
+from pliobot_control.lab.study_figures import tipped
 from pliobot_control.scenario import load_scenario
 
 FACTORS = {

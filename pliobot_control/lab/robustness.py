@@ -17,7 +17,7 @@ kinds of start:
 
 A run that tips over (judge.TIPPED_TILT_DEG) is stopped there with `stop_when_tipped`: its
 figures are no figures of a walking robot, and it counts as missing every bound.
-pliobot_control.lab.spreads turns the runs into figures (`spread`, `markdown`: the report's
+pliobot_control.lab.study_figures turns the runs into figures (`spread`, `markdown`: the report's
 table; test/studies/bench_robustness.py and bench_sensitivity.py print it).
 
 The runs go through pliobot_control.lab.executor: the local process pool by default, any Dask

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from pliobot_control.lab import spreads
+from pliobot_control.lab import study_figures
 from pliobot_control.lab.robustness import Run, Variant, crank_arm, feet_at_x
 
 
@@ -81,7 +81,7 @@ def table(
     rows = [
         (name, row)
         for name in BOUNDED + PACE_CLOSED + PACE_OVERLAP
-        for row in spreads.judged(name)
+        for row in study_figures.judged(name)
         if row.bound
     ]
     head = ["variant", "pace tip, s (quintic / cycloid)"]
@@ -105,7 +105,7 @@ def table(
         counts = []
         for group in (BOUNDED, PACE_CLOSED, PACE_OVERLAP):
             group_runs = [r for r in mine if r.scenario in group]
-            counts.append(f"{sum(spreads.tipped(r) for r in group_runs)}/{len(group_runs)}")
+            counts.append(f"{sum(study_figures.tipped(r) for r in group_runs)}/{len(group_runs)}")
         cells += [" / ".join(counts), variant.note]
         lines.append("| " + " | ".join(cells) + " |")
     return lines

@@ -36,7 +36,7 @@ import textwrap
 import time
 from pathlib import Path
 
-from pliobot_control.lab import design_cli, gains, robustness, sensitivity, spreads
+from pliobot_control.lab import design_cli, gains, robustness, sensitivity, study_figures
 from pliobot_control.lab.executor import Progress, open_executor
 from pliobot_control.lab.run_cache import RunCache, code_version
 from pliobot_control.scenario import ScenarioError
@@ -285,7 +285,7 @@ def _plan(args):
             f"{len(args.scenarios)} scenarios x {len(args.leg_models)} leg model(s) x "
             f"{len(args.yaw_mrad) + args.probe} starts = {len(jobs)} core runs"
         )
-        return jobs, size, lambda runs: (spreads.markdown(runs), []), None
+        return jobs, size, lambda runs: (study_figures.markdown(runs), []), None
     if args.study == "sensitivity":
         variants = sensitivity.robot_variants()
         jobs = robustness.study_jobs(
@@ -298,7 +298,7 @@ def _plan(args):
 
         def write(runs):
             if list(args.scenarios) != list(sensitivity.SCENARIOS):
-                return spreads.markdown(runs), []
+                return study_figures.markdown(runs), []
             return sensitivity.table(runs, args.yaw_mrad), []
 
         return jobs, size, write, None

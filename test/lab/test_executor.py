@@ -18,7 +18,7 @@ import distributed
 import numpy as np
 import pytest
 
-from pliobot_control.lab import robustness, spreads
+from pliobot_control.lab import robustness, study_figures
 from pliobot_control.lab.executor import WORKER_DIED, DaskExecutor, LocalPool, Progress, run_all
 from pliobot_control.lab.robustness import Job, Variant
 from pliobot_control.lab.run_cache import RunCache, canonical, code_version
@@ -108,8 +108,8 @@ def test_a_failing_run_is_recorded_and_the_study_goes_on(serial_runs):
     for run, serial in zip(good, serial_runs[:2]):
         assert run.error is None and _same_bits(run.summary, serial.summary)
     for run in bad:
-        assert spreads.tipped(run) and run.summary == {} and "outside [0, 10]" in run.error
-    table = "\n".join(spreads.markdown(runs))
+        assert study_figures.tipped(run) and run.summary == {} and "outside [0, 10]" in run.error
+    table = "\n".join(study_figures.markdown(runs))
     assert f"| {BAD.label} | straight-trot | max lateral deviation, cm | n/a / n/a / n/a" in table
 
 

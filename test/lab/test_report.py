@@ -111,6 +111,42 @@ def test_report_runs_a_short_scenario_and_writes_its_table(tmp_path):
         f"[straight {cells[0][0]}: {cells[0][1]}](../report.md#straight) | "
         f"[straight {cells[1][0]}: {cells[1][1]}](../report.md#straight) |"
     ) in lines
+    # With the robustness study (the cores, the same 0.3 s, two starts and the probe): its table
+    # in report.md, and the spreads in metrics.json, computed here from the runs' own figures.
+    from pliobot_control.lab import robustness
+
+    runs = robustness.study(
+        ["straight", "open-trot-quintic"],
+        (0.0, 1.0),
+        processes=2,
+        variants=robustness.leg_model_variants(LEG_MODELS),
+        probe=True,
+        stop_when_tipped=True,
+        duration_s=0.3,
+    )
+    (tmp_path / "study").mkdir()
+    studied = write_report(
+        results, tmp_path / "study", suite_wall_s=1.0, jobs=1, robustness_runs=runs
+    )
+    key = "max_lateral_deviation_cm"
+    starts = sorted(
+        r.summary[key]
+        for r in runs
+        if (r.variant, r.scenario) == ("piezo", "straight") and r.yaw0_mrad in (0.0, 1.0)
+    )
+    nominal = next(
+        r for r in runs if (r.variant, r.scenario, r.yaw0_mrad) == ("piezo", "straight", 0.0)
+    )
+    assert nominal.summary[key] == piezo[key]  # the cores' 0 mrad run is the graph's, bit for bit
+    spread = studied["starts"]["piezo"]["straight"][key]
+    assert (spread["min"], spread["median"], spread["max"]) == (
+        starts[0],
+        0.5 * (starts[0] + starts[1]),
+        starts[1],
+    )
+    table = (tmp_path / "study" / "report.md").read_text()
+    assert "| leg model | scenario | metric | min / median / max |" in table
+    assert "| piezo | straight | max lateral deviation, cm | " in table
 
 
 def _run(scenario, yaw0, summary, variant="default"):
@@ -124,7 +160,7 @@ def test_robustness_table_counts_bounds_tipping_and_reproducibility():
     the bound (a tipped one never is), the tipped ones, and 'exact' when the probe start gives
     the nominal figure, 'chaotic' when it does not."""
     from pliobot_control.lab.robustness import PROBE_MRAD
-    from pliobot_control.lab.spreads import markdown
+    from pliobot_control.lab.study_figures import markdown
 
     runs = [
         _run("straight-trot", 0.0, {"max_lateral_deviation_cm": 0.3}),
@@ -152,7 +188,7 @@ def test_a_chaotic_figure_is_a_distribution_and_an_exact_one_a_number():
     is min / median / max over the starts, its verdict counted over them."""
     from pliobot_control.lab.report.rows import rows_for
     from pliobot_control.lab.robustness import PROBE_MRAD
-    from pliobot_control.lab.spreads import spread
+    from pliobot_control.lab.study_figures import spread
 
     row = next(r for r in rows_for("straight") if r.result)
     values = (0.2, 0.5, 0.3, 1.2, 0.35)
@@ -183,7 +219,7 @@ def test_a_study_run_that_tips_over_stops_there():
     """Rigid legs tip the paper's straight pace within the first second: the core run is stopped
     at the tick the tilt passes 60 deg, not run for its 10 s."""
     from pliobot_control.lab.robustness import leg_model_variants, run_one
-    from pliobot_control.lab.spreads import tipped
+    from pliobot_control.lab.study_figures import tipped
 
     rigid = leg_model_variants(("rigid",))[0]
     run = run_one(("straight", 0.0, rigid, True))
@@ -195,7 +231,7 @@ def test_the_probe_tells_a_periodic_gait_from_a_chaotic_one(tmp_path):
     """A start 1e-12 rad off leaves the open-loop trot's figures unchanged to 1e-6 of themselves
     after 1 s, and changes the pace's after 2 s."""
     from pliobot_control.lab.robustness import PROBE_MRAD, run_one
-    from pliobot_control.lab.spreads import spread
+    from pliobot_control.lab.study_figures import spread
 
     exact = {}
     for name, seconds in (("open-trot-quintic", 1.0), ("open-pace-quintic", 2.0)):
@@ -213,7 +249,7 @@ def test_pace_pairs_compare_quintic_and_cycloid_at_the_same_start():
     """Fig. 26's claim per start: synthetic runs, one start where the cycloid is below, one start
     without its cycloid run (not counted)."""
     from pliobot_control.lab.robustness import Run
-    from pliobot_control.lab.spreads import pace_pairs
+    from pliobot_control.lab.study_figures import pace_pairs
 
     runs = [
         Run("open-pace-quintic", 0.0, True, {"max_abs_yaw_deg": 10.0}),

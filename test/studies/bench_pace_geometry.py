@@ -18,7 +18,7 @@ Run: .venv/bin/python test/studies/bench_pace_geometry.py [--jobs 2]
 import argparse
 import time
 
-from pliobot_control.lab import robustness, spreads
+from pliobot_control.lab import robustness, study_figures
 from pliobot_control.lab.robustness import Variant
 
 TRACKS_M = (14e-3, 20e-3, 26e-3)
@@ -46,7 +46,7 @@ def main():
     t0 = time.perf_counter()
     runs = robustness.study(SCENARIOS, START_YAWS_MRAD, args.jobs, chosen)
     wall = time.perf_counter() - t0
-    bounded = [(name, row) for name in SCENARIOS for row in spreads.judged(name) if row.bound]
+    bounded = [(name, row) for name in SCENARIOS for row in study_figures.judged(name) if row.bound]
     head = ["body"] + [f"{name}: {row.label} <= {row.bound:g}" for name, row in bounded]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for variant in chosen:

@@ -9,7 +9,7 @@ Run: .venv/bin/python test/studies/bench_robustness.py [scenario ...] [--yaw-mra
 import argparse
 import math
 
-from pliobot_control.lab import robustness, spreads
+from pliobot_control.lab import robustness, study_figures
 
 
 def main():
@@ -21,7 +21,7 @@ def main():
     args = parser.parse_args()
     runs = robustness.study(args.scenarios, [float(v) for v in args.yaw_mrad.split(",")])
     for name in args.scenarios:
-        rows = spreads.judged(name)
+        rows = study_figures.judged(name)
         print(f"\n{name}")
         print(
             f"{'yaw0 mrad':>10}"
@@ -36,7 +36,7 @@ def main():
                 + (f"{tipped:>13.2f}" if tipped is not None else f"{'never':>13}")
             )
     print()
-    print("\n".join(spreads.markdown(runs)))
+    print("\n".join(study_figures.markdown(runs)))
 
 
 if __name__ == "__main__":

@@ -8,7 +8,7 @@ the feet, pliobot_sim.model.body; the pace's fall, landing and landing force in 
 pliobot_sim.model.pace, with the first swing measured by report.first_swing; the body-on-two-legs
 modes; the sliding diagonal's eta, pliobot_sim.model.turning) and reads the chosen parameters
 from config/; `measured_figures` takes the rest from the judged runs (metrics.json's entries, by
-leg model and scenario), their spreads over the perturbed starts (spreads.Spread: a chaotic
+leg model and scenario), their spreads over the perturbed starts (study_figures.Spread: a chaotic
 figure reads as min / median / max) and the mirror runs (`suite.mirror_run`). A figure the run
 does not have renders as "n/a".
 """
@@ -29,7 +29,7 @@ from pliobot_control.lab.core_loop import simulator
 from pliobot_control.lab.judge import BOUNDS
 from pliobot_control.lab.report.rows import fmt
 from pliobot_control.lab.report.suite import LEG_MODELS
-from pliobot_control.lab.spreads import pace_pairs
+from pliobot_control.lab.study_figures import pace_pairs
 from pliobot_control.scenario import load_scenario, track_and_wheelbase_m
 from pliobot_sim.config import default_parameters as sim_defaults
 from pliobot_sim.model import pace, turning

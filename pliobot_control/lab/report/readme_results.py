@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from pliobot_control.lab.judge import BOUNDS
 from pliobot_control.lab.report.rows import pace_pair, paper_family, rows_for
-from pliobot_control.lab.spreads import Spread
+from pliobot_control.lab.study_figures import Spread
 
 # The README's table: one row per result of the paper, its bound, then each run that claims it
 # (the paper's gait first, then the variants beyond the paper), so the table stays short.

@@ -6,7 +6,7 @@ leg model our figure and its verdict.
         # "| max lateral deviation | 0.4 cm (Fig. 32) | 0.211 cm, exact | meets | ... |"
     results_table(all_metrics, spreads, "report.md")   # one row per stated result
 
-A figure comes with its spread over the perturbed starts (pliobot_control.lab.spreads.Spread)
+A figure comes with its spread over the perturbed starts (pliobot_control.lab.study_figures.Spread)
 when the report has one: an exactly reproducible figure (a periodic run) is one number, marked
 'exact'; a chaotic one is min / median / max over the starts, marked 'chaotic', its verdict
 counted over them. Bounds come from `pliobot_control.lab.judge.BOUNDS`; the other paper figures
@@ -21,7 +21,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from pliobot_control.lab.judge import BOUNDS, TIPPED_TILT_DEG
-from pliobot_control.lab.spreads import Spread
+from pliobot_control.lab.study_figures import Spread
 
 VARIANT_SUFFIXES = ("-trot", "-pace-overlap")
 DESIGNED_SUFFIX = "-designed"

@@ -24,7 +24,7 @@ import multiprocessing
 import os
 from pathlib import Path
 
-from pliobot_control.lab import spreads
+from pliobot_control.lab import study_figures
 from pliobot_control.lab.design import CLEARANCE_M
 from pliobot_control.lab.graph.outcome import EXACT_DATA_STATUSES
 from pliobot_control.lab.judge import BOUNDS, summarize
@@ -92,7 +92,7 @@ def study_spreads(runs) -> dict:
                 k for r in group for k, v in r.summary.items() if isinstance(v, float) or v is None
             )
             out.setdefault(leg, {})[stem] = {
-                key: spreads.spread(group, key, bounds.get(key)) for key in keys
+                key: study_figures.spread(group, key, bounds.get(key)) for key in keys
             }
     return out
 
@@ -109,7 +109,7 @@ def graph_equals_core(all_metrics: dict, runs) -> tuple[int, int]:
         if not graph or graph.get("source") != "graph" or "duration_s" not in graph:
             continue
         compared += 1
-        if spreads.tipped(run):
+        if study_figures.tipped(run):
             t = graph.get("tipped_over_at_s")
             same += t is not None and abs(t - run.summary["tipped_over_at_s"]) < 1e-9
         else:
@@ -216,7 +216,7 @@ def write_report(
         lines += [
             narrative.render("robustness", {}),
             "",
-            *spreads.markdown(robustness_runs),
+            *study_figures.markdown(robustness_runs),
             "",
             narrative.render(
                 "robustness_note",
@@ -362,7 +362,9 @@ def _pace_pair_section(all_metrics: dict, robustness_runs) -> list[str]:
         )
         values["leg_model"] = LEG_MODEL_TITLES.get(leg, leg)
         lines.append(narrative.render("pace_pair", values))
-        below, starts = spreads.pace_pairs([r for r in robustness_runs or [] if r.variant == leg])
+        below, starts = study_figures.pace_pairs(
+            [r for r in robustness_runs or [] if r.variant == leg]
+        )
         if robustness_runs:
             lines.append(narrative.render("pace_pair_starts", {"below": below, "starts": starts}))
         lines.append("")
