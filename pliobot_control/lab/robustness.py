@@ -9,7 +9,7 @@ report's leg models: `leg_model_variants`), and returns the judged metrics of ev
 kinds of start:
 
 - PERTURBATIONS_MRAD, 0 to +-10 mrad (at most 0.57 deg): the distribution a figure is reported
-  as when it is chaotic (`Spread`: min / median / max, how many starts meet the bound);
+  as when it is chaotic (study_figures.Spread: min / median / max, how many starts meet the bound);
 - PROBE_MRAD, 1e-12 rad: a change of the start in its last bits. A figure the probe leaves
   unchanged to EXACT_RELATIVE is reproducible digit for digit on another machine (a periodic
   gait forgets such a difference); one it changes is chaotic, reproducible only in
