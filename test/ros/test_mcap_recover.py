@@ -12,19 +12,18 @@ exists or is its input.
 from __future__ import annotations
 
 import io
-import os
 import random
 import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pytest
 import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus
 from mcap.reader import make_reader
 from rclpy.duration import Duration
+from recorder_process import start_recorder
 
 from pliobot_msgs_py import mcap_recover
 from pliobot_msgs_py.mcap_io import McapTopicWriter, message_counts, read_ros2_messages
@@ -33,7 +32,6 @@ from pliobot_msgs_py.mcap_target import RECORDING, RECOVERING, temporaries, temp
 from pliobot_msgs_py.mcap_writer import ChunkedMcapWriter
 from pliobot_msgs_py.ros import contract
 
-RECORD = Path(sys.executable).with_name("pliobot-record")
 MESSAGES = 300
 INDEX_HEAD_BYTES = 1 + 8 + 2 + 4  # a Message Index: opcode, length, channel id, entries' length
 INDEX_ENTRY_BYTES = 8 + 8  # (log time, offset)
@@ -141,15 +139,7 @@ def test_a_recorder_killed_by_sigkill_leaves_the_target_and_a_recoverable_partia
     target = tmp_path / "killed.mcap"
     old = b"the previous recording\n"
     target.write_bytes(old)
-    params = tmp_path / "params.yaml"
-    params.write_text(
-        f"pliobot_recorder:\n  ros__parameters:\n    node:\n      output_path: {target}\n"
-    )
-    child = subprocess.Popen(
-        [str(RECORD), "--ros-args", "--params-file", str(params)],
-        env=dict(os.environ),
-        stderr=subprocess.DEVNULL,
-    )
+    child = start_recorder(tmp_path, target, stderr=subprocess.DEVNULL)
     node = rclpy.create_node(contract.GRAPH_NODES["sim"], context=ros_context)  # the graph's own
     pub = node.create_publisher(
         contract.DIAGNOSTICS.msg_type, contract.DIAGNOSTICS.name, contract.DIAGNOSTICS.qos

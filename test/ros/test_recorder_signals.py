@@ -3,37 +3,25 @@ MCAP holding every message that reached it (docs/design.md 6)."""
 
 from __future__ import annotations
 
-import os
 import signal
 import subprocess
-import sys
 import time
-from pathlib import Path
 
 import pytest
 import rclpy
 from rclpy.duration import Duration
+from recorder_process import start_recorder
 
 from pliobot_msgs_py.mcap_io import read_ros2_messages
 from pliobot_msgs_py.ros import contract
 
-RECORD = Path(sys.executable).with_name("pliobot-record")
 COUNT = 500
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_recorder_finishes_its_file_on_a_signal_with_every_message(tmp_path, ros_context, sig):
     out = tmp_path / "signal.mcap"
-    params = tmp_path / "params.yaml"
-    params.write_text(
-        f"pliobot_recorder:\n  ros__parameters:\n    node:\n      output_path: {out}\n"
-    )
-    child = subprocess.Popen(
-        [str(RECORD), "--ros-args", "--params-file", str(params)],
-        env=dict(os.environ),
-        stderr=subprocess.PIPE,
-        text=True,
-    )
+    child = start_recorder(tmp_path, out, stderr=subprocess.PIPE, text=True)
     node = rclpy.create_node(contract.GRAPH_NODES["sim"], context=ros_context)  # the graph's own
     pub = node.create_publisher(contract.YAW.msg_type, contract.YAW.name, contract.YAW.qos)
     try:
